@@ -1,0 +1,1 @@
+"""A physically simulated robot vacuum (pymunk)."""
