@@ -1,0 +1,300 @@
+"""Command line: ``python -m neuromod`` / ``neuromod``.
+
+Every handler validates its input before it writes anything; an InputError
+becomes one line on stderr and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from neuromod import __version__
+from neuromod.errors import InputError
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line instead of usage + message
+        raise InputError(message, self.prog)
+
+
+def _unit_float(name):
+    def parse(text):
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+        if not 0.0 <= value <= 1.0:
+            raise argparse.ArgumentTypeError(f"{name} must be in [0, 1], got {text}")
+        return value
+    return parse
+
+
+def _positive_int(name):
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
+        if value <= 0:
+            raise argparse.ArgumentTypeError(f"{name} must be positive, got {value}")
+        return value
+    return parse
+
+
+def _count(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+def add_world_args(p: argparse.ArgumentParser, obstacles_choices=None) -> None:
+    """--map FILE or --obstacles N [--map-seed K] [--walled] [--placement]."""
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--map", type=Path, help="map YAML file (assets/maps/*.yaml)")
+    g.add_argument("--obstacles", type=_count, choices=obstacles_choices, metavar="N",
+                   help="draw a random map with N obstacle cells" +
+                   (f" ({', '.join(map(str, obstacles_choices))})" if obstacles_choices else ""))
+    p.add_argument("--map-seed", type=_count, default=None,
+                   help="seed of the random map (default: the run seed)")
+    p.add_argument("--walled", action="store_true",
+                   help="random maps as a walled room instead of the paper's torus")
+    p.add_argument("--placement", choices=("uniform", "connected"), default="uniform",
+                   help="random obstacles anywhere, or only layouts whose free cells all connect")
+
+
+def add_train_config_args(p: argparse.ArgumentParser) -> None:
+    from neuromod.training import DENOMINATORS, STARTS, TrainConfig
+
+    d = TrainConfig()
+    p.add_argument("--episodes", type=_positive_int("--episodes"), default=d.episodes)
+    p.add_argument("--steps", type=_positive_int("--steps"), default=d.steps, help="steps per episode")
+    p.add_argument("--epsilon", type=_unit_float("--epsilon"), default=d.epsilon)
+    p.add_argument("--q-init", type=float, default=d.q_init, help="uniform initial Q value")
+    p.add_argument("--dirt", type=_unit_float("--dirt"), default=d.dirt_density, dest="dirt_density",
+                   help="probability that a free cell starts an episode dirty")
+    p.add_argument("--start", choices=STARTS, default=d.start, help="start cell per episode")
+    p.add_argument("--denominator", choices=DENOMINATORS, default=d.denominator,
+                   help="dirt counted in 'fraction cleaned'")
+
+
+def train_config_from(args):
+    from neuromod.training import TrainConfig
+
+    return TrainConfig(episodes=args.episodes, steps=args.steps, epsilon=args.epsilon, q_init=args.q_init,
+                       dirt_density=args.dirt_density, start=args.start,
+                       denominator=args.denominator).validate("command line")
+
+
+def world_from(args, seed: int):
+    """(GridMap, description) for --map or --obstacles."""
+    from neuromod.maps import load_map, random_map
+
+    if args.map is not None:
+        grid_map = load_map(args.map)
+        return grid_map, {"map": str(args.map), "wrap": grid_map.wrap}
+    map_seed = seed if args.map_seed is None else args.map_seed
+    grid_map = random_map(args.obstacles, map_seed, wrap=not args.walled, placement=args.placement)
+    return grid_map, {"obstacles": args.obstacles, "map_seed": map_seed, "wrap": grid_map.wrap,
+                      "placement": args.placement}
+
+
+def _prepare_out(path: Path) -> Path:
+    if path.exists() and not path.is_dir():
+        raise InputError("exists and is not a folder", str(path), "--out")
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def cmd_train(args) -> int:
+    import numpy as np
+
+    from neuromod.io import save_npz, write_json
+    from neuromod.scenarios import scenario_set, test_score
+    from neuromod.training import check_params, train_agent
+
+    cfg = train_config_from(args)
+    params = tuple(float(v) for v in check_params(args.alpha, args.gamma, args.lam, "command line"))
+    grid_map, world = world_from(args, args.seed)
+    out = _prepare_out(args.out)
+    t0 = time.perf_counter()
+    result = train_agent(grid_map, cfg, args.seed, params)
+    scenarios = scenario_set(int(grid_map.obstacles.sum()))
+    score = test_score(result.Q, scenarios, cfg.epsilon)
+    wall = time.perf_counter() - t0
+    record = {
+        "version": __version__, "seed": args.seed, "command": sys.argv[1:] if args.argv is None else args.argv,
+        "config": {**cfg.to_dict(), **world, "alpha": params[0], "gamma": params[1], "lam": params[2]},
+        "scenarios": scenarios.describe(), "train_score": result.train_score, "test_score": score,
+        "fitness": result.fitness, "per_episode": [float(x) for x in result.per_episode], "wall_s": wall,
+    }
+    save_npz(out / "q_table.npz", Q=result.Q)
+    write_json(out / "result.json", record)
+    pe = result.per_episode
+    print(f"map {grid_map.name} ({'torus' if grid_map.wrap else 'walled'}, {int(grid_map.obstacles.sum())} "
+          f"obstacles), alpha={params[0]:g} gamma={params[1]:g} lambda={params[2]:g}, seed {args.seed}")
+    print(f"  train score {result.train_score:.4f}   test score {score:.4f}   fitness {result.fitness:.3f}")
+    print(f"  fraction cleaned: first episode {pe[0]:.3f}, last 10 mean {np.mean(pe[-10:]):.3f}")
+    print(f"  {cfg.episodes} episodes x {cfg.steps} steps in {wall:.3f} s -> {out}/result.json, q_table.npz")
+    return 0
+
+
+def cmd_sweep(args) -> int:
+    from neuromod.io import write_atomic, write_json
+    from neuromod.parallel import executor
+    from neuromod.sweep import World, best_summary, parse_values, rows_to_csv, run_sweep
+
+    cfg = train_config_from(args)
+    values = parse_values(args.values) if args.values else None
+    if values is None:
+        from neuromod.sweep import DEFAULT_VALUES
+        values = DEFAULT_VALUES
+    world = World(n_obstacles=args.obstacles, wrap=not args.walled, placement=args.placement)
+    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
+    out = _prepare_out(args.out)
+    t0 = time.perf_counter()
+    with executor(args.workers, args.scheduler) as pool:
+        rows = run_sweep(world, seeds, values, cfg, pool, progress=not args.quiet)
+    wall = time.perf_counter() - t0
+    write_atomic(out / "sweep.csv", rows_to_csv(rows))
+    summary = best_summary(rows)
+    write_json(out / "sweep.json", {
+        "version": __version__, "seeds": seeds, "values": list(values),
+        "config": {**cfg.to_dict(), "obstacles": args.obstacles, "wrap": world.wrap,
+                   "placement": world.placement},
+        "workers": args.workers, "scheduler": args.scheduler, "runs": len(rows), "wall_s": wall, **summary})
+    write_sweep_figures(rows, summary, out, f"{args.obstacles} obstacles")
+    b = summary["best"]
+    print(f"{len(rows)} runs in {wall:.1f} s -> {out}/sweep.csv")
+    print(f"best (alpha, gamma, lambda) = ({b['alpha']:g}, {b['gamma']:g}, {b['lam']:g}): "
+          f"train {summary['train_mean']:.4f} (sd {summary['train_std']:.4f}), "
+          f"test {summary['test_mean']:.4f} (sd {summary['test_std']:.4f})")
+    m = summary["modal_best"]
+    print(f"modal best per seed: alpha {m['alpha']:g}, gamma {m['gamma']:g}, lambda {m['lam']:g}")
+    return 0
+
+
+def write_sweep_figures(rows, summary, out: Path, label: str) -> None:
+    """Figs. 3-5: the test score over two parameters at the modal best (and best) value of the third."""
+    from neuromod.plots import heatmaps
+    from neuromod.sweep import PARAMS, slice_at
+
+    for name in PARAMS:
+        values = sorted({summary["modal_best"][name], summary["best"][name]})
+        slices = [slice_at(rows, name, v) for v in values]
+        heatmaps(slices, f"{label}: generalisation score at fixed {name}", out / f"sweep_{name}.png")
+
+
+def cmd_bench(args) -> int:
+    from neuromod.bench import collect
+
+    results = collect(quick=args.quick)
+    if args.json:
+        print(json.dumps(results))
+    else:
+        for key, value in results.items():
+            print(f"{key:32s} {value:,.1f}" if isinstance(value, float) else f"{key:32s} {value}")
+    return 0
+
+
+def cmd_demo(args) -> int:
+    """Train one grid agent with the paper-style best parameters, then a small gamma x lambda map."""
+    from neuromod.io import write_json
+    from neuromod.maps import GridMap
+    from neuromod.parallel import executor
+    from neuromod.scenarios import scenario_set, test_score
+    from neuromod.sweep import World, best_summary, run_sweep, slice_at
+    from neuromod.plots import heatmaps
+    from neuromod.training import TrainConfig, train_agent
+    import numpy as np
+
+    out = _prepare_out(args.out)
+    cfg = TrainConfig()
+    grid_map = GridMap(np.zeros((10, 10), dtype=bool), True, "empty")
+    result = train_agent(grid_map, cfg, args.seed, (0.1, 0.9, 0.7))
+    score = test_score(result.Q, scenario_set(0))
+    print(f"empty 10x10 torus, alpha=0.1 gamma=0.9 lambda=0.7, seed {args.seed}: "
+          f"train score {result.train_score:.4f}, test score {score:.4f}")
+    values = tuple(round(0.1 * i, 1) for i in range(1, 11))
+    t0 = time.perf_counter()
+    with executor(None, None) as pool:
+        rows = run_sweep(World(), [args.seed, args.seed + 1], values, cfg, pool)
+    summary = best_summary(rows)
+    heatmaps([slice_at(rows, "alpha", v) for v in (0.1, 0.7)], "0 obstacles, 2 seeds: generalisation score",
+             out / "demo_heatmap.png")
+    write_json(out / "demo.json", {"version": __version__, "seed": args.seed, "train_score": result.train_score,
+                                   "test_score": score, "sweep": summary})
+    b = summary["best"]
+    print(f"sweep of {len(rows)} runs in {time.perf_counter() - t0:.1f} s: best ({b['alpha']:g}, {b['gamma']:g}, "
+          f"{b['lam']:g}) train {summary['train_mean']:.4f} test {summary['test_mean']:.4f}")
+    print(f"heatmap -> {out / 'demo_heatmap.png'}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="neuromod", description="The paper's grid model: SARSA(lambda) coverage agents, "
+                     "their parameter sweep and evolved neuromodulation.")
+    parser.add_argument("--version", action="version", version=__version__)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("train", help="train one fixed-parameter SARSA(lambda) agent and score it")
+    add_world_args(p)
+    p.add_argument("--alpha", type=_unit_float("--alpha"), required=True, help="learning rate in [0, 1]")
+    p.add_argument("--gamma", type=_unit_float("--gamma"), required=True, help="discount in [0, 1]")
+    p.add_argument("--lam", type=_unit_float("--lam"), required=True, help="trace decay in [0, 1]")
+    add_train_config_args(p)
+    p.add_argument("--seed", type=_count, required=True)
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("sweep", help="the paper's uniform sweep of alpha, gamma, lambda (Figs. 3-5)")
+    p.add_argument("--obstacles", type=_count, choices=(0, 30), required=True, metavar="0|30")
+    p.add_argument("--seeds", type=_positive_int("--seeds"), required=True, help="seeds per triple")
+    p.add_argument("--first-seed", type=_count, default=0)
+    p.add_argument("--values", default=None, help="comma-separated values (default 0.1,0.2,...,1.0)")
+    p.add_argument("--walled", action="store_true", help="walled rooms instead of the paper's torus")
+    p.add_argument("--placement", choices=("uniform", "connected"), default="uniform")
+    add_train_config_args(p)
+    p.add_argument("--workers", type=_positive_int("--workers"), default=None, help="local processes")
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address (needs neuromod[cluster])")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--out", type=Path, required=True)
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("bench", help="kernel speed against the plain-Python reference, measured now")
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.add_argument("--quick", action="store_true", help="shorter measurements")
+    p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("demo", help="train a grid agent, print its scores, write a heatmap")
+    p.add_argument("--seed", type=_count, default=0)
+    p.add_argument("--out", type=Path, default=Path("runs/demo"))
+    p.set_defaults(func=cmd_demo)
+
+    try:
+        from neuromod import cli_evolution
+    except ImportError:
+        cli_evolution = None
+    if cli_evolution is not None:
+        cli_evolution.add_commands(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+        args.argv = argv
+        return int(args.func(args) or 0)
+    except InputError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130

@@ -1,0 +1,86 @@
+"""Fanning independent runs out through any concurrent.futures.Executor.
+
+Results are always returned in the order of the items, so a CSV written from
+them is byte-identical for any number of workers or on a cluster.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
+
+from tqdm import tqdm
+
+from neuromod.errors import InputError
+
+
+class InlineExecutor(Executor):
+    """Runs each call at once in this process: --workers 1 without a pool."""
+
+    def submit(self, fn, /, *args, **kwargs):
+        future: Future = Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except BaseException as err:  # handed to the caller through the future, as a pool would
+            future.set_exception(err)
+        return future
+
+
+def default_workers() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+@contextmanager
+def executor(workers: int | None = None, scheduler: str | None = None) -> Iterator[Executor]:
+    """A local process pool of ``workers`` (default: all cores), or a Dask cluster at ``scheduler``."""
+    if workers is not None and workers < 1:
+        raise InputError(f"must be at least 1, got {workers}", None, "--workers")
+    if scheduler:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise InputError('needs the cluster extra: pip install "neuromod[cluster]"', None,
+                             "--scheduler") from None
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError) as err:
+            raise InputError(f"cannot reach a Dask scheduler at {scheduler} ({err})", None,
+                             "--scheduler") from None
+        try:
+            yield client.get_executor()
+        finally:
+            client.close()
+        return
+    n = workers or default_workers()
+    if n == 1:
+        yield InlineExecutor()
+        return
+    with ProcessPoolExecutor(max_workers=n) as pool:
+        yield pool
+
+
+def _apply_chunk(fn: Callable, chunk: Sequence) -> list:
+    return [fn(item) for item in chunk]
+
+
+def run_ordered(pool: Executor, fn: Callable, items: Sequence, desc: str = "runs",
+                chunksize: int | None = None, progress: bool = True) -> list:
+    """fn(item) for every item through ``pool``, with a progress bar; results in item order.
+
+    Items are sent in chunks so that short runs are not dominated by the cost
+    of shipping each one to a worker.
+    """
+    items = list(items)
+    if chunksize is None:
+        chunksize = max(1, len(items) // 200)
+    chunks = [items[i:i + chunksize] for i in range(0, len(items), chunksize)]
+    futures = {pool.submit(_apply_chunk, fn, chunk): i for i, chunk in enumerate(chunks)}
+    results: list = [None] * len(chunks)
+    with tqdm(total=len(items), desc=desc, unit="run", disable=not progress, leave=False) as bar:
+        for future in as_completed(futures):
+            i = futures[future]
+            results[i] = future.result()
+            bar.update(len(chunks[i]))
+    return [r for chunk in results for r in chunk]

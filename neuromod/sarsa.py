@@ -1,0 +1,170 @@
+"""SARSA(lambda) on the coverage grid: the numba kernel that runs whole training sessions.
+
+Public callers go through ``neuromod.training``; this kernel takes
+preallocated arrays and pre-drawn random numbers, so that the plain-Python
+reference (``neuromod.reference``) can be driven by the very same stream.
+
+Algorithm (Sutton & Barto, SARSA(lambda) with accumulating traces per
+(state, action), traces reset at every episode start): take A, observe R and
+S', choose A' epsilon-greedily, delta = R + gamma Q(S', A') - Q(S, A),
+e(S, A) += 1, then Q += alpha delta e and e *= gamma lambda for every pair.
+Episodes are cut at the step limit without a terminal state, so the last
+update still bootstraps from Q(S', A'). Greedy ties are broken uniformly.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from neuromod.grid import CLEAN, DIRTY, MOVES, N_ACTIONS, OBSTRUCTED, VIEW_LEN, cell_at, encode_view, read_view
+from neuromod.grn import _grn_outputs, _grn_steps
+
+
+@njit(cache=True)
+def _choose(Qf, s, u_explore, u_pick, epsilon):
+    """Epsilon-greedy action from two uniforms; u_pick also breaks greedy ties."""
+    if u_explore < epsilon:
+        a = int(u_pick * N_ACTIONS)
+        return a if a < N_ACTIONS else N_ACTIONS - 1
+    base = s * N_ACTIONS
+    best = Qf[base]
+    n_best = 1
+    for a in range(1, N_ACTIONS):
+        q = Qf[base + a]
+        if q > best:
+            best = q
+            n_best = 1
+        elif q == best:
+            n_best += 1
+    k = int(u_pick * n_best)
+    if k >= n_best:
+        k = n_best - 1
+    for a in range(N_ACTIONS):
+        if Qf[base + a] == best:
+            if k == 0:
+                return a
+            k -= 1
+    return N_ACTIONS - 1
+
+
+@njit(cache=True)
+def _view_fractions(view, inputs):
+    dirty = 0
+    blocked = 0
+    for i in range(VIEW_LEN):
+        if view[i] == DIRTY:
+            dirty += 1
+        elif view[i] == OBSTRUCTED:
+            blocked += 1
+    inputs[1] = dirty / VIEW_LEN
+    inputs[2] = blocked / VIEW_LEN
+
+
+@njit(cache=True)
+def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, use_grn, fixed, W, conc, delta, n_inputs,
+           grn_steps, trace_floor, cleaned, params_log, log_params):
+    """Run len(dirt) episodes of len(rand[0]) - 1 steps each, updating Q in place.
+
+    obstacles (10, 10) bool; dirt (E, 10, 10) bool, the dirt at each episode
+    start; starts (E, 2) start cells; rand (E, T + 1, 2) uniforms, row t for
+    the choice of the t-th action; fixed (3,) alpha, gamma, lambda when not
+    use_grn; W, conc, delta the GRN (conc advanced in place, so it carries
+    across episodes); trace_floor > 0 drops traces below it (0: exact).
+    Writes cleaned (E,) and, when log_params, params_log (E, T, 3).
+    """
+    n_rows, n_cols = obstacles.shape
+    n_episodes = rand.shape[0]
+    n_steps = rand.shape[1] - 1
+    Qf = Q.reshape(-1)
+    cells = np.empty((n_rows, n_cols), dtype=np.int64)
+    view = np.empty(VIEW_LEN, dtype=np.int64)
+    trace_pos = np.full(Qf.shape[0], -1, dtype=np.int64)
+    act_idx = np.empty(n_steps + 1, dtype=np.int64)
+    act_e = np.empty(n_steps + 1, dtype=np.float64)
+    inputs = np.zeros(3, dtype=np.float64)
+    params = fixed.copy()
+    scratch = np.empty(conc.shape[0], dtype=np.float64)
+    first_output = n_inputs
+    for ep in range(n_episodes):
+        for r in range(n_rows):
+            for c in range(n_cols):
+                if obstacles[r, c]:
+                    cells[r, c] = OBSTRUCTED
+                elif dirt[ep, r, c]:
+                    cells[r, c] = DIRTY
+                else:
+                    cells[r, c] = CLEAN
+        row = starts[ep, 0]
+        col = starts[ep, 1]
+        cells[row, col] = CLEAN
+        read_view(cells, row, col, wrap, view)
+        s = encode_view(view)
+        if use_grn:
+            inputs[0] = 0.0
+            _view_fractions(view, inputs)
+            _grn_steps(W, conc, n_inputs, inputs, delta, grn_steps, scratch)
+        a = _choose(Qf, s, rand[ep, 0, 0], rand[ep, 0, 1], epsilon)
+        n_active = 0
+        n_cleaned = 0
+        for t in range(n_steps):
+            nr = row + MOVES[a, 0]
+            nc = col + MOVES[a, 1]
+            if wrap:
+                nr %= n_rows
+                nc %= n_cols
+            reward = 0.0
+            if cell_at(cells, nr, nc, wrap) != OBSTRUCTED:
+                row = nr
+                col = nc
+                if cells[row, col] == DIRTY:
+                    cells[row, col] = CLEAN
+                    reward = 1.0
+                    n_cleaned += 1
+            read_view(cells, row, col, wrap, view)
+            s2 = encode_view(view)
+            if use_grn:
+                inputs[0] = reward
+                _view_fractions(view, inputs)
+                _grn_steps(W, conc, n_inputs, inputs, delta, grn_steps, scratch)
+                _grn_outputs(conc, first_output, params)
+            a2 = _choose(Qf, s2, rand[ep, t + 1, 0], rand[ep, t + 1, 1], epsilon)
+            alpha = params[0]
+            gamma = params[1]
+            decay = gamma * params[2]
+            if log_params:
+                params_log[ep, t, 0] = alpha
+                params_log[ep, t, 1] = gamma
+                params_log[ep, t, 2] = params[2]
+            k = s * N_ACTIONS + a
+            td = reward + gamma * Qf[s2 * N_ACTIONS + a2] - Qf[k]
+            p = trace_pos[k]
+            if p < 0:
+                p = n_active
+                act_idx[p] = k
+                act_e[p] = 0.0
+                trace_pos[k] = p
+                n_active += 1
+            act_e[p] += 1.0
+            step = alpha * td
+            i = 0
+            while i < n_active:
+                j = act_idx[i]
+                Qf[j] += step * act_e[i]
+                e = act_e[i] * decay
+                if e < trace_floor:
+                    # Swap-remove: the order of independent entries does not matter.
+                    n_active -= 1
+                    trace_pos[j] = -1
+                    if i < n_active:
+                        act_idx[i] = act_idx[n_active]
+                        act_e[i] = act_e[n_active]
+                        trace_pos[act_idx[i]] = i
+                    continue
+                act_e[i] = e
+                i += 1
+            s = s2
+            a = a2
+        for i in range(n_active):
+            trace_pos[act_idx[i]] = -1
+        cleaned[ep] = n_cleaned

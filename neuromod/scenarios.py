@@ -1,0 +1,107 @@
+"""The generalisation scenarios of eq. (7): 600 single-state tests in 6 classes of 100.
+
+A scenario is what the robot sees (its 8 view cells). Classes 0-4 have
+exactly that many dirty cells among the 4 adjacent ones; class 5 is random.
+The other cells follow densities typical of a training episode: obstacles at
+the map's obstacle density, dirt at ``dirt_density`` of the remaining cells.
+A set is fixed by (version, seed, n_obstacles), so every agent compared meets
+the very same scenarios.
+
+The score is exact: with probability 1 - 3/4 epsilon the agent takes its
+preferred action, otherwise one of the other three, so
+score = (1 - 3/4 eps) r(a_hat) + eps/4 sum_{a != a_hat} r(a). Where Q ties
+between several preferred actions, the score is averaged over them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from neuromod.grid import ADJACENT_DIGIT, CLEAN, DIRTY, N_ACTIONS, N_STATES, OBSTRUCTED, VIEW_LEN
+
+VERSION = 1
+SEED = 20140701  # recorded in every result; changing it makes a new version
+PER_CLASS = 100
+N_CLASSES = 6
+CLASS_NAMES = ("0 dirty", "1 dirty", "2 dirty", "3 dirty", "4 dirty", "random")
+DIRT_DENSITY = 0.5  # an episode starts all dirty and ends mostly clean: half-way is typical
+FAR_DIGITS = np.array([1, 3, 5, 7])
+
+
+@dataclass(frozen=True)
+class ScenarioSet:
+    version: int
+    seed: int
+    n_obstacles: int
+    dirt_density: float
+    views: np.ndarray  # (600, 8) ternary cells in VIEW_OFFSETS order
+    classes: np.ndarray  # (600,) class index 0..5
+    states: np.ndarray  # (600,) state index
+    rewards: np.ndarray  # (600, 4) reward of each action N, E, S, W
+
+    def describe(self) -> dict:
+        return {"version": self.version, "seed": self.seed, "n_obstacles": self.n_obstacles,
+                "dirt_density": self.dirt_density, "n": int(len(self.states))}
+
+
+def _draw_cell(rng, obstacle_density, dirt_density):
+    if rng.random() < obstacle_density:
+        return OBSTRUCTED
+    return DIRTY if rng.random() < dirt_density else CLEAN
+
+
+@lru_cache(maxsize=8)
+def scenario_set(n_obstacles: int = 0, version: int = VERSION) -> ScenarioSet:
+    """The versioned scenario set for maps with ``n_obstacles`` of 100 cells obstructed."""
+    if version != VERSION:
+        raise ValueError(f"scenario set version {version} is unknown (this release has {VERSION})")
+    if not 0 <= n_obstacles < 100:
+        raise ValueError(f"n_obstacles must be in [0, 100), got {n_obstacles}")
+    rho_o = n_obstacles / 100.0
+    rng = np.random.default_rng(np.random.SeedSequence([SEED, version, n_obstacles]))
+    views = np.zeros((N_CLASSES * PER_CLASS, VIEW_LEN), dtype=np.int64)
+    classes = np.repeat(np.arange(N_CLASSES), PER_CLASS)
+    for i, cls in enumerate(classes):
+        view = views[i]
+        if cls < 5:
+            dirty = rng.choice(4, size=cls, replace=False)
+            for d in range(4):
+                if d in dirty:
+                    view[ADJACENT_DIGIT[d]] = DIRTY
+                else:
+                    view[ADJACENT_DIGIT[d]] = OBSTRUCTED if rng.random() < rho_o else CLEAN
+            for digit in FAR_DIGITS:
+                view[digit] = _draw_cell(rng, rho_o, DIRT_DENSITY)
+        else:
+            for digit in range(VIEW_LEN):
+                view[digit] = _draw_cell(rng, rho_o, DIRT_DENSITY)
+    states = views @ (3 ** np.arange(VIEW_LEN))
+    rewards = (views[:, ADJACENT_DIGIT] == DIRTY).astype(np.float64)
+    for arr in (views, classes, states, rewards):
+        arr.setflags(write=False)
+    return ScenarioSet(VERSION, SEED, n_obstacles, DIRT_DENSITY, views, classes, states, rewards)
+
+
+def scenario_scores(Q: np.ndarray, scenarios: ScenarioSet, epsilon: float = 0.1) -> np.ndarray:
+    """Eq. (7) for every scenario, exact over greedy ties."""
+    Q = np.asarray(Q)
+    if Q.shape != (N_STATES, N_ACTIONS):
+        raise ValueError(f"Q-table has shape {Q.shape}, expected {(N_STATES, N_ACTIONS)}")
+    q = Q[scenarios.states]
+    preferred = q == q.max(axis=1, keepdims=True)
+    r = scenarios.rewards
+    total = r.sum(axis=1, keepdims=True)
+    # Score if action a is the preferred one: (1 - 3/4 eps) r(a) + eps/4 (total - r(a)).
+    if_preferred = (1.0 - 0.75 * epsilon) * r + 0.25 * epsilon * (total - r)
+    return (if_preferred * preferred).sum(axis=1) / preferred.sum(axis=1)
+
+
+def test_score(Q: np.ndarray, scenarios: ScenarioSet, epsilon: float = 0.1) -> float:
+    """Mean eq. (7) score over the set (Table II's score_test)."""
+    return float(scenario_scores(Q, scenarios, epsilon).mean())
+
+
+test_score.__test__ = False  # not a pytest test, despite its name

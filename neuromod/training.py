@@ -1,0 +1,166 @@
+"""Training one SARSA(lambda) agent on one map: configuration, random stream, scores.
+
+Each training run draws everything random from one ``SeedSequence(seed)``:
+the dirt at each episode start, the start cells and the two uniforms per
+action (exploration and tie-breaking). The kernel and the reference are fed
+the same draws, so they can be compared exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from neuromod.errors import InputError
+from neuromod.grid import N_ACTIONS, N_STATES
+from neuromod.maps import SIZE, GridMap, reachable
+from neuromod.sarsa import _train
+
+STARTS = ("random", "fixed")
+DENOMINATORS = ("all", "reachable")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """What the paper fixes (Table I) and the choices it leaves open (docs/REPRODUCTION.md)."""
+
+    episodes: int = 50  # training episodes (Table I)
+    steps: int = 200  # steps per episode (Table I)
+    epsilon: float = 0.1  # p(random move) (Table I)
+    q_init: float = 0.0  # the uniform initial Q value (open point)
+    dirt_density: float = 1.0  # probability that a free cell starts an episode dirty (open point)
+    start: str = "random"  # "random": a new free start cell each episode; "fixed": one per run
+    denominator: str = "all"  # "all" dirt present, or only dirt "reachable" from the start cell
+    trace_floor: float = 0.0  # traces below this are dropped; 0 is exact SARSA(lambda)
+
+    def validate(self, source: str = "config") -> TrainConfig:
+        if not (isinstance(self.episodes, int) and self.episodes > 0):
+            raise InputError(f"must be a positive integer, got {self.episodes!r}", source, "episodes")
+        if not (isinstance(self.steps, int) and self.steps > 0):
+            raise InputError(f"must be a positive integer, got {self.steps!r}", source, "steps")
+        for name in ("epsilon", "dirt_density"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and 0.0 <= value <= 1.0):
+                raise InputError(f"must be in [0, 1], got {value!r}", source, name)
+        if not np.isfinite(self.q_init):
+            raise InputError(f"must be finite, got {self.q_init!r}", source, "q_init")
+        if self.start not in STARTS:
+            raise InputError(f"must be one of {', '.join(STARTS)}, got {self.start!r}", source, "start")
+        if self.denominator not in DENOMINATORS:
+            raise InputError(f"must be one of {', '.join(DENOMINATORS)}, got {self.denominator!r}",
+                             source, "denominator")
+        if not (self.trace_floor >= 0.0):
+            raise InputError(f"must be >= 0, got {self.trace_floor!r}", source, "trace_floor")
+        return self
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class Episodes:
+    """Everything random about one training run, drawn up front."""
+
+    dirt: np.ndarray  # (E, 10, 10) bool: dirt at each episode start (start cell excluded)
+    starts: np.ndarray  # (E, 2) int64
+    rand: np.ndarray  # (E, T + 1, 2) float64 uniforms
+    present: np.ndarray  # (E,) dirt counted in the denominator of "fraction cleaned"
+
+
+def draw_episodes(grid_map: GridMap, cfg: TrainConfig, seed: int) -> Episodes:
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    free = np.argwhere(~grid_map.obstacles)
+    fixed_start = free[rng.integers(len(free))]
+    dirt = (rng.random((cfg.episodes, SIZE, SIZE)) < cfg.dirt_density) & ~grid_map.obstacles
+    if cfg.start == "random":
+        starts = free[rng.integers(len(free), size=cfg.episodes)]
+    else:
+        starts = np.repeat(fixed_start[None, :], cfg.episodes, axis=0)
+    starts = np.ascontiguousarray(starts, dtype=np.int64)
+    dirt[np.arange(cfg.episodes), starts[:, 0], starts[:, 1]] = False
+    rand = rng.random((cfg.episodes, cfg.steps + 1, 2))
+    if cfg.denominator == "all":
+        present = dirt.sum(axis=(1, 2))
+    else:
+        cache: dict[tuple[int, int], np.ndarray] = {}
+        present = np.empty(cfg.episodes, dtype=np.int64)
+        for ep, (r, c) in enumerate(starts):
+            key = (int(r), int(c))
+            if key not in cache:
+                cache[key] = reachable(grid_map.obstacles, grid_map.wrap, key)
+            present[ep] = int((dirt[ep] & cache[key]).sum())
+    return Episodes(dirt=dirt, starts=starts, rand=rand, present=present.astype(np.int64))
+
+
+@dataclass
+class TrainResult:
+    Q: np.ndarray  # (6561, 4) learned action values
+    cleaned: np.ndarray  # (E,) dirt cleaned per episode
+    present: np.ndarray  # (E,) dirt in the denominator per episode
+    params_log: np.ndarray | None = field(default=None, repr=False)  # (E, T, 3) alpha, gamma, lambda
+
+    @property
+    def per_episode(self) -> np.ndarray:
+        """Fraction of dirt cleaned in each episode (1.0 when an episode had no dirt)."""
+        present = self.present.astype(float)
+        return np.where(present > 0, self.cleaned / np.maximum(present, 1), 1.0)
+
+    @property
+    def train_score(self) -> float:
+        """Dirt cleaned over all episodes / dirt present over all episodes (Table II)."""
+        total = int(self.present.sum())
+        return float(self.cleaned.sum() / total) if total else 1.0
+
+    @property
+    def fitness(self) -> float:
+        """Sum over episodes of (1 - fraction cleaned): lower is better (evolution)."""
+        return float(np.sum(1.0 - self.per_episode))
+
+
+@dataclass(frozen=True)
+class Modulation:
+    """A GRN prepared for the kernel: W = E - I, the initial concentrations and delta."""
+
+    W: np.ndarray
+    conc: np.ndarray
+    delta: float
+    n_inputs: int = 3
+    steps_per_action: int = 5
+
+
+def check_params(alpha: float, gamma: float, lam: float, source: str | None = None) -> np.ndarray:
+    for name, value in (("alpha", alpha), ("gamma", gamma), ("lam", lam)):
+        if not (isinstance(value, (int, float)) and 0.0 <= value <= 1.0):
+            raise InputError(f"must be in [0, 1], got {value!r}", source, name)
+    return np.array([alpha, gamma, lam], dtype=np.float64)
+
+
+def train_agent(grid_map: GridMap, cfg: TrainConfig, seed: int, params=(0.5, 0.5, 0.5),
+                modulation: Modulation | None = None, record_params: bool = False,
+                episodes: Episodes | None = None) -> TrainResult:
+    """Train a fresh agent for ``cfg.episodes`` episodes.
+
+    ``params`` is a fixed (alpha, gamma, lambda); with ``modulation`` the GRN
+    sets them before every action instead, its state carrying across episodes
+    (``modulation.conc`` is copied, not changed).
+    """
+    fixed = check_params(*params)
+    eps = episodes if episodes is not None else draw_episodes(grid_map, cfg, seed)
+    Q = np.full((N_STATES, N_ACTIONS), float(cfg.q_init))
+    cleaned = np.zeros(cfg.episodes, dtype=np.int64)
+    log = np.zeros((cfg.episodes, cfg.steps, 3) if record_params else (1, 1, 3))
+    if modulation is None:
+        W = np.zeros((1, 1))
+        conc = np.zeros(1)
+        delta, n_inputs, grn_steps = 0.0, 0, 0
+    else:
+        W, conc = modulation.W, modulation.conc.copy()
+        delta, n_inputs, grn_steps = modulation.delta, modulation.n_inputs, modulation.steps_per_action
+    _train(grid_map.obstacles, grid_map.wrap, eps.dirt, eps.starts, eps.rand, float(cfg.epsilon), Q,
+           modulation is not None, fixed, W, conc, float(delta), int(n_inputs), int(grn_steps),
+           float(cfg.trace_floor), cleaned, log, record_params)
+    if record_params and modulation is None:
+        log[:] = fixed
+    return TrainResult(Q=Q, cleaned=cleaned, present=eps.present,
+                       params_log=log if record_params else None)
