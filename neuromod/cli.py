@@ -83,6 +83,8 @@ def add_train_config_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--start", choices=STARTS, default=d.start, help="start cell per episode")
     p.add_argument("--denominator", choices=DENOMINATORS, default=d.denominator,
                    help="dirt counted in 'fraction cleaned'")
+    p.add_argument("--scenarios", choices=("shared", "matched"), default=d.scenarios,
+                   help="generalisation set: the one shared by all agents, or matched to the map's obstacles")
 
 
 def train_config_from(args):
@@ -90,7 +92,8 @@ def train_config_from(args):
 
     return TrainConfig(episodes=args.episodes, steps=args.steps, epsilon=args.epsilon, q_init=args.q_init,
                        dirt_density=args.dirt_density, start=args.start,
-                       denominator=args.denominator).validate("command line")
+                       denominator=args.denominator,
+                       scenarios=args.scenarios).validate("command line")
 
 
 def world_from(args, seed: int):
@@ -117,7 +120,7 @@ def cmd_train(args) -> int:
     import numpy as np
 
     from neuromod.io import save_npz, write_json
-    from neuromod.scenarios import scenario_set, test_score
+    from neuromod.scenarios import scenarios_for, test_score
     from neuromod.training import check_params, train_agent
 
     cfg = train_config_from(args)
@@ -126,7 +129,7 @@ def cmd_train(args) -> int:
     out = _prepare_out(args.out)
     t0 = time.perf_counter()
     result = train_agent(grid_map, cfg, args.seed, params)
-    scenarios = scenario_set(int(grid_map.obstacles.sum()))
+    scenarios = scenarios_for(int(grid_map.obstacles.sum()), cfg.scenarios)
     score = test_score(result.Q, scenarios, cfg.epsilon)
     wall = time.perf_counter() - t0
     record = {
@@ -209,7 +212,7 @@ def cmd_demo(args) -> int:
     from neuromod.io import write_json
     from neuromod.maps import GridMap
     from neuromod.parallel import executor
-    from neuromod.scenarios import scenario_set, test_score
+    from neuromod.scenarios import scenarios_for, test_score
     from neuromod.sweep import World, best_summary, run_sweep, slice_at
     from neuromod.plots import heatmaps
     from neuromod.training import TrainConfig, train_agent
@@ -219,7 +222,7 @@ def cmd_demo(args) -> int:
     cfg = TrainConfig()
     grid_map = GridMap(np.zeros((10, 10), dtype=bool), True, "empty")
     result = train_agent(grid_map, cfg, args.seed, (0.1, 0.9, 0.7))
-    score = test_score(result.Q, scenario_set(0))
+    score = test_score(result.Q, scenarios_for(0, cfg.scenarios))
     print(f"empty 10x10 torus, alpha=0.1 gamma=0.9 lambda=0.7, seed {args.seed}: "
           f"train score {result.train_score:.4f}, test score {score:.4f}")
     values = tuple(round(0.1 * i, 1) for i in range(1, 11))

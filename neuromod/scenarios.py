@@ -28,6 +28,11 @@ PER_CLASS = 100
 N_CLASSES = 6
 CLASS_NAMES = ("0 dirty", "1 dirty", "2 dirty", "3 dirty", "4 dirty", "random")
 DIRT_DENSITY = 0.5  # an episode starts all dirty and ends mostly clean: half-way is typical
+# One set for every agent compared ("shared"), with the obstacle density of the
+# paper's obstacle maps (30 of 100 cells): the paper's scenarios hold "typical
+# distributions of dirt and obstacles", which an obstacle-free set would not.
+SHARED_OBSTACLES = 30
+MODES = ("shared", "matched")
 FAR_DIGITS = np.array([1, 3, 5, 7])
 
 
@@ -54,7 +59,7 @@ def _draw_cell(rng, obstacle_density, dirt_density):
 
 
 @lru_cache(maxsize=8)
-def scenario_set(n_obstacles: int = 0, version: int = VERSION) -> ScenarioSet:
+def scenario_set(n_obstacles: int = SHARED_OBSTACLES, version: int = VERSION) -> ScenarioSet:
     """The versioned scenario set for maps with ``n_obstacles`` of 100 cells obstructed."""
     if version != VERSION:
         raise ValueError(f"scenario set version {version} is unknown (this release has {VERSION})")
@@ -83,6 +88,17 @@ def scenario_set(n_obstacles: int = 0, version: int = VERSION) -> ScenarioSet:
     for arr in (views, classes, states, rewards):
         arr.setflags(write=False)
     return ScenarioSet(VERSION, SEED, n_obstacles, DIRT_DENSITY, views, classes, states, rewards)
+
+
+def scenarios_for(map_obstacles: int, mode: str = "shared") -> ScenarioSet:
+    """The set an agent trained on a map with ``map_obstacles`` is scored on.
+
+    "shared": the one set every agent meets (default); "matched": a set whose
+    obstacle density is the agent's own map's.
+    """
+    if mode not in MODES:
+        raise ValueError(f"scenario mode must be one of {MODES}, got {mode!r}")
+    return scenario_set(SHARED_OBSTACLES if mode == "shared" else int(map_obstacles))
 
 
 def scenario_scores(Q: np.ndarray, scenarios: ScenarioSet, epsilon: float = 0.1) -> np.ndarray:

@@ -18,7 +18,7 @@ import numpy as np
 from neuromod.errors import InputError
 from neuromod.maps import GridMap, load_map, random_map
 from neuromod.parallel import run_ordered
-from neuromod.scenarios import scenario_set, test_score
+from neuromod.scenarios import scenarios_for, test_score
 from neuromod.training import Episodes, TrainConfig, draw_episodes, train_agent
 
 DEFAULT_VALUES = tuple(round(0.1 * i, 1) for i in range(1, 11))
@@ -69,7 +69,7 @@ def evaluate(job: Job) -> dict:
     """Train one agent and score it: one row of sweep.csv."""
     grid_map, eps = _episodes(job.world, job.cfg, job.seed)
     result = train_agent(grid_map, job.cfg, job.seed, job.params, episodes=eps)
-    scenarios = scenario_set(int(grid_map.obstacles.sum()))
+    scenarios = scenarios_for(int(grid_map.obstacles.sum()), job.cfg.scenarios)
     a, g, lam = job.params
     return {"alpha": a, "gamma": g, "lam": lam, "seed": job.seed,
             "train_score": result.train_score, "test_score": test_score(result.Q, scenarios, job.cfg.epsilon)}

@@ -33,6 +33,7 @@ class TrainConfig:
     start: str = "random"  # "random": a new free start cell each episode; "fixed": one per run
     denominator: str = "all"  # "all" dirt present, or only dirt "reachable" from the start cell
     trace_floor: float = 0.0  # traces below this are dropped; 0 is exact SARSA(lambda)
+    scenarios: str = "shared"  # generalisation set: "shared" by all agents, or "matched" to the map
 
     def validate(self, source: str = "config") -> TrainConfig:
         if not (isinstance(self.episodes, int) and self.episodes > 0):
@@ -50,6 +51,8 @@ class TrainConfig:
         if self.denominator not in DENOMINATORS:
             raise InputError(f"must be one of {', '.join(DENOMINATORS)}, got {self.denominator!r}",
                              source, "denominator")
+        if self.scenarios not in ("shared", "matched"):
+            raise InputError(f"must be shared or matched, got {self.scenarios!r}", source, "scenarios")
         if not (self.trace_floor >= 0.0):
             raise InputError(f"must be >= 0, got {self.trace_floor!r}", source, "trace_floor")
         return self
