@@ -1,1 +1,42 @@
-"""A physically simulated robot vacuum (pymunk)."""
+"""A physically simulated robot vacuum (pymunk): rooms, a differential-drive
+robot with bumpers and range sensors, a dirt raster, seeded noise, classic
+coverage controllers, metrics and off-screen H.264 video.
+
+The public entry points are re-exported here lazily so that ``import robotsim``
+stays cheap (numba and OpenCV load only when used).
+"""
+
+from __future__ import annotations
+
+import importlib
+
+__version__ = "0.1.0"
+
+_EXPORTS = {
+    "RoomError": "robotsim.errors",
+    "Room": "robotsim.room",
+    "Pose": "robotsim.room",
+    "load_room": "robotsim.room",
+    "RobotConfig": "robotsim.robot",
+    "DirtConfig": "robotsim.dirt",
+    "NoiseConfig": "robotsim.noise",
+    "noise_preset": "robotsim.noise",
+    "SimConfig": "robotsim.sim",
+    "Simulation": "robotsim.sim",
+    "Observation": "robotsim.sim",
+    "make_controller": "robotsim.controllers",
+    "CONTROLLERS": "robotsim.controllers",
+    "run_episode": "robotsim.episode",
+    "EpisodeResult": "robotsim.metrics",
+    "Renderer": "robotsim.render",
+    "RenderConfig": "robotsim.render",
+}
+
+__all__ = ["__version__", *_EXPORTS]
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'robotsim' has no attribute {name!r}")
+    return getattr(importlib.import_module(module), name)

@@ -1,0 +1,166 @@
+"""The dirt field: a fine floor raster that the brush cleans.
+
+Pixels are ``cell_size / pixels_per_cell`` wide (2 cm by default); array
+index ``[iy, ix]`` is the pixel centred at ``((ix + .5) * res, (iy + .5) * res)``,
+so row 0 is the SOUTH edge (``cell_dirt`` flips to the grid's north-up rows).
+
+The brush is a disc; between two control ticks the robot's path is taken
+as straight, so each stamp cleans a capsule (the disc swept along a
+segment). Besides cleaning, a stamp counts pixels swept for the first time
+(coverage) and pixels swept at all, not counting the disc at the segment's
+start that the previous stamp already swept (so "swept area" is the raster
+version of brush width times path length, and unique <= swept exactly).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from robotsim.errors import RoomError
+
+
+@dataclass(frozen=True)
+class DirtConfig:
+    """How dirt is laid at episode start, removed, and (optionally) re-deposited."""
+
+    pixels_per_cell: int = 20
+    """Raster pixels along one grid cell (20 on a 0.4 m cell = 2 cm pixels)."""
+    initial: str = "full"
+    """Initial layout: 'full' (all floor dirty), 'cells' (whole grid cells dirty with p), 'speckle' (pixels with p)."""
+    initial_fraction: float = 1.0
+    """The probability p used by 'cells' and 'speckle'."""
+    efficiency: float = 1.0
+    """Fraction of a pixel's dirt one brush pass removes."""
+    accumulate_per_s: float = 0.0
+    """Dynamic rooms: expected fraction of free floor pixels soiled anew per second (0 = static)."""
+    dirty_threshold: float = 0.1
+    """A cell is 'dirty' for the agent when more than this fraction of its floor is dirty."""
+
+    def validate(self, source: str = "dirt") -> None:
+        if not isinstance(self.pixels_per_cell, int) or self.pixels_per_cell < 1:
+            raise RoomError("must be a positive integer", source, "pixels_per_cell")
+        if self.initial not in ("full", "cells", "speckle"):
+            raise RoomError(f"unknown layout {self.initial!r} (full, cells, speckle)", source, "initial")
+        for name in ("initial_fraction", "efficiency", "dirty_threshold"):
+            v = getattr(self, name)
+            if not 0 <= v <= 1:
+                raise RoomError(f"must be in [0, 1], got {v!r}", source, name)
+        if not self.accumulate_per_s >= 0:
+            raise RoomError("must be >= 0", source, "accumulate_per_s")
+
+
+@numba.njit(cache=True, nogil=True)
+def _stamp_capsule(dirt, visited, free, res, x0, y0, x1, y1, r, efficiency, first):  # pragma: no cover
+    """Clean the capsule of radius r around segment (x0,y0)-(x1,y1).
+
+    Returns (newly visited pixels, swept pixels, dirt removed in pixel units).
+    """
+    n_y, n_x = dirt.shape
+    ix0 = max(0, int(math.floor((min(x0, x1) - r) / res)))
+    ix1 = min(n_x - 1, int(math.floor((max(x0, x1) + r) / res)))
+    iy0 = max(0, int(math.floor((min(y0, y1) - r) / res)))
+    iy1 = min(n_y - 1, int(math.floor((max(y0, y1) + r) / res)))
+    dx, dy = x1 - x0, y1 - y0
+    ll = dx * dx + dy * dy
+    r2 = r * r
+    new = 0
+    swept = 0
+    removed = 0.0
+    for iy in range(iy0, iy1 + 1):
+        py = (iy + 0.5) * res
+        for ix in range(ix0, ix1 + 1):
+            if not free[iy, ix]:
+                continue
+            px = (ix + 0.5) * res
+            qx, qy = px - x0, py - y0
+            if ll > 0.0:
+                t = (qx * dx + qy * dy) / ll
+                t = min(1.0, max(0.0, t))
+            else:
+                t = 0.0
+            ex, ey = qx - t * dx, qy - t * dy
+            if ex * ex + ey * ey <= r2:
+                if first or qx * qx + qy * qy > r2:
+                    swept += 1
+                if not visited[iy, ix]:
+                    visited[iy, ix] = True
+                    new += 1
+                d = dirt[iy, ix]
+                if d > 0.0:
+                    take = d * efficiency
+                    dirt[iy, ix] = d - take
+                    removed += take
+    return new, swept, removed
+
+
+class DirtField:
+    """Dirt and coverage rasters for one room; :meth:`reset` repopulates them per episode."""
+
+    def __init__(self, free: np.ndarray, resolution: float, n_cells: int, config: DirtConfig):
+        self.config = config
+        self.res = float(resolution)
+        self.n_cells = n_cells
+        self.free = np.ascontiguousarray(free, dtype=np.bool_)
+        self.n_free = int(self.free.sum())
+        n = self.free.shape[0]
+        self.ppc = n // n_cells
+        self.dirt = np.zeros((n, n), dtype=np.float64)
+        self.visited = np.zeros((n, n), dtype=np.bool_)
+        self.pixel_area = self.res * self.res
+        ppc = self.ppc
+        # Floor pixels per cell, for per-cell fractions (north-up rows).
+        self.cell_floor = self.free.reshape(n_cells, ppc, n_cells, ppc).sum(axis=(1, 3))[::-1].astype(float)
+        self.visited_count = 0
+        self.swept_count = 0
+        self.removed = 0.0
+        self.deposited = 0.0
+
+    def reset(self, rng: np.random.Generator) -> None:
+        cfg = self.config
+        self.visited[:] = False
+        self.visited_count = self.swept_count = 0
+        self.removed = 0.0
+        if cfg.initial == "full":
+            self.dirt[:] = self.free
+        elif cfg.initial == "speckle":
+            self.dirt[:] = self.free & (rng.random(self.dirt.shape) < cfg.initial_fraction)
+        else:
+            cells = rng.random((self.n_cells, self.n_cells)) < cfg.initial_fraction
+            # Cells are north-up; the raster is south-up.
+            self.dirt[:] = self.free & np.kron(cells[::-1], np.ones((self.ppc, self.ppc), dtype=bool)).astype(bool)
+        self.deposited = float(self.dirt.sum())
+
+    def stamp(self, x0: float, y0: float, x1: float, y1: float, radius: float, first: bool = False):
+        """Clean along one segment; returns (newly visited, swept, removed) in pixels / pixel units."""
+        new, swept, removed = _stamp_capsule(self.dirt, self.visited, self.free, self.res, x0, y0, x1, y1,
+                                             radius, self.config.efficiency, first)
+        self.visited_count += new
+        self.swept_count += swept
+        self.removed += removed
+        return new, swept, removed
+
+    def accumulate(self, seconds: float, rng: np.random.Generator) -> None:
+        """Soil random floor pixels: each free pixel with probability rate * seconds."""
+        p = min(1.0, self.config.accumulate_per_s * seconds)
+        if p <= 0.0:
+            return
+        k = rng.binomial(self.n_free, p)
+        if k == 0:
+            return
+        flat_free = np.flatnonzero(self.free.ravel())
+        idx = flat_free[rng.integers(0, len(flat_free), size=k)]
+        flat = self.dirt.ravel()
+        self.deposited += float(np.sum(1.0 - flat[idx]))
+        flat[idx] = 1.0
+
+    def cell_dirt(self) -> np.ndarray:
+        """(n_cells, n_cells) fraction of each cell's floor still dirty, row 0 north; 0 where no floor."""
+        n = self.n_cells
+        sums = self.dirt.reshape(n, self.ppc, n, self.ppc).sum(axis=(1, 3))[::-1]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out = np.where(self.cell_floor > 0, sums / np.maximum(self.cell_floor, 1), 0.0)
+        return out

@@ -1,0 +1,129 @@
+"""Seeded sensor and actuator noise, off by default, with named presets.
+
+Every source draws from its own ``numpy.random.Generator`` spawned from the
+simulation's ``SeedSequence``, so switching one source on does not change
+the random numbers another sees, and the same seed gives the same run.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, replace
+
+import numpy as np
+
+from robotsim.errors import RoomError
+
+
+@dataclass(frozen=True)
+class NoiseConfig:
+    """Noise parameters; all zero (the default) means a noiseless, exactly repeatable robot."""
+
+    wheel_speed_sigma: float = 0.0
+    """Relative std of each wheel's achieved speed vs. command, redrawn every control period."""
+    slip_sigma: float = 0.0
+    """Scale of wheel slip: ground speed = wheel speed * (1 - |N(0, slip_sigma)|); encoders do not see it."""
+    odom_alpha: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    """alpha1..alpha4 of the odometry motion model (Thrun et al., Probabilistic Robotics, 5.4)."""
+    odom_period_s: float = 0.2
+    """Odometry increments the alpha model perturbs are taken over this period (alphas depend on it)."""
+    range_sigma: float = 0.0
+    """Std of additive Gaussian range noise in metres."""
+    range_dropout: float = 0.0
+    """Probability that a ray returns no echo (reads its maximum range)."""
+    bump_miss: float = 0.0
+    """Probability that a bumper switch does not report a new contact (until that contact ends)."""
+
+    @property
+    def enabled(self) -> bool:
+        return any(v != 0 for v in (self.wheel_speed_sigma, self.slip_sigma, self.range_sigma,
+                                     self.range_dropout, self.bump_miss, *self.odom_alpha))
+
+    def validate(self, source: str = "noise") -> None:
+        for name, v in asdict(self).items():
+            vals = v if isinstance(v, (tuple, list)) else (v,)
+            for x in vals:
+                if not (isinstance(x, (int, float)) and math.isfinite(x) and x >= 0):
+                    raise RoomError(f"must be >= 0, got {v!r}", source, name)
+        for name in ("range_dropout", "bump_miss"):
+            if getattr(self, name) > 1:
+                raise RoomError("is a probability, must be <= 1", source, name)
+        if self.odom_period_s <= 0:
+            raise RoomError("must be > 0", source, "odom_period_s")
+
+
+NOISE_PRESETS: dict[str, NoiseConfig] = {
+    "none": NoiseConfig(),
+    # A well-kept robot on hard floor.
+    "mild": NoiseConfig(
+        wheel_speed_sigma=0.02,
+        slip_sigma=0.01,
+        odom_alpha=(0.005, 0.002, 0.005, 0.002),
+        range_sigma=0.005,
+        range_dropout=0.01,
+        bump_miss=0.02,
+    ),
+    # Carpet edges, worn wheels, cheap IR rangers.
+    "realistic": NoiseConfig(
+        wheel_speed_sigma=0.05,
+        slip_sigma=0.03,
+        odom_alpha=(0.02, 0.01, 0.02, 0.01),
+        range_sigma=0.02,
+        range_dropout=0.05,
+        bump_miss=0.05,
+    ),
+}
+
+
+def noise_preset(name: str, **overrides) -> NoiseConfig:
+    """A named preset (none, mild, realistic), optionally with fields replaced."""
+    if name not in NOISE_PRESETS:
+        raise RoomError(f"unknown noise preset {name!r} (choose from {', '.join(NOISE_PRESETS)})", field="noise")
+    return replace(NOISE_PRESETS[name], **overrides) if overrides else NOISE_PRESETS[name]
+
+
+def wrap_angle(a: float) -> float:
+    """Angle mapped to [-pi, pi)."""
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def odometry_increment(p0: tuple[float, float, float], p1: tuple[float, float, float]):
+    """(rot1, trans, rot2) taking pose p0 to p1, with reverse driving kept as negative trans.
+
+    Without the reverse case, backing up 5 cm would read as "turn 180 degrees,
+    drive, turn 180 degrees" and the alpha1 term would explode.
+    """
+    dx, dy = p1[0] - p0[0], p1[1] - p0[1]
+    trans = math.hypot(dx, dy)
+    dtheta = wrap_angle(p1[2] - p0[2])
+    if trans < 1e-9:
+        return 0.0, 0.0, dtheta
+    rot1 = wrap_angle(math.atan2(dy, dx) - p0[2])
+    if abs(rot1) > math.pi / 2:
+        rot1 = wrap_angle(rot1 - math.pi)
+        trans = -trans
+    return rot1, trans, wrap_angle(dtheta - rot1)
+
+
+def sample_odometry(
+    pose: tuple[float, float, float],
+    inc: tuple[float, float, float],
+    alpha: tuple[float, float, float, float],
+    rng: np.random.Generator,
+) -> tuple[float, float, float]:
+    """Apply one measured increment to ``pose`` with the alpha1..alpha4 noise model (variances)."""
+    rot1, trans, rot2 = inc
+    a1, a2, a3, a4 = alpha
+    e = rng.standard_normal(3)
+    r1 = rot1 - e[0] * math.sqrt(a1 * rot1 * rot1 + a2 * trans * trans)
+    tr = trans - e[1] * math.sqrt(a3 * trans * trans + a4 * (rot1 * rot1 + rot2 * rot2))
+    r2 = rot2 - e[2] * math.sqrt(a1 * rot2 * rot2 + a2 * trans * trans)
+    x, y, th = pose
+    return (x + tr * math.cos(th + r1), y + tr * math.sin(th + r1), th + r1 + r2)
+
+
+def compose_increment(pose: tuple[float, float, float], inc: tuple[float, float, float]):
+    """Apply an increment without noise."""
+    rot1, trans, rot2 = inc
+    x, y, th = pose
+    return (x + trans * math.cos(th + rot1), y + trans * math.sin(th + rot1), th + rot1 + rot2)

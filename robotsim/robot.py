@@ -1,0 +1,158 @@
+"""The robot vacuum's body: a circular differential-drive base with a front bumper.
+
+Drive model (pymunk's ``examples/tank.py`` pattern): the robot is a dynamic
+body tied to a kinematic *control body* by a PivotJoint and a GearJoint,
+both with ``max_bias = 0`` (they match velocities, never yank positions) and
+a bounded ``max_force`` (the tyres' friction circle: mu * m * g). Each tick
+the control body is given the velocity the wheels ask for, along the robot's
+heading, so the robot follows it unless something pushes back harder than
+the tyres can grip. Contacts therefore win against the motors, the robot
+never slides sideways in free driving, and its velocity is never
+overwritten.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import pymunk
+
+from robotsim.errors import RoomError
+from robotsim.room import (
+    CATEGORY_BUMPER,
+    CATEGORY_OBSTACLE,
+    CATEGORY_ROBOT,
+    COLLISION_BUMPER,
+    COLLISION_ROBOT,
+    Pose,
+)
+
+GRAVITY = 9.81
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """Physical parameters of the vacuum (SI units; defaults are a typical 34 cm robot)."""
+
+    radius: float = 0.17
+    """Body radius in metres."""
+    mass: float = 3.5
+    """Body mass in kilograms."""
+    wheel_base: float = 0.235
+    """Distance between the two drive wheels in metres."""
+    max_wheel_speed: float = 0.35
+    """Largest wheel ground speed in m/s (commands are clamped to it)."""
+    max_wheel_accel: float = 1.0
+    """Largest change of a wheel's speed in m/s^2 (the motor's slew limit)."""
+    traction_mu: float = 0.6
+    """Tyre friction coefficient; bounds the drive force at mu * m * g."""
+    bumper_travel: float = 0.005
+    """How far the bumper shell stands proud of the body (m): contacts within it trigger."""
+    bumper_arc_deg: float = 180.0
+    """Angular extent of the front bumper, centred on the heading (degrees)."""
+    bumper_centre_deg: float = 15.0
+    """Contacts within +/- this angle of the heading press both switches (degrees)."""
+    brush_radius: float = 0.15
+    """Radius of the disc the brush cleans, centred on the body (m)."""
+    range_max: float | None = None
+    """Reach of the four world-direction rays in m; None means 2 cells of the room."""
+    fan_angles_deg: tuple[float, ...] = (-90.0, -45.0, 0.0, 45.0, 90.0)
+    """Directions of the forward fan of range rays relative to the heading (degrees, left positive)."""
+    fan_range_max: float = 1.0
+    """Reach of the forward fan rays in m."""
+
+    def validate(self, source: str = "robot") -> None:
+        for name in ("radius", "mass", "wheel_base", "max_wheel_speed", "max_wheel_accel", "traction_mu",
+                     "brush_radius", "fan_range_max"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise RoomError(f"must be a positive number, got {v!r}", source, name)
+        if self.bumper_travel < 0:
+            raise RoomError("must be >= 0", source, "bumper_travel")
+        if self.range_max is not None and not self.range_max > 0:
+            raise RoomError("must be > 0 or None", source, "range_max")
+        if self.brush_radius > self.radius:
+            raise RoomError("brush cannot be wider than the body", source, "brush_radius")
+        if not 0 < self.bumper_arc_deg <= 360:
+            raise RoomError("must be in (0, 360]", source, "bumper_arc_deg")
+
+
+class RobotBody:
+    """The pymunk side of the robot: body, shapes, drive joints, bumper contact state.
+
+    :class:`robotsim.sim.Simulation` owns one and drives it; nothing else
+    should write to these pymunk objects.
+    """
+
+    def __init__(self, space: pymunk.Space, config: RobotConfig, pose: Pose):
+        self.config = config
+        self.space = space
+        r = config.radius
+        moment = pymunk.moment_for_circle(config.mass, 0.0, r)
+        self.body = pymunk.Body(config.mass, moment)
+        self.body.position = (pose.x, pose.y)
+        self.body.angle = pose.theta
+        self.shape = pymunk.Circle(self.body, r)
+        # Low friction: the bumper is smooth plastic and slides along walls.
+        self.shape.friction = 0.1
+        self.shape.elasticity = 0.0
+        self.shape.collision_type = COLLISION_ROBOT
+        self.shape.filter = pymunk.ShapeFilter(categories=CATEGORY_ROBOT, mask=CATEGORY_OBSTACLE)
+
+        # The bumper: a sensor shell over the front arc, slightly larger than
+        # the body so it touches first. A convex fan polygon; which switch a
+        # contact presses is decided from the contact point (see on_bumper).
+        rb = r + config.bumper_travel
+        half = math.radians(config.bumper_arc_deg) / 2
+        n = 12
+        pts = [(0.0, 0.0)] + [
+            (rb * math.cos(-half + 2 * half * i / n), rb * math.sin(-half + 2 * half * i / n)) for i in range(n + 1)
+        ]
+        self.bumper = pymunk.Poly(self.body, pts)
+        self.bumper.sensor = True
+        self.bumper.collision_type = COLLISION_BUMPER
+        self.bumper.filter = pymunk.ShapeFilter(categories=CATEGORY_BUMPER, mask=CATEGORY_OBSTACLE)
+
+        self.control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        self.control.position = self.body.position
+        self.control.angle = pose.theta
+        grip = config.traction_mu * config.mass * GRAVITY
+        self.pivot = pymunk.PivotJoint(self.control, self.body, (0, 0), (0, 0))
+        self.pivot.max_bias = 0.0
+        self.pivot.max_force = grip
+        self.gear = pymunk.GearJoint(self.control, self.body, 0.0, 1.0)
+        self.gear.max_bias = 0.0
+        # Turning torque the tyres can transmit: the grip at each wheel times half the base.
+        self.gear.max_force = grip * config.wheel_base / 2
+        space.add(self.body, self.shape, self.bumper, self.control, self.pivot, self.gear)
+
+        self._centre_cos = math.cos(math.radians(config.bumper_centre_deg))
+        self.contact_left = False
+        self.contact_right = False
+        from robotsim.room import COLLISION_OBSTACLE
+
+        space.on_collision(COLLISION_BUMPER, COLLISION_OBSTACLE, pre_solve=self._on_bumper)
+
+    def _on_bumper(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data) -> None:
+        # Sensor shapes never push back; this only records which side is pressed.
+        body = self.body
+        px = py = 0.0
+        pts = arbiter.contact_point_set.points
+        if not pts:
+            return
+        for p in pts:
+            q = p.point_a
+            px += q.x
+            py += q.y
+        local = body.world_to_local((px / len(pts), py / len(pts)))
+        norm = math.hypot(local.x, local.y)
+        if norm == 0.0:
+            self.contact_left = self.contact_right = True
+            return
+        if local.x / norm >= self._centre_cos:
+            self.contact_left = self.contact_right = True
+        elif local.y > 0:
+            self.contact_left = True
+        else:
+            self.contact_right = True

@@ -1,0 +1,450 @@
+"""The simulation: one robot in one room, stepped at a fixed rate.
+
+This is the narrow robot interface the bridge (and a real robot driver
+standing in for it) talks to::
+
+    sim = Simulation(room, SimConfig(), seed=7)
+    sim.set_wheel_speeds(0.2, 0.2)       # m/s targets, left and right
+    sim.step(n_ticks=6)                  # or sim.step(duration=0.1)
+    sim.pose(), sim.odometry()           # ground truth / dead reckoning, Pose(x, y, theta)
+    sim.bumpers(), sim.ranges()          # (left, right) bools; Ranges(world N/E/S/W, fan)
+    sim.cell_dirt(), sim.time            # (10, 10) dirty fraction, row 0 north; seconds
+
+Timing: one *tick* is ``dt`` (1/60 s); each tick runs ``substeps`` pymunk
+steps (2, so physics runs at 120 Hz). Wheel slew, odometry and the control
+body are updated per tick; controllers act every ``control_every`` ticks
+(20 Hz); the brush is stamped along the straight chord between control
+ticks. See docs/ROBOTSIM.md for why these rates.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from robotsim.dirt import DirtConfig, DirtField
+from robotsim.errors import RoomError
+from robotsim.noise import NoiseConfig, compose_increment, odometry_increment, sample_odometry
+from robotsim.robot import RobotBody, RobotConfig
+from robotsim.room import OBSTACLE_FILTER, Pose, Room
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Everything that defines a simulated episode except the room and the seed."""
+
+    dt: float = 1 / 60
+    """Tick length in seconds: wheel commands, odometry and the drive joints update per tick."""
+    substeps: int = 2
+    """pymunk steps per tick (physics runs at substeps / dt Hz)."""
+    control_hz: float = 20.0
+    """Rate at which controllers act and the brush is stamped; must divide 1/dt."""
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    """The robot's physical parameters."""
+    dirt: DirtConfig = field(default_factory=DirtConfig)
+    """Dirt layout and dynamics."""
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+    """Sensor and actuator noise (all off by default)."""
+
+    @property
+    def control_every(self) -> int:
+        return int(round(1.0 / (self.dt * self.control_hz)))
+
+    def validate(self) -> None:
+        if not (self.dt > 0 and math.isfinite(self.dt)):
+            raise RoomError("must be > 0", "config", "dt")
+        if not isinstance(self.substeps, int) or self.substeps < 1:
+            raise RoomError("must be a positive integer", "config", "substeps")
+        if not self.control_hz > 0:
+            raise RoomError("must be > 0", "config", "control_hz")
+        ce = 1.0 / (self.dt * self.control_hz)
+        if abs(ce - round(ce)) > 1e-6 or round(ce) < 1:
+            raise RoomError(f"1/dt ({1 / self.dt:g} Hz) must be a multiple of control_hz ({self.control_hz:g})",
+                            "config", "control_hz")
+        self.robot.validate()
+        self.dirt.validate()
+        self.noise.validate()
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+class Ranges(NamedTuple):
+    """Range readings in metres from the robot's centre; a ray that hits nothing reads its maximum."""
+
+    world: tuple[float, float, float, float]
+    """Along world north, east, south, west (up to ``range_max``, 2 cells by default)."""
+    fan: tuple[float, ...]
+    """Along the forward fan (``RobotConfig.fan_angles_deg``, relative to the heading)."""
+
+
+class Observation:
+    """What a controller sees at a control tick. Range rays are cast only if read."""
+
+    __slots__ = ("time", "bumpers", "odometry", "wheel_speeds", "_sim", "_ranges")
+
+    def __init__(self, sim: "Simulation", bumpers: tuple[bool, bool]):
+        self.time = sim.time
+        """Simulated seconds since reset."""
+        self.bumpers = bumpers
+        """(left, right): pressed at any time since the previous observation (as reported, noise included)."""
+        self.odometry = sim.odometry()
+        """Dead-reckoned pose estimate (the robot does not know its true pose)."""
+        self.wheel_speeds = (sim._enc_l, sim._enc_r)
+        """Encoder wheel speeds (m/s) during the last tick."""
+        self._sim = sim
+        self._ranges: Ranges | None = None
+
+    @property
+    def ranges(self) -> Ranges:
+        if self._ranges is None:
+            self._ranges = self._sim.ranges()
+        return self._ranges
+
+    @property
+    def bumped(self) -> bool:
+        return self.bumpers[0] or self.bumpers[1]
+
+
+def _compose(a: tuple, b: tuple) -> tuple:
+    """Pose composition a (+) b, with b expressed in a's frame."""
+    c, s = math.cos(a[2]), math.sin(a[2])
+    return (a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], a[2] + b[2])
+
+
+def _relative(a: tuple, b: tuple) -> tuple:
+    """b expressed in a's frame (the inverse of _compose)."""
+    c, s = math.cos(a[2]), math.sin(a[2])
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    return (c * dx + s * dy, -s * dx + c * dy, b[2] - a[2])
+
+
+class Simulation:
+    """One robot vacuum in one room; see the module docstring for the interface."""
+
+    def __init__(self, room: Room, config: SimConfig | None = None, seed=None, start: Pose | None = None):
+        self.room = room
+        self.config = config = config if config is not None else SimConfig()
+        config.validate()
+        rc = config.robot
+        self.start = start if start is not None else room.default_start(rc.radius)
+        s = self.start
+        if not all(math.isfinite(v) for v in s):
+            raise RoomError("start pose must be finite", room.source, "start")
+        if not room.point_clear(s.x, s.y, rc.radius):
+            raise RoomError(
+                f"start pose ({s.x:g}, {s.y:g}) puts the {rc.radius:g} m robot inside a wall or obstacle",
+                room.source,
+                "start",
+            )
+        res = room.cell_size / config.dirt.pixels_per_cell
+        self._free = ~room.occupancy(res)
+        self.reachable = reachable_floor(self._free, res, self.start, rc.radius, rc.brush_radius)
+        """Boolean raster of the floor the brush can reach from the start (the coverage denominator)."""
+        self.n_reachable = max(1, int(self.reachable.sum()))
+        self.dirt = DirtField(self._free, res, room.n_cells, config.dirt)
+        self.range_max = rc.range_max if rc.range_max is not None else 2 * room.cell_size
+        self._fan = [math.radians(a) for a in rc.fan_angles_deg]
+        self.reset(seed)
+
+    # ------------------------------------------------------------------ lifecycle
+
+    def reset(self, seed=None) -> None:
+        """Start a new episode: fresh space, robot at the start pose, dirt repopulated."""
+        if isinstance(seed, np.random.SeedSequence):
+            ss = seed
+        else:
+            ss = np.random.SeedSequence(seed)
+        self.seed_sequence = ss
+        """The SeedSequence this episode draws from (its entropy is the seed actually used)."""
+        (wheel, slip, odom, rng_range, bump, dirt) = (np.random.default_rng(c) for c in ss.spawn(6))
+        self._rng_wheel, self._rng_slip, self._rng_odom = wheel, slip, odom
+        self._rng_range, self._rng_bump, self._rng_dirt = rng_range, bump, dirt
+
+        cfg = self.config
+        self.space = self.room.build_space()
+        self.robot = RobotBody(self.space, cfg.robot, self.start)
+        self.dirt.reset(self._rng_dirt)
+
+        self.tick = 0
+        self._target = (0.0, 0.0)
+        self._wheel = [0.0, 0.0]  # motor (wheel surface) speeds after slew limiting
+        self._enc_l = self._enc_r = 0.0
+        self._gain = (1.0, 1.0)  # wheel-speed noise factors, per control period
+        self._slip = (1.0, 1.0)  # ground / wheel speed, per control period
+        s = self.start
+        self._enc_pose = (s.x, s.y, s.theta)  # clean dead reckoning from encoders
+        self._odo_base = self._enc_pose  # noisy estimate at the last odometry update
+        self._enc_base = self._enc_pose
+        self._odom_every = max(1, int(round(cfg.noise.odom_period_s / cfg.dt)))
+        self._stamp_from = (s.x, s.y)
+        self.path_length = 0.0
+        self.bump_count = 0
+        self._bump_latch = [False, False]
+        self._true_contact = (False, False)
+        self._true_prev_any = False
+        self._masked = [False, False]
+        self._prev_sides = (False, False)
+        self.dirt.stamp(s.x, s.y, s.x, s.y, cfg.robot.brush_radius, first=True)
+        self._noise_on = cfg.noise.enabled
+        self._alpha_on = any(a > 0 for a in cfg.noise.odom_alpha)
+
+    @property
+    def time(self) -> float:
+        """Simulated seconds since reset."""
+        return self.tick * self.config.dt
+
+    @property
+    def control_every(self) -> int:
+        """Ticks per control period."""
+        return self.config.control_every
+
+    # ------------------------------------------------------------------ commands
+
+    def set_wheel_speeds(self, left: float, right: float) -> None:
+        """Wheel speed targets in m/s (clamped to the maximum); the motors slew toward them."""
+        vmax = self.config.robot.max_wheel_speed
+        if not (math.isfinite(left) and math.isfinite(right)):
+            raise ValueError(f"wheel speeds must be finite, got {left!r}, {right!r}")
+        self._target = (min(vmax, max(-vmax, float(left))), min(vmax, max(-vmax, float(right))))
+
+    def step(self, n_ticks: int | None = None, duration: float | None = None) -> None:
+        """Advance by ``n_ticks`` ticks, or by ``duration`` seconds rounded to whole ticks (default 1 tick)."""
+        if duration is not None:
+            n_ticks = int(round(duration / self.config.dt))
+        elif n_ticks is None:
+            n_ticks = 1
+        self._run(int(n_ticks))
+
+    def _run(self, n: int) -> None:
+        cfg = self.config
+        rc = cfg.robot
+        dt = cfg.dt
+        h = dt / cfg.substeps
+        substeps = cfg.substeps
+        dv = rc.max_wheel_accel * dt
+        inv_b = 1.0 / rc.wheel_base
+        body = self.robot.body
+        ctrl = self.robot.control
+        robot = self.robot
+        space_step = self.space.step
+        ce = cfg.control_every
+        oe = self._odom_every
+        wl, wr = self._wheel
+        tl, tr = self._target
+        ex, ey, eth = self._enc_pose
+        cos, sin = math.cos, math.sin
+        al, ar = self._enc_l, self._enc_r
+        for _ in range(n):
+            # Motors slew toward the target within the acceleration limit.
+            d = tl - wl
+            wl += dv if d > dv else (-dv if d < -dv else d)
+            d = tr - wr
+            wr += dv if d > dv else (-dv if d < -dv else d)
+            al, ar = wl * self._gain[0], wr * self._gain[1]  # achieved wheel surface speeds
+            gl, gr = al * self._slip[0], ar * self._slip[1]  # ground speeds under the wheels
+            v = 0.5 * (gl + gr)
+            th = body.angle
+            ctrl.position = body.position  # keep the pivot anchors together (no lever arm)
+            ctrl.velocity = (v * cos(th), v * sin(th))
+            ctrl.angular_velocity = (gr - gl) * inv_b
+            robot.contact_left = robot.contact_right = False
+            for _s in range(substeps):
+                space_step(h)
+            # Encoders count wheel rotation, slip included (that is what makes odometry drift).
+            dl, dr = al * dt, ar * dt
+            ds = 0.5 * (dl + dr)
+            dth = (dr - dl) * inv_b
+            mid = eth + 0.5 * dth
+            ex += ds * cos(mid)
+            ey += ds * sin(mid)
+            eth += dth
+            self.tick += 1
+            self._sense_bumpers(robot.contact_left, robot.contact_right)
+            if self.tick % oe == 0:
+                self._enc_pose = (ex, ey, eth)
+                self._odometry_update()
+            if self.tick % ce == 0:
+                self._control_boundary()
+        self._wheel[0], self._wheel[1] = wl, wr
+        self._enc_l, self._enc_r = al, ar
+        self._enc_pose = (ex, ey, eth)
+
+    def _sense_bumpers(self, left: bool, right: bool) -> None:
+        any_now = left or right
+        if any_now and not self._true_prev_any:
+            self.bump_count += 1
+        self._true_prev_any = any_now
+        self._true_contact = (left, right)
+        p = self.config.noise.bump_miss
+        prev = self._prev_sides
+        for i, c in enumerate((left, right)):
+            if not c:
+                self._masked[i] = False
+            elif p > 0 and not prev[i] and self._rng_bump.random() < p:
+                # A missed bump stays missed while that contact lasts, as a stuck switch would.
+                self._masked[i] = True
+            if c and not self._masked[i]:
+                self._bump_latch[i] = True
+        self._prev_sides = (left, right)
+
+    def _odometry_update(self) -> None:
+        if not self._alpha_on:
+            return
+        inc = odometry_increment(self._enc_base, self._enc_pose)
+        self._odo_base = sample_odometry(self._odo_base, inc, self.config.noise.odom_alpha, self._rng_odom)
+        self._enc_base = self._enc_pose
+
+    def _control_boundary(self) -> None:
+        p = self.robot.body.position
+        x, y = p.x, p.y
+        x0, y0 = self._stamp_from
+        seg = math.hypot(x - x0, y - y0)
+        self.path_length += seg
+        self.dirt.stamp(x0, y0, x, y, self.config.robot.brush_radius)
+        self._stamp_from = (x, y)
+        n = self.config.noise
+        if n.wheel_speed_sigma > 0:
+            g = self._rng_wheel.standard_normal(2) * n.wheel_speed_sigma
+            self._gain = (1.0 + g[0], 1.0 + g[1])
+        if n.slip_sigma > 0:
+            s = np.abs(self._rng_slip.standard_normal(2)) * n.slip_sigma
+            self._slip = (max(0.0, 1.0 - s[0]), max(0.0, 1.0 - s[1]))
+        if self.config.dirt.accumulate_per_s > 0:
+            self.dirt.accumulate(self.control_every * self.config.dt, self._rng_dirt)
+
+    # ------------------------------------------------------------------ readings
+
+    def pose(self) -> Pose:
+        """Ground-truth pose (metres, radians, theta not wrapped)."""
+        b = self.robot.body
+        p = b.position
+        return Pose(p.x, p.y, b.angle)
+
+    def velocity(self) -> tuple[float, float, float]:
+        """Ground-truth (vx, vy, omega) in the room frame."""
+        b = self.robot.body
+        v = b.velocity
+        return (v.x, v.y, b.angular_velocity)
+
+    def odometry(self) -> Pose:
+        """Dead-reckoned pose estimate from the wheel encoders, through the alpha model when it is on."""
+        if not self._alpha_on:
+            return Pose(*self._enc_pose)
+        return Pose(*_compose(self._odo_base, _relative(self._enc_base, self._enc_pose)))
+
+    def wheel_speeds(self) -> tuple[float, float]:
+        """Encoder wheel speeds (m/s) during the last tick."""
+        return (self._enc_l, self._enc_r)
+
+    def bumpers(self) -> tuple[bool, bool]:
+        """(left, right) bumper switches during the last tick, as reported (missed bumps applied)."""
+        l, r = self._true_contact
+        return (l and not self._masked[0], r and not self._masked[1])
+
+    def true_bumpers(self) -> tuple[bool, bool]:
+        """(left, right) bumper contact during the last tick, before any missed-bump noise."""
+        return self._true_contact
+
+    def observe(self) -> Observation:
+        """An observation for a controller; bumpers are latched since the previous observe()."""
+        latch = self._bump_latch
+        obs = Observation(self, (latch[0], latch[1]))
+        latch[0] = latch[1] = False
+        return obs
+
+    def cast(self, angle: float, max_range: float) -> float:
+        """Noiseless distance from the robot's centre to the first obstacle along a world angle."""
+        p = self.robot.body.position
+        end = (p.x + max_range * math.cos(angle), p.y + max_range * math.sin(angle))
+        hit = self.space.segment_query_first((p.x, p.y), end, 0.0, OBSTACLE_FILTER)
+        return max_range if hit is None else hit.alpha * max_range
+
+    def ranges(self) -> Ranges:
+        """Range readings now: four world directions (N, E, S, W) and the forward fan, noise applied."""
+        th = self.robot.body.angle
+        rm, fm = self.range_max, self.config.robot.fan_range_max
+        hp = 0.5 * math.pi
+        world = [self.cast(a, rm) for a in (hp, 0.0, -hp, math.pi)]
+        fan = [self.cast(th + a, fm) for a in self._fan]
+        n = self.config.noise
+        if n.range_sigma > 0 or n.range_dropout > 0:
+            world = self._noisy(world, rm)
+            fan = self._noisy(fan, fm)
+        return Ranges(tuple(world), tuple(fan))
+
+    def _noisy(self, values: list[float], max_range: float) -> list[float]:
+        n = self.config.noise
+        rng = self._rng_range
+        k = len(values)
+        e = rng.standard_normal(k) * n.range_sigma
+        drop = rng.random(k) < n.range_dropout
+        return [max_range if drop[i] else min(max_range, max(0.0, values[i] + e[i])) for i in range(k)]
+
+    def cell_dirt(self) -> np.ndarray:
+        """(10, 10) fraction of each cell's floor still dirty, row 0 north (0 for cells with no floor)."""
+        self._flush_stamp()
+        return self.dirt.cell_dirt()
+
+    def cell_states(self, obstructed_below: float = 0.5) -> np.ndarray:
+        """(10, 10) ternary ground-truth cell states: 0 clean, 1 dirty, 2 obstructed (row 0 north).
+
+        A cell is obstructed when less than ``obstructed_below`` of it is floor, and
+        dirty when more than ``DirtConfig.dirty_threshold`` of its floor is dirty.
+        """
+        cd = self.cell_dirt()
+        floor = self.dirt.cell_floor / (self.dirt.ppc**2)
+        states = (cd > self.config.dirt.dirty_threshold).astype(np.int8)
+        states[floor < obstructed_below] = 2
+        return states
+
+    def coverage(self) -> float:
+        """Fraction of the reachable floor the brush has passed over."""
+        self._flush_stamp()
+        return float(np.count_nonzero(self.dirt.visited & self.reachable)) / self.n_reachable
+
+    def _flush_stamp(self) -> None:
+        # Between control ticks the brush has moved but not been stamped yet.
+        p = self.robot.body.position
+        x0, y0 = self._stamp_from
+        if (p.x, p.y) != (x0, y0):
+            self.path_length += math.hypot(p.x - x0, p.y - y0)
+            self.dirt.stamp(x0, y0, p.x, p.y, self.config.robot.brush_radius)
+            self._stamp_from = (p.x, p.y)
+
+    def penetration(self) -> float:
+        """How deep (m) the robot's body currently overlaps the nearest wall or obstacle (0 if none)."""
+        p = self.robot.body.position
+        r = self.config.robot.radius
+        hit = self.space.point_query_nearest((p.x, p.y), r, OBSTACLE_FILTER)
+        if hit is None:
+            return 0.0
+        return max(0.0, r - hit.distance)
+
+
+def reachable_floor(free: np.ndarray, res: float, start: Pose, radius: float, brush_radius: float) -> np.ndarray:
+    """Floor pixels the brush can reach: dilate the start's connected free configuration space.
+
+    A pixel is a possible robot centre when its centre is at least ``radius``
+    (less half a pixel, for raster slack) from any obstacle or wall.
+    """
+    import cv2
+
+    padded = np.pad(free.astype(np.uint8), 1, constant_values=0)
+    dist = cv2.distanceTransform(padded, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1] * res
+    centres = (dist >= radius - 0.5 * res).astype(np.uint8)
+    n = free.shape[0]
+    sx = min(n - 1, max(0, int(start.x / res)))
+    sy = min(n - 1, max(0, int(start.y / res)))
+    if not centres[sy, sx]:
+        # The start is legal by exact geometry; the raster may disagree by a pixel.
+        centres[sy, sx] = 1
+    _, labels = cv2.connectedComponents(centres, connectivity=8)
+    reach_centres = (labels == labels[sy, sx]).astype(np.uint8)
+    k = int(math.ceil(brush_radius / res))
+    yy, xx = np.mgrid[-k : k + 1, -k : k + 1]
+    kernel = ((xx * res) ** 2 + (yy * res) ** 2 <= brush_radius**2).astype(np.uint8)
+    return (cv2.dilate(reach_centres, kernel) > 0) & free
