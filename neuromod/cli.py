@@ -241,6 +241,26 @@ def cmd_demo(args) -> int:
     return 0
 
 
+def cmd_choices(args) -> int:
+    from neuromod.choices import choices_markdown, run_choices
+    from neuromod.io import write_atomic, write_json
+    from neuromod.parallel import executor
+
+    cfg = train_config_from(args)
+    seeds = list(range(args.seeds))
+    out = _prepare_out(args.out)
+    t0 = time.perf_counter()
+    with executor(args.workers, args.scheduler) as pool:
+        rows = run_choices(cfg, seeds, pool, progress=not args.quiet)
+    table = choices_markdown(rows)
+    write_json(out / "choices.json", {"version": __version__, "seeds": seeds, "base": cfg.to_dict(),
+                                      "wall_s": time.perf_counter() - t0, "rows": rows})
+    write_atomic(out / "choices.md", table)
+    print(table)
+    print(f"{time.perf_counter() - t0:.0f} s -> {out}/choices.md")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="neuromod", description="The paper's grid model: SARSA(lambda) coverage agents, "
                      "their parameter sweep and evolved neuromodulation.")
@@ -270,6 +290,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--out", type=Path, required=True)
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("choices", help="rerun the sweep under each open choice of the paper (REPRODUCTION.md)")
+    p.add_argument("--seeds", type=_positive_int("--seeds"), default=5)
+    add_train_config_args(p)
+    p.add_argument("--workers", type=_positive_int("--workers"), default=None)
+    p.add_argument("--scheduler", default=None)
+    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--out", type=Path, required=True)
+    p.set_defaults(func=cmd_choices)
 
     p = sub.add_parser("bench", help="kernel speed against the plain-Python reference, measured now")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")

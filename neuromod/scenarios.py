@@ -106,8 +106,11 @@ def scenario_scores(Q: np.ndarray, scenarios: ScenarioSet, epsilon: float = 0.1)
     Q = np.asarray(Q)
     if Q.shape != (N_STATES, N_ACTIONS):
         raise ValueError(f"Q-table has shape {Q.shape}, expected {(N_STATES, N_ACTIONS)}")
-    q = Q[scenarios.states]
+    # Accumulating traces with large alpha can diverge; a NaN action is never
+    # preferred, and a state whose every action is NaN counts as all tied.
+    q = np.where(np.isnan(Q[scenarios.states]), -np.inf, Q[scenarios.states])
     preferred = q == q.max(axis=1, keepdims=True)
+    preferred[~np.isfinite(q).any(axis=1) & (q == -np.inf).all(axis=1)] = True
     r = scenarios.rewards
     total = r.sum(axis=1, keepdims=True)
     # Score if action a is the preferred one: (1 - 3/4 eps) r(a) + eps/4 (total - r(a)).

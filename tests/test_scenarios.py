@@ -46,3 +46,13 @@ def test_uniform_q_scores_a_quarter_of_the_dirty_neighbours():
 def test_wrong_q_shape_is_refused():
     with pytest.raises(ValueError, match="shape"):
         score_of(np.zeros((10, 4)), scenario_set(0))
+
+
+def test_diverged_q_values_never_win_and_all_nan_states_tie():
+    s = scenario_set(0)
+    Q = np.zeros((N_STATES, N_ACTIONS))
+    Q[s.states] = np.nan
+    np.testing.assert_allclose(scenario_scores(Q, s, EPS), s.rewards.sum(axis=1) / 4)
+    i = int(np.flatnonzero(s.classes == 1)[0])
+    Q[s.states[i], np.flatnonzero(s.rewards[i])[0]] = 0.0  # the only finite value, on the dirty cell
+    assert scenario_scores(Q, s, EPS)[i] == pytest.approx(1 - 0.75 * EPS)
