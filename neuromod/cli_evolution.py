@@ -1,0 +1,125 @@
+"""``neuromod evolve`` and ``neuromod table2``: registered into the main parser by ``neuromod.cli``.
+
+Handlers validate every flag and any resume folder before they write
+anything; problems are InputErrors (one line, exit code 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from neuromod.errors import InputError
+
+
+def _positive(name):
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
+        if value <= 0:
+            raise argparse.ArgumentTypeError(f"{name} must be positive, got {value}")
+        return value
+    return parse
+
+
+def _non_negative(name):
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
+        if value < 0:
+            raise argparse.ArgumentTypeError(f"{name} must be >= 0, got {value}")
+        return value
+    return parse
+
+
+def add_commands(sub) -> None:
+    from neuromod.cli import add_train_config_args, add_world_args
+
+    p = sub.add_parser("evolve", help="evolve neuromodulatory GRNs (section VII), checkpointed and resumable",
+                       description="Evolve GRNs that set SARSA(lambda)'s alpha, gamma, lambda. Run r trains on "
+                       "env seed r (its random map and agent stream); --map-seed pins one map for all runs.")
+    add_world_args(p, obstacles_choices=(0, 30))
+    p.add_argument("--runs", type=_positive("--runs"), default=25, help="independent runs (default 25)")
+    p.add_argument("--generations", type=_non_negative("--generations"), default=50)
+    p.add_argument("--population", type=_positive("--population"), default=50)
+    add_train_config_args(p)
+    p.add_argument("--seed", type=_non_negative("--seed"), required=True, help="evolution seed")
+    p.add_argument("--workers", type=_positive("--workers"), default=None, help="local processes")
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address (needs neuromod[cluster])")
+    p.add_argument("--out", type=Path, default=None, help="output folder (new, or holding no run)")
+    p.add_argument("--resume", type=Path, default=None, metavar="DIR",
+                   help="continue the killed run in DIR (same configuration required)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_evolve)
+
+    p = sub.add_parser("table2", help="Table II, Figs. 6-8 and fitness curves: RL sweep vs evolved GRN",
+                       description="For 0 and 30 obstacles: the best fixed parameters of the sweep (RL rows) "
+                       "and evolved GRNs (GRN rows), scored on training and on the test scenarios, with a "
+                       "Mann-Whitney U test per column. Resumes its own evolutions when re-run into DIR.")
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--quick", action="store_true", help="small budget for smoke tests (< 2 minutes)")
+    p.add_argument("--seed", type=_non_negative("--seed"), default=0, help="evolution seed")
+    p.add_argument("--runs", type=_positive("--runs"), default=None, help="seeds per setting (default 25)")
+    p.add_argument("--generations", type=_non_negative("--generations"), default=None)
+    p.add_argument("--population", type=_positive("--population"), default=None)
+    p.add_argument("--workers", type=_positive("--workers"), default=None)
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address (needs neuromod[cluster])")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_table2)
+
+
+def _argv(args):
+    return list(args.argv) if getattr(args, "argv", None) is not None else sys.argv[1:]
+
+
+def cmd_evolve(args) -> int:
+    import time
+
+    from neuromod.cli import train_config_from
+    from neuromod.evolution import EvolveSpec, StrategyParams, run_evolution
+    from neuromod.parallel import executor
+    from neuromod.sweep import World
+
+    if args.out is None and args.resume is None:
+        raise InputError("give --out DIR for a new run or --resume DIR to continue one", "evolve", "--out")
+    if args.out is not None and args.resume is not None and args.out.resolve() != args.resume.resolve():
+        raise InputError("--out and --resume name different folders; --resume DIR continues in DIR",
+                         "evolve", "--out")
+    out = args.resume if args.resume is not None else args.out
+    cfg = train_config_from(args)
+    if args.map is not None:
+        from neuromod.maps import load_map
+        load_map(args.map)  # fail now on a bad file, not in a worker
+        world = World(map_file=str(args.map))
+    else:
+        world = World(n_obstacles=args.obstacles, wrap=not args.walled, placement=args.placement)
+    strategy = StrategyParams(population=args.population, generations=args.generations).validate("command line")
+    spec = EvolveSpec(world=world, seed=args.seed, runs=args.runs, map_seed=args.map_seed,
+                      strategy=strategy, cfg=cfg)
+    t0 = time.perf_counter()
+    with executor(args.workers, args.scheduler) as pool:
+        record = run_evolution(spec, out, pool, resume=args.resume is not None, progress=not args.quiet,
+                               command=_argv(args))
+    s = record["summary"]
+    print(f"{spec.runs} runs x {strategy.generations} generations x {strategy.population} in "
+          f"{time.perf_counter() - t0:.1f} s -> {out}/result.json")
+    print(f"best GRN per run: train {s['train_mean']:.4f} (sd {s['train_std']:.4f}), "
+          f"test {s['test_mean']:.4f} (sd {s['test_std']:.4f}), mean best fitness {s['best_fitness_mean']:.3f}")
+    return 0
+
+
+def cmd_table2(args) -> int:
+    from neuromod.table2 import Budget, run_table2
+
+    budget = Budget.quick() if args.quick else Budget()
+    budget = budget.override(runs=args.runs, generations=args.generations, population=args.population)
+    result = run_table2(args.out, budget, seed=args.seed, workers=args.workers, scheduler=args.scheduler,
+                        progress=not args.quiet, command=_argv(args))
+    print(result["markdown"])
+    print(f"-> {args.out}/table2.md, table2.csv, table2.json and figures in {result['wall_s']:.0f} s")
+    return 0

@@ -1,0 +1,244 @@
+"""Table II from one command: RL with the sweep's best fixed parameters against evolved GRNs.
+
+For each obstacle setting the same seeds serve both rows: seed s is the map
+(``World.grid_map(s)``) and the agent's random stream, for every sweep triple
+and for GRN run s. So the per-seed bars (Figs. 6-7) compare like with like.
+The GRN row of seed s is the best genome of evolution run s, scored on its
+own training session (the training score) and on the test scenarios.
+
+Evolutions are checkpointed inside ``DIR/evolve_obstacles{n}``; re-running
+the command into the same DIR continues them instead of starting over.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+from scipy.stats import mannwhitneyu
+
+from neuromod import __version__
+from neuromod.errors import InputError
+from neuromod.evolution import CoverageTask, EvolveSpec, StrategyParams, run_evolution, train_with_genome
+from neuromod.grn import Genome
+from neuromod.io import write_atomic, write_json
+from neuromod.parallel import executor
+from neuromod.sweep import DEFAULT_VALUES, World, best_params, run_sweep
+from neuromod.training import TrainConfig
+
+SETTINGS = (0, 30)
+# Table II of the paper: (train mean, train stdev, test mean, test stdev).
+PAPER = {
+    (0, "RL"): (0.99006, 0.0022557, 0.50496, 0.0041289),
+    (0, "GRN"): (0.9945, 0.0020109, 0.52914, 0.010029),
+    (30, "RL"): (0.43441, 0.052902, 0.49056, 0.008722),
+    (30, "GRN"): (0.44452, 0.047907, 0.52326, 0.014845),
+}
+FIG8_EPISODES = 12
+
+
+@dataclass(frozen=True)
+class Budget:
+    """How much of the paper's experiment to run (the defaults are the paper's Table I)."""
+
+    runs: int = 25  # seeds per obstacle setting, for both rows
+    population: int = 50
+    generations: int = 50
+    values: tuple[float, ...] = DEFAULT_VALUES  # sweep grid of alpha, gamma, lambda
+    quick: bool = False
+
+    @classmethod
+    def quick(cls) -> Budget:
+        return cls(runs=3, population=8, generations=3, values=(0.1, 0.5, 0.9), quick=True)
+
+    def override(self, runs=None, generations=None, population=None) -> Budget:
+        changes = {k: v for k, v in (("runs", runs), ("generations", generations), ("population", population))
+                   if v is not None}
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["values"] = list(self.values)
+        return d
+
+
+def _sd(values) -> float:
+    return float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
+
+
+def compare(grn: list[float], rl: list[float]) -> dict:
+    """Two-sided Mann-Whitney U of GRN vs RL; rank-biserial r = 2U/(n1 n2) - 1 (> 0: GRN higher)."""
+    grn, rl = np.asarray(grn, float), np.asarray(rl, float)
+    if np.ptp(np.concatenate([grn, rl])) == 0:
+        return {"U": float(len(grn) * len(rl) / 2), "p": 1.0, "rank_biserial": 0.0}
+    res = mannwhitneyu(grn, rl, alternative="two-sided")
+    return {"U": float(res.statistic), "p": float(res.pvalue),
+            "rank_biserial": float(2 * res.statistic / (len(grn) * len(rl)) - 1)}
+
+
+def _machine() -> dict:
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
+            "cores_available": cores, "python": platform.python_version()}
+
+
+def _rl_rows(world: World, seeds, budget: Budget, cfg: TrainConfig, pool, progress: bool, cache: Path):
+    """The sweep, kept in ``cache`` so that a re-run of table2 does not repeat it."""
+    key = {"version": __version__, "world": asdict(world), "seeds": list(seeds), "values": list(budget.values),
+           "train": cfg.to_dict()}
+    if cache.exists():
+        try:
+            data = json.loads(cache.read_text())
+            if data.get("key") == key:
+                return data["rows"]
+        except (OSError, json.JSONDecodeError):
+            pass
+    rows = run_sweep(world, list(seeds), budget.values, cfg, pool, progress=progress)
+    write_json(cache, {"key": key, "rows": rows})
+    return rows
+
+
+def run_table2(out, budget: Budget = Budget(), seed: int = 0, workers: int | None = None,
+               scheduler: str | None = None, progress: bool = True, command=None) -> dict:
+    from neuromod.table2_plots import fitness_figure, modulation_figure, per_seed_figure
+
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError("exists and is not a folder", str(out), "--out")
+    cfg = TrainConfig()
+    strategy = StrategyParams(population=budget.population, generations=budget.generations).validate("budget")
+    seeds = list(range(budget.runs))
+    t0 = time.perf_counter()
+    out.mkdir(parents=True, exist_ok=True)
+    per_seed, rows, stats, rl_params, curves, fig8 = [], [], [], {}, {}, {}
+    with executor(workers, scheduler) as pool:
+        for n in SETTINGS:
+            world = World(n_obstacles=n)
+            sweep_rows = _rl_rows(world, seeds, budget, cfg, pool, progress, out / f"sweep_obstacles{n}.json")
+            triple = best_params(sweep_rows)
+            rl_params[n] = dict(zip(("alpha", "gamma", "lam"), triple))
+            rl = sorted((r for r in sweep_rows if (r["alpha"], r["gamma"], r["lam"]) == triple),
+                        key=lambda r: r["seed"])
+            spec = EvolveSpec(world=world, seed=seed, runs=budget.runs, strategy=strategy, cfg=cfg)
+            evo_dir = out / f"evolve_obstacles{n}"
+            try:
+                record = run_evolution(spec, evo_dir, pool, resume=(evo_dir / "checkpoint.json").exists(),
+                                       progress=progress, command=command)
+            except InputError as err:
+                if err.field == "--resume":
+                    raise InputError(f"holds an evolution of another budget or seed ({err}); "
+                                     "use another --out", str(out), "--out") from None
+                raise
+            grn = record["runs"]
+            for r in rl:
+                per_seed.append({"obstacles": n, "type": "RL", "seed": r["seed"],
+                                 "train_score": r["train_score"], "test_score": r["test_score"]})
+            for r in grn:
+                per_seed.append({"obstacles": n, "type": "GRN", "seed": r["env_seed"],
+                                 "train_score": r["train_score"], "test_score": r["test_score"]})
+            for kind, src in (("RL", rl), ("GRN", grn)):
+                train = [r["train_score"] for r in src]
+                test = [r["test_score"] for r in src]
+                p = PAPER[(n, kind)]
+                rows.append({"obstacles": n, "type": kind, "n": len(src),
+                             "train_mean": float(np.mean(train)), "train_std": _sd(train),
+                             "test_mean": float(np.mean(test)), "test_std": _sd(test),
+                             "paper_train_mean": p[0], "paper_train_std": p[1],
+                             "paper_test_mean": p[2], "paper_test_std": p[3],
+                             "params": rl_params[n] if kind == "RL" else "evolved GRN"})
+            for column in ("train_score", "test_score"):
+                s = compare([r[column] for r in grn], [r[column] for r in rl])
+                stats.append({"obstacles": n, "column": column, **s})
+            curves[n] = _curves(evo_dir, budget.runs)
+            best_run = min(grn, key=lambda r: r["best_fitness"])
+            genome = Genome.from_json(evo_dir / best_run["genome"])
+            task = CoverageTask(world, cfg, best_run["env_seed"])
+            log = train_with_genome(task, genome, record_params=True).params_log
+            fig8[n] = {"run": best_run["run"], "env_seed": best_run["env_seed"],
+                       "params_log": log[:FIG8_EPISODES]}
+    wall = time.perf_counter() - t0
+
+    for n in SETTINGS:
+        per_seed_figure([r for r in per_seed if r["obstacles"] == n], n,
+                        out / f"fig{6 if n == 0 else 7}_per_seed_obstacles{n}.png")
+        modulation_figure(fig8[n]["params_log"], n, fig8[n]["run"], out / f"fig8_modulation_obstacles{n}.png")
+    fitness_figure(curves, out / "fitness_generations.png")
+
+    meta = {"version": __version__, "seed": seed, "budget": budget.to_dict(), "train": cfg.to_dict(),
+            "strategy": strategy.to_dict(), "wall_s": wall, "workers": workers, "scheduler": scheduler,
+            "machine": _machine(), "command": command}
+    markdown = _markdown(rows, stats, meta)
+    write_atomic(out / "table2.csv", _csv(rows))
+    write_atomic(out / "per_seed.csv", _per_seed_csv(per_seed))
+    write_atomic(out / "table2.md", markdown)
+    write_json(out / "table2.json", {**meta, "rows": rows, "stats": stats, "per_seed": per_seed,
+                                     "fig8": {str(n): {"run": v["run"], "env_seed": v["env_seed"]}
+                                              for n, v in fig8.items()}})
+    return {"rows": rows, "stats": stats, "markdown": markdown, "wall_s": wall}
+
+
+def _curves(evo_dir: Path, runs: int) -> np.ndarray:
+    """(runs, generations + 1) best fitness per generation, read back from the runs' CSVs."""
+    curves = []
+    for r in range(runs):
+        lines = (evo_dir / f"run_{r:02d}" / "fitness.csv").read_text().splitlines()
+        header = lines[1].split(",")
+        col = header.index("best")
+        curves.append([float(line.split(",")[col]) for line in lines[2:]])
+    return np.array(curves)
+
+
+CSV_FIELDS = ("obstacles", "type", "n", "train_mean", "train_std", "test_mean", "test_std",
+              "paper_train_mean", "paper_train_std", "paper_test_mean", "paper_test_std", "alpha", "gamma", "lam")
+
+
+def _csv(rows) -> str:
+    lines = [",".join(CSV_FIELDS)]
+    for r in rows:
+        params = r["params"] if isinstance(r["params"], dict) else {}
+        values = {**r, **{k: params.get(k, "") for k in ("alpha", "gamma", "lam")}}
+        lines.append(",".join(f"{values[f]:.10g}" if isinstance(values[f], float) else str(values[f])
+                              for f in CSV_FIELDS))
+    return "\n".join(lines) + "\n"
+
+
+def _per_seed_csv(per_seed) -> str:
+    lines = ["obstacles,type,seed,train_score,test_score"]
+    lines += [f"{r['obstacles']},{r['type']},{r['seed']},{r['train_score']:.10g},{r['test_score']:.10g}"
+              for r in per_seed]
+    return "\n".join(lines) + "\n"
+
+
+def _markdown(rows, stats, meta) -> str:
+    b = meta["budget"]
+    lines = ["# Table II (reproduction)", "",
+             f"Budget: {b['runs']} seeds per setting; evolution population {b['population']}, "
+             f"{b['generations']} generations; sweep values {', '.join(f'{v:g}' for v in b['values'])}; "
+             f"evolution seed {meta['seed']}; neuromod {meta['version']}"
+             + (" (--quick: a smoke-test budget, not the paper's)" if b["quick"] else "") + ".",
+             f"Wall time {meta['wall_s']:.0f} s on {meta['machine']['cores_available']} cores "
+             f"({meta['machine']['processor']}).", "",
+             "Mean (sample stdev) over seeds, with the paper's values beside them.", "",
+             "| # Obstacles | Type | score_training | paper | score_test | paper |",
+             "|---|---|---|---|---|---|"]
+    for r in rows:
+        kind = r["type"]
+        if isinstance(r["params"], dict):
+            p = r["params"]
+            kind += f" (α={p['alpha']:g}, γ={p['gamma']:g}, λ={p['lam']:g})"
+        lines.append(f"| {r['obstacles']} | {kind} | {r['train_mean']:.5f} (stdev {r['train_std']:.5f}) | "
+                     f"{r['paper_train_mean']:.5f} (stdev {r['paper_train_std']:.5f}) | "
+                     f"{r['test_mean']:.5f} (stdev {r['test_std']:.5f}) | "
+                     f"{r['paper_test_mean']:.5f} (stdev {r['paper_test_std']:.5f}) |")
+    lines += ["", "Mann–Whitney U, GRN vs RL, two-sided (scipy); effect size: rank-biserial "
+              "r = 2U/(n₁n₂) − 1, positive when GRN scores tend to be higher.", "",
+              "| # Obstacles | Column | U | p | rank-biserial r |", "|---|---|---|---|---|"]
+    for s in stats:
+        lines.append(f"| {s['obstacles']} | {s['column']} | {s['U']:.1f} | {s['p']:.3g} | "
+                     f"{s['rank_biserial']:+.3f} |")
+    return "\n".join(lines) + "\n"
