@@ -72,6 +72,16 @@ def add_commands(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_table2)
 
+    p = sub.add_parser("train-grn", help="train one agent under a GRN genome file and score it",
+                       description="Train a fresh SARSA(lambda) agent whose alpha, gamma, lambda are set by the "
+                       "GRN in --genome (e.g. assets/genomes/best_obstacles30.json); no evolution.")
+    p.add_argument("--genome", type=Path, required=True, help="genome JSON (docs/GRN.md)")
+    add_world_args(p)
+    add_train_config_args(p)
+    p.add_argument("--seed", type=_non_negative("--seed"), required=True, help="env seed: map and agent stream")
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.set_defaults(func=cmd_train_grn)
+
 
 def _argv(args):
     return list(args.argv) if getattr(args, "argv", None) is not None else sys.argv[1:]
@@ -122,4 +132,36 @@ def cmd_table2(args) -> int:
                         progress=not args.quiet, command=_argv(args))
     print(result["markdown"])
     print(f"-> {args.out}/table2.md, table2.csv, table2.json and figures in {result['wall_s']:.0f} s")
+    return 0
+
+
+def cmd_train_grn(args) -> int:
+    import numpy as np
+
+    from neuromod import __version__
+    from neuromod.cli import _prepare_out, train_config_from, world_from
+    from neuromod.evolution import modulation_of
+    from neuromod.grn import Genome
+    from neuromod.io import save_npz, write_json
+    from neuromod.scenarios import scenario_set, test_score
+    from neuromod.training import train_agent
+
+    genome = Genome.from_json(args.genome)
+    cfg = train_config_from(args)
+    grid_map, world = world_from(args, args.seed)
+    out = _prepare_out(args.out)
+    result = train_agent(grid_map, cfg, args.seed, modulation=modulation_of(genome), record_params=True)
+    score = test_score(result.Q, scenario_set(int(grid_map.obstacles.sum())), cfg.epsilon)
+    log = result.params_log
+    save_npz(out / "q_table.npz", Q=result.Q)
+    save_npz(out / "params_log.npz", params_log=log)
+    write_json(out / "result.json", {
+        "version": __version__, "seed": args.seed, "command": _argv(args), "genome": str(args.genome),
+        "config": {**cfg.to_dict(), **world}, "train_score": result.train_score, "test_score": score,
+        "fitness": result.fitness, "per_episode": [float(x) for x in result.per_episode],
+        "params_mean": dict(zip(("alpha", "gamma", "lam"), map(float, log.reshape(-1, 3).mean(axis=0))))})
+    m = log.reshape(-1, 3).mean(axis=0)
+    print(f"{args.genome}: {genome.size} proteins on map {grid_map.name}, seed {args.seed}")
+    print(f"  train score {result.train_score:.4f}   test score {score:.4f}   fitness {result.fitness:.3f}")
+    print(f"  mean alpha {m[0]:.3f}, gamma {m[1]:.3f}, lambda {m[2]:.3f} -> {out}/result.json")
     return 0
