@@ -499,6 +499,18 @@ def json_dumps(obj) -> str:
     return json.dumps(obj, indent=1) + "\n"
 
 
+def check_resumable(spec: EvolveSpec, out) -> dict:
+    """The checkpoint in ``out`` if it was made with ``spec``'s configuration, else an InputError."""
+    config = spec.to_dict()
+    state = _read_checkpoint(out)
+    key = _first_difference(state.get("config", {}), config)
+    if key:
+        raise InputError(f"was made with another configuration: {key} is "
+                         f"{_lookup(state.get('config', {}), key)!r} there, {_lookup(config, key)!r} now",
+                         str(out), "--resume")
+    return state
+
+
 def run_evolution(spec: EvolveSpec, out, pool, resume: bool = False, progress: bool = True,
                   stop_after: int | None = None, command: list[str] | None = None) -> dict | None:
     """Evolve ``spec.runs`` runs generation by generation, checkpointing ``out`` after each one.
@@ -522,12 +534,7 @@ def run_evolution(spec: EvolveSpec, out, pool, resume: bool = False, progress: b
     tasks = spec.tasks()
     accepts = [stability_check(t, spec.stability) for t in tasks]
     if resume:
-        state = _read_checkpoint(out)
-        key = _first_difference(state.get("config", {}), config)
-        if key:
-            raise InputError(f"was made with another configuration: {key} is "
-                             f"{_lookup(state.get('config', {}), key)!r} there, {_lookup(config, key)!r} now",
-                             str(out), "--resume")
+        state = check_resumable(spec, out)
         try:
             runs = [GRNEvolution.from_state(s, a, str(out / CHECKPOINT)) for s, a in zip(state["runs"], accepts)]
         except (KeyError, TypeError, ValueError) as err:

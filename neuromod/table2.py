@@ -24,7 +24,8 @@ from scipy.stats import mannwhitneyu
 
 from neuromod import __version__
 from neuromod.errors import InputError
-from neuromod.evolution import CoverageTask, EvolveSpec, StrategyParams, run_evolution, train_with_genome
+from neuromod.evolution import (CoverageTask, EvolveSpec, StrategyParams, check_resumable, run_evolution,
+                                train_with_genome)
 from neuromod.grn import Genome
 from neuromod.io import write_atomic, write_json
 from neuromod.parallel import executor
@@ -113,6 +114,16 @@ def run_table2(out, budget: Budget = Budget(), seed: int = 0, workers: int | Non
     cfg = TrainConfig()
     strategy = StrategyParams(population=budget.population, generations=budget.generations).validate("budget")
     seeds = list(range(budget.runs))
+    specs = {n: EvolveSpec(world=World(n_obstacles=n), seed=seed, runs=budget.runs, strategy=strategy, cfg=cfg)
+             for n in SETTINGS}
+    for n, spec in specs.items():  # refuse a folder of another budget before computing anything
+        evo_dir = out / f"evolve_obstacles{n}"
+        if (evo_dir / "checkpoint.json").exists():
+            try:
+                check_resumable(spec, evo_dir)
+            except InputError as err:
+                raise InputError(f"holds an evolution of another budget or seed ({err}); use another --out",
+                                 str(out), "--out") from None
     t0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     per_seed, rows, stats, rl_params, curves, fig8 = [], [], [], {}, {}, {}
@@ -124,16 +135,9 @@ def run_table2(out, budget: Budget = Budget(), seed: int = 0, workers: int | Non
             rl_params[n] = dict(zip(("alpha", "gamma", "lam"), triple))
             rl = sorted((r for r in sweep_rows if (r["alpha"], r["gamma"], r["lam"]) == triple),
                         key=lambda r: r["seed"])
-            spec = EvolveSpec(world=world, seed=seed, runs=budget.runs, strategy=strategy, cfg=cfg)
             evo_dir = out / f"evolve_obstacles{n}"
-            try:
-                record = run_evolution(spec, evo_dir, pool, resume=(evo_dir / "checkpoint.json").exists(),
-                                       progress=progress, command=command)
-            except InputError as err:
-                if err.field == "--resume":
-                    raise InputError(f"holds an evolution of another budget or seed ({err}); "
-                                     "use another --out", str(out), "--out") from None
-                raise
+            record = run_evolution(specs[n], evo_dir, pool, resume=(evo_dir / "checkpoint.json").exists(),
+                                   progress=progress, command=command)
             grn = record["runs"]
             for r in rl:
                 per_seed.append({"obstacles": n, "type": "RL", "seed": r["seed"],
