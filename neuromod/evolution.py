@@ -16,16 +16,26 @@ places where this deliberately differs).
 
 from __future__ import annotations
 
+import datetime
+import hashlib
+import json
+import time
 from collections.abc import Callable
+from concurrent.futures import as_completed
 from dataclasses import asdict, dataclass, replace
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
+from neuromod import __version__
 from neuromod.errors import InputError
+from neuromod.io import write_atomic, write_json
 from neuromod.grn import (BETA_RANGE, DELTA_RANGE, GRN, N_INPUTS, N_OUTPUTS, REGULATORY, TAG_SIZE, Genome,
                           Protein, genome_from_dict, random_genome, random_protein)
 from neuromod.maps import GridMap, random_map
+from neuromod.scenarios import scenario_set, test_score
 from neuromod.sweep import World
 from neuromod.training import Episodes, Modulation, TrainConfig, TrainResult, draw_episodes, train_agent
 
@@ -397,19 +407,13 @@ class EvolveSpec:
             world["map_sha256"] = _file_digest(self.world.map_file)
         stability = asdict(self.stability)
         stability["targets"] = list(self.stability.targets)
-        return {"version": _version(), "seed": self.seed, "runs": self.runs,
+        return {"version": __version__, "seed": self.seed, "runs": self.runs,
                 "first_env_seed": self.first_env_seed, "map_seed": self.map_seed, "world": world,
                 "strategy": self.strategy.to_dict(), "train": self.cfg.to_dict(), "stability": stability,
                 "warmup_steps": WARMUP_STEPS, "grn_steps_per_action": STEPS_PER_ACTION}
 
 
-def _version() -> str:
-    from neuromod import __version__
-    return __version__
-
-
 def _file_digest(path: str) -> str:
-    import hashlib
     try:
         with open(path, "rb") as fh:
             return hashlib.sha256(fh.read()).hexdigest()
@@ -457,8 +461,6 @@ CSV_COLUMNS = ("generation", "best", "mean", "worst", "best_size", "mean_size")
 
 
 def _read_checkpoint(out) -> dict:
-    import json
-    from pathlib import Path
     path = Path(out) / CHECKPOINT
     try:
         return json.loads(path.read_text())
@@ -469,7 +471,6 @@ def _read_checkpoint(out) -> dict:
 
 
 def _fitness_csv(meta: dict, history: list[dict]) -> str:
-    import json
     lines = ["# " + json.dumps(meta, sort_keys=True), ",".join(CSV_COLUMNS)]
     for h in history:
         lines.append(",".join(f"{h[c]:.10g}" if isinstance(h[c], float) else str(h[c]) for c in CSV_COLUMNS))
@@ -477,13 +478,12 @@ def _fitness_csv(meta: dict, history: list[dict]) -> str:
 
 
 def _write_run_files(out, spec: EvolveSpec, runs: list[GRNEvolution], started: str) -> None:
-    from neuromod.io import write_atomic
     for r, es in enumerate(runs):
         if es.fitness is None:
             continue
         folder = out / f"run_{r:02d}"
         folder.mkdir(exist_ok=True)
-        meta = {"seed": spec.seed, "run": r, "env_seed": spec.first_env_seed + r, "version": _version(),
+        meta = {"seed": spec.seed, "run": r, "env_seed": spec.first_env_seed + r, "version": __version__,
                 "started": started}
         write_atomic(folder / "fitness.csv", _fitness_csv(meta, es.history))
         genome, fit = es.best()
@@ -495,7 +495,6 @@ def _write_run_files(out, spec: EvolveSpec, runs: list[GRNEvolution], started: s
 
 
 def json_dumps(obj) -> str:
-    import json
     return json.dumps(obj, indent=1) + "\n"
 
 
@@ -520,15 +519,6 @@ def run_evolution(spec: EvolveSpec, out, pool, resume: bool = False, progress: b
     configuration; it then continues exactly where it stopped. ``stop_after``
     (tests) returns None after that many generations of this call, as a kill would.
     """
-    import datetime
-    import time
-    from concurrent.futures import as_completed
-    from pathlib import Path
-
-    from tqdm import tqdm
-
-    from neuromod.io import write_json
-
     out = Path(out)
     config = spec.to_dict()
     tasks = spec.tasks()
@@ -582,7 +572,7 @@ def run_evolution(spec: EvolveSpec, out, pool, resume: bool = False, progress: b
             _write_run_files(out, spec, runs, started)
 
     result = _final_scores(spec, tasks, runs)
-    record = {"version": _version(), "seed": spec.seed, "started": started, "config": config,
+    record = {"version": __version__, "seed": spec.seed, "started": started, "config": config,
               "command": command, **result,
               "timing": {"wall_s_this_call": time.perf_counter() - t0,
                          "finished": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}}
@@ -591,7 +581,6 @@ def run_evolution(spec: EvolveSpec, out, pool, resume: bool = False, progress: b
 
 
 def _final_scores(spec: EvolveSpec, tasks: list[CoverageTask], runs: list[GRNEvolution]) -> dict:
-    from neuromod.scenarios import scenario_set, test_score
     rows = []
     for r, (task, es) in enumerate(zip(tasks, runs)):
         genome, fit = es.best()
