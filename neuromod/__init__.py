@@ -1,3 +1,17 @@
 """The paper's model: coverage grid, SARSA(lambda), GRN neuromodulation, evolution."""
 
 __version__ = "0.1.0"
+
+
+def _register_envs() -> None:
+    # Entry-point strings: registering imports neither environment module.
+    from gymnasium.envs.registration import register, registry
+
+    if "neuromod/GridCoverage-v0" not in registry:
+        register(id="neuromod/GridCoverage-v0", entry_point="neuromod.env_grid:GridCoverageEnv",
+                 max_episode_steps=None)
+    if "neuromod/PhysicsCoverage-v0" not in registry:
+        register(id="neuromod/PhysicsCoverage-v0", entry_point="discretizer.env_physics:PhysicsCoverageEnv")
+
+
+_register_envs()

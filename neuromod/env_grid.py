@@ -1,0 +1,108 @@
+"""``neuromod/GridCoverage-v0``: the paper's coverage grid as a Gymnasium environment."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from neuromod.grid import CLEAN, DIRTY, MOVES, N_ACTIONS, N_STATES, OBSTRUCTED, cell_at, state_index
+from neuromod.maps import GridMap, load_map
+
+COLOURS = {CLEAN: (235, 235, 235), DIRTY: (150, 110, 60), OBSTRUCTED: (40, 40, 40)}
+
+
+class GridCoverageEnv(gym.Env):
+    """A robot vacuum on a 10x10 grid of clean, dirty and obstructed cells.
+
+    Description: the robot moves one cell N, E, S or W per step and cleans
+    the cell it arrives on. Dirt is repopulated at every reset.
+
+    Action space: ``Discrete(4)``: 0 N, 1 E, 2 S, 3 W. A move into an
+    obstacle (or, in a walled room, a wall) leaves the robot in place.
+
+    Observation: ``Discrete(6561)``, the paper's state index of the 8 cells
+    at distance 1 and 2 along the von Neumann cross (``neuromod.grid``).
+    ``info`` holds the raw ``cells`` (10x10, 0 clean / 1 dirty / 2 obstructed),
+    ``position`` (row, col), ``cleaned``, ``present`` and ``coverage``
+    (fraction of the episode's dirt cleaned).
+
+    Reward: 1 for moving onto a dirty cell, else 0.
+
+    Termination: never (the task has no goal state). Truncation: after
+    ``max_steps`` steps (200, as in the paper).
+
+    Arguments: ``grid_map`` (a GridMap or a map YAML path; default the
+    empty walled room), ``dirt_density`` (probability that a free cell starts
+    dirty), ``max_steps``, ``render_mode`` ("rgb_array").
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 8}
+
+    def __init__(self, grid_map: GridMap | str | None = None, dirt_density: float = 1.0,
+                 max_steps: int = 200, render_mode: str | None = None, cell_pixels: int = 32):
+        if grid_map is None:
+            grid_map = GridMap(np.zeros((10, 10), dtype=bool), False, "empty_room")
+        elif not isinstance(grid_map, GridMap):
+            grid_map = load_map(grid_map)
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.grid_map = grid_map
+        self.dirt_density = float(dirt_density)
+        self.max_steps = int(max_steps)
+        self.render_mode = render_mode
+        self.cell_pixels = int(cell_pixels)
+        self.observation_space = spaces.Discrete(N_STATES)
+        self.action_space = spaces.Discrete(N_ACTIONS)
+        self._free = np.argwhere(~grid_map.obstacles)
+
+    def _info(self) -> dict:
+        return {"cells": self.cells.copy(), "position": tuple(int(v) for v in self.position),
+                "cleaned": self.cleaned, "present": self.present,
+                "coverage": self.cleaned / self.present if self.present else 1.0}
+
+    def _obs(self) -> int:
+        return state_index(self.cells, int(self.position[0]), int(self.position[1]), self.grid_map.wrap)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        obstacles = self.grid_map.obstacles
+        dirty = (self.np_random.random(obstacles.shape) < self.dirt_density) & ~obstacles
+        self.cells = np.where(obstacles, OBSTRUCTED, np.where(dirty, DIRTY, CLEAN)).astype(np.int64)
+        start = (options or {}).get("start")
+        self.position = np.array(start if start is not None else self._free[self.np_random.integers(len(self._free))])
+        self.cells[tuple(self.position)] = CLEAN
+        self.present = int((self.cells == DIRTY).sum())
+        self.cleaned = 0
+        self.steps = 0
+        return self._obs(), self._info()
+
+    def step(self, action):
+        if not self.action_space.contains(action):
+            raise ValueError(f"action must be 0..3 (N, E, S, W), got {action!r}")
+        r, c = self.position + MOVES[int(action)]
+        wrap = self.grid_map.wrap
+        reward = 0.0
+        if cell_at(self.cells, r, c, wrap) != OBSTRUCTED:
+            self.position = np.array([r % 10, c % 10]) if wrap else np.array([r, c])
+            if self.cells[tuple(self.position)] == DIRTY:
+                self.cells[tuple(self.position)] = CLEAN
+                self.cleaned += 1
+                reward = 1.0
+        self.steps += 1
+        return self._obs(), reward, False, self.steps >= self.max_steps, self._info()
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        px = self.cell_pixels
+        frame = np.zeros((10 * px, 10 * px, 3), dtype=np.uint8)
+        for value, colour in COLOURS.items():
+            mask = np.kron(self.cells == value, np.ones((px, px), dtype=bool))
+            frame[mask] = colour
+        frame[::px, :] = 180
+        frame[:, ::px] = 180
+        r, c = self.position
+        lo, hi = px // 4, px - px // 4
+        frame[r * px + lo:r * px + hi, c * px + lo:c * px + hi] = (30, 90, 220)
+        return frame
