@@ -238,3 +238,12 @@ def test_cli_evolve_and_refused_resume(tmp_path, capsys):
     assert code == 2 and err.count("\n") == 1 and "seed" in err
     assert (out / "checkpoint.json").read_bytes() == snapshot
     assert main(base + ["--out", str(out)]) == 2
+
+
+def test_same_results_for_any_number_of_workers(tmp_path):
+    from neuromod.parallel import executor
+
+    one = run_evolution(_spec(2), tmp_path / "one", InlineExecutor(), progress=False)
+    with executor(2) as pool:
+        two = run_evolution(_spec(2), tmp_path / "two", pool, progress=False)
+    assert _strip(one) == _strip(two)
