@@ -54,10 +54,10 @@ class DirtConfig:
 
 
 @numba.njit(cache=True, nogil=True)
-def _stamp_capsule(dirt, visited, free, res, x0, y0, x1, y1, r, efficiency, first):  # pragma: no cover
+def _stamp_capsule(dirt, visited, free, reach, res, x0, y0, x1, y1, r, efficiency, first):  # pragma: no cover
     """Clean the capsule of radius r around segment (x0,y0)-(x1,y1).
 
-    Returns (newly visited pixels, swept pixels, dirt removed in pixel units).
+    Returns (newly visited pixels, of which in ``reach``, swept pixels, dirt removed in pixel units).
     """
     n_y, n_x = dirt.shape
     ix0 = max(0, int(math.floor((min(x0, x1) - r) / res)))
@@ -68,6 +68,7 @@ def _stamp_capsule(dirt, visited, free, res, x0, y0, x1, y1, r, efficiency, firs
     ll = dx * dx + dy * dy
     r2 = r * r
     new = 0
+    new_reach = 0
     swept = 0
     removed = 0.0
     for iy in range(iy0, iy1 + 1):
@@ -89,12 +90,14 @@ def _stamp_capsule(dirt, visited, free, res, x0, y0, x1, y1, r, efficiency, firs
                 if not visited[iy, ix]:
                     visited[iy, ix] = True
                     new += 1
+                    if reach[iy, ix]:
+                        new_reach += 1
                 d = dirt[iy, ix]
                 if d > 0.0:
                     take = d * efficiency
                     dirt[iy, ix] = d - take
                     removed += take
-    return new, swept, removed
+    return new, new_reach, swept, removed
 
 
 class DirtField:
@@ -114,7 +117,14 @@ class DirtField:
         ppc = self.ppc
         # Floor pixels per cell, for per-cell fractions (north-up rows).
         self.cell_floor = self.free.reshape(n_cells, ppc, n_cells, ppc).sum(axis=(1, 3))[::-1].astype(float)
+        self.reach = self.free.copy()
+        """The floor that counts for coverage (set by the simulation to the reachable floor)."""
+        self.changed: tuple[int, int, int, int] | None = (0, 0, n, n)
+        """Raster box (iy0, ix0, iy1, ix1) whose dirt changed since a renderer last cleared it."""
+        self.generation = 0
+        """Counts resets, so a renderer knows when to redraw everything."""
         self.visited_count = 0
+        self.reach_visited = 0
         self.swept_count = 0
         self.removed = 0.0
         self.deposited = 0.0
@@ -122,8 +132,9 @@ class DirtField:
     def reset(self, rng: np.random.Generator) -> None:
         cfg = self.config
         self.visited[:] = False
-        self.visited_count = self.swept_count = 0
+        self.visited_count = self.reach_visited = self.swept_count = 0
         self.removed = 0.0
+        self.generation += 1
         if cfg.initial == "full":
             self.dirt[:] = self.free
         elif cfg.initial == "speckle":
@@ -133,12 +144,29 @@ class DirtField:
             # Cells are north-up; the raster is south-up.
             self.dirt[:] = self.free & np.kron(cells[::-1], np.ones((self.ppc, self.ppc), dtype=bool)).astype(bool)
         self.deposited = float(self.dirt.sum())
+        self._touch_all()
+
+    def _touch_all(self) -> None:
+        n = self.dirt.shape[0]
+        self.changed = (0, 0, n, n)
+
+    def _touch(self, x0: float, y0: float, x1: float, y1: float, r: float) -> None:
+        res = self.res
+        n = self.dirt.shape[0]
+        box = (max(0, int((min(y0, y1) - r) / res) - 1), max(0, int((min(x0, x1) - r) / res) - 1),
+               min(n, int((max(y0, y1) + r) / res) + 2), min(n, int((max(x0, x1) + r) / res) + 2))
+        c = self.changed
+        self.changed = box if c is None else (min(c[0], box[0]), min(c[1], box[1]), max(c[2], box[2]),
+                                              max(c[3], box[3]))
 
     def stamp(self, x0: float, y0: float, x1: float, y1: float, radius: float, first: bool = False):
         """Clean along one segment; returns (newly visited, swept, removed) in pixels / pixel units."""
-        new, swept, removed = _stamp_capsule(self.dirt, self.visited, self.free, self.res, x0, y0, x1, y1,
-                                             radius, self.config.efficiency, first)
+        new, new_reach, swept, removed = _stamp_capsule(self.dirt, self.visited, self.free, self.reach, self.res,
+                                                        x0, y0, x1, y1, radius, self.config.efficiency, first)
         self.visited_count += new
+        self.reach_visited += new_reach
+        if removed > 0.0:
+            self._touch(x0, y0, x1, y1, radius)
         self.swept_count += swept
         self.removed += removed
         return new, swept, removed
@@ -156,6 +184,7 @@ class DirtField:
         flat = self.dirt.ravel()
         self.deposited += float(np.sum(1.0 - flat[idx]))
         flat[idx] = 1.0
+        self._touch_all()
 
     def cell_dirt(self) -> np.ndarray:
         """(n_cells, n_cells) fraction of each cell's floor still dirty, row 0 north; 0 where no floor."""

@@ -49,8 +49,11 @@ class RobotConfig:
     """Tyre friction coefficient; bounds the drive force at mu * m * g."""
     bumper_travel: float = 0.005
     """How far the bumper shell stands proud of the body (m): contacts within it trigger."""
-    bumper_arc_deg: float = 180.0
-    """Angular extent of the front bumper, centred on the heading (degrees)."""
+    bumper_arc_deg: float = 150.0
+    """Angular extent of the front bumper, centred on the heading (degrees).
+
+    Less than 180 so that rubbing along a wall beside the robot does not
+    read as a bump (a real bumper needs to be pushed in, not brushed)."""
     bumper_centre_deg: float = 15.0
     """Contacts within +/- this angle of the heading press both switches (degrees)."""
     brush_radius: float = 0.15

@@ -84,7 +84,7 @@ class Ranges(NamedTuple):
 class Observation:
     """What a controller sees at a control tick. Range rays are cast only if read."""
 
-    __slots__ = ("time", "bumpers", "odometry", "wheel_speeds", "_sim", "_ranges")
+    __slots__ = ("time", "bumpers", "odometry", "wheel_speeds", "_sim", "_ranges", "_fan")
 
     def __init__(self, sim: "Simulation", bumpers: tuple[bool, bool]):
         self.time = sim.time
@@ -97,12 +97,22 @@ class Observation:
         """Encoder wheel speeds (m/s) during the last tick."""
         self._sim = sim
         self._ranges: Ranges | None = None
+        self._fan: tuple[float, ...] | None = None
 
     @property
     def ranges(self) -> Ranges:
+        """All range readings (world N/E/S/W and the fan), cast on first access."""
         if self._ranges is None:
             self._ranges = self._sim.ranges()
+            self._fan = self._ranges.fan
         return self._ranges
+
+    @property
+    def fan(self) -> tuple[float, ...]:
+        """The forward fan only (cheaper than :attr:`ranges` when the world rays are not needed)."""
+        if self._fan is None:
+            self._fan = self._sim.fan_ranges()
+        return self._fan
 
     @property
     def bumped(self) -> bool:
@@ -146,6 +156,7 @@ class Simulation:
         """Boolean raster of the floor the brush can reach from the start (the coverage denominator)."""
         self.n_reachable = max(1, int(self.reachable.sum()))
         self.dirt = DirtField(self._free, res, room.n_cells, config.dirt)
+        self.dirt.reach = np.ascontiguousarray(self.reachable)
         self.range_max = rc.range_max if rc.range_max is not None else 2 * room.cell_size
         self._fan = [math.radians(a) for a in rc.fan_angles_deg]
         self.reset(seed)
@@ -365,16 +376,27 @@ class Simulation:
 
     def ranges(self) -> Ranges:
         """Range readings now: four world directions (N, E, S, W) and the forward fan, noise applied."""
-        th = self.robot.body.angle
-        rm, fm = self.range_max, self.config.robot.fan_range_max
+        return Ranges(self.world_ranges(), self.fan_ranges())
+
+    def world_ranges(self) -> tuple[float, float, float, float]:
+        """Ranges along world N, E, S, W (up to ``range_max``), noise applied."""
+        rm = self.range_max
         hp = 0.5 * math.pi
         world = [self.cast(a, rm) for a in (hp, 0.0, -hp, math.pi)]
-        fan = [self.cast(th + a, fm) for a in self._fan]
         n = self.config.noise
         if n.range_sigma > 0 or n.range_dropout > 0:
             world = self._noisy(world, rm)
+        return tuple(world)
+
+    def fan_ranges(self) -> tuple[float, ...]:
+        """Ranges along the forward fan (``RobotConfig.fan_angles_deg``), noise applied."""
+        th = self.robot.body.angle
+        fm = self.config.robot.fan_range_max
+        fan = [self.cast(th + a, fm) for a in self._fan]
+        n = self.config.noise
+        if n.range_sigma > 0 or n.range_dropout > 0:
             fan = self._noisy(fan, fm)
-        return Ranges(tuple(world), tuple(fan))
+        return tuple(fan)
 
     def _noisy(self, values: list[float], max_range: float) -> list[float]:
         n = self.config.noise
@@ -404,7 +426,7 @@ class Simulation:
     def coverage(self) -> float:
         """Fraction of the reachable floor the brush has passed over."""
         self._flush_stamp()
-        return float(np.count_nonzero(self.dirt.visited & self.reachable)) / self.n_reachable
+        return self.dirt.reach_visited / self.n_reachable
 
     def _flush_stamp(self) -> None:
         # Between control ticks the brush has moved but not been stamped yet.

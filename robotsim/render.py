@@ -1,0 +1,246 @@
+"""Off-screen top-down frames with OpenCV (RGB uint8, H x W x 3).
+
+Static layers (obstacles, walls, grid lines) are drawn once; each frame
+composes the dirt shading, the cell-state markers, the recent trail, the
+robot and the HUD. The caller may pass its own 10x10 ternary cell states
+(0 clean, 1 dirty, 2 obstructed; row 0 north) and extra HUD fields (for a
+learner: alpha, gamma, lambda, reward, action...), so the bridge can show
+what its agent believes next to what the simulation knows.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+from typing import Mapping
+
+import cv2
+import numpy as np
+
+from robotsim.room import Room
+from robotsim.shapes import Circle, Polygon, Rect
+
+# Colours (RGB).
+FLOOR_CLEAN = np.array([236, 232, 222], dtype=np.float32)
+FLOOR_DIRTY = np.array([150, 118, 82], dtype=np.float32)
+OBSTACLE = (70, 74, 84)
+WALL = (30, 30, 34)
+GRID = (175, 175, 175)
+TRAIL = (40, 120, 220)
+ROBOT = (60, 60, 60)
+ROBOT_RIM = (240, 240, 240)
+BUMPER_IDLE = (120, 200, 120)
+BUMPER_HIT = (230, 40, 40)
+CELL_COLOURS = {0: (90, 190, 90), 1: (170, 110, 40), 2: (120, 40, 40)}
+SHIFT = 4  # sub-pixel bits for cv2 drawing
+ONE = 1 << SHIFT
+
+
+@dataclass(frozen=True)
+class RenderConfig:
+    """How frames look."""
+
+    size: int = 640
+    """Frame width and height in pixels (must be even for yuv420p video)."""
+    trail_s: float = 60.0
+    """Seconds of recent path drawn as the trail."""
+    show_grid: bool = True
+    """Draw the 10x10 cell grid and each cell's ternary state marker."""
+    show_hud: bool = True
+    """Draw the text HUD."""
+
+
+class Renderer:
+    """Draws a :class:`robotsim.sim.Simulation` of one room; call :meth:`frame` per video frame."""
+
+    def __init__(self, room: Room, config: RenderConfig | None = None):
+        self.room = room
+        self.config = config = config if config is not None else RenderConfig()
+        n = config.size
+        if n < 64 or n % 2:
+            raise ValueError(f"frame size must be an even number >= 64, got {n}")
+        self.scale = n / room.size  # pixels per metre
+        self._mask = np.zeros((n, n), dtype=np.uint8)
+        for shape in room.shapes:
+            self._fill_shape(self._mask, shape, 255)
+        self._lut = np.clip(
+            FLOOR_CLEAN[None, :] + np.linspace(0, 1, 256)[:, None] * (FLOOR_DIRTY - FLOOR_CLEAN)[None, :], 0, 255
+        ).astype(np.uint8)
+        outlines = [self._px_poly(s) for s in room.shapes if not isinstance(s, Circle)]
+        # Static overlay (obstacles, their outlines, grid lines, the wall rim)
+        # and the mask where it covers the floor; both are drawn once.
+        self._static = np.zeros((n, n, 3), dtype=np.uint8)
+        self._static[self._mask > 0] = OBSTACLE
+        cv2.polylines(self._static, outlines, True, WALL, 1, cv2.LINE_AA, SHIFT)
+        cv2.polylines(self._mask, outlines, True, 255, 1, cv2.LINE_AA, SHIFT)
+        if config.show_grid:
+            k = room.n_cells
+            for i in range(1, k):
+                p = int(round(i * n / k))
+                for img, colour in ((self._static, GRID), (self._mask, 255)):
+                    cv2.line(img, (p, 0), (p, n - 1), colour, 1)
+                    cv2.line(img, (0, p), (n - 1, p), colour, 1)
+            self._static[self._mask_obstacle_only(room)] = OBSTACLE
+        for img, colour in ((self._static, WALL), (self._mask, 255)):
+            cv2.rectangle(img, (0, 0), (n - 1, n - 1), colour, 3)
+        self._base = np.zeros((n, n, 3), dtype=np.uint8)
+        self._base_key = None
+        self._trail: deque = deque()
+        self._trail_key = None
+        self._dirt_shape = None
+
+    def _mask_obstacle_only(self, room: Room) -> np.ndarray:
+        # Grid lines are not drawn over obstacles.
+        m = np.zeros(self._mask.shape, dtype=np.uint8)
+        for shape in room.shapes:
+            self._fill_shape(m, shape, 255)
+        return m > 127
+
+    def _pixel_maps(self, n_raster: int) -> None:
+        n = self.config.size
+        # Pixel j shows raster cell floor(j * n_raster / n) (row flipped: north up).
+        cols = np.minimum(n_raster - 1, (np.arange(n) * n_raster) // n)
+        self._col_map = cols
+        self._row_map = (n_raster - 1 - cols)
+        self._dirt_shape = n_raster
+
+    # ---------------------------------------------------------------- geometry
+
+    def _px(self, x: float, y: float) -> tuple[int, int]:
+        """Room metres to fixed-point pixel coordinates (y flipped: north up)."""
+        s = self.scale * ONE
+        return int(round(x * s)), int(round((self.room.size - y) * s))
+
+    def _px_poly(self, shape) -> np.ndarray:
+        pts = shape.outline()
+        return np.array([self._px(x, y) for x, y in pts], dtype=np.int32)
+
+    def _fill_shape(self, img, shape, colour) -> None:
+        if isinstance(shape, Circle):
+            cx, cy = self._px(shape.x, shape.y)
+            cv2.circle(img, (cx, cy), int(round(shape.r * self.scale * ONE)), colour, -1, cv2.LINE_AA, SHIFT)
+        elif isinstance(shape, (Rect, Polygon)):
+            cv2.fillPoly(img, [self._px_poly(shape)], colour, cv2.LINE_AA, SHIFT)
+
+    # ---------------------------------------------------------------- frame
+
+    def frame(
+        self,
+        sim,
+        cell_states: np.ndarray | None = None,
+        hud: Mapping[str, object] | None = None,
+    ) -> np.ndarray:
+        """One RGB frame of ``sim`` now.
+
+        ``cell_states``: optional (10, 10) ternary array drawn on the grid
+        (default: the simulation's ground truth, ``sim.cell_states()``).
+        ``hud``: optional extra fields appended to the HUD, in order.
+        """
+        cfg = self.config
+        self._update_base(sim.dirt)
+        img = self._base.copy()
+        if cfg.show_grid:
+            self._draw_cells(img, sim.cell_states() if cell_states is None else np.asarray(cell_states))
+        self._draw_trail(img, sim)
+        self._draw_robot(img, sim)
+        if cfg.show_hud:
+            self._draw_hud(img, sim, hud)
+        return img
+
+    def _update_base(self, dirt_field) -> None:
+        """Redraw the floor shading where the dirt changed since the last frame."""
+        dirt = dirt_field.dirt
+        key = (id(dirt_field), dirt_field.generation)
+        if key != self._base_key or self._dirt_shape != dirt.shape[0]:
+            self._pixel_maps(dirt.shape[0])
+            box = (0, 0, dirt.shape[0], dirt.shape[0])
+            self._base_key = key
+        else:
+            box = dirt_field.changed
+        dirt_field.changed = None
+        if box is None:
+            return
+        iy0, ix0, iy1, ix1 = box
+        n_r = dirt.shape[0]
+        n = self.config.size
+        # Raster rows iy0..iy1 (south-up) cover pixel rows from the flipped map.
+        py0 = int(np.searchsorted(-self._row_map, -(iy1 - 1), side="left")) if iy1 > 0 else n
+        py1 = int(np.searchsorted(-self._row_map, -iy0, side="right"))
+        px0 = int(np.searchsorted(self._col_map, ix0, side="left"))
+        px1 = int(np.searchsorted(self._col_map, ix1 - 1, side="right"))
+        if py0 >= py1 or px0 >= px1:
+            return
+        rows = self._row_map[py0:py1]
+        cols = self._col_map[px0:px1]
+        levels = np.clip(dirt[rows[:, None], cols[None, :]] * 255.0, 0, 255).astype(np.uint8)
+        region = cv2.LUT(cv2.merge([levels, levels, levels]), self._lut.reshape(256, 1, 3))
+        cv2.copyTo(self._static[py0:py1, px0:px1], self._mask[py0:py1, px0:px1], region)
+        self._base[py0:py1, px0:px1] = region
+        del n_r
+
+    def _draw_cells(self, img, states) -> None:
+        k = self.room.n_cells
+        n = self.config.size
+        if states.shape != (k, k):
+            raise ValueError(f"cell_states must be {k}x{k}, got {states.shape}")
+        m = max(4, n // (k * 8))
+        for r in range(k):
+            y0 = (r * n) // k + 3
+            for c in range(k):
+                x0 = (c * n) // k + 3
+                s = int(states[r, c])
+                img[y0 - 1 : y0 + m + 1, x0 - 1 : x0 + m + 1] = (255, 255, 255)
+                img[y0 : y0 + m, x0 : x0 + m] = CELL_COLOURS.get(s, (255, 0, 255))
+
+    def _draw_trail(self, img, sim) -> None:
+        # The trail is rebuilt per simulation (a reset or a new sim starts a new one).
+        key = (id(sim), sim.start, getattr(sim, "seed_sequence", None))
+        if key != self._trail_key or (self._trail and self._trail[-1][0] > sim.time):
+            self._trail.clear()
+            self._trail_key = key
+        p = sim.pose()
+        self._trail.append((sim.time, self._px(p.x, p.y)))
+        horizon = sim.time - self.config.trail_s
+        while self._trail and self._trail[0][0] < horizon:
+            self._trail.popleft()
+        if len(self._trail) > 1:
+            pts = np.array([q for _, q in self._trail], dtype=np.int32)
+            cv2.polylines(img, [pts], False, TRAIL, 2, cv2.LINE_8, SHIFT)
+
+    def _draw_robot(self, img, sim) -> None:
+        rc = sim.config.robot
+        p = sim.pose()
+        c = self._px(p.x, p.y)
+        r = int(round(rc.radius * self.scale * ONE))
+        cv2.circle(img, c, r, ROBOT, -1, cv2.LINE_AA, SHIFT)
+        cv2.circle(img, c, r, ROBOT_RIM, 1, cv2.LINE_AA, SHIFT)
+        tip = self._px(p.x + 0.9 * rc.radius * math.cos(p.theta), p.y + 0.9 * rc.radius * math.sin(p.theta))
+        cv2.line(img, c, tip, ROBOT_RIM, 2, cv2.LINE_AA, SHIFT)
+        # Bumper halves: image angles run clockwise (y down), so negate the heading.
+        left, right = sim.bumpers()
+        half = rc.bumper_arc_deg / 2
+        head = -math.degrees(p.theta)
+        rb = int(round((rc.radius + rc.bumper_travel) * self.scale * ONE)) + ONE
+        axes = (rb, rb)
+        cv2.ellipse(img, c, axes, head, -half, 0, BUMPER_HIT if left else BUMPER_IDLE, 3, cv2.LINE_AA, SHIFT)
+        cv2.ellipse(img, c, axes, head, 0, half, BUMPER_HIT if right else BUMPER_IDLE, 3, cv2.LINE_AA, SHIFT)
+
+    def _draw_hud(self, img, sim, hud) -> None:
+        t = sim.time
+        lines = [
+            f"t {int(t // 60):02d}:{t % 60:04.1f}",
+            f"coverage {100 * sim.coverage():5.1f}%",
+            f"bumps {sim.bump_count}",
+        ]
+        for key, value in (hud or {}).items():
+            if isinstance(value, float):
+                value = f"{value:.3g}"
+            lines.append(f"{key} {value}")
+        font, fs, th = cv2.FONT_HERSHEY_SIMPLEX, 0.45, 1
+        h = 16
+        w = max(cv2.getTextSize(s, font, fs, th)[0][0] for s in lines) + 10
+        x0, y0 = 8, 8
+        cv2.rectangle(img, (x0, y0), (x0 + w, y0 + h * len(lines) + 6), (255, 255, 255), -1)
+        for i, s in enumerate(lines):
+            cv2.putText(img, s, (x0 + 5, y0 + h * (i + 1)), font, fs, (20, 20, 20), th, cv2.LINE_AA)
