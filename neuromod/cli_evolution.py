@@ -143,7 +143,7 @@ def cmd_train_grn(args) -> int:
     from neuromod.evolution import modulation_of
     from neuromod.grn import Genome
     from neuromod.io import save_npz, write_json
-    from neuromod.scenarios import scenario_set, test_score
+    from neuromod.scenarios import scenarios_for, test_score
     from neuromod.training import train_agent
 
     genome = Genome.from_json(args.genome)
@@ -151,7 +151,7 @@ def cmd_train_grn(args) -> int:
     grid_map, world = world_from(args, args.seed)
     out = _prepare_out(args.out)
     result = train_agent(grid_map, cfg, args.seed, modulation=modulation_of(genome), record_params=True)
-    score = test_score(result.Q, scenario_set(int(grid_map.obstacles.sum())), cfg.epsilon)
+    score = test_score(result.Q, scenarios_for(int(grid_map.obstacles.sum()), cfg.scenarios), cfg.epsilon)
     log = result.params_log
     save_npz(out / "q_table.npz", Q=result.Q)
     save_npz(out / "params_log.npz", params_log=log)

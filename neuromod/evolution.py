@@ -35,7 +35,7 @@ from neuromod.io import write_atomic, write_json
 from neuromod.grn import (BETA_RANGE, DELTA_RANGE, GRN, N_INPUTS, N_OUTPUTS, REGULATORY, TAG_SIZE, Genome,
                           Protein, genome_from_dict, random_genome, random_protein)
 from neuromod.maps import GridMap, random_map
-from neuromod.scenarios import scenario_set, test_score
+from neuromod.scenarios import scenarios_for, test_score
 from neuromod.sweep import World
 from neuromod.training import Episodes, Modulation, TrainConfig, TrainResult, draw_episodes, train_agent
 
@@ -586,7 +586,7 @@ def _final_scores(spec: EvolveSpec, tasks: list[CoverageTask], runs: list[GRNEvo
         genome, fit = es.best()
         res = train_with_genome(task, genome)
         grid_map = _prepared(task)[0]
-        scenarios = scenario_set(int(grid_map.obstacles.sum()))
+        scenarios = scenarios_for(int(grid_map.obstacles.sum()), task.cfg.scenarios)
         rows.append({"run": r, "env_seed": task.env_seed, "map": grid_map.name, "best_fitness": fit,
                      "train_score": res.train_score, "test_score": test_score(res.Q, scenarios, task.cfg.epsilon),
                      "best_size": genome.size, "filter_draws": es.filter_draws, "filter_passed": es.filter_passed,

@@ -29,6 +29,7 @@ from neuromod.evolution import (CoverageTask, EvolveSpec, StrategyParams, check_
 from neuromod.grn import Genome
 from neuromod.io import write_atomic, write_json
 from neuromod.parallel import executor
+from neuromod.scenarios import scenarios_for
 from neuromod.sweep import DEFAULT_VALUES, World, best_params, run_sweep
 from neuromod.training import TrainConfig
 
@@ -173,7 +174,9 @@ def run_table2(out, budget: Budget = Budget(), seed: int = 0, workers: int | Non
         modulation_figure(fig8[n]["params_log"], n, fig8[n]["run"], out / f"fig8_modulation_obstacles{n}.png")
     fitness_figure(curves, out / "fitness_generations.png")
 
+    scenarios = {str(n): scenarios_for(n, cfg.scenarios).describe() for n in SETTINGS}
     meta = {"version": __version__, "seed": seed, "budget": budget.to_dict(), "train": cfg.to_dict(),
+            "scenarios": scenarios,
             "strategy": strategy.to_dict(), "wall_s": wall, "workers": workers, "scheduler": scheduler,
             "machine": _machine(), "command": command}
     markdown = _markdown(rows, stats, meta)
