@@ -168,6 +168,11 @@ def cmd_sweep(args) -> int:
     wall = time.perf_counter() - t0
     write_atomic(out / "sweep.csv", rows_to_csv(rows))
     summary = best_summary(rows)
+    from neuromod.choices import PAPER_MODAL
+    from neuromod.sweep import rank_of
+
+    paper = PAPER_MODAL[args.obstacles]
+    summary["paper_modal_triple"] = rank_of(rows, (paper["alpha"], paper["gamma"], paper["lam"]))
     write_json(out / "sweep.json", {
         "version": __version__, "seeds": seeds, "values": list(values),
         "config": {**cfg.to_dict(), "obstacles": args.obstacles, "wrap": world.wrap,
@@ -181,6 +186,10 @@ def cmd_sweep(args) -> int:
           f"test {summary['test_mean']:.4f} (sd {summary['test_std']:.4f})")
     m = summary["modal_best"]
     print(f"modal best per seed: alpha {m['alpha']:g}, gamma {m['gamma']:g}, lambda {m['lam']:g}")
+    p = summary["paper_modal_triple"]
+    if p["rank"]:
+        print(f"the paper's modal triple {tuple(p['triple'])} ranks {p['rank']} of {p['of']} "
+              f"(train {p['mean']:.4f}); {p['within_one_sd_of_best']} triples lie within one stdev of the best")
     return 0
 
 

@@ -137,6 +137,19 @@ def best_summary(rows: list[dict]) -> dict:
     }
 
 
+def rank_of(rows: list[dict], triple: tuple, key: str = "train_score") -> dict:
+    """Where ``triple`` ranks (1 = best) by mean ``key``, and how many triples lie within one stdev of the best."""
+    means = mean_by_triple(rows, key)
+    order = sorted(means, key=lambda t: (-means[t], tuple(-x for x in t)))
+    best = order[0]
+    spread = float(np.std([r[key] for r in rows if (r["alpha"], r["gamma"], r["lam"]) == best], ddof=1)) \
+        if sum(1 for r in rows if (r["alpha"], r["gamma"], r["lam"]) == best) > 1 else 0.0
+    key_t = next((t for t in means if np.allclose(t, triple)), None)
+    return {"triple": list(triple), "rank": order.index(key_t) + 1 if key_t else None,
+            "mean": means[key_t] if key_t else None, "of": len(order),
+            "within_one_sd_of_best": int(sum(means[t] > means[best] - spread for t in means))}
+
+
 @dataclass
 class Slice:
     """A 2-D cut of the sweep at one value of one parameter, averaged over seeds."""

@@ -61,3 +61,11 @@ def test_best_and_modal_parameters_and_slices():
     cut = slice_at(rows, "alpha", 0.1)
     assert (cut.x, cut.y) == ("gamma", "lam") and cut.grid.shape == (2, 2)
     assert cut.grid[0, 1] == pytest.approx(0.5)  # lam 0.1 row, gamma 0.5 column
+
+
+def test_rank_of_a_triple():
+    from neuromod.sweep import rank_of
+
+    r = rank_of(_rows(), (0.5, 0.5, 0.5))
+    assert r["rank"] == 1 and r["of"] == 8
+    assert rank_of(_rows(), (0.1, 0.1, 0.1))["rank"] == 8
