@@ -1,0 +1,113 @@
+"""A step-at-a-time SARSA(lambda) agent, for worlds that are not the grid kernel's.
+
+The physical robot (through the discretizer) and the Gymnasium environments
+hand over one state at a time, so they cannot use the whole-session kernel.
+This agent runs the same algorithm as ``neuromod.sarsa._train``, with the
+same conventions (two uniforms per action, accumulating traces reset per
+episode, parameters set before each choice), and is itself the plain-Python
+reference the kernel is tested against (``neuromod.reference``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from neuromod.grid import DIRTY, N_ACTIONS, N_STATES, OBSTRUCTED, decode_state
+
+ParamSource = Callable[[Sequence[float]], Sequence[float]]
+
+
+def view_inputs(reward: float, view: Sequence[int]) -> tuple[float, float, float]:
+    """The GRN's inputs: the reward just received, the fractions of the 8 view cells dirty and obstructed."""
+    view = list(view)
+    return (float(reward), view.count(DIRTY) / len(view), view.count(OBSTRUCTED) / len(view))
+
+
+def choose(q_row: Sequence[float], u_explore: float, u_pick: float, epsilon: float) -> int:
+    """Epsilon-greedy from two uniforms; u_pick also breaks greedy ties uniformly."""
+    if u_explore < epsilon:
+        return min(int(u_pick * N_ACTIONS), N_ACTIONS - 1)
+    best = max(q_row)
+    ties = [a for a in range(N_ACTIONS) if q_row[a] == best]
+    return ties[min(int(u_pick * len(ties)), len(ties) - 1)]
+
+
+class FixedParams:
+    """alpha, gamma, lambda that never change."""
+
+    def __init__(self, alpha: float, gamma: float, lam: float):
+        self.values = (float(alpha), float(gamma), float(lam))
+
+    def __call__(self, inputs) -> tuple[float, float, float]:
+        return self.values
+
+
+class GRNParams:
+    """alpha, gamma, lambda from a GRN: 5 steps with the inputs before every action.
+
+    The network is reset and warmed up (50 steps, inputs held at 0) once, at
+    construction; its state then carries across episodes, as in training.
+    """
+
+    def __init__(self, genome, warmup: int = 50, steps_per_action: int = 5):
+        from neuromod.grn import GRN
+
+        self.grn = GRN(genome)
+        self.grn.reset()
+        self.grn.warm_up(warmup)
+        self.steps_per_action = steps_per_action
+        self.values = self.grn.outputs()
+
+    def __call__(self, inputs) -> tuple[float, float, float]:
+        self.grn.step(inputs, self.steps_per_action)
+        self.values = self.grn.outputs()
+        return self.values
+
+
+class SarsaAgent:
+    """SARSA(lambda) with accumulating traces over a 6561 x 4 table, one step at a time.
+
+    ``learn=False`` freezes the table (the parameter source still runs, so a
+    GRN's modulation can be watched). Q is a list of lists: plain Python
+    floats make this the obvious reference the kernel is checked against.
+    """
+
+    def __init__(self, Q, epsilon: float = 0.1, params: ParamSource | None = None, learn: bool = True):
+        Q = np.asarray(Q, dtype=np.float64)
+        if Q.shape != (N_STATES, N_ACTIONS):
+            raise ValueError(f"Q-table has shape {Q.shape}, expected {(N_STATES, N_ACTIONS)}")
+        self.q = [list(map(float, row)) for row in Q]
+        self.epsilon = float(epsilon)
+        self.params = params if params is not None else FixedParams(0.1, 0.9, 0.7)
+        self.learn = learn
+        self.values = getattr(self.params, "values", (0.0, 0.0, 0.0))
+        self.traces: dict[tuple[int, int], float] = {}
+
+    @property
+    def Q(self) -> np.ndarray:
+        return np.array(self.q)
+
+    def begin(self, state: int, uniforms: Sequence[float], reward: float = 0.0) -> int:
+        """Start an episode in ``state``: traces cleared, the parameter source sees the state, first action."""
+        self.traces = {}
+        self.params(view_inputs(reward, decode_state(state)))
+        self.state = int(state)
+        self.action = choose(self.q[self.state], uniforms[0], uniforms[1], self.epsilon)
+        return self.action
+
+    def step(self, reward: float, state: int, uniforms: Sequence[float]) -> int:
+        """The last action earned ``reward`` and led to ``state``: update, and return the next action."""
+        state = int(state)
+        alpha, gamma, lam = self.values = tuple(self.params(view_inputs(reward, decode_state(state))))
+        action = choose(self.q[state], uniforms[0], uniforms[1], self.epsilon)
+        if self.learn:
+            s, a = self.state, self.action
+            td = reward + gamma * self.q[state][action] - self.q[s][a]
+            self.traces[(s, a)] = self.traces.get((s, a), 0.0) + 1.0
+            for (ts, ta), e in self.traces.items():
+                self.q[ts][ta] += alpha * td * e
+                self.traces[(ts, ta)] = e * (gamma * lam)
+        self.state, self.action = state, action
+        return action
