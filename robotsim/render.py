@@ -11,7 +11,6 @@ what its agent believes next to what the simulation knows.
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
 from typing import Mapping
 
@@ -86,8 +85,6 @@ class Renderer:
             cv2.rectangle(img, (0, 0), (n - 1, n - 1), colour, 3)
         self._base = np.zeros((n, n, 3), dtype=np.uint8)
         self._base_key = None
-        self._trail: deque = deque()
-        self._trail_key = None
         self._dirt_shape = None
 
     def _mask_obstacle_only(self, room: Room) -> np.ndarray:
@@ -194,19 +191,16 @@ class Renderer:
                 img[y0 : y0 + m, x0 : x0 + m] = CELL_COLOURS.get(s, (255, 0, 255))
 
     def _draw_trail(self, img, sim) -> None:
-        # The trail is rebuilt per simulation (a reset or a new sim starts a new one).
-        key = (id(sim), sim.start, getattr(sim, "seed_sequence", None))
-        if key != self._trail_key or (self._trail and self._trail[-1][0] > sim.time):
-            self._trail.clear()
-            self._trail_key = key
+        k = max(2, int(self.config.trail_s * sim.config.control_hz))
+        pts = sim.trail[-k:]
         p = sim.pose()
-        self._trail.append((sim.time, self._px(p.x, p.y)))
-        horizon = sim.time - self.config.trail_s
-        while self._trail and self._trail[0][0] < horizon:
-            self._trail.popleft()
-        if len(self._trail) > 1:
-            pts = np.array([q for _, q in self._trail], dtype=np.int32)
-            cv2.polylines(img, [pts], False, TRAIL, 2, cv2.LINE_8, SHIFT)
+        if len(pts) > 1:
+            s = self.scale * ONE
+            arr = np.asarray(pts + [(p.x, p.y)], dtype=np.float64)
+            px = np.empty(arr.shape, dtype=np.int32)
+            px[:, 0] = np.rint(arr[:, 0] * s)
+            px[:, 1] = np.rint((self.room.size - arr[:, 1]) * s)
+            cv2.polylines(img, [px], False, TRAIL, 2, cv2.LINE_8, SHIFT)
 
     def _draw_robot(self, img, sim) -> None:
         rc = sim.config.robot

@@ -192,6 +192,8 @@ class Simulation:
         self._enc_base = self._enc_pose
         self._odom_every = max(1, int(round(cfg.noise.odom_period_s / cfg.dt)))
         self._stamp_from = (s.x, s.y)
+        self.trail: list[tuple[float, float]] = [(s.x, s.y)]
+        """True positions at every control tick since reset (for drawing the path)."""
         self.path_length = 0.0
         self.bump_count = 0
         self._bump_latch = [False, False]
@@ -317,6 +319,7 @@ class Simulation:
         self.path_length += seg
         self.dirt.stamp(x0, y0, x, y, self.config.robot.brush_radius)
         self._stamp_from = (x, y)
+        self.trail.append((x, y))
         n = self.config.noise
         if n.wheel_speed_sigma > 0:
             g = self._rng_wheel.standard_normal(2) * n.wheel_speed_sigma

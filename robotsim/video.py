@@ -79,6 +79,14 @@ class VideoWriter:
                     os.remove(tmp)
                 raise
         if exc_type is None and self.frames > 0:
+            _chmod_like_new_file(tmp)
             os.replace(tmp, self.path)
         elif tmp and os.path.exists(tmp):
             os.remove(tmp)
+
+
+def _chmod_like_new_file(path: str) -> None:
+    """mkstemp makes files 0600; give the final file the permissions open() would have."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(path, 0o666 & ~umask)

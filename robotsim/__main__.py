@@ -1,0 +1,7 @@
+"""``python -m robotsim``: see robotsim.cli."""
+
+import sys
+
+from robotsim.cli import main
+
+sys.exit(main())

@@ -1,0 +1,295 @@
+"""Command line: ``python -m robotsim`` / ``robotsim``.
+
+Subcommands register themselves with the :func:`command` decorator, so a new
+one (``transfer``, ``demo``...) is one more decorated function in this file
+and touches nothing else. Every handler validates all of its input before it
+writes anything; a :class:`robotsim.errors.RoomError` (or a bad flag) becomes
+one ``error: ...`` line on stderr and exit code 2. Outputs are written under
+a temporary name in the target folder and renamed into place when complete.
+Heavy imports are lazy so ``--help`` is instant.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import tempfile
+import time
+from typing import Callable
+
+from robotsim import __version__
+from robotsim.errors import RoomError
+
+CONTROLLER_NAMES = ("bounce", "spiral", "wall", "boustrophedon")
+NOISE_NAMES = ("none", "mild", "realistic")
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line instead of usage + message
+        raise RoomError(message, self.prog)
+
+
+_COMMANDS: list[Callable] = []
+
+
+def command(register: Callable) -> Callable:
+    """Decorator: ``register(subparsers)`` adds one subcommand (and sets ``handler``)."""
+    _COMMANDS.append(register)
+    return register
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="robotsim", description="Simulated robot vacuum: run, render and benchmark episodes.")
+    parser.add_argument("--version", action="version", version=f"robotsim {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+    for register in _COMMANDS:
+        register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        args = build_parser().parse_args(argv)
+        return int(args.handler(args, argv) or 0)
+    except RoomError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("error: interrupted", file=sys.stderr)
+        return 130
+
+
+# ---------------------------------------------------------------- argument types
+
+
+def _positive_float(flag: str):
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} must be a number, got {text!r}") from None
+        if not (math.isfinite(v) and v > 0):
+            raise argparse.ArgumentTypeError(f"{flag} must be > 0, got {text}")
+        return v
+
+    return parse
+
+
+def _nonneg_int(flag: str):
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} must be an integer, got {text!r}") from None
+        if v < 0:
+            raise argparse.ArgumentTypeError(f"{flag} must be >= 0, got {v}")
+        return v
+
+    return parse
+
+
+def _nonneg_float(flag: str):
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} must be a number, got {text!r}") from None
+        if not (math.isfinite(v) and v >= 0):
+            raise argparse.ArgumentTypeError(f"{flag} must be >= 0, got {text}")
+        return v
+
+    return parse
+
+
+def add_episode_args(p: argparse.ArgumentParser) -> None:
+    """The flags that define an episode (shared by run and render)."""
+    p.add_argument("--map", required=True, metavar="FILE",
+                   help="room: a map YAML (assets/maps/*.yaml) or a ROS map_server YAML")
+    p.add_argument("--controller", required=True, metavar="NAME",
+                   help=f"coverage controller: {', '.join(CONTROLLER_NAMES)}")
+    p.add_argument("--seconds", type=_positive_float("--seconds"), default=600.0,
+                   help="simulated episode length in seconds (default 600)")
+    p.add_argument("--seed", type=_nonneg_int("--seed"), default=0, help="random seed (default 0)")
+    p.add_argument("--noise", default="none", metavar="PRESET",
+                   help=f"noise preset: {', '.join(NOISE_NAMES)} (default none)")
+    p.add_argument("--dirt", default="full", choices=("full", "cells", "speckle"),
+                   help="initial dirt layout (default full)")
+    p.add_argument("--dirt-fraction", type=_nonneg_float("--dirt-fraction"), default=1.0,
+                   help="probability of a dirty cell/pixel for --dirt cells|speckle (default 1)")
+    p.add_argument("--accumulate", type=_nonneg_float("--accumulate"), default=0.0, metavar="RATE",
+                   help="dynamic dirt: fraction of floor soiled anew per second (default 0)")
+
+
+def prepare_episode(args):
+    """Validate every episode input; returns (room, controller, config) or raises RoomError."""
+    from robotsim.controllers import make_controller
+    from robotsim.dirt import DirtConfig
+    from robotsim.noise import noise_preset
+    from robotsim.room import load_room
+    from robotsim.sim import SimConfig, Simulation
+
+    room = load_room(args.map)
+    controller = make_controller(args.controller)
+    if args.dirt_fraction > 1:
+        raise RoomError(f"must be <= 1, got {args.dirt_fraction}", field="--dirt-fraction")
+    config = SimConfig(
+        noise=noise_preset(args.noise),
+        dirt=DirtConfig(initial=args.dirt, initial_fraction=args.dirt_fraction, accumulate_per_s=args.accumulate),
+    )
+    sim = Simulation(room, config, seed=args.seed)  # checks the start pose against the robot
+    return room, controller, config, sim
+
+
+def _result_record(args, argv, config, result, wall: float) -> dict:
+    rec = {
+        "coverage": result.coverage,
+        "time_to_90_s": result.time_to_90_s,
+        "path_length_m": result.path_length_m,
+        "redundancy": result.redundancy,
+        "bumps": result.bumps,
+        "dirt_removed": result.dirt_removed,
+        "seed": args.seed,
+        "map": os.fspath(args.map),
+        "controller": args.controller,
+        "noise": args.noise,
+        "seconds": args.seconds,
+        "version": __version__,
+        "command": ["robotsim", *argv],
+        "wall_time_s": wall,
+        "metrics": result.to_dict(),
+        "config": config.to_dict(),
+    }
+    return rec
+
+
+def write_json_atomic(path: str, data: dict) -> None:
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".partial", dir=folder)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            json.dump(data, fh, indent=2, allow_nan=False)
+            fh.write("\n")
+        from robotsim.video import _chmod_like_new_file
+
+        _chmod_like_new_file(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+
+
+def _check_out_dir(path: str) -> None:
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise RoomError("exists and is not a directory", path, "--out")
+
+
+# ---------------------------------------------------------------- run
+
+
+@command
+def _add_run(sub) -> None:
+    p = sub.add_parser("run", help="run one episode without video; print metrics, write DIR/result.json",
+                       description="Run one episode headless; print its metrics and write DIR/result.json.")
+    add_episode_args(p)
+    p.add_argument("--out", required=True, metavar="DIR", help="folder for result.json (created if missing)")
+    p.set_defaults(handler=_run)
+
+
+def _run(args, argv) -> int:
+    from robotsim.episode import run_episode
+
+    _check_out_dir(args.out)
+    room, controller, config, sim = prepare_episode(args)
+    t0 = time.perf_counter()
+    result = run_episode(room, controller, args.seconds, seed=args.seed, config=config, sim=sim)
+    wall = time.perf_counter() - t0
+    os.makedirs(args.out, exist_ok=True)
+    write_json_atomic(os.path.join(args.out, "result.json"), _result_record(args, argv, config, result, wall))
+    print(result.summary())
+    print(f"wrote {os.path.join(args.out, 'result.json')}  ({args.seconds:g} s simulated in {wall:.2f} s)")
+    return 0
+
+
+# ---------------------------------------------------------------- render
+
+
+@command
+def _add_render(sub) -> None:
+    p = sub.add_parser("render", help="run one episode and write a top-down H.264 MP4",
+                       description="Run one episode and encode it as a browser-playable H.264 MP4.")
+    add_episode_args(p)
+    p.add_argument("--speedup", type=_positive_float("--speedup"), default=10.0,
+                   help="simulated seconds per video second (default 10: 10 min -> 1 min clip)")
+    p.add_argument("--fps", type=_positive_float("--fps"), default=30.0, help="video frame rate (default 30)")
+    p.add_argument("--size", type=_nonneg_int("--size"), default=640, help="frame size in pixels, even (default 640)")
+    p.add_argument("--out", required=True, metavar="FILE.mp4", help="output video (e.g. videos/NAME.mp4)")
+    p.set_defaults(handler=_render)
+
+
+def _render(args, argv) -> int:
+    from robotsim.episode import run_episode
+    from robotsim.render import RenderConfig, Renderer
+    from robotsim.video import VideoWriter
+
+    if not args.out.lower().endswith(".mp4"):
+        raise RoomError("must end in .mp4", args.out, "--out")
+    if os.path.isdir(args.out):
+        raise RoomError("is a directory", args.out, "--out")
+    if args.size < 64 or args.size % 2:
+        raise RoomError(f"must be an even number >= 64, got {args.size}", field="--size")
+    room, controller, config, sim = prepare_episode(args)
+    renderer = Renderer(room, RenderConfig(size=args.size))
+    hud = {"controller": args.controller, "noise": args.noise}
+    t0 = time.perf_counter()
+    with VideoWriter(args.out, (args.size, args.size), fps=args.fps) as video:
+        result = run_episode(
+            room, controller, args.seconds, seed=args.seed, config=config, sim=sim,
+            on_frame=lambda s: video.write(renderer.frame(s, hud=hud)),
+            frame_every_s=args.speedup / args.fps,
+        )
+    wall = time.perf_counter() - t0
+    print(result.summary())
+    print(f"wrote {args.out}  ({video.frames} frames, {video.frames / args.fps:.1f} s of video, {wall:.1f} s)")
+    return 0
+
+
+# ---------------------------------------------------------------- bench
+
+
+@command
+def _add_bench(sub) -> None:
+    p = sub.add_parser("bench", help="measure physics (x real time) and render+encode (frames/s) speed",
+                       description="Physics with a controller, no rendering (realtime_factor), and "
+                       "rendering + H.264 encoding at 640x640 (render_fps).")
+    p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    p.add_argument("--seconds", type=_positive_float("--seconds"), default=600.0,
+                   help="simulated seconds per physics run (default 600)")
+    p.add_argument("--frames", type=_nonneg_int("--frames"), default=600, help="frames to render (default 600)")
+    p.add_argument("--repeats", type=_nonneg_int("--repeats"), default=3, help="timed runs, best kept (default 3)")
+    p.set_defaults(handler=_bench)
+
+
+def _bench(args, argv) -> int:
+    from robotsim.bench import run_bench
+
+    if args.repeats < 1 or args.frames < 1:
+        raise RoomError("must be >= 1", field="--repeats/--frames")
+    figures = run_bench(seconds=args.seconds, frames=args.frames, repeats=args.repeats)
+    if args.json:
+        print(json.dumps(figures, indent=2))
+    else:
+        print(f"physics: {figures['sim_seconds']:g} simulated s in {figures['physics_wall_s']:.3f} s "
+              f"-> realtime_factor {figures['realtime_factor']:.0f}x  ({figures['physics_setup']})")
+        print(f"render:  {figures['frames']} frames {figures['frame_size']} drawn + H.264-encoded in "
+              f"{figures['render_wall_s']:.3f} s -> render_fps {figures['render_fps']:.0f}")
+    return 0
