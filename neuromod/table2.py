@@ -127,7 +127,7 @@ def run_table2(out, budget: Budget = Budget(), seed: int = 0, workers: int | Non
                                  str(out), "--out") from None
     t0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
-    per_seed, rows, stats, rl_params, curves, fig8 = [], [], [], {}, {}, {}
+    per_seed, rows, stats, rl_params, curves, fig8, portable = [], [], [], {}, {}, {}, {}
     with executor(workers, scheduler) as pool:
         for n in SETTINGS:
             world = World(n_obstacles=n)
@@ -166,6 +166,8 @@ def run_table2(out, budget: Budget = Budget(), seed: int = 0, workers: int | Non
             log = train_with_genome(task, genome, record_params=True).params_log
             fig8[n] = {"run": best_run["run"], "env_seed": best_run["env_seed"],
                        "params_log": log[:FIG8_EPISODES]}
+            portable[n] = _portable_genome(specs[n], evo_dir, grn, pool, budget, seed)
+            write_atomic(out / f"best_obstacles{n}.json", json.dumps(portable[n], indent=1) + "\n")
     wall = time.perf_counter() - t0
 
     for n in SETTINGS:
@@ -185,8 +187,48 @@ def run_table2(out, budget: Budget = Budget(), seed: int = 0, workers: int | Non
     write_atomic(out / "table2.md", markdown)
     write_json(out / "table2.json", {**meta, "rows": rows, "stats": stats, "per_seed": per_seed,
                                      "fig8": {str(n): {"run": v["run"], "env_seed": v["env_seed"]}
-                                              for n, v in fig8.items()}})
+                                              for n, v in fig8.items()},
+                                     "portable": {str(n): g["meta"]["selection"] for n, g in portable.items()}})
     return {"rows": rows, "stats": stats, "markdown": markdown, "wall_s": wall}
+
+
+def _cross_scores(item) -> list[float]:
+    """Training score of one genome on each task (a worker entry)."""
+    genome_dict, tasks = item
+    genome = Genome.from_json(genome_dict)
+    return [train_with_genome(task, genome).train_score for task in tasks]
+
+
+def _portable_genome(spec: EvolveSpec, evo_dir: Path, grn_runs: list[dict], pool, budget: Budget,
+                     seed: int) -> dict:
+    """The run-best genome that trains best on every run's task, not only its own.
+
+    Each run's best genome is evolved for one map and one random stream; the
+    one to ship (assets/genomes) is chosen by its mean training score over
+    all the runs' tasks, so it is the one most likely to carry over to a new
+    map.
+    """
+    tasks = spec.tasks()
+    genomes = [json.loads((evo_dir / r["genome"]).read_text()) for r in grn_runs]
+    for g in genomes:
+        g.pop("meta", None)
+    futures = [pool.submit(_cross_scores, (g, tasks)) for g in genomes]
+    scores = np.array([f.result() for f in futures])  # (genome, task)
+    i = int(np.argmax(scores.mean(axis=1)))
+    own = float(np.mean(np.diag(scores)))
+    chosen = dict(genomes[i])
+    chosen["meta"] = {
+        "source": f"neuromod table2, {spec.world.n_obstacles} obstacles, run {i} of {len(genomes)}",
+        "version": __version__, "evolution_seed": seed, "budget": budget.to_dict(),
+        "train": spec.cfg.to_dict(), "run": i, "env_seed": tasks[i].env_seed,
+        "selection": {"rule": "highest mean training score over every run's task (map and seed)",
+                      "mean_train_all_tasks": float(scores[i].mean()),
+                      "std_train_all_tasks": _sd(scores[i]),
+                      "own_task_train": float(scores[i, i]),
+                      "mean_own_task_train_all_runs": own,
+                      "mean_cross_train_all_runs": float(scores.mean())},
+    }
+    return chosen
 
 
 def _curves(evo_dir: Path, runs: int) -> np.ndarray:

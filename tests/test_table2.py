@@ -36,6 +36,11 @@ def test_table2_quick_end_to_end(tmp_path, capsys):
     for name in ("fig6_per_seed_obstacles0.png", "fig7_per_seed_obstacles30.png",
                  "fig8_modulation_obstacles30.png", "fitness_generations.png"):
         assert (out / name).read_bytes()[:4] == b"\x89PNG"
+    from neuromod.grn import Genome
+
+    for n in (0, 30):
+        g = Genome.from_json(out / f"best_obstacles{n}.json")
+        assert g.size >= 8 and "selection" in json.loads((out / f"best_obstacles{n}.json").read_text())["meta"]
     # A second call into the same folder reuses the finished evolutions and sweeps.
     before = (out / "evolve_obstacles30" / "checkpoint.json").read_bytes()
     assert main(["table2", "--out", str(out), "--quick", "--workers", "1", "--quiet"]) == 0
