@@ -491,10 +491,10 @@ def _write_run_files(out, spec: EvolveSpec, runs: list[GRNEvolution], started: s
         record["meta"] = {**meta, "fitness": fit, "generation": es.generation,
                           "obstacles": spec.world.n_obstacles if not spec.world.map_file else None,
                           "map": spec.world.map_file}
-        write_atomic(folder / "best_genome.json", json_dumps(record))
+        write_atomic(folder / "best_genome.json", _json_text(record))
 
 
-def json_dumps(obj) -> str:
+def _json_text(obj) -> str:
     return json.dumps(obj, indent=1) + "\n"
 
 
