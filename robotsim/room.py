@@ -115,8 +115,10 @@ class Room:
         """True if a disc of ``radius`` at (x, y) lies inside the room and touches no obstacle."""
         if not (radius <= x <= self.size - radius and radius <= y <= self.size - radius):
             return False
-        hit = self.space.point_query_nearest((x, y), radius, OBSTACLE_FILTER)
-        return hit is None or hit.distance >= radius
+        # A hair of extra reach: chipmunk's bounding-box prefilter misses points
+        # lying exactly on a shape's corner, and touching counts as not clear.
+        hit = self.space.point_query_nearest((x, y), radius + 1e-6, OBSTACLE_FILTER)
+        return hit is None or hit.distance > radius
 
     def cell_center(self, row: int, col: int) -> tuple[float, float]:
         """Centre of grid cell (row, col) in metres (row 0 is north)."""
