@@ -150,6 +150,10 @@ class Room:
             occ[iy0:iy1, ix0:ix1] |= shape.covers(xs[iy0:iy1, ix0:ix1], ys[iy0:iy1, ix0:ix1])
         return occ
 
+    def free_mask(self, pixels_per_cell: int = 20) -> np.ndarray:
+        """Boolean floor raster (True = floor), the same grid the dirt field uses (row 0 south)."""
+        return ~self.occupancy(self.cell_size / pixels_per_cell)
+
     def default_start(self, radius: float) -> Pose:
         """The map's start pose, or else the centre of the free cell nearest the south-west corner.
 

@@ -1,0 +1,106 @@
+"""Range rays, noise sources and their presets, and the renderer's overlays."""
+
+import math
+
+import numpy as np
+import pytest
+
+from robotsim.errors import RoomError
+from robotsim.noise import NOISE_PRESETS, NoiseConfig, noise_preset, odometry_increment, sample_odometry
+from robotsim.room import Pose, Room
+from robotsim.shapes import Rect
+from robotsim.sim import SimConfig, Simulation
+
+
+def test_world_rays_read_distances_to_walls_and_obstacles():
+    room = Room(cell_size=0.4, shapes=(Rect(2.9, 2.0, 0.2, 0.4),))
+    sim = Simulation(room, seed=0, start=Pose(2.3, 3.5, 0.7))
+    n, e, s, w = sim.ranges().world
+    assert n == pytest.approx(0.5)  # north wall at 4.0
+    assert e == pytest.approx(0.8)  # the east wall is 1.7 m away: reads the 2-cell cap
+    assert s == pytest.approx(0.8) and w == pytest.approx(0.8)
+
+
+def test_world_ray_cap_and_fan():
+    room = Room(cell_size=0.4, shapes=(Rect(2.9, 2.0, 0.2, 0.4),))
+    sim = Simulation(room, seed=0, start=Pose(2.3, 2.0, math.pi / 2))
+    r = sim.ranges()
+    assert r.world[1] == pytest.approx(0.5)  # the box's west face at x = 2.8
+    assert r.world[0] == pytest.approx(0.8)  # capped at 2 cells
+    fan = dict(zip(sim.config.robot.fan_angles_deg, r.fan))
+    assert fan[-90.0] == pytest.approx(0.5)  # heading north, the box is to the right
+    assert fan[0.0] == pytest.approx(1.0)
+
+
+def test_range_noise_and_dropouts():
+    cfg = SimConfig(noise=NoiseConfig(range_sigma=0.01, range_dropout=0.3))
+    sim = Simulation(Room(cell_size=0.4), cfg, seed=0, start=Pose(2.0, 3.6, 0.0))
+    north = np.array([sim.ranges().world[0] for _ in range(400)])
+    dropped = np.isclose(north, 0.8)
+    assert 0.2 < dropped.mean() < 0.4
+    assert abs(north[~dropped].mean() - 0.4) < 0.005 and north[~dropped].std() > 0.005
+
+
+def test_missed_bumps_hide_contacts_but_metrics_count_them():
+    cfg = SimConfig(noise=NoiseConfig(bump_miss=1.0))
+    sim = Simulation(Room(cell_size=0.4), cfg, seed=0, start=Pose(2.0, 3.5, math.pi / 2))
+    sim.set_wheel_speeds(0.2, 0.2)
+    sim.step(300)
+    assert sim.true_bumpers() == (True, True)
+    assert sim.bumpers() == (False, False) and not sim.observe().bumped
+    assert sim.bump_count >= 1
+
+
+def test_wheel_noise_and_slip_bend_the_path_but_not_the_encoders():
+    from robotsim.motion import drive_straight
+
+    cfg = SimConfig(noise=NoiseConfig(wheel_speed_sigma=0.05, slip_sigma=0.05))
+    sim = Simulation(Room(cell_size=0.4), cfg, seed=1, start=Pose(0.5, 2.0, 0.0))
+    drive_straight(sim, 2.0)
+    p, o = sim.pose(), sim.odometry()
+    assert abs(p.x - 2.5) > 0.01 or abs(p.y - 2.0) > 0.01
+    assert math.hypot(p.x - o.x, p.y - o.y) > 0.005  # slip is invisible to the encoders
+
+
+def test_odometry_model_is_unbiased_and_spreads_with_alpha():
+    rng = np.random.default_rng(0)
+    inc = odometry_increment((0, 0, 0), (0.1, 0.02, 0.3))
+    samples = np.array([sample_odometry((0, 0, 0), inc, (0.05, 0.05, 0.05, 0.05), rng) for _ in range(4000)])
+    assert samples.mean(axis=0) == pytest.approx([0.1, 0.02, 0.3], abs=0.005)
+    assert samples.std(axis=0).min() > 1e-3
+    exact = sample_odometry((0, 0, 0), inc, (0, 0, 0, 0), rng)
+    assert exact == pytest.approx((0.1, 0.02, 0.3))
+    # Backing up reads as negative translation, not a half turn.
+    r1, tr, r2 = odometry_increment((0, 0, 0), (-0.05, 0, 0))
+    assert tr == pytest.approx(-0.05) and abs(r1) < 1e-9 and abs(r2) < 1e-9
+
+
+def test_presets():
+    assert not NOISE_PRESETS["none"].enabled
+    assert NOISE_PRESETS["mild"].enabled and NOISE_PRESETS["realistic"].enabled
+    assert NOISE_PRESETS["realistic"].slip_sigma > NOISE_PRESETS["mild"].slip_sigma
+    with pytest.raises(RoomError, match="unknown noise preset"):
+        noise_preset("loud")
+    with pytest.raises(RoomError, match="bump_miss"):
+        Simulation(Room(cell_size=0.4), SimConfig(noise=NoiseConfig(bump_miss=1.5)))
+
+
+def test_renderer_overlays_and_frame_format():
+    from robotsim.render import Renderer
+
+    room = Room(cell_size=0.4, shapes=(Rect(1.0, 1.0, 0.4, 0.4, 0.3),))
+    sim = Simulation(room, seed=0, start=Pose(2.0, 2.0, 0.0))
+    sim.set_wheel_speeds(0.3, 0.2)
+    sim.step(120)
+    r = Renderer(room)
+    plain = r.frame(sim)
+    assert plain.shape == (640, 640, 3) and plain.dtype == np.uint8
+    states = np.zeros((10, 10), np.int8)
+    states[0, :] = 2
+    with_overlay = r.frame(sim, cell_states=states, hud={"alpha": 0.12, "gamma": 0.9, "lambda": 0.7,
+                                                          "reward": 1.0, "action": "N"})
+    assert not np.array_equal(plain, with_overlay)
+    # Drawing a frame is side-effect free on the simulation.
+    assert sim.time == pytest.approx(2.0)
+    with pytest.raises(ValueError):
+        r.frame(sim, cell_states=np.zeros((3, 3)))
