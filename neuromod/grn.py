@@ -48,9 +48,12 @@ def _grn_steps(W, conc, n_inputs, inputs, delta, n_steps, scratch):
 
     W is E - I with zero columns for outputs (they do not regulate) and zero
     rows for inputs (they are not regulated); scratch has the length of conc.
-    The output columns are skipped rather than multiplied by their zeros:
-    adding 0.0 leaves the sum bit for bit unchanged, so this is the same
-    arithmetic as the full product, 4 columns cheaper.
+    The product is accumulated column by column: every target keeps its own
+    sum, added to in regulator order exactly as a row-by-row dot product
+    would, but the targets are independent (no chain of dependent additions),
+    and columns of zero concentration are skipped (evolved networks switch
+    many proteins off), as are the output columns. Skipping a zero term leaves
+    a sum bit for bit unchanged. Fastest with W in Fortran order (GRN.W).
     """
     n = conc.shape[0]
     for i in range(n_inputs):
@@ -58,14 +61,19 @@ def _grn_steps(W, conc, n_inputs, inputs, delta, n_steps, scratch):
     first_reg = n_inputs + 4
     rate = delta / n
     for _ in range(n_steps):
+        for j in range(n_inputs, n):
+            scratch[j] = 0.0
+        for k in range(n):
+            if n_inputs <= k < first_reg:
+                continue
+            ck = conc[k]
+            if ck == 0.0:
+                continue
+            for j in range(n_inputs, n):
+                scratch[j] += W[j, k] * ck
         total = 0.0
         for j in range(n_inputs, n):
-            acc = 0.0
-            for k in range(n_inputs):
-                acc += W[j, k] * conc[k]
-            for k in range(first_reg, n):
-                acc += W[j, k] * conc[k]
-            value = conc[j] + rate * acc
+            value = conc[j] + rate * scratch[j]
             if value < 0.0:
                 value = 0.0
             scratch[j] = value
@@ -263,7 +271,8 @@ class GRN:
         if not isinstance(genome, Genome):
             raise TypeError(f"GRN needs a Genome, got {type(genome).__name__}")
         self.genome = genome
-        self.W = interaction_matrix(genome)
+        # Fortran order: the kernel runs down W's columns.
+        self.W = np.asfortranarray(interaction_matrix(genome))
         self.W.setflags(write=False)
         self.n = genome.size
         self._conc = np.empty(self.n)
