@@ -293,3 +293,14 @@ def _bench(args, argv) -> int:
         print(f"render:  {figures['frames']} frames {figures['frame_size']} drawn + H.264-encoded in "
               f"{figures['render_wall_s']:.3f} s -> render_fps {figures['render_fps']:.0f}")
     return 0
+
+
+# ---------------------------------------------------------------- the bridge (transfer, demo)
+
+
+@command
+def _add_bridge(sub) -> None:
+    # This file is a composition root: it alone may reach the bridge, which imports neuromod.
+    from discretizer.cli import add_commands
+
+    add_commands(sub)

@@ -1,0 +1,213 @@
+"""The bridge's commands, registered into ``python -m robotsim``: ``transfer`` and ``demo``.
+
+Registration imports only argparse; the work imports neuromod, robotsim and
+the discretizer when a command runs. Every input is checked before anything
+is written; bad input becomes a RoomError (one line, exit code 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from pathlib import Path
+
+DEFAULT_GENOME = Path(__file__).resolve().parent.parent / "assets" / "genomes" / "best_obstacles30.json"
+DEFAULT_ROOM = Path(__file__).resolve().parent.parent / "assets" / "maps" / "furnished.yaml"
+CONTROLLER_NAMES = ("bounce", "spiral", "wall", "boustrophedon")
+
+
+def _unit(flag):
+    def parse(text):
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} must be a number, got {text!r}") from None
+        if not 0.0 <= v <= 1.0:
+            raise argparse.ArgumentTypeError(f"{flag} must be in [0, 1], got {text}")
+        return v
+    return parse
+
+
+def _positive(flag, kind=int):
+    def parse(text):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} must be a positive number, got {text!r}") from None
+        if not v > 0:
+            raise argparse.ArgumentTypeError(f"{flag} must be positive, got {text}")
+        return v
+    return parse
+
+
+def _seed(text):
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--seed must be an integer, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"--seed must be >= 0, got {v}")
+    return v
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--episodes", type=_positive("--episodes"), default=50, help="grid training episodes")
+    p.add_argument("--steps", type=_positive("--steps"), default=200, help="agent steps (primitives) per run")
+    p.add_argument("--seed", type=_seed, default=0)
+    p.add_argument("--noise", choices=("none", "mild", "realistic"), default="none",
+                   help="physics noise preset; with noise the robot localises by odometry")
+    p.add_argument("--learn-online", action="store_true", help="keep learning during the evaluation runs")
+    p.add_argument("--controllers", default=",".join(CONTROLLER_NAMES),
+                   help="classic controllers to run beside the agent (comma-separated, or 'none')")
+    p.add_argument("--video", default=None, metavar="MP4", help="also render the physics run to this H.264 file")
+    p.add_argument("--speedup", type=_positive("--speedup", float), default=8.0,
+                   help="simulated seconds per video second / 1 (default 8)")
+
+
+def add_commands(sub) -> None:
+    p = sub.add_parser("transfer", help="train on the grid version of a room, then run the agent on the grid "
+                       "and in physics, beside the classic controllers",
+                       description="Grid-to-physics transfer of a SARSA(lambda) agent (fixed or GRN-modulated).")
+    p.add_argument("--map", required=True, metavar="FILE", help="room: a map YAML or a ROS map_server YAML")
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--genome", metavar="FILE", help="evolved GRN genome JSON (assets/genomes/*.json)")
+    g.add_argument("--alpha", type=_unit("--alpha"), help="fixed learning rate (with --gamma and --lam)")
+    g.add_argument("--q-table", metavar="NPZ", help="a Q-table from `neuromod train` (key Q), instead of training")
+    p.add_argument("--gamma", type=_unit("--gamma"), default=None)
+    p.add_argument("--lam", type=_unit("--lam"), default=None)
+    _common(p)
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder (result.json, coverage.png)")
+    p.set_defaults(handler=_transfer)
+
+    p = sub.add_parser("demo", help="the main job: a shipped evolved GRN trained on the grid version of the "
+                       "furnished room, run in physics, on video, beside the classic controllers")
+    p.add_argument("--map", default=str(DEFAULT_ROOM), metavar="FILE")
+    p.add_argument("--genome", default=str(DEFAULT_GENOME), metavar="FILE")
+    _common(p)
+    p.set_defaults(video="videos/demo.mp4", out="runs/demo")
+    p.add_argument("--out", default="runs/demo", metavar="DIR")
+    p.set_defaults(handler=_demo, q_table=None, alpha=None, gamma=None, lam=None)
+
+
+def _spec(args):
+    from robotsim.errors import RoomError
+
+    from discretizer.transfer import AgentSpec
+    from neuromod.errors import InputError
+
+    if args.genome:
+        from neuromod.grn import Genome
+
+        try:
+            return AgentSpec(genome=Genome.from_json(args.genome))
+        except InputError as err:
+            raise RoomError(str(err)) from None
+        except OSError as err:
+            raise RoomError(f"cannot read genome ({err.strerror})", args.genome, "--genome") from None
+    if args.q_table:
+        return None
+    if args.gamma is None or args.lam is None:
+        raise RoomError("--alpha needs --gamma and --lam too", field="--alpha")
+    return AgentSpec(params=(args.alpha, args.gamma, args.lam))
+
+
+def _load_q(path):
+    import numpy as np
+    from robotsim.errors import RoomError
+
+    from neuromod.grid import N_ACTIONS, N_STATES
+
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            if "Q" not in z.files:
+                raise RoomError(f"has no array 'Q' (found {', '.join(z.files) or 'none'})", path, "--q-table")
+            Q = z["Q"]
+    except (OSError, ValueError) as err:
+        raise RoomError(f"not a readable .npz file ({err})", path, "--q-table") from None
+    if Q.shape != (N_STATES, N_ACTIONS):
+        raise RoomError(f"Q has shape {Q.shape}, the state space needs {(N_STATES, N_ACTIONS)}", path,
+                        "--q-table")
+    if not np.all(np.isfinite(Q)):
+        raise RoomError("Q holds NaN or infinite values", path, "--q-table")
+    return Q.astype(np.float64)
+
+
+def _controllers(text):
+    from robotsim.errors import RoomError
+
+    if text.strip().lower() == "none":
+        return ()
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    for n in names:
+        if n not in CONTROLLER_NAMES:
+            raise RoomError(f"unknown controller {n!r} (choose from {', '.join(CONTROLLER_NAMES)})",
+                            field="--controllers")
+    return names
+
+
+def _run(args, argv, demo: bool) -> int:
+    from robotsim.errors import RoomError
+    from robotsim.room import load_room
+
+    from discretizer.plots import coverage_figure
+    from discretizer.transfer import transfer
+    from discretizer.video import AgentVideo
+    from neuromod.io import write_json
+
+    t0 = time.perf_counter()
+    load_room(args.map)  # a bad room fails here, before anything is written
+    spec = _spec(args)
+    q = _load_q(args.q_table) if args.q_table else None
+    controllers = _controllers(args.controllers)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise RoomError("exists and is not a folder", str(out), "--out")
+    if args.video and not str(args.video).endswith(".mp4"):
+        raise RoomError("must end in .mp4", args.video, "--video")
+    out.mkdir(parents=True, exist_ok=True)
+    video = AgentVideo(args.video, speedup=args.speedup) if args.video else None
+    try:
+        result = transfer(args.map, spec, episodes=args.episodes, steps=args.steps, seed=args.seed,
+                          noise=args.noise, learn_online=args.learn_online, controllers=controllers,
+                          video=video, q_table=q)
+    except ValueError as err:  # a room with no cell for the robot, a start cell that is obstructed
+        raise RoomError(str(err)) from None
+    result["command"] = ["robotsim", *argv]
+    result["video"] = args.video
+    write_json(out / "result.json", result)
+    coverage_figure(result, out / "coverage.png")
+    print(format_table(result))
+    where = f"{out}/result.json, {out}/coverage.png" + (f", {args.video}" if args.video else "")
+    print(f"{time.perf_counter() - t0:.1f} s wall -> {where}")
+    return 0
+
+
+def format_table(r: dict) -> str:
+    a = r["agent"]
+    who = "GRN-modulated" if a["type"] == "grn" else (
+        "Q-table" if a["type"] == "q_table" else f"fixed a={a['alpha']:g} g={a['gamma']:g} l={a['lam']:g}")
+    lines = [f"{r['map']}: SARSA(lambda) agent ({who}), trained {r['episodes']} grid episodes "
+             f"(train score {r['train_score'] if r['train_score'] is None else round(r['train_score'], 3)}), {r['steps']} steps, noise {r['noise']}, seed {r['seed']}",
+             f"{'':24s}{'cells cleaned':>14s}{'floor covered':>15s}{'sim time':>10s}",
+             f"{'agent on the grid':24s}{r['grid']['coverage']:14.3f}{'':>15s}{'':>10s}",
+             f"{'agent in physics':24s}{r['physics']['coverage']:14.3f}{r['physics']['floor_coverage']:15.3f}"
+             f"{r['physics']['time_s']:9.0f}s"]
+    for name, c in r.get("controllers", {}).items():
+        lines.append(f"{name + ' controller':24s}{c['coverage']:14.3f}{c['floor_coverage']:15.3f}"
+                     f"{r['physics']['time_s']:9.0f}s")
+    ratio = r["transfer_ratio"]
+    lines.append(f"transfer ratio {ratio:.3f}" if ratio is not None else "transfer ratio undefined (grid cleaned 0)")
+    lines.append(f"primitives: {r['primitives']}, success rate {r['primitive_success_rate']:.3f}, blocked "
+                 f"{r['blocked']}, mean position error {100 * r['mean_position_error_m']:.1f} cm, "
+                 f"outcomes {r['reasons']}")
+    return "\n".join(lines)
+
+
+def _transfer(args, argv) -> int:
+    return _run(args, argv, demo=False)
+
+
+def _demo(args, argv) -> int:
+    os.makedirs("videos", exist_ok=True)
+    return _run(args, argv, demo=True)

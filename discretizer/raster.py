@@ -1,0 +1,47 @@
+"""A continuous room as the paper's 10x10 ternary cells.
+
+Thresholds (documented in docs/BRIDGE.md):
+
+- a cell is OBSTRUCTED when the robot cannot sit at its centre: a disc of the
+  robot's radius plus ``clearance`` there would leave the room or touch an
+  obstacle;
+- a free cell is DIRTY when more than ``dirty_threshold`` of its floor is
+  still dirty. A robot driving through a cell's centre sweeps a 0.30 m swath
+  of the 0.40 m cell, leaving about a quarter; 0.5 sits between the two.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from neuromod.grid import CLEAN, DIRTY, OBSTRUCTED
+from neuromod.maps import GridMap
+
+DIRTY_THRESHOLD = 0.5
+CLEARANCE = 0.005  # metres; keeps a cell whose centre the robot only just fits in from counting as free
+
+
+def obstacle_cells(room, robot_radius: float, clearance: float = CLEARANCE) -> np.ndarray:
+    """(10, 10) bool, row 0 north: True where the robot cannot sit at the cell's centre."""
+    n = room.n_cells
+    blocked = np.zeros((n, n), dtype=bool)
+    for r in range(n):
+        for c in range(n):
+            x, y = room.cell_center(r, c)
+            blocked[r, c] = not room.point_clear(x, y, robot_radius + clearance)
+    return blocked
+
+
+def grid_version(room, robot_radius: float, name: str | None = None) -> GridMap:
+    """The room as a walled grid map (a physical room cannot wrap)."""
+    blocked = obstacle_cells(room, robot_radius)
+    if blocked.all():
+        raise ValueError(f"{room.source}: no cell has room for a {robot_radius:g} m robot at its centre")
+    return GridMap(blocked, wrap=False, name=name or getattr(room, "name", "room"))
+
+
+def cell_states(obstacles: np.ndarray, cell_dirt: np.ndarray, dirty_threshold: float = DIRTY_THRESHOLD) -> np.ndarray:
+    """(10, 10) ternary cells from the obstacle mask and each cell's dirty fraction."""
+    states = np.where(np.asarray(cell_dirt) > dirty_threshold, DIRTY, CLEAN).astype(np.int64)
+    states[np.asarray(obstacles, dtype=bool)] = OBSTRUCTED
+    return states

@@ -1,0 +1,179 @@
+"""Grid-to-physics transfer: one agent, trained on the grid version of a room, run in both worlds.
+
+The agent trains on the rasterised room (``wrap: false``) with the grid
+kernel, then runs for the same number of steps from the same start cell on
+the grid (``neuromod/GridCoverage-v0``) and in physics
+(``neuromod/PhysicsCoverage-v0``), frozen or still learning, with the very
+same exploration uniforms. The classic controllers of robotsim then drive the
+same room for the same simulated time.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from discretizer.env_physics import PhysicsCoverageEnv
+from discretizer.primitives import PrimitiveConfig
+from discretizer.raster import cell_states, grid_version
+from discretizer.sensing import SensingConfig
+from neuromod.agent import FixedParams, GRNParams, SarsaAgent
+from neuromod.env_grid import GridCoverageEnv
+from neuromod.grid import ADJACENT_DIGIT, DIRTY, MOVES, OBSTRUCTED
+from neuromod.training import Modulation, TrainConfig, train_agent
+
+AGREEMENT_TOL_M = 0.05  # a primitive ends "on" its cell centre within this
+
+
+@dataclass(frozen=True)
+class AgentSpec:
+    """Fixed (alpha, gamma, lambda), or a GRN genome that modulates them."""
+
+    params: tuple[float, float, float] | None = None
+    genome: object | None = None
+
+    def params_source(self):
+        return GRNParams(self.genome) if self.genome is not None else FixedParams(*self.params)
+
+    def modulation(self) -> Modulation | None:
+        if self.genome is None:
+            return None
+        source = GRNParams(self.genome)  # reset and warmed up
+        return Modulation(source.grn.W, source.grn.concentrations, float(self.genome.delta))
+
+    def describe(self) -> dict:
+        if self.genome is not None:
+            return {"type": "grn", "genome": self.genome.to_dict()}
+        return {"type": "fixed", "alpha": self.params[0], "gamma": self.params[1], "lam": self.params[2]}
+
+
+def run_agent(env, agent: SarsaAgent, steps: int, uniforms: np.ndarray, start, seed: int,
+              options: dict | None = None, on_step=None) -> dict:
+    """Roll the agent out for ``steps`` steps; the coverage after each step and the primitive results."""
+    obs, info = env.reset(seed=seed, options={"start": start, **(options or {})})
+    action = agent.begin(obs, uniforms[0])
+    curve, params, primitives, rewards = [0.0], [], [], 0.0
+    for t in range(steps):
+        prev_info = info
+        obs, reward, terminated, truncated, info = env.step(action)
+        rewards += reward
+        if info.get("primitive") is not None:
+            primitives.append((info["primitive"], prev_info))
+        action = agent.step(reward, obs, uniforms[t + 1])
+        curve.append(float(info["coverage"]))
+        params.append(tuple(float(v) for v in agent.values))
+        if on_step is not None:
+            on_step(t, reward, action, agent.values)
+    return {"coverage": float(info["coverage"]), "curve": curve, "params": params, "reward": rewards,
+            "info": info, "primitives": primitives}
+
+
+def primitive_stats(primitives, obstacles: np.ndarray) -> dict:
+    """How often a primitive did what the grid does: moved into a free cell, stayed at an obstructed one."""
+    n = len(primitives)
+    agree, errors, reasons = 0, [], {}
+    for result, before in primitives:
+        reasons[result.reason] = reasons.get(result.reason, 0) + 1
+        r, c = before["position"]
+        tr, tc = r + int(MOVES[result.action, 0]), c + int(MOVES[result.action, 1])
+        inside = 0 <= tr < obstacles.shape[0] and 0 <= tc < obstacles.shape[1]
+        free = inside and not obstacles[tr, tc]
+        expected_move = free
+        done = result.success if expected_move else result.blocked
+        if done and result.position_error_m <= AGREEMENT_TOL_M:
+            agree += 1
+        errors.append(result.position_error_m)
+    return {"primitives": n, "primitive_success_rate": agree / n if n else 1.0,
+            "blocked": sum(1 for p, _ in primitives if p.blocked), "reasons": reasons,
+            "mean_position_error_m": float(np.mean(errors)) if errors else 0.0,
+            "max_position_error_m": float(np.max(errors)) if errors else 0.0,
+            "mean_primitive_s": float(np.mean([p.time_s for p, _ in primitives if p.reason != "refused"] or [0]))}
+
+
+def run_controllers(room, names, seconds: float, seed: int, sim_config, start_pose, obstacles, threshold) -> dict:
+    """Each classic controller for ``seconds`` in the same room from the same pose."""
+    from robotsim import Simulation, make_controller, run_episode
+
+    out = {}
+    for name in names:
+        sim = Simulation(room, sim_config, seed=seed, start=start_pose)
+        captured = {}
+
+        def first(s, captured=captured):
+            if "start" not in captured:
+                captured["start"] = cell_states(obstacles, s.cell_dirt(), threshold) == DIRTY
+
+        result = run_episode(room, make_controller(name, sim_config.robot), seconds, seed=seed, sim=sim,
+                             on_frame=first, frame_every_s=seconds * 10)
+        start_dirty = captured["start"]
+        start_dirty[room.cell_of(start_pose.x, start_pose.y)] = False
+        now = cell_states(obstacles, sim.cell_dirt(), threshold)
+        present = int(start_dirty.sum())
+        out[name] = {"coverage": float((start_dirty & (now != DIRTY)).sum() / present) if present else 1.0,
+                     "floor_coverage": result.coverage, "time_to_90_s": result.time_to_90_s,
+                     "path_length_m": result.path_length_m, "bumps": result.bumps,
+                     "curve": [(float(t), float(c)) for t, c in result.coverage_curve]}
+    return out
+
+
+def transfer(room_path: str, spec: AgentSpec, episodes: int = 50, steps: int = 200, seed: int = 0,
+             noise: str = "none", learn_online: bool = False, controllers=("bounce", "spiral", "wall",
+                                                                           "boustrophedon"),
+             sensing: SensingConfig | None = None, video=None, q_table=None) -> dict:
+    """The whole comparison; ``video`` is an optional ``discretizer.video.AgentVideo``."""
+    from dataclasses import replace
+
+    from robotsim import SimConfig, load_room, noise_preset
+
+    t0 = time.perf_counter()
+    room = load_room(room_path)
+    sim_config = replace(SimConfig(), noise=noise_preset(noise))
+    sensing = sensing or SensingConfig(pose_source="truth" if noise == "none" else "odometry")
+    grid_map = grid_version(room, sim_config.robot.radius)
+    start_pose = room.default_start(sim_config.robot.radius)
+    start = room.cell_of(start_pose.x, start_pose.y)
+    if grid_map.obstacles[start]:
+        start = tuple(int(v) for v in np.argwhere(~grid_map.obstacles)[0])
+    if q_table is None:
+        trained = train_agent(grid_map, TrainConfig(episodes=episodes, steps=steps), seed,
+                              spec.params or (0.0, 0.0, 0.0), modulation=spec.modulation())
+        Q, train_score = trained.Q, trained.train_score
+    else:  # a Q-table trained elsewhere runs greedily-with-epsilon and frozen unless --learn-online
+        Q, train_score = q_table, None
+        spec = AgentSpec(params=(0.1, 0.9, 0.7)) if spec is None else spec
+    uniforms = np.random.default_rng(np.random.SeedSequence([seed, 0x7A5])).random((steps + 1, 2))
+    grid_env = GridCoverageEnv(grid_map, max_steps=steps)
+    grid_run = run_agent(grid_env, SarsaAgent(Q, params=spec.params_source(), learn=learn_online),
+                         steps, uniforms, start, seed)
+    phys_env = PhysicsCoverageEnv(room, noise=noise, sensing=sensing, max_steps=steps, render_mode=None)
+    phys_agent = SarsaAgent(Q, params=spec.params_source(), learn=learn_online)
+    if video is None:
+        phys_run = run_agent(phys_env, phys_agent, steps, uniforms, start, seed)
+    else:
+        with video.recording(phys_env) as (options, on_step):
+            phys_run = run_agent(phys_env, phys_agent, steps, uniforms, start, seed, options=options,
+                                 on_step=on_step)
+    stats = primitive_stats(phys_run["primitives"], grid_map.obstacles)
+    physics_time = float(phys_run["info"]["time_s"])
+    x, y = room.cell_center(*start)
+    from robotsim import Pose
+
+    ctrl = run_controllers(room, controllers, physics_time, seed, sim_config, Pose(x, y, 0.0),
+                           grid_map.obstacles, sensing.dirty_threshold) if controllers else {}
+    grid_cov, phys_cov = grid_run["coverage"], phys_run["coverage"]
+    return {
+        "map": str(room_path), "seed": seed, "noise": noise, "learn_online": learn_online,
+        "episodes": episodes, "steps": steps, "agent": spec.describe() if q_table is None else {"type": "q_table"}, "start_cell": list(start),
+        "grid_obstacles": ["".join("#" if o else "." for o in row) for row in grid_map.obstacles],
+        "train_score": train_score,
+        "grid": {"coverage": grid_cov, "curve": grid_run["curve"], "reward": grid_run["reward"]},
+        "physics": {"coverage": phys_cov, "curve": phys_run["curve"], "reward": phys_run["reward"],
+                    "floor_coverage": float(phys_run["info"]["floor_coverage"]), "time_s": physics_time,
+                    "params": phys_run["params"]},
+        "transfer_ratio": phys_cov / grid_cov if grid_cov > 0 else None,
+        **stats,
+        "controllers": ctrl,
+        "wall_s": time.perf_counter() - t0,
+    }
