@@ -285,6 +285,10 @@ def _bench(args, argv) -> int:
     if args.repeats < 1 or args.frames < 1:
         raise RoomError("must be >= 1", field="--repeats/--frames")
     figures = run_bench(seconds=args.seconds, frames=args.frames, repeats=args.repeats)
+    # The bridge's primitives are measured here too: this file is the composition root.
+    from discretizer.bench import primitive_figures
+
+    figures.update(primitive_figures(repeats=args.repeats))
     if args.json:
         print(json.dumps(figures, indent=2))
     else:
@@ -292,6 +296,9 @@ def _bench(args, argv) -> int:
               f"-> realtime_factor {figures['realtime_factor']:.0f}x  ({figures['physics_setup']})")
         print(f"render:  {figures['frames']} frames {figures['frame_size']} drawn + H.264-encoded in "
               f"{figures['render_wall_s']:.3f} s -> render_fps {figures['render_fps']:.0f}")
+        print(f"bridge:  {figures['primitive_episode_steps']} motion primitives ({figures['primitive_sim_s']:.0f} "
+              f"simulated s) in {figures['primitive_episode_wall_s']:.3f} s -> primitives_per_s "
+              f"{figures['primitives_per_s']:.0f}")
     return 0
 
 
