@@ -155,18 +155,21 @@ class SpiralBounce(RandomBounce):
 
 
 class WallFollow(_Driver):
-    """Keep a wall on the right at a set distance (fan rays); step the distance inward every lap time.
+    """Keep a wall on the right at a set distance (fan rays); every lap time, move on.
 
-    With a fixed distance a wall follower only ever cleans the skirting; moving
-    the line one brush width inward every ``lap_s`` seconds makes it sweep
-    concentric loops, the usual way such robots cover a room's edges first.
+    With a fixed distance a wall follower only ever cleans the skirting of
+    the first obstacle it meets. So every ``lap_s`` seconds it either steps
+    its line one brush width inward (concentric loops: good in open rooms)
+    or, with probability ``p_cross``, turns away by a random angle and
+    crosses to whatever wall it meets next (good among many small obstacles).
     """
 
     name = "wall"
 
-    def __init__(self, robot: RobotConfig, speed: float = 0.25, lap_s: float = 60.0):
+    def __init__(self, robot: RobotConfig, speed: float = 0.25, lap_s: float = 60.0, p_cross: float = 0.5):
         super().__init__(robot, speed)
         self.lap_s = lap_s
+        self.p_cross = p_cross
         self.base = robot.radius + 0.03
         self.step_in = 1.6 * robot.brush_radius
         self.max_offset = max(0.0, min(0.75, robot.fan_range_max - 0.2) - self.base)
@@ -184,9 +187,13 @@ class WallFollow(_Driver):
         self.next_step = self.lap_s
 
     def act(self, obs):
-        if obs.time >= self.next_step:
+        if obs.time >= self.next_step and not self._plan:
             self.next_step = obs.time + self.lap_s
-            self.offset = self.offset + self.step_in if self.offset + self.step_in <= self.max_offset else 0.0
+            if self.rng.random() < self.p_cross:
+                self.offset, self.mode = 0.0, "seek"
+                self.queue_escape(obs, self.rng.uniform(math.pi / 2, math.pi), back_s=0.0)
+            else:
+                self.offset = self.offset + self.step_in if self.offset + self.step_in <= self.max_offset else 0.0
         cmd = self.run_plan(obs)
         if cmd is not None:
             return cmd

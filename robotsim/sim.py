@@ -84,7 +84,7 @@ class Ranges(NamedTuple):
 class Observation:
     """What a controller sees at a control tick. Range rays are cast only if read."""
 
-    __slots__ = ("time", "bumpers", "odometry", "wheel_speeds", "_sim", "_ranges", "_fan")
+    __slots__ = ("time", "bumpers", "odometry", "wheel_speeds", "_sim", "_tick", "_ranges", "_fan")
 
     def __init__(self, sim: "Simulation", bumpers: tuple[bool, bool]):
         self.time = sim.time
@@ -96,13 +96,20 @@ class Observation:
         self.wheel_speeds = (sim._enc_l, sim._enc_r)
         """Encoder wheel speeds (m/s) during the last tick."""
         self._sim = sim
+        self._tick = sim.tick
         self._ranges: Ranges | None = None
         self._fan: tuple[float, ...] | None = None
+
+    def _check_fresh(self) -> None:
+        # Lazy rays cast later would describe a different moment.
+        if self._sim.tick != self._tick:
+            raise RuntimeError("observation is stale: read its ranges before stepping the simulation")
 
     @property
     def ranges(self) -> Ranges:
         """All range readings (world N/E/S/W and the fan), cast on first access."""
         if self._ranges is None:
+            self._check_fresh()
             self._ranges = self._sim.ranges()
             self._fan = self._ranges.fan
         return self._ranges
@@ -111,6 +118,7 @@ class Observation:
     def fan(self) -> tuple[float, ...]:
         """The forward fan only (cheaper than :attr:`ranges` when the world rays are not needed)."""
         if self._fan is None:
+            self._check_fresh()
             self._fan = self._sim.fan_ranges()
         return self._fan
 
@@ -193,7 +201,7 @@ class Simulation:
         self._odom_every = max(1, int(round(cfg.noise.odom_period_s / cfg.dt)))
         self._stamp_from = (s.x, s.y)
         self.trail: list[tuple[float, float]] = [(s.x, s.y)]
-        """True positions at every control tick since reset (for drawing the path)."""
+        """True positions at every control tick since reset (the most recent ~1.4 h of them)."""
         self.path_length = 0.0
         self.bump_count = 0
         self._bump_latch = [False, False]
@@ -320,6 +328,9 @@ class Simulation:
         self.dirt.stamp(x0, y0, x, y, self.config.robot.brush_radius)
         self._stamp_from = (x, y)
         self.trail.append((x, y))
+        if len(self.trail) > 200_000:
+            # Long episodes: keep the recent path only (the renderer draws a minute of it).
+            del self.trail[:100_000]
         n = self.config.noise
         if n.wheel_speed_sigma > 0:
             g = self._rng_wheel.standard_normal(2) * n.wheel_speed_sigma

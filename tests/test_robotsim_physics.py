@@ -121,3 +121,21 @@ def test_odometry_is_exact_without_noise_and_drifts_with_it():
         p, o = sim.pose(), sim.odometry()
         err = math.hypot(p.x - o.x, p.y - o.y) + abs(p.theta - o.theta)
         assert (err < 1e-6) == exact, (preset, err)
+
+
+def test_physics_holds_at_other_rates():
+    cfg = SimConfig(dt=1 / 120, substeps=1, control_hz=10)
+    sim = Simulation(EMPTY, cfg, seed=0, start=Pose(0.6, 2.0, 0.0))
+    drive_straight(sim, 2.0)
+    turn_in_place(sim, math.pi / 2)
+    p = sim.pose()
+    assert abs(p.x - 2.6) < 0.02 and abs(math.degrees(p.theta) - 90) < 1
+    assert _ram(sim, 2000) < 0.005
+
+
+def test_stale_observation_refuses_lazy_rays():
+    sim = Simulation(EMPTY, seed=0, start=Pose(2.0, 2.0, 0.0))
+    obs = sim.observe()
+    sim.step(1)
+    with pytest.raises(RuntimeError, match="stale"):
+        obs.fan
