@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 demo: $(STAMP)
-	$(PY) -m neuromod demo
+	$(PY) -m robotsim demo
 
 test: $(STAMP)
 	$(PY) -m pytest

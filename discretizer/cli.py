@@ -199,8 +199,8 @@ def format_table(r: dict) -> str:
     ratio = r["transfer_ratio"]
     lines.append(f"transfer ratio {ratio:.3f}" if ratio is not None else "transfer ratio undefined (grid cleaned 0)")
     lines.append(f"primitives: {r['primitives']}, success rate {r['primitive_success_rate']:.3f}, blocked "
-                 f"{r['blocked']}, mean position error {100 * r['mean_position_error_m']:.1f} cm, "
-                 f"outcomes {r['reasons']}")
+                 f"{r['blocked']}, mean position error {100 * r['mean_position_error_m']:.1f} cm (true), "
+                 f"steps in the wrong cell {r['steps_in_wrong_cell']}, outcomes {r['reasons']}")
     return "\n".join(lines)
 
 

@@ -42,7 +42,9 @@ class PhysicsCoverageEnv(gym.Env):
     Observation: ``Discrete(6561)``, the paper's state index computed from the
     robot's pose estimate, its range rays and its dirt readings
     (``discretizer.sensing``). ``info`` holds the believed ``cells``, the
-    ground-truth ``true_cells``, the ``primitive`` result, ``coverage`` (the
+    ground-truth ``true_cells``, the believed ``position`` and the
+    ``true_position`` cell, ``localisation_error_m`` (true distance from the
+    centre of the believed cell), the ``primitive`` result, ``coverage`` (the
     fraction of the cells dirty at reset that are clean now, by ground truth),
     ``floor_coverage`` and the simulated ``time_s``.
 
@@ -106,7 +108,11 @@ class PhysicsCoverageEnv(gym.Env):
         start_dirty = self._start_dirty
         cleaned = int((start_dirty & (true != DIRTY)).sum())
         present = int(start_dirty.sum())
+        p = self.sim.pose()
+        cx, cy = self.room.cell_center(*self.percept.cell)
         return {"cells": self.percept.cells.copy(), "true_cells": true, "position": self.percept.cell,
+                "true_position": self.room.cell_of(p.x, p.y),
+                "localisation_error_m": float(np.hypot(p.x - cx, p.y - cy)),
                 "primitive": result, "coverage": cleaned / present if present else 1.0,
                 "cleaned": cleaned, "present": present, "floor_coverage": self.sim.coverage(),
                 "time_s": self.sim.time}

@@ -60,7 +60,7 @@ def run_agent(env, agent: SarsaAgent, steps: int, uniforms: np.ndarray, start, s
         obs, reward, terminated, truncated, info = env.step(action)
         rewards += reward
         if info.get("primitive") is not None:
-            primitives.append((info["primitive"], prev_info))
+            primitives.append((info["primitive"], prev_info, info))
         action = agent.step(reward, obs, uniforms[t + 1])
         curve.append(float(info["coverage"]))
         params.append(tuple(float(v) for v in agent.values))
@@ -71,25 +71,33 @@ def run_agent(env, agent: SarsaAgent, steps: int, uniforms: np.ndarray, start, s
 
 
 def primitive_stats(primitives, obstacles: np.ndarray) -> dict:
-    """How often a primitive did what the grid does: moved into a free cell, stayed at an obstructed one."""
-    n = len(primitives)
-    agree, errors, reasons = 0, [], {}
-    for result, before in primitives:
+    """How often a primitive did what the grid does, judged by ground truth.
+
+    A primitive agrees with the grid when, from the robot's true cell, it
+    moved into a free neighbour (and truly ends within AGREEMENT_TOL_M of its
+    centre) or stayed put at an obstructed one.
+    """
+    agree, errors, true_errors, lost, reasons = 0, [], [], 0, {}
+    for result, before, after in primitives:
         reasons[result.reason] = reasons.get(result.reason, 0) + 1
-        r, c = before["position"]
+        r, c = before["true_position"]
         tr, tc = r + int(MOVES[result.action, 0]), c + int(MOVES[result.action, 1])
-        inside = 0 <= tr < obstacles.shape[0] and 0 <= tc < obstacles.shape[1]
-        free = inside and not obstacles[tr, tc]
-        expected_move = free
-        done = result.success if expected_move else result.blocked
-        if done and result.position_error_m <= AGREEMENT_TOL_M:
+        free = 0 <= tr < obstacles.shape[0] and 0 <= tc < obstacles.shape[1] and not obstacles[tr, tc]
+        expected = (tr, tc) if free else (r, c)
+        on_cell = after["true_position"] == expected and after["localisation_error_m"] <= AGREEMENT_TOL_M
+        if on_cell and (result.success if free else not result.success):
             agree += 1
+        lost += after["position"] != after["true_position"]
         errors.append(result.position_error_m)
+        true_errors.append(after["localisation_error_m"])
+    n = len(primitives)
     return {"primitives": n, "primitive_success_rate": agree / n if n else 1.0,
-            "blocked": sum(1 for p, _ in primitives if p.blocked), "reasons": reasons,
-            "mean_position_error_m": float(np.mean(errors)) if errors else 0.0,
-            "max_position_error_m": float(np.max(errors)) if errors else 0.0,
-            "mean_primitive_s": float(np.mean([p.time_s for p, _ in primitives if p.reason != "refused"] or [0]))}
+            "blocked": sum(1 for p, _, _ in primitives if p.blocked), "reasons": reasons,
+            "mean_position_error_m": float(np.mean(true_errors)) if n else 0.0,
+            "max_position_error_m": float(np.max(true_errors)) if n else 0.0,
+            "mean_estimated_error_m": float(np.mean(errors)) if n else 0.0,
+            "steps_in_wrong_cell": int(lost),
+            "mean_primitive_s": float(np.mean([p.time_s for p, _, _ in primitives if p.reason != "refused"] or [0]))}
 
 
 def run_controllers(room, names, seconds: float, seed: int, sim_config, start_pose, obstacles, threshold) -> dict:

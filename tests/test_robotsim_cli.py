@@ -128,14 +128,14 @@ def test_parser_is_extensible():
     from robotsim import cli
 
     @cli.command
-    def _add_demo(sub):
-        sub.add_parser("demo", help="a demo").set_defaults(handler=lambda args, argv: 0)
+    def _add_example(sub):
+        sub.add_parser("extension-example", help="a demo").set_defaults(handler=lambda args, argv: 0)
 
     try:
-        assert main(["demo"]) == 0
-        assert "demo" in build_parser().format_help()
+        assert main(["extension-example"]) == 0
+        assert "extension-example" in build_parser().format_help()
     finally:
-        cli._COMMANDS.remove(_add_demo)
+        cli._COMMANDS.remove(_add_example)
 
 
 def test_bench_json_small(capsys):
