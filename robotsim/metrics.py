@@ -11,7 +11,8 @@ Definitions (areas in m^2, measured on the dirt raster):
   length, plus the starting disc, rasterised).
 - unique_area_m2: floor swept at least once (any floor, reachable or not).
 - redundancy: swept / unique - 1 (0 means no floor was swept twice).
-- bumps: number of contact onsets of the bumper (ground truth, before missed-bump noise).
+- bumps: number of bumper contact onsets after at least 0.1 s without contact (ground truth,
+  before missed-bump noise).
 - dirt_removed: fraction of all dirt that was present (initial plus deposited) removed.
 """
 

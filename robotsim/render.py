@@ -235,6 +235,9 @@ class Renderer:
         h = 16
         w = max(cv2.getTextSize(s, font, fs, th)[0][0] for s in lines) + 10
         x0, y0 = 8, 8
-        cv2.rectangle(img, (x0, y0), (x0 + w, y0 + h * len(lines) + 6), (255, 255, 255), -1)
+        x1, y1 = min(img.shape[1], x0 + w), min(img.shape[0], y0 + h * len(lines) + 6)
+        box = img[y0:y1, x0:x1]
+        # Translucent, so the robot stays visible under it.
+        cv2.addWeighted(box, 0.3, np.full_like(box, 255), 0.7, 0.0, dst=box)
         for i, s in enumerate(lines):
             cv2.putText(img, s, (x0 + 5, y0 + h * (i + 1)), font, fs, (20, 20, 20), th, cv2.LINE_AA)

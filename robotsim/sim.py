@@ -207,10 +207,11 @@ class Simulation:
         self._bump_latch = [False, False]
         self._true_contact = (False, False)
         self._true_prev_any = False
+        self._last_contact_tick = -(10**9)
+        self._debounce = max(1, int(round(0.1 / cfg.dt)))
         self._masked = [False, False]
         self._prev_sides = (False, False)
         self.dirt.stamp(s.x, s.y, s.x, s.y, cfg.robot.brush_radius, first=True)
-        self._noise_on = cfg.noise.enabled
         self._alpha_on = any(a > 0 for a in cfg.noise.odom_alpha)
 
     @property
@@ -296,8 +297,12 @@ class Simulation:
 
     def _sense_bumpers(self, left: bool, right: bool) -> None:
         any_now = left or right
-        if any_now and not self._true_prev_any:
-            self.bump_count += 1
+        if any_now:
+            # Contacts that flicker while the robot slides along a wall are one
+            # bump: a new one counts only after 0.1 s without contact.
+            if not self._true_prev_any and self.tick - self._last_contact_tick > self._debounce:
+                self.bump_count += 1
+            self._last_contact_tick = self.tick
         self._true_prev_any = any_now
         self._true_contact = (left, right)
         p = self.config.noise.bump_miss
