@@ -119,32 +119,41 @@ def add_episode_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seconds", type=_positive_float("--seconds"), default=600.0,
                    help="simulated episode length in seconds (default 600)")
     p.add_argument("--seed", type=_nonneg_int("--seed"), default=0, help="random seed (default 0)")
-    p.add_argument("--noise", default="none", metavar="PRESET",
+    p.add_argument("--config", metavar="FILE",
+                   help="simulation config YAML (fields of SimConfig, e.g. the 'config' of a result.json); "
+                   "the flags below override it")
+    p.add_argument("--noise", default=None, metavar="PRESET",
                    help=f"noise preset: {', '.join(NOISE_NAMES)} (default none)")
-    p.add_argument("--dirt", default="full", choices=("full", "cells", "speckle"),
+    p.add_argument("--dirt", default=None, choices=("full", "cells", "speckle"),
                    help="initial dirt layout (default full)")
-    p.add_argument("--dirt-fraction", type=_nonneg_float("--dirt-fraction"), default=1.0,
+    p.add_argument("--dirt-fraction", type=_nonneg_float("--dirt-fraction"), default=None,
                    help="probability of a dirty cell/pixel for --dirt cells|speckle (default 1)")
-    p.add_argument("--accumulate", type=_nonneg_float("--accumulate"), default=0.0, metavar="RATE",
+    p.add_argument("--accumulate", type=_nonneg_float("--accumulate"), default=None, metavar="RATE",
                    help="dynamic dirt: fraction of floor soiled anew per second (default 0)")
 
 
 def prepare_episode(args):
     """Validate every episode input; returns (room, controller, config) or raises RoomError."""
+    from dataclasses import replace
+
     from robotsim.controllers import make_controller
-    from robotsim.dirt import DirtConfig
     from robotsim.noise import noise_preset
     from robotsim.room import load_room
     from robotsim.sim import SimConfig, Simulation
 
     room = load_room(args.map)
-    controller = make_controller(args.controller)
-    if args.dirt_fraction > 1:
+    base = SimConfig.from_yaml(args.config) if args.config else SimConfig()
+    controller = make_controller(args.controller, base.robot)
+    if args.dirt_fraction is not None and args.dirt_fraction > 1:
         raise RoomError(f"must be <= 1, got {args.dirt_fraction}", field="--dirt-fraction")
-    config = SimConfig(
-        noise=noise_preset(args.noise),
-        dirt=DirtConfig(initial=args.dirt, initial_fraction=args.dirt_fraction, accumulate_per_s=args.accumulate),
+    dirt_overrides = {k: v for k, v in (("initial", args.dirt), ("initial_fraction", args.dirt_fraction),
+                                        ("accumulate_per_s", args.accumulate)) if v is not None}
+    config = replace(
+        base,
+        noise=noise_preset(args.noise) if args.noise is not None else base.noise,
+        dirt=replace(base.dirt, **dirt_overrides),
     )
+    config.validate()
     sim = Simulation(room, config, seed=args.seed)  # checks the start pose against the robot
     return room, controller, config, sim
 
@@ -160,7 +169,7 @@ def _result_record(args, argv, config, result, wall: float) -> dict:
         "seed": args.seed,
         "map": os.fspath(args.map),
         "controller": args.controller,
-        "noise": args.noise,
+        "noise": args.noise if args.noise is not None else ("config" if args.config else "none"),
         "seconds": args.seconds,
         "version": __version__,
         "command": ["robotsim", *argv],

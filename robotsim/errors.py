@@ -15,5 +15,6 @@ class RoomError(ValueError):
     def __init__(self, message: str, source: str | None = None, field: str | None = None):
         where = ": ".join(str(p) for p in (source, field) if p)
         super().__init__(f"{where}: {message}" if where else message)
+        self.message = message
         self.source = source
         self.field = field

@@ -48,6 +48,8 @@ class NoiseConfig:
         for name in ("range_dropout", "bump_miss"):
             if getattr(self, name) > 1:
                 raise RoomError("is a probability, must be <= 1", source, name)
+        if len(self.odom_alpha) != 4:
+            raise RoomError(f"needs 4 values (alpha1..alpha4), got {len(self.odom_alpha)}", source, "odom_alpha")
         if self.odom_period_s <= 0:
             raise RoomError("must be > 0", source, "odom_period_s")
 

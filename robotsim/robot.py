@@ -77,6 +77,8 @@ class RobotConfig:
             raise RoomError("must be > 0 or None", source, "range_max")
         if self.brush_radius > self.radius:
             raise RoomError("brush cannot be wider than the body", source, "brush_radius")
+        if len(self.fan_angles_deg) < 1:
+            raise RoomError("needs at least one ray", source, "fan_angles_deg")
         if not 0 < self.bumper_arc_deg <= 360:
             raise RoomError("must be in (0, 360]", source, "bumper_arc_deg")
 

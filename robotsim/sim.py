@@ -53,23 +53,89 @@ class SimConfig:
     def control_every(self) -> int:
         return int(round(1.0 / (self.dt * self.control_hz)))
 
-    def validate(self) -> None:
-        if not (self.dt > 0 and math.isfinite(self.dt)):
-            raise RoomError("must be > 0", "config", "dt")
-        if not isinstance(self.substeps, int) or self.substeps < 1:
-            raise RoomError("must be a positive integer", "config", "substeps")
-        if not self.control_hz > 0:
-            raise RoomError("must be > 0", "config", "control_hz")
+    def validate(self, source: str = "config") -> None:
+        """Raise RoomError naming ``source`` and the dotted field for any bad value."""
+        if not (isinstance(self.dt, (int, float)) and math.isfinite(self.dt) and self.dt > 0):
+            raise RoomError("must be > 0", source, "dt")
+        if not isinstance(self.substeps, int) or isinstance(self.substeps, bool) or self.substeps < 1:
+            raise RoomError("must be a positive integer", source, "substeps")
+        if not (isinstance(self.control_hz, (int, float)) and self.control_hz > 0):
+            raise RoomError("must be > 0", source, "control_hz")
         ce = 1.0 / (self.dt * self.control_hz)
         if abs(ce - round(ce)) > 1e-6 or round(ce) < 1:
             raise RoomError(f"1/dt ({1 / self.dt:g} Hz) must be a multiple of control_hz ({self.control_hz:g})",
-                            "config", "control_hz")
-        self.robot.validate()
-        self.dirt.validate()
-        self.noise.validate()
+                            source, "control_hz")
+        for name in ("robot", "dirt", "noise"):
+            try:
+                getattr(self, name).validate()
+            except RoomError as exc:
+                raise RoomError(exc.message, source, f"{name}.{exc.field}") from None
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str = "config") -> "SimConfig":
+        """Build from a mapping shaped like :meth:`to_dict` (missing fields keep their defaults)."""
+        cfg = dataclass_from_dict(cls, data, source)
+        cfg.validate(source)
+        return cfg
+
+    @classmethod
+    def from_yaml(cls, path: str) -> "SimConfig":
+        """Load a YAML file holding a (partial) config mapping, or a result.json (its ``config`` is used)."""
+        from robotsim.room import read_yaml_mapping
+
+        data = read_yaml_mapping(path)
+        if isinstance(data.get("config"), dict) and "metrics" in data:
+            data = data["config"]
+        return cls.from_dict(data, path)
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+
+def dataclass_from_dict(cls, data, source: str, prefix: str = ""):
+    """A (nested) config dataclass from plain YAML/JSON data, refusing unknown or mistyped fields."""
+    import typing
+    from dataclasses import fields, is_dataclass
+
+    if not isinstance(data, dict):
+        raise RoomError(f"must be a mapping, got {type(data).__name__}", source, prefix.rstrip(".") or None)
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in fields(cls)}
+    for key in data:
+        if key not in names:
+            raise RoomError(f"unknown field (known: {', '.join(sorted(names))})", source, f"{prefix}{key}")
+    kwargs = {}
+    for f in fields(cls):
+        if f.name not in data:
+            continue
+        value, hint, fld = data[f.name], hints[f.name], f"{prefix}{f.name}"
+        if is_dataclass(hint):
+            kwargs[f.name] = dataclass_from_dict(hint, value, source, fld + ".")
+            continue
+        args = typing.get_args(hint)
+        if value is None and type(None) in args:
+            kwargs[f.name] = None
+            continue
+        base = typing.get_origin(hint) or hint
+        if base is tuple or tuple in (typing.get_origin(a) for a in args):
+            if not isinstance(value, (list, tuple)) or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
+            ):
+                raise RoomError(f"must be a list of numbers, got {value!r}", source, fld)
+            kwargs[f.name] = tuple(float(v) for v in value)
+        elif hint is int:
+            if not isinstance(value, int) or isinstance(value, bool):
+                raise RoomError(f"must be an integer, got {value!r}", source, fld)
+            kwargs[f.name] = value
+        elif hint is str:
+            if not isinstance(value, str):
+                raise RoomError(f"must be a string, got {value!r}", source, fld)
+            kwargs[f.name] = value
+        else:  # float or float | None
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise RoomError(f"must be a number, got {value!r}", source, fld)
+            kwargs[f.name] = float(value)
+    return cls(**kwargs)
 
 
 class Ranges(NamedTuple):

@@ -142,3 +142,27 @@ def test_bench_json_small(capsys):
     assert main(["bench", "--json", "--seconds", "5", "--frames", "10", "--repeats", "1"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["realtime_factor"] > 0 and data["render_fps"] > 0
+
+
+def test_config_file_and_result_json_reproduce_a_run(tmp_path):
+    cfg = tmp_path / "cfg.yaml"
+    cfg.write_text("noise: {slip_sigma: 0.02, odom_alpha: [0.01, 0.01, 0.01, 0.01]}\n"
+                   "dirt: {initial: cells, initial_fraction: 0.5}\n")
+    base = ["run", "--map", FURNISHED, "--controller", "bounce", "--seconds", "10", "--seed", "2"]
+    assert main(base + ["--config", str(cfg), "--out", str(tmp_path / "a")]) == 0
+    first = json.loads((tmp_path / "a" / "result.json").read_text())
+    assert first["config"]["noise"]["slip_sigma"] == 0.02 and first["config"]["dirt"]["initial"] == "cells"
+    assert main(base + ["--config", str(tmp_path / "a" / "result.json"), "--out", str(tmp_path / "b")]) == 0
+    again = json.loads((tmp_path / "b" / "result.json").read_text())
+    assert again["metrics"] == first["metrics"] and again["config"] == first["config"]
+
+
+def test_bad_config_file(tmp_path, capsys):
+    cfg = tmp_path / "cfg.yaml"
+    cfg.write_text("robot: {radius: -0.1}\n")
+    rc = main(["run", "--map", FURNISHED, "--controller", "bounce", "--config", str(cfg),
+               "--out", str(tmp_path / "out")])
+    assert rc == 2
+    line = _one_error_line(capsys)
+    assert str(cfg) in line and "robot.radius" in line
+    assert not (tmp_path / "out").exists()

@@ -104,3 +104,12 @@ def test_renderer_overlays_and_frame_format():
     assert sim.time == pytest.approx(2.0)
     with pytest.raises(ValueError):
         r.frame(sim, cell_states=np.zeros((3, 3)))
+
+
+def test_sim_config_round_trips_and_refuses_bad_fields():
+    cfg = SimConfig(noise=noise_preset("mild"))
+    assert SimConfig.from_dict(cfg.to_dict()) == cfg
+    for bad, field in (({"robot": {"mass": 0}}, "robot.mass"), ({"noise": {"odom_alpha": [0.1]}}, "noise.odom_alpha"),
+                       ({"dt": "fast"}, "dt"), ({"colour": 1}, "colour"), ({"control_hz": 7}, "control_hz")):
+        with pytest.raises(RoomError, match=field):
+            SimConfig.from_dict(bad, "c.yaml")
