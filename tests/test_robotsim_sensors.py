@@ -113,3 +113,13 @@ def test_sim_config_round_trips_and_refuses_bad_fields():
                        ({"dt": "fast"}, "dt"), ({"colour": 1}, "colour"), ({"control_hz": 7}, "control_hz")):
         with pytest.raises(RoomError, match=field):
             SimConfig.from_dict(bad, "c.yaml")
+
+
+def test_simulation_satisfies_the_robot_interface_and_package_exports():
+    import robotsim
+    from robotsim.interface import RobotInterface
+
+    sim = Simulation(Room(cell_size=0.4), seed=0, start=Pose(2, 2, 0))
+    assert isinstance(sim, RobotInterface)
+    for name in robotsim.__all__:
+        assert getattr(robotsim, name) is not None
