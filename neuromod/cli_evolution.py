@@ -126,7 +126,7 @@ def cmd_evolve(args) -> int:
 def cmd_table2(args) -> int:
     from neuromod.table2 import Budget, run_table2
 
-    budget = Budget.quick() if args.quick else Budget()
+    budget = Budget.smoke() if args.quick else Budget()
     budget = budget.override(runs=args.runs, generations=args.generations, population=args.population)
     result = run_table2(args.out, budget, seed=args.seed, workers=args.workers, scheduler=args.scheduler,
                         progress=not args.quiet, command=_argv(args))

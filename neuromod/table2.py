@@ -55,7 +55,7 @@ class Budget:
     quick: bool = False
 
     @classmethod
-    def quick(cls) -> Budget:
+    def smoke(cls) -> Budget:
         return cls(runs=3, population=8, generations=3, values=(0.1, 0.5, 0.9), quick=True)
 
     def override(self, runs=None, generations=None, population=None) -> Budget:

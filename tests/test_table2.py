@@ -51,3 +51,11 @@ def test_table2_quick_end_to_end(tmp_path, capsys):
     assert main(["table2", "--out", str(out), "--quick", "--generations", "2", "--workers", "1", "--quiet"]) == 2
     assert "another budget" in capsys.readouterr().err
     assert (out / "evolve_obstacles30" / "checkpoint.json").read_bytes() == before
+
+
+def test_budgets_serialise():
+    from neuromod.table2 import Budget
+
+    for b in (Budget(), Budget.smoke(), Budget().override(runs=5)):
+        assert json.loads(json.dumps(b.to_dict()))["runs"] == b.runs
+    assert Budget().quick is False and Budget.smoke().quick is True
