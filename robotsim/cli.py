@@ -258,7 +258,8 @@ def _render(args, argv) -> int:
         raise RoomError(f"must be an even number >= 64, got {args.size}", field="--size")
     room, controller, config, sim = prepare_episode(args)
     renderer = Renderer(room, RenderConfig(size=args.size))
-    hud = {"controller": args.controller, "noise": args.noise}
+    hud = {"controller": args.controller,
+           "noise": args.noise if args.noise is not None else ("config" if args.config else "none")}
     t0 = time.perf_counter()
     with VideoWriter(args.out, (args.size, args.size), fps=args.fps) as video:
         result = run_episode(

@@ -41,6 +41,24 @@ class _Driver:
     def reset(self, rng: np.random.Generator) -> None:
         self.rng = rng
         self._plan = []
+        self._seen: set[tuple[int, int]] = set()
+        self._last_new = 0.0
+
+    def no_news(self, obs: Observation, window: float = 45.0, cell: float = 0.3) -> bool:
+        """True when the odometry has entered no new ``cell``-sized square for ``window`` seconds.
+
+        A map-less robot can still notice that it is going round in circles;
+        this is how the systematic controllers break out of limit cycles.
+        """
+        o = obs.odometry
+        key = (int(o.x // cell), int(o.y // cell))
+        if key not in self._seen:
+            self._seen.add(key)
+            self._last_new = obs.time
+        if obs.time - self._last_new > window:
+            self._last_new = obs.time
+            return True
+        return False
 
     def wheels(self, v: float, w: float) -> tuple[float, float]:
         half = self.robot.wheel_base / 2
@@ -108,7 +126,7 @@ class RandomBounce(_Driver):
         if obs.bumped:
             self.queue_escape(obs, self.bounce_turn(obs))
             self.heading = None
-            return self.run_plan(obs)
+            return self.run_plan(obs) or self.wheels(0.0, 0.0)
         if self.heading is None:
             self.heading = obs.odometry.theta
         return self.steer(obs, self.heading)
@@ -187,9 +205,10 @@ class WallFollow(_Driver):
         self.next_step = self.lap_s
 
     def act(self, obs):
-        if obs.time >= self.next_step and not self._plan:
+        stuck = self.no_news(obs)
+        if (obs.time >= self.next_step or stuck) and not self._plan:
             self.next_step = obs.time + self.lap_s
-            if self.rng.random() < self.p_cross:
+            if stuck or self.rng.random() < self.p_cross:
                 self.offset, self.mode = 0.0, "seek"
                 self.queue_escape(obs, self.rng.uniform(math.pi / 2, math.pi), back_s=0.0)
             else:
@@ -200,7 +219,7 @@ class WallFollow(_Driver):
         if obs.bumped:
             self.queue_escape(obs, math.radians(35), back_s=0.2)
             self.mode = "follow"
-            return self.run_plan(obs)
+            return self.run_plan(obs) or self.wheels(0.0, 0.0)
         fan = obs.fan
         d = self.base + self.offset
         front, right = fan[self._if], fan[self._ir]
@@ -267,10 +286,15 @@ class Boustrophedon(_Driver):
         if self.mode == "start":
             self.mode = "row"
             self.row_dir = 0.0 if self.rng.random() < 0.5 else math.pi
+        if self.no_news(obs) and self.mode != "escape":
+            # Going round a loop of rows: wander off for a while, then sweep from wherever it ends.
+            self.mode, self.escape_until = "escape", obs.time + 20.0
+            self.queue_escape(obs, self.rng.uniform(-math.pi, math.pi), back_s=0.0)
+            return self.run_plan(obs) or self.wheels(0.0, 0.0)
         if self.mode == "escape":
             if obs.bumped:
                 self.queue_escape(obs, self.bounce_turn(obs))
-                return self.run_plan(obs)
+                return self.run_plan(obs) or self.wheels(0.0, 0.0)
             if obs.time < self.escape_until:
                 return self.wheels(self.speed, 0.0)
             self.mode, self.failed_shifts = "row", 0
@@ -280,7 +304,7 @@ class Boustrophedon(_Driver):
                 return self.steer(obs, self.row_dir, v=self._approach_speed(obs, self.speed))
             self.mode, self.shift_from = "shift", None
             self._turn_to(obs, self.shift_dir * math.pi / 2, obs.bumped)
-            return self.run_plan(obs)
+            return self.run_plan(obs) or self.wheels(0.0, 0.0)
         # shift: sidestep one row spacing, then run the next row the other way.
         heading = self.shift_dir * math.pi / 2
         if self.shift_from is None:
@@ -296,13 +320,13 @@ class Boustrophedon(_Driver):
             if self.failed_shifts >= 3:
                 self.mode, self.escape_until = "escape", obs.time + 4.0
                 self.queue_escape(obs, self.bounce_turn(obs))
-                return self.run_plan(obs)
+                return self.run_plan(obs) or self.wheels(0.0, 0.0)
         else:
             self.failed_shifts = 0
         self.row_dir = math.pi - self.row_dir
         self.mode = "row"
         self._turn_to(obs, self.row_dir, obs.bumped)
-        return self.run_plan(obs)
+        return self.run_plan(obs) or self.wheels(0.0, 0.0)
 
 
 CONTROLLERS: dict[str, type] = {
