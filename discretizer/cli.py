@@ -57,6 +57,9 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=_seed, default=0)
     p.add_argument("--noise", choices=("none", "mild", "realistic"), default="none",
                    help="physics noise preset; with noise the robot localises by odometry")
+    p.add_argument("--localisation", choices=("odometry", "odometry+rays"), default="odometry",
+                   help="with noise: dead reckoning, or odometry corrected by matching 3 m rangers to the map "
+                   "(experimental)")
     p.add_argument("--learn-online", action="store_true", help="keep learning during the evaluation runs")
     p.add_argument("--controllers", default=",".join(CONTROLLER_NAMES),
                    help="classic controllers to run beside the agent (comma-separated, or 'none')")
@@ -170,7 +173,7 @@ def _run(args, argv, demo: bool) -> int:
     try:
         result = transfer(args.map, spec, episodes=args.episodes, steps=args.steps, seed=args.seed,
                           noise=args.noise, learn_online=args.learn_online, controllers=controllers,
-                          video=video, q_table=q)
+                          video=video, q_table=q, localisation=args.localisation)
     except ValueError as err:  # a room with no cell for the robot, a start cell that is obstructed
         raise RoomError(str(err)) from None
     result["command"] = ["robotsim", *argv]

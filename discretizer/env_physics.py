@@ -6,6 +6,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from discretizer.localisation import pose_function
 from discretizer.primitives import PrimitiveConfig, Primitives
 from discretizer.raster import cell_states, obstacle_cells
 from discretizer.sensing import SensingConfig, perceive
@@ -73,8 +74,12 @@ class PhysicsCoverageEnv(gym.Env):
         base = sim_config if sim_config is not None else SimConfig()
         from dataclasses import replace
 
-        self.sim_config = replace(base, noise=noise_cfg)
         self.sensing = (sensing or SensingConfig()).validate()
+        robot_cfg = base.robot
+        if self.sensing.ranger_reach_m is not None:
+            reach = self.sensing.ranger_reach_m
+            robot_cfg = replace(robot_cfg, range_max=reach, fan_range_max=reach)
+        self.sim_config = replace(base, noise=noise_cfg, robot=robot_cfg)
         self.primitive_config = primitives or PrimitiveConfig()
         self.max_steps = int(max_steps)
         if render_mode not in (None, "rgb_array"):
@@ -126,8 +131,10 @@ class PhysicsCoverageEnv(gym.Env):
         self.sim = Simulation(self.room, self.sim_config, seed=sim_seed, start=self._start_pose(options))
         on_tick = (options or {}).get("on_tick")
         robot = self.robot = FrameTap(self.sim, on_tick) if on_tick is not None else self.sim
-        self.prims = Primitives(robot, self.room, self.sensing.pose_source, self.primitive_config)
-        self.percept = perceive(robot, self.room, self.obstacles, self.sensing, self._sense_rng)
+        self.pose_fn, self.localiser = pose_function(robot, self.room, self.sensing.pose_source)
+        self.prims = Primitives(robot, self.room, self.pose_fn, self.primitive_config,
+                                on_rest=self.localiser.correct if self.localiser is not None else None)
+        self.percept = perceive(robot, self.room, self.obstacles, self.sensing, self._sense_rng, self.pose_fn())
         true = self._true_cells()
         self._start_dirty = true == DIRTY
         self._start_dirty[self.percept.cell] = False  # the robot stands on it, as on the grid
@@ -142,7 +149,7 @@ class PhysicsCoverageEnv(gym.Env):
         target_digit = ADJACENT_DIGIT[action]
         result = self.prims.execute(action, view_blocked=before.view[target_digit] == OBSTRUCTED)
         reward = 1.0 if result.success and before.view[target_digit] == DIRTY else 0.0
-        self.percept = perceive(self.robot, self.room, self.obstacles, self.sensing, self._sense_rng)
+        self.percept = perceive(self.robot, self.room, self.obstacles, self.sensing, self._sense_rng, self.pose_fn())
         self.steps += 1
         return self.percept.state, reward, False, self.steps >= self.max_steps, self._info(result)
 

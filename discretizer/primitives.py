@@ -28,6 +28,7 @@ class PrimitiveConfig:
 
     heading_tol: float = math.radians(1.5)  # radians: a turn is done within this
     position_tol: float = 0.015  # metres: a drive is done within this of the target
+    late_tol: float = 0.04  # metres: after half the drive time-out, this close is close enough (noisy odometry)
     k_heading: float = 6.0  # rad/s per rad of heading error
     k_distance: float = 3.0  # m/s per m of distance to go
     settle_ticks: int = 6  # ticks at rest after a drive, to let the body stop
@@ -55,11 +56,14 @@ def _wrap(angle: float) -> float:
 class Primitives:
     """Executes N/E/S/W on a robot that implements ``discretizer.interface.RobotInterface``."""
 
-    def __init__(self, robot, room, pose_source: str = "truth", config: PrimitiveConfig | None = None):
+    def __init__(self, robot, room, pose=None, config: PrimitiveConfig | None = None, on_rest=None):
+        """``pose``: a callable returning the pose estimate (default: the robot's ground truth);
+        ``on_rest``: called whenever the robot has come to rest between phases (to re-localise)."""
         self.robot = robot
+        self.on_rest = on_rest
         self.room = room
         self.cfg = config or PrimitiveConfig()
-        self.pose = robot.pose if pose_source == "truth" else robot.odometry
+        self.pose = pose if pose is not None else robot.pose
         rc = robot.config.robot
         self.half_base = rc.wheel_base / 2
         self.vmax = rc.max_wheel_speed * self.cfg.speed_fraction
@@ -100,7 +104,8 @@ class Primitives:
             p = self.pose()
             dx, dy = x - p.x, y - p.y
             along = dx * hx + dy * hy
-            if math.hypot(dx, dy) < self.cfg.position_tol:
+            late = self.robot.time > deadline - 0.5 * self.cfg.drive_timeout_s
+            if math.hypot(dx, dy) < (self.cfg.late_tol if late else self.cfg.position_tol):
                 self._stop(self.cfg.settle_ticks)
                 return "arrived"
             lateral = -dx * hy + dy * hx
@@ -130,15 +135,23 @@ class Primitives:
                                    start)
         heading = HEADINGS[action]
         tx, ty = self.room.cell_center(*target)
-        if not self.turn_to(heading):
+        turned = self.turn_to(heading)
+        self._rested()
+        if not turned and not self.turn_to(heading):  # one more try from the corrected estimate
             return self._result(action, False, False, "timeout", t0, start, (sx, sy))
         outcome = self.drive_to(tx, ty, heading)
+        self._rested()
         if outcome == "arrived":
             return self._result(action, True, False, "moved", t0, start, (tx, ty))
         if outcome == "bumped":
             self.drive_to(sx, sy, heading, stop_on_bump=False)
+            self._rested()
             return self._result(action, False, True, "bumped", t0, start, (sx, sy))
         return self._result(action, False, False, "timeout", t0, start, (tx, ty))
+
+    def _rested(self) -> None:
+        if self.on_rest is not None:
+            self.on_rest()
 
     def _result(self, action, success, blocked, reason, t0, start, goal) -> PrimitiveResult:
         p = self.pose()

@@ -20,7 +20,7 @@ import numpy as np
 from discretizer.raster import DIRTY_THRESHOLD, cell_states
 from neuromod.grid import CLEAN, DIRTY, OBSTRUCTED, VIEW_LEN, VIEW_OFFSETS, encode_view, read_view
 
-POSE_SOURCES = ("truth", "odometry")
+POSE_SOURCES = ("truth", "odometry", "odometry+rays")
 OBSTACLE_SOURCES = ("map", "map+rays")
 # World rays are read N, E, S, W; VIEW_OFFSETS digits 0-1 are N, 2-3 E, 4-5 S, 6-7 W.
 RAY_OF_DIGIT = np.array([0, 0, 1, 1, 2, 2, 3, 3])
@@ -31,16 +31,19 @@ DIRECTIONS = np.array([(0.0, 1.0), (1.0, 0.0), (0.0, -1.0), (-1.0, 0.0)])  # uni
 class SensingConfig:
     """How the robot's readings become cells."""
 
-    pose_source: str = "truth"  # "truth" or "odometry": which pose places the robot in a cell
+    pose_source: str = "truth"  # "truth", "odometry", or "odometry+rays" (corrected by the range rays)
     obstacles_from: str = "map+rays"  # "map", or "map+rays": range rays add obstacles
     dirty_threshold: float = DIRTY_THRESHOLD  # a cell is dirty above this dirty fraction of its floor
     dirt_misread: float = 0.0  # probability that one cell's dirt reading is flipped
+    ranger_reach_m: float | None = None  # reach of the world and fan rays; None keeps the robot's (2 cells, 1 m)
 
     def validate(self) -> SensingConfig:
         if self.pose_source not in POSE_SOURCES:
             raise ValueError(f"pose_source must be one of {POSE_SOURCES}, got {self.pose_source!r}")
         if self.obstacles_from not in OBSTACLE_SOURCES:
             raise ValueError(f"obstacles_from must be one of {OBSTACLE_SOURCES}, got {self.obstacles_from!r}")
+        if self.ranger_reach_m is not None and not self.ranger_reach_m > 0:
+            raise ValueError(f"ranger_reach_m must be positive, got {self.ranger_reach_m!r}")
         if not 0.0 <= self.dirty_threshold <= 1.0 or not 0.0 <= self.dirt_misread <= 1.0:
             raise ValueError("dirty_threshold and dirt_misread must be in [0, 1]")
         return self
@@ -54,14 +57,11 @@ class Percept:
     state: int  # the paper's state index
 
 
-def estimate(robot, cfg: SensingConfig):
-    return robot.pose() if cfg.pose_source == "truth" else robot.odometry()
-
-
 def perceive(robot, room, obstacles: np.ndarray, cfg: SensingConfig, rng: np.random.Generator | None = None,
              pose=None) -> Percept:
-    """What the robot believes about its cell and its 8 view cells now."""
-    pose = estimate(robot, cfg) if pose is None else pose
+    """What the robot believes about its cell and its 8 view cells now, ``pose`` being its estimate."""
+    if pose is None:
+        pose = robot.pose() if cfg.pose_source == "truth" else robot.odometry()
     row, col = room.cell_of(pose.x, pose.y)
     dirt = np.asarray(robot.cell_dirt(), dtype=np.float64)
     cells = cell_states(obstacles, dirt, cfg.dirty_threshold)

@@ -129,7 +129,8 @@ def run_controllers(room, names, seconds: float, seed: int, sim_config, start_po
 def transfer(room_path: str, spec: AgentSpec, episodes: int = 50, steps: int = 200, seed: int = 0,
              noise: str = "none", learn_online: bool = False, controllers=("bounce", "spiral", "wall",
                                                                            "boustrophedon"),
-             sensing: SensingConfig | None = None, video=None, q_table=None) -> dict:
+             sensing: SensingConfig | None = None, video=None, q_table=None,
+             localisation: str = "odometry") -> dict:
     """The whole comparison; ``video`` is an optional ``discretizer.video.AgentVideo``."""
     from dataclasses import replace
 
@@ -137,8 +138,17 @@ def transfer(room_path: str, spec: AgentSpec, episodes: int = 50, steps: int = 2
 
     t0 = time.perf_counter()
     room = load_room(room_path)
+    # Without noise the robot knows its pose; with noise it dead-reckons, unless told to match its
+    # rangers (then 3 m long, to reach the walls) against the map as well.
+    if sensing is None:
+        if localisation == "odometry+rays":
+            sensing = SensingConfig(pose_source="odometry+rays", ranger_reach_m=3.0)
+        else:
+            sensing = SensingConfig(pose_source="truth" if noise == "none" else localisation)
     sim_config = replace(SimConfig(), noise=noise_preset(noise))
-    sensing = sensing or SensingConfig(pose_source="truth" if noise == "none" else "odometry")
+    if sensing.ranger_reach_m is not None:
+        sim_config = replace(sim_config, robot=replace(sim_config.robot, range_max=sensing.ranger_reach_m,
+                                                       fan_range_max=sensing.ranger_reach_m))
     grid_map = grid_version(room, sim_config.robot.radius)
     start_pose = room.default_start(sim_config.robot.radius)
     start = room.cell_of(start_pose.x, start_pose.y)
@@ -172,7 +182,7 @@ def transfer(room_path: str, spec: AgentSpec, episodes: int = 50, steps: int = 2
                            grid_map.obstacles, sensing.dirty_threshold) if controllers else {}
     grid_cov, phys_cov = grid_run["coverage"], phys_run["coverage"]
     return {
-        "map": str(room_path), "seed": seed, "noise": noise, "learn_online": learn_online,
+        "map": str(room_path), "seed": seed, "noise": noise, "pose_source": sensing.pose_source, "learn_online": learn_online,
         "episodes": episodes, "steps": steps, "agent": spec.describe() if q_table is None else {"type": "q_table"}, "start_cell": list(start),
         "grid_obstacles": ["".join("#" if o else "." for o in row) for row in grid_map.obstacles],
         "train_score": train_score,

@@ -138,3 +138,23 @@ def test_grid_version_of_the_furnished_room_has_free_cells():
     room = load_room("assets/maps/furnished.yaml")
     grid = grid_version(room, RADIUS)
     assert not grid.wrap and 10 < (~grid.obstacles).sum() < 100
+
+
+def test_ray_localiser_recovers_a_known_offset_and_stays_put_without_noise():
+    from dataclasses import replace
+
+    from discretizer.localisation import RayLocaliser
+
+    room = load_room("assets/maps/room30_a.yaml")
+    x, y = room.cell_center(5, 4)
+    cfg = SimConfig()
+    cfg = replace(cfg, robot=replace(cfg.robot, range_max=3.0, fan_range_max=3.0))
+    sim = Simulation(room, cfg, seed=0, start=Pose(x, y, 0.0))
+    loc = RayLocaliser(sim, room)
+    loc.correct()
+    assert max(abs(v) for v in loc.correction) < 1e-3  # noiseless odometry: nothing to correct
+    loc.correction = (0.06, -0.05, math.radians(4))
+    loc.correct()
+    est, truth = loc.pose(), sim.pose()
+    assert math.hypot(est.x - truth.x, est.y - truth.y) < 0.01
+    assert abs(est.theta - truth.theta) < math.radians(0.6)
