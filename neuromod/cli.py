@@ -216,40 +216,6 @@ def cmd_bench(args) -> int:
     return 0
 
 
-def cmd_demo(args) -> int:
-    """Train one grid agent with the paper-style best parameters, then a small gamma x lambda map."""
-    from neuromod.io import write_json
-    from neuromod.maps import GridMap
-    from neuromod.parallel import executor
-    from neuromod.scenarios import scenarios_for, test_score
-    from neuromod.sweep import World, best_summary, run_sweep, slice_at
-    from neuromod.plots import heatmaps
-    from neuromod.training import TrainConfig, train_agent
-    import numpy as np
-
-    out = _prepare_out(args.out)
-    cfg = TrainConfig()
-    grid_map = GridMap(np.zeros((10, 10), dtype=bool), True, "empty")
-    result = train_agent(grid_map, cfg, args.seed, (0.1, 0.9, 0.7))
-    score = test_score(result.Q, scenarios_for(0, cfg.scenarios))
-    print(f"empty 10x10 torus, alpha=0.1 gamma=0.9 lambda=0.7, seed {args.seed}: "
-          f"train score {result.train_score:.4f}, test score {score:.4f}")
-    values = tuple(round(0.1 * i, 1) for i in range(1, 11))
-    t0 = time.perf_counter()
-    with executor(None, None) as pool:
-        rows = run_sweep(World(), [args.seed, args.seed + 1], values, cfg, pool)
-    summary = best_summary(rows)
-    heatmaps([slice_at(rows, "alpha", v) for v in (0.1, 0.7)], "0 obstacles, 2 seeds: generalisation score",
-             out / "demo_heatmap.png")
-    write_json(out / "demo.json", {"version": __version__, "seed": args.seed, "train_score": result.train_score,
-                                   "test_score": score, "sweep": summary})
-    b = summary["best"]
-    print(f"sweep of {len(rows)} runs in {time.perf_counter() - t0:.1f} s: best ({b['alpha']:g}, {b['gamma']:g}, "
-          f"{b['lam']:g}) train {summary['train_mean']:.4f} test {summary['test_mean']:.4f}")
-    print(f"heatmap -> {out / 'demo_heatmap.png'}")
-    return 0
-
-
 def cmd_choices(args) -> int:
     from neuromod.choices import choices_markdown, run_choices
     from neuromod.io import write_atomic, write_json
@@ -313,11 +279,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.add_argument("--quick", action="store_true", help="shorter measurements")
     p.set_defaults(func=cmd_bench)
-
-    p = sub.add_parser("demo", help="train a grid agent, print its scores, write a heatmap")
-    p.add_argument("--seed", type=_count, default=0)
-    p.add_argument("--out", type=Path, default=Path("runs/demo"))
-    p.set_defaults(func=cmd_demo)
 
     try:
         from neuromod import cli_evolution

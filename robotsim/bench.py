@@ -66,6 +66,10 @@ def time_render(room: Room, frames: int, repeats: int, size: int = 640) -> tuple
 def run_bench(seconds: float = 600.0, frames: int = 600, repeats: int = 3) -> dict:
     room = bench_room()
     phys, phys_all = time_physics(room, seconds, repeats)
+    by_controller = {
+        name: seconds / time_physics(room, seconds, 1, controller=name)[0]
+        for name in ("bounce", "spiral", "wall", "boustrophedon")
+    }
     rend, rend_all = time_render(room, frames, repeats)
     return {
         "realtime_factor": seconds / phys,
@@ -74,6 +78,7 @@ def run_bench(seconds: float = 600.0, frames: int = 600, repeats: int = 3) -> di
         "physics_wall_s": phys,
         "physics_wall_all_s": phys_all,
         "physics_setup": f"controller bounce, room {room.name}, dt 1/60 s x 2 substeps, control 20 Hz",
+        "realtime_factor_by_controller": by_controller,
         "frames": frames,
         "frame_size": "640x640",
         "render_wall_s": rend,

@@ -304,6 +304,8 @@ def _bench(args, argv) -> int:
     else:
         print(f"physics: {figures['sim_seconds']:g} simulated s in {figures['physics_wall_s']:.3f} s "
               f"-> realtime_factor {figures['realtime_factor']:.0f}x  ({figures['physics_setup']})")
+        others = ", ".join(f"{k} {v:.0f}x" for k, v in figures["realtime_factor_by_controller"].items())
+        print(f"         one run per controller: {others}")
         print(f"render:  {figures['frames']} frames {figures['frame_size']} drawn + H.264-encoded in "
               f"{figures['render_wall_s']:.3f} s -> render_fps {figures['render_fps']:.0f}")
         print(f"bridge:  {figures['primitive_episode_steps']} motion primitives ({figures['primitive_sim_s']:.0f} "
