@@ -166,3 +166,19 @@ def test_bad_config_file(tmp_path, capsys):
     line = _one_error_line(capsys)
     assert str(cfg) in line and "robot.radius" in line
     assert not (tmp_path / "out").exists()
+
+
+def test_failed_render_leaves_no_video(tmp_path):
+    import numpy as np
+
+    from robotsim.video import VideoWriter
+
+    target = tmp_path / "v.mp4"
+    with pytest.raises(RuntimeError):
+        with VideoWriter(str(target), (64, 64), fps=10) as video:
+            for _ in range(5):
+                video.write(np.zeros((64, 64, 3), np.uint8))
+            raise RuntimeError("controller crashed mid-episode")
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(ValueError, match="even"):
+        VideoWriter(str(target), (65, 64))
