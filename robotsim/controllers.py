@@ -37,6 +37,8 @@ class _Driver:
         self.turn_rate = 2.0  # rad/s; well inside the 3 rad/s the wheels allow
         self.rng = np.random.default_rng(0)
         self._plan: list = []  # queued manoeuvres: ("back", until_t) / ("turn", heading, until_t)
+        self._seen: set[tuple[int, int]] = set()
+        self._last_new = 0.0
 
     def reset(self, rng: np.random.Generator) -> None:
         self.rng = rng
