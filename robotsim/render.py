@@ -159,7 +159,6 @@ class Renderer:
         if box is None:
             return
         iy0, ix0, iy1, ix1 = box
-        n_r = dirt.shape[0]
         n = self.config.size
         # Raster rows iy0..iy1 (south-up) cover pixel rows from the flipped map.
         py0 = int(np.searchsorted(-self._row_map, -(iy1 - 1), side="left")) if iy1 > 0 else n
@@ -174,7 +173,6 @@ class Renderer:
         region = cv2.LUT(cv2.merge([levels, levels, levels]), self._lut.reshape(256, 1, 3))
         cv2.copyTo(self._static[py0:py1, px0:px1], self._mask[py0:py1, px0:px1], region)
         self._base[py0:py1, px0:px1] = region
-        del n_r
 
     def _draw_cells(self, img, states) -> None:
         k = self.room.n_cells

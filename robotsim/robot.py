@@ -107,7 +107,7 @@ class RobotBody:
 
         # The bumper: a sensor shell over the front arc, slightly larger than
         # the body so it touches first. A convex fan polygon; which switch a
-        # contact presses is decided from the contact point (see on_bumper).
+        # contact presses is decided from the contact point (see _on_bumper).
         rb = r + config.bumper_travel
         half = math.radians(config.bumper_arc_deg) / 2
         n = 12

@@ -327,7 +327,7 @@ class Simulation:
         cos, sin = math.cos, math.sin
         al, ar = self._enc_l, self._enc_r
         for _ in range(n):
-            # Motors slew toward the target within the acceleration limit.
+            # Motors cannot jump to a new speed: slew within the acceleration limit.
             d = tl - wl
             wl += dv if d > dv else (-dv if d < -dv else d)
             d = tr - wr
@@ -342,7 +342,8 @@ class Simulation:
             robot.contact_left = robot.contact_right = False
             for _s in range(substeps):
                 space_step(h)
-            # Encoders count wheel rotation, slip included (that is what makes odometry drift).
+            # Encoders count wheel rotation, so slip (wheels turning, robot not moving) goes
+            # unseen: that is what makes odometry drift.
             dl, dr = al * dt, ar * dt
             ds = 0.5 * (dl + dr)
             dth = (dr - dl) * inv_b
