@@ -123,3 +123,18 @@ def test_simulation_satisfies_the_robot_interface_and_package_exports():
     assert isinstance(sim, RobotInterface)
     for name in robotsim.__all__:
         assert getattr(robotsim, name) is not None
+
+
+def test_incremental_floor_redraw_matches_a_full_redraw():
+    from robotsim.controllers import make_controller
+    from robotsim.episode import run_episode
+    from robotsim.render import Renderer
+    from robotsim.room import load_room
+    import os
+
+    room = load_room(os.path.join(os.path.dirname(__file__), "..", "assets", "maps", "furnished.yaml"))
+    r = Renderer(room)
+    sim = Simulation(room, seed=0)
+    run_episode(room, make_controller("bounce"), 30.0, seed=0, sim=sim,
+                on_frame=lambda s: r.frame(s), frame_every_s=0.5)
+    assert np.array_equal(r.frame(sim), Renderer(room).frame(sim))
