@@ -54,7 +54,7 @@ def _wrap(angle: float) -> float:
 
 
 class Primitives:
-    """Executes N/E/S/W on a robot that implements ``discretizer.interface.RobotInterface``."""
+    """Executes N/E/S/W on a robot that implements ``robotsim.interface.RobotInterface``."""
 
     def __init__(self, robot, room, pose=None, config: PrimitiveConfig | None = None, on_rest=None):
         """``pose``: a callable returning the pose estimate (default: the robot's ground truth);

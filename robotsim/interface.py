@@ -50,6 +50,25 @@ class RobotInterface(Protocol):
         """Range readings: world N/E/S/W up to 2 cells, and the forward fan."""
         ...
 
+    def world_ranges(self) -> tuple[float, float, float, float]:
+        """Only the world N/E/S/W rays (what the bridge reads after every move)."""
+        ...
+
+    def fan_ranges(self) -> tuple[float, ...]:
+        """Only the forward fan, relative to the heading."""
+        ...
+
+    @property
+    def range_max(self) -> float:
+        """Reach of the world rays; a ray that hits nothing reads this."""
+        ...
+
+    @property
+    def config(self):
+        """``config.dt`` (seconds per tick) and ``config.robot`` (radius, wheel_base, speed and
+        acceleration limits, fan angles) describe the hardware."""
+        ...
+
     def cell_dirt(self) -> np.ndarray:
         """(10, 10) fraction of each cell's floor still dirty, row 0 north."""
         ...
