@@ -12,49 +12,17 @@ import os
 import time
 from pathlib import Path
 
+from neuromod.argtypes import non_negative, positive, unit_float
+
 DEFAULT_GENOME = Path(__file__).resolve().parent.parent / "assets" / "genomes" / "best_obstacles30.json"
 DEFAULT_ROOM = Path(__file__).resolve().parent.parent / "assets" / "maps" / "furnished.yaml"
 CONTROLLER_NAMES = ("bounce", "spiral", "wall", "boustrophedon")
 
 
-def _unit(flag):
-    def parse(text):
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{flag} must be a number, got {text!r}") from None
-        if not 0.0 <= v <= 1.0:
-            raise argparse.ArgumentTypeError(f"{flag} must be in [0, 1], got {text}")
-        return v
-    return parse
-
-
-def _positive(flag, kind=int):
-    def parse(text):
-        try:
-            v = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{flag} must be a positive number, got {text!r}") from None
-        if not v > 0:
-            raise argparse.ArgumentTypeError(f"{flag} must be positive, got {text}")
-        return v
-    return parse
-
-
-def _seed(text):
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--seed must be an integer, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"--seed must be >= 0, got {v}")
-    return v
-
-
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--episodes", type=_positive("--episodes"), default=50, help="grid training episodes")
-    p.add_argument("--steps", type=_positive("--steps"), default=200, help="agent steps (primitives) per run")
-    p.add_argument("--seed", type=_seed, default=0)
+    p.add_argument("--episodes", type=positive("--episodes"), default=50, help="grid training episodes")
+    p.add_argument("--steps", type=positive("--steps"), default=200, help="agent steps (primitives) per run")
+    p.add_argument("--seed", type=non_negative("--seed"), default=0)
     p.add_argument("--noise", choices=("none", "mild", "realistic"), default="none",
                    help="physics noise preset; with noise the robot localises by odometry")
     p.add_argument("--localisation", choices=("odometry", "odometry+rays"), default="odometry",
@@ -64,7 +32,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controllers", default=",".join(CONTROLLER_NAMES),
                    help="classic controllers to run beside the agent (comma-separated, or 'none')")
     p.add_argument("--video", default=None, metavar="MP4", help="also render the physics run to this H.264 file")
-    p.add_argument("--speedup", type=_positive("--speedup", float), default=8.0,
+    p.add_argument("--speedup", type=positive("--speedup", float), default=8.0,
                    help="simulated seconds per video second / 1 (default 8)")
 
 
@@ -75,10 +43,10 @@ def add_commands(sub) -> None:
     p.add_argument("--map", required=True, metavar="FILE", help="room: a map YAML or a ROS map_server YAML")
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--genome", metavar="FILE", help="evolved GRN genome JSON (assets/genomes/*.json)")
-    g.add_argument("--alpha", type=_unit("--alpha"), help="fixed learning rate (with --gamma and --lam)")
+    g.add_argument("--alpha", type=unit_float("--alpha"), help="fixed learning rate (with --gamma and --lam)")
     g.add_argument("--q-table", metavar="NPZ", help="a Q-table from `neuromod train` (key Q), instead of training")
-    p.add_argument("--gamma", type=_unit("--gamma"), default=None)
-    p.add_argument("--lam", type=_unit("--lam"), default=None)
+    p.add_argument("--gamma", type=unit_float("--gamma"), default=None)
+    p.add_argument("--lam", type=unit_float("--lam"), default=None)
     _common(p)
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (result.json, coverage.png)")
     p.set_defaults(handler=_transfer)
@@ -94,10 +62,9 @@ def add_commands(sub) -> None:
 
 
 def _spec(args):
-    from robotsim.errors import RoomError
-
     from discretizer.transfer import AgentSpec
     from neuromod.errors import InputError
+    from robotsim.errors import RoomError
 
     if args.genome:
         from neuromod.grn import Genome
@@ -117,9 +84,9 @@ def _spec(args):
 
 def _load_q(path):
     import numpy as np
-    from robotsim.errors import RoomError
 
     from neuromod.grid import N_ACTIONS, N_STATES
+    from robotsim.errors import RoomError
 
     try:
         with np.load(path, allow_pickle=False) as z:
@@ -150,13 +117,12 @@ def _controllers(text):
 
 
 def _run(args, argv, demo: bool) -> int:
-    from robotsim.errors import RoomError
-    from robotsim.room import load_room
-
     from discretizer.plots import coverage_figure
     from discretizer.transfer import transfer
     from discretizer.video import AgentVideo
     from neuromod.io import write_json
+    from robotsim.errors import RoomError
+    from robotsim.room import load_room
 
     t0 = time.perf_counter()
     load_room(args.map)  # a bad room fails here, before anything is written
@@ -186,12 +152,18 @@ def _run(args, argv, demo: bool) -> int:
     return 0
 
 
+def _score(value) -> str:
+    return "n/a" if value is None else f"{value:.3f}"
+
+
 def format_table(r: dict) -> str:
     a = r["agent"]
     who = "GRN-modulated" if a["type"] == "grn" else (
         "Q-table" if a["type"] == "q_table" else f"fixed a={a['alpha']:g} g={a['gamma']:g} l={a['lam']:g}")
-    lines = [f"{r['map']}: SARSA(lambda) agent ({who}), trained {r['episodes']} grid episodes "
-             f"(train score {r['train_score'] if r['train_score'] is None else round(r['train_score'], 3)}), {r['steps']} steps, noise {r['noise']}, seed {r['seed']}",
+    trained = "from a Q-table" if a["type"] == "q_table" else f"trained {r['episodes']} grid episodes"
+    lines = [f"{r['map']}: SARSA(lambda) agent ({who}), {trained} "
+             f"(train score {_score(r['train_score'])}), {r['steps']} steps, noise {r['noise']} "
+             f"(pose: {r['pose_source']}), seed {r['seed']}",
              f"{'':24s}{'cells cleaned':>14s}{'floor covered':>15s}{'sim time':>10s}",
              f"{'agent on the grid':24s}{r['grid']['coverage']:14.3f}{'':>15s}{'':>10s}",
              f"{'agent in physics':24s}{r['physics']['coverage']:14.3f}{r['physics']['floor_coverage']:15.3f}"

@@ -16,12 +16,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from discretizer.env_physics import PhysicsCoverageEnv
-from discretizer.primitives import PrimitiveConfig
 from discretizer.raster import cell_states, grid_version
 from discretizer.sensing import SensingConfig
 from neuromod.agent import FixedParams, GRNParams, SarsaAgent
 from neuromod.env_grid import GridCoverageEnv
-from neuromod.grid import ADJACENT_DIGIT, DIRTY, MOVES, OBSTRUCTED
+from neuromod.grid import DIRTY, MOVES
 from neuromod.training import Modulation, TrainConfig, train_agent
 
 AGREEMENT_TOL_M = 0.05  # a primitive ends "on" its cell centre within this
@@ -182,8 +181,9 @@ def transfer(room_path: str, spec: AgentSpec, episodes: int = 50, steps: int = 2
                            grid_map.obstacles, sensing.dirty_threshold) if controllers else {}
     grid_cov, phys_cov = grid_run["coverage"], phys_run["coverage"]
     return {
-        "map": str(room_path), "seed": seed, "noise": noise, "pose_source": sensing.pose_source, "learn_online": learn_online,
-        "episodes": episodes, "steps": steps, "agent": spec.describe() if q_table is None else {"type": "q_table"}, "start_cell": list(start),
+        "map": str(room_path), "seed": seed, "noise": noise, "pose_source": sensing.pose_source,
+        "learn_online": learn_online, "episodes": episodes, "steps": steps,
+        "agent": spec.describe() if q_table is None else {"type": "q_table"}, "start_cell": list(start),
         "grid_obstacles": ["".join("#" if o else "." for o in row) for row in grid_map.obstacles],
         "train_score": train_score,
         "grid": {"coverage": grid_cov, "curve": grid_run["curve"], "reward": grid_run["reward"]},

@@ -52,7 +52,8 @@ def run_choices(base: TrainConfig, seeds, pool, values=DEFAULT_VALUES, progress:
 
 
 def choices_markdown(rows: list[dict]) -> str:
-    lines = ["| choice | obstacles | best (α, γ, λ) | train | test | paper train / test | modal α, γ, λ | paper modal |",
+    lines = ["| choice | obstacles | best (α, γ, λ) | train | test | paper train / test | modal α, γ, λ "
+             "| paper modal |",
              "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         b, m = r["best"], r["modal_best"]

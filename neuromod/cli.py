@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 from neuromod import __version__
+from neuromod.argtypes import non_negative, positive, unit_float
 from neuromod.errors import InputError
 
 
@@ -21,48 +22,14 @@ class _Parser(argparse.ArgumentParser):
         raise InputError(message, self.prog)
 
 
-def _unit_float(name):
-    def parse(text):
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
-        if not 0.0 <= value <= 1.0:
-            raise argparse.ArgumentTypeError(f"{name} must be in [0, 1], got {text}")
-        return value
-    return parse
-
-
-def _positive_int(name):
-    def parse(text):
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
-        if value <= 0:
-            raise argparse.ArgumentTypeError(f"{name} must be positive, got {value}")
-        return value
-    return parse
-
-
-def _count(text):
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
-    return value
-
-
 def add_world_args(p: argparse.ArgumentParser, obstacles_choices=None) -> None:
     """--map FILE or --obstacles N [--map-seed K] [--walled] [--placement]."""
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--map", type=Path, help="map YAML file (assets/maps/*.yaml)")
-    g.add_argument("--obstacles", type=_count, choices=obstacles_choices, metavar="N",
+    g.add_argument("--obstacles", type=non_negative("--obstacles"), choices=obstacles_choices, metavar="N",
                    help="draw a random map with N obstacle cells" +
                    (f" ({', '.join(map(str, obstacles_choices))})" if obstacles_choices else ""))
-    p.add_argument("--map-seed", type=_count, default=None,
+    p.add_argument("--map-seed", type=non_negative("--map-seed"), default=None,
                    help="seed of the random map (default: the run seed)")
     p.add_argument("--walled", action="store_true",
                    help="random maps as a walled room instead of the paper's torus")
@@ -74,11 +41,11 @@ def add_train_config_args(p: argparse.ArgumentParser) -> None:
     from neuromod.training import DENOMINATORS, STARTS, TrainConfig
 
     d = TrainConfig()
-    p.add_argument("--episodes", type=_positive_int("--episodes"), default=d.episodes)
-    p.add_argument("--steps", type=_positive_int("--steps"), default=d.steps, help="steps per episode")
-    p.add_argument("--epsilon", type=_unit_float("--epsilon"), default=d.epsilon)
+    p.add_argument("--episodes", type=positive("--episodes"), default=d.episodes)
+    p.add_argument("--steps", type=positive("--steps"), default=d.steps, help="steps per episode")
+    p.add_argument("--epsilon", type=unit_float("--epsilon"), default=d.epsilon)
     p.add_argument("--q-init", type=float, default=d.q_init, help="uniform initial Q value")
-    p.add_argument("--dirt", type=_unit_float("--dirt"), default=d.dirt_density, dest="dirt_density",
+    p.add_argument("--dirt", type=unit_float("--dirt"), default=d.dirt_density, dest="dirt_density",
                    help="probability that a free cell starts an episode dirty")
     p.add_argument("--start", choices=STARTS, default=d.start, help="start cell per episode")
     p.add_argument("--denominator", choices=DENOMINATORS, default=d.denominator,
@@ -244,32 +211,32 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("train", help="train one fixed-parameter SARSA(lambda) agent and score it")
     add_world_args(p)
-    p.add_argument("--alpha", type=_unit_float("--alpha"), required=True, help="learning rate in [0, 1]")
-    p.add_argument("--gamma", type=_unit_float("--gamma"), required=True, help="discount in [0, 1]")
-    p.add_argument("--lam", type=_unit_float("--lam"), required=True, help="trace decay in [0, 1]")
+    p.add_argument("--alpha", type=unit_float("--alpha"), required=True, help="learning rate in [0, 1]")
+    p.add_argument("--gamma", type=unit_float("--gamma"), required=True, help="discount in [0, 1]")
+    p.add_argument("--lam", type=unit_float("--lam"), required=True, help="trace decay in [0, 1]")
     add_train_config_args(p)
-    p.add_argument("--seed", type=_count, required=True)
+    p.add_argument("--seed", type=non_negative("--seed"), required=True)
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("sweep", help="the paper's uniform sweep of alpha, gamma, lambda (Figs. 3-5)")
-    p.add_argument("--obstacles", type=_count, choices=(0, 30), required=True, metavar="0|30")
-    p.add_argument("--seeds", type=_positive_int("--seeds"), required=True, help="seeds per triple")
-    p.add_argument("--first-seed", type=_count, default=0)
+    p.add_argument("--obstacles", type=non_negative("--obstacles"), choices=(0, 30), required=True, metavar="0|30")
+    p.add_argument("--seeds", type=positive("--seeds"), required=True, help="seeds per triple")
+    p.add_argument("--first-seed", type=non_negative("--first-seed"), default=0)
     p.add_argument("--values", default=None, help="comma-separated values (default 0.1,0.2,...,1.0)")
     p.add_argument("--walled", action="store_true", help="walled rooms instead of the paper's torus")
     p.add_argument("--placement", choices=("uniform", "connected"), default="uniform")
     add_train_config_args(p)
-    p.add_argument("--workers", type=_positive_int("--workers"), default=None, help="local processes")
+    p.add_argument("--workers", type=positive("--workers"), default=None, help="local processes")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address (needs neuromod[cluster])")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--out", type=Path, required=True)
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("choices", help="rerun the sweep under each open choice of the paper (REPRODUCTION.md)")
-    p.add_argument("--seeds", type=_positive_int("--seeds"), default=5)
+    p.add_argument("--seeds", type=positive("--seeds"), default=5)
     add_train_config_args(p)
-    p.add_argument("--workers", type=_positive_int("--workers"), default=None)
+    p.add_argument("--workers", type=positive("--workers"), default=None)
     p.add_argument("--scheduler", default=None)
     p.add_argument("--quiet", action="store_true")
     p.add_argument("--out", type=Path, required=True)

@@ -136,7 +136,6 @@ def cmd_table2(args) -> int:
 
 
 def cmd_train_grn(args) -> int:
-    import numpy as np
 
     from neuromod import __version__
     from neuromod.cli import _prepare_out, train_config_from, world_from

@@ -31,9 +31,21 @@ from tqdm import tqdm
 
 from neuromod import __version__
 from neuromod.errors import InputError
+from neuromod.grn import (
+    BETA_RANGE,
+    DELTA_RANGE,
+    GRN,
+    N_INPUTS,
+    N_OUTPUTS,
+    REGULATORY,
+    TAG_SIZE,
+    Genome,
+    Protein,
+    genome_from_dict,
+    random_genome,
+    random_protein,
+)
 from neuromod.io import write_atomic, write_json
-from neuromod.grn import (BETA_RANGE, DELTA_RANGE, GRN, N_INPUTS, N_OUTPUTS, REGULATORY, TAG_SIZE, Genome,
-                          Protein, genome_from_dict, random_genome, random_protein)
 from neuromod.maps import GridMap, random_map
 from neuromod.scenarios import scenarios_for, test_score
 from neuromod.sweep import World

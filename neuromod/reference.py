@@ -11,8 +11,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-import numpy as np
-
 from neuromod.agent import FixedParams, SarsaAgent
 from neuromod.grid import CLEAN, DIRTY, OBSTRUCTED, VIEW_OFFSETS
 

@@ -123,7 +123,7 @@ def best_summary(rows: list[dict]) -> dict:
     for row in rows:
         per_seed.setdefault(row["seed"], []).append(row)
     modal = {}
-    for i, name in enumerate(PARAMS):
+    for name in PARAMS:
         winners = [max(rs, key=lambda r: r["train_score"])[name] for rs in per_seed.values()]
         modal[name] = Counter(winners).most_common(1)[0][0]
     return {

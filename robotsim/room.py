@@ -19,7 +19,7 @@ import pymunk
 import yaml
 
 from robotsim.errors import RoomError
-from robotsim.shapes import Circle, Polygon, Rect, Shape, make_polygon, segments_intersect_properly
+from robotsim.shapes import Circle, Rect, Shape, make_polygon, segments_intersect_properly
 
 N_CELLS = 10
 DEFAULT_CELL_SIZE = 0.4

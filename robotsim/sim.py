@@ -27,7 +27,7 @@ import numpy as np
 
 from robotsim.dirt import DirtConfig, DirtField
 from robotsim.errors import RoomError
-from robotsim.noise import NoiseConfig, compose_increment, odometry_increment, sample_odometry
+from robotsim.noise import NoiseConfig, odometry_increment, sample_odometry
 from robotsim.robot import RobotBody, RobotConfig
 from robotsim.room import OBSTACLE_FILTER, Pose, Room
 

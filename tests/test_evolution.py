@@ -6,10 +6,21 @@ import numpy as np
 import pytest
 
 from neuromod.errors import InputError
-from neuromod.evolution import (CoverageTask, EvolveSpec, GRNEvolution, StabilityFilter, StrategyParams,
-                                crossover, fitness_of, gene_distance, modulation_of, mutate, run_evolution,
-                                train_with_genome)
-from neuromod.grn import N_INPUTS, N_OUTPUTS, GRN, Genome, Protein, ReferenceGRN, random_genome
+from neuromod.evolution import (
+    CoverageTask,
+    EvolveSpec,
+    GRNEvolution,
+    StabilityFilter,
+    StrategyParams,
+    crossover,
+    fitness_of,
+    gene_distance,
+    modulation_of,
+    mutate,
+    run_evolution,
+    train_with_genome,
+)
+from neuromod.grn import GRN, N_INPUTS, N_OUTPUTS, Genome, Protein, ReferenceGRN, random_genome
 from neuromod.parallel import InlineExecutor
 from neuromod.sweep import World
 from neuromod.training import TrainConfig, draw_episodes

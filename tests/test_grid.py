@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from neuromod.grid import CLEAN, DIRTY, N_STATES, OBSTRUCTED, decode_state, encode_view, state_index
-from neuromod.training import Episodes, TrainConfig, train_agent
 from neuromod.maps import GridMap
+from neuromod.training import Episodes, TrainConfig, train_agent
 
 
 def test_encoding_digits_follow_view_offsets():

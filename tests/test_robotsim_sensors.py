@@ -126,11 +126,12 @@ def test_simulation_satisfies_the_robot_interface_and_package_exports():
 
 
 def test_incremental_floor_redraw_matches_a_full_redraw():
+    import os
+
     from robotsim.controllers import make_controller
     from robotsim.episode import run_episode
     from robotsim.render import Renderer
     from robotsim.room import load_room
-    import os
 
     room = load_room(os.path.join(os.path.dirname(__file__), "..", "assets", "maps", "furnished.yaml"))
     r = Renderer(room)

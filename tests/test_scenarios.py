@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from neuromod.grid import N_ACTIONS, N_STATES
-from neuromod.scenarios import scenario_scores, scenario_set, test_score as score_of
+from neuromod.scenarios import scenario_scores, scenario_set
+from neuromod.scenarios import test_score as score_of
 
 EPS = 0.1
 
