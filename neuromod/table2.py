@@ -35,9 +35,9 @@ from neuromod.evolution import (
 from neuromod.grn import Genome
 from neuromod.io import write_atomic, write_json
 from neuromod.parallel import executor
-from neuromod.scenarios import scenarios_for
+from neuromod.scenarios import scenarios_for, test_score
 from neuromod.sweep import DEFAULT_VALUES, World, best_params, run_sweep
-from neuromod.training import TrainConfig
+from neuromod.training import TrainConfig, train_agent
 
 SETTINGS = (0, 30)
 # Table II of the paper: (train mean, train stdev, test mean, test stdev).
@@ -133,7 +133,7 @@ def run_table2(out, budget: Budget = Budget(), seed: int = 0, workers: int | Non
                                  str(out), "--out") from None
     t0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
-    per_seed, rows, stats, rl_params, curves, fig8, portable = [], [], [], {}, {}, {}, {}
+    per_seed, rows, stats, rl_params, curves, fig8, portable, heldout = [], [], [], {}, {}, {}, {}, []
     with executor(workers, scheduler) as pool:
         for n in SETTINGS:
             world = World(n_obstacles=n)
@@ -174,6 +174,7 @@ def run_table2(out, budget: Budget = Budget(), seed: int = 0, workers: int | Non
                        "params_log": log[:FIG8_EPISODES]}
             portable[n] = _portable_genome(specs[n], evo_dir, grn, pool, budget, seed)
             write_atomic(out / f"best_obstacles{n}.json", json.dumps(portable[n], indent=1) + "\n")
+            heldout.extend(_held_out(world, cfg, triple, evo_dir, grn, pool, n))
     wall = time.perf_counter() - t0
 
     for n in SETTINGS:
@@ -187,15 +188,85 @@ def run_table2(out, budget: Budget = Budget(), seed: int = 0, workers: int | Non
             "scenarios": scenarios,
             "strategy": strategy.to_dict(), "wall_s": wall, "workers": workers, "scheduler": scheduler,
             "machine": _machine(), "command": command}
-    markdown = _markdown(rows, stats, meta)
+    heldout_rows, heldout_stats = _summarise_held_out(heldout)
+    markdown = _markdown(rows, stats, meta) + _markdown_held_out(heldout_rows, heldout_stats)
     write_atomic(out / "table2.csv", _csv(rows))
     write_atomic(out / "per_seed.csv", _per_seed_csv(per_seed))
     write_atomic(out / "table2.md", markdown)
     write_json(out / "table2.json", {**meta, "rows": rows, "stats": stats, "per_seed": per_seed,
+                                     "held_out": {"offset": HELD_OUT_OFFSET, "rows": heldout_rows,
+                                                  "stats": heldout_stats, "per_seed": heldout},
                                      "fig8": {str(n): {"run": v["run"], "env_seed": v["env_seed"]}
                                               for n, v in fig8.items()},
                                      "portable": {str(n): g["meta"]["selection"] for n, g in portable.items()}})
     return {"rows": rows, "stats": stats, "markdown": markdown, "wall_s": wall}
+
+
+HELD_OUT_OFFSET = 1000  # held-out seed of run r: r + 1000, a map and stream no one was selected on
+
+
+def _held_out_scores(item) -> dict:
+    """Training and test score of one agent on a held-out seed (a worker entry)."""
+    world, cfg, seed, params, genome_dict = item
+    task = CoverageTask(world, cfg, seed)
+    grid_map = task.grid_map()
+    if genome_dict is None:
+        res = train_agent(grid_map, cfg, seed, params)
+    else:
+        res = train_with_genome(task, Genome.from_json(genome_dict))
+    scenarios = scenarios_for(int(grid_map.obstacles.sum()), cfg.scenarios)
+    return {"train_score": res.train_score, "test_score": test_score(res.Q, scenarios, cfg.epsilon)}
+
+
+def _held_out(world, cfg, triple, evo_dir: Path, grn_runs: list[dict], pool, n: int) -> list[dict]:
+    """Both agents on seeds that neither the sweep's choice nor any evolution has seen.
+
+    The RL triple is chosen on seeds 0-24 and every GRN on its own seed, so
+    the in-sample rows flatter both (the GRN more: one selection per seed).
+    Run r's best genome and the RL triple are trained afresh on seed r + 1000.
+    """
+    items, keys = [], []
+    for r in grn_runs:
+        seed = r["env_seed"] + HELD_OUT_OFFSET
+        g = json.loads((evo_dir / r["genome"]).read_text())
+        g.pop("meta", None)
+        items += [(world, cfg, seed, triple, None), (world, cfg, seed, None, g)]
+        keys += [("RL", seed), ("GRN", seed)]
+    futures = [pool.submit(_held_out_scores, item) for item in items]
+    return [{"obstacles": n, "type": kind, "seed": seed, **f.result()} for (kind, seed), f in zip(keys, futures)]
+
+
+def _summarise_held_out(heldout: list[dict]):
+    rows, stats = [], []
+    for n in SETTINGS:
+        by = {k: [r for r in heldout if r["obstacles"] == n and r["type"] == k] for k in ("RL", "GRN")}
+        if not by["RL"]:
+            continue
+        for k in ("RL", "GRN"):
+            train = [r["train_score"] for r in by[k]]
+            test = [r["test_score"] for r in by[k]]
+            rows.append({"obstacles": n, "type": k, "n": len(train), "train_mean": float(np.mean(train)),
+                         "train_std": _sd(train), "test_mean": float(np.mean(test)), "test_std": _sd(test)})
+        for column in ("train_score", "test_score"):
+            stats.append({"obstacles": n, "column": column,
+                          **compare([r[column] for r in by["GRN"]], [r[column] for r in by["RL"]])})
+    return rows, stats
+
+
+def _markdown_held_out(rows, stats) -> str:
+    lines = ["", "## Held-out seeds", "",
+             f"The same agents trained afresh on seed r + {HELD_OUT_OFFSET} (a new map and random stream): "
+             "the RL row keeps the sweep's triple, the GRN row is run r's best genome. Neither was selected "
+             "on these seeds.", "",
+             "| # Obstacles | Type | score_training | score_test |", "|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['obstacles']} | {r['type']} | {r['train_mean']:.5f} (stdev {r['train_std']:.5f}) | "
+                     f"{r['test_mean']:.5f} (stdev {r['test_std']:.5f}) |")
+    lines += ["", "| # Obstacles | Column | U | p | rank-biserial r |", "|---|---|---|---|---|"]
+    for s in stats:
+        lines.append(f"| {s['obstacles']} | {s['column']} | {s['U']:.1f} | {s['p']:.3g} | "
+                     f"{s['rank_biserial']:+.3f} |")
+    return "\n".join(lines) + "\n"
 
 
 def _cross_scores(item) -> list[float]:

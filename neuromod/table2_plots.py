@@ -51,8 +51,12 @@ def modulation_figure(params_log: np.ndarray, n_obstacles: int, run: int, path: 
     log = np.asarray(params_log).reshape(-1, 3)
     steps_per_episode = np.asarray(params_log).shape[1]
     fig, ax = plt.subplots(figsize=(10, 3.5))
+    window = 20  # the raw values switch step by step; the moving average shows the trend
+    kernel = np.ones(window) / window
     for i, (name, color) in enumerate((("α", "tab:red"), ("γ", "tab:green"), ("λ", "tab:blue"))):
-        ax.plot(log[:, i], lw=0.8, color=color, label=name)
+        ax.plot(log[:, i], lw=0.4, color=color, alpha=0.3)
+        ax.plot(np.arange(window - 1, len(log)), np.convolve(log[:, i], kernel, mode="valid"), lw=1.2,
+                color=color, label=f"{name} ({window}-step mean)")
     for e in range(1, np.asarray(params_log).shape[0]):
         ax.axvline(e * steps_per_episode, color="0.85", lw=0.5, zorder=0)
     ax.set_ylim(-0.02, 1.02)

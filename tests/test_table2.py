@@ -30,6 +30,9 @@ def test_table2_quick_end_to_end(tmp_path, capsys):
             assert np.isfinite(r[k])
         assert 0 <= r["train_mean"] <= 1 and 0 <= r["test_mean"] <= 1
     assert len(data["stats"]) == 4 and all(0 <= s["p"] <= 1 for s in data["stats"])
+    held = data["held_out"]
+    assert len(held["rows"]) == 4 and len(held["per_seed"]) == 4 * 3
+    assert {r["seed"] for r in held["per_seed"]} == {1000, 1001, 1002}
     md = (out / "table2.md").read_text()
     assert "0.99006" in md and "0.52326" in md and "Mann" in md
     assert (out / "table2.csv").read_text().startswith("obstacles,type,")
