@@ -499,15 +499,9 @@ def _write_run_files(out, spec: EvolveSpec, runs: list[GRNEvolution], started: s
                 "started": started}
         write_atomic(folder / "fitness.csv", _fitness_csv(meta, es.history))
         genome, fit = es.best()
-        record = genome.to_dict()
-        record["meta"] = {**meta, "fitness": fit, "generation": es.generation,
-                          "obstacles": spec.world.n_obstacles if not spec.world.map_file else None,
-                          "map": spec.world.map_file}
-        write_atomic(folder / "best_genome.json", _json_text(record))
-
-
-def _json_text(obj) -> str:
-    return json.dumps(obj, indent=1) + "\n"
+        write_atomic(folder / "best_genome.json", genome.to_json(meta={
+            **meta, "fitness": fit, "generation": es.generation,
+            "obstacles": spec.world.n_obstacles if not spec.world.map_file else None, "map": spec.world.map_file}))
 
 
 def check_resumable(spec: EvolveSpec, out) -> dict:

@@ -142,8 +142,9 @@ class Genome:
         return {"beta": float(self.beta), "delta": float(self.delta),
                 "proteins": [p.to_dict() for p in self.proteins]}
 
-    def to_json(self) -> str:
-        return json.dumps(self.to_dict(), indent=1) + "\n"
+    def to_json(self, meta: dict | None = None) -> str:
+        """The genome file: one protein per line, an optional free ``meta`` block at the end."""
+        return genome_text({**self.to_dict(), **({"meta": meta} if meta is not None else {})})
 
     @classmethod
     def from_json(cls, source) -> Genome:
@@ -166,6 +167,18 @@ class Genome:
         except json.JSONDecodeError as err:
             raise InputError(f"malformed JSON ({err.msg} at line {err.lineno})", name) from None
         return genome_from_dict(data, name)
+
+
+def genome_text(data: dict) -> str:
+    """JSON text of a genome dict, laid out for reading: one protein per line."""
+    lines = ["{", f' "beta": {json.dumps(data["beta"])},', f' "delta": {json.dumps(data["delta"])},',
+             ' "proteins": [']
+    lines.append(",\n".join("  " + json.dumps(p) for p in data["proteins"]))
+    lines.append(" ]" + ("," if "meta" in data else ""))
+    if "meta" in data:
+        meta = json.dumps(data["meta"], indent=1).replace("\n", "\n ")
+        lines.append(f' "meta": {meta}')
+    return "\n".join(lines) + "\n}\n"
 
 
 def genome_from_dict(data, source: str = "<genome>") -> Genome:

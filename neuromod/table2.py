@@ -32,7 +32,7 @@ from neuromod.evolution import (
     run_evolution,
     train_with_genome,
 )
-from neuromod.grn import Genome
+from neuromod.grn import Genome, genome_text
 from neuromod.io import write_atomic, write_json
 from neuromod.parallel import executor
 from neuromod.scenarios import scenarios_for, test_score
@@ -173,7 +173,7 @@ def run_table2(out, budget: Budget = Budget(), seed: int = 0, workers: int | Non
             fig8[n] = {"run": best_run["run"], "env_seed": best_run["env_seed"],
                        "params_log": log[:FIG8_EPISODES]}
             portable[n] = _portable_genome(specs[n], evo_dir, grn, pool, budget, seed)
-            write_atomic(out / f"best_obstacles{n}.json", json.dumps(portable[n], indent=1) + "\n")
+            write_atomic(out / f"best_obstacles{n}.json", genome_text(portable[n]))
             heldout.extend(_held_out(world, cfg, triple, evo_dir, grn, pool, n))
     wall = time.perf_counter() - t0
 
