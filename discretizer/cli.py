@@ -17,6 +17,7 @@ from neuromod.argtypes import non_negative, positive, unit_float
 DEFAULT_GENOME = Path(__file__).resolve().parent.parent / "assets" / "genomes" / "best_obstacles30.json"
 DEFAULT_ROOM = Path(__file__).resolve().parent.parent / "assets" / "maps" / "furnished.yaml"
 CONTROLLER_NAMES = ("bounce", "spiral", "wall", "boustrophedon")
+TABLE_ROOMS = ("empty_room", "room30_a", "room30_b", "room30_c", "furnished")
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -59,6 +60,75 @@ def add_commands(sub) -> None:
     p.set_defaults(video="videos/demo.mp4", out="runs/demo")
     p.add_argument("--out", default="runs/demo", metavar="DIR")
     p.set_defaults(handler=_demo, q_table=None, alpha=None, gamma=None, lam=None)
+
+    _add_table(sub)
+
+
+def _add_table(sub) -> None:
+    p = sub.add_parser("transfer-table", help="transfer on several rooms and noise presets, frozen and learning "
+                       "online: one Markdown table (docs/BRIDGE.md)")
+    p.add_argument("--maps", default=",".join(str(DEFAULT_ROOM.parent / f"{m}.yaml") for m in TABLE_ROOMS),
+                   help="comma-separated room files (default: every shipped room)")
+    p.add_argument("--genome", default=str(DEFAULT_GENOME), metavar="FILE")
+    p.add_argument("--noises", default="none,mild,realistic", help="comma-separated noise presets")
+    p.add_argument("--episodes", type=positive("--episodes"), default=50)
+    p.add_argument("--steps", type=positive("--steps"), default=200)
+    p.add_argument("--seed", type=non_negative("--seed"), default=0)
+    p.add_argument("--out", required=True, metavar="DIR", help="writes table.md and table.json")
+    p.set_defaults(handler=_table, alpha=None, q_table=None)
+
+
+def _table(args, argv) -> int:
+    from tqdm import tqdm
+
+    from discretizer.transfer import transfer
+    from neuromod.io import write_atomic, write_json
+    from robotsim.errors import RoomError
+    from robotsim.room import load_room
+
+    maps = [m.strip() for m in args.maps.split(",") if m.strip()]
+    noises = [n.strip() for n in args.noises.split(",") if n.strip()]
+    for n in noises:
+        if n not in ("none", "mild", "realistic"):
+            raise RoomError(f"unknown noise preset {n!r} (none, mild, realistic)", field="--noises")
+    for m in maps:
+        load_room(m)
+    spec = _spec(args)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise RoomError("exists and is not a folder", str(out), "--out")
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    jobs = [(m, n, online) for m in maps for n in noises for online in (False, True)]
+    for m, n, online in tqdm(jobs, desc="transfer", unit="run", leave=False):
+        r = transfer(m, spec, episodes=args.episodes, steps=args.steps, seed=args.seed, noise=n,
+                     learn_online=online, controllers=() if online else CONTROLLER_NAMES)
+        rows.append({k: r[k] for k in ("map", "noise", "learn_online", "transfer_ratio", "primitive_success_rate",
+                                       "blocked", "mean_position_error_m", "steps_in_wrong_cell", "wall_s")}
+                    | {"grid": r["grid"]["coverage"], "physics": r["physics"]["coverage"],
+                       "controllers": {k: v["coverage"] for k, v in r["controllers"].items()}})
+    table = table_markdown(rows)
+    write_json(out / "table.json", {"command": ["robotsim", *argv], "seed": args.seed, "genome": args.genome,
+                                    "rows": rows})
+    write_atomic(out / "table.md", table)
+    print(table)
+    return 0
+
+
+def table_markdown(rows) -> str:
+    lines = ["| room | noise | agent | grid cells cleaned | physics cells cleaned | transfer ratio "
+             "| primitive success | mean position error | steps in wrong cell "
+             "| bounce | boustrophedon | wall | spiral |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    frozen = {(r["map"], r["noise"]): r for r in rows if not r["learn_online"]}
+    for r in rows:
+        c = frozen[(r["map"], r["noise"])]["controllers"]
+        ratio = "n/a" if r["transfer_ratio"] is None else f"{r['transfer_ratio']:.3f}"
+        ctrl = " | ".join(f"{c[k]:.3f}" if k in c else "" for k in ("bounce", "boustrophedon", "wall", "spiral"))
+        lines.append(f"| {Path(r['map']).stem} | {r['noise']} | {'learning' if r['learn_online'] else 'frozen'} | "
+                     f"{r['grid']:.3f} | {r['physics']:.3f} | {ratio} | {r['primitive_success_rate']:.3f} | "
+                     f"{100 * r['mean_position_error_m']:.1f} cm | {r['steps_in_wrong_cell']} | {ctrl} |")
+    return "\n".join(lines) + "\n"
 
 
 def _spec(args):

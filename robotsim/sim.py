@@ -439,8 +439,8 @@ class Simulation:
 
     def bumpers(self) -> tuple[bool, bool]:
         """(left, right) bumper switches during the last tick, as reported (missed bumps applied)."""
-        l, r = self._true_contact
-        return (l and not self._masked[0], r and not self._masked[1])
+        left, right = self._true_contact
+        return (left and not self._masked[0], right and not self._masked[1])
 
     def true_bumpers(self) -> tuple[bool, bool]:
         """(left, right) bumper contact during the last tick, before any missed-bump noise."""

@@ -88,7 +88,8 @@ def test_bad_input_exits_2_with_one_line_and_no_output(tmp_path, capsys, argv, n
     [
         ("cell_size: 0.4\ngrid: [oops\n", "malformed YAML"),
         ('cell_size: 0.4\ngrid: ["..........", ".........."]\n', "grid"),
-        ("cell_size: 0.4\ngrid:\n" + '  - ".........."\n' * 10 + "obstacles:\n  - {type: rect, x: 3.9, y: 2, w: 1, h: 1}\n",
+        ("cell_size: 0.4\ngrid:\n" + '  - ".........."\n' * 10
+         + "obstacles:\n  - {type: rect, x: 3.9, y: 2, w: 1, h: 1}\n",
          "obstacles[0]"),
         ("cell_size: 0.4\ngrid:\n" + '  - "#........."\n' * 10 + "start: {x: 0.2, y: 2.0}\n", "start"),
         ("image: gone.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n", "image"),

@@ -138,4 +138,4 @@ def test_stale_observation_refuses_lazy_rays():
     obs = sim.observe()
     sim.step(1)
     with pytest.raises(RuntimeError, match="stale"):
-        obs.fan
+        _ = obs.fan

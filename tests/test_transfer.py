@@ -96,3 +96,21 @@ def test_bad_genome(tmp_path, capsys):
     _bad(tmp_path, capsys, ["--map", "assets/maps/empty_room.yaml", "--genome", str(g)], str(g))
     g.write_text("{not json")
     _bad(tmp_path, capsys, ["--map", "assets/maps/empty_room.yaml", "--genome", str(g)], str(g))
+
+
+def test_transfer_table_small(tmp_path, capsys):
+    from neuromod.grn import random_genome
+
+    genome = tmp_path / "g.json"
+    genome.write_text(random_genome(np.random.default_rng(0), 4).to_json())
+    out = tmp_path / "table"
+    assert main(["transfer-table", "--maps", "assets/maps/room30_b.yaml", "--noises", "none,mild", "--genome",
+                 str(genome), "--episodes", "2", "--steps", "10", "--out", str(out)]) == 0
+    rows = json.loads((out / "table.json").read_text())["rows"]
+    assert [(r["noise"], r["learn_online"]) for r in rows] == [("none", False), ("none", True), ("mild", False),
+                                                               ("mild", True)]
+    assert rows[0]["transfer_ratio"] in (1.0, None) and set(rows[0]["controllers"]) == {
+        "bounce", "spiral", "wall", "boustrophedon"}
+    assert (out / "table.md").read_text().count("| room30_b |") == 4
+    assert main(["transfer-table", "--maps", "assets/maps/room30_b.yaml", "--noises", "loud", "--genome",
+                 str(genome), "--out", str(tmp_path / "bad")]) == 2
