@@ -45,8 +45,9 @@ def add_commands(sub) -> None:
                        "env seed r (its random map and agent stream); --map-seed pins one map for all runs.")
     add_world_args(p, obstacles_choices=(0, 30))
     p.add_argument("--runs", type=_positive("--runs"), default=25, help="independent runs (default 25)")
-    p.add_argument("--generations", type=_non_negative("--generations"), default=50)
-    p.add_argument("--population", type=_positive("--population"), default=50)
+    p.add_argument("--generations", type=_non_negative("--generations"), default=50,
+                   help="generations after the initial one (default 50)")
+    p.add_argument("--population", type=_positive("--population"), default=50, help="parents (default 50)")
     add_train_config_args(p)
     p.add_argument("--seed", type=_non_negative("--seed"), required=True, help="evolution seed")
     p.add_argument("--workers", type=_positive("--workers"), default=None, help="local processes")
@@ -61,13 +62,15 @@ def add_commands(sub) -> None:
                        description="For 0 and 30 obstacles: the best fixed parameters of the sweep (RL rows) "
                        "and evolved GRNs (GRN rows), scored on training and on the test scenarios, with a "
                        "Mann-Whitney U test per column. Resumes its own evolutions when re-run into DIR.")
-    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--out", type=Path, required=True, help="output folder (re-run into it to continue)")
     p.add_argument("--quick", action="store_true", help="small budget for smoke tests (< 2 minutes)")
     p.add_argument("--seed", type=_non_negative("--seed"), default=0, help="evolution seed")
     p.add_argument("--runs", type=_positive("--runs"), default=None, help="seeds per setting (default 25)")
-    p.add_argument("--generations", type=_non_negative("--generations"), default=None)
-    p.add_argument("--population", type=_positive("--population"), default=None)
-    p.add_argument("--workers", type=_positive("--workers"), default=None)
+    p.add_argument("--generations", type=_non_negative("--generations"), default=None,
+                   help="evolution generations (default 50)")
+    p.add_argument("--population", type=_positive("--population"), default=None,
+                   help="evolution population (default 50)")
+    p.add_argument("--workers", type=_positive("--workers"), default=None, help="local processes")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address (needs neuromod[cluster])")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_table2)
