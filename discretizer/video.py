@@ -29,8 +29,16 @@ class AgentVideo:
         with VideoWriter(self.path, (self.size, self.size), self.fps) as writer:
             def on_tick(sim):
                 if sim.time + 1e-9 >= state["next"]:
-                    cells = env.percept.cells if getattr(env, "percept", None) is not None else None
-                    writer.write(renderer.frame(sim, cell_states=cells, hud=state["hud"]))
+                    percept = getattr(env, "percept", None)
+                    hud = dict(state["hud"])
+                    if percept is not None:
+                        # Where the robot believes it is against where it is: the failure mode under noise.
+                        p = sim.pose()
+                        true_cell = env.room.cell_of(p.x, p.y)
+                        hud["cell (believed)"] = f"{percept.cell[0]},{percept.cell[1]}"
+                        hud["cell (true)"] = f"{true_cell[0]},{true_cell[1]}" + (
+                            "" if true_cell == percept.cell else "  LOST")
+                    writer.write(renderer.frame(sim, cell_states=None if percept is None else percept.cells, hud=hud))
                     state["next"] += frame_dt
 
             def on_step(t, reward, action, values):
