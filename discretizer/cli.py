@@ -20,6 +20,12 @@ CONTROLLER_NAMES = ("bounce", "spiral", "wall", "boustrophedon")
 TABLE_ROOMS = ("empty_room", "room30_a", "room30_b", "room30_c", "furnished")
 
 
+def _shown(path: Path) -> str:
+    """A shipped asset's path as the user would type it from the checkout, else absolute."""
+    rel = os.path.relpath(path)
+    return path.as_posix() if rel.startswith("..") else rel
+
+
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--episodes", type=positive("--episodes"), default=50, help="grid training episodes")
     p.add_argument("--steps", type=positive("--steps"), default=200, help="agent steps (primitives) per run")
@@ -34,7 +40,7 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="classic controllers to run beside the agent (comma-separated, or 'none')")
     p.add_argument("--video", default=None, metavar="MP4", help="also render the physics run to this H.264 file")
     p.add_argument("--speedup", type=positive("--speedup", float), default=8.0,
-                   help="simulated seconds per video second / 1 (default 8)")
+                   help="simulated seconds per second of video (default 8)")
 
 
 def add_commands(sub) -> None:
@@ -54,8 +60,8 @@ def add_commands(sub) -> None:
 
     p = sub.add_parser("demo", help="the main job: a shipped evolved GRN trained on the grid version of the "
                        "furnished room, run in physics, on video, beside the classic controllers")
-    p.add_argument("--map", default=str(DEFAULT_ROOM), metavar="FILE")
-    p.add_argument("--genome", default=str(DEFAULT_GENOME), metavar="FILE")
+    p.add_argument("--map", default=_shown(DEFAULT_ROOM), metavar="FILE")
+    p.add_argument("--genome", default=_shown(DEFAULT_GENOME), metavar="FILE")
     _common(p)
     p.set_defaults(video="videos/demo.mp4", out="runs/demo")
     p.add_argument("--out", default="runs/demo", metavar="DIR")
@@ -67,9 +73,9 @@ def add_commands(sub) -> None:
 def _add_table(sub) -> None:
     p = sub.add_parser("transfer-table", help="transfer on several rooms and noise presets, frozen and learning "
                        "online: one Markdown table (docs/BRIDGE.md)")
-    p.add_argument("--maps", default=",".join(str(DEFAULT_ROOM.parent / f"{m}.yaml") for m in TABLE_ROOMS),
+    p.add_argument("--maps", default=",".join(_shown(DEFAULT_ROOM.parent / f"{m}.yaml") for m in TABLE_ROOMS),
                    help="comma-separated room files (default: every shipped room)")
-    p.add_argument("--genome", default=str(DEFAULT_GENOME), metavar="FILE")
+    p.add_argument("--genome", default=_shown(DEFAULT_GENOME), metavar="FILE")
     p.add_argument("--noises", default="none,mild,realistic", help="comma-separated noise presets")
     p.add_argument("--episodes", type=positive("--episodes"), default=50)
     p.add_argument("--steps", type=positive("--steps"), default=200)
