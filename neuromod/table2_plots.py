@@ -38,10 +38,11 @@ def per_seed_figure(rows: list[dict], n_obstacles: int, path: Path) -> None:
         pad = max(0.01, 0.1 * (hi - lo))
         ax.set_ylim(max(0.0, lo - pad), min(1.0, hi + pad))
         ax.set_ylabel(label)
-        ax.legend(loc="lower right", fontsize=8)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper right", ncol=2, fontsize=8)
     axes[1].set_xticks(x, [str(s) for s in seeds])
     axes[1].set_xlabel("seed")
-    fig.suptitle(f"{n_obstacles} obstacles: RL (best fixed parameters) vs evolved GRN, per seed")
+    fig.suptitle(f"{n_obstacles} obstacles: RL (best fixed parameters) vs evolved GRN, per seed", x=0.4)
     fig.tight_layout()
     _save(fig, path)
 
