@@ -586,6 +586,10 @@ def run_evolution(spec: EvolveSpec, out, pool, resume: bool = False, progress: b
     return record
 
 
+def _sample_sd(values) -> float:
+    return float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
+
+
 def _final_scores(spec: EvolveSpec, tasks: list[CoverageTask], runs: list[GRNEvolution]) -> dict:
     rows = []
     for r, (task, es) in enumerate(zip(tasks, runs)):
@@ -599,7 +603,6 @@ def _final_scores(spec: EvolveSpec, tasks: list[CoverageTask], runs: list[GRNEvo
                      "genome": f"run_{r:02d}/best_genome.json"})
     train = [row["train_score"] for row in rows]
     test = [row["test_score"] for row in rows]
-    sd = (lambda v: float(np.std(v, ddof=1)) if len(v) > 1 else 0.0)
-    return {"runs": rows, "summary": {"train_mean": float(np.mean(train)), "train_std": sd(train),
-                                      "test_mean": float(np.mean(test)), "test_std": sd(test),
+    return {"runs": rows, "summary": {"train_mean": float(np.mean(train)), "train_std": _sample_sd(train),
+                                      "test_mean": float(np.mean(test)), "test_std": _sample_sd(test),
                                       "best_fitness_mean": float(np.mean([r["best_fitness"] for r in rows]))}}

@@ -9,18 +9,18 @@ import pytest
 from neuromod.errors import InputError
 from neuromod.grn import GRN, Genome, Protein, ReferenceGRN, interaction_matrix, random_genome
 
-I, O, R = "input", "output", "regulatory"
+IN, OUT, REG = "input", "output", "regulatory"
 
 
 def tiny() -> Genome:
     """Every id 0, so u+[j,k] = 32 - enh_j and (with beta 1) E[j,.] = exp(min enh - enh_j)."""
     return Genome(1.0, 1.0, (
-        Protein(0, 0, 0, I), Protein(0, 0, 0, I), Protein(0, 0, 0, I),
-        Protein(0, 0, 1, O),   # alpha: E - I = 1 - e^-1
-        Protein(0, 1, 0, O),   # gamma: e^-1 - 1
-        Protein(0, 0, 0, O),   # lambda: 0
-        Protein(0, 2, 0, O),   # threshold: e^-2 - 1
-        Protein(0, 0, 2, R),   # regulatory: 1 - e^-2
+        Protein(0, 0, 0, IN), Protein(0, 0, 0, IN), Protein(0, 0, 0, IN),
+        Protein(0, 0, 1, OUT),   # alpha: E - I = 1 - e^-1
+        Protein(0, 1, 0, OUT),   # gamma: e^-1 - 1
+        Protein(0, 0, 0, OUT),   # lambda: 0
+        Protein(0, 2, 0, OUT),   # threshold: e^-2 - 1
+        Protein(0, 0, 2, REG),   # regulatory: 1 - e^-2
     ))
 
 
@@ -42,7 +42,7 @@ def test_one_step_by_hand():
 
 
 def test_all_tags_equal_only_normalises():
-    g = Genome(2.0, 2.0, tuple(Protein(5, 5, 5, t) for t in [I] * 3 + [O] * 4 + [R] * 2))
+    g = Genome(2.0, 2.0, tuple(Protein(5, 5, 5, t) for t in [IN] * 3 + [OUT] * 4 + [REG] * 2))
     assert not interaction_matrix(g).any()  # E == I exactly
     grn = GRN(g)
     grn.step((0.3, 0.2, 0.1), 3)
