@@ -1,4 +1,4 @@
-"""``neuromod evolve`` and ``neuromod table2``: registered into the main parser by ``neuromod.cli``.
+"""``neuromod evolve``, ``table2`` and ``train-grn``: registered into the main parser by ``neuromod.cli``.
 
 Handlers validate every flag and any resume folder before they write
 anything; problems are InputErrors (one line, exit code 2).
@@ -6,35 +6,12 @@ anything; problems are InputErrors (one line, exit code 2).
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
+from neuromod.argtypes import non_negative as _non_negative
+from neuromod.argtypes import positive as _positive
 from neuromod.errors import InputError
-
-
-def _positive(name):
-    def parse(text):
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
-        if value <= 0:
-            raise argparse.ArgumentTypeError(f"{name} must be positive, got {value}")
-        return value
-    return parse
-
-
-def _non_negative(name):
-    def parse(text):
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
-        if value < 0:
-            raise argparse.ArgumentTypeError(f"{name} must be >= 0, got {value}")
-        return value
-    return parse
 
 
 def add_commands(sub) -> None:
