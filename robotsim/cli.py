@@ -71,43 +71,31 @@ def main(argv: list[str] | None = None) -> int:
 # ---------------------------------------------------------------- argument types
 
 
-def _positive_float(flag: str):
-    def parse(text: str) -> float:
+def _bounded(flag: str, kind, strict: bool):
+    """A finite number of ``kind`` that is > 0 (strict) or >= 0; errors name the flag."""
+    def parse(text: str):
         try:
-            v = float(text)
+            v = kind(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{flag} must be a number, got {text!r}") from None
-        if not (math.isfinite(v) and v > 0):
-            raise argparse.ArgumentTypeError(f"{flag} must be > 0, got {text}")
+            what = "an integer" if kind is int else "a number"
+            raise argparse.ArgumentTypeError(f"{flag} must be {what}, got {text!r}") from None
+        if not (math.isfinite(v) and (v > 0 if strict else v >= 0)):
+            raise argparse.ArgumentTypeError(f"{flag} must be {'>' if strict else '>='} 0, got {text}")
         return v
 
     return parse
+
+
+def _positive_float(flag: str):
+    return _bounded(flag, float, strict=True)
 
 
 def _nonneg_int(flag: str):
-    def parse(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{flag} must be an integer, got {text!r}") from None
-        if v < 0:
-            raise argparse.ArgumentTypeError(f"{flag} must be >= 0, got {v}")
-        return v
-
-    return parse
+    return _bounded(flag, int, strict=False)
 
 
 def _nonneg_float(flag: str):
-    def parse(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{flag} must be a number, got {text!r}") from None
-        if not (math.isfinite(v) and v >= 0):
-            raise argparse.ArgumentTypeError(f"{flag} must be >= 0, got {text}")
-        return v
-
-    return parse
+    return _bounded(flag, float, strict=False)
 
 
 def add_episode_args(p: argparse.ArgumentParser) -> None:
