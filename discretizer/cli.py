@@ -17,7 +17,7 @@ from neuromod.argtypes import non_negative, positive, unit_float
 DEFAULT_GENOME = Path(__file__).resolve().parent.parent / "assets" / "genomes" / "best_obstacles30.json"
 DEFAULT_ROOM = Path(__file__).resolve().parent.parent / "assets" / "maps" / "furnished.yaml"
 CONTROLLER_NAMES = ("bounce", "spiral", "wall", "boustrophedon")
-TABLE_ROOMS = ("empty_room", "room30_a", "room30_b", "room30_c", "furnished")
+TABLE_ROOMS = ("empty_room", "room30_a", "room30_b", "room30_c", "furnished", "ros/room")
 
 
 def _shown(path: Path) -> str:

@@ -158,3 +158,16 @@ def test_ray_localiser_recovers_a_known_offset_and_stays_put_without_noise():
     est, truth = loc.pose(), sim.pose()
     assert math.hypot(est.x - truth.x, est.y - truth.y) < 0.01
     assert abs(est.theta - truth.theta) < math.radians(0.6)
+
+
+def test_a_corner_that_pinches_the_way_between_two_free_centres_blocks_them(tmp_path):
+    # A post near the boundary of cells (5, 4) and (5, 5): both centres are free, the way between is not.
+    room = _room(tmp_path, "  - {type: circle, x: 2.0, y: 1.9, r: 0.01}\n")
+    loose = obstacle_cells(room, RADIUS, check_moves=False)
+    assert not loose[5, 4] and not loose[5, 5]
+    x, y = room.cell_center(5, 4)
+    sim = Simulation(room, SimConfig(), seed=0, start=Pose(x, y, 0.0))
+    assert Primitives(sim, room).execute(1).reason == "bumped"  # the physical robot cannot make that move
+    strict = obstacle_cells(room, RADIUS)
+    assert strict[5, 4] and strict[5, 5]
+    assert (strict & ~loose).sum() == 2
