@@ -121,6 +121,13 @@ def _table(args, argv) -> int:
     return 0
 
 
+def _room_name(path: str) -> str:
+    """A shipped room by its place under assets/maps (ros/room), any other by its file name."""
+    p = Path(path).resolve()
+    maps = DEFAULT_ROOM.parent
+    return p.relative_to(maps).with_suffix("").as_posix() if p.is_relative_to(maps) else p.stem
+
+
 def table_markdown(rows) -> str:
     lines = ["| room | noise | agent | grid cells cleaned | physics cells cleaned | transfer ratio "
              "| primitive success | mean position error | steps in wrong cell "
@@ -131,7 +138,7 @@ def table_markdown(rows) -> str:
         c = frozen[(r["map"], r["noise"])]["controllers"]
         ratio = "n/a" if r["transfer_ratio"] is None else f"{r['transfer_ratio']:.3f}"
         ctrl = " | ".join(f"{c[k]:.3f}" if k in c else "" for k in ("bounce", "boustrophedon", "wall", "spiral"))
-        lines.append(f"| {Path(r['map']).stem} | {r['noise']} | {'learning' if r['learn_online'] else 'frozen'} | "
+        lines.append(f"| {_room_name(r['map'])} | {r['noise']} | {'learning' if r['learn_online'] else 'frozen'} | "
                      f"{r['grid']:.3f} | {r['physics']:.3f} | {ratio} | {r['primitive_success_rate']:.3f} | "
                      f"{100 * r['mean_position_error_m']:.1f} cm | {r['steps_in_wrong_cell']} | {ctrl} |")
     return "\n".join(lines) + "\n"
