@@ -71,7 +71,8 @@ def cmd_evolve(args) -> int:
     import time
 
     from neuromod.cli import train_config_from
-    from neuromod.evolution import EvolveSpec, StrategyParams, run_evolution
+    from neuromod.evolution import StrategyParams
+    from neuromod.evolve_run import EvolveSpec, run_evolution
     from neuromod.parallel import executor
     from neuromod.sweep import World
 

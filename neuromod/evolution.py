@@ -16,20 +16,12 @@ places where this deliberately differs).
 
 from __future__ import annotations
 
-import datetime
-import hashlib
-import json
-import time
 from collections.abc import Callable
-from concurrent.futures import as_completed
 from dataclasses import asdict, dataclass, replace
 from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
-from neuromod import __version__
 from neuromod.errors import InputError
 from neuromod.grn import (
     BETA_RANGE,
@@ -45,9 +37,7 @@ from neuromod.grn import (
     random_genome,
     random_protein,
 )
-from neuromod.io import write_atomic, write_json
 from neuromod.maps import GridMap, random_map
-from neuromod.scenarios import scenarios_for, test_score
 from neuromod.sweep import World
 from neuromod.training import Episodes, Modulation, TrainConfig, TrainResult, draw_episodes, train_agent
 
@@ -392,217 +382,3 @@ def stability_check(task: CoverageTask, filt: StabilityFilter) -> Callable[[Geno
     def accept(genome: Genome) -> bool:
         return filt.passes(train_with_genome(short, genome, record_params=True).params_log)
     return accept
-
-
-# ---------------------------------------------------------------- many runs, checkpointed
-
-@dataclass(frozen=True)
-class EvolveSpec:
-    """Everything that fixes the outcome of ``runs`` independent evolutions."""
-
-    world: World
-    seed: int  # evolution seed: run r draws from SeedSequence(seed, spawn_key=(r,))
-    runs: int = 25
-    first_env_seed: int = 0  # run r trains on env seed first_env_seed + r (map and agent stream)
-    map_seed: int | None = None  # one random map for every run instead of one per env seed
-    strategy: StrategyParams = StrategyParams()
-    cfg: TrainConfig = TrainConfig()
-    stability: StabilityFilter = StabilityFilter()
-
-    def tasks(self) -> list[CoverageTask]:
-        return [CoverageTask(self.world, self.cfg, self.first_env_seed + r, self.map_seed)
-                for r in range(self.runs)]
-
-    def to_dict(self) -> dict:
-        world = asdict(self.world)
-        if self.world.map_file:
-            world["map_sha256"] = _file_digest(self.world.map_file)
-        stability = asdict(self.stability)
-        stability["targets"] = list(self.stability.targets)
-        return {"version": __version__, "seed": self.seed, "runs": self.runs,
-                "first_env_seed": self.first_env_seed, "map_seed": self.map_seed, "world": world,
-                "strategy": self.strategy.to_dict(), "train": self.cfg.to_dict(), "stability": stability,
-                "warmup_steps": WARMUP_STEPS, "grn_steps_per_action": STEPS_PER_ACTION}
-
-
-def _file_digest(path: str) -> str:
-    try:
-        with open(path, "rb") as fh:
-            return hashlib.sha256(fh.read()).hexdigest()
-    except OSError as err:
-        raise InputError(f"cannot read map file ({err.strerror})", path) from None
-
-
-def _first_difference(old, new, prefix: str = "") -> str | None:
-    if isinstance(old, dict) and isinstance(new, dict):
-        for key in sorted(set(old) | set(new)):
-            where = f"{prefix}.{key}" if prefix else key
-            if key not in old or key not in new:
-                return where
-            diff = _first_difference(old[key], new[key], where)
-            if diff:
-                return diff
-        return None
-    if isinstance(old, (list, tuple)) and isinstance(new, (list, tuple)):
-        if len(old) != len(new):
-            return prefix
-        for i, (a, b) in enumerate(zip(old, new)):
-            diff = _first_difference(a, b, f"{prefix}[{i}]")
-            if diff:
-                return diff
-        return None
-    return None if old == new else prefix
-
-
-def _lookup(d: dict, dotted: str):
-    cur = d
-    for part in dotted.replace("[", ".[").split("."):
-        if not part:
-            continue
-        if part.startswith("["):
-            cur = cur[int(part[1:-1])]
-        elif isinstance(cur, dict) and part in cur:
-            cur = cur[part]
-        else:
-            return "(absent)"
-    return cur
-
-
-CHECKPOINT = "checkpoint.json"
-CSV_COLUMNS = ("generation", "best", "mean", "worst", "best_size", "mean_size")
-
-
-def _read_checkpoint(out) -> dict:
-    path = Path(out) / CHECKPOINT
-    try:
-        return json.loads(path.read_text())
-    except OSError:
-        raise InputError("holds no checkpoint.json: nothing to resume", str(out), "--resume") from None
-    except json.JSONDecodeError as err:
-        raise InputError(f"checkpoint.json is malformed ({err.msg})", str(out), "--resume") from None
-
-
-def _fitness_csv(meta: dict, history: list[dict]) -> str:
-    lines = ["# " + json.dumps(meta, sort_keys=True), ",".join(CSV_COLUMNS)]
-    for h in history:
-        lines.append(",".join(f"{h[c]:.10g}" if isinstance(h[c], float) else str(h[c]) for c in CSV_COLUMNS))
-    return "\n".join(lines) + "\n"
-
-
-def _write_run_files(out, spec: EvolveSpec, runs: list[GRNEvolution], started: str) -> None:
-    for r, es in enumerate(runs):
-        if es.fitness is None:
-            continue
-        folder = out / f"run_{r:02d}"
-        folder.mkdir(exist_ok=True)
-        meta = {"seed": spec.seed, "run": r, "env_seed": spec.first_env_seed + r, "version": __version__,
-                "started": started}
-        write_atomic(folder / "fitness.csv", _fitness_csv(meta, es.history))
-        genome, fit = es.best()
-        write_atomic(folder / "best_genome.json", genome.to_json(meta={
-            **meta, "fitness": fit, "generation": es.generation,
-            "obstacles": spec.world.n_obstacles if not spec.world.map_file else None, "map": spec.world.map_file}))
-
-
-def check_resumable(spec: EvolveSpec, out) -> dict:
-    """The checkpoint in ``out`` if it was made with ``spec``'s configuration, else an InputError."""
-    config = spec.to_dict()
-    state = _read_checkpoint(out)
-    key = _first_difference(state.get("config", {}), config)
-    if key:
-        raise InputError(f"was made with another configuration: {key} is "
-                         f"{_lookup(state.get('config', {}), key)!r} there, {_lookup(config, key)!r} now",
-                         str(out), "--resume")
-    return state
-
-
-def run_evolution(spec: EvolveSpec, out, pool, resume: bool = False, progress: bool = True,
-                  stop_after: int | None = None, command: list[str] | None = None) -> dict | None:
-    """Evolve ``spec.runs`` runs generation by generation, checkpointing ``out`` after each one.
-
-    All runs advance together so that one generation's evaluations fill the
-    pool. With ``resume`` the checkpoint in ``out`` must hold the same
-    configuration; it then continues exactly where it stopped. ``stop_after``
-    (tests) returns None after that many generations of this call, as a kill would.
-    """
-    out = Path(out)
-    config = spec.to_dict()
-    tasks = spec.tasks()
-    accepts = [stability_check(t, spec.stability) for t in tasks]
-    if resume:
-        state = check_resumable(spec, out)
-        try:
-            runs = [GRNEvolution.from_state(s, a, str(out / CHECKPOINT)) for s, a in zip(state["runs"], accepts)]
-        except (KeyError, TypeError, ValueError) as err:
-            raise InputError(f"checkpoint.json is damaged ({err})", str(out), "--resume") from None
-        started = state["started"]
-    else:
-        if (out / CHECKPOINT).exists():
-            raise InputError("already holds a run (checkpoint.json): continue it with --resume, "
-                             "or choose another --out", str(out), "--out")
-        if out.exists() and not out.is_dir():
-            raise InputError("exists and is not a folder", str(out), "--out")
-        runs = [GRNEvolution(spec.strategy, np.random.SeedSequence(spec.seed, spawn_key=(r,)), a)
-                for r, a in enumerate(accepts)]
-        started = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
-    out.mkdir(parents=True, exist_ok=True)
-    for es, a in zip(runs, accepts):
-        es.accept = a
-
-    pop, gens = spec.strategy.population, spec.strategy.generations
-    per_run = pop * (gens + 1)
-    done_evals = sum(pop * (es.generation + 1) for es in runs)
-    t0 = time.perf_counter()
-    chunk = max(1, -(-pop // 2))
-    steps_done = 0
-    with tqdm(total=per_run * spec.runs, initial=done_evals, desc=f"evolve seed {spec.seed}", unit="GRN",
-              disable=not progress, leave=False) as bar:
-        while not all(es.done for es in runs):
-            if stop_after is not None and steps_done >= stop_after:
-                return None
-            active = [r for r, es in enumerate(runs) if not es.done]
-            asked = {r: runs[r].ask() for r in active}
-            items = [(r, i, asked[r][i:i + chunk]) for r in active for i in range(0, len(asked[r]), chunk)]
-            futures = {pool.submit(fitness_batch, (tasks[r], genomes)): (r, i, len(genomes))
-                       for r, i, genomes in items}
-            fitness = {r: [None] * len(asked[r]) for r in active}
-            for fut in as_completed(futures):
-                r, i, n = futures[fut]
-                fitness[r][i:i + n] = fut.result()
-                bar.update(n)
-            for r in active:
-                runs[r].tell(fitness[r])
-            steps_done += 1
-            write_json(out / CHECKPOINT, {"config": config, "started": started,
-                                          "runs": [es.state_dict() for es in runs]})
-            _write_run_files(out, spec, runs, started)
-
-    result = _final_scores(spec, tasks, runs)
-    record = {"version": __version__, "seed": spec.seed, "started": started, "config": config,
-              "command": command, **result,
-              "timing": {"wall_s_this_call": time.perf_counter() - t0,
-                         "finished": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}}
-    write_json(out / "result.json", record)
-    return record
-
-
-def _sample_sd(values) -> float:
-    return float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
-
-
-def _final_scores(spec: EvolveSpec, tasks: list[CoverageTask], runs: list[GRNEvolution]) -> dict:
-    rows = []
-    for r, (task, es) in enumerate(zip(tasks, runs)):
-        genome, fit = es.best()
-        res = train_with_genome(task, genome)
-        grid_map = _prepared(task)[0]
-        scenarios = scenarios_for(int(grid_map.obstacles.sum()), task.cfg.scenarios)
-        rows.append({"run": r, "env_seed": task.env_seed, "map": grid_map.name, "best_fitness": fit,
-                     "train_score": res.train_score, "test_score": test_score(res.Q, scenarios, task.cfg.epsilon),
-                     "best_size": genome.size, "filter_draws": es.filter_draws, "filter_passed": es.filter_passed,
-                     "genome": f"run_{r:02d}/best_genome.json"})
-    train = [row["train_score"] for row in rows]
-    test = [row["test_score"] for row in rows]
-    return {"runs": rows, "summary": {"train_mean": float(np.mean(train)), "train_std": _sample_sd(train),
-                                      "test_mean": float(np.mean(test)), "test_std": _sample_sd(test),
-                                      "best_fitness_mean": float(np.mean([r["best_fitness"] for r in rows]))}}

@@ -24,14 +24,8 @@ from scipy.stats import mannwhitneyu
 
 from neuromod import __version__
 from neuromod.errors import InputError
-from neuromod.evolution import (
-    CoverageTask,
-    EvolveSpec,
-    StrategyParams,
-    check_resumable,
-    run_evolution,
-    train_with_genome,
-)
+from neuromod.evolution import CoverageTask, StrategyParams, train_with_genome
+from neuromod.evolve_run import EvolveSpec, check_resumable, run_evolution
 from neuromod.grn import Genome, genome_text
 from neuromod.io import write_atomic, write_json
 from neuromod.parallel import executor

@@ -8,7 +8,6 @@ import pytest
 from neuromod.errors import InputError
 from neuromod.evolution import (
     CoverageTask,
-    EvolveSpec,
     GRNEvolution,
     StabilityFilter,
     StrategyParams,
@@ -17,9 +16,9 @@ from neuromod.evolution import (
     gene_distance,
     modulation_of,
     mutate,
-    run_evolution,
     train_with_genome,
 )
+from neuromod.evolve_run import EvolveSpec, run_evolution
 from neuromod.grn import GRN, N_INPUTS, N_OUTPUTS, Genome, Protein, ReferenceGRN, random_genome
 from neuromod.parallel import InlineExecutor
 from neuromod.sweep import World
