@@ -46,8 +46,8 @@ class MapRays:
 class RayLocaliser:
     """Odometry with a correction (dx, dy, dtheta) refreshed from the range rays."""
 
-    def __init__(self, robot, room, heading_window: float = math.radians(8), heading_step: float = math.radians(0.25),
-                 gate: float = 0.12, iterations: int = 2, min_hits: int = 3):
+    def __init__(self, robot, room, heading_window: float = math.radians(20), heading_step: float = math.radians(0.25),
+                 gate: float = 0.25, iterations: int = 2, min_hits: int = 3):
         self.robot = robot
         self.rays = MapRays(room)
         rc = robot.config.robot
@@ -96,18 +96,20 @@ class RayLocaliser:
         return (float(np.mean(shifts[0])) if shifts[0] else 0.0, float(np.mean(shifts[1])) if shifts[1] else 0.0)
 
     def correct(self) -> None:
-        """Re-estimate the pose from the rays now (the robot should be at rest)."""
+        """Re-estimate the pose from the rays now (the robot should be at rest).
+
+        The world rays do not depend on the heading, so x and y come first
+        (from the odometry's position), then the heading from the fan at the
+        corrected position, then x and y once more.
+        """
         fan = self.robot.fan_ranges()
         world = self.robot.world_ranges()
-        dx, dy, dth = self.correction
         for _ in range(self.iterations):
-            est = self.pose()
-            dth += self._heading(est, fan)
-            self.correction = (dx, dy, dth)
-            est = self.pose()
-            sx, sy = self._position(est, world)
-            dx, dy = dx + sx, dy + sy
-            self.correction = (dx, dy, dth)
+            dx, dy, dth = self.correction
+            sx, sy = self._position(self.pose(), world)
+            self.correction = (dx + sx, dy + sy, dth)
+            dth += self._heading(self.pose(), fan)
+            self.correction = (self.correction[0], self.correction[1], dth)
 
 
 def pose_function(robot, room, estimator: str):
