@@ -80,6 +80,8 @@ def _add_table(sub) -> None:
     p.add_argument("--episodes", type=positive("--episodes"), default=50)
     p.add_argument("--steps", type=positive("--steps"), default=200)
     p.add_argument("--seed", type=non_negative("--seed"), default=0)
+    p.add_argument("--localisation", choices=("odometry", "odometry+rays"), default="odometry",
+                   help="pose estimate under noise (see transfer --help)")
     p.add_argument("--out", required=True, metavar="DIR", help="writes table.md and table.json")
     p.set_defaults(handler=_table, alpha=None, q_table=None)
 
@@ -108,14 +110,15 @@ def _table(args, argv) -> int:
     jobs = [(m, n, online) for m in maps for n in noises for online in (False, True)]
     for m, n, online in tqdm(jobs, desc="transfer", unit="run", leave=False):
         r = transfer(m, spec, episodes=args.episodes, steps=args.steps, seed=args.seed, noise=n,
-                     learn_online=online, controllers=() if online else CONTROLLER_NAMES)
+                     learn_online=online, controllers=() if online else CONTROLLER_NAMES,
+                     localisation=args.localisation)
         rows.append({k: r[k] for k in ("map", "noise", "learn_online", "transfer_ratio", "primitive_success_rate",
                                        "blocked", "mean_position_error_m", "steps_in_wrong_cell", "wall_s")}
                     | {"grid": r["grid"]["coverage"], "physics": r["physics"]["coverage"],
                        "controllers": {k: v["coverage"] for k, v in r["controllers"].items()}})
     table = table_markdown(rows)
     write_json(out / "table.json", {"command": ["robotsim", *argv], "seed": args.seed, "genome": args.genome,
-                                    "rows": rows})
+                                    "localisation": args.localisation, "rows": rows})
     write_atomic(out / "table.md", table)
     print(table)
     return 0
