@@ -20,6 +20,7 @@ from discretizer.raster import cell_states, grid_version
 from discretizer.sensing import SensingConfig
 from neuromod.agent import FixedParams, GRNParams, SarsaAgent
 from neuromod.env_grid import GridCoverageEnv
+from neuromod.evolution import modulation_of
 from neuromod.grid import DIRTY, MOVES
 from neuromod.training import Modulation, TrainConfig, train_agent
 
@@ -37,10 +38,7 @@ class AgentSpec:
         return GRNParams(self.genome) if self.genome is not None else FixedParams(*self.params)
 
     def modulation(self) -> Modulation | None:
-        if self.genome is None:
-            return None
-        source = GRNParams(self.genome)  # reset and warmed up
-        return Modulation(source.grn.W, source.grn.concentrations, float(self.genome.delta))
+        return None if self.genome is None else modulation_of(self.genome)
 
     def describe(self) -> dict:
         if self.genome is not None:
