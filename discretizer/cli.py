@@ -202,7 +202,7 @@ def _controllers(text):
     return names
 
 
-def _run(args, argv, demo: bool) -> int:
+def _run(args, argv) -> int:
     from discretizer.plots import coverage_figure
     from discretizer.transfer import transfer
     from discretizer.video import AgentVideo
@@ -266,9 +266,7 @@ def format_table(r: dict) -> str:
 
 
 def _transfer(args, argv) -> int:
-    return _run(args, argv, demo=False)
+    return _run(args, argv)
 
 
-def _demo(args, argv) -> int:
-    os.makedirs("videos", exist_ok=True)
-    return _run(args, argv, demo=True)
+_demo = _transfer  # the demo is a transfer with the shipped genome, room and video as defaults
