@@ -51,13 +51,14 @@ class GRNParams:
     construction; its state then carries across episodes, as in training.
     """
 
-    def __init__(self, genome, warmup: int = 50, steps_per_action: int = 5):
+    def __init__(self, genome, warmup: int | None = None, steps_per_action: int | None = None):
+        from neuromod.evolution import STEPS_PER_ACTION, WARMUP_STEPS
         from neuromod.grn import GRN
 
         self.grn = GRN(genome)
         self.grn.reset()
-        self.grn.warm_up(warmup)
-        self.steps_per_action = steps_per_action
+        self.grn.warm_up(WARMUP_STEPS if warmup is None else warmup)
+        self.steps_per_action = STEPS_PER_ACTION if steps_per_action is None else steps_per_action
         self.values = self.grn.outputs()
 
     def __call__(self, inputs) -> tuple[float, float, float]:
