@@ -1,74 +1,169 @@
-"""The narrow robot interface: what the bridge may ask of a robot, simulated or real.
+"""The hardware seam: what a robot vacuum's driver provides, simulated, real or replayed from a log.
 
-:class:`robotsim.sim.Simulation` implements it; a driver for a real vacuum
-would implement the same methods (``step`` then waits for real time to pass,
-``pose`` comes from an external tracker or is the odometry, ``cell_dirt``
-from a dirt sensor or a map). Code written against this protocol, not
-against ``Simulation``, can be pointed at either.
+Everything here is what a real robot's driver can give: wheel commands and
+time go in; wheel-encoder odometry, a gyro, two bumper switches, body-frame
+range scans with their beam angles and a dirt sensor under the brush come
+out, with the hardware's limits as a typed record. Nothing is world-framed
+and nothing is true: the odometry frame starts where the driver started, as
+a ROS ``odom`` frame does, and a scan is a ``sensor_msgs/LaserScan`` (REP 117:
+``inf`` where a beam had no echo within ``range_max``).
+
+This module imports no simulator (no pymunk, no numba), so that code written
+against :class:`RobotDriver` runs unchanged on :class:`robotsim.driver.SimDriver`,
+on :class:`robotsim.sensorlog.LogDriver` (a recorded log) or on a driver for
+real hardware. Ground truth lives elsewhere (:mod:`robotsim.truth`), for
+scoring and pictures only.
 """
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
-from robotsim.room import Pose
-from robotsim.sim import Ranges
+
+@dataclass(frozen=True)
+class RangeSensorSpec:
+    """One range sensor: a set of beams fixed to the body, read as a scan at ``rate_hz``."""
+
+    name: str
+    """How readings of this sensor are asked for (``driver.scan(name)``)."""
+    angles: tuple[float, ...]
+    """Beam directions in radians in the body frame: 0 straight ahead, positive to the robot's left."""
+    range_min: float
+    """Metres; nearer echoes are not reported (read ``inf``, as no echo)."""
+    range_max: float
+    """Metres; a beam that meets nothing within this reads ``inf``."""
+    rate_hz: float
+    """Scans per second."""
+    sigma: float = 0.0
+    """The data sheet's range accuracy (1 sigma, metres): what a localiser may assume."""
+
+    def validate(self) -> None:
+        if not self.name or not isinstance(self.name, str):
+            raise ValueError("a range sensor needs a name")
+        if len(self.angles) < 1 or not all(math.isfinite(a) for a in self.angles):
+            raise ValueError(f"range sensor {self.name!r}: needs at least one finite beam angle")
+        if not (0.0 <= self.range_min < self.range_max and math.isfinite(self.range_max)):
+            raise ValueError(f"range sensor {self.name!r}: needs 0 <= range_min < range_max < inf")
+        if not (math.isfinite(self.rate_hz) and self.rate_hz > 0):
+            raise ValueError(f"range sensor {self.name!r}: rate_hz must be positive")
+
+
+@dataclass(frozen=True)
+class HardwareSpec:
+    """The robot's body and sensors as its data sheet gives them (SI units)."""
+
+    name: str
+    """Preset or model name, e.g. "lidar" or "ir"."""
+    radius: float
+    """Body radius (m)."""
+    wheel_base: float
+    """Distance between the drive wheels (m), the nominal value odometry uses."""
+    max_wheel_speed: float
+    """Largest wheel speed a command may ask for (m/s)."""
+    max_wheel_accel: float
+    """Largest change of a wheel's speed (m/s^2)."""
+    brush_radius: float
+    """Radius of the floor disc the brush cleans, centred on the body (m)."""
+    dt: float
+    """Seconds per driver tick: commands take effect and readings refresh at this period."""
+    bumper_arc: float = math.radians(150.0)
+    """Angular extent of the front bumper, centred on the heading (rad)."""
+    rangers: tuple[RangeSensorSpec, ...] = ()
+    """The range sensors."""
+    has_gyro: bool = True
+    """A yaw-rate gyro is fitted."""
+    has_dirt_sensor: bool = True
+    """A dirt sensor under the brush is fitted."""
+    dirt_sensor_floor: float = 0.0
+    """The smallest amount of dirt (m^2 of dirty floor picked up) the dirt sensor reports."""
+
+    def ranger(self, name: str) -> RangeSensorSpec:
+        for r in self.rangers:
+            if r.name == name:
+                return r
+        raise KeyError(f"{self.name} has no range sensor {name!r} (has: {', '.join(r.name for r in self.rangers)})")
+
+    def validate(self) -> None:
+        for name in ("radius", "wheel_base", "max_wheel_speed", "max_wheel_accel", "brush_radius", "dt"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{self.name}: {name} must be a positive number, got {v!r}")
+        names = [r.name for r in self.rangers]
+        if len(set(names)) != len(names):
+            raise ValueError(f"{self.name}: range sensor names must be unique, got {names}")
+        for r in self.rangers:
+            r.validate()
+
+
+class Odometry(NamedTuple):
+    """Wheel-encoder dead reckoning, in the odometry frame (origin and heading 0 where the driver started)."""
+
+    x: float
+    y: float
+    theta: float
+    """Radians, not wrapped (it counts whole turns)."""
+    left: float
+    """Cumulative distance the left wheel's encoder has counted (m, signed)."""
+    right: float
+    """Cumulative distance the right wheel's encoder has counted (m, signed)."""
+
+
+@dataclass(frozen=True)
+class Scan:
+    """One scan of one range sensor (``sensor_msgs/LaserScan`` with explicit beam angles)."""
+
+    sensor: str
+    stamp: float
+    """Driver time (s) at which the scan was taken."""
+    angles: np.ndarray
+    """(n,) body-frame beam angles (rad)."""
+    ranges: np.ndarray
+    """(n,) metres; ``inf`` where the beam had no echo in [range_min, range_max]."""
+    range_min: float
+    range_max: float
+    odometry: Odometry | None = field(default=None, compare=False)
+    """The odometry at ``stamp``, when the driver knows it (it lets a consumer place the scan)."""
 
 
 @runtime_checkable
-class RobotInterface(Protocol):
-    """Wheel commands in; pose, odometry, bumpers, ranges, per-cell dirt and time out (SI units)."""
+class RobotDriver(Protocol):
+    """Wheel commands and time in; body-frame readings out. See the module docstring."""
+
+    spec: HardwareSpec
 
     @property
     def time(self) -> float:
-        """Seconds since the episode began."""
+        """Driver time in seconds since start."""
         ...
 
-    def set_wheel_speeds(self, left: float, right: float) -> None:
-        """Left and right wheel speed targets in m/s."""
+    def command(self, left: float, right: float) -> None:
+        """Left and right wheel speed targets (m/s); they hold until the next command."""
         ...
 
-    def step(self, n_ticks: int | None = None, duration: float | None = None) -> None:
-        """Let the robot act on the current command for ``n_ticks`` ticks or ``duration`` seconds."""
+    def wait(self, ticks: int = 1) -> None:
+        """Let ``ticks`` driver ticks (``spec.dt`` each) pass under the current command."""
         ...
 
-    def pose(self) -> Pose:
-        """Ground-truth (x, y, theta) in the room frame."""
+    def odometry(self) -> Odometry:
+        """The encoders' dead reckoning now."""
         ...
 
-    def odometry(self) -> Pose:
-        """The robot's own dead-reckoned estimate of its pose."""
+    def yaw_rate(self) -> float:
+        """The gyro's yaw rate (rad/s, counter-clockwise) over the last tick; NaN without a gyro."""
         ...
 
     def bumpers(self) -> tuple[bool, bool]:
-        """(left, right) bumper switches."""
+        """(left, right): pressed at any time since the previous call."""
         ...
 
-    def ranges(self) -> Ranges:
-        """Range readings: world N/E/S/W up to 2 cells, and the forward fan."""
+    def scan(self, sensor: str) -> Scan | None:
+        """The newest scan of ``sensor`` not yet returned, or None when no new one has been taken."""
         ...
 
-    def world_ranges(self) -> tuple[float, float, float, float]:
-        """Only the world N/E/S/W rays (what the bridge reads after every move)."""
-        ...
-
-    def fan_ranges(self) -> tuple[float, ...]:
-        """Only the forward fan, relative to the heading."""
-        ...
-
-    @property
-    def range_max(self) -> float:
-        """Reach of the world rays; a ray that hits nothing reads this."""
-        ...
-
-    @property
-    def config(self):
-        """``config.dt`` (seconds per tick) and ``config.robot`` (radius, wheel_base, speed and
-        acceleration limits, fan angles) describe the hardware."""
-        ...
-
-    def cell_dirt(self) -> np.ndarray:
-        """(10, 10) fraction of each cell's floor still dirty, row 0 north."""
+    def dirt(self) -> float:
+        """Dirt the brush picked up since the previous call, as the dirt sensor reports it (m^2 of floor)."""
         ...
