@@ -1,53 +1,54 @@
-"""``neuromod/PhysicsCoverage-v0``: the pymunk vacuum seen through the discretizer."""
+"""``neuromod/PhysicsCoverage-v0``: a robot vacuum seen through the discretizer."""
 
 from __future__ import annotations
+
+import math
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from discretizer.localisation import pose_function
-from discretizer.primitives import PrimitiveConfig, Primitives
+from discretizer.belief import DirtBelief
+from discretizer.localisation import ESTIMATORS, MCLEstimator, OdometryEstimator, OracleEstimator
+from discretizer.primitives import Primitive, PrimitiveConfig
 from discretizer.raster import cell_states, obstacle_cells
-from discretizer.sensing import SensingConfig, perceive
+from discretizer.sensing import SensingConfig, belief_accuracy, perceive_oracle, perceive_scans
 from neuromod.grid import ADJACENT_DIGIT, DIRTY, N_ACTIONS, N_STATES, OBSTRUCTED
 
+START_SIGMA = (0.01, 0.01, math.radians(1.0))  # the robot is set down at its start pose, give or take this
 
-class FrameTap:
-    """Stands between the primitives and the simulation, calling ``hook(sim)`` after every tick (for video)."""
 
-    def __init__(self, sim, hook):
-        self.sim = sim
-        self.hook = hook
+def sim_robot(room, hardware: str, noise, seed, start):
+    """The default robot factory: robotsim's simulated vacuum, as (driver, ground truth)."""
+    from robotsim.driver import make_sim_driver
 
-    def step(self, n_ticks=None, duration=None):
-        n = int(round(duration / self.sim.config.dt)) if duration is not None else (n_ticks or 1)
-        for _ in range(n):
-            self.sim.step(1)
-            self.hook(self.sim)
-
-    def __getattr__(self, name):
-        return getattr(self.sim, name)
+    return make_sim_driver(room, preset=hardware, noise=noise, seed=seed, start=start)
 
 
 class PhysicsCoverageEnv(gym.Env):
-    """A simulated robot vacuum whose moves are the paper's N/E/S/W.
+    """A robot vacuum whose moves are the paper's N/E/S/W.
 
     Description: the room (a map YAML or ROS map) is rasterised into 10x10
-    cells; each step runs one motion primitive on the wheels (turn to the
-    heading, drive to the neighbouring cell's centre, settle; back off when
-    bumped). The brush cleans whatever floor it passes over.
+    cells; each step runs one tick-driven motion primitive on the wheels
+    (turn to the heading, drive to the neighbouring cell's centre, settle;
+    back off when bumped). The brush cleans whatever floor it passes over.
+
+    Sensing (``sensing``): ``"lidar"`` or ``"ir"`` run the robot preset of
+    that name and localise it with ``estimator`` (``"mcl"``: Monte Carlo
+    localisation on the known map; ``"odometry"``: dead reckoning); the dirt
+    digits come from the robot's own dirt belief. ``"oracle"`` is the
+    labelled upper bound: true pose, true dirt, world-axis rays.
 
     Action space: ``Discrete(4)``: 0 N, 1 E, 2 S, 3 W.
 
-    Observation: ``Discrete(6561)``, the paper's state index computed from the
-    robot's pose estimate, its range rays and its dirt readings
-    (``discretizer.sensing``). ``info`` holds the believed ``cells``, the
-    ground-truth ``true_cells``, the believed ``position`` and the
-    ``true_position`` cell, ``localisation_error_m`` (true distance from the
-    centre of the believed cell), the ``primitive`` result, ``coverage`` (the
-    fraction of the cells dirty at reset that are clean now, by ground truth),
-    ``floor_coverage`` and the simulated ``time_s``.
+    Observation: ``Discrete(6561)``, the paper's state index of the percept
+    (``discretizer.sensing``). ``info`` holds the believed ``cells`` and
+    ``position``; when the robot has a ground truth (the simulator does) also
+    ``true_cells``, ``true_position``, ``localisation_error_m`` (true distance
+    from the estimate), ``cell_offset_m`` (true distance from the believed
+    cell's centre), ``belief_accuracy``, ``coverage`` (the fraction of the
+    cells dirty at reset that are clean now), ``floor_coverage``; always the
+    ``primitive`` result, ``recoveries`` and ``time_s``.
 
     Reward: 1 when the primitive reaches a neighbouring cell that the robot
     believed dirty before it moved, else 0, as on the grid.
@@ -55,43 +56,47 @@ class PhysicsCoverageEnv(gym.Env):
     Termination: never. Truncation: after ``max_steps`` primitives.
 
     ``reset(options={"start": (row, col), "on_tick": hook})``: the start cell,
-    and a callable run with the simulation after every physics tick (video).
+    and a callable run with the environment after every tick (video).
 
-    Arguments: ``room`` (a path or a ``robotsim.Room``), ``noise`` (a preset
-    name or a ``robotsim.NoiseConfig``), ``sensing`` (SensingConfig),
-    ``primitives`` (PrimitiveConfig), ``max_steps``, ``render_mode``.
+    ``robot_factory(room, hardware, noise, seed, start) -> (driver, truth)``
+    builds the robot; the driver is a ``robotsim.interface.RobotDriver``,
+    ``truth`` is None for a robot without one (a real robot, a log).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
 
-    def __init__(self, room="assets/maps/empty_room.yaml", noise="none", sensing: SensingConfig | None = None,
-                 primitives: PrimitiveConfig | None = None, max_steps: int = 200, render_mode: str | None = None,
-                 sim_config=None):
-        from robotsim import SimConfig, load_room, noise_preset
+    def __init__(self, room="assets/maps/empty_room.yaml", noise="none", sensing: SensingConfig | str | None = None,
+                 estimator: str = "mcl", primitives: PrimitiveConfig | None = None, max_steps: int = 200,
+                 render_mode: str | None = None, robot_factory=None, mcl_config=None):
+        from robotsim import RobotConfig, load_room
 
         self.room = load_room(room) if not hasattr(room, "cell_center") else room
-        noise_cfg = noise_preset(noise) if isinstance(noise, str) else noise
-        base = sim_config if sim_config is not None else SimConfig()
-        from dataclasses import replace
-
+        self.noise = noise
+        if isinstance(sensing, str):
+            sensing = SensingConfig(mode=sensing)
         self.sensing = (sensing or SensingConfig()).validate()
-        robot_cfg = base.robot
-        if self.sensing.ranger_reach_m is not None:
-            reach = self.sensing.ranger_reach_m
-            robot_cfg = replace(robot_cfg, range_max=reach, fan_range_max=reach)
-        self.sim_config = replace(base, noise=noise_cfg, robot=robot_cfg)
+        if estimator not in ESTIMATORS:
+            raise ValueError(f"estimator must be one of {', '.join(ESTIMATORS)}, got {estimator!r}")
+        self.estimator_name = estimator
         self.primitive_config = primitives or PrimitiveConfig()
         self.max_steps = int(max_steps)
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode
-        self.radius = self.sim_config.robot.radius
+        self.robot_factory = robot_factory or sim_robot
+        self.mcl_config = mcl_config
+        self.radius = RobotConfig().radius
         self.obstacles = obstacle_cells(self.room, self.radius)
         self.observation_space = spaces.Discrete(N_STATES)
         self.action_space = spaces.Discrete(N_ACTIONS)
         self._renderer = None
+        self._field = None
         self.hud: dict = {}
-        self.sim = None
+        self.driver = self.truth = None
+
+    @property
+    def hardware(self) -> str:
+        return "lidar" if self.sensing.mode == "oracle" else self.sensing.mode
 
     def _start_pose(self, options):
         from robotsim import Pose
@@ -105,41 +110,122 @@ class PhysicsCoverageEnv(gym.Env):
         x, y = self.room.cell_center(*cell)
         return Pose(x, y, 0.0)
 
-    def _true_cells(self) -> np.ndarray:
-        return cell_states(self.obstacles, self.sim.cell_dirt(), self.sensing.dirty_threshold)
+    def _likelihood_field(self):
+        if self._field is None:
+            from discretizer.likelihood import LikelihoodField
 
-    def _info(self, result=None) -> dict:
-        true = self._true_cells()
-        start_dirty = self._start_dirty
-        cleaned = int((start_dirty & (true != DIRTY)).sum())
-        present = int(start_dirty.sum())
-        p = self.sim.pose()
-        cx, cy = self.room.cell_center(*self.percept.cell)
-        return {"cells": self.percept.cells.copy(), "true_cells": true, "position": self.percept.cell,
-                "true_position": self.room.cell_of(p.x, p.y),
-                "localisation_error_m": float(np.hypot(p.x - cx, p.y - cy)),
-                "primitive": result, "coverage": cleaned / present if present else 1.0,
-                "cleaned": cleaned, "present": present, "floor_coverage": self.sim.coverage(),
-                "time_s": self.sim.time}
+            self._field = LikelihoodField.from_room(self.room)
+        return self._field
+
+    def _make_estimator(self, start, seed):
+        if self.sensing.mode == "oracle":
+            if self.truth is None:
+                raise ValueError("the oracle reads the simulator's ground truth; this robot has none")
+            return OracleEstimator(self.driver, self.truth)
+        if self.estimator_name == "odometry":
+            return OdometryEstimator(self.driver, start)
+        from discretizer.mcl import MCLConfig, MonteCarloLocaliser
+
+        loc = MonteCarloLocaliser(self._likelihood_field(), self.driver.spec, self.mcl_config or MCLConfig(),
+                                  seed=seed, initial_pose=tuple(start), initial_sigma=START_SIGMA)
+        return MCLEstimator(self.driver, loc)
+
+    # ------------------------------------------------------------------ the episode
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        from robotsim import Simulation
-
         super().reset(seed=seed)
-        sim_seed = np.random.SeedSequence(int(self.np_random.integers(2**63)))
-        self._sense_rng = np.random.default_rng(sim_seed.spawn(1)[0])
-        self.sim = Simulation(self.room, self.sim_config, seed=sim_seed, start=self._start_pose(options))
-        on_tick = (options or {}).get("on_tick")
-        robot = self.robot = FrameTap(self.sim, on_tick) if on_tick is not None else self.sim
-        self.pose_fn, self.localiser = pose_function(robot, self.room, self.sensing.pose_source)
-        self.prims = Primitives(robot, self.room, self.pose_fn, self.primitive_config,
-                                on_rest=self.localiser.correct if self.localiser is not None else None)
-        self.percept = perceive(robot, self.room, self.obstacles, self.sensing, self._sense_rng, self.pose_fn())
-        true = self._true_cells()
-        self._start_dirty = true == DIRTY
-        self._start_dirty[self.percept.cell] = False  # the robot stands on it, as on the grid
+        root = np.random.SeedSequence(int(self.np_random.integers(2**63)))
+        sim_ss, sense_ss, loc_ss = root.spawn(3)
+        self._sense_rng = np.random.default_rng(sense_ss)
+        start = self._start_pose(options)
+        self.start_pose = start
+        self.driver, self.truth = self.robot_factory(self.room, self.hardware, self.noise, sim_ss, start)
+        self.spec = self.driver.spec
+        self.on_tick = (options or {}).get("on_tick")
+        self.est = self._make_estimator(start, loc_ss)
+        self.belief = DirtBelief(self.room, self.obstacles, self.spec.brush_radius,
+                                 dirty_threshold=self.sensing.dirty_threshold,
+                                 sensor_floor=self.spec.dirt_sensor_floor)
+        self.belief.reset(start)
+        self._stamp_every = max(1, int(round(0.05 / self.spec.dt)))  # the brush is laid at 20 Hz
+        self._ticks = 0
+        self.est.observe(resting=True)
+        if not self.sensing.honest:
+            self.est.settled = True
+        self.percept = self._perceive()
+        self._start_dirty = None
+        if self.truth is not None:
+            self._start_dirty = self._true_cells() == DIRTY
+            self._start_dirty[self.percept.cell] = False  # the robot stands on it, as on the grid
         self.steps = 0
+        self.accuracy_sum = 0.0
         return self.percept.state, self._info()
+
+    def _perceive(self):
+        pose = self.est.pose()
+        if self.sensing.mode == "oracle":
+            t = self.truth
+            return perceive_oracle(self.room, self.obstacles, t.cell_dirt(), pose, t.world_ranges(),
+                                   t.world_range_max, self.sensing, self._sense_rng)
+        return perceive_scans(self.room, self.obstacles, self.belief.cell_dirt(), pose,
+                              list(self.est.last_scans.values()), self.sensing)
+
+    def _true_cells(self) -> np.ndarray:
+        return cell_states(self.obstacles, self.truth.cell_dirt(), self.sensing.dirty_threshold)
+
+    def _info(self, result=None) -> dict:
+        info = {"cells": self.percept.cells.copy(), "position": self.percept.cell, "primitive": result,
+                "recoveries": int(getattr(getattr(self.est, "loc", None), "recoveries", 0)),
+                "localiser_updates": self.est.updates, "time_s": self.driver.time,
+                "belief_corrections": self.belief.corrections}
+        if self.truth is None:
+            return info
+        true = self._true_cells()
+        cleaned = int((self._start_dirty & (true != DIRTY)).sum())
+        present = int(self._start_dirty.sum())
+        p = self.truth.pose()
+        est = self.est.pose()
+        cx, cy = self.room.cell_center(*self.percept.cell)
+        info.update({"true_cells": true, "true_position": self.room.cell_of(p[0], p[1]),
+                     "localisation_error_m": float(math.hypot(p[0] - est[0], p[1] - est[1])),
+                     "cell_offset_m": float(math.hypot(p[0] - cx, p[1] - cy)),
+                     "belief_accuracy": belief_accuracy(self.percept.cells, true),
+                     "coverage": cleaned / present if present else 1.0, "cleaned": cleaned, "present": present,
+                     "floor_coverage": self.truth.coverage()})
+        return info
+
+    def _tick(self, resting: bool) -> None:
+        self.driver.wait(1)
+        self._ticks += 1
+        self.est.observe(resting)
+        if self.sensing.honest and self._ticks % self._stamp_every == 0:
+            self.belief.sweep(self.est.pose(), self.driver.dirt() if self.spec.has_dirt_sensor else None)
+        if self.on_tick is not None:
+            self.on_tick(self)
+
+    def run_primitive(self, action: int, view_blocked: bool = False):
+        """Drive one primitive to its end through the control loop; its result."""
+        prim = Primitive(action, self.room, self.spec, self.est.sense(), view_blocked, self.primitive_config)
+        while True:
+            left, right = prim.act(self.est.sense())
+            if prim.done:
+                return prim.result
+            self.driver.command(left, right)
+            self._tick(prim.resting)
+
+    def kidnap(self, rng: np.random.Generator, min_distance: float = 1.0) -> dict:
+        """Carry the robot (in the simulator, unknown to it) to a random free pose ``min_distance`` away or more."""
+        if self.truth is None:
+            raise ValueError("only a simulated robot can be kidnapped")
+        p = self.truth.pose()
+        size = self.room.size
+        for _ in range(10_000):
+            x, y = rng.uniform(self.radius, size - self.radius, 2)
+            if math.hypot(x - p[0], y - p[1]) >= min_distance and self.room.point_clear(x, y, self.radius + 0.02):
+                theta = float(rng.uniform(-math.pi, math.pi))
+                self.truth.teleport(float(x), float(y), theta)
+                return {"from": [float(v) for v in p[:3]], "to": [float(x), float(y), theta]}
+        raise ValueError(f"no free pose {min_distance:g} m or more from the robot in {self.room.source}")
 
     def step(self, action):
         if not self.action_space.contains(action):
@@ -147,17 +233,17 @@ class PhysicsCoverageEnv(gym.Env):
         action = int(action)
         before = self.percept
         target_digit = ADJACENT_DIGIT[action]
-        result = self.prims.execute(action, view_blocked=before.view[target_digit] == OBSTRUCTED)
+        result = self.run_primitive(action, view_blocked=before.view[target_digit] == OBSTRUCTED)
         reward = 1.0 if result.success and before.view[target_digit] == DIRTY else 0.0
-        self.percept = perceive(self.robot, self.room, self.obstacles, self.sensing, self._sense_rng, self.pose_fn())
+        self.percept = self._perceive()
         self.steps += 1
         return self.percept.state, reward, False, self.steps >= self.max_steps, self._info(result)
 
     def render(self):
-        if self.render_mode != "rgb_array":
+        if self.render_mode != "rgb_array" or self.truth is None:
             return None
         if self._renderer is None:
             from robotsim import Renderer
 
             self._renderer = Renderer(self.room)
-        return self._renderer.frame(self.sim, cell_states=self.percept.cells, hud=self.hud)
+        return self._renderer.frame(self.truth.sim_view(), cell_states=self.percept.cells, hud=self.hud)

@@ -1,124 +1,166 @@
-"""Pose estimates for the primitives: ground truth, raw odometry, or odometry corrected by range rays.
+"""Pose estimates for the control loop: Monte Carlo localisation, dead reckoning, or the oracle.
 
-With noise, dead reckoning drifts and the robot soon believes itself in the
-wrong cell. ``RayLocaliser`` corrects the odometry after every primitive by
-matching the range readings against the known room (the map the robot was
-given): the forward fan's readings fix the heading (a 1-D search over
-heading offsets), then the four world-direction rays fix x and y (a ray that
-reads d where the map predicts D from the estimate means the robot is D - d
-further along that ray). Readings that hit nothing, or disagree with the map
-by more than ``gate``, are ignored, so furniture the map lacks and dropouts
-do not drag the estimate.
+Each estimator is ticked once per driver tick with ``observe(resting)`` and
+then answers ``sense()`` (a :class:`discretizer.primitives.Sense`). The
+honest ones read only the driver (:class:`robotsim.interface.RobotDriver`):
+
+- ``MCLEstimator``: odometry increments and range scans through
+  :class:`discretizer.mcl.MonteCarloLocaliser` on the known map. As ROS AMCL
+  does, the filter runs only when the odometry says the robot moved more than
+  the update gates (and once each time the robot comes to rest); between
+  updates the estimate is the filter's pose carried forward by the odometry
+  since then (AMCL's map -> odom transform).
+- ``OdometryEstimator``: dead reckoning from the known start pose.
+
+``OracleEstimator`` reads the simulator's ground truth: the labelled upper
+bound, never a localiser.
 """
 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
-import numpy as np
+from discretizer.primitives import Sense
 
-ESTIMATORS = ("truth", "odometry", "odometry+rays")
-WORLD_ANGLES = (math.pi / 2, 0.0, -math.pi / 2, math.pi)  # N, E, S, W
+ESTIMATORS = ("mcl", "odometry")
 
 
-class Estimate(NamedTuple):
-    x: float
-    y: float
-    theta: float
+def compose(a, b) -> tuple[float, float, float]:
+    """Pose a (+) b, with b expressed in a's frame."""
+    c, s = math.cos(a[2]), math.sin(a[2])
+    return (a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], a[2] + b[2])
 
 
-class MapRays:
-    """Ray casts on the room's known geometry."""
-
-    def __init__(self, room):
-        from robotsim.room import OBSTACLE_FILTER
-
-        self.space = room.space
-        self.filter = OBSTACLE_FILTER
-
-    def cast(self, x: float, y: float, angle: float, max_range: float) -> float:
-        end = (x + max_range * math.cos(angle), y + max_range * math.sin(angle))
-        hit = self.space.segment_query_first((x, y), end, 0.0, self.filter)
-        return max_range if hit is None else hit.alpha * max_range
+def relative(a, b) -> tuple[float, float, float]:
+    """b expressed in a's frame (the inverse of :func:`compose`)."""
+    c, s = math.cos(a[2]), math.sin(a[2])
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    return (c * dx + s * dy, -s * dx + c * dy, b[2] - a[2])
 
 
-class RayLocaliser:
-    """Odometry with a correction (dx, dy, dtheta) refreshed from the range rays."""
+class _DriverEstimator:
+    """Shared tick bookkeeping: bumpers and the rest flag."""
 
-    def __init__(self, robot, room, heading_window: float = math.radians(20), heading_step: float = math.radians(0.25),
-                 gate: float = 0.25, iterations: int = 2, min_hits: int = 3):
-        self.robot = robot
-        self.rays = MapRays(room)
-        rc = robot.config.robot
-        self.fan = [math.radians(a) for a in rc.fan_angles_deg]
-        self.fan_max = rc.fan_range_max
-        self.world_max = robot.range_max
-        self.offsets = np.arange(-heading_window, heading_window + 1e-12, heading_step)
-        self.gate = gate
-        self.iterations = iterations
-        self.min_hits = min_hits
-        self.correction = (0.0, 0.0, 0.0)
+    def __init__(self, driver):
+        self.driver = driver
+        self.bumped = False
+        self.bumpers = (False, False)
+        self.settled = True
+        self.last_scans: dict = {}
+        self.updates = 0
 
-    def pose(self) -> Estimate:
-        o = self.robot.odometry()
-        dx, dy, dth = self.correction
-        return Estimate(o.x + dx, o.y + dy, o.theta + dth)
+    def _bumpers(self) -> None:
+        self.bumpers = self.driver.bumpers()
+        self.bumped = self.bumpers[0] or self.bumpers[1]
 
-    def _heading(self, est: Estimate, fan: tuple[float, ...]) -> float:
-        if sum(1 for f in fan if f < self.fan_max - 1e-6) < self.min_hits:
-            return 0.0  # too little in view to tell a turn from a shift
-        best, best_cost, zero_cost = 0.0, math.inf, math.inf
-        for off in self.offsets:
-            cost = 0.0
-            for phi, measured in zip(self.fan, fan):
-                expected = self.rays.cast(est.x, est.y, est.theta + off + phi, self.fan_max)
-                cost += min(abs(expected - measured), self.gate)
-            # Prefer the smallest correction among equally good ones (a wall seen square-on is symmetric).
-            if abs(off) < 1e-12:
-                zero_cost = cost
-            if cost < best_cost - 1e-9 or (abs(cost - best_cost) <= 1e-9 and abs(off) < abs(best)):
-                best, best_cost = off, cost
-        # Only a clear improvement moves the heading: a flat cost means the view cannot tell.
-        return float(best) if best_cost < 0.5 * zero_cost else 0.0
+    def sense(self) -> Sense:
+        return Sense(self.driver.time, self.pose(), self.bumped, self.settled)
 
-    def _position(self, est: Estimate, world: tuple[float, ...]) -> tuple[float, float]:
-        shifts: tuple[list[float], list[float]] = ([], [])  # x from the E/W rays, y from the N/S rays
-        for angle, measured in zip(WORLD_ANGLES, world):
-            if measured >= self.world_max - 1e-6:
-                continue
-            expected = self.rays.cast(est.x, est.y, angle, self.world_max)
-            if expected >= self.world_max - 1e-6 or abs(expected - measured) > self.gate:
-                continue
-            along = expected - measured
-            c, s = round(math.cos(angle)), round(math.sin(angle))
-            (shifts[0] if c else shifts[1]).append(along * (c or s))
-        return (float(np.mean(shifts[0])) if shifts[0] else 0.0, float(np.mean(shifts[1])) if shifts[1] else 0.0)
-
-    def correct(self) -> None:
-        """Re-estimate the pose from the rays now (the robot should be at rest).
-
-        The world rays do not depend on the heading, so x and y come first
-        (from the odometry's position), then the heading from the fan at the
-        corrected position, then x and y once more.
-        """
-        fan = self.robot.fan_ranges()
-        world = self.robot.world_ranges()
-        for _ in range(self.iterations):
-            dx, dy, dth = self.correction
-            sx, sy = self._position(self.pose(), world)
-            self.correction = (dx + sx, dy + sy, dth)
-            dth += self._heading(self.pose(), fan)
-            self.correction = (self.correction[0], self.correction[1], dth)
+    def _take_scans(self) -> list:
+        scans = []
+        for r in self.driver.spec.rangers:
+            s = self.driver.scan(r.name)
+            if s is not None:
+                self.last_scans[r.name] = s
+                scans.append(s)
+        return scans
 
 
-def pose_function(robot, room, estimator: str):
-    """(pose callable, localiser or None) for an estimator name."""
-    if estimator == "truth":
-        return robot.pose, None
-    if estimator == "odometry":
-        return robot.odometry, None
-    if estimator == "odometry+rays":
-        loc = RayLocaliser(robot, room)
-        return loc.pose, loc
-    raise ValueError(f"estimator must be one of {ESTIMATORS}, got {estimator!r}")
+class OdometryEstimator(_DriverEstimator):
+    """Dead reckoning: the known start pose carried forward by the wheel odometry."""
+
+    name = "odometry"
+
+    def __init__(self, driver, start_pose):
+        super().__init__(driver)
+        self.start = tuple(start_pose)
+        self.odom0 = tuple(driver.odometry()[:3])
+
+    def observe(self, resting: bool) -> None:
+        self._bumpers()
+        if resting:
+            self._take_scans()  # the percept still projects the scans through the estimate
+
+    def pose(self) -> tuple[float, float, float]:
+        return compose(self.start, relative(self.odom0, tuple(self.driver.odometry()[:3])))
+
+
+class MCLEstimator(_DriverEstimator):
+    """Monte Carlo localisation on the known map, gated on motion as AMCL is."""
+
+    name = "mcl"
+
+    def __init__(self, driver, localiser):
+        super().__init__(driver)
+        self.loc = localiser
+        cfg = localiser.config
+        self.gate_d, self.gate_a = cfg.update_min_d, cfg.update_min_a
+        odom = driver.odometry()
+        self.loc.predict(odom)
+        self._base = self.loc.estimate()  # the filter's pose at its last predict ...
+        self._base_odom = tuple(odom[:3])  # ... and the odometry then
+        self._rest_since = None
+
+    def _moved(self, odom) -> bool:
+        d = relative(self._base_odom, odom)
+        return math.hypot(d[0], d[1]) >= self.gate_d or abs(d[2]) >= self.gate_a
+
+    def _update(self, scans, force: bool) -> bool:
+        updated = False
+        for s in scans:
+            if s.odometry is not None:
+                self.loc.predict(s.odometry)
+                base_odom = tuple(s.odometry[:3])
+            else:
+                odom = self.driver.odometry()
+                self.loc.predict(odom)
+                base_odom = tuple(odom[:3])
+            updated |= bool(self.loc.update(s, force=True))
+            self._base, self._base_odom = tuple(self.loc.estimate()), base_odom
+        if updated:
+            self.updates += 1
+        return updated
+
+    def observe(self, resting: bool) -> None:
+        self._bumpers()
+        odom = tuple(self.driver.odometry()[:3])
+        if self.bumped:
+            self.loc.predict(self.driver.odometry())
+            self.loc.bump(*self.bumpers)
+            self._base, self._base_odom = tuple(self.loc.estimate()), odom
+        if resting:
+            if self._rest_since is None:
+                self._rest_since = self.driver.time
+                self.settled = False
+            if not self.settled:
+                fresh = [s for s in self._take_scans() if s.stamp >= self._rest_since - 1e-9]
+                if fresh:
+                    self._update(fresh, force=True)
+                    self.settled = True
+            return
+        self._rest_since = None
+        self.settled = True
+        if self._moved(odom):
+            scans = self._take_scans()
+            if scans:
+                self._update(scans, force=False)
+
+    def pose(self) -> tuple[float, float, float]:
+        return compose(self._base, relative(self._base_odom, tuple(self.driver.odometry()[:3])))
+
+
+class OracleEstimator(_DriverEstimator):
+    """The labelled upper bound: the simulator's true pose. Not available on a real robot."""
+
+    name = "oracle"
+
+    def __init__(self, driver, truth):
+        super().__init__(driver)
+        self.truth = truth
+
+    def observe(self, resting: bool) -> None:
+        self._bumpers()
+
+    def pose(self) -> tuple[float, float, float]:
+        p = self.truth.pose()
+        return (p[0], p[1], p[2])

@@ -1,4 +1,4 @@
-"""N/E/S/W as motion primitives on the wheels.
+"""N/E/S/W as tick-driven motion primitives on the wheels.
 
 A primitive turns in place to the action's world heading, drives to the
 centre of the neighbouring cell under feedback control of the wheels, and
@@ -8,16 +8,21 @@ on the grid leaves the robot where it was. A move the robot can already see
 is blocked (its view digit says obstructed) is refused without moving. Every
 phase has a time-out.
 
-All feedback uses the pose *estimate* (ground truth or odometry), never a
-hidden truth, so that a real robot's driver can stand in.
+A primitive is a controller like robotsim's classic ones: every tick the
+control loop hands it a :class:`Sense` (time, the pose *estimate*, the
+bumpers, whether the localiser has taken a reading since the robot came to
+rest) and gets wheel speeds back, so one loop serves the simulator, a real
+driver and a recorded log. It never sees a hidden truth.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from neuromod.grid import MOVES
+from robotsim.noise import wrap_angle
 
 HEADINGS = (math.pi / 2, 0.0, -math.pi / 2, math.pi)  # N, E, S, W as world headings
 
@@ -28,13 +33,23 @@ class PrimitiveConfig:
 
     heading_tol: float = math.radians(1.5)  # radians: a turn is done within this
     position_tol: float = 0.015  # metres: a drive is done within this of the target
-    late_tol: float = 0.04  # metres: after half the drive time-out, this close is close enough (noisy odometry)
+    late_tol: float = 0.04  # metres: after half the drive time-out, this close is close enough (noisy estimate)
     k_heading: float = 6.0  # rad/s per rad of heading error
     k_distance: float = 3.0  # m/s per m of distance to go
     settle_ticks: int = 6  # ticks at rest after a drive, to let the body stop
     turn_timeout_s: float = 4.0
     drive_timeout_s: float = 5.0
+    rest_timeout_s: float = 0.5  # longest wait at rest for the localiser's reading (a 5 Hz lidar needs 0.2 s)
     speed_fraction: float = 0.9  # of the wheels' maximum speed, leaving room for steering
+
+
+class Sense(NamedTuple):
+    """What a primitive is told at one tick."""
+
+    time: float
+    pose: tuple[float, float, float]  # the pose estimate (x, y, theta) in the room frame
+    bumped: bool  # a bumper was pressed since the previous tick
+    settled: bool  # the estimate includes a reading taken since the robot came to rest
 
 
 @dataclass
@@ -43,117 +58,138 @@ class PrimitiveResult:
     success: bool  # reached the neighbouring cell's centre
     blocked: bool  # bumped (and backed off) or refused
     reason: str  # "moved", "bumped", "refused", "timeout"
-    time_s: float  # simulated seconds taken
+    time_s: float  # seconds taken
     position_error_m: float  # distance of the final pose estimate from the intended cell centre
     start_cell: tuple[int, int]
     end_cell: tuple[int, int]
 
 
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2 * math.pi) - math.pi
+class Primitive:
+    """One move as a controller: ``act(sense) -> (left, right)`` every tick until ``done``.
 
+    ``room`` gives the cell geometry (``cell_of``, ``cell_center``,
+    ``n_cells``); ``spec`` is the robot's ``robotsim.interface.HardwareSpec``.
+    """
 
-class Primitives:
-    """Executes N/E/S/W on a robot that implements ``robotsim.interface.RobotInterface``."""
-
-    def __init__(self, robot, room, pose=None, config: PrimitiveConfig | None = None, on_rest=None):
-        """``pose``: a callable returning the pose estimate (default: the robot's ground truth);
-        ``on_rest``: called whenever the robot has come to rest between phases (to re-localise)."""
-        self.robot = robot
-        self.on_rest = on_rest
+    def __init__(self, action: int, room, spec, sense: Sense, view_blocked: bool = False,
+                 config: PrimitiveConfig | None = None):
+        self.action = int(action)
         self.room = room
         self.cfg = config or PrimitiveConfig()
-        self.pose = pose if pose is not None else robot.pose
-        rc = robot.config.robot
-        self.half_base = rc.wheel_base / 2
-        self.vmax = rc.max_wheel_speed * self.cfg.speed_fraction
-        self.amax = rc.max_wheel_accel
-        self.dt = robot.config.dt
+        self.half_base = spec.wheel_base / 2
+        self.vmax = spec.max_wheel_speed * self.cfg.speed_fraction
+        self.amax = spec.max_wheel_accel
+        self.t0 = sense.time
+        x, y, _ = sense.pose
+        self.start = room.cell_of(x, y)
+        self.target = (self.start[0] + int(MOVES[action, 0]), self.start[1] + int(MOVES[action, 1]))
+        n = room.n_cells
+        self.refused = view_blocked or not (0 <= self.target[0] < n and 0 <= self.target[1] < n)
+        self.resting = False
+        """True while the robot stands still waiting for the localiser (the loop may read a scan)."""
+        self.result: PrimitiveResult | None = None
+        if self.refused:
+            sx, sy = room.cell_center(*self.start)
+            self.result = PrimitiveResult(self.action, False, True, "refused", 0.0, math.hypot(x - sx, y - sy),
+                                          self.start, self.start)
+        else:
+            self._program = self._run(sense)
+            next(self._program)
 
-    def _wheels(self, v: float, omega: float) -> None:
+    @property
+    def done(self) -> bool:
+        return self.result is not None
+
+    def act(self, sense: Sense) -> tuple[float, float]:
+        """Wheel speeds for the coming tick."""
+        if self.result is not None:
+            return 0.0, 0.0
+        try:
+            return self._program.send(sense)
+        except StopIteration:
+            return 0.0, 0.0
+
+    # ------------------------------------------------------------------ the programme, one yield per tick
+
+    def _wheels(self, v: float, omega: float) -> tuple[float, float]:
         left, right = v - omega * self.half_base, v + omega * self.half_base
         scale = max(1.0, abs(left) / self.vmax, abs(right) / self.vmax)
-        self.robot.set_wheel_speeds(left / scale, right / scale)
+        return left / scale, right / scale
 
-    def _stop(self, ticks: int) -> None:
-        self.robot.set_wheel_speeds(0.0, 0.0)
-        self.robot.step(ticks)
+    def _run(self, sense: Sense):
+        s = yield None
+        heading = HEADINGS[self.action]
+        sx, sy = self.room.cell_center(*self.start)
+        tx, ty = self.room.cell_center(*self.target)
+        turned, s = yield from self._turn(s, heading)
+        s = yield from self._rest(s, 2)
+        if not turned:  # one more try from the corrected estimate
+            turned, s = yield from self._turn(s, heading)
+            s = yield from self._rest(s, 2)
+            if not turned:
+                return self._finish(s, False, False, "timeout", (sx, sy))
+        outcome, s = yield from self._drive(s, tx, ty, heading, stop_on_bump=True)
+        if outcome == "bumped":
+            s = yield from self._stop(s, 2)
+            _, s = yield from self._drive(s, sx, sy, heading, stop_on_bump=False)
+            s = yield from self._rest(s, self.cfg.settle_ticks)
+            return self._finish(s, False, True, "bumped", (sx, sy))
+        s = yield from self._rest(s, self.cfg.settle_ticks)
+        if outcome == "arrived":
+            return self._finish(s, True, False, "moved", (tx, ty))
+        return self._finish(s, False, False, "timeout", (tx, ty))
 
-    def turn_to(self, heading: float) -> bool:
-        """Turn in place to ``heading``; False on time-out."""
-        deadline = self.robot.time + self.cfg.turn_timeout_s
+    def _finish(self, s: Sense, success, blocked, reason, goal) -> None:
+        x, y, _ = s.pose
+        self.resting = False
+        self.result = PrimitiveResult(self.action, success, blocked, reason, s.time - self.t0,
+                                      math.hypot(x - goal[0], y - goal[1]), self.start, self.room.cell_of(x, y))
+
+    def _stop(self, s: Sense, ticks: int):
+        for _ in range(ticks):
+            s = yield (0.0, 0.0)
+        return s
+
+    def _rest(self, s: Sense, ticks: int):
+        """Stand still ``ticks`` ticks, then until the localiser has a reading from rest (or a time-out)."""
+        s = yield from self._stop(s, ticks)
+        self.resting = True
+        deadline = s.time + self.cfg.rest_timeout_s
+        while not s.settled and s.time < deadline:
+            s = yield (0.0, 0.0)
+        self.resting = False
+        return s
+
+    def _turn(self, s: Sense, heading: float):
+        deadline = s.time + self.cfg.turn_timeout_s
         # The largest turn rate from which the motors can still stop within the remaining angle.
         brake = 2 * self.amax / self.half_base
-        while self.robot.time < deadline:
-            err = _wrap(heading - self.pose().theta)
+        while s.time < deadline:
+            err = wrap_angle(heading - s.pose[2])
             if abs(err) < self.cfg.heading_tol:
-                self._stop(2)
-                return True
+                return True, s
             rate = min(self.cfg.k_heading * abs(err), math.sqrt(brake * abs(err)) * 0.7)
-            self._wheels(0.0, math.copysign(max(rate, 0.15), err))
-            self.robot.step(1)
-        self._stop(2)
-        return False
+            s = yield self._wheels(0.0, math.copysign(max(rate, 0.15), err))
+        return False, s
 
-    def drive_to(self, x: float, y: float, heading: float, stop_on_bump: bool = True) -> str:
-        """Drive to (x, y) along ``heading`` (forwards or backwards); "arrived", "bumped" or "timeout"."""
-        deadline = self.robot.time + self.cfg.drive_timeout_s
-        self.robot.bumpers()  # clear a latched press from before this drive
+    def _drive(self, s: Sense, x: float, y: float, heading: float, stop_on_bump: bool):
+        """Drive to (x, y) along ``heading`` (forwards or backwards): "arrived", "bumped" or "timeout"."""
+        cfg = self.cfg
+        deadline = s.time + cfg.drive_timeout_s
         hx, hy = math.cos(heading), math.sin(heading)
-        while self.robot.time < deadline:
-            p = self.pose()
-            dx, dy = x - p.x, y - p.y
+        while s.time < deadline:
+            if stop_on_bump and s.bumped:
+                return "bumped", s
+            px, py, pth = s.pose
+            dx, dy = x - px, y - py
             along = dx * hx + dy * hy
-            late = self.robot.time > deadline - 0.5 * self.cfg.drive_timeout_s
-            if math.hypot(dx, dy) < (self.cfg.late_tol if late else self.cfg.position_tol):
-                self._stop(self.cfg.settle_ticks)
-                return "arrived"
+            late = s.time > deadline - 0.5 * cfg.drive_timeout_s
+            if math.hypot(dx, dy) < (cfg.late_tol if late else cfg.position_tol):
+                return "arrived", s
             lateral = -dx * hy + dy * hx
-            v = math.copysign(min(self.vmax, self.cfg.k_distance * abs(along),
-                                  math.sqrt(2 * self.amax * abs(along)) * 0.8, ), along)
-            v = math.copysign(max(abs(v), 0.02), along)
+            v = min(self.vmax, cfg.k_distance * abs(along), math.sqrt(2 * self.amax * abs(along)) * 0.8)
+            v = math.copysign(max(v, 0.02), along)
             # Steer back onto the line through the target (sign flips when reversing).
-            err = _wrap(heading - p.theta) + math.copysign(1.0, along) * math.atan2(lateral, 0.15)
-            self._wheels(v, self.cfg.k_heading * err)
-            self.robot.step(1)
-            if stop_on_bump and any(self.robot.bumpers()):
-                self._stop(2)
-                return "bumped"
-        self._stop(self.cfg.settle_ticks)
-        return "timeout"
-
-    def execute(self, action: int, view_blocked: bool = False) -> PrimitiveResult:
-        """Move one cell in direction ``action`` (0 N, 1 E, 2 S, 3 W) from the estimated cell."""
-        t0 = self.robot.time
-        p = self.pose()
-        start = self.room.cell_of(p.x, p.y)
-        target = (start[0] + int(MOVES[action, 0]), start[1] + int(MOVES[action, 1]))
-        sx, sy = self.room.cell_center(*start)
-        n = self.room.n_cells
-        if view_blocked or not (0 <= target[0] < n and 0 <= target[1] < n):
-            return PrimitiveResult(action, False, True, "refused", 0.0, math.hypot(p.x - sx, p.y - sy), start,
-                                   start)
-        heading = HEADINGS[action]
-        tx, ty = self.room.cell_center(*target)
-        turned = self.turn_to(heading)
-        self._rested()
-        if not turned and not self.turn_to(heading):  # one more try from the corrected estimate
-            return self._result(action, False, False, "timeout", t0, start, (sx, sy))
-        outcome = self.drive_to(tx, ty, heading)
-        self._rested()
-        if outcome == "arrived":
-            return self._result(action, True, False, "moved", t0, start, (tx, ty))
-        if outcome == "bumped":
-            self.drive_to(sx, sy, heading, stop_on_bump=False)
-            self._rested()
-            return self._result(action, False, True, "bumped", t0, start, (sx, sy))
-        return self._result(action, False, False, "timeout", t0, start, (tx, ty))
-
-    def _rested(self) -> None:
-        if self.on_rest is not None:
-            self.on_rest()
-
-    def _result(self, action, success, blocked, reason, t0, start, goal) -> PrimitiveResult:
-        p = self.pose()
-        return PrimitiveResult(action, success, blocked, reason, self.robot.time - t0,
-                               math.hypot(p.x - goal[0], p.y - goal[1]), start, self.room.cell_of(p.x, p.y))
+            err = wrap_angle(heading - pth) + math.copysign(1.0, along) * math.atan2(lateral, 0.15)
+            s = yield self._wheels(v, cfg.k_heading * err)
+        return "timeout", s

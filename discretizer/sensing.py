@@ -1,14 +1,19 @@
-"""The physical robot's sensing as the paper's state index.
+"""The physical robot's percept as the paper's state index.
 
-The robot's cell comes from its pose estimate (ground truth or odometry).
-Obstacle digits come from the rasterised room (the robot knows its room's
-map, as a map_server map gives it) and, when ``obstacles_from`` is
-"map+rays", also from the four world-direction range rays: a ray that hits
-something before the centre of the k-th cell marks that cell obstructed.
-Rays only add obstacles: a ray slipping past a table leg does not clear a
-cell the robot cannot sit in. Dirt digits come from the per-cell dirt
-readings with an optional misread probability. The index itself is computed
-by ``neuromod.grid``'s encoding, never a copy of it.
+The robot's cell is the cell of its pose estimate. Its cells are ternary:
+obstacle digits come from the rasterised room (the robot knows its room's
+map, as a map_server map gives it) and from the range readings projected
+through the estimate — a beam that ends near a view cell's centre, where
+the map says the robot could sit, marks that cell obstructed (the second
+cell along a direction only if the first is free). Readings only add
+obstacles: a beam slipping past a table leg does not clear a cell the robot
+cannot sit in. Dirt digits come from the robot's own dirt belief
+(:mod:`discretizer.belief`). The index itself is computed by
+``neuromod.grid``'s encoding, never a copy of it.
+
+``mode="oracle"`` is the labelled upper bound: the true pose and the true
+dirt of every cell, and the world-axis rays of the simulator. No real robot
+has them; it is kept to measure what the honest modes lose.
 """
 
 from __future__ import annotations
@@ -20,8 +25,7 @@ import numpy as np
 from discretizer.raster import DIRTY_THRESHOLD, cell_states
 from neuromod.grid import CLEAN, DIRTY, OBSTRUCTED, VIEW_LEN, VIEW_OFFSETS, encode_view, read_view
 
-POSE_SOURCES = ("truth", "odometry", "odometry+rays")
-OBSTACLE_SOURCES = ("map", "map+rays")
+SENSING_MODES = ("oracle", "lidar", "ir")
 # World rays are read N, E, S, W; VIEW_OFFSETS digits 0-1 are N, 2-3 E, 4-5 S, 6-7 W.
 RAY_OF_DIGIT = np.array([0, 0, 1, 1, 2, 2, 3, 3])
 DIRECTIONS = np.array([(0.0, 1.0), (1.0, 0.0), (0.0, -1.0), (-1.0, 0.0)])  # unit (x, y) of N, E, S, W
@@ -31,22 +35,23 @@ DIRECTIONS = np.array([(0.0, 1.0), (1.0, 0.0), (0.0, -1.0), (-1.0, 0.0)])  # uni
 class SensingConfig:
     """How the robot's readings become cells."""
 
-    pose_source: str = "truth"  # "truth", "odometry", or "odometry+rays" (corrected by the range rays)
-    obstacles_from: str = "map+rays"  # "map", or "map+rays": range rays add obstacles
+    mode: str = "lidar"  # "lidar" or "ir" (the robot presets), or "oracle" (true pose and dirt: the upper bound)
     dirty_threshold: float = DIRTY_THRESHOLD  # a cell is dirty above this dirty fraction of its floor
-    dirt_misread: float = 0.0  # probability that one cell's dirt reading is flipped
-    ranger_reach_m: float | None = None  # reach of the world and fan rays; None keeps the robot's (2 cells, 1 m)
+    dirt_misread: float = 0.0  # oracle only: probability that one cell's dirt reading is flipped
+    hit_radius: float = 0.12  # metres: a beam ending this close to a view cell's centre obstructs it
 
     def validate(self) -> SensingConfig:
-        if self.pose_source not in POSE_SOURCES:
-            raise ValueError(f"pose_source must be one of {POSE_SOURCES}, got {self.pose_source!r}")
-        if self.obstacles_from not in OBSTACLE_SOURCES:
-            raise ValueError(f"obstacles_from must be one of {OBSTACLE_SOURCES}, got {self.obstacles_from!r}")
-        if self.ranger_reach_m is not None and not self.ranger_reach_m > 0:
-            raise ValueError(f"ranger_reach_m must be positive, got {self.ranger_reach_m!r}")
+        if self.mode not in SENSING_MODES:
+            raise ValueError(f"sensing must be one of {', '.join(SENSING_MODES)}, got {self.mode!r}")
         if not 0.0 <= self.dirty_threshold <= 1.0 or not 0.0 <= self.dirt_misread <= 1.0:
             raise ValueError("dirty_threshold and dirt_misread must be in [0, 1]")
+        if not self.hit_radius > 0:
+            raise ValueError(f"hit_radius must be positive, got {self.hit_radius!r}")
         return self
+
+    @property
+    def honest(self) -> bool:
+        return self.mode != "oracle"
 
 
 @dataclass
@@ -57,31 +62,75 @@ class Percept:
     state: int  # the paper's state index
 
 
-def perceive(robot, room, obstacles: np.ndarray, cfg: SensingConfig, rng: np.random.Generator | None = None,
-             pose=None) -> Percept:
-    """What the robot believes about its cell and its 8 view cells now, ``pose`` being its estimate."""
-    if pose is None:
-        pose = robot.pose() if cfg.pose_source == "truth" else robot.odometry()
-    row, col = room.cell_of(pose.x, pose.y)
-    dirt = np.asarray(robot.cell_dirt(), dtype=np.float64)
-    cells = cell_states(obstacles, dirt, cfg.dirty_threshold)
+def _view(cells: np.ndarray, row: int, col: int) -> np.ndarray:
+    view = np.empty(VIEW_LEN, dtype=np.int64)
+    read_view(cells, row, col, False, view)
+    return view
+
+
+def _mark(view: np.ndarray, digit: int, k: int) -> None:
+    # The second cell along a direction is seen only past a free first one.
+    if k == 1 or view[digit - 1] != OBSTRUCTED:
+        view[digit] = OBSTRUCTED
+
+
+def beam_endpoints(pose, scans) -> np.ndarray:
+    """(m, 2) room-frame end points of every beam that echoed, placed through the pose estimate."""
+    x, y, th = pose
+    pts = []
+    for s in scans:
+        ok = np.isfinite(s.ranges)
+        a = th + s.angles[ok]
+        pts.append(np.column_stack((x + s.ranges[ok] * np.cos(a), y + s.ranges[ok] * np.sin(a))))
+    return np.concatenate(pts) if pts else np.empty((0, 2))
+
+
+def perceive_scans(room, obstacles: np.ndarray, belief_dirt: np.ndarray, pose, scans,
+                   cfg: SensingConfig) -> Percept:
+    """The honest percept: the pose estimate, the robot's dirt belief and its body-frame scans."""
+    row, col = room.cell_of(pose[0], pose[1])
+    cells = cell_states(obstacles, belief_dirt, cfg.dirty_threshold)
+    view = _view(cells, row, col)
+    ends = beam_endpoints(pose, scans)
+    if len(ends):
+        r2 = cfg.hit_radius * cfg.hit_radius
+        for digit in range(VIEW_LEN):
+            k = abs(int(VIEW_OFFSETS[digit, 0])) + abs(int(VIEW_OFFSETS[digit, 1]))
+            r, c = row + VIEW_OFFSETS[digit, 0], col + VIEW_OFFSETS[digit, 1]
+            if view[digit] == OBSTRUCTED or not (0 <= r < cells.shape[0] and 0 <= c < cells.shape[1]):
+                continue
+            cx, cy = room.cell_center(int(r), int(c))
+            d2 = (ends[:, 0] - cx) ** 2 + (ends[:, 1] - cy) ** 2
+            if np.any(d2 < r2):
+                _mark(view, digit, k)
+    return Percept(cell=(int(row), int(col)), cells=cells, view=view, state=int(encode_view(view)))
+
+
+def perceive_oracle(room, obstacles: np.ndarray, true_dirt: np.ndarray, pose, world_ranges, range_max: float,
+                    cfg: SensingConfig, rng: np.random.Generator | None = None) -> Percept:
+    """The upper bound: the true pose, every cell's true dirt, world-axis rays (N, E, S, W)."""
+    row, col = room.cell_of(pose[0], pose[1])
+    cells = cell_states(obstacles, true_dirt, cfg.dirty_threshold)
     if cfg.dirt_misread > 0 and rng is not None:
         flip = (rng.random(cells.shape) < cfg.dirt_misread) & (cells != OBSTRUCTED)
         cells[flip] = np.where(cells[flip] == DIRTY, CLEAN, DIRTY)
-    view = np.empty(VIEW_LEN, dtype=np.int64)
-    read_view(cells, row, col, False, view)
-    if cfg.obstacles_from == "map+rays":
-        ranges = robot.world_ranges()
-        # A ray at its maximum saw nothing: it must not block a cell that lies just beyond its reach.
-        reach = getattr(robot, "range_max", np.inf) - 1e-6
-        for digit in range(VIEW_LEN):
-            d = RAY_OF_DIGIT[digit]
-            k = abs(int(VIEW_OFFSETS[digit, 0])) + abs(int(VIEW_OFFSETS[digit, 1]))
-            r, c = row + VIEW_OFFSETS[digit, 0], col + VIEW_OFFSETS[digit, 1]
-            if not (0 <= r < cells.shape[0] and 0 <= c < cells.shape[1]):
-                continue
-            cx, cy = room.cell_center(int(r), int(c))
-            along = (cx - pose.x) * DIRECTIONS[d, 0] + (cy - pose.y) * DIRECTIONS[d, 1]
-            if ranges[d] < min(along, reach) and (k == 1 or view[digit - 1] != OBSTRUCTED):
-                view[digit] = OBSTRUCTED
+    view = _view(cells, row, col)
+    # A ray at its maximum saw nothing: it must not block a cell that lies just beyond its reach.
+    reach = range_max - 1e-6
+    for digit in range(VIEW_LEN):
+        d = RAY_OF_DIGIT[digit]
+        k = abs(int(VIEW_OFFSETS[digit, 0])) + abs(int(VIEW_OFFSETS[digit, 1]))
+        r, c = row + VIEW_OFFSETS[digit, 0], col + VIEW_OFFSETS[digit, 1]
+        if not (0 <= r < cells.shape[0] and 0 <= c < cells.shape[1]):
+            continue
+        cx, cy = room.cell_center(int(r), int(c))
+        along = (cx - pose[0]) * DIRECTIONS[d, 0] + (cy - pose[1]) * DIRECTIONS[d, 1]
+        if world_ranges[d] < min(along, reach):
+            _mark(view, digit, k)
     return Percept(cell=(int(row), int(col)), cells=cells, view=view, state=int(encode_view(view)))
+
+
+def belief_accuracy(believed: np.ndarray, true: np.ndarray) -> float:
+    """Fraction of cells whose believed ternary state equals the truth."""
+    return float(np.mean(np.asarray(believed) == np.asarray(true)))
+

@@ -11,7 +11,7 @@ same room for the same simulated time.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -25,6 +25,7 @@ from neuromod.grid import DIRTY, MOVES
 from neuromod.training import Modulation, TrainConfig, train_agent
 
 AGREEMENT_TOL_M = 0.05  # a primitive ends "on" its cell centre within this
+KIDNAP_RECOVERED_M = 0.05  # a kidnapped robot has found itself again when its estimate is this close
 
 
 @dataclass(frozen=True)
@@ -47,54 +48,85 @@ class AgentSpec:
 
 
 def run_agent(env, agent: SarsaAgent, steps: int, uniforms: np.ndarray, start, seed: int,
-              options: dict | None = None, on_step=None) -> dict:
-    """Roll the agent out for ``steps`` steps; the coverage after each step and the primitive results."""
+              options: dict | None = None, on_step=None, kidnap_at: int | None = None) -> dict:
+    """Roll the agent out for ``steps`` steps; the coverage after each step and the primitive results.
+
+    ``kidnap_at``: before that step (0-based), the robot is carried to a random free pose at least
+    KIDNAP_MIN_M away (``env.kidnap``), without telling it.
+    """
     obs, info = env.reset(seed=seed, options={"start": start, **(options or {})})
     action = agent.begin(obs, uniforms[0])
     curve, params, primitives, rewards = [0.0], [], [], 0.0
+    states, actions = [int(obs)], [int(action)]
+    kidnap = None
     for t in range(steps):
+        if t == kidnap_at:
+            kidnap = {"step": t, **env.kidnap(np.random.default_rng(np.random.SeedSequence([seed, 0xC1D]))),
+                      "first_primitive": len(primitives)}
         prev_info = info
         obs, reward, terminated, truncated, info = env.step(action)
         rewards += reward
         if info.get("primitive") is not None:
             primitives.append((info["primitive"], prev_info, info))
         action = agent.step(reward, obs, uniforms[t + 1])
-        curve.append(float(info["coverage"]))
+        states.append(int(obs))
+        actions.append(int(action))
+        curve.append(info.get("coverage"))
         params.append(tuple(float(v) for v in agent.values))
         if on_step is not None:
             on_step(t, reward, action, agent.values)
-    return {"coverage": float(info["coverage"]), "curve": curve, "params": params, "reward": rewards,
-            "info": info, "primitives": primitives}
+    return {"coverage": info.get("coverage"), "curve": curve, "params": params, "reward": rewards,
+            "info": info, "primitives": primitives, "kidnap": kidnap, "states": states, "actions": actions}
 
 
 def primitive_stats(primitives, obstacles: np.ndarray) -> dict:
-    """How often a primitive did what the grid does, judged by ground truth.
+    """How often a primitive did what the grid does, judged by ground truth; localisation and belief figures.
 
     A primitive agrees with the grid when, from the robot's true cell, it
     moved into a free neighbour (and truly ends within AGREEMENT_TOL_M of its
-    centre) or stayed put at an obstructed one.
+    centre) or stayed put at an obstructed one. Localisation error is the
+    true distance of the pose estimate from the true pose after each
+    primitive, the robot at rest.
     """
-    agree, errors, true_errors, lost, reasons = 0, [], [], 0, {}
+    agree, errors, cell_offsets, loc_errors, accuracy, lost, reasons = 0, [], [], [], [], 0, {}
     for result, before, after in primitives:
         reasons[result.reason] = reasons.get(result.reason, 0) + 1
         r, c = before["true_position"]
         tr, tc = r + int(MOVES[result.action, 0]), c + int(MOVES[result.action, 1])
         free = 0 <= tr < obstacles.shape[0] and 0 <= tc < obstacles.shape[1] and not obstacles[tr, tc]
         expected = (tr, tc) if free else (r, c)
-        on_cell = after["true_position"] == expected and after["localisation_error_m"] <= AGREEMENT_TOL_M
+        on_cell = after["true_position"] == expected and after["cell_offset_m"] <= AGREEMENT_TOL_M
         if on_cell and (result.success if free else not result.success):
             agree += 1
         lost += after["position"] != after["true_position"]
         errors.append(result.position_error_m)
-        true_errors.append(after["localisation_error_m"])
+        cell_offsets.append(after["cell_offset_m"])
+        loc_errors.append(after["localisation_error_m"])
+        accuracy.append(after["belief_accuracy"])
     n = len(primitives)
+
+    def stat(values, f):
+        return float(f(values)) if n else 0.0
+
     return {"primitives": n, "primitive_success_rate": agree / n if n else 1.0,
             "blocked": sum(1 for p, _, _ in primitives if p.blocked), "reasons": reasons,
-            "mean_position_error_m": float(np.mean(true_errors)) if n else 0.0,
-            "max_position_error_m": float(np.max(true_errors)) if n else 0.0,
-            "mean_estimated_error_m": float(np.mean(errors)) if n else 0.0,
+            "mean_position_error_m": stat(cell_offsets, np.mean), "max_position_error_m": stat(cell_offsets, np.max),
+            "mean_estimated_error_m": stat(errors, np.mean),
+            "localisation_error_mean_m": stat(loc_errors, np.mean),
+            "localisation_error_p95_m": stat(loc_errors, lambda v: np.percentile(v, 95)),
+            "belief_accuracy": stat(accuracy, np.mean),
             "steps_in_wrong_cell": int(lost),
             "mean_primitive_s": float(np.mean([p.time_s for p, _, _ in primitives if p.reason != "refused"] or [0]))}
+
+
+def kidnap_stats(kidnap, primitives, within_m: float = KIDNAP_RECOVERED_M) -> dict | None:
+    """Primitives after a kidnapping until the estimate is back within ``within_m`` of the truth (None: never)."""
+    if kidnap is None:
+        return None
+    after = primitives[kidnap["first_primitive"]:]
+    recovered = next((i + 1 for i, (_, _, info) in enumerate(after) if info["localisation_error_m"] <= within_m),
+                     None)
+    return {**kidnap, "recovered_after_primitives": recovered, "within_m": within_m}
 
 
 def run_controllers(room, names, seconds: float, seed: int, sim_config, start_pose, obstacles, threshold) -> dict:
@@ -123,31 +155,47 @@ def run_controllers(room, names, seconds: float, seed: int, sim_config, start_po
     return out
 
 
-def transfer(room_path: str, spec: AgentSpec, episodes: int = 50, steps: int = 200, seed: int = 0,
-             noise: str = "none", learn_online: bool = False, controllers=("bounce", "spiral", "wall",
-                                                                           "boustrophedon"),
-             sensing: SensingConfig | None = None, video=None, q_table=None,
-             localisation: str = "odometry") -> dict:
-    """The whole comparison; ``video`` is an optional ``discretizer.video.AgentVideo``."""
-    from dataclasses import replace
+def recording_factory(path, meta: dict, factory=None):
+    """A robot factory whose driver records its whole sensor stream to ``path`` (robotsim.sensorlog)."""
+    from discretizer.env_physics import sim_robot
+    from robotsim.sensorlog import RecordingDriver
 
-    from robotsim import SimConfig, load_room, noise_preset
+    inner = factory or sim_robot
+    made = []
 
-    t0 = time.perf_counter()
+    def make(room, hardware, noise, seed, start):
+        driver, truth = inner(room, hardware, noise, seed, start)
+        rec = RecordingDriver(driver, path, meta=meta)
+        made.append(rec)
+        return rec, truth
+
+    make.recorders = made
+    return make
+
+
+@dataclass
+class Prepared:
+    """A transfer's agent and setting, before anything runs in physics: the grid side, trained."""
+
+    room: object
+    grid_map: object
+    start: tuple[int, int]
+    spec: AgentSpec
+    Q: np.ndarray
+    train_score: float | None
+    uniforms: np.ndarray
+    grid_run: dict
+
+
+def prepare(room_path: str, spec: AgentSpec | None, episodes: int, steps: int, seed: int, learn_online: bool,
+            q_table=None) -> Prepared:
+    """Load the room, train the agent on its grid version and run it there (all deterministic in ``seed``)."""
+    from robotsim import RobotConfig, load_room
+
     room = load_room(room_path)
-    # Without noise the robot knows its pose; with noise it dead-reckons, unless told to match its
-    # rangers (then 3 m long, to reach the walls) against the map as well.
-    if sensing is None:
-        if localisation == "odometry+rays":
-            sensing = SensingConfig(pose_source="odometry+rays", ranger_reach_m=3.0)
-        else:
-            sensing = SensingConfig(pose_source="truth" if noise == "none" else localisation)
-    sim_config = replace(SimConfig(), noise=noise_preset(noise))
-    if sensing.ranger_reach_m is not None:
-        sim_config = replace(sim_config, robot=replace(sim_config.robot, range_max=sensing.ranger_reach_m,
-                                                       fan_range_max=sensing.ranger_reach_m))
-    grid_map = grid_version(room, sim_config.robot.radius)
-    start_pose = room.default_start(sim_config.robot.radius)
+    radius = RobotConfig().radius
+    grid_map = grid_version(room, radius)
+    start_pose = room.default_start(radius)
     start = room.cell_of(start_pose.x, start_pose.y)
     if grid_map.obstacles[start]:
         start = tuple(int(v) for v in np.argwhere(~grid_map.obstacles)[0])
@@ -162,34 +210,71 @@ def transfer(room_path: str, spec: AgentSpec, episodes: int = 50, steps: int = 2
     grid_env = GridCoverageEnv(grid_map, max_steps=steps)
     grid_run = run_agent(grid_env, SarsaAgent(Q, params=spec.params_source(), learn=learn_online),
                          steps, uniforms, start, seed)
-    phys_env = PhysicsCoverageEnv(room, noise=noise, sensing=sensing, max_steps=steps, render_mode=None)
-    phys_agent = SarsaAgent(Q, params=spec.params_source(), learn=learn_online)
+    return Prepared(room, grid_map, start, spec, Q, train_score, uniforms, grid_run)
+
+
+def transfer(room_path: str, spec: AgentSpec, episodes: int = 50, steps: int = 200, seed: int = 0,
+             noise: str = "none", learn_online: bool = False,
+             controllers=("bounce", "spiral", "wall", "boustrophedon"), sensing: str = "lidar",
+             estimator: str = "mcl", video=None, q_table=None, kidnap_at: int | None = None,
+             record: str | None = None, robot_factory=None) -> dict:
+    """The whole comparison; ``video`` is an optional ``discretizer.video.AgentVideo``.
+
+    ``sensing``: "oracle" (the labelled upper bound), "lidar" or "ir" (robot presets, honest);
+    ``estimator``: how an honest robot localises ("mcl" or "odometry"); ``record``: write the
+    physics run's sensor log there (robotsim.sensorlog format, with what ``replay`` needs in its meta).
+    """
+    from robotsim import Pose, SimConfig, noise_preset
+
+    t0 = time.perf_counter()
+    sensing_cfg = SensingConfig(mode=sensing).validate()
+    sim_config = replace(SimConfig(), noise=noise_preset(noise))
+    if kidnap_at is not None and not 0 <= kidnap_at < steps:
+        raise ValueError(f"--kidnap-at {kidnap_at} is outside the run's {steps} steps (0..{steps - 1})")
+    run = prepare(room_path, spec, episodes, steps, seed, learn_online, q_table)
+    room, grid_map, start, spec = run.room, run.grid_map, run.start, run.spec
+    factory = robot_factory
+    if record is not None:
+        meta = {"map": str(room_path), "seed": seed, "noise": noise, "sensing": sensing, "estimator": estimator,
+                "episodes": episodes, "steps": steps, "learn_online": learn_online,
+                "agent": spec.describe() if q_table is None else {"type": "q_table"}}
+        factory = recording_factory(record, meta, robot_factory)
+    phys_env = PhysicsCoverageEnv(room, noise=noise, sensing=sensing_cfg, estimator=estimator, max_steps=steps,
+                                  render_mode=None, robot_factory=factory)
+    phys_agent = SarsaAgent(run.Q, params=spec.params_source(), learn=learn_online)
     if video is None:
-        phys_run = run_agent(phys_env, phys_agent, steps, uniforms, start, seed)
+        phys_run = run_agent(phys_env, phys_agent, steps, run.uniforms, start, seed, kidnap_at=kidnap_at)
     else:
         with video.recording(phys_env) as (options, on_step):
-            phys_run = run_agent(phys_env, phys_agent, steps, uniforms, start, seed, options=options,
-                                 on_step=on_step)
+            phys_run = run_agent(phys_env, phys_agent, steps, run.uniforms, start, seed, options=options,
+                                 on_step=on_step, kidnap_at=kidnap_at)
+    if record is not None:
+        for rec in factory.recorders:
+            rec.close()
     stats = primitive_stats(phys_run["primitives"], grid_map.obstacles)
     physics_time = float(phys_run["info"]["time_s"])
     x, y = room.cell_center(*start)
-    from robotsim import Pose
-
     ctrl = run_controllers(room, controllers, physics_time, seed, sim_config, Pose(x, y, 0.0),
-                           grid_map.obstacles, sensing.dirty_threshold) if controllers else {}
-    grid_cov, phys_cov = grid_run["coverage"], phys_run["coverage"]
+                           grid_map.obstacles, sensing_cfg.dirty_threshold) if controllers else {}
+    grid_cov, phys_cov = run.grid_run["coverage"], phys_run["coverage"]
     return {
-        "map": str(room_path), "seed": seed, "noise": noise, "pose_source": sensing.pose_source,
+        "map": str(room_path), "seed": seed, "noise": noise, "sensing": sensing,
+        "estimator": "oracle" if sensing == "oracle" else estimator,
         "learn_online": learn_online, "episodes": episodes, "steps": steps,
         "agent": spec.describe() if q_table is None else {"type": "q_table"}, "start_cell": list(start),
         "grid_obstacles": ["".join("#" if o else "." for o in row) for row in grid_map.obstacles],
-        "train_score": train_score,
-        "grid": {"coverage": grid_cov, "curve": grid_run["curve"], "reward": grid_run["reward"]},
+        "train_score": run.train_score,
+        "grid": {"coverage": grid_cov, "curve": run.grid_run["curve"], "reward": run.grid_run["reward"]},
         "physics": {"coverage": phys_cov, "curve": phys_run["curve"], "reward": phys_run["reward"],
                     "floor_coverage": float(phys_run["info"]["floor_coverage"]), "time_s": physics_time,
                     "params": phys_run["params"]},
         "transfer_ratio": phys_cov / grid_cov if grid_cov > 0 else None,
         **stats,
+        "recoveries": int(phys_run["info"]["recoveries"]),
+        "localiser_updates": int(phys_run["info"]["localiser_updates"]),
+        "kidnap": kidnap_stats(phys_run["kidnap"], phys_run["primitives"]),
+        "states": phys_run["states"], "actions": phys_run["actions"],
+        "record": record,
         "controllers": ctrl,
         "wall_s": time.perf_counter() - t0,
     }

@@ -1,18 +1,33 @@
-"""Video of a learned agent driving the physical robot, with its modulation on the HUD."""
+"""Video of a learned agent driving the physical robot: its modulation, its localiser and its beliefs.
+
+The room view is robotsim's renderer (the true robot, its trail, the true
+dirt) with the cells the robot *believes* marked on the grid; over it the
+particle cloud and the estimated pose (a ring and a heading line, orange)
+beside the true one. A side panel shows the grid the robot believes next to
+the true grid, in the paper's ternary cells, with the HUD text below.
+"""
 
 from __future__ import annotations
 
+import math
 from contextlib import contextmanager
 
+import cv2
+import numpy as np
+
 from neuromod.grid import ACTION_NAMES
+
+PARTICLE = (250, 120, 20)  # RGB
+ESTIMATE = (255, 140, 0)
+PANEL_BG = (250, 250, 250)
 
 
 class AgentVideo:
     """Records the physics run of a transfer: one frame every ``speedup / fps`` simulated seconds."""
 
     def __init__(self, path, fps: float = 30.0, speedup: float = 8.0, size: int = 640):
-        if not (fps > 0 and speedup > 0):
-            raise ValueError("fps and speedup must be positive")
+        if not (math.isfinite(fps) and math.isfinite(speedup) and fps > 0 and speedup > 0):
+            raise ValueError("fps and speedup must be positive and finite")
         self.path, self.fps, self.speedup, self.size = str(path), float(fps), float(speedup), int(size)
         self.frames = 0
 
@@ -20,25 +35,68 @@ class AgentVideo:
     def recording(self, env):
         """Yields (reset options, on_step callback) for ``run_agent``; the MP4 appears only if all went well."""
         from robotsim import RenderConfig, Renderer
+        from robotsim.render import CELL_COLOURS
         from robotsim.video import VideoWriter
 
-        renderer = Renderer(env.room, RenderConfig(size=self.size))
+        n = self.size
+        renderer = Renderer(env.room, RenderConfig(size=n, show_hud=False))
+        panel_w = (n // 2) & ~1
         frame_dt = self.speedup / self.fps
         state = {"next": 0.0, "hud": {"agent": "SARSA(λ)"}}
 
-        with VideoWriter(self.path, (self.size, self.size), self.fps) as writer:
-            def on_tick(sim):
-                if sim.time + 1e-9 >= state["next"]:
-                    percept = getattr(env, "percept", None)
-                    hud = dict(state["hud"])
-                    if percept is not None:
-                        # Where the robot believes it is against where it is: the failure mode under noise.
-                        p = sim.pose()
-                        true_cell = env.room.cell_of(p.x, p.y)
-                        hud["cell (believed)"] = f"{percept.cell[0]},{percept.cell[1]}"
-                        hud["cell (true)"] = f"{true_cell[0]},{true_cell[1]}" + (
-                            "" if true_cell == percept.cell else "  LOST")
-                    writer.write(renderer.frame(sim, cell_states=None if percept is None else percept.cells, hud=hud))
+        def to_px(x, y):
+            return renderer.to_pixel(x, y)
+
+        def draw_grid(img, cells, x0, y0, side, title):
+            k = cells.shape[0]
+            c = side / k
+            for r in range(k):
+                for q in range(k):
+                    p0 = (int(x0 + q * c), int(y0 + r * c))
+                    p1 = (int(x0 + (q + 1) * c) - 1, int(y0 + (r + 1) * c) - 1)
+                    cv2.rectangle(img, p0, p1, CELL_COLOURS.get(int(cells[r, q]), (255, 0, 255)), -1)
+            cv2.putText(img, title, (x0, y0 - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (20, 20, 20), 1, cv2.LINE_AA)
+
+        def frame():
+            sim = env.truth.sim_view()
+            img = renderer.frame(sim, cell_states=env.percept.cells)
+            loc = getattr(env.est, "loc", None)
+            if loc is not None:
+                pts = loc.particles
+                step = max(1, len(pts) // 400)
+                for x, y, _ in pts[::step]:
+                    cv2.circle(img, to_px(x, y), 1, PARTICLE, -1)
+            ex, ey, eth = env.est.pose()
+            c = to_px(ex, ey)
+            r = max(3, int(round(env.spec.radius * renderer.scale)))
+            cv2.circle(img, c, r, ESTIMATE, 2, cv2.LINE_AA)
+            cv2.line(img, c, to_px(ex + env.spec.radius * math.cos(eth), ey + env.spec.radius * math.sin(eth)),
+                     ESTIMATE, 2, cv2.LINE_AA)
+            panel = np.full((n, panel_w, 3), PANEL_BG, dtype=np.uint8)
+            side = panel_w - 24
+            draw_grid(panel, env.percept.cells, 12, 24, side, "believed cells")
+            true = env._true_cells()
+            draw_grid(panel, true, 12, 48 + side, side, "true cells")
+            p = env.truth.pose()
+            true_cell = env.room.cell_of(p[0], p[1])
+            hud = {"t": f"{env.driver.time:.1f} s", "sensing": env.sensing.mode, **state["hud"],
+                   "cell (believed)": f"{env.percept.cell[0]},{env.percept.cell[1]}",
+                   "cell (true)": f"{true_cell[0]},{true_cell[1]}" + ("" if true_cell == env.percept.cell
+                                                                       else "  LOST"),
+                   "estimate error": f"{100 * math.hypot(p[0] - ex, p[1] - ey):.1f} cm"}
+            y = 72 + 2 * side
+            for key, value in hud.items():
+                if y > n - 6:
+                    break
+                cv2.putText(panel, f"{key} {value}", (12, y), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (20, 20, 20), 1,
+                            cv2.LINE_AA)
+                y += 16
+            return np.concatenate([img, panel], axis=1)
+
+        with VideoWriter(self.path, (n + panel_w, n), self.fps) as writer:
+            def on_tick(env_):
+                if env.driver.time + 1e-9 >= state["next"]:
+                    writer.write(frame())
                     state["next"] += frame_dt
 
             def on_step(t, reward, action, values):

@@ -109,6 +109,10 @@ class Renderer:
         s = self.scale * ONE
         return int(round(x * s)), int(round((self.room.size - y) * s))
 
+    def to_pixel(self, x: float, y: float) -> tuple[int, int]:
+        """Room metres to whole frame pixels (column, row), north up: for drawing overlays on a frame."""
+        return int(round(x * self.scale)), int(round((self.room.size - y) * self.scale))
+
     def _px_poly(self, shape) -> np.ndarray:
         pts = shape.outline()
         return np.array([self._px(x, y) for x, y in pts], dtype=np.int32)

@@ -8,12 +8,13 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import neuromod  # noqa: F401  (registers the environments)
-from discretizer.primitives import Primitives
+from discretizer.env_physics import PhysicsCoverageEnv
 from discretizer.raster import cell_states, grid_version, obstacle_cells
-from discretizer.sensing import SensingConfig, perceive
+from discretizer.sensing import SensingConfig, perceive_scans
 from neuromod.grid import CLEAN, DIRTY, OBSTRUCTED, state_index
 from neuromod.maps import load_map
-from robotsim import Pose, SimConfig, Simulation, load_room
+from robotsim import SimConfig, load_room
+from robotsim.interface import Scan
 
 RADIUS = SimConfig().robot.radius
 EMPTY = "assets/maps/empty_room.yaml"
@@ -57,44 +58,54 @@ def test_cell_states_threshold():
     assert states[0, 0] == OBSTRUCTED and states[1, 1] == DIRTY and states[2, 2] == CLEAN
 
 
-@pytest.mark.parametrize("sensing", [SensingConfig(obstacles_from="map"), SensingConfig(obstacles_from="map+rays")])
+@pytest.mark.parametrize("sensing", ["oracle", "lidar", "ir"])
 def test_physical_state_index_equals_the_grids(sensing):
     path = "assets/maps/room30_a.yaml"
-    room, grid = load_room(path), load_map(path)
+    grid = load_map(path)
+    env = PhysicsCoverageEnv(path, sensing=sensing)
     free = np.argwhere(~grid.obstacles)
     for r, c in free[::3]:
-        x, y = room.cell_center(int(r), int(c))
-        sim = Simulation(room, SimConfig(), seed=0, start=Pose(x, y, 0.3))
-        percept = perceive(sim, room, grid.obstacles, sensing)
+        state, info = env.reset(seed=0, options={"start": (int(r), int(c))})
         cells = np.where(grid.obstacles, OBSTRUCTED, DIRTY)
         cells[r, c] = CLEAN
-        assert percept.cell == (r, c)
-        assert percept.state == state_index(cells, int(r), int(c), wrap=False), (r, c)
+        assert info["position"] == (r, c)
+        assert state == state_index(cells, int(r), int(c), wrap=False), (sensing, r, c)
 
 
-def test_rays_add_an_obstacle_the_map_does_not_know(tmp_path):
-    room = _room(tmp_path, "  - {type: circle, x: 2.2, y: 1.8, r: 0.05}\n")  # in cell (5, 5)
+def test_beams_add_an_obstacle_the_map_does_not_know(tmp_path):
+    room = _room(tmp_path, "")
+    unknown = np.zeros((10, 10), dtype=bool)  # the map: no obstacle
+    dirt = np.ones((10, 10))
     x, y = room.cell_center(5, 4)
-    sim = Simulation(room, SimConfig(), seed=0, start=Pose(x, y, 0.0))
-    unknown = np.zeros((10, 10), dtype=bool)  # a map without the new obstacle
-    assert perceive(sim, room, unknown, SensingConfig(obstacles_from="map")).view[2] == DIRTY
-    assert perceive(sim, room, unknown, SensingConfig(obstacles_from="map+rays")).view[2] == OBSTRUCTED
+    cfg = SensingConfig(mode="lidar")
+    # A beam (robot heading north) that ends 0.05 m from the centre of the east neighbour, (5, 5).
+    hit = Scan("lidar", 0.0, np.array([-math.pi / 2]), np.array([0.35]), 0.15, 6.0)
+    miss = Scan("lidar", 0.0, np.array([-math.pi / 2]), np.array([np.inf]), 0.15, 6.0)
+    pose = (x, y, math.pi / 2)
+    assert perceive_scans(room, unknown, dirt, pose, [miss], cfg).view[2] == DIRTY
+    assert perceive_scans(room, unknown, dirt, pose, [hit], cfg).view[2] == OBSTRUCTED
 
 
+def _env_at(room, cell, **kw):
+    env = PhysicsCoverageEnv(room, sensing="oracle", **kw)
+    env.reset(seed=0, options={"start": cell})
+    return env
+
+
+@pytest.mark.parametrize("sensing", ["oracle", "lidar"])
 @pytest.mark.parametrize("action, delta", [(0, (-1, 0)), (1, (0, 1)), (2, (1, 0)), (3, (0, -1))])
-def test_every_primitive_lands_on_the_next_cell_centre(action, delta):
+def test_every_primitive_lands_on_the_next_cell_centre(action, delta, sensing):
     room = load_room(EMPTY)
-    x, y = room.cell_center(5, 5)
-    sim = Simulation(room, SimConfig(), seed=0, start=Pose(x, y, 0.7))
-    prims = Primitives(sim, room)
+    env = PhysicsCoverageEnv(room, sensing=sensing)
+    env.reset(seed=0, options={"start": (5, 5)})
     for k in range(1, 3):
-        result = prims.execute(action)
+        result = env.run_primitive(action)
         assert result.success and not result.blocked and result.reason == "moved"
         assert result.end_cell == (5 + k * delta[0], 5 + k * delta[1])
         tx, ty = room.cell_center(*result.end_cell)
-        p = sim.pose()
-        assert math.hypot(p.x - tx, p.y - ty) < 0.02
-        heading_error = (p.theta - (math.pi / 2, 0.0, -math.pi / 2, math.pi)[action] + math.pi) % (2 * math.pi)
+        p = env.truth.pose()
+        assert math.hypot(p[0] - tx, p[1] - ty) < 0.02
+        heading_error = (p[2] - (math.pi / 2, 0.0, -math.pi / 2, math.pi)[action] + math.pi) % (2 * math.pi)
         assert abs(heading_error - math.pi) < math.radians(3)
         assert 0.5 < result.time_s < 6.0
 
@@ -104,14 +115,12 @@ def test_blocked_move_bumps_backs_off_and_reports():
     grid = load_map("assets/maps/room30_a.yaml")
     # Cell (1, 1) has an obstacle to its east, (1, 2).
     assert not grid.obstacles[1, 1] and grid.obstacles[1, 2]
-    x, y = room.cell_center(1, 1)
-    sim = Simulation(room, SimConfig(), seed=0, start=Pose(x, y, 0.0))
-    prims = Primitives(sim, room)
-    result = prims.execute(1)  # the robot does not look: it drives until the bumper fires
+    env = _env_at(room, (1, 1))
+    result = env.run_primitive(1)  # the robot does not look: it drives until the bumper fires
     assert result.blocked and not result.success and result.reason == "bumped"
     assert result.end_cell == (1, 1) and result.position_error_m < 0.03
-    assert sim.bump_count >= 1 and sim.penetration() < 0.005
-    refused = prims.execute(1, view_blocked=True)
+    assert env.truth.bump_count >= 1 and env.truth.penetration() < 0.005
+    refused = env.run_primitive(1, view_blocked=True)
     assert refused.reason == "refused" and refused.time_s == 0.0
 
 
@@ -140,34 +149,15 @@ def test_grid_version_of_the_furnished_room_has_free_cells():
     assert not grid.wrap and 10 < (~grid.obstacles).sum() < 100
 
 
-def test_ray_localiser_recovers_a_known_offset_and_stays_put_without_noise():
-    from dataclasses import replace
-
-    from discretizer.localisation import RayLocaliser
-
-    room = load_room("assets/maps/room30_a.yaml")
-    x, y = room.cell_center(5, 4)
-    cfg = SimConfig()
-    cfg = replace(cfg, robot=replace(cfg.robot, range_max=3.0, fan_range_max=3.0))
-    sim = Simulation(room, cfg, seed=0, start=Pose(x, y, 0.0))
-    loc = RayLocaliser(sim, room)
-    loc.correct()
-    assert max(abs(v) for v in loc.correction) < 1e-3  # noiseless odometry: nothing to correct
-    loc.correction = (0.06, -0.05, math.radians(4))
-    loc.correct()
-    est, truth = loc.pose(), sim.pose()
-    assert math.hypot(est.x - truth.x, est.y - truth.y) < 0.01
-    assert abs(est.theta - truth.theta) < math.radians(0.6)
-
-
 def test_a_corner_that_pinches_the_way_between_two_free_centres_blocks_them(tmp_path):
     # A post near the boundary of cells (5, 4) and (5, 5): both centres are free, the way between is not.
     room = _room(tmp_path, "  - {type: circle, x: 2.0, y: 1.9, r: 0.01}\n")
     loose = obstacle_cells(room, RADIUS, check_moves=False)
     assert not loose[5, 4] and not loose[5, 5]
-    x, y = room.cell_center(5, 4)
-    sim = Simulation(room, SimConfig(), seed=0, start=Pose(x, y, 0.0))
-    assert Primitives(sim, room).execute(1).reason == "bumped"  # the physical robot cannot make that move
+    env = PhysicsCoverageEnv(room, sensing="oracle")
+    env.obstacles = loose  # drive it as if the grid allowed the move
+    env.reset(seed=0, options={"start": (5, 4)})
+    assert env.run_primitive(1).reason == "bumped"  # the physical robot cannot make that move
     strict = obstacle_cells(room, RADIUS)
     assert strict[5, 4] and strict[5, 5]
     assert (strict & ~loose).sum() == 2

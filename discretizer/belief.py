@@ -1,0 +1,92 @@
+"""The robot's own dirt belief: which floor it thinks it has cleaned.
+
+The paper's state needs the dirt of cells up to two away, which no real
+robot can see. What it can know: the room was dirty when it set off (the
+episode repopulates the dirt), and its brush cleans a known disc around it.
+So every floor pixel of the known map starts dirty, and the brush footprint
+is laid along the robot's *estimated* path; a cell is believed dirty by the
+same threshold the truth uses. The raster and the footprint kernel are
+robotsim's :class:`robotsim.dirt.DirtField`, fed with the estimate instead of
+the true path, so belief and truth differ only by where the robot thinks it
+went.
+
+The dirt sensor under the brush corrects the cell under the robot: when it
+reports dirt picked up where the belief had the floor under the brush
+already clean, in ``confirm`` control periods running (one false alarm is
+not evidence), the belief was wrong (dirt came back, or the robot was not
+where it thought when it cleaned there); that cell's floor outside the
+brush is believed dirty again. Each such correction is counted.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from discretizer.raster import DIRTY_THRESHOLD, cell_states
+from robotsim.dirt import DirtConfig, DirtField
+
+
+class DirtBelief:
+    """A dirt raster on the known map, swept along the pose estimate."""
+
+    def __init__(self, room, obstacles: np.ndarray, brush_radius: float, pixels_per_cell: int = 20,
+                 dirty_threshold: float = DIRTY_THRESHOLD, sensor_floor: float = 0.0, confirm: int = 3):
+        self.room = room
+        self.obstacles = np.asarray(obstacles, dtype=bool)
+        self.brush_radius = float(brush_radius)
+        self.threshold = float(dirty_threshold)
+        self.sensor_floor = float(sensor_floor)
+        res = room.cell_size / pixels_per_cell
+        self.field = DirtField(room.free_mask(pixels_per_cell), res, room.n_cells, DirtConfig())
+        self.confirm = int(confirm)
+        self.corrections = 0
+        self._surprises = 0
+        self._last = None
+
+    def reset(self, pose) -> None:
+        """Every floor pixel dirty, then the brush disc under the robot at ``pose`` cleaned."""
+        self.field.reset(np.random.default_rng(0))  # the 'full' layout draws nothing
+        self.corrections = self._surprises = 0
+        x, y = pose[0], pose[1]
+        self.field.stamp(x, y, x, y, self.brush_radius, first=True)
+        self._last = (x, y)
+
+    def sweep(self, pose, sensed_dirt: float | None = None) -> float:
+        """Lay the brush from the previous estimate to ``pose``; returns the dirt the belief expected to remove.
+
+        ``sensed_dirt``: what the dirt sensor reported over the same stretch (m^2), or None without one.
+        """
+        x0, y0 = self._last
+        x, y = pose[0], pose[1]
+        _, _, removed = self.field.stamp(x0, y0, x, y, self.brush_radius)
+        self._last = (x, y)
+        expected = removed * self.field.pixel_area
+        if sensed_dirt is not None:
+            surprised = sensed_dirt > self.sensor_floor and expected <= self.sensor_floor
+            self._surprises = self._surprises + 1 if surprised else 0
+            if self._surprises >= self.confirm:
+                self._redirty_cell(x, y)
+                self._surprises = 0
+        return expected
+
+    def _redirty_cell(self, x: float, y: float) -> None:
+        f = self.field
+        row, col = self.room.cell_of(x, y)
+        ppc = f.ppc
+        iy0 = (self.room.n_cells - 1 - row) * ppc
+        ix0 = col * ppc
+        block = f.dirt[iy0:iy0 + ppc, ix0:ix0 + ppc]
+        res = f.res
+        yy, xx = np.mgrid[iy0:iy0 + ppc, ix0:ix0 + ppc]
+        outside = (((xx + 0.5) * res - x) ** 2 + ((yy + 0.5) * res - y) ** 2) > self.brush_radius ** 2
+        block[outside & f.free[iy0:iy0 + ppc, ix0:ix0 + ppc]] = 1.0
+        f.changed = (0, 0, f.dirt.shape[0], f.dirt.shape[1])
+        self.corrections += 1
+
+    def cell_dirt(self) -> np.ndarray:
+        """(10, 10) believed fraction of each cell's floor still dirty, row 0 north."""
+        return self.field.cell_dirt()
+
+    def cells(self) -> np.ndarray:
+        """(10, 10) believed ternary cells (map obstacles, believed dirt)."""
+        return cell_states(self.obstacles, self.cell_dirt(), self.threshold)

@@ -1,0 +1,177 @@
+"""The honest robot: a transfer that runs on the driver interface alone, its localiser, belief and log."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from discretizer.belief import DirtBelief
+from discretizer.env_physics import PhysicsCoverageEnv, sim_robot
+from discretizer.raster import obstacle_cells
+from discretizer.transfer import AgentSpec, transfer
+from robotsim import RobotConfig, load_room
+from robotsim.cli import main
+from robotsim.dirt import DirtConfig, DirtField
+from robotsim.interface import RobotDriver
+
+ROOM30 = "assets/maps/room30_a.yaml"
+FURNISHED = "assets/maps/furnished.yaml"
+FIXED = AgentSpec(params=(1.0, 0.1, 1.0))
+PROTOCOL = {"spec", "time", "command", "wait", "odometry", "yaw_rate", "bumpers", "scan", "dirt"}
+
+
+class ProtocolOnly:
+    """A driver that offers exactly the RobotDriver protocol: reaching for anything else fails the test."""
+
+    def __init__(self, driver):
+        object.__setattr__(self, "_driver", driver)
+
+    def __getattr__(self, name):
+        if name not in PROTOCOL:
+            raise AssertionError(f"the control path reached for {name!r}, which no robot driver provides")
+        return getattr(object.__getattribute__(self, "_driver"), name)
+
+
+def _rollout(factory, steps=14, sensing="lidar", noise="mild", seed=3):
+    env = PhysicsCoverageEnv(ROOM30, noise=noise, sensing=sensing, max_steps=steps, robot_factory=factory)
+    obs, info = env.reset(seed=seed)
+    trace = [obs]
+    for t in range(steps):
+        obs, reward, _, _, info = env.step((t * 7 + t // 3) % 4)
+        trace.append((obs, reward, info["primitive"].reason, info["position"]))
+    return trace, info
+
+
+def test_the_honest_pipeline_runs_on_the_interface_alone_and_truth_changes_nothing():
+    assert isinstance(sim_robot(load_room(ROOM30), "lidar", "none", 0, load_room(ROOM30).default_start(0.17))[0],
+                      RobotDriver)
+
+    def with_truth(room, hardware, noise, seed, start):
+        driver, truth = sim_robot(room, hardware, noise, seed, start)
+        return ProtocolOnly(driver), truth
+
+    def without_truth(room, hardware, noise, seed, start):
+        driver, _ = sim_robot(room, hardware, noise, seed, start)
+        return ProtocolOnly(driver), None
+
+    a, info_a = _rollout(with_truth)
+    b, info_b = _rollout(without_truth)
+    assert a == b
+    assert "true_position" in info_a and "true_position" not in info_b and "coverage" not in info_b
+    with pytest.raises(ValueError, match="oracle"):
+        PhysicsCoverageEnv(ROOM30, sensing="oracle", robot_factory=without_truth).reset(seed=0)
+
+
+def test_lidar_vacuum_without_noise_replays_the_grid():
+    r = transfer(ROOM30, FIXED, episodes=5, steps=40, seed=1, sensing="lidar", controllers=())
+    assert r["physics"]["coverage"] == r["grid"]["coverage"]
+    assert r["primitive_success_rate"] == 1.0
+    assert r["localisation_error_mean_m"] < 0.01 and r["localisation_error_p95_m"] < 0.02
+    assert r["belief_accuracy"] >= 0.98
+    assert r["steps_in_wrong_cell"] == 0
+
+
+def test_same_seed_same_honest_transfer():
+    a = transfer(FURNISHED, FIXED, episodes=3, steps=15, seed=2, noise="realistic", sensing="lidar", controllers=())
+    b = transfer(FURNISHED, FIXED, episodes=3, steps=15, seed=2, noise="realistic", sensing="lidar", controllers=())
+    for key in ("states", "actions", "physics", "localisation_error_mean_m", "belief_accuracy", "recoveries"):
+        assert a[key] == b[key], key
+
+
+def test_kidnapped_robot_finds_itself_again():
+    r = transfer(FURNISHED, FIXED, episodes=3, steps=24, seed=0, noise="realistic", sensing="lidar",
+                 controllers=(), kidnap_at=6)
+    k = r["kidnap"]
+    assert math.dist(k["from"][:2], k["to"][:2]) >= 1.0
+    assert k["recovered_after_primitives"] is not None and k["recovered_after_primitives"] <= 10
+    assert r["recoveries"] >= 1
+
+
+def test_dirt_belief_is_the_dirt_field_swept_along_the_estimate_and_the_sensor_corrects_it():
+    room = load_room(ROOM30)
+    obstacles = obstacle_cells(room, RobotConfig().radius)
+    belief = DirtBelief(room, obstacles, brush_radius=0.15, confirm=3)
+    truth = DirtField(room.free_mask(20), room.cell_size / 20, room.n_cells, DirtConfig())
+    truth.reset(np.random.default_rng(0))
+    path = [(1.4, 1.0), (1.8, 1.0), (1.8, 1.4), (2.2, 1.4)]
+    belief.reset(path[0])
+    truth.stamp(*path[0], *path[0], 0.15, first=True)
+    for p0, p1 in zip(path, path[1:]):
+        belief.sweep(p1)
+        truth.stamp(*p0, *p1, 0.15)
+    np.testing.assert_allclose(belief.cell_dirt(), truth.cell_dirt())
+    # Standing on clean floor, the sensor reports dirt: twice is noise, three times running is evidence.
+    row, col = room.cell_of(2.2, 1.4)
+    before = belief.cell_dirt()[row, col]
+    belief.sweep((2.2, 1.4), sensed_dirt=1e-3)
+    belief.sweep((2.2, 1.4), sensed_dirt=1e-3)
+    assert belief.corrections == 0 and belief.cell_dirt()[row, col] == before
+    belief.sweep((2.2, 1.4), sensed_dirt=1e-3)
+    assert belief.corrections == 1 and belief.cell_dirt()[row, col] > before
+
+
+def test_record_then_replay_gives_the_same_percepts_and_actions(tmp_path):
+    from discretizer.replay import replay_agent, replay_localiser
+
+    log = tmp_path / "run.npz"
+    r = transfer(ROOM30, FIXED, episodes=3, steps=12, seed=4, noise="mild", sensing="lidar", controllers=(),
+                 record=str(log))
+    replayed = replay_agent(str(log))
+    assert replayed["states"] == r["states"] and replayed["actions"] == r["actions"]
+    track = replay_localiser(str(log))
+    assert track.shape[1] == 4 and np.all(np.isfinite(track))
+
+
+def test_cli_transfer_lidar_kidnap_record_and_replay(tmp_path, capsys):
+    out, log = tmp_path / "run", tmp_path / "log.npz"
+    assert main(["transfer", "--map", ROOM30, "--alpha", "1", "--gamma", "0.1", "--lam", "1", "--episodes", "3",
+                 "--steps", "10", "--sensing", "lidar", "--noise", "mild", "--controllers", "none",
+                 "--record", str(log), "--out", str(out)]) == 0
+    r = json.loads((out / "result.json").read_text())
+    assert r["sensing"] == "lidar" and r["estimator"] == "mcl" and "localisation_error_p95_m" in r
+    assert main(["replay", "--log", str(log), "--out", str(tmp_path / "replay")]) == 0
+    assert "strictly" in capsys.readouterr().out
+    assert main(["replay", "--log", str(log), "--localiser-only", "--out", str(tmp_path / "loc")]) == 0
+    assert (tmp_path / "loc" / "track.csv").read_text().startswith("t,x,y,theta\n")
+
+
+def _bad(capsys, args, expected, out):
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and expected in err, err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("extra, expected", [
+    (["--sensing", "sonar"], "--sensing"),
+    (["--sensing", "lidar", "--kidnap-at", "10"], "--kidnap-at"),
+    (["--kidnap-at", "3"], "--kidnap-at"),  # the oracle cannot be kidnapped
+    (["--estimator", "gps"], "--estimator"),
+    (["--record", "x.json"], "--record"),
+])
+def test_bad_sensing_flags(tmp_path, capsys, extra, expected):
+    out = tmp_path / "out"
+    _bad(capsys, ["transfer", "--map", ROOM30, "--alpha", "1", "--gamma", "0.1", "--lam", "1", "--steps", "10",
+                  *extra, "--out", str(out)], expected, out)
+
+
+def test_bad_logs_are_refused_in_one_line(tmp_path, capsys):
+    log = tmp_path / "log.npz"
+    assert main(["transfer", "--map", ROOM30, "--alpha", "1", "--gamma", "0.1", "--lam", "1", "--episodes", "2",
+                 "--steps", "4", "--sensing", "lidar", "--controllers", "none", "--record", str(log),
+                 "--out", str(tmp_path / "run")]) == 0
+    data = log.read_bytes()
+    cut = tmp_path / "cut.npz"
+    cut.write_bytes(data[: len(data) // 2])
+    out = tmp_path / "out"
+    _bad(capsys, ["replay", "--log", str(cut), "--out", str(out)], str(cut), out)
+    with np.load(log, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    meta = json.loads(bytes(arrays["meta"]).decode() if arrays["meta"].dtype == np.uint8 else str(arrays["meta"]))
+    meta["version"] = 2
+    arrays["meta"] = (np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8) if arrays["meta"].dtype == np.uint8
+                      else np.array(json.dumps(meta)))
+    v2 = tmp_path / "v2.npz"
+    np.savez(v2, **arrays)
+    _bad(capsys, ["replay", "--log", str(v2), "--out", str(out)], "version", out)
