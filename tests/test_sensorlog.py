@@ -1,5 +1,6 @@
 """Sensor logs: record -> replay gives the consumer the same readings; malformed logs are refused in one line."""
 
+import dataclasses
 import json
 import math
 import os
@@ -82,14 +83,15 @@ class FakeDriver:
 
     def _take_scans(self):
         x, y, th = self._odo[:3]
-        if self.tick % LIDAR_EVERY == 0:
+        names = {r.name for r in self.spec.rangers}
+        if self.tick % LIDAR_EVERY == 0 and "lidar" in names:
             r = self.spec.ranger("lidar")
             ranges = 1.0 + 0.5 * np.cos(np.asarray(r.angles) + th) + 0.1 * x - 0.05 * y + 0.001 * self.tick
             if (self.tick // LIDAR_EVERY) % 2:
                 ranges[3] = np.inf
             self._pending["lidar"] = Scan("lidar", self.time, np.asarray(r.angles, dtype=float), ranges,
                                           r.range_min, r.range_max, self.odometry())
-        if self.tick % IR_EVERY == 0:
+        if self.tick % IR_EVERY == 0 and "ir" in names:
             r = self.spec.ranger("ir")
             ranges = np.array([0.1 + 0.01 * (self.tick % 9), np.inf if self.tick % 3 else 0.25])
             self._pending["ir"] = Scan("ir", self.time, np.asarray(r.angles, dtype=float), ranges,
@@ -99,7 +101,7 @@ class FakeDriver:
         return Odometry(*self._odo)
 
     def yaw_rate(self):
-        return self._yaw
+        return self._yaw if self.spec.has_gyro else math.nan
 
     def bumpers(self):
         out, self._bumped = tuple(self._bumped), [False, False]
@@ -222,6 +224,20 @@ def test_the_log_holds_every_tick_and_scan_with_its_spec_and_meta(log_path):
     assert np.isnan(log.arrays["scan/ir/odometry"]).all()  # the IR scans came without odometry
     assert isinstance(LogDriver(log_path), RobotDriver) and isinstance(RecordingDriver(FakeDriver(), log_path),
                                                                       RobotDriver)
+
+
+def test_a_robot_without_gyro_or_rangers_records_and_replays(tmp_path):
+    bare_spec = dataclasses.replace(SPEC, has_gyro=False, rangers=())
+    path = tmp_path / "bare.npz"
+    with RecordingDriver(FakeDriver(bare_spec), path) as rec:
+        rec.command(0.2, 0.1)
+        rec.wait(9)
+    log = LogDriver(path)
+    assert log.spec == bare_spec and not any(k.startswith("scan/") for k in log.log.arrays)
+    log.command(0.2, 0.1)
+    log.wait(9)
+    assert math.isnan(log.yaw_rate()) and log.bumpers() == (True, True)
+    assert log.odometry() == rec.odometry() and log.odometry().x > 0
 
 
 def test_strict_replay_names_the_tick_where_the_consumer_diverges(log_path):
