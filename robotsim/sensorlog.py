@@ -60,8 +60,6 @@ SCAN_CHANNELS: dict[str, tuple[str, tuple]] = {
     "odometry": ("f", (5,)),
 }
 _RESERVED_META = ("format", "version", "spec", "created")
-# A fixed zip timestamp, so the same recording gives the same bytes (numpy's savez stamps the clock).
-_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 
 
 class LogDivergence(RoomError):
@@ -353,18 +351,9 @@ def _write_validated(path: str, spec: HardwareSpec, arrays: dict[str, np.ndarray
     _check_values(arrays, spec, path)
     members = dict(arrays)
     members["meta"] = np.frombuffer(json.dumps(meta, allow_nan=False).encode("utf-8"), dtype=np.uint8)
-    _replace_atomically(path, lambda fh: _write_npz(fh, members))
-
-
-def _write_npz(fh, arrays: dict[str, np.ndarray]) -> None:
-    """What numpy.savez_compressed writes, with fixed member timestamps and order."""
-    with zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-        for name in sorted(arrays):
-            info = zipfile.ZipInfo(name + ".npy", date_time=_ZIP_DATE)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = 0o644 << 16
-            with zf.open(info, "w", force_zip64=True) as member:
-                np.lib.format.write_array(member, np.ascontiguousarray(arrays[name]), allow_pickle=False)
+    # Sorted, so one run gives one byte sequence (numpy's zip members carry no clock time).
+    _replace_atomically(path, lambda fh: np.savez_compressed(fh, allow_pickle=False,
+                                                                 **{k: members[k] for k in sorted(members)}))
 
 
 def _check_output_path(path: str) -> None:

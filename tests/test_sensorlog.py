@@ -4,6 +4,7 @@ import dataclasses
 import json
 import math
 import os
+import time
 import zipfile
 
 import numpy as np
@@ -285,10 +286,13 @@ def test_running_past_the_end_of_the_log_raises_end_of_log_and_stays_put(log_pat
         log.wait()
 
 
-def test_two_recordings_of_one_run_are_byte_identical_without_the_creation_time(tmp_path):
+def test_two_recordings_of_one_run_are_byte_identical_without_the_creation_time(tmp_path, monkeypatch):
     a, b, c = tmp_path / "a.npz", tmp_path / "b.npz", tmp_path / "c.npz"
     record(a, meta={"seed": 3}, stamp_created=False)
+    now = time.time()
+    monkeypatch.setattr(time, "time", lambda: now + 86400.5)  # a day later: nothing may depend on the clock
     record(b, meta={"seed": 3}, stamp_created=False)
+    monkeypatch.undo()
     record(c, meta={"seed": 3})
     assert a.read_bytes() == b.read_bytes()
     la, lc = load_log(a), load_log(c)
