@@ -352,8 +352,8 @@ def _write_validated(path: str, spec: HardwareSpec, arrays: dict[str, np.ndarray
     members = dict(arrays)
     members["meta"] = np.frombuffer(json.dumps(meta, allow_nan=False).encode("utf-8"), dtype=np.uint8)
     # Sorted, so one run gives one byte sequence (numpy's zip members carry no clock time).
-    _replace_atomically(path, lambda fh: np.savez_compressed(fh, allow_pickle=False,
-                                                                 **{k: members[k] for k in sorted(members)}))
+    ordered = {k: members[k] for k in sorted(members)}
+    _replace_atomically(path, lambda fh: np.savez_compressed(fh, allow_pickle=False, **ordered))
 
 
 def _check_output_path(path: str) -> None:
@@ -567,7 +567,7 @@ def _check_header(name: str, dtype: np.dtype, shape: tuple, spec: HardwareSpec, 
         wanted = {"f": "floating-point numbers", "b": "booleans", "iu": "integers"}[kinds]
         raise RoomError(f"must hold {wanted}, got dtype {dtype}", path, name)
     if "beams" in trailing:
-        trailing = (len(spec.ranger(name.split("/")[1]).angles),)
+        trailing = (len(spec.ranger(name[len("scan/"):].rsplit("/", 1)[0]).angles),)
     if len(shape) != 1 + len(trailing) or tuple(shape[1:]) != trailing:
         want = "(n" + "".join(f", {t}" for t in trailing) + ")"
         raise RoomError(f"must have shape {want}, got {tuple(shape)}", path, name)
