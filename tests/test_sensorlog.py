@@ -311,6 +311,16 @@ def test_a_log_written_with_plain_numpy_is_read(tmp_path, log_path):
     assert drive(LogDriver(path), closed_loop=False) == drive(FakeDriver(), closed_loop=False)
 
 
+def test_a_sensor_name_may_hold_a_slash(tmp_path, log_path):
+    spec = dataclasses.replace(SPEC, rangers=(dataclasses.replace(SPEC.ranger("ir"), name="front/ir"),))
+    arrays = {k.replace("scan/ir/", "scan/front/ir/"): v for k, v in load_log(log_path).arrays.items()
+              if not k.startswith("scan/lidar/")}
+    write_log(tmp_path / "slash.npz", spec, arrays)
+    log = LogDriver(tmp_path / "slash.npz", strict=False)
+    log.wait(4)
+    assert log.spec == spec and log.scan("front/ir").stamp == pytest.approx(4 * DT)
+
+
 def test_write_log_refuses_what_load_log_would_refuse(tmp_path, log_path):
     arrays = dict(load_log(log_path).arrays)
     arrays["dirt"] = -arrays["dirt"] - 1
