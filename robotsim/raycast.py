@@ -1,0 +1,122 @@
+"""Exact range rays against the room's geometry, cast by a numba kernel.
+
+pymunk's ``segment_query_first`` costs about 8 us per ray; a 360-beam laser
+scan at that price is 2.8 ms. The room's geometry is static and simple, so
+it is converted once to line segments (the room square's four inner faces,
+every rectangle's and polygon's outline) and discs, and a scan is one pass
+of a compiled kernel over them. A polygon is cast against its outline, not
+against the convex parts pymunk splits it into: the first hit from outside
+is the same, and the parts' shared inner edges cannot be hit first.
+
+Edges shared by two obstacles (adjacent ``#`` cells, a ROS map's merged
+boxes) lie inside their union, so no ray from the floor can meet them
+first; they are dropped once here, which is exact and halves the segments
+of a 30-obstacle room.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from robotsim.room import Room
+from robotsim.shapes import Circle, Polygon, Rect
+
+
+def room_geometry(room: Room) -> tuple[np.ndarray, np.ndarray]:
+    """(segments (n, 4) as x0, y0, x1, y1; discs (m, 3) as x, y, r) of the room's walls and obstacles."""
+    s = room.size
+    segs: list[tuple[float, float, float, float]] = [(0.0, 0.0, s, 0.0), (s, 0.0, s, s), (s, s, 0.0, s),
+                                                      (0.0, s, 0.0, 0.0)]
+    discs: list[tuple[float, float, float]] = []
+    for shape in room.shapes:
+        if isinstance(shape, Circle):
+            discs.append((shape.x, shape.y, shape.r))
+        elif isinstance(shape, (Rect, Polygon)):
+            pts = shape.outline()
+            for i in range(len(pts)):
+                a, b = pts[i], pts[(i + 1) % len(pts)]
+                segs.append((float(a[0]), float(a[1]), float(b[0]), float(b[1])))
+        else:  # pragma: no cover - Shape is a closed union
+            raise TypeError(f"unknown shape {shape!r}")
+    return _drop_shared_edges(np.asarray(segs, dtype=np.float64)), np.asarray(discs, dtype=np.float64).reshape(-1, 3)
+
+
+def _drop_shared_edges(segs: np.ndarray) -> np.ndarray:
+    # Only exact reversals of obstacle edges are dropped (the four walls, rows 0-3, are kept).
+    key = {}
+    for i in range(4, len(segs)):
+        key.setdefault(tuple(np.round(segs[i], 12)), []).append(i)
+    drop = set()
+    for i in range(4, len(segs)):
+        x0, y0, x1, y1 = segs[i]
+        rev = tuple(np.round((x1, y1, x0, y0), 12))
+        if rev in key:
+            drop.add(i)
+            drop.update(key[rev])
+    keep = [i for i in range(len(segs)) if i not in drop]
+    return np.ascontiguousarray(segs[keep])
+
+
+@numba.njit(cache=True, nogil=True)
+def _cast(segs, discs, x, y, theta, angles, range_max, out):  # pragma: no cover - compiled
+    """Distance along theta + angles[i] from (x, y) to the first segment or disc, capped at range_max."""
+    for i in range(angles.shape[0]):
+        a = theta + angles[i]
+        dx = math.cos(a)
+        dy = math.sin(a)
+        best = range_max
+        for j in range(segs.shape[0]):
+            ex = segs[j, 2] - segs[j, 0]
+            ey = segs[j, 3] - segs[j, 1]
+            den = dx * ey - dy * ex
+            if den == 0.0:
+                continue  # parallel: a grazing ray meets the neighbouring edges instead
+            wx = segs[j, 0] - x
+            wy = segs[j, 1] - y
+            t = (wx * ey - wy * ex) / den
+            if t < 0.0 or t >= best:
+                continue
+            u = (wx * dy - wy * dx) / den
+            if 0.0 <= u <= 1.0:
+                best = t
+        for j in range(discs.shape[0]):
+            fx = x - discs[j, 0]
+            fy = y - discs[j, 1]
+            b = fx * dx + fy * dy
+            c = fx * fx + fy * fy - discs[j, 2] * discs[j, 2]
+            disc = b * b - c
+            if disc < 0.0:
+                continue
+            t = -b - math.sqrt(disc)
+            if 0.0 <= t < best:  # a start inside the disc sees no hit, as in pymunk
+                best = t
+        out[i] = best
+    return out
+
+
+class RayCaster:
+    """Casts body-frame beams from a pose against one room's static geometry.
+
+    ``cast`` is exact (double precision) against walls, rectangles, circles
+    and polygons; the reference it is tested against is pymunk's
+    ``segment_query_first`` on the room's own space.
+    """
+
+    def __init__(self, room: Room):
+        self.room = room
+        self.segments, self.discs = room_geometry(room)
+
+    def cast(self, x: float, y: float, theta: float, angles: np.ndarray, range_max: float) -> np.ndarray:
+        """Distances (m) from (x, y) along ``theta + angles`` to the first hit, ``range_max`` where none is nearer."""
+        angles = np.ascontiguousarray(angles, dtype=np.float64)
+        if angles.ndim != 1:
+            raise ValueError(f"angles must be a 1-d array, got shape {angles.shape}")
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(theta)):
+            raise ValueError(f"pose must be finite, got {x!r}, {y!r}, {theta!r}")
+        if not (math.isfinite(range_max) and range_max > 0):
+            raise ValueError(f"range_max must be a positive number, got {range_max!r}")
+        out = np.empty(angles.shape[0], dtype=np.float64)
+        return _cast(self.segments, self.discs, float(x), float(y), float(theta), angles, float(range_max), out)
