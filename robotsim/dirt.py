@@ -186,6 +186,16 @@ class DirtField:
         flat[idx] = 1.0
         self._touch_all()
 
+    def cell_states(self, dirty_threshold: float, obstructed_below: float = 0.5) -> np.ndarray:
+        """(n_cells, n_cells) ternary states, 0 clean, 1 dirty, 2 obstructed, row 0 north.
+
+        Obstructed: less than ``obstructed_below`` of the cell is floor; dirty:
+        more than ``dirty_threshold`` of its floor is dirty.
+        """
+        states = (self.cell_dirt() > dirty_threshold).astype(np.int8)
+        states[self.cell_floor / (self.ppc**2) < obstructed_below] = 2
+        return states
+
     def cell_dirt(self) -> np.ndarray:
         """(n_cells, n_cells) fraction of each cell's floor still dirty, row 0 north; 0 where no floor."""
         n = self.n_cells

@@ -15,6 +15,10 @@ import numpy as np
 from robotsim.errors import RoomError
 
 
+SYSTEMATIC_FIELDS = ("wheel_scale_left", "wheel_scale_right", "wheel_base_error", "carpet_drift")
+"""The signed NoiseConfig fields: systematic odometry errors in the sense of UMBmark (Borenstein & Feng)."""
+
+
 @dataclass(frozen=True)
 class NoiseConfig:
     """Noise parameters; all zero (the default) means a noiseless, exactly repeatable robot."""
@@ -33,19 +37,47 @@ class NoiseConfig:
     """Probability that a ray returns no echo (reads its maximum range)."""
     bump_miss: float = 0.0
     """Probability that a bumper switch does not report a new contact (until that contact ends)."""
+    wheel_scale_left: float = 0.0
+    """Systematic: the left wheel's true radius is nominal * (1 + this); the encoders assume nominal."""
+    wheel_scale_right: float = 0.0
+    """Systematic: the right wheel's true radius is nominal * (1 + this) (negative: the encoders over-read)."""
+    wheel_base_error: float = 0.0
+    """Systematic: the effective wheel base is nominal * (1 + this); odometry uses the nominal base."""
+    carpet_drift: float = 0.0
+    """Systematic: heading drift in rad per metre travelled (counter-clockwise positive), unseen by encoders."""
+    gyro_sigma: float = 0.0
+    """White noise on each gyro reading (rad/s, per tick)."""
+    gyro_bias_sigma: float = 0.0
+    """Std of the gyro's bias at start (rad/s)."""
+    gyro_bias_walk: float = 0.0
+    """Random walk of the gyro's bias (rad/s per sqrt(s))."""
+    dirt_miss: float = 0.0
+    """Probability that the dirt sensor reads 0 for a control period in which the brush picked up dirt."""
+    dirt_false_alarm: float = 0.0
+    """Probability that it reads a small amount (up to one raster pixel) for a period with no dirt."""
 
     @property
     def enabled(self) -> bool:
-        return any(v != 0 for v in (self.wheel_speed_sigma, self.slip_sigma, self.range_sigma,
-                                     self.range_dropout, self.bump_miss, *self.odom_alpha))
+        return any(v != 0 for name, v in asdict(self).items() if name not in ("odom_alpha", "odom_period_s")) or any(
+            a != 0 for a in self.odom_alpha)
+
+    @property
+    def systematic(self) -> bool:
+        """True when any systematic odometry error (wheel radii, wheel base, carpet drift) is on."""
+        return any(getattr(self, n) != 0 for n in SYSTEMATIC_FIELDS)
 
     def validate(self, source: str = "noise") -> None:
         for name, v in asdict(self).items():
             vals = v if isinstance(v, (tuple, list)) else (v,)
             for x in vals:
-                if not (isinstance(x, (int, float)) and math.isfinite(x) and x >= 0):
+                if not (isinstance(x, (int, float)) and math.isfinite(x)):
+                    raise RoomError(f"must be a finite number, got {v!r}", source, name)
+                if name in SYSTEMATIC_FIELDS:
+                    if name != "carpet_drift" and x <= -1:
+                        raise RoomError(f"is a relative error, must be > -1, got {v!r}", source, name)
+                elif x < 0:
                     raise RoomError(f"must be >= 0, got {v!r}", source, name)
-        for name in ("range_dropout", "bump_miss"):
+        for name in ("range_dropout", "bump_miss", "dirt_miss", "dirt_false_alarm"):
             if getattr(self, name) > 1:
                 raise RoomError("is a probability, must be <= 1", source, name)
         if len(self.odom_alpha) != 4:
@@ -64,8 +96,18 @@ NOISE_PRESETS: dict[str, NoiseConfig] = {
         range_sigma=0.005,
         range_dropout=0.01,
         bump_miss=0.02,
+        # UMBmark's uncalibrated robots: wheel diameters a few 0.1 % apart, the base ~1 % off.
+        wheel_scale_left=0.002,
+        wheel_scale_right=-0.002,
+        wheel_base_error=0.01,
+        # A consumer MEMS gyro, bias calibrated at standstill.
+        gyro_sigma=0.005,
+        gyro_bias_sigma=math.radians(0.1),
+        gyro_bias_walk=math.radians(0.005),
+        dirt_miss=0.05,
+        dirt_false_alarm=0.01,
     ),
-    # Carpet edges, worn wheels, cheap IR rangers.
+    # Carpet, worn wheels, cheap IR rangers.
     "realistic": NoiseConfig(
         wheel_speed_sigma=0.05,
         slip_sigma=0.03,
@@ -73,6 +115,17 @@ NOISE_PRESETS: dict[str, NoiseConfig] = {
         range_sigma=0.02,
         range_dropout=0.05,
         bump_miss=0.05,
+        # Carpet: a Create 2's encoders over-read distance by 8-12 %; unequal sinkage,
+        # a wider effective base and a heading drift along the pile.
+        wheel_scale_left=-0.085,
+        wheel_scale_right=-0.095,
+        wheel_base_error=0.03,
+        carpet_drift=0.015,
+        gyro_sigma=0.01,
+        gyro_bias_sigma=math.radians(0.5),
+        gyro_bias_walk=math.radians(0.01),
+        dirt_miss=0.15,
+        dirt_false_alarm=0.05,
     ),
 }
 

@@ -30,6 +30,9 @@ from robotsim.errors import RoomError
 from robotsim.noise import NoiseConfig, odometry_increment, sample_odometry
 from robotsim.robot import RobotBody, RobotConfig
 from robotsim.room import OBSTACLE_FILTER, Pose, Room
+from robotsim.sensors import GyroError
+
+_NEVER = 1 << 62
 
 
 @dataclass(frozen=True)
@@ -233,6 +236,7 @@ class Simulation:
         self.dirt.reach = np.ascontiguousarray(self.reachable)
         self.range_max = rc.range_max if rc.range_max is not None else 2 * room.cell_size
         self._fan = [math.radians(a) for a in rc.fan_angles_deg]
+        self._caster = None
         self.reset(seed)
 
     # ------------------------------------------------------------------ lifecycle
@@ -248,6 +252,10 @@ class Simulation:
         (wheel, slip, odom, rng_range, bump, dirt) = (np.random.default_rng(c) for c in ss.spawn(6))
         self._rng_wheel, self._rng_slip, self._rng_odom = wheel, slip, odom
         self._rng_range, self._rng_bump, self._rng_dirt = rng_range, bump, dirt
+        # Sources added later spawn further children, so the six above keep their streams.
+        gyro_ss, dirt_sensor_ss, self.scan_seed = ss.spawn(3)
+        """The scan noise root: scan k of range sensor i draws from (its entropy, spawn_key + (i, k))."""
+        self._rng_dirt_sensor = np.random.default_rng(dirt_sensor_ss)
 
         cfg = self.config
         self.space = self.room.build_space()
@@ -279,6 +287,15 @@ class Simulation:
         self._prev_sides = (False, False)
         self.dirt.stamp(s.x, s.y, s.x, s.y, cfg.robot.brush_radius, first=True)
         self._alpha_on = any(a > 0 for a in cfg.noise.odom_alpha)
+        n = cfg.noise
+        self._wheel_k = (1.0 + n.wheel_scale_left, 1.0 + n.wheel_scale_right)  # true / nominal wheel radius
+        self._enc_dist = (0.0, 0.0)  # cumulative encoder counts, left and right (m)
+        self._angle_before = s.theta  # true heading at the start of the last tick
+        self._gyro = GyroError(n, cfg.dt, gyro_ss)
+        self._dirt_mark = self.dirt.removed
+        self._dirt_sensed = 0.0
+        self._hooks: list = []
+        self._next_hook = _NEVER
 
     @property
     def time(self) -> float:
@@ -315,6 +332,12 @@ class Simulation:
         substeps = cfg.substeps
         dv = rc.max_wheel_accel * dt
         inv_b = 1.0 / rc.wheel_base
+        nz = cfg.noise
+        # The body turns with the true base; the encoders are integrated with the nominal one.
+        inv_b_true = inv_b if nz.wheel_base_error == 0 else 1.0 / (rc.wheel_base * (1.0 + nz.wheel_base_error))
+        drift = nz.carpet_drift
+        kl, kr = self._wheel_k
+        cl, cr = self._enc_dist
         body = self.robot.body
         ctrl = self.robot.control
         robot = self.robot
@@ -332,19 +355,24 @@ class Simulation:
             wl += dv if d > dv else (-dv if d < -dv else d)
             d = tr - wr
             wr += dv if d > dv else (-dv if d < -dv else d)
-            al, ar = wl * self._gain[0], wr * self._gain[1]  # achieved wheel surface speeds
-            gl, gr = al * self._slip[0], ar * self._slip[1]  # ground speeds under the wheels
+            al, ar = wl * self._gain[0], wr * self._gain[1]  # wheel speeds the encoders count
+            gl, gr = al * kl * self._slip[0], ar * kr * self._slip[1]  # ground speeds under the wheels
             v = 0.5 * (gl + gr)
             th = body.angle
             ctrl.position = body.position  # keep the pivot anchors together (no lever arm)
             ctrl.velocity = (v * cos(th), v * sin(th))
-            ctrl.angular_velocity = (gr - gl) * inv_b
+            if drift == 0.0:
+                ctrl.angular_velocity = (gr - gl) * inv_b_true
+            else:
+                ctrl.angular_velocity = (gr - gl) * inv_b_true + drift * abs(v)
             robot.contact_left = robot.contact_right = False
             for _s in range(substeps):
                 space_step(h)
             # Encoders count wheel rotation, so slip (wheels turning, robot not moving) goes
             # unseen: that is what makes odometry drift.
             dl, dr = al * dt, ar * dt
+            cl += dl
+            cr += dr
             ds = 0.5 * (dl + dr)
             dth = (dr - dl) * inv_b
             mid = eth + 0.5 * dth
@@ -358,9 +386,37 @@ class Simulation:
                 self._odometry_update()
             if self.tick % ce == 0:
                 self._control_boundary()
+            if self.tick >= self._next_hook:
+                self._wheel[0], self._wheel[1] = wl, wr
+                self._enc_l, self._enc_r = al, ar
+                self._enc_pose = (ex, ey, eth)
+                self._enc_dist = (cl, cr)
+                self._angle_before = th
+                self._fire_hooks()
         self._wheel[0], self._wheel[1] = wl, wr
         self._enc_l, self._enc_r = al, ar
         self._enc_pose = (ex, ey, eth)
+        self._enc_dist = (cl, cr)
+        if n > 0:
+            self._angle_before = th
+
+    def add_tick_hook(self, hook) -> None:
+        """Call ``hook.fire(self)`` at tick ``hook.next_tick`` (now, if due), then at the tick it returns.
+
+        For sensors that sample the state at their own rate (a scan takes its
+        pose at its tick, whatever the caller's step size). Hooks last until
+        :meth:`reset`.
+        """
+        self._hooks.append(hook)
+        self._fire_hooks()
+
+    def _fire_hooks(self) -> None:
+        nxt = _NEVER
+        for h in self._hooks:
+            if h.next_tick <= self.tick:
+                h.next_tick = h.fire(self)
+            nxt = min(nxt, h.next_tick)
+        self._next_hook = nxt
 
     def _sense_bumpers(self, left: bool, right: bool) -> None:
         any_now = left or right
@@ -384,6 +440,62 @@ class Simulation:
                 self._bump_latch[i] = True
         self._prev_sides = (left, right)
 
+    def _sense_dirt(self) -> None:
+        # Per control period: what the brush removed, through the sensor's misses and false alarms.
+        removed = self.dirt.removed - self._dirt_mark
+        self._dirt_mark = self.dirt.removed
+        n = self.config.noise
+        if n.dirt_miss > 0 or n.dirt_false_alarm > 0:
+            u = self._rng_dirt_sensor.random(3)
+            if removed > 0.0:
+                if u[0] < n.dirt_miss:
+                    removed = 0.0
+            elif u[1] < n.dirt_false_alarm:
+                removed = u[2]  # up to one pixel of dirt
+        self._dirt_sensed += removed * self.dirt.pixel_area
+
+    def take_dirt_sensed(self) -> float:
+        """Dirt (m^2 of fully dirty floor) the dirt sensor reported since the previous call.
+
+        Counted per control period, up to the last brush stamp, with the
+        sensor's misses and false alarms (``NoiseConfig.dirt_miss``,
+        ``dirt_false_alarm``) applied.
+        """
+        out, self._dirt_sensed = self._dirt_sensed, 0.0
+        return out
+
+    def yaw_rate(self) -> float:
+        """The gyro: true yaw rate over the last tick plus its noise and drifting bias (rad/s)."""
+        if self.tick == 0:
+            true = 0.0
+        else:
+            true = (self.robot.body.angle - self._angle_before) / self.config.dt
+        return true + self._gyro.error(self.tick) if self._gyro.on else true
+
+    def gyro_bias(self) -> float:
+        """The gyro's bias during the last tick (rad/s): simulator truth, for tests and scoring."""
+        return self._gyro.bias(self.tick)
+
+    def encoder_counts(self) -> tuple[float, float]:
+        """Cumulative distance the left and right encoders have counted since reset (m, signed)."""
+        return (float(self._enc_dist[0]), float(self._enc_dist[1]))
+
+    def take_bumpers(self) -> tuple[bool, bool]:
+        """(left, right) pressed at any time since the previous call (as reported); clears the latch."""
+        latch = self._bump_latch
+        out = (latch[0], latch[1])
+        latch[0] = latch[1] = False
+        return out
+
+    @property
+    def ray_caster(self):
+        """The numba :class:`robotsim.raycast.RayCaster` of this room (built on first use)."""
+        if self._caster is None:
+            from robotsim.raycast import RayCaster
+
+            self._caster = RayCaster(self.room)
+        return self._caster
+
     def _odometry_update(self) -> None:
         if not self._alpha_on:
             return
@@ -399,6 +511,7 @@ class Simulation:
         self.path_length += seg
         self.dirt.stamp(x0, y0, x, y, self.config.robot.brush_radius)
         self._stamp_from = (x, y)
+        self._sense_dirt()
         self.trail.append((x, y))
         if len(self.trail) > 200_000:
             # Long episodes: keep the recent path only (the renderer draws a minute of it).
@@ -448,10 +561,7 @@ class Simulation:
 
     def observe(self) -> Observation:
         """An observation for a controller; bumpers are latched since the previous observe()."""
-        latch = self._bump_latch
-        obs = Observation(self, (latch[0], latch[1]))
-        latch[0] = latch[1] = False
-        return obs
+        return Observation(self, self.take_bumpers())
 
     def cast(self, angle: float, max_range: float) -> float:
         """Noiseless distance from the robot's centre to the first obstacle along a world angle."""
@@ -503,11 +613,8 @@ class Simulation:
         A cell is obstructed when less than ``obstructed_below`` of it is floor, and
         dirty when more than ``DirtConfig.dirty_threshold`` of its floor is dirty.
         """
-        cd = self.cell_dirt()
-        floor = self.dirt.cell_floor / (self.dirt.ppc**2)
-        states = (cd > self.config.dirt.dirty_threshold).astype(np.int8)
-        states[floor < obstructed_below] = 2
-        return states
+        self._flush_stamp()
+        return self.dirt.cell_states(self.config.dirt.dirty_threshold, obstructed_below)
 
     def coverage(self) -> float:
         """Fraction of the reachable floor the brush has passed over."""

@@ -115,12 +115,14 @@ def test_sim_config_round_trips_and_refuses_bad_fields():
             SimConfig.from_dict(bad, "c.yaml")
 
 
-def test_simulation_satisfies_the_robot_interface_and_package_exports():
+def test_the_simulated_driver_satisfies_the_robot_driver_and_package_exports():
     import robotsim
-    from robotsim.interface import RobotInterface
+    from robotsim.driver import SimDriver
+    from robotsim.hardware import robot_preset
+    from robotsim.interface import RobotDriver
 
     sim = Simulation(Room(cell_size=0.4), seed=0, start=Pose(2, 2, 0))
-    assert isinstance(sim, RobotInterface)
+    assert isinstance(SimDriver(sim, robot_preset("lidar")), RobotDriver)
     for name in robotsim.__all__:
         assert getattr(robotsim, name) is not None
 

@@ -1,0 +1,123 @@
+"""The simulated robot behind the hardware seam: :class:`SimDriver` implements :class:`robotsim.interface.RobotDriver`.
+
+It gives exactly what a real vacuum's driver gives (encoders, gyro, bumpers,
+body-frame scans, the dirt sensor, time) and nothing true: the simulation
+it runs is private. Scoring and pictures read :class:`robotsim.truth.GroundTruth`,
+which :func:`make_sim_driver` returns beside the driver::
+
+    driver, truth = make_sim_driver(room, preset="lidar", noise="realistic", seed=7)
+    driver.command(0.2, 0.2)
+    driver.wait(12)
+    scan = driver.scan("lidar")      # newest scan not yet returned, or None
+    odo = driver.odometry()          # odometry frame: starts at (0, 0, 0)
+"""
+
+from __future__ import annotations
+
+import math
+
+from robotsim.errors import RoomError
+from robotsim.interface import HardwareSpec, Odometry, Scan
+from robotsim.noise import NoiseConfig, noise_preset
+from robotsim.room import Pose, Room
+from robotsim.sensors import RangeSensor
+from robotsim.sim import SimConfig, Simulation, _relative
+from robotsim.truth import GroundTruth
+
+
+class SimDriver:
+    """A :class:`RobotDriver` on a :class:`Simulation` (one episode: make a new driver after ``sim.reset``).
+
+    The odometry frame is the odometry's pose when the driver was made,
+    expressed relative to itself, so it starts at (0, 0, 0) with the encoder
+    counts at 0. Range sensors follow ``spec.rangers`` and the simulation's
+    noise config (``range_sigma``, ``range_dropout``); the gyro and the dirt
+    sensor likewise (see :mod:`robotsim.noise`).
+    """
+
+    def __init__(self, sim: Simulation, spec: HardwareSpec):
+        try:
+            spec.validate()
+        except ValueError as exc:
+            raise RoomError(str(exc), field="spec") from None
+        rc = sim.config.robot
+        for name, have in (("radius", rc.radius), ("wheel_base", rc.wheel_base),
+                           ("max_wheel_speed", rc.max_wheel_speed), ("max_wheel_accel", rc.max_wheel_accel),
+                           ("brush_radius", rc.brush_radius), ("dt", sim.config.dt)):
+            if getattr(spec, name) != have:
+                raise RoomError(f"{getattr(spec, name)!r} differs from the simulated robot's {have!r}",
+                                field=f"spec.{name}")
+        self.spec = spec
+        self._sim = sim
+        self._origin = tuple(sim.odometry())
+        self._count0 = sim.encoder_counts()
+        sim.take_bumpers()
+        sim.take_dirt_sensed()
+        self._rangers: dict[str, RangeSensor] = {}
+        for i, r in enumerate(spec.rangers):
+            sensor = RangeSensor(r, i, sim.ray_caster, sim.config.noise, sim.config.dt, sim.scan_seed,
+                                 snapshot=self.odometry)
+            self._rangers[r.name] = sensor
+            sim.add_tick_hook(sensor)
+
+    @property
+    def time(self) -> float:
+        """Simulated seconds since the episode started."""
+        return self._sim.time
+
+    def command(self, left: float, right: float) -> None:
+        """Wheel speed targets (m/s), clamped to ``spec.max_wheel_speed``; a non-finite one is a ValueError."""
+        self._sim.set_wheel_speeds(left, right)
+
+    def wait(self, ticks: int = 1) -> None:
+        """Let ``ticks`` ticks of ``spec.dt`` pass under the current command."""
+        if isinstance(ticks, bool) or not isinstance(ticks, int) or ticks < 0:
+            raise ValueError(f"ticks must be a non-negative integer, got {ticks!r}")
+        self._sim.step(ticks)
+
+    def odometry(self) -> Odometry:
+        """Wheel-encoder dead reckoning in the odometry frame, with the cumulative encoder counts."""
+        x, y, th = _relative(self._origin, tuple(self._sim.odometry()))
+        cl, cr = self._sim.encoder_counts()
+        return Odometry(float(x), float(y), float(th), cl - self._count0[0], cr - self._count0[1])
+
+    def yaw_rate(self) -> float:
+        """The gyro over the last tick (rad/s); NaN when the spec has no gyro."""
+        return self._sim.yaw_rate() if self.spec.has_gyro else math.nan
+
+    def bumpers(self) -> tuple[bool, bool]:
+        """(left, right) pressed at any time since the previous call (missed bumps applied)."""
+        return self._sim.take_bumpers()
+
+    def scan(self, sensor: str) -> Scan | None:
+        """The newest scan of ``sensor`` not yet returned (with the odometry at its stamp), or None."""
+        r = self._rangers.get(sensor)
+        if r is None:
+            raise KeyError(f"{self.spec.name} has no range sensor {sensor!r} (has: {', '.join(self._rangers)})")
+        return r.take()
+
+    def dirt(self) -> float:
+        """Dirt picked up since the previous call as the sensor reports it (m^2); NaN without a dirt sensor."""
+        got = self._sim.take_dirt_sensed()
+        if not self.spec.has_dirt_sensor:
+            return math.nan
+        return got if got >= self.spec.dirt_sensor_floor else 0.0
+
+
+def make_sim_driver(room: Room, preset: str = "lidar", noise: str | NoiseConfig = "none", seed=0,
+                    start: Pose | None = None, config: SimConfig | None = None) -> tuple[SimDriver, GroundTruth]:
+    """A fresh simulated robot of ``preset`` in ``room``: (the driver, its ground truth).
+
+    ``noise`` is a preset name or a :class:`NoiseConfig`; it replaces the
+    noise of ``config`` (default :class:`SimConfig`). ``seed`` is an int or
+    a ``numpy.random.SeedSequence``.
+    """
+    from dataclasses import replace
+
+    from robotsim.hardware import robot_preset
+
+    base = config if config is not None else SimConfig()
+    cfg = replace(base, noise=noise_preset(noise) if isinstance(noise, str) else noise)
+    spec = robot_preset(preset, cfg)
+    sim = Simulation(room, cfg, seed=seed, start=start)
+    return SimDriver(sim, spec), GroundTruth(sim)

@@ -1,0 +1,148 @@
+"""Sensor models that a simulated driver reads: the gyro's error and scheduled, lazily cast range scans.
+
+Both are deterministic whatever a consumer asks for and when: the gyro's
+error at tick k and the noise of scan k are functions of the seed and k
+alone. A log recorder that reads every scan and a localiser that reads a
+few see the same numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import numpy as np
+
+from robotsim.interface import RangeSensorSpec, Scan
+from robotsim.noise import NoiseConfig
+from robotsim.raycast import RayCaster
+
+_EPS = 1e-9  # tick arithmetic: k / rate in ticks is often 12.000000000000002
+
+
+class GyroError:
+    """Additive error of a yaw-rate gyro: white noise plus a bias that random-walks from a seeded start.
+
+    ``error(k)`` is the error of the reading over tick k (k >= 1). The random
+    numbers come in blocks drawn in order from one stream, so the error at
+    tick k does not depend on which earlier ticks were asked for.
+    """
+
+    BLOCK = 4096
+
+    def __init__(self, noise: NoiseConfig, dt: float, seed: np.random.SeedSequence):
+        self.sigma = noise.gyro_sigma
+        self.walk_step = noise.gyro_bias_walk * math.sqrt(dt)
+        self.on = noise.gyro_sigma > 0 or noise.gyro_bias_sigma > 0 or noise.gyro_bias_walk > 0
+        start_ss, self._stream_ss = seed.spawn(2)
+        self.initial_bias = float(np.random.default_rng(start_ss).standard_normal()) * noise.gyro_bias_sigma
+        """The bias at time 0 (rad/s)."""
+        self._restart()
+
+    def _restart(self) -> None:
+        self._rng = np.random.default_rng(self._stream_ss)
+        self._block = -1
+        self._carry = self.initial_bias  # bias at the end of the previous block
+        self._white = self._bias = np.zeros(0)
+
+    def _load(self, block: int) -> None:
+        if block < self._block:
+            self._restart()
+        while self._block < block:
+            if self._block >= 0:
+                self._carry = float(self._bias[-1])
+            z = self._rng.standard_normal((2, self.BLOCK))
+            self._white = z[0] * self.sigma
+            self._bias = self._carry + np.cumsum(z[1]) * self.walk_step
+            self._block += 1
+
+    def bias(self, k: int) -> float:
+        """The bias (rad/s) during tick k (k >= 1; k = 0 gives the initial bias)."""
+        if k <= 0 or not self.on:
+            return self.initial_bias
+        self._load((k - 1) // self.BLOCK)
+        return float(self._bias[(k - 1) % self.BLOCK])
+
+    def error(self, k: int) -> float:
+        """Reading minus true yaw rate over tick k (rad/s)."""
+        if k <= 0 or not self.on:
+            return self.initial_bias
+        self._load((k - 1) // self.BLOCK)
+        i = (k - 1) % self.BLOCK
+        return float(self._bias[i] + self._white[i])
+
+
+class RangeSensor:
+    """One range sensor on a simulated robot: its scan schedule, the poses it was taken at, its noise.
+
+    Scan k is taken at the first tick at or after ``k / rate_hz`` seconds.
+    The simulation calls :meth:`fire` at that tick (a tick hook), which only
+    stores the true pose and what ``snapshot()`` returns (the driver's
+    odometry then); the rays are cast when :meth:`take` is asked for the
+    scan. Range noise and dropouts of scan k are drawn from a stream derived
+    from (seed, sensor index, k), so scan k reads the same whether or not
+    earlier scans were cast.
+    """
+
+    def __init__(self, spec: RangeSensorSpec, index: int, caster: RayCaster, noise: NoiseConfig, dt: float,
+                 seed: np.random.SeedSequence, snapshot: Callable[[], object] = lambda: None):
+        self.spec = spec
+        self.index = index
+        self.angles = np.asarray(spec.angles, dtype=np.float64)
+        self._caster = caster
+        self._ticks_per_scan = 1.0 / (spec.rate_hz * dt)
+        self._dt = dt
+        self._sigma = noise.range_sigma
+        self._dropout = noise.range_dropout
+        self._seed = seed
+        self._snapshot = snapshot
+        self.next_tick = 0
+        """The tick of the next scan (the simulation's tick-hook schedule)."""
+        self._k = -1
+        self._taken = -1
+        self._pose = None
+        self._extra = None
+        self._tick = 0
+
+    def tick_of(self, k: int) -> int:
+        """The tick at which scan k is taken."""
+        return int(math.ceil(k * self._ticks_per_scan - _EPS))
+
+    def fire(self, sim) -> int:
+        """Record the scan due at this tick; returns the tick of the next one."""
+        t = sim.tick
+        k = int(math.floor(t / self._ticks_per_scan + _EPS))
+        self._k, self._tick = k, t
+        self._pose = sim.pose()
+        self._extra = self._snapshot()
+        return self.tick_of(k + 1)
+
+    @property
+    def latest(self) -> int:
+        """Index of the newest scan taken (-1 before the first)."""
+        return self._k
+
+    def take(self) -> Scan | None:
+        """The newest scan not yet returned (cast now, from the pose it was taken at), or None."""
+        if self._k < 0 or self._k == self._taken:
+            return None
+        self._taken = self._k
+        return Scan(self.spec.name, self._tick * self._dt, self.angles.copy(), self.ranges(self._pose, self._k),
+                    self.spec.range_min, self.spec.range_max, odometry=self._extra)
+
+    def ranges(self, pose, k: int) -> np.ndarray:
+        """Readings of scan k taken at true ``pose``: noise, dropouts and [range_min, range_max] applied (REP 117)."""
+        sp = self.spec
+        true = self._caster.cast(pose[0], pose[1], pose[2], self.angles, sp.range_max)
+        r = true.copy()
+        r[true >= sp.range_max] = np.inf
+        if self._sigma > 0 or self._dropout > 0:
+            ss = np.random.SeedSequence(self._seed.entropy, spawn_key=(*self._seed.spawn_key, self.index, k))
+            rng = np.random.default_rng(ss)
+            n = len(r)
+            e = rng.standard_normal(n) * self._sigma
+            drop = rng.random(n) < self._dropout
+            r = r + e
+            r[drop] = np.inf
+        r[(r < sp.range_min) | (r > sp.range_max)] = np.inf
+        return r

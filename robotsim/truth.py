@@ -1,0 +1,69 @@
+"""Ground truth of a simulated episode, for scoring and pictures only (the control path never reads it).
+
+Reading it never changes the simulation: the dirt figures are those of the
+last brush stamp (at most one control period old), where
+``Simulation.cell_dirt()`` would first stamp the brush up to the present and
+so move the dirt the robot's sensor later reports.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from robotsim.room import Pose
+
+
+class GroundTruth:
+    """What the simulator knows and a robot does not: true pose, the dirt raster, coverage, overlap."""
+
+    def __init__(self, sim):
+        self._sim = sim
+
+    @property
+    def time(self) -> float:
+        """Simulated seconds since reset."""
+        return self._sim.time
+
+    @property
+    def trail(self) -> list[tuple[float, float]]:
+        """True positions at every control tick (the recent ones in a long episode)."""
+        return self._sim.trail
+
+    @property
+    def room(self):
+        """The room the robot is in."""
+        return self._sim.room
+
+    def pose(self) -> Pose:
+        """The true pose in the room frame (theta not wrapped)."""
+        return self._sim.pose()
+
+    def cell_dirt(self) -> np.ndarray:
+        """(10, 10) fraction of each cell's floor still dirty, row 0 north (0 for cells with no floor)."""
+        return self._sim.dirt.cell_dirt()
+
+    def cell_states(self, obstructed_below: float = 0.5) -> np.ndarray:
+        """(10, 10) ternary cell states, 0 clean, 1 dirty, 2 obstructed (row 0 north); see ``Simulation.cell_states``."""
+        return self._sim.dirt.cell_states(self._sim.config.dirt.dirty_threshold, obstructed_below)
+
+    def dirt_raster(self) -> np.ndarray:
+        """A copy of the dirt raster (row 0 SOUTH, values in [0, 1], 0 off the floor)."""
+        return self._sim.dirt.dirt.copy()
+
+    def coverage(self) -> float:
+        """Fraction of the reachable floor the brush has passed over."""
+        return self._sim.dirt.reach_visited / self._sim.n_reachable
+
+    def penetration(self) -> float:
+        """How deep (m) the body overlaps the nearest wall or obstacle now (0 if none)."""
+        return self._sim.penetration()
+
+    @property
+    def bump_count(self) -> int:
+        """Bumper contact onsets so far, before missed-bump noise."""
+        return self._sim.bump_count
+
+    @property
+    def path_length(self) -> float:
+        """Length of the centre's path so far (m, chords at the control rate)."""
+        return self._sim.path_length
