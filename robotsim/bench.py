@@ -13,9 +13,19 @@ import tempfile
 import time
 from pathlib import Path
 
+from robotsim.errors import RoomError
 from robotsim.room import Room, load_room
 
-BENCH_MAP = Path(__file__).resolve().parents[1] / "assets" / "maps" / "room30_a.yaml"
+MAPS_DIR = Path(__file__).resolve().parents[1] / "assets" / "maps"
+BENCH_MAP = MAPS_DIR / "room30_a.yaml"
+
+
+def repo_map(name: str) -> str:
+    """Path of a map shipped in the repository's assets/maps (a RoomError when the checkout has none)."""
+    path = MAPS_DIR / name
+    if not path.is_file():
+        raise RoomError("the repository's shipped maps are not here; give --map", str(path), "--map")
+    return str(path)
 
 
 def bench_room() -> Room:

@@ -302,6 +302,77 @@ def _bench(args, argv) -> int:
     return 0
 
 
+# ---------------------------------------------------------------- drift
+
+
+@command
+def _add_drift(sub) -> None:
+    p = sub.add_parser("drift", help="measure odometry drift per noise preset (UMBmark squares, 1 m runs, 90-degree turns)",
+                       description="For each noise preset: UMBmark squares (clockwise and counter-clockwise), "
+                       "straight 1 m runs and in-place 90-degree turns; report the odometry error "
+                       "(E_max,syst, position error per metre, heading error per turn).")
+    p.add_argument("--map", default=None, metavar="FILE",
+                   help="room (default the shipped assets/maps/empty_room.yaml)")
+    p.add_argument("--noise", default=",".join(NOISE_NAMES), metavar="PRESETS",
+                   help=f"comma-separated noise presets (default {','.join(NOISE_NAMES)})")
+    p.add_argument("--side", type=_positive_float("--side"), default=2.4,
+                   help="side of the UMBmark square in metres (default 2.4, the largest that fits a 4 m room)")
+    p.add_argument("--runs", type=_nonneg_int("--runs"), default=10,
+                   help="seeded runs per measurement and direction (default 10; UMBmark itself uses 5)")
+    p.add_argument("--seed", type=_nonneg_int("--seed"), default=0, help="first seed (runs use seed .. seed+runs-1)")
+    p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    p.set_defaults(handler=_drift)
+
+
+def _drift(args, argv) -> int:
+    import platform
+
+    from robotsim.bench import repo_map
+    from robotsim.drift import measure_drift, square_start
+    from robotsim.noise import noise_preset
+    from robotsim.room import load_room
+    from robotsim.sim import SimConfig
+
+    if args.runs < 1:
+        raise RoomError(f"must be >= 1, got {args.runs}", field="--runs")
+    names = [n.strip() for n in args.noise.split(",") if n.strip()]
+    if not names:
+        raise RoomError("needs at least one preset", field="--noise")
+    presets = {}
+    for n in names:
+        try:
+            presets[n] = noise_preset(n)
+        except RoomError as exc:
+            raise RoomError(exc.message, field="--noise") from None
+    room = load_room(args.map if args.map is not None else repo_map("empty_room.yaml"))
+    try:
+        square_start(room, args.side, SimConfig().robot.radius)
+    except RoomError as exc:
+        raise RoomError(exc.message, room.source, "--side") from None
+    seeds = list(range(args.seed, args.seed + args.runs))
+    t0 = time.perf_counter()
+    results = {n: measure_drift(room, cfg, seeds, args.side) for n, cfg in presets.items()}
+    record = {"map": room.source, "side_m": args.side, "seeds": seeds, "presets": results,
+              "command": ["robotsim", *argv], "version": __version__, "wall_time_s": time.perf_counter() - t0,
+              "machine": f"{platform.machine()} {os.cpu_count()} cpu, Python {platform.python_version()}"}
+    if args.json:
+        print(json.dumps(record, indent=2))
+        return 0
+    print(f"odometry drift in {room.name}, seeds {seeds[0]}..{seeds[-1]} (true minus dead-reckoned)")
+    print(f"{'preset':<10} {'E_max,syst':>11} {'CW r_cg':>8} {'CCW r_cg':>8} {'pos err/m':>14} "
+          f"{'head err/m':>14} {'head err/90 deg turn':>21}")
+    for n, r in results.items():
+        u, st, tu = r["umbmark"], r["straight"], r["turn"]
+        print(f"{n:<10} {100 * u['e_max_syst_m']:>9.1f}cm {100 * u['cw']['r_cg_m']:>6.1f}cm "
+              f"{100 * u['ccw']['r_cg_m']:>6.1f}cm "
+              f"{100 * st['position_error_per_m_mean']:>6.2f}±{100 * st['position_error_per_m_std']:.2f}% "
+              f"{st['heading_error_deg_per_m_mean']:>+7.2f}±{st['heading_error_deg_per_m_std']:.2f}° "
+              f"{tu['heading_error_deg_per_turn_mean']:>+13.2f}±{tu['heading_error_deg_per_turn_std']:.2f}°")
+    print(f"UMBmark square {args.side:g} m (Borenstein & Feng use 4 m; systematic error grows about linearly "
+          f"with the side)")
+    return 0
+
+
 # ---------------------------------------------------------------- the bridge (transfer, demo)
 
 

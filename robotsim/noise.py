@@ -96,10 +96,11 @@ NOISE_PRESETS: dict[str, NoiseConfig] = {
         range_sigma=0.005,
         range_dropout=0.01,
         bump_miss=0.02,
-        # UMBmark's uncalibrated robots: wheel diameters a few 0.1 % apart, the base ~1 % off.
-        wheel_scale_left=0.002,
-        wheel_scale_right=-0.002,
-        wheel_base_error=0.01,
+        # UMBmark's uncalibrated robots: wheel diameters 0.2 % apart, the base 0.5 % off
+        # (about the uncalibrated LabMate of Borenstein & Feng, scaled to this square).
+        wheel_scale_left=0.001,
+        wheel_scale_right=-0.001,
+        wheel_base_error=0.005,
         # A consumer MEMS gyro, bias calibrated at standstill.
         gyro_sigma=0.005,
         gyro_bias_sigma=math.radians(0.1),
@@ -119,7 +120,7 @@ NOISE_PRESETS: dict[str, NoiseConfig] = {
         # a wider effective base and a heading drift along the pile.
         wheel_scale_left=-0.085,
         wheel_scale_right=-0.095,
-        wheel_base_error=0.03,
+        wheel_base_error=0.02,
         carpet_drift=0.015,
         gyro_sigma=0.01,
         gyro_bias_sigma=math.radians(0.5),
