@@ -73,6 +73,49 @@ def time_render(room: Room, frames: int, repeats: int, size: int = 640) -> tuple
     return min(times), times
 
 
+def time_scans(room: Room, repeats: int, n_poses: int = 200) -> dict:
+    """360-beam lidar scans per second: the numba caster against pymunk's segment queries, same poses, same run."""
+    import math
+
+    import numpy as np
+
+    from robotsim.hardware import ROBOT_PRESETS
+    from robotsim.raycast import RayCaster
+    from robotsim.room import OBSTACLE_FILTER
+
+    laser = ROBOT_PRESETS["lidar"].ranger("lidar")
+    angles = np.asarray(laser.angles)
+    rmax = laser.range_max
+    rng = np.random.default_rng(0)
+    poses = []
+    while len(poses) < n_poses:
+        x, y = rng.uniform(0.0, room.size, 2)
+        if room.point_clear(x, y, 0.17):
+            poses.append((x, y, rng.uniform(-math.pi, math.pi)))
+    caster = RayCaster(room)
+    caster.cast(*poses[0], angles, rmax)  # compile or load from the cache
+    best = math.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for p in poses:
+            caster.cast(*p, angles, rmax)
+        best = min(best, time.perf_counter() - t0)
+    query = room.space.segment_query_first
+    ref = math.inf
+    n_ref = max(1, n_poses // 10)  # pymunk is slow: a tenth of the poses is plenty to time it
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for x, y, th in poses[:n_ref]:
+            for a in angles:
+                query((x, y), (x + rmax * math.cos(th + a), y + rmax * math.sin(th + a)), 0.0, OBSTACLE_FILTER)
+        ref = min(ref, time.perf_counter() - t0)
+    scans_per_s = n_poses / best
+    ref_rays_per_s = n_ref * len(angles) / ref
+    return {"lidar_scans_per_s": scans_per_s, "lidar_beams": len(angles),
+            "pymunk_rays_per_s": ref_rays_per_s, "pymunk_scans_per_s": ref_rays_per_s / len(angles),
+            "lidar_scan_speedup_vs_pymunk": scans_per_s * len(angles) / ref_rays_per_s}
+
+
 def run_bench(seconds: float = 600.0, frames: int = 600, repeats: int = 3) -> dict:
     room = bench_room()
     phys, phys_all = time_physics(room, seconds, repeats)
@@ -81,7 +124,9 @@ def run_bench(seconds: float = 600.0, frames: int = 600, repeats: int = 3) -> di
         for name in ("bounce", "spiral", "wall", "boustrophedon")
     }
     rend, rend_all = time_render(room, frames, repeats)
+    scans = time_scans(room, repeats)
     return {
+        **scans,
         "realtime_factor": seconds / phys,
         "render_fps": frames / rend,
         "sim_seconds": seconds,

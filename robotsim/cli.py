@@ -296,6 +296,9 @@ def _bench(args, argv) -> int:
         print(f"         one run per controller: {others}")
         print(f"render:  {figures['frames']} frames {figures['frame_size']} drawn + H.264-encoded in "
               f"{figures['render_wall_s']:.3f} s -> render_fps {figures['render_fps']:.0f}")
+        print(f"lidar:   {figures['lidar_beams']}-beam scans: numba {figures['lidar_scans_per_s']:.0f}/s, "
+              f"pymunk {figures['pymunk_scans_per_s']:.0f}/s ({figures['pymunk_rays_per_s']:.0f} rays/s) "
+              f"-> {figures['lidar_scan_speedup_vs_pymunk']:.0f}x")
         print(f"bridge:  {figures['primitive_episode_steps']} motion primitives ({figures['primitive_sim_s']:.0f} "
               f"simulated s) in {figures['primitive_episode_wall_s']:.3f} s -> primitives_per_s "
               f"{figures['primitives_per_s']:.0f}")

@@ -8,10 +8,15 @@ of a compiled kernel over them. A polygon is cast against its outline, not
 against the convex parts pymunk splits it into: the first hit from outside
 is the same, and the parts' shared inner edges cannot be hit first.
 
+Every segment is oriented with the floor on its right (obstacle outlines
+counter-clockwise, the room's walls clockwise). A ray from the floor that
+first meets a segment crosses it from right to left, so its origin lies on
+the segment's right: per scan, segments with the origin on their left are
+skipped, and the rest (with the discs) are visited nearest first, stopping
+once the nearest possible hit on the next one is beyond the best so far.
 Edges shared by two obstacles (adjacent ``#`` cells, a ROS map's merged
 boxes) lie inside their union, so no ray from the floor can meet them
-first; they are dropped once here, which is exact and halves the segments
-of a 30-obstacle room.
+first; they are dropped once. All of this is exact.
 """
 
 from __future__ import annotations
@@ -28,20 +33,28 @@ from robotsim.shapes import Circle, Polygon, Rect
 def room_geometry(room: Room) -> tuple[np.ndarray, np.ndarray]:
     """(segments (n, 4) as x0, y0, x1, y1; discs (m, 3) as x, y, r) of the room's walls and obstacles."""
     s = room.size
-    segs: list[tuple[float, float, float, float]] = [(0.0, 0.0, s, 0.0), (s, 0.0, s, s), (s, s, 0.0, s),
-                                                      (0.0, s, 0.0, 0.0)]
+    # The room square clockwise: the floor, inside it, is on each wall's right.
+    segs: list[tuple[float, float, float, float]] = [(0.0, 0.0, 0.0, s), (0.0, s, s, s), (s, s, s, 0.0),
+                                                      (s, 0.0, 0.0, 0.0)]
     discs: list[tuple[float, float, float]] = []
     for shape in room.shapes:
         if isinstance(shape, Circle):
             discs.append((shape.x, shape.y, shape.r))
         elif isinstance(shape, (Rect, Polygon)):
             pts = shape.outline()
+            if _signed_area(pts) < 0:
+                pts = pts[::-1]
             for i in range(len(pts)):
                 a, b = pts[i], pts[(i + 1) % len(pts)]
                 segs.append((float(a[0]), float(a[1]), float(b[0]), float(b[1])))
         else:  # pragma: no cover - Shape is a closed union
             raise TypeError(f"unknown shape {shape!r}")
     return _drop_shared_edges(np.asarray(segs, dtype=np.float64)), np.asarray(discs, dtype=np.float64).reshape(-1, 3)
+
+
+def _signed_area(pts: np.ndarray) -> float:
+    x, y = pts[:, 0], pts[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
 
 
 def _drop_shared_edges(segs: np.ndarray) -> np.ndarray:
@@ -63,36 +76,65 @@ def _drop_shared_edges(segs: np.ndarray) -> np.ndarray:
 @numba.njit(cache=True, nogil=True)
 def _cast(segs, discs, x, y, theta, angles, range_max, out):  # pragma: no cover - compiled
     """Distance along theta + angles[i] from (x, y) to the first segment or disc, capped at range_max."""
+    n_s = segs.shape[0]
+    n_d = discs.shape[0]
+    key = np.empty(n_s + n_d)
+    idx = np.empty(n_s + n_d, dtype=np.int64)
+    m = 0
+    for j in range(n_s):
+        ax, ay = segs[j, 0], segs[j, 1]
+        ex = segs[j, 2] - ax
+        ey = segs[j, 3] - ay
+        px, py = x - ax, y - ay
+        if ex * py - ey * px > 0.0:
+            continue  # origin on the segment's left (obstacle) side: a first hit is impossible
+        ll = ex * ex + ey * ey
+        t = min(1.0, max(0.0, (px * ex + py * ey) / ll)) if ll > 0.0 else 0.0
+        qx, qy = px - t * ex, py - t * ey
+        key[m] = math.sqrt(qx * qx + qy * qy)  # no hit on this segment can be nearer
+        idx[m] = j
+        m += 1
+    for j in range(n_d):
+        fx, fy = x - discs[j, 0], y - discs[j, 1]
+        key[m] = math.sqrt(fx * fx + fy * fy) - discs[j, 2]
+        idx[m] = -1 - j
+        m += 1
+    order = np.argsort(key[:m])
     for i in range(angles.shape[0]):
         a = theta + angles[i]
         dx = math.cos(a)
         dy = math.sin(a)
         best = range_max
-        for j in range(segs.shape[0]):
-            ex = segs[j, 2] - segs[j, 0]
-            ey = segs[j, 3] - segs[j, 1]
-            den = dx * ey - dy * ex
-            if den == 0.0:
-                continue  # parallel: a grazing ray meets the neighbouring edges instead
-            wx = segs[j, 0] - x
-            wy = segs[j, 1] - y
-            t = (wx * ey - wy * ex) / den
-            if t < 0.0 or t >= best:
-                continue
-            u = (wx * dy - wy * dx) / den
-            if 0.0 <= u <= 1.0:
-                best = t
-        for j in range(discs.shape[0]):
-            fx = x - discs[j, 0]
-            fy = y - discs[j, 1]
-            b = fx * dx + fy * dy
-            c = fx * fx + fy * fy - discs[j, 2] * discs[j, 2]
-            disc = b * b - c
-            if disc < 0.0:
-                continue
-            t = -b - math.sqrt(disc)
-            if 0.0 <= t < best:  # a start inside the disc sees no hit, as in pymunk
-                best = t
+        for o in order:
+            if key[o] >= best:
+                break
+            j = idx[o]
+            if j >= 0:
+                ex = segs[j, 2] - segs[j, 0]
+                ey = segs[j, 3] - segs[j, 1]
+                den = dx * ey - dy * ex
+                if den == 0.0:
+                    continue  # parallel: a grazing ray meets the neighbouring edges instead
+                wx = segs[j, 0] - x
+                wy = segs[j, 1] - y
+                t = (wx * ey - wy * ex) / den
+                if t < 0.0 or t >= best:
+                    continue
+                u = (wx * dy - wy * dx) / den
+                if 0.0 <= u <= 1.0:
+                    best = t
+            else:
+                j = -1 - j
+                fx = x - discs[j, 0]
+                fy = y - discs[j, 1]
+                b = fx * dx + fy * dy
+                c = fx * fx + fy * fy - discs[j, 2] * discs[j, 2]
+                disc = b * b - c
+                if disc < 0.0:
+                    continue
+                t = -b - math.sqrt(disc)
+                if 0.0 <= t < best:  # a start inside the disc sees no hit, as in pymunk
+                    best = t
         out[i] = best
     return out
 
