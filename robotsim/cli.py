@@ -310,7 +310,7 @@ def _bench(args, argv) -> int:
 
 @command
 def _add_drift(sub) -> None:
-    p = sub.add_parser("drift", help="measure odometry drift per noise preset (UMBmark squares, 1 m runs, 90-degree turns)",
+    p = sub.add_parser("drift", help="measure odometry drift per noise preset (UMBmark squares, runs, turns)",
                        description="For each noise preset: UMBmark squares (clockwise and counter-clockwise), "
                        "straight 1 m runs and in-place 90-degree turns; report the odometry error "
                        "(E_max,syst, position error per metre, heading error per turn).")

@@ -95,7 +95,7 @@ def turn_runs(room: Room, noise: NoiseConfig, seeds: list[int], config: SimConfi
     """Turn 90 degrees in place at the room's centre, left and right alternately: heading error per turn."""
     c = 0.5 * room.size
     errs = []
-    for i, s in enumerate(seeds):
+    for s in seeds:
         for sign in (1.0, -1.0):
             sim = _sim(room, noise, s, Pose(c, c, 0.0), config)
             turn_in_place(sim, sign * math.pi / 2)

@@ -14,7 +14,6 @@ import numpy as np
 
 from robotsim.errors import RoomError
 
-
 SYSTEMATIC_FIELDS = ("wheel_scale_left", "wheel_scale_right", "wheel_base_error", "carpet_drift")
 """The signed NoiseConfig fields: systematic odometry errors in the sense of UMBmark (Borenstein & Feng)."""
 

@@ -43,7 +43,7 @@ class GroundTruth:
         return self._sim.dirt.cell_dirt()
 
     def cell_states(self, obstructed_below: float = 0.5) -> np.ndarray:
-        """(10, 10) ternary cell states, 0 clean, 1 dirty, 2 obstructed (row 0 north); see ``Simulation.cell_states``."""
+        """(10, 10) ternary states, 0 clean, 1 dirty, 2 obstructed (row 0 north), as ``Simulation.cell_states``."""
         return self._sim.dirt.cell_states(self._sim.config.dirt.dirty_threshold, obstructed_below)
 
     def dirt_raster(self) -> np.ndarray:

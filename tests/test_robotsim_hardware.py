@@ -62,7 +62,10 @@ def test_ray_caster_refuses_bad_input():
         caster.cast(1.0, 1.0, 0.0, np.zeros(2), 0.0)
 
 
-def _driver(preset="lidar", noise=None, seed=0, start=Pose(2.0, 2.0, 0.0), room=EMPTY):
+CENTRE = Pose(2.0, 2.0, 0.0)
+
+
+def _driver(preset="lidar", noise=None, seed=0, start=CENTRE, room=EMPTY):
     cfg = SimConfig(noise=noise or NoiseConfig())
     sim = Simulation(room, cfg, seed=seed, start=start)
     return SimDriver(sim, robot_preset(preset, cfg)), sim
