@@ -18,10 +18,10 @@ import math
 
 from robotsim.errors import RoomError
 from robotsim.interface import HardwareSpec, Odometry, Scan
-from robotsim.noise import NoiseConfig, noise_preset
+from robotsim.noise import NoiseConfig, noise_preset, relative_pose
 from robotsim.room import Pose, Room
 from robotsim.sensors import RangeSensor
-from robotsim.sim import SimConfig, Simulation, _relative
+from robotsim.sim import SimConfig, Simulation
 from robotsim.truth import GroundTruth
 
 
@@ -77,7 +77,7 @@ class SimDriver:
 
     def odometry(self) -> Odometry:
         """Wheel-encoder dead reckoning in the odometry frame, with the cumulative encoder counts."""
-        x, y, th = _relative(self._origin, tuple(self._sim.odometry()))
+        x, y, th = relative_pose(self._origin, tuple(self._sim.odometry()))
         cl, cr = self._sim.encoder_counts()
         return Odometry(float(x), float(y), float(th), cl - self._count0[0], cr - self._count0[1])
 

@@ -182,3 +182,16 @@ def compose_increment(pose: tuple[float, float, float], inc: tuple[float, float,
     rot1, trans, rot2 = inc
     x, y, th = pose
     return (x + trans * math.cos(th + rot1), y + trans * math.sin(th + rot1), th + rot1 + rot2)
+
+
+def compose_pose(a: tuple, b: tuple) -> tuple:
+    """Pose composition a (+) b, with b expressed in a's frame."""
+    c, s = math.cos(a[2]), math.sin(a[2])
+    return (a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], a[2] + b[2])
+
+
+def relative_pose(a: tuple, b: tuple) -> tuple:
+    """b expressed in a's frame (the inverse of :func:`compose_pose`; theta not wrapped)."""
+    c, s = math.cos(a[2]), math.sin(a[2])
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    return (c * dx + s * dy, -s * dx + c * dy, b[2] - a[2])

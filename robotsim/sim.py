@@ -27,7 +27,7 @@ import numpy as np
 
 from robotsim.dirt import DirtConfig, DirtField
 from robotsim.errors import RoomError
-from robotsim.noise import NoiseConfig, odometry_increment, sample_odometry
+from robotsim.noise import NoiseConfig, compose_pose, odometry_increment, relative_pose, sample_odometry
 from robotsim.robot import RobotBody, RobotConfig
 from robotsim.room import OBSTACLE_FILTER, Pose, Room
 from robotsim.sensors import GyroError
@@ -194,19 +194,6 @@ class Observation:
     @property
     def bumped(self) -> bool:
         return self.bumpers[0] or self.bumpers[1]
-
-
-def _compose(a: tuple, b: tuple) -> tuple:
-    """Pose composition a (+) b, with b expressed in a's frame."""
-    c, s = math.cos(a[2]), math.sin(a[2])
-    return (a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], a[2] + b[2])
-
-
-def _relative(a: tuple, b: tuple) -> tuple:
-    """b expressed in a's frame (the inverse of _compose)."""
-    c, s = math.cos(a[2]), math.sin(a[2])
-    dx, dy = b[0] - a[0], b[1] - a[1]
-    return (c * dx + s * dy, -s * dx + c * dy, b[2] - a[2])
 
 
 class Simulation:
@@ -544,7 +531,7 @@ class Simulation:
         """Dead-reckoned pose estimate from the wheel encoders, through the alpha model when it is on."""
         if not self._alpha_on:
             return Pose(*self._enc_pose)
-        return Pose(*_compose(self._odo_base, _relative(self._enc_base, self._enc_pose)))
+        return Pose(*compose_pose(self._odo_base, relative_pose(self._enc_base, self._enc_pose)))
 
     def wheel_speeds(self) -> tuple[float, float]:
         """Encoder wheel speeds (m/s) during the last tick."""
