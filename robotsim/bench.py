@@ -104,16 +104,21 @@ def time_scans(room: Room, repeats: int, n_poses: int = 200) -> dict:
     ref = math.inf
     n_ref = max(1, n_poses // 10)  # pymunk is slow: a tenth of the poses is plenty to time it
     for _ in range(repeats):
+        hits = []
         t0 = time.perf_counter()
         for x, y, th in poses[:n_ref]:
             for a in angles:
-                query((x, y), (x + rmax * math.cos(th + a), y + rmax * math.sin(th + a)), 0.0, OBSTACLE_FILTER)
+                hits.append(query((x, y), (x + rmax * math.cos(th + a), y + rmax * math.sin(th + a)), 0.0,
+                                  OBSTACLE_FILTER))
         ref = min(ref, time.perf_counter() - t0)
+    pymunk_ranges = np.array([rmax if h is None else h.alpha * rmax for h in hits])
+    ours = np.concatenate([caster.cast(*p, angles, rmax) for p in poses[:n_ref]])
     scans_per_s = n_poses / best
     ref_rays_per_s = n_ref * len(angles) / ref
     return {"lidar_scans_per_s": scans_per_s, "lidar_beams": len(angles),
             "pymunk_rays_per_s": ref_rays_per_s, "pymunk_scans_per_s": ref_rays_per_s / len(angles),
-            "lidar_scan_speedup_vs_pymunk": scans_per_s * len(angles) / ref_rays_per_s}
+            "lidar_scan_speedup_vs_pymunk": scans_per_s * len(angles) / ref_rays_per_s,
+            "lidar_max_abs_diff_vs_pymunk_m": float(np.abs(ours - pymunk_ranges).max())}
 
 
 def run_bench(seconds: float = 600.0, frames: int = 600, repeats: int = 3) -> dict:
