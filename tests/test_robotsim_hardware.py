@@ -52,6 +52,42 @@ def test_ray_caster_agrees_with_pymunk_on_every_shipped_map(path):
             assert np.abs(got - _pymunk_ranges(room, x, y, theta, angles, range_max)).max() < 1e-6
 
 
+def _brute_force(segs, discs, x, y, theta, angles, range_max):
+    """Every segment and disc, no culling, no ordering: the obvious version of the kernel."""
+    out = []
+    for a in angles:
+        dx, dy = math.cos(theta + a), math.sin(theta + a)
+        best = range_max
+        for x0, y0, x1, y1 in segs:
+            ex, ey = x1 - x0, y1 - y0
+            den = dx * ey - dy * ex
+            if den != 0.0:
+                t = ((x0 - x) * ey - (y0 - y) * ex) / den
+                u = ((x0 - x) * dy - (y0 - y) * dx) / den
+                if 0.0 <= t < best and 0.0 <= u <= 1.0:
+                    best = t
+        for cx, cy, r in discs:
+            b = (x - cx) * dx + (y - cy) * dy
+            d = b * b - ((x - cx) ** 2 + (y - cy) ** 2 - r * r)
+            if d >= 0.0 and 0.0 <= -b - math.sqrt(d) < best:
+                best = -b - math.sqrt(d)
+        out.append(best)
+    return np.array(out)
+
+
+def test_ray_caster_kernel_matches_the_brute_force_reference():
+    room = load_room(os.path.join(MAPS, "furnished.yaml"))
+    caster = RayCaster(room)
+    rng = np.random.default_rng(1)
+    angles = np.radians(np.arange(0.0, 360.0, 7.5))
+    for _ in range(30):
+        x, y = rng.uniform(0.0, room.size, 2)
+        if room.point_clear(x, y, 0.0):
+            theta = rng.uniform(-math.pi, math.pi)
+            ref = _brute_force(caster.segments, caster.discs, x, y, theta, angles, 3.0)
+            assert np.array_equal(caster.cast(x, y, theta, angles, 3.0), ref)
+
+
 def test_ray_caster_refuses_bad_input():
     caster = RayCaster(EMPTY)
     with pytest.raises(ValueError):
