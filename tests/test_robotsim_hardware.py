@@ -4,8 +4,6 @@ import glob
 import json
 import math
 import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -358,17 +356,16 @@ def test_robot_presets_derive_the_body_from_the_config():
         SimDriver(Simulation(EMPTY, start=Pose(2, 2, 0)), spec)
 
 
-def test_drift_command_reports_json_and_refuses_bad_flags():
-    env = dict(os.environ, PYTHONPATH=os.path.join(os.path.dirname(__file__), ".."))
-    run = [sys.executable, "-m", "robotsim", "drift"]
-    out = subprocess.run(run + ["--noise", "none,realistic", "--runs", "1", "--json"], capture_output=True,
-                         text=True, env=env)
-    assert out.returncode == 0, out.stderr
-    rec = json.loads(out.stdout)
+def test_drift_command_reports_json_and_refuses_bad_flags(capsys):
+    from robotsim.cli import main
+
+    assert main(["drift", "--noise", "none,realistic", "--runs", "1", "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
     none, real = rec["presets"]["none"], rec["presets"]["realistic"]
     assert none["umbmark"]["e_max_syst_m"] < 1e-6 and none["straight"]["position_error_per_m_mean"] < 1e-9
     assert real["straight"]["position_error_per_m_mean"] > 0.05  # carpet: the encoders over-read
     assert rec["seeds"] == [0] and real["noise"]["wheel_scale_left"] < 0
     for flags, field in ((["--noise", "loud"], "--noise"), (["--side", "3.9"], "--side"), (["--runs", "0"], "--runs")):
-        bad = subprocess.run(run + flags, capture_output=True, text=True, env=env)
-        assert bad.returncode == 2 and field in bad.stderr and "Traceback" not in bad.stderr
+        assert main(["drift", *flags]) == 2
+        err = capsys.readouterr().err
+        assert field in err and err.count("\n") == 1
