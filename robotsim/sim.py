@@ -617,6 +617,29 @@ class Simulation:
             self.dirt.stamp(x0, y0, p.x, p.y, self.config.robot.brush_radius)
             self._stamp_from = (p.x, p.y)
 
+    def carry_to(self, x: float, y: float, theta: float) -> None:
+        """Lift the robot and set it down at (x, y, theta), at rest (a kidnapping: the encoders see nothing).
+
+        The brush is off the floor on the way, so nothing between the two poses is cleaned.
+        """
+        rc = self.config.robot
+        if not all(math.isfinite(v) for v in (x, y, theta)):
+            raise ValueError("the pose must be finite")
+        if not self.room.point_clear(x, y, rc.radius):
+            raise ValueError(f"({x:g}, {y:g}) puts the {rc.radius:g} m robot inside a wall or obstacle")
+        self._flush_stamp()
+        body, ctrl = self.robot.body, self.robot.control
+        for b in (body, ctrl):
+            b.position = (x, y)
+            b.angle = theta
+            b.velocity = (0.0, 0.0)
+            b.angular_velocity = 0.0
+        self.space.reindex_shapes_for_body(body)
+        self._wheel[0] = self._wheel[1] = 0.0
+        self._target = (0.0, 0.0)
+        self._stamp_from = (x, y)
+        self.trail.append((x, y))
+
     def penetration(self) -> float:
         """How deep (m) the robot's body currently overlaps the nearest wall or obstacle (0 if none)."""
         p = self.robot.body.position

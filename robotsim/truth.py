@@ -58,6 +58,23 @@ class GroundTruth:
         """How deep (m) the body overlaps the nearest wall or obstacle now (0 if none)."""
         return self._sim.penetration()
 
+    def world_ranges(self) -> tuple[float, float, float, float]:
+        """Ranges along the world's N, E, S, W axes whatever the heading: no real sensor gives these."""
+        return self._sim.world_ranges()
+
+    @property
+    def world_range_max(self) -> float:
+        """Reach of :meth:`world_ranges`; a ray that hits nothing reads this."""
+        return self._sim.range_max
+
+    def teleport(self, x: float, y: float, theta: float) -> None:
+        """Carry the robot to a new pose unknown to it (a kidnapping; see ``Simulation.carry_to``)."""
+        self._sim.carry_to(x, y, theta)
+
+    def sim_view(self):
+        """The simulation itself, for robotsim's renderer (pictures only)."""
+        return self._sim
+
     @property
     def bump_count(self) -> int:
         """Bumper contact onsets so far, before missed-bump noise."""
