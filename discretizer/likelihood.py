@@ -85,8 +85,8 @@ class LikelihoodField:
         iy = np.floor(y / self.resolution)
         inside = (ix >= 0) & (ix < n) & (iy >= 0) & (iy < n)
         size = self.size
-        out = np.minimum(np.hypot(np.maximum(0.0, np.maximum(-x, x - size)),
-                                  np.maximum(0.0, np.maximum(-y, y - size))), self.max_distance)
+        out = np.array(np.minimum(np.hypot(np.maximum(0.0, np.maximum(-x, x - size)),
+                                           np.maximum(0.0, np.maximum(-y, y - size))), self.max_distance))
         out[inside] = self.distance[iy[inside].astype(np.intp), ix[inside].astype(np.intp)]
         return out
 

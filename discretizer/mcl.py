@@ -298,15 +298,23 @@ class MonteCarloLocaliser:
         self._after_reset()
 
     def reset_global(self) -> None:
-        """Particles uniform over the free configuration space (where the robot's disc fits), any heading."""
+        """Particles uniform over the free configuration space (where the robot's disc fits), any heading.
+
+        The next update (it runs without motion) keeps the ``n_particles`` best of
+        ``recovery_candidates`` such poses scored on its scan: a uniform prior of
+        that many particles, as AMCL's KLD sampling holds thousands while the
+        robot is lost, without carrying them through every update.
+        """
         self.particles = self._random_free_poses(self.config.n_particles, self._rng_prior)
         self._after_reset()
+        self._global = True
 
     def _after_reset(self) -> None:
         n = self.config.n_particles
         self.weights = np.full(n, 1.0 / n)
         self._w_slow = self._w_fast = 0.0
         self._moved = False
+        self._global = False
         self._updates_since_resample = 0
 
     # ---------------------------------------------------------------- motion
@@ -365,12 +373,15 @@ class MonteCarloLocaliser:
             self.predict(scan.odometry)
         if force:
             self._apply_motion()
-        if not (self._moved or force):
+        if not (self._moved or force or self._global):
             return False
         angles, ranges = self._beams(scan)
         if len(ranges) == 0:
             return False
         self._moved = False
+        if self._global:
+            self._global = False
+            self._inject(self.config.n_particles, angles, ranges, scan.range_max)
         ll = self._score(self.particles, angles, ranges, scan.range_max, self._loglik)
         with np.errstate(divide="ignore"):
             total = np.log(self.weights) + ll
@@ -403,16 +414,22 @@ class MonteCarloLocaliser:
         k = int(self._rng_recovery.binomial(n, p_inject))
         if k == 0:
             return
-        # Sensor resetting: the best of many random free poses, scored on this scan by the same model.
-        m = max(c.recovery_candidates, k)
-        candidates = self._random_free_poses(m, self._rng_recovery)
-        score = self._score(candidates, angles, ranges, range_max)
-        best = np.argpartition(-score, k - 1)[:k]
-        slots = self._rng_recovery.choice(n, size=k, replace=False)
-        self.particles[slots] = candidates[best]
+        self._inject(k, angles, ranges, range_max)
         self.recoveries += 1
         # As AMCL: the averages restart from the next update.
         self._w_slow = self._w_fast = 0.0
+
+    def _inject(self, k: int, angles, ranges, range_max: float) -> None:
+        """Sensor resetting: replace k random particles by the best of many random free poses, scored on
+        this scan by the same sensor model."""
+        n = self.config.n_particles
+        m = max(self.config.recovery_candidates, k)
+        candidates = self._random_free_poses(m, self._rng_recovery)
+        score = self._score(candidates, angles, ranges, range_max)
+        best = np.argpartition(-score, k - 1)[:k]
+        slots = self._rng_recovery.choice(n, size=k, replace=False) if k < n else np.arange(n)
+        self.particles[slots] = candidates[best]
+        self.weights = np.full(n, 1.0 / n)
 
     def bump(self, left: bool, right: bool) -> None:
         """Bumper switches as evidence: a pressed side means an obstacle touches that half of the front arc.
