@@ -74,6 +74,8 @@ class MCLConfig:
     """Rate of the long-term average of the per-beam likelihood (recovery; 0 with alpha_fast 0 disables)."""
     alpha_fast: float = 0.1
     """Rate of the short-term average of the per-beam likelihood (recovery)."""
+    recovery_min_beams: int = 12
+    """Updates with fewer echoing beams never inject: a handful of short beams fits too many wrong poses."""
     recovery_candidates: int = 20000
     """Random free poses scored on the scan when particles are injected; the best are injected."""
     bump_tolerance: float = 0.03
@@ -86,7 +88,7 @@ class MCLConfig:
             v = getattr(self, f.name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"MCLConfig.{f.name} must be a finite number >= 0, got {v!r}")
-        for name in ("n_particles", "max_beams", "resample_interval", "recovery_candidates"):
+        for name in ("n_particles", "max_beams", "resample_interval", "recovery_candidates", "recovery_min_beams"):
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
                 raise ValueError(f"MCLConfig.{name} must be a positive integer, got {getattr(self, name)!r}")
         if self.sigma_hit <= 0:
@@ -409,15 +411,17 @@ class MonteCarloLocaliser:
         self.weights = np.full(n, 1.0 / n)
         self._updates_since_resample = 0
         p_inject = 0.0 if self._w_slow <= 0.0 else max(0.0, 1.0 - self._w_fast / self._w_slow)
-        if p_inject <= 0.0 or c.alpha_slow == c.alpha_fast == 0.0:
+        if p_inject <= 0.0 or c.alpha_slow == c.alpha_fast == 0.0 or len(ranges) < c.recovery_min_beams:
             return
         k = int(self._rng_recovery.binomial(n, p_inject))
         if k == 0:
             return
         self._inject(k, angles, ranges, range_max)
         self.recoveries += 1
-        # As AMCL: the averages restart from the next update.
-        self._w_slow = self._w_fast = 0.0
+        # The short-term average restarts at the next update: high if the injected particles found the
+        # robot (injection stops), low if not (it goes on). AMCL restarts both, which leaves a filter
+        # that converged on a wrong place after one injection with a low long-term average, never to retry.
+        self._w_fast = 0.0
 
     def _inject(self, k: int, angles, ranges, range_max: float) -> None:
         """Sensor resetting: replace k random particles by the best of many random free poses, scored on
