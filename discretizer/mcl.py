@@ -60,7 +60,7 @@ class MCLConfig:
     """Weight of the Gaussian around the map's surfaces in a beam's likelihood."""
     z_rand: float = 0.05
     """Weight of the uniform term (z_rand / range_max): unexplained readings, dropouts, furniture not in the map."""
-    sigma_hit: float = 0.05
+    sigma_hit: float = 0.1
     """Std of the Gaussian on the endpoint's map distance (m)."""
     max_beams: int = 60
     """Beams used per update, spread evenly over the scan's beams that have an echo."""
@@ -78,6 +78,10 @@ class MCLConfig:
     """Updates with fewer echoing beams never inject: a handful of short beams fits too many wrong poses."""
     recovery_candidates: int = 20000
     """Random free poses scored on the scan when particles are injected; the best are injected."""
+    cluster_radius: float = 0.3
+    """The estimate averages the particles within this (m) of the heaviest one (AMCL reports its heaviest cluster)."""
+    cluster_angle: float = 0.5
+    """... and within this heading (rad) of it."""
     bump_tolerance: float = 0.03
     """A pressed bumper is explained when the map has an obstacle within this (m) of the bumper's arc."""
     bump_unexplained_weight: float = 0.05
@@ -272,6 +276,8 @@ class MonteCarloLocaliser:
         self._w_fast = 0.0
         self._odom_applied: tuple[float, float, float] | None = None
         self._odom_latest: tuple[float, float, float] | None = None
+        self._estimate_pose = (0.0, 0.0, 0.0)
+        self._estimate_odom: tuple[float, float, float] | None = None
         self._moved = False
         if initial_pose is None:
             self.reset_global()
@@ -314,6 +320,9 @@ class MonteCarloLocaliser:
     def _after_reset(self) -> None:
         n = self.config.n_particles
         self.weights = np.full(n, 1.0 / n)
+        # The new particles say where the robot is now: odometry not yet applied is dropped.
+        self._odom_applied = self._odom_latest
+        self._remember_estimate()
         self._w_slow = self._w_fast = 0.0
         self._moved = False
         self._global = False
@@ -329,7 +338,7 @@ class MonteCarloLocaliser:
             raise ValueError(f"odometry must be finite, got {pose}")
         self._odom_latest = pose
         if self._odom_applied is None:
-            self._odom_applied = pose
+            self._odom_applied = self._estimate_odom = pose
             return False
         inc = motion_increment(self._odom_applied, pose)
         if abs(inc[1]) < self.config.update_min_d and abs(pose[2] - self._odom_applied[2]) < self.config.update_min_a:
@@ -391,6 +400,7 @@ class MonteCarloLocaliser:
         w = np.exp(total - top)
         s = w.sum()
         self.weights = w / s
+        self._remember_estimate()
         # Average likelihood under the prior weights, per beam (a geometric mean), so the recovery's
         # averages do not depend on how many beams echoed and cannot underflow.
         per_beam = math.exp((top + math.log(s)) / len(ranges))
@@ -459,19 +469,30 @@ class MonteCarloLocaliser:
             return
         w = self.weights * np.where(explained, 1.0, self.config.bump_unexplained_weight)
         self.weights = w / w.sum()
+        self._remember_estimate()
 
     # ---------------------------------------------------------------- read-outs
 
+    def _remember_estimate(self) -> None:
+        """Keep the pose the weighted cloud says now (before resampling or injection blur the weights),
+        with the odometry the particles stand at."""
+        c = self.config
+        w, p = self.weights, self.particles
+        best = p[int(np.argmax(w))]
+        dth = np.mod(p[:, 2] - best[2] + math.pi, 2 * math.pi) - math.pi
+        near = (np.hypot(p[:, 0] - best[0], p[:, 1] - best[1]) <= c.cluster_radius) & (np.abs(dth) <= c.cluster_angle)
+        wn = w[near] / w[near].sum()
+        th = best[2] + math.atan2(float(wn @ np.sin(dth[near])), float(wn @ np.cos(dth[near])))
+        self._estimate_pose = (float(wn @ p[near, 0]), float(wn @ p[near, 1]), wrap_angle(th))
+        self._estimate_odom = self._odom_applied
+
     def estimate(self) -> tuple[float, float, float]:
-        """The weighted mean pose (circular mean heading) with the odometry not yet applied added on."""
-        w = self.weights
-        x = float(w @ self.particles[:, 0])
-        y = float(w @ self.particles[:, 1])
-        th = math.atan2(float(w @ np.sin(self.particles[:, 2])), float(w @ np.cos(self.particles[:, 2])))
-        if self._odom_applied is not None and self._odom_latest != self._odom_applied:
-            x, y, th = compose_increment((x, y, th), odometry_increment(self._odom_applied, self._odom_latest))
-            th = wrap_angle(th)
-        return x, y, th
+        """The pose: the weighted mean (circular in heading) of the heaviest particle's cluster at the last
+        update, moved on by the odometry since, as AMCL publishes its map -> odom correction."""
+        pose = self._estimate_pose
+        if self._estimate_odom is not None and self._odom_latest != self._estimate_odom:
+            pose = compose_increment(pose, odometry_increment(self._estimate_odom, self._odom_latest))
+        return pose[0], pose[1], wrap_angle(pose[2])
 
     def spread(self) -> tuple[float, float]:
         """(position std in m, heading std in rad) of the weighted particle cloud."""

@@ -290,3 +290,18 @@ def test_config_is_validated(field):
         MCLConfig(sigma_hit=0.0).validate()
     with pytest.raises(ValueError, match="alpha3"):
         MCLConfig(alpha3=-1.0).validate()
+
+
+def test_estimate_is_the_heaviest_cluster_and_reset_drops_pending_odometry(field):
+    loc = MonteCarloLocaliser(field, SPEC, MCLConfig(n_particles=4, update_min_d=1.0), 0, initial_pose=(1, 1, 0))
+    loc.particles = np.array([[1.0, 1.0, 0.1], [1.02, 1.0, -0.1], [3.0, 3.0, 2.0], [3.0, 3.0, 2.0]])
+    loc.weights = np.array([0.3, 0.3, 0.2, 0.2])
+    loc._remember_estimate()
+    assert loc.estimate() == pytest.approx((1.01, 1.0, 0.0), abs=1e-12)
+    loc.predict(Odometry(0.0, 0.0, 0.0, 0.0, 0.0))
+    loc.predict(Odometry(0.5, 0.0, 0.0, 0.0, 0.0))  # below the gate: pending
+    assert loc.estimate() == pytest.approx((1.51, 1.0, 0.0), abs=1e-12)
+    loc.reset((2.0, 2.0, 1.0), (0.0, 0.0, 0.0))
+    assert loc.estimate() == pytest.approx((2.0, 2.0, 1.0), abs=1e-12)
+    loc.predict(Odometry(0.6, 0.0, 0.0, 0.0, 0.0))
+    assert loc.estimate() == pytest.approx((2.0 + 0.1 * math.cos(1.0), 2.0 + 0.1 * math.sin(1.0), 1.0), abs=1e-12)
