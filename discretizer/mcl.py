@@ -69,7 +69,7 @@ class MCLConfig:
     update_min_a: float = 0.3
     """Odometry rotation (rad) that triggers a motion step and allows a sensor update."""
     resample_interval: int = 1
-    """Sensor updates between resamplings."""
+    """Sensor updates between resamplings; there is none until the particles have moved since the last."""
     alpha_slow: float = 0.001
     """Rate of the long-term average of the per-beam likelihood (recovery; 0 with alpha_fast 0 disables)."""
     alpha_fast: float = 0.1
@@ -327,6 +327,7 @@ class MonteCarloLocaliser:
         self._moved = False
         self._global = False
         self._updates_since_resample = 0
+        self._moved_since_resample = False
 
     # ---------------------------------------------------------------- motion
 
@@ -354,6 +355,7 @@ class MonteCarloLocaliser:
         sample_motion(self.particles, inc, (c.alpha1, c.alpha2, c.alpha3, c.alpha4), self._rng_motion)
         self._odom_applied = self._odom_latest
         self._moved = True
+        self._moved_since_resample = True
 
     # ---------------------------------------------------------------- sensing
 
@@ -409,7 +411,9 @@ class MonteCarloLocaliser:
         self._w_fast = per_beam if self._w_fast == 0.0 else self._w_fast + c.alpha_fast * (per_beam - self._w_fast)
         self.updates += 1
         self._updates_since_resample += 1
-        if self._updates_since_resample >= c.resample_interval:
+        # At rest (forced updates, no motion since the last resampling) the weights accumulate instead:
+        # resampling without motion noise would only thin out the cloud into copies.
+        if self._updates_since_resample >= c.resample_interval and self._moved_since_resample:
             self._resample(angles, ranges, scan.range_max)
         return True
 
@@ -420,6 +424,7 @@ class MonteCarloLocaliser:
         self.particles = self.particles[idx]
         self.weights = np.full(n, 1.0 / n)
         self._updates_since_resample = 0
+        self._moved_since_resample = False
         p_inject = 0.0 if self._w_slow <= 0.0 else max(0.0, 1.0 - self._w_fast / self._w_slow)
         if p_inject <= 0.0 or c.alpha_slow == c.alpha_fast == 0.0 or len(ranges) < c.recovery_min_beams:
             return

@@ -257,7 +257,10 @@ def test_update_is_gated_by_motion_unless_forced(room, field):
     loc = MonteCarloLocaliser(field, SPEC, MCLConfig(), 0, initial_pose=(0.6, 0.6, 0.3))
     scan = synthetic_scan(room, (0.6, 0.6, 0.3), (0.0, 0.0, 0.0))
     assert not loc.update(scan)
+    before = loc.particles.copy()
     assert loc.update(scan, force=True)
+    # At rest the weights take the evidence; resampling waits for motion (it would only make copies).
+    assert np.array_equal(loc.particles, before) and loc.weights.max() > 10 * loc.weights.min()
     moved = synthetic_scan(room, (0.6, 0.6, 0.3), (0.15, 0.0, 0.0))
     assert loc.update(moved)
     assert loc.updates == 2
