@@ -114,6 +114,22 @@ def test_weighting_kernel_equals_reference(field):
     assert np.ptp(got) > 1.0  # the particles are told apart
 
 
+def test_update_weights_equal_the_reference_on_an_even_beam_subsample(room, field):
+    rng = np.random.default_rng(2)
+    cfg = MCLConfig(max_beams=40)
+    loc = MonteCarloLocaliser(field, SPEC, cfg, 0, initial_pose=(0.6, 0.6, 0.3), initial_sigma=(0.1, 0.1, 0.1))
+    prior = loc.particles.copy()
+    scan = synthetic_scan(room, (0.6, 0.6, 0.3), (0.0, 0.0, 0.0), rng, sigma=0.01, dropout=0.2)
+    assert loc.update(scan, force=True)
+    echoes = np.flatnonzero(np.isfinite(scan.ranges))
+    used = echoes[[k * len(echoes) // 40 for k in range(40)]]
+    ll = np.array(log_likelihood_reference(prior.tolist(), scan.angles[used].tolist(), scan.ranges[used].tolist(),
+                                           field.distance, field.resolution, field.max_distance, cfg.z_hit,
+                                           cfg.z_rand, cfg.sigma_hit, scan.range_max))
+    w = np.exp(ll - ll.max())
+    np.testing.assert_allclose(loc.weights, w / w.sum(), rtol=1e-9, atol=1e-300)
+
+
 def test_resampling_kernel_equals_reference():
     rng = np.random.default_rng(np.random.SeedSequence(5))
     for n in (1, 7, 500):
