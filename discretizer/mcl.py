@@ -269,7 +269,7 @@ class MonteCarloLocaliser:
         self.weights = np.full(n, 1.0 / n)
         self._loglik = np.empty(n)
         self.recoveries = 0
-        """Times particles were injected because the likelihood collapsed."""
+        """Updates at which particles were injected because the likelihood collapsed (a kidnap takes a few)."""
         self.updates = 0
         """Sensor updates done."""
         self._w_slow = 0.0
