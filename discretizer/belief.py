@@ -11,9 +11,10 @@ the true path, so belief and truth differ only by where the robot thinks it
 went.
 
 The dirt sensor under the brush corrects the cell under the robot: when it
-reports dirt picked up where the belief had the floor under the brush
-already clean, in ``confirm`` control periods running (one false alarm is
-not evidence), the belief was wrong (dirt came back, or the robot was not
+reports a clear amount of dirt picked up (``surprise_m2``, a few pixels'
+worth: slivers at the edge of the swath come from millimetres of estimate
+error) where the belief expected under a quarter of it, in ``confirm``
+control periods running (one false alarm is not evidence), the belief was wrong (dirt came back, or the robot was not
 where it thought when it cleaned there); that cell's floor outside the
 brush is believed dirty again. Each such correction is counted.
 """
@@ -30,7 +31,8 @@ class DirtBelief:
     """A dirt raster on the known map, swept along the pose estimate."""
 
     def __init__(self, room, obstacles: np.ndarray, brush_radius: float, pixels_per_cell: int = 20,
-                 dirty_threshold: float = DIRTY_THRESHOLD, sensor_floor: float = 0.0, confirm: int = 3):
+                 dirty_threshold: float = DIRTY_THRESHOLD, sensor_floor: float = 0.0, confirm: int = 3,
+                 surprise_pixels: float = 5.0):
         self.room = room
         self.obstacles = np.asarray(obstacles, dtype=bool)
         self.brush_radius = float(brush_radius)
@@ -39,6 +41,7 @@ class DirtBelief:
         res = room.cell_size / pixels_per_cell
         self.field = DirtField(room.free_mask(pixels_per_cell), res, room.n_cells, DirtConfig())
         self.confirm = int(confirm)
+        self.surprise_m2 = max(self.sensor_floor, surprise_pixels * self.field.pixel_area)
         self.corrections = 0
         self._surprises = 0
         self._last = None
@@ -62,7 +65,7 @@ class DirtBelief:
         self._last = (x, y)
         expected = removed * self.field.pixel_area
         if sensed_dirt is not None:
-            surprised = sensed_dirt > self.sensor_floor and expected <= self.sensor_floor
+            surprised = sensed_dirt > self.surprise_m2 and expected < 0.25 * sensed_dirt
             self._surprises = self._surprises + 1 if surprised else 0
             if self._surprises >= self.confirm:
                 self._redirty_cell(x, y)

@@ -140,14 +140,14 @@ class PhysicsCoverageEnv(gym.Env):
         start = self._start_pose(options)
         self.start_pose = start
         self.driver, self.truth = self.robot_factory(self.room, self.hardware, self.noise, sim_ss, start)
-        self.spec = self.driver.spec
+        self.hardware_spec = self.driver.spec
         self.on_tick = (options or {}).get("on_tick")
         self.est = self._make_estimator(start, loc_ss)
-        self.belief = DirtBelief(self.room, self.obstacles, self.spec.brush_radius,
+        self.belief = DirtBelief(self.room, self.obstacles, self.hardware_spec.brush_radius,
                                  dirty_threshold=self.sensing.dirty_threshold,
-                                 sensor_floor=self.spec.dirt_sensor_floor)
+                                 sensor_floor=self.hardware_spec.dirt_sensor_floor)
         self.belief.reset(start)
-        self._stamp_every = max(1, int(round(0.05 / self.spec.dt)))  # the brush is laid at 20 Hz
+        self._stamp_every = max(1, int(round(0.05 / self.hardware_spec.dt)))  # the brush is laid at 20 Hz
         self._ticks = 0
         self.est.observe(resting=True)
         if not self.sensing.honest:
@@ -199,13 +199,13 @@ class PhysicsCoverageEnv(gym.Env):
         self._ticks += 1
         self.est.observe(resting)
         if self.sensing.honest and self._ticks % self._stamp_every == 0:
-            self.belief.sweep(self.est.pose(), self.driver.dirt() if self.spec.has_dirt_sensor else None)
+            self.belief.sweep(self.est.pose(), self.driver.dirt() if self.hardware_spec.has_dirt_sensor else None)
         if self.on_tick is not None:
             self.on_tick(self)
 
     def run_primitive(self, action: int, view_blocked: bool = False):
         """Drive one primitive to its end through the control loop; its result."""
-        prim = Primitive(action, self.room, self.spec, self.est.sense(), view_blocked, self.primitive_config)
+        prim = Primitive(action, self.room, self.hardware_spec, self.est.sense(), view_blocked, self.primitive_config)
         while True:
             left, right = prim.act(self.est.sense())
             if prim.done:

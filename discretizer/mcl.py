@@ -74,6 +74,9 @@ class MCLConfig:
     """Rate of the long-term average of the per-beam likelihood (recovery; 0 with alpha_fast 0 disables)."""
     alpha_fast: float = 0.1
     """Rate of the short-term average of the per-beam likelihood (recovery)."""
+    recovery_collapse: float = 0.5
+    """Inject only when the short-term average falls below this fraction of the long-term one: a collapse,
+    not the ordinary ebb and flow of the likelihood between a feature-rich and a bare view."""
     recovery_min_beams: int = 12
     """Updates with fewer echoing beams never inject: a handful of short beams fits too many wrong poses."""
     recovery_candidates: int = 20000
@@ -101,8 +104,8 @@ class MCLConfig:
             raise ValueError("MCLConfig.z_rand must be > 0 (it keeps a bad beam from zeroing a particle)")
         if not (self.alpha_slow <= 1 and self.alpha_fast <= 1):
             raise ValueError("MCLConfig.alpha_slow and alpha_fast are rates in [0, 1]")
-        if self.bump_unexplained_weight > 1:
-            raise ValueError("MCLConfig.bump_unexplained_weight is a factor in [0, 1]")
+        if self.bump_unexplained_weight > 1 or self.recovery_collapse > 1:
+            raise ValueError("MCLConfig.bump_unexplained_weight and recovery_collapse are fractions in [0, 1]")
         return self
 
 
@@ -425,7 +428,8 @@ class MonteCarloLocaliser:
         self.weights = np.full(n, 1.0 / n)
         self._updates_since_resample = 0
         self._moved_since_resample = False
-        p_inject = 0.0 if self._w_slow <= 0.0 else max(0.0, 1.0 - self._w_fast / self._w_slow)
+        ratio = 1.0 if self._w_slow <= 0.0 else self._w_fast / self._w_slow
+        p_inject = 1.0 - ratio if ratio < c.recovery_collapse else 0.0
         if p_inject <= 0.0 or c.alpha_slow == c.alpha_fast == 0.0 or len(ranges) < c.recovery_min_beams:
             return
         k = int(self._rng_recovery.binomial(n, p_inject))
@@ -520,16 +524,15 @@ def bench_weighting(n_particles: int = 500, n_beams: int = 60, min_time: float =
     cloud around the pose. Returns ``localiser_updates_per_s`` (weighings of
     ``n_particles`` x ``n_beams`` per second), the reference's rate and the ratio.
     """
-    from discretizer.localisation import MapRays
     from discretizer.mcl_reference import log_likelihood_reference
+    from robotsim.raycast import RayCaster
     from robotsim.room import load_room
 
     room = load_room("assets/maps/furnished.yaml")
     field = LikelihoodField.from_room(room)
-    rays = MapRays(room)
     pose = (2.0, 0.8, 0.3)
     angles = np.linspace(-math.pi, math.pi, 360, endpoint=False)[:: max(1, 360 // n_beams)][:n_beams]
-    ranges = np.array([rays.cast(pose[0], pose[1], pose[2] + a, 6.0) for a in angles])
+    ranges = RayCaster(room).cast(pose[0], pose[1], pose[2], angles, 6.0)
     rng = np.random.default_rng(seed)
     particles = np.column_stack((rng.normal(pose[0], 0.05, n_particles), rng.normal(pose[1], 0.05, n_particles),
                                  rng.normal(pose[2], math.radians(3.0), n_particles)))

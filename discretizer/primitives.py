@@ -155,6 +155,7 @@ class Primitive:
         s = yield from self._stop(s, ticks)
         self.resting = True
         deadline = s.time + self.cfg.rest_timeout_s
+        s = yield (0.0, 0.0)  # the localiser hears of the rest with this tick; its answer comes with the next
         while not s.settled and s.time < deadline:
             s = yield (0.0, 0.0)
         self.resting = False

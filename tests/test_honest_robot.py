@@ -104,10 +104,10 @@ def test_dirt_belief_is_the_dirt_field_swept_along_the_estimate_and_the_sensor_c
     # Standing on clean floor, the sensor reports dirt: twice is noise, three times running is evidence.
     row, col = room.cell_of(2.2, 1.4)
     before = belief.cell_dirt()[row, col]
-    belief.sweep((2.2, 1.4), sensed_dirt=1e-3)
-    belief.sweep((2.2, 1.4), sensed_dirt=1e-3)
+    belief.sweep((2.2, 1.4), sensed_dirt=0.004)
+    belief.sweep((2.2, 1.4), sensed_dirt=0.004)
     assert belief.corrections == 0 and belief.cell_dirt()[row, col] == before
-    belief.sweep((2.2, 1.4), sensed_dirt=1e-3)
+    belief.sweep((2.2, 1.4), sensed_dirt=0.004)
     assert belief.corrections == 1 and belief.cell_dirt()[row, col] > before
 
 
