@@ -141,6 +141,9 @@ def _replay(args, argv) -> int:
         print(f"{args.log}: replayed {result['steps']} steps strictly (every command as recorded), "
               f"reward {result['reward']:g} -> {out}/replay.json")
     return 0
+
+
+def _add_table(sub) -> None:
     p = sub.add_parser("transfer-table", help="transfer on several rooms and noise presets, frozen and learning "
                        "online: one Markdown table (docs/BRIDGE.md)")
     p.add_argument("--maps", default=",".join(_shown(DEFAULT_ROOM.parent / f"{m}.yaml") for m in TABLE_ROOMS),
@@ -314,8 +317,6 @@ def _run(args, argv) -> int:
         raise RoomError("exists and is not a folder", str(out), "--out")
     if args.video and not str(args.video).endswith(".mp4"):
         raise RoomError("must end in .mp4", args.video, "--video")
-    out.mkdir(parents=True, exist_ok=True)
-    video = AgentVideo(args.video, speedup=args.speedup) if args.video else None
     if args.kidnap_at is not None and args.kidnap_at >= args.steps:
         raise RoomError(f"step {args.kidnap_at} is outside the run's {args.steps} steps (0..{args.steps - 1})",
                         field="--kidnap-at")
@@ -326,6 +327,8 @@ def _run(args, argv) -> int:
         raise RoomError("must end in .npz", args.record, "--record")
     if args.record and not Path(args.record).resolve().parent.is_dir():
         raise RoomError("its folder does not exist", args.record, "--record")
+    out.mkdir(parents=True, exist_ok=True)
+    video = AgentVideo(args.video, speedup=args.speedup) if args.video else None
     try:
         result = transfer(args.map, spec, episodes=args.episodes, steps=args.steps, seed=args.seed,
                           noise=args.noise, learn_online=args.learn_online, controllers=controllers,

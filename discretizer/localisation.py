@@ -19,8 +19,11 @@ bound, never a localiser.
 from __future__ import annotations
 
 import math
+from collections import deque
+from dataclasses import replace
 
 from discretizer.primitives import Sense
+from robotsim.interface import Odometry
 
 ESTIMATORS = ("mcl", "odometry")
 
@@ -38,11 +41,72 @@ def relative(a, b) -> tuple[float, float, float]:
     return (c * dx + s * dy, -s * dx + c * dy, b[2] - a[2])
 
 
-class _DriverEstimator:
-    """Shared tick bookkeeping: bumpers and the rest flag."""
+class FusedOdometry:
+    """Wheel odometry with the heading from the gyro, as a vacuum's firmware fuses them.
+
+    Encoders measure distance well but heading badly: a wheel-radius or
+    wheel-base error, or carpet, bends every turn by degrees, while a gyro
+    sees the true rotation. So each tick's distance comes from the encoders'
+    pose increment and its rotation from the gyro, less the gyro's bias,
+    which is learnt whenever the wheels have not moved (a zero-velocity
+    update). Without a gyro (a NaN yaw rate) the encoders' heading is kept.
+    """
+
+    HISTORY_TICKS = 90  # 1.5 s at 60 Hz: older scans are placed at the newest pose instead
+    BIAS_RATE = 0.02  # per resting tick
 
     def __init__(self, driver):
         self.driver = driver
+        self.dt = driver.spec.dt
+        o = driver.odometry()
+        self._enc = (o.x, o.y, o.theta)
+        self.pose = (0.0, 0.0, 0.0)
+        self.bias = 0.0
+        self._counts = (o.left, o.right)
+        self.history: deque = deque(maxlen=self.HISTORY_TICKS)
+        self.history.append((driver.time, self.pose))
+
+    def update(self) -> None:
+        """Take this tick's encoders and gyro."""
+        o = self.driver.odometry()
+        enc = (o.x, o.y, o.theta)
+        inc = relative(self._enc, enc)
+        still = (o.left, o.right) == self._counts
+        self._enc, self._counts = enc, (o.left, o.right)
+        rate = self.driver.yaw_rate()
+        if math.isfinite(rate):
+            if still:
+                self.bias += self.BIAS_RATE * (rate - self.bias)
+                dth = 0.0
+            else:
+                dth = (rate - self.bias) * self.dt
+        else:
+            dth = inc[2]
+        # The encoders' translation, turned through the fused heading at mid-tick.
+        ds = math.copysign(math.hypot(inc[0], inc[1]), inc[0]) if inc[0] or inc[1] else 0.0
+        x, y, th = self.pose
+        mid = th + 0.5 * dth
+        self.pose = (x + ds * math.cos(mid), y + ds * math.sin(mid), th + dth)
+        self.history.append((self.driver.time, self.pose))
+
+    def odometry(self, pose=None) -> Odometry:
+        x, y, th = self.pose if pose is None else pose
+        return Odometry(x, y, th, *self._counts)
+
+    def at(self, stamp: float) -> tuple[float, float, float]:
+        """The fused pose at ``stamp`` (a tick's time), or the newest one if that tick is no longer held."""
+        for t, pose in reversed(self.history):
+            if abs(t - stamp) <= 0.5 * self.dt:
+                return pose
+        return self.pose
+
+
+class _DriverEstimator:
+    """Shared tick bookkeeping: bumpers, fused odometry and the rest flag."""
+
+    def __init__(self, driver):
+        self.driver = driver
+        self.odom = FusedOdometry(driver)
         self.bumped = False
         self.bumpers = (False, False)
         self.settled = True
@@ -74,15 +138,15 @@ class OdometryEstimator(_DriverEstimator):
     def __init__(self, driver, start_pose):
         super().__init__(driver)
         self.start = tuple(start_pose)
-        self.odom0 = tuple(driver.odometry()[:3])
 
     def observe(self, resting: bool) -> None:
+        self.odom.update()
         self._bumpers()
         if resting:
             self._take_scans()  # the percept still projects the scans through the estimate
 
     def pose(self) -> tuple[float, float, float]:
-        return compose(self.start, relative(self.odom0, tuple(self.driver.odometry()[:3])))
+        return compose(self.start, self.odom.pose)
 
 
 class MCLEstimator(_DriverEstimator):
@@ -95,10 +159,9 @@ class MCLEstimator(_DriverEstimator):
         self.loc = localiser
         cfg = localiser.config
         self.gate_d, self.gate_a = cfg.update_min_d, cfg.update_min_a
-        odom = driver.odometry()
-        self.loc.predict(odom)
+        self.loc.predict(self.odom.odometry())
         self._base = self.loc.estimate()  # the filter's pose at its last predict ...
-        self._base_odom = tuple(odom[:3])  # ... and the odometry then
+        self._base_odom = self.odom.pose  # ... and the odometry then
         self._rest_since = None
 
     def _moved(self, odom) -> bool:
@@ -108,24 +171,21 @@ class MCLEstimator(_DriverEstimator):
     def _update(self, scans, force: bool) -> bool:
         updated = False
         for s in scans:
-            if s.odometry is not None:
-                self.loc.predict(s.odometry)
-                base_odom = tuple(s.odometry[:3])
-            else:
-                odom = self.driver.odometry()
-                self.loc.predict(odom)
-                base_odom = tuple(odom[:3])
-            updated |= bool(self.loc.update(s, force=True))
+            base_odom = self.odom.at(s.stamp)
+            self.loc.predict(self.odom.odometry(base_odom))
+            # The filter is told the fused odometry; the scan's own (encoder) odometry would mix frames.
+            updated |= bool(self.loc.update(replace(s, odometry=None), force=True))
             self._base, self._base_odom = tuple(self.loc.estimate()), base_odom
         if updated:
             self.updates += 1
         return updated
 
     def observe(self, resting: bool) -> None:
+        self.odom.update()
         self._bumpers()
-        odom = tuple(self.driver.odometry()[:3])
+        odom = self.odom.pose
         if self.bumped:
-            self.loc.predict(self.driver.odometry())
+            self.loc.predict(self.odom.odometry())
             self.loc.bump(*self.bumpers)
             self._base, self._base_odom = tuple(self.loc.estimate()), odom
         if resting:
@@ -146,7 +206,7 @@ class MCLEstimator(_DriverEstimator):
                 self._update(scans, force=False)
 
     def pose(self) -> tuple[float, float, float]:
-        return compose(self._base, relative(self._base_odom, tuple(self.driver.odometry()[:3])))
+        return compose(self._base, relative(self._base_odom, self.odom.pose))
 
 
 class OracleEstimator(_DriverEstimator):

@@ -94,7 +94,7 @@ def test_dirt_belief_is_the_dirt_field_swept_along_the_estimate_and_the_sensor_c
     belief = DirtBelief(room, obstacles, brush_radius=0.15, confirm=3)
     truth = DirtField(room.free_mask(20), room.cell_size / 20, room.n_cells, DirtConfig())
     truth.reset(np.random.default_rng(0))
-    path = [(1.4, 1.0), (1.8, 1.0), (1.8, 1.4), (2.2, 1.4)]
+    path = [(0.6, 1.8), (1.0, 1.8), (1.4, 1.8), (1.8, 1.8)]  # along row 5, all floor
     belief.reset(path[0])
     truth.stamp(*path[0], *path[0], 0.15, first=True)
     for p0, p1 in zip(path, path[1:]):
@@ -102,12 +102,12 @@ def test_dirt_belief_is_the_dirt_field_swept_along_the_estimate_and_the_sensor_c
         truth.stamp(*p0, *p1, 0.15)
     np.testing.assert_allclose(belief.cell_dirt(), truth.cell_dirt())
     # Standing on clean floor, the sensor reports dirt: twice is noise, three times running is evidence.
-    row, col = room.cell_of(2.2, 1.4)
+    row, col = room.cell_of(1.8, 1.8)
     before = belief.cell_dirt()[row, col]
-    belief.sweep((2.2, 1.4), sensed_dirt=0.004)
-    belief.sweep((2.2, 1.4), sensed_dirt=0.004)
+    belief.sweep((1.8, 1.8), sensed_dirt=0.004)
+    belief.sweep((1.8, 1.8), sensed_dirt=0.004)
     assert belief.corrections == 0 and belief.cell_dirt()[row, col] == before
-    belief.sweep((2.2, 1.4), sensed_dirt=0.004)
+    belief.sweep((1.8, 1.8), sensed_dirt=0.004)
     assert belief.corrections == 1 and belief.cell_dirt()[row, col] > before
 
 
@@ -146,7 +146,7 @@ def _bad(capsys, args, expected, out):
 @pytest.mark.parametrize("extra, expected", [
     (["--sensing", "sonar"], "--sensing"),
     (["--sensing", "lidar", "--kidnap-at", "10"], "--kidnap-at"),
-    (["--kidnap-at", "3"], "--kidnap-at"),  # the oracle cannot be kidnapped
+    (["--sensing", "oracle", "--kidnap-at", "3"], "--kidnap-at"),  # the oracle reads the true pose
     (["--estimator", "gps"], "--estimator"),
     (["--record", "x.json"], "--record"),
 ])
