@@ -92,7 +92,67 @@ def add_commands(sub) -> None:
     p.set_defaults(handler=_demo, q_table=None, alpha=None, gamma=None, lam=None, kidnap_at=None, record=None)
 
     _add_table(sub)
+    _add_kidnap_table(sub)
     _add_replay(sub)
+
+
+def _add_kidnap_table(sub) -> None:
+    p = sub.add_parser("kidnap-table", help="kidnapped-robot trials: how many primitives each room's localiser "
+                       "needs to find the robot again (docs/BRIDGE.md)")
+    p.add_argument("--maps", default=",".join(_shown(DEFAULT_ROOM.parent / f"{m}.yaml") for m in TABLE_ROOMS),
+                   help="comma-separated room files (default: every shipped room)")
+    p.add_argument("--trials", type=positive("--trials"), default=10, help="seeded trials per room (seeds 0..N-1)")
+    p.add_argument("--noise", choices=NOISES, default="realistic")
+    p.add_argument("--sensing", type=_choice("--sensing", ("lidar", "ir")), default="lidar")
+    p.add_argument("--steps", type=positive("--steps"), default=30, help="primitives per trial")
+    p.add_argument("--kidnap-at", type=non_negative("--kidnap-at"), default=8, metavar="STEP")
+    p.add_argument("--within", type=positive("--within"), default=10,
+                   help="a trial succeeds when the estimate is back within 5 cm after at most this many primitives")
+    p.add_argument("--out", required=True, metavar="DIR", help="writes kidnap.md and kidnap.json")
+    p.set_defaults(handler=_kidnap_table)
+
+
+def _kidnap_table(args, argv) -> int:
+    from tqdm import tqdm
+
+    from discretizer.transfer import AgentSpec, transfer
+    from neuromod.io import write_atomic, write_json
+    from robotsim.errors import RoomError
+    from robotsim.room import load_room
+
+    maps = [m.strip() for m in args.maps.split(",") if m.strip()]
+    if not maps:
+        raise RoomError("needs at least one room", field="--maps")
+    for m in maps:
+        load_room(m)
+    if args.kidnap_at >= args.steps:
+        raise RoomError(f"step {args.kidnap_at} is outside the run's {args.steps} steps", field="--kidnap-at")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise RoomError("exists and is not a folder", str(out), "--out")
+    out.mkdir(parents=True, exist_ok=True)
+    spec = AgentSpec(params=(1.0, 0.1, 1.0))  # the agent only has to keep the robot moving
+    rows = []
+    for m in tqdm(maps, desc="rooms", leave=False):
+        trials = []
+        for seed in range(args.trials):
+            r = transfer(m, spec, episodes=3, steps=args.steps, seed=seed, noise=args.noise, sensing=args.sensing,
+                         controllers=(), kidnap_at=args.kidnap_at)
+            trials.append(r["kidnap"] | {"seed": seed, "recoveries": r["recoveries"]})
+        back = [t["recovered_after_primitives"] for t in trials]
+        rows.append({"map": m, "trials": trials, "recovered": sum(1 for b in back if b is not None and
+                                                                   b <= args.within),
+                     "primitives_to_recover": back})
+    lines = [f"| room | recovered within {args.within} primitives | primitives to recover, per seed |", "|---|---|---|"]
+    for r in rows:
+        per_seed = ", ".join("never" if b is None else str(b) for b in r["primitives_to_recover"])
+        lines.append(f"| {_room_name(r['map'])} | {r['recovered']} / {args.trials} | {per_seed} |")
+    table = "\n".join(lines) + "\n"
+    write_json(out / "kidnap.json", {"command": ["robotsim", *argv], "noise": args.noise, "sensing": args.sensing,
+                                     "steps": args.steps, "kidnap_at": args.kidnap_at, "rows": rows})
+    write_atomic(out / "kidnap.md", table)
+    print(table)
+    return 0
 
 
 def _add_replay(sub) -> None:

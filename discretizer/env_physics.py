@@ -203,9 +203,20 @@ class PhysicsCoverageEnv(gym.Env):
         if self.on_tick is not None:
             self.on_tick(self)
 
+    def _look(self) -> None:
+        """Stand still until the localiser has a reading from here (a refused move still takes a look)."""
+        deadline = self.driver.time + self.primitive_config.rest_timeout_s
+        self.driver.command(0.0, 0.0)
+        self._tick(resting=True)
+        while not self.est.settled and self.driver.time < deadline:
+            self._tick(resting=True)
+        self._tick(resting=False)
+
     def run_primitive(self, action: int, view_blocked: bool = False):
         """Drive one primitive to its end through the control loop; its result."""
         prim = Primitive(action, self.room, self.hardware_spec, self.est.sense(), view_blocked, self.primitive_config)
+        if prim.refused and self.sensing.honest:
+            self._look()
         while True:
             left, right = prim.act(self.est.sense())
             if prim.done:

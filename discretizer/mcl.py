@@ -74,9 +74,10 @@ class MCLConfig:
     """Rate of the long-term average of the per-beam likelihood (recovery; 0 with alpha_fast 0 disables)."""
     alpha_fast: float = 0.1
     """Rate of the short-term average of the per-beam likelihood (recovery)."""
-    recovery_collapse: float = 0.5
+    recovery_collapse: float = 0.85
     """Inject only when the short-term average falls below this fraction of the long-term one: a collapse,
-    not the ordinary ebb and flow of the likelihood between a feature-rich and a bare view."""
+    not the ordinary ebb and flow of the likelihood between a feature-rich and a bare view (tracking in the
+    shipped rooms under realistic noise keeps the ratio above 0.94)."""
     recovery_min_beams: int = 12
     """Updates with fewer echoing beams never inject: a handful of short beams fits too many wrong poses."""
     recovery_candidates: int = 20000
@@ -416,9 +417,14 @@ class MonteCarloLocaliser:
         self._updates_since_resample += 1
         # At rest (forced updates, no motion since the last resampling) the weights accumulate instead:
         # resampling without motion noise would only thin out the cloud into copies.
-        if self._updates_since_resample >= c.resample_interval and self._moved_since_resample:
+        if (self._updates_since_resample >= c.resample_interval and self._moved_since_resample) or (
+                self._collapsed() and len(ranges) >= c.recovery_min_beams):
+            # A collapse at rest is a kidnapped robot too: it must not wait for the next move to look.
             self._resample(angles, ranges, scan.range_max)
         return True
+
+    def _collapsed(self) -> bool:
+        return self._w_slow > 0.0 and self._w_fast / self._w_slow < self.config.recovery_collapse
 
     def _resample(self, angles, ranges, range_max: float) -> None:
         c = self.config
