@@ -73,24 +73,24 @@ class AgentVideo:
             cv2.line(img, c, to_px(ex + env.hardware_spec.radius * math.cos(eth), ey + env.hardware_spec.radius * math.sin(eth)),
                      ESTIMATE, 2, cv2.LINE_AA)
             panel = np.full((n, panel_w, 3), PANEL_BG, dtype=np.uint8)
-            side = panel_w - 24
+            side = min(panel_w - 24, (n - 230) // 2)  # two grids, and room for the HUD below them
             draw_grid(panel, env.percept.cells, 12, 24, side, "believed cells")
             true = env._true_cells()
             draw_grid(panel, true, 12, 48 + side, side, "true cells")
             p = env.truth.pose()
             true_cell = env.room.cell_of(p[0], p[1])
-            hud = {"t": f"{env.driver.time:.1f} s", "sensing": env.sensing.mode, **state["hud"],
+            hud = {"t": f"{env.driver.time:.1f} s", "sensing": env.sensing.mode,
                    "cell (believed)": f"{env.percept.cell[0]},{env.percept.cell[1]}",
                    "cell (true)": f"{true_cell[0]},{true_cell[1]}" + ("" if true_cell == env.percept.cell
                                                                        else "  LOST"),
-                   "estimate error": f"{100 * math.hypot(p[0] - ex, p[1] - ey):.1f} cm"}
-            y = 72 + 2 * side
+                   "estimate error": f"{100 * math.hypot(p[0] - ex, p[1] - ey):.1f} cm", **state["hud"]}
+            y = 70 + 2 * side
             for key, value in hud.items():
                 if y > n - 6:
                     break
                 cv2.putText(panel, f"{key} {value}", (12, y), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (20, 20, 20), 1,
                             cv2.LINE_AA)
-                y += 16
+                y += 15
             return np.concatenate([img, panel], axis=1)
 
         with VideoWriter(self.path, (n + panel_w, n), self.fps) as writer:

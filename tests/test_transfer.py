@@ -104,13 +104,20 @@ def test_transfer_table_small(tmp_path, capsys):
     genome = tmp_path / "g.json"
     genome.write_text(random_genome(np.random.default_rng(0), 4).to_json())
     out = tmp_path / "table"
-    assert main(["transfer-table", "--maps", "assets/maps/room30_b.yaml", "--noises", "none,mild", "--genome",
-                 str(genome), "--episodes", "2", "--steps", "10", "--out", str(out)]) == 0
+    assert main(["transfer-table", "--maps", "assets/maps/room30_b.yaml", "--noises", "none,mild", "--sensings",
+                 "oracle,lidar", "--genome", str(genome), "--episodes", "2", "--steps", "10", "--out", str(out)]) == 0
     rows = json.loads((out / "table.json").read_text())["rows"]
-    assert [(r["noise"], r["learn_online"]) for r in rows] == [("none", False), ("none", True), ("mild", False),
-                                                               ("mild", True)]
+    assert [(r["noise"], r["sensing"], r["learn_online"]) for r in rows] == [
+        (n, s, o) for n in ("none", "mild") for s in ("oracle", "lidar") for o in (False, True)]
     assert rows[0]["transfer_ratio"] in (1.0, None) and set(rows[0]["controllers"]) == {
         "bounce", "spiral", "wall", "boustrophedon"}
-    assert (out / "table.md").read_text().count("| room30_b |") == 4
+    # The classic controllers run once per room and noise, beside the first (oracle, frozen) row.
+    assert [bool(r["controllers"]) for r in rows] == [True, False, False, False] * 2
+    for r in rows:
+        assert 0 <= r["belief_accuracy"] <= 1 and r["localisation_error_p95_m"] >= r["localisation_error_mean_m"] >= 0
+    assert (out / "table.md").read_text().count("| room30_b |") == 8
     assert main(["transfer-table", "--maps", "assets/maps/room30_b.yaml", "--noises", "loud", "--genome",
                  str(genome), "--out", str(tmp_path / "bad")]) == 2
+    assert main(["transfer-table", "--maps", "assets/maps/room30_b.yaml", "--sensings", "sonar", "--genome",
+                 str(genome), "--out", str(tmp_path / "bad")]) == 2
+    assert not (tmp_path / "bad").exists()
