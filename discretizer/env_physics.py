@@ -16,6 +16,7 @@ from discretizer.sensing import SensingConfig, belief_accuracy, perceive_oracle,
 from neuromod.grid import ADJACENT_DIGIT, DIRTY, N_ACTIONS, N_STATES, OBSTRUCTED
 
 START_SIGMA = (0.01, 0.01, math.radians(1.0))  # the robot is set down at its start pose, give or take this
+LOOK_AFTER_REFUSALS = 2  # a robot refusing moves in a row stands and takes a fresh reading (a kidnap shows)
 
 
 def sim_robot(room, hardware: str, noise, seed, start):
@@ -147,8 +148,9 @@ class PhysicsCoverageEnv(gym.Env):
                                  dirty_threshold=self.sensing.dirty_threshold,
                                  sensor_floor=self.hardware_spec.dirt_sensor_floor)
         self.belief.reset(start)
-        self._stamp_every = max(1, int(round(0.05 / self.hardware_spec.dt)))  # the brush is laid at 20 Hz
+        self._period = max(1, int(round(self.primitive_config.control_period_s / self.hardware_spec.dt)))
         self._ticks = 0
+        self._refusals = 0
         self.est.observe(resting=True)
         if not self.sensing.honest:
             self.est.settled = True
@@ -195,10 +197,11 @@ class PhysicsCoverageEnv(gym.Env):
         return info
 
     def _tick(self, resting: bool) -> None:
-        self.driver.wait(1)
-        self._ticks += 1
+        """One control period: wait, read the robot, lay the brush along the new estimate."""
+        self.driver.wait(self._period)
+        self._ticks += self._period
         self.est.observe(resting)
-        if self.sensing.honest and self._ticks % self._stamp_every == 0:
+        if self.sensing.honest:
             self.belief.sweep(self.est.pose(), self.driver.dirt() if self.hardware_spec.has_dirt_sensor else None)
         if self.on_tick is not None:
             self.on_tick(self)
@@ -215,7 +218,8 @@ class PhysicsCoverageEnv(gym.Env):
     def run_primitive(self, action: int, view_blocked: bool = False):
         """Drive one primitive to its end through the control loop; its result."""
         prim = Primitive(action, self.room, self.hardware_spec, self.est.sense(), view_blocked, self.primitive_config)
-        if prim.refused and self.sensing.honest:
+        self._refusals = self._refusals + 1 if prim.refused else 0
+        if self._refusals >= LOOK_AFTER_REFUSALS and self.sensing.honest:
             self._look()
         while True:
             left, right = prim.act(self.est.sense())

@@ -52,22 +52,25 @@ class FusedOdometry:
     update). Without a gyro (a NaN yaw rate) the encoders' heading is kept.
     """
 
-    HISTORY_TICKS = 90  # 1.5 s at 60 Hz: older scans are placed at the newest pose instead
-    BIAS_RATE = 0.02  # per resting tick
+    HISTORY = 64  # updates kept (3 s at 20 Hz): older scans are placed at the newest pose instead
+    BIAS_RATE = 0.05  # per resting update
 
     def __init__(self, driver):
         self.driver = driver
         self.dt = driver.spec.dt
+        self._time = driver.time
         o = driver.odometry()
         self._enc = (o.x, o.y, o.theta)
         self.pose = (0.0, 0.0, 0.0)
         self.bias = 0.0
         self._counts = (o.left, o.right)
-        self.history: deque = deque(maxlen=self.HISTORY_TICKS)
+        self.history: deque = deque(maxlen=self.HISTORY)
         self.history.append((driver.time, self.pose))
 
     def update(self) -> None:
-        """Take this tick's encoders and gyro."""
+        """Take the encoders and the gyro since the previous update."""
+        now = self.driver.time
+        elapsed, self._time = now - self._time, now
         o = self.driver.odometry()
         enc = (o.x, o.y, o.theta)
         inc = relative(self._enc, enc)
@@ -79,7 +82,7 @@ class FusedOdometry:
                 self.bias += self.BIAS_RATE * (rate - self.bias)
                 dth = 0.0
             else:
-                dth = (rate - self.bias) * self.dt
+                dth = (rate - self.bias) * elapsed
         else:
             dth = inc[2]
         # The encoders' translation, turned through the fused heading at mid-tick.
@@ -87,17 +90,24 @@ class FusedOdometry:
         x, y, th = self.pose
         mid = th + 0.5 * dth
         self.pose = (x + ds * math.cos(mid), y + ds * math.sin(mid), th + dth)
-        self.history.append((self.driver.time, self.pose))
+        self.history.append((now, self.pose))
 
     def odometry(self, pose=None) -> Odometry:
         x, y, th = self.pose if pose is None else pose
         return Odometry(x, y, th, *self._counts)
 
     def at(self, stamp: float) -> tuple[float, float, float]:
-        """The fused pose at ``stamp`` (a tick's time), or the newest one if that tick is no longer held."""
+        """The fused pose at ``stamp``, interpolated between the updates around it (the newest if too old)."""
+        later = None
         for t, pose in reversed(self.history):
-            if abs(t - stamp) <= 0.5 * self.dt:
-                return pose
+            if t <= stamp + 1e-9:
+                if later is None or abs(t - stamp) <= 1e-9:
+                    return pose
+                t1, p1 = later
+                f = (stamp - t) / (t1 - t)
+                return (pose[0] + f * (p1[0] - pose[0]), pose[1] + f * (p1[1] - pose[1]),
+                        pose[2] + f * (p1[2] - pose[2]))
+            later = (t, pose)
         return self.pose
 
 

@@ -46,7 +46,7 @@ millimetre), so rot1 is taken as 0, as nav2's DifferentialMotionModel does."""
 class MCLConfig:
     """Parameters of the localiser; see the module docstring and the defaults' reasons in docs."""
 
-    n_particles: int = 500
+    n_particles: int = 300
     """Particles (fixed count; AMCL adapts between min/max with KLD sampling, nav2 500-2000)."""
     alpha1: float = 0.1
     """Rotation noise from rotation (variance per rad^2 turned), per update-sized step."""
@@ -62,11 +62,11 @@ class MCLConfig:
     """Weight of the uniform term (z_rand / range_max): unexplained readings, dropouts, furniture not in the map."""
     sigma_hit: float = 0.1
     """Std of the Gaussian on the endpoint's map distance (m)."""
-    max_beams: int = 60
+    max_beams: int = 30
     """Beams used per update, spread evenly over the scan's beams that have an echo."""
     update_min_d: float = 0.1
     """Odometry distance (m) that triggers a motion step and allows a sensor update."""
-    update_min_a: float = 0.3
+    update_min_a: float = 0.5
     """Odometry rotation (rad) that triggers a motion step and allows a sensor update."""
     resample_interval: int = 1
     """Sensor updates between resamplings; there is none until the particles have moved since the last."""

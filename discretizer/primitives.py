@@ -8,8 +8,8 @@ on the grid leaves the robot where it was. A move the robot can already see
 is blocked (its view digit says obstructed) is refused without moving. Every
 phase has a time-out.
 
-A primitive is a controller like robotsim's classic ones: every tick the
-control loop hands it a :class:`Sense` (time, the pose *estimate*, the
+A primitive is a controller like robotsim's classic ones: every control
+period (``control_period_s``) the control loop hands it a :class:`Sense` (time, the pose *estimate*, the
 bumpers, whether the localiser has taken a reading since the robot came to
 rest) and gets wheel speeds back, so one loop serves the simulator, a real
 driver and a recorded log. It never sees a hidden truth.
@@ -36,7 +36,9 @@ class PrimitiveConfig:
     late_tol: float = 0.04  # metres: after half the drive time-out, this close is close enough (noisy estimate)
     k_heading: float = 6.0  # rad/s per rad of heading error
     k_distance: float = 3.0  # m/s per m of distance to go
-    settle_ticks: int = 6  # ticks at rest after a drive, to let the body stop
+    control_period_s: float = 1 / 60  # the control loop's period: at 20 Hz the drives end centimetres off
+    settle_s: float = 0.1  # at rest after a drive, to let the body stop
+    pause_s: float = 1 / 30  # at rest between a turn and a drive, or a bump and the back-off
     turn_timeout_s: float = 4.0
     drive_timeout_s: float = 5.0
     rest_timeout_s: float = 0.5  # longest wait at rest for the localiser's reading (a 5 Hz lidar needs 0.2 s)
@@ -79,6 +81,9 @@ class Primitive:
         self.half_base = spec.wheel_base / 2
         self.vmax = spec.max_wheel_speed * self.cfg.speed_fraction
         self.amax = spec.max_wheel_accel
+        period = self.cfg.control_period_s
+        self.settle_steps = max(1, round(self.cfg.settle_s / period))
+        self.pause_steps = max(1, round(self.cfg.pause_s / period))
         self.t0 = sense.time
         x, y, _ = sense.pose
         self.start = room.cell_of(x, y)
@@ -122,19 +127,21 @@ class Primitive:
         sx, sy = self.room.cell_center(*self.start)
         tx, ty = self.room.cell_center(*self.target)
         turned, s = yield from self._turn(s, heading)
-        s = yield from self._rest(s, 2)
+        # The localiser keeps up during the drive; only a turn that timed out waits for a reading.
+        pause = self.pause_steps
+        s = yield from (self._stop(s, pause) if turned else self._rest(s, pause))
         if not turned:  # one more try from the corrected estimate
             turned, s = yield from self._turn(s, heading)
-            s = yield from self._rest(s, 2)
+            s = yield from self._stop(s, pause)
             if not turned:
                 return self._finish(s, False, False, "timeout", (sx, sy))
         outcome, s = yield from self._drive(s, tx, ty, heading, stop_on_bump=True)
         if outcome == "bumped":
-            s = yield from self._stop(s, 2)
+            s = yield from self._stop(s, pause)
             _, s = yield from self._drive(s, sx, sy, heading, stop_on_bump=False)
-            s = yield from self._rest(s, self.cfg.settle_ticks)
+            s = yield from self._rest(s, self.settle_steps)
             return self._finish(s, False, True, "bumped", (sx, sy))
-        s = yield from self._rest(s, self.cfg.settle_ticks)
+        s = yield from self._rest(s, self.settle_steps)
         if outcome == "arrived":
             return self._finish(s, True, False, "moved", (tx, ty))
         return self._finish(s, False, False, "timeout", (tx, ty))
@@ -145,17 +152,17 @@ class Primitive:
         self.result = PrimitiveResult(self.action, success, blocked, reason, s.time - self.t0,
                                       math.hypot(x - goal[0], y - goal[1]), self.start, self.room.cell_of(x, y))
 
-    def _stop(self, s: Sense, ticks: int):
-        for _ in range(ticks):
+    def _stop(self, s: Sense, steps: int):
+        for _ in range(steps):
             s = yield (0.0, 0.0)
         return s
 
-    def _rest(self, s: Sense, ticks: int):
-        """Stand still ``ticks`` ticks, then until the localiser has a reading from rest (or a time-out)."""
-        s = yield from self._stop(s, ticks)
+    def _rest(self, s: Sense, steps: int):
+        """Stand still ``steps`` control periods, then until the localiser has a reading from rest (or a time-out)."""
+        s = yield from self._stop(s, steps)
         self.resting = True
         deadline = s.time + self.cfg.rest_timeout_s
-        s = yield (0.0, 0.0)  # the localiser hears of the rest with this tick; its answer comes with the next
+        s = yield (0.0, 0.0)  # the localiser hears of the rest with this step; its answer comes with the next
         while not s.settled and s.time < deadline:
             s = yield (0.0, 0.0)
         self.resting = False

@@ -301,7 +301,12 @@ def _bench(args, argv) -> int:
               f"-> {figures['lidar_scan_speedup_vs_pymunk']:.0f}x")
         print(f"bridge:  {figures['primitive_episode_steps']} motion primitives ({figures['primitive_sim_s']:.0f} "
               f"simulated s) in {figures['primitive_episode_wall_s']:.3f} s -> primitives_per_s "
-              f"{figures['primitives_per_s']:.0f}")
+              f"{figures['primitives_per_s']:.0f} (oracle)")
+        print(f"         the lidar vacuum (realistic noise, MCL, own dirt belief): primitives_per_s_lidar "
+              f"{figures['primitives_per_s_lidar']:.0f} -> {figures['lidar_vs_oracle']:.2f}x the oracle")
+        print(f"localiser: {figures['localiser_particles']} particles x {figures['localiser_beams']} beams, "
+              f"localiser_updates_per_s {figures['localiser_updates_per_s']:.0f} against the plain-Python "
+              f"reference's {figures['localiser_reference_updates_per_s']:.1f} -> {figures['localiser_speedup']:.0f}x")
     return 0
 
 

@@ -59,6 +59,8 @@ class SimDriver:
                                  snapshot=self.odometry)
             self._rangers[r.name] = sensor
             sim.add_tick_hook(sensor)
+        sim.integrate_gyro = True
+        sim.take_gyro_mean()
 
     @property
     def time(self) -> float:
@@ -82,8 +84,9 @@ class SimDriver:
         return Odometry(float(x), float(y), float(th), cl - self._count0[0], cr - self._count0[1])
 
     def yaw_rate(self) -> float:
-        """The gyro over the last tick (rad/s); NaN when the spec has no gyro."""
-        return self._sim.yaw_rate() if self.spec.has_gyro else math.nan
+        """The gyro's mean rate since the previous call (rad/s); NaN when the spec has no gyro."""
+        rate = self._sim.take_gyro_mean()
+        return rate if self.spec.has_gyro else math.nan
 
     def bumpers(self) -> tuple[bool, bool]:
         """(left, right) pressed at any time since the previous call (missed bumps applied)."""

@@ -153,7 +153,9 @@ class RobotDriver(Protocol):
         ...
 
     def yaw_rate(self) -> float:
-        """The gyro's yaw rate (rad/s, counter-clockwise) over the last tick; NaN without a gyro."""
+        """The gyro's mean yaw rate (rad/s, counter-clockwise) since the previous call: the angle turned over
+        the time, as an integrating gyro reports it (the last tick's rate when no tick has passed); NaN
+        without a gyro."""
         ...
 
     def bumpers(self) -> tuple[bool, bool]:

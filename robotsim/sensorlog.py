@@ -120,6 +120,7 @@ class _Tape:
         self.row = 0
         self._bumpers_from = 0
         self._dirt_from = 0
+        self._yaw_from = 1
         self._next_scan = {name: 0 for name in scans}
         self._angles = {r.name: np.asarray(r.angles, dtype=float) for r in spec.rangers}
 
@@ -131,7 +132,16 @@ class _Tape:
         return Odometry(*(float(v) for v in self.rows["odometry"][self.row]))
 
     def yaw_rate(self) -> float:
-        return float(self.rows["yaw_rate"][self.row])
+        # The mean of the ticks' rates since the previous call, summed in order as the driver's own
+        # integrator adds them; the last tick's rate when no tick has passed.
+        n = self.row + 1 - self._yaw_from
+        if n <= 0:
+            return float(self.rows["yaw_rate"][self.row])
+        total = 0.0
+        for k in range(self._yaw_from, self.row + 1):
+            total += float(self.rows["yaw_rate"][k])
+        self._yaw_from = self.row + 1
+        return total / n
 
     def bumpers(self) -> tuple[bool, bool]:
         pressed = self.rows["bumpers"][self._bumpers_from:self.row + 1]

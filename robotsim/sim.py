@@ -278,6 +278,8 @@ class Simulation:
         self._wheel_k = (1.0 + n.wheel_scale_left, 1.0 + n.wheel_scale_right)  # true / nominal wheel radius
         self._enc_dist = (0.0, 0.0)  # cumulative encoder counts, left and right (m)
         self._angle_before = s.theta  # true heading at the start of the last tick
+        self._gyro_sum, self._gyro_n = 0.0, 0
+        self.integrate_gyro = False
         self._gyro = GyroError(n, cfg.dt, gyro_ss)
         self._dirt_mark = self.dirt.removed
         self._dirt_sensed = 0.0
@@ -336,6 +338,7 @@ class Simulation:
         ex, ey, eth = self._enc_pose
         cos, sin = math.cos, math.sin
         al, ar = self._enc_l, self._enc_r
+        gyro = self._gyro if self.integrate_gyro else None
         for _ in range(n):
             # Motors cannot jump to a new speed: slew within the acceleration limit.
             d = tl - wl
@@ -367,6 +370,11 @@ class Simulation:
             ey += ds * sin(mid)
             eth += dth
             self.tick += 1
+            if gyro is not None:
+                # The same reading yaw_rate() gives for this tick, summed for a driver's mean rate.
+                rate = (body.angle - th) / dt
+                self._gyro_sum += rate + gyro.error(self.tick) if gyro.on else rate
+                self._gyro_n += 1
             self._sense_bumpers(robot.contact_left, robot.contact_right)
             if self.tick % oe == 0:
                 self._enc_pose = (ex, ey, eth)
@@ -458,6 +466,16 @@ class Simulation:
         else:
             true = (self.robot.body.angle - self._angle_before) / self.config.dt
         return true + self._gyro.error(self.tick) if self._gyro.on else true
+
+    def take_gyro_mean(self) -> float:
+        """The gyro's mean reading since the previous call (the last tick's when none has passed).
+
+        Summed tick by tick only while ``integrate_gyro`` is set (a driver sets it)."""
+        if self._gyro_n == 0:
+            return self.yaw_rate()
+        rate = self._gyro_sum / self._gyro_n
+        self._gyro_sum, self._gyro_n = 0.0, 0
+        return rate
 
     def gyro_bias(self) -> float:
         """The gyro's bias during the last tick (rad/s): simulator truth, for tests and scoring."""
