@@ -199,6 +199,8 @@ def test_gyro_is_exact_without_noise_and_its_bias_drifts_reproducibly():
     driver, sim = _driver(start=Pose(2.0, 2.0, 0.0))
     driver.command(-0.1, 0.1)
     driver.wait(120)
+    driver.yaw_rate()  # the mean since the start, over the spin-up
+    driver.wait(3)
     assert driver.yaw_rate() == pytest.approx(0.2 / 0.235, rel=1e-6)
     walk = NoiseConfig(gyro_sigma=0.005, gyro_bias_sigma=0.01, gyro_bias_walk=0.01)
     runs = []
@@ -211,7 +213,9 @@ def test_gyro_is_exact_without_noise_and_its_bias_drifts_reproducibly():
             biases.append(s.gyro_bias())
         runs.append((biases, rates))
     (b1, r1), (b600, r600) = runs
-    assert b1[599::600] == b600 and r1[599::600] == r600  # tick k reads the same however it is polled
+    assert b1[599::600] == b600  # tick k reads the same however it is polled
+    # A caller every 600 ticks reads the mean of the 600 per-tick readings, summed in the same order.
+    assert r600 == [sum(r1[600 * j:600 * (j + 1)]) / 600 for j in range(len(r600))]
     assert b1[0] != b1[-1] and abs(np.mean(r1) - np.mean(b1)) < 0.001  # standing still: reads the bias
     other, so = _driver(noise=walk, seed=4)
     other.wait(600)

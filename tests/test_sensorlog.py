@@ -52,6 +52,7 @@ class FakeDriver:
         self._cmd = (0.0, 0.0)
         self._odo = [0.0] * 5
         self._yaw = 0.0
+        self._yaw_sum, self._yaw_n = 0.0, 0
         self._bumped = [False, False]
         self._dirt = 0.0
         self._pending = {r.name: None for r in spec.rangers}
@@ -77,6 +78,8 @@ class FakeDriver:
             self._odo = [x + (dl + dr) / 2 * math.cos(mid), y + (dl + dr) / 2 * math.sin(mid), th + dth,
                          el + dl, er + dr]
             self._yaw = dth / DT
+            self._yaw_sum += self._yaw
+            self._yaw_n += 1
             left, right = bumper_schedule(self.tick)
             self._bumped = [self._bumped[0] or left, self._bumped[1] or right]
             self._dirt += dirt_schedule(self.tick)
@@ -102,7 +105,10 @@ class FakeDriver:
         return Odometry(*self._odo)
 
     def yaw_rate(self):
-        return self._yaw if self.spec.has_gyro else math.nan
+        # The mean since the previous call, summed tick by tick, as the interface asks.
+        rate = self._yaw if self._yaw_n == 0 else self._yaw_sum / self._yaw_n
+        self._yaw_sum, self._yaw_n = 0.0, 0
+        return rate if self.spec.has_gyro else math.nan
 
     def bumpers(self):
         out, self._bumped = tuple(self._bumped), [False, False]
