@@ -149,6 +149,8 @@ class PhysicsCoverageEnv(gym.Env):
                                  sensor_floor=self.hardware_spec.dirt_sensor_floor)
         self.belief.reset(start)
         self._period = max(1, int(round(self.primitive_config.control_period_s / self.hardware_spec.dt)))
+        # The brush is laid along the estimate at 20 Hz, as the simulator stamps the true one.
+        self._sweep_every = max(1, int(round(0.05 / (self._period * self.hardware_spec.dt))))
         self._ticks = 0
         self._refusals = 0
         self.est.observe(resting=True)
@@ -201,7 +203,7 @@ class PhysicsCoverageEnv(gym.Env):
         self.driver.wait(self._period)
         self._ticks += self._period
         self.est.observe(resting)
-        if self.sensing.honest:
+        if self.sensing.honest and (self._ticks // self._period) % self._sweep_every == 0:
             self.belief.sweep(self.est.pose(), self.driver.dirt() if self.hardware_spec.has_dirt_sensor else None)
         if self.on_tick is not None:
             self.on_tick(self)

@@ -24,21 +24,10 @@ from dataclasses import replace
 
 from discretizer.primitives import Sense
 from robotsim.interface import Odometry
+from robotsim.noise import compose_pose as compose
+from robotsim.noise import relative_pose as relative
 
 ESTIMATORS = ("mcl", "odometry")
-
-
-def compose(a, b) -> tuple[float, float, float]:
-    """Pose a (+) b, with b expressed in a's frame."""
-    c, s = math.cos(a[2]), math.sin(a[2])
-    return (a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], a[2] + b[2])
-
-
-def relative(a, b) -> tuple[float, float, float]:
-    """b expressed in a's frame (the inverse of :func:`compose`)."""
-    c, s = math.cos(a[2]), math.sin(a[2])
-    dx, dy = b[0] - a[0], b[1] - a[1]
-    return (c * dx + s * dy, -s * dx + c * dy, b[2] - a[2])
 
 
 class FusedOdometry:
@@ -173,6 +162,7 @@ class MCLEstimator(_DriverEstimator):
         self._base = self.loc.estimate()  # the filter's pose at its last predict ...
         self._base_odom = self.odom.pose  # ... and the odometry then
         self._rest_since = None
+        self._pose = None
 
     def _moved(self, odom) -> bool:
         d = relative(self._base_odom, odom)
@@ -186,18 +176,21 @@ class MCLEstimator(_DriverEstimator):
             # The filter is told the fused odometry; the scan's own (encoder) odometry would mix frames.
             updated |= bool(self.loc.update(replace(s, odometry=None), force=True))
             self._base, self._base_odom = tuple(self.loc.estimate()), base_odom
+        self._pose = None
         if updated:
             self.updates += 1
         return updated
 
     def observe(self, resting: bool) -> None:
         self.odom.update()
+        self._pose = None
         self._bumpers()
         odom = self.odom.pose
         if self.bumped:
             self.loc.predict(self.odom.odometry())
             self.loc.bump(*self.bumpers)
             self._base, self._base_odom = tuple(self.loc.estimate()), odom
+            self._pose = None
         if resting:
             if self._rest_since is None:
                 self._rest_since = self.driver.time
@@ -216,7 +209,10 @@ class MCLEstimator(_DriverEstimator):
                 self._update(scans, force=False)
 
     def pose(self) -> tuple[float, float, float]:
-        return compose(self._base, relative(self._base_odom, self.odom.pose))
+        # Asked several times a tick (the primitive, the belief, the percept): computed once.
+        if self._pose is None:
+            self._pose = compose(self._base, relative(self._base_odom, self.odom.pose))
+        return self._pose
 
 
 class OracleEstimator(_DriverEstimator):

@@ -68,10 +68,10 @@ class AgentVideo:
                     cv2.circle(img, to_px(x, y), 1, PARTICLE, -1)
             ex, ey, eth = env.est.pose()
             c = to_px(ex, ey)
-            r = max(3, int(round(env.hardware_spec.radius * renderer.scale)))
-            cv2.circle(img, c, r, ESTIMATE, 2, cv2.LINE_AA)
-            cv2.line(img, c, to_px(ex + env.hardware_spec.radius * math.cos(eth), ey + env.hardware_spec.radius * math.sin(eth)),
-                     ESTIMATE, 2, cv2.LINE_AA)
+            radius = env.hardware_spec.radius
+            cv2.circle(img, c, max(3, int(round(radius * renderer.scale))), ESTIMATE, 2, cv2.LINE_AA)
+            tip = to_px(ex + radius * math.cos(eth), ey + radius * math.sin(eth))
+            cv2.line(img, c, tip, ESTIMATE, 2, cv2.LINE_AA)
             panel = np.full((n, panel_w, 3), PANEL_BG, dtype=np.uint8)
             side = min(panel_w - 24, (n - 230) // 2)  # two grids, and room for the HUD below them
             draw_grid(panel, env.percept.cells, 12, 24, side, "believed cells")

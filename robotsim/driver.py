@@ -79,7 +79,7 @@ class SimDriver:
 
     def odometry(self) -> Odometry:
         """Wheel-encoder dead reckoning in the odometry frame, with the cumulative encoder counts."""
-        x, y, th = relative_pose(self._origin, tuple(self._sim.odometry()))
+        x, y, th = relative_pose(self._origin, self._sim.odometry())
         cl, cr = self._sim.encoder_counts()
         return Odometry(float(x), float(y), float(th), cl - self._count0[0], cr - self._count0[1])
 
