@@ -11,9 +11,9 @@ cannot sit in. Dirt digits come from the robot's own dirt belief
 (:mod:`discretizer.belief`). The index itself is computed by
 ``neuromod.grid``'s encoding, never a copy of it.
 
-``mode="oracle"`` is the labelled upper bound: the true pose and the true
-dirt of every cell, and the world-axis rays of the simulator. No real robot
-has them; it is kept to measure what the honest modes lose.
+``mode="oracle"`` is the labelled upper bound: the true pose, the true dirt
+of every cell and true distances along the world axes (noiseless). No real
+robot has them; it is kept to measure what the honest modes lose.
 """
 
 from __future__ import annotations

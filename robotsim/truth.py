@@ -8,6 +8,8 @@ so move the dirt the robot's sensor later reports.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from robotsim.room import Pose
@@ -59,8 +61,11 @@ class GroundTruth:
         return self._sim.penetration()
 
     def world_ranges(self) -> tuple[float, float, float, float]:
-        """Ranges along the world's N, E, S, W axes whatever the heading: no real sensor gives these."""
-        return self._sim.world_ranges()
+        """True distances along the world's N, E, S, W axes whatever the heading (no noise, no dropout):
+        no real sensor gives these."""
+        rm = self._sim.range_max
+        hp = 0.5 * math.pi
+        return tuple(self._sim.cast(a, rm) for a in (hp, 0.0, -hp, math.pi))
 
     @property
     def world_range_max(self) -> float:
