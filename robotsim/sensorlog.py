@@ -178,7 +178,28 @@ def _check_ticks(ticks) -> int:
 # ---------------------------------------------------------------- recording
 
 
-class RecordingDriver:
+class _TapeReadings:
+    """The readings half of a driver, served from a ``_Tape`` (the recorder's and the replay's alike)."""
+
+    _tape: _Tape
+
+    def odometry(self) -> Odometry:
+        return self._tape.odometry()
+
+    def yaw_rate(self) -> float:
+        return self._tape.yaw_rate()
+
+    def bumpers(self) -> tuple[bool, bool]:
+        return self._tape.bumpers()
+
+    def scan(self, sensor: str) -> Scan | None:
+        return self._tape.scan(sensor)
+
+    def dirt(self) -> float:
+        return self._tape.dirt()
+
+
+class RecordingDriver(_TapeReadings):
     """A :class:`RobotDriver` that passes everything through to ``driver`` and records it to ``path``.
 
     After every tick it reads all the wrapped driver reports (odometry, yaw
@@ -235,20 +256,6 @@ class RecordingDriver:
             self._driver.wait(1)
             self._record_row()
 
-    def odometry(self) -> Odometry:
-        return self._tape.odometry()
-
-    def yaw_rate(self) -> float:
-        return self._tape.yaw_rate()
-
-    def bumpers(self) -> tuple[bool, bool]:
-        return self._tape.bumpers()
-
-    def scan(self, sensor: str) -> Scan | None:
-        return self._tape.scan(sensor)
-
-    def dirt(self) -> float:
-        return self._tape.dirt()
 
     def close(self) -> None:
         """Write the log (once; later calls do nothing). Raises RoomError if it cannot be written."""
@@ -641,7 +648,7 @@ def _check_values(arrays: Mapping[str, np.ndarray], spec: HardwareSpec, path: st
 # ---------------------------------------------------------------- replay
 
 
-class LogDriver:
+class LogDriver(_TapeReadings):
     """A :class:`RobotDriver` that replays a sensor log (a path, or a :class:`SensorLog` already loaded).
 
     Readings are served with the semantics the recorder served them:
@@ -702,17 +709,3 @@ class LogDriver:
                     f"{rec}, the consumer asked {self._command}", self.log.path, "command")
         self._tape.row = row + ticks
 
-    def odometry(self) -> Odometry:
-        return self._tape.odometry()
-
-    def yaw_rate(self) -> float:
-        return self._tape.yaw_rate()
-
-    def bumpers(self) -> tuple[bool, bool]:
-        return self._tape.bumpers()
-
-    def scan(self, sensor: str) -> Scan | None:
-        return self._tape.scan(sensor)
-
-    def dirt(self) -> float:
-        return self._tape.dirt()
