@@ -17,6 +17,15 @@ error) where the belief expected under a quarter of it, in ``confirm``
 control periods running (one false alarm is not evidence), the belief was wrong (dirt came back, or the robot was not
 where it thought when it cleaned there); that cell's floor outside the
 brush is believed dirty again. Each such correction is counted.
+
+That rule is for rooms whose dirt comes back (``dirt_returns=True``). In a
+static room the same surprise means something else: the belief once swept
+floor the robot did not truly reach (wheel slip against an obstacle carries
+the estimate ahead of the body), and the sensor now finds that dirt as the
+brush truly passes; the sweep itself already puts that right, and
+re-dirtying the cell would wrong the rest of it (measured: under the
+realistic preset it did so twice in 200 primitives and changed the agent's
+path). So by default surprises are only counted (``surprises``).
 """
 
 from __future__ import annotations
@@ -32,7 +41,7 @@ class DirtBelief:
 
     def __init__(self, room, obstacles: np.ndarray, brush_radius: float, pixels_per_cell: int = 20,
                  dirty_threshold: float = DIRTY_THRESHOLD, sensor_floor: float = 0.0, confirm: int = 3,
-                 surprise_pixels: float = 5.0):
+                 surprise_pixels: float = 5.0, dirt_returns: bool = False):
         self.room = room
         self.obstacles = np.asarray(obstacles, dtype=bool)
         self.brush_radius = float(brush_radius)
@@ -41,6 +50,8 @@ class DirtBelief:
         res = room.cell_size / pixels_per_cell
         self.field = DirtField(room.free_mask(pixels_per_cell), res, room.n_cells, DirtConfig())
         self.confirm = int(confirm)
+        self.dirt_returns = bool(dirt_returns)
+        self.surprises = 0
         self.surprise_m2 = max(self.sensor_floor, surprise_pixels * self.field.pixel_area)
         self.corrections = 0
         self._surprises = 0
@@ -49,7 +60,7 @@ class DirtBelief:
     def reset(self, pose) -> None:
         """Every floor pixel dirty, then the brush disc under the robot at ``pose`` cleaned."""
         self.field.reset(np.random.default_rng(0))  # the 'full' layout draws nothing
-        self.corrections = self._surprises = 0
+        self.corrections = self._surprises = self.surprises = 0
         x, y = pose[0], pose[1]
         self.field.stamp(x, y, x, y, self.brush_radius, first=True)
         self._last = (x, y)
@@ -68,7 +79,9 @@ class DirtBelief:
             surprised = sensed_dirt > self.surprise_m2 and expected < 0.25 * sensed_dirt
             self._surprises = self._surprises + 1 if surprised else 0
             if self._surprises >= self.confirm:
-                self._redirty_cell(x, y)
+                self.surprises += 1
+                if self.dirt_returns:
+                    self._redirty_cell(x, y)
                 self._surprises = 0
         return expected
 

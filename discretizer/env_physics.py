@@ -181,7 +181,7 @@ class PhysicsCoverageEnv(gym.Env):
         info = {"cells": self.percept.cells.copy(), "position": self.percept.cell, "primitive": result,
                 "recoveries": int(getattr(getattr(self.est, "loc", None), "recoveries", 0)),
                 "localiser_updates": self.est.updates, "time_s": self.driver.time,
-                "belief_corrections": self.belief.corrections}
+                "belief_corrections": self.belief.corrections, "belief_surprises": self.belief.surprises}
         if self.truth is None:
             return info
         true = self._true_cells()

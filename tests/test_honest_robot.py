@@ -95,7 +95,7 @@ def test_kidnapped_robot_finds_itself_again():
 def test_dirt_belief_is_the_dirt_field_swept_along_the_estimate_and_the_sensor_corrects_it():
     room = load_room(ROOM30)
     obstacles = obstacle_cells(room, RobotConfig().radius)
-    belief = DirtBelief(room, obstacles, brush_radius=0.15, confirm=3)
+    belief = DirtBelief(room, obstacles, brush_radius=0.15, confirm=3, dirt_returns=True)
     truth = DirtField(room.free_mask(20), room.cell_size / 20, room.n_cells, DirtConfig())
     truth.reset(np.random.default_rng(0))
     path = [(0.6, 1.8), (1.0, 1.8), (1.4, 1.8), (1.8, 1.8)]  # along row 5, all floor
@@ -113,6 +113,12 @@ def test_dirt_belief_is_the_dirt_field_swept_along_the_estimate_and_the_sensor_c
     assert belief.corrections == 0 and belief.cell_dirt()[row, col] == before
     belief.sweep((1.8, 1.8), sensed_dirt=0.004)
     assert belief.corrections == 1 and belief.cell_dirt()[row, col] > before
+    # In a static room the same evidence is only counted: the sweep itself puts the cell right.
+    static = DirtBelief(room, obstacles, brush_radius=0.15, confirm=3)
+    static.reset((1.8, 1.8))
+    for _ in range(3):
+        static.sweep((1.8, 1.8), sensed_dirt=0.004)
+    assert static.surprises == 1 and static.corrections == 0
 
 
 def test_record_then_replay_gives_the_same_percepts_and_actions(tmp_path):
