@@ -31,3 +31,13 @@ def test_importing_the_library_loads_no_other_layer():
             "print(','.join(bad))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == ""
+
+
+def test_the_hardware_seam_imports_no_simulator():
+    # A real robot's driver implements robotsim.interface without pymunk, numba or OpenCV installed.
+    code = ("import sys\nimport robotsim.interface\n"
+            "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('pymunk', 'numba', 'cv2', 'robotsim.sim'))\n"
+            "bad += [m for m in sys.modules if m.startswith('robotsim.') and m != 'robotsim.interface']\n"
+            "print(','.join(bad))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == ""
