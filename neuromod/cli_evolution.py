@@ -25,6 +25,10 @@ def add_commands(sub) -> None:
     p.add_argument("--generations", type=_non_negative("--generations"), default=50,
                    help="generations after the initial one (default 50)")
     p.add_argument("--population", type=_positive("--population"), default=50, help="parents (default 50)")
+    p.add_argument("--tasks-per-eval", type=_positive("--tasks-per-eval"), default=1, metavar="K",
+                   help="score every genome on K maps and agent streams, the same K for a whole generation "
+                   "and redrawn each generation from --seed (parents re-scored beside their children), so "
+                   "selection rewards what carries over; 1 (default) is the paper's one task per run")
     add_train_config_args(p)
     p.add_argument("--seed", type=_non_negative("--seed"), required=True, help="evolution seed")
     p.add_argument("--workers", type=_positive("--workers"), default=None, help="local processes")
@@ -91,7 +95,7 @@ def cmd_evolve(args) -> int:
         world = World(n_obstacles=args.obstacles, wrap=not args.walled, placement=args.placement)
     strategy = StrategyParams(population=args.population, generations=args.generations).validate("command line")
     spec = EvolveSpec(world=world, seed=args.seed, runs=args.runs, map_seed=args.map_seed,
-                      strategy=strategy, cfg=cfg)
+                      strategy=strategy, cfg=cfg, tasks_per_eval=args.tasks_per_eval).validate()
     t0 = time.perf_counter()
     with executor(args.workers, args.scheduler) as pool:
         record = run_evolution(spec, out, pool, resume=args.resume is not None, progress=not args.quiet,

@@ -215,12 +215,25 @@ class GRNEvolution:
         self._pending = self._initial() if self.generation < 0 else self._children()
         return list(self._pending)
 
-    def tell(self, fitness) -> None:
+    def tell(self, fitness, parent_fitness=None) -> None:
+        """Fitness of the asked genomes; each child replaces its parent iff strictly lower.
+
+        ``parent_fitness`` re-scores the parents first, on the same tasks as
+        their children (needed when the tasks change from one generation to
+        the next, so that child and parent are compared on equal terms).
+        """
         if self._pending is None:
             raise RuntimeError("tell() without ask()")
         fitness = np.asarray(fitness, dtype=np.float64)
         if fitness.shape != (len(self._pending),) or not np.all(np.isfinite(fitness)):
             raise ValueError(f"need {len(self._pending)} finite fitness values, got {fitness!r}")
+        if parent_fitness is not None:
+            if self.generation < 0:
+                raise ValueError("the initial population has no parents to re-score")
+            parent_fitness = np.asarray(parent_fitness, dtype=np.float64)
+            if parent_fitness.shape != (len(self.population),) or not np.all(np.isfinite(parent_fitness)):
+                raise ValueError(f"need {len(self.population)} finite parent fitness values")
+            self.fitness = parent_fitness
         if self.generation < 0:
             self.population = self._pending
             self.fitness = fitness
@@ -370,10 +383,15 @@ def fitness_of(task: CoverageTask, genome: Genome) -> float:
     return train_with_genome(task, genome).fitness
 
 
-def fitness_batch(item: tuple[CoverageTask, list[Genome]]) -> list[float]:
-    """Picklable worker entry: the fitness of several genomes on one task."""
-    task, genomes = item
-    return [fitness_of(task, g) for g in genomes]
+def fitness_batch(item: tuple[CoverageTask | tuple[CoverageTask, ...], list[Genome]]) -> list[float]:
+    """Picklable worker entry: the fitness of several genomes on one task, or their mean over several.
+
+    The mean over one task is that task's fitness bit for bit (0 + f = f).
+    """
+    tasks, genomes = item
+    if isinstance(tasks, CoverageTask):
+        tasks = (tasks,)
+    return [sum(fitness_of(t, g) for t in tasks) / len(tasks) for g in genomes]
 
 
 def stability_check(task: CoverageTask, filt: StabilityFilter) -> Callable[[Genome], bool]:

@@ -51,10 +51,27 @@ class EvolveSpec:
     strategy: StrategyParams = StrategyParams()
     cfg: TrainConfig = TrainConfig()
     stability: StabilityFilter = StabilityFilter()
+    tasks_per_eval: int = 1  # K > 1: every genome is scored on K tasks redrawn each generation
 
     def tasks(self) -> list[CoverageTask]:
+        """Each run's own task: its fitness task when K = 1, and its stability filter's always."""
         return [CoverageTask(self.world, self.cfg, self.first_env_seed + r, self.map_seed)
                 for r in range(self.runs)]
+
+    def generation_tasks(self, run: int, generation: int) -> tuple[CoverageTask, ...]:
+        """The tasks every genome of ``run`` is scored on in ``generation`` (0: the initial population).
+
+        K = 1 is the paper's evolution: the run's own task, every generation.
+        K > 1 draws K distinct env seeds (each a map and an agent stream) from
+        ``SeedSequence(seed, spawn_key=(run, TASK_DRAW_KEY, generation))`` in
+        ``GENERALIST_ENV_SEEDS``, a range no other command trains or selects on.
+        """
+        if self.tasks_per_eval == 1:
+            return (self.tasks()[run],)
+        rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(run, TASK_DRAW_KEY, generation)))
+        lo, hi = GENERALIST_ENV_SEEDS
+        seeds = lo + rng.choice(hi - lo, size=self.tasks_per_eval, replace=False)
+        return tuple(CoverageTask(self.world, self.cfg, int(s), self.map_seed) for s in seeds)
 
     def to_dict(self) -> dict:
         world = asdict(self.world)
@@ -65,7 +82,23 @@ class EvolveSpec:
         return {"version": __version__, "seed": self.seed, "runs": self.runs,
                 "first_env_seed": self.first_env_seed, "map_seed": self.map_seed, "world": world,
                 "strategy": self.strategy.to_dict(), "train": self.cfg.to_dict(), "stability": stability,
-                "warmup_steps": WARMUP_STEPS, "grn_steps_per_action": STEPS_PER_ACTION}
+                "warmup_steps": WARMUP_STEPS, "grn_steps_per_action": STEPS_PER_ACTION,
+                # Only K > 1 is recorded, so checkpoints of the paper's evolution stay resumable.
+                **({"tasks_per_eval": self.tasks_per_eval,
+                    "task_draw": {"seed": self.seed, "spawn_key": ["run", TASK_DRAW_KEY, "generation"],
+                                  "env_seeds": list(GENERALIST_ENV_SEEDS)}}
+                   if self.tasks_per_eval != 1 else {})}
+
+    def validate(self) -> EvolveSpec:
+        if not (isinstance(self.tasks_per_eval, int) and 1 <= self.tasks_per_eval <= MAX_TASKS_PER_EVAL):
+            raise InputError(f"must be an integer in [1, {MAX_TASKS_PER_EVAL}], got {self.tasks_per_eval!r}",
+                             None, "--tasks-per-eval")
+        return self
+
+
+TASK_DRAW_KEY = 1  # spawn-key slot that sets the task draws apart from run r's own stream (spawn_key (r,))
+GENERALIST_ENV_SEEDS = (100_000, 1_100_000)  # env seeds drawn for K > 1: disjoint from Table II and ablations
+MAX_TASKS_PER_EVAL = 100
 
 
 def _file_digest(path: str) -> str:
@@ -140,6 +173,9 @@ def _write_run_files(out, spec: EvolveSpec, runs: list[GRNEvolution], started: s
         folder.mkdir(exist_ok=True)
         meta = {"seed": spec.seed, "run": r, "env_seed": spec.first_env_seed + r, "version": __version__,
                 "started": started}
+        if spec.tasks_per_eval > 1:
+            meta["tasks_per_eval"] = spec.tasks_per_eval
+            meta["last_env_seeds"] = es.history[-1]["env_seeds"]
         write_atomic(folder / "fitness.csv", _fitness_csv(meta, es.history))
         genome, fit = es.best()
         write_atomic(folder / "best_genome.json", genome.to_json(meta={
@@ -169,6 +205,7 @@ def run_evolution(spec: EvolveSpec, out, pool, resume: bool = False, progress: b
     (tests) returns None after that many generations of this call, as a kill would.
     """
     out = Path(out)
+    spec.validate()
     config = spec.to_dict()
     tasks = spec.tasks()
     accepts = [stability_check(t, spec.stability) for t in tasks]
@@ -193,28 +230,41 @@ def run_evolution(spec: EvolveSpec, out, pool, resume: bool = False, progress: b
         es.accept = a
 
     pop, gens = spec.strategy.population, spec.strategy.generations
-    per_run = pop * (gens + 1)
-    done_evals = sum(pop * (es.generation + 1) for es in runs)
+    k = spec.tasks_per_eval
+    per_gen = pop * k * (2 if k > 1 else 1)  # training sessions per later generation (parents re-scored)
+
+    def trainings(generation: int) -> int:  # sessions done once ``generation`` has been told
+        return 0 if generation < 0 else pop * k + generation * per_gen
+
+    per_run = trainings(gens)
+    done_evals = sum(trainings(es.generation) for es in runs)
     t0 = time.perf_counter()
     chunk = max(1, -(-pop // 2))
     steps_done = 0
-    with tqdm(total=per_run * spec.runs, initial=done_evals, desc=f"evolve seed {spec.seed}", unit="GRN",
+    with tqdm(total=per_run * spec.runs, initial=done_evals, desc=f"evolve seed {spec.seed}", unit="training",
               disable=not progress, leave=False) as bar:
         while not all(es.done for es in runs):
             if stop_after is not None and steps_done >= stop_after:
                 return None
             active = [r for r, es in enumerate(runs) if not es.done]
             asked = {r: runs[r].ask() for r in active}
-            items = [(r, i, asked[r][i:i + chunk]) for r in active for i in range(0, len(asked[r]), chunk)]
-            futures = {pool.submit(fitness_batch, (tasks[r], genomes)): (r, i, len(genomes))
+            gen_tasks = {r: spec.generation_tasks(r, runs[r].generation + 1) for r in active}
+            # With tasks redrawn every generation the parents are scored again beside their children.
+            rescore = {r: spec.tasks_per_eval > 1 and runs[r].generation >= 0 for r in active}
+            batch = {r: asked[r] + (runs[r].population if rescore[r] else []) for r in active}
+            items = [(r, i, batch[r][i:i + chunk]) for r in active for i in range(0, len(batch[r]), chunk)]
+            futures = {pool.submit(fitness_batch, (gen_tasks[r], genomes)): (r, i, len(genomes))
                        for r, i, genomes in items}
-            fitness = {r: [None] * len(asked[r]) for r in active}
+            fitness = {r: [None] * len(batch[r]) for r in active}
             for fut in as_completed(futures):
                 r, i, n = futures[fut]
                 fitness[r][i:i + n] = fut.result()
-                bar.update(n)
+                bar.update(n * len(gen_tasks[r]))
             for r in active:
-                runs[r].tell(fitness[r])
+                n = len(asked[r])
+                runs[r].tell(fitness[r][:n], fitness[r][n:] if rescore[r] else None)
+                if spec.tasks_per_eval > 1:
+                    runs[r].history[-1]["env_seeds"] = [t.env_seed for t in gen_tasks[r]]
             steps_done += 1
             write_json(out / CHECKPOINT, {"config": config, "started": started,
                                           "runs": [es.state_dict() for es in runs]})
