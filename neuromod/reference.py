@@ -4,7 +4,9 @@ It takes the same pre-drawn random numbers as ``neuromod.sarsa._train``,
 plays the grid with plain lists, and steps ``neuromod.agent.SarsaAgent``
 (traces in a dict over every pair visited this episode; nothing is ever
 pruned). It must produce the identical Q-table. Modulation by a GRN goes
-through ``grn_step(inputs) -> (alpha, gamma, lam)``, a plain callable.
+through ``grn_step(inputs) -> (alpha, gamma, lam)``, a plain callable;
+``SequenceParams`` and ``TableParams`` are such callables for the kernel's
+per-step and per-input-state modes.
 """
 
 from __future__ import annotations
@@ -12,9 +14,44 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from neuromod.agent import FixedParams, SarsaAgent
-from neuromod.grid import CLEAN, DIRTY, OBSTRUCTED, VIEW_OFFSETS
+from neuromod.grid import CLEAN, DIRTY, OBSTRUCTED, VIEW_LEN, VIEW_OFFSETS
+from neuromod.sarsa import input_state_of
 
 MOVES = [(-1, 0), (0, 1), (1, 0), (0, -1)]
+
+
+class SequenceParams:
+    """alpha, gamma, lambda read in order from seq[episode][step].
+
+    The agent also asks at every episode start (its answer then sets no
+    update), so each episode makes steps + 1 calls, the first of them unused.
+    """
+
+    def __init__(self, seq):
+        self.seq = [[tuple(map(float, p)) for p in episode] for episode in seq]
+        self.calls = 0
+
+    def __call__(self, inputs):
+        per_episode = len(self.seq[0]) + 1
+        ep, t = divmod(self.calls, per_episode)
+        self.calls += 1
+        return self.seq[ep][t - 1] if t > 0 else (0.0, 0.0, 0.0)
+
+
+class TableParams:
+    """alpha, gamma, lambda looked up by the GRN's input state (reward, dirty count, obstructed count)."""
+
+    def __init__(self, table):
+        self.table = {}
+        for reward in (0, 1):
+            for dirty in range(VIEW_LEN + 1):
+                for blocked in range(VIEW_LEN + 1 - dirty):
+                    key = (reward, dirty, blocked)
+                    self.table[key] = tuple(map(float, table[input_state_of((reward, dirty / 8, blocked / 8))]))
+
+    def __call__(self, inputs):
+        reward, dirty, blocked = inputs
+        return self.table[(int(reward), round(dirty * VIEW_LEN), round(blocked * VIEW_LEN))]
 
 
 def cell(cells, r, c, wrap):

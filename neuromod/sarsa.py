@@ -10,6 +10,12 @@ S', choose A' epsilon-greedily, delta = R + gamma Q(S', A') - Q(S, A),
 e(S, A) += 1, then Q += alpha delta e and e *= gamma lambda for every pair.
 Episodes are cut at the step limit without a terminal state, so the last
 update still bootstraps from Q(S', A'). Greedy ties are broken uniformly.
+
+Where alpha, gamma, lambda come from (``mode``): fixed; a GRN stepped before
+every action; a given per-step sequence (the ablations' shuffled GRN trace);
+or a table indexed by the GRN's input state (reward, dirty and obstructed
+counts of the 8 view cells), which keeps the dependence on perception and
+drops the network's own dynamics.
 """
 
 from __future__ import annotations
@@ -19,6 +25,17 @@ from numba import njit
 
 from neuromod.grid import CLEAN, DIRTY, MOVES, N_ACTIONS, OBSTRUCTED, VIEW_LEN, cell_at, encode_view, read_view
 from neuromod.grn import _grn_outputs, _grn_steps
+
+MODE_FIXED, MODE_GRN, MODE_SEQUENCE, MODE_TABLE = 0, 1, 2, 3
+# The GRN's input state: reward (0 or 1) x dirty cells (0-8) x obstructed cells (0-8) of the view.
+N_INPUT_STATES = 2 * (VIEW_LEN + 1) * (VIEW_LEN + 1)
+
+
+def input_state_of(inputs) -> int:
+    """Index in [0, N_INPUT_STATES) of the GRN inputs (reward, dirty fraction, obstructed fraction)."""
+    reward, dirty, blocked = inputs
+    return (int(round(reward)) * (VIEW_LEN + 1) + int(round(dirty * VIEW_LEN))) * (VIEW_LEN + 1) \
+        + int(round(blocked * VIEW_LEN))
 
 
 @njit(cache=True)
@@ -62,17 +79,35 @@ def _view_fractions(view, inputs):
 
 
 @njit(cache=True)
-def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, use_grn, fixed, W, conc, delta, n_inputs,
-           grn_steps, trace_floor, cleaned, params_log, log_params):
+def _input_state(view, reward):
+    dirty = 0
+    blocked = 0
+    for i in range(VIEW_LEN):
+        if view[i] == DIRTY:
+            dirty += 1
+        elif view[i] == OBSTRUCTED:
+            blocked += 1
+    r = 1 if reward > 0.0 else 0
+    return (r * (VIEW_LEN + 1) + dirty) * (VIEW_LEN + 1) + blocked
+
+
+@njit(cache=True)
+def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc, delta, n_inputs,
+           grn_steps, param_seq, param_table, trace_floor, cleaned, params_log, inputs_log, log_params):
     """Run len(dirt) episodes of len(rand[0]) - 1 steps each, updating Q in place.
 
     obstacles (10, 10) bool; dirt (E, 10, 10) bool, the dirt at each episode
     start; starts (E, 2) start cells; rand (E, T + 1, 2) uniforms, row t for
-    the choice of the t-th action; fixed (3,) alpha, gamma, lambda when not
-    use_grn; W, conc, delta the GRN (conc advanced in place, so it carries
-    across episodes); trace_floor > 0 drops traces below it (0: exact).
-    Writes cleaned (E,) and, when log_params, params_log (E, T, 3).
+    the choice of the t-th action. The update of step t uses alpha, gamma,
+    lambda from ``mode``: MODE_FIXED fixed (3,); MODE_GRN the GRN W, conc,
+    delta (conc advanced in place, so it carries across episodes), stepped on
+    the reward and view that step t produced; MODE_SEQUENCE param_seq[ep, t];
+    MODE_TABLE param_table[input state of that reward and view].
+    trace_floor > 0 drops traces below it (0: exact). Writes cleaned (E,)
+    and, when log_params, params_log (E, T, 3) and inputs_log (E, T), the
+    input state each step's parameters were set from.
     """
+    use_grn = mode == MODE_GRN
     n_rows, n_cols = obstacles.shape
     n_episodes = rand.shape[0]
     n_steps = rand.shape[1] - 1
@@ -128,6 +163,13 @@ def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, use_grn, fixed, W, c
                 _view_fractions(view, inputs)
                 _grn_steps(W, conc, n_inputs, inputs, delta, grn_steps, scratch)
                 _grn_outputs(conc, first_output, params)
+            elif mode == MODE_SEQUENCE:
+                for i in range(3):
+                    params[i] = param_seq[ep, t, i]
+            elif mode == MODE_TABLE:
+                row_p = _input_state(view, reward)
+                for i in range(3):
+                    params[i] = param_table[row_p, i]
             a2 = _choose(Qf, s2, rand[ep, t + 1, 0], rand[ep, t + 1, 1], epsilon)
             alpha = params[0]
             gamma = params[1]
@@ -136,6 +178,7 @@ def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, use_grn, fixed, W, c
                 params_log[ep, t, 0] = alpha
                 params_log[ep, t, 1] = gamma
                 params_log[ep, t, 2] = params[2]
+                inputs_log[ep, t] = _input_state(view, reward)
             k = s * N_ACTIONS + a
             td = reward + gamma * Qf[s2 * N_ACTIONS + a2] - Qf[k]
             p = trace_pos[k]

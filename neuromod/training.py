@@ -15,7 +15,7 @@ import numpy as np
 from neuromod.errors import InputError
 from neuromod.grid import N_ACTIONS, N_STATES
 from neuromod.maps import SIZE, GridMap, reachable
-from neuromod.sarsa import _train
+from neuromod.sarsa import MODE_FIXED, MODE_GRN, MODE_SEQUENCE, MODE_TABLE, N_INPUT_STATES, _train
 
 STARTS = ("random", "fixed")
 DENOMINATORS = ("all", "reachable")
@@ -102,6 +102,7 @@ class TrainResult:
     cleaned: np.ndarray  # (E,) dirt cleaned per episode
     present: np.ndarray  # (E,) dirt in the denominator per episode
     params_log: np.ndarray | None = field(default=None, repr=False)  # (E, T, 3) alpha, gamma, lambda
+    inputs_log: np.ndarray | None = field(default=None, repr=False)  # (E, T) GRN input state of each step
 
     @property
     def per_episode(self) -> np.ndarray:
@@ -139,20 +140,42 @@ def check_params(alpha: float, gamma: float, lam: float, source: str | None = No
     return np.array([alpha, gamma, lam], dtype=np.float64)
 
 
+def _param_array(values, shape: tuple, name: str) -> np.ndarray:
+    arr = np.ascontiguousarray(values, dtype=np.float64)
+    if arr.shape != shape:
+        raise ValueError(f"{name} has shape {arr.shape}, expected {shape}")
+    if not (np.all(np.isfinite(arr)) and arr.min() >= 0.0 and arr.max() <= 1.0):
+        raise ValueError(f"{name} must hold values in [0, 1]")
+    return arr
+
+
 def train_agent(grid_map: GridMap, cfg: TrainConfig, seed: int, params=(0.5, 0.5, 0.5),
                 modulation: Modulation | None = None, record_params: bool = False,
-                episodes: Episodes | None = None) -> TrainResult:
+                episodes: Episodes | None = None, param_seq: np.ndarray | None = None,
+                param_table: np.ndarray | None = None) -> TrainResult:
     """Train a fresh agent for ``cfg.episodes`` episodes.
 
     ``params`` is a fixed (alpha, gamma, lambda); with ``modulation`` the GRN
     sets them before every action instead, its state carrying across episodes
-    (``modulation.conc`` is copied, not changed).
+    (``modulation.conc`` is copied, not changed). ``param_seq`` (E, T, 3)
+    gives the parameters of every step; ``param_table`` (N_INPUT_STATES, 3)
+    gives them per GRN input state (``neuromod.sarsa.input_state_of``).
+    At most one of the three is given.
     """
     fixed = check_params(*params)
+    if sum(x is not None for x in (modulation, param_seq, param_table)) > 1:
+        raise ValueError("give at most one of modulation, param_seq, param_table")
     eps = episodes if episodes is not None else draw_episodes(grid_map, cfg, seed)
     Q = np.full((N_STATES, N_ACTIONS), float(cfg.q_init))
     cleaned = np.zeros(cfg.episodes, dtype=np.int64)
     log = np.zeros((cfg.episodes, cfg.steps, 3) if record_params else (1, 1, 3))
+    inputs_log = np.zeros((cfg.episodes, cfg.steps) if record_params else (1, 1), dtype=np.int64)
+    seq = np.zeros((1, 1, 3)) if param_seq is None else _param_array(param_seq, (cfg.episodes, cfg.steps, 3),
+                                                                     "param_seq")
+    table = np.zeros((1, 3)) if param_table is None else _param_array(param_table, (N_INPUT_STATES, 3),
+                                                                      "param_table")
+    mode = (MODE_GRN if modulation is not None else MODE_SEQUENCE if param_seq is not None
+            else MODE_TABLE if param_table is not None else MODE_FIXED)
     if modulation is None:
         W = np.zeros((1, 1))
         conc = np.zeros(1)
@@ -161,9 +184,8 @@ def train_agent(grid_map: GridMap, cfg: TrainConfig, seed: int, params=(0.5, 0.5
         W, conc = modulation.W, modulation.conc.copy()
         delta, n_inputs, grn_steps = modulation.delta, modulation.n_inputs, modulation.steps_per_action
     _train(grid_map.obstacles, grid_map.wrap, eps.dirt, eps.starts, eps.rand, float(cfg.epsilon), Q,
-           modulation is not None, fixed, W, conc, float(delta), int(n_inputs), int(grn_steps),
-           float(cfg.trace_floor), cleaned, log, record_params)
-    if record_params and modulation is None:
-        log[:] = fixed
+           mode, fixed, W, conc, float(delta), int(n_inputs), int(grn_steps), seq, table,
+           float(cfg.trace_floor), cleaned, log, inputs_log, record_params)
     return TrainResult(Q=Q, cleaned=cleaned, present=eps.present,
-                       params_log=log if record_params else None)
+                       params_log=log if record_params else None,
+                       inputs_log=inputs_log if record_params else None)
