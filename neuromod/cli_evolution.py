@@ -66,6 +66,41 @@ def add_commands(sub) -> None:
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.set_defaults(func=cmd_train_grn)
 
+    p = sub.add_parser("ablation", help="does dynamic modulation matter? each GRN against its ablations and "
+                       "the best fixed parameters, on held-out seeds",
+                       description="For each genome and setting, train on evaluation seeds no genome or "
+                       "baseline was selected on: the GRN as evolved; frozen at its own mean alpha, gamma, "
+                       "lambda; frozen at its mean per input state; its parameters shuffled in time; the best "
+                       "fixed triple on the paper's grid {0.1..1} and on the extended grid {0..1} (both chosen "
+                       "on separate selection seeds). Paired Wilcoxon tests with Holm's correction. Writes "
+                       "ablation.csv, ablation.md, ablation.json and ablation_{train,test}.png.")
+    p.add_argument("--genome", type=Path, action="append", default=None, metavar="FILE",
+                   help="genome JSON, repeatable (default: every file in assets/genomes/)")
+    p.add_argument("--obstacles", default=None, metavar="N[,N...]",
+                   help="random maps with these obstacle counts (default 0,15,30,45; none with --map alone)")
+    room = p.add_mutually_exclusive_group()
+    room.add_argument("--walled", action="store_true", help="walled rooms only (default: torus and walled)")
+    room.add_argument("--torus", action="store_true", help="the paper's torus only")
+    p.add_argument("--map", type=Path, action="append", default=None, metavar="FILE",
+                   help="a map file as a setting of its own, repeatable")
+    p.add_argument("--placement", choices=("uniform", "connected"), default="uniform")
+    p.add_argument("--seeds", type=_positive("--seeds"), default=25, help="evaluation seeds (default 25)")
+    p.add_argument("--first-seed", type=_non_negative("--first-seed"), default=None,
+                   help="first evaluation seed (default 5000)")
+    p.add_argument("--selection-seeds", type=_positive("--selection-seeds"), default=5,
+                   help="seeds the fixed baselines are chosen on (default 5)")
+    p.add_argument("--first-selection-seed", type=_non_negative("--first-selection-seed"), default=None,
+                   help="first selection seed (default 6000)")
+    p.add_argument("--seed", type=_non_negative("--seed"), default=0, help="seed of the shuffles and bootstraps")
+    p.add_argument("--bootstrap", type=_positive("--bootstrap"), default=10_000,
+                   help="bootstrap resamples per interval (default 10000)")
+    add_train_config_args(p)
+    p.add_argument("--workers", type=_positive("--workers"), default=None, help="local processes")
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address (needs neuromod[cluster])")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.set_defaults(func=cmd_ablation)
+
 
 def _argv(args):
     return list(args.argv) if getattr(args, "argv", None) is not None else sys.argv[1:]
@@ -148,4 +183,59 @@ def cmd_train_grn(args) -> int:
     print(f"{args.genome}: {genome.size} proteins on map {grid_map.name}, seed {args.seed}")
     print(f"  train score {result.train_score:.4f}   test score {score:.4f}   fitness {result.fitness:.3f}")
     print(f"  mean alpha {m[0]:.3f}, gamma {m[1]:.3f}, lambda {m[2]:.3f} -> {out}/result.json")
+    return 0
+
+
+def _obstacle_list(text: str) -> tuple[int, ...]:
+    try:
+        values = tuple(int(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise InputError(f"must be comma-separated integers, got {text!r}", None, "--obstacles") from None
+    if not values or any(not 0 <= v < 100 for v in values) or len(set(values)) != len(values):
+        raise InputError(f"must be distinct obstacle counts in [0, 99], got {text!r}", None, "--obstacles")
+    return values
+
+
+def cmd_ablation(args) -> int:
+    from neuromod.ablation import (
+        DEFAULT_OBSTACLES,
+        FIRST_EVAL_SEED,
+        FIRST_SELECTION_SEED,
+        Setting,
+        check_seeds,
+        default_genomes,
+        default_settings,
+        load_genomes,
+        run_ablation,
+    )
+    from neuromod.cli import _prepare_out, train_config_from
+    from neuromod.maps import load_map
+    from neuromod.parallel import executor
+    from neuromod.sweep import World
+
+    cfg = train_config_from(args)
+    genomes = load_genomes(args.genome if args.genome else default_genomes())
+    rooms = ("walled",) if args.walled else ("torus",) if args.torus else ("torus", "walled")
+    settings = []
+    if args.obstacles is not None or not args.map:
+        obstacles = _obstacle_list(args.obstacles) if args.obstacles is not None else DEFAULT_OBSTACLES
+        settings += default_settings(obstacles, rooms, args.placement)
+    for path in args.map or []:
+        load_map(path)  # fail now on a bad file, not in a worker
+        settings.append(Setting(World(map_file=str(path))))
+    if len({s.key for s in settings}) != len(settings):
+        raise InputError("two settings share a name (map files with the same stem?)", None, "--map")
+    first = FIRST_EVAL_SEED if args.first_seed is None else args.first_seed
+    first_sel = FIRST_SELECTION_SEED if args.first_selection_seed is None else args.first_selection_seed
+    eval_seeds = list(range(first, first + args.seeds))
+    selection_seeds = list(range(first_sel, first_sel + args.selection_seeds))
+    check_seeds(eval_seeds, selection_seeds)
+    out = _prepare_out(args.out)
+    with executor(args.workers, args.scheduler) as pool:
+        result = run_ablation(genomes, settings, cfg, eval_seeds, selection_seeds, out, pool, seed=args.seed,
+                              n_boot=args.bootstrap, progress=not args.quiet, command=_argv(args),
+                              workers=args.workers, scheduler=args.scheduler)
+    print(result["markdown"])
+    print(f"{len(result['rows'])} runs in {result['wall_s']:.1f} s -> {out}/ablation.md, ablation.csv, "
+          "ablation.json, ablation_train.png, ablation_test.png")
     return 0

@@ -99,6 +99,9 @@ class EvolveSpec:
 TASK_DRAW_KEY = 1  # spawn-key slot that sets the task draws apart from run r's own stream (spawn_key (r,))
 GENERALIST_ENV_SEEDS = (100_000, 1_100_000)  # env seeds drawn for K > 1: disjoint from Table II and ablations
 MAX_TASKS_PER_EVAL = 100
+# The generalist shipped from a K > 1 evolution is the run-best genome with the highest mean training
+# score on these env seeds, on which no genome was evolved (and which the ablation never evaluates on).
+GENERALIST_SELECTION_SEEDS = range(4000, 4020)
 
 
 def _file_digest(path: str) -> str:

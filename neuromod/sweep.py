@@ -21,7 +21,8 @@ from neuromod.parallel import run_ordered
 from neuromod.scenarios import scenarios_for, test_score
 from neuromod.training import Episodes, TrainConfig, draw_episodes, train_agent
 
-DEFAULT_VALUES = tuple(round(0.1 * i, 1) for i in range(1, 11))
+DEFAULT_VALUES = tuple(round(0.1 * i, 1) for i in range(1, 11))  # the paper's grid {0.1, ..., 1}
+EXTENDED_VALUES = (0.0,) + DEFAULT_VALUES  # with the corner the paper leaves out: 11^3 = 1331 triples
 COLUMNS = ("alpha", "gamma", "lam", "seed", "train_score", "test_score")
 PARAMS = ("alpha", "gamma", "lam")
 

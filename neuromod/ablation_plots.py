@@ -1,0 +1,50 @@
+"""The ablation figure: per setting, each ablation's paired difference from the dynamic GRN, seed by seed."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from neuromod.plots import plt, save_figure
+
+
+def ablation_figure(rows: list[dict], settings, column: str, path: Path) -> None:
+    """One panel per setting; per ablation a box of (ablation - dynamic) over seeds, one colour per genome."""
+    from neuromod.ablation import ABLATIONS, SHORT
+
+    genomes = sorted({r["genome"] for r in rows if r["genome"]})
+    by = {(r["genome"], r["setting"], r["agent"], r["seed"]): r[column] for r in rows}
+    n = len(settings)
+    cols = min(4, n)
+    nrows = -(-n // cols)
+    fig, axes = plt.subplots(nrows, cols, figsize=(3.6 * cols, 3.2 * nrows), sharey=True, squeeze=False)
+    width = 0.8 / max(1, len(genomes))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for ax, st in zip(axes.flat, settings):
+        for gi, g in enumerate(genomes):
+            seeds = sorted(k[3] for k in by if k[:3] == (g, st.key, "dynamic"))
+            data = []
+            for agent in ABLATIONS:
+                owner = "" if agent.endswith("grid_best") else g
+                data.append([by[(owner, st.key, agent, s)] - by[(g, st.key, "dynamic", s)] for s in seeds])
+            pos = np.arange(len(ABLATIONS)) + (gi - (len(genomes) - 1) / 2) * width
+            ax.boxplot(data, positions=pos, widths=width * 0.9, patch_artist=True, showfliers=False,
+                       boxprops={"facecolor": colors[gi % len(colors)], "alpha": 0.45},
+                       medianprops={"color": "black"})
+            for p, d in zip(pos, data):
+                ax.plot(np.full(len(d), p), d, ".", color=colors[gi % len(colors)], ms=3)
+        ax.axhline(0.0, color="gray", lw=0.8)
+        ax.set_title(st.label, fontsize=9)
+        ax.set_xticks(np.arange(len(ABLATIONS)), [SHORT[a] for a in ABLATIONS], rotation=40, ha="right",
+                      fontsize=7)
+    for ax in axes.flat[n:]:
+        ax.set_visible(False)
+    for ax in axes[:, 0]:
+        ax.set_ylabel(f"{column.replace('_', ' ')}: ablation − dynamic")
+    handles = [plt.Rectangle((0, 0), 1, 1, color=colors[i % len(colors)], alpha=0.45) for i in range(len(genomes))]
+    fig.legend(handles, genomes, loc="upper right", fontsize=8)
+    fig.suptitle("Paired differences from the dynamic GRN, per seed (below 0: the dynamic GRN scores higher)",
+                 fontsize=10)
+    fig.tight_layout()
+    save_figure(fig, path)
