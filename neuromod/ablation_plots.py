@@ -43,8 +43,8 @@ def ablation_figure(rows: list[dict], settings, column: str, path: Path) -> None
     for ax in axes[:, 0]:
         ax.set_ylabel(f"{column.replace('_', ' ')}: ablation − dynamic")
     handles = [plt.Rectangle((0, 0), 1, 1, color=colors[i % len(colors)], alpha=0.45) for i in range(len(genomes))]
-    fig.legend(handles, genomes, loc="upper right", fontsize=8)
+    fig.legend(handles, genomes, loc="lower center", ncol=max(1, len(genomes)), fontsize=8)
     fig.suptitle("Paired differences from the dynamic GRN, per seed (below 0: the dynamic GRN scores higher)",
                  fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
     save_figure(fig, path)
