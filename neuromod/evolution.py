@@ -394,6 +394,13 @@ def fitness_batch(item: tuple[CoverageTask | tuple[CoverageTask, ...], list[Geno
     return [sum(fitness_of(t, g) for t in tasks) / len(tasks) for g in genomes]
 
 
+def cross_train_scores(item: tuple[dict | Genome, list[CoverageTask]]) -> list[float]:
+    """Training score of one genome on each task (a worker entry; the genome as a dict or a Genome)."""
+    genome, tasks = item
+    genome = genome if isinstance(genome, Genome) else genome_from_dict(genome)
+    return [train_with_genome(task, genome).train_score for task in tasks]
+
+
 def stability_check(task: CoverageTask, filt: StabilityFilter) -> Callable[[Genome], bool]:
     short = replace(task, cfg=replace(task.cfg, episodes=filt.episodes))
 

@@ -26,6 +26,7 @@ from neuromod.evolution import (
     WARMUP_STEPS,
     CoverageTask,
     GRNEvolution,
+    cross_train_scores,
     StabilityFilter,
     StrategyParams,
     _prepared,
@@ -274,6 +275,10 @@ def run_evolution(spec: EvolveSpec, out, pool, resume: bool = False, progress: b
             _write_run_files(out, spec, runs, started)
 
     result = _final_scores(spec, tasks, runs)
+    if spec.tasks_per_eval > 1:
+        generalist = select_generalist(spec, runs, pool, started)
+        write_atomic(out / GENERALIST_FILE, json.dumps(generalist, indent=2) + "\n")
+        result["generalist"] = {"file": GENERALIST_FILE, **generalist["meta"]["selection"]}
     record = {"version": __version__, "seed": spec.seed, "started": started, "config": config,
               "command": command, **result,
               "timing": {"wall_s_this_call": time.perf_counter() - t0,
@@ -302,3 +307,32 @@ def _final_scores(spec: EvolveSpec, tasks: list[CoverageTask], runs: list[GRNEvo
     return {"runs": rows, "summary": {"train_mean": float(np.mean(train)), "train_std": _sample_sd(train),
                                       "test_mean": float(np.mean(test)), "test_std": _sample_sd(test),
                                       "best_fitness_mean": float(np.mean([r["best_fitness"] for r in rows]))}}
+
+
+GENERALIST_FILE = "best_generalist.json"
+
+
+def select_generalist(spec: EvolveSpec, runs: list[GRNEvolution], pool, started: str) -> dict:
+    """The run-best genome with the highest mean training score on GENERALIST_SELECTION_SEEDS.
+
+    Those env seeds (maps and agent streams) are disjoint from every task the
+    evolution drew, so the choice rewards what carries over, not what was
+    tuned; the genome file's ``meta`` records the rule and the scores.
+    """
+    tasks = [CoverageTask(spec.world, spec.cfg, s, spec.map_seed) for s in GENERALIST_SELECTION_SEEDS]
+    bests = [es.best()[0] for es in runs]
+    futures = [pool.submit(cross_train_scores, (g, tasks)) for g in bests]
+    scores = np.array([f.result() for f in futures])  # (run, selection task)
+    i = int(np.argmax(scores.mean(axis=1)))
+    chosen = json.loads(bests[i].to_json())
+    chosen["meta"] = {
+        "source": f"neuromod evolve --tasks-per-eval {spec.tasks_per_eval}, run {i} of {spec.runs}",
+        "version": __version__, "evolution_seed": spec.seed, "started": started, "run": i,
+        "config": spec.to_dict(),
+        "selection": {"rule": "highest mean training score over the selection env seeds",
+                      "env_seeds": [GENERALIST_SELECTION_SEEDS.start, GENERALIST_SELECTION_SEEDS.stop - 1],
+                      "mean_train": float(scores[i].mean()), "std_train": _sample_sd(scores[i]),
+                      "mean_train_per_run": [float(x) for x in scores.mean(axis=1)],
+                      "best_fitness": runs[i].best()[1]},
+    }
+    return chosen

@@ -24,7 +24,7 @@ from scipy.stats import mannwhitneyu
 
 from neuromod import __version__
 from neuromod.errors import InputError
-from neuromod.evolution import CoverageTask, StrategyParams, train_with_genome
+from neuromod.evolution import CoverageTask, StrategyParams, cross_train_scores, train_with_genome
 from neuromod.evolve_run import EvolveSpec, check_resumable, run_evolution
 from neuromod.grn import Genome, genome_text
 from neuromod.io import write_atomic, write_json
@@ -263,13 +263,6 @@ def _markdown_held_out(rows, stats) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _cross_scores(item) -> list[float]:
-    """Training score of one genome on each task (a worker entry)."""
-    genome_dict, tasks = item
-    genome = Genome.from_json(genome_dict)
-    return [train_with_genome(task, genome).train_score for task in tasks]
-
-
 def _portable_genome(spec: EvolveSpec, evo_dir: Path, grn_runs: list[dict], pool, budget: Budget,
                      seed: int) -> dict:
     """The run-best genome that trains best on every run's task, not only its own.
@@ -283,7 +276,7 @@ def _portable_genome(spec: EvolveSpec, evo_dir: Path, grn_runs: list[dict], pool
     genomes = [json.loads((evo_dir / r["genome"]).read_text()) for r in grn_runs]
     for g in genomes:
         g.pop("meta", None)
-    futures = [pool.submit(_cross_scores, (g, tasks)) for g in genomes]
+    futures = [pool.submit(cross_train_scores, (g, tasks)) for g in genomes]
     scores = np.array([f.result() for f in futures])  # (genome, task)
     i = int(np.argmax(scores.mean(axis=1)))
     own = float(np.mean(np.diag(scores)))

@@ -114,3 +114,26 @@ def test_cli_tasks_per_eval_bad_value(tmp_path, capsys):
     assert not (tmp_path / "e").exists()
     assert main(base + ["--tasks-per-eval", "2"]) == 0
     assert json.loads((tmp_path / "e" / "result.json").read_text())["config"]["tasks_per_eval"] == 2
+
+
+def test_generalist_is_the_run_best_that_trains_best_on_the_selection_seeds(tmp_path):
+    from neuromod.evolution import CoverageTask, cross_train_scores
+    from neuromod.evolve_run import GENERALIST_FILE, GENERALIST_SELECTION_SEEDS
+
+    spec = _spec(2, generations=1)
+    record = run_evolution(spec, tmp_path / "g", InlineExecutor(), progress=False)
+    shipped = json.loads((tmp_path / "g" / GENERALIST_FILE).read_text())
+    genome = Genome.from_json(shipped)
+    bests = []
+    for r in range(spec.runs):
+        g = json.loads((tmp_path / "g" / f"run_{r:02d}" / "best_genome.json").read_text())
+        g.pop("meta")
+        bests.append(Genome.from_json(g))
+    tasks = [CoverageTask(spec.world, spec.cfg, s) for s in GENERALIST_SELECTION_SEEDS]
+    means = [float(np.mean(cross_train_scores((g, tasks)))) for g in bests]
+    assert genome == bests[int(np.argmax(means))]
+    sel = shipped["meta"]["selection"]
+    assert sel["mean_train_per_run"] == means and record["generalist"]["mean_train"] == max(means)
+    assert shipped["meta"]["config"]["tasks_per_eval"] == 2
+    assert not set(GENERALIST_SELECTION_SEEDS) & {t.env_seed for r in range(2) for g in (0, 1)
+                                                   for t in spec.generation_tasks(r, g)}
