@@ -45,6 +45,9 @@ def add_commands(sub) -> None:
                        "Mann-Whitney U test per column. Resumes its own evolutions when re-run into DIR.")
     p.add_argument("--out", type=Path, required=True, help="output folder (re-run into it to continue)")
     p.add_argument("--quick", action="store_true", help="small budget for smoke tests (< 2 minutes)")
+    p.add_argument("--baseline", choices=("paper", "extended"), default="paper",
+                   help="extended: add an RL row whose triple is the best on the grid with 0 added "
+                   "({0, 0.1, ..., 1}, 1331 triples), beside the paper's RL row")
     p.add_argument("--seed", type=_non_negative("--seed"), default=0, help="evolution seed")
     p.add_argument("--runs", type=_positive("--runs"), default=None, help="seeds per setting (default 25)")
     p.add_argument("--generations", type=_non_negative("--generations"), default=None,
@@ -149,7 +152,7 @@ def cmd_table2(args) -> int:
     budget = Budget.smoke() if args.quick else Budget()
     budget = budget.override(runs=args.runs, generations=args.generations, population=args.population)
     result = run_table2(args.out, budget, seed=args.seed, workers=args.workers, scheduler=args.scheduler,
-                        progress=not args.quiet, command=_argv(args))
+                        progress=not args.quiet, command=_argv(args), baseline=args.baseline)
     print(result["markdown"])
     print(f"-> {args.out}/table2.md, table2.csv, table2.json and figures in {result['wall_s']:.0f} s")
     return 0

@@ -105,10 +105,22 @@ def _rl_rows(world: World, seeds, budget: Budget, cfg: TrainConfig, pool, progre
     return rows
 
 
+BASELINES = ("paper", "extended")
+RL_LABELS = {"RL": "RL, paper grid {0.1..1}", "RL_extended": "RL, extended grid {0..1}"}
+
+
+def extended_values(values) -> tuple[float, ...]:
+    """The sweep grid with 0 added: the corner (alpha, gamma or lambda = 0) the paper's grid leaves out."""
+    return tuple(sorted(set(values) | {0.0}))
+
+
 def run_table2(out, budget: Budget = Budget(), seed: int = 0, workers: int | None = None,
-               scheduler: str | None = None, progress: bool = True, command=None) -> dict:
+               scheduler: str | None = None, progress: bool = True, command=None, baseline: str = "paper") -> dict:
+    """Table II; ``baseline="extended"`` adds an RL row whose triple is the best on the grid with 0 added."""
     from neuromod.table2_plots import fitness_figure, modulation_figure, per_seed_figure
 
+    if baseline not in BASELINES:
+        raise InputError(f"must be one of {', '.join(BASELINES)}, got {baseline!r}", None, "--baseline")
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise InputError("exists and is not a folder", str(out), "--out")
@@ -136,29 +148,39 @@ def run_table2(out, budget: Budget = Budget(), seed: int = 0, workers: int | Non
             rl_params[n] = dict(zip(("alpha", "gamma", "lam"), triple))
             rl = sorted((r for r in sweep_rows if (r["alpha"], r["gamma"], r["lam"]) == triple),
                         key=lambda r: r["seed"])
+            baselines = [("RL", rl, triple)]
+            if baseline == "extended":
+                ext_budget = replace(budget, values=extended_values(budget.values))
+                ext_rows = _rl_rows(world, seeds, ext_budget, cfg, pool, progress,
+                                    out / f"sweep_extended_obstacles{n}.json")
+                ext = best_params(ext_rows)
+                baselines.append(("RL_extended", sorted(
+                    (r for r in ext_rows if (r["alpha"], r["gamma"], r["lam"]) == ext), key=lambda r: r["seed"]), ext))
             evo_dir = out / f"evolve_obstacles{n}"
             record = run_evolution(specs[n], evo_dir, pool, resume=(evo_dir / "checkpoint.json").exists(),
                                    progress=progress, command=command)
             grn = record["runs"]
-            for r in rl:
-                per_seed.append({"obstacles": n, "type": "RL", "seed": r["seed"],
-                                 "train_score": r["train_score"], "test_score": r["test_score"]})
+            for kind, src, _ in baselines:
+                for r in src:
+                    per_seed.append({"obstacles": n, "type": kind, "seed": r["seed"],
+                                     "train_score": r["train_score"], "test_score": r["test_score"]})
             for r in grn:
                 per_seed.append({"obstacles": n, "type": "GRN", "seed": r["env_seed"],
                                  "train_score": r["train_score"], "test_score": r["test_score"]})
-            for kind, src in (("RL", rl), ("GRN", grn)):
+            for kind, src, params in [*baselines, ("GRN", grn, None)]:
                 train = [r["train_score"] for r in src]
                 test = [r["test_score"] for r in src]
-                p = PAPER[(n, kind)]
+                p = PAPER.get((n, kind), (None,) * 4)  # the paper has no extended-grid row
                 rows.append({"obstacles": n, "type": kind, "n": len(src),
                              "train_mean": float(np.mean(train)), "train_std": _sd(train),
                              "test_mean": float(np.mean(test)), "test_std": _sd(test),
                              "paper_train_mean": p[0], "paper_train_std": p[1],
                              "paper_test_mean": p[2], "paper_test_std": p[3],
-                             "params": rl_params[n] if kind == "RL" else "evolved GRN"})
-            for column in ("train_score", "test_score"):
-                s = compare([r[column] for r in grn], [r[column] for r in rl])
-                stats.append({"obstacles": n, "column": column, **s})
+                             "params": dict(zip(("alpha", "gamma", "lam"), params)) if params else "evolved GRN"})
+            for kind, src, _ in baselines:
+                for column in ("train_score", "test_score"):
+                    s = compare([r[column] for r in grn], [r[column] for r in src])
+                    stats.append({"obstacles": n, "column": column, "against": kind, **s})
             curves[n] = _curves(evo_dir, budget.runs)
             best_run = min(grn, key=lambda r: r["best_fitness"])
             genome = Genome.from_json(evo_dir / best_run["genome"])
@@ -168,7 +190,7 @@ def run_table2(out, budget: Budget = Budget(), seed: int = 0, workers: int | Non
                        "params_log": log[:FIG8_EPISODES]}
             portable[n] = _portable_genome(specs[n], evo_dir, grn, pool, budget, seed)
             write_atomic(out / f"best_obstacles{n}.json", genome_text(portable[n]))
-            heldout.extend(_held_out(world, cfg, triple, evo_dir, grn, pool, n))
+            heldout.extend(_held_out(world, cfg, [(k, t) for k, _, t in baselines], evo_dir, grn, pool, n))
     wall = time.perf_counter() - t0
 
     for n in SETTINGS:
@@ -178,12 +200,13 @@ def run_table2(out, budget: Budget = Budget(), seed: int = 0, workers: int | Non
     fitness_figure(curves, out / "fitness_generations.png")
 
     scenarios = {str(n): scenarios_for(n, cfg.scenarios).describe() for n in SETTINGS}
-    meta = {"version": __version__, "seed": seed, "budget": budget.to_dict(), "train": cfg.to_dict(),
+    meta = {"version": __version__, "seed": seed, "budget": budget.to_dict(), "baseline": baseline,
+            "train": cfg.to_dict(),
             "scenarios": scenarios,
             "strategy": strategy.to_dict(), "wall_s": wall, "workers": workers, "scheduler": scheduler,
             "machine": _machine(), "command": command}
     heldout_rows, heldout_stats = _summarise_held_out(heldout)
-    markdown = _markdown(rows, stats, meta) + _markdown_held_out(heldout_rows, heldout_stats)
+    markdown = _markdown(rows, stats, meta) + _markdown_held_out(heldout_rows, heldout_stats, meta)
     write_atomic(out / "table2.csv", _csv(rows))
     write_atomic(out / "per_seed.csv", _per_seed_csv(per_seed))
     write_atomic(out / "table2.md", markdown)
@@ -212,20 +235,21 @@ def _held_out_scores(item) -> dict:
     return {"train_score": res.train_score, "test_score": test_score(res.Q, scenarios, cfg.epsilon)}
 
 
-def _held_out(world, cfg, triple, evo_dir: Path, grn_runs: list[dict], pool, n: int) -> list[dict]:
+def _held_out(world, cfg, baselines, evo_dir: Path, grn_runs: list[dict], pool, n: int) -> list[dict]:
     """Both agents on seeds that neither the sweep's choice nor any evolution has seen.
 
     The RL triple is chosen on seeds 0-24 and every GRN on its own seed, so
     the in-sample rows flatter both (the GRN more: one selection per seed).
-    Run r's best genome and the RL triple are trained afresh on seed r + 1000.
+    Run r's best genome and each RL triple (``baselines``: (type, triple)) are
+    trained afresh on seed r + 1000.
     """
     items, keys = [], []
     for r in grn_runs:
         seed = r["env_seed"] + HELD_OUT_OFFSET
         g = json.loads((evo_dir / r["genome"]).read_text())
         g.pop("meta", None)
-        items += [(world, cfg, seed, triple, None), (world, cfg, seed, None, g)]
-        keys += [("RL", seed), ("GRN", seed)]
+        items += [(world, cfg, seed, triple, None) for _, triple in baselines] + [(world, cfg, seed, None, g)]
+        keys += [(kind, seed) for kind, _ in baselines] + [("GRN", seed)]
     futures = [pool.submit(_held_out_scores, item) for item in items]
     return [{"obstacles": n, "type": kind, "seed": seed, **f.result()} for (kind, seed), f in zip(keys, futures)]
 
@@ -233,33 +257,50 @@ def _held_out(world, cfg, triple, evo_dir: Path, grn_runs: list[dict], pool, n: 
 def _summarise_held_out(heldout: list[dict]):
     rows, stats = [], []
     for n in SETTINGS:
-        by = {k: [r for r in heldout if r["obstacles"] == n and r["type"] == k] for k in ("RL", "GRN")}
-        if not by["RL"]:
+        kinds = list(dict.fromkeys(r["type"] for r in heldout if r["obstacles"] == n))
+        by = {k: [r for r in heldout if r["obstacles"] == n and r["type"] == k] for k in kinds}
+        if not by.get("RL"):
             continue
-        for k in ("RL", "GRN"):
+        for k in kinds:
             train = [r["train_score"] for r in by[k]]
             test = [r["test_score"] for r in by[k]]
             rows.append({"obstacles": n, "type": k, "n": len(train), "train_mean": float(np.mean(train)),
                          "train_std": _sd(train), "test_mean": float(np.mean(test)), "test_std": _sd(test)})
-        for column in ("train_score", "test_score"):
-            stats.append({"obstacles": n, "column": column,
-                          **compare([r[column] for r in by["GRN"]], [r[column] for r in by["RL"]])})
+        for k in kinds[:-1]:
+            for column in ("train_score", "test_score"):
+                stats.append({"obstacles": n, "column": column, "against": k,
+                              **compare([r[column] for r in by["GRN"]], [r[column] for r in by[k]])})
     return rows, stats
 
 
-def _markdown_held_out(rows, stats) -> str:
+def _type_label(kind: str, meta: dict) -> str:
+    return RL_LABELS.get(kind, kind) if meta.get("baseline") == "extended" else kind
+
+
+def _stats_lines(stats, meta) -> list[str]:
+    if meta.get("baseline") != "extended":
+        lines = ["| # Obstacles | Column | U | p | rank-biserial r |", "|---|---|---|---|---|"]
+        return lines + [f"| {s['obstacles']} | {s['column']} | {s['U']:.1f} | {s['p']:.3g} | "
+                        f"{s['rank_biserial']:+.3f} |" for s in stats]
+    lines = ["| # Obstacles | Column | GRN vs | U | p | rank-biserial r |", "|---|---|---|---|---|---|"]
+    return lines + [f"| {s['obstacles']} | {s['column']} | {_type_label(s['against'], meta)} | {s['U']:.1f} | "
+                    f"{s['p']:.3g} | {s['rank_biserial']:+.3f} |" for s in stats]
+
+
+def _paper_cell(mean, std) -> str:
+    return "—" if mean is None else f"{mean:.5f} (stdev {std:.5f})"
+
+
+def _markdown_held_out(rows, stats, meta) -> str:
     lines = ["", "## Held-out seeds", "",
              f"The same agents trained afresh on seed r + {HELD_OUT_OFFSET} (a new map and random stream): "
              "the RL row keeps the sweep's triple, the GRN row is run r's best genome. Neither was selected "
              "on these seeds.", "",
              "| # Obstacles | Type | score_training | score_test |", "|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| {r['obstacles']} | {r['type']} | {r['train_mean']:.5f} (stdev {r['train_std']:.5f}) | "
-                     f"{r['test_mean']:.5f} (stdev {r['test_std']:.5f}) |")
-    lines += ["", "| # Obstacles | Column | U | p | rank-biserial r |", "|---|---|---|---|---|"]
-    for s in stats:
-        lines.append(f"| {s['obstacles']} | {s['column']} | {s['U']:.1f} | {s['p']:.3g} | "
-                     f"{s['rank_biserial']:+.3f} |")
+        lines.append(f"| {r['obstacles']} | {_type_label(r['type'], meta)} | {r['train_mean']:.5f} "
+                     f"(stdev {r['train_std']:.5f}) | {r['test_mean']:.5f} (stdev {r['test_std']:.5f}) |")
+    lines += [""] + _stats_lines(stats, meta)
     return "\n".join(lines) + "\n"
 
 
@@ -315,8 +356,8 @@ def _csv(rows) -> str:
     for r in rows:
         params = r["params"] if isinstance(r["params"], dict) else {}
         values = {**r, **{k: params.get(k, "") for k in ("alpha", "gamma", "lam")}}
-        lines.append(",".join(f"{values[f]:.10g}" if isinstance(values[f], float) else str(values[f])
-                              for f in CSV_FIELDS))
+        lines.append(",".join(f"{values[f]:.10g}" if isinstance(values[f], float)
+                              else "" if values[f] is None else str(values[f]) for f in CSV_FIELDS))
     return "\n".join(lines) + "\n"
 
 
@@ -340,18 +381,18 @@ def _markdown(rows, stats, meta) -> str:
              "| # Obstacles | Type | score_training | paper | score_test | paper |",
              "|---|---|---|---|---|---|"]
     for r in rows:
-        kind = r["type"]
+        kind = _type_label(r["type"], meta)
         if isinstance(r["params"], dict):
             p = r["params"]
             kind += f" (α={p['alpha']:g}, γ={p['gamma']:g}, λ={p['lam']:g})"
         lines.append(f"| {r['obstacles']} | {kind} | {r['train_mean']:.5f} (stdev {r['train_std']:.5f}) | "
-                     f"{r['paper_train_mean']:.5f} (stdev {r['paper_train_std']:.5f}) | "
+                     f"{_paper_cell(r['paper_train_mean'], r['paper_train_std'])} | "
                      f"{r['test_mean']:.5f} (stdev {r['test_std']:.5f}) | "
-                     f"{r['paper_test_mean']:.5f} (stdev {r['paper_test_std']:.5f}) |")
+                     f"{_paper_cell(r['paper_test_mean'], r['paper_test_std'])} |")
+    if meta.get("baseline") == "extended":
+        lines += ["", "The paper's RL row takes the best triple of its grid {0.1, …, 1}; the extended RL row "
+                  "the best of {0, 0.1, …, 1} (1331 triples), chosen the same way (highest mean training "
+                  "score over the same seeds). The paper has no extended row (—)."]
     lines += ["", "Mann–Whitney U, GRN vs RL, two-sided (scipy); effect size: rank-biserial "
-              "r = 2U/(n₁n₂) − 1, positive when GRN scores tend to be higher.", "",
-              "| # Obstacles | Column | U | p | rank-biserial r |", "|---|---|---|---|---|"]
-    for s in stats:
-        lines.append(f"| {s['obstacles']} | {s['column']} | {s['U']:.1f} | {s['p']:.3g} | "
-                     f"{s['rank_biserial']:+.3f} |")
+              "r = 2U/(n₁n₂) − 1, positive when GRN scores tend to be higher.", ""] + _stats_lines(stats, meta)
     return "\n".join(lines) + "\n"
