@@ -106,7 +106,8 @@ def test_cli_tasks_per_eval_bad_value(tmp_path, capsys):
     from neuromod.cli import main
 
     base = ["evolve", "--obstacles", "30", "--runs", "1", "--population", "3", "--generations", "0",
-            "--episodes", "2", "--steps", "20", "--seed", "1", "--workers", "1", "--quiet", "--out", str(tmp_path / "e")]
+            "--episodes", "2", "--steps", "20", "--seed", "1", "--workers", "1", "--quiet",
+            "--out", str(tmp_path / "e")]
     for bad in ("0", "x", "101"):
         assert main(base + ["--tasks-per-eval", bad]) == 2
         err = capsys.readouterr().err
