@@ -66,7 +66,8 @@ def _choose(Qf, s, u_explore, u_pick, epsilon):
 
 
 @njit(cache=True)
-def _view_fractions(view, inputs):
+def _view_counts(view):
+    """(dirty, obstructed) cells among the 8 of the view."""
     dirty = 0
     blocked = 0
     for i in range(VIEW_LEN):
@@ -74,19 +75,19 @@ def _view_fractions(view, inputs):
             dirty += 1
         elif view[i] == OBSTRUCTED:
             blocked += 1
+    return dirty, blocked
+
+
+@njit(cache=True)
+def _view_fractions(view, inputs):
+    dirty, blocked = _view_counts(view)
     inputs[1] = dirty / VIEW_LEN
     inputs[2] = blocked / VIEW_LEN
 
 
 @njit(cache=True)
 def _input_state(view, reward):
-    dirty = 0
-    blocked = 0
-    for i in range(VIEW_LEN):
-        if view[i] == DIRTY:
-            dirty += 1
-        elif view[i] == OBSTRUCTED:
-            blocked += 1
+    dirty, blocked = _view_counts(view)
     r = 1 if reward > 0.0 else 0
     return (r * (VIEW_LEN + 1) + dirty) * (VIEW_LEN + 1) + blocked
 
