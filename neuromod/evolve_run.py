@@ -276,7 +276,7 @@ def run_evolution(spec: EvolveSpec, out, pool, resume: bool = False, progress: b
 
     result = _final_scores(spec, tasks, runs)
     if spec.tasks_per_eval > 1:
-        generalist = select_generalist(spec, runs, pool, started)
+        generalist = select_generalist(spec, runs, pool, started, command)
         write_atomic(out / GENERALIST_FILE, json.dumps(generalist, indent=2) + "\n")
         result["generalist"] = {"file": GENERALIST_FILE, **generalist["meta"]["selection"]}
     record = {"version": __version__, "seed": spec.seed, "started": started, "config": config,
@@ -312,7 +312,7 @@ def _final_scores(spec: EvolveSpec, tasks: list[CoverageTask], runs: list[GRNEvo
 GENERALIST_FILE = "best_generalist.json"
 
 
-def select_generalist(spec: EvolveSpec, runs: list[GRNEvolution], pool, started: str) -> dict:
+def select_generalist(spec: EvolveSpec, runs: list[GRNEvolution], pool, started: str, command=None) -> dict:
     """The run-best genome with the highest mean training score on GENERALIST_SELECTION_SEEDS.
 
     Those env seeds (maps and agent streams) are disjoint from every task the
@@ -327,7 +327,7 @@ def select_generalist(spec: EvolveSpec, runs: list[GRNEvolution], pool, started:
     chosen = json.loads(bests[i].to_json())
     chosen["meta"] = {
         "source": f"neuromod evolve --tasks-per-eval {spec.tasks_per_eval}, run {i} of {spec.runs}",
-        "version": __version__, "evolution_seed": spec.seed, "started": started, "run": i,
+        "version": __version__, "evolution_seed": spec.seed, "started": started, "run": i, "command": command,
         "config": spec.to_dict(),
         "selection": {"rule": "highest mean training score over the selection env seeds",
                       "env_seeds": [GENERALIST_SELECTION_SEEDS.start, GENERALIST_SELECTION_SEEDS.stop - 1],
