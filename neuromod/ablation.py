@@ -263,7 +263,8 @@ def verdicts(stats: list[dict]) -> list[dict]:
 def select_fixed(settings: list[Setting], cfg: TrainConfig, seeds: list[int], pool, progress: bool) -> dict:
     """Per setting, the best triple on the paper's grid and on the extended grid, by mean training score."""
     values = EXTENDED_VALUES
-    jobs = [Job(st.world, cfg, s, (a, g, lam)) for st in settings for s in seeds
+    # Chosen by training score only, so the 1331 x seeds runs skip the test scenarios.
+    jobs = [Job(st.world, cfg, s, (a, g, lam), score_test=False) for st in settings for s in seeds
             for a in values for g in values for lam in values]
     rows = run_ordered(pool, evaluate, jobs, desc="selection sweep", chunksize=len(values) ** 2,
                        progress=progress)
@@ -380,8 +381,10 @@ def ablation_markdown(stats: list[dict], v: list[dict], meta: dict, settings: li
              f"{n} evaluation seeds ({meta['eval_seeds'][0]}-{meta['eval_seeds'][-1]}), the same for every agent; "
              f"fixed baselines chosen on {len(meta['selection_seeds'])} selection seeds "
              f"({meta['selection_seeds'][0]}-{meta['selection_seeds'][-1]}) by mean training score. "
-             f"neuromod {meta['version']}, wall time {meta['wall_s']:.0f} s on "
-             f"{meta['machine']['cores_available']} cores.", "",
+             f"neuromod {meta['version']}; wall time {meta['wall_s']:.0f} s "
+             f"({meta['selection_wall_s']:.0f} s of it the selection sweep) with "
+             f"{'a Dask cluster' if meta['scheduler'] else str(meta['workers'] or 'all') + ' worker(s)'} on a "
+             f"{meta['machine']['cores_available']}-core machine.", "",
              "Each cell: median over seeds of (ablation − dynamic GRN) [bootstrap 95 % interval], Holm-adjusted "
              "p of a two-sided Wilcoxon signed-rank test across the whole table; **bold** when p < 0.05. "
              "Negative: the dynamic GRN scores higher.", ""]

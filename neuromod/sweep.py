@@ -64,16 +64,21 @@ class Job:
     cfg: TrainConfig
     seed: int
     params: tuple[float, float, float]
+    score_test: bool = True  # False: a selection sweep that ranks by training score only (test_score NaN)
 
 
 def evaluate(job: Job) -> dict:
     """Train one agent and score it: one row of sweep.csv."""
     grid_map, eps = _episodes(job.world, job.cfg, job.seed)
     result = train_agent(grid_map, job.cfg, job.seed, job.params, episodes=eps)
-    scenarios = scenarios_for(int(grid_map.obstacles.sum()), job.cfg.scenarios)
     a, g, lam = job.params
-    return {"alpha": a, "gamma": g, "lam": lam, "seed": job.seed,
-            "train_score": result.train_score, "test_score": test_score(result.Q, scenarios, job.cfg.epsilon)}
+    if job.score_test:
+        scenarios = scenarios_for(int(grid_map.obstacles.sum()), job.cfg.scenarios)
+        test = test_score(result.Q, scenarios, job.cfg.epsilon)
+    else:
+        test = float("nan")
+    return {"alpha": a, "gamma": g, "lam": lam, "seed": job.seed, "train_score": result.train_score,
+            "test_score": test}
 
 
 def parse_values(text: str) -> tuple[float, ...]:
