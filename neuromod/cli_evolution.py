@@ -87,15 +87,17 @@ def add_commands(sub) -> None:
     p.add_argument("--map", type=Path, action="append", default=None, metavar="FILE",
                    help="a map file as a setting of its own, repeatable")
     p.add_argument("--placement", choices=("uniform", "connected"), default="uniform")
-    p.add_argument("--seeds", type=_positive("--seeds"), default=25, help="evaluation seeds (default 25)")
-    p.add_argument("--first-seed", type=_non_negative("--first-seed"), default=None,
+    p.add_argument("--seeds", type=_positive("--seeds"), default=25, metavar="N",
+                   help="evaluation seeds (default 25)")
+    p.add_argument("--first-seed", type=_non_negative("--first-seed"), default=None, metavar="S",
                    help="first evaluation seed (default 5000)")
-    p.add_argument("--selection-seeds", type=_positive("--selection-seeds"), default=5,
+    p.add_argument("--selection-seeds", type=_positive("--selection-seeds"), default=5, metavar="N",
                    help="seeds the fixed baselines are chosen on (default 5)")
-    p.add_argument("--first-selection-seed", type=_non_negative("--first-selection-seed"), default=None,
+    p.add_argument("--first-selection-seed", type=_non_negative("--first-selection-seed"), default=None, metavar="S",
                    help="first selection seed (default 6000)")
-    p.add_argument("--seed", type=_non_negative("--seed"), default=0, help="seed of the shuffles and bootstraps")
-    p.add_argument("--bootstrap", type=_positive("--bootstrap"), default=10_000,
+    p.add_argument("--seed", type=_non_negative("--seed"), default=0, metavar="S",
+                   help="seed of the shuffles and bootstraps (default 0)")
+    p.add_argument("--bootstrap", type=_positive("--bootstrap"), default=10_000, metavar="B",
                    help="bootstrap resamples per interval (default 10000)")
     add_train_config_args(p)
     p.add_argument("--workers", type=_positive("--workers"), default=None, help="local processes")
