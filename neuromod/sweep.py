@@ -21,7 +21,8 @@ from neuromod.parallel import run_ordered
 from neuromod.scenarios import scenarios_for, test_score
 from neuromod.training import Episodes, TrainConfig, draw_episodes, train_agent
 
-DEFAULT_VALUES = tuple(round(0.1 * i, 1) for i in range(1, 11))
+DEFAULT_VALUES = tuple(round(0.1 * i, 1) for i in range(1, 11))  # the paper's grid {0.1, ..., 1}
+EXTENDED_VALUES = (0.0,) + DEFAULT_VALUES  # with the corner the paper leaves out: 11^3 = 1331 triples
 COLUMNS = ("alpha", "gamma", "lam", "seed", "train_score", "test_score")
 PARAMS = ("alpha", "gamma", "lam")
 
@@ -63,16 +64,21 @@ class Job:
     cfg: TrainConfig
     seed: int
     params: tuple[float, float, float]
+    score_test: bool = True  # False: a selection sweep that ranks by training score only (test_score NaN)
 
 
 def evaluate(job: Job) -> dict:
     """Train one agent and score it: one row of sweep.csv."""
     grid_map, eps = _episodes(job.world, job.cfg, job.seed)
     result = train_agent(grid_map, job.cfg, job.seed, job.params, episodes=eps)
-    scenarios = scenarios_for(int(grid_map.obstacles.sum()), job.cfg.scenarios)
     a, g, lam = job.params
-    return {"alpha": a, "gamma": g, "lam": lam, "seed": job.seed,
-            "train_score": result.train_score, "test_score": test_score(result.Q, scenarios, job.cfg.epsilon)}
+    if job.score_test:
+        scenarios = scenarios_for(int(grid_map.obstacles.sum()), job.cfg.scenarios)
+        test = test_score(result.Q, scenarios, job.cfg.epsilon)
+    else:
+        test = float("nan")
+    return {"alpha": a, "gamma": g, "lam": lam, "seed": job.seed, "train_score": result.train_score,
+            "test_score": test}
 
 
 def parse_values(text: str) -> tuple[float, ...]:
