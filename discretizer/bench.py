@@ -13,11 +13,10 @@ import time
 import numpy as np
 
 
-def _episode_rate(sensing: str, room: str, steps: int, repeats: int) -> tuple[float, object]:
+def _episode_rate(sensing: str, noise: str, room: str, steps: int, repeats: int) -> tuple[float, object]:
     from discretizer.env_physics import PhysicsCoverageEnv
 
-    env = PhysicsCoverageEnv(room, sensing=sensing, noise="realistic" if sensing != "oracle" else "none",
-                             max_steps=steps)
+    env = PhysicsCoverageEnv(room, sensing=sensing, noise=noise, max_steps=steps)
     actions = np.random.default_rng(0).integers(4, size=steps)
     env.reset(seed=99)
     env.step(0)  # warm-up: numba kernels compile or load from their cache
@@ -32,16 +31,25 @@ def _episode_rate(sensing: str, room: str, steps: int, repeats: int) -> tuple[fl
 
 
 def primitive_figures(room: str = "assets/maps/furnished.yaml", steps: int = 200, repeats: int = 3) -> dict:
-    """Best of ``repeats`` physics episodes of ``steps`` random primitives, oracle and lidar; localiser speed."""
+    """Best of ``repeats`` physics episodes of ``steps`` random primitives: the oracle and the lidar vacuum,
+    each without noise and under the realistic preset (simulating the noise costs time of its own, so the
+    pipelines are compared at equal noise too); the localiser's weighting kernel against its reference."""
     from discretizer.mcl import bench_weighting
 
-    oracle_s, env = _episode_rate("oracle", room, steps, repeats)
-    lidar_s, lidar_env = _episode_rate("lidar", room, steps, repeats)
-    weighting = bench_weighting()
-    return {"primitives_per_s": steps / oracle_s, "primitive_episode_wall_s": oracle_s,
-            "primitive_episode_steps": steps, "primitive_sim_s": env.driver.time,
-            "primitives_per_s_lidar": steps / lidar_s, "primitive_episode_wall_s_lidar": lidar_s,
-            "lidar_vs_oracle": oracle_s / lidar_s,
+    wall, envs = {}, {}
+    for sensing in ("oracle", "lidar"):
+        for noise in ("none", "realistic"):
+            wall[sensing, noise], envs[sensing, noise] = _episode_rate(sensing, noise, room, steps, repeats)
+    lidar_env = envs["lidar", "realistic"]
+    return {"primitives_per_s": steps / wall["oracle", "none"], "primitive_episode_wall_s": wall["oracle", "none"],
+            "primitive_episode_steps": steps, "primitive_sim_s": envs["oracle", "none"].driver.time,
+            "primitives_per_s_oracle_realistic": steps / wall["oracle", "realistic"],
+            "primitives_per_s_lidar_noiseless": steps / wall["lidar", "none"],
+            "primitives_per_s_lidar": steps / wall["lidar", "realistic"],
+            "lidar_vs_oracle": wall["oracle", "none"] / wall["lidar", "realistic"],
+            "lidar_vs_oracle_same_noise": {"none": wall["oracle", "none"] / wall["lidar", "none"],
+                                           "realistic": wall["oracle", "realistic"] / wall["lidar", "realistic"]},
             "lidar_localiser_updates_per_primitive": lidar_env.est.updates / steps,
-            "lidar_setup": "lidar preset, realistic noise, MCL, own dirt belief; oracle: noise none, true pose",
-            **weighting}
+            "lidar_setup": "primitives_per_s_lidar: lidar preset, realistic noise, MCL, own dirt belief; "
+                           "primitives_per_s: the oracle (true pose and dirt), noise off",
+            **bench_weighting()}

@@ -302,8 +302,10 @@ def _bench(args, argv) -> int:
         print(f"bridge:  {figures['primitive_episode_steps']} motion primitives ({figures['primitive_sim_s']:.0f} "
               f"simulated s) in {figures['primitive_episode_wall_s']:.3f} s -> primitives_per_s "
               f"{figures['primitives_per_s']:.0f} (oracle)")
+        same = figures["lidar_vs_oracle_same_noise"]
         print(f"         the lidar vacuum (realistic noise, MCL, own dirt belief): primitives_per_s_lidar "
-              f"{figures['primitives_per_s_lidar']:.0f} -> {figures['lidar_vs_oracle']:.2f}x the oracle")
+              f"{figures['primitives_per_s_lidar']:.0f} -> {figures['lidar_vs_oracle']:.2f}x the oracle; at equal "
+              f"noise {same['none']:.2f}x (none), {same['realistic']:.2f}x (realistic)")
         print(f"localiser: {figures['localiser_particles']} particles x {figures['localiser_beams']} beams, "
               f"localiser_updates_per_s {figures['localiser_updates_per_s']:.0f} against the plain-Python "
               f"reference's {figures['localiser_reference_updates_per_s']:.1f} -> {figures['localiser_speedup']:.0f}x")

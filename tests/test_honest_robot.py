@@ -185,3 +185,15 @@ def test_bad_logs_are_refused_in_one_line(tmp_path, capsys):
     v2 = tmp_path / "v2.npz"
     np.savez(v2, **arrays)
     _bad(capsys, ["replay", "--log", str(v2), "--out", str(out)], "version", out)
+
+
+def test_bench_reports_the_lidar_pipeline_beside_the_oracle(monkeypatch):
+    import discretizer.mcl as mcl
+    from discretizer.bench import primitive_figures
+
+    real = mcl.bench_weighting
+    monkeypatch.setattr(mcl, "bench_weighting", lambda: real(min_time=0.05))
+    f = primitive_figures(steps=3, repeats=1)
+    for key in ("primitives_per_s", "primitives_per_s_lidar", "localiser_updates_per_s", "localiser_speedup"):
+        assert f[key] > 0, key
+    assert set(f["lidar_vs_oracle_same_noise"]) == {"none", "realistic"}
