@@ -11,7 +11,7 @@ same room for the same simulated time.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -129,24 +129,31 @@ def kidnap_stats(kidnap, primitives, within_m: float = KIDNAP_RECOVERED_M) -> di
     return {**kidnap, "recovered_after_primitives": recovered, "within_m": within_m}
 
 
-def run_controllers(room, names, seconds: float, seed: int, sim_config, start_pose, obstacles, threshold) -> dict:
-    """Each classic controller for ``seconds`` in the same room from the same pose."""
-    from robotsim import Simulation, make_controller, run_episode
+def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, obstacles, threshold,
+                    hardware: str = "lidar") -> dict:
+    """Each classic controller for ``seconds`` in the same room from the same pose, on the same robot as the
+    agent: through its driver (``robotsim.loop.DriverLoop``), its fan read from the robot's range sensor."""
+    from robotsim import RobotConfig, make_controller
+    from robotsim.driver import make_sim_driver
+    from robotsim.episode import seed_sequences
+    from robotsim.loop import DriverLoop
+    from robotsim.metrics import CoverageTracker
 
+    rc = RobotConfig()
     out = {}
     for name in names:
-        sim = Simulation(room, sim_config, seed=seed, start=start_pose)
-        captured = {}
-
-        def first(s, captured=captured):
-            if "start" not in captured:
-                captured["start"] = cell_states(obstacles, s.cell_dirt(), threshold) == DIRTY
-
-        result = run_episode(room, make_controller(name, sim_config.robot), seconds, seed=seed, sim=sim,
-                             on_frame=first, frame_every_s=seconds * 10)
-        start_dirty = captured["start"]
+        sim_ss, ctrl_ss = seed_sequences(seed)
+        driver, truth = make_sim_driver(room, preset=hardware, noise=noise, seed=sim_ss, start=start_pose)
+        start_dirty = cell_states(obstacles, truth.cell_dirt(), threshold) == DIRTY
         start_dirty[room.cell_of(start_pose.x, start_pose.y)] = False
-        now = cell_states(obstacles, sim.cell_dirt(), threshold)
+        sim = truth.sim_view()
+        loop = DriverLoop(driver, rc.fan_angles_deg, rc.fan_range_max,
+                          fan_sensor="ir_fan" if hardware == "ir" else None, control_every=sim.control_every)
+        tracker = CoverageTracker(sim)
+        loop.run(make_controller(name, rc), seconds, np.random.default_rng(ctrl_ss),
+                 on_step=lambda k, tracker=tracker: tracker.update())
+        result = tracker.result()
+        now = cell_states(obstacles, truth.cell_dirt(), threshold)
         present = int(start_dirty.sum())
         out[name] = {"coverage": float((start_dirty & (now != DIRTY)).sum() / present) if present else 1.0,
                      "floor_coverage": result.coverage, "time_to_90_s": result.time_to_90_s,
@@ -224,11 +231,11 @@ def transfer(room_path: str, spec: AgentSpec, episodes: int = 50, steps: int = 2
     ``estimator``: how an honest robot localises ("mcl" or "odometry"); ``record``: write the
     physics run's sensor log there (robotsim.sensorlog format, with what ``replay`` needs in its meta).
     """
-    from robotsim import Pose, SimConfig, noise_preset
+    from robotsim import Pose, noise_preset
 
     t0 = time.perf_counter()
     sensing_cfg = SensingConfig(mode=sensing).validate()
-    sim_config = replace(SimConfig(), noise=noise_preset(noise))
+    noise_preset(noise)  # an unknown preset fails here, before any training
     if kidnap_at is not None and not 0 <= kidnap_at < steps:
         raise ValueError(f"--kidnap-at {kidnap_at} is outside the run's {steps} steps (0..{steps - 1})")
     run = prepare(room_path, spec, episodes, steps, seed, learn_online, q_table)
@@ -254,8 +261,9 @@ def transfer(room_path: str, spec: AgentSpec, episodes: int = 50, steps: int = 2
     stats = primitive_stats(phys_run["primitives"], grid_map.obstacles)
     physics_time = float(phys_run["info"]["time_s"])
     x, y = room.cell_center(*start)
-    ctrl = run_controllers(room, controllers, physics_time, seed, sim_config, Pose(x, y, 0.0),
-                           grid_map.obstacles, sensing_cfg.dirty_threshold) if controllers else {}
+    hardware = "lidar" if sensing == "oracle" else sensing
+    ctrl = run_controllers(room, controllers, physics_time, seed, noise, Pose(x, y, 0.0),
+                           grid_map.obstacles, sensing_cfg.dirty_threshold, hardware) if controllers else {}
     grid_cov, phys_cov = run.grid_run["coverage"], phys_run["coverage"]
     return {
         "map": str(room_path), "seed": seed, "noise": noise, "sensing": sensing,
