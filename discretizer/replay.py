@@ -80,7 +80,7 @@ def replay_agent(log_path: str, q_table=None) -> dict:
     out = run_agent(env, agent, steps, run.uniforms, run.start, int(meta["seed"]))
     return {"log": str(log_path), "map": meta["map"], "seed": int(meta["seed"]), "steps": steps,
             "states": out["states"], "actions": out["actions"], "reward": out["reward"],
-            "estimates": [list(env.est.pose())], "time_s": env.driver.time}
+            "final_estimate": [float(v) for v in env.est.pose()], "time_s": env.driver.time}
 
 
 def replay_localiser(log_path: str, room_path: str | None = None, estimator: str = "mcl", seed: int = 0,
