@@ -19,8 +19,10 @@ DEFAULT_ROOM = Path(__file__).resolve().parent.parent / "assets" / "maps" / "fur
 CONTROLLER_NAMES = ("bounce", "spiral", "wall", "boustrophedon")
 TABLE_ROOMS = ("empty_room", "room30_a", "room30_b", "room30_c", "furnished", "ros/room")
 NOISES = ("none", "mild", "realistic")
-SENSINGS = ("oracle", "lidar", "ir")
-ESTIMATOR_NAMES = ("mcl", "odometry")
+# Owned by the modules that implement them; looked up only when a flag is parsed (registration stays light).
+SENSINGS = "discretizer.sensing:SENSING_MODES"
+HONEST_SENSINGS = "discretizer.sensing:HONEST_MODES"
+ESTIMATOR_NAMES = "discretizer.localisation:ESTIMATORS"
 
 
 def _shown(path: Path) -> str:
@@ -53,8 +55,17 @@ def _sensing_flags(p: argparse.ArgumentParser) -> None:
                    "or 'odometry' (dead reckoning)")
 
 
-def _choice(flag: str, names: tuple[str, ...]):
+def _known(owner: str) -> tuple[str, ...]:
+    """The names a ``module:attribute`` owner holds."""
+    import importlib
+
+    module, attr = owner.split(":")
+    return tuple(getattr(importlib.import_module(module), attr))
+
+
+def _choice(flag: str, owner: str):
     def parse(text: str) -> str:
+        names = _known(owner)
         if text not in names:
             raise argparse.ArgumentTypeError(f"{flag}: unknown value {text!r} (choose from {', '.join(names)})")
         return text
@@ -103,7 +114,7 @@ def _add_kidnap_table(sub) -> None:
                    help="comma-separated room files (default: every shipped room)")
     p.add_argument("--trials", type=positive("--trials"), default=10, help="seeded trials per room (seeds 0..N-1)")
     p.add_argument("--noise", choices=NOISES, default="realistic")
-    p.add_argument("--sensing", type=_choice("--sensing", ("lidar", "ir")), default="lidar")
+    p.add_argument("--sensing", type=_choice("--sensing", HONEST_SENSINGS), default="lidar")
     p.add_argument("--steps", type=positive("--steps"), default=30, help="primitives per trial")
     p.add_argument("--kidnap-at", type=non_negative("--kidnap-at"), default=8, metavar="STEP")
     p.add_argument("--within", type=positive("--within"), default=10,
@@ -210,8 +221,8 @@ def _add_table(sub) -> None:
                    help="comma-separated room files (default: every shipped room)")
     p.add_argument("--genome", default=_shown(DEFAULT_GENOME), metavar="FILE")
     p.add_argument("--noises", default="none,mild,realistic", help="comma-separated noise presets")
-    p.add_argument("--sensings", default=",".join(SENSINGS),
-                   help="comma-separated sensing modes (oracle, lidar, ir; see transfer --help)")
+    p.add_argument("--sensings", default=None,
+                   help="comma-separated sensing modes (default: all of oracle, lidar, ir; see transfer --help)")
     p.add_argument("--estimator", type=_choice("--estimator", ESTIMATOR_NAMES), default="mcl",
                    help="how the honest robots localise (mcl, odometry)")
     p.add_argument("--episodes", type=positive("--episodes"), default=50)
@@ -231,7 +242,8 @@ def _table(args, argv) -> int:
 
     maps = [m.strip() for m in args.maps.split(",") if m.strip()]
     noises = _names(args.noises, NOISES, "--noises")
-    sensings = _names(args.sensings, SENSINGS, "--sensings")
+    known = _known(SENSINGS)
+    sensings = _names(args.sensings, known, "--sensings") if args.sensings is not None else list(known)
     for m in maps:
         load_room(m)
     spec = _spec(args)

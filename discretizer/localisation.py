@@ -46,7 +46,6 @@ class FusedOdometry:
 
     def __init__(self, driver):
         self.driver = driver
-        self.dt = driver.spec.dt
         self._time = driver.time
         o = driver.odometry()
         self._enc = (o.x, o.y, o.theta)

@@ -26,6 +26,7 @@ from discretizer.raster import DIRTY_THRESHOLD, cell_states
 from neuromod.grid import CLEAN, DIRTY, OBSTRUCTED, VIEW_LEN, VIEW_OFFSETS, encode_view, read_view
 
 SENSING_MODES = ("oracle", "lidar", "ir")
+HONEST_MODES = tuple(m for m in SENSING_MODES if m != "oracle")  # the robot presets: what a real robot senses
 # World rays are read N, E, S, W; VIEW_OFFSETS digits 0-1 are N, 2-3 E, 4-5 S, 6-7 W.
 RAY_OF_DIGIT = np.array([0, 0, 1, 1, 2, 2, 3, 3])
 DIRECTIONS = np.array([(0.0, 1.0), (1.0, 0.0), (0.0, -1.0), (-1.0, 0.0)])  # unit (x, y) of N, E, S, W
