@@ -19,6 +19,19 @@ START_SIGMA = (0.01, 0.01, math.radians(1.0))  # the robot is set down at its st
 LOOK_AFTER_REFUSALS = 2  # a robot refusing moves in a row stands and takes a fresh reading (a kidnap shows)
 
 
+def start_pose(room, obstacles: np.ndarray, radius: float, cell=None):
+    """Where a run starts: the centre of ``cell`` (default: the room's start cell), heading east."""
+    from robotsim import Pose
+
+    if cell is None:
+        p = room.default_start(radius)
+        cell = room.cell_of(p.x, p.y)
+    if obstacles[tuple(cell)]:
+        raise ValueError(f"start cell {tuple(cell)} is obstructed for the robot")
+    x, y = room.cell_center(*cell)
+    return Pose(x, y, 0.0)
+
+
 def sim_robot(room, hardware: str, noise, seed, start):
     """The default robot factory: robotsim's simulated vacuum, as (driver, ground truth)."""
     from robotsim.driver import make_sim_driver
@@ -100,16 +113,7 @@ class PhysicsCoverageEnv(gym.Env):
         return "lidar" if self.sensing.mode == "oracle" else self.sensing.mode
 
     def _start_pose(self, options):
-        from robotsim import Pose
-
-        cell = (options or {}).get("start")
-        if cell is None:
-            p = self.room.default_start(self.radius)
-            cell = self.room.cell_of(p.x, p.y)
-        if self.obstacles[tuple(cell)]:
-            raise ValueError(f"start cell {tuple(cell)} is obstructed for the robot")
-        x, y = self.room.cell_center(*cell)
-        return Pose(x, y, 0.0)
+        return start_pose(self.room, self.obstacles, self.radius, (options or {}).get("start"))
 
     def _likelihood_field(self):
         if self._field is None:

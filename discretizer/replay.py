@@ -98,8 +98,12 @@ def replay_localiser(log_path: str, room_path: str | None = None, estimator: str
     room = load_room(room_path or log.meta.get("map") or "")
     driver = LogDriver(log_path, strict=False)
     if start is None:
-        env = PhysicsCoverageEnv(room)
-        start = env._start_pose(None)
+        from discretizer.env_physics import start_pose
+        from discretizer.raster import obstacle_cells
+        from robotsim import RobotConfig
+
+        radius = RobotConfig().radius
+        start = start_pose(room, obstacle_cells(room, radius), radius)
     if estimator == "mcl":
         from discretizer.env_physics import START_SIGMA
         from discretizer.likelihood import LikelihoodField
