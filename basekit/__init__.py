@@ -1,0 +1,6 @@
+"""The base layer under the three packages: what ``neuromod``, ``robotsim`` and ``discretizer`` share.
+
+It owns the concepts more than one package needs (the cells of a coverage grid and
+their moves, the one input-error type, the command-line kit, atomic writes, safe
+readers for user files) and imports nothing from the packages above it.
+"""
