@@ -1,0 +1,122 @@
+"""``MultiGridCoverageEnv``: 1 to 4 robot vacuums on one coverage grid, in PettingZoo's parallel API."""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from pettingzoo import ParallelEnv
+
+from neuromod.env_grid import COLOURS
+from neuromod.grid import CLEAN, DIRTY, N_ACTIONS, N_STATES, OBSTRUCTED
+from neuromod.maps import GridMap, load_map
+from neuromod.multi_grid import MAX_ROBOTS, MultiGrid, distinct_starts
+
+ROBOT_COLOURS = ((30, 90, 220), (220, 60, 40), (40, 160, 60), (200, 140, 0))
+
+
+class MultiGridCoverageEnv(ParallelEnv):
+    """Several robots clean one 10x10 grid; every robot acts at every step.
+
+    Agents: ``robot_0`` ... ``robot_{n-1}``. Action space per agent:
+    ``Discrete(4)`` (0 N, 1 E, 2 S, 3 W). Observation per agent:
+    ``Discrete(6561)``, the paper's state index of its 8-cell view, the other
+    robots seen as obstructed cells (``neuromod.multi_grid`` gives the rules
+    for who may move where). Reward: 1 to the robot that moves onto a dirty
+    cell. Termination: never. Truncation: every agent after ``max_steps``.
+    ``infos[agent]`` holds its ``position`` and ``collisions``; the joint
+    ``coverage`` and ``redundancy`` are in every agent's info as well.
+
+    Arguments: ``n_robots`` (1-4), ``grid_map`` (GridMap or map path; default
+    the empty walled room), ``dirt_density``, ``max_steps``, ``render_mode``.
+    """
+
+    metadata = {"name": "neuromod_multi_grid_coverage_v0", "render_modes": ["rgb_array"], "render_fps": 8}
+
+    def __init__(self, n_robots: int = 2, grid_map: GridMap | str | None = None, dirt_density: float = 1.0,
+                 max_steps: int = 200, render_mode: str | None = None, cell_pixels: int = 32):
+        if not 1 <= int(n_robots) <= MAX_ROBOTS:
+            raise ValueError(f"n_robots must be 1 to {MAX_ROBOTS}, got {n_robots}")
+        if grid_map is None:
+            grid_map = GridMap(np.zeros((10, 10), dtype=bool), False, "empty_room")
+        elif not isinstance(grid_map, GridMap):
+            grid_map = load_map(grid_map)
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.grid_map = grid_map
+        self.dirt_density = float(dirt_density)
+        self.max_cycles = int(max_steps)
+        self.render_mode = render_mode
+        self.cell_pixels = int(cell_pixels)
+        self.possible_agents = [f"robot_{i}" for i in range(int(n_robots))]
+        self.observation_spaces = {a: spaces.Discrete(N_STATES) for a in self.possible_agents}
+        self.action_spaces = {a: spaces.Discrete(N_ACTIONS) for a in self.possible_agents}
+        self.agents = []
+        self._free = np.argwhere(~grid_map.obstacles)
+        self._np_random, _ = seeding.np_random(None)
+        self.world: MultiGrid | None = None
+
+    def observation_space(self, agent):
+        return self.observation_spaces[agent]
+
+    def action_space(self, agent):
+        return self.action_spaces[agent]
+
+    def _observations(self) -> dict:
+        return {a: self.world.observation(i) for i, a in enumerate(self.possible_agents)}
+
+    def _infos(self) -> dict:
+        stats = self.world.stats
+        joint = {"coverage": stats.coverage, "redundancy": stats.redundancy}
+        return {a: {"position": tuple(int(v) for v in self.world.positions[i]),
+                    "collisions": int(stats.collisions[i]), "cleaned": int(stats.cleaned[i]), **joint}
+                for i, a in enumerate(self.possible_agents)}
+
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        if seed is not None:
+            self._np_random, _ = seeding.np_random(seed)
+        rng = self._np_random
+        obstacles = self.grid_map.obstacles
+        dirty = (rng.random(obstacles.shape) < self.dirt_density) & ~obstacles
+        cells = np.where(obstacles, OBSTRUCTED, np.where(dirty, DIRTY, CLEAN)).astype(np.int64)
+        starts = (options or {}).get("starts")
+        if starts is None:
+            starts = distinct_starts(self._free, len(self.possible_agents), rng)
+        self.world = MultiGrid(cells, starts, self.grid_map.wrap)
+        self.agents = list(self.possible_agents)
+        return self._observations(), self._infos()
+
+    def step(self, actions: dict):
+        missing = [a for a in self.agents if a not in actions]
+        if missing:
+            raise ValueError(f"no action for {', '.join(missing)}")
+        for a in self.agents:
+            if not self.action_space(a).contains(actions[a]):
+                raise ValueError(f"{a}: action must be 0..3 (N, E, S, W), got {actions[a]!r}")
+        rewards = self.world.step([int(actions[a]) for a in self.possible_agents])
+        done = self.world.stats.steps >= self.max_cycles
+        obs, infos = self._observations(), self._infos()
+        agents = self.possible_agents
+        out = (obs, {a: float(rewards[i]) for i, a in enumerate(agents)}, dict.fromkeys(agents, False),
+               dict.fromkeys(agents, done), infos)
+        if done:
+            self.agents = []
+        return out
+
+    def render(self):
+        if self.render_mode != "rgb_array" or self.world is None:
+            return None
+        px = self.cell_pixels
+        rows, cols = self.world.cells.shape
+        frame = np.zeros((rows * px, cols * px, 3), dtype=np.uint8)
+        for value, colour in COLOURS.items():
+            frame[np.kron(self.world.cells == value, np.ones((px, px), dtype=bool))] = colour
+        frame[::px, :] = 180
+        frame[:, ::px] = 180
+        lo, hi = px // 4, px - px // 4
+        for i, (r, c) in enumerate(self.world.positions):
+            frame[r * px + lo:r * px + hi, c * px + lo:c * px + hi] = ROBOT_COLOURS[i]
+        return frame
+
+    def close(self):
+        pass

@@ -1,0 +1,76 @@
+"""Independent SARSA(lambda) learners sharing one grid, with or without one shared Q-table.
+
+Each robot is a ``neuromod.agent.SarsaAgent`` with its own traces and its own
+uniform stream; ``share_q`` makes them read and update one table (as if the
+robots pooled their experience), otherwise each learns alone. Random streams
+are spawned from one ``SeedSequence``: child 0 draws the rooms (dirt and
+starts), child 1 + i robot i's choices, so adding a robot never changes the
+dirt another run saw.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from neuromod.agent import FixedParams, GRNParams, SarsaAgent
+from neuromod.grid import CLEAN, DIRTY, N_ACTIONS, N_STATES, OBSTRUCTED
+from neuromod.maps import GridMap
+from neuromod.multi_grid import MAX_ROBOTS, MultiGrid, distinct_starts
+
+
+@dataclass(frozen=True)
+class MultiConfig:
+    """One multi-robot training session on the grid."""
+
+    n_robots: int = 2
+    """robots sharing the room (1-4)"""
+    episodes: int = 100
+    """training episodes"""
+    steps: int = 200
+    """steps per episode (every robot acts once per step)"""
+    epsilon: float = 0.1
+    """exploration rate of every robot"""
+    q_init: float = 1.0
+    """uniform initial Q value"""
+    dirt_density: float = 1.0
+    """probability that a free cell starts an episode dirty"""
+    share_q: bool = False
+    """all robots read and update one Q-table"""
+
+
+def _agents(cfg: MultiConfig, params, genome) -> list[SarsaAgent]:
+    q = np.full((N_STATES, N_ACTIONS), cfg.q_init)
+    agents = []
+    for _ in range(cfg.n_robots):
+        source = GRNParams(genome) if genome is not None else FixedParams(*params)
+        agents.append(SarsaAgent(q, epsilon=cfg.epsilon, params=source))
+    if cfg.share_q:
+        for agent in agents[1:]:
+            agent.q = agents[0].q
+    return agents
+
+
+def train_multi(grid_map: GridMap, cfg: MultiConfig, seed: int, params=(0.1, 0.9, 0.7), genome=None) -> list[dict]:
+    """Train ``cfg.n_robots`` learners together; one summary per episode (``MultiGridStats.summary``)."""
+    if not 1 <= cfg.n_robots <= MAX_ROBOTS:
+        raise ValueError(f"n_robots must be 1 to {MAX_ROBOTS}, got {cfg.n_robots}")
+    streams = np.random.SeedSequence(seed).spawn(1 + MAX_ROBOTS)
+    room_rng = np.random.default_rng(streams[0])
+    choice_rngs = [np.random.default_rng(s) for s in streams[1:1 + cfg.n_robots]]
+    agents = _agents(cfg, params, genome)
+    free = np.argwhere(~grid_map.obstacles)
+    history = []
+    for _ in range(cfg.episodes):
+        obstacles = grid_map.obstacles
+        dirty = (room_rng.random(obstacles.shape) < cfg.dirt_density) & ~obstacles
+        cells = np.where(obstacles, OBSTRUCTED, np.where(dirty, DIRTY, CLEAN)).astype(np.int64)
+        world = MultiGrid(cells, distinct_starts(free, cfg.n_robots, room_rng), grid_map.wrap)
+        actions = [agent.begin(world.observation(i), choice_rngs[i].random(2)) for i, agent in enumerate(agents)]
+        for _ in range(cfg.steps):
+            rewards = world.step(actions)
+            actions = [agent.step(rewards[i], world.observation(i), choice_rngs[i].random(2))
+                       for i, agent in enumerate(agents)]
+        history.append(world.stats.summary())
+    return history
