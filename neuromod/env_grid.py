@@ -61,8 +61,12 @@ class GridCoverageEnv(gym.Env):
                 "cleaned": self.cleaned, "present": self.present,
                 "coverage": self.cleaned / self.present if self.present else 1.0}
 
+    def _seen(self) -> np.ndarray:
+        """The cells as the robot senses them now (a subclass may add obstacles the map lacks)."""
+        return self.cells
+
     def _obs(self) -> int:
-        return state_index(self.cells, int(self.position[0]), int(self.position[1]), self.grid_map.wrap)
+        return state_index(self._seen(), int(self.position[0]), int(self.position[1]), self.grid_map.wrap)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -83,7 +87,7 @@ class GridCoverageEnv(gym.Env):
         r, c = self.position + MOVES[int(action)]
         wrap = self.grid_map.wrap
         reward = 0.0
-        if cell_at(self.cells, r, c, wrap) != OBSTRUCTED:
+        if cell_at(self._seen(), r, c, wrap) != OBSTRUCTED:
             self.position = np.array([r % 10, c % 10]) if wrap else np.array([r, c])
             if self.cells[tuple(self.position)] == DIRTY:
                 self.cells[tuple(self.position)] = CLEAN
