@@ -151,8 +151,15 @@ class RayCaster:
         self.room = room
         self.segments, self.discs = room_geometry(room)
 
-    def cast(self, x: float, y: float, theta: float, angles: np.ndarray, range_max: float) -> np.ndarray:
-        """Distances (m) from (x, y) along ``theta + angles`` to the first hit, ``range_max`` where none is nearer."""
+    def cast(self, x: float, y: float, theta: float, angles: np.ndarray, range_max: float,
+             moving: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+        """Distances (m) from (x, y) along ``theta + angles`` to the first hit, ``range_max`` where none is nearer.
+
+        ``moving`` adds geometry that is not part of the room, as it stands at
+        this instant: (segments (n, 4), discs (m, 3)) in the layout of
+        :func:`room_geometry` (other robots, people, pets). Its segments must
+        have the floor on their right, like the room's obstacle outlines.
+        """
         angles = np.ascontiguousarray(angles, dtype=np.float64)
         if angles.ndim != 1:
             raise ValueError(f"angles must be a 1-d array, got shape {angles.shape}")
@@ -160,5 +167,12 @@ class RayCaster:
             raise ValueError(f"pose must be finite, got {x!r}, {y!r}, {theta!r}")
         if not (math.isfinite(range_max) and range_max > 0):
             raise ValueError(f"range_max must be a positive number, got {range_max!r}")
+        segs, discs = self.segments, self.discs
+        if moving is not None:
+            extra_segs, extra_discs = (np.asarray(a, dtype=np.float64) for a in moving)
+            if len(extra_segs):
+                segs = np.ascontiguousarray(np.vstack([segs, extra_segs.reshape(-1, 4)]))
+            if len(extra_discs):
+                discs = np.ascontiguousarray(np.vstack([discs, extra_discs.reshape(-1, 3)]))
         out = np.empty(angles.shape[0], dtype=np.float64)
-        return _cast(self.segments, self.discs, float(x), float(y), float(theta), angles, float(range_max), out)
+        return _cast(segs, discs, float(x), float(y), float(theta), angles, float(range_max), out)

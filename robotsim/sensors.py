@@ -101,6 +101,7 @@ class RangeSensor:
         self._k = -1
         self._taken = -1
         self._pose = None
+        self._moving = None
         self._extra = None
         self._tick = 0
 
@@ -114,6 +115,7 @@ class RangeSensor:
         k = int(math.floor(t / self._ticks_per_scan + _EPS))
         self._k, self._tick = k, t
         self._pose = sim.pose()
+        self._moving = sim.moving_geometry()  # what moves is cast where it stood when the scan was taken
         self._extra = self._snapshot()
         return self.tick_of(k + 1)
 
@@ -127,13 +129,15 @@ class RangeSensor:
         if self._k < 0 or self._k == self._taken:
             return None
         self._taken = self._k
-        return Scan(self.spec.name, self._tick * self._dt, self.angles.copy(), self.ranges(self._pose, self._k),
-                    self.spec.range_min, self.spec.range_max, odometry=self._extra)
+        return Scan(self.spec.name, self._tick * self._dt, self.angles.copy(),
+                    self.ranges(self._pose, self._k, self._moving), self.spec.range_min, self.spec.range_max,
+                    odometry=self._extra)
 
-    def ranges(self, pose, k: int) -> np.ndarray:
-        """Readings of scan k taken at true ``pose``: noise, dropouts and [range_min, range_max] applied (REP 117)."""
+    def ranges(self, pose, k: int, moving=None) -> np.ndarray:
+        """Readings of scan k taken at true ``pose`` (``moving``: geometry that moves, as it stood then):
+        noise, dropouts and [range_min, range_max] applied (REP 117)."""
         sp = self.spec
-        true = self._caster.cast(pose[0], pose[1], pose[2], self.angles, sp.range_max)
+        true = self._caster.cast(pose[0], pose[1], pose[2], self.angles, sp.range_max, moving)
         r = true.copy()
         r[true >= sp.range_max] = np.inf
         if self._sigma > 0 or self._dropout > 0:

@@ -285,6 +285,7 @@ class Simulation:
         self._dirt_sensed = 0.0
         self._hooks: list = []
         self._next_hook = _NEVER
+        self._moving: list = []
 
     @property
     def time(self) -> float:
@@ -394,6 +395,20 @@ class Simulation:
         self._enc_dist = (cl, cr)
         if n > 0:
             self._angle_before = th
+
+    def add_moving_geometry(self, provider) -> None:
+        """Register ``provider() -> (segments (n, 4), discs (m, 3))``: geometry that moves (other robots,
+        people, pets), as it stands now; the range sensors see it beside the room's. Lasts until :meth:`reset`."""
+        self._moving.append(provider)
+
+    def moving_geometry(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Every registered provider's geometry now, stacked; None when nothing moves."""
+        if not self._moving:
+            return None
+        parts = [provider() for provider in self._moving]
+        segs = [np.asarray(s, dtype=np.float64).reshape(-1, 4) for s, _ in parts]
+        discs = [np.asarray(d, dtype=np.float64).reshape(-1, 3) for _, d in parts]
+        return np.vstack(segs), np.vstack(discs)
 
     def add_tick_hook(self, hook) -> None:
         """Call ``hook.fire(self)`` at tick ``hook.next_tick`` (now, if due), then at the tick it returns.

@@ -373,3 +373,26 @@ def test_drift_command_reports_json_and_refuses_bad_flags(capsys):
         assert main(["drift", *flags]) == 2
         err = capsys.readouterr().err
         assert field in err and err.count("\n") == 1
+
+
+def test_moving_geometry_is_cast_beside_the_room_where_it_stood_when_the_scan_was_taken():
+    room = load_room(os.path.join(MAPS, "furnished.yaml"))
+    caster = RayCaster(room)
+    person = np.array([[2.0, 1.0, 0.2]])
+    box = np.array([[3.0, 0.5, 3.0, 0.2]])  # the west face of a box: heading south, the floor on its right
+    angles = np.radians(np.arange(0.0, 360.0, 5.0))
+    x, y, theta = 2.0, 0.6, 0.3
+    got = caster.cast(x, y, theta, angles, 3.0, moving=(box, person))
+    ref = _brute_force(np.vstack([caster.segments, box]), np.vstack([caster.discs, person]), x, y, theta, angles, 3.0)
+    assert np.array_equal(got, ref)
+    assert not np.array_equal(got, caster.cast(x, y, theta, angles, 3.0))
+
+    driver, truth = make_sim_driver(room, "lidar", "none", seed=0, start=Pose(2.0, 0.6, math.pi / 2))
+    where = {"y": 1.0}
+    driver._sim.add_moving_geometry(lambda: (np.zeros((0, 4)), np.array([[2.0, where["y"], 0.2]])))
+    driver.scan("lidar")  # scan 0 was taken at tick 0, before the person came
+    driver.wait(15)
+    where["y"] = 3.0  # the person walks off after scan 1 was taken, before it is read: it still sees them
+    first = driver.scan("lidar")
+    ahead = int(np.argmin(np.abs(first.angles)))
+    assert first.ranges[ahead] == pytest.approx(1.0 - 0.2 - 0.6, abs=1e-9)
