@@ -72,7 +72,7 @@ class DirtBelief:
         """
         x0, y0 = self._last
         x, y = pose[0], pose[1]
-        _, _, removed = self.field.stamp(x0, y0, x, y, self.brush_radius)
+        removed = self.field.stamp(x0, y0, x, y, self.brush_radius).removed
         self._last = (x, y)
         expected = removed * self.field.pixel_area
         if sensed_dirt is not None:

@@ -7,12 +7,11 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
+from basekit.fleet import MAX_ROBOTS, ROBOT_COLOURS, agent_names
 from neuromod.env_grid import COLOURS
 from neuromod.grid import CLEAN, DIRTY, N_ACTIONS, N_STATES, OBSTRUCTED
 from neuromod.maps import GridMap, load_map
-from neuromod.multi_grid import MAX_ROBOTS, MultiGrid, distinct_starts
-
-ROBOT_COLOURS = ((30, 90, 220), (220, 60, 40), (40, 160, 60), (200, 140, 0))
+from neuromod.multi_grid import MultiGrid, distinct_starts
 
 
 class MultiGridCoverageEnv(ParallelEnv):
@@ -48,7 +47,7 @@ class MultiGridCoverageEnv(ParallelEnv):
         self.max_cycles = int(max_steps)
         self.render_mode = render_mode
         self.cell_pixels = int(cell_pixels)
-        self.possible_agents = [f"robot_{i}" for i in range(int(n_robots))]
+        self.possible_agents = agent_names(int(n_robots))
         self.observation_spaces = {a: spaces.Discrete(N_STATES) for a in self.possible_agents}
         self.action_spaces = {a: spaces.Discrete(N_ACTIONS) for a in self.possible_agents}
         self.agents = []

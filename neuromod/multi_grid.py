@@ -15,9 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from basekit.fleet import MAX_ROBOTS
 from neuromod.grid import CLEAN, DIRTY, MOVES, OBSTRUCTED, cell_at, state_index
-
-MAX_ROBOTS = 4
 
 
 @dataclass

@@ -14,10 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from basekit.fleet import MAX_ROBOTS
 from neuromod.agent import FixedParams, GRNParams, SarsaAgent
 from neuromod.grid import CLEAN, DIRTY, N_ACTIONS, N_STATES, OBSTRUCTED
 from neuromod.maps import GridMap
-from neuromod.multi_grid import MAX_ROBOTS, MultiGrid, distinct_starts
+from neuromod.multi_grid import MultiGrid, distinct_starts
 
 
 @dataclass(frozen=True)

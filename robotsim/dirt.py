@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -54,10 +55,12 @@ class DirtConfig:
 
 
 @numba.njit(cache=True, nogil=True)
-def _stamp_capsule(dirt, visited, free, reach, res, x0, y0, x1, y1, r, efficiency, first):  # pragma: no cover
-    """Clean the capsule of radius r around segment (x0,y0)-(x1,y1).
+def _stamp_capsule(dirt, visited, owners, bit, free, reach, res, x0, y0, x1, y1, r, efficiency,
+                   first):  # pragma: no cover
+    """Clean the capsule of radius r around segment (x0,y0)-(x1,y1) for the robot whose ``owners`` bit is ``bit``.
 
-    Returns (newly visited pixels, of which in ``reach``, swept pixels, dirt removed in pixel units).
+    Returns (newly visited pixels, of which in ``reach``, pixels new to this robot, of which in ``reach``,
+    swept pixels, dirt removed in pixel units).
     """
     n_y, n_x = dirt.shape
     ix0 = max(0, int(math.floor((min(x0, x1) - r) / res)))
@@ -69,6 +72,8 @@ def _stamp_capsule(dirt, visited, free, reach, res, x0, y0, x1, y1, r, efficienc
     r2 = r * r
     new = 0
     new_reach = 0
+    own = 0
+    own_reach = 0
     swept = 0
     removed = 0.0
     for iy in range(iy0, iy1 + 1):
@@ -92,12 +97,32 @@ def _stamp_capsule(dirt, visited, free, reach, res, x0, y0, x1, y1, r, efficienc
                     new += 1
                     if reach[iy, ix]:
                         new_reach += 1
+                if not owners[iy, ix] & bit:
+                    owners[iy, ix] |= bit
+                    own += 1
+                    if reach[iy, ix]:
+                        own_reach += 1
                 d = dirt[iy, ix]
                 if d > 0.0:
                     take = d * efficiency
                     dirt[iy, ix] = d - take
                     removed += take
-    return new, new_reach, swept, removed
+    return new, new_reach, own, own_reach, swept, removed
+
+
+class Stamp(NamedTuple):
+    """What one brush stamp did, in pixels (``removed``: pixel units of dirt)."""
+
+    new: int
+    """Pixels swept for the first time by any robot."""
+    swept: int
+    """Pixels swept, not counting the disc the previous stamp already swept."""
+    removed: float
+    """Dirt removed."""
+    own_new: int
+    """Pixels this robot swept for the first time (another robot may have swept them before)."""
+    own_new_reach: int
+    """Of those, pixels of the reachable floor."""
 
 
 class DirtField:
@@ -113,6 +138,8 @@ class DirtField:
         self.ppc = n // n_cells
         self.dirt = np.zeros((n, n), dtype=np.float64)
         self.visited = np.zeros((n, n), dtype=np.bool_)
+        self.owners = np.zeros((n, n), dtype=np.uint8)
+        """Per pixel, bit i set when robot i's brush has swept it (robots share one room's field)."""
         self.pixel_area = self.res * self.res
         ppc = self.ppc
         # Floor pixels per cell, for per-cell fractions (north-up rows).
@@ -132,6 +159,7 @@ class DirtField:
     def reset(self, rng: np.random.Generator) -> None:
         cfg = self.config
         self.visited[:] = False
+        self.owners[:] = 0
         self.visited_count = self.reach_visited = self.swept_count = 0
         self.removed = 0.0
         self.generation += 1
@@ -159,17 +187,19 @@ class DirtField:
         self.changed = box if c is None else (min(c[0], box[0]), min(c[1], box[1]), max(c[2], box[2]),
                                               max(c[3], box[3]))
 
-    def stamp(self, x0: float, y0: float, x1: float, y1: float, radius: float, first: bool = False):
-        """Clean along one segment; returns (newly visited, swept, removed) in pixels / pixel units."""
-        new, new_reach, swept, removed = _stamp_capsule(self.dirt, self.visited, self.free, self.reach, self.res,
-                                                        x0, y0, x1, y1, radius, self.config.efficiency, first)
+    def stamp(self, x0: float, y0: float, x1: float, y1: float, radius: float, first: bool = False,
+              robot: int = 0) -> Stamp:
+        """Clean along one segment with robot ``robot``'s brush (0-7); what it did."""
+        new, new_reach, own, own_reach, swept, removed = _stamp_capsule(
+            self.dirt, self.visited, self.owners, 1 << robot, self.free, self.reach, self.res, x0, y0, x1, y1,
+            radius, self.config.efficiency, first)
         self.visited_count += new
         self.reach_visited += new_reach
         if removed > 0.0:
             self._touch(x0, y0, x1, y1, radius)
         self.swept_count += swept
         self.removed += removed
-        return new, swept, removed
+        return Stamp(new, swept, removed, own, own_reach)
 
     def accumulate(self, seconds: float, rng: np.random.Generator) -> None:
         """Soil random floor pixels: each free pixel with probability rate * seconds."""

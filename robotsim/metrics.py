@@ -1,4 +1,4 @@
-"""Per-episode coverage metrics.
+"""Per-episode coverage metrics, of one robot (in a shared room: that robot's own brush).
 
 Definitions (areas in m^2, measured on the dirt raster):
 
@@ -90,8 +90,8 @@ class CoverageTracker:
             self.curve.append((round(sim.time, 6), c))
         d = sim.dirt
         pa = d.pixel_area
-        unique = d.visited_count * pa
-        swept = d.swept_count * pa
+        unique = sim.visited_count * pa
+        swept = sim.swept_count * pa
         return EpisodeResult(
             seconds=sim.time,
             coverage=c,
@@ -101,8 +101,8 @@ class CoverageTracker:
             unique_area_m2=unique,
             redundancy=(swept / unique - 1.0) if unique > 0 else 0.0,
             bumps=sim.bump_count,
-            dirt_removed=(d.removed / d.deposited) if d.deposited > 0 else 0.0,
-            dirt_removed_m2=d.removed * pa,
+            dirt_removed=(sim.removed / d.deposited) if d.deposited > 0 else 0.0,
+            dirt_removed_m2=sim.removed * pa,
             reachable_area_m2=sim.n_reachable * pa,
             coverage_curve=self.curve,
         )

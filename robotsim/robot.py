@@ -87,7 +87,8 @@ class RobotBody:
     """The pymunk side of the robot: body, shapes, drive joints, bumper contact state.
 
     :class:`robotsim.sim.Simulation` owns one and drives it; nothing else
-    should write to these pymunk objects.
+    should write to these pymunk objects. The space's owner routes this
+    bumper's contacts to :meth:`on_bumper`.
     """
 
     def __init__(self, space: pymunk.Space, config: RobotConfig, pose: Pose):
@@ -103,11 +104,13 @@ class RobotBody:
         self.shape.friction = 0.1
         self.shape.elasticity = 0.0
         self.shape.collision_type = COLLISION_ROBOT
-        self.shape.filter = pymunk.ShapeFilter(categories=CATEGORY_ROBOT, mask=CATEGORY_OBSTACLE)
+        # Robots sharing a room push each other, and each one's bumper feels the others' bodies.
+        self.shape.filter = pymunk.ShapeFilter(categories=CATEGORY_ROBOT,
+                                               mask=CATEGORY_OBSTACLE | CATEGORY_ROBOT | CATEGORY_BUMPER)
 
         # The bumper: a sensor shell over the front arc, slightly larger than
         # the body so it touches first. A convex fan polygon; which switch a
-        # contact presses is decided from the contact point (see _on_bumper).
+        # contact presses is decided from the contact point (see on_bumper).
         rb = r + config.bumper_travel
         half = math.radians(config.bumper_arc_deg) / 2
         n = 12
@@ -117,7 +120,7 @@ class RobotBody:
         self.bumper = pymunk.Poly(self.body, pts)
         self.bumper.sensor = True
         self.bumper.collision_type = COLLISION_BUMPER
-        self.bumper.filter = pymunk.ShapeFilter(categories=CATEGORY_BUMPER, mask=CATEGORY_OBSTACLE)
+        self.bumper.filter = pymunk.ShapeFilter(categories=CATEGORY_BUMPER, mask=CATEGORY_OBSTACLE | CATEGORY_ROBOT)
 
         self.control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
         self.control.position = self.body.position
@@ -135,11 +138,12 @@ class RobotBody:
         self._centre_cos = math.cos(math.radians(config.bumper_centre_deg))
         self.contact_left = False
         self.contact_right = False
-        from robotsim.room import COLLISION_OBSTACLE
 
-        space.on_collision(COLLISION_BUMPER, COLLISION_OBSTACLE, pre_solve=self._on_bumper)
+    def on_bumper(self, arbiter: pymunk.Arbiter) -> None:
+        """Record which switch a contact of this robot's bumper (``arbiter.shapes[0]``) presses.
 
-    def _on_bumper(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data) -> None:
+        The space's owner (:class:`robotsim.sim.SharedRoom`) calls it from the
+        bumper's collision handlers, for walls, obstacles and other robots."""
         # Sensor shapes never push back; this only records which side is pressed.
         body = self.body
         px = py = 0.0

@@ -29,10 +29,12 @@ from robotsim.dirt import DirtConfig, DirtField
 from robotsim.errors import RoomError
 from robotsim.noise import NoiseConfig, compose_pose, odometry_increment, relative_pose, sample_odometry
 from robotsim.robot import RobotBody, RobotConfig
-from robotsim.room import OBSTACLE_FILTER, Pose, Room
+from robotsim.room import COLLISION_BUMPER, COLLISION_OBSTACLE, COLLISION_ROBOT, OBSTACLE_FILTER, Pose, Room
 from robotsim.sensors import GyroError
 
 _NEVER = 1 << 62
+_NO_SEGMENTS = np.zeros((0, 4))
+_AHEAD = np.zeros(1)
 
 
 @dataclass(frozen=True)
@@ -197,59 +199,67 @@ class Observation:
 
 
 class Simulation:
-    """One robot vacuum in one room; see the module docstring for the interface."""
+    """One robot vacuum in a room; see the module docstring for the interface.
+
+    A lone ``Simulation(room, ...)`` is a :class:`SharedRoom` of one; the robots of
+    a shared room are Simulations too (``SharedRoom.robots``). The room, its
+    pymunk space, dirt field and clock belong to :attr:`world`; everything else
+    here (body, noise streams, encoders, gyro, bumper latch, dirt sensed, trail)
+    is this robot's own. :meth:`step` and :meth:`reset` act on the whole room.
+    """
 
     def __init__(self, room: Room, config: SimConfig | None = None, seed=None, start: Pose | None = None):
-        self.room = room
-        self.config = config = config if config is not None else SimConfig()
-        config.validate()
-        rc = config.robot
-        self.start = start if start is not None else room.default_start(rc.radius)
-        s = self.start
-        if not all(math.isfinite(v) for v in s):
-            raise RoomError("start pose must be finite", room.source, "start")
-        if not room.point_clear(s.x, s.y, rc.radius):
-            raise RoomError(
-                f"start pose ({s.x:g}, {s.y:g}) puts the {rc.radius:g} m robot inside a wall or obstacle",
-                room.source,
-                "start",
-            )
-        res = room.cell_size / config.dirt.pixels_per_cell
-        self._free = ~room.occupancy(res)
-        self.reachable = reachable_floor(self._free, res, self.start, rc.radius, rc.brush_radius)
-        """Boolean raster of the floor the brush can reach from the start (the coverage denominator)."""
-        self.n_reachable = max(1, int(self.reachable.sum()))
-        self.dirt = DirtField(self._free, res, room.n_cells, config.dirt)
-        self.dirt.reach = np.ascontiguousarray(self.reachable)
-        self.range_max = rc.range_max if rc.range_max is not None else 2 * room.cell_size
-        self._fan = [math.radians(a) for a in rc.fan_angles_deg]
-        self._caster = None
-        self.reset(seed)
+        SharedRoom(room, config, starts=[start], seed=seed, _robots=[self])
+
+    def _join(self, world: "SharedRoom", index: int) -> None:
+        """Become robot ``index`` of ``world`` (its constant parts; :meth:`_reset_streams` and :meth:`_reset_state` follow)."""
+        self.world = world
+        """The :class:`SharedRoom` this robot is in."""
+        self.index = index
+        """This robot's place in ``world.robots``."""
+        self.room = world.room
+        self.config = world.config
+        self.start = world.starts[index]
+        self.reachable = world.reachable
+        """Boolean raster of the floor the brush can reach from the starts (the coverage denominator)."""
+        self.n_reachable = world.n_reachable
+        self.range_max = world.range_max
+        self._fan = world.fan_angles
+        cfg = self.config
+        rc, nz = cfg.robot, cfg.noise
+        self._dt = cfg.dt
+        self._dv = rc.max_wheel_accel * cfg.dt
+        self._inv_b = 1.0 / rc.wheel_base
+        # The body turns with the true base; the encoders are integrated with the nominal one.
+        self._inv_b_true = self._inv_b if nz.wheel_base_error == 0 else 1.0 / (rc.wheel_base * (1.0 + nz.wheel_base_error))
+        self._drift = nz.carpet_drift
+        self._control_every = cfg.control_every
+        self._odom_every = max(1, int(round(nz.odom_period_s / cfg.dt)))
+        self._debounce = max(1, int(round(0.1 / cfg.dt)))
+        self._alpha_on = any(a > 0 for a in nz.odom_alpha)
+        self._wheel_k = (1.0 + nz.wheel_scale_left, 1.0 + nz.wheel_scale_right)  # true / nominal wheel radius
 
     # ------------------------------------------------------------------ lifecycle
 
     def reset(self, seed=None) -> None:
-        """Start a new episode: fresh space, robot at the start pose, dirt repopulated."""
-        if isinstance(seed, np.random.SeedSequence):
-            ss = seed
-        else:
-            ss = np.random.SeedSequence(seed)
-        self.seed_sequence = ss
-        """The SeedSequence this episode draws from (its entropy is the seed actually used)."""
+        """Start a new episode for the whole room: fresh space, robots at their starts, dirt repopulated."""
+        self.world.reset(seed)
+
+    def _reset_streams(self, ss: np.random.SeedSequence) -> np.random.Generator:
+        """Draw this robot's noise streams from ``ss``; returns the dirt stream of the layout (robot 0's lays the dirt)."""
         (wheel, slip, odom, rng_range, bump, dirt) = (np.random.default_rng(c) for c in ss.spawn(6))
         self._rng_wheel, self._rng_slip, self._rng_odom = wheel, slip, odom
-        self._rng_range, self._rng_bump, self._rng_dirt = rng_range, bump, dirt
+        self._rng_range, self._rng_bump = rng_range, bump
         # Sources added later spawn further children, so the six above keep their streams.
-        gyro_ss, dirt_sensor_ss, self.scan_seed = ss.spawn(3)
+        self._gyro_ss, dirt_sensor_ss, self.scan_seed = ss.spawn(3)
         """The scan noise root: scan k of range sensor i draws from (its entropy, spawn_key + (i, k))."""
         self._rng_dirt_sensor = np.random.default_rng(dirt_sensor_ss)
+        return dirt
 
+    def _reset_state(self) -> None:
+        """This robot at its start, at rest, its counters zero, its first brush disc stamped."""
         cfg = self.config
-        self.space = self.room.build_space()
-        self.robot = RobotBody(self.space, cfg.robot, self.start)
-        self.dirt.reset(self._rng_dirt)
-
-        self.tick = 0
+        self._body, self._ctrl = self.robot.body, self.robot.control
         self._target = (0.0, 0.0)
         self._wheel = [0.0, 0.0]  # motor (wheel surface) speeds after slew limiting
         self._enc_l = self._enc_r = 0.0
@@ -259,43 +269,64 @@ class Simulation:
         self._enc_pose = (s.x, s.y, s.theta)  # clean dead reckoning from encoders
         self._odo_base = self._enc_pose  # noisy estimate at the last odometry update
         self._enc_base = self._enc_pose
-        self._odom_every = max(1, int(round(cfg.noise.odom_period_s / cfg.dt)))
         self._stamp_from = (s.x, s.y)
         self.trail: list[tuple[float, float]] = [(s.x, s.y)]
         """True positions at every control tick since reset (the most recent ~1.4 h of them)."""
         self.path_length = 0.0
         self.bump_count = 0
+        self.robot_collisions = 0
+        """Contact onsets with another robot's body (ground truth)."""
+        self.visited_count = self.reach_visited = self.swept_count = 0
+        """Floor pixels this robot's brush swept at least once (of them, reachable ones) and in all."""
+        self.removed = 0.0
+        """Dirt this robot's brush removed (pixel units)."""
         self._bump_latch = [False, False]
         self._true_contact = (False, False)
         self._true_prev_any = False
         self._last_contact_tick = -(10**9)
-        self._debounce = max(1, int(round(0.1 / cfg.dt)))
         self._masked = [False, False]
         self._prev_sides = (False, False)
-        self.dirt.stamp(s.x, s.y, s.x, s.y, cfg.robot.brush_radius, first=True)
-        self._alpha_on = any(a > 0 for a in cfg.noise.odom_alpha)
-        n = cfg.noise
-        self._wheel_k = (1.0 + n.wheel_scale_left, 1.0 + n.wheel_scale_right)  # true / nominal wheel radius
+        self._stamp(s.x, s.y, s.x, s.y, first=True)
         self._enc_dist = (0.0, 0.0)  # cumulative encoder counts, left and right (m)
         self._angle_before = s.theta  # true heading at the start of the last tick
         self._gyro_sum, self._gyro_n = 0.0, 0
         self.integrate_gyro = False
-        self._gyro = GyroError(n, cfg.dt, gyro_ss)
-        self._dirt_mark = self.dirt.removed
+        self._gyro = GyroError(cfg.noise, cfg.dt, self._gyro_ss)
+        self._dirt_mark = self.removed
         self._dirt_sensed = 0.0
         self._hooks: list = []
         self._next_hook = _NEVER
         self._moving: list = []
 
     @property
+    def space(self):
+        """The room's pymunk space (shared by every robot in it)."""
+        return self.world.space
+
+    @property
+    def dirt(self) -> DirtField:
+        """The room's dirt field (shared by every robot in it)."""
+        return self.world.dirt
+
+    @property
+    def seed_sequence(self) -> np.random.SeedSequence:
+        """The SeedSequence the room's episode draws from (its entropy is the seed actually used)."""
+        return self.world.seed_sequence
+
+    @property
+    def tick(self) -> int:
+        """Ticks since reset (the room's clock)."""
+        return self.world.tick
+
+    @property
     def time(self) -> float:
         """Simulated seconds since reset."""
-        return self.tick * self.config.dt
+        return self.world.tick * self._dt
 
     @property
     def control_every(self) -> int:
         """Ticks per control period."""
-        return self.config.control_every
+        return self._control_every
 
     # ------------------------------------------------------------------ commands
 
@@ -307,94 +338,64 @@ class Simulation:
         self._target = (min(vmax, max(-vmax, float(left))), min(vmax, max(-vmax, float(right))))
 
     def step(self, n_ticks: int | None = None, duration: float | None = None) -> None:
-        """Advance by ``n_ticks`` ticks, or by ``duration`` seconds rounded to whole ticks (default 1 tick)."""
-        if duration is not None:
-            n_ticks = int(round(duration / self.config.dt))
-        elif n_ticks is None:
-            n_ticks = 1
-        self._run(int(n_ticks))
+        """Advance the room (every robot in it) by ``n_ticks`` ticks, or by ``duration`` seconds rounded to whole
+        ticks (default 1 tick)."""
+        self.world.step(n_ticks, duration)
 
-    def _run(self, n: int) -> None:
-        cfg = self.config
-        rc = cfg.robot
-        dt = cfg.dt
-        h = dt / cfg.substeps
-        substeps = cfg.substeps
-        dv = rc.max_wheel_accel * dt
-        inv_b = 1.0 / rc.wheel_base
-        nz = cfg.noise
-        # The body turns with the true base; the encoders are integrated with the nominal one.
-        inv_b_true = inv_b if nz.wheel_base_error == 0 else 1.0 / (rc.wheel_base * (1.0 + nz.wheel_base_error))
-        drift = nz.carpet_drift
-        kl, kr = self._wheel_k
-        cl, cr = self._enc_dist
-        body = self.robot.body
-        ctrl = self.robot.control
-        robot = self.robot
-        space_step = self.space.step
-        ce = cfg.control_every
-        oe = self._odom_every
-        wl, wr = self._wheel
+    def _drive(self) -> None:
+        """Before the tick's physics: slew the motors, hand the control body the wheels' velocity."""
+        dv = self._dv
+        wheel = self._wheel
+        wl, wr = wheel
         tl, tr = self._target
-        ex, ey, eth = self._enc_pose
-        cos, sin = math.cos, math.sin
-        al, ar = self._enc_l, self._enc_r
-        gyro = self._gyro if self.integrate_gyro else None
-        for _ in range(n):
-            # Motors cannot jump to a new speed: slew within the acceleration limit.
-            d = tl - wl
-            wl += dv if d > dv else (-dv if d < -dv else d)
-            d = tr - wr
-            wr += dv if d > dv else (-dv if d < -dv else d)
-            al, ar = wl * self._gain[0], wr * self._gain[1]  # wheel speeds the encoders count
-            gl, gr = al * kl * self._slip[0], ar * kr * self._slip[1]  # ground speeds under the wheels
-            v = 0.5 * (gl + gr)
-            th = body.angle
-            ctrl.position = body.position  # keep the pivot anchors together (no lever arm)
-            ctrl.velocity = (v * cos(th), v * sin(th))
-            if drift == 0.0:
-                ctrl.angular_velocity = (gr - gl) * inv_b_true
-            else:
-                ctrl.angular_velocity = (gr - gl) * inv_b_true + drift * abs(v)
-            robot.contact_left = robot.contact_right = False
-            for _s in range(substeps):
-                space_step(h)
-            # Encoders count wheel rotation, so slip (wheels turning, robot not moving) goes
-            # unseen: that is what makes odometry drift.
-            dl, dr = al * dt, ar * dt
-            cl += dl
-            cr += dr
-            ds = 0.5 * (dl + dr)
-            dth = (dr - dl) * inv_b
-            mid = eth + 0.5 * dth
-            ex += ds * cos(mid)
-            ey += ds * sin(mid)
-            eth += dth
-            self.tick += 1
-            if gyro is not None:
-                # The same reading yaw_rate() gives for this tick, summed for a driver's mean rate.
-                rate = (body.angle - th) / dt
-                self._gyro_sum += rate + gyro.error(self.tick) if gyro.on else rate
-                self._gyro_n += 1
-            self._sense_bumpers(robot.contact_left, robot.contact_right)
-            if self.tick % oe == 0:
-                self._enc_pose = (ex, ey, eth)
-                self._odometry_update()
-            if self.tick % ce == 0:
-                self._control_boundary()
-            if self.tick >= self._next_hook:
-                self._wheel[0], self._wheel[1] = wl, wr
-                self._enc_l, self._enc_r = al, ar
-                self._enc_pose = (ex, ey, eth)
-                self._enc_dist = (cl, cr)
-                self._angle_before = th
-                self._fire_hooks()
-        self._wheel[0], self._wheel[1] = wl, wr
+        # Motors cannot jump to a new speed: slew within the acceleration limit.
+        d = tl - wl
+        wl += dv if d > dv else (-dv if d < -dv else d)
+        d = tr - wr
+        wr += dv if d > dv else (-dv if d < -dv else d)
+        wheel[0], wheel[1] = wl, wr
+        gain, slip, k = self._gain, self._slip, self._wheel_k
+        al, ar = wl * gain[0], wr * gain[1]  # wheel speeds the encoders count
         self._enc_l, self._enc_r = al, ar
-        self._enc_pose = (ex, ey, eth)
-        self._enc_dist = (cl, cr)
-        if n > 0:
-            self._angle_before = th
+        gl, gr = al * k[0] * slip[0], ar * k[1] * slip[1]  # ground speeds under the wheels
+        v = 0.5 * (gl + gr)
+        body, ctrl = self._body, self._ctrl
+        th = body.angle
+        self._angle_before = th
+        ctrl.position = body.position  # keep the pivot anchors together (no lever arm)
+        ctrl.velocity = (v * math.cos(th), v * math.sin(th))
+        if self._drift == 0.0:
+            ctrl.angular_velocity = (gr - gl) * self._inv_b_true
+        else:
+            ctrl.angular_velocity = (gr - gl) * self._inv_b_true + self._drift * abs(v)
+        robot = self.robot
+        robot.contact_left = robot.contact_right = False
+
+    def _sense(self, tick: int) -> None:
+        """After the tick's physics: encoders, gyro, bumpers; odometry and the brush at their rates."""
+        # Encoders count wheel rotation, so slip (wheels turning, robot not moving) goes
+        # unseen: that is what makes odometry drift.
+        dt = self._dt
+        dl, dr = self._enc_l * dt, self._enc_r * dt
+        cl, cr = self._enc_dist
+        self._enc_dist = (cl + dl, cr + dr)
+        ds = 0.5 * (dl + dr)
+        dth = (dr - dl) * self._inv_b
+        ex, ey, eth = self._enc_pose
+        mid = eth + 0.5 * dth
+        self._enc_pose = (ex + ds * math.cos(mid), ey + ds * math.sin(mid), eth + dth)
+        if self.integrate_gyro:
+            # The same reading yaw_rate() gives for this tick, summed for a driver's mean rate.
+            gyro = self._gyro
+            rate = (self._body.angle - self._angle_before) / dt
+            self._gyro_sum += rate + gyro.error(tick) if gyro.on else rate
+            self._gyro_n += 1
+        robot = self.robot
+        self._sense_bumpers(robot.contact_left, robot.contact_right)
+        if tick % self._odom_every == 0:
+            self._odometry_update()
+        if tick % self._control_every == 0:
+            self._control_boundary()
 
     def add_moving_geometry(self, provider) -> None:
         """Register ``provider() -> (segments (n, 4), discs (m, 3))``: geometry that moves (other robots,
@@ -452,8 +453,8 @@ class Simulation:
 
     def _sense_dirt(self) -> None:
         # Per control period: what the brush removed, through the sensor's misses and false alarms.
-        removed = self.dirt.removed - self._dirt_mark
-        self._dirt_mark = self.dirt.removed
+        removed = self.removed - self._dirt_mark
+        self._dirt_mark = self.removed
         n = self.config.noise
         if n.dirt_miss > 0 or n.dirt_false_alarm > 0:
             u = self._rng_dirt_sensor.random(3)
@@ -509,12 +510,8 @@ class Simulation:
 
     @property
     def ray_caster(self):
-        """The numba :class:`robotsim.raycast.RayCaster` of this room (built on first use)."""
-        if self._caster is None:
-            from robotsim.raycast import RayCaster
-
-            self._caster = RayCaster(self.room)
-        return self._caster
+        """The numba :class:`robotsim.raycast.RayCaster` of this room's static geometry (built on first use)."""
+        return self.world.ray_caster
 
     def _odometry_update(self) -> None:
         if not self._alpha_on:
@@ -529,7 +526,7 @@ class Simulation:
         x0, y0 = self._stamp_from
         seg = math.hypot(x - x0, y - y0)
         self.path_length += seg
-        self.dirt.stamp(x0, y0, x, y, self.config.robot.brush_radius)
+        self._stamp(x0, y0, x, y)
         self._stamp_from = (x, y)
         self._sense_dirt()
         self.trail.append((x, y))
@@ -543,8 +540,13 @@ class Simulation:
         if n.slip_sigma > 0:
             s = np.abs(self._rng_slip.standard_normal(2)) * n.slip_sigma
             self._slip = (max(0.0, 1.0 - s[0]), max(0.0, 1.0 - s[1]))
-        if self.config.dirt.accumulate_per_s > 0:
-            self.dirt.accumulate(self.control_every * self.config.dt, self._rng_dirt)
+
+    def _stamp(self, x0: float, y0: float, x1: float, y1: float, first: bool = False) -> None:
+        st = self.world.dirt.stamp(x0, y0, x1, y1, self.config.robot.brush_radius, first, self.index)
+        self.visited_count += st.own_new
+        self.reach_visited += st.own_new_reach
+        self.swept_count += st.swept
+        self.removed += st.removed
 
     # ------------------------------------------------------------------ readings
 
@@ -584,8 +586,11 @@ class Simulation:
         return Observation(self, self.take_bumpers())
 
     def cast(self, angle: float, max_range: float) -> float:
-        """Noiseless distance from the robot's centre to the first obstacle along a world angle."""
+        """Noiseless distance from the robot's centre to the first obstacle (or moving geometry) along a world angle."""
         p = self.robot.body.position
+        moving = self.moving_geometry()
+        if moving is not None:
+            return float(self.ray_caster.cast(p.x, p.y, angle, _AHEAD, max_range, moving)[0])
         end = (p.x + max_range * math.cos(angle), p.y + max_range * math.sin(angle))
         hit = self.space.segment_query_first((p.x, p.y), end, 0.0, OBSTACLE_FILTER)
         return max_range if hit is None else hit.alpha * max_range
@@ -624,7 +629,7 @@ class Simulation:
 
     def cell_dirt(self) -> np.ndarray:
         """(10, 10) fraction of each cell's floor still dirty, row 0 north (0 for cells with no floor)."""
-        self._flush_stamp()
+        self.world.flush()
         return self.dirt.cell_dirt()
 
     def cell_states(self, obstructed_below: float = 0.5) -> np.ndarray:
@@ -633,13 +638,13 @@ class Simulation:
         A cell is obstructed when less than ``obstructed_below`` of it is floor, and
         dirty when more than ``DirtConfig.dirty_threshold`` of its floor is dirty.
         """
-        self._flush_stamp()
+        self.world.flush()
         return self.dirt.cell_states(self.config.dirt.dirty_threshold, obstructed_below)
 
     def coverage(self) -> float:
-        """Fraction of the reachable floor the brush has passed over."""
+        """Fraction of the reachable floor this robot's brush has passed over (``SharedRoom.coverage``: any robot's)."""
         self._flush_stamp()
-        return self.dirt.reach_visited / self.n_reachable
+        return self.reach_visited / self.n_reachable
 
     def _flush_stamp(self) -> None:
         # Between control ticks the brush has moved but not been stamped yet.
@@ -647,7 +652,7 @@ class Simulation:
         x0, y0 = self._stamp_from
         if (p.x, p.y) != (x0, y0):
             self.path_length += math.hypot(p.x - x0, p.y - y0)
-            self.dirt.stamp(x0, y0, p.x, p.y, self.config.robot.brush_radius)
+            self._stamp(x0, y0, p.x, p.y)
             self._stamp_from = (p.x, p.y)
 
     def carry_to(self, x: float, y: float, theta: float) -> None:
@@ -660,6 +665,10 @@ class Simulation:
             raise ValueError("the pose must be finite")
         if not self.room.point_clear(x, y, rc.radius):
             raise ValueError(f"({x:g}, {y:g}) puts the {rc.radius:g} m robot inside a wall or obstacle")
+        for other in self.world.robots:
+            q = other.robot.body.position
+            if other is not self and math.hypot(x - q.x, y - q.y) < 2 * rc.radius:
+                raise ValueError(f"({x:g}, {y:g}) puts the robot on top of robot {other.index}")
         self._flush_stamp()
         body, ctrl = self.robot.body, self.robot.control
         for b in (body, ctrl):
@@ -674,13 +683,200 @@ class Simulation:
         self.trail.append((x, y))
 
     def penetration(self) -> float:
-        """How deep (m) the robot's body currently overlaps the nearest wall or obstacle (0 if none)."""
+        """How deep (m) the robot's body currently overlaps the nearest wall, obstacle or other robot (0 if none)."""
         p = self.robot.body.position
         r = self.config.robot.radius
         hit = self.space.point_query_nearest((p.x, p.y), r, OBSTACLE_FILTER)
-        if hit is None:
-            return 0.0
-        return max(0.0, r - hit.distance)
+        deepest = 0.0 if hit is None else max(0.0, r - hit.distance)
+        for other in self.world.robots:
+            if other is not self:
+                q = other.robot.body.position
+                deepest = max(deepest, 2 * r - math.hypot(p.x - q.x, p.y - q.y))
+        return deepest
+
+
+class SharedRoom:
+    """One room that 1 to ``MAX_ROBOTS`` robots share: the pymunk space, the dirt field and the clock.
+
+    :meth:`step` steps the space once per tick with every robot in it; each
+    robot is a :class:`Simulation` in :attr:`robots`, driven and read as a lone
+    one is. Robots are dynamic bodies that collide with each other; a bumper
+    fires on another robot as on a wall, and each robot's contacts are
+    reported to it only. Every robot's range readings see the others, as
+    discs, through ``Simulation.add_moving_geometry``.
+
+    ``starts``: one pose per robot (``None`` for robot 0 means the map's start);
+    see :func:`robotsim.starts.fleet_starts` for the rule that places more.
+    Seeds: robot 0 draws exactly the streams a lone Simulation draws from
+    ``seed``, so a room of one is that simulation bit for bit; robot i > 0
+    draws the same layout from child i - 1 of a further spawn.
+    """
+
+    def __init__(self, room: Room, config: SimConfig | None = None, starts=(None,), seed=None, _robots=None):
+        from robotsim.starts import check_robot_count, check_starts
+
+        self.room = room
+        self.config = config = config if config is not None else SimConfig()
+        config.validate()
+        rc = config.robot
+        n = check_robot_count(len(starts), room.source)
+        self.starts = [room.default_start(rc.radius) if i == 0 and s is None else s for i, s in enumerate(starts)]
+        check_starts(room, rc.radius, self.starts)
+        res = room.cell_size / config.dirt.pixels_per_cell
+        free = ~room.occupancy(res)
+        reach = reachable_floor(free, res, self.starts[0], rc.radius, rc.brush_radius)
+        for s in self.starts[1:]:
+            reach |= reachable_floor(free, res, s, rc.radius, rc.brush_radius)
+        self.reachable = reach
+        """Boolean raster of the floor a brush can reach from the starts (the coverage denominator)."""
+        self.n_reachable = max(1, int(reach.sum()))
+        self.dirt = DirtField(free, res, room.n_cells, config.dirt)
+        self.dirt.reach = np.ascontiguousarray(reach)
+        self.range_max = rc.range_max if rc.range_max is not None else 2 * room.cell_size
+        self.fan_angles = [math.radians(a) for a in rc.fan_angles_deg]
+        self._caster = None
+        self.robots: list[Simulation] = _robots if _robots is not None else [object.__new__(Simulation)
+                                                                              for _ in range(n)]
+        """The robots, in order; robot i's streams and colour follow its place."""
+        for i, robot in enumerate(self.robots):
+            robot._join(self, i)
+        self.reset(seed)
+
+    @property
+    def n_robots(self) -> int:
+        return len(self.robots)
+
+    @property
+    def time(self) -> float:
+        """Simulated seconds since reset."""
+        return self.tick * self.config.dt
+
+    @property
+    def ray_caster(self):
+        """The numba :class:`robotsim.raycast.RayCaster` of this room's static geometry (built on first use)."""
+        if self._caster is None:
+            from robotsim.raycast import RayCaster
+
+            self._caster = RayCaster(self.room)
+        return self._caster
+
+    def reset(self, seed=None) -> None:
+        """Start a new episode: fresh space, every robot at its start, dirt repopulated."""
+        ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+        self.seed_sequence = ss
+        """The SeedSequence this episode draws from (its entropy is the seed actually used)."""
+        robots = self.robots
+        self._rng_dirt = robots[0]._reset_streams(ss)
+        for robot, child in zip(robots[1:], ss.spawn(len(robots) - 1) if len(robots) > 1 else ()):
+            robot._reset_streams(child)
+        cfg = self.config
+        self.space = space = self.room.build_space()
+        by_body = {}
+        for robot in robots:
+            robot.robot = RobotBody(space, cfg.robot, robot.start)
+            by_body[robot.robot.body] = robot.robot
+        self.dirt.reset(self._rng_dirt)
+        self.tick = 0
+        self.collisions = 0
+        """Contact onsets between two robots' bodies (ground truth)."""
+
+        def bumper(arbiter, space_, data):
+            by_body[arbiter.shapes[0].body].on_bumper(arbiter)
+
+        space.on_collision(COLLISION_BUMPER, COLLISION_OBSTACLE, pre_solve=bumper)
+        if len(robots) > 1:
+            space.on_collision(COLLISION_BUMPER, COLLISION_ROBOT, pre_solve=bumper)
+            index = {robot.robot.body: robot.index for robot in robots}
+            touching = self._touching = set()
+
+            def robots_touch(arbiter, space_, data):
+                a, b = (index[s.body] for s in arbiter.shapes)
+                touching.add((min(a, b), max(a, b)))
+
+            space.on_collision(COLLISION_ROBOT, COLLISION_ROBOT, pre_solve=robots_touch)
+            self._touched: set = set()
+            self._last_touch: dict = {}
+        for robot in robots:
+            robot._reset_state()
+        for robot in robots:
+            if len(robots) > 1:
+                robot.add_moving_geometry(self._others_of(robot.index))
+
+    def _others_of(self, index: int):
+        """A moving-geometry provider: every robot's body but robot ``index``'s, as discs (x, y, r)."""
+        r = self.config.robot.radius
+        others = [robot.robot.body for robot in self.robots if robot.index != index]
+
+        def geometry():
+            return _NO_SEGMENTS, np.array([(b.position.x, b.position.y, r) for b in others])
+
+        return geometry
+
+    def step(self, n_ticks: int | None = None, duration: float | None = None) -> None:
+        """Advance by ``n_ticks`` ticks, or by ``duration`` seconds rounded to whole ticks (default 1 tick)."""
+        if duration is not None:
+            n_ticks = int(round(duration / self.config.dt))
+        elif n_ticks is None:
+            n_ticks = 1
+        self._run(int(n_ticks))
+
+    def _run(self, n: int) -> None:
+        cfg = self.config
+        h = cfg.dt / cfg.substeps
+        substeps = cfg.substeps
+        space_step = self.space.step
+        robots = self.robots
+        several = len(robots) > 1
+        ce = cfg.control_every
+        accumulate = cfg.dirt.accumulate_per_s > 0
+        for _ in range(n):
+            for robot in robots:
+                robot._drive()
+            if several:
+                self._touching.clear()
+            for _s in range(substeps):
+                space_step(h)
+            self.tick += 1
+            tick = self.tick
+            for robot in robots:
+                robot._sense(tick)
+            if several:
+                self._count_collisions(tick)
+            if accumulate and tick % ce == 0:
+                self.dirt.accumulate(ce * cfg.dt, self._rng_dirt)
+            for robot in robots:
+                if tick >= robot._next_hook:
+                    robot._fire_hooks()
+
+    def _count_collisions(self, tick: int) -> None:
+        # As with bumps: contacts that flicker while two robots slide past each other are one
+        # collision; a new one counts only after 0.1 s without contact.
+        now, last = self._touching, self._last_touch
+        debounce = self.robots[0]._debounce
+        for pair in now:
+            if pair not in self._touched and tick - last.get(pair, -(10**9)) > debounce:
+                self.collisions += 1
+                for i in pair:
+                    self.robots[i].robot_collisions += 1
+            last[pair] = tick
+        self._touched = set(now)
+
+    def flush(self) -> None:
+        """Stamp every robot's brush up to the present (reading the dirt does this first)."""
+        for robot in self.robots:
+            robot._flush_stamp()
+
+    def coverage(self) -> float:
+        """Fraction of the reachable floor any robot's brush has passed over."""
+        self.flush()
+        return self.dirt.reach_visited / self.n_reachable
+
+    def robot_overlap(self) -> float:
+        """How deep (m) the two most overlapping robot bodies overlap now (0 if none touch)."""
+        r = self.config.robot.radius
+        ps = [robot.robot.body.position for robot in self.robots]
+        return max([0.0] + [2 * r - math.hypot(a.x - b.x, a.y - b.y)
+                            for i, a in enumerate(ps) for b in ps[i + 1:]])
 
 
 def reachable_floor(free: np.ndarray, res: float, start: Pose, radius: float, brush_radius: float) -> np.ndarray:

@@ -53,8 +53,17 @@ class GroundTruth:
         return self._sim.dirt.dirt.copy()
 
     def coverage(self) -> float:
-        """Fraction of the reachable floor the brush has passed over."""
+        """Fraction of the reachable floor this robot's brush has passed over."""
+        return self._sim.reach_visited / self._sim.n_reachable
+
+    def room_coverage(self) -> float:
+        """Fraction of the reachable floor any robot's brush has passed over (this one's, when it is alone)."""
         return self._sim.dirt.reach_visited / self._sim.n_reachable
+
+    @property
+    def robot_collisions(self) -> int:
+        """Contact onsets of this robot's body with another robot's."""
+        return self._sim.robot_collisions
 
     def penetration(self) -> float:
         """How deep (m) the body overlaps the nearest wall or obstacle now (0 if none)."""

@@ -12,9 +12,9 @@ from robotsim.shapes import Rect
 from robotsim.sim import SimConfig, Simulation
 
 
-def stamp_reference(dirt, visited, free, reach, res, x0, y0, x1, y1, r, efficiency, first):
+def stamp_reference(dirt, visited, owners, bit, free, reach, res, x0, y0, x1, y1, r, efficiency, first):
     """The obvious version: every pixel, plain Python, distance to the segment."""
-    new = new_reach = swept = 0
+    new = new_reach = own = own_reach = swept = 0
     removed = 0.0
     n_y, n_x = dirt.shape
     for iy in range(n_y):
@@ -32,10 +32,14 @@ def stamp_reference(dirt, visited, free, reach, res, x0, y0, x1, y1, r, efficien
                     visited[iy, ix] = True
                     new += 1
                     new_reach += bool(reach[iy, ix])
+                if not owners[iy, ix] & bit:
+                    owners[iy, ix] |= bit
+                    own += 1
+                    own_reach += bool(reach[iy, ix])
                 take = dirt[iy, ix] * efficiency
                 dirt[iy, ix] -= take
                 removed += take
-    return new, new_reach, swept, removed
+    return new, new_reach, own, own_reach, swept, removed
 
 
 def test_kernel_matches_reference():
@@ -45,18 +49,20 @@ def test_kernel_matches_reference():
     reach = free & (rng.random((n, n)) > 0.3)
     dirt_a = rng.random((n, n)) * free
     vis_a = rng.random((n, n)) > 0.7
-    dirt_b, vis_b = dirt_a.copy(), vis_a.copy()
+    own_a = rng.integers(0, 16, (n, n)).astype(np.uint8)
+    dirt_b, vis_b, own_b = dirt_a.copy(), vis_a.copy(), own_a.copy()
     for k in range(60):
         x0, y0 = rng.uniform(-0.2, 2.2, 2)
         x1, y1 = (x0, y0) if k % 7 == 0 else tuple(rng.uniform(-0.2, 2.2, 2))
         r = rng.uniform(0.02, 0.3)
         eff = 1.0 if k % 2 else 0.6
         first = k % 5 == 0
-        a = _stamp_capsule(dirt_a, vis_a, free, reach, res, x0, y0, x1, y1, r, eff, first)
-        b = stamp_reference(dirt_b, vis_b, free, reach, res, x0, y0, x1, y1, r, eff, first)
-        assert a[:3] == b[:3]
-        assert a[3] == pytest.approx(b[3])
-    assert np.allclose(dirt_a, dirt_b) and np.array_equal(vis_a, vis_b)
+        bit = 1 << (k % 4)  # robot k % 4 of a shared room
+        a = _stamp_capsule(dirt_a, vis_a, own_a, bit, free, reach, res, x0, y0, x1, y1, r, eff, first)
+        b = stamp_reference(dirt_b, vis_b, own_b, bit, free, reach, res, x0, y0, x1, y1, r, eff, first)
+        assert a[:5] == b[:5]
+        assert a[5] == pytest.approx(b[5])
+    assert np.allclose(dirt_a, dirt_b) and np.array_equal(vis_a, vis_b) and np.array_equal(own_a, own_b)
 
 
 def test_dirt_accounting_along_a_real_path():

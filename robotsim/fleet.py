@@ -1,0 +1,67 @@
+"""Several simulated vacuums in one room: their drivers and ground truths, and the room's joint metrics.
+
+::
+
+    room_sim, robots = make_fleet(room, n_robots=2, preset="lidar", noise="realistic", seed=7)
+    for driver, truth in robots: driver.command(0.2, 0.2)
+    room_sim.step(12)                       # one clock: every robot moves at once
+    fleet_metrics(room_sim)                 # per-robot and combined coverage, redundancy, collisions
+
+Each robot's driver is a :class:`robotsim.driver.SimDriver` on its own
+:class:`robotsim.sim.Simulation`; ``driver.wait(n)`` lets n ticks pass for
+the whole room, so a lockstep loop steps the ``SharedRoom`` itself.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from robotsim.driver import SimDriver
+from robotsim.noise import NoiseConfig, noise_preset
+from robotsim.room import Pose, Room
+from robotsim.sim import SharedRoom, SimConfig
+from robotsim.starts import fleet_starts
+from robotsim.truth import GroundTruth
+
+
+def make_fleet(room: Room, n_robots: int | None = None, preset: str = "lidar", noise: str | NoiseConfig = "none",
+               seed=0, starts: list[Pose] | None = None,
+               config: SimConfig | None = None) -> tuple[SharedRoom, list[tuple[SimDriver, GroundTruth]]]:
+    """``n_robots`` simulated robots of ``preset`` in ``room`` (or one per pose of ``starts``): the shared room
+    and each robot's (driver, ground truth). Start poses default to :func:`robotsim.starts.fleet_starts`."""
+    from robotsim.hardware import robot_preset
+
+    base = config if config is not None else SimConfig()
+    cfg = replace(base, noise=noise_preset(noise) if isinstance(noise, str) else noise)
+    if starts is None:
+        starts = fleet_starts(room, cfg.robot.radius, 1 if n_robots is None else n_robots)
+    world = SharedRoom(room, cfg, starts=list(starts), seed=seed)
+    spec = robot_preset(preset, cfg)
+    return world, [(SimDriver(sim, spec), GroundTruth(sim)) for sim in world.robots]
+
+
+def fleet_metrics(world: SharedRoom) -> dict:
+    """The room's figures now: per-robot and combined coverage, redundancy between robots, collisions.
+
+    ``coverage``: fraction of the reachable floor any brush passed over;
+    ``robots[i]["coverage"]``: robot i's own brush. ``redundancy``: floor swept
+    by more than one robot / floor swept by any (0 for a lone robot).
+    ``collisions``: contact onsets between two robots' bodies.
+    """
+    world.flush()
+    owners = world.dirt.owners
+    swept = np.count_nonzero(owners)
+    shared = np.count_nonzero(owners & (owners - 1))  # two or more bits set
+    pa = world.dirt.pixel_area
+    return {
+        "coverage": world.dirt.reach_visited / world.n_reachable,
+        "redundancy": shared / swept if swept else 0.0,
+        "swept_area_m2": swept * pa,
+        "shared_area_m2": shared * pa,
+        "collisions": world.collisions,
+        "robots": [{"coverage": r.reach_visited / r.n_reachable, "bumps": r.bump_count,
+                    "robot_collisions": r.robot_collisions, "path_length_m": r.path_length} for r in world.robots],
+        "time_s": world.time,
+    }
