@@ -37,18 +37,22 @@ from robotsim.dirt import DirtConfig, DirtField
 
 
 class DirtBelief:
-    """A dirt raster on the known map, swept along the pose estimate."""
+    """A dirt raster on the known map, swept along the pose estimate (``shared_map``: sweep another robot's
+    belief raster instead of one's own, as robots sharing their dirt maps do)."""
 
     def __init__(self, room, obstacles: np.ndarray, brush_radius: float, pixels_per_cell: int = 20,
                  dirty_threshold: float = DIRTY_THRESHOLD, sensor_floor: float = 0.0, confirm: int = 3,
-                 surprise_pixels: float = 5.0, dirt_returns: bool = False):
+                 surprise_pixels: float = 5.0, dirt_returns: bool = False, shared_map: "DirtBelief | None" = None):
         self.room = room
         self.obstacles = np.asarray(obstacles, dtype=bool)
         self.brush_radius = float(brush_radius)
         self.threshold = float(dirty_threshold)
         self.sensor_floor = float(sensor_floor)
         res = room.cell_size / pixels_per_cell
-        self.field = DirtField(room.free_mask(pixels_per_cell), res, room.n_cells, DirtConfig())
+        # Sharing another robot's raster is exchanging maps over Wi-Fi: each robot's sweeps clean both.
+        self._owns_field = shared_map is None
+        self.field = (DirtField(room.free_mask(pixels_per_cell), res, room.n_cells, DirtConfig())
+                      if shared_map is None else shared_map.field)
         self.confirm = int(confirm)
         self.dirt_returns = bool(dirt_returns)
         self.surprises = 0
@@ -58,8 +62,10 @@ class DirtBelief:
         self._last = None
 
     def reset(self, pose) -> None:
-        """Every floor pixel dirty, then the brush disc under the robot at ``pose`` cleaned."""
-        self.field.reset(np.random.default_rng(0))  # the 'full' layout draws nothing
+        """Every floor pixel dirty (unless the raster is another robot's), then the brush disc under the robot at
+        ``pose`` cleaned."""
+        if self._owns_field:
+            self.field.reset(np.random.default_rng(0))  # the 'full' layout draws nothing
         self.corrections = self._surprises = self.surprises = 0
         x, y = pose[0], pose[1]
         self.field.stamp(x, y, x, y, self.brush_radius, first=True)

@@ -32,6 +32,16 @@ def start_pose(room, obstacles: np.ndarray, radius: float, cell=None):
     return Pose(x, y, 0.0)
 
 
+def run_alone(program, driver):
+    """Run a tick programme on a robot alone in its room: let each yielded number of ticks pass; its result."""
+    while True:
+        try:
+            ticks = next(program)
+        except StopIteration as stop:
+            return stop.value
+        driver.wait(ticks)
+
+
 def sim_robot(room, hardware: str, noise, seed, start):
     """The default robot factory: robotsim's simulated vacuum, as (driver, ground truth)."""
     from robotsim.driver import make_sim_driver
@@ -69,8 +79,9 @@ class PhysicsCoverageEnv(gym.Env):
 
     Termination: never. Truncation: after ``max_steps`` primitives.
 
-    ``reset(options={"start": (row, col), "on_tick": hook})``: the start cell,
-    and a callable run with the environment after every tick (video).
+    ``reset(options={"start": (row, col), "on_tick": hook, "dirt_map": belief})``: the start cell,
+    a callable run with the environment after every tick (video), and another robot's
+    ``DirtBelief`` whose raster this robot shares (robots exchanging dirt maps).
 
     ``robot_factory(room, hardware, noise, seed, start) -> (driver, truth)``
     builds the robot; the driver is a ``robotsim.interface.RobotDriver``,
@@ -150,7 +161,8 @@ class PhysicsCoverageEnv(gym.Env):
         self.est = self._make_estimator(start, loc_ss)
         self.belief = DirtBelief(self.room, self.obstacles, self.hardware_spec.brush_radius,
                                  dirty_threshold=self.sensing.dirty_threshold,
-                                 sensor_floor=self.hardware_spec.dirt_sensor_floor)
+                                 sensor_floor=self.hardware_spec.dirt_sensor_floor,
+                                 shared_map=(options or {}).get("dirt_map"))
         self.belief.reset(start)
         self._period = max(1, int(round(self.primitive_config.control_period_s / self.hardware_spec.dt)))
         # The brush is laid along the estimate at 20 Hz, as the simulator stamps the true one.
@@ -202,9 +214,9 @@ class PhysicsCoverageEnv(gym.Env):
                      "floor_coverage": self.truth.coverage()})
         return info
 
-    def _tick(self, resting: bool) -> None:
-        """One control period: wait, read the robot, lay the brush along the new estimate."""
-        self.driver.wait(self._period)
+    def _tick(self, resting: bool):
+        """One control period (a tick programme): wait, read the robot, lay the brush along the new estimate."""
+        yield self._period
         self._ticks += self._period
         self.est.observe(resting)
         if self.sensing.honest and (self._ticks // self._period) % self._sweep_every == 0:
@@ -212,27 +224,39 @@ class PhysicsCoverageEnv(gym.Env):
         if self.on_tick is not None:
             self.on_tick(self)
 
-    def _look(self) -> None:
+    def _look(self):
         """Stand still until the localiser has a reading from here (a refused move still takes a look)."""
         deadline = self.driver.time + self.primitive_config.rest_timeout_s
         self.driver.command(0.0, 0.0)
-        self._tick(resting=True)
+        yield from self._tick(resting=True)
         while not self.est.settled and self.driver.time < deadline:
-            self._tick(resting=True)
-        self._tick(resting=False)
+            yield from self._tick(resting=True)
+        yield from self._tick(resting=False)
 
-    def run_primitive(self, action: int, view_blocked: bool = False):
-        """Drive one primitive to its end through the control loop; its result."""
+    def primitive_ticks(self, action: int, view_blocked: bool = False):
+        """One primitive as a tick programme: it yields the ticks to let pass (the wheels commanded) and
+        returns its result. :meth:`run_primitive` lets them pass alone; a shared room lets them pass for
+        every robot at once (``discretizer.fleet``)."""
         prim = Primitive(action, self.room, self.hardware_spec, self.est.sense(), view_blocked, self.primitive_config)
         self._refusals = self._refusals + 1 if prim.refused else 0
         if self._refusals >= LOOK_AFTER_REFUSALS and self.sensing.honest:
-            self._look()
+            yield from self._look()
         while True:
             left, right = prim.act(self.est.sense())
             if prim.done:
                 return prim.result
             self.driver.command(left, right)
-            self._tick(prim.resting)
+            yield from self._tick(prim.resting)
+
+    def idle_ticks(self):
+        """Stand still and keep reading the robot, one control period at a time, for ever (a tick programme)."""
+        self.driver.command(0.0, 0.0)
+        while True:
+            yield from self._tick(resting=True)
+
+    def run_primitive(self, action: int, view_blocked: bool = False):
+        """Drive one primitive to its end through the control loop; its result."""
+        return run_alone(self.primitive_ticks(action, view_blocked), self.driver)
 
     def kidnap(self, rng: np.random.Generator, min_distance: float = 1.0) -> dict:
         """Carry the robot (in the simulator, unknown to it) to a random free pose ``min_distance`` away or more."""
@@ -249,12 +273,16 @@ class PhysicsCoverageEnv(gym.Env):
         raise ValueError(f"no free pose {min_distance:g} m or more from the robot in {self.room.source}")
 
     def step(self, action):
+        return run_alone(self.step_ticks(action), self.driver)
+
+    def step_ticks(self, action):
+        """:meth:`step` as a tick programme (see :meth:`primitive_ticks`): it returns what ``step`` returns."""
         if not self.action_space.contains(action):
             raise ValueError(f"action must be 0..3 (N, E, S, W), got {action!r}")
         action = int(action)
         before = self.percept
         target_digit = ADJACENT_DIGIT[action]
-        result = self.run_primitive(action, view_blocked=before.view[target_digit] == OBSTRUCTED)
+        result = yield from self.primitive_ticks(action, view_blocked=before.view[target_digit] == OBSTRUCTED)
         reward = 1.0 if result.success and before.view[target_digit] == DIRTY else 0.0
         self.percept = self._perceive()
         self.steps += 1

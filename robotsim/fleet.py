@@ -57,9 +57,9 @@ def fleet_metrics(world: SharedRoom) -> dict:
     pa = world.dirt.pixel_area
     return {
         "coverage": world.dirt.reach_visited / world.n_reachable,
-        "redundancy": shared / swept if swept else 0.0,
-        "swept_area_m2": swept * pa,
-        "shared_area_m2": shared * pa,
+        "redundancy": float(shared / swept) if swept else 0.0,
+        "swept_area_m2": float(swept * pa),
+        "shared_area_m2": float(shared * pa),
         "collisions": world.collisions,
         "robots": [{"coverage": r.reach_visited / r.n_reachable, "bumps": r.bump_count,
                     "robot_collisions": r.robot_collisions, "path_length_m": r.path_length} for r in world.robots],

@@ -75,10 +75,18 @@ class DriverLoop:
         """Drive ``controller`` for ``seconds`` of driver time; the number of control steps taken."""
         controller.reset(rng)
         steps = int(round(seconds / (self.driver.spec.dt * self.control_every)))
+        program = self.ticks(controller)
         for k in range(steps):
-            left, right = controller.act(self.observe())
-            self.driver.command(left, right)
-            self.driver.wait(self.control_every)
+            self.driver.wait(next(program))
             if on_step is not None:
                 on_step(k)
         return steps
+
+    def ticks(self, controller):
+        """The controller as a tick programme, for ever: command the wheels, yield the ticks to let pass.
+
+        :meth:`run` lets them pass alone; a shared room lets them pass for every robot at once."""
+        while True:
+            left, right = controller.act(self.observe())
+            self.driver.command(left, right)
+            yield self.control_every

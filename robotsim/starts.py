@@ -26,8 +26,10 @@ def check_robot_count(n, source: str | None, field: str = "robots") -> int:
     return n
 
 
-def fleet_starts(room: Room, radius: float, n: int, first: Pose | None = None) -> list[Pose]:
-    """Start poses of ``n`` robots: ``first`` (default: the map's start) and the module's rule for the rest."""
+def fleet_starts(room: Room, radius: float, n: int, first: Pose | None = None, clear=None) -> list[Pose]:
+    """Start poses of ``n`` robots: ``first`` (default: the map's start) and the module's rule for the rest.
+
+    ``clear(x, y) -> bool`` replaces the rule's test of a cell centre (a grid version of the room has its own)."""
     check_robot_count(n, room.source)
     starts = [first if first is not None else room.default_start(radius)]
     x0, y0 = starts[0].x, starts[0].y
@@ -37,7 +39,8 @@ def fleet_starts(room: Room, radius: float, n: int, first: Pose | None = None) -
         if len(starts) == n:
             break
         x, y = room.cell_center(r, c)
-        if room.point_clear(x, y, radius + 0.01) and all(
+        ok = room.point_clear(x, y, radius + 0.01) if clear is None else clear(x, y)
+        if ok and all(
                 math.hypot(x - p.x, y - p.y) >= 2 * radius + GAP_M for p in starts):
             starts.append(Pose(x, y, starts[0].theta))
     if len(starts) < n:

@@ -1,0 +1,226 @@
+"""Several vacuums in one room, each with its own mind: learner or classic controller, localiser, dirt belief.
+
+A robot that runs an agent is a :class:`discretizer.env_physics.PhysicsCoverageEnv`
+on its own driver of one ``robotsim.sim.SharedRoom``: its own Monte Carlo
+localiser on the known map (the other robots are obstacles the map does not
+have) and its own dirt belief, or, with ``share_dirt_map``, one belief raster
+that every robot sweeps (as if they exchanged maps over Wi-Fi). A classic
+controller fills a robot through ``robotsim.loop.DriverLoop``.
+
+Every robot's moves are tick programmes (they command the wheels and yield
+the ticks to let pass); :func:`lockstep` lets them pass on the room's one
+clock, so a robot whose primitive ends starts its next while the others go
+on, and a slow primitive holds nobody up. Seeds: robot 0 is seeded exactly as
+a lone robot of ``discretizer.transfer`` is, so a fleet of one is that run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from discretizer.env_physics import PhysicsCoverageEnv, start_pose
+from discretizer.raster import cell_states
+from neuromod.grid import DIRTY
+
+AGENT = "agent"
+
+
+def lockstep(world, programs, next_program, idle, holds, seconds: float | None = None, on_tick=None) -> None:
+    """Run every robot's tick programme on ``world``'s one clock until no robot that ``holds`` the room has
+    anything left to do (or ``seconds`` have passed on the clock).
+
+    ``next_program(i, result)``: robot i's next programme when its current one returns ``result`` (None: it is
+    done and stands by, ``idle(i)``, while the others go on). Programmes that never end (a classic controller)
+    run while the room does.
+    """
+    n = len(programs)
+    active, wait = list(programs), [0] * n
+    done = [not h for h in holds]
+    while True:
+        for i in range(n):
+            while wait[i] == 0:
+                try:
+                    wait[i] = next(active[i])
+                except StopIteration as stop:
+                    nxt = next_program(i, stop.value)
+                    if nxt is None:
+                        done[i] = True
+                        nxt = idle(i)
+                    active[i] = nxt
+        if all(done) or (seconds is not None and world.time >= seconds - 1e-9):
+            return
+        k = min(wait)
+        world.step(k)
+        for i in range(n):
+            wait[i] -= k
+        if on_tick is not None:
+            on_tick()
+
+
+@dataclass(frozen=True)
+class FleetSpec:
+    """Who is in the room: one entry per robot, ``"agent"`` or a classic controller's name."""
+
+    robots: tuple[str, ...] = (AGENT, AGENT)
+    share_dirt_map: bool = False
+    """Agents sweep one dirt-belief raster (they exchange maps) instead of one each."""
+
+    @property
+    def n_robots(self) -> int:
+        return len(self.robots)
+
+    @property
+    def agents(self) -> list[int]:
+        return [i for i, kind in enumerate(self.robots) if kind == AGENT]
+
+
+class PhysicsFleet:
+    """The robots of a :class:`FleetSpec` in one room; :meth:`reset` sets them down, :meth:`step` moves the
+    agents one primitive each (the room waits for the slowest), :meth:`run_agents` lets each go at its own pace."""
+
+    def __init__(self, room, spec: FleetSpec, noise="none", sensing=None, estimator: str = "mcl",
+                 primitives=None, max_steps: int = 200, mcl_config=None):
+        from robotsim.starts import check_robot_count
+
+        check_robot_count(spec.n_robots, getattr(room, "source", None))
+        self.spec = spec
+        self.envs = {i: PhysicsCoverageEnv(room, noise=noise, sensing=sensing, estimator=estimator,
+                                           primitives=primitives, max_steps=max_steps, robot_factory=self._robot,
+                                           mcl_config=mcl_config) for i in spec.agents}
+        first = next(iter(self.envs.values()), None) or PhysicsCoverageEnv(room, noise=noise, sensing=sensing)
+        self.room, self.noise, self.obstacles = first.room, noise, first.obstacles
+        self.hardware, self.radius, self.threshold = first.hardware, first.radius, first.sensing.dirty_threshold
+        self.world = None
+        self.loops: dict = {}
+
+    def _robot(self, room, hardware, noise, seed, start):
+        """The robot factory of every agent's environment: the room is made at the first call, with its seed."""
+        if self.world is None:
+            self._make_world(seed)
+        return self._robots.pop(0)
+
+    def _make_world(self, seed) -> None:
+        from robotsim.fleet import make_fleet
+
+        self.world, robots = make_fleet(self.room, preset=self.hardware, noise=self.noise, seed=seed,
+                                        starts=self.starts)
+        self.drivers = [d for d, _ in robots]
+        self.truths = [t for _, t in robots]
+        self._robots = [robots[i] for i in self.spec.agents]
+
+    def start_cells(self, first) -> list[tuple[int, int]]:
+        """``first`` and, for the others, robotsim's start rule on the grid version's free cells."""
+        from robotsim.starts import fleet_starts
+
+        room = self.room
+        poses = fleet_starts(room, self.radius, self.spec.n_robots, start_pose(room, self.obstacles, self.radius, first),
+                             clear=lambda x, y: not self.obstacles[room.cell_of(x, y)])
+        return [room.cell_of(p.x, p.y) for p in poses]
+
+    def reset(self, seed: int, first_cell) -> dict:
+        """Every robot set down (robot 0 on ``first_cell``, heading east; the others by the start rule); each
+        agent's first observation and info by robot index."""
+        from robotsim import RobotConfig, make_controller
+        from robotsim.loop import DriverLoop
+
+        cells = self.start_cells(first_cell)
+        self.cells = cells
+        self.starts = [start_pose(self.room, self.obstacles, self.radius, c) for c in cells]
+        self.world = None
+        if 0 not in self.envs:
+            self._make_world(np.random.SeedSequence([seed, 0xF1EE7]))
+        out, shared = {}, None
+        for i, env in self.envs.items():
+            options = {"start": cells[i]} | ({"dirt_map": shared} if shared is not None else {})
+            out[i] = env.reset(seed=robot_seed(seed, i), options=options)
+            if self.spec.share_dirt_map and shared is None:
+                shared = env.belief
+        rc = RobotConfig()
+        self.loops = {}
+        self._controller_programs = {}
+        for i, kind in enumerate(self.spec.robots):
+            if kind != AGENT:
+                loop = DriverLoop(self.drivers[i], rc.fan_angles_deg, rc.fan_range_max,
+                                  fan_sensor="ir_fan" if self.hardware == "ir" else None,
+                                  control_every=self.world.config.control_every)
+                controller = make_controller(kind, rc)
+                controller.reset(np.random.default_rng(np.random.SeedSequence([seed, 0xC7, i])))
+                self.loops[i] = loop
+                self._controller_programs[i] = loop.ticks(controller)
+        truth = self.truths[0]
+        start_dirty = cell_states(self.obstacles, truth.cell_dirt(), self.threshold) == DIRTY
+        for c in cells:
+            start_dirty[c] = False
+        self._start_dirty = start_dirty
+        return out
+
+    def _programs(self, first: dict) -> list:
+        return [first[i] if i in first else self._controller_programs[i] for i in range(self.spec.n_robots)]
+
+    def _idle(self, i):
+        if i in self.envs:
+            return self.envs[i].idle_ticks()
+        return self._controller_programs[i]
+
+    def step(self, actions: dict, on_tick=None) -> dict:
+        """Every agent runs its primitive; one whose primitive ends stands by until the last one's ends. Each
+        agent's ``env.step`` return value, by robot index."""
+        results = {}
+
+        def finished(i, value):
+            results[i] = value
+
+        programs = self._programs({i: env.step_ticks(actions[i]) for i, env in self.envs.items()})
+        lockstep(self.world, programs, finished, self._idle, [i in self.envs for i in range(len(programs))],
+                 on_tick=on_tick)
+        return results
+
+    def run_agents(self, agents: dict, steps: int, uniforms: dict, first: dict, seconds: float | None = None,
+                   on_tick=None) -> dict:
+        """Each agent (``neuromod.agent.SarsaAgent`` by robot index) takes ``steps`` primitives at its own pace
+        from its first observation ``first[i]``, with its own exploration uniforms (``steps + 1`` rows); the room
+        stops when the last is done, or after ``seconds``. Each agent's per-step records, by robot index."""
+        runs = {i: {"rewards": 0.0, "primitives": [], "states": [int(first[i][0])], "infos": [first[i][1]]}
+                for i in agents}
+        actions = {i: agents[i].begin(first[i][0], uniforms[i][0]) for i in agents}
+        for i in agents:
+            runs[i]["actions"] = [int(actions[i])]
+
+        def next_program(i, out):
+            obs, reward, _, _, info = out
+            run = runs[i]
+            t = len(run["states"]) - 1
+            run["rewards"] += reward
+            run["primitives"].append((info["primitive"], run["infos"][-1], info))
+            run["infos"].append(info)
+            action = agents[i].step(reward, obs, uniforms[i][t + 1])
+            run["states"].append(int(obs))
+            run["actions"].append(int(action))
+            return self.envs[i].step_ticks(action) if t + 1 < steps else None
+
+        programs = self._programs({i: self.envs[i].step_ticks(actions[i]) for i in agents})
+        lockstep(self.world, programs, next_program, self._idle, [i in self.envs for i in range(len(programs))],
+                 seconds=seconds, on_tick=on_tick)
+        return runs
+
+    def metrics(self) -> dict:
+        """The room's figures (``robotsim.fleet.fleet_metrics``) and the fraction of the cells dirty at reset that
+        are truly clean now (``cell_coverage``), beside each robot's share of that cleaning."""
+        from robotsim.fleet import fleet_metrics
+
+        m = fleet_metrics(self.world)
+        truth = self.truths[0]
+        now = cell_states(self.obstacles, truth.cell_dirt(), self.threshold)
+        present = int(self._start_dirty.sum())
+        m["cell_coverage"] = float((self._start_dirty & (now != DIRTY)).sum() / present) if present else 1.0
+        for i, r in enumerate(m["robots"]):
+            r["kind"] = self.spec.robots[i]
+            r["start_cell"] = list(self.cells[i])
+        return m
+
+
+def robot_seed(seed: int, i: int) -> int:
+    """Robot i's environment seed: robot 0's is the run's (so a fleet of one is a lone run), the others' derived."""
+    return int(seed) if i == 0 else int(np.random.SeedSequence([int(seed), i]).generate_state(1)[0])
