@@ -17,6 +17,7 @@ from typing import Mapping
 import cv2
 import numpy as np
 
+from basekit.fleet import ROBOT_COLOURS
 from robotsim.room import Room
 from robotsim.shapes import Circle, Polygon, Rect
 
@@ -51,7 +52,8 @@ class RenderConfig:
 
 
 class Renderer:
-    """Draws a :class:`robotsim.sim.Simulation` of one room; call :meth:`frame` per video frame."""
+    """Draws a :class:`robotsim.sim.Simulation` of one room, with every robot of its shared room (each in its
+    own colour, ``basekit.fleet.ROBOT_COLOURS``, when there are several); call :meth:`frame` per video frame."""
 
     def __init__(self, room: Room, config: RenderConfig | None = None):
         self.room = room
@@ -143,8 +145,15 @@ class Renderer:
         img = self._base.copy()
         if cfg.show_grid:
             self._draw_cells(img, sim.cell_states() if cell_states is None else np.asarray(cell_states))
-        self._draw_trail(img, sim)
-        self._draw_robot(img, sim)
+        robots = sim.world.robots
+        if len(robots) == 1:
+            self._draw_trail(img, sim, TRAIL)
+            self._draw_robot(img, sim, ROBOT)
+        else:  # every robot of the room in its own colour, trails under bodies
+            for robot in robots:
+                self._draw_trail(img, robot, ROBOT_COLOURS[robot.index])
+            for robot in robots:
+                self._draw_robot(img, robot, ROBOT_COLOURS[robot.index])
         if cfg.show_hud:
             self._draw_hud(img, sim, hud)
         return img
@@ -192,7 +201,7 @@ class Renderer:
                 img[y0 - 1 : y0 + m + 1, x0 - 1 : x0 + m + 1] = (255, 255, 255)
                 img[y0 : y0 + m, x0 : x0 + m] = CELL_COLOURS.get(s, (255, 0, 255))
 
-    def _draw_trail(self, img, sim) -> None:
+    def _draw_trail(self, img, sim, colour) -> None:
         k = max(2, int(self.config.trail_s * sim.config.control_hz))
         pts = sim.trail[-k:]
         p = sim.pose()
@@ -202,14 +211,14 @@ class Renderer:
             px = np.empty(arr.shape, dtype=np.int32)
             px[:, 0] = np.rint(arr[:, 0] * s)
             px[:, 1] = np.rint((self.room.size - arr[:, 1]) * s)
-            cv2.polylines(img, [px], False, TRAIL, 2, cv2.LINE_8, SHIFT)
+            cv2.polylines(img, [px], False, colour, 2, cv2.LINE_8, SHIFT)
 
-    def _draw_robot(self, img, sim) -> None:
+    def _draw_robot(self, img, sim, colour) -> None:
         rc = sim.config.robot
         p = sim.pose()
         c = self._px(p.x, p.y)
         r = int(round(rc.radius * self.scale * ONE))
-        cv2.circle(img, c, r, ROBOT, -1, cv2.LINE_AA, SHIFT)
+        cv2.circle(img, c, r, colour, -1, cv2.LINE_AA, SHIFT)
         cv2.circle(img, c, r, ROBOT_RIM, 1, cv2.LINE_AA, SHIFT)
         tip = self._px(p.x + 0.9 * rc.radius * math.cos(p.theta), p.y + 0.9 * rc.radius * math.sin(p.theta))
         cv2.line(img, c, tip, ROBOT_RIM, 2, cv2.LINE_AA, SHIFT)
@@ -226,9 +235,11 @@ class Renderer:
         t = sim.time
         lines = [
             f"t {int(t // 60):02d}:{t % 60:04.1f}",
-            f"coverage {100 * sim.coverage():5.1f}%",
-            f"bumps {sim.bump_count}",
+            f"coverage {100 * sim.world.coverage():5.1f}%",
+            f"bumps {' '.join(str(r.bump_count) for r in sim.world.robots)}",
         ]
+        if sim.world.n_robots > 1:
+            lines.append(f"robot collisions {sim.world.collisions}")
         for key, value in (hud or {}).items():
             if isinstance(value, float):
                 value = f"{value:.3g}"
