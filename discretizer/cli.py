@@ -228,6 +228,9 @@ def _add_table(sub) -> None:
     p.add_argument("--episodes", type=positive("--episodes"), default=50)
     p.add_argument("--steps", type=positive("--steps"), default=200)
     p.add_argument("--seed", type=non_negative("--seed"), default=0)
+    p.add_argument("--robots", default="1", metavar="N,..",
+                   help="room sizes (1-4 robots) to compare in the same time as the lone frozen agent, dirt maps "
+                   "apart and shared: rows of a second table (default 1: none)")
     p.add_argument("--out", required=True, metavar="DIR", help="writes table.md and table.json")
     p.set_defaults(handler=_table, alpha=None, q_table=None)
 
@@ -235,6 +238,7 @@ def _add_table(sub) -> None:
 def _table(args, argv) -> int:
     from tqdm import tqdm
 
+    from discretizer.fleet import same_time_markdown, same_time_rows
     from discretizer.transfer import transfer
     from neuromod.io import write_atomic, write_json
     from robotsim.errors import RoomError
@@ -244,6 +248,7 @@ def _table(args, argv) -> int:
     noises = _names(args.noises, NOISES, "--noises")
     known = _known(SENSINGS)
     sensings = _names(args.sensings, known, "--sensings") if args.sensings is not None else list(known)
+    counts = _robot_counts(args.robots)
     for m in maps:
         load_room(m)
     spec = _spec(args)
@@ -251,7 +256,7 @@ def _table(args, argv) -> int:
     if out.exists() and not out.is_dir():
         raise RoomError("exists and is not a folder", str(out), "--out")
     out.mkdir(parents=True, exist_ok=True)
-    rows = []
+    rows, fleet_rows = [], []
     jobs = [(m, n, sn, online) for m in maps for n in noises for sn in sensings for online in (False, True)]
     controllers_done = set()
     for m, n, sn, online in tqdm(jobs, desc="transfer", unit="run", leave=False):
@@ -262,12 +267,16 @@ def _table(args, argv) -> int:
                      estimator=args.estimator)
         if run_ctrl:
             controllers_done.add((m, n))
+        if not online and counts != [1]:
+            fleet_rows += same_time_rows(r, spec, counts, args.episodes, args.steps)
         rows.append({k: r[k] for k in TABLE_KEYS} | {"grid": r["grid"]["coverage"], "physics": r["physics"]["coverage"],
                                                      "controllers": {k: v["coverage"]
                                                                      for k, v in r["controllers"].items()}})
     table = table_markdown(rows)
+    if fleet_rows:
+        table += "\nSeveral vacuums, in the lone frozen agent's time:\n\n" + same_time_markdown(fleet_rows, _room_name)
     write_json(out / "table.json", {"command": ["robotsim", *argv], "seed": args.seed, "genome": args.genome,
-                                    "estimator": args.estimator, "rows": rows})
+                                    "estimator": args.estimator, "rows": rows, "fleet_rows": fleet_rows})
     write_atomic(out / "table.md", table)
     print(table)
     return 0
@@ -302,6 +311,19 @@ def table_markdown(rows) -> str:
                      f"{100 * r['localisation_error_mean_m']:.1f} / {100 * r['localisation_error_p95_m']:.1f} cm | "
                      f"{r['belief_accuracy']:.3f} | {r['recoveries']} | {r['steps_in_wrong_cell']} | {ctrl} |")
     return "\n".join(lines) + "\n"
+
+
+def _robot_counts(text: str) -> list[int]:
+    from robotsim.errors import RoomError
+    from robotsim.starts import check_robot_count
+
+    try:
+        counts = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise RoomError(f"must be comma-separated robot counts, got {text!r}", field="--robots") from None
+    if not counts:
+        raise RoomError("needs at least one robot count", field="--robots")
+    return [check_robot_count(n, None, "--robots") for n in counts]
 
 
 def _names(text: str, known: tuple[str, ...], flag: str) -> list[str]:

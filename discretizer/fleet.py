@@ -224,3 +224,83 @@ class PhysicsFleet:
 def robot_seed(seed: int, i: int) -> int:
     """Robot i's environment seed: robot 0's is the run's (so a fleet of one is a lone run), the others' derived."""
     return int(seed) if i == 0 else int(np.random.SeedSequence([int(seed), i]).generate_state(1)[0])
+
+
+def fleet_transfer(room_path: str, spec, robots=(AGENT, AGENT), episodes: int = 50, steps: int = 200, seed: int = 0,
+                   noise: str = "none", learn_online: bool = False, sensing: str = "lidar", estimator: str = "mcl",
+                   share_q: bool = False, share_dirt_map: bool = False, seconds: float | None = None,
+                   q_table=None, on_tick=None) -> dict:
+    """The transfer of ``discretizer.transfer`` with several robots in the room: the agent trained once on the grid
+    version, each agent robot running its own copy (``share_q``: one table they all read and update), the others
+    classic controllers; ``seconds`` stops the room (e.g. at a lone robot's time, to compare in the same time).
+    Robot 0 is the lone transfer's robot, seeds and all."""
+    import time
+
+    from discretizer.sensing import SensingConfig
+    from discretizer.transfer import prepare, primitive_stats
+    from neuromod.agent import SarsaAgent
+
+    t0 = time.perf_counter()
+    run = prepare(room_path, spec, episodes, steps, seed, learn_online, q_table)
+    fleet = PhysicsFleet(run.room, FleetSpec(tuple(robots), share_dirt_map), noise=noise,
+                         sensing=SensingConfig(mode=sensing).validate(), estimator=estimator, max_steps=steps)
+    first = fleet.reset(seed, run.start)
+    agents, uniforms = {}, {}
+    for i in fleet.envs:
+        agents[i] = SarsaAgent(run.Q, params=run.spec.params_source(), learn=learn_online)
+        uniforms[i] = run.uniforms if i == 0 else np.random.default_rng(
+            np.random.SeedSequence([seed, 0x7A5, i])).random((steps + 1, 2))
+    if share_q:
+        for i in agents:
+            agents[i].q = agents[0].q
+    runs = fleet.run_agents(agents, steps, uniforms, first, seconds=seconds, on_tick=on_tick)
+    m = fleet.metrics()
+    for i, r in runs.items():
+        m["robots"][i].update({"reward": r["rewards"], "states": r["states"], "actions": r["actions"],
+                               **primitive_stats(r["primitives"], run.grid_map.obstacles)})
+    return {"map": str(room_path), "seed": seed, "noise": noise, "sensing": sensing, "estimator": estimator,
+            "learn_online": learn_online, "episodes": episodes, "steps": steps, "kinds": list(robots),
+            "share_q": share_q, "share_dirt_map": share_dirt_map, "seconds": seconds,
+            "grid_coverage": run.grid_run["coverage"], **m, "wall_s": time.perf_counter() - t0}
+
+
+def same_time_rows(lone: dict, spec, counts, episodes: int, steps: int) -> list[dict]:
+    """Rows comparing ``n`` robots (each of ``counts`` above 1, dirt maps apart and shared) with the lone robot of
+    the transfer result ``lone``, the room stopped at the lone robot's time: the transfer table's fleet rows."""
+    seconds = float(lone["physics"]["time_s"])
+    rows = [{"map": lone["map"], "noise": lone["noise"], "sensing": lone["sensing"], "estimator": lone["estimator"],
+             "robots": 1, "share_dirt_map": False, "cell_coverage": lone["physics"]["coverage"],
+             "coverage": lone["physics"]["floor_coverage"], "redundancy": 0.0, "collisions": 0,
+             "primitives": lone["primitives"], "primitive_success_rate": lone["primitive_success_rate"],
+             "localisation_error_mean_m": lone["localisation_error_mean_m"], "time_s": seconds}]
+    for n in counts:
+        if n == 1:
+            continue
+        for share in (False, True):
+            r = fleet_transfer(lone["map"], spec, (AGENT,) * n, episodes, steps, lone["seed"], lone["noise"],
+                               sensing=lone["sensing"], estimator=lone["estimator"], share_dirt_map=share,
+                               seconds=seconds)
+            agents = r["robots"]
+            rows.append({"map": r["map"], "noise": r["noise"], "sensing": r["sensing"], "estimator": r["estimator"],
+                         "robots": n, "share_dirt_map": share, "cell_coverage": r["cell_coverage"],
+                         "coverage": r["coverage"], "redundancy": r["redundancy"], "collisions": r["collisions"],
+                         "primitives": sum(a["primitives"] for a in agents),
+                         "primitive_success_rate": float(np.mean([a["primitive_success_rate"] for a in agents])),
+                         "localisation_error_mean_m": float(np.mean([a["localisation_error_mean_m"] for a in agents])),
+                         "time_s": r["time_s"]})
+    return rows
+
+
+def same_time_markdown(rows, room_name=str) -> str:
+    """The fleet rows as a Markdown table (``room_name`` shortens a map path)."""
+    lines = ["| room | noise | sensing | robots | dirt map | cells cleaned | floor covered | redundancy "
+             "| robot collisions | primitives | primitive success | localisation error mean | time |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        sensing = r["sensing"] if r["sensing"] == "oracle" else f"{r['sensing']} ({r['estimator']})"
+        dirt_map = "-" if r["robots"] == 1 else ("shared" if r["share_dirt_map"] else "own")
+        lines.append(f"| {room_name(r['map'])} | {r['noise']} | {sensing} | {r['robots']} | {dirt_map} | "
+                     f"{r['cell_coverage']:.3f} | {r['coverage']:.3f} | {r['redundancy']:.3f} | {r['collisions']} | "
+                     f"{r['primitives']} | {r['primitive_success_rate']:.3f} | "
+                     f"{100 * r['localisation_error_mean_m']:.1f} cm | {r['time_s']:.0f} s |")
+    return "\n".join(lines) + "\n"

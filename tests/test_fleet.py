@@ -126,3 +126,26 @@ def test_the_physics_environment_refuses_five_robots_and_bad_actions():
         env.step({"robot_0": 0})
     with pytest.raises(ValueError, match="action must be"):
         env.step({"robot_0": 0, "robot_1": 7})
+
+
+def test_same_time_rows_compare_two_robots_with_one_in_the_lone_robots_time():
+    from discretizer.cli import _room_name
+    from discretizer.fleet import same_time_markdown, same_time_rows
+
+    lone = transfer("assets/maps/room30_b.yaml", SPEC, episodes=2, steps=4, seed=1, noise="mild", controllers=())
+    rows = same_time_rows(lone, SPEC, [1, 2], episodes=2, steps=4)
+    assert [(r["robots"], r["share_dirt_map"]) for r in rows] == [(1, False), (2, False), (2, True)]
+    for r in rows[1:]:  # the same time as the lone robot, more floor
+        assert r["time_s"] == pytest.approx(rows[0]["time_s"], abs=0.05) and r["coverage"] > rows[0]["coverage"]
+    assert same_time_markdown(rows, _room_name).count("| room30_b | mild | lidar (mcl) |") == 3
+
+
+@pytest.mark.parametrize("bad", ["5", "1,x", "0", ""])
+def test_transfer_table_refuses_bad_robot_counts_in_one_line(tmp_path, capsys, bad):
+    from robotsim.cli import main
+
+    assert main(["transfer-table", "--maps", "assets/maps/room30_b.yaml", "--robots", bad,
+                 "--out", str(tmp_path / "bad")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--robots" in err, err
+    assert not (tmp_path / "bad").exists()
