@@ -50,6 +50,37 @@ def time_physics(room: Room, seconds: float, repeats: int, controller: str = "bo
     return min(times), times
 
 
+def time_fleet_physics(room: Room, seconds: float, repeats: int, n_robots: int = 4,
+                       controller: str = "bounce") -> tuple[float, list[float]]:
+    """Wall seconds (best, all) for ``n_robots`` robots in one room, each driven by its own ``controller``
+    (robotsim's start rule places them), after a warm-up run."""
+    import numpy as np
+
+    from robotsim.controllers import make_controller
+    from robotsim.robot import RobotConfig
+    from robotsim.sim import SharedRoom
+    from robotsim.starts import fleet_starts
+
+    starts = fleet_starts(room, RobotConfig().radius, n_robots)
+    times = []
+    for i in range(repeats + 1):
+        world = SharedRoom(room, starts=starts, seed=i)
+        controllers = [make_controller(controller) for _ in world.robots]
+        for k, c in enumerate(controllers):
+            c.reset(np.random.default_rng(np.random.SeedSequence([i, k])))
+        ce = world.config.control_every
+        steps = int(round((5.0 if i == 0 else seconds) / (world.config.dt * ce)))
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            for robot, c in zip(world.robots, controllers):
+                vl, vr = c.act(robot.observe())
+                robot.set_wheel_speeds(vl, vr)
+            world.step(ce)
+        if i > 0:
+            times.append(time.perf_counter() - t0)
+    return min(times), times
+
+
 def time_render(room: Room, frames: int, repeats: int, size: int = 640) -> tuple[float, list[float]]:
     from robotsim.render import RenderConfig, Renderer
     from robotsim.sim import Simulation
@@ -128,6 +159,7 @@ def run_bench(seconds: float = 600.0, frames: int = 600, repeats: int = 3) -> di
         name: seconds / time_physics(room, seconds, 1, controller=name)[0]
         for name in ("bounce", "spiral", "wall", "boustrophedon")
     }
+    fleet, fleet_all = time_fleet_physics(room, seconds, repeats)
     rend, rend_all = time_render(room, frames, repeats)
     scans = time_scans(room, repeats)
     return {
@@ -139,6 +171,10 @@ def run_bench(seconds: float = 600.0, frames: int = 600, repeats: int = 3) -> di
         "physics_wall_all_s": phys_all,
         "physics_setup": f"controller bounce, room {room.name}, dt 1/60 s x 2 substeps, control 20 Hz",
         "realtime_factor_by_controller": by_controller,
+        "fleet_robots": 4,
+        "fleet_realtime_factor": seconds / fleet,
+        "fleet_vs_one_robot": phys / fleet,
+        "fleet_wall_all_s": fleet_all,
         "frames": frames,
         "frame_size": "640x640",
         "render_wall_s": rend,

@@ -294,6 +294,8 @@ def _bench(args, argv) -> int:
               f"-> realtime_factor {figures['realtime_factor']:.0f}x  ({figures['physics_setup']})")
         others = ", ".join(f"{k} {v:.0f}x" for k, v in figures["realtime_factor_by_controller"].items())
         print(f"         one run per controller: {others}")
+        print(f"fleet:   {figures['fleet_robots']} robots in one room, bounce each: realtime_factor "
+              f"{figures['fleet_realtime_factor']:.0f}x = {figures['fleet_vs_one_robot']:.2f} of one robot's")
         print(f"render:  {figures['frames']} frames {figures['frame_size']} drawn + H.264-encoded in "
               f"{figures['render_wall_s']:.3f} s -> render_fps {figures['render_fps']:.0f}")
         print(f"lidar:   {figures['lidar_beams']}-beam scans: numba {figures['lidar_scans_per_s']:.0f}/s, "

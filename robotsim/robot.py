@@ -91,7 +91,7 @@ class RobotBody:
     bumper's contacts to :meth:`on_bumper`.
     """
 
-    def __init__(self, space: pymunk.Space, config: RobotConfig, pose: Pose):
+    def __init__(self, space: pymunk.Space, config: RobotConfig, pose: Pose, index: int = 0):
         self.config = config
         self.space = space
         r = config.radius
@@ -119,7 +119,8 @@ class RobotBody:
         ]
         self.bumper = pymunk.Poly(self.body, pts)
         self.bumper.sensor = True
-        self.bumper.collision_type = COLLISION_BUMPER
+        # One collision type per robot's bumper, so each robot's contacts go straight to it.
+        self.bumper.collision_type = COLLISION_BUMPER if index == 0 else (COLLISION_BUMPER << 8) + index
         self.bumper.filter = pymunk.ShapeFilter(categories=CATEGORY_BUMPER, mask=CATEGORY_OBSTACLE | CATEGORY_ROBOT)
 
         self.control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
@@ -139,12 +140,14 @@ class RobotBody:
         self.contact_left = False
         self.contact_right = False
 
-    def on_bumper(self, arbiter: pymunk.Arbiter) -> None:
+    def on_bumper(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data) -> None:
         """Record which switch a contact of this robot's bumper (``arbiter.shapes[0]``) presses.
 
-        The space's owner (:class:`robotsim.sim.SharedRoom`) calls it from the
-        bumper's collision handlers, for walls, obstacles and other robots."""
+        The space's owner (:class:`robotsim.sim.SharedRoom`) makes it the pre-solve
+        handler of this bumper's collision type, against walls, obstacles and other robots."""
         # Sensor shapes never push back; this only records which side is pressed.
+        if self.contact_left and self.contact_right:
+            return  # nothing more this tick could press
         body = self.body
         px = py = 0.0
         pts = arbiter.contact_point_set.points

@@ -29,12 +29,11 @@ from robotsim.dirt import DirtConfig, DirtField
 from robotsim.errors import RoomError
 from robotsim.noise import NoiseConfig, compose_pose, odometry_increment, relative_pose, sample_odometry
 from robotsim.robot import RobotBody, RobotConfig
-from robotsim.room import COLLISION_BUMPER, COLLISION_OBSTACLE, COLLISION_ROBOT, OBSTACLE_FILTER, Pose, Room
+from robotsim.room import COLLISION_OBSTACLE, COLLISION_ROBOT, OBSTACLE_FILTER, Pose, Room
 from robotsim.sensors import GyroError
 
 _NEVER = 1 << 62
 _NO_SEGMENTS = np.zeros((0, 4))
-_AHEAD = np.zeros(1)
 
 
 @dataclass(frozen=True)
@@ -586,14 +585,23 @@ class Simulation:
         return Observation(self, self.take_bumpers())
 
     def cast(self, angle: float, max_range: float) -> float:
-        """Noiseless distance from the robot's centre to the first obstacle (or moving geometry) along a world angle."""
+        """Noiseless distance from the robot's centre to the first obstacle (or other robot) along a world angle."""
+        return self.cast_rays((angle,), max_range)[0]
+
+    def cast_rays(self, angles, max_range: float) -> list[float]:
+        """Noiseless distances from the robot's centre to the first obstacle along each world angle of ``angles``;
+        geometry that moves (other robots: ``add_moving_geometry``) is hit too."""
         p = self.robot.body.position
         moving = self.moving_geometry()
         if moving is not None:
-            return float(self.ray_caster.cast(p.x, p.y, angle, _AHEAD, max_range, moving)[0])
-        end = (p.x + max_range * math.cos(angle), p.y + max_range * math.sin(angle))
-        hit = self.space.segment_query_first((p.x, p.y), end, 0.0, OBSTACLE_FILTER)
-        return max_range if hit is None else hit.alpha * max_range
+            return self.ray_caster.cast(p.x, p.y, 0.0, np.asarray(angles, dtype=np.float64), max_range, moving).tolist()
+        query = self.space.segment_query_first
+        out = []
+        for a in angles:
+            hit = query((p.x, p.y), (p.x + max_range * math.cos(a), p.y + max_range * math.sin(a)), 0.0,
+                        OBSTACLE_FILTER)
+            out.append(max_range if hit is None else hit.alpha * max_range)
+        return out
 
     def ranges(self) -> Ranges:
         """Range readings now: four world directions (N, E, S, W) and the forward fan, noise applied."""
@@ -603,7 +611,7 @@ class Simulation:
         """Ranges along world N, E, S, W (up to ``range_max``), noise applied."""
         rm = self.range_max
         hp = 0.5 * math.pi
-        world = [self.cast(a, rm) for a in (hp, 0.0, -hp, math.pi)]
+        world = self.cast_rays((hp, 0.0, -hp, math.pi), rm)
         n = self.config.noise
         if n.range_sigma > 0 or n.range_dropout > 0:
             world = self._noisy(world, rm)
@@ -613,7 +621,7 @@ class Simulation:
         """Ranges along the forward fan (``RobotConfig.fan_angles_deg``), noise applied."""
         th = self.robot.body.angle
         fm = self.config.robot.fan_range_max
-        fan = [self.cast(th + a, fm) for a in self._fan]
+        fan = self.cast_rays([th + a for a in self._fan], fm)
         n = self.config.noise
         if n.range_sigma > 0 or n.range_dropout > 0:
             fan = self._noisy(fan, fm)
@@ -771,21 +779,18 @@ class SharedRoom:
             robot._reset_streams(child)
         cfg = self.config
         self.space = space = self.room.build_space()
-        by_body = {}
         for robot in robots:
-            robot.robot = RobotBody(space, cfg.robot, robot.start)
-            by_body[robot.robot.body] = robot.robot
+            robot.robot = RobotBody(space, cfg.robot, robot.start, robot.index)
         self.dirt.reset(self._rng_dirt)
         self.tick = 0
         self.collisions = 0
         """Contact onsets between two robots' bodies (ground truth)."""
-
-        def bumper(arbiter, space_, data):
-            by_body[arbiter.shapes[0].body].on_bumper(arbiter)
-
-        space.on_collision(COLLISION_BUMPER, COLLISION_OBSTACLE, pre_solve=bumper)
+        for robot in robots:
+            body = robot.robot
+            space.on_collision(body.bumper.collision_type, COLLISION_OBSTACLE, pre_solve=body.on_bumper)
+            if len(robots) > 1:
+                space.on_collision(body.bumper.collision_type, COLLISION_ROBOT, pre_solve=body.on_bumper)
         if len(robots) > 1:
-            space.on_collision(COLLISION_BUMPER, COLLISION_ROBOT, pre_solve=bumper)
             index = {robot.robot.body: robot.index for robot in robots}
             touching = self._touching = set()
 
@@ -829,17 +834,19 @@ class SharedRoom:
         several = len(robots) > 1
         ce = cfg.control_every
         accumulate = cfg.dirt.accumulate_per_s > 0
+        drives = [robot._drive for robot in robots]
+        senses = [robot._sense for robot in robots]
         for _ in range(n):
-            for robot in robots:
-                robot._drive()
+            for drive in drives:
+                drive()
             if several:
                 self._touching.clear()
             for _s in range(substeps):
                 space_step(h)
             self.tick += 1
             tick = self.tick
-            for robot in robots:
-                robot._sense(tick)
+            for sense in senses:
+                sense(tick)
             if several:
                 self._count_collisions(tick)
             if accumulate and tick % ce == 0:

@@ -74,7 +74,7 @@ class GroundTruth:
         no real sensor gives these."""
         rm = self._sim.range_max
         hp = 0.5 * math.pi
-        return tuple(self._sim.cast(a, rm) for a in (hp, 0.0, -hp, math.pi))
+        return tuple(self._sim.cast_rays((hp, 0.0, -hp, math.pi), rm))
 
     @property
     def world_range_max(self) -> float:

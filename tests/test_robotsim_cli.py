@@ -143,6 +143,8 @@ def test_bench_json_small(capsys):
     assert main(["bench", "--json", "--seconds", "5", "--frames", "10", "--repeats", "1"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["realtime_factor"] > 0 and data["render_fps"] > 0
+    assert data["fleet_robots"] == 4 and data["fleet_vs_one_robot"] == pytest.approx(
+        data["fleet_realtime_factor"] / data["realtime_factor"])
 
 
 def test_config_file_and_result_json_reproduce_a_run(tmp_path):
