@@ -89,6 +89,11 @@ def add_commands(sub) -> None:
                    help="before this step, carry the robot to a random free pose >= 1 m away without telling it")
     p.add_argument("--record", default=None, metavar="NPZ",
                    help="record the physics run's sensor log here (robotsim.sensorlog, docs/SENSORLOG.md)")
+    p.add_argument("--robots", default="1", metavar="N|KINDS",
+                   help="robots in the room: a count of agents (1-4), or one kind per robot, 'agent' or a classic "
+                   "controller (e.g. agent,agent,bounce); several share the room on one clock (docs/BRIDGE.md)")
+    p.add_argument("--share-dirt-map", action="store_true", help="with several robots: one dirt belief for all")
+    p.add_argument("--share-q", action="store_true", help="with several robots: one Q-table for all agents")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (result.json, coverage.png)")
     p.set_defaults(handler=_transfer)
 
@@ -313,6 +318,47 @@ def table_markdown(rows) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _robot_kinds(text: str) -> tuple[str, ...]:
+    """``--robots``: a count of agents, or one kind per robot ('agent' or a classic controller)."""
+    from discretizer.fleet import AGENT
+    from robotsim.errors import RoomError
+    from robotsim.starts import check_robot_count
+
+    text = text.strip()
+    if text.isdigit():
+        return (AGENT,) * check_robot_count(int(text), None, "--robots")
+    kinds = tuple(_names(text, (AGENT, *CONTROLLER_NAMES), "--robots"))
+    check_robot_count(len(kinds), None, "--robots")
+    if AGENT not in kinds:
+        raise RoomError("needs at least one 'agent'", field="--robots")
+    return kinds
+
+
+def _run_fleet(args, argv, spec, q, kinds, out, t0) -> int:
+    """``transfer`` with several robots in the room (discretizer.fleet.fleet_transfer)."""
+    from discretizer.fleet import fleet_transfer
+    from discretizer.video import FleetVideo
+    from neuromod.io import write_json
+    from robotsim.errors import RoomError
+
+    video = FleetVideo(args.video, speedup=args.speedup) if args.video else None
+    run = dict(robots=kinds, episodes=args.episodes, steps=args.steps, seed=args.seed, noise=args.noise,
+               learn_online=args.learn_online, sensing=args.sensing, estimator=args.estimator,
+               share_q=args.share_q, share_dirt_map=args.share_dirt_map, q_table=q)
+    try:
+        result = fleet_transfer(args.map, spec, **run, video=video)
+    except ValueError as err:
+        raise RoomError(str(err)) from None
+    result.update({"command": ["robotsim", *argv], "video": args.video})
+    write_json(out / "result.json", result)
+    robots = ", ".join(f"robot {i} ({r['kind']}) {r['coverage']:.3f}" for i, r in enumerate(result["robots"]))
+    print(f"{len(kinds)} robots, {result['time_s']:.0f} s: floor covered {result['coverage']:.3f} ({robots}); "
+          f"cells cleaned {result['cell_coverage']:.3f}; redundancy {result['redundancy']:.3f}; "
+          f"robot collisions {result['collisions']}")
+    print(f"{time.perf_counter() - t0:.1f} s wall -> {out}/result.json" + (f", {args.video}" if args.video else ""))
+    return 0
+
+
 def _robot_counts(text: str) -> list[int]:
     from robotsim.errors import RoomError
     from robotsim.starts import check_robot_count
@@ -421,6 +467,12 @@ def _run(args, argv) -> int:
         raise RoomError("must end in .npz", args.record, "--record")
     if args.record and not Path(args.record).resolve().parent.is_dir():
         raise RoomError("its folder does not exist", args.record, "--record")
+    kinds = _robot_kinds(getattr(args, "robots", "1"))
+    if len(kinds) > 1:
+        if args.kidnap_at is not None or args.record:
+            raise RoomError("is for one robot; leave it out with several", field="--kidnap-at/--record")
+        out.mkdir(parents=True, exist_ok=True)
+        return _run_fleet(args, argv, spec, q, kinds, out, t0)
     out.mkdir(parents=True, exist_ok=True)
     video = AgentVideo(args.video, speedup=args.speedup) if args.video else None
     try:

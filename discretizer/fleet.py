@@ -229,11 +229,11 @@ def robot_seed(seed: int, i: int) -> int:
 def fleet_transfer(room_path: str, spec, robots=(AGENT, AGENT), episodes: int = 50, steps: int = 200, seed: int = 0,
                    noise: str = "none", learn_online: bool = False, sensing: str = "lidar", estimator: str = "mcl",
                    share_q: bool = False, share_dirt_map: bool = False, seconds: float | None = None,
-                   q_table=None, on_tick=None) -> dict:
+                   q_table=None, video=None) -> dict:
     """The transfer of ``discretizer.transfer`` with several robots in the room: the agent trained once on the grid
     version, each agent robot running its own copy (``share_q``: one table they all read and update), the others
-    classic controllers; ``seconds`` stops the room (e.g. at a lone robot's time, to compare in the same time).
-    Robot 0 is the lone transfer's robot, seeds and all."""
+    classic controllers; ``seconds`` stops the room (e.g. at a lone robot's time, to compare in the same time);
+    ``video``: a ``discretizer.video.FleetVideo``. Robot 0 is the lone transfer's robot, seeds and all."""
     import time
 
     from discretizer.sensing import SensingConfig
@@ -253,7 +253,11 @@ def fleet_transfer(room_path: str, spec, robots=(AGENT, AGENT), episodes: int = 
     if share_q:
         for i in agents:
             agents[i].q = agents[0].q
-    runs = fleet.run_agents(agents, steps, uniforms, first, seconds=seconds, on_tick=on_tick)
+    if video is None:
+        runs = fleet.run_agents(agents, steps, uniforms, first, seconds=seconds)
+    else:
+        with video.recording(fleet) as on_tick:
+            runs = fleet.run_agents(agents, steps, uniforms, first, seconds=seconds, on_tick=on_tick)
     m = fleet.metrics()
     for i, r in runs.items():
         m["robots"][i].update({"reward": r["rewards"], "states": r["states"], "actions": r["actions"],

@@ -106,3 +106,44 @@ class AgentVideo:
 
             yield {"on_tick": on_tick}, on_step
             self.frames = writer.frames
+
+
+class FleetVideo:
+    """Records a room of several robots (``discretizer.fleet.PhysicsFleet``): every robot in its own colour with
+    its trail, the true dirt and cells, each agent's pose estimate as a ring of its colour; a frame every
+    ``speedup / fps`` simulated seconds."""
+
+    def __init__(self, path, fps: float = 30.0, speedup: float = 8.0, size: int = 640):
+        if not (math.isfinite(fps) and math.isfinite(speedup) and fps > 0 and speedup > 0):
+            raise ValueError("fps and speedup must be positive and finite")
+        self.path, self.fps, self.speedup, self.size = str(path), float(fps), float(speedup), int(size)
+        self.frames = 0
+
+    @contextmanager
+    def recording(self, fleet):
+        """Yields the ``on_tick`` callback for ``fleet.run_agents``; the MP4 appears only if all went well."""
+        from basekit.fleet import ROBOT_COLOURS
+        from robotsim import RenderConfig, Renderer
+        from robotsim.video import VideoWriter
+
+        renderer = Renderer(fleet.room, RenderConfig(size=self.size))
+        frame_dt = self.speedup / self.fps
+        state = {"next": 0.0}
+        with VideoWriter(self.path, (self.size, self.size), self.fps) as writer:
+            def on_tick():
+                world = fleet.world
+                if world.time + 1e-9 < state["next"]:
+                    return
+                state["next"] += frame_dt
+                img = renderer.frame(world.robots[0])
+                for i, env in fleet.envs.items():
+                    ex, ey, eth = env.est.pose()
+                    c = renderer.to_pixel(ex, ey)
+                    radius = env.hardware_spec.radius
+                    cv2.circle(img, c, max(3, int(round(radius * renderer.scale))), ROBOT_COLOURS[i], 2, cv2.LINE_AA)
+                    cv2.line(img, c, renderer.to_pixel(ex + radius * math.cos(eth), ey + radius * math.sin(eth)),
+                             ROBOT_COLOURS[i], 2, cv2.LINE_AA)
+                writer.write(img)
+
+            yield on_tick
+            self.frames = writer.frames

@@ -153,3 +153,20 @@ def test_bad_fleets_are_one_line_errors_naming_the_field(starts, field):
     assert err.value.field == field and "\n" not in str(err.value)
     with pytest.raises(RoomError):
         fleet_starts(EMPTY, 0.17, 5)
+
+
+def test_frames_show_every_robot_in_its_own_colour():
+    from basekit.fleet import ROBOT_COLOURS
+    from robotsim.render import ROBOT, RenderConfig, Renderer
+
+    renderer = Renderer(EMPTY, RenderConfig(size=320, show_hud=False, show_grid=False))
+    world = SharedRoom(EMPTY, starts=[Pose(1.0, 2.0, 0.0), Pose(3.0, 2.0, math.pi), Pose(2.0, 1.0, 0.0)], seed=0)
+    _drive_both(world, [(0.3, 0.3)] * 3, 60)
+    img = renderer.frame(world.robots[1])  # any robot of the room draws them all
+    for robot in world.robots:
+        p = robot.pose()
+        col, row = renderer.to_pixel(p.x - 0.08 * math.cos(p.theta), p.y - 0.08 * math.sin(p.theta))
+        assert tuple(img[row, col]) == ROBOT_COLOURS[robot.index]
+    lone = Simulation(EMPTY, seed=0, start=Pose(1.0, 2.0, 0.0))
+    col, row = renderer.to_pixel(0.92, 2.0)
+    assert tuple(renderer.frame(lone)[row, col]) == ROBOT
