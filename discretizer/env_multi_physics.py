@@ -6,7 +6,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
-from basekit.fleet import agent_names
+from basekit.fleet import agent_names, check_actions
 from discretizer.fleet import AGENT, FleetSpec, PhysicsFleet
 from neuromod.grid import N_ACTIONS, N_STATES
 
@@ -79,12 +79,7 @@ class MultiPhysicsCoverageEnv(ParallelEnv):
         return obs, self._infos({i: first[i][1] for i in first})
 
     def step(self, actions: dict):
-        missing = [a for a in self.agents if a not in actions]
-        if missing:
-            raise ValueError(f"no action for {', '.join(missing)}")
-        for a in self.agents:
-            if not self.action_space(a).contains(actions[a]):
-                raise ValueError(f"{a}: action must be 0..3 (N, E, S, W), got {actions[a]!r}")
+        check_actions(self, actions)
         out = self.fleet.step({i: int(actions[a]) for i, a in enumerate(self.possible_agents)})
         self.steps += 1
         done = self.steps >= self.max_cycles

@@ -115,7 +115,8 @@ class PhysicsFleet:
         from robotsim.starts import fleet_starts
 
         room = self.room
-        poses = fleet_starts(room, self.radius, self.spec.n_robots, start_pose(room, self.obstacles, self.radius, first),
+        first_pose = start_pose(room, self.obstacles, self.radius, first)
+        poses = fleet_starts(room, self.radius, self.spec.n_robots, first_pose,
                              clear=lambda x, y: not self.obstacles[room.cell_of(x, y)])
         return [room.cell_of(p.x, p.y) for p in poses]
 

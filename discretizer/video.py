@@ -108,16 +108,10 @@ class AgentVideo:
             self.frames = writer.frames
 
 
-class FleetVideo:
+class FleetVideo(AgentVideo):
     """Records a room of several robots (``discretizer.fleet.PhysicsFleet``): every robot in its own colour with
     its trail, the true dirt and cells, each agent's pose estimate as a ring of its colour; a frame every
     ``speedup / fps`` simulated seconds."""
-
-    def __init__(self, path, fps: float = 30.0, speedup: float = 8.0, size: int = 640):
-        if not (math.isfinite(fps) and math.isfinite(speedup) and fps > 0 and speedup > 0):
-            raise ValueError("fps and speedup must be positive and finite")
-        self.path, self.fps, self.speedup, self.size = str(path), float(fps), float(speedup), int(size)
-        self.frames = 0
 
     @contextmanager
     def recording(self, fleet):

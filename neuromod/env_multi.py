@@ -7,7 +7,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
-from basekit.fleet import MAX_ROBOTS, ROBOT_COLOURS, agent_names
+from basekit.fleet import MAX_ROBOTS, ROBOT_COLOURS, agent_names, check_actions
 from neuromod.env_grid import COLOURS
 from neuromod.grid import CLEAN, DIRTY, N_ACTIONS, N_STATES, OBSTRUCTED
 from neuromod.maps import GridMap, load_map
@@ -86,12 +86,7 @@ class MultiGridCoverageEnv(ParallelEnv):
         return self._observations(), self._infos()
 
     def step(self, actions: dict):
-        missing = [a for a in self.agents if a not in actions]
-        if missing:
-            raise ValueError(f"no action for {', '.join(missing)}")
-        for a in self.agents:
-            if not self.action_space(a).contains(actions[a]):
-                raise ValueError(f"{a}: action must be 0..3 (N, E, S, W), got {actions[a]!r}")
+        check_actions(self, actions)
         rewards = self.world.step([int(actions[a]) for a in self.possible_agents])
         done = self.world.stats.steps >= self.max_cycles
         obs, infos = self._observations(), self._infos()

@@ -211,7 +211,7 @@ class Simulation:
         SharedRoom(room, config, starts=[start], seed=seed, _robots=[self])
 
     def _join(self, world: "SharedRoom", index: int) -> None:
-        """Become robot ``index`` of ``world`` (its constant parts; :meth:`_reset_streams` and :meth:`_reset_state` follow)."""
+        """Become robot ``index`` of ``world``: its constant parts (``_reset_streams``, ``_reset_state`` follow)."""
         self.world = world
         """The :class:`SharedRoom` this robot is in."""
         self.index = index
@@ -230,7 +230,8 @@ class Simulation:
         self._dv = rc.max_wheel_accel * cfg.dt
         self._inv_b = 1.0 / rc.wheel_base
         # The body turns with the true base; the encoders are integrated with the nominal one.
-        self._inv_b_true = self._inv_b if nz.wheel_base_error == 0 else 1.0 / (rc.wheel_base * (1.0 + nz.wheel_base_error))
+        self._inv_b_true = (self._inv_b if nz.wheel_base_error == 0
+                            else 1.0 / (rc.wheel_base * (1.0 + nz.wheel_base_error)))
         self._drift = nz.carpet_drift
         self._control_every = cfg.control_every
         self._odom_every = max(1, int(round(nz.odom_period_s / cfg.dt)))
@@ -245,7 +246,7 @@ class Simulation:
         self.world.reset(seed)
 
     def _reset_streams(self, ss: np.random.SeedSequence) -> np.random.Generator:
-        """Draw this robot's noise streams from ``ss``; returns the dirt stream of the layout (robot 0's lays the dirt)."""
+        """Draw this robot's noise streams from ``ss``; returns the layout's dirt stream (robot 0's lays the dirt)."""
         (wheel, slip, odom, rng_range, bump, dirt) = (np.random.default_rng(c) for c in ss.spawn(6))
         self._rng_wheel, self._rng_slip, self._rng_odom = wheel, slip, odom
         self._rng_range, self._rng_bump = rng_range, bump
