@@ -145,7 +145,7 @@ class Renderer:
         img = self._base.copy()
         if cfg.show_grid:
             self._draw_cells(img, sim.cell_states() if cell_states is None else np.asarray(cell_states))
-        robots = sim.world.robots
+        robots = sim.shared.robots
         if len(robots) == 1:
             self._draw_trail(img, sim, TRAIL)
             self._draw_robot(img, sim, ROBOT)
@@ -235,11 +235,11 @@ class Renderer:
         t = sim.time
         lines = [
             f"t {int(t // 60):02d}:{t % 60:04.1f}",
-            f"coverage {100 * sim.world.coverage():5.1f}%",
-            f"bumps {' '.join(str(r.bump_count) for r in sim.world.robots)}",
+            f"coverage {100 * sim.shared.coverage():5.1f}%",
+            f"bumps {' '.join(str(r.bump_count) for r in sim.shared.robots)}",
         ]
-        if sim.world.n_robots > 1:
-            lines.append(f"robot collisions {sim.world.collisions}")
+        if sim.shared.n_robots > 1:
+            lines.append(f"robot collisions {sim.shared.collisions}")
         for key, value in (hud or {}).items():
             if isinstance(value, float):
                 value = f"{value:.3g}"

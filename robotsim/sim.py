@@ -202,7 +202,7 @@ class Simulation:
 
     A lone ``Simulation(room, ...)`` is a :class:`SharedRoom` of one; the robots of
     a shared room are Simulations too (``SharedRoom.robots``). The room, its
-    pymunk space, dirt field and clock belong to :attr:`world`; everything else
+    pymunk space, dirt field and clock belong to :attr:`shared`; everything else
     here (body, noise streams, encoders, gyro, bumper latch, dirt sensed, trail)
     is this robot's own. :meth:`step` and :meth:`reset` act on the whole room.
     """
@@ -210,20 +210,20 @@ class Simulation:
     def __init__(self, room: Room, config: SimConfig | None = None, seed=None, start: Pose | None = None):
         SharedRoom(room, config, starts=[start], seed=seed, _robots=[self])
 
-    def _join(self, world: "SharedRoom", index: int) -> None:
-        """Become robot ``index`` of ``world``: its constant parts (``_reset_streams``, ``_reset_state`` follow)."""
-        self.world = world
+    def _join(self, shared: "SharedRoom", index: int) -> None:
+        """Become robot ``index`` of ``shared``: its constant parts (``_reset_streams``, ``_reset_state`` follow)."""
+        self.shared = shared
         """The :class:`SharedRoom` this robot is in."""
         self.index = index
-        """This robot's place in ``world.robots``."""
-        self.room = world.room
-        self.config = world.config
-        self.start = world.starts[index]
-        self.reachable = world.reachable
+        """This robot's place in ``shared.robots``."""
+        self.room = shared.room
+        self.config = shared.config
+        self.start = shared.starts[index]
+        self.reachable = shared.reachable
         """Boolean raster of the floor the brush can reach from the starts (the coverage denominator)."""
-        self.n_reachable = world.n_reachable
-        self.range_max = world.range_max
-        self._fan = world.fan_angles
+        self.n_reachable = shared.n_reachable
+        self.range_max = shared.range_max
+        self._fan = shared.fan_angles
         cfg = self.config
         rc, nz = cfg.robot, cfg.noise
         self._dt = cfg.dt
@@ -243,7 +243,7 @@ class Simulation:
 
     def reset(self, seed=None) -> None:
         """Start a new episode for the whole room: fresh space, robots at their starts, dirt repopulated."""
-        self.world.reset(seed)
+        self.shared.reset(seed)
 
     def _reset_streams(self, ss: np.random.SeedSequence) -> np.random.Generator:
         """Draw this robot's noise streams from ``ss``; returns the layout's dirt stream (robot 0's lays the dirt)."""
@@ -301,27 +301,27 @@ class Simulation:
     @property
     def space(self):
         """The room's pymunk space (shared by every robot in it)."""
-        return self.world.space
+        return self.shared.space
 
     @property
     def dirt(self) -> DirtField:
         """The room's dirt field (shared by every robot in it)."""
-        return self.world.dirt
+        return self.shared.dirt
 
     @property
     def seed_sequence(self) -> np.random.SeedSequence:
         """The SeedSequence the room's episode draws from (its entropy is the seed actually used)."""
-        return self.world.seed_sequence
+        return self.shared.seed_sequence
 
     @property
     def tick(self) -> int:
         """Ticks since reset (the room's clock)."""
-        return self.world.tick
+        return self.shared.tick
 
     @property
     def time(self) -> float:
         """Simulated seconds since reset."""
-        return self.world.tick * self._dt
+        return self.shared.tick * self._dt
 
     @property
     def control_every(self) -> int:
@@ -340,7 +340,7 @@ class Simulation:
     def step(self, n_ticks: int | None = None, duration: float | None = None) -> None:
         """Advance the room (every robot in it) by ``n_ticks`` ticks, or by ``duration`` seconds rounded to whole
         ticks (default 1 tick)."""
-        self.world.step(n_ticks, duration)
+        self.shared.step(n_ticks, duration)
 
     def _drive(self) -> None:
         """Before the tick's physics: slew the motors, hand the control body the wheels' velocity."""
@@ -511,7 +511,7 @@ class Simulation:
     @property
     def ray_caster(self):
         """The numba :class:`robotsim.raycast.RayCaster` of this room's static geometry (built on first use)."""
-        return self.world.ray_caster
+        return self.shared.ray_caster
 
     def _odometry_update(self) -> None:
         if not self._alpha_on:
@@ -542,7 +542,7 @@ class Simulation:
             self._slip = (max(0.0, 1.0 - s[0]), max(0.0, 1.0 - s[1]))
 
     def _stamp(self, x0: float, y0: float, x1: float, y1: float, first: bool = False) -> None:
-        st = self.world.dirt.stamp(x0, y0, x1, y1, self.config.robot.brush_radius, first, self.index)
+        st = self.shared.dirt.stamp(x0, y0, x1, y1, self.config.robot.brush_radius, first, self.index)
         self.visited_count += st.own_new
         self.reach_visited += st.own_new_reach
         self.swept_count += st.swept
@@ -638,7 +638,7 @@ class Simulation:
 
     def cell_dirt(self) -> np.ndarray:
         """(10, 10) fraction of each cell's floor still dirty, row 0 north (0 for cells with no floor)."""
-        self.world.flush()
+        self.shared.flush()
         return self.dirt.cell_dirt()
 
     def cell_states(self, obstructed_below: float = 0.5) -> np.ndarray:
@@ -647,7 +647,7 @@ class Simulation:
         A cell is obstructed when less than ``obstructed_below`` of it is floor, and
         dirty when more than ``DirtConfig.dirty_threshold`` of its floor is dirty.
         """
-        self.world.flush()
+        self.shared.flush()
         return self.dirt.cell_states(self.config.dirt.dirty_threshold, obstructed_below)
 
     def coverage(self) -> float:
@@ -674,7 +674,7 @@ class Simulation:
             raise ValueError("the pose must be finite")
         if not self.room.point_clear(x, y, rc.radius):
             raise ValueError(f"({x:g}, {y:g}) puts the {rc.radius:g} m robot inside a wall or obstacle")
-        for other in self.world.robots:
+        for other in self.shared.robots:
             q = other.robot.body.position
             if other is not self and math.hypot(x - q.x, y - q.y) < 2 * rc.radius:
                 raise ValueError(f"({x:g}, {y:g}) puts the robot on top of robot {other.index}")
@@ -697,7 +697,7 @@ class Simulation:
         r = self.config.robot.radius
         hit = self.space.point_query_nearest((p.x, p.y), r, OBSTACLE_FILTER)
         deepest = 0.0 if hit is None else max(0.0, r - hit.distance)
-        for other in self.world.robots:
+        for other in self.shared.robots:
             if other is not self:
                 q = other.robot.body.position
                 deepest = max(deepest, 2 * r - math.hypot(p.x - q.x, p.y - q.y))
