@@ -1,4 +1,4 @@
-"""The simulation: one robot in one room, stepped at a fixed rate.
+"""The simulation: robots in a room (one, or up to four sharing it: :class:`SharedRoom`), stepped at a fixed rate.
 
 This is the narrow robot interface the bridge (and a real robot driver
 standing in for it) talks to::
@@ -714,22 +714,26 @@ class SharedRoom:
     reported to it only. Every robot's range readings see the others, as
     discs, through ``Simulation.add_moving_geometry``.
 
-    ``starts``: one pose per robot (``None`` for robot 0 means the map's start);
-    see :func:`robotsim.starts.fleet_starts` for the rule that places more.
+    ``starts``: one pose per robot; ``None`` places one by the rule of
+    :func:`robotsim.starts.fleet_starts` (robot 0: the map's start).
     Seeds: robot 0 draws exactly the streams a lone Simulation draws from
     ``seed``, so a room of one is that simulation bit for bit; robot i > 0
     draws the same layout from child i - 1 of a further spawn.
     """
 
     def __init__(self, room: Room, config: SimConfig | None = None, starts=(None,), seed=None, _robots=None):
-        from robotsim.starts import check_robot_count, check_starts
+        from robotsim.starts import check_robot_count, check_starts, fleet_starts
 
         self.room = room
         self.config = config = config if config is not None else SimConfig()
         config.validate()
         rc = config.robot
         n = check_robot_count(len(starts), room.source)
-        self.starts = [room.default_start(rc.radius) if i == 0 and s is None else s for i, s in enumerate(starts)]
+        starts = list(starts)
+        if any(s is None for s in starts):
+            rule = fleet_starts(room, rc.radius, n, starts[0])
+            starts = [rule[i] if s is None else s for i, s in enumerate(starts)]
+        self.starts = starts
         check_starts(room, rc.radius, self.starts)
         res = room.cell_size / config.dirt.pixels_per_cell
         free = ~room.occupancy(res)

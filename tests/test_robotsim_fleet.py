@@ -170,3 +170,9 @@ def test_frames_show_every_robot_in_its_own_colour():
     lone = Simulation(EMPTY, seed=0, start=Pose(1.0, 2.0, 0.0))
     col, row = renderer.to_pixel(0.92, 2.0)
     assert tuple(renderer.frame(lone)[row, col]) == ROBOT
+
+
+def test_unplaced_robots_follow_the_start_rule():
+    room = load_room(FURNISHED)
+    world = SharedRoom(room, starts=[None, None, None])
+    assert world.starts == fleet_starts(room, world.config.robot.radius, 3)
