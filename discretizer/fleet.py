@@ -25,6 +25,7 @@ from discretizer.raster import cell_states
 from neuromod.grid import DIRTY
 
 AGENT = "agent"
+SAME_TIME_PRIMITIVES = 4  # a same-time run's budget, in lone runs' primitives: more than the time allows
 
 
 def lockstep(world, programs, next_program, idle, holds, seconds: float | None = None, on_tick=None) -> None:
@@ -230,11 +231,12 @@ def robot_seed(seed: int, i: int) -> int:
 def fleet_transfer(room_path: str, spec, robots=(AGENT, AGENT), episodes: int = 50, steps: int = 200, seed: int = 0,
                    noise: str = "none", learn_online: bool = False, sensing: str = "lidar", estimator: str = "mcl",
                    share_q: bool = False, share_dirt_map: bool = False, seconds: float | None = None,
-                   q_table=None, video=None) -> dict:
+                   q_table=None, video=None, primitives: int | None = None) -> dict:
     """The transfer of ``discretizer.transfer`` with several robots in the room: the agent trained once on the grid
     version, each agent robot running its own copy (``share_q``: one table they all read and update), the others
     classic controllers; ``seconds`` stops the room (e.g. at a lone robot's time, to compare in the same time);
-    ``video``: a ``discretizer.video.FleetVideo``. Robot 0 is the lone transfer's robot, seeds and all."""
+    ``video``: a ``discretizer.video.FleetVideo``; ``primitives``: each agent's budget (default ``steps``, the
+    grid's episode length). Robot 0 is the lone transfer's robot, seeds and all."""
     import time
 
     from discretizer.sensing import SensingConfig
@@ -246,19 +248,21 @@ def fleet_transfer(room_path: str, spec, robots=(AGENT, AGENT), episodes: int = 
     fleet = PhysicsFleet(run.room, FleetSpec(tuple(robots), share_dirt_map), noise=noise,
                          sensing=SensingConfig(mode=sensing).validate(), estimator=estimator, max_steps=steps)
     first = fleet.reset(seed, run.start)
+    budget = steps if primitives is None else int(primitives)
     agents, uniforms = {}, {}
     for i in fleet.envs:
         agents[i] = SarsaAgent(run.Q, params=run.spec.params_source(), learn=learn_online)
-        uniforms[i] = run.uniforms if i == 0 else np.random.default_rng(
-            np.random.SeedSequence([seed, 0x7A5, i])).random((steps + 1, 2))
+        own = np.random.default_rng(np.random.SeedSequence([seed, 0x7A5, i])).random((budget + 1, 2))
+        # Robot 0's first rows are the lone run's, so a fleet of one is that run.
+        uniforms[i] = np.vstack([run.uniforms, own[steps + 1:]]) if i == 0 else own
     if share_q:
         for i in agents:
             agents[i].q = agents[0].q
     if video is None:
-        runs = fleet.run_agents(agents, steps, uniforms, first, seconds=seconds)
+        runs = fleet.run_agents(agents, budget, uniforms, first, seconds=seconds)
     else:
         with video.recording(fleet) as on_tick:
-            runs = fleet.run_agents(agents, steps, uniforms, first, seconds=seconds, on_tick=on_tick)
+            runs = fleet.run_agents(agents, budget, uniforms, first, seconds=seconds, on_tick=on_tick)
     m = fleet.metrics()
     for i, r in runs.items():
         m["robots"][i].update({"reward": r["rewards"], "states": r["states"], "actions": r["actions"],
@@ -271,7 +275,8 @@ def fleet_transfer(room_path: str, spec, robots=(AGENT, AGENT), episodes: int = 
 
 def same_time_rows(lone: dict, spec, counts, episodes: int, steps: int) -> list[dict]:
     """Rows comparing ``n`` robots (each of ``counts`` above 1, dirt maps apart and shared) with the lone robot of
-    the transfer result ``lone``, the room stopped at the lone robot's time: the transfer table's fleet rows."""
+    the transfer result ``lone``, the room stopped at the lone robot's time (each agent moving until then, however
+    many primitives that takes): the transfer table's fleet rows."""
     seconds = float(lone["physics"]["time_s"])
     rows = [{"map": lone["map"], "noise": lone["noise"], "sensing": lone["sensing"], "estimator": lone["estimator"],
              "robots": 1, "share_dirt_map": False, "cell_coverage": lone["physics"]["coverage"],
@@ -284,7 +289,7 @@ def same_time_rows(lone: dict, spec, counts, episodes: int, steps: int) -> list[
         for share in (False, True):
             r = fleet_transfer(lone["map"], spec, (AGENT,) * n, episodes, steps, lone["seed"], lone["noise"],
                                sensing=lone["sensing"], estimator=lone["estimator"], share_dirt_map=share,
-                               seconds=seconds)
+                               seconds=seconds, primitives=SAME_TIME_PRIMITIVES * steps)
             agents = r["robots"]
             rows.append({"map": r["map"], "noise": r["noise"], "sensing": r["sensing"], "estimator": r["estimator"],
                          "robots": n, "share_dirt_map": share, "cell_coverage": r["cell_coverage"],

@@ -1,11 +1,11 @@
 """Where the robots of a shared room start: the map's start for robot 0, a fixed rule for the others.
 
-The rule (``fleet_starts``): robot i > 0 starts at the centre of the cell
-nearest robot 0's start (by distance between cell centres; ties go north,
-then west) whose centre has room for the body plus 1 cm, and that is at
-least a body diameter plus 2 cm from every robot already placed; it faces
-robot 0's heading. Given poses are checked instead: each must be clear of
-walls and obstacles, and no two bodies may overlap.
+The rule (``fleet_starts``): the robots spread out, as vacuums sent to
+clean one room should. Robot i > 0 starts at the centre of the cell, among
+those whose centre has room for the body plus 1 cm, that lies farthest from
+the nearest robot already placed (farthest-point order; ties go north, then
+west); it faces robot 0's heading. Given poses are checked instead: each
+must be clear of walls and obstacles, and no two bodies may overlap.
 """
 
 from __future__ import annotations
@@ -32,20 +32,19 @@ def fleet_starts(room: Room, radius: float, n: int, first: Pose | None = None, c
     ``clear(x, y) -> bool`` replaces the rule's test of a cell centre (a grid version of the room has its own)."""
     check_robot_count(n, room.source)
     starts = [first if first is not None else room.default_start(radius)]
-    x0, y0 = starts[0].x, starts[0].y
-    cells = sorted(((r, c) for r in range(room.n_cells) for c in range(room.n_cells)),
-                   key=lambda rc: (math.dist(room.cell_center(*rc), (x0, y0)), rc[0], rc[1]))
-    for r, c in cells:
-        if len(starts) == n:
-            break
-        x, y = room.cell_center(r, c)
-        ok = room.point_clear(x, y, radius + 0.01) if clear is None else clear(x, y)
-        if ok and all(
-                math.hypot(x - p.x, y - p.y) >= 2 * radius + GAP_M for p in starts):
-            starts.append(Pose(x, y, starts[0].theta))
-    if len(starts) < n:
-        raise RoomError(f"only {len(starts)} cells have room for a robot apart from the others; "
-                        f"give the start poses", room.source, "robots")
+    free = []
+    for r in range(room.n_cells):
+        for c in range(room.n_cells):
+            x, y = room.cell_center(r, c)
+            if room.point_clear(x, y, radius + 0.01) if clear is None else clear(x, y):
+                free.append((x, y))
+    while len(starts) < n:
+        gap, x, y = max(((min(math.hypot(x - p.x, y - p.y) for p in starts), x, y) for x, y in free),
+                        key=lambda t: t[0], default=(0.0, 0.0, 0.0))  # max keeps the first (north-west) of ties
+        if gap < 2 * radius + GAP_M:
+            raise RoomError(f"only {len(starts)} cells have room for a robot apart from the others; "
+                            f"give the start poses", room.source, "robots")
+        starts.append(Pose(x, y, starts[0].theta))
     return starts
 
 

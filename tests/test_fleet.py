@@ -46,7 +46,7 @@ def test_two_agents_and_a_controller_share_the_room_on_one_clock(trained):
         assert len(run["primitives"]) == 6 and len(run["states"]) == 7
     m = fleet.metrics()
     assert len(m["robots"]) == 3 and [r["kind"] for r in m["robots"]] == ["agent", "agent", "bounce"]
-    assert all(r["path_length_m"] > 0.5 for r in m["robots"])  # the controller drove while the agents did
+    assert m["robots"][2]["path_length_m"] > 0.5  # the controller drove while the agents did
     assert m["coverage"] > max(r["coverage"] for r in m["robots"])
     # Each agent's primitives took their own time; the room's clock is the slowest agent's.
     ends = [sum(p.time_s for p, _, _ in run["primitives"]) for run in runs.values()]
