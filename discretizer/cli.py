@@ -92,6 +92,8 @@ def add_commands(sub) -> None:
     p.add_argument("--robots", default="1", metavar="N|KINDS",
                    help="robots in the room: a count of agents (1-4), or one kind per robot, 'agent' or a classic "
                    "controller (e.g. agent,agent,bounce); several share the room on one clock (docs/BRIDGE.md)")
+    p.add_argument("--starts", default=None, metavar="R,C;R,C..",
+                   help="with several robots: each robot's start cell (default: robotsim's start rule)")
     p.add_argument("--share-dirt-map", action="store_true", help="with several robots: one dirt belief for all")
     p.add_argument("--share-q", action="store_true", help="with several robots: one Q-table for all agents")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (result.json, coverage.png)")
@@ -334,7 +336,7 @@ def _robot_kinds(text: str) -> tuple[str, ...]:
     return kinds
 
 
-def _run_fleet(args, argv, spec, q, kinds, out, t0) -> int:
+def _run_fleet(args, argv, spec, q, kinds, cells, out, t0) -> int:
     """``transfer`` with several robots in the room (discretizer.fleet.fleet_transfer)."""
     from discretizer.fleet import fleet_transfer
     from discretizer.video import FleetVideo
@@ -344,7 +346,8 @@ def _run_fleet(args, argv, spec, q, kinds, out, t0) -> int:
     video = FleetVideo(args.video, speedup=args.speedup) if args.video else None
     run = dict(robots=kinds, episodes=args.episodes, steps=args.steps, seed=args.seed, noise=args.noise,
                learn_online=args.learn_online, sensing=args.sensing, estimator=args.estimator,
-               share_q=args.share_q, share_dirt_map=args.share_dirt_map, q_table=q)
+               share_q=args.share_q, share_dirt_map=args.share_dirt_map, q_table=q,
+               start_cells=cells)
     try:
         result = fleet_transfer(args.map, spec, **run, video=video)
     except ValueError as err:
@@ -357,6 +360,24 @@ def _run_fleet(args, argv, spec, q, kinds, out, t0) -> int:
           f"robot collisions {result['collisions']}")
     print(f"{time.perf_counter() - t0:.1f} s wall -> {out}/result.json" + (f", {args.video}" if args.video else ""))
     return 0
+
+
+def _start_cells(text: str | None, n: int):
+    from robotsim.errors import RoomError
+
+    if text is None:
+        return None
+    try:
+        cells = [tuple(int(v) for v in part.split(",")) for part in text.split(";")]
+    except ValueError:
+        cells = []
+    if len(cells) != n or any(len(c) != 2 for c in cells):
+        raise RoomError(f"needs {n} cells 'row,col' separated by ';', got {text!r}", field="--starts")
+    for i, c in enumerate(cells):
+        if c in cells[:i]:
+            raise RoomError(f"robot {i} would start on robot {cells.index(c)}'s cell {c}: the bodies overlap",
+                            field="--starts")
+    return cells
 
 
 def _robot_counts(text: str) -> list[int]:
@@ -471,8 +492,9 @@ def _run(args, argv) -> int:
     if len(kinds) > 1:
         if args.kidnap_at is not None or args.record:
             raise RoomError("is for one robot; leave it out with several", field="--kidnap-at/--record")
+        cells = _start_cells(args.starts, len(kinds))
         out.mkdir(parents=True, exist_ok=True)
-        return _run_fleet(args, argv, spec, q, kinds, out, t0)
+        return _run_fleet(args, argv, spec, q, kinds, cells, out, t0)
     out.mkdir(parents=True, exist_ok=True)
     video = AgentVideo(args.video, speedup=args.speedup) if args.video else None
     try:

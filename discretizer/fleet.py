@@ -121,13 +121,18 @@ class PhysicsFleet:
                              clear=lambda x, y: not self.obstacles[room.cell_of(x, y)])
         return [room.cell_of(p.x, p.y) for p in poses]
 
-    def reset(self, seed: int, first_cell) -> dict:
-        """Every robot set down (robot 0 on ``first_cell``, heading east; the others by the start rule); each
-        agent's first observation and info by robot index."""
+    def reset(self, seed: int, first_cell, cells=None) -> dict:
+        """Every robot set down heading east: on ``cells`` (one (row, col) per robot), or robot 0 on ``first_cell``
+        and the others by the start rule; each agent's first observation and info by robot index."""
         from robotsim import RobotConfig, make_controller
+        from robotsim.errors import RoomError
         from robotsim.loop import DriverLoop
 
-        cells = self.start_cells(first_cell)
+        if cells is None:
+            cells = self.start_cells(first_cell)
+        elif len(cells) != self.spec.n_robots:
+            raise RoomError(f"{len(cells)} start cells for {self.spec.n_robots} robots", field="starts")
+        cells = [tuple(int(v) for v in c) for c in cells]
         self.cells = cells
         self.starts = [start_pose(self.room, self.obstacles, self.radius, c) for c in cells]
         self.world = None
@@ -231,12 +236,13 @@ def robot_seed(seed: int, i: int) -> int:
 def fleet_transfer(room_path: str, spec, robots=(AGENT, AGENT), episodes: int = 50, steps: int = 200, seed: int = 0,
                    noise: str = "none", learn_online: bool = False, sensing: str = "lidar", estimator: str = "mcl",
                    share_q: bool = False, share_dirt_map: bool = False, seconds: float | None = None,
-                   q_table=None, video=None, primitives: int | None = None) -> dict:
+                   q_table=None, video=None, primitives: int | None = None, start_cells=None) -> dict:
     """The transfer of ``discretizer.transfer`` with several robots in the room: the agent trained once on the grid
     version, each agent robot running its own copy (``share_q``: one table they all read and update), the others
     classic controllers; ``seconds`` stops the room (e.g. at a lone robot's time, to compare in the same time);
     ``video``: a ``discretizer.video.FleetVideo``; ``primitives``: each agent's budget (default ``steps``, the
-    grid's episode length). Robot 0 is the lone transfer's robot, seeds and all."""
+    grid's episode length); ``start_cells``: one (row, col) per robot (default: robot 0 where the lone transfer
+    starts, the others by robotsim's start rule). Robot 0 is the lone transfer's robot, seeds and all."""
     import time
 
     from discretizer.sensing import SensingConfig
@@ -247,7 +253,7 @@ def fleet_transfer(room_path: str, spec, robots=(AGENT, AGENT), episodes: int = 
     run = prepare(room_path, spec, episodes, steps, seed, learn_online, q_table)
     fleet = PhysicsFleet(run.room, FleetSpec(tuple(robots), share_dirt_map), noise=noise,
                          sensing=SensingConfig(mode=sensing).validate(), estimator=estimator, max_steps=steps)
-    first = fleet.reset(seed, run.start)
+    first = fleet.reset(seed, run.start, start_cells)
     budget = steps if primitives is None else int(primitives)
     agents, uniforms = {}, {}
     for i in fleet.envs:

@@ -158,16 +158,20 @@ def test_transfer_with_several_robots_writes_their_figures_and_a_video_of_all(tm
 
     out, video = tmp_path / "run", tmp_path / "fleet.mp4"
     assert main(["transfer", "--map", "assets/maps/room30_b.yaml", "--alpha", "0.1", "--gamma", "0.9", "--lam", "0.7",
-                 "--episodes", "2", "--steps", "3", "--robots", "agent,agent,bounce", "--share-dirt-map",
+                 "--episodes", "2", "--steps", "3", "--robots", "agent,agent,bounce", "--starts", "9,2;0,9;5,0",
+                 "--share-dirt-map",
                  "--video", str(video), "--speedup", "30", "--out", str(out)]) == 0
     r = json.loads((out / "result.json").read_text())
     assert [x["kind"] for x in r["robots"]] == ["agent", "agent", "bounce"] and r["share_dirt_map"]
+    assert [x["start_cell"] for x in r["robots"]] == [[9, 2], [0, 9], [5, 0]]
     assert all(len(x["states"]) == 4 for x in r["robots"][:2])
     assert b"avc1" in video.read_bytes()
     assert "3 robots" in capsys.readouterr().out
-    for bad in ("agent,vacuum", "bounce", "agent,agent,agent,agent,agent"):
+    for flag, bad in (("--robots", ["agent,vacuum"]), ("--robots", ["bounce"]), ("--robots", ["5"]),
+                      ("--robots", ["agent,agent,agent,agent,agent"]), ("--starts", ["2", "--starts", "8,4;8,4"]),
+                      ("--starts", ["2", "--starts", "8,4"])):
         assert main(["transfer", "--map", "assets/maps/room30_b.yaml", "--alpha", "0.1", "--gamma", "0.9",
-                     "--lam", "0.7", "--robots", bad, "--out", str(tmp_path / "bad")]) == 2
+                     "--lam", "0.7", "--robots", *bad, "--out", str(tmp_path / "bad")]) == 2
         err = capsys.readouterr().err.strip()
-        assert len(err.splitlines()) == 1 and "--robots" in err, err
+        assert len(err.splitlines()) == 1 and flag in err, err
     assert not (tmp_path / "bad").exists()
