@@ -2,7 +2,7 @@
 
 Registration imports only argparse; the work imports neuromod, robotsim and
 the discretizer when a command runs. Every input is checked before anything
-is written; bad input becomes a RoomError (one line, exit code 2).
+is written; bad input becomes a InputError (one line, exit code 2).
 """
 
 from __future__ import annotations
@@ -126,21 +126,21 @@ def _add_kidnap_table(sub) -> None:
 def _kidnap_table(args, argv) -> int:
     from tqdm import tqdm
 
+    from basekit.errors import InputError
     from discretizer.transfer import AgentSpec, transfer
     from neuromod.io import write_atomic, write_json
-    from robotsim.errors import RoomError
     from robotsim.room import load_room
 
     maps = [m.strip() for m in args.maps.split(",") if m.strip()]
     if not maps:
-        raise RoomError("needs at least one room", field="--maps")
+        raise InputError("needs at least one room", field="--maps")
     for m in maps:
         load_room(m)
     if args.kidnap_at >= args.steps:
-        raise RoomError(f"step {args.kidnap_at} is outside the run's {args.steps} steps", field="--kidnap-at")
+        raise InputError(f"step {args.kidnap_at} is outside the run's {args.steps} steps", field="--kidnap-at")
     out = Path(args.out)
     if out.exists() and not out.is_dir():
-        raise RoomError("exists and is not a folder", str(out), "--out")
+        raise InputError("exists and is not a folder", str(out), "--out")
     out.mkdir(parents=True, exist_ok=True)
     spec = AgentSpec(params=(1.0, 0.1, 1.0))  # the agent only has to keep the robot moving
     rows = []
@@ -183,9 +183,9 @@ def _add_replay(sub) -> None:
 
 
 def _replay(args, argv) -> int:
+    from basekit.errors import InputError
     from discretizer.replay import replay_agent, replay_localiser
     from neuromod.io import write_atomic, write_json
-    from robotsim.errors import RoomError
     from robotsim.sensorlog import load_log
 
     t0 = time.perf_counter()
@@ -193,7 +193,7 @@ def _replay(args, argv) -> int:
     q = _load_q(args.q_table) if args.q_table else None
     out = Path(args.out)
     if out.exists() and not out.is_dir():
-        raise RoomError("exists and is not a folder", str(out), "--out")
+        raise InputError("exists and is not a folder", str(out), "--out")
     if args.localiser_only:
         track = replay_localiser(args.log, estimator=args.estimator)
         out.mkdir(parents=True, exist_ok=True)
@@ -235,9 +235,9 @@ def _add_table(sub) -> None:
 def _table(args, argv) -> int:
     from tqdm import tqdm
 
+    from basekit.errors import InputError
     from discretizer.transfer import transfer
     from neuromod.io import write_atomic, write_json
-    from robotsim.errors import RoomError
     from robotsim.room import load_room
 
     maps = [m.strip() for m in args.maps.split(",") if m.strip()]
@@ -249,7 +249,7 @@ def _table(args, argv) -> int:
     spec = _spec(args)
     out = Path(args.out)
     if out.exists() and not out.is_dir():
-        raise RoomError("exists and is not a folder", str(out), "--out")
+        raise InputError("exists and is not a folder", str(out), "--out")
     out.mkdir(parents=True, exist_ok=True)
     rows = []
     jobs = [(m, n, sn, online) for m in maps for n in noises for sn in sensings for online in (False, True)]
@@ -305,21 +305,20 @@ def table_markdown(rows) -> str:
 
 
 def _names(text: str, known: tuple[str, ...], flag: str) -> list[str]:
-    from robotsim.errors import RoomError
+    from basekit.errors import InputError
 
     names = [n.strip() for n in text.split(",") if n.strip()]
     if not names:
-        raise RoomError(f"needs at least one of {', '.join(known)}", field=flag)
+        raise InputError(f"needs at least one of {', '.join(known)}", field=flag)
     for n in names:
         if n not in known:
-            raise RoomError(f"unknown value {n!r} (choose from {', '.join(known)})", field=flag)
+            raise InputError(f"unknown value {n!r} (choose from {', '.join(known)})", field=flag)
     return names
 
 
 def _spec(args):
+    from basekit.errors import InputError
     from discretizer.transfer import AgentSpec
-    from neuromod.errors import InputError
-    from robotsim.errors import RoomError
 
     if args.genome:
         from neuromod.grn import Genome
@@ -327,56 +326,56 @@ def _spec(args):
         try:
             return AgentSpec(genome=Genome.from_json(args.genome))
         except InputError as err:
-            raise RoomError(str(err)) from None
+            raise InputError(str(err)) from None
         except OSError as err:
-            raise RoomError(f"cannot read genome ({err.strerror})", args.genome, "--genome") from None
+            raise InputError(f"cannot read genome ({err.strerror})", args.genome, "--genome") from None
     if args.q_table:
         return None
     if args.gamma is None or args.lam is None:
-        raise RoomError("--alpha needs --gamma and --lam too", field="--alpha")
+        raise InputError("--alpha needs --gamma and --lam too", field="--alpha")
     return AgentSpec(params=(args.alpha, args.gamma, args.lam))
 
 
 def _load_q(path):
     import numpy as np
 
+    from basekit.errors import InputError
     from neuromod.grid import N_ACTIONS, N_STATES
-    from robotsim.errors import RoomError
 
     try:
         with np.load(path, allow_pickle=False) as z:
             if "Q" not in z.files:
-                raise RoomError(f"has no array 'Q' (found {', '.join(z.files) or 'none'})", path, "--q-table")
+                raise InputError(f"has no array 'Q' (found {', '.join(z.files) or 'none'})", path, "--q-table")
             Q = z["Q"]
     except (OSError, ValueError) as err:
-        raise RoomError(f"not a readable .npz file ({err})", path, "--q-table") from None
+        raise InputError(f"not a readable .npz file ({err})", path, "--q-table") from None
     if Q.shape != (N_STATES, N_ACTIONS):
-        raise RoomError(f"Q has shape {Q.shape}, the state space needs {(N_STATES, N_ACTIONS)}", path,
+        raise InputError(f"Q has shape {Q.shape}, the state space needs {(N_STATES, N_ACTIONS)}", path,
                         "--q-table")
     if not np.all(np.isfinite(Q)):
-        raise RoomError("Q holds NaN or infinite values", path, "--q-table")
+        raise InputError("Q holds NaN or infinite values", path, "--q-table")
     return Q.astype(np.float64)
 
 
 def _controllers(text):
-    from robotsim.errors import RoomError
+    from basekit.errors import InputError
 
     if text.strip().lower() == "none":
         return ()
     names = tuple(n.strip() for n in text.split(",") if n.strip())
     for n in names:
         if n not in CONTROLLER_NAMES:
-            raise RoomError(f"unknown controller {n!r} (choose from {', '.join(CONTROLLER_NAMES)})",
+            raise InputError(f"unknown controller {n!r} (choose from {', '.join(CONTROLLER_NAMES)})",
                             field="--controllers")
     return names
 
 
 def _run(args, argv) -> int:
+    from basekit.errors import InputError
     from discretizer.plots import coverage_figure
     from discretizer.transfer import transfer
     from discretizer.video import AgentVideo
     from neuromod.io import write_json
-    from robotsim.errors import RoomError
     from robotsim.room import load_room
 
     t0 = time.perf_counter()
@@ -386,19 +385,19 @@ def _run(args, argv) -> int:
     controllers = _controllers(args.controllers)
     out = Path(args.out)
     if out.exists() and not out.is_dir():
-        raise RoomError("exists and is not a folder", str(out), "--out")
+        raise InputError("exists and is not a folder", str(out), "--out")
     if args.video and not str(args.video).endswith(".mp4"):
-        raise RoomError("must end in .mp4", args.video, "--video")
+        raise InputError("must end in .mp4", args.video, "--video")
     if args.kidnap_at is not None and args.kidnap_at >= args.steps:
-        raise RoomError(f"step {args.kidnap_at} is outside the run's {args.steps} steps (0..{args.steps - 1})",
+        raise InputError(f"step {args.kidnap_at} is outside the run's {args.steps} steps (0..{args.steps - 1})",
                         field="--kidnap-at")
     if args.kidnap_at is not None and args.sensing == "oracle":
-        raise RoomError("the oracle reads the true pose and cannot be kidnapped; use --sensing lidar or ir",
+        raise InputError("the oracle reads the true pose and cannot be kidnapped; use --sensing lidar or ir",
                         field="--kidnap-at")
     if args.record and not str(args.record).endswith(".npz"):
-        raise RoomError("must end in .npz", args.record, "--record")
+        raise InputError("must end in .npz", args.record, "--record")
     if args.record and not Path(args.record).resolve().parent.is_dir():
-        raise RoomError("its folder does not exist", args.record, "--record")
+        raise InputError("its folder does not exist", args.record, "--record")
     out.mkdir(parents=True, exist_ok=True)
     video = AgentVideo(args.video, speedup=args.speedup) if args.video else None
     try:
@@ -407,7 +406,7 @@ def _run(args, argv) -> int:
                           video=video, q_table=q, sensing=args.sensing, estimator=args.estimator,
                           kidnap_at=args.kidnap_at, record=args.record)
     except ValueError as err:  # a room with no cell for the robot, a start cell that is obstructed
-        raise RoomError(str(err)) from None
+        raise InputError(str(err)) from None
     result["command"] = ["robotsim", *argv]
     result["video"] = args.video
     write_json(out / "result.json", result)

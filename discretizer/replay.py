@@ -17,11 +17,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from basekit.errors import InputError
 from discretizer.env_physics import PhysicsCoverageEnv
 from discretizer.sensing import SensingConfig
 from discretizer.transfer import AgentSpec, prepare, run_agent
 from neuromod.agent import SarsaAgent
-from robotsim.errors import RoomError
 
 NEEDED = ("map", "seed", "sensing", "estimator", "episodes", "steps", "learn_online", "agent")
 
@@ -30,16 +30,16 @@ def _meta(log) -> dict:
     meta = log.meta
     for key in NEEDED:
         if key not in meta:
-            raise RoomError("was not recorded by a transfer (its meta has no agent to replay)", log.path,
+            raise InputError("was not recorded by a transfer (its meta has no agent to replay)", log.path,
                             f"meta.{key}")
     if meta["sensing"] == "oracle":
-        raise RoomError("records an oracle run, which read the simulator's truth: nothing to replay from a log",
+        raise InputError("records an oracle run, which read the simulator's truth: nothing to replay from a log",
                         log.path, "meta.sensing")
     return meta
 
 
 def _agent_spec(agent: dict, path: str) -> AgentSpec | None:
-    from neuromod.errors import InputError
+    from basekit.errors import InputError
     from neuromod.grn import genome_from_dict
 
     kind = agent.get("type")
@@ -47,15 +47,15 @@ def _agent_spec(agent: dict, path: str) -> AgentSpec | None:
         try:
             return AgentSpec(genome=genome_from_dict(agent["genome"], f"{path}: meta.agent.genome"))
         except (InputError, KeyError, TypeError, ValueError) as err:
-            raise RoomError(f"holds no valid genome ({err})", path, "meta.agent.genome") from None
+            raise InputError(f"holds no valid genome ({err})", path, "meta.agent.genome") from None
     if kind == "fixed":
         try:
             return AgentSpec(params=(float(agent["alpha"]), float(agent["gamma"]), float(agent["lam"])))
         except (KeyError, TypeError, ValueError):
-            raise RoomError("needs numeric alpha, gamma, lam", path, "meta.agent") from None
+            raise InputError("needs numeric alpha, gamma, lam", path, "meta.agent") from None
     if kind == "q_table":
         return None
-    raise RoomError(f"unknown agent type {kind!r}", path, "meta.agent.type")
+    raise InputError(f"unknown agent type {kind!r}", path, "meta.agent.type")
 
 
 def replay_agent(log_path: str, q_table=None) -> dict:
@@ -66,7 +66,7 @@ def replay_agent(log_path: str, q_table=None) -> dict:
     meta = _meta(log)
     spec = _agent_spec(meta["agent"], str(log_path))
     if spec is None and q_table is None:
-        raise RoomError("was recorded with a Q-table: give it again with --q-table", str(log_path), "meta.agent")
+        raise InputError("was recorded with a Q-table: give it again with --q-table", str(log_path), "meta.agent")
     steps = int(meta["steps"])
     run = prepare(meta["map"], spec, int(meta["episodes"]), steps, int(meta["seed"]), bool(meta["learn_online"]),
                   q_table)

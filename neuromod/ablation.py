@@ -34,8 +34,8 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import wilcoxon
 
+from basekit.errors import InputError
 from neuromod import __version__
-from neuromod.errors import InputError
 from neuromod.evolution import CoverageTask, _prepared, train_with_genome
 from neuromod.evolve_run import GENERALIST_ENV_SEEDS, GENERALIST_SELECTION_SEEDS
 from neuromod.grn import Genome

@@ -12,9 +12,9 @@ import sys
 import time
 from pathlib import Path
 
+from basekit.errors import InputError
 from neuromod import __version__
 from neuromod.argtypes import non_negative, positive, unit_float
-from neuromod.errors import InputError
 
 
 class _Parser(argparse.ArgumentParser):

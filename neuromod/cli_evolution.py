@@ -9,9 +9,9 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from basekit.errors import InputError
 from neuromod.argtypes import non_negative as _non_negative
 from neuromod.argtypes import positive as _positive
-from neuromod.errors import InputError
 
 
 def add_commands(sub) -> None:

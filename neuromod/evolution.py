@@ -22,7 +22,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from neuromod.errors import InputError
+from basekit.errors import InputError
 from neuromod.grn import (
     BETA_RANGE,
     DELTA_RANGE,

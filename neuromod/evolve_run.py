@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from basekit.errors import InputError
 from neuromod import __version__
-from neuromod.errors import InputError
 from neuromod.evolution import (
     STEPS_PER_ACTION,
     WARMUP_STEPS,

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from neuromod.errors import InputError
+from basekit.errors import InputError
 
 N_INPUTS = 3
 N_OUTPUTS = 4

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from neuromod.errors import InputError
+from basekit.errors import InputError
 
 SIZE = 10
 FREE_SYMBOL = "."

@@ -13,7 +13,7 @@ from contextlib import contextmanager
 
 from tqdm import tqdm
 
-from neuromod.errors import InputError
+from basekit.errors import InputError
 
 
 class InlineExecutor(Executor):

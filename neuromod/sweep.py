@@ -15,7 +15,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from neuromod.errors import InputError
+from basekit.errors import InputError
 from neuromod.maps import GridMap, load_map, random_map
 from neuromod.parallel import run_ordered
 from neuromod.scenarios import scenarios_for, test_score

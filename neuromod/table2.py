@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import mannwhitneyu
 
+from basekit.errors import InputError
 from neuromod import __version__
-from neuromod.errors import InputError
 from neuromod.evolution import CoverageTask, StrategyParams, cross_train_scores, train_with_genome
 from neuromod.evolve_run import EvolveSpec, check_resumable, run_evolution
 from neuromod.grn import Genome, genome_text

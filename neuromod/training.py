@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from neuromod.errors import InputError
+from basekit.errors import InputError
 from neuromod.grid import N_ACTIONS, N_STATES
 from neuromod.maps import SIZE, GridMap, reachable
 from neuromod.sarsa import MODE_FIXED, MODE_GRN, MODE_SEQUENCE, MODE_TABLE, N_INPUT_STATES, _train

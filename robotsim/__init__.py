@@ -13,7 +13,7 @@ import importlib
 __version__ = "0.1.0"
 
 _EXPORTS = {
-    "RoomError": "robotsim.errors",
+    "InputError": "basekit.errors",
     "Room": "robotsim.room",
     "Pose": "robotsim.room",
     "load_room": "robotsim.room",

@@ -13,7 +13,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from robotsim.errors import RoomError
+from basekit.errors import InputError
 from robotsim.room import Room, load_room
 
 MAPS_DIR = Path(__file__).resolve().parents[1] / "assets" / "maps"
@@ -21,10 +21,10 @@ BENCH_MAP = MAPS_DIR / "room30_a.yaml"
 
 
 def repo_map(name: str) -> str:
-    """Path of a map shipped in the repository's assets/maps (a RoomError when the checkout has none)."""
+    """Path of a map shipped in the repository's assets/maps (a InputError when the checkout has none)."""
     path = MAPS_DIR / name
     if not path.is_file():
-        raise RoomError("the repository's shipped maps are not here; give --map", str(path), "--map")
+        raise InputError("the repository's shipped maps are not here; give --map", str(path), "--map")
     return str(path)
 
 

@@ -3,7 +3,7 @@
 Subcommands register themselves with the :func:`command` decorator, so a new
 one (``transfer``, ``demo``...) is one more decorated function in this file
 and touches nothing else. Every handler validates all of its input before it
-writes anything; a :class:`robotsim.errors.RoomError` (or a bad flag) becomes
+writes anything; a :class:`basekit.errors.InputError` (or a bad flag) becomes
 one ``error: ...`` line on stderr and exit code 2. Outputs are written under
 a temporary name in the target folder and renamed into place when complete.
 Heavy imports are lazy so ``--help`` is instant.
@@ -20,8 +20,8 @@ import tempfile
 import time
 from typing import Callable
 
+from basekit.errors import InputError
 from robotsim import __version__
-from robotsim.errors import RoomError
 
 CONTROLLER_NAMES = ("bounce", "spiral", "wall", "boustrophedon")
 NOISE_NAMES = ("none", "mild", "realistic")
@@ -29,7 +29,7 @@ NOISE_NAMES = ("none", "mild", "realistic")
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line instead of usage + message
-        raise RoomError(message, self.prog)
+        raise InputError(message, self.prog)
 
 
 _COMMANDS: list[Callable] = []
@@ -56,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         return int(args.handler(args, argv) or 0)
-    except RoomError as exc:
+    except InputError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:
@@ -121,7 +121,7 @@ def add_episode_args(p: argparse.ArgumentParser) -> None:
 
 
 def prepare_episode(args):
-    """Validate every episode input; returns (room, controller, config) or raises RoomError."""
+    """Validate every episode input; returns (room, controller, config) or raises InputError."""
     from dataclasses import replace
 
     from robotsim.controllers import make_controller
@@ -133,7 +133,7 @@ def prepare_episode(args):
     base = SimConfig.from_yaml(args.config) if args.config else SimConfig()
     controller = make_controller(args.controller, base.robot)
     if args.dirt_fraction is not None and args.dirt_fraction > 1:
-        raise RoomError(f"must be <= 1, got {args.dirt_fraction}", field="--dirt-fraction")
+        raise InputError(f"must be <= 1, got {args.dirt_fraction}", field="--dirt-fraction")
     dirt_overrides = {k: v for k, v in (("initial", args.dirt), ("initial_fraction", args.dirt_fraction),
                                         ("accumulate_per_s", args.accumulate)) if v is not None}
     config = replace(
@@ -187,7 +187,7 @@ def write_json_atomic(path: str, data: dict) -> None:
 
 def _check_out_dir(path: str) -> None:
     if os.path.exists(path) and not os.path.isdir(path):
-        raise RoomError("exists and is not a directory", path, "--out")
+        raise InputError("exists and is not a directory", path, "--out")
 
 
 # ---------------------------------------------------------------- run
@@ -239,11 +239,11 @@ def _render(args, argv) -> int:
     from robotsim.video import VideoWriter
 
     if not args.out.lower().endswith(".mp4"):
-        raise RoomError("must end in .mp4", args.out, "--out")
+        raise InputError("must end in .mp4", args.out, "--out")
     if os.path.isdir(args.out):
-        raise RoomError("is a directory", args.out, "--out")
+        raise InputError("is a directory", args.out, "--out")
     if args.size < 64 or args.size % 2:
-        raise RoomError(f"must be an even number >= 64, got {args.size}", field="--size")
+        raise InputError(f"must be an even number >= 64, got {args.size}", field="--size")
     room, controller, config, sim = prepare_episode(args)
     renderer = Renderer(room, RenderConfig(size=args.size))
     hud = {"controller": args.controller,
@@ -281,7 +281,7 @@ def _bench(args, argv) -> int:
     from robotsim.bench import run_bench
 
     if args.repeats < 1 or args.frames < 1:
-        raise RoomError("must be >= 1", field="--repeats/--frames")
+        raise InputError("must be >= 1", field="--repeats/--frames")
     figures = run_bench(seconds=args.seconds, frames=args.frames, repeats=args.repeats)
     # The bridge's primitives are measured here too: this file is the composition root.
     from discretizer.bench import primitive_figures
@@ -344,21 +344,21 @@ def _drift(args, argv) -> int:
     from robotsim.sim import SimConfig
 
     if args.runs < 1:
-        raise RoomError(f"must be >= 1, got {args.runs}", field="--runs")
+        raise InputError(f"must be >= 1, got {args.runs}", field="--runs")
     names = [n.strip() for n in args.noise.split(",") if n.strip()]
     if not names:
-        raise RoomError("needs at least one preset", field="--noise")
+        raise InputError("needs at least one preset", field="--noise")
     presets = {}
     for n in names:
         try:
             presets[n] = noise_preset(n)
-        except RoomError as exc:
-            raise RoomError(exc.message, field="--noise") from None
+        except InputError as exc:
+            raise InputError(exc.message, field="--noise") from None
     room = load_room(args.map if args.map is not None else repo_map("empty_room.yaml"))
     try:
         square_start(room, args.side, SimConfig().robot.radius)
-    except RoomError as exc:
-        raise RoomError(exc.message, room.source, "--side") from None
+    except InputError as exc:
+        raise InputError(exc.message, room.source, "--side") from None
     seeds = list(range(args.seed, args.seed + args.runs))
     t0 = time.perf_counter()
     results = {n: measure_drift(room, cfg, seeds, args.side) for n, cfg in presets.items()}

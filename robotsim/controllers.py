@@ -14,7 +14,7 @@ from typing import Protocol
 
 import numpy as np
 
-from robotsim.errors import RoomError
+from basekit.errors import InputError
 from robotsim.noise import wrap_angle
 from robotsim.robot import RobotConfig
 from robotsim.sim import Observation
@@ -343,5 +343,5 @@ def make_controller(name: str, robot: RobotConfig | None = None, **kwargs) -> Co
     """A classic controller by name: bounce, spiral, wall, boustrophedon."""
     cls = CONTROLLERS.get(name)
     if cls is None:
-        raise RoomError(f"unknown controller {name!r} (choose from {', '.join(CONTROLLERS)})", field="controller")
+        raise InputError(f"unknown controller {name!r} (choose from {', '.join(CONTROLLERS)})", field="controller")
     return cls(robot if robot is not None else RobotConfig(), **kwargs)

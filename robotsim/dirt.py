@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from robotsim.errors import RoomError
+from basekit.errors import InputError
 
 
 @dataclass(frozen=True)
@@ -42,15 +42,15 @@ class DirtConfig:
 
     def validate(self, source: str = "dirt") -> None:
         if not isinstance(self.pixels_per_cell, int) or self.pixels_per_cell < 1:
-            raise RoomError("must be a positive integer", source, "pixels_per_cell")
+            raise InputError("must be a positive integer", source, "pixels_per_cell")
         if self.initial not in ("full", "cells", "speckle"):
-            raise RoomError(f"unknown layout {self.initial!r} (full, cells, speckle)", source, "initial")
+            raise InputError(f"unknown layout {self.initial!r} (full, cells, speckle)", source, "initial")
         for name in ("initial_fraction", "efficiency", "dirty_threshold"):
             v = getattr(self, name)
             if not 0 <= v <= 1:
-                raise RoomError(f"must be in [0, 1], got {v!r}", source, name)
+                raise InputError(f"must be in [0, 1], got {v!r}", source, name)
         if not self.accumulate_per_s >= 0:
-            raise RoomError("must be >= 0", source, "accumulate_per_s")
+            raise InputError("must be >= 0", source, "accumulate_per_s")
 
 
 @numba.njit(cache=True, nogil=True)

@@ -22,7 +22,7 @@ from dataclasses import asdict
 
 import numpy as np
 
-from robotsim.errors import RoomError
+from basekit.errors import InputError
 from robotsim.motion import drive_straight, turn_in_place
 from robotsim.noise import NoiseConfig, wrap_angle
 from robotsim.room import Pose, Room
@@ -37,11 +37,11 @@ def _sim(room: Room, noise: NoiseConfig, seed: int, start: Pose, base: SimConfig
 
 
 def square_start(room: Room, side: float, radius: float) -> Pose:
-    """South-west corner of the centred square of ``side``; RoomError (field ``side``) if it does not fit."""
+    """South-west corner of the centred square of ``side``; InputError (field ``side``) if it does not fit."""
     m = 0.5 * (room.size - side)
     corners = ((m, m), (m + side, m), (m + side, m + side), (m, m + side))
     if side <= 0 or not all(room.point_clear(x, y, radius + 0.1) for x, y in corners):
-        raise RoomError(f"a {side:g} m square does not fit in {room.name or 'the room'} with 10 cm to spare",
+        raise InputError(f"a {side:g} m square does not fit in {room.name or 'the room'} with 10 cm to spare",
                         room.source, "side")
     return Pose(m, m, 0.0)
 

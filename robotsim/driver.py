@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 
-from robotsim.errors import RoomError
+from basekit.errors import InputError
 from robotsim.interface import HardwareSpec, Odometry, Scan
 from robotsim.noise import NoiseConfig, noise_preset, relative_pose
 from robotsim.room import Pose, Room
@@ -39,13 +39,13 @@ class SimDriver:
         try:
             spec.validate()
         except ValueError as exc:
-            raise RoomError(str(exc), field="spec") from None
+            raise InputError(str(exc), field="spec") from None
         rc = sim.config.robot
         for name, have in (("radius", rc.radius), ("wheel_base", rc.wheel_base),
                            ("max_wheel_speed", rc.max_wheel_speed), ("max_wheel_accel", rc.max_wheel_accel),
                            ("brush_radius", rc.brush_radius), ("dt", sim.config.dt)):
             if getattr(spec, name) != have:
-                raise RoomError(f"{getattr(spec, name)!r} differs from the simulated robot's {have!r}",
+                raise InputError(f"{getattr(spec, name)!r} differs from the simulated robot's {have!r}",
                                 field=f"spec.{name}")
         self.spec = spec
         self._sim = sim

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 
-from robotsim.errors import RoomError
+from basekit.errors import InputError
 from robotsim.interface import HardwareSpec, RangeSensorSpec
 from robotsim.sim import SimConfig
 
@@ -42,7 +42,7 @@ _RANGERS = {"lidar": _lidar, "ir": _ir}
 def robot_preset(name: str, config: SimConfig | None = None) -> HardwareSpec:
     """The :class:`HardwareSpec` of preset ``name`` for the robot and tick of ``config`` (default SimConfig())."""
     if name not in _RANGERS:
-        raise RoomError(f"unknown robot preset {name!r} (choose from {', '.join(_RANGERS)})", field="robot")
+        raise InputError(f"unknown robot preset {name!r} (choose from {', '.join(_RANGERS)})", field="robot")
     cfg = config if config is not None else SimConfig()
     rc = cfg.robot
     spec = HardwareSpec(

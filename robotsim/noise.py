@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from robotsim.errors import RoomError
+from basekit.errors import InputError
 
 SYSTEMATIC_FIELDS = ("wheel_scale_left", "wheel_scale_right", "wheel_base_error", "carpet_drift")
 """The signed NoiseConfig fields: systematic odometry errors in the sense of UMBmark (Borenstein & Feng)."""
@@ -70,19 +70,19 @@ class NoiseConfig:
             vals = v if isinstance(v, (tuple, list)) else (v,)
             for x in vals:
                 if not (isinstance(x, (int, float)) and math.isfinite(x)):
-                    raise RoomError(f"must be a finite number, got {v!r}", source, name)
+                    raise InputError(f"must be a finite number, got {v!r}", source, name)
                 if name in SYSTEMATIC_FIELDS:
                     if name != "carpet_drift" and x <= -1:
-                        raise RoomError(f"is a relative error, must be > -1, got {v!r}", source, name)
+                        raise InputError(f"is a relative error, must be > -1, got {v!r}", source, name)
                 elif x < 0:
-                    raise RoomError(f"must be >= 0, got {v!r}", source, name)
+                    raise InputError(f"must be >= 0, got {v!r}", source, name)
         for name in ("range_dropout", "bump_miss", "dirt_miss", "dirt_false_alarm"):
             if getattr(self, name) > 1:
-                raise RoomError("is a probability, must be <= 1", source, name)
+                raise InputError("is a probability, must be <= 1", source, name)
         if len(self.odom_alpha) != 4:
-            raise RoomError(f"needs 4 values (alpha1..alpha4), got {len(self.odom_alpha)}", source, "odom_alpha")
+            raise InputError(f"needs 4 values (alpha1..alpha4), got {len(self.odom_alpha)}", source, "odom_alpha")
         if self.odom_period_s <= 0:
-            raise RoomError("must be > 0", source, "odom_period_s")
+            raise InputError("must be > 0", source, "odom_period_s")
 
 
 NOISE_PRESETS: dict[str, NoiseConfig] = {
@@ -133,7 +133,7 @@ NOISE_PRESETS: dict[str, NoiseConfig] = {
 def noise_preset(name: str, **overrides) -> NoiseConfig:
     """A named preset (none, mild, realistic), optionally with fields replaced."""
     if name not in NOISE_PRESETS:
-        raise RoomError(f"unknown noise preset {name!r} (choose from {', '.join(NOISE_PRESETS)})", field="noise")
+        raise InputError(f"unknown noise preset {name!r} (choose from {', '.join(NOISE_PRESETS)})", field="noise")
     return replace(NOISE_PRESETS[name], **overrides) if overrides else NOISE_PRESETS[name]
 
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import pymunk
 
-from robotsim.errors import RoomError
+from basekit.errors import InputError
 from robotsim.room import (
     CATEGORY_BUMPER,
     CATEGORY_OBSTACLE,
@@ -70,17 +70,17 @@ class RobotConfig:
                      "brush_radius", "fan_range_max"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise RoomError(f"must be a positive number, got {v!r}", source, name)
+                raise InputError(f"must be a positive number, got {v!r}", source, name)
         if self.bumper_travel < 0:
-            raise RoomError("must be >= 0", source, "bumper_travel")
+            raise InputError("must be >= 0", source, "bumper_travel")
         if self.range_max is not None and not self.range_max > 0:
-            raise RoomError("must be > 0 or None", source, "range_max")
+            raise InputError("must be > 0 or None", source, "range_max")
         if self.brush_radius > self.radius:
-            raise RoomError("brush cannot be wider than the body", source, "brush_radius")
+            raise InputError("brush cannot be wider than the body", source, "brush_radius")
         if len(self.fan_angles_deg) < 1:
-            raise RoomError("needs at least one ray", source, "fan_angles_deg")
+            raise InputError("needs at least one ray", source, "fan_angles_deg")
         if not 0 < self.bumper_arc_deg <= 360:
-            raise RoomError("must be in (0, 360]", source, "bumper_arc_deg")
+            raise InputError("must be in (0, 360]", source, "bumper_arc_deg")
 
 
 class RobotBody:

@@ -18,7 +18,7 @@ import numpy as np
 import pymunk
 import yaml
 
-from robotsim.errors import RoomError
+from basekit.errors import InputError
 from robotsim.shapes import Circle, Rect, Shape, make_polygon, segments_intersect_properly
 
 N_CELLS = 10
@@ -169,60 +169,60 @@ class Room:
             x, y = self.cell_center(r, c)
             if self.point_clear(x, y, radius + 0.01):
                 return Pose(x, y, 0.0)
-        raise RoomError("no cell centre has room for the robot; give a start pose", self.source, "start")
+        raise InputError("no cell centre has room for the robot; give a start pose", self.source, "start")
 
 
 # --------------------------------------------------------------------------- loading
 
 
 def read_yaml_mapping(path: str) -> dict:
-    """``yaml.safe_load`` a file that must hold a mapping; every failure is a RoomError."""
+    """``yaml.safe_load`` a file that must hold a mapping; every failure is a InputError."""
     try:
         with open(path, encoding="utf-8") as fh:
             data = yaml.safe_load(fh)
     except OSError as exc:
-        raise RoomError(f"cannot read file ({exc.strerror})", path) from None
+        raise InputError(f"cannot read file ({exc.strerror})", path) from None
     except yaml.YAMLError as exc:
         # Python-object tags land here too: safe_load refuses to build them.
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
         problem = getattr(exc, "problem", None) or type(exc).__name__
-        raise RoomError(f"malformed YAML{where}: {problem}", path) from None
+        raise InputError(f"malformed YAML{where}: {problem}", path) from None
     if not isinstance(data, dict):
-        raise RoomError(f"top level must be a mapping, got {type(data).__name__}", path)
+        raise InputError(f"top level must be a mapping, got {type(data).__name__}", path)
     return data
 
 
 def number(value: Any, source: str, fld: str, *, positive: bool = False, nonneg: bool = False) -> float:
     """A finite real number from YAML (bools are refused: ``yes`` is not a size)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise RoomError(f"must be a number, got {value!r}", source, fld)
+        raise InputError(f"must be a number, got {value!r}", source, fld)
     v = float(value)
     if not math.isfinite(v):
-        raise RoomError(f"must be finite, got {value!r}", source, fld)
+        raise InputError(f"must be finite, got {value!r}", source, fld)
     if positive and v <= 0:
-        raise RoomError(f"must be > 0, got {value!r}", source, fld)
+        raise InputError(f"must be > 0, got {value!r}", source, fld)
     if nonneg and v < 0:
-        raise RoomError(f"must be >= 0, got {value!r}", source, fld)
+        raise InputError(f"must be >= 0, got {value!r}", source, fld)
     return v
 
 
 def _mapping(value: Any, source: str, fld: str) -> dict:
     if not isinstance(value, dict):
-        raise RoomError(f"must be a mapping, got {type(value).__name__}", source, fld)
+        raise InputError(f"must be a mapping, got {type(value).__name__}", source, fld)
     return value
 
 
 def _parse_grid(raw: Any, source: str) -> tuple[str, ...]:
     if not isinstance(raw, list) or len(raw) != N_CELLS:
-        raise RoomError(f"must be a list of exactly {N_CELLS} rows", source, "grid")
+        raise InputError(f"must be a list of exactly {N_CELLS} rows", source, "grid")
     rows = []
     for i, row in enumerate(raw):
         if not isinstance(row, str) or len(row) != N_CELLS:
-            raise RoomError(f"must be a string of exactly {N_CELLS} symbols", source, f"grid[{i}]")
+            raise InputError(f"must be a string of exactly {N_CELLS} symbols", source, f"grid[{i}]")
         bad = set(row) - {".", "#"}
         if bad:
-            raise RoomError(f"unknown symbol(s) {''.join(sorted(bad))!r} (use '.' or '#')", source, f"grid[{i}]")
+            raise InputError(f"unknown symbol(s) {''.join(sorted(bad))!r} (use '.' or '#')", source, f"grid[{i}]")
         rows.append(row)
     return tuple(rows)
 
@@ -234,7 +234,7 @@ def parse_shape(raw: Any, source: str, fld: str) -> Shape:
     if kind == "rect":
         for key in ("x", "y", "w", "h"):
             if key not in raw:
-                raise RoomError("missing", source, f"{fld}.{key}")
+                raise InputError("missing", source, f"{fld}.{key}")
         return Rect(
             number(raw["x"], source, f"{fld}.x"),
             number(raw["y"], source, f"{fld}.y"),
@@ -245,7 +245,7 @@ def parse_shape(raw: Any, source: str, fld: str) -> Shape:
     if kind == "circle":
         for key in ("x", "y", "r"):
             if key not in raw:
-                raise RoomError("missing", source, f"{fld}.{key}")
+                raise InputError("missing", source, f"{fld}.{key}")
         return Circle(
             number(raw["x"], source, f"{fld}.x"),
             number(raw["y"], source, f"{fld}.y"),
@@ -254,27 +254,27 @@ def parse_shape(raw: Any, source: str, fld: str) -> Shape:
     if kind == "polygon":
         pts = raw.get("points")
         if not isinstance(pts, list) or len(pts) < 3:
-            raise RoomError("must be a list of at least 3 [x, y] points", source, f"{fld}.points")
+            raise InputError("must be a list of at least 3 [x, y] points", source, f"{fld}.points")
         out = []
         for j, p in enumerate(pts):
             if not isinstance(p, list) or len(p) != 2:
-                raise RoomError("must be an [x, y] pair", source, f"{fld}.points[{j}]")
+                raise InputError("must be an [x, y] pair", source, f"{fld}.points[{j}]")
             out.append((number(p[0], source, f"{fld}.points[{j}]"), number(p[1], source, f"{fld}.points[{j}]")))
         arr = np.asarray(out)
         area = 0.5 * abs(float(np.dot(arr[:, 0], np.roll(arr[:, 1], -1)) - np.dot(np.roll(arr[:, 0], -1), arr[:, 1])))
         if area < 1e-6:
-            raise RoomError("polygon has no area", source, f"{fld}.points")
+            raise InputError("polygon has no area", source, f"{fld}.points")
         if segments_intersect_properly(arr):
-            raise RoomError("polygon edges cross each other", source, f"{fld}.points")
+            raise InputError("polygon edges cross each other", source, f"{fld}.points")
         return make_polygon(arr)
-    raise RoomError(f"unknown type {kind!r} (use rect, circle or polygon)", source, f"{fld}.type")
+    raise InputError(f"unknown type {kind!r} (use rect, circle or polygon)", source, f"{fld}.type")
 
 
 def parse_start(raw: Any, source: str) -> Pose:
     raw = _mapping(raw, source, "start")
     for key in ("x", "y"):
         if key not in raw:
-            raise RoomError("missing", source, f"start.{key}")
+            raise InputError("missing", source, f"start.{key}")
     return Pose(
         number(raw["x"], source, "start.x"),
         number(raw["y"], source, "start.y"),
@@ -288,7 +288,7 @@ def check_inside(room: Room, fields: list[str]) -> None:
     for shape, fld in zip(room.shapes, fields):
         x0, y0, x1, y1 = shape.bounds()
         if x0 < -tol or y0 < -tol or x1 > room.size + tol or y1 > room.size + tol:
-            raise RoomError(
+            raise InputError(
                 f"shape reaches outside the {room.size:g} m room (bounds {x0:.3f},{y0:.3f} .. {x1:.3f},{y1:.3f})",
                 room.source,
                 fld,
@@ -296,20 +296,20 @@ def check_inside(room: Room, fields: list[str]) -> None:
     if room.start is not None:
         s = room.start
         if not (0 <= s.x <= room.size and 0 <= s.y <= room.size):
-            raise RoomError(f"start ({s.x:g}, {s.y:g}) is outside the room", room.source, "start")
+            raise InputError(f"start ({s.x:g}, {s.y:g}) is outside the room", room.source, "start")
 
 
 def room_from_mapping(data: dict, source: str) -> Room:
     """Build a room from an already-parsed map mapping (the YAML schema of docs/MAPS.md)."""
     name = data.get("name", os.path.splitext(os.path.basename(source))[0])
     if not isinstance(name, str):
-        raise RoomError("must be a string", source, "name")
+        raise InputError("must be a string", source, "name")
     wrap = data.get("wrap", False)
     if not isinstance(wrap, bool):
-        raise RoomError(f"must be true or false, got {wrap!r}", source, "wrap")
+        raise InputError(f"must be true or false, got {wrap!r}", source, "wrap")
     cell_size = number(data.get("cell_size", DEFAULT_CELL_SIZE), source, "cell_size", positive=True)
     if "grid" not in data:
-        raise RoomError("missing", source, "grid")
+        raise InputError("missing", source, "grid")
     grid = _parse_grid(data["grid"], source)
     shapes: list[Shape] = []
     fields: list[str] = []
@@ -324,7 +324,7 @@ def room_from_mapping(data: dict, source: str) -> Room:
     if obstacles is None:
         obstacles = []
     if not isinstance(obstacles, list):
-        raise RoomError("must be a list", source, "obstacles")
+        raise InputError("must be a list", source, "obstacles")
     for i, raw in enumerate(obstacles):
         shapes.append(parse_shape(raw, source, f"obstacles[{i}]"))
         fields.append(f"obstacles[{i}]")

@@ -23,7 +23,7 @@ import os
 
 import numpy as np
 
-from robotsim.errors import RoomError
+from basekit.errors import InputError
 from robotsim.room import N_CELLS, Room, check_inside, number, parse_start
 from robotsim.shapes import Rect
 
@@ -33,14 +33,14 @@ def read_map_image(path: str, source: str) -> np.ndarray:
     import cv2
 
     if not os.path.isfile(path):
-        raise RoomError(f"image file {path!r} not found", source, "image")
+        raise InputError(f"image file {path!r} not found", source, "image")
     img = cv2.imread(path, cv2.IMREAD_UNCHANGED)
     if img is None or img.size == 0:
-        raise RoomError(f"cannot decode image {path!r} (want PGM or PNG)", source, "image")
+        raise InputError(f"cannot decode image {path!r} (want PGM or PNG)", source, "image")
     if img.dtype == np.uint16:
         img = (img >> 8).astype(np.uint8)
     if img.dtype != np.uint8:
-        raise RoomError(f"unsupported pixel type {img.dtype} in {path!r}", source, "image")
+        raise InputError(f"unsupported pixel type {img.dtype} in {path!r}", source, "image")
     if img.ndim == 3:
         # map_server averages the colour channels and ignores alpha.
         img = img[:, :, :3].mean(axis=2).round().astype(np.uint8)
@@ -70,26 +70,26 @@ def merge_rectangles(mask: np.ndarray) -> list[tuple[int, int, int, int]]:
 def room_from_ros_yaml(data: dict, source: str) -> Room:
     image = data.get("image")
     if not isinstance(image, str) or not image:
-        raise RoomError("must be the image file name", source, "image")
+        raise InputError("must be the image file name", source, "image")
     for key in ("resolution", "origin"):
         if key not in data:
-            raise RoomError("missing", source, key)
+            raise InputError("missing", source, key)
     res = number(data["resolution"], source, "resolution", positive=True)
     origin = data["origin"]
     if not isinstance(origin, list) or len(origin) != 3:
-        raise RoomError("must be [x, y, yaw]", source, "origin")
+        raise InputError("must be [x, y, yaw]", source, "origin")
     origin = [number(v, source, f"origin[{i}]") for i, v in enumerate(origin)]
     occ_t = number(data.get("occupied_thresh", 0.65), source, "occupied_thresh")
     free_t = number(data.get("free_thresh", 0.196), source, "free_thresh")
     if not (0 <= free_t <= occ_t <= 1):
-        raise RoomError(f"need 0 <= free_thresh ({free_t}) <= occupied_thresh ({occ_t}) <= 1", source,
+        raise InputError(f"need 0 <= free_thresh ({free_t}) <= occupied_thresh ({occ_t}) <= 1", source,
                         "occupied_thresh")
     negate = data.get("negate", 0)
     if negate not in (0, 1) or isinstance(negate, float):
-        raise RoomError(f"must be 0 or 1, got {negate!r}", source, "negate")
+        raise InputError(f"must be 0 or 1, got {negate!r}", source, "negate")
     mode = data.get("mode", "trinary")
     if mode not in ("trinary", "scale", "raw"):
-        raise RoomError(f"unknown mode {mode!r}", source, "mode")
+        raise InputError(f"unknown mode {mode!r}", source, "mode")
 
     img_path = image if os.path.isabs(image) else os.path.join(os.path.dirname(source), image)
     img = read_map_image(img_path, source)

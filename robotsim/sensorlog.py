@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robotsim.errors import RoomError
+from basekit.errors import InputError
 from robotsim.interface import HardwareSpec, Odometry, Scan
 
 FORMAT = "robotsim-sensor-log"
@@ -62,11 +62,11 @@ SCAN_CHANNELS: dict[str, tuple[str, tuple]] = {
 _RESERVED_META = ("format", "version", "spec", "created")
 
 
-class LogDivergence(RoomError):
+class LogDivergence(InputError):
     """A strict replay's consumer commanded the wheels otherwise than the recorded run did."""
 
 
-class EndOfLog(RoomError, EOFError):
+class EndOfLog(InputError, EOFError):
     """A replay was asked to run past the last recorded tick."""
 
 
@@ -258,7 +258,7 @@ class RecordingDriver(_TapeReadings):
 
 
     def close(self) -> None:
-        """Write the log (once; later calls do nothing). Raises RoomError if it cannot be written."""
+        """Write the log (once; later calls do nothing). Raises InputError if it cannot be written."""
         if self._closed:
             return
         _write_validated(self.path, self.spec, self.arrays(), self._meta)
@@ -353,7 +353,7 @@ def write_log(path: str | os.PathLike, spec: HardwareSpec, arrays: Mapping[str, 
     """Validate ``arrays`` (named as docs/SENSORLOG.md says) and write them as a log of ``spec``, atomically.
 
     For converting another robot's recording; :class:`RecordingDriver` writes through it too.
-    Raises RoomError naming the path (and the field) if the data or the destination is bad.
+    Raises InputError naming the path (and the field) if the data or the destination is bad.
     """
     path = os.fspath(path)
     _write_validated(path, spec, {k: np.asarray(v) for k, v in arrays.items()}, log_meta(spec, meta, stamp_created))
@@ -376,9 +376,9 @@ def _write_validated(path: str, spec: HardwareSpec, arrays: dict[str, np.ndarray
 def _check_output_path(path: str) -> None:
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
-        raise RoomError("the folder to write the log into does not exist", path)
+        raise InputError("the folder to write the log into does not exist", path)
     if os.path.isdir(path):
-        raise RoomError("is a directory, not a log file name", path)
+        raise InputError("is a directory, not a log file name", path)
 
 
 def _replace_atomically(path: str, write) -> None:
@@ -388,7 +388,7 @@ def _replace_atomically(path: str, write) -> None:
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".partial", dir=folder)
     except OSError as exc:
-        raise RoomError(f"cannot write the log here: {exc.strerror or exc}", path) from None
+        raise InputError(f"cannot write the log here: {exc.strerror or exc}", path) from None
     try:
         with os.fdopen(fd, "wb") as fh:
             write(fh)
@@ -398,7 +398,7 @@ def _replace_atomically(path: str, write) -> None:
         if os.path.exists(tmp):
             os.remove(tmp)
         if isinstance(exc, OSError):
-            raise RoomError(f"cannot write the log: {exc.strerror or exc}", path) from None
+            raise InputError(f"cannot write the log: {exc.strerror or exc}", path) from None
         raise
 
 
@@ -406,7 +406,7 @@ def _replace_atomically(path: str, write) -> None:
 
 
 def load_log(path: str | os.PathLike) -> SensorLog:
-    """Read and validate a sensor log; any fault raises RoomError(message, path, field) with one line.
+    """Read and validate a sensor log; any fault raises InputError(message, path, field) with one line.
 
     Sizes, dtypes and shapes are checked from the ``.npy`` headers before any
     array is read, so a damaged or hostile file cannot make it allocate more
@@ -416,15 +416,15 @@ def load_log(path: str | os.PathLike) -> SensorLog:
     try:
         npz = np.load(path, allow_pickle=False)
     except OSError as exc:
-        raise RoomError(f"cannot read: {exc.strerror or exc}", path) from None
+        raise InputError(f"cannot read: {exc.strerror or exc}", path) from None
     except EOFError:
-        raise RoomError("is empty, not a sensor log", path) from None
+        raise InputError("is empty, not a sensor log", path) from None
     except ValueError:
-        raise RoomError("is not a sensor log (a .npz zip archive)", path) from None
+        raise InputError("is not a sensor log (a .npz zip archive)", path) from None
     except (zipfile.BadZipFile, zlib.error) as exc:
-        raise RoomError(f"is not a readable .npz: damaged or truncated zip archive ({exc})", path) from None
+        raise InputError(f"is not a readable .npz: damaged or truncated zip archive ({exc})", path) from None
     if not isinstance(npz, np.lib.npyio.NpzFile):
-        raise RoomError("holds a single .npy array, not a sensor log (.npz)", path)
+        raise InputError("holds a single .npy array, not a sensor log (.npz)", path)
     with npz:
         return _load_npz(npz, path)
 
@@ -433,16 +433,16 @@ def _load_npz(npz, path: str) -> SensorLog:
     infos = {}
     for info in npz.zip.infolist():
         if not info.filename.endswith(".npy"):
-            raise RoomError("unexpected member (a sensor log holds only .npy arrays)", path, info.filename)
+            raise InputError("unexpected member (a sensor log holds only .npy arrays)", path, info.filename)
         infos[info.filename[:-4]] = info
     total = sum(info.file_size for info in infos.values())
     if total > MAX_LOG_BYTES:
-        raise RoomError(f"declares {total} bytes uncompressed, more than the {MAX_LOG_BYTES} byte limit", path)
+        raise InputError(f"declares {total} bytes uncompressed, more than the {MAX_LOG_BYTES} byte limit", path)
     if "meta" not in infos:
-        raise RoomError("missing: not a robotsim sensor log", path, "meta")
+        raise InputError("missing: not a robotsim sensor log", path, "meta")
     meta_shape, meta_dtype = _read_header(npz, infos["meta"], "meta", path)
     if meta_dtype != np.uint8 or len(meta_shape) != 1 or meta_shape[0] > MAX_META_BYTES:
-        raise RoomError(f"must be a 1-D uint8 array of UTF-8 JSON of at most {MAX_META_BYTES} bytes, got "
+        raise InputError(f"must be a 1-D uint8 array of UTF-8 JSON of at most {MAX_META_BYTES} bytes, got "
                         f"{meta_dtype} {meta_shape}", path, "meta")
     meta, spec = _parse_meta(_read_array(npz, "meta", path).tobytes(), path)
     del infos["meta"]
@@ -474,15 +474,15 @@ def _read_header(npz, info: zipfile.ZipInfo, name: str, path: str) -> tuple[tupl
                 raise ValueError(f"unsupported .npy format version {version}")
             header_bytes = fp.tell()
     except (ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
-        raise RoomError(f"cannot read the array's header ({exc})", path, name) from None
+        raise InputError(f"cannot read the array's header ({exc})", path, name) from None
     if dtype.hasobject:
-        raise RoomError("holds Python objects; a sensor log holds numbers only", path, name)
+        raise InputError("holds Python objects; a sensor log holds numbers only", path, name)
     declared = math.prod(shape) * dtype.itemsize
     if declared > MAX_LOG_BYTES:
-        raise RoomError(f"declares shape {shape} ({declared} bytes), more than the {MAX_LOG_BYTES} byte limit",
+        raise InputError(f"declares shape {shape} ({declared} bytes), more than the {MAX_LOG_BYTES} byte limit",
                         path, name)
     if declared > info.file_size - header_bytes:
-        raise RoomError(f"declares shape {shape} ({declared} bytes) but holds only "
+        raise InputError(f"declares shape {shape} ({declared} bytes) but holds only "
                         f"{info.file_size - header_bytes} bytes of data", path, name)
     return tuple(shape), dtype
 
@@ -491,7 +491,7 @@ def _read_array(npz, name: str, path: str) -> np.ndarray:
     try:
         return npz[name]
     except (ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
-        raise RoomError(f"cannot read the array ({exc})", path, name) from None
+        raise InputError(f"cannot read the array ({exc})", path, name) from None
 
 
 def _parse_meta(raw: bytes, path: str) -> tuple[dict, HardwareSpec]:
@@ -501,18 +501,18 @@ def _parse_meta(raw: bytes, path: str) -> tuple[dict, HardwareSpec]:
     try:
         meta = json.loads(raw.decode("utf-8"), parse_constant=no_constants)
     except (UnicodeDecodeError, ValueError) as exc:
-        raise RoomError(f"is not valid JSON ({exc})", path, "meta") from None
+        raise InputError(f"is not valid JSON ({exc})", path, "meta") from None
     if not isinstance(meta, dict):
-        raise RoomError(f"must be a JSON object, got {type(meta).__name__}", path, "meta")
+        raise InputError(f"must be a JSON object, got {type(meta).__name__}", path, "meta")
     if meta.get("format") != FORMAT:
-        raise RoomError(f"is {meta.get('format')!r}, not {FORMAT!r}: not a robotsim sensor log", path, "meta.format")
+        raise InputError(f"is {meta.get('format')!r}, not {FORMAT!r}: not a robotsim sensor log", path, "meta.format")
     version = meta.get("version")
     if isinstance(version, bool) or not isinstance(version, int):
-        raise RoomError(f"must be an integer, got {version!r}", path, "meta.version")
+        raise InputError(f"must be an integer, got {version!r}", path, "meta.version")
     if version != VERSION:
-        raise RoomError(f"written by version {version}, this reads version {VERSION}", path, "meta.version")
+        raise InputError(f"written by version {version}, this reads version {VERSION}", path, "meta.version")
     if "spec" not in meta:
-        raise RoomError("missing", path, "meta.spec")
+        raise InputError("missing", path, "meta.spec")
     return meta, spec_from_dict(meta["spec"], path, "meta.spec")
 
 
@@ -522,24 +522,24 @@ def spec_from_dict(data, source: str | None = None, where: str = "spec") -> Hard
     try:
         spec.validate()
     except ValueError as exc:
-        raise RoomError(str(exc), source, where) from None
+        raise InputError(str(exc), source, where) from None
     return spec
 
 
 def _dataclass_from_json(cls, data, source, where: str):
     if not isinstance(data, dict):
-        raise RoomError(f"must be a JSON object, got {type(data).__name__}", source, where)
+        raise InputError(f"must be a JSON object, got {type(data).__name__}", source, where)
     hints = typing.get_type_hints(cls)
     known = {f.name: f for f in dataclasses.fields(cls)}
     for key in data:
         if key not in known:
-            raise RoomError(f"unknown field (known: {', '.join(known)})", source, f"{where}.{key}")
+            raise InputError(f"unknown field (known: {', '.join(known)})", source, f"{where}.{key}")
     kwargs = {}
     for name, f in known.items():
         if name in data:
             kwargs[name] = _value_from_json(hints[name], data[name], source, f"{where}.{name}")
         elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-            raise RoomError("missing", source, f"{where}.{name}")
+            raise InputError("missing", source, f"{where}.{name}")
     return cls(**kwargs)
 
 
@@ -548,19 +548,19 @@ def _value_from_json(hint, value, source, where: str):
         return _dataclass_from_json(hint, value, source, where)
     if typing.get_origin(hint) is tuple:
         if not isinstance(value, list):
-            raise RoomError(f"must be a list, got {value!r}", source, where)
+            raise InputError(f"must be a list, got {value!r}", source, where)
         item = typing.get_args(hint)[0]
         return tuple(_value_from_json(item, v, source, f"{where}[{i}]") for i, v in enumerate(value))
     if hint is bool:
         if not isinstance(value, bool):
-            raise RoomError(f"must be true or false, got {value!r}", source, where)
+            raise InputError(f"must be true or false, got {value!r}", source, where)
         return value
     if hint is str:
         if not isinstance(value, str):
-            raise RoomError(f"must be a string, got {value!r}", source, where)
+            raise InputError(f"must be a string, got {value!r}", source, where)
         return value
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise RoomError(f"must be a number, got {value!r}", source, where)
+        raise InputError(f"must be a number, got {value!r}", source, where)
     return float(value)
 
 
@@ -573,35 +573,36 @@ def _check_names(names, spec: HardwareSpec, path: str) -> None:
     present = set(names)
     for name in expected:
         if name not in present:
-            raise RoomError(f"missing (a version {VERSION} log holds every channel; see docs/SENSORLOG.md)", path, name)
+            raise InputError(f"missing (a version {VERSION} log holds every channel; see docs/SENSORLOG.md)",
+                             path, name)
     for name in sorted(present - set(expected)):
-        raise RoomError(f"unexpected array: not part of a version {VERSION} log of meta.spec", path, name)
+        raise InputError(f"unexpected array: not part of a version {VERSION} log of meta.spec", path, name)
 
 
 def _check_header(name: str, dtype: np.dtype, shape: tuple, spec: HardwareSpec, path: str) -> None:
     kinds, trailing = _channel(name)
     if dtype.kind not in kinds:
         wanted = {"f": "floating-point numbers", "b": "booleans", "iu": "integers"}[kinds]
-        raise RoomError(f"must hold {wanted}, got dtype {dtype}", path, name)
+        raise InputError(f"must hold {wanted}, got dtype {dtype}", path, name)
     if "beams" in trailing:
         trailing = (len(spec.ranger(name[len("scan/"):].rsplit("/", 1)[0]).angles),)
     if len(shape) != 1 + len(trailing) or tuple(shape[1:]) != trailing:
         want = "(n" + "".join(f", {t}" for t in trailing) + ")"
-        raise RoomError(f"must have shape {want}, got {tuple(shape)}", path, name)
+        raise InputError(f"must have shape {want}, got {tuple(shape)}", path, name)
 
 
 def _check_lengths(shapes: Mapping[str, tuple], spec: HardwareSpec, path: str) -> None:
     n = shapes["tick_time"][0]
     if n < 1:
-        raise RoomError("is empty: a log holds at least the starting row", path, "tick_time")
+        raise InputError("is empty: a log holds at least the starting row", path, "tick_time")
     for name in TICK_CHANNELS:
         if shapes[name][0] != n:
-            raise RoomError(f"has {shapes[name][0]} rows, tick_time has {n}", path, name)
+            raise InputError(f"has {shapes[name][0]} rows, tick_time has {n}", path, name)
     for r in spec.rangers:
         k = shapes[scan_key(r.name, "stamp")][0]
         for ch in SCAN_CHANNELS:
             if shapes[scan_key(r.name, ch)][0] != k:
-                raise RoomError(f"has {shapes[scan_key(r.name, ch)][0]} rows, {scan_key(r.name, 'stamp')} has {k}",
+                raise InputError(f"has {shapes[scan_key(r.name, ch)][0]} rows, {scan_key(r.name, 'stamp')} has {k}",
                                 path, scan_key(r.name, ch))
 
 
@@ -609,7 +610,7 @@ def _require(ok: np.ndarray, what: str, values: np.ndarray, path: str, name: str
     if not ok.all():
         bad = tuple(int(i) for i in np.argwhere(~ok)[0])
         where = f"row {bad[0]}" + (f", column {bad[1]}" if len(bad) > 1 else "")
-        raise RoomError(f"{where} {what} (got {values[bad].item()!r})", path, name)
+        raise InputError(f"{where} {what} (got {values[bad].item()!r})", path, name)
 
 
 def _check_values(arrays: Mapping[str, np.ndarray], spec: HardwareSpec, path: str) -> None:
@@ -655,7 +656,7 @@ class LogDriver(_TapeReadings):
     bumpers latched and dirt summed since the previous call, the newest
     unreturned scan per sensor (queue depth :data:`SCAN_QUEUE_DEPTH`).
     ``wait`` advances through the recorded ticks; past the last one it raises
-    :class:`EndOfLog` (a RoomError and an EOFError) and does not move.
+    :class:`EndOfLog` (a InputError and an EOFError) and does not move.
 
     With ``strict=True`` the wheel command in force at each tick (the last
     ``command`` given, (0, 0) before any) must equal the recorded one within

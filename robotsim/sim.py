@@ -25,8 +25,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from basekit.errors import InputError
 from robotsim.dirt import DirtConfig, DirtField
-from robotsim.errors import RoomError
 from robotsim.noise import NoiseConfig, compose_pose, odometry_increment, relative_pose, sample_odometry
 from robotsim.robot import RobotBody, RobotConfig
 from robotsim.room import OBSTACLE_FILTER, Pose, Room
@@ -57,22 +57,22 @@ class SimConfig:
         return int(round(1.0 / (self.dt * self.control_hz)))
 
     def validate(self, source: str = "config") -> None:
-        """Raise RoomError naming ``source`` and the dotted field for any bad value."""
+        """Raise InputError naming ``source`` and the dotted field for any bad value."""
         if not (isinstance(self.dt, (int, float)) and math.isfinite(self.dt) and self.dt > 0):
-            raise RoomError("must be > 0", source, "dt")
+            raise InputError("must be > 0", source, "dt")
         if not isinstance(self.substeps, int) or isinstance(self.substeps, bool) or self.substeps < 1:
-            raise RoomError("must be a positive integer", source, "substeps")
+            raise InputError("must be a positive integer", source, "substeps")
         if not (isinstance(self.control_hz, (int, float)) and self.control_hz > 0):
-            raise RoomError("must be > 0", source, "control_hz")
+            raise InputError("must be > 0", source, "control_hz")
         ce = 1.0 / (self.dt * self.control_hz)
         if abs(ce - round(ce)) > 1e-6 or round(ce) < 1:
-            raise RoomError(f"1/dt ({1 / self.dt:g} Hz) must be a multiple of control_hz ({self.control_hz:g})",
+            raise InputError(f"1/dt ({1 / self.dt:g} Hz) must be a multiple of control_hz ({self.control_hz:g})",
                             source, "control_hz")
         for name in ("robot", "dirt", "noise"):
             try:
                 getattr(self, name).validate()
-            except RoomError as exc:
-                raise RoomError(exc.message, source, f"{name}.{exc.field}") from None
+            except InputError as exc:
+                raise InputError(exc.message, source, f"{name}.{exc.field}") from None
 
     @classmethod
     def from_dict(cls, data: dict, source: str = "config") -> "SimConfig":
@@ -101,12 +101,12 @@ def dataclass_from_dict(cls, data, source: str, prefix: str = ""):
     from dataclasses import fields, is_dataclass
 
     if not isinstance(data, dict):
-        raise RoomError(f"must be a mapping, got {type(data).__name__}", source, prefix.rstrip(".") or None)
+        raise InputError(f"must be a mapping, got {type(data).__name__}", source, prefix.rstrip(".") or None)
     hints = typing.get_type_hints(cls)
     names = {f.name for f in fields(cls)}
     for key in data:
         if key not in names:
-            raise RoomError(f"unknown field (known: {', '.join(sorted(names))})", source, f"{prefix}{key}")
+            raise InputError(f"unknown field (known: {', '.join(sorted(names))})", source, f"{prefix}{key}")
     kwargs = {}
     for f in fields(cls):
         if f.name not in data:
@@ -124,19 +124,19 @@ def dataclass_from_dict(cls, data, source: str, prefix: str = ""):
             if not isinstance(value, (list, tuple)) or not all(
                 isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
             ):
-                raise RoomError(f"must be a list of numbers, got {value!r}", source, fld)
+                raise InputError(f"must be a list of numbers, got {value!r}", source, fld)
             kwargs[f.name] = tuple(float(v) for v in value)
         elif hint is int:
             if not isinstance(value, int) or isinstance(value, bool):
-                raise RoomError(f"must be an integer, got {value!r}", source, fld)
+                raise InputError(f"must be an integer, got {value!r}", source, fld)
             kwargs[f.name] = value
         elif hint is str:
             if not isinstance(value, str):
-                raise RoomError(f"must be a string, got {value!r}", source, fld)
+                raise InputError(f"must be a string, got {value!r}", source, fld)
             kwargs[f.name] = value
         else:  # float or float | None
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise RoomError(f"must be a number, got {value!r}", source, fld)
+                raise InputError(f"must be a number, got {value!r}", source, fld)
             kwargs[f.name] = float(value)
     return cls(**kwargs)
 
@@ -207,9 +207,9 @@ class Simulation:
         self.start = start if start is not None else room.default_start(rc.radius)
         s = self.start
         if not all(math.isfinite(v) for v in s):
-            raise RoomError("start pose must be finite", room.source, "start")
+            raise InputError("start pose must be finite", room.source, "start")
         if not room.point_clear(s.x, s.y, rc.radius):
-            raise RoomError(
+            raise InputError(
                 f"start pose ({s.x:g}, {s.y:g}) puts the {rc.radius:g} m robot inside a wall or obstacle",
                 room.source,
                 "start",

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from neuromod.errors import InputError
+from basekit.errors import InputError
 from neuromod.evolution import (
     CoverageTask,
     GRNEvolution,

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from neuromod.errors import InputError
+from basekit.errors import InputError
 from neuromod.evolution import GRNEvolution, StrategyParams, fitness_of, stability_check
 from neuromod.evolve_run import GENERALIST_ENV_SEEDS, EvolveSpec, run_evolution
 from neuromod.grn import Genome

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from neuromod.errors import InputError
+from basekit.errors import InputError
 from neuromod.grn import GRN, Genome, Protein, ReferenceGRN, interaction_matrix, random_genome
 
 IN, OUT, REG = "input", "output", "regulatory"

@@ -6,9 +6,9 @@ import os
 import numpy as np
 import pytest
 
+from basekit.errors import InputError
 from robotsim.controllers import CONTROLLERS, make_controller
 from robotsim.episode import run_episode
-from robotsim.errors import RoomError
 from robotsim.noise import noise_preset
 from robotsim.room import Room, load_room
 from robotsim.sim import SimConfig, Simulation
@@ -75,5 +75,5 @@ def test_metrics_definitions_hold():
 
 
 def test_unknown_controller():
-    with pytest.raises(RoomError, match="unknown controller 'zigzag'"):
+    with pytest.raises(InputError, match="unknown controller 'zigzag'"):
         make_controller("zigzag")

@@ -8,8 +8,8 @@ import os
 import numpy as np
 import pytest
 
+from basekit.errors import InputError
 from robotsim.driver import SimDriver, make_sim_driver
-from robotsim.errors import RoomError
 from robotsim.hardware import ROBOT_PRESETS, robot_preset
 from robotsim.interface import RobotDriver
 from robotsim.motion import drive_straight, turn_in_place
@@ -306,7 +306,7 @@ def test_systematic_errors_leave_the_encoders_alone_and_zero_leaves_truth_on_odo
 def test_noise_config_refuses_bad_systematic_and_sensor_values():
     for bad, field in (({"wheel_scale_left": -1.0}, "wheel_scale_left"), ({"dirt_miss": 1.5}, "dirt_miss"),
                        ({"gyro_sigma": -0.1}, "gyro_sigma"), ({"carpet_drift": math.inf}, "carpet_drift")):
-        with pytest.raises(RoomError, match=field):
+        with pytest.raises(InputError, match=field):
             NoiseConfig(**bad).validate()
     NoiseConfig(carpet_drift=-0.02, wheel_base_error=-0.01).validate()  # signed errors are fine
     for name in ("mild", "realistic"):
@@ -354,9 +354,9 @@ def test_robot_presets_derive_the_body_from_the_config():
     cfg = SimConfig(robot=replace(SimConfig().robot, radius=0.2, wheel_base=0.25), dt=1 / 120)
     spec = robot_preset("lidar", cfg)
     assert (spec.radius, spec.wheel_base, spec.dt) == (0.2, 0.25, 1 / 120)
-    with pytest.raises(RoomError, match="robot"):
+    with pytest.raises(InputError, match="robot"):
         robot_preset("sonar")
-    with pytest.raises(RoomError, match="spec.radius"):
+    with pytest.raises(InputError, match="spec.radius"):
         SimDriver(Simulation(EMPTY, start=Pose(2, 2, 0)), spec)
 
 

@@ -7,7 +7,7 @@ import os
 import numpy as np
 import pytest
 
-from robotsim.errors import RoomError
+from basekit.errors import InputError
 from robotsim.robot import RobotConfig
 from robotsim.room import Pose, Room, load_room
 from robotsim.shapes import Circle, Polygon, Rect
@@ -124,7 +124,7 @@ def test_ros_map_negate_and_png(tmp_path):
 )
 def test_bad_maps_raise_one_error_naming_file_and_field(tmp_path, body, field):
     path = write_map(tmp_path, body)
-    with pytest.raises(RoomError) as info:
+    with pytest.raises(InputError) as info:
         load_room(path)
     msg = str(info.value)
     assert path in msg and field in msg and "\n" not in msg
@@ -133,7 +133,7 @@ def test_bad_maps_raise_one_error_naming_file_and_field(tmp_path, body, field):
 def test_corrupt_map_image(tmp_path):
     (tmp_path / "m.pgm").write_bytes(b"P5\n80 80\n255\n\x00\x01")  # truncated
     path = write_map(tmp_path, "image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n")
-    with pytest.raises(RoomError, match="image"):
+    with pytest.raises(InputError, match="image"):
         load_room(path)
 
 
@@ -142,10 +142,10 @@ def test_start_pose_inside_obstacle(tmp_path):
     rows[9] = "#" + "." * 9
     path = write_map(tmp_path, grid_yaml(rows, extra="start: {x: 0.2, y: 0.2, theta: 0}\n"))
     room = load_room(path)
-    with pytest.raises(RoomError, match=r"start.*inside"):
+    with pytest.raises(InputError, match=r"start.*inside"):
         Simulation(room)
     # Close to a wall is not inside, but a robot overlapping the wall is.
-    with pytest.raises(RoomError, match="start"):
+    with pytest.raises(InputError, match="start"):
         Simulation(Room(cell_size=0.4), start=Pose(0.1, 2.0, 0.0))
 
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from robotsim.errors import RoomError
+from basekit.errors import InputError
 from robotsim.noise import NOISE_PRESETS, NoiseConfig, noise_preset, odometry_increment, sample_odometry
 from robotsim.room import Pose, Room
 from robotsim.shapes import Rect
@@ -79,9 +79,9 @@ def test_presets():
     assert not NOISE_PRESETS["none"].enabled
     assert NOISE_PRESETS["mild"].enabled and NOISE_PRESETS["realistic"].enabled
     assert NOISE_PRESETS["realistic"].slip_sigma > NOISE_PRESETS["mild"].slip_sigma
-    with pytest.raises(RoomError, match="unknown noise preset"):
+    with pytest.raises(InputError, match="unknown noise preset"):
         noise_preset("loud")
-    with pytest.raises(RoomError, match="bump_miss"):
+    with pytest.raises(InputError, match="bump_miss"):
         Simulation(Room(cell_size=0.4), SimConfig(noise=NoiseConfig(bump_miss=1.5)))
 
 
@@ -111,7 +111,7 @@ def test_sim_config_round_trips_and_refuses_bad_fields():
     assert SimConfig.from_dict(cfg.to_dict()) == cfg
     for bad, field in (({"robot": {"mass": 0}}, "robot.mass"), ({"noise": {"odom_alpha": [0.1]}}, "noise.odom_alpha"),
                        ({"dt": "fast"}, "dt"), ({"colour": 1}, "colour"), ({"control_hz": 7}, "control_hz")):
-        with pytest.raises(RoomError, match=field):
+        with pytest.raises(InputError, match=field):
             SimConfig.from_dict(bad, "c.yaml")
 
 

@@ -10,7 +10,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from robotsim.errors import RoomError
+from basekit.errors import InputError
 from robotsim.interface import HardwareSpec, Odometry, RangeSensorSpec, RobotDriver, Scan
 from robotsim.sensorlog import (
     FORMAT,
@@ -255,7 +255,7 @@ def test_strict_replay_names_the_tick_where_the_consumer_diverges(log_path):
         drive(LogDriver(log_path), closed_loop=False, commands=changed)
     tick = sum(WAITS[:5]) + 1
     recorded = open_loop_command(5)
-    assert isinstance(err.value, RoomError) and err.value.source == str(log_path) and err.value.field == "command"
+    assert isinstance(err.value, InputError) and err.value.source == str(log_path) and err.value.field == "command"
     assert f"tick {tick} " in str(err.value) and str(recorded) in str(err.value) and "(0.3, 0.3)" in str(err.value)
 
 
@@ -284,7 +284,7 @@ def test_running_past_the_end_of_the_log_raises_end_of_log_and_stays_put(log_pat
     t = log.time
     with pytest.raises(EndOfLog) as err:
         log.wait(2)
-    assert isinstance(err.value, EOFError) and isinstance(err.value, RoomError) and "end of log" in str(err.value)
+    assert isinstance(err.value, EOFError) and isinstance(err.value, InputError) and "end of log" in str(err.value)
     assert log.time == t
     log.wait(1)
     log.wait(0)
@@ -330,7 +330,7 @@ def test_a_sensor_name_may_hold_a_slash(tmp_path, log_path):
 def test_write_log_refuses_what_load_log_would_refuse(tmp_path, log_path):
     arrays = dict(load_log(log_path).arrays)
     arrays["dirt"] = -arrays["dirt"] - 1
-    with pytest.raises(RoomError) as err:
+    with pytest.raises(InputError) as err:
         write_log(tmp_path / "x.npz", SPEC, arrays)
     assert err.value.field == "dirt" and os.listdir(tmp_path) == []
 
@@ -434,7 +434,7 @@ def test_a_malformed_log_is_refused_naming_the_file_and_field(tmp_path, log_path
     mutate(arrays)
     path = tmp_path / "bad.npz"
     np.savez_compressed(path, **arrays)
-    with pytest.raises(RoomError) as err:
+    with pytest.raises(InputError) as err:
         LogDriver(path)
     assert (err.value.source, err.value.field) == (str(path), field)
     assert words in str(err.value) and "\n" not in str(err.value)
@@ -458,7 +458,7 @@ def _member_with_header(path, log_path, name, shape, data):
 def test_declared_sizes_are_checked_before_reading(tmp_path, log_path, shape, words):
     path = tmp_path / "big.npz"
     _member_with_header(path, log_path, "odometry", shape, b"\0" * 80)
-    with pytest.raises(RoomError) as err:
+    with pytest.raises(InputError) as err:
         load_log(path)
     assert (err.value.source, err.value.field) == (str(path), "odometry") and words in str(err.value)
 
@@ -495,7 +495,7 @@ FILE_CASES = ["empty", "random-bytes", "text-file", "truncated-half", "truncated
 def test_a_file_that_is_not_a_readable_log_is_refused_in_one_line(tmp_path, log_path, case):
     path = tmp_path / "log.npz"
     _file_case(case)(path, log_path)
-    with pytest.raises(RoomError) as err:
+    with pytest.raises(InputError) as err:
         load_log(path)
     assert err.value.source == str(path) and "\n" not in str(err.value)
     assert str(err.value).startswith(f"{path}: ")
@@ -507,10 +507,10 @@ def test_a_file_that_is_not_a_readable_log_is_refused_in_one_line(tmp_path, log_
 @pytest.mark.parametrize("where", ["no-such-folder/run.npz", "a-file/run.npz"])
 def test_a_log_cannot_be_written_into_a_folder_that_is_not_there(tmp_path, log_path, where):
     (tmp_path / "a-file").write_text("x")
-    with pytest.raises(RoomError) as err:
+    with pytest.raises(InputError) as err:
         RecordingDriver(FakeDriver(), tmp_path / where)  # refused before the run, not after it
     assert err.value.source == str(tmp_path / where)
-    with pytest.raises(RoomError) as err:
+    with pytest.raises(InputError) as err:
         write_log(tmp_path / where, SPEC, load_log(log_path).arrays)
     assert err.value.source == str(tmp_path / where) and os.listdir(tmp_path) == ["a-file"]
 
@@ -530,7 +530,7 @@ def test_a_failed_write_leaves_the_old_log_and_no_temporary_file(tmp_path, monke
         real(fp, array, **kwargs)
 
     monkeypatch.setattr(np.lib.format, "write_array", failing)
-    with pytest.raises(RoomError) as err:
+    with pytest.raises(InputError) as err:
         rec.close()
     assert "No space left" in str(err.value) and err.value.source == str(path)
     assert os.listdir(tmp_path) == ["run.npz"] and path.read_bytes() == b"previous"
