@@ -7,27 +7,13 @@ on the empty torus with the paper's budget (50 episodes x 200 steps).
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from neuromod.grid import N_ACTIONS, N_STATES
 from neuromod.maps import GridMap
 from neuromod.reference import train_reference
+from neuromod.timing import best_rate
 from neuromod.training import TrainConfig, draw_episodes, train_agent
-
-
-def _best_rate(fn, steps_per_call: int, min_time: float) -> float:
-    """Best of several timed batches: the least disturbed measurement on a shared machine."""
-    best = 0.0
-    deadline = time.perf_counter() + min_time
-    while True:
-        t0 = time.perf_counter()
-        fn()
-        rate = steps_per_call / (time.perf_counter() - t0)
-        best = max(best, rate)
-        if time.perf_counter() > deadline:
-            return best
 
 
 def sarsa_figures(quick: bool = False) -> dict:
@@ -42,7 +28,7 @@ def sarsa_figures(quick: bool = False) -> dict:
             train_agent(grid_map, cfg, 0, params, episodes=eps)
 
     steps = cfg.episodes * cfg.steps
-    kernel = _best_rate(kernel_batch, steps * len(episodes), 0.5 if quick else 2.0)
+    kernel = best_rate(kernel_batch, steps * len(episodes), 0.5 if quick else 2.0)
 
     ref_cfg = TrainConfig(episodes=2)
     ref_eps = draw_episodes(grid_map, ref_cfg, 0)
@@ -51,17 +37,12 @@ def sarsa_figures(quick: bool = False) -> dict:
         Q = np.zeros((N_STATES, N_ACTIONS))
         train_reference(grid_map.obstacles, True, ref_eps.dirt, ref_eps.starts, ref_eps.rand, 0.1, Q, params)
 
-    reference = _best_rate(reference_run, ref_cfg.episodes * ref_cfg.steps, 0.3 if quick else 1.5)
+    reference = best_rate(reference_run, ref_cfg.episodes * ref_cfg.steps, 0.3 if quick else 1.5)
     return {"sarsa_steps_per_s": kernel, "sarsa_reference_steps_per_s": reference,
             "sarsa_speedup": kernel / reference}
 
 
 def collect(quick: bool = False) -> dict:
-    results = sarsa_figures(quick)
-    try:
-        from neuromod import bench_grn
-    except ImportError:
-        bench_grn = None
-    if bench_grn is not None:
-        results.update(bench_grn.collect(quick=quick))
-    return results
+    from neuromod import bench_grn
+
+    return {**sarsa_figures(quick), **bench_grn.collect(quick=quick)}

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from neuromod.grn import GRN, ReferenceGRN, random_genome
+from neuromod.timing import best_rate
 
 JAVA_STEPS_PER_S = 74_000
 PYGRN_STEPS_PER_S = 136_000
@@ -23,7 +24,6 @@ def _genome(seed: int = 0):
 
 
 def collect(quick: bool = False) -> dict:
-    from neuromod.bench import _best_rate
     from neuromod.evolution import CoverageTask, _prepared, modulation_of
     from neuromod.sweep import World
     from neuromod.training import TrainConfig, train_agent
@@ -36,7 +36,7 @@ def collect(quick: bool = False) -> dict:
     def kernel():
         grn.step((0.0, 0.5, 0.25), n_kernel)
 
-    kernel_rate = _best_rate(kernel, n_kernel, 0.3 if quick else 1.5)
+    kernel_rate = best_rate(kernel, n_kernel, 0.3 if quick else 1.5)
 
     ref = ReferenceGRN(genome)
     n_ref = 1000
@@ -44,7 +44,7 @@ def collect(quick: bool = False) -> dict:
     def reference():
         ref.step((0.0, 0.5, 0.25), n_ref)
 
-    ref_rate = _best_rate(reference, n_ref, 0.3 if quick else 1.0)
+    ref_rate = best_rate(reference, n_ref, 0.3 if quick else 1.0)
 
     cfg = TrainConfig()
     task = CoverageTask(World(0), cfg, 0)
@@ -57,7 +57,7 @@ def collect(quick: bool = False) -> dict:
         for m in mods:
             train_agent(grid_map, cfg, 0, modulation=m, episodes=eps)
 
-    mod_rate = _best_rate(modulated, len(mods) * cfg.episodes * cfg.steps, 0.5 if quick else 2.0)
+    mod_rate = best_rate(modulated, len(mods) * cfg.episodes * cfg.steps, 0.5 if quick else 2.0)
     return {"grn_steps_per_s": kernel_rate, "grn_reference_steps_per_s": ref_rate,
             "grn_speedup_vs_java": kernel_rate / JAVA_STEPS_PER_S,
             "grn_speedup_vs_pygrn": kernel_rate / PYGRN_STEPS_PER_S,

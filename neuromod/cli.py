@@ -1,86 +1,30 @@
 """Command line: ``python -m neuromod`` / ``neuromod``.
 
-Every handler validates its input before it writes anything; an InputError
-becomes one line on stderr and exit code 2.
+Every handler validates its input before it writes anything; bad input
+becomes one line on stderr and exit code 2 (basekit.cli.run).
 """
 
 from __future__ import annotations
 
-import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
-from basekit.errors import InputError
+from basekit import argtypes
+from basekit.cli import build, result_record, run
 from neuromod import __version__
-from neuromod.argtypes import non_negative, positive, unit_float
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line instead of usage + message
-        raise InputError(message, self.prog)
-
-
-def add_world_args(p: argparse.ArgumentParser, obstacles_choices=None) -> None:
-    """--map FILE or --obstacles N [--map-seed K] [--walled] [--placement]."""
-    g = p.add_mutually_exclusive_group(required=True)
-    g.add_argument("--map", type=Path, help="map YAML file (assets/maps/*.yaml)")
-    g.add_argument("--obstacles", type=non_negative("--obstacles"), choices=obstacles_choices, metavar="N",
-                   help="draw a random map with N obstacle cells" +
-                   (f" ({', '.join(map(str, obstacles_choices))})" if obstacles_choices else ""))
-    p.add_argument("--map-seed", type=non_negative("--map-seed"), default=None,
-                   help="seed of the random map (default: the run seed)")
-    p.add_argument("--walled", action="store_true",
-                   help="random maps as a walled room instead of the paper's torus")
-    p.add_argument("--placement", choices=("uniform", "connected"), default="uniform",
-                   help="random obstacles anywhere, or only layouts whose free cells all connect")
-
-
-def add_train_config_args(p: argparse.ArgumentParser) -> None:
-    from neuromod.training import DENOMINATORS, STARTS, TrainConfig
-
-    d = TrainConfig()
-    p.add_argument("--episodes", type=positive("--episodes"), default=d.episodes)
-    p.add_argument("--steps", type=positive("--steps"), default=d.steps, help="steps per episode")
-    p.add_argument("--epsilon", type=unit_float("--epsilon"), default=d.epsilon)
-    p.add_argument("--q-init", type=float, default=d.q_init, help="uniform initial Q value")
-    p.add_argument("--dirt", type=unit_float("--dirt"), default=d.dirt_density, dest="dirt_density",
-                   help="probability that a free cell starts an episode dirty")
-    p.add_argument("--start", choices=STARTS, default=d.start, help="start cell per episode")
-    p.add_argument("--denominator", choices=DENOMINATORS, default=d.denominator,
-                   help="dirt counted in 'fraction cleaned'")
-    p.add_argument("--scenarios", choices=("shared", "matched"), default=d.scenarios,
-                   help="generalisation set: the one shared by all agents, or matched to the map's obstacles")
-
-
-def train_config_from(args):
-    from neuromod.training import TrainConfig
-
-    return TrainConfig(episodes=args.episodes, steps=args.steps, epsilon=args.epsilon, q_init=args.q_init,
-                       dirt_density=args.dirt_density, start=args.start,
-                       denominator=args.denominator,
-                       scenarios=args.scenarios).validate("command line")
-
-
-def world_from(args, seed: int):
-    """(GridMap, description) for --map or --obstacles."""
-    from neuromod.maps import load_map, random_map
-
-    if args.map is not None:
-        grid_map = load_map(args.map)
-        return grid_map, {"map": str(args.map), "wrap": grid_map.wrap}
-    map_seed = seed if args.map_seed is None else args.map_seed
-    grid_map = random_map(args.obstacles, map_seed, wrap=not args.walled, placement=args.placement)
-    return grid_map, {"obstacles": args.obstacles, "map_seed": map_seed, "wrap": grid_map.wrap,
-                      "placement": args.placement}
-
-
-def _prepare_out(path: Path) -> Path:
-    if path.exists() and not path.is_dir():
-        raise InputError("exists and is not a folder", str(path), "--out")
-    path.mkdir(parents=True, exist_ok=True)
-    return path
+from neuromod.cli_args import (
+    add_out_arg,
+    add_pool_args,
+    add_room_args,
+    add_seed_arg,
+    add_train_config_args,
+    add_world_args,
+    obstacle_count,
+    prepare_out,
+    train_config_from,
+    world_from,
+)
 
 
 def cmd_train(args) -> int:
@@ -93,18 +37,17 @@ def cmd_train(args) -> int:
     cfg = train_config_from(args)
     params = tuple(float(v) for v in check_params(args.alpha, args.gamma, args.lam, "command line"))
     grid_map, world = world_from(args, args.seed)
-    out = _prepare_out(args.out)
+    out = prepare_out(args.out)
     t0 = time.perf_counter()
     result = train_agent(grid_map, cfg, args.seed, params)
     scenarios = scenarios_for(int(grid_map.obstacles.sum()), cfg.scenarios)
     score = test_score(result.Q, scenarios, cfg.epsilon)
     wall = time.perf_counter() - t0
-    record = {
-        "version": __version__, "seed": args.seed, "command": sys.argv[1:] if args.argv is None else args.argv,
-        "config": {**cfg.to_dict(), **world, "alpha": params[0], "gamma": params[1], "lam": params[2]},
-        "scenarios": scenarios.describe(), "train_score": result.train_score, "test_score": score,
-        "fitness": result.fitness, "per_episode": [float(x) for x in result.per_episode], "wall_s": wall,
-    }
+    record = result_record(
+        args, version=__version__, seed=args.seed, wall_s=wall,
+        config={**cfg.to_dict(), **world, "alpha": params[0], "gamma": params[1], "lam": params[2]},
+        scenarios=scenarios.describe(), train_score=result.train_score, test_score=score,
+        fitness=result.fitness, per_episode=[float(x) for x in result.per_episode])
     save_npz(out / "q_table.npz", Q=result.Q)
     write_json(out / "result.json", record)
     pe = result.per_episode
@@ -119,16 +62,13 @@ def cmd_train(args) -> int:
 def cmd_sweep(args) -> int:
     from neuromod.io import write_atomic, write_json
     from neuromod.parallel import executor
-    from neuromod.sweep import World, best_summary, parse_values, rows_to_csv, run_sweep
+    from neuromod.sweep import DEFAULT_VALUES, World, best_summary, rows_to_csv, run_sweep
 
     cfg = train_config_from(args)
-    values = parse_values(args.values) if args.values else None
-    if values is None:
-        from neuromod.sweep import DEFAULT_VALUES
-        values = DEFAULT_VALUES
+    values = args.values if args.values is not None else DEFAULT_VALUES
     world = World(n_obstacles=args.obstacles, wrap=not args.walled, placement=args.placement)
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
-    out = _prepare_out(args.out)
+    out = prepare_out(args.out)
     t0 = time.perf_counter()
     with executor(args.workers, args.scheduler) as pool:
         rows = run_sweep(world, seeds, values, cfg, pool, progress=not args.quiet)
@@ -140,11 +80,11 @@ def cmd_sweep(args) -> int:
 
     paper = PAPER_MODAL[args.obstacles]
     summary["paper_modal_triple"] = rank_of(rows, (paper["alpha"], paper["gamma"], paper["lam"]))
-    write_json(out / "sweep.json", {
-        "version": __version__, "seeds": seeds, "values": list(values),
-        "config": {**cfg.to_dict(), "obstacles": args.obstacles, "wrap": world.wrap,
-                   "placement": world.placement},
-        "workers": args.workers, "scheduler": args.scheduler, "runs": len(rows), "wall_s": wall, **summary})
+    write_json(out / "sweep.json", result_record(
+        args, version=__version__, seed=args.first_seed, wall_s=wall,
+        config={**cfg.to_dict(), "obstacles": args.obstacles, "wrap": world.wrap, "placement": world.placement},
+        seeds=seeds, values=list(values), workers=args.workers, scheduler=args.scheduler, runs=len(rows),
+        **summary))
     write_sweep_figures(rows, summary, out, f"{args.obstacles} obstacles")
     b = summary["best"]
     print(f"{len(rows)} runs in {wall:.1f} s -> {out}/sweep.csv")
@@ -190,80 +130,62 @@ def cmd_choices(args) -> int:
 
     cfg = train_config_from(args)
     seeds = list(range(args.seeds))
-    out = _prepare_out(args.out)
+    out = prepare_out(args.out)
     t0 = time.perf_counter()
     with executor(args.workers, args.scheduler) as pool:
         rows = run_choices(cfg, seeds, pool, progress=not args.quiet)
     table = choices_markdown(rows)
-    write_json(out / "choices.json", {"version": __version__, "seeds": seeds, "base": cfg.to_dict(),
-                                      "wall_s": time.perf_counter() - t0, "rows": rows})
+    write_json(out / "choices.json", result_record(args, version=__version__, config=cfg.to_dict(), seed=0,
+                                                   wall_s=time.perf_counter() - t0, seeds=seeds, rows=rows))
     write_atomic(out / "choices.md", table)
     print(table)
     print(f"{time.perf_counter() - t0:.0f} s -> {out}/choices.md")
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="neuromod", description="The paper's grid model: SARSA(lambda) coverage agents, "
-                     "their parameter sweep and evolved neuromodulation.")
-    parser.add_argument("--version", action="version", version=__version__)
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+def build_parser():
+    parser, sub = build("neuromod", "The paper's grid model: SARSA(lambda) coverage agents, their parameter sweep "
+                        "and evolved neuromodulation.", __version__)
 
     p = sub.add_parser("train", help="train one fixed-parameter SARSA(lambda) agent and score it")
     add_world_args(p)
-    p.add_argument("--alpha", type=unit_float("--alpha"), required=True, help="learning rate in [0, 1]")
-    p.add_argument("--gamma", type=unit_float("--gamma"), required=True, help="discount in [0, 1]")
-    p.add_argument("--lam", type=unit_float("--lam"), required=True, help="trace decay in [0, 1]")
+    p.add_argument("--alpha", type=argtypes.unit_float, required=True, help="learning rate in [0, 1]")
+    p.add_argument("--gamma", type=argtypes.unit_float, required=True, help="discount in [0, 1]")
+    p.add_argument("--lam", type=argtypes.unit_float, required=True, help="trace decay in [0, 1]")
     add_train_config_args(p)
-    p.add_argument("--seed", type=non_negative("--seed"), required=True)
-    p.add_argument("--out", type=Path, required=True, help="output folder")
-    p.set_defaults(func=cmd_train)
+    add_seed_arg(p, "env seed: map and agent stream")
+    add_out_arg(p)
+    p.set_defaults(handler=cmd_train)
 
     p = sub.add_parser("sweep", help="the paper's uniform sweep of alpha, gamma, lambda (Figs. 3-5)")
-    p.add_argument("--obstacles", type=non_negative("--obstacles"), choices=(0, 30), required=True, metavar="0|30")
-    p.add_argument("--seeds", type=positive("--seeds"), required=True, help="seeds per triple")
-    p.add_argument("--first-seed", type=non_negative("--first-seed"), default=0)
-    p.add_argument("--values", default=None, help="comma-separated values (default 0.1,0.2,...,1.0)")
-    p.add_argument("--walled", action="store_true", help="walled rooms instead of the paper's torus")
-    p.add_argument("--placement", choices=("uniform", "connected"), default="uniform")
+    p.add_argument("--obstacles", type=obstacle_count, choices=(0, 30), required=True, metavar="0|30")
+    p.add_argument("--seeds", type=argtypes.seed_count, required=True, help="seeds per triple")
+    p.add_argument("--first-seed", type=argtypes.seed, default=0)
+    p.add_argument("--values", type=argtypes.number_list(argtypes.unit_float), default=None,
+                   help="comma-separated values in [0, 1] (default 0.1,0.2,...,1.0)")
+    add_room_args(p)
     add_train_config_args(p)
-    p.add_argument("--workers", type=positive("--workers"), default=None, help="local processes")
-    p.add_argument("--scheduler", default=None, help="Dask scheduler address (needs neuromod[cluster])")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("--out", type=Path, required=True)
-    p.set_defaults(func=cmd_sweep)
+    add_pool_args(p)
+    add_out_arg(p)
+    p.set_defaults(handler=cmd_sweep)
 
     p = sub.add_parser("choices", help="rerun the sweep under each open choice of the paper (REPRODUCTION.md)")
-    p.add_argument("--seeds", type=positive("--seeds"), default=5)
+    p.add_argument("--seeds", type=argtypes.seed_count, default=5)
     add_train_config_args(p)
-    p.add_argument("--workers", type=positive("--workers"), default=None)
-    p.add_argument("--scheduler", default=None)
-    p.add_argument("--quiet", action="store_true")
-    p.add_argument("--out", type=Path, required=True)
-    p.set_defaults(func=cmd_choices)
+    add_pool_args(p)
+    add_out_arg(p)
+    p.set_defaults(handler=cmd_choices)
 
     p = sub.add_parser("bench", help="kernel speed against the plain-Python reference, measured now")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.add_argument("--quick", action="store_true", help="shorter measurements")
-    p.set_defaults(func=cmd_bench)
+    p.set_defaults(handler=cmd_bench)
 
-    try:
-        from neuromod import cli_evolution
-    except ImportError:
-        cli_evolution = None
-    if cli_evolution is not None:
-        cli_evolution.add_commands(sub)
+    from neuromod import cli_evolution
+
+    cli_evolution.add_commands(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    try:
-        args = build_parser().parse_args(argv)
-        args.argv = argv
-        return int(args.func(args) or 0)
-    except InputError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+    return run(build_parser, argv)

@@ -6,68 +6,82 @@ anything; problems are InputErrors (one line, exit code 2).
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
+import time
 
+from basekit import argtypes
 from basekit.errors import InputError
-from neuromod.argtypes import non_negative as _non_negative
-from neuromod.argtypes import positive as _positive
+from neuromod.cli_args import (
+    add_out_arg,
+    add_pool_args,
+    add_seed_arg,
+    add_train_config_args,
+    add_world_args,
+    obstacle_count,
+    prepare_out,
+    train_config_from,
+    world_from,
+)
+
+MAX_RUNS = 1000  # independent evolution runs (the paper: 25)
+MAX_GENERATIONS = 10_000  # the paper: 50
+MAX_POPULATION = 10_000  # the paper: 50
+MAX_TASKS_PER_EVAL = 100  # maps and agent streams per genome and generation
+MAX_BOOTSTRAP = 1_000_000  # resamples per interval
+
+runs_count = argtypes.positive(int, MAX_RUNS, "independent runs")
+generations_count = argtypes.non_negative(int, MAX_GENERATIONS, "generations")
+population_count = argtypes.positive(int, MAX_POPULATION, "parents")
 
 
 def add_commands(sub) -> None:
-    from neuromod.cli import add_train_config_args, add_world_args
-
     p = sub.add_parser("evolve", help="evolve neuromodulatory GRNs (section VII), checkpointed and resumable",
                        description="Evolve GRNs that set SARSA(lambda)'s alpha, gamma, lambda. Run r trains on "
                        "env seed r (its random map and agent stream); --map-seed pins one map for all runs.")
     add_world_args(p, obstacles_choices=(0, 30))
-    p.add_argument("--runs", type=_positive("--runs"), default=25, help="independent runs (default 25)")
-    p.add_argument("--generations", type=_non_negative("--generations"), default=50,
+    p.add_argument("--runs", type=runs_count, default=25, help="independent runs (default 25)")
+    p.add_argument("--generations", type=generations_count, default=50,
                    help="generations after the initial one (default 50)")
-    p.add_argument("--population", type=_positive("--population"), default=50, help="parents (default 50)")
-    p.add_argument("--tasks-per-eval", type=_positive("--tasks-per-eval"), default=1, metavar="K",
+    p.add_argument("--population", type=population_count, default=50, help="parents (default 50)")
+    p.add_argument("--tasks-per-eval", type=argtypes.positive(int, MAX_TASKS_PER_EVAL, "tasks per genome"), default=1,
+                   metavar="K",
                    help="score every genome on K maps and agent streams, the same K for a whole generation "
                    "and redrawn each generation from --seed (parents re-scored beside their children), so "
                    "selection rewards what carries over; 1 (default) is the paper's one task per run")
     add_train_config_args(p)
-    p.add_argument("--seed", type=_non_negative("--seed"), required=True, help="evolution seed")
-    p.add_argument("--workers", type=_positive("--workers"), default=None, help="local processes")
-    p.add_argument("--scheduler", default=None, help="Dask scheduler address (needs neuromod[cluster])")
-    p.add_argument("--out", type=Path, default=None, help="output folder (new, or holding no run)")
-    p.add_argument("--resume", type=Path, default=None, metavar="DIR",
+    add_seed_arg(p, "evolution seed")
+    add_pool_args(p)
+    add_out_arg(p, "output folder (new, or holding no run)", required=False)
+    p.add_argument("--resume", type=argtypes.out_dir, default=None, metavar="DIR",
                    help="continue the killed run in DIR (same configuration required)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=cmd_evolve)
+    p.set_defaults(handler=cmd_evolve)
 
     p = sub.add_parser("table2", help="Table II, Figs. 6-8 and fitness curves: RL sweep vs evolved GRN",
                        description="For 0 and 30 obstacles: the best fixed parameters of the sweep (RL rows) "
                        "and evolved GRNs (GRN rows), scored on training and on the test scenarios, with a "
                        "Mann-Whitney U test per column. Resumes its own evolutions when re-run into DIR.")
-    p.add_argument("--out", type=Path, required=True, help="output folder (re-run into it to continue)")
+    add_out_arg(p, "output folder (re-run into it to continue)")
     p.add_argument("--quick", action="store_true", help="small budget for smoke tests (< 2 minutes)")
     p.add_argument("--baseline", choices=("paper", "extended"), default="paper",
                    help="extended: add an RL row whose triple is the best on the grid with 0 added "
                    "({0, 0.1, ..., 1}, 1331 triples), beside the paper's RL row")
-    p.add_argument("--seed", type=_non_negative("--seed"), default=0, help="evolution seed")
-    p.add_argument("--runs", type=_positive("--runs"), default=None, help="seeds per setting (default 25)")
-    p.add_argument("--generations", type=_non_negative("--generations"), default=None,
+    add_seed_arg(p, "evolution seed")
+    p.add_argument("--runs", type=runs_count, default=None, help="seeds per setting (default 25)")
+    p.add_argument("--generations", type=generations_count, default=None,
                    help="evolution generations (default 50)")
-    p.add_argument("--population", type=_positive("--population"), default=None,
+    p.add_argument("--population", type=population_count, default=None,
                    help="evolution population (default 50)")
-    p.add_argument("--workers", type=_positive("--workers"), default=None, help="local processes")
-    p.add_argument("--scheduler", default=None, help="Dask scheduler address (needs neuromod[cluster])")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=cmd_table2)
+    add_pool_args(p)
+    p.set_defaults(handler=cmd_table2)
 
     p = sub.add_parser("train-grn", help="train one agent under a GRN genome file and score it",
                        description="Train a fresh SARSA(lambda) agent whose alpha, gamma, lambda are set by the "
                        "GRN in --genome (e.g. assets/genomes/best_obstacles30.json); no evolution.")
-    p.add_argument("--genome", type=Path, required=True, help="genome JSON (docs/GRN.md)")
+    p.add_argument("--genome", type=argtypes.in_file, required=True, help="genome JSON (docs/GRN.md)")
     add_world_args(p)
     add_train_config_args(p)
-    p.add_argument("--seed", type=_non_negative("--seed"), required=True, help="env seed: map and agent stream")
-    p.add_argument("--out", type=Path, required=True, help="output folder")
-    p.set_defaults(func=cmd_train_grn)
+    add_seed_arg(p, "env seed: map and agent stream")
+    add_out_arg(p)
+    p.set_defaults(handler=cmd_train_grn)
 
     p = sub.add_parser("ablation", help="does dynamic modulation matter? each GRN against its ablations and "
                        "the best fixed parameters, on held-out seeds",
@@ -77,44 +91,34 @@ def add_commands(sub) -> None:
                        "fixed triple on the paper's grid {0.1..1} and on the extended grid {0..1} (both chosen "
                        "on separate selection seeds). Paired Wilcoxon tests with Holm's correction. Writes "
                        "ablation.csv, ablation.md, ablation.json and ablation_{train,test}.png.")
-    p.add_argument("--genome", type=Path, action="append", default=None, metavar="FILE",
+    p.add_argument("--genome", type=argtypes.in_file, action="append", default=None, metavar="FILE",
                    help="genome JSON, repeatable (default: every file in assets/genomes/)")
-    p.add_argument("--obstacles", default=None, metavar="N[,N...]",
+    p.add_argument("--obstacles", type=argtypes.number_list(obstacle_count), default=None, metavar="N[,N...]",
                    help="random maps with these obstacle counts (default 0,15,30,45; none with --map alone)")
     room = p.add_mutually_exclusive_group()
     room.add_argument("--walled", action="store_true", help="walled rooms only (default: torus and walled)")
     room.add_argument("--torus", action="store_true", help="the paper's torus only")
-    p.add_argument("--map", type=Path, action="append", default=None, metavar="FILE",
+    p.add_argument("--map", type=argtypes.in_file, action="append", default=None, metavar="FILE",
                    help="a map file as a setting of its own, repeatable")
     p.add_argument("--placement", choices=("uniform", "connected"), default="uniform")
-    p.add_argument("--seeds", type=_positive("--seeds"), default=25, metavar="N",
+    p.add_argument("--seeds", type=argtypes.seed_count, default=25, metavar="N",
                    help="evaluation seeds (default 25)")
-    p.add_argument("--first-seed", type=_non_negative("--first-seed"), default=None, metavar="S",
+    p.add_argument("--first-seed", type=argtypes.seed, default=None, metavar="S",
                    help="first evaluation seed (default 5000)")
-    p.add_argument("--selection-seeds", type=_positive("--selection-seeds"), default=5, metavar="N",
+    p.add_argument("--selection-seeds", type=argtypes.seed_count, default=5, metavar="N",
                    help="seeds the fixed baselines are chosen on (default 5)")
-    p.add_argument("--first-selection-seed", type=_non_negative("--first-selection-seed"), default=None, metavar="S",
+    p.add_argument("--first-selection-seed", type=argtypes.seed, default=None, metavar="S",
                    help="first selection seed (default 6000)")
-    p.add_argument("--seed", type=_non_negative("--seed"), default=0, metavar="S",
-                   help="seed of the shuffles and bootstraps (default 0)")
-    p.add_argument("--bootstrap", type=_positive("--bootstrap"), default=10_000, metavar="B",
+    add_seed_arg(p, "seed of the shuffles and bootstraps")
+    p.add_argument("--bootstrap", type=argtypes.positive(int, MAX_BOOTSTRAP, "resamples"), default=10_000, metavar="B",
                    help="bootstrap resamples per interval (default 10000)")
     add_train_config_args(p)
-    p.add_argument("--workers", type=_positive("--workers"), default=None, help="local processes")
-    p.add_argument("--scheduler", default=None, help="Dask scheduler address (needs neuromod[cluster])")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("--out", type=Path, required=True, help="output folder")
-    p.set_defaults(func=cmd_ablation)
-
-
-def _argv(args):
-    return list(args.argv) if getattr(args, "argv", None) is not None else sys.argv[1:]
+    add_pool_args(p)
+    add_out_arg(p)
+    p.set_defaults(handler=cmd_ablation)
 
 
 def cmd_evolve(args) -> int:
-    import time
-
-    from neuromod.cli import train_config_from
     from neuromod.evolution import StrategyParams
     from neuromod.evolve_run import EvolveSpec, run_evolution
     from neuromod.parallel import executor
@@ -139,7 +143,7 @@ def cmd_evolve(args) -> int:
     t0 = time.perf_counter()
     with executor(args.workers, args.scheduler) as pool:
         record = run_evolution(spec, out, pool, resume=args.resume is not None, progress=not args.quiet,
-                               command=_argv(args))
+                               command=args.command_line)
     s = record["summary"]
     print(f"{spec.runs} runs x {strategy.generations} generations x {strategy.population} in "
           f"{time.perf_counter() - t0:.1f} s -> {out}/result.json")
@@ -154,7 +158,7 @@ def cmd_table2(args) -> int:
     budget = Budget.smoke() if args.quick else Budget()
     budget = budget.override(runs=args.runs, generations=args.generations, population=args.population)
     result = run_table2(args.out, budget, seed=args.seed, workers=args.workers, scheduler=args.scheduler,
-                        progress=not args.quiet, command=_argv(args), baseline=args.baseline)
+                        progress=not args.quiet, command=args.command_line, baseline=args.baseline)
     print(result["markdown"])
     print(f"-> {args.out}/table2.md, table2.csv, table2.json and figures in {result['wall_s']:.0f} s")
     return 0
@@ -162,8 +166,8 @@ def cmd_table2(args) -> int:
 
 def cmd_train_grn(args) -> int:
 
+    from basekit.cli import result_record
     from neuromod import __version__
-    from neuromod.cli import _prepare_out, train_config_from, world_from
     from neuromod.evolution import modulation_of
     from neuromod.grn import Genome
     from neuromod.io import save_npz, write_json
@@ -173,32 +177,23 @@ def cmd_train_grn(args) -> int:
     genome = Genome.from_json(args.genome)
     cfg = train_config_from(args)
     grid_map, world = world_from(args, args.seed)
-    out = _prepare_out(args.out)
+    out = prepare_out(args.out)
+    t0 = time.perf_counter()
     result = train_agent(grid_map, cfg, args.seed, modulation=modulation_of(genome), record_params=True)
     score = test_score(result.Q, scenarios_for(int(grid_map.obstacles.sum()), cfg.scenarios), cfg.epsilon)
     log = result.params_log
     save_npz(out / "q_table.npz", Q=result.Q)
     save_npz(out / "params_log.npz", params_log=log)
-    write_json(out / "result.json", {
-        "version": __version__, "seed": args.seed, "command": _argv(args), "genome": str(args.genome),
-        "config": {**cfg.to_dict(), **world}, "train_score": result.train_score, "test_score": score,
-        "fitness": result.fitness, "per_episode": [float(x) for x in result.per_episode],
-        "params_mean": dict(zip(("alpha", "gamma", "lam"), map(float, log.reshape(-1, 3).mean(axis=0))))})
+    write_json(out / "result.json", result_record(
+        args, version=__version__, seed=args.seed, wall_s=time.perf_counter() - t0,
+        config={**cfg.to_dict(), **world}, genome=str(args.genome), train_score=result.train_score,
+        test_score=score, fitness=result.fitness, per_episode=[float(x) for x in result.per_episode],
+        params_mean=dict(zip(("alpha", "gamma", "lam"), map(float, log.reshape(-1, 3).mean(axis=0))))))
     m = log.reshape(-1, 3).mean(axis=0)
     print(f"{args.genome}: {genome.size} proteins on map {grid_map.name}, seed {args.seed}")
     print(f"  train score {result.train_score:.4f}   test score {score:.4f}   fitness {result.fitness:.3f}")
     print(f"  mean alpha {m[0]:.3f}, gamma {m[1]:.3f}, lambda {m[2]:.3f} -> {out}/result.json")
     return 0
-
-
-def _obstacle_list(text: str) -> tuple[int, ...]:
-    try:
-        values = tuple(int(v) for v in text.split(",") if v.strip())
-    except ValueError:
-        raise InputError(f"must be comma-separated integers, got {text!r}", None, "--obstacles") from None
-    if not values or any(not 0 <= v < 100 for v in values) or len(set(values)) != len(values):
-        raise InputError(f"must be distinct obstacle counts in [0, 99], got {text!r}", None, "--obstacles")
-    return values
 
 
 def cmd_ablation(args) -> int:
@@ -213,7 +208,6 @@ def cmd_ablation(args) -> int:
         load_genomes,
         run_ablation,
     )
-    from neuromod.cli import _prepare_out, train_config_from
     from neuromod.maps import load_map
     from neuromod.parallel import executor
     from neuromod.sweep import World
@@ -223,7 +217,9 @@ def cmd_ablation(args) -> int:
     rooms = ("walled",) if args.walled else ("torus",) if args.torus else ("torus", "walled")
     settings = []
     if args.obstacles is not None or not args.map:
-        obstacles = _obstacle_list(args.obstacles) if args.obstacles is not None else DEFAULT_OBSTACLES
+        obstacles = args.obstacles if args.obstacles is not None else DEFAULT_OBSTACLES
+        if len(set(obstacles)) != len(obstacles):
+            raise InputError(f"must be distinct obstacle counts, got {obstacles}", None, "--obstacles")
         settings += default_settings(obstacles, rooms, args.placement)
     for path in args.map or []:
         load_map(path)  # fail now on a bad file, not in a worker
@@ -235,10 +231,10 @@ def cmd_ablation(args) -> int:
     eval_seeds = list(range(first, first + args.seeds))
     selection_seeds = list(range(first_sel, first_sel + args.selection_seeds))
     check_seeds(eval_seeds, selection_seeds)
-    out = _prepare_out(args.out)
+    out = prepare_out(args.out)
     with executor(args.workers, args.scheduler) as pool:
         result = run_ablation(genomes, settings, cfg, eval_seeds, selection_seeds, out, pool, seed=args.seed,
-                              n_boot=args.bootstrap, progress=not args.quiet, command=_argv(args),
+                              n_boot=args.bootstrap, progress=not args.quiet, command=args.command_line,
                               workers=args.workers, scheduler=args.scheduler)
     print(result["markdown"])
     print(f"{len(result['rows'])} runs in {result['wall_s']:.1f} s -> {out}/ablation.md, ablation.csv, "

@@ -15,7 +15,6 @@ from functools import lru_cache
 
 import numpy as np
 
-from basekit.errors import InputError
 from neuromod.maps import GridMap, load_map, random_map
 from neuromod.parallel import run_ordered
 from neuromod.scenarios import scenarios_for, test_score
@@ -79,16 +78,6 @@ def evaluate(job: Job) -> dict:
         test = float("nan")
     return {"alpha": a, "gamma": g, "lam": lam, "seed": job.seed, "train_score": result.train_score,
             "test_score": test}
-
-
-def parse_values(text: str) -> tuple[float, ...]:
-    try:
-        values = tuple(float(v) for v in text.split(",") if v.strip())
-    except ValueError:
-        raise InputError(f"must be comma-separated numbers, got {text!r}", None, "--values") from None
-    if not values or any(not 0.0 <= v <= 1.0 for v in values):
-        raise InputError(f"every value must be in [0, 1], got {text!r}", None, "--values")
-    return values
 
 
 def run_sweep(world: World, seeds, values, cfg: TrainConfig, pool, progress: bool = True) -> list[dict]:

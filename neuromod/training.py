@@ -12,34 +12,62 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from basekit.argtypes import non_negative, number, positive, unit_float
 from basekit.errors import InputError
+from basekit.flags import config_flag
 from neuromod.grid import N_ACTIONS, N_STATES
 from neuromod.maps import SIZE, GridMap, reachable
 from neuromod.sarsa import MODE_FIXED, MODE_GRN, MODE_SEQUENCE, MODE_TABLE, N_INPUT_STATES, _train
 
 STARTS = ("random", "fixed")
 DENOMINATORS = ("all", "reachable")
+SCENARIO_SETS = ("shared", "matched")
+
+
+MAX_EPISODES = 100_000  # training episodes per run (the paper: 50)
+MAX_STEPS = 100_000  # steps per episode (the paper: 200)
+MAX_TRAIN_STEPS = 10_000_000  # episodes x steps: the up-front random draws take 16 bytes a step (160 MB)
 
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """What the paper fixes (Table I) and the choices it leaves open (docs/REPRODUCTION.md)."""
+    """What the paper fixes (Table I) and the choices it leaves open (docs/REPRODUCTION.md).
 
-    episodes: int = 50  # training episodes (Table I)
-    steps: int = 200  # steps per episode (Table I)
-    epsilon: float = 0.1  # p(random move) (Table I)
-    q_init: float = 0.0  # the uniform initial Q value (open point)
-    dirt_density: float = 1.0  # probability that a free cell starts an episode dirty (open point)
-    start: str = "random"  # "random": a new free start cell each episode; "fixed": one per run
-    denominator: str = "all"  # "all" dirt present, or only dirt "reachable" from the start cell
-    trace_floor: float = 0.0  # traces below this are dropped; 0 is exact SARSA(lambda)
-    scenarios: str = "shared"  # generalisation set: "shared" by all agents, or "matched" to the map
+    Each field's metadata is its command-line flag (basekit.flags).
+    """
+
+    episodes: int = field(default=50, metadata=config_flag(
+        "training episodes (Table I)", positive(int, MAX_EPISODES, "training episodes per run")))
+    steps: int = field(default=200, metadata=config_flag(
+        "steps per episode (Table I)", positive(int, MAX_STEPS, "steps per episode")))
+    epsilon: float = field(default=0.1, metadata=config_flag("p(random move) (Table I)", unit_float))
+    q_init: float = field(default=0.0, metadata=config_flag(
+        "the uniform initial Q value (an open point)", number(float, low=-1e6, high=1e6)))
+    dirt_density: float = field(default=1.0, metadata=config_flag(
+        "probability that a free cell starts an episode dirty (an open point)", unit_float, flag="--dirt"))
+    start: str = field(default="random", metadata=config_flag(
+        "start cell: 'random' (a new free cell each episode) or 'fixed' (one per run)", choices=STARTS))
+    denominator: str = field(default="all", metadata=config_flag(
+        "dirt counted in 'fraction cleaned': 'all' present, or only 'reachable' from the start cell",
+        choices=DENOMINATORS))
+    trace_floor: float = field(default=0.0, metadata=config_flag(
+        "eligibility traces below this are dropped; 0 is exact SARSA(lambda)", non_negative(float)))
+    scenarios: str = field(default="shared", metadata=config_flag(
+        "generalisation set: the one 'shared' by all agents, or 'matched' to the map's obstacles",
+        choices=SCENARIO_SETS))
 
     def validate(self, source: str = "config") -> TrainConfig:
         if not (isinstance(self.episodes, int) and self.episodes > 0):
             raise InputError(f"must be a positive integer, got {self.episodes!r}", source, "episodes")
         if not (isinstance(self.steps, int) and self.steps > 0):
             raise InputError(f"must be a positive integer, got {self.steps!r}", source, "steps")
+        for name, limit in (("episodes", MAX_EPISODES), ("steps", MAX_STEPS)):
+            if getattr(self, name) > limit:
+                raise InputError(f"must be at most {limit} (docs/LIMITS_FLAGS.md), got {getattr(self, name)}",
+                                 source, name)
+        if self.episodes * self.steps > MAX_TRAIN_STEPS:
+            raise InputError(f"episodes x steps = {self.episodes * self.steps} is above the limit of "
+                             f"{MAX_TRAIN_STEPS} training steps per run (docs/LIMITS_FLAGS.md)", source, "steps")
         for name in ("epsilon", "dirt_density"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and 0.0 <= value <= 1.0):
@@ -51,10 +79,10 @@ class TrainConfig:
         if self.denominator not in DENOMINATORS:
             raise InputError(f"must be one of {', '.join(DENOMINATORS)}, got {self.denominator!r}",
                              source, "denominator")
-        if self.scenarios not in ("shared", "matched"):
+        if self.scenarios not in SCENARIO_SETS:
             raise InputError(f"must be shared or matched, got {self.scenarios!r}", source, "scenarios")
-        if not (self.trace_floor >= 0.0):
-            raise InputError(f"must be >= 0, got {self.trace_floor!r}", source, "trace_floor")
+        if not (0.0 <= self.trace_floor < float("inf")):
+            raise InputError(f"must be finite and >= 0, got {self.trace_floor!r}", source, "trace_floor")
         return self
 
     def to_dict(self) -> dict:

@@ -1,0 +1,176 @@
+"""argparse types shared by every command line: one definition of each kind of flag value.
+
+argparse prefixes a type's complaint with the flag (``argument --steps: ...``)
+and the command lines turn it into one line and exit code 2. Numbers must be
+finite and no larger than a documented limit (docs/LIMITS_FLAGS.md), so a
+value legal in form but absurd in size is refused before anything is
+allocated; lists must not be empty; output paths are checked for
+writability before any work starts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+from pathlib import Path
+from typing import Callable, Sequence
+
+LIMITS_DOC = "docs/LIMITS_FLAGS.md"
+MAX_SEED = 2**32 - 1  # numpy's legacy seed range, so a seed means the same to every tool that reads it
+MAX_SEEDS = 10_000  # seeds per run of a sweep or table (the paper's budgets use 25-50)
+MAX_WORKERS = 512  # local processes; more only adds start-up cost on any machine we know
+MAX_COUNT = 10**6  # any other count (runs, trials, resamples...) unless a flag says less
+MAX_NUMBER = 1e9  # any other magnitude (seconds, metres, rates...) unless a flag says less
+REFUSED_ROOTS = ("/proc", "/sys", "/dev")  # kernel file systems: nothing a run writes belongs there
+
+
+def _fail(message: str):
+    raise argparse.ArgumentTypeError(message)
+
+
+def _parse(text: str, kind):
+    try:
+        value = kind(text)
+    except (ValueError, OverflowError):
+        _fail(f"must be {'an integer' if kind is int else 'a number'}, got {text!r}")
+    if kind is float and not math.isfinite(value):
+        _fail(f"must be a finite number, got {text!r}")
+    return value
+
+
+def number(kind=float, *, low: float | None = None, low_open: bool = False, high: float | None = None,
+           limit_reason: str = "") -> Callable[[str], float]:
+    """A finite ``kind`` in [low, high] (``low`` excluded when ``low_open``); the limit is said in the error."""
+    high = (MAX_COUNT if kind is int else MAX_NUMBER) if high is None else high
+
+    def parse(text: str):
+        value = _parse(text, kind)
+        if low is not None and (value <= low if low_open else value < low):
+            _fail(f"must be {'>' if low_open else '>='} {low:g}, got {text}")
+        if value > high:
+            why = f" ({limit_reason})" if limit_reason else ""
+            _fail(f"must be at most {high:g}{why}; the limits are listed in {LIMITS_DOC}, got {text}")
+        return value
+
+    parse.__name__ = "integer" if kind is int else "number"
+    return parse
+
+
+def positive(kind=int, high: float | None = None, limit_reason: str = "") -> Callable[[str], float]:
+    """A finite ``kind`` > 0, at most ``high``."""
+    return number(kind, low=0, low_open=True, high=high, limit_reason=limit_reason)
+
+
+def non_negative(kind=int, high: float | None = None, limit_reason: str = "") -> Callable[[str], float]:
+    """A finite ``kind`` >= 0, at most ``high``."""
+    return number(kind, low=0, high=high, limit_reason=limit_reason)
+
+
+unit_float = number(float, low=0.0, high=1.0)
+unit_float.__doc__ = "A float in [0, 1]."
+seed = non_negative(int, MAX_SEED, "seeds are 32-bit")
+seed_count = positive(int, MAX_SEEDS, "seeds per run")
+workers = positive(int, MAX_WORKERS, "local processes")
+
+
+def name_list(known: Sequence[str] | Callable[[], Sequence[str]] | None = None,
+              none_word: str | None = None) -> Callable[[str], list[str]]:
+    """A comma-separated, non-empty list of names (from ``known`` when given; a callable is asked lazily).
+
+    ``none_word`` (e.g. ``"none"``) is the one way to ask for an empty list.
+    """
+    def parse(text: str) -> list[str]:
+        if none_word is not None and text.strip().lower() == none_word:
+            return []
+        names = [n.strip() for n in text.split(",") if n.strip()]
+        allowed = tuple(known() if callable(known) else known) if known is not None else None
+        if not names:
+            of = f" of {', '.join(allowed)}" if allowed else ""
+            _fail(f"needs at least one value{of}, got {text!r}")
+        for n in names:
+            if allowed is not None and n not in allowed:
+                _fail(f"unknown value {n!r} (choose from {', '.join(allowed)})")
+        return names
+
+    parse.__name__ = "list"
+    return parse
+
+
+def number_list(item: Callable[[str], float]) -> Callable[[str], tuple]:
+    """A comma-separated, non-empty list of numbers, each checked by ``item``."""
+    def parse(text: str) -> tuple:
+        parts = [p.strip() for p in text.split(",") if p.strip()]
+        if not parts:
+            _fail(f"needs at least one value, got {text!r}")
+        return tuple(item(p) for p in parts)
+
+    parse.__name__ = "list"
+    return parse
+
+
+def choice(known: Callable[[], Sequence[str]]) -> Callable[[str], str]:
+    """One name from ``known()``, asked only when the flag is parsed (so registering a command stays light)."""
+    def parse(text: str) -> str:
+        names = tuple(known())
+        if text not in names:
+            _fail(f"unknown value {text!r} (choose from {', '.join(names)})")
+        return text
+
+    parse.__name__ = "choice"
+    return parse
+
+
+def _check_writable_place(path: Path) -> None:
+    """Refuse a path the OS would refuse late: empty, under a kernel file system, under a file, read-only."""
+    if not str(path):
+        _fail("must not be empty")
+    full = Path(os.path.abspath(path))
+    for root in REFUSED_ROOTS:
+        if full == Path(root) or full.is_relative_to(root):
+            _fail(f"{path} is under {root}, which holds no files a run can write")
+    existing = full
+    while not existing.exists():
+        existing = existing.parent
+    if existing != full and not existing.is_dir():
+        _fail(f"{path} is under {existing}, which is a file, not a folder")
+    folder = existing if existing.is_dir() else existing.parent
+    if not os.access(folder, os.W_OK | os.X_OK):
+        _fail(f"{path}: cannot write in {folder}")
+
+
+def out_dir(text: str) -> Path:
+    """An output folder: created later if missing, but writable, not a file, not under /proc (checked now)."""
+    path = Path(text)
+    _check_writable_place(path)
+    if path.exists() and not path.is_dir():
+        _fail(f"{text} exists and is not a folder")
+    return path
+
+
+out_dir.__name__ = "folder"
+
+
+def out_file(suffix: str) -> Callable[[str], Path]:
+    """An output file ending in ``suffix`` whose folder can be written (checked now)."""
+    def parse(text: str) -> Path:
+        path = Path(text)
+        _check_writable_place(path)
+        if not text.lower().endswith(suffix):
+            _fail(f"{text} must end in {suffix}")
+        if path.is_dir():
+            _fail(f"{text} is a folder")
+        return path
+
+    parse.__name__ = "file"
+    return parse
+
+
+def in_file(text: str) -> Path:
+    """An input file path: not empty (whether it exists is the loader's to say, naming the file)."""
+    if not text:
+        _fail("must not be empty")
+    return Path(text)
+
+
+in_file.__name__ = "file"
