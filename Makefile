@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 demo: $(STAMP)
-	$(PY) -m robotsim demo
+	$(PY) -m discretizer demo
 
 test: $(STAMP)
 	$(PY) -m pytest

@@ -1,18 +1,24 @@
-"""The bridge's commands, registered into ``python -m robotsim``: ``transfer`` and ``demo``.
+"""Command line of the application layer: ``python -m discretizer`` / ``discretizer``.
 
-Registration imports only argparse; the work imports neuromod, robotsim and
-the discretizer when a command runs. Every input is checked before anything
-is written; bad input becomes a InputError (one line, exit code 2).
+It hosts the commands that need both the paper's model and the simulator:
+``transfer``, ``transfer-table``, ``kidnap-table``, ``replay``, ``demo`` and
+``bench`` (the bridge's speed). Building the parser imports only argparse and
+the kit; the work imports neuromod, robotsim and the discretizer when a
+command runs. Every input is checked before anything is written; bad input
+becomes one line on stderr and exit code 2 (basekit.cli.run).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import time
 from pathlib import Path
 
-from neuromod.argtypes import non_negative, positive, unit_float
+from basekit import argtypes
+from basekit.cli import build, result_record, run
+from basekit.errors import InputError
 
 DEFAULT_GENOME = Path(__file__).resolve().parent.parent / "assets" / "genomes" / "best_obstacles30.json"
 DEFAULT_ROOM = Path(__file__).resolve().parent.parent / "assets" / "maps" / "furnished.yaml"
@@ -23,6 +29,12 @@ NOISES = ("none", "mild", "realistic")
 SENSINGS = "discretizer.sensing:SENSING_MODES"
 HONEST_SENSINGS = "discretizer.sensing:HONEST_MODES"
 ESTIMATOR_NAMES = "discretizer.localisation:ESTIMATORS"
+MAX_AGENT_STEPS = 100_000  # primitives per physics run (about 28 simulated hours at 1 s each)
+MAX_TRIALS = 10_000  # kidnap trials per room
+MAX_SPEEDUP = 10_000.0  # simulated seconds per video second (robotsim render's limit too)
+MAX_REPEATS = 100  # timed bench runs
+
+agent_steps = argtypes.positive(int, MAX_AGENT_STEPS, "primitives per run")
 
 
 def _shown(path: Path) -> str:
@@ -31,26 +43,39 @@ def _shown(path: Path) -> str:
     return path.as_posix() if rel.startswith("..") else rel
 
 
+def _episodes_arg(p: argparse.ArgumentParser) -> None:
+    from neuromod.training import MAX_EPISODES
+
+    p.add_argument("--episodes", type=argtypes.positive(int, MAX_EPISODES, "training episodes per run"), default=50,
+                   help="grid training episodes (default 50)")
+
+
+def _seed_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--seed", type=argtypes.seed, default=0, help="random seed (default 0)")
+
+
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--episodes", type=positive("--episodes"), default=50, help="grid training episodes")
-    p.add_argument("--steps", type=positive("--steps"), default=200, help="agent steps (primitives) per run")
-    p.add_argument("--seed", type=non_negative("--seed"), default=0)
+    _episodes_arg(p)
+    p.add_argument("--steps", type=agent_steps, default=200, help="agent steps (primitives) per run (default 200)")
+    _seed_arg(p)
     p.add_argument("--noise", choices=NOISES, default="none", help="physics noise preset")
     _sensing_flags(p)
     p.add_argument("--learn-online", action="store_true", help="keep learning during the evaluation runs")
-    p.add_argument("--controllers", default=",".join(CONTROLLER_NAMES),
+    p.add_argument("--controllers", type=argtypes.name_list(CONTROLLER_NAMES, none_word="none"),
+                   default=list(CONTROLLER_NAMES),
                    help="classic controllers to run beside the agent (comma-separated, or 'none')")
-    p.add_argument("--video", default=None, metavar="MP4", help="also render the physics run to this H.264 file")
-    p.add_argument("--speedup", type=positive("--speedup", float), default=8.0,
-                   help="simulated seconds per second of video (default 8)")
+    p.add_argument("--video", type=argtypes.out_file(".mp4"), default=None, metavar="MP4",
+                   help="also render the physics run to this H.264 file")
+    p.add_argument("--speedup", type=argtypes.positive(float, MAX_SPEEDUP, "simulated seconds per video second"),
+                   default=8.0, help="simulated seconds per second of video (default 8)")
 
 
 def _sensing_flags(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--sensing", type=_choice("--sensing", SENSINGS), default="lidar",
+    p.add_argument("--sensing", type=_choice(SENSINGS), default="lidar",
                    help="what the robot senses: 'lidar' (default) or 'ir' (robot presets: body-frame ranges, "
                    "encoders, gyro, bumpers, dirt sensor; pose from the localiser, dirt from its own belief) or "
                    "'oracle' (true pose and dirt: the upper bound no real robot reaches)")
-    p.add_argument("--estimator", type=_choice("--estimator", ESTIMATOR_NAMES), default="mcl",
+    p.add_argument("--estimator", type=_choice(ESTIMATOR_NAMES), default="mcl",
                    help="how an honest robot localises: 'mcl' (Monte Carlo localisation on the known map, default) "
                    "or 'odometry' (dead reckoning)")
 
@@ -63,88 +88,111 @@ def _known(owner: str) -> tuple[str, ...]:
     return tuple(getattr(importlib.import_module(module), attr))
 
 
-def _choice(flag: str, owner: str):
-    def parse(text: str) -> str:
-        names = _known(owner)
-        if text not in names:
-            raise argparse.ArgumentTypeError(f"{flag}: unknown value {text!r} (choose from {', '.join(names)})")
-        return text
+def _choice(owner: str):
+    return argtypes.choice(lambda: _known(owner))
 
-    return parse
+
+def _out_arg(p: argparse.ArgumentParser, help: str, default: str | None = None) -> None:
+    p.add_argument("--out", type=argtypes.out_dir, required=default is None, default=default, metavar="DIR",
+                   help=help)
+
+
+def build_parser():
+    parser, sub = build("discretizer", "The application layer: a grid-trained SARSA(lambda) agent driving the "
+                        "simulated robot vacuum on what a real one senses.", _version())
+    add_commands(sub)
+    return parser
+
+
+def _version() -> str:
+    from neuromod import __version__
+
+    return __version__
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run(build_parser, argv)
 
 
 def add_commands(sub) -> None:
     p = sub.add_parser("transfer", help="train on the grid version of a room, then run the agent on the grid "
                        "and in physics, beside the classic controllers",
                        description="Grid-to-physics transfer of a SARSA(lambda) agent (fixed or GRN-modulated).")
-    p.add_argument("--map", required=True, metavar="FILE", help="room: a map YAML or a ROS map_server YAML")
+    p.add_argument("--map", type=argtypes.in_file, required=True, metavar="FILE",
+                   help="room: a map YAML or a ROS map_server YAML")
     g = p.add_mutually_exclusive_group(required=True)
-    g.add_argument("--genome", metavar="FILE", help="evolved GRN genome JSON (assets/genomes/*.json)")
-    g.add_argument("--alpha", type=unit_float("--alpha"), help="fixed learning rate (with --gamma and --lam)")
-    g.add_argument("--q-table", metavar="NPZ", help="a Q-table from `neuromod train` (key Q), instead of training")
-    p.add_argument("--gamma", type=unit_float("--gamma"), default=None)
-    p.add_argument("--lam", type=unit_float("--lam"), default=None)
+    g.add_argument("--genome", type=argtypes.in_file, metavar="FILE",
+                   help="evolved GRN genome JSON (assets/genomes/*.json)")
+    g.add_argument("--alpha", type=argtypes.unit_float, help="fixed learning rate (with --gamma and --lam)")
+    g.add_argument("--q-table", type=argtypes.in_file, metavar="NPZ",
+                   help="a Q-table from `neuromod train` (key Q), instead of training")
+    p.add_argument("--gamma", type=argtypes.unit_float, default=None)
+    p.add_argument("--lam", type=argtypes.unit_float, default=None)
     _common(p)
-    p.add_argument("--kidnap-at", type=non_negative("--kidnap-at"), default=None, metavar="STEP",
+    p.add_argument("--kidnap-at", type=argtypes.non_negative(int, MAX_AGENT_STEPS), default=None, metavar="STEP",
                    help="before this step, carry the robot to a random free pose >= 1 m away without telling it")
-    p.add_argument("--record", default=None, metavar="NPZ",
+    p.add_argument("--record", type=argtypes.out_file(".npz"), default=None, metavar="NPZ",
                    help="record the physics run's sensor log here (robotsim.sensorlog, docs/SENSORLOG.md)")
-    p.add_argument("--out", required=True, metavar="DIR", help="output folder (result.json, coverage.png)")
-    p.set_defaults(handler=_transfer)
+    _out_arg(p, "output folder (result.json, coverage.png)")
+    p.set_defaults(handler=_run)
 
     p = sub.add_parser("demo", help="the main job: a shipped evolved GRN trained on the grid version of the "
                        "furnished room, run on the lidar vacuum with realistic noise (on video), beside the "
                        "classic controllers and the oracle upper bound")
-    p.add_argument("--map", default=_shown(DEFAULT_ROOM), metavar="FILE")
-    p.add_argument("--genome", default=_shown(DEFAULT_GENOME), metavar="FILE")
+    p.add_argument("--map", type=argtypes.in_file, default=_shown(DEFAULT_ROOM), metavar="FILE")
+    p.add_argument("--genome", type=argtypes.in_file, default=_shown(DEFAULT_GENOME), metavar="FILE")
     _common(p)
-    p.set_defaults(video="videos/demo.mp4", out="runs/demo", noise="realistic", sensing="lidar")
-    p.add_argument("--out", default="runs/demo", metavar="DIR")
+    p.set_defaults(video=Path("videos/demo.mp4"), noise="realistic", sensing="lidar")
+    _out_arg(p, "output folder (default runs/demo)", default="runs/demo")
     p.set_defaults(handler=_demo, q_table=None, alpha=None, gamma=None, lam=None, kidnap_at=None, record=None)
 
     _add_table(sub)
     _add_kidnap_table(sub)
     _add_replay(sub)
+    _add_bench(sub)
 
 
 def _add_kidnap_table(sub) -> None:
     p = sub.add_parser("kidnap-table", help="kidnapped-robot trials: how many primitives each room's localiser "
                        "needs to find the robot again (docs/BRIDGE.md)")
-    p.add_argument("--maps", default=",".join(_shown(DEFAULT_ROOM.parent / f"{m}.yaml") for m in TABLE_ROOMS),
-                   help="comma-separated room files (default: every shipped room)")
-    p.add_argument("--trials", type=positive("--trials"), default=10, help="seeded trials per room (seeds 0..N-1)")
+    _maps_arg(p)
+    p.add_argument("--trials", type=argtypes.positive(int, MAX_TRIALS, "trials per room"), default=10,
+                   help="seeded trials per room (seeds 0..N-1)")
     p.add_argument("--noise", choices=NOISES, default="realistic")
-    p.add_argument("--sensing", type=_choice("--sensing", HONEST_SENSINGS), default="lidar")
-    p.add_argument("--steps", type=positive("--steps"), default=30, help="primitives per trial")
-    p.add_argument("--kidnap-at", type=non_negative("--kidnap-at"), default=8, metavar="STEP")
-    p.add_argument("--within", type=positive("--within"), default=10,
+    p.add_argument("--sensing", type=_choice(HONEST_SENSINGS), default="lidar")
+    p.add_argument("--steps", type=agent_steps, default=30, help="primitives per trial")
+    p.add_argument("--kidnap-at", type=argtypes.non_negative(int, MAX_AGENT_STEPS), default=8, metavar="STEP")
+    p.add_argument("--within", type=agent_steps, default=10,
                    help="a trial succeeds when the estimate is back within 5 cm after at most this many primitives")
-    p.add_argument("--out", required=True, metavar="DIR", help="writes kidnap.md and kidnap.json")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _out_arg(p, "writes kidnap.md and kidnap.json")
     p.set_defaults(handler=_kidnap_table)
 
 
-def _kidnap_table(args, argv) -> int:
+def _maps_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--maps", type=argtypes.name_list(),
+                   default=[_shown(DEFAULT_ROOM.parent / f"{m}.yaml") for m in TABLE_ROOMS],
+                   help="comma-separated room files (default: every shipped room)")
+
+
+def _kidnap_table(args) -> int:
     from tqdm import tqdm
 
-    from basekit.errors import InputError
     from discretizer.transfer import AgentSpec, transfer
     from neuromod.io import write_atomic, write_json
     from robotsim.room import load_room
 
-    maps = [m.strip() for m in args.maps.split(",") if m.strip()]
-    if not maps:
-        raise InputError("needs at least one room", field="--maps")
+    maps = args.maps
     for m in maps:
         load_room(m)
     if args.kidnap_at >= args.steps:
         raise InputError(f"step {args.kidnap_at} is outside the run's {args.steps} steps", field="--kidnap-at")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise InputError("exists and is not a folder", str(out), "--out")
+    out = args.out
+    t0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     spec = AgentSpec(params=(1.0, 0.1, 1.0))  # the agent only has to keep the robot moving
     rows = []
-    for m in tqdm(maps, desc="rooms", leave=False):
+    for m in tqdm(maps, desc="rooms", leave=False, disable=args.quiet):
         trials = []
         for seed in range(args.trials):
             r = transfer(m, spec, episodes=3, steps=args.steps, seed=seed, noise=args.noise, sensing=args.sensing,
@@ -159,8 +207,11 @@ def _kidnap_table(args, argv) -> int:
         per_seed = ", ".join("never" if b is None else str(b) for b in r["primitives_to_recover"])
         lines.append(f"| {_room_name(r['map'])} | {r['recovered']} / {args.trials} | {per_seed} |")
     table = "\n".join(lines) + "\n"
-    write_json(out / "kidnap.json", {"command": ["robotsim", *argv], "noise": args.noise, "sensing": args.sensing,
-                                     "steps": args.steps, "kidnap_at": args.kidnap_at, "rows": rows})
+    config = {"maps": maps, "trials": args.trials, "noise": args.noise, "sensing": args.sensing, "steps": args.steps,
+              "kidnap_at": args.kidnap_at, "within": args.within}
+    write_json(out / "kidnap.json", result_record(args, version=_version(), config=config,
+                                                  seed=list(range(args.trials)), wall_s=time.perf_counter() - t0,
+                                                  rows=rows))
     write_atomic(out / "kidnap.md", table)
     print(table)
     return 0
@@ -173,39 +224,41 @@ def _add_replay(sub) -> None:
                        "rebuilt from the log's meta and driven by the log strictly: every wheel command must be the "
                        "recorded one. With --localiser-only the localiser runs open loop over the log and its "
                        "estimate at every tick is written to track.csv.")
-    p.add_argument("--log", required=True, metavar="NPZ", help="a sensor log written by transfer --record")
-    p.add_argument("--q-table", metavar="NPZ", default=None, help="the Q-table, if the run was recorded with one")
+    p.add_argument("--log", type=argtypes.in_file, required=True, metavar="NPZ",
+                   help="a sensor log written by transfer --record")
+    p.add_argument("--q-table", type=argtypes.in_file, metavar="NPZ", default=None,
+                   help="the Q-table, if the run was recorded with one")
     p.add_argument("--localiser-only", action="store_true", help="run only the localiser, open loop")
-    p.add_argument("--estimator", type=_choice("--estimator", ESTIMATOR_NAMES), default="mcl",
+    p.add_argument("--estimator", type=_choice(ESTIMATOR_NAMES), default="mcl",
                    help="with --localiser-only: which localiser (mcl, odometry)")
-    p.add_argument("--out", required=True, metavar="DIR", help="writes replay.json (and track.csv)")
+    _out_arg(p, "writes replay.json (and track.csv)")
     p.set_defaults(handler=_replay)
 
 
-def _replay(args, argv) -> int:
-    from basekit.errors import InputError
+def _replay(args) -> int:
     from discretizer.replay import replay_agent, replay_localiser
     from neuromod.io import write_atomic, write_json
     from robotsim.sensorlog import load_log
 
     t0 = time.perf_counter()
-    load_log(args.log)  # a bad log fails here, before anything is written
+    log = load_log(args.log)  # a bad log fails here, before anything is written
     q = _load_q(args.q_table) if args.q_table else None
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise InputError("exists and is not a folder", str(out), "--out")
+    out = args.out
     if args.localiser_only:
         track = replay_localiser(args.log, estimator=args.estimator)
         out.mkdir(parents=True, exist_ok=True)
         write_atomic(out / "track.csv", "t,x,y,theta\n" + "".join(f"{t:.4f},{x:.5f},{y:.5f},{th:.5f}\n"
                                                                    for t, x, y, th in track))
-        result = {"log": args.log, "estimator": args.estimator, "ticks": len(track) - 1,
+        result = {"log": str(args.log), "estimator": args.estimator, "ticks": len(track) - 1,
                   "final_estimate": [float(v) for v in track[-1, 1:]]}
     else:
         result = replay_agent(args.log, q_table=q)
         out.mkdir(parents=True, exist_ok=True)
-    result.update({"command": ["robotsim", *argv], "wall_s": time.perf_counter() - t0})
-    write_json(out / "replay.json", result)
+    config = {"log": str(args.log), "q_table": None if args.q_table is None else str(args.q_table),
+              "localiser_only": args.localiser_only, "estimator": args.estimator}
+    write_json(out / "replay.json", result_record(args, version=_version(), config=config,
+                                                  seed=log.meta.get("seed"), wall_s=time.perf_counter() - t0,
+                                                  **{k: v for k, v in result.items() if k != "seed"}))
     if args.localiser_only:
         print(f"{args.log}: {result['ticks']} ticks, final estimate {result['final_estimate']} -> {out}/track.csv")
     else:
@@ -217,44 +270,42 @@ def _replay(args, argv) -> int:
 def _add_table(sub) -> None:
     p = sub.add_parser("transfer-table", help="transfer on several rooms and noise presets, frozen and learning "
                        "online: one Markdown table (docs/BRIDGE.md)")
-    p.add_argument("--maps", default=",".join(_shown(DEFAULT_ROOM.parent / f"{m}.yaml") for m in TABLE_ROOMS),
-                   help="comma-separated room files (default: every shipped room)")
-    p.add_argument("--genome", default=_shown(DEFAULT_GENOME), metavar="FILE")
-    p.add_argument("--noises", default="none,mild,realistic", help="comma-separated noise presets")
-    p.add_argument("--sensings", default=None,
+    _maps_arg(p)
+    p.add_argument("--genome", type=argtypes.in_file, default=_shown(DEFAULT_GENOME), metavar="FILE")
+    p.add_argument("--noises", type=argtypes.name_list(NOISES), default=list(NOISES),
+                   help="comma-separated noise presets (default none,mild,realistic)")
+    p.add_argument("--sensings", type=argtypes.name_list(lambda: _known(SENSINGS)), default=None,
                    help="comma-separated sensing modes (default: all of oracle, lidar, ir; see transfer --help)")
-    p.add_argument("--estimator", type=_choice("--estimator", ESTIMATOR_NAMES), default="mcl",
+    p.add_argument("--estimator", type=_choice(ESTIMATOR_NAMES), default="mcl",
                    help="how the honest robots localise (mcl, odometry)")
-    p.add_argument("--episodes", type=positive("--episodes"), default=50)
-    p.add_argument("--steps", type=positive("--steps"), default=200)
-    p.add_argument("--seed", type=non_negative("--seed"), default=0)
-    p.add_argument("--out", required=True, metavar="DIR", help="writes table.md and table.json")
+    _episodes_arg(p)
+    p.add_argument("--steps", type=agent_steps, default=200, help="agent steps (primitives) per run (default 200)")
+    _seed_arg(p)
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _out_arg(p, "writes table.md and table.json")
     p.set_defaults(handler=_table, alpha=None, q_table=None)
 
 
-def _table(args, argv) -> int:
+def _table(args) -> int:
     from tqdm import tqdm
 
-    from basekit.errors import InputError
     from discretizer.transfer import transfer
     from neuromod.io import write_atomic, write_json
     from robotsim.room import load_room
 
-    maps = [m.strip() for m in args.maps.split(",") if m.strip()]
-    noises = _names(args.noises, NOISES, "--noises")
-    known = _known(SENSINGS)
-    sensings = _names(args.sensings, known, "--sensings") if args.sensings is not None else list(known)
+    maps = args.maps
+    noises = args.noises
+    sensings = args.sensings if args.sensings is not None else list(_known(SENSINGS))
     for m in maps:
         load_room(m)
     spec = _spec(args)
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise InputError("exists and is not a folder", str(out), "--out")
+    out = args.out
+    t0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     rows = []
     jobs = [(m, n, sn, online) for m in maps for n in noises for sn in sensings for online in (False, True)]
     controllers_done = set()
-    for m, n, sn, online in tqdm(jobs, desc="transfer", unit="run", leave=False):
+    for m, n, sn, online in tqdm(jobs, desc="transfer", unit="run", leave=False, disable=args.quiet):
         # The classic controllers do not depend on the agent's sensing: run them once per room and noise.
         run_ctrl = not online and (m, n) not in controllers_done
         r = transfer(m, spec, episodes=args.episodes, steps=args.steps, seed=args.seed, noise=n,
@@ -266,8 +317,11 @@ def _table(args, argv) -> int:
                                                      "controllers": {k: v["coverage"]
                                                                      for k, v in r["controllers"].items()}})
     table = table_markdown(rows)
-    write_json(out / "table.json", {"command": ["robotsim", *argv], "seed": args.seed, "genome": args.genome,
-                                    "estimator": args.estimator, "rows": rows})
+    config = {"maps": maps, "genome": str(args.genome), "noises": noises, "sensings": sensings,
+              "estimator": args.estimator, "episodes": args.episodes, "steps": args.steps}
+    write_json(out / "table.json", result_record(args, version=_version(), config=config, seed=args.seed,
+                                                 wall_s=time.perf_counter() - t0, genome=str(args.genome),
+                                                 estimator=args.estimator, rows=rows))
     write_atomic(out / "table.md", table)
     print(table)
     return 0
@@ -304,20 +358,7 @@ def table_markdown(rows) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _names(text: str, known: tuple[str, ...], flag: str) -> list[str]:
-    from basekit.errors import InputError
-
-    names = [n.strip() for n in text.split(",") if n.strip()]
-    if not names:
-        raise InputError(f"needs at least one of {', '.join(known)}", field=flag)
-    for n in names:
-        if n not in known:
-            raise InputError(f"unknown value {n!r} (choose from {', '.join(known)})", field=flag)
-    return names
-
-
 def _spec(args):
-    from basekit.errors import InputError
     from discretizer.transfer import AgentSpec
 
     if args.genome:
@@ -339,7 +380,6 @@ def _spec(args):
 def _load_q(path):
     import numpy as np
 
-    from basekit.errors import InputError
     from neuromod.grid import N_ACTIONS, N_STATES
 
     try:
@@ -357,21 +397,24 @@ def _load_q(path):
     return Q.astype(np.float64)
 
 
-def _controllers(text):
-    from basekit.errors import InputError
-
-    if text.strip().lower() == "none":
-        return ()
-    names = tuple(n.strip() for n in text.split(",") if n.strip())
-    for n in names:
-        if n not in CONTROLLER_NAMES:
-            raise InputError(f"unknown controller {n!r} (choose from {', '.join(CONTROLLER_NAMES)})",
-                            field="--controllers")
-    return names
+def _transfer_config(args) -> dict:
+    """The resolved inputs of one transfer, as its result record's ``config``."""
+    return {"map": str(args.map), "genome": None if args.genome is None else str(args.genome),
+            "q_table": None if args.q_table is None else str(args.q_table),
+            "params": None if args.alpha is None else [args.alpha, args.gamma, args.lam],
+            "episodes": args.episodes, "steps": args.steps, "noise": args.noise, "sensing": args.sensing,
+            "estimator": args.estimator, "learn_online": args.learn_online, "controllers": list(args.controllers),
+            "kidnap_at": args.kidnap_at, "video": None if args.video is None else str(args.video),
+            "speedup": args.speedup, "record": None if args.record is None else str(args.record)}
 
 
-def _run(args, argv) -> int:
-    from basekit.errors import InputError
+def _record_of(args, result: dict, **extra) -> dict:
+    rest = {k: v for k, v in result.items() if k not in ("seed", "wall_s")}
+    return result_record(args, version=_version(), config=_transfer_config(args), seed=result["seed"],
+                         wall_s=result["wall_s"], **rest, **extra)
+
+
+def _run(args) -> int:
     from discretizer.plots import coverage_figure
     from discretizer.transfer import transfer
     from discretizer.video import AgentVideo
@@ -379,39 +422,29 @@ def _run(args, argv) -> int:
     from robotsim.room import load_room
 
     t0 = time.perf_counter()
-    load_room(args.map)  # a bad room fails here, before anything is written
+    load_room(str(args.map))  # a bad room fails here, before anything is written
     spec = _spec(args)
     q = _load_q(args.q_table) if args.q_table else None
-    controllers = _controllers(args.controllers)
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise InputError("exists and is not a folder", str(out), "--out")
-    if args.video and not str(args.video).endswith(".mp4"):
-        raise InputError("must end in .mp4", args.video, "--video")
     if args.kidnap_at is not None and args.kidnap_at >= args.steps:
         raise InputError(f"step {args.kidnap_at} is outside the run's {args.steps} steps (0..{args.steps - 1})",
-                        field="--kidnap-at")
+                         field="--kidnap-at")
     if args.kidnap_at is not None and args.sensing == "oracle":
         raise InputError("the oracle reads the true pose and cannot be kidnapped; use --sensing lidar or ir",
-                        field="--kidnap-at")
-    if args.record and not str(args.record).endswith(".npz"):
-        raise InputError("must end in .npz", args.record, "--record")
-    if args.record and not Path(args.record).resolve().parent.is_dir():
-        raise InputError("its folder does not exist", args.record, "--record")
+                         field="--kidnap-at")
+    out = args.out
     out.mkdir(parents=True, exist_ok=True)
-    video = AgentVideo(args.video, speedup=args.speedup) if args.video else None
+    video = AgentVideo(str(args.video), speedup=args.speedup) if args.video else None
     try:
-        result = transfer(args.map, spec, episodes=args.episodes, steps=args.steps, seed=args.seed,
-                          noise=args.noise, learn_online=args.learn_online, controllers=controllers,
+        result = transfer(str(args.map), spec, episodes=args.episodes, steps=args.steps, seed=args.seed,
+                          noise=args.noise, learn_online=args.learn_online, controllers=tuple(args.controllers),
                           video=video, q_table=q, sensing=args.sensing, estimator=args.estimator,
-                          kidnap_at=args.kidnap_at, record=args.record)
+                          kidnap_at=args.kidnap_at, record=None if args.record is None else str(args.record))
     except ValueError as err:  # a room with no cell for the robot, a start cell that is obstructed
         raise InputError(str(err)) from None
-    result["command"] = ["robotsim", *argv]
-    result["video"] = args.video
-    write_json(out / "result.json", result)
-    coverage_figure(result, out / "coverage.png")
-    print(format_table(result))
+    record = _record_of(args, result, video=None if args.video is None else str(args.video))
+    write_json(out / "result.json", record)
+    coverage_figure(record, out / "coverage.png")
+    print(format_table(record))
     where = f"{out}/result.json, {out}/coverage.png" + (f", {args.video}" if args.video else "")
     print(f"{time.perf_counter() - t0:.1f} s wall -> {where}")
     return 0
@@ -460,23 +493,59 @@ def _sensing(r: dict) -> str:
         f"{r['sensing']} vacuum, {r['estimator']} localisation, own dirt belief")
 
 
-def _transfer(args, argv) -> int:
-    return _run(args, argv)
-
-
-def _demo(args, argv) -> int:
+def _demo(args) -> int:
     """A transfer with the shipped genome, room and video as defaults, then the oracle upper bound beside it."""
     from discretizer.transfer import transfer
     from neuromod.io import write_json
 
-    code = _run(args, argv)
+    code = _run(args)
     if args.sensing == "oracle":
         return code
-    oracle = transfer(args.map, _spec(args), episodes=args.episodes, steps=args.steps, seed=args.seed,
+    oracle = transfer(str(args.map), _spec(args), episodes=args.episodes, steps=args.steps, seed=args.seed,
                       noise=args.noise, learn_online=args.learn_online, controllers=(), sensing="oracle")
-    oracle["command"] = ["robotsim", *argv, "(oracle)"]
-    write_json(Path(args.out) / "oracle.json", oracle)
+    write_json(args.out / "oracle.json", _record_of(args, oracle, upper_bound="oracle: true pose and dirt"))
     print(f"oracle upper bound (true pose and dirt, same seed): physics cells cleaned "
           f"{oracle['physics']['coverage']:.3f}, transfer ratio {_score(oracle['transfer_ratio'])}, "
           f"primitive success {oracle['primitive_success_rate']:.3f} -> {args.out}/oracle.json")
     return code
+
+
+def _add_bench(sub) -> None:
+    p = sub.add_parser("bench", help="the bridge's speed: motion primitives per second (oracle and lidar vacuum), "
+                       "the localiser against its reference, beside a same-run physics reference",
+                       description="Best of --repeats episodes of random primitives in the furnished room: the "
+                       "oracle and the honest lidar vacuum, each without noise and under the realistic preset; "
+                       "the localiser's weighting kernel against its plain-Python reference; and, as a same-run "
+                       "reference for this machine's speed, the simulator's physics real-time factor.")
+    p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    p.add_argument("--repeats", type=argtypes.positive(int, MAX_REPEATS, "timed runs"), default=3,
+                   help="timed runs, best kept (default 3)")
+    p.add_argument("--seconds", type=argtypes.positive(float, 3600.0, "simulated seconds of the physics reference"),
+                   default=60.0, help="simulated seconds of the physics reference run (default 60)")
+    p.set_defaults(handler=_bench)
+
+
+def _bench(args) -> int:
+    from discretizer.bench import primitive_figures
+    from robotsim.bench import bench_room, time_physics
+
+    figures = primitive_figures(repeats=args.repeats)
+    physics_wall, _ = time_physics(bench_room(), args.seconds, args.repeats)
+    figures.update({"physics_reference_sim_s": args.seconds, "physics_reference_wall_s": physics_wall,
+                    "physics_reference_realtime_factor": args.seconds / physics_wall})
+    if args.json:
+        print(json.dumps(figures, indent=2))
+        return 0
+    print(f"bridge:    {figures['primitive_episode_steps']} motion primitives ({figures['primitive_sim_s']:.0f} "
+          f"simulated s) in {figures['primitive_episode_wall_s']:.3f} s -> primitives_per_s "
+          f"{figures['primitives_per_s']:.0f} (oracle)")
+    same = figures["lidar_vs_oracle_same_noise"]
+    print(f"           the lidar vacuum (realistic noise, MCL, own dirt belief): primitives_per_s_lidar "
+          f"{figures['primitives_per_s_lidar']:.0f} -> {figures['lidar_vs_oracle']:.2f}x the oracle; at equal "
+          f"noise {same['none']:.2f}x (none), {same['realistic']:.2f}x (realistic)")
+    print(f"localiser: {figures['localiser_particles']} particles x {figures['localiser_beams']} beams, "
+          f"localiser_updates_per_s {figures['localiser_updates_per_s']:.0f} against the plain-Python "
+          f"reference's {figures['localiser_reference_updates_per_s']:.1f} -> {figures['localiser_speedup']:.0f}x")
+    print(f"physics reference (same run): {args.seconds:g} simulated s with the bounce controller in "
+          f"{physics_wall:.3f} s -> realtime_factor {figures['physics_reference_realtime_factor']:.0f}x")
+    return 0

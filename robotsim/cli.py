@@ -13,110 +13,70 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
-import sys
 import tempfile
 import time
 from typing import Callable
 
+from basekit import argtypes
+from basekit.cli import build, result_record, run
 from basekit.errors import InputError
 from robotsim import __version__
 
 CONTROLLER_NAMES = ("bounce", "spiral", "wall", "boustrophedon")
 NOISE_NAMES = ("none", "mild", "realistic")
+MAX_EPISODE_S = 86_400.0  # one simulated day; the shipped runs use 600 s
+MAX_FRAME_SIZE = 4096  # pixels per side of a video frame
+MAX_FPS = 240.0
+MAX_SPEEDUP = 10_000.0  # simulated seconds per video second
+MAX_FRAMES = 1_000_000  # frames a bench may render
+MAX_REPEATS = 100  # timed bench runs
+MAX_SIDE_M = 100.0  # UMBmark square side
+MAX_DRIFT_RUNS = 1000
 
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line instead of usage + message
-        raise InputError(message, self.prog)
-
+episode_seconds = argtypes.positive(float, MAX_EPISODE_S, "one simulated day")
+bench_repeats = argtypes.positive(int, MAX_REPEATS, "timed runs")
+video_speedup = argtypes.positive(float, MAX_SPEEDUP, "simulated seconds per video second")
 
 _COMMANDS: list[Callable] = []
 
 
 def command(register: Callable) -> Callable:
-    """Decorator: ``register(subparsers)`` adds one subcommand (and sets ``handler``)."""
+    """Decorator: ``register(subparsers)`` adds one subcommand (and sets ``handler(args)``)."""
     _COMMANDS.append(register)
     return register
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="robotsim", description="Simulated robot vacuum: run, render and benchmark episodes.")
-    parser.add_argument("--version", action="version", version=f"robotsim {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    sub.required = True
+def build_parser():
+    parser, sub = build("robotsim", "Simulated robot vacuum: run, render and benchmark episodes.", __version__)
     for register in _COMMANDS:
         register(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    try:
-        args = build_parser().parse_args(argv)
-        return int(args.handler(args, argv) or 0)
-    except InputError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        where = f"{exc.filename}: " if exc.filename else ""
-        print(f"error: {where}{exc.strerror or exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("error: interrupted", file=sys.stderr)
-        return 130
-
-
-# ---------------------------------------------------------------- argument types
-
-
-def _bounded(flag: str, kind, strict: bool):
-    """A finite number of ``kind`` that is > 0 (strict) or >= 0; errors name the flag."""
-    def parse(text: str):
-        try:
-            v = kind(text)
-        except ValueError:
-            what = "an integer" if kind is int else "a number"
-            raise argparse.ArgumentTypeError(f"{flag} must be {what}, got {text!r}") from None
-        if not (math.isfinite(v) and (v > 0 if strict else v >= 0)):
-            raise argparse.ArgumentTypeError(f"{flag} must be {'>' if strict else '>='} 0, got {text}")
-        return v
-
-    return parse
-
-
-def _positive_float(flag: str):
-    return _bounded(flag, float, strict=True)
-
-
-def _nonneg_int(flag: str):
-    return _bounded(flag, int, strict=False)
-
-
-def _nonneg_float(flag: str):
-    return _bounded(flag, float, strict=False)
+    return run(build_parser, argv)
 
 
 def add_episode_args(p: argparse.ArgumentParser) -> None:
     """The flags that define an episode (shared by run and render)."""
-    p.add_argument("--map", required=True, metavar="FILE",
+    p.add_argument("--map", type=argtypes.in_file, required=True, metavar="FILE",
                    help="room: a map YAML (assets/maps/*.yaml) or a ROS map_server YAML")
     p.add_argument("--controller", required=True, metavar="NAME",
                    help=f"coverage controller: {', '.join(CONTROLLER_NAMES)}")
-    p.add_argument("--seconds", type=_positive_float("--seconds"), default=600.0,
+    p.add_argument("--seconds", type=episode_seconds, default=600.0,
                    help="simulated episode length in seconds (default 600)")
-    p.add_argument("--seed", type=_nonneg_int("--seed"), default=0, help="random seed (default 0)")
-    p.add_argument("--config", metavar="FILE",
+    p.add_argument("--seed", type=argtypes.seed, default=0, help="random seed (default 0)")
+    p.add_argument("--config", type=argtypes.in_file, metavar="FILE",
                    help="simulation config YAML (fields of SimConfig, e.g. the 'config' of a result.json); "
                    "the flags below override it")
     p.add_argument("--noise", default=None, metavar="PRESET",
                    help=f"noise preset: {', '.join(NOISE_NAMES)} (default none)")
-    p.add_argument("--dirt", default=None, choices=("full", "cells", "speckle"),
-                   help="initial dirt layout (default full)")
-    p.add_argument("--dirt-fraction", type=_nonneg_float("--dirt-fraction"), default=None,
-                   help="probability of a dirty cell/pixel for --dirt cells|speckle (default 1)")
-    p.add_argument("--accumulate", type=_nonneg_float("--accumulate"), default=None, metavar="RATE",
+    p.add_argument("--dirt-layout", default=None, choices=("full", "cells", "speckle"),
+                   help="initial dirt layout (default full); neuromod's --dirt is a density, hence the name")
+    p.add_argument("--dirt-fraction", type=argtypes.unit_float, default=None,
+                   help="probability of a dirty cell/pixel for --dirt-layout cells|speckle (default 1)")
+    p.add_argument("--accumulate", type=argtypes.unit_float, default=None, metavar="RATE",
                    help="dynamic dirt: fraction of floor soiled anew per second (default 0)")
 
 
@@ -132,9 +92,7 @@ def prepare_episode(args):
     room = load_room(args.map)
     base = SimConfig.from_yaml(args.config) if args.config else SimConfig()
     controller = make_controller(args.controller, base.robot)
-    if args.dirt_fraction is not None and args.dirt_fraction > 1:
-        raise InputError(f"must be <= 1, got {args.dirt_fraction}", field="--dirt-fraction")
-    dirt_overrides = {k: v for k, v in (("initial", args.dirt), ("initial_fraction", args.dirt_fraction),
+    dirt_overrides = {k: v for k, v in (("initial", args.dirt_layout), ("initial_fraction", args.dirt_fraction),
                                         ("accumulate_per_s", args.accumulate)) if v is not None}
     config = replace(
         base,
@@ -146,26 +104,14 @@ def prepare_episode(args):
     return room, controller, config, sim
 
 
-def _result_record(args, argv, config, result, wall: float) -> dict:
-    rec = {
-        "coverage": result.coverage,
-        "time_to_90_s": result.time_to_90_s,
-        "path_length_m": result.path_length_m,
-        "redundancy": result.redundancy,
-        "bumps": result.bumps,
-        "dirt_removed": result.dirt_removed,
-        "seed": args.seed,
-        "map": os.fspath(args.map),
-        "controller": args.controller,
-        "noise": args.noise if args.noise is not None else ("config" if args.config else "none"),
-        "seconds": args.seconds,
-        "version": __version__,
-        "command": ["robotsim", *argv],
-        "wall_time_s": wall,
-        "metrics": result.to_dict(),
-        "config": config.to_dict(),
-    }
-    return rec
+def _result_record(args, config, result, wall: float) -> dict:
+    return result_record(
+        args, version=__version__, config=config.to_dict(), seed=args.seed, wall_s=wall,
+        coverage=result.coverage, time_to_90_s=result.time_to_90_s, path_length_m=result.path_length_m,
+        redundancy=result.redundancy, bumps=result.bumps, dirt_removed=result.dirt_removed,
+        map=os.fspath(args.map), controller=args.controller,
+        noise=args.noise if args.noise is not None else ("config" if args.config else "none"),
+        seconds=args.seconds, metrics=result.to_dict())
 
 
 def write_json_atomic(path: str, data: dict) -> None:
@@ -185,11 +131,6 @@ def write_json_atomic(path: str, data: dict) -> None:
         raise
 
 
-def _check_out_dir(path: str) -> None:
-    if os.path.exists(path) and not os.path.isdir(path):
-        raise InputError("exists and is not a directory", path, "--out")
-
-
 # ---------------------------------------------------------------- run
 
 
@@ -198,20 +139,20 @@ def _add_run(sub) -> None:
     p = sub.add_parser("run", help="run one episode without video; print metrics, write DIR/result.json",
                        description="Run one episode headless; print its metrics and write DIR/result.json.")
     add_episode_args(p)
-    p.add_argument("--out", required=True, metavar="DIR", help="folder for result.json (created if missing)")
+    p.add_argument("--out", type=argtypes.out_dir, required=True, metavar="DIR",
+                   help="folder for result.json (created if missing)")
     p.set_defaults(handler=_run)
 
 
-def _run(args, argv) -> int:
+def _run(args) -> int:
     from robotsim.episode import run_episode
 
-    _check_out_dir(args.out)
     room, controller, config, sim = prepare_episode(args)
     t0 = time.perf_counter()
     result = run_episode(room, controller, args.seconds, seed=args.seed, config=config, sim=sim)
     wall = time.perf_counter() - t0
     os.makedirs(args.out, exist_ok=True)
-    write_json_atomic(os.path.join(args.out, "result.json"), _result_record(args, argv, config, result, wall))
+    write_json_atomic(os.path.join(args.out, "result.json"), _result_record(args, config, result, wall))
     print(result.summary())
     print(f"wrote {os.path.join(args.out, 'result.json')}  ({args.seconds:g} s simulated in {wall:.2f} s)")
     return 0
@@ -225,23 +166,22 @@ def _add_render(sub) -> None:
     p = sub.add_parser("render", help="run one episode and write a top-down H.264 MP4",
                        description="Run one episode and encode it as a browser-playable H.264 MP4.")
     add_episode_args(p)
-    p.add_argument("--speedup", type=_positive_float("--speedup"), default=10.0,
+    p.add_argument("--speedup", type=video_speedup, default=10.0,
                    help="simulated seconds per video second (default 10: 10 min -> 1 min clip)")
-    p.add_argument("--fps", type=_positive_float("--fps"), default=30.0, help="video frame rate (default 30)")
-    p.add_argument("--size", type=_nonneg_int("--size"), default=640, help="frame size in pixels, even (default 640)")
-    p.add_argument("--out", required=True, metavar="FILE.mp4", help="output video (e.g. videos/NAME.mp4)")
+    p.add_argument("--fps", type=argtypes.positive(float, MAX_FPS, "video frames per second"), default=30.0,
+                   help="video frame rate (default 30)")
+    p.add_argument("--size", type=argtypes.non_negative(int, MAX_FRAME_SIZE, "pixels per side"), default=640,
+                   help="frame size in pixels, even (default 640)")
+    p.add_argument("--out", type=argtypes.out_file(".mp4"), required=True, metavar="FILE.mp4",
+                   help="output video (e.g. videos/NAME.mp4)")
     p.set_defaults(handler=_render)
 
 
-def _render(args, argv) -> int:
+def _render(args) -> int:
     from robotsim.episode import run_episode
     from robotsim.render import RenderConfig, Renderer
     from robotsim.video import VideoWriter
 
-    if not args.out.lower().endswith(".mp4"):
-        raise InputError("must end in .mp4", args.out, "--out")
-    if os.path.isdir(args.out):
-        raise InputError("is a directory", args.out, "--out")
     if args.size < 64 or args.size % 2:
         raise InputError(f"must be an even number >= 64, got {args.size}", field="--size")
     room, controller, config, sim = prepare_episode(args)
@@ -249,7 +189,7 @@ def _render(args, argv) -> int:
     hud = {"controller": args.controller,
            "noise": args.noise if args.noise is not None else ("config" if args.config else "none")}
     t0 = time.perf_counter()
-    with VideoWriter(args.out, (args.size, args.size), fps=args.fps) as video:
+    with VideoWriter(str(args.out), (args.size, args.size), fps=args.fps) as video:
         result = run_episode(
             room, controller, args.seconds, seed=args.seed, config=config, sim=sim,
             on_frame=lambda s: video.write(renderer.frame(s, hud=hud)),
@@ -270,23 +210,18 @@ def _add_bench(sub) -> None:
                        description="Physics with a controller, no rendering (realtime_factor), and "
                        "rendering + H.264 encoding at 640x640 (render_fps).")
     p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
-    p.add_argument("--seconds", type=_positive_float("--seconds"), default=600.0,
+    p.add_argument("--seconds", type=episode_seconds, default=600.0,
                    help="simulated seconds per physics run (default 600)")
-    p.add_argument("--frames", type=_nonneg_int("--frames"), default=600, help="frames to render (default 600)")
-    p.add_argument("--repeats", type=_nonneg_int("--repeats"), default=3, help="timed runs, best kept (default 3)")
+    p.add_argument("--frames", type=argtypes.positive(int, MAX_FRAMES, "frames to render"), default=600,
+                   help="frames to render (default 600)")
+    p.add_argument("--repeats", type=bench_repeats, default=3, help="timed runs, best kept (default 3)")
     p.set_defaults(handler=_bench)
 
 
-def _bench(args, argv) -> int:
+def _bench(args) -> int:
     from robotsim.bench import run_bench
 
-    if args.repeats < 1 or args.frames < 1:
-        raise InputError("must be >= 1", field="--repeats/--frames")
     figures = run_bench(seconds=args.seconds, frames=args.frames, repeats=args.repeats)
-    # The bridge's primitives are measured here too: this file is the composition root.
-    from discretizer.bench import primitive_figures
-
-    figures.update(primitive_figures(repeats=args.repeats))
     if args.json:
         print(json.dumps(figures, indent=2))
     else:
@@ -299,16 +234,6 @@ def _bench(args, argv) -> int:
         print(f"lidar:   {figures['lidar_beams']}-beam scans: numba {figures['lidar_scans_per_s']:.0f}/s, "
               f"pymunk {figures['pymunk_scans_per_s']:.0f}/s ({figures['pymunk_rays_per_s']:.0f} rays/s) "
               f"-> {figures['lidar_scan_speedup_vs_pymunk']:.0f}x")
-        print(f"bridge:  {figures['primitive_episode_steps']} motion primitives ({figures['primitive_sim_s']:.0f} "
-              f"simulated s) in {figures['primitive_episode_wall_s']:.3f} s -> primitives_per_s "
-              f"{figures['primitives_per_s']:.0f} (oracle)")
-        same = figures["lidar_vs_oracle_same_noise"]
-        print(f"         the lidar vacuum (realistic noise, MCL, own dirt belief): primitives_per_s_lidar "
-              f"{figures['primitives_per_s_lidar']:.0f} -> {figures['lidar_vs_oracle']:.2f}x the oracle; at equal "
-              f"noise {same['none']:.2f}x (none), {same['realistic']:.2f}x (realistic)")
-        print(f"localiser: {figures['localiser_particles']} particles x {figures['localiser_beams']} beams, "
-              f"localiser_updates_per_s {figures['localiser_updates_per_s']:.0f} against the plain-Python "
-              f"reference's {figures['localiser_reference_updates_per_s']:.1f} -> {figures['localiser_speedup']:.0f}x")
     return 0
 
 
@@ -321,20 +246,20 @@ def _add_drift(sub) -> None:
                        description="For each noise preset: UMBmark squares (clockwise and counter-clockwise), "
                        "straight 1 m runs and in-place 90-degree turns; report the odometry error "
                        "(E_max,syst, position error per metre, heading error per turn).")
-    p.add_argument("--map", default=None, metavar="FILE",
+    p.add_argument("--map", type=argtypes.in_file, default=None, metavar="FILE",
                    help="room (default the shipped assets/maps/empty_room.yaml)")
-    p.add_argument("--noise", default=",".join(NOISE_NAMES), metavar="PRESETS",
+    p.add_argument("--noise", type=argtypes.name_list(), default=list(NOISE_NAMES), metavar="PRESETS",
                    help=f"comma-separated noise presets (default {','.join(NOISE_NAMES)})")
-    p.add_argument("--side", type=_positive_float("--side"), default=2.4,
+    p.add_argument("--side", type=argtypes.positive(float, MAX_SIDE_M, "metres"), default=2.4,
                    help="side of the UMBmark square in metres (default 2.4, the largest that fits a 4 m room)")
-    p.add_argument("--runs", type=_nonneg_int("--runs"), default=10,
+    p.add_argument("--runs", type=argtypes.positive(int, MAX_DRIFT_RUNS, "runs per measurement"), default=10,
                    help="seeded runs per measurement and direction (default 10; UMBmark itself uses 5)")
-    p.add_argument("--seed", type=_nonneg_int("--seed"), default=0, help="first seed (runs use seed .. seed+runs-1)")
+    p.add_argument("--seed", type=argtypes.seed, default=0, help="first seed (runs use seed .. seed+runs-1; default 0)")
     p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
     p.set_defaults(handler=_drift)
 
 
-def _drift(args, argv) -> int:
+def _drift(args) -> int:
     import platform
 
     from robotsim.bench import repo_map
@@ -343,13 +268,8 @@ def _drift(args, argv) -> int:
     from robotsim.room import load_room
     from robotsim.sim import SimConfig
 
-    if args.runs < 1:
-        raise InputError(f"must be >= 1, got {args.runs}", field="--runs")
-    names = [n.strip() for n in args.noise.split(",") if n.strip()]
-    if not names:
-        raise InputError("needs at least one preset", field="--noise")
     presets = {}
-    for n in names:
+    for n in args.noise:
         try:
             presets[n] = noise_preset(n)
         except InputError as exc:
@@ -362,9 +282,11 @@ def _drift(args, argv) -> int:
     seeds = list(range(args.seed, args.seed + args.runs))
     t0 = time.perf_counter()
     results = {n: measure_drift(room, cfg, seeds, args.side) for n, cfg in presets.items()}
-    record = {"map": room.source, "side_m": args.side, "seeds": seeds, "presets": results,
-              "command": ["robotsim", *argv], "version": __version__, "wall_time_s": time.perf_counter() - t0,
-              "machine": f"{platform.machine()} {os.cpu_count()} cpu, Python {platform.python_version()}"}
+    record = result_record(
+        args, version=__version__, config={"map": room.source, "side_m": args.side, "noise": args.noise,
+                                           "runs": args.runs},
+        seed=args.seed, wall_s=time.perf_counter() - t0, map=room.source, side_m=args.side, seeds=seeds,
+        presets=results, machine=f"{platform.machine()} {os.cpu_count()} cpu, Python {platform.python_version()}")
     if args.json:
         print(json.dumps(record, indent=2))
         return 0
@@ -381,14 +303,3 @@ def _drift(args, argv) -> int:
     print(f"UMBmark square {args.side:g} m (Borenstein & Feng use 4 m; systematic error grows about linearly "
           f"with the side)")
     return 0
-
-
-# ---------------------------------------------------------------- the bridge (transfer, demo)
-
-
-@command
-def _add_bridge(sub) -> None:
-    # This file is a composition root: it alone may reach the bridge, which imports neuromod.
-    from discretizer.cli import add_commands
-
-    add_commands(sub)

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from discretizer.belief import DirtBelief
+from discretizer.cli import main
 from discretizer.env_physics import PhysicsCoverageEnv, sim_robot
 from discretizer.raster import obstacle_cells
 from discretizer.transfer import AgentSpec, transfer
 from robotsim import RobotConfig, load_room
-from robotsim.cli import main
 from robotsim.dirt import DirtConfig, DirtField
 from robotsim.interface import RobotDriver
 

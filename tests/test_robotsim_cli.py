@@ -130,7 +130,7 @@ def test_parser_is_extensible():
 
     @cli.command
     def _add_example(sub):
-        sub.add_parser("extension-example", help="a demo").set_defaults(handler=lambda args, argv: 0)
+        sub.add_parser("extension-example", help="a demo").set_defaults(handler=lambda args: 0)
 
     try:
         assert main(["extension-example"]) == 0

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from robotsim.cli import main
+from discretizer.cli import main
 
 SMALL = ["--episodes", "3", "--steps", "25", "--seed", "1"]
 

@@ -1,0 +1,7 @@
+"""``python -m discretizer``: see discretizer.cli."""
+
+import sys
+
+from discretizer.cli import main
+
+sys.exit(main())
