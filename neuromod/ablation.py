@@ -352,7 +352,8 @@ def run_ablation(genomes: list[tuple[str, Genome, dict]], settings: list[Setting
     write_atomic(out / "ablation.md", markdown)
     write_json(out / "ablation.json", {**meta, "stats": stats, "verdicts": v})
     for column in COLUMNS:
-        ablation_figure(rows, settings, column, out / f"ablation_{column.split('_')[0]}.png")
+        ablation_figure(rows, settings, column, out / f"ablation_{column.split('_')[0]}.png",
+                        labels={a: SHORT[a] for a in ABLATIONS})
     return {"rows": rows, "stats": stats, "verdicts": v, "markdown": markdown, "wall_s": wall}
 
 

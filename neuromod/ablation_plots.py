@@ -9,10 +9,12 @@ import numpy as np
 from neuromod.plots import plt, save_figure
 
 
-def ablation_figure(rows: list[dict], settings, column: str, path: Path) -> None:
-    """One panel per setting; per ablation a box of (ablation - dynamic) over seeds, one colour per genome."""
-    from neuromod.ablation import ABLATIONS, SHORT
+def ablation_figure(rows: list[dict], settings, column: str, path: Path, labels: dict[str, str]) -> None:
+    """One panel per setting; per ablation a box of (ablation - dynamic) over seeds, one colour per genome.
 
+    ``labels`` maps each ablation, in the order drawn, to its short name (the ablation module owns both).
+    """
+    ablations = list(labels)
     genomes = sorted({r["genome"] for r in rows if r["genome"]})
     by = {(r["genome"], r["setting"], r["agent"], r["seed"]): r[column] for r in rows}
     n = len(settings)
@@ -25,10 +27,10 @@ def ablation_figure(rows: list[dict], settings, column: str, path: Path) -> None
         for gi, g in enumerate(genomes):
             seeds = sorted(k[3] for k in by if k[:3] == (g, st.key, "dynamic"))
             data = []
-            for agent in ABLATIONS:
+            for agent in ablations:
                 owner = "" if agent.endswith("grid_best") else g
                 data.append([by[(owner, st.key, agent, s)] - by[(g, st.key, "dynamic", s)] for s in seeds])
-            pos = np.arange(len(ABLATIONS)) + (gi - (len(genomes) - 1) / 2) * width
+            pos = np.arange(len(ablations)) + (gi - (len(genomes) - 1) / 2) * width
             ax.boxplot(data, positions=pos, widths=width * 0.9, patch_artist=True, showfliers=False,
                        boxprops={"facecolor": colors[gi % len(colors)], "alpha": 0.45},
                        medianprops={"color": "black"})
@@ -36,7 +38,7 @@ def ablation_figure(rows: list[dict], settings, column: str, path: Path) -> None
                 ax.plot(np.full(len(d), p), d, ".", color=colors[gi % len(colors)], ms=3)
         ax.axhline(0.0, color="gray", lw=0.8)
         ax.set_title(st.label, fontsize=9)
-        ax.set_xticks(np.arange(len(ABLATIONS)), [SHORT[a] for a in ABLATIONS], rotation=40, ha="right",
+        ax.set_xticks(np.arange(len(ablations)), [labels[a] for a in ablations], rotation=40, ha="right",
                       fontsize=7)
     for ax in axes.flat[n:]:
         ax.set_visible(False)

@@ -1,0 +1,150 @@
+"""The layers hold: basekit under everything, neuromod and robotsim apart, discretizer on top; no import cycles.
+
+Static checks walk every module with ast, lazy imports inside functions
+included; the subprocess checks import each package's modules and run its
+command line's ``--help`` (every subcommand's too) and look at what was loaded.
+"""
+
+import ast
+import pathlib
+import subprocess
+import sys
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+PACKAGES = ("basekit", "neuromod", "robotsim", "discretizer")
+# What each package may import from the others (discretizer is the application layer: all of them).
+ALLOWED = {"basekit": set(), "neuromod": {"basekit"}, "robotsim": {"basekit"},
+           "discretizer": {"basekit", "neuromod", "robotsim"}}
+# The one cycle another branch ("hostile") removes; the lead tightens this to nothing at merge.
+KNOWN_CYCLES = [{"robotsim.room", "robotsim.ros_map"}]
+
+
+def _modules() -> dict[str, pathlib.Path]:
+    mods = {}
+    for pkg in PACKAGES:
+        for path in sorted((ROOT / pkg).glob("*.py")):
+            mods[pkg if path.stem == "__init__" else f"{pkg}.{path.stem}"] = path
+    return mods
+
+
+def _imports(path: pathlib.Path, known: set[str]) -> set[str]:
+    """First-party modules ``path`` imports anywhere (top level or inside functions)."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names = [f"{node.module}.{a.name}" if f"{node.module}.{a.name}" in known else node.module
+                     for a in node.names]
+        else:
+            continue
+        found.update(n for n in names if n.split(".")[0] in PACKAGES)
+    return found
+
+
+def _graph() -> dict[str, set[str]]:
+    mods = _modules()
+    return {name: _imports(path, set(mods)) & set(mods) for name, path in mods.items()}
+
+
+def test_no_package_imports_a_layer_above_or_beside_it():
+    mods = _modules()
+    bad = []
+    for name, path in mods.items():
+        pkg = name.split(".")[0]
+        for target in _imports(path, set(mods)):
+            other = target.split(".")[0]
+            if other != pkg and other not in ALLOWED[pkg]:
+                bad.append(f"{name} imports {target}")
+    assert bad == []
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[set[str]]:
+    """Strongly connected components with more than one module, or a module importing itself (Tarjan)."""
+    index, low, stack, on_stack, out = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = set()
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                comp.add(w)
+                if w == v:
+                    break
+            if len(comp) > 1 or v in graph[v]:
+                out.append(comp)
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_the_cycle_finder_finds_a_cycle():
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [{"a", "b", "c"}]
+    assert _cycles({"a": {"b"}, "b": set()}) == []
+
+
+def test_no_module_imports_another_that_imports_it_back():
+    cycles = _cycles(_graph())
+    assert [c for c in cycles if c not in KNOWN_CYCLES] == []
+
+
+_LOADED = ("import sys\n{body}\n"
+           "bad = sorted(m for m in sys.modules if m.split('.')[0] in {forbidden!r})\n"
+           "print(','.join(bad))\n")
+
+
+def _loaded_modules(body: str, forbidden: tuple[str, ...]) -> str:
+    code = _LOADED.format(body=body, forbidden=forbidden)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
+    return out.stdout.strip()
+
+
+def _help_everywhere(pkg: str) -> str:
+    """Run ``python -m pkg --help`` and every subcommand's ``--help`` in this process."""
+    return (f"import runpy\nfrom {pkg}.cli import build_parser\n"
+            f"commands = list(build_parser()._subparsers._group_actions[0].choices)\n"
+            f"for argv in [['--help']] + [[c, '--help'] for c in commands]:\n"
+            f"    sys.argv = ['{pkg}', *argv]\n"
+            f"    try:\n"
+            f"        runpy.run_module('{pkg}', run_name='__main__', alter_sys=True)\n"
+            f"    except SystemExit:\n"
+            f"        pass\n")
+
+
+@pytest.mark.parametrize("pkg", ["neuromod", "robotsim"])
+def test_a_package_and_its_command_line_load_no_other_layer(pkg):
+    others = tuple(p for p in ("neuromod", "robotsim", "discretizer") if p != pkg)
+    mods = [m for m in _modules() if m.split(".")[0] == pkg and m not in (pkg, f"{pkg}.__main__")]
+    assert _loaded_modules("".join(f"import {m}\n" for m in mods), others) == ""
+    assert _loaded_modules("import io, contextlib\nwith contextlib.redirect_stdout(io.StringIO()):\n" +
+                           "".join("    " + line + "\n" for line in _help_everywhere(pkg).splitlines()),
+                           others) == ""
+
+
+def test_basekit_loads_none_of_the_packages():
+    mods = [m for m in _modules() if m.split(".")[0] == "basekit"]
+    assert _loaded_modules("".join(f"import {m}\n" for m in mods), ("neuromod", "robotsim", "discretizer")) == ""
+
+
+def test_the_hardware_seam_imports_no_simulator():
+    # A real robot's driver implements robotsim.interface without pymunk, numba or OpenCV installed.
+    body = "import robotsim.interface\n"
+    assert _loaded_modules(body, ("pymunk", "numba", "cv2")) == ""
+    code = (f"import sys\n{body}print(','.join(m for m in sys.modules if m.startswith('robotsim.') "
+            "and m != 'robotsim.interface'))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
+    assert out.stdout.strip() == ""
