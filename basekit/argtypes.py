@@ -121,10 +121,11 @@ def choice(known: Callable[[], Sequence[str]]) -> Callable[[str], str]:
     return parse
 
 
-def _check_writable_place(path: Path) -> None:
+def _check_writable_place(text: str) -> Path:
     """Refuse a path the OS would refuse late: empty, under a kernel file system, under a file, read-only."""
-    if not str(path):
-        _fail("must not be empty")
+    if not text.strip():
+        _fail("must not be empty (say '.' for the current folder)")
+    path = Path(text)
     full = Path(os.path.abspath(path))
     for root in REFUSED_ROOTS:
         if full == Path(root) or full.is_relative_to(root):
@@ -137,12 +138,12 @@ def _check_writable_place(path: Path) -> None:
     folder = existing if existing.is_dir() else existing.parent
     if not os.access(folder, os.W_OK | os.X_OK):
         _fail(f"{path}: cannot write in {folder}")
+    return path
 
 
 def out_dir(text: str) -> Path:
     """An output folder: created later if missing, but writable, not a file, not under /proc (checked now)."""
-    path = Path(text)
-    _check_writable_place(path)
+    path = _check_writable_place(text)
     if path.exists() and not path.is_dir():
         _fail(f"{text} exists and is not a folder")
     return path
@@ -154,8 +155,7 @@ out_dir.__name__ = "folder"
 def out_file(suffix: str) -> Callable[[str], Path]:
     """An output file ending in ``suffix`` whose folder can be written (checked now)."""
     def parse(text: str) -> Path:
-        path = Path(text)
-        _check_writable_place(path)
+        path = _check_writable_place(text)
         if not text.lower().endswith(suffix):
             _fail(f"{text} must end in {suffix}")
         if path.is_dir():
@@ -168,7 +168,7 @@ def out_file(suffix: str) -> Callable[[str], Path]:
 
 def in_file(text: str) -> Path:
     """An input file path: not empty (whether it exists is the loader's to say, naming the file)."""
-    if not text:
+    if not text.strip():
         _fail("must not be empty")
     return Path(text)
 
