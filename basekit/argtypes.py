@@ -22,6 +22,7 @@ MAX_SEEDS = 10_000  # seeds per run of a sweep or table (the paper's budgets use
 MAX_WORKERS = 512  # local processes; more only adds start-up cost on any machine we know
 MAX_COUNT = 10**6  # any other count (runs, trials, resamples...) unless a flag says less
 MAX_NUMBER = 1e9  # any other magnitude (seconds, metres, rates...) unless a flag says less
+MAX_VIDEO_SPEEDUP = 10_000.0  # simulated seconds per video second (a day in under 9 s of video)
 REFUSED_ROOTS = ("/proc", "/sys", "/dev")  # kernel file systems: nothing a run writes belongs there
 
 
@@ -72,6 +73,7 @@ unit_float.__doc__ = "A float in [0, 1]."
 seed = non_negative(int, MAX_SEED, "seeds are 32-bit")
 seed_count = positive(int, MAX_SEEDS, "seeds per run")
 workers = positive(int, MAX_WORKERS, "local processes")
+video_speedup = positive(float, MAX_VIDEO_SPEEDUP, "simulated seconds per video second")
 
 
 def name_list(known: Sequence[str] | Callable[[], Sequence[str]] | None = None,

@@ -29,12 +29,8 @@ NOISES = ("none", "mild", "realistic")
 SENSINGS = "discretizer.sensing:SENSING_MODES"
 HONEST_SENSINGS = "discretizer.sensing:HONEST_MODES"
 ESTIMATOR_NAMES = "discretizer.localisation:ESTIMATORS"
-MAX_AGENT_STEPS = 100_000  # primitives per physics run (about 28 simulated hours at 1 s each)
 MAX_TRIALS = 10_000  # kidnap trials per room
-MAX_SPEEDUP = 10_000.0  # simulated seconds per video second (robotsim render's limit too)
 MAX_REPEATS = 100  # timed bench runs
-
-agent_steps = argtypes.positive(int, MAX_AGENT_STEPS, "primitives per run")
 
 
 def _shown(path: Path) -> str:
@@ -50,13 +46,27 @@ def _episodes_arg(p: argparse.ArgumentParser) -> None:
                    help="grid training episodes (default 50)")
 
 
+def _agent_steps(low: int = 1):
+    """Agent steps of a run: primitives in physics and steps per grid episode, so neuromod's limit on the latter."""
+    from neuromod.training import MAX_STEPS
+
+    return argtypes.number(int, low=low, high=MAX_STEPS, limit_reason="steps per run")
+
+
+def _check_budget(args) -> None:
+    """The grid training a transfer runs (episodes x steps) within neuromod's limits, before any work."""
+    from neuromod.training import TrainConfig
+
+    TrainConfig(episodes=args.episodes, steps=args.steps).validate("command line")
+
+
 def _seed_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=argtypes.seed, default=0, help="random seed (default 0)")
 
 
 def _common(p: argparse.ArgumentParser) -> None:
     _episodes_arg(p)
-    p.add_argument("--steps", type=agent_steps, default=200, help="agent steps (primitives) per run (default 200)")
+    p.add_argument("--steps", type=_agent_steps(), default=200, help="agent steps (primitives) per run (default 200)")
     _seed_arg(p)
     p.add_argument("--noise", choices=NOISES, default="none", help="physics noise preset")
     _sensing_flags(p)
@@ -66,8 +76,8 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="classic controllers to run beside the agent (comma-separated, or 'none')")
     p.add_argument("--video", type=argtypes.out_file(".mp4"), default=None, metavar="MP4",
                    help="also render the physics run to this H.264 file")
-    p.add_argument("--speedup", type=argtypes.positive(float, MAX_SPEEDUP, "simulated seconds per video second"),
-                   default=8.0, help="simulated seconds per second of video (default 8)")
+    p.add_argument("--speedup", type=argtypes.video_speedup, default=8.0,
+                   help="simulated seconds per second of video (default 8)")
 
 
 def _sensing_flags(p: argparse.ArgumentParser) -> None:
@@ -129,7 +139,7 @@ def add_commands(sub) -> None:
     p.add_argument("--gamma", type=argtypes.unit_float, default=None)
     p.add_argument("--lam", type=argtypes.unit_float, default=None)
     _common(p)
-    p.add_argument("--kidnap-at", type=argtypes.non_negative(int, MAX_AGENT_STEPS), default=None, metavar="STEP",
+    p.add_argument("--kidnap-at", type=_agent_steps(low=0), default=None, metavar="STEP",
                    help="before this step, carry the robot to a random free pose >= 1 m away without telling it")
     p.add_argument("--record", type=argtypes.out_file(".npz"), default=None, metavar="NPZ",
                    help="record the physics run's sensor log here (robotsim.sensorlog, docs/SENSORLOG.md)")
@@ -160,9 +170,9 @@ def _add_kidnap_table(sub) -> None:
                    help="seeded trials per room (seeds 0..N-1)")
     p.add_argument("--noise", choices=NOISES, default="realistic")
     p.add_argument("--sensing", type=_choice(HONEST_SENSINGS), default="lidar")
-    p.add_argument("--steps", type=agent_steps, default=30, help="primitives per trial")
-    p.add_argument("--kidnap-at", type=argtypes.non_negative(int, MAX_AGENT_STEPS), default=8, metavar="STEP")
-    p.add_argument("--within", type=agent_steps, default=10,
+    p.add_argument("--steps", type=_agent_steps(), default=30, help="primitives per trial")
+    p.add_argument("--kidnap-at", type=_agent_steps(low=0), default=8, metavar="STEP")
+    p.add_argument("--within", type=_agent_steps(), default=10,
                    help="a trial succeeds when the estimate is back within 5 cm after at most this many primitives")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     _out_arg(p, "writes kidnap.md and kidnap.json")
@@ -279,7 +289,7 @@ def _add_table(sub) -> None:
     p.add_argument("--estimator", type=_choice(ESTIMATOR_NAMES), default="mcl",
                    help="how the honest robots localise (mcl, odometry)")
     _episodes_arg(p)
-    p.add_argument("--steps", type=agent_steps, default=200, help="agent steps (primitives) per run (default 200)")
+    p.add_argument("--steps", type=_agent_steps(), default=200, help="agent steps (primitives) per run (default 200)")
     _seed_arg(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     _out_arg(p, "writes table.md and table.json")
@@ -296,6 +306,7 @@ def _table(args) -> int:
     maps = args.maps
     noises = args.noises
     sensings = args.sensings if args.sensings is not None else list(_known(SENSINGS))
+    _check_budget(args)
     for m in maps:
         load_room(m)
     spec = _spec(args)
@@ -422,6 +433,7 @@ def _run(args) -> int:
     from robotsim.room import load_room
 
     t0 = time.perf_counter()
+    _check_budget(args)
     load_room(str(args.map))  # a bad room fails here, before anything is written
     spec = _spec(args)
     q = _load_q(args.q_table) if args.q_table else None

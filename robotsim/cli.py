@@ -28,7 +28,6 @@ NOISE_NAMES = ("none", "mild", "realistic")
 MAX_EPISODE_S = 86_400.0  # one simulated day; the shipped runs use 600 s
 MAX_FRAME_SIZE = 4096  # pixels per side of a video frame
 MAX_FPS = 240.0
-MAX_SPEEDUP = 10_000.0  # simulated seconds per video second
 MAX_FRAMES = 1_000_000  # frames a bench may render
 MAX_REPEATS = 100  # timed bench runs
 MAX_SIDE_M = 100.0  # UMBmark square side
@@ -36,7 +35,6 @@ MAX_DRIFT_RUNS = 1000
 
 episode_seconds = argtypes.positive(float, MAX_EPISODE_S, "one simulated day")
 bench_repeats = argtypes.positive(int, MAX_REPEATS, "timed runs")
-video_speedup = argtypes.positive(float, MAX_SPEEDUP, "simulated seconds per video second")
 
 _COMMANDS: list[Callable] = []
 
@@ -166,7 +164,7 @@ def _add_render(sub) -> None:
     p = sub.add_parser("render", help="run one episode and write a top-down H.264 MP4",
                        description="Run one episode and encode it as a browser-playable H.264 MP4.")
     add_episode_args(p)
-    p.add_argument("--speedup", type=video_speedup, default=10.0,
+    p.add_argument("--speedup", type=argtypes.video_speedup, default=10.0,
                    help="simulated seconds per video second (default 10: 10 min -> 1 min clip)")
     p.add_argument("--fps", type=argtypes.positive(float, MAX_FPS, "video frames per second"), default=30.0,
                    help="video frame rate (default 30)")

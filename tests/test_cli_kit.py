@@ -83,7 +83,8 @@ def _cases(f, out):
     ]
 
 
-@pytest.mark.parametrize("case", range(15))
+@pytest.mark.parametrize("case", range(len(_cases({k: Path(k) for k in ("undecodable", "genome", "folder",
+                                                                         "missing")}, Path("out")))))
 def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, monkeypatch, bad_files, case):
     monkeypatch.chdir(tmp_path)
     out = tmp_path / "out"
@@ -182,8 +183,7 @@ def test_result_records_have_one_shape(tmp_path, capsys):
 
 
 def _hostile(tmp_path):
-    a_file = tmp_path / "plain.txt"
-    a_file.write_text("x")
+    a_file = tmp_path / "plain.txt"  # the test writes it
     train = ["train", "--obstacles", "3", "--alpha", "1", "--gamma", "1", "--lam", "1"]
     out = ["--out", str(tmp_path / "out")]
     run_ = ["run", "--map", FURNISHED, "--controller", "bounce"]
@@ -213,6 +213,7 @@ def _hostile(tmp_path):
         ("discretizer", transfer + ["--speedup", "inf"] + out, ["--speedup", "finite"]),
         ("discretizer", transfer + ["--steps", "1000000000000"] + out, ["--steps", "100000"]),
         ("discretizer", transfer + ["--episodes", "1000000000"] + out, ["--episodes", "100000"]),
+        ("discretizer", transfer + ["--episodes", "100000", "--steps", "100000"] + out, ["steps", "10000000"]),
         ("discretizer", transfer + ["--controllers", ""] + out, ["--controllers", "at least"]),
         ("discretizer", transfer + ["--video", "/proc/v.mp4"] + out, ["--video", "/proc"]),
         ("discretizer", transfer + ["--record", str(a_file / "log.npz")] + out, ["--record", "is a file"]),
@@ -223,9 +224,10 @@ def _hostile(tmp_path):
     ]
 
 
-@pytest.mark.parametrize("case", range(28))
+@pytest.mark.parametrize("case", range(len(_hostile(Path("tmp")))))
 def test_hostile_flags_are_refused_when_parsed(tmp_path, capsys, monkeypatch, case):
     monkeypatch.chdir(tmp_path)  # where an empty --out would write
+    (tmp_path / "plain.txt").write_text("x")
     prog, argv, needles = _hostile(tmp_path)[case]
     before = sorted(tmp_path.iterdir())
     assert MAIN[prog](argv) == 2
