@@ -22,8 +22,13 @@ MAX_SEEDS = 10_000  # seeds per run of a sweep or table (the paper's budgets use
 MAX_WORKERS = 512  # local processes; more only adds start-up cost on any machine we know
 MAX_COUNT = 10**6  # any other count (runs, trials, resamples...) unless a flag says less
 MAX_NUMBER = 1e9  # any other magnitude (seconds, metres, rates...) unless a flag says less
+MAX_REPEATS = 100  # timed runs of a benchmark, the best kept
 MAX_VIDEO_SPEEDUP = 10_000.0  # simulated seconds per video second (a day in under 9 s of video)
 REFUSED_ROOTS = ("/proc", "/sys", "/dev")  # kernel file systems: nothing a run writes belongs there
+
+
+def _shown(value: float) -> str:
+    return str(value) if isinstance(value, int) else f"{value:g}"
 
 
 def _fail(message: str):
@@ -48,10 +53,10 @@ def number(kind=float, *, low: float | None = None, low_open: bool = False, high
     def parse(text: str):
         value = _parse(text, kind)
         if low is not None and (value <= low if low_open else value < low):
-            _fail(f"must be {'>' if low_open else '>='} {low:g}, got {text}")
+            _fail(f"must be {'>' if low_open else '>='} {_shown(low)}, got {text}")
         if value > high:
             why = f" ({limit_reason})" if limit_reason else ""
-            _fail(f"must be at most {high:g}{why}; the limits are listed in {LIMITS_DOC}, got {text}")
+            _fail(f"must be at most {_shown(high)}{why}; the limits are listed in {LIMITS_DOC}, got {text}")
         return value
 
     parse.__name__ = "integer" if kind is int else "number"
@@ -73,6 +78,7 @@ unit_float.__doc__ = "A float in [0, 1]."
 seed = non_negative(int, MAX_SEED, "seeds are 32-bit")
 seed_count = positive(int, MAX_SEEDS, "seeds per run")
 workers = positive(int, MAX_WORKERS, "local processes")
+bench_repeats = positive(int, MAX_REPEATS, "timed runs")
 video_speedup = positive(float, MAX_VIDEO_SPEEDUP, "simulated seconds per video second")
 
 

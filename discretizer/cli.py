@@ -30,7 +30,6 @@ SENSINGS = "discretizer.sensing:SENSING_MODES"
 HONEST_SENSINGS = "discretizer.sensing:HONEST_MODES"
 ESTIMATOR_NAMES = "discretizer.localisation:ESTIMATORS"
 MAX_TRIALS = 10_000  # kidnap trials per room
-MAX_REPEATS = 100  # timed bench runs
 
 
 def _shown(path: Path) -> str:
@@ -530,7 +529,7 @@ def _add_bench(sub) -> None:
                        "the localiser's weighting kernel against its plain-Python reference; and, as a same-run "
                        "reference for this machine's speed, the simulator's physics real-time factor.")
     p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
-    p.add_argument("--repeats", type=argtypes.positive(int, MAX_REPEATS, "timed runs"), default=3,
+    p.add_argument("--repeats", type=argtypes.bench_repeats, default=3,
                    help="timed runs, best kept (default 3)")
     p.add_argument("--seconds", type=argtypes.positive(float, 3600.0, "simulated seconds of the physics reference"),
                    default=60.0, help="simulated seconds of the physics reference run (default 60)")

@@ -29,12 +29,10 @@ MAX_EPISODE_S = 86_400.0  # one simulated day; the shipped runs use 600 s
 MAX_FRAME_SIZE = 4096  # pixels per side of a video frame
 MAX_FPS = 240.0
 MAX_FRAMES = 1_000_000  # frames a bench may render
-MAX_REPEATS = 100  # timed bench runs
 MAX_SIDE_M = 100.0  # UMBmark square side
 MAX_DRIFT_RUNS = 1000
 
 episode_seconds = argtypes.positive(float, MAX_EPISODE_S, "one simulated day")
-bench_repeats = argtypes.positive(int, MAX_REPEATS, "timed runs")
 
 _COMMANDS: list[Callable] = []
 
@@ -212,7 +210,7 @@ def _add_bench(sub) -> None:
                    help="simulated seconds per physics run (default 600)")
     p.add_argument("--frames", type=argtypes.positive(int, MAX_FRAMES, "frames to render"), default=600,
                    help="frames to render (default 600)")
-    p.add_argument("--repeats", type=bench_repeats, default=3, help="timed runs, best kept (default 3)")
+    p.add_argument("--repeats", type=argtypes.bench_repeats, default=3, help="timed runs, best kept (default 3)")
     p.set_defaults(handler=_bench)
 
 

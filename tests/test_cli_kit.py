@@ -192,7 +192,7 @@ def _hostile(tmp_path):
         ("neuromod", train + ["--steps", "1000000000000"] + out, ["--steps", "100000"]),
         ("neuromod", train + ["--episodes", "100000", "--steps", "100000"] + out, ["steps", "10000000"]),
         ("neuromod", train + ["--q-init", "nan"] + out, ["--q-init", "finite"]),
-        ("neuromod", train + ["--seed", str(2**64)] + out, ["--seed", "4.29497e+09"]),
+        ("neuromod", train + ["--seed", str(2**64)] + out, ["--seed", "4294967295"]),
         ("neuromod", train + ["--out", ""], ["--out", "empty"]),
         ("neuromod", train + ["--out", "/proc/self/runs"], ["--out", "/proc"]),
         ("neuromod", train + ["--out", str(a_file / "runs")], ["--out", "plain.txt", "is a file"]),
