@@ -337,13 +337,13 @@ def run_ablation(genomes: list[tuple[str, Genome, dict]], settings: list[Setting
                                        progress=progress) for r in chunk]
     stats = compare_all(rows, seed, n_boot)
     wall = time.perf_counter() - t0
-    meta = {"version": __version__, "command": command, "started": started, "seed": seed,
-            "eval_seeds": eval_seeds, "selection_seeds": selection_seeds, "bootstrap": n_boot,
-            "train": cfg.to_dict(), "settings": [{"key": st.key, "label": st.label, **asdict(st.world)}
+    meta = {"version": __version__, "command": command, "config": cfg.to_dict(), "seed": seed, "wall_s": wall,
+            "started": started, "eval_seeds": eval_seeds, "selection_seeds": selection_seeds, "bootstrap": n_boot,
+            "settings": [{"key": st.key, "label": st.label, **asdict(st.world)}
                                                  for st in settings],
             "genomes": {name: rec for name, _, rec in genomes}, "fixed_baselines": chosen,
             "extended_values": list(EXTENDED_VALUES), "paper_values": list(DEFAULT_VALUES),
-            "wall_s": wall, "selection_wall_s": t_select, "workers": workers, "scheduler": scheduler,
+            "selection_wall_s": t_select, "workers": workers, "scheduler": scheduler,
             "machine": _machine()}
     v = verdicts(stats)
     out.mkdir(parents=True, exist_ok=True)

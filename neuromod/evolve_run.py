@@ -279,10 +279,9 @@ def run_evolution(spec: EvolveSpec, out, pool, resume: bool = False, progress: b
         generalist = select_generalist(spec, runs, pool, started, command)
         write_atomic(out / GENERALIST_FILE, json.dumps(generalist, indent=2) + "\n")
         result["generalist"] = {"file": GENERALIST_FILE, **generalist["meta"]["selection"]}
-    record = {"version": __version__, "seed": spec.seed, "started": started, "config": config,
-              "command": command, **result,
-              "timing": {"wall_s_this_call": time.perf_counter() - t0,
-                         "finished": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}}
+    record = {"version": __version__, "command": command, "config": config, "seed": spec.seed,
+              "wall_s": time.perf_counter() - t0, "started": started, **result,
+              "timing": {"finished": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}}
     write_json(out / "result.json", record)
     return record
 

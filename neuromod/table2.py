@@ -200,11 +200,9 @@ def run_table2(out, budget: Budget = Budget(), seed: int = 0, workers: int | Non
     fitness_figure(curves, out / "fitness_generations.png")
 
     scenarios = {str(n): scenarios_for(n, cfg.scenarios).describe() for n in SETTINGS}
-    meta = {"version": __version__, "seed": seed, "budget": budget.to_dict(), "baseline": baseline,
-            "train": cfg.to_dict(),
-            "scenarios": scenarios,
-            "strategy": strategy.to_dict(), "wall_s": wall, "workers": workers, "scheduler": scheduler,
-            "machine": _machine(), "command": command}
+    meta = {"version": __version__, "command": command, "config": cfg.to_dict(), "seed": seed, "wall_s": wall,
+            "budget": budget.to_dict(), "baseline": baseline, "scenarios": scenarios,
+            "strategy": strategy.to_dict(), "workers": workers, "scheduler": scheduler, "machine": _machine()}
     heldout_rows, heldout_stats = _summarise_held_out(heldout)
     markdown = _markdown(rows, stats, meta) + _markdown_held_out(heldout_rows, heldout_stats, meta)
     write_atomic(out / "table2.csv", _csv(rows))

@@ -156,6 +156,7 @@ def test_cli_end_to_end_and_on_dask(tmp_path, capsys):
     assert main(args + ["--workers", "1", "--out", str(tmp_path / "a")]) == 0
     out = tmp_path / "a"
     data = json.loads((out / "ablation.json").read_text())
+    assert list(data)[:5] == ["version", "command", "config", "seed", "wall_s"]  # the one record shape
     assert data["eval_seeds"] == [5000, 5001, 5002] and data["selection_seeds"] == [6000]
     assert len(data["stats"]) == 2 * len(ABLATIONS) and len(data["verdicts"]) == 2
     ext = data["fixed_baselines"]["obstacles30_torus"]["extended_grid_best"]["params"]

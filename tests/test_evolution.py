@@ -199,7 +199,7 @@ def _spec(generations=4, **kw):
 
 
 def _strip(record):
-    return {k: v for k, v in record.items() if k not in ("timing", "started")}
+    return {k: v for k, v in record.items() if k not in ("timing", "started", "wall_s")}
 
 
 def test_kill_and_resume_is_identical(tmp_path):
@@ -240,6 +240,8 @@ def test_cli_evolve_and_refused_resume(tmp_path, capsys):
     assert main(base + ["--out", str(out)]) == 0
     result = json.loads((out / "result.json").read_text())
     assert len(result["runs"]) == 2 and result["seed"] == 3
+    assert list(result)[:5] == ["version", "command", "config", "seed", "wall_s"]  # the one record shape
+    assert result["command"] == ["neuromod", *base, "--out", str(out)]
     assert Genome.from_json(out / "run_01" / "best_genome.json").size >= 8
     snapshot = (out / "checkpoint.json").read_bytes()
     capsys.readouterr()

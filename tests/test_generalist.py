@@ -22,7 +22,7 @@ def _spec(k=1, generations=3, **kw):
 
 
 def _strip(record):
-    return {k: v for k, v in record.items() if k not in ("timing", "started")}
+    return {k: v for k, v in record.items() if k not in ("timing", "started", "wall_s")}
 
 
 def test_one_task_per_eval_is_the_papers_loop(tmp_path):

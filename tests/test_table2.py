@@ -23,6 +23,7 @@ def test_table2_quick_end_to_end(tmp_path, capsys):
     out = tmp_path / "t2"
     assert main(["table2", "--out", str(out), "--quick", "--workers", "1", "--quiet"]) == 0
     data = json.loads((out / "table2.json").read_text())
+    assert list(data)[:5] == ["version", "command", "config", "seed", "wall_s"]  # the one record shape
     rows = data["rows"]
     assert [(r["obstacles"], r["type"]) for r in rows] == [(0, "RL"), (0, "GRN"), (30, "RL"), (30, "GRN")]
     for r in rows:
