@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import io
+import os
 import signal
 import sys
 from contextlib import contextmanager
@@ -68,20 +69,54 @@ def error_line(exc: BaseException) -> str:
     return str(exc)
 
 
+# Python callbacks that C code calls through cffi print and drop any exception raised in them, so a
+# stop signal that lands inside one is tried again a millisecond later, outside it.
+SWALLOWING_CALLBACKS = ("pymunk._callbacks",)
+
+
+def _in_swallowing_callback(frame) -> bool:
+    while frame is not None:
+        if frame.f_globals.get("__name__") in SWALLOWING_CALLBACKS:
+            return True
+        frame = frame.f_back
+    return False
+
+
 @contextmanager
-def _sigterm_raises():
-    def on_term(signum, frame):
-        raise Terminated()
+def _stop_signals():
+    """SIGINT raises KeyboardInterrupt and SIGTERM :class:`Terminated`, in this process only.
+
+    A forked worker inherits the handlers; there the signal does what it did before (the default action).
+    """
+    owner = os.getpid()
+    pending: list[int] = []
+
+    def stop(signum, frame):
+        if signum == signal.SIGALRM:
+            if not pending:
+                return
+            signum = pending.pop()
+        if os.getpid() != owner:
+            signal.signal(signum, signal.default_int_handler if signum == signal.SIGINT else signal.SIG_DFL)
+            os.kill(os.getpid(), signum)
+            return
+        if _in_swallowing_callback(frame):
+            pending.append(signum)
+            signal.setitimer(signal.ITIMER_REAL, 0.001)
+            return
+        raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
 
     try:
-        previous = signal.signal(signal.SIGTERM, on_term)
+        previous = {s: signal.signal(s, stop) for s in (signal.SIGTERM, signal.SIGINT, signal.SIGALRM)}
     except ValueError:  # not the main thread: leave signals to whoever owns it
         yield
         return
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 def run(build_parser: Callable[[], argparse.ArgumentParser], argv: list[str] | None = None) -> int:
@@ -91,7 +126,7 @@ def run(build_parser: Callable[[], argparse.ArgumentParser], argv: list[str] | N
     (``[prog, *argv]``, the ``command`` of its result record).
     """
     argv = list(sys.argv[1:] if argv is None else argv)
-    with _sigterm_raises():
+    with _stop_signals():
         try:
             parser = build_parser()
             args = parser.parse_args(argv)

@@ -374,12 +374,7 @@ def _spec(args):
     if args.genome:
         from neuromod.grn import Genome
 
-        try:
-            return AgentSpec(genome=Genome.from_json(args.genome))
-        except InputError as err:
-            raise InputError(str(err)) from None
-        except OSError as err:
-            raise InputError(f"cannot read genome ({err.strerror})", args.genome, "--genome") from None
+        return AgentSpec(genome=Genome.from_json(args.genome))
     if args.q_table:
         return None
     if args.gamma is None or args.lam is None:

@@ -281,3 +281,43 @@ def test_every_train_config_field_is_a_flag():
     sub = build_parser()._subparsers._group_actions[0].choices["train"]
     dests = {a.dest for a in sub._actions}
     assert {f.name for f in fields(TrainConfig)} <= dests
+
+
+def test_sigterm_stops_a_long_run_with_one_line_and_no_output(tmp_path):
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "robotsim", "run", "--map", FURNISHED, "--controller", "bounce",
+                             "--seconds", "86400", "--out", str(out)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    try:
+        with pytest.raises(subprocess.TimeoutExpired):
+            proc.wait(timeout=4)  # well into the simulated day (it takes minutes)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 143 and err == "error: terminated\n"
+    assert not out.exists()
+
+
+def test_a_stop_signal_inside_a_swallowing_callback_is_not_lost(capsys):
+    # cffi prints and drops an exception raised in a callback from C; the wrapper retries outside it.
+    swallowed = []
+    callback_globals = {"__name__": "pymunk._callbacks", "os": os, "signal": signal, "swallowed": swallowed}
+    exec("def callback():\n"
+         "    try:\n"
+         "        os.kill(os.getpid(), signal.SIGTERM)\n"
+         "        for _ in range(10000):\n"
+         "            pass\n"
+         "    except BaseException as exc:\n"
+         "        swallowed.append(exc)\n", callback_globals)
+
+    def handler(args):
+        callback_globals["callback"]()
+        for _ in range(1000):
+            signal.sigtimedwait([], 0.001)  # outside the callback the retried signal stops the run
+        return 0
+
+    assert run(_parser_with(handler), []) == 143
+    assert swallowed == [] and _one_line(capsys) == "error: terminated"
