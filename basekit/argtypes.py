@@ -174,6 +174,16 @@ def out_file(suffix: str) -> Callable[[str], Path]:
     return parse
 
 
+def text(value: str) -> str:
+    """A non-empty string (an address, a name)."""
+    if not value.strip():
+        _fail("must not be empty")
+    return value
+
+
+text.__name__ = "text"
+
+
 def in_file(text: str) -> Path:
     """An input file path: not empty (whether it exists is the loader's to say, naming the file)."""
     if not text.strip():

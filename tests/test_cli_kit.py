@@ -201,6 +201,7 @@ def _hostile(tmp_path):
         ("neuromod", ["sweep", "--obstacles", "0", "--seeds", "1", "--workers", "100000"] + out,
          ["--workers", "512"]),
         ("neuromod", ["evolve", "--obstacles", "0", "--population", "10000000"] + out, ["--population", "10000"]),
+        ("neuromod", ["sweep", "--obstacles", "0", "--seeds", "1", "--scheduler", ""] + out, ["--scheduler", "empty"]),
         ("neuromod", ["ablation", "--obstacles", ""] + out, ["--obstacles", "at least"]),
         ("robotsim", run_ + ["--seconds", "1e308"] + out, ["--seconds", "86400"]),
         ("robotsim", run_ + ["--seconds", "inf"] + out, ["--seconds", "finite"]),
