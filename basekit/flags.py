@@ -25,7 +25,7 @@ def add_config_args(parser: argparse.ArgumentParser, cls, defaults: dict | None 
                     skip: tuple[str, ...] = ()) -> None:
     """One flag per field of dataclass ``cls`` that carries :func:`config_flag` metadata.
 
-    ``defaults`` overrides a field's default for this command (the default shown in the help).
+    ``defaults`` overrides a field's default for this command (shown in the help unless None: "not set").
     """
     base = cls()
     for f in dataclasses.fields(cls):
@@ -35,8 +35,8 @@ def add_config_args(parser: argparse.ArgumentParser, cls, defaults: dict | None 
         default = (defaults or {}).get(f.name, getattr(base, f.name))
         flag = meta["flag"] or "--" + f.name.replace("_", "-")
         kwargs = {k: meta[k] for k in ("type", "choices", "metavar") if meta[k] is not None}
-        parser.add_argument(flag, dest=f.name, default=default, help=f"{meta['help']} (default {default})",
-                            **kwargs)
+        shown = "" if default is None else f" (default {default})"
+        parser.add_argument(flag, dest=f.name, default=default, help=meta["help"] + shown, **kwargs)
 
 
 def config_from_args(cls, args, **overrides):

@@ -10,6 +10,7 @@ import time
 
 from basekit import argtypes
 from basekit.errors import InputError
+from basekit.flags import add_config_args, config_from_args
 from neuromod.cli_args import (
     add_out_arg,
     add_pool_args,
@@ -23,25 +24,21 @@ from neuromod.cli_args import (
 )
 
 MAX_RUNS = 1000  # independent evolution runs (the paper: 25)
-MAX_GENERATIONS = 10_000  # the paper: 50
-MAX_POPULATION = 10_000  # the paper: 50
 MAX_TASKS_PER_EVAL = 100  # maps and agent streams per genome and generation
 MAX_BOOTSTRAP = 1_000_000  # resamples per interval
 
 runs_count = argtypes.positive(int, MAX_RUNS, "independent runs")
-generations_count = argtypes.non_negative(int, MAX_GENERATIONS, "generations")
-population_count = argtypes.positive(int, MAX_POPULATION, "parents")
 
 
 def add_commands(sub) -> None:
+    from neuromod.evolution import StrategyParams
+
     p = sub.add_parser("evolve", help="evolve neuromodulatory GRNs (section VII), checkpointed and resumable",
                        description="Evolve GRNs that set SARSA(lambda)'s alpha, gamma, lambda. Run r trains on "
                        "env seed r (its random map and agent stream); --map-seed pins one map for all runs.")
     add_world_args(p, obstacles_choices=(0, 30))
     p.add_argument("--runs", type=runs_count, default=25, help="independent runs (default 25)")
-    p.add_argument("--generations", type=generations_count, default=50,
-                   help="generations after the initial one (default 50)")
-    p.add_argument("--population", type=population_count, default=50, help="parents (default 50)")
+    add_config_args(p, StrategyParams)
     p.add_argument("--tasks-per-eval", type=argtypes.positive(int, MAX_TASKS_PER_EVAL, "tasks per genome"), default=1,
                    metavar="K",
                    help="score every genome on K maps and agent streams, the same K for a whole generation "
@@ -66,10 +63,8 @@ def add_commands(sub) -> None:
                    "({0, 0.1, ..., 1}, 1331 triples), beside the paper's RL row")
     add_seed_arg(p, "evolution seed")
     p.add_argument("--runs", type=runs_count, default=None, help="seeds per setting (default 25)")
-    p.add_argument("--generations", type=generations_count, default=None,
-                   help="evolution generations (default 50)")
-    p.add_argument("--population", type=population_count, default=None,
-                   help="evolution population (default 50)")
+    # The same flags as evolve's; left unset they keep the budget's values (the paper's, or --quick's).
+    add_config_args(p, StrategyParams, defaults={"population": None, "generations": None})
     add_pool_args(p)
     p.set_defaults(handler=cmd_table2)
 
@@ -119,7 +114,6 @@ def add_commands(sub) -> None:
 
 
 def cmd_evolve(args) -> int:
-    from neuromod.evolution import StrategyParams
     from neuromod.evolve_run import EvolveSpec, run_evolution
     from neuromod.parallel import executor
     from neuromod.sweep import World
@@ -137,7 +131,9 @@ def cmd_evolve(args) -> int:
         world = World(map_file=str(args.map))
     else:
         world = World(n_obstacles=args.obstacles, wrap=not args.walled, placement=args.placement)
-    strategy = StrategyParams(population=args.population, generations=args.generations).validate("command line")
+    from neuromod.evolution import StrategyParams
+
+    strategy = config_from_args(StrategyParams, args).validate("command line")
     spec = EvolveSpec(world=world, seed=args.seed, runs=args.runs, map_seed=args.map_seed,
                       strategy=strategy, cfg=cfg, tasks_per_eval=args.tasks_per_eval).validate()
     t0 = time.perf_counter()

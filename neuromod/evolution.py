@@ -17,12 +17,14 @@ places where this deliberately differs).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from functools import lru_cache
 
 import numpy as np
 
+from basekit.argtypes import non_negative, positive
 from basekit.errors import InputError
+from basekit.flags import config_flag
 from neuromod.grn import (
     BETA_RANGE,
     DELTA_RANGE,
@@ -45,12 +47,19 @@ WARMUP_STEPS = 50  # the paper: "run with no inputs for 50 steps" before use
 STEPS_PER_ACTION = 5  # Table I
 
 
+MAX_POPULATION = 10_000  # parents (the paper: 50)
+MAX_GENERATIONS = 10_000  # the paper: 50
+
+
 @dataclass(frozen=True)
 class StrategyParams:
-    """The evolution strategy's constants (Table I and GRNEAT's defaults)."""
+    """The evolution strategy's constants (Table I and GRNEAT's defaults); the first two are flags (basekit.flags)."""
 
-    population: int = 50  # parents, each making one child per generation (Table I)
-    generations: int = 50  # generations after the initial one (Table I)
+    population: int = field(default=50, metadata=config_flag(
+        "parents, each making one child per generation (Table I)",
+        positive(int, MAX_POPULATION, "parents")))
+    generations: int = field(default=50, metadata=config_flag(
+        "generations after the initial one (Table I)", non_negative(int, MAX_GENERATIONS, "generations")))
     p_crossover: float = 0.25  # a child is a crossover with this probability, else a mutation (GRNEAT)
     tournament: int = 7  # size of the tournament that picks the crossover partner (Table I)
     p_add: float = 0.5  # mutation: add a random regulatory gene (GRNEAT)
@@ -71,6 +80,10 @@ class StrategyParams:
             raise InputError(f"must be at least 2, got {self.population}", source, "population")
         if not (isinstance(self.generations, int) and self.generations >= 0):
             raise InputError(f"must be a non-negative integer, got {self.generations!r}", source, "generations")
+        for name, limit in (("population", MAX_POPULATION), ("generations", MAX_GENERATIONS)):
+            if getattr(self, name) > limit:
+                raise InputError(f"must be at most {limit} (docs/LIMITS_FLAGS.md), got {getattr(self, name)}",
+                                 source, name)
         for name in ("p_crossover", "stable_fraction", "align_threshold"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise InputError(f"must be in [0, 1], got {getattr(self, name)!r}", source, name)
