@@ -135,8 +135,8 @@ def cmd_choices(args) -> int:
     with executor(args.workers, args.scheduler) as pool:
         rows = run_choices(cfg, seeds, pool, progress=not args.quiet)
     table = choices_markdown(rows)
-    write_json(out / "choices.json", result_record(args, version=__version__, config=cfg.to_dict(), seed=0,
-                                                   wall_s=time.perf_counter() - t0, seeds=seeds, rows=rows))
+    write_json(out / "choices.json", result_record(args, version=__version__, config=cfg.to_dict(), seed=seeds,
+                                                   wall_s=time.perf_counter() - t0, rows=rows))
     write_atomic(out / "choices.md", table)
     print(table)
     print(f"{time.perf_counter() - t0:.0f} s -> {out}/choices.md")
