@@ -19,9 +19,10 @@ from pathlib import Path
 from basekit import argtypes
 from basekit.cli import build, result_record, run
 from basekit.errors import InputError
+from discretizer.report import MAPS_DIR, TABLE_KEYS, format_table, kidnap_markdown, score_text, table_markdown
 
 DEFAULT_GENOME = Path(__file__).resolve().parent.parent / "assets" / "genomes" / "best_obstacles30.json"
-DEFAULT_ROOM = Path(__file__).resolve().parent.parent / "assets" / "maps" / "furnished.yaml"
+DEFAULT_ROOM = MAPS_DIR / "furnished.yaml"
 CONTROLLER_NAMES = ("bounce", "spiral", "wall", "boustrophedon")
 TABLE_ROOMS = ("empty_room", "room30_a", "room30_b", "room30_c", "furnished", "ros/room")
 NOISES = ("none", "mild", "realistic")
@@ -211,11 +212,7 @@ def _kidnap_table(args) -> int:
         rows.append({"map": m, "trials": trials, "recovered": sum(1 for b in back if b is not None and
                                                                    b <= args.within),
                      "primitives_to_recover": back})
-    lines = [f"| room | recovered within {args.within} primitives | primitives to recover, per seed |", "|---|---|---|"]
-    for r in rows:
-        per_seed = ", ".join("never" if b is None else str(b) for b in r["primitives_to_recover"])
-        lines.append(f"| {_room_name(r['map'])} | {r['recovered']} / {args.trials} | {per_seed} |")
-    table = "\n".join(lines) + "\n"
+    table = kidnap_markdown(rows, args.within, args.trials)
     config = {"maps": maps, "trials": args.trials, "noise": args.noise, "sensing": args.sensing, "steps": args.steps,
               "kidnap_at": args.kidnap_at, "within": args.within}
     write_json(out / "kidnap.json", result_record(args, version=_version(), config=config,
@@ -337,37 +334,6 @@ def _table(args) -> int:
     return 0
 
 
-def _room_name(path: str) -> str:
-    """A shipped room by its place under assets/maps (ros/room), any other by its file name."""
-    p = Path(path).resolve()
-    maps = DEFAULT_ROOM.parent
-    return p.relative_to(maps).with_suffix("").as_posix() if p.is_relative_to(maps) else p.stem
-
-
-TABLE_KEYS = ("map", "noise", "sensing", "estimator", "learn_online", "transfer_ratio", "primitive_success_rate",
-              "blocked", "mean_position_error_m", "localisation_error_mean_m", "localisation_error_p95_m",
-              "belief_accuracy", "recoveries", "steps_in_wrong_cell", "wall_s")
-
-
-def table_markdown(rows) -> str:
-    lines = ["| room | noise | sensing | agent | grid cells cleaned | physics cells cleaned | transfer ratio "
-             "| primitive success | localisation error mean / p95 | belief accuracy | recoveries | steps in wrong cell "
-             "| bounce | boustrophedon | wall | spiral |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    ctrl_of = {(r["map"], r["noise"]): r["controllers"] for r in rows if r["controllers"]}
-    for r in rows:
-        c = ctrl_of.get((r["map"], r["noise"]), {})
-        ratio = "n/a" if r["transfer_ratio"] is None else f"{r['transfer_ratio']:.3f}"
-        ctrl = " | ".join(f"{c[k]:.3f}" if k in c else "" for k in ("bounce", "boustrophedon", "wall", "spiral"))
-        sensing = r["sensing"] if r["sensing"] == "oracle" else f"{r['sensing']} ({r['estimator']})"
-        lines.append(f"| {_room_name(r['map'])} | {r['noise']} | {sensing} | "
-                     f"{'learning' if r['learn_online'] else 'frozen'} | "
-                     f"{r['grid']:.3f} | {r['physics']:.3f} | {ratio} | {r['primitive_success_rate']:.3f} | "
-                     f"{100 * r['localisation_error_mean_m']:.1f} / {100 * r['localisation_error_p95_m']:.1f} cm | "
-                     f"{r['belief_accuracy']:.3f} | {r['recoveries']} | {r['steps_in_wrong_cell']} | {ctrl} |")
-    return "\n".join(lines) + "\n"
-
-
 def _spec(args):
     from discretizer.transfer import AgentSpec
 
@@ -456,49 +422,6 @@ def _run(args) -> int:
     return 0
 
 
-def _score(value) -> str:
-    return "n/a" if value is None else f"{value:.3f}"
-
-
-def format_table(r: dict) -> str:
-    a = r["agent"]
-    who = "GRN-modulated" if a["type"] == "grn" else (
-        "Q-table" if a["type"] == "q_table" else f"fixed a={a['alpha']:g} g={a['gamma']:g} l={a['lam']:g}")
-    trained = "from a Q-table" if a["type"] == "q_table" else f"trained {r['episodes']} grid episodes"
-    lines = [f"{r['map']}: SARSA(lambda) agent ({who}), {trained} "
-             f"(train score {_score(r['train_score'])}), {r['steps']} steps, noise {r['noise']}, "
-             f"sensing {_sensing(r)}, seed {r['seed']}",
-             f"{'':24s}{'cells cleaned':>14s}{'floor covered':>15s}{'sim time':>10s}",
-             f"{'agent on the grid':24s}{r['grid']['coverage']:14.3f}{'':>15s}{'':>10s}",
-             f"{'agent in physics':24s}{r['physics']['coverage']:14.3f}{r['physics']['floor_coverage']:15.3f}"
-             f"{r['physics']['time_s']:9.0f}s"]
-    for name, c in r.get("controllers", {}).items():
-        lines.append(f"{name + ' controller':24s}{c['coverage']:14.3f}{c['floor_coverage']:15.3f}"
-                     f"{r['physics']['time_s']:9.0f}s")
-    ratio = r["transfer_ratio"]
-    lines.append(f"transfer ratio {ratio:.3f}" if ratio is not None else "transfer ratio undefined (grid cleaned 0)")
-    lines.append(f"primitives: {r['primitives']}, success rate {r['primitive_success_rate']:.3f}, blocked "
-                 f"{r['blocked']}, mean position error {100 * r['mean_position_error_m']:.1f} cm (true), "
-                 f"steps in the wrong cell {r['steps_in_wrong_cell']}, outcomes {r['reasons']}")
-    if r["sensing"] != "oracle":
-        lines.append(f"localisation error {100 * r['localisation_error_mean_m']:.1f} cm mean, "
-                     f"{100 * r['localisation_error_p95_m']:.1f} cm 95th percentile; belief accuracy "
-                     f"{r['belief_accuracy']:.3f}; recoveries {r['recoveries']}; localiser updates "
-                     f"{r['localiser_updates']}")
-    k = r.get("kidnap")
-    if k:
-        back = k["recovered_after_primitives"]
-        lines.append(f"kidnapped before step {k['step']}: " + (
-            f"estimate back within {100 * k['within_m']:.0f} cm after {back} primitives" if back is not None
-            else "the estimate never came back"))
-    return "\n".join(lines)
-
-
-def _sensing(r: dict) -> str:
-    return "oracle (true pose and dirt: upper bound)" if r["sensing"] == "oracle" else (
-        f"{r['sensing']} vacuum, {r['estimator']} localisation, own dirt belief")
-
-
 def _demo(args) -> int:
     """A transfer with the shipped genome, room and video as defaults, then the oracle upper bound beside it."""
     from discretizer.transfer import transfer
@@ -511,7 +434,7 @@ def _demo(args) -> int:
                       noise=args.noise, learn_online=args.learn_online, controllers=(), sensing="oracle")
     write_json(args.out / "oracle.json", _record_of(args, oracle, upper_bound="oracle: true pose and dirt"))
     print(f"oracle upper bound (true pose and dirt, same seed): physics cells cleaned "
-          f"{oracle['physics']['coverage']:.3f}, transfer ratio {_score(oracle['transfer_ratio'])}, "
+          f"{oracle['physics']['coverage']:.3f}, transfer ratio {score_text(oracle['transfer_ratio'])}, "
           f"primitive success {oracle['primitive_success_rate']:.3f} -> {args.out}/oracle.json")
     return code
 

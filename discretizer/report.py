@@ -1,0 +1,96 @@
+"""The bridge's reports: the one-run table a transfer prints and the Markdown tables of transfer-table.
+
+Plain text from result records; nothing here runs anything.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+MAPS_DIR = Path(__file__).resolve().parent.parent / "assets" / "maps"
+
+
+def room_name(path: str) -> str:
+    """A shipped room by its place under assets/maps (ros/room), any other by its file name."""
+    p = Path(path).resolve()
+    return p.relative_to(MAPS_DIR).with_suffix("").as_posix() if p.is_relative_to(MAPS_DIR) else p.stem
+
+
+TABLE_KEYS = ("map", "noise", "sensing", "estimator", "learn_online", "transfer_ratio", "primitive_success_rate",
+              "blocked", "mean_position_error_m", "localisation_error_mean_m", "localisation_error_p95_m",
+              "belief_accuracy", "recoveries", "steps_in_wrong_cell", "wall_s")
+
+
+def table_markdown(rows) -> str:
+    """transfer-table's Markdown: one line per room, noise, sensing and agent, the controllers beside."""
+    lines = ["| room | noise | sensing | agent | grid cells cleaned | physics cells cleaned | transfer ratio "
+             "| primitive success | localisation error mean / p95 | belief accuracy | recoveries | steps in wrong cell "
+             "| bounce | boustrophedon | wall | spiral |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    ctrl_of = {(r["map"], r["noise"]): r["controllers"] for r in rows if r["controllers"]}
+    for r in rows:
+        c = ctrl_of.get((r["map"], r["noise"]), {})
+        ratio = "n/a" if r["transfer_ratio"] is None else f"{r['transfer_ratio']:.3f}"
+        ctrl = " | ".join(f"{c[k]:.3f}" if k in c else "" for k in ("bounce", "boustrophedon", "wall", "spiral"))
+        sensing = r["sensing"] if r["sensing"] == "oracle" else f"{r['sensing']} ({r['estimator']})"
+        lines.append(f"| {room_name(r['map'])} | {r['noise']} | {sensing} | "
+                     f"{'learning' if r['learn_online'] else 'frozen'} | "
+                     f"{r['grid']:.3f} | {r['physics']:.3f} | {ratio} | {r['primitive_success_rate']:.3f} | "
+                     f"{100 * r['localisation_error_mean_m']:.1f} / {100 * r['localisation_error_p95_m']:.1f} cm | "
+                     f"{r['belief_accuracy']:.3f} | {r['recoveries']} | {r['steps_in_wrong_cell']} | {ctrl} |")
+    return "\n".join(lines) + "\n"
+
+
+def score_text(value) -> str:
+    """A score to three decimals, or n/a when undefined."""
+    return "n/a" if value is None else f"{value:.3f}"
+
+
+def format_table(r: dict) -> str:
+    """The table one transfer prints: grid against physics, the controllers, the primitives and the localiser."""
+    a = r["agent"]
+    who = "GRN-modulated" if a["type"] == "grn" else (
+        "Q-table" if a["type"] == "q_table" else f"fixed a={a['alpha']:g} g={a['gamma']:g} l={a['lam']:g}")
+    trained = "from a Q-table" if a["type"] == "q_table" else f"trained {r['episodes']} grid episodes"
+    lines = [f"{r['map']}: SARSA(lambda) agent ({who}), {trained} "
+             f"(train score {score_text(r['train_score'])}), {r['steps']} steps, noise {r['noise']}, "
+             f"sensing {sensing_text(r)}, seed {r['seed']}",
+             f"{'':24s}{'cells cleaned':>14s}{'floor covered':>15s}{'sim time':>10s}",
+             f"{'agent on the grid':24s}{r['grid']['coverage']:14.3f}{'':>15s}{'':>10s}",
+             f"{'agent in physics':24s}{r['physics']['coverage']:14.3f}{r['physics']['floor_coverage']:15.3f}"
+             f"{r['physics']['time_s']:9.0f}s"]
+    for name, c in r.get("controllers", {}).items():
+        lines.append(f"{name + ' controller':24s}{c['coverage']:14.3f}{c['floor_coverage']:15.3f}"
+                     f"{r['physics']['time_s']:9.0f}s")
+    ratio = r["transfer_ratio"]
+    lines.append(f"transfer ratio {ratio:.3f}" if ratio is not None else "transfer ratio undefined (grid cleaned 0)")
+    lines.append(f"primitives: {r['primitives']}, success rate {r['primitive_success_rate']:.3f}, blocked "
+                 f"{r['blocked']}, mean position error {100 * r['mean_position_error_m']:.1f} cm (true), "
+                 f"steps in the wrong cell {r['steps_in_wrong_cell']}, outcomes {r['reasons']}")
+    if r["sensing"] != "oracle":
+        lines.append(f"localisation error {100 * r['localisation_error_mean_m']:.1f} cm mean, "
+                     f"{100 * r['localisation_error_p95_m']:.1f} cm 95th percentile; belief accuracy "
+                     f"{r['belief_accuracy']:.3f}; recoveries {r['recoveries']}; localiser updates "
+                     f"{r['localiser_updates']}")
+    k = r.get("kidnap")
+    if k:
+        back = k["recovered_after_primitives"]
+        lines.append(f"kidnapped before step {k['step']}: " + (
+            f"estimate back within {100 * k['within_m']:.0f} cm after {back} primitives" if back is not None
+            else "the estimate never came back"))
+    return "\n".join(lines)
+
+
+def sensing_text(r: dict) -> str:
+    """What the robot sensed, in words."""
+    return "oracle (true pose and dirt: upper bound)" if r["sensing"] == "oracle" else (
+        f"{r['sensing']} vacuum, {r['estimator']} localisation, own dirt belief")
+
+
+def kidnap_markdown(rows, within: int, trials: int) -> str:
+    """kidnap-table's Markdown: per room, how many trials found the robot again and after how many primitives."""
+    lines = [f"| room | recovered within {within} primitives | primitives to recover, per seed |", "|---|---|---|"]
+    for r in rows:
+        per_seed = ", ".join("never" if b is None else str(b) for b in r["primitives_to_recover"])
+        lines.append(f"| {room_name(r['map'])} | {r['recovered']} / {trials} | {per_seed} |")
+    return "\n".join(lines) + "\n"
