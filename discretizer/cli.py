@@ -1,21 +1,36 @@
-"""The bridge's commands, registered into ``python -m robotsim``: ``transfer`` and ``demo``.
+"""Command line of the application layer: ``python -m discretizer`` / ``discretizer``.
 
-Registration imports only argparse; the work imports neuromod, robotsim and
-the discretizer when a command runs. Every input is checked before anything
-is written; bad input becomes a RoomError (one line, exit code 2).
+It hosts the commands that need both the paper's model and the simulator:
+``transfer``, ``transfer-table``, ``kidnap-table``, ``replay``, ``demo`` and
+``bench`` (the bridge's speed). Building the parser imports only argparse and
+the kit; the work imports neuromod, robotsim and the discretizer when a
+command runs. Every input is checked before anything is written; bad input
+becomes one line on stderr and exit code 2 (basekit.cli.run).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import time
 from pathlib import Path
 
-from neuromod.argtypes import non_negative, positive, unit_float
+from basekit import argtypes
+from basekit.cli import build, result_record, run
+from basekit.errors import InputError
+from discretizer.report import (
+    MAPS_DIR,
+    TABLE_KEYS,
+    format_table,
+    kidnap_markdown,
+    same_time_markdown,
+    score_text,
+    table_markdown,
+)
 
 DEFAULT_GENOME = Path(__file__).resolve().parent.parent / "assets" / "genomes" / "best_obstacles30.json"
-DEFAULT_ROOM = Path(__file__).resolve().parent.parent / "assets" / "maps" / "furnished.yaml"
+DEFAULT_ROOM = MAPS_DIR / "furnished.yaml"
 CONTROLLER_NAMES = ("bounce", "spiral", "wall", "boustrophedon")
 TABLE_ROOMS = ("empty_room", "room30_a", "room30_b", "room30_c", "furnished", "ros/room")
 NOISES = ("none", "mild", "realistic")
@@ -23,6 +38,7 @@ NOISES = ("none", "mild", "realistic")
 SENSINGS = "discretizer.sensing:SENSING_MODES"
 HONEST_SENSINGS = "discretizer.sensing:HONEST_MODES"
 ESTIMATOR_NAMES = "discretizer.localisation:ESTIMATORS"
+MAX_TRIALS = 10_000  # kidnap trials per room
 
 
 def _shown(path: Path) -> str:
@@ -31,26 +47,53 @@ def _shown(path: Path) -> str:
     return path.as_posix() if rel.startswith("..") else rel
 
 
+def _episodes_arg(p: argparse.ArgumentParser) -> None:
+    from neuromod.training import MAX_EPISODES
+
+    p.add_argument("--episodes", type=argtypes.positive(int, MAX_EPISODES, "training episodes per run"), default=50,
+                   help="grid training episodes (default 50)")
+
+
+def _agent_steps(low: int = 1):
+    """Agent steps of a run: primitives in physics and steps per grid episode, so neuromod's limit on the latter."""
+    from neuromod.training import MAX_STEPS
+
+    return argtypes.number(int, low=low, high=MAX_STEPS, limit_reason="steps per run")
+
+
+def _check_budget(args) -> None:
+    """The grid training a transfer runs (episodes x steps) within neuromod's limits, before any work."""
+    from neuromod.training import TrainConfig
+
+    TrainConfig(episodes=args.episodes, steps=args.steps).validate("command line")
+
+
+def _seed_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--seed", type=argtypes.seed, default=0, help="random seed (default 0)")
+
+
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--episodes", type=positive("--episodes"), default=50, help="grid training episodes")
-    p.add_argument("--steps", type=positive("--steps"), default=200, help="agent steps (primitives) per run")
-    p.add_argument("--seed", type=non_negative("--seed"), default=0)
+    _episodes_arg(p)
+    p.add_argument("--steps", type=_agent_steps(), default=200, help="agent steps (primitives) per run (default 200)")
+    _seed_arg(p)
     p.add_argument("--noise", choices=NOISES, default="none", help="physics noise preset")
     _sensing_flags(p)
     p.add_argument("--learn-online", action="store_true", help="keep learning during the evaluation runs")
-    p.add_argument("--controllers", default=",".join(CONTROLLER_NAMES),
+    p.add_argument("--controllers", type=argtypes.name_list(CONTROLLER_NAMES, none_word="none"),
+                   default=list(CONTROLLER_NAMES),
                    help="classic controllers to run beside the agent (comma-separated, or 'none')")
-    p.add_argument("--video", default=None, metavar="MP4", help="also render the physics run to this H.264 file")
-    p.add_argument("--speedup", type=positive("--speedup", float), default=8.0,
+    p.add_argument("--video", type=argtypes.out_file(".mp4"), default=None, metavar="MP4",
+                   help="also render the physics run to this H.264 file")
+    p.add_argument("--speedup", type=argtypes.video_speedup, default=8.0,
                    help="simulated seconds per second of video (default 8)")
 
 
 def _sensing_flags(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--sensing", type=_choice("--sensing", SENSINGS), default="lidar",
+    p.add_argument("--sensing", type=_choice(SENSINGS), default="lidar",
                    help="what the robot senses: 'lidar' (default) or 'ir' (robot presets: body-frame ranges, "
                    "encoders, gyro, bumpers, dirt sensor; pose from the localiser, dirt from its own belief) or "
                    "'oracle' (true pose and dirt: the upper bound no real robot reaches)")
-    p.add_argument("--estimator", type=_choice("--estimator", ESTIMATOR_NAMES), default="mcl",
+    p.add_argument("--estimator", type=_choice(ESTIMATOR_NAMES), default="mcl",
                    help="how an honest robot localises: 'mcl' (Monte Carlo localisation on the known map, default) "
                    "or 'odometry' (dead reckoning)")
 
@@ -63,95 +106,119 @@ def _known(owner: str) -> tuple[str, ...]:
     return tuple(getattr(importlib.import_module(module), attr))
 
 
-def _choice(flag: str, owner: str):
-    def parse(text: str) -> str:
-        names = _known(owner)
-        if text not in names:
-            raise argparse.ArgumentTypeError(f"{flag}: unknown value {text!r} (choose from {', '.join(names)})")
-        return text
+def _choice(owner: str):
+    return argtypes.choice(lambda: _known(owner))
 
-    return parse
+
+def _out_arg(p: argparse.ArgumentParser, help: str, default: str | None = None) -> None:
+    p.add_argument("--out", type=argtypes.out_dir, required=default is None, default=default, metavar="DIR",
+                   help=help)
+
+
+def build_parser():
+    parser, sub = build("discretizer", "The application layer: a grid-trained SARSA(lambda) agent driving the "
+                        "simulated robot vacuum on what a real one senses.", _version())
+    add_commands(sub)
+    return parser
+
+
+def _version() -> str:
+    from neuromod import __version__
+
+    return __version__
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run(build_parser, argv)
 
 
 def add_commands(sub) -> None:
     p = sub.add_parser("transfer", help="train on the grid version of a room, then run the agent on the grid "
                        "and in physics, beside the classic controllers",
                        description="Grid-to-physics transfer of a SARSA(lambda) agent (fixed or GRN-modulated).")
-    p.add_argument("--map", required=True, metavar="FILE", help="room: a map YAML or a ROS map_server YAML")
+    p.add_argument("--map", type=argtypes.in_file, required=True, metavar="FILE",
+                   help="room: a map YAML or a ROS map_server YAML")
     g = p.add_mutually_exclusive_group(required=True)
-    g.add_argument("--genome", metavar="FILE", help="evolved GRN genome JSON (assets/genomes/*.json)")
-    g.add_argument("--alpha", type=unit_float("--alpha"), help="fixed learning rate (with --gamma and --lam)")
-    g.add_argument("--q-table", metavar="NPZ", help="a Q-table from `neuromod train` (key Q), instead of training")
-    p.add_argument("--gamma", type=unit_float("--gamma"), default=None)
-    p.add_argument("--lam", type=unit_float("--lam"), default=None)
+    g.add_argument("--genome", type=argtypes.in_file, metavar="FILE",
+                   help="evolved GRN genome JSON (assets/genomes/*.json)")
+    g.add_argument("--alpha", type=argtypes.unit_float, help="fixed learning rate (with --gamma and --lam)")
+    g.add_argument("--q-table", type=argtypes.in_file, metavar="NPZ",
+                   help="a Q-table from `neuromod train` (key Q), instead of training")
+    p.add_argument("--gamma", type=argtypes.unit_float, default=None)
+    p.add_argument("--lam", type=argtypes.unit_float, default=None)
     _common(p)
-    p.add_argument("--kidnap-at", type=non_negative("--kidnap-at"), default=None, metavar="STEP",
+    p.add_argument("--kidnap-at", type=_agent_steps(low=0), default=None, metavar="STEP",
                    help="before this step, carry the robot to a random free pose >= 1 m away without telling it")
-    p.add_argument("--record", default=None, metavar="NPZ",
+    p.add_argument("--record", type=argtypes.out_file(".npz"), default=None, metavar="NPZ",
                    help="record the physics run's sensor log here (robotsim.sensorlog, docs/SENSORLOG.md)")
-    p.add_argument("--robots", default="1", metavar="N|KINDS",
+    p.add_argument("--robots", type=_robot_kinds, default=("agent",), metavar="N|KINDS",
                    help="robots in the room: a count of agents (1-4), or one kind per robot, 'agent' or a classic "
                    "controller (e.g. agent,agent,bounce); several share the room on one clock (docs/BRIDGE.md)")
-    p.add_argument("--starts", default=None, metavar="R,C;R,C..",
+    p.add_argument("--starts", type=_start_cells, default=None, metavar="R,C;R,C..",
                    help="with several robots: each robot's start cell (default: robotsim's start rule)")
     p.add_argument("--share-dirt-map", action="store_true", help="with several robots: one dirt belief for all")
     p.add_argument("--share-q", action="store_true", help="with several robots: one Q-table for all agents")
-    p.add_argument("--out", required=True, metavar="DIR", help="output folder (result.json, coverage.png)")
-    p.set_defaults(handler=_transfer)
+    _out_arg(p, "output folder (result.json, coverage.png)")
+    p.set_defaults(handler=_run)
 
     p = sub.add_parser("demo", help="the main job: a shipped evolved GRN trained on the grid version of the "
                        "furnished room, run on the lidar vacuum with realistic noise (on video), beside the "
                        "classic controllers and the oracle upper bound")
-    p.add_argument("--map", default=_shown(DEFAULT_ROOM), metavar="FILE")
-    p.add_argument("--genome", default=_shown(DEFAULT_GENOME), metavar="FILE")
+    p.add_argument("--map", type=argtypes.in_file, default=_shown(DEFAULT_ROOM), metavar="FILE")
+    p.add_argument("--genome", type=argtypes.in_file, default=_shown(DEFAULT_GENOME), metavar="FILE")
     _common(p)
-    p.set_defaults(video="videos/demo.mp4", out="runs/demo", noise="realistic", sensing="lidar")
-    p.add_argument("--out", default="runs/demo", metavar="DIR")
-    p.set_defaults(handler=_demo, q_table=None, alpha=None, gamma=None, lam=None, kidnap_at=None, record=None)
+    p.set_defaults(video=Path("videos/demo.mp4"), noise="realistic", sensing="lidar")
+    _out_arg(p, "output folder (default runs/demo)", default="runs/demo")
+    p.set_defaults(handler=_demo, q_table=None, alpha=None, gamma=None, lam=None, kidnap_at=None, record=None,
+                   robots=("agent",), starts=None, share_dirt_map=False, share_q=False)
 
     _add_table(sub)
     _add_kidnap_table(sub)
     _add_replay(sub)
+    _add_bench(sub)
 
 
 def _add_kidnap_table(sub) -> None:
     p = sub.add_parser("kidnap-table", help="kidnapped-robot trials: how many primitives each room's localiser "
                        "needs to find the robot again (docs/BRIDGE.md)")
-    p.add_argument("--maps", default=",".join(_shown(DEFAULT_ROOM.parent / f"{m}.yaml") for m in TABLE_ROOMS),
-                   help="comma-separated room files (default: every shipped room)")
-    p.add_argument("--trials", type=positive("--trials"), default=10, help="seeded trials per room (seeds 0..N-1)")
+    _maps_arg(p)
+    p.add_argument("--trials", type=argtypes.positive(int, MAX_TRIALS, "trials per room"), default=10,
+                   help="seeded trials per room (seeds 0..N-1)")
     p.add_argument("--noise", choices=NOISES, default="realistic")
-    p.add_argument("--sensing", type=_choice("--sensing", HONEST_SENSINGS), default="lidar")
-    p.add_argument("--steps", type=positive("--steps"), default=30, help="primitives per trial")
-    p.add_argument("--kidnap-at", type=non_negative("--kidnap-at"), default=8, metavar="STEP")
-    p.add_argument("--within", type=positive("--within"), default=10,
+    p.add_argument("--sensing", type=_choice(HONEST_SENSINGS), default="lidar")
+    p.add_argument("--steps", type=_agent_steps(), default=30, help="primitives per trial")
+    p.add_argument("--kidnap-at", type=_agent_steps(low=0), default=8, metavar="STEP")
+    p.add_argument("--within", type=_agent_steps(), default=10,
                    help="a trial succeeds when the estimate is back within 5 cm after at most this many primitives")
-    p.add_argument("--out", required=True, metavar="DIR", help="writes kidnap.md and kidnap.json")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _out_arg(p, "writes kidnap.md and kidnap.json")
     p.set_defaults(handler=_kidnap_table)
 
 
-def _kidnap_table(args, argv) -> int:
+def _maps_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--maps", type=argtypes.name_list(),
+                   default=[_shown(DEFAULT_ROOM.parent / f"{m}.yaml") for m in TABLE_ROOMS],
+                   help="comma-separated room files (default: every shipped room)")
+
+
+def _kidnap_table(args) -> int:
     from tqdm import tqdm
 
     from discretizer.transfer import AgentSpec, transfer
     from neuromod.io import write_atomic, write_json
-    from robotsim.errors import RoomError
     from robotsim.room import load_room
 
-    maps = [m.strip() for m in args.maps.split(",") if m.strip()]
-    if not maps:
-        raise RoomError("needs at least one room", field="--maps")
+    maps = args.maps
     for m in maps:
         load_room(m)
     if args.kidnap_at >= args.steps:
-        raise RoomError(f"step {args.kidnap_at} is outside the run's {args.steps} steps", field="--kidnap-at")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise RoomError("exists and is not a folder", str(out), "--out")
+        raise InputError(f"step {args.kidnap_at} is outside the run's {args.steps} steps", field="--kidnap-at")
+    out = args.out
+    t0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     spec = AgentSpec(params=(1.0, 0.1, 1.0))  # the agent only has to keep the robot moving
     rows = []
-    for m in tqdm(maps, desc="rooms", leave=False):
+    for m in tqdm(maps, desc="rooms", leave=False, disable=args.quiet):
         trials = []
         for seed in range(args.trials):
             r = transfer(m, spec, episodes=3, steps=args.steps, seed=seed, noise=args.noise, sensing=args.sensing,
@@ -161,13 +228,12 @@ def _kidnap_table(args, argv) -> int:
         rows.append({"map": m, "trials": trials, "recovered": sum(1 for b in back if b is not None and
                                                                    b <= args.within),
                      "primitives_to_recover": back})
-    lines = [f"| room | recovered within {args.within} primitives | primitives to recover, per seed |", "|---|---|---|"]
-    for r in rows:
-        per_seed = ", ".join("never" if b is None else str(b) for b in r["primitives_to_recover"])
-        lines.append(f"| {_room_name(r['map'])} | {r['recovered']} / {args.trials} | {per_seed} |")
-    table = "\n".join(lines) + "\n"
-    write_json(out / "kidnap.json", {"command": ["robotsim", *argv], "noise": args.noise, "sensing": args.sensing,
-                                     "steps": args.steps, "kidnap_at": args.kidnap_at, "rows": rows})
+    table = kidnap_markdown(rows, args.within, args.trials)
+    config = {"maps": maps, "trials": args.trials, "noise": args.noise, "sensing": args.sensing, "steps": args.steps,
+              "kidnap_at": args.kidnap_at, "within": args.within}
+    write_json(out / "kidnap.json", result_record(args, version=_version(), config=config,
+                                                  seed=list(range(args.trials)), wall_s=time.perf_counter() - t0,
+                                                  rows=rows))
     write_atomic(out / "kidnap.md", table)
     print(table)
     return 0
@@ -180,39 +246,41 @@ def _add_replay(sub) -> None:
                        "rebuilt from the log's meta and driven by the log strictly: every wheel command must be the "
                        "recorded one. With --localiser-only the localiser runs open loop over the log and its "
                        "estimate at every tick is written to track.csv.")
-    p.add_argument("--log", required=True, metavar="NPZ", help="a sensor log written by transfer --record")
-    p.add_argument("--q-table", metavar="NPZ", default=None, help="the Q-table, if the run was recorded with one")
+    p.add_argument("--log", type=argtypes.in_file, required=True, metavar="NPZ",
+                   help="a sensor log written by transfer --record")
+    p.add_argument("--q-table", type=argtypes.in_file, metavar="NPZ", default=None,
+                   help="the Q-table, if the run was recorded with one")
     p.add_argument("--localiser-only", action="store_true", help="run only the localiser, open loop")
-    p.add_argument("--estimator", type=_choice("--estimator", ESTIMATOR_NAMES), default="mcl",
+    p.add_argument("--estimator", type=_choice(ESTIMATOR_NAMES), default="mcl",
                    help="with --localiser-only: which localiser (mcl, odometry)")
-    p.add_argument("--out", required=True, metavar="DIR", help="writes replay.json (and track.csv)")
+    _out_arg(p, "writes replay.json (and track.csv)")
     p.set_defaults(handler=_replay)
 
 
-def _replay(args, argv) -> int:
+def _replay(args) -> int:
     from discretizer.replay import replay_agent, replay_localiser
     from neuromod.io import write_atomic, write_json
-    from robotsim.errors import RoomError
     from robotsim.sensorlog import load_log
 
     t0 = time.perf_counter()
-    load_log(args.log)  # a bad log fails here, before anything is written
+    log = load_log(args.log)  # a bad log fails here, before anything is written
     q = _load_q(args.q_table) if args.q_table else None
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise RoomError("exists and is not a folder", str(out), "--out")
+    out = args.out
     if args.localiser_only:
         track = replay_localiser(args.log, estimator=args.estimator)
         out.mkdir(parents=True, exist_ok=True)
         write_atomic(out / "track.csv", "t,x,y,theta\n" + "".join(f"{t:.4f},{x:.5f},{y:.5f},{th:.5f}\n"
                                                                    for t, x, y, th in track))
-        result = {"log": args.log, "estimator": args.estimator, "ticks": len(track) - 1,
+        result = {"log": str(args.log), "estimator": args.estimator, "ticks": len(track) - 1,
                   "final_estimate": [float(v) for v in track[-1, 1:]]}
     else:
         result = replay_agent(args.log, q_table=q)
         out.mkdir(parents=True, exist_ok=True)
-    result.update({"command": ["robotsim", *argv], "wall_s": time.perf_counter() - t0})
-    write_json(out / "replay.json", result)
+    config = {"log": str(args.log), "q_table": None if args.q_table is None else str(args.q_table),
+              "localiser_only": args.localiser_only, "estimator": args.estimator}
+    write_json(out / "replay.json", result_record(args, version=_version(), config=config,
+                                                  seed=log.meta.get("seed"), wall_s=time.perf_counter() - t0,
+                                                  **{k: v for k, v in result.items() if k != "seed"}))
     if args.localiser_only:
         print(f"{args.log}: {result['ticks']} ticks, final estimate {result['final_estimate']} -> {out}/track.csv")
     else:
@@ -224,49 +292,48 @@ def _replay(args, argv) -> int:
 def _add_table(sub) -> None:
     p = sub.add_parser("transfer-table", help="transfer on several rooms and noise presets, frozen and learning "
                        "online: one Markdown table (docs/BRIDGE.md)")
-    p.add_argument("--maps", default=",".join(_shown(DEFAULT_ROOM.parent / f"{m}.yaml") for m in TABLE_ROOMS),
-                   help="comma-separated room files (default: every shipped room)")
-    p.add_argument("--genome", default=_shown(DEFAULT_GENOME), metavar="FILE")
-    p.add_argument("--noises", default="none,mild,realistic", help="comma-separated noise presets")
-    p.add_argument("--sensings", default=None,
+    _maps_arg(p)
+    p.add_argument("--genome", type=argtypes.in_file, default=_shown(DEFAULT_GENOME), metavar="FILE")
+    p.add_argument("--noises", type=argtypes.name_list(NOISES), default=list(NOISES),
+                   help="comma-separated noise presets (default none,mild,realistic)")
+    p.add_argument("--sensings", type=argtypes.name_list(lambda: _known(SENSINGS)), default=None,
                    help="comma-separated sensing modes (default: all of oracle, lidar, ir; see transfer --help)")
-    p.add_argument("--estimator", type=_choice("--estimator", ESTIMATOR_NAMES), default="mcl",
+    p.add_argument("--estimator", type=_choice(ESTIMATOR_NAMES), default="mcl",
                    help="how the honest robots localise (mcl, odometry)")
-    p.add_argument("--episodes", type=positive("--episodes"), default=50)
-    p.add_argument("--steps", type=positive("--steps"), default=200)
-    p.add_argument("--seed", type=non_negative("--seed"), default=0)
-    p.add_argument("--robots", default="1", metavar="N,..",
+    _episodes_arg(p)
+    p.add_argument("--steps", type=_agent_steps(), default=200, help="agent steps (primitives) per run (default 200)")
+    _seed_arg(p)
+    p.add_argument("--robots", type=argtypes.number_list(_robot_count), default=(1,), metavar="N,..",
                    help="room sizes (1-4 robots) to compare in the same time as the lone frozen agent, dirt maps "
                    "apart and shared: rows of a second table (default 1: none)")
-    p.add_argument("--out", required=True, metavar="DIR", help="writes table.md and table.json")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _out_arg(p, "writes table.md and table.json")
     p.set_defaults(handler=_table, alpha=None, q_table=None)
 
 
-def _table(args, argv) -> int:
+def _table(args) -> int:
     from tqdm import tqdm
 
-    from discretizer.fleet import same_time_markdown, same_time_rows
+    from discretizer.fleet import same_time_rows
     from discretizer.transfer import transfer
     from neuromod.io import write_atomic, write_json
-    from robotsim.errors import RoomError
     from robotsim.room import load_room
 
-    maps = [m.strip() for m in args.maps.split(",") if m.strip()]
-    noises = _names(args.noises, NOISES, "--noises")
-    known = _known(SENSINGS)
-    sensings = _names(args.sensings, known, "--sensings") if args.sensings is not None else list(known)
-    counts = _robot_counts(args.robots)
+    maps = args.maps
+    noises = args.noises
+    sensings = args.sensings if args.sensings is not None else list(_known(SENSINGS))
+    _check_budget(args)
     for m in maps:
         load_room(m)
     spec = _spec(args)
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise RoomError("exists and is not a folder", str(out), "--out")
+    out = args.out
+    t0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     rows, fleet_rows = [], []
+    counts = sorted(set(args.robots))
     jobs = [(m, n, sn, online) for m in maps for n in noises for sn in sensings for online in (False, True)]
     controllers_done = set()
-    for m, n, sn, online in tqdm(jobs, desc="transfer", unit="run", leave=False):
+    for m, n, sn, online in tqdm(jobs, desc="transfer", unit="run", leave=False, disable=args.quiet):
         # The classic controllers do not depend on the agent's sensing: run them once per room and noise.
         run_ctrl = not online and (m, n) not in controllers_done
         r = transfer(m, spec, episodes=args.episodes, steps=args.steps, seed=args.seed, noise=n,
@@ -281,148 +348,28 @@ def _table(args, argv) -> int:
                                                                      for k, v in r["controllers"].items()}})
     table = table_markdown(rows)
     if fleet_rows:
-        table += "\nSeveral vacuums, in the lone frozen agent's time:\n\n" + same_time_markdown(fleet_rows, _room_name)
-    write_json(out / "table.json", {"command": ["robotsim", *argv], "seed": args.seed, "genome": args.genome,
-                                    "estimator": args.estimator, "rows": rows, "fleet_rows": fleet_rows})
+        table += "\nSeveral vacuums, in the lone frozen agent's time:\n\n" + same_time_markdown(fleet_rows)
+    config = {"maps": maps, "genome": str(args.genome), "noises": noises, "sensings": sensings,
+              "estimator": args.estimator, "episodes": args.episodes, "steps": args.steps, "robots": counts}
+    write_json(out / "table.json", result_record(args, version=_version(), config=config, seed=args.seed,
+                                                 wall_s=time.perf_counter() - t0, genome=str(args.genome),
+                                                 estimator=args.estimator, rows=rows, fleet_rows=fleet_rows))
     write_atomic(out / "table.md", table)
     print(table)
     return 0
 
 
-def _room_name(path: str) -> str:
-    """A shipped room by its place under assets/maps (ros/room), any other by its file name."""
-    p = Path(path).resolve()
-    maps = DEFAULT_ROOM.parent
-    return p.relative_to(maps).with_suffix("").as_posix() if p.is_relative_to(maps) else p.stem
-
-
-TABLE_KEYS = ("map", "noise", "sensing", "estimator", "learn_online", "transfer_ratio", "primitive_success_rate",
-              "blocked", "mean_position_error_m", "localisation_error_mean_m", "localisation_error_p95_m",
-              "belief_accuracy", "recoveries", "steps_in_wrong_cell", "wall_s")
-
-
-def table_markdown(rows) -> str:
-    lines = ["| room | noise | sensing | agent | grid cells cleaned | physics cells cleaned | transfer ratio "
-             "| primitive success | localisation error mean / p95 | belief accuracy | recoveries | steps in wrong cell "
-             "| bounce | boustrophedon | wall | spiral |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    ctrl_of = {(r["map"], r["noise"]): r["controllers"] for r in rows if r["controllers"]}
-    for r in rows:
-        c = ctrl_of.get((r["map"], r["noise"]), {})
-        ratio = "n/a" if r["transfer_ratio"] is None else f"{r['transfer_ratio']:.3f}"
-        ctrl = " | ".join(f"{c[k]:.3f}" if k in c else "" for k in ("bounce", "boustrophedon", "wall", "spiral"))
-        sensing = r["sensing"] if r["sensing"] == "oracle" else f"{r['sensing']} ({r['estimator']})"
-        lines.append(f"| {_room_name(r['map'])} | {r['noise']} | {sensing} | "
-                     f"{'learning' if r['learn_online'] else 'frozen'} | "
-                     f"{r['grid']:.3f} | {r['physics']:.3f} | {ratio} | {r['primitive_success_rate']:.3f} | "
-                     f"{100 * r['localisation_error_mean_m']:.1f} / {100 * r['localisation_error_p95_m']:.1f} cm | "
-                     f"{r['belief_accuracy']:.3f} | {r['recoveries']} | {r['steps_in_wrong_cell']} | {ctrl} |")
-    return "\n".join(lines) + "\n"
-
-
-def _robot_kinds(text: str) -> tuple[str, ...]:
-    """``--robots``: a count of agents, or one kind per robot ('agent' or a classic controller)."""
-    from discretizer.fleet import AGENT
-    from robotsim.errors import RoomError
-    from robotsim.starts import check_robot_count
-
-    text = text.strip()
-    if text.isdigit():
-        return (AGENT,) * check_robot_count(int(text), None, "--robots")
-    kinds = tuple(_names(text, (AGENT, *CONTROLLER_NAMES), "--robots"))
-    check_robot_count(len(kinds), None, "--robots")
-    if AGENT not in kinds:
-        raise RoomError("needs at least one 'agent'", field="--robots")
-    return kinds
-
-
-def _run_fleet(args, argv, spec, q, kinds, cells, out, t0) -> int:
-    """``transfer`` with several robots in the room (discretizer.fleet.fleet_transfer)."""
-    from discretizer.fleet import fleet_transfer
-    from discretizer.video import FleetVideo
-    from neuromod.io import write_json
-    from robotsim.errors import RoomError
-
-    video = FleetVideo(args.video, speedup=args.speedup) if args.video else None
-    run = dict(robots=kinds, episodes=args.episodes, steps=args.steps, seed=args.seed, noise=args.noise,
-               learn_online=args.learn_online, sensing=args.sensing, estimator=args.estimator,
-               share_q=args.share_q, share_dirt_map=args.share_dirt_map, q_table=q,
-               start_cells=cells)
-    try:
-        result = fleet_transfer(args.map, spec, **run, video=video)
-    except ValueError as err:
-        raise RoomError(str(err)) from None
-    result.update({"command": ["robotsim", *argv], "video": args.video})
-    write_json(out / "result.json", result)
-    robots = ", ".join(f"robot {i} ({r['kind']}) {r['coverage']:.3f}" for i, r in enumerate(result["robots"]))
-    print(f"{len(kinds)} robots, {result['time_s']:.0f} s: floor covered {result['coverage']:.3f} ({robots}); "
-          f"cells cleaned {result['cell_coverage']:.3f}; redundancy {result['redundancy']:.3f}; "
-          f"robot collisions {result['collisions']}")
-    print(f"{time.perf_counter() - t0:.1f} s wall -> {out}/result.json" + (f", {args.video}" if args.video else ""))
-    return 0
-
-
-def _start_cells(text: str | None, n: int):
-    from robotsim.errors import RoomError
-
-    if text is None:
-        return None
-    try:
-        cells = [tuple(int(v) for v in part.split(",")) for part in text.split(";")]
-    except ValueError:
-        cells = []
-    if len(cells) != n or any(len(c) != 2 for c in cells):
-        raise RoomError(f"needs {n} cells 'row,col' separated by ';', got {text!r}", field="--starts")
-    for i, c in enumerate(cells):
-        if c in cells[:i]:
-            raise RoomError(f"robot {i} would start on robot {cells.index(c)}'s cell {c}: the bodies overlap",
-                            field="--starts")
-    return cells
-
-
-def _robot_counts(text: str) -> list[int]:
-    from robotsim.errors import RoomError
-    from robotsim.starts import check_robot_count
-
-    try:
-        counts = [int(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise RoomError(f"must be comma-separated robot counts, got {text!r}", field="--robots") from None
-    if not counts:
-        raise RoomError("needs at least one robot count", field="--robots")
-    return [check_robot_count(n, None, "--robots") for n in counts]
-
-
-def _names(text: str, known: tuple[str, ...], flag: str) -> list[str]:
-    from robotsim.errors import RoomError
-
-    names = [n.strip() for n in text.split(",") if n.strip()]
-    if not names:
-        raise RoomError(f"needs at least one of {', '.join(known)}", field=flag)
-    for n in names:
-        if n not in known:
-            raise RoomError(f"unknown value {n!r} (choose from {', '.join(known)})", field=flag)
-    return names
-
-
 def _spec(args):
     from discretizer.transfer import AgentSpec
-    from neuromod.errors import InputError
-    from robotsim.errors import RoomError
 
     if args.genome:
         from neuromod.grn import Genome
 
-        try:
-            return AgentSpec(genome=Genome.from_json(args.genome))
-        except InputError as err:
-            raise RoomError(str(err)) from None
-        except OSError as err:
-            raise RoomError(f"cannot read genome ({err.strerror})", args.genome, "--genome") from None
+        return AgentSpec(genome=Genome.from_json(args.genome))
     if args.q_table:
         return None
     if args.gamma is None or args.lam is None:
-        raise RoomError("--alpha needs --gamma and --lam too", field="--alpha")
+        raise InputError("--alpha needs --gamma and --lam too", field="--alpha")
     return AgentSpec(params=(args.alpha, args.gamma, args.lam))
 
 
@@ -430,150 +377,200 @@ def _load_q(path):
     import numpy as np
 
     from neuromod.grid import N_ACTIONS, N_STATES
-    from robotsim.errors import RoomError
 
     try:
         with np.load(path, allow_pickle=False) as z:
             if "Q" not in z.files:
-                raise RoomError(f"has no array 'Q' (found {', '.join(z.files) or 'none'})", path, "--q-table")
+                raise InputError(f"has no array 'Q' (found {', '.join(z.files) or 'none'})", path, "--q-table")
             Q = z["Q"]
     except (OSError, ValueError) as err:
-        raise RoomError(f"not a readable .npz file ({err})", path, "--q-table") from None
+        raise InputError(f"not a readable .npz file ({err})", path, "--q-table") from None
     if Q.shape != (N_STATES, N_ACTIONS):
-        raise RoomError(f"Q has shape {Q.shape}, the state space needs {(N_STATES, N_ACTIONS)}", path,
+        raise InputError(f"Q has shape {Q.shape}, the state space needs {(N_STATES, N_ACTIONS)}", path,
                         "--q-table")
     if not np.all(np.isfinite(Q)):
-        raise RoomError("Q holds NaN or infinite values", path, "--q-table")
+        raise InputError("Q holds NaN or infinite values", path, "--q-table")
     return Q.astype(np.float64)
 
 
-def _controllers(text):
-    from robotsim.errors import RoomError
-
-    if text.strip().lower() == "none":
-        return ()
-    names = tuple(n.strip() for n in text.split(",") if n.strip())
-    for n in names:
-        if n not in CONTROLLER_NAMES:
-            raise RoomError(f"unknown controller {n!r} (choose from {', '.join(CONTROLLER_NAMES)})",
-                            field="--controllers")
-    return names
+def _transfer_config(args) -> dict:
+    """The resolved inputs of one transfer, as its result record's ``config``."""
+    return {"map": str(args.map), "genome": None if args.genome is None else str(args.genome),
+            "q_table": None if args.q_table is None else str(args.q_table),
+            "params": None if args.alpha is None else [args.alpha, args.gamma, args.lam],
+            "episodes": args.episodes, "steps": args.steps, "noise": args.noise, "sensing": args.sensing,
+            "estimator": args.estimator, "learn_online": args.learn_online, "controllers": list(args.controllers),
+            "kidnap_at": args.kidnap_at, "video": None if args.video is None else str(args.video),
+            "speedup": args.speedup, "record": None if args.record is None else str(args.record)}
 
 
-def _run(args, argv) -> int:
+def _record_of(args, result: dict, **extra) -> dict:
+    rest = {k: v for k, v in result.items() if k not in ("seed", "wall_s")}
+    return result_record(args, version=_version(), config=_transfer_config(args), seed=result["seed"],
+                         wall_s=result["wall_s"], **rest, **extra)
+
+
+def _run(args) -> int:
     from discretizer.plots import coverage_figure
     from discretizer.transfer import transfer
     from discretizer.video import AgentVideo
     from neuromod.io import write_json
-    from robotsim.errors import RoomError
     from robotsim.room import load_room
 
     t0 = time.perf_counter()
-    load_room(args.map)  # a bad room fails here, before anything is written
+    _check_budget(args)
+    load_room(str(args.map))  # a bad room fails here, before anything is written
     spec = _spec(args)
     q = _load_q(args.q_table) if args.q_table else None
-    controllers = _controllers(args.controllers)
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise RoomError("exists and is not a folder", str(out), "--out")
-    if args.video and not str(args.video).endswith(".mp4"):
-        raise RoomError("must end in .mp4", args.video, "--video")
     if args.kidnap_at is not None and args.kidnap_at >= args.steps:
-        raise RoomError(f"step {args.kidnap_at} is outside the run's {args.steps} steps (0..{args.steps - 1})",
-                        field="--kidnap-at")
+        raise InputError(f"step {args.kidnap_at} is outside the run's {args.steps} steps (0..{args.steps - 1})",
+                         field="--kidnap-at")
     if args.kidnap_at is not None and args.sensing == "oracle":
-        raise RoomError("the oracle reads the true pose and cannot be kidnapped; use --sensing lidar or ir",
-                        field="--kidnap-at")
-    if args.record and not str(args.record).endswith(".npz"):
-        raise RoomError("must end in .npz", args.record, "--record")
-    if args.record and not Path(args.record).resolve().parent.is_dir():
-        raise RoomError("its folder does not exist", args.record, "--record")
-    kinds = _robot_kinds(getattr(args, "robots", "1"))
-    if len(kinds) > 1:
-        if args.kidnap_at is not None or args.record:
-            raise RoomError("is for one robot; leave it out with several", field="--kidnap-at/--record")
-        cells = _start_cells(args.starts, len(kinds))
-        out.mkdir(parents=True, exist_ok=True)
-        return _run_fleet(args, argv, spec, q, kinds, cells, out, t0)
+        raise InputError("the oracle reads the true pose and cannot be kidnapped; use --sensing lidar or ir",
+                         field="--kidnap-at")
+    out = args.out
+    if len(args.robots) > 1 or args.starts is not None:
+        return _run_fleet(args, spec, q, t0)
     out.mkdir(parents=True, exist_ok=True)
-    video = AgentVideo(args.video, speedup=args.speedup) if args.video else None
+    video = AgentVideo(str(args.video), speedup=args.speedup) if args.video else None
     try:
-        result = transfer(args.map, spec, episodes=args.episodes, steps=args.steps, seed=args.seed,
-                          noise=args.noise, learn_online=args.learn_online, controllers=controllers,
+        result = transfer(str(args.map), spec, episodes=args.episodes, steps=args.steps, seed=args.seed,
+                          noise=args.noise, learn_online=args.learn_online, controllers=tuple(args.controllers),
                           video=video, q_table=q, sensing=args.sensing, estimator=args.estimator,
-                          kidnap_at=args.kidnap_at, record=args.record)
+                          kidnap_at=args.kidnap_at, record=None if args.record is None else str(args.record))
     except ValueError as err:  # a room with no cell for the robot, a start cell that is obstructed
-        raise RoomError(str(err)) from None
-    result["command"] = ["robotsim", *argv]
-    result["video"] = args.video
-    write_json(out / "result.json", result)
-    coverage_figure(result, out / "coverage.png")
-    print(format_table(result))
+        raise InputError(str(err)) from None
+    record = _record_of(args, result, video=None if args.video is None else str(args.video))
+    write_json(out / "result.json", record)
+    coverage_figure(record, out / "coverage.png")
+    print(format_table(record))
     where = f"{out}/result.json, {out}/coverage.png" + (f", {args.video}" if args.video else "")
     print(f"{time.perf_counter() - t0:.1f} s wall -> {where}")
     return 0
 
 
-def _score(value) -> str:
-    return "n/a" if value is None else f"{value:.3f}"
+def _robot_count(text: str) -> int:
+    """A number of robots a room holds (1 to ``basekit.fleet.MAX_ROBOTS``)."""
+    from basekit.fleet import MAX_ROBOTS
+
+    return argtypes.number(int, low=1, high=MAX_ROBOTS, limit_reason="robots a room holds")(text)
 
 
-def format_table(r: dict) -> str:
-    a = r["agent"]
-    who = "GRN-modulated" if a["type"] == "grn" else (
-        "Q-table" if a["type"] == "q_table" else f"fixed a={a['alpha']:g} g={a['gamma']:g} l={a['lam']:g}")
-    trained = "from a Q-table" if a["type"] == "q_table" else f"trained {r['episodes']} grid episodes"
-    lines = [f"{r['map']}: SARSA(lambda) agent ({who}), {trained} "
-             f"(train score {_score(r['train_score'])}), {r['steps']} steps, noise {r['noise']}, "
-             f"sensing {_sensing(r)}, seed {r['seed']}",
-             f"{'':24s}{'cells cleaned':>14s}{'floor covered':>15s}{'sim time':>10s}",
-             f"{'agent on the grid':24s}{r['grid']['coverage']:14.3f}{'':>15s}{'':>10s}",
-             f"{'agent in physics':24s}{r['physics']['coverage']:14.3f}{r['physics']['floor_coverage']:15.3f}"
-             f"{r['physics']['time_s']:9.0f}s"]
-    for name, c in r.get("controllers", {}).items():
-        lines.append(f"{name + ' controller':24s}{c['coverage']:14.3f}{c['floor_coverage']:15.3f}"
-                     f"{r['physics']['time_s']:9.0f}s")
-    ratio = r["transfer_ratio"]
-    lines.append(f"transfer ratio {ratio:.3f}" if ratio is not None else "transfer ratio undefined (grid cleaned 0)")
-    lines.append(f"primitives: {r['primitives']}, success rate {r['primitive_success_rate']:.3f}, blocked "
-                 f"{r['blocked']}, mean position error {100 * r['mean_position_error_m']:.1f} cm (true), "
-                 f"steps in the wrong cell {r['steps_in_wrong_cell']}, outcomes {r['reasons']}")
-    if r["sensing"] != "oracle":
-        lines.append(f"localisation error {100 * r['localisation_error_mean_m']:.1f} cm mean, "
-                     f"{100 * r['localisation_error_p95_m']:.1f} cm 95th percentile; belief accuracy "
-                     f"{r['belief_accuracy']:.3f}; recoveries {r['recoveries']}; localiser updates "
-                     f"{r['localiser_updates']}")
-    k = r.get("kidnap")
-    if k:
-        back = k["recovered_after_primitives"]
-        lines.append(f"kidnapped before step {k['step']}: " + (
-            f"estimate back within {100 * k['within_m']:.0f} cm after {back} primitives" if back is not None
-            else "the estimate never came back"))
-    return "\n".join(lines)
+def _robot_kinds(text: str) -> tuple[str, ...]:
+    """``--robots``: a count of agents, or one kind per robot ('agent' or a classic controller), with an agent."""
+    from discretizer.fleet import AGENT
+
+    if text.strip().isdigit():
+        return (AGENT,) * _robot_count(text)
+    kinds = tuple(argtypes.name_list((AGENT, *CONTROLLER_NAMES))(text))
+    _robot_count(str(len(kinds)))
+    if AGENT not in kinds:
+        raise argparse.ArgumentTypeError(f"needs at least one 'agent', got {text!r}")
+    return kinds
 
 
-def _sensing(r: dict) -> str:
-    return "oracle (true pose and dirt: upper bound)" if r["sensing"] == "oracle" else (
-        f"{r['sensing']} vacuum, {r['estimator']} localisation, own dirt belief")
+def _start_cells(text: str) -> list[tuple[int, int]]:
+    """``--starts``: distinct (row, col) cells, 'row,col' separated by ';' (two robots on one cell overlap)."""
+    try:
+        cells = [tuple(int(v) for v in part.split(",")) for part in text.split(";")]
+    except ValueError:
+        cells = []
+    if not cells or any(len(c) != 2 for c in cells):
+        raise argparse.ArgumentTypeError(f"needs cells 'row,col' separated by ';', got {text!r}")
+    for i, c in enumerate(cells):
+        if c in cells[:i]:
+            raise argparse.ArgumentTypeError(f"robot {i} would start on robot {cells.index(c)}'s cell {c}: "
+                                             "the bodies overlap")
+    return cells
 
 
-def _transfer(args, argv) -> int:
-    return _run(args, argv)
+def _run_fleet(args, spec, q, t0) -> int:
+    """``transfer`` with several robots in the room (discretizer.fleet.fleet_transfer)."""
+    from discretizer.fleet import fleet_transfer
+    from discretizer.video import FleetVideo
+    from neuromod.io import write_json
+
+    kinds = args.robots
+    if args.kidnap_at is not None or args.record is not None:
+        raise InputError("are for one robot; leave them out with --robots", field="--kidnap-at/--record")
+    if args.starts is not None and len(args.starts) != len(kinds):
+        raise InputError(f"{len(args.starts)} start cells for {len(kinds)} robots", field="--starts")
+    args.out.mkdir(parents=True, exist_ok=True)
+    video = FleetVideo(str(args.video), speedup=args.speedup) if args.video else None
+    try:
+        result = fleet_transfer(str(args.map), spec, kinds, episodes=args.episodes, steps=args.steps,
+                                seed=args.seed, noise=args.noise, learn_online=args.learn_online,
+                                sensing=args.sensing, estimator=args.estimator, share_q=args.share_q,
+                                share_dirt_map=args.share_dirt_map, q_table=q, video=video, start_cells=args.starts)
+    except ValueError as err:  # a start cell that is obstructed
+        raise InputError(str(err)) from None
+    config = {**_transfer_config(args), "robots": list(kinds), "starts": args.starts,
+              "share_dirt_map": args.share_dirt_map, "share_q": args.share_q}
+    rest = {k: v for k, v in result.items() if k not in ("seed", "wall_s")}
+    write_json(args.out / "result.json", result_record(args, version=_version(), config=config, seed=args.seed,
+                                                       wall_s=result["wall_s"], **rest))
+    robots = ", ".join(f"robot {i} ({r['kind']}) {r['coverage']:.3f}" for i, r in enumerate(result["robots"]))
+    print(f"{len(kinds)} robots, {result['time_s']:.0f} s: floor covered {result['coverage']:.3f} ({robots}); "
+          f"cells cleaned {result['cell_coverage']:.3f}; redundancy {result['redundancy']:.3f}; "
+          f"robot collisions {result['collisions']}")
+    where = f"{args.out}/result.json" + (f", {args.video}" if args.video else "")
+    print(f"{time.perf_counter() - t0:.1f} s wall -> {where}")
+    return 0
 
 
-def _demo(args, argv) -> int:
+def _demo(args) -> int:
     """A transfer with the shipped genome, room and video as defaults, then the oracle upper bound beside it."""
     from discretizer.transfer import transfer
     from neuromod.io import write_json
 
-    code = _run(args, argv)
+    code = _run(args)
     if args.sensing == "oracle":
         return code
-    oracle = transfer(args.map, _spec(args), episodes=args.episodes, steps=args.steps, seed=args.seed,
+    oracle = transfer(str(args.map), _spec(args), episodes=args.episodes, steps=args.steps, seed=args.seed,
                       noise=args.noise, learn_online=args.learn_online, controllers=(), sensing="oracle")
-    oracle["command"] = ["robotsim", *argv, "(oracle)"]
-    write_json(Path(args.out) / "oracle.json", oracle)
+    write_json(args.out / "oracle.json", _record_of(args, oracle, upper_bound="oracle: true pose and dirt"))
     print(f"oracle upper bound (true pose and dirt, same seed): physics cells cleaned "
-          f"{oracle['physics']['coverage']:.3f}, transfer ratio {_score(oracle['transfer_ratio'])}, "
+          f"{oracle['physics']['coverage']:.3f}, transfer ratio {score_text(oracle['transfer_ratio'])}, "
           f"primitive success {oracle['primitive_success_rate']:.3f} -> {args.out}/oracle.json")
     return code
+
+
+def _add_bench(sub) -> None:
+    p = sub.add_parser("bench", help="the bridge's speed: motion primitives per second (oracle and lidar vacuum), "
+                       "the localiser against its reference, beside a same-run physics reference",
+                       description="Best of --repeats episodes of random primitives in the furnished room: the "
+                       "oracle and the honest lidar vacuum, each without noise and under the realistic preset; "
+                       "the localiser's weighting kernel against its plain-Python reference; and, as a same-run "
+                       "reference for this machine's speed, the simulator's physics real-time factor.")
+    p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    p.add_argument("--repeats", type=argtypes.bench_repeats, default=3,
+                   help="timed runs, best kept (default 3)")
+    p.add_argument("--seconds", type=argtypes.positive(float, 3600.0, "simulated seconds of the physics reference"),
+                   default=60.0, help="simulated seconds of the physics reference run (default 60)")
+    p.set_defaults(handler=_bench)
+
+
+def _bench(args) -> int:
+    from discretizer.bench import primitive_figures
+    from robotsim.bench import bench_room, time_physics
+
+    figures = primitive_figures(repeats=args.repeats)
+    physics_wall, _ = time_physics(bench_room(), args.seconds, args.repeats)
+    figures.update({"physics_reference_sim_s": args.seconds, "physics_reference_wall_s": physics_wall,
+                    "physics_reference_realtime_factor": args.seconds / physics_wall})
+    if args.json:
+        print(json.dumps(figures, indent=2))
+        return 0
+    print(f"bridge:    {figures['primitive_episode_steps']} motion primitives ({figures['primitive_sim_s']:.0f} "
+          f"simulated s) in {figures['primitive_episode_wall_s']:.3f} s -> primitives_per_s "
+          f"{figures['primitives_per_s']:.0f} (oracle)")
+    same = figures["lidar_vs_oracle_same_noise"]
+    print(f"           the lidar vacuum (realistic noise, MCL, own dirt belief): primitives_per_s_lidar "
+          f"{figures['primitives_per_s_lidar']:.0f} -> {figures['lidar_vs_oracle']:.2f}x the oracle; at equal "
+          f"noise {same['none']:.2f}x (none), {same['realistic']:.2f}x (realistic)")
+    print(f"localiser: {figures['localiser_particles']} particles x {figures['localiser_beams']} beams, "
+          f"localiser_updates_per_s {figures['localiser_updates_per_s']:.0f} against the plain-Python "
+          f"reference's {figures['localiser_reference_updates_per_s']:.1f} -> {figures['localiser_speedup']:.0f}x")
+    print(f"physics reference (same run): {args.seconds:g} simulated s with the bounce controller in "
+          f"{physics_wall:.3f} s -> realtime_factor {figures['physics_reference_realtime_factor']:.0f}x")
+    return 0

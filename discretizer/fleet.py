@@ -124,14 +124,14 @@ class PhysicsFleet:
     def reset(self, seed: int, first_cell, cells=None) -> dict:
         """Every robot set down heading east: on ``cells`` (one (row, col) per robot), or robot 0 on ``first_cell``
         and the others by the start rule; each agent's first observation and info by robot index."""
+        from basekit.errors import InputError
         from robotsim import RobotConfig, make_controller
-        from robotsim.errors import RoomError
         from robotsim.loop import DriverLoop
 
         if cells is None:
             cells = self.start_cells(first_cell)
         elif len(cells) != self.spec.n_robots:
-            raise RoomError(f"{len(cells)} start cells for {self.spec.n_robots} robots", field="starts")
+            raise InputError(f"{len(cells)} start cells for {self.spec.n_robots} robots", field="starts")
         cells = [tuple(int(v) for v in c) for c in cells]
         self.cells = cells
         self.starts = [start_pose(self.room, self.obstacles, self.radius, c) for c in cells]
@@ -306,17 +306,3 @@ def same_time_rows(lone: dict, spec, counts, episodes: int, steps: int) -> list[
                          "time_s": r["time_s"]})
     return rows
 
-
-def same_time_markdown(rows, room_name=str) -> str:
-    """The fleet rows as a Markdown table (``room_name`` shortens a map path)."""
-    lines = ["| room | noise | sensing | robots | dirt map | cells cleaned | floor covered | redundancy "
-             "| robot collisions | primitives | primitive success | localisation error mean | time |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        sensing = r["sensing"] if r["sensing"] == "oracle" else f"{r['sensing']} ({r['estimator']})"
-        dirt_map = "-" if r["robots"] == 1 else ("shared" if r["share_dirt_map"] else "own")
-        lines.append(f"| {room_name(r['map'])} | {r['noise']} | {sensing} | {r['robots']} | {dirt_map} | "
-                     f"{r['cell_coverage']:.3f} | {r['coverage']:.3f} | {r['redundancy']:.3f} | {r['collisions']} | "
-                     f"{r['primitives']} | {r['primitive_success_rate']:.3f} | "
-                     f"{100 * r['localisation_error_mean_m']:.1f} cm | {r['time_s']:.0f} s |")
-    return "\n".join(lines) + "\n"

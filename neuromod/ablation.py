@@ -34,8 +34,8 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import wilcoxon
 
+from basekit.errors import InputError
 from neuromod import __version__
-from neuromod.errors import InputError
 from neuromod.evolution import CoverageTask, _prepared, train_with_genome
 from neuromod.evolve_run import GENERALIST_ENV_SEEDS, GENERALIST_SELECTION_SEEDS
 from neuromod.grn import Genome
@@ -337,13 +337,13 @@ def run_ablation(genomes: list[tuple[str, Genome, dict]], settings: list[Setting
                                        progress=progress) for r in chunk]
     stats = compare_all(rows, seed, n_boot)
     wall = time.perf_counter() - t0
-    meta = {"version": __version__, "command": command, "started": started, "seed": seed,
-            "eval_seeds": eval_seeds, "selection_seeds": selection_seeds, "bootstrap": n_boot,
-            "train": cfg.to_dict(), "settings": [{"key": st.key, "label": st.label, **asdict(st.world)}
+    meta = {"version": __version__, "command": command, "config": cfg.to_dict(), "seed": seed, "wall_s": wall,
+            "started": started, "eval_seeds": eval_seeds, "selection_seeds": selection_seeds, "bootstrap": n_boot,
+            "settings": [{"key": st.key, "label": st.label, **asdict(st.world)}
                                                  for st in settings],
             "genomes": {name: rec for name, _, rec in genomes}, "fixed_baselines": chosen,
             "extended_values": list(EXTENDED_VALUES), "paper_values": list(DEFAULT_VALUES),
-            "wall_s": wall, "selection_wall_s": t_select, "workers": workers, "scheduler": scheduler,
+            "selection_wall_s": t_select, "workers": workers, "scheduler": scheduler,
             "machine": _machine()}
     v = verdicts(stats)
     out.mkdir(parents=True, exist_ok=True)
@@ -352,7 +352,8 @@ def run_ablation(genomes: list[tuple[str, Genome, dict]], settings: list[Setting
     write_atomic(out / "ablation.md", markdown)
     write_json(out / "ablation.json", {**meta, "stats": stats, "verdicts": v})
     for column in COLUMNS:
-        ablation_figure(rows, settings, column, out / f"ablation_{column.split('_')[0]}.png")
+        ablation_figure(rows, settings, column, out / f"ablation_{column.split('_')[0]}.png",
+                        labels={a: SHORT[a] for a in ABLATIONS})
     return {"rows": rows, "stats": stats, "verdicts": v, "markdown": markdown, "wall_s": wall}
 
 

@@ -13,7 +13,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from robotsim.errors import RoomError
+from basekit.errors import InputError
 from robotsim.room import Room, load_room
 
 MAPS_DIR = Path(__file__).resolve().parents[1] / "assets" / "maps"
@@ -21,10 +21,10 @@ BENCH_MAP = MAPS_DIR / "room30_a.yaml"
 
 
 def repo_map(name: str) -> str:
-    """Path of a map shipped in the repository's assets/maps (a RoomError when the checkout has none)."""
+    """Path of a map shipped in the repository's assets/maps (a InputError when the checkout has none)."""
     path = MAPS_DIR / name
     if not path.is_file():
-        raise RoomError("the repository's shipped maps are not here; give --map", str(path), "--map")
+        raise InputError("the repository's shipped maps are not here; give --map", str(path), "--map")
     return str(path)
 
 
@@ -160,6 +160,7 @@ def run_bench(seconds: float = 600.0, frames: int = 600, repeats: int = 3) -> di
         for name in ("bounce", "spiral", "wall", "boustrophedon")
     }
     fleet, fleet_all = time_fleet_physics(room, seconds, repeats)
+    fleet_one, _ = time_fleet_physics(room, seconds, repeats, n_robots=1)
     rend, rend_all = time_render(room, frames, repeats)
     scans = time_scans(room, repeats)
     return {
@@ -174,6 +175,8 @@ def run_bench(seconds: float = 600.0, frames: int = 600, repeats: int = 3) -> di
         "fleet_robots": 4,
         "fleet_realtime_factor": seconds / fleet,
         "fleet_vs_one_robot": phys / fleet,
+        "fleet_of_one_realtime_factor": seconds / fleet_one,
+        "fleet_vs_fleet_of_one": fleet_one / fleet,
         "fleet_wall_all_s": fleet_all,
         "frames": frames,
         "frame_size": "640x640",

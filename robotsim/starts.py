@@ -12,17 +12,17 @@ from __future__ import annotations
 
 import math
 
+from basekit.errors import InputError
 from basekit.fleet import MAX_ROBOTS
-from robotsim.errors import RoomError
 from robotsim.room import Pose, Room
 
 GAP_M = 0.02  # between two bodies the rule sets side by side
 
 
 def check_robot_count(n, source: str | None, field: str = "robots") -> int:
-    """``n`` as an int if a room can hold that many robots, else a RoomError naming ``field``."""
+    """``n`` as an int if a room can hold that many robots, else an InputError naming ``field``."""
     if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_ROBOTS:
-        raise RoomError(f"a room holds 1 to {MAX_ROBOTS} robots, got {n!r}", source, field)
+        raise InputError(f"a room holds 1 to {MAX_ROBOTS} robots, got {n!r}", source, field)
     return n
 
 
@@ -42,25 +42,25 @@ def fleet_starts(room: Room, radius: float, n: int, first: Pose | None = None, c
         gap, x, y = max(((min(math.hypot(x - p.x, y - p.y) for p in starts), x, y) for x, y in free),
                         key=lambda t: t[0], default=(0.0, 0.0, 0.0))  # max keeps the first (north-west) of ties
         if gap < 2 * radius + GAP_M:
-            raise RoomError(f"only {len(starts)} cells have room for a robot apart from the others; "
+            raise InputError(f"only {len(starts)} cells have room for a robot apart from the others; "
                             f"give the start poses", room.source, "robots")
         starts.append(Pose(x, y, starts[0].theta))
     return starts
 
 
 def check_starts(room: Room, radius: float, starts: list[Pose]) -> None:
-    """A RoomError naming the start (``start`` for a lone robot, ``starts[i]`` otherwise) that is not finite,
+    """A InputError naming the start (``start`` for a lone robot, ``starts[i]`` otherwise) that is not finite,
     not clear of walls and obstacles, or overlaps another robot's body."""
     check_robot_count(len(starts), room.source)
     for i, s in enumerate(starts):
         field = "start" if len(starts) == 1 else f"starts[{i}]"
         if not all(math.isfinite(v) for v in s):
-            raise RoomError("start pose must be finite", room.source, field)
+            raise InputError("start pose must be finite", room.source, field)
         if not room.point_clear(s.x, s.y, radius):
-            raise RoomError(f"start pose ({s.x:g}, {s.y:g}) puts the {radius:g} m robot inside a wall or obstacle",
+            raise InputError(f"start pose ({s.x:g}, {s.y:g}) puts the {radius:g} m robot inside a wall or obstacle",
                             room.source, field)
         for j in range(i):
             d = math.hypot(s.x - starts[j].x, s.y - starts[j].y)
             if d < 2 * radius:
-                raise RoomError(f"overlaps robot {j}'s start: centres {d:.3g} m apart, closer than the "
+                raise InputError(f"overlaps robot {j}'s start: centres {d:.3g} m apart, closer than the "
                                 f"{2 * radius:g} m body diameter", room.source, field)

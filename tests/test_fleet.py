@@ -116,9 +116,9 @@ def test_the_physics_environment_rolls_out_identically_from_one_seed():
 
 
 def test_the_physics_environment_refuses_five_robots_and_bad_actions():
-    from robotsim.errors import RoomError
+    from basekit.errors import InputError
 
-    with pytest.raises(RoomError, match="1 to 4 robots"):
+    with pytest.raises(InputError, match="1 to 4 robots"):
         MultiPhysicsCoverageEnv(n_robots=5)
     env = MultiPhysicsCoverageEnv(n_robots=2, max_steps=2)
     env.reset(seed=0)
@@ -129,20 +129,20 @@ def test_the_physics_environment_refuses_five_robots_and_bad_actions():
 
 
 def test_same_time_rows_compare_two_robots_with_one_in_the_lone_robots_time():
-    from discretizer.cli import _room_name
-    from discretizer.fleet import same_time_markdown, same_time_rows
+    from discretizer.fleet import same_time_rows
+    from discretizer.report import same_time_markdown
 
     lone = transfer("assets/maps/room30_b.yaml", SPEC, episodes=2, steps=4, seed=1, noise="mild", controllers=())
     rows = same_time_rows(lone, SPEC, [1, 2], episodes=2, steps=4)
     assert [(r["robots"], r["share_dirt_map"]) for r in rows] == [(1, False), (2, False), (2, True)]
     for r in rows[1:]:  # the same time as the lone robot, more floor
         assert r["time_s"] == pytest.approx(rows[0]["time_s"], abs=0.05) and r["coverage"] > rows[0]["coverage"]
-    assert same_time_markdown(rows, _room_name).count("| room30_b | mild | lidar (mcl) |") == 3
+    assert same_time_markdown(rows).count("| room30_b | mild | lidar (mcl) |") == 3
 
 
 @pytest.mark.parametrize("bad", ["5", "1,x", "0", ""])
 def test_transfer_table_refuses_bad_robot_counts_in_one_line(tmp_path, capsys, bad):
-    from robotsim.cli import main
+    from discretizer.cli import main
 
     assert main(["transfer-table", "--maps", "assets/maps/room30_b.yaml", "--robots", bad,
                  "--out", str(tmp_path / "bad")]) == 2
@@ -154,7 +154,7 @@ def test_transfer_table_refuses_bad_robot_counts_in_one_line(tmp_path, capsys, b
 def test_transfer_with_several_robots_writes_their_figures_and_a_video_of_all(tmp_path, capsys):
     import json
 
-    from robotsim.cli import main
+    from discretizer.cli import main
 
     out, video = tmp_path / "run", tmp_path / "fleet.mp4"
     assert main(["transfer", "--map", "assets/maps/room30_b.yaml", "--alpha", "0.1", "--gamma", "0.9", "--lam", "0.7",

@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
+from basekit.errors import InputError
 from robotsim.driver import make_sim_driver
-from robotsim.errors import RoomError
 from robotsim.fleet import fleet_metrics, make_fleet
 from robotsim.room import Pose, Room, load_room
 from robotsim.sim import SharedRoom, Simulation
@@ -148,10 +148,10 @@ def test_the_start_rule_places_robots_on_distinct_clear_cells():
     ([Pose(1.0, 1.0, 0.0), Pose(0.05, 1.0, 0.0)], "starts[1]"),
 ])
 def test_bad_fleets_are_one_line_errors_naming_the_field(starts, field):
-    with pytest.raises(RoomError) as err:
+    with pytest.raises(InputError) as err:
         SharedRoom(EMPTY, starts=starts)
     assert err.value.field == field and "\n" not in str(err.value)
-    with pytest.raises(RoomError):
+    with pytest.raises(InputError):
         fleet_starts(EMPTY, 0.17, 5)
 
 
