@@ -94,7 +94,6 @@ class PhysicsFleet:
         self.room, self.noise, self.obstacles = first.room, noise, first.obstacles
         self.hardware, self.radius, self.threshold = first.hardware, first.radius, first.sensing.dirty_threshold
         self.world = None
-        self.loops: dict = {}
 
     def _robot(self, room, hardware, noise, seed, start):
         """The robot factory of every agent's environment: the room is made at the first call, with its seed."""
@@ -145,7 +144,6 @@ class PhysicsFleet:
             if self.spec.share_dirt_map and shared is None:
                 shared = env.belief
         rc = RobotConfig()
-        self.loops = {}
         self._controller_programs = {}
         for i, kind in enumerate(self.spec.robots):
             if kind != AGENT:
@@ -154,7 +152,6 @@ class PhysicsFleet:
                                   control_every=self.world.config.control_every)
                 controller = make_controller(kind, rc)
                 controller.reset(np.random.default_rng(np.random.SeedSequence([seed, 0xC7, i])))
-                self.loops[i] = loop
                 self._controller_programs[i] = loop.ticks(controller)
         truth = self.truths[0]
         start_dirty = cell_states(self.obstacles, truth.cell_dirt(), self.threshold) == DIRTY
