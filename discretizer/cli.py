@@ -126,8 +126,8 @@ def _add_kidnap_table(sub) -> None:
 def _kidnap_table(args, argv) -> int:
     from tqdm import tqdm
 
+    from basekit.atomic import write_atomic, write_json
     from discretizer.transfer import AgentSpec, transfer
-    from neuromod.io import write_atomic, write_json
     from robotsim.errors import RoomError
     from robotsim.room import load_room
 
@@ -183,8 +183,8 @@ def _add_replay(sub) -> None:
 
 
 def _replay(args, argv) -> int:
+    from basekit.atomic import write_atomic, write_json
     from discretizer.replay import replay_agent, replay_localiser
-    from neuromod.io import write_atomic, write_json
     from robotsim.errors import RoomError
     from robotsim.sensorlog import load_log
 
@@ -235,8 +235,8 @@ def _add_table(sub) -> None:
 def _table(args, argv) -> int:
     from tqdm import tqdm
 
+    from basekit.atomic import write_atomic, write_json
     from discretizer.transfer import transfer
-    from neuromod.io import write_atomic, write_json
     from robotsim.errors import RoomError
     from robotsim.room import load_room
 
@@ -372,10 +372,10 @@ def _controllers(text):
 
 
 def _run(args, argv) -> int:
+    from basekit.atomic import write_json
     from discretizer.plots import coverage_figure
     from discretizer.transfer import transfer
     from discretizer.video import AgentVideo
-    from neuromod.io import write_json
     from robotsim.errors import RoomError
     from robotsim.room import load_room
 
@@ -467,8 +467,8 @@ def _transfer(args, argv) -> int:
 
 def _demo(args, argv) -> int:
     """A transfer with the shipped genome, room and video as defaults, then the oracle upper bound beside it."""
+    from basekit.atomic import write_json
     from discretizer.transfer import transfer
-    from neuromod.io import write_json
 
     code = _run(args, argv)
     if args.sensing == "oracle":

@@ -6,7 +6,8 @@ from pathlib import Path
 
 
 def coverage_figure(result: dict, path: Path) -> None:
-    from neuromod.plots import plt, save_figure
+    from basekit.atomic import save_figure
+    from neuromod.plots import plt
 
     fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4))
     left.plot(result["grid"]["curve"], label="grid (neuromod)", lw=2)
@@ -28,4 +29,4 @@ def coverage_figure(result: dict, path: Path) -> None:
     right.set_title("same room, same simulated time")
     right.legend(fontsize=8)
     fig.tight_layout()
-    save_figure(fig, path)
+    save_figure(fig, path, dpi=110, bbox_inches="tight")

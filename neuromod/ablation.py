@@ -34,12 +34,12 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import wilcoxon
 
+from basekit.atomic import write_atomic, write_json
 from neuromod import __version__
 from neuromod.errors import InputError
 from neuromod.evolution import CoverageTask, _prepared, train_with_genome
 from neuromod.evolve_run import GENERALIST_ENV_SEEDS, GENERALIST_SELECTION_SEEDS
 from neuromod.grn import Genome
-from neuromod.io import write_atomic, write_json
 from neuromod.parallel import run_ordered
 from neuromod.sarsa import N_INPUT_STATES
 from neuromod.scenarios import scenarios_for, test_score

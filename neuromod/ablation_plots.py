@@ -6,7 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from neuromod.plots import plt, save_figure
+from basekit.atomic import save_figure
+from neuromod.plots import plt
 
 
 def ablation_figure(rows: list[dict], settings, column: str, path: Path) -> None:
@@ -47,4 +48,4 @@ def ablation_figure(rows: list[dict], settings, column: str, path: Path) -> None
     fig.suptitle("Paired differences from the dynamic GRN, per seed (below 0: the dynamic GRN scores higher)",
                  fontsize=10)
     fig.tight_layout(rect=(0, 0.05, 1, 1))
-    save_figure(fig, path)
+    save_figure(fig, path, dpi=110, bbox_inches="tight")

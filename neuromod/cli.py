@@ -86,7 +86,8 @@ def _prepare_out(path: Path) -> Path:
 def cmd_train(args) -> int:
     import numpy as np
 
-    from neuromod.io import save_npz, write_json
+    from basekit.atomic import write_json
+    from neuromod.io import save_npz
     from neuromod.scenarios import scenarios_for, test_score
     from neuromod.training import check_params, train_agent
 
@@ -117,7 +118,7 @@ def cmd_train(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from neuromod.io import write_atomic, write_json
+    from basekit.atomic import write_atomic, write_json
     from neuromod.parallel import executor
     from neuromod.sweep import World, best_summary, parse_values, rows_to_csv, run_sweep
 
@@ -184,8 +185,8 @@ def cmd_bench(args) -> int:
 
 
 def cmd_choices(args) -> int:
+    from basekit.atomic import write_atomic, write_json
     from neuromod.choices import choices_markdown, run_choices
-    from neuromod.io import write_atomic, write_json
     from neuromod.parallel import executor
 
     cfg = train_config_from(args)

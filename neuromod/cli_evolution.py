@@ -162,11 +162,12 @@ def cmd_table2(args) -> int:
 
 def cmd_train_grn(args) -> int:
 
+    from basekit.atomic import write_json
     from neuromod import __version__
     from neuromod.cli import _prepare_out, train_config_from, world_from
     from neuromod.evolution import modulation_of
     from neuromod.grn import Genome
-    from neuromod.io import save_npz, write_json
+    from neuromod.io import save_npz
     from neuromod.scenarios import scenarios_for, test_score
     from neuromod.training import train_agent
 

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from basekit.atomic import write_atomic, write_json
 from neuromod import __version__
 from neuromod.errors import InputError
 from neuromod.evolution import (
@@ -34,7 +35,6 @@ from neuromod.evolution import (
     stability_check,
     train_with_genome,
 )
-from neuromod.io import write_atomic, write_json
 from neuromod.scenarios import scenarios_for, test_score
 from neuromod.sweep import World
 from neuromod.training import TrainConfig

@@ -1,40 +1,44 @@
-"""Writing results so that an interrupted run never leaves a half-written file."""
+"""Q-table files: written atomically, read through the safe array reader."""
 
 from __future__ import annotations
 
-import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from basekit.atomic import atomic_file
+from basekit.userfiles import open_arrays
+from neuromod.errors import InputError
+from neuromod.grid import N_ACTIONS, N_STATES
 
-def write_atomic(path: str | Path, data: str | bytes) -> None:
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data.encode() if isinstance(data, str) else data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def write_json(path: str | Path, obj) -> None:
-    write_atomic(path, json.dumps(obj, indent=2, sort_keys=False) + "\n")
+Q_LIMIT = N_STATES * N_ACTIONS * 8
+"""A Q-table file holds exactly one (states x actions) float64 table, so nothing larger is read."""
 
 
 def save_npz(path: str | Path, **arrays: np.ndarray) -> None:
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".npz")
-    os.close(fd)
-    try:
-        np.savez_compressed(tmp, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    """``arrays`` as one compressed ``.npz``, atomically."""
+    with atomic_file(path) as fh:
+        np.savez_compressed(fh, **arrays)
+
+
+def load_q_table(path: str | Path, field: str | None = None) -> np.ndarray:
+    """The finite real (states x actions) array ``Q`` of a ``.npz`` as written by ``neuromod train``.
+
+    Headers are checked before any data is read, so a file claiming a huge,
+    complex, string or object array is refused without allocating it.
+    """
+    source = str(path)
+
+    def error(message, src=source, fld=None):
+        return InputError(message, src, ".".join(p for p in (field, fld) if p) or None)
+
+    with open_arrays(path, error=error, limit=16 * Q_LIMIT) as z:
+        shape, _ = z.headers.get("Q", (None, None))
+        if shape is None:
+            raise error(f"has no array 'Q' (found {', '.join(sorted(z.headers)) or 'none'})")
+        if shape != (N_STATES, N_ACTIONS):
+            raise error(f"has shape {shape}, the state space needs {(N_STATES, N_ACTIONS)}", fld="Q")
+        q = z.read("Q")
+    if not np.all(np.isfinite(q)):
+        raise error("holds NaN or infinite values", fld="Q")
+    return q.astype(np.float64)

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import matplotlib
@@ -11,23 +9,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from basekit.atomic import save_figure  # noqa: E402
 from neuromod.sweep import Slice  # noqa: E402
 
 LABELS = {"alpha": "α", "gamma": "γ", "lam": "λ"}
-
-
-def save_figure(fig, path: Path) -> None:
-    """Write through a temporary file so that an interrupted run leaves no half-written PNG."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".png")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=110, bbox_inches="tight")
-        os.replace(tmp, path)
-    finally:
-        plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def heatmaps(slices: list[Slice], title: str, path: Path, score_label: str = "generalisation score") -> None:
@@ -45,4 +30,4 @@ def heatmaps(slices: list[Slice], title: str, path: Path, score_label: str = "ge
         ax.set_title(f"{LABELS[s.fixed]} = {s.value:g}")
     fig.colorbar(im, ax=axes[0].tolist(), shrink=0.85, label=score_label)
     fig.suptitle(title)
-    save_figure(fig, path)
+    save_figure(fig, path, dpi=110, bbox_inches="tight")

@@ -22,12 +22,12 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import mannwhitneyu
 
+from basekit.atomic import write_atomic, write_json
 from neuromod import __version__
 from neuromod.errors import InputError
 from neuromod.evolution import CoverageTask, StrategyParams, cross_train_scores, train_with_genome
 from neuromod.evolve_run import EvolveSpec, check_resumable, run_evolution
 from neuromod.grn import Genome, genome_text
-from neuromod.io import write_atomic, write_json
 from neuromod.parallel import executor
 from neuromod.scenarios import scenarios_for, test_score
 from neuromod.sweep import DEFAULT_VALUES, World, best_params, run_sweep

@@ -5,7 +5,6 @@ Drawn off-screen (Agg) and written with temp file + rename like every output.
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import matplotlib
@@ -14,14 +13,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 import numpy as np  # noqa: E402
 
-from neuromod.io import write_atomic  # noqa: E402
+from basekit.atomic import save_figure  # noqa: E402
 
 
 def _save(fig, path: Path) -> None:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=120)
-    plt.close(fig)
-    write_atomic(path, buf.getvalue())
+    save_figure(fig, path, dpi=120)
 
 
 def per_seed_figure(rows: list[dict], n_obstacles: int, path: Path) -> None:

@@ -16,7 +16,6 @@ import json
 import math
 import os
 import sys
-import tempfile
 import time
 from typing import Callable
 
@@ -168,23 +167,6 @@ def _result_record(args, argv, config, result, wall: float) -> dict:
     return rec
 
 
-def write_json_atomic(path: str, data: dict) -> None:
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".partial", dir=folder)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(data, fh, indent=2, allow_nan=False)
-            fh.write("\n")
-        from robotsim.video import _chmod_like_new_file
-
-        _chmod_like_new_file(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
-
-
 def _check_out_dir(path: str) -> None:
     if os.path.exists(path) and not os.path.isdir(path):
         raise RoomError("exists and is not a directory", path, "--out")
@@ -203,6 +185,7 @@ def _add_run(sub) -> None:
 
 
 def _run(args, argv) -> int:
+    from basekit.atomic import write_json
     from robotsim.episode import run_episode
 
     _check_out_dir(args.out)
@@ -211,7 +194,7 @@ def _run(args, argv) -> int:
     result = run_episode(room, controller, args.seconds, seed=args.seed, config=config, sim=sim)
     wall = time.perf_counter() - t0
     os.makedirs(args.out, exist_ok=True)
-    write_json_atomic(os.path.join(args.out, "result.json"), _result_record(args, argv, config, result, wall))
+    write_json(os.path.join(args.out, "result.json"), _result_record(args, argv, config, result, wall), allow_nan=False)
     print(result.summary())
     print(f"wrote {os.path.join(args.out, 'result.json')}  ({args.seconds:g} s simulated in {wall:.2f} s)")
     return 0

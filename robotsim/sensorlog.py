@@ -19,7 +19,6 @@ import datetime
 import json
 import math
 import os
-import tempfile
 import typing
 import zipfile
 import zlib
@@ -28,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from basekit.atomic import atomic_file
 from robotsim.errors import RoomError
 from robotsim.interface import HardwareSpec, Odometry, Scan
 
@@ -382,24 +382,11 @@ def _check_output_path(path: str) -> None:
 
 
 def _replace_atomically(path: str, write) -> None:
-    from robotsim.video import _chmod_like_new_file
-
-    folder = os.path.dirname(os.path.abspath(path))
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".partial", dir=folder)
-    except OSError as exc:
-        raise RoomError(f"cannot write the log here: {exc.strerror or exc}", path) from None
-    try:
-        with os.fdopen(fd, "wb") as fh:
+        with atomic_file(path) as fh:
             write(fh)
-        _chmod_like_new_file(tmp)
-        os.replace(tmp, path)
-    except BaseException as exc:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        if isinstance(exc, OSError):
-            raise RoomError(f"cannot write the log: {exc.strerror or exc}", path) from None
-        raise
+    except OSError as exc:
+        raise RoomError(f"cannot write the log: {exc.strerror or exc}", path) from None
 
 
 # ---------------------------------------------------------------- reading and validation

@@ -11,13 +11,25 @@ failed run never leaves a half-written video behind.
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 import tempfile
+from fractions import Fraction
 
 import numpy as np
 
+from basekit.atomic import atomic_path
+
 
 class VideoWriter:
-    """Context manager: ``with VideoWriter(path, (w, h), fps) as v: v.write(frame)``."""
+    """Context manager: ``with VideoWriter(path, (w, h), fps) as v: v.write(frame)``.
+
+    Frames go to a hidden ``.tmp`` file that is renamed to ``path`` only when
+    the block ends without an exception and with at least one frame; on any
+    exception (SIGTERM included, see ``basekit.interrupt``) ffmpeg is stopped
+    and the file removed. ffmpeg's messages are captured, never printed: they
+    appear only inside the error they explain.
+    """
 
     def __init__(self, path: str, size: tuple[int, int], fps: float = 30.0, crf: int = 23, preset: str = "ultrafast"):
         w, h = size
@@ -29,33 +41,34 @@ class VideoWriter:
         self.crf = crf
         self.preset = preset
         self.frames = 0
-        self._gen = None
-        self._tmp: str | None = None
+        self._proc: subprocess.Popen | None = None
+        self._log = None
+        self._target = None
 
-    def __enter__(self) -> "VideoWriter":
+    def _command(self, out: str) -> list[str]:
         import imageio_ffmpeg
 
-        folder = os.path.dirname(os.path.abspath(self.path))
-        os.makedirs(folder, exist_ok=True)
-        fd, self._tmp = tempfile.mkstemp(prefix="." + os.path.basename(self.path) + ".", suffix=".partial.mp4",
-                                         dir=folder)
-        os.close(fd)
-        self._gen = imageio_ffmpeg.write_frames(
-            self._tmp,
-            self.size,
-            # Converting in-process (OpenCV's SIMD BT.601 limited range, the
-            # same convention ffmpeg assumes) halves the bytes piped per frame.
-            pix_fmt_in="yuv420p",
-            pix_fmt_out="yuv420p",
-            fps=self.fps,
-            codec="libx264",
-            quality=None,
-            macro_block_size=2,
-            ffmpeg_log_level="error",
-            output_params=["-preset", self.preset, "-crf", str(self.crf), "-movflags", "+faststart",
-                           "-f", "mp4"],
-        )
-        self._gen.send(None)
+        w, h = self.size
+        return [imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-v", "error",
+                # Converting in-process (OpenCV's SIMD BT.601 limited range, the
+                # same convention ffmpeg assumes) halves the bytes piped per frame.
+                "-f", "rawvideo", "-pix_fmt", "yuv420p", "-s", f"{w}x{h}",
+                "-r", str(Fraction(self.fps).limit_denominator()), "-i", "-",
+                "-an", "-vcodec", "libx264", "-pix_fmt", "yuv420p", "-preset", self.preset, "-crf", str(self.crf),
+                "-movflags", "+faststart", "-f", "mp4", out]
+
+    def __enter__(self) -> "VideoWriter":
+        os.makedirs(os.path.dirname(os.path.abspath(self.path)), exist_ok=True)
+        self._target = atomic_path(self.path)
+        tmp = self._target.__enter__()
+        try:
+            self._log = tempfile.TemporaryFile()
+            # Its own session: a Ctrl-C to the terminal's group reaches this process, which stops ffmpeg itself.
+            self._proc = subprocess.Popen(self._command(str(tmp)), stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                                          stderr=self._log, start_new_session=True)
+        except BaseException:
+            self._discard(*sys.exc_info())
+            raise
         return self
 
     def write(self, frame: np.ndarray) -> None:
@@ -64,29 +77,44 @@ class VideoWriter:
             raise ValueError(f"frame must be uint8 {h}x{w}x3, got {frame.dtype} {frame.shape}")
         import cv2
 
-        self._gen.send(cv2.cvtColor(frame, cv2.COLOR_RGB2YUV_I420))
+        try:
+            self._proc.stdin.write(cv2.cvtColor(frame, cv2.COLOR_RGB2YUV_I420).tobytes())
+        except BrokenPipeError:
+            raise OSError(f"ffmpeg stopped while encoding {self.path}: {self._ffmpeg_said()}") from None
         self.frames += 1
 
+    def _ffmpeg_said(self) -> str:
+        self._log.seek(0)
+        lines = self._log.read().decode("utf-8", "replace").strip().splitlines()
+        return lines[-1] if lines else "no message"
+
+    def _discard(self, exc_type, exc, tb) -> None:
+        proc, log, target = self._proc, self._log, self._target
+        self._proc = self._log = self._target = None
+        if proc is not None:
+            proc.kill()
+            proc.wait()
+        if log is not None:
+            log.close()
+        if target is not None:
+            target.__exit__(exc_type, exc, tb)
+
     def __exit__(self, exc_type, exc, tb) -> None:
-        gen, tmp = self._gen, self._tmp
-        self._gen = self._tmp = None
+        if exc_type is not None:
+            self._discard(exc_type, exc, tb)
+            return
         try:
-            if gen is not None:
-                gen.close()
-        except Exception:
-            if exc_type is None:
-                if tmp and os.path.exists(tmp):
-                    os.remove(tmp)
-                raise
-        if exc_type is None and self.frames > 0:
-            _chmod_like_new_file(tmp)
-            os.replace(tmp, self.path)
-        elif tmp and os.path.exists(tmp):
-            os.remove(tmp)
-
-
-def _chmod_like_new_file(path: str) -> None:
-    """mkstemp makes files 0600; give the final file the permissions open() would have."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(path, 0o666 & ~umask)
+            self._proc.stdin.close()
+            code = self._proc.wait()
+            if code != 0:
+                raise OSError(f"ffmpeg failed (exit {code}) encoding {self.path}: {self._ffmpeg_said()}")
+        except BaseException:
+            self._discard(*sys.exc_info())
+            raise
+        if self.frames == 0:
+            self._discard(ValueError, ValueError("no frames"), None)  # an empty video is not an output
+            return
+        self._log.close()
+        self._proc = self._log = None
+        target, self._target = self._target, None
+        target.__exit__(None, None, None)

@@ -1,0 +1,315 @@
+"""Safe readers for the files a user hands the project (maps, genomes, configs, checkpoints, arrays).
+
+Every reader checks a size before it reads or allocates, and turns every way
+a hostile or damaged file can fail into one error naming the file (and the
+field): ``error(message, source, field)``, where ``error`` is the caller's
+input-error class, so each package keeps raising its own type. The limits
+and their reasons are listed in docs/LIMITS.md.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import stat
+import zipfile
+import zlib
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import yaml
+
+ErrorType = Callable[..., Exception]
+"""The caller's input-error class (or a factory), raised as ``error(message, source, field)``."""
+
+MAX_TEXT_BYTES = 1024**2
+"""Maps, genomes and configs: a real one is a few kilobytes."""
+MAX_DEPTH = 32
+"""Nesting of YAML/JSON collections: the deepest real file nests 4 levels."""
+MAX_ARRAY_BYTES = 256 * 1024**2
+"""Uncompressed array data in a .npy/.npz (a Q-table is 6561 x 4 float64, 210 kB)."""
+NUMERIC_KINDS = "biuf"
+"""dtype kinds an array file may hold: bool, signed and unsigned integers, real floats."""
+
+
+def _describe(n: int) -> str:
+    for unit, size in (("GiB", 1024**3), ("MiB", 1024**2), ("kiB", 1024)):
+        if n >= size:
+            return f"{n / size:g} {unit}"
+    return f"{n} bytes"
+
+
+def read_bytes(path: str | os.PathLike, *, error: ErrorType, limit: int = MAX_TEXT_BYTES,
+               field: str | None = None) -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes, the size checked before reading."""
+    source = os.fspath(path)
+    try:
+        with open(source, "rb") as fh:
+            st = os.fstat(fh.fileno())
+            if not stat.S_ISREG(st.st_mode):
+                raise error("is not a regular file", source, field)
+            if st.st_size > limit:
+                raise error(f"is {_describe(st.st_size)}, more than the {_describe(limit)} limit", source, field)
+            data = fh.read(limit + 1)  # a file that grows while read is caught too
+    except OSError as err:
+        raise error(f"cannot read file ({err.strerror or err})", source, field) from None
+    if len(data) > limit:
+        raise error(f"is more than the {_describe(limit)} limit", source, field)
+    return data
+
+
+def decode_text(data: bytes, source: str, *, error: ErrorType, field: str | None = None) -> str:
+    """``data`` as UTF-8 text (a byte-order mark is dropped); anything else is refused."""
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        raise error(f"is not UTF-8 text (byte 0x{data[err.start]:02x} at offset {err.start})",
+                    source, field) from None
+
+
+def read_text(path: str | os.PathLike, *, error: ErrorType, limit: int = MAX_TEXT_BYTES,
+              field: str | None = None) -> str:
+    """A UTF-8 text file of at most ``limit`` bytes."""
+    return decode_text(read_bytes(path, error=error, limit=limit, field=field), os.fspath(path),
+                       error=error, field=field)
+
+
+# --------------------------------------------------------------------------- YAML
+
+
+class _BoundedLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that refuses aliases (so no alias bomb can expand) and deep nesting."""
+
+    max_depth = MAX_DEPTH
+
+    def __init__(self, stream):
+        super().__init__(stream)
+        self._depth = 0
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            mark = self.peek_event().start_mark
+            raise yaml.YAMLError(f"aliases (*name) are not accepted, at line {mark.line + 1}")
+        self._depth += 1
+        try:
+            if self._depth > self.max_depth:
+                mark = self.peek_event().start_mark
+                raise yaml.YAMLError(f"nested more than {self.max_depth} levels deep, at line {mark.line + 1}")
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+
+def parse_yaml(text: str, source: str, *, error: ErrorType, max_depth: int = MAX_DEPTH) -> Any:
+    """``yaml.safe_load`` without aliases and with nesting bounded; every failure is ``error``."""
+    loader = _BoundedLoader(text)
+    loader.max_depth = max_depth
+    try:
+        return loader.get_single_data()
+    except yaml.MarkedYAMLError as err:
+        where = f" at line {err.problem_mark.line + 1}" if err.problem_mark is not None else ""
+        # Python-object tags land here too: the safe loader refuses to build them.
+        raise error(f"malformed YAML{where}: {err.problem or err.context or type(err).__name__}", source) from None
+    except yaml.YAMLError as err:
+        raise error(f"malformed YAML: {err}", source) from None
+    except (ValueError, OverflowError) as err:  # e.g. an integer of more digits than Python converts
+        raise error(f"malformed YAML: {str(err).splitlines()[0]}", source) from None
+    finally:
+        loader.dispose()
+
+
+def read_yaml(path: str | os.PathLike, *, error: ErrorType, limit: int = MAX_TEXT_BYTES) -> Any:
+    """A size-limited UTF-8 YAML file, parsed by :func:`parse_yaml`."""
+    source = os.fspath(path)
+    return parse_yaml(read_text(source, error=error, limit=limit), source, error=error)
+
+
+# --------------------------------------------------------------------------- JSON
+
+_JSON_STRING = re.compile(r'"(?:[^"\\]|\\.)*"', re.DOTALL)
+
+
+def json_depth(text: str) -> int:
+    """How deep the arrays and objects of JSON ``text`` nest (0 for a scalar), without recursion."""
+    bare = _JSON_STRING.sub("", text).encode("utf-8", "replace")
+    codes = np.frombuffer(bare, dtype=np.uint8)
+    steps = np.isin(codes, (ord("["), ord("{"))).astype(np.int32) - np.isin(codes, (ord("]"), ord("}")))
+    return int(np.cumsum(steps).max(initial=0))
+
+
+class _Refused(Exception):
+    """Raised inside the JSON hooks; turned into the caller's error with the file named."""
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict:
+    out = dict(pairs)
+    if len(out) != len(pairs):
+        seen: set = set()
+        dup = next(k for k, _ in pairs if k in seen or seen.add(k))
+        raise _Refused(f"duplicate key {dup!r}")
+    return out
+
+
+def _finite(word: str) -> float:
+    value = float(word)
+    if not math.isfinite(value):
+        raise _Refused(f"number {word[:20]} is out of range")
+    return value
+
+
+def _no_constant(word: str):
+    raise _Refused(f"{word} is not a number JSON allows")
+
+
+def parse_json(text: str, source: str, *, error: ErrorType, max_depth: int = MAX_DEPTH,
+               field: str | None = None) -> Any:
+    """JSON with duplicate keys, NaN/Infinity (and numbers that overflow to it) and deep nesting refused."""
+    depth = json_depth(text)
+    if depth > max_depth:
+        raise error(f"nested {depth} levels deep, more than the {max_depth} allowed", source, field)
+
+    try:
+        return json.loads(text, object_pairs_hook=_unique_keys, parse_float=_finite, parse_constant=_no_constant)
+    except _Refused as err:
+        raise error(str(err), source, field) from None
+    except json.JSONDecodeError as err:
+        raise error(f"malformed JSON ({err.msg} at line {err.lineno})", source, field) from None
+    except (ValueError, RecursionError) as err:  # integers of more digits than Python converts
+        raise error(f"malformed JSON ({str(err).splitlines()[0]})", source, field) from None
+
+
+def read_json(path: str | os.PathLike, *, error: ErrorType, limit: int = MAX_TEXT_BYTES,
+              field: str | None = None) -> Any:
+    """A size-limited UTF-8 JSON file, parsed by :func:`parse_json`."""
+    source = os.fspath(path)
+    return parse_json(read_text(source, error=error, limit=limit, field=field), source, error=error, field=field)
+
+
+# --------------------------------------------------------------------------- arrays
+
+
+def _npy_header(fp, name: str, data_bytes: int, source: str, error: ErrorType, limit: int,
+                kinds: str) -> tuple[tuple[int, ...], np.dtype]:
+    """Shape and dtype from a .npy header, checked against ``kinds``, ``limit`` and the bytes that follow."""
+    try:
+        version = np.lib.format.read_magic(fp)
+        if version == (1, 0):
+            shape, _, dtype = np.lib.format.read_array_header_1_0(fp)
+        elif version == (2, 0):
+            shape, _, dtype = np.lib.format.read_array_header_2_0(fp)
+        else:
+            raise ValueError(f"unsupported .npy format version {version}")
+        header_bytes = fp.tell()
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error) as err:
+        raise error(f"cannot read the array's header ({str(err).splitlines()[0]})", source, name) from None
+    if dtype.hasobject or dtype.kind not in kinds or dtype.fields is not None:
+        raise error(f"holds {dtype} values; only real numbers are accepted", source, name)
+    declared = math.prod(shape) * dtype.itemsize
+    if declared > limit:
+        raise error(f"declares shape {shape} ({_describe(declared)}), more than the {_describe(limit)} limit",
+                    source, name)
+    if declared > data_bytes - header_bytes:
+        raise error(f"declares shape {shape} ({declared} bytes) but holds only {data_bytes - header_bytes} "
+                    "bytes of data: truncated", source, name)
+    return tuple(shape), dtype
+
+
+class ArrayArchive:
+    """A checked ``.npz``: every member's header read (dtype, shape, size) before any array is.
+
+    Use :func:`open_arrays`; ``headers`` maps member name to (shape, dtype),
+    :meth:`read` loads one member (``allow_pickle=False``).
+    """
+
+    def __init__(self, npz, headers: dict[str, tuple[tuple[int, ...], np.dtype]], source: str, error: ErrorType):
+        self._npz = npz
+        self.headers = headers
+        self.source = source
+        self._error = error
+
+    def read(self, name: str) -> np.ndarray:
+        """Member ``name`` as an array; a damaged member is ``error`` naming it."""
+        if name not in self.headers:
+            raise self._error(f"missing (found {', '.join(sorted(self.headers)) or 'no arrays'})", self.source, name)
+        try:
+            return self._npz[name]
+        except (ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error) as err:
+            raise self._error(f"cannot read the array ({str(err).splitlines()[0]})", self.source, name) from None
+
+    def close(self) -> None:
+        self._npz.close()
+
+    def __enter__(self) -> ArrayArchive:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def open_arrays(path: str | os.PathLike, *, error: ErrorType, limit: int = MAX_ARRAY_BYTES,
+                kinds: str = NUMERIC_KINDS) -> ArrayArchive:
+    """Open a ``.npz`` whose members are all real-number ``.npy`` arrays of ``limit`` bytes in total at most."""
+    source = os.fspath(path)
+    try:
+        size = os.path.getsize(source)
+        is_zip = size > 0 and zipfile.is_zipfile(source)
+    except OSError as err:
+        raise error(f"cannot read file ({err.strerror or err})", source) from None
+    if size == 0:
+        raise error("is empty, not a .npz archive", source)
+    if not is_zip:
+        raise error("is not a .npz (zip) archive", source)
+    try:
+        npz = np.load(source, allow_pickle=False)
+    except OSError as err:
+        raise error(f"cannot read file ({err.strerror or err})", source) from None
+    except (ValueError, EOFError, zipfile.BadZipFile, zlib.error) as err:
+        raise error(f"is not a readable .npz: damaged or truncated ({str(err).splitlines()[0]})", source) from None
+    try:
+        headers = _member_headers(npz, source, error, limit, kinds)
+    except BaseException:
+        npz.close()
+        raise
+    return ArrayArchive(npz, headers, source, error)
+
+
+def _member_headers(npz, source: str, error: ErrorType, limit: int, kinds: str) -> dict:
+    infos = {}
+    for info in npz.zip.infolist():
+        if not info.filename.endswith(".npy"):
+            raise error("unexpected member (an array archive holds only .npy arrays)", source, info.filename)
+        infos[info.filename[:-4]] = info
+    total = sum(info.file_size for info in infos.values())
+    if total > limit:
+        raise error(f"declares {_describe(total)} uncompressed, more than the {_describe(limit)} limit", source)
+    headers = {}
+    for name in sorted(infos):
+        try:
+            with npz.zip.open(infos[name]) as fp:
+                headers[name] = _npy_header(fp, name, infos[name].file_size, source, error, limit, kinds)
+        except (OSError, zipfile.BadZipFile, zlib.error) as err:
+            raise error(f"cannot read the array's header ({err})", source, name) from None
+    return headers
+
+
+def load_array(path: str | os.PathLike, *, error: ErrorType, limit: int = MAX_ARRAY_BYTES,
+               kinds: str = NUMERIC_KINDS) -> np.ndarray:
+    """A single real-number ``.npy`` array, its header checked before the data is read."""
+    source = os.fspath(path)
+    try:
+        fp = open(source, "rb")
+    except OSError as err:
+        raise error(f"cannot read file ({err.strerror or err})", source) from None
+    with fp:
+        size = os.fstat(fp.fileno()).st_size
+        if size == 0:
+            raise error("is empty, not a .npy array", source)
+        _npy_header(fp, None, size, source, error, limit, kinds)
+        fp.seek(0)
+        try:
+            return np.load(fp, allow_pickle=False)
+        except (OSError, ValueError, EOFError) as err:
+            raise error(f"is not a readable .npy array ({str(err).splitlines()[0]})", source) from None
