@@ -153,32 +153,42 @@ def _unique_keys(pairs: list[tuple[str, Any]]) -> dict:
     return out
 
 
-def _finite(word: str) -> float:
-    value = float(word)
-    if not math.isfinite(value):
-        raise _Refused(f"number {word[:20]} is out of range")
-    return value
-
-
-def _no_constant(word: str):
-    raise _Refused(f"{word} is not a number JSON allows")
+def first_nonfinite(data: Any, where: str = "") -> tuple[str, float] | None:
+    """(dotted path, value) of the first NaN or infinite float in parsed JSON/YAML data, else None."""
+    if isinstance(data, float):
+        return None if math.isfinite(data) else (where, data)
+    items = data.items() if isinstance(data, dict) else enumerate(data) if isinstance(data, list) else ()
+    for key, value in items:
+        found = first_nonfinite(value, f"{where}[{key}]" if isinstance(key, int) else
+                                f"{where}.{key}" if where else str(key))
+        if found:
+            return found
+    return None
 
 
 def parse_json(text: str, source: str, *, error: ErrorType, max_depth: int = MAX_DEPTH,
                field: str | None = None) -> Any:
-    """JSON with duplicate keys, NaN/Infinity (and numbers that overflow to it) and deep nesting refused."""
+    """JSON with duplicate keys, NaN/Infinity (and numbers that overflow to it) and deep nesting refused.
+
+    A non-finite number is refused naming where it is (``beta``, ``runs[0].fitness``).
+    """
     depth = json_depth(text)
     if depth > max_depth:
         raise error(f"nested {depth} levels deep, more than the {max_depth} allowed", source, field)
 
     try:
-        return json.loads(text, object_pairs_hook=_unique_keys, parse_float=_finite, parse_constant=_no_constant)
+        data = json.loads(text, object_pairs_hook=_unique_keys)
     except _Refused as err:
         raise error(str(err), source, field) from None
     except json.JSONDecodeError as err:
         raise error(f"malformed JSON ({err.msg} at line {err.lineno})", source, field) from None
     except (ValueError, RecursionError) as err:  # integers of more digits than Python converts
         raise error(f"malformed JSON ({str(err).splitlines()[0]})", source, field) from None
+    bad = first_nonfinite(data)
+    if bad:
+        where = ".".join(p for p in (field, bad[0]) if p) or None
+        raise error(f"must be a finite number, got {bad[1]}", source, where)
+    return data
 
 
 def read_json(path: str | os.PathLike, *, error: ErrorType, limit: int = MAX_TEXT_BYTES,

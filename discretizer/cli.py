@@ -338,24 +338,14 @@ def _spec(args):
 
 
 def _load_q(path):
-    import numpy as np
-
-    from neuromod.grid import N_ACTIONS, N_STATES
+    from neuromod.errors import InputError
+    from neuromod.io import load_q_table
     from robotsim.errors import RoomError
 
     try:
-        with np.load(path, allow_pickle=False) as z:
-            if "Q" not in z.files:
-                raise RoomError(f"has no array 'Q' (found {', '.join(z.files) or 'none'})", path, "--q-table")
-            Q = z["Q"]
-    except (OSError, ValueError) as err:
-        raise RoomError(f"not a readable .npz file ({err})", path, "--q-table") from None
-    if Q.shape != (N_STATES, N_ACTIONS):
-        raise RoomError(f"Q has shape {Q.shape}, the state space needs {(N_STATES, N_ACTIONS)}", path,
-                        "--q-table")
-    if not np.all(np.isfinite(Q)):
-        raise RoomError("Q holds NaN or infinite values", path, "--q-table")
-    return Q.astype(np.float64)
+        return load_q_table(path)
+    except InputError as err:  # this command line reports RoomErrors
+        raise RoomError(str(err).removeprefix(f"{path}: "), str(path), "--q-table") from None
 
 
 def _controllers(text):

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import datetime
 import hashlib
+import itertools
 import json
 import time
 from concurrent.futures import as_completed
@@ -20,6 +21,7 @@ import numpy as np
 from tqdm import tqdm
 
 from basekit.atomic import write_atomic, write_json
+from basekit.userfiles import read_json
 from neuromod import __version__
 from neuromod.errors import InputError
 from neuromod.evolution import (
@@ -149,17 +151,52 @@ def _lookup(d: dict, dotted: str):
 
 
 CHECKPOINT = "checkpoint.json"
+CHECKPOINT_LIMIT = 256 * 1024**2
+"""Largest checkpoint read: 100 runs x 500 genomes of 500 proteins stay below it (docs/LIMITS.md)."""
 CSV_COLUMNS = ("generation", "best", "mean", "worst", "best_size", "mean_size")
+
+
+def content_digest(content: dict) -> str:
+    """sha256 of the canonical JSON of ``content`` (sorted keys, no spaces; floats by repr, which round-trips)."""
+    text = json.dumps(content, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False)
+    return hashlib.sha256(text.encode("ascii")).hexdigest()
+
+
+def write_checkpoint(out: Path, config: dict, started: str, runs: list[GRNEvolution]) -> None:
+    """The state after a generation, with the digest of it and of the spec that proves it on resume."""
+    content = {"config": config, "started": started, "runs": [es.state_dict() for es in runs]}
+    write_json(out / CHECKPOINT, {**content, "digest": content_digest(content)}, allow_nan=False)
 
 
 def _read_checkpoint(out) -> dict:
     path = Path(out) / CHECKPOINT
-    try:
-        return json.loads(path.read_text())
-    except OSError:
-        raise InputError("holds no checkpoint.json: nothing to resume", str(out), "--resume") from None
-    except json.JSONDecodeError as err:
-        raise InputError(f"checkpoint.json is malformed ({err.msg})", str(out), "--resume") from None
+    if not path.is_file():
+        raise InputError("holds no checkpoint.json: nothing to resume", str(out), "--resume")
+    state = read_json(path, error=InputError, limit=CHECKPOINT_LIMIT)
+    if not isinstance(state, dict) or set(state) != {"config", "started", "runs", "digest"}:
+        raise InputError("is not a checkpoint this program wrote (want config, started, runs, digest)", str(path))
+    content = {k: v for k, v in state.items() if k != "digest"}
+    if state["digest"] != content_digest(content):
+        raise InputError("does not match its digest: it was edited or damaged, so it cannot be resumed",
+                         str(path), "digest")
+    return state
+
+
+def _check_state(state: dict, spec: EvolveSpec, path: str) -> None:
+    """What a digest cannot prove: the runs fit the spec they are resumed under."""
+    runs = state["runs"]
+    if not isinstance(runs, list) or len(runs) != spec.runs:
+        raise InputError(f"must hold {spec.runs} runs", path, "runs")
+    for r, run in enumerate(runs):
+        gen = run.get("generation") if isinstance(run, dict) else None
+        if isinstance(gen, bool) or not isinstance(gen, int) or not -1 <= gen <= spec.strategy.generations:
+            raise InputError(f"must be an integer in [-1, {spec.strategy.generations}], got {gen!r}", path,
+                             f"runs[{r}].generation")
+        pop, fit = run.get("population"), run.get("fitness")
+        if gen >= 0 and (not isinstance(pop, list) or not isinstance(fit, list)
+                         or len(pop) != spec.strategy.population or len(fit) != len(pop)):
+            raise InputError(f"must hold {spec.strategy.population} genomes and as many fitness values", path,
+                             f"runs[{r}].population")
 
 
 def _fitness_csv(meta: dict, history: list[dict]) -> str:
@@ -188,15 +225,85 @@ def _write_run_files(out, spec: EvolveSpec, runs: list[GRNEvolution], started: s
 
 
 def check_resumable(spec: EvolveSpec, out) -> dict:
-    """The checkpoint in ``out`` if it was made with ``spec``'s configuration, else an InputError."""
+    """The checkpoint in ``out`` if its digest holds and ``spec`` made it, else an InputError."""
     config = spec.to_dict()
     state = _read_checkpoint(out)
-    key = _first_difference(state.get("config", {}), config)
+    key = _first_difference(state["config"], config)
     if key:
         raise InputError(f"was made with another configuration: {key} is "
-                         f"{_lookup(state.get('config', {}), key)!r} there, {_lookup(config, key)!r} now",
+                         f"{_lookup(state['config'], key)!r} there, {_lookup(config, key)!r} now",
                          str(out), "--resume")
+    _check_state(state, spec, str(Path(out) / CHECKPOINT))
     return state
+
+
+def resume_runs(spec: EvolveSpec, out: Path, accepts) -> tuple[list[GRNEvolution], str]:
+    """The runs and start time of the checkpoint in ``out``, checked by :func:`check_resumable`."""
+    state = check_resumable(spec, out)
+    try:
+        runs = [GRNEvolution.from_state(s, a, str(out / CHECKPOINT)) for s, a in zip(state["runs"], accepts)]
+    except (KeyError, TypeError, ValueError, AttributeError) as err:
+        raise InputError(f"checkpoint.json is damaged ({err})", str(out), "--resume") from None
+    return runs, state["started"]
+
+
+def start_runs(spec: EvolveSpec, out: Path, accepts) -> tuple[list[GRNEvolution], str]:
+    """Fresh runs, run r from ``SeedSequence(seed, spawn_key=(r,))``, into an ``out`` holding no run."""
+    if (out / CHECKPOINT).exists():
+        raise InputError("already holds a run (checkpoint.json): continue it with --resume, "
+                         "or choose another --out", str(out), "--out")
+    if out.exists() and not out.is_dir():
+        raise InputError("exists and is not a folder", str(out), "--out")
+    runs = [GRNEvolution(spec.strategy, np.random.SeedSequence(spec.seed, spawn_key=(r,)), a)
+            for r, a in enumerate(accepts)]
+    return runs, datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+
+
+def trainings_per_run(spec: EvolveSpec, generation: int) -> int:
+    """Training sessions one run has done once ``generation`` has been told (-1: none)."""
+    pop, k = spec.strategy.population, spec.tasks_per_eval
+    per_gen = pop * k * (2 if k > 1 else 1)  # later generations re-score the parents when k > 1
+    return 0 if generation < 0 else pop * k + generation * per_gen
+
+
+def evolve_generation(spec: EvolveSpec, runs: list[GRNEvolution], pool, on_done=lambda n: None) -> None:
+    """Ask every unfinished run for a generation, score it through ``pool`` and tell the fitness back."""
+    chunk = max(1, -(-spec.strategy.population // 2))
+    active = [r for r, es in enumerate(runs) if not es.done]
+    asked = {r: runs[r].ask() for r in active}
+    gen_tasks = {r: spec.generation_tasks(r, runs[r].generation + 1) for r in active}
+    # With tasks redrawn every generation the parents are scored again beside their children.
+    rescore = {r: spec.tasks_per_eval > 1 and runs[r].generation >= 0 for r in active}
+    batch = {r: asked[r] + (runs[r].population if rescore[r] else []) for r in active}
+    items = [(r, i, batch[r][i:i + chunk]) for r in active for i in range(0, len(batch[r]), chunk)]
+    futures = {pool.submit(fitness_batch, (gen_tasks[r], genomes)): (r, i, len(genomes))
+               for r, i, genomes in items}
+    fitness = {r: [None] * len(batch[r]) for r in active}
+    for fut in as_completed(futures):
+        r, i, n = futures[fut]
+        fitness[r][i:i + n] = fut.result()
+        on_done(n * len(gen_tasks[r]))
+    for r in active:
+        n = len(asked[r])
+        runs[r].tell(fitness[r][:n], fitness[r][n:] if rescore[r] else None)
+        if spec.tasks_per_eval > 1:
+            runs[r].history[-1]["env_seeds"] = [t.env_seed for t in gen_tasks[r]]
+
+
+def finish_evolution(spec: EvolveSpec, out: Path, runs: list[GRNEvolution], pool, started: str,
+                     command, t0: float) -> dict:
+    """Score each run's best genome, pick the generalist (K > 1) and write ``result.json`` (timed from ``t0``)."""
+    result = _final_scores(spec, spec.tasks(), runs)
+    if spec.tasks_per_eval > 1:
+        generalist = select_generalist(spec, runs, pool, started, command)
+        write_atomic(out / GENERALIST_FILE, json.dumps(generalist, indent=2) + "\n")
+        result["generalist"] = {"file": GENERALIST_FILE, **generalist["meta"]["selection"]}
+    record = {"version": __version__, "seed": spec.seed, "started": started, "config": spec.to_dict(),
+              "command": command, **result,
+              "timing": {"wall_s_this_call": time.perf_counter() - t0,
+                         "finished": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}}
+    write_json(out / "result.json", record)
+    return record
 
 
 def run_evolution(spec: EvolveSpec, out, pool, resume: bool = False, progress: bool = True,
@@ -204,87 +311,33 @@ def run_evolution(spec: EvolveSpec, out, pool, resume: bool = False, progress: b
     """Evolve ``spec.runs`` runs generation by generation, checkpointing ``out`` after each one.
 
     All runs advance together so that one generation's evaluations fill the
-    pool. With ``resume`` the checkpoint in ``out`` must hold the same
-    configuration; it then continues exactly where it stopped. ``stop_after``
-    (tests) returns None after that many generations of this call, as a kill would.
+    pool. With ``resume`` the checkpoint in ``out`` must prove itself (its
+    digest) and hold the same configuration; it then continues exactly where
+    it stopped. ``stop_after`` (tests) returns None after that many
+    generations of this call, as a kill would.
     """
     out = Path(out)
     spec.validate()
     config = spec.to_dict()
-    tasks = spec.tasks()
-    accepts = [stability_check(t, spec.stability) for t in tasks]
-    if resume:
-        state = check_resumable(spec, out)
-        try:
-            runs = [GRNEvolution.from_state(s, a, str(out / CHECKPOINT)) for s, a in zip(state["runs"], accepts)]
-        except (KeyError, TypeError, ValueError) as err:
-            raise InputError(f"checkpoint.json is damaged ({err})", str(out), "--resume") from None
-        started = state["started"]
-    else:
-        if (out / CHECKPOINT).exists():
-            raise InputError("already holds a run (checkpoint.json): continue it with --resume, "
-                             "or choose another --out", str(out), "--out")
-        if out.exists() and not out.is_dir():
-            raise InputError("exists and is not a folder", str(out), "--out")
-        runs = [GRNEvolution(spec.strategy, np.random.SeedSequence(spec.seed, spawn_key=(r,)), a)
-                for r, a in enumerate(accepts)]
-        started = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+    accepts = [stability_check(t, spec.stability) for t in spec.tasks()]
+    runs, started = (resume_runs if resume else start_runs)(spec, out, accepts)
     out.mkdir(parents=True, exist_ok=True)
     for es, a in zip(runs, accepts):
         es.accept = a
-
-    pop, gens = spec.strategy.population, spec.strategy.generations
-    k = spec.tasks_per_eval
-    per_gen = pop * k * (2 if k > 1 else 1)  # training sessions per later generation (parents re-scored)
-
-    def trainings(generation: int) -> int:  # sessions done once ``generation`` has been told
-        return 0 if generation < 0 else pop * k + generation * per_gen
-
-    per_run = trainings(gens)
-    done_evals = sum(trainings(es.generation) for es in runs)
     t0 = time.perf_counter()
-    chunk = max(1, -(-pop // 2))
-    steps_done = 0
-    with tqdm(total=per_run * spec.runs, initial=done_evals, desc=f"evolve seed {spec.seed}", unit="training",
+    total = trainings_per_run(spec, spec.strategy.generations) * spec.runs
+    done = sum(trainings_per_run(spec, es.generation) for es in runs)
+    with tqdm(total=total, initial=done, desc=f"evolve seed {spec.seed}", unit="training",
               disable=not progress, leave=False) as bar:
-        while not all(es.done for es in runs):
-            if stop_after is not None and steps_done >= stop_after:
+        for step in itertools.count():
+            if all(es.done for es in runs):
+                break
+            if stop_after is not None and step >= stop_after:
                 return None
-            active = [r for r, es in enumerate(runs) if not es.done]
-            asked = {r: runs[r].ask() for r in active}
-            gen_tasks = {r: spec.generation_tasks(r, runs[r].generation + 1) for r in active}
-            # With tasks redrawn every generation the parents are scored again beside their children.
-            rescore = {r: spec.tasks_per_eval > 1 and runs[r].generation >= 0 for r in active}
-            batch = {r: asked[r] + (runs[r].population if rescore[r] else []) for r in active}
-            items = [(r, i, batch[r][i:i + chunk]) for r in active for i in range(0, len(batch[r]), chunk)]
-            futures = {pool.submit(fitness_batch, (gen_tasks[r], genomes)): (r, i, len(genomes))
-                       for r, i, genomes in items}
-            fitness = {r: [None] * len(batch[r]) for r in active}
-            for fut in as_completed(futures):
-                r, i, n = futures[fut]
-                fitness[r][i:i + n] = fut.result()
-                bar.update(n * len(gen_tasks[r]))
-            for r in active:
-                n = len(asked[r])
-                runs[r].tell(fitness[r][:n], fitness[r][n:] if rescore[r] else None)
-                if spec.tasks_per_eval > 1:
-                    runs[r].history[-1]["env_seeds"] = [t.env_seed for t in gen_tasks[r]]
-            steps_done += 1
-            write_json(out / CHECKPOINT, {"config": config, "started": started,
-                                          "runs": [es.state_dict() for es in runs]})
+            evolve_generation(spec, runs, pool, bar.update)
+            write_checkpoint(out, config, started, runs)
             _write_run_files(out, spec, runs, started)
-
-    result = _final_scores(spec, tasks, runs)
-    if spec.tasks_per_eval > 1:
-        generalist = select_generalist(spec, runs, pool, started, command)
-        write_atomic(out / GENERALIST_FILE, json.dumps(generalist, indent=2) + "\n")
-        result["generalist"] = {"file": GENERALIST_FILE, **generalist["meta"]["selection"]}
-    record = {"version": __version__, "seed": spec.seed, "started": started, "config": config,
-              "command": command, **result,
-              "timing": {"wall_s_this_call": time.perf_counter() - t0,
-                         "finished": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}}
-    write_json(out / "result.json", record)
-    return record
+    return finish_evolution(spec, out, runs, pool, started, command, t0)
 
 
 def _sample_sd(values) -> float:

@@ -29,11 +29,14 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
+from basekit.userfiles import parse_json, read_json
 from neuromod.errors import InputError
 
 N_INPUTS = 3
 N_OUTPUTS = 4
 TAG_SIZE = 32  # p in eq. (4): tags are integers in [0, TAG_SIZE)
+MAX_PROTEINS = 500
+"""Largest genome a file may hold: ten times evolution's growth cap; a GRN step costs N^2 (docs/LIMITS.md)."""
 BETA_RANGE = (0.5, 2.0)
 DELTA_RANGE = (0.5, 2.0)
 INPUT, OUTPUT, REGULATORY = "input", "output", "regulatory"
@@ -152,21 +155,10 @@ class Genome:
         if isinstance(source, dict):
             return genome_from_dict(source, "<genome>")
         if isinstance(source, (str, Path)) and not (isinstance(source, str) and source.lstrip().startswith("{")):
-            path = Path(source)
-            try:
-                text = path.read_text()
-            except OSError as err:
-                raise InputError(f"cannot read genome file ({err.strerror})", str(path)) from None
-            name = str(path)
-        elif isinstance(source, str):
-            text, name = source, "<genome>"
-        else:
-            raise InputError(f"expected a path, JSON text or dict, got {type(source).__name__}", "<genome>")
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as err:
-            raise InputError(f"malformed JSON ({err.msg} at line {err.lineno})", name) from None
-        return genome_from_dict(data, name)
+            return genome_from_dict(read_json(source, error=InputError), str(source))
+        if isinstance(source, str):
+            return genome_from_dict(parse_json(source, "<genome>", error=InputError), "<genome>")
+        raise InputError(f"expected a path, JSON text or dict, got {type(source).__name__}", "<genome>")
 
 
 def genome_text(data: dict) -> str:
@@ -200,6 +192,9 @@ def genome_from_dict(data, source: str = "<genome>") -> Genome:
     raw = data["proteins"]
     if not isinstance(raw, list):
         raise InputError("must be a list of proteins", source, "proteins")
+    if len(raw) > MAX_PROTEINS:
+        raise InputError(f"has {len(raw)} proteins, more than the {MAX_PROTEINS} a genome may hold", source,
+                         "proteins")
     proteins = []
     for i, p in enumerate(raw):
         where = f"proteins[{i}]"

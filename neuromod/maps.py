@@ -10,8 +10,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
+from basekit.userfiles import read_yaml
 from neuromod.errors import InputError
 
 SIZE = 10
@@ -79,17 +79,7 @@ def map_from_dict(data, source: str = "<map>") -> GridMap:
 
 def load_map(path: str | Path) -> GridMap:
     """Read a map YAML file; every problem becomes an InputError naming the file and field."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as err:
-        raise InputError(f"cannot read map file ({err.strerror})", str(path)) from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        first = str(err).splitlines()[0] if str(err) else "invalid YAML"
-        raise InputError(f"malformed YAML ({first})", str(path)) from None
-    return map_from_dict(data, str(path))
+    return map_from_dict(read_yaml(path, error=InputError), str(path))
 
 
 def random_map(n_obstacles: int, map_seed: int, wrap: bool = True, placement: str = "uniform") -> GridMap:

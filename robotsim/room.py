@@ -16,13 +16,15 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import pymunk
-import yaml
 
+from basekit.userfiles import read_yaml
 from robotsim.errors import RoomError
 from robotsim.shapes import Circle, Rect, Shape, make_polygon, segments_intersect_properly
 
 N_CELLS = 10
 DEFAULT_CELL_SIZE = 0.4
+CELL_SIZE_RANGE = (0.05, 10.0)
+"""Metres per cell a map may ask for: from a toy robot's room to a 100 m hall (docs/LIMITS.md)."""
 WALL_THICKNESS = 0.2
 
 # Collision types and filter categories shared by room and robot.
@@ -176,18 +178,8 @@ class Room:
 
 
 def read_yaml_mapping(path: str) -> dict:
-    """``yaml.safe_load`` a file that must hold a mapping; every failure is a RoomError."""
-    try:
-        with open(path, encoding="utf-8") as fh:
-            data = yaml.safe_load(fh)
-    except OSError as exc:
-        raise RoomError(f"cannot read file ({exc.strerror})", path) from None
-    except yaml.YAMLError as exc:
-        # Python-object tags land here too: safe_load refuses to build them.
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        problem = getattr(exc, "problem", None) or type(exc).__name__
-        raise RoomError(f"malformed YAML{where}: {problem}", path) from None
+    """A size-limited UTF-8 YAML mapping (no aliases, bounded nesting); every failure is a RoomError."""
+    data = read_yaml(path, error=RoomError)
     if not isinstance(data, dict):
         raise RoomError(f"top level must be a mapping, got {type(data).__name__}", path)
     return data
@@ -204,6 +196,15 @@ def number(value: Any, source: str, fld: str, *, positive: bool = False, nonneg:
         raise RoomError(f"must be > 0, got {value!r}", source, fld)
     if nonneg and v < 0:
         raise RoomError(f"must be >= 0, got {value!r}", source, fld)
+    return v
+
+
+def parse_cell_size(value: Any, source: str) -> float:
+    """``cell_size`` from a map, within :data:`CELL_SIZE_RANGE`."""
+    v = number(value, source, "cell_size", positive=True)
+    lo, hi = CELL_SIZE_RANGE
+    if not lo <= v <= hi:
+        raise RoomError(f"must be in [{lo:g}, {hi:g}] metres, got {value!r}", source, "cell_size")
     return v
 
 
@@ -307,7 +308,7 @@ def room_from_mapping(data: dict, source: str) -> Room:
     wrap = data.get("wrap", False)
     if not isinstance(wrap, bool):
         raise RoomError(f"must be true or false, got {wrap!r}", source, "wrap")
-    cell_size = number(data.get("cell_size", DEFAULT_CELL_SIZE), source, "cell_size", positive=True)
+    cell_size = parse_cell_size(data.get("cell_size", DEFAULT_CELL_SIZE), source)
     if "grid" not in data:
         raise RoomError("missing", source, "grid")
     grid = _parse_grid(data["grid"], source)
