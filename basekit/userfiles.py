@@ -216,11 +216,10 @@ def _npy_header(fp, name: str, data_bytes: int, source: str, error: ErrorType, l
     except (ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error) as err:
         raise error(f"cannot read the array's header ({str(err).splitlines()[0]})", source, name) from None
     if dtype.hasobject or dtype.kind not in kinds or dtype.fields is not None:
-        raise error(f"holds {dtype} values; only real numbers are accepted", source, name)
+        raise error(f"has dtype {dtype}; only real numbers (bool, int, float) are accepted", source, name)
     declared = math.prod(shape) * dtype.itemsize
     if declared > limit:
-        raise error(f"declares shape {shape} ({_describe(declared)}), more than the {_describe(limit)} limit",
-                    source, name)
+        raise error(f"declares shape {shape} ({declared} bytes), more than the {limit} byte limit", source, name)
     if declared > data_bytes - header_bytes:
         raise error(f"declares shape {shape} ({declared} bytes) but holds only {data_bytes - header_bytes} "
                     "bytes of data: truncated", source, name)
@@ -294,7 +293,7 @@ def _member_headers(npz, source: str, error: ErrorType, limit: int, kinds: str) 
         infos[info.filename[:-4]] = info
     total = sum(info.file_size for info in infos.values())
     if total > limit:
-        raise error(f"declares {_describe(total)} uncompressed, more than the {_describe(limit)} limit", source)
+        raise error(f"declares {total} bytes uncompressed, more than the {limit} byte limit", source)
     headers = {}
     for name in sorted(infos):
         try:

@@ -20,14 +20,13 @@ import json
 import math
 import os
 import typing
-import zipfile
-import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
 from basekit.atomic import atomic_file
+from basekit.userfiles import decode_text, open_arrays, parse_json
 from robotsim.errors import RoomError
 from robotsim.interface import HardwareSpec, Odometry, Scan
 
@@ -396,99 +395,38 @@ def load_log(path: str | os.PathLike) -> SensorLog:
     """Read and validate a sensor log; any fault raises RoomError(message, path, field) with one line.
 
     Sizes, dtypes and shapes are checked from the ``.npy`` headers before any
-    array is read, so a damaged or hostile file cannot make it allocate more
-    than :data:`MAX_LOG_BYTES`.
+    array is read (``basekit.userfiles.open_arrays``), so a damaged or hostile
+    file cannot make it allocate more than :data:`MAX_LOG_BYTES`.
     """
     path = os.fspath(path)
-    try:
-        npz = np.load(path, allow_pickle=False)
-    except OSError as exc:
-        raise RoomError(f"cannot read: {exc.strerror or exc}", path) from None
-    except EOFError:
-        raise RoomError("is empty, not a sensor log", path) from None
-    except ValueError:
-        raise RoomError("is not a sensor log (a .npz zip archive)", path) from None
-    except (zipfile.BadZipFile, zlib.error) as exc:
-        raise RoomError(f"is not a readable .npz: damaged or truncated zip archive ({exc})", path) from None
-    if not isinstance(npz, np.lib.npyio.NpzFile):
-        raise RoomError("holds a single .npy array, not a sensor log (.npz)", path)
-    with npz:
-        return _load_npz(npz, path)
+    with open_arrays(path, error=RoomError, limit=MAX_LOG_BYTES) as archive:
+        return _load_archive(archive, path)
 
 
-def _load_npz(npz, path: str) -> SensorLog:
-    infos = {}
-    for info in npz.zip.infolist():
-        if not info.filename.endswith(".npy"):
-            raise RoomError("unexpected member (a sensor log holds only .npy arrays)", path, info.filename)
-        infos[info.filename[:-4]] = info
-    total = sum(info.file_size for info in infos.values())
-    if total > MAX_LOG_BYTES:
-        raise RoomError(f"declares {total} bytes uncompressed, more than the {MAX_LOG_BYTES} byte limit", path)
-    if "meta" not in infos:
+def _load_archive(archive, path: str) -> SensorLog:
+    headers = dict(archive.headers)
+    if "meta" not in headers:
         raise RoomError("missing: not a robotsim sensor log", path, "meta")
-    meta_shape, meta_dtype = _read_header(npz, infos["meta"], "meta", path)
+    meta_shape, meta_dtype = headers.pop("meta")
     if meta_dtype != np.uint8 or len(meta_shape) != 1 or meta_shape[0] > MAX_META_BYTES:
         raise RoomError(f"must be a 1-D uint8 array of UTF-8 JSON of at most {MAX_META_BYTES} bytes, got "
                         f"{meta_dtype} {meta_shape}", path, "meta")
-    meta, spec = _parse_meta(_read_array(npz, "meta", path).tobytes(), path)
-    del infos["meta"]
-    _check_names(infos.keys(), spec, path)
-    shapes = {}
-    for name in sorted(infos):
-        shapes[name], dtype = _read_header(npz, infos[name], name, path)
-        _check_header(name, dtype, shapes[name], spec, path)
-    _check_lengths(shapes, spec, path)
+    meta, spec = _parse_meta(archive.read("meta").tobytes(), path)
+    _check_names(headers.keys(), spec, path)
+    for name in sorted(headers):
+        _check_header(name, headers[name][1], headers[name][0], spec, path)
+    _check_lengths({name: shape for name, (shape, _) in headers.items()}, spec, path)
     arrays = {}
-    for name in sorted(infos):
-        a = _read_array(npz, name, path)
+    for name in sorted(headers):
         kind = _channel(name)[0]
-        arrays[name] = a.astype(bool if kind == "b" else np.int64 if kind == "iu" else np.float64, copy=False)
+        arrays[name] = archive.read(name).astype(bool if kind == "b" else np.int64 if kind == "iu" else np.float64,
+                                                 copy=False)
     _check_values(arrays, spec, path)
     return SensorLog(path=path, spec=spec, meta=meta, arrays=arrays)
 
 
-def _read_header(npz, info: zipfile.ZipInfo, name: str, path: str) -> tuple[tuple, np.dtype]:
-    """Shape and dtype from a member's .npy header, checked against the bytes the member holds."""
-    try:
-        with npz.zip.open(info) as fp:
-            version = np.lib.format.read_magic(fp)
-            if version == (1, 0):
-                shape, _, dtype = np.lib.format.read_array_header_1_0(fp)
-            elif version == (2, 0):
-                shape, _, dtype = np.lib.format.read_array_header_2_0(fp)
-            else:
-                raise ValueError(f"unsupported .npy format version {version}")
-            header_bytes = fp.tell()
-    except (ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
-        raise RoomError(f"cannot read the array's header ({exc})", path, name) from None
-    if dtype.hasobject:
-        raise RoomError("holds Python objects; a sensor log holds numbers only", path, name)
-    declared = math.prod(shape) * dtype.itemsize
-    if declared > MAX_LOG_BYTES:
-        raise RoomError(f"declares shape {shape} ({declared} bytes), more than the {MAX_LOG_BYTES} byte limit",
-                        path, name)
-    if declared > info.file_size - header_bytes:
-        raise RoomError(f"declares shape {shape} ({declared} bytes) but holds only "
-                        f"{info.file_size - header_bytes} bytes of data", path, name)
-    return tuple(shape), dtype
-
-
-def _read_array(npz, name: str, path: str) -> np.ndarray:
-    try:
-        return npz[name]
-    except (ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
-        raise RoomError(f"cannot read the array ({exc})", path, name) from None
-
-
 def _parse_meta(raw: bytes, path: str) -> tuple[dict, HardwareSpec]:
-    def no_constants(word):
-        raise ValueError(f"{word} is not JSON")
-
-    try:
-        meta = json.loads(raw.decode("utf-8"), parse_constant=no_constants)
-    except (UnicodeDecodeError, ValueError) as exc:
-        raise RoomError(f"is not valid JSON ({exc})", path, "meta") from None
+    meta = parse_json(decode_text(raw, path, error=RoomError, field="meta"), path, error=RoomError, field="meta")
     if not isinstance(meta, dict):
         raise RoomError(f"must be a JSON object, got {type(meta).__name__}", path, "meta")
     if meta.get("format") != FORMAT:
