@@ -19,12 +19,12 @@ import pymunk
 
 from basekit.userfiles import read_yaml
 from robotsim.errors import RoomError
+from robotsim.mapfields import number, parse_cell_size
+from robotsim.ros_map import ros_room_parts
 from robotsim.shapes import Circle, Rect, Shape, make_polygon, segments_intersect_properly
 
 N_CELLS = 10
 DEFAULT_CELL_SIZE = 0.4
-CELL_SIZE_RANGE = (0.05, 10.0)
-"""Metres per cell a map may ask for: from a toy robot's room to a 100 m hall (docs/LIMITS.md)."""
 WALL_THICKNESS = 0.2
 
 # Collision types and filter categories shared by room and robot.
@@ -185,29 +185,6 @@ def read_yaml_mapping(path: str) -> dict:
     return data
 
 
-def number(value: Any, source: str, fld: str, *, positive: bool = False, nonneg: bool = False) -> float:
-    """A finite real number from YAML (bools are refused: ``yes`` is not a size)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise RoomError(f"must be a number, got {value!r}", source, fld)
-    v = float(value)
-    if not math.isfinite(v):
-        raise RoomError(f"must be finite, got {value!r}", source, fld)
-    if positive and v <= 0:
-        raise RoomError(f"must be > 0, got {value!r}", source, fld)
-    if nonneg and v < 0:
-        raise RoomError(f"must be >= 0, got {value!r}", source, fld)
-    return v
-
-
-def parse_cell_size(value: Any, source: str) -> float:
-    """``cell_size`` from a map, within :data:`CELL_SIZE_RANGE`."""
-    v = number(value, source, "cell_size", positive=True)
-    lo, hi = CELL_SIZE_RANGE
-    if not lo <= v <= hi:
-        raise RoomError(f"must be in [{lo:g}, {hi:g}] metres, got {value!r}", source, "cell_size")
-    return v
-
-
 def _mapping(value: Any, source: str, fld: str) -> dict:
     if not isinstance(value, dict):
         raise RoomError(f"must be a mapping, got {type(value).__name__}", source, fld)
@@ -341,7 +318,16 @@ def load_room(path: str | os.PathLike) -> Room:
     path = os.fspath(path)
     data = read_yaml_mapping(path)
     if "image" in data:
-        from robotsim.ros_map import room_from_ros_yaml
-
         return room_from_ros_yaml(data, path)
     return room_from_mapping(data, path)
+
+
+def room_from_ros_yaml(data: dict, source: str) -> Room:
+    """A room from a ROS ``map_server`` YAML mapping (see ``robotsim.ros_map``) read from ``source``."""
+    parts = ros_room_parts(data, source, N_CELLS)
+    start = parse_start(data["start"], source) if data.get("start") is not None else None
+    room = Room(cell_size=parts.cell_size, shapes=parts.shapes, start=start,
+                name=str(data.get("name", os.path.splitext(os.path.basename(source))[0])), source=source,
+                meta={"ros": parts.meta})
+    check_inside(room, [f"image (pixel block {i})" for i in range(len(parts.shapes))])
+    return room
