@@ -12,6 +12,7 @@ import sys
 import time
 from pathlib import Path
 
+from basekit.interrupt import exit_status, sigterm_raises
 from neuromod import __version__
 from neuromod.argtypes import non_negative, positive, unit_float
 from neuromod.errors import InputError
@@ -259,12 +260,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     try:
-        args = build_parser().parse_args(argv)
-        args.argv = argv
-        return int(args.func(args) or 0)
+        with sigterm_raises():
+            args = build_parser().parse_args(argv)
+            args.argv = argv
+            return int(args.func(args) or 0)
     except InputError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as err:
+        print(str(err) or "interrupted", file=sys.stderr)
+        return exit_status(err)

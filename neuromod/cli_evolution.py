@@ -6,6 +6,7 @@ anything; problems are InputErrors (one line, exit code 2).
 
 from __future__ import annotations
 
+import shlex
 import sys
 from pathlib import Path
 
@@ -111,6 +112,19 @@ def _argv(args):
     return list(args.argv) if getattr(args, "argv", None) is not None else sys.argv[1:]
 
 
+def resume_command(argv: list[str], out: Path) -> str:
+    """The command line that continues an interrupted ``evolve``: the same flags, ``--resume OUT`` for ``--out``."""
+    kept, skip = [], False
+    for a in argv:
+        if skip:
+            skip = False
+        elif a in ("--out", "--resume"):
+            skip = True
+        elif not a.startswith(("--out=", "--resume=")):
+            kept.append(a)
+    return shlex.join(["neuromod", *kept, "--resume", str(out)])
+
+
 def cmd_evolve(args) -> int:
     import time
 
@@ -137,9 +151,13 @@ def cmd_evolve(args) -> int:
     spec = EvolveSpec(world=world, seed=args.seed, runs=args.runs, map_seed=args.map_seed,
                       strategy=strategy, cfg=cfg, tasks_per_eval=args.tasks_per_eval).validate()
     t0 = time.perf_counter()
-    with executor(args.workers, args.scheduler) as pool:
-        record = run_evolution(spec, out, pool, resume=args.resume is not None, progress=not args.quiet,
-                               command=_argv(args))
+    try:
+        with executor(args.workers, args.scheduler) as pool:
+            record = run_evolution(spec, out, pool, resume=args.resume is not None, progress=not args.quiet,
+                                   command=_argv(args))
+    except KeyboardInterrupt as err:
+        raise type(err)(f"{err or 'interrupted'}: {out} holds the last complete generation; continue with: "
+                        f"{resume_command(_argv(args), out)}") from None
     s = record["summary"]
     print(f"{spec.runs} runs x {strategy.generations} generations x {strategy.population} in "
           f"{time.perf_counter() - t0:.1f} s -> {out}/result.json")
@@ -153,8 +171,13 @@ def cmd_table2(args) -> int:
 
     budget = Budget.smoke() if args.quick else Budget()
     budget = budget.override(runs=args.runs, generations=args.generations, population=args.population)
-    result = run_table2(args.out, budget, seed=args.seed, workers=args.workers, scheduler=args.scheduler,
-                        progress=not args.quiet, command=_argv(args), baseline=args.baseline)
+    try:
+        result = run_table2(args.out, budget, seed=args.seed, workers=args.workers, scheduler=args.scheduler,
+                            progress=not args.quiet, command=_argv(args), baseline=args.baseline)
+    except KeyboardInterrupt as err:
+        raise type(err)(f"{err or 'interrupted'}: {args.out} keeps its complete outputs and evolution checkpoints; "
+                        f"continue by running the same command again: {shlex.join(['neuromod', *_argv(args)])}"
+                        ) from None
     print(result["markdown"])
     print(f"-> {args.out}/table2.md, table2.csv, table2.json and figures in {result['wall_s']:.0f} s")
     return 0

@@ -13,6 +13,7 @@ from contextlib import contextmanager
 
 from tqdm import tqdm
 
+from basekit.interrupt import worker_ignores_interrupts
 from neuromod.errors import InputError
 
 
@@ -57,8 +58,27 @@ def executor(workers: int | None = None, scheduler: str | None = None) -> Iterat
     if n == 1:
         yield InlineExecutor()
         return
-    with ProcessPoolExecutor(max_workers=n) as pool:
+    pool = ProcessPoolExecutor(max_workers=n, initializer=worker_ignores_interrupts)
+    try:
         yield pool
+    except BaseException:
+        stop_workers(pool)
+        raise
+    pool.shutdown()
+
+
+def stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Kill ``pool``'s workers now and drop its queued work: an interrupted run must not wait for them.
+
+    The workers ignore SIGTERM (``basekit.interrupt``), so they are killed.
+    """
+    # Python 3.14 has pool.kill_workers(); before it the process table is only reachable privately.
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        proc.kill()
+    for proc in processes:
+        proc.join()
 
 
 def _apply_chunk(fn: Callable, chunk: Sequence) -> list:

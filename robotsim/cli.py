@@ -19,6 +19,7 @@ import sys
 import time
 from typing import Callable
 
+from basekit.interrupt import exit_status, sigterm_raises
 from robotsim import __version__
 from robotsim.errors import RoomError
 
@@ -53,8 +54,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        args = build_parser().parse_args(argv)
-        return int(args.handler(args, argv) or 0)
+        with sigterm_raises():
+            args = build_parser().parse_args(argv)
+            return int(args.handler(args, argv) or 0)
     except RoomError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -62,9 +64,9 @@ def main(argv: list[str] | None = None) -> int:
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("error: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as err:
+        print(f"error: {err or 'interrupted'}", file=sys.stderr)
+        return exit_status(err)
 
 
 # ---------------------------------------------------------------- argument types
