@@ -156,7 +156,7 @@ def cmd_evolve(args) -> int:
             record = run_evolution(spec, out, pool, resume=args.resume is not None, progress=not args.quiet,
                                    command=_argv(args))
     except KeyboardInterrupt as err:
-        raise type(err)(f"{err or 'interrupted'}: {out} holds the last complete generation; continue with: "
+        raise type(err)(f"{str(err) or 'interrupted'}: {out} holds the last complete generation; continue with: "
                         f"{resume_command(_argv(args), out)}") from None
     s = record["summary"]
     print(f"{spec.runs} runs x {strategy.generations} generations x {strategy.population} in "
@@ -175,7 +175,7 @@ def cmd_table2(args) -> int:
         result = run_table2(args.out, budget, seed=args.seed, workers=args.workers, scheduler=args.scheduler,
                             progress=not args.quiet, command=_argv(args), baseline=args.baseline)
     except KeyboardInterrupt as err:
-        raise type(err)(f"{err or 'interrupted'}: {args.out} keeps its complete outputs and evolution checkpoints; "
+        raise type(err)(f"{str(err) or 'interrupted'}: {args.out} keeps its complete outputs and checkpoints; "
                         f"continue by running the same command again: {shlex.join(['neuromod', *_argv(args)])}"
                         ) from None
     print(result["markdown"])

@@ -65,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as err:
-        print(f"error: {err or 'interrupted'}", file=sys.stderr)
+        print(f"error: {str(err) or 'interrupted'}", file=sys.stderr)
         return exit_status(err)
 
 

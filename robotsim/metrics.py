@@ -49,6 +49,8 @@ class EpisodeResult:
     """Area of the coverage denominator."""
     coverage_curve: list[tuple[float, float]] = field(default_factory=list)
     """(time s, coverage) sampled once per simulated second."""
+    max_penetration_m: float = 0.0
+    """Deepest overlap of the robot's body with a wall or obstacle seen after any control step."""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -70,10 +72,12 @@ class CoverageTracker:
         self.next_t = 0.0
         self.curve: list[tuple[float, float]] = []
         self.t90: float | None = None
+        self.max_penetration = 0.0
 
     def update(self) -> None:
-        """Call after every control step (cheap: coverage is a running count)."""
+        """Call after every control step (cheap: coverage is a running count, penetration one point query)."""
         sim = self.sim
+        self.max_penetration = max(self.max_penetration, sim.penetration())
         c = sim.coverage()
         if self.t90 is None and c >= 0.9:
             self.t90 = sim.time
@@ -105,4 +109,5 @@ class CoverageTracker:
             dirt_removed_m2=d.removed * pa,
             reachable_area_m2=sim.n_reachable * pa,
             coverage_curve=self.curve,
+            max_penetration_m=self.max_penetration,
         )
