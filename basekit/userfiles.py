@@ -47,7 +47,8 @@ def read_bytes(path: str | os.PathLike, *, error: ErrorType, limit: int = MAX_TE
     """The bytes of a regular file of at most ``limit`` bytes, the size checked before reading."""
     source = os.fspath(path)
     try:
-        with open(source, "rb") as fh:
+        # Non-blocking, so that a FIFO is refused below instead of waiting for a writer.
+        with os.fdopen(os.open(source, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0)), "rb") as fh:
             st = os.fstat(fh.fileno())
             if not stat.S_ISREG(st.st_mode):
                 raise error("is not a regular file", source, field)
@@ -105,20 +106,25 @@ class _BoundedLoader(yaml.SafeLoader):
 
 def parse_yaml(text: str, source: str, *, error: ErrorType, max_depth: int = MAX_DEPTH) -> Any:
     """``yaml.safe_load`` without aliases and with nesting bounded; every failure is ``error``."""
-    loader = _BoundedLoader(text)
-    loader.max_depth = max_depth
+    loader = None
     try:
+        loader = _BoundedLoader(text)  # the reader checks the characters already
+        loader.max_depth = max_depth
         return loader.get_single_data()
     except yaml.MarkedYAMLError as err:
         where = f" at line {err.problem_mark.line + 1}" if err.problem_mark is not None else ""
         # Python-object tags land here too: the safe loader refuses to build them.
         raise error(f"malformed YAML{where}: {err.problem or err.context or type(err).__name__}", source) from None
+    except yaml.reader.ReaderError as err:
+        raise error(f"malformed YAML: character #x{err.character:04x} at offset {err.position} is not allowed",
+                    source) from None
     except yaml.YAMLError as err:
-        raise error(f"malformed YAML: {err}", source) from None
+        raise error(f"malformed YAML: {str(err).splitlines()[0]}", source) from None
     except (ValueError, OverflowError) as err:  # e.g. an integer of more digits than Python converts
         raise error(f"malformed YAML: {str(err).splitlines()[0]}", source) from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 def read_yaml(path: str | os.PathLike, *, error: ErrorType, limit: int = MAX_TEXT_BYTES) -> Any:
