@@ -161,7 +161,10 @@ def rotate_into_map_frame(blocked: np.ndarray, yaw: float) -> np.ndarray:
     if out_w * out_h > MAX_MAP_PIXELS:
         raise RoomError(f"turning the image by the origin yaw makes {out_w}x{out_h} pixels, more than the "
                         f"{MAX_MAP_PIXELS} pixel limit", None, "origin[2]")
-    forward = np.array([[c, -s, -lo[0]], [s, c, -lo[1]]])
+    rot = np.array([[c, -s], [s, c]])
+    # Index i holds the pixel whose centre is at i + 0.5: rotate centres, not corners.
+    shift = rot @ np.array([0.5, 0.5]) - 0.5 - lo
+    forward = np.hstack([rot, shift[:, None]])
     turned = cv2.warpAffine(blocked.astype(np.uint8), forward, (out_w, out_h), flags=cv2.INTER_NEAREST,
                             borderMode=cv2.BORDER_CONSTANT, borderValue=1)
     return turned.astype(bool)

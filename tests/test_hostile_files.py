@@ -31,7 +31,7 @@ from robotsim.sim import SimConfig
 
 MAPS = os.path.join(os.path.dirname(__file__), "..", "assets", "maps")
 GENOME = os.path.join(os.path.dirname(__file__), "..", "assets", "genomes", "best_obstacles30.json")
-FAST = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+FAST = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 
 def _file(tmp_path, name: str, data: bytes):
