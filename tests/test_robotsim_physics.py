@@ -139,3 +139,29 @@ def test_stale_observation_refuses_lazy_rays():
     sim.step(1)
     with pytest.raises(RuntimeError, match="stale"):
         _ = obs.fan
+
+
+def _max_penetration(tmp_path, controller: str, room: str, seconds: float, noise: str) -> float:
+    import json
+
+    from robotsim.cli import main
+
+    out = tmp_path / f"{controller}-{noise}"
+    assert main(["run", "--map", f"assets/maps/{room}.yaml", "--controller", controller, "--seconds",
+                 str(seconds), "--noise", noise, "--out", str(out)]) == 0
+    metrics = json.loads((out / "result.json").read_text())["metrics"]
+    assert all(math.isfinite(v) for v in (metrics["coverage"], metrics["path_length_m"], metrics["max_penetration_m"]))
+    return metrics["max_penetration_m"]
+
+
+@pytest.mark.parametrize("controller", ["bounce", "spiral", "wall", "boustrophedon"])
+def test_run_reports_its_maximum_penetration_under_3mm(tmp_path, controller):
+    assert 0.0 <= _max_penetration(tmp_path, controller, "furnished", 60, "realistic") < 0.003
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller", ["bounce", "spiral", "wall", "boustrophedon"])
+@pytest.mark.parametrize("room", ["furnished", "room30_a", "ros/room"])
+def test_600_s_runs_stay_under_3mm_with_every_controller(tmp_path, controller, room):
+    for noise in ("none", "realistic"):
+        assert _max_penetration(tmp_path, controller, room, 600, noise) < 0.003
