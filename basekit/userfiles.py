@@ -82,7 +82,7 @@ def read_text(path: str | os.PathLike, *, error: ErrorType, limit: int = MAX_TEX
 
 
 class _BoundedLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that refuses aliases (so no alias bomb can expand) and deep nesting."""
+    """``yaml.SafeLoader`` that refuses aliases (so no alias bomb can expand), deep nesting and duplicate keys."""
 
     max_depth = MAX_DEPTH
 
@@ -102,6 +102,19 @@ class _BoundedLoader(yaml.SafeLoader):
             return super().compose_node(parent, index)
         finally:
             self._depth -= 1
+
+
+    def construct_mapping(self, node, deep=False):
+        mapping = super().construct_mapping(node, deep)
+        if len(mapping) != len(node.value):  # the last of two equal keys would win without a word
+            seen: set = set()
+            for key_node, _ in node.value:
+                key = self.construct_object(key_node, deep)
+                if key in seen:
+                    raise yaml.constructor.ConstructorError(None, None, f"duplicate key {key!r}",
+                                                            key_node.start_mark)
+                seen.add(key)
+        return mapping
 
 
 def parse_yaml(text: str, source: str, *, error: ErrorType, max_depth: int = MAX_DEPTH) -> Any:

@@ -12,7 +12,6 @@ the command into the same DIR continues them instead of starting over.
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import time
@@ -23,6 +22,7 @@ import numpy as np
 from scipy.stats import mannwhitneyu
 
 from basekit.atomic import write_atomic, write_json
+from basekit.userfiles import read_json
 from neuromod import __version__
 from neuromod.errors import InputError
 from neuromod.evolution import CoverageTask, StrategyParams, cross_train_scores, train_with_genome
@@ -89,17 +89,21 @@ def _machine() -> dict:
             "cores_available": cores, "python": platform.python_version()}
 
 
+CACHE_LIMIT = 64 * 1024**2
+"""Largest sweep cache read back (1331 triples x 25 seeds of rows is about 10 MB)."""
+
+
 def _rl_rows(world: World, seeds, budget: Budget, cfg: TrainConfig, pool, progress: bool, cache: Path):
     """The sweep, kept in ``cache`` so that a re-run of table2 does not repeat it."""
     key = {"version": __version__, "world": asdict(world), "seeds": list(seeds), "values": list(budget.values),
            "train": cfg.to_dict()}
     if cache.exists():
         try:
-            data = json.loads(cache.read_text())
-            if data.get("key") == key:
+            data = read_json(cache, error=InputError, limit=CACHE_LIMIT)
+            if isinstance(data, dict) and data.get("key") == key:
                 return data["rows"]
-        except (OSError, json.JSONDecodeError):
-            pass
+        except InputError:
+            pass  # a damaged cache is recomputed
     rows = run_sweep(world, list(seeds), budget.values, cfg, pool, progress=progress)
     write_json(cache, {"key": key, "rows": rows})
     return rows
@@ -246,7 +250,7 @@ def _held_out(world, cfg, baselines, evo_dir: Path, grn_runs: list[dict], pool, 
     items, keys = [], []
     for r in grn_runs:
         seed = r["env_seed"] + HELD_OUT_OFFSET
-        g = json.loads((evo_dir / r["genome"]).read_text())
+        g = read_json(evo_dir / r["genome"], error=InputError)
         g.pop("meta", None)
         items += [(world, cfg, seed, triple, None) for _, triple in baselines] + [(world, cfg, seed, None, g)]
         keys += [(kind, seed) for kind, _ in baselines] + [("GRN", seed)]
@@ -314,7 +318,7 @@ def _portable_genome(spec: EvolveSpec, evo_dir: Path, grn_runs: list[dict], pool
     map.
     """
     tasks = spec.tasks()
-    genomes = [json.loads((evo_dir / r["genome"]).read_text()) for r in grn_runs]
+    genomes = [read_json(evo_dir / r["genome"], error=InputError) for r in grn_runs]
     for g in genomes:
         g.pop("meta", None)
     futures = [pool.submit(cross_train_scores, (g, tasks)) for g in genomes]

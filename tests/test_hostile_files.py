@@ -312,3 +312,13 @@ def test_truncated_or_damaged_q_tables_are_loaded_or_refused(tmp_path, cut, flip
 def test_random_bytes_are_not_a_q_table_or_a_sensor_log(tmp_path, data):
     _refused_or_loaded(load_q_table, InputError, _file(tmp_path, "r.npz", data))
     _refused_or_loaded(load_log, RoomError, _file(tmp_path, "r.npz", data))
+
+
+@pytest.mark.parametrize("loader, error, text", [
+    (load_map, InputError, "wrap: true\nwrap: false\n"),
+    (load_room, RoomError, "cell_size: 0.4\ncell_size: 9.0\n"),
+    (SimConfig.from_yaml, RoomError, "robot: {radius: 0.17, radius: 0.3}\n"),
+])
+def test_a_duplicate_key_in_yaml_is_refused(tmp_path, loader, error, text):
+    with pytest.raises(error, match="duplicate key"):
+        loader(_file(tmp_path, "dup.yaml", text.encode()))

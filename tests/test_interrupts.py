@@ -60,8 +60,10 @@ def _hidden(folder) -> list[str]:
     return [n for root, _, names in os.walk(folder) for n in names if n.startswith(".") or n.endswith(".tmp")]
 
 
-@pytest.mark.parametrize("sig, group", [pytest.param(signal.SIGTERM, False, id="SIGTERM-parent", marks=pytest.mark.slow),
-                                        pytest.param(signal.SIGINT, True, id="SIGINT-group")])
+@pytest.mark.parametrize("sig, group", [
+    pytest.param(signal.SIGTERM, False, id="SIGTERM-parent", marks=pytest.mark.slow),
+    pytest.param(signal.SIGINT, True, id="SIGINT-group"),
+])
 def test_an_interrupted_sweep_stops_its_workers_and_keeps_the_old_outputs(tmp_path, sig, group):
     out = tmp_path / "out"
     out.mkdir()
