@@ -26,7 +26,9 @@ ErrorType = Callable[..., Exception]
 """The caller's input-error class (or a factory), raised as ``error(message, source, field)``."""
 
 MAX_TEXT_BYTES = 1024**2
-"""Maps, genomes and configs: a real one is a few kilobytes."""
+"""JSON and text files (genomes, checkpoints have their own): a real genome is 2 kB."""
+MAX_YAML_BYTES = 128 * 1024
+"""Maps and configs: the largest shipped map is 3 kB; YAML is slow to build (about 1 s for this much)."""
 MAX_DEPTH = 32
 """Nesting of YAML/JSON collections: the deepest real file nests 4 levels."""
 MAX_ARRAY_BYTES = 256 * 1024**2
@@ -36,9 +38,9 @@ NUMERIC_KINDS = "biuf"
 
 
 def _describe(n: int) -> str:
-    for unit, size in (("GiB", 1024**3), ("MiB", 1024**2), ("kiB", 1024)):
+    for unit, size in (("GiB", 1024**3), ("MiB", 1024**2), ("KiB", 1024)):
         if n >= size:
-            return f"{n / size:g} {unit}"
+            return f"{n / size:.3g} {unit}"
     return f"{n} bytes"
 
 
@@ -81,32 +83,15 @@ def read_text(path: str | os.PathLike, *, error: ErrorType, limit: int = MAX_TEX
 # --------------------------------------------------------------------------- YAML
 
 
-class _BoundedLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that refuses aliases (so no alias bomb can expand), deep nesting and duplicate keys."""
+_YAML_BASE = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml when installed: 10x faster
 
-    max_depth = MAX_DEPTH
 
-    def __init__(self, stream):
-        super().__init__(stream)
-        self._depth = 0
-
-    def compose_node(self, parent, index):
-        if self.check_event(yaml.AliasEvent):
-            mark = self.peek_event().start_mark
-            raise yaml.YAMLError(f"aliases (*name) are not accepted, at line {mark.line + 1}")
-        self._depth += 1
-        try:
-            if self._depth > self.max_depth:
-                mark = self.peek_event().start_mark
-                raise yaml.YAMLError(f"nested more than {self.max_depth} levels deep, at line {mark.line + 1}")
-            return super().compose_node(parent, index)
-        finally:
-            self._depth -= 1
-
+class _UniqueKeyLoader(_YAML_BASE):
+    """The safe loader, refusing duplicate keys (the last of two would otherwise win without a word)."""
 
     def construct_mapping(self, node, deep=False):
         mapping = super().construct_mapping(node, deep)
-        if len(mapping) != len(node.value):  # the last of two equal keys would win without a word
+        if len(mapping) != len(node.value):
             seen: set = set()
             for key_node, _ in node.value:
                 key = self.construct_object(key_node, deep)
@@ -117,13 +102,26 @@ class _BoundedLoader(yaml.SafeLoader):
         return mapping
 
 
+def _check_events(text: str, max_depth: int) -> None:
+    """Refuse aliases (so no alias bomb can expand) and deep nesting from the event stream, before any node is built."""
+    depth = 0
+    for event in yaml.parse(text, Loader=_YAML_BASE):
+        if isinstance(event, yaml.AliasEvent):
+            raise yaml.MarkedYAMLError(problem="aliases (*name) are not accepted", problem_mark=event.start_mark)
+        if isinstance(event, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
+            depth += 1
+            if depth > max_depth:
+                raise yaml.MarkedYAMLError(problem=f"nested more than {max_depth} levels deep",
+                                           problem_mark=event.start_mark)
+        elif isinstance(event, (yaml.SequenceEndEvent, yaml.MappingEndEvent)):
+            depth -= 1
+
+
 def parse_yaml(text: str, source: str, *, error: ErrorType, max_depth: int = MAX_DEPTH) -> Any:
-    """``yaml.safe_load`` without aliases and with nesting bounded; every failure is ``error``."""
-    loader = None
+    """``yaml.safe_load`` without aliases, duplicate keys or deep nesting; every failure is ``error``."""
     try:
-        loader = _BoundedLoader(text)  # the reader checks the characters already
-        loader.max_depth = max_depth
-        return loader.get_single_data()
+        _check_events(text, max_depth)
+        return yaml.load(text, Loader=_UniqueKeyLoader)
     except yaml.MarkedYAMLError as err:
         where = f" at line {err.problem_mark.line + 1}" if err.problem_mark is not None else ""
         # Python-object tags land here too: the safe loader refuses to build them.
@@ -135,12 +133,9 @@ def parse_yaml(text: str, source: str, *, error: ErrorType, max_depth: int = MAX
         raise error(f"malformed YAML: {str(err).splitlines()[0]}", source) from None
     except (ValueError, OverflowError) as err:  # e.g. an integer of more digits than Python converts
         raise error(f"malformed YAML: {str(err).splitlines()[0]}", source) from None
-    finally:
-        if loader is not None:
-            loader.dispose()
 
 
-def read_yaml(path: str | os.PathLike, *, error: ErrorType, limit: int = MAX_TEXT_BYTES) -> Any:
+def read_yaml(path: str | os.PathLike, *, error: ErrorType, limit: int = MAX_YAML_BYTES) -> Any:
     """A size-limited UTF-8 YAML file, parsed by :func:`parse_yaml`."""
     source = os.fspath(path)
     return parse_yaml(read_text(source, error=error, limit=limit), source, error=error)

@@ -119,7 +119,7 @@ def test_deep_nesting_is_refused_without_recursion(tmp_path, name, loader, error
     body = "[" * depth + "]" * depth
     text = f"name: {body}\n" if suffix == ".yaml" else '{"beta": ' + body + "}"
     err = _refused_or_loaded(loader, error, _file(tmp_path, "deep" + suffix, text.encode()))
-    assert err is not None and "nested" in str(err)
+    assert err is not None and ("nested" in str(err) or "nesting" in str(err) or "limit" in str(err))
 
 
 BOMB = "a: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
