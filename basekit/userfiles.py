@@ -318,6 +318,20 @@ def _member_headers(npz, source: str, error: ErrorType, limit: int, kinds: str) 
     return headers
 
 
+def is_npy(path: str | os.PathLike) -> bool:
+    """Whether ``path`` starts like a ``.npy`` file (False for anything unreadable; a FIFO is not waited on)."""
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except OSError:
+        return False
+    try:
+        return os.fstat(fd).st_size >= 6 and os.read(fd, 6) == b"\x93NUMPY"
+    except OSError:
+        return False
+    finally:
+        os.close(fd)
+
+
 def load_array(path: str | os.PathLike, *, error: ErrorType, limit: int = MAX_ARRAY_BYTES,
                kinds: str = NUMERIC_KINDS) -> np.ndarray:
     """A single real-number ``.npy`` array, its header checked before the data is read."""

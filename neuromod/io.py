@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from basekit.atomic import atomic_file
-from basekit.userfiles import open_arrays
+from basekit.userfiles import is_npy, load_array, open_arrays
 from neuromod.errors import InputError
 from neuromod.grid import N_ACTIONS, N_STATES
 
@@ -22,7 +22,7 @@ def save_npz(path: str | Path, **arrays: np.ndarray) -> None:
 
 
 def load_q_table(path: str | Path, field: str | None = None) -> np.ndarray:
-    """The finite real (states x actions) array ``Q`` of a ``.npz`` as written by ``neuromod train``.
+    """The finite real (states x actions) Q-table of a ``.npz`` (array ``Q``, as ``neuromod train`` writes) or ``.npy``.
 
     Headers are checked before any data is read, so a file claiming a huge,
     complex, string or object array is refused without allocating it.
@@ -32,13 +32,22 @@ def load_q_table(path: str | Path, field: str | None = None) -> np.ndarray:
     def error(message, src=source, fld=None):
         return InputError(message, src, ".".join(p for p in (field, fld) if p) or None)
 
+    if is_npy(path):
+        q = load_array(path, error=error, limit=Q_LIMIT)
+        if q.shape != (N_STATES, N_ACTIONS):
+            raise error(f"has shape {q.shape}, the state space needs {(N_STATES, N_ACTIONS)}")
+    else:
+        q = _q_member(path, error)
+    if not np.all(np.isfinite(q)):
+        raise error("holds NaN or infinite values", fld="Q")
+    return q.astype(np.float64)
+
+
+def _q_member(path, error) -> np.ndarray:
     with open_arrays(path, error=error, limit=16 * Q_LIMIT) as z:
         shape, _ = z.headers.get("Q", (None, None))
         if shape is None:
             raise error(f"has no array 'Q' (found {', '.join(sorted(z.headers)) or 'none'})")
         if shape != (N_STATES, N_ACTIONS):
             raise error(f"has shape {shape}, the state space needs {(N_STATES, N_ACTIONS)}", fld="Q")
-        q = z.read("Q")
-    if not np.all(np.isfinite(q)):
-        raise error("holds NaN or infinite values", fld="Q")
-    return q.astype(np.float64)
+        return z.read("Q")

@@ -322,3 +322,19 @@ def test_random_bytes_are_not_a_q_table_or_a_sensor_log(tmp_path, data):
 def test_a_duplicate_key_in_yaml_is_refused(tmp_path, loader, error, text):
     with pytest.raises(error, match="duplicate key"):
         loader(_file(tmp_path, "dup.yaml", text.encode()))
+
+
+def test_a_q_table_may_be_a_plain_npy_checked_the_same_way(tmp_path):
+    q = np.random.default_rng(1).random((6561, 4))
+    np.save(tmp_path / "q.npy", q)
+    assert np.array_equal(load_q_table(tmp_path / "q.npy"), q)
+    np.save(tmp_path / "c.npy", q.astype(complex))
+    with pytest.raises(InputError, match="complex128"):
+        load_q_table(tmp_path / "c.npy")
+    with open(tmp_path / "big.npy", "wb") as fh:
+        np.lib.format.write_array_header_1_0(fh, {"descr": "<f8", "fortran_order": False, "shape": (10**10,)})
+    with pytest.raises(InputError, match="byte limit"):
+        load_q_table(tmp_path / "big.npy")
+    os.mkfifo(tmp_path / "fifo")
+    with pytest.raises(InputError):
+        load_q_table(tmp_path / "fifo")
