@@ -152,7 +152,7 @@ def _lookup(d: dict, dotted: str):
 
 CHECKPOINT = "checkpoint.json"
 CHECKPOINT_LIMIT = 256 * 1024**2
-"""Largest checkpoint read: 100 runs x 500 genomes of 500 proteins stay below it (docs/LIMITS.md)."""
+"""Largest checkpoint read: 1.6 million proteins at ~160 bytes each (the paper's 25 x 50 genomes are 10 MB)."""
 CSV_COLUMNS = ("generation", "best", "mean", "worst", "best_size", "mean_size")
 
 

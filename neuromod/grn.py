@@ -35,8 +35,8 @@ from neuromod.errors import InputError
 N_INPUTS = 3
 N_OUTPUTS = 4
 TAG_SIZE = 32  # p in eq. (4): tags are integers in [0, TAG_SIZE)
-MAX_PROTEINS = 500
-"""Largest genome a file may hold: ten times evolution's growth cap; a GRN step costs N^2 (docs/LIMITS.md)."""
+MAX_PROTEINS = 200
+"""Largest genome a file may hold: four times evolution's growth cap; a GRN step costs N^2 (docs/LIMITS.md)."""
 BETA_RANGE = (0.5, 2.0)
 DELTA_RANGE = (0.5, 2.0)
 INPUT, OUTPUT, REGULATORY = "input", "output", "regulatory"
