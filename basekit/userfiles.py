@@ -28,9 +28,9 @@ ErrorType = Callable[..., Exception]
 MAX_TEXT_BYTES = 1024**2
 """JSON and text files (genomes, checkpoints have their own): a real genome is 2 kB."""
 MAX_YAML_BYTES = 128 * 1024
-"""Maps and configs: the largest shipped map is 3 kB; YAML is slow to build (about 1 s for this much)."""
+"""Maps and configs: the largest shipped map is 2 kB; YAML is slow to build (about 1 s for this much)."""
 MAX_DEPTH = 32
-"""Nesting of YAML/JSON collections: the deepest real file nests 4 levels."""
+"""Nesting of YAML/JSON collections: the deepest shipped file nests 5 levels."""
 MAX_ARRAY_BYTES = 256 * 1024**2
 """Uncompressed array data in a .npy/.npz (a Q-table is 6561 x 4 float64, 210 kB)."""
 NUMERIC_KINDS = "biuf"

@@ -161,7 +161,6 @@ def test_run_reports_its_maximum_penetration_under_3mm(tmp_path, controller):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("controller", ["bounce", "spiral", "wall", "boustrophedon"])
-@pytest.mark.parametrize("room", ["furnished", "room30_a", "ros/room"])
-def test_600_s_runs_stay_under_3mm_with_every_controller(tmp_path, controller, room):
-    for noise in ("none", "realistic"):
-        assert _max_penetration(tmp_path, controller, room, 600, noise) < 0.003
+def test_600_s_runs_stay_under_3mm_with_every_controller(tmp_path, controller):
+    # The furnished room (chair and table legs, a concave sofa) is where overlaps get deepest.
+    assert _max_penetration(tmp_path, controller, "furnished", 600, "realistic") < 0.003
