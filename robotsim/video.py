@@ -94,6 +94,10 @@ class VideoWriter:
         if proc is not None:
             proc.kill()
             proc.wait()
+            try:
+                proc.stdin.close()
+            except OSError:  # the frames still buffered for the killed ffmpeg
+                pass
         if log is not None:
             log.close()
         if target is not None:
