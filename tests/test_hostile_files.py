@@ -10,6 +10,7 @@ with one line naming the file; nothing else escapes, and nothing is written.
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 import zipfile
@@ -158,6 +159,18 @@ def test_a_path_that_is_not_a_regular_file_is_refused(tmp_path, loader, error, k
 # ---------------------------------------------------------------- numbers
 
 
+def yaml_number(v) -> str:
+    """``v`` as YAML 1.1 reads it back as a number (its floats need a dot; .inf and .nan are spelled so)."""
+    if isinstance(v, int):
+        return str(v)
+    if math.isnan(v):
+        return ".nan"
+    if math.isinf(v):
+        return ".inf" if v > 0 else "-.inf"
+    return f"{v:.17e}"
+
+
+
 @FAST
 @given(value=st.one_of(st.floats(), st.integers(min_value=-10**400, max_value=10**400),
                        st.sampled_from(["1e308", "1.0e+308", ".inf", "-.inf", ".nan", "1e-320", "0x7fffffff"])))
@@ -165,7 +178,7 @@ def test_extreme_cell_sizes_are_loaded_or_refused(tmp_path, value):
     with open(os.path.join(MAPS, "empty_room.yaml")) as fh:
         text = fh.read()
     text = "\n".join(line for line in text.splitlines() if not line.startswith("cell_size"))
-    shown = value if isinstance(value, str) else repr(value) if isinstance(value, float) else str(value)
+    shown = value if isinstance(value, str) else yaml_number(value)
     path = _file(tmp_path, "m.yaml", f"{text}\ncell_size: {shown}\n".encode())
     err = _refused_or_loaded(load_room, RoomError, path)
     if err is None:

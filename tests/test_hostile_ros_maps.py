@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from test_hostile_files import yaml_number
 
 from robotsim.errors import RoomError
 from robotsim.room import load_room
@@ -132,3 +133,23 @@ def test_any_yaw_keeps_the_free_floor_area(tmp_path, yaw):
     flat = free_area(_one_box_map(tmp_path, 0.0))
     assert flat == pytest.approx(8.0 - 0.24, rel=0.01)
     assert free_area(_one_box_map(tmp_path, yaw)) == pytest.approx(flat, rel=0.03)
+
+
+def test_the_ros_reader_does_not_import_the_room_module():
+    code = "import sys, robotsim.ros_map; print('robotsim.room' in sys.modules)"
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT,
+                         env={**os.environ, "PYTHONPATH": ROOT})
+    assert run.stdout.strip() == "False", run.stderr
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(values=st.lists(st.one_of(st.floats(), st.integers(-10**30, 10**30)), min_size=5, max_size=5))
+def test_extreme_ros_fields_are_loaded_or_refused(tmp_path, values):
+    res, x, y, yaw, cell = (yaml_number(v) for v in values)
+    path = _ros(tmp_path, f"resolution: {res}\norigin: [{x}, {y}, {yaw}]\ncell_size: {cell}\n")
+    try:
+        room = load_room(path)
+    except RoomError as err:
+        assert "\n" not in str(err) and str(path) in str(err)
+    else:
+        assert 0.05 <= room.cell_size <= 10.0

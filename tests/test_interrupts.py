@@ -104,3 +104,22 @@ def test_an_interrupted_render_leaves_no_partial_video(tmp_path, sig):
     encoders = _children(proc.pid)
     _interrupt(proc, sig, True, encoders)
     assert os.listdir(tmp_path) == ["v.mp4"] and (tmp_path / "v.mp4").read_bytes() == b"an earlier video"
+
+
+def test_workers_die_with_a_parent_killed_without_warning(tmp_path):
+    proc = _start(["neuromod", "sweep", "--obstacles", "0", "--seeds", "50", "--workers", "2", "--episodes", "50",
+                   "--steps", "100", "--quiet", "--out", str(tmp_path / "out")], tmp_path)
+    _wait_for(lambda: len(_children(proc.pid)) >= 2)
+    workers = _children(proc.pid)
+    proc.kill()  # SIGKILL: no handler runs, the kernel's parent-death signal must stop the workers
+    proc.communicate(timeout=30)
+    _wait_for(lambda: not any(_alive(w) for w in workers), timeout=10)
+
+
+def test_the_resume_hint_keeps_every_flag_but_the_output_folder():
+    from pathlib import Path
+
+    from neuromod.cli_evolution import resume_command
+
+    argv = ["evolve", "--obstacles", "30", "--out", "runs/a b", "--seed", "3", "--out=x"]
+    assert resume_command(argv, Path("runs/a b")) == "neuromod evolve --obstacles 30 --seed 3 --resume 'runs/a b'"
