@@ -22,6 +22,9 @@ import numpy as np
 
 from robotsim.errors import RoomError
 
+MAX_PIXELS_PER_CELL = 200
+"""Finest dirt raster a config may ask for: 2000 x 2000 pixels over the room (2 mm on 0.4 m cells)."""
+
 
 @dataclass(frozen=True)
 class DirtConfig:
@@ -41,8 +44,8 @@ class DirtConfig:
     """A cell is 'dirty' for the agent when more than this fraction of its floor is dirty."""
 
     def validate(self, source: str = "dirt") -> None:
-        if not isinstance(self.pixels_per_cell, int) or self.pixels_per_cell < 1:
-            raise RoomError("must be a positive integer", source, "pixels_per_cell")
+        if not isinstance(self.pixels_per_cell, int) or not 1 <= self.pixels_per_cell <= MAX_PIXELS_PER_CELL:
+            raise RoomError(f"must be an integer in [1, {MAX_PIXELS_PER_CELL}]", source, "pixels_per_cell")
         if self.initial not in ("full", "cells", "speckle"):
             raise RoomError(f"unknown layout {self.initial!r} (full, cells, speckle)", source, "initial")
         for name in ("initial_fraction", "efficiency", "dirty_threshold"):

@@ -31,6 +31,10 @@ from robotsim.room import (
 GRAVITY = 9.81
 
 
+MAX_FAN_RAYS = 1080
+"""Most range rays a robot may cast per scan: a 1/3-degree lidar; each ray is cast every control step."""
+
+
 @dataclass(frozen=True)
 class RobotConfig:
     """Physical parameters of the vacuum (SI units; defaults are a typical 34 cm robot)."""
@@ -77,8 +81,8 @@ class RobotConfig:
             raise RoomError("must be > 0 or None", source, "range_max")
         if self.brush_radius > self.radius:
             raise RoomError("brush cannot be wider than the body", source, "brush_radius")
-        if len(self.fan_angles_deg) < 1:
-            raise RoomError("needs at least one ray", source, "fan_angles_deg")
+        if not 1 <= len(self.fan_angles_deg) <= MAX_FAN_RAYS:
+            raise RoomError(f"needs 1 to {MAX_FAN_RAYS} rays, got {len(self.fan_angles_deg)}", source, "fan_angles_deg")
         if not 0 < self.bumper_arc_deg <= 360:
             raise RoomError("must be in (0, 360]", source, "bumper_arc_deg")
 

@@ -35,6 +35,12 @@ from robotsim.sensors import GyroError
 _NEVER = 1 << 62
 
 
+MAX_DT = 1.0
+"""Longest tick a config may ask for (s): the drive and odometry update once per tick."""
+MAX_PHYSICS_HZ = 20_000
+"""Most physics steps per simulated second (substeps / dt): 100x the default; a 600 s run stays minutes long."""
+
+
 @dataclass(frozen=True)
 class SimConfig:
     """Everything that defines a simulated episode except the room and the seed."""
@@ -58,11 +64,14 @@ class SimConfig:
 
     def validate(self, source: str = "config") -> None:
         """Raise RoomError naming ``source`` and the dotted field for any bad value."""
-        if not (isinstance(self.dt, (int, float)) and math.isfinite(self.dt) and self.dt > 0):
-            raise RoomError("must be > 0", source, "dt")
+        if not (isinstance(self.dt, (int, float)) and math.isfinite(self.dt) and 0 < self.dt <= MAX_DT):
+            raise RoomError(f"must be in (0, {MAX_DT:g}] s", source, "dt")
         if not isinstance(self.substeps, int) or isinstance(self.substeps, bool) or self.substeps < 1:
             raise RoomError("must be a positive integer", source, "substeps")
-        if not (isinstance(self.control_hz, (int, float)) and self.control_hz > 0):
+        if self.substeps / self.dt > MAX_PHYSICS_HZ:
+            raise RoomError(f"substeps / dt is {self.substeps / self.dt:g} physics steps per second, more than the "
+                            f"{MAX_PHYSICS_HZ} limit", source, "substeps")
+        if not (isinstance(self.control_hz, (int, float)) and math.isfinite(self.control_hz) and self.control_hz > 0):
             raise RoomError("must be > 0", source, "control_hz")
         ce = 1.0 / (self.dt * self.control_hz)
         if abs(ce - round(ce)) > 1e-6 or round(ce) < 1:

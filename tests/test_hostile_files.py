@@ -351,3 +351,16 @@ def test_a_q_table_may_be_a_plain_npy_checked_the_same_way(tmp_path):
     os.mkfifo(tmp_path / "fifo")
     with pytest.raises(InputError):
         load_q_table(tmp_path / "fifo")
+
+
+@pytest.mark.parametrize("text, field, words", [
+    ("dt: 1.0e-9\n", "substeps", "physics steps per second"),
+    ("dt: 5.0\n", "dt", "(0, 1]"),
+    ("dirt: {pixels_per_cell: 100000}\n", "dirt.pixels_per_cell", "[1, 200]"),
+    ("robot: {fan_angles_deg: [" + ", ".join(["0.0"] * 5000) + "]}\n", "robot.fan_angles_deg", "1 to 1080"),
+    ("control_hz: .inf\n", "control_hz", "> 0"),
+])
+def test_a_config_asking_for_an_absurd_budget_is_refused_before_the_run(tmp_path, text, field, words):
+    with pytest.raises(RoomError) as err:
+        SimConfig.from_yaml(str(_file(tmp_path, "c.yaml", text.encode())))
+    assert err.value.field == field and words in str(err.value)
