@@ -38,7 +38,7 @@ _NEVER = 1 << 62
 MAX_DT = 1.0
 """Longest tick a config may ask for (s): the drive and odometry update once per tick."""
 MAX_PHYSICS_HZ = 20_000
-"""Most physics steps per simulated second (substeps / dt): 100x the default; a 600 s run stays minutes long."""
+"""Most physics steps per simulated second (substeps / dt): 170x the default 120 Hz (docs/LIMITS.md)."""
 
 
 @dataclass(frozen=True)
