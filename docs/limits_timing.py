@@ -18,14 +18,13 @@ import numpy as np
 
 sys.path.insert(0, os.getcwd())
 
-from neuromod.errors import InputError  # noqa: E402
+from basekit.errors import InputError  # noqa: E402
 from neuromod.evolution import CoverageTask, train_with_genome  # noqa: E402
 from neuromod.grn import MAX_PROTEINS, Genome, random_genome  # noqa: E402
 from neuromod.io import load_q_table  # noqa: E402
 from neuromod.maps import load_map  # noqa: E402
 from neuromod.sweep import World  # noqa: E402
 from neuromod.training import TrainConfig  # noqa: E402
-from robotsim.errors import RoomError  # noqa: E402
 from robotsim.room import load_room  # noqa: E402
 
 
@@ -34,7 +33,7 @@ def timed(name: str, load) -> None:
     try:
         load()
         outcome = "loaded"
-    except (InputError, RoomError) as err:
+    except InputError as err:
         outcome = str(err).split(": ", 1)[1][:72]
     print(f"{name:42s} {time.perf_counter() - t0:7.3f} s  {outcome}")
 

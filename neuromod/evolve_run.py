@@ -21,9 +21,9 @@ import numpy as np
 from tqdm import tqdm
 
 from basekit.atomic import write_atomic, write_json
+from basekit.errors import InputError
 from basekit.userfiles import read_json
 from neuromod import __version__
-from neuromod.errors import InputError
 from neuromod.evolution import (
     STEPS_PER_ACTION,
     WARMUP_STEPS,
@@ -298,10 +298,9 @@ def finish_evolution(spec: EvolveSpec, out: Path, runs: list[GRNEvolution], pool
         generalist = select_generalist(spec, runs, pool, started, command)
         write_atomic(out / GENERALIST_FILE, json.dumps(generalist, indent=2) + "\n")
         result["generalist"] = {"file": GENERALIST_FILE, **generalist["meta"]["selection"]}
-    record = {"version": __version__, "seed": spec.seed, "started": started, "config": spec.to_dict(),
-              "command": command, **result,
-              "timing": {"wall_s_this_call": time.perf_counter() - t0,
-                         "finished": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}}
+    record = {"version": __version__, "command": command, "config": spec.to_dict(), "seed": spec.seed,
+              "wall_s": time.perf_counter() - t0, "started": started, **result,
+              "timing": {"finished": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}}
     write_json(out / "result.json", record)
     return record
 

@@ -29,8 +29,8 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
+from basekit.errors import InputError
 from basekit.userfiles import parse_json, read_json
-from neuromod.errors import InputError
 
 N_INPUTS = 3
 N_OUTPUTS = 4

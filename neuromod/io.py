@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 
 from basekit.atomic import atomic_file
+from basekit.errors import InputError
 from basekit.userfiles import is_npy, load_array, open_arrays
-from neuromod.errors import InputError
 from neuromod.grid import N_ACTIONS, N_STATES
 
 Q_LIMIT = N_STATES * N_ACTIONS * 8

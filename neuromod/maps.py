@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
+from basekit.errors import InputError
 from basekit.userfiles import read_yaml
-from neuromod.errors import InputError
 
 SIZE = 10
 FREE_SYMBOL = "."

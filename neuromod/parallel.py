@@ -13,8 +13,8 @@ from contextlib import contextmanager
 
 from tqdm import tqdm
 
+from basekit.errors import InputError
 from basekit.interrupt import worker_ignores_interrupts
-from neuromod.errors import InputError
 
 
 class InlineExecutor(Executor):

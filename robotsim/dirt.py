@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from robotsim.errors import RoomError
+from basekit.errors import InputError
 
 MAX_PIXELS_PER_CELL = 200
 """Finest dirt raster a config may ask for: 2000 x 2000 pixels over the room (2 mm on 0.4 m cells)."""
@@ -45,15 +45,15 @@ class DirtConfig:
 
     def validate(self, source: str = "dirt") -> None:
         if not isinstance(self.pixels_per_cell, int) or not 1 <= self.pixels_per_cell <= MAX_PIXELS_PER_CELL:
-            raise RoomError(f"must be an integer in [1, {MAX_PIXELS_PER_CELL}]", source, "pixels_per_cell")
+            raise InputError(f"must be an integer in [1, {MAX_PIXELS_PER_CELL}]", source, "pixels_per_cell")
         if self.initial not in ("full", "cells", "speckle"):
-            raise RoomError(f"unknown layout {self.initial!r} (full, cells, speckle)", source, "initial")
+            raise InputError(f"unknown layout {self.initial!r} (full, cells, speckle)", source, "initial")
         for name in ("initial_fraction", "efficiency", "dirty_threshold"):
             v = getattr(self, name)
             if not 0 <= v <= 1:
-                raise RoomError(f"must be in [0, 1], got {v!r}", source, name)
+                raise InputError(f"must be in [0, 1], got {v!r}", source, name)
         if not self.accumulate_per_s >= 0:
-            raise RoomError("must be >= 0", source, "accumulate_per_s")
+            raise InputError("must be >= 0", source, "accumulate_per_s")
 
 
 @numba.njit(cache=True, nogil=True)

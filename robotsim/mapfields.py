@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from robotsim.errors import RoomError
+from basekit.errors import InputError
 
 CELL_SIZE_RANGE = (0.05, 10.0)
 """Metres per cell a map may ask for: from a toy robot's room to a 100 m hall (docs/LIMITS.md)."""
@@ -14,17 +14,17 @@ CELL_SIZE_RANGE = (0.05, 10.0)
 def number(value: Any, source: str, fld: str, *, positive: bool = False, nonneg: bool = False) -> float:
     """A finite real number from YAML (bools are refused: ``yes`` is not a size)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise RoomError(f"must be a number, got {value!r}", source, fld)
+        raise InputError(f"must be a number, got {value!r}", source, fld)
     try:
         v = float(value)
     except OverflowError:  # an integer beyond any float
         v = math.inf
     if not math.isfinite(v):
-        raise RoomError(f"must be finite, got {value!r}", source, fld)
+        raise InputError(f"must be finite, got {value!r}", source, fld)
     if positive and v <= 0:
-        raise RoomError(f"must be > 0, got {value!r}", source, fld)
+        raise InputError(f"must be > 0, got {value!r}", source, fld)
     if nonneg and v < 0:
-        raise RoomError(f"must be >= 0, got {value!r}", source, fld)
+        raise InputError(f"must be >= 0, got {value!r}", source, fld)
     return v
 
 
@@ -33,5 +33,5 @@ def parse_cell_size(value: Any, source: str) -> float:
     v = number(value, source, "cell_size", positive=True)
     lo, hi = CELL_SIZE_RANGE
     if not lo <= v <= hi:
-        raise RoomError(f"must be in [{lo:g}, {hi:g}] metres, got {value!r}", source, "cell_size")
+        raise InputError(f"must be in [{lo:g}, {hi:g}] metres, got {value!r}", source, "cell_size")
     return v

@@ -30,8 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from basekit.errors import InputError
 from basekit.userfiles import read_bytes
-from robotsim.errors import RoomError
 from robotsim.mapfields import CELL_SIZE_RANGE, number, parse_cell_size
 from robotsim.shapes import Rect
 
@@ -68,26 +68,26 @@ def parse_ros_fields(data: dict, source: str) -> RosFields:
     """The map_server fields of ``data``, each checked; errors name the field."""
     image = data.get("image")
     if not isinstance(image, str) or not image:
-        raise RoomError("must be the image file name", source, "image")
+        raise InputError("must be the image file name", source, "image")
     for key in ("resolution", "origin"):
         if key not in data:
-            raise RoomError("missing", source, key)
+            raise InputError("missing", source, key)
     res = number(data["resolution"], source, "resolution", positive=True)
     origin = data["origin"]
     if not isinstance(origin, list) or len(origin) != 3:
-        raise RoomError("must be [x, y, yaw]", source, "origin")
+        raise InputError("must be [x, y, yaw]", source, "origin")
     origin = tuple(number(v, source, f"origin[{i}]") for i, v in enumerate(origin))
     occ_t = number(data.get("occupied_thresh", 0.65), source, "occupied_thresh")
     free_t = number(data.get("free_thresh", 0.196), source, "free_thresh")
     if not (0 <= free_t <= occ_t <= 1):
-        raise RoomError(f"need 0 <= free_thresh ({free_t}) <= occupied_thresh ({occ_t}) <= 1", source,
+        raise InputError(f"need 0 <= free_thresh ({free_t}) <= occupied_thresh ({occ_t}) <= 1", source,
                         "occupied_thresh")
     negate = data.get("negate", 0)
     if negate not in (0, 1) or isinstance(negate, float):
-        raise RoomError(f"must be 0 or 1, got {negate!r}", source, "negate")
+        raise InputError(f"must be 0 or 1, got {negate!r}", source, "negate")
     mode = data.get("mode", "trinary")
     if mode not in MODES:
-        raise RoomError(f"unknown mode {mode!r}", source, "mode")
+        raise InputError(f"unknown mode {mode!r}", source, "mode")
     return RosFields(image, res, origin, occ_t, free_t, int(negate), mode)
 
 
@@ -108,25 +108,25 @@ def read_map_image(path: str, source: str) -> np.ndarray:
 
     cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)  # the one error line is ours
     def error(message, image, _field):
-        return RoomError(f"image file {image!r}: {message}", source, "image")
+        return InputError(f"image file {image!r}: {message}", source, "image")
 
     data = read_bytes(path, error=error, limit=MAX_IMAGE_BYTES)
     dims = image_dimensions(data)
     if dims is None:
-        raise RoomError(f"cannot decode image {path!r} (want PGM or PNG)", source, "image")
+        raise InputError(f"cannot decode image {path!r} (want PGM or PNG)", source, "image")
     if dims[0] * dims[1] > MAX_MAP_PIXELS:
-        raise RoomError(f"image {path!r} declares {dims[0]}x{dims[1]} pixels, more than the {MAX_MAP_PIXELS} "
+        raise InputError(f"image {path!r} declares {dims[0]}x{dims[1]} pixels, more than the {MAX_MAP_PIXELS} "
                         "pixel limit", source, "image")
     try:
         img = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
     except cv2.error:
         img = None
     if img is None or img.size == 0:
-        raise RoomError(f"cannot decode image {path!r} (want PGM or PNG)", source, "image")
+        raise InputError(f"cannot decode image {path!r} (want PGM or PNG)", source, "image")
     if img.dtype == np.uint16:
         img = (img >> 8).astype(np.uint8)
     if img.dtype != np.uint8:
-        raise RoomError(f"unsupported pixel type {img.dtype} in {path!r}", source, "image")
+        raise InputError(f"unsupported pixel type {img.dtype} in {path!r}", source, "image")
     if img.ndim == 3:
         # map_server averages the colour channels and ignores alpha.
         img = img[:, :, :3].mean(axis=2).round().astype(np.uint8)
@@ -159,7 +159,7 @@ def rotate_into_map_frame(blocked: np.ndarray, yaw: float) -> np.ndarray:
     lo = corners.min(axis=0)
     out_w, out_h = (int(math.ceil(v - 1e-9)) for v in corners.max(axis=0) - lo)
     if out_w * out_h > MAX_MAP_PIXELS:
-        raise RoomError(f"turning the image by the origin yaw makes {out_w}x{out_h} pixels, more than the "
+        raise InputError(f"turning the image by the origin yaw makes {out_w}x{out_h} pixels, more than the "
                         f"{MAX_MAP_PIXELS} pixel limit", None, "origin[2]")
     rot = np.array([[c, -s], [s, c]])
     # Index i holds the pixel whose centre is at i + 0.5: rotate centres, not corners.
@@ -174,7 +174,7 @@ def room_raster(blocked: np.ndarray, resolution: float, size: float, source: str
     """The south-up raster padded (with obstacle) or cut to the room square of ``size`` metres."""
     n_side = int(math.ceil(size / resolution - 1e-9))
     if n_side * n_side > MAX_MAP_PIXELS:
-        raise RoomError(f"a {size:g} m room at {resolution:g} m/pixel is {n_side}x{n_side} pixels, more than the "
+        raise InputError(f"a {size:g} m room at {resolution:g} m/pixel is {n_side}x{n_side} pixels, more than the "
                         f"{MAX_MAP_PIXELS} pixel limit (use a coarser resolution or a smaller cell_size)",
                         source, "resolution")
     full = np.ones((n_side, n_side), dtype=bool)
@@ -220,9 +220,9 @@ def ros_room_parts(data: dict[str, Any], source: str, n_cells: int) -> RosRoomPa
     img_path = fields.image if os.path.isabs(fields.image) else os.path.join(os.path.dirname(source), fields.image)
     try:
         blocked = rotate_into_map_frame(blocked_pixels(read_map_image(img_path, source), fields), fields.origin[2])
-    except RoomError as err:
+    except InputError as err:
         if err.source is None:
-            raise RoomError(err.message, source, err.field) from None
+            raise InputError(err.message, source, err.field) from None
         raise
     extent = max(blocked.shape) * fields.resolution
     if "cell_size" in data:
@@ -231,7 +231,7 @@ def ros_room_parts(data: dict[str, Any], source: str, n_cells: int) -> RosRoomPa
         cell_size = extent / n_cells
         lo, hi = CELL_SIZE_RANGE
         if not lo <= cell_size <= hi:
-            raise RoomError(f"makes the image {extent:g} m wide, so cells of {cell_size:g} m, outside [{lo:g}, "
+            raise InputError(f"makes the image {extent:g} m wide, so cells of {cell_size:g} m, outside [{lo:g}, "
                             f"{hi:g}] m: give cell_size", source, "resolution")
     size = n_cells * cell_size
     shapes = obstacle_boxes(room_raster(blocked, fields.resolution, size, source), fields.resolution, size)

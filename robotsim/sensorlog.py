@@ -26,8 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from basekit.atomic import atomic_file
+from basekit.errors import InputError
 from basekit.userfiles import decode_text, open_arrays, parse_json
-from robotsim.errors import RoomError
 from robotsim.interface import HardwareSpec, Odometry, Scan
 
 FORMAT = "robotsim-sensor-log"
@@ -61,11 +61,11 @@ SCAN_CHANNELS: dict[str, tuple[str, tuple]] = {
 _RESERVED_META = ("format", "version", "spec", "created")
 
 
-class LogDivergence(RoomError):
+class LogDivergence(InputError):
     """A strict replay's consumer commanded the wheels otherwise than the recorded run did."""
 
 
-class EndOfLog(RoomError, EOFError):
+class EndOfLog(InputError, EOFError):
     """A replay was asked to run past the last recorded tick."""
 
 
@@ -257,7 +257,7 @@ class RecordingDriver(_TapeReadings):
 
 
     def close(self) -> None:
-        """Write the log (once; later calls do nothing). Raises RoomError if it cannot be written."""
+        """Write the log (once; later calls do nothing). Raises InputError if it cannot be written."""
         if self._closed:
             return
         _write_validated(self.path, self.spec, self.arrays(), self._meta)
@@ -352,7 +352,7 @@ def write_log(path: str | os.PathLike, spec: HardwareSpec, arrays: Mapping[str, 
     """Validate ``arrays`` (named as docs/SENSORLOG.md says) and write them as a log of ``spec``, atomically.
 
     For converting another robot's recording; :class:`RecordingDriver` writes through it too.
-    Raises RoomError naming the path (and the field) if the data or the destination is bad.
+    Raises InputError naming the path (and the field) if the data or the destination is bad.
     """
     path = os.fspath(path)
     _write_validated(path, spec, {k: np.asarray(v) for k, v in arrays.items()}, log_meta(spec, meta, stamp_created))
@@ -375,9 +375,9 @@ def _write_validated(path: str, spec: HardwareSpec, arrays: dict[str, np.ndarray
 def _check_output_path(path: str) -> None:
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
-        raise RoomError("the folder to write the log into does not exist", path)
+        raise InputError("the folder to write the log into does not exist", path)
     if os.path.isdir(path):
-        raise RoomError("is a directory, not a log file name", path)
+        raise InputError("is a directory, not a log file name", path)
 
 
 def _replace_atomically(path: str, write) -> None:
@@ -385,31 +385,31 @@ def _replace_atomically(path: str, write) -> None:
         with atomic_file(path) as fh:
             write(fh)
     except OSError as exc:
-        raise RoomError(f"cannot write the log: {exc.strerror or exc}", path) from None
+        raise InputError(f"cannot write the log: {exc.strerror or exc}", path) from None
 
 
 # ---------------------------------------------------------------- reading and validation
 
 
 def load_log(path: str | os.PathLike) -> SensorLog:
-    """Read and validate a sensor log; any fault raises RoomError(message, path, field) with one line.
+    """Read and validate a sensor log; any fault raises InputError(message, path, field) with one line.
 
     Sizes, dtypes and shapes are checked from the ``.npy`` headers before any
     array is read (``basekit.userfiles.open_arrays``), so a damaged or hostile
     file cannot make it allocate more than :data:`MAX_LOG_BYTES`.
     """
     path = os.fspath(path)
-    with open_arrays(path, error=RoomError, limit=MAX_LOG_BYTES) as archive:
+    with open_arrays(path, error=InputError, limit=MAX_LOG_BYTES) as archive:
         return _load_archive(archive, path)
 
 
 def _load_archive(archive, path: str) -> SensorLog:
     headers = dict(archive.headers)
     if "meta" not in headers:
-        raise RoomError("missing: not a robotsim sensor log", path, "meta")
+        raise InputError("missing: not a robotsim sensor log", path, "meta")
     meta_shape, meta_dtype = headers.pop("meta")
     if meta_dtype != np.uint8 or len(meta_shape) != 1 or meta_shape[0] > MAX_META_BYTES:
-        raise RoomError(f"must be a 1-D uint8 array of UTF-8 JSON of at most {MAX_META_BYTES} bytes, got "
+        raise InputError(f"must be a 1-D uint8 array of UTF-8 JSON of at most {MAX_META_BYTES} bytes, got "
                         f"{meta_dtype} {meta_shape}", path, "meta")
     meta, spec = _parse_meta(archive.read("meta").tobytes(), path)
     _check_names(headers.keys(), spec, path)
@@ -426,18 +426,18 @@ def _load_archive(archive, path: str) -> SensorLog:
 
 
 def _parse_meta(raw: bytes, path: str) -> tuple[dict, HardwareSpec]:
-    meta = parse_json(decode_text(raw, path, error=RoomError, field="meta"), path, error=RoomError, field="meta")
+    meta = parse_json(decode_text(raw, path, error=InputError, field="meta"), path, error=InputError, field="meta")
     if not isinstance(meta, dict):
-        raise RoomError(f"must be a JSON object, got {type(meta).__name__}", path, "meta")
+        raise InputError(f"must be a JSON object, got {type(meta).__name__}", path, "meta")
     if meta.get("format") != FORMAT:
-        raise RoomError(f"is {meta.get('format')!r}, not {FORMAT!r}: not a robotsim sensor log", path, "meta.format")
+        raise InputError(f"is {meta.get('format')!r}, not {FORMAT!r}: not a robotsim sensor log", path, "meta.format")
     version = meta.get("version")
     if isinstance(version, bool) or not isinstance(version, int):
-        raise RoomError(f"must be an integer, got {version!r}", path, "meta.version")
+        raise InputError(f"must be an integer, got {version!r}", path, "meta.version")
     if version != VERSION:
-        raise RoomError(f"written by version {version}, this reads version {VERSION}", path, "meta.version")
+        raise InputError(f"written by version {version}, this reads version {VERSION}", path, "meta.version")
     if "spec" not in meta:
-        raise RoomError("missing", path, "meta.spec")
+        raise InputError("missing", path, "meta.spec")
     return meta, spec_from_dict(meta["spec"], path, "meta.spec")
 
 
@@ -447,24 +447,24 @@ def spec_from_dict(data, source: str | None = None, where: str = "spec") -> Hard
     try:
         spec.validate()
     except ValueError as exc:
-        raise RoomError(str(exc), source, where) from None
+        raise InputError(str(exc), source, where) from None
     return spec
 
 
 def _dataclass_from_json(cls, data, source, where: str):
     if not isinstance(data, dict):
-        raise RoomError(f"must be a JSON object, got {type(data).__name__}", source, where)
+        raise InputError(f"must be a JSON object, got {type(data).__name__}", source, where)
     hints = typing.get_type_hints(cls)
     known = {f.name: f for f in dataclasses.fields(cls)}
     for key in data:
         if key not in known:
-            raise RoomError(f"unknown field (known: {', '.join(known)})", source, f"{where}.{key}")
+            raise InputError(f"unknown field (known: {', '.join(known)})", source, f"{where}.{key}")
     kwargs = {}
     for name, f in known.items():
         if name in data:
             kwargs[name] = _value_from_json(hints[name], data[name], source, f"{where}.{name}")
         elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-            raise RoomError("missing", source, f"{where}.{name}")
+            raise InputError("missing", source, f"{where}.{name}")
     return cls(**kwargs)
 
 
@@ -473,19 +473,19 @@ def _value_from_json(hint, value, source, where: str):
         return _dataclass_from_json(hint, value, source, where)
     if typing.get_origin(hint) is tuple:
         if not isinstance(value, list):
-            raise RoomError(f"must be a list, got {value!r}", source, where)
+            raise InputError(f"must be a list, got {value!r}", source, where)
         item = typing.get_args(hint)[0]
         return tuple(_value_from_json(item, v, source, f"{where}[{i}]") for i, v in enumerate(value))
     if hint is bool:
         if not isinstance(value, bool):
-            raise RoomError(f"must be true or false, got {value!r}", source, where)
+            raise InputError(f"must be true or false, got {value!r}", source, where)
         return value
     if hint is str:
         if not isinstance(value, str):
-            raise RoomError(f"must be a string, got {value!r}", source, where)
+            raise InputError(f"must be a string, got {value!r}", source, where)
         return value
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise RoomError(f"must be a number, got {value!r}", source, where)
+        raise InputError(f"must be a number, got {value!r}", source, where)
     return float(value)
 
 
@@ -498,35 +498,36 @@ def _check_names(names, spec: HardwareSpec, path: str) -> None:
     present = set(names)
     for name in expected:
         if name not in present:
-            raise RoomError(f"missing (a version {VERSION} log holds every channel; see docs/SENSORLOG.md)", path, name)
+            raise InputError(f"missing (a version {VERSION} log holds every channel; see docs/SENSORLOG.md)",
+                             path, name)
     for name in sorted(present - set(expected)):
-        raise RoomError(f"unexpected array: not part of a version {VERSION} log of meta.spec", path, name)
+        raise InputError(f"unexpected array: not part of a version {VERSION} log of meta.spec", path, name)
 
 
 def _check_header(name: str, dtype: np.dtype, shape: tuple, spec: HardwareSpec, path: str) -> None:
     kinds, trailing = _channel(name)
     if dtype.kind not in kinds:
         wanted = {"f": "floating-point numbers", "b": "booleans", "iu": "integers"}[kinds]
-        raise RoomError(f"must hold {wanted}, got dtype {dtype}", path, name)
+        raise InputError(f"must hold {wanted}, got dtype {dtype}", path, name)
     if "beams" in trailing:
         trailing = (len(spec.ranger(name[len("scan/"):].rsplit("/", 1)[0]).angles),)
     if len(shape) != 1 + len(trailing) or tuple(shape[1:]) != trailing:
         want = "(n" + "".join(f", {t}" for t in trailing) + ")"
-        raise RoomError(f"must have shape {want}, got {tuple(shape)}", path, name)
+        raise InputError(f"must have shape {want}, got {tuple(shape)}", path, name)
 
 
 def _check_lengths(shapes: Mapping[str, tuple], spec: HardwareSpec, path: str) -> None:
     n = shapes["tick_time"][0]
     if n < 1:
-        raise RoomError("is empty: a log holds at least the starting row", path, "tick_time")
+        raise InputError("is empty: a log holds at least the starting row", path, "tick_time")
     for name in TICK_CHANNELS:
         if shapes[name][0] != n:
-            raise RoomError(f"has {shapes[name][0]} rows, tick_time has {n}", path, name)
+            raise InputError(f"has {shapes[name][0]} rows, tick_time has {n}", path, name)
     for r in spec.rangers:
         k = shapes[scan_key(r.name, "stamp")][0]
         for ch in SCAN_CHANNELS:
             if shapes[scan_key(r.name, ch)][0] != k:
-                raise RoomError(f"has {shapes[scan_key(r.name, ch)][0]} rows, {scan_key(r.name, 'stamp')} has {k}",
+                raise InputError(f"has {shapes[scan_key(r.name, ch)][0]} rows, {scan_key(r.name, 'stamp')} has {k}",
                                 path, scan_key(r.name, ch))
 
 
@@ -534,7 +535,7 @@ def _require(ok: np.ndarray, what: str, values: np.ndarray, path: str, name: str
     if not ok.all():
         bad = tuple(int(i) for i in np.argwhere(~ok)[0])
         where = f"row {bad[0]}" + (f", column {bad[1]}" if len(bad) > 1 else "")
-        raise RoomError(f"{where} {what} (got {values[bad].item()!r})", path, name)
+        raise InputError(f"{where} {what} (got {values[bad].item()!r})", path, name)
 
 
 def _check_values(arrays: Mapping[str, np.ndarray], spec: HardwareSpec, path: str) -> None:
@@ -580,7 +581,7 @@ class LogDriver(_TapeReadings):
     bumpers latched and dirt summed since the previous call, the newest
     unreturned scan per sensor (queue depth :data:`SCAN_QUEUE_DEPTH`).
     ``wait`` advances through the recorded ticks; past the last one it raises
-    :class:`EndOfLog` (a RoomError and an EOFError) and does not move.
+    :class:`EndOfLog` (a InputError and an EOFError) and does not move.
 
     With ``strict=True`` the wheel command in force at each tick (the last
     ``command`` given, (0, 0) before any) must equal the recorded one within

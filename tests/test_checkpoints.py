@@ -8,7 +8,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from neuromod.errors import InputError
+from basekit.errors import InputError
 from neuromod.evolution import StrategyParams
 from neuromod.evolve_run import CHECKPOINT, EvolveSpec, content_digest, run_evolution
 from neuromod.parallel import InlineExecutor

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from neuromod.errors import InputError
+from basekit.errors import InputError
 from neuromod.evolution import GRNEvolution, StrategyParams, fitness_of, stability_check
 from neuromod.evolve_run import GENERALIST_ENV_SEEDS, EvolveSpec, run_evolution
 from neuromod.grn import Genome
@@ -22,7 +22,7 @@ def _spec(k=1, generations=3, **kw):
 
 
 def _strip(record):
-    return {k: v for k, v in record.items() if k not in ("timing", "started")}
+    return {k: v for k, v in record.items() if k not in ("timing", "started", "wall_s")}
 
 
 def test_one_task_per_eval_is_the_papers_loop(tmp_path):

@@ -3,7 +3,7 @@
 Property-based (Hypothesis): random bytes, wrong encodings, deep nesting,
 alias bombs, extreme and non-finite numbers, duplicate keys and truncations
 of valid files. The promise checked for every input: the loader returns a
-valid object or raises the package's input error (InputError, RoomError)
+valid object or raises the one input error (basekit.errors.InputError)
 with one line naming the file; nothing else escapes, and nothing is written.
 """
 
@@ -20,12 +20,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from basekit.errors import InputError
 from basekit.userfiles import MAX_DEPTH, json_depth, parse_json, parse_yaml, read_text
-from neuromod.errors import InputError
 from neuromod.grn import MAX_PROTEINS, Genome
 from neuromod.io import load_q_table, save_npz
 from neuromod.maps import load_map
-from robotsim.errors import RoomError
 from robotsim.room import load_room
 from robotsim.sensorlog import load_log
 from robotsim.sim import SimConfig
@@ -45,8 +44,8 @@ def _text_loaders():
     """(name, loader, its input-error type, file suffix) for every loader of a text file."""
     return [
         ("grid map", load_map, InputError, ".yaml"),
-        ("room", load_room, RoomError, ".yaml"),
-        ("sim config", SimConfig.from_yaml, RoomError, ".yaml"),
+        ("room", load_room, InputError, ".yaml"),
+        ("sim config", SimConfig.from_yaml, InputError, ".yaml"),
         ("genome", Genome.from_json, InputError, ".json"),
     ]
 
@@ -87,7 +86,7 @@ def _valid_files():
         genome = fh.read()
     with open(os.path.join(MAPS, "furnished.yaml"), "rb") as fh:
         room = fh.read()
-    return [("grid map", load_map, InputError, ".yaml", room), ("room", load_room, RoomError, ".yaml", room),
+    return [("grid map", load_map, InputError, ".yaml", room), ("room", load_room, InputError, ".yaml", room),
             ("genome", Genome.from_json, InputError, ".json", genome)]
 
 
@@ -127,8 +126,8 @@ BOMB = "a: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
     f"{c}: &{c} [{', '.join(['*' + p] * 9)}]\n" for p, c in zip("abcdefgh", "bcdefghi")) + "description: *i\n"
 
 
-@pytest.mark.parametrize("loader, error", [(load_map, InputError), (load_room, RoomError),
-                                           (SimConfig.from_yaml, RoomError)], ids=["grid map", "room", "config"])
+@pytest.mark.parametrize("loader, error", [(load_map, InputError), (load_room, InputError),
+                                           (SimConfig.from_yaml, InputError)], ids=["grid map", "room", "config"])
 def test_a_yaml_alias_bomb_is_refused_before_it_expands(tmp_path, loader, error):
     t0 = time.perf_counter()
     err = _refused_or_loaded(loader, error, _file(tmp_path, "bomb.yaml", BOMB.encode()))
@@ -136,7 +135,7 @@ def test_a_yaml_alias_bomb_is_refused_before_it_expands(tmp_path, loader, error)
     assert time.perf_counter() - t0 < 5  # 9**9 strings had it expanded: not a speed figure, a hang guard
 
 
-@pytest.mark.parametrize("loader, error", [(load_map, InputError), (load_room, RoomError)], ids=["grid", "room"])
+@pytest.mark.parametrize("loader, error", [(load_map, InputError), (load_room, InputError)], ids=["grid", "room"])
 def test_a_file_over_the_size_limit_is_refused_before_it_is_read(tmp_path, loader, error):
     path = tmp_path / "huge.yaml"
     with open(path, "wb") as fh:
@@ -145,7 +144,7 @@ def test_a_file_over_the_size_limit_is_refused_before_it_is_read(tmp_path, loade
     assert err is not None and "limit" in str(err)
 
 
-@pytest.mark.parametrize("loader, error", [(load_map, InputError), (load_room, RoomError)], ids=["grid", "room"])
+@pytest.mark.parametrize("loader, error", [(load_map, InputError), (load_room, InputError)], ids=["grid", "room"])
 @pytest.mark.parametrize("kind", ["device", "fifo", "folder", "missing"])
 def test_a_path_that_is_not_a_regular_file_is_refused(tmp_path, loader, error, kind):
     path = {"device": "/dev/zero", "fifo": str(tmp_path / "fifo"), "folder": str(tmp_path),
@@ -180,7 +179,7 @@ def test_extreme_cell_sizes_are_loaded_or_refused(tmp_path, value):
     text = "\n".join(line for line in text.splitlines() if not line.startswith("cell_size"))
     shown = value if isinstance(value, str) else yaml_number(value)
     path = _file(tmp_path, "m.yaml", f"{text}\ncell_size: {shown}\n".encode())
-    err = _refused_or_loaded(load_room, RoomError, path)
+    err = _refused_or_loaded(load_room, InputError, path)
     if err is None:
         assert 0.05 <= load_room(path).cell_size <= 10.0
 
@@ -190,7 +189,7 @@ def test_an_integer_of_ten_thousand_digits_is_refused(tmp_path):
     with pytest.raises(InputError, match="malformed JSON"):
         Genome.from_json(path)
     path = _file(tmp_path, "m.yaml", b"cell_size: " + b"9" * 10_000 + b"\n")
-    with pytest.raises(RoomError):
+    with pytest.raises(InputError):
         load_room(path)
 
 
@@ -324,13 +323,13 @@ def test_truncated_or_damaged_q_tables_are_loaded_or_refused(tmp_path, cut, flip
 @given(data=st.binary(max_size=2000))
 def test_random_bytes_are_not_a_q_table_or_a_sensor_log(tmp_path, data):
     _refused_or_loaded(load_q_table, InputError, _file(tmp_path, "r.npz", data))
-    _refused_or_loaded(load_log, RoomError, _file(tmp_path, "r.npz", data))
+    _refused_or_loaded(load_log, InputError, _file(tmp_path, "r.npz", data))
 
 
 @pytest.mark.parametrize("loader, error, text", [
     (load_map, InputError, "wrap: true\nwrap: false\n"),
-    (load_room, RoomError, "cell_size: 0.4\ncell_size: 9.0\n"),
-    (SimConfig.from_yaml, RoomError, "robot: {radius: 0.17, radius: 0.3}\n"),
+    (load_room, InputError, "cell_size: 0.4\ncell_size: 9.0\n"),
+    (SimConfig.from_yaml, InputError, "robot: {radius: 0.17, radius: 0.3}\n"),
 ])
 def test_a_duplicate_key_in_yaml_is_refused(tmp_path, loader, error, text):
     with pytest.raises(error, match="duplicate key"):
@@ -361,6 +360,6 @@ def test_a_q_table_may_be_a_plain_npy_checked_the_same_way(tmp_path):
     ("control_hz: .inf\n", "control_hz", "> 0"),
 ])
 def test_a_config_asking_for_an_absurd_budget_is_refused_before_the_run(tmp_path, text, field, words):
-    with pytest.raises(RoomError) as err:
+    with pytest.raises(InputError) as err:
         SimConfig.from_yaml(str(_file(tmp_path, "c.yaml", text.encode())))
     assert err.value.field == field and words in str(err.value)

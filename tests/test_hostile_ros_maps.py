@@ -14,7 +14,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_hostile_files import yaml_number
 
-from robotsim.errors import RoomError
+from basekit.errors import InputError
 from robotsim.room import load_room
 from robotsim.ros_map import MAX_MAP_PIXELS, image_dimensions, rotate_into_map_frame
 
@@ -38,7 +38,7 @@ def _pgm(w: int, h: int, pixels: bytes = b"") -> bytes:
 
 def test_a_pgm_header_of_100000_squared_is_refused_before_decoding(tmp_path):
     path = _ros(tmp_path, "resolution: 0.05\norigin: [0, 0, 0]\n", _pgm(100_000, 100_000, b"\0" * 1000))
-    with pytest.raises(RoomError) as err:
+    with pytest.raises(InputError) as err:
         load_room(path)
     assert err.value.field == "image" and "100000x100000" in str(err.value) and str(MAX_MAP_PIXELS) in str(err.value)
 
@@ -50,21 +50,21 @@ def test_a_png_header_of_huge_size_is_refused_before_decoding(tmp_path):
     ihdr = struct.pack(">IIBBBBB", 70_000, 70_000, 8, 0, 0, 0, 0)
     png = b"\x89PNG\r\n\x1a\n" + struct.pack(">I", 13) + b"IHDR" + ihdr + struct.pack(">I", zlib.crc32(b"IHDR" + ihdr))
     path = _ros(tmp_path, "resolution: 0.05\norigin: [0, 0, 0]\n", png, "m.png")
-    with pytest.raises(RoomError, match="70000x70000"):
+    with pytest.raises(InputError, match="70000x70000"):
         load_room(path)
 
 
 @pytest.mark.parametrize("resolution, words", [(1e-7, "cells of"), (1e-300, "cells of"), (1e6, "cells of")])
 def test_a_resolution_that_makes_an_absurd_room_is_refused(tmp_path, resolution, words):
     path = _ros(tmp_path, f"resolution: {resolution:.1e}\norigin: [0, 0, 0]\n")
-    with pytest.raises(RoomError) as err:
+    with pytest.raises(InputError) as err:
         load_room(path)
     assert err.value.field == "resolution" and words in str(err.value)
 
 
 def test_a_fine_resolution_with_a_given_cell_size_is_refused_by_the_raster_limit(tmp_path):
     path = _ros(tmp_path, "resolution: 0.0001\norigin: [0, 0, 0]\ncell_size: 0.4\n")
-    with pytest.raises(RoomError, match="pixel limit"):
+    with pytest.raises(InputError, match="pixel limit"):
         load_room(path)
 
 
@@ -75,7 +75,7 @@ def test_random_image_bytes_are_refused_in_one_line(tmp_path, data, png):
     path = _ros(tmp_path, "resolution: 0.05\norigin: [0, 0, 0]\n", head + data)
     try:
         load_room(path)
-    except RoomError as err:
+    except InputError as err:
         assert "\n" not in str(err) and str(path) in str(err)
 
 
@@ -87,8 +87,8 @@ def test_the_image_dimensions_come_from_the_header_alone():
 
 def test_opencv_prints_nothing_before_the_error_line(tmp_path):
     path = _ros(tmp_path, "resolution: 0.05\norigin: [0, 0, 0]\n", _pgm(80, 80, b"\0" * 10))  # truncated pixels
-    code = ("import sys; from robotsim.room import load_room; from robotsim.errors import RoomError\n"
-            f"try:\n    load_room({str(path)!r})\nexcept RoomError as e:\n    print('error:', e, file=sys.stderr)")
+    code = ("import sys; from robotsim.room import load_room; from basekit.errors import InputError\n"
+            f"try:\n    load_room({str(path)!r})\nexcept InputError as e:\n    print('error:', e, file=sys.stderr)")
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT,
                          env={**os.environ, "PYTHONPATH": ROOT})
     assert run.stderr.startswith("error: ") and run.stderr.count("\n") == 1, run.stderr
@@ -149,7 +149,7 @@ def test_extreme_ros_fields_are_loaded_or_refused(tmp_path, values):
     path = _ros(tmp_path, f"resolution: {res}\norigin: [{x}, {y}, {yaw}]\ncell_size: {cell}\n")
     try:
         room = load_room(path)
-    except RoomError as err:
+    except InputError as err:
         assert "\n" not in str(err) and str(path) in str(err)
     else:
         assert 0.05 <= room.cell_size <= 10.0

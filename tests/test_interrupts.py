@@ -121,5 +121,5 @@ def test_the_resume_hint_keeps_every_flag_but_the_output_folder():
 
     from neuromod.cli_evolution import resume_command
 
-    argv = ["evolve", "--obstacles", "30", "--out", "runs/a b", "--seed", "3", "--out=x"]
-    assert resume_command(argv, Path("runs/a b")) == "neuromod evolve --obstacles 30 --seed 3 --resume 'runs/a b'"
+    command = ["neuromod", "evolve", "--obstacles", "30", "--out", "runs/a b", "--seed", "3", "--out=x"]
+    assert resume_command(command, Path("runs/a b")) == "neuromod evolve --obstacles 30 --seed 3 --resume 'runs/a b'"
