@@ -69,7 +69,7 @@ def decode_text(data: bytes, source: str, *, error: ErrorType, field: str | None
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as err:
-        raise error(f"is not UTF-8 text (byte 0x{data[err.start]:02x} at offset {err.start})",
+        raise error(f"file is not UTF-8 text (byte 0x{data[err.start]:02x} at offset {err.start})",
                     source, field) from None
 
 
