@@ -123,3 +123,17 @@ def test_the_resume_hint_keeps_every_flag_but_the_output_folder():
 
     command = ["neuromod", "evolve", "--obstacles", "30", "--out", "runs/a b", "--seed", "3", "--out=x"]
     assert resume_command(command, Path("runs/a b")) == "neuromod evolve --obstacles 30 --seed 3 --resume 'runs/a b'"
+
+
+@pytest.mark.slow
+def test_an_interrupted_table2_says_to_run_it_again_and_leaves_no_temporary(tmp_path):
+    out = tmp_path / "t2"
+    proc = _start(["neuromod", "table2", "--quick", "--workers", "2", "--quiet", "--out", str(out)], tmp_path)
+    _wait_for(lambda: any(out.rglob(CHECKPOINT)), timeout=120)
+    workers = _children(proc.pid)
+    err = _interrupt(proc, signal.SIGTERM, True, workers)
+    assert "terminated" in err and "running the same command again" in err
+    assert not _hidden(tmp_path)
+    for checkpoint in out.rglob(CHECKPOINT):
+        state = json.loads(checkpoint.read_text())
+        assert state["digest"] == content_digest({k: v for k, v in state.items() if k != "digest"})
