@@ -119,6 +119,11 @@ def _stop_signals():
             signal.signal(s, handler)
 
 
+def interrupt_line(exc: KeyboardInterrupt) -> str:
+    """What stopped the run: the handler's own words (how to resume, say) or "terminated" / "interrupted"."""
+    return str(exc) or ("terminated" if isinstance(exc, Terminated) else "interrupted")
+
+
 def run(build_parser: Callable[[], argparse.ArgumentParser], argv: list[str] | None = None) -> int:
     """Parse ``argv`` and call the chosen command's ``handler(args)``; returns the exit code.
 
@@ -135,12 +140,9 @@ def run(build_parser: Callable[[], argparse.ArgumentParser], argv: list[str] | N
         except (InputError, OSError, UnicodeDecodeError) as exc:
             print(f"error: {error_line(exc)}", file=sys.stderr)
             return EXIT_INPUT
-        except Terminated:
-            print("error: terminated", file=sys.stderr)
-            return EXIT_TERMINATED
-        except KeyboardInterrupt:
-            print("error: interrupted", file=sys.stderr)
-            return EXIT_INTERRUPTED
+        except KeyboardInterrupt as exc:
+            print(f"error: {interrupt_line(exc)}", file=sys.stderr)
+            return EXIT_TERMINATED if isinstance(exc, Terminated) else EXIT_INTERRUPTED
 
 
 def result_record(args, *, version: str, config: dict | None, seed: int | list | None, wall_s: float,

@@ -204,8 +204,8 @@ def _maps_arg(p: argparse.ArgumentParser) -> None:
 def _kidnap_table(args) -> int:
     from tqdm import tqdm
 
+    from basekit.atomic import write_atomic, write_json
     from discretizer.transfer import AgentSpec, transfer
-    from neuromod.io import write_atomic, write_json
     from robotsim.room import load_room
 
     maps = args.maps
@@ -258,8 +258,8 @@ def _add_replay(sub) -> None:
 
 
 def _replay(args) -> int:
+    from basekit.atomic import write_atomic, write_json
     from discretizer.replay import replay_agent, replay_localiser
-    from neuromod.io import write_atomic, write_json
     from robotsim.sensorlog import load_log
 
     t0 = time.perf_counter()
@@ -314,9 +314,9 @@ def _add_table(sub) -> None:
 def _table(args) -> int:
     from tqdm import tqdm
 
+    from basekit.atomic import write_atomic, write_json
     from discretizer.fleet import same_time_rows
     from discretizer.transfer import transfer
-    from neuromod.io import write_atomic, write_json
     from robotsim.room import load_room
 
     maps = args.maps
@@ -374,23 +374,9 @@ def _spec(args):
 
 
 def _load_q(path):
-    import numpy as np
+    from neuromod.io import load_q_table
 
-    from neuromod.grid import N_ACTIONS, N_STATES
-
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            if "Q" not in z.files:
-                raise InputError(f"has no array 'Q' (found {', '.join(z.files) or 'none'})", path, "--q-table")
-            Q = z["Q"]
-    except (OSError, ValueError) as err:
-        raise InputError(f"not a readable .npz file ({err})", path, "--q-table") from None
-    if Q.shape != (N_STATES, N_ACTIONS):
-        raise InputError(f"Q has shape {Q.shape}, the state space needs {(N_STATES, N_ACTIONS)}", path,
-                        "--q-table")
-    if not np.all(np.isfinite(Q)):
-        raise InputError("Q holds NaN or infinite values", path, "--q-table")
-    return Q.astype(np.float64)
+    return load_q_table(path, "--q-table")
 
 
 def _transfer_config(args) -> dict:
@@ -411,10 +397,10 @@ def _record_of(args, result: dict, **extra) -> dict:
 
 
 def _run(args) -> int:
+    from basekit.atomic import write_json
     from discretizer.plots import coverage_figure
     from discretizer.transfer import transfer
     from discretizer.video import AgentVideo
-    from neuromod.io import write_json
     from robotsim.room import load_room
 
     t0 = time.perf_counter()
@@ -486,9 +472,9 @@ def _start_cells(text: str) -> list[tuple[int, int]]:
 
 def _run_fleet(args, spec, q, t0) -> int:
     """``transfer`` with several robots in the room (discretizer.fleet.fleet_transfer)."""
+    from basekit.atomic import write_json
     from discretizer.fleet import fleet_transfer
     from discretizer.video import FleetVideo
-    from neuromod.io import write_json
 
     kinds = args.robots
     if args.kidnap_at is not None or args.record is not None:
@@ -520,8 +506,8 @@ def _run_fleet(args, spec, q, t0) -> int:
 
 def _demo(args) -> int:
     """A transfer with the shipped genome, room and video as defaults, then the oracle upper bound beside it."""
+    from basekit.atomic import write_json
     from discretizer.transfer import transfer
-    from neuromod.io import write_json
 
     code = _run(args)
     if args.sensing == "oracle":
