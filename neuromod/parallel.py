@@ -74,11 +74,16 @@ def stop_workers(pool: ProcessPoolExecutor) -> None:
     """
     # Python 3.14 has pool.kill_workers(); before it the process table is only reachable privately.
     processes = list((getattr(pool, "_processes", None) or {}).values())
+    manager = getattr(pool, "_executor_manager_thread", None)
     pool.shutdown(wait=False, cancel_futures=True)
     for proc in processes:
         proc.kill()
     for proc in processes:
         proc.join()
+    # The pool's manager thread closes its wake-up pipe once it sees the workers gone; if the interpreter
+    # exits first, its exit hook writes to that pipe as it closes (OSError: Bad file descriptor).
+    if manager is not None:
+        manager.join(timeout=10)
 
 
 def _apply_chunk(fn: Callable, chunk: Sequence) -> list:
