@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
+import secrets
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import IO, Any
 
@@ -35,14 +35,16 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     must not infer the format from the temporary name's extension.
     """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=TEMP_SUFFIX)
-    os.close(fd)
+    # The name is chosen before the file exists, so an interrupt at any point after it (even inside the
+    # creating call) finds it to remove; mkstemp would only say the name once the file was there.
+    tmp = path.parent / f".{path.name}.{secrets.token_hex(8)}{TEMP_SUFFIX}"
     try:
-        yield Path(tmp)
+        os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
+        yield tmp
         os.chmod(tmp, _mode_of_new_file())
         os.replace(tmp, path)
     except BaseException:
-        if os.path.exists(tmp):
+        with suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
 
