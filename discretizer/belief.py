@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from discretizer.raster import DIRTY_THRESHOLD, cell_states
+from basekit.cells import DIRTY_THRESHOLD, ternary_cells
 from robotsim.dirt import DirtConfig, DirtField
 
 
@@ -105,4 +105,4 @@ class DirtBelief:
 
     def cells(self) -> np.ndarray:
         """(10, 10) believed ternary cells (map obstacles, believed dirt)."""
-        return cell_states(self.obstacles, self.cell_dirt(), self.threshold)
+        return ternary_cells(self.obstacles, self.cell_dirt(), self.threshold)

@@ -8,12 +8,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from basekit.cells import DIRTY, OBSTRUCTED, ternary_cells
 from discretizer.belief import DirtBelief
 from discretizer.localisation import ESTIMATORS, MCLEstimator, OdometryEstimator, OracleEstimator
 from discretizer.primitives import Primitive, PrimitiveConfig
-from discretizer.raster import cell_states, obstacle_cells
+from discretizer.raster import obstacle_cells
 from discretizer.sensing import SensingConfig, belief_accuracy, perceive_oracle, perceive_scans
-from neuromod.grid import ADJACENT_DIGIT, DIRTY, N_ACTIONS, N_STATES, OBSTRUCTED
+from neuromod.grid import ADJACENT_DIGIT, N_ACTIONS, N_STATES
 
 START_SIGMA = (0.01, 0.01, math.radians(1.0))  # the robot is set down at its start pose, give or take this
 LOOK_AFTER_REFUSALS = 2  # a robot refusing moves in a row stands and takes a fresh reading (a kidnap shows)
@@ -179,7 +180,7 @@ class PhysicsCoverageEnv(gym.Env):
                               list(self.est.last_scans.values()), self.sensing)
 
     def _true_cells(self) -> np.ndarray:
-        return cell_states(self.obstacles, self.truth.cell_dirt(), self.sensing.dirty_threshold)
+        return ternary_cells(self.obstacles, self.truth.cell_dirt(), self.sensing.dirty_threshold)
 
     def _info(self, result=None) -> dict:
         info = {"cells": self.percept.cells.copy(), "position": self.percept.cell, "primitive": result,

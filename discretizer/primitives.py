@@ -21,10 +21,8 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
-from neuromod.grid import MOVES
+from basekit.cells import DIRECTIONS
 from robotsim.noise import wrap_angle
-
-HEADINGS = (math.pi / 2, 0.0, -math.pi / 2, math.pi)  # N, E, S, W as world headings
 
 
 @dataclass(frozen=True)
@@ -87,7 +85,8 @@ class Primitive:
         self.t0 = sense.time
         x, y, _ = sense.pose
         self.start = room.cell_of(x, y)
-        self.target = (self.start[0] + int(MOVES[action, 0]), self.start[1] + int(MOVES[action, 1]))
+        direction = DIRECTIONS[self.action]
+        self.target = (self.start[0] + direction.drow, self.start[1] + direction.dcol)
         n = room.n_cells
         self.refused = view_blocked or not (0 <= self.target[0] < n and 0 <= self.target[1] < n)
         self.resting = False
@@ -123,7 +122,7 @@ class Primitive:
 
     def _run(self, sense: Sense):
         s = yield None
-        heading = HEADINGS[self.action]
+        heading = DIRECTIONS[self.action].heading
         sx, sy = self.room.cell_center(*self.start)
         tx, ty = self.room.cell_center(*self.target)
         turned, s = yield from self._turn(s, heading)

@@ -6,19 +6,17 @@ Thresholds (documented in docs/BRIDGE.md):
   robot's radius plus ``clearance`` there would leave the room or touch an
   obstacle; or when it cannot drive from its centre half-way to a free
   neighbour (so every grid move between free cells is physically possible);
-- a free cell is DIRTY when more than ``dirty_threshold`` of its floor is
-  still dirty. A robot driving through a cell's centre sweeps a 0.30 m swath
-  of the 0.40 m cell, leaving about a quarter; 0.5 sits between the two.
+- a free cell is DIRTY when more than ``basekit.cells.DIRTY_THRESHOLD`` of
+  its floor is still dirty (``basekit.cells.ternary_cells``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from neuromod.grid import CLEAN, DIRTY, OBSTRUCTED
+from basekit.cells import DIRECTIONS
 from neuromod.maps import GridMap
 
-DIRTY_THRESHOLD = 0.5
 CLEARANCE = 0.005  # metres; keeps a cell whose centre the robot only just fits in from counting as free
 
 
@@ -47,8 +45,9 @@ def obstacle_cells(room, robot_radius: float, clearance: float = CLEARANCE, chec
     if not check_moves:
         return blocked
     pinched = blocked.copy()
-    # (d_row, d_col) and the matching unit vector in the room frame (row 0 is north, +y).
-    for (dr, dc), (dx, dy) in zip(((-1, 0), (0, 1), (1, 0), (0, -1)), ((0, 1), (1, 0), (0, -1), (-1, 0))):
+    for d in DIRECTIONS:
+        dr, dc = d.drow, d.dcol
+        dx, dy = d.unit_xy
         for r in range(n):
             for c in range(n):
                 nr, nc = r + dr, c + dc
@@ -67,9 +66,3 @@ def grid_version(room, robot_radius: float, name: str | None = None) -> GridMap:
         raise ValueError(f"{room.source}: no cell has room for a {robot_radius:g} m robot at its centre")
     return GridMap(blocked, wrap=False, name=name or getattr(room, "name", "room"))
 
-
-def cell_states(obstacles: np.ndarray, cell_dirt: np.ndarray, dirty_threshold: float = DIRTY_THRESHOLD) -> np.ndarray:
-    """(10, 10) ternary cells from the obstacle mask and each cell's dirty fraction."""
-    states = np.where(np.asarray(cell_dirt) > dirty_threshold, DIRTY, CLEAN).astype(np.int64)
-    states[np.asarray(obstacles, dtype=bool)] = OBSTRUCTED
-    return states

@@ -22,14 +22,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from discretizer.raster import DIRTY_THRESHOLD, cell_states
-from neuromod.grid import CLEAN, DIRTY, OBSTRUCTED, VIEW_LEN, VIEW_OFFSETS, encode_view, read_view
+from basekit.cells import CLEAN, DIRECTIONS, DIRTY, DIRTY_THRESHOLD, OBSTRUCTED, ternary_cells
+from neuromod.grid import VIEW_DIRECTION, VIEW_LEN, VIEW_OFFSETS, encode_view, read_view
 
 SENSING_MODES = ("oracle", "lidar", "ir")
 HONEST_MODES = tuple(m for m in SENSING_MODES if m != "oracle")  # the robot presets: what a real robot senses
-# World rays are read N, E, S, W; VIEW_OFFSETS digits 0-1 are N, 2-3 E, 4-5 S, 6-7 W.
-RAY_OF_DIGIT = np.array([0, 0, 1, 1, 2, 2, 3, 3])
-DIRECTIONS = np.array([(0.0, 1.0), (1.0, 0.0), (0.0, -1.0), (-1.0, 0.0)])  # unit (x, y) of N, E, S, W
+# World rays are read N, E, S, W (action order); each view digit looks along one of them.
+UNIT_XY = np.array([d.unit_xy for d in DIRECTIONS])
 
 
 @dataclass(frozen=True)
@@ -90,7 +89,7 @@ def perceive_scans(room, obstacles: np.ndarray, belief_dirt: np.ndarray, pose, s
                    cfg: SensingConfig) -> Percept:
     """The honest percept: the pose estimate, the robot's dirt belief and its body-frame scans."""
     row, col = room.cell_of(pose[0], pose[1])
-    cells = cell_states(obstacles, belief_dirt, cfg.dirty_threshold)
+    cells = ternary_cells(obstacles, belief_dirt, cfg.dirty_threshold)
     view = _view(cells, row, col)
     ends = beam_endpoints(pose, scans)
     if len(ends):
@@ -111,7 +110,7 @@ def perceive_oracle(room, obstacles: np.ndarray, true_dirt: np.ndarray, pose, wo
                     cfg: SensingConfig, rng: np.random.Generator | None = None) -> Percept:
     """The upper bound: the true pose, every cell's true dirt, world-axis rays (N, E, S, W)."""
     row, col = room.cell_of(pose[0], pose[1])
-    cells = cell_states(obstacles, true_dirt, cfg.dirty_threshold)
+    cells = ternary_cells(obstacles, true_dirt, cfg.dirty_threshold)
     if cfg.dirt_misread > 0 and rng is not None:
         flip = (rng.random(cells.shape) < cfg.dirt_misread) & (cells != OBSTRUCTED)
         cells[flip] = np.where(cells[flip] == DIRTY, CLEAN, DIRTY)
@@ -119,13 +118,13 @@ def perceive_oracle(room, obstacles: np.ndarray, true_dirt: np.ndarray, pose, wo
     # A ray at its maximum saw nothing: it must not block a cell that lies just beyond its reach.
     reach = range_max - 1e-6
     for digit in range(VIEW_LEN):
-        d = RAY_OF_DIGIT[digit]
+        d = VIEW_DIRECTION[digit]
         k = abs(int(VIEW_OFFSETS[digit, 0])) + abs(int(VIEW_OFFSETS[digit, 1]))
         r, c = row + VIEW_OFFSETS[digit, 0], col + VIEW_OFFSETS[digit, 1]
         if not (0 <= r < cells.shape[0] and 0 <= c < cells.shape[1]):
             continue
         cx, cy = room.cell_center(int(r), int(c))
-        along = (cx - pose[0]) * DIRECTIONS[d, 0] + (cy - pose[1]) * DIRECTIONS[d, 1]
+        along = (cx - pose[0]) * UNIT_XY[d, 0] + (cy - pose[1]) * UNIT_XY[d, 1]
         if world_ranges[d] < min(along, reach):
             _mark(view, digit, k)
     return Percept(cell=(int(row), int(col)), cells=cells, view=view, state=int(encode_view(view)))

@@ -15,13 +15,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from basekit.cells import DIRTY, MOVES, ternary_cells
 from discretizer.env_physics import PhysicsCoverageEnv
-from discretizer.raster import cell_states, grid_version
+from discretizer.raster import grid_version
 from discretizer.sensing import SensingConfig
 from neuromod.agent import FixedParams, GRNParams, SarsaAgent
 from neuromod.env_grid import GridCoverageEnv
 from neuromod.evolution import modulation_of
-from neuromod.grid import DIRTY, MOVES
 from neuromod.training import Modulation, TrainConfig, train_agent
 
 AGREEMENT_TOL_M = 0.05  # a primitive ends "on" its cell centre within this
@@ -92,7 +92,7 @@ def primitive_stats(primitives, obstacles: np.ndarray) -> dict:
     for result, before, after in primitives:
         reasons[result.reason] = reasons.get(result.reason, 0) + 1
         r, c = before["true_position"]
-        tr, tc = r + int(MOVES[result.action, 0]), c + int(MOVES[result.action, 1])
+        tr, tc = r + MOVES[result.action][0], c + MOVES[result.action][1]
         free = 0 <= tr < obstacles.shape[0] and 0 <= tc < obstacles.shape[1] and not obstacles[tr, tc]
         expected = (tr, tc) if free else (r, c)
         on_cell = after["true_position"] == expected and after["cell_offset_m"] <= AGREEMENT_TOL_M
@@ -144,7 +144,7 @@ def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, o
     for name in names:
         sim_ss, ctrl_ss = seed_sequences(seed)
         driver, truth = make_sim_driver(room, preset=hardware, noise=noise, seed=sim_ss, start=start_pose)
-        start_dirty = cell_states(obstacles, truth.cell_dirt(), threshold) == DIRTY
+        start_dirty = ternary_cells(obstacles, truth.cell_dirt(), threshold) == DIRTY
         start_dirty[room.cell_of(start_pose.x, start_pose.y)] = False
         sim = truth.sim_view()
         loop = DriverLoop(driver, rc.fan_angles_deg, rc.fan_range_max,
@@ -153,7 +153,7 @@ def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, o
         loop.run(make_controller(name, rc), seconds, np.random.default_rng(ctrl_ss),
                  on_step=lambda k, tracker=tracker: tracker.update())
         result = tracker.result()
-        now = cell_states(obstacles, truth.cell_dirt(), threshold)
+        now = ternary_cells(obstacles, truth.cell_dirt(), threshold)
         present = int(start_dirty.sum())
         out[name] = {"coverage": float((start_dirty & (now != DIRTY)).sum() / present) if present else 1.0,
                      "floor_coverage": result.coverage, "time_to_90_s": result.time_to_90_s,

@@ -15,7 +15,7 @@ from contextlib import contextmanager
 import cv2
 import numpy as np
 
-from neuromod.grid import ACTION_NAMES
+from basekit.cells import DIRECTION_NAMES
 
 PARTICLE = (250, 120, 20)  # RGB
 ESTIMATE = (255, 140, 0)
@@ -100,7 +100,7 @@ class AgentVideo:
                     state["next"] += frame_dt
 
             def on_step(t, reward, action, values):
-                state["hud"] = {"step": t + 1, "next": ACTION_NAMES[action], "reward": f"{reward:g}",
+                state["hud"] = {"step": t + 1, "next": DIRECTION_NAMES[action], "reward": f"{reward:g}",
                                 "alpha": f"{values[0]:.3f}", "gamma": f"{values[1]:.3f}",
                                 "lambda": f"{values[2]:.3f}"}
 

@@ -14,7 +14,8 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from neuromod.grid import DIRTY, N_ACTIONS, N_STATES, OBSTRUCTED, decode_state
+from basekit.cells import DIRTY, OBSTRUCTED
+from neuromod.grid import N_ACTIONS, N_STATES, decode_state
 
 ParamSource = Callable[[Sequence[float]], Sequence[float]]
 

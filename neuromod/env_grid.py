@@ -6,8 +6,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from neuromod.grid import CLEAN, DIRTY, MOVES, N_ACTIONS, N_STATES, OBSTRUCTED, cell_at, state_index
-from neuromod.maps import GridMap, load_map
+from basekit.cells import CLEAN, DIRTY, GRID_SIZE, OBSTRUCTED
+from neuromod.grid import MOVES, N_ACTIONS, N_STATES, cell_at, state_index
+from neuromod.maps import GridMap, empty_map, load_map
 
 COLOURS = {CLEAN: (235, 235, 235), DIRTY: (150, 110, 60), OBSTRUCTED: (40, 40, 40)}
 
@@ -42,7 +43,7 @@ class GridCoverageEnv(gym.Env):
     def __init__(self, grid_map: GridMap | str | None = None, dirt_density: float = 1.0,
                  max_steps: int = 200, render_mode: str | None = None, cell_pixels: int = 32):
         if grid_map is None:
-            grid_map = GridMap(np.zeros((10, 10), dtype=bool), False, "empty_room")
+            grid_map = empty_map(wrap=False, name="empty_room")
         elif not isinstance(grid_map, GridMap):
             grid_map = load_map(grid_map)
         if render_mode not in (None, "rgb_array"):
@@ -84,7 +85,7 @@ class GridCoverageEnv(gym.Env):
         wrap = self.grid_map.wrap
         reward = 0.0
         if cell_at(self.cells, r, c, wrap) != OBSTRUCTED:
-            self.position = np.array([r % 10, c % 10]) if wrap else np.array([r, c])
+            self.position = np.array([r % GRID_SIZE, c % GRID_SIZE]) if wrap else np.array([r, c])
             if self.cells[tuple(self.position)] == DIRTY:
                 self.cells[tuple(self.position)] = CLEAN
                 self.cleaned += 1
@@ -96,7 +97,7 @@ class GridCoverageEnv(gym.Env):
         if self.render_mode != "rgb_array":
             return None
         px = self.cell_pixels
-        frame = np.zeros((10 * px, 10 * px, 3), dtype=np.uint8)
+        frame = np.zeros((GRID_SIZE * px, GRID_SIZE * px, 3), dtype=np.uint8)
         for value, colour in COLOURS.items():
             mask = np.kron(self.cells == value, np.ones((px, px), dtype=bool))
             frame[mask] = colour

@@ -1,6 +1,8 @@
-"""The coverage world's cells, moves and the paper's state encoding.
+"""The paper's state encoding over the coverage world's cells.
 
-A cell is CLEAN, DIRTY or OBSTRUCTED. The agent sees the 8 cells at distance
+The cells and moves themselves (grid size, cell codes, N/E/S/W) are owned by
+``basekit.cells``; this module derives the numba-ready arrays from them. The
+agent sees the 8 cells at distance
 1 and 2 along the von Neumann cross; each is a ternary digit of the state
 index. ``encode_view`` is the one owner of that encoding: the grid kernels and
 the physical robot's discretizer both call it.
@@ -11,20 +13,23 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-CLEAN, DIRTY, OBSTRUCTED = 0, 1, 2
-N_ACTIONS = 4
-ACTION_NAMES = ("N", "E", "S", "W")
-# (d_row, d_col) per action; row 0 is north.
-MOVES = np.array([(-1, 0), (0, 1), (1, 0), (0, -1)], dtype=np.int64)
-VIEW_LEN = 8
+from basekit.cells import DIRECTIONS, OBSTRUCTED
+
+N_ACTIONS = len(DIRECTIONS)
+# Module-level arrays, not the owner's tuples: numba reads globals at compile time.
+MOVES = np.array([(d.drow, d.dcol) for d in DIRECTIONS], dtype=np.int64)
+VIEW_DEPTH = 2  # cells seen along each direction
+VIEW_LEN = N_ACTIONS * VIEW_DEPTH
 N_STATES = 3**VIEW_LEN
 # Digit i of the state index is the cell VIEW_OFFSETS[i] away from the robot:
 # N1, N2, E1, E2, S1, S2, W1, W2. Digit 0 is the least significant.
 VIEW_OFFSETS = np.array(
-    [(-1, 0), (-2, 0), (0, 1), (0, 2), (1, 0), (2, 0), (0, -1), (0, -2)], dtype=np.int64
+    [(d.drow * k, d.dcol * k) for d in DIRECTIONS for k in range(1, VIEW_DEPTH + 1)], dtype=np.int64
 )
+# The direction (action index) each view digit looks along.
+VIEW_DIRECTION = np.repeat(np.arange(N_ACTIONS, dtype=np.int64), VIEW_DEPTH)
 # The view digit of the cell adjacent in the direction of each action.
-ADJACENT_DIGIT = np.array([0, 2, 4, 6], dtype=np.int64)
+ADJACENT_DIGIT = np.arange(N_ACTIONS, dtype=np.int64) * VIEW_DEPTH
 
 
 @njit(cache=True)

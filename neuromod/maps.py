@@ -1,7 +1,9 @@
-"""Grid maps: loading the map YAML (the grid side of it) and generating random obstacle maps.
+"""Grid maps: the grid model's view of a map file, and random obstacle maps.
 
-The YAML schema is shared with the physics room (docs/MAPS.md); this module
-reads only ``grid`` and ``wrap`` and leaves the physical fields to robotsim.
+The map file's schema and its one parser are ``basekit.mapfile`` (docs/MAPS.md);
+this module turns the parsed record into a :class:`GridMap`, refusing a room
+the grid cannot represent faithfully (continuous ``obstacles`` shapes): the
+discretizer's transfer command rasterises such a room instead.
 """
 
 from __future__ import annotations
@@ -10,20 +12,21 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
+from basekit import mapfile
+from basekit.cells import GRID_SIZE, MOVES
 from neuromod.errors import InputError
 
-SIZE = 10
-FREE_SYMBOL = "."
-OBSTACLE_SYMBOL = "#"
+SIZE = GRID_SIZE
+RASTERISING_COMMAND = "python -m robotsim transfer --map"
+"""The command that trains on a room's rasterised grid (named when a map with shapes is refused)."""
 
 
 @dataclass(frozen=True)
 class GridMap:
-    """A 10x10 obstacle layout and its topology."""
+    """A GRID_SIZE x GRID_SIZE obstacle layout and its topology."""
 
-    obstacles: np.ndarray  # bool (10, 10); row 0 is north
+    obstacles: np.ndarray  # bool (GRID_SIZE, GRID_SIZE); row 0 is north
     wrap: bool  # True: torus (the paper); False: walled room
     name: str = "map"
 
@@ -31,65 +34,26 @@ class GridMap:
     def n_free(self) -> int:
         return int(SIZE * SIZE - self.obstacles.sum())
 
-    def to_yaml(self) -> str:
-        rows = ["".join(OBSTACLE_SYMBOL if o else FREE_SYMBOL for o in row) for row in self.obstacles]
-        lines = [f"name: {self.name}", f"wrap: {'true' if self.wrap else 'false'}", "cell_size: 0.4", "grid:"]
-        return "\n".join(lines + [f'  - "{row}"' for row in rows]) + "\n"
+
+def empty_map(wrap: bool, name: str = "empty") -> GridMap:
+    """The grid with no obstacle."""
+    return GridMap(np.zeros((SIZE, SIZE), dtype=bool), wrap, name)
 
 
-def parse_grid(rows, source: str = "<map>") -> np.ndarray:
-    """Turn the ``grid`` field (a list of strings or one block string) into an obstacle mask."""
-    if isinstance(rows, str):
-        rows = [r.strip() for r in rows.strip().splitlines()]
-    if not isinstance(rows, list) or not all(isinstance(r, str) for r in rows):
-        raise InputError("must be a list of 10 strings", source, "grid")
-    if len(rows) != SIZE:
-        raise InputError(f"has {len(rows)} rows, expected {SIZE}", source, "grid")
-    mask = np.zeros((SIZE, SIZE), dtype=bool)
-    for r, row in enumerate(rows):
-        if len(row) != SIZE:
-            raise InputError(f"row {r} has {len(row)} symbols, expected {SIZE}", source, "grid")
-        for c, ch in enumerate(row):
-            if ch == OBSTACLE_SYMBOL:
-                mask[r, c] = True
-            elif ch != FREE_SYMBOL:
-                raise InputError(f"unknown symbol {ch!r} at row {r}, column {c} "
-                                 f"(use '{FREE_SYMBOL}' free, '{OBSTACLE_SYMBOL}' obstacle)", source, "grid")
-    return mask
-
-
-def map_from_dict(data, source: str = "<map>") -> GridMap:
-    if not isinstance(data, dict):
-        raise InputError("not a YAML mapping of fields (see docs/MAPS.md)", source)
-    wrap = data.get("wrap", False)
-    if not isinstance(wrap, bool):
-        raise InputError(f"must be true or false, got {wrap!r}", source, "wrap")
-    if "grid" in data:
-        mask = parse_grid(data["grid"], source)
-    elif "obstacles" in data:
-        # A room described only by continuous shapes: its grid version comes from the discretizer.
-        mask = np.zeros((SIZE, SIZE), dtype=bool)
-    else:
-        raise InputError("missing (a 10x10 character grid)", source, "grid")
+def grid_map_of(spec: mapfile.MapFile) -> GridMap:
+    """The grid model of a parsed map file; refuses a room with continuous obstacle shapes."""
+    if spec.obstacles:
+        raise InputError(f"continuous shapes the {SIZE}x{SIZE} grid cannot represent; to train on this room's "
+                         f"rasterised grid run `{RASTERISING_COMMAND} {spec.source}`", spec.source, "obstacles")
+    mask = spec.obstacle_mask
     if mask.all():
-        raise InputError("has no free cell", source, "grid")
-    name = data.get("name", Path(source).stem)
-    return GridMap(obstacles=mask, wrap=wrap, name=str(name))
+        raise InputError("has no free cell", spec.source, "grid")
+    return GridMap(obstacles=mask, wrap=spec.wrap, name=spec.name)
 
 
 def load_map(path: str | Path) -> GridMap:
     """Read a map YAML file; every problem becomes an InputError naming the file and field."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as err:
-        raise InputError(f"cannot read map file ({err.strerror})", str(path)) from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        first = str(err).splitlines()[0] if str(err) else "invalid YAML"
-        raise InputError(f"malformed YAML ({first})", str(path)) from None
-    return map_from_dict(data, str(path))
+    return grid_map_of(mapfile.load_map_file(path))
 
 
 def random_map(n_obstacles: int, map_seed: int, wrap: bool = True, placement: str = "uniform") -> GridMap:
@@ -120,7 +84,7 @@ def reachable(obstacles: np.ndarray, wrap: bool, start: tuple[int, int]) -> np.n
     seen[start] = True
     while stack:
         r, c = stack.pop()
-        for dr, dc in ((-1, 0), (0, 1), (1, 0), (0, -1)):
+        for dr, dc in MOVES:
             nr, nc = r + dr, c + dc
             if wrap:
                 nr %= SIZE

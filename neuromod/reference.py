@@ -13,11 +13,10 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from basekit.cells import CLEAN, DIRTY, MOVES, OBSTRUCTED
 from neuromod.agent import FixedParams, SarsaAgent
-from neuromod.grid import CLEAN, DIRTY, OBSTRUCTED, VIEW_LEN, VIEW_OFFSETS
+from neuromod.grid import VIEW_LEN, VIEW_OFFSETS
 from neuromod.sarsa import input_state_of
-
-MOVES = [(-1, 0), (0, 1), (1, 0), (0, -1)]
 
 
 class SequenceParams:

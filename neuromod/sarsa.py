@@ -23,7 +23,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from neuromod.grid import CLEAN, DIRTY, MOVES, N_ACTIONS, OBSTRUCTED, VIEW_LEN, cell_at, encode_view, read_view
+from basekit.cells import CLEAN, DIRTY, OBSTRUCTED
+from neuromod.grid import MOVES, N_ACTIONS, VIEW_LEN, cell_at, encode_view, read_view
 from neuromod.grn import _grn_outputs, _grn_steps
 
 MODE_FIXED, MODE_GRN, MODE_SEQUENCE, MODE_TABLE = 0, 1, 2, 3

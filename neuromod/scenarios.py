@@ -20,7 +20,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from neuromod.grid import ADJACENT_DIGIT, CLEAN, DIRTY, N_ACTIONS, N_STATES, OBSTRUCTED, VIEW_LEN
+from basekit.cells import CLEAN, DIRTY, GRID_SIZE, OBSTRUCTED
+from neuromod.grid import ADJACENT_DIGIT, N_ACTIONS, N_STATES, VIEW_LEN, encode_view
 
 VERSION = 1
 SEED = 20140701  # recorded in every result; changing it makes a new version
@@ -33,7 +34,8 @@ DIRT_DENSITY = 0.5  # an episode starts all dirty and ends mostly clean: half-wa
 # distributions of dirt and obstacles", which an obstacle-free set would not.
 SHARED_OBSTACLES = 30
 MODES = ("shared", "matched")
-FAR_DIGITS = np.array([1, 3, 5, 7])
+FAR_DIGITS = ADJACENT_DIGIT + 1  # the second cell along each direction
+N_CELLS = GRID_SIZE * GRID_SIZE
 
 
 @dataclass(frozen=True)
@@ -60,12 +62,12 @@ def _draw_cell(rng, obstacle_density, dirt_density):
 
 @lru_cache(maxsize=8)
 def scenario_set(n_obstacles: int = SHARED_OBSTACLES, version: int = VERSION) -> ScenarioSet:
-    """The versioned scenario set for maps with ``n_obstacles`` of 100 cells obstructed."""
+    """The versioned scenario set for maps with ``n_obstacles`` of the grid's cells obstructed."""
     if version != VERSION:
         raise ValueError(f"scenario set version {version} is unknown (this release has {VERSION})")
-    if not 0 <= n_obstacles < 100:
-        raise ValueError(f"n_obstacles must be in [0, 100), got {n_obstacles}")
-    rho_o = n_obstacles / 100.0
+    if not 0 <= n_obstacles < N_CELLS:
+        raise ValueError(f"n_obstacles must be in [0, {N_CELLS}), got {n_obstacles}")
+    rho_o = n_obstacles / N_CELLS
     rng = np.random.default_rng(np.random.SeedSequence([SEED, version, n_obstacles]))
     views = np.zeros((N_CLASSES * PER_CLASS, VIEW_LEN), dtype=np.int64)
     classes = np.repeat(np.arange(N_CLASSES), PER_CLASS)
@@ -83,7 +85,7 @@ def scenario_set(n_obstacles: int = SHARED_OBSTACLES, version: int = VERSION) ->
         else:
             for digit in range(VIEW_LEN):
                 view[digit] = _draw_cell(rng, rho_o, DIRT_DENSITY)
-    states = views @ (3 ** np.arange(VIEW_LEN))
+    states = np.array([encode_view(view) for view in views], dtype=np.int64)
     rewards = (views[:, ADJACENT_DIGIT] == DIRTY).astype(np.float64)
     for arr in (views, classes, states, rewards):
         arr.setflags(write=False)

@@ -16,7 +16,7 @@ from functools import lru_cache
 import numpy as np
 
 from neuromod.errors import InputError
-from neuromod.maps import GridMap, load_map, random_map
+from neuromod.maps import GridMap, empty_map, load_map, random_map
 from neuromod.parallel import run_ordered
 from neuromod.scenarios import scenarios_for, test_score
 from neuromod.training import Episodes, TrainConfig, draw_episodes, train_agent
@@ -40,7 +40,7 @@ class World:
         if self.map_file:
             return _load_cached(self.map_file)
         if self.n_obstacles == 0:
-            return GridMap(np.zeros((10, 10), dtype=bool), self.wrap, "empty")
+            return empty_map(self.wrap, "empty")
         return random_map(self.n_obstacles, seed, wrap=self.wrap, placement=self.placement)
 
     def obstacle_count(self, seed: int = 0) -> int:

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from basekit.cells import ternary_cells
 from robotsim.errors import RoomError
 
 
@@ -37,15 +38,13 @@ class DirtConfig:
     """Fraction of a pixel's dirt one brush pass removes."""
     accumulate_per_s: float = 0.0
     """Dynamic rooms: expected fraction of free floor pixels soiled anew per second (0 = static)."""
-    dirty_threshold: float = 0.1
-    """A cell is 'dirty' for the agent when more than this fraction of its floor is dirty."""
 
     def validate(self, source: str = "dirt") -> None:
         if not isinstance(self.pixels_per_cell, int) or self.pixels_per_cell < 1:
             raise RoomError("must be a positive integer", source, "pixels_per_cell")
         if self.initial not in ("full", "cells", "speckle"):
             raise RoomError(f"unknown layout {self.initial!r} (full, cells, speckle)", source, "initial")
-        for name in ("initial_fraction", "efficiency", "dirty_threshold"):
+        for name in ("initial_fraction", "efficiency"):
             v = getattr(self, name)
             if not 0 <= v <= 1:
                 raise RoomError(f"must be in [0, 1], got {v!r}", source, name)
@@ -186,15 +185,13 @@ class DirtField:
         flat[idx] = 1.0
         self._touch_all()
 
-    def cell_states(self, dirty_threshold: float, obstructed_below: float = 0.5) -> np.ndarray:
-        """(n_cells, n_cells) ternary states, 0 clean, 1 dirty, 2 obstructed, row 0 north.
+    def cell_states(self, obstructed_below: float = 0.5) -> np.ndarray:
+        """(n_cells, n_cells) ternary cell codes (``basekit.cells``), row 0 north.
 
         Obstructed: less than ``obstructed_below`` of the cell is floor; dirty:
-        more than ``dirty_threshold`` of its floor is dirty.
+        more than ``basekit.cells.DIRTY_THRESHOLD`` of its floor is dirty.
         """
-        states = (self.cell_dirt() > dirty_threshold).astype(np.int8)
-        states[self.cell_floor / (self.ppc**2) < obstructed_below] = 2
-        return states
+        return ternary_cells(self.cell_floor / (self.ppc**2) < obstructed_below, self.cell_dirt())
 
     def cell_dirt(self) -> np.ndarray:
         """(n_cells, n_cells) fraction of each cell's floor still dirty, row 0 north; 0 where no floor."""

@@ -26,6 +26,7 @@ import math
 import numba
 import numpy as np
 
+from basekit.geometry import polygon_signed_area
 from robotsim.room import Room
 from robotsim.shapes import Circle, Polygon, Rect
 
@@ -42,7 +43,7 @@ def room_geometry(room: Room) -> tuple[np.ndarray, np.ndarray]:
             discs.append((shape.x, shape.y, shape.r))
         elif isinstance(shape, (Rect, Polygon)):
             pts = shape.outline()
-            if _signed_area(pts) < 0:
+            if polygon_signed_area(pts) < 0:
                 pts = pts[::-1]
             for i in range(len(pts)):
                 a, b = pts[i], pts[(i + 1) % len(pts)]
@@ -50,11 +51,6 @@ def room_geometry(room: Room) -> tuple[np.ndarray, np.ndarray]:
         else:  # pragma: no cover - Shape is a closed union
             raise TypeError(f"unknown shape {shape!r}")
     return _drop_shared_edges(np.asarray(segs, dtype=np.float64)), np.asarray(discs, dtype=np.float64).reshape(-1, 3)
-
-
-def _signed_area(pts: np.ndarray) -> float:
-    x, y = pts[:, 0], pts[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
 
 
 def _drop_shared_edges(segs: np.ndarray) -> np.ndarray:

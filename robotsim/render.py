@@ -17,6 +17,7 @@ from typing import Mapping
 import cv2
 import numpy as np
 
+from basekit.cells import CLEAN, DIRTY, OBSTRUCTED
 from robotsim.room import Room
 from robotsim.shapes import Circle, Polygon, Rect
 
@@ -31,7 +32,7 @@ ROBOT = (60, 60, 60)
 ROBOT_RIM = (240, 240, 240)
 BUMPER_IDLE = (120, 200, 120)
 BUMPER_HIT = (230, 40, 40)
-CELL_COLOURS = {0: (90, 190, 90), 1: (170, 110, 40), 2: (120, 40, 40)}
+CELL_COLOURS = {CLEAN: (90, 190, 90), DIRTY: (170, 110, 40), OBSTRUCTED: (120, 40, 40)}
 SHIFT = 4  # sub-pixel bits for cv2 drawing
 ONE = 1 << SHIFT
 

@@ -8,7 +8,6 @@ north, origin at the south-west corner; grid row 0 is the north wall.
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -16,13 +15,13 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import pymunk
-import yaml
 
+from basekit import mapfile
+from basekit.cells import GRID_SIZE
 from robotsim.errors import RoomError
-from robotsim.shapes import Circle, Rect, Shape, make_polygon, segments_intersect_properly
+from robotsim.shapes import Circle, Rect, Shape, make_polygon
 
-N_CELLS = 10
-DEFAULT_CELL_SIZE = 0.4
+N_CELLS = GRID_SIZE
 WALL_THICKNESS = 0.2
 
 # Collision types and filter categories shared by room and robot.
@@ -175,111 +174,17 @@ class Room:
 # --------------------------------------------------------------------------- loading
 
 
-def read_yaml_mapping(path: str) -> dict:
-    """``yaml.safe_load`` a file that must hold a mapping; every failure is a RoomError."""
-    try:
-        with open(path, encoding="utf-8") as fh:
-            data = yaml.safe_load(fh)
-    except OSError as exc:
-        raise RoomError(f"cannot read file ({exc.strerror})", path) from None
-    except yaml.YAMLError as exc:
-        # Python-object tags land here too: safe_load refuses to build them.
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        problem = getattr(exc, "problem", None) or type(exc).__name__
-        raise RoomError(f"malformed YAML{where}: {problem}", path) from None
-    if not isinstance(data, dict):
-        raise RoomError(f"top level must be a mapping, got {type(data).__name__}", path)
-    return data
-
-
-def number(value: Any, source: str, fld: str, *, positive: bool = False, nonneg: bool = False) -> float:
-    """A finite real number from YAML (bools are refused: ``yes`` is not a size)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise RoomError(f"must be a number, got {value!r}", source, fld)
-    v = float(value)
-    if not math.isfinite(v):
-        raise RoomError(f"must be finite, got {value!r}", source, fld)
-    if positive and v <= 0:
-        raise RoomError(f"must be > 0, got {value!r}", source, fld)
-    if nonneg and v < 0:
-        raise RoomError(f"must be >= 0, got {value!r}", source, fld)
-    return v
-
-
-def _mapping(value: Any, source: str, fld: str) -> dict:
-    if not isinstance(value, dict):
-        raise RoomError(f"must be a mapping, got {type(value).__name__}", source, fld)
-    return value
-
-
-def _parse_grid(raw: Any, source: str) -> tuple[str, ...]:
-    if not isinstance(raw, list) or len(raw) != N_CELLS:
-        raise RoomError(f"must be a list of exactly {N_CELLS} rows", source, "grid")
-    rows = []
-    for i, row in enumerate(raw):
-        if not isinstance(row, str) or len(row) != N_CELLS:
-            raise RoomError(f"must be a string of exactly {N_CELLS} symbols", source, f"grid[{i}]")
-        bad = set(row) - {".", "#"}
-        if bad:
-            raise RoomError(f"unknown symbol(s) {''.join(sorted(bad))!r} (use '.' or '#')", source, f"grid[{i}]")
-        rows.append(row)
-    return tuple(rows)
-
-
-def parse_shape(raw: Any, source: str, fld: str) -> Shape:
-    """One ``obstacles`` entry: rect, circle or polygon (angles in degrees in the file)."""
-    raw = _mapping(raw, source, fld)
-    kind = raw.get("type")
-    if kind == "rect":
-        for key in ("x", "y", "w", "h"):
-            if key not in raw:
-                raise RoomError("missing", source, f"{fld}.{key}")
-        return Rect(
-            number(raw["x"], source, f"{fld}.x"),
-            number(raw["y"], source, f"{fld}.y"),
-            number(raw["w"], source, f"{fld}.w", positive=True),
-            number(raw["h"], source, f"{fld}.h", positive=True),
-            math.radians(number(raw.get("angle", 0.0), source, f"{fld}.angle")),
-        )
-    if kind == "circle":
-        for key in ("x", "y", "r"):
-            if key not in raw:
-                raise RoomError("missing", source, f"{fld}.{key}")
-        return Circle(
-            number(raw["x"], source, f"{fld}.x"),
-            number(raw["y"], source, f"{fld}.y"),
-            number(raw["r"], source, f"{fld}.r", positive=True),
-        )
-    if kind == "polygon":
-        pts = raw.get("points")
-        if not isinstance(pts, list) or len(pts) < 3:
-            raise RoomError("must be a list of at least 3 [x, y] points", source, f"{fld}.points")
-        out = []
-        for j, p in enumerate(pts):
-            if not isinstance(p, list) or len(p) != 2:
-                raise RoomError("must be an [x, y] pair", source, f"{fld}.points[{j}]")
-            out.append((number(p[0], source, f"{fld}.points[{j}]"), number(p[1], source, f"{fld}.points[{j}]")))
-        arr = np.asarray(out)
-        area = 0.5 * abs(float(np.dot(arr[:, 0], np.roll(arr[:, 1], -1)) - np.dot(np.roll(arr[:, 0], -1), arr[:, 1])))
-        if area < 1e-6:
-            raise RoomError("polygon has no area", source, f"{fld}.points")
-        if segments_intersect_properly(arr):
-            raise RoomError("polygon edges cross each other", source, f"{fld}.points")
-        return make_polygon(arr)
-    raise RoomError(f"unknown type {kind!r} (use rect, circle or polygon)", source, f"{fld}.type")
-
-
 def parse_start(raw: Any, source: str) -> Pose:
-    raw = _mapping(raw, source, "start")
-    for key in ("x", "y"):
-        if key not in raw:
-            raise RoomError("missing", source, f"start.{key}")
-    return Pose(
-        number(raw["x"], source, "start.x"),
-        number(raw["y"], source, "start.y"),
-        math.radians(number(raw.get("theta", 0.0), source, "start.theta")),
-    )
+    """The map's ``start`` field as a :class:`Pose` (the schema is ``basekit.mapfile``'s)."""
+    return Pose(*mapfile.parse_start(raw, source))
+
+
+def _shape(spec: mapfile.ShapeSpec) -> Shape:
+    if isinstance(spec, mapfile.RectSpec):
+        return Rect(spec.x, spec.y, spec.w, spec.h, spec.angle)
+    if isinstance(spec, mapfile.CircleSpec):
+        return Circle(spec.x, spec.y, spec.r)
+    return make_polygon(np.asarray(spec.points, dtype=np.float64))
 
 
 def check_inside(room: Room, fields: list[str]) -> None:
@@ -299,38 +204,22 @@ def check_inside(room: Room, fields: list[str]) -> None:
             raise RoomError(f"start ({s.x:g}, {s.y:g}) is outside the room", room.source, "start")
 
 
-def room_from_mapping(data: dict, source: str) -> Room:
-    """Build a room from an already-parsed map mapping (the YAML schema of docs/MAPS.md)."""
-    name = data.get("name", os.path.splitext(os.path.basename(source))[0])
-    if not isinstance(name, str):
-        raise RoomError("must be a string", source, "name")
-    wrap = data.get("wrap", False)
-    if not isinstance(wrap, bool):
-        raise RoomError(f"must be true or false, got {wrap!r}", source, "wrap")
-    cell_size = number(data.get("cell_size", DEFAULT_CELL_SIZE), source, "cell_size", positive=True)
-    if "grid" not in data:
-        raise RoomError("missing", source, "grid")
-    grid = _parse_grid(data["grid"], source)
+def room_from_map(spec: mapfile.MapFile) -> Room:
+    """The physical room of a parsed map file: a box per ``#`` cell, then the ``obstacles`` shapes."""
+    cell_size = spec.cell_size
     shapes: list[Shape] = []
     fields: list[str] = []
-    for r, row in enumerate(grid):
+    for r, row in enumerate(spec.grid):
         for c, ch in enumerate(row):
-            if ch == "#":
-                cx = (c + 0.5) * cell_size
-                cy = (N_CELLS - 1 - r + 0.5) * cell_size
-                shapes.append(Rect(cx, cy, cell_size, cell_size))
+            if ch == mapfile.OBSTACLE_SYMBOL:
+                shapes.append(Rect((c + 0.5) * cell_size, (N_CELLS - 1 - r + 0.5) * cell_size, cell_size, cell_size))
                 fields.append(f"grid[{r}][{c}]")
-    obstacles = data.get("obstacles", [])
-    if obstacles is None:
-        obstacles = []
-    if not isinstance(obstacles, list):
-        raise RoomError("must be a list", source, "obstacles")
-    for i, raw in enumerate(obstacles):
-        shapes.append(parse_shape(raw, source, f"obstacles[{i}]"))
+    for i, obstacle in enumerate(spec.obstacles):
+        shapes.append(_shape(obstacle))
         fields.append(f"obstacles[{i}]")
-    start = parse_start(data["start"], source) if data.get("start") is not None else None
-    room = Room(cell_size=cell_size, shapes=tuple(shapes), grid=grid, start=start, name=name,
-                source=source, wrap=wrap)
+    start = Pose(*spec.start) if spec.start is not None else None
+    room = Room(cell_size=cell_size, shapes=tuple(shapes), grid=spec.grid, start=start, name=spec.name,
+                source=spec.source, wrap=spec.wrap)
     check_inside(room, fields)
     return room
 
@@ -338,9 +227,9 @@ def room_from_mapping(data: dict, source: str) -> Room:
 def load_room(path: str | os.PathLike) -> Room:
     """Load a room from a map YAML or a ROS ``map_server`` YAML (recognised by its ``image`` key)."""
     path = os.fspath(path)
-    data = read_yaml_mapping(path)
-    if "image" in data:
+    data = mapfile.read_yaml_mapping(path)
+    if mapfile.is_ros_map(data):
         from robotsim.ros_map import room_from_ros_yaml
 
         return room_from_ros_yaml(data, path)
-    return room_from_mapping(data, path)
+    return room_from_map(mapfile.parse_map(data, path))

@@ -23,8 +23,9 @@ import os
 
 import numpy as np
 
+from basekit.mapfile import number
 from robotsim.errors import RoomError
-from robotsim.room import N_CELLS, Room, check_inside, number, parse_start
+from robotsim.room import N_CELLS, Room, check_inside, parse_start
 from robotsim.shapes import Rect
 
 

@@ -14,10 +14,7 @@ import numpy as np
 import pymunk
 from pymunk.autogeometry import convex_decomposition
 
-
-def _polygon_area(points: np.ndarray) -> float:
-    x, y = points[:, 0], points[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+from basekit.geometry import polygon_signed_area
 
 
 def _points_in_polygon(xs: np.ndarray, ys: np.ndarray, poly: np.ndarray) -> np.ndarray:
@@ -121,29 +118,9 @@ def is_convex(points: np.ndarray) -> bool:
     return bool(np.all(cross >= -1e-12) or np.all(cross <= 1e-12))
 
 
-def segments_intersect_properly(points: np.ndarray) -> bool:
-    """True if two non-adjacent edges of the closed polygon cross (a self-intersecting outline)."""
-    n = len(points)
-
-    def orient(a, b, c):
-        return (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
-
-    for i in range(n):
-        a, b = points[i], points[(i + 1) % n]
-        for j in range(i + 2, n):
-            if i == 0 and j == n - 1:
-                continue
-            c, d = points[j], points[(j + 1) % n]
-            o1, o2 = orient(a, b, c), orient(a, b, d)
-            o3, o4 = orient(c, d, a), orient(c, d, b)
-            if o1 * o2 < 0 and o3 * o4 < 0:
-                return True
-    return False
-
-
 def make_polygon(points: np.ndarray) -> Polygon:
     """Normalise winding to counter-clockwise (pymunk's decomposition needs it)."""
-    if _polygon_area(points) < 0:
+    if polygon_signed_area(points) < 0:
         points = points[::-1]
     return Polygon(tuple((float(x), float(y)) for x, y in points))
 

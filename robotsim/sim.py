@@ -25,6 +25,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from basekit.cells import DIRECTIONS
 from robotsim.dirt import DirtConfig, DirtField
 from robotsim.errors import RoomError
 from robotsim.noise import NoiseConfig, compose_pose, odometry_increment, relative_pose, sample_odometry
@@ -84,7 +85,7 @@ class SimConfig:
     @classmethod
     def from_yaml(cls, path: str) -> "SimConfig":
         """Load a YAML file holding a (partial) config mapping, or a result.json (its ``config`` is used)."""
-        from robotsim.room import read_yaml_mapping
+        from basekit.mapfile import read_yaml_mapping
 
         data = read_yaml_mapping(path)
         if isinstance(data.get("config"), dict) and "metrics" in data:
@@ -582,8 +583,7 @@ class Simulation:
     def world_ranges(self) -> tuple[float, float, float, float]:
         """Ranges along world N, E, S, W (up to ``range_max``), noise applied."""
         rm = self.range_max
-        hp = 0.5 * math.pi
-        world = [self.cast(a, rm) for a in (hp, 0.0, -hp, math.pi)]
+        world = [self.cast(d.heading, rm) for d in DIRECTIONS]
         n = self.config.noise
         if n.range_sigma > 0 or n.range_dropout > 0:
             world = self._noisy(world, rm)
@@ -613,13 +613,13 @@ class Simulation:
         return self.dirt.cell_dirt()
 
     def cell_states(self, obstructed_below: float = 0.5) -> np.ndarray:
-        """(10, 10) ternary ground-truth cell states: 0 clean, 1 dirty, 2 obstructed (row 0 north).
+        """(10, 10) ternary ground-truth cell codes (``basekit.cells``), row 0 north.
 
         A cell is obstructed when less than ``obstructed_below`` of it is floor, and
-        dirty when more than ``DirtConfig.dirty_threshold`` of its floor is dirty.
+        dirty when more than ``basekit.cells.DIRTY_THRESHOLD`` of its floor is dirty.
         """
         self._flush_stamp()
-        return self.dirt.cell_states(self.config.dirt.dirty_threshold, obstructed_below)
+        return self.dirt.cell_states(obstructed_below)
 
     def coverage(self) -> float:
         """Fraction of the reachable floor the brush has passed over."""

@@ -8,10 +8,9 @@ so move the dirt the robot's sensor later reports.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from basekit.cells import DIRECTIONS
 from robotsim.room import Pose
 
 
@@ -45,8 +44,8 @@ class GroundTruth:
         return self._sim.dirt.cell_dirt()
 
     def cell_states(self, obstructed_below: float = 0.5) -> np.ndarray:
-        """(10, 10) ternary states, 0 clean, 1 dirty, 2 obstructed (row 0 north), as ``Simulation.cell_states``."""
-        return self._sim.dirt.cell_states(self._sim.config.dirt.dirty_threshold, obstructed_below)
+        """(10, 10) ternary cell codes (``basekit.cells``), row 0 north, as ``Simulation.cell_states``."""
+        return self._sim.dirt.cell_states(obstructed_below)
 
     def dirt_raster(self) -> np.ndarray:
         """A copy of the dirt raster (row 0 SOUTH, values in [0, 1], 0 off the floor)."""
@@ -64,8 +63,7 @@ class GroundTruth:
         """True distances along the world's N, E, S, W axes whatever the heading (no noise, no dropout):
         no real sensor gives these."""
         rm = self._sim.range_max
-        hp = 0.5 * math.pi
-        return tuple(self._sim.cast(a, rm) for a in (hp, 0.0, -hp, math.pi))
+        return tuple(self._sim.cast(d.heading, rm) for d in DIRECTIONS)
 
     @property
     def world_range_max(self) -> float:

@@ -8,10 +8,11 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import neuromod  # noqa: F401  (registers the environments)
+from basekit.cells import CLEAN, DIRTY, OBSTRUCTED, ternary_cells
 from discretizer.env_physics import PhysicsCoverageEnv
-from discretizer.raster import cell_states, grid_version, obstacle_cells
+from discretizer.raster import grid_version, obstacle_cells
 from discretizer.sensing import SensingConfig, perceive_scans
-from neuromod.grid import CLEAN, DIRTY, OBSTRUCTED, state_index
+from neuromod.grid import state_index
 from neuromod.maps import load_map
 from robotsim import SimConfig, load_room
 from robotsim.interface import Scan
@@ -54,7 +55,7 @@ def test_cell_states_threshold():
     obstacles[0, 0] = True
     dirt = np.full((10, 10), 0.3)
     dirt[1, 1] = 0.51
-    states = cell_states(obstacles, dirt, 0.5)
+    states = ternary_cells(obstacles, dirt, 0.5)
     assert states[0, 0] == OBSTRUCTED and states[1, 1] == DIRTY and states[2, 2] == CLEAN
 
 

@@ -5,7 +5,7 @@ import numpy as np
 from gymnasium.utils.env_checker import check_env
 
 import neuromod  # noqa: F401  (registers the environments)
-from neuromod.grid import DIRTY
+from basekit.cells import DIRTY
 
 
 def test_grid_env_passes_the_checker():

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from neuromod.grid import CLEAN, DIRTY, N_STATES, OBSTRUCTED, decode_state, encode_view, state_index
+from basekit.cells import CLEAN, DIRTY, OBSTRUCTED
+from neuromod.grid import N_STATES, decode_state, encode_view, state_index
 from neuromod.maps import GridMap
 from neuromod.training import Episodes, TrainConfig, train_agent
 

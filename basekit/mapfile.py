@@ -1,0 +1,229 @@
+"""The map file (docs/MAPS.md): one schema, one parser, for the grid model and the physics room alike.
+
+``parse_map`` turns the YAML mapping into a plain, validated :class:`MapFile`
+record; ``robotsim.room`` builds its :class:`~robotsim.room.Room` from it and
+``neuromod.maps`` its ``GridMap``, so both read every field the same way and
+every problem is one :class:`basekit.errors.InputError` naming the file and
+field. Lengths are metres and angles radians in the record (degrees in the
+file). A ROS ``map_server`` file (an ``image`` key) is another format, read by
+``robotsim.ros_map``; :func:`is_ros_map` tells the two apart.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import Any, NamedTuple
+
+import numpy as np
+import yaml
+
+from basekit.cells import GRID_SIZE
+from basekit.errors import InputError
+from basekit.geometry import polygon_signed_area, segments_intersect_properly
+
+FREE_SYMBOL = "."
+OBSTACLE_SYMBOL = "#"
+DEFAULT_CELL_SIZE = 0.4
+"""Metres per grid cell when the file gives none (10 cells = a 4 m room)."""
+
+
+class RectSpec(NamedTuple):
+    """A rectangle: centre, width and height, angle (radians, counter-clockwise)."""
+
+    x: float
+    y: float
+    w: float
+    h: float
+    angle: float
+
+
+class CircleSpec(NamedTuple):
+    """A disc: centre and radius."""
+
+    x: float
+    y: float
+    r: float
+
+
+class PolygonSpec(NamedTuple):
+    """A simple polygon (convex or not, either winding) as its corner points."""
+
+    points: tuple[tuple[float, float], ...]
+
+
+class StartSpec(NamedTuple):
+    """The robot's start pose: metres and radians (theta from east, counter-clockwise)."""
+
+    x: float
+    y: float
+    theta: float
+
+
+ShapeSpec = RectSpec | CircleSpec | PolygonSpec
+
+
+class MapFile(NamedTuple):
+    """A map file's fields, parsed and validated (``docs/MAPS.md``)."""
+
+    source: str
+    """The file it came from (named in every error)."""
+    name: str
+    wrap: bool
+    """True: the paper's torus (grid model only); a physical room always has walls."""
+    cell_size: float
+    grid: tuple[str, ...]
+    """GRID_SIZE rows of GRID_SIZE symbols, row 0 north (all free when the file gives none)."""
+    obstacles: tuple[ShapeSpec, ...]
+    """The continuous shapes, in file order; ``obstacles[i]`` is the file's field of that name."""
+    start: StartSpec | None
+
+    @property
+    def obstacle_mask(self) -> np.ndarray:
+        """(GRID_SIZE, GRID_SIZE) bool, True at the grid's ``#`` cells."""
+        return np.array([[ch == OBSTACLE_SYMBOL for ch in row] for row in self.grid], dtype=bool)
+
+
+def read_yaml_mapping(path: str | os.PathLike) -> dict:
+    """The one YAML reader for map and config files: ``yaml.safe_load``, which must give a mapping."""
+    path = os.fspath(path)
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = yaml.safe_load(fh)
+    except OSError as exc:
+        raise InputError(f"cannot read file ({exc.strerror})", path) from None
+    except yaml.YAMLError as exc:
+        # Python-object tags land here too: safe_load refuses to build them.
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        problem = getattr(exc, "problem", None) or type(exc).__name__
+        raise InputError(f"malformed YAML{where}: {problem}", path) from None
+    if not isinstance(data, dict):
+        raise InputError(f"top level must be a mapping, got {type(data).__name__}", path)
+    return data
+
+
+def is_ros_map(data: dict) -> bool:
+    """True for a ROS ``map_server`` YAML (it names an ``image``) rather than this schema."""
+    return "image" in data
+
+
+def number(value: Any, source: str, fld: str, *, positive: bool = False, nonneg: bool = False) -> float:
+    """A finite real number from YAML (bools are refused: ``yes`` is not a size)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(f"must be a number, got {value!r}", source, fld)
+    v = float(value)
+    if not math.isfinite(v):
+        raise InputError(f"must be finite, got {value!r}", source, fld)
+    if positive and v <= 0:
+        raise InputError(f"must be > 0, got {value!r}", source, fld)
+    if nonneg and v < 0:
+        raise InputError(f"must be >= 0, got {value!r}", source, fld)
+    return v
+
+
+def _mapping(value: Any, source: str, fld: str) -> dict:
+    if not isinstance(value, dict):
+        raise InputError(f"must be a mapping, got {type(value).__name__}", source, fld)
+    return value
+
+
+def _required(raw: dict, keys, source: str, fld: str) -> None:
+    for key in keys:
+        if key not in raw:
+            raise InputError("missing", source, f"{fld}.{key}")
+
+
+def parse_grid(raw: Any, source: str) -> tuple[str, ...]:
+    """The ``grid`` field: a list of GRID_SIZE strings (or one block string of as many lines)."""
+    if isinstance(raw, str):
+        raw = [r.strip() for r in raw.strip().splitlines()]
+    if not isinstance(raw, list) or len(raw) != GRID_SIZE:
+        raise InputError(f"must be a list of exactly {GRID_SIZE} rows", source, "grid")
+    rows = []
+    for i, row in enumerate(raw):
+        if not isinstance(row, str) or len(row) != GRID_SIZE:
+            raise InputError(f"must be a string of exactly {GRID_SIZE} symbols", source, f"grid[{i}]")
+        bad = set(row) - {FREE_SYMBOL, OBSTACLE_SYMBOL}
+        if bad:
+            raise InputError(f"unknown symbol(s) {''.join(sorted(bad))!r} "
+                             f"(use '{FREE_SYMBOL}' free, '{OBSTACLE_SYMBOL}' obstacle)", source, f"grid[{i}]")
+        rows.append(row)
+    return tuple(rows)
+
+
+def parse_shape(raw: Any, source: str, fld: str) -> ShapeSpec:
+    """One ``obstacles`` entry: rect, circle or polygon (angles in degrees in the file)."""
+    raw = _mapping(raw, source, fld)
+    kind = raw.get("type")
+    if kind == "rect":
+        _required(raw, ("x", "y", "w", "h"), source, fld)
+        return RectSpec(number(raw["x"], source, f"{fld}.x"), number(raw["y"], source, f"{fld}.y"),
+                        number(raw["w"], source, f"{fld}.w", positive=True),
+                        number(raw["h"], source, f"{fld}.h", positive=True),
+                        math.radians(number(raw.get("angle", 0.0), source, f"{fld}.angle")))
+    if kind == "circle":
+        _required(raw, ("x", "y", "r"), source, fld)
+        return CircleSpec(number(raw["x"], source, f"{fld}.x"), number(raw["y"], source, f"{fld}.y"),
+                          number(raw["r"], source, f"{fld}.r", positive=True))
+    if kind == "polygon":
+        pts = raw.get("points")
+        if not isinstance(pts, list) or len(pts) < 3:
+            raise InputError("must be a list of at least 3 [x, y] points", source, f"{fld}.points")
+        out = []
+        for j, p in enumerate(pts):
+            if not isinstance(p, list) or len(p) != 2:
+                raise InputError("must be an [x, y] pair", source, f"{fld}.points[{j}]")
+            out.append((number(p[0], source, f"{fld}.points[{j}]"), number(p[1], source, f"{fld}.points[{j}]")))
+        arr = np.asarray(out)
+        if abs(polygon_signed_area(arr)) < 1e-6:
+            raise InputError("polygon has no area", source, f"{fld}.points")
+        if segments_intersect_properly(arr):
+            raise InputError("polygon edges cross each other", source, f"{fld}.points")
+        return PolygonSpec(tuple(out))
+    raise InputError(f"unknown type {kind!r} (use rect, circle or polygon)", source, f"{fld}.type")
+
+
+def parse_start(raw: Any, source: str) -> StartSpec:
+    """The ``start`` field: x, y in metres, theta in degrees in the file (radians in the record)."""
+    raw = _mapping(raw, source, "start")
+    _required(raw, ("x", "y"), source, "start")
+    return StartSpec(number(raw["x"], source, "start.x"), number(raw["y"], source, "start.y"),
+                     math.radians(number(raw.get("theta", 0.0), source, "start.theta")))
+
+
+def parse_map(data: Any, source: str) -> MapFile:
+    """Validate an already-read map mapping; every problem is an InputError naming ``source`` and the field."""
+    if not isinstance(data, dict):
+        raise InputError(f"top level must be a mapping, got {type(data).__name__}", source)
+    name = data.get("name", os.path.splitext(os.path.basename(source))[0])
+    if not isinstance(name, str):
+        raise InputError("must be a string", source, "name")
+    wrap = data.get("wrap", False)
+    if not isinstance(wrap, bool):
+        raise InputError(f"must be true or false, got {wrap!r}", source, "wrap")
+    cell_size = number(data.get("cell_size", DEFAULT_CELL_SIZE), source, "cell_size", positive=True)
+    raw_obstacles = data.get("obstacles")
+    if raw_obstacles is None:
+        raw_obstacles = []
+    if not isinstance(raw_obstacles, list):
+        raise InputError("must be a list", source, "obstacles")
+    if "grid" in data:
+        grid = parse_grid(data["grid"], source)
+    elif raw_obstacles:
+        grid = (FREE_SYMBOL * GRID_SIZE,) * GRID_SIZE
+    else:
+        raise InputError(f"missing (a {GRID_SIZE}x{GRID_SIZE} character grid, or obstacle shapes)", source, "grid")
+    obstacles = tuple(parse_shape(raw, source, f"obstacles[{i}]") for i, raw in enumerate(raw_obstacles))
+    start = parse_start(data["start"], source) if data.get("start") is not None else None
+    return MapFile(source=source, name=name, wrap=wrap, cell_size=cell_size, grid=grid, obstacles=obstacles,
+                   start=start)
+
+
+def load_map_file(path: str | os.PathLike) -> MapFile:
+    """Read and validate a map file of this schema (a ROS map is refused: it is another format)."""
+    path = os.fspath(path)
+    data = read_yaml_mapping(path)
+    if is_ros_map(data):
+        raise InputError("a ROS map_server map, not a grid map file (docs/MAPS.md)", path, "image")
+    return parse_map(data, path)
