@@ -35,13 +35,14 @@ def test_shipped_maps_train(tmp_path):
 BAD_MAPS = {
     "not_yaml.yaml": ("grid: [\n  - '..", "malformed YAML"),
     "list.yaml": ("- 1\n- 2\n", "mapping"),
-    "short.yaml": ("wrap: true\ngrid:\n" + "  - '..........'\n" * 9, "9 rows"),
-    "wide.yaml": ("wrap: true\ngrid:\n" + "  - '...........'\n" * 10, "row 0 has 11"),
+    "short.yaml": ("wrap: true\ngrid:\n" + "  - '..........'\n" * 9, "exactly 10 rows"),
+    "wide.yaml": ("wrap: true\ngrid:\n" + "  - '...........'\n" * 10, "grid[0]: must be a string of exactly 10"),
     "symbol.yaml": ("wrap: true\ngrid:\n" + "  - '....x.....'\n" + "  - '..........'\n" * 9, "unknown symbol"),
     "full.yaml": ("wrap: true\ngrid:\n" + "  - '##########'\n" * 10, "no free cell"),
     "wrap.yaml": ("wrap: maybe\ngrid:\n" + "  - '..........'\n" * 10, "wrap"),
     "python.yaml": ("!!python/object/apply:os.system ['echo hacked']\n", "malformed"),
     "nogrid.yaml": ("wrap: true\n", "grid"),
+    "shapes.yaml": ("obstacles:\n  - {type: circle, x: 1, y: 1, r: 0.2}\n", "obstacles: continuous shapes"),
 }
 
 

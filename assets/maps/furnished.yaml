@@ -1,21 +1,10 @@
 # A furnished 4 m living room whose furniture ignores the 10x10 cell grid.
-# Physics-only shapes in metres (room frame: x east, y north, origin south-west);
-# the grid is all free so the grid model sees an empty room.
+# Only shapes in metres (room frame: x east, y north, origin south-west), no grid:
+# the grid model refuses it, the transfer command trains on its rasterised grid.
 name: furnished
 description: sofa with chaise, table on four legs, two chairs, armchair, plant, shelves, and a 0.45 m passage
 wrap: false
 cell_size: 0.4
-grid:
-  - ".........."
-  - ".........."
-  - ".........."
-  - ".........."
-  - ".........."
-  - ".........."
-  - ".........."
-  - ".........."
-  - ".........."
-  - ".........."
 obstacles:
   # L-shaped sofa (concave polygon): long seat running north-south, chaise to the east.
   - {type: polygon, points: [[0.90, 1.30], [2.50, 1.30], [2.50, 2.00], [1.75, 2.00], [1.75, 3.10], [0.90, 3.10]]}
