@@ -36,7 +36,7 @@ from scipy.stats import wilcoxon
 
 from neuromod import __version__
 from neuromod.errors import InputError
-from neuromod.evolution import CoverageTask, _prepared, train_with_genome
+from neuromod.evolution import CoverageTask, task_episodes, train_with_genome
 from neuromod.evolve_run import GENERALIST_ENV_SEEDS, GENERALIST_SELECTION_SEEDS
 from neuromod.grn import Genome
 from neuromod.io import write_atomic, write_json
@@ -163,7 +163,7 @@ def evaluate_item(item: GRNItem | FixedItem) -> list[dict]:
         r = evaluate(Job(item.setting.world, item.cfg, item.seed, item.params))
         return [_row("", item.setting, item.seed, item.agent, item.params, r["train_score"], r["test_score"])]
     task = CoverageTask(item.setting.world, item.cfg, item.seed)
-    grid_map, eps = _prepared(task)
+    grid_map, eps = task_episodes(task)
     scenarios = scenarios_for(int(grid_map.obstacles.sum()), item.cfg.scenarios)
     dynamic = train_with_genome(task, item.genome, record_params=True)
     ab = ablate(dynamic.params_log, dynamic.inputs_log,
@@ -318,7 +318,7 @@ def run_ablation(genomes: list[tuple[str, Genome, dict]], settings: list[Setting
                  n_boot: int = 10_000, progress: bool = True, command=None, workers=None,
                  scheduler=None) -> dict:
     from neuromod.ablation_plots import ablation_figure
-    from neuromod.table2 import _machine
+    from neuromod.table2 import machine_description
 
     out = Path(out)
     check_seeds(eval_seeds, selection_seeds)
@@ -344,7 +344,7 @@ def run_ablation(genomes: list[tuple[str, Genome, dict]], settings: list[Setting
             "genomes": {name: rec for name, _, rec in genomes}, "fixed_baselines": chosen,
             "extended_values": list(EXTENDED_VALUES), "paper_values": list(DEFAULT_VALUES),
             "wall_s": wall, "selection_wall_s": t_select, "workers": workers, "scheduler": scheduler,
-            "machine": _machine()}
+            "machine": machine_description()}
     v = verdicts(stats)
     out.mkdir(parents=True, exist_ok=True)
     write_atomic(out / "ablation.csv", rows_csv(rows, meta))

@@ -46,15 +46,14 @@ class FixedParams:
 
 
 class GRNParams:
-    """alpha, gamma, lambda from a GRN: 5 steps with the inputs before every action.
+    """alpha, gamma, lambda from a GRN: STEPS_PER_ACTION steps with the inputs before every action.
 
-    The network is reset and warmed up (50 steps, inputs held at 0) once, at
+    The network is reset and warmed up (WARMUP_STEPS, inputs held at 0) once, at
     construction; its state then carries across episodes, as in training.
     """
 
     def __init__(self, genome, warmup: int | None = None, steps_per_action: int | None = None):
-        from neuromod.evolution import STEPS_PER_ACTION, WARMUP_STEPS
-        from neuromod.grn import GRN
+        from neuromod.grn import GRN, STEPS_PER_ACTION, WARMUP_STEPS
 
         self.grn = GRN(genome)
         self.grn.reset()

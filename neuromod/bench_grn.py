@@ -24,7 +24,7 @@ def _genome(seed: int = 0):
 
 def collect(quick: bool = False) -> dict:
     from neuromod.bench import _best_rate
-    from neuromod.evolution import CoverageTask, _prepared, modulation_of
+    from neuromod.evolution import CoverageTask, modulation_of, task_episodes
     from neuromod.sweep import World
     from neuromod.training import TrainConfig, train_agent
 
@@ -48,7 +48,7 @@ def collect(quick: bool = False) -> dict:
 
     cfg = TrainConfig()
     task = CoverageTask(World(0), cfg, 0)
-    grid_map, eps = _prepared(task)
+    grid_map, eps = task_episodes(task)
     # A few genomes, since the trace length (and so the cost) depends on the gamma and lambda they set.
     mods = [modulation_of(_genome(s)) for s in range(4)]
     train_agent(grid_map, cfg, 0, modulation=mods[0], episodes=eps)

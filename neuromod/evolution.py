@@ -30,7 +30,9 @@ from neuromod.grn import (
     N_INPUTS,
     N_OUTPUTS,
     REGULATORY,
+    STEPS_PER_ACTION,
     TAG_SIZE,
+    WARMUP_STEPS,
     Genome,
     Protein,
     genome_from_dict,
@@ -40,9 +42,6 @@ from neuromod.grn import (
 from neuromod.maps import GridMap, random_map
 from neuromod.sweep import World
 from neuromod.training import Episodes, Modulation, TrainConfig, TrainResult, draw_episodes, train_agent
-
-WARMUP_STEPS = 50  # the paper: "run with no inputs for 50 steps" before use
-STEPS_PER_ACTION = 5  # Table I
 
 
 @dataclass(frozen=True)
@@ -366,14 +365,15 @@ class CoverageTask:
 
 
 @lru_cache(maxsize=64)
-def _prepared(task: CoverageTask) -> tuple[GridMap, Episodes]:
+def task_episodes(task: CoverageTask) -> tuple[GridMap, Episodes]:
+    """The task's map and its training episodes, drawn once per task (every genome meets the same ones)."""
     grid_map = task.grid_map()
     return grid_map, draw_episodes(grid_map, task.cfg, task.env_seed)
 
 
 def train_with_genome(task: CoverageTask, genome: Genome, record_params: bool = False) -> TrainResult:
     """Train a fresh agent under the genome's GRN; deterministic given (genome, task)."""
-    grid_map, eps = _prepared(task)
+    grid_map, eps = task_episodes(task)
     return train_agent(grid_map, task.cfg, task.env_seed, modulation=modulation_of(genome),
                        record_params=record_params, episodes=eps)
 

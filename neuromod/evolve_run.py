@@ -22,20 +22,20 @@ from tqdm import tqdm
 from neuromod import __version__
 from neuromod.errors import InputError
 from neuromod.evolution import (
-    STEPS_PER_ACTION,
-    WARMUP_STEPS,
     CoverageTask,
     GRNEvolution,
     StabilityFilter,
     StrategyParams,
-    _prepared,
     cross_train_scores,
     fitness_batch,
     stability_check,
+    task_episodes,
     train_with_genome,
 )
+from neuromod.grn import STEPS_PER_ACTION, WARMUP_STEPS
 from neuromod.io import write_atomic, write_json
 from neuromod.scenarios import scenarios_for, test_score
+from neuromod.stats import sample_std
 from neuromod.sweep import World
 from neuromod.training import TrainConfig
 
@@ -287,16 +287,12 @@ def run_evolution(spec: EvolveSpec, out, pool, resume: bool = False, progress: b
     return record
 
 
-def _sample_sd(values) -> float:
-    return float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
-
-
 def _final_scores(spec: EvolveSpec, tasks: list[CoverageTask], runs: list[GRNEvolution]) -> dict:
     rows = []
     for r, (task, es) in enumerate(zip(tasks, runs)):
         genome, fit = es.best()
         res = train_with_genome(task, genome)
-        grid_map = _prepared(task)[0]
+        grid_map = task_episodes(task)[0]
         scenarios = scenarios_for(int(grid_map.obstacles.sum()), task.cfg.scenarios)
         rows.append({"run": r, "env_seed": task.env_seed, "map": grid_map.name, "best_fitness": fit,
                      "train_score": res.train_score, "test_score": test_score(res.Q, scenarios, task.cfg.epsilon),
@@ -304,8 +300,8 @@ def _final_scores(spec: EvolveSpec, tasks: list[CoverageTask], runs: list[GRNEvo
                      "genome": f"run_{r:02d}/best_genome.json"})
     train = [row["train_score"] for row in rows]
     test = [row["test_score"] for row in rows]
-    return {"runs": rows, "summary": {"train_mean": float(np.mean(train)), "train_std": _sample_sd(train),
-                                      "test_mean": float(np.mean(test)), "test_std": _sample_sd(test),
+    return {"runs": rows, "summary": {"train_mean": float(np.mean(train)), "train_std": sample_std(train),
+                                      "test_mean": float(np.mean(test)), "test_std": sample_std(test),
                                       "best_fitness_mean": float(np.mean([r["best_fitness"] for r in rows]))}}
 
 
@@ -331,7 +327,7 @@ def select_generalist(spec: EvolveSpec, runs: list[GRNEvolution], pool, started:
         "config": spec.to_dict(),
         "selection": {"rule": "highest mean training score over the selection env seeds",
                       "env_seeds": [GENERALIST_SELECTION_SEEDS.start, GENERALIST_SELECTION_SEEDS.stop - 1],
-                      "mean_train": float(scores[i].mean()), "std_train": _sample_sd(scores[i]),
+                      "mean_train": float(scores[i].mean()), "std_train": sample_std(scores[i]),
                       "mean_train_per_run": [float(x) for x in scores.mean(axis=1)],
                       "best_fitness": runs[i].best()[1]},
     }

@@ -40,6 +40,8 @@ INPUT, OUTPUT, REGULATORY = "input", "output", "regulatory"
 TYPES = (INPUT, OUTPUT, REGULATORY)
 INPUT_NAMES = ("reward", "dirt_fraction", "obstacle_fraction")
 OUTPUT_NAMES = ("alpha", "gamma", "lambda", "threshold")
+WARMUP_STEPS = 50  # the paper: "run with no inputs for 50 steps" before use
+STEPS_PER_ACTION = 5  # Table I: GRN steps before every action
 
 
 @njit(cache=True)
@@ -303,7 +305,7 @@ class GRN:
         _grn_steps(self.W, self._conc, N_INPUTS, _check_inputs(inputs), float(self.genome.delta), int(n),
                    self._scratch)
 
-    def warm_up(self, n: int = 50) -> None:
+    def warm_up(self, n: int = WARMUP_STEPS) -> None:
         """The paper's warm-up "with no inputs": the input proteins held at 0 for n steps."""
         self.step((0.0, 0.0, 0.0), n)
 
@@ -373,7 +375,7 @@ class ReferenceGRN:
                         new[j] /= total
             self.c = new
 
-    def warm_up(self, n: int = 50) -> None:
+    def warm_up(self, n: int = WARMUP_STEPS) -> None:
         self.step((0.0, 0.0, 0.0), n)
 
     @property

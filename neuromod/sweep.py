@@ -19,6 +19,7 @@ from neuromod.errors import InputError
 from neuromod.maps import GridMap, empty_map, load_map, random_map
 from neuromod.parallel import run_ordered
 from neuromod.scenarios import scenarios_for, test_score
+from neuromod.stats import sample_std
 from neuromod.training import Episodes, TrainConfig, draw_episodes, train_agent
 
 DEFAULT_VALUES = tuple(round(0.1 * i, 1) for i in range(1, 11))  # the paper's grid {0.1, ..., 1}
@@ -135,9 +136,9 @@ def best_summary(rows: list[dict]) -> dict:
     return {
         "best": dict(zip(PARAMS, triple)),
         "train_mean": float(np.mean([r["train_score"] for r in chosen])),
-        "train_std": float(np.std([r["train_score"] for r in chosen], ddof=1)) if len(chosen) > 1 else 0.0,
+        "train_std": sample_std([r["train_score"] for r in chosen]),
         "test_mean": float(np.mean([r["test_score"] for r in chosen])),
-        "test_std": float(np.std([r["test_score"] for r in chosen], ddof=1)) if len(chosen) > 1 else 0.0,
+        "test_std": sample_std([r["test_score"] for r in chosen]),
         "modal_best": modal,
         "n_seeds": len(per_seed),
     }
@@ -148,8 +149,7 @@ def rank_of(rows: list[dict], triple: tuple, key: str = "train_score") -> dict:
     means = mean_by_triple(rows, key)
     order = sorted(means, key=lambda t: (-means[t], tuple(-x for x in t)))
     best = order[0]
-    spread = float(np.std([r[key] for r in rows if (r["alpha"], r["gamma"], r["lam"]) == best], ddof=1)) \
-        if sum(1 for r in rows if (r["alpha"], r["gamma"], r["lam"]) == best) > 1 else 0.0
+    spread = sample_std([r[key] for r in rows if (r["alpha"], r["gamma"], r["lam"]) == best])
     key_t = next((t for t in means if np.allclose(t, triple)), None)
     return {"triple": list(triple), "rank": order.index(key_t) + 1 if key_t else None,
             "mean": means[key_t] if key_t else None, "of": len(order),

@@ -30,6 +30,7 @@ from neuromod.grn import Genome, genome_text
 from neuromod.io import write_atomic, write_json
 from neuromod.parallel import executor
 from neuromod.scenarios import scenarios_for, test_score
+from neuromod.stats import sample_std
 from neuromod.sweep import DEFAULT_VALUES, World, best_params, run_sweep
 from neuromod.training import TrainConfig, train_agent
 
@@ -69,10 +70,6 @@ class Budget:
         return d
 
 
-def _sd(values) -> float:
-    return float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
-
-
 def compare(grn: list[float], rl: list[float]) -> dict:
     """Two-sided Mann-Whitney U of GRN vs RL; rank-biserial r = 2U/(n1 n2) - 1 (> 0: GRN higher)."""
     grn, rl = np.asarray(grn, float), np.asarray(rl, float)
@@ -83,7 +80,8 @@ def compare(grn: list[float], rl: list[float]) -> dict:
             "rank_biserial": float(2 * res.statistic / (len(grn) * len(rl)) - 1)}
 
 
-def _machine() -> dict:
+def machine_description() -> dict:
+    """The machine a run happened on (recorded beside its figures)."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     return {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
             "cores_available": cores, "python": platform.python_version()}
@@ -172,8 +170,8 @@ def run_table2(out, budget: Budget = Budget(), seed: int = 0, workers: int | Non
                 test = [r["test_score"] for r in src]
                 p = PAPER.get((n, kind), (None,) * 4)  # the paper has no extended-grid row
                 rows.append({"obstacles": n, "type": kind, "n": len(src),
-                             "train_mean": float(np.mean(train)), "train_std": _sd(train),
-                             "test_mean": float(np.mean(test)), "test_std": _sd(test),
+                             "train_mean": float(np.mean(train)), "train_std": sample_std(train),
+                             "test_mean": float(np.mean(test)), "test_std": sample_std(test),
                              "paper_train_mean": p[0], "paper_train_std": p[1],
                              "paper_test_mean": p[2], "paper_test_std": p[3],
                              "params": dict(zip(("alpha", "gamma", "lam"), params)) if params else "evolved GRN"})
@@ -204,7 +202,7 @@ def run_table2(out, budget: Budget = Budget(), seed: int = 0, workers: int | Non
             "train": cfg.to_dict(),
             "scenarios": scenarios,
             "strategy": strategy.to_dict(), "wall_s": wall, "workers": workers, "scheduler": scheduler,
-            "machine": _machine(), "command": command}
+            "machine": machine_description(), "command": command}
     heldout_rows, heldout_stats = _summarise_held_out(heldout)
     markdown = _markdown(rows, stats, meta) + _markdown_held_out(heldout_rows, heldout_stats, meta)
     write_atomic(out / "table2.csv", _csv(rows))
@@ -265,7 +263,8 @@ def _summarise_held_out(heldout: list[dict]):
             train = [r["train_score"] for r in by[k]]
             test = [r["test_score"] for r in by[k]]
             rows.append({"obstacles": n, "type": k, "n": len(train), "train_mean": float(np.mean(train)),
-                         "train_std": _sd(train), "test_mean": float(np.mean(test)), "test_std": _sd(test)})
+                         "train_std": sample_std(train), "test_mean": float(np.mean(test)),
+                         "test_std": sample_std(test)})
         for k in kinds[:-1]:
             for column in ("train_score", "test_score"):
                 stats.append({"obstacles": n, "column": column, "against": k,
@@ -328,7 +327,7 @@ def _portable_genome(spec: EvolveSpec, evo_dir: Path, grn_runs: list[dict], pool
         "train": spec.cfg.to_dict(), "run": i, "env_seed": tasks[i].env_seed,
         "selection": {"rule": "highest mean training score over every run's task (map and seed)",
                       "mean_train_all_tasks": float(scores[i].mean()),
-                      "std_train_all_tasks": _sd(scores[i]),
+                      "std_train_all_tasks": sample_std(scores[i]),
                       "own_task_train": float(scores[i, i]),
                       "mean_own_task_train_all_runs": own,
                       "mean_cross_train_all_runs": float(scores.mean())},

@@ -14,6 +14,7 @@ import numpy as np
 
 from neuromod.errors import InputError
 from neuromod.grid import N_ACTIONS, N_STATES
+from neuromod.grn import STEPS_PER_ACTION
 from neuromod.maps import SIZE, GridMap, reachable
 from neuromod.sarsa import MODE_FIXED, MODE_GRN, MODE_SEQUENCE, MODE_TABLE, N_INPUT_STATES, _train
 
@@ -130,7 +131,7 @@ class Modulation:
     conc: np.ndarray
     delta: float
     n_inputs: int = 3
-    steps_per_action: int = 5
+    steps_per_action: int = STEPS_PER_ACTION
 
 
 def check_params(alpha: float, gamma: float, lam: float, source: str | None = None) -> np.ndarray:
