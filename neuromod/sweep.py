@@ -44,9 +44,6 @@ class World:
             return empty_map(self.wrap, "empty")
         return random_map(self.n_obstacles, seed, wrap=self.wrap, placement=self.placement)
 
-    def obstacle_count(self, seed: int = 0) -> int:
-        return int(self.grid_map(seed).obstacles.sum())
-
 
 @lru_cache(maxsize=4)
 def _load_cached(path: str) -> GridMap:

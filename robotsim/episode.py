@@ -24,7 +24,7 @@ def run_episode(
     seconds: float,
     seed=0,
     config: SimConfig | None = None,
-    on_frame: Callable[[Simulation, EpisodeResult | None], None] | None = None,
+    on_frame: Callable[[Simulation], None] | None = None,
     frame_every_s: float | None = None,
     sim: Simulation | None = None,
 ) -> EpisodeResult:

@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 
+from robotsim.noise import wrap_angle
 from robotsim.room import Pose
 
 
@@ -51,7 +52,7 @@ class DriverLoop:
         else:
             angles = np.asarray(spec.ranger(name).angles, dtype=float)
             wanted = np.radians(np.asarray(fan_angles_deg, dtype=float))
-            diff = np.abs((angles[None, :] - wanted[:, None] + math.pi) % (2 * math.pi) - math.pi)
+            diff = np.abs(wrap_angle(angles[None, :] - wanted[:, None]))
             self._beams = diff.argmin(axis=1)
         self._fan = tuple(self.fan_max for _ in fan_angles_deg)
         o = driver.odometry()

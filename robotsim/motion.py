@@ -3,8 +3,10 @@
 The wheel commands follow a trapezoidal speed profile computed per tick, so
 the commanded wheel travel is exactly the requested distance and the motors'
 slew limit is never hit (the robot does what it is told, up to physics).
-These are the building blocks of the bridge's N/E/S/W moves; they stop early
-when a bumper fires if asked to.
+They are what ``robotsim drift`` measures odometry error with (UMBmark-style
+squares and turns) and what the physics tests drive the body with; they stop
+early when a bumper fires if asked to. The bridge's N/E/S/W moves are closed
+loop instead (``discretizer.primitives``), fed the pose estimate every tick.
 """
 
 from __future__ import annotations

@@ -137,8 +137,8 @@ def noise_preset(name: str, **overrides) -> NoiseConfig:
     return replace(NOISE_PRESETS[name], **overrides) if overrides else NOISE_PRESETS[name]
 
 
-def wrap_angle(a: float) -> float:
-    """Angle mapped to [-pi, pi)."""
+def wrap_angle(a: float | np.ndarray) -> float | np.ndarray:
+    """Angle (or an array of them) mapped to [-pi, pi)."""
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 

@@ -570,11 +570,12 @@ class Simulation:
         return Observation(self, self.take_bumpers())
 
     def cast(self, angle: float, max_range: float) -> float:
-        """Noiseless distance from the robot's centre to the first obstacle along a world angle."""
+        """Noiseless distance from the robot's centre to the first obstacle along a world angle.
+
+        Through the room's one ray caster (:attr:`ray_caster`), as every range sensor.
+        """
         p = self.robot.body.position
-        end = (p.x + max_range * math.cos(angle), p.y + max_range * math.sin(angle))
-        hit = self.space.segment_query_first((p.x, p.y), end, 0.0, OBSTACLE_FILTER)
-        return max_range if hit is None else hit.alpha * max_range
+        return float(self.ray_caster.cast(p.x, p.y, 0.0, np.array([angle]), max_range)[0])
 
     def ranges(self) -> Ranges:
         """Range readings now: four world directions (N, E, S, W) and the forward fan, noise applied."""
