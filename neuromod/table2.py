@@ -112,97 +112,125 @@ def extended_values(values) -> tuple[float, ...]:
     return tuple(sorted(set(values) | {0.0}))
 
 
-def run_table2(out, budget: Budget = Budget(), seed: int = 0, workers: int | None = None,
-               scheduler: str | None = None, progress: bool = True, command=None, baseline: str = "paper") -> dict:
-    """Table II; ``baseline="extended"`` adds an RL row whose triple is the best on the grid with 0 added."""
-    from neuromod.table2_plots import fitness_figure, modulation_figure, per_seed_figure
+def _specs(budget: Budget, seed: int, cfg: TrainConfig, strategy: StrategyParams) -> dict[int, EvolveSpec]:
+    return {n: EvolveSpec(world=World(n_obstacles=n), seed=seed, runs=budget.runs, strategy=strategy, cfg=cfg)
+            for n in SETTINGS}
 
-    if baseline not in BASELINES:
-        raise InputError(f"must be one of {', '.join(BASELINES)}, got {baseline!r}", None, "--baseline")
-    out = Path(out)
+
+def _check_out(out: Path, specs: dict[int, EvolveSpec]) -> None:
+    """Refuse an --out that is a file, or holds an evolution of another budget, before computing anything."""
     if out.exists() and not out.is_dir():
         raise InputError("exists and is not a folder", str(out), "--out")
-    cfg = TrainConfig()
-    strategy = StrategyParams(population=budget.population, generations=budget.generations).validate("budget")
-    seeds = list(range(budget.runs))
-    specs = {n: EvolveSpec(world=World(n_obstacles=n), seed=seed, runs=budget.runs, strategy=strategy, cfg=cfg)
-             for n in SETTINGS}
-    for n, spec in specs.items():  # refuse a folder of another budget before computing anything
-        evo_dir = out / f"evolve_obstacles{n}"
+    for spec in specs.values():
+        evo_dir = out / f"evolve_obstacles{spec.world.n_obstacles}"
         if (evo_dir / "checkpoint.json").exists():
             try:
                 check_resumable(spec, evo_dir)
             except InputError as err:
                 raise InputError(f"holds an evolution of another budget or seed ({err}); use another --out",
                                  str(out), "--out") from None
-    t0 = time.perf_counter()
-    out.mkdir(parents=True, exist_ok=True)
-    per_seed, rows, stats, rl_params, curves, fig8, portable, heldout = [], [], [], {}, {}, {}, {}, []
-    with executor(workers, scheduler) as pool:
-        for n in SETTINGS:
-            world = World(n_obstacles=n)
-            sweep_rows = _rl_rows(world, seeds, budget, cfg, pool, progress, out / f"sweep_obstacles{n}.json")
-            triple = best_params(sweep_rows)
-            rl_params[n] = dict(zip(("alpha", "gamma", "lam"), triple))
-            rl = sorted((r for r in sweep_rows if (r["alpha"], r["gamma"], r["lam"]) == triple),
-                        key=lambda r: r["seed"])
-            baselines = [("RL", rl, triple)]
-            if baseline == "extended":
-                ext_budget = replace(budget, values=extended_values(budget.values))
-                ext_rows = _rl_rows(world, seeds, ext_budget, cfg, pool, progress,
-                                    out / f"sweep_extended_obstacles{n}.json")
-                ext = best_params(ext_rows)
-                baselines.append(("RL_extended", sorted(
-                    (r for r in ext_rows if (r["alpha"], r["gamma"], r["lam"]) == ext), key=lambda r: r["seed"]), ext))
-            evo_dir = out / f"evolve_obstacles{n}"
-            record = run_evolution(specs[n], evo_dir, pool, resume=(evo_dir / "checkpoint.json").exists(),
-                                   progress=progress, command=command)
-            grn = record["runs"]
-            for kind, src, _ in baselines:
-                for r in src:
-                    per_seed.append({"obstacles": n, "type": kind, "seed": r["seed"],
-                                     "train_score": r["train_score"], "test_score": r["test_score"]})
-            for r in grn:
-                per_seed.append({"obstacles": n, "type": "GRN", "seed": r["env_seed"],
-                                 "train_score": r["train_score"], "test_score": r["test_score"]})
-            for kind, src, params in [*baselines, ("GRN", grn, None)]:
-                train = [r["train_score"] for r in src]
-                test = [r["test_score"] for r in src]
-                p = PAPER.get((n, kind), (None,) * 4)  # the paper has no extended-grid row
-                rows.append({"obstacles": n, "type": kind, "n": len(src),
-                             "train_mean": float(np.mean(train)), "train_std": sample_std(train),
-                             "test_mean": float(np.mean(test)), "test_std": sample_std(test),
-                             "paper_train_mean": p[0], "paper_train_std": p[1],
-                             "paper_test_mean": p[2], "paper_test_std": p[3],
-                             "params": dict(zip(("alpha", "gamma", "lam"), params)) if params else "evolved GRN"})
-            for kind, src, _ in baselines:
-                for column in ("train_score", "test_score"):
-                    s = compare([r[column] for r in grn], [r[column] for r in src])
-                    stats.append({"obstacles": n, "column": column, "against": kind, **s})
-            curves[n] = _curves(evo_dir, budget.runs)
-            best_run = min(grn, key=lambda r: r["best_fitness"])
-            genome = Genome.from_json(evo_dir / best_run["genome"])
-            task = CoverageTask(world, cfg, best_run["env_seed"])
-            log = train_with_genome(task, genome, record_params=True).params_log
-            fig8[n] = {"run": best_run["run"], "env_seed": best_run["env_seed"],
-                       "params_log": log[:FIG8_EPISODES]}
-            portable[n] = _portable_genome(specs[n], evo_dir, grn, pool, budget, seed)
-            write_atomic(out / f"best_obstacles{n}.json", genome_text(portable[n]))
-            heldout.extend(_held_out(world, cfg, [(k, t) for k, _, t in baselines], evo_dir, grn, pool, n))
-    wall = time.perf_counter() - t0
 
-    for n in SETTINGS:
-        per_seed_figure([r for r in per_seed if r["obstacles"] == n], n,
-                        out / f"fig{6 if n == 0 else 7}_per_seed_obstacles{n}.png")
-        modulation_figure(fig8[n]["params_log"], n, fig8[n]["run"], out / f"fig8_modulation_obstacles{n}.png")
-    fitness_figure(curves, out / "fitness_generations.png")
 
-    scenarios = {str(n): scenarios_for(n, cfg.scenarios).describe() for n in SETTINGS}
-    meta = {"version": __version__, "seed": seed, "budget": budget.to_dict(), "baseline": baseline,
-            "train": cfg.to_dict(),
-            "scenarios": scenarios,
-            "strategy": strategy.to_dict(), "wall_s": wall, "workers": workers, "scheduler": scheduler,
-            "machine": machine_description(), "command": command}
+def _rows_of(rows: list[dict], triple: tuple) -> list[dict]:
+    return sorted((r for r in rows if (r["alpha"], r["gamma"], r["lam"]) == triple), key=lambda r: r["seed"])
+
+
+def _baselines(world: World, seeds, budget: Budget, cfg: TrainConfig, pool, progress: bool, out: Path,
+               baseline: str) -> list[tuple[str, list[dict], tuple]]:
+    """The RL rows: (kind, the best triple's per-seed rows, the triple), the paper grid's first."""
+    n = world.n_obstacles
+    sweep_rows = _rl_rows(world, seeds, budget, cfg, pool, progress, out / f"sweep_obstacles{n}.json")
+    triple = best_params(sweep_rows)
+    baselines = [("RL", _rows_of(sweep_rows, triple), triple)]
+    if baseline == "extended":
+        ext_budget = replace(budget, values=extended_values(budget.values))
+        ext_rows = _rl_rows(world, seeds, ext_budget, cfg, pool, progress, out / f"sweep_extended_obstacles{n}.json")
+        ext = best_params(ext_rows)
+        baselines.append(("RL_extended", _rows_of(ext_rows, ext), ext))
+    return baselines
+
+
+def _score_rows(n: int, baselines, grn: list[dict]) -> tuple[list[dict], list[dict], list[dict]]:
+    """One setting's per-seed scores, its Table II rows and the GRN-against-RL tests."""
+    per_seed, rows, stats = [], [], []
+    for kind, src, _ in baselines:
+        for r in src:
+            per_seed.append({"obstacles": n, "type": kind, "seed": r["seed"],
+                             "train_score": r["train_score"], "test_score": r["test_score"]})
+    for r in grn:
+        per_seed.append({"obstacles": n, "type": "GRN", "seed": r["env_seed"],
+                         "train_score": r["train_score"], "test_score": r["test_score"]})
+    for kind, src, params in [*baselines, ("GRN", grn, None)]:
+        train = [r["train_score"] for r in src]
+        test = [r["test_score"] for r in src]
+        p = PAPER.get((n, kind), (None,) * 4)  # the paper has no extended-grid row
+        rows.append({"obstacles": n, "type": kind, "n": len(src),
+                     "train_mean": float(np.mean(train)), "train_std": sample_std(train),
+                     "test_mean": float(np.mean(test)), "test_std": sample_std(test),
+                     "paper_train_mean": p[0], "paper_train_std": p[1],
+                     "paper_test_mean": p[2], "paper_test_std": p[3],
+                     "params": dict(zip(("alpha", "gamma", "lam"), params)) if params else "evolved GRN"})
+    for kind, src, _ in baselines:
+        for column in ("train_score", "test_score"):
+            s = compare([r[column] for r in grn], [r[column] for r in src])
+            stats.append({"obstacles": n, "column": column, "against": kind, **s})
+    return per_seed, rows, stats
+
+
+def _best_modulation(world: World, cfg: TrainConfig, evo_dir: Path, grn: list[dict]) -> tuple[Genome, dict]:
+    """The fittest run's genome and its alpha, gamma, lambda over the first episodes (Fig. 8)."""
+    best_run = min(grn, key=lambda r: r["best_fitness"])
+    genome = Genome.from_json(evo_dir / best_run["genome"])
+    log = train_with_genome(CoverageTask(world, cfg, best_run["env_seed"]), genome, record_params=True).params_log
+    return genome, {"run": best_run["run"], "env_seed": best_run["env_seed"], "params_log": log[:FIG8_EPISODES]}
+
+
+@dataclass
+class _Setting:
+    """Everything Table II computes for one obstacle setting."""
+
+    per_seed: list[dict]
+    rows: list[dict]
+    stats: list[dict]
+    curves: np.ndarray
+    fig8: dict
+    portable: dict
+    held_out: list[dict]
+
+
+def _run_setting(spec: EvolveSpec, budget: Budget, seed: int, cfg: TrainConfig, pool, progress: bool, out: Path,
+                 baseline: str, command) -> _Setting:
+    """One setting: the RL baselines, the evolution, the scores, Fig. 8's log, the portable genome, held-out."""
+    world, n = spec.world, spec.world.n_obstacles
+    baselines = _baselines(world, list(range(budget.runs)), budget, cfg, pool, progress, out, baseline)
+    evo_dir = out / f"evolve_obstacles{n}"
+    record = run_evolution(spec, evo_dir, pool, resume=(evo_dir / "checkpoint.json").exists(),
+                           progress=progress, command=command)
+    grn = record["runs"]
+    per_seed, rows, stats = _score_rows(n, baselines, grn)
+    curves = _curves(evo_dir, budget.runs)
+    genome, fig8 = _best_modulation(world, cfg, evo_dir, grn)
+    portable = _portable_genome(spec, evo_dir, grn, pool, budget, seed)
+    write_atomic(out / f"best_obstacles{n}.json", genome_text(portable))
+    held_out = _held_out(world, cfg, [(k, t) for k, _, t in baselines], evo_dir, grn, pool, n)
+    return _Setting(per_seed, rows, stats, curves, fig8, portable, held_out)
+
+
+def _write_figures(out: Path, settings: dict[int, _Setting]) -> None:
+    from neuromod.table2_plots import fitness_figure, modulation_figure, per_seed_figure
+
+    for n, st in settings.items():
+        per_seed_figure(st.per_seed, n, out / f"fig{6 if n == 0 else 7}_per_seed_obstacles{n}.png")
+        modulation_figure(st.fig8["params_log"], n, st.fig8["run"], out / f"fig8_modulation_obstacles{n}.png")
+    fitness_figure({n: st.curves for n, st in settings.items()}, out / "fitness_generations.png")
+
+
+def _write_tables(out: Path, meta: dict, settings: dict[int, _Setting]) -> tuple[list, list, str]:
+    """table2.csv, per_seed.csv, table2.md and table2.json; returns the rows, the tests and the markdown."""
+    rows = [r for st in settings.values() for r in st.rows]
+    stats = [s for st in settings.values() for s in st.stats]
+    per_seed = [r for st in settings.values() for r in st.per_seed]
+    heldout = [r for st in settings.values() for r in st.held_out]
     heldout_rows, heldout_stats = _summarise_held_out(heldout)
     markdown = _markdown(rows, stats, meta) + _markdown_held_out(heldout_rows, heldout_stats, meta)
     write_atomic(out / "table2.csv", _csv(rows))
@@ -211,9 +239,36 @@ def run_table2(out, budget: Budget = Budget(), seed: int = 0, workers: int | Non
     write_json(out / "table2.json", {**meta, "rows": rows, "stats": stats, "per_seed": per_seed,
                                      "held_out": {"offset": HELD_OUT_OFFSET, "rows": heldout_rows,
                                                   "stats": heldout_stats, "per_seed": heldout},
-                                     "fig8": {str(n): {"run": v["run"], "env_seed": v["env_seed"]}
-                                              for n, v in fig8.items()},
-                                     "portable": {str(n): g["meta"]["selection"] for n, g in portable.items()}})
+                                     "fig8": {str(n): {"run": st.fig8["run"], "env_seed": st.fig8["env_seed"]}
+                                              for n, st in settings.items()},
+                                     "portable": {str(n): st.portable["meta"]["selection"]
+                                                  for n, st in settings.items()}})
+    return rows, stats, markdown
+
+
+def run_table2(out, budget: Budget = Budget(), seed: int = 0, workers: int | None = None,
+               scheduler: str | None = None, progress: bool = True, command=None, baseline: str = "paper") -> dict:
+    """Table II; ``baseline="extended"`` adds an RL row whose triple is the best on the grid with 0 added."""
+    if baseline not in BASELINES:
+        raise InputError(f"must be one of {', '.join(BASELINES)}, got {baseline!r}", None, "--baseline")
+    out = Path(out)
+    cfg = TrainConfig()
+    strategy = StrategyParams(population=budget.population, generations=budget.generations).validate("budget")
+    specs = _specs(budget, seed, cfg, strategy)
+    _check_out(out, specs)
+    t0 = time.perf_counter()
+    out.mkdir(parents=True, exist_ok=True)
+    with executor(workers, scheduler) as pool:
+        settings = {n: _run_setting(specs[n], budget, seed, cfg, pool, progress, out, baseline, command)
+                    for n in SETTINGS}
+    wall = time.perf_counter() - t0
+    _write_figures(out, settings)
+    meta = {"version": __version__, "seed": seed, "budget": budget.to_dict(), "baseline": baseline,
+            "train": cfg.to_dict(),
+            "scenarios": {str(n): scenarios_for(n, cfg.scenarios).describe() for n in SETTINGS},
+            "strategy": strategy.to_dict(), "wall_s": wall, "workers": workers, "scheduler": scheduler,
+            "machine": machine_description(), "command": command}
+    rows, stats, markdown = _write_tables(out, meta, settings)
     return {"rows": rows, "stats": stats, "markdown": markdown, "wall_s": wall}
 
 
