@@ -194,9 +194,8 @@ class Prepared:
     grid_run: dict
 
 
-def prepare(room_path: str, spec: AgentSpec | None, episodes: int, steps: int, seed: int, learn_online: bool,
-            q_table=None) -> Prepared:
-    """Load the room, train the agent on its grid version and run it there (all deterministic in ``seed``)."""
+def room_setting(room_path: str):
+    """The room, its grid version and the start cell every run in it uses (the room's start, or the first free cell)."""
     from robotsim import RobotConfig, load_room
 
     room = load_room(room_path)
@@ -206,18 +205,58 @@ def prepare(room_path: str, spec: AgentSpec | None, episodes: int, steps: int, s
     start = room.cell_of(start_pose.x, start_pose.y)
     if grid_map.obstacles[start]:
         start = tuple(int(v) for v in np.argwhere(~grid_map.obstacles)[0])
+    return room, grid_map, start
+
+
+def train_on_grid(grid_map, spec: AgentSpec | None, episodes: int, steps: int, seed: int, q_table=None):
+    """(Q, training score, spec): a fresh agent trained on the grid, or ``q_table`` trained elsewhere (no score)."""
     if q_table is None:
         trained = train_agent(grid_map, TrainConfig(episodes=episodes, steps=steps), seed,
                               spec.params or (0.0, 0.0, 0.0), modulation=spec.modulation())
-        Q, train_score = trained.Q, trained.train_score
-    else:  # a Q-table trained elsewhere runs greedily-with-epsilon and frozen unless --learn-online
-        Q, train_score = q_table, None
-        spec = AgentSpec(params=(0.1, 0.9, 0.7)) if spec is None else spec
-    uniforms = np.random.default_rng(np.random.SeedSequence([seed, 0x7A5])).random((steps + 1, 2))
+        return trained.Q, trained.train_score, spec
+    # A Q-table trained elsewhere runs greedily-with-epsilon and frozen unless --learn-online.
+    return q_table, None, AgentSpec(params=(0.1, 0.9, 0.7)) if spec is None else spec
+
+
+def exploration_uniforms(seed: int, steps: int) -> np.ndarray:
+    """The two uniforms per step both worlds' rollouts share (exploration, tie-breaking)."""
+    return np.random.default_rng(np.random.SeedSequence([seed, 0x7A5])).random((steps + 1, 2))
+
+
+def prepare(room_path: str, spec: AgentSpec | None, episodes: int, steps: int, seed: int, learn_online: bool,
+            q_table=None) -> Prepared:
+    """Load the room, train the agent on its grid version and run it there (all deterministic in ``seed``)."""
+    room, grid_map, start = room_setting(room_path)
+    Q, train_score, spec = train_on_grid(grid_map, spec, episodes, steps, seed, q_table)
+    uniforms = exploration_uniforms(seed, steps)
     grid_env = GridCoverageEnv(grid_map, max_steps=steps)
     grid_run = run_agent(grid_env, SarsaAgent(Q, params=spec.params_source(), learn=learn_online),
                          steps, uniforms, start, seed)
     return Prepared(room, grid_map, start, spec, Q, train_score, uniforms, grid_run)
+
+
+def run_physics(run: Prepared, steps: int, seed: int, learn_online: bool, sensing_cfg: SensingConfig,
+                estimator: str, noise: str, robot_factory=None, video=None, kidnap_at: int | None = None) -> dict:
+    """The prepared agent in the physical room, from the same cell with the same uniforms as on the grid."""
+    phys_env = PhysicsCoverageEnv(run.room, noise=noise, sensing=sensing_cfg, estimator=estimator, max_steps=steps,
+                                  render_mode=None, robot_factory=robot_factory)
+    agent = SarsaAgent(run.Q, params=run.spec.params_source(), learn=learn_online)
+    if video is None:
+        return run_agent(phys_env, agent, steps, run.uniforms, run.start, seed, kidnap_at=kidnap_at)
+    with video.recording(phys_env) as (options, on_step):
+        return run_agent(phys_env, agent, steps, run.uniforms, run.start, seed, options=options, on_step=on_step,
+                         kidnap_at=kidnap_at)
+
+
+def _check_setting(sensing: str, noise: str, kidnap_at: int | None, steps: int) -> SensingConfig:
+    """Refuse a bad sensing mode, noise preset or kidnap step before any training."""
+    from robotsim import noise_preset
+
+    sensing_cfg = SensingConfig(mode=sensing).validate()
+    noise_preset(noise)
+    if kidnap_at is not None and not 0 <= kidnap_at < steps:
+        raise ValueError(f"--kidnap-at {kidnap_at} is outside the run's {steps} steps (0..{steps - 1})")
+    return sensing_cfg
 
 
 def transfer(room_path: str, spec: AgentSpec, episodes: int = 50, steps: int = 200, seed: int = 0,
@@ -231,53 +270,40 @@ def transfer(room_path: str, spec: AgentSpec, episodes: int = 50, steps: int = 2
     ``estimator``: how an honest robot localises ("mcl" or "odometry"); ``record``: write the
     physics run's sensor log there (robotsim.sensorlog format, with what ``replay`` needs in its meta).
     """
-    from robotsim import Pose, noise_preset
+    from robotsim import Pose
 
     t0 = time.perf_counter()
-    sensing_cfg = SensingConfig(mode=sensing).validate()
-    noise_preset(noise)  # an unknown preset fails here, before any training
-    if kidnap_at is not None and not 0 <= kidnap_at < steps:
-        raise ValueError(f"--kidnap-at {kidnap_at} is outside the run's {steps} steps (0..{steps - 1})")
+    sensing_cfg = _check_setting(sensing, noise, kidnap_at, steps)
     run = prepare(room_path, spec, episodes, steps, seed, learn_online, q_table)
-    room, grid_map, start, spec = run.room, run.grid_map, run.start, run.spec
+    agent = run.spec.describe() if q_table is None else {"type": "q_table"}
     factory = robot_factory
     if record is not None:
         meta = {"map": str(room_path), "seed": seed, "noise": noise, "sensing": sensing, "estimator": estimator,
-                "episodes": episodes, "steps": steps, "learn_online": learn_online,
-                "agent": spec.describe() if q_table is None else {"type": "q_table"}}
+                "episodes": episodes, "steps": steps, "learn_online": learn_online, "agent": agent}
         factory = recording_factory(record, meta, robot_factory)
-    phys_env = PhysicsCoverageEnv(room, noise=noise, sensing=sensing_cfg, estimator=estimator, max_steps=steps,
-                                  render_mode=None, robot_factory=factory)
-    phys_agent = SarsaAgent(run.Q, params=spec.params_source(), learn=learn_online)
-    if video is None:
-        phys_run = run_agent(phys_env, phys_agent, steps, run.uniforms, start, seed, kidnap_at=kidnap_at)
-    else:
-        with video.recording(phys_env) as (options, on_step):
-            phys_run = run_agent(phys_env, phys_agent, steps, run.uniforms, start, seed, options=options,
-                                 on_step=on_step, kidnap_at=kidnap_at)
+    phys_run = run_physics(run, steps, seed, learn_online, sensing_cfg, estimator, noise, factory, video, kidnap_at)
     if record is not None:
         for rec in factory.recorders:
             rec.close()
-    stats = primitive_stats(phys_run["primitives"], grid_map.obstacles)
     physics_time = float(phys_run["info"]["time_s"])
-    x, y = room.cell_center(*start)
+    x, y = run.room.cell_center(*run.start)
     hardware = "lidar" if sensing == "oracle" else sensing
-    ctrl = run_controllers(room, controllers, physics_time, seed, noise, Pose(x, y, 0.0),
-                           grid_map.obstacles, sensing_cfg.dirty_threshold, hardware) if controllers else {}
+    ctrl = run_controllers(run.room, controllers, physics_time, seed, noise, Pose(x, y, 0.0), run.grid_map.obstacles,
+                           sensing_cfg.dirty_threshold, hardware) if controllers else {}
     grid_cov, phys_cov = run.grid_run["coverage"], phys_run["coverage"]
     return {
         "map": str(room_path), "seed": seed, "noise": noise, "sensing": sensing,
         "estimator": "oracle" if sensing == "oracle" else estimator,
         "learn_online": learn_online, "episodes": episodes, "steps": steps,
-        "agent": spec.describe() if q_table is None else {"type": "q_table"}, "start_cell": list(start),
-        "grid_obstacles": ["".join("#" if o else "." for o in row) for row in grid_map.obstacles],
+        "agent": agent, "start_cell": list(run.start),
+        "grid_obstacles": ["".join("#" if o else "." for o in row) for row in run.grid_map.obstacles],
         "train_score": run.train_score,
         "grid": {"coverage": grid_cov, "curve": run.grid_run["curve"], "reward": run.grid_run["reward"]},
         "physics": {"coverage": phys_cov, "curve": phys_run["curve"], "reward": phys_run["reward"],
                     "floor_coverage": float(phys_run["info"]["floor_coverage"]), "time_s": physics_time,
                     "params": phys_run["params"]},
         "transfer_ratio": phys_cov / grid_cov if grid_cov > 0 else None,
-        **stats,
+        **primitive_stats(phys_run["primitives"], run.grid_map.obstacles),
         "recoveries": int(phys_run["info"]["recoveries"]),
         "localiser_updates": int(phys_run["info"]["localiser_updates"]),
         "kidnap": kidnap_stats(phys_run["kidnap"], phys_run["primitives"]),
