@@ -38,7 +38,7 @@ from neuromod import __version__
 from neuromod.errors import InputError
 from neuromod.evolution import CoverageTask, task_episodes, train_with_genome
 from neuromod.evolve_run import GENERALIST_ENV_SEEDS, GENERALIST_SELECTION_SEEDS
-from neuromod.grn import Genome
+from neuromod.grn import N_MODULATED, Genome
 from neuromod.io import write_atomic, write_json
 from neuromod.parallel import run_ordered
 from neuromod.sarsa import N_INPUT_STATES
@@ -99,26 +99,26 @@ def default_settings(obstacles=DEFAULT_OBSTACLES, rooms=("torus", "walled"), pla
 # ---------------------------------------------------------------- the ablated parameter sources
 
 def exact_mean(x: np.ndarray) -> np.ndarray:
-    """Column means of x (n, 3), shifted by the first row so that a constant column's mean is that constant.
+    """Column means of x (n, N_MODULATED), shifted by the first row so that a constant column's mean is that constant.
 
     A plain mean of n copies of v can miss v by an ulp; the frozen ablation of
     a GRN whose outputs never change must be that GRN exactly.
     """
-    x = np.asarray(x, dtype=np.float64).reshape(-1, 3)
+    x = np.asarray(x, dtype=np.float64).reshape(-1, N_MODULATED)
     return x[0] + np.mean(x - x[0], axis=0)
 
 
 @dataclass
 class Ablated:
     mean: np.ndarray  # (3,) frozen alpha, gamma, lambda
-    table: np.ndarray  # (N_INPUT_STATES, 3) mean per GRN input state
-    shuffled: np.ndarray  # (E, T, 3) the run's parameters permuted in time
+    table: np.ndarray  # (N_INPUT_STATES, N_MODULATED) mean per GRN input state
+    shuffled: np.ndarray  # (E, T, N_MODULATED) the run's parameters permuted in time
 
 
 def ablate(params_log: np.ndarray, inputs_log: np.ndarray, rng: np.random.Generator) -> Ablated:
     """The three ablations of one dynamic run's parameter trace."""
     log = np.asarray(params_log, dtype=np.float64)
-    flat = log.reshape(-1, 3)
+    flat = log.reshape(-1, N_MODULATED)
     states = np.asarray(inputs_log).reshape(-1)
     mean = exact_mean(flat)
     table = np.tile(mean, (N_INPUT_STATES, 1))

@@ -28,6 +28,7 @@ from neuromod.grn import (
     DELTA_RANGE,
     GRN,
     N_INPUTS,
+    N_MODULATED,
     N_OUTPUTS,
     REGULATORY,
     STEPS_PER_ACTION,
@@ -337,7 +338,7 @@ class StabilityFilter:
     episodes: int = 1
 
     def passes(self, params_log: np.ndarray) -> bool:
-        x = np.asarray(params_log).reshape(-1, 3)
+        x = np.asarray(params_log).reshape(-1, N_MODULATED)
         mean, std = x.mean(axis=0), x.std(axis=0)
         ok = (std < self.max_std) & (np.abs(mean - np.array(self.targets)) <= self.tolerance)
         return int(ok.sum()) >= self.needed

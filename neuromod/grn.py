@@ -32,14 +32,20 @@ from numba import njit
 from neuromod.errors import InputError
 
 N_INPUTS = 3
-N_OUTPUTS = 4
 TAG_SIZE = 32  # p in eq. (4): tags are integers in [0, TAG_SIZE)
 BETA_RANGE = (0.5, 2.0)
 DELTA_RANGE = (0.5, 2.0)
 INPUT, OUTPUT, REGULATORY = "input", "output", "regulatory"
 TYPES = (INPUT, OUTPUT, REGULATORY)
 INPUT_NAMES = ("reward", "dirt_fraction", "obstacle_fraction")
-OUTPUT_NAMES = ("alpha", "gamma", "lambda", "threshold")
+# The GRN's output table: the agent parameters it sets, in output order, then the
+# threshold protein each is measured against (C / (C + C_threshold)). Everything
+# that holds one value per modulated parameter is sized from it.
+MODULATED = ("alpha", "gamma", "lambda")
+N_MODULATED = len(MODULATED)
+OUTPUT_NAMES = (*MODULATED, "threshold")
+N_OUTPUTS = len(OUTPUT_NAMES)
+THRESHOLD_OUTPUT = N_MODULATED
 WARMUP_STEPS = 50  # the paper: "run with no inputs for 50 steps" before use
 STEPS_PER_ACTION = 5  # Table I: GRN steps before every action
 
@@ -90,9 +96,9 @@ def _grn_steps(W, conc, n_inputs, inputs, delta, n_steps, scratch):
 
 @njit(cache=True)
 def _grn_outputs(conc, first_output, params):
-    """alpha, gamma, lambda = C / (C + C_threshold) into ``params`` (0 when both are 0)."""
-    threshold = conc[first_output + 3]
-    for i in range(3):
+    """The modulated parameters C / (C + C_threshold) into ``params`` (0 when both are 0)."""
+    threshold = conc[first_output + THRESHOLD_OUTPUT]
+    for i in range(N_MODULATED):
         c = conc[first_output + i]
         denom = c + threshold
         params[i] = c / denom if denom > 0.0 else 0.0
@@ -292,7 +298,7 @@ class GRN:
         self.n = genome.size
         self._conc = np.empty(self.n)
         self._scratch = np.empty(self.n)
-        self._params = np.zeros(3)
+        self._params = np.zeros(N_MODULATED)
         self.reset()
 
     def reset(self) -> None:
@@ -323,7 +329,7 @@ class GRN:
     def outputs(self) -> tuple[float, float, float]:
         """(alpha, gamma, lambda) = C / (C + C_threshold) of the first three outputs."""
         _grn_outputs(self._conc, N_INPUTS, self._params)
-        return float(self._params[0]), float(self._params[1]), float(self._params[2])
+        return tuple(float(v) for v in self._params)
 
 
 class ReferenceGRN:
@@ -383,9 +389,9 @@ class ReferenceGRN:
         return np.array(self.c)
 
     def outputs(self) -> tuple[float, float, float]:
-        thr = self.c[N_INPUTS + 3]
+        thr = self.c[N_INPUTS + THRESHOLD_OUTPUT]
         out = []
-        for i in range(3):
+        for i in range(N_MODULATED):
             c = self.c[N_INPUTS + i]
             out.append(c / (c + thr) if c + thr > 0.0 else 0.0)
         return tuple(out)

@@ -25,7 +25,7 @@ from numba import njit
 
 from basekit.cells import CLEAN, DIRTY, OBSTRUCTED
 from neuromod.grid import MOVES, N_ACTIONS, VIEW_LEN, cell_at, encode_view, read_view
-from neuromod.grn import _grn_outputs, _grn_steps
+from neuromod.grn import N_INPUTS, N_MODULATED, _grn_outputs, _grn_steps
 
 MODE_FIXED, MODE_GRN, MODE_SEQUENCE, MODE_TABLE = 0, 1, 2, 3
 # The GRN's input state: reward (0 or 1) x dirty cells (0-8) x obstructed cells (0-8) of the view.
@@ -106,7 +106,7 @@ def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc
     the reward and view that step t produced; MODE_SEQUENCE param_seq[ep, t];
     MODE_TABLE param_table[input state of that reward and view].
     trace_floor > 0 drops traces below it (0: exact). Writes cleaned (E,)
-    and, when log_params, params_log (E, T, 3) and inputs_log (E, T), the
+    and, when log_params, params_log (E, T, N_MODULATED) and inputs_log (E, T), the
     input state each step's parameters were set from.
     """
     use_grn = mode == MODE_GRN
@@ -119,7 +119,7 @@ def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc
     trace_pos = np.full(Qf.shape[0], -1, dtype=np.int64)
     act_idx = np.empty(n_steps + 1, dtype=np.int64)
     act_e = np.empty(n_steps + 1, dtype=np.float64)
-    inputs = np.zeros(3, dtype=np.float64)
+    inputs = np.zeros(N_INPUTS, dtype=np.float64)
     params = fixed.copy()
     scratch = np.empty(conc.shape[0], dtype=np.float64)
     first_output = n_inputs
@@ -166,20 +166,19 @@ def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc
                 _grn_steps(W, conc, n_inputs, inputs, delta, grn_steps, scratch)
                 _grn_outputs(conc, first_output, params)
             elif mode == MODE_SEQUENCE:
-                for i in range(3):
+                for i in range(N_MODULATED):
                     params[i] = param_seq[ep, t, i]
             elif mode == MODE_TABLE:
                 row_p = _input_state(view, reward)
-                for i in range(3):
+                for i in range(N_MODULATED):
                     params[i] = param_table[row_p, i]
             a2 = _choose(Qf, s2, rand[ep, t + 1, 0], rand[ep, t + 1, 1], epsilon)
             alpha = params[0]
             gamma = params[1]
             decay = gamma * params[2]
             if log_params:
-                params_log[ep, t, 0] = alpha
-                params_log[ep, t, 1] = gamma
-                params_log[ep, t, 2] = params[2]
+                for i in range(N_MODULATED):
+                    params_log[ep, t, i] = params[i]
                 inputs_log[ep, t] = _input_state(view, reward)
             k = s * N_ACTIONS + a
             td = reward + gamma * Qf[s2 * N_ACTIONS + a2] - Qf[k]

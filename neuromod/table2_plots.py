@@ -14,6 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 import numpy as np  # noqa: E402
 
+from neuromod.grn import N_MODULATED  # noqa: E402
 from neuromod.io import write_atomic  # noqa: E402
 
 
@@ -49,7 +50,7 @@ def per_seed_figure(rows: list[dict], n_obstacles: int, path: Path) -> None:
 
 def modulation_figure(params_log: np.ndarray, n_obstacles: int, run: int, path: Path) -> None:
     """alpha, gamma, lambda at every step of the first episodes (Fig. 8)."""
-    log = np.asarray(params_log).reshape(-1, 3)
+    log = np.asarray(params_log).reshape(-1, N_MODULATED)
     steps_per_episode = np.asarray(params_log).shape[1]
     fig, ax = plt.subplots(figsize=(10, 3.5))
     window = 20  # the raw values switch step by step; the moving average shows the trend

@@ -14,7 +14,7 @@ import numpy as np
 
 from neuromod.errors import InputError
 from neuromod.grid import N_ACTIONS, N_STATES
-from neuromod.grn import STEPS_PER_ACTION
+from neuromod.grn import N_MODULATED, STEPS_PER_ACTION
 from neuromod.maps import SIZE, GridMap, reachable
 from neuromod.sarsa import MODE_FIXED, MODE_GRN, MODE_SEQUENCE, MODE_TABLE, N_INPUT_STATES, _train
 
@@ -102,7 +102,7 @@ class TrainResult:
     Q: np.ndarray  # (6561, 4) learned action values
     cleaned: np.ndarray  # (E,) dirt cleaned per episode
     present: np.ndarray  # (E,) dirt in the denominator per episode
-    params_log: np.ndarray | None = field(default=None, repr=False)  # (E, T, 3) alpha, gamma, lambda
+    params_log: np.ndarray | None = field(default=None, repr=False)  # (E, T, N_MODULATED) alpha, gamma, lambda
     inputs_log: np.ndarray | None = field(default=None, repr=False)  # (E, T) GRN input state of each step
 
     @property
@@ -158,8 +158,8 @@ def train_agent(grid_map: GridMap, cfg: TrainConfig, seed: int, params=(0.5, 0.5
 
     ``params`` is a fixed (alpha, gamma, lambda); with ``modulation`` the GRN
     sets them before every action instead, its state carrying across episodes
-    (``modulation.conc`` is copied, not changed). ``param_seq`` (E, T, 3)
-    gives the parameters of every step; ``param_table`` (N_INPUT_STATES, 3)
+    (``modulation.conc`` is copied, not changed). ``param_seq`` (E, T, N_MODULATED)
+    gives the parameters of every step; ``param_table`` (N_INPUT_STATES, N_MODULATED)
     gives them per GRN input state (``neuromod.sarsa.input_state_of``).
     At most one of the three is given.
     """
@@ -169,12 +169,12 @@ def train_agent(grid_map: GridMap, cfg: TrainConfig, seed: int, params=(0.5, 0.5
     eps = episodes if episodes is not None else draw_episodes(grid_map, cfg, seed)
     Q = np.full((N_STATES, N_ACTIONS), float(cfg.q_init))
     cleaned = np.zeros(cfg.episodes, dtype=np.int64)
-    log = np.zeros((cfg.episodes, cfg.steps, 3) if record_params else (1, 1, 3))
+    log = np.zeros((cfg.episodes, cfg.steps, N_MODULATED) if record_params else (1, 1, N_MODULATED))
     inputs_log = np.zeros((cfg.episodes, cfg.steps) if record_params else (1, 1), dtype=np.int64)
-    seq = np.zeros((1, 1, 3)) if param_seq is None else _param_array(param_seq, (cfg.episodes, cfg.steps, 3),
-                                                                     "param_seq")
-    table = np.zeros((1, 3)) if param_table is None else _param_array(param_table, (N_INPUT_STATES, 3),
-                                                                      "param_table")
+    seq = np.zeros((1, 1, N_MODULATED)) if param_seq is None else _param_array(
+        param_seq, (cfg.episodes, cfg.steps, N_MODULATED), "param_seq")
+    table = np.zeros((1, N_MODULATED)) if param_table is None else _param_array(
+        param_table, (N_INPUT_STATES, N_MODULATED), "param_table")
     mode = (MODE_GRN if modulation is not None else MODE_SEQUENCE if param_seq is not None
             else MODE_TABLE if param_table is not None else MODE_FIXED)
     if modulation is None:
