@@ -16,6 +16,7 @@ import numpy as np
 
 from basekit.cells import DIRTY, OBSTRUCTED
 from neuromod.grid import N_ACTIONS, N_STATES, decode_state
+from neuromod.grn import N_MODULATED
 
 ParamSource = Callable[[Sequence[float]], Sequence[float]]
 
@@ -83,7 +84,7 @@ class SarsaAgent:
         self.epsilon = float(epsilon)
         self.params = params if params is not None else FixedParams(0.1, 0.9, 0.7)
         self.learn = learn
-        self.values = getattr(self.params, "values", (0.0, 0.0, 0.0))
+        self.values = getattr(self.params, "values", (0.0,) * N_MODULATED)
         self.traces: dict[tuple[int, int], float] = {}
 
     @property

@@ -16,6 +16,7 @@ from collections.abc import Callable
 from basekit.cells import CLEAN, DIRTY, MOVES, OBSTRUCTED
 from neuromod.agent import FixedParams, SarsaAgent
 from neuromod.grid import VIEW_LEN, VIEW_OFFSETS
+from neuromod.grn import N_MODULATED
 from neuromod.sarsa import input_state_of
 
 
@@ -34,7 +35,7 @@ class SequenceParams:
         per_episode = len(self.seq[0]) + 1
         ep, t = divmod(self.calls, per_episode)
         self.calls += 1
-        return self.seq[ep][t - 1] if t > 0 else (0.0, 0.0, 0.0)
+        return self.seq[ep][t - 1] if t > 0 else (0.0,) * N_MODULATED
 
 
 class TableParams:
