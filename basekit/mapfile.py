@@ -219,11 +219,3 @@ def parse_map(data: Any, source: str) -> MapFile:
     return MapFile(source=source, name=name, wrap=wrap, cell_size=cell_size, grid=grid, obstacles=obstacles,
                    start=start)
 
-
-def load_map_file(path: str | os.PathLike) -> MapFile:
-    """Read and validate a map file of this schema (a ROS map is refused: it is another format)."""
-    path = os.fspath(path)
-    data = read_yaml_mapping(path)
-    if is_ros_map(data):
-        raise InputError("a ROS map_server map, not a grid map file (docs/MAPS.md)", path, "image")
-    return parse_map(data, path)

@@ -40,11 +40,15 @@ def empty_map(wrap: bool, name: str = "empty") -> GridMap:
     return GridMap(np.zeros((SIZE, SIZE), dtype=bool), wrap, name)
 
 
+def _refusal(what: str, source: str) -> str:
+    return f"{what}; to train on this room's rasterised grid run `{RASTERISING_COMMAND} {source}`"
+
+
 def grid_map_of(spec: mapfile.MapFile) -> GridMap:
     """The grid model of a parsed map file; refuses a room with continuous obstacle shapes."""
     if spec.obstacles:
-        raise InputError(f"continuous shapes the {SIZE}x{SIZE} grid cannot represent; to train on this room's "
-                         f"rasterised grid run `{RASTERISING_COMMAND} {spec.source}`", spec.source, "obstacles")
+        raise InputError(_refusal(f"continuous shapes the {SIZE}x{SIZE} grid cannot represent", spec.source),
+                         spec.source, "obstacles")
     mask = spec.obstacle_mask
     if mask.all():
         raise InputError("has no free cell", spec.source, "grid")
@@ -53,7 +57,11 @@ def grid_map_of(spec: mapfile.MapFile) -> GridMap:
 
 def load_map(path: str | Path) -> GridMap:
     """Read a map YAML file; every problem becomes an InputError naming the file and field."""
-    return grid_map_of(mapfile.load_map_file(path))
+    path = str(path)
+    data = mapfile.read_yaml_mapping(path)
+    if mapfile.is_ros_map(data):
+        raise InputError(_refusal("a ROS occupancy map, which the grid model does not read", path), path, "image")
+    return grid_map_of(mapfile.parse_map(data, path))
 
 
 def random_map(n_obstacles: int, map_seed: int, wrap: bool = True, placement: str = "uniform") -> GridMap:

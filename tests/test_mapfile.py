@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 from basekit.errors import InputError
-from basekit.mapfile import CircleSpec, PolygonSpec, RectSpec, load_map_file, parse_map
+from basekit.mapfile import CircleSpec, PolygonSpec, RectSpec, parse_map, read_yaml_mapping
 from neuromod.cli import main as neuromod_main
 from neuromod.maps import load_map
 from robotsim.room import load_room
 
 FREE = ["." * 10] * 10
-SHIPPED = [p for p in sorted(glob.glob("assets/maps/*.yaml")) if not load_map_file(p).obstacles]
+SHIPPED = [p for p in sorted(glob.glob("assets/maps/*.yaml")) if not parse_map(read_yaml_mapping(p), p).obstacles]
 
 
 @pytest.mark.parametrize("path", SHIPPED)
@@ -66,6 +66,12 @@ def test_both_loaders_give_the_one_parsers_error(tmp_path, data, field):
             loader(path)
         messages.append(str(err.value))
     assert messages[0] == messages[1] and messages[0].startswith(f"{path}: {field}")
+
+
+def test_neuromod_refuses_a_ros_map_naming_the_command_that_reads_it():
+    with pytest.raises(InputError) as err:
+        load_map("assets/maps/ros/room.yaml")
+    assert err.value.field == "image" and "transfer --map assets/maps/ros/room.yaml" in str(err.value)
 
 
 def test_the_record_holds_shapes_in_metres_and_radians():
