@@ -17,7 +17,6 @@ from basekit import mapfile
 from basekit.cells import GRID_SIZE, MOVES
 from neuromod.errors import InputError
 
-SIZE = GRID_SIZE
 RASTERISING_COMMAND = "python -m robotsim transfer --map"
 """The command that trains on a room's rasterised grid (named when a map with shapes is refused)."""
 
@@ -32,12 +31,12 @@ class GridMap:
 
     @property
     def n_free(self) -> int:
-        return int(SIZE * SIZE - self.obstacles.sum())
+        return int(GRID_SIZE * GRID_SIZE - self.obstacles.sum())
 
 
 def empty_map(wrap: bool, name: str = "empty") -> GridMap:
     """The grid with no obstacle."""
-    return GridMap(np.zeros((SIZE, SIZE), dtype=bool), wrap, name)
+    return GridMap(np.zeros((GRID_SIZE, GRID_SIZE), dtype=bool), wrap, name)
 
 
 def _refusal(what: str, source: str) -> str:
@@ -47,7 +46,7 @@ def _refusal(what: str, source: str) -> str:
 def grid_map_of(spec: mapfile.MapFile) -> GridMap:
     """The grid model of a parsed map file; refuses a room with continuous obstacle shapes."""
     if spec.obstacles:
-        raise InputError(_refusal(f"continuous shapes the {SIZE}x{SIZE} grid cannot represent", spec.source),
+        raise InputError(_refusal(f"continuous shapes the {GRID_SIZE}x{GRID_SIZE} grid cannot represent", spec.source),
                          spec.source, "obstacles")
     mask = spec.obstacle_mask
     if mask.all():
@@ -71,15 +70,15 @@ def random_map(n_obstacles: int, map_seed: int, wrap: bool = True, placement: st
     does not rule it out); "connected" redraws until all free cells are
     mutually reachable.
     """
-    if not 0 <= n_obstacles < SIZE * SIZE:
-        raise InputError(f"must be in [0, {SIZE * SIZE - 1}], got {n_obstacles}", None, "--obstacles")
+    if not 0 <= n_obstacles < GRID_SIZE * GRID_SIZE:
+        raise InputError(f"must be in [0, {GRID_SIZE * GRID_SIZE - 1}], got {n_obstacles}", None, "--obstacles")
     if placement not in ("uniform", "connected"):
         raise InputError(f"must be uniform or connected, got {placement!r}", None, "placement")
     rng = np.random.default_rng(np.random.SeedSequence([0x4D4150, map_seed]))
     for _ in range(10_000):
-        mask = np.zeros(SIZE * SIZE, dtype=bool)
-        mask[rng.choice(SIZE * SIZE, size=n_obstacles, replace=False)] = True
-        mask = mask.reshape(SIZE, SIZE)
+        mask = np.zeros(GRID_SIZE * GRID_SIZE, dtype=bool)
+        mask[rng.choice(GRID_SIZE * GRID_SIZE, size=n_obstacles, replace=False)] = True
+        mask = mask.reshape(GRID_SIZE, GRID_SIZE)
         if placement == "uniform" or _all_free_connected(mask, wrap):
             return GridMap(obstacles=mask, wrap=wrap, name=f"random{n_obstacles}_seed{map_seed}")
     raise InputError("could not draw a connected map", None, "placement")
@@ -95,9 +94,9 @@ def reachable(obstacles: np.ndarray, wrap: bool, start: tuple[int, int]) -> np.n
         for dr, dc in MOVES:
             nr, nc = r + dr, c + dc
             if wrap:
-                nr %= SIZE
-                nc %= SIZE
-            elif not (0 <= nr < SIZE and 0 <= nc < SIZE):
+                nr %= GRID_SIZE
+                nc %= GRID_SIZE
+            elif not (0 <= nr < GRID_SIZE and 0 <= nc < GRID_SIZE):
                 continue
             if not obstacles[nr, nc] and not seen[nr, nc]:
                 seen[nr, nc] = True

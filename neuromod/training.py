@@ -12,10 +12,11 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from basekit.cells import GRID_SIZE
 from neuromod.errors import InputError
 from neuromod.grid import N_ACTIONS, N_STATES
 from neuromod.grn import N_MODULATED, STEPS_PER_ACTION
-from neuromod.maps import SIZE, GridMap, reachable
+from neuromod.maps import GridMap, reachable
 from neuromod.sarsa import MODE_FIXED, MODE_GRN, MODE_SEQUENCE, MODE_TABLE, N_INPUT_STATES, _train
 
 STARTS = ("random", "fixed")
@@ -76,7 +77,7 @@ def draw_episodes(grid_map: GridMap, cfg: TrainConfig, seed: int) -> Episodes:
     rng = np.random.default_rng(np.random.SeedSequence(seed))
     free = np.argwhere(~grid_map.obstacles)
     fixed_start = free[rng.integers(len(free))]
-    dirt = (rng.random((cfg.episodes, SIZE, SIZE)) < cfg.dirt_density) & ~grid_map.obstacles
+    dirt = (rng.random((cfg.episodes, GRID_SIZE, GRID_SIZE)) < cfg.dirt_density) & ~grid_map.obstacles
     if cfg.start == "random":
         starts = free[rng.integers(len(free), size=cfg.episodes)]
     else:
