@@ -21,7 +21,7 @@ from basekit.cells import GRID_SIZE
 from robotsim.errors import RoomError
 from robotsim.shapes import Circle, Rect, Shape, make_polygon
 
-N_CELLS = GRID_SIZE
+N_CELLS = GRID_SIZE  # cells per side of every room: the grid size basekit.cells owns
 WALL_THICKNESS = 0.2
 
 # Collision types and filter categories shared by room and robot.
