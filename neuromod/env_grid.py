@@ -8,7 +8,7 @@ from gymnasium import spaces
 
 from basekit.cells import CLEAN, DIRTY, GRID_SIZE, OBSTRUCTED
 from neuromod.grid import MOVES, N_ACTIONS, N_STATES, cell_at, state_index
-from neuromod.maps import GridMap, empty_map, load_map
+from neuromod.maps import GridMap, as_grid_map
 
 COLOURS = {CLEAN: (235, 235, 235), DIRTY: (150, 110, 60), OBSTRUCTED: (40, 40, 40)}
 
@@ -42,10 +42,7 @@ class GridCoverageEnv(gym.Env):
 
     def __init__(self, grid_map: GridMap | str | None = None, dirt_density: float = 1.0,
                  max_steps: int = 200, render_mode: str | None = None, cell_pixels: int = 32):
-        if grid_map is None:
-            grid_map = empty_map(wrap=False, name="empty_room")
-        elif not isinstance(grid_map, GridMap):
-            grid_map = load_map(grid_map)
+        grid_map = as_grid_map(grid_map)
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.grid_map = grid_map

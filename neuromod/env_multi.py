@@ -10,7 +10,7 @@ from pettingzoo import ParallelEnv
 from basekit.cells import CLEAN, DIRTY, OBSTRUCTED
 from neuromod.env_grid import COLOURS
 from neuromod.grid import N_ACTIONS, N_STATES
-from neuromod.maps import GridMap, empty_map, load_map
+from neuromod.maps import GridMap, as_grid_map
 from neuromod.multi_grid import MAX_ROBOTS, MultiGrid, distinct_starts
 
 ROBOT_COLOURS = ((30, 90, 220), (220, 60, 40), (40, 160, 60), (200, 140, 0))
@@ -38,10 +38,7 @@ class MultiGridCoverageEnv(ParallelEnv):
                  max_steps: int = 200, render_mode: str | None = None, cell_pixels: int = 32):
         if not 1 <= int(n_robots) <= MAX_ROBOTS:
             raise ValueError(f"n_robots must be 1 to {MAX_ROBOTS}, got {n_robots}")
-        if grid_map is None:
-            grid_map = empty_map(wrap=False, name="empty_room")
-        elif not isinstance(grid_map, GridMap):
-            grid_map = load_map(grid_map)
+        grid_map = as_grid_map(grid_map)
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.grid_map = grid_map

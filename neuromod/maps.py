@@ -63,6 +63,13 @@ def load_map(path: str | Path) -> GridMap:
     return grid_map_of(mapfile.parse_map(data, path))
 
 
+def as_grid_map(grid_map: GridMap | str | Path | None) -> GridMap:
+    """A map as the environments take it: None is the empty walled room, a path is loaded."""
+    if grid_map is None:
+        return empty_map(wrap=False, name="empty_room")
+    return grid_map if isinstance(grid_map, GridMap) else load_map(grid_map)
+
+
 def random_map(n_obstacles: int, map_seed: int, wrap: bool = True, placement: str = "uniform") -> GridMap:
     """Place ``n_obstacles`` obstacle cells uniformly at random from ``map_seed``.
 
