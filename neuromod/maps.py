@@ -15,9 +15,9 @@ import numpy as np
 
 from basekit import mapfile
 from basekit.cells import GRID_SIZE, MOVES
-from neuromod.errors import InputError
+from basekit.errors import InputError
 
-RASTERISING_COMMAND = "python -m robotsim transfer --map"
+RASTERISING_COMMAND = "python -m discretizer transfer --map"
 """The command that trains on a room's rasterised grid (named when a map with shapes is refused)."""
 
 

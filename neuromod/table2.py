@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import mannwhitneyu
 
+from basekit.errors import InputError
 from neuromod import __version__
-from neuromod.errors import InputError
 from neuromod.evolution import CoverageTask, StrategyParams, cross_train_scores, train_with_genome
 from neuromod.evolve_run import EvolveSpec, check_resumable, run_evolution
 from neuromod.grn import Genome, genome_text
@@ -263,11 +263,11 @@ def run_table2(out, budget: Budget = Budget(), seed: int = 0, workers: int | Non
                     for n in SETTINGS}
     wall = time.perf_counter() - t0
     _write_figures(out, settings)
-    meta = {"version": __version__, "seed": seed, "budget": budget.to_dict(), "baseline": baseline,
-            "train": cfg.to_dict(),
-            "scenarios": {str(n): scenarios_for(n, cfg.scenarios).describe() for n in SETTINGS},
-            "strategy": strategy.to_dict(), "wall_s": wall, "workers": workers, "scheduler": scheduler,
-            "machine": machine_description(), "command": command}
+    scenarios = {str(n): scenarios_for(n, cfg.scenarios).describe() for n in SETTINGS}
+    meta = {"version": __version__, "command": command, "config": cfg.to_dict(), "seed": seed, "wall_s": wall,
+            "budget": budget.to_dict(), "baseline": baseline, "scenarios": scenarios,
+            "strategy": strategy.to_dict(), "workers": workers, "scheduler": scheduler,
+            "machine": machine_description()}
     rows, stats, markdown = _write_tables(out, meta, settings)
     return {"rows": rows, "stats": stats, "markdown": markdown, "wall_s": wall}
 

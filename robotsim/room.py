@@ -18,7 +18,7 @@ import pymunk
 
 from basekit import mapfile
 from basekit.cells import GRID_SIZE
-from robotsim.errors import RoomError
+from basekit.errors import InputError
 from robotsim.shapes import Circle, Rect, Shape, make_polygon
 
 N_CELLS = GRID_SIZE  # cells per side of every room: the grid size basekit.cells owns
@@ -168,7 +168,7 @@ class Room:
             x, y = self.cell_center(r, c)
             if self.point_clear(x, y, radius + 0.01):
                 return Pose(x, y, 0.0)
-        raise RoomError("no cell centre has room for the robot; give a start pose", self.source, "start")
+        raise InputError("no cell centre has room for the robot; give a start pose", self.source, "start")
 
 
 # --------------------------------------------------------------------------- loading
@@ -193,7 +193,7 @@ def check_inside(room: Room, fields: list[str]) -> None:
     for shape, fld in zip(room.shapes, fields):
         x0, y0, x1, y1 = shape.bounds()
         if x0 < -tol or y0 < -tol or x1 > room.size + tol or y1 > room.size + tol:
-            raise RoomError(
+            raise InputError(
                 f"shape reaches outside the {room.size:g} m room (bounds {x0:.3f},{y0:.3f} .. {x1:.3f},{y1:.3f})",
                 room.source,
                 fld,
@@ -201,7 +201,7 @@ def check_inside(room: Room, fields: list[str]) -> None:
     if room.start is not None:
         s = room.start
         if not (0 <= s.x <= room.size and 0 <= s.y <= room.size):
-            raise RoomError(f"start ({s.x:g}, {s.y:g}) is outside the room", room.source, "start")
+            raise InputError(f"start ({s.x:g}, {s.y:g}) is outside the room", room.source, "start")
 
 
 def room_from_map(spec: mapfile.MapFile) -> Room:
