@@ -16,16 +16,18 @@ import os
 from typing import Any, NamedTuple
 
 import numpy as np
-import yaml
 
 from basekit.cells import GRID_SIZE
 from basekit.errors import InputError
 from basekit.geometry import polygon_signed_area, segments_intersect_properly
+from basekit.userfiles import read_yaml
 
 FREE_SYMBOL = "."
 OBSTACLE_SYMBOL = "#"
 DEFAULT_CELL_SIZE = 0.4
 """Metres per grid cell when the file gives none (10 cells = a 4 m room)."""
+CELL_SIZE_RANGE = (0.05, 10.0)
+"""Metres per cell a map may ask for: from a toy robot's room to a 100 m hall (docs/LIMITS.md)."""
 
 
 class RectSpec(NamedTuple):
@@ -85,19 +87,10 @@ class MapFile(NamedTuple):
 
 
 def read_yaml_mapping(path: str | os.PathLike) -> dict:
-    """The one YAML reader for map and config files: ``yaml.safe_load``, which must give a mapping."""
+    """The one reader of map and config YAML: ``basekit.userfiles.read_yaml`` (size-limited UTF-8, no
+    aliases, bounded nesting, no duplicate keys), which must give a mapping."""
     path = os.fspath(path)
-    try:
-        with open(path, encoding="utf-8") as fh:
-            data = yaml.safe_load(fh)
-    except OSError as exc:
-        raise InputError(f"cannot read file ({exc.strerror})", path) from None
-    except yaml.YAMLError as exc:
-        # Python-object tags land here too: safe_load refuses to build them.
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        problem = getattr(exc, "problem", None) or type(exc).__name__
-        raise InputError(f"malformed YAML{where}: {problem}", path) from None
+    data = read_yaml(path, error=InputError)
     if not isinstance(data, dict):
         raise InputError(f"top level must be a mapping, got {type(data).__name__}", path)
     return data
@@ -112,13 +105,25 @@ def number(value: Any, source: str, fld: str, *, positive: bool = False, nonneg:
     """A finite real number from YAML (bools are refused: ``yes`` is not a size)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise InputError(f"must be a number, got {value!r}", source, fld)
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:  # an integer beyond any float
+        v = math.inf
     if not math.isfinite(v):
         raise InputError(f"must be finite, got {value!r}", source, fld)
     if positive and v <= 0:
         raise InputError(f"must be > 0, got {value!r}", source, fld)
     if nonneg and v < 0:
         raise InputError(f"must be >= 0, got {value!r}", source, fld)
+    return v
+
+
+def parse_cell_size(value: Any, source: str) -> float:
+    """``cell_size`` from a map, within :data:`CELL_SIZE_RANGE`."""
+    v = number(value, source, "cell_size", positive=True)
+    lo, hi = CELL_SIZE_RANGE
+    if not lo <= v <= hi:
+        raise InputError(f"must be in [{lo:g}, {hi:g}] metres, got {value!r}", source, "cell_size")
     return v
 
 
@@ -202,7 +207,7 @@ def parse_map(data: Any, source: str) -> MapFile:
     wrap = data.get("wrap", False)
     if not isinstance(wrap, bool):
         raise InputError(f"must be true or false, got {wrap!r}", source, "wrap")
-    cell_size = number(data.get("cell_size", DEFAULT_CELL_SIZE), source, "cell_size", positive=True)
+    cell_size = parse_cell_size(data.get("cell_size", DEFAULT_CELL_SIZE), source)
     raw_obstacles = data.get("obstacles")
     if raw_obstacles is None:
         raw_obstacles = []

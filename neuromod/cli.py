@@ -30,7 +30,8 @@ from neuromod.cli_args import (
 def cmd_train(args) -> int:
     import numpy as np
 
-    from neuromod.io import save_npz, write_json
+    from basekit.atomic import write_json
+    from neuromod.io import save_npz
     from neuromod.scenarios import scenarios_for, test_score
     from neuromod.training import check_params, train_agent
 
@@ -60,7 +61,7 @@ def cmd_train(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from neuromod.io import write_atomic, write_json
+    from basekit.atomic import write_atomic, write_json
     from neuromod.parallel import executor
     from neuromod.sweep import DEFAULT_VALUES, World, best_summary, rows_to_csv, run_sweep
 
@@ -124,8 +125,8 @@ def cmd_bench(args) -> int:
 
 
 def cmd_choices(args) -> int:
+    from basekit.atomic import write_atomic, write_json
     from neuromod.choices import choices_markdown, run_choices
-    from neuromod.io import write_atomic, write_json
     from neuromod.parallel import executor
 
     cfg = train_config_from(args)

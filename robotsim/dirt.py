@@ -23,6 +23,9 @@ import numpy as np
 from basekit.cells import ternary_cells
 from basekit.errors import InputError
 
+MAX_PIXELS_PER_CELL = 200
+"""Finest dirt raster a config may ask for: 2000 x 2000 pixels over the room (2 mm on 0.4 m cells)."""
+
 
 @dataclass(frozen=True)
 class DirtConfig:
@@ -40,8 +43,8 @@ class DirtConfig:
     """Dynamic rooms: expected fraction of free floor pixels soiled anew per second (0 = static)."""
 
     def validate(self, source: str = "dirt") -> None:
-        if not isinstance(self.pixels_per_cell, int) or self.pixels_per_cell < 1:
-            raise InputError("must be a positive integer", source, "pixels_per_cell")
+        if not isinstance(self.pixels_per_cell, int) or not 1 <= self.pixels_per_cell <= MAX_PIXELS_PER_CELL:
+            raise InputError(f"must be an integer in [1, {MAX_PIXELS_PER_CELL}]", source, "pixels_per_cell")
         if self.initial not in ("full", "cells", "speckle"):
             raise InputError(f"unknown layout {self.initial!r} (full, cells, speckle)", source, "initial")
         for name in ("initial_fraction", "efficiency"):

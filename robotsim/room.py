@@ -19,6 +19,7 @@ import pymunk
 from basekit import mapfile
 from basekit.cells import GRID_SIZE
 from basekit.errors import InputError
+from robotsim.ros_map import ros_room_parts
 from robotsim.shapes import Circle, Rect, Shape, make_polygon
 
 N_CELLS = GRID_SIZE  # cells per side of every room: the grid size basekit.cells owns
@@ -229,7 +230,16 @@ def load_room(path: str | os.PathLike) -> Room:
     path = os.fspath(path)
     data = mapfile.read_yaml_mapping(path)
     if mapfile.is_ros_map(data):
-        from robotsim.ros_map import room_from_ros_yaml
-
         return room_from_ros_yaml(data, path)
     return room_from_map(mapfile.parse_map(data, path))
+
+
+def room_from_ros_yaml(data: dict, source: str) -> Room:
+    """A room from a ROS ``map_server`` YAML mapping (see ``robotsim.ros_map``) read from ``source``."""
+    parts = ros_room_parts(data, source, N_CELLS)
+    start = parse_start(data["start"], source) if data.get("start") is not None else None
+    room = Room(cell_size=parts.cell_size, shapes=parts.shapes, start=start,
+                name=str(data.get("name", os.path.splitext(os.path.basename(source))[0])), source=source,
+                meta={"ros": parts.meta})
+    check_inside(room, [f"image (pixel block {i})" for i in range(len(parts.shapes))])
+    return room
