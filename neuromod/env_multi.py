@@ -8,12 +8,11 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
 from basekit.cells import CLEAN, DIRTY, OBSTRUCTED
+from basekit.fleet import MAX_ROBOTS, ROBOT_COLOURS, agent_names, check_actions
 from neuromod.env_grid import COLOURS
 from neuromod.grid import N_ACTIONS, N_STATES
 from neuromod.maps import GridMap, as_grid_map
-from neuromod.multi_grid import MAX_ROBOTS, MultiGrid, distinct_starts
-
-ROBOT_COLOURS = ((30, 90, 220), (220, 60, 40), (40, 160, 60), (200, 140, 0))
+from neuromod.multi_grid import MultiGrid, distinct_starts
 
 
 class MultiGridCoverageEnv(ParallelEnv):
@@ -46,7 +45,7 @@ class MultiGridCoverageEnv(ParallelEnv):
         self.max_cycles = int(max_steps)
         self.render_mode = render_mode
         self.cell_pixels = int(cell_pixels)
-        self.possible_agents = [f"robot_{i}" for i in range(int(n_robots))]
+        self.possible_agents = agent_names(int(n_robots))
         self.observation_spaces = {a: spaces.Discrete(N_STATES) for a in self.possible_agents}
         self.action_spaces = {a: spaces.Discrete(N_ACTIONS) for a in self.possible_agents}
         self.agents = []
@@ -85,12 +84,7 @@ class MultiGridCoverageEnv(ParallelEnv):
         return self._observations(), self._infos()
 
     def step(self, actions: dict):
-        missing = [a for a in self.agents if a not in actions]
-        if missing:
-            raise ValueError(f"no action for {', '.join(missing)}")
-        for a in self.agents:
-            if not self.action_space(a).contains(actions[a]):
-                raise ValueError(f"{a}: action must be 0..3 (N, E, S, W), got {actions[a]!r}")
+        check_actions(self, actions)
         rewards = self.world.step([int(actions[a]) for a in self.possible_agents])
         done = self.world.stats.steps >= self.max_cycles
         obs, infos = self._observations(), self._infos()

@@ -16,9 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from basekit.cells import CLEAN, DIRTY, OBSTRUCTED
+from basekit.fleet import MAX_ROBOTS
 from neuromod.grid import MOVES, cell_at, state_index
-
-MAX_ROBOTS = 4
 
 
 @dataclass

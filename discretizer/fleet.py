@@ -1,0 +1,304 @@
+"""Several vacuums in one room, each with its own mind: learner or classic controller, localiser, dirt belief.
+
+A robot that runs an agent is a :class:`discretizer.env_physics.PhysicsCoverageEnv`
+on its own driver of one ``robotsim.sim.SharedRoom``: its own Monte Carlo
+localiser on the known map (the other robots are obstacles the map does not
+have) and its own dirt belief, or, with ``share_dirt_map``, one belief raster
+that every robot sweeps (as if they exchanged maps over Wi-Fi). A classic
+controller fills a robot through ``robotsim.loop.DriverLoop``.
+
+Every robot's moves are tick programmes (they command the wheels and yield
+the ticks to let pass); :func:`lockstep` lets them pass on the room's one
+clock, so a robot whose primitive ends starts its next while the others go
+on, and a slow primitive holds nobody up. Seeds: robot 0 is seeded exactly as
+a lone robot of ``discretizer.transfer`` is, so a fleet of one is that run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from basekit.cells import DIRTY, ternary_cells
+from discretizer.env_physics import PhysicsCoverageEnv, start_pose
+
+AGENT = "agent"
+SAME_TIME_PRIMITIVES = 4  # a same-time run's budget, in lone runs' primitives: more than the time allows
+
+
+def lockstep(world, programs, next_program, idle, holds, seconds: float | None = None, on_tick=None) -> None:
+    """Run every robot's tick programme on ``world``'s one clock until no robot that ``holds`` the room has
+    anything left to do (or ``seconds`` have passed on the clock).
+
+    ``next_program(i, result)``: robot i's next programme when its current one returns ``result`` (None: it is
+    done and stands by, ``idle(i)``, while the others go on). Programmes that never end (a classic controller)
+    run while the room does.
+    """
+    n = len(programs)
+    active, wait = list(programs), [0] * n
+    done = [not h for h in holds]
+    while True:
+        for i in range(n):
+            while wait[i] == 0:
+                try:
+                    wait[i] = next(active[i])
+                except StopIteration as stop:
+                    nxt = next_program(i, stop.value)
+                    if nxt is None:
+                        done[i] = True
+                        nxt = idle(i)
+                    active[i] = nxt
+        if all(done) or (seconds is not None and world.time >= seconds - 1e-9):
+            return
+        k = min(wait)
+        world.step(k)
+        for i in range(n):
+            wait[i] -= k
+        if on_tick is not None:
+            on_tick()
+
+
+@dataclass(frozen=True)
+class FleetSpec:
+    """Who is in the room: one entry per robot, ``"agent"`` or a classic controller's name."""
+
+    robots: tuple[str, ...] = (AGENT, AGENT)
+    share_dirt_map: bool = False
+    """Agents sweep one dirt-belief raster (they exchange maps) instead of one each."""
+
+    @property
+    def n_robots(self) -> int:
+        return len(self.robots)
+
+    @property
+    def agents(self) -> list[int]:
+        return [i for i, kind in enumerate(self.robots) if kind == AGENT]
+
+
+class PhysicsFleet:
+    """The robots of a :class:`FleetSpec` in one room; :meth:`reset` sets them down, :meth:`step` moves the
+    agents one primitive each (the room waits for the slowest), :meth:`run_agents` lets each go at its own pace."""
+
+    def __init__(self, room, spec: FleetSpec, noise="none", sensing=None, estimator: str = "mcl",
+                 primitives=None, max_steps: int = 200, mcl_config=None):
+        from robotsim.starts import check_robot_count
+
+        check_robot_count(spec.n_robots, getattr(room, "source", None))
+        self.spec = spec
+        self.envs = {i: PhysicsCoverageEnv(room, noise=noise, sensing=sensing, estimator=estimator,
+                                           primitives=primitives, max_steps=max_steps, robot_factory=self._robot,
+                                           mcl_config=mcl_config) for i in spec.agents}
+        first = next(iter(self.envs.values()), None) or PhysicsCoverageEnv(room, noise=noise, sensing=sensing)
+        self.room, self.noise, self.obstacles = first.room, noise, first.obstacles
+        self.hardware, self.radius, self.threshold = first.hardware, first.radius, first.sensing.dirty_threshold
+        self.world = None
+
+    def _robot(self, room, hardware, noise, seed, start):
+        """The robot factory of every agent's environment: the room is made at the first call, with its seed."""
+        if self.world is None:
+            self._make_world(seed)
+        return self._robots.pop(0)
+
+    def _make_world(self, seed) -> None:
+        from robotsim.fleet import make_fleet
+
+        self.world, robots = make_fleet(self.room, preset=self.hardware, noise=self.noise, seed=seed,
+                                        starts=self.starts)
+        self.drivers = [d for d, _ in robots]
+        self.truths = [t for _, t in robots]
+        self._robots = [robots[i] for i in self.spec.agents]
+
+    def start_cells(self, first) -> list[tuple[int, int]]:
+        """``first`` and, for the others, robotsim's start rule on the grid version's free cells."""
+        from robotsim.starts import fleet_starts
+
+        room = self.room
+        first_pose = start_pose(room, self.obstacles, self.radius, first)
+        poses = fleet_starts(room, self.radius, self.spec.n_robots, first_pose,
+                             clear=lambda x, y: not self.obstacles[room.cell_of(x, y)])
+        return [room.cell_of(p.x, p.y) for p in poses]
+
+    def reset(self, seed: int, first_cell, cells=None) -> dict:
+        """Every robot set down heading east: on ``cells`` (one (row, col) per robot), or robot 0 on ``first_cell``
+        and the others by the start rule; each agent's first observation and info by robot index."""
+        from basekit.errors import InputError
+        from robotsim import RobotConfig, make_controller
+        from robotsim.loop import DriverLoop
+
+        if cells is None:
+            cells = self.start_cells(first_cell)
+        elif len(cells) != self.spec.n_robots:
+            raise InputError(f"{len(cells)} start cells for {self.spec.n_robots} robots", field="starts")
+        cells = [tuple(int(v) for v in c) for c in cells]
+        self.cells = cells
+        self.starts = [start_pose(self.room, self.obstacles, self.radius, c) for c in cells]
+        self.world = None
+        if 0 not in self.envs:
+            self._make_world(np.random.SeedSequence([seed, 0xF1EE7]))
+        out, shared = {}, None
+        for i, env in self.envs.items():
+            options = {"start": cells[i]} | ({"dirt_map": shared} if shared is not None else {})
+            out[i] = env.reset(seed=robot_seed(seed, i), options=options)
+            if self.spec.share_dirt_map and shared is None:
+                shared = env.belief
+        rc = RobotConfig()
+        self._controller_programs = {}
+        for i, kind in enumerate(self.spec.robots):
+            if kind != AGENT:
+                loop = DriverLoop(self.drivers[i], rc.fan_angles_deg, rc.fan_range_max,
+                                  fan_sensor="ir_fan" if self.hardware == "ir" else None,
+                                  control_every=self.world.config.control_every)
+                controller = make_controller(kind, rc)
+                controller.reset(np.random.default_rng(np.random.SeedSequence([seed, 0xC7, i])))
+                self._controller_programs[i] = loop.ticks(controller)
+        truth = self.truths[0]
+        start_dirty = ternary_cells(self.obstacles, truth.cell_dirt(), self.threshold) == DIRTY
+        for c in cells:
+            start_dirty[c] = False
+        self._start_dirty = start_dirty
+        return out
+
+    def _programs(self, first: dict) -> list:
+        return [first[i] if i in first else self._controller_programs[i] for i in range(self.spec.n_robots)]
+
+    def _idle(self, i):
+        if i in self.envs:
+            return self.envs[i].idle_ticks()
+        return self._controller_programs[i]
+
+    def step(self, actions: dict, on_tick=None) -> dict:
+        """Every agent runs its primitive; one whose primitive ends stands by until the last one's ends. Each
+        agent's ``env.step`` return value, by robot index."""
+        results = {}
+
+        def finished(i, value):
+            results[i] = value
+
+        programs = self._programs({i: env.step_ticks(actions[i]) for i, env in self.envs.items()})
+        lockstep(self.world, programs, finished, self._idle, [i in self.envs for i in range(len(programs))],
+                 on_tick=on_tick)
+        return results
+
+    def run_agents(self, agents: dict, steps: int, uniforms: dict, first: dict, seconds: float | None = None,
+                   on_tick=None) -> dict:
+        """Each agent (``neuromod.agent.SarsaAgent`` by robot index) takes ``steps`` primitives at its own pace
+        from its first observation ``first[i]``, with its own exploration uniforms (``steps + 1`` rows); the room
+        stops when the last is done, or after ``seconds``. Each agent's per-step records, by robot index."""
+        runs = {i: {"rewards": 0.0, "primitives": [], "states": [int(first[i][0])], "infos": [first[i][1]]}
+                for i in agents}
+        actions = {i: agents[i].begin(first[i][0], uniforms[i][0]) for i in agents}
+        for i in agents:
+            runs[i]["actions"] = [int(actions[i])]
+
+        def next_program(i, out):
+            obs, reward, _, _, info = out
+            run = runs[i]
+            t = len(run["states"]) - 1
+            run["rewards"] += reward
+            run["primitives"].append((info["primitive"], run["infos"][-1], info))
+            run["infos"].append(info)
+            action = agents[i].step(reward, obs, uniforms[i][t + 1])
+            run["states"].append(int(obs))
+            run["actions"].append(int(action))
+            return self.envs[i].step_ticks(action) if t + 1 < steps else None
+
+        programs = self._programs({i: self.envs[i].step_ticks(actions[i]) for i in agents})
+        lockstep(self.world, programs, next_program, self._idle, [i in self.envs for i in range(len(programs))],
+                 seconds=seconds, on_tick=on_tick)
+        return runs
+
+    def metrics(self) -> dict:
+        """The room's figures (``robotsim.fleet.fleet_metrics``) and the fraction of the cells dirty at reset that
+        are truly clean now (``cell_coverage``), beside each robot's share of that cleaning."""
+        from robotsim.fleet import fleet_metrics
+
+        m = fleet_metrics(self.world)
+        truth = self.truths[0]
+        now = ternary_cells(self.obstacles, truth.cell_dirt(), self.threshold)
+        present = int(self._start_dirty.sum())
+        m["cell_coverage"] = float((self._start_dirty & (now != DIRTY)).sum() / present) if present else 1.0
+        for i, r in enumerate(m["robots"]):
+            r["kind"] = self.spec.robots[i]
+            r["start_cell"] = list(self.cells[i])
+        return m
+
+
+def robot_seed(seed: int, i: int) -> int:
+    """Robot i's environment seed: robot 0's is the run's (so a fleet of one is a lone run), the others' derived."""
+    return int(seed) if i == 0 else int(np.random.SeedSequence([int(seed), i]).generate_state(1)[0])
+
+
+def fleet_transfer(room_path: str, spec, robots=(AGENT, AGENT), episodes: int = 50, steps: int = 200, seed: int = 0,
+                   noise: str = "none", learn_online: bool = False, sensing: str = "lidar", estimator: str = "mcl",
+                   share_q: bool = False, share_dirt_map: bool = False, seconds: float | None = None,
+                   q_table=None, video=None, primitives: int | None = None, start_cells=None) -> dict:
+    """The transfer of ``discretizer.transfer`` with several robots in the room: the agent trained once on the grid
+    version, each agent robot running its own copy (``share_q``: one table they all read and update), the others
+    classic controllers; ``seconds`` stops the room (e.g. at a lone robot's time, to compare in the same time);
+    ``video``: a ``discretizer.video.FleetVideo``; ``primitives``: each agent's budget (default ``steps``, the
+    grid's episode length); ``start_cells``: one (row, col) per robot (default: robot 0 where the lone transfer
+    starts, the others by robotsim's start rule). Robot 0 is the lone transfer's robot, seeds and all."""
+    import time
+
+    from discretizer.sensing import SensingConfig
+    from discretizer.transfer import prepare, primitive_stats
+    from neuromod.agent import SarsaAgent
+
+    t0 = time.perf_counter()
+    run = prepare(room_path, spec, episodes, steps, seed, learn_online, q_table)
+    fleet = PhysicsFleet(run.room, FleetSpec(tuple(robots), share_dirt_map), noise=noise,
+                         sensing=SensingConfig(mode=sensing).validate(), estimator=estimator, max_steps=steps)
+    first = fleet.reset(seed, run.start, start_cells)
+    budget = steps if primitives is None else int(primitives)
+    agents, uniforms = {}, {}
+    for i in fleet.envs:
+        agents[i] = SarsaAgent(run.Q, params=run.spec.params_source(), learn=learn_online)
+        own = np.random.default_rng(np.random.SeedSequence([seed, 0x7A5, i])).random((budget + 1, 2))
+        # Robot 0's first rows are the lone run's, so a fleet of one is that run.
+        uniforms[i] = np.vstack([run.uniforms, own[steps + 1:]]) if i == 0 else own
+    if share_q:
+        for i in agents:
+            agents[i].q = agents[0].q
+    if video is None:
+        runs = fleet.run_agents(agents, budget, uniforms, first, seconds=seconds)
+    else:
+        with video.recording(fleet) as on_tick:
+            runs = fleet.run_agents(agents, budget, uniforms, first, seconds=seconds, on_tick=on_tick)
+    m = fleet.metrics()
+    for i, r in runs.items():
+        m["robots"][i].update({"reward": r["rewards"], "states": r["states"], "actions": r["actions"],
+                               **primitive_stats(r["primitives"], run.grid_map.obstacles)})
+    return {"map": str(room_path), "seed": seed, "noise": noise, "sensing": sensing, "estimator": estimator,
+            "learn_online": learn_online, "episodes": episodes, "steps": steps, "kinds": list(robots),
+            "share_q": share_q, "share_dirt_map": share_dirt_map, "seconds": seconds,
+            "grid_coverage": run.grid_run["coverage"], **m, "wall_s": time.perf_counter() - t0}
+
+
+def same_time_rows(lone: dict, spec, counts, episodes: int, steps: int) -> list[dict]:
+    """Rows comparing ``n`` robots (each of ``counts`` above 1, dirt maps apart and shared) with the lone robot of
+    the transfer result ``lone``, the room stopped at the lone robot's time (each agent moving until then, however
+    many primitives that takes): the transfer table's fleet rows."""
+    seconds = float(lone["physics"]["time_s"])
+    rows = [{"map": lone["map"], "noise": lone["noise"], "sensing": lone["sensing"], "estimator": lone["estimator"],
+             "robots": 1, "share_dirt_map": False, "cell_coverage": lone["physics"]["coverage"],
+             "coverage": lone["physics"]["floor_coverage"], "redundancy": 0.0, "collisions": 0,
+             "primitives": lone["primitives"], "primitive_success_rate": lone["primitive_success_rate"],
+             "localisation_error_mean_m": lone["localisation_error_mean_m"], "time_s": seconds}]
+    for n in counts:
+        if n == 1:
+            continue
+        for share in (False, True):
+            r = fleet_transfer(lone["map"], spec, (AGENT,) * n, episodes, steps, lone["seed"], lone["noise"],
+                               sensing=lone["sensing"], estimator=lone["estimator"], share_dirt_map=share,
+                               seconds=seconds, primitives=SAME_TIME_PRIMITIVES * steps)
+            agents = r["robots"]
+            rows.append({"map": r["map"], "noise": r["noise"], "sensing": r["sensing"], "estimator": r["estimator"],
+                         "robots": n, "share_dirt_map": share, "cell_coverage": r["cell_coverage"],
+                         "coverage": r["coverage"], "redundancy": r["redundancy"], "collisions": r["collisions"],
+                         "primitives": sum(a["primitives"] for a in agents),
+                         "primitive_success_rate": float(np.mean([a["primitive_success_rate"] for a in agents])),
+                         "localisation_error_mean_m": float(np.mean([a["localisation_error_mean_m"] for a in agents])),
+                         "time_s": r["time_s"]})
+    return rows
+
