@@ -37,9 +37,9 @@ from scipy.stats import wilcoxon
 from basekit.atomic import write_atomic, write_json
 from basekit.errors import InputError
 from neuromod import __version__
-from neuromod.evolution import CoverageTask, _prepared, train_with_genome
+from neuromod.evolution import CoverageTask, task_episodes, train_with_genome
 from neuromod.evolve_run import GENERALIST_ENV_SEEDS, GENERALIST_SELECTION_SEEDS
-from neuromod.grn import Genome
+from neuromod.grn import N_MODULATED, Genome
 from neuromod.parallel import run_ordered
 from neuromod.sarsa import N_INPUT_STATES
 from neuromod.scenarios import scenarios_for, test_score
@@ -99,26 +99,26 @@ def default_settings(obstacles=DEFAULT_OBSTACLES, rooms=("torus", "walled"), pla
 # ---------------------------------------------------------------- the ablated parameter sources
 
 def exact_mean(x: np.ndarray) -> np.ndarray:
-    """Column means of x (n, 3), shifted by the first row so that a constant column's mean is that constant.
+    """Column means of x (n, N_MODULATED), shifted by the first row so that a constant column's mean is that constant.
 
     A plain mean of n copies of v can miss v by an ulp; the frozen ablation of
     a GRN whose outputs never change must be that GRN exactly.
     """
-    x = np.asarray(x, dtype=np.float64).reshape(-1, 3)
+    x = np.asarray(x, dtype=np.float64).reshape(-1, N_MODULATED)
     return x[0] + np.mean(x - x[0], axis=0)
 
 
 @dataclass
 class Ablated:
     mean: np.ndarray  # (3,) frozen alpha, gamma, lambda
-    table: np.ndarray  # (N_INPUT_STATES, 3) mean per GRN input state
-    shuffled: np.ndarray  # (E, T, 3) the run's parameters permuted in time
+    table: np.ndarray  # (N_INPUT_STATES, N_MODULATED) mean per GRN input state
+    shuffled: np.ndarray  # (E, T, N_MODULATED) the run's parameters permuted in time
 
 
 def ablate(params_log: np.ndarray, inputs_log: np.ndarray, rng: np.random.Generator) -> Ablated:
     """The three ablations of one dynamic run's parameter trace."""
     log = np.asarray(params_log, dtype=np.float64)
-    flat = log.reshape(-1, 3)
+    flat = log.reshape(-1, N_MODULATED)
     states = np.asarray(inputs_log).reshape(-1)
     mean = exact_mean(flat)
     table = np.tile(mean, (N_INPUT_STATES, 1))
@@ -163,7 +163,7 @@ def evaluate_item(item: GRNItem | FixedItem) -> list[dict]:
         r = evaluate(Job(item.setting.world, item.cfg, item.seed, item.params))
         return [_row("", item.setting, item.seed, item.agent, item.params, r["train_score"], r["test_score"])]
     task = CoverageTask(item.setting.world, item.cfg, item.seed)
-    grid_map, eps = _prepared(task)
+    grid_map, eps = task_episodes(task)
     scenarios = scenarios_for(int(grid_map.obstacles.sum()), item.cfg.scenarios)
     dynamic = train_with_genome(task, item.genome, record_params=True)
     ab = ablate(dynamic.params_log, dynamic.inputs_log,
@@ -318,7 +318,7 @@ def run_ablation(genomes: list[tuple[str, Genome, dict]], settings: list[Setting
                  n_boot: int = 10_000, progress: bool = True, command=None, workers=None,
                  scheduler=None) -> dict:
     from neuromod.ablation_plots import ablation_figure
-    from neuromod.table2 import _machine
+    from neuromod.table2 import machine_description
 
     out = Path(out)
     check_seeds(eval_seeds, selection_seeds)
@@ -344,7 +344,7 @@ def run_ablation(genomes: list[tuple[str, Genome, dict]], settings: list[Setting
             "genomes": {name: rec for name, _, rec in genomes}, "fixed_baselines": chosen,
             "extended_values": list(EXTENDED_VALUES), "paper_values": list(DEFAULT_VALUES),
             "selection_wall_s": t_select, "workers": workers, "scheduler": scheduler,
-            "machine": _machine()}
+            "machine": machine_description()}
     v = verdicts(stats)
     out.mkdir(parents=True, exist_ok=True)
     write_atomic(out / "ablation.csv", rows_csv(rows, meta))

@@ -14,7 +14,9 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from neuromod.grid import DIRTY, N_ACTIONS, N_STATES, OBSTRUCTED, decode_state
+from basekit.cells import DIRTY, OBSTRUCTED
+from neuromod.grid import N_ACTIONS, N_STATES, decode_state
+from neuromod.grn import N_MODULATED
 
 ParamSource = Callable[[Sequence[float]], Sequence[float]]
 
@@ -45,15 +47,14 @@ class FixedParams:
 
 
 class GRNParams:
-    """alpha, gamma, lambda from a GRN: 5 steps with the inputs before every action.
+    """alpha, gamma, lambda from a GRN: STEPS_PER_ACTION steps with the inputs before every action.
 
-    The network is reset and warmed up (50 steps, inputs held at 0) once, at
+    The network is reset and warmed up (WARMUP_STEPS, inputs held at 0) once, at
     construction; its state then carries across episodes, as in training.
     """
 
     def __init__(self, genome, warmup: int | None = None, steps_per_action: int | None = None):
-        from neuromod.evolution import STEPS_PER_ACTION, WARMUP_STEPS
-        from neuromod.grn import GRN
+        from neuromod.grn import GRN, STEPS_PER_ACTION, WARMUP_STEPS
 
         self.grn = GRN(genome)
         self.grn.reset()
@@ -83,7 +84,7 @@ class SarsaAgent:
         self.epsilon = float(epsilon)
         self.params = params if params is not None else FixedParams(0.1, 0.9, 0.7)
         self.learn = learn
-        self.values = getattr(self.params, "values", (0.0, 0.0, 0.0))
+        self.values = getattr(self.params, "values", (0.0,) * N_MODULATED)
         self.traces: dict[tuple[int, int], float] = {}
 
     @property

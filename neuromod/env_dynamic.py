@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from basekit.cells import OBSTRUCTED
 from neuromod.env_grid import GridCoverageEnv
-from neuromod.grid import MOVES, OBSTRUCTED, cell_at
+from neuromod.grid import MOVES, cell_at
 from neuromod.moving_cells import MovingCells
 
 MOVER_COLOUR = (170, 40, 170)

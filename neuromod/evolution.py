@@ -30,9 +30,12 @@ from neuromod.grn import (
     DELTA_RANGE,
     GRN,
     N_INPUTS,
+    N_MODULATED,
     N_OUTPUTS,
     REGULATORY,
+    STEPS_PER_ACTION,
     TAG_SIZE,
+    WARMUP_STEPS,
     Genome,
     Protein,
     genome_from_dict,
@@ -42,10 +45,6 @@ from neuromod.grn import (
 from neuromod.maps import GridMap, random_map
 from neuromod.sweep import World
 from neuromod.training import Episodes, Modulation, TrainConfig, TrainResult, draw_episodes, train_agent
-
-WARMUP_STEPS = 50  # the paper: "run with no inputs for 50 steps" before use
-STEPS_PER_ACTION = 5  # Table I
-
 
 MAX_POPULATION = 10_000  # parents (the paper: 50)
 MAX_GENERATIONS = 10_000  # the paper: 50
@@ -351,7 +350,7 @@ class StabilityFilter:
     episodes: int = 1
 
     def passes(self, params_log: np.ndarray) -> bool:
-        x = np.asarray(params_log).reshape(-1, 3)
+        x = np.asarray(params_log).reshape(-1, N_MODULATED)
         mean, std = x.mean(axis=0), x.std(axis=0)
         ok = (std < self.max_std) & (np.abs(mean - np.array(self.targets)) <= self.tolerance)
         return int(ok.sum()) >= self.needed
@@ -379,14 +378,15 @@ class CoverageTask:
 
 
 @lru_cache(maxsize=64)
-def _prepared(task: CoverageTask) -> tuple[GridMap, Episodes]:
+def task_episodes(task: CoverageTask) -> tuple[GridMap, Episodes]:
+    """The task's map and its training episodes, drawn once per task (every genome meets the same ones)."""
     grid_map = task.grid_map()
     return grid_map, draw_episodes(grid_map, task.cfg, task.env_seed)
 
 
 def train_with_genome(task: CoverageTask, genome: Genome, record_params: bool = False) -> TrainResult:
     """Train a fresh agent under the genome's GRN; deterministic given (genome, task)."""
-    grid_map, eps = _prepared(task)
+    grid_map, eps = task_episodes(task)
     return train_agent(grid_map, task.cfg, task.env_seed, modulation=modulation_of(genome),
                        record_params=record_params, episodes=eps)
 

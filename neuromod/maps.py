@@ -1,7 +1,9 @@
-"""Grid maps: loading the map YAML (the grid side of it) and generating random obstacle maps.
+"""Grid maps: the grid model's view of a map file, and random obstacle maps.
 
-The YAML schema is shared with the physics room (docs/MAPS.md); this module
-reads only ``grid`` and ``wrap`` and leaves the physical fields to robotsim.
+The map file's schema and its one parser are ``basekit.mapfile`` (docs/MAPS.md);
+this module turns the parsed record into a :class:`GridMap`, refusing a room
+the grid cannot represent faithfully (continuous ``obstacles`` shapes): the
+discretizer's transfer command rasterises such a room instead.
 """
 
 from __future__ import annotations
@@ -11,75 +13,61 @@ from pathlib import Path
 
 import numpy as np
 
+from basekit import mapfile
+from basekit.cells import GRID_SIZE, MOVES
 from basekit.errors import InputError
-from basekit.userfiles import read_yaml
 
-SIZE = 10
-FREE_SYMBOL = "."
-OBSTACLE_SYMBOL = "#"
+RASTERISING_COMMAND = "python -m discretizer transfer --map"
+"""The command that trains on a room's rasterised grid (named when a map with shapes is refused)."""
 
 
 @dataclass(frozen=True)
 class GridMap:
-    """A 10x10 obstacle layout and its topology."""
+    """A GRID_SIZE x GRID_SIZE obstacle layout and its topology."""
 
-    obstacles: np.ndarray  # bool (10, 10); row 0 is north
+    obstacles: np.ndarray  # bool (GRID_SIZE, GRID_SIZE); row 0 is north
     wrap: bool  # True: torus (the paper); False: walled room
     name: str = "map"
 
     @property
     def n_free(self) -> int:
-        return int(SIZE * SIZE - self.obstacles.sum())
-
-    def to_yaml(self) -> str:
-        rows = ["".join(OBSTACLE_SYMBOL if o else FREE_SYMBOL for o in row) for row in self.obstacles]
-        lines = [f"name: {self.name}", f"wrap: {'true' if self.wrap else 'false'}", "cell_size: 0.4", "grid:"]
-        return "\n".join(lines + [f'  - "{row}"' for row in rows]) + "\n"
+        return int(GRID_SIZE * GRID_SIZE - self.obstacles.sum())
 
 
-def parse_grid(rows, source: str = "<map>") -> np.ndarray:
-    """Turn the ``grid`` field (a list of strings or one block string) into an obstacle mask."""
-    if isinstance(rows, str):
-        rows = [r.strip() for r in rows.strip().splitlines()]
-    if not isinstance(rows, list) or not all(isinstance(r, str) for r in rows):
-        raise InputError("must be a list of 10 strings", source, "grid")
-    if len(rows) != SIZE:
-        raise InputError(f"has {len(rows)} rows, expected {SIZE}", source, "grid")
-    mask = np.zeros((SIZE, SIZE), dtype=bool)
-    for r, row in enumerate(rows):
-        if len(row) != SIZE:
-            raise InputError(f"row {r} has {len(row)} symbols, expected {SIZE}", source, "grid")
-        for c, ch in enumerate(row):
-            if ch == OBSTACLE_SYMBOL:
-                mask[r, c] = True
-            elif ch != FREE_SYMBOL:
-                raise InputError(f"unknown symbol {ch!r} at row {r}, column {c} "
-                                 f"(use '{FREE_SYMBOL}' free, '{OBSTACLE_SYMBOL}' obstacle)", source, "grid")
-    return mask
+def empty_map(wrap: bool, name: str = "empty") -> GridMap:
+    """The grid with no obstacle."""
+    return GridMap(np.zeros((GRID_SIZE, GRID_SIZE), dtype=bool), wrap, name)
 
 
-def map_from_dict(data, source: str = "<map>") -> GridMap:
-    if not isinstance(data, dict):
-        raise InputError("not a YAML mapping of fields (see docs/MAPS.md)", source)
-    wrap = data.get("wrap", False)
-    if not isinstance(wrap, bool):
-        raise InputError(f"must be true or false, got {wrap!r}", source, "wrap")
-    if "grid" in data:
-        mask = parse_grid(data["grid"], source)
-    elif "obstacles" in data:
-        # A room described only by continuous shapes: its grid version comes from the discretizer.
-        mask = np.zeros((SIZE, SIZE), dtype=bool)
-    else:
-        raise InputError("missing (a 10x10 character grid)", source, "grid")
+def _refusal(what: str, source: str) -> str:
+    return f"{what}; to train on this room's rasterised grid run `{RASTERISING_COMMAND} {source}`"
+
+
+def grid_map_of(spec: mapfile.MapFile) -> GridMap:
+    """The grid model of a parsed map file; refuses a room with continuous obstacle shapes."""
+    if spec.obstacles:
+        raise InputError(_refusal(f"continuous shapes the {GRID_SIZE}x{GRID_SIZE} grid cannot represent", spec.source),
+                         spec.source, "obstacles")
+    mask = spec.obstacle_mask
     if mask.all():
-        raise InputError("has no free cell", source, "grid")
-    name = data.get("name", Path(source).stem)
-    return GridMap(obstacles=mask, wrap=wrap, name=str(name))
+        raise InputError("has no free cell", spec.source, "grid")
+    return GridMap(obstacles=mask, wrap=spec.wrap, name=spec.name)
 
 
 def load_map(path: str | Path) -> GridMap:
     """Read a map YAML file; every problem becomes an InputError naming the file and field."""
-    return map_from_dict(read_yaml(path, error=InputError), str(path))
+    path = str(path)
+    data = mapfile.read_yaml_mapping(path)
+    if mapfile.is_ros_map(data):
+        raise InputError(_refusal("a ROS occupancy map, which the grid model does not read", path), path, "image")
+    return grid_map_of(mapfile.parse_map(data, path))
+
+
+def as_grid_map(grid_map: GridMap | str | Path | None) -> GridMap:
+    """A map as the environments take it: None is the empty walled room, a path is loaded."""
+    if grid_map is None:
+        return empty_map(wrap=False, name="empty_room")
+    return grid_map if isinstance(grid_map, GridMap) else load_map(grid_map)
 
 
 def random_map(n_obstacles: int, map_seed: int, wrap: bool = True, placement: str = "uniform") -> GridMap:
@@ -89,15 +77,15 @@ def random_map(n_obstacles: int, map_seed: int, wrap: bool = True, placement: st
     does not rule it out); "connected" redraws until all free cells are
     mutually reachable.
     """
-    if not 0 <= n_obstacles < SIZE * SIZE:
-        raise InputError(f"must be in [0, {SIZE * SIZE - 1}], got {n_obstacles}", None, "--obstacles")
+    if not 0 <= n_obstacles < GRID_SIZE * GRID_SIZE:
+        raise InputError(f"must be in [0, {GRID_SIZE * GRID_SIZE - 1}], got {n_obstacles}", None, "--obstacles")
     if placement not in ("uniform", "connected"):
         raise InputError(f"must be uniform or connected, got {placement!r}", None, "placement")
     rng = np.random.default_rng(np.random.SeedSequence([0x4D4150, map_seed]))
     for _ in range(10_000):
-        mask = np.zeros(SIZE * SIZE, dtype=bool)
-        mask[rng.choice(SIZE * SIZE, size=n_obstacles, replace=False)] = True
-        mask = mask.reshape(SIZE, SIZE)
+        mask = np.zeros(GRID_SIZE * GRID_SIZE, dtype=bool)
+        mask[rng.choice(GRID_SIZE * GRID_SIZE, size=n_obstacles, replace=False)] = True
+        mask = mask.reshape(GRID_SIZE, GRID_SIZE)
         if placement == "uniform" or _all_free_connected(mask, wrap):
             return GridMap(obstacles=mask, wrap=wrap, name=f"random{n_obstacles}_seed{map_seed}")
     raise InputError("could not draw a connected map", None, "placement")
@@ -110,12 +98,12 @@ def reachable(obstacles: np.ndarray, wrap: bool, start: tuple[int, int]) -> np.n
     seen[start] = True
     while stack:
         r, c = stack.pop()
-        for dr, dc in ((-1, 0), (0, 1), (1, 0), (0, -1)):
+        for dr, dc in MOVES:
             nr, nc = r + dr, c + dc
             if wrap:
-                nr %= SIZE
-                nc %= SIZE
-            elif not (0 <= nr < SIZE and 0 <= nc < SIZE):
+                nr %= GRID_SIZE
+                nc %= GRID_SIZE
+            elif not (0 <= nr < GRID_SIZE and 0 <= nc < GRID_SIZE):
                 continue
             if not obstacles[nr, nc] and not seen[nr, nc]:
                 seen[nr, nc] = True

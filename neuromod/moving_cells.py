@@ -13,13 +13,13 @@ import math
 
 import numpy as np
 
-from neuromod.grid import OBSTRUCTED
+from basekit.cells import GRID_SIZE, OBSTRUCTED
 
 
 class MovingCells:
     """The grid cells held by ``movers`` at each step of an episode."""
 
-    def __init__(self, movers, cell_size: float, step_seconds: float, shape: tuple[int, int] = (10, 10)):
+    def __init__(self, movers, cell_size: float, step_seconds: float, shape: tuple[int, int] = (GRID_SIZE, GRID_SIZE)):
         if not (math.isfinite(cell_size) and cell_size > 0):
             raise ValueError(f"cell_size must be finite and > 0, got {cell_size}")
         if not (math.isfinite(step_seconds) and step_seconds > 0):

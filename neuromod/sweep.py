@@ -15,9 +15,10 @@ from functools import lru_cache
 
 import numpy as np
 
-from neuromod.maps import GridMap, load_map, random_map
+from neuromod.maps import GridMap, empty_map, load_map, random_map
 from neuromod.parallel import run_ordered
 from neuromod.scenarios import scenarios_for, test_score
+from neuromod.stats import sample_std
 from neuromod.training import Episodes, TrainConfig, draw_episodes, train_agent
 
 DEFAULT_VALUES = tuple(round(0.1 * i, 1) for i in range(1, 11))  # the paper's grid {0.1, ..., 1}
@@ -39,11 +40,8 @@ class World:
         if self.map_file:
             return _load_cached(self.map_file)
         if self.n_obstacles == 0:
-            return GridMap(np.zeros((10, 10), dtype=bool), self.wrap, "empty")
+            return empty_map(self.wrap, "empty")
         return random_map(self.n_obstacles, seed, wrap=self.wrap, placement=self.placement)
-
-    def obstacle_count(self, seed: int = 0) -> int:
-        return int(self.grid_map(seed).obstacles.sum())
 
 
 @lru_cache(maxsize=4)
@@ -124,9 +122,9 @@ def best_summary(rows: list[dict]) -> dict:
     return {
         "best": dict(zip(PARAMS, triple)),
         "train_mean": float(np.mean([r["train_score"] for r in chosen])),
-        "train_std": float(np.std([r["train_score"] for r in chosen], ddof=1)) if len(chosen) > 1 else 0.0,
+        "train_std": sample_std([r["train_score"] for r in chosen]),
         "test_mean": float(np.mean([r["test_score"] for r in chosen])),
-        "test_std": float(np.std([r["test_score"] for r in chosen], ddof=1)) if len(chosen) > 1 else 0.0,
+        "test_std": sample_std([r["test_score"] for r in chosen]),
         "modal_best": modal,
         "n_seeds": len(per_seed),
     }
@@ -137,8 +135,7 @@ def rank_of(rows: list[dict], triple: tuple, key: str = "train_score") -> dict:
     means = mean_by_triple(rows, key)
     order = sorted(means, key=lambda t: (-means[t], tuple(-x for x in t)))
     best = order[0]
-    spread = float(np.std([r[key] for r in rows if (r["alpha"], r["gamma"], r["lam"]) == best], ddof=1)) \
-        if sum(1 for r in rows if (r["alpha"], r["gamma"], r["lam"]) == best) > 1 else 0.0
+    spread = sample_std([r[key] for r in rows if (r["alpha"], r["gamma"], r["lam"]) == best])
     key_t = next((t for t in means if np.allclose(t, triple)), None)
     return {"triple": list(triple), "rank": order.index(key_t) + 1 if key_t else None,
             "mean": means[key_t] if key_t else None, "of": len(order),

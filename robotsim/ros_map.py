@@ -31,8 +31,8 @@ from typing import Any
 import numpy as np
 
 from basekit.errors import InputError
+from basekit.mapfile import CELL_SIZE_RANGE, number, parse_cell_size
 from basekit.userfiles import read_bytes
-from robotsim.mapfields import CELL_SIZE_RANGE, number, parse_cell_size
 from robotsim.shapes import Rect
 
 MAX_IMAGE_BYTES = 64 * 1024**2

@@ -25,6 +25,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from basekit.cells import DIRECTIONS
 from basekit.errors import InputError
 from robotsim.dirt import DirtConfig, DirtField
 from robotsim.noise import NoiseConfig, compose_pose, odometry_increment, relative_pose, sample_odometry
@@ -94,7 +95,7 @@ class SimConfig:
     @classmethod
     def from_yaml(cls, path: str) -> "SimConfig":
         """Load a YAML file holding a (partial) config mapping, or a result.json (its ``config`` is used)."""
-        from robotsim.room import read_yaml_mapping
+        from basekit.mapfile import read_yaml_mapping
 
         data = read_yaml_mapping(path)
         if isinstance(data.get("config"), dict) and "metrics" in data:
@@ -599,19 +600,12 @@ class Simulation:
         return self.cast_rays((angle,), max_range)[0]
 
     def cast_rays(self, angles, max_range: float) -> list[float]:
-        """Noiseless distances from the robot's centre to the first obstacle along each world angle of ``angles``;
-        geometry that moves (other robots: ``add_moving_geometry``) is hit too."""
+        """Noiseless distances from the robot's centre to the first obstacle along each world angle of ``angles``,
+        through the room's one ray caster (:attr:`ray_caster`), as every range sensor; geometry that moves (other
+        robots: ``add_moving_geometry``) is hit too."""
         p = self.robot.body.position
-        moving = self.moving_geometry()
-        if moving is not None:
-            return self.ray_caster.cast(p.x, p.y, 0.0, np.asarray(angles, dtype=np.float64), max_range, moving).tolist()
-        query = self.space.segment_query_first
-        out = []
-        for a in angles:
-            hit = query((p.x, p.y), (p.x + max_range * math.cos(a), p.y + max_range * math.sin(a)), 0.0,
-                        OBSTACLE_FILTER)
-            out.append(max_range if hit is None else hit.alpha * max_range)
-        return out
+        return self.ray_caster.cast(p.x, p.y, 0.0, np.asarray(angles, dtype=np.float64), max_range,
+                                    self.moving_geometry()).tolist()
 
     def ranges(self) -> Ranges:
         """Range readings now: four world directions (N, E, S, W) and the forward fan, noise applied."""
@@ -620,8 +614,7 @@ class Simulation:
     def world_ranges(self) -> tuple[float, float, float, float]:
         """Ranges along world N, E, S, W (up to ``range_max``), noise applied."""
         rm = self.range_max
-        hp = 0.5 * math.pi
-        world = self.cast_rays((hp, 0.0, -hp, math.pi), rm)
+        world = self.cast_rays([d.heading for d in DIRECTIONS], rm)
         n = self.config.noise
         if n.range_sigma > 0 or n.range_dropout > 0:
             world = self._noisy(world, rm)
@@ -651,13 +644,13 @@ class Simulation:
         return self.dirt.cell_dirt()
 
     def cell_states(self, obstructed_below: float = 0.5) -> np.ndarray:
-        """(10, 10) ternary ground-truth cell states: 0 clean, 1 dirty, 2 obstructed (row 0 north).
+        """(10, 10) ternary ground-truth cell codes (``basekit.cells``), row 0 north.
 
         A cell is obstructed when less than ``obstructed_below`` of it is floor, and
-        dirty when more than ``DirtConfig.dirty_threshold`` of its floor is dirty.
+        dirty when more than ``basekit.cells.DIRTY_THRESHOLD`` of its floor is dirty.
         """
         self.shared.flush()
-        return self.dirt.cell_states(self.config.dirt.dirty_threshold, obstructed_below)
+        return self.dirt.cell_states(obstructed_below)
 
     def coverage(self) -> float:
         """Fraction of the reachable floor this robot's brush has passed over (``SharedRoom.coverage``: any robot's)."""

@@ -4,9 +4,10 @@ import numpy as np
 import pytest
 from pettingzoo.test import parallel_api_test
 
+from basekit.cells import CLEAN, DIRTY, OBSTRUCTED
 from neuromod.env_grid import GridCoverageEnv
 from neuromod.env_multi import MultiGridCoverageEnv
-from neuromod.grid import CLEAN, DIRTY, OBSTRUCTED, decode_state
+from neuromod.grid import decode_state
 from neuromod.maps import GridMap
 from neuromod.multi_grid import MultiGrid
 from neuromod.multi_train import MultiConfig, train_multi
