@@ -1,8 +1,10 @@
 """Off-screen top-down frames with OpenCV (RGB uint8, H x W x 3).
 
-Static layers (obstacles, walls, grid lines) are drawn once; each frame
-composes the dirt shading, the cell-state markers, the recent trail, the
-robot and the HUD. The caller may pass its own 10x10 ternary cell states
+Static layers (obstacles, walls, grid lines) are drawn once per arrangement
+of the room (displaced furniture is drawn where it stands, with a thin
+outline where the map says it is); each frame composes the dirt shading,
+the cell-state markers, the recent trail, the moving obstacles, the robot
+and the HUD. The caller may pass its own 10x10 ternary cell states
 (0 clean, 1 dirty, 2 obstructed; row 0 north) and extra HUD fields (for a
 learner: alpha, gamma, lambda, reward, action...), so the bridge can show
 what its agent believes next to what the simulation knows.
@@ -31,6 +33,8 @@ ROBOT = (60, 60, 60)
 ROBOT_RIM = (240, 240, 240)
 BUMPER_IDLE = (120, 200, 120)
 BUMPER_HIT = (230, 40, 40)
+MOVER = (225, 120, 40)
+MAP_GHOST = (150, 150, 150)
 CELL_COLOURS = {0: (90, 190, 90), 1: (170, 110, 40), 2: (120, 40, 40)}
 SHIFT = 4  # sub-pixel bits for cv2 drawing
 ONE = 1 << SHIFT
@@ -60,37 +64,47 @@ class Renderer:
         if n < 64 or n % 2:
             raise ValueError(f"frame size must be an even number >= 64, got {n}")
         self.scale = n / room.size  # pixels per metre
-        self._mask = np.zeros((n, n), dtype=np.uint8)
-        for shape in room.shapes:
-            self._fill_shape(self._mask, shape, 255)
         self._lut = np.clip(
             FLOOR_CLEAN[None, :] + np.linspace(0, 1, 256)[:, None] * (FLOOR_DIRTY - FLOOR_CLEAN)[None, :], 0, 255
         ).astype(np.uint8)
-        outlines = [self._px_poly(s) for s in room.shapes if not isinstance(s, Circle)]
-        # Static overlay (obstacles, their outlines, grid lines, the wall rim)
-        # and the mask where it covers the floor; both are drawn once.
+        self._build_static(room.shapes)
+
+    def _build_static(self, shapes) -> None:
+        """The overlay of the furniture as it stands (``shapes``), grid lines and wall rim, and the mask where it
+        covers the floor; drawn once per arrangement of the room (displaced furniture moves it per episode)."""
+        n, room = self.config.size, self.room
+        self._shapes = shapes
+        self._mask = np.zeros((n, n), dtype=np.uint8)
+        for shape in shapes:
+            self._fill_shape(self._mask, shape, 255)
+        outlines = [self._px_poly(s) for s in shapes if not isinstance(s, Circle)]
         self._static = np.zeros((n, n, 3), dtype=np.uint8)
         self._static[self._mask > 0] = OBSTACLE
         cv2.polylines(self._static, outlines, True, WALL, 1, cv2.LINE_AA, SHIFT)
         cv2.polylines(self._mask, outlines, True, 255, 1, cv2.LINE_AA, SHIFT)
-        if config.show_grid:
+        if self.config.show_grid:
             k = room.n_cells
             for i in range(1, k):
                 p = int(round(i * n / k))
                 for img, colour in ((self._static, GRID), (self._mask, 255)):
                     cv2.line(img, (p, 0), (p, n - 1), colour, 1)
                     cv2.line(img, (0, p), (n - 1, p), colour, 1)
-            self._static[self._mask_obstacle_only(room)] = OBSTACLE
+            self._static[self._mask_obstacle_only(shapes)] = OBSTACLE
+        # Where the map says displaced furniture stands: a thin outline (the robot's map, not the room).
+        moved = [s for s, m in zip(room.shapes, shapes) if s != m]
+        for shape in moved:
+            self._outline_shape(self._static, shape, MAP_GHOST)
+            self._outline_shape(self._mask, shape, 255)
         for img, colour in ((self._static, WALL), (self._mask, 255)):
             cv2.rectangle(img, (0, 0), (n - 1, n - 1), colour, 3)
         self._base = np.zeros((n, n, 3), dtype=np.uint8)
         self._base_key = None
         self._dirt_shape = None
 
-    def _mask_obstacle_only(self, room: Room) -> np.ndarray:
+    def _mask_obstacle_only(self, shapes) -> np.ndarray:
         # Grid lines are not drawn over obstacles.
         m = np.zeros(self._mask.shape, dtype=np.uint8)
-        for shape in room.shapes:
+        for shape in shapes:
             self._fill_shape(m, shape, 255)
         return m > 127
 
@@ -117,6 +131,13 @@ class Renderer:
         pts = shape.outline()
         return np.array([self._px(x, y) for x, y in pts], dtype=np.int32)
 
+    def _outline_shape(self, img, shape, colour) -> None:
+        if isinstance(shape, Circle):
+            cx, cy = self._px(shape.x, shape.y)
+            cv2.circle(img, (cx, cy), int(round(shape.r * self.scale * ONE)), colour, 1, cv2.LINE_AA, SHIFT)
+        else:
+            cv2.polylines(img, [self._px_poly(shape)], True, colour, 1, cv2.LINE_AA, SHIFT)
+
     def _fill_shape(self, img, shape, colour) -> None:
         if isinstance(shape, Circle):
             cx, cy = self._px(shape.x, shape.y)
@@ -139,11 +160,17 @@ class Renderer:
         ``hud``: optional extra fields appended to the HUD, in order.
         """
         cfg = self.config
+        if sim.world.shapes is not self._shapes:
+            self._build_static(sim.world.shapes)
         self._update_base(sim.dirt)
         img = self._base.copy()
         if cfg.show_grid:
             self._draw_cells(img, sim.cell_states() if cell_states is None else np.asarray(cell_states))
         self._draw_trail(img, sim)
+        if sim.movers is not None:
+            for shape in sim.movers.placed():
+                self._fill_shape(img, shape, MOVER)
+                self._outline_shape(img, shape, WALL)
         self._draw_robot(img, sim)
         if cfg.show_hud:
             self._draw_hud(img, sim, hud)

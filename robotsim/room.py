@@ -19,6 +19,8 @@ import pymunk
 import yaml
 
 from robotsim.errors import RoomError
+from robotsim.mapfields import number
+from robotsim.movers import with_living
 from robotsim.shapes import Circle, Rect, Shape, make_polygon, segments_intersect_properly
 
 N_CELLS = 10
@@ -72,6 +74,10 @@ class Room:
     """Cells per side of the grid."""
     meta: dict = field(default_factory=dict, compare=False)
     """Loader-specific extras (e.g. a ROS map's resolution and origin)."""
+    movers: tuple = ()
+    """Moving obstacles (``robotsim.movers.Mover``); empty in a static room."""
+    displaced: tuple = ()
+    """Obstacle groups moved by a seeded amount each episode (``robotsim.movers.Displacement``)."""
 
     @property
     def size(self) -> float:
@@ -191,20 +197,6 @@ def read_yaml_mapping(path: str) -> dict:
     if not isinstance(data, dict):
         raise RoomError(f"top level must be a mapping, got {type(data).__name__}", path)
     return data
-
-
-def number(value: Any, source: str, fld: str, *, positive: bool = False, nonneg: bool = False) -> float:
-    """A finite real number from YAML (bools are refused: ``yes`` is not a size)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise RoomError(f"must be a number, got {value!r}", source, fld)
-    v = float(value)
-    if not math.isfinite(v):
-        raise RoomError(f"must be finite, got {value!r}", source, fld)
-    if positive and v <= 0:
-        raise RoomError(f"must be > 0, got {value!r}", source, fld)
-    if nonneg and v < 0:
-        raise RoomError(f"must be >= 0, got {value!r}", source, fld)
-    return v
 
 
 def _mapping(value: Any, source: str, fld: str) -> dict:
@@ -332,7 +324,7 @@ def room_from_mapping(data: dict, source: str) -> Room:
     room = Room(cell_size=cell_size, shapes=tuple(shapes), grid=grid, start=start, name=name,
                 source=source, wrap=wrap)
     check_inside(room, fields)
-    return room
+    return with_living(room, data)
 
 
 def load_room(path: str | os.PathLike) -> Room:

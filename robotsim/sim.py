@@ -15,6 +15,11 @@ steps (2, so physics runs at 120 Hz). Wheel slew, odometry and the control
 body are updated per tick; controllers act every ``control_every`` ticks
 (20 Hz); the brush is stamped along the straight chord between control
 ticks. See docs/ROBOTSIM.md for why these rates.
+
+A living room (docs/MAPS.md: ``movers``, ``displaced``) adds, per episode,
+the map's furniture moved by a seeded draw (``sim.world``; ``sim.room``
+stays the map, whose floor the dirt and coverage are counted on) and its
+moving obstacles (``sim.movers``, :mod:`robotsim.living`).
 """
 
 from __future__ import annotations
@@ -243,9 +248,15 @@ class Simulation:
         gyro_ss, dirt_sensor_ss, self.scan_seed = ss.spawn(3)
         """The scan noise root: scan k of range sensor i draws from (its entropy, spawn_key + (i, k))."""
         self._rng_dirt_sensor = np.random.default_rng(dirt_sensor_ss)
+        displace_ss, movers_ss = ss.spawn(1)[0].spawn(2)  # the living room's (robotsim.movers) own stream
 
         cfg = self.config
-        self.space = self.room.build_space()
+        world = self._arrange(displace_ss)
+        if world is not getattr(self, "world", None):
+            self._caster = None
+        self.world = world
+        """The room as it stands this episode: the map's (``room``) with its displaced furniture moved."""
+        self.space = self.world.build_space()
         self.robot = RobotBody(self.space, cfg.robot, self.start)
         self.dirt.reset(self._rng_dirt)
 
@@ -286,6 +297,26 @@ class Simulation:
         self._hooks: list = []
         self._next_hook = _NEVER
         self._moving: list = []
+        self.movers = None
+        """The episode's moving obstacles (``robotsim.living.MovingObstacles``), None in a room without."""
+        if self.room.movers:
+            from robotsim.living import MovingObstacles
+
+            self.movers = MovingObstacles(self.space, self.room.movers, movers_ss, (s.x, s.y), cfg.robot.radius,
+                                          self.room.source)
+            self.add_moving_geometry(self.movers.geometry)
+
+    def _arrange(self, seed: np.random.SeedSequence) -> Room:
+        """The map's room with its displaced furniture moved by a draw from ``seed`` (the room itself if none)."""
+        if not self.room.displaced:
+            return self.room
+        from dataclasses import replace
+
+        from robotsim.movers import displace
+
+        s = self.start
+        shapes = displace(self.room, np.random.default_rng(seed), (s.x, s.y, self.config.robot.radius + 0.01))
+        return replace(self.room, shapes=shapes)
 
     @property
     def time(self) -> float:
@@ -340,6 +371,7 @@ class Simulation:
         cos, sin = math.cos, math.sin
         al, ar = self._enc_l, self._enc_r
         gyro = self._gyro if self.integrate_gyro else None
+        movers = self.movers
         for _ in range(n):
             # Motors cannot jump to a new speed: slew within the acceleration limit.
             d = tl - wl
@@ -357,6 +389,8 @@ class Simulation:
             else:
                 ctrl.angular_velocity = (gr - gl) * inv_b_true + drift * abs(v)
             robot.contact_left = robot.contact_right = False
+            if movers is not None:
+                movers.advance(dt, body.position)
             for _s in range(substeps):
                 space_step(h)
             # Encoders count wheel rotation, so slip (wheels turning, robot not moving) goes
@@ -509,11 +543,11 @@ class Simulation:
 
     @property
     def ray_caster(self):
-        """The numba :class:`robotsim.raycast.RayCaster` of this room (built on first use)."""
+        """The numba :class:`robotsim.raycast.RayCaster` of the room as it stands (built on first use per arrangement)."""
         if self._caster is None:
             from robotsim.raycast import RayCaster
 
-            self._caster = RayCaster(self.room)
+            self._caster = RayCaster(self.world)
         return self._caster
 
     def _odometry_update(self) -> None:
@@ -658,7 +692,7 @@ class Simulation:
         rc = self.config.robot
         if not all(math.isfinite(v) for v in (x, y, theta)):
             raise ValueError("the pose must be finite")
-        if not self.room.point_clear(x, y, rc.radius):
+        if not self.world.point_clear(x, y, rc.radius):
             raise ValueError(f"({x:g}, {y:g}) puts the {rc.radius:g} m robot inside a wall or obstacle")
         self._flush_stamp()
         body, ctrl = self.robot.body, self.robot.control

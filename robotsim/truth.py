@@ -76,6 +76,11 @@ class GroundTruth:
         """Carry the robot to a new pose unknown to it (a kidnapping; see ``Simulation.carry_to``)."""
         self._sim.carry_to(x, y, theta)
 
+    def mover_paths(self) -> list:
+        """The scripts of this episode's moving obstacles (``.position(t)``, wanders seeded), for a grid counterpart."""
+        movers = self._sim.movers
+        return [] if movers is None else list(movers.paths)
+
     def sim_view(self):
         """The simulation itself, for robotsim's renderer (pictures only)."""
         return self._sim

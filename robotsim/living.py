@@ -1,0 +1,109 @@
+"""Moving obstacles in the physics: pymunk kinematic bodies that follow their scripts and wait for the robot.
+
+Each mover of the map (``robotsim.movers``) is a kinematic body whose shapes
+are in the obstacle collision category, so the robot's body collides with it
+and its bumper fires on it exactly as on furniture, and pymunk's segment
+queries see it. Every tick its velocity is set so that it reaches the next
+point of its script at the end of the tick (its position is never written
+after the start, which would defeat contact resolution).
+
+The waiting rule (a person stops for a robot vacuum): a mover advances only
+if, at its next point, it would stay at least :data:`MOVER_CLEARANCE` from
+the robot's body, or if that step takes it farther from the robot. Otherwise
+it stands still for the tick and its script's clock stops, so it resumes the
+script where it paused (it runs late by the time it waited). A mover
+therefore never pushes the robot, and cannot squeeze it into a wall. Movers
+pass through furniture and each other (the map's paths are meant to keep to
+the floor).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pymunk
+
+from robotsim.errors import RoomError
+from robotsim.room import CATEGORY_OBSTACLE, COLLISION_OBSTACLE
+from robotsim.shapes import Circle
+
+MOVER_CLEARANCE = 0.01
+"""Gap (m) a mover keeps from the robot's body: more than the robot travels in one tick (0.35 m/s / 60 Hz)."""
+START_SEARCH_S = 120.0
+"""How far along its script a mover that would start on the robot is moved until it is clear (s)."""
+
+
+class MovingObstacles:
+    """The movers of one episode in one pymunk space: bodies, script clocks, the geometry range sensors see.
+
+    ``seed`` (a SeedSequence) gives each mover its own child, used by a wander only.
+    """
+
+    def __init__(self, space: pymunk.Space, movers, seed: np.random.SeedSequence, robot_xy, robot_radius: float,
+                 source: str = ""):
+        self.movers = tuple(movers)
+        self.paths = [m.path(s) for m, s in zip(self.movers, seed.spawn(len(self.movers)))]
+        """Where each mover's script puts it at time t (``.position(t)``): the grid counterpart's scripts."""
+        self.reach = robot_radius + MOVER_CLEARANCE
+        self.clocks = [0.0] * len(self.movers)
+        """Each mover's script time (s): the episode's time less the time it waited."""
+        self.waited_ticks = [0] * len(self.movers)
+        """Ticks each mover has stood waiting for the robot."""
+        self.bodies: list[pymunk.Body] = []
+        for i, (mover, path) in enumerate(zip(self.movers, self.paths)):
+            self.clocks[i] = self._clear_start(i, robot_xy, source)
+            body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            body.position = path.position(self.clocks[i])
+            shapes = mover.footprint.pymunk_shapes(body)
+            for s in shapes:
+                s.friction = 0.5
+                s.elasticity = 0.0
+                s.collision_type = COLLISION_OBSTACLE
+                s.filter = pymunk.ShapeFilter(categories=CATEGORY_OBSTACLE)
+            space.add(body, *shapes)
+            self.bodies.append(body)
+
+    def _clear_start(self, i: int, robot_xy, source: str) -> float:
+        """The first script time from 0 (in 50 ms steps) at which mover i is clear of the robot's start."""
+        mover, path = self.movers[i], self.paths[i]
+        for k in range(int(START_SEARCH_S / 0.05) + 1):
+            t = 0.05 * k
+            if mover.clearance(path.position(t), robot_xy) >= self.reach:
+                return t
+        raise RoomError(f"{mover.name!r} stays on the robot's start for {START_SEARCH_S:g} s", source, "movers")
+
+    def advance(self, dt: float, robot_xy) -> None:
+        """Set every mover's velocity for the coming tick of ``dt`` seconds (the waiting rule above)."""
+        rx, ry = robot_xy
+        for i, (mover, path, body) in enumerate(zip(self.movers, self.paths, self.bodies)):
+            p = body.position
+            nx, ny = path.position(self.clocks[i] + dt)
+            gap = mover.clearance((nx, ny), (rx, ry))
+            if gap >= self.reach or gap > mover.clearance((p.x, p.y), (rx, ry)):
+                body.velocity = ((nx - p.x) / dt, (ny - p.y) / dt)
+                self.clocks[i] += dt
+            else:
+                body.velocity = (0.0, 0.0)
+                self.waited_ticks[i] += 1
+
+    def positions(self) -> list[tuple[float, float]]:
+        """Every mover's centre now (m)."""
+        return [(b.position.x, b.position.y) for b in self.bodies]
+
+    def placed(self) -> list:
+        """Every mover's footprint where it stands now (``robotsim.shapes`` in the room frame)."""
+        return [m.placed(p) for m, p in zip(self.movers, self.positions())]
+
+    def geometry(self) -> tuple[np.ndarray, np.ndarray]:
+        """(segments (n, 4), discs (m, 3)) where the movers stand now, for ``Simulation.add_moving_geometry``.
+
+        A box's outline runs counter-clockwise, so the floor is on each edge's right (``robotsim.raycast``).
+        """
+        segs, discs = [], []
+        for shape in self.placed():
+            if isinstance(shape, Circle):
+                discs.append((shape.x, shape.y, shape.r))
+            else:
+                pts = shape.outline()  # counter-clockwise for an unrotated rectangle
+                segs.extend((*pts[k], *pts[(k + 1) % len(pts)]) for k in range(len(pts)))
+        return np.asarray(segs, dtype=np.float64).reshape(-1, 4), np.asarray(discs, dtype=np.float64).reshape(-1, 3)
+
