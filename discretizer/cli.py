@@ -17,7 +17,7 @@ from neuromod.argtypes import non_negative, positive, unit_float
 DEFAULT_GENOME = Path(__file__).resolve().parent.parent / "assets" / "genomes" / "best_obstacles30.json"
 DEFAULT_ROOM = Path(__file__).resolve().parent.parent / "assets" / "maps" / "furnished.yaml"
 CONTROLLER_NAMES = ("bounce", "spiral", "wall", "boustrophedon")
-TABLE_ROOMS = ("empty_room", "room30_a", "room30_b", "room30_c", "furnished", "ros/room")
+TABLE_ROOMS = ("empty_room", "room30_a", "room30_b", "room30_c", "furnished", "furnished_living", "ros/room")
 NOISES = ("none", "mild", "realistic")
 # Owned by the modules that implement them; looked up only when a flag is parsed (registration stays light).
 SENSINGS = "discretizer.sensing:SENSING_MODES"
@@ -263,6 +263,8 @@ def _table(args, argv) -> int:
         if run_ctrl:
             controllers_done.add((m, n))
         rows.append({k: r[k] for k in TABLE_KEYS} | {"grid": r["grid"]["coverage"], "physics": r["physics"]["coverage"],
+                                                     "grid_dynamic": (r["grid_dynamic"] or {}).get("coverage"),
+                                                     "time_s": r["physics"]["time_s"],
                                                      "controllers": {k: v["coverage"]
                                                                      for k, v in r["controllers"].items()}})
     table = table_markdown(rows)

@@ -72,6 +72,11 @@ class PhysicsCoverageEnv(gym.Env):
     ``reset(options={"start": (row, col), "on_tick": hook})``: the start cell,
     and a callable run with the environment after every tick (video).
 
+    A living room (docs/MAPS.md: movers, displaced furniture) runs as the
+    simulator arranges it each episode; the localiser, the obstacle cells
+    and the dirt belief keep the map as given, so movers and displaced
+    furniture are what its sensor model has to absorb.
+
     ``robot_factory(room, hardware, noise, seed, start) -> (driver, truth)``
     builds the robot; the driver is a ``robotsim.interface.RobotDriver``,
     ``truth`` is None for a robot without one (a real robot, a log).
@@ -244,7 +249,10 @@ class PhysicsCoverageEnv(gym.Env):
             x, y = rng.uniform(self.radius, size - self.radius, 2)
             if math.hypot(x - p[0], y - p[1]) >= min_distance and self.room.point_clear(x, y, self.radius + 0.02):
                 theta = float(rng.uniform(-math.pi, math.pi))
-                self.truth.teleport(float(x), float(y), theta)
+                try:
+                    self.truth.teleport(float(x), float(y), theta)
+                except ValueError:  # free on the map, taken by displaced furniture in the room
+                    continue
                 return {"from": [float(v) for v in p[:3]], "to": [float(x), float(y), theta]}
         raise ValueError(f"no free pose {min_distance:g} m or more from the robot in {self.room.source}")
 

@@ -220,6 +220,21 @@ def prepare(room_path: str, spec: AgentSpec | None, episodes: int, steps: int, s
     return Prepared(room, grid_map, start, spec, Q, train_score, uniforms, grid_run)
 
 
+def dynamic_grid_run(run: Prepared, paths, step_seconds: float, steps: int, seed: int, learn_online: bool) -> dict:
+    """The grid counterpart of a physics run in a room with movers: the same agent on the map's grid with the
+    movers' cells obstructed step by step (``DynamicGridCoverageEnv``), on the physics episode's scripts, one grid
+    step lasting ``step_seconds`` (the physics run's mean seconds per primitive)."""
+    from neuromod.env_dynamic import DynamicGridCoverageEnv
+    from neuromod.moving_cells import MovingCells
+
+    env = DynamicGridCoverageEnv(MovingCells(paths, run.room.cell_size, step_seconds), grid_map=run.grid_map,
+                                 max_steps=steps)
+    out = run_agent(env, SarsaAgent(run.Q, params=run.spec.params_source(), learn=learn_online), steps,
+                    run.uniforms, run.start, seed)
+    return {"coverage": out["coverage"], "curve": out["curve"], "reward": out["reward"], "step_seconds": step_seconds,
+            "blocked_by_movers": int(out["info"]["blocked_by_movers"])}
+
+
 def transfer(room_path: str, spec: AgentSpec, episodes: int = 50, steps: int = 200, seed: int = 0,
              noise: str = "none", learn_online: bool = False,
              controllers=("bounce", "spiral", "wall", "boustrophedon"), sensing: str = "lidar",
@@ -264,6 +279,10 @@ def transfer(room_path: str, spec: AgentSpec, episodes: int = 50, steps: int = 2
     hardware = "lidar" if sensing == "oracle" else sensing
     ctrl = run_controllers(room, controllers, physics_time, seed, noise, Pose(x, y, 0.0),
                            grid_map.obstacles, sensing_cfg.dirty_threshold, hardware) if controllers else {}
+    grid_dynamic = None
+    if room.movers and phys_env.truth is not None:
+        grid_dynamic = dynamic_grid_run(run, phys_env.truth.mover_paths(), physics_time / steps, steps, seed,
+                                        learn_online)
     grid_cov, phys_cov = run.grid_run["coverage"], phys_run["coverage"]
     return {
         "map": str(room_path), "seed": seed, "noise": noise, "sensing": sensing,
@@ -273,6 +292,7 @@ def transfer(room_path: str, spec: AgentSpec, episodes: int = 50, steps: int = 2
         "grid_obstacles": ["".join("#" if o else "." for o in row) for row in grid_map.obstacles],
         "train_score": run.train_score,
         "grid": {"coverage": grid_cov, "curve": run.grid_run["curve"], "reward": run.grid_run["reward"]},
+        "grid_dynamic": grid_dynamic,
         "physics": {"coverage": phys_cov, "curve": phys_run["curve"], "reward": phys_run["reward"],
                     "floor_coverage": float(phys_run["info"]["floor_coverage"]), "time_s": physics_time,
                     "params": phys_run["params"]},
