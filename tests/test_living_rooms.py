@@ -185,3 +185,24 @@ def test_a_bad_living_room_is_one_line_naming_file_and_field_exit_2(tmp_path, ca
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"{path}: {field}:" in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_the_agent_runs_in_the_living_room_on_the_map_it_was_given_beside_its_dynamic_grid_counterpart():
+    from discretizer.env_physics import PhysicsCoverageEnv
+    from discretizer.transfer import AgentSpec, transfer
+
+    living_map, furnished = os.path.join(MAPS, "furnished_living.yaml"), os.path.join(MAPS, "furnished.yaml")
+    env = PhysicsCoverageEnv(living_map, sensing="lidar", estimator="mcl")
+    env.reset(seed=0)
+    # The localiser's field is the furnished map's; the simulated room is arranged otherwise.
+    assert np.array_equal(env._likelihood_field().occupied,
+                          PhysicsCoverageEnv(furnished)._likelihood_field().occupied)
+    assert env.truth.sim_view().world.shapes != load_room(furnished).shapes
+    spec = AgentSpec(params=(1.0, 0.1, 1.0))
+    kw = dict(episodes=2, steps=10, seed=0, noise="mild", sensing="lidar", controllers=())
+    dyn, static = transfer(living_map, spec, **kw), transfer(furnished, spec, **kw)
+    assert dyn["grid"] == static["grid"]  # trained and run on the static grid alike
+    assert static["grid_dynamic"] is None
+    g = dyn["grid_dynamic"]
+    assert g["step_seconds"] == pytest.approx(dyn["physics"]["time_s"] / 10) and len(g["curve"]) == 11
+    assert 0 <= g["coverage"] <= 1 and dyn["primitives"] == 10
