@@ -121,6 +121,15 @@ def time_scans(room: Room, repeats: int, n_poses: int = 200) -> dict:
             "lidar_max_abs_diff_vs_pymunk_m": float(np.abs(ours - pymunk_ranges).max())}
 
 
+def time_living(seconds: float, repeats: int) -> dict:
+    """Physics in the furnished room and in it lived in (a person, a cat, displaced chairs), same run, same seeds."""
+    if not (MAPS_DIR / "furnished_living.yaml").is_file():
+        return {}
+    static = seconds / time_physics(load_room(MAPS_DIR / "furnished.yaml"), seconds, repeats)[0]
+    living = seconds / time_physics(load_room(MAPS_DIR / "furnished_living.yaml"), seconds, repeats)[0]
+    return {"realtime_factor_furnished": static, "realtime_factor_living": living, "living_vs_static": living / static}
+
+
 def run_bench(seconds: float = 600.0, frames: int = 600, repeats: int = 3) -> dict:
     room = bench_room()
     phys, phys_all = time_physics(room, seconds, repeats)
@@ -132,6 +141,7 @@ def run_bench(seconds: float = 600.0, frames: int = 600, repeats: int = 3) -> di
     scans = time_scans(room, repeats)
     return {
         **scans,
+        **time_living(seconds, repeats),
         "realtime_factor": seconds / phys,
         "render_fps": frames / rend,
         "sim_seconds": seconds,

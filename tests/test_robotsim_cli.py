@@ -143,6 +143,7 @@ def test_bench_json_small(capsys):
     assert main(["bench", "--json", "--seconds", "5", "--frames", "10", "--repeats", "1"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["realtime_factor"] > 0 and data["render_fps"] > 0
+    assert data["living_vs_static"] == pytest.approx(data["realtime_factor_living"] / data["realtime_factor_furnished"])
 
 
 def test_config_file_and_result_json_reproduce_a_run(tmp_path):
