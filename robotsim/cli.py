@@ -296,8 +296,8 @@ def _bench(args, argv) -> int:
         print(f"         one run per controller: {others}")
         if "living_vs_static" in figures:
             print(f"         living room (furnished_living: person, cat, displaced chairs) "
-                  f"{figures['realtime_factor_living']:.0f}x against furnished {figures['realtime_factor_furnished']:.0f}x"
-                  f" -> living_vs_static {figures['living_vs_static']:.2f}")
+                  f"{figures['realtime_factor_living']:.0f}x against furnished "
+                  f"{figures['realtime_factor_furnished']:.0f}x -> living_vs_static {figures['living_vs_static']:.2f}")
         print(f"render:  {figures['frames']} frames {figures['frame_size']} drawn + H.264-encoded in "
               f"{figures['render_wall_s']:.3f} s -> render_fps {figures['render_fps']:.0f}")
         print(f"lidar:   {figures['lidar_beams']}-beam scans: numba {figures['lidar_scans_per_s']:.0f}/s, "

@@ -300,7 +300,8 @@ def displace(room, rng: np.random.Generator, keep_clear: tuple[float, float, flo
     for d in room.displaced:
         parts = [shapes[k] for k in d.indices]
         bounds = np.array([p.bounds() for p in parts])
-        pivot = (0.5 * float(bounds[:, 0].min() + bounds[:, 2].max()), 0.5 * float(bounds[:, 1].min() + bounds[:, 3].max()))
+        lo, hi = bounds[:, :2].min(axis=0), bounds[:, 2:].max(axis=0)
+        pivot = (0.5 * float(lo[0] + hi[0]), 0.5 * float(lo[1] + hi[1]))
         for _ in range(DISPLACE_TRIES):
             u = [float(v) for v in rng.random(3)]
             a = d.max_rotate * (2 * u[0] - 1)

@@ -543,7 +543,8 @@ class Simulation:
 
     @property
     def ray_caster(self):
-        """The numba :class:`robotsim.raycast.RayCaster` of the room as it stands (built on first use per arrangement)."""
+        """The numba :class:`robotsim.raycast.RayCaster` of the room as it stands (built on first use per episode
+        arrangement)."""
         if self._caster is None:
             from robotsim.raycast import RayCaster
 
