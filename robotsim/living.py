@@ -12,9 +12,12 @@ if, at its next point, it would stay at least :data:`MOVER_CLEARANCE` from
 the robot's body, or if that step takes it farther from the robot. Otherwise
 it stands still for the tick and its script's clock stops, so it resumes the
 script where it paused (it runs late by the time it waited). A mover
-therefore never pushes the robot, and cannot squeeze it into a wall. Movers
-pass through furniture and each other (the map's paths are meant to keep to
-the floor).
+therefore never pushes the robot, and cannot squeeze it into a wall. After
+:data:`PATIENCE_S` of standing it turns back: its clock runs backwards (it
+retraces its script) until it has to wait that long again, or reaches the
+script's start. Without that, a person at the mouth of a dead end and a robot
+inside it wait for each other for ever. Movers pass through furniture and
+each other (the map's paths are meant to keep to the floor).
 """
 
 from __future__ import annotations
@@ -28,6 +31,8 @@ from robotsim.shapes import Circle
 
 MOVER_CLEARANCE = 0.01
 """Gap (m) a mover keeps from the robot's body: more than the robot travels in one tick (0.35 m/s / 60 Hz)."""
+PATIENCE_S = 3.0
+"""Seconds a mover stands waiting for the robot before it turns back along its script."""
 START_SEARCH_S = 120.0
 """How far along its script a mover that would start on the robot is moved until it is clear (s)."""
 
@@ -45,7 +50,10 @@ class MovingObstacles:
         """Where each mover's script puts it at time t (``.position(t)``): the grid counterpart's scripts."""
         self.reach = robot_radius + MOVER_CLEARANCE
         self.clocks = [0.0] * len(self.movers)
-        """Each mover's script time (s): the episode's time less the time it waited."""
+        """Each mover's script time (s): the episode's time less the time it waited (and walked back)."""
+        self.directions = [1.0] * len(self.movers)
+        """+1 while a mover's script runs forwards, -1 while it retraces it."""
+        self._standing = [0] * len(self.movers)
         self.waited_ticks = [0] * len(self.movers)
         """Ticks each mover has stood waiting for the robot."""
         self.bodies: list[pymunk.Body] = []
@@ -74,16 +82,26 @@ class MovingObstacles:
     def advance(self, dt: float, robot_xy) -> None:
         """Set every mover's velocity for the coming tick of ``dt`` seconds (the waiting rule above)."""
         rx, ry = robot_xy
+        patience = int(round(PATIENCE_S / dt))
         for i, (mover, path, body) in enumerate(zip(self.movers, self.paths, self.bodies)):
             p = body.position
-            nx, ny = path.position(self.clocks[i] + dt)
+            t = self.clocks[i] + self.directions[i] * dt
+            if t < 0.0:  # back at the script's start: forwards again
+                self.directions[i] = 1.0
+                t = self.clocks[i] + dt
+            nx, ny = path.position(t)
             gap = mover.clearance((nx, ny), (rx, ry))
             if gap >= self.reach or gap > mover.clearance((p.x, p.y), (rx, ry)):
                 body.velocity = ((nx - p.x) / dt, (ny - p.y) / dt)
-                self.clocks[i] += dt
+                self.clocks[i] = t
+                self._standing[i] = 0
             else:
                 body.velocity = (0.0, 0.0)
                 self.waited_ticks[i] += 1
+                self._standing[i] += 1
+                if self._standing[i] >= patience:
+                    self.directions[i] = -self.directions[i]
+                    self._standing[i] = 0
 
     def positions(self) -> list[tuple[float, float]]:
         """Every mover's centre now (m)."""

@@ -9,7 +9,7 @@ import pytest
 
 from robotsim import RobotConfig, make_controller
 from robotsim.driver import make_sim_driver
-from robotsim.living import MOVER_CLEARANCE
+from robotsim.living import MOVER_CLEARANCE, PATIENCE_S
 from robotsim.loop import DriverLoop
 from robotsim.render import MOVER, Renderer
 from robotsim.room import Pose, load_room, room_from_mapping
@@ -86,6 +86,20 @@ def test_a_mover_never_pushes_the_robot_into_a_wall(drive):
         assert closest >= MOVER_CLEARANCE - 1e-9  # a mover alone never closes the gap
     else:
         assert sim.bump_count > 0  # the robot drove into the waiting box
+
+
+def test_a_mover_kept_waiting_turns_back_along_its_script():
+    # A person walks down onto a robot parked at the south wall (a dead end for both), waits, then walks back.
+    room = living([walker([[2.0, 3.5], [2.0, 0.25]], speed=0.5, mode="back_and_forth")])
+    sim = Simulation(room, start=Pose(2.0, 0.2, math.pi / 2), seed=0)
+    ys = []
+    for _ in range(12 * 60):
+        sim.step(1)
+        ys.append(sim.movers.positions()[0][1])
+    stop = min(ys)
+    assert stop == pytest.approx(0.2 + 0.17 + 0.2 + MOVER_CLEARANCE, abs=0.01)  # it stopped short of the robot
+    assert sim.movers.waited_ticks == [round(PATIENCE_S * 60)]  # stood for its patience, then turned back
+    assert sim.movers.directions == [-1.0] and ys[-1] > stop + 1.0
 
 
 def test_a_mover_that_would_start_on_the_robot_starts_further_along_its_script():
