@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 import pymunk
 
-from robotsim.errors import RoomError
+from basekit.errors import InputError
 from robotsim.room import CATEGORY_OBSTACLE, COLLISION_OBSTACLE
 from robotsim.shapes import Circle
 
@@ -77,7 +77,7 @@ class MovingObstacles:
             t = 0.05 * k
             if mover.clearance(path.position(t), robot_xy) >= self.reach:
                 return t
-        raise RoomError(f"{mover.name!r} stays on the robot's start for {START_SEARCH_S:g} s", source, "movers")
+        raise InputError(f"{mover.name!r} stays on the robot's start for {START_SEARCH_S:g} s", source, "movers")
 
     def advance(self, dt: float, robot_xy) -> None:
         """Set every mover's velocity for the coming tick of ``dt`` seconds (the waiting rule above)."""

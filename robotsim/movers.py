@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
+from basekit.errors import InputError
 from basekit.paths import PATH_MODES, ScriptedPath, Wander
-from robotsim.errors import RoomError
 from robotsim.mapfields import number
 from robotsim.shapes import Circle, Polygon, Rect, Shape, make_polygon
 
@@ -97,22 +97,22 @@ class Displacement:
 
 def _mapping(value: Any, source: str, fld: str, known: tuple[str, ...]) -> dict:
     if not isinstance(value, dict):
-        raise RoomError(f"must be a mapping, got {type(value).__name__}", source, fld)
+        raise InputError(f"must be a mapping, got {type(value).__name__}", source, fld)
     for key in value:
         if key not in known:
-            raise RoomError(f"unknown field (known: {', '.join(known)})", source, f"{fld}.{key}")
+            raise InputError(f"unknown field (known: {', '.join(known)})", source, f"{fld}.{key}")
     return value
 
 
 def _required(raw: dict, key: str, source: str, fld: str):
     if key not in raw:
-        raise RoomError("missing", source, f"{fld}.{key}")
+        raise InputError("missing", source, f"{fld}.{key}")
     return raw[key]
 
 
 def _point(value: Any, source: str, fld: str) -> tuple[float, float]:
     if not isinstance(value, list) or len(value) != 2:
-        raise RoomError(f"must be an [x, y] pair, got {value!r}", source, fld)
+        raise InputError(f"must be an [x, y] pair, got {value!r}", source, fld)
     return (number(value[0], source, fld), number(value[1], source, fld))
 
 
@@ -132,49 +132,49 @@ def _footprint(raw: dict, source: str, fld: str) -> Circle | Rect:
     if kind == "box":
         return Rect(0.0, 0.0, number(_required(raw, "w", source, fld), source, f"{fld}.w", positive=True),
                     number(_required(raw, "h", source, fld), source, f"{fld}.h", positive=True))
-    raise RoomError(f"unknown shape {kind!r} (use {' or '.join(MOVER_SHAPES)})", source, f"{fld}.shape")
+    raise InputError(f"unknown shape {kind!r} (use {' or '.join(MOVER_SHAPES)})", source, f"{fld}.shape")
 
 
 def _scripted(raw: Any, source: str, fld: str, half, size: float) -> ScriptedPath:
     raw = _mapping(raw, source, fld, ("waypoints", "speed", "speeds", "mode"))
     points = _required(raw, "waypoints", source, fld)
     if not isinstance(points, list) or len(points) < 2:
-        raise RoomError("must be a list of at least 2 [x, y] points", source, f"{fld}.waypoints")
+        raise InputError("must be a list of at least 2 [x, y] points", source, f"{fld}.waypoints")
     waypoints = []
     for j, p in enumerate(points):
         w = _point(p, source, f"{fld}.waypoints[{j}]")
         if not _inside(w, half, size):
             # The room is convex, so legs between waypoints inside it stay inside.
-            raise RoomError(f"({w[0]:g}, {w[1]:g}) takes the mover outside the {size:g} m room",
+            raise InputError(f"({w[0]:g}, {w[1]:g}) takes the mover outside the {size:g} m room",
                             source, f"{fld}.waypoints[{j}]")
         waypoints.append(w)
     if ("speed" in raw) == ("speeds" in raw):
-        raise RoomError("give exactly one of speed (every leg) or speeds (one per leg)", source, fld)
+        raise InputError("give exactly one of speed (every leg) or speeds (one per leg)", source, fld)
     if "speed" in raw:
         speeds = [number(raw["speed"], source, f"{fld}.speed", positive=True)]
     else:
         if not isinstance(raw["speeds"], list) or not raw["speeds"]:
-            raise RoomError("must be a non-empty list of speeds", source, f"{fld}.speeds")
+            raise InputError("must be a non-empty list of speeds", source, f"{fld}.speeds")
         speeds = [number(v, source, f"{fld}.speeds[{j}]", positive=True) for j, v in enumerate(raw["speeds"])]
     mode = raw.get("mode", "loop")
     if mode not in PATH_MODES:
-        raise RoomError(f"unknown mode {mode!r} (use {' or '.join(PATH_MODES)})", source, f"{fld}.mode")
+        raise InputError(f"unknown mode {mode!r} (use {' or '.join(PATH_MODES)})", source, f"{fld}.mode")
     try:
         return ScriptedPath(tuple(waypoints), tuple(speeds), mode)
     except ValueError as exc:  # speeds that do not match the legs, a path that stands still
-        raise RoomError(str(exc), source, fld) from None
+        raise InputError(str(exc), source, fld) from None
 
 
 def _wandering(raw: Any, source: str, fld: str, half, size: float) -> Wandering:
     raw = _mapping(raw, source, fld, ("region", "speed"))
     region = _required(raw, "region", source, fld)
     if not isinstance(region, list) or len(region) != 4:
-        raise RoomError("must be [x_min, y_min, x_max, y_max]", source, f"{fld}.region")
+        raise InputError("must be [x_min, y_min, x_max, y_max]", source, f"{fld}.region")
     x0, y0, x1, y1 = (number(v, source, f"{fld}.region") for v in region)
     if not (x1 > x0 and y1 > y0):
-        raise RoomError("must be [x_min, y_min, x_max, y_max] with max > min", source, f"{fld}.region")
+        raise InputError("must be [x_min, y_min, x_max, y_max] with max > min", source, f"{fld}.region")
     if not (_inside((x0, y0), half, size) and _inside((x1, y1), half, size)):
-        raise RoomError(f"takes the mover outside the {size:g} m room (the region is where its centre goes)",
+        raise InputError(f"takes the mover outside the {size:g} m room (the region is where its centre goes)",
                         source, f"{fld}.region")
     speed = number(_required(raw, "speed", source, fld), source, f"{fld}.speed", positive=True)
     return Wandering((x0, y0, x1, y1), speed)
@@ -186,18 +186,18 @@ def parse_movers(data: dict, source: str, size: float) -> tuple[Mover, ...]:
     if raw is None:
         return ()
     if not isinstance(raw, list):
-        raise RoomError("must be a list", source, "movers")
+        raise InputError("must be a list", source, "movers")
     movers = []
     for i, entry in enumerate(raw):
         fld = f"movers[{i}]"
         entry = _mapping(entry, source, fld, ("name", "shape", "r", "w", "h", "path", "wander"))
         name = entry.get("name", f"mover {i}")
         if not isinstance(name, str):
-            raise RoomError("must be a string", source, f"{fld}.name")
+            raise InputError("must be a string", source, f"{fld}.name")
         footprint = _footprint(entry, source, fld)
         half = _half(footprint)
         if ("path" in entry) == ("wander" in entry):
-            raise RoomError("give exactly one of path or wander", source, fld)
+            raise InputError("give exactly one of path or wander", source, fld)
         if "path" in entry:
             motion = _scripted(entry["path"], source, f"{fld}.path", half, size)
         else:
@@ -211,7 +211,7 @@ def _displace_fields(raw: Any, source: str, fld: str, known: tuple[str, ...]) ->
     shift = number(raw.get("max_shift", 0.0), source, f"{fld}.max_shift", nonneg=True)
     rotate = number(raw.get("max_rotate_deg", 0.0), source, f"{fld}.max_rotate_deg", nonneg=True)
     if rotate > 180:
-        raise RoomError(f"must be <= 180, got {rotate:g}", source, f"{fld}.max_rotate_deg")
+        raise InputError(f"must be <= 180, got {rotate:g}", source, f"{fld}.max_rotate_deg")
     return shift, math.radians(rotate)
 
 
@@ -230,26 +230,26 @@ def parse_displaced(data: dict, source: str, first_obstacle: int) -> tuple[Displ
         fld = f"obstacles[{i}]"
         name = raw.get("name")
         if not isinstance(name, str) or not name:
-            raise RoomError("must be a non-empty string (a displaced obstacle needs a name)", source, f"{fld}.name")
+            raise InputError("must be a non-empty string (a displaced obstacle needs a name)", source, f"{fld}.name")
         groups.setdefault(name, []).append(first_obstacle + i)
         if "displace" in raw:
             got = _displace_fields(raw["displace"], source, f"{fld}.displace", ("max_shift", "max_rotate_deg"))
             if name in settings and settings[name][0] != got:
-                raise RoomError(f"differs from {settings[name][1]} of the same piece {name!r}", source,
+                raise InputError(f"differs from {settings[name][1]} of the same piece {name!r}", source,
                                 f"{fld}.displace")
             settings[name] = (got, f"{fld}.displace")
     listed = data.get("displaced")
     if listed is not None:
         if not isinstance(listed, list):
-            raise RoomError("must be a list", source, "displaced")
+            raise InputError("must be a list", source, "displaced")
         for j, raw in enumerate(listed):
             fld = f"displaced[{j}]"
             got = _displace_fields(raw, source, fld, ("name", "max_shift", "max_rotate_deg"))
             name = raw.get("name")
             if name not in groups:
-                raise RoomError(f"no obstacle is named {name!r}", source, f"{fld}.name")
+                raise InputError(f"no obstacle is named {name!r}", source, f"{fld}.name")
             if name in settings:
-                raise RoomError(f"{name!r} is displaced already by {settings[name][1]}", source, f"{fld}.name")
+                raise InputError(f"{name!r} is displaced already by {settings[name][1]}", source, f"{fld}.name")
             settings[name] = (got, fld)
     return tuple(Displacement(name, tuple(groups[name]), *got) for name, (got, _) in settings.items())
 
