@@ -24,7 +24,7 @@ from discretizer.report import MAPS_DIR, TABLE_KEYS, format_table, kidnap_markdo
 DEFAULT_GENOME = Path(__file__).resolve().parent.parent / "assets" / "genomes" / "best_obstacles30.json"
 DEFAULT_ROOM = MAPS_DIR / "furnished.yaml"
 CONTROLLER_NAMES = ("bounce", "spiral", "wall", "boustrophedon")
-TABLE_ROOMS = ("empty_room", "room30_a", "room30_b", "room30_c", "furnished", "furnished_living", "ros/room")
+TABLE_ROOMS = ("empty_room", "room30_a", "room30_b", "room30_c", "furnished", "ros/room")
 NOISES = ("none", "mild", "realistic")
 # Owned by the modules that implement them; looked up only when a flag is parsed (registration stays light).
 SENSINGS = "discretizer.sensing:SENSING_MODES"
@@ -182,7 +182,7 @@ def _add_kidnap_table(sub) -> None:
 def _maps_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--maps", type=argtypes.name_list(),
                    default=[_shown(DEFAULT_ROOM.parent / f"{m}.yaml") for m in TABLE_ROOMS],
-                   help="comma-separated room files (default: every shipped room)")
+                   help="comma-separated room files (default: the six rooms of the transfer table in docs/BRIDGE.md)")
 
 
 def _kidnap_table(args) -> int:
