@@ -12,7 +12,7 @@ seeded displacement. The physics of both is :mod:`robotsim.living`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -256,8 +256,6 @@ def parse_displaced(data: dict, source: str, first_obstacle: int) -> tuple[Displ
 
 def with_living(room, data: dict):
     """``room`` with the map's movers and displaced furniture (the room parser's hook; docs/MAPS.md)."""
-    from dataclasses import replace
-
     n_grid = sum(row.count("#") for row in room.grid)
     movers = parse_movers(data, room.source, room.size)
     displaced = parse_displaced(data, room.source, n_grid)

@@ -25,13 +25,15 @@ moving obstacles (``sim.movers``, :mod:`robotsim.living`).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import NamedTuple
 
 import numpy as np
 
 from basekit.errors import InputError
 from robotsim.dirt import DirtConfig, DirtField
+from robotsim.living import MovingObstacles
+from robotsim.movers import displace
 from robotsim.noise import NoiseConfig, compose_pose, odometry_increment, relative_pose, sample_odometry
 from robotsim.robot import RobotBody, RobotConfig
 from robotsim.room import OBSTACLE_FILTER, Pose, Room
@@ -300,8 +302,6 @@ class Simulation:
         self.movers = None
         """The episode's moving obstacles (``robotsim.living.MovingObstacles``), None in a room without."""
         if self.room.movers:
-            from robotsim.living import MovingObstacles
-
             self.movers = MovingObstacles(self.space, self.room.movers, movers_ss, (s.x, s.y), cfg.robot.radius,
                                           self.room.source)
             self.add_moving_geometry(self.movers.geometry)
@@ -310,10 +310,6 @@ class Simulation:
         """The map's room with its displaced furniture moved by a draw from ``seed`` (the room itself if none)."""
         if not self.room.displaced:
             return self.room
-        from dataclasses import replace
-
-        from robotsim.movers import displace
-
         s = self.start
         shapes = displace(self.room, np.random.default_rng(seed), (s.x, s.y, self.config.robot.radius + 0.01))
         return replace(self.room, shapes=shapes)
