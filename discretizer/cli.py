@@ -19,7 +19,15 @@ from pathlib import Path
 from basekit import argtypes
 from basekit.cli import build, result_record, run
 from basekit.errors import InputError
-from discretizer.report import MAPS_DIR, TABLE_KEYS, format_table, kidnap_markdown, score_text, table_markdown
+from discretizer.report import (
+    MAPS_DIR,
+    TABLE_KEYS,
+    format_table,
+    kidnap_markdown,
+    same_time_markdown,
+    score_text,
+    table_markdown,
+)
 
 DEFAULT_GENOME = Path(__file__).resolve().parent.parent / "assets" / "genomes" / "best_obstacles30.json"
 DEFAULT_ROOM = MAPS_DIR / "furnished.yaml"
@@ -143,6 +151,13 @@ def add_commands(sub) -> None:
                    help="before this step, carry the robot to a random free pose >= 1 m away without telling it")
     p.add_argument("--record", type=argtypes.out_file(".npz"), default=None, metavar="NPZ",
                    help="record the physics run's sensor log here (robotsim.sensorlog, docs/SENSORLOG.md)")
+    p.add_argument("--robots", type=_robot_kinds, default=("agent",), metavar="N|KINDS",
+                   help="robots in the room: a count of agents (1-4), or one kind per robot, 'agent' or a classic "
+                   "controller (e.g. agent,agent,bounce); several share the room on one clock (docs/BRIDGE.md)")
+    p.add_argument("--starts", type=_start_cells, default=None, metavar="R,C;R,C..",
+                   help="with several robots: each robot's start cell (default: robotsim's start rule)")
+    p.add_argument("--share-dirt-map", action="store_true", help="with several robots: one dirt belief for all")
+    p.add_argument("--share-q", action="store_true", help="with several robots: one Q-table for all agents")
     _out_arg(p, "output folder (result.json, coverage.png)")
     p.set_defaults(handler=_run)
 
@@ -154,7 +169,8 @@ def add_commands(sub) -> None:
     _common(p)
     p.set_defaults(video=Path("videos/demo.mp4"), noise="realistic", sensing="lidar")
     _out_arg(p, "output folder (default runs/demo)", default="runs/demo")
-    p.set_defaults(handler=_demo, q_table=None, alpha=None, gamma=None, lam=None, kidnap_at=None, record=None)
+    p.set_defaults(handler=_demo, q_table=None, alpha=None, gamma=None, lam=None, kidnap_at=None, record=None,
+                   robots=("agent",), starts=None, share_dirt_map=False, share_q=False)
 
     _add_table(sub)
     _add_kidnap_table(sub)
@@ -188,8 +204,8 @@ def _maps_arg(p: argparse.ArgumentParser) -> None:
 def _kidnap_table(args) -> int:
     from tqdm import tqdm
 
+    from basekit.atomic import write_atomic, write_json
     from discretizer.transfer import AgentSpec, transfer
-    from neuromod.io import write_atomic, write_json
     from robotsim.room import load_room
 
     maps = args.maps
@@ -242,8 +258,8 @@ def _add_replay(sub) -> None:
 
 
 def _replay(args) -> int:
+    from basekit.atomic import write_atomic, write_json
     from discretizer.replay import replay_agent, replay_localiser
-    from neuromod.io import write_atomic, write_json
     from robotsim.sensorlog import load_log
 
     t0 = time.perf_counter()
@@ -287,6 +303,9 @@ def _add_table(sub) -> None:
     _episodes_arg(p)
     p.add_argument("--steps", type=_agent_steps(), default=200, help="agent steps (primitives) per run (default 200)")
     _seed_arg(p)
+    p.add_argument("--robots", type=argtypes.number_list(_robot_count), default=(1,), metavar="N,..",
+                   help="room sizes (1-4 robots) to compare in the same time as the lone frozen agent, dirt maps "
+                   "apart and shared: rows of a second table (default 1: none)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     _out_arg(p, "writes table.md and table.json")
     p.set_defaults(handler=_table, alpha=None, q_table=None)
@@ -295,8 +314,9 @@ def _add_table(sub) -> None:
 def _table(args) -> int:
     from tqdm import tqdm
 
+    from basekit.atomic import write_atomic, write_json
+    from discretizer.fleet import same_time_rows
     from discretizer.transfer import transfer
-    from neuromod.io import write_atomic, write_json
     from robotsim.room import load_room
 
     maps = args.maps
@@ -309,7 +329,8 @@ def _table(args) -> int:
     out = args.out
     t0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
-    rows = []
+    rows, fleet_rows = [], []
+    counts = sorted(set(args.robots))
     jobs = [(m, n, sn, online) for m in maps for n in noises for sn in sensings for online in (False, True)]
     controllers_done = set()
     for m, n, sn, online in tqdm(jobs, desc="transfer", unit="run", leave=False, disable=args.quiet):
@@ -320,17 +341,21 @@ def _table(args) -> int:
                      estimator=args.estimator)
         if run_ctrl:
             controllers_done.add((m, n))
+        if not online and counts != [1]:
+            fleet_rows += same_time_rows(r, spec, counts, args.episodes, args.steps)
         rows.append({k: r[k] for k in TABLE_KEYS} | {"grid": r["grid"]["coverage"], "physics": r["physics"]["coverage"],
                                                      "grid_dynamic": (r["grid_dynamic"] or {}).get("coverage"),
                                                      "time_s": r["physics"]["time_s"],
                                                      "controllers": {k: v["coverage"]
                                                                      for k, v in r["controllers"].items()}})
     table = table_markdown(rows)
+    if fleet_rows:
+        table += "\nSeveral vacuums, in the lone frozen agent's time:\n\n" + same_time_markdown(fleet_rows)
     config = {"maps": maps, "genome": str(args.genome), "noises": noises, "sensings": sensings,
-              "estimator": args.estimator, "episodes": args.episodes, "steps": args.steps}
+              "estimator": args.estimator, "episodes": args.episodes, "steps": args.steps, "robots": counts}
     write_json(out / "table.json", result_record(args, version=_version(), config=config, seed=args.seed,
                                                  wall_s=time.perf_counter() - t0, genome=str(args.genome),
-                                                 estimator=args.estimator, rows=rows))
+                                                 estimator=args.estimator, rows=rows, fleet_rows=fleet_rows))
     write_atomic(out / "table.md", table)
     print(table)
     return 0
@@ -351,23 +376,9 @@ def _spec(args):
 
 
 def _load_q(path):
-    import numpy as np
+    from neuromod.io import load_q_table
 
-    from neuromod.grid import N_ACTIONS, N_STATES
-
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            if "Q" not in z.files:
-                raise InputError(f"has no array 'Q' (found {', '.join(z.files) or 'none'})", path, "--q-table")
-            Q = z["Q"]
-    except (OSError, ValueError) as err:
-        raise InputError(f"not a readable .npz file ({err})", path, "--q-table") from None
-    if Q.shape != (N_STATES, N_ACTIONS):
-        raise InputError(f"Q has shape {Q.shape}, the state space needs {(N_STATES, N_ACTIONS)}", path,
-                        "--q-table")
-    if not np.all(np.isfinite(Q)):
-        raise InputError("Q holds NaN or infinite values", path, "--q-table")
-    return Q.astype(np.float64)
+    return load_q_table(path, "--q-table")
 
 
 def _transfer_config(args) -> dict:
@@ -388,10 +399,10 @@ def _record_of(args, result: dict, **extra) -> dict:
 
 
 def _run(args) -> int:
+    from basekit.atomic import write_json
     from discretizer.plots import coverage_figure
     from discretizer.transfer import transfer
     from discretizer.video import AgentVideo
-    from neuromod.io import write_json
     from robotsim.room import load_room
 
     t0 = time.perf_counter()
@@ -406,6 +417,8 @@ def _run(args) -> int:
         raise InputError("the oracle reads the true pose and cannot be kidnapped; use --sensing lidar or ir",
                          field="--kidnap-at")
     out = args.out
+    if len(args.robots) > 1 or args.starts is not None:
+        return _run_fleet(args, spec, q, t0)
     out.mkdir(parents=True, exist_ok=True)
     video = AgentVideo(str(args.video), speedup=args.speedup) if args.video else None
     try:
@@ -424,10 +437,79 @@ def _run(args) -> int:
     return 0
 
 
+def _robot_count(text: str) -> int:
+    """A number of robots a room holds (1 to ``basekit.fleet.MAX_ROBOTS``)."""
+    from basekit.fleet import MAX_ROBOTS
+
+    return argtypes.number(int, low=1, high=MAX_ROBOTS, limit_reason="robots a room holds")(text)
+
+
+def _robot_kinds(text: str) -> tuple[str, ...]:
+    """``--robots``: a count of agents, or one kind per robot ('agent' or a classic controller), with an agent."""
+    from discretizer.fleet import AGENT
+
+    if text.strip().isdigit():
+        return (AGENT,) * _robot_count(text)
+    kinds = tuple(argtypes.name_list((AGENT, *CONTROLLER_NAMES))(text))
+    _robot_count(str(len(kinds)))
+    if AGENT not in kinds:
+        raise argparse.ArgumentTypeError(f"needs at least one 'agent', got {text!r}")
+    return kinds
+
+
+def _start_cells(text: str) -> list[tuple[int, int]]:
+    """``--starts``: distinct (row, col) cells, 'row,col' separated by ';' (two robots on one cell overlap)."""
+    try:
+        cells = [tuple(int(v) for v in part.split(",")) for part in text.split(";")]
+    except ValueError:
+        cells = []
+    if not cells or any(len(c) != 2 for c in cells):
+        raise argparse.ArgumentTypeError(f"needs cells 'row,col' separated by ';', got {text!r}")
+    for i, c in enumerate(cells):
+        if c in cells[:i]:
+            raise argparse.ArgumentTypeError(f"robot {i} would start on robot {cells.index(c)}'s cell {c}: "
+                                             "the bodies overlap")
+    return cells
+
+
+def _run_fleet(args, spec, q, t0) -> int:
+    """``transfer`` with several robots in the room (discretizer.fleet.fleet_transfer)."""
+    from basekit.atomic import write_json
+    from discretizer.fleet import fleet_transfer
+    from discretizer.video import FleetVideo
+
+    kinds = args.robots
+    if args.kidnap_at is not None or args.record is not None:
+        raise InputError("are for one robot; leave them out with --robots", field="--kidnap-at/--record")
+    if args.starts is not None and len(args.starts) != len(kinds):
+        raise InputError(f"{len(args.starts)} start cells for {len(kinds)} robots", field="--starts")
+    args.out.mkdir(parents=True, exist_ok=True)
+    video = FleetVideo(str(args.video), speedup=args.speedup) if args.video else None
+    try:
+        result = fleet_transfer(str(args.map), spec, kinds, episodes=args.episodes, steps=args.steps,
+                                seed=args.seed, noise=args.noise, learn_online=args.learn_online,
+                                sensing=args.sensing, estimator=args.estimator, share_q=args.share_q,
+                                share_dirt_map=args.share_dirt_map, q_table=q, video=video, start_cells=args.starts)
+    except ValueError as err:  # a start cell that is obstructed
+        raise InputError(str(err)) from None
+    config = {**_transfer_config(args), "robots": list(kinds), "starts": args.starts,
+              "share_dirt_map": args.share_dirt_map, "share_q": args.share_q}
+    rest = {k: v for k, v in result.items() if k not in ("seed", "wall_s")}
+    write_json(args.out / "result.json", result_record(args, version=_version(), config=config, seed=args.seed,
+                                                       wall_s=result["wall_s"], **rest))
+    robots = ", ".join(f"robot {i} ({r['kind']}) {r['coverage']:.3f}" for i, r in enumerate(result["robots"]))
+    print(f"{len(kinds)} robots, {result['time_s']:.0f} s: floor covered {result['coverage']:.3f} ({robots}); "
+          f"cells cleaned {result['cell_coverage']:.3f}; redundancy {result['redundancy']:.3f}; "
+          f"robot collisions {result['collisions']}")
+    where = f"{args.out}/result.json" + (f", {args.video}" if args.video else "")
+    print(f"{time.perf_counter() - t0:.1f} s wall -> {where}")
+    return 0
+
+
 def _demo(args) -> int:
     """A transfer with the shipped genome, room and video as defaults, then the oracle upper bound beside it."""
+    from basekit.atomic import write_json
     from discretizer.transfer import transfer
-    from neuromod.io import write_json
 
     code = _run(args)
     if args.sensing == "oracle":

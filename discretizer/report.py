@@ -41,6 +41,21 @@ def table_markdown(rows) -> str:
     return "\n".join(lines) + "\n"
 
 
+def same_time_markdown(rows) -> str:
+    """transfer-table's second Markdown table: several robots against the lone one in its time (discretizer.fleet)."""
+    lines = ["| room | noise | sensing | robots | dirt map | cells cleaned | floor covered | redundancy "
+             "| robot collisions | primitives | primitive success | localisation error mean | time |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        sensing = r["sensing"] if r["sensing"] == "oracle" else f"{r['sensing']} ({r['estimator']})"
+        dirt_map = "-" if r["robots"] == 1 else ("shared" if r["share_dirt_map"] else "own")
+        lines.append(f"| {room_name(r['map'])} | {r['noise']} | {sensing} | {r['robots']} | {dirt_map} | "
+                     f"{r['cell_coverage']:.3f} | {r['coverage']:.3f} | {r['redundancy']:.3f} | {r['collisions']} | "
+                     f"{r['primitives']} | {r['primitive_success_rate']:.3f} | "
+                     f"{100 * r['localisation_error_mean_m']:.1f} cm | {r['time_s']:.0f} s |")
+    return "\n".join(lines) + "\n"
+
+
 def score_text(value) -> str:
     """A score to three decimals, or n/a when undefined."""
     return "n/a" if value is None else f"{value:.3f}"

@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import tempfile
 import time
 from typing import Callable
 
@@ -110,23 +109,6 @@ def _result_record(args, config, result, wall: float) -> dict:
         seconds=args.seconds, metrics=result.to_dict())
 
 
-def write_json_atomic(path: str, data: dict) -> None:
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".partial", dir=folder)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(data, fh, indent=2, allow_nan=False)
-            fh.write("\n")
-        from robotsim.video import _chmod_like_new_file
-
-        _chmod_like_new_file(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
-
-
 # ---------------------------------------------------------------- run
 
 
@@ -141,6 +123,7 @@ def _add_run(sub) -> None:
 
 
 def _run(args) -> int:
+    from basekit.atomic import write_json
     from robotsim.episode import run_episode
 
     room, controller, config, sim = prepare_episode(args)
@@ -148,7 +131,7 @@ def _run(args) -> int:
     result = run_episode(room, controller, args.seconds, seed=args.seed, config=config, sim=sim)
     wall = time.perf_counter() - t0
     os.makedirs(args.out, exist_ok=True)
-    write_json_atomic(os.path.join(args.out, "result.json"), _result_record(args, config, result, wall))
+    write_json(os.path.join(args.out, "result.json"), _result_record(args, config, result, wall), allow_nan=False)
     print(result.summary())
     print(f"wrote {os.path.join(args.out, 'result.json')}  ({args.seconds:g} s simulated in {wall:.2f} s)")
     return 0
@@ -229,6 +212,10 @@ def _bench(args) -> int:
             print(f"         living room (furnished_living: person, cat, displaced chairs) "
                   f"{figures['realtime_factor_living']:.0f}x against furnished "
                   f"{figures['realtime_factor_furnished']:.0f}x -> living_vs_static {figures['living_vs_static']:.2f}")
+        print(f"fleet:   {figures['fleet_robots']} robots in one room, bounce each: realtime_factor "
+              f"{figures['fleet_realtime_factor']:.0f}x = {figures['fleet_vs_one_robot']:.2f} of one robot's "
+              f"({figures['fleet_vs_fleet_of_one']:.2f} of one robot through the same loop, "
+              f"{figures['fleet_of_one_realtime_factor']:.0f}x)")
         print(f"render:  {figures['frames']} frames {figures['frame_size']} drawn + H.264-encoded in "
               f"{figures['render_wall_s']:.3f} s -> render_fps {figures['render_fps']:.0f}")
         print(f"lidar:   {figures['lidar_beams']}-beam scans: numba {figures['lidar_scans_per_s']:.0f}/s, "

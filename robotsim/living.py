@@ -43,7 +43,7 @@ class MovingObstacles:
     ``seed`` (a SeedSequence) gives each mover its own child, used by a wander only.
     """
 
-    def __init__(self, space: pymunk.Space, movers, seed: np.random.SeedSequence, robot_xy, robot_radius: float,
+    def __init__(self, space: pymunk.Space, movers, seed: np.random.SeedSequence, robots_xy, robot_radius: float,
                  source: str = ""):
         self.movers = tuple(movers)
         self.paths = [m.path(s) for m, s in zip(self.movers, seed.spawn(len(self.movers)))]
@@ -58,7 +58,7 @@ class MovingObstacles:
         """Ticks each mover has stood waiting for the robot."""
         self.bodies: list[pymunk.Body] = []
         for i, (mover, path) in enumerate(zip(self.movers, self.paths)):
-            self.clocks[i] = self._clear_start(i, robot_xy, source)
+            self.clocks[i] = self._clear_start(i, robots_xy, source)
             body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
             body.position = path.position(self.clocks[i])
             shapes = mover.footprint.pymunk_shapes(body)
@@ -70,18 +70,19 @@ class MovingObstacles:
             space.add(body, *shapes)
             self.bodies.append(body)
 
-    def _clear_start(self, i: int, robot_xy, source: str) -> float:
-        """The first script time from 0 (in 50 ms steps) at which mover i is clear of the robot's start."""
+    def _clear_start(self, i: int, robots_xy, source: str) -> float:
+        """The first script time from 0 (in 50 ms steps) at which mover i is clear of every robot's start."""
         mover, path = self.movers[i], self.paths[i]
         for k in range(int(START_SEARCH_S / 0.05) + 1):
             t = 0.05 * k
-            if mover.clearance(path.position(t), robot_xy) >= self.reach:
+            at = path.position(t)
+            if all(mover.clearance(at, xy) >= self.reach for xy in robots_xy):
                 return t
         raise InputError(f"{mover.name!r} stays on the robot's start for {START_SEARCH_S:g} s", source, "movers")
 
-    def advance(self, dt: float, robot_xy) -> None:
-        """Set every mover's velocity for the coming tick of ``dt`` seconds (the waiting rule above)."""
-        rx, ry = robot_xy
+    def advance(self, dt: float, robots_xy) -> None:
+        """Set every mover's velocity for the coming tick of ``dt`` seconds (the waiting rule above, for every
+        robot of ``robots_xy``, their centres now)."""
         patience = int(round(PATIENCE_S / dt))
         for i, (mover, path, body) in enumerate(zip(self.movers, self.paths, self.bodies)):
             p = body.position
@@ -90,8 +91,7 @@ class MovingObstacles:
                 self.directions[i] = 1.0
                 t = self.clocks[i] + dt
             nx, ny = path.position(t)
-            gap = mover.clearance((nx, ny), (rx, ry))
-            if gap >= self.reach or gap > mover.clearance((p.x, p.y), (rx, ry)):
+            if all(self._may_step(mover, (p.x, p.y), (nx, ny), xy) for xy in robots_xy):
                 body.velocity = ((nx - p.x) / dt, (ny - p.y) / dt)
                 self.clocks[i] = t
                 self._standing[i] = 0
@@ -102,6 +102,10 @@ class MovingObstacles:
                 if self._standing[i] >= patience:
                     self.directions[i] = -self.directions[i]
                     self._standing[i] = 0
+
+    def _may_step(self, mover, here, there, robot_xy) -> bool:
+        gap = mover.clearance(there, robot_xy)
+        return gap >= self.reach or gap > mover.clearance(here, robot_xy)
 
     def positions(self) -> list[tuple[float, float]]:
         """Every mover's centre now (m)."""

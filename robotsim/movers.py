@@ -284,12 +284,11 @@ def _turned(shape: Shape, c: float, s: float, pivot, shift) -> Shape:
     raise TypeError(f"unknown shape {shape!r}")  # pragma: no cover - Shape is a closed union
 
 
-def displace(room, rng: np.random.Generator, keep_clear: tuple[float, float, float] | None = None
-             ) -> tuple[Shape, ...]:
+def displace(room, rng: np.random.Generator, keep_clear=()) -> tuple[Shape, ...]:
     """The room's shapes with every displaced group moved and turned by a draw from ``rng``.
 
-    A draw that would take a piece outside the room, or put it within
-    ``keep_clear = (x, y, radius)`` (the robot at its start), is drawn again,
+    A draw that would take a piece outside the room, or put it within a
+    disc of ``keep_clear``, each ``(x, y, radius)`` (the robots at their starts), is drawn again,
     up to :data:`DISPLACE_TRIES` times; after that the piece stays where the
     map says. Each group takes its draws in map order from ``rng``.
     """
@@ -306,8 +305,8 @@ def displace(room, rng: np.random.Generator, keep_clear: tuple[float, float, flo
             r, phi = d.max_shift * math.sqrt(u[1]), 2 * math.pi * u[2]
             moved = [_turned(p, math.cos(a), math.sin(a), pivot, (r * math.cos(phi), r * math.sin(phi)))
                      for p in parts]
-            if all(_fits(p, size) for p in moved) and (keep_clear is None or not any(
-                    _covers_disc(p, keep_clear) for p in moved)):
+            if all(_fits(p, size) for p in moved) and not any(
+                    _covers_disc(p, disc) for p in moved for disc in keep_clear):
                 for k, p in zip(d.indices, moved):
                     shapes[k] = p
                 break

@@ -31,6 +31,10 @@ from robotsim.room import (
 GRAVITY = 9.81
 
 
+MAX_FAN_RAYS = 1080
+"""Most range rays a robot may cast per scan: a 1/3-degree lidar; each ray is cast every control step."""
+
+
 @dataclass(frozen=True)
 class RobotConfig:
     """Physical parameters of the vacuum (SI units; defaults are a typical 34 cm robot)."""
@@ -77,8 +81,9 @@ class RobotConfig:
             raise InputError("must be > 0 or None", source, "range_max")
         if self.brush_radius > self.radius:
             raise InputError("brush cannot be wider than the body", source, "brush_radius")
-        if len(self.fan_angles_deg) < 1:
-            raise InputError("needs at least one ray", source, "fan_angles_deg")
+        if not 1 <= len(self.fan_angles_deg) <= MAX_FAN_RAYS:
+            raise InputError(f"needs 1 to {MAX_FAN_RAYS} rays, got {len(self.fan_angles_deg)}", source,
+                             "fan_angles_deg")
         if not 0 < self.bumper_arc_deg <= 360:
             raise InputError("must be in (0, 360]", source, "bumper_arc_deg")
 
@@ -87,10 +92,11 @@ class RobotBody:
     """The pymunk side of the robot: body, shapes, drive joints, bumper contact state.
 
     :class:`robotsim.sim.Simulation` owns one and drives it; nothing else
-    should write to these pymunk objects.
+    should write to these pymunk objects. The space's owner routes this
+    bumper's contacts to :meth:`on_bumper`.
     """
 
-    def __init__(self, space: pymunk.Space, config: RobotConfig, pose: Pose):
+    def __init__(self, space: pymunk.Space, config: RobotConfig, pose: Pose, index: int = 0):
         self.config = config
         self.space = space
         r = config.radius
@@ -103,11 +109,13 @@ class RobotBody:
         self.shape.friction = 0.1
         self.shape.elasticity = 0.0
         self.shape.collision_type = COLLISION_ROBOT
-        self.shape.filter = pymunk.ShapeFilter(categories=CATEGORY_ROBOT, mask=CATEGORY_OBSTACLE)
+        # Robots sharing a room push each other, and each one's bumper feels the others' bodies.
+        self.shape.filter = pymunk.ShapeFilter(categories=CATEGORY_ROBOT,
+                                               mask=CATEGORY_OBSTACLE | CATEGORY_ROBOT | CATEGORY_BUMPER)
 
         # The bumper: a sensor shell over the front arc, slightly larger than
         # the body so it touches first. A convex fan polygon; which switch a
-        # contact presses is decided from the contact point (see _on_bumper).
+        # contact presses is decided from the contact point (see on_bumper).
         rb = r + config.bumper_travel
         half = math.radians(config.bumper_arc_deg) / 2
         n = 12
@@ -116,8 +124,9 @@ class RobotBody:
         ]
         self.bumper = pymunk.Poly(self.body, pts)
         self.bumper.sensor = True
-        self.bumper.collision_type = COLLISION_BUMPER
-        self.bumper.filter = pymunk.ShapeFilter(categories=CATEGORY_BUMPER, mask=CATEGORY_OBSTACLE)
+        # One collision type per robot's bumper, so each robot's contacts go straight to it.
+        self.bumper.collision_type = COLLISION_BUMPER if index == 0 else (COLLISION_BUMPER << 8) + index
+        self.bumper.filter = pymunk.ShapeFilter(categories=CATEGORY_BUMPER, mask=CATEGORY_OBSTACLE | CATEGORY_ROBOT)
 
         self.control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
         self.control.position = self.body.position
@@ -135,12 +144,15 @@ class RobotBody:
         self._centre_cos = math.cos(math.radians(config.bumper_centre_deg))
         self.contact_left = False
         self.contact_right = False
-        from robotsim.room import COLLISION_OBSTACLE
 
-        space.on_collision(COLLISION_BUMPER, COLLISION_OBSTACLE, pre_solve=self._on_bumper)
+    def on_bumper(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data) -> None:
+        """Record which switch a contact of this robot's bumper (``arbiter.shapes[0]``) presses.
 
-    def _on_bumper(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data) -> None:
+        The space's owner (:class:`robotsim.sim.SharedRoom`) makes it the pre-solve
+        handler of this bumper's collision type, against walls, obstacles and other robots."""
         # Sensor shapes never push back; this only records which side is pressed.
+        if self.contact_left and self.contact_right:
+            return  # nothing more this tick could press
         body = self.body
         px = py = 0.0
         pts = arbiter.contact_point_set.points

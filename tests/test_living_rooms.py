@@ -220,3 +220,18 @@ def test_the_agent_runs_in_the_living_room_on_the_map_it_was_given_beside_its_dy
     g = dyn["grid_dynamic"]
     assert g["step_seconds"] == pytest.approx(dyn["physics"]["time_s"] / 10) and len(g["curve"]) == 11
     assert 0 <= g["coverage"] <= 1 and dyn["primitives"] == 10
+
+
+def test_movers_wait_for_every_robot_of_a_shared_room():
+    from robotsim.sim import SharedRoom
+
+    room = living([{"shape": "box", "w": 0.5, "h": 0.4, "path": {"waypoints": [[3.0, 3.0], [3.0, 0.2]],
+                                                                  "speed": 1.0, "mode": "back_and_forth"}}])
+    shared = SharedRoom(room, starts=[Pose(1.0, 0.2, 0.0), Pose(3.0, 0.2, math.pi / 2)], seed=0)
+    deepest = 0.0
+    for _ in range(300):
+        shared.step(1)
+        deepest = max(deepest, max(r.penetration() for r in shared.robots))
+    assert deepest < 0.003 and shared.movers.waited_ticks[0] > 60
+    assert all(r.movers is shared.movers for r in shared.robots)
+    assert all(r.moving_geometry()[0].shape == (4, 4) for r in shared.robots)  # each robot's scans see the box

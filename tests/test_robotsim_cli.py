@@ -144,6 +144,8 @@ def test_bench_json_small(capsys):
     data = json.loads(capsys.readouterr().out)
     assert data["realtime_factor"] > 0 and data["render_fps"] > 0
     assert data["living_vs_static"] == pytest.approx(data["realtime_factor_living"] / data["realtime_factor_furnished"])
+    assert data["fleet_robots"] == 4 and data["fleet_vs_one_robot"] == pytest.approx(
+        data["fleet_realtime_factor"] / data["realtime_factor"])
 
 
 def test_config_file_and_result_json_reproduce_a_run(tmp_path):
