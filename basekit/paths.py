@@ -7,6 +7,7 @@ on both sides of a grid-vs-physics comparison.
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field
 
@@ -106,7 +107,7 @@ class Wander:
             nxt = self._target()
             self._times.append(self._times[-1] + math.dist(self._points[-1], nxt) / self.speed)
             self._points.append(nxt)
-        i = int(np.searchsorted(self._times, t))
+        i = bisect.bisect_left(self._times, t)  # np.searchsorted would copy the growing list every call
         if i == 0:
             return self._points[0]
         t0, t1 = self._times[i - 1], self._times[i]
