@@ -65,6 +65,10 @@ class StartSpec(NamedTuple):
 ShapeSpec = RectSpec | CircleSpec | PolygonSpec
 
 
+LIVING_KEYS = ("movers", "displaced")
+"""Top-level sections of a room that changes (docs/MAPS.md "Living rooms"), parsed by robotsim.movers."""
+
+
 class MapFile(NamedTuple):
     """A map file's fields, parsed and validated (``docs/MAPS.md``)."""
 
@@ -79,6 +83,9 @@ class MapFile(NamedTuple):
     obstacles: tuple[ShapeSpec, ...]
     """The continuous shapes, in file order; ``obstacles[i]`` is the file's field of that name."""
     start: StartSpec | None
+    living: dict = {}
+    """The raw ``movers``, ``displaced`` and ``obstacles`` sections when the file has movers or displaced
+    furniture (robotsim parses them: ``robotsim.movers``); empty for a room that stands still."""
 
     @property
     def obstacle_mask(self) -> np.ndarray:
@@ -221,6 +228,9 @@ def parse_map(data: Any, source: str) -> MapFile:
         raise InputError(f"missing (a {GRID_SIZE}x{GRID_SIZE} character grid, or obstacle shapes)", source, "grid")
     obstacles = tuple(parse_shape(raw, source, f"obstacles[{i}]") for i, raw in enumerate(raw_obstacles))
     start = parse_start(data["start"], source) if data.get("start") is not None else None
+    moves = any(k in data for k in LIVING_KEYS) or any(
+        isinstance(o, dict) and ("name" in o or "displace" in o) for o in raw_obstacles)
+    living = {k: data[k] for k in ("obstacles", *LIVING_KEYS) if k in data} if moves else {}
     return MapFile(source=source, name=name, wrap=wrap, cell_size=cell_size, grid=grid, obstacles=obstacles,
-                   start=start)
+                   start=start, living=living)
 

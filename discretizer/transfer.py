@@ -237,15 +237,20 @@ def prepare(room_path: str, spec: AgentSpec | None, episodes: int, steps: int, s
 
 def run_physics(run: Prepared, steps: int, seed: int, learn_online: bool, sensing_cfg: SensingConfig,
                 estimator: str, noise: str, robot_factory=None, video=None, kidnap_at: int | None = None) -> dict:
-    """The prepared agent in the physical room, from the same cell with the same uniforms as on the grid."""
+    """The prepared agent in the physical room, from the same cell with the same uniforms as on the grid
+    (``mover_paths``: the episode's mover scripts, for the dynamic grid counterpart)."""
     phys_env = PhysicsCoverageEnv(run.room, noise=noise, sensing=sensing_cfg, estimator=estimator, max_steps=steps,
                                   render_mode=None, robot_factory=robot_factory)
     agent = SarsaAgent(run.Q, params=run.spec.params_source(), learn=learn_online)
     if video is None:
-        return run_agent(phys_env, agent, steps, run.uniforms, run.start, seed, kidnap_at=kidnap_at)
-    with video.recording(phys_env) as (options, on_step):
-        return run_agent(phys_env, agent, steps, run.uniforms, run.start, seed, options=options, on_step=on_step,
-                         kidnap_at=kidnap_at)
+        out = run_agent(phys_env, agent, steps, run.uniforms, run.start, seed, kidnap_at=kidnap_at)
+    else:
+        with video.recording(phys_env) as (options, on_step):
+            out = run_agent(phys_env, agent, steps, run.uniforms, run.start, seed, options=options,
+                            on_step=on_step, kidnap_at=kidnap_at)
+    # The episode's mover scripts (scoring only: the grid counterpart replays them), empty when nothing moves.
+    out["mover_paths"] = phys_env.truth.mover_paths() if phys_env.truth is not None else []
+    return out
 
 
 def _check_setting(sensing: str, noise: str, kidnap_at: int | None, steps: int) -> SensingConfig:
@@ -257,6 +262,21 @@ def _check_setting(sensing: str, noise: str, kidnap_at: int | None, steps: int) 
     if kidnap_at is not None and not 0 <= kidnap_at < steps:
         raise ValueError(f"--kidnap-at {kidnap_at} is outside the run's {steps} steps (0..{steps - 1})")
     return sensing_cfg
+
+
+def dynamic_grid_run(run: Prepared, paths, step_seconds: float, steps: int, seed: int, learn_online: bool) -> dict:
+    """The grid counterpart of a physics run in a room with movers: the same agent on the map's grid with the
+    movers' cells obstructed step by step (``DynamicGridCoverageEnv``), on the physics episode's scripts, one grid
+    step lasting ``step_seconds`` (the physics run's mean seconds per primitive)."""
+    from neuromod.env_dynamic import DynamicGridCoverageEnv
+    from neuromod.moving_cells import MovingCells
+
+    env = DynamicGridCoverageEnv(MovingCells(paths, run.room.cell_size, step_seconds), grid_map=run.grid_map,
+                                 max_steps=steps)
+    out = run_agent(env, SarsaAgent(run.Q, params=run.spec.params_source(), learn=learn_online), steps,
+                    run.uniforms, run.start, seed)
+    return {"coverage": out["coverage"], "curve": out["curve"], "reward": out["reward"], "step_seconds": step_seconds,
+            "blocked_by_movers": int(out["info"]["blocked_by_movers"])}
 
 
 def transfer(room_path: str, spec: AgentSpec, episodes: int = 50, steps: int = 200, seed: int = 0,
@@ -290,6 +310,9 @@ def transfer(room_path: str, spec: AgentSpec, episodes: int = 50, steps: int = 2
     hardware = "lidar" if sensing == "oracle" else sensing
     ctrl = run_controllers(run.room, controllers, physics_time, seed, noise, Pose(x, y, 0.0), run.grid_map.obstacles,
                            sensing_cfg.dirty_threshold, hardware) if controllers else {}
+    grid_dynamic = None
+    if run.room.movers and phys_run["mover_paths"]:
+        grid_dynamic = dynamic_grid_run(run, phys_run["mover_paths"], physics_time / steps, steps, seed, learn_online)
     grid_cov, phys_cov = run.grid_run["coverage"], phys_run["coverage"]
     return {
         "map": str(room_path), "seed": seed, "noise": noise, "sensing": sensing,
@@ -299,6 +322,7 @@ def transfer(room_path: str, spec: AgentSpec, episodes: int = 50, steps: int = 2
         "grid_obstacles": ["".join("#" if o else "." for o in row) for row in run.grid_map.obstacles],
         "train_score": run.train_score,
         "grid": {"coverage": grid_cov, "curve": run.grid_run["curve"], "reward": run.grid_run["reward"]},
+        "grid_dynamic": grid_dynamic,
         "physics": {"coverage": phys_cov, "curve": phys_run["curve"], "reward": phys_run["reward"],
                     "floor_coverage": float(phys_run["info"]["floor_coverage"]), "time_s": physics_time,
                     "params": phys_run["params"]},

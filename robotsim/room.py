@@ -19,6 +19,7 @@ import pymunk
 from basekit import mapfile
 from basekit.cells import GRID_SIZE
 from basekit.errors import InputError
+from robotsim.movers import with_living
 from robotsim.ros_map import ros_room_parts
 from robotsim.shapes import Circle, Rect, Shape, make_polygon
 
@@ -72,6 +73,10 @@ class Room:
     """Cells per side of the grid."""
     meta: dict = field(default_factory=dict, compare=False)
     """Loader-specific extras (e.g. a ROS map's resolution and origin)."""
+    movers: tuple = ()
+    """Moving obstacles (``robotsim.movers.Mover``); empty in a static room."""
+    displaced: tuple = ()
+    """Obstacle groups moved by a seeded amount each episode (``robotsim.movers.Displacement``)."""
 
     @property
     def size(self) -> float:
@@ -222,7 +227,7 @@ def room_from_map(spec: mapfile.MapFile) -> Room:
     room = Room(cell_size=cell_size, shapes=tuple(shapes), grid=spec.grid, start=start, name=spec.name,
                 source=spec.source, wrap=spec.wrap)
     check_inside(room, fields)
-    return room
+    return with_living(room, spec.living) if spec.living else room
 
 
 def load_room(path: str | os.PathLike) -> Room:

@@ -15,12 +15,17 @@ steps (2, so physics runs at 120 Hz). Wheel slew, odometry and the control
 body are updated per tick; controllers act every ``control_every`` ticks
 (20 Hz); the brush is stamped along the straight chord between control
 ticks. See docs/ROBOTSIM.md for why these rates.
+
+A living room (docs/MAPS.md: ``movers``, ``displaced``) adds, per episode,
+the map's furniture moved by a seeded draw (``sim.world``; ``sim.room``
+stays the map, whose floor the dirt and coverage are counted on) and its
+moving obstacles (``sim.movers``, :mod:`robotsim.living`).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -28,6 +33,8 @@ import numpy as np
 from basekit.cells import DIRECTIONS
 from basekit.errors import InputError
 from robotsim.dirt import DirtConfig, DirtField
+from robotsim.living import MovingObstacles
+from robotsim.movers import displace
 from robotsim.noise import NoiseConfig, compose_pose, odometry_increment, relative_pose, sample_odometry
 from robotsim.robot import RobotBody, RobotConfig
 from robotsim.room import COLLISION_OBSTACLE, COLLISION_ROBOT, OBSTACLE_FILTER, Pose, Room
@@ -317,6 +324,16 @@ class Simulation:
     def dirt(self) -> DirtField:
         """The room's dirt field (shared by every robot in it)."""
         return self.shared.dirt
+
+    @property
+    def world(self) -> Room:
+        """The room as it stands this episode: the map's (``room``) with its displaced furniture moved."""
+        return self.shared.world
+
+    @property
+    def movers(self) -> MovingObstacles | None:
+        """The episode's moving obstacles (shared by every robot in the room), None in a room without."""
+        return self.shared.movers
 
     @property
     def seed_sequence(self) -> np.random.SeedSequence:
@@ -674,7 +691,7 @@ class Simulation:
         rc = self.config.robot
         if not all(math.isfinite(v) for v in (x, y, theta)):
             raise ValueError("the pose must be finite")
-        if not self.room.point_clear(x, y, rc.radius):
+        if not self.world.point_clear(x, y, rc.radius):
             raise ValueError(f"({x:g}, {y:g}) puts the {rc.radius:g} m robot inside a wall or obstacle")
         for other in self.shared.robots:
             q = other.robot.body.position
@@ -768,11 +785,12 @@ class SharedRoom:
 
     @property
     def ray_caster(self):
-        """The numba :class:`robotsim.raycast.RayCaster` of this room's static geometry (built on first use)."""
+        """The numba :class:`robotsim.raycast.RayCaster` of the room's static geometry as it stands (built on first
+        use per episode arrangement)."""
         if self._caster is None:
             from robotsim.raycast import RayCaster
 
-            self._caster = RayCaster(self.room)
+            self._caster = RayCaster(self.world)
         return self._caster
 
     def reset(self, seed=None) -> None:
@@ -784,8 +802,14 @@ class SharedRoom:
         self._rng_dirt = robots[0]._reset_streams(ss)
         for robot, child in zip(robots[1:], ss.spawn(len(robots) - 1) if len(robots) > 1 else ()):
             robot._reset_streams(child)
+        displace_ss, movers_ss = ss.spawn(1)[0].spawn(2)  # the living room's (robotsim.movers) own stream
         cfg = self.config
-        self.space = space = self.room.build_space()
+        world = self._arrange(displace_ss)
+        if world is not getattr(self, "world", None):
+            self._caster = None
+        self.world = world
+        """The room as it stands this episode: the map's (``room``) with its displaced furniture moved."""
+        self.space = space = world.build_space()
         for robot in robots:
             robot.robot = RobotBody(space, cfg.robot, robot.start, robot.index)
         self.dirt.reset(self._rng_dirt)
@@ -813,6 +837,20 @@ class SharedRoom:
         for robot in robots:
             if len(robots) > 1:
                 robot.add_moving_geometry(self._others_of(robot.index))
+        self.movers = None
+        """The episode's moving obstacles (``robotsim.living.MovingObstacles``), None in a room without."""
+        if self.room.movers:
+            self.movers = MovingObstacles(space, self.room.movers, movers_ss, [(s.x, s.y) for s in self.starts],
+                                          cfg.robot.radius, self.room.source)
+            for robot in robots:
+                robot.add_moving_geometry(self.movers.geometry)
+
+    def _arrange(self, seed: np.random.SeedSequence) -> Room:
+        """The map's room with its displaced furniture moved by a draw from ``seed`` (the room itself if none)."""
+        if not self.room.displaced:
+            return self.room
+        clear = [(s.x, s.y, self.config.robot.radius + 0.01) for s in self.starts]
+        return replace(self.room, shapes=displace(self.room, np.random.default_rng(seed), clear))
 
     def _others_of(self, index: int):
         """A moving-geometry provider: every robot's body but robot ``index``'s, as discs (x, y, r)."""
@@ -843,9 +881,12 @@ class SharedRoom:
         accumulate = cfg.dirt.accumulate_per_s > 0
         drives = [robot._drive for robot in robots]
         senses = [robot._sense for robot in robots]
+        movers, bodies, dt = self.movers, [robot.robot.body for robot in robots], cfg.dt
         for _ in range(n):
             for drive in drives:
                 drive()
+            if movers is not None:
+                movers.advance(dt, [b.position for b in bodies])
             if several:
                 self._touching.clear()
             for _s in range(substeps):
