@@ -7,12 +7,13 @@ import os
 import numpy as np
 import pytest
 
+from basekit.mapfile import parse_map
 from robotsim import RobotConfig, make_controller
 from robotsim.driver import make_sim_driver
 from robotsim.living import MOVER_CLEARANCE, PATIENCE_S
 from robotsim.loop import DriverLoop
 from robotsim.render import MOVER, Renderer
-from robotsim.room import Pose, load_room, room_from_mapping
+from robotsim.room import Pose, load_room, room_from_map
 from robotsim.sim import Simulation
 
 MAPS = os.path.join(os.path.dirname(__file__), "..", "assets", "maps")
@@ -20,7 +21,8 @@ FREE = ["." * 10] * 10
 
 
 def living(movers=(), obstacles=(), **extra):
-    return room_from_mapping({"grid": FREE, "movers": list(movers), "obstacles": list(obstacles), **extra}, "t.yaml")
+    return room_from_map(parse_map({"grid": FREE, "movers": list(movers), "obstacles": list(obstacles), **extra},
+                                   "t.yaml"))
 
 
 def walker(waypoints, speed=0.5, mode="loop", r=0.2, name="person"):
