@@ -17,8 +17,6 @@ PACKAGES = ("basekit", "neuromod", "robotsim", "discretizer")
 # What each package may import from the others (discretizer is the application layer: all of them).
 ALLOWED = {"basekit": set(), "neuromod": {"basekit"}, "robotsim": {"basekit"},
            "discretizer": {"basekit", "neuromod", "robotsim"}}
-# The one cycle another branch ("hostile") removes; the lead tightens this to nothing at merge.
-KNOWN_CYCLES = [{"robotsim.room", "robotsim.ros_map"}]
 
 
 def _modules() -> dict[str, pathlib.Path]:
@@ -99,7 +97,7 @@ def test_the_cycle_finder_finds_a_cycle():
 
 def test_no_module_imports_another_that_imports_it_back():
     cycles = _cycles(_graph())
-    assert [c for c in cycles if c not in KNOWN_CYCLES] == []
+    assert cycles == []
 
 
 _LOADED = ("import sys\n{body}\n"
