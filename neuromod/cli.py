@@ -144,6 +144,37 @@ def cmd_choices(args) -> int:
     return 0
 
 
+def cmd_multi(args) -> int:
+    import numpy as np
+
+    from basekit.atomic import write_json
+    from basekit.flags import config_from_args
+    from neuromod.multi_train import MultiConfig, train_multi
+    from neuromod.training import check_params
+
+    cfg = config_from_args(MultiConfig, args, share_q=args.share_q).validate("command line")
+    params = tuple(float(v) for v in check_params(args.alpha, args.gamma, args.lam, "command line"))
+    grid_map, world = world_from(args, args.seed)
+    out = prepare_out(args.out)
+    t0 = time.perf_counter()
+    history = train_multi(grid_map, cfg, args.seed, params)
+    wall = time.perf_counter() - t0
+    last = history[-min(10, len(history)):]
+    summary = {key: float(np.mean([h[key] for h in last])) for key in ("coverage", "redundancy")}
+    summary["collisions"] = float(np.mean([sum(h["collisions"]) for h in last]))
+    record = result_record(args, version=__version__, seed=args.seed, wall_s=wall,
+                           config={**cfg.to_dict(), **world, "alpha": params[0], "gamma": params[1],
+                                   "lam": params[2]},
+                           last_10_mean=summary, per_episode=history)
+    write_json(out / "result.json", record)
+    print(f"{cfg.n_robots} robot(s) on {grid_map.name}, {'one shared' if cfg.share_q else 'own'} Q-table, "
+          f"alpha={params[0]:g} gamma={params[1]:g} lambda={params[2]:g}, seed {args.seed}")
+    print(f"  last 10 episodes: coverage {summary['coverage']:.3f}, redundancy {summary['redundancy']:.3f}, "
+          f"robot-robot collisions {summary['collisions']:.1f} per episode")
+    print(f"  {cfg.episodes} episodes x {cfg.steps} steps in {wall:.1f} s -> {out}/result.json")
+    return 0
+
+
 def build_parser():
     parser, sub = build("neuromod", "The paper's grid model: SARSA(lambda) coverage agents, their parameter sweep "
                         "and evolved neuromodulation.", __version__)
@@ -176,6 +207,20 @@ def build_parser():
     add_pool_args(p)
     add_out_arg(p)
     p.set_defaults(handler=cmd_choices)
+
+    p = sub.add_parser("multi", help="1-4 robots learn together on one grid (independent SARSA(lambda) learners)")
+    from basekit.flags import add_config_args
+    from neuromod.multi_train import MultiConfig
+
+    add_world_args(p)
+    p.add_argument("--alpha", type=argtypes.unit_float, default=0.1, help="learning rate in [0, 1] (default 0.1)")
+    p.add_argument("--gamma", type=argtypes.unit_float, default=0.9, help="discount in [0, 1] (default 0.9)")
+    p.add_argument("--lam", type=argtypes.unit_float, default=0.7, help="trace decay in [0, 1] (default 0.7)")
+    add_config_args(p, MultiConfig)
+    p.add_argument("--share-q", action="store_true", help="all robots read and update one Q-table")
+    add_seed_arg(p, "seed: the rooms' dirt and starts, and every robot's choices")
+    add_out_arg(p)
+    p.set_defaults(handler=cmd_multi)
 
     p = sub.add_parser("bench", help="kernel speed against the plain-Python reference, measured now")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")

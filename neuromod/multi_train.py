@@ -10,36 +10,53 @@ dirt another run saw.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from basekit.argtypes import number, positive, unit_float
 from basekit.cells import CLEAN, DIRTY, OBSTRUCTED
+from basekit.errors import InputError
+from basekit.flags import config_flag
 from basekit.fleet import MAX_ROBOTS
 from neuromod.agent import FixedParams, GRNParams, SarsaAgent
 from neuromod.grid import N_ACTIONS, N_STATES
 from neuromod.maps import GridMap
 from neuromod.multi_grid import MultiGrid, distinct_starts
+from neuromod.training import MAX_EPISODES, MAX_STEPS
+
+# Python SARSA(lambda) learners, one step at a time: a budget a user can wait for.
+MAX_MULTI_STEPS = 2_000_000  # episodes x steps x robots
 
 
 @dataclass(frozen=True)
 class MultiConfig:
-    """One multi-robot training session on the grid."""
+    """One multi-robot training session on the grid; each field's metadata is its flag (basekit.flags)."""
 
-    n_robots: int = 2
-    """robots sharing the room (1-4)"""
-    episodes: int = 100
-    """training episodes"""
-    steps: int = 200
-    """steps per episode (every robot acts once per step)"""
-    epsilon: float = 0.1
-    """exploration rate of every robot"""
-    q_init: float = 1.0
-    """uniform initial Q value"""
-    dirt_density: float = 1.0
-    """probability that a free cell starts an episode dirty"""
+    n_robots: int = field(default=2, metadata=config_flag(
+        f"robots sharing the room (1-{MAX_ROBOTS})", number(int, low=1, high=MAX_ROBOTS), flag="--robots"))
+    episodes: int = field(default=100, metadata=config_flag("training episodes", positive(int, MAX_EPISODES)))
+    steps: int = field(default=200, metadata=config_flag(
+        "steps per episode (every robot acts once per step)", positive(int, MAX_STEPS)))
+    epsilon: float = field(default=0.1, metadata=config_flag("p(random move) of every robot", unit_float))
+    q_init: float = field(default=1.0, metadata=config_flag(
+        "the uniform initial Q value", number(float, low=-1e6, high=1e6)))
+    dirt_density: float = field(default=1.0, metadata=config_flag(
+        "probability that a free cell starts an episode dirty", unit_float, flag="--dirt"))
     share_q: bool = False
-    """all robots read and update one Q-table"""
+    """all robots read and update one Q-table (the --share-q flag)"""
+
+    def validate(self, source: str = "config") -> "MultiConfig":
+        if not 1 <= self.n_robots <= MAX_ROBOTS:
+            raise InputError(f"must be 1 to {MAX_ROBOTS}, got {self.n_robots}", source, "robots")
+        budget = self.episodes * self.steps * self.n_robots
+        if budget > MAX_MULTI_STEPS:
+            raise InputError(f"must be at most {MAX_MULTI_STEPS} (docs/LIMITS_FLAGS.md), got {budget}", source,
+                             "episodes x steps x robots")
+        return self
+
+    def to_dict(self) -> dict:
+        return asdict(self)
 
 
 def _agents(cfg: MultiConfig, params, genome) -> list[SarsaAgent]:
@@ -56,8 +73,7 @@ def _agents(cfg: MultiConfig, params, genome) -> list[SarsaAgent]:
 
 def train_multi(grid_map: GridMap, cfg: MultiConfig, seed: int, params=(0.1, 0.9, 0.7), genome=None) -> list[dict]:
     """Train ``cfg.n_robots`` learners together; one summary per episode (``MultiGridStats.summary``)."""
-    if not 1 <= cfg.n_robots <= MAX_ROBOTS:
-        raise ValueError(f"n_robots must be 1 to {MAX_ROBOTS}, got {cfg.n_robots}")
+    cfg.validate()
     streams = np.random.SeedSequence(seed).spawn(1 + MAX_ROBOTS)
     room_rng = np.random.default_rng(streams[0])
     choice_rngs = [np.random.default_rng(s) for s in streams[1:1 + cfg.n_robots]]

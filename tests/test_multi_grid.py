@@ -120,3 +120,24 @@ def test_joint_training_is_seeded_and_more_robots_clean_more():
     shared = train_multi(room, MultiConfig(n_robots=2, episodes=12, steps=60, share_q=True), seed=4)
     assert shared != two  # pooling the table changes what the robots learn
     assert all(e["redundancy"] == 0 for e in one)
+
+
+def test_multi_command_writes_a_seeded_record_and_refuses_bad_input(tmp_path, capsys):
+    import json
+
+    from neuromod.cli import main
+
+    argv = ["multi", "--obstacles", "10", "--walled", "--robots", "3", "--episodes", "4", "--steps", "30",
+            "--seed", "2"]
+    assert main([*argv, "--out", str(tmp_path / "a")]) == 0
+    assert main([*argv, "--out", str(tmp_path / "b")]) == 0
+    a, b = (json.loads((tmp_path / d / "result.json").read_text()) for d in "ab")
+    assert a["per_episode"] == b["per_episode"] and len(a["per_episode"]) == 4
+    assert a["config"]["n_robots"] == 3 and a["seed"] == 2 and {"version", "command", "wall_s"} <= set(a)
+    assert all(len(e["cleaned"]) == 3 for e in a["per_episode"])
+    capsys.readouterr()
+    for bad in (["--robots", "5"], ["--robots", "0"], ["--episodes", "100000", "--steps", "100"]):
+        assert main(["multi", "--obstacles", "10", *bad, "--out", str(tmp_path / "c")]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "Traceback" not in err
+    assert not (tmp_path / "c").exists()
