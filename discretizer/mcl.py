@@ -147,6 +147,89 @@ def _log_likelihood(particles, cos_a, sin_a, ranges, log_table, res, size, max_d
 
 
 @numba.njit(cache=True)
+def _weigh(particles, cos_a, sin_a, ranges, log_table, res, size, max_d, z_hit, z_rand_density, inv_two_sigma2,
+           prior, loglik, out):  # pragma: no cover
+    """The sensor update: loglik by :func:`_log_likelihood`, out = prior * likelihood normalised to sum 1.
+
+    Returns log(sum_i prior_i * likelihood_i), the log of the scan's average likelihood under the prior.
+    """
+    _log_likelihood(particles, cos_a, sin_a, ranges, log_table, res, size, max_d, z_hit, z_rand_density,
+                    inv_two_sigma2, loglik)
+    n = out.shape[0]
+    top = -math.inf
+    for i in range(n):
+        out[i] = math.log(prior[i]) + loglik[i]
+        top = max(top, out[i])
+    s = 0.0
+    for i in range(n):
+        out[i] = math.exp(out[i] - top)
+        s += out[i]
+    for i in range(n):
+        out[i] /= s
+    return top + math.log(s)
+
+
+@numba.njit(cache=True)
+def _even_beams(angles, ranges, range_min, range_max, k, out_angles, out_ranges):  # pragma: no cover
+    """Copy at most k of the beams with an echo in [range_min, range_max], spread evenly (the beam of rank
+    (i * m) // k among the m echoes, i < k), into the outputs; returns how many were copied."""
+    m = 0
+    for j in range(ranges.shape[0]):
+        r = ranges[j]
+        if math.isfinite(r) and math.isfinite(angles[j]) and range_min <= r <= range_max:
+            m += 1
+    take = min(m, k)
+    rank = 0
+    i = 0
+    for j in range(ranges.shape[0]):
+        if i == take:
+            break
+        r = ranges[j]
+        if math.isfinite(r) and math.isfinite(angles[j]) and range_min <= r <= range_max:
+            if rank == (i * m) // take:
+                out_angles[i] = angles[j]
+                out_ranges[i] = r
+                i += 1
+            rank += 1
+    return take
+
+
+@numba.njit(cache=True)
+def _sample_motion(particles, e, rot1, trans, rot2, sd_r1, sd_tr, sd_r2):  # pragma: no cover
+    """Move particle i by (rot1, trans, rot2) less e[i] times the standard deviations, heading wrapped."""
+    two_pi = 2.0 * math.pi
+    for i in range(particles.shape[0]):
+        heading = particles[i, 2] + (rot1 - e[i, 0] * sd_r1)
+        tr = trans - e[i, 1] * sd_tr
+        particles[i, 0] += tr * math.cos(heading)
+        particles[i, 1] += tr * math.sin(heading)
+        particles[i, 2] = (heading + (rot2 - e[i, 2] * sd_r2) + math.pi) % two_pi - math.pi
+
+
+@numba.njit(cache=True)
+def _cluster_mean(particles, weights, radius, angle):  # pragma: no cover
+    """Weighted mean (circular in heading) of the particles within ``radius`` and ``angle`` of the heaviest."""
+    best = 0
+    for i in range(weights.shape[0]):
+        if weights[i] > weights[best]:
+            best = i
+    bx, by, bth = particles[best, 0], particles[best, 1], particles[best, 2]
+    two_pi = 2.0 * math.pi
+    sw = sx = sy = ss = sc = 0.0
+    for i in range(weights.shape[0]):
+        dth = (particles[i, 2] - bth + math.pi) % two_pi - math.pi
+        dx, dy = particles[i, 0] - bx, particles[i, 1] - by
+        if math.sqrt(dx * dx + dy * dy) <= radius and abs(dth) <= angle:
+            w = weights[i]
+            sw += w
+            sx += w * particles[i, 0]
+            sy += w * particles[i, 1]
+            ss += w * math.sin(dth)
+            sc += w * math.cos(dth)
+    return sx / sw, sy / sw, bth + math.atan2(ss, sc)
+
+
+@numba.njit(cache=True)
 def _low_variance(weights, u, out):  # pragma: no cover
     """Low-variance (systematic) resampling: out[m] = index whose cumulative weight covers (u + m) / n."""
     n = out.shape[0]
@@ -212,23 +295,31 @@ def sample_motion(particles: np.ndarray, inc: tuple[float, float, float], alphas
     """Move every particle (n, 3), in place, by the increment (rot1, trans, rot2) with alpha1..alpha4 noise.
 
     Thrun et al. Table 5.6 with standard deviations (square roots of the
-    alpha-weighted variances), vectorised; the same convention as
-    :func:`robotsim.noise.sample_odometry`, which samples one pose.
+    alpha-weighted variances); the same convention as
+    :func:`robotsim.noise.sample_odometry`, which samples one pose. The
+    normal draws, (n, 3) in one call, come from ``rng`` here; the numba
+    kernel only moves the particles, so a seed gives the numbers of the
+    plain-Python :func:`discretizer.mcl_reference.sample_motion_reference`.
     """
-    rot1, trans, rot2 = inc
-    a1, a2, a3, a4 = alphas
-    n = particles.shape[0]
-    e = rng.standard_normal((n, 3))
+    if not (isinstance(particles, np.ndarray) and particles.dtype == np.float64 and particles.ndim == 2
+            and particles.shape[1] == 3 and particles.flags.c_contiguous and particles.flags.writeable):
+        raise ValueError("particles must be a writeable C-contiguous float64 (n, 3) array (moved in place)")
+    rot1, trans, rot2 = (float(v) for v in inc)
+    a1, a2, a3, a4 = (float(v) for v in alphas)
+    if not all(math.isfinite(v) for v in (rot1, trans, rot2)) or not all(
+            math.isfinite(a) and a >= 0 for a in (a1, a2, a3, a4)):
+        raise ValueError(f"need a finite increment and finite alphas >= 0, got {inc!r} and {alphas!r}")
+    e = rng.standard_normal((particles.shape[0], 3))
     sd_r1 = math.sqrt(a1 * rot1 * rot1 + a2 * trans * trans)
     sd_tr = math.sqrt(a3 * trans * trans + a4 * (rot1 * rot1 + rot2 * rot2))
     sd_r2 = math.sqrt(a1 * rot2 * rot2 + a2 * trans * trans)
-    r1 = rot1 - e[:, 0] * sd_r1
-    tr = trans - e[:, 1] * sd_tr
-    r2 = rot2 - e[:, 2] * sd_r2
-    heading = particles[:, 2] + r1
-    particles[:, 0] += tr * np.cos(heading)
-    particles[:, 1] += tr * np.sin(heading)
-    particles[:, 2] = np.mod(heading + r2 + math.pi, 2 * math.pi) - math.pi
+    _sample_motion(particles, e, rot1, trans, rot2, sd_r1, sd_tr, sd_r2)
+
+
+def _writeable_particles(particles) -> np.ndarray:
+    """``particles`` as the kernels take them (C-contiguous float64), a copy only when it is not already."""
+    p = np.ascontiguousarray(particles, dtype=np.float64)
+    return p if p.flags.writeable else p.copy()
 
 
 def motion_increment(p0: tuple[float, float, float], p1: tuple[float, float, float]) -> tuple[float, float, float]:
@@ -356,6 +447,7 @@ class MonteCarloLocaliser:
             return
         c = self.config
         inc = motion_increment(self._odom_applied, self._odom_latest)
+        self.particles = _writeable_particles(self.particles)
         sample_motion(self.particles, inc, (c.alpha1, c.alpha2, c.alpha3, c.alpha4), self._rng_motion)
         self._odom_applied = self._odom_latest
         self._moved = True
@@ -364,20 +456,35 @@ class MonteCarloLocaliser:
     # ---------------------------------------------------------------- sensing
 
     def _beams(self, scan: Scan) -> tuple[np.ndarray, np.ndarray]:
-        angles = np.asarray(scan.angles, dtype=np.float64)
-        ranges = np.asarray(scan.ranges, dtype=np.float64)
+        """At most ``max_beams`` of the scan's echoing beams, spread evenly: (angles, ranges)."""
+        angles = np.ascontiguousarray(scan.angles, dtype=np.float64)
+        ranges = np.ascontiguousarray(scan.ranges, dtype=np.float64)
         if angles.shape != ranges.shape or angles.ndim != 1:
             raise ValueError(f"scan {scan.sensor!r}: angles and ranges differ in shape")
-        ok = np.isfinite(ranges) & np.isfinite(angles) & (ranges >= scan.range_min) & (ranges <= scan.range_max)
-        idx = np.flatnonzero(ok)
         k = self.config.max_beams
-        if len(idx) > k:
-            idx = idx[(np.arange(k) * len(idx)) // k]
-        return angles[idx], ranges[idx]
+        out_a, out_r = np.empty(k), np.empty(k)
+        m = _even_beams(angles, ranges, float(scan.range_min), float(scan.range_max), k, out_a, out_r)
+        return out_a[:m], out_r[:m]
 
     def _score(self, particles: np.ndarray, angles, ranges, range_max: float, out=None) -> np.ndarray:
         c = self.config
         return log_likelihood(particles, angles, ranges, self.field, c.z_hit, c.z_rand, c.sigma_hit, range_max, out)
+
+    def _weigh(self, angles: np.ndarray, ranges: np.ndarray, range_max: float) -> float:
+        """Weights times the scan's likelihood, normalised (the beams come from :meth:`_beams`); returns the
+        log of the scan's average likelihood under the old weights."""
+        c = self.config
+        f = self.field
+        z_rand_density = c.z_rand / float(range_max)
+        table = f.log_beam_table(c.z_hit, z_rand_density, c.sigma_hit)
+        self.particles = _writeable_particles(self.particles)
+        prior = np.ascontiguousarray(self.weights, dtype=np.float64)
+        weights = np.empty(c.n_particles)
+        log_norm = _weigh(self.particles, np.cos(angles), np.sin(angles), ranges, table, f.resolution, f.size,
+                          f.max_distance, c.z_hit, z_rand_density, 1.0 / (2.0 * c.sigma_hit * c.sigma_hit), prior,
+                          self._loglik, weights)
+        self.weights = weights
+        return log_norm
 
     def update(self, scan: Scan, force: bool = False) -> bool:
         """Weigh the particles by ``scan`` if the motion gates were passed since the last update (or ``force``).
@@ -399,17 +506,11 @@ class MonteCarloLocaliser:
         if self._global:
             self._global = False
             self._inject(self.config.n_particles, angles, ranges, scan.range_max)
-        ll = self._score(self.particles, angles, ranges, scan.range_max, self._loglik)
-        with np.errstate(divide="ignore"):
-            total = np.log(self.weights) + ll
-        top = total.max()
-        w = np.exp(total - top)
-        s = w.sum()
-        self.weights = w / s
+        log_norm = self._weigh(angles, ranges, scan.range_max)
         self._remember_estimate()
         # Average likelihood under the prior weights, per beam (a geometric mean), so the recovery's
         # averages do not depend on how many beams echoed and cannot underflow.
-        per_beam = math.exp((top + math.log(s)) / len(ranges))
+        per_beam = math.exp(log_norm / len(ranges))
         c = self.config
         self._w_slow = per_beam if self._w_slow == 0.0 else self._w_slow + c.alpha_slow * (per_beam - self._w_slow)
         self._w_fast = per_beam if self._w_fast == 0.0 else self._w_fast + c.alpha_fast * (per_beam - self._w_fast)
@@ -429,7 +530,9 @@ class MonteCarloLocaliser:
     def _resample(self, angles, ranges, range_max: float) -> None:
         c = self.config
         n = c.n_particles
-        idx = low_variance_resample(self.weights, float(self._rng_resample.random()))
+        idx = np.empty(n, dtype=np.int64)
+        # The weights are normalised by construction: the kernel, without its wrapper's checks.
+        _low_variance(np.ascontiguousarray(self.weights, dtype=np.float64), float(self._rng_resample.random()), idx)
         self.particles = self.particles[idx]
         self.weights = np.full(n, 1.0 / n)
         self._updates_since_resample = 0
@@ -492,13 +595,9 @@ class MonteCarloLocaliser:
         """Keep the pose the weighted cloud says now (before resampling or injection blur the weights),
         with the odometry the particles stand at."""
         c = self.config
-        w, p = self.weights, self.particles
-        best = p[int(np.argmax(w))]
-        dth = np.mod(p[:, 2] - best[2] + math.pi, 2 * math.pi) - math.pi
-        near = (np.hypot(p[:, 0] - best[0], p[:, 1] - best[1]) <= c.cluster_radius) & (np.abs(dth) <= c.cluster_angle)
-        wn = w[near] / w[near].sum()
-        th = best[2] + math.atan2(float(wn @ np.sin(dth[near])), float(wn @ np.cos(dth[near])))
-        self._estimate_pose = (float(wn @ p[near, 0]), float(wn @ p[near, 1]), wrap_angle(th))
+        x, y, th = _cluster_mean(_writeable_particles(self.particles), np.ascontiguousarray(self.weights, np.float64),
+                                 float(c.cluster_radius), float(c.cluster_angle))
+        self._estimate_pose = (x, y, wrap_angle(th))
         self._estimate_odom = self._odom_applied
 
     def estimate(self) -> tuple[float, float, float]:

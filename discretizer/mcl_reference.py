@@ -1,9 +1,10 @@
 """Slow, obvious plain-Python versions of the localiser's numba kernels: the yardstick for tests and the benchmark.
 
-Same contracts as :func:`discretizer.mcl.log_likelihood` and
-:func:`discretizer.mcl.low_variance_resample`, written as loops over lists;
-from the same inputs (and the same uniform draw) they give the same weights,
-to float rounding, and the same indices.
+Same contracts as :func:`discretizer.mcl.log_likelihood`,
+:func:`discretizer.mcl.low_variance_resample`, :func:`discretizer.mcl.sample_motion`
+and the filter's beam subsample and cluster estimate, written as loops over
+lists; from the same inputs (and the same random draws) they give the same
+weights, poses and estimates, to float rounding, and the same indices.
 """
 
 from __future__ import annotations
@@ -54,3 +55,45 @@ def low_variance_reference(weights, u: float, n: int):
             c += weights[i]
         out.append(i)
     return out
+
+
+def even_beams_reference(angles, ranges, range_min: float, range_max: float, k: int):
+    """The beams with an echo in [range_min, range_max], then at most k of them: those of rank (i * m) // k."""
+    echoes = [(a, r) for a, r in zip(angles, ranges)
+              if math.isfinite(a) and math.isfinite(r) and range_min <= r <= range_max]
+    m = len(echoes)
+    picked = echoes if m <= k else [echoes[(i * m) // k] for i in range(k)]
+    return [a for a, _ in picked], [r for _, r in picked]
+
+
+def sample_motion_reference(particles, normals, inc, alphas):
+    """Thrun et al. Table 5.6, one particle at a time: each (x, y, theta) moved by (rot1, trans, rot2) less its
+    three standard normals times the square roots of the alpha-weighted variances; heading wrapped."""
+    rot1, trans, rot2 = inc
+    a1, a2, a3, a4 = alphas
+    sd_r1 = math.sqrt(a1 * rot1 ** 2 + a2 * trans ** 2)
+    sd_tr = math.sqrt(a3 * trans ** 2 + a4 * (rot1 ** 2 + rot2 ** 2))
+    sd_r2 = math.sqrt(a1 * rot2 ** 2 + a2 * trans ** 2)
+    out = []
+    for (x, y, th), (e1, e2, e3) in zip(particles, normals):
+        r1, tr, r2 = rot1 - e1 * sd_r1, trans - e2 * sd_tr, rot2 - e3 * sd_r2
+        out.append([x + tr * math.cos(th + r1), y + tr * math.sin(th + r1),
+                    (th + r1 + r2 + math.pi) % (2 * math.pi) - math.pi])
+    return out
+
+
+def cluster_mean_reference(particles, weights, radius: float, angle: float):
+    """The weighted mean of the particles within ``radius`` (m) and ``angle`` (rad) of the heaviest (the first
+    of equals), the heading as the heaviest's plus the circular mean of the others' offsets from it."""
+    best = max(range(len(weights)), key=lambda i: (weights[i], -i))
+    bx, by, bth = particles[best]
+    near = []
+    for (x, y, th), w in zip(particles, weights):
+        d = (th - bth + math.pi) % (2 * math.pi) - math.pi
+        if math.hypot(x - bx, y - by) <= radius and abs(d) <= angle:
+            near.append((w, x, y, d))
+    total = sum(w for w, *_ in near)
+    x = sum(w * x for w, x, _, _ in near) / total
+    y = sum(w * y for w, _, y, _ in near) / total
+    th = bth + math.atan2(sum(w * math.sin(d) for w, *_, d in near), sum(w * math.cos(d) for w, *_, d in near))
+    return x, y, th

@@ -10,10 +10,20 @@ from discretizer.likelihood import LikelihoodField
 from discretizer.mcl import (
     MCLConfig,
     MonteCarloLocaliser,
+    _cluster_mean,
+    _even_beams,
     log_likelihood,
     low_variance_resample,
+    sample_motion,
 )
-from discretizer.mcl_reference import field_distance, log_likelihood_reference, low_variance_reference
+from discretizer.mcl_reference import (
+    cluster_mean_reference,
+    even_beams_reference,
+    field_distance,
+    log_likelihood_reference,
+    low_variance_reference,
+    sample_motion_reference,
+)
 from robotsim.interface import HardwareSpec, Odometry, Scan
 from robotsim.noise import sample_odometry, wrap_angle
 from robotsim.room import OBSTACLE_FILTER, Room, load_room
@@ -141,6 +151,51 @@ def test_resampling_kernel_equals_reference():
     # Low variance: a particle of weight w is drawn floor(n w) or ceil(n w) times.
     counts = np.bincount(got, minlength=n)
     assert np.all(np.abs(counts - n * w) < 1.0 + 1e-9)
+
+
+@pytest.mark.parametrize("inc", [(0.3, 0.12, -0.2), (0.0, -0.1, 0.0), (-3.0, 0.0, 3.1)])
+def test_motion_kernel_equals_reference_from_the_same_stream(inc):
+    rng = np.random.default_rng(np.random.SeedSequence(8))
+    particles = np.column_stack((rng.uniform(0, 4, 200), rng.uniform(0, 4, 200), rng.uniform(-math.pi, math.pi, 200)))
+    alphas = (0.1, 0.05, 0.1, 0.05)
+    want = sample_motion_reference(particles.tolist(), np.random.default_rng(21).standard_normal((200, 3)).tolist(),
+                                   inc, alphas)
+    sample_motion(particles, inc, alphas, np.random.default_rng(21))
+    np.testing.assert_allclose(particles, want, rtol=0, atol=1e-12)
+    assert np.all((-math.pi <= particles[:, 2]) & (particles[:, 2] < math.pi))
+    with pytest.raises(ValueError, match="C-contiguous float64"):
+        sample_motion(np.zeros((3, 3), dtype=np.float32), inc, alphas, rng)
+    with pytest.raises(ValueError, match="finite"):
+        sample_motion(particles, (0.0, math.nan, 0.0), alphas, rng)
+
+
+def test_beam_subsample_kernel_equals_reference():
+    rng = np.random.default_rng(np.random.SeedSequence(9))
+    for n, k in ((360, 30), (360, 360), (25, 30), (7, 1), (0, 5)):
+        angles = rng.uniform(-math.pi, math.pi, n)
+        ranges = rng.uniform(0.0, 7.0, n)
+        ranges[rng.random(n) < 0.2] = math.inf
+        ranges[rng.random(n) < 0.05] = math.nan
+        angles[rng.random(n) < 0.05] = math.nan
+        out_a, out_r = np.empty(k), np.empty(k)
+        m = _even_beams(angles, ranges, 0.15, 6.0, k, out_a, out_r)
+        want_a, want_r = even_beams_reference(angles.tolist(), ranges.tolist(), 0.15, 6.0, k)
+        echoes = int((np.isfinite(angles) & (ranges >= 0.15) & (ranges <= 6.0)).sum())
+        assert m == min(k, echoes)
+        assert out_a[:m].tolist() == want_a and out_r[:m].tolist() == want_r
+
+
+def test_cluster_kernel_equals_reference():
+    rng = np.random.default_rng(np.random.SeedSequence(10))
+    for spread in (0.02, 0.4, 3.0):
+        # Headings around +-pi, so the circular mean has to wrap.
+        particles = np.column_stack((rng.normal(2.0, spread, 300), rng.normal(2.0, spread, 300),
+                                     np.mod(math.pi + rng.normal(0.0, spread, 300) + math.pi, 2 * math.pi) - math.pi))
+        weights = rng.random(300) ** 3
+        weights /= weights.sum()
+        got = _cluster_mean(particles, weights, 0.3, 0.5)
+        want = cluster_mean_reference(particles.tolist(), weights.tolist(), 0.3, 0.5)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
 
 
 def test_kernel_wrappers_validate():
