@@ -169,7 +169,7 @@ def sample_odometry(
     """Apply one measured increment to ``pose`` with the alpha1..alpha4 noise model (variances)."""
     rot1, trans, rot2 = inc
     a1, a2, a3, a4 = alpha
-    e = rng.standard_normal(3)
+    e = rng.standard_normal(3).tolist()  # Python floats: the pose is carried in plain float arithmetic
     r1 = rot1 - e[0] * math.sqrt(a1 * rot1 * rot1 + a2 * trans * trans)
     tr = trans - e[1] * math.sqrt(a3 * trans * trans + a4 * (rot1 * rot1 + rot2 * rot2))
     r2 = rot2 - e[2] * math.sqrt(a1 * rot2 * rot2 + a2 * trans * trans)

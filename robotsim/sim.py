@@ -441,7 +441,7 @@ class Simulation:
         self._dirt_mark = self.dirt.removed
         n = self.config.noise
         if n.dirt_miss > 0 or n.dirt_false_alarm > 0:
-            u = self._rng_dirt_sensor.random(3)
+            u = self._rng_dirt_sensor.random(3).tolist()
             if removed > 0.0:
                 if u[0] < n.dirt_miss:
                     removed = 0.0
@@ -523,10 +523,11 @@ class Simulation:
             del self.trail[:100_000]
         n = self.config.noise
         if n.wheel_speed_sigma > 0:
-            g = self._rng_wheel.standard_normal(2) * n.wheel_speed_sigma
+            # Python floats: a numpy scalar here would make every tick's arithmetic numpy-scalar slow.
+            g = (self._rng_wheel.standard_normal(2) * n.wheel_speed_sigma).tolist()
             self._gain = (1.0 + g[0], 1.0 + g[1])
         if n.slip_sigma > 0:
-            s = np.abs(self._rng_slip.standard_normal(2)) * n.slip_sigma
+            s = (np.abs(self._rng_slip.standard_normal(2)) * n.slip_sigma).tolist()
             self._slip = (max(0.0, 1.0 - s[0]), max(0.0, 1.0 - s[1]))
         if self.config.dirt.accumulate_per_s > 0:
             self.dirt.accumulate(self.control_every * self.config.dt, self._rng_dirt)
