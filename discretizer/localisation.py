@@ -57,14 +57,16 @@ class FusedOdometry:
 
     def update(self) -> None:
         """Take the encoders and the gyro since the previous update."""
-        now = self.driver.time
+        # Once per tick: locals and tuple slices rather than attribute look-ups (it is the loop's hot path).
+        driver = self.driver
+        now = driver.time
         elapsed, self._time = now - self._time, now
-        o = self.driver.odometry()
-        enc = (o.x, o.y, o.theta)
-        inc = relative(self._enc, enc)
-        still = (o.left, o.right) == self._counts
-        self._enc, self._counts = enc, (o.left, o.right)
-        rate = self.driver.yaw_rate()
+        o = driver.odometry()
+        enc, counts = o[:3], o[3:]
+        ix, iy, ith = relative(self._enc, enc)
+        still = counts == self._counts
+        self._enc, self._counts = enc, counts
+        rate = driver.yaw_rate()
         if math.isfinite(rate):
             if still:
                 self.bias += self.BIAS_RATE * (rate - self.bias)
@@ -72,13 +74,13 @@ class FusedOdometry:
             else:
                 dth = (rate - self.bias) * elapsed
         else:
-            dth = inc[2]
+            dth = ith
         # The encoders' translation, turned through the fused heading at mid-tick.
-        ds = math.copysign(math.hypot(inc[0], inc[1]), inc[0]) if inc[0] or inc[1] else 0.0
+        ds = math.copysign(math.hypot(ix, iy), ix) if ix or iy else 0.0
         x, y, th = self.pose
         mid = th + 0.5 * dth
-        self.pose = (x + ds * math.cos(mid), y + ds * math.sin(mid), th + dth)
-        self.history.append((now, self.pose))
+        self.pose = pose = (x + ds * math.cos(mid), y + ds * math.sin(mid), th + dth)
+        self.history.append((now, pose))
 
     def odometry(self, pose=None) -> Odometry:
         x, y, th = self.pose if pose is None else pose
@@ -164,8 +166,9 @@ class MCLEstimator(_DriverEstimator):
         self._pose = None
 
     def _moved(self, odom) -> bool:
-        d = relative(self._base_odom, odom)
-        return math.hypot(d[0], d[1]) >= self.gate_d or abs(d[2]) >= self.gate_a
+        # The distance moved is the same in either frame: no need to turn it into the base's.
+        b = self._base_odom
+        return math.hypot(odom[0] - b[0], odom[1] - b[1]) >= self.gate_d or abs(odom[2] - b[2]) >= self.gate_a
 
     def _update(self, scans, force: bool) -> bool:
         updated = False
