@@ -137,6 +137,35 @@ def noise_preset(name: str, **overrides) -> NoiseConfig:
     return replace(NOISE_PRESETS[name], **overrides) if overrides else NOISE_PRESETS[name]
 
 
+class BlockDraws:
+    """One generator's standard normals (``kind="normal"``) or uniforms (``"uniform"``), drawn in blocks and
+    handed out a few at a time as Python floats.
+
+    A numpy ``Generator`` keeps no state between calls but its bit generator's (each normal and each
+    uniform takes its own 64-bit words), so ``take(k)`` returns exactly the numbers ``rng.standard_normal(k)``
+    or ``rng.random(k)`` would have returned at that point: the stream is unchanged, the cost of one numpy
+    call per control period is not. The generator must have no other consumer.
+    """
+
+    BLOCK = 1024
+
+    def __init__(self, rng: np.random.Generator, kind: str):
+        if kind not in ("normal", "uniform"):
+            raise ValueError(f"kind must be 'normal' or 'uniform', got {kind!r}")
+        self._draw = rng.standard_normal if kind == "normal" else rng.random
+        self._buf: list[float] = []
+        self._i = 0
+
+    def take(self, k: int) -> list[float]:
+        """The next ``k`` numbers of the stream."""
+        i = self._i
+        if i + k > len(self._buf):
+            self._buf = self._buf[i:] + self._draw(max(self.BLOCK, k)).tolist()
+            i = 0
+        self._i = i + k
+        return self._buf[i:i + k]
+
+
 def wrap_angle(a: float) -> float:
     """Angle mapped to [-pi, pi)."""
     return (a + math.pi) % (2 * math.pi) - math.pi

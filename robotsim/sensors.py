@@ -43,17 +43,19 @@ class GyroError:
         self._rng = np.random.default_rng(self._stream_ss)
         self._block = -1
         self._carry = self.initial_bias  # bias at the end of the previous block
-        self._white = self._bias = np.zeros(0)
+        self._white: list[float] = []
+        self._bias: list[float] = []
 
     def _load(self, block: int) -> None:
         if block < self._block:
             self._restart()
         while self._block < block:
             if self._block >= 0:
-                self._carry = float(self._bias[-1])
+                self._carry = self._bias[-1]
             z = self._rng.standard_normal((2, self.BLOCK))
-            self._white = z[0] * self.sigma
-            self._bias = self._carry + np.cumsum(z[1]) * self.walk_step
+            # Lists of Python floats: read once a tick, where numpy scalar indexing costs more than the sum.
+            self._white = (z[0] * self.sigma).tolist()
+            self._bias = (self._carry + np.cumsum(z[1]) * self.walk_step).tolist()
             self._block += 1
 
     def bias(self, k: int) -> float:
@@ -61,7 +63,7 @@ class GyroError:
         if k <= 0 or not self.on:
             return self.initial_bias
         self._load((k - 1) // self.BLOCK)
-        return float(self._bias[(k - 1) % self.BLOCK])
+        return self._bias[(k - 1) % self.BLOCK]
 
     def error(self, k: int) -> float:
         """Reading minus true yaw rate over tick k (rad/s)."""
@@ -69,7 +71,7 @@ class GyroError:
             return self.initial_bias
         self._load((k - 1) // self.BLOCK)
         i = (k - 1) % self.BLOCK
-        return float(self._bias[i] + self._white[i])
+        return self._bias[i] + self._white[i]
 
 
 class RangeSensor:

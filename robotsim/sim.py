@@ -27,7 +27,7 @@ import numpy as np
 
 from robotsim.dirt import DirtConfig, DirtField
 from robotsim.errors import RoomError
-from robotsim.noise import NoiseConfig, compose_pose, odometry_increment, relative_pose, sample_odometry
+from robotsim.noise import BlockDraws, NoiseConfig, compose_pose, odometry_increment, relative_pose, sample_odometry
 from robotsim.robot import RobotBody, RobotConfig
 from robotsim.room import OBSTACLE_FILTER, Pose, Room
 from robotsim.sensors import GyroError
@@ -237,12 +237,15 @@ class Simulation:
         self.seed_sequence = ss
         """The SeedSequence this episode draws from (its entropy is the seed actually used)."""
         (wheel, slip, odom, rng_range, bump, dirt) = (np.random.default_rng(c) for c in ss.spawn(6))
-        self._rng_wheel, self._rng_slip, self._rng_odom = wheel, slip, odom
+        self._rng_odom = odom
         self._rng_range, self._rng_bump, self._rng_dirt = rng_range, bump, dirt
         # Sources added later spawn further children, so the six above keep their streams.
         gyro_ss, dirt_sensor_ss, self.scan_seed = ss.spawn(3)
         """The scan noise root: scan k of range sensor i draws from (its entropy, spawn_key + (i, k))."""
-        self._rng_dirt_sensor = np.random.default_rng(dirt_sensor_ss)
+        # Drawn a few per control period: in blocks, the same numbers (each stream has this one consumer).
+        self._wheel_draws = BlockDraws(wheel, "normal")
+        self._slip_draws = BlockDraws(slip, "normal")
+        self._dirt_sensor_draws = BlockDraws(np.random.default_rng(dirt_sensor_ss), "uniform")
 
         cfg = self.config
         self.space = self.room.build_space()
@@ -441,7 +444,7 @@ class Simulation:
         self._dirt_mark = self.dirt.removed
         n = self.config.noise
         if n.dirt_miss > 0 or n.dirt_false_alarm > 0:
-            u = self._rng_dirt_sensor.random(3).tolist()
+            u = self._dirt_sensor_draws.take(3)
             if removed > 0.0:
                 if u[0] < n.dirt_miss:
                     removed = 0.0
@@ -524,11 +527,13 @@ class Simulation:
         n = self.config.noise
         if n.wheel_speed_sigma > 0:
             # Python floats: a numpy scalar here would make every tick's arithmetic numpy-scalar slow.
-            g = (self._rng_wheel.standard_normal(2) * n.wheel_speed_sigma).tolist()
-            self._gain = (1.0 + g[0], 1.0 + g[1])
+            g0, g1 = self._wheel_draws.take(2)
+            sigma = n.wheel_speed_sigma
+            self._gain = (1.0 + g0 * sigma, 1.0 + g1 * sigma)
         if n.slip_sigma > 0:
-            s = (np.abs(self._rng_slip.standard_normal(2)) * n.slip_sigma).tolist()
-            self._slip = (max(0.0, 1.0 - s[0]), max(0.0, 1.0 - s[1]))
+            s0, s1 = self._slip_draws.take(2)
+            sigma = n.slip_sigma
+            self._slip = (max(0.0, 1.0 - abs(s0) * sigma), max(0.0, 1.0 - abs(s1) * sigma))
         if self.config.dirt.accumulate_per_s > 0:
             self.dirt.accumulate(self.control_every * self.config.dt, self._rng_dirt)
 

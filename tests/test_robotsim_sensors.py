@@ -6,7 +6,14 @@ import numpy as np
 import pytest
 
 from robotsim.errors import RoomError
-from robotsim.noise import NOISE_PRESETS, NoiseConfig, noise_preset, odometry_increment, sample_odometry
+from robotsim.noise import (
+    NOISE_PRESETS,
+    BlockDraws,
+    NoiseConfig,
+    noise_preset,
+    odometry_increment,
+    sample_odometry,
+)
 from robotsim.room import Pose, Room
 from robotsim.shapes import Rect
 from robotsim.sim import SimConfig, Simulation
@@ -60,6 +67,19 @@ def test_wheel_noise_and_slip_bend_the_path_but_not_the_encoders():
     p, o = sim.pose(), sim.odometry()
     assert abs(p.x - 2.5) > 0.01 or abs(p.y - 2.0) > 0.01
     assert math.hypot(p.x - o.x, p.y - o.y) > 0.005  # slip is invisible to the encoders
+
+
+@pytest.mark.parametrize("kind", ["normal", "uniform"])
+def test_block_draws_hand_out_the_stream_one_call_at_a_time_would(kind):
+    one_by_one = np.random.default_rng(4)
+    draw = one_by_one.standard_normal if kind == "normal" else one_by_one.random
+    blocks = BlockDraws(np.random.default_rng(4), kind)
+    # Takes of mixed sizes across several block boundaries.
+    for k in [2, 3, 1] * 900 + [BlockDraws.BLOCK + 5, 2]:
+        got = blocks.take(k)
+        assert got == draw(k).tolist() and all(type(v) is float for v in got)
+    with pytest.raises(ValueError, match="kind"):
+        BlockDraws(one_by_one, "gauss")
 
 
 def test_odometry_model_is_unbiased_and_spreads_with_alpha():
