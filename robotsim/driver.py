@@ -48,6 +48,7 @@ class SimDriver:
                 raise RoomError(f"{getattr(spec, name)!r} differs from the simulated robot's {have!r}",
                                 field=f"spec.{name}")
         self.spec = spec
+        self._has_gyro = spec.has_gyro
         self._sim = sim
         self._origin = tuple(sim.odometry())
         self._count0 = sim.encoder_counts()
@@ -79,14 +80,16 @@ class SimDriver:
 
     def odometry(self) -> Odometry:
         """Wheel-encoder dead reckoning in the odometry frame, with the cumulative encoder counts."""
-        x, y, th = relative_pose(self._origin, self._sim.odometry())
-        cl, cr = self._sim.encoder_counts()
-        return Odometry(float(x), float(y), float(th), cl - self._count0[0], cr - self._count0[1])
+        sim = self._sim
+        x, y, th = relative_pose(self._origin, sim.odometry())
+        cl, cr = sim.encoder_counts()
+        c0 = self._count0
+        return Odometry(float(x), float(y), float(th), cl - c0[0], cr - c0[1])
 
     def yaw_rate(self) -> float:
         """The gyro's mean rate since the previous call (rad/s); NaN when the spec has no gyro."""
         rate = self._sim.take_gyro_mean()
-        return rate if self.spec.has_gyro else math.nan
+        return rate if self._has_gyro else math.nan
 
     def bumpers(self) -> tuple[bool, bool]:
         """(left, right) pressed at any time since the previous call (missed bumps applied)."""

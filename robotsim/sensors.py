@@ -135,16 +135,15 @@ class RangeSensor:
     def ranges(self, pose, k: int) -> np.ndarray:
         """Readings of scan k taken at true ``pose``: noise, dropouts and [range_min, range_max] applied (REP 117)."""
         sp = self.spec
-        true = self._caster.cast(pose[0], pose[1], pose[2], self.angles, sp.range_max)
-        r = true.copy()
-        r[true >= sp.range_max] = np.inf
+        r = self._caster.cast(pose[0], pose[1], pose[2], self.angles, sp.range_max)  # a fresh array
+        no_echo = r >= sp.range_max
         if self._sigma > 0 or self._dropout > 0:
             ss = np.random.SeedSequence(self._seed.entropy, spawn_key=(*self._seed.spawn_key, self.index, k))
             rng = np.random.default_rng(ss)
             n = len(r)
-            e = rng.standard_normal(n) * self._sigma
-            drop = rng.random(n) < self._dropout
-            r = r + e
-            r[drop] = np.inf
-        r[(r < sp.range_min) | (r > sp.range_max)] = np.inf
+            r += rng.standard_normal(n) * self._sigma
+            no_echo |= rng.random(n) < self._dropout
+        no_echo |= r < sp.range_min
+        no_echo |= r > sp.range_max
+        r[no_echo] = np.inf
         return r
