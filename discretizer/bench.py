@@ -1,9 +1,12 @@
-"""Speed of the bridge: motion primitives per second of wall time, one core, no rendering.
+"""Speed of the bridge: motion primitives per second of this process's CPU time, one core, no rendering.
 
 The oracle robot (true pose and dirt) and the honest lidar robot (Monte
 Carlo localisation, its own dirt belief) run the same random primitives in
 the same room in the same run, so their ratio means something on a machine
-whose speed varies from day to day.
+whose speed varies from day to day. The episodes are timed by
+``time.process_time`` (the whole pipeline is single-threaded), so other
+processes sharing the machine do not take their time slices out of one
+pipeline and not the other.
 """
 
 from __future__ import annotations
@@ -23,10 +26,10 @@ def _episode_rate(sensing: str, noise: str, room: str, steps: int, repeats: int)
     best = float("inf")
     for i in range(repeats):
         env.reset(seed=i)
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         for a in actions:
             env.step(int(a))
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, time.process_time() - t0)
     return best, env
 
 
@@ -36,19 +39,19 @@ def primitive_figures(room: str = "assets/maps/furnished.yaml", steps: int = 200
     pipelines are compared at equal noise too); the localiser's weighting kernel against its reference."""
     from discretizer.mcl import bench_weighting
 
-    wall, envs = {}, {}
+    cpu, envs = {}, {}
     for sensing in ("oracle", "lidar"):
         for noise in ("none", "realistic"):
-            wall[sensing, noise], envs[sensing, noise] = _episode_rate(sensing, noise, room, steps, repeats)
+            cpu[sensing, noise], envs[sensing, noise] = _episode_rate(sensing, noise, room, steps, repeats)
     lidar_env = envs["lidar", "realistic"]
-    return {"primitives_per_s": steps / wall["oracle", "none"], "primitive_episode_wall_s": wall["oracle", "none"],
+    return {"primitives_per_s": steps / cpu["oracle", "none"], "primitive_episode_cpu_s": cpu["oracle", "none"],
             "primitive_episode_steps": steps, "primitive_sim_s": envs["oracle", "none"].driver.time,
-            "primitives_per_s_oracle_realistic": steps / wall["oracle", "realistic"],
-            "primitives_per_s_lidar_noiseless": steps / wall["lidar", "none"],
-            "primitives_per_s_lidar": steps / wall["lidar", "realistic"],
-            "lidar_vs_oracle": wall["oracle", "none"] / wall["lidar", "realistic"],
-            "lidar_vs_oracle_same_noise": {"none": wall["oracle", "none"] / wall["lidar", "none"],
-                                           "realistic": wall["oracle", "realistic"] / wall["lidar", "realistic"]},
+            "primitives_per_s_oracle_realistic": steps / cpu["oracle", "realistic"],
+            "primitives_per_s_lidar_noiseless": steps / cpu["lidar", "none"],
+            "primitives_per_s_lidar": steps / cpu["lidar", "realistic"],
+            "lidar_vs_oracle": cpu["oracle", "none"] / cpu["lidar", "realistic"],
+            "lidar_vs_oracle_same_noise": {"none": cpu["oracle", "none"] / cpu["lidar", "none"],
+                                           "realistic": cpu["oracle", "realistic"] / cpu["lidar", "realistic"]},
             "lidar_localiser_updates_per_primitive": lidar_env.est.updates / steps,
             "lidar_setup": "primitives_per_s_lidar: lidar preset, realistic noise, MCL, own dirt belief; "
                            "primitives_per_s: the oracle (true pose and dirt), noise off",

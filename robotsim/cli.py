@@ -300,7 +300,7 @@ def _bench(args, argv) -> int:
               f"pymunk {figures['pymunk_scans_per_s']:.0f}/s ({figures['pymunk_rays_per_s']:.0f} rays/s) "
               f"-> {figures['lidar_scan_speedup_vs_pymunk']:.0f}x")
         print(f"bridge:  {figures['primitive_episode_steps']} motion primitives ({figures['primitive_sim_s']:.0f} "
-              f"simulated s) in {figures['primitive_episode_wall_s']:.3f} s -> primitives_per_s "
+              f"simulated s) in {figures['primitive_episode_cpu_s']:.3f} CPU s -> primitives_per_s "
               f"{figures['primitives_per_s']:.0f} (oracle)")
         same = figures["lidar_vs_oracle_same_noise"]
         print(f"         the lidar vacuum (realistic noise, MCL, own dirt belief): primitives_per_s_lidar "
