@@ -53,6 +53,8 @@ def primitive_figures(room: str = "assets/maps/furnished.yaml", steps: int = 200
             "lidar_vs_oracle_same_noise": {"none": cpu["oracle", "none"] / cpu["lidar", "none"],
                                            "realistic": cpu["oracle", "realistic"] / cpu["lidar", "realistic"]},
             "lidar_localiser_updates_per_primitive": lidar_env.est.updates / steps,
+            # Noise lengthens turns and drives, and the honest robot's rests wait for a scan: simulated time.
+            "primitive_sim_s_by_pipeline": {f"{s}/{n}": e.driver.time for (s, n), e in envs.items()},
             "lidar_setup": "primitives_per_s_lidar: lidar preset, realistic noise, MCL, own dirt belief; "
                            "primitives_per_s: the oracle (true pose and dirt), noise off",
             **bench_weighting()}
