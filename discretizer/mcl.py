@@ -149,10 +149,8 @@ def _log_likelihood(particles, cos_a, sin_a, ranges, log_table, res, size, max_d
 @numba.njit(cache=True)
 def _weigh(particles, cos_a, sin_a, ranges, log_table, res, size, max_d, z_hit, z_rand_density, inv_two_sigma2,
            prior, loglik, out):  # pragma: no cover
-    """The sensor update: loglik by :func:`_log_likelihood`, out = prior * likelihood normalised to sum 1.
-
-    Returns log(sum_i prior_i * likelihood_i), the log of the scan's average likelihood under the prior.
-    """
+    """The sensor update before normalisation: loglik by :func:`_log_likelihood`, out = prior * likelihood
+    divided by the largest such product; returns the log of that largest product."""
     _log_likelihood(particles, cos_a, sin_a, ranges, log_table, res, size, max_d, z_hit, z_rand_density,
                     inv_two_sigma2, loglik)
     n = out.shape[0]
@@ -160,13 +158,9 @@ def _weigh(particles, cos_a, sin_a, ranges, log_table, res, size, max_d, z_hit, 
     for i in range(n):
         out[i] = math.log(prior[i]) + loglik[i]
         top = max(top, out[i])
-    s = 0.0
     for i in range(n):
         out[i] = math.exp(out[i] - top)
-        s += out[i]
-    for i in range(n):
-        out[i] /= s
-    return top + math.log(s)
+    return top
 
 
 @numba.njit(cache=True)
@@ -204,29 +198,6 @@ def _sample_motion(particles, e, rot1, trans, rot2, sd_r1, sd_tr, sd_r2):  # pra
         particles[i, 0] += tr * math.cos(heading)
         particles[i, 1] += tr * math.sin(heading)
         particles[i, 2] = (heading + (rot2 - e[i, 2] * sd_r2) + math.pi) % two_pi - math.pi
-
-
-@numba.njit(cache=True)
-def _cluster_mean(particles, weights, radius, angle):  # pragma: no cover
-    """Weighted mean (circular in heading) of the particles within ``radius`` and ``angle`` of the heaviest."""
-    best = 0
-    for i in range(weights.shape[0]):
-        if weights[i] > weights[best]:
-            best = i
-    bx, by, bth = particles[best, 0], particles[best, 1], particles[best, 2]
-    two_pi = 2.0 * math.pi
-    sw = sx = sy = ss = sc = 0.0
-    for i in range(weights.shape[0]):
-        dth = (particles[i, 2] - bth + math.pi) % two_pi - math.pi
-        dx, dy = particles[i, 0] - bx, particles[i, 1] - by
-        if math.sqrt(dx * dx + dy * dy) <= radius and abs(dth) <= angle:
-            w = weights[i]
-            sw += w
-            sx += w * particles[i, 0]
-            sy += w * particles[i, 1]
-            ss += w * math.sin(dth)
-            sc += w * math.cos(dth)
-    return sx / sw, sy / sw, bth + math.atan2(ss, sc)
 
 
 @numba.njit(cache=True)
@@ -479,12 +450,14 @@ class MonteCarloLocaliser:
         table = f.log_beam_table(c.z_hit, z_rand_density, c.sigma_hit)
         self.particles = _writeable_particles(self.particles)
         prior = np.ascontiguousarray(self.weights, dtype=np.float64)
-        weights = np.empty(c.n_particles)
-        log_norm = _weigh(self.particles, np.cos(angles), np.sin(angles), ranges, table, f.resolution, f.size,
-                          f.max_distance, c.z_hit, z_rand_density, 1.0 / (2.0 * c.sigma_hit * c.sigma_hit), prior,
-                          self._loglik, weights)
-        self.weights = weights
-        return log_norm
+        w = np.empty(c.n_particles)
+        top = _weigh(self.particles, np.cos(angles), np.sin(angles), ranges, table, f.resolution, f.size,
+                     f.max_distance, c.z_hit, z_rand_density, 1.0 / (2.0 * c.sigma_hit * c.sigma_hit), prior,
+                     self._loglik, w)
+        # numpy's (pairwise) sum, not the kernel's running one: the weights stay the numbers they were.
+        s = w.sum()
+        self.weights = w / s
+        return top + math.log(s)
 
     def update(self, scan: Scan, force: bool = False) -> bool:
         """Weigh the particles by ``scan`` if the motion gates were passed since the last update (or ``force``).
@@ -595,9 +568,13 @@ class MonteCarloLocaliser:
         """Keep the pose the weighted cloud says now (before resampling or injection blur the weights),
         with the odometry the particles stand at."""
         c = self.config
-        x, y, th = _cluster_mean(_writeable_particles(self.particles), np.ascontiguousarray(self.weights, np.float64),
-                                 float(c.cluster_radius), float(c.cluster_angle))
-        self._estimate_pose = (x, y, wrap_angle(th))
+        w, p = self.weights, self.particles
+        best = p[int(np.argmax(w))]
+        dth = np.mod(p[:, 2] - best[2] + math.pi, 2 * math.pi) - math.pi
+        near = (np.hypot(p[:, 0] - best[0], p[:, 1] - best[1]) <= c.cluster_radius) & (np.abs(dth) <= c.cluster_angle)
+        wn = w[near] / w[near].sum()
+        th = best[2] + math.atan2(float(wn @ np.sin(dth[near])), float(wn @ np.cos(dth[near])))
+        self._estimate_pose = (float(wn @ p[near, 0]), float(wn @ p[near, 1]), wrap_angle(th))
         self._estimate_odom = self._odom_applied
 
     def estimate(self) -> tuple[float, float, float]:

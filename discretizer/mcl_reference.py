@@ -2,9 +2,9 @@
 
 Same contracts as :func:`discretizer.mcl.log_likelihood`,
 :func:`discretizer.mcl.low_variance_resample`, :func:`discretizer.mcl.sample_motion`
-and the filter's beam subsample and cluster estimate, written as loops over
-lists; from the same inputs (and the same random draws) they give the same
-weights, poses and estimates, to float rounding, and the same indices.
+and the filter's beam subsample, written as loops over lists; from the same
+inputs (and the same random draws) they give the same weights and poses, to
+float rounding, and the same indices and beams.
 """
 
 from __future__ import annotations
@@ -81,19 +81,3 @@ def sample_motion_reference(particles, normals, inc, alphas):
                     (th + r1 + r2 + math.pi) % (2 * math.pi) - math.pi])
     return out
 
-
-def cluster_mean_reference(particles, weights, radius: float, angle: float):
-    """The weighted mean of the particles within ``radius`` (m) and ``angle`` (rad) of the heaviest (the first
-    of equals), the heading as the heaviest's plus the circular mean of the others' offsets from it."""
-    best = max(range(len(weights)), key=lambda i: (weights[i], -i))
-    bx, by, bth = particles[best]
-    near = []
-    for (x, y, th), w in zip(particles, weights):
-        d = (th - bth + math.pi) % (2 * math.pi) - math.pi
-        if math.hypot(x - bx, y - by) <= radius and abs(d) <= angle:
-            near.append((w, x, y, d))
-    total = sum(w for w, *_ in near)
-    x = sum(w * x for w, x, _, _ in near) / total
-    y = sum(w * y for w, _, y, _ in near) / total
-    th = bth + math.atan2(sum(w * math.sin(d) for w, *_, d in near), sum(w * math.cos(d) for w, *_, d in near))
-    return x, y, th

@@ -10,14 +10,12 @@ from discretizer.likelihood import LikelihoodField
 from discretizer.mcl import (
     MCLConfig,
     MonteCarloLocaliser,
-    _cluster_mean,
     _even_beams,
     log_likelihood,
     low_variance_resample,
     sample_motion,
 )
 from discretizer.mcl_reference import (
-    cluster_mean_reference,
     even_beams_reference,
     field_distance,
     log_likelihood_reference,
@@ -183,19 +181,6 @@ def test_beam_subsample_kernel_equals_reference():
         echoes = int((np.isfinite(angles) & (ranges >= 0.15) & (ranges <= 6.0)).sum())
         assert m == min(k, echoes)
         assert out_a[:m].tolist() == want_a and out_r[:m].tolist() == want_r
-
-
-def test_cluster_kernel_equals_reference():
-    rng = np.random.default_rng(np.random.SeedSequence(10))
-    for spread in (0.02, 0.4, 3.0):
-        # Headings around +-pi, so the circular mean has to wrap.
-        particles = np.column_stack((rng.normal(2.0, spread, 300), rng.normal(2.0, spread, 300),
-                                     np.mod(math.pi + rng.normal(0.0, spread, 300) + math.pi, 2 * math.pi) - math.pi))
-        weights = rng.random(300) ** 3
-        weights /= weights.sum()
-        got = _cluster_mean(particles, weights, 0.3, 0.5)
-        want = cluster_mean_reference(particles.tolist(), weights.tolist(), 0.3, 0.5)
-        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
 
 
 def test_kernel_wrappers_validate():
