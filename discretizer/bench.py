@@ -16,21 +16,26 @@ import time
 import numpy as np
 
 
-def _episode_rate(sensing: str, noise: str, room: str, steps: int, repeats: int) -> tuple[float, object]:
+def _episodes(pipelines, room: str, steps: int, repeats: int) -> tuple[dict, dict]:
+    """Best CPU time of ``repeats`` episodes of ``steps`` random primitives per (sensing, noise) pipeline, the
+    repeats taken in turn across the pipelines, so that a burst of load elsewhere lands on all of them alike."""
     from discretizer.env_physics import PhysicsCoverageEnv
 
-    env = PhysicsCoverageEnv(room, sensing=sensing, noise=noise, max_steps=steps)
     actions = np.random.default_rng(0).integers(4, size=steps)
-    env.reset(seed=99)
-    env.step(0)  # warm-up: numba kernels compile or load from their cache
-    best = float("inf")
+    envs = {}
+    for sensing, noise in pipelines:
+        env = envs[sensing, noise] = PhysicsCoverageEnv(room, sensing=sensing, noise=noise, max_steps=steps)
+        env.reset(seed=99)
+        env.step(0)  # warm-up: numba kernels compile or load from their cache
+    best = dict.fromkeys(envs, float("inf"))
     for i in range(repeats):
-        env.reset(seed=i)
-        t0 = time.process_time()
-        for a in actions:
-            env.step(int(a))
-        best = min(best, time.process_time() - t0)
-    return best, env
+        for key, env in envs.items():
+            env.reset(seed=i)
+            t0 = time.process_time()
+            for a in actions:
+                env.step(int(a))
+            best[key] = min(best[key], time.process_time() - t0)
+    return best, envs
 
 
 def primitive_figures(room: str = "assets/maps/furnished.yaml", steps: int = 200, repeats: int = 3) -> dict:
@@ -39,10 +44,7 @@ def primitive_figures(room: str = "assets/maps/furnished.yaml", steps: int = 200
     pipelines are compared at equal noise too); the localiser's weighting kernel against its reference."""
     from discretizer.mcl import bench_weighting
 
-    cpu, envs = {}, {}
-    for sensing in ("oracle", "lidar"):
-        for noise in ("none", "realistic"):
-            cpu[sensing, noise], envs[sensing, noise] = _episode_rate(sensing, noise, room, steps, repeats)
+    cpu, envs = _episodes([(s, n) for s in ("oracle", "lidar") for n in ("none", "realistic")], room, steps, repeats)
     lidar_env = envs["lidar", "realistic"]
     return {"primitives_per_s": steps / cpu["oracle", "none"], "primitive_episode_cpu_s": cpu["oracle", "none"],
             "primitive_episode_steps": steps, "primitive_sim_s": envs["oracle", "none"].driver.time,
