@@ -6,9 +6,11 @@ anything; problems are InputErrors (one line, exit code 2).
 
 from __future__ import annotations
 
+import shlex
 import time
 
 from basekit import argtypes
+from basekit.cli import interrupt_line
 from basekit.errors import InputError
 from basekit.flags import add_config_args, config_from_args
 from neuromod.cli_args import (
@@ -113,6 +115,19 @@ def add_commands(sub) -> None:
     p.set_defaults(handler=cmd_ablation)
 
 
+def resume_command(command_line: list[str], out) -> str:
+    """The command line that continues an interrupted ``evolve``: the same flags, ``--resume OUT`` for ``--out``."""
+    kept, skip = [], False
+    for a in command_line:
+        if skip:
+            skip = False
+        elif a in ("--out", "--resume"):
+            skip = True
+        elif not a.startswith(("--out=", "--resume=")):
+            kept.append(a)
+    return shlex.join([*kept, "--resume", str(out)])
+
+
 def cmd_evolve(args) -> int:
     from neuromod.evolve_run import EvolveSpec, run_evolution
     from neuromod.parallel import executor
@@ -137,9 +152,13 @@ def cmd_evolve(args) -> int:
     spec = EvolveSpec(world=world, seed=args.seed, runs=args.runs, map_seed=args.map_seed,
                       strategy=strategy, cfg=cfg, tasks_per_eval=args.tasks_per_eval).validate()
     t0 = time.perf_counter()
-    with executor(args.workers, args.scheduler) as pool:
-        record = run_evolution(spec, out, pool, resume=args.resume is not None, progress=not args.quiet,
-                               command=args.command_line)
+    try:
+        with executor(args.workers, args.scheduler) as pool:
+            record = run_evolution(spec, out, pool, resume=args.resume is not None, progress=not args.quiet,
+                                   command=args.command_line)
+    except KeyboardInterrupt as err:
+        raise type(err)(f"{interrupt_line(err)}: {out} holds the last complete generation; continue with: "
+                        f"{resume_command(args.command_line, out)}") from None
     s = record["summary"]
     print(f"{spec.runs} runs x {strategy.generations} generations x {strategy.population} in "
           f"{time.perf_counter() - t0:.1f} s -> {out}/result.json")
@@ -153,8 +172,12 @@ def cmd_table2(args) -> int:
 
     budget = Budget.smoke() if args.quick else Budget()
     budget = budget.override(runs=args.runs, generations=args.generations, population=args.population)
-    result = run_table2(args.out, budget, seed=args.seed, workers=args.workers, scheduler=args.scheduler,
-                        progress=not args.quiet, command=args.command_line, baseline=args.baseline)
+    try:
+        result = run_table2(args.out, budget, seed=args.seed, workers=args.workers, scheduler=args.scheduler,
+                            progress=not args.quiet, command=args.command_line, baseline=args.baseline)
+    except KeyboardInterrupt as err:
+        raise type(err)(f"{interrupt_line(err)}: {args.out} keeps its complete outputs and checkpoints; "
+                        f"continue by running the same command again: {shlex.join(args.command_line)}") from None
     print(result["markdown"])
     print(f"-> {args.out}/table2.md, table2.csv, table2.json and figures in {result['wall_s']:.0f} s")
     return 0
@@ -162,11 +185,12 @@ def cmd_table2(args) -> int:
 
 def cmd_train_grn(args) -> int:
 
+    from basekit.atomic import write_json
     from basekit.cli import result_record
     from neuromod import __version__
     from neuromod.evolution import modulation_of
     from neuromod.grn import Genome
-    from neuromod.io import save_npz, write_json
+    from neuromod.io import save_npz
     from neuromod.scenarios import scenarios_for, test_score
     from neuromod.training import train_agent
 

@@ -14,6 +14,7 @@ from contextlib import contextmanager
 from tqdm import tqdm
 
 from basekit.errors import InputError
+from basekit.interrupt import worker_ignores_interrupts
 
 
 class InlineExecutor(Executor):
@@ -57,8 +58,32 @@ def executor(workers: int | None = None, scheduler: str | None = None) -> Iterat
     if n == 1:
         yield InlineExecutor()
         return
-    with ProcessPoolExecutor(max_workers=n) as pool:
+    pool = ProcessPoolExecutor(max_workers=n, initializer=worker_ignores_interrupts)
+    try:
         yield pool
+    except BaseException:
+        stop_workers(pool)
+        raise
+    pool.shutdown()
+
+
+def stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Kill ``pool``'s workers now and drop its queued work: an interrupted run must not wait for them.
+
+    The workers ignore SIGTERM (``basekit.interrupt``), so they are killed.
+    """
+    # Python 3.14 has pool.kill_workers(); before it the process table is only reachable privately.
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    manager = getattr(pool, "_executor_manager_thread", None)
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        proc.kill()
+    for proc in processes:
+        proc.join()
+    # The pool's manager thread closes its wake-up pipe once it sees the workers gone; if the interpreter
+    # exits first, its exit hook writes to that pipe as it closes (OSError: Bad file descriptor).
+    if manager is not None:
+        manager.join(timeout=10)
 
 
 def _apply_chunk(fn: Callable, chunk: Sequence) -> list:

@@ -16,9 +16,11 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import pymunk
-import yaml
 
 from basekit.errors import InputError
+from basekit.userfiles import read_yaml
+from robotsim.mapfields import number, parse_cell_size
+from robotsim.ros_map import ros_room_parts
 from robotsim.shapes import Circle, Rect, Shape, make_polygon, segments_intersect_properly
 
 N_CELLS = 10
@@ -176,35 +178,11 @@ class Room:
 
 
 def read_yaml_mapping(path: str) -> dict:
-    """``yaml.safe_load`` a file that must hold a mapping; every failure is a InputError."""
-    try:
-        with open(path, encoding="utf-8") as fh:
-            data = yaml.safe_load(fh)
-    except OSError as exc:
-        raise InputError(f"cannot read file ({exc.strerror})", path) from None
-    except yaml.YAMLError as exc:
-        # Python-object tags land here too: safe_load refuses to build them.
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        problem = getattr(exc, "problem", None) or type(exc).__name__
-        raise InputError(f"malformed YAML{where}: {problem}", path) from None
+    """A size-limited UTF-8 YAML mapping (no aliases, bounded nesting); every failure is a InputError."""
+    data = read_yaml(path, error=InputError)
     if not isinstance(data, dict):
         raise InputError(f"top level must be a mapping, got {type(data).__name__}", path)
     return data
-
-
-def number(value: Any, source: str, fld: str, *, positive: bool = False, nonneg: bool = False) -> float:
-    """A finite real number from YAML (bools are refused: ``yes`` is not a size)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(f"must be a number, got {value!r}", source, fld)
-    v = float(value)
-    if not math.isfinite(v):
-        raise InputError(f"must be finite, got {value!r}", source, fld)
-    if positive and v <= 0:
-        raise InputError(f"must be > 0, got {value!r}", source, fld)
-    if nonneg and v < 0:
-        raise InputError(f"must be >= 0, got {value!r}", source, fld)
-    return v
 
 
 def _mapping(value: Any, source: str, fld: str) -> dict:
@@ -307,7 +285,7 @@ def room_from_mapping(data: dict, source: str) -> Room:
     wrap = data.get("wrap", False)
     if not isinstance(wrap, bool):
         raise InputError(f"must be true or false, got {wrap!r}", source, "wrap")
-    cell_size = number(data.get("cell_size", DEFAULT_CELL_SIZE), source, "cell_size", positive=True)
+    cell_size = parse_cell_size(data.get("cell_size", DEFAULT_CELL_SIZE), source)
     if "grid" not in data:
         raise InputError("missing", source, "grid")
     grid = _parse_grid(data["grid"], source)
@@ -340,7 +318,16 @@ def load_room(path: str | os.PathLike) -> Room:
     path = os.fspath(path)
     data = read_yaml_mapping(path)
     if "image" in data:
-        from robotsim.ros_map import room_from_ros_yaml
-
         return room_from_ros_yaml(data, path)
     return room_from_mapping(data, path)
+
+
+def room_from_ros_yaml(data: dict, source: str) -> Room:
+    """A room from a ROS ``map_server`` YAML mapping (see ``robotsim.ros_map``) read from ``source``."""
+    parts = ros_room_parts(data, source, N_CELLS)
+    start = parse_start(data["start"], source) if data.get("start") is not None else None
+    room = Room(cell_size=parts.cell_size, shapes=parts.shapes, start=start,
+                name=str(data.get("name", os.path.splitext(os.path.basename(source))[0])), source=source,
+                meta={"ros": parts.meta})
+    check_inside(room, [f"image (pixel block {i})" for i in range(len(parts.shapes))])
+    return room
