@@ -573,7 +573,8 @@ class MonteCarloLocaliser:
         dth = np.mod(p[:, 2] - best[2] + math.pi, 2 * math.pi) - math.pi
         near = (np.hypot(p[:, 0] - best[0], p[:, 1] - best[1]) <= c.cluster_radius) & (np.abs(dth) <= c.cluster_angle)
         wn = w[near] / w[near].sum()
-        th = best[2] + math.atan2(float(wn @ np.sin(dth[near])), float(wn @ np.cos(dth[near])))
+        # A Python float: a numpy scalar here would carry numpy-scalar arithmetic into every tick's pose.
+        th = float(best[2]) + math.atan2(float(wn @ np.sin(dth[near])), float(wn @ np.cos(dth[near])))
         self._estimate_pose = (float(wn @ p[near, 0]), float(wn @ p[near, 1]), wrap_angle(th))
         self._estimate_odom = self._odom_applied
 
