@@ -20,9 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from basekit.cells import DIRTY, ternary_cells
 from discretizer.env_physics import PhysicsCoverageEnv, start_pose
-from discretizer.raster import cell_states
-from neuromod.grid import DIRTY
 
 AGENT = "agent"
 SAME_TIME_PRIMITIVES = 4  # a same-time run's budget, in lone runs' primitives: more than the time allows
@@ -154,7 +153,7 @@ class PhysicsFleet:
                 controller.reset(np.random.default_rng(np.random.SeedSequence([seed, 0xC7, i])))
                 self._controller_programs[i] = loop.ticks(controller)
         truth = self.truths[0]
-        start_dirty = cell_states(self.obstacles, truth.cell_dirt(), self.threshold) == DIRTY
+        start_dirty = ternary_cells(self.obstacles, truth.cell_dirt(), self.threshold) == DIRTY
         for c in cells:
             start_dirty[c] = False
         self._start_dirty = start_dirty
@@ -216,7 +215,7 @@ class PhysicsFleet:
 
         m = fleet_metrics(self.world)
         truth = self.truths[0]
-        now = cell_states(self.obstacles, truth.cell_dirt(), self.threshold)
+        now = ternary_cells(self.obstacles, truth.cell_dirt(), self.threshold)
         present = int(self._start_dirty.sum())
         m["cell_coverage"] = float((self._start_dirty & (now != DIRTY)).sum() / present) if present else 1.0
         for i, r in enumerate(m["robots"]):

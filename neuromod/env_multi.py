@@ -7,10 +7,11 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
+from basekit.cells import CLEAN, DIRTY, OBSTRUCTED
 from basekit.fleet import MAX_ROBOTS, ROBOT_COLOURS, agent_names, check_actions
 from neuromod.env_grid import COLOURS
-from neuromod.grid import CLEAN, DIRTY, N_ACTIONS, N_STATES, OBSTRUCTED
-from neuromod.maps import GridMap, load_map
+from neuromod.grid import N_ACTIONS, N_STATES
+from neuromod.maps import GridMap, as_grid_map
 from neuromod.multi_grid import MultiGrid, distinct_starts
 
 
@@ -36,10 +37,7 @@ class MultiGridCoverageEnv(ParallelEnv):
                  max_steps: int = 200, render_mode: str | None = None, cell_pixels: int = 32):
         if not 1 <= int(n_robots) <= MAX_ROBOTS:
             raise ValueError(f"n_robots must be 1 to {MAX_ROBOTS}, got {n_robots}")
-        if grid_map is None:
-            grid_map = GridMap(np.zeros((10, 10), dtype=bool), False, "empty_room")
-        elif not isinstance(grid_map, GridMap):
-            grid_map = load_map(grid_map)
+        grid_map = as_grid_map(grid_map)
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.grid_map = grid_map

@@ -33,7 +33,6 @@ from basekit.errors import InputError
 from basekit.userfiles import parse_json, read_json
 
 N_INPUTS = 3
-N_OUTPUTS = 4
 TAG_SIZE = 32  # p in eq. (4): tags are integers in [0, TAG_SIZE)
 MAX_PROTEINS = 200
 """Largest genome a file may hold: four times evolution's growth cap; a GRN step costs N^2 (docs/LIMITS.md)."""
@@ -42,7 +41,16 @@ DELTA_RANGE = (0.5, 2.0)
 INPUT, OUTPUT, REGULATORY = "input", "output", "regulatory"
 TYPES = (INPUT, OUTPUT, REGULATORY)
 INPUT_NAMES = ("reward", "dirt_fraction", "obstacle_fraction")
-OUTPUT_NAMES = ("alpha", "gamma", "lambda", "threshold")
+# The GRN's output table: the agent parameters it sets, in output order, then the
+# threshold protein each is measured against (C / (C + C_threshold)). Everything
+# that holds one value per modulated parameter is sized from it.
+MODULATED = ("alpha", "gamma", "lambda")
+N_MODULATED = len(MODULATED)
+OUTPUT_NAMES = (*MODULATED, "threshold")
+N_OUTPUTS = len(OUTPUT_NAMES)
+THRESHOLD_OUTPUT = N_MODULATED
+WARMUP_STEPS = 50  # the paper: "run with no inputs for 50 steps" before use
+STEPS_PER_ACTION = 5  # Table I: GRN steps before every action
 
 
 @njit(cache=True)
@@ -91,9 +99,9 @@ def _grn_steps(W, conc, n_inputs, inputs, delta, n_steps, scratch):
 
 @njit(cache=True)
 def _grn_outputs(conc, first_output, params):
-    """alpha, gamma, lambda = C / (C + C_threshold) into ``params`` (0 when both are 0)."""
-    threshold = conc[first_output + 3]
-    for i in range(3):
+    """The modulated parameters C / (C + C_threshold) into ``params`` (0 when both are 0)."""
+    threshold = conc[first_output + THRESHOLD_OUTPUT]
+    for i in range(N_MODULATED):
         c = conc[first_output + i]
         denom = c + threshold
         params[i] = c / denom if denom > 0.0 else 0.0
@@ -285,7 +293,7 @@ class GRN:
         self.n = genome.size
         self._conc = np.empty(self.n)
         self._scratch = np.empty(self.n)
-        self._params = np.zeros(3)
+        self._params = np.zeros(N_MODULATED)
         self.reset()
 
     def reset(self) -> None:
@@ -298,7 +306,7 @@ class GRN:
         _grn_steps(self.W, self._conc, N_INPUTS, _check_inputs(inputs), float(self.genome.delta), int(n),
                    self._scratch)
 
-    def warm_up(self, n: int = 50) -> None:
+    def warm_up(self, n: int = WARMUP_STEPS) -> None:
         """The paper's warm-up "with no inputs": the input proteins held at 0 for n steps."""
         self.step((0.0, 0.0, 0.0), n)
 
@@ -316,7 +324,7 @@ class GRN:
     def outputs(self) -> tuple[float, float, float]:
         """(alpha, gamma, lambda) = C / (C + C_threshold) of the first three outputs."""
         _grn_outputs(self._conc, N_INPUTS, self._params)
-        return float(self._params[0]), float(self._params[1]), float(self._params[2])
+        return tuple(float(v) for v in self._params)
 
 
 class ReferenceGRN:
@@ -368,7 +376,7 @@ class ReferenceGRN:
                         new[j] /= total
             self.c = new
 
-    def warm_up(self, n: int = 50) -> None:
+    def warm_up(self, n: int = WARMUP_STEPS) -> None:
         self.step((0.0, 0.0, 0.0), n)
 
     @property
@@ -376,9 +384,9 @@ class ReferenceGRN:
         return np.array(self.c)
 
     def outputs(self) -> tuple[float, float, float]:
-        thr = self.c[N_INPUTS + 3]
+        thr = self.c[N_INPUTS + THRESHOLD_OUTPUT]
         out = []
-        for i in range(3):
+        for i in range(N_MODULATED):
             c = self.c[N_INPUTS + i]
             out.append(c / (c + thr) if c + thr > 0.0 else 0.0)
         return tuple(out)

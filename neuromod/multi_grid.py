@@ -15,8 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from basekit.cells import CLEAN, DIRTY, OBSTRUCTED
 from basekit.fleet import MAX_ROBOTS
-from neuromod.grid import CLEAN, DIRTY, MOVES, OBSTRUCTED, cell_at, state_index
+from neuromod.grid import MOVES, cell_at, state_index
 
 
 @dataclass

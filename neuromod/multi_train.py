@@ -14,9 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from basekit.cells import CLEAN, DIRTY, OBSTRUCTED
 from basekit.fleet import MAX_ROBOTS
 from neuromod.agent import FixedParams, GRNParams, SarsaAgent
-from neuromod.grid import CLEAN, DIRTY, N_ACTIONS, N_STATES, OBSTRUCTED
+from neuromod.grid import N_ACTIONS, N_STATES
 from neuromod.maps import GridMap
 from neuromod.multi_grid import MultiGrid, distinct_starts
 

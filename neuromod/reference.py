@@ -13,11 +13,11 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from basekit.cells import CLEAN, DIRTY, MOVES, OBSTRUCTED
 from neuromod.agent import FixedParams, SarsaAgent
-from neuromod.grid import CLEAN, DIRTY, OBSTRUCTED, VIEW_LEN, VIEW_OFFSETS
+from neuromod.grid import VIEW_LEN, VIEW_OFFSETS
+from neuromod.grn import N_MODULATED
 from neuromod.sarsa import input_state_of
-
-MOVES = [(-1, 0), (0, 1), (1, 0), (0, -1)]
 
 
 class SequenceParams:
@@ -35,7 +35,7 @@ class SequenceParams:
         per_episode = len(self.seq[0]) + 1
         ep, t = divmod(self.calls, per_episode)
         self.calls += 1
-        return self.seq[ep][t - 1] if t > 0 else (0.0, 0.0, 0.0)
+        return self.seq[ep][t - 1] if t > 0 else (0.0,) * N_MODULATED
 
 
 class TableParams:

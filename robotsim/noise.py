@@ -166,8 +166,8 @@ class BlockDraws:
         return self._buf[i:i + k]
 
 
-def wrap_angle(a: float) -> float:
-    """Angle mapped to [-pi, pi)."""
+def wrap_angle(a: float | np.ndarray) -> float | np.ndarray:
+    """Angle (or an array of them) mapped to [-pi, pi)."""
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 

@@ -2,10 +2,11 @@
 
 import numpy as np
 
+from basekit.cells import OBSTRUCTED
 from basekit.paths import ScriptedPath, Wander
 from neuromod.env_dynamic import DynamicGridCoverageEnv
 from neuromod.env_grid import GridCoverageEnv
-from neuromod.grid import OBSTRUCTED, decode_state
+from neuromod.grid import decode_state
 from neuromod.moving_cells import MovingCells
 
 E = 1
