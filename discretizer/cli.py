@@ -198,7 +198,7 @@ def _add_kidnap_table(sub) -> None:
 def _maps_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--maps", type=argtypes.name_list(),
                    default=[_shown(DEFAULT_ROOM.parent / f"{m}.yaml") for m in TABLE_ROOMS],
-                   help="comma-separated room files (default: every shipped room)")
+                   help="comma-separated room files (default: the six rooms of the transfer table in docs/BRIDGE.md)")
 
 
 def _kidnap_table(args) -> int:
@@ -344,6 +344,8 @@ def _table(args) -> int:
         if not online and counts != [1]:
             fleet_rows += same_time_rows(r, spec, counts, args.episodes, args.steps)
         rows.append({k: r[k] for k in TABLE_KEYS} | {"grid": r["grid"]["coverage"], "physics": r["physics"]["coverage"],
+                                                     "grid_dynamic": (r["grid_dynamic"] or {}).get("coverage"),
+                                                     "time_s": r["physics"]["time_s"],
                                                      "controllers": {k: v["coverage"]
                                                                      for k, v in r["controllers"].items()}})
     table = table_markdown(rows)

@@ -48,6 +48,10 @@ def grid_map_of(spec: mapfile.MapFile) -> GridMap:
     if spec.obstacles:
         raise InputError(_refusal(f"continuous shapes the {GRID_SIZE}x{GRID_SIZE} grid cannot represent", spec.source),
                          spec.source, "obstacles")
+    if spec.living:
+        field = next((k for k in mapfile.LIVING_KEYS if k in spec.living), "obstacles")
+        raise InputError(_refusal("moving or displaced obstacles, which the static grid model does not have "
+                                  "(neuromod.env_dynamic is the grid with movers)", spec.source), spec.source, field)
     mask = spec.obstacle_mask
     if mask.all():
         raise InputError("has no free cell", spec.source, "grid")

@@ -208,6 +208,10 @@ def _bench(args) -> int:
               f"-> realtime_factor {figures['realtime_factor']:.0f}x  ({figures['physics_setup']})")
         others = ", ".join(f"{k} {v:.0f}x" for k, v in figures["realtime_factor_by_controller"].items())
         print(f"         one run per controller: {others}")
+        if "living_vs_static" in figures:
+            print(f"         living room (furnished_living: person, cat, displaced chairs) "
+                  f"{figures['realtime_factor_living']:.0f}x against furnished "
+                  f"{figures['realtime_factor_furnished']:.0f}x -> living_vs_static {figures['living_vs_static']:.2f}")
         print(f"fleet:   {figures['fleet_robots']} robots in one room, bounce each: realtime_factor "
               f"{figures['fleet_realtime_factor']:.0f}x = {figures['fleet_vs_one_robot']:.2f} of one robot's "
               f"({figures['fleet_vs_fleet_of_one']:.2f} of one robot through the same loop, "
