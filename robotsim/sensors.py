@@ -43,17 +43,19 @@ class GyroError:
         self._rng = np.random.default_rng(self._stream_ss)
         self._block = -1
         self._carry = self.initial_bias  # bias at the end of the previous block
-        self._white = self._bias = np.zeros(0)
+        self._white: list[float] = []
+        self._bias: list[float] = []
 
     def _load(self, block: int) -> None:
         if block < self._block:
             self._restart()
         while self._block < block:
             if self._block >= 0:
-                self._carry = float(self._bias[-1])
+                self._carry = self._bias[-1]
             z = self._rng.standard_normal((2, self.BLOCK))
-            self._white = z[0] * self.sigma
-            self._bias = self._carry + np.cumsum(z[1]) * self.walk_step
+            # Lists of Python floats: read once a tick, where numpy scalar indexing costs more than the sum.
+            self._white = (z[0] * self.sigma).tolist()
+            self._bias = (self._carry + np.cumsum(z[1]) * self.walk_step).tolist()
             self._block += 1
 
     def bias(self, k: int) -> float:
@@ -61,7 +63,7 @@ class GyroError:
         if k <= 0 or not self.on:
             return self.initial_bias
         self._load((k - 1) // self.BLOCK)
-        return float(self._bias[(k - 1) % self.BLOCK])
+        return self._bias[(k - 1) % self.BLOCK]
 
     def error(self, k: int) -> float:
         """Reading minus true yaw rate over tick k (rad/s)."""
@@ -69,7 +71,7 @@ class GyroError:
             return self.initial_bias
         self._load((k - 1) // self.BLOCK)
         i = (k - 1) % self.BLOCK
-        return float(self._bias[i] + self._white[i])
+        return self._bias[i] + self._white[i]
 
 
 class RangeSensor:
@@ -137,16 +139,15 @@ class RangeSensor:
         """Readings of scan k taken at true ``pose`` (``moving``: geometry that moves, as it stood then):
         noise, dropouts and [range_min, range_max] applied (REP 117)."""
         sp = self.spec
-        true = self._caster.cast(pose[0], pose[1], pose[2], self.angles, sp.range_max, moving)
-        r = true.copy()
-        r[true >= sp.range_max] = np.inf
+        r = self._caster.cast(pose[0], pose[1], pose[2], self.angles, sp.range_max, moving)  # a fresh array
+        no_echo = r >= sp.range_max
         if self._sigma > 0 or self._dropout > 0:
             ss = np.random.SeedSequence(self._seed.entropy, spawn_key=(*self._seed.spawn_key, self.index, k))
             rng = np.random.default_rng(ss)
             n = len(r)
-            e = rng.standard_normal(n) * self._sigma
-            drop = rng.random(n) < self._dropout
-            r = r + e
-            r[drop] = np.inf
-        r[(r < sp.range_min) | (r > sp.range_max)] = np.inf
+            r += rng.standard_normal(n) * self._sigma
+            no_echo |= rng.random(n) < self._dropout
+        no_echo |= r < sp.range_min
+        no_echo |= r > sp.range_max
+        r[no_echo] = np.inf
         return r
