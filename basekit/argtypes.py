@@ -2,7 +2,7 @@
 
 argparse prefixes a type's complaint with the flag (``argument --steps: ...``)
 and the command lines turn it into one line and exit code 2. Numbers must be
-finite and no larger than a documented limit (docs/LIMITS_FLAGS.md), so a
+finite and no larger than a documented limit (docs/LIMITS.md), so a
 value legal in form but absurd in size is refused before anything is
 allocated; lists must not be empty; output paths are checked for
 writability before any work starts.
@@ -16,7 +16,7 @@ import os
 from pathlib import Path
 from typing import Callable, Sequence
 
-LIMITS_DOC = "docs/LIMITS_FLAGS.md"
+LIMITS_DOC = "docs/LIMITS.md"
 MAX_SEED = 2**32 - 1  # numpy's legacy seed range, so a seed means the same to every tool that reads it
 MAX_SEEDS = 10_000  # seeds per run of a sweep or table (the paper's budgets use 25-50)
 MAX_WORKERS = 512  # local processes; more only adds start-up cost on any machine we know

@@ -81,7 +81,7 @@ class StrategyParams:
             raise InputError(f"must be a non-negative integer, got {self.generations!r}", source, "generations")
         for name, limit in (("population", MAX_POPULATION), ("generations", MAX_GENERATIONS)):
             if getattr(self, name) > limit:
-                raise InputError(f"must be at most {limit} (docs/LIMITS_FLAGS.md), got {getattr(self, name)}",
+                raise InputError(f"must be at most {limit} (docs/LIMITS.md), got {getattr(self, name)}",
                                  source, name)
         for name in ("p_crossover", "stable_fraction", "align_threshold"):
             if not 0.0 <= getattr(self, name) <= 1.0:

@@ -51,7 +51,7 @@ class MultiConfig:
             raise InputError(f"must be 1 to {MAX_ROBOTS}, got {self.n_robots}", source, "robots")
         budget = self.episodes * self.steps * self.n_robots
         if budget > MAX_MULTI_STEPS:
-            raise InputError(f"must be at most {MAX_MULTI_STEPS} (docs/LIMITS_FLAGS.md), got {budget}", source,
+            raise InputError(f"must be at most {MAX_MULTI_STEPS} (docs/LIMITS.md), got {budget}", source,
                              "episodes x steps x robots")
         return self
 

@@ -65,11 +65,11 @@ class TrainConfig:
             raise InputError(f"must be a positive integer, got {self.steps!r}", source, "steps")
         for name, limit in (("episodes", MAX_EPISODES), ("steps", MAX_STEPS)):
             if getattr(self, name) > limit:
-                raise InputError(f"must be at most {limit} (docs/LIMITS_FLAGS.md), got {getattr(self, name)}",
+                raise InputError(f"must be at most {limit} (docs/LIMITS.md), got {getattr(self, name)}",
                                  source, name)
         if self.episodes * self.steps > MAX_TRAIN_STEPS:
             raise InputError(f"episodes x steps = {self.episodes * self.steps} is above the limit of "
-                             f"{MAX_TRAIN_STEPS} training steps per run (docs/LIMITS_FLAGS.md)", source, "steps")
+                             f"{MAX_TRAIN_STEPS} training steps per run (docs/LIMITS.md)", source, "steps")
         for name in ("epsilon", "dirt_density"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and 0.0 <= value <= 1.0):
