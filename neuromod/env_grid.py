@@ -11,6 +11,27 @@ from neuromod.grid import MOVES, N_ACTIONS, N_STATES, cell_at, state_index
 from neuromod.maps import GridMap, as_grid_map
 
 COLOURS = {CLEAN: (235, 235, 235), DIRTY: (150, 110, 60), OBSTRUCTED: (40, 40, 40)}
+ROBOT_COLOUR = (30, 90, 220)
+
+
+def episode_cells(obstacles: np.ndarray, dirt_density: float, rng: np.random.Generator) -> np.ndarray:
+    """An episode's cells: each free cell dirty with probability ``dirt_density`` (one uniform per cell)."""
+    dirty = (rng.random(obstacles.shape) < dirt_density) & ~obstacles
+    return np.where(obstacles, OBSTRUCTED, np.where(dirty, DIRTY, CLEAN)).astype(np.int64)
+
+
+def grid_frame(cells: np.ndarray, robots, colours, px: int) -> np.ndarray:
+    """An RGB frame of ``cells`` with a square per robot ((row, col) in ``robots``, in ``colours``)."""
+    rows, cols = cells.shape
+    frame = np.zeros((rows * px, cols * px, 3), dtype=np.uint8)
+    for value, colour in COLOURS.items():
+        frame[np.kron(cells == value, np.ones((px, px), dtype=bool))] = colour
+    frame[::px, :] = 180
+    frame[:, ::px] = 180
+    lo, hi = px // 4, px - px // 4
+    for (r, c), colour in zip(robots, colours):
+        frame[r * px + lo:r * px + hi, c * px + lo:c * px + hi] = colour
+    return frame
 
 
 class GridCoverageEnv(gym.Env):
@@ -68,9 +89,7 @@ class GridCoverageEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        obstacles = self.grid_map.obstacles
-        dirty = (self.np_random.random(obstacles.shape) < self.dirt_density) & ~obstacles
-        self.cells = np.where(obstacles, OBSTRUCTED, np.where(dirty, DIRTY, CLEAN)).astype(np.int64)
+        self.cells = episode_cells(self.grid_map.obstacles, self.dirt_density, self.np_random)
         start = (options or {}).get("start")
         self.position = np.array(start if start is not None else self._free[self.np_random.integers(len(self._free))])
         self.cells[tuple(self.position)] = CLEAN
@@ -97,14 +116,4 @@ class GridCoverageEnv(gym.Env):
     def render(self):
         if self.render_mode != "rgb_array":
             return None
-        px = self.cell_pixels
-        frame = np.zeros((GRID_SIZE * px, GRID_SIZE * px, 3), dtype=np.uint8)
-        for value, colour in COLOURS.items():
-            mask = np.kron(self.cells == value, np.ones((px, px), dtype=bool))
-            frame[mask] = colour
-        frame[::px, :] = 180
-        frame[:, ::px] = 180
-        r, c = self.position
-        lo, hi = px // 4, px - px // 4
-        frame[r * px + lo:r * px + hi, c * px + lo:c * px + hi] = (30, 90, 220)
-        return frame
+        return grid_frame(self.cells, [self.position], [ROBOT_COLOUR], self.cell_pixels)

@@ -7,9 +7,8 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
-from basekit.cells import CLEAN, DIRTY, OBSTRUCTED
 from basekit.fleet import MAX_ROBOTS, ROBOT_COLOURS, agent_names, check_actions
-from neuromod.env_grid import COLOURS
+from neuromod.env_grid import episode_cells, grid_frame
 from neuromod.grid import N_ACTIONS, N_STATES
 from neuromod.maps import GridMap, as_grid_map
 from neuromod.multi_grid import MultiGrid, distinct_starts
@@ -73,9 +72,7 @@ class MultiGridCoverageEnv(ParallelEnv):
         if seed is not None:
             self._np_random, _ = seeding.np_random(seed)
         rng = self._np_random
-        obstacles = self.grid_map.obstacles
-        dirty = (rng.random(obstacles.shape) < self.dirt_density) & ~obstacles
-        cells = np.where(obstacles, OBSTRUCTED, np.where(dirty, DIRTY, CLEAN)).astype(np.int64)
+        cells = episode_cells(self.grid_map.obstacles, self.dirt_density, rng)
         starts = (options or {}).get("starts")
         if starts is None:
             starts = distinct_starts(self._free, len(self.possible_agents), rng)
@@ -98,17 +95,7 @@ class MultiGridCoverageEnv(ParallelEnv):
     def render(self):
         if self.render_mode != "rgb_array" or self.world is None:
             return None
-        px = self.cell_pixels
-        rows, cols = self.world.cells.shape
-        frame = np.zeros((rows * px, cols * px, 3), dtype=np.uint8)
-        for value, colour in COLOURS.items():
-            frame[np.kron(self.world.cells == value, np.ones((px, px), dtype=bool))] = colour
-        frame[::px, :] = 180
-        frame[:, ::px] = 180
-        lo, hi = px // 4, px - px // 4
-        for i, (r, c) in enumerate(self.world.positions):
-            frame[r * px + lo:r * px + hi, c * px + lo:c * px + hi] = ROBOT_COLOURS[i]
-        return frame
+        return grid_frame(self.world.cells, self.world.positions, ROBOT_COLOURS, self.cell_pixels)
 
     def close(self):
         pass

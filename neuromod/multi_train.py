@@ -15,11 +15,11 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from basekit.argtypes import number, positive, unit_float
-from basekit.cells import CLEAN, DIRTY, OBSTRUCTED
 from basekit.errors import InputError
 from basekit.flags import config_flag
 from basekit.fleet import MAX_ROBOTS
 from neuromod.agent import FixedParams, GRNParams, SarsaAgent
+from neuromod.env_grid import episode_cells
 from neuromod.grid import N_ACTIONS, N_STATES
 from neuromod.maps import GridMap
 from neuromod.multi_grid import MultiGrid, distinct_starts
@@ -81,9 +81,7 @@ def train_multi(grid_map: GridMap, cfg: MultiConfig, seed: int, params=(0.1, 0.9
     free = np.argwhere(~grid_map.obstacles)
     history = []
     for _ in range(cfg.episodes):
-        obstacles = grid_map.obstacles
-        dirty = (room_rng.random(obstacles.shape) < cfg.dirt_density) & ~obstacles
-        cells = np.where(obstacles, OBSTRUCTED, np.where(dirty, DIRTY, CLEAN)).astype(np.int64)
+        cells = episode_cells(grid_map.obstacles, cfg.dirt_density, room_rng)
         world = MultiGrid(cells, distinct_starts(free, cfg.n_robots, room_rng), grid_map.wrap)
         actions = [agent.begin(world.observation(i), choice_rngs[i].random(2)) for i, agent in enumerate(agents)]
         for _ in range(cfg.steps):
