@@ -14,9 +14,20 @@ flat value: a beam that ends 3 cm inside a wall then scores as badly as one
 that ends 3 cm short of it, so particles are not drawn towards walls (with a
 flat 0 inside, every particle shifted towards a wall would explain that
 wall's beams perfectly).
+
+Outside the room the field is a raster too: a margin of ``margin`` pixels
+(``max_distance`` wide) holds each pixel centre's distance to the room's
+square, and beyond it every point is ``max_distance`` away. A quarter of a
+tracking filter's beam endpoints fall just beyond the walls, so a lookup
+there, rather than a square root, an exponential and a logarithm per beam,
+halves the sensor model's time. Point ``x`` lies in padded pixel column
+``floor(x / resolution + margin)`` (:meth:`LikelihoodField.padded_index`),
+the one convention the numba kernel and the plain-Python reference share.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from scipy.ndimage import distance_transform_edt
@@ -51,19 +62,31 @@ class LikelihoodField:
                    else np.full(occupied.shape, self.max_distance))
         field = np.where(occupied, to_free, to_occupied)
         self.distance = np.ascontiguousarray(np.minimum(field, self.max_distance), dtype=np.float64)
+        self.inv_resolution = 1.0 / self.resolution
+        self.margin = int(math.ceil(self.max_distance / self.resolution))
+        """Pixels of the padded raster on each side of the room: past them everything is max_distance away."""
+        n, m = self.distance.shape[0], self.margin
+        centre = (np.arange(-m, n + m) + 0.5) * self.resolution
+        outside = np.maximum(0.0, np.maximum(-centre, centre - self.size))
+        padded = np.minimum(np.hypot(outside[:, None], outside[None, :]), self.max_distance)
+        padded[m:m + n, m:m + n] = self.distance
+        self.padded = np.ascontiguousarray(padded)
+        """The distance raster with the margin around it (row, column = padded_index of y, x)."""
+        self._tables: dict[tuple[float, float, float], tuple[np.ndarray, float]] = {}
 
-        self._tables: dict[tuple[float, float, float], np.ndarray] = {}
-
-    def log_beam_table(self, z_hit: float, z_rand_density: float, sigma_hit: float) -> np.ndarray:
-        """Per pixel, log(z_hit * exp(-d^2 / (2 sigma^2)) + z_rand_density): a beam's log-likelihood
-        when it ends there; computed once per parameter set (a lookup beats exp and log per beam)."""
+    def log_beam_table(self, z_hit: float, z_rand_density: float, sigma_hit: float) -> tuple[np.ndarray, float]:
+        """Per padded pixel, log(z_hit * exp(-d^2 / (2 sigma^2)) + z_rand_density): a beam's log-likelihood
+        when it ends there, and the same for past the margin (d = max_distance); computed once per
+        parameter set (a lookup beats exp and log per beam)."""
         key = (float(z_hit), float(z_rand_density), float(sigma_hit))
-        table = self._tables.get(key)
-        if table is None:
-            d = self.distance
-            table = np.log(z_hit * np.exp(-d * d * (1.0 / (2.0 * sigma_hit * sigma_hit))) + z_rand_density)
-            self._tables[key] = table = np.ascontiguousarray(table)
-        return table
+        got = self._tables.get(key)
+        if got is None:
+            def term(d):
+                return np.log(z_hit * np.exp(-d * d * (1.0 / (2.0 * sigma_hit * sigma_hit))) + z_rand_density)
+
+            got = self._tables[key] = (np.ascontiguousarray(term(self.padded)),
+                                       float(term(np.array([self.max_distance]))[0]))
+        return got
 
     @classmethod
     def from_room(cls, room, resolution: float = DEFAULT_RESOLUTION,
@@ -76,18 +99,19 @@ class LikelihoodField:
         """Side of the room in metres."""
         return self.distance.shape[0] * self.resolution
 
+    def padded_index(self, v):
+        """The padded raster's column (of x) or row (of y) holding ``v``, as a float (floor taken)."""
+        return np.floor(np.asarray(v, dtype=np.float64) * self.inv_resolution + self.margin)
+
     def at(self, x, y) -> np.ndarray:
-        """Field distance at points (x, y) (arrays or scalars): the pixel's value, outside the room the
-        distance to the room's square (clipped at ``max_distance``)."""
+        """Field distance at points (x, y) (arrays or scalars): the padded pixel's value, past the margin
+        ``max_distance``."""
         x, y = np.broadcast_arrays(np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64))
-        n = self.distance.shape[0]
-        ix = np.floor(x / self.resolution)
-        iy = np.floor(y / self.resolution)
+        n = self.padded.shape[0]
+        ix, iy = self.padded_index(x), self.padded_index(y)
         inside = (ix >= 0) & (ix < n) & (iy >= 0) & (iy < n)
-        size = self.size
-        out = np.array(np.minimum(np.hypot(np.maximum(0.0, np.maximum(-x, x - size)),
-                                           np.maximum(0.0, np.maximum(-y, y - size))), self.max_distance))
-        out[inside] = self.distance[iy[inside].astype(np.intp), ix[inside].astype(np.intp)]
+        out = np.full(x.shape, self.max_distance)
+        out[inside] = self.padded[iy[inside].astype(np.intp), ix[inside].astype(np.intp)]
         return out
 
     def free_pixels(self, clearance: float) -> np.ndarray:

@@ -24,6 +24,7 @@ from dataclasses import replace
 
 from discretizer.primitives import Sense
 from robotsim.interface import Odometry
+from robotsim.noise import PoseFrame
 from robotsim.noise import compose_pose as compose
 from robotsim.noise import relative_pose as relative
 
@@ -61,11 +62,10 @@ class FusedOdometry:
         driver = self.driver
         now = driver.time
         elapsed, self._time = now - self._time, now
-        o = driver.odometry()
-        enc, counts = o[:3], o[3:]
-        ix, iy, ith = relative(self._enc, enc)
-        still = counts == self._counts
-        self._enc, self._counts = enc, counts
+        x1, y1, th1, left, right = driver.odometry()
+        ix, iy, ith = relative(self._enc, (x1, y1, th1))
+        still = left == self._counts[0] and right == self._counts[1]
+        self._enc, self._counts = (x1, y1, th1), (left, right)
         rate = driver.yaw_rate()
         if math.isfinite(rate):
             if still:
@@ -160,9 +160,14 @@ class MCLEstimator(_DriverEstimator):
         cfg = localiser.config
         self.gate_d, self.gate_a = cfg.update_min_d, cfg.update_min_a
         self.loc.predict(self.odom.odometry())
-        self._base = self.loc.estimate()  # the filter's pose at its last predict ...
-        self._base_odom = self.odom.pose  # ... and the odometry then
         self._rest_since = None
+        self._rebase(self.loc.estimate(), self.odom.pose)
+
+    def _rebase(self, base, base_odom) -> None:
+        """The filter's pose at its last predict, and the odometry then: the estimate is base (+) the odometry
+        since base_odom (AMCL's map -> odom transform)."""
+        self._base, self._base_odom = tuple(base), base_odom
+        self._base_frame, self._base_odom_frame = PoseFrame(self._base), PoseFrame(base_odom)
         self._pose = None
 
     def _moved(self, odom) -> bool:
@@ -177,8 +182,7 @@ class MCLEstimator(_DriverEstimator):
             self.loc.predict(self.odom.odometry(base_odom))
             # The filter is told the fused odometry; the scan's own (encoder) odometry would mix frames.
             updated |= bool(self.loc.update(replace(s, odometry=None), force=True))
-            self._base, self._base_odom = tuple(self.loc.estimate()), base_odom
-        self._pose = None
+            self._rebase(self.loc.estimate(), base_odom)
         if updated:
             self.updates += 1
         return updated
@@ -191,8 +195,7 @@ class MCLEstimator(_DriverEstimator):
         if self.bumped:
             self.loc.predict(self.odom.odometry())
             self.loc.bump(*self.bumpers)
-            self._base, self._base_odom = tuple(self.loc.estimate()), odom
-            self._pose = None
+            self._rebase(self.loc.estimate(), odom)
         if resting:
             if self._rest_since is None:
                 self._rest_since = self.driver.time
@@ -213,7 +216,7 @@ class MCLEstimator(_DriverEstimator):
     def pose(self) -> tuple[float, float, float]:
         # Asked several times a tick (the primitive, the belief, the percept): computed once.
         if self._pose is None:
-            self._pose = compose(self._base, relative(self._base_odom, self.odom.pose))
+            self._pose = self._base_frame.compose(*self._base_odom_frame.relative(*self.odom.pose))
         return self._pose
 
 

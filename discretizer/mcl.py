@@ -114,12 +114,12 @@ class MCLConfig:
 
 
 @numba.njit(cache=True)
-def _log_likelihood(particles, cos_a, sin_a, ranges, log_table, res, size, max_d, z_hit, z_rand_density,
-                    inv_two_sigma2, out):  # pragma: no cover
+def _log_likelihood(particles, cos_a, sin_a, ranges, log_table, far, inv_res, margin, out):  # pragma: no cover
     """out[i] = sum over beams of log(z_hit exp(-d^2 / 2 sigma^2) + z_rand / range_max), d the field at the endpoint.
 
-    Inside the room the term is looked up in ``log_table`` (the same expression per pixel); outside it is
-    computed from the distance to the room's square.
+    The term is looked up in ``log_table`` (the padded raster: the same expression per pixel); past its
+    margin it is ``far`` (d = max_distance). The endpoint's padded pixel is floor(coordinate / res + margin),
+    taken as int() once it is known to be >= 0 (a floor call per beam costs a third of the kernel).
     """
     n_y, n_x = log_table.shape
     for i in range(particles.shape[0]):
@@ -132,27 +132,20 @@ def _log_likelihood(particles, cos_a, sin_a, ranges, log_table, res, size, max_d
             # The beam direction, rotated into the map frame.
             bx = c * cos_a[j] - s * sin_a[j]
             by = s * cos_a[j] + c * sin_a[j]
-            ex = x + ranges[j] * bx
-            ey = y + ranges[j] * by
-            fx = math.floor(ex / res)
-            fy = math.floor(ey / res)
+            fx = (x + ranges[j] * bx) * inv_res + margin
+            fy = (y + ranges[j] * by) * inv_res + margin
             if 0.0 <= fx < n_x and 0.0 <= fy < n_y:
                 total += log_table[int(fy), int(fx)]
             else:
-                ox = max(0.0, max(-ex, ex - size))
-                oy = max(0.0, max(-ey, ey - size))
-                d = min(math.sqrt(ox * ox + oy * oy), max_d)
-                total += math.log(z_hit * math.exp(-d * d * inv_two_sigma2) + z_rand_density)
+                total += far
         out[i] = total
 
 
 @numba.njit(cache=True)
-def _weigh(particles, cos_a, sin_a, ranges, log_table, res, size, max_d, z_hit, z_rand_density, inv_two_sigma2,
-           prior, loglik, out):  # pragma: no cover
+def _weigh(particles, cos_a, sin_a, ranges, log_table, far, inv_res, margin, prior, loglik, out):  # pragma: no cover
     """The sensor update before normalisation: loglik by :func:`_log_likelihood`, out = prior * likelihood
     divided by the largest such product; returns the log of that largest product."""
-    _log_likelihood(particles, cos_a, sin_a, ranges, log_table, res, size, max_d, z_hit, z_rand_density,
-                    inv_two_sigma2, loglik)
+    _log_likelihood(particles, cos_a, sin_a, ranges, log_table, far, inv_res, margin, loglik)
     n = out.shape[0]
     top = -math.inf
     for i in range(n):
@@ -217,6 +210,26 @@ def _low_variance(weights, u, out):  # pragma: no cover
         out[m] = i
 
 
+@numba.njit(cache=True)
+def _cluster_mean(particles, weights, radius, angle):  # pragma: no cover
+    """The weighted mean (circular in heading) of the particles within ``radius`` and ``angle`` of the
+    heaviest one (the first of equals): (x, y, theta), theta not wrapped."""
+    best = np.argmax(weights)
+    bx, by, bth = particles[best, 0], particles[best, 1], particles[best, 2]
+    two_pi = 2.0 * math.pi
+    sw = sx = sy = ss = sc = 0.0
+    for i in range(particles.shape[0]):
+        dth = (particles[i, 2] - bth + math.pi) % two_pi - math.pi
+        if math.hypot(particles[i, 0] - bx, particles[i, 1] - by) <= radius and abs(dth) <= angle:
+            w = weights[i]
+            sw += w
+            sx += w * particles[i, 0]
+            sy += w * particles[i, 1]
+            ss += w * math.sin(dth)
+            sc += w * math.cos(dth)
+    return sx / sw, sy / sw, bth + math.atan2(ss, sc)
+
+
 def log_likelihood(particles: np.ndarray, angles: np.ndarray, ranges: np.ndarray, field: LikelihoodField,
                    z_hit: float, z_rand: float, sigma_hit: float, range_max: float,
                    out: np.ndarray | None = None) -> np.ndarray:
@@ -236,12 +249,25 @@ def log_likelihood(particles: np.ndarray, angles: np.ndarray, ranges: np.ndarray
         out = np.empty(particles.shape[0])
     elif out.shape != (particles.shape[0],) or out.dtype != np.float64:
         raise ValueError("out must be a float64 array with one entry per particle")
-    z_rand_density = float(z_rand) / float(range_max)
-    table = field.log_beam_table(z_hit, z_rand_density, sigma_hit)
-    _log_likelihood(particles, np.cos(angles), np.sin(angles), ranges, table, field.resolution,
-                    field.size, field.max_distance, float(z_hit), z_rand_density,
-                    1.0 / (2.0 * sigma_hit * sigma_hit), out)
+    table, far = field.log_beam_table(z_hit, float(z_rand) / float(range_max), sigma_hit)
+    _log_likelihood(particles, np.cos(angles), np.sin(angles), ranges, table, far, field.inv_resolution,
+                    float(field.margin), out)
     return out
+
+
+def cluster_mean(particles: np.ndarray, weights: np.ndarray, radius: float, angle: float) -> tuple[float, float, float]:
+    """The estimate AMCL reports, from its heaviest cluster: the weighted mean (circular in heading) of the
+    particles within ``radius`` (m) and ``angle`` (rad) of the heaviest one; theta wrapped."""
+    particles = np.ascontiguousarray(particles, dtype=np.float64)
+    weights = np.ascontiguousarray(weights, dtype=np.float64)
+    if particles.ndim != 2 or particles.shape[1] != 3 or weights.shape != (particles.shape[0],):
+        raise ValueError(f"need (n, 3) particles and n weights, got {particles.shape} and {weights.shape}")
+    if weights.size == 0 or not np.isfinite(weights).all() or (weights < 0).any() or not weights.max() > 0:
+        raise ValueError("weights must be finite, >= 0 and not all 0")
+    if not (np.isfinite(particles).all() and radius >= 0 and angle >= 0):
+        raise ValueError("particles must be finite and radius, angle >= 0")
+    x, y, th = _cluster_mean(particles, weights, float(radius), float(angle))
+    return x, y, wrap_angle(th)
 
 
 def low_variance_resample(weights: np.ndarray, u: float, n: int | None = None) -> np.ndarray:
@@ -446,14 +472,12 @@ class MonteCarloLocaliser:
         log of the scan's average likelihood under the old weights."""
         c = self.config
         f = self.field
-        z_rand_density = c.z_rand / float(range_max)
-        table = f.log_beam_table(c.z_hit, z_rand_density, c.sigma_hit)
+        table, far = f.log_beam_table(c.z_hit, c.z_rand / float(range_max), c.sigma_hit)
         self.particles = _writeable_particles(self.particles)
         prior = np.ascontiguousarray(self.weights, dtype=np.float64)
         w = np.empty(c.n_particles)
-        top = _weigh(self.particles, np.cos(angles), np.sin(angles), ranges, table, f.resolution, f.size,
-                     f.max_distance, c.z_hit, z_rand_density, 1.0 / (2.0 * c.sigma_hit * c.sigma_hit), prior,
-                     self._loglik, w)
+        top = _weigh(self.particles, np.cos(angles), np.sin(angles), ranges, table, far, f.inv_resolution,
+                     float(f.margin), prior, self._loglik, w)
         # numpy's (pairwise) sum, not the kernel's running one: the weights stay the numbers they were.
         s = w.sum()
         self.weights = w / s
@@ -568,14 +592,9 @@ class MonteCarloLocaliser:
         """Keep the pose the weighted cloud says now (before resampling or injection blur the weights),
         with the odometry the particles stand at."""
         c = self.config
-        w, p = self.weights, self.particles
-        best = p[int(np.argmax(w))]
-        dth = np.mod(p[:, 2] - best[2] + math.pi, 2 * math.pi) - math.pi
-        near = (np.hypot(p[:, 0] - best[0], p[:, 1] - best[1]) <= c.cluster_radius) & (np.abs(dth) <= c.cluster_angle)
-        wn = w[near] / w[near].sum()
-        # A Python float: a numpy scalar here would carry numpy-scalar arithmetic into every tick's pose.
-        th = float(best[2]) + math.atan2(float(wn @ np.sin(dth[near])), float(wn @ np.cos(dth[near])))
-        self._estimate_pose = (float(wn @ p[near, 0]), float(wn @ p[near, 1]), wrap_angle(th))
+        x, y, th = _cluster_mean(self.particles, np.ascontiguousarray(self.weights, dtype=np.float64),
+                                 c.cluster_radius, c.cluster_angle)
+        self._estimate_pose = (x, y, wrap_angle(th))
         self._estimate_odom = self._odom_applied
 
     def estimate(self) -> tuple[float, float, float]:

@@ -13,14 +13,21 @@ import math
 
 
 def field_distance(dist, res: float, max_d: float, x: float, y: float) -> float:
-    """The likelihood field at (x, y): the pixel's value, or outside the room the distance to the room."""
+    """The likelihood field at (x, y): the room pixel's value; outside the room the distance from the centre
+    of the pixel holding the point to the room, for pixels within max_d of it, and max_d past them."""
     n_y, n_x = len(dist), len(dist[0])
-    ix, iy = math.floor(x / res), math.floor(y / res)
+    margin = math.ceil(max_d / res)
+    # The pixel convention of discretizer.likelihood: floor(coordinate / res + margin) - margin.
+    ix = math.floor(x * (1.0 / res) + margin) - margin
+    iy = math.floor(y * (1.0 / res) + margin) - margin
     if 0 <= ix < n_x and 0 <= iy < n_y:
         return float(dist[iy][ix])
+    if not (-margin <= ix < n_x + margin and -margin <= iy < n_y + margin):
+        return max_d
+    cx, cy = (ix + 0.5) * res, (iy + 0.5) * res
     size = n_x * res
-    ox = max(0.0, -x, x - size)
-    oy = max(0.0, -y, y - size)
+    ox = max(0.0, -cx, cx - size)
+    oy = max(0.0, -cy, cy - size)
     return min(math.sqrt(ox * ox + oy * oy), max_d)
 
 
@@ -81,3 +88,21 @@ def sample_motion_reference(particles, normals, inc, alphas):
                     (th + r1 + r2 + math.pi) % (2 * math.pi) - math.pi])
     return out
 
+
+
+def cluster_mean_reference(particles, weights, radius: float, angle: float):
+    """The heaviest particle (the first of equals), the particles within radius and angle of it, and their
+    weighted mean: position by weight, heading as the heaviest's plus the angle of the weighted mean of the
+    unit vectors of the headings' differences from it (wrapped to [-pi, pi))."""
+    best = max(range(len(weights)), key=lambda i: (weights[i], -i))
+    bx, by, bth = particles[best]
+    members = []
+    for (x, y, th), w in zip(particles, weights):
+        dth = (th - bth + math.pi) % (2 * math.pi) - math.pi
+        if math.hypot(x - bx, y - by) <= radius and abs(dth) <= angle:
+            members.append((w, x, y, dth))
+    total = sum(w for w, _, _, _ in members)
+    mx = sum(w * x for w, x, _, _ in members) / total
+    my = sum(w * y for w, _, y, _ in members) / total
+    th = bth + math.atan2(sum(w * math.sin(d) for w, _, _, d in members), sum(w * math.cos(d) for w, _, _, d in members))
+    return mx, my, (th + math.pi) % (2 * math.pi) - math.pi

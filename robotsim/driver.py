@@ -18,7 +18,7 @@ import math
 
 from basekit.errors import InputError
 from robotsim.interface import HardwareSpec, Odometry, Scan
-from robotsim.noise import NoiseConfig, noise_preset, relative_pose
+from robotsim.noise import NoiseConfig, PoseFrame, noise_preset
 from robotsim.room import Pose, Room
 from robotsim.sensors import RangeSensor
 from robotsim.sim import SimConfig, Simulation
@@ -50,7 +50,7 @@ class SimDriver:
         self.spec = spec
         self._has_gyro = spec.has_gyro
         self._sim = sim
-        self._origin = tuple(sim.odometry())
+        self._origin = PoseFrame(sim.odometry())
         self._count0 = sim.encoder_counts()
         sim.take_bumpers()
         sim.take_dirt_sensed()
@@ -81,10 +81,10 @@ class SimDriver:
     def odometry(self) -> Odometry:
         """Wheel-encoder dead reckoning in the odometry frame, with the cumulative encoder counts."""
         sim = self._sim
-        x, y, th = relative_pose(self._origin, sim.odometry())
+        x, y, th = self._origin.relative(*sim.odometry())  # Python floats all through
         cl, cr = sim.encoder_counts()
         c0 = self._count0
-        return Odometry(float(x), float(y), float(th), cl - c0[0], cr - c0[1])
+        return Odometry(x, y, th, cl - c0[0], cr - c0[1])
 
     def yaw_rate(self) -> float:
         """The gyro's mean rate since the previous call (rad/s); NaN when the spec has no gyro."""

@@ -224,3 +224,26 @@ def relative_pose(a: tuple, b: tuple) -> tuple:
     c, s = math.cos(a[2]), math.sin(a[2])
     dx, dy = b[0] - a[0], b[1] - a[1]
     return (c * dx + s * dy, -s * dx + c * dy, b[2] - a[2])
+
+
+class PoseFrame:
+    """A pose with its heading's cosine and sine kept: :func:`relative_pose` and :func:`compose_pose` against
+    it, to the last bit, for the per-tick paths that use one frame for many ticks (odometry frames, the
+    localiser's correction) and would otherwise take the same cos and sin every tick."""
+
+    __slots__ = ("x", "y", "theta", "c", "s")
+
+    def __init__(self, pose):
+        self.x, self.y, self.theta = pose[0], pose[1], pose[2]
+        self.c, self.s = math.cos(self.theta), math.sin(self.theta)
+
+    def relative(self, x: float, y: float, theta: float) -> tuple[float, float, float]:
+        """relative_pose(self, (x, y, theta))."""
+        c, s = self.c, self.s
+        dx, dy = x - self.x, y - self.y
+        return (c * dx + s * dy, -s * dx + c * dy, theta - self.theta)
+
+    def compose(self, x: float, y: float, theta: float) -> tuple[float, float, float]:
+        """compose_pose(self, (x, y, theta))."""
+        c, s = self.c, self.s
+        return (self.x + c * x - s * y, self.y + s * x + c * y, self.theta + theta)

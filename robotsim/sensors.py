@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from typing import Callable
 
+import numba
 import numpy as np
 
 from robotsim.interface import RangeSensorSpec, Scan
@@ -18,6 +19,23 @@ from robotsim.noise import NoiseConfig
 from robotsim.raycast import RayCaster
 
 _EPS = 1e-9  # tick arithmetic: k / rate in ticks is often 12.000000000000002
+
+
+@numba.njit(cache=True, nogil=True)
+def _read_ranges(r, normals, uniforms, sigma, dropout, range_min, range_max):  # pragma: no cover
+    """In place, true distances (``range_max`` where nothing was hit) to readings: plus ``sigma`` times the
+    normals, and inf where nothing was hit, the beam dropped out (its uniform < ``dropout``) or the reading
+    left [range_min, range_max]. With sigma or dropout 0 their draws are not read (they may be empty)."""
+    for j in range(r.shape[0]):
+        v = r[j]
+        if v >= range_max:
+            r[j] = math.inf
+            continue
+        if sigma > 0.0:
+            v += normals[j] * sigma
+        if (dropout > 0.0 and uniforms[j] < dropout) or v < range_min or v > range_max:
+            v = math.inf
+        r[j] = v
 
 
 class GyroError:
@@ -81,10 +99,14 @@ class RangeSensor:
     The simulation calls :meth:`fire` at that tick (a tick hook), which only
     stores the true pose and what ``snapshot()`` returns (the driver's
     odometry then); the rays are cast when :meth:`take` is asked for the
-    scan. Range noise and dropouts of scan k are drawn from a stream derived
-    from (seed, sensor index, k), so scan k reads the same whether or not
-    earlier scans were cast.
+    scan. Range noise and dropouts of scan k are drawn from the sensor's own
+    stream (from seed and sensor index) jumped ahead by k times 2^40 draws, so
+    scan k reads the same whether or not earlier scans were cast. (A jump costs
+    a few microseconds; a SeedSequence per scan cost a third of a scan's time.)
     """
+
+    SCAN_STRIDE = 1 << 40
+    """Draws between the starts of consecutive scans' noise: far more than a scan takes."""
 
     def __init__(self, spec: RangeSensorSpec, index: int, caster: RayCaster, noise: NoiseConfig, dt: float,
                  seed: np.random.SeedSequence, snapshot: Callable[[], object] = lambda: None):
@@ -96,7 +118,10 @@ class RangeSensor:
         self._dt = dt
         self._sigma = noise.range_sigma
         self._dropout = noise.range_dropout
-        self._seed = seed
+        self._bits = np.random.PCG64(np.random.SeedSequence(seed.entropy, spawn_key=(*seed.spawn_key, index)))
+        self._bits_start = self._bits.state
+        self._rng = np.random.Generator(self._bits)
+        self._normals, self._uniforms = np.zeros(len(self.angles)), np.zeros(len(self.angles))
         self._snapshot = snapshot
         self.next_tick = 0
         """The tick of the next scan (the simulation's tick-hook schedule)."""
@@ -140,14 +165,11 @@ class RangeSensor:
         noise, dropouts and [range_min, range_max] applied (REP 117)."""
         sp = self.spec
         r = self._caster.cast(pose[0], pose[1], pose[2], self.angles, sp.range_max, moving)  # a fresh array
-        no_echo = r >= sp.range_max
+        normals, uniforms = self._normals, self._uniforms
         if self._sigma > 0 or self._dropout > 0:
-            ss = np.random.SeedSequence(self._seed.entropy, spawn_key=(*self._seed.spawn_key, self.index, k))
-            rng = np.random.default_rng(ss)
-            n = len(r)
-            r += rng.standard_normal(n) * self._sigma
-            no_echo |= rng.random(n) < self._dropout
-        no_echo |= r < sp.range_min
-        no_echo |= r > sp.range_max
-        r[no_echo] = np.inf
+            self._bits.state = self._bits_start
+            self._bits.advance(k * self.SCAN_STRIDE)
+            self._rng.standard_normal(out=normals)
+            self._rng.random(out=uniforms)
+        _read_ranges(r, normals, uniforms, self._sigma, self._dropout, sp.range_min, sp.range_max)
         return r

@@ -35,7 +35,7 @@ from basekit.errors import InputError
 from robotsim.dirt import DirtConfig, DirtField
 from robotsim.living import MovingObstacles
 from robotsim.movers import displace
-from robotsim.noise import BlockDraws, NoiseConfig, compose_pose, odometry_increment, relative_pose, sample_odometry
+from robotsim.noise import BlockDraws, NoiseConfig, PoseFrame, odometry_increment, sample_odometry
 from robotsim.robot import RobotBody, RobotConfig
 from robotsim.room import COLLISION_OBSTACLE, COLLISION_ROBOT, OBSTACLE_FILTER, Pose, Room
 from robotsim.sensors import GyroError
@@ -289,6 +289,7 @@ class Simulation:
         self._enc_pose = (s.x, s.y, s.theta)  # clean dead reckoning from encoders
         self._odo_base = self._enc_pose  # noisy estimate at the last odometry update
         self._enc_base = self._enc_pose
+        self._odo_frame, self._enc_frame = PoseFrame(self._odo_base), PoseFrame(self._enc_base)
         self._stamp_from = (s.x, s.y)
         self.trail: list[tuple[float, float]] = [(s.x, s.y)]
         """True positions at every control tick since reset (the most recent ~1.4 h of them)."""
@@ -549,6 +550,7 @@ class Simulation:
         inc = odometry_increment(self._enc_base, self._enc_pose)
         self._odo_base = sample_odometry(self._odo_base, inc, self.config.noise.odom_alpha, self._rng_odom)
         self._enc_base = self._enc_pose
+        self._odo_frame, self._enc_frame = PoseFrame(self._odo_base), PoseFrame(self._enc_base)
 
     def _control_boundary(self) -> None:
         p = self.robot.body.position
@@ -599,7 +601,7 @@ class Simulation:
         """Dead-reckoned pose estimate from the wheel encoders, through the alpha model when it is on."""
         if not self._alpha_on:
             return Pose(*self._enc_pose)
-        return Pose(*compose_pose(self._odo_base, relative_pose(self._enc_base, self._enc_pose)))
+        return Pose(*self._odo_frame.compose(*self._enc_frame.relative(*self._enc_pose)))
 
     def wheel_speeds(self) -> tuple[float, float]:
         """Encoder wheel speeds (m/s) during the last tick."""

@@ -11,11 +11,13 @@ from discretizer.mcl import (
     MCLConfig,
     MonteCarloLocaliser,
     _even_beams,
+    cluster_mean,
     log_likelihood,
     low_variance_resample,
     sample_motion,
 )
 from discretizer.mcl_reference import (
+    cluster_mean_reference,
     even_beams_reference,
     field_distance,
     log_likelihood_reference,
@@ -81,7 +83,15 @@ def test_field_matches_brute_force_distance():
     got = f.at(xs, ys)
     want = [field_distance(f.distance, res, max_d, x, y) for x, y in zip(xs, ys)]
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
-    assert f.at(-0.3, 0.5) == pytest.approx(0.3)
+    # Outside the room: the distance to the room's square from the centre of the pixel holding the point
+    # (so within half a pixel's diagonal of the exact one), and max_distance past the margin.
+    exact = np.minimum(np.hypot(np.maximum(0, np.maximum(-xs, xs - n * res)),
+                                np.maximum(0, np.maximum(-ys, ys - n * res))), max_d)
+    outside = (xs < 0) | (ys < 0) | (xs >= n * res) | (ys >= n * res)
+    assert outside.sum() > 50
+    assert np.abs(got[outside] - exact[outside]).max() <= res / math.sqrt(2) + 1e-12
+    assert f.at(-0.33, 0.5) == pytest.approx(0.35)  # the pixel from -0.4 to -0.3 m
+    assert f.at(-max_d - res, 0.5) == max_d and f.at(0.5, n * res + 5.0) == max_d
 
 
 def test_field_from_room_counts_the_walls_and_free_space_needs_clearance(room, field):
@@ -165,6 +175,26 @@ def test_motion_kernel_equals_reference_from_the_same_stream(inc):
         sample_motion(np.zeros((3, 3), dtype=np.float32), inc, alphas, rng)
     with pytest.raises(ValueError, match="finite"):
         sample_motion(particles, (0.0, math.nan, 0.0), alphas, rng)
+
+
+def test_cluster_mean_kernel_equals_reference():
+    rng = np.random.default_rng(np.random.SeedSequence(12))
+    # Two clouds, one straddling the +-pi seam, the other lighter; ties for the heaviest broken by order.
+    a = np.column_stack((rng.normal(1.0, 0.1, 150), rng.normal(2.0, 0.1, 150), rng.normal(math.pi, 0.2, 150)))
+    b = np.column_stack((rng.normal(3.0, 0.1, 150), rng.normal(1.0, 0.1, 150), rng.normal(0.0, 0.2, 150)))
+    particles = np.vstack((a, b))
+    particles[:, 2] = wrap_angle(particles[:, 2])
+    for w in (rng.random(300) * np.r_[np.ones(150), 0.5 * np.ones(150)], np.ones(300), np.r_[np.zeros(299), 1.0]):
+        w = w / w.sum()
+        got = cluster_mean(particles, w, 0.3, 0.5)
+        want = cluster_mean_reference(particles.tolist(), w.tolist(), 0.3, 0.5)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    # The lone heavy particle is its own cluster; the first cloud's mean heading is near pi, not 0.
+    assert got == pytest.approx(tuple(particles[-1]), abs=1e-12)
+    first = cluster_mean(particles, np.r_[np.ones(150), np.zeros(150)] / 150, 0.3, 0.5)
+    assert abs(wrap_angle(first[2] - math.pi)) < 0.1 and first[0] == pytest.approx(1.0, abs=0.1)
+    with pytest.raises(ValueError, match="not all 0"):
+        cluster_mean(particles, np.zeros(300), 0.3, 0.5)
 
 
 def test_beam_subsample_kernel_equals_reference():

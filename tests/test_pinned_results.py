@@ -5,6 +5,11 @@ running these very calls there (a detached checkout, ``PYTHONPATH`` pointing
 at it) on the project's 2-core container. Same seed, same result: if one of
 them moves, a change altered training, the GRN, the scenarios, the
 rasteriser, the sensing, the primitives or the physics.
+
+One value was re-pinned since, on purpose: the lidar transfer's floor coverage
+(0.07753300927362361 at 27ceed0), when the localiser's field gained its raster
+outside the room and each scan's range noise its own jump of one stream (the
+speed work of issue 8); its states, actions and every other figure held.
 """
 
 import json
@@ -52,7 +57,7 @@ def test_sweep_cells(world, seed, triple, train, test):
       "actions": "EWWWNEWNWSEWWWEWWNEWWNNNWSSNENE"}),
     ("furnished", "grn", "lidar",
      {"train_score": 0.1619047619047619, "grid": 0.16666666666666666, "physics": 0.16666666666666666,
-      "floor": 0.07753300927362361, "time_s": 56.199999999999996, "bounce": 0.2857142857142857, "blocked": 12,
+      "floor": 0.0772572137759851, "time_s": 56.199999999999996, "bounce": 0.2857142857142857, "blocked": 12,
       "actions": "NWWWWESEWSEWWWEWWNEWWNNNWSSNENE"}),
 ])
 def test_short_transfers(room, agent, sensing, pinned):

@@ -195,6 +195,40 @@ def test_range_noise_is_off_by_default_and_seeded_when_on():
     assert abs(err.mean()) < 0.006 and 0.014 < err.std() < 0.026
 
 
+def _readings_reference(distances, normals, uniforms, sigma, dropout, range_min, range_max):
+    """REP 117 by hand: no hit, a dropout or a noisy reading outside the sensor's interval reads inf."""
+    out = []
+    for d, e, u in zip(distances, normals, uniforms):
+        v = d + e * sigma
+        out.append(math.inf if d >= range_max or u < dropout or not range_min <= v <= range_max else v)
+    return out
+
+
+@pytest.mark.parametrize("sigma, dropout", [(0.0, 0.0), (0.05, 0.0), (0.0, 0.3), (0.2, 0.1)])
+def test_range_reading_kernel_equals_reference(sigma, dropout):
+    from robotsim.sensors import _read_ranges
+
+    rng = np.random.default_rng(np.random.SeedSequence(13))
+    d = rng.uniform(0.0, 6.5, 500)
+    d[::7] = 6.0  # nothing hit
+    e, u = rng.standard_normal(500), rng.random(500)
+    want = _readings_reference(d.tolist(), e.tolist(), u.tolist(), sigma, dropout, 0.15, 6.0)
+    r = d.copy()
+    _read_ranges(r, e, u, sigma, dropout, 0.15, 6.0)
+    assert r.tolist() == want
+    assert np.isinf(r).mean() > (1 / 7 + dropout) * 0.8
+
+
+def test_consecutive_scans_from_one_pose_draw_fresh_noise():
+    driver, sim = _driver(noise=NoiseConfig(range_sigma=0.02, range_dropout=0.1), seed=3, start=Pose(1.0, 1.5, 0.2))
+    first = driver.scan("lidar").ranges
+    driver.wait(12)
+    second = driver.scan("lidar").ranges
+    both = np.isfinite(first) & np.isfinite(second)
+    assert both.mean() > 0.7 and not np.array_equal(np.isinf(first), np.isinf(second))
+    assert 0.02 < np.std(first[both] - second[both]) < 0.04  # two independent draws: sqrt(2) sigma
+
+
 def test_gyro_is_exact_without_noise_and_its_bias_drifts_reproducibly():
     driver, sim = _driver(start=Pose(2.0, 2.0, 0.0))
     driver.command(-0.1, 0.1)
