@@ -11,13 +11,28 @@ from gymnasium import spaces
 from basekit.cells import DIRTY, OBSTRUCTED, ternary_cells
 from discretizer.belief import DirtBelief
 from discretizer.localisation import ESTIMATORS, MCLEstimator, OdometryEstimator, OracleEstimator
-from discretizer.primitives import Primitive, PrimitiveConfig
+from discretizer.primitives import Primitive, PrimitiveConfig, ReturnToGrid
 from discretizer.raster import obstacle_cells
 from discretizer.sensing import SensingConfig, belief_accuracy, perceive_oracle, perceive_scans
 from neuromod.grid import ADJACENT_DIGIT, N_ACTIONS, N_STATES
 
 START_SIGMA = (0.01, 0.01, math.radians(1.0))  # the robot is set down at its start pose, give or take this
 LOOK_AFTER_REFUSALS = 2  # a robot refusing moves in a row stands and takes a fresh reading (a kidnap shows)
+RETURN_TRIES = 3  # ways back tried, per step, by a robot that has left the grid
+BUMP_BLOCK_M = 0.15  # the next way back keeps its path this far from where a bumper fired on the last
+
+
+def movable_cells(obstacles: np.ndarray) -> np.ndarray:
+    """(n, n) bool: the free cells with a free N/E/S/W neighbour, where a grid agent has a move to make.
+
+    The others are obstructed cells and free cells walled in on all four sides, which the grid never
+    enters (a robot can, diagonally or pushed); a robot believing it stands in one would refuse every move.
+    """
+    from scipy.ndimage import label
+
+    labels, _ = label(~np.asarray(obstacles, dtype=bool))  # 4-connected, as the grid's moves
+    sizes = np.bincount(labels.ravel())
+    return (labels > 0) & (sizes[labels] >= 2)
 
 
 def start_pose(room, obstacles: np.ndarray, radius: float, cell=None):
@@ -78,6 +93,13 @@ class PhysicsCoverageEnv(gym.Env):
     Reward: 1 when the primitive reaches a neighbouring cell that the robot
     believed dirty before it moved, else 0, as on the grid.
 
+    Back to the grid: when a step ends with the estimate in a cell the grid
+    agent could never stand in (an obstructed one, or one walled in on all
+    four sides: :func:`movable_cells`), the robot drives straight to the
+    nearest cell that has a move to make before the next state is read
+    (``discretizer.primitives.ReturnToGrid``); ``info["returns"]`` counts
+    such steps, ``info["returns_failed"]`` those whose drives all failed.
+
     Termination: never. Truncation: after ``max_steps`` primitives.
 
     ``reset(options={"start": (row, col), "on_tick": hook, "dirt_map": belief})``: the start cell,
@@ -122,6 +144,7 @@ class PhysicsCoverageEnv(gym.Env):
         self.action_space = spaces.Discrete(N_ACTIONS)
         self._renderer = None
         self._field = None
+        self._planner = None
         self.hud: dict = {}
         self.driver = self.truth = None
 
@@ -175,6 +198,8 @@ class PhysicsCoverageEnv(gym.Env):
         self._sweep_every = max(1, int(round(0.05 / (self._period * self.hardware_spec.dt))))
         self._ticks = 0
         self._refusals = 0
+        self.movable = movable_cells(self.obstacles)
+        self.returns = self.returns_failed = 0
         self.est.observe(resting=True)
         if not self.sensing.honest:
             self.est.settled = True
@@ -203,6 +228,7 @@ class PhysicsCoverageEnv(gym.Env):
         info = {"cells": self.percept.cells.copy(), "position": self.percept.cell, "primitive": result,
                 "recoveries": int(getattr(getattr(self.est, "loc", None), "recoveries", 0)),
                 "localiser_updates": self.est.updates, "time_s": self.driver.time,
+                "returns": self.returns, "returns_failed": self.returns_failed,
                 "belief_corrections": self.belief.corrections, "belief_surprises": self.belief.surprises}
         if self.truth is None:
             return info
@@ -247,12 +273,44 @@ class PhysicsCoverageEnv(gym.Env):
         self._refusals = self._refusals + 1 if prim.refused else 0
         if self._refusals >= LOOK_AFTER_REFUSALS and self.sensing.honest:
             yield from self._look()
+        return (yield from self._motion_ticks(prim))
+
+    def _motion_ticks(self, motion):
         while True:
-            left, right = prim.act(self.est.sense())
-            if prim.done:
-                return prim.result
+            left, right = motion.act(self.est.sense())
+            if motion.done:
+                return motion.result
             self.driver.command(left, right)
-            yield from self._tick(prim.resting)
+            yield from self._tick(motion.resting)
+
+    def return_ticks(self):
+        """Back onto the grid, if the estimate says the robot has left it (a tick programme): along the map's
+        shortest clear way to the nearest cell with a move to make (:func:`movable_cells`), planned again
+        from where it stopped, around where the bumper fired, if a drive fails (RETURN_TRIES in all). Returns whether the robot ended on such a cell."""
+        x, y, _ = self.est.pose()
+        if self.movable[self.room.cell_of(x, y)]:
+            return True
+        self.returns += 1
+        if self._planner is None:
+            from discretizer.return_path import ReturnPlanner
+
+            # Cell centres of free cells clear obstacles by 17.5 cm or more (discretizer.raster).
+            self._planner = ReturnPlanner(self.room, self._likelihood_field(), np.argwhere(self.movable),
+                                          clearance=self.radius + 0.005)
+        blocked = []
+        for _ in range(RETURN_TRIES):
+            x, y, _ = self.est.pose()
+            way = self._planner.path(x, y, blocked)
+            if way is None:
+                break
+            motion = ReturnToGrid(*way, self.room, self.hardware_spec, self.est.sense(), self.primitive_config)
+            result = yield from self._motion_ticks(motion)
+            if result.success:
+                return True
+            if motion.bumped_at is not None:
+                blocked.append((*motion.bumped_at, BUMP_BLOCK_M))
+        self.returns_failed += 1
+        return False
 
     def idle_ticks(self):
         """Stand still and keep reading the robot, one control period at a time, for ever (a tick programme)."""
@@ -293,6 +351,7 @@ class PhysicsCoverageEnv(gym.Env):
         target_digit = ADJACENT_DIGIT[action]
         result = yield from self.primitive_ticks(action, view_blocked=before.view[target_digit] == OBSTRUCTED)
         reward = 1.0 if result.success and before.view[target_digit] == DIRTY else 0.0
+        yield from self.return_ticks()
         self.percept = self._perceive()
         self.steps += 1
         return self.percept.state, reward, False, self.steps >= self.max_steps, self._info(result)

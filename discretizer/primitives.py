@@ -8,6 +8,12 @@ on the grid leaves the robot where it was. A move the robot can already see
 is blocked (its view digit says obstructed) is refused without moving. Every
 phase has a time-out.
 
+:class:`ReturnToGrid` is the one motion the grid has no move for: driving
+straight to a given cell's centre. The bridge uses it when the estimate
+says the robot has left the cells the grid agent can reach (a person
+pushed it, or a filter that jumped drove it, into furniture or a pocket
+only reachable diagonally), where every N/E/S/W move would be refused.
+
 A primitive is a controller like robotsim's classic ones: every control
 period (``control_period_s``) the control loop hands it a :class:`Sense` (time, the pose *estimate*, the
 bumpers, whether the localiser has taken a reading since the robot came to
@@ -64,41 +70,36 @@ class PrimitiveResult:
     end_cell: tuple[int, int]
 
 
-class Primitive:
-    """One move as a controller: ``act(sense) -> (left, right)`` every tick until ``done``.
+class _Motion:
+    """A motion as a controller: ``act(sense) -> (left, right)`` every tick until ``done``.
 
     ``room`` gives the cell geometry (``cell_of``, ``cell_center``,
     ``n_cells``); ``spec`` is the robot's ``robotsim.interface.HardwareSpec``.
+    Subclasses write the programme (``_run``) from the turns, drives and
+    rests below and end it with ``_finish``.
     """
 
-    def __init__(self, action: int, room, spec, sense: Sense, view_blocked: bool = False,
-                 config: PrimitiveConfig | None = None):
-        self.action = int(action)
+    action = -1
+
+    def __init__(self, room, spec, sense: Sense, config: PrimitiveConfig | None = None):
         self.room = room
         self.cfg = config or PrimitiveConfig()
         self.half_base = spec.wheel_base / 2
+        self.radius = spec.radius
         self.vmax = spec.max_wheel_speed * self.cfg.speed_fraction
         self.amax = spec.max_wheel_accel
         period = self.cfg.control_period_s
         self.settle_steps = max(1, round(self.cfg.settle_s / period))
         self.pause_steps = max(1, round(self.cfg.pause_s / period))
         self.t0 = sense.time
-        x, y, _ = sense.pose
-        self.start = room.cell_of(x, y)
-        direction = DIRECTIONS[self.action]
-        self.target = (self.start[0] + direction.drow, self.start[1] + direction.dcol)
-        n = room.n_cells
-        self.refused = view_blocked or not (0 <= self.target[0] < n and 0 <= self.target[1] < n)
+        self.start = room.cell_of(sense.pose[0], sense.pose[1])
         self.resting = False
         """True while the robot stands still waiting for the localiser (the loop may read a scan)."""
         self.result: PrimitiveResult | None = None
-        if self.refused:
-            sx, sy = room.cell_center(*self.start)
-            self.result = PrimitiveResult(self.action, False, True, "refused", 0.0, math.hypot(x - sx, y - sy),
-                                          self.start, self.start)
-        else:
-            self._program = self._run(sense)
-            next(self._program)
+
+    def _begin(self, sense: Sense) -> None:
+        self._program = self._run(sense)
+        next(self._program)
 
     @property
     def done(self) -> bool:
@@ -113,37 +114,12 @@ class Primitive:
         except StopIteration:
             return 0.0, 0.0
 
-    # ------------------------------------------------------------------ the programme, one yield per tick
+    # ------------------------------------------------------------------ the pieces of a programme, one yield per tick
 
     def _wheels(self, v: float, omega: float) -> tuple[float, float]:
         left, right = v - omega * self.half_base, v + omega * self.half_base
         scale = max(1.0, abs(left) / self.vmax, abs(right) / self.vmax)
         return left / scale, right / scale
-
-    def _run(self, sense: Sense):
-        s = yield None
-        heading = DIRECTIONS[self.action].heading
-        sx, sy = self.room.cell_center(*self.start)
-        tx, ty = self.room.cell_center(*self.target)
-        turned, s = yield from self._turn(s, heading)
-        # The localiser keeps up during the drive; only a turn that timed out waits for a reading.
-        pause = self.pause_steps
-        s = yield from (self._stop(s, pause) if turned else self._rest(s, pause))
-        if not turned:  # one more try from the corrected estimate
-            turned, s = yield from self._turn(s, heading)
-            s = yield from self._stop(s, pause)
-            if not turned:
-                return self._finish(s, False, False, "timeout", (sx, sy))
-        outcome, s = yield from self._drive(s, tx, ty, heading, stop_on_bump=True)
-        if outcome == "bumped":
-            s = yield from self._stop(s, pause)
-            _, s = yield from self._drive(s, sx, sy, heading, stop_on_bump=False)
-            s = yield from self._rest(s, self.settle_steps)
-            return self._finish(s, False, True, "bumped", (sx, sy))
-        s = yield from self._rest(s, self.settle_steps)
-        if outcome == "arrived":
-            return self._finish(s, True, False, "moved", (tx, ty))
-        return self._finish(s, False, False, "timeout", (tx, ty))
 
     def _finish(self, s: Sense, success, blocked, reason, goal) -> None:
         x, y, _ = s.pose
@@ -200,3 +176,90 @@ class Primitive:
             err = wrap_angle(heading - pth) + math.copysign(1.0, along) * math.atan2(lateral, 0.15)
             s = yield self._wheels(v, cfg.k_heading * err)
         return "timeout", s
+
+
+class Primitive(_Motion):
+    """One N/E/S/W move (``action`` in 0..3) from the cell of the pose estimate to its neighbour."""
+
+    def __init__(self, action: int, room, spec, sense: Sense, view_blocked: bool = False,
+                 config: PrimitiveConfig | None = None):
+        super().__init__(room, spec, sense, config)
+        self.action = int(action)
+        direction = DIRECTIONS[self.action]
+        self.target = (self.start[0] + direction.drow, self.start[1] + direction.dcol)
+        n = room.n_cells
+        self.refused = view_blocked or not (0 <= self.target[0] < n and 0 <= self.target[1] < n)
+        if self.refused:
+            x, y, _ = sense.pose
+            sx, sy = room.cell_center(*self.start)
+            self.result = PrimitiveResult(self.action, False, True, "refused", 0.0, math.hypot(x - sx, y - sy),
+                                          self.start, self.start)
+        else:
+            self._begin(sense)
+
+    def _run(self, sense: Sense):
+        s = yield None
+        heading = DIRECTIONS[self.action].heading
+        sx, sy = self.room.cell_center(*self.start)
+        tx, ty = self.room.cell_center(*self.target)
+        turned, s = yield from self._turn(s, heading)
+        # The localiser keeps up during the drive; only a turn that timed out waits for a reading.
+        pause = self.pause_steps
+        s = yield from (self._stop(s, pause) if turned else self._rest(s, pause))
+        if not turned:  # one more try from the corrected estimate
+            turned, s = yield from self._turn(s, heading)
+            s = yield from self._stop(s, pause)
+            if not turned:
+                return self._finish(s, False, False, "timeout", (sx, sy))
+        outcome, s = yield from self._drive(s, tx, ty, heading, stop_on_bump=True)
+        if outcome == "bumped":
+            s = yield from self._stop(s, pause)
+            _, s = yield from self._drive(s, sx, sy, heading, stop_on_bump=False)
+            s = yield from self._rest(s, self.settle_steps)
+            return self._finish(s, False, True, "bumped", (sx, sy))
+        s = yield from self._rest(s, self.settle_steps)
+        if outcome == "arrived":
+            return self._finish(s, True, False, "moved", (tx, ty))
+        return self._finish(s, False, False, "timeout", (tx, ty))
+
+
+class ReturnToGrid(_Motion):
+    """Along ``waypoints`` (room-frame points, the last the centre of ``goal``, a cell) from wherever the estimate
+    says the robot is: at each, turn to face the next and drive to it; settle at the end. A bump ends it (the
+    robot backs off to where that leg began); its result's ``action`` is -1."""
+
+    def __init__(self, goal: tuple[int, int], waypoints, room, spec, sense: Sense,
+                 config: PrimitiveConfig | None = None):
+        super().__init__(room, spec, sense, config)
+        self.target = (int(goal[0]), int(goal[1]))
+        self.waypoints = [(float(x), float(y)) for x, y in waypoints]
+        self.bumped_at: tuple[float, float] | None = None
+        """Where the bumper fired, if it did: the front of the body by the estimate then."""
+        self._begin(sense)
+
+    def _run(self, sense: Sense):
+        s = yield None
+        tx, ty = self.room.cell_center(*self.target)
+        pause = self.pause_steps
+        for wx, wy in self.waypoints:
+            x0, y0, _ = s.pose
+            if math.hypot(wx - x0, wy - y0) < self.cfg.position_tol:
+                continue
+            heading = math.atan2(wy - y0, wx - x0)
+            turned, s = yield from self._turn(s, heading)
+            s = yield from self._stop(s, pause)
+            if not turned:
+                return self._finish(s, False, False, "timeout", (tx, ty))
+            outcome, s = yield from self._drive(s, wx, wy, heading, stop_on_bump=True)
+            if outcome == "bumped":
+                bx, by, bth = s.pose
+                self.bumped_at = (bx + self.radius * math.cos(bth), by + self.radius * math.sin(bth))
+                s = yield from self._stop(s, pause)
+                _, s = yield from self._drive(s, x0, y0, heading, stop_on_bump=False)
+                s = yield from self._rest(s, self.settle_steps)
+                return self._finish(s, False, True, "bumped", (tx, ty))
+            if outcome == "timeout":
+                s = yield from self._rest(s, self.settle_steps)
+                return self._finish(s, False, False, "timeout", (tx, ty))
+        s = yield from self._rest(s, self.settle_steps)
+        return self._finish(s, True, False, "moved", (tx, ty))

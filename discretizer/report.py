@@ -18,15 +18,15 @@ def room_name(path: str) -> str:
 
 TABLE_KEYS = ("map", "noise", "sensing", "estimator", "learn_online", "transfer_ratio", "primitive_success_rate",
               "blocked", "mean_position_error_m", "localisation_error_mean_m", "localisation_error_p95_m",
-              "belief_accuracy", "recoveries", "steps_in_wrong_cell", "wall_s")
+              "belief_accuracy", "recoveries", "steps_in_wrong_cell", "returns_to_grid", "wall_s")
 
 
 def table_markdown(rows) -> str:
     """transfer-table's Markdown: one line per room, noise, sensing and agent, the controllers beside."""
     lines = ["| room | noise | sensing | agent | grid cells cleaned | physics cells cleaned | transfer ratio "
              "| primitive success | localisation error mean / p95 | belief accuracy | recoveries | steps in wrong cell "
-             "| bounce | boustrophedon | wall | spiral |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| back to grid | bounce | boustrophedon | wall | spiral |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     ctrl_of = {(r["map"], r["noise"]): r["controllers"] for r in rows if r["controllers"]}
     for r in rows:
         c = ctrl_of.get((r["map"], r["noise"]), {})
@@ -37,7 +37,8 @@ def table_markdown(rows) -> str:
                      f"{'learning' if r['learn_online'] else 'frozen'} | "
                      f"{r['grid']:.3f} | {r['physics']:.3f} | {ratio} | {r['primitive_success_rate']:.3f} | "
                      f"{100 * r['localisation_error_mean_m']:.1f} / {100 * r['localisation_error_p95_m']:.1f} cm | "
-                     f"{r['belief_accuracy']:.3f} | {r['recoveries']} | {r['steps_in_wrong_cell']} | {ctrl} |")
+                     f"{r['belief_accuracy']:.3f} | {r['recoveries']} | {r['steps_in_wrong_cell']} | "
+                     f"{r['returns_to_grid']} | {ctrl} |")
     return "\n".join(lines) + "\n"
 
 
@@ -81,7 +82,8 @@ def format_table(r: dict) -> str:
     lines.append(f"transfer ratio {ratio:.3f}" if ratio is not None else "transfer ratio undefined (grid cleaned 0)")
     lines.append(f"primitives: {r['primitives']}, success rate {r['primitive_success_rate']:.3f}, blocked "
                  f"{r['blocked']}, mean position error {100 * r['mean_position_error_m']:.1f} cm (true), "
-                 f"steps in the wrong cell {r['steps_in_wrong_cell']}, outcomes {r['reasons']}")
+                 f"steps in the wrong cell {r['steps_in_wrong_cell']}, outcomes {r['reasons']}, "
+                 f"back to the grid {r['returns_to_grid']} times")
     if r["sensing"] != "oracle":
         lines.append(f"localisation error {100 * r['localisation_error_mean_m']:.1f} cm mean, "
                      f"{100 * r['localisation_error_p95_m']:.1f} cm 95th percentile; belief accuracy "

@@ -329,6 +329,7 @@ def transfer(room_path: str, spec: AgentSpec, episodes: int = 50, steps: int = 2
         "transfer_ratio": phys_cov / grid_cov if grid_cov > 0 else None,
         **primitive_stats(phys_run["primitives"], run.grid_map.obstacles),
         "recoveries": int(phys_run["info"]["recoveries"]),
+        "returns_to_grid": int(phys_run["info"]["returns"]),
         "localiser_updates": int(phys_run["info"]["localiser_updates"]),
         "kidnap": kidnap_stats(phys_run["kidnap"], phys_run["primitives"]),
         "states": phys_run["states"], "actions": phys_run["actions"],

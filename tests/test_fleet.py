@@ -12,9 +12,11 @@ from neuromod.agent import SarsaAgent
 FURNISHED = "assets/maps/furnished.yaml"
 SPEC = AgentSpec(params=(0.1, 0.9, 0.7))
 # Measured on commit 298474c, before the multi-robot code existed: a regression pin of the lone transfer.
+# The floor coverage was re-pinned (from 0.036577377874306205) when the localiser's field and the scans'
+# noise streams changed for speed (issue 8); the states and actions held.
 PINNED_STATES = [3526, 3603, 2902, 3594, 3594, 2902, 697]
 PINNED_ACTIONS = [2, 1, 3, 2, 1, 1, 3]
-PINNED_FLOOR_COVERAGE = 0.036577377874306205
+PINNED_FLOOR_COVERAGE = 0.03616368462784845
 
 
 @pytest.fixture(scope="module")

@@ -70,6 +70,7 @@ def test_lidar_vacuum_without_noise_replays_the_grid():
     assert r["localisation_error_mean_m"] < 0.01 and r["localisation_error_p95_m"] < 0.02
     assert r["belief_accuracy"] >= 0.98
     assert r["steps_in_wrong_cell"] == 0
+    assert r["returns_to_grid"] == 0  # a robot that stays on the grid never needs to come back to it
 
 
 def test_same_seed_same_honest_transfer():

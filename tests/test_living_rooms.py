@@ -136,7 +136,8 @@ def test_displaced_furniture_is_seeded_and_moves_each_named_piece_rigidly():
 
 def test_a_room_without_movers_or_displacement_runs_exactly_as_before():
     # Pinned on commit 298474c (before living rooms): the furnished room, lidar vacuum, realistic noise,
-    # bounce through the driver for 20 s; same seeds, every bit the same.
+    # bounce through the driver for 20 s; same seeds, every bit the same. The scan's sum was re-pinned
+    # (from 428.34064879583696) when each scan's range noise became a jump of one stream (issue 8).
     room = load_room(os.path.join(MAPS, "furnished.yaml"))
     assert room.movers == () and room.displaced == ()
     driver, truth = make_sim_driver(room, "lidar", "realistic", seed=11)
@@ -149,7 +150,7 @@ def test_a_room_without_movers_or_displacement_runs_exactly_as_before():
     assert (odo.x, odo.y, odo.theta, odo.left, odo.right) == (
         0.8575142602034022, -0.7724700537987457, 3.4066657212540052, 3.043061723622065, 3.721416531723563)
     assert truth.coverage() == 0.07594718516220222 and truth.bump_count == 4
-    assert float(np.sum(scan.ranges[np.isfinite(scan.ranges)])) == 428.34064879583696
+    assert float(np.sum(scan.ranges[np.isfinite(scan.ranges)])) == 425.2360412858244
     assert truth.sim_view().movers is None and truth.mover_paths() == []
 
 

@@ -16,7 +16,8 @@ from robotsim.starts import fleet_starts
 EMPTY = Room(cell_size=0.4, name="empty-test")
 FURNISHED = "assets/maps/furnished.yaml"
 # Measured on commit 298474c, before the multi-robot code existed: a regression pin.
-LONE_ROBOT_DIGEST = "3bfb02aefb7f9a32101817200655c0d6f25b58fd810862b38b84bc62050a8e6c"
+# Re-pinned (from 3bfb02ae...) when each scan's range noise became a jump of one stream (issue 8).
+LONE_ROBOT_DIGEST = "c7c9398b1717fe1f0c9b4be09e27fb233b0bf69da78f1893b38d60777a7f4606"
 
 
 def lone_robot_digest(driver, truth) -> str:
