@@ -286,7 +286,8 @@ class PhysicsCoverageEnv(gym.Env):
     def return_ticks(self):
         """Back onto the grid, if the estimate says the robot has left it (a tick programme): along the map's
         shortest clear way to the nearest cell with a move to make (:func:`movable_cells`), planned again
-        from where it stopped, around where the bumper fired, if a drive fails (RETURN_TRIES in all). Returns whether the robot ended on such a cell."""
+        from where it stopped, around where the bumper fired, if a drive fails (RETURN_TRIES in all).
+        Returns whether the robot ended on such a cell."""
         x, y, _ = self.est.pose()
         if self.movable[self.room.cell_of(x, y)]:
             return True

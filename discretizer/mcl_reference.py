@@ -104,5 +104,7 @@ def cluster_mean_reference(particles, weights, radius: float, angle: float):
     total = sum(w for w, _, _, _ in members)
     mx = sum(w * x for w, x, _, _ in members) / total
     my = sum(w * y for w, _, y, _ in members) / total
-    th = bth + math.atan2(sum(w * math.sin(d) for w, _, _, d in members), sum(w * math.cos(d) for w, _, _, d in members))
+    sin_sum = sum(w * math.sin(d) for w, _, _, d in members)
+    cos_sum = sum(w * math.cos(d) for w, _, _, d in members)
+    th = bth + math.atan2(sin_sum, cos_sum)
     return mx, my, (th + math.pi) % (2 * math.pi) - math.pi
