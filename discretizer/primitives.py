@@ -143,6 +143,12 @@ class _Motion:
         self.resting = False
         return s
 
+    def _back_off(self, s: Sense, x: float, y: float, heading: float):
+        """After a bump: pause, reverse along ``heading`` to (x, y), settle."""
+        s = yield from self._stop(s, self.pause_steps)
+        _, s = yield from self._drive(s, x, y, heading, stop_on_bump=False)
+        return (yield from self._rest(s, self.settle_steps))
+
     def _turn(self, s: Sense, heading: float):
         deadline = s.time + self.cfg.turn_timeout_s
         # The largest turn rate from which the motors can still stop within the remaining angle.
@@ -213,9 +219,7 @@ class Primitive(_Motion):
                 return self._finish(s, False, False, "timeout", (sx, sy))
         outcome, s = yield from self._drive(s, tx, ty, heading, stop_on_bump=True)
         if outcome == "bumped":
-            s = yield from self._stop(s, pause)
-            _, s = yield from self._drive(s, sx, sy, heading, stop_on_bump=False)
-            s = yield from self._rest(s, self.settle_steps)
+            s = yield from self._back_off(s, sx, sy, heading)
             return self._finish(s, False, True, "bumped", (sx, sy))
         s = yield from self._rest(s, self.settle_steps)
         if outcome == "arrived":
@@ -254,9 +258,7 @@ class ReturnToGrid(_Motion):
             if outcome == "bumped":
                 bx, by, bth = s.pose
                 self.bumped_at = (bx + self.radius * math.cos(bth), by + self.radius * math.sin(bth))
-                s = yield from self._stop(s, pause)
-                _, s = yield from self._drive(s, x0, y0, heading, stop_on_bump=False)
-                s = yield from self._rest(s, self.settle_steps)
+                s = yield from self._back_off(s, x0, y0, heading)
                 return self._finish(s, False, True, "bumped", (tx, ty))
             if outcome == "timeout":
                 s = yield from self._rest(s, self.settle_steps)
