@@ -531,8 +531,10 @@ def _add_bench(sub) -> None:
                        "the localiser's weighting kernel against its plain-Python reference; and, as a same-run "
                        "reference for this machine's speed, the simulator's physics real-time factor.")
     p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
-    p.add_argument("--repeats", type=argtypes.bench_repeats, default=3,
-                   help="timed runs, best kept (default 3)")
+    from discretizer.bench import REPEATS
+
+    p.add_argument("--repeats", type=argtypes.bench_repeats, default=REPEATS,
+                   help=f"timed runs, best kept (default {REPEATS})")
     p.add_argument("--seconds", type=argtypes.positive(float, 3600.0, "simulated seconds of the physics reference"),
                    default=60.0, help="simulated seconds of the physics reference run (default 60)")
     p.set_defaults(handler=_bench)
