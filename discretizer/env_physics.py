@@ -95,10 +95,10 @@ class PhysicsCoverageEnv(gym.Env):
 
     Back to the grid: when a step ends with the estimate in a cell the grid
     agent could never stand in (an obstructed one, or one walled in on all
-    four sides: :func:`movable_cells`), the robot drives straight to the
-    nearest cell that has a move to make before the next state is read
-    (``discretizer.primitives.ReturnToGrid``); ``info["returns"]`` counts
-    such steps, ``info["returns_failed"]`` those whose drives all failed.
+    four sides: :func:`movable_cells`), the robot follows the map's shortest
+    clear way to the nearest cell that has a move to make before the next
+    state is read (:meth:`return_ticks`); ``info["returns"]`` counts such
+    steps, ``info["returns_failed"]`` those whose tries all failed.
 
     Termination: never. Truncation: after ``max_steps`` primitives.
 

@@ -45,10 +45,11 @@ class ReturnPlanner:
         self.shape = d.shape
         clear = d >= clearance
         self.clear = clear
-        self.goals = [tuple(int(v) for v in g) for g in goals]
         targets = []
-        for g in self.goals:
-            p = self._pixel(*room.cell_center(*g))
+        for g in goals:
+            # A goal whose centre the 1 cm field puts a few mm inside the clearance is left out (two cells of
+            # the furnished room): the way back ends at another.
+            p = self._pixel(*room.cell_center(int(g[0]), int(g[1])))
             if p is not None and clear[p]:
                 targets.append(p)
         self._targets = {t[0] * self.shape[1] + t[1] for t in targets}
