@@ -4,14 +4,19 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from basekit.errors import InputError
 from robotsim.noise import (
     NOISE_PRESETS,
     BlockDraws,
     NoiseConfig,
+    PoseFrame,
+    compose_pose,
     noise_preset,
     odometry_increment,
+    relative_pose,
     sample_odometry,
 )
 from robotsim.room import Pose, Room
@@ -161,3 +166,16 @@ def test_incremental_floor_redraw_matches_a_full_redraw():
     run_episode(room, make_controller("bounce"), 30.0, seed=0, sim=sim,
                 on_frame=lambda s: r.frame(s), frame_every_s=0.5)
     assert np.array_equal(r.frame(sim), Renderer(room).frame(sim))
+
+
+_coord = st.floats(-50.0, 50.0, allow_nan=False)
+_angle = st.floats(-20.0, 20.0, allow_nan=False)
+
+
+@given(a=st.tuples(_coord, _coord, _angle), b=st.tuples(_coord, _coord, _angle))
+def test_a_pose_frame_composes_and_relates_to_the_last_bit_as_the_functions_do(a, b):
+    frame = PoseFrame(a)
+    assert frame.relative(*b) == relative_pose(a, b)
+    assert frame.compose(*b) == compose_pose(a, b)
+    back = compose_pose(a, relative_pose(a, b))
+    assert back == pytest.approx(b, abs=1e-9)
