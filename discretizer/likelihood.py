@@ -61,17 +61,18 @@ class LikelihoodField:
         to_free = (distance_transform_edt(occupied, sampling=self.resolution) if (~occupied).any()
                    else np.full(occupied.shape, self.max_distance))
         field = np.where(occupied, to_free, to_occupied)
-        self.distance = np.ascontiguousarray(np.minimum(field, self.max_distance), dtype=np.float64)
         self.inv_resolution = 1.0 / self.resolution
         self.margin = int(math.ceil(self.max_distance / self.resolution))
         """Pixels of the padded raster on each side of the room: past them everything is max_distance away."""
-        n, m = self.distance.shape[0], self.margin
+        n, m = occupied.shape[0], self.margin
         centre = (np.arange(-m, n + m) + 0.5) * self.resolution
-        outside = np.maximum(0.0, np.maximum(-centre, centre - self.size))
+        outside = np.maximum(0.0, np.maximum(-centre, centre - n * self.resolution))
         padded = np.minimum(np.hypot(outside[:, None], outside[None, :]), self.max_distance)
-        padded[m:m + n, m:m + n] = self.distance
-        self.padded = np.ascontiguousarray(padded)
+        padded[m:m + n, m:m + n] = np.minimum(field, self.max_distance)
+        self.padded = np.ascontiguousarray(padded, dtype=np.float64)
         """The distance raster with the margin around it (row, column = padded_index of y, x)."""
+        self.distance = self.padded[m:m + n, m:m + n]
+        """The room's part of the padded raster (a view: [iy, ix] as in the module docstring)."""
         self._tables: dict[tuple[float, float, float], tuple[np.ndarray, float]] = {}
 
     def log_beam_table(self, z_hit: float, z_rand_density: float, sigma_hit: float) -> tuple[np.ndarray, float]:
