@@ -12,7 +12,7 @@ from basekit.cells import DIRTY, OBSTRUCTED, ternary_cells
 from discretizer.belief import DirtBelief
 from discretizer.localisation import ESTIMATORS, MCLEstimator, OdometryEstimator, OracleEstimator
 from discretizer.primitives import Primitive, PrimitiveConfig, ReturnToGrid
-from discretizer.raster import obstacle_cells
+from discretizer.raster import CLEARANCE, obstacle_cells
 from discretizer.sensing import SensingConfig, belief_accuracy, perceive_oracle, perceive_scans
 from neuromod.grid import ADJACENT_DIGIT, N_ACTIONS, N_STATES
 
@@ -295,9 +295,9 @@ class PhysicsCoverageEnv(gym.Env):
         if self._planner is None:
             from discretizer.return_path import ReturnPlanner
 
-            # Cell centres of free cells clear obstacles by 17.5 cm or more (discretizer.raster).
+            # Free cells' centres clear obstacles by the robot's radius and the rasteriser's margin.
             self._planner = ReturnPlanner(self.room, self._likelihood_field(), np.argwhere(self.movable),
-                                          clearance=self.radius + 0.005)
+                                          clearance=self.radius + CLEARANCE)
         blocked = []
         for _ in range(RETURN_TRIES):
             x, y, _ = self.est.pose()
