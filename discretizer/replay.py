@@ -90,40 +90,67 @@ def replay_localiser(log_path: str, room_path: str | None = None, estimator: str
     ``start``: the pose the robot set off from (default: the room's start cell centre, heading east, as a
     transfer starts).
     """
-    from discretizer.localisation import MCLEstimator, OdometryEstimator
     from robotsim import load_room
     from robotsim.sensorlog import LogDriver, load_log
 
     log = load_log(log_path)
     room = load_room(room_path or log.meta.get("map") or "")
-    driver = LogDriver(log_path, strict=False)
-    if start is None:
-        from discretizer.env_physics import start_pose
-        from discretizer.raster import obstacle_cells
-        from robotsim import RobotConfig
+    return localise_open_loop(LogDriver(log, strict=False), room, estimator, seed, start)
 
-        radius = RobotConfig().radius
-        start = start_pose(room, obstacle_cells(room, radius), radius)
+
+def default_start(room):
+    """Where a replay assumes the robot set off: the room's start cell centre, heading east, as a transfer starts."""
+    from discretizer.env_physics import start_pose
+    from discretizer.raster import obstacle_cells
+    from robotsim import RobotConfig
+
+    radius = RobotConfig().radius
+    return start_pose(room, obstacle_cells(room, radius), radius)
+
+
+def localise_open_loop(driver, room, estimator: str = "mcl", seed: int = 0, start="default",
+                       observer=None) -> np.ndarray:
+    """(ticks + 1, 4) array of (time, x, y, theta) in the room's frame: ``estimator`` ("mcl" or "odometry") run
+    open loop over every remaining tick of ``driver`` (a replay: it must raise EOFError past its end).
+
+    ``start``: the pose the robot set off from; "default" (or None) for :func:`default_start`; for MCL,
+    "global" for no start at all (particles over the whole free space, as AMCL's global localisation).
+    ``observer(driver, estimator)``, if given, is called at the start and after every tick (to record the
+    localiser's outputs).
+    """
+    from discretizer.localisation import MCLEstimator, OdometryEstimator
+
+    if start is None or (isinstance(start, str) and start == "default"):
+        start = default_start(room)
+    global_start = isinstance(start, str) and start == "global"
     if estimator == "mcl":
         from discretizer.env_physics import START_SIGMA
         from discretizer.likelihood import LikelihoodField
         from discretizer.mcl import MCLConfig, MonteCarloLocaliser
 
         loc = MonteCarloLocaliser(LikelihoodField.from_room(room), driver.spec, MCLConfig(), seed=seed,
-                                  initial_pose=tuple(start), initial_sigma=START_SIGMA)
+                                  initial_pose=None if global_start else tuple(start), initial_sigma=START_SIGMA)
         est = MCLEstimator(driver, loc)
+    elif global_start:
+        raise InputError("dead reckoning needs a start pose", field="start")
     else:
         est = OdometryEstimator(driver, start)
-    n = log.ticks
-    track = np.empty((n + 1, 4))
+    rows = []
     est.observe(resting=True)
-    track[0] = (driver.time, *est.pose())
+    rows.append((driver.time, *est.pose()))
+    if observer is not None:
+        observer(driver, est)
     previous = tuple(driver.odometry()[:3])
-    for i in range(n):
-        driver.wait(1)
+    while True:
+        try:
+            driver.wait(1)
+        except EOFError:
+            break
         now = tuple(driver.odometry()[:3])
         # Open loop there is no primitive to say so: the robot rests when its wheels have not turned.
         est.observe(resting=max(abs(a - b) for a, b in zip(now, previous)) < 1e-9)
         previous = now
-        track[i + 1] = (driver.time, *est.pose())
-    return track
+        rows.append((driver.time, *est.pose()))
+        if observer is not None:
+            observer(driver, est)
+    return np.array(rows, dtype=np.float64).reshape(-1, 4)
