@@ -52,6 +52,8 @@ TF_PERIOD_S = 0.1
 """The localiser's map -> odom is written at least this often (and after every update)."""
 MAP_TOLERANCE = 1e-6
 """Relative (resolution) and absolute (origin, m and rad) tolerance when a map is compared with a bag's /map."""
+MAP_CELLS_DIFFERENT = 0.02
+"""A map whose cells differ from the bag's /map in more than this fraction is not the map the bag was recorded in."""
 
 
 # ---------------------------------------------------------------- the map frame
@@ -102,10 +104,29 @@ def check_map_against_bag(room, map_path: str, bag_map: MapInfo | None, bag_path
         theirs = ", ".join(f"{v:g}" for v in bag_map.origin)
         raise InputError(f"[{shown}], but the bag {bag_path} has [{theirs}] on its /map (info.origin): not the map "
                          "the scans were recorded in", map_path, "origin")
-    if mine.width > 0 and bag_map.width > 0 and (mine.width, mine.height) != (bag_map.width, bag_map.height):
-        raise InputError(f"makes a {mine.width} x {mine.height} cell map, but the bag {bag_path} has "
+    grid = map_cells(room)
+    if grid.shape != (bag_map.height, bag_map.width):
+        raise InputError(f"makes a {grid.shape[1]} x {grid.shape[0]} cell map, but the bag {bag_path} has "
                          f"{bag_map.width} x {bag_map.height} on its /map (info.width/height): not the map the scans "
                          "were recorded in", map_path, "size")
+    if bag_map.occupied is not None:
+        differ = float(np.mean(grid != bag_map.occupied))
+        if differ > MAP_CELLS_DIFFERENT:
+            raise InputError(f"{100 * differ:.0f}% of its cells differ from the bag {bag_path}'s /map (data): not the "
+                             "map the scans were recorded in", map_path, "obstacles")
+
+
+def map_cells(room) -> np.ndarray:
+    """The room's /map cells (True: occupied or unknown), row 0 at the origin: a map_server map's own pixels,
+    this project's rooms rasterised at :data:`MAP_RESOLUTION`."""
+    if (room.meta or {}).get("ros"):
+        from robotsim.ros_map import blocked_pixels, parse_ros_fields, read_map_image
+
+        source = room.source or ""
+        fields = parse_ros_fields(room.meta["ros"], source)
+        image = fields.image if os.path.isabs(fields.image) else os.path.join(os.path.dirname(source), fields.image)
+        return blocked_pixels(read_map_image(image, source), fields)
+    return room.occupancy(MAP_RESOLUTION)
 
 
 def add_map(bag: BagWriter, room, ns: int, topics: Topics = Topics(), frames: Frames = Frames()) -> None:
@@ -113,15 +134,7 @@ def add_map(bag: BagWriter, room, ns: int, topics: Topics = Topics(), frames: Fr
     publishes it; a map_server map keeps its own resolution and origin."""
     info = room_map_info(room)
     T = bag.msgs.T
-    if (room.meta or {}).get("ros"):
-        from robotsim.ros_map import blocked_pixels, parse_ros_fields, read_map_image
-
-        source = room.source or ""
-        fields = parse_ros_fields(room.meta["ros"], source)
-        image = fields.image if os.path.isabs(fields.image) else os.path.join(os.path.dirname(source), fields.image)
-        grid = blocked_pixels(read_map_image(image, source), fields)  # row 0 south: the grid's first row
-    else:
-        grid = room.occupancy(info.resolution)
+    grid = map_cells(room)
     height, width = grid.shape
     ox, oy, oyaw = info.origin
     meta = T["nav_msgs/msg/MapMetaData"](map_load_time=bag.msgs.time(ns), resolution=info.resolution,
@@ -323,7 +336,7 @@ class Recordings:
 
 def replay_bag(bag_path: str, map_path: str, topics: Topics = Topics(), *, estimator: str = "mcl", seed: int = 0,
                start=None, reference_topic: str | None = None, map_frame: str = "map", radius: float | None = None,
-               wheel_base: float | None = None) -> dict:
+               wheel_base: float | None = None, wheel_radius: float | None = None) -> dict:
     """The localiser open loop over a bag: its track in the map frame and, where the bag has reference poses,
     the error against them.
 
@@ -337,7 +350,7 @@ def replay_bag(bag_path: str, map_path: str, topics: Topics = Topics(), *, estim
     from robotsim import load_room
 
     run = read_bag(bag_path, topics, reference_topic=reference_topic, map_frame=map_frame, radius=radius,
-                   wheel_base=wheel_base)
+                   wheel_base=wheel_base, wheel_radius=wheel_radius)
     room = load_room(map_path)
     check_map_against_bag(room, map_path, run.map_info, bag_path)
     offset = map_origin(room)

@@ -19,6 +19,7 @@ from pathlib import Path
 from basekit import argtypes
 from basekit.cli import build, result_record, run
 from basekit.errors import InputError
+from discretizer.bag_cli import add_bag_command, add_record_bag_flag, add_replay_bag_flags, bag_recorder
 from discretizer.report import (
     MAPS_DIR,
     TABLE_KEYS,
@@ -151,6 +152,7 @@ def add_commands(sub) -> None:
                    help="before this step, carry the robot to a random free pose >= 1 m away without telling it")
     p.add_argument("--record", type=argtypes.out_file(".npz"), default=None, metavar="NPZ",
                    help="record the physics run's sensor log here (robotsim.sensorlog, docs/SENSORLOG.md)")
+    add_record_bag_flag(p)
     p.add_argument("--robots", type=_robot_kinds, default=("agent",), metavar="N|KINDS",
                    help="robots in the room: a count of agents (1-4), or one kind per robot, 'agent' or a classic "
                    "controller (e.g. agent,agent,bounce); several share the room on one clock (docs/BRIDGE.md)")
@@ -171,10 +173,12 @@ def add_commands(sub) -> None:
     _out_arg(p, "output folder (default runs/demo)", default="runs/demo")
     p.set_defaults(handler=_demo, q_table=None, alpha=None, gamma=None, lam=None, kidnap_at=None, record=None,
                    robots=("agent",), starts=None, share_dirt_map=False, share_q=False)
+    add_record_bag_flag(p)
 
     _add_table(sub)
     _add_kidnap_table(sub)
     _add_replay(sub)
+    add_bag_command(sub)
     _add_bench(sub)
 
 
@@ -246,13 +250,17 @@ def _add_replay(sub) -> None:
                        "rebuilt from the log's meta and driven by the log strictly: every wheel command must be the "
                        "recorded one. With --localiser-only the localiser runs open loop over the log and its "
                        "estimate at every tick is written to track.csv.")
-    p.add_argument("--log", type=argtypes.in_file, required=True, metavar="NPZ",
-                   help="a sensor log written by transfer --record")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--log", type=argtypes.in_file, metavar="NPZ", help="a sensor log written by transfer --record")
+    src.add_argument("--bag", type=argtypes.in_file, metavar="DIR_OR_FILE",
+                     help="a ROS 2 bag (rosbag2 folder, .mcap or .db3 file; ROS 1 .bag too): the localiser runs open "
+                     "loop over its LaserScan and Odometry (+ Imu), on --map; implies --localiser-only")
     p.add_argument("--q-table", type=argtypes.in_file, metavar="NPZ", default=None,
                    help="the Q-table, if the run was recorded with one")
     p.add_argument("--localiser-only", action="store_true", help="run only the localiser, open loop")
     p.add_argument("--estimator", type=_choice(ESTIMATOR_NAMES), default="mcl",
                    help="with --localiser-only: which localiser (mcl, odometry)")
+    add_replay_bag_flags(p)
     _out_arg(p, "writes replay.json (and track.csv)")
     p.set_defaults(handler=_replay)
 
@@ -262,6 +270,10 @@ def _replay(args) -> int:
     from discretizer.replay import replay_agent, replay_localiser
     from robotsim.sensorlog import load_log
 
+    if args.bag is not None:
+        from discretizer.bag_cli import replay_bag_command
+
+        return replay_bag_command(args, _version())
     t0 = time.perf_counter()
     log = load_log(args.log)  # a bad log fails here, before anything is written
     q = _load_q(args.q_table) if args.q_table else None
@@ -419,15 +431,24 @@ def _run(args) -> int:
     out = args.out
     if len(args.robots) > 1 or args.starts is not None:
         return _run_fleet(args, spec, q, t0)
+    bag = bag_recorder(args, {"map": str(args.map), "seed": args.seed, "noise": args.noise,
+                              "sensing": args.sensing, "estimator": args.estimator})
     out.mkdir(parents=True, exist_ok=True)
     video = AgentVideo(str(args.video), speedup=args.speedup) if args.video else None
+    if bag is not None:
+        from discretizer.bag import Recordings
+
+        video = Recordings(video, bag)
     try:
         result = transfer(str(args.map), spec, episodes=args.episodes, steps=args.steps, seed=args.seed,
                           noise=args.noise, learn_online=args.learn_online, controllers=tuple(args.controllers),
                           video=video, q_table=q, sensing=args.sensing, estimator=args.estimator,
-                          kidnap_at=args.kidnap_at, record=None if args.record is None else str(args.record))
+                          kidnap_at=args.kidnap_at, record=None if args.record is None else str(args.record),
+                          robot_factory=None if bag is None else bag.robot_factory())
     except ValueError as err:  # a room with no cell for the robot, a start cell that is obstructed
         raise InputError(str(err)) from None
+    if bag is not None:
+        bag.write()
     record = _record_of(args, result, video=None if args.video is None else str(args.video))
     write_json(out / "result.json", record)
     coverage_figure(record, out / "coverage.png")
@@ -479,8 +500,8 @@ def _run_fleet(args, spec, q, t0) -> int:
     from discretizer.video import FleetVideo
 
     kinds = args.robots
-    if args.kidnap_at is not None or args.record is not None:
-        raise InputError("are for one robot; leave them out with --robots", field="--kidnap-at/--record")
+    if args.kidnap_at is not None or args.record is not None or getattr(args, "record_bag", None) is not None:
+        raise InputError("are for one robot; leave them out with --robots", field="--kidnap-at/--record/--record-bag")
     if args.starts is not None and len(args.starts) != len(kinds):
         raise InputError(f"{len(args.starts)} start cells for {len(kinds)} robots", field="--starts")
     args.out.mkdir(parents=True, exist_ok=True)

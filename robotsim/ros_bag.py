@@ -493,6 +493,9 @@ class MapInfo:
     width: int
     height: int
     origin: tuple[float, float, float]
+    occupied: np.ndarray | None = field(default=None, compare=False, repr=False)
+    """(height, width) True where a cell is occupied (>= 65, map_server's threshold) or unknown (-1); row 0 at the
+    origin."""
 
 
 @dataclass(frozen=True)
@@ -726,7 +729,12 @@ def _take(topic, msgtype, msg, topics: Topics, reference_topic, path, index):
         origin = (float(o.position.x), float(o.position.y),
                   quaternion_yaw(float(o.orientation.x), float(o.orientation.y), float(o.orientation.z),
                                  float(o.orientation.w)))
-        return MapInfo(msg.header.frame_id, float(info.resolution), int(info.width), int(info.height), origin)
+        cells = np.asarray(msg.data, dtype=np.int16)
+        if cells.size != int(info.width) * int(info.height):
+            raise InputError(f"{where}: {cells.size} cells for {info.width} x {info.height}", path, f"{topic} data")
+        occupied = ((cells >= 65) | (cells < 0)).reshape(int(info.height), int(info.width))
+        return MapInfo(msg.header.frame_id, float(info.resolution), int(info.width), int(info.height), origin,
+                       occupied)
     if topic in (topics.initialpose, reference_topic):
         pose = _pose_of(msg, msgtype)
         finite(pose, "pose")
