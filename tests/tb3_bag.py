@@ -199,7 +199,8 @@ def write_bag(path: Path, odd: Oddities = Oddities(), seconds: float = 43.0, see
     t0 = header_ns(0.0)
     add("/tf_static", "tf2_msgs/msg/TFMessage", log_ns(0, 0), T["tf2_msgs/msg/TFMessage"](transforms=[
         transform(t0, "base_footprint", "base_link", (0, 0, 0.010), (0, 0, 0, 1)),
-        transform(t0, "base_link", "base_scan", (claimed_xy[0], claimed_xy[1], MOUNT[2]), rpy_quaternion(*claimed_rpy))]))
+        transform(t0, "base_link", "base_scan", (claimed_xy[0], claimed_xy[1], MOUNT[2]),
+                  rpy_quaternion(*claimed_rpy))]))
     init = T["geometry_msgs/msg/PoseWithCovarianceStamped"](
         header=header(t0, "map"), pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=pose(*START),
                                                                                  covariance=np.zeros(36)))
@@ -270,3 +271,17 @@ def write_bag(path: Path, odd: Oddities = Oddities(), seconds: float = 43.0, see
         writer.write(conns[topic], log_time, ts.serialize_cdr(msg, msgtype))
     writer.close()
     return path
+
+
+if __name__ == "__main__":
+    # python tests/tb3_bag.py FOLDER [--oddities]: the map (tb3_map.yaml/.pgm) and the bag (FOLDER/tb3), as the
+    # tests make them; --oddities: NaN and inf ranges, late scans, swapped and duplicate stamps, a 100 s clock
+    # jump, the laser upside down and turned a quarter (docs/BAGS.md).
+    import sys
+
+    out = Path(sys.argv[1])
+    out.mkdir(parents=True, exist_ok=True)
+    odd = Oddities(nan_fraction=0.05, inf_fraction=0.02, scan_latency_s=0.25, swap_odom_every=50,
+                   duplicate_odom=True, clock_jump=(20.0, 100.0), mount_rpy=(math.pi, 0.0, math.pi / 2),
+                   mount_xy=(-0.05, 0.03)) if "--oddities" in sys.argv[2:] else Oddities()
+    print(write_map(out), write_bag(out / "tb3", odd))

@@ -142,6 +142,15 @@ def test_the_mcap_file_opens_in_the_mcap_reader_with_its_own_schemas(sim_bag):
                 topics=["/tf"]):
             frames.update((t.header.frame_id, t.child_frame_id) for t in decoded.transforms)
     assert frames == {("map", "odom"), ("odom", "base_link")}
+    static = seen["/tf_static"][3].transforms
+    assert [(t.header.frame_id, t.child_frame_id) for t in static] == [("base_link", "base_scan")]
+    assert seen["/amcl_pose"][3].header.frame_id == seen["/particlecloud"][3].header.frame_id == "map"
+    # Latched topics are offered transient local, as ros2 bag and viewers expect of /tf_static and /map.
+    with open(mcap_file, "rb") as fh:
+        channels = make_reader(fh).get_summary().channels.values()
+    qos = {c.topic: c.metadata.get("offered_qos_profiles", "") for c in channels}
+    assert "transient_local" in qos["/tf_static"] and "transient_local" in qos["/map"]
+    assert "transient_local" not in qos["/scan"]
 
 
 # ---------------------------------------------------------------- a TurtleBot3's bag
@@ -186,6 +195,18 @@ def test_real_bag_oddities_are_repaired_and_the_robot_still_tracked(tb3, tmp_pat
                                                             mount_xy=(-0.05, 0.03), claimed_mount_rpy=(0.0, 0.0, 0.0)))
     lost = replay_bag(str(blind), str(yaml), reference_topic=TB3_TRUTH, radius=tb3_bag.RADIUS)["result"]
     assert lost["reference"]["mean_m"] > 0.2
+
+
+def test_a_ros1_bag_converted_by_rosbags_gives_the_same_track(tb3, tmp_path):
+    from rosbags.convert.converter import convert
+    from rosbags.typesys import Stores, get_typestore
+
+    folder, yaml, bag = tb3
+    ros1 = tmp_path / "tb3.bag"
+    convert([bag], ros1, "sqlite3", 2, None, "file", None, get_typestore(Stores.ROS1_NOETIC), [], [], [], [])
+    kw = dict(reference_topic=TB3_TRUTH, radius=tb3_bag.RADIUS)
+    a, b = replay_bag(str(bag), str(yaml), **kw), replay_bag(str(ros1), str(yaml), **kw)
+    assert np.array_equal(a["track"], b["track"]) and a["result"]["reference"] == b["result"]["reference"]
 
 
 def test_a_clock_that_jumps_back_is_put_on_one_timeline(tb3, tmp_path):
