@@ -32,11 +32,13 @@ import numpy as np
 from basekit.errors import InputError
 from robotsim.noise import compose_pose, wrap_angle
 from robotsim.ros_bag import (
+    FRAMES,
     OCCUPANCY_GRID,
     POSE_ARRAY,
     POSE_COV,
     POSE_STAMPED,
     TF,
+    TOPICS,
     BagWriter,
     Frames,
     MapInfo,
@@ -129,7 +131,7 @@ def map_cells(room) -> np.ndarray:
     return room.occupancy(MAP_RESOLUTION)
 
 
-def add_map(bag: BagWriter, room, ns: int, topics: Topics = Topics(), frames: Frames = Frames()) -> None:
+def add_map(bag: BagWriter, room, ns: int, topics: Topics = TOPICS, frames: Frames = FRAMES) -> None:
     """The room as nav_msgs/OccupancyGrid (100 occupied, 0 free, row 0 at the origin), latched, as map_server
     publishes it; a map_server map keeps its own resolution and origin."""
     info = room_map_info(room)
@@ -172,8 +174,8 @@ class LocaliserTopics:
     at least every :data:`TF_PERIOD_S`.
     """
 
-    def __init__(self, bag: BagWriter, offset: tuple[float, float], topics: Topics = Topics(),
-                 frames: Frames = Frames()):
+    def __init__(self, bag: BagWriter, offset: tuple[float, float], topics: Topics = TOPICS,
+                 frames: Frames = FRAMES):
         self.bag, self.offset, self.topics, self.frames = bag, offset, topics, frames
         self._updates = None
         self._last_tf = -math.inf
@@ -210,7 +212,7 @@ class LocaliserTopics:
         self.bag.add(self.topics.amcl_pose, POSE_COV, ns, msg)
 
 
-def add_truth(bag: BagWriter, time: float, pose, offset, topics: Topics = Topics(), frames: Frames = Frames()):
+def add_truth(bag: BagWriter, time: float, pose, offset, topics: Topics = TOPICS, frames: Frames = FRAMES):
     """The simulator's true pose on ``topics.truth`` (geometry_msgs/PoseStamped in the map frame)."""
     m, ns = bag.msgs, stamp_ns(time)
     msg = m.T[POSE_STAMPED](header=m.header(ns, frames.map),
@@ -334,7 +336,7 @@ class Recordings:
 # ---------------------------------------------------------------- in: the localiser over a bag
 
 
-def replay_bag(bag_path: str, map_path: str, topics: Topics = Topics(), *, estimator: str = "mcl", seed: int = 0,
+def replay_bag(bag_path: str, map_path: str, topics: Topics = TOPICS, *, estimator: str = "mcl", seed: int = 0,
                start=None, reference_topic: str | None = None, map_frame: str = "map", radius: float | None = None,
                wheel_base: float | None = None, wheel_radius: float | None = None) -> dict:
     """The localiser open loop over a bag: its track in the map frame and, where the bag has reference poses,

@@ -29,8 +29,8 @@ import dataclasses
 import json
 import math
 import os
-import shutil
 import secrets
+import shutil
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
@@ -110,6 +110,12 @@ class Frames:
     odom: str = "odom"
     base: str = "base_link"
     laser: str = "base_scan"
+
+
+TOPICS = Topics()
+"""The default topic names."""
+FRAMES = Frames()
+"""The default frame names."""
 
 
 # ---------------------------------------------------------------- time, rotations, messages
@@ -344,7 +350,7 @@ def scan_topic(spec: HardwareSpec, index: int, topics: Topics) -> str:
     return topics.scan if index == 0 else f"{topics.scan}/{spec.rangers[index].name}"
 
 
-def write_sensor_stream(bag: BagWriter, log: SensorLog, topics: Topics = Topics(), frames: Frames = Frames()) -> None:
+def write_sensor_stream(bag: BagWriter, log: SensorLog, topics: Topics = TOPICS, frames: Frames = FRAMES) -> None:
     """Add every channel of ``log`` to ``bag`` as standard messages (docs/SENSORLOG.md, "As a ROS 2 bag").
 
     Log times are the messages' header stamps (the driver's clock, as a bag
@@ -391,8 +397,8 @@ def write_sensor_stream(bag: BagWriter, log: SensorLog, topics: Topics = Topics(
             bag.add(topic, LASER_SCAN, k, m.laser_scan(k, frame, r, ranges))
 
 
-def write_log_bag(path: str | os.PathLike, log: SensorLog, storage: str = "mcap", topics: Topics = Topics(),
-                  frames: Frames = Frames()) -> Path:
+def write_log_bag(path: str | os.PathLike, log: SensorLog, storage: str = "mcap", topics: Topics = TOPICS,
+                  frames: Frames = FRAMES) -> Path:
     """``log``'s sensor stream alone as a bag at ``path`` (``discretizer.bag`` adds the map and the localiser)."""
     bag = BagWriter(path, storage)
     write_sensor_stream(bag, log, topics, frames)
@@ -618,7 +624,7 @@ def _check_type(topics: dict[str, str], topic: str, wanted, path: str, required:
     return True
 
 
-def read_bag(path: str | os.PathLike, topics: Topics = Topics(), *, reference_topic: str | None = None,
+def read_bag(path: str | os.PathLike, topics: Topics = TOPICS, *, reference_topic: str | None = None,
              map_frame: str = "map", radius: float | None = None, wheel_base: float | None = None,
              wheel_radius: float | None = None) -> BagRun:
     """Read a bag's scans, odometry (and IMU, bumpers, dirt, commands, if there) into a :class:`BagRun`.

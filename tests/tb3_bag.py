@@ -118,12 +118,13 @@ def rpy_matrix(roll, pitch, yaw):
                      [-sp, cp * sr, cp * cr]])
 
 
-def write_bag(path: Path, odd: Oddities = Oddities(), seconds: float = 43.0, seed: int = 0,
+def write_bag(path: Path, odd: Oddities | None = None, seconds: float = 43.0, seed: int = 0,
               storage: str = "mcap") -> Path:
     from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
+    odd = odd or Oddities()
     ts = get_typestore(Stores.ROS2_HUMBLE)
     T = ts.types
     rng = np.random.default_rng(seed)

@@ -120,7 +120,7 @@ def test_the_mcap_file_opens_in_the_mcap_reader_with_its_own_schemas(sim_bag):
     with open(mcap_file, "rb") as fh:
         reader = make_reader(fh, validate_crcs=True, decoder_factories=[DecoderFactory()])
         summary = reader.get_summary()
-        for schema, channel, message, decoded in reader.iter_decoded_messages():
+        for schema, channel, _, decoded in reader.iter_decoded_messages():
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
             seen.setdefault(channel.topic, (schema.name, schema.encoding, channel.message_encoding, decoded))
     assert summary.statistics.message_count == sum(counts.values())
@@ -138,7 +138,7 @@ def test_the_mcap_file_opens_in_the_mcap_reader_with_its_own_schemas(sim_bag):
     assert grid.header.frame_id == "map" and grid.info.width * grid.info.height == len(grid.data)
     frames = set()
     with open(mcap_file, "rb") as fh:
-        for _, channel, _, decoded in make_reader(fh, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+        for _, _, _, decoded in make_reader(fh, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
                 topics=["/tf"]):
             frames.update((t.header.frame_id, t.child_frame_id) for t in decoded.transforms)
     assert frames == {("map", "odom"), ("odom", "base_link")}
