@@ -297,12 +297,13 @@ class BagRecorder:
         yield {"on_tick": on_tick}, None
 
     def write(self) -> Path:
-        from robotsim.sensorlog import SensorLog
+        from robotsim.sensorlog import SensorLog, log_meta
 
         if not self.recorders:
             raise ValueError("nothing was recorded")
         rec = self.recorders[-1]
-        log = SensorLog(path=str(self.path), spec=rec.spec, meta=rec._meta, arrays=rec.arrays())
+        log = SensorLog(path=str(self.path), spec=rec.spec, meta=log_meta(rec.spec, self.meta, stamp_created=False),
+                        arrays=rec.arrays())
         write_sensor_stream(self.bag, log)
         add_map(self.bag, self.room, stamp_ns(float(log.arrays["tick_time"][0])))
         return self.bag.write()

@@ -840,6 +840,9 @@ def _assemble(path, types, topics: Topics, streams, static, first, reference_top
     clock = _Clock(odom)
     report: dict = {"clock_jumps_s": clock.jumps}
     o_ns, o_items, o_late, o_dup = _sorted_stream(odom, clock)
+    if len(o_ns) < 2:
+        raise InputError(f"its {len(odom)} messages carry {len(o_ns)} distinct stamp: a run needs at least two",
+                         path, f"{topics.odom} header.stamp")
     s_ns, s_items, s_late, s_dup = _sorted_stream(streams[topics.scan], clock)
     report.update({"odom_messages": len(o_items), "odom_out_of_order": o_late, "odom_duplicates_dropped": o_dup,
                    "scan_messages": len(s_items), "scan_out_of_order": s_late, "scan_duplicates_dropped": s_dup})

@@ -374,6 +374,29 @@ def test_replay_bag_needs_a_map_and_bag_refuses_an_existing_folder(sim_bag, sim_
     assert "already exists" in capsys.readouterr().err
 
 
+def test_a_bag_that_fails_while_being_written_leaves_nothing(sim_log, tmp_path, monkeypatch):
+    from rosbags.rosbag2 import Writer
+
+    from basekit.errors import InputError
+    from robotsim.ros_bag import BagWriter, write_sensor_stream
+
+    bag = BagWriter(tmp_path / "bag")
+    write_sensor_stream(bag, load_log(sim_log))
+    calls = []
+
+    def failing(self, connection, timestamp, data):
+        calls.append(timestamp)
+        if len(calls) > 100:
+            raise OSError(28, "No space left on device")
+        return original(self, connection, timestamp, data)
+
+    original = Writer.write
+    monkeypatch.setattr(Writer, "write", failing)
+    with pytest.raises(InputError, match="cannot write the bag: No space left on device"):
+        bag.write()
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_bag_writes_nothing_when_the_log_is_bad(tmp_path, capsys):
     bad = tmp_path / "bad.npz"
     bad.write_bytes(b"PK\x03\x04 not really")
