@@ -11,6 +11,7 @@ writability before any work starts.
 from __future__ import annotations
 
 import argparse
+import errno
 import math
 import os
 from pathlib import Path
@@ -129,8 +130,96 @@ def choice(known: Callable[[], Sequence[str]]) -> Callable[[str], str]:
     return parse
 
 
-def _check_writable_place(text: str) -> Path:
-    """Refuse a path the OS would refuse late: empty, under a kernel file system, under a file, read-only."""
+# Folders an output flag names that do not exist yet: the command creates them, and basekit.cli.run removes
+# the ones still empty if the command fails (so a refusal leaves no folder behind).
+_planned: list[Path] = []
+
+FS_IOC_GETFLAGS = 0x80086601  # linux/fs.h: the inode flags (chattr)
+_UNREPLACEABLE = 0x10 | 0x20  # FS_IMMUTABLE_FL, FS_APPEND_FL: rename cannot replace such a file
+MAX_CHECKED_ENTRIES = 10_000  # files of an existing output folder checked for replaceability
+
+
+def planned_folders() -> list[Path]:
+    """The folders output flags parsed so far would create (deepest last), for basekit.cli.run's clean-up."""
+    return list(_planned)
+
+
+def forget_planned_folders() -> None:
+    _planned.clear()
+
+
+def _existing_ancestor(text: str, full: Path) -> tuple[Path, list[Path]]:
+    """The deepest part of ``full`` that exists (links followed) and the missing folders below it.
+
+    A symbolic link that loops or points nowhere, a part that is a file and a folder that cannot be
+    looked into are refused here, with the part named, before anything runs.
+    """
+    missing: list[Path] = []
+    part = full
+
+    def where(what: str) -> str:
+        return f"{text} is {what}" if part == full else f"{text} is under {part}, {what}"
+
+    while True:
+        try:
+            os.stat(part)
+            return part, missing[::-1]
+        except FileNotFoundError:
+            if os.path.islink(part):
+                _fail(where(f"a symbolic link to {os.readlink(part)}, which does not exist"))
+        except OSError as err:
+            if err.errno == errno.ELOOP:
+                while part.parent != part and _loops(part.parent):
+                    part = part.parent
+                _fail(where("a symbolic link loop"))
+            if err.errno != errno.ENOTDIR:  # a part above is a file: found below as the deepest existing part
+                _fail(f"{text}: cannot look at {part} ({err.strerror})")
+        missing.append(part)
+        part = part.parent
+
+
+def _loops(path: Path) -> bool:
+    try:
+        os.stat(path)
+    except OSError as err:
+        return err.errno == errno.ELOOP
+    return False
+
+
+def _unreplaceable(path: str) -> bool:
+    """True for a file the kernel will not let a rename replace (chattr +i or +a)."""
+    try:
+        import fcntl
+        import struct
+
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOFOLLOW", 0))
+    except (ImportError, OSError):
+        return False
+    try:
+        flags = struct.unpack("l", fcntl.ioctl(fd, FS_IOC_GETFLAGS, struct.pack("l", 0)))[0]
+    except OSError:  # a file system without inode flags
+        return False
+    finally:
+        os.close(fd)
+    return bool(flags & _UNREPLACEABLE)
+
+
+def _check_replaceable(text: str, path: Path) -> None:
+    """An existing output (or the files of an existing output folder) must be replaceable by a rename."""
+    if path.is_dir():
+        with os.scandir(path) as entries:
+            for i, entry in enumerate(entries):
+                if i >= MAX_CHECKED_ENTRIES:
+                    break
+                if entry.is_file(follow_symlinks=False) and _unreplaceable(entry.path):
+                    _fail(f"{text}: {entry.path} is immutable or append-only (chattr): it cannot be replaced")
+    elif path.is_file() and _unreplaceable(str(path)):
+        _fail(f"{text} is immutable or append-only (chattr): it cannot be replaced")
+
+
+def _check_writable_place(text: str) -> tuple[Path, list[Path]]:
+    """Refuse a path the OS would refuse late: empty, under a kernel file system, under a file, read-only,
+    through a broken or looping symbolic link. Returns the path and the folders missing above it."""
     if not text.strip():
         _fail("must not be empty (say '.' for the current folder)")
     path = Path(text)
@@ -138,22 +227,24 @@ def _check_writable_place(text: str) -> Path:
     for root in REFUSED_ROOTS:
         if full == Path(root) or full.is_relative_to(root):
             _fail(f"{path} is under {root}, which holds no files a run can write")
-    existing = full
-    while not existing.exists():
-        existing = existing.parent
+    existing, missing = _existing_ancestor(text, full)
     if existing != full and not existing.is_dir():
         _fail(f"{path} is under {existing}, which is a file, not a folder")
     folder = existing if existing.is_dir() else existing.parent
     if not os.access(folder, os.W_OK | os.X_OK):
         _fail(f"{path}: cannot write in {folder}")
-    return path
+    return path, missing
 
 
 def out_dir(text: str) -> Path:
-    """An output folder: created later if missing, but writable, not a file, not under /proc (checked now)."""
-    path = _check_writable_place(text)
+    """An output folder: created later if missing, but writable, not a file, not under /proc, reached through
+    no broken link, its files replaceable (checked now)."""
+    path, missing = _check_writable_place(text)
     if path.exists() and not path.is_dir():
         _fail(f"{text} exists and is not a folder")
+    if not missing:
+        _check_replaceable(text, path)
+    _planned.extend(missing)
     return path
 
 
@@ -161,13 +252,16 @@ out_dir.__name__ = "folder"
 
 
 def out_file(suffix: str) -> Callable[[str], Path]:
-    """An output file ending in ``suffix`` whose folder can be written (checked now)."""
+    """An output file ending in ``suffix`` whose folder can be written and which can be replaced (checked now)."""
     def parse(text: str) -> Path:
-        path = _check_writable_place(text)
+        path, missing = _check_writable_place(text)
         if not text.lower().endswith(suffix):
             _fail(f"{text} must end in {suffix}")
         if path.is_dir():
             _fail(f"{text} is a folder")
+        if not missing:
+            _check_replaceable(text, path)
+        _planned.extend(m for m in missing if m != Path(os.path.abspath(path)))
         return path
 
     parse.__name__ = "file"

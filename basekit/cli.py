@@ -69,9 +69,11 @@ def error_line(exc: BaseException) -> str:
     return str(exc)
 
 
-# Python callbacks that C code calls through cffi print and drop any exception raised in them, so a
-# stop signal that lands inside one is tried again a millisecond later, outside it.
-SWALLOWING_CALLBACKS = ("pymunk._callbacks",)
+# Python callbacks that C code calls (through cffi or ctypes) print and drop any exception raised in them, so a
+# stop signal that lands inside one is tried again a millisecond later, outside it: pymunk's collision
+# callbacks, and llvmlite's object-cache callbacks, which numba's compiler runs (the frames under them count).
+SWALLOWING_CALLBACKS = ("pymunk._callbacks", "llvmlite.binding.executionengine")
+RETRY_S = 0.001
 
 
 def _in_swallowing_callback(frame) -> bool:
@@ -82,41 +84,66 @@ def _in_swallowing_callback(frame) -> bool:
     return False
 
 
+class _Stops:
+    """The stop signals this run has received (the last one decides the exit status)."""
+
+    def __init__(self):
+        self.received: list[int] = []
+        self.pending: list[int] = []
+
+    def retry(self, signum: int) -> None:
+        self.pending.append(signum)
+        signal.setitimer(signal.ITIMER_REAL, RETRY_S)
+
+
 @contextmanager
 def _stop_signals():
-    """SIGINT raises KeyboardInterrupt and SIGTERM :class:`Terminated`, in this process only.
+    """SIGINT raises KeyboardInterrupt and SIGTERM :class:`Terminated`, in this process only; yields the
+    :class:`_Stops` received.
 
     A forked worker inherits the handlers; there the signal does what it did before (the default action).
+    A stop raised where C code drops exceptions (a known callback, or any other one: ``sys.unraisablehook``
+    sees it dropped) is raised again a millisecond later.
     """
     owner = os.getpid()
-    pending: list[int] = []
+    stops = _Stops()
 
     def stop(signum, frame):
         if signum == signal.SIGALRM:
-            if not pending:
+            if not stops.pending:
                 return
-            signum = pending.pop()
+            signum = stops.pending.pop()
         if os.getpid() != owner:
             signal.signal(signum, signal.default_int_handler if signum == signal.SIGINT else signal.SIG_DFL)
             os.kill(os.getpid(), signum)
             return
         if _in_swallowing_callback(frame):
-            pending.append(signum)
-            signal.setitimer(signal.ITIMER_REAL, 0.001)
+            stops.retry(signum)
             return
+        stops.received.append(signum)
         raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+    previous_hook = sys.unraisablehook
+
+    def unraisable(info):
+        if isinstance(info.exc_value, KeyboardInterrupt) and stops.received and os.getpid() == owner:
+            stops.retry(stops.received.pop())  # dropped by a C callback: raise it again outside
+            return
+        previous_hook(info)
 
     try:
         previous = {s: signal.signal(s, stop) for s in (signal.SIGTERM, signal.SIGINT, signal.SIGALRM)}
     except ValueError:  # not the main thread: leave signals to whoever owns it
-        yield
+        yield stops
         return
+    sys.unraisablehook = unraisable
     try:
-        yield
+        yield stops
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         for s, handler in previous.items():
             signal.signal(s, handler)
+        sys.unraisablehook = previous_hook
 
 
 def interrupt_line(exc: KeyboardInterrupt) -> str:
@@ -124,25 +151,74 @@ def interrupt_line(exc: KeyboardInterrupt) -> str:
     return str(exc) or ("terminated" if isinstance(exc, Terminated) else "interrupted")
 
 
+def _stopped(signum: int) -> tuple[str, int]:
+    return ("terminated", EXIT_TERMINATED) if signum == signal.SIGTERM else ("interrupted", EXIT_INTERRUPTED)
+
+
+def remove_created_folders(folders) -> None:
+    """Remove each of ``folders`` (deepest last) that exists and holds nothing but empty folders.
+
+    The folders an output flag named that did not exist when it was parsed: a command that fails leaves
+    none of them behind empty, and never removes a file (an interrupted evolution keeps its checkpoint).
+    """
+    for folder in sorted(set(folders), key=lambda p: len(p.parts), reverse=True):
+        if os.path.islink(folder) or not os.path.isdir(folder):
+            continue
+        empty = []
+        for root, dirs, files in os.walk(folder, topdown=False):
+            if files or any(os.path.islink(os.path.join(root, d)) for d in dirs):
+                break
+            empty.append(root)
+        else:
+            for root in empty:
+                try:
+                    os.rmdir(root)
+                except OSError:
+                    break
+
+
 def run(build_parser: Callable[[], argparse.ArgumentParser], argv: list[str] | None = None) -> int:
     """Parse ``argv`` and call the chosen command's ``handler(args)``; returns the exit code.
 
     The handler finds the command line as typed in ``args.command_line``
-    (``[prog, *argv]``, the ``command`` of its result record).
+    (``[prog, *argv]``, the ``command`` of its result record). Output folders
+    the flags name that did not exist are removed again if the command fails
+    while they are still empty (``basekit.argtypes.out_dir``).
     """
+    from basekit import argtypes
+
     argv = list(sys.argv[1:] if argv is None else argv)
-    with _stop_signals():
+    code = EXIT_INPUT
+    argtypes.forget_planned_folders()
+    with _stop_signals() as stops:
         try:
             parser = build_parser()
             args = parser.parse_args(argv)
             args.command_line = [parser.prog, *argv]
-            return int(args.handler(args) or 0)
+            code = int(args.handler(args) or 0)
+            if stops.received:  # the stop was raised where something swallowed it: the run did not stop
+                line, code = _stopped(stops.received[-1])
+                print(f"error: {line}", file=sys.stderr)
         except (InputError, OSError, UnicodeDecodeError) as exc:
-            print(f"error: {error_line(exc)}", file=sys.stderr)
-            return EXIT_INPUT
+            if stops.received and not isinstance(exc, InputError):
+                line, code = _stopped(stops.received[-1])
+            else:
+                line, code = error_line(exc), EXIT_INPUT
+            print(f"error: {line}", file=sys.stderr)
         except KeyboardInterrupt as exc:
             print(f"error: {interrupt_line(exc)}", file=sys.stderr)
-            return EXIT_TERMINATED if isinstance(exc, Terminated) else EXIT_INTERRUPTED
+            code = EXIT_TERMINATED if isinstance(exc, Terminated) else EXIT_INTERRUPTED
+        except BaseException:
+            if not stops.received:
+                raise
+            # The stop came through C code that turned it into another error (a SystemError, say).
+            line, code = _stopped(stops.received[-1])
+            print(f"error: {line}", file=sys.stderr)
+        finally:
+            if code != 0:
+                remove_created_folders(argtypes.planned_folders())
+            argtypes.forget_planned_folders()
+    return code
 
 
 def result_record(args, *, version: str, config: dict | None, seed: int | list | None, wall_s: float,

@@ -20,7 +20,7 @@ import numpy as np
 from basekit.cells import GRID_SIZE
 from basekit.errors import InputError
 from basekit.geometry import polygon_signed_area, segments_intersect_properly
-from basekit.userfiles import read_yaml
+from basekit.userfiles import check_known_keys, read_yaml
 
 FREE_SYMBOL = "."
 OBSTACLE_SYMBOL = "#"
@@ -67,6 +67,16 @@ ShapeSpec = RectSpec | CircleSpec | PolygonSpec
 
 LIVING_KEYS = ("movers", "displaced")
 """Top-level sections of a room that changes (docs/MAPS.md "Living rooms"), parsed by robotsim.movers."""
+MAP_KEYS = ("name", "description", "wrap", "cell_size", "grid", "obstacles", "start", *LIVING_KEYS)
+"""Every top-level key of a map file (docs/MAPS.md); any other is refused, naming the nearest of these."""
+ROS_MAP_KEYS = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh", "mode",
+                "name", "description", "cell_size", "start")
+"""A ROS ``map_server`` YAML's keys (its own, then robotsim's extras), read by ``robotsim.ros_map``."""
+START_KEYS = ("x", "y", "theta")
+SHAPE_KEYS = {"rect": ("type", "x", "y", "w", "h", "angle"), "circle": ("type", "x", "y", "r"),
+              "polygon": ("type", "points")}
+"""Each obstacle type's keys; any obstacle may also carry ``name`` and ``displace`` (robotsim.movers)."""
+DISPLACE_KEYS = ("name", "displace")
 
 
 class MapFile(NamedTuple):
@@ -164,10 +174,17 @@ def parse_grid(raw: Any, source: str) -> tuple[str, ...]:
     return tuple(rows)
 
 
+def known_keys(data: dict, known, source: str, fld: str | None = None) -> None:
+    """Refuse a key of ``data`` not in ``known``, naming it and the nearest known one (a typo is not ignored)."""
+    check_known_keys(data, known, source, fld, error=InputError)
+
+
 def parse_shape(raw: Any, source: str, fld: str) -> ShapeSpec:
     """One ``obstacles`` entry: rect, circle or polygon (angles in degrees in the file)."""
     raw = _mapping(raw, source, fld)
     kind = raw.get("type")
+    if kind in SHAPE_KEYS:
+        known_keys(raw, SHAPE_KEYS[kind] + DISPLACE_KEYS, source, fld)
     if kind == "rect":
         _required(raw, ("x", "y", "w", "h"), source, fld)
         return RectSpec(number(raw["x"], source, f"{fld}.x"), number(raw["y"], source, f"{fld}.y"),
@@ -199,6 +216,7 @@ def parse_shape(raw: Any, source: str, fld: str) -> ShapeSpec:
 def parse_start(raw: Any, source: str) -> StartSpec:
     """The ``start`` field: x, y in metres, theta in degrees in the file (radians in the record)."""
     raw = _mapping(raw, source, "start")
+    known_keys(raw, START_KEYS, source, "start")
     _required(raw, ("x", "y"), source, "start")
     return StartSpec(number(raw["x"], source, "start.x"), number(raw["y"], source, "start.y"),
                      math.radians(number(raw.get("theta", 0.0), source, "start.theta")))
@@ -208,9 +226,12 @@ def parse_map(data: Any, source: str) -> MapFile:
     """Validate an already-read map mapping; every problem is an InputError naming ``source`` and the field."""
     if not isinstance(data, dict):
         raise InputError(f"top level must be a mapping, got {type(data).__name__}", source)
+    known_keys(data, MAP_KEYS, source)
     name = data.get("name", os.path.splitext(os.path.basename(source))[0])
     if not isinstance(name, str):
         raise InputError("must be a string", source, "name")
+    if not isinstance(data.get("description", ""), str):
+        raise InputError("must be a string (free text)", source, "description")
     wrap = data.get("wrap", False)
     if not isinstance(wrap, bool):
         raise InputError(f"must be true or false, got {wrap!r}", source, "wrap")

@@ -14,6 +14,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 PATH_MODES = ("loop", "back_and_forth")
+MAX_WANDER_LEGS = 2_000_000
+"""Legs a wander draws at most in one episode (about 100 MB of them): then it stops the run with one line.
+
+The map's limits (robotsim.movers: a region at least 10 cm a side, at most 3 m/s) keep any day-long
+episode of a shipped pet far below it (docs/LIMITS.md)."""
 
 
 @dataclass(frozen=True)
@@ -84,13 +89,16 @@ class Wander:
     gives the same pet on the grid and in physics, whatever asks first.
     """
 
-    def __init__(self, region: tuple[float, float, float, float], speed: float, seed, start=None):
+    def __init__(self, region: tuple[float, float, float, float], speed: float, seed, start=None,
+                 where: str = "wander"):
         x0, y0, x1, y1 = map(float, region)
         if not (x1 > x0 and y1 > y0):
             raise ValueError("region must be (x_min, y_min, x_max, y_max) with max > min")
         if not (math.isfinite(speed) and speed > 0):
             raise ValueError("speed must be finite and > 0")
         self.region, self.speed = (x0, y0, x1, y1), float(speed)
+        self.where = where
+        """What the cap's error names (the map file and field)."""
         self._rng = np.random.default_rng(seed)
         first = tuple(map(float, start)) if start is not None else self._target()
         self._points, self._times = [first], [0.0]
@@ -103,7 +111,14 @@ class Wander:
     def position(self, t: float) -> tuple[float, float]:
         """Where the wanderer is ``t`` seconds after the episode started."""
         t = max(float(t), 0.0)
+        if not math.isfinite(t):
+            raise ValueError(f"a wander's time must be finite, got {t}")
         while self._times[-1] < t:
+            if len(self._times) > MAX_WANDER_LEGS:
+                from basekit.errors import InputError
+
+                raise InputError(f"made {MAX_WANDER_LEGS} legs in {self._times[-1]:.0f} s: its region is too "
+                                 f"small for its speed to wander a run this long (docs/LIMITS.md)", field=self.where)
             nxt = self._target()
             self._times.append(self._times[-1] + math.dist(self._points[-1], nxt) / self.speed)
             self._points.append(nxt)

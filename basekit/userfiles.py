@@ -9,6 +9,7 @@ and their reasons are listed in docs/LIMITS.md.
 
 from __future__ import annotations
 
+import difflib
 import json
 import math
 import os
@@ -35,6 +36,12 @@ MAX_ARRAY_BYTES = 256 * 1024**2
 """Uncompressed array data in a .npy/.npz (a Q-table is 6561 x 4 float64, 210 kB)."""
 NUMERIC_KINDS = "biuf"
 """dtype kinds an array file may hold: bool, signed and unsigned integers, real floats."""
+ZIP_METHODS = {zipfile.ZIP_STORED: "stored", zipfile.ZIP_DEFLATED: "deflated"}
+"""Compression methods an array archive's members may use: the two ``numpy.savez`` and ``savez_compressed`` write."""
+_ZIP_ENCRYPTED = 0x1  # general purpose bit 0 of a zip member: the member is encrypted
+_ZIP_ERRORS = (ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error, NotImplementedError, RuntimeError)
+"""What zipfile and numpy raise for a damaged member (NotImplementedError: an unknown method; RuntimeError: a
+password needed), so a member that slips past the checks below is still one line."""
 
 
 def _describe(n: int) -> str:
@@ -78,6 +85,24 @@ def read_text(path: str | os.PathLike, *, error: ErrorType, limit: int = MAX_TEX
     """A UTF-8 text file of at most ``limit`` bytes."""
     return decode_text(read_bytes(path, error=error, limit=limit, field=field), os.fspath(path),
                        error=error, field=field)
+
+
+def check_known_keys(data: dict, known, source: str | None, where: str | None = None, *,
+                     error: ErrorType) -> None:
+    """Refuse a key of mapping ``data`` that is not in ``known``, naming it and the nearest known key.
+
+    ``where`` is the mapping's own field (``start``, ``movers[0].wander``; None at the top level); a
+    misspelt key would otherwise be ignored without a word and its setting lost.
+    """
+    names = [str(k) for k in known]
+    for key in data:
+        if key in known:
+            continue
+        shown = key if isinstance(key, str) else repr(key)
+        near = difflib.get_close_matches(str(key), names, n=1, cutoff=0.6)
+        hint = f"did you mean {near[0]!r}? " if near else ""
+        raise error(f"unknown field ({hint}known: {', '.join(names)})", source,
+                    f"{where}.{shown}" if where else shown)
 
 
 # --------------------------------------------------------------------------- YAML
@@ -227,7 +252,7 @@ def _npy_header(fp, name: str, data_bytes: int, source: str, error: ErrorType, l
         else:
             raise ValueError(f"unsupported .npy format version {version}")
         header_bytes = fp.tell()
-    except (ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error) as err:
+    except _ZIP_ERRORS as err:
         raise error(f"cannot read the array's header ({str(err).splitlines()[0]})", source, name) from None
     if dtype.hasobject or dtype.kind not in kinds or dtype.fields is not None:
         raise error(f"has dtype {dtype}; only real numbers (bool, int, float) are accepted", source, name)
@@ -259,7 +284,7 @@ class ArrayArchive:
             raise self._error(f"missing (found {', '.join(sorted(self.headers)) or 'no arrays'})", self.source, name)
         try:
             return self._npz[name]
-        except (ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error) as err:
+        except _ZIP_ERRORS as err:
             raise self._error(f"cannot read the array ({str(err).splitlines()[0]})", self.source, name) from None
 
     def close(self) -> None:
@@ -289,7 +314,7 @@ def open_arrays(path: str | os.PathLike, *, error: ErrorType, limit: int = MAX_A
         npz = np.load(source, allow_pickle=False)
     except OSError as err:
         raise error(f"cannot read file ({err.strerror or err})", source) from None
-    except (ValueError, EOFError, zipfile.BadZipFile, zlib.error) as err:
+    except _ZIP_ERRORS as err:
         raise error(f"is not a readable .npz: damaged or truncated ({str(err).splitlines()[0]})", source) from None
     try:
         headers = _member_headers(npz, source, error, limit, kinds)
@@ -304,6 +329,11 @@ def _member_headers(npz, source: str, error: ErrorType, limit: int, kinds: str) 
     for info in npz.zip.infolist():
         if not info.filename.endswith(".npy"):
             raise error("unexpected member (an array archive holds only .npy arrays)", source, info.filename)
+        if info.flag_bits & _ZIP_ENCRYPTED:
+            raise error("is encrypted; an array archive holds plain members", source, info.filename)
+        if info.compress_type not in ZIP_METHODS:
+            raise error(f"uses compression method {info.compress_type}; an array archive's members are "
+                        f"{' or '.join(ZIP_METHODS.values())}", source, info.filename)
         infos[info.filename[:-4]] = info
     total = sum(info.file_size for info in infos.values())
     if total > limit:
@@ -313,8 +343,8 @@ def _member_headers(npz, source: str, error: ErrorType, limit: int, kinds: str) 
         try:
             with npz.zip.open(infos[name]) as fp:
                 headers[name] = _npy_header(fp, name, infos[name].file_size, source, error, limit, kinds)
-        except (OSError, zipfile.BadZipFile, zlib.error) as err:
-            raise error(f"cannot read the array's header ({err})", source, name) from None
+        except _ZIP_ERRORS as err:
+            raise error(f"cannot read the array's header ({str(err).splitlines()[0]})", source, name) from None
     return headers
 
 

@@ -1,5 +1,9 @@
 """The paper's model: coverage grid, SARSA(lambda), GRN neuromodulation, evolution."""
 
+from basekit.interrupt import stop_early
+
+stop_early("neuromod")  # a signal while the command line imports is one line, not a traceback
+
 __version__ = "0.1.0"
 
 

@@ -8,7 +8,11 @@ stays cheap (numba and OpenCV load only when used).
 
 from __future__ import annotations
 
-import importlib
+from basekit.interrupt import stop_early
+
+stop_early("robotsim")  # a signal while the command line imports is one line, not a traceback
+
+import importlib  # noqa: E402
 
 __version__ = "0.1.0"
 

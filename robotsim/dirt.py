@@ -48,12 +48,10 @@ class DirtConfig:
             raise InputError(f"must be an integer in [1, {MAX_PIXELS_PER_CELL}]", source, "pixels_per_cell")
         if self.initial not in ("full", "cells", "speckle"):
             raise InputError(f"unknown layout {self.initial!r} (full, cells, speckle)", source, "initial")
-        for name in ("initial_fraction", "efficiency"):
+        for name in ("initial_fraction", "efficiency", "accumulate_per_s"):
             v = getattr(self, name)
-            if not 0 <= v <= 1:
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 1:
                 raise InputError(f"must be in [0, 1], got {v!r}", source, name)
-        if not self.accumulate_per_s >= 0:
-            raise InputError("must be >= 0", source, "accumulate_per_s")
 
 
 @numba.njit(cache=True, nogil=True)

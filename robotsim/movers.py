@@ -18,11 +18,16 @@ from typing import Any
 import numpy as np
 
 from basekit.errors import InputError
-from basekit.mapfile import number
+from basekit.mapfile import known_keys, number
 from basekit.paths import PATH_MODES, ScriptedPath, Wander
 from robotsim.shapes import Circle, Polygon, Rect, Shape, make_polygon
 
 MOVER_SHAPES = ("disc", "box")
+MAX_MOVER_SPEED = 3.0
+"""Fastest a mover may go (m/s): a person running indoors. Against the tick the simulation checks
+``speed * dt`` too (``robotsim.sim.MAX_MOVER_STEP_M``)."""
+MIN_WANDER_SIDE = 0.1
+"""Smallest side of a wander's region (m): a point-sized region would draw legs of no length for ever."""
 DISPLACE_TRIES = 50
 """Draws of a displacement before a group is left where the map says (every draw left the room or
 covered the robot's start)."""
@@ -48,12 +53,19 @@ class Mover:
     name: str
     footprint: Circle | Rect
     motion: ScriptedPath | Wandering
+    where: str = ""
+    """The map file and field it came from (``maps/x.yaml: movers[1]``), for errors met while it moves."""
 
     def path(self, seed) -> ScriptedPath | Wander:
         """Where the mover's centre is at time t this episode: ``.position(t)`` (``seed`` feeds a wander only)."""
         if isinstance(self.motion, Wandering):
-            return Wander(self.motion.region, self.motion.speed, seed)
+            return Wander(self.motion.region, self.motion.speed, seed, where=f"{self.where}.wander")
         return self.motion
+
+    @property
+    def top_speed(self) -> float:
+        """Its fastest speed along its script (m/s)."""
+        return self.motion.speed if isinstance(self.motion, Wandering) else max(self.motion.speeds)
 
     @property
     def half_extent(self) -> tuple[float, float]:
@@ -98,10 +110,15 @@ class Displacement:
 def _mapping(value: Any, source: str, fld: str, known: tuple[str, ...]) -> dict:
     if not isinstance(value, dict):
         raise InputError(f"must be a mapping, got {type(value).__name__}", source, fld)
-    for key in value:
-        if key not in known:
-            raise InputError(f"unknown field (known: {', '.join(known)})", source, f"{fld}.{key}")
+    known_keys(value, known, source, fld)
     return value
+
+
+def _speed(value: Any, source: str, fld: str) -> float:
+    v = number(value, source, fld, positive=True)
+    if v > MAX_MOVER_SPEED:
+        raise InputError(f"must be at most {MAX_MOVER_SPEED:g} m/s (docs/LIMITS.md), got {value!r}", source, fld)
+    return v
 
 
 def _required(raw: dict, key: str, source: str, fld: str):
@@ -151,11 +168,11 @@ def _scripted(raw: Any, source: str, fld: str, half, size: float) -> ScriptedPat
     if ("speed" in raw) == ("speeds" in raw):
         raise InputError("give exactly one of speed (every leg) or speeds (one per leg)", source, fld)
     if "speed" in raw:
-        speeds = [number(raw["speed"], source, f"{fld}.speed", positive=True)]
+        speeds = [_speed(raw["speed"], source, f"{fld}.speed")]
     else:
         if not isinstance(raw["speeds"], list) or not raw["speeds"]:
             raise InputError("must be a non-empty list of speeds", source, f"{fld}.speeds")
-        speeds = [number(v, source, f"{fld}.speeds[{j}]", positive=True) for j, v in enumerate(raw["speeds"])]
+        speeds = [_speed(v, source, f"{fld}.speeds[{j}]") for j, v in enumerate(raw["speeds"])]
     mode = raw.get("mode", "loop")
     if mode not in PATH_MODES:
         raise InputError(f"unknown mode {mode!r} (use {' or '.join(PATH_MODES)})", source, f"{fld}.mode")
@@ -173,10 +190,13 @@ def _wandering(raw: Any, source: str, fld: str, half, size: float) -> Wandering:
     x0, y0, x1, y1 = (number(v, source, f"{fld}.region") for v in region)
     if not (x1 > x0 and y1 > y0):
         raise InputError("must be [x_min, y_min, x_max, y_max] with max > min", source, f"{fld}.region")
+    if min(x1 - x0, y1 - y0) < MIN_WANDER_SIDE:
+        raise InputError(f"is {x1 - x0:g} x {y1 - y0:g} m; a wander's region must be at least {MIN_WANDER_SIDE:g} m "
+                         "a side (docs/LIMITS.md)", source, f"{fld}.region")
     if not (_inside((x0, y0), half, size) and _inside((x1, y1), half, size)):
         raise InputError(f"takes the mover outside the {size:g} m room (the region is where its centre goes)",
                         source, f"{fld}.region")
-    speed = number(_required(raw, "speed", source, fld), source, f"{fld}.speed", positive=True)
+    speed = _speed(_required(raw, "speed", source, fld), source, f"{fld}.speed")
     return Wandering((x0, y0, x1, y1), speed)
 
 
@@ -202,7 +222,7 @@ def parse_movers(data: dict, source: str, size: float) -> tuple[Mover, ...]:
             motion = _scripted(entry["path"], source, f"{fld}.path", half, size)
         else:
             motion = _wandering(entry["wander"], source, f"{fld}.wander", half, size)
-        movers.append(Mover(name, footprint, motion))
+        movers.append(Mover(name, footprint, motion, f"{source}: {fld}"))
     return tuple(movers)
 
 
@@ -246,6 +266,9 @@ def parse_displaced(data: dict, source: str, first_obstacle: int) -> tuple[Displ
             fld = f"displaced[{j}]"
             got = _displace_fields(raw, source, fld, ("name", "max_shift", "max_rotate_deg"))
             name = raw.get("name")
+            if not isinstance(name, str) or not name:
+                raise InputError(f"must be the name (a string) of a group of obstacles, got {name!r}", source,
+                                 f"{fld}.name")
             if name not in groups:
                 raise InputError(f"no obstacle is named {name!r}", source, f"{fld}.name")
             if name in settings:

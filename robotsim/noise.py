@@ -18,6 +18,11 @@ SYSTEMATIC_FIELDS = ("wheel_scale_left", "wheel_scale_right", "wheel_base_error"
 """The signed NoiseConfig fields: systematic odometry errors in the sense of UMBmark (Borenstein & Feng)."""
 
 
+MAX_NOISE = 10.0
+"""Largest size of any noise number (a relative error, a sigma in m or rad/s, an odometry alpha, a period in s):
+far past the realistic preset's, and small enough that no draw overflows."""
+
+
 @dataclass(frozen=True)
 class NoiseConfig:
     """Noise parameters; all zero (the default) means a noiseless, exactly repeatable robot."""
@@ -69,8 +74,10 @@ class NoiseConfig:
         for name, v in asdict(self).items():
             vals = v if isinstance(v, (tuple, list)) else (v,)
             for x in vals:
-                if not (isinstance(x, (int, float)) and math.isfinite(x)):
+                if isinstance(x, bool) or not (isinstance(x, (int, float)) and math.isfinite(x)):
                     raise InputError(f"must be a finite number, got {v!r}", source, name)
+                if abs(x) > MAX_NOISE:
+                    raise InputError(f"must be at most {MAX_NOISE:g} in size (docs/LIMITS.md), got {v!r}", source, name)
                 if name in SYSTEMATIC_FIELDS:
                     if name != "carpet_drift" and x <= -1:
                         raise InputError(f"is a relative error, must be > -1, got {v!r}", source, name)

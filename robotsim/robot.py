@@ -33,6 +33,23 @@ GRAVITY = 9.81
 
 MAX_FAN_RAYS = 1080
 """Most range rays a robot may cast per scan: a 1/3-degree lidar; each ray is cast every control step."""
+LIMITS = {
+    "radius": (0.01, 1.0, "m"),
+    "mass": (0.01, 100.0, "kg"),
+    "wheel_base": (0.01, 2.0, "m"),
+    "max_wheel_speed": (0.001, 2.0, "m/s"),
+    "max_wheel_accel": (0.001, 50.0, "m/s^2"),
+    "traction_mu": (0.001, 5.0, ""),
+    "brush_radius": (0.001, 1.0, "m"),
+    "fan_range_max": (0.001, 100.0, "m"),
+}
+"""(smallest, largest, unit) of the robot's numbers: a robot vacuum and well beyond it (docs/LIMITS.md).
+Outside them the drive joints' forces or the sensors' reach stop making sense (a mass of 1e300 made
+the physics NaN)."""
+MAX_RANGE_M = 100.0
+"""Longest reach a range ray may ask for (m): a 100 m hall, the largest room a map can describe."""
+MAX_BUMPER_TRAVEL = 0.05
+"""How far the bumper shell may stand proud of the body (m)."""
 
 
 @dataclass(frozen=True)
@@ -70,22 +87,40 @@ class RobotConfig:
     """Reach of the forward fan rays in m."""
 
     def validate(self, source: str = "robot") -> None:
-        for name in ("radius", "mass", "wheel_base", "max_wheel_speed", "max_wheel_accel", "traction_mu",
-                     "brush_radius", "fan_range_max"):
+        for name, (lo, hi, unit) in LIMITS.items():
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise InputError(f"must be a positive number, got {v!r}", source, name)
-        if self.bumper_travel < 0:
-            raise InputError("must be >= 0", source, "bumper_travel")
-        if self.range_max is not None and not self.range_max > 0:
-            raise InputError("must be > 0 or None", source, "range_max")
+            if not lo <= v <= hi:
+                raise InputError(f"must be in [{lo:g}, {hi:g}]{' ' + unit if unit else ''} (docs/LIMITS.md), got {v!r}",
+                                 source, name)
+        for name, v in (("bumper_travel", self.bumper_travel), ("bumper_arc_deg", self.bumper_arc_deg),
+                        ("bumper_centre_deg", self.bumper_centre_deg)):
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v)):
+                raise InputError(f"must be a finite number, got {v!r}", source, name)
+        if not 0 <= self.bumper_travel <= MAX_BUMPER_TRAVEL:
+            raise InputError(f"must be in [0, {MAX_BUMPER_TRAVEL:g}] m, got {self.bumper_travel!r}", source,
+                             "bumper_travel")
+        if self.range_max is not None and not (isinstance(self.range_max, (int, float))
+                                               and 0 < self.range_max <= MAX_RANGE_M):
+            raise InputError(f"must be in (0, {MAX_RANGE_M:g}] m or None, got {self.range_max!r}", source,
+                             "range_max")
         if self.brush_radius > self.radius:
             raise InputError("brush cannot be wider than the body", source, "brush_radius")
+        if self.wheel_base > 2 * self.radius:
+            raise InputError(f"the wheels ({self.wheel_base:g} m apart) must fit under the {self.radius:g} m body",
+                             source, "wheel_base")
         if not 1 <= len(self.fan_angles_deg) <= MAX_FAN_RAYS:
             raise InputError(f"needs 1 to {MAX_FAN_RAYS} rays, got {len(self.fan_angles_deg)}", source,
                              "fan_angles_deg")
+        for i, a in enumerate(self.fan_angles_deg):
+            if not (isinstance(a, (int, float)) and math.isfinite(a) and -180 <= a <= 180):
+                raise InputError(f"must be an angle in [-180, 180] degrees, got {a!r}", source, f"fan_angles_deg[{i}]")
         if not 0 < self.bumper_arc_deg <= 360:
             raise InputError("must be in (0, 360]", source, "bumper_arc_deg")
+        if not 0 <= self.bumper_centre_deg <= self.bumper_arc_deg / 2:
+            raise InputError(f"must be in [0, bumper_arc_deg / 2 = {self.bumper_arc_deg / 2:g}] degrees, got "
+                             f"{self.bumper_centre_deg!r}", source, "bumper_centre_deg")
 
 
 class RobotBody:

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from basekit.errors import InputError
-from basekit.mapfile import CELL_SIZE_RANGE, number, parse_cell_size
+from basekit.mapfile import CELL_SIZE_RANGE, ROS_MAP_KEYS, known_keys, number, parse_cell_size
 from basekit.userfiles import read_bytes
 from robotsim.shapes import Rect
 
@@ -66,6 +66,7 @@ class RosRoomParts:
 
 def parse_ros_fields(data: dict, source: str) -> RosFields:
     """The map_server fields of ``data``, each checked; errors name the field."""
+    known_keys(data, ROS_MAP_KEYS, source)
     image = data.get("image")
     if not isinstance(image, str) or not image:
         raise InputError("must be the image file name", source, "image")

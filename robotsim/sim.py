@@ -48,6 +48,16 @@ MAX_DT = 1.0
 """Longest tick a config may ask for (s): the drive and odometry update once per tick."""
 MAX_PHYSICS_HZ = 20_000
 """Most physics steps per simulated second (substeps / dt): 170x the default 120 Hz (docs/LIMITS.md)."""
+MAX_PHYSICS_STEP_S = 1 / 30
+"""Longest physics step (dt / substeps, s): the default is 1/120 s. A robot at 0.35 m/s sank 9 mm into the
+furniture at 1/30 s and 0.30 m at 1 s (docs/LIMITS.md)."""
+MAX_STEP_TRAVEL_M = 0.006
+"""Farthest the robot may drive in one physics step (max_wheel_speed * dt / substeps, m): contacts are
+resolved once per step, so this is about how deep it can sink into an obstacle (4.3 mm measured at
+5.8 mm a step) and it must stay near the 5 mm bumper travel."""
+MAX_MOVER_STEP_M = 0.05
+"""Farthest a moving obstacle may go in one tick (its speed * dt, m): the mover waits for the robot tick by
+tick, so a longer step could jump across the robot's 34 cm body."""
 
 
 @dataclass(frozen=True)
@@ -80,6 +90,11 @@ class SimConfig:
         if self.substeps / self.dt > MAX_PHYSICS_HZ:
             raise InputError(f"substeps / dt is {self.substeps / self.dt:g} physics steps per second, more than the "
                             f"{MAX_PHYSICS_HZ} limit", source, "substeps")
+        if self.dt / self.substeps > MAX_PHYSICS_STEP_S * (1 + 1e-9):
+            fewest = math.ceil(self.dt / MAX_PHYSICS_STEP_S - 1e-9)
+            raise InputError(f"dt / substeps is a {1000 * self.dt / self.substeps:g} ms physics step, longer than the "
+                             f"{1000 * MAX_PHYSICS_STEP_S:.3g} ms limit (docs/LIMITS.md): give substeps >= {fewest}",
+                             source, "substeps")
         if not (isinstance(self.control_hz, (int, float)) and math.isfinite(self.control_hz) and self.control_hz > 0):
             raise InputError("must be > 0", source, "control_hz")
         ce = 1.0 / (self.dt * self.control_hz)
@@ -91,6 +106,21 @@ class SimConfig:
                 getattr(self, name).validate()
             except InputError as exc:
                 raise InputError(exc.message, source, f"{name}.{exc.field}") from None
+        travel = self.robot.max_wheel_speed * self.dt / self.substeps
+        if travel > MAX_STEP_TRAVEL_M * (1 + 1e-9):
+            fewest = math.ceil(self.robot.max_wheel_speed * self.dt / MAX_STEP_TRAVEL_M - 1e-9)
+            raise InputError(f"robot.max_wheel_speed * dt / substeps is {1000 * travel:.3g} mm per physics step, more "
+                             f"than the {1000 * MAX_STEP_TRAVEL_M:g} mm limit (docs/LIMITS.md): give substeps >= "
+                             f"{fewest}", source, "substeps")
+
+    def check_movers(self, room) -> None:
+        """Every mover of ``room`` goes at most :data:`MAX_MOVER_STEP_M` per tick of this config."""
+        for mover in room.movers:
+            step = mover.top_speed * self.dt
+            if step > MAX_MOVER_STEP_M * (1 + 1e-9):
+                raise InputError(f"its top speed {mover.top_speed:g} m/s is {100 * step:.3g} cm per tick of {self.dt:g} s "
+                                 f"(the config's dt), more than the {100 * MAX_MOVER_STEP_M:g} cm limit "
+                                 "(docs/LIMITS.md): slow it or shorten dt", None, mover.where or room.source)
 
     @classmethod
     def from_dict(cls, data: dict, source: str = "config") -> "SimConfig":
@@ -120,11 +150,10 @@ def dataclass_from_dict(cls, data, source: str, prefix: str = ""):
 
     if not isinstance(data, dict):
         raise InputError(f"must be a mapping, got {type(data).__name__}", source, prefix.rstrip(".") or None)
+    from basekit.userfiles import check_known_keys
+
     hints = typing.get_type_hints(cls)
-    names = {f.name for f in fields(cls)}
-    for key in data:
-        if key not in names:
-            raise InputError(f"unknown field (known: {', '.join(sorted(names))})", source, f"{prefix}{key}")
+    check_known_keys(data, [f.name for f in fields(cls)], source, prefix.rstrip(".") or None, error=InputError)
     kwargs = {}
     for f in fields(cls):
         if f.name not in data:
@@ -143,7 +172,7 @@ def dataclass_from_dict(cls, data, source: str, prefix: str = ""):
                 isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
             ):
                 raise InputError(f"must be a list of numbers, got {value!r}", source, fld)
-            kwargs[f.name] = tuple(float(v) for v in value)
+            kwargs[f.name] = tuple(_finite(v, source, f"{fld}[{i}]") for i, v in enumerate(value))
         elif hint is int:
             if not isinstance(value, int) or isinstance(value, bool):
                 raise InputError(f"must be an integer, got {value!r}", source, fld)
@@ -155,8 +184,18 @@ def dataclass_from_dict(cls, data, source: str, prefix: str = ""):
         else:  # float or float | None
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise InputError(f"must be a number, got {value!r}", source, fld)
-            kwargs[f.name] = float(value)
+            kwargs[f.name] = _finite(value, source, fld)
     return cls(**kwargs)
+
+
+def _finite(value, source: str, fld: str) -> float:
+    try:
+        v = float(value)
+    except OverflowError:  # an integer beyond any float
+        v = math.inf
+    if not math.isfinite(v):
+        raise InputError(f"must be a finite number, got {value!r}", source, fld)
+    return v
 
 
 class Ranges(NamedTuple):
@@ -754,6 +793,7 @@ class SharedRoom:
         self.room = room
         self.config = config = config if config is not None else SimConfig()
         config.validate()
+        config.check_movers(room)
         rc = config.robot
         n = check_robot_count(len(starts), room.source)
         starts = list(starts)

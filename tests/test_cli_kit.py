@@ -322,3 +322,142 @@ def test_a_stop_signal_inside_a_swallowing_callback_is_not_lost(capsys):
 
     assert run(_parser_with(handler), []) == 143
     assert swallowed == [] and _one_line(capsys) == "error: terminated"
+
+
+def _links(tmp_path):
+    (tmp_path / "loop_a").symlink_to(tmp_path / "loop_b")
+    (tmp_path / "loop_b").symlink_to(tmp_path / "loop_a")
+    (tmp_path / "dangling").symlink_to(tmp_path / "nowhere")
+    (tmp_path / "real").mkdir()
+    (tmp_path / "to_real").symlink_to(tmp_path / "real")
+
+
+@pytest.mark.parametrize("out, words", [
+    ("loop_a", "is a symbolic link loop"),
+    ("loop_a/runs/x", "is under"),
+    ("dangling", "which does not exist"),
+    ("dangling/runs", "is under"),
+])
+def test_an_out_through_a_broken_or_looping_link_is_refused_before_the_run(tmp_path, capsys, out, words):
+    _links(tmp_path)
+    argv = ["run", "--map", FURNISHED, "--controller", "bounce", "--seconds", "86400", "--out", str(tmp_path / out)]
+    assert robotsim_main(argv) == 2  # at once: the simulated day would take minutes
+    line = _one_line(capsys)
+    assert "--out" in line and words in line, line
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dangling", "loop_a", "loop_b", "real", "to_real"]
+
+
+def test_an_out_through_a_good_link_is_accepted(tmp_path):
+    _links(tmp_path)
+    assert argtypes.out_dir(str(tmp_path / "to_real" / "x")) == tmp_path / "to_real" / "x"
+    assert argtypes.out_file(".mp4")(str(tmp_path / "to_real" / "v.mp4")).name == "v.mp4"
+
+
+def _immutable(path) -> bool:
+    done = subprocess.run(["chattr", "+i", str(path)], capture_output=True)
+    return done.returncode == 0
+
+
+def test_an_out_whose_old_result_cannot_be_replaced_is_refused_before_the_run(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "result.json").write_text("{}")
+    if not _immutable(out / "result.json"):
+        pytest.skip("chattr +i needs CAP_LINUX_IMMUTABLE")
+    try:
+        argv = ["run", "--map", FURNISHED, "--controller", "bounce", "--seconds", "86400", "--out", str(out)]
+        assert robotsim_main(argv) == 2
+        assert "result.json is immutable" in _one_line(capsys)
+    finally:
+        subprocess.run(["chattr", "-i", str(out / "result.json")])
+
+
+def test_a_refusal_after_the_out_folder_was_made_leaves_no_folder(tmp_path, capsys):
+    def late_refusal(args):
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "sub").mkdir(exist_ok=True)
+        raise InputError("refused after the folder was made", "x.yaml", "start")
+
+    def build():
+        p = Parser(prog="kit")
+        p.add_argument("--out", type=argtypes.out_dir)
+        p.set_defaults(handler=late_refusal)
+        return p
+
+    (tmp_path / "kept").mkdir()
+    assert run(build, ["--out", str(tmp_path / "new" / "deeper")]) == 2
+    _one_line(capsys)
+    assert run(build, ["--out", str(tmp_path / "kept")]) == 2  # it existed: the command did not make it
+    _one_line(capsys)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["kept"] and (tmp_path / "kept" / "sub").is_dir()
+
+
+def test_a_failed_command_keeps_what_it_wrote_in_a_folder_it_made(tmp_path, capsys):
+    def interrupted(args):
+        args.out.mkdir()
+        (args.out / "checkpoint.json").write_text("{}")  # an evolution's: --resume needs it
+        raise KeyboardInterrupt
+
+    def build():
+        p = Parser(prog="kit")
+        p.add_argument("--out", type=argtypes.out_dir)
+        p.set_defaults(handler=interrupted)
+        return p
+
+    assert run(build, ["--out", str(tmp_path / "evo")]) == 130
+    assert (tmp_path / "evo" / "checkpoint.json").exists()
+
+
+def test_a_stop_swallowed_by_a_c_callback_still_stops_the_run(capsys):
+    # A C callback drops the exception raised in it (here: sys.unraisablehook, as ctypes and cffi call it).
+    def handler(args):
+        os.kill(os.getpid(), signal.SIGINT)
+        try:
+            signal.sigtimedwait([], 0)
+        except KeyboardInterrupt as exc:
+            sys.unraisablehook(type("U", (), {"exc_value": exc, "exc_type": type(exc), "exc_traceback": None,
+                                              "err_msg": None, "object": None})())
+        for _ in range(1000):
+            signal.sigtimedwait([], 0.001)  # the stop is raised again, outside the callback
+        return 0
+
+    assert run(_parser_with(handler), []) == 130
+    assert _one_line(capsys) == "error: interrupted"
+
+
+def test_an_error_a_stop_turns_into_inside_c_code_is_the_stop(capsys):
+    def handler(args):
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+            signal.sigtimedwait([], 0)
+        except KeyboardInterrupt:
+            raise SystemError("<built-in function step> returned a result with an exception set") from None
+
+    assert run(_parser_with(handler), []) == 143
+    assert _one_line(capsys) == "error: terminated"
+
+
+def test_a_signal_while_the_command_line_imports_is_one_line(tmp_path):
+    code = ("import sys; sys.argv = ['neuromod']\n"
+            "from basekit.interrupt import stop_early\n"
+            "stop_early('neuromod')\n"
+            "import os, signal, time\n"
+            "os.kill(os.getpid(), signal.{sig})\n"
+            "time.sleep(30)  # the heavy imports\n")
+    for sig, status, word in (("SIGINT", 130, "interrupted"), ("SIGTERM", 143, "terminated")):
+        proc = subprocess.run([sys.executable, "-c", code.format(sig=sig)], capture_output=True, text=True,
+                              cwd=ROOT, timeout=60)
+        assert proc.returncode == status and proc.stderr == f"error: {word}\n"
+
+
+@pytest.mark.parametrize("pkg", sorted(MAIN))
+def test_each_package_stops_cleanly_before_its_first_import(pkg):
+    import ast
+
+    tree = ast.parse((ROOT / pkg / "__init__.py").read_text())
+    body = [n for n in tree.body if not (isinstance(n, ast.Expr) and isinstance(n.value, ast.Constant))]
+    body = [n for n in body if not (isinstance(n, ast.ImportFrom) and n.module == "__future__")]
+    first_imports = [n for n in body[:2] if isinstance(n, (ast.Import, ast.ImportFrom))]
+    assert [n.module for n in first_imports] == ["basekit.interrupt"]
+    call = body[1]
+    assert isinstance(call, ast.Expr) and call.value.func.id == "stop_early" and call.value.args[0].value == pkg

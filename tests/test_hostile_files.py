@@ -357,9 +357,53 @@ def test_a_q_table_may_be_a_plain_npy_checked_the_same_way(tmp_path):
     ("dt: 5.0\n", "dt", "(0, 1]"),
     ("dirt: {pixels_per_cell: 100000}\n", "dirt.pixels_per_cell", "[1, 200]"),
     ("robot: {fan_angles_deg: [" + ", ".join(["0.0"] * 5000) + "]}\n", "robot.fan_angles_deg", "1 to 1080"),
-    ("control_hz: .inf\n", "control_hz", "> 0"),
+    ("control_hz: .inf\n", "control_hz", "finite"),
 ])
 def test_a_config_asking_for_an_absurd_budget_is_refused_before_the_run(tmp_path, text, field, words):
     with pytest.raises(InputError) as err:
         SimConfig.from_yaml(str(_file(tmp_path, "c.yaml", text.encode())))
     assert err.value.field == field and words in str(err.value)
+
+
+def _patched_zip(path, *, method: int | None = None, encrypted: bool = False):
+    """A Q-table archive whose member claims compression ``method`` or encryption, in both zip headers."""
+    import struct
+
+    save_npz(path, Q=np.zeros((6561, 4)))
+    data = bytearray(path.read_bytes())
+    central = data.rfind(b"PK\x01\x02")
+    for flags_at, method_at in ((6, 8), (central + 8, central + 10)):
+        if method is not None:
+            struct.pack_into("<H", data, method_at, method)
+        if encrypted:
+            struct.pack_into("<H", data, flags_at, struct.unpack_from("<H", data, flags_at)[0] | 1)
+    path.write_bytes(bytes(data))
+    return path
+
+
+@pytest.mark.parametrize("kind, words", [("method", "compression method 99"), ("encrypted", "is encrypted")])
+def test_an_archive_member_with_an_unknown_method_or_a_password_is_refused(tmp_path, kind, words):
+    path = _patched_zip(tmp_path / "q.npz", method=99 if kind == "method" else None, encrypted=kind == "encrypted")
+    for loader in (load_q_table, load_log):
+        with pytest.raises(InputError) as err:
+            loader(path)
+        assert words in str(err.value) and str(path) in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("text, field, near", [
+    ("cell_sise: 0.5\n", "cell_sise", "cell_size"),
+    ("start: {x: 2.0, y: 0.6, thetta: 90}\n", "start.thetta", "theta"),
+    ("obstacles: [{type: circle, x: 1, y: 1, r: 0.2, radius: 0.3}]\n", "obstacles[0].radius", None),
+    ("obstacles: [{type: rect, x: 1, y: 1, w: 0.2, h: 0.3, angel: 5}]\n", "obstacles[0].angel", "angle"),
+    ("movers: [{name: cat, shape: disc, r: 0.1, wandr: {region: [1, 1, 2, 2], speed: 0.3}}]\n", "movers[0].wandr",
+     "wander"),
+    ("7: x\n", "7", None),
+])
+def test_an_unknown_key_in_a_map_is_refused_naming_the_nearest_known_one(tmp_path, text, field, near):
+    with open(os.path.join(MAPS, "empty_room.yaml")) as fh:
+        base = "".join(line for line in fh if not line.startswith("start"))
+    path = _file(tmp_path, "m.yaml", (base + text).encode())
+    with pytest.raises(InputError) as err:
+        load_room(path)
+    assert err.value.field == field and "unknown field" in str(err.value)
+    assert (f"did you mean {near!r}" in str(err.value)) if near else "did you mean" not in str(err.value)
