@@ -11,6 +11,7 @@ pipeline and not the other.
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -46,8 +47,6 @@ def primitive_figures(room: str = "assets/maps/furnished.yaml", steps: int = 200
     """Best of ``repeats`` physics episodes of ``steps`` random primitives: the oracle and the lidar vacuum,
     each without noise and under the realistic preset (simulating the noise costs time of its own, so the
     pipelines are compared at equal noise too); the localiser's weighting kernel against its reference."""
-    from discretizer.mcl import bench_weighting
-
     cpu, envs = _episodes([(s, n) for s in ("oracle", "lidar") for n in ("none", "realistic")], room, steps, repeats)
     lidar_env = envs["lidar", "realistic"]
     return {"primitives_per_s": steps / cpu["oracle", "none"], "primitive_episode_cpu_s": cpu["oracle", "none"],
@@ -64,3 +63,48 @@ def primitive_figures(room: str = "assets/maps/furnished.yaml", steps: int = 200
             "lidar_setup": "primitives_per_s_lidar: lidar preset, realistic noise, MCL, own dirt belief; "
                            "primitives_per_s: the oracle (true pose and dirt), noise off",
             **bench_weighting()}
+
+
+def _best_rate(fn, min_time: float) -> float:
+    """Calls per second of ``fn``: the best single call's, over at least ``min_time`` seconds of calls."""
+    best = 0.0
+    deadline = time.perf_counter() + min_time
+    while True:
+        t0 = time.perf_counter()
+        fn()
+        best = max(best, 1.0 / (time.perf_counter() - t0))
+        if time.perf_counter() > deadline:
+            return best
+
+
+def bench_weighting(n_particles: int = 500, n_beams: int = 60, min_time: float = 1.0, seed: int = 0) -> dict:
+    """Time the localiser's weighting kernel against its plain-Python reference in this run.
+
+    The case is tracking in the furnished room: a 360-beam scan ray-cast on
+    the map from a pose, ``n_beams`` of it used, particles a 5 cm / 3 degree
+    cloud around the pose. Returns ``localiser_updates_per_s`` (weighings of
+    ``n_particles`` x ``n_beams`` per second), the reference's rate and the ratio.
+    """
+    from discretizer.localisation.field import LikelihoodField
+    from discretizer.localisation.reference import log_likelihood_reference
+    from discretizer.localisation.sensor_model import log_likelihood
+    from robotsim.raycast import RayCaster
+    from robotsim.room import load_room
+
+    room = load_room("assets/maps/furnished.yaml")
+    field = LikelihoodField.from_room(room)
+    pose = (2.0, 0.8, 0.3)
+    angles = np.linspace(-math.pi, math.pi, 360, endpoint=False)[:: max(1, 360 // n_beams)][:n_beams]
+    ranges = RayCaster(room).cast(pose[0], pose[1], pose[2], angles, 6.0)
+    rng = np.random.default_rng(seed)
+    particles = np.column_stack((rng.normal(pose[0], 0.05, n_particles), rng.normal(pose[1], 0.05, n_particles),
+                                 rng.normal(pose[2], math.radians(3.0), n_particles)))
+    args = (0.95, 0.05, 0.05, 6.0)
+    out = np.empty(n_particles)
+    log_likelihood(particles, angles, ranges, field, *args, out=out)  # compile / load the cache
+    kernel = _best_rate(lambda: log_likelihood(particles, angles, ranges, field, *args, out=out), min_time)
+    as_lists = (particles.tolist(), angles.tolist(), ranges.tolist(), field.distance.tolist())
+    reference = _best_rate(lambda: log_likelihood_reference(*as_lists, field.resolution, field.max_distance, *args),
+                           min_time)
+    return {"localiser_updates_per_s": kernel, "localiser_reference_updates_per_s": reference,
+            "localiser_speedup": kernel / reference, "localiser_particles": n_particles, "localiser_beams": n_beams}

@@ -10,7 +10,7 @@ from gymnasium import spaces
 
 from basekit.cells import DIRTY, OBSTRUCTED, ternary_cells
 from discretizer.belief import DirtBelief
-from discretizer.localisation import ESTIMATORS, MCLEstimator, OdometryEstimator, OracleEstimator
+from discretizer.localisation.estimators import ESTIMATORS, MCLEstimator, OdometryEstimator, OracleEstimator
 from discretizer.primitives import Primitive, PrimitiveConfig, ReturnToGrid
 from discretizer.raster import CLEARANCE, obstacle_cells
 from discretizer.sensing import SensingConfig, belief_accuracy, perceive_oracle, perceive_scans
@@ -157,7 +157,7 @@ class PhysicsCoverageEnv(gym.Env):
 
     def _likelihood_field(self):
         if self._field is None:
-            from discretizer.likelihood import LikelihoodField
+            from discretizer.localisation.field import LikelihoodField
 
             self._field = LikelihoodField.from_room(self.room)
         return self._field
@@ -169,7 +169,7 @@ class PhysicsCoverageEnv(gym.Env):
             return OracleEstimator(self.driver, self.truth)
         if self.estimator_name == "odometry":
             return OdometryEstimator(self.driver, start)
-        from discretizer.mcl import MCLConfig, MonteCarloLocaliser
+        from discretizer.localisation import MCLConfig, MonteCarloLocaliser
 
         loc = MonteCarloLocaliser(self._likelihood_field(), self.driver.spec, self.mcl_config or MCLConfig(),
                                   seed=seed, initial_pose=tuple(start), initial_sigma=START_SIGMA)

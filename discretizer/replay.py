@@ -106,8 +106,7 @@ def replay_localiser(log_path: str, room_path: str | None = None, estimator: str
         start = start_pose(room, obstacle_cells(room, radius), radius)
     if estimator == "mcl":
         from discretizer.env_physics import START_SIGMA
-        from discretizer.likelihood import LikelihoodField
-        from discretizer.mcl import MCLConfig, MonteCarloLocaliser
+        from discretizer.localisation import LikelihoodField, MCLConfig, MonteCarloLocaliser
 
         loc = MonteCarloLocaliser(LikelihoodField.from_room(room), driver.spec, MCLConfig(), seed=seed,
                                   initial_pose=tuple(start), initial_sigma=START_SIGMA)

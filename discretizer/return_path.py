@@ -32,7 +32,7 @@ obstacle than the planner's clearance)."""
 class ReturnPlanner:
     """Shortest ways from anywhere clear to the nearest of ``goals`` (cells), on ``field``'s distance raster.
 
-    ``field`` is a :class:`discretizer.likelihood.LikelihoodField` of the room; a pixel is clear when the
+    ``field`` is a :class:`discretizer.localisation.field.LikelihoodField` of the room; a pixel is clear when the
     map's distance at its centre is at least ``clearance`` (m).
     """
 

@@ -189,11 +189,11 @@ def test_bad_logs_are_refused_in_one_line(tmp_path, capsys):
 
 
 def test_bench_reports_the_lidar_pipeline_beside_the_oracle(monkeypatch):
-    import discretizer.mcl as mcl
+    import discretizer.bench as bench
     from discretizer.bench import primitive_figures
 
-    real = mcl.bench_weighting
-    monkeypatch.setattr(mcl, "bench_weighting", lambda: real(min_time=0.05))
+    real = bench.bench_weighting
+    monkeypatch.setattr(bench, "bench_weighting", lambda: real(min_time=0.05))
     f = primitive_figures(steps=3, repeats=1)
     for key in ("primitives_per_s", "primitives_per_s_lidar", "localiser_updates_per_s", "localiser_speedup"):
         assert f[key] > 0, key

@@ -22,8 +22,10 @@ ALLOWED = {"basekit": set(), "neuromod": {"basekit"}, "robotsim": {"basekit"},
 def _modules() -> dict[str, pathlib.Path]:
     mods = {}
     for pkg in PACKAGES:
-        for path in sorted((ROOT / pkg).glob("*.py")):
-            mods[pkg if path.stem == "__init__" else f"{pkg}.{path.stem}"] = path
+        # Subpackages too (discretizer.localisation): a module's name is its dotted path.
+        for path in sorted((ROOT / pkg).rglob("*.py")):
+            parts = path.relative_to(ROOT).with_suffix("").parts
+            mods[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
     return mods
 
 

@@ -1,22 +1,22 @@
 """Monte Carlo localisation: the likelihood field, the kernels against their plain reference, the motion
-model, and the filter on synthetic scans of the furnished room (convergence, kidnap, determinism)."""
+model, the gate and the pose carry, and the filter on synthetic scans of the furnished room (convergence,
+kidnap, determinism)."""
 
 import math
 
 import numpy as np
 import pytest
 
-from discretizer.likelihood import LikelihoodField
-from discretizer.mcl import (
+from discretizer.localisation import (
+    LikelihoodField,
     MCLConfig,
     MonteCarloLocaliser,
-    _even_beams,
     cluster_mean,
     log_likelihood,
     low_variance_resample,
     sample_motion,
 )
-from discretizer.mcl_reference import (
+from discretizer.localisation.reference import (
     cluster_mean_reference,
     even_beams_reference,
     field_distance,
@@ -24,6 +24,7 @@ from discretizer.mcl_reference import (
     low_variance_reference,
     sample_motion_reference,
 )
+from discretizer.localisation.sensor_model import _even_beams
 from robotsim.interface import HardwareSpec, Odometry, Scan
 from robotsim.noise import sample_odometry, wrap_angle
 from robotsim.room import OBSTACLE_FILTER, Room, load_room
@@ -32,6 +33,7 @@ FURNISHED = "assets/maps/furnished.yaml"
 SPEC = HardwareSpec("lidar", radius=0.17, wheel_base=0.23, max_wheel_speed=0.3, max_wheel_accel=1.0,
                     brush_radius=0.15, dt=1 / 60)
 RING = np.linspace(-math.pi, math.pi, 360, endpoint=False)
+BLIND = Scan("lidar", 0.0, RING, np.full(360, np.inf), 0.15, 6.0)  # no echo: an update only moves the particles
 
 
 def synthetic_scan(room, pose, odom, rng=None, sigma=0.0, dropout=0.0, angles=RING, range_min=0.15, range_max=6.0):
@@ -138,7 +140,7 @@ def test_update_weights_equal_the_reference_on_an_even_beam_subsample(room, fiel
     loc = MonteCarloLocaliser(field, SPEC, cfg, 0, initial_pose=(0.6, 0.6, 0.3), initial_sigma=(0.1, 0.1, 0.1))
     prior = loc.particles.copy()
     scan = synthetic_scan(room, (0.6, 0.6, 0.3), (0.0, 0.0, 0.0), rng, sigma=0.01, dropout=0.2)
-    assert loc.update(scan, force=True)
+    assert loc.update(scan)
     echoes = np.flatnonzero(np.isfinite(scan.ranges))
     used = echoes[[k * len(echoes) // 40 for k in range(40)]]
     ll = np.array(log_likelihood_reference(prior.tolist(), scan.angles[used].tolist(), scan.ranges[used].tolist(),
@@ -230,8 +232,9 @@ def test_kernel_wrappers_validate():
 
 def _moved(field, config, pose, odoms, seed=0):
     loc = MonteCarloLocaliser(field, SPEC, config, seed, initial_pose=pose, initial_sigma=(0.0, 0.0, 0.0))
-    for o in odoms:
-        loc.predict(Odometry(*o, 0.0, 0.0))
+    loc.begin(odoms[0])
+    for o in odoms[1:]:
+        assert not loc.update(BLIND, o)  # no echo: the motion model runs, the sensor model does not
     return loc
 
 
@@ -263,13 +266,26 @@ def test_motion_spread_grows_with_the_alphas(field):
     assert along[0] < along[1] < along[2] and heading[0] < heading[1] < heading[2]
 
 
-def test_motion_waits_for_the_gates_and_estimate_follows_pending_odometry(field):
+def test_the_gate_waits_for_motion_and_the_pose_follows_pending_odometry(field):
     cfg = MCLConfig(alpha1=0.0, alpha2=0.0, alpha3=0.0, alpha4=0.0, update_min_d=0.2, update_min_a=0.5)
     loc = _moved(field, cfg, (2.0, 2.0, 0.0), [(0.0, 0.0, 0.0)])
-    assert not loc.predict(Odometry(0.05, 0.0, 0.0, 0.0, 0.0))
+    assert not loc.wants_update((0.05, 0.0, 0.0)) and not loc.wants_update((0.0, 0.0, 0.4))
+    assert loc.wants_update((0.0, 0.0, -0.5)) and loc.wants_update((0.2, 0.0, 0.0))
     np.testing.assert_allclose(loc.particles[:, 0], 2.0)
-    assert loc.estimate() == pytest.approx((2.05, 2.0, 0.0))
-    assert loc.predict(Odometry(0.25, 0.0, 0.0, 0.0, 0.0))
+    assert loc.pose((0.05, 0.0, 0.0)) == pytest.approx((2.05, 2.0, 0.0))
+    loc.update(BLIND, (0.25, 0.0, 0.0))
+    np.testing.assert_allclose(loc.particles[:, 0], 2.25)
+    # The gate counts from the last update: 0.05 m more is not enough.
+    assert not loc.wants_update((0.3, 0.0, 0.0)) and loc.wants_update((0.45, 0.0, 0.0))
+
+
+def test_a_bump_moves_the_particles_only_past_the_gate(field):
+    cfg = MCLConfig(alpha1=0.0, alpha2=0.0, alpha3=0.0, alpha4=0.0, update_min_d=0.2)
+    loc = _moved(field, cfg, (2.0, 2.0, 0.0), [(0.0, 0.0, 0.0)])
+    loc.bump(True, False, (0.1, 0.0, 0.0))
+    np.testing.assert_allclose(loc.particles[:, 0], 2.0)  # below the gate: the particles wait
+    assert loc.pose((0.15, 0.0, 0.0)) == pytest.approx((2.15, 2.0, 0.0))
+    loc.bump(True, False, (0.25, 0.0, 0.0))
     np.testing.assert_allclose(loc.particles[:, 0], 2.25)
 
 
@@ -279,19 +295,24 @@ def test_motion_waits_for_the_gates_and_estimate_follows_pending_odometry(field)
 def _drive(room, loc, true, odom, path, rng, sigma=0.015, dropout=0.03, alpha=(0.02, 0.01, 0.02, 0.01),
            scale=0.03):
     """Drive the true pose along ``path`` ((trans, rot) legs in 5 steps each) with drifting odometry,
-    updating the filter from a scan after each step and once, forced, at rest after each leg."""
+    updating the filter from a scan after each step the gate lets through and once at rest after each leg."""
+    if loc._anchor is None:
+        loc.begin(odom)
     for trans, rot in path:
         for _ in range(5):
             x, y, th = true
             true = (x + trans / 5 * math.cos(th), y + trans / 5 * math.sin(th), th + rot / 5)
             odom = sample_odometry(odom, (0.0, trans / 5 * (1 + scale), rot / 5 * (1 + scale)), alpha, rng)
-            loc.update(synthetic_scan(room, true, odom, rng, sigma, dropout))
-        loc.update(synthetic_scan(room, true, odom, rng, sigma, dropout), force=True)
+            scan = synthetic_scan(room, true, odom, rng, sigma, dropout)
+            if loc.wants_update(odom):
+                loc.update(scan)
+        loc.update(synthetic_scan(room, true, odom, rng, sigma, dropout))
+    loc.odom_now = odom
     return true, odom
 
 
 def _error(loc, true):
-    e = loc.estimate()
+    e = loc.pose(loc.odom_now)
     return math.hypot(e[0] - true[0], e[1] - true[1]), abs(wrap_angle(e[2] - true[2]))
 
 
@@ -339,19 +360,20 @@ def test_same_seed_same_particles(room, field):
     assert not np.array_equal(a, c)
 
 
-def test_update_is_gated_by_motion_unless_forced(room, field):
+def test_an_update_at_rest_weighs_without_resampling_and_a_blind_scan_only_moves(room, field):
     loc = MonteCarloLocaliser(field, SPEC, MCLConfig(), 0, initial_pose=(0.6, 0.6, 0.3))
+    loc.begin((0.0, 0.0, 0.0))
     scan = synthetic_scan(room, (0.6, 0.6, 0.3), (0.0, 0.0, 0.0))
-    assert not loc.update(scan)
+    assert not loc.wants_update((0.0, 0.0, 0.0))
     before = loc.particles.copy()
-    assert loc.update(scan, force=True)
+    assert loc.update(scan)
     # At rest the weights take the evidence; resampling waits for motion (it would only make copies).
     assert np.array_equal(loc.particles, before) and loc.weights.max() > 10 * loc.weights.min()
-    moved = synthetic_scan(room, (0.6, 0.6, 0.3), (0.15, 0.0, 0.0))
-    assert loc.update(moved)
+    assert loc.wants_update((0.15, 0.0, 0.0))
+    assert loc.update(synthetic_scan(room, (0.6, 0.6, 0.3), (0.15, 0.0, 0.0)))
     assert loc.updates == 2
-    blind = Scan("lidar", 0.0, RING, np.full(360, np.inf), 0.15, 6.0)
-    assert not loc.update(blind, force=True)
+    assert not loc.update(BLIND, (0.15, 0.0, 0.0))
+    assert loc.updates == 2
 
 
 def test_a_pressed_bumper_favours_particles_at_an_obstacle(field):
@@ -359,16 +381,17 @@ def test_a_pressed_bumper_favours_particles_at_an_obstacle(field):
                               initial_sigma=(0, 0, 0))
     # One particle faces the west wall from 17 cm (touching), the other stands in the open.
     loc.particles = np.array([[SPEC.radius + 0.005, 0.8, math.pi], [2.2, 0.8, 0.0]])
-    loc.bump(left=False, right=False)
+    here = (0.0, 0.0, 0.0)
+    loc.bump(False, False, here)
     assert loc.weights.tolist() == [0.5, 0.5]
-    loc.bump(left=True, right=False)
+    loc.bump(True, False, here)
     assert loc.weights[0] > 0.9
     # Turned so that the wall is 80 degrees to its left: the left half of the arc touches it, the right does not.
     loc.particles[0, 2] = math.pi - math.radians(80)
     loc.weights[:] = 0.5
-    loc.bump(left=False, right=True)
+    loc.bump(False, True, here)
     assert loc.weights[0] == pytest.approx(0.5)
-    loc.bump(left=True, right=False)
+    loc.bump(True, False, here)
     assert loc.weights[0] > 0.9
 
 
@@ -383,14 +406,15 @@ def test_config_is_validated(field):
 
 def test_estimate_is_the_heaviest_cluster_and_reset_drops_pending_odometry(field):
     loc = MonteCarloLocaliser(field, SPEC, MCLConfig(n_particles=4, update_min_d=1.0), 0, initial_pose=(1, 1, 0))
+    loc.begin((0.0, 0.0, 0.0))
     loc.particles = np.array([[1.0, 1.0, 0.1], [1.02, 1.0, -0.1], [3.0, 3.0, 2.0], [3.0, 3.0, 2.0]])
     loc.weights = np.array([0.3, 0.3, 0.2, 0.2])
-    loc._remember_estimate()
+    loc.filter._remember_estimate()
+    loc._anchor_at((0.0, 0.0, 0.0))
     assert loc.estimate() == pytest.approx((1.01, 1.0, 0.0), abs=1e-12)
-    loc.predict(Odometry(0.0, 0.0, 0.0, 0.0, 0.0))
-    loc.predict(Odometry(0.5, 0.0, 0.0, 0.0, 0.0))  # below the gate: pending
-    assert loc.estimate() == pytest.approx((1.51, 1.0, 0.0), abs=1e-12)
+    assert loc.pose((0.5, 0.0, 0.0)) == pytest.approx((1.51, 1.0, 0.0), abs=1e-12)  # pending: carried
+    loc.bump(False, False, (0.5, 0.0, 0.0))  # the localiser hears of the odometry (below the gate)
     loc.reset((2.0, 2.0, 1.0), (0.0, 0.0, 0.0))
-    assert loc.estimate() == pytest.approx((2.0, 2.0, 1.0), abs=1e-12)
-    loc.predict(Odometry(0.6, 0.0, 0.0, 0.0, 0.0))
-    assert loc.estimate() == pytest.approx((2.0 + 0.1 * math.cos(1.0), 2.0 + 0.1 * math.sin(1.0), 1.0), abs=1e-12)
+    assert loc.pose((0.5, 0.0, 0.0)) == pytest.approx((2.0, 2.0, 1.0), abs=1e-12)
+    assert loc.pose((0.6, 0.0, 0.0)) == pytest.approx((2.0 + 0.1 * math.cos(1.0), 2.0 + 0.1 * math.sin(1.0), 1.0),
+                                                      abs=1e-12)

@@ -1,8 +1,9 @@
 """Slow, obvious plain-Python versions of the localiser's numba kernels: the yardstick for tests and the benchmark.
 
-Same contracts as :func:`discretizer.mcl.log_likelihood`,
-:func:`discretizer.mcl.low_variance_resample`, :func:`discretizer.mcl.sample_motion`
-and the filter's beam subsample, written as loops over lists; from the same
+Same contracts as :func:`discretizer.localisation.sensor_model.log_likelihood`,
+:func:`discretizer.localisation.particle_filter.low_variance_resample`,
+:func:`discretizer.localisation.motion_model.sample_motion`, the sensor model's
+beam subsample and the filter's cluster mean, written as loops over lists; from the same
 inputs (and the same random draws) they give the same weights and poses, to
 float rounding, and the same indices and beams.
 """
@@ -17,7 +18,7 @@ def field_distance(dist, res: float, max_d: float, x: float, y: float) -> float:
     of the pixel holding the point to the room, for pixels within max_d of it, and max_d past them."""
     n_y, n_x = len(dist), len(dist[0])
     margin = math.ceil(max_d / res)
-    # The pixel convention of discretizer.likelihood: floor(coordinate / res + margin) - margin.
+    # The pixel convention of discretizer.localisation.field: floor(coordinate / res + margin) - margin.
     ix = math.floor(x * (1.0 / res) + margin) - margin
     iy = math.floor(y * (1.0 / res) + margin) - margin
     if 0 <= ix < n_x and 0 <= iy < n_y:
@@ -87,7 +88,6 @@ def sample_motion_reference(particles, normals, inc, alphas):
         out.append([x + tr * math.cos(th + r1), y + tr * math.sin(th + r1),
                     (th + r1 + r2 + math.pi) % (2 * math.pi) - math.pi])
     return out
-
 
 
 def cluster_mean_reference(particles, weights, radius: float, angle: float):

@@ -1,0 +1,278 @@
+"""The particle filter: the particles and their weights; resample, recover, estimate (nav2 ``pf/``).
+
+It knows nothing of odometry frames or gates: the localiser
+(:mod:`discretizer.localisation.localiser`) tells it to move by an increment
+and to weigh by beams. It resamples by the low-variance method, tracks the
+short- and long-term average likelihood per beam (Thrun et al., Table 8.3)
+and, when the first collapses below the second (a kidnapped robot), injects
+particles drawn smartly: a large batch of random poses in the free
+configuration space is scored on the current scan and the best are kept
+(sensor resetting, Lenser & Veloso 2000). Its estimate is AMCL's: the
+weighted mean of the heaviest particle's cluster, taken after each weighting.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from discretizer.localisation.motion_model import sample_motion
+from robotsim.noise import wrap_angle
+
+
+@numba.njit(cache=True)
+def _low_variance(weights, u, out):  # pragma: no cover
+    """Low-variance (systematic) resampling: out[m] = index whose cumulative weight covers (u + m) / n."""
+    n = out.shape[0]
+    step = 1.0 / n
+    r = u * step
+    c = weights[0]
+    i = 0
+    last = weights.shape[0] - 1
+    for m in range(n):
+        target = r + m * step
+        while target > c and i < last:
+            i += 1
+            c += weights[i]
+        out[m] = i
+
+
+@numba.njit(cache=True)
+def _cluster_mean(particles, weights, radius, angle):  # pragma: no cover
+    """The weighted mean (circular in heading) of the particles within ``radius`` and ``angle`` of the
+    heaviest one (the first of equals): (x, y, theta), theta not wrapped."""
+    best = np.argmax(weights)
+    bx, by, bth = particles[best, 0], particles[best, 1], particles[best, 2]
+    two_pi = 2.0 * math.pi
+    sw = sx = sy = ss = sc = 0.0
+    for i in range(particles.shape[0]):
+        dth = (particles[i, 2] - bth + math.pi) % two_pi - math.pi
+        if math.hypot(particles[i, 0] - bx, particles[i, 1] - by) <= radius and abs(dth) <= angle:
+            w = weights[i]
+            sw += w
+            sx += w * particles[i, 0]
+            sy += w * particles[i, 1]
+            ss += w * math.sin(dth)
+            sc += w * math.cos(dth)
+    return sx / sw, sy / sw, bth + math.atan2(ss, sc)
+
+
+def cluster_mean(particles: np.ndarray, weights: np.ndarray, radius: float, angle: float) -> tuple[float, float, float]:
+    """The estimate AMCL reports, from its heaviest cluster: the weighted mean (circular in heading) of the
+    particles within ``radius`` (m) and ``angle`` (rad) of the heaviest one; theta wrapped."""
+    particles = np.ascontiguousarray(particles, dtype=np.float64)
+    weights = np.ascontiguousarray(weights, dtype=np.float64)
+    if particles.ndim != 2 or particles.shape[1] != 3 or weights.shape != (particles.shape[0],):
+        raise ValueError(f"need (n, 3) particles and n weights, got {particles.shape} and {weights.shape}")
+    if weights.size == 0 or not np.isfinite(weights).all() or (weights < 0).any() or not weights.max() > 0:
+        raise ValueError("weights must be finite, >= 0 and not all 0")
+    if not (np.isfinite(particles).all() and radius >= 0 and angle >= 0):
+        raise ValueError("particles must be finite and radius, angle >= 0")
+    x, y, th = _cluster_mean(particles, weights, float(radius), float(angle))
+    return x, y, wrap_angle(th)
+
+
+def low_variance_resample(weights: np.ndarray, u: float, n: int | None = None) -> np.ndarray:
+    """Indices drawn by low-variance resampling from normalised ``weights`` with one uniform ``u`` in [0, 1)."""
+    weights = np.ascontiguousarray(weights, dtype=np.float64)
+    if weights.ndim != 1 or weights.size == 0 or not np.isfinite(weights).all() or (weights < 0).any():
+        raise ValueError("weights must be a non-empty 1-D array of finite numbers >= 0")
+    if abs(weights.sum() - 1.0) > 1e-9:
+        raise ValueError(f"weights must sum to 1, got {weights.sum()!r}")
+    if not 0.0 <= u < 1.0:
+        raise ValueError(f"u must be in [0, 1), got {u!r}")
+    out = np.empty(weights.size if n is None else int(n), dtype=np.int64)
+    _low_variance(weights, float(u), out)
+    return out
+
+
+def _writeable_particles(particles) -> np.ndarray:
+    """``particles`` as the kernels take them (C-contiguous float64), a copy only when it is not already."""
+    p = np.ascontiguousarray(particles, dtype=np.float64)
+    return p if p.flags.writeable else p.copy()
+
+
+class ParticleFilter:
+    """Particles (n, 3) in the map frame and their normalised weights, on one sensor model.
+
+    ``sensor`` is a :class:`~discretizer.localisation.sensor_model.LikelihoodFieldModel`;
+    ``radius`` bounds where a robot can stand (random poses keep its disc clear
+    of the map); ``config`` an :class:`~discretizer.localisation.config.MCLConfig`;
+    ``seed`` an int or ``SeedSequence``, split into one stream per use (so a
+    recovery does not shift the motion noise's numbers).
+    """
+
+    def __init__(self, sensor, radius: float, config, seed=0):
+        self.sensor = sensor
+        self.config = config
+        ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+        s_motion, s_resample, s_recovery, s_prior = ss.spawn(4)
+        self._rng_motion = np.random.default_rng(s_motion)
+        self._rng_resample = np.random.default_rng(s_resample)
+        self._rng_recovery = np.random.default_rng(s_recovery)
+        self._rng_prior = np.random.default_rng(s_prior)
+        self._free = sensor.field.free_pixels(radius)
+        if len(self._free) == 0:
+            raise ValueError(f"the map has no free pose for a robot of radius {radius} m")
+        n = config.n_particles
+        self.particles = np.zeros((n, 3))
+        self.weights = np.full(n, 1.0 / n)
+        self._loglik = np.empty(n)
+        self.recoveries = 0
+        """Updates at which particles were injected because the likelihood collapsed (a kidnap takes a few)."""
+        self.updates = 0
+        """Sensor updates done."""
+        self.estimate = (0.0, 0.0, 0.0)
+        """The weighted cloud's pose at the last weighting (heaviest cluster's mean, heading wrapped)."""
+        self._w_slow = 0.0
+        self._w_fast = 0.0
+        self._global = False
+        self._updates_since_resample = 0
+        self._moved_since_resample = False
+
+    # ---------------------------------------------------------------- priors
+
+    def _random_free_poses(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        pix = self._free[rng.integers(len(self._free), size=n)]
+        res = self.sensor.field.resolution
+        jitter = rng.random((n, 2))
+        return np.column_stack(((pix[:, 1] + jitter[:, 0]) * res, (pix[:, 0] + jitter[:, 1]) * res,
+                                rng.uniform(-math.pi, math.pi, size=n)))
+
+    def reset(self, pose: tuple[float, float, float], sigma: tuple[float, float, float]) -> None:
+        """Particles drawn from a Gaussian of std ``sigma`` (sx, sy, stheta) around ``pose``."""
+        if len(pose) != 3 or len(sigma) != 3 or not all(math.isfinite(v) for v in (*pose, *sigma)):
+            raise ValueError("pose and sigma must be three finite numbers each")
+        if any(s < 0 for s in sigma):
+            raise ValueError("sigma must be >= 0")
+        n = self.config.n_particles
+        e = self._rng_prior.standard_normal((n, 3))
+        self.particles = np.column_stack((pose[0] + sigma[0] * e[:, 0], pose[1] + sigma[1] * e[:, 1],
+                                          np.mod(pose[2] + sigma[2] * e[:, 2] + math.pi, 2 * math.pi) - math.pi))
+        self._after_reset()
+
+    def reset_global(self) -> None:
+        """Particles uniform over the free configuration space (where the robot's disc fits), any heading.
+
+        The next update keeps the ``n_particles`` best of ``recovery_candidates``
+        such poses scored on its scan: a uniform prior of that many particles,
+        as AMCL's KLD sampling holds thousands while the robot is lost, without
+        carrying them through every update.
+        """
+        self.particles = self._random_free_poses(self.config.n_particles, self._rng_prior)
+        self._after_reset()
+        self._global = True
+
+    def _after_reset(self) -> None:
+        n = self.config.n_particles
+        self.weights = np.full(n, 1.0 / n)
+        self._remember_estimate()
+        self._w_slow = self._w_fast = 0.0
+        self._global = False
+        self._updates_since_resample = 0
+        self._moved_since_resample = False
+
+    # ---------------------------------------------------------------- motion and sensing
+
+    def move(self, inc: tuple[float, float, float]) -> None:
+        """The motion model: every particle moved by the odometry increment (rot1, trans, rot2) with its noise."""
+        c = self.config
+        self.particles = _writeable_particles(self.particles)
+        sample_motion(self.particles, inc, (c.alpha1, c.alpha2, c.alpha3, c.alpha4), self._rng_motion)
+        self._moved_since_resample = True
+
+    def observe(self, angles: np.ndarray, ranges: np.ndarray, range_max: float) -> None:
+        """One sensor update on the beams (at least one; from the sensor model's ``beams``): weigh, estimate,
+        track the likelihood's averages, resample when due, inject on a collapse."""
+        c = self.config
+        if self._global:
+            self._global = False
+            self._inject(c.n_particles, angles, ranges, range_max)
+        self.particles = _writeable_particles(self.particles)
+        self.weights, log_norm = self.sensor.weigh(self.particles, self.weights, angles, ranges, range_max,
+                                                   self._loglik)
+        self._remember_estimate()
+        # Average likelihood under the prior weights, per beam (a geometric mean), so the recovery's
+        # averages do not depend on how many beams echoed and cannot underflow.
+        per_beam = math.exp(log_norm / len(ranges))
+        self._w_slow = per_beam if self._w_slow == 0.0 else self._w_slow + c.alpha_slow * (per_beam - self._w_slow)
+        self._w_fast = per_beam if self._w_fast == 0.0 else self._w_fast + c.alpha_fast * (per_beam - self._w_fast)
+        self.updates += 1
+        self._updates_since_resample += 1
+        # At rest (no motion since the last resampling) the weights accumulate instead: resampling without
+        # motion noise would only thin out the cloud into copies.
+        if (self._updates_since_resample >= c.resample_interval and self._moved_since_resample) or (
+                self._collapsed() and len(ranges) >= c.recovery_min_beams):
+            # A collapse at rest is a kidnapped robot too: it must not wait for the next move to look.
+            self._resample(angles, ranges, range_max)
+
+    def bump(self, explained: np.ndarray) -> bool:
+        """Down-weight the particles whose map does not explain a pressed bumper (``explained`` False) by
+        ``bump_unexplained_weight``; returns whether any weight changed (then the estimate is taken again)."""
+        if explained.all():
+            return False
+        w = self.weights * np.where(explained, 1.0, self.config.bump_unexplained_weight)
+        self.weights = w / w.sum()
+        self._remember_estimate()
+        return True
+
+    # ---------------------------------------------------------------- resampling and recovery
+
+    def _collapsed(self) -> bool:
+        return self._w_slow > 0.0 and self._w_fast / self._w_slow < self.config.recovery_collapse
+
+    def _resample(self, angles, ranges, range_max: float) -> None:
+        c = self.config
+        n = c.n_particles
+        idx = np.empty(n, dtype=np.int64)
+        # The weights are normalised by construction: the kernel, without its wrapper's checks.
+        _low_variance(np.ascontiguousarray(self.weights, dtype=np.float64), float(self._rng_resample.random()), idx)
+        self.particles = self.particles[idx]
+        self.weights = np.full(n, 1.0 / n)
+        self._updates_since_resample = 0
+        self._moved_since_resample = False
+        ratio = 1.0 if self._w_slow <= 0.0 else self._w_fast / self._w_slow
+        p_inject = 1.0 - ratio if ratio < c.recovery_collapse else 0.0
+        if p_inject <= 0.0 or c.alpha_slow == c.alpha_fast == 0.0 or len(ranges) < c.recovery_min_beams:
+            return
+        k = int(self._rng_recovery.binomial(n, p_inject))
+        if k == 0:
+            return
+        self._inject(k, angles, ranges, range_max)
+        self.recoveries += 1
+        # The short-term average restarts at the next update: high if the injected particles found the
+        # robot (injection stops), low if not (it goes on). AMCL restarts both, which leaves a filter
+        # that converged on a wrong place after one injection with a low long-term average, never to retry.
+        self._w_fast = 0.0
+
+    def _inject(self, k: int, angles, ranges, range_max: float) -> None:
+        """Sensor resetting: replace k random particles by the best of many random free poses, scored on
+        this scan by the same sensor model."""
+        n = self.config.n_particles
+        m = max(self.config.recovery_candidates, k)
+        candidates = self._random_free_poses(m, self._rng_recovery)
+        score = self.sensor.score(candidates, angles, ranges, range_max)
+        best = np.argpartition(-score, k - 1)[:k]
+        slots = self._rng_recovery.choice(n, size=k, replace=False) if k < n else np.arange(n)
+        self.particles[slots] = candidates[best]
+        self.weights = np.full(n, 1.0 / n)
+
+    # ---------------------------------------------------------------- read-outs
+
+    def _remember_estimate(self) -> None:
+        """The pose the weighted cloud says now (before resampling or injection blur the weights)."""
+        c = self.config
+        x, y, th = _cluster_mean(self.particles, np.ascontiguousarray(self.weights, dtype=np.float64),
+                                 c.cluster_radius, c.cluster_angle)
+        self.estimate = (x, y, wrap_angle(th))
+
+    def spread(self) -> tuple[float, float]:
+        """(position std in m, heading std in rad) of the weighted particle cloud."""
+        w = self.weights
+        mx, my = w @ self.particles[:, 0], w @ self.particles[:, 1]
+        pos = math.sqrt(float(w @ ((self.particles[:, 0] - mx) ** 2 + (self.particles[:, 1] - my) ** 2)))
+        rbar = math.hypot(float(w @ np.sin(self.particles[:, 2])), float(w @ np.cos(self.particles[:, 2])))
+        heading = math.sqrt(-2.0 * math.log(max(rbar, 1e-300)))
+        return pos, heading
