@@ -1,0 +1,143 @@
+"""Pose estimates for the control loop: Monte Carlo localisation, dead reckoning, or the oracle.
+
+Each estimator is ticked once per driver tick with ``observe(resting)`` and
+then answers ``sense()`` (a :class:`discretizer.primitives.Sense`). The
+honest ones read only the driver (:class:`robotsim.interface.RobotDriver`),
+through the fused odometry (:class:`~discretizer.localisation.odometry.FusedOdometry`):
+
+- ``MCLEstimator``: the driver's scans and bumpers handed to a
+  :class:`~discretizer.localisation.localiser.MonteCarloLocaliser`, which
+  holds the update gate and the pose carry: while the robot moves a scan is
+  taken when the localiser's gate says so, and once each time the robot
+  comes to rest.
+- ``OdometryEstimator``: dead reckoning from the known start pose.
+
+``OracleEstimator`` reads the simulator's ground truth: the labelled upper
+bound, never a localiser.
+"""
+
+from __future__ import annotations
+
+from discretizer.localisation.odometry import FusedOdometry
+from discretizer.primitives import Sense
+from robotsim.noise import compose_pose as compose
+
+ESTIMATORS = ("mcl", "odometry")
+
+
+class _DriverEstimator:
+    """Shared tick bookkeeping: bumpers, fused odometry and the rest flag."""
+
+    def __init__(self, driver):
+        self.driver = driver
+        self.odom = FusedOdometry(driver)
+        self.bumped = False
+        self.bumpers = (False, False)
+        self.settled = True
+        self.last_scans: dict = {}
+        self.updates = 0
+
+    def _bumpers(self) -> None:
+        self.bumpers = self.driver.bumpers()
+        self.bumped = self.bumpers[0] or self.bumpers[1]
+
+    def sense(self) -> Sense:
+        return Sense(self.driver.time, self.pose(), self.bumped, self.settled)
+
+    def _take_scans(self) -> list:
+        scans = []
+        for r in self.driver.spec.rangers:
+            s = self.driver.scan(r.name)
+            if s is not None:
+                self.last_scans[r.name] = s
+                scans.append(s)
+        return scans
+
+
+class OdometryEstimator(_DriverEstimator):
+    """Dead reckoning: the known start pose carried forward by the wheel odometry."""
+
+    name = "odometry"
+
+    def __init__(self, driver, start_pose):
+        super().__init__(driver)
+        self.start = tuple(start_pose)
+
+    def observe(self, resting: bool) -> None:
+        self.odom.update()
+        self._bumpers()
+        if resting:
+            self._take_scans()  # the percept still projects the scans through the estimate
+
+    def pose(self) -> tuple[float, float, float]:
+        return compose(self.start, self.odom.pose)
+
+
+class MCLEstimator(_DriverEstimator):
+    """Monte Carlo localisation on the known map, gated on motion as AMCL is (the gate is the localiser's)."""
+
+    name = "mcl"
+
+    def __init__(self, driver, localiser):
+        super().__init__(driver)
+        self.loc = localiser
+        self.loc.begin(self.odom.pose)
+        self._rest_since = None
+        self._pose = None
+
+    def _update(self, scans) -> bool:
+        updated = False
+        for s in scans:
+            # The filter is told the fused odometry at the scan's stamp; the scan's own (encoder) odometry
+            # would mix frames.
+            updated |= bool(self.loc.update(s, self.odom.at(s.stamp)))
+        if updated:
+            self.updates += 1
+        return updated
+
+    def observe(self, resting: bool) -> None:
+        self.odom.update()
+        self._pose = None
+        self._bumpers()
+        odom = self.odom.pose
+        if self.bumped:
+            self.loc.bump(*self.bumpers, odom)
+        if resting:
+            if self._rest_since is None:
+                self._rest_since = self.driver.time
+                self.settled = False
+            if not self.settled:
+                fresh = [s for s in self._take_scans() if s.stamp >= self._rest_since - 1e-9]
+                if fresh:
+                    self._update(fresh)
+                    self.settled = True
+            return
+        self._rest_since = None
+        self.settled = True
+        if self.loc.wants_update(odom):
+            scans = self._take_scans()
+            if scans:
+                self._update(scans)
+
+    def pose(self) -> tuple[float, float, float]:
+        # Asked several times a tick (the primitive, the belief, the percept): computed once.
+        if self._pose is None:
+            self._pose = self.loc.pose(self.odom.pose)
+        return self._pose
+
+
+class OracleEstimator(_DriverEstimator):
+    """The labelled upper bound: the simulator's true pose. Not available on a real robot."""
+
+    name = "oracle"
+
+    def __init__(self, driver, truth):
+        super().__init__(driver)
+        self.truth = truth
+
+    def observe(self, resting: bool) -> None:
+        self._bumpers()
+
+    def pose(self) -> tuple[float, float, float]:
+        p = self.truth.pose()
+        return (p[0], p[1], p[2])
