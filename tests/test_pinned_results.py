@@ -72,3 +72,50 @@ def test_short_transfers(room, agent, sensing, pinned):
     for key in ("train_score", "grid", "physics", "floor", "time_s", "bounce"):
         assert got[key] == pytest.approx(pinned[key], rel=EXACT), key
     assert r["primitive_success_rate"] == 1.0
+
+
+# Pinned on commit 33e11eb (before the changing worlds of issue 19), by running these calls there:
+# with every new option off, Table II and the static ablation must not move by a bit.
+TABLE2_QUICK = {
+    (0, "RL"): (0.9443771043771044, 0.49479166666666674), (0, "GRN"): (0.973939393939394, 0.49891666666666673),
+    (30, "RL"): (0.499903381642512, 0.5080416666666666), (30, "GRN"): (0.7237681159420291, 0.5292916666666666),
+}
+TABLE2_QUICK_HELD_OUT = {
+    (0, "RL"): (0.9265993265993266, 0.49091666666666667), (0, "GRN"): (0.9655218855218856, 0.4972916666666667),
+    (30, "RL"): (0.4764251207729469, 0.5014166666666667), (30, "GRN"): (0.7323671497584541, 0.5240416666666667),
+}
+
+
+def _digest(value) -> str:
+    import hashlib
+
+    return hashlib.sha256(json.dumps(value, sort_keys=True).encode()).hexdigest()
+
+
+def test_table2_quick(tmp_path, capsys):
+    from neuromod.cli import main
+
+    assert main(["table2", "--out", str(tmp_path), "--quick", "--workers", "1", "--quiet"]) == 0
+    capsys.readouterr()
+    data = json.loads((tmp_path / "table2.json").read_text())
+    assert {(r["obstacles"], r["type"]): (r["train_mean"], r["test_mean"]) for r in data["rows"]} == TABLE2_QUICK
+    assert {(r["obstacles"], r["type"]): (r["train_mean"], r["test_mean"])
+            for r in data["held_out"]["rows"]} == TABLE2_QUICK_HELD_OUT
+    assert _digest(data["per_seed"]) == "ff9bf95a610f9b03c66250836d786f7cc335567b70804022aed116e1935f17db"
+    assert _digest(data["held_out"]["per_seed"]) == "4ee6b7483256e6e3989822b773eb37fa5f3dcd40ac7e4806a5c8f51990eccab0"
+
+
+def test_static_ablation_on_a_tiny_budget(tmp_path):
+    from neuromod.ablation import Setting, load_genomes, run_ablation
+    from neuromod.parallel import InlineExecutor
+
+    genomes = load_genomes(["assets/genomes/best_obstacles30.json"])
+    res = run_ablation(genomes, [Setting(World(30)), Setting(World(15, wrap=False))],
+                       TrainConfig(episodes=10, steps=100), [5000, 5001, 5002], [6000], tmp_path,
+                       InlineExecutor(), seed=0, n_boot=200, progress=False)
+    by = {(r["setting"], r["seed"], r["agent"]): (r["train_score"], r["test_score"]) for r in res["rows"]}
+    assert by[("obstacles30_torus", 5000, "dynamic")] == (0.40869565217391307, 0.49654166666666666)
+    assert by[("obstacles30_torus", 5000, "frozen_mean")] == (0.19420289855072465, 0.48791666666666667)
+    assert by[("obstacles15_walled", 5002, "shuffled")] == (0.3273809523809524, 0.4950416666666667)
+    assert by[("obstacles15_walled", 5001, "extended_grid_best")] == (0.3619047619047619, 0.49241666666666667)
+    assert _digest(res["rows"]) == "a9f176520531faf7db96a7be39402614ea2ce70f6013b03dd8914736ba40ee84"
