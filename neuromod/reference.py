@@ -3,7 +3,9 @@
 It takes the same pre-drawn random numbers as ``neuromod.sarsa._train``,
 plays the grid with plain lists, and steps ``neuromod.agent.SarsaAgent``
 (traces in a dict over every pair visited this episode; nothing is ever
-pruned). It must produce the identical Q-table. Modulation by a GRN goes
+pruned). It must produce the identical Q-table, in a changing room too
+(each episode's obstacles, regrowth events, movers overlaid on a copy of the
+cells as ``neuromod.env_dynamic`` does). Modulation by a GRN goes
 through ``grn_step(inputs) -> (alpha, gamma, lam)``, a plain callable;
 ``SequenceParams`` and ``TableParams`` are such callables for the kernel's
 per-step and per-input-state modes.
@@ -12,6 +14,8 @@ per-step and per-input-state modes.
 from __future__ import annotations
 
 from collections.abc import Callable
+
+import numpy as np
 
 from basekit.cells import CLEAN, DIRTY, MOVES, OBSTRUCTED
 from neuromod.agent import FixedParams, SarsaAgent
@@ -68,34 +72,68 @@ def encode(cells, r, c, wrap):
     return sum(v * 3**i for i, v in enumerate(view))
 
 
+def _seen(cells, held, r, c):
+    """The cells as the robot at (r, c) senses them: every cell a mover holds obstructed, its own excepted."""
+    seen = [row[:] for row in cells]
+    for hr, hc in held:
+        if (hr, hc) != (r, c):
+            seen[hr][hc] = OBSTRUCTED
+    return seen
+
+
 def train_reference(obstacles, wrap, dirt, starts, rand, epsilon, Q, params,
-                    grn_step: Callable | None = None, params_log=None) -> list[int]:
-    """Same contract as the kernel; Q (a numpy array) is updated in place. Returns cleaned per episode."""
-    n = len(obstacles)
+                    grn_step: Callable | None = None, params_log=None, regrowth=None, movers=None,
+                    regrown: list | None = None) -> list[int]:
+    """Same contract as the kernel; Q (a numpy array) is updated in place. Returns cleaned per episode.
+
+    ``obstacles`` is the map's (10, 10) or each episode's (E, 10, 10);
+    ``regrowth`` (ev_t, ev_cell, n_events) and ``movers`` (E, T + 1, M) as
+    ``neuromod.changes`` draws them; ``regrown`` collects the cells that came
+    back per episode.
+    """
+    obstacles = np.asarray(obstacles, dtype=bool)
+    per_episode = obstacles.ndim == 3
+    n = obstacles.shape[-1]
     source = grn_step if grn_step is not None else FixedParams(*params)
     agent = SarsaAgent(Q, epsilon, source)
     cleaned_per_episode = []
     for ep in range(len(dirt)):
-        cells = [[OBSTRUCTED if obstacles[r][c] else (DIRTY if dirt[ep][r][c] else CLEAN)
+        layout = (obstacles[ep] if per_episode else obstacles).tolist()
+        cells = [[OBSTRUCTED if layout[r][c] else (DIRTY if dirt[ep][r][c] else CLEAN)
                   for c in range(n)] for r in range(n)]
+        events = {}
+        if regrowth is not None:
+            ev_t, ev_cell, n_events = regrowth
+            for k in range(int(n_events[ep])):
+                events.setdefault(int(ev_t[ep][k]), []).append(divmod(int(ev_cell[ep][k]), n))
+
+        def held(t, ep=ep):
+            return [divmod(int(m), n) for m in movers[ep][t] if m >= 0] if movers is not None else []
+
         r, c = int(starts[ep][0]), int(starts[ep][1])
         cells[r][c] = CLEAN
-        a = agent.begin(encode(cells, r, c, wrap), rand[ep][0])
-        cleaned = 0
+        a = agent.begin(encode(_seen(cells, held(0), r, c), r, c, wrap), rand[ep][0])
+        cleaned = came_back = 0
         for t in range(len(rand[ep]) - 1):
             nr, nc = r + MOVES[a][0], c + MOVES[a][1]
             if wrap:
                 nr, nc = nr % n, nc % n
             reward = 0.0
-            if cell(cells, nr, nc, wrap) != OBSTRUCTED:
+            if cell(_seen(cells, held(t), r, c), nr, nc, wrap) != OBSTRUCTED:
                 r, c = nr, nc
                 if cells[r][c] == DIRTY:
                     cells[r][c] = CLEAN
                     reward = 1.0
                     cleaned += 1
-            a = agent.step(reward, encode(cells, r, c, wrap), rand[ep][t + 1])
+            for er, ec in events.get(t, []):
+                if cells[er][ec] == CLEAN:
+                    cells[er][ec] = DIRTY
+                    came_back += 1
+            a = agent.step(reward, encode(_seen(cells, held(t + 1), r, c), r, c, wrap), rand[ep][t + 1])
             if params_log is not None:
                 params_log[ep][t] = agent.values
         cleaned_per_episode.append(cleaned)
+        if regrown is not None:
+            regrown.append(came_back)
     Q[:] = agent.Q
     return cleaned_per_episode

@@ -16,6 +16,12 @@ every action; a given per-step sequence (the ablations' shuffled GRN trace);
 or a table indexed by the GRN's input state (reward, dirty and obstructed
 counts of the 8 view cells), which keeps the dependence on perception and
 drops the network's own dynamics.
+
+The room may change (``neuromod.changes`` draws how): the obstacles of each
+episode, dirt that comes back during an episode (pre-drawn events: at step t
+a clean cell becomes dirty again), and movers that hold a cell at every step
+(seen as obstructed, and blocking the move into their cell). With none of
+these the kernel is the paper's static grid, bit for bit.
 """
 
 from __future__ import annotations
@@ -24,7 +30,7 @@ import numpy as np
 from numba import njit
 
 from basekit.cells import CLEAN, DIRTY, OBSTRUCTED
-from neuromod.grid import MOVES, N_ACTIONS, VIEW_LEN, cell_at, encode_view, read_view
+from neuromod.grid import MOVES, N_ACTIONS, VIEW_LEN, VIEW_OFFSETS, cell_at, encode_view, read_view
 from neuromod.grn import N_INPUTS, N_MODULATED, _grn_outputs, _grn_steps
 
 MODE_FIXED, MODE_GRN, MODE_SEQUENCE, MODE_TABLE = 0, 1, 2, 3
@@ -94,12 +100,85 @@ def _input_state(view, reward):
 
 
 @njit(cache=True)
+def _regrow(cells, ev_t, ev_cell, n_events, k, t, counted):
+    """Apply the regrowth events of step t from index k; returns (next index, counted cells regrown)."""
+    n_cols = cells.shape[1]
+    regrown = 0
+    while k < n_events and ev_t[k] == t:
+        r = ev_cell[k] // n_cols
+        c = ev_cell[k] % n_cols
+        if cells[r, c] == CLEAN:
+            cells[r, c] = DIRTY
+            if counted[r, c]:
+                regrown += 1
+        k += 1
+    return k, regrown
+
+
+@njit(cache=True)
+def _held(movers_now, r, c, n_cols):
+    """Whether a mover holds cell (r, c) now (movers_now: flat cells, -1 off the grid)."""
+    flat = r * n_cols + c
+    for m in range(movers_now.shape[0]):
+        if movers_now[m] == flat:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _see_movers(view, row, col, wrap, movers_now, n_rows, n_cols):
+    """Mark the view cells a mover holds as obstructed (what the robot's sensors report)."""
+    for i in range(VIEW_LEN):
+        if view[i] == OBSTRUCTED:
+            continue
+        r = row + VIEW_OFFSETS[i, 0]
+        c = col + VIEW_OFFSETS[i, 1]
+        if wrap:
+            r %= n_rows
+            c %= n_cols
+        if _held(movers_now, r, c, n_cols):
+            view[i] = OBSTRUCTED
+
+
+@njit(cache=True, inline="always")
+def _update(Qf, trace_pos, act_idx, act_e, n_active, k, td, alpha, decay, trace_floor):
+    """e(k) += 1, then Q += alpha td e and e *= decay over the active traces; returns the new count."""
+    p = trace_pos[k]
+    if p < 0:
+        p = n_active
+        act_idx[p] = k
+        act_e[p] = 0.0
+        trace_pos[k] = p
+        n_active += 1
+    act_e[p] += 1.0
+    step = alpha * td
+    i = 0
+    while i < n_active:
+        j = act_idx[i]
+        Qf[j] += step * act_e[i]
+        e = act_e[i] * decay
+        if e < trace_floor:
+            # Swap-remove: the order of independent entries does not matter.
+            n_active -= 1
+            trace_pos[j] = -1
+            if i < n_active:
+                act_idx[i] = act_idx[n_active]
+                act_e[i] = act_e[n_active]
+                trace_pos[act_idx[i]] = i
+            continue
+        act_e[i] = e
+        i += 1
+    return n_active
+
+
+@njit(cache=True)
 def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc, delta, n_inputs,
-           grn_steps, param_seq, param_table, trace_floor, cleaned, params_log, inputs_log, log_params):
+           grn_steps, param_seq, param_table, trace_floor, cleaned, params_log, inputs_log, log_params,
+           ev_t, ev_cell, n_events, counted, regrown, movers):
     """Run len(dirt) episodes of len(rand[0]) - 1 steps each, updating Q in place.
 
-    obstacles (10, 10) bool; dirt (E, 10, 10) bool, the dirt at each episode
-    start; starts (E, 2) start cells; rand (E, T + 1, 2) uniforms, row t for
+    obstacles (E, 10, 10) bool, each episode's; dirt (E, 10, 10) bool, the
+    dirt at each episode start; starts (E, 2) start cells; rand (E, T + 1, 2) uniforms, row t for
     the choice of the t-th action. The update of step t uses alpha, gamma,
     lambda from ``mode``: MODE_FIXED fixed (3,); MODE_GRN the GRN W, conc,
     delta (conc advanced in place, so it carries across episodes), stepped on
@@ -108,9 +187,17 @@ def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc
     trace_floor > 0 drops traces below it (0: exact). Writes cleaned (E,)
     and, when log_params, params_log (E, T, N_MODULATED) and inputs_log (E, T), the
     input state each step's parameters were set from.
+    The changing room: regrowth events ev_t, ev_cell (E, K) (step and flat
+    cell, sorted by step; n_events (E,) of them valid) turn a clean cell dirty
+    after the move of step t, counting into regrown (E,) where counted (E, 10,
+    10) says the cell is in the score's denominator; movers (E, T + 1, M) the
+    flat cell each mover holds at step t (-1: none), obstructed in the view
+    and for the move of step t (the robot's own cell is never held).
     """
     use_grn = mode == MODE_GRN
-    n_rows, n_cols = obstacles.shape
+    has_movers = movers.shape[2] > 0
+    n_rows = obstacles.shape[1]
+    n_cols = obstacles.shape[2]
     n_episodes = rand.shape[0]
     n_steps = rand.shape[1] - 1
     Qf = Q.reshape(-1)
@@ -126,7 +213,7 @@ def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc
     for ep in range(n_episodes):
         for r in range(n_rows):
             for c in range(n_cols):
-                if obstacles[r, c]:
+                if obstacles[ep, r, c]:
                     cells[r, c] = OBSTRUCTED
                 elif dirt[ep, r, c]:
                     cells[r, c] = DIRTY
@@ -136,6 +223,8 @@ def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc
         col = starts[ep, 1]
         cells[row, col] = CLEAN
         read_view(cells, row, col, wrap, view)
+        if has_movers:
+            _see_movers(view, row, col, wrap, movers[ep, 0], n_rows, n_cols)
         s = encode_view(view)
         if use_grn:
             inputs[0] = 0.0
@@ -144,6 +233,8 @@ def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc
         a = _choose(Qf, s, rand[ep, 0, 0], rand[ep, 0, 1], epsilon)
         n_active = 0
         n_cleaned = 0
+        k_event = 0
+        n_regrown = 0
         for t in range(n_steps):
             nr = row + MOVES[a, 0]
             nc = col + MOVES[a, 1]
@@ -151,14 +242,20 @@ def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc
                 nr %= n_rows
                 nc %= n_cols
             reward = 0.0
-            if cell_at(cells, nr, nc, wrap) != OBSTRUCTED:
+            if cell_at(cells, nr, nc, wrap) != OBSTRUCTED and not (
+                    has_movers and _held(movers[ep, t], nr, nc, n_cols)):
                 row = nr
                 col = nc
                 if cells[row, col] == DIRTY:
                     cells[row, col] = CLEAN
                     reward = 1.0
                     n_cleaned += 1
+            if n_events[ep] > 0:
+                k_event, back = _regrow(cells, ev_t[ep], ev_cell[ep], n_events[ep], k_event, t, counted[ep])
+                n_regrown += back
             read_view(cells, row, col, wrap, view)
+            if has_movers:
+                _see_movers(view, row, col, wrap, movers[ep, t + 1], n_rows, n_cols)
             s2 = encode_view(view)
             if use_grn:
                 inputs[0] = reward
@@ -182,33 +279,10 @@ def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc
                 inputs_log[ep, t] = _input_state(view, reward)
             k = s * N_ACTIONS + a
             td = reward + gamma * Qf[s2 * N_ACTIONS + a2] - Qf[k]
-            p = trace_pos[k]
-            if p < 0:
-                p = n_active
-                act_idx[p] = k
-                act_e[p] = 0.0
-                trace_pos[k] = p
-                n_active += 1
-            act_e[p] += 1.0
-            step = alpha * td
-            i = 0
-            while i < n_active:
-                j = act_idx[i]
-                Qf[j] += step * act_e[i]
-                e = act_e[i] * decay
-                if e < trace_floor:
-                    # Swap-remove: the order of independent entries does not matter.
-                    n_active -= 1
-                    trace_pos[j] = -1
-                    if i < n_active:
-                        act_idx[i] = act_idx[n_active]
-                        act_e[i] = act_e[n_active]
-                        trace_pos[act_idx[i]] = i
-                    continue
-                act_e[i] = e
-                i += 1
+            n_active = _update(Qf, trace_pos, act_idx, act_e, n_active, k, td, alpha, decay, trace_floor)
             s = s2
             a = a2
         for i in range(n_active):
             trace_pos[act_idx[i]] = -1
         cleaned[ep] = n_cleaned
+        regrown[ep] = n_regrown

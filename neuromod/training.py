@@ -3,7 +3,9 @@
 Each training run draws everything random from one ``SeedSequence(seed)``:
 the dirt at each episode start, the start cells and the two uniforms per
 action (exploration and tie-breaking). The kernel and the reference are fed
-the same draws, so they can be compared exactly.
+the same draws, so they can be compared exactly. A changing room
+(``TrainConfig.regrowth``, ``movers``, ``displace``, ``change_every``) is
+drawn by ``neuromod.changes`` from child streams of the same seed.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from basekit.argtypes import non_negative, number, positive, unit_float
 from basekit.cells import GRID_SIZE
 from basekit.errors import InputError
 from basekit.flags import config_flag
+from neuromod import changes
 from neuromod.grid import N_ACTIONS, N_STATES
 from neuromod.grn import N_MODULATED, STEPS_PER_ACTION
 from neuromod.maps import GridMap, reachable
@@ -29,6 +32,8 @@ SCENARIO_SETS = ("shared", "matched")
 MAX_EPISODES = 100_000  # training episodes per run (the paper: 50)
 MAX_STEPS = 100_000  # steps per episode (the paper: 200)
 MAX_TRAIN_STEPS = 10_000_000  # episodes x steps: the up-front random draws take 16 bytes a step (160 MB)
+MAX_REGROWTH_EVENTS = MAX_TRAIN_STEPS  # expected regrowth events per run: 16 bytes each, drawn up front
+MAX_MOVERS = 10  # wandering obstacles in a 10 x 10 room
 
 
 @dataclass(frozen=True)
@@ -57,6 +62,24 @@ class TrainConfig:
     scenarios: str = field(default="shared", metadata=config_flag(
         "generalisation set: the one 'shared' by all agents, or 'matched' to the map's obstacles",
         choices=SCENARIO_SETS))
+    # The changing room (neuromod.changes). Off by default: the paper's room stands still.
+    regrowth: float = field(default=0.0, metadata=config_flag(
+        "per-step probability that a clean cell becomes dirty again during an episode; 0 (the paper's "
+        "room, dirt only comes back between episodes); the authors' multi-robot code uses 1.089e-4 with "
+        "10,000-step episodes, 5.4e-3 is that per 200-step episode", unit_float))
+    movers: int = field(default=0, metadata=config_flag(
+        "obstacles that wander the room during each episode, one cell each, seen as obstructed",
+        non_negative(int, MAX_MOVERS, "movers in a 10 x 10 room")))
+    mover_speed: float = field(default=0.5, metadata=config_flag(
+        "cells per step of each mover (at most 1: a mover never jumps a cell)",
+        number(float, low=0.0, low_open=True, high=1.0)))
+    displace: int = field(default=0, metadata=config_flag(
+        "obstacle cells moved one cell in every arrangement of the room: a new arrangement each episode "
+        "(or every --change-every episodes)", non_negative(int, GRID_SIZE * GRID_SIZE, "cells")))
+    change_every: int | None = field(default=None, metadata=config_flag(
+        "the room changes every K episodes: a new displaced arrangement with --displace, otherwise a new "
+        "random map with as many obstacle cells (not set: the room stands still)",
+        positive(int, MAX_EPISODES, "episodes")))
 
     def validate(self, source: str = "config") -> TrainConfig:
         if not (isinstance(self.episodes, int) and self.episodes > 0):
@@ -85,45 +108,130 @@ class TrainConfig:
             raise InputError(f"must be shared or matched, got {self.scenarios!r}", source, "scenarios")
         if not (0.0 <= self.trace_floor < float("inf")):
             raise InputError(f"must be finite and >= 0, got {self.trace_floor!r}", source, "trace_floor")
+        self._validate_changes(source)
         return self
 
+    def _validate_changes(self, source: str) -> None:
+        if not (isinstance(self.regrowth, (int, float)) and 0.0 <= self.regrowth <= 1.0):
+            raise InputError(f"must be in [0, 1], got {self.regrowth!r}", source, "regrowth")
+        expected = self.episodes * self.steps * GRID_SIZE * GRID_SIZE * self.regrowth
+        if expected > MAX_REGROWTH_EVENTS:
+            raise InputError(f"episodes x steps x {GRID_SIZE * GRID_SIZE} cells x regrowth = {expected:.0f} "
+                             f"expected regrowth events, above the limit of {MAX_REGROWTH_EVENTS} per run "
+                             "(docs/LIMITS.md)", source, "regrowth")
+        for name, low, high in (("movers", 0, MAX_MOVERS), ("displace", 0, GRID_SIZE * GRID_SIZE)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+                raise InputError(f"must be an integer in [{low}, {high}], got {value!r}", source, name)
+        if not (isinstance(self.mover_speed, (int, float)) and 0.0 < self.mover_speed <= 1.0):
+            raise InputError(f"must be in (0, 1] cells per step, got {self.mover_speed!r}", source, "mover_speed")
+        k = self.change_every
+        if k is not None:
+            if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+                raise InputError(f"must be a positive number of episodes, got {k!r}", source, "change_every")
+            if k >= self.episodes:
+                raise InputError(f"must be below the run's {self.episodes} episodes, or the room never "
+                                 f"changes, got {k}", source, "change_every")
+        if self.start == "fixed" and (self.displace or k is not None):
+            raise InputError("a fixed start cell needs a room that stands still (no --displace or "
+                             "--change-every)", source, "start")
+
+    @property
+    def changes_room(self) -> bool:
+        """Whether the obstacles differ between episodes (displaced furniture, a changing map)."""
+        return self.displace > 0 or self.change_every is not None
+
     def to_dict(self) -> dict:
-        return asdict(self)
+        """The fields; those of the changing room only when set, so a static run's record is the paper's."""
+        d = asdict(self)
+        for name in CHANGE_FIELDS:
+            if d[name] == getattr(TrainConfig, name):
+                del d[name]
+        return d
+
+
+CHANGE_FIELDS = ("regrowth", "movers", "mover_speed", "displace", "change_every")
 
 
 @dataclass
 class Episodes:
-    """Everything random about one training run, drawn up front."""
+    """Everything random about one training run, drawn up front (the changing room's parts None when off)."""
 
     dirt: np.ndarray  # (E, 10, 10) bool: dirt at each episode start (start cell excluded)
     starts: np.ndarray  # (E, 2) int64
     rand: np.ndarray  # (E, T + 1, 2) float64 uniforms
-    present: np.ndarray  # (E,) dirt counted in the denominator of "fraction cleaned"
+    present: np.ndarray  # (E,) dirt counted in the denominator of "fraction cleaned", at the start
+    obstacles: np.ndarray | None = None  # (E, 10, 10) bool: each episode's obstacles (None: the map's)
+    regrowth: tuple | None = None  # (ev_t, ev_cell, n_events): changes.regrowth_events
+    counted: np.ndarray | None = None  # (E, 10, 10) bool: cells whose regrown dirt enters the denominator
+    movers: np.ndarray | None = None  # (E, T + 1, M) flat cell of each mover (changes.mover_tracks)
+
+    def episode_obstacles(self, grid_map: GridMap) -> np.ndarray:
+        """(E, 10, 10) obstacles, the map's in every episode unless the room changes."""
+        if self.obstacles is not None:
+            return self.obstacles
+        return np.ascontiguousarray(np.broadcast_to(grid_map.obstacles, (len(self.dirt),) + grid_map.obstacles.shape))
 
 
 def draw_episodes(grid_map: GridMap, cfg: TrainConfig, seed: int) -> Episodes:
     rng = np.random.default_rng(np.random.SeedSequence(seed))
     free = np.argwhere(~grid_map.obstacles)
     fixed_start = free[rng.integers(len(free))]
-    dirt = (rng.random((cfg.episodes, GRID_SIZE, GRID_SIZE)) < cfg.dirt_density) & ~grid_map.obstacles
+    obstacles = None
+    if cfg.changes_room:
+        obstacles = changes.arrangements(grid_map.obstacles, grid_map.wrap, cfg.episodes, cfg.displace,
+                                         cfg.change_every, seed)
+    dirt = (rng.random((cfg.episodes, GRID_SIZE, GRID_SIZE)) < cfg.dirt_density) & ~(
+        grid_map.obstacles if obstacles is None else obstacles)
     if cfg.start == "random":
-        starts = free[rng.integers(len(free), size=cfg.episodes)]
+        picks = rng.integers(len(free), size=cfg.episodes)
+        if obstacles is None:
+            starts = free[picks]
+        else:  # every arrangement has as many free cells as the map
+            starts = np.array([np.argwhere(~obstacles[ep])[i] for ep, i in enumerate(picks)])
     else:
         starts = np.repeat(fixed_start[None, :], cfg.episodes, axis=0)
     starts = np.ascontiguousarray(starts, dtype=np.int64)
     dirt[np.arange(cfg.episodes), starts[:, 0], starts[:, 1]] = False
     rand = rng.random((cfg.episodes, cfg.steps + 1, 2))
+    eps = Episodes(dirt=dirt, starts=starts, rand=rand, present=np.zeros(cfg.episodes, dtype=np.int64),
+                   obstacles=obstacles)
+    counted = _counted_cells(grid_map, cfg, eps)
+    eps.present = (dirt & counted).sum(axis=(1, 2)).astype(np.int64)
+    if cfg.regrowth > 0:
+        eps.regrowth = changes.regrowth_events(cfg.regrowth, cfg.episodes, cfg.steps, GRID_SIZE * GRID_SIZE, seed)
+        eps.counted = counted
+    if cfg.movers > 0:
+        eps.movers = changes.mover_tracks(cfg.movers, cfg.mover_speed, cfg.episodes, cfg.steps,
+                                          grid_map.obstacles.shape, seed)
+    return eps
+
+
+def _counted_cells(grid_map: GridMap, cfg: TrainConfig, eps: Episodes) -> np.ndarray:
+    """(E, 10, 10): the cells whose dirt enters the denominator: all, or those reachable from a start."""
+    shape = (cfg.episodes, GRID_SIZE, GRID_SIZE)
     if cfg.denominator == "all":
-        present = dirt.sum(axis=(1, 2))
-    else:
-        cache: dict[tuple[int, int], np.ndarray] = {}
-        present = np.empty(cfg.episodes, dtype=np.int64)
-        for ep, (r, c) in enumerate(starts):
-            key = (int(r), int(c))
+        return np.ones(shape, dtype=bool)
+    obstacles = eps.episode_obstacles(grid_map)
+    starts = eps.starts[:, None, :]
+    cache: dict[tuple, np.ndarray] = {}
+    counted = np.zeros(shape, dtype=bool)
+    for ep in range(cfg.episodes):
+        layout = obstacles[ep] if eps.obstacles is not None else grid_map.obstacles
+        for r, c in starts[ep]:
+            key = (ep if eps.obstacles is not None else -1, int(r), int(c))
             if key not in cache:
-                cache[key] = reachable(grid_map.obstacles, grid_map.wrap, key)
-            present[ep] = int((dirt[ep] & cache[key]).sum())
-    return Episodes(dirt=dirt, starts=starts, rand=rand, present=present.astype(np.int64))
+                cache[key] = reachable(layout, grid_map.wrap, key[1:])
+            counted[ep] |= cache[key]
+    return counted
+
+
+def NO_REGROWTH(episodes: int):
+    """The kernel's regrowth arguments of a room whose dirt does not come back."""
+    return np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1), dtype=np.int64), np.zeros(episodes, dtype=np.int64)
+
+
+NO_COUNTED = np.zeros((1, 1, 1), dtype=bool)
 
 
 @dataclass
@@ -213,9 +321,14 @@ def train_agent(grid_map: GridMap, cfg: TrainConfig, seed: int, params=(0.5, 0.5
     else:
         W, conc = modulation.W, modulation.conc.copy()
         delta, n_inputs, grn_steps = modulation.delta, modulation.n_inputs, modulation.steps_per_action
-    _train(grid_map.obstacles, grid_map.wrap, eps.dirt, eps.starts, eps.rand, float(cfg.epsilon), Q,
-           mode, fixed, W, conc, float(delta), int(n_inputs), int(grn_steps), seq, table,
-           float(cfg.trace_floor), cleaned, log, inputs_log, record_params)
-    return TrainResult(Q=Q, cleaned=cleaned, present=eps.present,
+    ev_t, ev_cell, n_events = eps.regrowth if eps.regrowth is not None else NO_REGROWTH(cfg.episodes)
+    counted = eps.counted if eps.counted is not None else NO_COUNTED
+    movers = eps.movers if eps.movers is not None else np.zeros((cfg.episodes, cfg.steps + 1, 0), dtype=np.int64)
+    regrown = np.zeros(cfg.episodes, dtype=np.int64)
+    _train(eps.episode_obstacles(grid_map), grid_map.wrap, eps.dirt, eps.starts, eps.rand, float(cfg.epsilon),
+           Q, mode, fixed, W, conc, float(delta), int(n_inputs), int(grn_steps), seq, table,
+           float(cfg.trace_floor), cleaned, log, inputs_log, record_params, ev_t, ev_cell, n_events, counted,
+           regrown, movers)
+    return TrainResult(Q=Q, cleaned=cleaned, present=eps.present + regrown,
                        params_log=log if record_params else None,
                        inputs_log=inputs_log if record_params else None)
