@@ -125,8 +125,7 @@ def localise_open_loop(driver, room, estimator: str = "mcl", seed: int = 0, star
     global_start = isinstance(start, str) and start == "global"
     if estimator == "mcl":
         from discretizer.env_physics import START_SIGMA
-        from discretizer.likelihood import LikelihoodField
-        from discretizer.mcl import MCLConfig, MonteCarloLocaliser
+        from discretizer.localisation import LikelihoodField, MCLConfig, MonteCarloLocaliser
 
         loc = MonteCarloLocaliser(LikelihoodField.from_room(room), driver.spec, MCLConfig(), seed=seed,
                                   initial_pose=None if global_start else tuple(start), initial_sigma=START_SIGMA)
