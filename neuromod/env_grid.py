@@ -7,7 +7,8 @@ import numpy as np
 from gymnasium import spaces
 
 from basekit.cells import CLEAN, DIRTY, GRID_SIZE, OBSTRUCTED
-from neuromod.grid import MOVES, N_ACTIONS, N_STATES, cell_at, state_index
+from neuromod import nearest_dirt
+from neuromod.grid import MOVES, N_ACTIONS, cell_at, state_index
 from neuromod.maps import GridMap, as_grid_map
 
 COLOURS = {CLEAN: (235, 235, 235), DIRTY: (150, 110, 60), OBSTRUCTED: (40, 40, 40)}
@@ -44,7 +45,10 @@ class GridCoverageEnv(gym.Env):
     obstacle (or, in a walled room, a wall) leaves the robot in place.
 
     Observation: ``Discrete(6561)``, the paper's state index of the 8 cells
-    at distance 1 and 2 along the von Neumann cross (``neuromod.grid``).
+    at distance 1 and 2 along the von Neumann cross (``neuromod.grid``);
+    with ``state="nearest-dirt"`` (beyond the paper) ``Discrete(32805)``,
+    that index plus 6561 times the direction of the nearest dirty cell
+    outside the view (``neuromod.nearest_dirt``).
     ``info`` holds the raw ``cells`` (10x10, 0 clean / 1 dirty / 2 obstructed),
     ``position`` (row, col), ``cleaned``, ``present`` and ``coverage``
     (fraction of the episode's dirt cleaned).
@@ -56,22 +60,26 @@ class GridCoverageEnv(gym.Env):
 
     Arguments: ``grid_map`` (a GridMap or a map YAML path; default the
     empty walled room), ``dirt_density`` (probability that a free cell starts
-    dirty), ``max_steps``, ``render_mode`` ("rgb_array").
+    dirty), ``max_steps``, ``render_mode`` ("rgb_array"), ``state``
+    ("paper" or "nearest-dirt").
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 8}
 
     def __init__(self, grid_map: GridMap | str | None = None, dirt_density: float = 1.0,
-                 max_steps: int = 200, render_mode: str | None = None, cell_pixels: int = 32):
+                 max_steps: int = 200, render_mode: str | None = None, cell_pixels: int = 32,
+                 state: str = nearest_dirt.PAPER):
         grid_map = as_grid_map(grid_map)
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.state_kind = state
+        n_states = nearest_dirt.n_states(state)
         self.grid_map = grid_map
         self.dirt_density = float(dirt_density)
         self.max_steps = int(max_steps)
         self.render_mode = render_mode
         self.cell_pixels = int(cell_pixels)
-        self.observation_space = spaces.Discrete(N_STATES)
+        self.observation_space = spaces.Discrete(n_states)
         self.action_space = spaces.Discrete(N_ACTIONS)
         self._free = np.argwhere(~grid_map.obstacles)
 
@@ -85,7 +93,10 @@ class GridCoverageEnv(gym.Env):
         return self.cells
 
     def _obs(self) -> int:
-        return state_index(self._seen(), int(self.position[0]), int(self.position[1]), self.grid_map.wrap)
+        r, c = int(self.position[0]), int(self.position[1])
+        if self.state_kind == nearest_dirt.NEAREST_DIRT:
+            return nearest_dirt.state_index(self._seen(), r, c, self.grid_map.wrap)
+        return state_index(self._seen(), r, c, self.grid_map.wrap)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

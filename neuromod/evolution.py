@@ -133,7 +133,7 @@ def mutate(genome: Genome, rng: np.random.Generator, params: StrategyParams) -> 
         if op == 1:
             if genome.n_regulatory <= params.min_regulatory:
                 continue
-            victim = N_INPUTS + N_OUTPUTS + int(rng.integers(genome.n_regulatory))
+            victim = N_INPUTS + genome.n_outputs + int(rng.integers(genome.n_regulatory))
             return _with(genome, genome.proteins[:victim] + genome.proteins[victim + 1:])
         # Change: uniform over every gene and the two dynamics coefficients. GRNEAT's
         # loop is off by two (its first two genes can never change); here all can.
@@ -161,7 +161,9 @@ def crossover(a: Genome, b: Genome, rng: np.random.Generator, params: StrategyPa
     and every unpaired gene of both parents is kept. beta and delta come from
     either parent. A child above ``max_proteins`` loses random regulatory genes.
     """
-    head = N_INPUTS + N_OUTPUTS
+    if a.n_outputs != b.n_outputs:
+        raise ValueError("crossover of a three-output and a four-output genome")
+    head = N_INPUTS + a.n_outputs
     proteins = [a.proteins[i] if rng.random() < 0.5 else b.proteins[i] for i in range(head)]
     reg_a = list(a.proteins[head:])
     reg_b = list(b.proteins[head:])
@@ -199,11 +201,16 @@ class GRNEvolution:
 
     ``accept`` is the stability filter used for the initial population (a
     deterministic genome -> bool); the strategy never evaluates fitness itself.
+    ``epsilon``: evolve four-output genomes, which also modulate epsilon.
     """
 
     def __init__(self, params: StrategyParams, seed: np.random.SeedSequence | int,
-                 accept: Callable[[Genome], bool] | None = None):
+                 accept: Callable[[Genome], bool] | None = None, epsilon: bool = False):
         self.params = params.validate()
+        self.epsilon = bool(epsilon)
+        if self.epsilon and N_INPUTS + N_OUTPUTS + 1 + params.initial_regulatory[1] > params.max_proteins:
+            raise InputError("leaves no room for a four-output genome's initial regulatory genes", "strategy",
+                             "initial_regulatory")
         seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
         self.rng = np.random.default_rng(seq)
         self.accept = accept
@@ -271,7 +278,7 @@ class GRNEvolution:
 
     def _random(self) -> Genome:
         lo, hi = self.params.initial_regulatory
-        return random_genome(self.rng, int(self.rng.integers(lo, hi + 1)))
+        return random_genome(self.rng, int(self.rng.integers(lo, hi + 1)), self.epsilon)
 
     def _initial(self) -> list[Genome]:
         p = self.params
@@ -308,15 +315,18 @@ class GRNEvolution:
         return {"params": self.params.to_dict(), "rng": self.rng.bit_generator.state,
                 "generation": self.generation, "population": [g.to_dict() for g in self.population],
                 "fitness": None if self.fitness is None else [float(x) for x in self.fitness],
-                "history": self.history, "filter_draws": self.filter_draws, "filter_passed": self.filter_passed}
+                "history": self.history, "filter_draws": self.filter_draws, "filter_passed": self.filter_passed,
+                # Only when set, so the paper's checkpoints are as they were.
+                **({"epsilon": True} if self.epsilon else {})}
 
     @classmethod
     def from_state(cls, state: dict, accept: Callable[[Genome], bool] | None = None,
                    source: str = "checkpoint") -> GRNEvolution:
-        es = cls(StrategyParams.from_dict(state["params"]), 0, accept)
+        epsilon = state.get("epsilon", False) is True
+        es = cls(StrategyParams.from_dict(state["params"]), 0, accept, epsilon)
         es.rng.bit_generator.state = state["rng"]
         es.generation = int(state["generation"])
-        es.population = [genome_from_dict(g, source) for g in state["population"]]
+        es.population = [genome_from_dict(g, source, epsilon) for g in state["population"]]
         es.fitness = None if state["fitness"] is None else np.array(state["fitness"], dtype=np.float64)
         es.history = list(state["history"])
         es.filter_draws = int(state["filter_draws"])
@@ -327,10 +337,14 @@ class GRNEvolution:
 # ---------------------------------------------------------------- the coverage task
 
 def modulation_of(genome: Genome, warmup: int = WARMUP_STEPS) -> Modulation:
-    """The GRN ready for the SARSA kernel: E - I, and the state after reset and the warm-up."""
+    """The GRN ready for the SARSA kernel: E - I, and the state after reset and the warm-up.
+
+    A four-output genome modulates epsilon too (``Modulation.epsilon``).
+    """
     grn = GRN(genome)
     grn.warm_up(warmup)
-    return Modulation(grn.W, grn.concentrations, float(genome.delta), N_INPUTS, STEPS_PER_ACTION)
+    return Modulation(grn.W, grn.concentrations, float(genome.delta), N_INPUTS, STEPS_PER_ACTION,
+                      genome.n_modulated, genome.modulates_epsilon)
 
 
 @dataclass(frozen=True)
@@ -350,7 +364,9 @@ class StabilityFilter:
     episodes: int = 1
 
     def passes(self, params_log: np.ndarray) -> bool:
-        x = np.asarray(params_log).reshape(-1, N_MODULATED)
+        """Judged on alpha, gamma, lambda only (a four-output genome's epsilon is free)."""
+        log = np.asarray(params_log)
+        x = log.reshape(-1, log.shape[-1])[:, :N_MODULATED]
         mean, std = x.mean(axis=0), x.std(axis=0)
         ok = (std < self.max_std) & (np.abs(mean - np.array(self.targets)) <= self.tolerance)
         return int(ok.sum()) >= self.needed

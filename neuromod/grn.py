@@ -15,7 +15,9 @@ Java code (GRNEAT ``GRNModel.evolve``/``updateSignatures``) computes it:
 ``E - I`` is computed once per genome with zero rows for the inputs and zero
 columns for the outputs, so a step is one matrix-vector product. Genomes list
 3 inputs (reward, dirt fraction, obstacle fraction), 4 outputs (alpha, gamma,
-lambda, threshold), then the regulatory proteins. See docs/GRN.md.
+lambda, threshold), then the regulatory proteins. A genome with 5 outputs
+(alpha, gamma, lambda, epsilon, threshold) also modulates the exploration rate
+(beyond the paper; loaders refuse it unless asked). See docs/GRN.md.
 """
 
 from __future__ import annotations
@@ -44,17 +46,34 @@ INPUT_NAMES = ("reward", "dirt_fraction", "obstacle_fraction")
 # The GRN's output table: the agent parameters it sets, in output order, then the
 # threshold protein each is measured against (C / (C + C_threshold)). Everything
 # that holds one value per modulated parameter is sized from it.
+# The paper's genomes modulate alpha, gamma, lambda; a genome with one more output protein
+# also modulates the exploration rate epsilon (Doya 2002's fourth meta-parameter; beyond
+# the paper, off unless asked for). The threshold is always the last output.
 MODULATED = ("alpha", "gamma", "lambda")
 N_MODULATED = len(MODULATED)
+EPSILON = "epsilon"
+MODULATED_WITH_EPSILON = (*MODULATED, EPSILON)
+EPSILON_INDEX = N_MODULATED  # where epsilon sits among a four-output genome's modulated parameters
 OUTPUT_NAMES = (*MODULATED, "threshold")
 N_OUTPUTS = len(OUTPUT_NAMES)
 THRESHOLD_OUTPUT = N_MODULATED
+EPSILON_FLAG = "--modulate-epsilon"  # the neuromod flag that asks for four-output genomes
+
+
+def modulated_names(with_epsilon: bool) -> tuple[str, ...]:
+    """The parameters a genome modulates: the paper's three, or those and epsilon."""
+    return MODULATED_WITH_EPSILON if with_epsilon else MODULATED
+
+
+def output_names(with_epsilon: bool) -> tuple[str, ...]:
+    """A genome's output proteins in order: its modulated parameters, then the threshold."""
+    return (*modulated_names(with_epsilon), "threshold")
 WARMUP_STEPS = 50  # the paper: "run with no inputs for 50 steps" before use
 STEPS_PER_ACTION = 5  # Table I: GRN steps before every action
 
 
 @njit(cache=True)
-def _grn_steps(W, conc, n_inputs, inputs, delta, n_steps, scratch):
+def _grn_steps(W, conc, n_inputs, n_outputs, inputs, delta, n_steps, scratch):
     """Advance ``conc`` in place by ``n_steps`` Euler steps with the inputs held.
 
     W is E - I with zero columns for outputs (they do not regulate) and zero
@@ -69,7 +88,7 @@ def _grn_steps(W, conc, n_inputs, inputs, delta, n_steps, scratch):
     n = conc.shape[0]
     for i in range(n_inputs):
         conc[i] = inputs[i]
-    first_reg = n_inputs + 4
+    first_reg = n_inputs + n_outputs
     rate = delta / n
     for _ in range(n_steps):
         for j in range(n_inputs, n):
@@ -99,9 +118,13 @@ def _grn_steps(W, conc, n_inputs, inputs, delta, n_steps, scratch):
 
 @njit(cache=True)
 def _grn_outputs(conc, first_output, params):
-    """The modulated parameters C / (C + C_threshold) into ``params`` (0 when both are 0)."""
-    threshold = conc[first_output + THRESHOLD_OUTPUT]
-    for i in range(N_MODULATED):
+    """The len(params) modulated parameters C / (C + C_threshold) into ``params`` (0 when both are 0).
+
+    The threshold is the output protein after them (index first_output + len(params)).
+    """
+    n_modulated = params.shape[0]
+    threshold = conc[first_output + n_modulated]
+    for i in range(n_modulated):
         c = conc[first_output + i]
         denom = c + threshold
         params[i] = c / denom if denom > 0.0 else 0.0
@@ -142,8 +165,26 @@ class Genome:
         return len(self.proteins)
 
     @property
+    def n_outputs(self) -> int:
+        """Output proteins: 4 (alpha, gamma, lambda, threshold) or 5 (epsilon before the threshold)."""
+        return sum(p.type == OUTPUT for p in self.proteins)
+
+    @property
+    def modulates_epsilon(self) -> bool:
+        return self.n_outputs == N_OUTPUTS + 1
+
+    @property
+    def modulated(self) -> tuple[str, ...]:
+        """The parameters this genome sets, in output order."""
+        return modulated_names(self.modulates_epsilon)
+
+    @property
+    def n_modulated(self) -> int:
+        return self.n_outputs - 1
+
+    @property
     def n_regulatory(self) -> int:
-        return len(self.proteins) - N_INPUTS - N_OUTPUTS
+        return len(self.proteins) - N_INPUTS - self.n_outputs
 
     def tags(self) -> np.ndarray:
         """(N, 3) int array of id, enh, inh."""
@@ -158,14 +199,19 @@ class Genome:
         return genome_text({**self.to_dict(), **({"meta": meta} if meta is not None else {})})
 
     @classmethod
-    def from_json(cls, source) -> Genome:
-        """Load a genome from a path, a JSON string, or an already parsed dict; validate every field."""
+    def from_json(cls, source, epsilon: bool = False) -> Genome:
+        """Load a genome from a path, a JSON string, or an already parsed dict; validate every field.
+
+        ``epsilon`` says which kind is expected: False (default) the paper's
+        three-output genome, True one that also modulates epsilon; the other
+        kind is an InputError (see :func:`expect_outputs`).
+        """
         if isinstance(source, dict):
-            return genome_from_dict(source, "<genome>")
+            return genome_from_dict(source, "<genome>", epsilon)
         if isinstance(source, (str, Path)) and not (isinstance(source, str) and source.lstrip().startswith("{")):
-            return genome_from_dict(read_json(source, error=InputError), str(source))
+            return genome_from_dict(read_json(source, error=InputError), str(source), epsilon)
         if isinstance(source, str):
-            return genome_from_dict(parse_json(source, "<genome>", error=InputError), "<genome>")
+            return genome_from_dict(parse_json(source, "<genome>", error=InputError), "<genome>", epsilon)
         raise InputError(f"expected a path, JSON text or dict, got {type(source).__name__}", "<genome>")
 
 
@@ -181,7 +227,20 @@ def genome_text(data: dict) -> str:
     return "\n".join(lines) + "\n}\n"
 
 
-def genome_from_dict(data, source: str = "<genome>") -> Genome:
+def expect_outputs(genome: Genome, epsilon: bool | None, source: str) -> Genome:
+    """The genome, if it is the kind expected: three outputs (epsilon False), four (True), either (None)."""
+    if epsilon is None or genome.modulates_epsilon == bool(epsilon):
+        return genome
+    have = f"has {genome.n_outputs} output proteins ({', '.join(output_names(genome.modulates_epsilon))})"
+    if genome.modulates_epsilon:
+        raise InputError(f"{have}: a four-output genome that modulates epsilon, where a three-output one "
+                         f"(alpha, gamma, lambda) is expected; neuromod's {EPSILON_FLAG} takes it", source, "proteins")
+    raise InputError(f"{have}: a three-output genome, where {EPSILON_FLAG} needs a four-output one "
+                     f"({', '.join(output_names(True))})", source, "proteins")
+
+
+def genome_from_dict(data, source: str = "<genome>", epsilon: bool | None = False) -> Genome:
+    """A validated genome from a parsed dict; ``epsilon`` as in :func:`expect_outputs`."""
     if not isinstance(data, dict):
         raise InputError("must be a JSON object with beta, delta and proteins", source)
     for key in ("beta", "delta", "proteins"):
@@ -225,7 +284,7 @@ def genome_from_dict(data, source: str = "<genome>") -> Genome:
     object.__setattr__(genome, "delta", float(data["delta"]))
     object.__setattr__(genome, "proteins", tuple(proteins))
     _validate(genome, source)
-    return genome
+    return expect_outputs(genome, epsilon, source)
 
 
 def _validate(genome: Genome, source: str) -> None:
@@ -247,10 +306,11 @@ def _validate(genome: Genome, source: str) -> None:
     if n_in != N_INPUTS:
         raise InputError(f"has {n_in} input proteins, expected {N_INPUTS} ({', '.join(INPUT_NAMES)})",
                          source, "proteins")
-    if n_out != N_OUTPUTS:
-        raise InputError(f"has {n_out} output proteins, expected {N_OUTPUTS} ({', '.join(OUTPUT_NAMES)})",
+    if n_out not in (N_OUTPUTS, N_OUTPUTS + 1):
+        raise InputError(f"has {n_out} output proteins, expected {N_OUTPUTS} ({', '.join(OUTPUT_NAMES)}) or, "
+                         f"to modulate epsilon too, {N_OUTPUTS + 1} ({', '.join(output_names(True))})",
                          source, "proteins")
-    expected = [INPUT] * N_INPUTS + [OUTPUT] * N_OUTPUTS + [REGULATORY] * (len(types) - N_INPUTS - N_OUTPUTS)
+    expected = [INPUT] * N_INPUTS + [OUTPUT] * n_out + [REGULATORY] * (len(types) - N_INPUTS - n_out)
     if types != expected:
         first = next(i for i, (a, b) in enumerate(zip(types, expected)) if a != b)
         raise InputError("proteins must be listed inputs, then outputs, then regulatory proteins",
@@ -266,7 +326,7 @@ def interaction_matrix(genome: Genome) -> np.ndarray:
     # One maximum over the whole matrix, as in the authors' updateSignatures.
     W = np.exp(genome.beta * u_enh - u_enh.max()) - np.exp(genome.beta * u_inh - u_inh.max())
     W[:N_INPUTS, :] = 0.0
-    W[:, N_INPUTS:N_INPUTS + N_OUTPUTS] = 0.0
+    W[:, N_INPUTS:N_INPUTS + genome.n_outputs] = 0.0
     return np.ascontiguousarray(W)
 
 
@@ -291,9 +351,10 @@ class GRN:
         self.W = np.asfortranarray(interaction_matrix(genome))
         self.W.setflags(write=False)
         self.n = genome.size
+        self.n_outputs = genome.n_outputs
         self._conc = np.empty(self.n)
         self._scratch = np.empty(self.n)
-        self._params = np.zeros(N_MODULATED)
+        self._params = np.zeros(genome.n_modulated)
         self.reset()
 
     def reset(self) -> None:
@@ -303,7 +364,7 @@ class GRN:
         """n steps with ``inputs`` (reward, dirt fraction, obstacle fraction) held on the input proteins."""
         if not (_is_int(n) and n >= 0):
             raise InputError(f"must be a non-negative integer, got {n!r}", None, "n")
-        _grn_steps(self.W, self._conc, N_INPUTS, _check_inputs(inputs), float(self.genome.delta), int(n),
+        _grn_steps(self.W, self._conc, N_INPUTS, self.n_outputs, _check_inputs(inputs), float(self.genome.delta), int(n),
                    self._scratch)
 
     def warm_up(self, n: int = WARMUP_STEPS) -> None:
@@ -321,8 +382,8 @@ class GRN:
             raise InputError(f"must be {self.n} finite non-negative numbers", None, "concentrations")
         self._conc[:] = arr
 
-    def outputs(self) -> tuple[float, float, float]:
-        """(alpha, gamma, lambda) = C / (C + C_threshold) of the first three outputs."""
+    def outputs(self) -> tuple[float, ...]:
+        """(alpha, gamma, lambda[, epsilon]) = C / (C + C_threshold) of the outputs before the threshold."""
         _grn_outputs(self._conc, N_INPUTS, self._params)
         return tuple(float(v) for v in self._params)
 
@@ -383,10 +444,11 @@ class ReferenceGRN:
     def concentrations(self) -> np.ndarray:
         return np.array(self.c)
 
-    def outputs(self) -> tuple[float, float, float]:
-        thr = self.c[N_INPUTS + THRESHOLD_OUTPUT]
+    def outputs(self) -> tuple[float, ...]:
+        n_modulated = self.genome.n_modulated
+        thr = self.c[N_INPUTS + n_modulated]
         out = []
-        for i in range(N_MODULATED):
+        for i in range(n_modulated):
             c = self.c[N_INPUTS + i]
             out.append(c / (c + thr) if c + thr > 0.0 else 0.0)
         return tuple(out)
@@ -397,9 +459,9 @@ def random_protein(rng: np.random.Generator, kind: str) -> Protein:
     return Protein(int(ids[0]), int(ids[1]), int(ids[2]), kind)
 
 
-def random_genome(rng: np.random.Generator, n_regulatory: int) -> Genome:
-    """Tags uniform in [0, 32), beta and delta uniform in their ranges."""
-    kinds = [INPUT] * N_INPUTS + [OUTPUT] * N_OUTPUTS + [REGULATORY] * n_regulatory
+def random_genome(rng: np.random.Generator, n_regulatory: int, epsilon: bool = False) -> Genome:
+    """Tags uniform in [0, 32), beta and delta uniform in their ranges; ``epsilon``: a four-output genome."""
+    kinds = [INPUT] * N_INPUTS + [OUTPUT] * (N_OUTPUTS + bool(epsilon)) + [REGULATORY] * n_regulatory
     proteins = tuple(random_protein(rng, k) for k in kinds)
     beta = float(rng.uniform(*BETA_RANGE))
     delta = float(rng.uniform(*DELTA_RANGE))

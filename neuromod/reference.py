@@ -4,27 +4,29 @@ It takes the same pre-drawn random numbers as ``neuromod.sarsa._train``,
 plays the grid with plain lists, and steps ``neuromod.agent.SarsaAgent``
 (traces in a dict over every pair visited this episode; nothing is ever
 pruned). It must produce the identical Q-table. Modulation by a GRN goes
-through ``grn_step(inputs) -> (alpha, gamma, lam)``, a plain callable;
+through ``grn_step(inputs) -> (alpha, gamma, lam[, epsilon])``, a plain callable;
 ``SequenceParams`` and ``TableParams`` are such callables for the kernel's
-per-step and per-input-state modes.
+per-step and per-input-state modes. ``nearest=True`` is the nearest-dirt
+state (beyond the paper), its digit computed here the obvious way.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable
 
 from basekit.cells import CLEAN, DIRTY, MOVES, OBSTRUCTED
 from neuromod.agent import FixedParams, SarsaAgent
-from neuromod.grid import VIEW_LEN, VIEW_OFFSETS
-from neuromod.grn import N_MODULATED
+from neuromod.grid import N_STATES, VIEW_LEN, VIEW_OFFSETS
 from neuromod.sarsa import input_state_of
 
 
 class SequenceParams:
-    """alpha, gamma, lambda read in order from seq[episode][step].
+    """alpha, gamma, lambda (and epsilon) read in order from seq[episode][step].
 
     The agent also asks at every episode start (its answer then sets no
-    update), so each episode makes steps + 1 calls, the first of them unused.
+    update, but a fourth value is the first choice's epsilon), so each
+    episode makes steps + 1 calls, the first answered with the episode's row 0.
     """
 
     def __init__(self, seq):
@@ -35,7 +37,7 @@ class SequenceParams:
         per_episode = len(self.seq[0]) + 1
         ep, t = divmod(self.calls, per_episode)
         self.calls += 1
-        return self.seq[ep][t - 1] if t > 0 else (0.0,) * N_MODULATED
+        return self.seq[ep][t - 1] if t > 0 else self.seq[ep][0]
 
 
 class TableParams:
@@ -63,14 +65,62 @@ def cell(cells, r, c, wrap):
     return OBSTRUCTED
 
 
-def encode(cells, r, c, wrap):
+def _moved(cells, pos, move, wrap):
+    """The cell one move from pos, or None outside a walled grid."""
+    n = len(cells)
+    r, c = pos[0] + int(move[0]), pos[1] + int(move[1])
+    if wrap:
+        return r % n, c % n
+    return (r, c) if 0 <= r < n and 0 <= c < n else None
+
+
+def _distances(cells, source, wrap):
+    """Moves from ``source`` to every cell reachable through unobstructed cells."""
+    dist = {source: 0}
+    todo = deque([source])
+    while todo:
+        pos = todo.popleft()
+        for move in MOVES:
+            nxt = _moved(cells, pos, move, wrap)
+            if nxt is not None and nxt not in dist and cells[nxt[0]][nxt[1]] != OBSTRUCTED:
+                dist[nxt] = dist[pos] + 1
+                todo.append(nxt)
+    return dist
+
+
+def nearest_dirt(cells, r, c, wrap) -> int:
+    """The nearest-dirt digit by its definition (neuromod.nearest_dirt): one search from the robot for the
+    nearest targets, then one from each free neighbour; the first of N, E, S, W one move closer wins."""
+    n = len(cells)
+    view = {((r + int(dr)) % n, (c + int(dc)) % n) if wrap else (r + int(dr), c + int(dc)) for dr, dc in VIEW_OFFSETS}
+    dist = _distances(cells, (r, c), wrap)
+    targets = [p for p in dist if cells[p[0]][p[1]] == DIRTY and p != (r, c) and p not in view]
+    if not targets:
+        return 0
+    nearest = min(dist[p] for p in targets)
+    targets = [p for p in targets if dist[p] == nearest]
+    for a, move in enumerate(MOVES):
+        nxt = _moved(cells, (r, c), move, wrap)
+        if nxt is None or cells[nxt[0]][nxt[1]] == OBSTRUCTED:
+            continue
+        from_next = _distances(cells, nxt, wrap)
+        if any(from_next.get(p) == nearest - 1 for p in targets):
+            return a + 1
+    raise AssertionError("a reachable target has a first move")
+
+
+def encode(cells, r, c, wrap, nearest: bool = False):
     view = [cell(cells, r + int(dr), c + int(dc), wrap) for dr, dc in VIEW_OFFSETS]
-    return sum(v * 3**i for i, v in enumerate(view))
+    index = sum(v * 3**i for i, v in enumerate(view))
+    return index + N_STATES * nearest_dirt(cells, r, c, wrap) if nearest else index
 
 
 def train_reference(obstacles, wrap, dirt, starts, rand, epsilon, Q, params,
-                    grn_step: Callable | None = None, params_log=None) -> list[int]:
-    """Same contract as the kernel; Q (a numpy array) is updated in place. Returns cleaned per episode."""
+                    grn_step: Callable | None = None, params_log=None, nearest: bool = False) -> list[int]:
+    """Same contract as the kernel; Q (a numpy array) is updated in place. Returns cleaned per episode.
+
+    ``params`` may hold a fourth value, epsilon; ``grn_step`` may answer one.
+    """
     n = len(obstacles)
     source = grn_step if grn_step is not None else FixedParams(*params)
     agent = SarsaAgent(Q, epsilon, source)
@@ -80,7 +130,7 @@ def train_reference(obstacles, wrap, dirt, starts, rand, epsilon, Q, params,
                   for c in range(n)] for r in range(n)]
         r, c = int(starts[ep][0]), int(starts[ep][1])
         cells[r][c] = CLEAN
-        a = agent.begin(encode(cells, r, c, wrap), rand[ep][0])
+        a = agent.begin(encode(cells, r, c, wrap, nearest), rand[ep][0])
         cleaned = 0
         for t in range(len(rand[ep]) - 1):
             nr, nc = r + MOVES[a][0], c + MOVES[a][1]
@@ -93,7 +143,7 @@ def train_reference(obstacles, wrap, dirt, starts, rand, epsilon, Q, params,
                     cells[r][c] = CLEAN
                     reward = 1.0
                     cleaned += 1
-            a = agent.step(reward, encode(cells, r, c, wrap), rand[ep][t + 1])
+            a = agent.step(reward, encode(cells, r, c, wrap, nearest), rand[ep][t + 1])
             if params_log is not None:
                 params_log[ep][t] = agent.values
         cleaned_per_episode.append(cleaned)

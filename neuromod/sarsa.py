@@ -16,6 +16,12 @@ every action; a given per-step sequence (the ablations' shuffled GRN trace);
 or a table indexed by the GRN's input state (reward, dirty and obstructed
 counts of the 8 view cells), which keeps the dependence on perception and
 drops the network's own dynamics.
+
+Two options beyond the paper, both off by default (then the kernel does
+exactly what it does without them): the source may give a fourth parameter,
+epsilon, that the choice of every action then uses instead of the fixed one
+(``eps_index`` >= 0; a four-output GRN), and the state may add the direction
+of the nearest dirty cell outside the view (``nearest``; neuromod.nearest_dirt).
 """
 
 from __future__ import annotations
@@ -24,8 +30,9 @@ import numpy as np
 from numba import njit
 
 from basekit.cells import CLEAN, DIRTY, OBSTRUCTED
-from neuromod.grid import MOVES, N_ACTIONS, VIEW_LEN, cell_at, encode_view, read_view
-from neuromod.grn import N_INPUTS, N_MODULATED, _grn_outputs, _grn_steps
+from neuromod.grid import MOVES, N_ACTIONS, N_STATES, VIEW_LEN, cell_at, encode_view, read_view
+from neuromod.grn import N_INPUTS, _grn_outputs, _grn_steps
+from neuromod.nearest_dirt import nearest_dirt_digit
 
 MODE_FIXED, MODE_GRN, MODE_SEQUENCE, MODE_TABLE = 0, 1, 2, 3
 # The GRN's input state: reward (0 or 1) x dirty cells (0-8) x obstructed cells (0-8) of the view.
@@ -94,22 +101,43 @@ def _input_state(view, reward):
 
 
 @njit(cache=True)
+def _state(cells, row, col, wrap, view, nearest, dist, mask, queue, inview):
+    """The state index of the view just read: the paper's, or with the nearest-dirt digit."""
+    s = encode_view(view)
+    if nearest:
+        s += N_STATES * nearest_dirt_digit(cells, row, col, wrap, dist, mask, queue, inview)
+    return s
+
+
+@njit(cache=True)
 def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc, delta, n_inputs,
-           grn_steps, param_seq, param_table, trace_floor, cleaned, params_log, inputs_log, log_params):
+           grn_steps, param_seq, param_table, trace_floor, cleaned, params_log, inputs_log, log_params,
+           eps_index, nearest):
     """Run len(dirt) episodes of len(rand[0]) - 1 steps each, updating Q in place.
 
     obstacles (10, 10) bool; dirt (E, 10, 10) bool, the dirt at each episode
     start; starts (E, 2) start cells; rand (E, T + 1, 2) uniforms, row t for
     the choice of the t-th action. The update of step t uses alpha, gamma,
-    lambda from ``mode``: MODE_FIXED fixed (3,); MODE_GRN the GRN W, conc,
+    lambda from ``mode``: MODE_FIXED fixed (P,); MODE_GRN the GRN W, conc,
     delta (conc advanced in place, so it carries across episodes), stepped on
-    the reward and view that step t produced; MODE_SEQUENCE param_seq[ep, t];
-    MODE_TABLE param_table[input state of that reward and view].
+    the reward and view that step t produced, with P = len(fixed) modulated
+    outputs before its threshold; MODE_SEQUENCE param_seq[ep, t];
+    MODE_TABLE param_table[input state of that reward and view]. P is 3, or
+    4 with epsilon as the fourth.
+
+    eps_index < 0: every action is chosen with ``epsilon``. eps_index >= 0:
+    with params[eps_index] of the source at that moment: the next action
+    after step t with step t's parameters, an episode's first action with the
+    source's answer to the episode's first view (the GRN's outputs after its
+    steps on it; the table's row of it with reward 0; the sequence's row
+    [ep, 0]; the fixed value).
+    ``nearest``: states carry the nearest-dirt digit (Q has 5 * 3**8 rows).
     trace_floor > 0 drops traces below it (0: exact). Writes cleaned (E,)
-    and, when log_params, params_log (E, T, N_MODULATED) and inputs_log (E, T), the
+    and, when log_params, params_log (E, T, P) and inputs_log (E, T), the
     input state each step's parameters were set from.
     """
     use_grn = mode == MODE_GRN
+    n_params = fixed.shape[0]
     n_rows, n_cols = obstacles.shape
     n_episodes = rand.shape[0]
     n_steps = rand.shape[1] - 1
@@ -123,6 +151,13 @@ def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc
     params = fixed.copy()
     scratch = np.empty(conc.shape[0], dtype=np.float64)
     first_output = n_inputs
+    n_outputs = n_params + 1  # a GRN's modulated outputs, then its threshold
+    n_cells = n_rows * n_cols
+    dist = np.empty(n_cells, dtype=np.int64)
+    mask = np.empty(n_cells, dtype=np.int64)
+    queue = np.empty(n_cells, dtype=np.int64)
+    inview = np.empty(n_cells, dtype=np.bool_)
+    eps_now = epsilon
     for ep in range(n_episodes):
         for r in range(n_rows):
             for c in range(n_cols):
@@ -136,12 +171,22 @@ def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc
         col = starts[ep, 1]
         cells[row, col] = CLEAN
         read_view(cells, row, col, wrap, view)
-        s = encode_view(view)
+        s = _state(cells, row, col, wrap, view, nearest, dist, mask, queue, inview)
         if use_grn:
             inputs[0] = 0.0
             _view_fractions(view, inputs)
-            _grn_steps(W, conc, n_inputs, inputs, delta, grn_steps, scratch)
-        a = _choose(Qf, s, rand[ep, 0, 0], rand[ep, 0, 1], epsilon)
+            _grn_steps(W, conc, n_inputs, n_outputs, inputs, delta, grn_steps, scratch)
+        if eps_index >= 0:
+            if use_grn:
+                _grn_outputs(conc, first_output, params)
+                eps_now = params[eps_index]
+            elif mode == MODE_SEQUENCE:
+                eps_now = param_seq[ep, 0, eps_index]
+            elif mode == MODE_TABLE:
+                eps_now = param_table[_input_state(view, 0.0), eps_index]
+            else:
+                eps_now = fixed[eps_index]
+        a = _choose(Qf, s, rand[ep, 0, 0], rand[ep, 0, 1], eps_now)
         n_active = 0
         n_cleaned = 0
         for t in range(n_steps):
@@ -159,25 +204,27 @@ def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc
                     reward = 1.0
                     n_cleaned += 1
             read_view(cells, row, col, wrap, view)
-            s2 = encode_view(view)
+            s2 = _state(cells, row, col, wrap, view, nearest, dist, mask, queue, inview)
             if use_grn:
                 inputs[0] = reward
                 _view_fractions(view, inputs)
-                _grn_steps(W, conc, n_inputs, inputs, delta, grn_steps, scratch)
+                _grn_steps(W, conc, n_inputs, n_outputs, inputs, delta, grn_steps, scratch)
                 _grn_outputs(conc, first_output, params)
             elif mode == MODE_SEQUENCE:
-                for i in range(N_MODULATED):
+                for i in range(n_params):
                     params[i] = param_seq[ep, t, i]
             elif mode == MODE_TABLE:
                 row_p = _input_state(view, reward)
-                for i in range(N_MODULATED):
+                for i in range(n_params):
                     params[i] = param_table[row_p, i]
-            a2 = _choose(Qf, s2, rand[ep, t + 1, 0], rand[ep, t + 1, 1], epsilon)
+            if eps_index >= 0:
+                eps_now = params[eps_index]
+            a2 = _choose(Qf, s2, rand[ep, t + 1, 0], rand[ep, t + 1, 1], eps_now)
             alpha = params[0]
             gamma = params[1]
             decay = gamma * params[2]
             if log_params:
-                for i in range(N_MODULATED):
+                for i in range(n_params):
                     params_log[ep, t, i] = params[i]
                 inputs_log[ep, t] = _input_state(view, reward)
             k = s * N_ACTIONS + a

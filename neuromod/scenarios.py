@@ -22,6 +22,7 @@ import numpy as np
 
 from basekit.cells import CLEAN, DIRTY, GRID_SIZE, OBSTRUCTED
 from neuromod.grid import ADJACENT_DIGIT, N_ACTIONS, N_STATES, VIEW_LEN, encode_view
+from neuromod.nearest_dirt import N_DIGITS, N_STATES_NEAREST
 
 VERSION = 1
 SEED = 20140701  # recorded in every result; changing it makes a new version
@@ -104,8 +105,17 @@ def scenarios_for(map_obstacles: int, mode: str = "shared") -> ScenarioSet:
 
 
 def scenario_scores(Q: np.ndarray, scenarios: ScenarioSet, epsilon: float = 0.1) -> np.ndarray:
-    """Eq. (7) for every scenario, exact over greedy ties."""
+    """Eq. (7) for every scenario, exact over greedy ties.
+
+    A nearest-dirt agent's table (beyond the paper, 5 x 6561 rows) is scored
+    on every scenario under each of the five values of its extra digit (none,
+    N, E, S, W), averaged: a scenario is a view, and says nothing of the dirt
+    beyond it.
+    """
     Q = np.asarray(Q)
+    if Q.shape == (N_STATES_NEAREST, N_ACTIONS):
+        return np.mean([scenario_scores(Q[d * N_STATES:(d + 1) * N_STATES], scenarios, epsilon)
+                        for d in range(N_DIGITS)], axis=0)
     if Q.shape != (N_STATES, N_ACTIONS):
         raise ValueError(f"Q-table has shape {Q.shape}, expected {(N_STATES, N_ACTIONS)}")
     # Accumulating traces with large alpha can diverge; a NaN action is never

@@ -16,9 +16,10 @@ from basekit.argtypes import non_negative, number, positive, unit_float
 from basekit.cells import GRID_SIZE
 from basekit.errors import InputError
 from basekit.flags import config_flag
-from neuromod.grid import N_ACTIONS, N_STATES
-from neuromod.grn import N_MODULATED, STEPS_PER_ACTION
+from neuromod.grid import N_ACTIONS
+from neuromod.grn import EPSILON_INDEX, N_MODULATED, STEPS_PER_ACTION
 from neuromod.maps import GridMap, reachable
+from neuromod.nearest_dirt import BEYOND_PAPER, NEAREST_DIRT, PAPER, STATE_KINDS, n_states
 from neuromod.sarsa import MODE_FIXED, MODE_GRN, MODE_SEQUENCE, MODE_TABLE, N_INPUT_STATES, _train
 
 STARTS = ("random", "fixed")
@@ -57,6 +58,10 @@ class TrainConfig:
     scenarios: str = field(default="shared", metadata=config_flag(
         "generalisation set: the one 'shared' by all agents, or 'matched' to the map's obstacles",
         choices=SCENARIO_SETS))
+    state: str = field(default=PAPER, metadata=config_flag(
+        f"the agent's state: '{PAPER}' (the 8 view cells, the paper's) or '{NEAREST_DIRT}' ({BEYOND_PAPER}: "
+        "plus the direction N/E/S/W of the nearest dirty cell outside the view, docs/GRN.md)",
+        choices=STATE_KINDS))
 
     def validate(self, source: str = "config") -> TrainConfig:
         if not (isinstance(self.episodes, int) and self.episodes > 0):
@@ -85,10 +90,19 @@ class TrainConfig:
             raise InputError(f"must be shared or matched, got {self.scenarios!r}", source, "scenarios")
         if not (0.0 <= self.trace_floor < float("inf")):
             raise InputError(f"must be finite and >= 0, got {self.trace_floor!r}", source, "trace_floor")
+        if self.state not in STATE_KINDS:
+            raise InputError(f"must be one of {', '.join(STATE_KINDS)}, got {self.state!r}", source, "state")
         return self
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        """The fields; ``state`` only when it is not the paper's, so records and checkpoints of the paper's
+        agent stay as they were (and resume)."""
+        d = asdict(self)
+        if self.state == PAPER:
+            del d["state"]
+        else:
+            d["state_label"] = BEYOND_PAPER
+        return d
 
 
 @dataclass
@@ -128,10 +142,10 @@ def draw_episodes(grid_map: GridMap, cfg: TrainConfig, seed: int) -> Episodes:
 
 @dataclass
 class TrainResult:
-    Q: np.ndarray  # (6561, 4) learned action values
+    Q: np.ndarray  # (6561, 4) learned action values; (32805, 4) for the nearest-dirt state
     cleaned: np.ndarray  # (E,) dirt cleaned per episode
     present: np.ndarray  # (E,) dirt in the denominator per episode
-    params_log: np.ndarray | None = field(default=None, repr=False)  # (E, T, N_MODULATED) alpha, gamma, lambda
+    params_log: np.ndarray | None = field(default=None, repr=False)  # (E, T, P) alpha, gamma, lambda[, epsilon]
     inputs_log: np.ndarray | None = field(default=None, repr=False)  # (E, T) GRN input state of each step
 
     @property
@@ -154,13 +168,21 @@ class TrainResult:
 
 @dataclass(frozen=True)
 class Modulation:
-    """A GRN prepared for the kernel: W = E - I, the initial concentrations and delta."""
+    """A GRN prepared for the kernel: W = E - I, the initial concentrations and delta.
+
+    ``n_modulated`` outputs precede its threshold (3, or 4 with epsilon);
+    ``epsilon``: the fourth output sets the exploration rate. False on a
+    four-output GRN explores with the configured epsilon instead (the
+    ablation that replaces the GRN's epsilon by Table I's 0.1).
+    """
 
     W: np.ndarray
     conc: np.ndarray
     delta: float
     n_inputs: int = 3
     steps_per_action: int = STEPS_PER_ACTION
+    n_modulated: int = N_MODULATED
+    epsilon: bool = False
 
 
 def check_params(alpha: float, gamma: float, lam: float, source: str | None = None) -> np.ndarray:
@@ -170,8 +192,24 @@ def check_params(alpha: float, gamma: float, lam: float, source: str | None = No
     return np.array([alpha, gamma, lam], dtype=np.float64)
 
 
+def _fixed_params(params) -> np.ndarray:
+    """(alpha, gamma, lambda), or with a fourth value, epsilon, that then replaces the configured one."""
+    params = tuple(params)
+    if len(params) not in (N_MODULATED, N_MODULATED + 1):
+        raise ValueError(f"params must be (alpha, gamma, lambda) or (alpha, gamma, lambda, epsilon), got {params}")
+    fixed = check_params(*params[:N_MODULATED])
+    if len(params) == N_MODULATED:
+        return fixed
+    eps = params[EPSILON_INDEX]
+    if not (isinstance(eps, (int, float, np.floating)) and 0.0 <= eps <= 1.0):
+        raise InputError(f"must be in [0, 1], got {eps!r}", None, "epsilon")
+    return np.append(fixed, float(eps))
+
+
 def _param_array(values, shape: tuple, name: str) -> np.ndarray:
     arr = np.ascontiguousarray(values, dtype=np.float64)
+    if arr.shape[-1:] == (N_MODULATED + 1,):
+        shape = shape[:-1] + (N_MODULATED + 1,)  # a fourth column: epsilon
     if arr.shape != shape:
         raise ValueError(f"{name} has shape {arr.shape}, expected {shape}")
     if not (np.all(np.isfinite(arr)) and arr.min() >= 0.0 and arr.max() <= 1.0):
@@ -187,19 +225,21 @@ def train_agent(grid_map: GridMap, cfg: TrainConfig, seed: int, params=(0.5, 0.5
 
     ``params`` is a fixed (alpha, gamma, lambda); with ``modulation`` the GRN
     sets them before every action instead, its state carrying across episodes
-    (``modulation.conc`` is copied, not changed). ``param_seq`` (E, T, N_MODULATED)
-    gives the parameters of every step; ``param_table`` (N_INPUT_STATES, N_MODULATED)
+    (``modulation.conc`` is copied, not changed). ``param_seq`` (E, T, P)
+    gives the parameters of every step; ``param_table`` (N_INPUT_STATES, P)
     gives them per GRN input state (``neuromod.sarsa.input_state_of``).
-    At most one of the three is given.
+    At most one of the three is given. P is 3 (alpha, gamma, lambda); a
+    fourth value or column (fixed params, sequence, table) or a four-output
+    GRN with ``modulation.epsilon`` is the exploration rate, used instead of
+    ``cfg.epsilon`` (beyond the paper). ``cfg.state`` picks the paper's
+    state or the nearest-dirt one (``neuromod.nearest_dirt``).
     """
-    fixed = check_params(*params)
+    fixed = _fixed_params(params)
     if sum(x is not None for x in (modulation, param_seq, param_table)) > 1:
         raise ValueError("give at most one of modulation, param_seq, param_table")
     eps = episodes if episodes is not None else draw_episodes(grid_map, cfg, seed)
-    Q = np.full((N_STATES, N_ACTIONS), float(cfg.q_init))
+    Q = np.full((n_states(cfg.state), N_ACTIONS), float(cfg.q_init))
     cleaned = np.zeros(cfg.episodes, dtype=np.int64)
-    log = np.zeros((cfg.episodes, cfg.steps, N_MODULATED) if record_params else (1, 1, N_MODULATED))
-    inputs_log = np.zeros((cfg.episodes, cfg.steps) if record_params else (1, 1), dtype=np.int64)
     seq = np.zeros((1, 1, N_MODULATED)) if param_seq is None else _param_array(
         param_seq, (cfg.episodes, cfg.steps, N_MODULATED), "param_seq")
     table = np.zeros((1, N_MODULATED)) if param_table is None else _param_array(
@@ -210,12 +250,23 @@ def train_agent(grid_map: GridMap, cfg: TrainConfig, seed: int, params=(0.5, 0.5
         W = np.zeros((1, 1))
         conc = np.zeros(1)
         delta, n_inputs, grn_steps = 0.0, 0, 0
+        width = seq.shape[-1] if mode == MODE_SEQUENCE else table.shape[-1] if mode == MODE_TABLE else len(fixed)
+        if width != len(fixed):
+            fixed = np.zeros(width)  # sized for the sequence's or table's columns; overwritten before use
+        eps_index = EPSILON_INDEX if len(fixed) > N_MODULATED else -1
     else:
         W, conc = modulation.W, modulation.conc.copy()
         delta, n_inputs, grn_steps = modulation.delta, modulation.n_inputs, modulation.steps_per_action
+        if modulation.n_modulated != N_MODULATED:
+            fixed = np.zeros(modulation.n_modulated)  # sized for the GRN's outputs; overwritten before use
+        eps_index = EPSILON_INDEX if modulation.epsilon and modulation.n_modulated > N_MODULATED else -1
+    n_params = len(fixed)
+    log = np.zeros((cfg.episodes, cfg.steps, n_params) if record_params else (1, 1, n_params))
+    inputs_log = np.zeros((cfg.episodes, cfg.steps) if record_params else (1, 1), dtype=np.int64)
     _train(grid_map.obstacles, grid_map.wrap, eps.dirt, eps.starts, eps.rand, float(cfg.epsilon), Q,
            mode, fixed, W, conc, float(delta), int(n_inputs), int(grn_steps), seq, table,
-           float(cfg.trace_floor), cleaned, log, inputs_log, record_params)
+           float(cfg.trace_floor), cleaned, log, inputs_log, record_params, int(eps_index),
+           cfg.state == NEAREST_DIRT)
     return TrainResult(Q=Q, cleaned=cleaned, present=eps.present,
                        params_log=log if record_params else None,
                        inputs_log=inputs_log if record_params else None)

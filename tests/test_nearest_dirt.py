@@ -1,0 +1,148 @@
+"""Beyond the paper: the nearest-dirt state digit (issue 17), by hand, against its plain definition, in training."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from basekit.cells import CLEAN, DIRTY, OBSTRUCTED
+from neuromod.env_grid import GridCoverageEnv
+from neuromod.evolution import modulation_of
+from neuromod.grid import N_ACTIONS, N_STATES, state_index
+from neuromod.grn import random_genome
+from neuromod.maps import GridMap, random_map
+from neuromod.nearest_dirt import N_STATES_NEAREST, digit_of, split_state
+from neuromod.nearest_dirt import state_index as nearest_index
+from neuromod.reference import nearest_dirt, train_reference
+from neuromod.scenarios import scenarios_for, test_score
+from neuromod.training import TrainConfig, draw_episodes, train_agent
+
+NONE, N, E, S, W = range(5)
+
+
+def _cells(dirty=(), blocked=()):
+    cells = np.full((10, 10), CLEAN, dtype=np.int64)
+    for rc in dirty:
+        cells[rc] = DIRTY
+    for rc in blocked:
+        cells[rc] = OBSTRUCTED
+    return cells
+
+
+@pytest.mark.parametrize("cells, robot, wrap, digit", [
+    (_cells(), (5, 5), False, NONE),  # nothing dirty
+    (_cells(dirty=[(0, 5)]), (5, 5), False, N),  # straight north, 5 moves
+    (_cells(dirty=[(3, 5), (5, 7), (4, 5)]), (5, 5), False, NONE),  # only the view is dirty
+    (_cells(dirty=[(5, 5)]), (5, 5), False, NONE),  # the robot's own cell is never a target
+    (_cells(dirty=[(5, 8), (8, 5)]), (5, 5), False, E),  # two at 3 moves: E before S
+    (_cells(dirty=[(8, 8)]), (5, 5), False, E),  # 6 moves, E and S both start a shortest path: E first
+    (_cells(dirty=[(5, 9)], blocked=[(r, 6) for r in range(2, 10)]), (5, 5), False, N),  # round the wall's north end
+    (_cells(dirty=[(5, 9)], blocked=[(r, 6) for r in range(0, 9)]), (5, 5), False, S),  # ... or its south end
+    (_cells(dirty=[(5, 9)], blocked=[(r, 6) for r in range(10)]), (5, 5), False, NONE),  # walled off: unreachable
+    (_cells(dirty=[(5, 9)], blocked=[(r, 6) for r in range(10)]), (5, 5), True, W),  # ... but the torus wraps west
+    (_cells(dirty=[(7, 0)]), (0, 0), True, N),  # 3 moves north over the edge, 7 south
+    (_cells(dirty=[(7, 0)]), (0, 0), False, S),  # a walled room does not wrap
+    (_cells(dirty=[(0, 3), (9, 9)]), (0, 0), False, E),  # (0, 3) is 3 moves east
+])
+def test_digit_by_hand(cells, robot, wrap, digit):
+    assert digit_of(cells, *robot, wrap) == digit
+    assert nearest_dirt(cells.tolist(), *robot, wrap) == digit
+
+
+def test_nearer_dirt_wins_over_the_order_of_moves():
+    # West at 3 moves beats north at 4: distance first, then N, E, S, W.
+    assert digit_of(_cells(dirty=[(1, 5), (5, 2)]), 5, 5, False) == W
+
+
+cell_values = st.sampled_from([CLEAN, CLEAN, DIRTY, OBSTRUCTED])
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.lists(cell_values, min_size=100, max_size=100), st.integers(0, 9), st.integers(0, 9), st.booleans(),
+       st.sampled_from([0.0, 0.7, 0.95]))
+def test_kernel_digit_is_the_definition(values, row, col, wrap, thin):
+    cells = np.array(values, dtype=np.int64).reshape(10, 10)
+    # Thin the dirt now and then, so that far and missing targets are common too.
+    rng = np.random.default_rng(row * 10 + col)
+    cells[(cells == DIRTY) & (rng.random((10, 10)) < thin)] = CLEAN
+    cells[row, col] = CLEAN
+    assert digit_of(cells, row, col, wrap) == nearest_dirt(cells.tolist(), row, col, wrap)
+
+
+def test_the_index_extends_the_papers():
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        cells = rng.choice([CLEAN, DIRTY, OBSTRUCTED], size=(10, 10), p=[0.5, 0.3, 0.2]).astype(np.int64)
+        r, c = rng.integers(10, size=2)
+        wrap = bool(rng.integers(2))
+        index = nearest_index(cells, r, c, wrap)
+        assert split_state(index) == (state_index(cells, r, c, wrap), digit_of(cells, r, c, wrap))
+        assert 0 <= index < N_STATES_NEAREST
+
+
+CASES = [
+    (GridMap(np.zeros((10, 10), bool), True), (0.1, 0.9, 0.7)),
+    (random_map(30, 4, wrap=True), (0.7, 0.5, 0.5)),
+    (random_map(30, 5, wrap=False), (0.3, 0.2, 1.0)),
+    (random_map(15, 6, wrap=False), (1.0, 0.0, 0.0)),
+]
+
+
+@pytest.mark.parametrize("grid_map, params", CASES)
+def test_nearest_dirt_training_matches_the_reference_exactly(grid_map, params):
+    cfg = TrainConfig(episodes=3, steps=120, dirt_density=0.6, state="nearest-dirt")
+    eps = draw_episodes(grid_map, cfg, seed=11)
+    fast = train_agent(grid_map, cfg, 11, params, episodes=eps)
+    assert fast.Q.shape == (N_STATES_NEAREST, N_ACTIONS)
+    Q = np.zeros((N_STATES_NEAREST, N_ACTIONS))
+    cleaned = train_reference(grid_map.obstacles, grid_map.wrap, eps.dirt, eps.starts, eps.rand, cfg.epsilon, Q,
+                              params, nearest=True)
+    assert cleaned == fast.cleaned.tolist()
+    np.testing.assert_array_equal(Q, fast.Q)
+    # The digit is used: states beyond the paper's block were visited and learned.
+    assert np.any(fast.Q[N_STATES:] != 0)
+
+
+def test_nearest_dirt_under_a_grn_matches_the_reference():
+    from neuromod.agent import GRNParams
+
+    grid_map = random_map(30, 8, wrap=False)
+    cfg = TrainConfig(episodes=3, steps=100, state="nearest-dirt")
+    eps = draw_episodes(grid_map, cfg, seed=2)
+    for seed in range(2):
+        g = random_genome(np.random.default_rng(seed + 10), 5)
+        fast = train_agent(grid_map, cfg, 2, modulation=modulation_of(g), episodes=eps, record_params=True)
+        Q = np.zeros_like(fast.Q)
+        log = np.zeros_like(fast.params_log)
+        cleaned = train_reference(grid_map.obstacles, grid_map.wrap, eps.dirt, eps.starts, eps.rand, cfg.epsilon,
+                                  Q, (0.5, 0.5, 0.5), grn_step=GRNParams(g), params_log=log, nearest=True)
+        np.testing.assert_array_equal(Q, fast.Q)
+        np.testing.assert_array_equal(log, fast.params_log)
+        assert cleaned == fast.cleaned.tolist()
+
+
+def test_paper_state_is_untouched_and_the_test_score_averages_the_digit():
+    grid_map = random_map(30, 3)
+    paper = train_agent(grid_map, TrainConfig(episodes=5), 3, (0.5, 0.9, 0.7))
+    assert paper.Q.shape == (N_STATES, N_ACTIONS)
+    assert "state" not in TrainConfig().to_dict()  # the paper's records are as they were
+    assert TrainConfig(state="nearest-dirt").to_dict()["state_label"] == "beyond the paper"
+    sc = scenarios_for(30)
+    Q5 = np.concatenate([paper.Q * k for k in (1.0, 0.0, -1.0, 2.0, 1.0)])
+    want = np.mean([test_score(paper.Q * k, sc) for k in (1.0, 0.0, -1.0, 2.0, 1.0)])
+    assert test_score(Q5, sc) == pytest.approx(want, abs=1e-15)
+
+
+def test_env_observes_the_nearest_dirt_state():
+    grid_map = random_map(20, 1, wrap=False)
+    env = GridCoverageEnv(grid_map, state="nearest-dirt", max_steps=60)
+    assert env.observation_space.n == N_STATES_NEAREST
+    obs, info = env.reset(seed=4)
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        r, c = info["position"]
+        assert obs == nearest_index(info["cells"], r, c, False)
+        obs, _, _, truncated, info = env.step(int(rng.integers(4)))
+    assert truncated
+    with pytest.raises(ValueError, match="state"):
+        GridCoverageEnv(grid_map, state="nearest")
