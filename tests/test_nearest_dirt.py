@@ -146,3 +146,18 @@ def test_env_observes_the_nearest_dirt_state():
     assert truncated
     with pytest.raises(ValueError, match="state"):
         GridCoverageEnv(grid_map, state="nearest")
+
+
+@pytest.mark.parametrize("extra", [dict(regrowth=0.02, movers=2, displace=3), dict(change_every=1, movers=1)])
+def test_nearest_dirt_in_a_changing_room_matches_the_reference(extra):
+    # Regrown dirt is a target; movers are seen in the view only, not searched around.
+    grid_map = random_map(25, 3, wrap=False)
+    cfg = TrainConfig(episodes=3, steps=90, dirt_density=0.5, state="nearest-dirt", **extra).validate()
+    eps = draw_episodes(grid_map, cfg, 4)
+    fast = train_agent(grid_map, cfg, 4, (0.5, 0.8, 0.6), episodes=eps)
+    Q = np.zeros((N_STATES_NEAREST, N_ACTIONS))
+    cleaned = train_reference(eps.episode_obstacles(grid_map), grid_map.wrap, eps.dirt, eps.starts, eps.rand,
+                              cfg.epsilon, Q, (0.5, 0.8, 0.6), regrowth=eps.regrowth, movers=eps.movers,
+                              nearest=True)
+    assert cleaned == fast.cleaned.tolist()
+    np.testing.assert_array_equal(Q, fast.Q)
