@@ -176,6 +176,9 @@ def add_commands(sub) -> None:
     _add_kidnap_table(sub)
     _add_replay(sub)
     _add_bench(sub)
+    from discretizer.cli_study import add_study
+
+    add_study(sub)
 
 
 def _add_kidnap_table(sub) -> None:

@@ -91,21 +91,35 @@ def _apply_chunk(fn: Callable, chunk: Sequence) -> list:
 
 
 def run_ordered(pool: Executor, fn: Callable, items: Sequence, desc: str = "runs",
-                chunksize: int | None = None, progress: bool = True) -> list:
+                chunksize: int | None = None, progress: bool = True,
+                on_result: Callable[[int, object], None] | None = None) -> list:
     """fn(item) for every item through ``pool``, with a progress bar; results in item order.
 
     Items are sent in chunks so that short runs are not dominated by the cost
-    of shipping each one to a worker.
+    of shipping each one to a worker. ``on_result(i, result)`` is called in
+    this process as soon as item i's result is back (in completion order), so
+    a caller can keep finished work when the rest is interrupted.
     """
     items = list(items)
     if chunksize is None:
         chunksize = max(1, len(items) // 200)
     chunks = [items[i:i + chunksize] for i in range(0, len(items), chunksize)]
-    futures = {pool.submit(_apply_chunk, fn, chunk): i for i, chunk in enumerate(chunks)}
     results: list = [None] * len(chunks)
+
+    def finished(i: int, chunk_results: list, bar) -> None:
+        results[i] = chunk_results
+        if on_result is not None:
+            for k, r in enumerate(chunk_results):
+                on_result(i * chunksize + k, r)
+        bar.update(len(chunks[i]))
+
     with tqdm(total=len(items), desc=desc, unit="run", disable=not progress, leave=False) as bar:
-        for future in as_completed(futures):
-            i = futures[future]
-            results[i] = future.result()
-            bar.update(len(chunks[i]))
+        if isinstance(pool, InlineExecutor):
+            # In this process, one chunk at a time, so the bar moves and on_result sees each as it ends.
+            for i, chunk in enumerate(chunks):
+                finished(i, _apply_chunk(fn, chunk), bar)
+        else:
+            futures = {pool.submit(_apply_chunk, fn, chunk): i for i, chunk in enumerate(chunks)}
+            for future in as_completed(futures):
+                finished(futures[future], future.result(), bar)
     return [r for chunk in results for r in chunk]

@@ -1,0 +1,543 @@
+"""The coverage study: how good is learned coverage, against classic controllers, a planner and the physical limit?
+
+One study is rooms x controllers x seeds x sensing x robots, every run a
+physics run of a fixed simulated time per room (``time_factor`` x the room's
+T_min: the time no robot can beat, ``discretizer.study_runs.room_limit``),
+scored from ground truth every simulated second (``discretizer.study_runs``).
+
+Controllers (:func:`catalogue`): the shipped GRN genomes (``assets/genomes``,
+by file name), ``fixed`` (the extended fixed baseline alpha=1, gamma=0,
+lambda=0), robotsim's classic controllers, and ``NAME+online`` for an agent
+that keeps learning in physics. Each grid agent is trained once per (room,
+policy, seed, episodes, steps) and reused by every run that needs it: its
+sensing and robot-count variants and its learning-online twin.
+
+The folder (``--out``/``--resume``) holds ``study.json`` (what the study is:
+format, version, the resolved config, the command that started it), one
+``runs/NNNNN.json`` per finished run (written atomically as each run ends,
+so an interrupted study resumes without redoing them), ``agents/*.npz`` (the
+trained Q-tables), ``videos/`` and, when every run is done, ``study.csv``
+(one row per run with its curve), ``summary.md``/``summary.json``, one plot
+per room and ``report.html`` (:mod:`discretizer.study_report`).
+
+Every run is deterministic in its seed: the CSV is the same for any number
+of workers, on Dask, and after a resume.
+"""
+
+from __future__ import annotations
+
+import datetime
+import hashlib
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from basekit.atomic import write_atomic, write_json
+from basekit.errors import InputError
+from discretizer.study_runs import AGENT, CLASSIC, PhysicsRun, room_limit
+
+FORMAT = "discretizer-study/1"  # what study.json says this folder is; a resume refuses any other
+MAPS_DIR = Path(__file__).resolve().parent.parent / "assets" / "maps"
+GENOMES_DIR = Path(__file__).resolve().parent.parent / "assets" / "genomes"
+DEFAULT_ROOMS = ("empty_room", "room30_a", "room30_b", "room30_c", "furnished", "ros/room")
+"""The six rooms of the transfer table (docs/BRIDGE.md)."""
+LIVING_ROOMS = ("furnished_living", "furnished_movers", "furnished_displaced")
+"""The lived-in rooms: people and pets moving, furniture displaced between episodes (docs/MAPS.md)."""
+FIXED_BASELINE = (1.0, 0.0, 0.0)
+"""The extended fixed baseline: the best fixed triple on {0, 0.1, ..., 1} of the static ablation (REPRODUCTION.md)."""
+ONLINE = "+online"
+"""Suffix of an agent that keeps learning during its physics run."""
+MAX_TIME_FACTOR = 50.0
+MAX_SECONDS = 7200.0  # simulated seconds per run: two hours of cleaning
+MAX_RUNS = 100_000
+ROBOT_COUNTS = (1, 2, 4)
+CSV_FIELDS = ("room", "controller", "kind", "seed", "sensing", "robots", "noise", "seconds", "t_min_s",
+              "floor", "cells", "distance_m", "bumps", "time_to_50_s", "time_to_80_s", "time_to_90_s",
+              "time_to_95_s", "time_to_90_over_t_min", "auc", "train_score", "primitives", "curve")
+LEVELS = (0.5, 0.8, 0.9, 0.95)
+
+
+# ---------------------------------------------------------------- names
+
+@dataclass(frozen=True)
+class Controller:
+    """One controller of the study: its name, kind (agent or classic) and, for an agent, its policy."""
+
+    name: str
+    kind: str
+    policy: str | None = None
+    """An agent's policy (the name its training is keyed by): a genome's file name or ``fixed``."""
+    learn_online: bool = False
+    label: str = ""
+
+
+def _genomes() -> dict[str, Path]:
+    return {p.stem: p for p in sorted(GENOMES_DIR.glob("*.json"))}
+
+
+def catalogue() -> dict[str, Controller]:
+    """Every controller name a study accepts: agents (frozen and ``+online``) first, then the classic ones."""
+    from robotsim.controllers import CONTROLLERS
+
+    out: dict[str, Controller] = {}
+    policies = {name: f"GRN {name}" for name in _genomes()}
+    policies["fixed"] = "fixed α=1 γ=0 λ=0 (extended baseline)"
+    for name, label in policies.items():
+        out[name] = Controller(name, AGENT, name, False, label)
+    for name, label in policies.items():
+        out[name + ONLINE] = Controller(name + ONLINE, AGENT, name, True, label + ", learning online")
+    for name in CONTROLLERS:
+        out[name] = Controller(name, CLASSIC, label=f"{name} (classic)")
+    return out
+
+
+def default_controllers() -> tuple[str, ...]:
+    """Every frozen agent and every classic controller."""
+    return tuple(n for n, c in catalogue().items() if not c.learn_online)
+
+
+def agent_spec(policy: str):
+    """The parameter source of a policy (``discretizer.transfer.AgentSpec``)."""
+    from discretizer.transfer import AgentSpec
+
+    if policy == "fixed":
+        return AgentSpec(params=FIXED_BASELINE)
+    from neuromod.grn import Genome
+
+    return AgentSpec(genome=Genome.from_json(_genomes()[policy]))
+
+
+def room_path(name: str) -> Path:
+    """A shipped room by its name under assets/maps (``furnished``, ``ros/room``), else a map file."""
+    shipped = MAPS_DIR / f"{name}.yaml"
+    if shipped.is_file():
+        return shipped
+    path = Path(name)
+    if path.suffix in (".yaml", ".yml") and path.is_file():
+        return path
+    known = ", ".join(sorted(p.relative_to(MAPS_DIR).with_suffix("").as_posix() for p in MAPS_DIR.rglob("*.yaml")))
+    raise InputError(f"unknown room {name!r} (shipped: {known}; or a map file)", None, "--rooms")
+
+
+# ---------------------------------------------------------------- the config
+
+@dataclass(frozen=True)
+class StudyConfig:
+    """What a study runs. Every field is a flag of ``discretizer study`` (its help says what it means)."""
+
+    rooms: tuple[str, ...] = DEFAULT_ROOMS
+    controllers: tuple[str, ...] = field(default_factory=default_controllers)
+    seeds: int = 10
+    first_seed: int = 0
+    sensings: tuple[str, ...] = ("lidar",)
+    robots: tuple[int, ...] = (1,)
+    noise: str = "realistic"
+    estimator: str = "mcl"
+    time_factor: float = 3.0
+    seconds: float | None = None
+    episodes: int = 50
+    steps: int = 200
+    videos: bool = True
+    bootstrap: int = 10_000
+    seed: int = 0
+    compare: tuple[str, ...] = ()
+    """Pairs ``A:B`` to compare; empty: every agent against every classic controller."""
+    metrics: tuple[str, ...] = ("floor", "auc")
+    """The CSV columns the paired comparisons test."""
+
+    def validate(self) -> StudyConfig:
+        """Refuse what no study could run, naming the flag, before anything is written."""
+        from discretizer.sensing import SENSING_MODES
+        from discretizer.localisation import ESTIMATORS
+        from neuromod.training import TrainConfig
+        from robotsim import load_room
+        from robotsim.noise import NOISE_PRESETS
+
+        if not self.rooms:
+            raise InputError("needs at least one room", None, "--rooms")
+        for r in self.rooms:
+            load_room(str(room_path(r)))  # a bad map fails here, naming its file and field
+        if len(set(self.rooms)) != len(self.rooms):
+            raise InputError("a room is listed twice", None, "--rooms")
+        known = catalogue()
+        if not self.controllers:
+            raise InputError("needs at least one controller", None, "--controllers")
+        for c in self.controllers:
+            if c not in known:
+                raise InputError(f"unknown controller {c!r} (choose from {', '.join(known)})", None, "--controllers")
+        if len(set(self.controllers)) != len(self.controllers):
+            raise InputError("a controller is listed twice", None, "--controllers")
+        if not (isinstance(self.seeds, int) and 1 <= self.seeds <= 10_000):
+            raise InputError(f"must be 1-10000, got {self.seeds!r}", None, "--seeds")
+        if not (isinstance(self.first_seed, int) and 0 <= self.first_seed and self.first_seed + self.seeds <= 2**32):
+            raise InputError(f"must be a seed >= 0 with room for the seeds after it, got {self.first_seed!r}", None,
+                             "--first-seed")
+        for s in self.sensings:
+            if s not in SENSING_MODES:
+                raise InputError(f"unknown sensing {s!r} (choose from {', '.join(SENSING_MODES)})", None,
+                                 "--sensing")
+        if not self.sensings or len(set(self.sensings)) != len(self.sensings):
+            raise InputError("needs distinct sensing modes", None, "--sensing")
+        for n in self.robots:
+            if n not in ROBOT_COUNTS:
+                raise InputError(f"robots per room must be one of {', '.join(map(str, ROBOT_COUNTS))}, got {n!r}",
+                                 None, "--robots")
+        if not self.robots or len(set(self.robots)) != len(self.robots):
+            raise InputError("needs distinct robot counts", None, "--robots")
+        if self.noise not in NOISE_PRESETS:
+            raise InputError(f"unknown noise preset {self.noise!r} (choose from {', '.join(NOISE_PRESETS)})", None,
+                             "--noise")
+        if self.estimator not in ESTIMATORS:
+            raise InputError(f"unknown estimator {self.estimator!r}", None, "--estimator")
+        if not (0 < self.time_factor <= MAX_TIME_FACTOR):
+            raise InputError(f"must be in (0, {MAX_TIME_FACTOR:g}], got {self.time_factor!r}", None, "--time-factor")
+        if self.seconds is not None and not (1.0 <= self.seconds <= MAX_SECONDS):
+            raise InputError(f"must be 1-{MAX_SECONDS:g} simulated seconds, got {self.seconds!r}", None, "--seconds")
+        TrainConfig(episodes=self.episodes, steps=self.steps).validate("command line")
+        if not (1 <= self.bootstrap <= 1_000_000):
+            raise InputError(f"must be 1-1000000, got {self.bootstrap!r}", None, "--bootstrap")
+        for pair in self.compare:
+            a, _, b = pair.partition(":")
+            for c in (a, b):
+                if c not in self.controllers:
+                    raise InputError(f"{pair!r}: {c!r} is not one of the study's controllers", None, "--compare")
+            if a == b:
+                raise InputError(f"{pair!r} compares a controller with itself", None, "--compare")
+        for m in self.metrics:
+            if m not in ("floor", "cells", "auc"):
+                raise InputError(f"unknown metric {m!r} (choose from floor, cells, auc)", None, "--metrics")
+        n = self.n_runs
+        if n > MAX_RUNS:
+            raise InputError(f"{n} runs is more than a study holds ({MAX_RUNS}, docs/LIMITS.md)", None, "--seeds")
+        return self
+
+    @property
+    def seed_list(self) -> list[int]:
+        return list(range(self.first_seed, self.first_seed + self.seeds))
+
+    @property
+    def n_runs(self) -> int:
+        return len(self.rooms) * len(self.controllers) * self.seeds * len(self.sensings) * len(self.robots)
+
+    def to_dict(self) -> dict:
+        return json.loads(json.dumps(asdict(self)))
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str) -> StudyConfig:
+        names = {f for f in cls.__dataclass_fields__}
+        if not isinstance(data, dict) or set(data) - names:
+            raise InputError(f"fields {sorted(set(data) - names) if isinstance(data, dict) else data!r} are not a "
+                             "study's", source, "config")
+        tuples = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
+        return cls(**tuples)
+
+
+def learning_preset() -> StudyConfig:
+    """Learning on the robot (issue 19): in the living rooms, the dynamic GRN learning online against itself frozen
+    and against the extended fixed triple learning online, through the honest lidar robot."""
+    grn = "best_obstacles30"
+    online = grn + ONLINE
+    return StudyConfig(rooms=LIVING_ROOMS, controllers=(online, grn, "fixed" + ONLINE),
+                       compare=(f"{online}:{grn}", f"{online}:fixed{ONLINE}"), metrics=("cells", "floor", "auc"))
+
+
+PRESETS = {"learning": learning_preset}
+
+
+# ---------------------------------------------------------------- the plan
+
+@dataclass(frozen=True)
+class PlannedRun:
+    """One run of the plan: its place, its key (what it is, checked on resume) and what the runner needs."""
+
+    index: int
+    room: str
+    controller: str
+    seed: int
+    sensing: str
+    robots: int
+    seconds: float
+    t_min_s: float
+    video: str | None
+
+    @property
+    def key(self) -> str:
+        return f"{self.room}|{self.controller}|{self.seed}|{self.sensing}|{self.robots}|{self.seconds:g}"
+
+
+def run_seconds(cfg: StudyConfig, t_min_s: float) -> float:
+    """A room's run time: ``--seconds``, or ``time_factor`` x T_min rounded up to a whole second."""
+    return float(cfg.seconds) if cfg.seconds is not None else float(np.ceil(cfg.time_factor * t_min_s))
+
+
+def make_plan(cfg: StudyConfig, limits: dict[str, dict]) -> list[PlannedRun]:
+    """Every run, in the order the CSV lists them: room, sensing, robots, controller, seed."""
+    plan = []
+    first = cfg.seed_list[0]
+    for room in cfg.rooms:
+        t_min = limits[room]["t_min_s"]
+        seconds = run_seconds(cfg, t_min)
+        for si, sensing in enumerate(cfg.sensings):
+            for ri, n in enumerate(cfg.robots):
+                for c in cfg.controllers:
+                    for s in cfg.seed_list:
+                        # One seed per room on video: the first, for the first sensing and robot count.
+                        video = (f"videos/{_slug(room)}/{_slug(c)}.mp4" if cfg.videos and s == first and si == 0
+                                 and ri == 0 else None)
+                        plan.append(PlannedRun(len(plan), room, c, s, sensing, n, seconds, t_min, video))
+    return plan
+
+
+def _slug(name: str) -> str:
+    return name.replace("/", "_").replace("+", "_")
+
+
+def agent_key(room: str, policy: str, seed: int, cfg: StudyConfig) -> str:
+    """The file name (without .npz) a trained agent is kept under: one per (room, policy, seed, episodes, steps)."""
+    return f"{_slug(room)}__{policy}__seed{seed}__e{cfg.episodes}x{cfg.steps}"
+
+
+# ---------------------------------------------------------------- worker entries
+
+@dataclass(frozen=True)
+class TrainJob:
+    room: str
+    room_file: str
+    policy: str
+    seed: int
+    episodes: int
+    steps: int
+
+
+def train_policy(job: TrainJob) -> dict:
+    """Train one grid agent on the room's grid version (deterministic in its seed): its Q-table and score."""
+    from discretizer.transfer import room_setting, train_on_grid
+
+    _, grid_map, _ = room_setting(job.room_file)
+    Q, score, _ = train_on_grid(grid_map, agent_spec(job.policy), job.episodes, job.steps, job.seed)
+    return {"Q": np.asarray(Q, dtype=np.float64), "train_score": float(score)}
+
+
+@dataclass(frozen=True)
+class RunJob:
+    run: PhysicsRun
+    index: int
+    Q: np.ndarray | None = None
+
+
+def run_job(job: RunJob) -> dict:
+    """One physics run (in a worker): its record, with the wall time it took (kept apart from the CSV)."""
+    from discretizer.study_runs import run_physics
+
+    t0 = time.perf_counter()
+    out = run_physics(job.run, job.Q)
+    return {**out, "index": job.index, "wall_s": time.perf_counter() - t0}
+
+
+# ---------------------------------------------------------------- the folder
+
+def _study_digest(cfg: StudyConfig) -> str:
+    return hashlib.sha256(json.dumps(cfg.to_dict(), sort_keys=True).encode()).hexdigest()[:16]
+
+
+def read_study(folder: Path) -> dict:
+    """The study.json of a study folder, checked: this format and this version, or one line naming what differs."""
+    from basekit.userfiles import read_json
+    from neuromod import __version__
+
+    path = folder / "study.json"
+    if not path.is_file():
+        raise InputError("not a study folder (no study.json); start one with --out", str(folder), "--resume")
+    data = read_json(path, error=InputError)
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise InputError(f"written by another kind of run ({data.get('format') if isinstance(data, dict) else None!r}),"
+                         f" not a study ({FORMAT})", str(path), "format")
+    if data.get("version") != __version__:
+        raise InputError(f"written by version {data.get('version')!r}; this is {__version__}: start a new study",
+                         str(path), "version")
+    return data
+
+
+def check_same(stored: StudyConfig, asked: dict, source: str) -> None:
+    """Flags given with --resume must say what the folder's study says."""
+    for name, value in asked.items():
+        have = getattr(stored, name)
+        if json.loads(json.dumps(value)) != json.loads(json.dumps(have)):
+            raise InputError(f"this folder's study has {name.replace('_', '-')} {have!r}, the command asks for "
+                             f"{value!r}: another study", source, name)
+
+
+def _load_runs(folder: Path, plan: list[PlannedRun]) -> dict[int, dict]:
+    """The finished runs in ``folder/runs`` (each must be the plan's run at its index)."""
+    from basekit.userfiles import read_json
+
+    done = {}
+    runs = folder / "runs"
+    if not runs.is_dir():
+        return done
+    for path in sorted(runs.glob("*.json")):
+        data = read_json(path, error=InputError)
+        i = data.get("index") if isinstance(data, dict) else None
+        if not isinstance(i, int) or not 0 <= i < len(plan) or data.get("key") != plan[i].key:
+            raise InputError("is not a run of this study's plan", str(path), "key")
+        done[i] = data
+    return done
+
+
+def _save_npz(path: Path, **arrays) -> None:
+    from neuromod.io import save_npz
+
+    save_npz(path, **arrays)
+
+
+def _load_agent(path: Path) -> dict:
+    from basekit.userfiles import open_arrays
+    from neuromod.io import Q_LIMIT
+
+    with open_arrays(path, error=InputError, limit=2 * Q_LIMIT) as z:
+        Q, score = z.read("Q"), z.read("train_score")
+    if Q.shape != (6561, 4) or score.shape != () or not (np.all(np.isfinite(Q)) and np.isfinite(score)):
+        raise InputError("is not a trained agent of this study (Q 6561 x 4, train_score)", str(path), "Q")
+    return {"Q": Q.astype(np.float64), "train_score": float(score)}
+
+
+# ---------------------------------------------------------------- running
+
+def run_study(cfg: StudyConfig, out: Path, pool, command: list[str], resume: bool = False, progress: bool = True,
+              workers=None, scheduler=None) -> dict:
+    """Run every planned run not yet finished in ``out``, then write the CSV, summary, plots and report."""
+    from neuromod import __version__
+    from neuromod.parallel import run_ordered
+
+    t0 = time.perf_counter()
+    out = Path(out)
+    limits = {r: room_limit(str(room_path(r))) for r in cfg.rooms}
+    plan = make_plan(cfg, limits)
+    catalog = catalogue()
+    if resume:
+        meta = read_study(out)
+    else:
+        meta = {"format": FORMAT, "version": __version__, "command": list(command), "config": cfg.to_dict(),
+                "digest": _study_digest(cfg), "runs": len(plan),
+                "started": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+                "rooms": {r: {"file": str(room_path(r)), **limits[r], "seconds": run_seconds(cfg, limits[r]["t_min_s"])}
+                          for r in cfg.rooms}}
+        out.mkdir(parents=True, exist_ok=True)
+        write_json(out / "study.json", meta)
+    (out / "runs").mkdir(exist_ok=True)
+    (out / "agents").mkdir(exist_ok=True)
+    done = _load_runs(out, plan)
+    todo = [p for p in plan if p.index not in done]
+
+    # Train once: every (room, policy, seed) the remaining runs need and the folder does not hold yet.
+    needed: dict[str, TrainJob] = {}
+    for p in todo:
+        c = catalog[p.controller]
+        if c.kind == AGENT:
+            key = agent_key(p.room, c.policy, p.seed, cfg)
+            if key not in needed and not (out / "agents" / f"{key}.npz").is_file():
+                needed[key] = TrainJob(p.room, str(room_path(p.room)), c.policy, p.seed, cfg.episodes, cfg.steps)
+    trained = run_ordered(pool, train_policy, list(needed.values()), desc="training", progress=progress)
+    for key, t in zip(needed, trained):
+        _save_npz(out / "agents" / f"{key}.npz", Q=t["Q"], train_score=np.float64(t["train_score"]))
+    agents: dict[str, dict] = {}
+
+    def agent_of(key: str) -> dict:
+        if key not in agents:
+            agents[key] = _load_agent(out / "agents" / f"{key}.npz")
+        return agents[key]
+
+    jobs = []
+    for p in todo:
+        c = catalog[p.controller]
+        Q = None
+        policy = None
+        if c.kind == AGENT:
+            Q = agent_of(agent_key(p.room, c.policy, p.seed, cfg))["Q"]
+            policy = agent_spec(c.policy)
+        video = None
+        if p.video is not None:
+            video = str(out / p.video)
+            Path(video).parent.mkdir(parents=True, exist_ok=True)
+        run = PhysicsRun(str(room_path(p.room)), c.kind, c.policy if c.kind == AGENT else c.name, p.seed, p.sensing,
+                         p.robots, cfg.noise, cfg.estimator, p.seconds, policy=policy, learn_online=c.learn_online,
+                         video=video)
+        jobs.append(RunJob(run, p.index, Q))
+
+    def save(_, result: dict) -> None:
+        p = plan[result["index"]]
+        c = catalog[p.controller]
+        record = {"index": p.index, "key": p.key, **{k: result[k] for k in ("record", "cells", "primitives", "reward",
+                                                                               "wall_s")},
+                  "agent": agent_key(p.room, c.policy, p.seed, cfg) if c.kind == AGENT else None}
+        write_json(out / "runs" / f"{p.index:05d}.json", record)
+        done[p.index] = record
+
+    try:
+        run_ordered(pool, run_job, jobs, desc="study", chunksize=1, progress=progress, on_result=save)
+    except KeyboardInterrupt as err:
+        flag = "--resume"
+        raise KeyboardInterrupt(f"{err or 'interrupted'}: {len(done)} of {len(plan)} runs done and kept; finish "
+                                f"them with: python -m discretizer study {flag} {out}") from None
+    rows = [row_of(plan[i], done[i], catalog, cfg, agent_of) for i in range(len(plan))]
+    from discretizer.study_report import write_outputs
+
+    wall = time.perf_counter() - t0
+    summary = write_outputs(out, cfg, meta, plan, rows, limits, wall, workers=workers, scheduler=scheduler,
+                            trained=len(needed), ran=len(jobs))
+    return {"rows": rows, "trained": len(needed), "ran": len(jobs), "wall_s": wall, **summary}
+
+
+def time_to(t: list, floor: list, level: float) -> float | None:
+    """First sample time at which the floor fraction reached ``level`` (None: never)."""
+    for ti, c in zip(t, floor):
+        if c >= level:
+            return float(ti)
+    return None
+
+
+def auc(t: list, floor: list, seconds: float) -> float:
+    """The mean floor fraction over [0, seconds] (trapezoids between samples): 1 = the floor covered at once."""
+    t, c = np.asarray(t, dtype=float), np.asarray(floor, dtype=float)
+    keep = t <= seconds + 1e-9
+    t, c = t[keep], c[keep]
+    return float(np.sum(np.diff(t) * 0.5 * (c[1:] + c[:-1])) / seconds) if len(t) > 1 else 0.0
+
+
+def row_of(p: PlannedRun, result: dict, catalog: dict, cfg: StudyConfig, agent_of) -> dict:
+    """The CSV row of one run, from its record."""
+    rec = result["record"]
+    t, floor = rec["t"], rec["floor"]
+    c = catalog[p.controller]
+    row = {"room": p.room, "controller": p.controller, "kind": c.kind, "seed": p.seed, "sensing": p.sensing,
+           "robots": p.robots, "noise": cfg.noise, "seconds": p.seconds, "t_min_s": p.t_min_s,
+           "floor": float(floor[-1]), "cells": float(result["cells"]), "distance_m": float(rec["distance_m"][-1]),
+           "bumps": int(rec["bumps"][-1])}
+    for level in LEVELS:
+        row[f"time_to_{round(100 * level)}_s"] = time_to(t, floor, level)
+    t90 = row["time_to_90_s"]
+    row["time_to_90_over_t_min"] = None if t90 is None else t90 / p.t_min_s
+    row["auc"] = auc(t, floor, p.seconds)
+    row["train_score"] = agent_of(result["agent"])["train_score"] if result.get("agent") else None
+    row["primitives"] = result.get("primitives")
+    row["curve"] = [round(float(v), 5) for v in floor]
+    return row
+
+
+def csv_text(rows: list[dict], header: dict) -> str:
+    """The study's CSV: a JSON header line (``# {...}``), the column names, one line per run (curve as JSON)."""
+    import csv
+    import io
+
+    buf = io.StringIO()
+    buf.write("# " + json.dumps(header, sort_keys=True) + "\n")
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(CSV_FIELDS)
+    for r in rows:
+        w.writerow(["" if r[f] is None else json.dumps(r[f], separators=(",", ":")) if f == "curve"
+                    else f"{r[f]:.10g}" if isinstance(r[f], float) else str(r[f]) for f in CSV_FIELDS])
+    return buf.getvalue()
+

@@ -1,0 +1,256 @@
+"""One physics run of the coverage study: a controller in a room for a fixed simulated time, and its record.
+
+The study (:mod:`discretizer.study`) plans runs; this module is the one place
+that drives them, so it is the one place that knows how each kind of
+controller runs in physics:
+
+- ``agent``: the grid-trained SARSA(lambda) agent (a Q-table trained once per
+  room, policy and seed, handed in), one :class:`discretizer.env_physics.
+  PhysicsCoverageEnv` per robot in one shared room (``discretizer.fleet``),
+  each taking N/E/S/W primitives until the room's clock reaches the run's
+  time (a lone robot is seeded exactly as ``transfer``'s);
+- ``classic``: a robotsim controller on each robot's driver
+  (``robotsim.loop.DriverLoop``), a lone one seeded exactly as ``transfer``'s
+  controllers are.
+
+Every run is scored from ground truth only (never fed back to control) by a
+sampler that reads the simulator's counters at a fixed cadence of simulated
+time: the fraction of the reachable floor covered, distance driven and
+bumper onsets, and at the end the fraction of the cells dirty at the start
+that are clean.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from basekit.cells import DIRTY, ternary_cells
+
+CADENCE_S = 1.0  # simulated seconds between samples of the record
+AGENT, CLASSIC = "agent", "classic"
+VIDEO_SIZE = 320  # pixels: small enough that a page can play a dozen side by side
+VIDEO_FPS = 15.0
+
+
+@dataclass(frozen=True)
+class PhysicsRun:
+    """What one run is: room, controller, seed, sensing, robots, the simulated time, and where its video goes."""
+
+    room: str
+    """The room's map file."""
+    kind: str
+    """``agent`` or ``classic``."""
+    controller: str
+    """The controller's name: robotsim's for a classic controller, the study's for an agent."""
+    seed: int
+    sensing: str
+    robots: int
+    noise: str
+    estimator: str
+    seconds: float
+    """The run's simulated time."""
+    policy: object | None = None
+    """An agent's parameter source (``discretizer.transfer.AgentSpec``)."""
+    learn_online: bool = False
+    video: str | None = None
+    """Render the run to this H.264 file."""
+    video_speedup: float = 16.0
+
+
+def room_limit(room_path: str) -> dict:
+    """The room's reachable floor (m^2) and its physical limit T_min = area / (brush width x top speed), in s."""
+    from robotsim import RobotConfig, load_room
+    from robotsim.sim import Simulation
+
+    room = load_room(room_path)
+    sim = Simulation(room, seed=0)
+    area = sim.n_reachable * sim.dirt.pixel_area
+    rc = RobotConfig()
+    return {"reachable_area_m2": float(area), "t_min_s": float(area / (2 * rc.brush_radius * rc.max_wheel_speed))}
+
+
+class Sampler:
+    """The run's record from the simulator's counters (ground truth, scoring only), every ``cadence`` seconds."""
+
+    def __init__(self, world, cadence: float = CADENCE_S):
+        self.world, self.cadence = world, float(cadence)
+        self.t: list[float] = []
+        self.floor: list[float] = []
+        self.distance: list[float] = []
+        self.bumps: list[int] = []
+        self._next = 0.0
+        self.update()
+
+    def _floor(self) -> float:
+        w = self.world
+        return w.dirt.reach_visited / w.n_reachable if len(w.robots) > 1 else w.robots[0].coverage()
+
+    def update(self) -> None:
+        now = self.world.time
+        if now + 1e-9 < self._next:
+            return
+        self.t.append(round(now, 6))
+        self.floor.append(float(self._floor()))
+        self.distance.append(float(sum(r.path_length for r in self.world.robots)))
+        self.bumps.append(int(sum(r.bump_count for r in self.world.robots)))
+        while self._next <= now + 1e-9:
+            self._next += self.cadence
+
+    def record(self, seconds: float) -> dict:
+        """The samples up to ``seconds`` (the last one at ``seconds``, when the run got there)."""
+        self.update()
+        return {"cadence_s": self.cadence, "t": self.t, "floor": self.floor, "distance_m": self.distance,
+                "bumps": self.bumps}
+
+
+def run_physics(run: PhysicsRun, Q: np.ndarray | None = None) -> dict:
+    """Drive ``run`` and return its record (``t``, ``floor``, ``distance_m``, ``bumps`` per sample) and end figures."""
+    from robotsim import load_room
+
+    room = load_room(run.room)
+    if run.kind == AGENT:
+        return _agent_run(run, room, Q)
+    if run.kind == CLASSIC:
+        return _classic_run(run, room)
+    raise ValueError(f"unknown kind of controller {run.kind!r}")
+
+
+def _cells_cleaned(obstacles, truth, start_dirty, threshold) -> float:
+    now = ternary_cells(obstacles, truth.cell_dirt(), threshold)
+    present = int(start_dirty.sum())
+    return float((start_dirty & (now != DIRTY)).sum() / present) if present else 1.0
+
+
+def _start_cell(room, obstacles, radius) -> tuple[int, int]:
+    """The cell every run in a room starts from (``discretizer.transfer.room_setting``'s rule)."""
+    p = room.default_start(radius)
+    start = room.cell_of(p.x, p.y)
+    if obstacles[start]:
+        start = tuple(int(v) for v in np.argwhere(~obstacles)[0])
+    return start
+
+
+def _video(run: PhysicsRun, room):
+    """(on_frame(sim), close) rendering frames to ``run.video`` every ``speedup / fps`` simulated seconds."""
+    from contextlib import ExitStack
+
+    from robotsim import RenderConfig, Renderer
+    from robotsim.video import VideoWriter
+
+    renderer = Renderer(room, RenderConfig(size=VIDEO_SIZE, show_hud=False))
+    stack = ExitStack()
+    writer = stack.enter_context(VideoWriter(run.video, (VIDEO_SIZE, VIDEO_SIZE), VIDEO_FPS))
+    frame_dt = run.video_speedup / VIDEO_FPS
+    state = {"next": 0.0}
+
+    def on_frame(sim):
+        if sim.time + 1e-9 >= state["next"]:
+            writer.write(renderer.frame(sim))
+            state["next"] += frame_dt
+
+    return on_frame, stack
+
+
+def _agent_run(run: PhysicsRun, room, Q) -> dict:
+    from discretizer.fleet import AGENT as FLEET_AGENT
+    from discretizer.fleet import FleetSpec, PhysicsFleet
+    from discretizer.sensing import SensingConfig
+    from discretizer.transfer import exploration_uniforms
+    from neuromod.agent import SarsaAgent
+
+    fleet = PhysicsFleet(room, FleetSpec((FLEET_AGENT,) * run.robots), noise=run.noise,
+                         sensing=SensingConfig(mode=run.sensing).validate(), estimator=run.estimator)
+    first_env = fleet.envs[0]
+    start = _start_cell(room, first_env.obstacles, first_env.radius)
+    first = fleet.reset(run.seed, start)
+    # A primitive takes a second or more; the budget only has to outlast the clock.
+    budget = int(math.ceil(run.seconds)) + 1
+    agents, uniforms = {}, {}
+    for i in fleet.envs:
+        agents[i] = SarsaAgent(Q, params=run.policy.params_source(), learn=run.learn_online)
+        # Robot 0 draws the lone transfer's exploration uniforms (their first rows are transfer's).
+        uniforms[i] = exploration_uniforms(run.seed, budget) if i == 0 else np.random.default_rng(
+            np.random.SeedSequence([run.seed, 0x7A5, i])).random((budget + 1, 2))
+    sampler = Sampler(fleet.world)
+    stack = None
+    on_frame = None
+    if run.video:
+        on_frame, stack = _video(run, room)
+        on_frame(fleet.world.robots[0])
+
+    def on_tick():
+        sampler.update()
+        if on_frame is not None:
+            on_frame(fleet.world.robots[0])
+
+    try:
+        runs = fleet.run_agents(agents, budget, uniforms, first, seconds=run.seconds, on_tick=on_tick)
+    except BaseException:
+        if stack is not None:
+            stack.__exit__(*__import__("sys").exc_info())
+        raise
+    if stack is not None:
+        stack.close()
+    record = sampler.record(run.seconds)
+    m = fleet.metrics()
+    primitives = sum(len(r["primitives"]) for r in runs.values())
+    return {"record": record, "cells": float(m["cell_coverage"]), "primitives": int(primitives),
+            "reward": float(sum(r["rewards"] for r in runs.values()))}
+
+
+def _classic_run(run: PhysicsRun, room) -> dict:
+    from discretizer.env_physics import start_pose
+    from discretizer.fleet import lockstep
+    from discretizer.raster import obstacle_cells
+    from discretizer.sensing import SensingConfig
+    from robotsim import RobotConfig, make_controller
+    from robotsim.episode import seed_sequences
+    from robotsim.fleet import make_fleet
+    from robotsim.loop import DriverLoop
+    from robotsim.starts import fleet_starts
+
+    rc = RobotConfig()
+    hardware = "lidar" if run.sensing == "oracle" else run.sensing
+    obstacles = obstacle_cells(room, rc.radius)
+    first = start_pose(room, obstacles, rc.radius, _start_cell(room, obstacles, rc.radius))
+    sim_ss, ctrl_ss = seed_sequences(run.seed)
+    starts = fleet_starts(room, rc.radius, run.robots, first, clear=lambda x, y: not obstacles[room.cell_of(x, y)])
+    # A lone robot's room is seeded as transfer's controllers' are, so its run is theirs.
+    world, robots = make_fleet(room, preset=hardware, noise=run.noise, seed=sim_ss, starts=starts)
+    threshold = SensingConfig().dirty_threshold
+    truth = robots[0][1]
+    start_dirty = ternary_cells(obstacles, truth.cell_dirt(), threshold) == DIRTY
+    for p in starts:
+        start_dirty[room.cell_of(p.x, p.y)] = False
+    programs = []
+    for i, (driver, _) in enumerate(robots):
+        loop = DriverLoop(driver, rc.fan_angles_deg, rc.fan_range_max, fan_sensor="ir_fan" if hardware == "ir" else None,
+                          control_every=world.config.control_every)
+        controller = make_controller(run.controller, rc)
+        controller.reset(np.random.default_rng(ctrl_ss if i == 0 else np.random.SeedSequence([run.seed, 0xC7, i])))
+        programs.append(loop.ticks(controller))
+    sampler = Sampler(world)
+    on_frame, stack = (None, None)
+    if run.video:
+        on_frame, stack = _video(run, room)
+        on_frame(world.robots[0])
+
+    def on_tick():
+        sampler.update()
+        if on_frame is not None:
+            on_frame(world.robots[0])
+
+    try:
+        lockstep(world, programs, lambda i, r: None, lambda i: programs[i], [True] * len(programs),
+                 seconds=run.seconds, on_tick=on_tick)
+    except BaseException:
+        if stack is not None:
+            stack.__exit__(*__import__("sys").exc_info())
+        raise
+    if stack is not None:
+        stack.close()
+    return {"record": sampler.record(run.seconds), "cells": _cells_cleaned(obstacles, truth, start_dirty, threshold),
+            "primitives": None, "reward": None}
