@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench install clean
+.PHONY: demo test bench install browser clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -18,7 +18,24 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(PY) -m discretizer demo
 
-test: $(STAMP)
+# Debian's chromium, for the test that opens a study's report page in a real browser
+# (tests/test_study_page.py, through Playwright from the test extra). Nothing to do when it is there;
+# apt-get update only if the plain install cannot find the package.
+browser:
+	@command -v chromium >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ]; then SUDO=""; elif command -v sudo >/dev/null 2>&1; then SUDO="sudo"; \
+	  else echo "error: Debian's chromium is missing and neither root nor sudo can install it: run" \
+	    "'apt-get install -y chromium' as root (the report page's browser test needs it)" >&2; exit 1; fi; \
+	  if ! command -v apt-get >/dev/null 2>&1; then echo "error: no apt-get here: install a Chromium at" \
+	    "/usr/bin/chromium by hand (the report page's browser test needs it)" >&2; exit 1; fi; \
+	  echo "installing Debian's chromium for the report page's browser test (a few minutes)"; \
+	  $$SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium >/dev/null 2>&1 || \
+	  { $$SUDO apt-get update -q >/dev/null && \
+	    $$SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium >/dev/null; } || \
+	  { echo "error: could not install Debian's chromium (apt-get install -y chromium failed): install it" \
+	    "by hand; the report page's browser test needs it" >&2; exit 1; }; }
+
+test: $(STAMP) browser
 	$(PY) -m pytest
 
 bench: $(STAMP)

@@ -1,0 +1,196 @@
+"""discretizer study: the same CSV for any number of workers, on Dask and after an interrupt; train once; bad input.
+
+The studies are tiny (one or two rooms, two controllers, two seeds, seconds
+of simulated time): what is tested is the machinery, not the figures.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from discretizer.cli import main
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+TINY = ["study", "--rooms", "empty_room,room30_a", "--controllers", "fixed,bounce", "--seeds", "2", "--seconds", "12",
+        "--no-videos", "--bootstrap", "200", "--quiet"]
+
+
+def _body(folder) -> str:
+    """The CSV below its header line (the header names the command, which says where it wrote)."""
+    return (folder / "study.csv").read_text().split("\n", 1)[1]
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    out = tmp_path_factory.mktemp("study") / "one"
+    assert main(TINY + ["--workers", "1", "--out", str(out)]) == 0
+    return out
+
+
+def test_csv_has_a_header_a_row_per_run_and_curves(reference):
+    text = (reference / "study.csv").read_text()
+    header = json.loads(text.split("\n", 1)[0][2:])
+    assert header["version"] and header["seeds"] == [0, 1] and header["command"][:2] == ["discretizer", "study"]
+    import csv
+    import io
+
+    rows = list(csv.DictReader(io.StringIO(_body(reference))))
+    assert len(rows) == 2 * 2 * 2
+    assert [(r["room"], r["controller"], r["seed"]) for r in rows[:3]] == [
+        ("empty_room", "fixed", "0"), ("empty_room", "fixed", "1"), ("empty_room", "bounce", "0")]
+    for r in rows:
+        curve = json.loads(r["curve"])
+        assert len(curve) == 13  # a sample every simulated second, 0..12 s
+        assert all(0 <= a <= b <= 1 for a, b in zip(curve, curve[1:]))  # covered floor never shrinks
+        assert float(r["floor"]) == pytest.approx(curve[-1], abs=1e-5) and float(r["seconds"]) == 12
+        assert float(r["auc"]) <= float(r["floor"])
+    summary = json.loads((reference / "summary.json").read_text())
+    assert {s["controller"] for s in summary["summary"]} == {"fixed", "bounce"}
+    assert {(c["agent"], c["other"]) for c in summary["comparisons"]} == {("fixed", "bounce")}
+    for name in ("coverage_empty_room.png", "coverage_room30_a.png"):
+        assert (reference / name).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_same_csv_for_two_workers_and_a_dask_cluster(reference, tmp_path):
+    assert main(TINY + ["--workers", "2", "--out", str(tmp_path / "two")]) == 0
+    assert _body(tmp_path / "two") == _body(reference)
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, host="127.0.0.1", dashboard_address=None,
+                                  processes=True) as cluster:
+        assert main(TINY + ["--scheduler", cluster.scheduler_address, "--out", str(tmp_path / "dask")]) == 0
+    assert _body(tmp_path / "dask") == _body(reference)
+
+
+def _start(args, cwd):
+    return subprocess.Popen([sys.executable, "-m", "discretizer", *args], cwd=cwd, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONPATH": ROOT},
+                            start_new_session=True)
+
+
+def test_ctrl_c_then_resume_gives_the_same_csv_without_redoing_runs(reference, tmp_path):
+    out = tmp_path / "study"
+    proc = _start(TINY[:-1] + ["--workers", "2", "--out", str(out)], tmp_path)
+    t0 = time.monotonic()
+    while not (out / "runs").is_dir() or len(list((out / "runs").glob("*.json"))) < 2:
+        assert proc.poll() is None and time.monotonic() - t0 < 120, "the study ended before it could be interrupted"
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C at the terminal: the whole group
+    err = proc.communicate(timeout=60)[1]
+    assert proc.returncode == 130, err
+    last = err.strip().splitlines()[-1]
+    assert "Traceback" not in err and "--resume" in last and str(out) in last
+    kept = {p.name: p.read_bytes() for p in (out / "runs").glob("*.json")}
+    assert 2 <= len(kept) < 8 and not (out / "study.csv").exists()
+    assert not [n for _, _, names in os.walk(out) for n in names if n.endswith(".tmp")]
+    assert main(["study", "--resume", str(out), "--workers", "1", "--quiet"]) == 0
+    assert _body(out) == _body(reference)
+    for name, data in kept.items():  # finished runs were kept, not redone
+        assert (out / "runs" / name).read_bytes() == data
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["timing"]["ran"] == 8 - len(kept)
+
+
+def test_each_grid_agent_is_trained_once_per_room_policy_and_seed(tmp_path, monkeypatch):
+    import discretizer.study as study
+
+    calls = []
+    real = study.train_policy
+
+    def counting(job):
+        calls.append((job.room, job.policy, job.seed))
+        return real(job)
+
+    monkeypatch.setattr(study, "train_policy", counting)
+    out = tmp_path / "study"
+    args = ["study", "--rooms", "empty_room", "--controllers", "fixed,fixed+online,bounce", "--sensing", "lidar,oracle",
+            "--robots", "1,2", "--seeds", "2", "--seconds", "4", "--no-videos", "--bootstrap", "50", "--quiet",
+            "--workers", "1", "--out", str(out)]
+    assert main(args) == 0
+    assert sorted(calls) == [("empty_room", "fixed", 0), ("empty_room", "fixed", 1)]
+    runs = [json.loads(p.read_text()) for p in sorted((out / "runs").glob("*.json"))]
+    assert len(runs) == 3 * 2 * 2 * 2
+    used = {r["agent"] for r in runs if r["agent"]}
+    assert len(used) == 2 and sorted(p.stem for p in (out / "agents").glob("*.npz")) == sorted(used)
+    # frozen and learning online, lidar and oracle, one robot and two: 8 runs per trained agent
+    assert sorted(sum(r["agent"] == k for r in runs) for k in used) == [8, 8]
+    import csv
+    import io
+
+    rows = list(csv.DictReader(io.StringIO(_body(out))))
+    frozen = {(r["sensing"], r["robots"], r["seed"]): r["train_score"] for r in rows if r["controller"] == "fixed"}
+    online = {(r["sensing"], r["robots"], r["seed"]): r["train_score"] for r in rows if r["controller"] == "fixed+online"}
+    assert frozen == online and len(set(frozen.values())) == 2
+
+
+def _write_study_json(folder, **changes):
+    path = folder / "study.json"
+    data = json.loads(path.read_text())
+    data.update(changes)
+    path.write_text(json.dumps(data))
+
+
+@pytest.mark.parametrize("extra, field", [
+    (["--rooms", "nowhere"], "--rooms"),
+    (["--rooms", "empty_room,empty_room"], "--rooms"),
+    (["--controllers", "fixed,zigzag"], "--controllers"),
+    (["--sensing", "sonar"], "--sensing"),
+    (["--robots", "3"], "--robots"),
+    (["--seeds", "0"], "--seeds"),
+    (["--seeds", "99999999"], "--seeds"),
+    (["--seconds", "0"], "--seconds"),
+    (["--seconds", "1e12"], "--seconds"),
+    (["--time-factor", "0"], "--time-factor"),
+    (["--time-factor", "nan"], "--time-factor"),
+    (["--noise", "storm"], "--noise"),
+    (["--episodes", "0"], "--episodes"),
+    (["--compare", "fixed:planet"], "--compare"),
+    (["--metrics", "speed"], "--metrics"),
+])
+def test_bad_flags_are_one_line_and_write_nothing(tmp_path, capsys, extra, field):
+    out = tmp_path / "out"
+    assert main(["study", *extra, "--out", str(out), "--workers", "1", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and field in err and "Traceback" not in err, err
+    assert not out.exists()
+
+
+def test_a_resume_folder_of_another_study_or_version_is_refused_in_one_line(reference, tmp_path, capsys):
+    import shutil
+
+    cases = []
+    not_a_study = tmp_path / "ablation"
+    not_a_study.mkdir()
+    (not_a_study / "ablation.csv").write_text("a,b\n")
+    cases.append((not_a_study, [], "study.json"))
+    other_kind = tmp_path / "other_kind"
+    shutil.copytree(reference, other_kind)
+    _write_study_json(other_kind, format="neuromod-ablation/1")
+    cases.append((other_kind, [], "format"))
+    old = tmp_path / "old"
+    shutil.copytree(reference, old)
+    _write_study_json(old, version="0.0.1")
+    cases.append((old, [], "version"))
+    other = tmp_path / "other"
+    shutil.copytree(reference, other)
+    cases.append((other, ["--seeds", "3"], "seeds"))
+    for folder, flags, field in cases:
+        before = sorted((p.relative_to(folder), p.stat().st_mtime_ns) for p in folder.rglob("*"))
+        assert main(["study", "--resume", str(folder), *flags, "--workers", "1", "--quiet"]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and field in err and str(folder) in err and "Traceback" not in err, err
+        assert sorted((p.relative_to(folder), p.stat().st_mtime_ns) for p in folder.rglob("*")) == before
+
+
+def test_a_new_study_refuses_a_folder_that_holds_one(reference, capsys):
+    before = (reference / "study.csv").read_bytes()
+    assert main(TINY + ["--workers", "1", "--out", str(reference)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--resume" in err and "--out" in err
+    assert (reference / "study.csv").read_bytes() == before
