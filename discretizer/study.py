@@ -90,7 +90,7 @@ def catalogue() -> dict[str, Controller]:
     for name, label in policies.items():
         out[name + ONLINE] = Controller(name + ONLINE, AGENT, name, True, label + ", learning online")
     for name in CONTROLLERS:
-        out[name] = Controller(name, CLASSIC, label=f"{name} (classic)")
+        out[name] = Controller(name, CLASSIC, label=name)
     return out
 
 
@@ -479,9 +479,11 @@ def run_study(cfg: StudyConfig, out: Path, pool, command: list[str], resume: boo
     try:
         run_ordered(pool, run_job, jobs, desc="study", chunksize=1, progress=progress, on_result=save)
     except KeyboardInterrupt as err:
-        flag = "--resume"
-        raise KeyboardInterrupt(f"{err or 'interrupted'}: {len(done)} of {len(plan)} runs done and kept; finish "
-                                f"them with: python -m discretizer study {flag} {out}") from None
+        from basekit.cli import interrupt_line
+
+        # The same kind (Ctrl-C or SIGTERM, so the same exit code), saying how to finish.
+        raise type(err)(f"{interrupt_line(err)}: {len(done)} of {len(plan)} runs done and kept; finish them with: "
+                        f"python -m discretizer study --resume {out}") from None
     rows = [row_of(plan[i], done[i], catalog, cfg, agent_of) for i in range(len(plan))]
     from discretizer.study_report import write_outputs
 
