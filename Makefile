@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench install browser clean
+.PHONY: demo study test bench install browser clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -17,6 +17,11 @@ install: $(STAMP)
 
 demo: $(STAMP)
 	$(PY) -m discretizer demo
+
+# A small study and its report page (runs/study/report.html); run again, it finishes or rewrites it.
+study: $(STAMP)
+	if [ -f runs/study/study.json ]; then $(PY) -m discretizer study --resume runs/study --workers 2; \
+	else $(PY) -m discretizer study --preset small --out runs/study --workers 2; fi
 
 # Debian's chromium, for the test that opens a study's report page in a real browser
 # (tests/test_study_page.py, through Playwright from the test extra). Nothing to do when it is there;

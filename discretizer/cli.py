@@ -523,6 +523,9 @@ def _demo(args) -> int:
     print(f"oracle upper bound (true pose and dirt, same seed): physics cells cleaned "
           f"{oracle['physics']['coverage']:.3f}, transfer ratio {score_text(oracle['transfer_ratio'])}, "
           f"primitive success {oracle['primitive_success_rate']:.3f} -> {args.out}/oracle.json")
+    from discretizer.study import small_study_pointer
+
+    print(small_study_pointer())
     return code
 
 

@@ -65,9 +65,10 @@ def add_study(sub) -> None:
                    help="pairs to compare (default: every agent against every classic controller)")
     p.add_argument("--metrics", type=_names, default=S, metavar="NAMES",
                    help="columns the comparisons test: floor, cells, auc (default floor,auc)")
-    p.add_argument("--preset", choices=("learning",), default=None,
+    p.add_argument("--preset", choices=("learning", "small"), default=None,
                    help="'learning': issue 19's learning on the robot (living rooms; the GRN learning online "
-                   "against itself frozen and the fixed triple learning online)")
+                   "against itself frozen and the fixed triple learning online); 'small': two rooms, every "
+                   "controller, three seeds (make study)")
     out = p.add_mutually_exclusive_group(required=True)
     out.add_argument("--out", type=argtypes.out_dir, metavar="DIR", help="a new study folder")
     out.add_argument("--resume", type=argtypes.out_dir, metavar="DIR",

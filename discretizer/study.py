@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from basekit.atomic import write_atomic, write_json
+from basekit.atomic import write_json
 from basekit.errors import InputError
 from discretizer.study_runs import AGENT, CLASSIC, PhysicsRun, room_limit
 
@@ -54,9 +54,6 @@ MAX_TIME_FACTOR = 50.0
 MAX_SECONDS = 7200.0  # simulated seconds per run: two hours of cleaning
 MAX_RUNS = 100_000
 ROBOT_COUNTS = (1, 2, 4)
-CSV_FIELDS = ("room", "controller", "kind", "seed", "sensing", "robots", "noise", "seconds", "t_min_s",
-              "floor", "cells", "distance_m", "bumps", "time_to_50_s", "time_to_80_s", "time_to_90_s",
-              "time_to_95_s", "time_to_90_over_t_min", "auc", "train_score", "primitives", "curve")
 LEVELS = (0.5, 0.8, 0.9, 0.95)
 
 
@@ -150,8 +147,8 @@ class StudyConfig:
 
     def validate(self) -> StudyConfig:
         """Refuse what no study could run, naming the flag, before anything is written."""
-        from discretizer.sensing import SENSING_MODES
         from discretizer.localisation import ESTIMATORS
+        from discretizer.sensing import SENSING_MODES
         from neuromod.training import TrainConfig
         from robotsim import load_room
         from robotsim.noise import NOISE_PRESETS
@@ -244,7 +241,23 @@ def learning_preset() -> StudyConfig:
                        compare=(f"{online}:{grn}", f"{online}:fixed{ONLINE}"), metrics=("cells", "floor", "auc"))
 
 
-PRESETS = {"learning": learning_preset}
+def small_preset() -> StudyConfig:
+    """A small study whose page is quick to build (``make study``): two rooms, every controller, three seeds."""
+    return StudyConfig(rooms=("empty_room", "furnished"), seeds=3)
+
+
+PRESETS = {"learning": learning_preset, "small": small_preset}
+SMALL_STUDY_DIR = "runs/study"
+"""Where ``make study`` builds the small study (``demo`` points to its page)."""
+
+
+def small_study_pointer(folder: str = SMALL_STUDY_DIR) -> str:
+    """What ``demo`` says at the end: where a small study's report page is, or how to build it."""
+    page = Path(folder) / "report.html"
+    if page.is_file():
+        return f"a small study's report page (every controller, seeds side by side on video): {page}"
+    return (f"a small study's report page (2 rooms x every controller x 3 seeds, on video): run `make study` "
+            f"(a few minutes) -> {page}; the default study's figures are in docs/COVERAGE.md")
 
 
 # ---------------------------------------------------------------- the plan
@@ -488,7 +501,7 @@ def run_study(cfg: StudyConfig, out: Path, pool, command: list[str], resume: boo
     from discretizer.study_report import write_outputs
 
     wall = time.perf_counter() - t0
-    summary = write_outputs(out, cfg, meta, plan, rows, limits, wall, workers=workers, scheduler=scheduler,
+    summary = write_outputs(out, cfg, meta, plan, rows, catalog, wall, workers=workers, scheduler=scheduler,
                             trained=len(needed), ran=len(jobs))
     return {"rows": rows, "trained": len(needed), "ran": len(jobs), "wall_s": wall, **summary}
 
@@ -527,19 +540,3 @@ def row_of(p: PlannedRun, result: dict, catalog: dict, cfg: StudyConfig, agent_o
     row["primitives"] = result.get("primitives")
     row["curve"] = [round(float(v), 5) for v in floor]
     return row
-
-
-def csv_text(rows: list[dict], header: dict) -> str:
-    """The study's CSV: a JSON header line (``# {...}``), the column names, one line per run (curve as JSON)."""
-    import csv
-    import io
-
-    buf = io.StringIO()
-    buf.write("# " + json.dumps(header, sort_keys=True) + "\n")
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(CSV_FIELDS)
-    for r in rows:
-        w.writerow(["" if r[f] is None else json.dumps(r[f], separators=(",", ":")) if f == "curve"
-                    else f"{r[f]:.10g}" if isinstance(r[f], float) else str(r[f]) for f in CSV_FIELDS])
-    return buf.getvalue()
-

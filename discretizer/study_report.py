@@ -22,12 +22,16 @@
 from __future__ import annotations
 
 import html
+import json
 from pathlib import Path
 
 import numpy as np
 
 from basekit.atomic import save_figure, write_atomic, write_json
 
+CSV_FIELDS = ("room", "controller", "kind", "seed", "sensing", "robots", "noise", "seconds", "t_min_s",
+              "floor", "cells", "distance_m", "bumps", "time_to_50_s", "time_to_80_s", "time_to_90_s",
+              "time_to_95_s", "time_to_90_over_t_min", "auc", "train_score", "primitives", "curve")
 ALPHA = 0.05
 PLOT_BOOTSTRAP = 2000  # resamples per point of a plotted band (the tables use the study's --bootstrap)
 
@@ -398,12 +402,10 @@ def timing_of(runs_wall: list[tuple[str, float]], wall: float, workers, schedule
             "mean_run_wall_s": {k: float(np.mean(v)) for k, v in per.items()}, "text": text}
 
 
-def write_outputs(out: Path, cfg, meta: dict, plan, rows: list[dict], limits: dict, wall: float, workers=None,
+def write_outputs(out: Path, cfg, meta: dict, plan, rows: list[dict], catalog: dict, wall: float, workers=None,
                   scheduler=None, trained: int = 0, ran: int = 0) -> dict:
-    """study.csv, summary.md/json, one plot per room, report.html (and study.json marked complete)."""
-    from discretizer.study import catalogue, csv_text
-
-    catalog = catalogue()
+    """study.csv, summary.md/json, one plot per room, report.html (and study.json marked complete); ``catalog``:
+    the study's controllers by name (``discretizer.study.catalogue``)."""
     labels = {c: catalog[c].label or c for c in cfg.controllers}
     kinds = {c: catalog[c].kind for c in cfg.controllers}
     groups = list(_groups(rows))
@@ -438,4 +440,19 @@ def write_outputs(out: Path, cfg, meta: dict, plan, rows: list[dict], limits: di
     write_json(out / "study.json", {**meta, "complete": True, "timing": timing})
     return {"summary": summary, "comparisons": comparisons, "markdown": md, "timing": timing,
             "standings": standings(summary, comparisons, groups, multi, labels)}
+
+
+def csv_text(rows: list[dict], header: dict) -> str:
+    """The study's CSV: a JSON header line (``# {...}``), the column names, one line per run (curve as JSON)."""
+    import csv
+    import io
+
+    buf = io.StringIO()
+    buf.write("# " + json.dumps(header, sort_keys=True) + "\n")
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(CSV_FIELDS)
+    for r in rows:
+        w.writerow(["" if r[f] is None else json.dumps(r[f], separators=(",", ":")) if f == "curve"
+                    else f"{r[f]:.10g}" if isinstance(r[f], float) else str(r[f]) for f in CSV_FIELDS])
+    return buf.getvalue()
 

@@ -227,8 +227,8 @@ def _classic_run(run: PhysicsRun, room) -> dict:
         start_dirty[room.cell_of(p.x, p.y)] = False
     programs = []
     for i, (driver, _) in enumerate(robots):
-        loop = DriverLoop(driver, rc.fan_angles_deg, rc.fan_range_max, fan_sensor="ir_fan" if hardware == "ir" else None,
-                          control_every=world.config.control_every)
+        loop = DriverLoop(driver, rc.fan_angles_deg, rc.fan_range_max,
+                          fan_sensor="ir_fan" if hardware == "ir" else None, control_every=world.config.control_every)
         controller = make_controller(run.controller, rc)
         controller.reset(np.random.default_rng(ctrl_ss if i == 0 else np.random.SeedSequence([run.seed, 0xC7, i])))
         programs.append(loop.ticks(controller))

@@ -10,7 +10,8 @@ def sample_std(values) -> float:
     return float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
 
 
-def bootstrap_mean_ci(values, rng: np.random.Generator, n_boot: int = 10_000, level: float = 0.95) -> tuple[float, float]:
+def bootstrap_mean_ci(values, rng: np.random.Generator, n_boot: int = 10_000,
+                      level: float = 0.95) -> tuple[float, float]:
     """The percentile-bootstrap interval of the mean of ``values`` at ``level`` (a seeded ``rng``, so reproducible).
 
     One value gives the interval (v, v): there is nothing to resample.

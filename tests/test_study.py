@@ -124,8 +124,9 @@ def test_each_grid_agent_is_trained_once_per_room_policy_and_seed(tmp_path, monk
     import io
 
     rows = list(csv.DictReader(io.StringIO(_body(out))))
-    frozen = {(r["sensing"], r["robots"], r["seed"]): r["train_score"] for r in rows if r["controller"] == "fixed"}
-    online = {(r["sensing"], r["robots"], r["seed"]): r["train_score"] for r in rows if r["controller"] == "fixed+online"}
+    score = {(r["controller"], r["sensing"], r["robots"], r["seed"]): r["train_score"] for r in rows}
+    frozen = {k[1:]: v for k, v in score.items() if k[0] == "fixed"}
+    online = {k[1:]: v for k, v in score.items() if k[0] == "fixed+online"}
     assert frozen == online and len(set(frozen.values())) == 2
 
 
