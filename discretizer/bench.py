@@ -15,6 +15,9 @@ import time
 
 import numpy as np
 
+from basekit.assets import map_path
+
+BENCH_ROOM = str(map_path("furnished.yaml"))
 REPEATS = 7
 """Episodes per pipeline, best kept: with 3 the lidar/oracle ratio moved 0.46-0.54 between runs of an hour on
 the shared container; with 7 it moved 0.507-0.517."""
@@ -42,7 +45,7 @@ def _episodes(pipelines, room: str, steps: int, repeats: int) -> tuple[dict, dic
     return best, envs
 
 
-def primitive_figures(room: str = "assets/maps/furnished.yaml", steps: int = 200, repeats: int = REPEATS) -> dict:
+def primitive_figures(room: str = BENCH_ROOM, steps: int = 200, repeats: int = REPEATS) -> dict:
     """Best of ``repeats`` physics episodes of ``steps`` random primitives: the oracle and the lidar vacuum,
     each without noise and under the realistic preset (simulating the noise costs time of its own, so the
     pipelines are compared at equal noise too); the localiser's weighting kernel against its reference."""

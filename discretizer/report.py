@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-MAPS_DIR = Path(__file__).resolve().parent.parent / "assets" / "maps"
+from basekit.assets import MAPS as MAPS_DIR
 
 
 def room_name(path: str) -> str:

@@ -1,6 +1,6 @@
 """The paper's model: coverage grid, SARSA(lambda), GRN neuromodulation, evolution."""
 
-__version__ = "0.1.0"
+from basekit.version import __version__  # noqa: F401 (the package metadata is its one source)
 
 
 def _register_envs() -> None:

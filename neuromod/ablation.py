@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import wilcoxon
 
+from basekit.assets import GENOMES
 from basekit.atomic import write_atomic, write_json
 from basekit.errors import InputError
 from neuromod import __version__
@@ -54,7 +55,7 @@ COLUMNS = ("train_score", "test_score")
 DEFAULT_OBSTACLES = (0, 15, 30, 45)
 FIRST_EVAL_SEED = 5000  # evaluation seeds 5000-5024 by default
 FIRST_SELECTION_SEED = 6000  # selection seeds of the fixed baselines, 6000-6004 by default
-GENOMES_DIR = Path(__file__).resolve().parent.parent / "assets" / "genomes"
+GENOMES_DIR = GENOMES
 ALPHA = 0.05  # the level the table marks, after Holm's correction
 CSV_FIELDS = ("genome", "setting", "obstacles", "wrap", "map", "seed", "agent", "alpha", "gamma", "lam",
               "train_score", "test_score")

@@ -12,12 +12,10 @@ from pathlib import Path
 
 from basekit import argtypes
 from basekit.cli import build, result_record, run
+from basekit.flags import add_out_arg, add_pool_args, add_seed_arg
 from neuromod import __version__
 from neuromod.cli_args import (
-    add_out_arg,
-    add_pool_args,
     add_room_args,
-    add_seed_arg,
     add_train_config_args,
     add_world_args,
     obstacle_count,

@@ -48,24 +48,6 @@ def train_config_from(args):
     return config_from_args(TrainConfig, args).validate("command line")
 
 
-def add_seed_arg(p: argparse.ArgumentParser, help: str = "random seed") -> None:
-    """--seed: defaults to 0 in every command line; the seed used is recorded in every result."""
-    p.add_argument("--seed", type=argtypes.seed, default=0, help=f"{help} (default 0)")
-
-
-def add_pool_args(p: argparse.ArgumentParser) -> None:
-    """--workers, --scheduler and --quiet: how a batch of runs is spread and reported."""
-    p.add_argument("--workers", type=argtypes.workers, default=None, help="local processes (default: one per core)")
-    p.add_argument("--scheduler", type=argtypes.text, default=None,
-                   help="Dask scheduler address (needs neuromod[cluster])")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-
-
-def add_out_arg(p: argparse.ArgumentParser, help: str = "output folder", required: bool = True) -> None:
-    """--out DIR, checked for writability when parsed (before any work starts)."""
-    p.add_argument("--out", type=argtypes.out_dir, required=required, default=None, metavar="DIR", help=help)
-
-
 def world_from(args, seed: int):
     """(GridMap, description) for --map or --obstacles."""
     from neuromod.maps import load_map, random_map

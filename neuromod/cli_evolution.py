@@ -12,11 +12,8 @@ import time
 from basekit import argtypes
 from basekit.cli import interrupt_line
 from basekit.errors import InputError
-from basekit.flags import add_config_args, config_from_args
+from basekit.flags import add_config_args, add_out_arg, add_pool_args, add_seed_arg, config_from_args
 from neuromod.cli_args import (
-    add_out_arg,
-    add_pool_args,
-    add_seed_arg,
     add_train_config_args,
     add_world_args,
     obstacle_count,

@@ -18,10 +18,10 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from basekit.atomic import write_atomic, write_json
 from basekit.errors import InputError
+from basekit.progress import progress as progress_bar
 from basekit.userfiles import read_json
 from neuromod import __version__
 from neuromod.evolution import (
@@ -326,8 +326,8 @@ def run_evolution(spec: EvolveSpec, out, pool, resume: bool = False, progress: b
     t0 = time.perf_counter()
     total = trainings_per_run(spec, spec.strategy.generations) * spec.runs
     done = sum(trainings_per_run(spec, es.generation) for es in runs)
-    with tqdm(total=total, initial=done, desc=f"evolve seed {spec.seed}", unit="training",
-              disable=not progress, leave=False) as bar:
+    with progress_bar(total=total, initial=done, desc=f"evolve seed {spec.seed}", unit="training",
+                      quiet=not progress) as bar:
         for step in itertools.count():
             if all(es.done for es in runs):
                 break

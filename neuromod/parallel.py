@@ -11,10 +11,9 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
 
-from tqdm import tqdm
-
 from basekit.errors import InputError
 from basekit.interrupt import worker_ignores_interrupts
+from basekit.progress import progress as progress_bar
 
 
 class InlineExecutor(Executor):
@@ -103,7 +102,7 @@ def run_ordered(pool: Executor, fn: Callable, items: Sequence, desc: str = "runs
     chunks = [items[i:i + chunksize] for i in range(0, len(items), chunksize)]
     futures = {pool.submit(_apply_chunk, fn, chunk): i for i, chunk in enumerate(chunks)}
     results: list = [None] * len(chunks)
-    with tqdm(total=len(items), desc=desc, unit="run", disable=not progress, leave=False) as bar:
+    with progress_bar(total=len(items), desc=desc, quiet=not progress) as bar:
         for future in as_completed(futures):
             i = futures[future]
             results[i] = future.result()

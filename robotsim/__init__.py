@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import importlib
 
-__version__ = "0.1.0"
+from basekit.version import __version__  # noqa: F401 (the package metadata is its one source)
 
 _EXPORTS = {
     "InputError": "basekit.errors",

@@ -11,12 +11,12 @@ import os
 import platform
 import tempfile
 import time
-from pathlib import Path
 
+from basekit.assets import MAPS
 from basekit.errors import InputError
 from robotsim.room import Room, load_room
 
-MAPS_DIR = Path(__file__).resolve().parents[1] / "assets" / "maps"
+MAPS_DIR = MAPS
 BENCH_MAP = MAPS_DIR / "room30_a.yaml"
 
 

@@ -20,10 +20,9 @@ from typing import Callable
 from basekit import argtypes
 from basekit.cli import build, result_record, run
 from basekit.errors import InputError
+from basekit.flags import add_out_arg, add_seed_arg
 from robotsim import __version__
 
-CONTROLLER_NAMES = ("bounce", "spiral", "wall", "boustrophedon")
-NOISE_NAMES = ("none", "mild", "realistic")
 MAX_EPISODE_S = 86_400.0  # one simulated day; the shipped runs use 600 s
 MAX_FRAME_SIZE = 4096  # pixels per side of a video frame
 MAX_FPS = 240.0
@@ -32,6 +31,18 @@ MAX_SIDE_M = 100.0  # UMBmark square side
 MAX_DRIFT_RUNS = 1000
 
 episode_seconds = argtypes.positive(float, MAX_EPISODE_S, "one simulated day")
+
+
+def _controller_names() -> tuple[str, ...]:
+    from robotsim.controllers import CONTROLLERS
+
+    return tuple(CONTROLLERS)
+
+
+def _noise_names() -> tuple[str, ...]:
+    from robotsim.noise import NOISE_PRESETS
+
+    return tuple(NOISE_PRESETS)
 
 _COMMANDS: list[Callable] = []
 
@@ -57,16 +68,16 @@ def add_episode_args(p: argparse.ArgumentParser) -> None:
     """The flags that define an episode (shared by run and render)."""
     p.add_argument("--map", type=argtypes.in_file, required=True, metavar="FILE",
                    help="room: a map YAML (assets/maps/*.yaml) or a ROS map_server YAML")
-    p.add_argument("--controller", required=True, metavar="NAME",
-                   help=f"coverage controller: {', '.join(CONTROLLER_NAMES)}")
+    p.add_argument("--controller", type=argtypes.choice(_controller_names), required=True, metavar="NAME",
+                   help="coverage controller (robotsim.controllers.CONTROLLERS: bounce, boustrophedon...)")
     p.add_argument("--seconds", type=episode_seconds, default=600.0,
                    help="simulated episode length in seconds (default 600)")
-    p.add_argument("--seed", type=argtypes.seed, default=0, help="random seed (default 0)")
+    add_seed_arg(p)
     p.add_argument("--config", type=argtypes.in_file, metavar="FILE",
                    help="simulation config YAML (fields of SimConfig, e.g. the 'config' of a result.json); "
                    "the flags below override it")
-    p.add_argument("--noise", default=None, metavar="PRESET",
-                   help=f"noise preset: {', '.join(NOISE_NAMES)} (default none)")
+    p.add_argument("--noise", type=argtypes.choice(_noise_names), default=None, metavar="PRESET",
+                   help="noise preset (robotsim.noise.NOISE_PRESETS: none, mild, realistic...; default none)")
     p.add_argument("--dirt-layout", default=None, choices=("full", "cells", "speckle"),
                    help="initial dirt layout (default full); neuromod's --dirt is a density, hence the name")
     p.add_argument("--dirt-fraction", type=argtypes.unit_float, default=None,
@@ -117,8 +128,7 @@ def _add_run(sub) -> None:
     p = sub.add_parser("run", help="run one episode without video; print metrics, write DIR/result.json",
                        description="Run one episode headless; print its metrics and write DIR/result.json.")
     add_episode_args(p)
-    p.add_argument("--out", type=argtypes.out_dir, required=True, metavar="DIR",
-                   help="folder for result.json (created if missing)")
+    add_out_arg(p, "folder for result.json (created if missing)")
     p.set_defaults(handler=_run)
 
 
@@ -235,13 +245,13 @@ def _add_drift(sub) -> None:
                        "(E_max,syst, position error per metre, heading error per turn).")
     p.add_argument("--map", type=argtypes.in_file, default=None, metavar="FILE",
                    help="room (default the shipped assets/maps/empty_room.yaml)")
-    p.add_argument("--noise", type=argtypes.name_list(), default=list(NOISE_NAMES), metavar="PRESETS",
-                   help=f"comma-separated noise presets (default {','.join(NOISE_NAMES)})")
+    p.add_argument("--noise", type=argtypes.name_list(_noise_names), default=None, metavar="PRESETS",
+                   help="comma-separated noise presets (default: all of robotsim.noise.NOISE_PRESETS)")
     p.add_argument("--side", type=argtypes.positive(float, MAX_SIDE_M, "metres"), default=2.4,
                    help="side of the UMBmark square in metres (default 2.4, the largest that fits a 4 m room)")
     p.add_argument("--runs", type=argtypes.positive(int, MAX_DRIFT_RUNS, "runs per measurement"), default=10,
                    help="seeded runs per measurement and direction (default 10; UMBmark itself uses 5)")
-    p.add_argument("--seed", type=argtypes.seed, default=0, help="first seed (runs use seed .. seed+runs-1; default 0)")
+    add_seed_arg(p, "first seed (runs use seed .. seed+runs-1)")
     p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
     p.set_defaults(handler=_drift)
 
@@ -255,8 +265,9 @@ def _drift(args) -> int:
     from robotsim.room import load_room
     from robotsim.sim import SimConfig
 
+    noises = list(args.noise) if args.noise is not None else list(_noise_names())
     presets = {}
-    for n in args.noise:
+    for n in noises:
         try:
             presets[n] = noise_preset(n)
         except InputError as exc:
@@ -270,7 +281,7 @@ def _drift(args) -> int:
     t0 = time.perf_counter()
     results = {n: measure_drift(room, cfg, seeds, args.side) for n, cfg in presets.items()}
     record = result_record(
-        args, version=__version__, config={"map": room.source, "side_m": args.side, "noise": args.noise,
+        args, version=__version__, config={"map": room.source, "side_m": args.side, "noise": noises,
                                            "runs": args.runs},
         seed=args.seed, wall_s=time.perf_counter() - t0, map=room.source, side_m=args.side, seeds=seeds,
         presets=results, machine=f"{platform.machine()} {os.cpu_count()} cpu, Python {platform.python_version()}")
