@@ -12,13 +12,29 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import time
-from pathlib import Path
+from dataclasses import replace
 
 from basekit import argtypes
+from basekit.assets import shown
 from basekit.cli import build, result_record, run
 from basekit.errors import InputError
+from basekit.flags import add_config_args, add_out_arg, add_pool_args, add_quiet_arg, add_seed_arg, config_from_args
+from discretizer.config import (
+    ESTIMATORS,
+    HONEST_SENSINGS,
+    NOISES,
+    SENSINGS,
+    TransferConfig,
+    choice_of,
+    episodes_type,
+    names_from,
+    names_of,
+    preset,
+    robot_count,
+    step_type,
+    steps_type,
+)
 from discretizer.report import (
     MAPS_DIR,
     TABLE_KEYS,
@@ -29,90 +45,11 @@ from discretizer.report import (
     table_markdown,
 )
 
-DEFAULT_GENOME = Path(__file__).resolve().parent.parent / "assets" / "genomes" / "best_obstacles30.json"
-DEFAULT_ROOM = MAPS_DIR / "furnished.yaml"
-CONTROLLER_NAMES = ("bounce", "spiral", "wall", "boustrophedon")
 TABLE_ROOMS = ("empty_room", "room30_a", "room30_b", "room30_c", "furnished", "ros/room")
-NOISES = ("none", "mild", "realistic")
-# Owned by the modules that implement them; looked up only when a flag is parsed (registration stays light).
-SENSINGS = "discretizer.sensing:SENSING_MODES"
-HONEST_SENSINGS = "discretizer.sensing:HONEST_MODES"
-ESTIMATOR_NAMES = "discretizer.localisation:ESTIMATORS"
 MAX_TRIALS = 10_000  # kidnap trials per room
-
-
-def _shown(path: Path) -> str:
-    """A shipped asset's path as the user would type it from the checkout, else absolute."""
-    rel = os.path.relpath(path)
-    return path.as_posix() if rel.startswith("..") else rel
-
-
-def _episodes_arg(p: argparse.ArgumentParser) -> None:
-    from neuromod.training import MAX_EPISODES
-
-    p.add_argument("--episodes", type=argtypes.positive(int, MAX_EPISODES, "training episodes per run"), default=50,
-                   help="grid training episodes (default 50)")
-
-
-def _agent_steps(low: int = 1):
-    """Agent steps of a run: primitives in physics and steps per grid episode, so neuromod's limit on the latter."""
-    from neuromod.training import MAX_STEPS
-
-    return argtypes.number(int, low=low, high=MAX_STEPS, limit_reason="steps per run")
-
-
-def _check_budget(args) -> None:
-    """The grid training a transfer runs (episodes x steps) within neuromod's limits, before any work."""
-    from neuromod.training import TrainConfig
-
-    TrainConfig(episodes=args.episodes, steps=args.steps).validate("command line")
-
-
-def _seed_arg(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--seed", type=argtypes.seed, default=0, help="random seed (default 0)")
-
-
-def _common(p: argparse.ArgumentParser) -> None:
-    _episodes_arg(p)
-    p.add_argument("--steps", type=_agent_steps(), default=200, help="agent steps (primitives) per run (default 200)")
-    _seed_arg(p)
-    p.add_argument("--noise", choices=NOISES, default="none", help="physics noise preset")
-    _sensing_flags(p)
-    p.add_argument("--learn-online", action="store_true", help="keep learning during the evaluation runs")
-    p.add_argument("--controllers", type=argtypes.name_list(CONTROLLER_NAMES, none_word="none"),
-                   default=list(CONTROLLER_NAMES),
-                   help="classic controllers to run beside the agent (comma-separated, or 'none')")
-    p.add_argument("--video", type=argtypes.out_file(".mp4"), default=None, metavar="MP4",
-                   help="also render the physics run to this H.264 file")
-    p.add_argument("--speedup", type=argtypes.video_speedup, default=8.0,
-                   help="simulated seconds per second of video (default 8)")
-
-
-def _sensing_flags(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--sensing", type=_choice(SENSINGS), default="lidar",
-                   help="what the robot senses: 'lidar' (default) or 'ir' (robot presets: body-frame ranges, "
-                   "encoders, gyro, bumpers, dirt sensor; pose from the localiser, dirt from its own belief) or "
-                   "'oracle' (true pose and dirt: the upper bound no real robot reaches)")
-    p.add_argument("--estimator", type=_choice(ESTIMATOR_NAMES), default="mcl",
-                   help="how an honest robot localises: 'mcl' (Monte Carlo localisation on the known map, default) "
-                   "or 'odometry' (dead reckoning)")
-
-
-def _known(owner: str) -> tuple[str, ...]:
-    """The names a ``module:attribute`` owner holds."""
-    import importlib
-
-    module, attr = owner.split(":")
-    return tuple(getattr(importlib.import_module(module), attr))
-
-
-def _choice(owner: str):
-    return argtypes.choice(lambda: _known(owner))
-
-
-def _out_arg(p: argparse.ArgumentParser, help: str, default: str | None = None) -> None:
-    p.add_argument("--out", type=argtypes.out_dir, required=default is None, default=default, metavar="DIR",
-                   help=help)
+AGENT_FLAGS = ("genome", "alpha", "q_table")  # one of them names the agent
+ONE_ROBOT_DEMO = ("alpha", "gamma", "lam", "q_table", "kidnap_at", "record", "robots", "starts", "share_dirt_map",
+                  "share_q")  # the transfer flags demo leaves to their preset values
 
 
 def build_parser():
@@ -123,7 +60,7 @@ def build_parser():
 
 
 def _version() -> str:
-    from neuromod import __version__
+    from basekit.version import __version__
 
     return __version__
 
@@ -135,42 +72,22 @@ def main(argv: list[str] | None = None) -> int:
 def add_commands(sub) -> None:
     p = sub.add_parser("transfer", help="train on the grid version of a room, then run the agent on the grid "
                        "and in physics, beside the classic controllers",
-                       description="Grid-to-physics transfer of a SARSA(lambda) agent (fixed or GRN-modulated).")
-    p.add_argument("--map", type=argtypes.in_file, required=True, metavar="FILE",
-                   help="room: a map YAML or a ROS map_server YAML")
-    g = p.add_mutually_exclusive_group(required=True)
-    g.add_argument("--genome", type=argtypes.in_file, metavar="FILE",
-                   help="evolved GRN genome JSON (assets/genomes/*.json)")
-    g.add_argument("--alpha", type=argtypes.unit_float, help="fixed learning rate (with --gamma and --lam)")
-    g.add_argument("--q-table", type=argtypes.in_file, metavar="NPZ",
-                   help="a Q-table from `neuromod train` (key Q), instead of training")
-    p.add_argument("--gamma", type=argtypes.unit_float, default=None)
-    p.add_argument("--lam", type=argtypes.unit_float, default=None)
-    _common(p)
-    p.add_argument("--kidnap-at", type=_agent_steps(low=0), default=None, metavar="STEP",
-                   help="before this step, carry the robot to a random free pose >= 1 m away without telling it")
-    p.add_argument("--record", type=argtypes.out_file(".npz"), default=None, metavar="NPZ",
-                   help="record the physics run's sensor log here (robotsim.sensorlog, docs/SENSORLOG.md)")
-    p.add_argument("--robots", type=_robot_kinds, default=("agent",), metavar="N|KINDS",
-                   help="robots in the room: a count of agents (1-4), or one kind per robot, 'agent' or a classic "
-                   "controller (e.g. agent,agent,bounce); several share the room on one clock (docs/BRIDGE.md)")
-    p.add_argument("--starts", type=_start_cells, default=None, metavar="R,C;R,C..",
-                   help="with several robots: each robot's start cell (default: robotsim's start rule)")
-    p.add_argument("--share-dirt-map", action="store_true", help="with several robots: one dirt belief for all")
-    p.add_argument("--share-q", action="store_true", help="with several robots: one Q-table for all agents")
-    _out_arg(p, "output folder (result.json, coverage.png)")
+                       description="Grid-to-physics transfer of a SARSA(lambda) agent (fixed or GRN-modulated). "
+                       "Its flags are the fields of discretizer.config.TransferConfig.")
+    agent = p.add_mutually_exclusive_group(required=True)
+    add_config_args(p, TransferConfig, required=("map",), groups={name: agent for name in AGENT_FLAGS})
+    add_out_arg(p, "output folder (result.json, coverage.png)")
     p.set_defaults(handler=_run)
 
+    demo = preset("demo")
     p = sub.add_parser("demo", help="the main job: a shipped evolved GRN trained on the grid version of the "
                        "furnished room, run on the lidar vacuum with realistic noise (on video), beside the "
-                       "classic controllers and the oracle upper bound")
-    p.add_argument("--map", type=argtypes.in_file, default=_shown(DEFAULT_ROOM), metavar="FILE")
-    p.add_argument("--genome", type=argtypes.in_file, default=_shown(DEFAULT_GENOME), metavar="FILE")
-    _common(p)
-    p.set_defaults(video=Path("videos/demo.mp4"), noise="realistic", sensing="lidar")
-    _out_arg(p, "output folder (default runs/demo)", default="runs/demo")
-    p.set_defaults(handler=_demo, q_table=None, alpha=None, gamma=None, lam=None, kidnap_at=None, record=None,
-                   robots=("agent",), starts=None, share_dirt_map=False, share_q=False)
+                       "classic controllers and the oracle upper bound",
+                       description="The transfer preset 'demo' (discretizer.config.preset), then the same agent "
+                       "with the oracle's true pose and dirt, as the upper bound.")
+    add_config_args(p, TransferConfig, defaults=vars(demo), skip=ONE_ROBOT_DEMO)
+    add_out_arg(p, "output folder (default runs/demo)", default="runs/demo")
+    p.set_defaults(handler=_demo, preset=demo)
 
     _add_table(sub)
     _add_kidnap_table(sub)
@@ -184,45 +101,49 @@ def _add_kidnap_table(sub) -> None:
     _maps_arg(p)
     p.add_argument("--trials", type=argtypes.positive(int, MAX_TRIALS, "trials per room"), default=10,
                    help="seeded trials per room (seeds 0..N-1)")
-    p.add_argument("--noise", choices=NOISES, default="realistic")
-    p.add_argument("--sensing", type=_choice(HONEST_SENSINGS), default="lidar")
-    p.add_argument("--steps", type=_agent_steps(), default=30, help="primitives per trial")
-    p.add_argument("--kidnap-at", type=_agent_steps(low=0), default=8, metavar="STEP")
-    p.add_argument("--within", type=_agent_steps(), default=10,
+    p.add_argument("--noise", type=choice_of(NOISES), default="realistic", help="physics noise preset")
+    p.add_argument("--sensing", type=choice_of(HONEST_SENSINGS), default="lidar")
+    p.add_argument("--steps", type=steps_type, default=30, help="primitives per trial")
+    p.add_argument("--kidnap-at", type=step_type, default=8, metavar="STEP")
+    p.add_argument("--within", type=steps_type, default=10,
                    help="a trial succeeds when the estimate is back within 5 cm after at most this many primitives")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    _out_arg(p, "writes kidnap.md and kidnap.json")
+    add_quiet_arg(p)
+    add_out_arg(p, "writes kidnap.md and kidnap.json")
     p.set_defaults(handler=_kidnap_table)
 
 
 def _maps_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--maps", type=argtypes.name_list(),
-                   default=[_shown(DEFAULT_ROOM.parent / f"{m}.yaml") for m in TABLE_ROOMS],
+                   default=[shown(MAPS_DIR / f"{m}.yaml") for m in TABLE_ROOMS],
                    help="comma-separated room files (default: the six rooms of the transfer table in docs/BRIDGE.md)")
 
 
-def _kidnap_table(args) -> int:
-    from tqdm import tqdm
+KIDNAP_AGENT = {"alpha": 1.0, "gamma": 0.1, "lam": 1.0, "episodes": 3}  # the agent only has to keep the robot moving
 
+
+def _kidnap_table(args) -> int:
     from basekit.atomic import write_atomic, write_json
-    from discretizer.transfer import AgentSpec, transfer
-    from robotsim.room import load_room
+    from basekit.progress import progress
+    from discretizer.prepare import PrepareCache, prepare
+    from discretizer.transfer import transfer
 
     maps = args.maps
+    cache = PrepareCache()  # each room loaded and rasterised once; each trial's seed trains its own agent
     for m in maps:
-        load_room(m)
+        _setting(m, cache)
     if args.kidnap_at >= args.steps:
         raise InputError(f"step {args.kidnap_at} is outside the run's {args.steps} steps", field="--kidnap-at")
     out = args.out
     t0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
-    spec = AgentSpec(params=(1.0, 0.1, 1.0))  # the agent only has to keep the robot moving
+    base = TransferConfig(**KIDNAP_AGENT, steps=args.steps, noise=args.noise, sensing=args.sensing, controllers=(),
+                          kidnap_at=args.kidnap_at)
     rows = []
-    for m in tqdm(maps, desc="rooms", leave=False, disable=args.quiet):
+    for m in progress(maps, desc="rooms", unit="room", quiet=args.quiet):
         trials = []
         for seed in range(args.trials):
-            r = transfer(m, spec, episodes=3, steps=args.steps, seed=seed, noise=args.noise, sensing=args.sensing,
-                         controllers=(), kidnap_at=args.kidnap_at)
+            config = replace(base, map=m, seed=seed)
+            r = transfer(config, prepare(config, cache=cache))
             trials.append(r["kidnap"] | {"seed": seed, "recoveries": r["recoveries"]})
         back = [t["recovered_after_primitives"] for t in trials]
         rows.append({"map": m, "trials": trials, "recovered": sum(1 for b in back if b is not None and
@@ -251,9 +172,9 @@ def _add_replay(sub) -> None:
     p.add_argument("--q-table", type=argtypes.in_file, metavar="NPZ", default=None,
                    help="the Q-table, if the run was recorded with one")
     p.add_argument("--localiser-only", action="store_true", help="run only the localiser, open loop")
-    p.add_argument("--estimator", type=_choice(ESTIMATOR_NAMES), default="mcl",
+    p.add_argument("--estimator", type=choice_of(ESTIMATORS), default="mcl",
                    help="with --localiser-only: which localiser (mcl, odometry)")
-    _out_arg(p, "writes replay.json (and track.csv)")
+    add_out_arg(p, "writes replay.json (and track.csv)")
     p.set_defaults(handler=_replay)
 
 
@@ -291,63 +212,87 @@ def _replay(args) -> int:
 
 def _add_table(sub) -> None:
     p = sub.add_parser("transfer-table", help="transfer on several rooms and noise presets, frozen and learning "
-                       "online: one Markdown table (docs/BRIDGE.md)")
+                       "online: one Markdown table (docs/BRIDGE.md)",
+                       description="Every room x noise x sensing, frozen and learning online; each room's agent is "
+                       "trained once and every run in the room reuses it. The rows are identical for any --workers "
+                       "or --scheduler.")
     _maps_arg(p)
-    p.add_argument("--genome", type=argtypes.in_file, default=_shown(DEFAULT_GENOME), metavar="FILE")
-    p.add_argument("--noises", type=argtypes.name_list(NOISES), default=list(NOISES),
-                   help="comma-separated noise presets (default none,mild,realistic)")
-    p.add_argument("--sensings", type=argtypes.name_list(lambda: _known(SENSINGS)), default=None,
+    p.add_argument("--genome", type=argtypes.in_file, default=shown(preset("demo").genome), metavar="FILE")
+    p.add_argument("--noises", type=names_from(NOISES), default=None,
+                   help="comma-separated noise presets (default: all of robotsim.noise.NOISE_PRESETS)")
+    p.add_argument("--sensings", type=names_from(SENSINGS), default=None,
                    help="comma-separated sensing modes (default: all of oracle, lidar, ir; see transfer --help)")
-    p.add_argument("--estimator", type=_choice(ESTIMATOR_NAMES), default="mcl",
+    p.add_argument("--estimator", type=choice_of(ESTIMATORS), default="mcl",
                    help="how the honest robots localise (mcl, odometry)")
-    _episodes_arg(p)
-    p.add_argument("--steps", type=_agent_steps(), default=200, help="agent steps (primitives) per run (default 200)")
-    _seed_arg(p)
-    p.add_argument("--robots", type=argtypes.number_list(_robot_count), default=(1,), metavar="N,..",
+    p.add_argument("--episodes", type=episodes_type, default=50, help="grid training episodes (default 50)")
+    p.add_argument("--steps", type=steps_type, default=200, help="agent steps (primitives) per run (default 200)")
+    add_seed_arg(p)
+    p.add_argument("--robots", type=argtypes.number_list(robot_count), default=(1,), metavar="N,..",
                    help="room sizes (1-4 robots) to compare in the same time as the lone frozen agent, dirt maps "
                    "apart and shared: rows of a second table (default 1: none)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    _out_arg(p, "writes table.md and table.json")
-    p.set_defaults(handler=_table, alpha=None, q_table=None)
+    add_pool_args(p)
+    add_out_arg(p, "writes table.md and table.json")
+    p.set_defaults(handler=_table)
+
+
+def table_jobs(maps, noises, sensings, base: TransferConfig) -> list[TransferConfig]:
+    """transfer-table's runs in table order: room x noise x sensing x (frozen, learning online). The classic
+    controllers do not depend on the agent's sensing: they run once per room and noise, beside its first frozen run."""
+    from discretizer.controllers import classic_names
+
+    jobs, controllers_done = [], set()
+    for m in maps:
+        for n in noises:
+            for sn in sensings:
+                for online in (False, True):
+                    run_ctrl = not online and (m, n) not in controllers_done
+                    controllers_done.add((m, n)) if run_ctrl else None
+                    jobs.append(replace(base, map=m, noise=n, sensing=sn, learn_online=online,
+                                        controllers=classic_names() if run_ctrl else ()))
+    return jobs
+
+
+def table_row(task) -> tuple[dict, list[dict]]:
+    """One transfer-table run (a worker's job): ``(config, prepared, counts)`` -> its row and its fleet rows."""
+    from discretizer.fleet import same_time_rows
+    from discretizer.transfer import transfer
+
+    config, prepared, counts = task
+    r = transfer(config, prepared)
+    fleet_rows = same_time_rows(r, config, counts, prepared) if not config.learn_online and counts != [1] else []
+    row = {k: r[k] for k in TABLE_KEYS} | {"grid": r["grid"]["coverage"], "physics": r["physics"]["coverage"],
+                                           "grid_dynamic": (r["grid_dynamic"] or {}).get("coverage"),
+                                           "time_s": r["physics"]["time_s"],
+                                           "controllers": {k: v["coverage"] for k, v in r["controllers"].items()}}
+    return row, fleet_rows
 
 
 def _table(args) -> int:
-    from tqdm import tqdm
-
     from basekit.atomic import write_atomic, write_json
-    from discretizer.fleet import same_time_rows
-    from discretizer.transfer import transfer
-    from robotsim.room import load_room
+    from discretizer.prepare import PrepareCache, prepare
+    from neuromod.parallel import executor, run_ordered
 
     maps = args.maps
-    noises = args.noises
-    sensings = args.sensings if args.sensings is not None else list(_known(SENSINGS))
-    _check_budget(args)
+    noises, sensings = _noises_of(args), _sensings_of(args)
+    base = TransferConfig(genome=str(args.genome), episodes=args.episodes, steps=args.steps, seed=args.seed,
+                          estimator=args.estimator)
+    cache = PrepareCache()
     for m in maps:
-        load_room(m)
-    spec = _spec(args)
+        replace(base, map=m).validate()
+        _setting(m, cache)
+    spec = base.agent_spec()
     out = args.out
     t0 = time.perf_counter()
-    out.mkdir(parents=True, exist_ok=True)
-    rows, fleet_rows = [], []
     counts = sorted(set(args.robots))
-    jobs = [(m, n, sn, online) for m in maps for n in noises for sn in sensings for online in (False, True)]
-    controllers_done = set()
-    for m, n, sn, online in tqdm(jobs, desc="transfer", unit="run", leave=False, disable=args.quiet):
-        # The classic controllers do not depend on the agent's sensing: run them once per room and noise.
-        run_ctrl = not online and (m, n) not in controllers_done
-        r = transfer(m, spec, episodes=args.episodes, steps=args.steps, seed=args.seed, noise=n,
-                     learn_online=online, controllers=CONTROLLER_NAMES if run_ctrl else (), sensing=sn,
-                     estimator=args.estimator)
-        if run_ctrl:
-            controllers_done.add((m, n))
-        if not online and counts != [1]:
-            fleet_rows += same_time_rows(r, spec, counts, args.episodes, args.steps)
-        rows.append({k: r[k] for k in TABLE_KEYS} | {"grid": r["grid"]["coverage"], "physics": r["physics"]["coverage"],
-                                                     "grid_dynamic": (r["grid_dynamic"] or {}).get("coverage"),
-                                                     "time_s": r["physics"]["time_s"],
-                                                     "controllers": {k: v["coverage"]
-                                                                     for k, v in r["controllers"].items()}})
+    # Each room's agent trained once, here; every run in the room (and its fleet rows) is handed it.
+    prepared = {m: prepare(replace(base, map=m), spec=spec, cache=cache) for m in maps}
+    jobs = table_jobs(maps, noises, sensings, base)
+    with executor(args.workers, args.scheduler) as pool:
+        out.mkdir(parents=True, exist_ok=True)
+        results = run_ordered(pool, table_row, [(job, prepared[job.map], counts) for job in jobs], desc="transfer",
+                              chunksize=1, progress=not args.quiet)
+    rows = [row for row, _ in results]
+    fleet_rows = [f for _, fleet in results for f in fleet]
     table = table_markdown(rows)
     if fleet_rows:
         table += "\nSeveral vacuums, in the lone frozen agent's time:\n\n" + same_time_markdown(fleet_rows)
@@ -361,18 +306,13 @@ def _table(args) -> int:
     return 0
 
 
-def _spec(args):
-    from discretizer.transfer import AgentSpec
+def _noises_of(args) -> list[str]:
+    """transfer-table's noise presets: the ones asked for, or every preset robotsim registers."""
+    return list(args.noises) if args.noises is not None else list(names_of(NOISES))
 
-    if args.genome:
-        from neuromod.grn import Genome
 
-        return AgentSpec(genome=Genome.from_json(args.genome))
-    if args.q_table:
-        return None
-    if args.gamma is None or args.lam is None:
-        raise InputError("--alpha needs --gamma and --lam too", field="--alpha")
-    return AgentSpec(params=(args.alpha, args.gamma, args.lam))
+def _sensings_of(args) -> list[str]:
+    return list(args.sensings) if args.sensings is not None else list(names_of(SENSINGS))
 
 
 def _load_q(path):
@@ -381,142 +321,95 @@ def _load_q(path):
     return load_q_table(path, "--q-table")
 
 
-def _transfer_config(args) -> dict:
-    """The resolved inputs of one transfer, as its result record's ``config``."""
-    return {"map": str(args.map), "genome": None if args.genome is None else str(args.genome),
-            "q_table": None if args.q_table is None else str(args.q_table),
-            "params": None if args.alpha is None else [args.alpha, args.gamma, args.lam],
-            "episodes": args.episodes, "steps": args.steps, "noise": args.noise, "sensing": args.sensing,
-            "estimator": args.estimator, "learn_online": args.learn_online, "controllers": list(args.controllers),
-            "kidnap_at": args.kidnap_at, "video": None if args.video is None else str(args.video),
-            "speedup": args.speedup, "record": None if args.record is None else str(args.record)}
+def _config_of(args, cache) -> TransferConfig:
+    """The command's resolved, checked TransferConfig, its room made ready in ``cache`` (a bad one fails here)."""
+    config = config_from_args(TransferConfig, args, base=getattr(args, "preset", None)).resolved()
+    config.validate()
+    _setting(config.map, cache)
+    return config
 
 
-def _record_of(args, result: dict, **extra) -> dict:
+def _setting(room_path: str, cache):
+    try:
+        return cache.setting(room_path)
+    except ValueError as err:  # a room with no cell for the robot
+        raise InputError(str(err)) from None
+
+
+def _record_of(args, config: TransferConfig, result: dict, **extra) -> dict:
     rest = {k: v for k, v in result.items() if k not in ("seed", "wall_s")}
-    return result_record(args, version=_version(), config=_transfer_config(args), seed=result["seed"],
+    return result_record(args, version=_version(), config=config.to_record(), seed=result["seed"],
                          wall_s=result["wall_s"], **rest, **extra)
 
 
-def _run(args) -> int:
+def _run(args, config: TransferConfig | None = None, cache=None) -> int:
     from basekit.atomic import write_json
     from discretizer.plots import coverage_figure
+    from discretizer.prepare import PrepareCache, prepare
     from discretizer.transfer import transfer
     from discretizer.video import AgentVideo
-    from robotsim.room import load_room
 
     t0 = time.perf_counter()
-    _check_budget(args)
-    load_room(str(args.map))  # a bad room fails here, before anything is written
-    spec = _spec(args)
-    q = _load_q(args.q_table) if args.q_table else None
-    if args.kidnap_at is not None and args.kidnap_at >= args.steps:
-        raise InputError(f"step {args.kidnap_at} is outside the run's {args.steps} steps (0..{args.steps - 1})",
-                         field="--kidnap-at")
-    if args.kidnap_at is not None and args.sensing == "oracle":
-        raise InputError("the oracle reads the true pose and cannot be kidnapped; use --sensing lidar or ir",
-                         field="--kidnap-at")
+    cache = cache if cache is not None else PrepareCache()
+    config = config if config is not None else _config_of(args, cache)
+    run = prepare(config, cache=cache)  # the agent's files are read here, before anything is written
     out = args.out
-    if len(args.robots) > 1 or args.starts is not None:
-        return _run_fleet(args, spec, q, t0)
+    if config.fleet:
+        return _run_fleet(args, config, run, t0)
     out.mkdir(parents=True, exist_ok=True)
-    video = AgentVideo(str(args.video), speedup=args.speedup) if args.video else None
+    video = AgentVideo(config.video, speedup=config.speedup) if config.video else None
     try:
-        result = transfer(str(args.map), spec, episodes=args.episodes, steps=args.steps, seed=args.seed,
-                          noise=args.noise, learn_online=args.learn_online, controllers=tuple(args.controllers),
-                          video=video, q_table=q, sensing=args.sensing, estimator=args.estimator,
-                          kidnap_at=args.kidnap_at, record=None if args.record is None else str(args.record))
-    except ValueError as err:  # a room with no cell for the robot, a start cell that is obstructed
+        result = transfer(config, run, video=video)
+    except ValueError as err:  # a start cell that is obstructed
         raise InputError(str(err)) from None
-    record = _record_of(args, result, video=None if args.video is None else str(args.video))
+    record = _record_of(args, config, result, video=config.video)
     write_json(out / "result.json", record)
     coverage_figure(record, out / "coverage.png")
     print(format_table(record))
-    where = f"{out}/result.json, {out}/coverage.png" + (f", {args.video}" if args.video else "")
+    where = f"{out}/result.json, {out}/coverage.png" + (f", {config.video}" if config.video else "")
     print(f"{time.perf_counter() - t0:.1f} s wall -> {where}")
     return 0
 
 
-def _robot_count(text: str) -> int:
-    """A number of robots a room holds (1 to ``basekit.fleet.MAX_ROBOTS``)."""
-    from basekit.fleet import MAX_ROBOTS
-
-    return argtypes.number(int, low=1, high=MAX_ROBOTS, limit_reason="robots a room holds")(text)
-
-
-def _robot_kinds(text: str) -> tuple[str, ...]:
-    """``--robots``: a count of agents, or one kind per robot ('agent' or a classic controller), with an agent."""
-    from discretizer.fleet import AGENT
-
-    if text.strip().isdigit():
-        return (AGENT,) * _robot_count(text)
-    kinds = tuple(argtypes.name_list((AGENT, *CONTROLLER_NAMES))(text))
-    _robot_count(str(len(kinds)))
-    if AGENT not in kinds:
-        raise argparse.ArgumentTypeError(f"needs at least one 'agent', got {text!r}")
-    return kinds
-
-
-def _start_cells(text: str) -> list[tuple[int, int]]:
-    """``--starts``: distinct (row, col) cells, 'row,col' separated by ';' (two robots on one cell overlap)."""
-    try:
-        cells = [tuple(int(v) for v in part.split(",")) for part in text.split(";")]
-    except ValueError:
-        cells = []
-    if not cells or any(len(c) != 2 for c in cells):
-        raise argparse.ArgumentTypeError(f"needs cells 'row,col' separated by ';', got {text!r}")
-    for i, c in enumerate(cells):
-        if c in cells[:i]:
-            raise argparse.ArgumentTypeError(f"robot {i} would start on robot {cells.index(c)}'s cell {c}: "
-                                             "the bodies overlap")
-    return cells
-
-
-def _run_fleet(args, spec, q, t0) -> int:
+def _run_fleet(args, config: TransferConfig, run, t0) -> int:
     """``transfer`` with several robots in the room (discretizer.fleet.fleet_transfer)."""
     from basekit.atomic import write_json
     from discretizer.fleet import fleet_transfer
     from discretizer.video import FleetVideo
 
-    kinds = args.robots
-    if args.kidnap_at is not None or args.record is not None:
-        raise InputError("are for one robot; leave them out with --robots", field="--kidnap-at/--record")
-    if args.starts is not None and len(args.starts) != len(kinds):
-        raise InputError(f"{len(args.starts)} start cells for {len(kinds)} robots", field="--starts")
     args.out.mkdir(parents=True, exist_ok=True)
-    video = FleetVideo(str(args.video), speedup=args.speedup) if args.video else None
+    video = FleetVideo(config.video, speedup=config.speedup) if config.video else None
     try:
-        result = fleet_transfer(str(args.map), spec, kinds, episodes=args.episodes, steps=args.steps,
-                                seed=args.seed, noise=args.noise, learn_online=args.learn_online,
-                                sensing=args.sensing, estimator=args.estimator, share_q=args.share_q,
-                                share_dirt_map=args.share_dirt_map, q_table=q, video=video, start_cells=args.starts)
+        result = fleet_transfer(config, run, video=video)
     except ValueError as err:  # a start cell that is obstructed
         raise InputError(str(err)) from None
-    config = {**_transfer_config(args), "robots": list(kinds), "starts": args.starts,
-              "share_dirt_map": args.share_dirt_map, "share_q": args.share_q}
     rest = {k: v for k, v in result.items() if k not in ("seed", "wall_s")}
-    write_json(args.out / "result.json", result_record(args, version=_version(), config=config, seed=args.seed,
-                                                       wall_s=result["wall_s"], **rest))
+    write_json(args.out / "result.json", result_record(args, version=_version(), config=config.to_record(),
+                                                       seed=config.seed, wall_s=result["wall_s"], **rest))
     robots = ", ".join(f"robot {i} ({r['kind']}) {r['coverage']:.3f}" for i, r in enumerate(result["robots"]))
-    print(f"{len(kinds)} robots, {result['time_s']:.0f} s: floor covered {result['coverage']:.3f} ({robots}); "
+    print(f"{config.n_robots} robots, {result['time_s']:.0f} s: floor covered {result['coverage']:.3f} ({robots}); "
           f"cells cleaned {result['cell_coverage']:.3f}; redundancy {result['redundancy']:.3f}; "
           f"robot collisions {result['collisions']}")
-    where = f"{args.out}/result.json" + (f", {args.video}" if args.video else "")
+    where = f"{args.out}/result.json" + (f", {config.video}" if config.video else "")
     print(f"{time.perf_counter() - t0:.1f} s wall -> {where}")
     return 0
 
 
 def _demo(args) -> int:
-    """A transfer with the shipped genome, room and video as defaults, then the oracle upper bound beside it."""
+    """The preset ``demo``, then the oracle upper bound beside it: the same prepared agent, true pose and dirt."""
     from basekit.atomic import write_json
+    from discretizer.prepare import PrepareCache, prepare
     from discretizer.transfer import transfer
 
-    code = _run(args)
-    if args.sensing == "oracle":
+    cache = PrepareCache()  # the room loaded, rasterised and the agent trained once for both runs
+    config = _config_of(args, cache)
+    code = _run(args, config, cache)
+    if config.sensing == "oracle":
         return code
-    oracle = transfer(str(args.map), _spec(args), episodes=args.episodes, steps=args.steps, seed=args.seed,
-                      noise=args.noise, learn_online=args.learn_online, controllers=(), sensing="oracle")
-    write_json(args.out / "oracle.json", _record_of(args, oracle, upper_bound="oracle: true pose and dirt"))
+    oracle_config = replace(config, sensing="oracle", controllers=(), video=None)
+    oracle = transfer(oracle_config, prepare(oracle_config, cache=cache))
+    write_json(args.out / "oracle.json", _record_of(args, oracle_config, oracle,
+                                                    upper_bound="oracle: true pose and dirt"))
     print(f"oracle upper bound (true pose and dirt, same seed): physics cells cleaned "
           f"{oracle['physics']['coverage']:.3f}, transfer ratio {score_text(oracle['transfer_ratio'])}, "
           f"primitive success {oracle['primitive_success_rate']:.3f} -> {args.out}/oracle.json")

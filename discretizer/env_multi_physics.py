@@ -7,7 +7,9 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
 from basekit.fleet import agent_names, check_actions
-from discretizer.fleet import AGENT, FleetSpec, PhysicsFleet
+from discretizer.controllers import AGENT
+from discretizer.env_physics import DEFAULT_ROOM
+from discretizer.fleet import FleetSpec, PhysicsFleet
 from neuromod.grid import N_ACTIONS, N_STATES
 
 
@@ -35,7 +37,7 @@ class MultiPhysicsCoverageEnv(ParallelEnv):
 
     metadata = {"name": "discretizer_multi_physics_coverage_v0", "render_modes": ["rgb_array"], "render_fps": 4}
 
-    def __init__(self, n_robots: int = 2, room="assets/maps/empty_room.yaml", noise="none", sensing="lidar",
+    def __init__(self, n_robots: int = 2, room=DEFAULT_ROOM, noise="none", sensing="lidar",
                  estimator: str = "mcl", share_dirt_map: bool = False, max_steps: int = 200,
                  render_mode: str | None = None):
         if render_mode not in (None, "rgb_array"):

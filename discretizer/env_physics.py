@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from basekit.assets import map_path
 from basekit.cells import DIRTY, OBSTRUCTED, ternary_cells
 from discretizer.belief import DirtBelief
 from discretizer.localisation import ESTIMATORS, MCLEstimator, OdometryEstimator, OracleEstimator
@@ -19,6 +20,7 @@ from neuromod.grid import ADJACENT_DIGIT, N_ACTIONS, N_STATES
 START_SIGMA = (0.01, 0.01, math.radians(1.0))  # the robot is set down at its start pose, give or take this
 LOOK_AFTER_REFUSALS = 2  # a robot refusing moves in a row stands and takes a fresh reading (a kidnap shows)
 RETURN_TRIES = 3  # ways back tried, per step, by a robot that has left the grid
+DEFAULT_ROOM = str(map_path("empty_room.yaml"))  # the shipped room an environment made without one runs in
 BUMP_BLOCK_M = 0.15  # the next way back keeps its path this far from where a bumper fired on the last
 
 
@@ -113,14 +115,15 @@ class PhysicsCoverageEnv(gym.Env):
 
     ``robot_factory(room, hardware, noise, seed, start) -> (driver, truth)``
     builds the robot; the driver is a ``robotsim.interface.RobotDriver``,
-    ``truth`` is None for a robot without one (a real robot, a log).
+    ``truth`` is None for a robot without one (a real robot, a log). ``obstacles``: the room's grid
+    version (``discretizer.raster.obstacle_cells``) when the caller has it already.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
 
-    def __init__(self, room="assets/maps/empty_room.yaml", noise="none", sensing: SensingConfig | str | None = None,
+    def __init__(self, room=DEFAULT_ROOM, noise="none", sensing: SensingConfig | str | None = None,
                  estimator: str = "mcl", primitives: PrimitiveConfig | None = None, max_steps: int = 200,
-                 render_mode: str | None = None, robot_factory=None, mcl_config=None):
+                 render_mode: str | None = None, robot_factory=None, mcl_config=None, obstacles=None):
         from robotsim import RobotConfig, load_room
 
         self.room = load_room(room) if not hasattr(room, "cell_center") else room
@@ -139,7 +142,8 @@ class PhysicsCoverageEnv(gym.Env):
         self.robot_factory = robot_factory or sim_robot
         self.mcl_config = mcl_config
         self.radius = RobotConfig().radius
-        self.obstacles = obstacle_cells(self.room, self.radius)
+        # The room's grid version, unless the caller rasterised it already (discretizer.prepare.Setting).
+        self.obstacles = obstacle_cells(self.room, self.radius) if obstacles is None else np.asarray(obstacles, bool)
         self.observation_space = spaces.Discrete(N_STATES)
         self.action_space = spaces.Discrete(N_ACTIONS)
         self._renderer = None

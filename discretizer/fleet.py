@@ -21,9 +21,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from basekit.cells import DIRTY, ternary_cells
+from discretizer.controllers import AGENT
 from discretizer.env_physics import PhysicsCoverageEnv, start_pose
 
-AGENT = "agent"
 SAME_TIME_PRIMITIVES = 4  # a same-time run's budget, in lone runs' primitives: more than the time allows
 
 
@@ -81,15 +81,16 @@ class PhysicsFleet:
     agents one primitive each (the room waits for the slowest), :meth:`run_agents` lets each go at its own pace."""
 
     def __init__(self, room, spec: FleetSpec, noise="none", sensing=None, estimator: str = "mcl",
-                 primitives=None, max_steps: int = 200, mcl_config=None):
+                 primitives=None, max_steps: int = 200, mcl_config=None, obstacles=None):
         from robotsim.starts import check_robot_count
 
         check_robot_count(spec.n_robots, getattr(room, "source", None))
         self.spec = spec
         self.envs = {i: PhysicsCoverageEnv(room, noise=noise, sensing=sensing, estimator=estimator,
                                            primitives=primitives, max_steps=max_steps, robot_factory=self._robot,
-                                           mcl_config=mcl_config) for i in spec.agents}
-        first = next(iter(self.envs.values()), None) or PhysicsCoverageEnv(room, noise=noise, sensing=sensing)
+                                           mcl_config=mcl_config, obstacles=obstacles) for i in spec.agents}
+        first = next(iter(self.envs.values()), None) or PhysicsCoverageEnv(room, noise=noise, sensing=sensing,
+                                                                           obstacles=obstacles)
         self.room, self.noise, self.obstacles = first.room, noise, first.obstacles
         self.hardware, self.radius, self.threshold = first.hardware, first.radius, first.sensing.dirty_threshold
         self.world = None
@@ -123,7 +124,8 @@ class PhysicsFleet:
         """Every robot set down heading east: on ``cells`` (one (row, col) per robot), or robot 0 on ``first_cell``
         and the others by the start rule; each agent's first observation and info by robot index."""
         from basekit.errors import InputError
-        from robotsim import RobotConfig, make_controller
+        from discretizer.controllers import ControllerSetting, make_bridge_controller
+        from robotsim import RobotConfig
         from robotsim.loop import DriverLoop
 
         if cells is None:
@@ -149,7 +151,8 @@ class PhysicsFleet:
                 loop = DriverLoop(self.drivers[i], rc.fan_angles_deg, rc.fan_range_max,
                                   fan_sensor="ir_fan" if self.hardware == "ir" else None,
                                   control_every=self.world.config.control_every)
-                controller = make_controller(kind, rc)
+                controller = make_bridge_controller(kind, ControllerSetting(rc, self.room, self.obstacles,
+                                                                            self.hardware))
                 controller.reset(np.random.default_rng(np.random.SeedSequence([seed, 0xC7, i])))
                 self._controller_programs[i] = loop.ticks(controller)
         truth = self.truths[0]
@@ -229,35 +232,38 @@ def robot_seed(seed: int, i: int) -> int:
     return int(seed) if i == 0 else int(np.random.SeedSequence([int(seed), i]).generate_state(1)[0])
 
 
-def fleet_transfer(room_path: str, spec, robots=(AGENT, AGENT), episodes: int = 50, steps: int = 200, seed: int = 0,
-                   noise: str = "none", learn_online: bool = False, sensing: str = "lidar", estimator: str = "mcl",
-                   share_q: bool = False, share_dirt_map: bool = False, seconds: float | None = None,
-                   q_table=None, video=None, primitives: int | None = None, start_cells=None) -> dict:
-    """The transfer of ``discretizer.transfer`` with several robots in the room: the agent trained once on the grid
-    version, each agent robot running its own copy (``share_q``: one table they all read and update), the others
-    classic controllers; ``seconds`` stops the room (e.g. at a lone robot's time, to compare in the same time);
-    ``video``: a ``discretizer.video.FleetVideo``; ``primitives``: each agent's budget (default ``steps``, the
-    grid's episode length); ``start_cells``: one (row, col) per robot (default: robot 0 where the lone transfer
-    starts, the others by robotsim's start rule). Robot 0 is the lone transfer's robot, seeds and all."""
+def fleet_transfer(config, prepared=None, video=None, seconds: float | None = None,
+                   primitives: int | None = None) -> dict:
+    """The transfer of ``discretizer.transfer`` with the several robots of ``config.robots`` in the room
+    (``config``: a ``discretizer.config.TransferConfig``), on its grid side ``prepared`` (default:
+    ``prepare(config)``): the agent trained once on the grid version, each agent robot running its own copy
+    (``config.share_q``: one table they all read and update), the others controllers; ``seconds`` stops the room
+    (e.g. at a lone robot's time, to compare in the same time); ``video``: a ``discretizer.video.FleetVideo``;
+    ``primitives``: each agent's budget (default ``config.steps``, the grid's episode length);
+    ``config.starts``: one (row, col) per robot (default: robot 0 where the lone transfer starts, the others by
+    robotsim's start rule). Robot 0 is the lone transfer's robot, seeds and all."""
     import time
 
+    from discretizer.prepare import UNIFORMS_STREAM, prepare
     from discretizer.sensing import SensingConfig
-    from discretizer.transfer import prepare, primitive_stats
-    from neuromod.agent import SarsaAgent
+    from discretizer.transfer import check_prepared, grid_run, primitive_stats
 
     t0 = time.perf_counter()
-    run = prepare(room_path, spec, episodes, steps, seed, learn_online, q_table)
-    fleet = PhysicsFleet(run.room, FleetSpec(tuple(robots), share_dirt_map), noise=noise,
-                         sensing=SensingConfig(mode=sensing).validate(), estimator=estimator, max_steps=steps)
-    first = fleet.reset(seed, run.start, start_cells)
+    run = prepare(config) if prepared is None else prepared
+    check_prepared(run, config)
+    steps, seed, learn_online = config.steps, config.seed, config.learn_online
+    fleet = PhysicsFleet(run.room, FleetSpec(tuple(config.robots), config.share_dirt_map), noise=config.noise,
+                         sensing=SensingConfig(mode=config.sensing).validate(), estimator=config.estimator,
+                         max_steps=steps, obstacles=run.setting.obstacles)
+    first = fleet.reset(seed, run.start, config.starts)
     budget = steps if primitives is None else int(primitives)
     agents, uniforms = {}, {}
     for i in fleet.envs:
-        agents[i] = SarsaAgent(run.Q, params=run.spec.params_source(), learn=learn_online)
-        own = np.random.default_rng(np.random.SeedSequence([seed, 0x7A5, i])).random((budget + 1, 2))
+        agents[i] = run.new_agent(learn_online)
+        own = np.random.default_rng(np.random.SeedSequence([seed, UNIFORMS_STREAM, i])).random((budget + 1, 2))
         # Robot 0's first rows are the lone run's, so a fleet of one is that run.
         uniforms[i] = np.vstack([run.uniforms, own[steps + 1:]]) if i == 0 else own
-    if share_q:
+    if config.share_q:
         for i in agents:
             agents[i].q = agents[0].q
     if video is None:
@@ -269,16 +275,23 @@ def fleet_transfer(room_path: str, spec, robots=(AGENT, AGENT), episodes: int = 
     for i, r in runs.items():
         m["robots"][i].update({"reward": r["rewards"], "states": r["states"], "actions": r["actions"],
                                **primitive_stats(r["primitives"], run.grid_map.obstacles)})
-    return {"map": str(room_path), "seed": seed, "noise": noise, "sensing": sensing, "estimator": estimator,
-            "learn_online": learn_online, "episodes": episodes, "steps": steps, "kinds": list(robots),
-            "share_q": share_q, "share_dirt_map": share_dirt_map, "seconds": seconds,
-            "grid_coverage": run.grid_run["coverage"], **m, "wall_s": time.perf_counter() - t0}
+    return {"map": str(config.map), "seed": seed, "noise": config.noise, "sensing": config.sensing,
+            "estimator": config.estimator, "learn_online": learn_online, "episodes": config.episodes,
+            "steps": steps, "kinds": list(config.robots), "share_q": config.share_q,
+            "share_dirt_map": config.share_dirt_map, "seconds": seconds,
+            "grid_coverage": grid_run(run, learn_online)["coverage"], **m, "wall_s": time.perf_counter() - t0}
 
 
-def same_time_rows(lone: dict, spec, counts, episodes: int, steps: int) -> list[dict]:
+def same_time_rows(lone: dict, config, counts, prepared=None) -> list[dict]:
     """Rows comparing ``n`` robots (each of ``counts`` above 1, dirt maps apart and shared) with the lone robot of
-    the transfer result ``lone``, the room stopped at the lone robot's time (each agent moving until then, however
-    many primitives that takes): the transfer table's fleet rows."""
+    the transfer result ``lone`` (of ``config``, on its grid side ``prepared``, reused by every row), the room
+    stopped at the lone robot's time (each agent moving until then, however many primitives that takes): the
+    transfer table's fleet rows."""
+    from dataclasses import replace
+
+    from discretizer.prepare import prepare
+
+    run = prepare(config) if prepared is None else prepared
     seconds = float(lone["physics"]["time_s"])
     rows = [{"map": lone["map"], "noise": lone["noise"], "sensing": lone["sensing"], "estimator": lone["estimator"],
              "robots": 1, "share_dirt_map": False, "cell_coverage": lone["physics"]["coverage"],
@@ -289,9 +302,8 @@ def same_time_rows(lone: dict, spec, counts, episodes: int, steps: int) -> list[
         if n == 1:
             continue
         for share in (False, True):
-            r = fleet_transfer(lone["map"], spec, (AGENT,) * n, episodes, steps, lone["seed"], lone["noise"],
-                               sensing=lone["sensing"], estimator=lone["estimator"], share_dirt_map=share,
-                               seconds=seconds, primitives=SAME_TIME_PRIMITIVES * steps)
+            r = fleet_transfer(replace(config, robots=(AGENT,) * n, share_dirt_map=share, starts=None), run,
+                               seconds=seconds, primitives=SAME_TIME_PRIMITIVES * config.steps)
             agents = r["robots"]
             rows.append({"map": r["map"], "noise": r["noise"], "sensing": r["sensing"], "estimator": r["estimator"],
                          "robots": n, "share_dirt_map": share, "cell_coverage": r["cell_coverage"],
@@ -301,4 +313,3 @@ def same_time_rows(lone: dict, spec, counts, episodes: int, steps: int) -> list[
                          "localisation_error_mean_m": float(np.mean([a["localisation_error_mean_m"] for a in agents])),
                          "time_s": r["time_s"]})
     return rows
-

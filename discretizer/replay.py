@@ -18,10 +18,11 @@ from __future__ import annotations
 import numpy as np
 
 from basekit.errors import InputError
+from discretizer.config import TransferConfig
 from discretizer.env_physics import PhysicsCoverageEnv
+from discretizer.prepare import AgentSpec, prepare
 from discretizer.sensing import SensingConfig
-from discretizer.transfer import AgentSpec, prepare, run_agent
-from neuromod.agent import SarsaAgent
+from discretizer.transfer import run_agent
 
 NEEDED = ("map", "seed", "sensing", "estimator", "episodes", "steps", "learn_online", "agent")
 
@@ -68,15 +69,16 @@ def replay_agent(log_path: str, q_table=None) -> dict:
     if spec is None and q_table is None:
         raise InputError("was recorded with a Q-table: give it again with --q-table", str(log_path), "meta.agent")
     steps = int(meta["steps"])
-    run = prepare(meta["map"], spec, int(meta["episodes"]), steps, int(meta["seed"]), bool(meta["learn_online"]),
-                  q_table)
+    config = TransferConfig(map=meta["map"], episodes=int(meta["episodes"]), steps=steps, seed=int(meta["seed"]),
+                            learn_online=bool(meta["learn_online"]))
+    run = prepare(config, spec=spec, q_table=q_table)
 
     def factory(room, hardware, noise, seed, start):
         return LogDriver(log_path), None
 
     env = PhysicsCoverageEnv(run.room, sensing=SensingConfig(mode=meta["sensing"]), estimator=meta["estimator"],
-                             max_steps=steps, robot_factory=factory)
-    agent = SarsaAgent(run.Q, params=run.spec.params_source(), learn=bool(meta["learn_online"]))
+                             max_steps=steps, robot_factory=factory, obstacles=run.setting.obstacles)
+    agent = run.new_agent(bool(meta["learn_online"]))
     out = run_agent(env, agent, steps, run.uniforms, run.start, int(meta["seed"]))
     return {"log": str(log_path), "map": meta["map"], "seed": int(meta["seed"]), "steps": steps,
             "states": out["states"], "actions": out["actions"], "reward": out["reward"],

@@ -11,40 +11,18 @@ same room for the same simulated time.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
 from basekit.cells import DIRTY, MOVES, ternary_cells
+from discretizer.config import TransferConfig
 from discretizer.env_physics import PhysicsCoverageEnv
-from discretizer.raster import grid_version
+from discretizer.prepare import AgentSpec, Prepared, prepare  # noqa: F401 (AgentSpec: the transfer's agent)
 from discretizer.sensing import SensingConfig
-from neuromod.agent import FixedParams, GRNParams, SarsaAgent
-from neuromod.env_grid import GridCoverageEnv
-from neuromod.evolution import modulation_of
-from neuromod.training import Modulation, TrainConfig, train_agent
+from neuromod.agent import SarsaAgent
 
 AGREEMENT_TOL_M = 0.05  # a primitive ends "on" its cell centre within this
 KIDNAP_RECOVERED_M = 0.05  # a kidnapped robot has found itself again when its estimate is this close
-
-
-@dataclass(frozen=True)
-class AgentSpec:
-    """Fixed (alpha, gamma, lambda), or a GRN genome that modulates them."""
-
-    params: tuple[float, float, float] | None = None
-    genome: object | None = None
-
-    def params_source(self):
-        return GRNParams(self.genome) if self.genome is not None else FixedParams(*self.params)
-
-    def modulation(self) -> Modulation | None:
-        return None if self.genome is None else modulation_of(self.genome)
-
-    def describe(self) -> dict:
-        if self.genome is not None:
-            return {"type": "grn", "genome": self.genome.to_dict()}
-        return {"type": "fixed", "alpha": self.params[0], "gamma": self.params[1], "lam": self.params[2]}
 
 
 def run_agent(env, agent: SarsaAgent, steps: int, uniforms: np.ndarray, start, seed: int,
@@ -131,15 +109,18 @@ def kidnap_stats(kidnap, primitives, within_m: float = KIDNAP_RECOVERED_M) -> di
 
 def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, obstacles, threshold,
                     hardware: str = "lidar") -> dict:
-    """Each classic controller for ``seconds`` in the same room from the same pose, on the same robot as the
-    agent: through its driver (``robotsim.loop.DriverLoop``), its fan read from the robot's range sensor."""
-    from robotsim import RobotConfig, make_controller
+    """Each controller of ``names`` (``discretizer.controllers``) for ``seconds`` in the same room from the same pose,
+    on the same robot as the agent: through its driver (``robotsim.loop.DriverLoop``), its fan read from the robot's
+    range sensor."""
+    from discretizer.controllers import ControllerSetting, make_bridge_controller
+    from robotsim import RobotConfig
     from robotsim.driver import make_sim_driver
     from robotsim.episode import seed_sequences
     from robotsim.loop import DriverLoop
     from robotsim.metrics import CoverageTracker
 
     rc = RobotConfig()
+    setting = ControllerSetting(rc, room, obstacles, hardware)
     out = {}
     for name in names:
         sim_ss, ctrl_ss = seed_sequences(seed)
@@ -150,7 +131,7 @@ def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, o
         loop = DriverLoop(driver, rc.fan_angles_deg, rc.fan_range_max,
                           fan_sensor="ir_fan" if hardware == "ir" else None, control_every=sim.control_every)
         tracker = CoverageTracker(sim)
-        loop.run(make_controller(name, rc), seconds, np.random.default_rng(ctrl_ss),
+        loop.run(make_bridge_controller(name, setting), seconds, np.random.default_rng(ctrl_ss),
                  on_step=lambda k, tracker=tracker: tracker.update())
         result = tracker.result()
         now = ternary_cells(obstacles, truth.cell_dirt(), threshold)
@@ -180,68 +161,14 @@ def recording_factory(path, meta: dict, factory=None):
     return make
 
 
-@dataclass
-class Prepared:
-    """A transfer's agent and setting, before anything runs in physics: the grid side, trained."""
-
-    room: object
-    grid_map: object
-    start: tuple[int, int]
-    spec: AgentSpec
-    Q: np.ndarray
-    train_score: float | None
-    uniforms: np.ndarray
-    grid_run: dict
-
-
-def room_setting(room_path: str):
-    """The room, its grid version and the start cell every run in it uses (the room's start, or the first free cell)."""
-    from robotsim import RobotConfig, load_room
-
-    room = load_room(room_path)
-    radius = RobotConfig().radius
-    grid_map = grid_version(room, radius)
-    start_pose = room.default_start(radius)
-    start = room.cell_of(start_pose.x, start_pose.y)
-    if grid_map.obstacles[start]:
-        start = tuple(int(v) for v in np.argwhere(~grid_map.obstacles)[0])
-    return room, grid_map, start
-
-
-def train_on_grid(grid_map, spec: AgentSpec | None, episodes: int, steps: int, seed: int, q_table=None):
-    """(Q, training score, spec): a fresh agent trained on the grid, or ``q_table`` trained elsewhere (no score)."""
-    if q_table is None:
-        trained = train_agent(grid_map, TrainConfig(episodes=episodes, steps=steps), seed,
-                              spec.params or (0.0, 0.0, 0.0), modulation=spec.modulation())
-        return trained.Q, trained.train_score, spec
-    # A Q-table trained elsewhere runs greedily-with-epsilon and frozen unless --learn-online.
-    return q_table, None, AgentSpec(params=(0.1, 0.9, 0.7)) if spec is None else spec
-
-
-def exploration_uniforms(seed: int, steps: int) -> np.ndarray:
-    """The two uniforms per step both worlds' rollouts share (exploration, tie-breaking)."""
-    return np.random.default_rng(np.random.SeedSequence([seed, 0x7A5])).random((steps + 1, 2))
-
-
-def prepare(room_path: str, spec: AgentSpec | None, episodes: int, steps: int, seed: int, learn_online: bool,
-            q_table=None) -> Prepared:
-    """Load the room, train the agent on its grid version and run it there (all deterministic in ``seed``)."""
-    room, grid_map, start = room_setting(room_path)
-    Q, train_score, spec = train_on_grid(grid_map, spec, episodes, steps, seed, q_table)
-    uniforms = exploration_uniforms(seed, steps)
-    grid_env = GridCoverageEnv(grid_map, max_steps=steps)
-    grid_run = run_agent(grid_env, SarsaAgent(Q, params=spec.params_source(), learn=learn_online),
-                         steps, uniforms, start, seed)
-    return Prepared(room, grid_map, start, spec, Q, train_score, uniforms, grid_run)
-
-
-def run_physics(run: Prepared, steps: int, seed: int, learn_online: bool, sensing_cfg: SensingConfig,
-                estimator: str, noise: str, robot_factory=None, video=None, kidnap_at: int | None = None) -> dict:
+def run_physics(run: Prepared, config: TransferConfig, robot_factory=None, video=None) -> dict:
     """The prepared agent in the physical room, from the same cell with the same uniforms as on the grid
     (``mover_paths``: the episode's mover scripts, for the dynamic grid counterpart)."""
-    phys_env = PhysicsCoverageEnv(run.room, noise=noise, sensing=sensing_cfg, estimator=estimator, max_steps=steps,
-                                  render_mode=None, robot_factory=robot_factory)
-    agent = SarsaAgent(run.Q, params=run.spec.params_source(), learn=learn_online)
+    phys_env = PhysicsCoverageEnv(run.room, noise=config.noise, sensing=SensingConfig(mode=config.sensing),
+                                  estimator=config.estimator, max_steps=config.steps, render_mode=None,
+                                  robot_factory=robot_factory, obstacles=run.setting.obstacles)
+    agent = run.new_agent(config.learn_online)
+    steps, seed, kidnap_at = config.steps, config.seed, config.kidnap_at
     if video is None:
         out = run_agent(phys_env, agent, steps, run.uniforms, run.start, seed, kidnap_at=kidnap_at)
     else:
@@ -253,14 +180,15 @@ def run_physics(run: Prepared, steps: int, seed: int, learn_online: bool, sensin
     return out
 
 
-def _check_setting(sensing: str, noise: str, kidnap_at: int | None, steps: int) -> SensingConfig:
+def check_setting(config: TransferConfig) -> SensingConfig:
     """Refuse a bad sensing mode, noise preset or kidnap step before any training."""
     from robotsim import noise_preset
 
-    sensing_cfg = SensingConfig(mode=sensing).validate()
-    noise_preset(noise)
-    if kidnap_at is not None and not 0 <= kidnap_at < steps:
-        raise ValueError(f"--kidnap-at {kidnap_at} is outside the run's {steps} steps (0..{steps - 1})")
+    sensing_cfg = SensingConfig(mode=config.sensing).validate()
+    noise_preset(config.noise)
+    if config.kidnap_at is not None and not 0 <= config.kidnap_at < config.steps:
+        raise ValueError(f"--kidnap-at {config.kidnap_at} is outside the run's {config.steps} steps "
+                         f"(0..{config.steps - 1})")
     return sensing_cfg
 
 
@@ -273,55 +201,75 @@ def dynamic_grid_run(run: Prepared, paths, step_seconds: float, steps: int, seed
 
     env = DynamicGridCoverageEnv(MovingCells(paths, run.room.cell_size, step_seconds), grid_map=run.grid_map,
                                  max_steps=steps)
-    out = run_agent(env, SarsaAgent(run.Q, params=run.spec.params_source(), learn=learn_online), steps,
-                    run.uniforms, run.start, seed)
+    out = run_agent(env, run.new_agent(learn_online), steps, run.uniforms, run.start, seed)
     return {"coverage": out["coverage"], "curve": out["curve"], "reward": out["reward"], "step_seconds": step_seconds,
             "blocked_by_movers": int(out["info"]["blocked_by_movers"])}
 
 
-def transfer(room_path: str, spec: AgentSpec, episodes: int = 50, steps: int = 200, seed: int = 0,
-             noise: str = "none", learn_online: bool = False,
-             controllers=("bounce", "spiral", "wall", "boustrophedon"), sensing: str = "lidar",
-             estimator: str = "mcl", video=None, q_table=None, kidnap_at: int | None = None,
-             record: str | None = None, robot_factory=None) -> dict:
-    """The whole comparison; ``video`` is an optional ``discretizer.video.AgentVideo``.
+def grid_run(run: Prepared, learn_online: bool) -> dict:
+    """The prepared agent's run on the grid version, from the start cell with the shared uniforms (made once per
+    ``learn_online`` and kept in ``run``)."""
+    if learn_online not in run.grid_runs:
+        from neuromod.env_grid import GridCoverageEnv
 
-    ``sensing``: "oracle" (the labelled upper bound), "lidar" or "ir" (robot presets, honest);
-    ``estimator``: how an honest robot localises ("mcl" or "odometry"); ``record``: write the
-    physics run's sensor log there (robotsim.sensorlog format, with what ``replay`` needs in its meta).
+        env = GridCoverageEnv(run.grid_map, max_steps=run.steps)
+        run.grid_runs[learn_online] = run_agent(env, run.new_agent(learn_online), run.steps, run.uniforms, run.start,
+                                                run.seed)
+    return run.grid_runs[learn_online]
+
+
+def check_prepared(run: Prepared, config: TransferConfig) -> None:
+    """``run`` must be the grid side of ``config``: its room, seed and steps."""
+    if (run.setting.path, run.seed, run.steps) != (str(config.map), int(config.seed), int(config.steps)):
+        raise ValueError(f"prepared for {run.setting.path} (seed {run.seed}, {run.steps} steps), not for "
+                         f"{config.map} (seed {config.seed}, {config.steps} steps)")
+
+
+def transfer(config: TransferConfig, prepared: Prepared | None = None, video=None, robot_factory=None) -> dict:
+    """The whole comparison for ``config``, on its grid side ``prepared`` (default: ``prepare(config)``).
+
+    ``video``: an optional ``discretizer.video.AgentVideo``; ``robot_factory``: who builds the robot
+    (``PhysicsCoverageEnv``'s, default robotsim's vacuum). ``config.sensing``: "oracle" (the labelled upper
+    bound), "lidar" or "ir" (robot presets, honest); ``config.record``: write the physics run's sensor log there
+    (robotsim.sensorlog format, with what ``replay`` needs in its meta).
     """
     from robotsim import Pose
 
     t0 = time.perf_counter()
-    sensing_cfg = _check_setting(sensing, noise, kidnap_at, steps)
-    run = prepare(room_path, spec, episodes, steps, seed, learn_online, q_table)
-    agent = run.spec.describe() if q_table is None else {"type": "q_table"}
+    config = config.resolved()
+    sensing_cfg = check_setting(config)
+    run = prepare(config) if prepared is None else prepared
+    check_prepared(run, config)
+    steps, seed, learn_online = config.steps, config.seed, config.learn_online
+    agent = run.described
     factory = robot_factory
-    if record is not None:
-        meta = {"map": str(room_path), "seed": seed, "noise": noise, "sensing": sensing, "estimator": estimator,
-                "episodes": episodes, "steps": steps, "learn_online": learn_online, "agent": agent}
-        factory = recording_factory(record, meta, robot_factory)
-    phys_run = run_physics(run, steps, seed, learn_online, sensing_cfg, estimator, noise, factory, video, kidnap_at)
-    if record is not None:
+    if config.record is not None:
+        meta = {"map": str(config.map), "seed": seed, "noise": config.noise, "sensing": config.sensing,
+                "estimator": config.estimator, "episodes": config.episodes, "steps": steps,
+                "learn_online": learn_online, "agent": agent}
+        factory = recording_factory(config.record, meta, robot_factory)
+    phys_run = run_physics(run, config, factory, video)
+    if config.record is not None:
         for rec in factory.recorders:
             rec.close()
     physics_time = float(phys_run["info"]["time_s"])
     x, y = run.room.cell_center(*run.start)
-    hardware = "lidar" if sensing == "oracle" else sensing
-    ctrl = run_controllers(run.room, controllers, physics_time, seed, noise, Pose(x, y, 0.0), run.grid_map.obstacles,
-                           sensing_cfg.dirty_threshold, hardware) if controllers else {}
+    ctrl = run_controllers(run.room, config.controllers, physics_time, seed, config.noise, Pose(x, y, 0.0),
+                           run.grid_map.obstacles, sensing_cfg.dirty_threshold,
+                           config.hardware) if config.controllers else {}
     grid_dynamic = None
     if run.room.movers and phys_run["mover_paths"]:
         grid_dynamic = dynamic_grid_run(run, phys_run["mover_paths"], physics_time / steps, steps, seed, learn_online)
-    grid_cov, phys_cov = run.grid_run["coverage"], phys_run["coverage"]
+    grid = grid_run(run, learn_online)
+    grid_cov, phys_cov = grid["coverage"], phys_run["coverage"]
     return {
-        "map": str(room_path), "seed": seed, "noise": noise, "sensing": sensing,
-        "estimator": "oracle" if sensing == "oracle" else estimator,
-        "learn_online": learn_online, "episodes": episodes, "steps": steps,
+        "map": str(config.map), "seed": seed, "noise": config.noise, "sensing": config.sensing,
+        "estimator": "oracle" if config.sensing == "oracle" else config.estimator,
+        "learn_online": learn_online, "episodes": config.episodes, "steps": steps,
         "agent": agent, "start_cell": list(run.start),
         "grid_obstacles": ["".join("#" if o else "." for o in row) for row in run.grid_map.obstacles],
         "train_score": run.train_score,
-        "grid": {"coverage": grid_cov, "curve": run.grid_run["curve"], "reward": run.grid_run["reward"]},
+        "grid": {"coverage": grid_cov, "curve": grid["curve"], "reward": grid["reward"]},
         "grid_dynamic": grid_dynamic,
         "physics": {"coverage": phys_cov, "curve": phys_run["curve"], "reward": phys_run["reward"],
                     "floor_coverage": float(phys_run["info"]["floor_coverage"]), "time_s": physics_time,
@@ -333,7 +281,7 @@ def transfer(room_path: str, spec: AgentSpec, episodes: int = 50, steps: int = 2
         "localiser_updates": int(phys_run["info"]["localiser_updates"]),
         "kidnap": kidnap_stats(phys_run["kidnap"], phys_run["primitives"]),
         "states": phys_run["states"], "actions": phys_run["actions"],
-        "record": record,
+        "record": config.record,
         "controllers": ctrl,
         "wall_s": time.perf_counter() - t0,
     }

@@ -4,13 +4,17 @@ import numpy as np
 import pytest
 from pettingzoo.test import parallel_api_test
 
+from discretizer.config import TransferConfig
 from discretizer.env_multi_physics import MultiPhysicsCoverageEnv
 from discretizer.fleet import FleetSpec, PhysicsFleet, lockstep
-from discretizer.transfer import AgentSpec, prepare, transfer
+from discretizer.prepare import AgentSpec, prepare
+from discretizer.transfer import transfer
 from neuromod.agent import SarsaAgent
 
 FURNISHED = "assets/maps/furnished.yaml"
 SPEC = AgentSpec(params=(0.1, 0.9, 0.7))
+LONE = TransferConfig(map=FURNISHED, alpha=0.1, gamma=0.9, lam=0.7, episodes=2, steps=6, seed=3, noise="realistic",
+                      controllers=())
 # Measured on commit 298474c, before the multi-robot code existed: a regression pin of the lone transfer.
 # The floor coverage was re-pinned (from 0.036577377874306205) when the localiser's field and the scans'
 # noise streams changed for speed (issue 8); the states and actions held.
@@ -21,7 +25,7 @@ PINNED_FLOOR_COVERAGE = 0.03616368462784845
 
 @pytest.fixture(scope="module")
 def trained():
-    return prepare(FURNISHED, SPEC, 2, 6, 3, False)
+    return prepare(LONE)
 
 
 def _run(trained, kinds, share=False, steps=6, seconds=None):
@@ -33,7 +37,7 @@ def _run(trained, kinds, share=False, steps=6, seconds=None):
 
 
 def test_a_fleet_of_one_is_the_lone_transfer_run_as_before(trained):
-    r = transfer(FURNISHED, SPEC, episodes=2, steps=6, seed=3, noise="realistic", controllers=())
+    r = transfer(LONE)
     assert r["states"] == PINNED_STATES and r["actions"] == PINNED_ACTIONS
     assert r["physics"]["floor_coverage"] == PINNED_FLOOR_COVERAGE
     fleet, runs = _run(trained, ("agent",))
@@ -134,8 +138,10 @@ def test_same_time_rows_compare_two_robots_with_one_in_the_lone_robots_time():
     from discretizer.fleet import same_time_rows
     from discretizer.report import same_time_markdown
 
-    lone = transfer("assets/maps/room30_b.yaml", SPEC, episodes=2, steps=4, seed=1, noise="mild", controllers=())
-    rows = same_time_rows(lone, SPEC, [1, 2], episodes=2, steps=4)
+    config = TransferConfig(map="assets/maps/room30_b.yaml", alpha=0.1, gamma=0.9, lam=0.7, episodes=2, steps=4,
+                            seed=1, noise="mild", controllers=())
+    lone = transfer(config)
+    rows = same_time_rows(lone, config, [1, 2])
     assert [(r["robots"], r["share_dirt_map"]) for r in rows] == [(1, False), (2, False), (2, True)]
     for r in rows[1:]:  # the same time as the lone robot, more floor
         assert r["time_s"] == pytest.approx(rows[0]["time_s"], abs=0.05) and r["coverage"] > rows[0]["coverage"]

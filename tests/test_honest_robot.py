@@ -8,16 +8,17 @@ import pytest
 
 from discretizer.belief import DirtBelief
 from discretizer.cli import main
+from discretizer.config import TransferConfig
 from discretizer.env_physics import PhysicsCoverageEnv, sim_robot
 from discretizer.raster import obstacle_cells
-from discretizer.transfer import AgentSpec, transfer
+from discretizer.transfer import transfer
 from robotsim import RobotConfig, load_room
 from robotsim.dirt import DirtConfig, DirtField
 from robotsim.interface import RobotDriver
 
 ROOM30 = "assets/maps/room30_a.yaml"
 FURNISHED = "assets/maps/furnished.yaml"
-FIXED = AgentSpec(params=(1.0, 0.1, 1.0))
+FIXED = {"alpha": 1.0, "gamma": 0.1, "lam": 1.0}
 PROTOCOL = {"spec", "time", "command", "wait", "odometry", "yaw_rate", "bumpers", "scan", "dirt"}
 
 
@@ -64,7 +65,7 @@ def test_the_honest_pipeline_runs_on_the_interface_alone_and_truth_changes_nothi
 
 
 def test_lidar_vacuum_without_noise_replays_the_grid():
-    r = transfer(ROOM30, FIXED, episodes=5, steps=40, seed=1, sensing="lidar", controllers=())
+    r = transfer(TransferConfig(map=ROOM30, **FIXED, episodes=5, steps=40, seed=1, sensing="lidar", controllers=()))
     assert r["physics"]["coverage"] == r["grid"]["coverage"]
     assert r["primitive_success_rate"] == 1.0
     assert r["localisation_error_mean_m"] < 0.01 and r["localisation_error_p95_m"] < 0.02
@@ -74,8 +75,9 @@ def test_lidar_vacuum_without_noise_replays_the_grid():
 
 
 def test_same_seed_same_honest_transfer():
-    a = transfer(FURNISHED, FIXED, episodes=3, steps=15, seed=2, noise="realistic", sensing="lidar", controllers=())
-    b = transfer(FURNISHED, FIXED, episodes=3, steps=15, seed=2, noise="realistic", sensing="lidar", controllers=())
+    config = TransferConfig(map=FURNISHED, **FIXED, episodes=3, steps=15, seed=2, noise="realistic", sensing="lidar",
+                            controllers=())
+    a, b = transfer(config), transfer(config)
     for key in ("states", "actions", "physics", "localisation_error_mean_m", "belief_accuracy", "recoveries"):
         assert a[key] == b[key], key
 
@@ -83,8 +85,8 @@ def test_same_seed_same_honest_transfer():
 def test_kidnapped_robot_finds_itself_again():
     back = []
     for seed in range(3):
-        r = transfer(FURNISHED, FIXED, episodes=3, steps=30, seed=seed, noise="realistic", sensing="lidar",
-                     controllers=(), kidnap_at=8)
+        r = transfer(TransferConfig(map=FURNISHED, **FIXED, episodes=3, steps=30, seed=seed, noise="realistic",
+                                    sensing="lidar", controllers=(), kidnap_at=8))
         k = r["kidnap"]
         assert math.dist(k["from"][:2], k["to"][:2]) >= 1.0
         assert r["recoveries"] >= 1  # the localiser noticed, and injected particles
@@ -126,8 +128,8 @@ def test_record_then_replay_gives_the_same_percepts_and_actions(tmp_path):
     from discretizer.replay import replay_agent, replay_localiser
 
     log = tmp_path / "run.npz"
-    r = transfer(ROOM30, FIXED, episodes=3, steps=12, seed=4, noise="mild", sensing="lidar", controllers=(),
-                 record=str(log))
+    r = transfer(TransferConfig(map=ROOM30, **FIXED, episodes=3, steps=12, seed=4, noise="mild", sensing="lidar",
+                                controllers=(), record=str(log)))
     replayed = replay_agent(str(log))
     assert replayed["states"] == r["states"] and replayed["actions"] == r["actions"]
     track = replay_localiser(str(log))

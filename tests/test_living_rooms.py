@@ -205,8 +205,9 @@ def test_a_bad_living_room_is_one_line_naming_file_and_field_exit_2(tmp_path, ca
 
 
 def test_the_agent_runs_in_the_living_room_on_the_map_it_was_given_beside_its_dynamic_grid_counterpart():
+    from discretizer.config import TransferConfig
     from discretizer.env_physics import PhysicsCoverageEnv
-    from discretizer.transfer import AgentSpec, transfer
+    from discretizer.transfer import transfer
 
     living_map, furnished = os.path.join(MAPS, "furnished_living.yaml"), os.path.join(MAPS, "furnished.yaml")
     env = PhysicsCoverageEnv(living_map, sensing="lidar", estimator="mcl")
@@ -215,9 +216,9 @@ def test_the_agent_runs_in_the_living_room_on_the_map_it_was_given_beside_its_dy
     assert np.array_equal(env._likelihood_field().occupied,
                           PhysicsCoverageEnv(furnished)._likelihood_field().occupied)
     assert env.truth.sim_view().world.shapes != load_room(furnished).shapes
-    spec = AgentSpec(params=(1.0, 0.1, 1.0))
-    kw = dict(episodes=2, steps=10, seed=0, noise="mild", sensing="lidar", controllers=())
-    dyn, static = transfer(living_map, spec, **kw), transfer(furnished, spec, **kw)
+    kw = dict(alpha=1.0, gamma=0.1, lam=1.0, episodes=2, steps=10, seed=0, noise="mild", sensing="lidar",
+              controllers=())
+    dyn, static = transfer(TransferConfig(map=living_map, **kw)), transfer(TransferConfig(map=furnished, **kw))
     assert dyn["grid"] == static["grid"]  # trained and run on the static grid alike
     assert static["grid_dynamic"] is None
     g = dyn["grid_dynamic"]

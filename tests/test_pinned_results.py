@@ -13,11 +13,12 @@ speed work of issue 8); its states, actions and every other figure held.
 """
 
 import json
-from pathlib import Path
 
 import pytest
 
-from discretizer.transfer import AgentSpec, transfer
+from basekit.assets import genome_path, map_path
+from discretizer.config import TransferConfig
+from discretizer.transfer import transfer
 from neuromod.evolution import modulation_of
 from neuromod.grn import genome_from_dict
 from neuromod.maps import random_map
@@ -28,8 +29,11 @@ EXACT = 1e-12
 SMALL = TrainConfig(episodes=20, steps=100)
 
 
+GENOME = genome_path("best_obstacles30.json")
+
+
 def _genome():
-    return genome_from_dict(json.loads(Path("assets/genomes/best_obstacles30.json").read_text()))
+    return genome_from_dict(json.loads(GENOME.read_text()))
 
 
 def test_training_scores_on_a_random_30_obstacle_torus():
@@ -61,9 +65,9 @@ def test_sweep_cells(world, seed, triple, train, test):
       "actions": "NWWWWESEWSEWWWEWWNEWWNNNWSSNENE"}),
 ])
 def test_short_transfers(room, agent, sensing, pinned):
-    spec = AgentSpec(params=(1.0, 0.1, 1.0)) if agent == "fixed" else AgentSpec(genome=_genome())
-    r = transfer(f"assets/maps/{room}.yaml", spec, episodes=20, steps=30, seed=4, controllers=("bounce",),
-                 sensing=sensing, noise="mild")
+    spec = dict(alpha=1.0, gamma=0.1, lam=1.0) if agent == "fixed" else dict(genome=str(GENOME))
+    r = transfer(TransferConfig(map=str(map_path(f"{room}.yaml")), **spec, episodes=20, steps=30, seed=4,
+                                controllers=("bounce",), sensing=sensing, noise="mild"))
     got = {"train_score": r["train_score"], "grid": r["grid"]["coverage"], "physics": r["physics"]["coverage"],
            "floor": r["physics"]["floor_coverage"], "time_s": r["physics"]["time_s"],
            "bounce": r["controllers"]["bounce"]["coverage"], "blocked": r["blocked"],
@@ -72,3 +76,83 @@ def test_short_transfers(room, agent, sensing, pinned):
     for key in ("train_score", "grid", "physics", "floor", "time_s", "bounce"):
         assert got[key] == pytest.approx(pinned[key], rel=EXACT), key
     assert r["primitive_success_rate"] == 1.0
+
+
+# Pinned on commit 33e11eb, before the one transfer config and the prepare step (issue 18): the demo preset
+# (its oracle run on the same agent), a small transfer table with fleet rows, and kidnap trials, run through the
+# command line as users run them. The reuse of one prepared agent across runs must not move any of them.
+DEMO_PIN = {"train_score": 0.11857142857142858, "physics": 0.14285714285714285, "floor": 0.06763884579584238,
+            "time_s": 33.0, "grid": 0.14285714285714285, "actions": "SWWEWWWNESEEN", "bounce": 0.21428571428571427,
+            "wall": 0.10514703347467852, "oracle_physics": 0.14285714285714285,
+            "oracle_floor": 0.06801806460509532, "oracle_actions": "SWWEWWWNESEEN"}
+TABLE_PIN = [(0.043478260869565216, 0.0021166359435279046, 16.2), (0.043478260869565216, 0.0021166359435279046, 16.2),
+             (0.043478260869565216, 0.0024374861848701756, 16.0), (0.043478260869565216, 0.0024374861848701756, 16.0)]
+TABLE_CONTROLLERS_PIN = [{"bounce": 0.028985507246376812, "spiral": 0.0, "wall": 0.08695652173913043,
+                          "boustrophedon": 0.028985507246376812}, {},
+                         {"bounce": 0.028985507246376812, "spiral": 0.0, "wall": 0.028985507246376812,
+                          "boustrophedon": 0.0}, {}]
+FLEET_PIN = [(1, False, 0.043478260869565216, 0.03825828869263066, 10),
+             (2, False, 0.11764705882352941, 0.09660489358621688, 17),
+             (2, True, 0.11764705882352941, 0.09660489358621688, 17),
+             (1, False, 0.043478260869565216, 0.03869263066454322, 10),
+             (2, False, 0.11764705882352941, 0.09682206457217316, 17),
+             (2, True, 0.11764705882352941, 0.09682206457217316, 17)]
+
+
+def _actions(record) -> str:
+    return "".join("NESW"[a] for a in record["actions"])
+
+
+def _close(got, pinned):
+    assert len(got) == len(pinned)
+    for g, p in zip(got, pinned):
+        assert g == pytest.approx(p, rel=EXACT)
+
+
+@pytest.mark.slow
+def test_the_demo_preset_and_its_oracle_upper_bound(tmp_path):
+    from discretizer.cli import main
+
+    out = tmp_path / "demo"
+    assert main(["demo", "--steps", "12", "--out", str(out), "--video", str(tmp_path / "demo.mp4")]) == 0
+    r, o = (json.loads((out / name).read_text()) for name in ("result.json", "oracle.json"))
+    assert _actions(r) == DEMO_PIN["actions"] and _actions(o) == DEMO_PIN["oracle_actions"]
+    got = {"train_score": r["train_score"], "physics": r["physics"]["coverage"],
+           "floor": r["physics"]["floor_coverage"], "time_s": r["physics"]["time_s"], "grid": r["grid"]["coverage"],
+           "bounce": r["controllers"]["bounce"]["coverage"], "wall": r["controllers"]["wall"]["floor_coverage"],
+           "oracle_physics": o["physics"]["coverage"], "oracle_floor": o["physics"]["floor_coverage"]}
+    for key, value in got.items():
+        assert value == pytest.approx(DEMO_PIN[key], rel=EXACT), key
+    assert o["train_score"] == r["train_score"] and o["config"]["sensing"] == "oracle"
+    assert r["config"]["noise"] == "realistic" and r["config"]["genome"].endswith("best_obstacles30.json")
+
+
+@pytest.mark.slow
+def test_a_small_transfer_table_with_fleet_rows(tmp_path):
+    from discretizer.cli import main
+
+    out = tmp_path / "table"
+    assert main(["transfer-table", "--maps", str(map_path("room30_b.yaml")), "--noises", "none,mild", "--sensings",
+                 "lidar", "--episodes", "2", "--steps", "10", "--robots", "1,2", "--workers", "1", "--quiet",
+                 "--out", str(out)]) == 0
+    t = json.loads((out / "table.json").read_text())
+    _close([(row["physics"], row["localisation_error_mean_m"], row["time_s"]) for row in t["rows"]], TABLE_PIN)
+    assert [row["grid"] for row in t["rows"]] == [row["physics"] for row in t["rows"]]
+    assert [row["controllers"] for row in t["rows"]] == TABLE_CONTROLLERS_PIN
+    fleet = [(f["robots"], f["share_dirt_map"], f["cell_coverage"], f["coverage"], f["primitives"])
+             for f in t["fleet_rows"]]
+    assert [f[:2] + f[4:] for f in fleet] == [f[:2] + f[4:] for f in FLEET_PIN]
+    _close([f[2:4] for f in fleet], [f[2:4] for f in FLEET_PIN])
+
+
+@pytest.mark.slow
+def test_kidnap_trials(tmp_path):
+    from discretizer.cli import main
+
+    out = tmp_path / "kidnap"
+    assert main(["kidnap-table", "--maps", str(map_path("room30_a.yaml")), "--trials", "2", "--steps", "14",
+                 "--kidnap-at", "4", "--quiet", "--out", str(out)]) == 0
+    row = json.loads((out / "kidnap.json").read_text())["rows"][0]
+    assert row["recovered"] == 2 and row["primitives_to_recover"] == [1, 6]
+    assert [t["recoveries"] for t in row["trials"]] == [3, 6]
+    _close(row["trials"][0]["to"], [0.9338133317053797, 2.7125559119010543, -1.0303789974655029])

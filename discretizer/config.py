@@ -1,0 +1,276 @@
+"""What one transfer is: :class:`TransferConfig`, whose fields are the ``transfer`` command's flags, and its presets.
+
+Each field is declared once, with a one-line doc that is also its flag's help
+(``basekit.flags``); ``transfer``, ``demo`` and the tables build their flags
+and their runs from it, and a result record's ``config`` is the resolved
+config (:meth:`TransferConfig.to_record`). ``demo`` is the preset of that
+name (:func:`preset`): a config, not a second list of flags.
+
+Light to import (argparse and the kit): the names a flag accepts are looked
+up in their owners' registries when the flag is parsed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+from dataclasses import asdict, dataclass, field, replace
+from typing import Callable
+
+from basekit import argtypes
+from basekit.assets import genome_path, map_path, shown
+from basekit.errors import InputError
+from basekit.flags import config_flag
+from discretizer.controllers import AGENT
+
+# The registries that own the names the flags accept ("module:attribute"), read when a flag is parsed.
+NOISES = "robotsim.noise:NOISE_PRESETS"
+CONTROLLERS = "discretizer.controllers:controller_names"
+SENSINGS = "discretizer.sensing:SENSING_MODES"
+HONEST_SENSINGS = "discretizer.sensing:HONEST_MODES"
+ESTIMATORS = "discretizer.localisation:ESTIMATORS"
+DEMO_ROOM = map_path("furnished.yaml")
+DEMO_GENOME = genome_path("best_obstacles30.json")
+DEMO_VIDEO = "videos/demo.mp4"
+
+
+def names_of(owner: str) -> tuple[str, ...]:
+    """The names a ``module:attribute`` registry holds (a dict's keys, a tuple, or a function returning them)."""
+    module, attr = owner.split(":")
+    names = getattr(importlib.import_module(module), attr)
+    return tuple(names() if callable(names) else names)
+
+
+def choice_of(owner: str) -> Callable[[str], str]:
+    """A flag type: one name of the registry ``owner``."""
+    return argtypes.choice(lambda: names_of(owner))
+
+
+def names_from(owner: str, none_word: str | None = None) -> Callable[[str], tuple[str, ...]]:
+    """A flag type: a comma-separated list of the registry ``owner``'s names (``none_word``: the empty list)."""
+    parse_list = argtypes.name_list(lambda: names_of(owner), none_word=none_word)
+
+    def parse(text: str) -> tuple[str, ...]:
+        return tuple(parse_list(text))
+
+    parse.__name__ = "list"
+    return parse
+
+
+def _text_path(parse: Callable) -> Callable[[str], str]:
+    """A path flag whose value is kept as the text typed (records name files as the user did)."""
+    def as_text(text: str) -> str:
+        return str(parse(text))
+
+    as_text.__name__ = parse.__name__
+    return as_text
+
+
+def _training(kind: str) -> Callable[[str], int]:
+    """Episodes or agent steps, within neuromod's training limits (looked up when parsed: neuromod is heavy)."""
+    def parse(text: str) -> int:
+        from neuromod.training import MAX_EPISODES, MAX_STEPS
+
+        if kind == "episodes":
+            return argtypes.positive(int, MAX_EPISODES, "training episodes per run")(text)
+        # Agent steps of a run: primitives in physics and steps per grid episode, so neuromod's limit on the latter.
+        return argtypes.number(int, low=0 if kind == "step" else 1, high=MAX_STEPS, limit_reason="steps per run")(text)
+
+    parse.__name__ = "integer"
+    return parse
+
+
+episodes_type, steps_type, step_type = _training("episodes"), _training("steps"), _training("step")
+
+
+def robot_count(text: str) -> int:
+    """A number of robots a room holds (1 to ``basekit.fleet.MAX_ROBOTS``)."""
+    from basekit.fleet import MAX_ROBOTS
+
+    return argtypes.number(int, low=1, high=MAX_ROBOTS, limit_reason="robots a room holds")(text)
+
+
+def robot_kinds(text: str) -> tuple[str, ...]:
+    """``--robots``: a count of agents, or one kind per robot ('agent' or a controller's name), with an agent."""
+    if text.strip().isdigit():
+        return (AGENT,) * robot_count(text)
+    kinds = tuple(argtypes.name_list(lambda: (AGENT, *names_of(CONTROLLERS)))(text))
+    robot_count(str(len(kinds)))
+    if AGENT not in kinds:
+        raise argparse.ArgumentTypeError(f"needs at least one 'agent', got {text!r}")
+    return kinds
+
+
+def start_cells(text: str) -> tuple[tuple[int, int], ...]:
+    """``--starts``: distinct (row, col) cells, 'row,col' separated by ';' (two robots on one cell overlap)."""
+    try:
+        cells = [tuple(int(v) for v in part.split(",")) for part in text.split(";")]
+    except ValueError:
+        cells = []
+    if not cells or any(len(c) != 2 for c in cells):
+        raise argparse.ArgumentTypeError(f"needs cells 'row,col' separated by ';', got {text!r}")
+    for i, c in enumerate(cells):
+        if c in cells[:i]:
+            raise argparse.ArgumentTypeError(f"robot {i} would start on robot {cells.index(c)}'s cell {c}: "
+                                             "the bodies overlap")
+    return tuple(cells)
+
+
+def _flag(help: str, type=None, metavar: str | None = None) -> dict:
+    return config_flag(help, type=type, metavar=metavar)
+
+
+@dataclass(frozen=True)
+class TransferConfig:
+    """One grid-to-physics transfer: the room, the agent, its training, the physics run and what runs beside it.
+
+    The agent is one of ``genome``, ``alpha``/``gamma``/``lam`` or ``q_table``.
+    ``controllers`` None means robotsim's classic controllers.
+    """
+
+    map: str | None = field(default=None, metadata=_flag(
+        "room: a map YAML or a ROS map_server YAML", _text_path(argtypes.in_file), "FILE"))
+    genome: str | None = field(default=None, metadata=_flag(
+        "evolved GRN genome JSON (assets/genomes/*.json)", _text_path(argtypes.in_file), "FILE"))
+    alpha: float | None = field(default=None, metadata=_flag(
+        "fixed learning rate (with --gamma and --lam)", argtypes.unit_float))
+    gamma: float | None = field(default=None, metadata=_flag("fixed discount factor (with --alpha)",
+                                                             argtypes.unit_float))
+    lam: float | None = field(default=None, metadata=_flag("fixed trace decay (with --alpha)", argtypes.unit_float))
+    q_table: str | None = field(default=None, metadata=_flag(
+        "a Q-table from `neuromod train` (key Q), instead of training", _text_path(argtypes.in_file), "NPZ"))
+    episodes: int = field(default=50, metadata=_flag("grid training episodes", episodes_type))
+    steps: int = field(default=200, metadata=_flag("agent steps (primitives) per run", steps_type))
+    seed: int = field(default=0, metadata=_flag("random seed", argtypes.seed))
+    noise: str = field(default="none", metadata=_flag(
+        "physics noise preset (robotsim.noise.NOISE_PRESETS)", choice_of(NOISES)))
+    sensing: str = field(default="lidar", metadata=_flag(
+        "what the robot senses: 'lidar' or 'ir' (robot presets: body-frame ranges, encoders, gyro, bumpers, dirt "
+        "sensor; pose from the localiser, dirt from its own belief) or 'oracle' (true pose and dirt: the upper "
+        "bound no real robot reaches)", choice_of(SENSINGS)))
+    estimator: str = field(default="mcl", metadata=_flag(
+        "how an honest robot localises: 'mcl' (Monte Carlo localisation on the known map) or 'odometry' "
+        "(dead reckoning)", choice_of(ESTIMATORS)))
+    learn_online: bool = field(default=False, metadata=_flag("keep learning during the evaluation runs"))
+    controllers: tuple[str, ...] | None = field(default=None, metadata=_flag(
+        "controllers to run beside the agent (comma-separated, or 'none'; default: robotsim's classic ones)",
+        names_from(CONTROLLERS, none_word="none")))
+    video: str | None = field(default=None, metadata=_flag(
+        "also render the physics run to this H.264 file", _text_path(argtypes.out_file(".mp4")), "MP4"))
+    speedup: float = field(default=8.0, metadata=_flag("simulated seconds per second of video",
+                                                       argtypes.video_speedup))
+    kidnap_at: int | None = field(default=None, metadata=_flag(
+        "before this step, carry the robot to a random free pose >= 1 m away without telling it", step_type, "STEP"))
+    record: str | None = field(default=None, metadata=_flag(
+        "record the physics run's sensor log here (robotsim.sensorlog, docs/SENSORLOG.md)",
+        _text_path(argtypes.out_file(".npz")), "NPZ"))
+    robots: tuple[str, ...] = field(default=(AGENT,), metadata=_flag(
+        "robots in the room: a count of agents (1-4), or one kind per robot, 'agent' or a controller (e.g. "
+        "agent,agent,bounce); several share the room on one clock (docs/BRIDGE.md)", robot_kinds, "N|KINDS"))
+    starts: tuple[tuple[int, int], ...] | None = field(default=None, metadata=_flag(
+        "with several robots: each robot's start cell (default: robotsim's start rule)", start_cells, "R,C;R,C.."))
+    share_dirt_map: bool = field(default=False, metadata=_flag("with several robots: one dirt belief for all"))
+    share_q: bool = field(default=False, metadata=_flag("with several robots: one Q-table for all agents"))
+
+    @property
+    def n_robots(self) -> int:
+        return len(self.robots)
+
+    @property
+    def fleet(self) -> bool:
+        """Several robots in the room, or start cells given (discretizer.fleet.fleet_transfer)."""
+        return self.n_robots > 1 or self.starts is not None
+
+    @property
+    def hardware(self) -> str:
+        """The robot preset: the sensing's, or the lidar vacuum under the oracle."""
+        return "lidar" if self.sensing == "oracle" else self.sensing
+
+    @property
+    def params(self) -> tuple[float, float, float] | None:
+        return None if self.alpha is None else (self.alpha, self.gamma, self.lam)
+
+    def resolved(self) -> TransferConfig:
+        """The config with its defaults filled in (the controllers' names)."""
+        if self.controllers is not None:
+            return replace(self, controllers=tuple(self.controllers))
+        from discretizer.controllers import classic_names
+
+        return replace(self, controllers=classic_names())
+
+    def validate(self, source: str = "command line") -> TransferConfig:
+        """Refuse what no run could do, before any work (each flag's own range is its type's)."""
+        from neuromod.training import TrainConfig
+        from robotsim.noise import noise_preset
+
+        if self.map is None:
+            raise InputError("a transfer needs a room", source, "--map")
+        agents = [name for name in ("genome", "alpha", "q_table") if getattr(self, name) is not None]
+        if len(agents) != 1:
+            raise InputError("give exactly one agent: --genome, --alpha (with --gamma and --lam) or --q-table",
+                             source, "/".join(f"--{a.replace('_', '-')}" for a in agents) or "--genome")
+        if self.alpha is not None and (self.gamma is None or self.lam is None):
+            raise InputError("--alpha needs --gamma and --lam too", field="--alpha")
+        TrainConfig(episodes=self.episodes, steps=self.steps).validate(source)
+        noise_preset(self.noise)
+        if self.sensing not in names_of(SENSINGS):
+            raise InputError(f"unknown sensing {self.sensing!r}", source, "--sensing")
+        if self.kidnap_at is not None and not 0 <= self.kidnap_at < self.steps:
+            raise InputError(f"step {self.kidnap_at} is outside the run's {self.steps} steps (0..{self.steps - 1})",
+                             field="--kidnap-at")
+        if self.kidnap_at is not None and self.sensing == "oracle":
+            raise InputError("the oracle reads the true pose and cannot be kidnapped; use --sensing lidar or ir",
+                             field="--kidnap-at")
+        if self.fleet and (self.kidnap_at is not None or self.record is not None):
+            raise InputError("are for one robot; leave them out with --robots", field="--kidnap-at/--record")
+        if self.starts is not None and len(self.starts) != self.n_robots:
+            raise InputError(f"{len(self.starts)} start cells for {self.n_robots} robots", field="--starts")
+        return self
+
+    def agent_spec(self):
+        """The agent to train (``discretizer.prepare.AgentSpec``), None for a Q-table trained elsewhere."""
+        from discretizer.prepare import AgentSpec
+
+        if self.genome is not None:
+            from neuromod.grn import Genome
+
+            return AgentSpec(genome=Genome.from_json(self.genome))
+        if self.alpha is not None:
+            return AgentSpec(params=self.params)
+        return None
+
+    def load_q_table(self):
+        """The ``--q-table`` array, or None."""
+        if self.q_table is None:
+            return None
+        from neuromod.io import load_q_table
+
+        return load_q_table(self.q_table, "--q-table")
+
+    def to_record(self) -> dict:
+        """The resolved config as a result record's ``config`` (JSON: tuples as lists)."""
+        return _jsonable(asdict(self.resolved()))
+
+
+def _jsonable(value):
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    return value
+
+
+def demo_preset() -> TransferConfig:
+    """``demo``: the shipped genome in the furnished room on the lidar vacuum, realistic noise, on video."""
+    return TransferConfig(map=shown(DEMO_ROOM), genome=shown(DEMO_GENOME), noise="realistic", sensing="lidar",
+                          video=DEMO_VIDEO)
+
+
+PRESETS: dict[str, Callable[[], TransferConfig]] = {"demo": demo_preset}
+"""Named configs, each built when asked for (its shipped paths as typed from the working folder)."""
+
+
+def preset(name: str) -> TransferConfig:
+    if name not in PRESETS:
+        raise InputError(f"unknown preset {name!r} (choose from {', '.join(PRESETS)})", field="preset")
+    return PRESETS[name]()

@@ -1,0 +1,107 @@
+"""One owner per name: every command line's controller and noise choices come from the registries.
+
+robotsim owns the classic controllers (``robotsim.controllers.CONTROLLERS``) and the noise presets
+(``robotsim.noise.NOISE_PRESETS``); the bridge's registry (``discretizer.controllers``) adds its own. A name
+registered there is accepted by every command line that takes one, and a name taken out is refused by all.
+"""
+
+import pytest
+
+from basekit.errors import InputError
+from discretizer.cli import build_parser as discretizer_parser
+from robotsim.cli import build_parser as robotsim_parser
+
+MAP = "assets/maps/empty_room.yaml"
+TRANSFER = ["transfer", "--map", MAP, "--alpha", "1", "--gamma", "1", "--lam", "1", "--out", "x"]
+
+
+def _controller_flags(name: str) -> list[tuple]:
+    """(parser, argv) for every flag of every command line that takes a controller's name."""
+    return [(robotsim_parser, ["run", "--map", MAP, "--controller", name, "--out", "x"]),
+            (robotsim_parser, ["render", "--map", MAP, "--controller", name, "--out", "x.mp4"]),
+            (discretizer_parser, [*TRANSFER, "--controllers", name]),
+            (discretizer_parser, [*TRANSFER, "--robots", f"agent,{name}"]),
+            (discretizer_parser, ["demo", "--controllers", name])]
+
+
+def _noise_flags(name: str) -> list[tuple]:
+    return [(robotsim_parser, ["run", "--map", MAP, "--controller", "bounce", "--noise", name, "--out", "x"]),
+            (robotsim_parser, ["drift", "--noise", name]),
+            (discretizer_parser, [*TRANSFER, "--noise", name]),
+            (discretizer_parser, ["demo", "--noise", name]),
+            (discretizer_parser, ["kidnap-table", "--noise", name, "--out", "x"]),
+            (discretizer_parser, ["transfer-table", "--noises", name, "--out", "x"])]
+
+
+def _accepted(parser, argv) -> bool:
+    try:
+        parser().parse_args(argv)
+    except InputError:
+        return False
+    return True
+
+
+def test_a_classic_controller_registered_in_robotsim_is_accepted_everywhere(monkeypatch):
+    from robotsim import controllers
+
+    monkeypatch.setitem(controllers.CONTROLLERS, "zigzag", controllers.RandomBounce)
+    assert all(_accepted(p, argv) for p, argv in _controller_flags("zigzag"))
+    monkeypatch.delitem(controllers.CONTROLLERS, "spiral")
+    assert not any(_accepted(p, argv) for p, argv in _controller_flags("spiral"))
+    assert all(_accepted(p, argv) for p, argv in _controller_flags("wall"))
+
+
+def test_a_noise_preset_registered_in_robotsim_is_accepted_everywhere(monkeypatch):
+    from robotsim import noise
+
+    monkeypatch.setitem(noise.NOISE_PRESETS, "carpet", noise.NOISE_PRESETS["realistic"])
+    assert all(_accepted(p, argv) for p, argv in _noise_flags("carpet"))
+    monkeypatch.delitem(noise.NOISE_PRESETS, "mild")
+    assert not any(_accepted(p, argv) for p, argv in _noise_flags("mild"))
+
+
+def test_the_default_noises_and_controllers_are_the_registries(monkeypatch):
+    from robotsim import controllers, noise
+
+    monkeypatch.setitem(noise.NOISE_PRESETS, "carpet", noise.NOISE_PRESETS["realistic"])
+    monkeypatch.setitem(controllers.CONTROLLERS, "zigzag", controllers.RandomBounce)
+    from discretizer.cli import _noises_of
+
+    assert _noises_of(discretizer_parser().parse_args(["transfer-table", "--out", "x"]))[-1] == "carpet"
+    args = discretizer_parser().parse_args(TRANSFER)
+    from basekit.flags import config_from_args
+    from discretizer.config import TransferConfig
+
+    assert config_from_args(TransferConfig, args).resolved().controllers[-1] == "zigzag"
+
+
+def _disguised_bounce(setting):
+    """A bridge controller for the test: robotsim's bounce, made from what the bridge hands a controller."""
+    from robotsim.controllers import make_controller
+
+    assert setting.obstacles.shape == (setting.room.n_cells, setting.room.n_cells) and setting.hardware == "lidar"
+    return make_controller("bounce", setting.robot)
+
+
+def test_a_bridge_controller_is_one_registration(monkeypatch):
+    from discretizer import controllers
+    from discretizer.config import TransferConfig
+    from discretizer.transfer import transfer
+
+    monkeypatch.setitem(controllers.BRIDGE_CONTROLLERS, "disguised", f"{__name__}:_disguised_bounce")
+    assert all(_accepted(p, argv) for p, argv in _controller_flags("disguised")[2:])
+    assert not any(_accepted(p, argv) for p, argv in _controller_flags("disguised")[:2])  # robotsim runs its own
+    r = transfer(TransferConfig(map=MAP, alpha=1.0, gamma=0.1, lam=1.0, episodes=2, steps=4,
+                                controllers=("bounce", "disguised")))
+    assert r["controllers"]["disguised"] == r["controllers"]["bounce"]
+    with pytest.raises(InputError, match="disguised"):
+        controllers.make_bridge_controller("roomba", None)
+
+
+def test_a_name_has_one_owner(monkeypatch):
+    from discretizer import controllers
+
+    assert set(controllers.controller_names()) >= set(controllers.classic_names())
+    monkeypatch.setitem(controllers.BRIDGE_CONTROLLERS, "bounce", f"{__name__}:_disguised_bounce")
+    with pytest.raises(ValueError, match="registered twice"):
+        controllers.controller_names()
