@@ -94,7 +94,7 @@ def bench_weighting(n_particles: int = 500, n_beams: int = 60, min_time: float =
     from robotsim.raycast import RayCaster
     from robotsim.room import load_room
 
-    room = load_room("assets/maps/furnished.yaml")
+    room = load_room(BENCH_ROOM)
     field = LikelihoodField.from_room(room)
     pose = (2.0, 0.8, 0.3)
     angles = np.linspace(-math.pi, math.pi, 360, endpoint=False)[:: max(1, 360 // n_beams)][:n_beams]
