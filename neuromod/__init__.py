@@ -1,6 +1,10 @@
 """The paper's model: coverage grid, SARSA(lambda), GRN neuromodulation, evolution."""
 
-from basekit.version import __version__  # noqa: F401 (the package metadata is its one source)
+from basekit.interrupt import stop_early
+
+stop_early("neuromod")  # a signal while the command line imports is one line, not a traceback
+
+from basekit.version import __version__  # noqa: E402,F401 (the package metadata is its one source)
 
 
 def _register_envs() -> None:
