@@ -26,7 +26,8 @@ def _counts(text: str) -> tuple[int, ...]:
 
 
 def add_study(sub) -> None:
-    from neuromod.cli_args import add_pool_args
+    from basekit.flags import add_pool_args
+    from discretizer.config import NOISES, choice_of
 
     p = sub.add_parser(
         "study", help="the coverage study: rooms x controllers x seeds x sensing x robots, each a physics run of a "
@@ -46,7 +47,8 @@ def add_study(sub) -> None:
     p.add_argument("--sensing", dest="sensings", type=_names, default=S, metavar="MODES",
                    help="comma-separated sensing: lidar, ir, oracle (default lidar)")
     p.add_argument("--robots", type=_counts, default=S, metavar="N,..", help="robots per room: 1, 2 or 4 (default 1)")
-    p.add_argument("--noise", type=str, default=S, help="noise preset (default realistic)")
+    p.add_argument("--noise", type=choice_of(NOISES), default=S,
+                   help="noise preset (robotsim.noise.NOISE_PRESETS; default realistic)")
     p.add_argument("--estimator", type=str, default=S, help="how honest robots localise: mcl, odometry (default mcl)")
     p.add_argument("--time-factor", type=argtypes.positive(float, 50.0, "multiples of T_min"), default=S,
                    help="each room runs for this many times its T_min, rounded up to a second (default 3)")

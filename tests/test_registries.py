@@ -30,7 +30,8 @@ def _noise_flags(name: str) -> list[tuple]:
             (discretizer_parser, [*TRANSFER, "--noise", name]),
             (discretizer_parser, ["demo", "--noise", name]),
             (discretizer_parser, ["kidnap-table", "--noise", name, "--out", "x"]),
-            (discretizer_parser, ["transfer-table", "--noises", name, "--out", "x"])]
+            (discretizer_parser, ["transfer-table", "--noises", name, "--out", "x"]),
+            (discretizer_parser, ["study", "--noise", name, "--out", "x"])]
 
 
 def _accepted(parser, argv) -> bool:
