@@ -14,7 +14,7 @@ stop_early("robotsim")  # a signal while the command line imports is one line, n
 
 import importlib  # noqa: E402
 
-__version__ = "0.1.0"
+from basekit.version import __version__  # noqa: E402,F401 (the package metadata is its one source)
 
 _EXPORTS = {
     "InputError": "basekit.errors",
