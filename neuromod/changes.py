@@ -5,8 +5,9 @@ child stream of the run's seed, so that switching one on never changes the
 dirt, start cells or choices another run saw (and with all of them off
 nothing is drawn at all: the paper's task, bit for bit):
 
-- **regrowth**: during an episode every clean cell becomes dirty again with
-  probability ``rate`` per step (events after the move of each step);
+- **regrowth**: during an episode every clean cell no robot stands on becomes
+  dirty again with probability ``rate`` per step (events after the moves of
+  each step);
 - **movers**: obstacles that wander the room during an episode
   (``basekit.paths.Wander`` in cell units, replayed by
   ``neuromod.moving_cells``), seen as obstructed and never entered;
@@ -16,6 +17,10 @@ nothing is drawn at all: the paper's task, bit for bit):
   displaced arrangement every K episodes, or, without displacement, a new
   random map with as many obstacle cells (the first K episodes keep the
   task's own map).
+
+A fifth changing world, teammates, is ``neuromod.multi_grid`` (robots that
+learn at once, each seeing the others as obstacles); the teammates' start
+cells and choices are drawn here too.
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ from basekit.paths import Wander
 from neuromod.moving_cells import MovingCells
 
 # Spawn keys of the child streams of SeedSequence(seed): one per kind of change.
-REGROWTH_KEY, MOVERS_KEY, ARRANGEMENT_KEY = 1, 2, 3
+REGROWTH_KEY, MOVERS_KEY, ARRANGEMENT_KEY, TEAM_KEY = 1, 2, 3, 4
 AUTHORS_REGROWTH = 1.089e-4
 """Per cell and step in the authors' multi-robot coverage code (10,000-step episodes)."""
 REGROWTH_WORLD = 1.089e-4 * 10_000 / 200
@@ -139,3 +144,22 @@ def arrangements(obstacles: np.ndarray, wrap: bool, episodes: int, displace: int
         out[first:first + period] = layout
     return out
 
+
+def teammates(obstacles: np.ndarray, starts: np.ndarray, n_robots: int, steps: int, seed: int):
+    """Start cells (E, R, 2) and choice uniforms (E, T + 1, R - 1, 2) of robots 1..R-1.
+
+    Robot 0 keeps the single robot's start and stream; each teammate starts
+    on a distinct free cell of the episode's room other than robot 0's.
+    """
+    rng = _stream(seed, TEAM_KEY)
+    episodes = len(starts)
+    all_starts = np.empty((episodes, n_robots, 2), dtype=np.int64)
+    all_starts[:, 0] = starts
+    for ep in range(episodes):
+        free = np.argwhere(~obstacles[ep])
+        free = free[(free[:, 0] != starts[ep, 0]) | (free[:, 1] != starts[ep, 1])]
+        if len(free) < n_robots - 1:
+            raise ValueError(f"{n_robots} robots do not fit on {len(free) + 1} free cells")
+        all_starts[ep, 1:] = free[rng.choice(len(free), size=n_robots - 1, replace=False)]
+    rand = rng.random((episodes, steps + 1, n_robots - 1, 2))
+    return all_starts, rand

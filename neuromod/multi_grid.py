@@ -7,6 +7,11 @@ obstructed, when two robots aim at the same cell, when two robots would swap
 cells (head-on), or when the target is held by a robot that itself stays.
 A refusal caused by another robot counts as a collision for every robot
 involved. Dirt is physical: whoever reaches a dirty cell first cleans it.
+
+``MultiGrid`` plays these rules one step at a time (the PettingZoo
+environment, the plain reference); ``_train_team`` is the same rules in the
+numba kernel that trains the whole team for a session, with the SARSA
+kernel's parameter modes and changing room (``neuromod.sarsa``).
 """
 
 from __future__ import annotations
@@ -14,10 +19,23 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from basekit.cells import CLEAN, DIRTY, OBSTRUCTED
 from basekit.fleet import MAX_ROBOTS
-from neuromod.grid import MOVES, cell_at, state_index
+from neuromod.grid import MOVES, N_ACTIONS, VIEW_LEN, VIEW_OFFSETS, cell_at, encode_view, read_view, state_index
+from neuromod.grn import N_INPUTS, N_MODULATED, _grn_outputs, _grn_steps
+from neuromod.sarsa import (
+    MODE_GRN,
+    MODE_SEQUENCE,
+    MODE_TABLE,
+    _choose,
+    _held,
+    _input_state,
+    _regrow,
+    _update,
+    _view_fractions,
+)
 
 
 @dataclass
@@ -149,3 +167,211 @@ def distinct_starts(free: np.ndarray, n: int, rng: np.random.Generator) -> np.nd
     if n > len(free):
         raise ValueError(f"{n} robots do not fit on {len(free)} free cells")
     return free[rng.choice(len(free), size=n, replace=False)]
+
+
+# ---------------------------------------------------------------- the team kernel
+
+@njit(cache=True)
+def _resolve(positions, actions, cells, wrap, movers_now, target, moving, blocked):
+    """MultiGrid.resolve in numba: fills target (R, 2), moving and blocked (R,) bool; ends are target[moving]."""
+    n = positions.shape[0]
+    n_rows, n_cols = cells.shape
+    for i in range(n):
+        r = positions[i, 0] + MOVES[actions[i], 0]
+        c = positions[i, 1] + MOVES[actions[i], 1]
+        blocked[i] = False
+        if cell_at(cells, r, c, wrap) == OBSTRUCTED or (movers_now.shape[0] > 0 and _held(
+                movers_now, r % n_rows, c % n_cols, n_cols)):
+            moving[i] = False
+            target[i, 0] = positions[i, 0]
+            target[i, 1] = positions[i, 1]
+        else:
+            moving[i] = True
+            target[i, 0] = r % n_rows if wrap else r
+            target[i, 1] = c % n_cols if wrap else c
+    changed = True
+    while changed:
+        changed = False
+        for i in range(n):
+            if not moving[i]:
+                continue
+            for j in range(n):
+                if j == i:
+                    continue
+                same = moving[j] and target[j, 0] == target[i, 0] and target[j, 1] == target[i, 1]
+                swap = (moving[j] and target[j, 0] == positions[i, 0] and target[j, 1] == positions[i, 1]
+                        and target[i, 0] == positions[j, 0] and target[i, 1] == positions[j, 1])
+                into = (not moving[j]) and positions[j, 0] == target[i, 0] and positions[j, 1] == target[i, 1]
+                if same or swap or into:
+                    moving[i] = False
+                    blocked[i] = True
+                    blocked[j] = True
+                    if same or swap:
+                        moving[j] = False
+                    changed = True
+                    break
+
+
+@njit(cache=True)
+def _team_view(cells, positions, i, wrap, movers_now, view):
+    """Robot i's view: the cells, every other robot and every mover seen as obstructed."""
+    n_rows, n_cols = cells.shape
+    row, col = positions[i, 0], positions[i, 1]
+    read_view(cells, row, col, wrap, view)
+    for d in range(VIEW_LEN):
+        if view[d] == OBSTRUCTED:
+            continue
+        r = row + VIEW_OFFSETS[d, 0]
+        c = col + VIEW_OFFSETS[d, 1]
+        if wrap:
+            r %= n_rows
+            c %= n_cols
+        for j in range(positions.shape[0]):
+            if j != i and positions[j, 0] == r and positions[j, 1] == c:
+                view[d] = OBSTRUCTED
+        if movers_now.shape[0] > 0 and _held(movers_now, r, c, n_cols):
+            view[d] = OBSTRUCTED
+
+
+@njit(cache=True)
+def _team_params(mode, i, ep, t, W, conc, n_inputs, delta, grn_steps, reward, view, inputs, scratch, fixed,
+                 param_seq, param_table, params):
+    """Robot i's alpha, gamma, lambda for the update of step t (the modes of neuromod.sarsa._train)."""
+    if mode == MODE_GRN:
+        inputs[0] = reward
+        _view_fractions(view, inputs)
+        _grn_steps(W, conc[i], n_inputs, inputs, delta, grn_steps, scratch)
+        _grn_outputs(conc[i], n_inputs, params)
+    elif mode == MODE_SEQUENCE:
+        for k in range(N_MODULATED):
+            params[k] = param_seq[ep, t, i, k]
+    elif mode == MODE_TABLE:
+        row_p = _input_state(view, reward)
+        for k in range(N_MODULATED):
+            params[k] = param_table[row_p, k]
+    else:
+        for k in range(N_MODULATED):
+            params[k] = fixed[k]
+
+
+@njit(cache=True)
+def _train_team(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc, delta, n_inputs,
+                grn_steps, param_seq, param_table, trace_floor, cleaned, collisions, redundancy, params_log,
+                inputs_log, log_params, ev_t, ev_cell, n_events, counted, regrown, movers):
+    """``neuromod.sarsa._train`` for R robots learning at once on one grid (``MultiGrid``'s rules).
+
+    starts (E, R, 2); rand (E, T + 1, R, 2); Q (R, S, A), or (1, S, A) for one
+    table all robots read and update; conc (R, N): each robot's own GRN
+    state; param_seq (E, T, R, 3). Every step all robots choose, then move at
+    once (``_resolve``), clean in robot order, the dirt comes back, and each
+    robot in turn sees (the others as obstructed), takes its parameters,
+    chooses and updates. Writes cleaned and collisions (E, R), redundancy
+    (E,) and, when log_params, params_log (E, T, R, 3) and inputs_log (E, T, R).
+    """
+    n_robots = starts.shape[1]
+    n_rows = obstacles.shape[1]
+    n_cols = obstacles.shape[2]
+    n_episodes = rand.shape[0]
+    n_steps = rand.shape[1] - 1
+    shared = Q.shape[0] == 1
+    Qf = Q.reshape(Q.shape[0], -1)
+    cells = np.empty((n_rows, n_cols), dtype=np.int64)
+    visits = np.zeros((n_robots, n_rows, n_cols), dtype=np.bool_)
+    view = np.empty(VIEW_LEN, dtype=np.int64)
+    trace_pos = np.full((n_robots, Qf.shape[1]), -1, dtype=np.int64)
+    act_idx = np.empty((n_robots, n_steps + 1), dtype=np.int64)
+    act_e = np.empty((n_robots, n_steps + 1), dtype=np.float64)
+    n_active = np.zeros(n_robots, dtype=np.int64)
+    positions = np.empty((n_robots, 2), dtype=np.int64)
+    target = np.empty((n_robots, 2), dtype=np.int64)
+    moving = np.empty(n_robots, dtype=np.bool_)
+    blocked = np.empty(n_robots, dtype=np.bool_)
+    state = np.empty(n_robots, dtype=np.int64)
+    action = np.empty(n_robots, dtype=np.int64)
+    rewards = np.zeros(n_robots, dtype=np.float64)
+    inputs = np.zeros(N_INPUTS, dtype=np.float64)
+    params = fixed.copy()
+    scratch = np.empty(conc.shape[1], dtype=np.float64)
+    for ep in range(n_episodes):
+        for r in range(n_rows):
+            for c in range(n_cols):
+                if obstacles[ep, r, c]:
+                    cells[r, c] = OBSTRUCTED
+                elif dirt[ep, r, c]:
+                    cells[r, c] = DIRTY
+                else:
+                    cells[r, c] = CLEAN
+        visits[:] = False
+        for i in range(n_robots):
+            positions[i, 0] = starts[ep, i, 0]
+            positions[i, 1] = starts[ep, i, 1]
+            cells[positions[i, 0], positions[i, 1]] = CLEAN
+            visits[i, positions[i, 0], positions[i, 1]] = True
+            n_active[i] = 0
+        for i in range(n_robots):
+            _team_view(cells, positions, i, wrap, movers[ep, 0], view)
+            state[i] = encode_view(view)
+            if mode == MODE_GRN:
+                inputs[0] = 0.0
+                _view_fractions(view, inputs)
+                _grn_steps(W, conc[i], n_inputs, inputs, delta, grn_steps, scratch)
+            q = 0 if shared else i
+            action[i] = _choose(Qf[q], state[i], rand[ep, 0, i, 0], rand[ep, 0, i, 1], epsilon)
+        k_event = 0
+        n_regrown = 0
+        for i in range(n_robots):
+            cleaned[ep, i] = 0
+            collisions[ep, i] = 0
+        for t in range(n_steps):
+            _resolve(positions, action, cells, wrap, movers[ep, t], target, moving, blocked)
+            for i in range(n_robots):
+                rewards[i] = 0.0
+                if moving[i]:
+                    positions[i, 0] = target[i, 0]
+                    positions[i, 1] = target[i, 1]
+                r, c = positions[i, 0], positions[i, 1]
+                visits[i, r, c] = True
+                if cells[r, c] == DIRTY:
+                    cells[r, c] = CLEAN
+                    cleaned[ep, i] += 1
+                    rewards[i] = 1.0
+                if blocked[i]:
+                    collisions[ep, i] += 1
+            if n_events[ep] > 0:
+                k_event, back = _regrow(cells, ev_t[ep], ev_cell[ep], n_events[ep], k_event, t, counted[ep],
+                                        positions)
+                n_regrown += back
+            for i in range(n_robots):
+                _team_view(cells, positions, i, wrap, movers[ep, t + 1], view)
+                s2 = encode_view(view)
+                _team_params(mode, i, ep, t, W, conc, n_inputs, delta, grn_steps, rewards[i], view, inputs,
+                             scratch, fixed, param_seq, param_table, params)
+                q = 0 if shared else i
+                a2 = _choose(Qf[q], s2, rand[ep, t + 1, i, 0], rand[ep, t + 1, i, 1], epsilon)
+                if log_params:
+                    for k in range(N_MODULATED):
+                        params_log[ep, t, i, k] = params[k]
+                    inputs_log[ep, t, i] = _input_state(view, rewards[i])
+                k = state[i] * N_ACTIONS + action[i]
+                td = rewards[i] + params[1] * Qf[q, s2 * N_ACTIONS + a2] - Qf[q, k]
+                n_active[i] = _update(Qf[q], trace_pos[i], act_idx[i], act_e[i], n_active[i], k, td, params[0],
+                                      params[1] * params[2], trace_floor)
+                state[i] = s2
+                action[i] = a2
+        for i in range(n_robots):
+            for j in range(n_active[i]):
+                trace_pos[i, act_idx[i, j]] = -1
+        entered = 0
+        shared_cells = 0
+        for r in range(n_rows):
+            for c in range(n_cols):
+                count = 0
+                for i in range(n_robots):
+                    if visits[i, r, c]:
+                        count += 1
+                if count > 0:
+                    entered += 1
+                if count > 1:
+                    shared_cells += 1
+        redundancy[ep] = shared_cells / entered if entered > 0 else 0.0
+        regrown[ep] = n_regrown

@@ -1,6 +1,6 @@
 """Independent SARSA(lambda) learners sharing one grid, with or without one shared Q-table.
 
-Each robot is a ``neuromod.agent.SarsaAgent`` with its own traces and its own
+Each robot is a SARSA(lambda) learner with its own traces and its own
 uniform stream; ``share_q`` makes them read and update one table (as if the
 robots pooled their experience), otherwise each learns alone. Random streams
 are spawned from one ``SeedSequence``: child 0 draws the rooms (dirt and
@@ -15,18 +15,19 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from basekit.argtypes import number, positive, unit_float
+from basekit.cells import DIRTY
 from basekit.errors import InputError
 from basekit.flags import config_flag
 from basekit.fleet import MAX_ROBOTS
-from neuromod.agent import FixedParams, GRNParams, SarsaAgent
 from neuromod.env_grid import episode_cells
 from neuromod.grid import N_ACTIONS, N_STATES
 from neuromod.maps import GridMap
-from neuromod.multi_grid import MultiGrid, distinct_starts
+from neuromod.multi_grid import _train_team, distinct_starts
+from neuromod.sarsa import MODE_FIXED, MODE_GRN
 from neuromod.training import MAX_EPISODES, MAX_STEPS
 
-# Python SARSA(lambda) learners, one step at a time: a budget a user can wait for.
-MAX_MULTI_STEPS = 2_000_000  # episodes x steps x robots
+# The session's uniforms are drawn up front, 16 bytes a robot-step (160 MB at the limit), as training's.
+MAX_MULTI_STEPS = 10_000_000  # episodes x steps x robots
 
 
 @dataclass(frozen=True)
@@ -59,34 +60,59 @@ class MultiConfig:
         return asdict(self)
 
 
-def _agents(cfg: MultiConfig, params, genome) -> list[SarsaAgent]:
-    q = np.full((N_STATES, N_ACTIONS), cfg.q_init)
-    agents = []
-    for _ in range(cfg.n_robots):
-        source = GRNParams(genome) if genome is not None else FixedParams(*params)
-        agents.append(SarsaAgent(q, epsilon=cfg.epsilon, params=source))
-    if cfg.share_q:
-        for agent in agents[1:]:
-            agent.q = agents[0].q
-    return agents
+def _draws(grid_map: GridMap, cfg: MultiConfig, seed: int):
+    """Dirt (E, 10, 10), starts (E, R, 2), uniforms (E, T + 1, R, 2) and dirt present (E,), as the session draws them.
+
+    Per episode the room stream draws the dirt (``episode_cells``) then the
+    distinct starts; robot i's stream its two uniforms per action, in order.
+    """
+    streams = np.random.SeedSequence(seed).spawn(1 + MAX_ROBOTS)
+    room_rng = np.random.default_rng(streams[0])
+    free = np.argwhere(~grid_map.obstacles)
+    dirt = np.zeros((cfg.episodes,) + grid_map.obstacles.shape, dtype=bool)
+    starts = np.zeros((cfg.episodes, cfg.n_robots, 2), dtype=np.int64)
+    for ep in range(cfg.episodes):
+        dirt[ep] = episode_cells(grid_map.obstacles, cfg.dirt_density, room_rng) == DIRTY
+        starts[ep] = distinct_starts(free, cfg.n_robots, room_rng)
+        dirt[ep, starts[ep, :, 0], starts[ep, :, 1]] = False
+    rand = np.stack([np.random.default_rng(s).random((cfg.episodes, cfg.steps + 1, 2))
+                     for s in streams[1:1 + cfg.n_robots]], axis=2)
+    return dirt, starts, np.ascontiguousarray(rand), dirt.sum(axis=(1, 2))
 
 
 def train_multi(grid_map: GridMap, cfg: MultiConfig, seed: int, params=(0.1, 0.9, 0.7), genome=None) -> list[dict]:
-    """Train ``cfg.n_robots`` learners together; one summary per episode (``MultiGridStats.summary``)."""
+    """Train ``cfg.n_robots`` learners together; one summary per episode (``MultiGridStats.summary``).
+
+    The team kernel (``neuromod.multi_grid._train_team``) plays the session;
+    ``neuromod.reference.train_multi_reference`` is the same session with
+    ``MultiGrid`` and one ``SarsaAgent`` per robot, step by step.
+    """
+    from neuromod.evolution import modulation_of
+    from neuromod.training import NO_COUNTED, NO_REGROWTH, check_params
+
     cfg.validate()
-    streams = np.random.SeedSequence(seed).spawn(1 + MAX_ROBOTS)
-    room_rng = np.random.default_rng(streams[0])
-    choice_rngs = [np.random.default_rng(s) for s in streams[1:1 + cfg.n_robots]]
-    agents = _agents(cfg, params, genome)
-    free = np.argwhere(~grid_map.obstacles)
-    history = []
-    for _ in range(cfg.episodes):
-        cells = episode_cells(grid_map.obstacles, cfg.dirt_density, room_rng)
-        world = MultiGrid(cells, distinct_starts(free, cfg.n_robots, room_rng), grid_map.wrap)
-        actions = [agent.begin(world.observation(i), choice_rngs[i].random(2)) for i, agent in enumerate(agents)]
-        for _ in range(cfg.steps):
-            rewards = world.step(actions)
-            actions = [agent.step(rewards[i], world.observation(i), choice_rngs[i].random(2))
-                       for i, agent in enumerate(agents)]
-        history.append(world.stats.summary())
-    return history
+    dirt, starts, rand, present = _draws(grid_map, cfg, seed)
+    n, episodes = cfg.n_robots, cfg.episodes
+    Q = np.full((1 if cfg.share_q else n, N_STATES, N_ACTIONS), float(cfg.q_init))
+    fixed = check_params(*params)
+    if genome is None:
+        W, conc, delta, n_inputs, grn_steps, mode = np.zeros((1, 1)), np.zeros((n, 1)), 0.0, 0, 0, MODE_FIXED
+    else:
+        m = modulation_of(genome)
+        W, conc, delta, n_inputs, grn_steps, mode = (m.W, np.array(np.broadcast_to(m.conc, (n,) + m.conc.shape)),
+                                                     m.delta, m.n_inputs, m.steps_per_action, MODE_GRN)
+    cleaned = np.zeros((episodes, n), dtype=np.int64)
+    collisions = np.zeros_like(cleaned)
+    redundancy = np.zeros(episodes)
+    ev_t, ev_cell, n_events = NO_REGROWTH(episodes)
+    obstacles = np.ascontiguousarray(np.broadcast_to(grid_map.obstacles, dirt.shape))
+    _train_team(obstacles, grid_map.wrap, dirt, starts, rand, float(cfg.epsilon), Q, mode, fixed, W, conc,
+                float(delta), int(n_inputs), int(grn_steps), np.zeros((1, 1, 1, 3)), np.zeros((1, 3)), 0.0,
+                cleaned, collisions, redundancy, np.zeros((1, 1, 1, 3)), np.zeros((1, 1, 1), dtype=np.int64), False,
+                ev_t, ev_cell, n_events, NO_COUNTED, np.zeros(episodes, dtype=np.int64),
+                np.zeros((episodes, cfg.steps + 1, 0), dtype=np.int64))
+    # MultiGridStats.summary's record, its redundancy counted by the kernel.
+    return [{"coverage": float(cleaned[ep].sum() / present[ep]) if present[ep] else 1.0,
+             "redundancy": float(redundancy[ep]), "cleaned": [int(v) for v in cleaned[ep]],
+             "collisions": [int(v) for v in collisions[ep]], "present": int(present[ep]), "steps": cfg.steps}
+            for ep in range(episodes)]

@@ -126,7 +126,7 @@ def train_reference(obstacles, wrap, dirt, starts, rand, epsilon, Q, params,
                     reward = 1.0
                     cleaned += 1
             for er, ec in events.get(t, []):
-                if cells[er][ec] == CLEAN:
+                if cells[er][ec] == CLEAN and (er, ec) != (r, c):  # not under the robot
                     cells[er][ec] = DIRTY
                     came_back += 1
             a = agent.step(reward, encode(_seen(cells, held(t + 1), r, c), r, c, wrap), rand[ep][t + 1])
@@ -137,3 +137,100 @@ def train_reference(obstacles, wrap, dirt, starts, rand, epsilon, Q, params,
             regrown.append(came_back)
     Q[:] = agent.Q
     return cleaned_per_episode
+
+
+def train_team_reference(obstacles, wrap, dirt, starts, rand, epsilon, Q, sources, regrowth=None, movers=None,
+                         share: bool = False) -> dict:
+    """The team kernel's contract played by ``MultiGrid`` (the rules' owner) and one ``SarsaAgent`` per robot.
+
+    starts (E, R, 2), rand (E, T + 1, R, 2), Q the initial (6561, 4) table,
+    sources one parameter source per robot; movers' cells are obstructed for
+    the moves of their step and in every view (the robots' own cells
+    excepted). Returns per episode cleaned and collisions (lists per robot),
+    redundancy, the dirt that came back, and the final tables.
+    """
+    from neuromod.multi_grid import MultiGrid
+
+    obstacles = np.asarray(obstacles, dtype=bool)
+    n = obstacles.shape[-1]
+    agents = [SarsaAgent(Q, epsilon, source) for source in sources]
+    if share:
+        for agent in agents[1:]:
+            agent.q = agents[0].q
+    out = {"cleaned": [], "collisions": [], "redundancy": [], "regrown": []}
+    for ep in range(len(dirt)):
+        layout = obstacles[ep] if obstacles.ndim == 3 else obstacles
+        cells = np.where(layout, OBSTRUCTED, np.where(dirt[ep], DIRTY, CLEAN))
+        world = MultiGrid(cells, starts[ep], wrap)
+        events = {}
+        if regrowth is not None:
+            ev_t, ev_cell, n_events = regrowth
+            for k in range(int(n_events[ep])):
+                events.setdefault(int(ev_t[ep][k]), []).append(divmod(int(ev_cell[ep][k]), n))
+
+        def held(t, ep=ep):
+            return [divmod(int(m), n) for m in movers[ep][t] if m >= 0] if movers is not None else []
+
+        def observe(i, t, world=world):
+            # The movers drawn into a copy of the world's cells, as neuromod.env_dynamic draws them.
+            mine = tuple(int(v) for v in world.positions[i])
+            saved = world.cells
+            world.cells = np.array(_seen(saved.tolist(), held(t), *mine))
+            state = world.observation(i)
+            world.cells = saved
+            return state
+
+        actions = [agent.begin(observe(i, 0), rand[ep][0][i]) for i, agent in enumerate(agents)]
+        came_back = 0
+        for t in range(len(rand[ep]) - 1):
+            # A mover's cell is an obstacle for this step's moves, also where it passes over a robot.
+            saved = world.cells.copy()
+            for cell_ in held(t):
+                world.cells[cell_] = OBSTRUCTED
+            rewards = world.step(actions)
+            for cell_ in held(t):
+                world.cells[cell_] = saved[cell_]  # never entered, so as it was (a robot under it stood still)
+            robots = {tuple(int(v) for v in p) for p in world.positions}
+            for er, ec in events.get(t, []):
+                if world.cells[er, ec] == CLEAN and (er, ec) not in robots:
+                    world.cells[er, ec] = DIRTY
+                    came_back += 1
+            actions = [agent.step(rewards[i], observe(i, t + 1), rand[ep][t + 1][i]) for i, agent in enumerate(agents)]
+        out["cleaned"].append([int(v) for v in world.stats.cleaned])
+        out["collisions"].append([int(v) for v in world.stats.collisions])
+        out["redundancy"].append(world.stats.redundancy)
+        out["regrown"].append(came_back)
+    out["Q"] = [agent.Q for agent in agents]
+    return out
+
+
+def train_multi_reference(grid_map, cfg, seed: int, params=(0.1, 0.9, 0.7), genome=None) -> list[dict]:
+    """``neuromod.multi_train.train_multi`` step by step: ``MultiGrid`` and one ``SarsaAgent`` per robot."""
+    from basekit.fleet import MAX_ROBOTS
+    from neuromod.agent import GRNParams
+    from neuromod.env_grid import episode_cells
+    from neuromod.grid import N_ACTIONS, N_STATES
+    from neuromod.multi_grid import MultiGrid, distinct_starts
+
+    cfg.validate()
+    streams = np.random.SeedSequence(seed).spawn(1 + MAX_ROBOTS)
+    room_rng = np.random.default_rng(streams[0])
+    choice_rngs = [np.random.default_rng(s) for s in streams[1:1 + cfg.n_robots]]
+    q = np.full((N_STATES, N_ACTIONS), cfg.q_init)
+    agents = [SarsaAgent(q, epsilon=cfg.epsilon, params=GRNParams(genome) if genome is not None
+                         else FixedParams(*params)) for _ in range(cfg.n_robots)]
+    if cfg.share_q:
+        for agent in agents[1:]:
+            agent.q = agents[0].q
+    free = np.argwhere(~grid_map.obstacles)
+    history = []
+    for _ in range(cfg.episodes):
+        cells = episode_cells(grid_map.obstacles, cfg.dirt_density, room_rng)
+        world = MultiGrid(cells, distinct_starts(free, cfg.n_robots, room_rng), grid_map.wrap)
+        actions = [agent.begin(world.observation(i), choice_rngs[i].random(2)) for i, agent in enumerate(agents)]
+        for _ in range(cfg.steps):
+            rewards = world.step(actions)
+            actions = [agent.step(rewards[i], world.observation(i), choice_rngs[i].random(2))
+                       for i, agent in enumerate(agents)]
+        history.append(world.stats.summary())
+    return history

@@ -100,14 +100,22 @@ def _input_state(view, reward):
 
 
 @njit(cache=True)
-def _regrow(cells, ev_t, ev_cell, n_events, k, t, counted):
-    """Apply the regrowth events of step t from index k; returns (next index, counted cells regrown)."""
+def _regrow(cells, ev_t, ev_cell, n_events, k, t, counted, robots):
+    """Apply the regrowth events of step t from index k; returns (next index, counted cells regrown).
+
+    An event makes dirt on a clean cell that no robot stands on (robots (R, 2)):
+    the floor under a robot is under its brush.
+    """
     n_cols = cells.shape[1]
     regrown = 0
     while k < n_events and ev_t[k] == t:
         r = ev_cell[k] // n_cols
         c = ev_cell[k] % n_cols
-        if cells[r, c] == CLEAN:
+        under = False
+        for i in range(robots.shape[0]):
+            if robots[i, 0] == r and robots[i, 1] == c:
+                under = True
+        if cells[r, c] == CLEAN and not under:
             cells[r, c] = DIRTY
             if counted[r, c]:
                 regrown += 1
@@ -188,8 +196,8 @@ def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc
     and, when log_params, params_log (E, T, N_MODULATED) and inputs_log (E, T), the
     input state each step's parameters were set from.
     The changing room: regrowth events ev_t, ev_cell (E, K) (step and flat
-    cell, sorted by step; n_events (E,) of them valid) turn a clean cell dirty
-    after the move of step t, counting into regrown (E,) where counted (E, 10,
+    cell, sorted by step; n_events (E,) of them valid) turn a clean cell the
+    robot is not on dirty after the move of step t, counting into regrown (E,) where counted (E, 10,
     10) says the cell is in the score's denominator; movers (E, T + 1, M) the
     flat cell each mover holds at step t (-1: none), obstructed in the view
     and for the move of step t (the robot's own cell is never held).
@@ -209,6 +217,7 @@ def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc
     inputs = np.zeros(N_INPUTS, dtype=np.float64)
     params = fixed.copy()
     scratch = np.empty(conc.shape[0], dtype=np.float64)
+    here = np.empty((1, 2), dtype=np.int64)
     first_output = n_inputs
     for ep in range(n_episodes):
         for r in range(n_rows):
@@ -251,7 +260,9 @@ def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc
                     reward = 1.0
                     n_cleaned += 1
             if n_events[ep] > 0:
-                k_event, back = _regrow(cells, ev_t[ep], ev_cell[ep], n_events[ep], k_event, t, counted[ep])
+                here[0, 0] = row
+                here[0, 1] = col
+                k_event, back = _regrow(cells, ev_t[ep], ev_cell[ep], n_events[ep], k_event, t, counted[ep], here)
                 n_regrown += back
             read_view(cells, row, col, wrap, view)
             if has_movers:

@@ -18,6 +18,7 @@ from basekit.argtypes import non_negative, number, positive, unit_float
 from basekit.cells import GRID_SIZE
 from basekit.errors import InputError
 from basekit.flags import config_flag
+from basekit.fleet import MAX_ROBOTS
 from neuromod import changes
 from neuromod.grid import N_ACTIONS, N_STATES
 from neuromod.grn import N_MODULATED, STEPS_PER_ACTION
@@ -80,6 +81,10 @@ class TrainConfig:
         "the room changes every K episodes: a new displaced arrangement with --displace, otherwise a new "
         "random map with as many obstacle cells (not set: the room stands still)",
         positive(int, MAX_EPISODES, "episodes")))
+    robots: int = field(default=1, metadata=config_flag(
+        "robots learning at once on the grid (teammates), each with its own Q-table and parameter source "
+        "and seeing the others as obstacles; scores are the team's, the test score robot 0's",
+        number(int, low=1, high=MAX_ROBOTS)))
 
     def validate(self, source: str = "config") -> TrainConfig:
         if not (isinstance(self.episodes, int) and self.episodes > 0):
@@ -119,7 +124,8 @@ class TrainConfig:
             raise InputError(f"episodes x steps x {GRID_SIZE * GRID_SIZE} cells x regrowth = {expected:.0f} "
                              f"expected regrowth events, above the limit of {MAX_REGROWTH_EVENTS} per run "
                              "(docs/LIMITS.md)", source, "regrowth")
-        for name, low, high in (("movers", 0, MAX_MOVERS), ("displace", 0, GRID_SIZE * GRID_SIZE)):
+        for name, low, high in (("movers", 0, MAX_MOVERS), ("displace", 0, GRID_SIZE * GRID_SIZE),
+                                ("robots", 1, MAX_ROBOTS)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
                 raise InputError(f"must be an integer in [{low}, {high}], got {value!r}", source, name)
@@ -132,9 +138,9 @@ class TrainConfig:
             if k >= self.episodes:
                 raise InputError(f"must be below the run's {self.episodes} episodes, or the room never "
                                  f"changes, got {k}", source, "change_every")
-        if self.start == "fixed" and (self.displace or k is not None):
-            raise InputError("a fixed start cell needs a room that stands still (no --displace or "
-                             "--change-every)", source, "start")
+        if self.start == "fixed" and (self.displace or k is not None or self.robots > 1):
+            raise InputError("a fixed start cell needs one robot in a room that stands still (no --displace, "
+                             "--change-every or --robots)", source, "start")
 
     @property
     def changes_room(self) -> bool:
@@ -150,7 +156,7 @@ class TrainConfig:
         return d
 
 
-CHANGE_FIELDS = ("regrowth", "movers", "mover_speed", "displace", "change_every")
+CHANGE_FIELDS = ("regrowth", "movers", "mover_speed", "displace", "change_every", "robots")
 
 
 @dataclass
@@ -165,6 +171,8 @@ class Episodes:
     regrowth: tuple | None = None  # (ev_t, ev_cell, n_events): changes.regrowth_events
     counted: np.ndarray | None = None  # (E, 10, 10) bool: cells whose regrown dirt enters the denominator
     movers: np.ndarray | None = None  # (E, T + 1, M) flat cell of each mover (changes.mover_tracks)
+    team_starts: np.ndarray | None = None  # (E, R, 2): every robot's start, robot 0's = starts
+    team_rand: np.ndarray | None = None  # (E, T + 1, R, 2): every robot's uniforms, robot 0's = rand
 
     def episode_obstacles(self, grid_map: GridMap) -> np.ndarray:
         """(E, 10, 10) obstacles, the map's in every episode unless the room changes."""
@@ -196,6 +204,12 @@ def draw_episodes(grid_map: GridMap, cfg: TrainConfig, seed: int) -> Episodes:
     rand = rng.random((cfg.episodes, cfg.steps + 1, 2))
     eps = Episodes(dirt=dirt, starts=starts, rand=rand, present=np.zeros(cfg.episodes, dtype=np.int64),
                    obstacles=obstacles)
+    if cfg.robots > 1:
+        eps.team_starts, team_rand = changes.teammates(eps.episode_obstacles(grid_map), starts, cfg.robots,
+                                                       cfg.steps, seed)
+        eps.team_rand = np.ascontiguousarray(np.concatenate([rand[:, :, None, :], team_rand], axis=2))
+        for i in range(1, cfg.robots):
+            dirt[np.arange(cfg.episodes), eps.team_starts[:, i, 0], eps.team_starts[:, i, 1]] = False
     counted = _counted_cells(grid_map, cfg, eps)
     eps.present = (dirt & counted).sum(axis=(1, 2)).astype(np.int64)
     if cfg.regrowth > 0:
@@ -213,7 +227,7 @@ def _counted_cells(grid_map: GridMap, cfg: TrainConfig, eps: Episodes) -> np.nda
     if cfg.denominator == "all":
         return np.ones(shape, dtype=bool)
     obstacles = eps.episode_obstacles(grid_map)
-    starts = eps.starts[:, None, :]
+    starts = eps.team_starts if eps.team_starts is not None else eps.starts[:, None, :]
     cache: dict[tuple, np.ndarray] = {}
     counted = np.zeros(shape, dtype=bool)
     for ep in range(cfg.episodes):
@@ -241,6 +255,8 @@ class TrainResult:
     present: np.ndarray  # (E,) dirt in the denominator per episode
     params_log: np.ndarray | None = field(default=None, repr=False)  # (E, T, N_MODULATED) alpha, gamma, lambda
     inputs_log: np.ndarray | None = field(default=None, repr=False)  # (E, T) GRN input state of each step
+    Qs: np.ndarray | None = field(default=None, repr=False)  # (R, 6561, 4) every robot's table (a team)
+    team: dict | None = field(default=None, repr=False)  # per robot cleaned, collisions (E, R); redundancy (E,)
 
     @property
     def per_episode(self) -> np.ndarray:
@@ -291,44 +307,63 @@ def train_agent(grid_map: GridMap, cfg: TrainConfig, seed: int, params=(0.5, 0.5
                 modulation: Modulation | None = None, record_params: bool = False,
                 episodes: Episodes | None = None, param_seq: np.ndarray | None = None,
                 param_table: np.ndarray | None = None) -> TrainResult:
-    """Train a fresh agent for ``cfg.episodes`` episodes.
+    """Train a fresh agent (``cfg.robots`` > 1: a team) for ``cfg.episodes`` episodes.
 
     ``params`` is a fixed (alpha, gamma, lambda); with ``modulation`` the GRN
     sets them before every action instead, its state carrying across episodes
     (``modulation.conc`` is copied, not changed). ``param_seq`` (E, T, N_MODULATED)
     gives the parameters of every step; ``param_table`` (N_INPUT_STATES, N_MODULATED)
     gives them per GRN input state (``neuromod.sarsa.input_state_of``).
-    At most one of the three is given.
+    At most one of the three is given. A team of R robots trains together
+    (``neuromod.multi_grid._train_team``), each with its own Q-table and its
+    own copy of the parameter source; ``param_seq`` and the logs then have
+    shape (E, T, R, ...), ``cleaned`` is the team's, ``Q`` robot 0's table
+    (``Qs`` every robot's).
     """
     fixed = check_params(*params)
     if sum(x is not None for x in (modulation, param_seq, param_table)) > 1:
         raise ValueError("give at most one of modulation, param_seq, param_table")
     eps = episodes if episodes is not None else draw_episodes(grid_map, cfg, seed)
-    Q = np.full((N_STATES, N_ACTIONS), float(cfg.q_init))
-    cleaned = np.zeros(cfg.episodes, dtype=np.int64)
-    log = np.zeros((cfg.episodes, cfg.steps, N_MODULATED) if record_params else (1, 1, N_MODULATED))
-    inputs_log = np.zeros((cfg.episodes, cfg.steps) if record_params else (1, 1), dtype=np.int64)
-    seq = np.zeros((1, 1, N_MODULATED)) if param_seq is None else _param_array(
-        param_seq, (cfg.episodes, cfg.steps, N_MODULATED), "param_seq")
+    team = (cfg.robots,) if cfg.robots > 1 else ()
+    Q = np.full(team + (N_STATES, N_ACTIONS), float(cfg.q_init))
+    cleaned = np.zeros((cfg.episodes,) + team, dtype=np.int64)
+    per_step = (cfg.episodes, cfg.steps) + team
+    log = np.zeros((per_step if record_params else (1,) * len(per_step)) + (N_MODULATED,))
+    inputs_log = np.zeros(per_step if record_params else (1,) * len(per_step), dtype=np.int64)
+    seq = np.zeros((1,) * len(per_step) + (N_MODULATED,)) if param_seq is None else _param_array(
+        param_seq, per_step + (N_MODULATED,), "param_seq")
     table = np.zeros((1, N_MODULATED)) if param_table is None else _param_array(
         param_table, (N_INPUT_STATES, N_MODULATED), "param_table")
     mode = (MODE_GRN if modulation is not None else MODE_SEQUENCE if param_seq is not None
             else MODE_TABLE if param_table is not None else MODE_FIXED)
     if modulation is None:
         W = np.zeros((1, 1))
-        conc = np.zeros(1)
+        conc = np.zeros(team + (1,))
         delta, n_inputs, grn_steps = 0.0, 0, 0
     else:
-        W, conc = modulation.W, modulation.conc.copy()
+        W = modulation.W
+        conc = np.array(np.broadcast_to(modulation.conc, team + modulation.conc.shape))  # a copy per robot
         delta, n_inputs, grn_steps = modulation.delta, modulation.n_inputs, modulation.steps_per_action
     ev_t, ev_cell, n_events = eps.regrowth if eps.regrowth is not None else NO_REGROWTH(cfg.episodes)
     counted = eps.counted if eps.counted is not None else NO_COUNTED
     movers = eps.movers if eps.movers is not None else np.zeros((cfg.episodes, cfg.steps + 1, 0), dtype=np.int64)
     regrown = np.zeros(cfg.episodes, dtype=np.int64)
-    _train(eps.episode_obstacles(grid_map), grid_map.wrap, eps.dirt, eps.starts, eps.rand, float(cfg.epsilon),
-           Q, mode, fixed, W, conc, float(delta), int(n_inputs), int(grn_steps), seq, table,
-           float(cfg.trace_floor), cleaned, log, inputs_log, record_params, ev_t, ev_cell, n_events, counted,
-           regrown, movers)
+    common = (float(cfg.epsilon), Q, mode, fixed, W, conc, float(delta), int(n_inputs), int(grn_steps), seq, table,
+              float(cfg.trace_floor), cleaned)
+    changing = (ev_t, ev_cell, n_events, counted, regrown, movers)
+    if team:
+        from neuromod.multi_grid import _train_team
+
+        collisions = np.zeros_like(cleaned)
+        redundancy = np.zeros(cfg.episodes)
+        _train_team(eps.episode_obstacles(grid_map), grid_map.wrap, eps.dirt, eps.team_starts, eps.team_rand,
+                    *common, collisions, redundancy, log, inputs_log, record_params, *changing)
+        return TrainResult(Q=Q[0], cleaned=cleaned.sum(axis=1), present=eps.present + regrown,
+                           params_log=log if record_params else None,
+                           inputs_log=inputs_log if record_params else None, Qs=Q,
+                           team={"cleaned": cleaned, "collisions": collisions, "redundancy": redundancy})
+    _train(eps.episode_obstacles(grid_map), grid_map.wrap, eps.dirt, eps.starts, eps.rand, *common, log,
+           inputs_log, record_params, *changing)
     return TrainResult(Q=Q, cleaned=cleaned, present=eps.present + regrown,
                        params_log=log if record_params else None,
                        inputs_log=inputs_log if record_params else None)

@@ -146,8 +146,8 @@ def _binomial_bound(n: int, q: float, z: float = 5.0) -> tuple[float, float]:
 
 @pytest.mark.parametrize("rate, episodes", [(changes.AUTHORS_REGROWTH, 2000), (0.005, 200), (0.3, 20)])
 def test_the_cells_that_come_back_follow_the_rate(rate, episodes):
-    # A robot walled into the corner of a clean room never cleans: each of the 98 clean cells (its own
-    # included) is dirty by the end of T steps with probability 1 - (1 - rate)^T, independently.
+    # A robot walled into the corner of a clean room never cleans: each of the 97 clean cells it does not
+    # stand on is dirty by the end of T steps with probability 1 - (1 - rate)^T, independently.
     obstacles = np.zeros((10, 10), bool)
     obstacles[0, 1] = obstacles[1, 0] = True
     grid_map = GridMap(obstacles, False)
@@ -158,7 +158,7 @@ def test_the_cells_that_come_back_follow_the_rate(rate, episodes):
     assert result.cleaned.sum() == 0 and eps.present.sum() == 0
     came_back = int(result.present.sum())
     q = 1 - (1 - rate) ** cfg.steps
-    lo, hi = _binomial_bound(98 * episodes, q)  # 5 standard deviations: a false alarm about once in 10^6
+    lo, hi = _binomial_bound(97 * episodes, q)  # 5 standard deviations: a false alarm about once in 10^6
     assert lo <= came_back <= hi, (came_back, lo, hi)
 
 
@@ -230,3 +230,94 @@ def test_bad_change_flags_are_one_line_exit_2_and_write_nothing(tmp_path, capsys
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and field in err and "Traceback" not in err
     assert not out.exists()
+
+
+# ---------------------------------------------------------------- teammates
+
+TEAMS = {
+    "two robots": dict(robots=2),
+    "four robots, walled off by movers": dict(robots=4, movers=2, mover_speed=0.9),
+    "three robots in a regrowing, displaced room": dict(robots=3, regrowth=0.02, displace=4),
+}
+
+
+def _team_reference(grid_map, cfg, eps, sources, q_init=0.0, share=False):
+    from neuromod.reference import train_team_reference
+
+    return train_team_reference(eps.episode_obstacles(grid_map), grid_map.wrap, eps.dirt, eps.team_starts,
+                                eps.team_rand, cfg.epsilon, np.full((N_STATES, N_ACTIONS), q_init), sources,
+                                regrowth=eps.regrowth, movers=eps.movers, share=share)
+
+
+@pytest.mark.parametrize("team", TEAMS)
+@pytest.mark.parametrize("wrap", [True, False])
+def test_team_kernel_matches_multigrid_and_sarsa_agents(team, wrap):
+    from neuromod.agent import FixedParams
+
+    grid_map = random_map(20, 5, wrap=wrap)
+    cfg = TrainConfig(episodes=4, steps=80, q_init=0.2, **TEAMS[team]).validate()
+    eps = draw_episodes(grid_map, cfg, 9)
+    result = train_agent(grid_map, cfg, 9, (0.7, 0.6, 0.8), episodes=eps)
+    ref = _team_reference(grid_map, cfg, eps, [FixedParams(0.7, 0.6, 0.8) for _ in range(cfg.robots)], 0.2)
+    assert result.team["cleaned"].tolist() == ref["cleaned"]
+    assert result.team["collisions"].tolist() == ref["collisions"]
+    assert result.team["redundancy"].tolist() == ref["redundancy"]
+    assert (result.present - eps.present).tolist() == ref["regrown"]
+    for i in range(cfg.robots):
+        np.testing.assert_array_equal(result.Qs[i], ref["Q"][i])
+    assert result.team["collisions"].sum() > 0  # the robots did meet
+    np.testing.assert_array_equal(result.Q, result.Qs[0])
+    assert result.cleaned.tolist() == result.team["cleaned"].sum(axis=1).tolist()
+
+
+@pytest.mark.parametrize("mode", ["grn", "sequence", "table"])
+def test_team_kernel_parameter_modes_match_the_reference(mode):
+    grid_map = random_map(15, 2, wrap=True)
+    cfg = TrainConfig(episodes=3, steps=60, robots=3, regrowth=0.01, movers=1).validate()
+    eps = draw_episodes(grid_map, cfg, 6)
+    rng = np.random.default_rng(8)
+    genome = random_genome(rng, 4)
+    if mode == "grn":
+        result = train_agent(grid_map, cfg, 6, modulation=modulation_of(genome), episodes=eps, record_params=True)
+        sources = [GRNParams(genome) for _ in range(3)]
+        assert result.params_log.shape == (3, 60, 3, 3) and result.inputs_log.shape == (3, 60, 3)
+    elif mode == "sequence":
+        seq = rng.random((cfg.episodes, cfg.steps, 3, 3))
+        result = train_agent(grid_map, cfg, 6, param_seq=seq, episodes=eps)
+        sources = [SequenceParams(seq[:, :, i]) for i in range(3)]
+    else:
+        table = rng.random((N_INPUT_STATES, 3))
+        result = train_agent(grid_map, cfg, 6, param_table=table, episodes=eps)
+        sources = [TableParams(table) for _ in range(3)]
+    ref = _team_reference(grid_map, cfg, eps, sources)
+    assert result.team["cleaned"].tolist() == ref["cleaned"]
+    for i in range(3):
+        np.testing.assert_array_equal(result.Qs[i], ref["Q"][i])
+
+
+def test_a_team_of_one_is_the_single_robot_and_teammates_change_robot_zero_only_by_meeting_it():
+    grid_map = random_map(30, 3)
+    solo = draw_episodes(grid_map, TrainConfig(), 5)
+    duo = draw_episodes(grid_map, TrainConfig(robots=2), 5)
+    np.testing.assert_array_equal(duo.rand, solo.rand)
+    np.testing.assert_array_equal(duo.starts, solo.starts)
+    np.testing.assert_array_equal(duo.team_starts[:, 0], solo.starts)
+    assert not (duo.team_starts[:, 0] == duo.team_starts[:, 1]).all(axis=1).any()  # distinct cells
+    assert np.all(duo.present == solo.present - 1)  # the teammate's start cell is clean too
+    two = train_agent(grid_map, TrainConfig(robots=2), 5, (1.0, 0.0, 0.0))
+    one = train_agent(grid_map, TrainConfig(), 5, (1.0, 0.0, 0.0))
+    assert two.train_score > one.train_score  # two robots clean more of the room in the same 200 steps
+
+
+@pytest.mark.parametrize("n_robots, share_q, genome", [(1, False, False), (3, False, False), (2, True, False),
+                                                       (2, False, True)])
+def test_neuromod_multi_on_the_team_kernel_is_the_step_by_step_session(n_robots, share_q, genome):
+    from neuromod.multi_train import MultiConfig, train_multi
+    from neuromod.reference import train_multi_reference
+
+    room = random_map(12, 3, wrap=False)
+    cfg = MultiConfig(n_robots=n_robots, episodes=5, steps=70, share_q=share_q)
+    g = random_genome(np.random.default_rng(2), 4) if genome else None
+    fast = train_multi(room, cfg, 7, (0.3, 0.8, 0.6), genome=g)
+    assert fast == train_multi_reference(room, cfg, 7, (0.3, 0.8, 0.6), genome=g)
+    assert sum(sum(e["collisions"]) for e in fast) > 0 or n_robots == 1
