@@ -45,7 +45,7 @@ from neuromod.sarsa import N_INPUT_STATES
 from neuromod.scenarios import scenarios_for, test_score
 from neuromod.sweep import DEFAULT_VALUES, EXTENDED_VALUES, Job, World, best_params, evaluate
 from neuromod.table2 import Budget
-from neuromod.training import TrainConfig, train_agent
+from neuromod.training import CHANGE_FIELDS, TrainConfig, train_agent
 
 AGENTS = ("dynamic", "frozen_mean", "per_state_mean", "shuffled", "paper_grid_best", "extended_grid_best")
 ABLATIONS = AGENTS[1:]
@@ -389,6 +389,10 @@ def ablation_markdown(stats: list[dict], v: list[dict], meta: dict, settings: li
              "Each cell: median over seeds of (ablation − dynamic GRN) [bootstrap 95 % interval], Holm-adjusted "
              "p of a two-sided Wilcoxon signed-rank test across the whole table; **bold** when p < 0.05. "
              "Negative: the dynamic GRN scores higher.", ""]
+    changed = {k: meta["config"][k] for k in CHANGE_FIELDS if k in meta["config"]}
+    if changed:
+        lines += ["The room changes (neuromod.changes), for every agent alike: "
+                  + ", ".join(f"{k.replace('_', ' ')} {v:g}" for k, v in changed.items()) + ".", ""]
     labels = {st.key: st.label for st in settings}
     for genome in dict.fromkeys(s["genome"] for s in stats):
         for column in COLUMNS:

@@ -321,3 +321,54 @@ def test_neuromod_multi_on_the_team_kernel_is_the_step_by_step_session(n_robots,
     fast = train_multi(room, cfg, 7, (0.3, 0.8, 0.6), genome=g)
     assert fast == train_multi_reference(room, cfg, 7, (0.3, 0.8, 0.6), genome=g)
     assert sum(sum(e["collisions"]) for e in fast) > 0 or n_robots == 1
+
+
+# ---------------------------------------------------------------- the ablation in a changing room
+
+def _ablate(tmp_path, name, pool, cfg):
+    from neuromod.ablation import Setting, run_ablation
+    from neuromod.sweep import World
+
+    genomes = [(f"g{i}", random_genome(np.random.default_rng(10 + i), 3), {"file": f"g{i}"}) for i in range(2)]
+    return run_ablation(genomes, [Setting(World(30)), Setting(World(15, wrap=False))], cfg, [5000, 5001, 5002],
+                        [6000], tmp_path / name, pool, seed=2, n_boot=100, progress=False)
+
+
+@pytest.mark.parametrize("world", [dict(regrowth=0.05, movers=1, displace=2), dict(robots=2, change_every=1)])
+def test_the_ablation_in_a_changing_room_is_the_same_on_one_or_two_workers(tmp_path, world):
+    from neuromod.ablation import ABLATIONS
+    from neuromod.parallel import InlineExecutor, executor
+
+    cfg = TrainConfig(episodes=3, steps=30, **world).validate()
+    one = _ablate(tmp_path, "one", InlineExecutor(), cfg)
+    with executor(2) as pool:
+        two = _ablate(tmp_path, "two", pool, cfg)
+    assert one["rows"] == two["rows"] and one["stats"] == two["stats"]
+    assert len(one["rows"]) == 2 * 3 * (2 + 4 * 2) and len(one["stats"]) == 2 * 2 * 2 * len(ABLATIONS)
+    static = _ablate(tmp_path, "static", InlineExecutor(), TrainConfig(episodes=3, steps=30))
+    assert [r["train_score"] for r in static["rows"]] != [r["train_score"] for r in one["rows"]]
+    md = (tmp_path / "one" / "ablation.md").read_text()
+    assert "The room changes" in md and "The room changes" not in (tmp_path / "static" / "ablation.md").read_text()
+    import json
+
+    assert {k: v for k, v in json.loads((tmp_path / "one" / "ablation.json").read_text())["config"].items()
+            if k in world} == world
+
+
+@pytest.mark.slow
+def test_the_changing_room_ablation_on_dask_is_the_local_one(tmp_path, capsys):
+    distributed = pytest.importorskip("distributed")
+    from neuromod.cli import main
+
+    genome = tmp_path / "gen.json"
+    genome.write_text(random_genome(np.random.default_rng(0), 4).to_json())
+    args = ["ablation", "--genome", str(genome), "--obstacles", "30", "--torus", "--seeds", "3",
+            "--selection-seeds", "1", "--episodes", "3", "--steps", "30", "--bootstrap", "100", "--quiet",
+            "--regrowth", "0.05", "--movers", "1", "--robots", "2", "--change-every", "1"]
+    assert main(args + ["--workers", "2", "--out", str(tmp_path / "a")]) == 0
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, host="127.0.0.1",
+                                  dashboard_address=None, processes=True) as cluster:
+        assert main(args + ["--scheduler", cluster.scheduler_address, "--out", str(tmp_path / "d")]) == 0
+    a = (tmp_path / "a" / "ablation.csv").read_text().split("\n", 1)[1]
+    assert a == (tmp_path / "d" / "ablation.csv").read_text().split("\n", 1)[1]
+    capsys.readouterr()
