@@ -23,16 +23,18 @@ from numba import njit
 
 from basekit.cells import CLEAN, DIRTY, OBSTRUCTED
 from basekit.fleet import MAX_ROBOTS
-from neuromod.grid import MOVES, N_ACTIONS, VIEW_LEN, VIEW_OFFSETS, cell_at, encode_view, read_view, state_index
+from neuromod.grid import MOVES, N_ACTIONS, VIEW_LEN, cell_at, encode_view, read_view, state_index
 from neuromod.grn import N_INPUTS, N_MODULATED, _grn_outputs, _grn_steps
 from neuromod.sarsa import (
     MODE_GRN,
     MODE_SEQUENCE,
     MODE_TABLE,
     _choose,
+    _fill,
     _held,
     _input_state,
     _regrow,
+    _see_movers,
     _update,
     _view_fractions,
 )
@@ -173,7 +175,10 @@ def distinct_starts(free: np.ndarray, n: int, rng: np.random.Generator) -> np.nd
 
 @njit(cache=True)
 def _resolve(positions, actions, cells, wrap, movers_now, target, moving, blocked):
-    """MultiGrid.resolve in numba: fills target (R, 2), moving and blocked (R,) bool; ends are target[moving]."""
+    """MultiGrid.resolve in numba: fills target (R, 2), moving and blocked (R,) bool; ends are target[moving].
+
+    Movers' cells are obstacles too. The plain ``MultiGrid.resolve`` stays as it is: it is this one's yardstick.
+    """
     n = positions.shape[0]
     n_rows, n_cols = cells.shape
     for i in range(n):
@@ -213,24 +218,19 @@ def _resolve(positions, actions, cells, wrap, movers_now, target, moving, blocke
 
 
 @njit(cache=True)
-def _team_view(cells, positions, i, wrap, movers_now, view):
-    """Robot i's view: the cells, every other robot and every mover seen as obstructed."""
+def _team_view(cells, positions, i, wrap, movers_now, held, view):
+    """Robot i's view: the cells, every other robot and every mover seen as obstructed (held: a scratch row)."""
     n_rows, n_cols = cells.shape
-    row, col = positions[i, 0], positions[i, 1]
-    read_view(cells, row, col, wrap, view)
-    for d in range(VIEW_LEN):
-        if view[d] == OBSTRUCTED:
-            continue
-        r = row + VIEW_OFFSETS[d, 0]
-        c = col + VIEW_OFFSETS[d, 1]
-        if wrap:
-            r %= n_rows
-            c %= n_cols
-        for j in range(positions.shape[0]):
-            if j != i and positions[j, 0] == r and positions[j, 1] == c:
-                view[d] = OBSTRUCTED
-        if movers_now.shape[0] > 0 and _held(movers_now, r, c, n_cols):
-            view[d] = OBSTRUCTED
+    n = 0
+    for j in range(positions.shape[0]):
+        if j != i:
+            held[n] = positions[j, 0] * n_cols + positions[j, 1]
+            n += 1
+    for m in range(movers_now.shape[0]):
+        held[n] = movers_now[m]
+        n += 1
+    read_view(cells, positions[i, 0], positions[i, 1], wrap, view)
+    _see_movers(view, positions[i, 0], positions[i, 1], wrap, held[:n], n_rows, n_cols)
 
 
 @njit(cache=True)
@@ -278,6 +278,7 @@ def _train_team(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W,
     cells = np.empty((n_rows, n_cols), dtype=np.int64)
     visits = np.zeros((n_robots, n_rows, n_cols), dtype=np.bool_)
     view = np.empty(VIEW_LEN, dtype=np.int64)
+    held = np.empty(n_robots + movers.shape[2], dtype=np.int64)
     trace_pos = np.full((n_robots, Qf.shape[1]), -1, dtype=np.int64)
     act_idx = np.empty((n_robots, n_steps + 1), dtype=np.int64)
     act_e = np.empty((n_robots, n_steps + 1), dtype=np.float64)
@@ -293,14 +294,7 @@ def _train_team(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W,
     params = fixed.copy()
     scratch = np.empty(conc.shape[1], dtype=np.float64)
     for ep in range(n_episodes):
-        for r in range(n_rows):
-            for c in range(n_cols):
-                if obstacles[ep, r, c]:
-                    cells[r, c] = OBSTRUCTED
-                elif dirt[ep, r, c]:
-                    cells[r, c] = DIRTY
-                else:
-                    cells[r, c] = CLEAN
+        _fill(cells, obstacles[ep], dirt[ep])
         visits[:] = False
         for i in range(n_robots):
             positions[i, 0] = starts[ep, i, 0]
@@ -309,7 +303,7 @@ def _train_team(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W,
             visits[i, positions[i, 0], positions[i, 1]] = True
             n_active[i] = 0
         for i in range(n_robots):
-            _team_view(cells, positions, i, wrap, movers[ep, 0], view)
+            _team_view(cells, positions, i, wrap, movers[ep, 0], held, view)
             state[i] = encode_view(view)
             if mode == MODE_GRN:
                 inputs[0] = 0.0
@@ -342,7 +336,7 @@ def _train_team(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W,
                                         positions)
                 n_regrown += back
             for i in range(n_robots):
-                _team_view(cells, positions, i, wrap, movers[ep, t + 1], view)
+                _team_view(cells, positions, i, wrap, movers[ep, t + 1], held, view)
                 s2 = encode_view(view)
                 _team_params(mode, i, ep, t, W, conc, n_inputs, delta, grn_steps, rewards[i], view, inputs,
                              scratch, fixed, param_seq, param_table, params)

@@ -81,6 +81,21 @@ def _seen(cells, held, r, c):
     return seen
 
 
+def _events(regrowth, ep: int, n: int) -> dict[int, list[tuple[int, int]]]:
+    """Episode ep's regrowth events as {step: [(row, col), ...]}."""
+    events: dict[int, list[tuple[int, int]]] = {}
+    if regrowth is not None:
+        ev_t, ev_cell, n_events = regrowth
+        for k in range(int(n_events[ep])):
+            events.setdefault(int(ev_t[ep][k]), []).append(divmod(int(ev_cell[ep][k]), n))
+    return events
+
+
+def _held_cells(movers, ep: int, t: int, n: int) -> list[tuple[int, int]]:
+    """The (row, col) each mover holds at step t of episode ep."""
+    return [divmod(int(m), n) for m in movers[ep][t] if m >= 0] if movers is not None else []
+
+
 def train_reference(obstacles, wrap, dirt, starts, rand, epsilon, Q, params,
                     grn_step: Callable | None = None, params_log=None, regrowth=None, movers=None,
                     regrown: list | None = None) -> list[int]:
@@ -101,14 +116,10 @@ def train_reference(obstacles, wrap, dirt, starts, rand, epsilon, Q, params,
         layout = (obstacles[ep] if per_episode else obstacles).tolist()
         cells = [[OBSTRUCTED if layout[r][c] else (DIRTY if dirt[ep][r][c] else CLEAN)
                   for c in range(n)] for r in range(n)]
-        events = {}
-        if regrowth is not None:
-            ev_t, ev_cell, n_events = regrowth
-            for k in range(int(n_events[ep])):
-                events.setdefault(int(ev_t[ep][k]), []).append(divmod(int(ev_cell[ep][k]), n))
+        events = _events(regrowth, ep, n)
 
         def held(t, ep=ep):
-            return [divmod(int(m), n) for m in movers[ep][t] if m >= 0] if movers is not None else []
+            return _held_cells(movers, ep, t, n)
 
         r, c = int(starts[ep][0]), int(starts[ep][1])
         cells[r][c] = CLEAN
@@ -162,14 +173,10 @@ def train_team_reference(obstacles, wrap, dirt, starts, rand, epsilon, Q, source
         layout = obstacles[ep] if obstacles.ndim == 3 else obstacles
         cells = np.where(layout, OBSTRUCTED, np.where(dirt[ep], DIRTY, CLEAN))
         world = MultiGrid(cells, starts[ep], wrap)
-        events = {}
-        if regrowth is not None:
-            ev_t, ev_cell, n_events = regrowth
-            for k in range(int(n_events[ep])):
-                events.setdefault(int(ev_t[ep][k]), []).append(divmod(int(ev_cell[ep][k]), n))
+        events = _events(regrowth, ep, n)
 
         def held(t, ep=ep):
-            return [divmod(int(m), n) for m in movers[ep][t] if m >= 0] if movers is not None else []
+            return _held_cells(movers, ep, t, n)
 
         def observe(i, t, world=world):
             # The movers drawn into a copy of the world's cells, as neuromod.env_dynamic draws them.

@@ -100,6 +100,19 @@ def _input_state(view, reward):
 
 
 @njit(cache=True)
+def _fill(cells, obstacles, dirt):
+    """An episode's cells from its obstacles and its starting dirt."""
+    for r in range(cells.shape[0]):
+        for c in range(cells.shape[1]):
+            if obstacles[r, c]:
+                cells[r, c] = OBSTRUCTED
+            elif dirt[r, c]:
+                cells[r, c] = DIRTY
+            else:
+                cells[r, c] = CLEAN
+
+
+@njit(cache=True)
 def _regrow(cells, ev_t, ev_cell, n_events, k, t, counted, robots):
     """Apply the regrowth events of step t from index k; returns (next index, counted cells regrown).
 
@@ -125,7 +138,7 @@ def _regrow(cells, ev_t, ev_cell, n_events, k, t, counted, robots):
 
 @njit(cache=True)
 def _held(movers_now, r, c, n_cols):
-    """Whether a mover holds cell (r, c) now (movers_now: flat cells, -1 off the grid)."""
+    """Whether a mover (or whatever else the flat cells of movers_now stand for; -1: none) holds cell (r, c)."""
     flat = r * n_cols + c
     for m in range(movers_now.shape[0]):
         if movers_now[m] == flat:
@@ -220,14 +233,7 @@ def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc
     here = np.empty((1, 2), dtype=np.int64)
     first_output = n_inputs
     for ep in range(n_episodes):
-        for r in range(n_rows):
-            for c in range(n_cols):
-                if obstacles[ep, r, c]:
-                    cells[r, c] = OBSTRUCTED
-                elif dirt[ep, r, c]:
-                    cells[r, c] = DIRTY
-                else:
-                    cells[r, c] = CLEAN
+        _fill(cells, obstacles[ep], dirt[ep])
         row = starts[ep, 0]
         col = starts[ep, 1]
         cells[row, col] = CLEAN
