@@ -39,7 +39,31 @@ def sarsa_figures(quick: bool = False) -> dict:
 
     reference = best_rate(reference_run, ref_cfg.episodes * ref_cfg.steps, 0.3 if quick else 1.5)
     return {"sarsa_steps_per_s": kernel, "sarsa_reference_steps_per_s": reference,
-            "sarsa_speedup": kernel / reference}
+            "sarsa_speedup": kernel / reference, **changing_figures(quick)}
+
+
+def changing_figures(quick: bool = False) -> dict:
+    """The kernel in a changing room (regrowth, two movers, three displaced cells) and a team of two,
+    each against the static room, on a torus with 12 obstacle cells; a team's step counts each robot's."""
+    obstacles = np.zeros((10, 10), dtype=bool)
+    obstacles[::3, ::4] = True
+    grid_map = GridMap(obstacles, True, "bench")
+    params = (0.1, 0.9, 0.7)
+    rates = {}
+    for name, cfg, robots in (("static", TrainConfig(), 1),
+                              ("changing", TrainConfig(regrowth=0.005445, movers=2, displace=3), 1),
+                              ("team", TrainConfig(robots=2), 2)):
+        episodes = [draw_episodes(grid_map, cfg, seed) for seed in range(10)]
+        train_agent(grid_map, cfg, 0, params, episodes=episodes[0])
+
+        def batch(cfg=cfg, episodes=episodes):
+            for eps in episodes:
+                train_agent(grid_map, cfg, 0, params, episodes=eps)
+
+        rates[name] = best_rate(batch, cfg.episodes * cfg.steps * robots * len(episodes), 0.5 if quick else 2.0)
+    return {"changing_room_steps_per_s": rates["changing"],
+            "changing_room_vs_static": rates["changing"] / rates["static"],
+            "team_robot_steps_per_s": rates["team"], "team_vs_static": rates["team"] / rates["static"]}
 
 
 def collect(quick: bool = False) -> dict:

@@ -92,6 +92,7 @@ def test_sweep_bad_values_and_obstacles(tmp_path, capsys):
 def test_bench_json_has_the_keys(capsys):
     assert main(["bench", "--json", "--quick"]) == 0
     data = json.loads(capsys.readouterr().out)
-    for key in ("sarsa_steps_per_s", "sarsa_reference_steps_per_s", "sarsa_speedup"):
+    for key in ("sarsa_steps_per_s", "sarsa_reference_steps_per_s", "sarsa_speedup", "changing_room_vs_static",
+                "team_vs_static"):
         assert data[key] > 0
     assert data["sarsa_speedup"] == pytest.approx(data["sarsa_steps_per_s"] / data["sarsa_reference_steps_per_s"])
