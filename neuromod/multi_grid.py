@@ -24,7 +24,7 @@ from numba import njit
 from basekit.cells import CLEAN, DIRTY, OBSTRUCTED
 from basekit.fleet import MAX_ROBOTS
 from neuromod.grid import MOVES, N_ACTIONS, VIEW_LEN, cell_at, encode_view, read_view, state_index
-from neuromod.grn import N_INPUTS, N_MODULATED, _grn_outputs, _grn_steps
+from neuromod.grn import N_INPUTS, _grn_outputs, _grn_steps
 from neuromod.sarsa import (
     MODE_GRN,
     MODE_SEQUENCE,
@@ -236,28 +236,29 @@ def _team_view(cells, positions, i, wrap, movers_now, held, view):
 @njit(cache=True)
 def _team_params(mode, i, ep, t, W, conc, n_inputs, delta, grn_steps, reward, view, inputs, scratch, fixed,
                  param_seq, param_table, params):
-    """Robot i's alpha, gamma, lambda for the update of step t (the modes of neuromod.sarsa._train)."""
+    """Robot i's parameters for the update of step t (the modes of neuromod.sarsa._train; P = len(params))."""
+    n_params = params.shape[0]
     if mode == MODE_GRN:
         inputs[0] = reward
         _view_fractions(view, inputs)
-        _grn_steps(W, conc[i], n_inputs, inputs, delta, grn_steps, scratch)
+        _grn_steps(W, conc[i], n_inputs, n_params + 1, inputs, delta, grn_steps, scratch)
         _grn_outputs(conc[i], n_inputs, params)
     elif mode == MODE_SEQUENCE:
-        for k in range(N_MODULATED):
+        for k in range(n_params):
             params[k] = param_seq[ep, t, i, k]
     elif mode == MODE_TABLE:
         row_p = _input_state(view, reward)
-        for k in range(N_MODULATED):
+        for k in range(n_params):
             params[k] = param_table[row_p, k]
     else:
-        for k in range(N_MODULATED):
+        for k in range(n_params):
             params[k] = fixed[k]
 
 
 @njit(cache=True)
 def _train_team(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc, delta, n_inputs,
                 grn_steps, param_seq, param_table, trace_floor, cleaned, collisions, redundancy, params_log,
-                inputs_log, log_params, ev_t, ev_cell, n_events, counted, regrown, movers):
+                inputs_log, log_params, ev_t, ev_cell, n_events, counted, regrown, movers, eps_index):
     """``neuromod.sarsa._train`` for R robots learning at once on one grid (``MultiGrid``'s rules).
 
     starts (E, R, 2); rand (E, T + 1, R, 2); Q (R, S, A), or (1, S, A) for one
@@ -266,7 +267,10 @@ def _train_team(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W,
     once (``_resolve``), clean in robot order, the dirt comes back, and each
     robot in turn sees (the others as obstructed), takes its parameters,
     chooses and updates. Writes cleaned and collisions (E, R), redundancy
-    (E,) and, when log_params, params_log (E, T, R, 3) and inputs_log (E, T, R).
+    (E,) and, when log_params, params_log (E, T, R, P) and inputs_log (E, T, R).
+    eps_index >= 0: each robot explores with params[eps_index] of its own
+    source, as ``_train`` does (an episode's first action with the source's
+    answer to the episode's first view).
     """
     n_robots = starts.shape[1]
     n_rows = obstacles.shape[1]
@@ -292,6 +296,8 @@ def _train_team(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W,
     rewards = np.zeros(n_robots, dtype=np.float64)
     inputs = np.zeros(N_INPUTS, dtype=np.float64)
     params = fixed.copy()
+    n_params = params.shape[0]
+    eps_now = np.full(n_robots, epsilon)
     scratch = np.empty(conc.shape[1], dtype=np.float64)
     for ep in range(n_episodes):
         _fill(cells, obstacles[ep], dirt[ep])
@@ -308,9 +314,19 @@ def _train_team(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W,
             if mode == MODE_GRN:
                 inputs[0] = 0.0
                 _view_fractions(view, inputs)
-                _grn_steps(W, conc[i], n_inputs, inputs, delta, grn_steps, scratch)
+                _grn_steps(W, conc[i], n_inputs, n_params + 1, inputs, delta, grn_steps, scratch)
+            if eps_index >= 0:
+                if mode == MODE_GRN:
+                    _grn_outputs(conc[i], n_inputs, params)
+                    eps_now[i] = params[eps_index]
+                elif mode == MODE_SEQUENCE:
+                    eps_now[i] = param_seq[ep, 0, i, eps_index]
+                elif mode == MODE_TABLE:
+                    eps_now[i] = param_table[_input_state(view, 0.0), eps_index]
+                else:
+                    eps_now[i] = fixed[eps_index]
             q = 0 if shared else i
-            action[i] = _choose(Qf[q], state[i], rand[ep, 0, i, 0], rand[ep, 0, i, 1], epsilon)
+            action[i] = _choose(Qf[q], state[i], rand[ep, 0, i, 0], rand[ep, 0, i, 1], eps_now[i])
         k_event = 0
         n_regrown = 0
         for i in range(n_robots):
@@ -340,10 +356,12 @@ def _train_team(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W,
                 s2 = encode_view(view)
                 _team_params(mode, i, ep, t, W, conc, n_inputs, delta, grn_steps, rewards[i], view, inputs,
                              scratch, fixed, param_seq, param_table, params)
+                if eps_index >= 0:
+                    eps_now[i] = params[eps_index]
                 q = 0 if shared else i
-                a2 = _choose(Qf[q], s2, rand[ep, t + 1, i, 0], rand[ep, t + 1, i, 1], epsilon)
+                a2 = _choose(Qf[q], s2, rand[ep, t + 1, i, 0], rand[ep, t + 1, i, 1], eps_now[i])
                 if log_params:
-                    for k in range(N_MODULATED):
+                    for k in range(n_params):
                         params_log[ep, t, i, k] = params[k]
                     inputs_log[ep, t, i] = _input_state(view, rewards[i])
                 k = state[i] * N_ACTIONS + action[i]

@@ -110,7 +110,7 @@ def train_multi(grid_map: GridMap, cfg: MultiConfig, seed: int, params=(0.1, 0.9
                 float(delta), int(n_inputs), int(grn_steps), np.zeros((1, 1, 1, 3)), np.zeros((1, 3)), 0.0,
                 cleaned, collisions, redundancy, np.zeros((1, 1, 1, 3)), np.zeros((1, 1, 1), dtype=np.int64), False,
                 ev_t, ev_cell, n_events, NO_COUNTED, np.zeros(episodes, dtype=np.int64),
-                np.zeros((episodes, cfg.steps + 1, 0), dtype=np.int64))
+                np.zeros((episodes, cfg.steps + 1, 0), dtype=np.int64), -1)
     # MultiGridStats.summary's record, its redundancy counted by the kernel.
     return [{"coverage": float(cleaned[ep].sum() / present[ep]) if present[ep] else 1.0,
              "redundancy": float(redundancy[ep]), "cleaned": [int(v) for v in cleaned[ep]],
