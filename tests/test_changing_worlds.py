@@ -372,3 +372,26 @@ def test_the_changing_room_ablation_on_dask_is_the_local_one(tmp_path, capsys):
     a = (tmp_path / "a" / "ablation.csv").read_text().split("\n", 1)[1]
     assert a == (tmp_path / "d" / "ablation.csv").read_text().split("\n", 1)[1]
     capsys.readouterr()
+
+
+@pytest.mark.parametrize("source", ["grn", "sequence"])
+def test_a_team_explores_with_each_robots_own_epsilon_output(source):
+    grid_map = random_map(20, 4, wrap=True)
+    cfg = TrainConfig(episodes=3, steps=60, robots=2, regrowth=0.01).validate()
+    eps = draw_episodes(grid_map, cfg, 3)
+    rng = np.random.default_rng(1)
+    if source == "grn":
+        genome = random_genome(rng, 5, epsilon=True)
+        result = train_agent(grid_map, cfg, 3, modulation=modulation_of(genome), episodes=eps, record_params=True)
+        sources = [GRNParams(genome) for _ in range(2)]
+        assert result.params_log.shape == (3, 60, 2, 4)
+    else:
+        seq = rng.random((cfg.episodes, cfg.steps, 2, 4))
+        result = train_agent(grid_map, cfg, 3, param_seq=seq, episodes=eps)
+        sources = [SequenceParams(seq[:, :, i]) for i in range(2)]
+    ref = _team_reference(grid_map, cfg, eps, sources)
+    assert result.team["cleaned"].tolist() == ref["cleaned"]
+    for i in range(2):
+        np.testing.assert_array_equal(result.Qs[i], ref["Q"][i])
+    three = train_agent(grid_map, cfg, 3, (0.5, 0.5, 0.5), episodes=eps)
+    assert not np.array_equal(three.Qs, result.Qs)
