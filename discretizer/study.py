@@ -97,8 +97,8 @@ def default_controllers() -> tuple[str, ...]:
 
 
 def agent_spec(policy: str):
-    """The parameter source of a policy (``discretizer.transfer.AgentSpec``)."""
-    from discretizer.transfer import AgentSpec
+    """The parameter source of a policy (``discretizer.prepare.AgentSpec``)."""
+    from discretizer.prepare import AgentSpec
 
     if policy == "fixed":
         return AgentSpec(params=FIXED_BASELINE)
@@ -327,11 +327,10 @@ class TrainJob:
 
 def train_policy(job: TrainJob) -> dict:
     """Train one grid agent on the room's grid version (deterministic in its seed): its Q-table and score."""
-    from discretizer.transfer import room_setting, train_on_grid
+    from discretizer.prepare import room_setting, train
 
-    _, grid_map, _ = room_setting(job.room_file)
-    Q, score, _ = train_on_grid(grid_map, agent_spec(job.policy), job.episodes, job.steps, job.seed)
-    return {"Q": np.asarray(Q, dtype=np.float64), "train_score": float(score)}
+    trained = train(room_setting(job.room_file).grid_map, agent_spec(job.policy), job.episodes, job.steps, job.seed)
+    return {"Q": np.asarray(trained.Q, dtype=np.float64), "train_score": float(trained.train_score)}
 
 
 @dataclass(frozen=True)
