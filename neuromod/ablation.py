@@ -15,6 +15,14 @@ agents, so every comparison is paired), six agents train and are scored:
 - ``paper_grid_best``: the best fixed triple on the paper's grid {0.1, ..., 1};
 - ``extended_grid_best``: the best fixed triple on {0, 0.1, ..., 1} (1331 triples).
 
+A four-output genome (``--modulate-epsilon``, beyond the paper: its GRN sets
+epsilon too) has its four parameters ablated together as above, and two
+ablations of epsilon alone, alpha, gamma, lambda still from the dynamic GRN:
+
+- ``epsilon_fixed``: the GRN's epsilon output replaced by the configured
+  epsilon (Table I's 0.1), the question of issue 19;
+- ``epsilon_frozen``: epsilon frozen at the dynamic run's mean epsilon.
+
 Both fixed triples are chosen by mean training score on separate selection
 seeds, never on the evaluation seeds. Statistics: per genome, setting, score
 column and ablation, the paired difference (ablation - dynamic) per seed, its
@@ -28,7 +36,7 @@ import datetime
 import hashlib
 import json
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -37,9 +45,9 @@ from scipy.stats import wilcoxon
 from basekit.atomic import write_atomic, write_json
 from basekit.errors import InputError
 from neuromod import __version__
-from neuromod.evolution import CoverageTask, task_episodes, train_with_genome
+from neuromod.evolution import CoverageTask, modulation_of, task_episodes, train_with_genome
 from neuromod.evolve_run import GENERALIST_ENV_SEEDS, GENERALIST_SELECTION_SEEDS
-from neuromod.grn import N_MODULATED, Genome
+from neuromod.grn import EPSILON_INDEX, N_MODULATED, Genome
 from neuromod.parallel import run_ordered
 from neuromod.sarsa import N_INPUT_STATES
 from neuromod.scenarios import scenarios_for, test_score
@@ -50,6 +58,7 @@ from neuromod.training import TrainConfig, train_agent
 AGENTS = ("dynamic", "frozen_mean", "per_state_mean", "shuffled", "paper_grid_best", "extended_grid_best")
 ABLATIONS = AGENTS[1:]
 GRN_AGENTS = AGENTS[:4]
+EPSILON_ABLATIONS = ("epsilon_fixed", "epsilon_frozen")  # four-output genomes only, after the others
 COLUMNS = ("train_score", "test_score")
 DEFAULT_OBSTACLES = (0, 15, 30, 45)
 FIRST_EVAL_SEED = 5000  # evaluation seeds 5000-5024 by default
@@ -58,6 +67,12 @@ GENOMES_DIR = Path(__file__).resolve().parent.parent / "assets" / "genomes"
 ALPHA = 0.05  # the level the table marks, after Holm's correction
 CSV_FIELDS = ("genome", "setting", "obstacles", "wrap", "map", "seed", "agent", "alpha", "gamma", "lam",
               "train_score", "test_score")
+EPSILON_CSV_FIELDS = CSV_FIELDS[:10] + ("epsilon",) + CSV_FIELDS[10:]  # when a genome modulates epsilon
+
+
+def ablations_of(genome_modulates_epsilon: bool) -> tuple[str, ...]:
+    """The agents a genome is compared with, in table order."""
+    return ABLATIONS + EPSILON_ABLATIONS if genome_modulates_epsilon else ABLATIONS
 
 
 def reserved_seeds() -> dict[str, range]:
@@ -87,8 +102,10 @@ class Setting:
         return f"{self.world.n_obstacles} obstacles, {'torus' if self.world.wrap else 'walled room'}"
 
 
-def default_genomes() -> list[Path]:
-    return sorted(GENOMES_DIR.glob("*.json"))
+def default_genomes(epsilon: bool = False) -> list[Path]:
+    """The shipped genomes of one kind: the paper's three-output ones, or (``epsilon``) the four-output ones."""
+    return [p for p in sorted(GENOMES_DIR.glob("*.json"))
+            if Genome.from_json(p, epsilon=None).modulates_epsilon == bool(epsilon)]
 
 
 def default_settings(obstacles=DEFAULT_OBSTACLES, rooms=("torus", "walled"), placement="uniform") -> list[Setting]:
@@ -104,7 +121,8 @@ def exact_mean(x: np.ndarray) -> np.ndarray:
     A plain mean of n copies of v can miss v by an ulp; the frozen ablation of
     a GRN whose outputs never change must be that GRN exactly.
     """
-    x = np.asarray(x, dtype=np.float64).reshape(-1, N_MODULATED)
+    x = np.asarray(x, dtype=np.float64)
+    x = x.reshape(-1, x.shape[-1] if x.ndim > 1 else N_MODULATED)
     return x[0] + np.mean(x - x[0], axis=0)
 
 
@@ -118,7 +136,7 @@ class Ablated:
 def ablate(params_log: np.ndarray, inputs_log: np.ndarray, rng: np.random.Generator) -> Ablated:
     """The three ablations of one dynamic run's parameter trace."""
     log = np.asarray(params_log, dtype=np.float64)
-    flat = log.reshape(-1, N_MODULATED)
+    flat = log.reshape(-1, log.shape[-1])
     states = np.asarray(inputs_log).reshape(-1)
     mean = exact_mean(flat)
     table = np.tile(mean, (N_INPUT_STATES, 1))
@@ -149,11 +167,13 @@ class FixedItem:
     params: tuple[float, float, float]
 
 
-def _row(name, setting: Setting, seed, agent, params, train, test) -> dict:
+def _row(name, setting: Setting, seed, agent, params, train, test, epsilon: float | None = None) -> dict:
+    """One agent's scores; ``epsilon``, the (mean) exploration rate, is kept for four-output genomes' agents."""
     w = setting.world
     return {"genome": name, "setting": setting.key, "obstacles": None if w.map_file else w.n_obstacles,
             "wrap": w.wrap, "map": w.map_file, "seed": seed, "agent": agent,
             "alpha": float(params[0]), "gamma": float(params[1]), "lam": float(params[2]),
+            **({} if epsilon is None else {"epsilon": float(epsilon)}),
             "train_score": float(train), "test_score": float(test)}
 
 
@@ -176,8 +196,20 @@ def evaluate_item(item: GRNItem | FixedItem) -> list[dict]:
         "shuffled": train_agent(grid_map, item.cfg, item.seed, param_seq=ab.shuffled, episodes=eps,
                                 record_params=True),
     }
+    if not item.genome.modulates_epsilon:
+        return [_row(item.genome_name, item.setting, item.seed, agent, exact_mean(res.params_log),
+                     res.train_score, test_score(res.Q, scenarios, item.cfg.epsilon))
+                for agent, res in results.items()]
+    # Epsilon alone ablated: the GRN still sets alpha, gamma, lambda; it explores at a constant instead.
+    own = replace(modulation_of(item.genome), epsilon=False)
+    used = {agent: exact_mean(res.params_log)[EPSILON_INDEX] for agent, res in results.items()}
+    used["epsilon_fixed"] = item.cfg.epsilon
+    used["epsilon_frozen"] = float(ab.mean[EPSILON_INDEX])
+    for agent in EPSILON_ABLATIONS:
+        results[agent] = train_agent(grid_map, replace(item.cfg, epsilon=used[agent]), item.seed, modulation=own,
+                                     episodes=eps, record_params=True)
     return [_row(item.genome_name, item.setting, item.seed, agent, exact_mean(res.params_log), res.train_score,
-                 test_score(res.Q, scenarios, item.cfg.epsilon)) for agent, res in results.items()]
+                 test_score(res.Q, scenarios, item.cfg.epsilon), used[agent]) for agent, res in results.items()]
 
 
 # ---------------------------------------------------------------- statistics
@@ -224,6 +256,7 @@ def compare_all(rows: list[dict], seed: int, n_boot: int = 10_000) -> list[dict]
     for r in rows:
         by[(r["genome"], r["setting"], r["agent"], r["seed"])] = r
     genomes = sorted({r["genome"] for r in rows if r["genome"]})
+    with_epsilon = {r["genome"] for r in rows if r["agent"] in EPSILON_ABLATIONS}
     settings = list(dict.fromkeys(r["setting"] for r in rows))
     stats = []
     for gi, g in enumerate(genomes):
@@ -231,7 +264,7 @@ def compare_all(rows: list[dict], seed: int, n_boot: int = 10_000) -> list[dict]
             seeds = sorted(k[3] for k in by if k[:3] == (g, s, "dynamic"))
             for ci, column in enumerate(COLUMNS):
                 base = np.array([by[(g, s, "dynamic", x)][column] for x in seeds])
-                for ai, agent in enumerate(ABLATIONS):
+                for ai, agent in enumerate(ablations_of(g in with_epsilon)):
                     owner = "" if agent in ("paper_grid_best", "extended_grid_best") else g
                     other = np.array([by[(owner, s, agent, x)][column] for x in seeds])
                     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(gi, si, ci, ai)))
@@ -295,11 +328,11 @@ def check_seeds(eval_seeds: list[int], selection_seeds: list[int]) -> None:
                                  f"({what}); choose seeds outside it", None, flag)
 
 
-def load_genomes(paths) -> list[tuple[str, Genome, dict]]:
-    """(name, genome, record) for each file, every file checked before anything runs."""
+def load_genomes(paths, epsilon: bool = False) -> list[tuple[str, Genome, dict]]:
+    """(name, genome, record) for each file, every file checked before anything runs (and of the kind asked)."""
     out, names = [], set()
     for path in paths:
-        genome = Genome.from_json(Path(path))
+        genome = Genome.from_json(Path(path), epsilon=epsilon)
         name = Path(path).stem
         if name in names:
             raise InputError("two genome files share this name; rename one", str(path), "--genome")
@@ -347,27 +380,30 @@ def run_ablation(genomes: list[tuple[str, Genome, dict]], settings: list[Setting
             "machine": machine_description()}
     v = verdicts(stats)
     out.mkdir(parents=True, exist_ok=True)
-    write_atomic(out / "ablation.csv", rows_csv(rows, meta))
+    write_atomic(out / "ablation.csv", rows_csv(rows, meta, any(g.modulates_epsilon for _, g, _ in genomes)))
     markdown = ablation_markdown(stats, v, meta, settings)
     write_atomic(out / "ablation.md", markdown)
     write_json(out / "ablation.json", {**meta, "stats": stats, "verdicts": v})
     for column in COLUMNS:
         ablation_figure(rows, settings, column, out / f"ablation_{column.split('_')[0]}.png",
-                        labels={a: SHORT[a] for a in ABLATIONS})
+                        labels={a: SHORT[a] for a in dict.fromkeys(s["ablation"] for s in stats)})
     return {"rows": rows, "stats": stats, "verdicts": v, "markdown": markdown, "wall_s": wall}
 
 
-def rows_csv(rows: list[dict], meta: dict) -> str:
+def rows_csv(rows: list[dict], meta: dict, epsilon: bool = False) -> str:
+    """The CSV; ``epsilon`` (a four-output genome ran) adds the exploration rate column, empty for fixed rows."""
     header = {k: meta[k] for k in ("version", "seed", "started", "command", "eval_seeds", "selection_seeds")}
-    lines = ["# " + json.dumps(header, sort_keys=True), ",".join(CSV_FIELDS)]
+    fields = EPSILON_CSV_FIELDS if epsilon else CSV_FIELDS
+    lines = ["# " + json.dumps(header, sort_keys=True), ",".join(fields)]
     for r in rows:
-        lines.append(",".join("" if r[f] is None else f"{r[f]:.10g}" if isinstance(r[f], float) else str(r[f])
-                              for f in CSV_FIELDS))
+        lines.append(",".join("" if r.get(f) is None else f"{r[f]:.10g}" if isinstance(r[f], float) else str(r[f])
+                              for f in fields))
     return "\n".join(lines) + "\n"
 
 
 SHORT = {"frozen_mean": "frozen mean", "per_state_mean": "per-state mean", "shuffled": "shuffled",
-         "paper_grid_best": "paper grid best", "extended_grid_best": "extended grid best"}
+         "paper_grid_best": "paper grid best", "extended_grid_best": "extended grid best",
+         "epsilon_fixed": "ε fixed (--epsilon)", "epsilon_frozen": "ε frozen at mean"}
 
 
 def _cell(st: dict) -> str:
@@ -391,10 +427,11 @@ def ablation_markdown(stats: list[dict], v: list[dict], meta: dict, settings: li
              "Negative: the dynamic GRN scores higher.", ""]
     labels = {st.key: st.label for st in settings}
     for genome in dict.fromkeys(s["genome"] for s in stats):
+        ablations = list(dict.fromkeys(s["ablation"] for s in stats if s["genome"] == genome))
         for column in COLUMNS:
             lines += [f"## {genome}: {column.replace('_', ' ')}", "",
-                      "| setting | dynamic (mean) | " + " | ".join(SHORT[a] for a in ABLATIONS) + " |",
-                      "|---" * (2 + len(ABLATIONS)) + "|"]
+                      "| setting | dynamic (mean) | " + " | ".join(SHORT[a] for a in ablations) + " |",
+                      "|---" * (2 + len(ablations)) + "|"]
             for key in labels:
                 cells = {s["ablation"]: s for s in stats
                          if s["genome"] == genome and s["setting"] == key and s["column"] == column}
@@ -402,7 +439,7 @@ def ablation_markdown(stats: list[dict], v: list[dict], meta: dict, settings: li
                     continue
                 first = next(iter(cells.values()))
                 lines.append(f"| {labels[key]} | {first['dynamic_mean']:.3f} | "
-                             + " | ".join(_cell(cells[a]) for a in ABLATIONS) + " |")
+                             + " | ".join(_cell(cells[a]) for a in ablations) + " |")
             lines.append("")
     lines += ["## Fixed baselines (chosen on the selection seeds)", "",
               "| setting | paper grid best (α, γ, λ) | selection train | extended grid best (α, γ, λ) | "

@@ -30,7 +30,9 @@ def ablation_figure(rows: list[dict], settings, column: str, path: Path, labels:
             data = []
             for agent in ablations:
                 owner = "" if agent.endswith("grid_best") else g
-                data.append([by[(owner, st.key, agent, s)] - by[(g, st.key, "dynamic", s)] for s in seeds])
+                # A three-output genome has no epsilon ablations: an empty box.
+                data.append([by[(owner, st.key, agent, s)] - by[(g, st.key, "dynamic", s)] for s in seeds
+                             if (owner, st.key, agent, s) in by])
             pos = np.arange(len(ablations)) + (gi - (len(genomes) - 1) / 2) * width
             ax.boxplot(data, positions=pos, widths=width * 0.9, patch_artist=True, showfliers=False,
                        boxprops={"facecolor": colors[gi % len(colors)], "alpha": 0.45},

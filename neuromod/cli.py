@@ -53,7 +53,8 @@ def cmd_train(args) -> int:
     write_json(out / "result.json", record)
     pe = result.per_episode
     print(f"map {grid_map.name} ({'torus' if grid_map.wrap else 'walled'}, {int(grid_map.obstacles.sum())} "
-          f"obstacles), alpha={params[0]:g} gamma={params[1]:g} lambda={params[2]:g}, seed {args.seed}")
+          f"obstacles), alpha={params[0]:g} gamma={params[1]:g} lambda={params[2]:g}, seed {args.seed}"
+          + (f", state {cfg.state} ({cfg.to_dict()['state_label']})" if "state_label" in cfg.to_dict() else ""))
     print(f"  train score {result.train_score:.4f}   test score {score:.4f}   fitness {result.fitness:.3f}")
     print(f"  fraction cleaned: first episode {pe[0]:.3f}, last 10 mean {np.mean(pe[-10:]):.3f}")
     print(f"  {cfg.episodes} episodes x {cfg.steps} steps in {wall:.3f} s -> {out}/result.json, q_table.npz")
@@ -227,9 +228,10 @@ def build_parser():
     p.add_argument("--quick", action="store_true", help="shorter measurements")
     p.set_defaults(handler=cmd_bench)
 
-    from neuromod import cli_evolution
+    from neuromod import cli_agents, cli_evolution
 
     cli_evolution.add_commands(sub)
+    cli_agents.add_commands(sub)
     return parser
 
 

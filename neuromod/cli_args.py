@@ -48,6 +48,16 @@ def train_config_from(args):
     return config_from_args(TrainConfig, args).validate("command line")
 
 
+def add_epsilon_arg(p: argparse.ArgumentParser, what: str, tail: str = "") -> None:
+    """--modulate-epsilon: four-output genomes, whose fourth output sets the exploration rate (beyond the paper)."""
+    from neuromod.grn import EPSILON_FLAG
+
+    p.add_argument(EPSILON_FLAG, dest="modulate_epsilon", action="store_true",
+                   help=f"beyond the paper: {what} four-output genome(s) (alpha, gamma, lambda, epsilon, then the "
+                   "threshold protein), whose epsilon replaces --epsilon step by step (Doya 2002's fourth "
+                   f"neuromodulator; docs/GRN.md){tail}; without it genomes are the paper's three-output ones")
+
+
 def add_seed_arg(p: argparse.ArgumentParser, help: str = "random seed") -> None:
     """--seed: defaults to 0 in every command line; the seed used is recorded in every result."""
     p.add_argument("--seed", type=argtypes.seed, default=0, help=f"{help} (default 0)")

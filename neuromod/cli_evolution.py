@@ -14,6 +14,7 @@ from basekit.cli import interrupt_line
 from basekit.errors import InputError
 from basekit.flags import add_config_args, config_from_args
 from neuromod.cli_args import (
+    add_epsilon_arg,
     add_out_arg,
     add_pool_args,
     add_seed_arg,
@@ -46,6 +47,7 @@ def add_commands(sub) -> None:
                    help="score every genome on K maps and agent streams, the same K for a whole generation "
                    "and redrawn each generation from --seed (parents re-scored beside their children), so "
                    "selection rewards what carries over; 1 (default) is the paper's one task per run")
+    add_epsilon_arg(p, "evolve")
     add_train_config_args(p)
     add_seed_arg(p, "evolution seed")
     add_pool_args(p)
@@ -74,6 +76,7 @@ def add_commands(sub) -> None:
                        description="Train a fresh SARSA(lambda) agent whose alpha, gamma, lambda are set by the "
                        "GRN in --genome (e.g. assets/genomes/best_obstacles30.json); no evolution.")
     p.add_argument("--genome", type=argtypes.in_file, required=True, help="genome JSON (docs/GRN.md)")
+    add_epsilon_arg(p, "--genome is a")
     add_world_args(p)
     add_train_config_args(p)
     add_seed_arg(p, "env seed: map and agent stream")
@@ -89,7 +92,21 @@ def add_commands(sub) -> None:
                        "on separate selection seeds). Paired Wilcoxon tests with Holm's correction. Writes "
                        "ablation.csv, ablation.md, ablation.json and ablation_{train,test}.png.")
     p.add_argument("--genome", type=argtypes.in_file, action="append", default=None, metavar="FILE",
-                   help="genome JSON, repeatable (default: every file in assets/genomes/)")
+                   help="genome JSON, repeatable (default: every file in assets/genomes/ of the kind asked for)")
+    add_epsilon_arg(p, "ablate", ", with two more ablations: the GRN's epsilon replaced by --epsilon (Table I's "
+                    "0.1), and frozen at its own mean")
+    add_held_out_args(p)
+    add_seed_arg(p, "seed of the shuffles and bootstraps")
+    p.add_argument("--bootstrap", type=argtypes.positive(int, MAX_BOOTSTRAP, "resamples"), default=10_000, metavar="B",
+                   help="bootstrap resamples per interval (default 10000)")
+    add_train_config_args(p)
+    add_pool_args(p)
+    add_out_arg(p)
+    p.set_defaults(handler=cmd_ablation)
+
+
+def add_held_out_args(p) -> None:
+    """The settings and seeds of a paired comparison on held-out seeds (ablation, nearest-dirt)."""
     p.add_argument("--obstacles", type=argtypes.number_list(obstacle_count), default=None, metavar="N[,N...]",
                    help="random maps with these obstacle counts (default 0,15,30,45; none with --map alone)")
     room = p.add_mutually_exclusive_group()
@@ -106,13 +123,39 @@ def add_commands(sub) -> None:
                    help="seeds the fixed baselines are chosen on (default 5)")
     p.add_argument("--first-selection-seed", type=argtypes.seed, default=None, metavar="S",
                    help="first selection seed (default 6000)")
-    add_seed_arg(p, "seed of the shuffles and bootstraps")
-    p.add_argument("--bootstrap", type=argtypes.positive(int, MAX_BOOTSTRAP, "resamples"), default=10_000, metavar="B",
-                   help="bootstrap resamples per interval (default 10000)")
-    add_train_config_args(p)
-    add_pool_args(p)
-    add_out_arg(p)
-    p.set_defaults(handler=cmd_ablation)
+
+
+def held_out_from(args):
+    """(settings, evaluation seeds, selection seeds) from :func:`add_held_out_args`' flags, all checked."""
+    from neuromod.ablation import (
+        DEFAULT_OBSTACLES,
+        FIRST_EVAL_SEED,
+        FIRST_SELECTION_SEED,
+        Setting,
+        check_seeds,
+        default_settings,
+    )
+    from neuromod.maps import load_map
+    from neuromod.sweep import World
+
+    rooms = ("walled",) if args.walled else ("torus",) if args.torus else ("torus", "walled")
+    settings = []
+    if args.obstacles is not None or not args.map:
+        obstacles = args.obstacles if args.obstacles is not None else DEFAULT_OBSTACLES
+        if len(set(obstacles)) != len(obstacles):
+            raise InputError(f"must be distinct obstacle counts, got {obstacles}", None, "--obstacles")
+        settings += default_settings(obstacles, rooms, args.placement)
+    for path in args.map or []:
+        load_map(path)  # fail now on a bad file, not in a worker
+        settings.append(Setting(World(map_file=str(path))))
+    if len({s.key for s in settings}) != len(settings):
+        raise InputError("two settings share a name (map files with the same stem?)", None, "--map")
+    first = FIRST_EVAL_SEED if args.first_seed is None else args.first_seed
+    first_sel = FIRST_SELECTION_SEED if args.first_selection_seed is None else args.first_selection_seed
+    eval_seeds = list(range(first, first + args.seeds))
+    selection_seeds = list(range(first_sel, first_sel + args.selection_seeds))
+    check_seeds(eval_seeds, selection_seeds)
+    return settings, eval_seeds, selection_seeds
 
 
 def resume_command(command_line: list[str], out) -> str:
@@ -150,7 +193,8 @@ def cmd_evolve(args) -> int:
 
     strategy = config_from_args(StrategyParams, args).validate("command line")
     spec = EvolveSpec(world=world, seed=args.seed, runs=args.runs, map_seed=args.map_seed,
-                      strategy=strategy, cfg=cfg, tasks_per_eval=args.tasks_per_eval).validate()
+                      strategy=strategy, cfg=cfg, tasks_per_eval=args.tasks_per_eval,
+                      epsilon=args.modulate_epsilon).validate()
     t0 = time.perf_counter()
     try:
         with executor(args.workers, args.scheduler) as pool:
@@ -194,7 +238,7 @@ def cmd_train_grn(args) -> int:
     from neuromod.scenarios import scenarios_for, test_score
     from neuromod.training import train_agent
 
-    genome = Genome.from_json(args.genome)
+    genome = Genome.from_json(args.genome, epsilon=args.modulate_epsilon)
     cfg = train_config_from(args)
     grid_map, world = world_from(args, args.seed)
     out = prepare_out(args.out)
@@ -202,55 +246,31 @@ def cmd_train_grn(args) -> int:
     result = train_agent(grid_map, cfg, args.seed, modulation=modulation_of(genome), record_params=True)
     score = test_score(result.Q, scenarios_for(int(grid_map.obstacles.sum()), cfg.scenarios), cfg.epsilon)
     log = result.params_log
+    names = ("alpha", "gamma", "lam", "epsilon")[:log.shape[-1]]
+    m = log.reshape(-1, log.shape[-1]).mean(axis=0)
     save_npz(out / "q_table.npz", Q=result.Q)
     save_npz(out / "params_log.npz", params_log=log)
+    extra = {"modulated": list(genome.modulated), "label": "beyond the paper"} if genome.modulates_epsilon else {}
     write_json(out / "result.json", result_record(
         args, version=__version__, seed=args.seed, wall_s=time.perf_counter() - t0,
         config={**cfg.to_dict(), **world}, genome=str(args.genome), train_score=result.train_score,
         test_score=score, fitness=result.fitness, per_episode=[float(x) for x in result.per_episode],
-        params_mean=dict(zip(("alpha", "gamma", "lam"), map(float, log.reshape(-1, 3).mean(axis=0))))))
-    m = log.reshape(-1, 3).mean(axis=0)
+        params_mean=dict(zip(names, map(float, m))), **extra))
     print(f"{args.genome}: {genome.size} proteins on map {grid_map.name}, seed {args.seed}")
     print(f"  train score {result.train_score:.4f}   test score {score:.4f}   fitness {result.fitness:.3f}")
-    print(f"  mean alpha {m[0]:.3f}, gamma {m[1]:.3f}, lambda {m[2]:.3f} -> {out}/result.json")
+    print(f"  mean {', '.join(f'{n} {v:.3f}' for n, v in zip(('alpha', 'gamma', 'lambda', 'epsilon'), m))}"
+          f" -> {out}/result.json")
     return 0
 
 
 def cmd_ablation(args) -> int:
-    from neuromod.ablation import (
-        DEFAULT_OBSTACLES,
-        FIRST_EVAL_SEED,
-        FIRST_SELECTION_SEED,
-        Setting,
-        check_seeds,
-        default_genomes,
-        default_settings,
-        load_genomes,
-        run_ablation,
-    )
-    from neuromod.maps import load_map
+    from neuromod.ablation import default_genomes, load_genomes, run_ablation
     from neuromod.parallel import executor
-    from neuromod.sweep import World
 
     cfg = train_config_from(args)
-    genomes = load_genomes(args.genome if args.genome else default_genomes())
-    rooms = ("walled",) if args.walled else ("torus",) if args.torus else ("torus", "walled")
-    settings = []
-    if args.obstacles is not None or not args.map:
-        obstacles = args.obstacles if args.obstacles is not None else DEFAULT_OBSTACLES
-        if len(set(obstacles)) != len(obstacles):
-            raise InputError(f"must be distinct obstacle counts, got {obstacles}", None, "--obstacles")
-        settings += default_settings(obstacles, rooms, args.placement)
-    for path in args.map or []:
-        load_map(path)  # fail now on a bad file, not in a worker
-        settings.append(Setting(World(map_file=str(path))))
-    if len({s.key for s in settings}) != len(settings):
-        raise InputError("two settings share a name (map files with the same stem?)", None, "--map")
-    first = FIRST_EVAL_SEED if args.first_seed is None else args.first_seed
-    first_sel = FIRST_SELECTION_SEED if args.first_selection_seed is None else args.first_selection_seed
-    eval_seeds = list(range(first, first + args.seeds))
-    selection_seeds = list(range(first_sel, first_sel + args.selection_seeds))
-    check_seeds(eval_seeds, selection_seeds)
+    epsilon = args.modulate_epsilon
+    genomes = load_genomes(args.genome if args.genome else default_genomes(epsilon), epsilon)
+    settings, eval_seeds, selection_seeds = held_out_from(args)
     out = prepare_out(args.out)
     with executor(args.workers, args.scheduler) as pool:
         result = run_ablation(genomes, settings, cfg, eval_seeds, selection_seeds, out, pool, seed=args.seed,

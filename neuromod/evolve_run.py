@@ -35,7 +35,7 @@ from neuromod.evolution import (
     task_episodes,
     train_with_genome,
 )
-from neuromod.grn import STEPS_PER_ACTION, WARMUP_STEPS
+from neuromod.grn import MODULATED_WITH_EPSILON, STEPS_PER_ACTION, WARMUP_STEPS
 from neuromod.scenarios import scenarios_for, test_score
 from neuromod.stats import sample_std
 from neuromod.sweep import World
@@ -55,6 +55,7 @@ class EvolveSpec:
     cfg: TrainConfig = TrainConfig()
     stability: StabilityFilter = StabilityFilter()
     tasks_per_eval: int = 1  # K > 1: every genome is scored on K tasks redrawn each generation
+    epsilon: bool = False  # evolve four-output genomes that also modulate epsilon (beyond the paper)
 
     def tasks(self) -> list[CoverageTask]:
         """Each run's own task: its fitness task when K = 1, and its stability filter's always."""
@@ -90,7 +91,9 @@ class EvolveSpec:
                 **({"tasks_per_eval": self.tasks_per_eval,
                     "task_draw": {"seed": self.seed, "spawn_key": ["run", TASK_DRAW_KEY, "generation"],
                                   "env_seeds": list(GENERALIST_ENV_SEEDS)}}
-                   if self.tasks_per_eval != 1 else {})}
+                   if self.tasks_per_eval != 1 else {}),
+                # Only when set, like K: the paper's checkpoints stay as they were.
+                **({"modulate_epsilon": True} if self.epsilon else {})}
 
     def validate(self) -> EvolveSpec:
         if not (isinstance(self.tasks_per_eval, int) and 1 <= self.tasks_per_eval <= MAX_TASKS_PER_EVAL):
@@ -217,6 +220,8 @@ def _write_run_files(out, spec: EvolveSpec, runs: list[GRNEvolution], started: s
         if spec.tasks_per_eval > 1:
             meta["tasks_per_eval"] = spec.tasks_per_eval
             meta["last_env_seeds"] = es.history[-1]["env_seeds"]
+        if spec.epsilon:
+            meta["modulated"] = list(MODULATED_WITH_EPSILON)
         write_atomic(folder / "fitness.csv", _fitness_csv(meta, es.history))
         genome, fit = es.best()
         write_atomic(folder / "best_genome.json", genome.to_json(meta={
@@ -254,7 +259,7 @@ def start_runs(spec: EvolveSpec, out: Path, accepts) -> tuple[list[GRNEvolution]
                          "or choose another --out", str(out), "--out")
     if out.exists() and not out.is_dir():
         raise InputError("exists and is not a folder", str(out), "--out")
-    runs = [GRNEvolution(spec.strategy, np.random.SeedSequence(spec.seed, spawn_key=(r,)), a)
+    runs = [GRNEvolution(spec.strategy, np.random.SeedSequence(spec.seed, spawn_key=(r,)), a, spec.epsilon)
             for r, a in enumerate(accepts)]
     return runs, datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
 

@@ -17,9 +17,10 @@ Once those are clean every state looks alike and the agent wanders. The
 
 The state index is the paper's index + 3**8 * d: d = 0 leaves the paper's
 index unchanged, and a Q-table has 5 * 3**8 = 32805 rows. The kernel computes
-``d`` with one breadth-first search that carries, per cell, the set of first
-moves of its shortest paths (a 4-bit mask); ``neuromod.reference`` computes it
-the obvious way (a search from each neighbour), and the tests compare them.
+``d`` with one breadth-first search over a neighbour table built once per
+episode, carrying per cell the set of first moves of its shortest paths (a
+4-bit mask); ``neuromod.reference`` computes it the obvious way (a search
+from each neighbour), and the tests compare them.
 The GRN's inputs stay the paper's three.
 """
 
@@ -59,46 +60,63 @@ class Scratch:
     """The search's work arrays for a grid of ``n_cells`` cells (allocated once, reused every step)."""
 
     def __init__(self, n_cells: int):
-        self.dist = np.empty(n_cells, dtype=np.int64)
+        self.nbr = np.empty((n_cells, N_ACTIONS), dtype=np.int64)
+        self.dist = np.full(n_cells, -1, dtype=np.int64)
         self.mask = np.empty(n_cells, dtype=np.int64)
         self.queue = np.empty(n_cells, dtype=np.int64)
-        self.inview = np.empty(n_cells, dtype=np.bool_)
+        self.view = np.empty(VIEW_LEN, dtype=np.int64)
 
 
 @njit(cache=True)
-def _neighbour(row, col, a, wrap, n_rows, n_cols):
-    """Flat index of the cell one move ``a`` away, or -1 outside a walled grid."""
-    r = row + MOVES[a, 0]
-    c = col + MOVES[a, 1]
-    if wrap:
-        r %= n_rows
-        c %= n_cols
-    elif r < 0 or r >= n_rows or c < 0 or c >= n_cols:
-        return -1
-    return r * n_cols + c
-
-
-@njit(cache=True)
-def nearest_dirt_digit(cells, row, col, wrap, dist, mask, queue, inview):
-    """The digit d (0 none, 1 + action otherwise) of a robot at (row, col); scratch arrays of cells.size."""
+def neighbour_table(cells, wrap, nbr):
+    """nbr[k, a]: the flat index of the cell one move ``a`` from cell k, or -1 when that cell is obstructed
+    or outside a walled grid. Obstacles hold for a whole episode, so the kernel builds it once per episode."""
     n_rows, n_cols = cells.shape
-    n = n_rows * n_cols
-    for i in range(n):
-        dist[i] = -1
-        mask[i] = 0
-        inview[i] = False
+    for r in range(n_rows):
+        for c in range(n_cols):
+            k = r * n_cols + c
+            for a in range(N_ACTIONS):
+                rr = r + MOVES[a, 0]
+                cc = c + MOVES[a, 1]
+                if wrap:
+                    rr %= n_rows
+                    cc %= n_cols
+                elif rr < 0 or rr >= n_rows or cc < 0 or cc >= n_cols:
+                    nbr[k, a] = -1
+                    continue
+                nbr[k, a] = -1 if cells[rr, cc] == OBSTRUCTED else rr * n_cols + cc
+
+
+@njit(cache=True)
+def view_cells(row, col, wrap, n_rows, n_cols, out):
+    """The flat indices of the 8 view cells of a robot at (row, col) (-1 outside a walled grid)."""
     for i in range(VIEW_LEN):
         r = row + VIEW_OFFSETS[i, 0]
         c = col + VIEW_OFFSETS[i, 1]
         if wrap:
-            inview[(r % n_rows) * n_cols + c % n_cols] = True
+            out[i] = (r % n_rows) * n_cols + c % n_cols
         elif 0 <= r < n_rows and 0 <= c < n_cols:
-            inview[r * n_cols + c] = True
-    dist[row * n_cols + col] = 0
+            out[i] = r * n_cols + c
+        else:
+            out[i] = -1
+
+
+@njit(cache=True)
+def nearest_dirt_digit(flat, start, nbr, view, dist, mask, queue):
+    """The digit d (0 none, 1 + action otherwise) of a robot on flat cell ``start``.
+
+    ``flat``: the ternary cells, flattened; ``nbr``: their neighbour_table;
+    ``view``: view_cells of the robot; dist all -1 on entry, and so on return.
+    A breadth-first search that carries per cell the set of first moves of
+    its shortest paths (a 4-bit mask). FIFO order: every cell at distance d
+    leaves the queue before any at d + 1, so a cell's mask is complete when
+    it is dequeued; the search stops past the nearest targets' distance.
+    """
+    dist[start] = 0
     tail = 0
     for a in range(N_ACTIONS):
-        k = _neighbour(row, col, a, wrap, n_rows, n_cols)
-        if k < 0 or cells[k // n_cols, k % n_cols] == OBSTRUCTED:
+        k = nbr[start, a]
+        if k < 0:
             continue
         if dist[k] < 0:
             dist[k] = 1
@@ -110,8 +128,6 @@ def nearest_dirt_digit(cells, row, col, wrap, dist, mask, queue, inview):
     head = 0
     best = -1
     found = 0
-    # FIFO order: every cell at distance d leaves the queue before any at d + 1, so a cell's mask
-    # (the first moves of all its shortest paths) is complete when it is dequeued.
     while head < tail:
         k = queue[head]
         head += 1
@@ -119,16 +135,19 @@ def nearest_dirt_digit(cells, row, col, wrap, dist, mask, queue, inview):
         if best >= 0:
             if d > best:
                 break
-        r = k // n_cols
-        c = k % n_cols
-        if cells[r, c] == DIRTY and not inview[k]:
-            best = d
-            found |= mask[k]
+        if flat[k] == DIRTY:
+            outside = True
+            for i in range(VIEW_LEN):
+                if view[i] == k:
+                    outside = False
+            if outside:
+                best = d
+                found |= mask[k]
         if best >= 0:
             continue
         for a in range(N_ACTIONS):
-            k2 = _neighbour(r, c, a, wrap, n_rows, n_cols)
-            if k2 < 0 or cells[k2 // n_cols, k2 % n_cols] == OBSTRUCTED:
+            k2 = nbr[k, a]
+            if k2 < 0:
                 continue
             if dist[k2] < 0:
                 dist[k2] = d + 1
@@ -137,8 +156,9 @@ def nearest_dirt_digit(cells, row, col, wrap, dist, mask, queue, inview):
                 tail += 1
             elif dist[k2] == d + 1:
                 mask[k2] |= mask[k]
-    if found == 0:
-        return 0
+    for i in range(tail):
+        dist[queue[i]] = -1
+    dist[start] = -1
     for a in range(N_ACTIONS):
         if found & (1 << a):
             return a + 1
@@ -148,8 +168,12 @@ def nearest_dirt_digit(cells, row, col, wrap, dist, mask, queue, inview):
 def digit_of(cells: np.ndarray, row: int, col: int, wrap: bool) -> int:
     """The nearest-dirt digit of a robot at (row, col) in ``cells`` (ternary)."""
     cells = np.ascontiguousarray(cells, dtype=np.int64)
+    n_rows, n_cols = cells.shape
     s = Scratch(cells.size)
-    return int(nearest_dirt_digit(cells, int(row), int(col), bool(wrap), s.dist, s.mask, s.queue, s.inview))
+    neighbour_table(cells, bool(wrap), s.nbr)
+    view_cells(int(row), int(col), bool(wrap), n_rows, n_cols, s.view)
+    return int(nearest_dirt_digit(cells.reshape(-1), int(row) * n_cols + int(col), s.nbr, s.view, s.dist, s.mask,
+                                  s.queue))
 
 
 def state_index(cells: np.ndarray, row: int, col: int, wrap: bool, view=None) -> int:

@@ -38,7 +38,7 @@ from numba import njit
 from basekit.cells import CLEAN, DIRTY, OBSTRUCTED
 from neuromod.grid import MOVES, N_ACTIONS, N_STATES, VIEW_LEN, VIEW_OFFSETS, cell_at, encode_view, read_view
 from neuromod.grn import N_INPUTS, _grn_outputs, _grn_steps
-from neuromod.nearest_dirt import nearest_dirt_digit
+from neuromod.nearest_dirt import nearest_dirt_digit, neighbour_table, view_cells
 
 MODE_FIXED, MODE_GRN, MODE_SEQUENCE, MODE_TABLE = 0, 1, 2, 3
 # The GRN's input state: reward (0 or 1) x dirty cells (0-8) x obstructed cells (0-8) of the view.
@@ -179,12 +179,15 @@ def _update(Qf, trace_pos, act_idx, act_e, n_active, k, td, alpha, decay, trace_
 
 
 @njit(cache=True)
-def _state(cells, row, col, wrap, view, nearest, dist, mask, queue, inview):
-    """The state index of the view just read: the paper's, or with the nearest-dirt digit (from the cells:
-    movers, seen only in the view, are not in its search)."""
+def _state(cells, row, col, wrap, view, nearest, nbr, seen, dist, mask, queue):
+    """The state index of the view just read: the paper's, or with the nearest-dirt digit (searched on the
+    cells through the episode's neighbour table: movers, seen only in the view, are not in its search)."""
     s = encode_view(view)
     if nearest:
-        s += N_STATES * nearest_dirt_digit(cells, row, col, wrap, dist, mask, queue, inview)
+        n_rows, n_cols = cells.shape
+        view_cells(row, col, wrap, n_rows, n_cols, seen)
+        s += N_STATES * nearest_dirt_digit(cells.reshape(n_rows * n_cols), row * n_cols + col, nbr, seen,
+                                           dist, mask, queue)
     return s
 
 
@@ -240,10 +243,11 @@ def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc
     first_output = n_inputs
     n_outputs = n_params + 1  # a GRN's modulated outputs, then its threshold
     n_cells = n_rows * n_cols
-    dist = np.empty(n_cells, dtype=np.int64)
+    nbr = np.empty((n_cells, N_ACTIONS), dtype=np.int64)
+    seen = np.empty(VIEW_LEN, dtype=np.int64)
+    dist = np.full(n_cells, -1, dtype=np.int64)
     mask = np.empty(n_cells, dtype=np.int64)
     queue = np.empty(n_cells, dtype=np.int64)
-    inview = np.empty(n_cells, dtype=np.bool_)
     eps_now = epsilon
     for ep in range(n_episodes):
         for r in range(n_rows):
@@ -257,10 +261,12 @@ def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc
         row = starts[ep, 0]
         col = starts[ep, 1]
         cells[row, col] = CLEAN
+        if nearest:
+            neighbour_table(cells, wrap, nbr)
         read_view(cells, row, col, wrap, view)
         if has_movers:
             _see_movers(view, row, col, wrap, movers[ep, 0], n_rows, n_cols)
-        s = _state(cells, row, col, wrap, view, nearest, dist, mask, queue, inview)
+        s = _state(cells, row, col, wrap, view, nearest, nbr, seen, dist, mask, queue)
         if use_grn:
             inputs[0] = 0.0
             _view_fractions(view, inputs)
@@ -301,7 +307,7 @@ def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc
             read_view(cells, row, col, wrap, view)
             if has_movers:
                 _see_movers(view, row, col, wrap, movers[ep, t + 1], n_rows, n_cols)
-            s2 = _state(cells, row, col, wrap, view, nearest, dist, mask, queue, inview)
+            s2 = _state(cells, row, col, wrap, view, nearest, nbr, seen, dist, mask, queue)
             if use_grn:
                 inputs[0] = reward
                 _view_fractions(view, inputs)

@@ -183,3 +183,90 @@ def test_evolution_keeps_four_outputs_and_resumes():
         assert mutate(a, rng, params).n_outputs == 5 and crossover(a, b, rng, params).n_outputs == 5
     with pytest.raises(ValueError, match="three-output and a four-output"):
         crossover(a, random_genome(rng, 3), rng, params)
+
+
+def test_the_ablation_adds_epsilon_alone_for_a_four_output_genome(tmp_path):
+    from neuromod.ablation import EPSILON_ABLATIONS, Setting, ablations_of, run_ablation
+    from neuromod.parallel import InlineExecutor
+    from neuromod.sweep import World
+
+    genomes = [("const4", _constant(True), {"file": "const4"}), ("g4", _lively(1)[0], {"file": "g4"})]
+    settings = [Setting(World(30))]
+    result = run_ablation(genomes, settings, TrainConfig(episodes=3, steps=30), [5000, 5001, 5002], [6000],
+                          tmp_path / "ab", InlineExecutor(), seed=1, n_boot=200, progress=False)
+    rows = {(r["genome"], r["agent"], r["seed"]): r for r in result["rows"]}
+    assert len(result["stats"]) == 2 * 2 * len(ablations_of(True))
+    for s in (5000, 5001, 5002):
+        assert rows[("g4", "epsilon_fixed", s)]["epsilon"] == 0.1
+        # The constant GRN explores at 0.5 throughout: frozen at its mean is the dynamic agent exactly.
+        assert rows[("const4", "epsilon_frozen", s)]["train_score"] == rows[("const4", "dynamic", s)]["train_score"]
+        assert rows[("const4", "dynamic", s)]["epsilon"] == 0.5
+    frozen = [st for st in result["stats"] if st["genome"] == "const4" and st["ablation"] == "epsilon_frozen"]
+    assert all(st["median_diff"] == 0.0 and st["p"] == 1.0 for st in frozen)
+    text = (tmp_path / "ab" / "ablation.csv").read_text().split("\n")
+    assert text[1].split(",")[10] == "epsilon"
+    md = (tmp_path / "ab" / "ablation.md").read_text()
+    assert "ε fixed (--epsilon)" in md and "ε frozen at mean" in md
+    assert set(EPSILON_ABLATIONS) <= {r["agent"] for r in result["rows"]}
+
+
+@pytest.mark.parametrize("command, kind, field", [
+    (["train-grn", "--obstacles", "30"], "four", "has 5 output proteins"),
+    (["train-grn", "--obstacles", "30", "--modulate-epsilon"], "three", "has 4 output proteins"),
+    (["ablation", "--obstacles", "30", "--torus", "--seeds", "2"], "four", "has 5 output proteins"),
+    (["ablation", "--obstacles", "30", "--torus", "--seeds", "2", "--modulate-epsilon"], "three",
+     "has 4 output proteins"),
+])
+def test_a_genome_of_the_other_kind_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, command, kind, field):
+    from neuromod.cli import main
+
+    path = tmp_path / f"{kind}.json"
+    path.write_text((_four_output(3) if kind == "four" else random_genome(np.random.default_rng(3), 3)).to_json())
+    out = tmp_path / "out"
+    assert main([*command, "--genome", str(path), "--out", str(out), "--quiet" if command[0] == "ablation"
+                 else "--seed", *(["--workers", "1"] if command[0] == "ablation" else ["0"])]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"error: {path}: proteins: {field}") and "Traceback" not in err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("command", [["train", "--alpha", "0.1", "--gamma", "0.9", "--lam", "0.7"],
+                                     ["train-grn", "--genome", "assets/genomes/best_obstacles30.json"],
+                                     ["evolve", "--runs", "1"]])
+@pytest.mark.parametrize("value", ["1.5", "-0.1", "nan"])
+def test_epsilon_outside_the_unit_interval_on_the_command_line(tmp_path, capsys, command, value):
+    from neuromod.cli import main
+
+    out = tmp_path / "out"
+    assert main([*command, "--obstacles", "30", "--epsilon", value, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--epsilon" in err and "Traceback" not in err
+    assert not out.exists()
+
+
+@pytest.mark.slow
+def test_evolve_with_epsilon_end_to_end_and_its_resume_checks(tmp_path, capsys):
+    from neuromod.cli import main
+
+    base = ["evolve", "--obstacles", "30", "--runs", "2", "--population", "4", "--generations", "2",
+            "--episodes", "3", "--steps", "40", "--workers", "1", "--quiet"]
+    out = tmp_path / "e"
+    assert main([*base, "--modulate-epsilon", "--out", str(out)]) == 0
+    data = json.loads((out / "result.json").read_text())
+    assert data["config"]["modulate_epsilon"] is True
+    best = json.loads((out / "run_00" / "best_genome.json").read_text())
+    assert best["meta"]["modulated"] == ["alpha", "gamma", "lambda", "epsilon"]
+    assert Genome.from_json(out / "run_00" / "best_genome.json", epsilon=True).n_outputs == 5
+    capsys.readouterr()
+    # Resuming without the flag is another configuration: refused, nothing touched.
+    before = (out / "checkpoint.json").read_bytes()
+    assert main([*base, "--resume", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "modulate_epsilon" in err
+    assert (out / "checkpoint.json").read_bytes() == before
+    # train-grn takes the evolved file with the flag, and records epsilon's mean.
+    assert main(["train-grn", "--genome", str(out / "run_00" / "best_genome.json"), "--modulate-epsilon",
+                 "--obstacles", "30", "--episodes", "3", "--steps", "40", "--out", str(tmp_path / "t")]) == 0
+    rec = json.loads((tmp_path / "t" / "result.json").read_text())
+    assert set(rec["params_mean"]) == {"alpha", "gamma", "lam", "epsilon"} and rec["label"] == "beyond the paper"
+    capsys.readouterr()

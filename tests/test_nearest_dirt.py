@@ -161,3 +161,64 @@ def test_nearest_dirt_in_a_changing_room_matches_the_reference(extra):
                               nearest=True)
     assert cleaned == fast.cleaned.tolist()
     np.testing.assert_array_equal(Q, fast.Q)
+
+
+@pytest.mark.slow
+def test_the_comparison_command_end_to_end_and_for_any_number_of_workers(tmp_path, capsys):
+    import json
+
+    from neuromod.cli import main
+
+    args = ["nearest-dirt", "--genome", "assets/genomes/best_obstacles30.json", "--obstacles", "30", "--walled",
+            "--seeds", "4", "--selection-seeds", "1", "--episodes", "4", "--steps", "40", "--bootstrap", "200",
+            "--quiet"]
+    assert main(args + ["--workers", "1", "--out", str(tmp_path / "one")]) == 0
+    assert main(args + ["--workers", "2", "--out", str(tmp_path / "two")]) == 0
+    one, two = (tmp_path / "one" / "nearest_dirt.csv").read_text(), (tmp_path / "two" / "nearest_dirt.csv").read_text()
+    assert one.split("\n", 1)[1] == two.split("\n", 1)[1]
+    data = json.loads((tmp_path / "one" / "nearest_dirt.json").read_text())
+    assert data["label"] == "beyond the paper" and "state" not in data["config"]
+    # 3 sources + own_best, 1 setting, 2 columns; every source trains both agents on the same 4 seeds.
+    assert {s["source"] for s in data["stats"]} == {"best_obstacles30", "paper_state_best", "nearest_state_best",
+                                                   "own_best"}
+    assert len(data["stats"]) == 4 * 2
+    lines = one.split("\n")[2:-1]
+    assert len(lines) == 3 * 4 * 2 and {ln.split(",")[6] for ln in lines} == {"paper", "nearest-dirt"}
+    md = (tmp_path / "one" / "nearest_dirt.md").read_text()
+    assert "beyond the paper" in md and "each its own best triple" in md
+    capsys.readouterr()
+
+
+@pytest.mark.parametrize("extra, field", [
+    (["--genome", "{four}"], "proteins"),
+    (["--first-seed", "0"], "--first-seed"),
+    (["--state", "nearest-dirt"], "--state"),
+])
+def test_the_comparison_command_refuses_bad_input(tmp_path, capsys, extra, field):
+    from neuromod.cli import main
+
+    four = tmp_path / "four.json"
+    four.write_text(random_genome(np.random.default_rng(0), 3, epsilon=True).to_json())
+    out = tmp_path / "out"
+    code = None
+    try:
+        code = main(["nearest-dirt", *[x.format(four=four) for x in extra], "--out", str(out), "--quiet"])
+    except SystemExit as err:  # argparse: an unknown flag
+        code = err.code
+    assert code == 2
+    err = capsys.readouterr().err
+    assert field in err and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_train_records_the_state_as_beyond_the_paper(tmp_path, capsys):
+    import json
+
+    from neuromod.cli import main
+
+    assert main(["train", "--obstacles", "30", "--alpha", "1", "--gamma", "0", "--lam", "0", "--episodes", "5",
+                 "--state", "nearest-dirt", "--out", str(tmp_path / "t")]) == 0
+    rec = json.loads((tmp_path / "t" / "result.json").read_text())
+    assert rec["config"]["state"] == "nearest-dirt" and rec["config"]["state_label"] == "beyond the paper"
+    assert np.load(tmp_path / "t" / "q_table.npz")["Q"].shape == (N_STATES_NEAREST, N_ACTIONS)
+    assert "beyond the paper" in capsys.readouterr().out
