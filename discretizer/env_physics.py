@@ -14,7 +14,7 @@ from discretizer.localisation.estimators import ESTIMATORS, MCLEstimator, Odomet
 from discretizer.primitives import Primitive, PrimitiveConfig, ReturnToGrid
 from discretizer.raster import CLEARANCE, obstacle_cells
 from discretizer.sensing import SensingConfig, belief_accuracy, perceive_oracle, perceive_scans
-from neuromod.grid import ADJACENT_DIGIT, N_ACTIONS, N_STATES
+from neuromod.grid import ADJACENT_DIGIT, N_ACTIONS
 
 START_SIGMA = (0.01, 0.01, math.radians(1.0))  # the robot is set down at its start pose, give or take this
 LOOK_AFTER_REFUSALS = 2  # a robot refusing moves in a row stands and takes a fresh reading (a kidnap shows)
@@ -82,7 +82,9 @@ class PhysicsCoverageEnv(gym.Env):
     Action space: ``Discrete(4)``: 0 N, 1 E, 2 S, 3 W.
 
     Observation: ``Discrete(6561)``, the paper's state index of the percept
-    (``discretizer.sensing``). ``info`` holds the believed ``cells`` and
+    (``discretizer.sensing``); with ``state="nearest-dirt"`` (beyond the
+    paper) ``Discrete(32805)``, with the direction of the nearest
+    believed-dirty cell outside the view, as ``GridCoverage-v0`` has it. ``info`` holds the believed ``cells`` and
     ``position``; when the robot has a ground truth (the simulator does) also
     ``true_cells``, ``true_position``, ``localisation_error_m`` (true distance
     from the estimate), ``cell_offset_m`` (true distance from the believed
@@ -120,7 +122,8 @@ class PhysicsCoverageEnv(gym.Env):
 
     def __init__(self, room="assets/maps/empty_room.yaml", noise="none", sensing: SensingConfig | str | None = None,
                  estimator: str = "mcl", primitives: PrimitiveConfig | None = None, max_steps: int = 200,
-                 render_mode: str | None = None, robot_factory=None, mcl_config=None):
+                 render_mode: str | None = None, robot_factory=None, mcl_config=None, state: str = "paper"):
+        from neuromod.nearest_dirt import n_states
         from robotsim import RobotConfig, load_room
 
         self.room = load_room(room) if not hasattr(room, "cell_center") else room
@@ -140,7 +143,8 @@ class PhysicsCoverageEnv(gym.Env):
         self.mcl_config = mcl_config
         self.radius = RobotConfig().radius
         self.obstacles = obstacle_cells(self.room, self.radius)
-        self.observation_space = spaces.Discrete(N_STATES)
+        self.state_kind = state
+        self.observation_space = spaces.Discrete(n_states(state))
         self.action_space = spaces.Discrete(N_ACTIONS)
         self._renderer = None
         self._field = None
@@ -217,9 +221,9 @@ class PhysicsCoverageEnv(gym.Env):
         if self.sensing.mode == "oracle":
             t = self.truth
             return perceive_oracle(self.room, self.obstacles, t.cell_dirt(), pose, t.world_ranges(),
-                                   t.world_range_max, self.sensing, self._sense_rng)
+                                   t.world_range_max, self.sensing, self._sense_rng, self.state_kind)
         return perceive_scans(self.room, self.obstacles, self.belief.cell_dirt(), pose,
-                              list(self.est.last_scans.values()), self.sensing)
+                              list(self.est.last_scans.values()), self.sensing, self.state_kind)
 
     def _true_cells(self) -> np.ndarray:
         return ternary_cells(self.obstacles, self.truth.cell_dirt(), self.sensing.dirty_threshold)

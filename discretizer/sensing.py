@@ -14,6 +14,12 @@ cannot sit in. Dirt digits come from the robot's own dirt belief
 ``mode="oracle"`` is the labelled upper bound: the true pose, the true dirt
 of every cell and true distances along the world axes (noiseless). No real
 robot has them; it is kept to measure what the honest modes lose.
+
+``state="nearest-dirt"`` (beyond the paper) adds ``neuromod.nearest_dirt``'s
+digit to the index: the direction of the nearest believed-dirty cell outside
+the view, searched on the robot's believed cells (the map's obstacles and its
+own dirt belief, with the view cells its readings found obstructed) exactly as
+the grid searches its cells, so a Q-table learned on the grid runs unchanged.
 """
 
 from __future__ import annotations
@@ -24,6 +30,8 @@ import numpy as np
 
 from basekit.cells import CLEAN, DIRECTIONS, DIRTY, DIRTY_THRESHOLD, OBSTRUCTED, ternary_cells
 from neuromod.grid import VIEW_DIRECTION, VIEW_LEN, VIEW_OFFSETS, encode_view, read_view
+from neuromod.nearest_dirt import NEAREST_DIRT, PAPER, STATE_KINDS
+from neuromod.nearest_dirt import state_index as nearest_index
 
 SENSING_MODES = ("oracle", "lidar", "ir")
 HONEST_MODES = tuple(m for m in SENSING_MODES if m != "oracle")  # the robot presets: what a real robot senses
@@ -59,7 +67,22 @@ class Percept:
     cell: tuple[int, int]  # the robot's cell by its pose estimate
     cells: np.ndarray  # (10, 10) ternary cells as the robot believes them
     view: np.ndarray  # (8,) the state's digits
-    state: int  # the paper's state index
+    state: int  # the state index: the paper's, or with the nearest-dirt digit
+
+
+def state_of(cells: np.ndarray, view: np.ndarray, row: int, col: int, kind: str = PAPER) -> int:
+    """The state index of a percept: the paper's index of ``view``, or (``nearest-dirt``) with the digit searched
+    on ``cells`` where the view's obstructed digits are obstructed too (what the readings found)."""
+    if kind == PAPER:
+        return int(encode_view(view))
+    if kind != NEAREST_DIRT:
+        raise ValueError(f"state must be one of {', '.join(STATE_KINDS)}, got {kind!r}")
+    seen = cells.copy()
+    for digit in range(VIEW_LEN):
+        r, c = row + VIEW_OFFSETS[digit, 0], col + VIEW_OFFSETS[digit, 1]
+        if view[digit] == OBSTRUCTED and 0 <= r < seen.shape[0] and 0 <= c < seen.shape[1]:
+            seen[r, c] = OBSTRUCTED
+    return nearest_index(seen, row, col, False, view)
 
 
 def _view(cells: np.ndarray, row: int, col: int) -> np.ndarray:
@@ -86,7 +109,7 @@ def beam_endpoints(pose, scans) -> np.ndarray:
 
 
 def perceive_scans(room, obstacles: np.ndarray, belief_dirt: np.ndarray, pose, scans,
-                   cfg: SensingConfig) -> Percept:
+                   cfg: SensingConfig, state: str = PAPER) -> Percept:
     """The honest percept: the pose estimate, the robot's dirt belief and its body-frame scans."""
     row, col = room.cell_of(pose[0], pose[1])
     cells = ternary_cells(obstacles, belief_dirt, cfg.dirty_threshold)
@@ -103,11 +126,11 @@ def perceive_scans(room, obstacles: np.ndarray, belief_dirt: np.ndarray, pose, s
             d2 = (ends[:, 0] - cx) ** 2 + (ends[:, 1] - cy) ** 2
             if np.any(d2 < r2):
                 _mark(view, digit, k)
-    return Percept(cell=(int(row), int(col)), cells=cells, view=view, state=int(encode_view(view)))
+    return Percept(cell=(int(row), int(col)), cells=cells, view=view, state=state_of(cells, view, row, col, state))
 
 
 def perceive_oracle(room, obstacles: np.ndarray, true_dirt: np.ndarray, pose, world_ranges, range_max: float,
-                    cfg: SensingConfig, rng: np.random.Generator | None = None) -> Percept:
+                    cfg: SensingConfig, rng: np.random.Generator | None = None, state: str = PAPER) -> Percept:
     """The upper bound: the true pose, every cell's true dirt, world-axis rays (N, E, S, W)."""
     row, col = room.cell_of(pose[0], pose[1])
     cells = ternary_cells(obstacles, true_dirt, cfg.dirty_threshold)
@@ -127,7 +150,7 @@ def perceive_oracle(room, obstacles: np.ndarray, true_dirt: np.ndarray, pose, wo
         along = (cx - pose[0]) * UNIT_XY[d, 0] + (cy - pose[1]) * UNIT_XY[d, 1]
         if world_ranges[d] < min(along, reach):
             _mark(view, digit, k)
-    return Percept(cell=(int(row), int(col)), cells=cells, view=view, state=int(encode_view(view)))
+    return Percept(cell=(int(row), int(col)), cells=cells, view=view, state=state_of(cells, view, row, col, state))
 
 
 def belief_accuracy(believed: np.ndarray, true: np.ndarray) -> float:
