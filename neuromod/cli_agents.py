@@ -7,8 +7,8 @@ are InputErrors (one line, exit code 2).
 from __future__ import annotations
 
 from basekit import argtypes
-from basekit.flags import add_config_args
-from neuromod.cli_args import add_out_arg, add_pool_args, add_seed_arg, prepare_out, train_config_from
+from basekit.flags import add_config_args, add_out_arg, add_pool_args, add_seed_arg
+from neuromod.cli_args import prepare_out, train_config_from
 from neuromod.cli_evolution import MAX_BOOTSTRAP, add_held_out_args, held_out_from
 
 
