@@ -345,9 +345,9 @@ def run_job(job: RunJob) -> dict:
     """One physics run (in a worker): its record, with the wall time it took (kept apart from the CSV)."""
     from discretizer.study_runs import run_physics
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     out = run_physics(job.run, job.Q)
-    return {**out, "index": job.index, "wall_s": time.perf_counter() - t0}
+    return {**out, "index": job.index, "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0}
 
 
 # ---------------------------------------------------------------- the folder
@@ -484,7 +484,7 @@ def run_study(cfg: StudyConfig, out: Path, pool, command: list[str], resume: boo
         p = plan[result["index"]]
         c = catalog[p.controller]
         record = {"index": p.index, "key": p.key, **{k: result[k] for k in ("record", "cells", "primitives", "reward",
-                                                                               "wall_s")},
+                                                                               "wall_s", "cpu_s")},
                   "agent": agent_key(p.room, c.policy, p.seed, cfg) if c.kind == AGENT else None}
         write_json(out / "runs" / f"{p.index:05d}.json", record)
         done[p.index] = record

@@ -275,7 +275,7 @@ def curves_figure(rows: list[dict], group: tuple, controllers: list[str], labels
 
     part = [r for r in rows if (r["room"], r["sensing"], r["robots"]) == group]
     t_min, seconds = part[0]["t_min_s"], part[0]["seconds"]
-    fig, ax = plt.subplots(figsize=(8, 4.6))
+    fig, ax = plt.subplots(figsize=(10, 4.6))
     t = np.arange(int(np.floor(seconds + 1e-9)) + 1, dtype=float)
     ax.plot(t, np.minimum(1.0, t / t_min), color="black", ls="--", lw=1.5,
             label=f"physical limit min(1, t / T_min), T_min = {t_min:.0f} s")
@@ -298,7 +298,7 @@ def curves_figure(rows: list[dict], group: tuple, controllers: list[str], labels
     ax.set_ylabel("fraction of the reachable floor covered")
     ax.set_title(f"{group[0]} ({group[1]}, {group[2]} robot{'s' if group[2] > 1 else ''}): mean of "
                  f"{len(set(r['seed'] for r in part))} seeds, 95 % bootstrap bands")
-    ax.legend(fontsize=7, loc="lower right", ncol=2)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     fig.tight_layout()
     save_figure(fig, path, dpi=90)
 
@@ -390,16 +390,22 @@ def report_html(cfg, meta: dict, summary: list[dict], comparisons: list[dict], g
 
 # ---------------------------------------------------------------- everything
 
-def timing_of(runs_wall: list[tuple[str, float]], wall: float, workers, scheduler, ran: int) -> dict:
-    """Wall times: the study's, and the mean per run of each kind (CPU-bound: what a quiet core needs)."""
-    per: dict[str, list[float]] = {}
-    for kind, w in runs_wall:
-        per.setdefault(kind, []).append(w)
+def timing_of(runs_cost: list[tuple[str, float, float | None]], wall: float, workers, scheduler, ran: int) -> dict:
+    """Wall times: the study's, and per kind of run the mean wall and CPU time per run (CPU time is what a quiet
+    core needs: on a shared machine a run's wall time is its CPU time stretched by the load)."""
+    per: dict[str, list[tuple[float, float | None]]] = {}
+    for kind, w, c in runs_cost:
+        per.setdefault(kind, []).append((w, c))
     where = "a Dask cluster" if scheduler else f"{workers or 'all'} worker(s)"
-    text = (f"Wall time {wall:.0f} s with {where} ({ran} runs this invocation); mean wall time per run: "
-            + ", ".join(f"{k} {np.mean(v):.1f} s" for k, v in per.items()) + ".")
+    cpu = {k: float(np.mean([c for _, c in v])) for k, v in per.items() if all(c is not None for _, c in v)}
+    total_cpu = sum(c for v in per.values() for _, c in v if c is not None)
+    text = (f"Wall time {wall:.0f} s with {where} ({ran} runs this invocation); per run, mean wall / CPU time: "
+            + ", ".join(f"{k} {np.mean([w for w, _ in v]):.1f} / "
+                        + (f"{cpu[k]:.1f} s" if k in cpu else "n/a") for k, v in per.items())
+            + f"; CPU time of all runs {total_cpu:.0f} s.")
     return {"wall_s": wall, "workers": workers, "scheduler": scheduler, "ran": ran,
-            "mean_run_wall_s": {k: float(np.mean(v)) for k, v in per.items()}, "text": text}
+            "mean_run_wall_s": {k: float(np.mean([w for w, _ in v])) for k, v in per.items()},
+            "mean_run_cpu_s": cpu, "runs_cpu_s": total_cpu, "text": text}
 
 
 def write_outputs(out: Path, cfg, meta: dict, plan, rows: list[dict], catalog: dict, wall: float, workers=None,
@@ -413,14 +419,14 @@ def write_outputs(out: Path, cfg, meta: dict, plan, rows: list[dict], catalog: d
     pairs = [tuple(p.split(":")) for p in cfg.compare] or default_pairs(list(cfg.controllers), kinds)
     summary = summarise(rows, list(cfg.controllers), cfg.seed, cfg.bootstrap)
     comparisons = compare(rows, pairs, list(cfg.metrics), cfg.seed, cfg.bootstrap)
-    runs_wall = []
+    runs_cost = []
     from basekit.errors import InputError
     from basekit.userfiles import read_json
 
     for p in plan:
         data = read_json(out / "runs" / f"{p.index:05d}.json", error=InputError)
-        runs_wall.append((kinds[p.controller], float(data["wall_s"])))
-    timing = timing_of(runs_wall, wall, workers, scheduler, ran)
+        runs_cost.append((kinds[p.controller], float(data["wall_s"]), data.get("cpu_s")))
+    timing = timing_of(runs_cost, wall, workers, scheduler, ran)
     header = {"version": meta["version"], "command": meta["command"], "seed": cfg.seed, "seeds": cfg.seed_list,
               "digest": meta["digest"], "started": meta["started"]}
     write_atomic(out / "study.csv", csv_text(rows, header))
