@@ -53,7 +53,7 @@ class PhysicsRun:
     seconds: float
     """The run's simulated time."""
     policy: object | None = None
-    """An agent's parameter source (``discretizer.transfer.AgentSpec``)."""
+    """An agent's parameter source (``discretizer.prepare.AgentSpec``)."""
     learn_online: bool = False
     video: str | None = None
     """Render the run to this H.264 file."""
@@ -125,7 +125,7 @@ def _cells_cleaned(obstacles, truth, start_dirty, threshold) -> float:
 
 
 def _start_cell(room, obstacles, radius) -> tuple[int, int]:
-    """The cell every run in a room starts from (``discretizer.transfer.room_setting``'s rule)."""
+    """The cell every run in a room starts from (``discretizer.prepare.room_setting``'s rule)."""
     p = room.default_start(radius)
     start = room.cell_of(p.x, p.y)
     if obstacles[start]:
@@ -157,8 +157,8 @@ def _video(run: PhysicsRun, room):
 def _agent_run(run: PhysicsRun, room, Q) -> dict:
     from discretizer.fleet import AGENT as FLEET_AGENT
     from discretizer.fleet import FleetSpec, PhysicsFleet
+    from discretizer.prepare import exploration_uniforms
     from discretizer.sensing import SensingConfig
-    from discretizer.transfer import exploration_uniforms
     from neuromod.agent import SarsaAgent
 
     fleet = PhysicsFleet(room, FleetSpec((FLEET_AGENT,) * run.robots), noise=run.noise,

@@ -11,10 +11,9 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
 
-from tqdm import tqdm
-
 from basekit.errors import InputError
 from basekit.interrupt import worker_ignores_interrupts
+from basekit.progress import progress as progress_bar
 
 
 class InlineExecutor(Executor):
@@ -113,7 +112,7 @@ def run_ordered(pool: Executor, fn: Callable, items: Sequence, desc: str = "runs
                 on_result(i * chunksize + k, r)
         bar.update(len(chunks[i]))
 
-    with tqdm(total=len(items), desc=desc, unit="run", disable=not progress, leave=False) as bar:
+    with progress_bar(total=len(items), desc=desc, quiet=not progress) as bar:
         if isinstance(pool, InlineExecutor):
             # In this process, one chunk at a time, so the bar moves and on_result sees each as it ends.
             for i, chunk in enumerate(chunks):

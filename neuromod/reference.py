@@ -6,29 +6,31 @@ plays the grid with plain lists, and steps ``neuromod.agent.SarsaAgent``
 pruned). It must produce the identical Q-table, in a changing room too
 (each episode's obstacles, regrowth events, movers overlaid on a copy of the
 cells as ``neuromod.env_dynamic`` does). Modulation by a GRN goes
-through ``grn_step(inputs) -> (alpha, gamma, lam)``, a plain callable;
+through ``grn_step(inputs) -> (alpha, gamma, lam[, epsilon])``, a plain callable;
 ``SequenceParams`` and ``TableParams`` are such callables for the kernel's
-per-step and per-input-state modes.
+per-step and per-input-state modes. ``nearest=True`` is the nearest-dirt
+state (beyond the paper), its digit computed here the obvious way.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable
 
 import numpy as np
 
 from basekit.cells import CLEAN, DIRTY, MOVES, OBSTRUCTED
 from neuromod.agent import FixedParams, SarsaAgent
-from neuromod.grid import VIEW_LEN, VIEW_OFFSETS
-from neuromod.grn import N_MODULATED
+from neuromod.grid import N_STATES, VIEW_LEN, VIEW_OFFSETS
 from neuromod.sarsa import input_state_of
 
 
 class SequenceParams:
-    """alpha, gamma, lambda read in order from seq[episode][step].
+    """alpha, gamma, lambda (and epsilon) read in order from seq[episode][step].
 
     The agent also asks at every episode start (its answer then sets no
-    update), so each episode makes steps + 1 calls, the first of them unused.
+    update, but a fourth value is the first choice's epsilon), so each
+    episode makes steps + 1 calls, the first answered with the episode's row 0.
     """
 
     def __init__(self, seq):
@@ -39,7 +41,7 @@ class SequenceParams:
         per_episode = len(self.seq[0]) + 1
         ep, t = divmod(self.calls, per_episode)
         self.calls += 1
-        return self.seq[ep][t - 1] if t > 0 else (0.0,) * N_MODULATED
+        return self.seq[ep][t - 1] if t > 0 else self.seq[ep][0]
 
 
 class TableParams:
@@ -72,6 +74,50 @@ def encode(cells, r, c, wrap):
     return sum(v * 3**i for i, v in enumerate(view))
 
 
+def _moved(cells, pos, move, wrap):
+    """The cell one move from pos, or None outside a walled grid."""
+    n = len(cells)
+    r, c = pos[0] + int(move[0]), pos[1] + int(move[1])
+    if wrap:
+        return r % n, c % n
+    return (r, c) if 0 <= r < n and 0 <= c < n else None
+
+
+def _distances(cells, source, wrap):
+    """Moves from ``source`` to every cell reachable through unobstructed cells."""
+    dist = {source: 0}
+    todo = deque([source])
+    while todo:
+        pos = todo.popleft()
+        for move in MOVES:
+            nxt = _moved(cells, pos, move, wrap)
+            if nxt is not None and nxt not in dist and cells[nxt[0]][nxt[1]] != OBSTRUCTED:
+                dist[nxt] = dist[pos] + 1
+                todo.append(nxt)
+    return dist
+
+
+def nearest_dirt(cells, r, c, wrap) -> int:
+    """The nearest-dirt digit by its definition (neuromod.nearest_dirt): one search from the robot for the
+    nearest targets, then one from each free neighbour; the first of N, E, S, W one move closer wins."""
+    n = len(cells)
+    view = {((r + int(dr)) % n, (c + int(dc)) % n) if wrap else (r + int(dr), c + int(dc)) for dr, dc in VIEW_OFFSETS}
+    dist = _distances(cells, (r, c), wrap)
+    targets = [p for p in dist if cells[p[0]][p[1]] == DIRTY and p != (r, c) and p not in view]
+    if not targets:
+        return 0
+    nearest = min(dist[p] for p in targets)
+    targets = [p for p in targets if dist[p] == nearest]
+    for a, move in enumerate(MOVES):
+        nxt = _moved(cells, (r, c), move, wrap)
+        if nxt is None or cells[nxt[0]][nxt[1]] == OBSTRUCTED:
+            continue
+        from_next = _distances(cells, nxt, wrap)
+        if any(from_next.get(p) == nearest - 1 for p in targets):
+            return a + 1
+    raise AssertionError("a reachable target has a first move")
+
+
 def _seen(cells, held, r, c):
     """The cells as the robot at (r, c) senses them: every cell a mover holds obstructed, its own excepted."""
     seen = [row[:] for row in cells]
@@ -83,8 +129,11 @@ def _seen(cells, held, r, c):
 
 def train_reference(obstacles, wrap, dirt, starts, rand, epsilon, Q, params,
                     grn_step: Callable | None = None, params_log=None, regrowth=None, movers=None,
-                    regrown: list | None = None) -> list[int]:
+                    regrown: list | None = None, nearest: bool = False) -> list[int]:
     """Same contract as the kernel; Q (a numpy array) is updated in place. Returns cleaned per episode.
+
+    ``params`` may hold a fourth value, epsilon; ``grn_step`` may answer one.
+    ``nearest``: the nearest-dirt state, its digit searched on the cells (movers are only seen in the view).
 
     ``obstacles`` is the map's (10, 10) or each episode's (E, 10, 10);
     ``regrowth`` (ev_t, ev_cell, n_events) and ``movers`` (E, T + 1, M) as
@@ -110,9 +159,13 @@ def train_reference(obstacles, wrap, dirt, starts, rand, epsilon, Q, params,
         def held(t, ep=ep):
             return [divmod(int(m), n) for m in movers[ep][t] if m >= 0] if movers is not None else []
 
+        def state(t, r, c, cells=cells):
+            index = encode(_seen(cells, held(t), r, c), r, c, wrap)
+            return index + N_STATES * nearest_dirt(cells, r, c, wrap) if nearest else index
+
         r, c = int(starts[ep][0]), int(starts[ep][1])
         cells[r][c] = CLEAN
-        a = agent.begin(encode(_seen(cells, held(0), r, c), r, c, wrap), rand[ep][0])
+        a = agent.begin(state(0, r, c), rand[ep][0])
         cleaned = came_back = 0
         for t in range(len(rand[ep]) - 1):
             nr, nc = r + MOVES[a][0], c + MOVES[a][1]
@@ -129,7 +182,7 @@ def train_reference(obstacles, wrap, dirt, starts, rand, epsilon, Q, params,
                 if cells[er][ec] == CLEAN:
                     cells[er][ec] = DIRTY
                     came_back += 1
-            a = agent.step(reward, encode(_seen(cells, held(t + 1), r, c), r, c, wrap), rand[ep][t + 1])
+            a = agent.step(reward, state(t + 1, r, c), rand[ep][t + 1])
             if params_log is not None:
                 params_log[ep][t] = agent.values
         cleaned_per_episode.append(cleaned)
