@@ -57,12 +57,13 @@ class DirtConfig:
 
 
 @numba.njit(cache=True, nogil=True)
-def _stamp_capsule(dirt, visited, owners, bit, free, reach, res, x0, y0, x1, y1, r, efficiency,
+def _stamp_capsule(dirt, visited, owners, sweeps, bit, free, reach, res, x0, y0, x1, y1, r, efficiency,
                    first):  # pragma: no cover
     """Clean the capsule of radius r around segment (x0,y0)-(x1,y1) for the robot whose ``owners`` bit is ``bit``.
 
+    ``sweeps`` counts, per pixel, the stamps that swept it (saturating at 65535).
     Returns (newly visited pixels, of which in ``reach``, pixels new to this robot, of which in ``reach``,
-    swept pixels, dirt removed in pixel units).
+    swept pixels, dirt removed in pixel units, pixels swept for the second time).
     """
     n_y, n_x = dirt.shape
     ix0 = max(0, int(math.floor((min(x0, x1) - r) / res)))
@@ -77,6 +78,7 @@ def _stamp_capsule(dirt, visited, owners, bit, free, reach, res, x0, y0, x1, y1,
     own = 0
     own_reach = 0
     swept = 0
+    twice = 0
     removed = 0.0
     for iy in range(iy0, iy1 + 1):
         py = (iy + 0.5) * res
@@ -94,6 +96,11 @@ def _stamp_capsule(dirt, visited, owners, bit, free, reach, res, x0, y0, x1, y1,
             if ex * ex + ey * ey <= r2:
                 if first or qx * qx + qy * qy > r2:
                     swept += 1
+                    k = sweeps[iy, ix]
+                    if k < 65535:
+                        sweeps[iy, ix] = k + 1
+                        if k == 1:
+                            twice += 1
                 if not visited[iy, ix]:
                     visited[iy, ix] = True
                     new += 1
@@ -109,7 +116,7 @@ def _stamp_capsule(dirt, visited, owners, bit, free, reach, res, x0, y0, x1, y1,
                     take = d * efficiency
                     dirt[iy, ix] = d - take
                     removed += take
-    return new, new_reach, own, own_reach, swept, removed
+    return new, new_reach, own, own_reach, swept, removed, twice
 
 
 class Stamp(NamedTuple):
@@ -125,6 +132,8 @@ class Stamp(NamedTuple):
     """Pixels this robot swept for the first time (another robot may have swept them before)."""
     own_new_reach: int
     """Of those, pixels of the reachable floor."""
+    twice: int = 0
+    """Pixels swept for the second time (by any robot): the overlap's numerator grows by these."""
 
 
 class DirtField:
@@ -142,6 +151,8 @@ class DirtField:
         self.visited = np.zeros((n, n), dtype=np.bool_)
         self.owners = np.zeros((n, n), dtype=np.uint8)
         """Per pixel, bit i set when robot i's brush has swept it (robots share one room's field)."""
+        self.sweeps = np.zeros((n, n), dtype=np.uint16)
+        """Per pixel, how many stamps swept it (any robot's; the disc a stamp starts on is the previous one's)."""
         self.pixel_area = self.res * self.res
         ppc = self.ppc
         # Floor pixels per cell, for per-cell fractions (north-up rows).
@@ -155,6 +166,8 @@ class DirtField:
         self.visited_count = 0
         self.reach_visited = 0
         self.swept_count = 0
+        self.twice_count = 0
+        """Floor pixels swept more than once (any robot's brush)."""
         self.removed = 0.0
         self.deposited = 0.0
 
@@ -162,7 +175,8 @@ class DirtField:
         cfg = self.config
         self.visited[:] = False
         self.owners[:] = 0
-        self.visited_count = self.reach_visited = self.swept_count = 0
+        self.sweeps[:] = 0
+        self.visited_count = self.reach_visited = self.swept_count = self.twice_count = 0
         self.removed = 0.0
         self.generation += 1
         if cfg.initial == "full":
@@ -192,16 +206,17 @@ class DirtField:
     def stamp(self, x0: float, y0: float, x1: float, y1: float, radius: float, first: bool = False,
               robot: int = 0) -> Stamp:
         """Clean along one segment with robot ``robot``'s brush (0-7); what it did."""
-        new, new_reach, own, own_reach, swept, removed = _stamp_capsule(
-            self.dirt, self.visited, self.owners, 1 << robot, self.free, self.reach, self.res, x0, y0, x1, y1,
-            radius, self.config.efficiency, first)
+        new, new_reach, own, own_reach, swept, removed, twice = _stamp_capsule(
+            self.dirt, self.visited, self.owners, self.sweeps, 1 << robot, self.free, self.reach, self.res, x0, y0,
+            x1, y1, radius, self.config.efficiency, first)
+        self.twice_count += twice
         self.visited_count += new
         self.reach_visited += new_reach
         if removed > 0.0:
             self._touch(x0, y0, x1, y1, radius)
         self.swept_count += swept
         self.removed += removed
-        return Stamp(new, swept, removed, own, own_reach)
+        return Stamp(new, swept, removed, own, own_reach, twice)
 
     def accumulate(self, seconds: float, rng: np.random.Generator) -> None:
         """Soil random floor pixels: each free pixel with probability rate * seconds."""

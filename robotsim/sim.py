@@ -34,6 +34,7 @@ from basekit.cells import DIRECTIONS
 from basekit.errors import InputError
 from robotsim.dirt import DirtConfig, DirtField
 from robotsim.living import MovingObstacles
+from robotsim.metrics import reachable_floor
 from robotsim.movers import displace
 from robotsim.noise import BlockDraws, NoiseConfig, PoseFrame, odometry_increment, sample_odometry
 from robotsim.robot import RobotBody, RobotConfig
@@ -940,28 +941,3 @@ class SharedRoom:
         ps = [robot.robot.body.position for robot in self.robots]
         return max([0.0] + [2 * r - math.hypot(a.x - b.x, a.y - b.y)
                             for i, a in enumerate(ps) for b in ps[i + 1:]])
-
-
-def reachable_floor(free: np.ndarray, res: float, start: Pose, radius: float, brush_radius: float) -> np.ndarray:
-    """Floor pixels the brush can reach: dilate the start's connected free configuration space.
-
-    A pixel is a possible robot centre when its centre is at least ``radius``
-    (less half a pixel, for raster slack) from any obstacle or wall.
-    """
-    import cv2
-
-    padded = np.pad(free.astype(np.uint8), 1, constant_values=0)
-    dist = cv2.distanceTransform(padded, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1] * res
-    centres = (dist >= radius - 0.5 * res).astype(np.uint8)
-    n = free.shape[0]
-    sx = min(n - 1, max(0, int(start.x / res)))
-    sy = min(n - 1, max(0, int(start.y / res)))
-    if not centres[sy, sx]:
-        # The start is legal by exact geometry; the raster may disagree by a pixel.
-        centres[sy, sx] = 1
-    _, labels = cv2.connectedComponents(centres, connectivity=8)
-    reach_centres = (labels == labels[sy, sx]).astype(np.uint8)
-    k = int(math.ceil(brush_radius / res))
-    yy, xx = np.mgrid[-k : k + 1, -k : k + 1]
-    kernel = ((xx * res) ** 2 + (yy * res) ** 2 <= brush_radius**2).astype(np.uint8)
-    return (cv2.dilate(reach_centres, kernel) > 0) & free

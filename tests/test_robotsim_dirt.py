@@ -12,9 +12,9 @@ from robotsim.shapes import Rect
 from robotsim.sim import SimConfig, Simulation
 
 
-def stamp_reference(dirt, visited, owners, bit, free, reach, res, x0, y0, x1, y1, r, efficiency, first):
+def stamp_reference(dirt, visited, owners, sweeps, bit, free, reach, res, x0, y0, x1, y1, r, efficiency, first):
     """The obvious version: every pixel, plain Python, distance to the segment."""
-    new = new_reach = own = own_reach = swept = 0
+    new = new_reach = own = own_reach = swept = twice = 0
     removed = 0.0
     n_y, n_x = dirt.shape
     for iy in range(n_y):
@@ -28,6 +28,8 @@ def stamp_reference(dirt, visited, owners, bit, free, reach, res, x0, y0, x1, y1
             if math.hypot(px - (x0 + t * dx), py - (y0 + t * dy)) ** 2 <= r * r:
                 if first or (px - x0) ** 2 + (py - y0) ** 2 > r * r:
                     swept += 1
+                    sweeps[iy, ix] += 1
+                    twice += sweeps[iy, ix] == 2
                 if not visited[iy, ix]:
                     visited[iy, ix] = True
                     new += 1
@@ -39,7 +41,7 @@ def stamp_reference(dirt, visited, owners, bit, free, reach, res, x0, y0, x1, y1
                 take = dirt[iy, ix] * efficiency
                 dirt[iy, ix] -= take
                 removed += take
-    return new, new_reach, own, own_reach, swept, removed
+    return new, new_reach, own, own_reach, swept, removed, twice
 
 
 def test_kernel_matches_reference():
@@ -50,7 +52,8 @@ def test_kernel_matches_reference():
     dirt_a = rng.random((n, n)) * free
     vis_a = rng.random((n, n)) > 0.7
     own_a = rng.integers(0, 16, (n, n)).astype(np.uint8)
-    dirt_b, vis_b, own_b = dirt_a.copy(), vis_a.copy(), own_a.copy()
+    sw_a = rng.integers(0, 3, (n, n)).astype(np.uint16)
+    dirt_b, vis_b, own_b, sw_b = dirt_a.copy(), vis_a.copy(), own_a.copy(), sw_a.copy()
     for k in range(60):
         x0, y0 = rng.uniform(-0.2, 2.2, 2)
         x1, y1 = (x0, y0) if k % 7 == 0 else tuple(rng.uniform(-0.2, 2.2, 2))
@@ -58,11 +61,12 @@ def test_kernel_matches_reference():
         eff = 1.0 if k % 2 else 0.6
         first = k % 5 == 0
         bit = 1 << (k % 4)  # robot k % 4 of a shared room
-        a = _stamp_capsule(dirt_a, vis_a, own_a, bit, free, reach, res, x0, y0, x1, y1, r, eff, first)
-        b = stamp_reference(dirt_b, vis_b, own_b, bit, free, reach, res, x0, y0, x1, y1, r, eff, first)
-        assert a[:5] == b[:5]
+        a = _stamp_capsule(dirt_a, vis_a, own_a, sw_a, bit, free, reach, res, x0, y0, x1, y1, r, eff, first)
+        b = stamp_reference(dirt_b, vis_b, own_b, sw_b, bit, free, reach, res, x0, y0, x1, y1, r, eff, first)
+        assert a[:5] == b[:5] and a[6] == b[6]
         assert a[5] == pytest.approx(b[5])
     assert np.allclose(dirt_a, dirt_b) and np.array_equal(vis_a, vis_b) and np.array_equal(own_a, own_b)
+    assert np.array_equal(sw_a, sw_b)
 
 
 def test_dirt_accounting_along_a_real_path():
