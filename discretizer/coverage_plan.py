@@ -1,0 +1,502 @@
+"""A complete coverage path on the known map: boustrophedon cellular decomposition, then the floor it missed.
+
+The algorithm is Choset's boustrophedon cellular decomposition (H. Choset and
+P. Pignon, "Coverage path planning: the boustrophedon cellular decomposition",
+Field and Service Robotics, 1998; H. Choset, "Coverage of known spaces: the
+boustrophedon cellular decomposition", Autonomous Robots 9, 2000), on a raster
+of the room, as lidar vacuums run it: the places the robot's centre may go
+are split, by a line swept across the room, into cells where the slice of
+free space stays one interval; each cell is swept in parallel lanes no
+farther apart than the brush is wide, the cells are visited nearest first
+(by shortest clear path), and a last phase visits, nearest first, whatever
+floor the lanes left (wall wedges between lane ends, pockets at corners).
+
+Why boustrophedon rather than Spiral-STC (Gabriely & Rimon, ICRA 2002):
+STC needs a grid of 2D x 2D mega-cells (D the brush width, 0.30 m) and drops
+every mega-cell an obstacle touches; this project's rooms are 0.4 m cells and
+furniture placed anywhere, so those mega-cells never line up with free space
+and STC would leave strips along most obstacles, and its path turns every
+0.3 m where a lane runs the length of a cell. Boustrophedon lanes run as far
+as the free space lets them, so the robot turns rarely, which is where a
+differential-drive vacuum loses its time. The decomposition's one weakness
+in these rooms, a corridor one robot wide swept across its length, is met by
+sweeping each cell along whichever axis gives fewer, longer lanes.
+
+Built from SciPy/OpenCV primitives: the clearance is OpenCV's exact distance
+transform, the robot's free space one connected component of it
+(``cv2.connectedComponents``), the routes SciPy's Dijkstra on the 8-connected
+free-space pixels (``scipy.sparse.csgraph``), what a route sweeps the brush
+kernel dilated along it (``cv2.line``, ``cv2.dilate``), what a place would
+sweep a convolution (``cv2.filter2D``). No libraries fit: Fields2Cover (PyPI)
+is source only and its build downloads OR-tools and three more projects;
+opennav_coverage, ipa_coverage_planning and full_coverage_path_planner are
+ROS packages; coverage-path-planner (PyPI) plans mowing patterns on polygons,
+with no routes on a raster map and no replanning.
+
+Coordinates: metres in the room frame; rasters are row 0 south, pixel
+``[iy, ix]`` centred at ``((ix + .5) res, (iy + .5) res)``, as the dirt field.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+MARGIN_M = 0.005
+"""The plan keeps the body this far from the map's obstacles (the localiser is good to about a centimetre)."""
+END_MARGIN_PX = 1
+"""A lane facing an obstacle ends this many pixels short of the free space's edge: the bumper is 5 mm proud."""
+LANE_OVERLAP_M = 0.03
+"""Neighbouring lanes overlap this much, so a centimetre of estimate error leaves no strip between them."""
+PREFERRED_CLEARANCE_M = 0.06
+"""Routes between lanes prefer to keep the body this much farther from obstacles than it must."""
+MIN_GAIN_PX = 1
+"""A place is worth a visit when its brush would sweep this many floor pixels not yet swept."""
+STRAIGHT_ON = math.radians(20)
+"""A corner turning less than this is driven through without stopping (the follower steers round it)."""
+LANE_MIN_GAIN = 0.15
+"""A lane is planned when it would sweep at least this fraction of a fresh lane's floor (the rest: patches)."""
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One piece of the path: drive through ``points`` (room-frame metres) in order."""
+
+    points: tuple[tuple[float, float], ...]
+    kind: str
+    """"lane" (a sweep), "transit" (the way to the next lane) or "patch" (the floor the lanes left)."""
+
+    def length(self) -> float:
+        p = np.asarray(self.points)
+        return float(np.hypot(*np.diff(p, axis=0).T).sum()) if len(p) > 1 else 0.0
+
+
+@dataclass(frozen=True)
+class Motion:
+    """How fast the robot drives and turns, for estimating a plan's duration (turns cost what wheels allow)."""
+
+    speed: float
+    """Straight-line speed (m/s)."""
+    turn_rate: float
+    """Turning speed on the spot (rad/s)."""
+    stop_s: float = 0.6
+    """What a stop and restart costs beyond the distance (accelerating, settling)."""
+
+    @classmethod
+    def of(cls, spec, speed_fraction: float = 0.9) -> "Motion":
+        v = spec.max_wheel_speed * speed_fraction
+        return cls(v, v / (spec.wheel_base / 2))
+
+
+def _runs(line: np.ndarray) -> list[tuple[int, int]]:
+    """The [lo, hi] index intervals of True in a 1-D bool array."""
+    d = np.diff(np.concatenate([[0], line.astype(np.int8), [0]]))
+    starts, ends = np.flatnonzero(d == 1), np.flatnonzero(d == -1) - 1
+    return list(zip(starts.tolist(), ends.tolist()))
+
+
+def decompose(space: np.ndarray) -> list[list[tuple[int, int, int]]]:
+    """Boustrophedon cells of ``space`` (bool [u, v]) swept along u: each cell a list of (u, lo, hi) slices.
+
+    A cell goes on while the interval of slice u overlaps exactly one interval of slice u + 1 and that one
+    overlaps only it; anywhere else (an obstacle begins or ends: Choset's critical points) cells end and begin.
+    """
+    cells: list[list[tuple[int, int, int]]] = []
+    open_cells: dict[tuple[int, int], int] = {}  # interval of the previous slice -> its cell
+    prev: list[tuple[int, int]] = []
+    for u in range(space.shape[0]):
+        runs = _runs(space[u])
+        links = {r: [p for p in prev if p[0] <= r[1] and r[0] <= p[1]] for r in runs}
+        back = {p: [r for r in runs if p[0] <= r[1] and r[0] <= p[1]] for p in prev}
+        now: dict[tuple[int, int], int] = {}
+        for r in runs:
+            ps = links[r]
+            if len(ps) == 1 and len(back[ps[0]]) == 1:
+                k = open_cells[ps[0]]
+            else:
+                k = len(cells)
+                cells.append([])
+            cells[k].append((u, r[0], r[1]))
+            now[r] = k
+        open_cells, prev = now, runs
+    return cells
+
+
+class CoveragePlanner:
+    """Plans complete coverage paths on a room's known map for a robot of ``radius`` with a brush of
+    ``brush_radius`` (metres), and plans them again from anywhere, around places found blocked.
+
+    ``target`` is the floor the plan promises to sweep: the brush around every place the body clears the map's
+    obstacles by :data:`MARGIN_M`, connected to ``start`` (x, y). It is within a few pixels of the reachable floor
+    of :func:`robotsim.metrics.reachable_floor` (the body would have to touch the obstacles for the rest).
+    """
+
+    def __init__(self, room, radius: float, brush_radius: float, start, motion: Motion,
+                 pixels_per_cell: int = 20, margin: float = MARGIN_M):
+        import cv2
+
+        from robotsim.metrics import brush_kernel
+
+        self.room, self.radius, self.brush_radius, self.motion = room, radius, brush_radius, motion
+        self.res = res = room.cell_size / pixels_per_cell
+        self.free = ~room.occupancy(res)
+        padded = np.pad(self.free.astype(np.uint8), 1, constant_values=0)
+        self.clearance = cv2.distanceTransform(padded, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1] * res - 0.5 * res
+        self.kernel = brush_kernel(brush_radius, res)
+        self.lane_px = max(1, int(math.floor((2 * brush_radius - LANE_OVERLAP_M) / res)))
+        self.start_px = self.pixel(*start)
+        self.space_map = self._component(self.clearance >= radius + margin)
+        """Where the plan may put the robot's centre (bool raster): the map's free space at the margin."""
+        self.target = self.sweep(self.space_map)
+        """The floor the plan sweeps."""
+        self.blocked = np.zeros_like(self.free)
+        self._set_space(self.space_map)
+
+    # ------------------------------------------------------------------ rasters
+
+    def pixel(self, x: float, y: float) -> tuple[int, int]:
+        n_y, n_x = self.free.shape
+        return (min(n_y - 1, max(0, int(y / self.res))), min(n_x - 1, max(0, int(x / self.res))))
+
+    def centre(self, iy: int, ix: int) -> tuple[float, float]:
+        return ((ix + 0.5) * self.res, (iy + 0.5) * self.res)
+
+    def _component(self, mask: np.ndarray, at=None) -> np.ndarray:
+        import cv2
+
+        iy, ix = self.start_px if at is None else at
+        mask = mask.astype(np.uint8)
+        if not mask[iy, ix]:
+            near = self._nearest_true(mask.astype(bool), iy, ix)
+            if near is None:
+                return np.zeros(mask.shape, dtype=bool)
+            iy, ix = near
+        _, labels = cv2.connectedComponents(mask, connectivity=8)
+        return labels == labels[iy, ix]
+
+    @staticmethod
+    def _nearest_true(mask: np.ndarray, iy: int, ix: int):
+        pts = np.argwhere(mask)
+        if len(pts) == 0:
+            return None
+        k = int(np.argmin((pts[:, 0] - iy) ** 2 + (pts[:, 1] - ix) ** 2))
+        return int(pts[k, 0]), int(pts[k, 1])
+
+    def sweep(self, centres: np.ndarray) -> np.ndarray:
+        """The floor a brush sweeps from every True pixel of ``centres``."""
+        import cv2
+
+        return (cv2.dilate(centres.astype(np.uint8), self.kernel) > 0) & self.free
+
+    def swept_by(self, points, into: np.ndarray | None = None) -> np.ndarray:
+        """The centre pixels a path through ``points`` (metres) passes, drawn into ``into`` (a uint8 raster)."""
+        import cv2
+
+        out = np.zeros(self.free.shape, dtype=np.uint8) if into is None else into
+        px = [(int((x / self.res)), int((y / self.res))) for x, y in points]
+        if len(px) == 1:
+            out[px[0][1], px[0][0]] = 1
+        for a, b in zip(px, px[1:]):
+            cv2.line(out, a, b, 1, 1, cv2.LINE_8)
+        return out
+
+    def gain(self, uncovered: np.ndarray) -> np.ndarray:
+        """Per pixel: how many of the ``uncovered`` floor pixels a brush centred there would sweep."""
+        import cv2
+
+        return cv2.filter2D(uncovered.astype(np.float32), -1, self.kernel.astype(np.float32),
+                            borderType=cv2.BORDER_CONSTANT)
+
+    # ------------------------------------------------------------------ routes
+
+    def _set_space(self, space: np.ndarray) -> None:
+        """The robot's free space now (the map's less what was found blocked) and its route graph."""
+        from scipy.sparse import coo_matrix
+
+        self.space = space
+        n_y, n_x = space.shape
+        # Costlier near obstacles: transits keep off the walls the lanes run along.
+        slack = np.clip((self.clearance - self.radius) / PREFERRED_CLEARANCE_M, 0.0, 1.0)
+        cost = (1.0 + 2.0 * (1.0 - slack)).ravel()
+        ys, xs = np.nonzero(space)
+        rows, cols, weights = [], [], []
+        for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):
+            ny, nx = ys + dy, xs + dx
+            ok = (ny < n_y) & (nx >= 0) & (nx < n_x)
+            ok[ok] = space[ny[ok], nx[ok]]
+            a, b = ys[ok] * n_x + xs[ok], ny[ok] * n_x + nx[ok]
+            rows.append(a)
+            cols.append(b)
+            weights.append(self.res * math.hypot(dx, dy) * 0.5 * (cost[a] + cost[b]))
+        i, j, w = np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
+        self.graph = coo_matrix((w, (i, j)), shape=(n_y * n_x, n_y * n_x)).tocsr()
+
+    def block(self, x: float, y: float, radius: float) -> None:
+        """Take the places within ``radius`` of (x, y) out of the free space (a bump: something the map lacks)."""
+        cy, cx = (np.indices(self.free.shape) + 0.5) * self.res
+        self.blocked |= np.hypot(cx - x, cy - y) <= radius
+        self._set_space(self.space_map & ~self.blocked)
+
+    def unblock(self) -> None:
+        """Forget what was found blocked (people and pets move on)."""
+        if self.blocked.any():
+            self.blocked[:] = False
+            self._set_space(self.space_map)
+
+    def routes_from(self, x: float, y: float):
+        """(distances, predecessors) over the free space from the free pixel nearest (x, y), and that pixel."""
+        from scipy.sparse.csgraph import dijkstra
+
+        iy, ix = self.pixel(x, y)
+        if not self.space[iy, ix]:
+            near = self._nearest_true(self.space, iy, ix)
+            if near is None:
+                return None
+            iy, ix = near
+        src = iy * self.free.shape[1] + ix
+        dist, pred = dijkstra(self.graph, directed=False, indices=src, return_predecessors=True)
+        return dist, pred, src
+
+    def route(self, pred, src: int, dst: int) -> list[tuple[float, float]]:
+        """The shortest route's corners from ``src`` to ``dst`` (flat pixel indices), in metres."""
+        n_x = self.free.shape[1]
+        chain = [dst]
+        while chain[-1] != src:
+            p = int(pred[chain[-1]])
+            if p < 0:
+                return []
+            chain.append(p)
+        chain.reverse()
+        cells = [divmod(c, n_x) for c in chain]  # (iy, ix)
+        # String pulling: from each corner, on to the last pixel still in straight sight.
+        keep, k = [0], 0
+        while k < len(cells) - 1:
+            j = k + 1
+            while j + 1 < len(cells) and self._straight(cells[k], cells[j + 1]):
+                j += 1
+            keep.append(j)
+            k = j
+        return [self.centre(*cells[k]) for k in keep]
+
+    def _straight(self, a, b) -> bool:
+        """Whether the straight line between pixels a and b (iy, ix) stays in the free space."""
+        n = int(max(abs(b[0] - a[0]), abs(b[1] - a[1]))) + 1
+        ys = np.rint(np.linspace(a[0], b[0], n)).astype(int)
+        xs = np.rint(np.linspace(a[1], b[1], n)).astype(int)
+        return bool(self.space[ys, xs].all())
+
+    # ------------------------------------------------------------------ the plan
+
+    def lanes(self, axis: str, uncovered: np.ndarray) -> list[list[tuple[tuple[int, int], tuple[int, int]]]]:
+        """Per boustrophedon cell (cells swept across ``axis``: "x" lanes run north-south), its lanes in sweep
+        order, each ((iy, ix), (iy, ix)) from end to end, trimmed to the part that sweeps ``uncovered`` floor;
+        lanes that would sweep little of it are left out."""
+        space = self.space.T if axis == "x" else self.space
+        full_gain = self.gain(np.ones_like(self.free))
+        gain = self.gain(uncovered)
+        out = []
+        for cell in decompose(space):
+            us = [u for u, _, _ in cell]
+            band_lo = max(lo for _, lo, _ in cell)
+            band_hi = min(hi for _, _, hi in cell)
+            width_u = us[-1] - us[0]
+            spans = {u: (lo, hi) for u, lo, hi in cell}
+            along = [(u, spans[u][0], spans[u][1]) for u in _evenly(us[0], us[-1], self.lane_px)]
+            cross = []
+            if band_lo <= band_hi:
+                cross = [(v, us[0], us[-1]) for v in _evenly(band_lo, band_hi, self.lane_px)]
+            # Each cell along whichever axis sweeps it sooner, counting what a lane set misses at what patches cost:
+            # a corridor swept across its length would turn every lane's width.
+            options = [[((u, lo), (u, hi)) for u, lo, hi in along]]
+            if cross:
+                options.append([((u0, v), (u1, v)) for v, u0, u1 in cross])
+            cell_space = np.zeros(space.shape, dtype=bool)
+            for u, lo, hi in cell:
+                cell_space[u, lo:hi + 1] = True
+            cell_floor = self.sweep(cell_space.T if axis == "x" else cell_space) & uncovered
+            lanes = min(options, key=lambda opt: self._lane_set_cost(opt, axis, cell_floor))
+            cell_lanes = []
+            for a_uv, b_uv in lanes:
+                pts = _pixels_between(a_uv, b_uv)
+                pix = [(v, u) if axis == "x" else (u, v) for u, v in pts]  # (iy, ix)
+                g = np.array([gain[p] for p in pix])
+                full = np.array([full_gain[p] for p in pix])
+                if g.sum() < LANE_MIN_GAIN * full.sum() or g.max() < MIN_GAIN_PX:
+                    continue
+                hit = np.flatnonzero(g >= MIN_GAIN_PX)
+                a, b = pix[hit[0]], pix[hit[-1]]
+                a, b = self._trim(a, b), self._trim(b, a)
+                cell_lanes.append((a, b))
+            if cell_lanes:
+                out.append(cell_lanes)
+        return out
+
+    def _lane_set_cost(self, lanes, axis: str, floor: np.ndarray) -> float:
+        """Estimated seconds to drive ``lanes`` ((u, v) ends) and to patch what they leave of ``floor``."""
+        centres = np.zeros(self.free.shape, dtype=np.uint8)
+        t = 0.0
+        for a, b in lanes:
+            pa, pb = ((a[1], a[0]), (b[1], b[0])) if axis == "x" else (a, b)
+            self.swept_by([self.centre(*pa), self.centre(*pb)], centres)
+            t += self.lane_time(max(abs(b[0] - a[0]), abs(b[1] - a[1])))
+        missed = int((floor & ~self.sweep(centres)).sum())
+        return t + missed * self.patch_s_per_px
+
+    @property
+    def patch_s_per_px(self) -> float:
+        """What a patch costs per pixel it sweeps: a stop, a turn and a short drive for a third of a brush disc."""
+        m = self.motion
+        return (2 * m.stop_s + 0.5 * math.pi / m.turn_rate + 0.3 / m.speed) / (self.kernel.sum() / 3)
+
+    def _trim(self, end, other):
+        """``end`` moved END_MARGIN_PX towards ``other`` when it faces an obstacle (the next pixel on is not free)."""
+        d = np.sign(np.subtract(end, other))
+        beyond = (end[0] + d[0], end[1] + d[1])
+        inside = 0 <= beyond[0] < self.free.shape[0] and 0 <= beyond[1] < self.free.shape[1]
+        length = max(abs(end[0] - other[0]), abs(end[1] - other[1]))
+        if (not inside or not self.space[beyond]) and length > 2 * END_MARGIN_PX:
+            return (int(end[0] - d[0] * END_MARGIN_PX), int(end[1] - d[1] * END_MARGIN_PX))
+        return end
+
+    def lane_time(self, length_px: float) -> float:
+        """Estimated seconds for a lane of ``length_px`` pixels and the two quarter turns that join it to the next."""
+        m = self.motion
+        return length_px * self.res / m.speed + math.pi / m.turn_rate + 2 * m.stop_s
+
+    def leg_time(self, leg: Leg, heading: float | None) -> float:
+        """Estimated seconds to drive ``leg`` from ``heading`` (turns on the spot at each corner)."""
+        m = self.motion
+        t, h = 0.0, heading
+        for (x0, y0), (x1, y1) in zip(leg.points, leg.points[1:]):
+            d = math.hypot(x1 - x0, y1 - y0)
+            if d < 1e-9:
+                continue
+            th = math.atan2(y1 - y0, x1 - x0)
+            turn = abs(math.remainder(th - h, 2 * math.pi)) if h is not None else math.pi
+            if turn > STRAIGHT_ON:
+                t += turn / m.turn_rate + m.stop_s
+            t += d / m.speed
+            h = th
+        return t
+
+    def plan(self, x: float, y: float, covered: np.ndarray | None = None, axis: str | None = None,
+             target: np.ndarray | None = None) -> list[Leg]:
+        """A coverage path from (x, y) over the ``target`` floor (default: the plan's) not yet ``covered``.
+
+        ``axis``: "x" (lanes north-south), "y" (lanes east-west) or None (whichever is estimated faster)."""
+        target = self.target if target is None else target
+        covered = np.zeros_like(self.free) if covered is None else covered
+        if axis is None:
+            plans = [self.plan(x, y, covered, a, target) for a in ("x", "y")]
+            return min(plans, key=self.duration)
+        centres = np.zeros(self.free.shape, dtype=np.uint8)
+        swept = covered.copy()
+        legs: list[Leg] = []
+        pos = (x, y)
+        cells = self.lanes(axis, target & ~swept)
+        full_gain = self.gain(np.ones_like(self.free))
+        n_x = self.free.shape[1]
+        while cells:
+            routes = self.routes_from(*pos)
+            if routes is None:
+                break
+            dist, pred, src = routes
+            best = None
+            for k, cell in enumerate(cells):
+                for order in (cell, [(b, a) for a, b in cell][::-1]):
+                    for flip in (False, True):
+                        first = order[0][1] if flip else order[0][0]
+                        d = dist[first[0] * n_x + first[1]]
+                        if best is None or d < best[0]:
+                            best = (d, k, order, flip)
+            if best is None or not math.isfinite(best[0]):
+                break
+            _, k, order, flip = best
+            del cells[k]
+            cell_legs = [(b, a) if (i % 2 == 1) != flip else (a, b) for i, (a, b) in enumerate(order)]
+            first = cell_legs[0][0]
+            way = self.route(pred, src, first[0] * n_x + first[1])
+            new = [Leg(tuple(way), "transit")] if len(way) > 1 else []
+            prev_end = None
+            for a, b in cell_legs:
+                if prev_end is not None:
+                    new.append(Leg((self.centre(*prev_end), self.centre(*a)), "transit"))
+                new.append(Leg((self.centre(*a), self.centre(*b)), "lane"))
+                prev_end = b
+            pos = self.centre(*prev_end)
+            for leg in new:
+                self.swept_by(leg.points, centres)
+            legs += new
+            gain = self.gain(target & ~(covered | self.sweep(centres)))
+            cells = [kept for kept in ([ln for ln in cell if self._useful(ln, gain, full_gain)] for cell in cells)
+                     if kept]
+        legs += self.patches(pos, target & ~(covered | self.sweep(centres)), centres)
+        return legs
+
+    def _useful(self, lane, gain, full_gain) -> bool:
+        """Whether ``lane`` ((iy, ix) ends) would still sweep enough fresh floor (``gain``) to be driven."""
+        pix = _pixels_between(*lane)
+        g = sum(gain[p] for p in pix)
+        return g >= LANE_MIN_GAIN * sum(full_gain[p] for p in pix) and g >= MIN_GAIN_PX
+
+    def patches(self, pos, uncovered: np.ndarray, centres: np.ndarray) -> list[Leg]:
+        """Legs to the nearest places whose brush sweeps ``uncovered`` floor, until none is left (or none can be
+        reached); ``centres`` gets the pixels they pass."""
+        legs = []
+        n_x = self.free.shape[1]
+        uncovered = uncovered & self.sweep(self.space)  # what the free space can still reach
+        while uncovered.any():
+            routes = self.routes_from(*pos)
+            if routes is None:
+                break
+            dist, pred, src = routes
+            g = self.gain(uncovered).ravel()
+            worth = (g >= MIN_GAIN_PX) & np.isfinite(dist) & self.space.ravel()
+            if not worth.any():
+                break
+            # The place that sweeps the most per second of getting there (a stop and a turn included).
+            m = self.motion
+            rate = np.where(worth, g / (dist / m.speed + 2 * m.stop_s + 0.5 * math.pi / m.turn_rate), -1.0)
+            pick = int(np.argmax(rate))
+            way = self.route(pred, src, pick)
+            if not way:
+                break
+            legs.append(Leg(tuple(way) if len(way) > 1 else (pos, way[0]), "patch"))
+            self.swept_by(legs[-1].points, centres)
+            uncovered &= ~self.sweep(centres)
+            pos = way[-1]
+        return legs
+
+    def duration(self, legs: list[Leg]) -> float:
+        """Estimated seconds to drive ``legs``."""
+        t, h = 0.0, None
+        for leg in legs:
+            t += self.leg_time(leg, h)
+            p = leg.points
+            if len(p) > 1:
+                h = math.atan2(p[-1][1] - p[-2][1], p[-1][0] - p[-2][0])
+        return t
+
+    def covered_by(self, legs: list[Leg]) -> np.ndarray:
+        """The floor the brush sweeps along ``legs`` (rasterised as the plan counts it)."""
+        centres = np.zeros(self.free.shape, dtype=np.uint8)
+        for leg in legs:
+            self.swept_by(leg.points, centres)
+        return self.sweep(centres)
+
+
+def _evenly(lo: int, hi: int, step: int) -> list[int]:
+    """Integers from ``lo`` to ``hi`` (both included) no more than ``step`` apart, spread evenly."""
+    if hi <= lo:
+        return [lo]
+    n = int(math.ceil((hi - lo) / step))
+    return sorted({int(round(lo + (hi - lo) * k / n)) for k in range(n + 1)})
+
+
+def _pixels_between(a, b) -> list[tuple[int, int]]:
+    n = max(abs(b[0] - a[0]), abs(b[1] - a[1])) + 1
+    return [(int(round(a[0] + (b[0] - a[0]) * k / max(1, n - 1))), int(round(a[1] + (b[1] - a[1]) * k / max(1, n - 1))))
+            for k in range(n)]
+
