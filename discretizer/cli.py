@@ -32,6 +32,7 @@ from discretizer.report import (
 DEFAULT_GENOME = Path(__file__).resolve().parent.parent / "assets" / "genomes" / "best_obstacles30.json"
 DEFAULT_ROOM = MAPS_DIR / "furnished.yaml"
 CONTROLLER_NAMES = ("bounce", "spiral", "wall", "boustrophedon")
+CONTROLLER_CHOICES = (*CONTROLLER_NAMES, "planner")  # the planner (discretizer.planner) only when asked for
 TABLE_ROOMS = ("empty_room", "room30_a", "room30_b", "room30_c", "furnished", "ros/room")
 NOISES = ("none", "mild", "realistic")
 # Owned by the modules that implement them; looked up only when a flag is parsed (registration stays light).
@@ -79,9 +80,10 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--noise", choices=NOISES, default="none", help="physics noise preset")
     _sensing_flags(p)
     p.add_argument("--learn-online", action="store_true", help="keep learning during the evaluation runs")
-    p.add_argument("--controllers", type=argtypes.name_list(CONTROLLER_NAMES, none_word="none"),
+    p.add_argument("--controllers", type=argtypes.name_list(CONTROLLER_CHOICES, none_word="none"),
                    default=list(CONTROLLER_NAMES),
-                   help="classic controllers to run beside the agent (comma-separated, or 'none')")
+                   help="classic controllers to run beside the agent (comma-separated, or 'none'); 'planner' adds "
+                   "the coverage planner on the known map (docs/COVERAGE.md)")
     p.add_argument("--video", type=argtypes.out_file(".mp4"), default=None, metavar="MP4",
                    help="also render the physics run to this H.264 file")
     p.add_argument("--speedup", type=argtypes.video_speedup, default=8.0,
@@ -152,8 +154,8 @@ def add_commands(sub) -> None:
     p.add_argument("--record", type=argtypes.out_file(".npz"), default=None, metavar="NPZ",
                    help="record the physics run's sensor log here (robotsim.sensorlog, docs/SENSORLOG.md)")
     p.add_argument("--robots", type=_robot_kinds, default=("agent",), metavar="N|KINDS",
-                   help="robots in the room: a count of agents (1-4), or one kind per robot, 'agent' or a classic "
-                   "controller (e.g. agent,agent,bounce); several share the room on one clock (docs/BRIDGE.md)")
+                   help="robots in the room: a count of agents (1-4), or one kind per robot, 'agent', 'planner' or a "
+                   "classic controller (e.g. agent,agent,bounce); several share the room on one clock (docs/BRIDGE.md)")
     p.add_argument("--starts", type=_start_cells, default=None, metavar="R,C;R,C..",
                    help="with several robots: each robot's start cell (default: robotsim's start rule)")
     p.add_argument("--share-dirt-map", action="store_true", help="with several robots: one dirt belief for all")
@@ -450,7 +452,7 @@ def _robot_kinds(text: str) -> tuple[str, ...]:
 
     if text.strip().isdigit():
         return (AGENT,) * _robot_count(text)
-    kinds = tuple(argtypes.name_list((AGENT, *CONTROLLER_NAMES))(text))
+    kinds = tuple(argtypes.name_list((AGENT, *CONTROLLER_CHOICES))(text))
     _robot_count(str(len(kinds)))
     if AGENT not in kinds:
         raise argparse.ArgumentTypeError(f"needs at least one 'agent', got {text!r}")

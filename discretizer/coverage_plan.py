@@ -45,7 +45,9 @@ from dataclasses import dataclass
 import numpy as np
 
 MARGIN_M = 0.005
-"""The plan keeps the body this far from the map's obstacles (the localiser is good to about a centimetre)."""
+"""Waypoints keep the body this far from the map's obstacles (the localiser is good to about a centimetre): a
+waypoint on a pixel nearer than that moves out along the clearance's gradient (the raster's pixel centres
+would otherwise cost a whole pixel, 2 cm, along every wall)."""
 END_MARGIN_PX = 1
 """A lane facing an obstacle ends this many pixels short of the free space's edge: the bumper is 5 mm proud."""
 LANE_OVERLAP_M = 0.03
@@ -54,6 +56,11 @@ PREFERRED_CLEARANCE_M = 0.06
 """Routes between lanes prefer to keep the body this much farther from obstacles than it must."""
 MIN_GAIN_PX = 1
 """A place is worth a visit when its brush would sweep this many floor pixels not yet swept."""
+TRANSIT_CLEARANCE_M = 0.025
+"""Routes keep the body this much clear of obstacles between their corners, where the free space allows."""
+NARROW_PX = 5
+"""A cell whose lanes' band is narrower than this (pixels) gets one lane down its middle (a corridor one robot wide);
+``edge_lanes`` plans two, along both its sides, for the strips the middle lane leaves."""
 STRAIGHT_ON = math.radians(20)
 """A corner turning less than this is driven through without stopping (the follower steers round it)."""
 LANE_MIN_GAIN = 0.15
@@ -128,9 +135,8 @@ class CoveragePlanner:
     """Plans complete coverage paths on a room's known map for a robot of ``radius`` with a brush of
     ``brush_radius`` (metres), and plans them again from anywhere, around places found blocked.
 
-    ``target`` is the floor the plan promises to sweep: the brush around every place the body clears the map's
-    obstacles by :data:`MARGIN_M`, connected to ``start`` (x, y). It is within a few pixels of the reachable floor
-    of :func:`robotsim.metrics.reachable_floor` (the body would have to touch the obstacles for the rest).
+    ``target`` is the floor the plan promises to sweep: the brush around every place the body fits, connected to
+    ``start`` (x, y): the reachable floor of :func:`robotsim.metrics.reachable_floor`, computed the same way.
     """
 
     def __init__(self, room, radius: float, brush_radius: float, start, motion: Motion,
@@ -147,7 +153,11 @@ class CoveragePlanner:
         self.kernel = brush_kernel(brush_radius, res)
         self.lane_px = max(1, int(math.floor((2 * brush_radius - LANE_OVERLAP_M) / res)))
         self.start_px = self.pixel(*start)
-        self.space_map = self._component(self.clearance >= radius + margin)
+        self.margin = margin
+        gy, gx = np.gradient(self.clearance)
+        norm = np.maximum(np.hypot(gx, gy), 1e-9)
+        self._out = (gx / norm, gy / norm)
+        self.space_map = self._component(self.clearance >= radius - 1e-6)
         """Where the plan may put the robot's centre (bool raster): the map's free space at the margin."""
         self.target = self.sweep(self.space_map)
         """The floor the plan sweeps."""
@@ -161,7 +171,12 @@ class CoveragePlanner:
         return (min(n_y - 1, max(0, int(y / self.res))), min(n_x - 1, max(0, int(x / self.res))))
 
     def centre(self, iy: int, ix: int) -> tuple[float, float]:
-        return ((ix + 0.5) * self.res, (iy + 0.5) * self.res)
+        """The room-frame point of pixel (iy, ix), moved out to the margin where the pixel is nearer an obstacle."""
+        x, y = (ix + 0.5) * self.res, (iy + 0.5) * self.res
+        short = self.radius + self.margin - self.clearance[iy, ix]
+        if short > 0:
+            x, y = x + short * self._out[0][iy, ix], y + short * self._out[1][iy, ix]
+        return (float(x), float(y))
 
     def _component(self, mask: np.ndarray, at=None) -> np.ndarray:
         import cv2
@@ -281,15 +296,21 @@ class CoveragePlanner:
         return [self.centre(*cells[k]) for k in keep]
 
     def _straight(self, a, b) -> bool:
-        """Whether the straight line between pixels a and b (iy, ix) stays in the free space."""
+        """Whether the straight line between pixels a and b (iy, ix) stays in the free space, and away from its
+        edge by TRANSIT_CLEARANCE_M wherever the ends are (a route cut close round a corner meets the corner when
+        the estimate is a centimetre off)."""
         n = int(max(abs(b[0] - a[0]), abs(b[1] - a[1]))) + 1
         ys = np.rint(np.linspace(a[0], b[0], n)).astype(int)
         xs = np.rint(np.linspace(a[1], b[1], n)).astype(int)
-        return bool(self.space[ys, xs].all())
+        if not self.space[ys, xs].all():
+            return False
+        need = np.minimum(self.clearance[a], self.clearance[b])
+        return bool((self.clearance[ys, xs] >= np.minimum(need, self.radius + TRANSIT_CLEARANCE_M) - 1e-9).all())
 
     # ------------------------------------------------------------------ the plan
 
-    def lanes(self, axis: str, uncovered: np.ndarray) -> list[list[tuple[tuple[int, int], tuple[int, int]]]]:
+    def lanes(self, axis: str, uncovered: np.ndarray,
+              edge_lanes: bool = False) -> list[list[tuple[tuple[int, int], tuple[int, int]]]]:
         """Per boustrophedon cell (cells swept across ``axis``: "x" lanes run north-south), its lanes in sweep
         order, each ((iy, ix), (iy, ix)) from end to end, trimmed to the part that sweeps ``uncovered`` floor;
         lanes that would sweep little of it are left out."""
@@ -303,10 +324,11 @@ class CoveragePlanner:
             band_hi = min(hi for _, _, hi in cell)
             width_u = us[-1] - us[0]
             spans = {u: (lo, hi) for u, lo, hi in cell}
-            along = [(u, spans[u][0], spans[u][1]) for u in _evenly(us[0], us[-1], self.lane_px)]
+            narrow = not edge_lanes
+            along = [(u, spans[u][0], spans[u][1]) for u in _evenly(us[0], us[-1], self.lane_px, narrow)]
             cross = []
             if band_lo <= band_hi:
-                cross = [(v, us[0], us[-1]) for v in _evenly(band_lo, band_hi, self.lane_px)]
+                cross = [(v, us[0], us[-1]) for v in _evenly(band_lo, band_hi, self.lane_px, narrow)]
             # Each cell along whichever axis sweeps it sooner, counting what a lane set misses at what patches cost:
             # a corridor swept across its length would turn every lane's width.
             options = [[((u, lo), (u, hi)) for u, lo, hi in along]]
@@ -382,20 +404,20 @@ class CoveragePlanner:
         return t
 
     def plan(self, x: float, y: float, covered: np.ndarray | None = None, axis: str | None = None,
-             target: np.ndarray | None = None) -> list[Leg]:
+             target: np.ndarray | None = None, min_gain: int = MIN_GAIN_PX, edge_lanes: bool = False) -> list[Leg]:
         """A coverage path from (x, y) over the ``target`` floor (default: the plan's) not yet ``covered``.
 
         ``axis``: "x" (lanes north-south), "y" (lanes east-west) or None (whichever is estimated faster)."""
         target = self.target if target is None else target
         covered = np.zeros_like(self.free) if covered is None else covered
         if axis is None:
-            plans = [self.plan(x, y, covered, a, target) for a in ("x", "y")]
+            plans = [self.plan(x, y, covered, a, target, min_gain, edge_lanes) for a in ("x", "y")]
             return min(plans, key=self.duration)
         centres = np.zeros(self.free.shape, dtype=np.uint8)
         swept = covered.copy()
         legs: list[Leg] = []
         pos = (x, y)
-        cells = self.lanes(axis, target & ~swept)
+        cells = self.lanes(axis, target & ~swept, edge_lanes)
         full_gain = self.gain(np.ones_like(self.free))
         n_x = self.free.shape[1]
         while cells:
@@ -422,7 +444,7 @@ class CoveragePlanner:
             prev_end = None
             for a, b in cell_legs:
                 if prev_end is not None:
-                    new.append(Leg((self.centre(*prev_end), self.centre(*a)), "transit"))
+                    new.append(self._hop(prev_end, a))
                 new.append(Leg((self.centre(*a), self.centre(*b)), "lane"))
                 prev_end = b
             pos = self.centre(*prev_end)
@@ -432,8 +454,17 @@ class CoveragePlanner:
             gain = self.gain(target & ~(covered | self.sweep(centres)))
             cells = [kept for kept in ([ln for ln in cell if self._useful(ln, gain, full_gain)] for cell in cells)
                      if kept]
-        legs += self.patches(pos, target & ~(covered | self.sweep(centres)), centres)
+        legs += self.patches(pos, target & ~(covered | self.sweep(centres)), centres, min_gain)
         return legs
+
+    def _hop(self, a, b) -> Leg:
+        """The transit from one lane's end ``a`` to the next lane's start ``b`` (pixels): straight if the free space
+        allows, else routed (the chord between two ends of a cell's curved side may cut through its obstacle)."""
+        if self._straight(a, b):
+            return Leg((self.centre(*a), self.centre(*b)), "transit")
+        routes = self.routes_from(*self.centre(*a))
+        way = self.route(routes[1], routes[2], b[0] * self.free.shape[1] + b[1]) if routes is not None else []
+        return Leg(tuple(way) if len(way) > 1 else (self.centre(*a), self.centre(*b)), "transit")
 
     def _useful(self, lane, gain, full_gain) -> bool:
         """Whether ``lane`` ((iy, ix) ends) would still sweep enough fresh floor (``gain``) to be driven."""
@@ -441,9 +472,10 @@ class CoveragePlanner:
         g = sum(gain[p] for p in pix)
         return g >= LANE_MIN_GAIN * sum(full_gain[p] for p in pix) and g >= MIN_GAIN_PX
 
-    def patches(self, pos, uncovered: np.ndarray, centres: np.ndarray) -> list[Leg]:
-        """Legs to the nearest places whose brush sweeps ``uncovered`` floor, until none is left (or none can be
-        reached); ``centres`` gets the pixels they pass."""
+    def patches(self, pos, uncovered: np.ndarray, centres: np.ndarray, min_gain: int = MIN_GAIN_PX) -> list[Leg]:
+        """Legs to the places whose brush sweeps ``uncovered`` floor (at least ``min_gain`` pixels), the most per
+        second of getting there first, until none is left (or none can be reached); ``centres`` gets the pixels
+        they pass."""
         legs = []
         n_x = self.free.shape[1]
         uncovered = uncovered & self.sweep(self.space)  # what the free space can still reach
@@ -453,7 +485,7 @@ class CoveragePlanner:
                 break
             dist, pred, src = routes
             g = self.gain(uncovered).ravel()
-            worth = (g >= MIN_GAIN_PX) & np.isfinite(dist) & self.space.ravel()
+            worth = (g >= min_gain) & np.isfinite(dist) & self.space.ravel()
             if not worth.any():
                 break
             # The place that sweeps the most per second of getting there (a stop and a turn included).
@@ -487,10 +519,13 @@ class CoveragePlanner:
         return self.sweep(centres)
 
 
-def _evenly(lo: int, hi: int, step: int) -> list[int]:
-    """Integers from ``lo`` to ``hi`` (both included) no more than ``step`` apart, spread evenly."""
+def _evenly(lo: int, hi: int, step: int, narrow: bool = True) -> list[int]:
+    """Integers from ``lo`` to ``hi`` (both included) no more than ``step`` apart, spread evenly (with ``narrow``,
+    the middle alone when they are less than NARROW_PX apart)."""
     if hi <= lo:
         return [lo]
+    if narrow and hi - lo < NARROW_PX:
+        return [(lo + hi) // 2]
     n = int(math.ceil((hi - lo) / step))
     return sorted({int(round(lo + (hi - lo) * k / n)) for k in range(n + 1)})
 

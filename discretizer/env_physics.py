@@ -205,9 +205,14 @@ class PhysicsCoverageEnv(gym.Env):
             self.est.settled = True
         self.percept = self._perceive()
         self._start_dirty = None
+        self.recorder = None
         if self.truth is not None:
+            from robotsim.metrics import CoverageRecorder
+
             self._start_dirty = self._true_cells() == DIRTY
             self._start_dirty[self.percept.cell] = False  # the robot stands on it, as on the grid
+            # Scoring only: the record reads the simulator's counters, never the control path.
+            self.recorder = CoverageRecorder(self.truth.sim_view(), cells=self.cells_cleaned)
         self.steps = 0
         self.accuracy_sum = 0.0
         return self.percept.state, self._info()
@@ -233,8 +238,7 @@ class PhysicsCoverageEnv(gym.Env):
         if self.truth is None:
             return info
         true = self._true_cells()
-        cleaned = int((self._start_dirty & (true != DIRTY)).sum())
-        present = int(self._start_dirty.sum())
+        cleaned, present = self._cells_cleaned(true)
         p = self.truth.pose()
         est = self.est.pose()
         cx, cy = self.room.cell_center(*self.percept.cell)
@@ -246,6 +250,19 @@ class PhysicsCoverageEnv(gym.Env):
                      "floor_coverage": self.truth.coverage()})
         return info
 
+    def _cells_cleaned(self, true: np.ndarray) -> tuple[int, int]:
+        return int((self._start_dirty & (true != DIRTY)).sum()), int(self._start_dirty.sum())
+
+    def cells_cleaned(self) -> float:
+        """Ground truth (scoring): the fraction of the cells dirty at reset that are clean now (1 if none was)."""
+        cleaned, present = self._cells_cleaned(self._true_cells())
+        return cleaned / present if present else 1.0
+
+    def coverage_record(self):
+        """The run's coverage record so far (``robotsim.metrics.CoverageRecord``), None for a robot without a
+        ground truth."""
+        return None if self.recorder is None else self.recorder.finish()
+
     def _tick(self, resting: bool):
         """One control period (a tick programme): wait, read the robot, lay the brush along the new estimate."""
         yield self._period
@@ -253,6 +270,8 @@ class PhysicsCoverageEnv(gym.Env):
         self.est.observe(resting)
         if self.sensing.honest and (self._ticks // self._period) % self._sweep_every == 0:
             self.belief.sweep(self.est.pose(), self.driver.dirt() if self.hardware_spec.has_dirt_sensor else None)
+        if self.recorder is not None:
+            self.recorder.update()
         if self.on_tick is not None:
             self.on_tick(self)
 

@@ -1,6 +1,7 @@
 """Several vacuums in one room, each with its own mind: learner or classic controller, localiser, dirt belief.
 
-A robot that runs an agent is a :class:`discretizer.env_physics.PhysicsCoverageEnv`
+A robot that runs an agent, or the coverage ``planner`` (:mod:`discretizer.planner`: the robots
+that run it split one plan of the room between them), is a :class:`discretizer.env_physics.PhysicsCoverageEnv`
 on its own driver of one ``robotsim.sim.SharedRoom``: its own Monte Carlo
 localiser on the known map (the other robots are obstacles the map does not
 have) and its own dirt belief, or, with ``share_dirt_map``, one belief raster
@@ -61,7 +62,7 @@ def lockstep(world, programs, next_program, idle, holds, seconds: float | None =
 
 @dataclass(frozen=True)
 class FleetSpec:
-    """Who is in the room: one entry per robot, ``"agent"`` or a classic controller's name."""
+    """Who is in the room: one entry per robot, ``"agent"``, ``"planner"`` or a classic controller's name."""
 
     robots: tuple[str, ...] = (AGENT, AGENT)
     share_dirt_map: bool = False
@@ -74,6 +75,12 @@ class FleetSpec:
     @property
     def agents(self) -> list[int]:
         return [i for i, kind in enumerate(self.robots) if kind == AGENT]
+
+    @property
+    def planners(self) -> list[int]:
+        from discretizer.planner import PLANNER
+
+        return [i for i, kind in enumerate(self.robots) if kind == PLANNER]
 
 
 class PhysicsFleet:
@@ -89,7 +96,12 @@ class PhysicsFleet:
         self.envs = {i: PhysicsCoverageEnv(room, noise=noise, sensing=sensing, estimator=estimator,
                                            primitives=primitives, max_steps=max_steps, robot_factory=self._robot,
                                            mcl_config=mcl_config) for i in spec.agents}
-        first = next(iter(self.envs.values()), None) or PhysicsCoverageEnv(room, noise=noise, sensing=sensing)
+        self.planner_envs = {i: PhysicsCoverageEnv(room, noise=noise, sensing=sensing, estimator=estimator,
+                                                   primitives=primitives, max_steps=max_steps,
+                                                   robot_factory=self._robot, mcl_config=mcl_config)
+                             for i in spec.planners}
+        first = (next(iter(self.envs.values()), None) or next(iter(self.planner_envs.values()), None)
+                 or PhysicsCoverageEnv(room, noise=noise, sensing=sensing))
         self.room, self.noise, self.obstacles = first.room, noise, first.obstacles
         self.hardware, self.radius, self.threshold = first.hardware, first.radius, first.sensing.dirty_threshold
         self.world = None
@@ -107,7 +119,7 @@ class PhysicsFleet:
                                         starts=self.starts)
         self.drivers = [d for d, _ in robots]
         self.truths = [t for _, t in robots]
-        self._robots = [robots[i] for i in self.spec.agents]
+        self._robots = [robots[i] for i in sorted(self.spec.agents + self.spec.planners)]
 
     def start_cells(self, first) -> list[tuple[int, int]]:
         """``first`` and, for the others, robotsim's start rule on the grid version's free cells."""
@@ -134,10 +146,14 @@ class PhysicsFleet:
         self.cells = cells
         self.starts = [start_pose(self.room, self.obstacles, self.radius, c) for c in cells]
         self.world = None
-        if 0 not in self.envs:
+        if 0 not in self.envs and 0 not in self.planner_envs:
             self._make_world(np.random.SeedSequence([seed, 0xF1EE7]))
         out, shared = {}, None
-        for i, env in self.envs.items():
+        minds = sorted({**self.envs, **self.planner_envs}.items())
+        for i, env in minds:
+            if i in self.planner_envs:
+                env.reset(seed=robot_seed(seed, i), options={"start": cells[i]})
+                continue
             options = {"start": cells[i]} | ({"dirt_map": shared} if shared is not None else {})
             out[i] = env.reset(seed=robot_seed(seed, i), options=options)
             if self.spec.share_dirt_map and shared is None:
@@ -145,27 +161,77 @@ class PhysicsFleet:
         rc = RobotConfig()
         self._controller_programs = {}
         for i, kind in enumerate(self.spec.robots):
-            if kind != AGENT:
+            if kind != AGENT and i not in self.planner_envs:
                 loop = DriverLoop(self.drivers[i], rc.fan_angles_deg, rc.fan_range_max,
                                   fan_sensor="ir_fan" if self.hardware == "ir" else None,
                                   control_every=self.world.config.control_every)
                 controller = make_controller(kind, rc)
                 controller.reset(np.random.default_rng(np.random.SeedSequence([seed, 0xC7, i])))
                 self._controller_programs[i] = loop.ticks(controller)
+        self._planner_programs = self._plan_programs()
         truth = self.truths[0]
         start_dirty = ternary_cells(self.obstacles, truth.cell_dirt(), self.threshold) == DIRTY
         for c in cells:
             start_dirty[c] = False
         self._start_dirty = start_dirty
+        from robotsim.metrics import CoverageRecorder
+
+        # The room's record (scoring only): any brush, every robot's distance and bumps.
+        self.recorder = CoverageRecorder(self.world.robots, cells=self.cell_coverage)
         return out
 
+    def _plan_programs(self) -> dict:
+        """The planner robots' tick programmes: one plan of the room, from the first planner's start, split in
+        runs of equal estimated time, each robot given the run whose first lane is nearest (fewest metres in all)."""
+        import itertools
+
+        from discretizer.planner import PlannedCoverage, plan_for, split_plan
+
+        if not self.planner_envs:
+            return {}
+        ids = sorted(self.planner_envs)
+        env0 = self.planner_envs[ids[0]]
+        x, y, _ = env0.est.pose()
+        planner = plan_for(self.room, env0.hardware_spec, (x, y))
+        runs = split_plan(planner, planner.plan(x, y), len(ids))
+        starts = [self.planner_envs[i].est.pose()[:2] for i in ids]
+        heads = [run[0].points[0] if run else start for run, start in zip(runs, starts)]
+        best = min(itertools.permutations(range(len(ids))),
+                   key=lambda perm: sum(np.hypot(*np.subtract(starts[k], heads[perm[k]])) for k in range(len(ids))))
+        programs = {}
+        self.followers = {}
+        for k, i in enumerate(ids):
+            run = runs[best[k]]
+            env = self.planner_envs[i]
+            follower = PlannedCoverage(env, plan_for(self.room, env.hardware_spec, env.est.pose()[:2]), run)
+            self.followers[i] = follower
+            programs[i] = follower.ticks()
+        return programs
+
+    def cell_coverage(self) -> float:
+        """Ground truth (scoring): the fraction of the cells dirty at reset that are truly clean now."""
+        now = ternary_cells(self.obstacles, self.truths[0].cell_dirt(), self.threshold)
+        present = int(self._start_dirty.sum())
+        return float((self._start_dirty & (now != DIRTY)).sum() / present) if present else 1.0
+
     def _programs(self, first: dict) -> list:
-        return [first[i] if i in first else self._controller_programs[i] for i in range(self.spec.n_robots)]
+        return [first[i] if i in first else self._other_program(i) for i in range(self.spec.n_robots)]
+
+    def _other_program(self, i):
+        return self._planner_programs[i] if i in self._planner_programs else self._controller_programs[i]
 
     def _idle(self, i):
         if i in self.envs:
             return self.envs[i].idle_ticks()
-        return self._controller_programs[i]
+        return self._other_program(i)
+
+    def _recording(self, on_tick):
+        def tick():
+            self.recorder.update()
+            if on_tick is not None:
+                on_tick()
+
+        return tick
 
     def step(self, actions: dict, on_tick=None) -> dict:
         """Every agent runs its primitive; one whose primitive ends stands by until the last one's ends. Each
@@ -177,7 +243,7 @@ class PhysicsFleet:
 
         programs = self._programs({i: env.step_ticks(actions[i]) for i, env in self.envs.items()})
         lockstep(self.world, programs, finished, self._idle, [i in self.envs for i in range(len(programs))],
-                 on_tick=on_tick)
+                 on_tick=self._recording(on_tick))
         return results
 
     def run_agents(self, agents: dict, steps: int, uniforms: dict, first: dict, seconds: float | None = None,
@@ -205,8 +271,15 @@ class PhysicsFleet:
 
         programs = self._programs({i: self.envs[i].step_ticks(actions[i]) for i in agents})
         lockstep(self.world, programs, next_program, self._idle, [i in self.envs for i in range(len(programs))],
-                 seconds=seconds, on_tick=on_tick)
+                 seconds=seconds, on_tick=self._recording(on_tick))
         return runs
+
+    def run_for(self, seconds: float, on_tick=None) -> None:
+        """Let every robot's programme run for ``seconds`` of the room's clock (a room of planners and classic
+        controllers, whose programmes never end)."""
+        n = self.spec.n_robots
+        lockstep(self.world, self._programs({}), lambda i, out: None, self._idle, [True] * n, seconds=seconds,
+                 on_tick=self._recording(on_tick))
 
     def metrics(self) -> dict:
         """The room's figures (``robotsim.fleet.fleet_metrics``) and the fraction of the cells dirty at reset that
@@ -214,13 +287,13 @@ class PhysicsFleet:
         from robotsim.fleet import fleet_metrics
 
         m = fleet_metrics(self.world)
-        truth = self.truths[0]
-        now = ternary_cells(self.obstacles, truth.cell_dirt(), self.threshold)
-        present = int(self._start_dirty.sum())
-        m["cell_coverage"] = float((self._start_dirty & (now != DIRTY)).sum() / present) if present else 1.0
+        m["cell_coverage"] = self.cell_coverage()
+        m["record"] = self.recorder.finish().to_dict()
         for i, r in enumerate(m["robots"]):
             r["kind"] = self.spec.robots[i]
             r["start_cell"] = list(self.cells[i])
+            if i in getattr(self, "followers", {}):
+                r["plan"] = self.followers[i].stats()
         return m
 
 

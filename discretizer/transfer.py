@@ -130,18 +130,26 @@ def kidnap_stats(kidnap, primitives, within_m: float = KIDNAP_RECOVERED_M) -> di
 
 
 def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, obstacles, threshold,
-                    hardware: str = "lidar") -> dict:
+                    hardware: str = "lidar", sensing: str | None = None, estimator: str = "mcl") -> dict:
     """Each classic controller for ``seconds`` in the same room from the same pose, on the same robot as the
-    agent: through its driver (``robotsim.loop.DriverLoop``), its fan read from the robot's range sensor."""
+    agent: through its driver (``robotsim.loop.DriverLoop``), its fan read from the robot's range sensor. The
+    ``planner`` (``discretizer.planner``) localises as the agent does (``sensing``, default ``hardware``, and
+    ``estimator``) on the agent's robot of the same seed. Each entry carries its coverage ``record``."""
     from robotsim import RobotConfig, make_controller
     from robotsim.driver import make_sim_driver
     from robotsim.episode import seed_sequences
     from robotsim.loop import DriverLoop
     from robotsim.metrics import CoverageTracker
 
+    from discretizer.planner import PLANNER, run_planner
+
     rc = RobotConfig()
     out = {}
     for name in names:
+        if name == PLANNER:
+            out[name] = run_planner(room, seconds, seed, noise=noise, sensing=sensing or hardware,
+                                    estimator=estimator, start=room.cell_of(start_pose.x, start_pose.y))
+            continue
         sim_ss, ctrl_ss = seed_sequences(seed)
         driver, truth = make_sim_driver(room, preset=hardware, noise=noise, seed=sim_ss, start=start_pose)
         start_dirty = ternary_cells(obstacles, truth.cell_dirt(), threshold) == DIRTY
@@ -149,16 +157,19 @@ def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, o
         sim = truth.sim_view()
         loop = DriverLoop(driver, rc.fan_angles_deg, rc.fan_range_max,
                           fan_sensor="ir_fan" if hardware == "ir" else None, control_every=sim.control_every)
-        tracker = CoverageTracker(sim)
+        present = int(start_dirty.sum())
+
+        def cells(truth=truth, start_dirty=start_dirty, present=present):
+            now = ternary_cells(obstacles, truth.cell_dirt(), threshold)
+            return float((start_dirty & (now != DIRTY)).sum() / present) if present else 1.0
+
+        tracker = CoverageTracker(sim, cells=cells)
         loop.run(make_controller(name, rc), seconds, np.random.default_rng(ctrl_ss),
                  on_step=lambda k, tracker=tracker: tracker.update())
         result = tracker.result()
-        now = ternary_cells(obstacles, truth.cell_dirt(), threshold)
-        present = int(start_dirty.sum())
-        out[name] = {"coverage": float((start_dirty & (now != DIRTY)).sum() / present) if present else 1.0,
-                     "floor_coverage": result.coverage, "time_to_90_s": result.time_to_90_s,
+        out[name] = {"coverage": cells(), "floor_coverage": result.coverage, "time_to_90_s": result.time_to_90_s,
                      "path_length_m": result.path_length_m, "bumps": result.bumps,
-                     "curve": [(float(t), float(c)) for t, c in result.coverage_curve]}
+                     "curve": [(float(t), float(c)) for t, c in result.coverage_curve], "record": result.record}
     return out
 
 
@@ -248,6 +259,8 @@ def run_physics(run: Prepared, steps: int, seed: int, learn_online: bool, sensin
         with video.recording(phys_env) as (options, on_step):
             out = run_agent(phys_env, agent, steps, run.uniforms, run.start, seed, options=options,
                             on_step=on_step, kidnap_at=kidnap_at)
+    record = phys_env.coverage_record()
+    out["record"] = None if record is None else record.to_dict()
     # The episode's mover scripts (scoring only: the grid counterpart replays them), empty when nothing moves.
     out["mover_paths"] = phys_env.truth.mover_paths() if phys_env.truth is not None else []
     return out
@@ -309,7 +322,7 @@ def transfer(room_path: str, spec: AgentSpec, episodes: int = 50, steps: int = 2
     x, y = run.room.cell_center(*run.start)
     hardware = "lidar" if sensing == "oracle" else sensing
     ctrl = run_controllers(run.room, controllers, physics_time, seed, noise, Pose(x, y, 0.0), run.grid_map.obstacles,
-                           sensing_cfg.dirty_threshold, hardware) if controllers else {}
+                           sensing_cfg.dirty_threshold, hardware, sensing, estimator) if controllers else {}
     grid_dynamic = None
     if run.room.movers and phys_run["mover_paths"]:
         grid_dynamic = dynamic_grid_run(run, phys_run["mover_paths"], physics_time / steps, steps, seed, learn_online)
@@ -325,7 +338,7 @@ def transfer(room_path: str, spec: AgentSpec, episodes: int = 50, steps: int = 2
         "grid_dynamic": grid_dynamic,
         "physics": {"coverage": phys_cov, "curve": phys_run["curve"], "reward": phys_run["reward"],
                     "floor_coverage": float(phys_run["info"]["floor_coverage"]), "time_s": physics_time,
-                    "params": phys_run["params"]},
+                    "params": phys_run["params"], "record": phys_run["record"]},
         "transfer_ratio": phys_cov / grid_cov if grid_cov > 0 else None,
         **primitive_stats(phys_run["primitives"], run.grid_map.obstacles),
         "recoveries": int(phys_run["info"]["recoveries"]),

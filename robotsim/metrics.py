@@ -59,8 +59,9 @@ def reachable_floor(free: np.ndarray, res: float, start, radius: float, brush_ra
     ``free`` is the floor raster (row 0 south, pixels ``res`` wide, True = floor; outside the room is not floor).
 
     1. Clearance of each pixel centre: the Euclidean distance to the nearest centre of a pixel that is not floor
-       (OpenCV's exact distance transform), less half a pixel, i.e. the distance to that pixel's edge (exact for
-       walls and obstacle sides along pixel edges, within a quarter of a pixel near corners).
+       (OpenCV's exact distance transform), less half a pixel, i.e. the distance to that pixel's edge: exact for
+       walls and obstacle sides along pixel edges (the rooms' walls and grid boxes); a slanted side runs somewhere
+       across its boundary pixels, so there it is good to a pixel's half-diagonal.
     2. Robot centres: pixels whose clearance is at least ``radius`` (the body's disc fits there), the 8-connected
        component holding the start's pixel.
     3. The reachable floor: every floor pixel whose centre lies within ``brush_radius`` of one of those centres.
@@ -72,7 +73,7 @@ def reachable_floor(free: np.ndarray, res: float, start, radius: float, brush_ra
 
     padded = np.pad(free.astype(np.uint8), 1, constant_values=0)
     dist = cv2.distanceTransform(padded, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1] * res - 0.5 * res
-    centres = (dist >= radius).astype(np.uint8)
+    centres = (dist >= radius - 1e-6).astype(np.uint8)  # float32 distances: a centre exactly at the radius fits
     n_y, n_x = free.shape
     sx = min(n_x - 1, max(0, int(start.x / res)))
     sy = min(n_y - 1, max(0, int(start.y / res)))
@@ -321,10 +322,15 @@ class CoverageRecorder:
                 self._next += self.record.cadence_s
 
     def finish(self) -> CoverageRecord:
-        """The record, its last sample at the present (taken once)."""
+        """The record so far, its last sample at the present (a copy: recording may go on)."""
         self.update()
         rec = self.record
+        out = CoverageRecord(rec.cadence_s, rec.reachable_area_m2, rec.t_min_s,
+                             *(list(getattr(rec, k)) for k in ("t", "floor", "cells", "distance_m", "bumps",
+                                                               "overlap")), dict(rec.reached))
         now = round(self.shared.time, 6)
-        if rec.t[-1] < now:
+        if out.t[-1] < now:
+            self.record, kept = out, rec
             self._sample(now, self.floor())
-        return rec
+            self.record = kept
+        return out
