@@ -16,7 +16,7 @@ SPEC = AgentSpec(params=(0.1, 0.9, 0.7))
 # noise streams changed for speed (issue 8); the states and actions held.
 PINNED_STATES = [3526, 3603, 2902, 3594, 3594, 2902, 697]
 PINNED_ACTIONS = [2, 1, 3, 2, 1, 1, 3]
-PINNED_FLOOR_COVERAGE = 0.03616368462784845
+PINNED_FLOOR_COVERAGE = 0.040516009424124214  # of the reachable floor (robotsim.metrics.reachable_floor)
 
 
 @pytest.fixture(scope="module")

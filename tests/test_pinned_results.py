@@ -53,11 +53,11 @@ def test_sweep_cells(world, seed, triple, train, test):
 @pytest.mark.parametrize("room, agent, sensing, pinned", [
     ("room30_a", "fixed", "oracle",
      {"train_score": 0.1289855072463768, "grid": 0.057971014492753624, "physics": 0.057971014492753624,
-      "floor": 0.05004345307068366, "time_s": 34.2, "bounce": 0.07246376811594203, "blocked": 18,
+      "floor": 0.05404348506178633, "time_s": 34.2, "bounce": 0.07246376811594203, "blocked": 18,
       "actions": "EWWWNEWNWSEWWWEWWNEWWNNNWSSNENE"}),
     ("furnished", "grn", "lidar",
      {"train_score": 0.1619047619047619, "grid": 0.16666666666666666, "physics": 0.16666666666666666,
-      "floor": 0.0772572137759851, "time_s": 56.199999999999996, "bounce": 0.2857142857142857, "blocked": 12,
+      "floor": 0.0865551736124522, "time_s": 56.199999999999996, "bounce": 0.2857142857142857, "blocked": 12,
       "actions": "NWWWWESEWSEWWWEWWNEWWNNNWSSNENE"}),
 ])
 def test_short_transfers(room, agent, sensing, pinned):
