@@ -15,11 +15,19 @@ from contextlib import contextmanager
 import cv2
 import numpy as np
 
-from basekit.cells import DIRECTION_NAMES
+from basekit.cells import DIRECTION_NAMES, MOVES
 
+LOST_ERROR_M = 0.10
+"""The HUD calls the robot lost when its estimate is farther than this from the truth (a quarter of a 0.4 m cell)."""
 PARTICLE = (250, 120, 20)  # RGB
 ESTIMATE = (255, 140, 0)
 PANEL_BG = (250, 250, 250)
+
+
+def is_lost(error_m: float, believed, start, target) -> bool:
+    """The HUD's rule: lost when the estimate is more than LOST_ERROR_M from the truth, or the cell the estimate is
+    in is neither the step's start cell nor its target (between the two, mid-move, is where a robot should be)."""
+    return error_m > LOST_ERROR_M or tuple(believed) not in {tuple(start), tuple(target)}
 
 
 class AgentVideo:
@@ -42,7 +50,7 @@ class AgentVideo:
         renderer = Renderer(env.room, RenderConfig(size=n, show_hud=False))
         panel_w = (n // 2) & ~1
         frame_dt = self.speedup / self.fps
-        state = {"next": 0.0, "hud": {"agent": "SARSA(λ)"}}
+        state = {"next": 0.0, "hud": {"agent": "SARSA(λ)"}, "action": None}
 
         def to_px(x, y):
             return renderer.to_pixel(x, y)
@@ -79,11 +87,18 @@ class AgentVideo:
             draw_grid(panel, true, 12, 48 + side, side, "true cells")
             p = env.truth.pose()
             true_cell = env.room.cell_of(p[0], p[1])
+            believed = env.room.cell_of(ex, ey)
+            start = env.percept.cell
+            act = state["action"]
+            target = start if act is None else (start[0] + MOVES[act][0], start[1] + MOVES[act][1])
+            error = math.hypot(p[0] - ex, p[1] - ey)
+            lost = is_lost(error, believed, start, target)
             hud = {"t": f"{env.driver.time:.1f} s", "sensing": env.sensing.mode,
-                   "cell (believed)": f"{env.percept.cell[0]},{env.percept.cell[1]}",
-                   "cell (true)": f"{true_cell[0]},{true_cell[1]}" + ("" if true_cell == env.percept.cell
-                                                                       else "  LOST"),
-                   "estimate error": f"{100 * math.hypot(p[0] - ex, p[1] - ey):.1f} cm", **state["hud"]}
+                   "cell (believed)": f"{believed[0]},{believed[1]}",
+                   "cell (true)": f"{true_cell[0]},{true_cell[1]}",
+                   "estimate error": f"{100 * error:.1f} cm" + (f"  LOST (> {100 * LOST_ERROR_M:.0f} cm or off "
+                                                                 "the step's cells)" if lost else ""),
+                   **state["hud"]}
             y = 70 + 2 * side
             for key, value in hud.items():
                 if y > n - 6:
@@ -100,6 +115,7 @@ class AgentVideo:
                     state["next"] += frame_dt
 
             def on_step(t, reward, action, values):
+                state["action"] = int(action)
                 state["hud"] = {"step": t + 1, "next": DIRECTION_NAMES[action], "reward": f"{reward:g}",
                                 "alpha": f"{values[0]:.3f}", "gamma": f"{values[1]:.3f}",
                                 "lambda": f"{values[2]:.3f}"}

@@ -118,3 +118,14 @@ def test_the_planner_in_physics_covers_a_small_room():
     assert r["record"]["time_to_90_s"] is not None
     assert r["localisation_error_mean_m"] < 0.05
     assert r["plan"]["legs_done"] > 10
+
+
+def test_the_hud_calls_a_robot_lost_only_when_it_is():
+    from discretizer.video import LOST_ERROR_M, is_lost
+
+    start, target = (3, 4), (3, 5)
+    assert not is_lost(0.01, (3, 4), start, target)  # at the start
+    assert not is_lost(0.02, (3, 5), start, target)  # between the two cells, or arrived: not lost
+    assert is_lost(0.01, (4, 4), start, target)  # a cell the step never goes to
+    assert is_lost(LOST_ERROR_M + 0.01, (3, 5), start, target)  # the estimate too far from the truth
+    assert not is_lost(LOST_ERROR_M, (3, 4), start, start)  # a refused move: start and target are one cell
