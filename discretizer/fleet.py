@@ -23,6 +23,7 @@ import numpy as np
 
 from basekit.cells import DIRTY, ternary_cells
 from discretizer.env_physics import PhysicsCoverageEnv, start_pose
+from discretizer.planner import PLANNER, PlannedCoverage, plan_for, split_plan
 
 AGENT = "agent"
 SAME_TIME_PRIMITIVES = 4  # a same-time run's budget, in lone runs' primitives: more than the time allows
@@ -78,8 +79,6 @@ class FleetSpec:
 
     @property
     def planners(self) -> list[int]:
-        from discretizer.planner import PLANNER
-
         return [i for i, kind in enumerate(self.robots) if kind == PLANNER]
 
 
@@ -184,8 +183,6 @@ class PhysicsFleet:
         """The planner robots' tick programmes: one plan of the room, from the first planner's start, split in
         runs of equal estimated time, each robot given the run whose first lane is nearest (fewest metres in all)."""
         import itertools
-
-        from discretizer.planner import PlannedCoverage, plan_for, split_plan
 
         if not self.planner_envs:
             return {}
@@ -375,3 +372,27 @@ def same_time_rows(lone: dict, spec, counts, episodes: int, steps: int) -> list[
                          "time_s": r["time_s"]})
     return rows
 
+
+def run_planner_fleet(room, n_robots: int, seconds: float, seed: int, noise="none", sensing: str = "lidar",
+                      estimator: str = "mcl", start_cells=None, video=None) -> dict:
+    """``n_robots`` planner robots sharing ``room`` (a path or Room) for ``seconds``, splitting one plan: the room's
+    figures (``discretizer.fleet.PhysicsFleet.metrics``: coverage, cells, redundancy, collisions, the room's
+    coverage ``record``, each robot's figures and plan). Robot 0 starts on the room's start cell, the others by
+    robotsim's start rule, unless ``start_cells`` gives one (row, col) per robot. ``video``: a
+    ``discretizer.video.FleetVideo``."""
+    from discretizer.sensing import SensingConfig
+    from discretizer.transfer import room_setting
+
+    if isinstance(room, str):
+        room, _, first = room_setting(room)
+    else:
+        first = None
+    fleet = PhysicsFleet(room, FleetSpec((PLANNER,) * int(n_robots)), noise=noise,
+                         sensing=SensingConfig(mode=sensing).validate(), estimator=estimator)
+    fleet.reset(seed, first, start_cells)
+    if video is None:
+        fleet.run_for(seconds)
+    else:
+        with video.recording(fleet) as on_tick:
+            fleet.run_for(seconds, on_tick=on_tick)
+    return fleet.metrics()

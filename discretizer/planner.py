@@ -21,10 +21,11 @@ It never reads ground truth: the plan is made from the map, followed on the
 estimate, and the floor it believes swept is the brush laid along the
 estimate. The simulator's truth only scores it (the coverage record).
 
-Several robots split one plan: the legs of the whole room's plan, in order,
-are cut into as many runs of equal estimated time as there are robots, each
-robot drives its own run (its first route planned from where it stands) and
-then the floor of its run it has missed.
+Several robots split one plan (:func:`split_plan`): the legs of the whole
+room's plan, in order, are cut into as many runs of equal estimated time as
+there are robots, each robot drives its own run (its first route planned from
+where it stands) and then the floor of its run it has missed; the room of
+several planners is :func:`discretizer.fleet.run_planner_fleet`.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from dataclasses import replace
 import numpy as np
 
 from discretizer.coverage_plan import CoveragePlanner, Leg, Motion
+from discretizer.env_physics import PhysicsCoverageEnv
 from discretizer.primitives import PrimitiveResult, _Motion
 from robotsim.noise import wrap_angle
 
@@ -253,8 +255,6 @@ def run_planner(room, seconds: float, seed: int, noise="none", sensing: str = "l
     ``time_to_90_s``, ``path_length_m``, ``bumps``, ``curve``), the coverage ``record`` and the plan's ``plan``
     figures, beside the localisation error along the run (``localisation_error_mean_m``, ``_max_m``).
     """
-    from discretizer.env_physics import PhysicsCoverageEnv
-
     env = PhysicsCoverageEnv(room, noise=noise, sensing=sensing, estimator=estimator, max_steps=1,
                              robot_factory=robot_factory)
     opts = dict(options or {})
@@ -279,32 +279,6 @@ def run_planner(room, seconds: float, seed: int, noise="none", sensing: str = "l
     while (left := ticks - int(round(env.driver.time / dt))) > 0:
         env.driver.wait(min(next(program), left))
     return planner_result(env, follower, errors)
-
-
-def run_planner_fleet(room, n_robots: int, seconds: float, seed: int, noise="none", sensing: str = "lidar",
-                      estimator: str = "mcl", start_cells=None, video=None) -> dict:
-    """``n_robots`` planner robots sharing ``room`` (a path or Room) for ``seconds``, splitting one plan: the room's
-    figures (``discretizer.fleet.PhysicsFleet.metrics``: coverage, cells, redundancy, collisions, the room's
-    coverage ``record``, each robot's figures and plan). Robot 0 starts on the room's start cell, the others by
-    robotsim's start rule, unless ``start_cells`` gives one (row, col) per robot. ``video``: a
-    ``discretizer.video.FleetVideo``."""
-    from discretizer.fleet import FleetSpec, PhysicsFleet
-    from discretizer.sensing import SensingConfig
-    from discretizer.transfer import room_setting
-
-    if isinstance(room, str):
-        room, _, first = room_setting(room)
-    else:
-        first = None
-    fleet = PhysicsFleet(room, FleetSpec((PLANNER,) * int(n_robots)), noise=noise,
-                         sensing=SensingConfig(mode=sensing).validate(), estimator=estimator)
-    fleet.reset(seed, first, start_cells)
-    if video is None:
-        fleet.run_for(seconds)
-    else:
-        with video.recording(fleet) as on_tick:
-            fleet.run_for(seconds, on_tick=on_tick)
-    return fleet.metrics()
 
 
 def planner_result(env, follower: PlannedCoverage, errors) -> dict:

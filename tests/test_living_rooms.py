@@ -137,7 +137,11 @@ def test_displaced_furniture_is_seeded_and_moves_each_named_piece_rigidly():
 def test_a_room_without_movers_or_displacement_runs_exactly_as_before():
     # Pinned on commit 298474c (before living rooms): the furnished room, lidar vacuum, realistic noise,
     # bounce through the driver for 20 s; same seeds, every bit the same. The scan's sum was re-pinned
-    # (from 428.34064879583696) when each scan's range noise became a jump of one stream (issue 8).
+    # (from 428.34064879583696) when each scan's range noise became a jump of one stream (issue 8). The coverage
+    # was re-pinned (from 0.07594718516220222) when the reachable floor became the brush around every place the
+    # body truly fits (robotsim.metrics.reachable_floor, issue 17): 2195 of 25891 reachable pixels visited where
+    # it was 2203 of 29007 (8 pixels the brush touched in the strip no longer reachable); pose, odometry, bumps,
+    # scan and dirt raster checked unchanged.
     room = load_room(os.path.join(MAPS, "furnished.yaml"))
     assert room.movers == () and room.displaced == ()
     driver, truth = make_sim_driver(room, "lidar", "realistic", seed=11)
@@ -149,7 +153,7 @@ def test_a_room_without_movers_or_displacement_runs_exactly_as_before():
     odo = driver.odometry()
     assert (odo.x, odo.y, odo.theta, odo.left, odo.right) == (
         0.8575142602034022, -0.7724700537987457, 3.4066657212540052, 3.043061723622065, 3.721416531723563)
-    assert truth.coverage() == 0.07594718516220222 and truth.bump_count == 4
+    assert truth.coverage() == 0.08477849445753351 and truth.bump_count == 4
     assert float(np.sum(scan.ranges[np.isfinite(scan.ranges)])) == 425.2360412858244
     assert truth.sim_view().movers is None and truth.mover_paths() == []
 

@@ -16,8 +16,12 @@ from robotsim.starts import fleet_starts
 EMPTY = Room(cell_size=0.4, name="empty-test")
 FURNISHED = "assets/maps/furnished.yaml"
 # Measured on commit 298474c, before the multi-robot code existed: a regression pin.
-# Re-pinned (from 3bfb02ae...) when each scan's range noise became a jump of one stream (issue 8).
-LONE_ROBOT_DIGEST = "c7c9398b1717fe1f0c9b4be09e27fb233b0bf69da78f1893b38d60777a7f4606"
+# Re-pinned (from 3bfb02ae...) when each scan's range noise became a jump of one stream (issue 8), and (from
+# c7c9398b...) when the reachable floor became the brush around every place the body truly fits
+# (robotsim.metrics.reachable_floor, issue 17): the digest hashes truth.coverage(), whose denominator fell from
+# 29007 to 25891 pixels; everything else it hashes (odometry, poses, gyro, dirt, bumpers, scans, the dirt raster,
+# bumps, path length) and the visited count (936) were checked unchanged against main before re-pinning.
+LONE_ROBOT_DIGEST = "4ea95625cc51cd13c2336fdbce583f6d9b26c758bb4d63163f7588373a48cad7"
 
 
 def lone_robot_digest(driver, truth) -> str:
