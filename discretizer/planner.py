@@ -293,3 +293,25 @@ def planner_result(env, follower: PlannedCoverage, errors) -> dict:
                     "curve": [(float(t), float(c)) for t, c in zip(record.t, record.floor)],
                     "record": record.to_dict()})
     return out
+
+
+class PlannerController:
+    """The ``planner`` as the bridge's controller registry makes it (``discretizer.controllers``): it localises as
+    the agent does, so it runs on its own env (:func:`run_planner`) instead of ``reset``/``act`` on a bare driver."""
+
+    localises = True
+
+    def __init__(self, setting):
+        self.setting = setting
+
+    def run(self, room, seconds: float, seed: int, noise="none", start=None) -> dict:
+        """One robot planning and following for ``seconds`` (:func:`run_planner`), sensing and localising as the
+        setting says."""
+        s = self.setting
+        return run_planner(room, seconds, seed, noise=noise, sensing=s.sensing or s.hardware, estimator=s.estimator,
+                           start=start)
+
+
+def planner_controller(setting) -> PlannerController:
+    """The registry's maker (``discretizer.controllers.BRIDGE_CONTROLLERS``): the planner for a ControllerSetting."""
+    return PlannerController(setting)

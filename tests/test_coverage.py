@@ -129,3 +129,28 @@ def test_the_hud_calls_a_robot_lost_only_when_it_is():
     assert is_lost(0.01, (4, 4), start, target)  # a cell the step never goes to
     assert is_lost(LOST_ERROR_M + 0.01, (3, 5), start, target)  # the estimate too far from the truth
     assert not is_lost(LOST_ERROR_M, (3, 4), start, start)  # a refused move: start and target are one cell
+
+
+def test_the_planner_enters_transfer_through_the_bridge_registry():
+    """'planner' is one registration in discretizer.controllers: every command line that takes a controller
+    accepts it, and transfer runs it on the agent's robot of the same seed, localising as the agent does."""
+    from discretizer import controllers
+    from discretizer.cli import build_parser
+    from discretizer.config import TransferConfig
+    from discretizer.transfer import transfer
+
+    assert "planner" in controllers.BRIDGE_CONTROLLERS and "planner" not in controllers.classic_names()
+    base = ["transfer", "--map", "assets/maps/empty_room.yaml", "--alpha", "1", "--gamma", "1", "--lam", "1",
+            "--out", "x"]
+    for argv in ([*base, "--controllers", "planner"], [*base, "--robots", "agent,planner"],
+                 ["demo", "--controllers", "planner"]):
+        build_parser().parse_args(argv)
+    config = TransferConfig(map="assets/maps/empty_room.yaml", alpha=1.0, gamma=0.1, lam=1.0, episodes=2, steps=6,
+                            controllers=("planner",))
+    r = transfer(config)
+    t = r["physics"]["time_s"]
+    alone = run_planner(load_room("assets/maps/empty_room.yaml"), t, 0, sensing="lidar",
+                        start=tuple(r["start_cell"]))
+    got = r["controllers"]["planner"]
+    assert got["plan"]["legs"] > 0 and got["record"] is not None
+    assert got["floor_coverage"] == alone["floor_coverage"]
