@@ -40,8 +40,9 @@ def add_study(sub) -> None:
                    "(default: the six rooms of the transfer table)")
     p.add_argument("--controllers", type=_names, default=S, metavar="NAMES",
                    help="comma-separated controllers: the shipped genomes by name, 'fixed' (alpha=1, gamma=0, "
-                   "lambda=0), NAME+online for an agent learning in physics, the classic controllers "
-                   "(default: every agent frozen and every classic controller)")
+                   "lambda=0), NAME+online for an agent learning in physics, the classic controllers, 'planner' "
+                   "(coverage planned on the known map) (default: every agent frozen, every classic controller "
+                   "and the planner)")
     p.add_argument("--seeds", type=argtypes.seed_count, default=S, help="seeds per room and controller (default 10)")
     p.add_argument("--first-seed", type=argtypes.seed, default=S, help="first seed (default 0)")
     p.add_argument("--sensing", dest="sensings", type=_names, default=S, metavar="MODES",
@@ -64,7 +65,8 @@ def add_study(sub) -> None:
                    help="bootstrap resamples per interval (default 10000)")
     p.add_argument("--seed", type=argtypes.seed, default=S, help="seed of the bootstraps (default 0)")
     p.add_argument("--compare", type=_names, default=S, metavar="A:B,..",
-                   help="pairs to compare (default: every agent against every classic controller)")
+                   help="pairs to compare (default: every agent against every classic controller and the "
+                   "planner)")
     p.add_argument("--metrics", type=_names, default=S, metavar="NAMES",
                    help="columns the comparisons test: floor, cells, auc (default floor,auc)")
     p.add_argument("--preset", choices=("learning", "small"), default=None,

@@ -7,8 +7,10 @@ scored from ground truth every simulated second (``discretizer.study_runs``).
 
 Controllers (:func:`catalogue`): the shipped GRN genomes (``assets/genomes``,
 by file name), ``fixed`` (the extended fixed baseline alpha=1, gamma=0,
-lambda=0), robotsim's classic controllers, and ``NAME+online`` for an agent
-that keeps learning in physics. Each grid agent is trained once per (room,
+lambda=0), ``NAME+online`` for an agent that keeps learning in physics, and
+the bridge's controller registry (``discretizer.controllers``): robotsim's
+classic controllers and the ``planner`` (coverage planned on the known map,
+``discretizer.planner``). Each grid agent is trained once per (room,
 policy, seed, episodes, steps) and reused by every run that needs it: its
 sensing and robot-count variants and its learning-online twin.
 
@@ -37,7 +39,7 @@ import numpy as np
 
 from basekit.atomic import write_json
 from basekit.errors import InputError
-from discretizer.study_runs import AGENT, CLASSIC, PhysicsRun, room_limit
+from discretizer.study_runs import AGENT, CLASSIC, PLANNED, PhysicsRun, room_limit
 
 FORMAT = "discretizer-study/1"  # what study.json says this folder is; a resume refuses any other
 MAPS_DIR = Path(__file__).resolve().parent.parent / "assets" / "maps"
@@ -61,7 +63,7 @@ LEVELS = (0.5, 0.8, 0.9, 0.95)
 
 @dataclass(frozen=True)
 class Controller:
-    """One controller of the study: its name, kind (agent or classic) and, for an agent, its policy."""
+    """One controller of the study: its name, kind (agent, classic or planner) and, for an agent, its policy."""
 
     name: str
     kind: str
@@ -76,8 +78,10 @@ def _genomes() -> dict[str, Path]:
 
 
 def catalogue() -> dict[str, Controller]:
-    """Every controller name a study accepts: agents (frozen and ``+online``) first, then the classic ones."""
-    from robotsim.controllers import CONTROLLERS
+    """Every controller name a study accepts: agents (frozen and ``+online``) first, then the bridge registry's
+    (``discretizer.controllers.controller_names``: the classic ones, then the planner)."""
+    from discretizer.controllers import controller_names
+    from discretizer.planner import PLANNER
 
     out: dict[str, Controller] = {}
     policies = {name: f"GRN {name}" for name in _genomes()}
@@ -86,13 +90,16 @@ def catalogue() -> dict[str, Controller]:
         out[name] = Controller(name, AGENT, name, False, label)
     for name, label in policies.items():
         out[name + ONLINE] = Controller(name + ONLINE, AGENT, name, True, label + ", learning online")
-    for name in CONTROLLERS:
-        out[name] = Controller(name, CLASSIC, label=name)
+    for name in controller_names():
+        if name == PLANNER:
+            out[name] = Controller(name, PLANNED, label="planner (boustrophedon coverage on the known map)")
+        else:
+            out[name] = Controller(name, CLASSIC, label=name)
     return out
 
 
 def default_controllers() -> tuple[str, ...]:
-    """Every frozen agent and every classic controller."""
+    """Every frozen agent, every classic controller and the planner."""
     return tuple(n for n, c in catalogue().items() if not c.learn_online)
 
 

@@ -9,9 +9,14 @@ controller runs in physics:
   PhysicsCoverageEnv` per robot in one shared room (``discretizer.fleet``),
   each taking N/E/S/W primitives until the room's clock reaches the run's
   time (a lone robot is seeded exactly as ``transfer``'s);
-- ``classic``: a robotsim controller on each robot's driver
+- ``classic``: a controller of the bridge's registry (``discretizer.controllers``:
+  robotsim's classic ones and the bridge's own) on each robot's driver
   (``robotsim.loop.DriverLoop``), a lone one seeded exactly as ``transfer``'s
-  controllers are.
+  controllers are;
+- ``planner``: the coverage planner (``discretizer.planner``), each robot on its
+  own :class:`discretizer.env_physics.PhysicsCoverageEnv` (localising as the agent
+  does) in one shared room, the robots splitting one plan of the room
+  (``discretizer.fleet.PhysicsFleet``; a fleet of one is the lone planner).
 
 Every run is scored from ground truth only (never fed back to control) by a
 sampler that reads the simulator's counters at a fixed cadence of simulated
@@ -30,7 +35,7 @@ import numpy as np
 from basekit.cells import DIRTY, ternary_cells
 
 CADENCE_S = 1.0  # simulated seconds between samples of the record
-AGENT, CLASSIC = "agent", "classic"
+AGENT, CLASSIC, PLANNED = "agent", "classic", "planner"
 VIDEO_SIZE = 320  # pixels: small enough that a page can play a dozen side by side
 VIDEO_FPS = 15.0
 
@@ -42,7 +47,7 @@ class PhysicsRun:
     room: str
     """The room's map file."""
     kind: str
-    """``agent`` or ``classic``."""
+    """``agent``, ``classic`` or ``planner``."""
     controller: str
     """The controller's name: robotsim's for a classic controller, the study's for an agent."""
     seed: int
@@ -115,6 +120,8 @@ def run_physics(run: PhysicsRun, Q: np.ndarray | None = None) -> dict:
         return _agent_run(run, room, Q)
     if run.kind == CLASSIC:
         return _classic_run(run, room)
+    if run.kind == PLANNED:
+        return _planner_run(run, room)
     raise ValueError(f"unknown kind of controller {run.kind!r}")
 
 
@@ -206,7 +213,8 @@ def _classic_run(run: PhysicsRun, room) -> dict:
     from discretizer.fleet import lockstep
     from discretizer.raster import obstacle_cells
     from discretizer.sensing import SensingConfig
-    from robotsim import RobotConfig, make_controller
+    from discretizer.controllers import ControllerSetting, make_bridge_controller
+    from robotsim import RobotConfig
     from robotsim.episode import seed_sequences
     from robotsim.fleet import make_fleet
     from robotsim.loop import DriverLoop
@@ -229,7 +237,7 @@ def _classic_run(run: PhysicsRun, room) -> dict:
     for i, (driver, _) in enumerate(robots):
         loop = DriverLoop(driver, rc.fan_angles_deg, rc.fan_range_max,
                           fan_sensor="ir_fan" if hardware == "ir" else None, control_every=world.config.control_every)
-        controller = make_controller(run.controller, rc)
+        controller = make_bridge_controller(run.controller, ControllerSetting(rc, room, obstacles, hardware))
         controller.reset(np.random.default_rng(ctrl_ss if i == 0 else np.random.SeedSequence([run.seed, 0xC7, i])))
         programs.append(loop.ticks(controller))
     sampler = Sampler(world)
@@ -254,3 +262,36 @@ def _classic_run(run: PhysicsRun, room) -> dict:
         stack.close()
     return {"record": sampler.record(run.seconds), "cells": _cells_cleaned(obstacles, truth, start_dirty, threshold),
             "primitives": None, "reward": None}
+
+
+def _planner_run(run: PhysicsRun, room) -> dict:
+    from discretizer.fleet import FleetSpec, PhysicsFleet
+    from discretizer.planner import PLANNER
+    from discretizer.sensing import SensingConfig
+
+    fleet = PhysicsFleet(room, FleetSpec((PLANNER,) * run.robots), noise=run.noise,
+                         sensing=SensingConfig(mode=run.sensing).validate(), estimator=run.estimator)
+    first_env = fleet.planner_envs[0]
+    fleet.reset(run.seed, _start_cell(room, first_env.obstacles, first_env.radius))
+    sampler = Sampler(fleet.world)
+    on_frame, stack = (None, None)
+    if run.video:
+        on_frame, stack = _video(run, room)
+        on_frame(fleet.world.robots[0])
+
+    def on_tick():
+        sampler.update()
+        if on_frame is not None:
+            on_frame(fleet.world.robots[0])
+
+    try:
+        fleet.run_for(run.seconds, on_tick=on_tick)
+    except BaseException:
+        if stack is not None:
+            stack.__exit__(*__import__("sys").exc_info())
+        raise
+    if stack is not None:
+        stack.close()
+    m = fleet.metrics()
+    return {"record": sampler.record(run.seconds), "cells": float(m["cell_coverage"]), "primitives": None,
+            "reward": None}

@@ -195,3 +195,27 @@ def test_a_new_study_refuses_a_folder_that_holds_one(reference, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--resume" in err and "--out" in err
     assert (reference / "study.csv").read_bytes() == before
+
+
+def test_the_planner_is_one_of_the_study_controllers(tmp_path):
+    """'planner' (the bridge registry's) is a study controller of its own kind, in the default list; two planner
+    robots split one plan of the room, so at the same time they cover more floor than one."""
+    import csv
+    import io
+
+    from discretizer.study import catalogue, default_controllers
+
+    assert catalogue()["planner"].kind == "planner" and "planner" in default_controllers()
+    out = tmp_path / "study"
+    assert main(["study", "--rooms", "empty_room", "--controllers", "fixed,planner", "--robots", "1,2", "--seeds", "1",
+                 "--seconds", "40", "--no-videos", "--bootstrap", "50", "--quiet", "--workers", "1",
+                 "--out", str(out)]) == 0
+    rows = [r for r in csv.DictReader(io.StringIO(_body(out))) if r["controller"] == "planner"]
+    assert [(r["kind"], r["robots"]) for r in rows] == [("planner", "1"), ("planner", "2")]
+    for r in rows:
+        curve = json.loads(r["curve"])
+        assert len(curve) == 41 and all(0 <= a <= b <= 1 for a, b in zip(curve, curve[1:]))
+    one, two = (float(r["floor"]) for r in rows)
+    assert 0.1 < one < two
+    summary = json.loads((out / "summary.json").read_text())
+    assert ("fixed", "planner") in {(c["agent"], c["other"]) for c in summary["comparisons"]}
