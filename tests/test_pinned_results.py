@@ -81,22 +81,24 @@ def test_short_transfers(room, agent, sensing, pinned):
 # Pinned on commit 33e11eb, before the one transfer config and the prepare step (issue 18): the demo preset
 # (its oracle run on the same agent), a small transfer table with fleet rows, and kidnap trials, run through the
 # command line as users run them. The reuse of one prepared agent across runs must not move any of them.
-DEMO_PIN = {"train_score": 0.11857142857142858, "physics": 0.14285714285714285, "floor": 0.06763884579584238,
+# The floor fractions (demo floor, wall, oracle_floor; the fleet rows' floor) re-pinned for the reachable floor's
+# new denominator (robotsim.metrics.reachable_floor, issue 17); every other value is 33e11eb's.
+DEMO_PIN = {"train_score": 0.11857142857142858, "physics": 0.14285714285714285, "floor": 0.07577922830327141,
             "time_s": 33.0, "grid": 0.14285714285714285, "actions": "SWWEWWWNESEEN", "bounce": 0.21428571428571427,
-            "wall": 0.10514703347467852, "oracle_physics": 0.14285714285714285,
-            "oracle_floor": 0.06801806460509532, "oracle_actions": "SWWEWWWNESEEN"}
+            "wall": 0.11764705882352941, "oracle_physics": 0.14285714285714285,
+            "oracle_floor": 0.07620408636205632, "oracle_actions": "SWWEWWWNESEEN"}
 TABLE_PIN = [(0.043478260869565216, 0.0021166359435279046, 16.2), (0.043478260869565216, 0.0021166359435279046, 16.2),
              (0.043478260869565216, 0.0024374861848701756, 16.0), (0.043478260869565216, 0.0024374861848701756, 16.0)]
 TABLE_CONTROLLERS_PIN = [{"bounce": 0.028985507246376812, "spiral": 0.0, "wall": 0.08695652173913043,
                           "boustrophedon": 0.028985507246376812}, {},
                          {"bounce": 0.028985507246376812, "spiral": 0.0, "wall": 0.028985507246376812,
                           "boustrophedon": 0.0}, {}]
-FLEET_PIN = [(1, False, 0.043478260869565216, 0.03825828869263066, 10),
-             (2, False, 0.11764705882352941, 0.09660489358621688, 17),
-             (2, True, 0.11764705882352941, 0.09660489358621688, 17),
-             (1, False, 0.043478260869565216, 0.03869263066454322, 10),
-             (2, False, 0.11764705882352941, 0.09682206457217316, 17),
-             (2, True, 0.11764705882352941, 0.09682206457217316, 17)]
+FLEET_PIN = [(1, False, 0.043478260869565216, 0.0412568306010929, 10),
+             (2, False, 0.11764705882352941, 0.10417642466822795, 17),
+             (2, True, 0.11764705882352941, 0.10417642466822795, 17),
+             (1, False, 0.043478260869565216, 0.04172521467603435, 10),
+             (2, False, 0.11764705882352941, 0.10441061670569868, 17),
+             (2, True, 0.11764705882352941, 0.10441061670569868, 17)]
 
 
 def _actions(record) -> str:
