@@ -68,13 +68,14 @@ class PhysicsRun:
 def room_limit(room_path: str) -> dict:
     """The room's reachable floor (m^2) and its physical limit T_min = area / (brush width x top speed), in s."""
     from robotsim import RobotConfig, load_room
+    from robotsim.metrics import t_min
     from robotsim.sim import Simulation
 
     room = load_room(room_path)
     sim = Simulation(room, seed=0)
     area = sim.n_reachable * sim.dirt.pixel_area
     rc = RobotConfig()
-    return {"reachable_area_m2": float(area), "t_min_s": float(area / (2 * rc.brush_radius * rc.max_wheel_speed))}
+    return {"reachable_area_m2": float(area), "t_min_s": t_min(area, rc.brush_radius, rc.max_wheel_speed)}
 
 
 class Sampler:
