@@ -108,10 +108,12 @@ def kidnap_stats(kidnap, primitives, within_m: float = KIDNAP_RECOVERED_M) -> di
 
 
 def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, obstacles, threshold,
-                    hardware: str = "lidar") -> dict:
+                    hardware: str = "lidar", sensing: str | None = None, estimator: str = "mcl") -> dict:
     """Each controller of ``names`` (``discretizer.controllers``) for ``seconds`` in the same room from the same pose,
     on the same robot as the agent: through its driver (``robotsim.loop.DriverLoop``), its fan read from the robot's
-    range sensor."""
+    range sensor. A controller that localises (the ``planner``) does it as the agent does (``sensing``, default
+    ``hardware``, and ``estimator``) on the agent's robot of the same seed. Each entry carries its coverage
+    ``record``."""
     from discretizer.controllers import ControllerSetting, make_bridge_controller
     from robotsim import RobotConfig
     from robotsim.driver import make_sim_driver
@@ -120,9 +122,13 @@ def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, o
     from robotsim.metrics import CoverageTracker
 
     rc = RobotConfig()
-    setting = ControllerSetting(rc, room, obstacles, hardware)
+    setting = ControllerSetting(rc, room, obstacles, hardware, sensing, estimator)
     out = {}
     for name in names:
+        controller = make_bridge_controller(name, setting)
+        if getattr(controller, "localises", False):
+            out[name] = controller.run(room, seconds, seed, noise=noise, start=room.cell_of(start_pose.x, start_pose.y))
+            continue
         sim_ss, ctrl_ss = seed_sequences(seed)
         driver, truth = make_sim_driver(room, preset=hardware, noise=noise, seed=sim_ss, start=start_pose)
         start_dirty = ternary_cells(obstacles, truth.cell_dirt(), threshold) == DIRTY
@@ -130,16 +136,19 @@ def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, o
         sim = truth.sim_view()
         loop = DriverLoop(driver, rc.fan_angles_deg, rc.fan_range_max,
                           fan_sensor="ir_fan" if hardware == "ir" else None, control_every=sim.control_every)
-        tracker = CoverageTracker(sim)
-        loop.run(make_bridge_controller(name, setting), seconds, np.random.default_rng(ctrl_ss),
+        present = int(start_dirty.sum())
+
+        def cells(truth=truth, start_dirty=start_dirty, present=present):
+            now = ternary_cells(obstacles, truth.cell_dirt(), threshold)
+            return float((start_dirty & (now != DIRTY)).sum() / present) if present else 1.0
+
+        tracker = CoverageTracker(sim, cells=cells)
+        loop.run(controller, seconds, np.random.default_rng(ctrl_ss),
                  on_step=lambda k, tracker=tracker: tracker.update())
         result = tracker.result()
-        now = ternary_cells(obstacles, truth.cell_dirt(), threshold)
-        present = int(start_dirty.sum())
-        out[name] = {"coverage": float((start_dirty & (now != DIRTY)).sum() / present) if present else 1.0,
-                     "floor_coverage": result.coverage, "time_to_90_s": result.time_to_90_s,
+        out[name] = {"coverage": cells(), "floor_coverage": result.coverage, "time_to_90_s": result.time_to_90_s,
                      "path_length_m": result.path_length_m, "bumps": result.bumps,
-                     "curve": [(float(t), float(c)) for t, c in result.coverage_curve]}
+                     "curve": [(float(t), float(c)) for t, c in result.coverage_curve], "record": result.record}
     return out
 
 
@@ -175,6 +184,8 @@ def run_physics(run: Prepared, config: TransferConfig, robot_factory=None, video
         with video.recording(phys_env) as (options, on_step):
             out = run_agent(phys_env, agent, steps, run.uniforms, run.start, seed, options=options,
                             on_step=on_step, kidnap_at=kidnap_at)
+    record = phys_env.coverage_record()
+    out["record"] = None if record is None else record.to_dict()
     # The episode's mover scripts (scoring only: the grid counterpart replays them), empty when nothing moves.
     out["mover_paths"] = phys_env.truth.mover_paths() if phys_env.truth is not None else []
     return out
@@ -256,7 +267,7 @@ def transfer(config: TransferConfig, prepared: Prepared | None = None, video=Non
     x, y = run.room.cell_center(*run.start)
     ctrl = run_controllers(run.room, config.controllers, physics_time, seed, config.noise, Pose(x, y, 0.0),
                            run.grid_map.obstacles, sensing_cfg.dirty_threshold,
-                           config.hardware) if config.controllers else {}
+                           config.hardware, config.sensing, config.estimator) if config.controllers else {}
     grid_dynamic = None
     if run.room.movers and phys_run["mover_paths"]:
         grid_dynamic = dynamic_grid_run(run, phys_run["mover_paths"], physics_time / steps, steps, seed, learn_online)
@@ -273,7 +284,7 @@ def transfer(config: TransferConfig, prepared: Prepared | None = None, video=Non
         "grid_dynamic": grid_dynamic,
         "physics": {"coverage": phys_cov, "curve": phys_run["curve"], "reward": phys_run["reward"],
                     "floor_coverage": float(phys_run["info"]["floor_coverage"]), "time_s": physics_time,
-                    "params": phys_run["params"]},
+                    "params": phys_run["params"], "record": phys_run["record"]},
         "transfer_ratio": phys_cov / grid_cov if grid_cov > 0 else None,
         **primitive_stats(phys_run["primitives"], run.grid_map.obstacles),
         "recoveries": int(phys_run["info"]["recoveries"]),
