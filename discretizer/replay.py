@@ -24,52 +24,104 @@ from discretizer.transfer import AgentSpec, prepare, run_agent
 from neuromod.agent import SarsaAgent
 
 NEEDED = ("map", "seed", "sensing", "estimator", "episodes", "steps", "learn_online", "agent")
+TRANSFER_META = ("format", "version", "spec", "created", "map", "map_sha256", "map_text", "seed", "noise",
+                 "sensing", "estimator", "episodes", "steps", "learn_online", "agent")
+"""Every field of a log ``transfer --record`` wrote (``discretizer.transfer.transfer``); any other is refused."""
+AGENT_KEYS = {"grn": ("type", "genome"), "fixed": ("type", "alpha", "gamma", "lam"), "q_table": ("type",)}
 
 
-def _meta(log) -> dict:
-    meta = log.meta
+def _integer(meta: dict, key: str, path: str, low: int, high: int, why: str) -> int:
+    value = meta[key]
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise InputError(f"must be an integer in [{low}, {high}] ({why}), got {value!r}", path, f"meta.{key}")
+    return value
+
+
+def check_meta(log) -> dict:
+    """The meta of a log ``transfer --record`` wrote, every field checked against what a transfer accepts.
+
+    Returns it; a field that is missing, unknown, of the wrong type or out of range is an InputError naming
+    ``meta.FIELD``, before anything is loaded or trained. The sensing must be the log's robot (its spec's
+    preset): a log recorded with IR does not replay as lidar.
+    """
+    from basekit.argtypes import MAX_SEED
+    from basekit.userfiles import check_known_keys
+    from discretizer.localisation import ESTIMATORS
+    from discretizer.sensing import HONEST_MODES
+    from neuromod.training import MAX_EPISODES, MAX_STEPS, MAX_TRAIN_STEPS
+    from robotsim.noise import NOISE_PRESETS
+    from robotsim.sensorlog import check_map_meta
+
+    meta, path = log.meta, log.path
     for key in NEEDED:
         if key not in meta:
-            raise InputError("was not recorded by a transfer (its meta has no agent to replay)", log.path,
-                            f"meta.{key}")
-    if meta["sensing"] == "oracle":
+            raise InputError("was not recorded by a transfer (its meta has no agent to replay)", path, f"meta.{key}")
+    check_known_keys(meta, TRANSFER_META, path, "meta", error=InputError)
+    check_map_meta(meta, path)
+    _integer(meta, "seed", path, 0, MAX_SEED, "seeds are 32-bit")
+    episodes = _integer(meta, "episodes", path, 1, MAX_EPISODES, "training episodes per run")
+    steps = _integer(meta, "steps", path, 1, MAX_STEPS, "steps per run")
+    if episodes * steps > MAX_TRAIN_STEPS:
+        raise InputError(f"episodes x steps is {episodes * steps}, more than {MAX_TRAIN_STEPS}", path, "meta.steps")
+    if steps > log.ticks:
+        raise InputError(f"{steps} steps cannot fit in the log's {log.ticks} ticks", path, "meta.steps")
+    if not isinstance(meta["learn_online"], bool):
+        raise InputError(f"must be true or false, got {meta['learn_online']!r}", path, "meta.learn_online")
+    if "noise" in meta and meta["noise"] not in NOISE_PRESETS:
+        raise InputError(f"unknown noise preset {meta['noise']!r} (known: {', '.join(NOISE_PRESETS)})", path,
+                         "meta.noise")
+    sensing = meta["sensing"]
+    if sensing == "oracle":
         raise InputError("records an oracle run, which read the simulator's truth: nothing to replay from a log",
-                        log.path, "meta.sensing")
+                         path, "meta.sensing")
+    if sensing not in HONEST_MODES:
+        raise InputError(f"unknown sensing {sensing!r} (known: {', '.join(HONEST_MODES)})", path, "meta.sensing")
+    if sensing != log.spec.name:
+        raise InputError(f"says {sensing!r}, but the log was recorded by the {log.spec.name!r} robot (meta.spec)",
+                         path, "meta.sensing")
+    if meta["estimator"] not in ESTIMATORS:
+        raise InputError(f"unknown estimator {meta['estimator']!r} (known: {', '.join(ESTIMATORS)})", path,
+                         "meta.estimator")
+    agent = meta["agent"]
+    if not isinstance(agent, dict) or agent.get("type") not in AGENT_KEYS:
+        kind = agent.get("type") if isinstance(agent, dict) else agent
+        raise InputError(f"unknown agent type {kind!r} (known: {', '.join(AGENT_KEYS)})", path, "meta.agent.type")
+    check_known_keys(agent, AGENT_KEYS[agent["type"]], path, "meta.agent", error=InputError)
     return meta
 
 
 def _agent_spec(agent: dict, path: str) -> AgentSpec | None:
-    from basekit.errors import InputError
     from neuromod.grn import genome_from_dict
+    from neuromod.training import check_params
 
-    kind = agent.get("type")
+    kind = agent["type"]
     if kind == "grn":
-        try:
-            return AgentSpec(genome=genome_from_dict(agent["genome"], f"{path}: meta.agent.genome"))
-        except (InputError, KeyError, TypeError, ValueError) as err:
-            raise InputError(f"holds no valid genome ({err})", path, "meta.agent.genome") from None
+        if "genome" not in agent:
+            raise InputError("missing", path, "meta.agent.genome")
+        return AgentSpec(genome=genome_from_dict(agent["genome"], f"{path}: meta.agent.genome"))
     if kind == "fixed":
-        try:
-            return AgentSpec(params=(float(agent["alpha"]), float(agent["gamma"]), float(agent["lam"])))
-        except (KeyError, TypeError, ValueError):
-            raise InputError("needs numeric alpha, gamma, lam", path, "meta.agent") from None
-    if kind == "q_table":
-        return None
-    raise InputError(f"unknown agent type {kind!r}", path, "meta.agent.type")
+        for key in ("alpha", "gamma", "lam"):
+            if key not in agent:
+                raise InputError("missing", path, f"meta.agent.{key}")
+        values = [agent[k] for k in ("alpha", "gamma", "lam")]
+        if any(isinstance(v, bool) for v in values):
+            raise InputError(f"must be numbers, got {values!r}", path, "meta.agent")
+        return AgentSpec(params=tuple(float(v) for v in check_params(*values, f"{path}: meta.agent")))
+    return None
 
 
 def replay_agent(log_path: str, q_table=None) -> dict:
     """Run the recorded agent on the log; the states and actions it took (identical to the recording's)."""
-    from robotsim.sensorlog import LogDriver, load_log
+    from robotsim.sensorlog import LogDriver, load_log, log_map
 
     log = load_log(log_path)
-    meta = _meta(log)
+    meta = check_meta(log)
     spec = _agent_spec(meta["agent"], str(log_path))
     if spec is None and q_table is None:
         raise InputError("was recorded with a Q-table: give it again with --q-table", str(log_path), "meta.agent")
-    steps = int(meta["steps"])
-    run = prepare(meta["map"], spec, int(meta["episodes"]), steps, int(meta["seed"]), bool(meta["learn_online"]),
-                  q_table)
+    steps = meta["steps"]
+    with log_map(log) as room_path:
+        run = prepare(room_path, spec, meta["episodes"], steps, meta["seed"], meta["learn_online"], q_table)
 
     def factory(room, hardware, noise, seed, start):
         return LogDriver(log_path), None
@@ -92,10 +144,16 @@ def replay_localiser(log_path: str, room_path: str | None = None, estimator: str
     """
     from discretizer.localisation import MCLEstimator, OdometryEstimator
     from robotsim import load_room
-    from robotsim.sensorlog import LogDriver, load_log
+    from robotsim.sensorlog import LogDriver, load_log, log_map
 
     log = load_log(log_path)
-    room = load_room(room_path or log.meta.get("map") or "")
+    if room_path is not None:
+        room = load_room(room_path)
+    else:
+        if "map" not in log.meta:
+            raise InputError("missing: the log names no room to localise in", log.path, "meta.map")
+        with log_map(log) as recorded:
+            room = load_room(recorded)
     driver = LogDriver(log_path, strict=False)
     if start is None:
         from discretizer.env_physics import start_pose

@@ -298,7 +298,9 @@ def transfer(room_path: str, spec: AgentSpec, episodes: int = 50, steps: int = 2
     agent = run.spec.describe() if q_table is None else {"type": "q_table"}
     factory = robot_factory
     if record is not None:
-        meta = {"map": str(room_path), "seed": seed, "noise": noise, "sensing": sensing, "estimator": estimator,
+        from robotsim.sensorlog import map_meta
+
+        meta = {**map_meta(room_path), "seed": seed, "noise": noise, "sensing": sensing, "estimator": estimator,
                 "episodes": episodes, "steps": steps, "learn_online": learn_online, "agent": agent}
         factory = recording_factory(record, meta, robot_factory)
     phys_run = run_physics(run, steps, seed, learn_online, sensing_cfg, estimator, noise, factory, video, kidnap_at)

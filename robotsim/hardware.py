@@ -56,7 +56,10 @@ def robot_preset(name: str, config: SimConfig | None = None) -> HardwareSpec:
         bumper_arc=math.radians(rc.bumper_arc_deg),
         rangers=_RANGERS[name](rc.radius),
     )
-    spec.validate()
+    try:
+        spec.validate()
+    except ValueError as exc:  # a config whose tick or body the preset's sensors do not fit
+        raise InputError(str(exc), field="robot") from None
     return spec
 
 

@@ -24,6 +24,48 @@ from typing import NamedTuple, Protocol, runtime_checkable
 import numpy as np
 
 
+BODY_LIMITS = {
+    "radius": (0.01, 1.0, "m"),
+    "wheel_base": (0.01, 2.0, "m"),
+    "max_wheel_speed": (0.001, 2.0, "m/s"),
+    "max_wheel_accel": (0.001, 50.0, "m/s^2"),
+    "brush_radius": (0.001, 1.0, "m"),
+}
+"""(smallest, largest, unit) of a robot's body numbers, a data sheet's and the simulated body's alike:
+a robot vacuum and well beyond it (docs/LIMITS.md)."""
+MAX_TICK_S = 1.0
+"""Longest driver tick (s): commands take effect and readings refresh once per tick."""
+MIN_TICK_S = 1e-4
+"""Shortest driver tick (s): 10 kHz, past any robot's control loop."""
+MAX_RANGE_M = 100.0
+"""Longest reach of a range beam (m): a 100 m hall, the largest room a map can describe."""
+MAX_BEAMS = 1080
+"""Most beams one range sensor may have: a 1/3-degree lidar."""
+MAX_RANGERS = 16
+"""Most range sensors one robot may carry."""
+MAX_NAME = 64
+"""Longest name of a robot or a sensor (characters)."""
+
+
+def _finite(value) -> bool:
+    return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
+
+
+def check_name(name, what: str) -> None:
+    """A printable name of 1 to MAX_NAME characters (a sensor's name is part of its array names in a log)."""
+    if not isinstance(name, str) or not name or len(name) > MAX_NAME or not name.isprintable():
+        raise ValueError(f"{what} must be a printable name of 1 to {MAX_NAME} characters, got {name!r}")
+
+
+def check_body(owner, names) -> None:
+    """``owner``'s fields ``names`` within :data:`BODY_LIMITS` (ValueError naming the field)."""
+    for name in names:
+        v = getattr(owner, name)
+        lo, hi, unit = BODY_LIMITS[name]
+        if not (_finite(v) and lo <= v <= hi):
+            raise ValueError(f"{name} must be in [{lo:g}, {hi:g}] {unit} (docs/LIMITS.md), got {v!r}")
+
+
 @dataclass(frozen=True)
 class RangeSensorSpec:
     """One range sensor: a set of beams fixed to the body, read as a scan at ``rate_hz``."""
@@ -41,15 +83,21 @@ class RangeSensorSpec:
     sigma: float = 0.0
     """The data sheet's range accuracy (1 sigma, metres): what a localiser may assume."""
 
-    def validate(self) -> None:
-        if not self.name or not isinstance(self.name, str):
-            raise ValueError("a range sensor needs a name")
-        if len(self.angles) < 1 or not all(math.isfinite(a) for a in self.angles):
-            raise ValueError(f"range sensor {self.name!r}: needs at least one finite beam angle")
-        if not (0.0 <= self.range_min < self.range_max and math.isfinite(self.range_max)):
-            raise ValueError(f"range sensor {self.name!r}: needs 0 <= range_min < range_max < inf")
-        if not (math.isfinite(self.rate_hz) and self.rate_hz > 0):
-            raise ValueError(f"range sensor {self.name!r}: rate_hz must be positive")
+    def validate(self, tick: float | None = None) -> None:
+        """ValueError for a bad field; ``tick`` (the robot's dt) bounds the rate: at most one scan per tick."""
+        check_name(self.name, "a range sensor's name")
+        if not 1 <= len(self.angles) <= MAX_BEAMS or not all(_finite(a) and abs(a) <= 2 * math.pi
+                                                             for a in self.angles):
+            raise ValueError(f"range sensor {self.name!r}: needs 1 to {MAX_BEAMS} finite beam angles in "
+                             f"[-2 pi, 2 pi] rad")
+        if not (_finite(self.range_min) and _finite(self.range_max)
+                and 0.0 <= self.range_min < self.range_max <= MAX_RANGE_M):
+            raise ValueError(f"range sensor {self.name!r}: needs 0 <= range_min < range_max <= {MAX_RANGE_M:g} m")
+        top = 1 / tick if tick else 1 / MIN_TICK_S
+        if not (_finite(self.rate_hz) and 0 < self.rate_hz <= top * (1 + 1e-9)):
+            raise ValueError(f"range sensor {self.name!r}: rate_hz must be in (0, {top:g}] (one scan per tick at most)")
+        if not (_finite(self.sigma) and 0 <= self.sigma <= self.range_max):
+            raise ValueError(f"range sensor {self.name!r}: sigma must be in [0, range_max]")
 
 
 @dataclass(frozen=True)
@@ -88,15 +136,26 @@ class HardwareSpec:
         raise KeyError(f"{self.name} has no range sensor {name!r} (has: {', '.join(r.name for r in self.rangers)})")
 
     def validate(self) -> None:
-        for name in ("radius", "wheel_base", "max_wheel_speed", "max_wheel_accel", "brush_radius", "dt"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"{self.name}: {name} must be a positive number, got {v!r}")
+        check_name(self.name, "the robot's name")
+        try:
+            check_body(self, ("radius", "wheel_base", "max_wheel_speed", "max_wheel_accel", "brush_radius"))
+        except ValueError as exc:
+            raise ValueError(f"{self.name}: {exc}") from None
+        if not (_finite(self.dt) and MIN_TICK_S <= self.dt <= MAX_TICK_S):
+            raise ValueError(f"{self.name}: dt must be in [{MIN_TICK_S:g}, {MAX_TICK_S:g}] s, got {self.dt!r}")
+        if self.brush_radius > self.radius:
+            raise ValueError(f"{self.name}: the brush ({self.brush_radius:g} m) cannot be wider than the body")
+        if not (_finite(self.bumper_arc) and 0 < self.bumper_arc <= 2 * math.pi):
+            raise ValueError(f"{self.name}: bumper_arc must be in (0, 2 pi] rad, got {self.bumper_arc!r}")
+        if not (_finite(self.dirt_sensor_floor) and 0 <= self.dirt_sensor_floor <= 1):
+            raise ValueError(f"{self.name}: dirt_sensor_floor must be in [0, 1] m^2, got {self.dirt_sensor_floor!r}")
+        if len(self.rangers) > MAX_RANGERS:
+            raise ValueError(f"{self.name}: at most {MAX_RANGERS} range sensors, got {len(self.rangers)}")
         names = [r.name for r in self.rangers]
         if len(set(names)) != len(names):
             raise ValueError(f"{self.name}: range sensor names must be unique, got {names}")
         for r in self.rangers:
-            r.validate()
+            r.validate(self.dt)
 
 
 class Odometry(NamedTuple):

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import pymunk
 
 from basekit.errors import InputError
+from robotsim.interface import BODY_LIMITS, MAX_BEAMS, MAX_RANGE_M
 from robotsim.room import (
     CATEGORY_BUMPER,
     CATEGORY_OBSTACLE,
@@ -31,23 +32,17 @@ from robotsim.room import (
 GRAVITY = 9.81
 
 
-MAX_FAN_RAYS = 1080
+MAX_FAN_RAYS = MAX_BEAMS
 """Most range rays a robot may cast per scan: a 1/3-degree lidar; each ray is cast every control step."""
 LIMITS = {
-    "radius": (0.01, 1.0, "m"),
+    **BODY_LIMITS,
     "mass": (0.01, 100.0, "kg"),
-    "wheel_base": (0.01, 2.0, "m"),
-    "max_wheel_speed": (0.001, 2.0, "m/s"),
-    "max_wheel_accel": (0.001, 50.0, "m/s^2"),
     "traction_mu": (0.001, 5.0, ""),
-    "brush_radius": (0.001, 1.0, "m"),
-    "fan_range_max": (0.001, 100.0, "m"),
+    "fan_range_max": (0.001, MAX_RANGE_M, "m"),
 }
-"""(smallest, largest, unit) of the robot's numbers: a robot vacuum and well beyond it (docs/LIMITS.md).
-Outside them the drive joints' forces or the sensors' reach stop making sense (a mass of 1e300 made
-the physics NaN)."""
-MAX_RANGE_M = 100.0
-"""Longest reach a range ray may ask for (m): a 100 m hall, the largest room a map can describe."""
+"""(smallest, largest, unit) of the robot's numbers: the body's (``robotsim.interface.BODY_LIMITS``, which a
+data sheet shares) and the simulated robot's own (docs/LIMITS.md). Outside them the drive joints' forces or
+the sensors' reach stop making sense (a mass of 1e300 made the physics NaN)."""
 MAX_BUMPER_TRAVEL = 0.05
 """How far the bumper shell may stand proud of the body (m)."""
 

@@ -14,6 +14,7 @@ format field by field, with its units, frames and versioning rule.
 from __future__ import annotations
 
 import bisect
+import contextlib
 import dataclasses
 import datetime
 import json
@@ -27,7 +28,7 @@ import numpy as np
 
 from basekit.atomic import atomic_file
 from basekit.errors import InputError
-from basekit.userfiles import decode_text, open_arrays, parse_json
+from basekit.userfiles import MAX_YAML_BYTES, check_known_keys, decode_text, open_arrays, parse_json, read_bytes
 from robotsim.interface import HardwareSpec, Odometry, Scan
 
 FORMAT = "robotsim-sensor-log"
@@ -438,6 +439,8 @@ def _parse_meta(raw: bytes, path: str) -> tuple[dict, HardwareSpec]:
         raise InputError(f"written by version {version}, this reads version {VERSION}", path, "meta.version")
     if "spec" not in meta:
         raise InputError("missing", path, "meta.spec")
+    if "created" in meta and not isinstance(meta["created"], str):
+        raise InputError(f"must be a time as text, got {meta['created']!r}", path, "meta.created")
     return meta, spec_from_dict(meta["spec"], path, "meta.spec")
 
 
@@ -456,9 +459,7 @@ def _dataclass_from_json(cls, data, source, where: str):
         raise InputError(f"must be a JSON object, got {type(data).__name__}", source, where)
     hints = typing.get_type_hints(cls)
     known = {f.name: f for f in dataclasses.fields(cls)}
-    for key in data:
-        if key not in known:
-            raise InputError(f"unknown field (known: {', '.join(known)})", source, f"{where}.{key}")
+    check_known_keys(data, known, source, where, error=InputError)
     kwargs = {}
     for name, f in known.items():
         if name in data:
@@ -569,6 +570,90 @@ def _check_values(arrays: Mapping[str, np.ndarray], spec: HardwareSpec, path: st
         rows_ok = np.isfinite(odo).all(axis=1) | np.isnan(odo).all(axis=1)
         _require(np.repeat(rows_ok[:, None], 5, axis=1) | np.isfinite(odo),
                  "must be finite, or the whole row NaN for no odometry", odo, path, scan_key(r.name, "odometry"))
+
+
+# ---------------------------------------------------------------- the room a log was recorded in
+
+MAP_FIELDS = ("map", "map_sha256", "map_text")
+"""The meta fields that name a log's room: the path as given, the sha256 of the file's bytes and, for a map
+of this project's schema, its text, so that a log replays from anywhere (:func:`log_map`)."""
+
+
+def map_meta(path: str | os.PathLike) -> dict:
+    """The meta fields of the room file ``path``: its path, the sha256 of its bytes and its YAML text (a ROS map's
+    image is not kept: its YAML names the image, so a ROS map is found by path and digest)."""
+    import hashlib
+
+    from basekit.mapfile import is_ros_map, read_yaml_mapping
+
+    path = os.fspath(path)
+    data = read_bytes(path, error=InputError, limit=MAX_YAML_BYTES)
+    fields = {"map": path, "map_sha256": hashlib.sha256(data).hexdigest()}
+    if not is_ros_map(read_yaml_mapping(path)):
+        fields["map_text"] = decode_text(data, path, error=InputError)
+    return fields
+
+
+def _digest_of(path: str) -> str | None:
+    import hashlib
+
+    try:
+        return hashlib.sha256(read_bytes(path, error=InputError, limit=MAX_YAML_BYTES)).hexdigest()
+    except InputError:
+        return None
+
+
+def check_map_meta(meta: dict, path: str) -> None:
+    """The room fields of a log's ``meta`` (``path``'s): types and sizes, before anything is looked for."""
+    room = meta.get("map")
+    if not isinstance(room, str) or not room.strip():
+        raise InputError(f"must name the room file the log was recorded in, got {room!r}", path, "meta.map")
+    digest = meta.get("map_sha256")
+    if digest is not None and not (isinstance(digest, str) and len(digest) == 64
+                                   and all(c in "0123456789abcdef" for c in digest)):
+        raise InputError(f"must be a sha256 as 64 hexadecimal digits, got {digest!r}", path, "meta.map_sha256")
+    text = meta.get("map_text")
+    if text is not None and not (isinstance(text, str) and len(text.encode("utf-8")) <= MAX_YAML_BYTES):
+        raise InputError(f"must be the map's YAML text (at most {MAX_YAML_BYTES} bytes)", path, "meta.map_text")
+    if text is not None and digest is not None:
+        import hashlib
+
+        if hashlib.sha256(text.encode("utf-8")).hexdigest() != digest:
+            raise InputError("does not match meta.map_sha256: the log was edited or damaged", path, "meta.map_text")
+
+
+@contextlib.contextmanager
+def log_map(log: SensorLog):
+    """The path of the room ``log`` was recorded in, wherever the log is replayed from (a context manager).
+
+    A log holding the map's text (``map_text``) gives it back through a private temporary file of the same
+    name (removed afterwards); otherwise the file is looked for as recorded, relative to the working folder,
+    then beside the log (as recorded, then by name), and must match the recorded digest when there is one.
+    """
+    import tempfile
+
+    meta, path = log.meta, log.path
+    check_map_meta(meta, path)
+    room, digest, text = meta["map"], meta.get("map_sha256"), meta.get("map_text")
+    if text is not None:
+        with tempfile.TemporaryDirectory(prefix=".replay-map-") as folder:
+            copy = os.path.join(folder, os.path.basename(room) or "map.yaml")
+            with open(copy, "w", encoding="utf-8") as fh:
+                fh.write(text)
+            yield copy
+        return
+    beside = os.path.dirname(os.path.abspath(path))
+    tried = []
+    for candidate in (room, os.path.join(beside, room), os.path.join(beside, os.path.basename(room))):
+        if candidate in tried:
+            continue
+        tried.append(candidate)
+        if os.path.isfile(candidate) and (digest is None or _digest_of(candidate) == digest):
+            yield candidate
+            return
+    what = "with the recorded sha256 " if digest else ""
+    raise InputError(f"no room file {room!r} {what}here or beside the log (looked for {', '.join(tried)})", path,
+                     "meta.map")
 
 
 # ---------------------------------------------------------------- replay

@@ -33,6 +33,7 @@ import numpy as np
 from basekit.cells import DIRECTIONS
 from basekit.errors import InputError
 from robotsim.dirt import DirtConfig, DirtField
+from robotsim.interface import MAX_TICK_S
 from robotsim.living import MovingObstacles
 from robotsim.movers import displace
 from robotsim.noise import BlockDraws, NoiseConfig, PoseFrame, odometry_increment, sample_odometry
@@ -44,7 +45,7 @@ _NEVER = 1 << 62
 _NO_SEGMENTS = np.zeros((0, 4))
 
 
-MAX_DT = 1.0
+MAX_DT = MAX_TICK_S
 """Longest tick a config may ask for (s): the drive and odometry update once per tick."""
 MAX_PHYSICS_HZ = 20_000
 """Most physics steps per simulated second (substeps / dt): 170x the default 120 Hz (docs/LIMITS.md)."""
