@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import argparse
 import errno
+import ipaddress
 import math
 import os
+import re
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -266,6 +268,60 @@ def out_file(suffix: str) -> Callable[[str], Path]:
 
     parse.__name__ = "file"
     return parse
+
+
+SCHEDULER_SCHEMES = ("tcp", "tls")
+"""Dask scheduler addresses the project accepts: its TCP protocols (Dask's ``inproc``, ``ucx`` and websockets
+are for other set-ups and need other packages)."""
+DASK_PORT = 8786  # Dask's default scheduler port, when the address gives none
+_HOST = re.compile(r"[A-Za-z0-9](?:[A-Za-z0-9.-]{0,251}[A-Za-z0-9])?")
+
+
+def _clip(text: str, n: int = 60) -> str:
+    return repr(text if len(text) <= n else text[:n] + "...")
+
+
+def parse_scheduler(text: str) -> tuple[str, str, int]:
+    """(scheme, host, port) of a Dask scheduler address (``tcp://host:port``, ``tls://...`` or ``host:port``).
+
+    Anything else (another scheme, a malformed host or port) is ``argparse.ArgumentTypeError``, before any
+    connection is tried."""
+    value = text.strip()
+    scheme, sep, rest = value.partition("://")
+    if not sep:
+        scheme, rest = "tcp", value
+    if scheme not in SCHEDULER_SCHEMES:
+        forms = " or ".join(f"{s}://HOST:PORT" for s in SCHEDULER_SCHEMES)
+        _fail(f"unknown scheme {_clip(scheme)} in {_clip(text)} (use {forms})")
+    if rest.startswith("["):
+        host, bracket, tail = rest[1:].partition("]")
+        try:
+            ipaddress.IPv6Address(host)
+        except ValueError:
+            _fail(f"{_clip(host)} is not an IPv6 address, in {_clip(text)}")
+        if not bracket or (tail and not tail.startswith(":")):
+            _fail(f"malformed address {_clip(text)} (an IPv6 host goes in brackets: tcp://[::1]:8786)")
+        port_text = tail[1:] if tail else ""
+    else:
+        host, _, port_text = rest.partition(":")
+        if ":" in port_text:
+            _fail(f"malformed address {_clip(text)} (an IPv6 host goes in brackets: tcp://[::1]:8786)")
+        if not _HOST.fullmatch(host):
+            _fail(f"malformed host {_clip(host)} in {_clip(text)}")
+    if port_text == "" and ":" not in rest.rpartition("]")[2]:
+        return scheme, host, DASK_PORT
+    if not port_text.isdigit() or not 1 <= int(port_text) <= 65535:
+        _fail(f"port must be an integer in [1, 65535], got {_clip(port_text)} in {_clip(text)}")
+    return scheme, host, int(port_text)
+
+
+def scheduler_address(text: str) -> str:
+    """A Dask scheduler address, checked in form (:func:`parse_scheduler`) and given back as ``scheme://host:port``."""
+    scheme, host, port = parse_scheduler(text)
+    return f"{scheme}://{'[' + host + ']' if ':' in host else host}:{port}"
+
+
+scheduler_address.__name__ = "address"
 
 
 def text(value: str) -> str:

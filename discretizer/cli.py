@@ -206,11 +206,10 @@ def _kidnap_table(args) -> int:
 
     from basekit.atomic import write_atomic, write_json
     from discretizer.transfer import AgentSpec, transfer
-    from robotsim.room import load_room
 
     maps = args.maps
     for m in maps:
-        load_room(m)
+        _check_room(m)
     if args.kidnap_at >= args.steps:
         raise InputError(f"step {args.kidnap_at} is outside the run's {args.steps} steps", field="--kidnap-at")
     out = args.out
@@ -317,14 +316,13 @@ def _table(args) -> int:
     from basekit.atomic import write_atomic, write_json
     from discretizer.fleet import same_time_rows
     from discretizer.transfer import transfer
-    from robotsim.room import load_room
 
     maps = args.maps
     noises = args.noises
     sensings = args.sensings if args.sensings is not None else list(_known(SENSINGS))
     _check_budget(args)
     for m in maps:
-        load_room(m)
+        _check_room(m, max(args.robots))
     spec = _spec(args)
     out = args.out
     t0 = time.perf_counter()
@@ -403,11 +401,10 @@ def _run(args) -> int:
     from discretizer.plots import coverage_figure
     from discretizer.transfer import transfer
     from discretizer.video import AgentVideo
-    from robotsim.room import load_room
 
     t0 = time.perf_counter()
     _check_budget(args)
-    load_room(str(args.map))  # a bad room fails here, before anything is written
+    _check_room(args.map, len(args.robots), args.starts)  # a bad room fails here, before anything is written
     spec = _spec(args)
     q = _load_q(args.q_table) if args.q_table else None
     if args.kidnap_at is not None and args.kidnap_at >= args.steps:
@@ -465,11 +462,34 @@ def _start_cells(text: str) -> list[tuple[int, int]]:
         cells = []
     if not cells or any(len(c) != 2 for c in cells):
         raise argparse.ArgumentTypeError(f"needs cells 'row,col' separated by ';', got {text!r}")
+    from basekit.cells import GRID_SIZE
+
+    for i, c in enumerate(cells):
+        if not all(0 <= v < GRID_SIZE for v in c):
+            raise argparse.ArgumentTypeError(f"robot {i}'s cell {c} is outside the {GRID_SIZE}x{GRID_SIZE} grid "
+                                             f"(rows and columns 0..{GRID_SIZE - 1})")
     for i, c in enumerate(cells):
         if c in cells[:i]:
             raise argparse.ArgumentTypeError(f"robot {i} would start on robot {cells.index(c)}'s cell {c}: "
                                              "the bodies overlap")
     return cells
+
+
+def _check_room(path, robots: int = 1, starts=None) -> None:
+    """Before anything runs: the room loads and the robot fits it (its start, a free cell of its grid version), and
+    so do ``robots`` robots (the ``starts`` cells, each free, or else the start rule's)."""
+    from discretizer.fleet import fleet_start_cells
+    from discretizer.transfer import room_setting
+    from robotsim import RobotConfig
+
+    room, grid_map, start = room_setting(str(path))
+    if starts is not None:
+        for i, cell in enumerate(starts):
+            if grid_map.obstacles[cell]:
+                raise InputError(f"robot {i}'s start cell {cell} is obstructed for the robot in {room.source}",
+                                 field="--starts")
+    elif robots > 1:
+        fleet_start_cells(room, grid_map.obstacles, RobotConfig().radius, robots, start)
 
 
 def _run_fleet(args, spec, q, t0) -> int:

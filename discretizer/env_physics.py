@@ -9,6 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from basekit.cells import DIRTY, OBSTRUCTED, ternary_cells
+from basekit.errors import InputError
 from discretizer.belief import DirtBelief
 from discretizer.localisation.estimators import ESTIMATORS, MCLEstimator, OdometryEstimator, OracleEstimator
 from discretizer.primitives import Primitive, PrimitiveConfig, ReturnToGrid
@@ -42,8 +43,12 @@ def start_pose(room, obstacles: np.ndarray, radius: float, cell=None):
     if cell is None:
         p = room.default_start(radius)
         cell = room.cell_of(p.x, p.y)
-    if obstacles[tuple(cell)]:
-        raise ValueError(f"start cell {tuple(cell)} is obstructed for the robot")
+    cell = tuple(cell)
+    if not (len(cell) == 2 and all(0 <= v < n for v, n in zip(cell, obstacles.shape))):
+        raise InputError(f"start cell {cell} is outside the {obstacles.shape[0]}x{obstacles.shape[1]} grid",
+                         room.source, "start")
+    if obstacles[cell]:
+        raise InputError(f"start cell {cell} is obstructed for the robot", room.source, "start")
     x, y = room.cell_center(*cell)
     return Pose(x, y, 0.0)
 
@@ -338,7 +343,8 @@ class PhysicsCoverageEnv(gym.Env):
                 except ValueError:  # free on the map, taken by displaced furniture in the room
                     continue
                 return {"from": [float(v) for v in p[:3]], "to": [float(x), float(y), theta]}
-        raise ValueError(f"no free pose {min_distance:g} m or more from the robot in {self.room.source}")
+        raise InputError(f"no free pose {min_distance:g} m or more from the robot to carry it to", self.room.source,
+                         "--kidnap-at")
 
     def step(self, action):
         return run_alone(self.step_ticks(action), self.driver)

@@ -111,13 +111,7 @@ class PhysicsFleet:
 
     def start_cells(self, first) -> list[tuple[int, int]]:
         """``first`` and, for the others, robotsim's start rule on the grid version's free cells."""
-        from robotsim.starts import fleet_starts
-
-        room = self.room
-        first_pose = start_pose(room, self.obstacles, self.radius, first)
-        poses = fleet_starts(room, self.radius, self.spec.n_robots, first_pose,
-                             clear=lambda x, y: not self.obstacles[room.cell_of(x, y)])
-        return [room.cell_of(p.x, p.y) for p in poses]
+        return fleet_start_cells(self.room, self.obstacles, self.radius, self.spec.n_robots, first)
 
     def reset(self, seed: int, first_cell, cells=None) -> dict:
         """Every robot set down heading east: on ``cells`` (one (row, col) per robot), or robot 0 on ``first_cell``
@@ -227,6 +221,16 @@ class PhysicsFleet:
 def robot_seed(seed: int, i: int) -> int:
     """Robot i's environment seed: robot 0's is the run's (so a fleet of one is a lone run), the others' derived."""
     return int(seed) if i == 0 else int(np.random.SeedSequence([int(seed), i]).generate_state(1)[0])
+
+
+def fleet_start_cells(room, obstacles, radius: float, n: int, first) -> list[tuple[int, int]]:
+    """The cells ``n`` robots start on: ``first`` and, for the others, robotsim's start rule on the free cells of the
+    grid version ``obstacles`` (an InputError when they do not fit, found before anything runs)."""
+    from robotsim.starts import fleet_starts
+
+    first_pose = start_pose(room, obstacles, radius, first)
+    poses = fleet_starts(room, radius, n, first_pose, clear=lambda x, y: not obstacles[room.cell_of(x, y)])
+    return [room.cell_of(p.x, p.y) for p in poses]
 
 
 def fleet_transfer(room_path: str, spec, robots=(AGENT, AGENT), episodes: int = 50, steps: int = 200, seed: int = 0,

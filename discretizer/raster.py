@@ -63,6 +63,8 @@ def grid_version(room, robot_radius: float, name: str | None = None) -> GridMap:
     """The room as a walled grid map (a physical room cannot wrap)."""
     blocked = obstacle_cells(room, robot_radius)
     if blocked.all():
-        raise ValueError(f"{room.source}: no cell has room for a {robot_radius:g} m robot at its centre")
+        from basekit.errors import InputError
+
+        raise InputError(f"no cell has room for a {robot_radius:g} m robot at its centre", room.source, "grid")
     return GridMap(blocked, wrap=False, name=name or getattr(room, "name", "room"))
 

@@ -197,11 +197,13 @@ class Prepared:
 def room_setting(room_path: str):
     """The room, its grid version and the start cell every run in it uses (the room's start, or the first free cell)."""
     from robotsim import RobotConfig, load_room
+    from robotsim.starts import check_starts
 
     room = load_room(room_path)
     radius = RobotConfig().radius
     grid_map = grid_version(room, radius)
     start_pose = room.default_start(radius)
+    check_starts(room, radius, [start_pose])  # the map's start must have room for the robot, as in robotsim
     start = room.cell_of(start_pose.x, start_pose.y)
     if grid_map.obstacles[start]:
         start = tuple(int(v) for v in np.argwhere(~grid_map.obstacles)[0])

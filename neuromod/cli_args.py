@@ -56,7 +56,7 @@ def add_seed_arg(p: argparse.ArgumentParser, help: str = "random seed") -> None:
 def add_pool_args(p: argparse.ArgumentParser) -> None:
     """--workers, --scheduler and --quiet: how a batch of runs is spread and reported."""
     p.add_argument("--workers", type=argtypes.workers, default=None, help="local processes (default: one per core)")
-    p.add_argument("--scheduler", type=argtypes.text, default=None,
+    p.add_argument("--scheduler", type=argtypes.scheduler_address, default=None,
                    help="Dask scheduler address (needs neuromod[cluster])")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 

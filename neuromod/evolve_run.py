@@ -22,7 +22,7 @@ from tqdm import tqdm
 
 from basekit.atomic import write_atomic, write_json
 from basekit.errors import InputError
-from basekit.userfiles import read_json
+from basekit.userfiles import check_known_keys, read_json
 from neuromod import __version__
 from neuromod.evolution import (
     CoverageTask,
@@ -175,6 +175,10 @@ def _read_checkpoint(out) -> dict:
     state = read_json(path, error=InputError, limit=CHECKPOINT_LIMIT)
     if not isinstance(state, dict) or set(state) != {"config", "started", "runs", "digest"}:
         raise InputError("is not a checkpoint this program wrote (want config, started, runs, digest)", str(path))
+    for key, kind, what in (("config", dict, "a mapping"), ("started", str, "a time as text"),
+                            ("runs", list, "a list"), ("digest", str, "a sha256 as text")):
+        if not isinstance(state[key], kind):
+            raise InputError(f"must be {what}, got {type(state[key]).__name__}", str(path), key)
     content = {k: v for k, v in state.items() if k != "digest"}
     if state["digest"] != content_digest(content):
         raise InputError("does not match its digest: it was edited or damaged, so it cannot be resumed",
@@ -182,21 +186,110 @@ def _read_checkpoint(out) -> dict:
     return state
 
 
+RUN_KEYS = ("params", "rng", "generation", "population", "fitness", "history", "filter_draws", "filter_passed")
+"""A checkpoint run's fields (``GRNEvolution.state_dict``)."""
+RNG_KEYS = ("bit_generator", "state", "has_uint32", "uinteger")
+
+
+def _count(value, high: int) -> bool:
+    return not isinstance(value, bool) and isinstance(value, int) and 0 <= value <= high
+
+
+def _number(value) -> bool:
+    return not isinstance(value, bool) and isinstance(value, (int, float))
+
+
+def _check_rng(rng, path: str, fld: str) -> None:
+    """A PCG64 state as numpy writes it: 128-bit state and increment, a cached 32-bit word."""
+    if not isinstance(rng, dict):
+        raise InputError("must be a PCG64 generator's state", path, fld)
+    check_known_keys(rng, RNG_KEYS, path, fld, error=InputError)
+    if rng.get("bit_generator") != "PCG64":
+        raise InputError(f"must be 'PCG64', got {rng.get('bit_generator')!r}", path, f"{fld}.bit_generator")
+    inner = rng.get("state")
+    if not isinstance(inner, dict) or set(inner) != {"state", "inc"}:
+        raise InputError("must hold state and inc", path, f"{fld}.state")
+    for key in ("state", "inc"):
+        if not _count(inner[key], 2**128 - 1):
+            raise InputError(f"must be an integer in [0, 2^128), got {inner[key]!r}", path, f"{fld}.state.{key}")
+    if rng.get("has_uint32") not in (0, 1) or isinstance(rng.get("has_uint32"), bool):
+        raise InputError(f"must be 0 or 1, got {rng.get('has_uint32')!r}", path, f"{fld}.has_uint32")
+    if not _count(rng.get("uinteger"), 2**32 - 1):
+        raise InputError(f"must be an integer in [0, 2^32), got {rng.get('uinteger')!r}", path, f"{fld}.uinteger")
+
+
+def _check_history(history, gen: int, spec: EvolveSpec, path: str, fld: str) -> None:
+    """One row per generation told (0 .. gen), each with the fitness.csv columns as numbers."""
+    keys = CSV_COLUMNS + (("env_seeds",) if spec.tasks_per_eval > 1 else ())
+    if not isinstance(history, list) or len(history) != gen + 1:
+        raise InputError(f"must be a list of {gen + 1} rows (generations 0..{gen})", path, fld)
+    for g, row in enumerate(history):
+        where = f"{fld}[{g}]"
+        if not isinstance(row, dict):
+            raise InputError(f"must be a mapping, got {type(row).__name__}", path, where)
+        check_known_keys(row, keys, path, where, error=InputError)
+        for key in keys:
+            if key not in row:
+                raise InputError("missing", path, f"{where}.{key}")
+        if row["generation"] != g or isinstance(row["generation"], bool):
+            raise InputError(f"must be {g}, got {row['generation']!r}", path, f"{where}.generation")
+        for key in ("best", "mean", "worst", "mean_size"):
+            if not _number(row[key]):
+                raise InputError(f"must be a number, got {row[key]!r}", path, f"{where}.{key}")
+        if not _count(row["best_size"], spec.strategy.max_proteins):
+            raise InputError(f"must be an integer in [0, {spec.strategy.max_proteins}], got {row['best_size']!r}",
+                             path, f"{where}.best_size")
+        if "env_seeds" in keys and not (isinstance(row["env_seeds"], list) and len(row["env_seeds"]) ==
+                                        spec.tasks_per_eval and all(_count(v, 2**32 - 1) for v in row["env_seeds"])):
+            raise InputError(f"must be {spec.tasks_per_eval} env seeds", path, f"{where}.env_seeds")
+
+
 def _check_state(state: dict, spec: EvolveSpec, path: str) -> None:
-    """What a digest cannot prove: the runs fit the spec they are resumed under."""
+    """What a digest cannot prove: every field of every run is what a run of this spec writes, and its
+    strategy is the command line's (a digest recomputed by hand faces these checks)."""
+    from neuromod.grn import genome_from_dict
+
     runs = state["runs"]
     if not isinstance(runs, list) or len(runs) != spec.runs:
         raise InputError(f"must hold {spec.runs} runs", path, "runs")
+    params = spec.strategy.to_dict()
+    pop_size = spec.strategy.population
     for r, run in enumerate(runs):
-        gen = run.get("generation") if isinstance(run, dict) else None
+        fld = f"runs[{r}]"
+        if not isinstance(run, dict):
+            raise InputError(f"must be a mapping, got {type(run).__name__}", path, fld)
+        check_known_keys(run, RUN_KEYS, path, fld, error=InputError)
+        for key in RUN_KEYS:
+            if key not in run:
+                raise InputError("missing", path, f"{fld}.{key}")
+        gen = run["generation"]
         if isinstance(gen, bool) or not isinstance(gen, int) or not -1 <= gen <= spec.strategy.generations:
             raise InputError(f"must be an integer in [-1, {spec.strategy.generations}], got {gen!r}", path,
-                             f"runs[{r}].generation")
-        pop, fit = run.get("population"), run.get("fitness")
-        if gen >= 0 and (not isinstance(pop, list) or not isinstance(fit, list)
-                         or len(pop) != spec.strategy.population or len(fit) != len(pop)):
-            raise InputError(f"must hold {spec.strategy.population} genomes and as many fitness values", path,
-                             f"runs[{r}].population")
+                             f"{fld}.generation")
+        key = _first_difference(run["params"], params) if isinstance(run["params"], dict) else ""
+        if key is not None:
+            raise InputError(f"differ from the command line's strategy: {key or 'params'} is "
+                             f"{_lookup(run['params'], key) if key else run['params']!r} there, "
+                             f"{_lookup(params, key) if key else params!r} now", path, f"{fld}.params")
+        _check_rng(run["rng"], path, f"{fld}.rng")
+        pop, fit = run["population"], run["fitness"]
+        want = pop_size if gen >= 0 else 0
+        if not isinstance(pop, list) or len(pop) != want:
+            raise InputError(f"must hold {want} genomes", path, f"{fld}.population")
+        for i, genome in enumerate(pop):
+            genome_from_dict(genome, f"{path}: {fld}.population[{i}]")
+        if gen < 0 and fit is not None:
+            raise InputError("must be null before the first generation is told", path, f"{fld}.fitness")
+        if gen >= 0 and not (isinstance(fit, list) and len(fit) == pop_size and all(_number(v) for v in fit)):
+            raise InputError(f"must hold {pop_size} fitness values", path, f"{fld}.fitness")
+        _check_history(run["history"], gen, spec, path, f"{fld}.history")
+        draws, passed = run["filter_draws"], run["filter_passed"]
+        if not _count(draws, spec.strategy.max_filter_draws):
+            raise InputError(f"must be an integer in [0, {spec.strategy.max_filter_draws}], got {draws!r}", path,
+                             f"{fld}.filter_draws")
+        if not _count(passed, draws):
+            raise InputError(f"must be an integer in [0, filter_draws = {draws}], got {passed!r}", path,
+                             f"{fld}.filter_passed")
 
 
 def _fitness_csv(meta: dict, history: list[dict]) -> str:

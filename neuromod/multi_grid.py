@@ -147,5 +147,7 @@ class MultiGrid:
 def distinct_starts(free: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
     """``n`` distinct free cells drawn without replacement."""
     if n > len(free):
-        raise ValueError(f"{n} robots do not fit on {len(free)} free cells")
+        from basekit.errors import InputError
+
+        raise InputError(f"{n} robots do not fit on the map's {len(free)} free cells", None, "--robots")
     return free[rng.choice(len(free), size=n, replace=False)]

@@ -7,6 +7,7 @@ them is byte-identical for any number of workers or on a cluster.
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
@@ -44,6 +45,7 @@ def executor(workers: int | None = None, scheduler: str | None = None) -> Iterat
         except ImportError:
             raise InputError('needs the cluster extra: pip install "neuromod[cluster]"', None,
                              "--scheduler") from None
+        probe_scheduler(scheduler)
         try:
             client = Client(scheduler, timeout="10s")
         except (OSError, TimeoutError) as err:
@@ -65,6 +67,106 @@ def executor(workers: int | None = None, scheduler: str | None = None) -> Iterat
         stop_workers(pool)
         raise
     pool.shutdown()
+
+
+PROBE_TIMEOUT_S = 1.5
+"""How long a scheduler has to accept a connection and say hello (s): a Dask scheduler answers in milliseconds."""
+MAX_HANDSHAKE_BYTES = 64 * 1024
+"""Largest first message read from a scheduler: Dask's handshake is about 60 bytes."""
+_MAX_FRAMES = 64
+
+
+def _resolve(host: str, port: int, deadline: float):
+    """getaddrinfo within the deadline (it has no timeout of its own; a stuck DNS query is left behind)."""
+    import socket
+    import threading
+
+    found: list = []
+
+    def look_up():
+        try:
+            found.append(socket.getaddrinfo(host, port, type=socket.SOCK_STREAM))
+        except OSError as err:
+            found.append(err)
+
+    thread = threading.Thread(target=look_up, daemon=True)
+    thread.start()
+    thread.join(max(0.0, deadline - time.monotonic()))
+    if not found:
+        raise TimeoutError(f"looking up {host} took more than {PROBE_TIMEOUT_S:g} s")
+    if isinstance(found[0], OSError):
+        raise found[0]
+    return found[0]
+
+
+def _read_exactly(sock, n: int, deadline: float) -> bytes:
+    data = b""
+    while len(data) < n:
+        sock.settimeout(max(0.01, deadline - time.monotonic()))
+        chunk = sock.recv(n - len(data))
+        if not chunk:
+            raise ConnectionError("it closed the connection")
+        data += chunk
+    return data
+
+
+def probe_scheduler(address: str) -> None:
+    """Refuse, in one line naming ``--scheduler`` and within :data:`PROBE_TIMEOUT_S`, an address that is malformed,
+    does not resolve, does not accept a connection, or answers otherwise than a Dask scheduler does.
+
+    A Dask scheduler greets every connection with its handshake: an 8-byte length, then that many bytes of
+    frames (a frame count, the frames' lengths, a msgpack mapping). At most :data:`MAX_HANDSHAKE_BYTES` are read,
+    so a service that speaks another protocol (HTTP, SSH) cannot make the client allocate what its first bytes
+    would claim (``HTTP/1.0`` read as a length is 3 EiB). A TLS address is only connected to: its greeting is
+    encrypted. Only then does ``distributed.Client`` connect.
+    """
+    import argparse
+    import socket
+    import struct
+
+    from basekit.argtypes import parse_scheduler
+
+    try:
+        scheme, host, port = parse_scheduler(address)
+    except argparse.ArgumentTypeError as err:
+        raise InputError(str(err), None, "--scheduler") from None
+    deadline = time.monotonic() + PROBE_TIMEOUT_S
+    try:
+        family, kind, proto, _, where = _resolve(host, port, deadline)[0]
+        with socket.socket(family, kind, proto) as sock:
+            sock.settimeout(max(0.01, deadline - time.monotonic()))
+            sock.connect(where)
+            if scheme != "tcp":
+                return
+            (size,) = struct.unpack("<Q", _read_exactly(sock, 8, deadline))
+            if not 16 <= size <= MAX_HANDSHAKE_BYTES:
+                raise ValueError(f"its first message claims {size} bytes; a Dask handshake holds "
+                                 f"16..{MAX_HANDSHAKE_BYTES}")
+            body = _read_exactly(sock, size, deadline)
+    except TimeoutError:
+        raise InputError(f"no Dask scheduler answered at {address} within {PROBE_TIMEOUT_S:g} s", None,
+                         "--scheduler") from None
+    except ValueError as err:
+        raise InputError(f"{address} does not answer as a Dask scheduler: {err}", None, "--scheduler") from None
+    except OSError as err:
+        raise InputError(f"cannot reach a Dask scheduler at {address} ({err.strerror or err})", None,
+                         "--scheduler") from None
+    if not _is_handshake(body):
+        raise InputError(f"{address} does not answer as a Dask scheduler (its greeting is not Dask's handshake)",
+                         None, "--scheduler")
+
+
+def _is_handshake(body: bytes) -> bool:
+    """Frames as Dask packs them (a count, each frame's length, the frames), the first a msgpack mapping."""
+    import struct
+
+    (n_frames,) = struct.unpack_from("<Q", body)
+    start = 8 + 8 * n_frames
+    if not 1 <= n_frames <= _MAX_FRAMES or start >= len(body):
+        return False
+    lengths = struct.unpack_from(f"<{n_frames}Q", body, 8)
+    first = body[start]
+    return start + sum(lengths) == len(body) and lengths[0] > 0 and (0x80 <= first <= 0x8F or first in (0xDE, 0xDF))
 
 
 def stop_workers(pool: ProcessPoolExecutor) -> None:

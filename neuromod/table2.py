@@ -31,7 +31,7 @@ from neuromod.grn import Genome, genome_text
 from neuromod.parallel import executor
 from neuromod.scenarios import scenarios_for, test_score
 from neuromod.stats import sample_std
-from neuromod.sweep import DEFAULT_VALUES, World, best_params, run_sweep
+from neuromod.sweep import COLUMNS, DEFAULT_VALUES, World, best_params, run_sweep
 from neuromod.training import TrainConfig, train_agent
 
 SETTINGS = (0, 30)
@@ -91,6 +91,23 @@ CACHE_LIMIT = 64 * 1024**2
 """Largest sweep cache read back (1331 triples x 25 seeds of rows is about 10 MB)."""
 
 
+def _cached_rows_fit(rows, seeds, values) -> bool:
+    """Whether a cache's ``rows`` are the sweep's: one row per seed and triple, in ``run_sweep``'s order, with its
+    columns and numeric scores. Rows that are not (damaged, edited, cut short) are recomputed, not trusted."""
+    order = [(seed, a, g, lam) for seed in seeds for a in values for g in values for lam in values]
+    if not isinstance(rows, list) or len(rows) != len(order):
+        return False
+    for row, (seed, a, g, lam) in zip(rows, order):
+        if not isinstance(row, dict) or set(row) != set(COLUMNS):
+            return False
+        if (row["seed"], row["alpha"], row["gamma"], row["lam"]) != (seed, a, g, lam) or isinstance(row["seed"], bool):
+            return False
+        if not all(isinstance(row[k], (int, float)) and not isinstance(row[k], bool)
+                   for k in ("train_score", "test_score")):
+            return False
+    return True
+
+
 def _rl_rows(world: World, seeds, budget: Budget, cfg: TrainConfig, pool, progress: bool, cache: Path):
     """The sweep, kept in ``cache`` so that a re-run of table2 does not repeat it."""
     key = {"version": __version__, "world": asdict(world), "seeds": list(seeds), "values": list(budget.values),
@@ -98,7 +115,8 @@ def _rl_rows(world: World, seeds, budget: Budget, cfg: TrainConfig, pool, progre
     if cache.exists():
         try:
             data = read_json(cache, error=InputError, limit=CACHE_LIMIT)
-            if isinstance(data, dict) and data.get("key") == key:
+            if isinstance(data, dict) and data.get("key") == key and _cached_rows_fit(data.get("rows"), seeds,
+                                                                                     budget.values):
                 return data["rows"]
         except InputError:
             pass  # a damaged cache is recomputed

@@ -23,7 +23,6 @@ from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
-
 BODY_LIMITS = {
     "radius": (0.01, 1.0, "m"),
     "wheel_base": (0.01, 2.0, "m"),

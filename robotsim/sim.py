@@ -119,8 +119,8 @@ class SimConfig:
         for mover in room.movers:
             step = mover.top_speed * self.dt
             if step > MAX_MOVER_STEP_M * (1 + 1e-9):
-                raise InputError(f"its top speed {mover.top_speed:g} m/s is {100 * step:.3g} cm per tick of {self.dt:g} s "
-                                 f"(the config's dt), more than the {100 * MAX_MOVER_STEP_M:g} cm limit "
+                raise InputError(f"its top speed {mover.top_speed:g} m/s is {100 * step:.3g} cm per tick of "
+                                 f"{self.dt:g} s (the config's dt), more than the {100 * MAX_MOVER_STEP_M:g} cm limit "
                                  "(docs/LIMITS.md): slow it or shorten dt", None, mover.where or room.source)
 
     @classmethod

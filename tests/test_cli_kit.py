@@ -461,3 +461,71 @@ def test_each_package_stops_cleanly_before_its_first_import(pkg):
     assert [n.module for n in first_imports] == ["basekit.interrupt"]
     call = body[1]
     assert isinstance(call, ast.Expr) and call.value.func.id == "stop_early" and call.value.args[0].value == pkg
+
+
+@pytest.mark.parametrize("text, words", [
+    ("gopher://x", "unknown scheme 'gopher'"), ("::::", "brackets"), ("tcp://host:0", "[1, 65535]"),
+    ("tcp://ho st:1", "malformed host"), ("tcp://[zz]:1", "not an IPv6 address"), ("ws://h:1", "unknown scheme"),
+])
+def test_a_malformed_scheduler_address_is_refused_when_parsed(text, words):
+    with pytest.raises(argparse.ArgumentTypeError, match=words.replace("[", r"\[").replace("(", r"\(")):
+        argtypes.scheduler_address(text)
+    assert argtypes.scheduler_address("localhost:1") == "tcp://localhost:1"
+    assert argtypes.scheduler_address("tcp://[::1]") == "tcp://[::1]:8786"
+
+
+def _greeter(greeting: bytes | None):
+    """A local TCP service that sends ``greeting`` to every connection (None: says nothing, as an HTTP server)."""
+    import socket
+    import threading
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen()
+
+    def serve():
+        while True:
+            try:
+                conn, _ = server.accept()
+            except OSError:
+                return
+            if greeting is not None:
+                conn.sendall(greeting)
+
+    threading.Thread(target=serve, daemon=True).start()
+    return server, f"tcp://127.0.0.1:{server.getsockname()[1]}"
+
+
+DASK_HELLO = bytes.fromhex("3a00000000000000" "0100000000000000" "2a00000000000000") + \
+    b"\x83\xabcompression\xc0\xa6python\x93\x03\x0b\x07\xafpickle-protocol\x05"  # a scheduler's, as recorded
+
+
+@pytest.mark.parametrize("greeting, words", [
+    (None, "no Dask scheduler answered"), (b"SSH-2.0-OpenSSH_9.6\r\n", "claims"),
+    (b"HTTP/1.0 400 Bad request\r\n\r\n", "claims"), (DASK_HELLO[:8] + b"\xff" * 58, "not Dask's handshake"),
+])
+def test_a_service_that_is_not_a_dask_scheduler_is_refused_quickly(greeting, words):
+    import time
+
+    from neuromod.parallel import probe_scheduler
+
+    server, address = _greeter(greeting)
+    try:
+        t0 = time.monotonic()
+        with pytest.raises(InputError, match=words) as err:
+            probe_scheduler(address)
+        assert err.value.field == "--scheduler" and "\n" not in str(err.value)
+        assert time.monotonic() - t0 < 30  # a hang guard, not a speed figure: the probe gives up after 1.5 s
+        probe_scheduler(_greeter(DASK_HELLO)[1])  # what a scheduler says passes
+    finally:
+        server.close()
+
+
+def test_an_unreachable_scheduler_leaves_no_folder(tmp_path, capsys):
+    server, address = _greeter(None)
+    server.close()  # nothing listens there now
+    out = tmp_path / "runs" / "sweep"
+    argv = ["sweep", "--obstacles", "0", "--seeds", "1", "--values", "0.5", "--episodes", "1", "--steps", "5",
+            "--quiet", "--scheduler", address, "--out", str(out)]
+    assert neuromod_main(argv) == 2
+    assert "--scheduler" in _one_line(capsys) and list(tmp_path.iterdir()) == []
