@@ -287,6 +287,8 @@ def parse_scheduler(text: str) -> tuple[str, str, int]:
     Anything else (another scheme, a malformed host or port) is ``argparse.ArgumentTypeError``, before any
     connection is tried."""
     value = text.strip()
+    if not value:
+        _fail("must not be empty")
     scheme, sep, rest = value.partition("://")
     if not sep:
         scheme, rest = "tcp", value

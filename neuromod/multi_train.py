@@ -74,11 +74,13 @@ def _agents(cfg: MultiConfig, params, genome) -> list[SarsaAgent]:
 def train_multi(grid_map: GridMap, cfg: MultiConfig, seed: int, params=(0.1, 0.9, 0.7), genome=None) -> list[dict]:
     """Train ``cfg.n_robots`` learners together; one summary per episode (``MultiGridStats.summary``)."""
     cfg.validate()
+    free = np.argwhere(~grid_map.obstacles)
+    if cfg.n_robots > len(free):  # before anything is drawn or compiled
+        raise InputError(f"{cfg.n_robots} robots do not fit on the map's {len(free)} free cells", None, "--robots")
     streams = np.random.SeedSequence(seed).spawn(1 + MAX_ROBOTS)
     room_rng = np.random.default_rng(streams[0])
     choice_rngs = [np.random.default_rng(s) for s in streams[1:1 + cfg.n_robots]]
     agents = _agents(cfg, params, genome)
-    free = np.argwhere(~grid_map.obstacles)
     history = []
     for _ in range(cfg.episodes):
         cells = episode_cells(grid_map.obstacles, cfg.dirt_density, room_rng)

@@ -69,7 +69,7 @@ def executor(workers: int | None = None, scheduler: str | None = None) -> Iterat
     pool.shutdown()
 
 
-PROBE_TIMEOUT_S = 1.5
+PROBE_TIMEOUT_S = 1.0
 """How long a scheduler has to accept a connection and say hello (s): a Dask scheduler answers in milliseconds."""
 MAX_HANDSHAKE_BYTES = 64 * 1024
 """Largest first message read from a scheduler: Dask's handshake is about 60 bytes."""

@@ -515,7 +515,7 @@ def test_a_service_that_is_not_a_dask_scheduler_is_refused_quickly(greeting, wor
         with pytest.raises(InputError, match=words) as err:
             probe_scheduler(address)
         assert err.value.field == "--scheduler" and "\n" not in str(err.value)
-        assert time.monotonic() - t0 < 30  # a hang guard, not a speed figure: the probe gives up after 1.5 s
+        assert time.monotonic() - t0 < 30  # a hang guard, not a speed figure: the probe gives up after 1 s
         probe_scheduler(_greeter(DASK_HELLO)[1])  # what a scheduler says passes
     finally:
         server.close()
