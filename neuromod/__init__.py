@@ -4,7 +4,7 @@ from basekit.interrupt import stop_early
 
 stop_early("neuromod")  # a signal while the command line imports is one line, not a traceback
 
-__version__ = "0.1.0"
+from basekit.version import __version__  # noqa: E402,F401 (the package metadata is its one source)
 
 
 def _register_envs() -> None:

@@ -88,14 +88,15 @@ def _tree(folder: Path) -> dict:
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
     """A log a tiny transfer recorded in a folder of its own, with its room copied there: (log path, arrays, meta)."""
-    from discretizer.transfer import AgentSpec, transfer
+    from discretizer.config import TransferConfig
+    from discretizer.transfer import transfer
 
     folder = tmp_path_factory.mktemp("recorded")
     room = folder / "room30_a.yaml"
     shutil.copy(MAPS / "room30_a.yaml", room)
     log = folder / "log.npz"
-    transfer(str(room), AgentSpec(params=(1.0, 0.1, 1.0)), episodes=2, steps=4, seed=3, controllers=(),
-             record=str(log))
+    transfer(TransferConfig(map=str(room), alpha=1.0, gamma=0.1, lam=1.0, episodes=2, steps=4, seed=3, controllers=(),
+                            record=str(log)))
     with np.load(log) as z:
         arrays = {k: z[k] for k in z.files}
     return log, arrays, json.loads(arrays["meta"].tobytes())
