@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo study test bench install browser clean
+.PHONY: demo study test bench hostile install browser clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -45,6 +45,11 @@ test: $(STAMP) browser
 
 bench: $(STAMP)
 	$(PY) -m neuromod bench
+
+# The hostile-input corpus of issue 22 (every entry point fed bad files, flags and signals; docs/LIMITS.md):
+# about half an hour on the 2-core container. `$(PY) tools/hostile_corpus.py --sample 60` is a quick look.
+hostile: $(STAMP)
+	$(PY) tools/hostile_corpus.py --quiet
 
 clean:
 	rm -rf $(VENV) runs

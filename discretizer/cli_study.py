@@ -84,17 +84,17 @@ FIELDS = ("rooms", "controllers", "seeds", "first_seed", "sensings", "robots", "
 
 
 def _study(args) -> int:
-    from discretizer.study import PRESETS, StudyConfig, check_same, read_study, run_study
+    from discretizer.study import PRESETS, StudyConfig, check_same, read_study, resumed_config, run_study
     from neuromod.parallel import executor
 
     asked = {f: getattr(args, f) for f in FIELDS if hasattr(args, f)}
     if args.resume is not None:
         folder = Path(args.resume)
-        meta = read_study(folder)
-        cfg = StudyConfig.from_dict(meta["config"], str(folder / "study.json"))
-        check_same(cfg, asked, str(folder / "study.json"))
         if args.preset is not None:
             raise InputError("a resumed study keeps its own config", None, "--preset")
+        meta = read_study(folder)
+        cfg = resumed_config(folder, meta)
+        check_same(cfg, asked, str(folder / "study.json"))
     else:
         folder = Path(args.out)
         if folder.exists() and any(folder.iterdir()):

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Callable
 
 from basekit import argtypes
@@ -209,6 +209,7 @@ class TransferConfig:
         from neuromod.training import TrainConfig
         from robotsim.noise import noise_preset
 
+        self._check_fields(source)
         if self.map is None:
             raise InputError("a transfer needs a room", source, "--map")
         agents = [name for name in ("genome", "alpha", "q_table") if getattr(self, name) is not None]
@@ -233,6 +234,28 @@ class TransferConfig:
             raise InputError(f"{len(self.starts)} start cells for {self.n_robots} robots", field="--starts")
         return self
 
+    def _check_fields(self, source: str) -> None:
+        """Each field as its flag would have parsed it: a config built in code (a preset changed with ``replace``)
+        is held to the command line's types and ranges (one line naming the flag)."""
+        for f in fields(self):
+            meta, value = f.metadata.get("cli"), getattr(self, f.name)
+            if meta is None or value is None:
+                continue
+            flag = meta["flag"] or "--" + f.name.replace("_", "-")
+            if meta["type"] is None:  # a switch
+                if not isinstance(value, bool):
+                    raise InputError(f"must be true or false, got {value!r}", source, flag)
+                continue
+            text = _flag_text(value) if _of_type(value, str(f.type)) else None
+            if text is None:
+                raise InputError(f"is not a value the flag takes: {value!r}", source, flag)
+            if f.name in OUTPUT_FIELDS:  # parsed (and its folder planned) when the command line was read
+                continue
+            try:
+                meta["type"](text)
+            except (argparse.ArgumentTypeError, ValueError) as err:
+                raise InputError(f"{err}", source, flag) from None
+
     def agent_spec(self):
         """The agent to train (``discretizer.prepare.AgentSpec``), None for a Q-table trained elsewhere."""
         from discretizer.prepare import AgentSpec
@@ -256,6 +279,43 @@ class TransferConfig:
     def to_record(self) -> dict:
         """The resolved config as a result record's ``config`` (JSON: tuples as lists)."""
         return _jsonable(asdict(self.resolved()))
+
+
+OUTPUT_FIELDS = ("video", "record")
+"""Fields naming files a run writes: a config built in code is checked for their type only."""
+
+
+def _of_type(value, annotation: str) -> bool:
+    """Whether ``value`` is of a field's declared type (its annotation's text, without the None)."""
+    kind = annotation.replace(" | None", "").split("[")[0]
+    if kind == "tuple":
+        return isinstance(value, (tuple, list))
+    if kind == "str":
+        return isinstance(value, str)
+    if kind == "int":
+        return isinstance(value, int) and not isinstance(value, bool)
+    if kind == "float":
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    return True
+
+
+def _flag_text(value) -> str | None:
+    """``value`` as it would be typed on the command line, or None when no typing gives it."""
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, str):
+        return value
+    if isinstance(value, (int, float)):
+        return repr(value)
+    if isinstance(value, (tuple, list)):
+        if not value:
+            return "none"
+        if all(isinstance(v, str) for v in value):
+            return ",".join(value)
+        if all(isinstance(v, (tuple, list)) and len(v) == 2 and all(isinstance(x, int) and not isinstance(x, bool)
+                                                                    for x in v) for v in value):
+            return ";".join(f"{r},{c}" for r, c in value)
+    return None
 
 
 def _jsonable(value):

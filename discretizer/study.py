@@ -228,8 +228,45 @@ class StudyConfig:
         if not isinstance(data, dict) or set(data) - names:
             raise InputError(f"fields {sorted(set(data) - names) if isinstance(data, dict) else data!r} are not a "
                              "study's", source, "config")
+        for name, value in data.items():
+            kind = FIELD_KINDS[name]
+            if not _is_kind(value, kind):
+                raise InputError(f"must be {KIND_WORDS[kind]}, got {value!r}"[:200], source, f"config.{name}")
         tuples = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
         return cls(**tuples)
+
+
+FIELD_KINDS = {"rooms": "names", "controllers": "names", "seeds": "int", "first_seed": "int", "sensings": "names",
+               "robots": "ints", "noise": "name", "estimator": "name", "time_factor": "number",
+               "seconds": "number?", "episodes": "int", "steps": "int", "videos": "bool", "bootstrap": "int",
+               "seed": "int", "compare": "names", "metrics": "names"}
+"""What each field of a study.json's ``config`` holds (checked when a study is resumed, before its values are)."""
+KIND_WORDS = {"names": "a list of names", "name": "a name", "int": "an integer", "ints": "a list of integers",
+              "number": "a finite number", "number?": "a finite number or null", "bool": "true or false"}
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _is_number(v) -> bool:
+    return (isinstance(v, (int, float)) and not isinstance(v, bool)) and bool(np.isfinite(v))
+
+
+def _is_kind(value, kind: str) -> bool:
+    if kind == "names":
+        return isinstance(value, list) and all(isinstance(v, str) and v for v in value)
+    if kind == "ints":
+        return isinstance(value, list) and all(_is_int(v) for v in value)
+    if kind == "name":
+        return isinstance(value, str)
+    if kind == "int":
+        return _is_int(value)
+    if kind == "number":
+        return _is_number(value)
+    if kind == "number?":
+        return value is None or _is_number(value)
+    return isinstance(value, bool)
 
 
 def learning_preset() -> StudyConfig:
@@ -370,7 +407,44 @@ def read_study(folder: Path) -> dict:
     if data.get("version") != __version__:
         raise InputError(f"written by version {data.get('version')!r}; this is {__version__}: start a new study",
                          str(path), "version")
+    unknown = sorted(set(data) - set(META_KEYS))
+    if unknown:
+        raise InputError(f"unknown field {unknown[0]!r} (a study.json holds {', '.join(META_KEYS)})", str(path),
+                         unknown[0])
+    for key in ("config", "digest", "runs", "command", "started", "rooms"):
+        if key not in data:
+            raise InputError("is missing", str(path), key)
+    if not isinstance(data["command"], list) or not all(isinstance(c, str) for c in data["command"]):
+        raise InputError("must be a list of strings", str(path), "command")
+    for key in ("digest", "started"):
+        if not isinstance(data[key], str):
+            raise InputError(f"must be a string, got {data[key]!r}"[:200], str(path), key)
+    if not _is_int(data["runs"]) or not isinstance(data["rooms"], dict):
+        bad = "runs" if not _is_int(data["runs"]) else "rooms"
+        raise InputError(f"is not what a study writes: {data[bad]!r}"[:200], str(path), bad)
     return data
+
+
+META_KEYS = ("format", "version", "command", "config", "digest", "runs", "started", "rooms", "complete", "timing")
+"""The fields of a study.json (``complete`` and ``timing`` once its report is written)."""
+
+
+def resumed_config(folder: Path, meta: dict) -> StudyConfig:
+    """The config of the study in ``folder`` (its study.json ``meta``), checked as a new study's flags are and
+    against the digest it was started with: one line naming study.json and the field."""
+    source = str(folder / "study.json")
+    cfg = StudyConfig.from_dict(meta["config"], source)
+    try:
+        cfg.validate()
+    except InputError as err:
+        field_name = (err.field or "").lstrip("-").replace("-", "_").replace("sensing", "sensings")
+        raise InputError(err.message, source, f"config.{field_name}" if field_name else "config") from None
+    if _study_digest(cfg) != meta["digest"]:
+        raise InputError("does not match the study's config (edited by hand?): start a new study", source, "digest")
+    rooms = meta["rooms"]
+    if sorted(rooms) != sorted(cfg.rooms):
+        raise InputError(f"names rooms {sorted(rooms)}, the config {sorted(cfg.rooms)}"[:200], source, "rooms")
+    return cfg
 
 
 def check_same(stored: StudyConfig, asked: dict, source: str) -> None:
@@ -382,8 +456,9 @@ def check_same(stored: StudyConfig, asked: dict, source: str) -> None:
                              f"{value!r}: another study", source, name)
 
 
-def _load_runs(folder: Path, plan: list[PlannedRun]) -> dict[int, dict]:
-    """The finished runs in ``folder/runs`` (each must be the plan's run at its index)."""
+def _load_runs(folder: Path, plan: list[PlannedRun], agent_of_run=lambda p: ...) -> dict[int, dict]:
+    """The finished runs in ``folder/runs`` (each must be the plan's run at its index, with the agent
+    ``agent_of_run(planned run)`` names, and every field a run writes)."""
     from basekit.userfiles import read_json
 
     done = {}
@@ -393,10 +468,51 @@ def _load_runs(folder: Path, plan: list[PlannedRun]) -> dict[int, dict]:
     for path in sorted(runs.glob("*.json")):
         data = read_json(path, error=InputError)
         i = data.get("index") if isinstance(data, dict) else None
-        if not isinstance(i, int) or not 0 <= i < len(plan) or data.get("key") != plan[i].key:
+        if not _is_int(i) or not 0 <= i < len(plan) or path.name != f"{i:05d}.json":
+            raise InputError(f"is not a run of this study's plan (index {i!r})"[:200], str(path), "index")
+        if data.get("key") != plan[i].key:
             raise InputError("is not a run of this study's plan", str(path), "key")
+        check_run_record(data, str(path), agent_of_run(plan[i]))
         done[i] = data
     return done
+
+
+RUN_KEYS = ("index", "key", "record", "cells", "primitives", "reward", "wall_s", "agent")
+"""The fields of a finished run's file (runs/NNNNN.json)."""
+CURVES = ("t", "floor", "distance_m", "bumps")
+"""The per-sample lists of a run's ``record``, all of one length."""
+
+
+def check_run_record(data: dict, source: str, agent=None) -> None:
+    """A finished run's file, field by field, before the report reads it: one line naming the file and field.
+    ``agent``: the run's expected agent key (None for a classic controller; ``...``: not checked)."""
+    unknown = sorted(set(data) - set(RUN_KEYS))
+    if unknown:
+        raise InputError(f"unknown field {unknown[0]!r}", source, unknown[0])
+    for key in RUN_KEYS:
+        if key not in data:
+            raise InputError("is missing", source, key)
+    rec = data["record"]
+    if not isinstance(rec, dict) or set(rec) - {"cadence_s", *CURVES} or not set(CURVES) <= set(rec):
+        raise InputError(f"must hold the lists {', '.join(CURVES)}", source, "record")
+    n = None
+    for key in CURVES:
+        v = rec[key]
+        if not isinstance(v, list) or not v or not all(_is_number(x) for x in v) or (n is not None and len(v) != n):
+            raise InputError(f"must be a non-empty list of finite numbers as long as record.t", source,
+                             f"record.{key}")
+        n = len(v)
+    if "cadence_s" in rec and not _is_number(rec["cadence_s"]):
+        raise InputError("must be a finite number", source, "record.cadence_s")
+    if not (_is_number(data["cells"]) and 0.0 <= data["cells"] <= 1.0):
+        raise InputError(f"must be a fraction in [0, 1], got {data['cells']!r}"[:200], source, "cells")
+    if not (data["primitives"] is None or _is_int(data["primitives"]) and data["primitives"] >= 0):
+        raise InputError(f"must be a count or null, got {data['primitives']!r}"[:200], source, "primitives")
+    for key in ("reward", "wall_s"):
+        if not (data[key] is None or _is_number(data[key])):
+            raise InputError(f"must be a finite number, got {data[key]!r}"[:200], source, key)
+    if agent is not ... and data["agent"] != agent:
+        raise InputError(f"is not this run's agent ({agent!r})", source, "agent")
 
 
 def _save_npz(path: Path, **arrays) -> None:
@@ -431,6 +547,9 @@ def run_study(cfg: StudyConfig, out: Path, pool, command: list[str], resume: boo
     catalog = catalogue()
     if resume:
         meta = read_study(out)
+        if meta["runs"] != len(plan):
+            raise InputError(f"says {meta['runs']} runs, its config plans {len(plan)}", str(out / "study.json"),
+                             "runs")
     else:
         meta = {"format": FORMAT, "version": __version__, "command": list(command), "config": cfg.to_dict(),
                 "digest": _study_digest(cfg), "runs": len(plan),
@@ -439,9 +558,14 @@ def run_study(cfg: StudyConfig, out: Path, pool, command: list[str], resume: boo
                           for r in cfg.rooms}}
         out.mkdir(parents=True, exist_ok=True)
         write_json(out / "study.json", meta)
+
+    def planned_agent(p: PlannedRun):
+        c = catalog[p.controller]
+        return agent_key(p.room, c.policy, p.seed, cfg) if c.kind == AGENT else None
+
+    done = _load_runs(out, plan, planned_agent)  # checked before anything is written
     (out / "runs").mkdir(exist_ok=True)
     (out / "agents").mkdir(exist_ok=True)
-    done = _load_runs(out, plan)
     todo = [p for p in plan if p.index not in done]
 
     # Train once: every (room, policy, seed) the remaining runs need and the folder does not hold yet.
