@@ -20,8 +20,14 @@ from basekit.errors import InputError
 
 AGENT = "agent"  # the robot kind that runs the grid agent (``--robots agent,bounce``), not a controller
 
-BRIDGE_CONTROLLERS: dict[str, str] = {}
-"""The bridge's own controllers: name -> ``"module:function"``, the function making one from a ControllerSetting."""
+BRIDGE_CONTROLLERS: dict[str, str] = {
+    "planner": "discretizer.planner:planner_controller",  # coverage planned on the known map (docs/COVERAGE.md)
+}
+"""The bridge's own controllers: name -> ``"module:function"``, the function making one from a ControllerSetting.
+
+A controller with ``localises = True`` (the ``planner``) is not a ``reset``/``act`` controller on a bare driver:
+it localises as the agent does and runs on its own :class:`discretizer.env_physics.PhysicsCoverageEnv`
+(``run(room, seconds, seed, noise, start)`` for a lone robot; in a room of several, the fleet gives it its env)."""
 
 
 @dataclass(frozen=True)
@@ -36,6 +42,10 @@ class ControllerSetting:
     """(n, n) bool: the cells of the room's grid version the robot cannot sit in."""
     hardware: str = "lidar"
     """The robot preset the controller drives: "lidar" or "ir"."""
+    sensing: str | None = None
+    """How a controller that localises senses (``discretizer.sensing``; None: ``hardware``)."""
+    estimator: str = "mcl"
+    """How a controller that localises does it (``discretizer.localisation.ESTIMATORS``)."""
 
 
 def classic_names() -> tuple[str, ...]:
