@@ -137,6 +137,9 @@ def room_setting(room_path: str) -> Setting:
     start = room.cell_of(start_pose.x, start_pose.y)
     if grid_map.obstacles[start]:
         start = tuple(int(v) for v in np.argwhere(~grid_map.obstacles)[0])
+    from robotsim.living import check_movers_clear
+
+    check_movers_clear(room, [room.cell_center(*start)], radius)  # the physics robot starts at the cell's centre
     return Setting(str(room_path), room, grid_map, start)
 
 

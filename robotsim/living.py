@@ -72,13 +72,7 @@ class MovingObstacles:
 
     def _clear_start(self, i: int, robots_xy, source: str) -> float:
         """The first script time from 0 (in 50 ms steps) at which mover i is clear of every robot's start."""
-        mover, path = self.movers[i], self.paths[i]
-        for k in range(int(START_SEARCH_S / 0.05) + 1):
-            t = 0.05 * k
-            at = path.position(t)
-            if all(mover.clearance(at, xy) >= self.reach for xy in robots_xy):
-                return t
-        raise InputError(f"{mover.name!r} stays on the robot's start for {START_SEARCH_S:g} s", source, "movers")
+        return clear_start_time(self.movers[i], self.paths[i], robots_xy, self.reach, source)
 
     def advance(self, dt: float, robots_xy) -> None:
         """Set every mover's velocity for the coming tick of ``dt`` seconds (the waiting rule above, for every
@@ -129,3 +123,23 @@ class MovingObstacles:
                 segs.extend((*pts[k], *pts[(k + 1) % len(pts)]) for k in range(len(pts)))
         return np.asarray(segs, dtype=np.float64).reshape(-1, 4), np.asarray(discs, dtype=np.float64).reshape(-1, 3)
 
+
+def clear_start_time(mover, path, robots_xy, reach: float, source: str) -> float:
+    """The first script time from 0 (in 50 ms steps) at which ``mover`` on ``path`` is ``reach`` clear of every
+    robot's start; an InputError when it is not within :data:`START_SEARCH_S`."""
+    for k in range(int(START_SEARCH_S / 0.05) + 1):
+        t = 0.05 * k
+        at = path.position(t)
+        if all(mover.clearance(at, xy) >= reach for xy in robots_xy):
+            return t
+    raise InputError(f"{mover.name!r} stays on the robot's start for {START_SEARCH_S:g} s", source, "movers")
+
+
+def check_movers_clear(room, robots_xy, robot_radius: float) -> None:
+    """Before anything runs: each mover with a scripted path (a wander's depends on the episode's seed) clears
+    every robot's start within :data:`START_SEARCH_S`, as :class:`MovingObstacles` will require."""
+    from robotsim.movers import Wandering
+
+    for mover in room.movers:
+        if not isinstance(mover.motion, Wandering):
+            clear_start_time(mover, mover.path(None), robots_xy, robot_radius + MOVER_CLEARANCE, room.source)

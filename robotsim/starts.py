@@ -64,3 +64,6 @@ def check_starts(room: Room, radius: float, starts: list[Pose]) -> None:
             if d < 2 * radius:
                 raise InputError(f"overlaps robot {j}'s start: centres {d:.3g} m apart, closer than the "
                                 f"{2 * radius:g} m body diameter", room.source, field)
+    from robotsim.living import check_movers_clear
+
+    check_movers_clear(room, [(s.x, s.y) for s in starts], radius)  # found now, not when the world is built

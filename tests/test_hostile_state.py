@@ -336,3 +336,35 @@ def test_the_issues_living_rooms_are_refused_before_the_run(tmp_path, capsys, ch
     assert robotsim_main(["render", *argv, "--out", str(tmp_path / "v.mp4")]) == 2
     assert f"{path}: {field}" in _one_line(capsys)
     assert sorted(os.listdir(tmp_path)) == ["living.yaml"]
+
+
+def test_a_scripted_mover_parked_on_the_start_is_refused_before_any_training(tmp_path):
+    """Found by the room's start check (robotsim.starts.check_starts), not when a worker builds the world."""
+    from discretizer.prepare import room_setting
+
+    room = {**_living(), "movers": [{"name": "x", "shape": "disc", "r": 0.3,
+                                     "path": {"waypoints": [[2.0, 0.6], [2.0, 0.61]], "speed": 0.01}}]}
+    path = tmp_path / "parked.yaml"
+    path.write_text(yaml.safe_dump(room))
+    with pytest.raises(InputError, match="'x' stays on the robot's start") as err:
+        room_setting(str(path))
+    assert err.value.source == str(path) and err.value.field == "movers"
+    room_setting(str(MAPS / "furnished_movers.yaml"))  # the shipped movers clear the start
+
+
+@pytest.mark.parametrize("change, flag", [
+    ({"map": 5}, "--map"), ({"steps": 0}, "--steps"), ({"seed": -1}, "--seed"), ({"episodes": True}, "--episodes"),
+    ({"robots": 3}, "--robots"), ({"speedup": float("nan")}, "--speedup"), ({"controllers": ("nope",)},
+                                                                             "--controllers"),
+    ({"robots": ("agent", "agent"), "starts": ((10, 10), (0, 0))}, "--starts"), ({"learn_online": 1},
+                                                                                   "--learn-online"),
+])
+def test_a_preset_changed_in_code_is_held_to_its_flags(change, flag):
+    from dataclasses import replace
+
+    from discretizer.config import preset
+
+    with pytest.raises(InputError) as err:
+        replace(preset("demo"), **change).resolved().validate()
+    assert err.value.field == flag and "\n" not in str(err.value)
+    preset("demo").resolved().validate()  # the preset itself passes

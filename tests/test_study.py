@@ -189,6 +189,37 @@ def test_a_resume_folder_of_another_study_or_version_is_refused_in_one_line(refe
         assert sorted((p.relative_to(folder), p.stat().st_mtime_ns) for p in folder.rglob("*")) == before
 
 
+@pytest.mark.parametrize("target, edit, field", [
+    ("study.json", lambda d: d["config"].update(seeds="x"), "config.seeds"),
+    ("study.json", lambda d: d["config"].update(rooms=5), "config.rooms"),
+    ("study.json", lambda d: d["config"].update(noise="loud"), "config.noise"),
+    ("study.json", lambda d: d.pop("config"), "config"),
+    ("study.json", lambda d: d.update(digest="0" * 16), "digest"),
+    ("study.json", lambda d: d.update(runs=3), "runs"),
+    ("study.json", lambda d: d.update(extra=1), "extra"),
+    ("runs/00000.json", lambda d: d["record"].update(floor=["x"]), "record.floor"),
+    ("runs/00000.json", lambda d: d["record"]["bumps"].pop(), "record.bumps"),
+    ("runs/00000.json", lambda d: d.update(cells=5), "cells"),
+    ("runs/00000.json", lambda d: d.pop("wall_s"), "wall_s"),
+    ("runs/00000.json", lambda d: d.update(agent="x"), "agent"),
+    ("runs/00000.json", lambda d: d.update(index="0"), "index"),
+])
+def test_a_resumed_study_checks_every_field_it_reads(reference, tmp_path, capsys, target, edit, field):
+    import shutil
+
+    folder = tmp_path / "edited"
+    shutil.copytree(reference, folder)
+    path = folder / target
+    data = json.loads(path.read_text())
+    edit(data)
+    path.write_text(json.dumps(data))
+    before = sorted((p.relative_to(folder), p.stat().st_mtime_ns) for p in folder.rglob("*"))
+    assert main(["study", "--resume", str(folder), "--workers", "1", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{path}: {field}" in err and "Traceback" not in err, err
+    assert sorted((p.relative_to(folder), p.stat().st_mtime_ns) for p in folder.rglob("*")) == before
+
+
 def test_a_new_study_refuses_a_folder_that_holds_one(reference, capsys):
     before = (reference / "study.csv").read_bytes()
     assert main(TINY + ["--workers", "1", "--out", str(reference)]) == 2
