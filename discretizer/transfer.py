@@ -255,7 +255,9 @@ def transfer(config: TransferConfig, prepared: Prepared | None = None, video=Non
     agent = run.described
     factory = robot_factory
     if config.record is not None:
-        meta = {"map": str(config.map), "seed": seed, "noise": config.noise, "sensing": config.sensing,
+        from robotsim.sensorlog import map_meta
+
+        meta = {**map_meta(config.map), "seed": seed, "noise": config.noise, "sensing": config.sensing,
                 "estimator": config.estimator, "episodes": config.episodes, "steps": steps,
                 "learn_online": learn_online, "agent": agent}
         factory = recording_factory(config.record, meta, robot_factory)

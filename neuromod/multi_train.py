@@ -91,6 +91,9 @@ def train_multi(grid_map: GridMap, cfg: MultiConfig, seed: int, params=(0.1, 0.9
     from neuromod.training import NO_COUNTED, NO_REGROWTH, check_params
 
     cfg.validate()
+    n_free = int((~grid_map.obstacles).sum())
+    if cfg.n_robots > n_free:  # before anything is drawn or compiled
+        raise InputError(f"{cfg.n_robots} robots do not fit on the map's {n_free} free cells", None, "--robots")
     dirt, starts, rand, present = _draws(grid_map, cfg, seed)
     n, episodes = cfg.n_robots, cfg.episodes
     Q = np.full((1 if cfg.share_q else n, N_STATES, N_ACTIONS), float(cfg.q_init))
