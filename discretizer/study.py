@@ -40,8 +40,9 @@ import numpy as np
 from basekit.atomic import write_json
 from basekit.errors import InputError
 from discretizer.study_runs import AGENT, CLASSIC, PLANNED, PhysicsRun, room_limit
+from robotsim.metrics import LEVELS
 
-FORMAT = "discretizer-study/1"  # what study.json says this folder is; a resume refuses any other
+FORMAT = "discretizer-study/2"  # what study.json says this folder is; a resume refuses any other
 MAPS_DIR = Path(__file__).resolve().parent.parent / "assets" / "maps"
 GENOMES_DIR = Path(__file__).resolve().parent.parent / "assets" / "genomes"
 DEFAULT_ROOMS = ("empty_room", "room30_a", "room30_b", "room30_c", "furnished", "ros/room")
@@ -56,7 +57,6 @@ MAX_TIME_FACTOR = 50.0
 MAX_SECONDS = 7200.0  # simulated seconds per run: two hours of cleaning
 MAX_RUNS = 100_000
 ROBOT_COUNTS = (1, 2, 4)
-LEVELS = (0.5, 0.8, 0.9, 0.95)
 
 
 # ---------------------------------------------------------------- names
@@ -512,37 +512,19 @@ def run_study(cfg: StudyConfig, out: Path, pool, command: list[str], resume: boo
     return {"rows": rows, "trained": len(needed), "ran": len(jobs), "wall_s": wall, **summary}
 
 
-def time_to(t: list, floor: list, level: float) -> float | None:
-    """First sample time at which the floor fraction reached ``level`` (None: never)."""
-    for ti, c in zip(t, floor):
-        if c >= level:
-            return float(ti)
-    return None
-
-
-def auc(t: list, floor: list, seconds: float) -> float:
-    """The mean floor fraction over [0, seconds] (trapezoids between samples): 1 = the floor covered at once."""
-    t, c = np.asarray(t, dtype=float), np.asarray(floor, dtype=float)
-    keep = t <= seconds + 1e-9
-    t, c = t[keep], c[keep]
-    return float(np.sum(np.diff(t) * 0.5 * (c[1:] + c[:-1])) / seconds) if len(t) > 1 else 0.0
-
-
 def row_of(p: PlannedRun, result: dict, catalog: dict, cfg: StudyConfig, agent_of) -> dict:
     """The CSV row of one run, from its record."""
-    rec = result["record"]
-    t, floor = rec["t"], rec["floor"]
+    rec = result["record"]  # robotsim.metrics.CoverageRecord.to_dict: its summary and its curve
     c = catalog[p.controller]
     row = {"room": p.room, "controller": p.controller, "kind": c.kind, "seed": p.seed, "sensing": p.sensing,
            "robots": p.robots, "noise": cfg.noise, "seconds": p.seconds, "t_min_s": p.t_min_s,
-           "floor": float(floor[-1]), "cells": float(result["cells"]), "distance_m": float(rec["distance_m"][-1]),
-           "bumps": int(rec["bumps"][-1])}
+           "floor": float(rec["floor"]), "cells": float(result["cells"]), "distance_m": float(rec["distance_m"]),
+           "bumps": int(rec["bumps"]), "overlap": float(rec["overlap"])}
     for level in LEVELS:
-        row[f"time_to_{round(100 * level)}_s"] = time_to(t, floor, level)
-    t90 = row["time_to_90_s"]
-    row["time_to_90_over_t_min"] = None if t90 is None else t90 / p.t_min_s
-    row["auc"] = auc(t, floor, p.seconds)
+        row[f"time_to_{round(100 * level)}_s"] = rec[f"time_to_{round(100 * level)}_s"]
+    row["time_to_90_over_t_min"] = rec["time_to_90_over_t_min"]
+    row["auc"] = float(rec["auc"])
     row["train_score"] = agent_of(result["agent"])["train_score"] if result.get("agent") else None
     row["primitives"] = result.get("primitives")
-    row["curve"] = [round(float(v), 5) for v in floor]
+    row["curve"] = [round(float(v), 5) for v in rec["curve"]["floor"]]
     return row

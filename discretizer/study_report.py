@@ -30,7 +30,7 @@ import numpy as np
 from basekit.atomic import save_figure, write_atomic, write_json
 
 CSV_FIELDS = ("room", "controller", "kind", "seed", "sensing", "robots", "noise", "seconds", "t_min_s",
-              "floor", "cells", "distance_m", "bumps", "time_to_50_s", "time_to_80_s", "time_to_90_s",
+              "floor", "cells", "distance_m", "bumps", "overlap", "time_to_50_s", "time_to_80_s", "time_to_90_s",
               "time_to_95_s", "time_to_90_over_t_min", "auc", "train_score", "primitives", "curve")
 ALPHA = 0.05
 PLOT_BOOTSTRAP = 2000  # resamples per point of a plotted band (the tables use the study's --bootstrap)

@@ -18,16 +18,18 @@ controller runs in physics:
   does) in one shared room, the robots splitting one plan of the room
   (``discretizer.fleet.PhysicsFleet``; a fleet of one is the lone planner).
 
-Every run is scored from ground truth only (never fed back to control) by a
-sampler that reads the simulator's counters at a fixed cadence of simulated
-time: the fraction of the reachable floor covered, distance driven and
-bumper onsets, and at the end the fraction of the cells dirty at the start
-that are clean.
+Every run is scored from ground truth only (never fed back to control) by
+``robotsim.metrics.CoverageRecorder``, the one coverage-over-time record of
+every physics run: the reachable floor covered, distance driven, bumper
+onsets and overlap at a fixed cadence of simulated time, the first time each
+level was reached, the area under the curve; and at the end the fraction of
+the cells dirty at the start that are clean.
 """
 
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -76,40 +78,6 @@ def room_limit(room_path: str) -> dict:
     area = sim.n_reachable * sim.dirt.pixel_area
     rc = RobotConfig()
     return {"reachable_area_m2": float(area), "t_min_s": t_min(area, rc.brush_radius, rc.max_wheel_speed)}
-
-
-class Sampler:
-    """The run's record from the simulator's counters (ground truth, scoring only), every ``cadence`` seconds."""
-
-    def __init__(self, world, cadence: float = CADENCE_S):
-        self.world, self.cadence = world, float(cadence)
-        self.t: list[float] = []
-        self.floor: list[float] = []
-        self.distance: list[float] = []
-        self.bumps: list[int] = []
-        self._next = 0.0
-        self.update()
-
-    def _floor(self) -> float:
-        w = self.world
-        return w.dirt.reach_visited / w.n_reachable if len(w.robots) > 1 else w.robots[0].coverage()
-
-    def update(self) -> None:
-        now = self.world.time
-        if now + 1e-9 < self._next:
-            return
-        self.t.append(round(now, 6))
-        self.floor.append(float(self._floor()))
-        self.distance.append(float(sum(r.path_length for r in self.world.robots)))
-        self.bumps.append(int(sum(r.bump_count for r in self.world.robots)))
-        while self._next <= now + 1e-9:
-            self._next += self.cadence
-
-    def record(self, seconds: float) -> dict:
-        """The samples up to ``seconds`` (the last one at ``seconds``, when the run got there)."""
-        self.update()
-        return {"cadence_s": self.cadence, "t": self.t, "floor": self.floor, "distance_m": self.distance,
-                "bumps": self.bumps}
 
 
 def run_physics(run: PhysicsRun, Q: np.ndarray | None = None) -> dict:
@@ -162,6 +130,33 @@ def _video(run: PhysicsRun, room):
     return on_frame, stack
 
 
+def _recorded(run: PhysicsRun, room, world, drive) -> dict:
+    """Run ``drive(on_tick)`` with the room's coverage record sampled (and the run on video) after every control
+    step; the record (``robotsim.metrics.CoverageRecord.to_dict``)."""
+    from robotsim.metrics import CoverageRecorder
+
+    recorder = CoverageRecorder(list(world.robots))
+    on_frame, stack = (None, None)
+    if run.video:
+        on_frame, stack = _video(run, room)
+        on_frame(world.robots[0])
+
+    def on_tick():
+        recorder.update()
+        if on_frame is not None:
+            on_frame(world.robots[0])
+
+    try:
+        drive(on_tick)
+    except BaseException:
+        if stack is not None:
+            stack.__exit__(*sys.exc_info())
+        raise
+    if stack is not None:
+        stack.close()
+    return recorder.finish().to_dict()
+
+
 def _agent_run(run: PhysicsRun, room, Q) -> dict:
     from discretizer.fleet import AGENT as FLEET_AGENT
     from discretizer.fleet import FleetSpec, PhysicsFleet
@@ -182,27 +177,9 @@ def _agent_run(run: PhysicsRun, room, Q) -> dict:
         # Robot 0 draws the lone transfer's exploration uniforms (their first rows are transfer's).
         uniforms[i] = exploration_uniforms(run.seed, budget) if i == 0 else np.random.default_rng(
             np.random.SeedSequence([run.seed, 0x7A5, i])).random((budget + 1, 2))
-    sampler = Sampler(fleet.world)
-    stack = None
-    on_frame = None
-    if run.video:
-        on_frame, stack = _video(run, room)
-        on_frame(fleet.world.robots[0])
-
-    def on_tick():
-        sampler.update()
-        if on_frame is not None:
-            on_frame(fleet.world.robots[0])
-
-    try:
-        runs = fleet.run_agents(agents, budget, uniforms, first, seconds=run.seconds, on_tick=on_tick)
-    except BaseException:
-        if stack is not None:
-            stack.__exit__(*__import__("sys").exc_info())
-        raise
-    if stack is not None:
-        stack.close()
-    record = sampler.record(run.seconds)
+    runs = {}
+    record = _recorded(run, room, fleet.world, lambda on_tick: runs.update(
+        fleet.run_agents(agents, budget, uniforms, first, seconds=run.seconds, on_tick=on_tick)))
     m = fleet.metrics()
     primitives = sum(len(r["primitives"]) for r in runs.values())
     return {"record": record, "cells": float(m["cell_coverage"]), "primitives": int(primitives),
@@ -241,27 +218,10 @@ def _classic_run(run: PhysicsRun, room) -> dict:
         controller = make_bridge_controller(run.controller, ControllerSetting(rc, room, obstacles, hardware))
         controller.reset(np.random.default_rng(ctrl_ss if i == 0 else np.random.SeedSequence([run.seed, 0xC7, i])))
         programs.append(loop.ticks(controller))
-    sampler = Sampler(world)
-    on_frame, stack = (None, None)
-    if run.video:
-        on_frame, stack = _video(run, room)
-        on_frame(world.robots[0])
-
-    def on_tick():
-        sampler.update()
-        if on_frame is not None:
-            on_frame(world.robots[0])
-
-    try:
-        lockstep(world, programs, lambda i, r: None, lambda i: programs[i], [True] * len(programs),
-                 seconds=run.seconds, on_tick=on_tick)
-    except BaseException:
-        if stack is not None:
-            stack.__exit__(*__import__("sys").exc_info())
-        raise
-    if stack is not None:
-        stack.close()
-    return {"record": sampler.record(run.seconds), "cells": _cells_cleaned(obstacles, truth, start_dirty, threshold),
+    record = _recorded(run, room, world, lambda on_tick: lockstep(
+        world, programs, lambda i, r: None, lambda i: programs[i], [True] * len(programs), seconds=run.seconds,
+        on_tick=on_tick))
+    return {"record": record, "cells": _cells_cleaned(obstacles, truth, start_dirty, threshold),
             "primitives": None, "reward": None}
 
 
@@ -274,25 +234,7 @@ def _planner_run(run: PhysicsRun, room) -> dict:
                          sensing=SensingConfig(mode=run.sensing).validate(), estimator=run.estimator)
     first_env = fleet.planner_envs[0]
     fleet.reset(run.seed, _start_cell(room, first_env.obstacles, first_env.radius))
-    sampler = Sampler(fleet.world)
-    on_frame, stack = (None, None)
-    if run.video:
-        on_frame, stack = _video(run, room)
-        on_frame(fleet.world.robots[0])
-
-    def on_tick():
-        sampler.update()
-        if on_frame is not None:
-            on_frame(fleet.world.robots[0])
-
-    try:
-        fleet.run_for(run.seconds, on_tick=on_tick)
-    except BaseException:
-        if stack is not None:
-            stack.__exit__(*__import__("sys").exc_info())
-        raise
-    if stack is not None:
-        stack.close()
+    record = _recorded(run, room, fleet.world, lambda on_tick: fleet.run_for(run.seconds, on_tick=on_tick))
     m = fleet.metrics()
-    return {"record": sampler.record(run.seconds), "cells": float(m["cell_coverage"]), "primitives": None,
+    return {"record": record, "cells": float(m["cell_coverage"]), "primitives": None,
             "reward": None}
