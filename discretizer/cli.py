@@ -40,6 +40,7 @@ from discretizer.report import (
     MAPS_DIR,
     TABLE_KEYS,
     format_table,
+    standing_text,
     kidnap_markdown,
     same_time_markdown,
     score_text,
@@ -389,6 +390,7 @@ def _run(args, config: TransferConfig | None = None, cache=None) -> int:
     write_json(out / "result.json", record)
     coverage_figure(record, out / "coverage.png")
     print(format_table(record))
+    print(standing_text(record))
     where = f"{out}/result.json, {out}/coverage.png" + (f", {config.video}" if config.video else "")
     print(f"{time.perf_counter() - t0:.1f} s wall -> {where}")
     return 0

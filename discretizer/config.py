@@ -261,9 +261,12 @@ def _jsonable(value):
 
 
 def demo_preset() -> TransferConfig:
-    """``demo``: the shipped genome in the furnished room on the lidar vacuum, realistic noise, on video."""
+    """``demo``: the shipped genome in the furnished room on the lidar vacuum, realistic noise, on video, beside
+    every controller (the classic ones and the planner)."""
+    from discretizer.controllers import controller_names
+
     return TransferConfig(map=shown(DEMO_ROOM), genome=shown(DEMO_GENOME), noise="realistic", sensing="lidar",
-                          video=DEMO_VIDEO)
+                          video=DEMO_VIDEO, controllers=controller_names())
 
 
 PRESETS: dict[str, Callable[[], TransferConfig]] = {"demo": demo_preset}

@@ -98,6 +98,25 @@ def format_table(r: dict) -> str:
     return "\n".join(lines)
 
 
+def standing_text(r: dict) -> str:
+    """Where the agent stands, in plain words: its floor against each controller's, the planner's and the limit's."""
+    floor = r["physics"]["floor_coverage"]
+    rec = r["physics"].get("record") or {}
+    controllers = r.get("controllers", {})
+    parts = [f"the agent covered {floor:.3f} of the reachable floor in {r['physics']['time_s']:.0f} s"]
+    if controllers:
+        best_name, best = max(controllers.items(), key=lambda kv: kv[1]["floor_coverage"])
+        beaten = [n for n, c in controllers.items() if c["floor_coverage"] < floor]
+        parts.append(f"it beats {', '.join(beaten) if beaten else 'none'} of the {len(controllers)} controllers; "
+                     f"the best, {best_name}, covered {best['floor_coverage']:.3f} "
+                     f"({'+' if floor >= best['floor_coverage'] else ''}{floor - best['floor_coverage']:.3f} for the "
+                     "agent)")
+    if rec.get("t_min_s"):
+        parts.append(f"the physical limit (brush width x top speed, turns ignored) covers all of it by T_min = "
+                     f"{rec['t_min_s']:.0f} s (the run lasted {r['physics']['time_s'] / rec['t_min_s']:.1f} T_min)")
+    return "where it stands (one seed; `discretizer study` gives intervals over many): " + "; ".join(parts)
+
+
 def sensing_text(r: dict) -> str:
     """What the robot sensed, in words."""
     return "oracle (true pose and dirt: upper bound)" if r["sensing"] == "oracle" else (

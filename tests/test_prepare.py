@@ -42,6 +42,7 @@ def test_demo_is_the_preset_and_its_flags_override_it():
     args = build_parser().parse_args(["demo", "--steps", "7"])
     demo = preset("demo")
     assert demo.noise == "realistic" and demo.sensing == "lidar" and demo.video == "videos/demo.mp4"
+    assert demo.controllers[-1] == "planner" and "wall" in demo.controllers  # every controller, the planner last
     from basekit.flags import config_from_args
 
     assert config_from_args(TransferConfig, args, base=args.preset) == replace(demo, steps=7)
@@ -127,3 +128,16 @@ def test_transfer_table_rows_are_identical_for_any_worker_count(tmp_path):
     one, two = table(1), table(2)
     assert one[0] == two[0] and one[1] == two[1]
     assert len(one[0]) == 4 and len(one[1]) == 6  # the oracle rows have fleet rows too
+
+
+def test_the_standing_line_names_who_the_agent_beats_the_best_controller_and_the_limit():
+    from discretizer.report import standing_text
+
+    record = {"physics": {"floor_coverage": 0.5, "time_s": 300.0, "record": {"t_min_s": 100.0}},
+              "controllers": {"bounce": {"floor_coverage": 0.4}, "wall": {"floor_coverage": 0.7},
+                              "planner": {"floor_coverage": 0.9}}}
+    text = standing_text(record)
+    assert "beats bounce of the 3 controllers" in text and "the best, planner, covered 0.900 (-0.400" in text
+    assert "T_min = 100 s (the run lasted 3.0 T_min)" in text and "\n" not in text
+    record["physics"]["floor_coverage"] = 0.95
+    assert "beats bounce, wall, planner" in standing_text(record) and "(+0.050" in standing_text(record)
