@@ -484,10 +484,14 @@ def _load_runs(folder: Path, plan: list[PlannedRun], agent_of_run=lambda p: ...)
     return done
 
 
-RUN_KEYS = ("index", "key", "record", "cells", "primitives", "reward", "wall_s", "agent")
+RUN_KEYS = ("index", "key", "record", "cells", "primitives", "reward", "wall_s", "cpu_s", "agent")
 """The fields of a finished run's file (runs/NNNNN.json)."""
-CURVES = ("t", "floor", "distance_m", "bumps")
-"""The per-sample lists of a run's ``record``, all of one length."""
+CURVES = ("t", "floor", "distance_m", "bumps", "overlap")
+"""The per-sample lists of a run's ``record["curve"]`` (``robotsim.metrics.CoverageRecord.to_dict``), of one length."""
+SUMMARY_NUMBERS = ("floor", "distance_m", "bumps", "overlap", "auc", "t_min_s", "cadence_s")
+"""The figures of a run's record the report reads (finite numbers)."""
+SUMMARY_TIMES = (*(f"time_to_{round(100 * level)}_s" for level in LEVELS), "time_to_90_over_t_min")
+"""The record's times to each level (a number, or null when the run never got there)."""
 
 
 def check_run_record(data: dict, source: str, agent=None) -> None:
@@ -500,22 +504,27 @@ def check_run_record(data: dict, source: str, agent=None) -> None:
         if key not in data:
             raise InputError("is missing", source, key)
     rec = data["record"]
-    if not isinstance(rec, dict) or set(rec) - {"cadence_s", *CURVES} or not set(CURVES) <= set(rec):
-        raise InputError(f"must hold the lists {', '.join(CURVES)}", source, "record")
-    n = None
+    if not isinstance(rec, dict) or not isinstance(rec.get("curve"), dict):
+        raise InputError("must be a coverage record (robotsim.metrics.CoverageRecord) with its curve", source,
+                         "record")
+    for key in SUMMARY_NUMBERS:
+        if not _is_number(rec.get(key)):
+            raise InputError(f"must be a finite number, got {rec.get(key)!r}"[:200], source, f"record.{key}")
+    for key in SUMMARY_TIMES:
+        if key not in rec or not (rec[key] is None or _is_number(rec[key])):
+            raise InputError(f"must be a finite number or null, got {rec.get(key)!r}"[:200], source, f"record.{key}")
+    curve, n = rec["curve"], None
     for key in CURVES:
-        v = rec[key]
+        v = curve.get(key)
         if not isinstance(v, list) or not v or not all(_is_number(x) for x in v) or (n is not None and len(v) != n):
-            raise InputError(f"must be a non-empty list of finite numbers as long as record.t", source,
-                             f"record.{key}")
+            raise InputError("must be a non-empty list of finite numbers as long as record.curve.t", source,
+                             f"record.curve.{key}")
         n = len(v)
-    if "cadence_s" in rec and not _is_number(rec["cadence_s"]):
-        raise InputError("must be a finite number", source, "record.cadence_s")
     if not (_is_number(data["cells"]) and 0.0 <= data["cells"] <= 1.0):
         raise InputError(f"must be a fraction in [0, 1], got {data['cells']!r}"[:200], source, "cells")
     if not (data["primitives"] is None or _is_int(data["primitives"]) and data["primitives"] >= 0):
         raise InputError(f"must be a count or null, got {data['primitives']!r}"[:200], source, "primitives")
-    for key in ("reward", "wall_s"):
+    for key in ("reward", "wall_s", "cpu_s"):
         if not (data[key] is None or _is_number(data[key])):
             raise InputError(f"must be a finite number, got {data[key]!r}"[:200], source, key)
     if agent is not ... and data["agent"] != agent:

@@ -608,6 +608,9 @@ def study_edits() -> list[tuple[str, str, Callable, str]]:
         return lambda d: d.update(**kw)
 
     def rec(**kw):
+        return lambda d: d["record"]["curve"].update(**kw)
+
+    def summary(**kw):
         return lambda d: d["record"].update(**kw)
 
     def run(**kw):
@@ -642,14 +645,19 @@ def study_edits() -> list[tuple[str, str, Callable, str]]:
             ("index out of the plan", run(index=99), "index"), ("key of another run", run(key="x"), "key"),
             ("record a string", run(record="x"), "record"), ("record missing", drop("record"), "record"),
             ("record.t a string", rec(t="x"), "record"), ("record.floor of strings", rec(floor=["x", "y"]), "record"),
-            ("record.floor cut", lambda d: d["record"]["floor"].pop(), "record"),
+            ("record.floor cut", lambda d: d["record"]["curve"]["floor"].pop(), "record"),
             ("record.floor NaN", rec(floor=[float("nan")] * 2), "record"),
-            ("record.bumps missing", lambda d: d["record"].pop("bumps"), "record"),
+            ("record.bumps missing", lambda d: d["record"]["curve"].pop("bumps"), "record"),
+            ("record's curve a list", summary(curve=[1]), "record"), ("record's floor a string", summary(floor="x"),
+                                                                      "record.floor"),
+            ("record's time to 90 % a string", summary(time_to_90_s="x"), "record.time_to_90_s"),
+            ("record's auc missing", lambda d: d["record"].pop("auc"), "record.auc"),
             ("record.distance_m empty", rec(distance_m=[]), "record"),
             ("cells a string", run(cells="x"), "cells"), ("cells missing", drop("cells"), "cells"),
             ("cells 5", run(cells=5), "cells"), ("primitives a string", run(primitives="x"), "primitives"),
             ("agent a number", run(agent=5), "agent"), ("agent of another run", run(agent="x"), "agent"),
-            ("an unknown key", run(extra=1), "extra"), ("wall_s a string", run(wall_s="x"), "wall_s")]
+            ("an unknown key", run(extra=1), "extra"), ("wall_s a string", run(wall_s="x"), "wall_s"),
+            ("cpu_s a list", run(cpu_s=[1]), "cpu_s")]
     agent = [("empty", None, b""), ("not a zip", None, b"not an archive\n" * 20)]
     out = [(f"study.json: {n}", "study.json", e, f) for n, e, f in meta]
     out += [(f"a finished run: {n}", "runs/00000.json", e, f) for n, e, f in runs]
