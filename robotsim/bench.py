@@ -35,7 +35,9 @@ def bench_room() -> Room:
     return Room(cell_size=0.4, name="empty (built in)")
 
 
-def time_physics(room: Room, seconds: float, repeats: int, controller: str = "bounce") -> tuple[float, list[float]]:
+def time_physics(room: Room, seconds: float, repeats: int, controller: str = "bounce",
+                 clock=time.perf_counter) -> tuple[float, list[float]]:
+    """Seconds of ``clock`` (best, all) for ``seconds`` of ``controller`` in ``room`` (run_episode), after a warm-up."""
     from robotsim.controllers import make_controller
     from robotsim.episode import run_episode
     from robotsim.sim import Simulation
@@ -44,9 +46,63 @@ def time_physics(room: Room, seconds: float, repeats: int, controller: str = "bo
     run_episode(room, make_controller(controller), 5.0, seed=0, sim=sim)  # warm-up
     times = []
     for i in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         run_episode(room, make_controller(controller), seconds, seed=i, sim=sim)
-        times.append(time.perf_counter() - t0)
+        times.append(clock() - t0)
+    return min(times), times
+
+
+def time_bare_pymunk(room: Room, seconds: float, repeats: int) -> tuple[float, list[float]]:
+    """CPU seconds (best, all) of bare pymunk driving the same robot through the same room for ``seconds``: the
+    simulator's robot body and space, stepped as the simulator steps them (dt 1/60 s x 2 substeps, control at
+    20 Hz), but through pymunk's own API with a plain Python bounce controller (forward; on a bumper contact
+    back off 0.5 s and turn a random 0.3-1.5 s) and nothing else: no motors, encoders, noise, brush or dirt.
+    The same-run reference for ``realtime_factor``."""
+    import math
+    import random
+
+    from robotsim.robot import RobotBody
+    from robotsim.room import COLLISION_OBSTACLE
+    from robotsim.sim import SimConfig
+
+    from robotsim.starts import fleet_starts
+
+    cfg = SimConfig()
+    start = fleet_starts(room, cfg.robot.radius, 1)[0]  # where the simulator starts it
+    h, ce, n_ticks = cfg.dt / cfg.substeps, cfg.control_every, int(round(seconds / cfg.dt))
+    times = []
+    for i in range(repeats + 1):
+        space = room.build_space()
+        robot = RobotBody(space, cfg.robot, start, 0)
+        body, ctrl = robot.body, robot.control
+        pressed = [False]
+
+        def on_bumper(arbiter, space_, data):
+            if arbiter.contact_point_set.points:
+                pressed[0] = True
+
+        space.on_collision(robot.bumper.collision_type, COLLISION_OBSTACLE, pre_solve=on_bumper)
+        rng = random.Random(i)
+        plan, v, w = [], 0.3, 0.0
+        t0 = time.process_time()
+        for tick in range(n_ticks if i else n_ticks // 10):
+            if tick % ce == 0:  # the controller
+                t = tick * cfg.dt
+                if pressed[0] and not plan:
+                    turn = rng.uniform(0.3, 1.5)
+                    plan = [("back", t + 0.5), ("turn", t + 0.5 + turn)]
+                pressed[0] = False
+                while plan and plan[0][1] <= t:
+                    plan.pop(0)
+                v, w = (0.3, 0.0) if not plan else ((-0.15, 0.0) if plan[0][0] == "back" else (0.0, 2.0))
+            th = body.angle
+            ctrl.position = body.position
+            ctrl.velocity = (v * math.cos(th), v * math.sin(th))
+            ctrl.angular_velocity = w
+            for _ in range(cfg.substeps):
+                space.step(h)
+        if i:
+            times.append(time.process_time() - t0)
     return min(times), times
 
 
@@ -164,6 +220,11 @@ def time_living(seconds: float, repeats: int) -> dict:
 def run_bench(seconds: float = 600.0, frames: int = 600, repeats: int = 3) -> dict:
     room = bench_room()
     phys, phys_all = time_physics(room, seconds, repeats)
+    # CPU time, the simulator and bare pymunk taken in turn, so that load elsewhere lands on both alike.
+    sim_cpu, bare_cpu = [], []
+    for _ in range(repeats):
+        sim_cpu.append(time_physics(room, seconds, 1, clock=time.process_time)[0])
+        bare_cpu.append(time_bare_pymunk(room, seconds, 1)[0])
     by_controller = {
         name: seconds / time_physics(room, seconds, 1, controller=name)[0]
         for name in ("bounce", "spiral", "wall", "boustrophedon")
@@ -176,6 +237,9 @@ def run_bench(seconds: float = 600.0, frames: int = 600, repeats: int = 3) -> di
         **scans,
         **time_living(seconds, repeats),
         "realtime_factor": seconds / phys,
+        "realtime_factor_cpu": seconds / min(sim_cpu),
+        "bare_pymunk_realtime_factor_cpu": seconds / min(bare_cpu),
+        "realtime_factor_vs_bare_pymunk": min(bare_cpu) / min(sim_cpu),
         "render_fps": frames / rend,
         "sim_seconds": seconds,
         "physics_wall_s": phys,

@@ -20,6 +20,7 @@ import pymunk
 
 from basekit.errors import InputError
 from robotsim.interface import BODY_LIMITS, MAX_BEAMS, MAX_RANGE_M
+from robotsim.pmfast import arbiter_contact_points, body_world_to_local
 from robotsim.room import (
     CATEGORY_BUMPER,
     CATEGORY_OBSTACLE,
@@ -183,16 +184,18 @@ class RobotBody:
         # Sensor shapes never push back; this only records which side is pressed.
         if self.contact_left and self.contact_right:
             return  # nothing more this tick could press
-        body = self.body
-        px = py = 0.0
-        pts = arbiter.contact_point_set.points
-        if not pts:
+        # Straight to chipmunk (robotsim.pmfast): the contact points and world_to_local pymunk's
+        # arbiter.contact_point_set and body.world_to_local read, without their Python objects.
+        cps = arbiter_contact_points(arbiter._arbiter)
+        n = cps.count
+        if not n:
             return
-        for p in pts:
-            q = p.point_a
+        px = py = 0.0
+        for i in range(n):
+            q = cps.points[i].pointA
             px += q.x
             py += q.y
-        local = body.world_to_local((px / len(pts), py / len(pts)))
+        local = body_world_to_local(self.body._body, (px / n, py / n))
         norm = math.hypot(local.x, local.y)
         if norm == 0.0:
             self.contact_left = self.contact_right = True

@@ -38,12 +38,15 @@ from robotsim.living import MovingObstacles
 from robotsim.metrics import reachable_floor
 from robotsim.movers import displace
 from robotsim.noise import BlockDraws, NoiseConfig, PoseFrame, odometry_increment, sample_odometry
+from robotsim.pmfast import (body_get_angle, body_get_position, body_set_angular_velocity, body_set_position,
+                             body_set_velocity, space_stepper)
 from robotsim.robot import RobotBody, RobotConfig
 from robotsim.room import COLLISION_OBSTACLE, COLLISION_ROBOT, OBSTACLE_FILTER, Pose, Room
 from robotsim.sensors import GyroError
 
 _NEVER = 1 << 62
 _NO_SEGMENTS = np.zeros((0, 4))
+_NO_CONTACT = (False, False)
 
 
 MAX_DT = MAX_TICK_S
@@ -321,6 +324,7 @@ class Simulation:
         """This robot at its start, at rest, its counters zero, its first brush disc stamped."""
         cfg = self.config
         self._body, self._ctrl = self.robot.body, self.robot.control
+        self._cp_body, self._cp_ctrl = self._body._body, self._ctrl._body  # their chipmunk bodies (pmfast)
         self._target = (0.0, 0.0)
         self._wheel = [0.0, 0.0]  # motor (wheel surface) speeds after slew limiting
         self._enc_l = self._enc_r = 0.0
@@ -412,7 +416,10 @@ class Simulation:
     def step(self, n_ticks: int | None = None, duration: float | None = None) -> None:
         """Advance the room (every robot in it) by ``n_ticks`` ticks, or by ``duration`` seconds rounded to whole
         ticks (default 1 tick)."""
-        self.shared.step(n_ticks, duration)
+        if duration is None and type(n_ticks) is int:
+            self.shared._run(n_ticks)  # what SharedRoom.step does with a whole number of ticks
+        else:
+            self.shared.step(n_ticks, duration)
 
     def _drive(self) -> None:
         """Before the tick's physics: slew the motors, hand the control body the wheels' velocity."""
@@ -431,15 +438,17 @@ class Simulation:
         self._enc_l, self._enc_r = al, ar
         gl, gr = al * k[0] * slip[0], ar * k[1] * slip[1]  # ground speeds under the wheels
         v = 0.5 * (gl + gr)
-        body, ctrl = self._body, self._ctrl
-        th = body.angle
+        # Straight to chipmunk (robotsim.pmfast): what body.angle, ctrl.position = body.position,
+        # ctrl.velocity = ... and ctrl.angular_velocity = ... call, without pymunk's Python layer.
+        body, ctrl = self._cp_body, self._cp_ctrl
+        th = body_get_angle(body)
         self._angle_before = th
-        ctrl.position = body.position  # keep the pivot anchors together (no lever arm)
-        ctrl.velocity = (v * math.cos(th), v * math.sin(th))
+        body_set_position(ctrl, body_get_position(body))  # keep the pivot anchors together (no lever arm)
+        body_set_velocity(ctrl, (v * math.cos(th), v * math.sin(th)))
         if self._drift == 0.0:
-            ctrl.angular_velocity = (gr - gl) * self._inv_b_true
+            body_set_angular_velocity(ctrl, (gr - gl) * self._inv_b_true)
         else:
-            ctrl.angular_velocity = (gr - gl) * self._inv_b_true + self._drift * abs(v)
+            body_set_angular_velocity(ctrl, (gr - gl) * self._inv_b_true + self._drift * abs(v))
         robot = self.robot
         robot.contact_left = robot.contact_right = False
 
@@ -459,7 +468,7 @@ class Simulation:
         if self.integrate_gyro:
             # The same reading yaw_rate() gives for this tick, summed for a driver's mean rate.
             gyro = self._gyro
-            rate = (self._body.angle - self._angle_before) / dt
+            rate = (body_get_angle(self._cp_body) - self._angle_before) / dt
             self._gyro_sum += rate + gyro.error(tick) if gyro.on else rate
             self._gyro_n += 1
         robot = self.robot
@@ -502,6 +511,13 @@ class Simulation:
         self._next_hook = nxt
 
     def _sense_bumpers(self, left: bool, right: bool) -> None:
+        if not (left or right):
+            # No contact: what the general case below does then.
+            self._true_prev_any = False
+            self._true_contact = self._prev_sides = _NO_CONTACT
+            masked = self._masked
+            masked[0] = masked[1] = False
+            return
         any_now = left or right
         if any_now:
             # Contacts that flicker while the robot slides along a wall are one
@@ -594,7 +610,7 @@ class Simulation:
         self._odo_frame, self._enc_frame = PoseFrame(self._odo_base), PoseFrame(self._enc_base)
 
     def _control_boundary(self) -> None:
-        p = self.robot.body.position
+        p = body_get_position(self._cp_body)
         x, y = p.x, p.y
         x0, y0 = self._stamp_from
         seg = math.hypot(x - x0, y - y0)
@@ -628,9 +644,9 @@ class Simulation:
 
     def pose(self) -> Pose:
         """Ground-truth pose (metres, radians, theta not wrapped)."""
-        b = self.robot.body
-        p = b.position
-        return Pose(p.x, p.y, b.angle)
+        b = self._cp_body  # robot.body's position and angle, through robotsim.pmfast
+        p = body_get_position(b)
+        return Pose(p.x, p.y, body_get_angle(b))
 
     def velocity(self) -> tuple[float, float, float]:
         """Ground-truth (vx, vy, omega) in the room frame."""
@@ -846,6 +862,7 @@ class SharedRoom:
     def reset(self, seed=None) -> None:
         """Start a new episode: fresh space, every robot at its start, dirt repopulated."""
         ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+        self._runner = None  # the tick loop is made for this episode's space on the first step
         self.seed_sequence = ss
         """The SeedSequence this episode draws from (its entropy is the seed actually used)."""
         robots = self.robots
@@ -921,10 +938,16 @@ class SharedRoom:
         self._run(int(n_ticks))
 
     def _run(self, n: int) -> None:
+        run = self._runner
+        if run is None:
+            run = self._runner = self._make_runner()
+        run(n)
+
+    def _make_runner(self):
+        """The tick loop of this episode's space and robots (made once per reset, not per step)."""
         cfg = self.config
-        h = cfg.dt / cfg.substeps
         substeps = cfg.substeps
-        space_step = self.space.step
+        space_step = space_stepper(self.space, cfg.dt / substeps, substeps)
         robots = self.robots
         several = len(robots) > 1
         ce = cfg.control_every
@@ -932,26 +955,44 @@ class SharedRoom:
         drives = [robot._drive for robot in robots]
         senses = [robot._sense for robot in robots]
         movers, bodies, dt = self.movers, [robot.robot.body for robot in robots], cfg.dt
-        for _ in range(n):
-            for drive in drives:
-                drive()
-            if movers is not None:
-                movers.advance(dt, [b.position for b in bodies])
-            if several:
-                self._touching.clear()
-            for _s in range(substeps):
-                space_step(h)
-            self.tick += 1
-            tick = self.tick
-            for sense in senses:
-                sense(tick)
-            if several:
-                self._count_collisions(tick)
-            if accumulate and tick % ce == 0:
-                self.dirt.accumulate(ce * cfg.dt, self._rng_dirt)
-            for robot in robots:
-                if tick >= robot._next_hook:
-                    robot._fire_hooks()
+        if not several and movers is None and not accumulate:
+            # One robot in a still room (the common case): the same steps as below, fewer tests.
+            robot = robots[0]
+            drive, sense = drives[0], senses[0]
+
+            def run_one(n: int) -> None:
+                for _ in range(n):
+                    drive()
+                    space_step()
+                    tick = self.tick = self.tick + 1
+                    sense(tick)
+                    if tick >= robot._next_hook:
+                        robot._fire_hooks()
+
+            return run_one
+
+        def run(n: int) -> None:
+            for _ in range(n):
+                for drive in drives:
+                    drive()
+                if movers is not None:
+                    movers.advance(dt, [b.position for b in bodies])
+                if several:
+                    self._touching.clear()
+                space_step()
+                self.tick += 1
+                tick = self.tick
+                for sense in senses:
+                    sense(tick)
+                if several:
+                    self._count_collisions(tick)
+                if accumulate and tick % ce == 0:
+                    self.dirt.accumulate(ce * cfg.dt, self._rng_dirt)
+                for robot in robots:
+                    if tick >= robot._next_hook:
+                        robot._fire_hooks()
+
+        return run
 
     def _count_collisions(self, tick: int) -> None:
         # As with bumps: contacts that flicker while two robots slide past each other are one
