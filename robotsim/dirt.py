@@ -146,6 +146,7 @@ class DirtField:
         n = self.free.shape[0]
         self.ppc = n // n_cells
         self.dirt = np.zeros((n, n), dtype=np.float64)
+        self._cell_dirt: np.ndarray | None = None  # cell_dirt of the raster as it stands, once computed
         self.visited = np.zeros((n, n), dtype=np.bool_)
         self.owners = np.zeros((n, n), dtype=np.uint8)
         """Per pixel, bit i set when robot i's brush has swept it (robots share one room's field)."""
@@ -177,6 +178,7 @@ class DirtField:
         self.visited_count = self.reach_visited = self.swept_count = self.twice_count = 0
         self.removed = 0.0
         self.generation += 1
+        self._cell_dirt = None
         if cfg.initial == "full":
             self.dirt[:] = self.free
         elif cfg.initial == "speckle":
@@ -207,6 +209,7 @@ class DirtField:
         new, new_reach, own, own_reach, swept, removed, twice = _stamp_capsule(
             self.dirt, self.visited, self.owners, self.sweeps, 1 << robot, self.free, self.reach, self.res, x0, y0,
             x1, y1, radius, self.config.efficiency, first)
+        self._cell_dirt = None
         self.twice_count += twice
         self.visited_count += new
         self.reach_visited += new_reach
@@ -229,6 +232,7 @@ class DirtField:
         flat = self.dirt.ravel()
         self.deposited += float(np.sum(1.0 - flat[idx]))
         flat[idx] = 1.0
+        self._cell_dirt = None
         self._touch_all()
 
     def cell_states(self, obstructed_below: float = 0.5) -> np.ndarray:
@@ -240,9 +244,17 @@ class DirtField:
         return ternary_cells(self.cell_floor / (self.ppc**2) < obstructed_below, self.cell_dirt())
 
     def cell_dirt(self) -> np.ndarray:
-        """(n_cells, n_cells) fraction of each cell's floor still dirty, row 0 north; 0 where no floor."""
-        n = self.n_cells
-        sums = self.dirt.reshape(n, self.ppc, n, self.ppc).sum(axis=(1, 3))[::-1]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            out = np.where(self.cell_floor > 0, sums / np.maximum(self.cell_floor, 1), 0.0)
-        return out
+        """(n_cells, n_cells) fraction of each cell's floor still dirty, row 0 north; 0 where no floor.
+
+        Computed once per state of the raster (a brush stamp, a deposit or a reset makes a new one; code that
+        writes :attr:`dirt` itself calls :meth:`dirt_changed`), a fresh copy each call."""
+        if self._cell_dirt is None:
+            n = self.n_cells
+            sums = self.dirt.reshape(n, self.ppc, n, self.ppc).sum(axis=(1, 3))[::-1]
+            with np.errstate(invalid="ignore", divide="ignore"):
+                self._cell_dirt = np.where(self.cell_floor > 0, sums / np.maximum(self.cell_floor, 1), 0.0)
+        return self._cell_dirt.copy()
+
+    def dirt_changed(self) -> None:
+        """Say that :attr:`dirt` was written from outside this class (forgets the per-cell sums)."""
+        self._cell_dirt = None

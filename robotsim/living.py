@@ -26,6 +26,7 @@ import numpy as np
 import pymunk
 
 from basekit.errors import InputError
+from robotsim.pmfast import body_get_position, body_set_velocity
 from robotsim.room import CATEGORY_OBSTACLE, COLLISION_OBSTACLE
 from robotsim.shapes import Circle
 
@@ -69,6 +70,8 @@ class MovingObstacles:
                 s.filter = pymunk.ShapeFilter(categories=CATEGORY_OBSTACLE)
             space.add(body, *shapes)
             self.bodies.append(body)
+        self._rows = [(i, mover.clearance, path.position, body._body)
+                      for i, (mover, path, body) in enumerate(zip(self.movers, self.paths, self.bodies))]
 
     def _clear_start(self, i: int, robots_xy, source: str) -> float:
         """The first script time from 0 (in 50 ms steps) at which mover i is clear of every robot's start."""
@@ -77,25 +80,38 @@ class MovingObstacles:
     def advance(self, dt: float, robots_xy) -> None:
         """Set every mover's velocity for the coming tick of ``dt`` seconds (the waiting rule above, for every
         robot of ``robots_xy``, their centres now)."""
+        # Once per tick for every mover: one pass over flat lists, positions and velocities straight through
+        # chipmunk (robotsim.pmfast), the same arithmetic and the same calls of each path and clearance as
+        # _may_step's, in the same order.
         patience = int(round(PATIENCE_S / dt))
-        for i, (mover, path, body) in enumerate(zip(self.movers, self.paths, self.bodies)):
-            p = body.position
-            t = self.clocks[i] + self.directions[i] * dt
+        reach = self.reach
+        clocks, directions, standing, waited = self.clocks, self.directions, self._standing, self.waited_ticks
+        robots = [(xy[0], xy[1]) for xy in robots_xy]
+        for i, clearance, position, cp in self._rows:
+            p = body_get_position(cp)
+            px, py = p.x, p.y
+            t = clocks[i] + directions[i] * dt
             if t < 0.0:  # back at the script's start: forwards again
-                self.directions[i] = 1.0
-                t = self.clocks[i] + dt
-            nx, ny = path.position(t)
-            if all(self._may_step(mover, (p.x, p.y), (nx, ny), xy) for xy in robots_xy):
-                body.velocity = ((nx - p.x) / dt, (ny - p.y) / dt)
-                self.clocks[i] = t
-                self._standing[i] = 0
+                directions[i] = 1.0
+                t = clocks[i] + dt
+            there = position(t)
+            here = (px, py)
+            for xy in robots:
+                gap = clearance(there, xy)
+                if not (gap >= reach or gap > clearance(here, xy)):
+                    break
             else:
-                body.velocity = (0.0, 0.0)
-                self.waited_ticks[i] += 1
-                self._standing[i] += 1
-                if self._standing[i] >= patience:
-                    self.directions[i] = -self.directions[i]
-                    self._standing[i] = 0
+                nx, ny = there
+                body_set_velocity(cp, ((nx - px) / dt, (ny - py) / dt))
+                clocks[i] = t
+                standing[i] = 0
+                continue
+            body_set_velocity(cp, (0.0, 0.0))
+            waited[i] += 1
+            standing[i] += 1
+            if standing[i] >= patience:
+                directions[i] = -directions[i]
+                standing[i] = 0
 
     def _may_step(self, mover, here, there, robot_xy) -> bool:
         gap = mover.clearance(there, robot_xy)

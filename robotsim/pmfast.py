@@ -12,7 +12,7 @@ made itself.
 
 from __future__ import annotations
 
-from pymunk._chipmunk_cffi import lib
+from pymunk._chipmunk_cffi import ffi, lib
 
 body_get_position = lib.cpBodyGetPosition
 body_set_position = lib.cpBodySetPosition
@@ -21,6 +21,14 @@ body_set_velocity = lib.cpBodySetVelocity
 body_set_angular_velocity = lib.cpBodySetAngularVelocity
 body_world_to_local = lib.cpBodyWorldToLocal
 arbiter_contact_points = lib.cpArbiterGetContactPointSet
+
+
+def nearest_distance(space, x: float, y: float, max_distance: float, shape_filter) -> float | None:
+    """``space.point_query_nearest((x, y), max_distance, shape_filter).distance``, None where that is None."""
+    info = ffi.new("cpPointQueryInfo *")
+    if lib.cpSpacePointQueryNearest(space._space, (x, y), max_distance, shape_filter, info) == ffi.NULL:
+        return None
+    return info.distance
 
 
 def space_stepper(space, h: float, substeps: int):

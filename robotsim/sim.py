@@ -39,7 +39,7 @@ from robotsim.metrics import reachable_floor
 from robotsim.movers import displace
 from robotsim.noise import BlockDraws, NoiseConfig, PoseFrame, odometry_increment, sample_odometry
 from robotsim.pmfast import (body_get_angle, body_get_position, body_set_angular_velocity, body_set_position,
-                             body_set_velocity, space_stepper)
+                             body_set_velocity, nearest_distance, space_stepper)
 from robotsim.robot import RobotBody, RobotConfig
 from robotsim.room import COLLISION_OBSTACLE, COLLISION_ROBOT, OBSTACLE_FILTER, Pose, Room
 from robotsim.sensors import GyroError
@@ -289,6 +289,7 @@ class Simulation:
         rc, nz = cfg.robot, cfg.noise
         self._dt = cfg.dt
         self._dv = rc.max_wheel_accel * cfg.dt
+        self._vmax = rc.max_wheel_speed
         self._inv_b = 1.0 / rc.wheel_base
         # The body turns with the true base; the encoders are integrated with the nominal one.
         self._inv_b_true = (self._inv_b if nz.wheel_base_error == 0
@@ -408,7 +409,7 @@ class Simulation:
 
     def set_wheel_speeds(self, left: float, right: float) -> None:
         """Wheel speed targets in m/s (clamped to the maximum); the motors slew toward them."""
-        vmax = self.config.robot.max_wheel_speed
+        vmax = self._vmax
         if not (math.isfinite(left) and math.isfinite(right)):
             raise ValueError(f"wheel speeds must be finite, got {left!r}, {right!r}")
         self._target = (min(vmax, max(-vmax, float(left))), min(vmax, max(-vmax, float(right))))
@@ -472,8 +473,15 @@ class Simulation:
             self._gyro_sum += rate + gyro.error(tick) if gyro.on else rate
             self._gyro_n += 1
         robot = self.robot
-        self._sense_bumpers(robot.contact_left, robot.contact_right)
-        if tick % self._odom_every == 0:
+        left, right = robot.contact_left, robot.contact_right
+        if left or right:
+            self._sense_bumpers(left, right)
+        else:  # no contact: what _sense_bumpers does then
+            self._true_prev_any = False
+            self._true_contact = self._prev_sides = _NO_CONTACT
+            masked = self._masked
+            masked[0] = masked[1] = False
+        if self._alpha_on and tick % self._odom_every == 0:
             self._odometry_update()
         if tick % self._control_every == 0:
             self._control_boundary()
@@ -511,13 +519,6 @@ class Simulation:
         self._next_hook = nxt
 
     def _sense_bumpers(self, left: bool, right: bool) -> None:
-        if not (left or right):
-            # No contact: what the general case below does then.
-            self._true_prev_any = False
-            self._true_contact = self._prev_sides = _NO_CONTACT
-            masked = self._masked
-            masked[0] = masked[1] = False
-            return
         any_now = left or right
         if any_now:
             # Contacts that flicker while the robot slides along a wall are one
@@ -741,7 +742,7 @@ class Simulation:
 
     def _flush_stamp(self) -> None:
         # Between control ticks the brush has moved but not been stamped yet.
-        p = self.robot.body.position
+        p = body_get_position(self._cp_body)
         x0, y0 = self._stamp_from
         if (p.x, p.y) != (x0, y0):
             self.path_length += math.hypot(p.x - x0, p.y - y0)
@@ -777,10 +778,10 @@ class Simulation:
 
     def penetration(self) -> float:
         """How deep (m) the robot's body currently overlaps the nearest wall, obstacle or other robot (0 if none)."""
-        p = self.robot.body.position
+        p = body_get_position(self._cp_body)
         r = self.config.robot.radius
-        hit = self.space.point_query_nearest((p.x, p.y), r, OBSTACLE_FILTER)
-        deepest = 0.0 if hit is None else max(0.0, r - hit.distance)
+        distance = nearest_distance(self.space, p.x, p.y, r, OBSTACLE_FILTER)  # space.point_query_nearest's
+        deepest = 0.0 if distance is None else max(0.0, r - distance)
         for other in self.shared.robots:
             if other is not self:
                 q = other.robot.body.position
@@ -954,7 +955,7 @@ class SharedRoom:
         accumulate = cfg.dirt.accumulate_per_s > 0
         drives = [robot._drive for robot in robots]
         senses = [robot._sense for robot in robots]
-        movers, bodies, dt = self.movers, [robot.robot.body for robot in robots], cfg.dt
+        movers, bodies, dt = self.movers, [robot._cp_body for robot in robots], cfg.dt
         if not several and movers is None and not accumulate:
             # One robot in a still room (the common case): the same steps as below, fewer tests.
             robot = robots[0]
@@ -976,7 +977,7 @@ class SharedRoom:
                 for drive in drives:
                     drive()
                 if movers is not None:
-                    movers.advance(dt, [b.position for b in bodies])
+                    movers.advance(dt, [(p.x, p.y) for p in map(body_get_position, bodies)])
                 if several:
                     self._touching.clear()
                 space_step()
