@@ -87,14 +87,15 @@ class PhysicsFleet:
     agents one primitive each (the room waits for the slowest), :meth:`run_agents` lets each go at its own pace."""
 
     def __init__(self, room, spec: FleetSpec, noise="none", sensing=None, estimator: str = "mcl",
-                 primitives=None, max_steps: int = 200, mcl_config=None, obstacles=None):
+                 primitives=None, max_steps: int = 200, mcl_config=None, obstacles=None, state: str = "paper"):
         from robotsim.starts import check_robot_count
 
         check_robot_count(spec.n_robots, getattr(room, "source", None))
         self.spec = spec
         self.envs = {i: PhysicsCoverageEnv(room, noise=noise, sensing=sensing, estimator=estimator,
                                            primitives=primitives, max_steps=max_steps, robot_factory=self._robot,
-                                           mcl_config=mcl_config, obstacles=obstacles) for i in spec.agents}
+                                           mcl_config=mcl_config, obstacles=obstacles, state=state)
+                     for i in spec.agents}
         self.planner_envs = {i: PhysicsCoverageEnv(room, noise=noise, sensing=sensing, estimator=estimator,
                                                    primitives=primitives, max_steps=max_steps,
                                                    robot_factory=self._robot, mcl_config=mcl_config,

@@ -38,10 +38,12 @@ FALLBACK_PARAMS = (0.1, 0.9, 0.7)  # how a Q-table trained elsewhere runs, witho
 
 @dataclass(frozen=True)
 class AgentSpec:
-    """Fixed (alpha, gamma, lambda), or a GRN genome that modulates them."""
+    """Fixed (alpha, gamma, lambda), or a GRN genome that modulates them; ``state``: the paper's state or the
+    nearest-dirt one (beyond the paper, ``neuromod.nearest_dirt``)."""
 
     params: tuple[float, float, float] | None = None
     genome: object | None = None
+    state: str = "paper"
 
     def params_source(self):
         return GRNParams(self.genome) if self.genome is not None else FixedParams(*self.params)
@@ -50,9 +52,10 @@ class AgentSpec:
         return None if self.genome is None else modulation_of(self.genome)
 
     def describe(self) -> dict:
+        state = {} if self.state == "paper" else {"state": self.state}  # the paper's agents keep their keys
         if self.genome is not None:
-            return {"type": "grn", "genome": self.genome.to_dict()}
-        return {"type": "fixed", "alpha": self.params[0], "gamma": self.params[1], "lam": self.params[2]}
+            return {"type": "grn", "genome": self.genome.to_dict(), **state}
+        return {"type": "fixed", "alpha": self.params[0], "gamma": self.params[1], "lam": self.params[2], **state}
 
 
 @dataclass
@@ -162,7 +165,7 @@ def agent_key(grid_map, spec: AgentSpec, episodes: int, steps: int, seed: int) -
 
 def train(grid_map, spec: AgentSpec, episodes: int, steps: int, seed: int) -> TrainedAgent:
     """A fresh agent trained on ``grid_map`` with neuromod's kernel."""
-    trained = train_agent(grid_map, TrainConfig(episodes=episodes, steps=steps), seed,
+    trained = train_agent(grid_map, TrainConfig(episodes=episodes, steps=steps, state=spec.state), seed,
                           spec.params or (0.0, 0.0, 0.0), modulation=spec.modulation())
     return TrainedAgent(spec, trained.Q, trained.train_score, agent_key(grid_map, spec, episodes, steps, seed))
 

@@ -49,6 +49,9 @@ DEFAULT_ROOMS = ("empty_room", "room30_a", "room30_b", "room30_c", "furnished", 
 """The six rooms of the transfer table (docs/BRIDGE.md)."""
 LIVING_ROOMS = ("furnished_living", "furnished_movers", "furnished_displaced")
 """The lived-in rooms: people and pets moving, furniture displaced between episodes (docs/MAPS.md)."""
+NEAREST_DIRT_POLICY = "nearest-dirt"
+"""The beyond-paper agent: the extended fixed triple on the state that adds the nearest believed dirt's direction
+(``neuromod.nearest_dirt``; its grid comparison with the paper's agent is ``neuromod nearest-dirt``)."""
 FIXED_BASELINE = (1.0, 0.0, 0.0)
 """The extended fixed baseline: the best fixed triple on {0, 0.1, ..., 1} of the static ablation (REPRODUCTION.md)."""
 ONLINE = "+online"
@@ -77,6 +80,11 @@ def _genomes() -> dict[str, Path]:
     return {p.stem: p for p in sorted(GENOMES_DIR.glob("*.json"))}
 
 
+def _policies() -> tuple[str, ...]:
+    """The agents' parameter sources by name: the shipped genomes, the fixed triple, the nearest-dirt agent."""
+    return (*_genomes(), "fixed", NEAREST_DIRT_POLICY)
+
+
 def catalogue() -> dict[str, Controller]:
     """Every controller name a study accepts: agents (frozen and ``+online``) first, then the bridge registry's
     (``discretizer.controllers.controller_names``: the classic ones, then the planner)."""
@@ -86,6 +94,7 @@ def catalogue() -> dict[str, Controller]:
     out: dict[str, Controller] = {}
     policies = {name: f"GRN {name}" for name in _genomes()}
     policies["fixed"] = "fixed α=1 γ=0 λ=0 (extended baseline)"
+    policies[NEAREST_DIRT_POLICY] = "fixed α=1 γ=0 λ=0 with the nearest-dirt state (beyond the paper)"
     for name, label in policies.items():
         out[name] = Controller(name, AGENT, name, False, label)
     for name, label in policies.items():
@@ -109,6 +118,10 @@ def agent_spec(policy: str):
 
     if policy == "fixed":
         return AgentSpec(params=FIXED_BASELINE)
+    if policy == NEAREST_DIRT_POLICY:
+        from neuromod.nearest_dirt import NEAREST_DIRT
+
+        return AgentSpec(params=FIXED_BASELINE, state=NEAREST_DIRT)
     from neuromod.grn import Genome
 
     return AgentSpec(genome=Genome.from_json(_genomes()[policy]))
@@ -538,13 +551,19 @@ def _save_npz(path: Path, **arrays) -> None:
 
 
 def _load_agent(path: Path) -> dict:
+    """A trained agent's file; its Q-table's rows are its policy's states (the file name says the policy)."""
     from basekit.userfiles import open_arrays
+    from neuromod.grid import N_ACTIONS, N_STATES
     from neuromod.io import Q_LIMIT
+    from neuromod.nearest_dirt import n_states
 
-    with open_arrays(path, error=InputError, limit=2 * Q_LIMIT) as z:
+    policy = path.stem.split("__")[1] if path.stem.count("__") >= 3 else None
+    shape = (n_states(agent_spec(policy).state if policy in _policies() else "paper"), N_ACTIONS)
+    with open_arrays(path, error=InputError, limit=2 * Q_LIMIT * shape[0] // N_STATES) as z:
         Q, score = z.read("Q"), z.read("train_score")
-    if Q.shape != (6561, 4) or score.shape != () or not (np.all(np.isfinite(Q)) and np.isfinite(score)):
-        raise InputError("is not a trained agent of this study (Q 6561 x 4, train_score)", str(path), "Q")
+    if Q.shape != shape or score.shape != () or not (np.all(np.isfinite(Q)) and np.isfinite(score)):
+        raise InputError(f"is not a trained agent of this study (Q {shape[0]} x {shape[1]}, train_score)", str(path),
+                         "Q")
     return {"Q": Q.astype(np.float64), "train_score": float(score)}
 
 

@@ -165,7 +165,8 @@ def _agent_run(run: PhysicsRun, room, Q) -> dict:
     from neuromod.agent import SarsaAgent
 
     fleet = PhysicsFleet(room, FleetSpec((FLEET_AGENT,) * run.robots), noise=run.noise,
-                         sensing=SensingConfig(mode=run.sensing).validate(), estimator=run.estimator)
+                         sensing=SensingConfig(mode=run.sensing).validate(), estimator=run.estimator,
+                         state=run.policy.state)
     first_env = fleet.envs[0]
     start = _start_cell(room, first_env.obstacles, first_env.radius)
     first = fleet.reset(run.seed, start)

@@ -252,3 +252,26 @@ def test_the_planner_is_one_of_the_study_controllers(tmp_path):
     assert 0.1 < one < two
     summary = json.loads((out / "summary.json").read_text())
     assert ("fixed", "planner") in {(c["agent"], c["other"]) for c in summary["comparisons"]}
+
+
+def test_the_beyond_paper_agent_is_a_study_controller_on_its_own_state(tmp_path):
+    """'nearest-dirt' trains on the grid with the nearest-dirt state (beyond the paper) and drives the physical robot
+    on the same state, built from its own belief; it is in the default list and compared like every agent."""
+    import numpy as np
+
+    from discretizer.study import NEAREST_DIRT_POLICY, agent_spec, catalogue, default_controllers
+    from neuromod.nearest_dirt import NEAREST_DIRT, n_states
+
+    assert catalogue()[NEAREST_DIRT_POLICY].kind == "agent" and NEAREST_DIRT_POLICY in default_controllers()
+    assert agent_spec(NEAREST_DIRT_POLICY).state == NEAREST_DIRT and agent_spec("fixed").state == "paper"
+    assert agent_spec(NEAREST_DIRT_POLICY).describe() != agent_spec("fixed").describe()  # trained apart
+    out = tmp_path / "study"
+    assert main(["study", "--rooms", "empty_room", "--controllers", "nearest-dirt,fixed,bounce", "--seeds", "1",
+                 "--seconds", "15", "--episodes", "2", "--steps", "20", "--no-videos", "--bootstrap", "50",
+                 "--quiet", "--workers", "1", "--out", str(out)]) == 0
+    (nd,) = list((out / "agents").glob("*__nearest-dirt__*.npz"))
+    (paper,) = list((out / "agents").glob("*__fixed__*.npz"))
+    assert np.load(nd)["Q"].shape == (n_states(NEAREST_DIRT), 4) and np.load(paper)["Q"].shape == (6561, 4)
+    assert "nearest-dirt" in _body(out)
+    summary = json.loads((out / "summary.json").read_text())
+    assert ("nearest-dirt", "bounce") in {(c["agent"], c["other"]) for c in summary["comparisons"]}
