@@ -11,7 +11,10 @@ as its labelled upper bound) and the control loop.
 
 What the map does not show (people, pets, furniture moved since the map was
 drawn) it meets with the bumper: the place where the bumper fired is taken
-out of the free space for ``BLOCK_S`` seconds, the rest of that lane is left
+out of the free space for ``BLOCK_S`` seconds (unless the map has an obstacle
+within ``KNOWN_BUMP_M`` of it: that is the map's wall, met a little early by an
+estimate a few centimetres off, and blocking it would close a corridor only a
+little wider than the robot), the rest of that lane is left
 for later, and every route to the next lane is planned again on the free
 space as it now stands. When the plan is done it plans once more, over the
 floor its own estimate says it has not swept, with what it found blocked
@@ -55,6 +58,9 @@ FINAL_PASSES = 2
 FINAL_MIN_GAIN_PX = 6
 """The later plans visit only places that would sweep this many pixels believed unswept (the estimate's
 brush and the plan's differ by a pixel or two along every edge)."""
+KNOWN_BUMP_M = 0.05
+"""A bump whose place (the body's front, by the estimate) is this close to the map's obstacles is the map's wall,
+met a little early: nothing is taken out of the free space."""
 TRACE_EVERY = 3
 """Ticks between the estimated positions the believed-swept floor is laid along (20 Hz at 60 Hz ticks)."""
 
@@ -204,12 +210,18 @@ class PlannedCoverage:
         end_bump = END_BUMP_M if leg.kind == "lane" else 0.0
         motion = FollowLeg(points, env.room, env.hardware_spec, env.est.sense(), env.primitive_config, end_bump)
         result: PrimitiveResult = yield from self._drive(motion)
-        if motion.bumped_at is not None:
+        if motion.bumped_at is not None and not self._known(*motion.bumped_at):
             self.bumps += 1
             bx, by = motion.bumped_at
             self._blocked.append((bx, by, env.driver.time + BLOCK_S))
             p.block(bx, by, p.radius + BLOCK_M)
         return result
+
+    def _known(self, x: float, y: float) -> bool:
+        """Whether (x, y) is within KNOWN_BUMP_M of the map's obstacles (or outside the map's floor)."""
+        p = self.planner
+        iy, ix = p.pixel(x, y)
+        return not p.free[iy, ix] or p.clearance[iy, ix] < KNOWN_BUMP_M
 
     def ticks(self):
         env = self.env

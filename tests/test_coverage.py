@@ -154,3 +154,18 @@ def test_the_planner_enters_transfer_through_the_bridge_registry():
     got = r["controllers"]["planner"]
     assert got["plan"]["legs"] > 0 and got["record"] is not None
     assert got["floor_coverage"] == alone["floor_coverage"]
+
+
+def test_a_bump_at_the_maps_wall_blocks_nothing_a_bump_in_open_floor_does():
+    """The planner takes a bumped place out of its free space only when the map shows nothing there."""
+    from types import SimpleNamespace
+
+    from discretizer.planner import KNOWN_BUMP_M, PlannedCoverage
+
+    room = Room(cell_size=0.4, shapes=(Rect(1.6, 2.0, 0.8, 1.2),))
+    planner, _ = _plan(room, (0.5, 0.5))
+    known = lambda x, y: PlannedCoverage._known(SimpleNamespace(planner=planner), x, y)  # noqa: E731
+    assert known(0.01, 2.0) and known(4.0 - 0.02, 1.0)  # at the walls
+    assert known(1.2 - 0.5 * KNOWN_BUMP_M, 2.0)  # beside the box (x 1.2 to 2.0)
+    assert not known(1.2 - 2 * KNOWN_BUMP_M, 2.0)  # farther from it
+    assert not known(1.0, 1.0) and not known(3.0, 3.5)  # open floor: something the map lacks
