@@ -88,6 +88,6 @@ def add_quiet_arg(p: argparse.ArgumentParser) -> None:
 def add_pool_args(p: argparse.ArgumentParser) -> None:
     """--workers, --scheduler and --quiet: how a batch of runs is spread (neuromod.parallel) and reported."""
     p.add_argument("--workers", type=argtypes.workers, default=None, help="local processes (default: one per core)")
-    p.add_argument("--scheduler", type=argtypes.text, default=None,
+    p.add_argument("--scheduler", type=argtypes.scheduler_address, default=None,
                    help="Dask scheduler address (needs neuromod[cluster])")
     add_quiet_arg(p)

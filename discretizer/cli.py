@@ -282,7 +282,7 @@ def _table(args) -> int:
     cache = PrepareCache()
     for m in maps:
         replace(base, map=m).validate()
-        _setting(m, cache)
+        _check_fit(_setting(m, cache), max(args.robots))
     spec = base.agent_spec()
     out = args.out
     t0 = time.perf_counter()
@@ -328,7 +328,7 @@ def _config_of(args, cache) -> TransferConfig:
     """The command's resolved, checked TransferConfig, its room made ready in ``cache`` (a bad one fails here)."""
     config = config_from_args(TransferConfig, args, base=getattr(args, "preset", None)).resolved()
     config.validate()
-    _setting(config.map, cache)
+    _check_fit(_setting(config.map, cache), config.n_robots, config.starts)
     return config
 
 
@@ -372,6 +372,21 @@ def _run(args, config: TransferConfig | None = None, cache=None) -> int:
     where = f"{out}/result.json, {out}/coverage.png" + (f", {config.video}" if config.video else "")
     print(f"{time.perf_counter() - t0:.1f} s wall -> {where}")
     return 0
+
+
+def _check_fit(setting, robots: int = 1, starts=None) -> None:
+    """Before anything runs (the room itself and its start were checked by ``discretizer.prepare.room_setting``):
+    the ``starts`` cells are free for the robot, or else ``robots`` robots fit by the start rule."""
+    from discretizer.fleet import fleet_start_cells
+    from robotsim import RobotConfig
+
+    if starts is not None:
+        for i, cell in enumerate(starts):
+            if setting.obstacles[tuple(cell)]:
+                raise InputError(f"robot {i}'s start cell {tuple(cell)} is obstructed for the robot in "
+                                 f"{setting.room.source}", field="--starts")
+    elif robots > 1:
+        fleet_start_cells(setting.room, setting.obstacles, RobotConfig().radius, robots, setting.start)
 
 
 def _run_fleet(args, config: TransferConfig, run, t0) -> int:
