@@ -38,7 +38,7 @@ from numba import njit
 from basekit.cells import CLEAN, DIRTY, OBSTRUCTED
 from neuromod.grid import MOVES, N_ACTIONS, N_STATES, VIEW_LEN, VIEW_OFFSETS, cell_at, encode_view, read_view
 from neuromod.grn import N_INPUTS, _grn_outputs, _grn_steps
-from neuromod.nearest_dirt import nearest_dirt_digit
+from neuromod.nearest_dirt import nearest_dirt_digit, neighbour_table, view_cells
 
 MODE_FIXED, MODE_GRN, MODE_SEQUENCE, MODE_TABLE = 0, 1, 2, 3
 # The GRN's input state: reward (0 or 1) x dirty cells (0-8) x obstructed cells (0-8) of the view.
@@ -107,14 +107,35 @@ def _input_state(view, reward):
 
 
 @njit(cache=True)
-def _regrow(cells, ev_t, ev_cell, n_events, k, t, counted):
-    """Apply the regrowth events of step t from index k; returns (next index, counted cells regrown)."""
+def _fill(cells, obstacles, dirt):
+    """An episode's cells from its obstacles and its starting dirt."""
+    for r in range(cells.shape[0]):
+        for c in range(cells.shape[1]):
+            if obstacles[r, c]:
+                cells[r, c] = OBSTRUCTED
+            elif dirt[r, c]:
+                cells[r, c] = DIRTY
+            else:
+                cells[r, c] = CLEAN
+
+
+@njit(cache=True)
+def _regrow(cells, ev_t, ev_cell, n_events, k, t, counted, robots):
+    """Apply the regrowth events of step t from index k; returns (next index, counted cells regrown).
+
+    An event makes dirt on a clean cell that no robot stands on (robots (R, 2)):
+    the floor under a robot is under its brush.
+    """
     n_cols = cells.shape[1]
     regrown = 0
     while k < n_events and ev_t[k] == t:
         r = ev_cell[k] // n_cols
         c = ev_cell[k] % n_cols
-        if cells[r, c] == CLEAN:
+        under = False
+        for i in range(robots.shape[0]):
+            if robots[i, 0] == r and robots[i, 1] == c:
+                under = True
+        if cells[r, c] == CLEAN and not under:
             cells[r, c] = DIRTY
             if counted[r, c]:
                 regrown += 1
@@ -124,7 +145,7 @@ def _regrow(cells, ev_t, ev_cell, n_events, k, t, counted):
 
 @njit(cache=True)
 def _held(movers_now, r, c, n_cols):
-    """Whether a mover holds cell (r, c) now (movers_now: flat cells, -1 off the grid)."""
+    """Whether a mover (or whatever else the flat cells of movers_now stand for; -1: none) holds cell (r, c)."""
     flat = r * n_cols + c
     for m in range(movers_now.shape[0]):
         if movers_now[m] == flat:
@@ -179,12 +200,15 @@ def _update(Qf, trace_pos, act_idx, act_e, n_active, k, td, alpha, decay, trace_
 
 
 @njit(cache=True)
-def _state(cells, row, col, wrap, view, nearest, dist, mask, queue, inview):
-    """The state index of the view just read: the paper's, or with the nearest-dirt digit (from the cells:
-    movers, seen only in the view, are not in its search)."""
+def _state(cells, row, col, wrap, view, nearest, nbr, seen, dist, mask, queue):
+    """The state index of the view just read: the paper's, or with the nearest-dirt digit (searched on the
+    cells through the episode's neighbour table: movers, seen only in the view, are not in its search)."""
     s = encode_view(view)
     if nearest:
-        s += N_STATES * nearest_dirt_digit(cells, row, col, wrap, dist, mask, queue, inview)
+        n_rows, n_cols = cells.shape
+        view_cells(row, col, wrap, n_rows, n_cols, seen)
+        s += N_STATES * nearest_dirt_digit(cells.reshape(n_rows * n_cols), row * n_cols + col, nbr, seen,
+                                           dist, mask, queue)
     return s
 
 
@@ -207,8 +231,8 @@ def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc
     and, when log_params, params_log (E, T, P) and inputs_log (E, T), the
     input state each step's parameters were set from.
     The changing room: regrowth events ev_t, ev_cell (E, K) (step and flat
-    cell, sorted by step; n_events (E,) of them valid) turn a clean cell dirty
-    after the move of step t, counting into regrown (E,) where counted (E, 10,
+    cell, sorted by step; n_events (E,) of them valid) turn a clean cell the
+    robot is not on dirty after the move of step t, counting into regrown (E,) where counted (E, 10,
     10) says the cell is in the score's denominator; movers (E, T + 1, M) the
     flat cell each mover holds at step t (-1: none), obstructed in the view
     and for the move of step t (the robot's own cell is never held).
@@ -237,30 +261,27 @@ def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc
     inputs = np.zeros(N_INPUTS, dtype=np.float64)
     params = fixed.copy()
     scratch = np.empty(conc.shape[0], dtype=np.float64)
+    here = np.empty((1, 2), dtype=np.int64)
     first_output = n_inputs
     n_outputs = n_params + 1  # a GRN's modulated outputs, then its threshold
     n_cells = n_rows * n_cols
-    dist = np.empty(n_cells, dtype=np.int64)
+    nbr = np.empty((n_cells, N_ACTIONS), dtype=np.int64)
+    seen = np.empty(VIEW_LEN, dtype=np.int64)
+    dist = np.full(n_cells, -1, dtype=np.int64)
     mask = np.empty(n_cells, dtype=np.int64)
     queue = np.empty(n_cells, dtype=np.int64)
-    inview = np.empty(n_cells, dtype=np.bool_)
     eps_now = epsilon
     for ep in range(n_episodes):
-        for r in range(n_rows):
-            for c in range(n_cols):
-                if obstacles[ep, r, c]:
-                    cells[r, c] = OBSTRUCTED
-                elif dirt[ep, r, c]:
-                    cells[r, c] = DIRTY
-                else:
-                    cells[r, c] = CLEAN
+        _fill(cells, obstacles[ep], dirt[ep])
         row = starts[ep, 0]
         col = starts[ep, 1]
         cells[row, col] = CLEAN
+        if nearest:
+            neighbour_table(cells, wrap, nbr)
         read_view(cells, row, col, wrap, view)
         if has_movers:
             _see_movers(view, row, col, wrap, movers[ep, 0], n_rows, n_cols)
-        s = _state(cells, row, col, wrap, view, nearest, dist, mask, queue, inview)
+        s = _state(cells, row, col, wrap, view, nearest, nbr, seen, dist, mask, queue)
         if use_grn:
             inputs[0] = 0.0
             _view_fractions(view, inputs)
@@ -296,12 +317,14 @@ def _train(obstacles, wrap, dirt, starts, rand, epsilon, Q, mode, fixed, W, conc
                     reward = 1.0
                     n_cleaned += 1
             if n_events[ep] > 0:
-                k_event, back = _regrow(cells, ev_t[ep], ev_cell[ep], n_events[ep], k_event, t, counted[ep])
+                here[0, 0] = row
+                here[0, 1] = col
+                k_event, back = _regrow(cells, ev_t[ep], ev_cell[ep], n_events[ep], k_event, t, counted[ep], here)
                 n_regrown += back
             read_view(cells, row, col, wrap, view)
             if has_movers:
                 _see_movers(view, row, col, wrap, movers[ep, t + 1], n_rows, n_cols)
-            s2 = _state(cells, row, col, wrap, view, nearest, dist, mask, queue, inview)
+            s2 = _state(cells, row, col, wrap, view, nearest, nbr, seen, dist, mask, queue)
             if use_grn:
                 inputs[0] = reward
                 _view_fractions(view, inputs)
