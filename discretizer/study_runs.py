@@ -187,11 +187,11 @@ def _agent_run(run: PhysicsRun, room, Q) -> dict:
 
 
 def _classic_run(run: PhysicsRun, room) -> dict:
+    from discretizer.controllers import ControllerSetting, make_bridge_controller
     from discretizer.env_physics import start_pose
     from discretizer.fleet import lockstep
     from discretizer.raster import obstacle_cells
     from discretizer.sensing import SensingConfig
-    from discretizer.controllers import ControllerSetting, make_bridge_controller
     from robotsim import RobotConfig
     from robotsim.episode import seed_sequences
     from robotsim.fleet import make_fleet
@@ -236,5 +236,4 @@ def _planner_run(run: PhysicsRun, room) -> dict:
     fleet.reset(run.seed, _start_cell(room, first_env.obstacles, first_env.radius))
     record = _recorded(run, room, fleet.world, lambda on_tick: fleet.run_for(run.seconds, on_tick=on_tick))
     m = fleet.metrics()
-    return {"record": record, "cells": float(m["cell_coverage"]), "primitives": None,
-            "reward": None}
+    return {"record": record, "cells": float(m["cell_coverage"]), "primitives": None, "reward": None}
