@@ -218,6 +218,9 @@ def _bench(args) -> int:
               f"-> realtime_factor {figures['realtime_factor']:.0f}x  ({figures['physics_setup']})")
         others = ", ".join(f"{k} {v:.0f}x" for k, v in figures["realtime_factor_by_controller"].items())
         print(f"         one run per controller: {others}")
+        print(f"         CPU time, in turn with bare pymunk driving the same robot (Python bounce controller): "
+              f"{figures['realtime_factor_cpu']:.0f}x against {figures['bare_pymunk_realtime_factor_cpu']:.0f}x "
+              f"-> realtime_factor_vs_bare_pymunk {figures['realtime_factor_vs_bare_pymunk']:.2f}")
         if "living_vs_static" in figures:
             print(f"         living room (furnished_living: person, cat, displaced chairs) "
                   f"{figures['realtime_factor_living']:.0f}x against furnished "

@@ -143,6 +143,9 @@ def test_bench_json_small(capsys):
     assert main(["bench", "--json", "--seconds", "5", "--frames", "10", "--repeats", "1"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["realtime_factor"] > 0 and data["render_fps"] > 0
+    assert data["realtime_factor_cpu"] > 0 and data["bare_pymunk_realtime_factor_cpu"] > 0
+    assert data["realtime_factor_vs_bare_pymunk"] == pytest.approx(
+        data["realtime_factor_cpu"] / data["bare_pymunk_realtime_factor_cpu"])
     assert data["living_vs_static"] == pytest.approx(data["realtime_factor_living"] / data["realtime_factor_furnished"])
     assert data["fleet_robots"] == 4 and data["fleet_vs_one_robot"] == pytest.approx(
         data["fleet_realtime_factor"] / data["realtime_factor"])
