@@ -108,3 +108,72 @@ def bench_weighting(n_particles: int = 500, n_beams: int = 60, min_time: float =
                            min_time)
     return {"localiser_updates_per_s": kernel, "localiser_reference_updates_per_s": reference,
             "localiser_speedup": kernel / reference, "localiser_particles": n_particles, "localiser_beams": n_beams}
+
+
+def _converged_track(room, steps: int, seed: int):
+    """A robot driving laps of a rectangle in ``room`` in 5 cm steps: (scans, fused-like odometry), the scans
+    ray-cast on the map with the realistic preset's range noise and dropouts, the odometry drifting a little."""
+    from robotsim.interface import Scan
+    from robotsim.noise import sample_odometry
+    from robotsim.raycast import RayCaster
+
+    caster = RayCaster(room)
+    rng = np.random.default_rng(seed)
+    angles = np.linspace(-math.pi, math.pi, 360, endpoint=False)
+    corners = [(1.0, 0.7), (3.0, 0.7), (3.0, 1.15), (1.0, 1.15)]
+    true, odom = (corners[0][0], corners[0][1], 0.0), (0.0, 0.0, 0.0)
+    scans, odoms = [], []
+    leg = 0
+    while len(scans) < steps:
+        tx, ty = corners[(leg + 1) % 4]
+        heading = math.atan2(ty - true[1], tx - true[0])
+        turn = (heading - true[2] + math.pi) % (2 * math.pi) - math.pi
+        true = (true[0], true[1], true[2] + turn)
+        odom = sample_odometry(odom, (turn, 0.0, 0.0), (0.01, 0.005, 0.01, 0.005), rng)
+        while math.hypot(tx - true[0], ty - true[1]) > 1e-9 and len(scans) < steps:
+            d = min(0.05, math.hypot(tx - true[0], ty - true[1]))
+            true = (true[0] + d * math.cos(true[2]), true[1] + d * math.sin(true[2]), true[2])
+            odom = sample_odometry(odom, (0.0, d, 0.0), (0.01, 0.005, 0.01, 0.005), rng)
+            r = caster.cast(true[0], true[1], true[2], angles, 6.0) + rng.normal(0.0, 0.02, 360)
+            r[(r < 0.15) | (r > 6.0) | (rng.random(360) < 0.05)] = np.inf
+            scans.append(Scan("lidar", 0.0, angles, r, 0.15, 6.0))
+            odoms.append(odom)
+        leg += 1
+    return (corners[0][0], corners[0][1], 0.0), scans, odoms
+
+
+def bench_localiser(repeats: int = 5, warm: int = 40, timed: int = 120, seed: int = 0) -> dict:
+    """Sensor updates per second of the whole localiser (motion model, sensor model, resampling, estimate, the
+    gate and the carry) while it tracks a converged robot in the furnished room, for the default
+    :class:`~discretizer.localisation.MCLConfig` and for ``LEGACY_CONFIG`` (the fixed 300 particles and the
+    one-kernel likelihood field the localiser had before KLD sampling and beam skip) in the same run: the best
+    of ``repeats`` passes over the same ``timed`` scans, after ``warm`` updates to converge, taken in turn."""
+    from discretizer.localisation import LikelihoodField, MCLConfig, MonteCarloLocaliser
+    from discretizer.localisation.config import LEGACY_CONFIG
+    from robotsim.hardware import robot_preset
+    from robotsim.room import load_room
+    from robotsim.sim import SimConfig
+
+    room = load_room("assets/maps/furnished.yaml")
+    field = LikelihoodField.from_room(room)
+    spec = robot_preset("lidar", SimConfig())
+    start, scans, odoms = _converged_track(room, warm + timed, seed)
+    configs = {"now": MCLConfig(), "legacy": LEGACY_CONFIG}
+    best = dict.fromkeys(configs, float("inf"))
+    particles = {}
+    for _ in range(repeats):
+        for name, cfg in configs.items():
+            loc = MonteCarloLocaliser(field, spec, cfg, seed, initial_pose=start, initial_sigma=(0.01, 0.01, 0.02))
+            loc.begin((0.0, 0.0, 0.0))
+            for s, o in zip(scans[:warm], odoms[:warm]):
+                loc.update(s, o)
+            t0 = time.process_time()
+            for s, o in zip(scans[warm:], odoms[warm:]):
+                loc.update(s, o)
+            best[name] = min(best[name], time.process_time() - t0)
+            particles[name] = len(loc.particles)
+    return {"localiser_converged_updates_per_s": timed / best["now"],
+            "localiser_converged_updates_per_s_legacy": timed / best["legacy"],
+            "localiser_converged_vs_legacy": best["legacy"] / best["now"],
+            "localiser_converged_particles": particles["now"],
+            "localiser_converged_particles_legacy": particles["legacy"]}

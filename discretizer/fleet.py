@@ -81,11 +81,14 @@ class PhysicsFleet:
     agents one primitive each (the room waits for the slowest), :meth:`run_agents` lets each go at its own pace."""
 
     def __init__(self, room, spec: FleetSpec, noise="none", sensing=None, estimator: str = "mcl",
-                 primitives=None, max_steps: int = 200, mcl_config=None):
+                 primitives=None, max_steps: int = 200, mcl_config=None, radio=None):
         from robotsim.starts import check_robot_count
 
         check_robot_count(spec.n_robots, getattr(room, "source", None))
         self.spec = spec
+        self.radio = None if radio is None else radio.validate()
+        """The teammates' radio (a ``robotsim.interface.RadioSpec``), None for none."""
+        self.channel = None
         self.envs = {i: PhysicsCoverageEnv(room, noise=noise, sensing=sensing, estimator=estimator,
                                            primitives=primitives, max_steps=max_steps, robot_factory=self._robot,
                                            mcl_config=mcl_config) for i in spec.agents}
@@ -107,6 +110,15 @@ class PhysicsFleet:
                                         starts=self.starts)
         self.drivers = [d for d, _ in robots]
         self.truths = [t for _, t in robots]
+        if self.radio is not None:
+            from robotsim.radio import RadioChannel
+
+            # Its own stream, from the room's seed: what is lost does not move any robot's numbers.
+            ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+            radio_ss = np.random.SeedSequence(ss.entropy, spawn_key=(*ss.spawn_key, 0x4AD10))
+            self.channel = RadioChannel(self.radio, len(self.drivers), radio_ss, lambda world=self.world: world.time)
+            for i, d in enumerate(self.drivers):
+                d.radio = self.channel.endpoint(i)
         self._robots = [robots[i] for i in self.spec.agents]
 
     def start_cells(self, first) -> list[tuple[int, int]]:
@@ -232,7 +244,8 @@ def robot_seed(seed: int, i: int) -> int:
 def fleet_transfer(room_path: str, spec, robots=(AGENT, AGENT), episodes: int = 50, steps: int = 200, seed: int = 0,
                    noise: str = "none", learn_online: bool = False, sensing: str = "lidar", estimator: str = "mcl",
                    share_q: bool = False, share_dirt_map: bool = False, seconds: float | None = None,
-                   q_table=None, video=None, primitives: int | None = None, start_cells=None) -> dict:
+                   q_table=None, video=None, primitives: int | None = None, start_cells=None, radio=None,
+                   mcl_config=None) -> dict:
     """The transfer of ``discretizer.transfer`` with several robots in the room: the agent trained once on the grid
     version, each agent robot running its own copy (``share_q``: one table they all read and update), the others
     classic controllers; ``seconds`` stops the room (e.g. at a lone robot's time, to compare in the same time);
@@ -248,7 +261,8 @@ def fleet_transfer(room_path: str, spec, robots=(AGENT, AGENT), episodes: int = 
     t0 = time.perf_counter()
     run = prepare(room_path, spec, episodes, steps, seed, learn_online, q_table)
     fleet = PhysicsFleet(run.room, FleetSpec(tuple(robots), share_dirt_map), noise=noise,
-                         sensing=SensingConfig(mode=sensing).validate(), estimator=estimator, max_steps=steps)
+                         sensing=SensingConfig(mode=sensing).validate(), estimator=estimator, max_steps=steps,
+                         mcl_config=mcl_config, radio=radio)
     first = fleet.reset(seed, run.start, start_cells)
     budget = steps if primitives is None else int(primitives)
     agents, uniforms = {}, {}

@@ -32,8 +32,11 @@ class SimDriver:
     expressed relative to itself, so it starts at (0, 0, 0) with the encoder
     counts at 0. Range sensors follow ``spec.rangers`` and the simulation's
     noise config (``range_sigma``, ``range_dropout``); the gyro and the dirt
-    sensor likewise (see :mod:`robotsim.noise`).
+    sensor likewise (see :mod:`robotsim.noise`). ``radio``: the robot's
+    :class:`robotsim.interface.Radio` in a fleet (:class:`robotsim.radio.RadioChannel`), None alone.
     """
+
+    radio = None
 
     def __init__(self, sim: Simulation, spec: HardwareSpec):
         try:

@@ -8,6 +8,12 @@ and nothing is true: the odometry frame starts where the driver started, as
 a ROS ``odom`` frame does, and a scan is a ``sensor_msgs/LaserScan`` (REP 117:
 ``inf`` where a beam had no echo within ``range_max``).
 
+A robot in a fleet may also have a radio (:class:`Radio`): teammates tell
+each other their estimated poses (:class:`TeammateMessage`), as a real fleet
+would over Wi-Fi, with the latency and loss of a :class:`RadioSpec`. A
+driver that has one offers it as its ``radio`` attribute; a lone robot's
+driver has none (``radio`` absent or None), and nothing else changes.
+
 This module imports no simulator (no pymunk, no numba), so that code written
 against :class:`RobotDriver` runs unchanged on :class:`robotsim.driver.SimDriver`,
 on :class:`robotsim.sensorlog.LogDriver` (a recorded log) or on a driver for
@@ -97,6 +103,69 @@ class HardwareSpec:
             raise ValueError(f"{self.name}: range sensor names must be unique, got {names}")
         for r in self.rangers:
             r.validate()
+
+
+RADIO_MAX_LATENCY_S = 2.0
+"""A radio's one-way latency lies in [0, this] seconds: a home's Wi-Fi takes milliseconds, a congested one
+hundreds; a pose two seconds old is one the robot has driven 0.7 m away from."""
+
+
+@dataclass(frozen=True)
+class RadioSpec:
+    """A radio link between teammates: every message reaches each teammate ``latency_s`` after it was sent, or,
+    with probability ``loss`` (for each teammate apart), never."""
+
+    latency_s: float = 0.05
+    """One-way latency (s), in [0, RADIO_MAX_LATENCY_S]."""
+    loss: float = 0.0
+    """Probability that one teammate does not receive one message, in [0, 1)."""
+    rate_hz: float = 10.0
+    """How often a robot broadcasts its pose (per second), in (0, 60]."""
+
+    def validate(self) -> RadioSpec:
+        if not (isinstance(self.latency_s, (int, float)) and 0.0 <= self.latency_s <= RADIO_MAX_LATENCY_S):
+            raise ValueError(f"latency_s must be in [0, {RADIO_MAX_LATENCY_S:g}] s, got {self.latency_s!r}")
+        if not (isinstance(self.loss, (int, float)) and 0.0 <= self.loss < 1.0):
+            raise ValueError(f"loss must be in [0, 1), got {self.loss!r}")
+        if not (isinstance(self.rate_hz, (int, float)) and 0.0 < self.rate_hz <= 60.0):
+            raise ValueError(f"rate_hz must be in (0, 60], got {self.rate_hz!r}")
+        return self
+
+
+@dataclass(frozen=True)
+class TeammateMessage:
+    """What one robot tells its teammates: its estimated pose in the map frame and how sure it is of it."""
+
+    sender: int
+    """The sending robot's index in the fleet."""
+    stamp: float
+    """The sender's driver time (s) when the estimate was taken (the fleet shares one clock)."""
+    x: float
+    y: float
+    theta: float
+    sigma_xy: float
+    """Position standard deviation of the estimate (m)."""
+    radius: float
+    """The sender's body radius (m)."""
+    heading_for: tuple[int, int] | None = None
+    """The grid cell (row, column) it is driving to, if it moves cell by cell."""
+
+
+@runtime_checkable
+class Radio(Protocol):
+    """A broadcast link to the teammates (see :class:`RadioSpec`)."""
+
+    spec: RadioSpec
+    robot: int
+    """This radio's robot: its index in the fleet, the ``sender`` of what it sends."""
+
+    def send(self, message: TeammateMessage) -> None:
+        """Broadcast to every teammate."""
+        ...
+
+    def receive(self) -> list[TeammateMessage]:
+        """The messages that have arrived since the previous call, oldest first."""
+        ...
 
 
 class Odometry(NamedTuple):

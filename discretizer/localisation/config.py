@@ -14,7 +14,20 @@ class MCLConfig:
     """Parameters of the localiser (see the package docstring for which part reads which)."""
 
     n_particles: int = 300
-    """Particles (fixed count; AMCL adapts between min/max with KLD sampling, nav2 500-2000)."""
+    """Particles: the fixed count, or with KLD sampling the count a known start pose begins with."""
+    kld_err: float = 0.0
+    """KLD sampling's bound epsilon on the sampled distribution's error (Fox 2003; AMCL's pf_err, 0.01-0.05):
+    > 0 adapts the count at each resampling between ``min_particles`` and ``max_particles``; 0 keeps it fixed."""
+    kld_z: float = 2.326
+    """The upper standard normal quantile z_(1-delta) of that bound (2.326: delta = 0.01)."""
+    min_particles: int = 100
+    """Fewest particles KLD sampling keeps (nav2 500)."""
+    max_particles: int = 2000
+    """Most particles KLD sampling draws (nav2 2000)."""
+    kld_bin_xy: float = 0.25
+    """KLD sampling's histogram bins: this (m) in x and y ... (AMCL 0.5)."""
+    kld_bin_theta: float = 0.1745
+    """... and this (rad) in heading (AMCL 10 degrees)."""
     alpha1: float = 0.1
     """Rotation noise from rotation (variance per rad^2 turned), per update-sized step."""
     alpha2: float = 0.05
@@ -57,13 +70,32 @@ class MCLConfig:
     """A pressed bumper is explained when the map has an obstacle within this (m) of the bumper's arc."""
     bump_unexplained_weight: float = 0.05
     """Weight factor of a particle whose map has nothing at a pressed bumper's arc."""
+    z_short: float = 0.0
+    """Weight of the beam model's short-reading term for beams ending off the map's surfaces (0: off; Thrun et
+    al. Table 6.1; nav2's beam model 0.05)."""
+    lambda_short: float = 0.1
+    """Rate (1/m) of the short-reading term's exponential (nav2 0.1)."""
+    short_min_distance: float = 0.05
+    """A beam is judged by the beam model when its endpoint lies this far (m) or more from every mapped surface."""
+    beam_skip: bool = False
+    """nav2's beam skip: once converged, leave out the beams most particles cannot explain (nav2: off)."""
+    beam_skip_distance: float = 0.5
+    """A particle explains a beam when its endpoint lies within this (m) of the map (nav2 0.5)."""
+    beam_skip_threshold: float = 0.3
+    """A beam counts when more than this fraction of the particles explain it (nav2 0.3)."""
+    beam_skip_error_threshold: float = 0.9
+    """If this fraction of the beams or more would be left out, all count: a wrong pose, not a crowd (nav2 0.9)."""
+    converged_distance: float = 0.5
+    """The filter has converged when every particle lies within this (m) of the weighted mean in x and y
+    (nav2's ``pf`` dist_threshold 0.5)."""
 
     def validate(self) -> MCLConfig:
         for f in fields(self):
             v = getattr(self, f.name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"MCLConfig.{f.name} must be a finite number >= 0, got {v!r}")
-        for name in ("n_particles", "max_beams", "resample_interval", "recovery_candidates", "recovery_min_beams"):
+        for name in ("n_particles", "max_beams", "resample_interval", "recovery_candidates", "recovery_min_beams",
+                     "min_particles", "max_particles"):
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
                 raise ValueError(f"MCLConfig.{name} must be a positive integer, got {getattr(self, name)!r}")
         if self.sigma_hit <= 0:
@@ -74,4 +106,16 @@ class MCLConfig:
             raise ValueError("MCLConfig.alpha_slow and alpha_fast are rates in [0, 1]")
         if self.bump_unexplained_weight > 1 or self.recovery_collapse > 1:
             raise ValueError("MCLConfig.bump_unexplained_weight and recovery_collapse are fractions in [0, 1]")
+        if self.kld_err > 0:
+            if not self.min_particles <= self.n_particles <= self.max_particles:
+                raise ValueError("MCLConfig: KLD sampling needs min_particles <= n_particles <= max_particles")
+            if not (self.kld_z > 0 and self.kld_bin_xy > 0 and self.kld_bin_theta > 0):
+                raise ValueError("MCLConfig.kld_z, kld_bin_xy and kld_bin_theta must be > 0")
+        if self.beam_skip_threshold > 1 or self.beam_skip_error_threshold > 1:
+            raise ValueError("MCLConfig.beam_skip_threshold and beam_skip_error_threshold are fractions in [0, 1]")
         return self
+
+
+LEGACY_CONFIG = MCLConfig()
+"""The localiser as it was before KLD sampling, beam skip and the short-reading term (a fixed 300 particles, the
+one-kernel likelihood field): the benchmark's same-run reference and the lone robot's bit-for-bit pin."""

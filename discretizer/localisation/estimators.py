@@ -74,7 +74,13 @@ class OdometryEstimator(_DriverEstimator):
 
 
 class MCLEstimator(_DriverEstimator):
-    """Monte Carlo localisation on the known map, gated on motion as AMCL is (the gate is the localiser's)."""
+    """Monte Carlo localisation on the known map, gated on motion as AMCL is (the gate is the localiser's).
+
+    A driver with a radio (``driver.radio``, a :class:`robotsim.interface.Radio`) makes the robot one of a
+    team: it broadcasts its estimate ``radio.spec.rate_hz`` times a second (with ``heading_for``, the cell
+    it is driving to, which the control loop sets) and its localiser leaves out the beams that end on a
+    teammate's believed body (:class:`~discretizer.localisation.teammates.Teammates`).
+    """
 
     name = "mcl"
 
@@ -84,13 +90,29 @@ class MCLEstimator(_DriverEstimator):
         self.loc.begin(self.odom.pose)
         self._rest_since = None
         self._pose = None
+        self.heading_for: tuple[int, int] | None = None
+        radio = getattr(driver, "radio", None)
+        self.team = None
+        if radio is not None:
+            from discretizer.localisation.teammates import Teammates
+
+            self.team = Teammates(radio, radio.robot, driver.spec.max_wheel_speed)
+            self._tell_every = max(1, int(round(1.0 / (radio.spec.rate_hz * driver.spec.dt))))
+            self._ticks = 0
+
+    def _tell(self) -> None:
+        from robotsim.interface import TeammateMessage
+
+        x, y, th = self.pose()
+        self.team.tell(TeammateMessage(self.team.me, self.driver.time, x, y, th, self.loc.spread()[0],
+                                       self.driver.spec.radius, self.heading_for))
 
     def _update(self, scans) -> bool:
         updated = False
         for s in scans:
             # The filter is told the fused odometry at the scan's stamp; the scan's own (encoder) odometry
             # would mix frames.
-            updated |= bool(self.loc.update(s, self.odom.at(s.stamp)))
+            updated |= bool(self.loc.update(s, self.odom.at(s.stamp), self.team))
         if updated:
             self.updates += 1
         return updated
@@ -100,6 +122,11 @@ class MCLEstimator(_DriverEstimator):
         self._pose = None
         self._bumpers()
         odom = self.odom.pose
+        if self.team is not None:
+            self.team.hear()
+            self._ticks += 1
+            if self._ticks % self._tell_every == 0:
+                self._tell()
         if self.bumped:
             self.loc.bump(*self.bumpers, odom)
         if resting:

@@ -74,6 +74,7 @@ class LikelihoodField:
         self.distance = self.padded[m:m + n, m:m + n]
         """The room's part of the padded raster (a view: [iy, ix] as in the module docstring)."""
         self._tables: dict[tuple[float, float, float], tuple[np.ndarray, float]] = {}
+        self._march: np.ndarray | None = None
 
     def log_beam_table(self, z_hit: float, z_rand_density: float, sigma_hit: float) -> tuple[np.ndarray, float]:
         """Per padded pixel, log(z_hit * exp(-d^2 / (2 sigma^2)) + z_rand_density): a beam's log-likelihood
@@ -88,6 +89,19 @@ class LikelihoodField:
             got = self._tables[key] = (np.ascontiguousarray(term(self.padded)),
                                        float(term(np.array([self.max_distance]))[0]))
         return got
+
+    def log_term(self, d: float, z_hit: float, z_rand_density: float, sigma_hit: float) -> float:
+        """The table's expression at distance ``d`` (m): log(z_hit * exp(-d^2 / (2 sigma^2)) + z_rand_density)."""
+        return math.log(z_hit * math.exp(-d * d / (2.0 * sigma_hit * sigma_hit)) + z_rand_density)
+
+    def march_steps(self) -> np.ndarray:
+        """Per room pixel, how far a ray may go from anywhere in it without reaching an occupied pixel (m),
+        -1 on occupied pixels: sphere tracing's step, the centre's distance less 1.5 pixels (the point's
+        and the obstacle's offsets from their pixel centres), at least half a pixel. Computed once."""
+        if self._march is None:
+            step = np.maximum(self.distance - 1.5 * self.resolution, 0.5 * self.resolution)
+            self._march = np.ascontiguousarray(np.where(self.occupied, -1.0, step))
+        return self._march
 
     @classmethod
     def from_room(cls, room, resolution: float = DEFAULT_RESOLUTION,

@@ -179,10 +179,11 @@ class MonteCarloLocaliser:
             return False
         return self._gate_passed((a.x, a.y, a.theta), _odom_pose(odom))
 
-    def update(self, scan: Scan, odom=None) -> bool:
+    def update(self, scan: Scan, odom=None, teammates=None) -> bool:
         """Move the particles to ``odom`` (the odometry at the scan's stamp; default ``scan.odometry``), weigh
-        them by the scan, resample or recover when due, and anchor the pose there. Returns whether the sensor
-        model ran (a scan with no echo at all moves the particles only)."""
+        them by the scan, resample or recover when due, and anchor the pose there. ``teammates``
+        (:class:`~discretizer.localisation.teammates.Teammates`): leave out the beams ending on their bodies.
+        Returns whether the sensor model ran (a scan with no echo, or only masked ones, moves the particles only)."""
         if odom is None:
             odom = scan.odometry
             if odom is None:
@@ -190,9 +191,11 @@ class MonteCarloLocaliser:
         pose = self._take(odom)
         self._move_to(pose)
         angles, ranges = self.sensor.beams(scan)
-        ran = len(ranges) > 0
+        mask = None
+        if teammates is not None and len(ranges):
+            mask = teammates.mask(self.pose(pose), angles, ranges, scan.stamp)
+        ran = len(ranges) > 0 and self.filter.observe(angles, ranges, scan.range_max, mask)
         if ran:
-            self.filter.observe(angles, ranges, scan.range_max)
             self._estimate_odom = self._odom_particles
         self._anchor_at(pose)
         return ran

@@ -63,3 +63,24 @@ def sample_motion(particles: np.ndarray, inc: tuple[float, float, float], alphas
     sd_tr = math.sqrt(a3 * trans * trans + a4 * (rot1 * rot1 + rot2 * rot2))
     sd_r2 = math.sqrt(a1 * rot2 * rot2 + a2 * trans * trans)
     _sample_motion(particles, e, rot1, trans, rot2, sd_r1, sd_tr, sd_r2)
+
+
+class OdometryMotionModel:
+    """The model with its alpha1..alpha4 (validated once): :meth:`apply` is :func:`sample_motion` without the
+    per-call checks, for the filter's own particle array, with the same draws and arithmetic."""
+
+    def __init__(self, alpha1: float, alpha2: float, alpha3: float, alpha4: float):
+        alphas = tuple(float(a) for a in (alpha1, alpha2, alpha3, alpha4))
+        if not all(math.isfinite(a) and a >= 0 for a in alphas):
+            raise ValueError(f"alphas must be finite and >= 0, got {alphas!r}")
+        self.alphas = alphas
+
+    def apply(self, particles: np.ndarray, inc: tuple[float, float, float], rng: np.random.Generator) -> None:
+        """Move the (n, 3) C-contiguous float64 ``particles`` in place by the finite increment ``inc``."""
+        rot1, trans, rot2 = inc
+        a1, a2, a3, a4 = self.alphas
+        e = rng.standard_normal((particles.shape[0], 3))
+        sd_r1 = math.sqrt(a1 * rot1 * rot1 + a2 * trans * trans)
+        sd_tr = math.sqrt(a3 * trans * trans + a4 * (rot1 * rot1 + rot2 * rot2))
+        sd_r2 = math.sqrt(a1 * rot2 * rot2 + a2 * trans * trans)
+        _sample_motion(particles, e, rot1, trans, rot2, sd_r1, sd_tr, sd_r2)

@@ -18,7 +18,7 @@ import math
 import numba
 import numpy as np
 
-from discretizer.localisation.motion_model import sample_motion
+from discretizer.localisation.motion_model import OdometryMotionModel
 from robotsim.noise import wrap_angle
 
 
@@ -57,6 +57,114 @@ def _cluster_mean(particles, weights, radius, angle):  # pragma: no cover
             ss += w * math.sin(dth)
             sc += w * math.cos(dth)
     return sx / sw, sy / sw, bth + math.atan2(ss, sc)
+
+
+@numba.njit(cache=True)
+def _kld_bound(k, n_min, n_max, err, z):  # pragma: no cover
+    """Fox (2003): the sample size for which the KL divergence of a sampled distribution over k bins from the
+    true one stays below ``err`` with probability 1 - delta (``z`` its upper normal quantile), within
+    [n_min, n_max]: (k - 1) / (2 err) (1 - 2 / (9 (k - 1)) + sqrt(2 / (9 (k - 1))) z)^3."""
+    if k <= 1:
+        return n_min
+    a = 2.0 / (9.0 * (k - 1))
+    x = 1.0 - a + math.sqrt(a) * z
+    n = math.ceil((k - 1) / (2.0 * err) * x * x * x)
+    return int(min(max(n, n_min), n_max))
+
+
+@numba.njit(cache=True)
+def _count_bins(particles, idx, n, bin_xy, bin_theta, table):  # pragma: no cover
+    """How many distinct (x, y, theta) histogram bins the particles idx[:n] fill; ``table`` is scratch, a power
+    of two in size, more than twice n (an open-addressing set of the bins)."""
+    mask = table.shape[0] - 1
+    for i in range(table.shape[0]):
+        table[i] = -1
+    k = 0
+    two_pi = 2.0 * math.pi
+    for m in range(n):
+        p = idx[m]
+        kx = int(math.floor(particles[p, 0] / bin_xy)) + 1048576
+        ky = int(math.floor(particles[p, 1] / bin_xy)) + 1048576
+        kt = int(math.floor(((particles[p, 2] + math.pi) % two_pi) / bin_theta))
+        key = (kx << 42) | (ky << 21) | kt
+        h = (key * 6364136223846793005) & mask
+        while table[h] != -1 and table[h] != key:
+            h = (h + 1) & mask
+        if table[h] == -1:
+            table[h] = key
+            k += 1
+    return k
+
+
+@numba.njit(cache=True)
+def _kld_low_variance(weights, u, particles, n_min, n_max, err, z, bin_xy, bin_theta, table, out):  # pragma: no cover
+    """KLD sampling by low-variance draws: resample n particles (n_min first), count the bins they fill, and
+    while Fox's bound for that many bins asks for more, draw again with that many (at most n_max); the indices
+    go to out[:n]; returns n."""
+    n = n_min
+    while True:
+        _low_variance(weights, u, out[:n])
+        need = _kld_bound(_count_bins(particles, out, n, bin_xy, bin_theta, table), n_min, n_max, err, z)
+        if need <= n:
+            return n
+        n = need
+
+
+def kld_sample_size(k: int, n_min: int, n_max: int, err: float, z: float) -> int:
+    """Fox's KLD-sampling bound for ``k`` histogram bins, clipped to [n_min, n_max] (n_min for one bin)."""
+    if not (err > 0 and z > 0 and 1 <= n_min <= n_max and k >= 0):
+        raise ValueError("need err > 0, z > 0, 1 <= n_min <= n_max and k >= 0")
+    return int(_kld_bound(int(k), int(n_min), int(n_max), float(err), float(z)))
+
+
+def kld_resample(weights: np.ndarray, u: float, particles: np.ndarray, n_min: int, n_max: int, err: float, z: float,
+                 bin_xy: float, bin_theta: float) -> np.ndarray:
+    """KLD sampling's indices from normalised ``weights`` with one uniform ``u`` (see :func:`_kld_low_variance`)."""
+    weights = np.ascontiguousarray(weights, dtype=np.float64)
+    particles = np.ascontiguousarray(particles, dtype=np.float64)
+    if weights.shape != (particles.shape[0],) or abs(weights.sum() - 1.0) > 1e-9 or not 0.0 <= u < 1.0:
+        raise ValueError("need normalised weights, one per particle, and u in [0, 1)")
+    kld_sample_size(0, n_min, n_max, err, z)  # validates the bounds
+    out = np.empty(n_max, dtype=np.int64)
+    table = np.empty(1 << max(4, int(2 * n_max).bit_length()), dtype=np.int64)
+    n = _kld_low_variance(weights, float(u), particles, int(n_min), int(n_max), float(err), float(z),
+                          float(bin_xy), float(bin_theta), table, out)
+    return out[:n].copy()
+
+
+@numba.njit(cache=True)
+def _converged(particles, weights, distance):  # pragma: no cover
+    """Every particle within ``distance`` of the weighted mean in x and in y."""
+    mx = my = 0.0
+    for i in range(particles.shape[0]):
+        mx += weights[i] * particles[i, 0]
+        my += weights[i] * particles[i, 1]
+    for i in range(particles.shape[0]):
+        if abs(particles[i, 0] - mx) > distance or abs(particles[i, 1] - my) > distance:
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _posterior(prior, loglik, particles, radius, angle, out, estimate):  # pragma: no cover
+    """Bayes' rule: out = prior * exp(loglik), normalised; estimate[:] = the cluster mean of the result
+    (:func:`_cluster_mean`, theta not wrapped). Returns the log of the likelihood's average under the prior."""
+    n = out.shape[0]
+    top = -math.inf
+    for i in range(n):
+        out[i] = math.log(prior[i]) + loglik[i]
+        top = max(top, out[i])
+    total = 0.0
+    for i in range(n):
+        out[i] = math.exp(out[i] - top)
+        total += out[i]
+    for i in range(n):
+        out[i] /= total
+    x, y, th = _cluster_mean(particles, out, radius, angle)
+    estimate[0] = x
+    estimate[1] = y
+    estimate[2] = th
+    return top + math.log(total)
 
 
 def cluster_mean(particles: np.ndarray, weights: np.ndarray, radius: float, angle: float) -> tuple[float, float, float]:
@@ -107,6 +215,7 @@ class ParticleFilter:
     def __init__(self, sensor, radius: float, config, seed=0):
         self.sensor = sensor
         self.config = config
+        self.motion = OdometryMotionModel(config.alpha1, config.alpha2, config.alpha3, config.alpha4)
         ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
         s_motion, s_resample, s_recovery, s_prior = ss.spawn(4)
         self._rng_motion = np.random.default_rng(s_motion)
@@ -120,6 +229,9 @@ class ParticleFilter:
         self.particles = np.zeros((n, 3))
         self.weights = np.full(n, 1.0 / n)
         self._loglik = np.empty(n)
+        self._kld_table = np.empty(1 << max(4, int(2 * config.max_particles).bit_length()), dtype=np.int64)
+        self._kld_out = np.empty(config.max_particles, dtype=np.int64)
+        self._estimate_buf = np.empty(3)
         self.recoveries = 0
         """Updates at which particles were injected because the likelihood collapsed (a kidnap takes a few)."""
         self.updates = 0
@@ -178,25 +290,54 @@ class ParticleFilter:
 
     def move(self, inc: tuple[float, float, float]) -> None:
         """The motion model: every particle moved by the odometry increment (rot1, trans, rot2) with its noise."""
-        c = self.config
         self.particles = _writeable_particles(self.particles)
-        sample_motion(self.particles, inc, (c.alpha1, c.alpha2, c.alpha3, c.alpha4), self._rng_motion)
+        self.motion.apply(self.particles, inc, self._rng_motion)
         self._moved_since_resample = True
 
-    def observe(self, angles: np.ndarray, ranges: np.ndarray, range_max: float) -> None:
-        """One sensor update on the beams (at least one; from the sensor model's ``beams``): weigh, estimate,
-        track the likelihood's averages, resample when due, inject on a collapse."""
+    def converged(self) -> bool:
+        """Every particle within ``converged_distance`` of the weighted mean in x and in y (nav2's pf)."""
+        return bool(_converged(self.particles, np.ascontiguousarray(self.weights, dtype=np.float64),
+                               self.config.converged_distance))
+
+    def observe(self, angles: np.ndarray, ranges: np.ndarray, range_max: float, mask=None) -> bool:
+        """One sensor update on the beams (at least one; from the sensor model's ``beams``; ``mask``: beams to
+        leave out): weigh, estimate, track the likelihood's averages, resample when due, inject on a collapse.
+        Returns False, changing nothing, when the mask leaves no beam."""
         c = self.config
+        if mask is not None:
+            mask = np.asarray(mask, dtype=bool)
+            if mask.all():
+                return False
+            if not mask.any():
+                mask = None
+        if not (mask is None and self.sensor.legacy):
+            self.weights = np.ascontiguousarray(self.weights, dtype=np.float64)
         if self._global:
             self._global = False
-            self._inject(c.n_particles, angles, ranges, range_max)
+            self._inject(len(self.particles), *self._kept(angles, ranges, mask), range_max)
         self.particles = _writeable_particles(self.particles)
-        self.weights, log_norm = self.sensor.weigh(self.particles, self.weights, angles, ranges, range_max,
-                                                   self._loglik)
-        self._remember_estimate()
+        if len(self._loglik) != len(self.particles):
+            self._loglik = np.empty(len(self.particles))
+        if mask is None and self.sensor.legacy:
+            self.weights, log_norm = self.sensor.weigh(self.particles, self.weights, angles, ranges, range_max,
+                                                       self._loglik)
+            used = len(ranges)
+            self._remember_estimate()
+        else:
+            converged = c.beam_skip and bool(_converged(self.particles, self.weights, c.converged_distance))
+            used = self.sensor.log_likelihoods(self.particles, angles, ranges, range_max, self._loglik, mask,
+                                               converged)
+            if used == 0:
+                return False
+            w = np.empty(len(self.particles))
+            log_norm = _posterior(np.ascontiguousarray(self.weights, dtype=np.float64), self._loglik,
+                                  self.particles, c.cluster_radius, c.cluster_angle, w, self._estimate_buf)
+            self.weights = w
+            self.estimate = (float(self._estimate_buf[0]), float(self._estimate_buf[1]),
+                             wrap_angle(float(self._estimate_buf[2])))
         # Average likelihood under the prior weights, per beam (a geometric mean), so the recovery's
         # averages do not depend on how many beams echoed and cannot underflow.
-        per_beam = math.exp(log_norm / len(ranges))
+        per_beam = math.exp(log_norm / used)
         self._w_slow = per_beam if self._w_slow == 0.0 else self._w_slow + c.alpha_slow * (per_beam - self._w_slow)
         self._w_fast = per_beam if self._w_fast == 0.0 else self._w_fast + c.alpha_fast * (per_beam - self._w_fast)
         self.updates += 1
@@ -204,9 +345,15 @@ class ParticleFilter:
         # At rest (no motion since the last resampling) the weights accumulate instead: resampling without
         # motion noise would only thin out the cloud into copies.
         if (self._updates_since_resample >= c.resample_interval and self._moved_since_resample) or (
-                self._collapsed() and len(ranges) >= c.recovery_min_beams):
+                self._collapsed() and used >= c.recovery_min_beams):
             # A collapse at rest is a kidnapped robot too: it must not wait for the next move to look.
-            self._resample(angles, ranges, range_max)
+            self._resample(*self._kept(angles, ranges, mask), range_max)
+        return True
+
+    @staticmethod
+    def _kept(angles, ranges, mask):
+        """The beams a mask keeps (all without one): what injection scores candidates on."""
+        return (angles, ranges) if mask is None else (angles[~mask], ranges[~mask])
 
     def bump(self, explained: np.ndarray) -> bool:
         """Down-weight the particles whose map does not explain a pressed bumper (``explained`` False) by
@@ -225,10 +372,20 @@ class ParticleFilter:
 
     def _resample(self, angles, ranges, range_max: float) -> None:
         c = self.config
-        n = c.n_particles
-        idx = np.empty(n, dtype=np.int64)
-        # The weights are normalised by construction: the kernel, without its wrapper's checks.
-        _low_variance(np.ascontiguousarray(self.weights, dtype=np.float64), float(self._rng_resample.random()), idx)
+        if c.kld_err > 0:
+            # KLD sampling: as many low-variance draws as the histogram bins they fill call for.
+            idx = self._kld_out
+            n = _kld_low_variance(np.ascontiguousarray(self.weights, dtype=np.float64),
+                                  float(self._rng_resample.random()), self.particles, c.min_particles,
+                                  c.max_particles, c.kld_err, c.kld_z, c.kld_bin_xy, c.kld_bin_theta,
+                                  self._kld_table, idx)
+            idx = idx[:n]
+        else:
+            idx = np.empty(c.n_particles, dtype=np.int64)
+            # The weights are normalised by construction: the kernel, without its wrapper's checks.
+            _low_variance(np.ascontiguousarray(self.weights, dtype=np.float64), float(self._rng_resample.random()),
+                          idx)
+        n = len(idx)
         self.particles = self.particles[idx]
         self.weights = np.full(n, 1.0 / n)
         self._updates_since_resample = 0
@@ -250,7 +407,7 @@ class ParticleFilter:
     def _inject(self, k: int, angles, ranges, range_max: float) -> None:
         """Sensor resetting: replace k random particles by the best of many random free poses, scored on
         this scan by the same sensor model."""
-        n = self.config.n_particles
+        n = len(self.particles)
         m = max(self.config.recovery_candidates, k)
         candidates = self._random_free_poses(m, self._rng_recovery)
         score = self.sensor.score(candidates, angles, ranges, range_max)
@@ -274,5 +431,5 @@ class ParticleFilter:
         mx, my = w @ self.particles[:, 0], w @ self.particles[:, 1]
         pos = math.sqrt(float(w @ ((self.particles[:, 0] - mx) ** 2 + (self.particles[:, 1] - my) ** 2)))
         rbar = math.hypot(float(w @ np.sin(self.particles[:, 2])), float(w @ np.cos(self.particles[:, 2])))
-        heading = math.sqrt(-2.0 * math.log(max(rbar, 1e-300)))
+        heading = math.sqrt(max(0.0, -2.0 * math.log(max(rbar, 1e-300))))  # rbar may round above 1
         return pos, heading

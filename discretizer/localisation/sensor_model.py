@@ -8,6 +8,33 @@ an echo are skipped). The per-pixel term is a table computed once per
 parameter set, so a beam is one look-up. Bumper switches are evidence too: a
 pressed side is explained by a particle whose map has an obstacle at that
 half of the bumper arc.
+
+What the map does not hold (people, pets, teammates, moved chairs) is met
+three ways, each off unless configured:
+
+- **Beam skip** (nav2 ``likelihood_field_model_prob.cpp``, ``do_beamskip``):
+  once the filter has converged, a beam is left out for every particle when
+  no more than ``beam_skip_threshold`` of the particles put its endpoint
+  within ``beam_skip_distance`` of the map; if that would leave out
+  ``beam_skip_error_threshold`` of the beams or more, the filter probably
+  converged to a wrong pose, and every beam counts. nav2 counts every
+  particle; here the fraction is estimated on at most
+  ``AGREEMENT_PARTICLES`` of them, evenly strided.
+- **The short-reading term** of the beam model (Thrun, Burgard & Fox,
+  *Probabilistic Robotics*, Table 6.1, eq. 6.7; nav2's ``beam_model.cpp``,
+  unnormalised as there): a beam whose endpoint lies ``short_min_distance``
+  or more from every mapped surface is judged as the beam model judges it.
+  The expected range z* is sphere-traced through the map's distance field
+  from the particle along the beam; if the map's first surface lies beyond
+  the reading (z < z*), something unmapped stood in the way, and the beam's
+  likelihood is z_hit N(z - z*; 0, sigma_hit) + z_short lambda e^(-lambda z)
+  + z_rand / range_max, the same for every particle that sees the map's
+  surface behind it, instead of rewarding the particles that put the
+  endpoint near some other piece of furniture. Beams ending on a mapped
+  surface (nearly all, once converged) keep the field's one look-up.
+- **A mask** from outside: beams the caller knows end on something else (a
+  teammate's body, :mod:`discretizer.localisation.teammates`) are left out
+  for every particle.
 """
 
 from __future__ import annotations
@@ -88,6 +115,151 @@ def _even_beams(angles, ranges, range_min, range_max, k, out_angles, out_ranges)
     return take
 
 
+@numba.njit(cache=True)
+def _expected_range(x, y, bx, by, limit, march, inv_res):  # pragma: no cover
+    """Distance along the unit direction (bx, by) from (x, y) to the first occupied pixel of the room or its
+    edge, at most ``limit``: sphere tracing on ``march`` (``LikelihoodField.march_steps``)."""
+    n = march.shape[0]
+    t = 0.0
+    while t < limit:
+        px = x + t * bx
+        py = y + t * by
+        if px < 0.0 or py < 0.0:
+            return t
+        ix = int(px * inv_res)
+        iy = int(py * inv_res)
+        if ix >= n or iy >= n:
+            return t
+        step = march[iy, ix]
+        if step < 0.0:
+            return t
+        t += step
+    return limit
+
+
+@numba.njit(cache=True)
+def _beam_terms(particles, cos_a, sin_a, ranges, log_table, far, inv_res, margin, march, fast_above, z_hit, z_short,
+                lam, z_rand_density, inv_2s2, trace_past, terms):  # pragma: no cover
+    """terms[i, j]: beam j's log-likelihood for particle i: the field's look-up, or, where that is at most
+    ``fast_above`` (the endpoint off the map's surfaces), the beam model's with its short-reading term when
+    the map's surface along the beam lies beyond the reading (sphere-traced up to ``trace_past`` past it)."""
+    n_y, n_x = log_table.shape
+    for i in range(particles.shape[0]):
+        x = particles[i, 0]
+        y = particles[i, 1]
+        c = math.cos(particles[i, 2])
+        s = math.sin(particles[i, 2])
+        for j in range(ranges.shape[0]):
+            bx = c * cos_a[j] - s * sin_a[j]
+            by = s * cos_a[j] + c * sin_a[j]
+            z = ranges[j]
+            fx = (x + z * bx) * inv_res + margin
+            fy = (y + z * by) * inv_res + margin
+            if 0.0 <= fx < n_x and 0.0 <= fy < n_y:
+                term = log_table[int(fy), int(fx)]
+            else:
+                term = far
+            if term <= fast_above:
+                expected = _expected_range(x, y, bx, by, z + trace_past, march, inv_res)
+                if expected > z:
+                    dz = z - expected
+                    term = math.log(z_hit * math.exp(-dz * dz * inv_2s2) + z_short * lam * math.exp(-lam * z)
+                                    + z_rand_density)
+            terms[i, j] = term
+
+
+@numba.njit(cache=True)
+def _skip_beams(particles, stride, cos_a, sin_a, ranges, log_table, far, inv_res, margin, above, threshold,
+                error_threshold, use):  # pragma: no cover
+    """nav2's beam skip, in place on ``use``: a kept beam is left out when no more than ``threshold`` of the
+    particles 0, stride, 2 stride, ... put its endpoint near the map (its field term above ``above``), unless
+    that would leave out ``error_threshold`` of the kept beams or more (then none is)."""
+    n_y, n_x = log_table.shape
+    m = ranges.shape[0]
+    counts = np.zeros(m, dtype=np.int64)
+    looked = 0
+    for i in range(0, particles.shape[0], stride):
+        looked += 1
+        x = particles[i, 0]
+        y = particles[i, 1]
+        c = math.cos(particles[i, 2])
+        s = math.sin(particles[i, 2])
+        for j in range(m):
+            if not use[j]:
+                continue
+            fx = (x + ranges[j] * (c * cos_a[j] - s * sin_a[j])) * inv_res + margin
+            fy = (y + ranges[j] * (s * cos_a[j] + c * sin_a[j])) * inv_res + margin
+            term = log_table[int(fy), int(fx)] if 0.0 <= fx < n_x and 0.0 <= fy < n_y else far
+            if term > above:
+                counts[j] += 1
+    kept = 0
+    skipped = 0
+    for j in range(m):
+        if use[j]:
+            kept += 1
+            if counts[j] <= threshold * looked:
+                skipped += 1
+    if skipped >= error_threshold * kept:
+        return
+    for j in range(m):
+        if use[j] and counts[j] <= threshold * looked:
+            use[j] = False
+
+
+@numba.njit(cache=True)
+def _loglik_kept(particles, angles, ranges, masked, log_table, far, inv_res, margin, skip, stride, above,
+                 threshold, error_threshold, out):  # pragma: no cover
+    """out[i]: :func:`_log_likelihood` over the beams not ``masked`` (and, with ``skip``, not left out by
+    :func:`_skip_beams`); returns how many beams counted."""
+    n_y, n_x = log_table.shape
+    m = ranges.shape[0]
+    cos_a = np.cos(angles)
+    sin_a = np.sin(angles)
+    use = np.empty(m, dtype=np.bool_)
+    for j in range(m):
+        use[j] = not masked[j]
+    if skip:
+        _skip_beams(particles, stride, cos_a, sin_a, ranges, log_table, far, inv_res, margin, above, threshold,
+                    error_threshold, use)
+    for i in range(particles.shape[0]):
+        x = particles[i, 0]
+        y = particles[i, 1]
+        c = math.cos(particles[i, 2])
+        s = math.sin(particles[i, 2])
+        total = 0.0
+        for j in range(m):
+            if not use[j]:
+                continue
+            fx = (x + ranges[j] * (c * cos_a[j] - s * sin_a[j])) * inv_res + margin
+            fy = (y + ranges[j] * (s * cos_a[j] + c * sin_a[j])) * inv_res + margin
+            if 0.0 <= fx < n_x and 0.0 <= fy < n_y:
+                total += log_table[int(fy), int(fx)]
+            else:
+                total += far
+        out[i] = total
+    used = 0
+    for j in range(m):
+        if use[j]:
+            used += 1
+    return used
+
+
+@numba.njit(cache=True)
+def _sum_kept(terms, use, out):  # pragma: no cover
+    """out[i]: the sum of terms[i, j] over the beams with ``use`` True; returns how many they are."""
+    used = 0
+    for j in range(terms.shape[1]):
+        if use[j]:
+            used += 1
+    for i in range(terms.shape[0]):
+        total = 0.0
+        for j in range(terms.shape[1]):
+            if use[j]:
+                total += terms[i, j]
+        out[i] = total
+    return used
+
+
 def log_likelihood(particles: np.ndarray, angles: np.ndarray, ranges: np.ndarray, field: LikelihoodField,
                    z_hit: float, z_rand: float, sigma_hit: float, range_max: float,
                    out: np.ndarray | None = None) -> np.ndarray:
@@ -117,10 +289,15 @@ class LikelihoodFieldModel:
     """The sensor model of one map and one parameter set (``config``: an
     :class:`~discretizer.localisation.config.MCLConfig`; ``spec``: the robot's data sheet, for its bumper)."""
 
+    AGREEMENT_PARTICLES = 40
+    """Beam skip estimates the fraction of particles that explain a beam on at most this many of them."""
+
     def __init__(self, field: LikelihoodField, spec, config):
         self.field = field
         self.spec = spec
         self.config = config
+        self._terms: dict[tuple[float, float], float] = {}
+        self._no_mask = np.zeros(config.max_beams, dtype=np.bool_)
 
     def beams(self, scan) -> tuple[np.ndarray, np.ndarray]:
         """At most ``max_beams`` of the scan's echoing beams, spread evenly: (angles, ranges)."""
@@ -138,10 +315,16 @@ class LikelihoodFieldModel:
         c = self.config
         return log_likelihood(particles, angles, ranges, self.field, c.z_hit, c.z_rand, c.sigma_hit, range_max, out)
 
+    @property
+    def legacy(self) -> bool:
+        """Neither the short-reading term nor beam skip: :meth:`weigh`'s one kernel serves (with no mask)."""
+        return self.config.z_short <= 0 and not self.config.beam_skip
+
     def weigh(self, particles: np.ndarray, prior: np.ndarray, angles: np.ndarray, ranges: np.ndarray,
               range_max: float, loglik: np.ndarray) -> tuple[np.ndarray, float]:
-        """(the prior times the beams' likelihood, normalised; the log of the beams' average likelihood under the
-        prior). ``particles`` C-contiguous float64; ``loglik`` receives each particle's log-likelihood."""
+        """The one-kernel likelihood field on every beam: (the prior times the beams' likelihood, normalised;
+        the log of the beams' average likelihood under the prior). ``particles`` C-contiguous float64;
+        ``loglik`` receives each particle's log-likelihood."""
         c = self.config
         f = self.field
         table, far = f.log_beam_table(c.z_hit, c.z_rand / float(range_max), c.sigma_hit)
@@ -152,6 +335,44 @@ class LikelihoodFieldModel:
         # numpy's (pairwise) sum, not the kernel's running one: the weights stay the numbers they were.
         s = w.sum()
         return w / s, top + math.log(s)
+
+    def log_likelihoods(self, particles: np.ndarray, angles: np.ndarray, ranges: np.ndarray, range_max: float,
+                        out: np.ndarray, mask: np.ndarray | None = None, converged: bool = False) -> int:
+        """Each particle's log-likelihood of the beams that count, into ``out``; returns how many counted (0:
+        none). ``mask``: beams to leave out (True); ``converged``: the filter has converged, so beam skip
+        applies (when configured). The short-reading term applies when configured."""
+        c = self.config
+        f = self.field
+        density = c.z_rand / float(range_max)
+        table, far = f.log_beam_table(c.z_hit, density, c.sigma_hit)
+        m = len(ranges)
+        masked = self._no_mask[:m] if mask is None else np.ascontiguousarray(mask, dtype=np.bool_)
+        skip = bool(c.beam_skip and converged)
+        stride = max(1, -(-particles.shape[0] // self.AGREEMENT_PARTICLES))
+        above = self._term(c.beam_skip_distance, density) if skip else 0.0
+        if c.z_short <= 0:
+            return int(_loglik_kept(particles, angles, ranges, masked, table, far, f.inv_resolution,
+                                    float(f.margin), skip, stride, above, c.beam_skip_threshold,
+                                    c.beam_skip_error_threshold, out))
+        cos_a, sin_a = np.cos(angles), np.sin(angles)
+        use = ~masked
+        if skip:
+            _skip_beams(particles, stride, cos_a, sin_a, ranges, table, far, f.inv_resolution, float(f.margin), above,
+                        c.beam_skip_threshold, c.beam_skip_error_threshold, use)
+        terms = np.empty((particles.shape[0], m))
+        _beam_terms(particles, cos_a, sin_a, ranges, table, far, f.inv_resolution, float(f.margin), f.march_steps(),
+                    self._term(c.short_min_distance, density), c.z_hit, c.z_short, c.lambda_short, density,
+                    1.0 / (2.0 * c.sigma_hit * c.sigma_hit), 4.0 * c.sigma_hit, terms)
+        return int(_sum_kept(terms, use, out))
+
+    def _term(self, d: float, density: float) -> float:
+        """The field's log term at distance d (cached: a threshold on the table's values)."""
+        key = (d, density)
+        got = self._terms.get(key)
+        if got is None:
+            c = self.config
+            got = self._terms[key] = self.field.log_term(d, c.z_hit, density, c.sigma_hit)
+        return got
 
     def bump_explained(self, particles: np.ndarray, left: bool, right: bool) -> np.ndarray:
         """(n,) bool: the particle's map has an obstacle within ``bump_tolerance`` of every pressed side's half
