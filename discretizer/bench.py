@@ -16,6 +16,9 @@ import time
 
 import numpy as np
 
+from basekit.assets import map_path
+
+BENCH_ROOM = str(map_path("furnished.yaml"))
 REPEATS = 7
 """Episodes per pipeline, best kept: with 3 the lidar/oracle ratio moved 0.46-0.54 between runs of an hour on
 the shared container; with 7 it moved 0.507-0.517."""
@@ -43,7 +46,7 @@ def _episodes(pipelines, room: str, steps: int, repeats: int) -> tuple[dict, dic
     return best, envs
 
 
-def primitive_figures(room: str = "assets/maps/furnished.yaml", steps: int = 200, repeats: int = REPEATS) -> dict:
+def primitive_figures(room: str = BENCH_ROOM, steps: int = 200, repeats: int = REPEATS) -> dict:
     """Best of ``repeats`` physics episodes of ``steps`` random primitives: the oracle and the lidar vacuum,
     each without noise and under the realistic preset (simulating the noise costs time of its own, so the
     pipelines are compared at equal noise too); the localiser's weighting kernel against its reference."""
@@ -62,7 +65,7 @@ def primitive_figures(room: str = "assets/maps/furnished.yaml", steps: int = 200
             "primitive_sim_s_by_pipeline": {f"{s}/{n}": e.driver.time for (s, n), e in envs.items()},
             "lidar_setup": "primitives_per_s_lidar: lidar preset, realistic noise, MCL, own dirt belief; "
                            "primitives_per_s: the oracle (true pose and dirt), noise off",
-            **bench_weighting()}
+            **bench_weighting(), **bench_localiser()}
 
 
 def _best_rate(fn, min_time: float) -> float:
@@ -91,7 +94,7 @@ def bench_weighting(n_particles: int = 500, n_beams: int = 60, min_time: float =
     from robotsim.raycast import RayCaster
     from robotsim.room import load_room
 
-    room = load_room("assets/maps/furnished.yaml")
+    room = load_room(BENCH_ROOM)
     field = LikelihoodField.from_room(room)
     pose = (2.0, 0.8, 0.3)
     angles = np.linspace(-math.pi, math.pi, 360, endpoint=False)[:: max(1, 360 // n_beams)][:n_beams]
@@ -142,12 +145,16 @@ def _converged_track(room, steps: int, seed: int):
     return (corners[0][0], corners[0][1], 0.0), scans, odoms
 
 
+KLD_BENCH_ERR = 0.05
+"""KLD sampling's bound in the converged-localiser bench (nav2's pf_err)."""
+
+
 def bench_localiser(repeats: int = 5, warm: int = 40, timed: int = 120, seed: int = 0) -> dict:
     """Sensor updates per second of the whole localiser (motion model, sensor model, resampling, estimate, the
-    gate and the carry) while it tracks a converged robot in the furnished room, for the default
-    :class:`~discretizer.localisation.MCLConfig` and for ``LEGACY_CONFIG`` (the fixed 300 particles and the
-    one-kernel likelihood field the localiser had before KLD sampling and beam skip) in the same run: the best
-    of ``repeats`` passes over the same ``timed`` scans, after ``warm`` updates to converge, taken in turn."""
+    gate and the carry) while it tracks a converged robot in the furnished room, with KLD sampling
+    (``MCLConfig(kld_err=KLD_BENCH_ERR)``: AMCL's adaptive count) and with ``LEGACY_CONFIG`` (the default: a
+    fixed 300 particles, the one-kernel likelihood field) in the same run: the best of ``repeats`` passes over
+    the same ``timed`` scans, after ``warm`` updates to converge, taken in turn."""
     from discretizer.localisation import LikelihoodField, MCLConfig, MonteCarloLocaliser
     from discretizer.localisation.config import LEGACY_CONFIG
     from robotsim.hardware import robot_preset
@@ -158,7 +165,7 @@ def bench_localiser(repeats: int = 5, warm: int = 40, timed: int = 120, seed: in
     field = LikelihoodField.from_room(room)
     spec = robot_preset("lidar", SimConfig())
     start, scans, odoms = _converged_track(room, warm + timed, seed)
-    configs = {"now": MCLConfig(), "legacy": LEGACY_CONFIG}
+    configs = {"now": MCLConfig(kld_err=KLD_BENCH_ERR), "legacy": LEGACY_CONFIG}
     best = dict.fromkeys(configs, float("inf"))
     particles = {}
     for _ in range(repeats):

@@ -1,6 +1,10 @@
 """The paper's model: coverage grid, SARSA(lambda), GRN neuromodulation, evolution."""
 
-__version__ = "0.1.0"
+from basekit.interrupt import stop_early
+
+stop_early("neuromod")  # a signal while the command line imports is one line, not a traceback
+
+from basekit.version import __version__  # noqa: E402,F401 (the package metadata is its one source)
 
 
 def _register_envs() -> None:

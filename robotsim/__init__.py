@@ -8,9 +8,13 @@ stays cheap (numba and OpenCV load only when used).
 
 from __future__ import annotations
 
-import importlib
+from basekit.interrupt import stop_early
 
-__version__ = "0.1.0"
+stop_early("robotsim")  # a signal while the command line imports is one line, not a traceback
+
+import importlib  # noqa: E402
+
+from basekit.version import __version__  # noqa: E402,F401 (the package metadata is its one source)
 
 _EXPORTS = {
     "InputError": "basekit.errors",

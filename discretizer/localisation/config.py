@@ -86,7 +86,7 @@ class MCLConfig:
     beam_skip_error_threshold: float = 0.9
     """If this fraction of the beams or more would be left out, all count: a wrong pose, not a crowd (nav2 0.9)."""
     converged_distance: float = 0.5
-    """The filter has converged when every particle lies within this (m) of the weighted mean in x and y
+    """The filter has converged when every particle lies within this (m) of the particles' mean in x and y
     (nav2's ``pf`` dist_threshold 0.5)."""
 
     def validate(self) -> MCLConfig:
@@ -115,6 +115,9 @@ class MCLConfig:
             raise ValueError("MCLConfig.beam_skip_threshold and beam_skip_error_threshold are fractions in [0, 1]")
         return self
 
+
+SHORT_READING_WEIGHT = 0.05
+"""``z_short`` when the short-reading term is switched on (``--short-readings``; nav2's beam model z_short)."""
 
 LEGACY_CONFIG = MCLConfig()
 """The localiser as it was before KLD sampling, beam skip and the short-reading term (a fixed 300 particles, the

@@ -133,12 +133,16 @@ def kld_resample(weights: np.ndarray, u: float, particles: np.ndarray, n_min: in
 
 
 @numba.njit(cache=True)
-def _converged(particles, weights, distance):  # pragma: no cover
-    """Every particle within ``distance`` of the weighted mean in x and in y."""
+def _converged(particles, distance):  # pragma: no cover
+    """Every particle within ``distance`` of the particles' mean in x and in y (nav2's pf_update_converged:
+    the plain mean, as there, where the weights are uniform after each resampling)."""
     mx = my = 0.0
-    for i in range(particles.shape[0]):
-        mx += weights[i] * particles[i, 0]
-        my += weights[i] * particles[i, 1]
+    n = particles.shape[0]
+    for i in range(n):
+        mx += particles[i, 0]
+        my += particles[i, 1]
+    mx /= n
+    my /= n
     for i in range(particles.shape[0]):
         if abs(particles[i, 0] - mx) > distance or abs(particles[i, 1] - my) > distance:
             return False
@@ -295,9 +299,8 @@ class ParticleFilter:
         self._moved_since_resample = True
 
     def converged(self) -> bool:
-        """Every particle within ``converged_distance`` of the weighted mean in x and in y (nav2's pf)."""
-        return bool(_converged(self.particles, np.ascontiguousarray(self.weights, dtype=np.float64),
-                               self.config.converged_distance))
+        """Every particle within ``converged_distance`` of the mean in x and in y (nav2's pf)."""
+        return bool(_converged(self.particles, self.config.converged_distance))
 
     def observe(self, angles: np.ndarray, ranges: np.ndarray, range_max: float, mask=None) -> bool:
         """One sensor update on the beams (at least one; from the sensor model's ``beams``; ``mask``: beams to
@@ -324,7 +327,7 @@ class ParticleFilter:
             used = len(ranges)
             self._remember_estimate()
         else:
-            converged = c.beam_skip and bool(_converged(self.particles, self.weights, c.converged_distance))
+            converged = c.beam_skip and bool(_converged(self.particles, c.converged_distance))
             used = self.sensor.log_likelihoods(self.particles, angles, ranges, range_max, self._loglik, mask,
                                                converged)
             if used == 0:
