@@ -79,9 +79,10 @@ class MCLConfig:
     """A beam is judged by the beam model when its endpoint lies this far (m) or more from every mapped surface."""
     beam_skip: bool = False
     """nav2's beam skip: once converged, leave out the beams most particles cannot explain (nav2: off)."""
-    beam_skip_distance: float = 0.5
-    """A particle explains a beam when its endpoint lies within this (m) of the map (nav2 0.5)."""
-    beam_skip_threshold: float = 0.3
+    beam_skip_distance: float = 0.15
+    """A particle explains a beam when its endpoint lies within this (m) of the map (nav2 0.5, a distance that
+    in a 4 m room explains a person too: measured, it leaves the estimate lost where 0.15 keeps it)."""
+    beam_skip_threshold: float = 0.5
     """A beam counts when more than this fraction of the particles explain it (nav2 0.3)."""
     beam_skip_error_threshold: float = 0.9
     """If this fraction of the beams or more would be left out, all count: a wrong pose, not a crowd (nav2 0.9)."""

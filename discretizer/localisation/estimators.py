@@ -18,6 +18,8 @@ bound, never a localiser.
 
 from __future__ import annotations
 
+import math
+
 from discretizer.localisation.odometry import FusedOdometry
 from discretizer.primitives import Sense
 from robotsim.noise import compose_pose as compose
@@ -97,8 +99,8 @@ class MCLEstimator(_DriverEstimator):
             from discretizer.localisation.teammates import Teammates
 
             self.team = Teammates(radio, radio.robot, driver.spec.max_wheel_speed)
-            self._tell_every = max(1, int(round(1.0 / (radio.spec.rate_hz * driver.spec.dt))))
-            self._ticks = 0
+            self._tell_period = 1.0 / radio.spec.rate_hz
+            self._next_tell = -math.inf
 
     def _tell(self) -> None:
         from robotsim.interface import TeammateMessage
@@ -124,8 +126,8 @@ class MCLEstimator(_DriverEstimator):
         odom = self.odom.pose
         if self.team is not None:
             self.team.hear()
-            self._ticks += 1
-            if self._ticks % self._tell_every == 0:
+            if self.driver.time >= self._next_tell - 1e-9:
+                self._next_tell = self.driver.time + self._tell_period
                 self._tell()
         if self.bumped:
             self.loc.bump(*self.bumpers, odom)

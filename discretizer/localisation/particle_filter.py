@@ -401,11 +401,41 @@ class ParticleFilter:
         if k == 0:
             return
         self._inject(k, angles, ranges, range_max)
+        if c.kld_err > 0:
+            self._grow_for_injected(p_inject, angles, ranges, range_max)
         self.recoveries += 1
         # The short-term average restarts at the next update: high if the injected particles found the
         # robot (injection stops), low if not (it goes on). AMCL restarts both, which leaves a filter
         # that converged on a wrong place after one injection with a low long-term average, never to retry.
         self._w_fast = 0.0
+
+    def _grow_for_injected(self, p_inject: float, angles, ranges, range_max: float) -> None:
+        """KLD sampling when lost: AMCL draws its random poses inside the sampling loop, so they fill bins and
+        the bound asks for more particles. Here the injected set's bins are counted and, while the bound asks
+        for more than there are, that many more are added the same way (copies of the resampled cloud, each
+        replaced by an injected pose with probability ``p_inject``), up to ``max_particles``."""
+        c = self.config
+        for _ in range(8):
+            n = len(self.particles)
+            k_bins = _count_bins(self.particles, np.arange(n), n, c.kld_bin_xy, c.kld_bin_theta, self._kld_table)
+            need = _kld_bound(k_bins, c.min_particles, c.max_particles, c.kld_err, c.kld_z)
+            if need <= n:
+                return
+            extra = self.particles[self._rng_recovery.integers(n, size=need - n)]
+            self.particles = np.concatenate((self.particles, extra))
+            self.weights = np.full(need, 1.0 / need)
+            k = int(self._rng_recovery.binomial(need - n, p_inject))
+            if k:
+                self._inject_into(np.arange(n, need), k, angles, ranges, range_max)
+
+    def _inject_into(self, slots_from: np.ndarray, k: int, angles, ranges, range_max: float) -> None:
+        """Replace k of the particles ``slots_from`` by the best of many random free poses scored on this scan."""
+        m = max(self.config.recovery_candidates, k)
+        candidates = self._random_free_poses(m, self._rng_recovery)
+        score = self.sensor.score(candidates, angles, ranges, range_max)
+        best = np.argpartition(-score, k - 1)[:k]
+        slots = self._rng_recovery.choice(slots_from, size=k, replace=False)
+        self.particles[slots] = candidates[best]
 
     def _inject(self, k: int, angles, ranges, range_max: float) -> None:
         """Sensor resetting: replace k random particles by the best of many random free poses, scored on

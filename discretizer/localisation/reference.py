@@ -3,9 +3,10 @@
 Same contracts as :func:`discretizer.localisation.sensor_model.log_likelihood`,
 :func:`discretizer.localisation.particle_filter.low_variance_resample`,
 :func:`discretizer.localisation.motion_model.sample_motion`, the sensor model's
-beam subsample and the filter's cluster mean, written as loops over lists; from the same
-inputs (and the same random draws) they give the same weights and poses, to
-float rounding, and the same indices and beams.
+beam subsample, beam skip and short-reading term, the filter's cluster mean
+and KLD sampling, written as loops over lists; from the same inputs (and the
+same random draws) they give the same weights and poses, to float rounding,
+and the same indices and beams.
 """
 
 from __future__ import annotations
@@ -108,3 +109,99 @@ def cluster_mean_reference(particles, weights, radius: float, angle: float):
     cos_sum = sum(w * math.cos(d) for w, _, _, d in members)
     th = bth + math.atan2(sin_sum, cos_sum)
     return mx, my, (th + math.pi) % (2 * math.pi) - math.pi
+
+
+def _beam_term(d: float, z_hit: float, z_rand_density: float, sigma_hit: float) -> float:
+    return math.log(z_hit * math.exp(-d * d / (2.0 * sigma_hit * sigma_hit)) + z_rand_density)
+
+
+def _endpoint(x, y, th, a, r):
+    ca, sa = math.cos(a), math.sin(a)
+    c, s = math.cos(th), math.sin(th)
+    return x + r * (c * ca - s * sa), y + r * (s * ca + c * sa)
+
+
+def beam_skip_reference(particles, angles, ranges, masked, dist, res, max_d, skip_distance: float,
+                        threshold: float, error_threshold: float, stride: int = 1):
+    """nav2 AMCL's beam skip (``likelihood_field_model_prob.cpp``), as a list of kept beams: a beam not
+    ``masked`` counts when more than ``threshold`` of the particles 0, stride, 2 stride, ... put its endpoint
+    closer than ``skip_distance`` to the map; if ``error_threshold`` of the unmasked beams or more would be
+    left out, every unmasked beam counts (the filter converged to a wrong pose)."""
+    looked = particles[::stride]
+    use = [not m for m in masked]
+    counts = [0] * len(ranges)
+    for x, y, th in looked:
+        for j, (a, r) in enumerate(zip(angles, ranges)):
+            if use[j] and field_distance(dist, res, max_d, *_endpoint(x, y, th, a, r)) < skip_distance:
+                counts[j] += 1
+    kept = [j for j in range(len(ranges)) if use[j]]
+    skipped = [j for j in kept if counts[j] <= threshold * len(looked)]
+    if len(skipped) >= error_threshold * len(kept):
+        return kept
+    return [j for j in kept if j not in skipped]
+
+
+def expected_range_reference(occupied, res: float, x: float, y: float, bx: float, by: float, limit: float,
+                             step: float = 1e-4) -> float:
+    """Distance along the unit direction (bx, by) from (x, y) to the first occupied pixel or the room's edge,
+    at most ``limit``, by small steps (the exact first crossing, to ``step``)."""
+    n_y, n_x = len(occupied), len(occupied[0])
+    t = 0.0
+    while t < limit:
+        px, py = x + t * bx, y + t * by
+        ix, iy = math.floor(px / res), math.floor(py / res)
+        if not (0 <= ix < n_x and 0 <= iy < n_y) or occupied[iy][ix]:
+            return t
+        t += step
+    return limit
+
+
+def short_reading_reference(particles, angles, ranges, dist, res, max_d, expected, z_hit, z_short, lambda_short,
+                            z_rand_density, sigma_hit, short_min_distance):
+    """Per particle and beam, the beam's log-likelihood with the beam model's short-reading term (Thrun et al.,
+    Table 6.1; unnormalised as nav2's ``beam_model.cpp``): the likelihood field's term where the endpoint lies
+    closer than ``short_min_distance`` to the map; else, when the map's surface along the beam lies beyond
+    the reading (``expected(x, y, bx, by, z)`` > z), log(z_hit N(z - z*) + z_short lambda e^(-lambda z) +
+    z_rand / range_max), and the field's term when it does not."""
+    out = []
+    for x, y, th in particles:
+        row = []
+        for a, z in zip(angles, ranges):
+            ex, ey = _endpoint(x, y, th, a, z)
+            d = field_distance(dist, res, max_d, ex, ey)
+            term = _beam_term(d, z_hit, z_rand_density, sigma_hit)
+            if d >= short_min_distance:
+                c, s, ca, sa = math.cos(th), math.sin(th), math.cos(a), math.sin(a)
+                star = expected(x, y, c * ca - s * sa, s * ca + c * sa, z)
+                if star > z:
+                    dz = z - star
+                    term = math.log(z_hit * math.exp(-dz * dz / (2.0 * sigma_hit * sigma_hit))
+                                    + z_short * lambda_short * math.exp(-lambda_short * z) + z_rand_density)
+            row.append(term)
+        out.append(row)
+    return out
+
+
+def kld_bound_reference(k: int, n_min: int, n_max: int, err: float, z: float) -> int:
+    """Fox (2003), eq. 8 (AMCL's ``pf_resample_limit``): (k - 1) / (2 err) (1 - 2/(9(k-1)) + sqrt(2/(9(k-1))) z)^3,
+    rounded up, within [n_min, n_max]; n_min for one bin or none (AMCL: n_max, as it draws one by one)."""
+    if k <= 1:
+        return n_min
+    b = 2.0 / (9.0 * (k - 1))
+    n = math.ceil((k - 1) / (2.0 * err) * (1.0 - b + math.sqrt(b) * z) ** 3)
+    return min(max(n, n_min), n_max)
+
+
+def kld_resample_reference(weights, u: float, particles, n_min: int, n_max: int, err: float, z: float,
+                           bin_xy: float, bin_theta: float):
+    """KLD sampling by low-variance draws: draw n = n_min, count the (x, y, theta) histogram bins the drawn
+    particles fill, and while the bound for that many bins asks for more, draw again with that many."""
+    n = n_min
+    while True:
+        idx = low_variance_reference(weights, u, n)
+        bins = {(math.floor(particles[i][0] / bin_xy), math.floor(particles[i][1] / bin_xy),
+                 math.floor(((particles[i][2] + math.pi) % (2 * math.pi)) / bin_theta)) for i in idx}
+        need = kld_bound_reference(len(bins), n_min, n_max, err, z)
+        if need <= n:
+            return idx
+        n = need
