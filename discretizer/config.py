@@ -117,6 +117,14 @@ def start_cells(text: str) -> tuple[tuple[int, int], ...]:
     return tuple(cells)
 
 
+def radio_loss_type(text: str) -> float:
+    """``--radio-loss``: a probability in [0, 1) (a radio that loses every message is none)."""
+    value = argtypes.number(float, low=0.0, high=1.0)(text)
+    if value >= 1.0:
+        raise argparse.ArgumentTypeError(f"must be below 1 (a radio that loses every message is none), got {text}")
+    return value
+
+
 def _flag(help: str, type=None, metavar: str | None = None) -> dict:
     return config_flag(help, type=type, metavar=metavar)
 
@@ -183,12 +191,10 @@ class TransferConfig:
         "with several robots: teammates share their estimated poses over a simulated radio and each localiser "
         "leaves out the beams ending on a teammate's believed body"))
     radio_latency: float = field(default=0.05, metadata=_flag(
-        "with --radio: one-way latency in seconds (0-2)", argtypes.number(float, low=0.0, high=2.0,
-                                                                          limit_reason="robotsim RADIO_MAX_LATENCY_S"),
-        "S"))
+        "with --radio: one-way latency in seconds, in [0, 2] (robotsim.interface.RADIO_MAX_LATENCY_S)",
+        argtypes.number(float, low=0.0, high=2.0, limit_reason="a radio's latency"), "S"))
     radio_loss: float = field(default=0.0, metadata=_flag(
-        "with --radio: probability a teammate misses a message, in [0, 1)", argtypes.number(
-            float, low=0.0, high=0.99, limit_reason="a radio that loses everything is none"), "P"))
+        "with --radio: probability a teammate misses a message, in [0, 1)", radio_loss_type, "P"))
 
     @property
     def n_robots(self) -> int:

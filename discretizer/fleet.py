@@ -286,7 +286,11 @@ def fleet_transfer(config, prepared=None, video=None, seconds: float | None = No
             runs = fleet.run_agents(agents, budget, uniforms, first, seconds=seconds, on_tick=on_tick)
     m = fleet.metrics()
     for i, r in runs.items():
+        est = fleet.envs[i].est
+        team = getattr(est, "team", None)
         m["robots"][i].update({"reward": r["rewards"], "states": r["states"], "actions": r["actions"],
+                               "recoveries": int(getattr(getattr(est, "loc", None), "recoveries", 0)),
+                               "beams_masked": 0 if team is None else int(team.masked),
                                **primitive_stats(r["primitives"], run.grid_map.obstacles)})
     return {"map": str(config.map), "seed": seed, "noise": config.noise, "sensing": config.sensing,
             "estimator": config.estimator, "learn_online": learn_online, "episodes": config.episodes,

@@ -32,11 +32,9 @@ class SimDriver:
     expressed relative to itself, so it starts at (0, 0, 0) with the encoder
     counts at 0. Range sensors follow ``spec.rangers`` and the simulation's
     noise config (``range_sigma``, ``range_dropout``); the gyro and the dirt
-    sensor likewise (see :mod:`robotsim.noise`). ``radio``: the robot's
-    :class:`robotsim.interface.Radio` in a fleet (:class:`robotsim.radio.RadioChannel`), None alone.
+    sensor likewise (see :mod:`robotsim.noise`). In a fleet with a radio the fleet gives it a ``radio``
+    attribute (a :class:`robotsim.interface.Radio` of :class:`robotsim.radio.RadioChannel`); alone it has none.
     """
-
-    radio = None
 
     def __init__(self, sim: Simulation, spec: HardwareSpec):
         try:

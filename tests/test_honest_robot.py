@@ -20,15 +20,19 @@ ROOM30 = "assets/maps/room30_a.yaml"
 FURNISHED = "assets/maps/furnished.yaml"
 FIXED = {"alpha": 1.0, "gamma": 0.1, "lam": 1.0}
 PROTOCOL = {"spec", "time", "command", "wait", "odometry", "yaw_rate", "bumpers", "scan", "dirt"}
+OPTIONAL = {"radio"}  # a fleet's driver may offer one (robotsim.interface.Radio); a lone robot's has none
 
 
 class ProtocolOnly:
-    """A driver that offers exactly the RobotDriver protocol: reaching for anything else fails the test."""
+    """A driver that offers exactly the RobotDriver protocol: reaching for anything else fails the test (asking
+    for an optional member finds it absent, as on a driver that has none)."""
 
     def __init__(self, driver):
         object.__setattr__(self, "_driver", driver)
 
     def __getattr__(self, name):
+        if name in OPTIONAL:
+            raise AttributeError(name)
         if name not in PROTOCOL:
             raise AssertionError(f"the control path reached for {name!r}, which no robot driver provides")
         return getattr(object.__getattribute__(self, "_driver"), name)

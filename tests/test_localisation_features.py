@@ -402,3 +402,33 @@ def test_bad_localiser_flags_are_one_line_and_exit_2(tmp_path, flags, field_name
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error") and field_name in lines[0], p.stderr
     assert "Traceback" not in p.stderr and not (tmp_path / "out").exists()
+
+
+def test_masked_update_weighs_as_the_plain_field_on_the_beams_kept(room, field):
+    """The filter's second path (a mask, beam skip or the short-reading term): the posterior and its estimate
+    equal the one-kernel field's on the beams kept, to rounding."""
+    rng = np.random.default_rng(3)
+    scan = synthetic_scan(room, (1.5, 1.0, 0.3), (0, 0, 0), rng, 0.01)
+    a = MonteCarloLocaliser(field, SPEC, MCLConfig(), 0, initial_pose=(1.5, 1.0, 0.3))
+    b = MonteCarloLocaliser(field, SPEC, MCLConfig(), 0, initial_pose=(1.5, 1.0, 0.3))
+    angles, ranges = a.sensor.beams(scan)
+    mask = np.zeros(len(ranges), dtype=bool)
+    mask[::4] = True
+    assert a.filter.observe(angles, ranges, 6.0, mask)
+    b.filter.observe(angles[~mask], ranges[~mask], 6.0)
+    assert np.allclose(a.filter.weights, b.filter.weights, rtol=1e-9, atol=1e-15)
+    assert np.allclose(a.filter.estimate, b.filter.estimate, atol=1e-12)
+
+
+def test_short_reading_log_likelihoods_sum_the_kept_terms(room, field):
+    rng = np.random.default_rng(5)
+    c = MCLConfig(z_short=SHORT_READING_WEIGHT)
+    model = LikelihoodFieldModel(field, SPEC, c)
+    particles = _cloud(rng, 20)
+    angles, ranges = model.beams(synthetic_scan(room, (1.5, 1.0, 0.3), (0, 0, 0), rng, 0.01))
+    ranges = ranges * np.where(rng.random(len(ranges)) < 0.3, 0.5, 1.0)
+    mask = rng.random(len(ranges)) < 0.2
+    out, full = np.empty(len(particles)), np.empty(len(particles))
+    assert model.log_likelihoods(particles, angles, ranges, 6.0, out, mask) == (~mask).sum()
+    model.log_likelihoods(particles, angles[~mask], ranges[~mask], 6.0, full)
+    assert np.allclose(out, full, rtol=1e-12)

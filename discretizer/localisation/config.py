@@ -20,8 +20,8 @@ class MCLConfig:
     > 0 adapts the count at each resampling between ``min_particles`` and ``max_particles``; 0 keeps it fixed."""
     kld_z: float = 2.326
     """The upper standard normal quantile z_(1-delta) of that bound (2.326: delta = 0.01)."""
-    min_particles: int = 100
-    """Fewest particles KLD sampling keeps (nav2 500)."""
+    min_particles: int = 200
+    """Fewest particles KLD sampling keeps (nav2 500; 100 set off spurious recoveries in the converged bench)."""
     max_particles: int = 2000
     """Most particles KLD sampling draws (nav2 2000)."""
     kld_bin_xy: float = 0.25

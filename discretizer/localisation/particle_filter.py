@@ -413,29 +413,28 @@ class ParticleFilter:
         """KLD sampling when lost: AMCL draws its random poses inside the sampling loop, so they fill bins and
         the bound asks for more particles. Here the injected set's bins are counted and, while the bound asks
         for more than there are, that many more are added the same way (copies of the resampled cloud, each
-        replaced by an injected pose with probability ``p_inject``), up to ``max_particles``."""
+        replaced with probability ``p_inject`` by the next best of one more batch of random free poses scored
+        on this scan), up to ``max_particles``."""
         c = self.config
+        order = None
         for _ in range(8):
             n = len(self.particles)
             k_bins = _count_bins(self.particles, np.arange(n), n, c.kld_bin_xy, c.kld_bin_theta, self._kld_table)
-            need = _kld_bound(k_bins, c.min_particles, c.max_particles, c.kld_err, c.kld_z)
+            need = int(_kld_bound(k_bins, c.min_particles, c.max_particles, c.kld_err, c.kld_z))
             if need <= n:
                 return
             extra = self.particles[self._rng_recovery.integers(n, size=need - n)]
-            self.particles = np.concatenate((self.particles, extra))
-            self.weights = np.full(need, 1.0 / need)
             k = int(self._rng_recovery.binomial(need - n, p_inject))
             if k:
-                self._inject_into(np.arange(n, need), k, angles, ranges, range_max)
-
-    def _inject_into(self, slots_from: np.ndarray, k: int, angles, ranges, range_max: float) -> None:
-        """Replace k of the particles ``slots_from`` by the best of many random free poses scored on this scan."""
-        m = max(self.config.recovery_candidates, k)
-        candidates = self._random_free_poses(m, self._rng_recovery)
-        score = self.sensor.score(candidates, angles, ranges, range_max)
-        best = np.argpartition(-score, k - 1)[:k]
-        slots = self._rng_recovery.choice(slots_from, size=k, replace=False)
-        self.particles[slots] = candidates[best]
+                if order is None:
+                    candidates = self._random_free_poses(max(c.recovery_candidates, c.max_particles),
+                                                         self._rng_recovery)
+                    order = candidates[np.argsort(-self.sensor.score(candidates, angles, ranges, range_max),
+                                                  kind="stable")]
+                take, order = order[:k], order[k:]
+                extra[self._rng_recovery.choice(need - n, size=len(take), replace=False)] = take
+            self.particles = np.concatenate((self.particles, extra))
+            self.weights = np.full(need, 1.0 / need)
 
     def _inject(self, k: int, angles, ranges, range_max: float) -> None:
         """Sensor resetting: replace k random particles by the best of many random free poses, scored on
