@@ -432,3 +432,25 @@ def test_short_reading_log_likelihoods_sum_the_kept_terms(room, field):
     assert model.log_likelihoods(particles, angles, ranges, 6.0, out, mask) == (~mask).sum()
     model.log_likelihoods(particles, angles[~mask], ranges[~mask], 6.0, full)
     assert np.allclose(out, full, rtol=1e-12)
+
+
+def test_a_radio_with_no_teammate_changes_nothing():
+    """A fleet of one with a radio hears nobody and masks nothing: its track is the one without a radio, bit
+    for bit (what it tells is its estimate after the tick's update, which the control path reads unchanged)."""
+    from discretizer.controllers import AGENT
+    from discretizer.fleet import FleetSpec, PhysicsFleet
+    from discretizer.sensing import SensingConfig
+
+    def track(radio):
+        fleet = PhysicsFleet("assets/maps/furnished.yaml", FleetSpec((AGENT,)), noise="realistic",
+                             sensing=SensingConfig(mode="lidar").validate(), radio=radio)
+        fleet.reset(3, (8, 4))
+        rows = []
+        for a in (0, 1, 1, 2, 3, 0, 1):
+            fleet.step({0: a})
+            rows.append(fleet.envs[0].est.pose())
+        return rows, fleet.envs[0].est
+
+    plain, _ = track(None)
+    told, est = track(RadioSpec())
+    assert told == plain and est.team is not None and est.team.masked == 0

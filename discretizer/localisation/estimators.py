@@ -120,15 +120,21 @@ class MCLEstimator(_DriverEstimator):
         return updated
 
     def observe(self, resting: bool) -> None:
+        if self.team is None:
+            self._observe(resting)
+            return
+        # The teammates' newest word before the filter's update; this robot's own estimate after it.
+        self.team.hear()
+        self._observe(resting)
+        if self.driver.time >= self._next_tell - 1e-9:
+            self._next_tell = self.driver.time + self._tell_period
+            self._tell()
+
+    def _observe(self, resting: bool) -> None:
         self.odom.update()
         self._pose = None
         self._bumpers()
         odom = self.odom.pose
-        if self.team is not None:
-            self.team.hear()
-            if self.driver.time >= self._next_tell - 1e-9:
-                self._next_tell = self.driver.time + self._tell_period
-                self._tell()
         if self.bumped:
             self.loc.bump(*self.bumpers, odom)
         if resting:
