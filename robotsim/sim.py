@@ -33,6 +33,7 @@ import numpy as np
 from basekit.cells import DIRECTIONS
 from basekit.errors import InputError
 from robotsim.dirt import DirtConfig, DirtField
+from robotsim.interface import MAX_TICK_S
 from robotsim.living import MovingObstacles
 from robotsim.metrics import reachable_floor
 from robotsim.movers import displace
@@ -45,7 +46,7 @@ _NEVER = 1 << 62
 _NO_SEGMENTS = np.zeros((0, 4))
 
 
-MAX_DT = 1.0
+MAX_DT = MAX_TICK_S
 """Longest tick a config may ask for (s): the drive and odometry update once per tick."""
 MAX_PHYSICS_HZ = 20_000
 """Most physics steps per simulated second (substeps / dt): 170x the default 120 Hz (docs/LIMITS.md)."""
@@ -119,8 +120,8 @@ class SimConfig:
         for mover in room.movers:
             step = mover.top_speed * self.dt
             if step > MAX_MOVER_STEP_M * (1 + 1e-9):
-                raise InputError(f"its top speed {mover.top_speed:g} m/s is {100 * step:.3g} cm per tick of {self.dt:g} s "
-                                 f"(the config's dt), more than the {100 * MAX_MOVER_STEP_M:g} cm limit "
+                raise InputError(f"its top speed {mover.top_speed:g} m/s is {100 * step:.3g} cm per tick of "
+                                 f"{self.dt:g} s (the config's dt), more than the {100 * MAX_MOVER_STEP_M:g} cm limit "
                                  "(docs/LIMITS.md): slow it or shorten dt", None, mover.where or room.source)
 
     @classmethod
