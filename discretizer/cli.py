@@ -19,6 +19,7 @@ from basekit import argtypes
 from basekit.assets import shown
 from basekit.cli import build, result_record, run
 from basekit.errors import InputError
+from discretizer.bag_cli import add_bag_command, add_record_bag_flag, add_replay_bag_flags, bag_recorder
 from basekit.flags import add_config_args, add_out_arg, add_pool_args, add_quiet_arg, add_seed_arg, config_from_args
 from discretizer.config import (
     ESTIMATORS,
@@ -39,6 +40,7 @@ from discretizer.report import (
     MAPS_DIR,
     TABLE_KEYS,
     format_table,
+    standing_text,
     kidnap_markdown,
     same_time_markdown,
     score_text,
@@ -76,6 +78,7 @@ def add_commands(sub) -> None:
                        "Its flags are the fields of discretizer.config.TransferConfig.")
     agent = p.add_mutually_exclusive_group(required=True)
     add_config_args(p, TransferConfig, required=("map",), groups={name: agent for name in AGENT_FLAGS})
+    add_record_bag_flag(p)
     add_out_arg(p, "output folder (result.json, coverage.png)")
     p.set_defaults(handler=_run)
 
@@ -88,10 +91,12 @@ def add_commands(sub) -> None:
     add_config_args(p, TransferConfig, defaults=vars(demo), skip=ONE_ROBOT_DEMO)
     add_out_arg(p, "output folder (default runs/demo)", default="runs/demo")
     p.set_defaults(handler=_demo, preset=demo)
+    add_record_bag_flag(p)
 
     _add_table(sub)
     _add_kidnap_table(sub)
     _add_replay(sub)
+    add_bag_command(sub)
     _add_bench(sub)
     from discretizer.cli_study import add_study
 
@@ -170,13 +175,17 @@ def _add_replay(sub) -> None:
                        "rebuilt from the log's meta and driven by the log strictly: every wheel command must be the "
                        "recorded one. With --localiser-only the localiser runs open loop over the log and its "
                        "estimate at every tick is written to track.csv.")
-    p.add_argument("--log", type=argtypes.in_file, required=True, metavar="NPZ",
-                   help="a sensor log written by transfer --record")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--log", type=argtypes.in_file, metavar="NPZ", help="a sensor log written by transfer --record")
+    src.add_argument("--bag", type=argtypes.in_file, metavar="DIR_OR_FILE",
+                     help="a ROS 2 bag (rosbag2 folder, .mcap or .db3 file; ROS 1 .bag too): the localiser runs open "
+                     "loop over its LaserScan and Odometry (+ Imu), on --map; implies --localiser-only")
     p.add_argument("--q-table", type=argtypes.in_file, metavar="NPZ", default=None,
                    help="the Q-table, if the run was recorded with one")
     p.add_argument("--localiser-only", action="store_true", help="run only the localiser, open loop")
     p.add_argument("--estimator", type=choice_of(ESTIMATORS), default="mcl",
                    help="with --localiser-only: which localiser (mcl, odometry)")
+    add_replay_bag_flags(p)
     add_out_arg(p, "writes replay.json (and track.csv)")
     p.set_defaults(handler=_replay)
 
@@ -186,6 +195,10 @@ def _replay(args) -> int:
     from discretizer.replay import replay_agent, replay_localiser
     from robotsim.sensorlog import load_log
 
+    if args.bag is not None:
+        from discretizer.bag_cli import replay_bag_command
+
+        return replay_bag_command(args, _version())
     t0 = time.perf_counter()
     log = load_log(args.log)  # a bad log fails here, before anything is written
     q = _load_q(args.q_table) if args.q_table else None
@@ -359,16 +372,25 @@ def _run(args, config: TransferConfig | None = None, cache=None) -> int:
     out = args.out
     if config.fleet:
         return _run_fleet(args, config, run, t0)
+    bag = bag_recorder(args, {"map": config.map, "seed": config.seed, "noise": config.noise,
+                              "sensing": config.sensing, "estimator": config.estimator})
     out.mkdir(parents=True, exist_ok=True)
     video = AgentVideo(config.video, speedup=config.speedup) if config.video else None
+    if bag is not None:
+        from discretizer.bag import Recordings
+
+        video = Recordings(video, bag)
     try:
-        result = transfer(config, run, video=video)
+        result = transfer(config, run, video=video, robot_factory=None if bag is None else bag.robot_factory())
     except ValueError as err:  # a start cell that is obstructed
         raise InputError(str(err)) from None
+    if bag is not None:
+        bag.write()
     record = _record_of(args, config, result, video=config.video)
     write_json(out / "result.json", record)
     coverage_figure(record, out / "coverage.png")
     print(format_table(record))
+    print(standing_text(record))
     where = f"{out}/result.json, {out}/coverage.png" + (f", {config.video}" if config.video else "")
     print(f"{time.perf_counter() - t0:.1f} s wall -> {where}")
     return 0
@@ -395,6 +417,8 @@ def _run_fleet(args, config: TransferConfig, run, t0) -> int:
     from discretizer.fleet import fleet_transfer
     from discretizer.video import FleetVideo
 
+    if getattr(args, "record_bag", None) is not None:
+        raise InputError("is for one robot; leave it out with --robots", field="--record-bag")
     args.out.mkdir(parents=True, exist_ok=True)
     video = FleetVideo(config.video, speedup=config.speedup) if config.video else None
     try:

@@ -40,8 +40,9 @@ import numpy as np
 from basekit.atomic import write_json
 from basekit.errors import InputError
 from discretizer.study_runs import AGENT, CLASSIC, PLANNED, PhysicsRun, room_limit
+from robotsim.metrics import LEVELS
 
-FORMAT = "discretizer-study/1"  # what study.json says this folder is; a resume refuses any other
+FORMAT = "discretizer-study/2"  # what study.json says this folder is; a resume refuses any other
 MAPS_DIR = Path(__file__).resolve().parent.parent / "assets" / "maps"
 GENOMES_DIR = Path(__file__).resolve().parent.parent / "assets" / "genomes"
 DEFAULT_ROOMS = ("empty_room", "room30_a", "room30_b", "room30_c", "furnished", "ros/room")
@@ -56,7 +57,6 @@ MAX_TIME_FACTOR = 50.0
 MAX_SECONDS = 7200.0  # simulated seconds per run: two hours of cleaning
 MAX_RUNS = 100_000
 ROBOT_COUNTS = (1, 2, 4)
-LEVELS = (0.5, 0.8, 0.9, 0.95)
 
 
 # ---------------------------------------------------------------- names
@@ -388,9 +388,9 @@ def run_job(job: RunJob) -> dict:
     """One physics run (in a worker): its record, with the wall time it took (kept apart from the CSV)."""
     from discretizer.study_runs import run_physics
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     out = run_physics(job.run, job.Q)
-    return {**out, "index": job.index, "wall_s": time.perf_counter() - t0}
+    return {**out, "index": job.index, "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0}
 
 
 # ---------------------------------------------------------------- the folder
@@ -484,10 +484,14 @@ def _load_runs(folder: Path, plan: list[PlannedRun], agent_of_run=lambda p: ...)
     return done
 
 
-RUN_KEYS = ("index", "key", "record", "cells", "primitives", "reward", "wall_s", "agent")
+RUN_KEYS = ("index", "key", "record", "cells", "primitives", "reward", "wall_s", "cpu_s", "agent")
 """The fields of a finished run's file (runs/NNNNN.json)."""
-CURVES = ("t", "floor", "distance_m", "bumps")
-"""The per-sample lists of a run's ``record``, all of one length."""
+CURVES = ("t", "floor", "distance_m", "bumps", "overlap")
+"""The per-sample lists of a run's ``record["curve"]`` (``robotsim.metrics.CoverageRecord.to_dict``), of one length."""
+SUMMARY_NUMBERS = ("floor", "distance_m", "bumps", "overlap", "auc", "t_min_s", "cadence_s")
+"""The figures of a run's record the report reads (finite numbers)."""
+SUMMARY_TIMES = (*(f"time_to_{round(100 * level)}_s" for level in LEVELS), "time_to_90_over_t_min")
+"""The record's times to each level (a number, or null when the run never got there)."""
 
 
 def check_run_record(data: dict, source: str, agent=None) -> None:
@@ -500,22 +504,27 @@ def check_run_record(data: dict, source: str, agent=None) -> None:
         if key not in data:
             raise InputError("is missing", source, key)
     rec = data["record"]
-    if not isinstance(rec, dict) or set(rec) - {"cadence_s", *CURVES} or not set(CURVES) <= set(rec):
-        raise InputError(f"must hold the lists {', '.join(CURVES)}", source, "record")
-    n = None
+    if not isinstance(rec, dict) or not isinstance(rec.get("curve"), dict):
+        raise InputError("must be a coverage record (robotsim.metrics.CoverageRecord) with its curve", source,
+                         "record")
+    for key in SUMMARY_NUMBERS:
+        if not _is_number(rec.get(key)):
+            raise InputError(f"must be a finite number, got {rec.get(key)!r}"[:200], source, f"record.{key}")
+    for key in SUMMARY_TIMES:
+        if key not in rec or not (rec[key] is None or _is_number(rec[key])):
+            raise InputError(f"must be a finite number or null, got {rec.get(key)!r}"[:200], source, f"record.{key}")
+    curve, n = rec["curve"], None
     for key in CURVES:
-        v = rec[key]
+        v = curve.get(key)
         if not isinstance(v, list) or not v or not all(_is_number(x) for x in v) or (n is not None and len(v) != n):
-            raise InputError(f"must be a non-empty list of finite numbers as long as record.t", source,
-                             f"record.{key}")
+            raise InputError("must be a non-empty list of finite numbers as long as record.curve.t", source,
+                             f"record.curve.{key}")
         n = len(v)
-    if "cadence_s" in rec and not _is_number(rec["cadence_s"]):
-        raise InputError("must be a finite number", source, "record.cadence_s")
     if not (_is_number(data["cells"]) and 0.0 <= data["cells"] <= 1.0):
         raise InputError(f"must be a fraction in [0, 1], got {data['cells']!r}"[:200], source, "cells")
     if not (data["primitives"] is None or _is_int(data["primitives"]) and data["primitives"] >= 0):
         raise InputError(f"must be a count or null, got {data['primitives']!r}"[:200], source, "primitives")
-    for key in ("reward", "wall_s"):
+    for key in ("reward", "wall_s", "cpu_s"):
         if not (data[key] is None or _is_number(data[key])):
             raise InputError(f"must be a finite number, got {data[key]!r}"[:200], source, key)
     if agent is not ... and data["agent"] != agent:
@@ -614,7 +623,7 @@ def run_study(cfg: StudyConfig, out: Path, pool, command: list[str], resume: boo
         p = plan[result["index"]]
         c = catalog[p.controller]
         record = {"index": p.index, "key": p.key, **{k: result[k] for k in ("record", "cells", "primitives", "reward",
-                                                                               "wall_s")},
+                                                                               "wall_s", "cpu_s")},
                   "agent": agent_key(p.room, c.policy, p.seed, cfg) if c.kind == AGENT else None}
         write_json(out / "runs" / f"{p.index:05d}.json", record)
         done[p.index] = record
@@ -636,37 +645,19 @@ def run_study(cfg: StudyConfig, out: Path, pool, command: list[str], resume: boo
     return {"rows": rows, "trained": len(needed), "ran": len(jobs), "wall_s": wall, **summary}
 
 
-def time_to(t: list, floor: list, level: float) -> float | None:
-    """First sample time at which the floor fraction reached ``level`` (None: never)."""
-    for ti, c in zip(t, floor):
-        if c >= level:
-            return float(ti)
-    return None
-
-
-def auc(t: list, floor: list, seconds: float) -> float:
-    """The mean floor fraction over [0, seconds] (trapezoids between samples): 1 = the floor covered at once."""
-    t, c = np.asarray(t, dtype=float), np.asarray(floor, dtype=float)
-    keep = t <= seconds + 1e-9
-    t, c = t[keep], c[keep]
-    return float(np.sum(np.diff(t) * 0.5 * (c[1:] + c[:-1])) / seconds) if len(t) > 1 else 0.0
-
-
 def row_of(p: PlannedRun, result: dict, catalog: dict, cfg: StudyConfig, agent_of) -> dict:
     """The CSV row of one run, from its record."""
-    rec = result["record"]
-    t, floor = rec["t"], rec["floor"]
+    rec = result["record"]  # robotsim.metrics.CoverageRecord.to_dict: its summary and its curve
     c = catalog[p.controller]
     row = {"room": p.room, "controller": p.controller, "kind": c.kind, "seed": p.seed, "sensing": p.sensing,
            "robots": p.robots, "noise": cfg.noise, "seconds": p.seconds, "t_min_s": p.t_min_s,
-           "floor": float(floor[-1]), "cells": float(result["cells"]), "distance_m": float(rec["distance_m"][-1]),
-           "bumps": int(rec["bumps"][-1])}
+           "floor": float(rec["floor"]), "cells": float(result["cells"]), "distance_m": float(rec["distance_m"]),
+           "bumps": int(rec["bumps"]), "overlap": float(rec["overlap"])}
     for level in LEVELS:
-        row[f"time_to_{round(100 * level)}_s"] = time_to(t, floor, level)
-    t90 = row["time_to_90_s"]
-    row["time_to_90_over_t_min"] = None if t90 is None else t90 / p.t_min_s
-    row["auc"] = auc(t, floor, p.seconds)
+        row[f"time_to_{round(100 * level)}_s"] = rec[f"time_to_{round(100 * level)}_s"]
+    row["time_to_90_over_t_min"] = rec["time_to_90_over_t_min"]
+    row["auc"] = float(rec["auc"])
     row["train_score"] = agent_of(result["agent"])["train_score"] if result.get("agent") else None
     row["primitives"] = result.get("primitives")
-    row["curve"] = [round(float(v), 5) for v in floor]
+    row["curve"] = [round(float(v), 5) for v in rec["curve"]["floor"]]
     return row
