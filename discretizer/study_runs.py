@@ -165,7 +165,8 @@ def _agent_run(run: PhysicsRun, room, Q) -> dict:
     from neuromod.agent import SarsaAgent
 
     fleet = PhysicsFleet(room, FleetSpec((FLEET_AGENT,) * run.robots), noise=run.noise,
-                         sensing=SensingConfig(mode=run.sensing).validate(), estimator=run.estimator)
+                         sensing=SensingConfig(mode=run.sensing).validate(), estimator=run.estimator,
+                         state=run.policy.state)
     first_env = fleet.envs[0]
     start = _start_cell(room, first_env.obstacles, first_env.radius)
     first = fleet.reset(run.seed, start)
@@ -187,11 +188,11 @@ def _agent_run(run: PhysicsRun, room, Q) -> dict:
 
 
 def _classic_run(run: PhysicsRun, room) -> dict:
+    from discretizer.controllers import ControllerSetting, make_bridge_controller
     from discretizer.env_physics import start_pose
     from discretizer.fleet import lockstep
     from discretizer.raster import obstacle_cells
     from discretizer.sensing import SensingConfig
-    from discretizer.controllers import ControllerSetting, make_bridge_controller
     from robotsim import RobotConfig
     from robotsim.episode import seed_sequences
     from robotsim.fleet import make_fleet
@@ -236,5 +237,4 @@ def _planner_run(run: PhysicsRun, room) -> dict:
     fleet.reset(run.seed, _start_cell(room, first_env.obstacles, first_env.radius))
     record = _recorded(run, room, fleet.world, lambda on_tick: fleet.run_for(run.seconds, on_tick=on_tick))
     m = fleet.metrics()
-    return {"record": record, "cells": float(m["cell_coverage"]), "primitives": None,
-            "reward": None}
+    return {"record": record, "cells": float(m["cell_coverage"]), "primitives": None, "reward": None}
