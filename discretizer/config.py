@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Callable
 
@@ -122,6 +123,14 @@ def start_cells(text: str) -> tuple[tuple[int, int], ...]:
     return tuple(cells)
 
 
+def radio_loss_type(text: str) -> float:
+    """``--radio-loss``: a probability in [0, 1) (a radio that loses every message is none)."""
+    value = argtypes.number(float, low=0.0, high=1.0)(text)
+    if value >= 1.0:
+        raise argparse.ArgumentTypeError(f"must be below 1 (a radio that loses every message is none), got {text}")
+    return value
+
+
 def _flag(help: str, type=None, metavar: str | None = None) -> dict:
     return config_flag(help, type=type, metavar=metavar)
 
@@ -177,6 +186,21 @@ class TransferConfig:
         "with several robots: each robot's start cell (default: robotsim's start rule)", start_cells, "R,C;R,C.."))
     share_dirt_map: bool = field(default=False, metadata=_flag("with several robots: one dirt belief for all"))
     share_q: bool = field(default=False, metadata=_flag("with several robots: one Q-table for all agents"))
+    beam_skip: bool = field(default=False, metadata=_flag(
+        "localiser: nav2 AMCL's beam skip (once converged, leave out the beams most particles cannot explain)"))
+    short_readings: bool = field(default=False, metadata=_flag(
+        "localiser: the beam model's short-reading term for beams ending short of the map (Thrun et al. ch. 6)"))
+    kld_err: float | None = field(default=None, metadata=_flag(
+        "localiser: KLD sampling with this error bound (Fox 2003; AMCL's pf_err, e.g. 0.05): the particle count "
+        "adapts at each resampling (default: a fixed count)", argtypes.positive(float, 1.0), "EPS"))
+    radio: bool = field(default=False, metadata=_flag(
+        "with several robots: teammates share their estimated poses over a simulated radio and each localiser "
+        "leaves out the beams ending on a teammate's believed body"))
+    radio_latency: float = field(default=0.05, metadata=_flag(
+        "with --radio: one-way latency in seconds, in [0, 2] (robotsim.interface.RADIO_MAX_LATENCY_S)",
+        argtypes.number(float, low=0.0, high=2.0, limit_reason="a radio's latency"), "S"))
+    radio_loss: float = field(default=0.0, metadata=_flag(
+        "with --radio: probability a teammate misses a message, in [0, 1)", radio_loss_type, "P"))
 
     @property
     def n_robots(self) -> int:
@@ -195,6 +219,23 @@ class TransferConfig:
     @property
     def params(self) -> tuple[float, float, float] | None:
         return None if self.alpha is None else (self.alpha, self.gamma, self.lam)
+
+    def mcl_config(self):
+        """The localiser's :class:`~discretizer.localisation.config.MCLConfig`: the defaults (every feature
+        off: the lone robot's pinned track) with the ``--beam-skip``, ``--short-readings`` and ``--kld-err``
+        features switched on (each feature's constants are MCLConfig's)."""
+        from discretizer.localisation.config import SHORT_READING_WEIGHT, MCLConfig
+
+        return MCLConfig(beam_skip=self.beam_skip, z_short=SHORT_READING_WEIGHT if self.short_readings else 0.0,
+                         kld_err=0.0 if self.kld_err is None else float(self.kld_err)).validate()
+
+    def radio_spec(self):
+        """The teammates' ``robotsim.interface.RadioSpec`` with ``--radio``, else None."""
+        if not self.radio:
+            return None
+        from robotsim.interface import RadioSpec
+
+        return RadioSpec(latency_s=self.radio_latency, loss=self.radio_loss).validate()
 
     def resolved(self) -> TransferConfig:
         """The config with its defaults filled in (the controllers' names)."""
@@ -230,6 +271,15 @@ class TransferConfig:
                              field="--kidnap-at")
         if self.fleet and (self.kidnap_at is not None or self.record is not None):
             raise InputError("are for one robot; leave them out with --robots", field="--kidnap-at/--record")
+        if self.radio and not self.fleet:
+            raise InputError("a radio links several robots; add --robots N (N >= 2)", source, "--radio")
+        if self.kld_err is not None and not (math.isfinite(self.kld_err) and 0 < self.kld_err <= 1):
+            raise InputError(f"the KLD bound must be finite and in (0, 1], got {self.kld_err!r}", source,
+                             "--kld-err")
+        try:
+            self.radio_spec()
+        except ValueError as e:
+            raise InputError(str(e), source, "--radio-latency/--radio-loss") from None
         if self.starts is not None and len(self.starts) != self.n_robots:
             raise InputError(f"{len(self.starts)} start cells for {self.n_robots} robots", field="--starts")
         return self

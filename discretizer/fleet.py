@@ -87,11 +87,15 @@ class PhysicsFleet:
     agents one primitive each (the room waits for the slowest), :meth:`run_agents` lets each go at its own pace."""
 
     def __init__(self, room, spec: FleetSpec, noise="none", sensing=None, estimator: str = "mcl",
-                 primitives=None, max_steps: int = 200, mcl_config=None, obstacles=None, state: str = "paper"):
+                 primitives=None, max_steps: int = 200, mcl_config=None, obstacles=None, state: str = "paper",
+                 radio=None):
         from robotsim.starts import check_robot_count
 
         check_robot_count(spec.n_robots, getattr(room, "source", None))
         self.spec = spec
+        self.radio = None if radio is None else radio.validate()
+        """The teammates' radio (a ``robotsim.interface.RadioSpec``), None for none."""
+        self.channel = None
         self.envs = {i: PhysicsCoverageEnv(room, noise=noise, sensing=sensing, estimator=estimator,
                                            primitives=primitives, max_steps=max_steps, robot_factory=self._robot,
                                            mcl_config=mcl_config, obstacles=obstacles, state=state)
@@ -120,6 +124,15 @@ class PhysicsFleet:
                                         starts=self.starts)
         self.drivers = [d for d, _ in robots]
         self.truths = [t for _, t in robots]
+        if self.radio is not None:
+            from robotsim.radio import RadioChannel
+
+            # Its own stream, from the room's seed: what is lost does not move any robot's numbers.
+            ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+            radio_ss = np.random.SeedSequence(ss.entropy, spawn_key=(*ss.spawn_key, 0x4AD10))
+            self.channel = RadioChannel(self.radio, len(self.drivers), radio_ss, lambda world=self.world: world.time)
+            for i, d in enumerate(self.drivers):
+                d.radio = self.channel.endpoint(i)
         self._robots = [robots[i] for i in sorted(self.spec.agents + self.spec.planners)]
 
     def start_cells(self, first) -> list[tuple[int, int]]:
@@ -329,7 +342,8 @@ def fleet_transfer(config, prepared=None, video=None, seconds: float | None = No
     steps, seed, learn_online = config.steps, config.seed, config.learn_online
     fleet = PhysicsFleet(run.room, FleetSpec(tuple(config.robots), config.share_dirt_map), noise=config.noise,
                          sensing=SensingConfig(mode=config.sensing).validate(), estimator=config.estimator,
-                         max_steps=steps, obstacles=run.setting.obstacles)
+                         max_steps=steps, obstacles=run.setting.obstacles, mcl_config=config.mcl_config(),
+                         radio=config.radio_spec())
     first = fleet.reset(seed, run.start, config.starts)
     budget = steps if primitives is None else int(primitives)
     agents, uniforms = {}, {}
@@ -348,7 +362,11 @@ def fleet_transfer(config, prepared=None, video=None, seconds: float | None = No
             runs = fleet.run_agents(agents, budget, uniforms, first, seconds=seconds, on_tick=on_tick)
     m = fleet.metrics()
     for i, r in runs.items():
+        est = fleet.envs[i].est
+        team = getattr(est, "team", None)
         m["robots"][i].update({"reward": r["rewards"], "states": r["states"], "actions": r["actions"],
+                               "recoveries": int(getattr(getattr(est, "loc", None), "recoveries", 0)),
+                               "beams_masked": 0 if team is None else int(team.masked),
                                **primitive_stats(r["primitives"], run.grid_map.obstacles)})
     return {"map": str(config.map), "seed": seed, "noise": config.noise, "sensing": config.sensing,
             "estimator": config.estimator, "learn_online": learn_online, "episodes": config.episodes,

@@ -175,7 +175,8 @@ def run_physics(run: Prepared, config: TransferConfig, robot_factory=None, video
     (``mover_paths``: the episode's mover scripts, for the dynamic grid counterpart)."""
     phys_env = PhysicsCoverageEnv(run.room, noise=config.noise, sensing=SensingConfig(mode=config.sensing),
                                   estimator=config.estimator, max_steps=config.steps, render_mode=None,
-                                  robot_factory=robot_factory, obstacles=run.setting.obstacles)
+                                  robot_factory=robot_factory, obstacles=run.setting.obstacles,
+                                  mcl_config=config.mcl_config())
     agent = run.new_agent(config.learn_online)
     steps, seed, kidnap_at = config.steps, config.seed, config.kidnap_at
     if video is None:

@@ -18,6 +18,8 @@ bound, never a localiser.
 
 from __future__ import annotations
 
+import math
+
 from discretizer.localisation.odometry import FusedOdometry
 from discretizer.primitives import Sense
 from robotsim.noise import compose_pose as compose
@@ -74,7 +76,13 @@ class OdometryEstimator(_DriverEstimator):
 
 
 class MCLEstimator(_DriverEstimator):
-    """Monte Carlo localisation on the known map, gated on motion as AMCL is (the gate is the localiser's)."""
+    """Monte Carlo localisation on the known map, gated on motion as AMCL is (the gate is the localiser's).
+
+    A driver with a radio (``driver.radio``, a :class:`robotsim.interface.Radio`) makes the robot one of a
+    team: it broadcasts its estimate ``radio.spec.rate_hz`` times a second (with ``heading_for``, the cell
+    it is driving to, which the control loop sets) and its localiser leaves out the beams that end on a
+    teammate's believed body (:class:`~discretizer.localisation.teammates.Teammates`).
+    """
 
     name = "mcl"
 
@@ -84,18 +92,45 @@ class MCLEstimator(_DriverEstimator):
         self.loc.begin(self.odom.pose)
         self._rest_since = None
         self._pose = None
+        self.heading_for: tuple[int, int] | None = None
+        radio = getattr(driver, "radio", None)
+        self.team = None
+        if radio is not None:
+            from discretizer.localisation.teammates import Teammates
+
+            self.team = Teammates(radio, radio.robot, driver.spec.max_wheel_speed)
+            self._tell_period = 1.0 / radio.spec.rate_hz
+            self._next_tell = -math.inf
+
+    def _tell(self) -> None:
+        from robotsim.interface import TeammateMessage
+
+        x, y, th = self.pose()
+        self.team.tell(TeammateMessage(self.team.me, self.driver.time, x, y, th, self.loc.spread()[0],
+                                       self.driver.spec.radius, self.heading_for))
 
     def _update(self, scans) -> bool:
         updated = False
         for s in scans:
             # The filter is told the fused odometry at the scan's stamp; the scan's own (encoder) odometry
             # would mix frames.
-            updated |= bool(self.loc.update(s, self.odom.at(s.stamp)))
+            updated |= bool(self.loc.update(s, self.odom.at(s.stamp), self.team))
         if updated:
             self.updates += 1
         return updated
 
     def observe(self, resting: bool) -> None:
+        if self.team is None:
+            self._observe(resting)
+            return
+        # The teammates' newest word before the filter's update; this robot's own estimate after it.
+        self.team.hear()
+        self._observe(resting)
+        if self.driver.time >= self._next_tell - 1e-9:
+            self._next_tell = self.driver.time + self._tell_period
+            self._tell()
+
+    def _observe(self, resting: bool) -> None:
         self.odom.update()
         self._pose = None
         self._bumpers()
