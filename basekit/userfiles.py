@@ -105,6 +105,17 @@ def check_known_keys(data: dict, known, source: str | None, where: str | None = 
                     f"{where}.{shown}" if where else shown)
 
 
+def check_mapping(data, keys, source: str | None, where: str, *, error: ErrorType) -> None:
+    """``data`` must be a mapping holding exactly ``keys``: not a mapping, an unknown key (named with the nearest
+    known one, :func:`check_known_keys`) or a missing one is ``error`` naming ``where`` (and the key)."""
+    if not isinstance(data, dict):
+        raise error(f"must be a mapping, got {type(data).__name__}", source, where)
+    check_known_keys(data, keys, source, where, error=error)
+    for key in keys:
+        if key not in data:
+            raise error("missing", source, f"{where}.{key}")
+
+
 # --------------------------------------------------------------------------- YAML
 
 

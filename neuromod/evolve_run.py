@@ -22,7 +22,7 @@ import numpy as np
 from basekit.atomic import write_atomic, write_json
 from basekit.errors import InputError
 from basekit.progress import progress as progress_bar
-from basekit.userfiles import check_known_keys, read_json
+from basekit.userfiles import check_known_keys, check_mapping, read_json
 from neuromod import __version__
 from neuromod.evolution import (
     CoverageTask,
@@ -228,12 +228,7 @@ def _check_history(history, gen: int, spec: EvolveSpec, path: str, fld: str) -> 
         raise InputError(f"must be a list of {gen + 1} rows (generations 0..{gen})", path, fld)
     for g, row in enumerate(history):
         where = f"{fld}[{g}]"
-        if not isinstance(row, dict):
-            raise InputError(f"must be a mapping, got {type(row).__name__}", path, where)
-        check_known_keys(row, keys, path, where, error=InputError)
-        for key in keys:
-            if key not in row:
-                raise InputError("missing", path, f"{where}.{key}")
+        check_mapping(row, keys, path, where, error=InputError)
         if row["generation"] != g or isinstance(row["generation"], bool):
             raise InputError(f"must be {g}, got {row['generation']!r}", path, f"{where}.generation")
         for key in ("best", "mean", "worst", "mean_size"):
@@ -259,12 +254,7 @@ def _check_state(state: dict, spec: EvolveSpec, path: str) -> None:
     pop_size = spec.strategy.population
     for r, run in enumerate(runs):
         fld = f"runs[{r}]"
-        if not isinstance(run, dict):
-            raise InputError(f"must be a mapping, got {type(run).__name__}", path, fld)
-        check_known_keys(run, RUN_KEYS, path, fld, error=InputError)
-        for key in RUN_KEYS:
-            if key not in run:
-                raise InputError("missing", path, f"{fld}.{key}")
+        check_mapping(run, RUN_KEYS, path, fld, error=InputError)
         gen = run["generation"]
         if isinstance(gen, bool) or not isinstance(gen, int) or not -1 <= gen <= spec.strategy.generations:
             raise InputError(f"must be an integer in [-1, {spec.strategy.generations}], got {gen!r}", path,

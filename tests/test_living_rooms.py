@@ -135,13 +135,9 @@ def test_displaced_furniture_is_seeded_and_moves_each_named_piece_rigidly():
 
 
 def test_a_room_without_movers_or_displacement_runs_exactly_as_before():
-    # Pinned on commit 298474c (before living rooms): the furnished room, lidar vacuum, realistic noise,
-    # bounce through the driver for 20 s; same seeds, every bit the same. The scan's sum was re-pinned
-    # (from 428.34064879583696) when each scan's range noise became a jump of one stream (issue 8). The coverage
-    # was re-pinned (from 0.07594718516220222) when the reachable floor became the brush around every place the
-    # body truly fits (robotsim.metrics.reachable_floor, issue 17): 2195 of 25891 reachable pixels visited where
-    # it was 2203 of 29007 (8 pixels the brush touched in the strip no longer reachable); pose, odometry, bumps,
-    # scan and dirt raster checked unchanged.
+    # A regression pin (provenance and re-pins: CHANGELOG.md): the furnished room, lidar vacuum, realistic noise,
+    # bounce through the driver for 20 s; same seeds, every bit the same; coverage over the reachable floor
+    # (robotsim.metrics.reachable_floor).
     room = load_room(os.path.join(MAPS, "furnished.yaml"))
     assert room.movers == () and room.displaced == ()
     driver, truth = make_sim_driver(room, "lidar", "realistic", seed=11)

@@ -81,8 +81,7 @@ def test_short_transfers(room, agent, sensing, pinned):
 # Pinned on commit 33e11eb, before the one transfer config and the prepare step (issue 18): the demo preset
 # (its oracle run on the same agent), a small transfer table with fleet rows, and kidnap trials, run through the
 # command line as users run them. The reuse of one prepared agent across runs must not move any of them.
-# The floor fractions (demo floor, wall, oracle_floor; the fleet rows' floor) re-pinned for the reachable floor's
-# new denominator (robotsim.metrics.reachable_floor, issue 17); every other value is 33e11eb's.
+# Floor fractions are over the reachable floor (robotsim.metrics.reachable_floor); provenance: CHANGELOG.md.
 DEMO_PIN = {"train_score": 0.11857142857142858, "physics": 0.14285714285714285, "floor": 0.07577922830327141,
             "time_s": 33.0, "grid": 0.14285714285714285, "actions": "SWWEWWWNESEEN", "bounce": 0.21428571428571427,
             "wall": 0.11764705882352941, "oracle_physics": 0.14285714285714285,

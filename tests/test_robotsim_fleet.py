@@ -15,12 +15,8 @@ from robotsim.starts import fleet_starts
 
 EMPTY = Room(cell_size=0.4, name="empty-test")
 FURNISHED = "assets/maps/furnished.yaml"
-# Measured on commit 298474c, before the multi-robot code existed: a regression pin.
-# Re-pinned (from 3bfb02ae...) when each scan's range noise became a jump of one stream (issue 8), and (from
-# c7c9398b...) when the reachable floor became the brush around every place the body truly fits
-# (robotsim.metrics.reachable_floor, issue 17): the digest hashes truth.coverage(), whose denominator fell from
-# 29007 to 25891 pixels; everything else it hashes (odometry, poses, gyro, dirt, bumpers, scans, the dirt raster,
-# bumps, path length) and the visited count (936) were checked unchanged against main before re-pinning.
+# A regression pin of a lone robot (provenance and re-pins: CHANGELOG.md): the digest hashes odometry, poses,
+# gyro, dirt, bumpers, scans, the dirt raster, bumps, path length and truth.coverage() over the reachable floor.
 LONE_ROBOT_DIGEST = "4ea95625cc51cd13c2336fdbce583f6d9b26c758bb4d63163f7588373a48cad7"
 
 

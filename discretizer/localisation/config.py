@@ -121,5 +121,5 @@ SHORT_READING_WEIGHT = 0.05
 """``z_short`` when the short-reading term is switched on (``--short-readings``; nav2's beam model z_short)."""
 
 LEGACY_CONFIG = MCLConfig()
-"""The localiser as it was before KLD sampling, beam skip and the short-reading term (a fixed 300 particles, the
+"""The localiser with none of KLD sampling, beam skip and the short-reading term (a fixed 300 particles, the
 one-kernel likelihood field): the benchmark's same-run reference and the lone robot's bit-for-bit pin."""
