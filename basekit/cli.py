@@ -11,12 +11,13 @@
 from __future__ import annotations
 
 import argparse
+import atexit
 import io
 import os
 import signal
 import sys
 from contextlib import contextmanager
-from typing import Any, Callable
+from typing import Any, Callable, NoReturn
 
 from basekit.errors import InputError
 
@@ -177,16 +178,46 @@ def remove_created_folders(folders) -> None:
                     break
 
 
+def _finished(signum, frame) -> None:
+    """A stop that arrives after the command has finished: nothing is left to stop."""
+
+
+def leave(code: int) -> NoReturn:
+    """End the program with ``code``: the command has finished, its outputs are in place and its status decided.
+
+    CPython's own exit resets the stop handlers to the default action before
+    it tears its modules down (about 0.7 s once numba, matplotlib and a
+    fleet's video are loaded), so a SIGTERM landing then killed the process
+    by the signal (status -15) after a complete run. Here a stop is caught
+    and dropped (a handler that does nothing, not ``SIG_IGN``: one already
+    pending would be reported as a race), the exit callbacks run
+    (``atexit``: pools, Dask clients, logging) and the process leaves without
+    the teardown.
+    """
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, _finished)
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a reader that went away (``| head``), a stream already closed
+            pass
+    os._exit(code)
+
+
 def run(build_parser: Callable[[], argparse.ArgumentParser], argv: list[str] | None = None) -> int:
     """Parse ``argv`` and call the chosen command's ``handler(args)``; returns the exit code.
 
     The handler finds the command line as typed in ``args.command_line``
     (``[prog, *argv]``, the ``command`` of its result record). Output folders
     the flags name that did not exist are removed again if the command fails
-    while they are still empty (``basekit.argtypes.out_dir``).
+    while they are still empty (``basekit.argtypes.out_dir``). Without
+    ``argv`` it is the program itself (``sys.argv``), and it ends the process
+    through :func:`leave` instead of returning.
     """
     from basekit import argtypes
 
+    program = argv is None
     argv = list(sys.argv[1:] if argv is None else argv)
     code = EXIT_INPUT
     argtypes.forget_planned_folders()
@@ -218,6 +249,8 @@ def run(build_parser: Callable[[], argparse.ArgumentParser], argv: list[str] | N
             if code != 0:
                 remove_created_folders(argtypes.planned_folders())
             argtypes.forget_planned_folders()
+    if program:
+        leave(code)
     return code
 
 

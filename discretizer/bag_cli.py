@@ -45,6 +45,15 @@ def _pose(text: str) -> tuple[float, float, float]:
 _pose.__name__ = "pose"
 
 
+def _topic(text: str) -> str:
+    if not text.strip() or any(c.isspace() for c in text):
+        raise argparse.ArgumentTypeError(f"must be a ROS name (not empty, no spaces), got {text!r}")
+    return text
+
+
+_topic.__name__ = "name"
+
+
 def topics_of(args):
     from robotsim.ros_bag import Topics
 
@@ -71,12 +80,14 @@ def add_replay_bag_flags(p: argparse.ArgumentParser) -> None:
                    "for a map_server map without one, global localisation)")
     defaults = Topics()
     for name, what in TOPIC_FLAGS:
-        g.add_argument(f"--{name.replace('_', '-')}-topic", default=getattr(defaults, name), metavar="TOPIC",
+        g.add_argument(f"--{name.replace('_', '-')}-topic", type=_topic, default=getattr(defaults, name),
+                       metavar="TOPIC",
                        help=f"{what} (default {getattr(defaults, name)})")
-    g.add_argument("--reference-topic", default=None, metavar="TOPIC",
+    g.add_argument("--reference-topic", type=_topic, default=None, metavar="TOPIC",
                    help="poses to score the track against (PoseStamped, PoseWithCovarianceStamped or Odometry in "
                    f"the map frame; default {defaults.truth} if the bag has it, else {defaults.amcl_pose})")
-    g.add_argument("--map-frame", default="map", metavar="FRAME", help="the map frame's name (default map)")
+    g.add_argument("--map-frame", type=_topic, default="map", metavar="FRAME",
+                   help="the map frame's name (default map)")
     g.add_argument("--robot-radius", type=argtypes.number(float, low=0.01, high=1.0), default=None, metavar="M",
                    help=f"for a bag not from this project: the robot's radius (default {DEFAULT_RADIUS} m; "
                    "TurtleBot3 Burger 0.105)")

@@ -402,13 +402,18 @@ def _check_fit(setting, robots: int = 1, starts=None) -> None:
     from discretizer.fleet import fleet_start_cells
     from robotsim import RobotConfig
 
+    from robotsim.living import check_movers_clear
+
+    radius = RobotConfig().radius
     if starts is not None:
         for i, cell in enumerate(starts):
             if setting.obstacles[tuple(cell)]:
                 raise InputError(f"robot {i}'s start cell {tuple(cell)} is obstructed for the robot in "
                                  f"{setting.room.source}", field="--starts")
     elif robots > 1:
-        fleet_start_cells(setting.room, setting.obstacles, RobotConfig().radius, robots, setting.start)
+        starts = fleet_start_cells(setting.room, setting.obstacles, radius, robots, setting.start)
+    if starts is not None:  # the teammates' starts too (room_setting checked the first robot's)
+        check_movers_clear(setting.room, [setting.room.cell_center(*c) for c in starts], radius)
 
 
 def _run_fleet(args, config: TransferConfig, run, t0) -> int:

@@ -152,10 +152,21 @@ def clear_start_time(mover, path, robots_xy, reach: float, source: str) -> float
 
 
 def check_movers_clear(room, robots_xy, robot_radius: float) -> None:
-    """Before anything runs: each mover with a scripted path (a wander's depends on the episode's seed) clears
-    every robot's start within :data:`START_SEARCH_S`, as :class:`MovingObstacles` will require."""
+    """Before anything runs: each mover with a scripted path clears every robot's start within
+    :data:`START_SEARCH_S`, as :class:`MovingObstacles` will require; a wander (whose legs depend on the
+    episode's seed) has somewhere in its region clear of every start."""
     from robotsim.movers import Wandering
 
-    for mover in room.movers:
+    reach = robot_radius + MOVER_CLEARANCE
+    for i, mover in enumerate(room.movers):
         if not isinstance(mover.motion, Wandering):
-            clear_start_time(mover, mover.path(None), robots_xy, robot_radius + MOVER_CLEARANCE, room.source)
+            clear_start_time(mover, mover.path(None), robots_xy, reach, room.source)
+            continue
+        # The clearance is a convex function of the mover's centre, so it is largest at a corner of the region.
+        x0, y0, x1, y1 = mover.motion.region
+        corners = ((x0, y0), (x0, y1), (x1, y0), (x1, y1))
+        for xy in robots_xy:
+            if all(mover.clearance(c, xy) < reach for c in corners):
+                raise InputError(f"{mover.name!r} can never leave the robot's start ({xy[0]:g}, {xy[1]:g}): "
+                                 f"everywhere in its region it comes within {reach:g} m of the robot's centre",
+                                 room.source, f"movers[{i}].wander.region")

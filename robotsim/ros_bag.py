@@ -31,9 +31,10 @@ import math
 import os
 import secrets
 import shutil
+import stat
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
-from pathlib import Path
+from pathlib import Path, PurePath
 
 import numpy as np
 
@@ -45,6 +46,10 @@ STORAGES = ("mcap", "sqlite3")
 """rosbag2 storage plugins the writer offers (MCAP, the ROS 2 default, first)."""
 BAG_SUFFIXES = (".mcap", ".db3", ".bag")
 """Single files read as bags: an MCAP or sqlite3 rosbag2 storage file, a ROS 1 bag."""
+MAX_BAG_BYTES = 2 * 1024**3
+"""Bytes a bag read may hold (its storage files together), as a sensor log (``robotsim.sensorlog.MAX_LOG_BYTES``):
+the reader keeps every scan and pose in memory. This project's bags take about 46 kB a simulated second, so
+this is some 13 hours; a TurtleBot3's 5 Hz scans and 30 Hz odometry are smaller still."""
 JUMP_S = 1.0
 """Seconds. Between two odometry messages the header clock and the recorder's clock may disagree by this much
 (latency, buffering); more is a clock jump, and the stamps after it are moved back onto one timeline."""
@@ -544,12 +549,44 @@ def open_bag(path: str | os.PathLike):
     if not p.exists():
         raise InputError("does not exist", str(p))
     if p.is_dir():
-        if not (p / "metadata.yaml").is_file():
+        if not (p / "metadata.yaml").exists():
             raise InputError("is a folder without metadata.yaml: not a rosbag2 bag", str(p))
+        files = _storage_files(p)
     elif p.suffix not in BAG_SUFFIXES:
         raise InputError(f"is not a bag: want a rosbag2 folder or a {', '.join(BAG_SUFFIXES)} file", str(p))
+    else:
+        files = [p]
+    total = 0
+    for f in files:
+        try:
+            st = f.stat()
+        except OSError as err:
+            raise InputError(f"cannot read file ({err.strerror or err})", str(f)) from None
+        if not stat.S_ISREG(st.st_mode):  # a FIFO would wait for a writer for ever
+            raise InputError("is not a regular file", str(f))
+        total += st.st_size
+    if total > MAX_BAG_BYTES:
+        raise InputError(f"holds {total / 1024**3:.3g} GiB, more than the {MAX_BAG_BYTES / 1024**3:g} GiB limit "
+                         "(docs/LIMITS.md)", str(p))
     store = get_typestore(Stores.ROS1_NOETIC if p.suffix == ".bag" else Stores.ROS2_HUMBLE)
     return AnyReader([p], default_typestore=store)
+
+
+def _storage_files(folder: Path) -> list[Path]:
+    """The storage files a rosbag2 folder's metadata.yaml lists, the metadata read as every user YAML is
+    (size, no aliases; ``basekit.userfiles``) before the bag library parses it again."""
+    from basekit.userfiles import read_yaml
+
+    meta_path = folder / "metadata.yaml"
+    meta = read_yaml(meta_path, error=InputError)
+    info = meta.get("rosbag2_bagfile_information") if isinstance(meta, dict) else None
+    if not isinstance(info, dict):
+        raise InputError("must be a mapping holding rosbag2_bagfile_information", str(meta_path))
+    names = info.get("relative_file_paths")
+    if not isinstance(names, list) or not names or not all(isinstance(n, str) and n for n in names):
+        raise InputError("must be a non-empty list of file names", str(meta_path),
+                         "rosbag2_bagfile_information.relative_file_paths")
+    return [meta_path] + [folder / PurePath(n).name for n in names]  # the bag library reads them so
 
 
 class _Stream:

@@ -222,7 +222,9 @@ def map_mutations() -> list[tuple[str, str, str, str]]:
                "movers[0].wandr"),
               ("a string", "cat", "movers[0]"),
               ("parked on the start", "{name: x, shape: disc, r: 0.3, path: {waypoints: [[2.0, 0.6], [2.0, 0.61]], "
-               "speed: 0.01}}", "movers")]
+               "speed: 0.01}}", "movers"),
+              ("a wander parked on the start", "{name: x, shape: disc, r: 0.3, wander: {region: [1.95, 0.55, 2.1, 0.7], "
+               "speed: 0.3}}", "movers[0].wander.region")]
     for name, value, fld in movers:
         m.append((f"mover {name}", living_with(movers=f"  - {value}\n"), fld, "fit" if "parked" in name else "parse"))
     m.append(("movers a mapping", living_with(movers="  cat: 1\n"), "movers", "parse"))
@@ -709,6 +711,14 @@ BASE_ARGV = {
                                  "--within", "3", "--quiet", "--out", "out"],
     "discretizer replay": ["replay", "--log", "log.npz", "--out", "out"],
     "discretizer bench": ["bench", "--repeats", "1", "--seconds", "1"],
+    "neuromod nearest-dirt": ["nearest-dirt", "--genome", str(GENOME), "--obstacles", "0", "--seeds", "1",
+                              "--selection-seeds", "1", "--bootstrap", "10", "--episodes", "2", "--steps", "5",
+                              "--workers", "1", "--quiet", "--out", "out"],
+    "neuromod bench": ["bench", "--quick"],
+    "discretizer bag": ["bag", "--log", "log.npz", "--out", "newbag"],
+    "discretizer replay --bag": ["replay", "--bag", "bag", "--map", R30, "--out", "out"],
+    "discretizer transfer --record-bag": ["transfer", "--map", R30, *FIXED, "--episodes", "2", "--steps", "5",
+                                          "--controllers", "none", "--record-bag", "newbag", "--out", "out"],
 }
 NUMERIC_FLAGS = {
     "neuromod train": ["--episodes", "--steps", "--epsilon", "--q-init", "--dirt", "--trace-floor", "--seed",
@@ -730,6 +740,26 @@ NUMERIC_FLAGS = {
     "discretizer transfer-table": ["--episodes", "--steps", "--seed", "--robots"],
     "discretizer kidnap-table": ["--trials", "--steps", "--kidnap-at", "--within"],
     "discretizer bench": ["--repeats", "--seconds"],
+    "neuromod nearest-dirt": ["--seeds", "--first-seed", "--selection-seeds", "--first-selection-seed", "--seed",
+                              "--bootstrap", "--episodes", "--steps", "--epsilon", "--q-init", "--dirt",
+                              "--trace-floor", "--regrowth", "--movers", "--mover-speed", "--displace",
+                              "--change-every", "--robots", "--workers"],
+    "discretizer replay --bag": ["--robot-radius", "--wheel-radius", "--seed"],
+    "discretizer bag": ["--seed"],
+}
+ZERO_FLAGS = {  # flags where 0 (or -1) is absurd: (entry, flag, value)
+    "neuromod nearest-dirt": [("--seeds", "0"), ("--selection-seeds", "0"), ("--bootstrap", "0"), ("--robots", "0"),
+                              ("--robots", "5"), ("--episodes", "0"), ("--steps", "0"), ("--workers", "0"),
+                              ("--seed", "-1"), ("--obstacles", ""), ("--obstacles", "100"), ("--obstacles", "-1"),
+                              ("--obstacles", "0,0"), ("--placement", "nowhere"), ("--scenarios", "x")],
+    "discretizer replay --bag": [("--robot-radius", "0"), ("--robot-radius", "-1"), ("--wheel-radius", "0"),
+                                 ("--seed", "-1"), ("--start", "x"), ("--start", "1,2"), ("--start", "nan,0,0"),
+                                 ("--start", "1e9,0,0"), ("--start", "100,100,0"), ("--start", "1,1,inf"),
+                                 ("--estimator", "kalman")],
+    "discretizer bag": [("--seed", "-1"), ("--storage", "zip"), ("--estimator", "kalman"), ("--storage", "")],
+    "discretizer transfer --record-bag": [("--bag-storage", "zip"), ("--bag-storage", ""), ("--record-bag", ""),
+                                          ("--robots", "2")],
+    "neuromod bench": [("--json", "x"), ("--repeats", "3"), ("--quick", "1")],
 }
 OUT_FLAGS = [  # (entry, flag, kind: dir or file, the file it writes in a folder)
     ("neuromod train", "--out", "dir", "result.json"), ("neuromod sweep", "--out", "dir", "sweep.csv"),
@@ -741,8 +771,11 @@ OUT_FLAGS = [  # (entry, flag, kind: dir or file, the file it writes in a folder
     ("discretizer transfer", "--record", "file", "log.npz"), ("discretizer demo", "--out", "dir", "result.json"),
     ("discretizer transfer-table", "--out", "dir", "table.md"), ("discretizer kidnap-table", "--out", "dir",
                                                                  "kidnap.md"),
-    ("discretizer replay", "--out", "dir", "replay.json"),
+    ("discretizer replay", "--out", "dir", "replay.json"), ("neuromod nearest-dirt", "--out", "dir", "nearest_dirt.csv"),
+    ("discretizer bag", "--out", "bag", "metadata.yaml"), ("discretizer replay --bag", "--out", "dir", "replay.json"),
+    ("discretizer transfer --record-bag", "--record-bag", "bag", "metadata.yaml"),
 ]
+"""(entry, flag, kind: a folder, a file, or a bag folder (which must not exist yet), the file it writes there)"""
 
 
 def with_flag(argv: list[str], flag: str, value: str) -> list[str]:
@@ -865,6 +898,247 @@ def _immutable(name: str):
     return make
 
 
+def _good_bag(folder: Path) -> None:
+    shutil.copytree(BASES["bag"], folder / "bag")
+
+
+def _needs(entry: str) -> dict:
+    """The inputs ``entry``'s base command line reads (made in the case's folder)."""
+    return {"discretizer bag": {"log.npz": _log_files({})}, "discretizer replay --bag": {"bag": _good_bag}}.get(
+        entry, {})
+
+
+BAG_VARIANTS = [  # (synthetic bag, the topic the error names, or "")
+    ("/scan of std_msgs/String", "/scan"), ("no scan", "/scan"), ("no odometry", "/odom"),
+    ("one odometry message", "/odom"), ("odometry of one stamp", ""), ("odometry of NaN poses", "/odom"),
+    ("scans of no beams", "/scan"), ("range_min above range_max", "/scan"), ("/imu of LaserScan", "/imu"),
+    ("/tf_static in a loop", "/tf_static"), ("a laser tilted", "/tf_static"), ("a scan of 100000 beams", "/scan")]
+
+
+def synthetic_bag(path: Path, variant: str, ticks: int = 20) -> None:
+    """A small bag of another robot (scans, odometry, its laser's mount; no meta), spoilt as ``variant`` says."""
+    import numpy as np
+
+    from robotsim.interface import RangeSensorSpec
+    from robotsim.ros_bag import FRAMES, LASER_SCAN, ODOMETRY, STRING, TF, BagWriter
+
+    w = BagWriter(path)
+    m = w.msgs
+    beams = 100_000 if "100000" in variant else 90
+    ranger = RangeSensorSpec(name="lidar", angles=tuple(np.linspace(-np.pi, np.pi, beams, endpoint=False)),
+                             range_min=0.05, range_max=6.0, rate_hz=5.0, sigma=0.01)
+    for k in range(ticks):
+        ns = 10**9 + k * 10**8
+        if variant != "no odometry" and not (variant == "one odometry message" and k):
+            x = float("nan") if "NaN" in variant else 1.0 + 0.01 * k
+            w.add("/odom", ODOMETRY, ns, m.odometry(10**9 if "one stamp" in variant else ns, FRAMES, x, 1.0, 0.0,
+                                                    0.1, 0.0))
+        if k % 2:
+            continue
+        if variant == "/scan of std_msgs/String":
+            w.add("/scan", STRING, ns, m.scalar(STRING, "x"))
+        elif variant != "no scan":
+            scan = m.laser_scan(ns, FRAMES.laser, ranger, np.full(0 if "no beams" in variant else beams, 1.5,
+                                                                  dtype=np.float32))
+            if "range_min" in variant:
+                scan.range_min = 9.0
+            w.add("/scan", LASER_SCAN, ns, scan)
+        if variant == "/imu of LaserScan":
+            w.add("/imu", LASER_SCAN, ns, m.laser_scan(ns, FRAMES.laser, ranger, np.ones(beams, np.float32)))
+    mount = m.transform(10**9, FRAMES.base, FRAMES.laser, 0, 0, 0)
+    if variant == "a laser tilted":
+        q = mount.transform.rotation
+        q.x, q.y, q.z, q.w = 0.3826834, 0.0, 0.0, 0.9238795
+    mounts = [mount] + ([m.transform(10**9, FRAMES.laser, FRAMES.base, 0, 0, 0)] if "loop" in variant else [])
+    w.add("/tf_static", TF, 10**9, m.tf(mounts), latched=True)
+    w.write()
+
+
+def _bag_files(edit: Callable):
+    """A copy of the good bag as ``bag``, then ``edit(folder / "bag")``."""
+    def make(folder: Path):
+        _good_bag(folder)
+        edit(folder / "bag")
+    return make
+
+
+def _put(name: str, data):
+    def edit(bag: Path):
+        target = bag / name
+        if callable(data):
+            data(target)
+        elif isinstance(data, bytes):
+            target.write_bytes(data)
+        else:
+            target.write_text(data)
+    return edit
+
+
+def _meta_edit(change: Callable):
+    def edit(bag: Path):
+        import yaml
+
+        meta = yaml.safe_load((bag / "metadata.yaml").read_text())
+        change(meta["rosbag2_bagfile_information"])
+        (bag / "metadata.yaml").write_text(yaml.safe_dump(meta))
+    return edit
+
+
+def _sparse(path: Path, size: int = 3 * 1024**3) -> None:
+    with open(path, "wb") as fh:
+        fh.truncate(size)
+
+
+def bag_cases() -> list[Case]:
+    """ROS 2 bags for ``replay --bag`` (damaged, truncated, oversized, foreign, of the wrong topics and types),
+    damaged sensor logs for ``discretizer bag``."""
+    cases = []
+    add = cases.append
+    replay = BASE_ARGV["discretizer replay --bag"]
+    mcap = lambda bag: next(bag.glob("*.mcap"))  # noqa: E731
+    garbage = random.Random(5).randbytes(5000)
+
+    def storage(cut=None, data=None):
+        def edit(bag: Path):
+            target = mcap(bag)
+            if cut is not None:
+                good = target.read_bytes()
+                target.write_bytes(good[:int(cut * len(good))])
+            elif data == "sparse":
+                _sparse(target)
+            elif data == "fifo":
+                target.unlink()
+                os.mkfifo(target)
+            else:
+                target.write_bytes(data)
+        return edit
+
+    folder = [
+        ("metadata.yaml missing", lambda bag: (bag / "metadata.yaml").unlink(), "metadata.yaml"),
+        ("metadata.yaml empty", _put("metadata.yaml", b""), "metadata.yaml"),
+        ("metadata.yaml of random bytes", _put("metadata.yaml", garbage), "metadata.yaml"),
+        ("metadata.yaml a list", _put("metadata.yaml", "[1, 2]\n"), "metadata.yaml"),
+        ("metadata.yaml an alias bomb", _put("metadata.yaml", "a: &a [x, x, x, x, x, x, x, x]\nb: &b [*a, *a, *a, *a]"
+                                              "\nrosbag2_bagfile_information: [*b, *b, *b, *b]\n"), "aliases"),
+        ("metadata.yaml of 200 KiB", _put("metadata.yaml", "# x\n" * 51200), "limit"),
+        ("metadata.yaml nested 100 deep", _put("metadata.yaml", "[" * 100 + "]" * 100 + "\n"), "metadata.yaml"),
+        ("metadata.yaml a Python tag", _put("metadata.yaml", "rosbag2_bagfile_information: !!python/object/apply:"
+                                            "os.system [echo hi]\n"), "metadata.yaml"),
+        ("metadata.yaml a duplicate key", lambda bag: (bag / "metadata.yaml").write_text(
+            (bag / "metadata.yaml").read_text() + "rosbag2_bagfile_information: 1\n"), "duplicate"),
+        ("relative_file_paths missing", _meta_edit(lambda i: i.pop("relative_file_paths")), "relative_file_paths"),
+        ("relative_file_paths a number", _meta_edit(lambda i: i.update(relative_file_paths=5)),
+         "relative_file_paths"),
+        ("relative_file_paths empty", _meta_edit(lambda i: i.update(relative_file_paths=[])), "relative_file_paths"),
+        ("relative_file_paths naming a file that is not there",
+         _meta_edit(lambda i: i.update(relative_file_paths=["nothere.mcap"])), "nothere.mcap"),
+        ("relative_file_paths climbing out", _meta_edit(lambda i: i.update(relative_file_paths=["../../etc/passwd"])),
+         "passwd"),
+        ("version 99", _meta_edit(lambda i: i.update(version=99)), ""),
+        ("version a string", _meta_edit(lambda i: i.update(version="x")), ""),
+        ("storage_identifier unknown", _meta_edit(lambda i: i.update(storage_identifier="zip")), ""),
+        ("compression_format unknown", _meta_edit(lambda i: i.update(compression_format="rar",
+                                                                      compression_mode="file")), ""),
+        ("storage empty", storage(data=b""), ""), ("storage cut to 10 %", storage(cut=0.1), ""),
+        ("storage cut in half", storage(cut=0.5), ""), ("storage cut to 99 %", storage(cut=0.99), ""),
+        ("storage of random bytes", storage(data=garbage), ""), ("storage a FIFO", storage(data="fifo"),
+                                                                  "not a regular file"),
+        ("storage of 3 GiB", storage(data="sparse"), "limit"),
+    ]
+    for share in (0.1, 0.5, 0.9):
+        def flip(bag: Path, share=share):
+            data = bytearray(mcap(bag).read_bytes())
+            data[int(share * len(data))] ^= 0xFF
+            mcap(bag).write_bytes(bytes(data))
+        folder.append((f"storage with a byte flipped {int(100 * share)} % in", flip, "either"))
+    for name, edit, words in folder:
+        either = words == "either"
+        add(Case("ROS 2 bags", "discretizer replay --bag", f"bag folder: {name}", replay, {"bag": _bag_files(edit)},
+                 ("bag",) + ((words,) if words and not either else ()), "either" if either else "refuse"))
+
+    def one_file(name: str, make):
+        def files(folder: Path):
+            make(folder / name)
+        return files
+
+    singles = [("x.mcap", "cut in half", lambda p: p.write_bytes(BASES["bag_mcap"][:len(BASES["bag_mcap"]) // 2]), ""),
+               ("x.mcap", "empty", lambda p: p.write_bytes(b""), ""),
+               ("x.mcap", "random bytes", lambda p: p.write_bytes(garbage), ""),
+               ("x.mcap", "a FIFO", lambda p: os.mkfifo(p), "not a regular file"),
+               ("x.mcap", "3 GiB", _sparse, "limit"), ("x.mcap", "a link to /dev/zero",
+                                                        lambda p: os.symlink("/dev/zero", p), "not a regular file"),
+               ("x.mcap", "a link to nowhere", lambda p: os.symlink("nowhere", p), ""),
+               ("x.db3", "random bytes", lambda p: p.write_bytes(garbage), ""),
+               ("x.db3", "empty", lambda p: p.write_bytes(b""), ""),
+               ("x.db3", "a sqlite database of no bag", _empty_sqlite, ""),
+               ("x.bag", "random bytes", lambda p: p.write_bytes(garbage), ""),
+               ("x.bag", "empty", lambda p: p.write_bytes(b""), ""),
+               ("x.bag", "a ROS 1 header and nothing else", lambda p: p.write_bytes(b"#ROSBAG V2.0\n"), ""),
+               ("x.txt", "of another kind", lambda p: p.write_text("x"), "not a bag"),
+               ("x.mcap", "a folder so named", lambda p: p.mkdir(), "metadata.yaml")]
+    for name, what, make, words in singles:
+        add(Case("ROS 2 bags", "discretizer replay --bag", f"{name}: {what}", with_flag(replay, "--bag", name),
+                 {name: one_file(name, make)}, (name,) + ((words,) if words else ())))
+    add(Case("ROS 2 bags", "discretizer replay --bag", "a bag that does not exist", with_flag(replay, "--bag", "nope"),
+             {}, ("nope",)))
+    for variant, topic in BAG_VARIANTS:
+        add(Case("ROS 2 bags", "discretizer replay --bag", f"another robot's bag: {variant}",
+                 with_flag(replay, "--bag", "sb"), {"sb": lambda folder, v=variant: synthetic_bag(folder / "sb", v)},
+                 ("sb",) + ((topic,) if topic else ())))
+    for flag, topic in (("--scan-topic", "/odom"), ("--scan-topic", "/nope"), ("--odom-topic", "/scan"),
+                        ("--odom-topic", "/nope"), ("--imu-topic", "/scan"), ("--tf-static-topic", "/odom"),
+                        ("--joint-states-topic", "/odom"), ("--initialpose-topic", "/scan"), ("--map-topic", "/scan"),
+                        ("--reference-topic", "/scan"), ("--reference-topic", "/nope"), ("--scan-topic", ""),
+                        ("--odom-topic", ""), ("--map-frame", "nope")):
+        add(Case("ROS 2 bags", "discretizer replay --bag", f"{flag} {topic!r}", with_flag(replay, flag, topic),
+                 {"bag": _good_bag}, ("bag", topic) if topic else (flag,)))
+    for what, files, words in (("a map that is not there", {}, "m.yaml"),
+                               ("a map of random bytes", {"m.yaml": garbage}, "m.yaml"),
+                               ("a ROS map of resolution 0", {"m.yaml": [t for n, t, _ in ros_mutations()
+                                                                        if n == "resolution 0"][0]}, "resolution"),
+                               ("a map with a mover of a point region", {"m.yaml": living_with(
+                                   movers=CAT % "{region: [1, 1, 1.000000000001, 1.000000000001], speed: 0.3}")},
+                                "region")):
+        add(Case("ROS 2 bags", "discretizer replay --bag", f"--map: {what}", with_flag(replay, "--map", "m.yaml"),
+                 {"bag": _good_bag, **files}, ("m.yaml", words)))
+    add(Case("ROS 2 bags", "discretizer replay --bag", "--map missing", [a for a in replay if a != R30 and
+                                                                         a != "--map"], {"bag": _good_bag}, ("--map",)))
+    conv = BASE_ARGV["discretizer bag"]
+    for no_localiser in (False, True):
+        argv = conv + (["--no-localiser"] if no_localiser else [])
+        entry = "discretizer bag" + (" --no-localiser" if no_localiser else "")
+        for i, (name, _, words) in enumerate(archive_damage(b"0" * 6000)):
+            files = {"log.npz": (lambda folder, i=i: (folder / "log.npz").write_bytes(
+                archive_damage(BASES["log_bytes"])[i][1]))}
+            add(Case("ROS 2 bags", entry, f"log archive: {name}", argv, files, ("log.npz",) + ((words,) if words else
+                                                                                              ()),
+                     "either" if "flipped" in name else "refuse"))
+        for name, change, fld, who in meta_mutations():
+            if who == "both" and not name.startswith("meta.map"):
+                add(Case("ROS 2 bags", entry, name, argv, {"log.npz": _log_files(change)}, ("log.npz", fld)))
+    for what, files, words in (("a map that is not there", {}, "m.yaml"),
+                               ("a map of random bytes", {"m.yaml": garbage}, "m.yaml"),
+                               ("a map with a start on a wall", {"m.yaml": without(FURNISHED, "start") +
+                                                                 "start: {x: 0, y: 0}\n"}, "start")):
+        add(Case("ROS 2 bags", "discretizer bag", f"--map: {what}", conv + ["--map", "m.yaml"],
+                 {"log.npz": _log_files({}), **files}, ("m.yaml", words)))
+    return cases
+
+
+def _empty_sqlite(path: Path) -> None:
+    import sqlite3
+
+    with sqlite3.connect(path) as db:
+        db.execute("create table x (a)")
+    db.close()
+
+
+def _frozen_folder(folder: Path) -> None:
+    (folder / "frozen").mkdir()
+    if subprocess.run(["chattr", "+i", str(folder / "frozen")], capture_output=True).returncode != 0:
+        raise RuntimeError("chattr +i is not permitted here")
+
+
 def build_cases() -> list[Case]:
     cases: list[Case] = []
     add = cases.append
@@ -877,9 +1151,10 @@ def build_cases() -> list[Case]:
         entries = dict(PHYSICS_ENTRIES) if stage != "parse" else {**PHYSICS_ENTRIES, **PARSE_ONLY_ENTRIES}
         if stage == "parse" and not name.startswith(("wander", "mover", "displaced", "a named")):
             entries["neuromod train"] = ["train", "--map", "m.yaml", *FIXED, "--episodes", "2", "--out", "out"]
+            entries["neuromod nearest-dirt"] = with_flag(BASE_ARGV["neuromod nearest-dirt"], "--map", "m.yaml")
         for entry, argv in entries.items():
             needles = ("m.yaml",) + ((fld,) if fld else ())
-            if entry == "neuromod train" and "typo" not in name and (fld.startswith("obstacles") or
+            if entry.startswith("neuromod") and "typo" not in name and (fld.startswith("obstacles") or
                                                                       "type: rect" in text or "type: circle" in text):
                 needles = ("m.yaml",)  # the grid model refuses continuous shapes before their fields
             add(Case(cls, entry, f"map: {name}", argv, {"m.yaml": text}, needles))
@@ -938,6 +1213,13 @@ def build_cases() -> list[Case]:
             add(Case("start poses", "discretizer transfer --starts", f"--starts {name}" + (" (2 robots)" if robots
                                                                                             else ""),
                      argv, {}, (flag,) if flag else (), "refuse" if flag else "either"))
+    for name, motion in (("a mover parked", "path: {waypoints: [[2.2, 2.2], [2.2, 2.21]], speed: 0.01}"),
+                         ("a wander parked", "wander: {region: [2.15, 2.15, 2.3, 2.3], speed: 0.3}")):
+        add(Case("start poses", "discretizer transfer --starts", f"{name} on a teammate's start",
+                 ["transfer", "--map", "m.yaml", *FIXED, "--episodes", "2", "--steps", "5", "--controllers", "none",
+                  "--robots", "2", "--starts", "8,4;4,5", "--out", "out"],
+                 {"m.yaml": living_with(movers=f"  - {{name: x, shape: disc, r: 0.3, {motion}}}\n")},
+                 ("m.yaml", "movers")))
     rooms = [("no free cell", without(EMPTY, "grid", "start") + GRID_FULL),
              ("one free cell", without(EMPTY, "grid", "start") + GRID_ONE)]
     for name, text in rooms:
@@ -953,7 +1235,8 @@ def build_cases() -> list[Case]:
                      ["multi", "--map", "m.yaml", *FIXED, "--robots", n, "--episodes", "2", "--steps", "5", "--out",
                       "out"], {"m.yaml": text}, ("--robots",) if "one" in name else ("m.yaml",)))
     for name, address, flag in SCHEDULERS:
-        for entry in ("neuromod sweep", "neuromod evolve", "neuromod ablation", "neuromod choices", "neuromod table2"):
+        for entry in ("neuromod sweep", "neuromod evolve", "neuromod ablation", "neuromod choices", "neuromod table2",
+                      "neuromod nearest-dirt"):
             argv = BASE_ARGV[entry] + ["--scheduler", address]
             add(Case("--scheduler", entry, f"--scheduler {name}", argv, {}, (flag,)))
     out_kinds = [("a symbolic link loop", "loop_a", "symbolic link loop"),
@@ -962,21 +1245,31 @@ def build_cases() -> list[Case]:
                                                                      "does not exist"),
                  ("under a file", "afile/x", "is a file"), ("under /proc", "/proc/hostile/x", "/proc")]
     for entry, flag, kind, name in OUT_FLAGS:
+        needs = _needs(entry)
+        add(Case("slow refusals", entry, f"{flag} in an immutable folder",
+                 with_flag(BASE_ARGV[_base(entry)], flag, "frozen/x" if kind != "file" else f"frozen/{name}"),
+                 {**needs, "frozen": _frozen_folder}, (flag, "frozen")))
+        if kind == "bag":
+            for what, value in (("an existing folder", "afile"), ("an existing empty folder", "empty")):
+                add(Case("slow refusals", entry, f"{flag} {what}", with_flag(BASE_ARGV[entry], flag, value),
+                         {**needs, "afile": "x", "empty": lambda folder: (folder / "empty").mkdir()},
+                         (flag, "exists")))
         for what, value, words in out_kinds:
-            target = value if kind == "dir" else f"{value}.{name.split('.')[-1]}" if "/" in value or value in (
+            target = value if kind != "file" else f"{value}.{name.split('.')[-1]}" if "/" in value or value in (
                 "loop_a", "dangling") else value
             if kind == "file" and value in ("loop_a", "dangling"):
                 target = f"{value}/{name}"
             add(Case("slow refusals", entry, f"{flag} {what}", with_flag(BASE_ARGV[_base(entry)], flag, target),
-                     {"links": _links}, (flag, words)))
+                     {**needs, "links": _links}, (flag, words)))
         held = "held/" + ("result.json" if kind == "dir" else name)
         add(Case("slow refusals", entry, f"{flag} an immutable old output",
-                 with_flag(BASE_ARGV[_base(entry)], flag, "held" if kind == "dir" else held),
-                 {"held": _immutable(held)}, (flag, "immutable")))
+                 with_flag(BASE_ARGV[_base(entry)], flag, "held" if kind != "file" else held),
+                 {**needs, "held": _immutable(held)}, (flag, "immutable")))
         late = _late_refusal(entry)
         add(Case("a refusal leaves a folder", entry, f"{flag} in new folders, then a late refusal",
-                 with_flag(late, flag, "new/deeper" if kind == "dir" else f"new/deeper/{name}"),
-                 {"late.yaml": without(FURNISHED, "start") + "start: {x: 0, y: 0}\n", "log.npz": _log_files({})},
+                 with_flag(late, flag, "new/deeper" if kind != "file" else f"new/deeper/{name}"),
+                 {**needs, "late.yaml": without(FURNISHED, "start") + "start: {x: 0, y: 0}\n",
+                  "log.npz": _log_files({})},
                  ("--scheduler",) if "--scheduler" in late else ("late.yaml",)))
     for name, data, words in GENOMES:
         for entry, argv in (("discretizer transfer --genome", ["transfer", "--map", R30, "--genome", "g.json",
@@ -988,7 +1281,9 @@ def build_cases() -> list[Case]:
                                                                      "g.json", "--quiet", "--out", "out"]),
                             ("discretizer demo --genome", ["demo", "--genome", "g.json", "--out", "out"]),
                             ("neuromod ablation", ["ablation", "--genome", "g.json", "--obstacles", "0", "--quiet",
-                                                   "--out", "out"])):
+                                                   "--out", "out"]),
+                            ("neuromod nearest-dirt --genome", with_flag(BASE_ARGV["neuromod nearest-dirt"],
+                                                                         "--genome", "g.json"))):
             add(Case("genomes", entry, f"genome: {name}", argv, {"g.json": genome_bytes(name, data)},
                      ("g.json",) + ((words,) if words else ())))
     point = living_with(movers=CAT % "{region: [1, 1, 1.000000000001, 1.000000000001], speed: 0.3}")
@@ -1036,8 +1331,16 @@ def build_cases() -> list[Case]:
     for entry, flags in NUMERIC_FLAGS.items():
         for flag in flags:
             for value in BAD_FLAG_VALUES:
-                add(Case("flags", entry, f"{flag} {value!r}", with_flag(BASE_ARGV[entry], flag, value), {},
+                add(Case("flags", entry, f"{flag} {value!r}", with_flag(BASE_ARGV[entry], flag, value), _needs(entry),
                          (f"argument {flag}",)))
+    for entry, pairs in ZERO_FLAGS.items():
+        for flag, value in pairs:
+            if entry == "neuromod bench":  # flags of no value: anything after them is an argument it has not
+                add(Case("flags", entry, f"{flag} {value!r}", ["bench", flag, value], {}, ("unrecognized",)))
+                continue
+            add(Case("flags", entry, f"{flag} {value!r}", with_flag(BASE_ARGV[entry], flag, value), _needs(entry),
+                     (flag,)))
+    cases += bag_cases()
     cases += signal_cases()
     return cases
 
@@ -1050,18 +1353,31 @@ def _late_refusal(entry: str) -> list[str]:
     """A command line of ``entry`` whose input is refused only after its output folders are in place: a room whose
     start is on a wall (found when the robot is put in it), a log with a wrong field, a resume of no run."""
     argv = BASE_ARGV[_base(entry)]
+    if entry == "discretizer bag":
+        return with_flag(argv, "--log", "late.yaml")
+    if entry == "discretizer replay --bag":
+        return with_flag(argv, "--bag", "late.yaml")
     if entry.startswith(("robotsim", "discretizer transfer", "discretizer demo")):
         return with_flag(argv, "--map", "late.yaml")
     if entry.startswith(("discretizer transfer-table", "discretizer kidnap-table")):
         return with_flag(argv, "--maps", "late.yaml")
     if entry == "discretizer replay":
         return with_flag(argv, "--log", "late.yaml")
+    if entry == "neuromod nearest-dirt":
+        return with_flag(argv, "--map", "late.yaml")
     if entry in ("neuromod train", "neuromod multi", "neuromod train-grn"):
         i = argv.index("--obstacles")  # the grid refuses a room with continuous shapes
         return argv[:i] + ["--map", "late.yaml"] + argv[i + 2:]
     if entry == "neuromod ablation":
         return with_flag(argv, "--genome", "late.yaml")
     return with_flag(argv, "--workers", "1") + ["--scheduler", "{closed}"]
+
+
+AFTER_OUTPUT = -3.0
+"""A signal case's moment: within 0.3 s after the command printed its last line (LAST_LINE), while it leaves."""
+LAST_LINE = " wall -> "
+FLEET_VIDEO = ["discretizer", "transfer", "--map", R30, *FIXED, "--episodes", "2", "--steps", "60", "--robots", "3",
+               "--video", "v.mp4", "--out", "out"]
 
 
 def signal_cases() -> list[Case]:
@@ -1090,9 +1406,17 @@ def signal_cases() -> list[Case]:
                 ("neuromod sweep --workers 2", ["neuromod", "sweep", "--obstacles", "0", "--seeds", "50", "--workers",
                                                 "2", "--quiet", "--out", "out"], 4.0),
                 ("discretizer kidnap-table", ["discretizer", "kidnap-table", "--maps", R30, "--trials", "50",
-                                              "--quiet", "--out", "out"], 6.0)]
+                                              "--quiet", "--out", "out"], 6.0),
+                ("discretizer transfer --record-bag", ["discretizer", "transfer", "--map", FURN, *FIXED, "--episodes",
+                                                       "5", "--steps", "200", "--record-bag", "bag", "--out", "out"],
+                 5.0),
+                ("neuromod nearest-dirt --workers 2", ["neuromod", "nearest-dirt", "--obstacles", "0", "--seeds", "50",
+                                                       "--workers", "2", "--quiet", "--out", "out"], 4.0),
+                ("neuromod bench", ["neuromod", "bench"], 4.0)]
         for entry, argv, at in runs:
             cases.append(Case(SIGNAL_CLASS, entry, f"{sig.name} after {at:g} s", argv, signal_at=(sig, at)))
+        cases.append(Case(SIGNAL_CLASS, "discretizer transfer --robots 3 --video (leaving)",
+                          f"{sig.name} just after the last line", FLEET_VIDEO, signal_at=(sig, AFTER_OUTPUT)))
         cases.append(Case(SIGNAL_CLASS, "robotsim run (numba compiling)", f"{sig.name} while numba compiles",
                           ["robotsim", "run", "--map", FURN, "--controller", "bounce", "--seconds", "60", "--out", "out"],
                           signal_at=(sig, -2.0)))
@@ -1162,6 +1486,11 @@ def prepare_bases(folder: Path, quiet: bool = True) -> None:
 
         discretizer.cli.main(STUDY_ARGV + ["--out", str(folder / "study")])
         BASES["study"] = folder / "study"
+        discretizer.cli.main(["bag", "--log", str(log), "--map", str(room), "--out", str(folder / "bag")])
+        discretizer.cli.main(["replay", "--bag", str(folder / "bag"), "--map", str(room), "--out",
+                              str(folder / "warm")])
+        BASES["bag"] = folder / "bag"
+        BASES["bag_mcap"] = next((folder / "bag").glob("*.mcap")).read_bytes()
     with np.load(log) as z:
         BASES["arrays"] = {k: z[k] for k in z.files if k != "meta"}
         BASES["meta"] = json.loads(z["meta"].tobytes())
@@ -1298,10 +1627,16 @@ def run_signalled(case: Case, folder: Path) -> tuple[int | None, float, str]:
         cache = tempfile.mkdtemp(prefix="numba-", dir=folder.parent)
         env["NUMBA_CACHE_DIR"] = cache
     t0 = time.perf_counter()
-    proc = subprocess.Popen([sys.executable, "-m", *case.argv], cwd=folder, env=env, stdout=subprocess.DEVNULL,
+    proc = subprocess.Popen([sys.executable, "-m", *case.argv], cwd=folder, env=env,
+                            stdout=subprocess.PIPE if at == AFTER_OUTPUT else subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     if at == -1.0:
         _wait_for_numpy(proc.pid, 30)
+    elif at == AFTER_OUTPUT:
+        for line in proc.stdout:
+            if LAST_LINE in line:
+                break
+        time.sleep(random.Random(case.name).uniform(0.0, 0.3))
     else:
         time.sleep(random.Random(case.name).uniform(1.5, 4.0) if at == -2.0 else at)
     os.killpg(proc.pid, sig)
@@ -1328,6 +1663,11 @@ def judge(case: Case, code, seconds: float, err: str, before: dict, after: dict,
         return "traceback"
     if temporaries:
         return f"left temporary files {temporaries}"
+    if case.signal_at is not None and case.signal_at[1] == AFTER_OUTPUT and code == 0 and not lines:
+        return ""  # the run was complete: a stop while it leaves changes nothing (basekit.cli.leave)
+    if case.signal_at is not None and case.signal_at[1] == AFTER_OUTPUT and code == (
+            143 if case.signal_at[0] == signal.SIGTERM else 130) and len(lines) == 1:
+        return ""  # the stop came before the run had quite finished: one line, the status of the stop
     if case.signal_at is not None:
         want = 143 if case.signal_at[0] == signal.SIGTERM else 130
         if code != want:
