@@ -352,6 +352,35 @@ def test_a_scripted_mover_parked_on_the_start_is_refused_before_any_training(tmp
     room_setting(str(MAPS / "furnished_movers.yaml"))  # the shipped movers clear the start
 
 
+def test_a_wander_that_can_never_leave_the_start_is_refused_before_anything_runs(tmp_path, capsys):
+    """Whatever the episode's seed, every point of its region keeps the mover on the robot: refused by the start
+    checks (robotsim.living.check_movers_clear), for the room's start and a teammate's."""
+    from discretizer.cli import main as discretizer_main
+    from discretizer.prepare import room_setting
+
+    wander = {"name": "x", "shape": "disc", "r": 0.3, "wander": {"region": [1.95, 0.55, 2.1, 0.7], "speed": 0.3}}
+    path = tmp_path / "parked.yaml"
+    path.write_text(yaml.safe_dump({**_living(), "movers": [wander]}))
+    with pytest.raises(InputError, match="'x' can never leave the robot's start") as err:
+        room_setting(str(path))
+    assert err.value.field == "movers[0].wander.region"
+    assert robotsim_main(["run", "--map", str(path), "--controller", "bounce", "--out", str(tmp_path / "o")]) == 2
+    assert f"{path}: movers[0].wander.region" in _one_line(capsys)
+    # Beside the region, it clears the start: the room runs.
+    wander["wander"]["region"] = [1.6, 0.55, 2.4, 1.2]
+    path.write_text(yaml.safe_dump({**_living(), "movers": [wander]}))
+    room_setting(str(path))
+    # On robot 1's start cell (4, 5), centre (2.2, 2.2): refused before any training.
+    wander["wander"]["region"] = [2.15, 2.15, 2.3, 2.3]
+    path.write_text(yaml.safe_dump({**_living(), "movers": [wander]}))
+    room_setting(str(path))  # robot 0's start is clear
+    assert discretizer_main(["transfer", "--map", str(path), "--alpha", "1", "--gamma", "0.1", "--lam", "1",
+                             "--robots", "2", "--starts", "8,4;4,5", "--controllers", "none",
+                             "--out", str(tmp_path / "o")]) == 2
+    assert f"{path}: movers[0].wander.region" in _one_line(capsys)
+    assert sorted(os.listdir(tmp_path)) == ["parked.yaml"]
+
+
 @pytest.mark.parametrize("change, flag", [
     ({"map": 5}, "--map"), ({"steps": 0}, "--steps"), ({"seed": -1}, "--seed"), ({"episodes": True}, "--episodes"),
     ({"robots": 3}, "--robots"), ({"speedup": float("nan")}, "--speedup"), ({"controllers": ("nope",)},

@@ -137,3 +137,20 @@ def test_an_interrupted_table2_says_to_run_it_again_and_leaves_no_temporary(tmp_
     for checkpoint in out.rglob(CHECKPOINT):
         state = json.loads(checkpoint.read_text())
         assert state["digest"] == content_digest({k: v for k, v in state.items() if k != "digest"})
+
+
+def test_a_stop_while_the_program_leaves_does_not_kill_it_by_the_signal(tmp_path):
+    """CPython resets the stop handlers to the default before its teardown, so a SIGTERM then (here: from an exit
+    callback) used to end a finished command by the signal (status -15); basekit.cli.leave exits with the
+    command's own status. tools/signal_stress.py --at after-output gives the timing version."""
+    code = ("import atexit, os, signal, sys\n"
+            "atexit.register(lambda: os.kill(os.getpid(), signal.SIGTERM))\n"
+            "sys.argv = ['robotsim', 'run', '--map', 'nowhere.yaml', '--controller', 'bounce', '--out', 'o']\n"
+            "from robotsim.cli import main\n"
+            "main()\n"
+            "raise SystemExit('main returned')\n")
+    run = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120,
+                         env={**os.environ, "PYTHONPATH": ROOT})
+    assert run.returncode == 2, (run.returncode, run.stderr)
+    assert run.stderr.count("\n") == 1 and "nowhere.yaml" in run.stderr, run.stderr
+    assert os.listdir(tmp_path) == []

@@ -3,6 +3,7 @@ refused in one line. Nothing from ROS is installed: the bags are rosbags' (and r
 
 import json
 import math
+import os
 import shutil
 import sys
 from pathlib import Path
@@ -290,6 +291,22 @@ def _bad_bag(tmp_path, tb3, case):
         return tb3_bag.write_bag(tmp_path / "b", Oddities(omit=("/odom",)), seconds=3), yaml
     if case == "wrong type":
         return tb3_bag.write_bag(tmp_path / "b", Oddities(types={"/odom": "std_msgs/msg/String"}), seconds=3), yaml
+    if case == "fifo":  # would wait for a writer for ever
+        p = tmp_path / "pipe.mcap"
+        os.mkfifo(p)
+        return p, yaml
+    if case == "oversized":  # sparse: the size is refused before a byte is read
+        p = tmp_path / "huge"
+        shutil.copytree(bag, p)
+        (f,) = p.glob("*.mcap")
+        with open(f, "r+b") as fh:
+            fh.truncate(3 * 1024**3)
+        return p, yaml
+    if case == "metadata alias":
+        p = tmp_path / "alias"
+        shutil.copytree(bag, p)
+        (p / "metadata.yaml").write_text("a: &a [1, 2]\nrosbag2_bagfile_information: *a\n")
+        return p, yaml
     raise AssertionError(case)
 
 
@@ -302,6 +319,9 @@ def _bad_bag(tmp_path, tb3, case):
     ("no /scan", ["/scan", "missing"]),
     ("no /odom", ["/odom", "missing"]),
     ("wrong type", ["/odom", "std_msgs/msg/String", "nav_msgs/msg/Odometry"]),
+    ("fifo", ["pipe.mcap", "not a regular file"]),
+    ("oversized", ["huge", "3 GiB", "limit"]),
+    ("metadata alias", ["metadata.yaml", "aliases"]),
 ])
 def test_a_bad_bag_is_refused_in_one_line_naming_the_file_and_topic(tmp_path, tb3, capsys, case, words):
     bag, yaml = _bad_bag(tmp_path, tb3, case)

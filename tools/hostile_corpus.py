@@ -223,8 +223,8 @@ def map_mutations() -> list[tuple[str, str, str, str]]:
               ("a string", "cat", "movers[0]"),
               ("parked on the start", "{name: x, shape: disc, r: 0.3, path: {waypoints: [[2.0, 0.6], [2.0, 0.61]], "
                "speed: 0.01}}", "movers"),
-              ("a wander parked on the start", "{name: x, shape: disc, r: 0.3, wander: {region: [1.95, 0.55, 2.1, 0.7], "
-               "speed: 0.3}}", "movers[0].wander.region")]
+              ("a wander parked on the start", "{name: x, shape: disc, r: 0.3, wander: {region: [1.95, 0.55, 2.1, "
+               "0.7], speed: 0.3}}", "movers[0].wander.region")]
     for name, value, fld in movers:
         m.append((f"mover {name}", living_with(movers=f"  - {value}\n"), fld, "fit" if "parked" in name else "parse"))
     m.append(("movers a mapping", living_with(movers="  cat: 1\n"), "movers", "parse"))
@@ -771,7 +771,8 @@ OUT_FLAGS = [  # (entry, flag, kind: dir or file, the file it writes in a folder
     ("discretizer transfer", "--record", "file", "log.npz"), ("discretizer demo", "--out", "dir", "result.json"),
     ("discretizer transfer-table", "--out", "dir", "table.md"), ("discretizer kidnap-table", "--out", "dir",
                                                                  "kidnap.md"),
-    ("discretizer replay", "--out", "dir", "replay.json"), ("neuromod nearest-dirt", "--out", "dir", "nearest_dirt.csv"),
+    ("discretizer replay", "--out", "dir", "replay.json"),
+    ("neuromod nearest-dirt", "--out", "dir", "nearest_dirt.csv"),
     ("discretizer bag", "--out", "bag", "metadata.yaml"), ("discretizer replay --bag", "--out", "dir", "replay.json"),
     ("discretizer transfer --record-bag", "--record-bag", "bag", "metadata.yaml"),
 ]

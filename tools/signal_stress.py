@@ -9,9 +9,10 @@ Every try starts ``python -m PROG ARGS`` in a fresh folder (its own process grou
 sends the signal to the group: with ``--at run``, at a moment drawn uniformly from the start to 1.1 times the
 command's own duration (measured first, without a signal); with ``--at after-output``, a moment drawn from
 [0, ``--window``] s after the command printed its last line (one holding LAST_LINE: the run is done, the
-interpreter is leaving). A try is clean when the command exits 130/143 with one line ``error: ...`` and leaves nothing, or
-when it has finished (exit 0, its outputs complete, no line on stderr) before the signal could stop it. Any
-other end (killed by the signal: a negative status; a traceback; more lines; a temporary file) is listed.
+interpreter is leaving). A try is clean when the command exits 130/143 with one line ``error: ...`` and
+leaves nothing, or when it has finished (exit 0, its outputs complete, no line on stderr) before the signal
+could stop it. Any other end (killed by the signal: a negative status; a traceback; more lines; a temporary
+file) is listed.
 The moments are seeded (``--seed``), so a run can be repeated.
 """
 
