@@ -47,7 +47,7 @@ bench: $(STAMP)
 	$(PY) -m neuromod bench
 
 # The hostile-input corpus of issue 22 (every entry point fed bad files, flags and signals; docs/LIMITS.md):
-# about half an hour on the 2-core container. `$(PY) tools/hostile_corpus.py --sample 60` is a quick look.
+# about 12 minutes on the 2-core container under load. `$(PY) tools/hostile_corpus.py --sample 60` is a quick look.
 hostile: $(STAMP)
 	$(PY) tools/hostile_corpus.py --quiet
 

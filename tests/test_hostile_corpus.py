@@ -32,12 +32,30 @@ def test_the_corpus_covers_every_class_of_the_issue(corpus):
     for cls in ("simulator hangs", "unstable physics", "robot config numbers", "sensor-log meta", "npz archives",
                 "checkpoint fields", "start poses", "displaced names", "rooms with no room",
                 "a refusal leaves a folder", "--scheduler", "slow refusals", "silent typos", "signals",
-                "study flags", "study --resume folder", "transfer presets"):
+                "study flags", "study --resume folder", "transfer presets", "ROS 2 bags"):
         assert cls in classes
     assert len(cases) >= 1290  # at least the issue's own corpus
     assert len({c.label for c in cases}) == len(cases)  # every case named once
     # The same seed picks the same sample.
     assert [c.label for c in corpus.per_class(cases, 2)] == [c.label for c in corpus.per_class(cases, 2)]
+
+
+def test_the_corpus_covers_every_command_line(corpus):
+    """Every subcommand of the three programs (and the bag flags, whose files are read by other code) has cases."""
+    import argparse
+
+    import discretizer.cli
+    import neuromod.cli
+    import robotsim.cli
+
+    entries = {" ".join(c.entry.split()[:2]) for c in corpus.build_cases()}
+    labels = {c.entry for c in corpus.build_cases()}
+    for module in (neuromod.cli, robotsim.cli, discretizer.cli):
+        parser = module.build_parser()
+        (sub,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+        for name in sub.choices:
+            assert f"{parser.prog} {name}" in entries, f"{parser.prog} {name}"
+    assert {"discretizer replay --bag", "discretizer transfer --record-bag"} <= labels
 
 
 def test_a_seeded_sample_of_every_class_refuses_cleanly(corpus):
