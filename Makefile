@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo study test bench hostile install browser clean
+.PHONY: demo study test test-quick bench hostile install browser clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -24,7 +24,7 @@ study: $(STAMP)
 	else $(PY) -m discretizer study --preset small --out runs/study --workers 2; fi
 
 # Debian's chromium, for the test that opens a study's report page in a real browser
-# (tests/test_study_page.py, through Playwright from the test extra). Nothing to do when it is there;
+# (tests/discretizer/test_study_page.py, through Playwright from the test extra). Nothing to do when it is there;
 # apt-get update only if the plain install cannot find the package.
 browser:
 	@command -v chromium >/dev/null 2>&1 || { \
@@ -42,6 +42,10 @@ browser:
 
 test: $(STAMP) browser
 	$(PY) -m pytest
+
+# The suite without its end-to-end runs (@pytest.mark.slow), for a quick look while working; CI runs `make test`.
+test-quick: $(STAMP) browser
+	$(PY) -m pytest -m "not slow"
 
 bench: $(STAMP)
 	$(PY) -m neuromod bench

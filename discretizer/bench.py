@@ -155,13 +155,14 @@ def bench_localiser(repeats: int = 5, warm: int = 40, timed: int = 120, seed: in
     (``MCLConfig(kld_err=KLD_BENCH_ERR)``: AMCL's adaptive count) and with ``LEGACY_CONFIG`` (the default: a
     fixed 300 particles, the one-kernel likelihood field) in the same run: the best of ``repeats`` passes over
     the same ``timed`` scans, after ``warm`` updates to converge, taken in turn."""
+    from basekit.assets import map_path
     from discretizer.localisation import LikelihoodField, MCLConfig, MonteCarloLocaliser
     from discretizer.localisation.config import LEGACY_CONFIG
     from robotsim.hardware import robot_preset
     from robotsim.room import load_room
     from robotsim.sim import SimConfig
 
-    room = load_room("assets/maps/furnished.yaml")
+    room = load_room(map_path("furnished.yaml"))
     field = LikelihoodField.from_room(room)
     spec = robot_preset("lidar", SimConfig())
     start, scans, odoms = _converged_track(room, warm + timed, seed)

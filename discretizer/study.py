@@ -37,14 +37,14 @@ from pathlib import Path
 
 import numpy as np
 
+from basekit.assets import GENOMES as GENOMES_DIR
+from basekit.assets import MAPS as MAPS_DIR
 from basekit.atomic import write_json
 from basekit.errors import InputError
 from discretizer.study_runs import AGENT, CLASSIC, PLANNED, PhysicsRun, room_limit
 from robotsim.metrics import LEVELS
 
 FORMAT = "discretizer-study/2"  # what study.json says this folder is; a resume refuses any other
-MAPS_DIR = Path(__file__).resolve().parent.parent / "assets" / "maps"
-GENOMES_DIR = Path(__file__).resolve().parent.parent / "assets" / "genomes"
 DEFAULT_ROOMS = ("empty_room", "room30_a", "room30_b", "room30_c", "furnished", "ros/room")
 """The six rooms of the transfer table (docs/BRIDGE.md)."""
 LIVING_ROOMS = ("furnished_living", "furnished_movers", "furnished_displaced")

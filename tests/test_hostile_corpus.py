@@ -10,11 +10,10 @@ timed (the suite has no timed tests): the corpus's own run checks that they come
 import importlib.util
 import signal
 import sys
-from pathlib import Path
 
 import pytest
+from tests.support import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -40,6 +39,7 @@ def test_the_corpus_covers_every_class_of_the_issue(corpus):
     assert [c.label for c in corpus.per_class(cases, 2)] == [c.label for c in corpus.per_class(cases, 2)]
 
 
+@pytest.mark.slow
 def test_a_seeded_sample_of_every_class_refuses_cleanly(corpus):
     cases = corpus.build_cases()
     quiet = [c for c in cases if c.signal_at is None]

@@ -28,9 +28,9 @@ from neuromod.maps import load_map
 from robotsim.room import load_room
 from robotsim.sensorlog import load_log
 from robotsim.sim import SimConfig
+from tests.support import MAPS, genome_path
 
-MAPS = os.path.join(os.path.dirname(__file__), "..", "assets", "maps")
-GENOME = os.path.join(os.path.dirname(__file__), "..", "assets", "genomes", "best_obstacles30.json")
+GENOME = genome_path("best_obstacles30")
 FAST = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 

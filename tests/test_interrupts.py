@@ -17,14 +17,14 @@ import time
 import pytest
 
 from neuromod.evolve_run import CHECKPOINT, content_digest
+from tests.support import ROOT
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 EXIT = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
 
 def _start(args, cwd):
     return subprocess.Popen([sys.executable, "-m", *args], cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True, env={**os.environ, "PYTHONPATH": ROOT}, start_new_session=True)
+                            text=True, env={**os.environ, "PYTHONPATH": str(ROOT)}, start_new_session=True)
 
 
 def _children(pid: int) -> list[int]:

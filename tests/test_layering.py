@@ -11,8 +11,8 @@ import subprocess
 import sys
 
 import pytest
+from tests.support import ROOT
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
 PACKAGES = ("basekit", "neuromod", "robotsim", "discretizer")
 # What each package may import from the others (discretizer is the application layer: all of them).
 ALLOWED = {"basekit": set(), "neuromod": {"basekit"}, "robotsim": {"basekit"},

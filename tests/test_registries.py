@@ -10,8 +10,9 @@ import pytest
 from basekit.errors import InputError
 from discretizer.cli import build_parser as discretizer_parser
 from robotsim.cli import build_parser as robotsim_parser
+from tests.support import map_path
 
-MAP = "assets/maps/empty_room.yaml"
+MAP = map_path("empty_room")
 TRANSFER = ["transfer", "--map", MAP, "--alpha", "1", "--gamma", "1", "--lam", "1", "--out", "x"]
 
 

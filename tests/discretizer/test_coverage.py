@@ -1,0 +1,174 @@
+"""The coverage record, the reachable floor and T_min, and the coverage planner (geometry, then physics)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from discretizer.coverage_plan import CoveragePlanner, Motion
+from discretizer.planner import run_planner
+from robotsim import RobotConfig, load_room, make_controller
+from robotsim.dirt import DirtConfig, DirtField
+from robotsim.episode import run_episode
+from robotsim.hardware import ROBOT_PRESETS
+from robotsim.metrics import LEVELS, ideal_curve, reachable_floor, t_min
+from robotsim.room import Pose, Room
+from robotsim.shapes import Rect
+from tests.support import map_path
+
+RC = RobotConfig()
+
+
+@pytest.fixture(scope="module")
+def small_run():
+    """The boustrophedon controller for 150 s in a 2 m room (it reaches 90 %, not 95 %)."""
+    room = Room(cell_size=0.2)
+    return run_episode(room, make_controller("boustrophedon", RC), 150.0, seed=3).record
+
+
+def test_coverage_curve_is_monotone_and_at_most_one(small_run):
+    rec = small_run
+    t, floor = np.array(rec["curve"]["t"]), np.array(rec["curve"]["floor"])
+    assert t[0] == 0.0 and t[-1] == pytest.approx(150.0)
+    assert np.allclose(np.diff(t)[:-1], rec["cadence_s"])  # a sample each simulated second
+    assert (np.diff(floor) >= 0).all() and floor.max() <= 1.0 and floor.min() > 0.0
+    for key in ("distance_m", "bumps"):
+        assert (np.diff(rec["curve"][key]) >= 0).all()
+    overlap = np.array(rec["curve"]["overlap"])
+    assert ((overlap >= 0) & (overlap <= 1)).all() and overlap[-1] > 0  # a boustrophedon overlaps its lanes
+
+
+def test_time_to_each_level_agrees_with_the_curve(small_run):
+    rec = small_run
+    t, floor = np.array(rec["curve"]["t"]), np.array(rec["curve"]["floor"])
+    reached_levels = 0
+    for level in LEVELS:
+        reached = rec[f"time_to_{round(100 * level)}_s"]
+        if reached is None:
+            assert floor.max() < level
+            continue
+        reached_levels += 1
+        assert (floor[t < reached] < level).all() and (floor[t >= reached] >= level).all()
+    assert reached_levels >= 3
+    assert rec["time_to_90_over_t_min"] == pytest.approx(rec["time_to_90_s"] / rec["t_min_s"])
+    # The area under the curve (trapezoids) and the mean coverage over the run.
+    assert rec["auc_s"] == pytest.approx(np.trapezoid(floor, t))
+    assert rec["auc"] == pytest.approx(rec["auc_s"] / t[-1])
+
+
+def test_t_min_of_a_hand_computed_room():
+    # An empty 4 m room, a 0.17 m body, a 0.15 m brush: the centre can go anywhere 0.17 m from the walls, so the
+    # brush reaches the square 0.02 m from them, less at each corner the square's corner outside the quarter disc
+    # of the brush: 3.96^2 - 4 (0.15^2 - pi 0.15^2 / 4) m^2.
+    room = Room(cell_size=0.4)
+    res = 0.02
+    reach = reachable_floor(~room.occupancy(res), res, Pose(2.0, 2.0, 0.0), RC.radius, RC.brush_radius)
+    area = reach.sum() * res * res
+    by_hand = 3.96**2 - 4 * (0.15**2 - math.pi * 0.15**2 / 4)
+    assert area == pytest.approx(by_hand, abs=2e-3)
+    assert t_min(area, RC.brush_radius, RC.max_wheel_speed) == pytest.approx(by_hand / (0.30 * 0.35), rel=2e-4)
+    assert t_min(13.0, 0.15, 0.35) == pytest.approx(123.8, abs=0.05)  # DESIGN.md's 16 m^2 room, 13 reachable
+    assert list(ideal_curve([0, 62, 124, 500], 124.0)) == [0.0, 0.5, 1.0, 1.0]
+
+
+def _plan(room, start):
+    planner = CoveragePlanner(room, RC.radius, RC.brush_radius, start, Motion.of(ROBOT_PRESETS["lidar"]))
+    return planner, planner.plan(*start)
+
+
+@pytest.mark.parametrize("room", [Room(cell_size=0.25),
+                                  Room(cell_size=0.4, shapes=(Rect(1.6, 2.0, 0.8, 1.2), Rect(3.2, 0.8, 0.4, 0.4, 30),
+                                                              Rect(0.6, 3.4, 0.4, 0.4)))],
+                         ids=["empty", "obstacles"])
+@pytest.mark.slow
+def test_the_planned_path_covers_every_reachable_brush_pixel(room):
+    start = (0.5, 0.5)
+    planner, legs = _plan(room, start)
+    res = planner.res
+    reach = reachable_floor(planner.free, res, Pose(*start, 0.0), RC.radius, RC.brush_radius)
+    assert np.array_equal(planner.target, reach)  # the plan promises the whole reachable floor
+    assert np.array_equal(planner.covered_by(legs) & reach, reach)  # and its rasterised path sweeps all of it
+    # The simulator's own brush along the path (waypoints keep the margin, so a hair along walls may stay).
+    field = DirtField(planner.free, res, 10, DirtConfig())
+    field.reach = reach.copy()
+    field.reset(np.random.default_rng(0))
+    for leg in legs:
+        for a, b in zip(leg.points, leg.points[1:]):
+            field.stamp(*a, *b, RC.brush_radius, first=True)
+            # Every leg stays where the body fits, to the raster's pixel: sampled along it, the disc shrunk by a
+            # pixel's half-diagonal (a slanted side runs anywhere across its boundary pixels) touches nothing.
+            for f in np.linspace(0.0, 1.0, 9):
+                x, y = a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])
+                assert room.point_clear(x, y, RC.radius - 0.75 * res), (leg.kind, x, y)
+    assert (field.visited & reach).sum() >= 0.99 * reach.sum()
+    assert {leg.kind for leg in legs} >= {"lane", "transit"}
+
+
+def test_the_plan_leaves_a_walled_off_pocket_out():
+    # A box across the room's east side: the floor behind it is not reachable, and not planned.
+    room = Room(cell_size=0.3, shapes=(Rect(2.2, 1.5, 0.1, 3.0),))
+    planner, legs = _plan(room, (0.5, 0.5))
+    behind = np.zeros_like(planner.free)
+    behind[:, int(2.4 / planner.res):] = True
+    assert not (planner.target & behind).any() and not (planner.covered_by(legs) & behind & planner.free).any()
+
+
+@pytest.mark.slow
+def test_the_planner_in_physics_covers_a_small_room():
+    room = Room(cell_size=0.25, shapes=(Rect(1.4, 1.1, 0.4, 0.5, 15),), name="small")
+    r = run_planner(room, 240.0, seed=2, noise="realistic", sensing="lidar", start=(8, 1))
+    assert r["floor_coverage"] >= 0.95, r["record"]
+    assert r["record"]["time_to_90_s"] is not None
+    assert r["localisation_error_mean_m"] < 0.05
+    assert r["plan"]["legs_done"] > 10
+
+
+def test_the_hud_calls_a_robot_lost_only_when_it_is():
+    from discretizer.video import LOST_ERROR_M, is_lost
+
+    start, target = (3, 4), (3, 5)
+    assert not is_lost(0.01, (3, 4), start, target)  # at the start
+    assert not is_lost(0.02, (3, 5), start, target)  # between the two cells, or arrived: not lost
+    assert is_lost(0.01, (4, 4), start, target)  # a cell the step never goes to
+    assert is_lost(LOST_ERROR_M + 0.01, (3, 5), start, target)  # the estimate too far from the truth
+    assert not is_lost(LOST_ERROR_M, (3, 4), start, start)  # a refused move: start and target are one cell
+
+
+def test_the_planner_enters_transfer_through_the_bridge_registry():
+    """'planner' is one registration in discretizer.controllers: every command line that takes a controller
+    accepts it, and transfer runs it on the agent's robot of the same seed, localising as the agent does."""
+    from discretizer import controllers
+    from discretizer.cli import build_parser
+    from discretizer.config import TransferConfig
+    from discretizer.transfer import transfer
+
+    assert "planner" in controllers.BRIDGE_CONTROLLERS and "planner" not in controllers.classic_names()
+    base = ["transfer", "--map", map_path("empty_room"), "--alpha", "1", "--gamma", "1", "--lam", "1",
+            "--out", "x"]
+    for argv in ([*base, "--controllers", "planner"], [*base, "--robots", "agent,planner"],
+                 ["demo", "--controllers", "planner"]):
+        build_parser().parse_args(argv)
+    config = TransferConfig(map=map_path("empty_room"), alpha=1.0, gamma=0.1, lam=1.0, episodes=2, steps=6,
+                            controllers=("planner",))
+    r = transfer(config)
+    t = r["physics"]["time_s"]
+    alone = run_planner(load_room(map_path("empty_room")), t, 0, sensing="lidar",
+                        start=tuple(r["start_cell"]))
+    got = r["controllers"]["planner"]
+    assert got["plan"]["legs"] > 0 and got["record"] is not None
+    assert got["floor_coverage"] == alone["floor_coverage"]
+
+
+def test_a_bump_at_the_maps_wall_blocks_nothing_a_bump_in_open_floor_does():
+    """The planner takes a bumped place out of its free space only when the map shows nothing there."""
+    from types import SimpleNamespace
+
+    from discretizer.planner import KNOWN_BUMP_M, PlannedCoverage
+
+    room = Room(cell_size=0.4, shapes=(Rect(1.6, 2.0, 0.8, 1.2),))
+    planner, _ = _plan(room, (0.5, 0.5))
+    known = lambda x, y: PlannedCoverage._known(SimpleNamespace(planner=planner), x, y)  # noqa: E731
+    assert known(0.01, 2.0) and known(4.0 - 0.02, 1.0)  # at the walls
+    assert known(1.2 - 0.5 * KNOWN_BUMP_M, 2.0)  # beside the box (x 1.2 to 2.0)
+    assert not known(1.2 - 2 * KNOWN_BUMP_M, 2.0)  # farther from it
+    assert not known(1.0, 1.0) and not known(3.0, 3.5)  # open floor: something the map lacks

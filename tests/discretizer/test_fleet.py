@@ -1,0 +1,179 @@
+"""Several vacuums with minds of their own: lockstep agents, shared dirt maps, the PettingZoo physics environment."""
+
+import numpy as np
+import pytest
+from pettingzoo.test import parallel_api_test
+
+from discretizer.config import TransferConfig
+from discretizer.env_multi_physics import MultiPhysicsCoverageEnv
+from discretizer.fleet import FleetSpec, PhysicsFleet, lockstep
+from discretizer.prepare import AgentSpec, prepare
+from discretizer.transfer import transfer
+from neuromod.agent import SarsaAgent
+from tests.support import map_path, refused
+
+FURNISHED = map_path("furnished")
+SPEC = AgentSpec(params=(0.1, 0.9, 0.7))
+LONE = TransferConfig(map=FURNISHED, alpha=0.1, gamma=0.9, lam=0.7, episodes=2, steps=6, seed=3, noise="realistic",
+                      controllers=())
+# A regression pin of the lone transfer: the states and actions as measured on commit 298474c (before the fleet
+# code), the floor coverage as the localiser gives it (CHANGELOG.md: when and why it moved).
+PINNED_STATES = [3526, 3603, 2902, 3594, 3594, 2902, 697]
+PINNED_ACTIONS = [2, 1, 3, 2, 1, 1, 3]
+PINNED_FLOOR_COVERAGE = 0.040516009424124214  # of the reachable floor (robotsim.metrics.reachable_floor)
+
+
+@pytest.fixture(scope="module")
+def trained():
+    return prepare(LONE)
+
+
+def _run(trained, kinds, share=False, steps=6, seconds=None):
+    fleet = PhysicsFleet(trained.room, FleetSpec(kinds, share), noise="realistic", max_steps=steps)
+    first = fleet.reset(3, trained.start)
+    agents = {i: SarsaAgent(trained.Q, params=SPEC.params_source(), learn=False) for i in fleet.envs}
+    uniforms = {i: trained.uniforms if i == 0 else np.random.default_rng(i).random((steps + 1, 2)) for i in agents}
+    return fleet, fleet.run_agents(agents, steps, uniforms, first, seconds=seconds)
+
+
+def test_a_fleet_of_one_is_the_lone_transfer_run_as_before(trained):
+    r = transfer(LONE)
+    assert r["states"] == PINNED_STATES and r["actions"] == PINNED_ACTIONS
+    assert r["physics"]["floor_coverage"] == PINNED_FLOOR_COVERAGE
+    fleet, runs = _run(trained, ("agent",))
+    assert runs[0]["states"] == PINNED_STATES and runs[0]["actions"] == PINNED_ACTIONS
+    assert fleet.metrics()["coverage"] == PINNED_FLOOR_COVERAGE
+
+
+def test_two_agents_and_a_controller_share_the_room_on_one_clock(trained):
+    fleet, runs = _run(trained, ("agent", "agent", "bounce"))
+    assert set(runs) == {0, 1}
+    for run in runs.values():
+        assert len(run["primitives"]) == 6 and len(run["states"]) == 7
+    m = fleet.metrics()
+    assert len(m["robots"]) == 3 and [r["kind"] for r in m["robots"]] == ["agent", "agent", "bounce"]
+    assert m["robots"][2]["path_length_m"] > 0.5  # the controller drove while the agents did
+    assert m["coverage"] > max(r["coverage"] for r in m["robots"])
+    # Each agent's primitives took their own time; the room's clock is the slowest agent's.
+    ends = [sum(p.time_s for p, _, _ in run["primitives"]) for run in runs.values()]
+    assert fleet.world.time >= max(ends) - 0.1
+    # Same seed, same room.
+    fleet2, runs2 = _run(trained, ("agent", "agent", "bounce"))
+    assert runs2[1]["states"] == runs[1]["states"] and fleet2.metrics() == m
+
+
+def test_a_shared_dirt_map_tells_each_robot_what_the_other_cleaned(trained):
+    fleet, _ = _run(trained, ("agent", "agent"), share=True, steps=4)
+    a, b = fleet.envs[0].belief, fleet.envs[1].belief
+    assert a.field is b.field
+    alone, _ = _run(trained, ("agent", "agent"), share=False, steps=4)
+    own = [alone.envs[i].belief.cell_dirt() for i in (0, 1)]
+    # Each robot alone believes dirty what only the other cleaned; the shared map knows both.
+    assert (a.cell_dirt() <= np.minimum(own[0], own[1]) + 1e-12).all()
+    assert (a.cell_dirt() < own[0] - 0.05).any() and (a.cell_dirt() < own[1] - 0.05).any()
+
+
+def test_a_time_budget_stops_the_room_mid_primitive(trained):
+    fleet, runs = _run(trained, ("agent", "agent"), steps=50, seconds=4.0)
+    assert fleet.world.time == pytest.approx(4.0, abs=0.05)
+    assert all(len(run["primitives"]) < 50 for run in runs.values())
+
+
+def test_lockstep_lets_a_short_programme_go_on_while_a_long_one_runs():
+    class Clock:
+        time = 0.0
+
+        def step(self, k):
+            self.time += k
+
+    log = []
+
+    def programme(i, n):
+        for _ in range(n):
+            log.append((i, clock.time))
+            yield 1
+        return i
+
+    clock = Clock()
+    follow = {0: [programme(0, 2), programme(0, 2)], 1: []}
+    lockstep(clock, [programme(0, 2), programme(1, 5)], lambda i, _: follow[i].pop() if follow[i] else None,
+             lambda i: iter(lambda: 1, None), [True, True])
+    assert [t for i, t in log if i == 0] == [0, 1, 2, 3, 4, 5]  # three short ones back to back, no waiting
+    assert [t for i, t in log if i == 1] == [0, 1, 2, 3, 4]
+    assert clock.time == 6
+
+
+@pytest.mark.parametrize("n", [1, 2])
+def test_pettingzoo_parallel_api_on_the_physics_environment(n):
+    parallel_api_test(MultiPhysicsCoverageEnv(n_robots=n, noise="mild", max_steps=3), num_cycles=3)
+
+
+def test_the_physics_environment_rolls_out_identically_from_one_seed():
+    def rollout():
+        env = MultiPhysicsCoverageEnv(n_robots=2, room=FURNISHED, max_steps=3)
+        obs, _ = env.reset(seed=4)
+        trace = [obs]
+        while env.agents:
+            obs, rew, _, _, infos = env.step({a: k % 4 for k, a in enumerate(env.agents)})
+            trace.append((obs, rew, infos["robot_1"]["room_coverage"]))
+        return trace
+
+    assert rollout() == rollout()
+
+
+def test_the_physics_environment_refuses_five_robots_and_bad_actions():
+    from basekit.errors import InputError
+
+    with pytest.raises(InputError, match="1 to 4 robots"):
+        MultiPhysicsCoverageEnv(n_robots=5)
+    env = MultiPhysicsCoverageEnv(n_robots=2, max_steps=2)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="no action for robot_1"):
+        env.step({"robot_0": 0})
+    with pytest.raises(ValueError, match="action must be"):
+        env.step({"robot_0": 0, "robot_1": 7})
+
+
+def test_same_time_rows_compare_two_robots_with_one_in_the_lone_robots_time():
+    from discretizer.fleet import same_time_rows
+    from discretizer.report import same_time_markdown
+
+    config = TransferConfig(map=map_path("room30_b"), alpha=0.1, gamma=0.9, lam=0.7, episodes=2, steps=4,
+                            seed=1, noise="mild", controllers=())
+    lone = transfer(config)
+    rows = same_time_rows(lone, config, [1, 2])
+    assert [(r["robots"], r["share_dirt_map"]) for r in rows] == [(1, False), (2, False), (2, True)]
+    for r in rows[1:]:  # the same time as the lone robot, more floor
+        assert r["time_s"] == pytest.approx(rows[0]["time_s"], abs=0.05) and r["coverage"] > rows[0]["coverage"]
+    assert same_time_markdown(rows).count("| room30_b | mild | lidar (mcl) |") == 3
+
+
+@pytest.mark.parametrize("bad", ["5", "1,x", "0", ""])
+def test_transfer_table_refuses_bad_robot_counts_in_one_line(tmp_path, capsys, bad):
+    from discretizer.cli import main
+
+    refused(main, ["transfer-table", "--maps", map_path("room30_b"), "--robots", bad, "--out", tmp_path / "bad"],
+            capsys, "--robots", out=tmp_path / "bad")
+
+
+def test_transfer_with_several_robots_writes_their_figures_and_a_video_of_all(tmp_path, capsys):
+    import json
+
+    from discretizer.cli import main
+
+    out, video = tmp_path / "run", tmp_path / "fleet.mp4"
+    assert main(["transfer", "--map", map_path("room30_b"), "--alpha", "0.1", "--gamma", "0.9", "--lam", "0.7",
+                 "--episodes", "2", "--steps", "3", "--robots", "agent,agent,bounce", "--starts", "9,2;0,9;5,0",
+                 "--share-dirt-map",
+                 "--video", str(video), "--speedup", "30", "--out", str(out)]) == 0
+    r = json.loads((out / "result.json").read_text())
+    assert [x["kind"] for x in r["robots"]] == ["agent", "agent", "bounce"] and r["share_dirt_map"]
+    assert [x["start_cell"] for x in r["robots"]] == [[9, 2], [0, 9], [5, 0]]
+    assert all(len(x["states"]) == 4 for x in r["robots"][:2])
+    assert b"avc1" in video.read_bytes()
+    assert "3 robots" in capsys.readouterr().out
+    for flag, bad in (("--robots", ["agent,vacuum"]), ("--robots", ["bounce"]), ("--robots", ["5"]),
+                      ("--robots", ["agent,agent,agent,agent,agent"]), ("--starts", ["2", "--starts", "8,4;8,4"]),
+                      ("--starts", ["2", "--starts", "8,4"])):
+        refused(main, ["transfer", "--map", map_path("room30_b"), "--alpha", "0.1", "--gamma", "0.9",
+                       "--lam", "0.7", "--robots", *bad, "--out", tmp_path / "bad"], capsys, flag, out=tmp_path / "bad")
