@@ -187,8 +187,8 @@ def leave(code: int) -> NoReturn:
 
     CPython's own exit resets the stop handlers to the default action before
     it tears its modules down (about 0.7 s once numba, matplotlib and a
-    fleet's video are loaded), so a SIGTERM landing then killed the process
-    by the signal (status -15) after a complete run. Here a stop is caught
+    fleet's video are loaded), so a SIGTERM landing then would kill the
+    process by the signal (status -15) after a complete run. Here a stop is caught
     and dropped (a handler that does nothing, not ``SIG_IGN``: one already
     pending would be reported as a race), the exit callbacks run
     (``atexit``: pools, Dask clients, logging) and the process leaves without

@@ -17,14 +17,14 @@ import time
 import pytest
 
 from neuromod.evolve_run import CHECKPOINT, content_digest
+from tests.support import ROOT
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 EXIT = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
 
 def _start(args, cwd):
     return subprocess.Popen([sys.executable, "-m", *args], cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True, env={**os.environ, "PYTHONPATH": ROOT}, start_new_session=True)
+                            text=True, env={**os.environ, "PYTHONPATH": str(ROOT)}, start_new_session=True)
 
 
 def _children(pid: int) -> list[int]:
@@ -141,7 +141,7 @@ def test_an_interrupted_table2_says_to_run_it_again_and_leaves_no_temporary(tmp_
 
 def test_a_stop_while_the_program_leaves_does_not_kill_it_by_the_signal(tmp_path):
     """CPython resets the stop handlers to the default before its teardown, so a SIGTERM then (here: from an exit
-    callback) used to end a finished command by the signal (status -15); basekit.cli.leave exits with the
+    callback) would end a finished command by the signal (status -15); basekit.cli.leave exits with the
     command's own status. tools/signal_stress.py --at after-output gives the timing version."""
     code = ("import atexit, os, signal, sys\n"
             "atexit.register(lambda: os.kill(os.getpid(), signal.SIGTERM))\n"
@@ -150,7 +150,7 @@ def test_a_stop_while_the_program_leaves_does_not_kill_it_by_the_signal(tmp_path
             "main()\n"
             "raise SystemExit('main returned')\n")
     run = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120,
-                         env={**os.environ, "PYTHONPATH": ROOT})
+                         env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert run.returncode == 2, (run.returncode, run.stderr)
     assert run.stderr.count("\n") == 1 and "nowhere.yaml" in run.stderr, run.stderr
     assert os.listdir(tmp_path) == []
