@@ -7,10 +7,10 @@
 
 Every try starts ``python -m PROG ARGS`` in a fresh folder (its own process group, as a terminal's job) and
 sends the signal to the group: with ``--at run``, at a moment drawn uniformly from the start to 1.1 times the
-command's own duration (measured first, without a signal); with ``--at after-output``, a moment drawn from
-[0, ``--window``] s after the command printed its last line (one holding LAST_LINE: the run is done, the
-interpreter is leaving). A try is clean when the command exits 130/143 with one line ``error: ...`` and
-leaves nothing, or when it has finished (exit 0, its outputs complete, no line on stderr) before the signal
+command's own duration (the shorter of two runs without a signal, measured first); with ``--at after-output``,
+a moment drawn from [0, ``--window``] s after the command printed its last line (one holding LAST_LINE: the run
+is done, the interpreter is leaving). A try is clean when the command exits 130/143 with one line ``error: ...``
+and leaves nothing, or when it has finished (exit 0, its outputs complete, no line on stderr) before the signal
 could stop it. Any other end (killed by the signal: a negative status; a traceback; more lines; a temporary
 file) is listed.
 The moments are seeded (``--seed``), so a run can be repeated.
@@ -91,7 +91,7 @@ def one_try(argv: list[str], sig: int, at: str, moment: float, folder: Path) -> 
         return "clean: finished" + (" before the signal" if finished_before else ""), sent
     if code is not None and code < 0:
         return f"killed by signal {-code}", sent
-    return f"exit {code}, {len(lines)} lines", sent
+    return f"exit {code}, {len(lines)} lines, left {_left(folder)}", sent
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -113,14 +113,17 @@ def main(argv: list[str] | None = None) -> int:
     base = Path(tempfile.mkdtemp(prefix="signal-stress-"))
     try:
         duration = None
-        if args.at == "run":
-            folder = base / "measure"
-            folder.mkdir()
-            t0 = time.perf_counter()
-            proc = _start(command, folder)
-            proc.communicate()
-            duration = time.perf_counter() - t0
-            print(f"the command alone: {duration:.1f} s, exit {proc.returncode}", flush=True)
+        if args.at == "run":  # the shorter of two runs: the first may fill numba's cache
+            times = []
+            for k in range(2):
+                folder = base / f"measure{k}"
+                folder.mkdir()
+                t0 = time.perf_counter()
+                proc = _start(command, folder)
+                proc.communicate()
+                times.append(time.perf_counter() - t0)
+            duration = min(times)
+            print(f"the command alone: {', '.join(f'{t:.1f}' for t in times)} s, exit {proc.returncode}", flush=True)
         ends: Counter = Counter()
         odd = []
         for i in range(args.tries):
