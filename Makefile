@@ -11,6 +11,10 @@ $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e ".[test]"
+	@# numba compiles the kernels once and caches them beside the sources: a few-step demo in a scratch folder
+	@# does it here, so the first `make demo` or test does not pay for it (about 30 s of CPU).
+	tmp=$$(mktemp -d) && $(PY) -m discretizer demo --steps 4 --episodes 2 --out $$tmp/demo --video $$tmp/demo.mp4 \
+	  >/dev/null; status=$$?; rm -rf $$tmp; exit $$status
 	touch $(STAMP)
 
 install: $(STAMP)

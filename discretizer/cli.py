@@ -358,7 +358,7 @@ def _record_of(args, config: TransferConfig, result: dict, **extra) -> dict:
                          wall_s=result["wall_s"], **rest, **extra)
 
 
-def _run(args, config: TransferConfig | None = None, cache=None) -> int:
+def _run(args, config: TransferConfig | None = None, cache=None, pool=None) -> int:
     from basekit.atomic import write_json
     from discretizer.plots import coverage_figure
     from discretizer.prepare import PrepareCache, prepare
@@ -381,7 +381,8 @@ def _run(args, config: TransferConfig | None = None, cache=None) -> int:
 
         video = Recordings(video, bag)
     try:
-        result = transfer(config, run, video=video, robot_factory=None if bag is None else bag.robot_factory())
+        result = transfer(config, run, video=video, robot_factory=None if bag is None else bag.robot_factory(),
+                          pool=pool)
     except ValueError as err:  # a start cell that is obstructed
         raise InputError(str(err)) from None
     if bag is not None:
@@ -438,18 +439,24 @@ def _run_fleet(args, config: TransferConfig, run, t0) -> int:
 
 
 def _demo(args) -> int:
-    """The preset ``demo``, then the oracle upper bound beside it: the same prepared agent, true pose and dirt."""
+    """The preset ``demo``, and the oracle upper bound beside it: the same prepared agent, true pose and dirt. The
+    oracle run and the planner run in worker processes (two, or as many cores as there are) while the agent drives
+    and is filmed here; each run has its own seeds, so the results are those of one process."""
     from basekit.atomic import write_json
     from discretizer.prepare import PrepareCache, prepare
     from discretizer.transfer import transfer
+    from neuromod.parallel import default_workers, executor
 
     cache = PrepareCache()  # the room loaded, rasterised and the agent trained once for both runs
     config = _config_of(args, cache)
-    code = _run(args, config, cache)
     if config.sensing == "oracle":
-        return code
+        return _run(args, config, cache)
     oracle_config = replace(config, sensing="oracle", controllers=(), video=None)
-    oracle = transfer(oracle_config, prepare(oracle_config, cache=cache))
+    oracle_run = prepare(oracle_config, cache=cache)
+    with executor(min(2, default_workers())) as pool:
+        oracle_future = pool.submit(transfer, oracle_config, oracle_run)
+        code = _run(args, config, cache, pool=pool)
+        oracle = oracle_future.result()
     write_json(args.out / "oracle.json", _record_of(args, oracle_config, oracle,
                                                     upper_bound="oracle: true pose and dirt"))
     print(f"oracle upper bound (true pose and dirt, same seed): physics cells cleaned "

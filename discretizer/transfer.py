@@ -108,12 +108,13 @@ def kidnap_stats(kidnap, primitives, within_m: float = KIDNAP_RECOVERED_M) -> di
 
 
 def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, obstacles, threshold,
-                    hardware: str = "lidar", sensing: str | None = None, estimator: str = "mcl") -> dict:
+                    hardware: str = "lidar", sensing: str | None = None, estimator: str = "mcl", pool=None) -> dict:
     """Each controller of ``names`` (``discretizer.controllers``) for ``seconds`` in the same room from the same pose,
     on the same robot as the agent: through its driver (``robotsim.loop.DriverLoop``), its fan read from the robot's
     range sensor. A controller that localises (the ``planner``) does it as the agent does (``sensing``, default
-    ``hardware``, and ``estimator``) on the agent's robot of the same seed. Each entry carries its coverage
-    ``record``."""
+    ``hardware``, and ``estimator``) on the agent's robot of the same seed; given a ``pool`` (a
+    ``concurrent.futures.Executor``), it runs there while the others run here (the same result: each run has its
+    own seeds). Each entry carries its coverage ``record``, in the order of ``names``."""
     from discretizer.controllers import ControllerSetting, make_bridge_controller
     from robotsim import RobotConfig
     from robotsim.driver import make_sim_driver
@@ -123,11 +124,16 @@ def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, o
 
     rc = RobotConfig()
     setting = ControllerSetting(rc, room, obstacles, hardware, sensing, estimator)
-    out = {}
+    out, elsewhere = {}, {}
     for name in names:
         controller = make_bridge_controller(name, setting)
         if getattr(controller, "localises", False):
-            out[name] = controller.run(room, seconds, seed, noise=noise, start=room.cell_of(start_pose.x, start_pose.y))
+            run = (controller.run, room, seconds, seed)
+            kw = {"noise": noise, "start": room.cell_of(start_pose.x, start_pose.y)}
+            if pool is None:
+                out[name] = run[0](*run[1:], **kw)
+            else:
+                elsewhere[name] = pool.submit(*run, **kw)
             continue
         sim_ss, ctrl_ss = seed_sequences(seed)
         driver, truth = make_sim_driver(room, preset=hardware, noise=noise, seed=sim_ss, start=start_pose)
@@ -149,7 +155,8 @@ def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, o
         out[name] = {"coverage": cells(), "floor_coverage": result.coverage, "time_to_90_s": result.time_to_90_s,
                      "path_length_m": result.path_length_m, "bumps": result.bumps,
                      "curve": [(float(t), float(c)) for t, c in result.coverage_curve], "record": result.record}
-    return out
+    out.update((name, future.result()) for name, future in elsewhere.items())
+    return {name: out[name] for name in names}
 
 
 def recording_factory(path, meta: dict, factory=None):
@@ -237,13 +244,15 @@ def check_prepared(run: Prepared, config: TransferConfig) -> None:
                          f"{config.map} (seed {config.seed}, {config.steps} steps)")
 
 
-def transfer(config: TransferConfig, prepared: Prepared | None = None, video=None, robot_factory=None) -> dict:
+def transfer(config: TransferConfig, prepared: Prepared | None = None, video=None, robot_factory=None,
+             pool=None) -> dict:
     """The whole comparison for ``config``, on its grid side ``prepared`` (default: ``prepare(config)``).
 
     ``video``: an optional ``discretizer.video.AgentVideo``; ``robot_factory``: who builds the robot
     (``PhysicsCoverageEnv``'s, default robotsim's vacuum). ``config.sensing``: "oracle" (the labelled upper
     bound), "lidar" or "ir" (robot presets, honest); ``config.record``: write the physics run's sensor log there
-    (robotsim.sensorlog format, with what ``replay`` needs in its meta).
+    (robotsim.sensorlog format, with what ``replay`` needs in its meta). ``pool``: an optional
+    ``concurrent.futures.Executor`` where the controllers that localise run meanwhile (:func:`run_controllers`).
     """
     from robotsim import Pose
 
@@ -270,7 +279,7 @@ def transfer(config: TransferConfig, prepared: Prepared | None = None, video=Non
     x, y = run.room.cell_center(*run.start)
     ctrl = run_controllers(run.room, config.controllers, physics_time, seed, config.noise, Pose(x, y, 0.0),
                            run.grid_map.obstacles, sensing_cfg.dirty_threshold,
-                           config.hardware, config.sensing, config.estimator) if config.controllers else {}
+                           config.hardware, config.sensing, config.estimator, pool) if config.controllers else {}
     grid_dynamic = None
     if run.room.movers and phys_run["mover_paths"]:
         grid_dynamic = dynamic_grid_run(run, phys_run["mover_paths"], physics_time / steps, steps, seed, learn_online)

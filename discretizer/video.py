@@ -24,6 +24,36 @@ ESTIMATE = (255, 140, 0)
 PANEL_BG = (250, 250, 250)
 
 
+def _dot_offsets() -> tuple[np.ndarray, np.ndarray]:
+    canvas = np.zeros((7, 7), np.uint8)
+    cv2.circle(canvas, (3, 3), 1, 255, -1)
+    dy, dx = np.nonzero(canvas)
+    return dy - 3, dx - 3
+
+
+DOT_DY, DOT_DX = _dot_offsets()
+
+
+def draw_dots(img: np.ndarray, cols: np.ndarray, rows: np.ndarray, colour) -> None:
+    """``cv2.circle(img, (col, row), 1, colour, -1)`` at every point, in one indexing step (the particle cloud)."""
+    r = np.asarray(rows)[:, None] + DOT_DY[None, :]
+    c = np.asarray(cols)[:, None] + DOT_DX[None, :]
+    inside = (r >= 0) & (r < img.shape[0]) & (c >= 0) & (c < img.shape[1])
+    img[r[inside], c[inside]] = colour
+
+
+def cell_spans(side: int, k: int) -> np.ndarray:
+    """How many of ``side`` pixels each of ``k`` cells covers when cell q spans pixels int(q * side / k) up to
+    int((q + 1) * side / k) - 1, as ``cv2.rectangle`` fills them one by one."""
+    c = side / k
+    return np.diff([int(q * c) for q in range(k + 1)])
+
+
+def upscale(colours: np.ndarray, spans: np.ndarray) -> np.ndarray:
+    """A (k, k, 3) image of cell colours as pixels, cell (r, q) filling ``spans[r]`` rows and ``spans[q]`` columns."""
+    return np.repeat(np.repeat(colours, spans, axis=0), spans, axis=1)
+
+
 def is_lost(error_m: float, believed, start, target) -> bool:
     """The HUD's rule: lost when the estimate is more than LOST_ERROR_M from the truth, or the cell the estimate is
     in is neither the step's start cell nor its target (between the two, mid-move, is where a robot should be)."""
@@ -51,18 +81,22 @@ class AgentVideo:
         panel_w = (n // 2) & ~1
         frame_dt = self.speedup / self.fps
         state = {"next": 0.0, "hud": {"agent": "SARSA(λ)"}, "action": None}
+        blank_panel = np.full((n, panel_w, 3), PANEL_BG, dtype=np.uint8)
 
         def to_px(x, y):
             return renderer.to_pixel(x, y)
 
+        palette = np.array([CELL_COLOURS.get(s, (255, 0, 255)) for s in range(max(CELL_COLOURS) + 2)], np.uint8)
+        spans = {}
+
         def draw_grid(img, cells, x0, y0, side, title):
             k = cells.shape[0]
-            c = side / k
-            for r in range(k):
-                for q in range(k):
-                    p0 = (int(x0 + q * c), int(y0 + r * c))
-                    p1 = (int(x0 + (q + 1) * c) - 1, int(y0 + (r + 1) * c) - 1)
-                    cv2.rectangle(img, p0, p1, CELL_COLOURS.get(int(cells[r, q]), (255, 0, 255)), -1)
+            if (side, k) not in spans:
+                spans[side, k] = cell_spans(side, k)
+            codes = np.asarray(cells, dtype=np.int64)
+            codes = np.where((codes >= 0) & (codes < len(palette) - 1), codes, len(palette) - 1)  # magenta: unknown
+            pixels = upscale(palette[codes], spans[side, k])
+            img[y0:y0 + pixels.shape[0], x0:x0 + pixels.shape[1]] = pixels
             cv2.putText(img, title, (x0, y0 - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (20, 20, 20), 1, cv2.LINE_AA)
 
         def frame():
@@ -71,16 +105,15 @@ class AgentVideo:
             loc = getattr(env.est, "loc", None)
             if loc is not None:
                 pts = loc.particles
-                step = max(1, len(pts) // 400)
-                for x, y, _ in pts[::step]:
-                    cv2.circle(img, to_px(x, y), 1, PARTICLE, -1)
+                pts = pts[::max(1, len(pts) // 400)]
+                draw_dots(img, *renderer.to_pixels(pts[:, 0], pts[:, 1]), PARTICLE)
             ex, ey, eth = env.est.pose()
             c = to_px(ex, ey)
             radius = env.hardware_spec.radius
             cv2.circle(img, c, max(3, int(round(radius * renderer.scale))), ESTIMATE, 2, cv2.LINE_AA)
             tip = to_px(ex + radius * math.cos(eth), ey + radius * math.sin(eth))
             cv2.line(img, c, tip, ESTIMATE, 2, cv2.LINE_AA)
-            panel = np.full((n, panel_w, 3), PANEL_BG, dtype=np.uint8)
+            panel = blank_panel.copy()
             side = min(panel_w - 24, (n - 230) // 2)  # two grids, and room for the HUD below them
             draw_grid(panel, env.percept.cells, 12, 24, side, "believed cells")
             true = env._true_cells()

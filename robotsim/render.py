@@ -102,6 +102,7 @@ class Renderer:
             cv2.rectangle(img, (0, 0), (n - 1, n - 1), colour, 3)
         self._base = np.zeros((n, n, 3), dtype=np.uint8)
         self._base_key = None
+        self._cell_marks = None
         self._dirt_shape = None
 
     def _mask_obstacle_only(self, shapes) -> np.ndarray:
@@ -129,6 +130,12 @@ class Renderer:
     def to_pixel(self, x: float, y: float) -> tuple[int, int]:
         """Room metres to whole frame pixels (column, row), north up: for drawing overlays on a frame."""
         return int(round(x * self.scale)), int(round((self.room.size - y) * self.scale))
+
+    def to_pixels(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`to_pixel` of many points at once (the same rounding: half to even): columns, rows."""
+        cols = np.rint(np.asarray(x, dtype=np.float64) * self.scale).astype(np.int64)
+        rows = np.rint((self.room.size - np.asarray(y, dtype=np.float64)) * self.scale).astype(np.int64)
+        return cols, rows
 
     def _px_poly(self, shape) -> np.ndarray:
         pts = shape.outline()
@@ -218,6 +225,17 @@ class Renderer:
         if states.shape != (k, k):
             raise ValueError(f"cell_states must be {k}x{k}, got {states.shape}")
         m = max(4, n // (k * 8))
+        if n // k >= m + 3:  # the marks do not touch: every pixel's colour is known without drawing in order
+            if self._cell_marks is None:
+                self._cell_marks = _cell_mark_pixels(n, k, m)
+            border, inner, cell = self._cell_marks
+            img[border] = (255, 255, 255)
+            palette = np.array([CELL_COLOURS.get(s, (255, 0, 255)) for s in range(max(CELL_COLOURS) + 1)], np.uint8)
+            codes = np.asarray(states, dtype=np.int64).ravel()[cell]
+            known = (codes >= 0) & (codes < len(palette))
+            colours = np.where(known[:, None], palette[np.clip(codes, 0, len(palette) - 1)], (255, 0, 255))
+            img[inner] = colours
+            return
         for r in range(k):
             y0 = (r * n) // k + 3
             for c in range(k):
@@ -279,3 +297,20 @@ class Renderer:
         cv2.addWeighted(box, 0.3, np.full_like(box, 255), 0.7, 0.0, dst=box)
         for i, s in enumerate(lines):
             cv2.putText(img, s, (x0 + 5, y0 + h * (i + 1)), font, fs, (20, 20, 20), th, cv2.LINE_AA)
+
+
+def _cell_mark_pixels(n: int, k: int, m: int):
+    """Where :meth:`Renderer._draw_cells` paints on an ``n``-pixel frame of ``k`` x ``k`` cells with ``m``-pixel
+    marks: the white border pixels, the mark pixels, and for each mark pixel the index of its cell (row-major)."""
+    border_r, border_c, inner_r, inner_c, cell = [], [], [], [], []
+    for r in range(k):
+        y0 = (r * n) // k + 3
+        for c in range(k):
+            x0 = (c * n) // k + 3
+            yy, xx = np.mgrid[y0 - 1:min(n, y0 + m + 1), x0 - 1:min(n, x0 + m + 1)]
+            edge = (yy < y0) | (yy >= y0 + m) | (xx < x0) | (xx >= x0 + m)
+            border_r.append(yy[edge]), border_c.append(xx[edge])
+            inner_r.append(yy[~edge]), inner_c.append(xx[~edge])
+            cell.append(np.full(int((~edge).sum()), r * k + c))
+    cat = np.concatenate
+    return (cat(border_r), cat(border_c)), (cat(inner_r), cat(inner_c)), cat(cell)
