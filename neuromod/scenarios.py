@@ -36,7 +36,7 @@ DIRT_DENSITY = 0.5  # an episode starts all dirty and ends mostly clean: half-wa
 SHARED_OBSTACLES = 30
 MODES = ("shared", "matched")
 FAR_DIGITS = ADJACENT_DIGIT + 1  # the second cell along each direction
-N_CELLS = GRID_SIZE * GRID_SIZE
+N_GRID_CELLS = GRID_SIZE * GRID_SIZE  # cells of the whole grid (100); a side has GRID_SIZE
 
 
 @dataclass(frozen=True)
@@ -66,9 +66,9 @@ def scenario_set(n_obstacles: int = SHARED_OBSTACLES, version: int = VERSION) ->
     """The versioned scenario set for maps with ``n_obstacles`` of the grid's cells obstructed."""
     if version != VERSION:
         raise ValueError(f"scenario set version {version} is unknown (this release has {VERSION})")
-    if not 0 <= n_obstacles < N_CELLS:
-        raise ValueError(f"n_obstacles must be in [0, {N_CELLS}), got {n_obstacles}")
-    rho_o = n_obstacles / N_CELLS
+    if not 0 <= n_obstacles < N_GRID_CELLS:
+        raise ValueError(f"n_obstacles must be in [0, {N_GRID_CELLS}), got {n_obstacles}")
+    rho_o = n_obstacles / N_GRID_CELLS
     rng = np.random.default_rng(np.random.SeedSequence([SEED, version, n_obstacles]))
     views = np.zeros((N_CLASSES * PER_CLASS, VIEW_LEN), dtype=np.int64)
     classes = np.repeat(np.arange(N_CLASSES), PER_CLASS)

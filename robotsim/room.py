@@ -23,7 +23,6 @@ from robotsim.movers import with_living
 from robotsim.ros_map import ros_room_parts
 from robotsim.shapes import Circle, Rect, Shape, make_polygon
 
-N_CELLS = GRID_SIZE  # cells per side of every room: the grid size basekit.cells owns
 WALL_THICKNESS = 0.2
 
 # Collision types and filter categories shared by room and robot.
@@ -59,7 +58,7 @@ class Room:
     """Metres per grid cell; the room is ``n_cells * cell_size`` square."""
     shapes: tuple[Shape, ...] = ()
     """Every obstacle, including the boxes made from ``#`` cells (walls are implicit)."""
-    grid: tuple[str, ...] = ("." * N_CELLS,) * N_CELLS
+    grid: tuple[str, ...] = ("." * GRID_SIZE,) * GRID_SIZE
     """The map's grid rows as written (row 0 north); ``#`` cells are also in :attr:`shapes`."""
     start: Pose | None = None
     """The robot's start pose from the map, or None to let :meth:`default_start` choose."""
@@ -69,7 +68,7 @@ class Room:
     """The file the room came from (used in error messages)."""
     wrap: bool = False
     """The map's ``wrap`` flag; physics always has walls, so it is kept only for reference."""
-    n_cells: int = N_CELLS
+    n_cells: int = GRID_SIZE
     """Cells per side of the grid."""
     meta: dict = field(default_factory=dict, compare=False)
     """Loader-specific extras (e.g. a ROS map's resolution and origin)."""
@@ -218,7 +217,7 @@ def room_from_map(spec: mapfile.MapFile) -> Room:
     for r, row in enumerate(spec.grid):
         for c, ch in enumerate(row):
             if ch == mapfile.OBSTACLE_SYMBOL:
-                shapes.append(Rect((c + 0.5) * cell_size, (N_CELLS - 1 - r + 0.5) * cell_size, cell_size, cell_size))
+                shapes.append(Rect((c + 0.5) * cell_size, (GRID_SIZE - 1 - r + 0.5) * cell_size, cell_size, cell_size))
                 fields.append(f"grid[{r}][{c}]")
     for i, obstacle in enumerate(spec.obstacles):
         shapes.append(_shape(obstacle))
@@ -241,7 +240,7 @@ def load_room(path: str | os.PathLike) -> Room:
 
 def room_from_ros_yaml(data: dict, source: str) -> Room:
     """A room from a ROS ``map_server`` YAML mapping (see ``robotsim.ros_map``) read from ``source``."""
-    parts = ros_room_parts(data, source, N_CELLS)
+    parts = ros_room_parts(data, source, GRID_SIZE)
     start = parse_start(data["start"], source) if data.get("start") is not None else None
     room = Room(cell_size=parts.cell_size, shapes=parts.shapes, start=start,
                 name=str(data.get("name", os.path.splitext(os.path.basename(source))[0])), source=source,
