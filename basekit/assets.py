@@ -14,6 +14,11 @@ from pathlib import Path
 ASSETS = Path(__file__).resolve().parent.parent / "assets"
 MAPS = ASSETS / "maps"
 GENOMES = ASSETS / "genomes"
+# Genomes beyond the paper live in subfolders, out of the top-level glob that the ablation's, the study's and the
+# demo's defaults take: each would add its runs (and the study's physics time) to every default command.
+EPSILON_GENOMES = GENOMES / "epsilon"  # four-output genomes: the default of ``ablation --modulate-epsilon``
+CHANGING_GENOMES = GENOMES / "changing"  # evolved in the changing worlds (regrowth, movers, a room that changes)
+LONG_GENOMES = GENOMES / "long"  # the 200-generation evolution on the paper's 30-obstacle task
 
 
 def map_path(name: str) -> Path:

@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import wilcoxon
 
-from basekit.assets import GENOMES
+from basekit.assets import EPSILON_GENOMES, GENOMES
 from basekit.atomic import write_atomic, write_json
 from basekit.errors import InputError
 from neuromod import __version__
@@ -104,8 +104,10 @@ class Setting:
 
 
 def default_genomes(epsilon: bool = False) -> list[Path]:
-    """The shipped genomes of one kind: the paper's three-output ones, or (``epsilon``) the four-output ones."""
-    return [p for p in sorted(GENOMES_DIR.glob("*.json"))
+    """The shipped genomes of one kind: the paper's three-output ones (``assets/genomes``), or (``epsilon``) the
+    four-output ones (``assets/genomes/epsilon``)."""
+    folder = EPSILON_GENOMES if epsilon else GENOMES_DIR
+    return [p for p in sorted(folder.glob("*.json"))
             if Genome.from_json(p, epsilon=None).modulates_epsilon == bool(epsilon)]
 
 
@@ -343,7 +345,7 @@ def load_genomes(paths, epsilon: bool = False) -> list[tuple[str, Genome, dict]]
         out.append((name, genome, {"file": str(path), "sha256": hashlib.sha256(data).hexdigest(),
                                    "proteins": genome.size, "meta_source": meta.get("source")}))
     if not out:
-        raise InputError("no genome files given or found", str(GENOMES_DIR), "--genome")
+        raise InputError("no genome files given or found", str(EPSILON_GENOMES if epsilon else GENOMES_DIR), "--genome")
     return out
 
 

@@ -89,7 +89,8 @@ def add_commands(sub) -> None:
                        "on separate selection seeds). Paired Wilcoxon tests with Holm's correction. Writes "
                        "ablation.csv, ablation.md, ablation.json and ablation_{train,test}.png.")
     p.add_argument("--genome", type=argtypes.in_file, action="append", default=None, metavar="FILE",
-                   help="genome JSON, repeatable (default: every file in assets/genomes/ of the kind asked for)")
+                   help="genome JSON, repeatable (default: the three-output files in assets/genomes/, or with "
+                   "--modulate-epsilon the four-output ones in assets/genomes/epsilon/)")
     add_epsilon_arg(p, "ablate", ", with two more ablations: the GRN's epsilon replaced by --epsilon (Table I's "
                     "0.1), and frozen at its own mean")
     add_held_out_args(p)
