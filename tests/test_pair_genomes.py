@@ -1,11 +1,11 @@
 """docs/pair_genomes.py: two genomes' dynamic agents paired by setting and seed across ablation.csv files."""
 
 import importlib.util
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+from tests.support import ROOT
+
 spec = importlib.util.spec_from_file_location("pair_genomes", ROOT / "docs" / "pair_genomes.py")
 pair_genomes = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(pair_genomes)
