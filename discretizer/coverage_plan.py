@@ -56,6 +56,8 @@ PREFERRED_CLEARANCE_M = 0.06
 """Routes between lanes prefer to keep the body this much farther from obstacles than it must."""
 MIN_GAIN_PX = 1
 """A place is worth a visit when its brush would sweep this many floor pixels not yet swept."""
+SNAP_M = 0.06
+"""A route's end outside the free space is taken from the nearest free pixel within this."""
 TRANSIT_CLEARANCE_M = 0.025
 """Routes keep the body this much clear of obstacles between their corners, where the free space allows."""
 NARROW_PX = 5
@@ -273,6 +275,35 @@ class CoveragePlanner:
         src = iy * self.free.shape[1] + ix
         dist, pred = dijkstra(self.graph, directed=False, indices=src, return_predecessors=True)
         return dist, pred, src
+
+    def route_to(self, x: float, y: float, gx: float, gy: float) -> list[tuple[float, float]] | None:
+        """The corners of the shortest clear route from (x, y) to (gx, gy) on the free space as it stands (the straight
+        line when it keeps clear), None when there is none. Either end a little outside the free space (an estimate a few centimetres into the margin,
+        a goal beside a place found blocked) is taken from the nearest free pixel the other end connects to, within
+        SNAP_M."""
+        a, b = self.pixel(x, y), self.pixel(gx, gy)
+        if self.space[a] and self.space[b] and self._straight(a, b):
+            return [(float(x), float(y)), (float(gx), float(gy))]
+        routes = self.routes_from(x, y)
+        if routes is None:
+            return None
+        dist, pred, src = routes
+        n_x = self.free.shape[1]
+        iy, ix = b
+        dst = iy * n_x + ix
+        if not math.isfinite(dist[dst]):
+            k = int(math.ceil(SNAP_M / self.res))
+            ys, xs = np.mgrid[max(0, iy - k):iy + k + 1, max(0, ix - k):ix + k + 1]
+            ys, xs = ys.ravel(), xs.ravel()
+            ok = (ys < self.free.shape[0]) & (xs < n_x)
+            ys, xs = ys[ok], xs[ok]
+            near = np.isfinite(dist[ys * n_x + xs]) & ((ys - iy) ** 2 + (xs - ix) ** 2 <= k * k)
+            if not near.any():
+                return None
+            j = int(np.argmin(np.where(near, (ys - iy) ** 2 + (xs - ix) ** 2, np.iinfo(np.int64).max)))
+            dst = int(ys[j] * n_x + xs[j])
+        way = self.route(pred, src, dst)
+        return way if way else None
 
     def route(self, pred, src: int, dst: int) -> list[tuple[float, float]]:
         """The shortest route's corners from ``src`` to ``dst`` (flat pixel indices), in metres."""

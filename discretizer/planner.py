@@ -61,6 +61,14 @@ brush and the plan's differ by a pixel or two along every edge)."""
 KNOWN_BUMP_M = 0.05
 """A bump whose place (the body's front, by the estimate) is this close to the map's obstacles is the map's wall,
 met a little early: nothing is taken out of the free space."""
+SIDE_RAD = math.radians(40)
+"""The bumper's sides: this far off the heading and more ..."""
+KNOWN_SIDE_M = 0.02
+"""... this close to the map's obstacles, a bump is a wall grazed beside the path: nothing is taken out either."""
+BUMPER_PROBES = 6
+"""Points along each side of the bumper's arc that test a bump against the map."""
+OFF_PATH_M = 0.04
+"""A lane begun farther than this from where the estimate puts the robot is reached by a route first."""
 TRACE_EVERY = 3
 """Ticks between the estimated positions the believed-swept floor is laid along (20 Hz at 60 Hz ticks)."""
 
@@ -68,13 +76,14 @@ TRACE_EVERY = 3
 class FollowLeg(_Motion):
     """Drive through a leg's points from wherever the estimate says the robot is: at each point that turns
     the path, turn on the spot; drive to it under feedback. A bump ends it: the robot backs off ``BACK_OFF_M``
-    and the result says where (``bumped_at``, the front of the body by the estimate) and after which point."""
+    and the result says where (``bumped_at``, the pose estimate then) and after which point."""
 
     def __init__(self, points, room, spec, sense, config=None, end_bump_m: float = 0.0):
         super().__init__(room, spec, sense, config)
         self.points = [(float(x), float(y)) for x, y in points]
         self.end_bump_m = end_bump_m
-        self.bumped_at: tuple[float, float] | None = None
+        self.bumped_at: tuple[float, float, float] | None = None
+        """The pose estimate when the bumper fired."""
         self.reached = 0
         """Points reached so far."""
         self._begin(sense)
@@ -106,7 +115,7 @@ class FollowLeg(_Motion):
                     s = yield from self._back_off(s, bx - BACK_OFF_M * math.cos(heading),
                                                   by - BACK_OFF_M * math.sin(heading), heading)
                     return self._finish(s, True, False, "moved", goal)
-                self.bumped_at = (bx + self.radius * math.cos(bth), by + self.radius * math.sin(bth))
+                self.bumped_at = (bx, by, bth)
                 s = yield from self._back_off(s, bx - BACK_OFF_M * math.cos(heading),
                                               by - BACK_OFF_M * math.sin(heading), heading)
                 return self._finish(s, False, True, "bumped", goal)
@@ -193,35 +202,50 @@ class PlannedCoverage:
                 self.planner.block(bx, by, self.planner.radius + BLOCK_M)
 
     def _leg_ticks(self, leg: Leg):
-        """Drive one leg (a transit is routed again from here on the free space as it stands); its result."""
+        """Drive one leg (a transit is routed again from here on the free space as it stands, a lane begun from
+        elsewhere is reached by a route first); its result, None when no route leads there now."""
         env, p = self.env, self.planner
-        points = leg.points
+        points = list(leg.points)
+        x, y, _ = env.est.pose()
         if leg.kind in ("transit", "patch"):
-            x, y, _ = env.est.pose()
-            routes = p.routes_from(x, y)
-            if routes is None:
+            way = p.route_to(x, y, *points[-1])
+            if way is None:
                 return None
-            dist, pred, src = routes
-            iy, ix = p.pixel(*points[-1])
-            dst = iy * p.free.shape[1] + ix
-            if not math.isfinite(dist[dst]):
+            points = way or [points[-1]]
+        elif math.hypot(points[0][0] - x, points[0][1] - y) > OFF_PATH_M:
+            way = p.route_to(x, y, *points[0])
+            if way is None:
                 return None
-            points = p.route(pred, src, dst) or [points[-1]]
+            points = way[:-1] + points
         end_bump = END_BUMP_M if leg.kind == "lane" else 0.0
         motion = FollowLeg(points, env.room, env.hardware_spec, env.est.sense(), env.primitive_config, end_bump)
         result: PrimitiveResult = yield from self._drive(motion)
-        if motion.bumped_at is not None and not self._known(*motion.bumped_at):
+        if motion.bumped_at is not None and not self._known_bump(*motion.bumped_at):
             self.bumps += 1
-            bx, by = motion.bumped_at
+            bx, by, bth = motion.bumped_at
+            bx, by = bx + p.radius * math.cos(bth), by + p.radius * math.sin(bth)
             self._blocked.append((bx, by, env.driver.time + BLOCK_S))
             p.block(bx, by, p.radius + BLOCK_M)
         return result
 
-    def _known(self, x: float, y: float) -> bool:
-        """Whether (x, y) is within KNOWN_BUMP_M of the map's obstacles (or outside the map's floor)."""
+    def _known(self, x: float, y: float, near: float = KNOWN_BUMP_M) -> bool:
+        """Whether (x, y) is within ``near`` of the map's obstacles (or outside the map's floor)."""
         p = self.planner
         iy, ix = p.pixel(x, y)
-        return not p.free[iy, ix] or p.clearance[iy, ix] < KNOWN_BUMP_M
+        return not p.free[iy, ix] or p.clearance[iy, ix] < near
+
+    def _known_bump(self, x: float, y: float, th: float) -> bool:
+        """Whether a bump of a robot at (x, y) facing ``th`` (the estimate) is the map's: its front is within
+        KNOWN_BUMP_M of the map's obstacles, or its bumper's side (SIDE_RAD off the heading and more) within
+        KNOWN_SIDE_M (driving along a wall with the estimate a little off fires the side: the wall, not something
+        in the corridor)."""
+        r = self.planner.radius
+        if self._known(x + r * math.cos(th), y + r * math.sin(th)):
+            return True
+        half = 0.5 * self.env.hardware_spec.bumper_arc
+        sides = np.linspace(SIDE_RAD, max(SIDE_RAD, half), BUMPER_PROBES)
+        return any(self._known(x + r * math.cos(th + a), y + r * math.sin(th + a), KNOWN_SIDE_M)
+                   for a in np.concatenate([sides, -sides]))
 
     def ticks(self):
         env = self.env

@@ -169,3 +169,40 @@ def test_a_bump_at_the_maps_wall_blocks_nothing_a_bump_in_open_floor_does():
     assert known(1.2 - 0.5 * KNOWN_BUMP_M, 2.0)  # beside the box (x 1.2 to 2.0)
     assert not known(1.2 - 2 * KNOWN_BUMP_M, 2.0)  # farther from it
     assert not known(1.0, 1.0) and not known(3.0, 3.5)  # open floor: something the map lacks
+
+
+def test_a_route_is_found_from_and_to_places_a_few_cm_inside_the_margin():
+    """The estimate puts the robot, and a bump's block puts a goal, a few centimetres where the body does not fit:
+    the route starts and ends at the nearest free pixels instead of failing; in open floor it is the straight line."""
+    room = Room(cell_size=0.4, shapes=(Rect(1.6, 2.0, 0.8, 1.2),))
+    planner, _ = _plan(room, (0.5, 0.5))
+    start = (1.2 - RC.radius + 0.03, 2.0)  # 3 cm into the margin beside the box (x 1.2 to 2.0)
+    assert not planner.space[planner.pixel(*start)]
+    way = planner.route_to(*start, 3.0, 3.5)
+    assert way is not None and len(way) >= 2
+    assert math.dist(way[0], start) < 0.06 and math.dist(way[-1], (3.0, 3.5)) < 0.03
+    back = planner.route_to(3.0, 3.5, *start)
+    assert back is not None and math.dist(back[-1], start) < 0.06
+    assert planner.route_to(0.5, 0.5, 1.0, 0.5) == [(0.5, 0.5), (1.0, 0.5)]
+    # A place taken out of the free space around the goal: reached as near as SNAP_M allows, else no route.
+    planner.block(3.0, 3.5, 0.03)
+    assert planner.route_to(0.5, 0.5, 3.0, 3.5) is not None
+    planner.block(3.0, 3.5, 0.2)
+    assert planner.route_to(0.5, 0.5, 3.0, 3.5) is None
+
+
+def test_a_bump_on_the_bumpers_side_against_the_maps_wall_blocks_nothing():
+    """Driving along a wall with the estimate a little off, the bumper's side fires: the map's wall, although the
+    body's front is in open floor (so the corridor along the wall is not closed for a minute)."""
+    from types import SimpleNamespace
+
+    from discretizer.planner import PlannedCoverage
+
+    room = Room(cell_size=0.4)
+    planner, _ = _plan(room, (0.5, 0.5))
+    follower = SimpleNamespace(planner=planner, env=SimpleNamespace(hardware_spec=ROBOT_PRESETS["lidar"]))
+    follower._known = lambda x, y: PlannedCoverage._known(follower, x, y)
+    along_wall = (RC.radius + 0.01, 2.0, math.pi / 2)  # heading north beside the west wall
+    assert not follower._known(along_wall[0], along_wall[1] + RC.radius)  # its front: open floor
+    assert PlannedCoverage._known_bump(follower, *along_wall)
+    assert not PlannedCoverage._known_bump(follower, 2.0, 2.0, math.pi / 2)  # mid-room: something the map lacks
