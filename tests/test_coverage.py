@@ -201,7 +201,7 @@ def test_a_bump_on_the_bumpers_side_against_the_maps_wall_blocks_nothing():
     room = Room(cell_size=0.4)
     planner, _ = _plan(room, (0.5, 0.5))
     follower = SimpleNamespace(planner=planner, env=SimpleNamespace(hardware_spec=ROBOT_PRESETS["lidar"]))
-    follower._known = lambda x, y: PlannedCoverage._known(follower, x, y)
+    follower._known = lambda *a: PlannedCoverage._known(follower, *a)
     along_wall = (RC.radius + 0.01, 2.0, math.pi / 2)  # heading north beside the west wall
     assert not follower._known(along_wall[0], along_wall[1] + RC.radius)  # its front: open floor
     assert PlannedCoverage._known_bump(follower, *along_wall)
