@@ -33,6 +33,7 @@ ESTIMATORS = "discretizer.localisation:ESTIMATORS"
 DEMO_ROOM = map_path("furnished.yaml")
 DEMO_GENOME = genome_path("best_obstacles30.json")
 DEMO_VIDEO = "videos/demo.mp4"
+DEMO_SPEEDUP = 16.0  # simulated seconds per video second in the demo: its 481 s run plays in 30 s
 
 
 def names_of(owner: str) -> tuple[str, ...]:
@@ -377,12 +378,13 @@ def _jsonable(value):
 
 
 def demo_preset() -> TransferConfig:
-    """``demo``: the shipped genome in the furnished room on the lidar vacuum, realistic noise, on video, beside
-    every controller (the classic ones and the planner)."""
+    """``demo``: the shipped genome in the furnished room on the lidar vacuum, realistic noise, on video (16
+    simulated seconds a second: the 8-minute run in a 30 s clip), beside every controller (the classic ones and the
+    planner)."""
     from discretizer.controllers import controller_names
 
     return TransferConfig(map=shown(DEMO_ROOM), genome=shown(DEMO_GENOME), noise="realistic", sensing="lidar",
-                          video=DEMO_VIDEO, controllers=controller_names())
+                          video=DEMO_VIDEO, speedup=DEMO_SPEEDUP, controllers=controller_names())
 
 
 PRESETS: dict[str, Callable[[], TransferConfig]] = {"demo": demo_preset}
