@@ -26,10 +26,21 @@ brush truly passes; the sweep itself already puts that right, and
 re-dirtying the cell would wrong the rest of it (measured: under the
 realistic preset it did so twice in 200 primitives and changed the agent's
 path). So by default surprises are only counted (``surprises``).
+
+The robot's other belief is of what it has seen that its map does not hold
+(:class:`ObstacleBelief`): a person, a pet, a teammate, a chair moved since
+the map was drawn. Beam endpoints that lie off the map's surfaces, placed
+through the pose estimate, are kept on a 5 cm raster for a few seconds, or
+until a later beam passes through them; the cells they cover are believed
+obstructed, the way back to the grid plans around them and a drive stops
+short of one in its way instead of bumping into it.
 """
 
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
 
 from basekit.cells import DIRTY_THRESHOLD, ternary_cells
@@ -112,3 +123,112 @@ class DirtBelief:
     def cells(self) -> np.ndarray:
         """(10, 10) believed ternary cells (map obstacles, believed dirt)."""
         return ternary_cells(self.obstacles, self.cell_dirt(), self.threshold)
+
+
+LIVE_RESOLUTION_M = 0.05
+"""Pixel of the live-obstacle raster (m): the way back's planning pitch."""
+MAPPED_TOLERANCE_M = 0.10
+"""A beam ending this close to the map's surfaces (m) saw the map; farther, something the map does not hold (range
+noise, 2 cm under the realistic preset, and a centimetre of estimate error stay well inside it)."""
+HOLD_S = 5.0
+"""Seconds a seen obstacle stays in the belief unless a later beam passes through where it was."""
+
+
+@numba.njit(cache=True)
+def _see(expiry, res, x, y, th, angles, ranges, field_padded, f_inv_res, f_margin, tolerance, until):  # pragma: no cover
+    """Mark the endpoints of beams (through the pose (x, y, th)) that lie off the map's surfaces with ``until``;
+    clear the marks the beams passed through (their pixels before the endpoint's). Returns how many were marked."""
+    n = expiry.shape[0]
+    fn = field_padded.shape[0]
+    marked = 0
+    for j in range(ranges.shape[0]):
+        r = ranges[j]
+        if not math.isfinite(r):
+            continue
+        bx = math.cos(th + angles[j])
+        by = math.sin(th + angles[j])
+        ex, ey = x + r * bx, y + r * by
+        # Free space along the beam, up to a pixel and a half short of its end: whatever was there has gone.
+        t = 0.0
+        stop = r - 1.5 * res
+        while t < stop:
+            ix = int(math.floor((x + t * bx) / res))
+            iy = int(math.floor((y + t * by) / res))
+            if 0 <= ix < n and 0 <= iy < n:
+                expiry[iy, ix] = -math.inf
+            t += res
+        ix = int(math.floor(ex / res))
+        iy = int(math.floor(ey / res))
+        if not (0 <= ix < n and 0 <= iy < n):
+            continue
+        fx = int(math.floor(ex * f_inv_res + f_margin))
+        fy = int(math.floor(ey * f_inv_res + f_margin))
+        d = field_padded[fy, fx] if 0 <= fx < fn and 0 <= fy < fn else math.inf
+        if d > tolerance:
+            expiry[iy, ix] = until
+            marked += 1
+    return marked
+
+
+class ObstacleBelief:
+    """What the robot has seen that its map does not hold: a 5 cm raster of beam endpoints off the map's surfaces,
+    each kept for ``hold_s`` seconds or until a later beam passes through it.
+
+    The robot's believed cells add those a seen obstacle covers (:meth:`cells`: the robot's disc at the cell's
+    centre would touch one), the way back plans around them (:meth:`discs`), and a drive stops short of one in
+    its way (:mod:`discretizer.primitives`). ``field`` is the map's
+    :class:`~discretizer.localisation.field.LikelihoodField`; ``radius`` the robot's radius plus its margin.
+    """
+
+    def __init__(self, room, field, radius: float, hold_s: float = HOLD_S, tolerance: float = MAPPED_TOLERANCE_M,
+                 resolution: float = LIVE_RESOLUTION_M):
+        self.room = room
+        self.field = field
+        self.radius = float(radius)
+        self.hold_s = float(hold_s)
+        self.tolerance = float(tolerance)
+        self.res = float(resolution)
+        n = int(math.ceil(room.size / self.res))
+        self.expiry = np.full((n, n), -math.inf)
+        """Per pixel (row 0 south), the time until which it holds a seen obstacle."""
+        centres = np.array([room.cell_center(r, c) for r in range(room.n_cells) for c in range(room.n_cells)])
+        self._centres = centres.reshape(room.n_cells, room.n_cells, 2)
+        self._points = np.empty((0, 2))
+        self._points_at = -math.inf
+        self.marked = 0
+        """Beam endpoints marked so far."""
+
+    def reset(self) -> None:
+        self.expiry[:] = -math.inf
+        self._points, self._points_at, self.marked = np.empty((0, 2)), -math.inf, 0
+
+    def see(self, pose, scans, now: float) -> None:
+        """Take ``scans`` (body-frame, :class:`robotsim.interface.Scan`) placed through the pose estimate."""
+        f = self.field
+        for s in scans:
+            self.marked += int(_see(self.expiry, self.res, float(pose[0]), float(pose[1]), float(pose[2]),
+                                    np.ascontiguousarray(s.angles, dtype=np.float64),
+                                    np.ascontiguousarray(s.ranges, dtype=np.float64), f.padded, f.inv_resolution,
+                                    float(f.margin), self.tolerance, now + self.hold_s))
+        self._points_at = -math.inf
+
+    def points(self, now: float) -> np.ndarray:
+        """(k, 2) room-frame centres of the pixels that hold a seen obstacle at ``now``."""
+        if now != self._points_at:
+            iy, ix = np.nonzero(self.expiry > now)
+            self._points = np.column_stack(((ix + 0.5) * self.res, (iy + 0.5) * self.res))
+            self._points_at = now
+        return self._points
+
+    def cells(self, now: float) -> np.ndarray:
+        """(10, 10) bool, row 0 north: the cells the robot cannot sit at the centre of for a seen obstacle."""
+        pts = self.points(now)
+        if len(pts) == 0:
+            return np.zeros(self._centres.shape[:2], dtype=bool)
+        c = self._centres.reshape(-1, 1, 2)
+        d2 = ((c - pts[None, :, :]) ** 2).sum(axis=2)
+        return (d2.min(axis=1) < self.radius * self.radius).reshape(self._centres.shape[:2])
+
+    def discs(self, now: float, radius: float) -> list[tuple[float, float, float]]:
+        """The seen obstacles as (x, y, ``radius``) discs for the way back to avoid."""
+        return [(float(x), float(y), float(radius)) for x, y in self.points(now)]

@@ -193,6 +193,9 @@ class TransferConfig:
     kld_err: float | None = field(default=None, metadata=_flag(
         "localiser: KLD sampling with this error bound (Fox 2003; AMCL's pf_err, e.g. 0.05): the particle count "
         "adapts at each resampling (default: a fixed count)", argtypes.positive(float, 1.0), "EPS"))
+    live_obstacles: bool = field(default=False, metadata=_flag(
+        "act on what the scans show that the map lacks (a person, a moved chair): the cells it covers are believed "
+        "obstructed for a few seconds, the way back to the grid plans round it and a drive stops short of it"))
     radio: bool = field(default=False, metadata=_flag(
         "with several robots: teammates share their estimated poses over a simulated radio and each localiser "
         "leaves out the beams ending on a teammate's believed body"))

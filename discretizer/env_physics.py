@@ -23,6 +23,7 @@ LOOK_AFTER_REFUSALS = 2  # a robot refusing moves in a row stands and takes a fr
 RETURN_TRIES = 3  # ways back tried, per step, by a robot that has left the grid
 DEFAULT_ROOM = str(map_path("empty_room.yaml"))  # the shipped room an environment made without one runs in
 BUMP_BLOCK_M = 0.15  # the next way back keeps its path this far from where a bumper fired on the last
+HELD_EVERY = 6  # control periods between samples of the cells moving things hold (scoring only)
 
 
 def movable_cells(obstacles: np.ndarray) -> np.ndarray:
@@ -131,7 +132,7 @@ class PhysicsCoverageEnv(gym.Env):
     def __init__(self, room=DEFAULT_ROOM, noise="none", sensing: SensingConfig | str | None = None,
                  estimator: str = "mcl", primitives: PrimitiveConfig | None = None, max_steps: int = 200,
                  render_mode: str | None = None, robot_factory=None, mcl_config=None, obstacles=None,
-                 state: str = "paper"):
+                 state: str = "paper", live_obstacles: bool = False):
         from neuromod.nearest_dirt import n_states
         from robotsim import RobotConfig, load_room
 
@@ -150,6 +151,9 @@ class PhysicsCoverageEnv(gym.Env):
         self.render_mode = render_mode
         self.robot_factory = robot_factory or sim_robot
         self.mcl_config = mcl_config
+        self.live_obstacles = bool(live_obstacles)
+        self.seen = None
+        """The robot's :class:`~discretizer.belief.ObstacleBelief` (``live_obstacles``, an honest robot), else None."""
         self.radius = RobotConfig().radius
         # The room's grid version, unless the caller rasterised it already (discretizer.prepare.Setting).
         self.obstacles = obstacle_cells(self.room, self.radius) if obstacles is None else np.asarray(obstacles, bool)
@@ -207,6 +211,14 @@ class PhysicsCoverageEnv(gym.Env):
                                  sensor_floor=self.hardware_spec.dirt_sensor_floor,
                                  shared_map=(options or {}).get("dirt_map"))
         self.belief.reset(start)
+        self.seen = None
+        if self.live_obstacles and self.sensing.honest:
+            from discretizer.belief import ObstacleBelief
+
+            self.seen = ObstacleBelief(self.room, self._likelihood_field(), self.radius + CLEARANCE)
+        self._seen_stamps: dict = {}
+        self._held: set = set()
+        self._centres = None
         self._period = max(1, int(round(self.primitive_config.control_period_s / self.hardware_spec.dt)))
         # The brush is laid along the estimate at 20 Hz, as the simulator stamps the true one.
         self._sweep_every = max(1, int(round(0.05 / (self._period * self.hardware_spec.dt))))
@@ -215,6 +227,8 @@ class PhysicsCoverageEnv(gym.Env):
         self.movable = movable_cells(self.obstacles)
         self.returns = self.returns_failed = 0
         self.est.observe(resting=True)
+        if self.seen is not None:
+            self._see()
         if not self.sensing.honest:
             self.est.settled = True
         self.percept = self._perceive()
@@ -237,8 +251,27 @@ class PhysicsCoverageEnv(gym.Env):
             t = self.truth
             return perceive_oracle(self.room, self.obstacles, t.cell_dirt(), pose, t.world_ranges(),
                                    t.world_range_max, self.sensing, self._sense_rng, self.state_kind)
-        return perceive_scans(self.room, self.obstacles, self.belief.cell_dirt(), pose,
+        obstacles = self.obstacles
+        if self.seen is not None:
+            # The cells a seen obstacle covers, but never the robot's own (it stands there).
+            live = self.seen.cells(self.driver.time)
+            live[self.room.cell_of(pose[0], pose[1])] = False
+            obstacles = obstacles | live
+        return perceive_scans(self.room, obstacles, self.belief.cell_dirt(), pose,
                               list(self.est.last_scans.values()), self.sensing, self.state_kind)
+
+    def _see(self) -> None:
+        """Hand the scans the estimator took since the last look to the obstacle belief."""
+        for name, s in self.est.last_scans.items():
+            if self._seen_stamps.get(name) != s.stamp:
+                self._seen_stamps[name] = s.stamp
+                self.seen.see(self.est.pose_at(s.stamp), (s,), self.driver.time)
+
+    def sense(self):
+        """What a motion is told this tick: the estimator's :class:`~discretizer.primitives.Sense`, with the
+        obstacles seen that the map lacks."""
+        s = self.est.sense()
+        return s if self.seen is None else s._replace(seen=self.seen.points(self.driver.time))
 
     def _true_cells(self) -> np.ndarray:
         return ternary_cells(self.obstacles, self.truth.cell_dirt(), self.sensing.dirty_threshold)
@@ -257,12 +290,34 @@ class PhysicsCoverageEnv(gym.Env):
         est = self.est.pose()
         cx, cy = self.room.cell_center(*self.percept.cell)
         info.update({"true_cells": true, "true_position": self.room.cell_of(p[0], p[1]),
+                     "held_cells": self._held_cells(),
                      "localisation_error_m": float(math.hypot(p[0] - est[0], p[1] - est[1])),
                      "cell_offset_m": float(math.hypot(p[0] - cx, p[1] - cy)),
                      "belief_accuracy": belief_accuracy(self.percept.cells, true),
                      "coverage": cleaned / present if present else 1.0, "cleaned": cleaned, "present": present,
                      "floor_coverage": self.truth.coverage()})
         return info
+
+    def _held_cells(self) -> list[tuple[int, int]]:
+        """Ground truth (scoring): the cells a moving obstacle or another robot truly held at some time during the
+        last primitive (sampled every HELD_EVERY control periods, and now): the robot's disc at the centre would
+        touch it, so the dynamic grid too would refuse a move there. Cleared with each call."""
+        self._note_held()
+        cells = sorted(self._held)
+        self._held = set()
+        return cells
+
+    def _note_held(self) -> None:
+        things = self.truth.moving_obstacles()
+        if not things:
+            return
+        n = self.room.n_cells
+        if self._centres is None:
+            self._centres = np.array([self.room.cell_center(r, c) for r in range(n) for c in range(n)])
+        t = np.asarray(things)
+        d = np.hypot(self._centres[:, None, 0] - t[None, :, 0], self._centres[:, None, 1] - t[None, :, 1])
+        for k in np.flatnonzero((d < self.radius + CLEARANCE + t[None, :, 2]).any(axis=1)):
+            self._held.add((int(k // n), int(k % n)))
 
     def _cells_cleaned(self, true: np.ndarray) -> tuple[int, int]:
         return int((self._start_dirty & (true != DIRTY)).sum()), int(self._start_dirty.sum())
@@ -281,7 +336,11 @@ class PhysicsCoverageEnv(gym.Env):
         """One control period (a tick programme): wait, read the robot, lay the brush along the new estimate."""
         yield self._period
         self._ticks += self._period
+        if self.truth is not None and (self._ticks // self._period) % HELD_EVERY == 0:
+            self._note_held()  # scoring only: nothing on the control path reads it
         self.est.observe(resting)
+        if self.seen is not None:
+            self._see()
         if self.sensing.honest and (self._ticks // self._period) % self._sweep_every == 0:
             self.belief.sweep(self.est.pose(), self.driver.dirt() if self.hardware_spec.has_dirt_sensor else None)
         if self.recorder is not None:
@@ -302,7 +361,7 @@ class PhysicsCoverageEnv(gym.Env):
         """One primitive as a tick programme: it yields the ticks to let pass (the wheels commanded) and
         returns its result. :meth:`run_primitive` lets them pass alone; a shared room lets them pass for
         every robot at once (``discretizer.fleet``)."""
-        prim = Primitive(action, self.room, self.hardware_spec, self.est.sense(), view_blocked, self.primitive_config)
+        prim = Primitive(action, self.room, self.hardware_spec, self.sense(), view_blocked, self.primitive_config)
         self._refusals = self._refusals + 1 if prim.refused else 0
         if self._refusals >= LOOK_AFTER_REFUSALS and self.sensing.honest:
             yield from self._look()
@@ -310,7 +369,7 @@ class PhysicsCoverageEnv(gym.Env):
 
     def _motion_ticks(self, motion):
         while True:
-            left, right = motion.act(self.est.sense())
+            left, right = motion.act(self.sense())
             if motion.done:
                 return motion.result
             self.driver.command(left, right)
@@ -334,10 +393,13 @@ class PhysicsCoverageEnv(gym.Env):
         blocked = []
         for _ in range(RETURN_TRIES):
             x, y, _ = self.est.pose()
-            way = self._planner.path(x, y, blocked)
+            seen = [] if self.seen is None else self.seen.discs(self.driver.time, self.radius + CLEARANCE)
+            way = self._planner.path(x, y, blocked + seen)
+            if way is None and seen:
+                way = self._planner.path(x, y, blocked)  # boxed in by what it saw: try the map's way
             if way is None:
                 break
-            motion = ReturnToGrid(*way, self.room, self.hardware_spec, self.est.sense(), self.primitive_config)
+            motion = ReturnToGrid(*way, self.room, self.hardware_spec, self.sense(), self.primitive_config)
             result = yield from self._motion_ticks(motion)
             if result.success:
                 return True

@@ -27,6 +27,8 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
+import numpy as np
+
 from basekit.cells import DIRECTIONS
 from robotsim.noise import wrap_angle
 
@@ -47,6 +49,13 @@ class PrimitiveConfig:
     drive_timeout_s: float = 5.0
     rest_timeout_s: float = 0.5  # longest wait at rest for the localiser's reading (a 5 Hz lidar needs 0.2 s)
     speed_fraction: float = 0.9  # of the wheels' maximum speed, leaving room for steering
+    seen_margin: float = 0.04  # metres: a seen obstacle this close to the body's sides is in the way
+    seen_lookahead: float = 0.12  # metres ahead of the body: a drive stops for a seen obstacle there
+    seen_wait_s: float = 1.5  # a drive stopped for a seen obstacle waits this long for it to go before backing off
+
+
+SEEN_WAITS = 3
+"""A drive waits for an obstacle it sees in its way at most this many times before it turns back."""
 
 
 class Sense(NamedTuple):
@@ -56,6 +65,7 @@ class Sense(NamedTuple):
     pose: tuple[float, float, float]  # the pose estimate (x, y, theta) in the room frame
     bumped: bool  # a bumper was pressed since the previous tick
     settled: bool  # the estimate includes a reading taken since the robot came to rest
+    seen: np.ndarray | None = None  # (k, 2) room-frame points of obstacles seen that the map lacks (None: none known)
 
 
 @dataclass
@@ -63,7 +73,7 @@ class PrimitiveResult:
     action: int
     success: bool  # reached the neighbouring cell's centre
     blocked: bool  # bumped (and backed off) or refused
-    reason: str  # "moved", "bumped", "refused", "timeout"
+    reason: str  # "moved", "bumped", "seen" (stopped short of an obstacle the map lacks), "refused", "timeout"
     time_s: float  # seconds taken
     position_error_m: float  # distance of the final pose estimate from the intended cell centre
     start_cell: tuple[int, int]
@@ -149,6 +159,30 @@ class _Motion:
         _, s = yield from self._drive(s, x, y, heading, stop_on_bump=False)
         return (yield from self._rest(s, self.settle_steps))
 
+    def _in_the_way(self, s: Sense, hx: float, hy: float, to_go: float) -> bool:
+        """A seen obstacle within ``seen_lookahead`` of the body's front, along a drive heading (hx, hy) with
+        ``to_go`` metres left, no farther out to the side than the body and ``seen_margin``."""
+        pts = s.seen
+        if pts is None or len(pts) == 0 or to_go <= 0.0:
+            return False
+        px, py = s.pose[0], s.pose[1]
+        rx, ry = pts[:, 0] - px, pts[:, 1] - py
+        ahead = rx * hx + ry * hy
+        side = np.abs(-rx * hy + ry * hx)
+        reach = min(to_go + self.radius, self.radius + self.cfg.seen_lookahead)
+        return bool(np.any((ahead > 0.0) & (ahead < reach) & (side < self.radius + self.cfg.seen_margin)))
+
+    def _wait_clear(self, s: Sense, x: float, y: float, heading: float):
+        """Stand still until no seen obstacle is in the way to (x, y) any more (True) or ``seen_wait_s`` pass."""
+        hx, hy = math.cos(heading), math.sin(heading)
+        deadline = s.time + self.cfg.seen_wait_s
+        while s.time < deadline:
+            along = (x - s.pose[0]) * hx + (y - s.pose[1]) * hy
+            if not self._in_the_way(s, hx, hy, along):
+                return True, s
+            s = yield (0.0, 0.0)
+        return False, s
+
     def _turn(self, s: Sense, heading: float):
         deadline = s.time + self.cfg.turn_timeout_s
         # The largest turn rate from which the motors can still stop within the remaining angle.
@@ -172,6 +206,8 @@ class _Motion:
             px, py, pth = s.pose
             dx, dy = x - px, y - py
             along = dx * hx + dy * hy
+            if stop_on_bump and self._in_the_way(s, hx, hy, along):
+                return "seen", s
             late = s.time > deadline - 0.5 * cfg.drive_timeout_s
             if math.hypot(dx, dy) < (cfg.late_tol if late else cfg.position_tol):
                 return "arrived", s
@@ -218,6 +254,15 @@ class Primitive(_Motion):
             if not turned:
                 return self._finish(s, False, False, "timeout", (sx, sy))
         outcome, s = yield from self._drive(s, tx, ty, heading, stop_on_bump=True)
+        waits = 0
+        while outcome == "seen":
+            # Something the map lacks is in the way (a person, the cat): wait for it to go, else turn back.
+            clear, s = yield from self._wait_clear(s, tx, ty, heading)
+            waits += 1
+            if not clear or waits > SEEN_WAITS:
+                s = yield from self._back_off(s, sx, sy, heading)
+                return self._finish(s, False, True, "seen", (sx, sy))
+            outcome, s = yield from self._drive(s, tx, ty, heading, stop_on_bump=True)
         if outcome == "bumped":
             s = yield from self._back_off(s, sx, sy, heading)
             return self._finish(s, False, True, "bumped", (sx, sy))
@@ -255,11 +300,15 @@ class ReturnToGrid(_Motion):
             if not turned:
                 return self._finish(s, False, False, "timeout", (tx, ty))
             outcome, s = yield from self._drive(s, wx, wy, heading, stop_on_bump=True)
-            if outcome == "bumped":
+            if outcome == "seen":
+                clear, s = yield from self._wait_clear(s, wx, wy, heading)
+                outcome, s = (yield from self._drive(s, wx, wy, heading, stop_on_bump=True)) if clear else (
+                    "seen", s)
+            if outcome in ("bumped", "seen"):
                 bx, by, bth = s.pose
                 self.bumped_at = (bx + self.radius * math.cos(bth), by + self.radius * math.sin(bth))
                 s = yield from self._back_off(s, x0, y0, heading)
-                return self._finish(s, False, True, "bumped", (tx, ty))
+                return self._finish(s, False, True, outcome, (tx, ty))
             if outcome == "timeout":
                 s = yield from self._rest(s, self.settle_steps)
                 return self._finish(s, False, False, "timeout", (tx, ty))

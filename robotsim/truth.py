@@ -88,6 +88,22 @@ class GroundTruth:
         movers = self._sim.movers
         return [] if movers is None else list(movers.paths)
 
+    def moving_obstacles(self) -> list[tuple[float, float, float]]:
+        """Where the things the map does not hold stand now, as (x, y, r) discs bounding them: the moving
+        obstacles (a box by its half-diagonal) and the other robots of the room (scoring only)."""
+        sim = self._sim
+        out = []
+        if sim.movers is not None:
+            for mover, (x, y) in zip(sim.movers.movers, sim.movers.positions()):
+                hx, hy = mover.half_extent
+                r = hx if getattr(mover.footprint, "r", None) is not None else (hx * hx + hy * hy) ** 0.5
+                out.append((float(x), float(y), float(r)))
+        for other in sim.shared.robots:
+            if other is not sim:
+                p = other.pose()
+                out.append((float(p.x), float(p.y), float(other.config.robot.radius)))
+        return out
+
     def sim_view(self):
         """The simulation itself, for robotsim's renderer (pictures only)."""
         return self._sim

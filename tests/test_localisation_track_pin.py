@@ -29,9 +29,9 @@ CASES = {
 }
 
 
-def localisation_track(room, sensing, steps, kidnap, seed=3, noise="realistic"):
+def localisation_track(room, sensing, steps, kidnap, seed=3, noise="realistic", live_obstacles=False):
     """(n, 6) float64: estimate x, y, theta, localisation error, updates, recoveries after each primitive."""
-    env = PhysicsCoverageEnv(room, noise=noise, sensing=sensing, max_steps=steps)
+    env = PhysicsCoverageEnv(room, noise=noise, sensing=sensing, max_steps=steps, live_obstacles=live_obstacles)
     env.reset(seed=seed)
     actions = np.random.default_rng(seed).integers(4, size=steps)
     rows = []
@@ -66,3 +66,9 @@ def test_localisation_track_is_bit_identical(name):
     got = {"sha256": digest, "final": [float(v) for v in track[-1]],
            "mean_error_m": float(track[:, 3].mean())}
     assert got == PINNED[name]
+
+
+def test_acting_on_seen_obstacles_leaves_a_static_room_track_bit_identical():
+    # A room as mapped holds nothing the map lacks, kidnapped or not: the obstacle belief stays empty.
+    track = localisation_track(**CASES["furnished-kidnap"], live_obstacles=True)
+    assert hashlib.sha256(np.ascontiguousarray(track).tobytes()).hexdigest() == PINNED["furnished-kidnap"]["sha256"]

@@ -74,6 +74,10 @@ class OdometryEstimator(_DriverEstimator):
     def pose(self) -> tuple[float, float, float]:
         return compose(self.start, self.odom.pose)
 
+    def pose_at(self, stamp: float) -> tuple[float, float, float]:
+        """The estimate at ``stamp`` (a scan's), from the odometry then."""
+        return compose(self.start, self.odom.at(stamp))
+
 
 class MCLEstimator(_DriverEstimator):
     """Monte Carlo localisation on the known map, gated on motion as AMCL is (the gate is the localiser's).
@@ -159,6 +163,11 @@ class MCLEstimator(_DriverEstimator):
         if self._pose is None:
             self._pose = self.loc.pose(self.odom.pose)
         return self._pose
+
+    def pose_at(self, stamp: float) -> tuple[float, float, float]:
+        """The estimate at ``stamp`` (a scan's): the filter's pose carried by the odometry then, so a scan taken
+        during a turn is placed where the robot stood when it was taken."""
+        return self.loc.pose(self.odom.at(stamp))
 
 
 class OracleEstimator(_DriverEstimator):

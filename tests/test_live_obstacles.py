@@ -1,0 +1,90 @@
+"""Acting on what the robot sees: obstacles the map lacks are believed obstructed and the way back goes round them."""
+
+import math
+
+import numpy as np
+import yaml
+
+from basekit.cells import OBSTRUCTED
+from discretizer.belief import HOLD_S
+from discretizer.env_physics import PhysicsCoverageEnv, run_alone, sim_robot
+from robotsim import load_room
+
+FURNISHED = "assets/maps/furnished.yaml"
+# In the 0.45 m passage between the sideboard and the sofa's back, whose cells the grid never enters.
+IN_PASSAGE = (0.725, 2.31, math.pi / 2)
+# A chair pushed into the passage north of it, on the map's way back (which runs north to cell (1, 1)):
+# legs 0.30 m apart, too close for the robot to pass between or beside.
+CHAIR_LEGS = [(0.55, 2.80), (0.85, 2.80), (0.55, 3.10), (0.85, 3.10)]
+# A chair moved into the open, west of the start cell (8, 5): its legs come within the robot's radius of the
+# centres of cells (8, 2) and (8, 3) (15.8 cm), which the map has free.
+OPEN_CHAIR_LEGS = [(1.05, 0.45), (1.35, 0.45), (1.05, 0.75), (1.35, 0.75)]
+LEG_R = 0.02
+
+
+def _with_chair(tmp_path, legs, live):
+    """A lidar robot that has the furnished map, in a room that also holds a chair on ``legs``."""
+    spec = yaml.safe_load(open(FURNISHED))
+    spec["obstacles"] += [{"type": "circle", "x": x, "y": y, "r": LEG_R} for x, y in legs]
+    path = tmp_path / "furnished_chair.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    chair_room = load_room(path)
+    return PhysicsCoverageEnv(FURNISHED, sensing="lidar", max_steps=5, live_obstacles=live,
+                              robot_factory=lambda room, *a: sim_robot(chair_room, *a))
+
+
+def _pushed_into_the_passage(tmp_path, live):
+    """Set down in the passage by the chair and told where it is (as a robot a person pushed there would still
+    know); it stands and takes a look."""
+    env = _with_chair(tmp_path, CHAIR_LEGS, live)
+    env.reset(seed=0)
+    env.truth.teleport(*IN_PASSAGE)
+    env.est.loc.reset(IN_PASSAGE, (0.005, 0.005, math.radians(0.5)))
+    run_alone(env._tick(resting=False), env.driver)  # it was carried: the next rest is a new one
+    run_alone(env._look(), env.driver)
+    return env
+
+
+def _near_a_leg(points, legs, tol):
+    legs = np.asarray(legs)
+    d = np.hypot(points[:, None, 0] - legs[None, :, 0], points[:, None, 1] - legs[None, :, 1])
+    return d.min(axis=1) <= LEG_R + tol
+
+
+def test_a_chair_seen_on_open_floor_is_believed_obstructed_where_the_map_is_free(tmp_path):
+    cell = (8, 3)  # in the robot's view (two cells west), where the beams' own rule (12 cm) leaves it free
+    for live in (False, True):
+        env = _with_chair(tmp_path, OPEN_CHAIR_LEGS, live)
+        env.reset(seed=0)
+        assert not env.obstacles[cell]
+        assert (env.percept.cells[cell] == OBSTRUCTED) == live
+    points = env.seen.points(env.driver.time)
+    assert len(points) and _near_a_leg(points, OPEN_CHAIR_LEGS, 0.04).all()  # the pixels hold the legs, no more
+    assert {tuple(c) for c in np.argwhere(env.seen.cells(env.driver.time))} == {(8, 2), (8, 3)}
+    # Seen obstacles fade: a few seconds on, what no beam has seen again is no longer believed.
+    assert not env.seen.cells(env.driver.time + HOLD_S + 0.1).any()
+
+
+def test_the_belief_marks_a_seen_unmapped_chair_and_the_way_back_goes_round_it_without_a_bump(tmp_path):
+    env = _pushed_into_the_passage(tmp_path, live=True)
+    points = env.seen.points(env.driver.time)
+    assert len(points) and _near_a_leg(points, CHAIR_LEGS, 0.04).all()
+    assert env.seen.cells(env.driver.time)[env.room.cell_of(0.70, 3.0)]
+    bumps = env.truth.bump_count
+    assert run_alone(env.return_ticks(), env.driver)
+    p = env.truth.pose()
+    assert env.truth.bump_count == bumps and env.returns_failed == 0
+    assert env.movable[env.room.cell_of(p[0], p[1])]
+    assert p[1] < 1.5  # out of the passage's south end: round the chair, not through it
+    # Every true position on the way kept the body off the legs.
+    trail = np.array(env.truth.trail[-2000:])
+    legs = np.array(CHAIR_LEGS)
+    gaps = np.hypot(trail[:, None, 0] - legs[None, :, 0], trail[:, None, 1] - legs[None, :, 1])
+    assert gaps.min() > env.radius + LEG_R
+
+
+def test_without_the_obstacle_belief_the_way_back_finds_the_chair_by_bumping_it(tmp_path):
+    env = _pushed_into_the_passage(tmp_path, live=False)
+    bumps = env.truth.bump_count
+    run_alone(env.return_ticks(), env.driver)
+    assert env.truth.bump_count > bumps
