@@ -23,6 +23,7 @@ LOOK_AFTER_REFUSALS = 2  # a robot refusing moves in a row stands and takes a fr
 RETURN_TRIES = 3  # ways back tried, per step, by a robot that has left the grid
 DEFAULT_ROOM = str(map_path("empty_room.yaml"))  # the shipped room an environment made without one runs in
 BUMP_BLOCK_M = 0.15  # the next way back keeps its path this far from where a bumper fired on the last
+RECENTRE_M = 0.04  # a step ending with the estimate this far from its cell's centre drives back onto it (late_tol)
 HELD_EVERY = 6  # control periods between samples of the cells moving things hold (scoring only)
 
 
@@ -132,7 +133,7 @@ class PhysicsCoverageEnv(gym.Env):
     def __init__(self, room=DEFAULT_ROOM, noise="none", sensing: SensingConfig | str | None = None,
                  estimator: str = "mcl", primitives: PrimitiveConfig | None = None, max_steps: int = 200,
                  render_mode: str | None = None, robot_factory=None, mcl_config=None, obstacles=None,
-                 state: str = "paper", live_obstacles: bool = False):
+                 state: str = "paper", live_obstacles: bool = False, recentre: bool = False):
         from neuromod.nearest_dirt import n_states
         from robotsim import RobotConfig, load_room
 
@@ -152,6 +153,7 @@ class PhysicsCoverageEnv(gym.Env):
         self.robot_factory = robot_factory or sim_robot
         self.mcl_config = mcl_config
         self.live_obstacles = bool(live_obstacles)
+        self.recentre = bool(recentre)
         self.seen = None
         """The robot's :class:`~discretizer.belief.ObstacleBelief` (``live_obstacles``, an honest robot), else None."""
         self.radius = RobotConfig().radius
@@ -225,7 +227,7 @@ class PhysicsCoverageEnv(gym.Env):
         self._ticks = 0
         self._refusals = 0
         self.movable = movable_cells(self.obstacles)
-        self.returns = self.returns_failed = 0
+        self.returns = self.returns_failed = self.recentres = 0
         self.est.observe(resting=True)
         if self.seen is not None:
             self._see()
@@ -280,7 +282,7 @@ class PhysicsCoverageEnv(gym.Env):
         info = {"cells": self.percept.cells.copy(), "position": self.percept.cell, "primitive": result,
                 "recoveries": int(getattr(getattr(self.est, "loc", None), "recoveries", 0)),
                 "localiser_updates": self.est.updates, "time_s": self.driver.time,
-                "returns": self.returns, "returns_failed": self.returns_failed,
+                "returns": self.returns, "returns_failed": self.returns_failed, "recentres": self.recentres,
                 "belief_corrections": self.belief.corrections, "belief_surprises": self.belief.surprises}
         if self.truth is None:
             return info
@@ -381,7 +383,11 @@ class PhysicsCoverageEnv(gym.Env):
         from where it stopped, around where the bumper fired, if a drive fails (RETURN_TRIES in all).
         Returns whether the robot ended on such a cell."""
         x, y, _ = self.est.pose()
-        if self.movable[self.room.cell_of(x, y)]:
+        cell = self.room.cell_of(x, y)
+        if self.movable[cell]:
+            cx, cy = self.room.cell_center(*cell)
+            if self.recentre and self.sensing.honest and math.hypot(x - cx, y - cy) > RECENTRE_M:
+                yield from self._recentre(cell)
             return True
         self.returns += 1
         if self._planner is None:
@@ -407,6 +413,14 @@ class PhysicsCoverageEnv(gym.Env):
                 blocked.append((*motion.bumped_at, BUMP_BLOCK_M))
         self.returns_failed += 1
         return False
+
+    def _recentre(self, cell):
+        """Drive back onto ``cell``'s centre (a tick programme): a drive that ended, or an estimate that settled,
+        farther than RECENTRE_M from it would leave the robot off its cell, refusing and moving from there."""
+        self.recentres += 1
+        motion = ReturnToGrid(cell, [self.room.cell_center(*cell)], self.room, self.hardware_spec, self.sense(),
+                              self.primitive_config)
+        yield from self._motion_ticks(motion)
 
     def idle_ticks(self):
         """Stand still and keep reading the robot, one control period at a time, for ever (a tick programme)."""

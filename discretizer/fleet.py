@@ -88,7 +88,7 @@ class PhysicsFleet:
 
     def __init__(self, room, spec: FleetSpec, noise="none", sensing=None, estimator: str = "mcl",
                  primitives=None, max_steps: int = 200, mcl_config=None, obstacles=None, state: str = "paper",
-                 radio=None, live_obstacles: bool = False):
+                 radio=None, live_obstacles: bool = False, recentre: bool = False):
         from robotsim.starts import check_robot_count
 
         check_robot_count(spec.n_robots, getattr(room, "source", None))
@@ -99,7 +99,7 @@ class PhysicsFleet:
         self.envs = {i: PhysicsCoverageEnv(room, noise=noise, sensing=sensing, estimator=estimator,
                                            primitives=primitives, max_steps=max_steps, robot_factory=self._robot,
                                            mcl_config=mcl_config, obstacles=obstacles, state=state,
-                                           live_obstacles=live_obstacles)
+                                           live_obstacles=live_obstacles, recentre=recentre)
                      for i in spec.agents}
         self.planner_envs = {i: PhysicsCoverageEnv(room, noise=noise, sensing=sensing, estimator=estimator,
                                                    primitives=primitives, max_steps=max_steps,
@@ -344,7 +344,8 @@ def fleet_transfer(config, prepared=None, video=None, seconds: float | None = No
     fleet = PhysicsFleet(run.room, FleetSpec(tuple(config.robots), config.share_dirt_map), noise=config.noise,
                          sensing=SensingConfig(mode=config.sensing).validate(), estimator=config.estimator,
                          max_steps=steps, obstacles=run.setting.obstacles, mcl_config=config.mcl_config(),
-                         radio=config.radio_spec(), live_obstacles=config.live_obstacles)
+                         radio=config.radio_spec(), live_obstacles=config.live_obstacles,
+                         recentre=config.recentre)
     first = fleet.reset(seed, run.start, config.starts)
     budget = steps if primitives is None else int(primitives)
     agents, uniforms = {}, {}

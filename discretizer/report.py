@@ -80,8 +80,8 @@ def format_table(r: dict) -> str:
                      f"{r['physics']['time_s']:9.0f}s")
     ratio = r["transfer_ratio"]
     lines.append(f"transfer ratio {ratio:.3f}" if ratio is not None else "transfer ratio undefined (grid cleaned 0)")
-    held = (f" ({r['primitive_success_unheld']:.3f} without the {r['moves_into_held_cells']} moves into cells a "
-            f"mover or robot held)" if r.get("moves_into_held_cells") else "")
+    held = (f" ({r['primitive_success_dynamic']:.3f} against the dynamic grid: {r['moves_into_held_cells']} moves "
+            f"into cells a mover or robot held)" if r.get("moves_into_held_cells") else "")
     lines.append(f"primitives: {r['primitives']}, success rate {r['primitive_success_rate']:.3f}{held}, blocked "
                  f"{r['blocked']}, mean position error {100 * r['mean_position_error_m']:.1f} cm (true), "
                  f"steps in the wrong cell {r['steps_in_wrong_cell']}, outcomes {r['reasons']}, "

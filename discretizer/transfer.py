@@ -62,17 +62,19 @@ def primitive_stats(primitives, obstacles: np.ndarray) -> dict:
 
     A primitive agrees with the grid when, from the robot's true cell, it
     moved into a free neighbour (and truly ends within AGREEMENT_TOL_M of its
-    centre) or stayed put at an obstructed one. ``primitive_success_rate``
-    counts every primitive so. A move into a free neighbour that a moving
-    obstacle or another robot truly held at some time during the primitive
-    (``held_cells`` in the step info: the dynamic grid would refuse it) is a
-    disagreement no localiser can prevent; ``moves_into_held_cells`` counts
-    them and ``primitive_success_unheld`` is the rate over the other
-    primitives. Localisation error is the true distance of the pose
-    estimate from the true pose after each primitive, the robot at rest.
+    centre) or stayed put at an obstructed one: ``primitive_success_rate``,
+    against the map's grid. A free neighbour that a moving obstacle or
+    another robot truly held at some time during the primitive
+    (``held_cells`` in the step info) is one the dynamic grid refuses while
+    it is held: ``moves_into_held_cells`` counts the moves into one, and
+    ``primitive_success_dynamic`` also counts such a move as agreeing when the
+    robot stayed put on its own cell's centre (the grid counterpart refuses
+    it; a move made once the mover had gone agrees already). Localisation
+    error is the true distance of the pose estimate from the true pose after
+    each primitive, the robot at rest.
     """
     agree, errors, cell_offsets, loc_errors, accuracy, lost, reasons = 0, [], [], [], [], 0, {}
-    held_moves = held_agree = 0
+    held_moves = held_agree = 0  # held_agree: the moves into a held cell only the dynamic grid agrees with
     for result, before, after in primitives:
         reasons[result.reason] = reasons.get(result.reason, 0) + 1
         r, c = before["true_position"]
@@ -84,7 +86,8 @@ def primitive_stats(primitives, obstacles: np.ndarray) -> dict:
         agree += ok
         if free and (tr, tc) in {tuple(h) for h in after.get("held_cells", ())}:
             held_moves += 1
-            held_agree += ok
+            stayed = after["true_position"] == (r, c) and not result.success
+            held_agree += not ok and after["cell_offset_m"] <= AGREEMENT_TOL_M and stayed
         lost += after["position"] != after["true_position"]
         errors.append(result.position_error_m)
         cell_offsets.append(after["cell_offset_m"])
@@ -95,10 +98,9 @@ def primitive_stats(primitives, obstacles: np.ndarray) -> dict:
     def stat(values, f):
         return float(f(values)) if n else 0.0
 
-    unheld = n - held_moves
     return {"primitives": n, "primitive_success_rate": agree / n if n else 1.0,
             "moves_into_held_cells": held_moves,
-            "primitive_success_unheld": (agree - held_agree) / unheld if unheld else 1.0,
+            "primitive_success_dynamic": (agree + held_agree) / n if n else 1.0,
             "blocked": sum(1 for p, _, _ in primitives if p.blocked), "reasons": reasons,
             "mean_position_error_m": stat(cell_offsets, np.mean), "max_position_error_m": stat(cell_offsets, np.max),
             "mean_estimated_error_m": stat(errors, np.mean),
@@ -188,7 +190,8 @@ def run_physics(run: Prepared, config: TransferConfig, robot_factory=None, video
     phys_env = PhysicsCoverageEnv(run.room, noise=config.noise, sensing=SensingConfig(mode=config.sensing),
                                   estimator=config.estimator, max_steps=config.steps, render_mode=None,
                                   robot_factory=robot_factory, obstacles=run.setting.obstacles,
-                                  mcl_config=config.mcl_config(), live_obstacles=config.live_obstacles)
+                                  mcl_config=config.mcl_config(), live_obstacles=config.live_obstacles,
+                                  recentre=config.recentre)
     agent = run.new_agent(config.learn_online)
     steps, seed, kidnap_at = config.steps, config.seed, config.kidnap_at
     if video is None:
@@ -304,6 +307,7 @@ def transfer(config: TransferConfig, prepared: Prepared | None = None, video=Non
         **primitive_stats(phys_run["primitives"], run.grid_map.obstacles),
         "recoveries": int(phys_run["info"]["recoveries"]),
         "returns_to_grid": int(phys_run["info"]["returns"]),
+        "recentres": int(phys_run["info"]["recentres"]),
         "localiser_updates": int(phys_run["info"]["localiser_updates"]),
         "kidnap": kidnap_stats(phys_run["kidnap"], phys_run["primitives"]),
         "states": phys_run["states"], "actions": phys_run["actions"],

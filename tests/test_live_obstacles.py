@@ -3,11 +3,14 @@
 import math
 
 import numpy as np
+import pytest
 import yaml
 
 from basekit.cells import OBSTRUCTED
 from discretizer.belief import HOLD_S
 from discretizer.env_physics import PhysicsCoverageEnv, run_alone, sim_robot
+from discretizer.primitives import PrimitiveResult
+from discretizer.transfer import primitive_stats
 from robotsim import load_room
 
 FURNISHED = "assets/maps/furnished.yaml"
@@ -88,3 +91,34 @@ def test_without_the_obstacle_belief_the_way_back_finds_the_chair_by_bumping_it(
     bumps = env.truth.bump_count
     run_alone(env.return_ticks(), env.driver)
     assert env.truth.bump_count > bumps
+
+
+def _step(action, success, reason, start, end, held=(), offset=0.01):
+    result = PrimitiveResult(action, success, not success, reason, 1.0, offset, start, end)
+    before = {"true_position": start, "position": start}
+    after = {"true_position": end, "position": end, "cell_offset_m": offset, "localisation_error_m": 0.01,
+             "belief_accuracy": 1.0, "held_cells": [list(h) for h in held]}
+    return result, before, after
+
+
+def test_a_move_refused_into_a_cell_a_mover_held_agrees_only_with_the_dynamic_grid():
+    free = np.zeros((10, 10), dtype=bool)
+    steps = [_step(1, True, "moved", (5, 5), (5, 6)),  # agrees with both
+             _step(1, False, "bumped", (5, 6), (5, 6), held=[(5, 7)]),  # a person stood there: the dynamic grid's
+             _step(1, False, "bumped", (5, 6), (5, 6)),  # nothing held it: a failure on both
+             _step(1, True, "moved", (5, 6), (5, 7), held=[(5, 7)]),  # made once the person had gone
+             _step(1, False, "bumped", (5, 7), (5, 7), held=[(5, 8)], offset=0.08)]  # stayed, but off its centre
+    s = primitive_stats(steps, free)
+    assert s["moves_into_held_cells"] == 3
+    assert s["primitive_success_rate"] == pytest.approx(2 / 5)
+    assert s["primitive_success_dynamic"] == pytest.approx(3 / 5)
+
+
+def test_the_living_room_truth_names_the_cells_its_movers_hold():
+    env = PhysicsCoverageEnv("assets/maps/furnished_living.yaml", sensing="oracle", max_steps=2)
+    _, info = env.reset(seed=0)
+    things = env.truth.moving_obstacles()
+    assert len(things) == 2  # the person and the cat
+    for x, y, r in things:
+        assert env.room.cell_of(x, y) in {tuple(c) for c in info["held_cells"]}
+        assert r in (0.15, 0.12)
