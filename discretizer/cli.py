@@ -115,6 +115,9 @@ def _add_kidnap_table(sub) -> None:
     p.add_argument("--kidnap-at", type=step_type, default=8, metavar="STEP")
     p.add_argument("--within", type=steps_type, default=10,
                    help="a trial succeeds when the estimate is back within 5 cm after at most this many primitives")
+    for name in KIDNAP_FEATURES:  # the localiser's and the loop's switches, as transfer has them
+        f = TransferConfig.__dataclass_fields__[name]
+        p.add_argument("--" + name.replace("_", "-"), action="store_true", help=f.metadata["cli"]["help"])
     add_quiet_arg(p)
     add_out_arg(p, "writes kidnap.md and kidnap.json")
     p.set_defaults(handler=_kidnap_table)
@@ -127,6 +130,7 @@ def _maps_arg(p: argparse.ArgumentParser) -> None:
 
 
 KIDNAP_AGENT = {"alpha": 1.0, "gamma": 0.1, "lam": 1.0, "episodes": 3}  # the agent only has to keep the robot moving
+KIDNAP_FEATURES = ("beam_skip", "short_readings", "live_obstacles", "recentre")
 
 
 def _kidnap_table(args) -> int:
@@ -145,7 +149,7 @@ def _kidnap_table(args) -> int:
     t0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     base = TransferConfig(**KIDNAP_AGENT, steps=args.steps, noise=args.noise, sensing=args.sensing, controllers=(),
-                          kidnap_at=args.kidnap_at)
+                          kidnap_at=args.kidnap_at, **{name: getattr(args, name) for name in KIDNAP_FEATURES})
     rows = []
     for m in progress(maps, desc="rooms", unit="room", quiet=args.quiet):
         trials = []
@@ -159,7 +163,8 @@ def _kidnap_table(args) -> int:
                      "primitives_to_recover": back})
     table = kidnap_markdown(rows, args.within, args.trials)
     config = {"maps": maps, "trials": args.trials, "noise": args.noise, "sensing": args.sensing, "steps": args.steps,
-              "kidnap_at": args.kidnap_at, "within": args.within}
+              "kidnap_at": args.kidnap_at, "within": args.within,
+              **{name: getattr(args, name) for name in KIDNAP_FEATURES}}
     write_json(out / "kidnap.json", result_record(args, version=_version(), config=config,
                                                   seed=list(range(args.trials)), wall_s=time.perf_counter() - t0,
                                                   rows=rows))

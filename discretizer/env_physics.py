@@ -23,7 +23,7 @@ LOOK_AFTER_REFUSALS = 2  # a robot refusing moves in a row stands and takes a fr
 RETURN_TRIES = 3  # ways back tried, per step, by a robot that has left the grid
 DEFAULT_ROOM = str(map_path("empty_room.yaml"))  # the shipped room an environment made without one runs in
 BUMP_BLOCK_M = 0.15  # the next way back keeps its path this far from where a bumper fired on the last
-RECENTRE_M = 0.04  # a step ending with the estimate this far from its cell's centre drives back onto it (late_tol)
+RECENTRE_M = 0.025  # a step ending with the estimate this far off its cell's centre drives back onto it (drive tol 1.5 cm)
 HELD_EVERY = 6  # control periods between samples of the cells moving things hold (scoring only)
 
 
@@ -334,14 +334,17 @@ class PhysicsCoverageEnv(gym.Env):
         ground truth."""
         return None if self.recorder is None else self.recorder.finish()
 
-    def _tick(self, resting: bool):
-        """One control period (a tick programme): wait, read the robot, lay the brush along the new estimate."""
+    def _tick(self, resting: bool, watching: bool = False):
+        """One control period (a tick programme): wait, read the robot, lay the brush along the new estimate
+        (``watching``: the robot stands waiting for a seen obstacle to go, and looks)."""
         yield self._period
         self._ticks += self._period
         if self.truth is not None and (self._ticks // self._period) % HELD_EVERY == 0:
             self._note_held()  # scoring only: nothing on the control path reads it
         self.est.observe(resting)
         if self.seen is not None:
+            if watching:
+                self.est.look()
             self._see()
         if self.sensing.honest and (self._ticks // self._period) % self._sweep_every == 0:
             self.belief.sweep(self.est.pose(), self.driver.dirt() if self.hardware_spec.has_dirt_sensor else None)
@@ -375,7 +378,7 @@ class PhysicsCoverageEnv(gym.Env):
             if motion.done:
                 return motion.result
             self.driver.command(left, right)
-            yield from self._tick(motion.resting)
+            yield from self._tick(motion.resting, motion.watching)
 
     def return_ticks(self):
         """Back onto the grid, if the estimate says the robot has left it (a tick programme): along the map's

@@ -105,6 +105,8 @@ class _Motion:
         self.start = room.cell_of(sense.pose[0], sense.pose[1])
         self.resting = False
         """True while the robot stands still waiting for the localiser (the loop may read a scan)."""
+        self.watching = False
+        """True while the robot stands waiting for an obstacle it saw to go (the loop reads the scans for it)."""
         self.result: PrimitiveResult | None = None
 
     def _begin(self, sense: Sense) -> None:
@@ -176,12 +178,16 @@ class _Motion:
         """Stand still until no seen obstacle is in the way to (x, y) any more (True) or ``seen_wait_s`` pass."""
         hx, hy = math.cos(heading), math.sin(heading)
         deadline = s.time + self.cfg.seen_wait_s
+        self.watching = True
+        clear = False
         while s.time < deadline:
             along = (x - s.pose[0]) * hx + (y - s.pose[1]) * hy
             if not self._in_the_way(s, hx, hy, along):
-                return True, s
+                clear = True
+                break
             s = yield (0.0, 0.0)
-        return False, s
+        self.watching = False
+        return clear, s
 
     def _turn(self, s: Sense, heading: float):
         deadline = s.time + self.cfg.turn_timeout_s

@@ -122,3 +122,49 @@ def test_the_living_room_truth_names_the_cells_its_movers_hold():
     for x, y, r in things:
         assert env.room.cell_of(x, y) in {tuple(c) for c in info["held_cells"]}
         assert r in (0.15, 0.12)
+
+
+def _see_reference(expiry, res, x, y, th, angles, ranges, field, tolerance, until):
+    """Plain Python: what ObstacleBelief's kernel does to ``expiry`` for one scan; how many endpoints it marked."""
+    n, marked = expiry.shape[0], 0
+    for a, r in zip(angles, ranges):
+        if not math.isfinite(r):
+            continue
+        bx, by = math.cos(th + a), math.sin(th + a)
+        t = 0.0
+        while t < r - 1.5 * res:
+            ix, iy = int(math.floor((x + t * bx) / res)), int(math.floor((y + t * by) / res))
+            if 0 <= ix < n and 0 <= iy < n:
+                expiry[iy, ix] = -math.inf
+            t += res
+        ex, ey = x + r * bx, y + r * by
+        ix, iy = int(math.floor(ex / res)), int(math.floor(ey / res))
+        if not (0 <= ix < n and 0 <= iy < n):
+            continue
+        if float(field.at(np.array([ex]), np.array([ey]))[0]) > tolerance:
+            expiry[iy, ix] = until
+            marked += 1
+    return marked
+
+
+def test_the_seen_kernel_matches_its_plain_reference():
+    from discretizer.belief import ObstacleBelief
+
+    env = PhysicsCoverageEnv(FURNISHED, sensing="lidar", max_steps=1)
+    field = env._likelihood_field()
+    rng = np.random.default_rng(5)
+    belief = ObstacleBelief(env.room, field, env.radius)
+    ref = belief.expiry.copy()
+    for k in range(20):
+        x, y, th = rng.uniform(0.3, 3.7), rng.uniform(0.3, 3.7), rng.uniform(-math.pi, math.pi)
+        angles = np.sort(rng.uniform(-math.pi, math.pi, 60))
+        ranges = rng.uniform(0.05, 3.0, 60)
+        ranges[rng.random(60) < 0.1] = np.inf
+        scan = type("Scan", (), {"angles": angles, "ranges": ranges})()
+        before = belief.marked
+        belief.see((x, y, th), [scan], float(k))
+        got = belief.marked - before
+        want = _see_reference(ref, belief.res, x, y, th, angles, ranges, field, belief.tolerance, k + belief.hold_s)
+        assert got == want
+        assert np.array_equal(belief.expiry, ref)
+    assert belief.marked > 0 and np.isfinite(belief.expiry).any()

@@ -46,6 +46,11 @@ class _DriverEstimator:
     def sense(self) -> Sense:
         return Sense(self.driver.time, self.pose(), self.bumped, self.settled)
 
+    def look(self) -> None:
+        """Take the new scans into ``last_scans`` without filtering them: for what the robot sees while it stands
+        waiting, when the filter (at rest, already settled) would take none."""
+        self._take_scans()
+
     def _take_scans(self) -> list:
         scans = []
         for r in self.driver.spec.rangers:
