@@ -67,7 +67,7 @@ ShapeSpec = RectSpec | CircleSpec | PolygonSpec
 
 LIVING_KEYS = ("movers", "displaced")
 """Top-level sections of a room that changes (docs/MAPS.md "Living rooms"), parsed by robotsim.movers."""
-MAP_KEYS = ("name", "description", "wrap", "cell_size", "grid", "obstacles", "start", *LIVING_KEYS)
+MAP_KEYS = ("name", "description", "wrap", "cell_size", "grid", "obstacles", "start", "starts", *LIVING_KEYS)
 """Every top-level key of a map file (docs/MAPS.md); any other is refused, naming the nearest of these."""
 ROS_MAP_KEYS = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh", "mode",
                 "name", "description", "cell_size", "start")
@@ -96,6 +96,8 @@ class MapFile(NamedTuple):
     living: dict = {}
     """The raw ``movers``, ``displaced`` and ``obstacles`` sections when the file has movers or displaced
     furniture (robotsim parses them: ``robotsim.movers``); empty for a room that stands still."""
+    starts: tuple[StartSpec, ...] = ()
+    """Where each robot of a fleet starts (``starts[i]`` robot i), or empty for the fleet's start rule."""
 
     @property
     def obstacle_mask(self) -> np.ndarray:
@@ -213,13 +215,22 @@ def parse_shape(raw: Any, source: str, fld: str) -> ShapeSpec:
     raise InputError(f"unknown type {kind!r} (use rect, circle or polygon)", source, f"{fld}.type")
 
 
-def parse_start(raw: Any, source: str) -> StartSpec:
+def parse_start(raw: Any, source: str, fld: str = "start") -> StartSpec:
     """The ``start`` field: x, y in metres, theta in degrees in the file (radians in the record)."""
-    raw = _mapping(raw, source, "start")
-    known_keys(raw, START_KEYS, source, "start")
-    _required(raw, ("x", "y"), source, "start")
-    return StartSpec(number(raw["x"], source, "start.x"), number(raw["y"], source, "start.y"),
-                     math.radians(number(raw.get("theta", 0.0), source, "start.theta")))
+    raw = _mapping(raw, source, fld)
+    known_keys(raw, START_KEYS, source, fld)
+    _required(raw, ("x", "y"), source, fld)
+    return StartSpec(number(raw["x"], source, f"{fld}.x"), number(raw["y"], source, f"{fld}.y"),
+                     math.radians(number(raw.get("theta", 0.0), source, f"{fld}.theta")))
+
+
+def parse_starts(raw: Any, source: str) -> tuple[StartSpec, ...]:
+    """The ``starts`` field: one ``start`` mapping per robot of a fleet, 1 to MAX_ROBOTS of them."""
+    from basekit.fleet import MAX_ROBOTS
+
+    if not isinstance(raw, list) or not 1 <= len(raw) <= MAX_ROBOTS:
+        raise InputError(f"must be a list of 1 to {MAX_ROBOTS} start poses ({{x, y, theta}})", source, "starts")
+    return tuple(parse_start(r, source, f"starts[{i}]") for i, r in enumerate(raw))
 
 
 def parse_map(data: Any, source: str) -> MapFile:
@@ -249,9 +260,10 @@ def parse_map(data: Any, source: str) -> MapFile:
         raise InputError(f"missing (a {GRID_SIZE}x{GRID_SIZE} character grid, or obstacle shapes)", source, "grid")
     obstacles = tuple(parse_shape(raw, source, f"obstacles[{i}]") for i, raw in enumerate(raw_obstacles))
     start = parse_start(data["start"], source) if data.get("start") is not None else None
+    starts = parse_starts(data["starts"], source) if data.get("starts") is not None else ()
     moves = any(k in data for k in LIVING_KEYS) or any(
         isinstance(o, dict) and ("name" in o or "displace" in o) for o in raw_obstacles)
     living = {k: data[k] for k in ("obstacles", *LIVING_KEYS) if k in data} if moves else {}
     return MapFile(source=source, name=name, wrap=wrap, cell_size=cell_size, grid=grid, obstacles=obstacles,
-                   start=start, living=living)
+                   start=start, living=living, starts=starts)
 

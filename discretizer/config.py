@@ -197,7 +197,7 @@ class TransferConfig:
         "act on what the scans show that the map lacks (a person, a moved chair): the cells it covers are believed "
         "obstructed for a few seconds, the way back to the grid plans round it and a drive stops short of it"))
     recentre: bool = field(default=False, metadata=_flag(
-        "a step ending with the estimate more than 2.5 cm from its cell's centre drives back onto it before the next "
+        "a step ending with the estimate more than 4 cm from its cell's centre drives back onto it before the next "
         "state (a person pushed it, a scan at rest moved the estimate)"))
     radio: bool = field(default=False, metadata=_flag(
         "with several robots: teammates share their estimated poses over a simulated radio and each localiser "

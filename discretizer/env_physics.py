@@ -23,7 +23,7 @@ LOOK_AFTER_REFUSALS = 2  # a robot refusing moves in a row stands and takes a fr
 RETURN_TRIES = 3  # ways back tried, per step, by a robot that has left the grid
 DEFAULT_ROOM = str(map_path("empty_room.yaml"))  # the shipped room an environment made without one runs in
 BUMP_BLOCK_M = 0.15  # the next way back keeps its path this far from where a bumper fired on the last
-RECENTRE_M = 0.025  # a step ending with the estimate this far off its cell's centre drives back onto it (drive tol 1.5 cm)
+RECENTRE_M = 0.04  # a step ending with the estimate this far off its cell's centre drives back onto it (late_tol)
 HELD_EVERY = 6  # control periods between samples of the cells moving things hold (scoring only)
 
 

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from basekit.cells import DIRTY, ternary_cells
+from basekit.errors import InputError
 from discretizer.controllers import AGENT
 from discretizer.env_physics import PhysicsCoverageEnv, start_pose
 from discretizer.planner import PLANNER, PlannedCoverage, plan_for, split_plan
@@ -143,7 +144,6 @@ class PhysicsFleet:
     def reset(self, seed: int, first_cell, cells=None) -> dict:
         """Every robot set down heading east: on ``cells`` (one (row, col) per robot), or robot 0 on ``first_cell``
         and the others by the start rule; each agent's first observation and info by robot index."""
-        from basekit.errors import InputError
         from discretizer.controllers import ControllerSetting, make_bridge_controller
         from robotsim import RobotConfig
         from robotsim.loop import DriverLoop
@@ -312,9 +312,17 @@ def robot_seed(seed: int, i: int) -> int:
 
 
 def fleet_start_cells(room, obstacles, radius: float, n: int, first) -> list[tuple[int, int]]:
-    """The cells ``n`` robots start on: ``first`` and, for the others, robotsim's start rule on the free cells of the
-    grid version ``obstacles`` (an InputError when they do not fit, found before anything runs)."""
+    """The cells ``n`` robots start on: the map's ``starts`` when it gives them (checked when the room was set up,
+    ``discretizer.prepare.check_map_starts``), else ``first`` and, for the others, robotsim's start rule on the
+    free cells of the grid version ``obstacles`` (an InputError when they do not fit, found before anything runs)."""
     from robotsim.starts import fleet_starts
+
+    if room.starts:
+        from discretizer.prepare import map_start_cells
+
+        if n > len(room.starts):
+            raise InputError(f"gives {len(room.starts)} start poses for {n} robots", room.source, "starts")
+        return map_start_cells(room)[:n]
 
     first_pose = start_pose(room, obstacles, radius, first)
     poses = fleet_starts(room, radius, n, first_pose, clear=lambda x, y: not obstacles[room.cell_of(x, y)])
@@ -329,8 +337,8 @@ def fleet_transfer(config, prepared=None, video=None, seconds: float | None = No
     (``config.share_q``: one table they all read and update), the others controllers; ``seconds`` stops the room
     (e.g. at a lone robot's time, to compare in the same time); ``video``: a ``discretizer.video.FleetVideo``;
     ``primitives``: each agent's budget (default ``config.steps``, the grid's episode length);
-    ``config.starts``: one (row, col) per robot (default: robot 0 where the lone transfer starts, the others by
-    robotsim's start rule). Robot 0 is the lone transfer's robot, seeds and all."""
+    ``config.starts``: one (row, col) per robot (default: the cells of the map's ``starts`` if it gives them,
+    else robot 0 where the lone transfer starts and the others by robotsim's start rule). Robot 0 is the lone transfer's robot, seeds and all."""
     import time
 
     from discretizer.prepare import UNIFORMS_STREAM, prepare

@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from basekit.errors import InputError
 from neuromod.agent import FixedParams, GRNParams, SarsaAgent
 from neuromod.evolution import modulation_of
 from neuromod.training import Modulation, TrainConfig, train_agent
@@ -143,7 +144,29 @@ def room_setting(room_path: str) -> Setting:
     from robotsim.living import check_movers_clear
 
     check_movers_clear(room, [room.cell_center(*start)], radius)  # the physics robot starts at the cell's centre
+    if room.starts:
+        check_map_starts(room, grid_map.obstacles, radius)
     return Setting(str(room_path), room, grid_map, start)
+
+
+def map_start_cells(room) -> list[tuple[int, int]]:
+    """The cells of the map's ``starts`` (a fleet starts on their centres, heading east, as a lone robot does)."""
+    return [room.cell_of(p.x, p.y) for p in room.starts]
+
+
+def check_map_starts(room, obstacles, radius: float) -> None:
+    """The map's ``starts``: each clear of walls and furniture, no two bodies overlapping (robotsim's rule), and
+    each on its own cell that the grid version has free, since the robots start on the cells' centres."""
+    from robotsim.starts import check_starts
+
+    check_starts(room, radius, list(room.starts), fleet=True)
+    cells = map_start_cells(room)
+    for i, cell in enumerate(cells):
+        if obstacles[cell]:
+            raise InputError(f"start cell {cell} is obstructed for the robot", room.source, f"starts[{i}]")
+        if cell in cells[:i]:
+            raise InputError(f"shares cell {cell} with starts[{cells.index(cell)}]: the robots start on the cells' "
+                             f"centres", room.source, f"starts[{i}]")
 
 
 def exploration_uniforms(seed: int, steps: int) -> np.ndarray:
@@ -208,7 +231,6 @@ class PrepareCache:
     def _load(self, key: str, spec: AgentSpec) -> TrainedAgent | None:
         if self.folder is None or not self._path(key).is_file():
             return None
-        from basekit.errors import InputError
         from basekit.userfiles import open_arrays
         from neuromod.io import load_q_table
 

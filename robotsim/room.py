@@ -63,6 +63,8 @@ class Room:
     """The map's grid rows as written (row 0 north); ``#`` cells are also in :attr:`shapes`."""
     start: Pose | None = None
     """The robot's start pose from the map, or None to let :meth:`default_start` choose."""
+    starts: tuple[Pose, ...] = ()
+    """A fleet's start poses from the map (``starts[i]`` robot i), or empty for the fleet's start rule."""
     name: str = ""
     """Free-text room name."""
     source: str = ""
@@ -204,10 +206,10 @@ def check_inside(room: Room, fields: list[str]) -> None:
                 room.source,
                 fld,
             )
-    if room.start is not None:
-        s = room.start
+    for fld, s in ([("start", room.start)] if room.start is not None else []) + [
+            (f"starts[{i}]", p) for i, p in enumerate(room.starts)]:
         if not (0 <= s.x <= room.size and 0 <= s.y <= room.size):
-            raise InputError(f"start ({s.x:g}, {s.y:g}) is outside the room", room.source, "start")
+            raise InputError(f"start ({s.x:g}, {s.y:g}) is outside the room", room.source, fld)
 
 
 def room_from_map(spec: mapfile.MapFile) -> Room:
@@ -225,7 +227,7 @@ def room_from_map(spec: mapfile.MapFile) -> Room:
         fields.append(f"obstacles[{i}]")
     start = Pose(*spec.start) if spec.start is not None else None
     room = Room(cell_size=cell_size, shapes=tuple(shapes), grid=spec.grid, start=start, name=spec.name,
-                source=spec.source, wrap=spec.wrap)
+                source=spec.source, wrap=spec.wrap, starts=tuple(Pose(*p) for p in spec.starts))
     check_inside(room, fields)
     return with_living(room, spec.living) if spec.living else room
 

@@ -48,12 +48,12 @@ def fleet_starts(room: Room, radius: float, n: int, first: Pose | None = None, c
     return starts
 
 
-def check_starts(room: Room, radius: float, starts: list[Pose]) -> None:
-    """A InputError naming the start (``start`` for a lone robot, ``starts[i]`` otherwise) that is not finite,
-    not clear of walls and obstacles, or overlaps another robot's body."""
+def check_starts(room: Room, radius: float, starts: list[Pose], fleet: bool = False) -> None:
+    """A InputError naming the start (``start`` for a lone robot, ``starts[i]`` otherwise or for a ``fleet``'s
+    starts however many) that is not finite, not clear of walls and obstacles, or overlaps another robot's body."""
     check_robot_count(len(starts), room.source)
     for i, s in enumerate(starts):
-        field = "start" if len(starts) == 1 else f"starts[{i}]"
+        field = "start" if len(starts) == 1 and not fleet else f"starts[{i}]"
         if not all(math.isfinite(v) for v in s):
             raise InputError("start pose must be finite", room.source, field)
         if not room.point_clear(s.x, s.y, radius):

@@ -183,3 +183,39 @@ def test_transfer_with_several_robots_writes_their_figures_and_a_video_of_all(tm
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and flag in err, err
     assert not (tmp_path / "bad").exists()
+
+
+def _map_with_starts(tmp_path, starts, name="starts.yaml"):
+    import yaml
+
+    spec = yaml.safe_load(open("assets/maps/furnished.yaml"))
+    spec["starts"] = starts
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(spec))
+    return path
+
+
+def test_a_fleet_starts_where_the_map_file_says_and_bad_starts_are_one_line_exit_2(tmp_path, capsys):
+    import json
+
+    from discretizer.cli import main
+
+    good = _map_with_starts(tmp_path, [{"x": 2.2, "y": 0.6, "theta": 90}, {"x": 3.8, "y": 2.2}])
+    args = ["--alpha", "0.1", "--gamma", "0.9", "--lam", "0.7", "--episodes", "1", "--steps", "2",
+            "--controllers", "none", "--robots", "2"]
+    assert main(["transfer", "--map", str(good), *args, "--out", str(tmp_path / "run")]) == 0
+    r = json.loads((tmp_path / "run" / "result.json").read_text())
+    assert [x["start_cell"] for x in r["robots"]] == [[8, 5], [4, 9]]
+    capsys.readouterr()
+    for starts, field in (([{"x": 2.2, "y": 0.6}, {"x": 2.4, "y": 0.7}], "starts[1]"),  # bodies overlap
+                          ([{"x": 2.2, "y": 0.6}, {"x": 1.2, "y": 2.0}], "starts[1]"),  # on the sofa
+                          ([{"x": 2.2, "y": 0.6}, {"x": 2.2}], "starts[1]"),
+                          ([{"x": 0.4 + 0.8 * i, "y": 0.6} for i in range(5)], "starts")):
+        bad = _map_with_starts(tmp_path, starts, "bad.yaml")
+        assert main(["transfer", "--map", str(bad), *args, "--out", str(tmp_path / "bad")]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and f"{bad}: {field}" in err and "Traceback" not in err, err
+        assert not (tmp_path / "bad").exists()
+    # More robots than the map gives starts for.
+    assert main(["transfer", "--map", str(good), *args[:-1], "3", "--out", str(tmp_path / "bad")]) == 2
+    assert f"{good}: starts" in capsys.readouterr().err
