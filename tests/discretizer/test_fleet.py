@@ -203,7 +203,7 @@ def test_a_fleet_starts_where_the_map_file_says_and_bad_starts_are_one_line_exit
     capsys.readouterr()
     for starts, field in (([{"x": 2.2, "y": 0.6}, {"x": 2.4, "y": 0.7}], "starts[1]"),  # bodies overlap
                           ([{"x": 2.2, "y": 0.6}, {"x": 1.2, "y": 2.0}], "starts[1]"),  # on the sofa
-                          ([{"x": 2.2, "y": 0.6}, {"x": 2.2}], "starts[1]"),
+                          ([{"x": 2.2, "y": 0.6}, {"x": 2.2}], "starts[1].y"),
                           ([{"x": 0.4 + 0.8 * i, "y": 0.6} for i in range(5)], "starts")):
         bad = _map_with_starts(tmp_path, starts, "bad.yaml")
         refused(main, ["transfer", "--map", bad, *args, "--out", tmp_path / "bad"], capsys, f"{bad}: {field}:",
