@@ -46,6 +46,11 @@ class _DriverEstimator:
     def sense(self) -> Sense:
         return Sense(self.driver.time, self.pose(), self.bumped, self.settled)
 
+    def look(self) -> None:
+        """Take the new scans into ``last_scans`` without filtering them: for what the robot sees while it stands
+        waiting, when the filter (at rest, already settled) would take none."""
+        self._take_scans()
+
     def _take_scans(self) -> list:
         scans = []
         for r in self.driver.spec.rangers:
@@ -73,6 +78,10 @@ class OdometryEstimator(_DriverEstimator):
 
     def pose(self) -> tuple[float, float, float]:
         return compose(self.start, self.odom.pose)
+
+    def pose_at(self, stamp: float) -> tuple[float, float, float]:
+        """The estimate at ``stamp`` (a scan's), from the odometry then."""
+        return compose(self.start, self.odom.at(stamp))
 
 
 class MCLEstimator(_DriverEstimator):
@@ -159,6 +168,11 @@ class MCLEstimator(_DriverEstimator):
         if self._pose is None:
             self._pose = self.loc.pose(self.odom.pose)
         return self._pose
+
+    def pose_at(self, stamp: float) -> tuple[float, float, float]:
+        """The estimate at ``stamp`` (a scan's): the filter's pose carried by the odometry then, so a scan taken
+        during a turn is placed where the robot stood when it was taken."""
+        return self.loc.pose(self.odom.at(stamp))
 
 
 class OracleEstimator(_DriverEstimator):
