@@ -33,6 +33,7 @@ ESTIMATORS = "discretizer.localisation:ESTIMATORS"
 DEMO_ROOM = map_path("furnished.yaml")
 DEMO_GENOME = genome_path("best_obstacles30.json")
 DEMO_VIDEO = "videos/demo.mp4"
+DEMO_SPEEDUP = 16.0  # simulated seconds per video second in the demo: its 481 s run plays in 30 s
 
 
 def names_of(owner: str) -> tuple[str, ...]:
@@ -193,6 +194,12 @@ class TransferConfig:
     kld_err: float | None = field(default=None, metadata=_flag(
         "localiser: KLD sampling with this error bound (Fox 2003; AMCL's pf_err, e.g. 0.05): the particle count "
         "adapts at each resampling (default: a fixed count)", argtypes.positive(float, 1.0), "EPS"))
+    live_obstacles: bool = field(default=False, metadata=_flag(
+        "act on what the scans show that the map lacks (a person, a moved chair): the cells it covers are believed "
+        "obstructed for a few seconds, the way back to the grid plans round it and a drive stops short of it"))
+    recentre: bool = field(default=False, metadata=_flag(
+        "a step ending with the estimate more than 4 cm from its cell's centre drives back onto it before the next "
+        "state (a person pushed it, a scan at rest moved the estimate)"))
     radio: bool = field(default=False, metadata=_flag(
         "with several robots: teammates share their estimated poses over a simulated radio and each localiser "
         "leaves out the beams ending on a teammate's believed body"))
@@ -377,12 +384,13 @@ def _jsonable(value):
 
 
 def demo_preset() -> TransferConfig:
-    """``demo``: the shipped genome in the furnished room on the lidar vacuum, realistic noise, on video, beside
-    every controller (the classic ones and the planner)."""
+    """``demo``: the shipped genome in the furnished room on the lidar vacuum, realistic noise, on video (16
+    simulated seconds a second: the 8-minute run in a 30 s clip), beside every controller (the classic ones and the
+    planner)."""
     from discretizer.controllers import controller_names
 
     return TransferConfig(map=shown(DEMO_ROOM), genome=shown(DEMO_GENOME), noise="realistic", sensing="lidar",
-                          video=DEMO_VIDEO, controllers=controller_names())
+                          video=DEMO_VIDEO, speedup=DEMO_SPEEDUP, controllers=controller_names())
 
 
 PRESETS: dict[str, Callable[[], TransferConfig]] = {"demo": demo_preset}

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from basekit.cells import DIRTY, ternary_cells
+from basekit.errors import InputError
 from discretizer.controllers import AGENT
 from discretizer.env_physics import PhysicsCoverageEnv, start_pose
 from discretizer.planner import PLANNER, PlannedCoverage, plan_for, split_plan
@@ -88,7 +89,7 @@ class PhysicsFleet:
 
     def __init__(self, room, spec: FleetSpec, noise="none", sensing=None, estimator: str = "mcl",
                  primitives=None, max_steps: int = 200, mcl_config=None, obstacles=None, state: str = "paper",
-                 radio=None):
+                 radio=None, live_obstacles: bool = False, recentre: bool = False):
         from robotsim.starts import check_robot_count
 
         check_robot_count(spec.n_robots, getattr(room, "source", None))
@@ -98,7 +99,8 @@ class PhysicsFleet:
         self.channel = None
         self.envs = {i: PhysicsCoverageEnv(room, noise=noise, sensing=sensing, estimator=estimator,
                                            primitives=primitives, max_steps=max_steps, robot_factory=self._robot,
-                                           mcl_config=mcl_config, obstacles=obstacles, state=state)
+                                           mcl_config=mcl_config, obstacles=obstacles, state=state,
+                                           live_obstacles=live_obstacles, recentre=recentre)
                      for i in spec.agents}
         self.planner_envs = {i: PhysicsCoverageEnv(room, noise=noise, sensing=sensing, estimator=estimator,
                                                    primitives=primitives, max_steps=max_steps,
@@ -142,7 +144,6 @@ class PhysicsFleet:
     def reset(self, seed: int, first_cell, cells=None) -> dict:
         """Every robot set down heading east: on ``cells`` (one (row, col) per robot), or robot 0 on ``first_cell``
         and the others by the start rule; each agent's first observation and info by robot index."""
-        from basekit.errors import InputError
         from discretizer.controllers import ControllerSetting, make_bridge_controller
         from robotsim import RobotConfig
         from robotsim.loop import DriverLoop
@@ -311,9 +312,17 @@ def robot_seed(seed: int, i: int) -> int:
 
 
 def fleet_start_cells(room, obstacles, radius: float, n: int, first) -> list[tuple[int, int]]:
-    """The cells ``n`` robots start on: ``first`` and, for the others, robotsim's start rule on the free cells of the
-    grid version ``obstacles`` (an InputError when they do not fit, found before anything runs)."""
+    """The cells ``n`` robots start on: the map's ``starts`` when it gives them (checked when the room was set up,
+    ``discretizer.prepare.check_map_starts``), else ``first`` and, for the others, robotsim's start rule on the
+    free cells of the grid version ``obstacles`` (an InputError when they do not fit, found before anything runs)."""
     from robotsim.starts import fleet_starts
+
+    if room.starts:
+        from discretizer.prepare import map_start_cells
+
+        if n > len(room.starts):
+            raise InputError(f"gives {len(room.starts)} start poses for {n} robots", room.source, "starts")
+        return map_start_cells(room)[:n]
 
     first_pose = start_pose(room, obstacles, radius, first)
     poses = fleet_starts(room, radius, n, first_pose, clear=lambda x, y: not obstacles[room.cell_of(x, y)])
@@ -328,8 +337,8 @@ def fleet_transfer(config, prepared=None, video=None, seconds: float | None = No
     (``config.share_q``: one table they all read and update), the others controllers; ``seconds`` stops the room
     (e.g. at a lone robot's time, to compare in the same time); ``video``: a ``discretizer.video.FleetVideo``;
     ``primitives``: each agent's budget (default ``config.steps``, the grid's episode length);
-    ``config.starts``: one (row, col) per robot (default: robot 0 where the lone transfer starts, the others by
-    robotsim's start rule). Robot 0 is the lone transfer's robot, seeds and all."""
+    ``config.starts``: one (row, col) per robot (default: the cells of the map's ``starts`` if it gives them,
+    else robot 0 where the lone transfer starts and the others by robotsim's start rule). Robot 0 is the lone transfer's robot, seeds and all."""
     import time
 
     from discretizer.prepare import UNIFORMS_STREAM, prepare
@@ -343,7 +352,8 @@ def fleet_transfer(config, prepared=None, video=None, seconds: float | None = No
     fleet = PhysicsFleet(run.room, FleetSpec(tuple(config.robots), config.share_dirt_map), noise=config.noise,
                          sensing=SensingConfig(mode=config.sensing).validate(), estimator=config.estimator,
                          max_steps=steps, obstacles=run.setting.obstacles, mcl_config=config.mcl_config(),
-                         radio=config.radio_spec())
+                         radio=config.radio_spec(), live_obstacles=config.live_obstacles,
+                         recentre=config.recentre)
     first = fleet.reset(seed, run.start, config.starts)
     budget = steps if primitives is None else int(primitives)
     agents, uniforms = {}, {}
