@@ -20,6 +20,8 @@ import os
 import signal
 import sys
 import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
@@ -49,6 +51,34 @@ def stop_early(prog: str) -> None:
 
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
+
+
+STOPS = (signal.SIGINT, signal.SIGTERM)
+
+
+@contextmanager
+def interrupts_held() -> Iterator[None]:
+    """A SIGINT or SIGTERM that arrives while the block runs is kept, and delivered to the usual handler as it ends.
+
+    For a step that must not be cut in two: starting a child process whose output file it will write
+    (``subprocess.Popen`` raising mid-way leaves a child running that nobody can stop or clean up after).
+    The handlers are swapped rather than the signals blocked: the process's other threads (NumPy's BLAS
+    pool) would take a blocked signal for the main thread and Python would run its handler all the same,
+    and a child started inside would inherit a blocked mask. Outside the main thread (where handlers
+    cannot be set) the block runs as is.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    kept: list[int] = []
+    before = {sig: signal.signal(sig, lambda signum, frame: kept.append(signum)) for sig in STOPS}
+    try:
+        yield
+    finally:
+        for sig, handler in before.items():
+            signal.signal(sig, handler)
+        if kept:
+            signal.raise_signal(kept[0])
 
 
 def worker_ignores_interrupts() -> None:

@@ -19,6 +19,7 @@ from fractions import Fraction
 import numpy as np
 
 from basekit.atomic import atomic_path
+from basekit.interrupt import interrupts_held
 
 
 class VideoWriter:
@@ -63,9 +64,12 @@ class VideoWriter:
         tmp = self._target.__enter__()
         try:
             self._log = tempfile.TemporaryFile()
-            # Its own session: a Ctrl-C to the terminal's group reaches this process, which stops ffmpeg itself.
-            self._proc = subprocess.Popen(self._command(str(tmp)), stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
-                                          stderr=self._log, start_new_session=True)
+            # Its own session: a Ctrl-C to the terminal's group reaches this process, which stops ffmpeg itself
+            # (in _discard). A stop waits until Popen has returned: raised inside it, it would leave an ffmpeg
+            # nobody knows of, which writes the temporary file again after it has been removed.
+            with interrupts_held():
+                self._proc = subprocess.Popen(self._command(str(tmp)), stdin=subprocess.PIPE,
+                                              stdout=subprocess.DEVNULL, stderr=self._log, start_new_session=True)
         except BaseException:
             self._discard(*sys.exc_info())
             raise
