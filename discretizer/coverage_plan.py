@@ -1,15 +1,22 @@
-"""A complete coverage path on the known map: boustrophedon cellular decomposition, then the floor it missed.
+"""A complete coverage path on the known map: an edge pass, boustrophedon cellular decomposition, then the floor
+they missed.
 
-The algorithm is Choset's boustrophedon cellular decomposition (H. Choset and
+First the edge pass, as vacuums drive it: the boundary of the robot's free
+space followed all round (every wall and obstacle, the body at the margin).
+Only a centre on that boundary sweeps the reachable floor's outermost strip;
+lanes ending at a wall reach it only at their ends, and in a corridor a
+little wider than the robot (the 0.4 m cells here) the edge pass along both
+sides sweeps all of it, where one lane down the middle leaves 3 cm on each
+side. Then the lanes, over what the edge pass left. The algorithm is Choset's boustrophedon cellular decomposition (H. Choset and
 P. Pignon, "Coverage path planning: the boustrophedon cellular decomposition",
 Field and Service Robotics, 1998; H. Choset, "Coverage of known spaces: the
 boustrophedon cellular decomposition", Autonomous Robots 9, 2000), on a raster
 of the room, as lidar vacuums run it: the places the robot's centre may go
 are split, by a line swept across the room, into cells where the slice of
 free space stays one interval; each cell is swept in parallel lanes no
-farther apart than the brush is wide, the cells are visited nearest first
-(by shortest clear path), and a last phase visits, nearest first, whatever
-floor the lanes left (wall wedges between lane ends, pockets at corners).
+farther apart than the brush is wide, the cells and edge loops are visited
+nearest first (by shortest clear path), and a last phase visits, most fresh
+floor per second first, whatever floor they left.
 
 Why boustrophedon rather than Spiral-STC (Gabriely & Rimon, ICRA 2002):
 STC needs a grid of 2D x 2D mega-cells (D the brush width, 0.30 m) and drops
@@ -63,8 +70,13 @@ TRANSIT_CLEARANCE_M = 0.025
 NARROW_PX = 5
 """A cell whose lanes' band is narrower than this (pixels) gets one lane down its middle (a corridor one robot wide);
 ``edge_lanes`` plans two, along both its sides, for the strips the middle lane leaves."""
-STRAIGHT_ON = math.radians(20)
-"""A corner turning less than this is driven through without stopping (the follower steers round it)."""
+STRAIGHT_ON = math.radians(35)
+"""A corner turning less than this is driven through without stopping (the follower steers round it); a sharper one
+is stopped at and turned on the spot."""
+MIN_LOOP_PX = 6
+"""Edge runs shorter than this many pixels are left to the patches (a place, not a path)."""
+LOOP_SIMPLIFY_PX = 0.5
+"""An edge loop keeps the corners it needs to stay this close (pixels) to the free space's boundary."""
 LANE_MIN_GAIN = 0.15
 """A lane is planned when it would sweep at least this fraction of a fresh lane's floor (the rest: patches)."""
 
@@ -75,7 +87,8 @@ class Leg:
 
     points: tuple[tuple[float, float], ...]
     kind: str
-    """"lane" (a sweep), "transit" (the way to the next lane) or "patch" (the floor the lanes left)."""
+    """"loop" (the edge pass along a wall or obstacle), "lane" (a sweep), "transit" (the way to the next loop or lane)
+    or "patch" (the floor they left)."""
 
     def length(self) -> float:
         p = np.asarray(self.points)
@@ -277,10 +290,10 @@ class CoveragePlanner:
         return dist, pred, src
 
     def route_to(self, x: float, y: float, gx: float, gy: float) -> list[tuple[float, float]] | None:
-        """The corners of the shortest clear route from (x, y) to (gx, gy) on the free space as it stands (the straight
-        line when it keeps clear), None when there is none. Either end a little outside the free space (an estimate a few centimetres into the margin,
-        a goal beside a place found blocked) is taken from the nearest free pixel the other end connects to, within
-        SNAP_M."""
+        """The corners of the shortest clear route from (x, y) to (gx, gy) on the free space as it stands (the
+        straight line when it keeps clear), None when there is none. Either end a little outside the free space (an
+        estimate a few centimetres into the margin, a goal beside a place found blocked) is taken from the nearest
+        free pixel the other end connects to, within SNAP_M."""
         a, b = self.pixel(x, y), self.pixel(gx, gy)
         if self.space[a] and self.space[b] and self._straight(a, b):
             return [(float(x), float(y)), (float(gx), float(gy))]
@@ -326,15 +339,17 @@ class CoveragePlanner:
             k = j
         return [self.centre(*cells[k]) for k in keep]
 
-    def _straight(self, a, b) -> bool:
-        """Whether the straight line between pixels a and b (iy, ix) stays in the free space, and away from its
-        edge by TRANSIT_CLEARANCE_M wherever the ends are (a route cut close round a corner meets the corner when
-        the estimate is a centimetre off)."""
+    def _straight(self, a, b, clear: bool = True) -> bool:
+        """Whether the straight line between pixels a and b (iy, ix) stays in the free space, and (with ``clear``)
+        away from its edge by TRANSIT_CLEARANCE_M wherever the ends are (a route cut close round a corner meets the
+        corner when the estimate is a centimetre off)."""
         n = int(max(abs(b[0] - a[0]), abs(b[1] - a[1]))) + 1
         ys = np.rint(np.linspace(a[0], b[0], n)).astype(int)
         xs = np.rint(np.linspace(a[1], b[1], n)).astype(int)
         if not self.space[ys, xs].all():
             return False
+        if not clear:
+            return True
         need = np.minimum(self.clearance[a], self.clearance[b])
         return bool((self.clearance[ys, xs] >= np.minimum(need, self.radius + TRANSIT_CLEARANCE_M) - 1e-9).all())
 
@@ -436,19 +451,29 @@ class CoveragePlanner:
 
     def plan(self, x: float, y: float, covered: np.ndarray | None = None, axis: str | None = None,
              target: np.ndarray | None = None, min_gain: int = MIN_GAIN_PX, edge_lanes: bool = False) -> list[Leg]:
-        """A coverage path from (x, y) over the ``target`` floor (default: the plan's) not yet ``covered``.
+        """A coverage path from (x, y) over the ``target`` floor (default: the plan's) not yet ``covered``: the edge
+        loops (:meth:`edge_loops`), the boustrophedon cells' lanes over what they leave, visited nearest first by the
+        shortest clear route, then the patches (:meth:`patches`).
 
         ``axis``: "x" (lanes north-south), "y" (lanes east-west) or None (whichever is estimated faster)."""
         target = self.target if target is None else target
         covered = np.zeros_like(self.free) if covered is None else covered
+        loops = self.edge_loops(target & ~covered, min_gain)
         if axis is None:
-            plans = [self.plan(x, y, covered, a, target, min_gain, edge_lanes) for a in ("x", "y")]
+            plans = [self._plan(x, y, covered, a, target, min_gain, edge_lanes, loops) for a in ("x", "y")]
             return min(plans, key=self.duration)
+        return self._plan(x, y, covered, axis, target, min_gain, edge_lanes, loops)
+
+    def _plan(self, x, y, covered, axis, target, min_gain, edge_lanes, loops) -> list[Leg]:
         centres = np.zeros(self.free.shape, dtype=np.uint8)
-        swept = covered.copy()
+        for loop in loops:
+            self._draw_pixels(loop, centres)
+        cells: list = [("lanes", cell) for cell in self.lanes(axis, target & ~(covered | self.sweep(centres)),
+                                                               edge_lanes)]
+        cells += [("loop", loop) for loop in loops]
+        centres[:] = 0
         legs: list[Leg] = []
         pos = (x, y)
-        cells = self.lanes(axis, target & ~swept, edge_lanes)
         full_gain = self.gain(np.ones_like(self.free))
         n_x = self.free.shape[1]
         while cells:
@@ -457,7 +482,13 @@ class CoveragePlanner:
                 break
             dist, pred, src = routes
             best = None
-            for k, cell in enumerate(cells):
+            for k, (kind, cell) in enumerate(cells):
+                if kind == "loop":
+                    d = dist[cell[:, 0] * n_x + cell[:, 1]]
+                    i = int(np.argmin(d))
+                    if best is None or d[i] < best[0]:
+                        best = (d[i], k, i, None)
+                    continue
                 for order in (cell, [(b, a) for a, b in cell][::-1]):
                     for flip in (False, True):
                         first = order[0][1] if flip else order[0][0]
@@ -467,25 +498,100 @@ class CoveragePlanner:
             if best is None or not math.isfinite(best[0]):
                 break
             _, k, order, flip = best
-            del cells[k]
-            cell_legs = [(b, a) if (i % 2 == 1) != flip else (a, b) for i, (a, b) in enumerate(order)]
-            first = cell_legs[0][0]
-            way = self.route(pred, src, first[0] * n_x + first[1])
-            new = [Leg(tuple(way), "transit")] if len(way) > 1 else []
-            prev_end = None
-            for a, b in cell_legs:
-                if prev_end is not None:
-                    new.append(self._hop(prev_end, a))
-                new.append(Leg((self.centre(*a), self.centre(*b)), "lane"))
-                prev_end = b
-            pos = self.centre(*prev_end)
+            kind, cell = cells.pop(k)
+            if kind == "loop":
+                new = self._loop_legs(cell, order, pred, src)
+                pos = new[-1].points[-1]
+            else:
+                cell_legs = [(b, a) if (i % 2 == 1) != flip else (a, b) for i, (a, b) in enumerate(order)]
+                first = cell_legs[0][0]
+                way = self.route(pred, src, first[0] * n_x + first[1])
+                new = [Leg(tuple(way), "transit")] if len(way) > 1 else []
+                prev_end = None
+                for a, b in cell_legs:
+                    if prev_end is not None:
+                        new.append(self._hop(prev_end, a))
+                    new.append(Leg((self.centre(*a), self.centre(*b)), "lane"))
+                    prev_end = b
+                pos = self.centre(*prev_end)
             for leg in new:
                 self.swept_by(leg.points, centres)
             legs += new
             gain = self.gain(target & ~(covered | self.sweep(centres)))
-            cells = [kept for kept in ([ln for ln in cell if self._useful(ln, gain, full_gain)] for cell in cells)
-                     if kept]
+            cells = [(kind, kept) for kind, kept in
+                     ((kd, c if kd == "loop" else [ln for ln in c if self._useful(ln, gain, full_gain)])
+                      for kd, c in cells) if len(kept)]
         legs += self.patches(pos, target & ~(covered | self.sweep(centres)), centres, min_gain)
+        return legs
+
+    def edge_loops(self, uncovered: np.ndarray, min_gain: int = MIN_GAIN_PX) -> list[np.ndarray]:
+        """The edge pass, as a vacuum drives it: the boundary of the free space (every wall and obstacle followed
+        with the body at the margin), as (iy, ix) pixel runs, each a closed loop (its last pixel beside its first)
+        or, where parts of it would sweep no ``uncovered`` floor, the runs that would. Only the edge can sweep
+        the reachable floor's outermost strip, which lanes ending at a wall reach only at their ends."""
+        import cv2
+
+        gain = self.gain(uncovered)
+        out = []
+        contours, _ = cv2.findContours(self.space.astype(np.uint8), cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
+        for c in contours:
+            pix = c[:, 0, ::-1].astype(np.int64)  # (iy, ix)
+            if len(pix) < MIN_LOOP_PX:
+                continue
+            useful = gain[pix[:, 0], pix[:, 1]] >= min_gain
+            if useful.all():
+                out.append(np.concatenate([pix, pix[:1]]))
+                continue
+            for a, b in _circular_runs(useful):
+                idx = np.arange(a, b + 1) % len(pix)
+                if len(idx) >= MIN_LOOP_PX:
+                    out.append(pix[idx])
+        return out
+
+    def _simplify(self, seq: np.ndarray) -> list[int]:
+        """The indices of the pixels of ``seq`` (a run of (iy, ix)) a polyline through them needs to stay within
+        LOOP_SIMPLIFY_PX of them (Douglas-Peucker, OpenCV's) and, between them, on the free space."""
+        import cv2
+
+        pts = seq[:, ::-1].astype(np.float32).reshape(-1, 1, 2)
+        kept = cv2.approxPolyDP(pts, LOOP_SIMPLIFY_PX, False)[:, 0, ::-1]
+        # approxPolyDP returns points, not indices: find them along the run, in order.
+        idx, k = [], 0
+        for iy, ix in kept.astype(np.int64):
+            while k < len(seq) and not (seq[k, 0] == iy and seq[k, 1] == ix):
+                k += 1
+            idx.append(min(k, len(seq) - 1))
+        out = [idx[0]]
+        for a, b in zip(idx, idx[1:]):
+            out += self._split(seq, a, b)
+        return out
+
+    def _split(self, seq: np.ndarray, a: int, b: int) -> list[int]:
+        """Indices after ``a`` up to ``b`` so that every chord between them stays on the free space."""
+        if b - a <= 1 or self._straight(tuple(seq[a]), tuple(seq[b]), clear=False):
+            return [b]
+        m = (a + b) // 2
+        return self._split(seq, a, m) + self._split(seq, m, b)
+
+    def _draw_pixels(self, pix: np.ndarray, into: np.ndarray) -> None:
+        into[pix[:, 0], pix[:, 1]] = 1
+
+    def _loop_legs(self, pix: np.ndarray, i: int, pred, src: int) -> list[Leg]:
+        """The route to pixel ``i`` of a loop (or a run of one, then entered at its nearer end) and the loop from
+        there, simplified to the corners that keep it within LOOP_SIMPLIFY_PX of its pixels."""
+        import cv2
+
+        closed = len(pix) > 2 and abs(pix[0] - pix[-1]).max() == 0
+        if closed:
+            ring = pix[:-1]
+            seq = np.concatenate([ring[i:], ring[:i], ring[i:i + 1]])
+        else:
+            seq = pix if i <= len(pix) // 2 else pix[::-1]
+        n_x = self.free.shape[1]
+        way = self.route(pred, src, int(seq[0, 0] * n_x + seq[0, 1]))
+        legs = [Leg(tuple(way), "transit")] if len(way) > 1 else []
+        points = tuple(self.centre(int(iy), int(ix)) for iy, ix in seq[self._simplify(seq)])
+        legs.append(Leg(points if len(points) > 1 else points * 2, "loop"))
         return legs
 
     def _hop(self, a, b) -> Leg:
@@ -566,3 +672,12 @@ def _pixels_between(a, b) -> list[tuple[int, int]]:
     return [(int(round(a[0] + (b[0] - a[0]) * k / max(1, n - 1))), int(round(a[1] + (b[1] - a[1]) * k / max(1, n - 1))))
             for k in range(n)]
 
+
+
+def _circular_runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """The [a, b] index runs of True round a circular bool array (b may pass the end: indices are taken mod n)."""
+    if not mask.any():
+        return []
+    k = int(np.argmin(mask))  # a False: runs start after it
+    rolled = np.roll(mask, -k - 1)
+    return [(int(a + k + 1), int(b + k + 1)) for a, b in _runs(rolled)]

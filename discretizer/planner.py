@@ -1,24 +1,27 @@
 """The ``planner`` controller: what a lidar vacuum runs, for the honest robot.
 
 It plans a complete coverage path on the KNOWN MAP (:mod:`discretizer.coverage_plan`:
-Choset's boustrophedon cellular decomposition, then the floor the lanes left)
-and follows it on the LOCALISER'S ESTIMATE through the ``RobotDriver`` seam,
-with the bridge's motion code (:mod:`discretizer.primitives`: turn on the
-spot, drive under feedback to a point, back off after a bump), exactly as the
-grid agent's moves run: a :class:`discretizer.env_physics.PhysicsCoverageEnv`
+an edge pass along every wall and obstacle, Choset's boustrophedon cellular
+decomposition over what it leaves, then the floor both left) and follows it on
+the LOCALISER'S ESTIMATE through the ``RobotDriver`` seam, continuously
+(:class:`FollowPath`, built on the bridge's motion code,
+:class:`discretizer.primitives._Motion`: full speed where the path runs
+straight, slowing through bends, turning on the spot only at sharp corners),
+as the grid agent's moves run: a :class:`discretizer.env_physics.PhysicsCoverageEnv`
 gives it the driver, the estimator (MCL on the lidar by default; the oracle
 as its labelled upper bound) and the control loop.
 
 What the map does not show (people, pets, furniture moved since the map was
 drawn) it meets with the bumper: the place where the bumper fired is taken
-out of the free space for ``BLOCK_S`` seconds (unless the map has an obstacle
-within ``KNOWN_BUMP_M`` of it: that is the map's wall, met a little early by an
-estimate a few centimetres off, and blocking it would close a corridor only a
-little wider than the robot), the rest of that lane is left
-for later, and every route to the next lane is planned again on the free
-space as it now stands. When the plan is done it plans once more, over the
-floor its own estimate says it has not swept, with what it found blocked
-forgotten (people move on), and drives that too.
+out of the free space for ``BLOCK_S`` seconds, unless the map has an obstacle
+there (the body's front within ``KNOWN_BUMP_M`` of it, or any point of the
+bumper's arc within ``KNOWN_SIDE_M``: the map's wall, met a little early or
+grazed by an estimate a few centimetres off; blocking it would close a
+corridor only a little wider than the robot); the rest of that sweep is driven
+next, reached by a route round the block, and every later route is planned on
+the free space as it now stands. When the plan is done it plans once more,
+over the floor its own estimate says it has not swept, with what it found
+blocked forgotten (people move on), and drives that too.
 
 It never reads ground truth: the plan is made from the map, followed on the
 estimate, and the floor it believes swept is the brush laid along the
@@ -34,11 +37,9 @@ several planners is :func:`discretizer.fleet.run_planner_fleet`.
 from __future__ import annotations
 
 import math
-from dataclasses import replace
-
 import numpy as np
 
-from discretizer.coverage_plan import CoveragePlanner, Leg, Motion
+from discretizer.coverage_plan import STRAIGHT_ON, CoveragePlanner, Leg, Motion
 from discretizer.env_physics import PhysicsCoverageEnv
 from discretizer.primitives import PrimitiveResult, _Motion
 from robotsim.noise import wrap_angle
@@ -61,68 +62,226 @@ brush and the plan's differ by a pixel or two along every edge)."""
 KNOWN_BUMP_M = 0.05
 """A bump whose place (the body's front, by the estimate) is this close to the map's obstacles is the map's wall,
 met a little early: nothing is taken out of the free space."""
-SIDE_RAD = math.radians(40)
-"""The bumper's sides: this far off the heading and more ..."""
 KNOWN_SIDE_M = 0.02
-"""... this close to the map's obstacles, a bump is a wall grazed beside the path: nothing is taken out either."""
-BUMPER_PROBES = 6
-"""Points along each side of the bumper's arc that test a bump against the map."""
+"""A bump with the map's obstacles this close to any point of the bumper's arc is a wall grazed beside the path:
+nothing is taken out either."""
+BUMPER_PROBES = 11
+"""Points along the bumper's arc that test a bump against the map."""
 OFF_PATH_M = 0.04
 """A lane begun farther than this from where the estimate puts the robot is reached by a route first."""
+FOLLOW_SPEED_FRACTION = 0.97
+"""Of the top wheel speed, on straight path (a little room to steer)."""
+START_TURN_RAD = math.radians(30)
+"""A path leaving more than this off the robot's heading starts with a turn on the spot."""
+SPIN_TOL_RAD = math.radians(3)
+"""A turn on the spot ends this close to its heading (the steering takes the rest out while driving)."""
+SPIN_BRAKE = 0.6
+"""Of the motors' angular deceleration a turn on the spot plans to brake with (the control loop lags)."""
+CURVE_ACCEL = 0.6
+"""Largest sideways acceleration in bends (m/s^2)."""
+BRAKE = 0.5
+"""Deceleration the speed profile plans with (m/s^2, half the motors' limit: the control loop lags)."""
+MIN_SPEED = 0.04
+"""Slowest forward speed while a stop is still ahead (m/s)."""
+NEAR_M = 0.03
+"""Points of a path this close to where it begins are not driven to."""
+STOP_TOL_M = 0.008
+"""A stop is reached this close (the profile has slowed the robot to a few cm/s there)."""
+STEER_M = 0.15
+"""The steering aims back onto the path this far ahead ..."""
+MAX_PULL_RAD = math.radians(8)
+"""... at most this much off the path's heading."""
+LOOKAHEAD_M = 0.25
+"""How far ahead along the path the robot's place on it is searched for."""
+GRACE_M = 0.05
+"""A bumper still pressed at a motion's start (by what the last one backed off from) is a bump only this far on."""
+GRAZE_S = 0.4
+"""A bump against the map's obstacles beside the path: for this long ..."""
+GRAZE_RAD = math.radians(4)
+"""... the robot steers this much away from them, driving on."""
+KNOWN_BACK_OFF_M = 0.02
+"""After a bump against the map's obstacles the robot backs off this far and drives on."""
+CORNER_BUMP_M = 0.05
+"""A bump against the map's obstacles this close before a stop is the corner's wall: the stop is reached."""
+STALL_S = 3.0
+"""A follow that gets no farther along its path for this long gives up (timeout)."""
+RESUMED = ("loop", "lane")
+"""Legs whose rest, after the bumper stopped them, is driven next (from the first corner beyond the bump)."""
+
 TRACE_EVERY = 3
 """Ticks between the estimated positions the believed-swept floor is laid along (20 Hz at 60 Hz ticks)."""
 
 
-class FollowLeg(_Motion):
-    """Drive through a leg's points from wherever the estimate says the robot is: at each point that turns
-    the path, turn on the spot; drive to it under feedback. A bump ends it: the robot backs off ``BACK_OFF_M``
-    and the result says where (``bumped_at``, the pose estimate then) and after which point."""
+class FollowPath(_Motion):
+    """Follow a path (room-frame points) continuously from wherever the estimate says the robot is, as a regulated
+    pure-pursuit controller does (nav2's): the top speed where the path runs straight, lower through its gentle
+    bends (both wheels within their limit at the path's curvature), and ramped down within the motors' deceleration
+    before each sharp corner (more than STRAIGHT_ON, turned on the spot) and the end; the steering holds the path's
+    heading and pulls the robot back onto it.
 
-    def __init__(self, points, room, spec, sense, config=None, end_bump_m: float = 0.0):
+    A bump against the map's obstacles (``known(x, y, heading)``, the estimate's pose) is the map's wall met a
+    little early or grazed: within CORNER_BUMP_M of a corner the corner is reached (the robot reverses
+    KNOWN_BACK_OFF_M and turns), elsewhere it steers GRAZE_RAD away from the wall (``known_side``: +1 on its left, -1
+    on its right) for GRAZE_S and drives on. Any other bump ends it: the robot backs off ``BACK_OFF_M``; within
+    ``end_bump_m`` of the end that is the end reached, anywhere else the result says where (``bumped_at``, the pose
+    estimate then) and what of the path is left (``rest``). A bumper still pressed when it begins (by what the last
+    motion backed off from) counts only after GRACE_M. No progress along the path for STALL_S: a time-out."""
+
+    def __init__(self, points, room, spec, sense, config=None, end_bump_m: float = 0.0, known=None, known_side=None):
         super().__init__(room, spec, sense, config)
-        self.points = [(float(x), float(y)) for x, y in points]
+        self.known, self.known_side = known, known_side
+        self.known_bumps = 0
+        pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        keep = np.concatenate([[True], np.hypot(*np.diff(pts, axis=0).T) > 1e-4])
+        self.pts = pts[keep]
         self.end_bump_m = end_bump_m
+        self.top = spec.max_wheel_speed * FOLLOW_SPEED_FRACTION
+        self.spin_accel = spec.max_wheel_accel / self.half_base
         self.bumped_at: tuple[float, float, float] | None = None
         """The pose estimate when the bumper fired."""
-        self.reached = 0
-        """Points reached so far."""
+        self.rest: tuple = ()
+        """When it ends early: the path's points after the segment it was on."""
+        self._profile()
         self._begin(sense)
+
+    def _profile(self) -> None:
+        """Per point: the arc length, whether the robot stops and turns there, the speed it may pass it at."""
+        p = self.pts
+        n = len(p)
+        d = np.diff(p, axis=0)
+        self.seg_len = np.hypot(d[:, 0], d[:, 1])
+        self.seg_heading = np.arctan2(d[:, 1], d[:, 0])
+        self.s = np.concatenate([[0.0], np.cumsum(self.seg_len)])
+        turn = np.zeros(n)
+        if n > 2:
+            turn[1:-1] = wrap_angle(self.seg_heading[1:] - self.seg_heading[:-1])
+        self.stop = np.abs(turn) > STRAIGHT_ON
+        self.stop[-1] = True
+        kappa = np.zeros(n)
+        if n > 2:
+            kappa[1:-1] = turn[1:-1] / np.maximum(0.5 * (self.seg_len[1:] + self.seg_len[:-1]), 1e-3)
+        kappa[self.stop] = 0.0
+        v = self.top / (1.0 + np.abs(kappa) * self.half_base)
+        v = np.minimum(v, np.sqrt(CURVE_ACCEL / np.maximum(np.abs(kappa), 1e-6)))
+        v[self.stop] = 0.0
+        for i in range(n - 2, -1, -1):  # brake in time for what comes
+            v[i] = min(v[i], math.sqrt(v[i + 1] ** 2 + 2 * BRAKE * self.seg_len[i]))
+        self.v = v
+        self.kappa = kappa
+
+    def _project(self, x: float, y: float, j: int, last: int) -> tuple[int, float, float]:
+        """The segment (from ``j`` up to ``last``) nearest (x, y), the arc length there and the signed distance
+        (left of the path positive)."""
+        a = self.pts[j:last + 1]
+        d = self.pts[j + 1:last + 2] - a
+        L2 = np.maximum((d * d).sum(1), 1e-12)
+        t = np.clip(((x - a[:, 0]) * d[:, 0] + (y - a[:, 1]) * d[:, 1]) / L2, 0.0, 1.0)
+        dist = np.hypot(x - (a[:, 0] + t * d[:, 0]), y - (a[:, 1] + t * d[:, 1]))
+        k = int(np.argmin(dist))
+        cross = d[k, 0] * (y - a[k, 1]) - d[k, 1] * (x - a[k, 0])
+        return j + k, float(self.s[j + k] + t[k] * math.sqrt(L2[k])), float(math.copysign(dist[k], cross))
+
+    def _nudge_back(self, s, th: float):
+        """Reverse KNOWN_BACK_OFF_M along ``th`` without waiting for the localiser (a wall met where it was due)."""
+        x, y, _ = s.pose
+        _, s = yield from self._drive(s, x - KNOWN_BACK_OFF_M * math.cos(th), y - KNOWN_BACK_OFF_M * math.sin(th), th,
+                                      stop_on_bump=False)
+        return s
+
+    def _spin(self, s, heading: float):
+        """Turn on the spot to ``heading`` as fast as the motors allow, braking in time; whether it got there."""
+        deadline = s.time + self.cfg.turn_timeout_s
+        while s.time < deadline:
+            err = wrap_angle(heading - s.pose[2])
+            if abs(err) < SPIN_TOL_RAD:
+                return True, s
+            rate = min(self.top / self.half_base, math.sqrt(2 * SPIN_BRAKE * self.spin_accel * abs(err)),
+                       self.cfg.k_heading * abs(err))
+            s = yield self._wheels(0.0, math.copysign(max(rate, 0.2), err))
+        return False, s
 
     def _run(self, sense):
         s = yield None
-        goal = self.points[-1]
-        pause = self.pause_steps
-        base = self.cfg
-        for wx, wy in self.points:
-            x0, y0, th = s.pose
-            if math.hypot(wx - x0, wy - y0) < self.cfg.position_tol:
-                self.reached += 1
-                continue
-            heading = math.atan2(wy - y0, wx - x0)
-            if abs(wrap_angle(heading - th)) > math.radians(8):
-                turned, s = yield from self._turn(s, heading)
-                s = yield from self._stop(s, pause)
+        n = len(self.pts)
+        goal = tuple(self.pts[-1])
+        if n < 2:
+            return self._finish(s, True, False, "moved", goal)
+        cfg = self.cfg
+        x, y, _ = s.pose
+        # Points the robot already stands at are not driven to (a turn on the spot for a centimetre).
+        near = np.hypot(self.pts[:, 0] - x, self.pts[:, 1] - y) < NEAR_M
+        if near.all():
+            return self._finish(s, True, False, "moved", goal)
+        if near[0]:
+            k = int(np.argmin(near)) - 1
+            self.pts = np.concatenate([[(x, y)], self.pts[k + 1:]])
+            n = len(self.pts)
+            self._profile()
+        j, _, lateral = self._project(x, y, 0, min(n - 2, max(0, int(np.searchsorted(self.s, LOOKAHEAD_M)) - 1)))
+        heading = self.seg_heading[j]
+        best_s, best_t = 0.0, s.time
+        armed, start_s, respin = not s.bumped, 0.0, False
+        graze_side, graze_until = 0.0, -1.0
+        while True:
+            if abs(wrap_angle(heading - s.pose[2])) > START_TURN_RAD:
+                turned, s = yield from self._spin(s, heading)
                 if not turned:
                     return self._finish(s, False, False, "timeout", goal)
-            # The primitives' time-out is for a 0.4 m drive; a lane runs the room's length.
-            self.cfg = replace(base, drive_timeout_s=max(base.drive_timeout_s,
-                                                         3.0 + 2.0 * math.hypot(wx - x0, wy - y0) / self.vmax))
-            outcome, s = yield from self._drive(s, wx, wy, heading, stop_on_bump=True)
-            self.cfg = base
-            if outcome == "bumped":
-                bx, by, bth = s.pose
-                if math.hypot(goal[0] - bx, goal[1] - by) <= self.end_bump_m and (wx, wy) == goal:
-                    s = yield from self._back_off(s, bx - BACK_OFF_M * math.cos(heading),
-                                                  by - BACK_OFF_M * math.sin(heading), heading)
-                    return self._finish(s, True, False, "moved", goal)
-                self.bumped_at = (bx, by, bth)
-                s = yield from self._back_off(s, bx - BACK_OFF_M * math.cos(heading),
-                                              by - BACK_OFF_M * math.sin(heading), heading)
-                return self._finish(s, False, True, "bumped", goal)
-            if outcome == "timeout":
-                return self._finish(s, False, False, "timeout", goal)
-            self.reached += 1
-        s = yield from self._stop(s, self.settle_steps)
+                best_t = s.time
+            while True:
+                x, y, th = s.pose
+                nxt = j + 1 + int(np.argmax(self.stop[j + 1:]))  # the next stop: a sharp corner or the end
+                window = min(nxt - 1, max(j + 1, int(np.searchsorted(self.s, self.s[j + 1] + LOOKAHEAD_M)) - 1))
+                j, along, lateral = self._project(x, y, j, window)
+                left_to_stop = self.s[nxt] - along
+                if left_to_stop < STOP_TOL_M or (j == nxt - 1 and along >= self.s[nxt] - 1e-6):
+                    break
+                if s.bumped and not armed and along - start_s < GRACE_M:
+                    pass  # still touching what the last motion backed off from
+                elif s.bumped:
+                    at_end = nxt == n - 1 and left_to_stop <= self.end_bump_m
+                    known = self.known is not None and self.known(x, y, th)
+                    if at_end or (not known):
+                        s = yield from self._back_off(s, x - BACK_OFF_M * math.cos(th), y - BACK_OFF_M * math.sin(th),
+                                                      th)
+                        if at_end:
+                            return self._finish(s, True, False, "moved", goal)
+                        self.bumped_at = (x, y, th)
+                        self.rest = tuple(map(tuple, self.pts[j + 1:]))
+                        return self._finish(s, False, True, "bumped", goal)
+                    self.known_bumps += 1
+                    if left_to_stop < CORNER_BUMP_M:  # the wall of the corner (or the end) ahead: reached
+                        s = yield from self._nudge_back(s, th)
+                        armed, start_s = False, along
+                        break
+                    # A wall grazed beside the path: steer away from it a little, driving on.
+                    graze_side, graze_until = self.known_side(x, y, th), s.time + GRAZE_S
+                    armed, start_s = False, along
+                else:
+                    armed = True
+                if along > best_s + 0.01:
+                    best_s, best_t = along, s.time
+                elif s.time - best_t > STALL_S:
+                    self.rest = tuple(map(tuple, self.pts[j + 1:]))
+                    return self._finish(s, False, False, "timeout", goal)
+                v = min(self.top, math.sqrt(self.v[j + 1] ** 2 + 2 * BRAKE * max(0.0, self.s[j + 1] - along)),
+                        math.sqrt(2 * BRAKE * max(0.0, left_to_stop - 0.5 * STOP_TOL_M)))
+                v = max(v, MIN_SPEED)
+                frac = (along - self.s[j]) / max(self.seg_len[j], 1e-9)
+                kappa = (1 - frac) * self.kappa[j] + frac * self.kappa[j + 1]
+                err = wrap_angle(self.seg_heading[j] - th) - max(-MAX_PULL_RAD, min(MAX_PULL_RAD,
+                                                                                  math.atan2(lateral, STEER_M)))
+                if s.time < graze_until:
+                    err -= graze_side * GRAZE_RAD
+                s = yield self._wheels(v, v * kappa + cfg.k_heading * err)
+            if respin:
+                respin = False
+                continue
+            if nxt >= n - 1:
+                break
+            j = nxt
+            heading = self.seg_heading[j]
+        s = yield from self._stop(s, 1)
         return self._finish(s, True, False, "moved", goal)
 
 
@@ -171,6 +330,7 @@ class PlannedCoverage:
         self.done_at: float | None = None
         self._blocked: list[tuple[float, float, float]] = []  # (x, y, until)
         self._last = (x, y)
+        self._resume: Leg | None = None
 
     def believed_swept(self) -> np.ndarray:
         return self.planner.sweep(self.centres)
@@ -218,8 +378,12 @@ class PlannedCoverage:
                 return None
             points = way[:-1] + points
         end_bump = END_BUMP_M if leg.kind == "lane" else 0.0
-        motion = FollowLeg(points, env.room, env.hardware_spec, env.est.sense(), env.primitive_config, end_bump)
+        motion = FollowPath(points, env.room, env.hardware_spec, env.est.sense(), env.primitive_config, end_bump,
+                            self._known_bump, self._wall_side)
         result: PrimitiveResult = yield from self._drive(motion)
+        rest = getattr(motion, "rest", ())
+        if not result.success and leg.kind in RESUMED and len(rest) >= 2:
+            self._resume = Leg(tuple(rest), leg.kind)
         if motion.bumped_at is not None and not self._known_bump(*motion.bumped_at):
             self.bumps += 1
             bx, by, bth = motion.bumped_at
@@ -236,16 +400,25 @@ class PlannedCoverage:
 
     def _known_bump(self, x: float, y: float, th: float) -> bool:
         """Whether a bump of a robot at (x, y) facing ``th`` (the estimate) is the map's: its front is within
-        KNOWN_BUMP_M of the map's obstacles, or its bumper's side (SIDE_RAD off the heading and more) within
-        KNOWN_SIDE_M (driving along a wall with the estimate a little off fires the side: the wall, not something
-        in the corridor)."""
+        KNOWN_BUMP_M of the map's obstacles, or any point of its bumper's arc within KNOWN_SIDE_M (driving along a
+        wall, or round an obstacle's corner, with the estimate a little off fires the bumper there: the map's
+        obstacle, not something in the corridor)."""
         r = self.planner.radius
         if self._known(x + r * math.cos(th), y + r * math.sin(th)):
             return True
         half = 0.5 * self.env.hardware_spec.bumper_arc
-        sides = np.linspace(SIDE_RAD, max(SIDE_RAD, half), BUMPER_PROBES)
         return any(self._known(x + r * math.cos(th + a), y + r * math.sin(th + a), KNOWN_SIDE_M)
-                   for a in np.concatenate([sides, -sides]))
+                   for a in np.linspace(-half, half, BUMPER_PROBES))
+
+    def _wall_side(self, x: float, y: float, th: float) -> float:
+        """+1 when the map's obstacles nearest the bumper are on the robot's left, -1 on its right."""
+        p, r = self.planner, self.planner.radius
+        half = 0.5 * self.env.hardware_spec.bumper_arc
+
+        def near(sign):
+            return min(p.clearance[p.pixel(x + r * math.cos(th + a), y + r * math.sin(th + a))]
+                       for a in sign * np.linspace(0.0, half, BUMPER_PROBES))
+        return 1.0 if near(1.0) <= near(-1.0) else -1.0
 
     def ticks(self):
         env = self.env
@@ -255,11 +428,14 @@ class PlannedCoverage:
             while queue:
                 self._expire_blocks()
                 leg = queue.pop(0)
+                self._resume = None
                 result = yield from self._leg_ticks(leg)
                 if result is not None and result.success:
                     self.legs_done += 1
                 else:
                     self.legs_failed += 1
+                if self._resume is not None:  # the rest of a sweep the bumper stopped, routed to round the block
+                    queue.insert(0, self._resume)
             if passes >= FINAL_PASSES:
                 break
             passes += 1

@@ -101,7 +101,7 @@ def test_the_planned_path_covers_every_reachable_brush_pixel(room):
                 x, y = a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])
                 assert room.point_clear(x, y, RC.radius - 0.75 * res), (leg.kind, x, y)
     assert (field.visited & reach).sum() >= 0.99 * reach.sum()
-    assert {leg.kind for leg in legs} >= {"lane", "transit"}
+    assert {leg.kind for leg in legs} >= {"loop", "lane", "transit"}
 
 
 def test_the_plan_leaves_a_walled_off_pocket_out():
