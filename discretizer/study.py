@@ -101,7 +101,7 @@ def catalogue() -> dict[str, Controller]:
         out[name + ONLINE] = Controller(name + ONLINE, AGENT, name, True, label + ", learning online")
     for name in controller_names():
         if name == PLANNER:
-            out[name] = Controller(name, PLANNED, label="planner (boustrophedon coverage on the known map)")
+            out[name] = Controller(name, PLANNED, label="planner (edge pass and boustrophedon on the known map)")
         else:
             out[name] = Controller(name, CLASSIC, label=name)
     return out
