@@ -95,6 +95,9 @@ LOOKAHEAD_M = 0.25
 """How far ahead along the path the robot's place on it is searched for."""
 GRACE_M = 0.05
 """A bumper still pressed at a motion's start (by what the last one backed off from) is a bump only this far on."""
+SPIN_CLEARANCE_M = 0.012
+"""Where the robot turns on the spot, the body keeps this far from the map's obstacles (the bumper is 5 mm proud and
+rubbing a wall while turning throws odometry, and the localiser with it, off)."""
 GRAZE_S = 0.4
 """A bump against the map's obstacles beside the path: for this long ..."""
 GRAZE_RAD = math.radians(4)
@@ -127,9 +130,10 @@ class FollowPath(_Motion):
     estimate then) and what of the path is left (``rest``). A bumper still pressed when it begins (by what the last
     motion backed off from) counts only after GRACE_M. No progress along the path for STALL_S: a time-out."""
 
-    def __init__(self, points, room, spec, sense, config=None, end_bump_m: float = 0.0, known=None, known_side=None):
+    def __init__(self, points, room, spec, sense, config=None, end_bump_m: float = 0.0, known=None, known_side=None,
+                 stand_off=None):
         super().__init__(room, spec, sense, config)
-        self.known, self.known_side = known, known_side
+        self.known, self.known_side, self.stand_off = known, known_side, stand_off
         self.known_bumps = 0
         pts = np.asarray(points, dtype=float).reshape(-1, 2)
         keep = np.concatenate([[True], np.hypot(*np.diff(pts, axis=0).T) > 1e-4])
@@ -157,6 +161,12 @@ class FollowPath(_Motion):
             turn[1:-1] = wrap_angle(self.seg_heading[1:] - self.seg_heading[:-1])
         self.stop = np.abs(turn) > STRAIGHT_ON
         self.stop[-1] = True
+        if self.stand_off is not None and n > 2 and not getattr(self, "_stood_off", False):
+            # Where the robot turns on the spot its bumper (proud of the body) sweeps round: keep it off the walls.
+            self._stood_off = True
+            for i in np.flatnonzero(self.stop[1:-1]) + 1:
+                self.pts[i] = self.stand_off(*self.pts[i])
+            return self._profile()
         kappa = np.zeros(n)
         if n > 2:
             kappa[1:-1] = turn[1:-1] / np.maximum(0.5 * (self.seg_len[1:] + self.seg_len[:-1]), 1e-3)
@@ -379,7 +389,7 @@ class PlannedCoverage:
             points = way[:-1] + points
         end_bump = END_BUMP_M if leg.kind == "lane" else 0.0
         motion = FollowPath(points, env.room, env.hardware_spec, env.est.sense(), env.primitive_config, end_bump,
-                            self._known_bump, self._wall_side)
+                            self._known_bump, self._wall_side, self._stand_off)
         result: PrimitiveResult = yield from self._drive(motion)
         rest = getattr(motion, "rest", ())
         if not result.success and leg.kind in RESUMED and len(rest) >= 2:
@@ -409,6 +419,21 @@ class PlannedCoverage:
         half = 0.5 * self.env.hardware_spec.bumper_arc
         return any(self._known(x + r * math.cos(th + a), y + r * math.sin(th + a), KNOWN_SIDE_M)
                    for a in np.linspace(-half, half, BUMPER_PROBES))
+
+    def _stand_off(self, x: float, y: float) -> tuple[float, float]:
+        """(x, y) moved out along the map's clearance gradient to SPIN_CLEARANCE_M beyond the body (a few steps: the
+        gradient bends in corners), where the free space has room."""
+        p = self.planner
+        for _ in range(3):
+            iy, ix = p.pixel(x, y)
+            short = p.radius + SPIN_CLEARANCE_M - p.clearance[iy, ix]
+            if short <= 1e-4:
+                break
+            nx, ny = x + short * p._out[0][iy, ix], y + short * p._out[1][iy, ix]
+            if not p.space_map[p.pixel(nx, ny)]:
+                break
+            x, y = nx, ny
+        return (float(x), float(y))
 
     def _wall_side(self, x: float, y: float, th: float) -> float:
         """+1 when the map's obstacles nearest the bumper are on the robot's left, -1 on its right."""

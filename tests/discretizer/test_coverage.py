@@ -209,3 +209,18 @@ def test_a_bump_on_the_bumpers_side_against_the_maps_wall_blocks_nothing():
     assert not follower._known(along_wall[0], along_wall[1] + RC.radius)  # its front: open floor
     assert PlannedCoverage._known_bump(follower, *along_wall)
     assert not PlannedCoverage._known_bump(follower, 2.0, 2.0, math.pi / 2)  # mid-room: something the map lacks
+
+
+def test_the_robot_turns_on_the_spot_clear_of_the_walls():
+    """A corner of the edge pass lies 5 mm from both walls; the bumper, 5 mm proud, would rub them turning there (and
+    throw odometry off): the follower turns SPIN_CLEARANCE_M clear, wherever the free space has room."""
+    from types import SimpleNamespace
+
+    from discretizer.planner import SPIN_CLEARANCE_M, PlannedCoverage
+
+    room = Room(cell_size=0.4)
+    planner, _ = _plan(room, (0.5, 0.5))
+    corner = planner.centre(*planner.pixel(RC.radius + 0.005, RC.radius + 0.005))
+    x, y = PlannedCoverage._stand_off(SimpleNamespace(planner=planner), *corner)
+    assert min(x, y) >= RC.radius + SPIN_CLEARANCE_M - 0.003 and math.dist((x, y), corner) < 0.03
+    assert PlannedCoverage._stand_off(SimpleNamespace(planner=planner), 2.0, 2.0) == (2.0, 2.0)  # open floor
