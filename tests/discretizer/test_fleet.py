@@ -177,3 +177,37 @@ def test_transfer_with_several_robots_writes_their_figures_and_a_video_of_all(tm
                       ("--starts", ["2", "--starts", "8,4"])):
         refused(main, ["transfer", "--map", map_path("room30_b"), "--alpha", "0.1", "--gamma", "0.9",
                        "--lam", "0.7", "--robots", *bad, "--out", tmp_path / "bad"], capsys, flag, out=tmp_path / "bad")
+
+
+def _map_with_starts(tmp_path, starts, name="starts.yaml"):
+    import yaml
+
+    spec = yaml.safe_load(open(FURNISHED))
+    spec["starts"] = starts
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(spec))
+    return path
+
+
+def test_a_fleet_starts_where_the_map_file_says_and_bad_starts_are_one_line_exit_2(tmp_path, capsys):
+    import json
+
+    from discretizer.cli import main
+
+    good = _map_with_starts(tmp_path, [{"x": 2.2, "y": 0.6, "theta": 90}, {"x": 3.8, "y": 2.2}])
+    args = ["--alpha", "0.1", "--gamma", "0.9", "--lam", "0.7", "--episodes", "1", "--steps", "2",
+            "--controllers", "none", "--robots", "2"]
+    assert main(["transfer", "--map", str(good), *args, "--out", str(tmp_path / "run")]) == 0
+    r = json.loads((tmp_path / "run" / "result.json").read_text())
+    assert [x["start_cell"] for x in r["robots"]] == [[8, 5], [4, 9]]
+    capsys.readouterr()
+    for starts, field in (([{"x": 2.2, "y": 0.6}, {"x": 2.4, "y": 0.7}], "starts[1]"),  # bodies overlap
+                          ([{"x": 2.2, "y": 0.6}, {"x": 1.2, "y": 2.0}], "starts[1]"),  # on the sofa
+                          ([{"x": 2.2, "y": 0.6}, {"x": 2.2}], "starts[1].y"),
+                          ([{"x": 0.4 + 0.8 * i, "y": 0.6} for i in range(5)], "starts")):
+        bad = _map_with_starts(tmp_path, starts, "bad.yaml")
+        refused(main, ["transfer", "--map", bad, *args, "--out", tmp_path / "bad"], capsys, f"{bad}: {field}:",
+                out=tmp_path / "bad")
+    # More robots than the map gives starts for.
+    refused(main, ["transfer", "--map", good, *args[:-1], "3", "--out", tmp_path / "bad"], capsys, f"{good}: starts:",
+            out=tmp_path / "bad")
