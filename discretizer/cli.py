@@ -51,7 +51,7 @@ TABLE_ROOMS = ("empty_room", "room30_a", "room30_b", "room30_c", "furnished", "r
 MAX_TRIALS = 10_000  # kidnap trials per room
 AGENT_FLAGS = ("genome", "alpha", "q_table")  # one of them names the agent
 ONE_ROBOT_DEMO = ("alpha", "gamma", "lam", "q_table", "kidnap_at", "record", "robots", "starts", "share_dirt_map",
-                  "share_q")  # the transfer flags demo leaves to their preset values
+                  "share_q", "share_targets")  # the transfer flags demo leaves to their preset values
 
 
 def build_parser():

@@ -186,6 +186,9 @@ class TransferConfig:
         "with several robots: each robot's start cell (default: robotsim's start rule)", start_cells, "R,C;R,C.."))
     share_dirt_map: bool = field(default=False, metadata=_flag("with several robots: one dirt belief for all"))
     share_q: bool = field(default=False, metadata=_flag("with several robots: one Q-table for all agents"))
+    share_targets: bool = field(default=False, metadata=_flag(
+        "with --share-dirt-map: the agents also share the cells their current primitives start from and head for, "
+        "and each percept shows its teammates' as obstructed (docs/BRIDGE.md)"))
     beam_skip: bool = field(default=False, metadata=_flag(
         "localiser: nav2 AMCL's beam skip (once converged, leave out the beams most particles cannot explain)"))
     short_readings: bool = field(default=False, metadata=_flag(
@@ -277,6 +280,9 @@ class TransferConfig:
                              field="--kidnap-at")
         if self.fleet and (self.kidnap_at is not None or self.record is not None):
             raise InputError("are for one robot; leave them out with --robots", field="--kidnap-at/--record")
+        if self.share_targets and not (self.n_robots > 1 and self.share_dirt_map):
+            raise InputError("teammates' targets are shared over their shared dirt map; add --robots N (N >= 2) "
+                             "and --share-dirt-map", source, "--share-targets")
         if self.radio and not self.fleet:
             raise InputError("a radio links several robots; add --robots N (N >= 2)", source, "--radio")
         if self.kld_err is not None and not (math.isfinite(self.kld_err) and 0 < self.kld_err <= 1):

@@ -167,6 +167,9 @@ class PhysicsCoverageEnv(gym.Env):
         self._planner = None
         self.hud: dict = {}
         self.driver = self.truth = None
+        self.claimed = None
+        """A callable giving the cells teammates claim (``discretizer.fleet``, ``share_targets``), else None: the
+        percept shows them obstructed, so this robot leaves their dirt to them."""
 
     @property
     def hardware(self) -> str:
@@ -247,11 +250,23 @@ class PhysicsCoverageEnv(gym.Env):
         self.accuracy_sum = 0.0
         return self.percept.state, self._info()
 
+    def _unclaimed(self, obstacles: np.ndarray, cell) -> np.ndarray:
+        """``obstacles`` with the cells teammates claim shown obstructed, but never the robot's own ``cell`` (no
+        claims: ``obstacles`` itself)."""
+        if self.claimed is None:
+            return obstacles
+        obstacles = obstacles.copy()
+        for c in self.claimed():
+            obstacles[c] = True
+        obstacles[cell] = self.obstacles[cell]
+        return obstacles
+
     def _perceive(self):
         pose = self.est.pose()
         if self.sensing.mode == "oracle":
             t = self.truth
-            return perceive_oracle(self.room, self.obstacles, t.cell_dirt(), pose, t.world_ranges(),
+            return perceive_oracle(self.room, self._unclaimed(self.obstacles, self.room.cell_of(pose[0], pose[1])),
+                                   t.cell_dirt(), pose, t.world_ranges(),
                                    t.world_range_max, self.sensing, self._sense_rng, self.state_kind)
         obstacles = self.obstacles
         if self.seen is not None:
@@ -259,6 +274,7 @@ class PhysicsCoverageEnv(gym.Env):
             live = self.seen.cells(self.driver.time)
             live[self.room.cell_of(pose[0], pose[1])] = False
             obstacles = obstacles | live
+        obstacles = self._unclaimed(obstacles, self.room.cell_of(pose[0], pose[1]))
         return perceive_scans(self.room, obstacles, self.belief.cell_dirt(), pose,
                               list(self.est.last_scans.values()), self.sensing, self.state_kind)
 

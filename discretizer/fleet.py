@@ -5,7 +5,11 @@ that run it split one plan of the room between them), is a :class:`discretizer.e
 on its own driver of one ``robotsim.sim.SharedRoom``: its own Monte Carlo
 localiser on the known map (the other robots are obstacles the map does not
 have) and its own dirt belief, or, with ``share_dirt_map``, one belief raster
-that every robot sweeps (as if they exchanged maps over Wi-Fi). A classic
+that every robot sweeps (as if they exchanged maps over Wi-Fi). With
+``share_targets`` as well they exchange where each is going: an agent's
+percept shows the cells its teammates' current primitives start from and
+head for as obstructed (:meth:`PhysicsFleet.claims`), so an agent neither
+chases the dirt a teammate is already going for nor drives into it. A classic
 controller fills a robot through ``robotsim.loop.DriverLoop``.
 
 Every robot's moves are tick programmes (they command the wheels and yield
@@ -21,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from basekit.cells import DIRTY, ternary_cells
+from basekit.cells import DIRTY, MOVES, ternary_cells
 from basekit.errors import InputError
 from discretizer.controllers import AGENT
 from discretizer.env_physics import PhysicsCoverageEnv, start_pose
@@ -69,6 +73,9 @@ class FleetSpec:
     robots: tuple[str, ...] = (AGENT, AGENT)
     share_dirt_map: bool = False
     """Agents sweep one dirt-belief raster (they exchange maps) instead of one each."""
+    share_targets: bool = False
+    """Agents also exchange the cells their current primitives start from and head for; each agent's percept
+    shows its teammates' as obstructed (with ``share_dirt_map``)."""
 
     @property
     def n_robots(self) -> int:
@@ -112,6 +119,26 @@ class PhysicsFleet:
         self.room, self.noise, self.obstacles = first.room, noise, first.obstacles
         self.hardware, self.radius, self.threshold = first.hardware, first.radius, first.sensing.dirty_threshold
         self.world = None
+        self.heading: dict[int, tuple[tuple[int, int], tuple[int, int]]] = {}
+        """Each agent's current primitive's (from, to) cells, as the agent itself believes them (``share_targets``)."""
+        if spec.share_targets:
+            for i, env in self.envs.items():
+                env.claimed = lambda i=i: self.claims(i)
+
+    def claims(self, i: int) -> list[tuple[int, int]]:
+        """The cells robot i's teammates claim: where each one's current primitive starts and where it heads,
+        from the teammate's own belief (what it would send over the radio), never the simulator's truth."""
+        return [cell for j, pair in sorted(self.heading.items()) if j != i for cell in pair]
+
+    def _head(self, i: int, action) -> None:
+        """Robot i has chosen ``action`` from its believed cell: record the primitive's (from, to) cells."""
+        if not self.spec.share_targets:
+            return
+        row, col = self.envs[i].percept.cell
+        drow, dcol = MOVES[int(action)]
+        rows, cols = self.obstacles.shape
+        to = (min(max(row + drow, 0), rows - 1), min(max(col + dcol, 0), cols - 1))
+        self.heading[i] = ((row, col), to)
 
     def _robot(self, room, hardware, noise, seed, start):
         """The robot factory of every agent's environment: the room is made at the first call, with its seed."""
@@ -154,6 +181,7 @@ class PhysicsFleet:
             raise InputError(f"{len(cells)} start cells for {self.spec.n_robots} robots", field="starts")
         cells = [tuple(int(v) for v in c) for c in cells]
         self.cells = cells
+        self.heading = {}
         self.starts = [start_pose(self.room, self.obstacles, self.radius, c) for c in cells]
         self.world = None
         if 0 not in self.envs and 0 not in self.planner_envs:
@@ -250,6 +278,8 @@ class PhysicsFleet:
         def finished(i, value):
             results[i] = value
 
+        for i in self.envs:
+            self._head(i, actions[i])
         programs = self._programs({i: env.step_ticks(actions[i]) for i, env in self.envs.items()})
         lockstep(self.world, programs, finished, self._idle, [i in self.envs for i in range(len(programs))],
                  on_tick=self._recording(on_tick))
@@ -265,6 +295,7 @@ class PhysicsFleet:
         actions = {i: agents[i].begin(first[i][0], uniforms[i][0]) for i in agents}
         for i in agents:
             runs[i]["actions"] = [int(actions[i])]
+            self._head(i, actions[i])
 
         def next_program(i, out):
             obs, reward, _, _, info = out
@@ -276,7 +307,13 @@ class PhysicsFleet:
             action = agents[i].step(reward, obs, uniforms[i][t + 1])
             run["states"].append(int(obs))
             run["actions"].append(int(action))
-            return self.envs[i].step_ticks(action) if t + 1 < steps else None
+            if t + 1 >= steps:
+                if self.spec.share_targets:
+                    cell = self.envs[i].percept.cell
+                    self.heading[i] = (cell, cell)  # done, it stands there
+                return None
+            self._head(i, action)
+            return self.envs[i].step_ticks(action)
 
         programs = self._programs({i: self.envs[i].step_ticks(actions[i]) for i in agents})
         lockstep(self.world, programs, next_program, self._idle, [i in self.envs for i in range(len(programs))],
@@ -349,7 +386,8 @@ def fleet_transfer(config, prepared=None, video=None, seconds: float | None = No
     run = prepare(config) if prepared is None else prepared
     check_prepared(run, config)
     steps, seed, learn_online = config.steps, config.seed, config.learn_online
-    fleet = PhysicsFleet(run.room, FleetSpec(tuple(config.robots), config.share_dirt_map), noise=config.noise,
+    fleet = PhysicsFleet(run.room, FleetSpec(tuple(config.robots), config.share_dirt_map, config.share_targets),
+                         noise=config.noise,
                          sensing=SensingConfig(mode=config.sensing).validate(), estimator=config.estimator,
                          max_steps=steps, obstacles=run.setting.obstacles, mcl_config=config.mcl_config(),
                          radio=config.radio_spec(), live_obstacles=config.live_obstacles,
@@ -381,7 +419,7 @@ def fleet_transfer(config, prepared=None, video=None, seconds: float | None = No
     return {"map": str(config.map), "seed": seed, "noise": config.noise, "sensing": config.sensing,
             "estimator": config.estimator, "learn_online": learn_online, "episodes": config.episodes,
             "steps": steps, "kinds": list(config.robots), "share_q": config.share_q,
-            "share_dirt_map": config.share_dirt_map, "seconds": seconds,
+            "share_dirt_map": config.share_dirt_map, "share_targets": config.share_targets, "seconds": seconds,
             "grid_coverage": grid_run(run, learn_online)["coverage"], **m, "wall_s": time.perf_counter() - t0}
 
 

@@ -10,6 +10,7 @@ from discretizer.fleet import FleetSpec, PhysicsFleet, lockstep
 from discretizer.prepare import AgentSpec, prepare
 from discretizer.transfer import transfer
 from neuromod.agent import SarsaAgent
+from neuromod.grid import ADJACENT_DIGIT
 from tests.support import map_path, refused
 
 FURNISHED = map_path("furnished")
@@ -28,8 +29,8 @@ def trained():
     return prepare(LONE)
 
 
-def _run(trained, kinds, share=False, steps=6, seconds=None):
-    fleet = PhysicsFleet(trained.room, FleetSpec(kinds, share), noise="realistic", max_steps=steps)
+def _run(trained, kinds, share=False, steps=6, seconds=None, targets=False):
+    fleet = PhysicsFleet(trained.room, FleetSpec(kinds, share, targets), noise="realistic", max_steps=steps)
     first = fleet.reset(3, trained.start)
     agents = {i: SarsaAgent(trained.Q, params=SPEC.params_source(), learn=False) for i in fleet.envs}
     uniforms = {i: trained.uniforms if i == 0 else np.random.default_rng(i).random((steps + 1, 2)) for i in agents}
@@ -71,6 +72,42 @@ def test_a_shared_dirt_map_tells_each_robot_what_the_other_cleaned(trained):
     # Each robot alone believes dirty what only the other cleaned; the shared map knows both.
     assert (a.cell_dirt() <= np.minimum(own[0], own[1]) + 1e-12).all()
     assert (a.cell_dirt() < own[0] - 0.05).any() and (a.cell_dirt() < own[1] - 0.05).any()
+
+
+def test_a_teammates_target_cell_shows_obstructed_to_the_other_robot(trained):
+    from basekit.cells import DIRTY, MOVES, OBSTRUCTED
+
+    fleet = PhysicsFleet(trained.room, FleetSpec(("agent", "agent"), True, True), noise="realistic", max_steps=4)
+    fleet.reset(3, trained.start)
+    first, second = fleet.envs[0], fleet.envs[1]
+    row, col = second.percept.cell
+    # A dirty cell next to robot 1, and robot 0 heading for it as well.
+    action = next(a for a, (dr, dc) in enumerate(MOVES) if second.percept.cells[row + dr, col + dc] == DIRTY)
+    target = (row + MOVES[action][0], col + MOVES[action][1])
+    fleet.heading[0] = (first.percept.cell, target)
+    assert fleet.claims(1) == [first.percept.cell, target] and fleet.claims(0) == []
+    seen = second._perceive()
+    assert seen.cells[target] == OBSTRUCTED and seen.view[ADJACENT_DIGIT[action]] == OBSTRUCTED
+    assert seen.cells[row, col] != OBSTRUCTED and seen.cells[first.percept.cell] == OBSTRUCTED
+    assert first._perceive().cells[target] == DIRTY  # its own target stays dirty to robot 0
+    second.claimed = None
+    assert second._perceive().cells[target] == DIRTY
+
+
+def test_shared_targets_run_the_same_for_a_seed(trained):
+    fleet, runs = _run(trained, ("agent", "agent"), share=True, steps=4, targets=True)
+    again, runs2 = _run(trained, ("agent", "agent"), share=True, steps=4, targets=True)
+    assert runs2[1]["states"] == runs[1]["states"] and runs2[0]["actions"] == runs[0]["actions"]
+    assert again.metrics() == fleet.metrics() and set(fleet.heading) == {0, 1}
+
+
+@pytest.mark.parametrize("extra", [[], ["--robots", "2"]])
+def test_transfer_refuses_shared_targets_without_a_shared_dirt_map(tmp_path, capsys, extra):
+    from discretizer.cli import main
+
+    refused(main, ["transfer", "--map", map_path("empty_room"), "--alpha", "0.1", "--gamma", "0.9", "--lam", "0.7",
+                   *extra, "--share-targets", "--out", tmp_path / "bad"], capsys, "--share-targets",
+            out=tmp_path / "bad")
 
 
 def test_a_time_budget_stops_the_room_mid_primitive(trained):
