@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 import pytest
-from tests.discretizer.test_localisation import FURNISHED, SPEC, SQUARE, _drive, _error, synthetic_scan
 
 from discretizer.config import TransferConfig
 from discretizer.localisation import LikelihoodField, MCLConfig, MonteCarloLocaliser
@@ -26,17 +25,9 @@ from discretizer.localisation.teammates import Teammates
 from robotsim.interface import RadioSpec, TeammateMessage
 from robotsim.radio import RadioChannel
 from robotsim.room import load_room
+from tests.discretizer.test_localisation import (  # noqa: F401  (room and field: the module's fixtures, shared)
+    SPEC, SQUARE, _drive, _error, field, room, synthetic_scan)
 from tests.support import genome_path, map_path, refused_run
-
-
-@pytest.fixture(scope="module")
-def room():
-    return load_room(FURNISHED)
-
-
-@pytest.fixture(scope="module")
-def field(room):
-    return LikelihoodField.from_room(room)
 
 
 def _cloud(rng, n, centre=(1.5, 1.0, 0.3), sigma=(0.05, 0.05, 0.05)):
