@@ -142,12 +142,11 @@ def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, o
     for name in names:
         controller = make_bridge_controller(name, setting)
         if getattr(controller, "localises", False):
-            run = (controller.run, room, seconds, seed)
-            kw = {"noise": noise, "start": room.cell_of(start_pose.x, start_pose.y)}
+            start = room.cell_of(start_pose.x, start_pose.y)
             if pool is None:
-                out[name] = run[0](*run[1:], **kw)
+                out[name] = controller.run(room, seconds, seed, noise=noise, start=start)
             else:
-                elsewhere[name] = pool.submit(*run, **kw)
+                elsewhere[name] = pool.submit(controller.run, room, seconds, seed, noise=noise, start=start)
             continue
         sim_ss, ctrl_ss = seed_sequences(seed)
         driver, truth = make_sim_driver(room, preset=hardware, noise=noise, seed=sim_ss, start=start_pose)

@@ -73,7 +73,7 @@ class AgentVideo:
     def recording(self, env):
         """Yields (reset options, on_step callback) for ``run_agent``; the MP4 appears only if all went well."""
         from robotsim import RenderConfig, Renderer
-        from robotsim.render import CELL_COLOURS
+        from robotsim.render import cell_colours
         from robotsim.video import VideoWriter
 
         n = self.size
@@ -86,16 +86,13 @@ class AgentVideo:
         def to_px(x, y):
             return renderer.to_pixel(x, y)
 
-        palette = np.array([CELL_COLOURS.get(s, (255, 0, 255)) for s in range(max(CELL_COLOURS) + 2)], np.uint8)
         spans = {}
 
         def draw_grid(img, cells, x0, y0, side, title):
             k = cells.shape[0]
             if (side, k) not in spans:
                 spans[side, k] = cell_spans(side, k)
-            codes = np.asarray(cells, dtype=np.int64)
-            codes = np.where((codes >= 0) & (codes < len(palette) - 1), codes, len(palette) - 1)  # magenta: unknown
-            pixels = upscale(palette[codes], spans[side, k])
+            pixels = upscale(cell_colours(cells), spans[side, k])
             img[y0:y0 + pixels.shape[0], x0:x0 + pixels.shape[1]] = pixels
             cv2.putText(img, title, (x0, y0 - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (20, 20, 20), 1, cv2.LINE_AA)
 

@@ -38,6 +38,15 @@ BUMPER_HIT = (230, 40, 40)
 MOVER = (225, 120, 40)
 MAP_GHOST = (150, 150, 150)
 CELL_COLOURS = {CLEAN: (90, 190, 90), DIRTY: (170, 110, 40), OBSTRUCTED: (120, 40, 40)}
+UNKNOWN_CELL = (255, 0, 255)  # a cell code with no colour: magenta, so it shows
+_CELL_PALETTE = np.array([CELL_COLOURS.get(s, UNKNOWN_CELL) for s in range(max(CELL_COLOURS) + 2)], np.uint8)
+
+
+def cell_colours(codes) -> np.ndarray:
+    """The RGB colour of each cell code (an array of any shape, one more axis of 3 out), UNKNOWN_CELL if none."""
+    codes = np.asarray(codes, dtype=np.int64)
+    last = len(_CELL_PALETTE) - 1  # a code with no colour of its own
+    return _CELL_PALETTE[np.where((codes >= 0) & (codes < last), codes, last)]
 SHIFT = 4  # sub-pixel bits for cv2 drawing
 ONE = 1 << SHIFT
 
@@ -230,11 +239,7 @@ class Renderer:
                 self._cell_marks = _cell_mark_pixels(n, k, m)
             border, inner, cell = self._cell_marks
             img[border] = (255, 255, 255)
-            palette = np.array([CELL_COLOURS.get(s, (255, 0, 255)) for s in range(max(CELL_COLOURS) + 1)], np.uint8)
-            codes = np.asarray(states, dtype=np.int64).ravel()[cell]
-            known = (codes >= 0) & (codes < len(palette))
-            colours = np.where(known[:, None], palette[np.clip(codes, 0, len(palette) - 1)], (255, 0, 255))
-            img[inner] = colours
+            img[inner] = cell_colours(np.asarray(states).ravel()[cell])
             return
         for r in range(k):
             y0 = (r * n) // k + 3
@@ -242,7 +247,7 @@ class Renderer:
                 x0 = (c * n) // k + 3
                 s = int(states[r, c])
                 img[y0 - 1 : y0 + m + 1, x0 - 1 : x0 + m + 1] = (255, 255, 255)
-                img[y0 : y0 + m, x0 : x0 + m] = CELL_COLOURS.get(s, (255, 0, 255))
+                img[y0 : y0 + m, x0 : x0 + m] = CELL_COLOURS.get(s, UNKNOWN_CELL)
 
     def _draw_trail(self, img, sim, colour) -> None:
         k = max(2, int(self.config.trail_s * sim.config.control_hz))

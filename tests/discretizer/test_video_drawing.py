@@ -10,7 +10,7 @@ from robotsim.render import CELL_COLOURS, RenderConfig, Renderer
 from tests.support import map_path
 
 
-def test_dots_are_the_radius_one_circles_they_replace():
+def test_dots_are_radius_one_filled_circles():
     rng = np.random.default_rng(0)
     cols, rows = rng.integers(-3, 83, 500), rng.integers(-3, 63, 500)  # some off the frame's edges
     fast, slow = np.zeros((60, 80, 3), np.uint8), np.zeros((60, 80, 3), np.uint8)
