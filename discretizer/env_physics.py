@@ -228,6 +228,7 @@ class PhysicsCoverageEnv(gym.Env):
         # The brush is laid along the estimate at 20 Hz, as the simulator stamps the true one.
         self._sweep_every = max(1, int(round(0.05 / (self._period * self.hardware_spec.dt))))
         self._ticks = 0
+        self._honest = self.sensing.honest
         self._refusals = 0
         self.movable = movable_cells(self.obstacles)
         self.returns = self.returns_failed = self.recentres = 0
@@ -354,16 +355,22 @@ class PhysicsCoverageEnv(gym.Env):
         """One control period (a tick programme): wait, read the robot, lay the brush along the new estimate
         (``watching``: the robot stands waiting for a seen obstacle to go, and looks)."""
         yield self._period
-        self._ticks += self._period
-        if self.truth is not None and (self._ticks // self._period) % HELD_EVERY == 0:
+        self._after_tick(resting, watching)
+
+    def _after_tick(self, resting: bool, watching: bool) -> None:
+        """What :meth:`_tick` does once its control period has passed."""
+        period = self._period
+        ticks = self._ticks = self._ticks + period
+        if self.truth is not None and (ticks // period) % HELD_EVERY == 0:
             self._note_held()  # scoring only: nothing on the control path reads it
-        self.est.observe(resting)
+        est = self.est
+        est.observe(resting)
         if self.seen is not None:
             if watching:
-                self.est.look()
+                est.look()
             self._see()
-        if self.sensing.honest and (self._ticks // self._period) % self._sweep_every == 0:
-            self.belief.sweep(self.est.pose(), self.driver.dirt() if self.hardware_spec.has_dirt_sensor else None)
+        if self._honest and (ticks // period) % self._sweep_every == 0:
+            self.belief.sweep(est.pose(), self.driver.dirt() if self.hardware_spec.has_dirt_sensor else None)
         if self.recorder is not None:
             self.recorder.update()
         if self.on_tick is not None:
@@ -389,12 +396,16 @@ class PhysicsCoverageEnv(gym.Env):
         return (yield from self._motion_ticks(prim))
 
     def _motion_ticks(self, motion):
+        # The hot loop of every primitive: _tick's steps written out, not a generator made per control period.
+        period, command, after = self._period, self.driver.command, self._after_tick
+        sense = self.est.sense if self.seen is None else self.sense  # what self.sense() gives
         while True:
-            left, right = motion.act(self.sense())
-            if motion.done:
+            left, right = motion.act(sense())
+            if motion.result is not None:  # motion.done
                 return motion.result
-            self.driver.command(left, right)
-            yield from self._tick(motion.resting, motion.watching)
+            command(left, right)
+            yield period
+            after(motion.resting, motion.watching)
 
     def return_ticks(self):
         """Back onto the grid, if the estimate says the robot has left it (a tick programme): along the map's

@@ -130,7 +130,13 @@ class _Motion:
 
     def _wheels(self, v: float, omega: float) -> tuple[float, float]:
         left, right = v - omega * self.half_base, v + omega * self.half_base
-        scale = max(1.0, abs(left) / self.vmax, abs(right) / self.vmax)
+        vmax = self.vmax
+        # max(1.0, |left| / vmax, |right| / vmax) without the call: once a tick
+        scale, other = abs(left) / vmax, abs(right) / vmax
+        if other > scale:
+            scale = other
+        if not scale > 1.0:
+            return left, right  # left / 1.0, right / 1.0
         return left / scale, right / scale
 
     def _finish(self, s: Sense, success, blocked, reason, goal) -> None:

@@ -75,8 +75,9 @@ class SimDriver:
 
     def wait(self, ticks: int = 1) -> None:
         """Let ``ticks`` ticks of ``spec.dt`` pass under the current command."""
-        if isinstance(ticks, bool) or not isinstance(ticks, int) or ticks < 0:
-            raise ValueError(f"ticks must be a non-negative integer, got {ticks!r}")
+        if type(ticks) is not int or ticks < 0:  # not a bool, nor an int subclass
+            if isinstance(ticks, bool) or not isinstance(ticks, int) or ticks < 0:
+                raise ValueError(f"ticks must be a non-negative integer, got {ticks!r}")
         self._sim.step(ticks)
 
     def odometry(self) -> Odometry:

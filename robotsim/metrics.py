@@ -311,8 +311,10 @@ class CoverageRecorder:
         rec.overlap.append(d.twice_count / d.visited_count if d.visited_count else 0.0)
 
     def update(self) -> None:
-        now = self.shared.time
-        c = self.floor()
+        shared = self.shared
+        now = shared.time
+        # self.floor(), written out: this runs every control step
+        c = (shared.dirt.reach_visited if self._room else self.robots[0].reach_visited) / shared.n_reachable
         while self._levels and c >= self._levels[0]:
             self.record.reached[float(self._levels.pop(0))] = round(now, 6)
         if now + 1e-9 >= self._next:

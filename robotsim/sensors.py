@@ -87,8 +87,9 @@ class GyroError:
         """Reading minus true yaw rate over tick k (rad/s)."""
         if k <= 0 or not self.on:
             return self.initial_bias
-        self._load((k - 1) // self.BLOCK)
-        i = (k - 1) % self.BLOCK
+        block, i = divmod(k - 1, self.BLOCK)
+        if block != self._block:  # read once a tick: the call only when a new block is due
+            self._load(block)
         return self._bias[i] + self._white[i]
 
 

@@ -412,7 +412,10 @@ class Simulation:
         vmax = self._vmax
         if not (math.isfinite(left) and math.isfinite(right)):
             raise ValueError(f"wheel speeds must be finite, got {left!r}, {right!r}")
-        self._target = (min(vmax, max(-vmax, float(left))), min(vmax, max(-vmax, float(right))))
+        # min(vmax, max(-vmax, v)) without the calls: once a tick
+        left, right = float(left), float(right)
+        self._target = (vmax if left > vmax else (-vmax if left < -vmax else left),
+                        vmax if right > vmax else (-vmax if right < -vmax else right))
 
     def step(self, n_ticks: int | None = None, duration: float | None = None) -> None:
         """Advance the room (every robot in it) by ``n_ticks`` ticks, or by ``duration`` seconds rounded to whole

@@ -142,7 +142,8 @@ class MCLEstimator(_DriverEstimator):
     def _observe(self, resting: bool) -> None:
         self.odom.update()
         self._pose = None
-        self._bumpers()
+        bumpers = self.bumpers = self.driver.bumpers()  # self._bumpers(), written out: once a tick
+        self.bumped = bumpers[0] or bumpers[1]
         odom = self.odom.pose
         if self.bumped:
             self.loc.bump(*self.bumpers, odom)
@@ -185,7 +186,8 @@ class OracleEstimator(_DriverEstimator):
         self.truth = truth
 
     def observe(self, resting: bool) -> None:
-        self._bumpers()
+        bumpers = self.bumpers = self.driver.bumpers()  # self._bumpers(), written out: once a tick
+        self.bumped = bumpers[0] or bumpers[1]
 
     def pose(self) -> tuple[float, float, float]:
         p = self.truth.pose()

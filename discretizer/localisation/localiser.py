@@ -40,8 +40,8 @@ from robotsim.noise import PoseFrame, compose_increment, odometry_increment, wra
 
 def _odom_pose(odom) -> tuple[float, float, float]:
     """(x, y, theta) of an odometry reading (an :class:`~robotsim.interface.Odometry` or any 3+ sequence)."""
-    pose = (float(odom[0]), float(odom[1]), float(odom[2]))
-    if not all(math.isfinite(v) for v in pose):
+    pose = x, y, theta = (float(odom[0]), float(odom[1]), float(odom[2]))
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(theta)):
         raise ValueError(f"odometry must be finite, got {pose}")
     return pose
 

@@ -12,7 +12,6 @@ import math
 from collections import deque
 
 from robotsim.interface import Odometry
-from robotsim.noise import relative_pose as relative
 
 
 class FusedOdometry:
@@ -47,7 +46,11 @@ class FusedOdometry:
         now = driver.time
         elapsed, self._time = now - self._time, now
         x1, y1, th1, left, right = driver.odometry()
-        ix, iy, ith = relative(self._enc, (x1, y1, th1))
+        # robotsim.noise.relative_pose(self._enc, (x1, y1, th1)), written out: once a tick
+        ex, ey, eth = self._enc
+        c, s = math.cos(eth), math.sin(eth)
+        dx, dy = x1 - ex, y1 - ey
+        ix, iy, ith = c * dx + s * dy, -s * dx + c * dy, th1 - eth
         still = left == self._counts[0] and right == self._counts[1]
         self._enc, self._counts = (x1, y1, th1), (left, right)
         rate = driver.yaw_rate()
