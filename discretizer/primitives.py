@@ -30,7 +30,6 @@ from typing import NamedTuple
 import numpy as np
 
 from basekit.cells import DIRECTIONS
-from robotsim.noise import wrap_angle
 
 
 @dataclass(frozen=True)
@@ -53,6 +52,8 @@ class PrimitiveConfig:
     seen_lookahead: float = 0.12  # metres ahead of the body: a drive stops for a seen obstacle there
     seen_wait_s: float = 1.5  # a drive stopped for a seen obstacle waits this long for it to go before backing off
 
+
+_PI, _TWO_PI = math.pi, 2 * math.pi  # robotsim.noise.wrap_angle's constants: its expression is written out per tick
 
 SEEN_WAITS = 3
 """A drive waits for an obstacle it sees in its way at most this many times before it turns back."""
@@ -200,7 +201,7 @@ class _Motion:
         # The largest turn rate from which the motors can still stop within the remaining angle.
         brake = 2 * self.amax / self.half_base
         while s.time < deadline:
-            err = wrap_angle(heading - s.pose[2])
+            err = (heading - s.pose[2] + _PI) % _TWO_PI - _PI  # wrap_angle, written out: once a tick
             if abs(err) < self.cfg.heading_tol:
                 return True, s
             rate = min(self.cfg.k_heading * abs(err), math.sqrt(brake * abs(err)) * 0.7)
@@ -227,7 +228,7 @@ class _Motion:
             v = min(self.vmax, cfg.k_distance * abs(along), math.sqrt(2 * self.amax * abs(along)) * 0.8)
             v = math.copysign(max(v, 0.02), along)
             # Steer back onto the line through the target (sign flips when reversing).
-            err = wrap_angle(heading - pth) + math.copysign(1.0, along) * math.atan2(lateral, 0.15)
+            err = (heading - pth + _PI) % _TWO_PI - _PI + math.copysign(1.0, along) * math.atan2(lateral, 0.15)
             s = yield self._wheels(v, cfg.k_heading * err)
         return "timeout", s
 
