@@ -76,6 +76,14 @@ def _cast(segs, discs, x, y, theta, angles, range_max, out):  # pragma: no cover
     n_d = discs.shape[0]
     key = np.empty(n_s + n_d)
     idx = np.empty(n_s + n_d, dtype=np.int64)
+    # Per candidate, what does not depend on the beam, computed once per scan with the same operations the
+    # beams' tests would repeat: a segment's edge (ex, ey), its start from the origin (wx, wy) and their cross
+    # product; a disc's centre offset (fx, fy) and |f|^2 - r^2.
+    ca = np.empty(n_s + n_d)
+    cb = np.empty(n_s + n_d)
+    cc = np.empty(n_s + n_d)
+    cd = np.empty(n_s + n_d)
+    ce = np.empty(n_s + n_d)
     m = 0
     for j in range(n_s):
         ax, ay = segs[j, 0], segs[j, 1]
@@ -89,11 +97,15 @@ def _cast(segs, discs, x, y, theta, angles, range_max, out):  # pragma: no cover
         qx, qy = px - t * ex, py - t * ey
         key[m] = math.sqrt(qx * qx + qy * qy)  # no hit on this segment can be nearer
         idx[m] = j
+        wx = ax - x
+        wy = ay - y
+        ca[m], cb[m], cc[m], cd[m], ce[m] = ex, ey, wx, wy, wx * ey - wy * ex
         m += 1
     for j in range(n_d):
         fx, fy = x - discs[j, 0], y - discs[j, 1]
         key[m] = math.sqrt(fx * fx + fy * fy) - discs[j, 2]
         idx[m] = -1 - j
+        ca[m], cb[m], cc[m] = fx, fy, fx * fx + fy * fy - discs[j, 2] * discs[j, 2]
         m += 1
     order = np.argsort(key[:m])
     for i in range(angles.shape[0]):
@@ -104,28 +116,21 @@ def _cast(segs, discs, x, y, theta, angles, range_max, out):  # pragma: no cover
         for o in order:
             if key[o] >= best:
                 break
-            j = idx[o]
-            if j >= 0:
-                ex = segs[j, 2] - segs[j, 0]
-                ey = segs[j, 3] - segs[j, 1]
+            if idx[o] >= 0:
+                ex = ca[o]
+                ey = cb[o]
                 den = dx * ey - dy * ex
                 if den == 0.0:
                     continue  # parallel: a grazing ray meets the neighbouring edges instead
-                wx = segs[j, 0] - x
-                wy = segs[j, 1] - y
-                t = (wx * ey - wy * ex) / den
+                t = ce[o] / den
                 if t < 0.0 or t >= best:
                     continue
-                u = (wx * dy - wy * dx) / den
+                u = (cc[o] * dy - cd[o] * dx) / den
                 if 0.0 <= u <= 1.0:
                     best = t
             else:
-                j = -1 - j
-                fx = x - discs[j, 0]
-                fy = y - discs[j, 1]
-                b = fx * dx + fy * dy
-                c = fx * fx + fy * fy - discs[j, 2] * discs[j, 2]
-                disc = b * b - c
+                b = ca[o] * dx + cb[o] * dy
+                disc = b * b - cc[o]
                 if disc < 0.0:
                     continue
                 t = -b - math.sqrt(disc)
