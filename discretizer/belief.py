@@ -113,6 +113,7 @@ class DirtBelief:
         yy, xx = np.mgrid[iy0:iy0 + ppc, ix0:ix0 + ppc]
         outside = (((xx + 0.5) * res - x) ** 2 + ((yy + 0.5) * res - y) ** 2) > self.brush_radius ** 2
         block[outside & f.free[iy0:iy0 + ppc, ix0:ix0 + ppc]] = 1.0
+        f.dirt_changed()  # the per-cell sums are taken again (a stamp that removed nothing keeps them)
         f.changed = (0, 0, f.dirt.shape[0], f.dirt.shape[1])
         self.corrections += 1
 

@@ -209,11 +209,11 @@ class DirtField:
         new, new_reach, own, own_reach, swept, removed, twice = _stamp_capsule(
             self.dirt, self.visited, self.owners, self.sweeps, 1 << robot, self.free, self.reach, self.res, x0, y0,
             x1, y1, radius, self.config.efficiency, first)
-        self._cell_dirt = None
         self.twice_count += twice
         self.visited_count += new
         self.reach_visited += new_reach
-        if removed > 0.0:
+        if removed > 0.0:  # else no pixel changed (each pixel's take is d * efficiency >= 0, and removed their sum)
+            self._cell_dirt = None
             self._touch(x0, y0, x1, y1, radius)
         self.swept_count += swept
         self.removed += removed

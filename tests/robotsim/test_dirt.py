@@ -129,3 +129,32 @@ def test_initial_layouts_and_accumulation():
     sim.dirt.dirt[:] = 0.0
     sim.step(duration=10.0)
     assert sim.dirt.dirt.mean() == pytest.approx(1 - 0.99**10, rel=0.2)
+
+
+def test_cell_dirt_kept_between_stamps_is_never_stale():
+    # cell_dirt is summed once per state of the raster and kept through stamps that removed nothing; after any
+    # mix of stamps over dirty and already clean floor (efficiency 1 and 0.5), and dirt written from outside, it
+    # is the sum a fresh computation from the raster gives, bit for bit.
+    rng = np.random.default_rng(3)
+    free = np.ones((100, 100), dtype=bool)
+    free[40:60, 10:30] = False
+    for efficiency in (1.0, 0.5):
+        f = DirtField(free, 0.02, 10, DirtConfig(initial="cells", initial_fraction=0.4, efficiency=efficiency))
+        f.reset(rng)
+        kept = 0
+        for k in range(300):
+            x0, y0 = rng.uniform(0.0, 2.0, 2)
+            x1, y1 = np.clip((x0, y0) + rng.normal(0.0, 0.05, 2), 0.0, 2.0)
+            if k == 150:  # dirt written from outside, as the belief's correction writes it
+                f.dirt[f.free & (rng.random(f.dirt.shape) < 0.01)] = 1.0
+                f.dirt_changed()
+            before = f.cell_dirt()
+            removed = f.stamp(x0, y0, x1, y1, 0.15).removed
+            kept += removed == 0.0
+            fresh = DirtField(free, 0.02, 10, f.config)
+            fresh.dirt[:] = f.dirt
+            fresh.dirt_changed()
+            assert f.cell_dirt().tobytes() == fresh.cell_dirt().tobytes()
+            if removed == 0.0:
+                assert f.cell_dirt().tobytes() == before.tobytes()
+        assert kept > 0  # the case the cache keeps was met
