@@ -7,6 +7,11 @@ of simulated time (default 120) three times and prints the best CPU time
 had since before ``robotsim.pmfast`` are used, so the same file times an
 older checkout: run it with ``PYTHONPATH`` set to each checkout in turn on
 the same machine to compare them (docs/ROBOTSIM.md, "Where the time goes").
+
+``python tools/tick_cost.py bridge SENSING NOISE [repeats]`` does the same for the bridge: the episode of
+``python -m discretizer bench`` (200 random primitives in the furnished room, ``PhysicsCoverageEnv`` with
+``SENSING`` and ``NOISE``), best of ``repeats`` (default 3) per tick, and one profile by group. It too uses
+only names the bridge has had since the issue-time code (33e11eb).
 """
 
 from __future__ import annotations
@@ -69,5 +74,77 @@ def main(seconds: float = 120.0) -> dict:
             "profile_shares": {g: round(v / total, 3) for g, v in sorted(shares.items(), key=lambda kv: -kv[1])}}
 
 
+BRIDGE_GROUPS = {
+    "scoring (coverage record, true cells, held cells, info)": ["metrics.py", "(cell_dirt)", "truth.py",
+                                                                "_true_cells", "_cells_cleaned", "cells_cleaned",
+                                                                "_info", "_note_held", "_held_cells",
+                                                                "belief_accuracy", "ternary_cells", "_methods.py",
+                                                                "numeric.py", "method 'reduce'", "method 'copy'"],
+    "physics tick (motors, chipmunk, encoders, gyro, bumpers, brush, scan schedule)": [
+        "robotsim/sim.py", "pmfast", "cpSpace", "cpBody", "robotsim/dirt.py", "robotsim/sensors.py:86(error)",
+        "(_load)", "noise.py:166(take)", "(fire)", "(moving_geometry)"],
+    "localiser updates (motion model, sensor model, filter, gate's scan, carry)": [
+        "sensor_model.py", "particle_filter.py", "motion_model.py", "localiser.py:182(update)", "(_move_to)",
+        "(_anchor_at)", "(_take)", "(_update)", "(bump)", "mcl.py"],
+    "scans (ray casting, range noise)": ["raycast.py", "robotsim/sensors.py", "_read_ranges", "(_take_scans)",
+                                         "(scan)", "method 'advance'", "standard_normal", "method 'random'"],
+    "estimator per tick (fused odometry, gate, pose carry, driver readings)": [
+        "estimators.py", "odometry.py", "localiser.py", "localisation.py", "robotsim/driver.py", "noise.py"],
+    "primitive controller (turn, drive, rest)": ["primitives.py"],
+    "dirt belief": ["belief.py"],
+    "percept (state index per primitive)": ["sensing.py", "grid.py", "nearest_dirt.py"],
+    "bridge tick loop (env, run_alone, step)": ["env_physics.py"],
+}
+
+
+def bridge(sensing: str, noise: str, repeats: int = 3) -> dict:
+    """Per-tick CPU of the discretizer bench's episode (``sensing``, ``noise``) and its profile by group."""
+    from pathlib import Path
+
+    import numpy as np
+
+    import discretizer
+    from discretizer.env_physics import PhysicsCoverageEnv
+
+    room = str(Path(discretizer.__file__).resolve().parents[1] / "assets" / "maps" / "furnished.yaml")
+    steps = 200
+    actions = np.random.default_rng(0).integers(4, size=steps)
+    env = PhysicsCoverageEnv(room, sensing=sensing, noise=noise, max_steps=steps)
+    env.reset(seed=99)
+    env.step(0)  # warm-up (numba caches)
+
+    def run(i: int) -> float:
+        env.reset(seed=i)
+        t0 = time.process_time()
+        for a in actions:
+            env.step(int(a))
+        return time.process_time() - t0
+
+    cpu = min(run(i) for i in range(repeats))
+    ticks = round(env.driver.time / env.hardware_spec.dt)
+    shares = _profile_shares(lambda: run(0), BRIDGE_GROUPS)
+    return {"code": discretizer.__file__, "sensing": sensing, "noise": noise, "primitives": steps, "ticks": ticks,
+            "cpu_s": cpu, "primitives_per_s": steps / cpu, "us_per_tick": cpu / ticks * 1e6, "profile_shares": shares}
+
+
+def _profile_shares(fn, groups) -> dict:
+    profile = cProfile.Profile()
+    profile.enable()
+    fn()
+    profile.disable()
+    shares = dict.fromkeys(groups, 0.0)
+    shares["other"] = 0.0
+    total = 0.0
+    for (path, line, name), (_, _, tottime, _, _) in pstats.Stats(profile).stats.items():
+        key = f"{path}:{line}({name})"
+        total += tottime
+        group = next((g for g, patterns in groups.items() if any(p in key for p in patterns)), "other")
+        shares[group] += tottime
+    return {g: round(v / total, 3) for g, v in sorted(shares.items(), key=lambda kv: -kv[1])}
+
+
 if __name__ == "__main__":
-    print(json.dumps(main(float(sys.argv[1]) if len(sys.argv) > 1 else 120.0), indent=1))
+    if len(sys.argv) > 1 and sys.argv[1] == "bridge":
+        print(json.dumps(bridge(sys.argv[2], sys.argv[3], int(sys.argv[4]) if len(sys.argv) > 4 else 3), indent=1))
+    else:
+        print(json.dumps(main(float(sys.argv[1]) if len(sys.argv) > 1 else 120.0), indent=1))
