@@ -1,7 +1,7 @@
-"""``python -m discretizer``: see discretizer.cli."""
+"""``python -m discretizer``: see discretizer.app.cli."""
 
 import sys
 
-from discretizer.cli import main
+from discretizer.app.cli import main
 
 sys.exit(main())

@@ -218,7 +218,7 @@ class TransferConfig:
 
     @property
     def fleet(self) -> bool:
-        """Several robots in the room, or start cells given (discretizer.fleet.fleet_transfer)."""
+        """Several robots in the room, or start cells given (discretizer.app.fleet_transfer)."""
         return self.n_robots > 1 or self.starts is not None
 
     @property

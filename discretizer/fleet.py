@@ -16,7 +16,7 @@ Every robot's moves are tick programmes (they command the wheels and yield
 the ticks to let pass); :func:`lockstep` lets them pass on the room's one
 clock, so a robot whose primitive ends starts its next while the others go
 on, and a slow primitive holds nobody up. Seeds: robot 0 is seeded exactly as
-a lone robot of ``discretizer.transfer`` is, so a fleet of one is that run.
+a lone robot of ``discretizer.app.transfer`` is, so a fleet of one is that run.
 """
 
 from __future__ import annotations
@@ -30,8 +30,6 @@ from basekit.errors import InputError
 from discretizer.controllers import AGENT
 from discretizer.env_physics import PhysicsCoverageEnv, start_pose
 from discretizer.planner import PLANNER, PlannedCoverage, plan_for, split_plan
-
-SAME_TIME_PRIMITIVES = 4  # a same-time run's budget, in lone runs' primitives: more than the time allows
 
 
 def lockstep(world, programs, next_program, idle, holds, seconds: float | None = None, on_tick=None) -> None:
@@ -366,103 +364,13 @@ def fleet_start_cells(room, obstacles, radius: float, n: int, first) -> list[tup
     return [room.cell_of(p.x, p.y) for p in poses]
 
 
-def fleet_transfer(config, prepared=None, video=None, seconds: float | None = None,
-                   primitives: int | None = None) -> dict:
-    """The transfer of ``discretizer.transfer`` with the several robots of ``config.robots`` in the room
-    (``config``: a ``discretizer.config.TransferConfig``), on its grid side ``prepared`` (default:
-    ``prepare(config)``): the agent trained once on the grid version, each agent robot running its own copy
-    (``config.share_q``: one table they all read and update), the others controllers; ``seconds`` stops the room
-    (e.g. at a lone robot's time, to compare in the same time); ``video``: a ``discretizer.video.FleetVideo``;
-    ``primitives``: each agent's budget (default ``config.steps``, the grid's episode length);
-    ``config.starts``: one (row, col) per robot (default: the cells of the map's ``starts`` if it gives them,
-    else robot 0 where the lone transfer starts and the others by robotsim's start rule). Robot 0 is the lone transfer's robot, seeds and all."""
-    import time
-
-    from discretizer.prepare import UNIFORMS_STREAM, prepare
-    from discretizer.sensing import SensingConfig
-    from discretizer.transfer import check_prepared, grid_run, primitive_stats
-
-    t0 = time.perf_counter()
-    run = prepare(config) if prepared is None else prepared
-    check_prepared(run, config)
-    steps, seed, learn_online = config.steps, config.seed, config.learn_online
-    fleet = PhysicsFleet(run.room, FleetSpec(tuple(config.robots), config.share_dirt_map, config.share_targets),
-                         noise=config.noise,
-                         sensing=SensingConfig(mode=config.sensing).validate(), estimator=config.estimator,
-                         max_steps=steps, obstacles=run.setting.obstacles, mcl_config=config.mcl_config(),
-                         radio=config.radio_spec(), live_obstacles=config.live_obstacles,
-                         recentre=config.recentre)
-    first = fleet.reset(seed, run.start, config.starts)
-    budget = steps if primitives is None else int(primitives)
-    agents, uniforms = {}, {}
-    for i in fleet.envs:
-        agents[i] = run.new_agent(learn_online)
-        own = np.random.default_rng(np.random.SeedSequence([seed, UNIFORMS_STREAM, i])).random((budget + 1, 2))
-        # Robot 0's first rows are the lone run's, so a fleet of one is that run.
-        uniforms[i] = np.vstack([run.uniforms, own[steps + 1:]]) if i == 0 else own
-    if config.share_q:
-        for i in agents:
-            agents[i].q = agents[0].q
-    if video is None:
-        runs = fleet.run_agents(agents, budget, uniforms, first, seconds=seconds)
-    else:
-        with video.recording(fleet) as on_tick:
-            runs = fleet.run_agents(agents, budget, uniforms, first, seconds=seconds, on_tick=on_tick)
-    m = fleet.metrics()
-    for i, r in runs.items():
-        est = fleet.envs[i].est
-        team = getattr(est, "team", None)
-        m["robots"][i].update({"reward": r["rewards"], "states": r["states"], "actions": r["actions"],
-                               "recoveries": int(getattr(getattr(est, "loc", None), "recoveries", 0)),
-                               "beams_masked": 0 if team is None else int(team.masked),
-                               **primitive_stats(r["primitives"], run.grid_map.obstacles)})
-    return {"map": str(config.map), "seed": seed, "noise": config.noise, "sensing": config.sensing,
-            "estimator": config.estimator, "learn_online": learn_online, "episodes": config.episodes,
-            "steps": steps, "kinds": list(config.robots), "share_q": config.share_q,
-            "share_dirt_map": config.share_dirt_map, "share_targets": config.share_targets, "seconds": seconds,
-            "grid_coverage": grid_run(run, learn_online)["coverage"], **m, "wall_s": time.perf_counter() - t0}
-
-
-def same_time_rows(lone: dict, config, counts, prepared=None) -> list[dict]:
-    """Rows comparing ``n`` robots (each of ``counts`` above 1, dirt maps apart and shared) with the lone robot of
-    the transfer result ``lone`` (of ``config``, on its grid side ``prepared``, reused by every row), the room
-    stopped at the lone robot's time (each agent moving until then, however many primitives that takes): the
-    transfer table's fleet rows."""
-    from dataclasses import replace
-
-    from discretizer.prepare import prepare
-
-    run = prepare(config) if prepared is None else prepared
-    seconds = float(lone["physics"]["time_s"])
-    rows = [{"map": lone["map"], "noise": lone["noise"], "sensing": lone["sensing"], "estimator": lone["estimator"],
-             "robots": 1, "share_dirt_map": False, "cell_coverage": lone["physics"]["coverage"],
-             "coverage": lone["physics"]["floor_coverage"], "redundancy": 0.0, "collisions": 0,
-             "primitives": lone["primitives"], "primitive_success_rate": lone["primitive_success_rate"],
-             "localisation_error_mean_m": lone["localisation_error_mean_m"], "time_s": seconds}]
-    for n in counts:
-        if n == 1:
-            continue
-        for share in (False, True):
-            r = fleet_transfer(replace(config, robots=(AGENT,) * n, share_dirt_map=share, starts=None), run,
-                               seconds=seconds, primitives=SAME_TIME_PRIMITIVES * config.steps)
-            agents = r["robots"]
-            rows.append({"map": r["map"], "noise": r["noise"], "sensing": r["sensing"], "estimator": r["estimator"],
-                         "robots": n, "share_dirt_map": share, "cell_coverage": r["cell_coverage"],
-                         "coverage": r["coverage"], "redundancy": r["redundancy"], "collisions": r["collisions"],
-                         "primitives": sum(a["primitives"] for a in agents),
-                         "primitive_success_rate": float(np.mean([a["primitive_success_rate"] for a in agents])),
-                         "localisation_error_mean_m": float(np.mean([a["localisation_error_mean_m"] for a in agents])),
-                         "time_s": r["time_s"]})
-    return rows
-
-
 def run_planner_fleet(room, n_robots: int, seconds: float, seed: int, noise="none", sensing: str = "lidar",
                       estimator: str = "mcl", start_cells=None, video=None) -> dict:
     """``n_robots`` planner robots sharing ``room`` (a path or Room) for ``seconds``, splitting one plan: the room's
     figures (``discretizer.fleet.PhysicsFleet.metrics``: coverage, cells, redundancy, collisions, the room's
     coverage ``record``, each robot's figures and plan). Robot 0 starts on the room's start cell, the others by
     robotsim's start rule, unless ``start_cells`` gives one (row, col) per robot. ``video``: a
-    ``discretizer.video.FleetVideo``."""
+    ``discretizer.app.video.FleetVideo``."""
     from discretizer.prepare import room_setting
     from discretizer.sensing import SensingConfig
 

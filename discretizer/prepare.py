@@ -96,7 +96,7 @@ class Prepared:
     described: dict
     """The agent as a result record names it (its spec, or ``{"type": "q_table"}``)."""
     grid_runs: dict = field(default_factory=dict, repr=False)
-    """The agent's runs on the grid version by ``learn_online`` (``discretizer.transfer.grid_run`` fills it)."""
+    """The agent's runs on the grid version by ``learn_online`` (``discretizer.app.transfer.grid_run`` fills it)."""
 
     @property
     def room(self):

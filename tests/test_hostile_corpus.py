@@ -43,13 +43,13 @@ def test_the_corpus_covers_every_command_line(corpus):
     """Every subcommand of the three programs (and the bag flags, whose files are read by other code) has cases."""
     import argparse
 
-    import discretizer.cli
+    import discretizer.app.cli
     import neuromod.cli
     import robotsim.cli
 
     entries = {" ".join(c.entry.split()[:2]) for c in corpus.build_cases()}
     labels = {c.entry for c in corpus.build_cases()}
-    for module in (neuromod.cli, robotsim.cli, discretizer.cli):
+    for module in (neuromod.cli, robotsim.cli, discretizer.app.cli):
         parser = module.build_parser()
         (sub,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
         for name in sub.choices:

@@ -1,4 +1,5 @@
-"""The layers hold: basekit under everything, neuromod and robotsim apart, discretizer on top; no import cycles.
+"""The layers hold: basekit under everything, neuromod and robotsim apart, discretizer on top (its application
+subpackage over its library); no import cycles.
 
 Static checks walk every module with ast, lazy imports inside functions
 included; the subprocess checks import each package's modules and run its
@@ -58,6 +59,17 @@ def test_no_package_imports_a_layer_above_or_beside_it():
             other = target.split(".")[0]
             if other != pkg and other not in ALLOWED[pkg]:
                 bad.append(f"{name} imports {target}")
+    assert bad == []
+
+
+def test_the_bridges_library_never_imports_its_application_layer():
+    # discretizer.app (command lines, experiment runs, tables, report, video, benches) composes the bridge's
+    # library; the library (sensing, belief, primitives, localisation, environments, planner, fleets) stands alone.
+    mods = _modules()
+    bad = [f"{name} imports {target}" for name, path in mods.items()
+           if name.startswith("discretizer") and not name.startswith("discretizer.app")
+           and name != "discretizer.__main__"
+           for target in _imports(path, set(mods)) if target.startswith("discretizer.app")]
     assert bad == []
 
 

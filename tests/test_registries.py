@@ -8,7 +8,7 @@ registered there is accepted by every command line that takes one, and a name ta
 import pytest
 
 from basekit.errors import InputError
-from discretizer.cli import build_parser as discretizer_parser
+from discretizer.app.cli import build_parser as discretizer_parser
 from robotsim.cli import build_parser as robotsim_parser
 from tests.support import map_path
 
@@ -67,7 +67,7 @@ def test_the_default_noises_and_controllers_are_the_registries(monkeypatch):
 
     monkeypatch.setitem(noise.NOISE_PRESETS, "carpet", noise.NOISE_PRESETS["realistic"])
     monkeypatch.setitem(controllers.CONTROLLERS, "zigzag", controllers.RandomBounce)
-    from discretizer.cli import _noises_of
+    from discretizer.app.cli import _noises_of
 
     assert _noises_of(discretizer_parser().parse_args(["transfer-table", "--out", "x"]))[-1] == "carpet"
     args = discretizer_parser().parse_args(TRANSFER)
@@ -88,7 +88,7 @@ def _disguised_bounce(setting):
 def test_a_bridge_controller_is_one_registration(monkeypatch):
     from discretizer import controllers
     from discretizer.config import TransferConfig
-    from discretizer.transfer import transfer
+    from discretizer.app.transfer import transfer
 
     monkeypatch.setitem(controllers.BRIDGE_CONTROLLERS, "disguised", f"{__name__}:_disguised_bounce")
     assert all(_accepted(p, argv) for p, argv in _controller_flags("disguised")[2:])

@@ -41,7 +41,7 @@ def test_a_changing_world_genome_was_evolved_in_a_changing_world_and_the_long_on
 
 
 def test_the_defaults_take_the_top_level_genomes_and_the_four_output_folder_only():
-    from discretizer.study import AGENT, catalogue
+    from discretizer.app.study import AGENT, catalogue
 
     top = _files(GENOMES)
     assert default_genomes() == top

@@ -1445,11 +1445,11 @@ def prepare_bases(folder: Path, quiet: bool = True) -> None:
 
     import numpy as np
 
-    import discretizer.cli  # noqa: F401
+    import discretizer.app.cli  # noqa: F401
     import neuromod.cli  # noqa: F401
     import robotsim.cli  # noqa: F401
     from discretizer.config import TransferConfig
-    from discretizer.transfer import transfer
+    from discretizer.app.transfer import transfer
     from neuromod.evolution import StrategyParams
     from neuromod.evolve_run import CHECKPOINT, EvolveSpec, run_evolution
     from neuromod.io import save_npz
@@ -1459,8 +1459,8 @@ def prepare_bases(folder: Path, quiet: bool = True) -> None:
     from neuromod.training import TrainConfig
 
     for module in ("robotsim.episode", "robotsim.render", "robotsim.video", "robotsim.drift", "robotsim.bench",
-                   "discretizer.fleet", "discretizer.replay", "discretizer.video", "discretizer.plots",
-                   "discretizer.bench", "neuromod.ablation", "neuromod.choices", "neuromod.multi_train",
+                   "discretizer.fleet", "discretizer.app.replay", "discretizer.app.video", "discretizer.app.plots",
+                   "discretizer.app.bench", "neuromod.ablation", "neuromod.choices", "neuromod.multi_train",
                    "neuromod.table2", "neuromod.plots", "distributed", "matplotlib.pyplot", "tqdm", "scipy.ndimage"):
         __import__(module)
     folder.mkdir(parents=True, exist_ok=True)
@@ -1483,12 +1483,12 @@ def prepare_bases(folder: Path, quiet: bool = True) -> None:
         budget = {"runs": 1, "population": 2, "generations": 0, "values": (0.5, 1.0), "quick": True}
         world, cfg = World(0), TrainConfig(episodes=2, steps=20)
         _rl_rows(world, [0, 1], Budget(**budget), cfg, InlineExecutor(), False, folder / "cache.json")
-        import discretizer.cli
+        import discretizer.app.cli
 
-        discretizer.cli.main(STUDY_ARGV + ["--out", str(folder / "study")])
+        discretizer.app.cli.main(STUDY_ARGV + ["--out", str(folder / "study")])
         BASES["study"] = folder / "study"
-        discretizer.cli.main(["bag", "--log", str(log), "--map", str(room), "--out", str(folder / "bag")])
-        discretizer.cli.main(["replay", "--bag", str(folder / "bag"), "--map", str(room), "--out",
+        discretizer.app.cli.main(["bag", "--log", str(log), "--map", str(room), "--out", str(folder / "bag")])
+        discretizer.app.cli.main(["replay", "--bag", str(folder / "bag"), "--map", str(room), "--out",
                               str(folder / "warm")])
         BASES["bag"] = folder / "bag"
         BASES["bag_mcap"] = next((folder / "bag").glob("*.mcap")).read_bytes()
@@ -1559,7 +1559,7 @@ def _unfreeze(folder: Path) -> None:
 
 def run_forked(case: Case, folder: Path, io_dir: Path, argv: list[str]) -> tuple[int | None, float, str]:
     """Run ``case`` in a child forked from this process, in ``folder``; (exit code or None for a hang, s, stderr)."""
-    from discretizer.cli import main as discretizer_main
+    from discretizer.app.cli import main as discretizer_main
     from neuromod.cli import main as neuromod_main
     from robotsim.cli import main as robotsim_main
 

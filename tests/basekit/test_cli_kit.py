@@ -23,7 +23,7 @@ from basekit import argtypes
 from basekit.cli import Parser, error_line, run
 from basekit.errors import InputError
 from basekit.flags import add_config_args, config_flag, config_from_args
-from discretizer.cli import main as discretizer_main
+from discretizer.app.cli import main as discretizer_main
 from neuromod.cli import main as neuromod_main
 from robotsim.cli import main as robotsim_main
 from tests.support import ROOT, refusal_line

@@ -124,7 +124,7 @@ def test_the_planner_in_physics_covers_a_small_room():
 
 
 def test_the_hud_calls_a_robot_lost_only_when_it_is():
-    from discretizer.video import LOST_ERROR_M, is_lost
+    from discretizer.app.video import LOST_ERROR_M, is_lost
 
     start, target = (3, 4), (3, 5)
     assert not is_lost(0.01, (3, 4), start, target)  # at the start
@@ -138,9 +138,9 @@ def test_the_planner_enters_transfer_through_the_bridge_registry():
     """'planner' is one registration in discretizer.controllers: every command line that takes a controller
     accepts it, and transfer runs it on the agent's robot of the same seed, localising as the agent does."""
     from discretizer import controllers
-    from discretizer.cli import build_parser
+    from discretizer.app.cli import build_parser
     from discretizer.config import TransferConfig
-    from discretizer.transfer import transfer
+    from discretizer.app.transfer import transfer
 
     assert "planner" in controllers.BRIDGE_CONTROLLERS and "planner" not in controllers.classic_names()
     base = ["transfer", "--map", map_path("empty_room"), "--alpha", "1", "--gamma", "1", "--lam", "1",

@@ -8,7 +8,7 @@ from discretizer.config import TransferConfig
 from discretizer.env_multi_physics import MultiPhysicsCoverageEnv
 from discretizer.fleet import FleetSpec, PhysicsFleet, lockstep
 from discretizer.prepare import AgentSpec, prepare
-from discretizer.transfer import transfer
+from discretizer.app.transfer import transfer
 from neuromod.agent import SarsaAgent
 from neuromod.grid import ADJACENT_DIGIT
 from tests.support import map_path, refused
@@ -103,7 +103,7 @@ def test_shared_targets_run_the_same_for_a_seed(trained):
 
 @pytest.mark.parametrize("extra", [[], ["--robots", "2"]])
 def test_transfer_refuses_shared_targets_without_a_shared_dirt_map(tmp_path, capsys, extra):
-    from discretizer.cli import main
+    from discretizer.app.cli import main
 
     refused(main, ["transfer", "--map", map_path("empty_room"), "--alpha", "0.1", "--gamma", "0.9", "--lam", "0.7",
                    *extra, "--share-targets", "--out", tmp_path / "bad"], capsys, "--share-targets",
@@ -172,8 +172,8 @@ def test_the_physics_environment_refuses_five_robots_and_bad_actions():
 
 
 def test_same_time_rows_compare_two_robots_with_one_in_the_lone_robots_time():
-    from discretizer.fleet import same_time_rows
-    from discretizer.report import same_time_markdown
+    from discretizer.app.fleet_transfer import same_time_rows
+    from discretizer.app.report import same_time_markdown
 
     config = TransferConfig(map=map_path("room30_b"), alpha=0.1, gamma=0.9, lam=0.7, episodes=2, steps=4,
                             seed=1, noise="mild", controllers=())
@@ -187,7 +187,7 @@ def test_same_time_rows_compare_two_robots_with_one_in_the_lone_robots_time():
 
 @pytest.mark.parametrize("bad", ["5", "1,x", "0", ""])
 def test_transfer_table_refuses_bad_robot_counts_in_one_line(tmp_path, capsys, bad):
-    from discretizer.cli import main
+    from discretizer.app.cli import main
 
     refused(main, ["transfer-table", "--maps", map_path("room30_b"), "--robots", bad, "--out", tmp_path / "bad"],
             capsys, "--robots", out=tmp_path / "bad")
@@ -196,7 +196,7 @@ def test_transfer_table_refuses_bad_robot_counts_in_one_line(tmp_path, capsys, b
 def test_transfer_with_several_robots_writes_their_figures_and_a_video_of_all(tmp_path, capsys):
     import json
 
-    from discretizer.cli import main
+    from discretizer.app.cli import main
 
     out, video = tmp_path / "run", tmp_path / "fleet.mp4"
     assert main(["transfer", "--map", map_path("room30_b"), "--alpha", "0.1", "--gamma", "0.9", "--lam", "0.7",
@@ -229,7 +229,7 @@ def _map_with_starts(tmp_path, starts, name="starts.yaml"):
 def test_a_fleet_starts_where_the_map_file_says_and_bad_starts_are_one_line_exit_2(tmp_path, capsys):
     import json
 
-    from discretizer.cli import main
+    from discretizer.app.cli import main
 
     good = _map_with_starts(tmp_path, [{"x": 2.2, "y": 0.6, "theta": 90}, {"x": 3.8, "y": 2.2}])
     args = ["--alpha", "0.1", "--gamma", "0.9", "--lam", "0.7", "--episodes", "1", "--steps", "2",

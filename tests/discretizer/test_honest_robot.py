@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from discretizer.belief import DirtBelief
-from discretizer.cli import main
+from discretizer.app.cli import main
 from discretizer.config import TransferConfig
 from discretizer.env_physics import PhysicsCoverageEnv, sim_robot
 from discretizer.raster import obstacle_cells
-from discretizer.transfer import transfer
+from discretizer.app.transfer import transfer
 from robotsim import RobotConfig, load_room
 from robotsim.dirt import DirtConfig, DirtField
 from robotsim.interface import RobotDriver
@@ -130,7 +130,7 @@ def test_dirt_belief_is_the_dirt_field_swept_along_the_estimate_and_the_sensor_c
 
 
 def test_record_then_replay_gives_the_same_percepts_and_actions(tmp_path):
-    from discretizer.replay import replay_agent, replay_localiser
+    from discretizer.app.replay import replay_agent, replay_localiser
 
     log = tmp_path / "run.npz"
     r = transfer(TransferConfig(map=ROOM30, **FIXED, episodes=3, steps=12, seed=4, noise="mild", sensing="lidar",
@@ -193,8 +193,8 @@ def test_bad_logs_are_refused_in_one_line(tmp_path, capsys):
 
 
 def test_bench_reports_the_lidar_pipeline_beside_the_oracle(monkeypatch):
-    import discretizer.bench as bench
-    from discretizer.bench import primitive_figures
+    import discretizer.app.bench as bench
+    from discretizer.app.bench import primitive_figures
 
     real = bench.bench_weighting
     monkeypatch.setattr(bench, "bench_weighting", lambda: real(min_time=0.05))

@@ -10,7 +10,7 @@ from basekit.cells import OBSTRUCTED
 from discretizer.belief import HOLD_S
 from discretizer.env_physics import PhysicsCoverageEnv, run_alone, sim_robot
 from discretizer.primitives import PrimitiveResult
-from discretizer.transfer import primitive_stats
+from discretizer.app.transfer import primitive_stats
 from robotsim import load_room
 from tests.support import map_path
 

@@ -14,7 +14,7 @@ import pytest
 
 from basekit.assets import genome_path, map_path
 from discretizer.config import TransferConfig
-from discretizer.transfer import transfer
+from discretizer.app.transfer import transfer
 from neuromod.evolution import modulation_of
 from neuromod.grn import genome_from_dict
 from neuromod.maps import random_map
@@ -108,7 +108,7 @@ def _close(got, pinned):
 
 @pytest.mark.slow
 def test_the_demo_preset_and_its_oracle_upper_bound(tmp_path):
-    from discretizer.cli import main
+    from discretizer.app.cli import main
 
     out = tmp_path / "demo"
     assert main(["demo", "--steps", "12", "--out", str(out), "--video", str(tmp_path / "demo.mp4")]) == 0
@@ -126,7 +126,7 @@ def test_the_demo_preset_and_its_oracle_upper_bound(tmp_path):
 
 @pytest.mark.slow
 def test_a_small_transfer_table_with_fleet_rows(tmp_path):
-    from discretizer.cli import main
+    from discretizer.app.cli import main
 
     out = tmp_path / "table"
     assert main(["transfer-table", "--maps", str(map_path("room30_b.yaml")), "--noises", "none,mild", "--sensings",
@@ -144,7 +144,7 @@ def test_a_small_transfer_table_with_fleet_rows(tmp_path):
 
 @pytest.mark.slow
 def test_kidnap_trials(tmp_path):
-    from discretizer.cli import main
+    from discretizer.app.cli import main
 
     out = tmp_path / "kidnap"
     assert main(["kidnap-table", "--maps", str(map_path("room30_a.yaml")), "--trials", "2", "--steps", "14",

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from basekit.assets import genome_path, map_path
-from discretizer.cli import build_parser, main
+from discretizer.app.cli import build_parser, main
 from discretizer.config import TransferConfig, preset
 from discretizer.prepare import AgentSpec, PrepareCache, agent_key, prepare
-from discretizer.transfer import transfer
+from discretizer.app.transfer import transfer
 
 ROOM = str(map_path("room30_b.yaml"))
 SMALL = TransferConfig(map=ROOM, alpha=1.0, gamma=0.1, lam=1.0, episodes=3, steps=8, seed=2, noise="mild",
@@ -131,7 +131,7 @@ def test_transfer_table_rows_are_identical_for_any_worker_count(tmp_path):
 
 
 def test_the_standing_line_names_who_the_agent_beats_the_best_controller_and_the_limit():
-    from discretizer.report import standing_text
+    from discretizer.app.report import standing_text
 
     record = {"physics": {"floor_coverage": 0.5, "time_s": 300.0, "record": {"t_min_s": 100.0}},
               "controllers": {"bounce": {"floor_coverage": 0.4}, "wall": {"floor_coverage": 0.7},

@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from discretizer.bag import log_to_bag, replay_bag
-from discretizer.cli import main
-from discretizer.replay import default_start, localise_open_loop, replay_localiser
+from discretizer.app.bag import log_to_bag, replay_bag
+from discretizer.app.cli import main
+from discretizer.app.replay import default_start, localise_open_loop, replay_localiser
 from robotsim import load_room
 from robotsim.driver import make_sim_driver
 from robotsim.ros_bag import quaternion_yaw, read_bag, write_log_bag, yaw_quaternion

@@ -15,7 +15,7 @@ import time
 
 import pytest
 
-from discretizer.cli import main
+from discretizer.app.cli import main
 from tests.support import ROOT
 
 TINY = ["study", "--rooms", "empty_room,room30_a", "--controllers", "fixed,bounce", "--seeds", "2", "--seconds", "12",
@@ -101,7 +101,7 @@ def test_ctrl_c_then_resume_gives_the_same_csv_without_redoing_runs(reference, t
 
 @pytest.mark.slow
 def test_each_grid_agent_is_trained_once_per_room_policy_and_seed(tmp_path, monkeypatch):
-    import discretizer.study as study
+    import discretizer.app.study as study
 
     calls = []
     real = study.train_policy
@@ -240,7 +240,7 @@ def test_the_planner_is_one_of_the_study_controllers(tmp_path):
     import csv
     import io
 
-    from discretizer.study import catalogue, default_controllers
+    from discretizer.app.study import catalogue, default_controllers
 
     assert catalogue()["planner"].kind == "planner" and "planner" in default_controllers()
     out = tmp_path / "study"
@@ -263,7 +263,7 @@ def test_the_beyond_paper_agent_is_a_study_controller_on_its_own_state(tmp_path)
     on the same state, built from its own belief; it is in the default list and compared like every agent."""
     import numpy as np
 
-    from discretizer.study import NEAREST_DIRT_POLICY, agent_spec, catalogue, default_controllers
+    from discretizer.app.study import NEAREST_DIRT_POLICY, agent_spec, catalogue, default_controllers
     from neuromod.nearest_dirt import NEAREST_DIRT, n_states
 
     assert catalogue()[NEAREST_DIRT_POLICY].kind == "agent" and NEAREST_DIRT_POLICY in default_controllers()

@@ -11,8 +11,8 @@ import shutil
 
 import pytest
 
-from discretizer.browser import browser_missing, check_page, problems
-from discretizer.cli import main
+from discretizer.app.browser import browser_missing, check_page, problems
+from discretizer.app.cli import main
 
 
 @pytest.fixture(scope="module")

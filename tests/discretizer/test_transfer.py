@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from discretizer.cli import main
+from discretizer.app.cli import main
 from tests.support import map_path, refused
 
 SMALL = ["--episodes", "3", "--steps", "25", "--seed", "1"]

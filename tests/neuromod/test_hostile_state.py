@@ -22,7 +22,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from basekit.errors import InputError
-from discretizer.cli import main as discretizer_main
+from discretizer.app.cli import main as discretizer_main
 from neuromod.cli import main as neuromod_main
 from neuromod.evolution import StrategyParams
 from neuromod.evolve_run import CHECKPOINT, EvolveSpec, check_resumable, content_digest, run_evolution
@@ -81,7 +81,7 @@ def _tree(folder: Path) -> dict:
 def recorded(tmp_path_factory):
     """A log a tiny transfer recorded in a folder of its own, with its room copied there: (log path, arrays, meta)."""
     from discretizer.config import TransferConfig
-    from discretizer.transfer import transfer
+    from discretizer.app.transfer import transfer
 
     folder = tmp_path_factory.mktemp("recorded")
     room = folder / "room30_a.yaml"
@@ -163,7 +163,7 @@ def test_a_spec_of_absurd_size_is_refused(recorded, tmp_path, capsys):
 @SOME
 @given(data=st.data())
 def test_any_mutation_of_a_logs_meta_loads_or_is_refused_in_one_line(recorded, capsys, data):
-    from discretizer.replay import _agent_spec, check_meta
+    from discretizer.app.replay import _agent_spec, check_meta
     from robotsim.sensorlog import load_log, log_map
 
     _, arrays, meta = recorded
@@ -347,7 +347,7 @@ def test_a_scripted_mover_parked_on_the_start_is_refused_before_any_training(tmp
 def test_a_wander_that_can_never_leave_the_start_is_refused_before_anything_runs(tmp_path, capsys):
     """Whatever the episode's seed, every point of its region keeps the mover on the robot: refused by the start
     checks (robotsim.living.check_movers_clear), for the room's start and a teammate's."""
-    from discretizer.cli import main as discretizer_main
+    from discretizer.app.cli import main as discretizer_main
     from discretizer.prepare import room_setting
 
     wander = {"name": "x", "shape": "disc", "r": 0.3, "wander": {"region": [1.95, 0.55, 2.1, 0.7], "speed": 0.3}}

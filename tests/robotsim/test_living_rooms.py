@@ -207,7 +207,7 @@ def test_a_bad_living_room_is_one_line_naming_file_and_field_exit_2(tmp_path, ca
 def test_the_agent_runs_in_the_living_room_on_the_map_it_was_given_beside_its_dynamic_grid_counterpart():
     from discretizer.config import TransferConfig
     from discretizer.env_physics import PhysicsCoverageEnv
-    from discretizer.transfer import transfer
+    from discretizer.app.transfer import transfer
 
     living_map, furnished = os.path.join(MAPS, "furnished_living.yaml"), os.path.join(MAPS, "furnished.yaml")
     env = PhysicsCoverageEnv(living_map, sensing="lidar", estimator="mcl")

@@ -1,6 +1,6 @@
 """One physics run of the coverage study: a controller in a room for a fixed simulated time, and its record.
 
-The study (:mod:`discretizer.study`) plans runs; this module is the one place
+The study (:mod:`discretizer.app.study`) plans runs; this module is the one place
 that drives them, so it is the one place that knows how each kind of
 controller runs in physics:
 

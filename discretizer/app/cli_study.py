@@ -1,4 +1,4 @@
-"""``python -m discretizer study``: the coverage study's command line (discretizer.study).
+"""``python -m discretizer study``: the coverage study's command line (discretizer.app.study).
 
 Flags left out take the study's defaults, or with ``--resume DIR`` the
 folder's own; flags given with ``--resume`` must agree with the folder.
@@ -86,7 +86,7 @@ FIELDS = ("rooms", "controllers", "seeds", "first_seed", "sensings", "robots", "
 
 
 def _study(args) -> int:
-    from discretizer.study import PRESETS, StudyConfig, check_same, read_study, resumed_config, run_study
+    from discretizer.app.study import PRESETS, StudyConfig, check_same, read_study, resumed_config, run_study
     from neuromod.parallel import executor
 
     asked = {f: getattr(args, f) for f in FIELDS if hasattr(args, f)}

@@ -6,7 +6,7 @@ The browser is the system's (``CHROMIUM``, Debian's ``chromium`` package:
 ``make test`` installs it, ``make browser`` alone), never one Playwright
 downloads. Playwright is in the ``test`` extra.
 
-``python -m discretizer.browser PAGE.html [SHOT.png]`` prints the report
+``python -m discretizer.app.browser PAGE.html [SHOT.png]`` prints the report
 (and saves a screenshot of the whole page).
 """
 
@@ -103,7 +103,7 @@ def problems(report: dict) -> list[str]:
 
 def main(argv: list[str]) -> int:
     if not 1 <= len(argv) <= 2:
-        print("usage: python -m discretizer.browser PAGE.html [SHOT.png]", file=sys.stderr)
+        print("usage: python -m discretizer.app.browser PAGE.html [SHOT.png]", file=sys.stderr)
         return 2
     report = check_page(argv[0], argv[1] if len(argv) > 1 else None)
     print(json.dumps(report, indent=2))

@@ -230,7 +230,7 @@ def log_to_bag(log_path: str, out: str | os.PathLike, map_path: str | None = Non
 
     A log holds no ground truth, so neither does the bag. Returns what was written.
     """
-    from discretizer.replay import localise_open_loop
+    from discretizer.app.replay import localise_open_loop
     from robotsim import load_room
     from robotsim.sensorlog import LogDriver, load_log
 
@@ -254,7 +254,7 @@ class BagRecorder:
 
     The factory wraps the simulated robot in a :class:`robotsim.sensorlog.RecordingDriver`
     (in memory: nothing is written until :meth:`write`); the ``recording``
-    context (the shape of ``discretizer.video.AgentVideo.recording``) hands
+    context (the shape of ``discretizer.app.video.AgentVideo.recording``) hands
     the environment an ``on_tick`` hook that samples the live localiser and
     the true pose every control period. :meth:`write` writes the bag.
     """
@@ -349,7 +349,7 @@ def replay_bag(bag_path: str, map_path: str, topics: Topics = TOPICS, *, estimat
     localises globally). Everything is read and checked before the
     localiser runs; the caller writes the outputs.
     """
-    from discretizer.replay import localise_open_loop
+    from discretizer.app.replay import localise_open_loop
     from robotsim import load_room
 
     run = read_bag(bag_path, topics, reference_topic=reference_topic, map_frame=map_frame, radius=radius,

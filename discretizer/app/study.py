@@ -2,8 +2,8 @@
 
 One study is rooms x controllers x seeds x sensing x robots, every run a
 physics run of a fixed simulated time per room (``time_factor`` x the room's
-T_min: the time no robot can beat, ``discretizer.study_runs.room_limit``),
-scored from ground truth every simulated second (``discretizer.study_runs``).
+T_min: the time no robot can beat, ``discretizer.app.study_runs.room_limit``),
+scored from ground truth every simulated second (``discretizer.app.study_runs``).
 
 Controllers (:func:`catalogue`): the shipped GRN genomes (``assets/genomes``,
 by file name), ``fixed`` (the extended fixed baseline alpha=1, gamma=0,
@@ -20,7 +20,7 @@ format, version, the resolved config, the command that started it), one
 so an interrupted study resumes without redoing them), ``agents/*.npz`` (the
 trained Q-tables), ``videos/`` and, when every run is done, ``study.csv``
 (one row per run with its curve), ``summary.md``/``summary.json``, one plot
-per room and ``report.html`` (:mod:`discretizer.study_report`).
+per room and ``report.html`` (:mod:`discretizer.app.study_report`).
 
 Every run is deterministic in its seed: the CSV is the same for any number
 of workers, on Dask, and after a resume.
@@ -41,7 +41,7 @@ from basekit.assets import GENOMES as GENOMES_DIR
 from basekit.assets import MAPS as MAPS_DIR
 from basekit.atomic import write_json
 from basekit.errors import InputError
-from discretizer.study_runs import AGENT, CLASSIC, PLANNED, PhysicsRun, room_limit
+from discretizer.app.study_runs import AGENT, CLASSIC, PLANNED, PhysicsRun, room_limit
 from robotsim.metrics import LEVELS
 
 FORMAT = "discretizer-study/2"  # what study.json says this folder is; a resume refuses any other
@@ -399,7 +399,7 @@ class RunJob:
 
 def run_job(job: RunJob) -> dict:
     """One physics run (in a worker): its record, with the wall time it took (kept apart from the CSV)."""
-    from discretizer.study_runs import run_physics
+    from discretizer.app.study_runs import run_physics
 
     t0, c0 = time.perf_counter(), time.process_time()
     out = run_physics(job.run, job.Q)
@@ -656,7 +656,7 @@ def run_study(cfg: StudyConfig, out: Path, pool, command: list[str], resume: boo
         raise type(err)(f"{interrupt_line(err)}: {len(done)} of {len(plan)} runs done and kept; finish them with: "
                         f"python -m discretizer study --resume {out}") from None
     rows = [row_of(plan[i], done[i], catalog, cfg, agent_of) for i in range(len(plan))]
-    from discretizer.study_report import write_outputs
+    from discretizer.app.study_report import write_outputs
 
     wall = time.perf_counter() - t0
     summary = write_outputs(out, cfg, meta, plan, rows, catalog, wall, workers=workers, scheduler=scheduler,

@@ -411,7 +411,7 @@ def timing_of(runs_cost: list[tuple[str, float, float | None]], wall: float, wor
 def write_outputs(out: Path, cfg, meta: dict, plan, rows: list[dict], catalog: dict, wall: float, workers=None,
                   scheduler=None, trained: int = 0, ran: int = 0) -> dict:
     """study.csv, summary.md/json, one plot per room, report.html (and study.json marked complete); ``catalog``:
-    the study's controllers by name (``discretizer.study.catalogue``)."""
+    the study's controllers by name (``discretizer.app.study.catalogue``)."""
     labels = {c: catalog[c].label or c for c in cfg.controllers}
     kinds = {c: catalog[c].kind for c in cfg.controllers}
     groups = list(_groups(rows))

@@ -1,7 +1,7 @@
 """The command-line side of ROS 2 bags: ``discretizer bag``, ``replay --bag`` and ``transfer --record-bag``.
 
-Kept beside ``discretizer.cli`` so that the bag flags live in one place; the
-work is ``discretizer.bag``'s. Topic names are flags with the ROS defaults
+Kept beside ``discretizer.app.cli`` so that the bag flags live in one place; the
+work is ``discretizer.app.bag``'s. Topic names are flags with the ROS defaults
 (``robotsim.ros_bag.Topics``).
 """
 
@@ -100,7 +100,7 @@ def add_replay_bag_flags(p: argparse.ArgumentParser) -> None:
 def replay_bag_command(args, version: str) -> int:
     from basekit.atomic import write_atomic, write_json
     from basekit.cli import result_record
-    from discretizer.bag import replay_bag
+    from discretizer.app.bag import replay_bag
 
     t0 = time.perf_counter()
     if args.map is None:
@@ -145,7 +145,7 @@ def add_bag_command(sub) -> None:
 
 
 def _bag(args) -> int:
-    from discretizer.bag import log_to_bag
+    from discretizer.app.bag import log_to_bag
     from robotsim.ros_bag import write_log_bag
     from robotsim.sensorlog import load_log
 
@@ -162,9 +162,9 @@ def _bag(args) -> int:
 
 
 def bag_recorder(args, meta: dict | None = None):
-    """The :class:`discretizer.bag.BagRecorder` of ``--record-bag``, or None."""
+    """The :class:`discretizer.app.bag.BagRecorder` of ``--record-bag``, or None."""
     if getattr(args, "record_bag", None) is None:
         return None
-    from discretizer.bag import BagRecorder
+    from discretizer.app.bag import BagRecorder
 
     return BagRecorder(args.record_bag, str(args.map), meta=meta, storage=args.bag_storage)

@@ -262,7 +262,7 @@ def transfer(config: TransferConfig, prepared: Prepared | None = None, video=Non
              pool=None) -> dict:
     """The whole comparison for ``config``, on its grid side ``prepared`` (default: ``prepare(config)``).
 
-    ``video``: an optional ``discretizer.video.AgentVideo``; ``robot_factory``: who builds the robot
+    ``video``: an optional ``discretizer.app.video.AgentVideo``; ``robot_factory``: who builds the robot
     (``PhysicsCoverageEnv``'s, default robotsim's vacuum). ``config.sensing``: "oracle" (the labelled upper
     bound), "lidar" or "ir" (robot presets, honest); ``config.record``: write the physics run's sensor log there
     (robotsim.sensorlog format, with what ``replay`` needs in its meta). ``pool``: an optional

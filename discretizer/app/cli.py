@@ -19,7 +19,7 @@ from basekit import argtypes
 from basekit.assets import shown
 from basekit.cli import build, result_record, run
 from basekit.errors import InputError
-from discretizer.bag_cli import add_bag_command, add_record_bag_flag, add_replay_bag_flags, bag_recorder
+from discretizer.app.bag_cli import add_bag_command, add_record_bag_flag, add_replay_bag_flags, bag_recorder
 from basekit.flags import add_config_args, add_out_arg, add_pool_args, add_quiet_arg, add_seed_arg, config_from_args
 from discretizer.config import (
     ESTIMATORS,
@@ -36,7 +36,7 @@ from discretizer.config import (
     step_type,
     steps_type,
 )
-from discretizer.report import (
+from discretizer.app.report import (
     MAPS_DIR,
     TABLE_KEYS,
     format_table,
@@ -98,7 +98,7 @@ def add_commands(sub) -> None:
     _add_replay(sub)
     add_bag_command(sub)
     _add_bench(sub)
-    from discretizer.cli_study import add_study
+    from discretizer.app.cli_study import add_study
 
     add_study(sub)
 
@@ -137,7 +137,7 @@ def _kidnap_table(args) -> int:
     from basekit.atomic import write_atomic, write_json
     from basekit.progress import progress
     from discretizer.prepare import PrepareCache, prepare
-    from discretizer.transfer import transfer
+    from discretizer.app.transfer import transfer
 
     maps = args.maps
     cache = PrepareCache()  # each room loaded and rasterised once; each trial's seed trains its own agent
@@ -197,11 +197,11 @@ def _add_replay(sub) -> None:
 
 def _replay(args) -> int:
     from basekit.atomic import write_atomic, write_json
-    from discretizer.replay import replay_agent, replay_localiser
+    from discretizer.app.replay import replay_agent, replay_localiser
     from robotsim.sensorlog import load_log
 
     if args.bag is not None:
-        from discretizer.bag_cli import replay_bag_command
+        from discretizer.app.bag_cli import replay_bag_command
 
         return replay_bag_command(args, _version())
     t0 = time.perf_counter()
@@ -275,8 +275,8 @@ def table_jobs(maps, noises, sensings, base: TransferConfig) -> list[TransferCon
 
 def table_row(task) -> tuple[dict, list[dict]]:
     """One transfer-table run (a worker's job): ``(config, prepared, counts)`` -> its row and its fleet rows."""
-    from discretizer.fleet import same_time_rows
-    from discretizer.transfer import transfer
+    from discretizer.app.fleet_transfer import same_time_rows
+    from discretizer.app.transfer import transfer
 
     config, prepared, counts = task
     r = transfer(config, prepared)
@@ -365,10 +365,10 @@ def _record_of(args, config: TransferConfig, result: dict, **extra) -> dict:
 
 def _run(args, config: TransferConfig | None = None, cache=None, pool=None) -> int:
     from basekit.atomic import write_json
-    from discretizer.plots import coverage_figure
+    from discretizer.app.plots import coverage_figure
     from discretizer.prepare import PrepareCache, prepare
-    from discretizer.transfer import transfer
-    from discretizer.video import AgentVideo
+    from discretizer.app.transfer import transfer
+    from discretizer.app.video import AgentVideo
 
     t0 = time.perf_counter()
     cache = cache if cache is not None else PrepareCache()
@@ -382,7 +382,7 @@ def _run(args, config: TransferConfig | None = None, cache=None, pool=None) -> i
     out.mkdir(parents=True, exist_ok=True)
     video = AgentVideo(config.video, speedup=config.speedup) if config.video else None
     if bag is not None:
-        from discretizer.bag import Recordings
+        from discretizer.app.bag import Recordings
 
         video = Recordings(video, bag)
     try:
@@ -423,10 +423,10 @@ def _check_fit(setting, robots: int = 1, starts=None) -> None:
 
 
 def _run_fleet(args, config: TransferConfig, run, t0) -> int:
-    """``transfer`` with several robots in the room (discretizer.fleet.fleet_transfer)."""
+    """``transfer`` with several robots in the room (discretizer.app.fleet_transfer)."""
     from basekit.atomic import write_json
-    from discretizer.fleet import fleet_transfer
-    from discretizer.video import FleetVideo
+    from discretizer.app.fleet_transfer import fleet_transfer
+    from discretizer.app.video import FleetVideo
 
     if getattr(args, "record_bag", None) is not None:
         raise InputError("is for one robot; leave it out with --robots", field="--record-bag")
@@ -454,7 +454,7 @@ def _demo(args) -> int:
     and is filmed here; each run has its own seeds, so the results are those of one process."""
     from basekit.atomic import write_json
     from discretizer.prepare import PrepareCache, prepare
-    from discretizer.transfer import transfer
+    from discretizer.app.transfer import transfer
     from neuromod.parallel import default_workers, executor
 
     cache = PrepareCache()  # the room loaded, rasterised and the agent trained once for both runs
@@ -472,7 +472,7 @@ def _demo(args) -> int:
     print(f"oracle upper bound (true pose and dirt, same seed): physics cells cleaned "
           f"{oracle['physics']['coverage']:.3f}, transfer ratio {score_text(oracle['transfer_ratio'])}, "
           f"primitive success {oracle['primitive_success_rate']:.3f} -> {args.out}/oracle.json")
-    from discretizer.study import small_study_pointer
+    from discretizer.app.study import small_study_pointer
 
     print(small_study_pointer())
     return code
@@ -486,7 +486,7 @@ def _add_bench(sub) -> None:
                        "the localiser's weighting kernel against its plain-Python reference; and, as a same-run "
                        "reference for this machine's speed, the simulator's physics real-time factor.")
     p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
-    from discretizer.bench import REPEATS
+    from discretizer.app.bench import REPEATS
 
     p.add_argument("--repeats", type=argtypes.bench_repeats, default=REPEATS,
                    help=f"timed runs, best kept (default {REPEATS})")
@@ -496,7 +496,7 @@ def _add_bench(sub) -> None:
 
 
 def _bench(args) -> int:
-    from discretizer.bench import primitive_figures
+    from discretizer.app.bench import primitive_figures
     from robotsim.bench import bench_room, time_physics
 
     figures = primitive_figures(repeats=args.repeats)

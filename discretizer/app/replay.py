@@ -22,12 +22,12 @@ from discretizer.config import TransferConfig
 from discretizer.env_physics import PhysicsCoverageEnv
 from discretizer.prepare import AgentSpec, prepare
 from discretizer.sensing import SensingConfig
-from discretizer.transfer import run_agent
+from discretizer.app.transfer import run_agent
 
 NEEDED = ("map", "seed", "sensing", "estimator", "episodes", "steps", "learn_online", "agent")
 TRANSFER_META = ("format", "version", "spec", "created", "map", "map_sha256", "map_text", "seed", "noise",
                  "sensing", "estimator", "episodes", "steps", "learn_online", "agent")
-"""Every field of a log ``transfer --record`` wrote (``discretizer.transfer.transfer``); any other is refused."""
+"""Every field of a log ``transfer --record`` wrote (``discretizer.app.transfer.transfer``); any other is refused."""
 AGENT_KEYS = {"grn": ("type", "genome"), "fixed": ("type", "alpha", "gamma", "lam"), "q_table": ("type",)}
 
 
