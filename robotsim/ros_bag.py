@@ -19,7 +19,7 @@ had to repair (clock jumps, out-of-order stamps, NaN or zero ranges).
 from the laser's frame in the body frame the localiser assumes.
 
 The localiser's outputs (``map`` -> ``odom``, the particle cloud) are the
-application's: ``discretizer.bag`` writes them with :class:`BagWriter`.
+application's: ``discretizer.app.bag`` writes them with :class:`BagWriter`.
 """
 
 from __future__ import annotations
@@ -404,7 +404,7 @@ def write_sensor_stream(bag: BagWriter, log: SensorLog, topics: Topics = TOPICS,
 
 def write_log_bag(path: str | os.PathLike, log: SensorLog, storage: str = "mcap", topics: Topics = TOPICS,
                   frames: Frames = FRAMES) -> Path:
-    """``log``'s sensor stream alone as a bag at ``path`` (``discretizer.bag`` adds the map and the localiser)."""
+    """``log``'s sensor stream alone as a bag at ``path`` (``discretizer.app.bag`` adds the map and the localiser)."""
     bag = BagWriter(path, storage)
     write_sensor_stream(bag, log, topics, frames)
     return bag.write()
