@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from basekit import streams
 from basekit.cells import DIRTY, MOVES, ternary_cells
 from basekit.errors import InputError
 from discretizer.controllers import AGENT
@@ -156,7 +157,7 @@ class PhysicsFleet:
 
             # Its own stream, from the room's seed: what is lost does not move any robot's numbers.
             ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-            radio_ss = np.random.SeedSequence(ss.entropy, spawn_key=(*ss.spawn_key, 0x4AD10))
+            radio_ss = np.random.SeedSequence(ss.entropy, spawn_key=(*ss.spawn_key, streams.RADIO_KEY))
             self.channel = RadioChannel(self.radio, len(self.drivers), radio_ss, lambda world=self.world: world.time)
             for i, d in enumerate(self.drivers):
                 d.radio = self.channel.endpoint(i)
@@ -183,7 +184,7 @@ class PhysicsFleet:
         self.starts = [start_pose(self.room, self.obstacles, self.radius, c) for c in cells]
         self.world = None
         if 0 not in self.envs and 0 not in self.planner_envs:
-            self._make_world(np.random.SeedSequence([seed, 0xF1EE7]))
+            self._make_world(np.random.SeedSequence([seed, streams.FLEET_WORLD]))
         out, shared = {}, None
         minds = sorted({**self.envs, **self.planner_envs}.items())
         for i, env in minds:
@@ -203,7 +204,7 @@ class PhysicsFleet:
                                   control_every=self.world.config.control_every)
                 controller = make_bridge_controller(kind, ControllerSetting(rc, self.room, self.obstacles,
                                                                             self.hardware))
-                controller.reset(np.random.default_rng(np.random.SeedSequence([seed, 0xC7, i])))
+                controller.reset(np.random.default_rng(np.random.SeedSequence([seed, streams.CONTROLLER, i])))
                 self._controller_programs[i] = loop.ticks(controller)
         self._planner_programs = self._plan_programs()
         truth = self.truths[0]

@@ -28,12 +28,12 @@ from pathlib import Path
 
 import numpy as np
 
+from basekit import streams
 from basekit.errors import InputError
 from neuromod.agent import FixedParams, GRNParams, SarsaAgent
 from neuromod.evolution import modulation_of
 from neuromod.training import Modulation, TrainConfig, train_agent
 
-UNIFORMS_STREAM = 0x7A5  # the exploration uniforms' stream of a run's seed (robot 0's, in a fleet)
 FALLBACK_PARAMS = (0.1, 0.9, 0.7)  # how a Q-table trained elsewhere runs, without a spec of its own
 
 
@@ -171,7 +171,7 @@ def check_map_starts(room, obstacles, radius: float) -> None:
 
 def exploration_uniforms(seed: int, steps: int) -> np.ndarray:
     """The two uniforms per step both worlds' rollouts share (exploration, tie-breaking)."""
-    return np.random.default_rng(np.random.SeedSequence([seed, UNIFORMS_STREAM])).random((steps + 1, 2))
+    return np.random.default_rng(np.random.SeedSequence([seed, streams.UNIFORMS])).random((steps + 1, 2))
 
 
 def agent_key(grid_map, spec: AgentSpec, episodes: int, steps: int, seed: int) -> str:

@@ -29,10 +29,9 @@ import numpy as np
 
 from basekit.cells import MOVES
 from basekit.paths import Wander
+from basekit.streams import ARRANGEMENT_KEY, MOVERS_KEY, REGROWTH_KEY, TEAM_KEY
 from neuromod.moving_cells import MovingCells
 
-# Spawn keys of the child streams of SeedSequence(seed): one per kind of change.
-REGROWTH_KEY, MOVERS_KEY, ARRANGEMENT_KEY, TEAM_KEY = 1, 2, 3, 4
 AUTHORS_REGROWTH = 1.089e-4
 """Per cell and step in the authors' multi-robot coverage code (10,000-step episodes)."""
 REGROWTH_WORLD = 1.089e-4 * 10_000 / 200

@@ -22,6 +22,7 @@ import numpy as np
 from basekit.atomic import write_atomic, write_json
 from basekit.errors import InputError
 from basekit.progress import progress as progress_bar
+from basekit.streams import TASK_DRAW_KEY
 from basekit.userfiles import check_known_keys, check_mapping, read_json
 from neuromod import __version__
 from neuromod.evolution import (
@@ -102,7 +103,6 @@ class EvolveSpec:
         return self
 
 
-TASK_DRAW_KEY = 1  # spawn-key slot that sets the task draws apart from run r's own stream (spawn_key (r,))
 GENERALIST_ENV_SEEDS = (100_000, 1_100_000)  # env seeds drawn for K > 1: disjoint from Table II and ablations
 MAX_TASKS_PER_EVAL = 100
 # The generalist shipped from a K > 1 evolution is the run-best genome with the highest mean training

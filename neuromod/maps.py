@@ -16,6 +16,7 @@ import numpy as np
 from basekit import mapfile
 from basekit.cells import GRID_SIZE, MOVES
 from basekit.errors import InputError
+from basekit.streams import MAP_DRAW
 
 RASTERISING_COMMAND = "python -m discretizer transfer --map"
 """The command that trains on a room's rasterised grid (named when a map with shapes is refused)."""
@@ -85,7 +86,7 @@ def random_map(n_obstacles: int, map_seed: int, wrap: bool = True, placement: st
         raise InputError(f"must be in [0, {GRID_SIZE * GRID_SIZE - 1}], got {n_obstacles}", None, "--obstacles")
     if placement not in ("uniform", "connected"):
         raise InputError(f"must be uniform or connected, got {placement!r}", None, "placement")
-    rng = np.random.default_rng(np.random.SeedSequence([0x4D4150, map_seed]))
+    rng = np.random.default_rng(np.random.SeedSequence([MAP_DRAW, map_seed]))
     for _ in range(10_000):
         mask = np.zeros(GRID_SIZE * GRID_SIZE, dtype=bool)
         mask[rng.choice(GRID_SIZE * GRID_SIZE, size=n_obstacles, replace=False)] = True

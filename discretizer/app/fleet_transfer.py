@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from basekit import streams
 from discretizer.controllers import AGENT
 from discretizer.fleet import FleetSpec, PhysicsFleet
 
@@ -23,9 +24,9 @@ def fleet_transfer(config, prepared=None, video=None, seconds: float | None = No
     else robot 0 where the lone transfer starts and the others by robotsim's start rule). Robot 0 is the lone transfer's robot, seeds and all."""
     import time
 
-    from discretizer.prepare import UNIFORMS_STREAM, prepare
-    from discretizer.sensing import SensingConfig
     from discretizer.app.transfer import check_prepared, grid_run, primitive_stats
+    from discretizer.prepare import prepare
+    from discretizer.sensing import SensingConfig
 
     t0 = time.perf_counter()
     run = prepare(config) if prepared is None else prepared
@@ -42,7 +43,7 @@ def fleet_transfer(config, prepared=None, video=None, seconds: float | None = No
     agents, uniforms = {}, {}
     for i in fleet.envs:
         agents[i] = run.new_agent(learn_online)
-        own = np.random.default_rng(np.random.SeedSequence([seed, UNIFORMS_STREAM, i])).random((budget + 1, 2))
+        own = np.random.default_rng(np.random.SeedSequence([seed, streams.UNIFORMS, i])).random((budget + 1, 2))
         # Robot 0's first rows are the lone run's, so a fleet of one is that run.
         uniforms[i] = np.vstack([run.uniforms, own[steps + 1:]]) if i == 0 else own
     if config.share_q:

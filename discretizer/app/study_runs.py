@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from basekit import streams
 from basekit.cells import DIRTY, ternary_cells
 
 CADENCE_S = 1.0  # simulated seconds between samples of the record
@@ -177,7 +178,7 @@ def _agent_run(run: PhysicsRun, room, Q) -> dict:
         agents[i] = SarsaAgent(Q, params=run.policy.params_source(), learn=run.learn_online)
         # Robot 0 draws the lone transfer's exploration uniforms (their first rows are transfer's).
         uniforms[i] = exploration_uniforms(run.seed, budget) if i == 0 else np.random.default_rng(
-            np.random.SeedSequence([run.seed, 0x7A5, i])).random((budget + 1, 2))
+            np.random.SeedSequence([run.seed, streams.UNIFORMS, i])).random((budget + 1, 2))
     runs = {}
     record = _recorded(run, room, fleet.world, lambda on_tick: runs.update(
         fleet.run_agents(agents, budget, uniforms, first, seconds=run.seconds, on_tick=on_tick)))
@@ -217,7 +218,7 @@ def _classic_run(run: PhysicsRun, room) -> dict:
         loop = DriverLoop(driver, rc.fan_angles_deg, rc.fan_range_max,
                           fan_sensor="ir_fan" if hardware == "ir" else None, control_every=world.config.control_every)
         controller = make_bridge_controller(run.controller, ControllerSetting(rc, room, obstacles, hardware))
-        controller.reset(np.random.default_rng(ctrl_ss if i == 0 else np.random.SeedSequence([run.seed, 0xC7, i])))
+        controller.reset(np.random.default_rng(ctrl_ss if i == 0 else np.random.SeedSequence([run.seed, streams.CONTROLLER, i])))
         programs.append(loop.ticks(controller))
     record = _recorded(run, room, world, lambda on_tick: lockstep(
         world, programs, lambda i, r: None, lambda i: programs[i], [True] * len(programs), seconds=run.seconds,

@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 
+from basekit import streams
 from basekit.cells import DIRTY, MOVES, ternary_cells
 from discretizer.config import TransferConfig
 from discretizer.env_physics import PhysicsCoverageEnv
@@ -39,7 +40,7 @@ def run_agent(env, agent: SarsaAgent, steps: int, uniforms: np.ndarray, start, s
     kidnap = None
     for t in range(steps):
         if t == kidnap_at:
-            kidnap = {"step": t, **env.kidnap(np.random.default_rng(np.random.SeedSequence([seed, 0xC1D]))),
+            kidnap = {"step": t, **env.kidnap(np.random.default_rng(np.random.SeedSequence([seed, streams.KIDNAP]))),
                       "first_primitive": len(primitives)}
         prev_info = info
         obs, reward, terminated, truncated, info = env.step(action)
