@@ -525,7 +525,7 @@ def planner_result(env, follower: PlannedCoverage, errors) -> dict:
     record = env.coverage_record()
     if record is not None:
         r = record.summary()
-        out.update({"coverage": r["cells"], "floor_coverage": r["floor"], "time_to_90_s": r["time_to_90_s"],
+        out.update({"cell_coverage": r["cells"], "floor_coverage": r["floor"], "time_to_90_s": r["time_to_90_s"],
                     "path_length_m": r["distance_m"], "bumps": r["bumps"],
                     "curve": [(float(t), float(c)) for t, c in zip(record.t, record.floor)],
                     "record": record.to_dict()})

@@ -281,10 +281,10 @@ def table_row(task) -> tuple[dict, list[dict]]:
     config, prepared, counts = task
     r = transfer(config, prepared)
     fleet_rows = same_time_rows(r, config, counts, prepared) if not config.learn_online and counts != [1] else []
-    row = {k: r[k] for k in TABLE_KEYS} | {"grid": r["grid"]["coverage"], "physics": r["physics"]["coverage"],
-                                           "grid_dynamic": (r["grid_dynamic"] or {}).get("coverage"),
+    row = {k: r[k] for k in TABLE_KEYS} | {"grid": r["grid"]["cell_coverage"], "physics": r["physics"]["cell_coverage"],
+                                           "grid_dynamic": (r["grid_dynamic"] or {}).get("cell_coverage"),
                                            "time_s": r["physics"]["time_s"],
-                                           "controllers": {k: v["coverage"] for k, v in r["controllers"].items()}}
+                                           "controllers": {k: v["cell_coverage"] for k, v in r["controllers"].items()}}
     return row, fleet_rows
 
 
@@ -439,8 +439,8 @@ def _run_fleet(args, config: TransferConfig, run, t0) -> int:
     rest = {k: v for k, v in result.items() if k not in ("seed", "wall_s")}
     write_json(args.out / "result.json", result_record(args, version=_version(), config=config.to_record(),
                                                        seed=config.seed, wall_s=result["wall_s"], **rest))
-    robots = ", ".join(f"robot {i} ({r['kind']}) {r['coverage']:.3f}" for i, r in enumerate(result["robots"]))
-    print(f"{config.n_robots} robots, {result['time_s']:.0f} s: floor covered {result['coverage']:.3f} ({robots}); "
+    robots = ", ".join(f"robot {i} ({r['kind']}) {r['floor_coverage']:.3f}" for i, r in enumerate(result["robots"]))
+    print(f"{config.n_robots} robots, {result['time_s']:.0f} s: floor covered {result['floor_coverage']:.3f} ({robots}); "
           f"cells cleaned {result['cell_coverage']:.3f}; redundancy {result['redundancy']:.3f}; "
           f"robot collisions {result['collisions']}")
     where = f"{args.out}/result.json" + (f", {config.video}" if config.video else "")
@@ -470,7 +470,7 @@ def _demo(args) -> int:
     write_json(args.out / "oracle.json", _record_of(args, oracle_config, oracle,
                                                     upper_bound="oracle: true pose and dirt"))
     print(f"oracle upper bound (true pose and dirt, same seed): physics cells cleaned "
-          f"{oracle['physics']['coverage']:.3f}, transfer ratio {score_text(oracle['transfer_ratio'])}, "
+          f"{oracle['physics']['cell_coverage']:.3f}, transfer ratio {score_text(oracle['transfer_ratio'])}, "
           f"primitive success {oracle['primitive_success_rate']:.3f} -> {args.out}/oracle.json")
     from discretizer.app.study import small_study_pointer
 

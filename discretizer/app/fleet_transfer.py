@@ -66,7 +66,7 @@ def fleet_transfer(config, prepared=None, video=None, seconds: float | None = No
             "estimator": config.estimator, "learn_online": learn_online, "episodes": config.episodes,
             "steps": steps, "kinds": list(config.robots), "share_q": config.share_q,
             "share_dirt_map": config.share_dirt_map, "share_targets": config.share_targets, "seconds": seconds,
-            "grid_coverage": grid_run(run, learn_online)["coverage"], **m, "wall_s": time.perf_counter() - t0}
+            "grid_coverage": grid_run(run, learn_online)["cell_coverage"], **m, "wall_s": time.perf_counter() - t0}
 
 
 def same_time_rows(lone: dict, config, counts, prepared=None) -> list[dict]:
@@ -81,8 +81,8 @@ def same_time_rows(lone: dict, config, counts, prepared=None) -> list[dict]:
     run = prepare(config) if prepared is None else prepared
     seconds = float(lone["physics"]["time_s"])
     rows = [{"map": lone["map"], "noise": lone["noise"], "sensing": lone["sensing"], "estimator": lone["estimator"],
-             "robots": 1, "share_dirt_map": False, "cell_coverage": lone["physics"]["coverage"],
-             "coverage": lone["physics"]["floor_coverage"], "redundancy": 0.0, "collisions": 0,
+             "robots": 1, "share_dirt_map": False, "cell_coverage": lone["physics"]["cell_coverage"],
+             "floor_coverage": lone["physics"]["floor_coverage"], "redundancy": 0.0, "collisions": 0,
              "primitives": lone["primitives"], "primitive_success_rate": lone["primitive_success_rate"],
              "localisation_error_mean_m": lone["localisation_error_mean_m"], "time_s": seconds}]
     for n in counts:
@@ -94,7 +94,7 @@ def same_time_rows(lone: dict, config, counts, prepared=None) -> list[dict]:
             agents = r["robots"]
             rows.append({"map": r["map"], "noise": r["noise"], "sensing": r["sensing"], "estimator": r["estimator"],
                          "robots": n, "share_dirt_map": share, "cell_coverage": r["cell_coverage"],
-                         "coverage": r["coverage"], "redundancy": r["redundancy"], "collisions": r["collisions"],
+                         "floor_coverage": r["floor_coverage"], "redundancy": r["redundancy"], "collisions": r["collisions"],
                          "primitives": sum(a["primitives"] for a in agents),
                          "primitive_success_rate": float(np.mean([a["primitive_success_rate"] for a in agents])),
                          "localisation_error_mean_m": float(np.mean([a["localisation_error_mean_m"] for a in agents])),

@@ -23,7 +23,7 @@ def coverage_figure(result: dict, path: Path) -> None:
     for name, ctrl in result.get("controllers", {}).items():
         if ctrl["curve"]:
             right.plot(*zip(*ctrl["curve"]), lw=1,
-                       label=f"{name}: floor covered (cells cleaned {ctrl['coverage']:.2f} at the end)")
+                       label=f"{name}: floor covered (cells cleaned {ctrl['cell_coverage']:.2f} at the end)")
     right.set_xlabel("simulated seconds")
     right.set_ylabel("coverage")
     right.set_title("same room, same simulated time")

@@ -51,7 +51,7 @@ def same_time_markdown(rows) -> str:
         sensing = r["sensing"] if r["sensing"] == "oracle" else f"{r['sensing']} ({r['estimator']})"
         dirt_map = "-" if r["robots"] == 1 else ("shared" if r["share_dirt_map"] else "own")
         lines.append(f"| {room_name(r['map'])} | {r['noise']} | {sensing} | {r['robots']} | {dirt_map} | "
-                     f"{r['cell_coverage']:.3f} | {r['coverage']:.3f} | {r['redundancy']:.3f} | {r['collisions']} | "
+                     f"{r['cell_coverage']:.3f} | {r['floor_coverage']:.3f} | {r['redundancy']:.3f} | {r['collisions']} | "
                      f"{r['primitives']} | {r['primitive_success_rate']:.3f} | "
                      f"{100 * r['localisation_error_mean_m']:.1f} cm | {r['time_s']:.0f} s |")
     return "\n".join(lines) + "\n"
@@ -72,11 +72,11 @@ def format_table(r: dict) -> str:
              f"(train score {score_text(r['train_score'])}), {r['steps']} steps, noise {r['noise']}, "
              f"sensing {sensing_text(r)}, seed {r['seed']}",
              f"{'':24s}{'cells cleaned':>14s}{'floor covered':>15s}{'sim time':>10s}",
-             f"{'agent on the grid':24s}{r['grid']['coverage']:14.3f}{'':>15s}{'':>10s}",
-             f"{'agent in physics':24s}{r['physics']['coverage']:14.3f}{r['physics']['floor_coverage']:15.3f}"
+             f"{'agent on the grid':24s}{r['grid']['cell_coverage']:14.3f}{'':>15s}{'':>10s}",
+             f"{'agent in physics':24s}{r['physics']['cell_coverage']:14.3f}{r['physics']['floor_coverage']:15.3f}"
              f"{r['physics']['time_s']:9.0f}s"]
     for name, c in r.get("controllers", {}).items():
-        lines.append(f"{name + ' controller':24s}{c['coverage']:14.3f}{c['floor_coverage']:15.3f}"
+        lines.append(f"{name + ' controller':24s}{c['cell_coverage']:14.3f}{c['floor_coverage']:15.3f}"
                      f"{r['physics']['time_s']:9.0f}s")
     ratio = r["transfer_ratio"]
     lines.append(f"transfer ratio {ratio:.3f}" if ratio is not None else "transfer ratio undefined (grid cleaned 0)")

@@ -54,7 +54,7 @@ def run_agent(env, agent: SarsaAgent, steps: int, uniforms: np.ndarray, start, s
         params.append(tuple(float(v) for v in agent.values))
         if on_step is not None:
             on_step(t, reward, action, agent.values)
-    return {"coverage": info.get("coverage"), "curve": curve, "params": params, "reward": rewards,
+    return {"cell_coverage": info.get("coverage"), "curve": curve, "params": params, "reward": rewards,
             "info": info, "primitives": primitives, "kidnap": kidnap, "states": states, "actions": actions}
 
 
@@ -166,7 +166,7 @@ def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, o
         loop.run(controller, seconds, np.random.default_rng(ctrl_ss),
                  on_step=lambda k, tracker=tracker: tracker.update())
         result = tracker.result()
-        out[name] = {"coverage": cells(), "floor_coverage": result.coverage, "time_to_90_s": result.time_to_90_s,
+        out[name] = {"cell_coverage": cells(), "floor_coverage": result.coverage, "time_to_90_s": result.time_to_90_s,
                      "path_length_m": result.path_length_m, "bumps": result.bumps,
                      "curve": [(float(t), float(c)) for t, c in result.coverage_curve], "record": result.record}
     out.update((name, future.result()) for name, future in elsewhere.items())
@@ -236,7 +236,7 @@ def dynamic_grid_run(run: Prepared, paths, step_seconds: float, steps: int, seed
     env = DynamicGridCoverageEnv(MovingCells(paths, run.room.cell_size, step_seconds), grid_map=run.grid_map,
                                  max_steps=steps)
     out = run_agent(env, run.new_agent(learn_online), steps, run.uniforms, run.start, seed)
-    return {"coverage": out["coverage"], "curve": out["curve"], "reward": out["reward"], "step_seconds": step_seconds,
+    return {"cell_coverage": out["cell_coverage"], "curve": out["curve"], "reward": out["reward"], "step_seconds": step_seconds,
             "blocked_by_movers": int(out["info"]["blocked_by_movers"])}
 
 
@@ -299,7 +299,7 @@ def transfer(config: TransferConfig, prepared: Prepared | None = None, video=Non
     if run.room.movers and phys_run["mover_paths"]:
         grid_dynamic = dynamic_grid_run(run, phys_run["mover_paths"], physics_time / steps, steps, seed, learn_online)
     grid = grid_run(run, learn_online)
-    grid_cov, phys_cov = grid["coverage"], phys_run["coverage"]
+    grid_cov, phys_cov = grid["cell_coverage"], phys_run["cell_coverage"]
     return {
         "map": str(config.map), "seed": seed, "noise": config.noise, "sensing": config.sensing,
         "estimator": "oracle" if config.sensing == "oracle" else config.estimator,
@@ -307,9 +307,9 @@ def transfer(config: TransferConfig, prepared: Prepared | None = None, video=Non
         "agent": agent, "start_cell": list(run.start),
         "grid_obstacles": ["".join("#" if o else "." for o in row) for row in run.grid_map.obstacles],
         "train_score": run.train_score,
-        "grid": {"coverage": grid_cov, "curve": grid["curve"], "reward": grid["reward"]},
+        "grid": {"cell_coverage": grid_cov, "curve": grid["curve"], "reward": grid["reward"]},
         "grid_dynamic": grid_dynamic,
-        "physics": {"coverage": phys_cov, "curve": phys_run["curve"], "reward": phys_run["reward"],
+        "physics": {"cell_coverage": phys_cov, "curve": phys_run["curve"], "reward": phys_run["reward"],
                     "floor_coverage": float(phys_run["info"]["floor_coverage"]), "time_s": physics_time,
                     "params": phys_run["params"], "record": phys_run["record"]},
         "transfer_ratio": phys_cov / grid_cov if grid_cov > 0 else None,

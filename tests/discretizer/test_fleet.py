@@ -43,7 +43,7 @@ def test_a_fleet_of_one_is_the_lone_transfer_run_as_before(trained):
     assert r["physics"]["floor_coverage"] == PINNED_FLOOR_COVERAGE
     fleet, runs = _run(trained, ("agent",))
     assert runs[0]["states"] == PINNED_STATES and runs[0]["actions"] == PINNED_ACTIONS
-    assert fleet.metrics()["coverage"] == PINNED_FLOOR_COVERAGE
+    assert fleet.metrics()["floor_coverage"] == PINNED_FLOOR_COVERAGE
 
 
 def test_two_agents_and_a_controller_share_the_room_on_one_clock(trained):
@@ -54,7 +54,7 @@ def test_two_agents_and_a_controller_share_the_room_on_one_clock(trained):
     m = fleet.metrics()
     assert len(m["robots"]) == 3 and [r["kind"] for r in m["robots"]] == ["agent", "agent", "bounce"]
     assert m["robots"][2]["path_length_m"] > 0.5  # the controller drove while the agents did
-    assert m["coverage"] > max(r["coverage"] for r in m["robots"])
+    assert m["floor_coverage"] > max(r["floor_coverage"] for r in m["robots"])
     # Each agent's primitives took their own time; the room's clock is the slowest agent's.
     ends = [sum(p.time_s for p, _, _ in run["primitives"]) for run in runs.values()]
     assert fleet.world.time >= max(ends) - 0.1
@@ -181,7 +181,7 @@ def test_same_time_rows_compare_two_robots_with_one_in_the_lone_robots_time():
     rows = same_time_rows(lone, config, [1, 2])
     assert [(r["robots"], r["share_dirt_map"]) for r in rows] == [(1, False), (2, False), (2, True)]
     for r in rows[1:]:  # the same time as the lone robot, more floor
-        assert r["time_s"] == pytest.approx(rows[0]["time_s"], abs=0.05) and r["coverage"] > rows[0]["coverage"]
+        assert r["time_s"] == pytest.approx(rows[0]["time_s"], abs=0.05) and r["floor_coverage"] > rows[0]["floor_coverage"]
     assert same_time_markdown(rows).count("| room30_b | mild | lidar (mcl) |") == 3
 
 

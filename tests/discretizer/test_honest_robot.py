@@ -71,7 +71,7 @@ def test_the_honest_pipeline_runs_on_the_interface_alone_and_truth_changes_nothi
 
 def test_lidar_vacuum_without_noise_replays_the_grid():
     r = transfer(TransferConfig(map=ROOM30, **FIXED, episodes=5, steps=40, seed=1, sensing="lidar", controllers=()))
-    assert r["physics"]["coverage"] == r["grid"]["coverage"]
+    assert r["physics"]["cell_coverage"] == r["grid"]["cell_coverage"]
     assert r["primitive_success_rate"] == 1.0
     assert r["localisation_error_mean_m"] < 0.01 and r["localisation_error_p95_m"] < 0.02
     assert r["belief_accuracy"] >= 0.98

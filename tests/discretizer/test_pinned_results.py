@@ -64,9 +64,9 @@ def test_short_transfers(room, agent, sensing, pinned):
     spec = dict(alpha=1.0, gamma=0.1, lam=1.0) if agent == "fixed" else dict(genome=str(GENOME))
     r = transfer(TransferConfig(map=str(map_path(f"{room}.yaml")), **spec, episodes=20, steps=30, seed=4,
                                 controllers=("bounce",), sensing=sensing, noise="mild"))
-    got = {"train_score": r["train_score"], "grid": r["grid"]["coverage"], "physics": r["physics"]["coverage"],
+    got = {"train_score": r["train_score"], "grid": r["grid"]["cell_coverage"], "physics": r["physics"]["cell_coverage"],
            "floor": r["physics"]["floor_coverage"], "time_s": r["physics"]["time_s"],
-           "bounce": r["controllers"]["bounce"]["coverage"], "blocked": r["blocked"],
+           "bounce": r["controllers"]["bounce"]["cell_coverage"], "blocked": r["blocked"],
            "actions": "".join("NESW"[a] for a in r["actions"])}
     assert got["actions"] == pinned["actions"] and got["blocked"] == pinned["blocked"]
     for key in ("train_score", "grid", "physics", "floor", "time_s", "bounce"):
@@ -114,10 +114,10 @@ def test_the_demo_preset_and_its_oracle_upper_bound(tmp_path):
     assert main(["demo", "--steps", "12", "--out", str(out), "--video", str(tmp_path / "demo.mp4")]) == 0
     r, o = (json.loads((out / name).read_text()) for name in ("result.json", "oracle.json"))
     assert _actions(r) == DEMO_PIN["actions"] and _actions(o) == DEMO_PIN["oracle_actions"]
-    got = {"train_score": r["train_score"], "physics": r["physics"]["coverage"],
-           "floor": r["physics"]["floor_coverage"], "time_s": r["physics"]["time_s"], "grid": r["grid"]["coverage"],
-           "bounce": r["controllers"]["bounce"]["coverage"], "wall": r["controllers"]["wall"]["floor_coverage"],
-           "oracle_physics": o["physics"]["coverage"], "oracle_floor": o["physics"]["floor_coverage"]}
+    got = {"train_score": r["train_score"], "physics": r["physics"]["cell_coverage"],
+           "floor": r["physics"]["floor_coverage"], "time_s": r["physics"]["time_s"], "grid": r["grid"]["cell_coverage"],
+           "bounce": r["controllers"]["bounce"]["cell_coverage"], "wall": r["controllers"]["wall"]["floor_coverage"],
+           "oracle_physics": o["physics"]["cell_coverage"], "oracle_floor": o["physics"]["floor_coverage"]}
     for key, value in got.items():
         assert value == pytest.approx(DEMO_PIN[key], rel=EXACT), key
     assert o["train_score"] == r["train_score"] and o["config"]["sensing"] == "oracle"
@@ -136,7 +136,7 @@ def test_a_small_transfer_table_with_fleet_rows(tmp_path):
     _close([(row["physics"], row["localisation_error_mean_m"], row["time_s"]) for row in t["rows"]], TABLE_PIN)
     assert [row["grid"] for row in t["rows"]] == [row["physics"] for row in t["rows"]]
     assert [row["controllers"] for row in t["rows"]] == TABLE_CONTROLLERS_PIN
-    fleet = [(f["robots"], f["share_dirt_map"], f["cell_coverage"], f["coverage"], f["primitives"])
+    fleet = [(f["robots"], f["share_dirt_map"], f["cell_coverage"], f["floor_coverage"], f["primitives"])
              for f in t["fleet_rows"]]
     assert [f[:2] + f[4:] for f in fleet] == [f[:2] + f[4:] for f in FLEET_PIN]
     _close([f[2:4] for f in fleet], [f[2:4] for f in FLEET_PIN])

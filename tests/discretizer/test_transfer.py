@@ -22,7 +22,7 @@ def test_transfer_fixed_params_with_video(tmp_path, capsys):
     assert set(r["controllers"]) == {"bounce", "boustrophedon"}
     assert len(r["grid"]["curve"]) == len(r["physics"]["curve"]) == 26
     # Noise off and a cell-built room: physics replays the grid exactly.
-    assert r["physics"]["coverage"] == r["grid"]["coverage"] and r["transfer_ratio"] in (1.0, None)
+    assert r["physics"]["cell_coverage"] == r["grid"]["cell_coverage"] and r["transfer_ratio"] in (1.0, None)
     assert r["primitive_success_rate"] == 1.0 and r["mean_position_error_m"] < 0.02
     assert (out / "coverage.png").stat().st_size > 1000
     assert b"avc1" in video.read_bytes()[:4096] or b"avc1" in video.read_bytes()

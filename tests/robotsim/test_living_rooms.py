@@ -223,7 +223,7 @@ def test_the_agent_runs_in_the_living_room_on_the_map_it_was_given_beside_its_dy
     assert static["grid_dynamic"] is None
     g = dyn["grid_dynamic"]
     assert g["step_seconds"] == pytest.approx(dyn["physics"]["time_s"] / 10) and len(g["curve"]) == 11
-    assert 0 <= g["coverage"] <= 1 and dyn["primitives"] == 10
+    assert 0 <= g["cell_coverage"] <= 1 and dyn["primitives"] == 10
 
 
 def test_movers_wait_for_every_robot_of_a_shared_room():
