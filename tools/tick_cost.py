@@ -75,14 +75,13 @@ def main(seconds: float = 120.0) -> dict:
 
 
 BRIDGE_GROUPS = {
-    "scoring (coverage record, true cells, held cells, info)": ["metrics.py", "(cell_dirt)", "truth.py",
-                                                                "_true_cells", "_cells_cleaned", "cells_cleaned",
-                                                                "_info", "_note_held", "_held_cells",
-                                                                "belief_accuracy", "ternary_cells", "_methods.py",
-                                                                "numeric.py", "method 'reduce'", "method 'copy'"],
+    "scoring and truth reads (coverage record, true cells, held cells, info; the oracle's true pose)": [
+        "metrics.py", "(cell_dirt)", "truth.py", "_true_cells", "_cells_cleaned", "cells_cleaned", "_info",
+        "_note_held", "_held_cells", "belief_accuracy", "ternary_cells", "_methods.py", "numeric.py",
+        "method 'reduce'", "method 'copy'"],
     "physics tick (motors, chipmunk, encoders, gyro, bumpers, brush, scan schedule)": [
-        "robotsim/sim.py", "pmfast", "cpSpace", "cpBody", "robotsim/dirt.py", "robotsim/sensors.py:86(error)",
-        "(_load)", "noise.py:166(take)", "(fire)", "(moving_geometry)"],
+        "robotsim/sim.py", "robotsim/world.py", "robotsim/body.py", "pmfast", "cpSpace", "cpBody", "robotsim/dirt.py",
+        "(error)", "(_load)", "noise.py:166(take)", "(fire)", "(moving_geometry)"],
     "localiser updates (motion model, sensor model, filter, gate's scan, carry)": [
         "sensor_model.py", "particle_filter.py", "motion_model.py", "localiser.py:182(update)", "(_move_to)",
         "(_anchor_at)", "(_take)", "(_update)", "(bump)", "mcl.py"],
