@@ -7,7 +7,12 @@ Only a centre on that boundary sweeps the reachable floor's outermost strip;
 lanes ending at a wall reach it only at their ends, and in a corridor a
 little wider than the robot (the 0.4 m cells here) the edge pass along both
 sides sweeps all of it, where one lane down the middle leaves 3 cm on each
-side. Then the lanes, over what the edge pass left. The algorithm is Choset's boustrophedon cellular decomposition (H. Choset and
+side. Where the boundary turns round an obstacle's corner (on the raster, two
+corners with a short chord between) the edge pass drives the arc instead
+(:meth:`CoveragePlanner.rounded`): in the 0.4 m corridors that is two stops and
+turns on the spot fewer at every corner of every obstacle. Then the lanes, over
+what the edge pass left. The algorithm is Choset's boustrophedon cellular
+decomposition (H. Choset and
 P. Pignon, "Coverage path planning: the boustrophedon cellular decomposition",
 Field and Service Robotics, 1998; H. Choset, "Coverage of known spaces: the
 boustrophedon cellular decomposition", Autonomous Robots 9, 2000), on a raster
@@ -77,6 +82,14 @@ MIN_LOOP_PX = 6
 """Edge runs shorter than this many pixels are left to the patches (a place, not a path)."""
 LOOP_SIMPLIFY_PX = 0.5
 """An edge loop keeps the corners it needs to stay this close (pixels) to the free space's boundary."""
+ARC_STEP = math.radians(12)
+"""Bends rounded into arcs (:meth:`CoveragePlanner.rounded`) turn this much at each of their corners."""
+ROUND_MAX = math.radians(70)
+"""Loop corners turning up to this much (each) may be rounded; a sharper one is a wall's corner, stopped at and turned
+on the spot."""
+ROUND_PAIR_M = 0.25
+"""Two loop corners turning the same way this close together are one bend (the raster's chord of an arc round an
+obstacle's corner) and rounded into an arc."""
 LANE_MIN_GAIN = 0.15
 """A lane is planned when it would sweep at least this fraction of a fresh lane's floor (the rest: patches)."""
 
@@ -591,8 +604,58 @@ class CoveragePlanner:
         way = self.route(pred, src, int(seq[0, 0] * n_x + seq[0, 1]))
         legs = [Leg(tuple(way), "transit")] if len(way) > 1 else []
         points = tuple(self.centre(int(iy), int(ix)) for iy, ix in seq[self._simplify(seq)])
-        legs.append(Leg(points if len(points) > 1 else points * 2, "loop"))
+        legs.append(Leg(self.rounded(points) if len(points) > 1 else points * 2, "loop"))
         return legs
+
+    def rounded(self, points) -> tuple[tuple[float, float], ...]:
+        """``points`` with each bend of two corners turning the same way (each by more than STRAIGHT_ON, at most
+        ROUND_MAX) within ROUND_PAIR_M of each other replaced by the circular arc tangent to the straight runs either
+        side, where that arc keeps to the free space. Such a pair is how the raster draws the boundary's arc round an
+        obstacle's corner (a short chord between two corners); the arc lies between that chord and the point where
+        the straight runs would meet, away from the obstacle. A differential-drive robot drives an arc at speed,
+        where it stops and turns on the spot at each corner."""
+        p = [tuple(map(float, q)) for q in points]
+        out = [p[0]]
+        i = 1
+        while i < len(p) - 1:
+            arc = self._arc(*p[i - 1:i + 3]) if i + 2 < len(p) else None
+            if arc is None:
+                out.append(p[i])
+                i += 1
+            else:
+                out += arc
+                i += 2
+        out.append(p[-1])
+        return tuple(out)
+
+    def _arc(self, p0, a, b, p1):
+        """The arc replacing the corners a and b between p0 and p1 (:meth:`rounded`), or None where none fits."""
+        h0 = math.atan2(a[1] - p0[1], a[0] - p0[0])
+        hm = math.atan2(b[1] - a[1], b[0] - a[0])
+        h1 = math.atan2(p1[1] - b[1], p1[0] - b[0])
+        t1, t2 = math.remainder(hm - h0, 2 * math.pi), math.remainder(h1 - hm, 2 * math.pi)
+        if t1 * t2 <= 0 or math.hypot(b[0] - a[0], b[1] - a[1]) > ROUND_PAIR_M or not all(
+                STRAIGHT_ON < abs(t) <= ROUND_MAX for t in (t1, t2)):
+            return None
+        theta = t1 + t2
+        # Where the straight runs meet; the arc touches them as far back from there as the nearer of a and b.
+        d0, d1 = (math.cos(h0), math.sin(h0)), (math.cos(h1), math.sin(h1))
+        s = ((b[0] - a[0]) * d1[1] - (b[1] - a[1]) * d1[0]) / (d0[0] * d1[1] - d0[1] * d1[0])
+        x = (a[0] + s * d0[0], a[1] + s * d0[1])
+        back = min(math.hypot(x[0] - a[0], x[1] - a[1]), math.hypot(x[0] - b[0], x[1] - b[1]))
+        if back > min(math.hypot(x[0] - p0[0], x[1] - p0[1]), math.hypot(p1[0] - x[0], p1[1] - x[1])):
+            return None
+        rho = back / math.tan(abs(theta) / 2)
+        t0 = (x[0] - back * d0[0], x[1] - back * d0[1])
+        side = math.copysign(1.0, theta)
+        c = (t0[0] - side * rho * d0[1], t0[1] + side * rho * d0[0])
+        start = math.atan2(t0[1] - c[1], t0[0] - c[0])
+        n = max(2, int(math.ceil(abs(theta) / ARC_STEP)))
+        arc = [(c[0] + rho * math.cos(start + theta * k / n), c[1] + rho * math.sin(start + theta * k / n))
+               for k in range(n + 1)]
+        if not all(self.space[self.pixel(*q)] for q in arc):
+            return None
+        return arc
 
     def _hop(self, a, b) -> Leg:
         """The transit from one lane's end ``a`` to the next lane's start ``b`` (pixels): straight if the free space

@@ -18,8 +18,11 @@ there (the body's front within ``KNOWN_BUMP_M`` of it, or any point of the
 bumper's arc within ``KNOWN_SIDE_M``: the map's wall, met a little early or
 grazed by an estimate a few centimetres off; blocking it would close a
 corridor only a little wider than the robot); the rest of that sweep is driven
-next, reached by a route round the block, and every later route is planned on
-the free space as it now stands. When the plan is done it plans once more,
+next, from where it leaves the block, reached by a route round it, and every
+later route is planned on the free space as it now stands. A sweep no route
+leads to while a block stands goes last in the queue; if none leads there
+then either, the blocks are forgotten and it is driven (in a room the map
+shows, a block that cuts the plan off is the estimate's mistake). When the plan is done it plans once more,
 over the floor its own estimate says it has not swept, with what it found
 blocked forgotten (people move on), and drives that too.
 
@@ -62,9 +65,11 @@ brush and the plan's differ by a pixel or two along every edge)."""
 KNOWN_BUMP_M = 0.05
 """A bump whose place (the body's front, by the estimate) is this close to the map's obstacles is the map's wall,
 met a little early: nothing is taken out of the free space."""
-KNOWN_SIDE_M = 0.02
+KNOWN_SIDE_M = 0.035
 """A bump with the map's obstacles this close to any point of the bumper's arc is a wall grazed beside the path:
-nothing is taken out either."""
+nothing is taken out either (the clearance is read on 2 cm pixels and the estimate is 1-3 cm off: at 2 cm, five
+grazes a run in the static rooms were taken for something the map lacks, and the block each put across a 0.4 m
+corridor sent the robot round the room)."""
 BUMPER_PROBES = 11
 """Points along the bumper's arc that test a bump against the map."""
 OFF_PATH_M = 0.04
@@ -382,7 +387,11 @@ class PlannedCoverage:
             if way is None:
                 return None
             points = way or [points[-1]]
-        elif math.hypot(points[0][0] - x, points[0][1] - y) > OFF_PATH_M:
+        else:
+            # A sweep resumed beyond a bump begins where it leaves the place taken out (no route leads into it).
+            while len(points) > 2 and not p.space[p.pixel(*points[0])]:
+                points.pop(0)
+        if leg.kind not in ("transit", "patch") and math.hypot(points[0][0] - x, points[0][1] - y) > OFF_PATH_M:
             way = p.route_to(x, y, *points[0])
             if way is None:
                 return None
@@ -449,12 +458,25 @@ class PlannedCoverage:
         env = self.env
         queue = list(self.legs)
         passes = 0
+        deferred: set[Leg] = set()
         while True:
             while queue:
                 self._expire_blocks()
                 leg = queue.pop(0)
                 self._resume = None
                 result = yield from self._leg_ticks(leg)
+                if result is None and leg.kind != "transit":
+                    # No way there while what was bumped stays blocked: last in the queue once (blocks expire, and
+                    # the way may open from elsewhere), then again with the blocks forgotten (in a room the map
+                    # shows, a block that cuts the plan off is the estimate's mistake, not a wall).
+                    if leg not in deferred:
+                        deferred.add(leg)
+                        queue.append(leg)
+                        continue
+                    if self._blocked:
+                        self._blocked = []
+                        self.planner.unblock()
+                        result = yield from self._leg_ticks(leg)
                 if result is not None and result.success:
                     self.legs_done += 1
                 else:

@@ -224,3 +224,70 @@ def test_the_robot_turns_on_the_spot_clear_of_the_walls():
     x, y = PlannedCoverage._stand_off(SimpleNamespace(planner=planner), *corner)
     assert min(x, y) >= RC.radius + SPIN_CLEARANCE_M - 0.003 and math.dist((x, y), corner) < 0.03
     assert PlannedCoverage._stand_off(SimpleNamespace(planner=planner), 2.0, 2.0) == (2.0, 2.0)  # open floor
+
+
+def _stops(planner, legs) -> int:
+    """Corners of the loop legs the follower stops and turns on the spot at."""
+    from discretizer.coverage_plan import STRAIGHT_ON
+
+    n = 0
+    for leg in legs:
+        if leg.kind == "loop" and len(leg.points) > 2:
+            h = np.arctan2(*np.diff(np.asarray(leg.points), axis=0).T[::-1])
+            n += int((np.abs(np.remainder(np.diff(h) + np.pi, 2 * np.pi) - np.pi) > STRAIGHT_ON).sum())
+    return n
+
+
+@pytest.mark.slow
+def test_the_edge_pass_drives_round_obstacles_corners_in_arcs():
+    """In 0.4 m corridors the edge pass's boundary turns round each obstacle's corner in two corners on the raster;
+    rounded into arcs it has less than half the stops, keeps to the free space, and the plan still sweeps the whole
+    reachable floor."""
+    room = load_room(map_path("room30_b"))
+    s = room.default_start(RC.radius)
+    planner, legs = _plan(room, (s.x, s.y))
+    plain = CoveragePlanner(room, RC.radius, RC.brush_radius, (s.x, s.y), Motion.of(ROBOT_PRESETS["lidar"]))
+    plain.rounded = lambda points: tuple(points)
+    assert _stops(planner, legs) < 0.5 * _stops(plain, plain.plan(s.x, s.y))
+    for leg in legs:
+        if leg.kind == "loop":
+            assert all(planner.space[planner.pixel(x, y)] for x, y in leg.points)
+    assert np.array_equal(planner.covered_by(legs) & planner.target, planner.target)
+
+
+def test_a_leg_a_block_cuts_off_is_driven_later_not_dropped():
+    """A bump's block may leave no way to the next sweep (across a corridor, or with the estimate a few centimetres
+    off, round the robot itself): that sweep goes last in the queue, and if the block still cuts it off then, the
+    blocks are forgotten and it is driven (a dropped sweep was floor left for the rest of the run)."""
+    from types import SimpleNamespace
+
+    from discretizer.coverage_plan import Leg
+    from discretizer.planner import PlannedCoverage
+    from discretizer.primitives import PrimitiveResult
+
+    room = Room(cell_size=0.4)
+    planner, _ = _plan(room, (0.5, 0.5))
+
+    def idle():
+        yield from ()
+
+    env = SimpleNamespace(est=SimpleNamespace(pose=lambda: (0.5, 0.5, 0.0)), driver=SimpleNamespace(time=0.0),
+                          idle_ticks=idle)
+    cut_off, other = Leg(((0.5, 0.5), (2.0, 0.5)), "lane"), Leg(((2.0, 1.0), (0.5, 1.0)), "lane")
+    follower = PlannedCoverage(env, planner, legs=[cut_off, other], zone=np.zeros_like(planner.free))
+    follower._blocked = [(2.0, 0.5, 1e9)]  # blocked for the whole run
+    planner.block(2.0, 0.5, 0.1)
+    tried = []
+
+    def leg_ticks(leg):
+        tried.append((leg, bool(follower._blocked)))
+        yield from ()
+        if leg == cut_off and follower._blocked:
+            return None
+        return PrimitiveResult(-1, True, False, "moved", 1.0, 0.0, (0, 0), (0, 0))
+
+    follower._leg_ticks = leg_ticks
+    for _ in follower.ticks():
+        pass
+    assert tried == [(cut_off, True), (other, True), (cut_off, True), (cut_off, False)]
+    assert follower.legs_done == 2 and not planner.blocked.any()
