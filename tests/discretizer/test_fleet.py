@@ -8,7 +8,7 @@ from discretizer.config import TransferConfig
 from discretizer.env_multi_physics import MultiPhysicsCoverageEnv
 from discretizer.fleet import FleetSpec, PhysicsFleet, lockstep
 from discretizer.prepare import AgentSpec, prepare
-from discretizer.transfer import transfer
+from discretizer.app.transfer import transfer
 from neuromod.agent import SarsaAgent
 from neuromod.grid import ADJACENT_DIGIT
 from tests.support import map_path, refused
@@ -43,7 +43,7 @@ def test_a_fleet_of_one_is_the_lone_transfer_run_as_before(trained):
     assert r["physics"]["floor_coverage"] == PINNED_FLOOR_COVERAGE
     fleet, runs = _run(trained, ("agent",))
     assert runs[0]["states"] == PINNED_STATES and runs[0]["actions"] == PINNED_ACTIONS
-    assert fleet.metrics()["coverage"] == PINNED_FLOOR_COVERAGE
+    assert fleet.metrics()["floor_coverage"] == PINNED_FLOOR_COVERAGE
 
 
 def test_two_agents_and_a_controller_share_the_room_on_one_clock(trained):
@@ -54,7 +54,7 @@ def test_two_agents_and_a_controller_share_the_room_on_one_clock(trained):
     m = fleet.metrics()
     assert len(m["robots"]) == 3 and [r["kind"] for r in m["robots"]] == ["agent", "agent", "bounce"]
     assert m["robots"][2]["path_length_m"] > 0.5  # the controller drove while the agents did
-    assert m["coverage"] > max(r["coverage"] for r in m["robots"])
+    assert m["floor_coverage"] > max(r["floor_coverage"] for r in m["robots"])
     # Each agent's primitives took their own time; the room's clock is the slowest agent's.
     ends = [sum(p.time_s for p, _, _ in run["primitives"]) for run in runs.values()]
     assert fleet.world.time >= max(ends) - 0.1
@@ -103,7 +103,7 @@ def test_shared_targets_run_the_same_for_a_seed(trained):
 
 @pytest.mark.parametrize("extra", [[], ["--robots", "2"]])
 def test_transfer_refuses_shared_targets_without_a_shared_dirt_map(tmp_path, capsys, extra):
-    from discretizer.cli import main
+    from discretizer.app.cli import main
 
     refused(main, ["transfer", "--map", map_path("empty_room"), "--alpha", "0.1", "--gamma", "0.9", "--lam", "0.7",
                    *extra, "--share-targets", "--out", tmp_path / "bad"], capsys, "--share-targets",
@@ -172,8 +172,8 @@ def test_the_physics_environment_refuses_five_robots_and_bad_actions():
 
 
 def test_same_time_rows_compare_two_robots_with_one_in_the_lone_robots_time():
-    from discretizer.fleet import same_time_rows
-    from discretizer.report import same_time_markdown
+    from discretizer.app.fleet_transfer import same_time_rows
+    from discretizer.app.report import same_time_markdown
 
     config = TransferConfig(map=map_path("room30_b"), alpha=0.1, gamma=0.9, lam=0.7, episodes=2, steps=4,
                             seed=1, noise="mild", controllers=())
@@ -181,13 +181,13 @@ def test_same_time_rows_compare_two_robots_with_one_in_the_lone_robots_time():
     rows = same_time_rows(lone, config, [1, 2])
     assert [(r["robots"], r["share_dirt_map"]) for r in rows] == [(1, False), (2, False), (2, True)]
     for r in rows[1:]:  # the same time as the lone robot, more floor
-        assert r["time_s"] == pytest.approx(rows[0]["time_s"], abs=0.05) and r["coverage"] > rows[0]["coverage"]
+        assert r["time_s"] == pytest.approx(rows[0]["time_s"], abs=0.05) and r["floor_coverage"] > rows[0]["floor_coverage"]
     assert same_time_markdown(rows).count("| room30_b | mild | lidar (mcl) |") == 3
 
 
 @pytest.mark.parametrize("bad", ["5", "1,x", "0", ""])
 def test_transfer_table_refuses_bad_robot_counts_in_one_line(tmp_path, capsys, bad):
-    from discretizer.cli import main
+    from discretizer.app.cli import main
 
     refused(main, ["transfer-table", "--maps", map_path("room30_b"), "--robots", bad, "--out", tmp_path / "bad"],
             capsys, "--robots", out=tmp_path / "bad")
@@ -196,7 +196,7 @@ def test_transfer_table_refuses_bad_robot_counts_in_one_line(tmp_path, capsys, b
 def test_transfer_with_several_robots_writes_their_figures_and_a_video_of_all(tmp_path, capsys):
     import json
 
-    from discretizer.cli import main
+    from discretizer.app.cli import main
 
     out, video = tmp_path / "run", tmp_path / "fleet.mp4"
     assert main(["transfer", "--map", map_path("room30_b"), "--alpha", "0.1", "--gamma", "0.9", "--lam", "0.7",
@@ -229,7 +229,7 @@ def _map_with_starts(tmp_path, starts, name="starts.yaml"):
 def test_a_fleet_starts_where_the_map_file_says_and_bad_starts_are_one_line_exit_2(tmp_path, capsys):
     import json
 
-    from discretizer.cli import main
+    from discretizer.app.cli import main
 
     good = _map_with_starts(tmp_path, [{"x": 2.2, "y": 0.6, "theta": 90}, {"x": 3.8, "y": 2.2}])
     args = ["--alpha", "0.1", "--gamma", "0.9", "--lam", "0.7", "--episodes", "1", "--steps", "2",

@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 
+from basekit import streams
 from basekit.cells import DIRTY, MOVES, ternary_cells
 from discretizer.config import TransferConfig
 from discretizer.env_physics import PhysicsCoverageEnv
@@ -39,7 +40,7 @@ def run_agent(env, agent: SarsaAgent, steps: int, uniforms: np.ndarray, start, s
     kidnap = None
     for t in range(steps):
         if t == kidnap_at:
-            kidnap = {"step": t, **env.kidnap(np.random.default_rng(np.random.SeedSequence([seed, 0xC1D]))),
+            kidnap = {"step": t, **env.kidnap(np.random.default_rng(np.random.SeedSequence([seed, streams.KIDNAP]))),
                       "first_primitive": len(primitives)}
         prev_info = info
         obs, reward, terminated, truncated, info = env.step(action)
@@ -53,7 +54,7 @@ def run_agent(env, agent: SarsaAgent, steps: int, uniforms: np.ndarray, start, s
         params.append(tuple(float(v) for v in agent.values))
         if on_step is not None:
             on_step(t, reward, action, agent.values)
-    return {"coverage": info.get("coverage"), "curve": curve, "params": params, "reward": rewards,
+    return {"cell_coverage": info.get("coverage"), "curve": curve, "params": params, "reward": rewards,
             "info": info, "primitives": primitives, "kidnap": kidnap, "states": states, "actions": actions}
 
 
@@ -165,7 +166,7 @@ def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, o
         loop.run(controller, seconds, np.random.default_rng(ctrl_ss),
                  on_step=lambda k, tracker=tracker: tracker.update())
         result = tracker.result()
-        out[name] = {"coverage": cells(), "floor_coverage": result.coverage, "time_to_90_s": result.time_to_90_s,
+        out[name] = {"cell_coverage": cells(), "floor_coverage": result.coverage, "time_to_90_s": result.time_to_90_s,
                      "path_length_m": result.path_length_m, "bumps": result.bumps,
                      "curve": [(float(t), float(c)) for t, c in result.coverage_curve], "record": result.record}
     out.update((name, future.result()) for name, future in elsewhere.items())
@@ -235,7 +236,7 @@ def dynamic_grid_run(run: Prepared, paths, step_seconds: float, steps: int, seed
     env = DynamicGridCoverageEnv(MovingCells(paths, run.room.cell_size, step_seconds), grid_map=run.grid_map,
                                  max_steps=steps)
     out = run_agent(env, run.new_agent(learn_online), steps, run.uniforms, run.start, seed)
-    return {"coverage": out["coverage"], "curve": out["curve"], "reward": out["reward"], "step_seconds": step_seconds,
+    return {"cell_coverage": out["cell_coverage"], "curve": out["curve"], "reward": out["reward"], "step_seconds": step_seconds,
             "blocked_by_movers": int(out["info"]["blocked_by_movers"])}
 
 
@@ -262,7 +263,7 @@ def transfer(config: TransferConfig, prepared: Prepared | None = None, video=Non
              pool=None) -> dict:
     """The whole comparison for ``config``, on its grid side ``prepared`` (default: ``prepare(config)``).
 
-    ``video``: an optional ``discretizer.video.AgentVideo``; ``robot_factory``: who builds the robot
+    ``video``: an optional ``discretizer.app.video.AgentVideo``; ``robot_factory``: who builds the robot
     (``PhysicsCoverageEnv``'s, default robotsim's vacuum). ``config.sensing``: "oracle" (the labelled upper
     bound), "lidar" or "ir" (robot presets, honest); ``config.record``: write the physics run's sensor log there
     (robotsim.sensorlog format, with what ``replay`` needs in its meta). ``pool``: an optional
@@ -298,7 +299,7 @@ def transfer(config: TransferConfig, prepared: Prepared | None = None, video=Non
     if run.room.movers and phys_run["mover_paths"]:
         grid_dynamic = dynamic_grid_run(run, phys_run["mover_paths"], physics_time / steps, steps, seed, learn_online)
     grid = grid_run(run, learn_online)
-    grid_cov, phys_cov = grid["coverage"], phys_run["coverage"]
+    grid_cov, phys_cov = grid["cell_coverage"], phys_run["cell_coverage"]
     return {
         "map": str(config.map), "seed": seed, "noise": config.noise, "sensing": config.sensing,
         "estimator": "oracle" if config.sensing == "oracle" else config.estimator,
@@ -306,9 +307,9 @@ def transfer(config: TransferConfig, prepared: Prepared | None = None, video=Non
         "agent": agent, "start_cell": list(run.start),
         "grid_obstacles": ["".join("#" if o else "." for o in row) for row in run.grid_map.obstacles],
         "train_score": run.train_score,
-        "grid": {"coverage": grid_cov, "curve": grid["curve"], "reward": grid["reward"]},
+        "grid": {"cell_coverage": grid_cov, "curve": grid["curve"], "reward": grid["reward"]},
         "grid_dynamic": grid_dynamic,
-        "physics": {"coverage": phys_cov, "curve": phys_run["curve"], "reward": phys_run["reward"],
+        "physics": {"cell_coverage": phys_cov, "curve": phys_run["curve"], "reward": phys_run["reward"],
                     "floor_coverage": float(phys_run["info"]["floor_coverage"]), "time_s": physics_time,
                     "params": phys_run["params"], "record": phys_run["record"]},
         "transfer_ratio": phys_cov / grid_cov if grid_cov > 0 else None,
