@@ -510,7 +510,7 @@ def run_planner(room, seconds: float, seed: int, noise="none", sensing: str = "l
     """The planner on one robot for ``seconds`` of simulated time: a ``PhysicsCoverageEnv`` seeded with ``seed``
     (so its robot is the agent's of the same seed), from ``start`` (a cell; default the room's start cell).
 
-    Returns the classic controllers' figures (``coverage``: cells dirty at the start cleaned; ``floor_coverage``,
+    Returns the classic controllers' figures (``cell_coverage``: cells dirty at the start cleaned; ``floor_coverage``,
     ``time_to_90_s``, ``path_length_m``, ``bumps``, ``curve``), the coverage ``record`` and the plan's ``plan``
     figures, beside the localisation error along the run (``localisation_error_mean_m``, ``_max_m``).
     """
