@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 MAX_ROBOTS = 4
-"""A room holds 1 to this many robots (the grid's MultiGrid and the physics' SharedRoom alike)."""
+"""A room holds 1 to this many robots (the grid's MultiGrid and the physics' World alike)."""
 
 ROBOT_COLOURS = ((30, 90, 220), (220, 60, 40), (40, 160, 60), (200, 140, 0))
 """RGB colour of robot i, its trail and its marks, in every picture of a room."""

@@ -160,7 +160,7 @@ def bench_localiser(repeats: int = 5, warm: int = 40, timed: int = 120, seed: in
     from discretizer.localisation.config import LEGACY_CONFIG
     from robotsim.hardware import robot_preset
     from robotsim.room import load_room
-    from robotsim.sim import SimConfig
+    from robotsim.config import SimConfig
 
     room = load_room(map_path("furnished.yaml"))
     field = LikelihoodField.from_room(room)

@@ -2,7 +2,7 @@
 
 A robot that runs an agent, or the coverage ``planner`` (:mod:`discretizer.planner`: the robots
 that run it split one plan of the room between them), is a :class:`discretizer.env_physics.PhysicsCoverageEnv`
-on its own driver of one ``robotsim.sim.SharedRoom``: its own Monte Carlo
+on its own driver of one ``robotsim.world.World``: its own Monte Carlo
 localiser on the known map (the other robots are obstacles the map does not
 have) and its own dirt belief, or, with ``share_dirt_map``, one belief raster
 that every robot sweeps (as if they exchanged maps over Wi-Fi). With

@@ -63,7 +63,7 @@ def time_bare_pymunk(room: Room, seconds: float, repeats: int) -> tuple[float, l
 
     from robotsim.robot import RobotBody
     from robotsim.room import COLLISION_OBSTACLE
-    from robotsim.sim import SimConfig
+    from robotsim.config import SimConfig
 
     from robotsim.starts import fleet_starts
 
@@ -114,13 +114,13 @@ def time_fleet_physics(room: Room, seconds: float, repeats: int, n_robots: int =
 
     from robotsim.controllers import make_controller
     from robotsim.robot import RobotConfig
-    from robotsim.sim import SharedRoom
+    from robotsim.world import World
     from robotsim.starts import fleet_starts
 
     starts = fleet_starts(room, RobotConfig().radius, n_robots)
     times = []
     for i in range(repeats + 1):
-        world = SharedRoom(room, starts=starts, seed=i)
+        world = World(room, starts=starts, seed=i)
         controllers = [make_controller(controller) for _ in world.robots]
         for k, c in enumerate(controllers):
             c.reset(np.random.default_rng(np.random.SeedSequence([i, k])))

@@ -93,7 +93,8 @@ def prepare_episode(args):
     from robotsim.controllers import make_controller
     from robotsim.noise import noise_preset
     from robotsim.room import load_room
-    from robotsim.sim import SimConfig, Simulation
+    from robotsim.config import SimConfig
+    from robotsim.sim import Simulation
 
     room = load_room(args.map)
     base = SimConfig.from_yaml(args.config) if args.config else SimConfig()
@@ -266,7 +267,7 @@ def _drift(args) -> int:
     from robotsim.drift import measure_drift, square_start
     from robotsim.noise import noise_preset
     from robotsim.room import load_room
-    from robotsim.sim import SimConfig
+    from robotsim.config import SimConfig
 
     noises = list(args.noise) if args.noise is not None else list(_noise_names())
     presets = {}

@@ -17,7 +17,7 @@ import numpy as np
 from basekit.errors import InputError
 from robotsim.noise import wrap_angle
 from robotsim.robot import RobotConfig
-from robotsim.sim import Observation
+from robotsim.body import Observation
 
 
 class Controller(Protocol):

@@ -26,7 +26,8 @@ from basekit.errors import InputError
 from robotsim.motion import drive_straight, turn_in_place
 from robotsim.noise import NoiseConfig, wrap_angle
 from robotsim.room import Pose, Room
-from robotsim.sim import SimConfig, Simulation
+from robotsim.config import SimConfig
+from robotsim.sim import Simulation
 
 
 def _sim(room: Room, noise: NoiseConfig, seed: int, start: Pose, base: SimConfig | None) -> Simulation:

@@ -21,7 +21,8 @@ from robotsim.interface import HardwareSpec, Odometry, Scan
 from robotsim.noise import NoiseConfig, PoseFrame, noise_preset
 from robotsim.room import Pose, Room
 from robotsim.sensors import RangeSensor
-from robotsim.sim import SimConfig, Simulation
+from robotsim.config import SimConfig
+from robotsim.sim import Simulation
 from robotsim.truth import GroundTruth
 
 

@@ -8,7 +8,8 @@ import numpy as np
 
 from robotsim.metrics import CoverageTracker, EpisodeResult
 from robotsim.room import Room
-from robotsim.sim import SimConfig, Simulation
+from robotsim.config import SimConfig
+from robotsim.sim import Simulation
 
 
 def seed_sequences(seed) -> tuple[np.random.SeedSequence, np.random.SeedSequence]:

@@ -8,8 +8,8 @@
     fleet_metrics(room_sim)                 # per-robot and combined coverage, redundancy, collisions
 
 Each robot's driver is a :class:`robotsim.driver.SimDriver` on its own
-:class:`robotsim.sim.Simulation`; ``driver.wait(n)`` lets n ticks pass for
-the whole room, so a lockstep loop steps the ``SharedRoom`` itself.
+:class:`robotsim.body.Robot` of one :class:`robotsim.world.World`; ``driver.wait(n)`` lets n ticks pass
+for the whole room, so a lockstep loop steps the world itself.
 """
 
 from __future__ import annotations
@@ -21,14 +21,15 @@ import numpy as np
 from robotsim.driver import SimDriver
 from robotsim.noise import NoiseConfig, noise_preset
 from robotsim.room import Pose, Room
-from robotsim.sim import SharedRoom, SimConfig
+from robotsim.config import SimConfig
+from robotsim.world import World
 from robotsim.starts import fleet_starts
 from robotsim.truth import GroundTruth
 
 
 def make_fleet(room: Room, n_robots: int | None = None, preset: str = "lidar", noise: str | NoiseConfig = "none",
                seed=0, starts: list[Pose] | None = None,
-               config: SimConfig | None = None) -> tuple[SharedRoom, list[tuple[SimDriver, GroundTruth]]]:
+               config: SimConfig | None = None) -> tuple[World, list[tuple[SimDriver, GroundTruth]]]:
     """``n_robots`` simulated robots of ``preset`` in ``room`` (or one per pose of ``starts``): the shared room
     and each robot's (driver, ground truth). Start poses default to :func:`robotsim.starts.fleet_starts`."""
     from robotsim.hardware import robot_preset
@@ -37,12 +38,12 @@ def make_fleet(room: Room, n_robots: int | None = None, preset: str = "lidar", n
     cfg = replace(base, noise=noise_preset(noise) if isinstance(noise, str) else noise)
     if starts is None:
         starts = fleet_starts(room, cfg.robot.radius, 1 if n_robots is None else n_robots)
-    world = SharedRoom(room, cfg, starts=list(starts), seed=seed)
+    world = World(room, cfg, starts=list(starts), seed=seed)
     spec = robot_preset(preset, cfg)
     return world, [(SimDriver(sim, spec), GroundTruth(sim)) for sim in world.robots]
 
 
-def fleet_metrics(world: SharedRoom) -> dict:
+def fleet_metrics(world: World) -> dict:
     """The room's figures now: per-robot and combined coverage, redundancy between robots, collisions.
 
     ``coverage``: fraction of the reachable floor any brush passed over;

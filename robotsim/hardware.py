@@ -23,7 +23,7 @@ import math
 
 from basekit.errors import InputError
 from robotsim.interface import HardwareSpec, RangeSensorSpec
-from robotsim.sim import SimConfig
+from robotsim.config import SimConfig
 
 
 def _lidar(r: float) -> tuple[RangeSensorSpec, ...]:

@@ -273,7 +273,7 @@ class CoverageRecord:
 class CoverageRecorder:
     """Builds the :class:`CoverageRecord` of a run from the simulation's counters (ground truth, scoring only).
 
-    ``robots``: one :class:`robotsim.sim.Simulation` (its own brush), or every robot of its shared room (the room's
+    ``robots``: one :class:`robotsim.body.Robot` (its own brush), or every robot of its world (the room's
     figures: any brush, distances and bumps summed). ``cells``: a callable giving the fraction of cells cleaned now,
     or None. Reading never stamps the brush, so recording does not change the run: figures are those of the last
     brush stamp (at most one control period old). Call :meth:`update` after every control step (it is a few
@@ -284,13 +284,13 @@ class CoverageRecorder:
         robots = list(robots) if isinstance(robots, (list, tuple)) else [robots]
         if not (math.isfinite(cadence_s) and cadence_s > 0):
             raise ValueError(f"the cadence must be a positive number of seconds, got {cadence_s!r}")
-        shared = robots[0].shared
+        world = robots[0].world
         self._room = len(robots) > 1
-        if self._room and len(robots) != shared.n_robots:
+        if self._room and len(robots) != world.n_robots:
             raise ValueError("record one robot, or every robot of its room")
-        self.robots, self.shared, self.cells = robots, shared, cells
-        rc = shared.config.robot
-        area = shared.n_reachable * shared.dirt.pixel_area
+        self.robots, self.world, self.cells = robots, world, cells
+        rc = world.config.robot
+        area = world.n_reachable * world.dirt.pixel_area
         self.record = CoverageRecord(float(cadence_s), area, t_min(area, rc.brush_radius, rc.max_wheel_speed))
         self._next = 0.0
         self._levels = list(LEVELS)
@@ -298,11 +298,11 @@ class CoverageRecorder:
 
     def floor(self) -> float:
         """The floor fraction covered now (by the last stamp)."""
-        visited = self.shared.dirt.reach_visited if self._room else self.robots[0].reach_visited
-        return visited / self.shared.n_reachable
+        visited = self.world.dirt.reach_visited if self._room else self.robots[0].reach_visited
+        return visited / self.world.n_reachable
 
     def _sample(self, now: float, c: float) -> None:
-        rec, d = self.record, self.shared.dirt
+        rec, d = self.record, self.world.dirt
         rec.t.append(round(now, 6))
         rec.floor.append(c)
         rec.cells.append(None if self.cells is None else float(self.cells()))
@@ -311,7 +311,7 @@ class CoverageRecorder:
         rec.overlap.append(d.twice_count / d.visited_count if d.visited_count else 0.0)
 
     def update(self) -> None:
-        now = self.shared.time
+        now = self.world.time
         c = self.floor()
         while self._levels and c >= self._levels[0]:
             self.record.reached[float(self._levels.pop(0))] = round(now, 6)
@@ -328,7 +328,7 @@ class CoverageRecorder:
         out = CoverageRecord(rec.cadence_s, rec.reachable_area_m2, rec.t_min_s,
                              *(list(getattr(rec, k)) for k in ("t", "floor", "cells", "distance_m", "bumps",
                                                                "overlap")), dict(rec.reached))
-        now = round(self.shared.time, 6)
+        now = round(self.world.time, 6)
         if out.t[-1] < now:
             self.record, kept = out, rec
             self._sample(now, self.floor())

@@ -25,7 +25,7 @@ from robotsim.shapes import Circle, Polygon, Rect, Shape, make_polygon
 MOVER_SHAPES = ("disc", "box")
 MAX_MOVER_SPEED = 3.0
 """Fastest a mover may go (m/s): a person running indoors. Against the tick the simulation checks
-``speed * dt`` too (``robotsim.sim.MAX_MOVER_STEP_M``)."""
+``speed * dt`` too (``robotsim.config.MAX_MOVER_STEP_M``)."""
 MIN_WANDER_SIDE = 0.1
 """Smallest side of a wander's region (m): a point-sized region would draw legs of no length for ever."""
 DISPLACE_TRIES = 50

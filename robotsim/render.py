@@ -66,7 +66,7 @@ class RenderConfig:
 
 
 class Renderer:
-    """Draws a :class:`robotsim.sim.Simulation` of one room, with every robot of its shared room (each in its
+    """Draws a :class:`robotsim.body.Robot` in its room, with every robot of its world (each in its
     own colour, ``basekit.fleet.ROBOT_COLOURS``, when there are several); call :meth:`frame` per video frame."""
 
     def __init__(self, room: Room, config: RenderConfig | None = None):
@@ -179,13 +179,13 @@ class Renderer:
         ``hud``: optional extra fields appended to the HUD, in order.
         """
         cfg = self.config
-        if sim.world.shapes is not self._shapes:
-            self._build_static(sim.world.shapes)
+        if sim.world.arranged.shapes is not self._shapes:
+            self._build_static(sim.world.arranged.shapes)
         self._update_base(sim.dirt)
         img = self._base.copy()
         if cfg.show_grid:
             self._draw_cells(img, sim.cell_states() if cell_states is None else np.asarray(cell_states))
-        robots = sim.shared.robots
+        robots = sim.world.robots
         one = len(robots) == 1  # a lone robot in the usual colours; several, each in its own
         for robot in robots:  # trails under the movers and the bodies
             self._draw_trail(img, robot, TRAIL if one else ROBOT_COLOURS[robot.index])
@@ -283,11 +283,11 @@ class Renderer:
         t = sim.time
         lines = [
             f"t {int(t // 60):02d}:{t % 60:04.1f}",
-            f"coverage {100 * sim.shared.coverage():5.1f}%",
-            f"bumps {' '.join(str(r.bump_count) for r in sim.shared.robots)}",
+            f"coverage {100 * sim.world.coverage():5.1f}%",
+            f"bumps {' '.join(str(r.bump_count) for r in sim.world.robots)}",
         ]
-        if sim.shared.n_robots > 1:
-            lines.append(f"robot collisions {sim.shared.collisions}")
+        if sim.world.n_robots > 1:
+            lines.append(f"robot collisions {sim.world.collisions}")
         for key, value in (hud or {}).items():
             if isinstance(value, float):
                 value = f"{value:.3g}"

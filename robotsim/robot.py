@@ -122,7 +122,7 @@ class RobotConfig:
 class RobotBody:
     """The pymunk side of the robot: body, shapes, drive joints, bumper contact state.
 
-    :class:`robotsim.sim.Simulation` owns one and drives it; nothing else
+    :class:`robotsim.body.Robot` owns one and drives it; nothing else
     should write to these pymunk objects. The space's owner routes this
     bumper's contacts to :meth:`on_bumper`.
     """
@@ -179,7 +179,7 @@ class RobotBody:
     def on_bumper(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data) -> None:
         """Record which switch a contact of this robot's bumper (``arbiter.shapes[0]``) presses.
 
-        The space's owner (:class:`robotsim.sim.SharedRoom`) makes it the pre-solve
+        The space's owner (:class:`robotsim.world.World`) makes it the pre-solve
         handler of this bumper's collision type, against walls, obstacles and other robots."""
         # Sensor shapes never push back; this only records which side is pressed.
         if self.contact_left and self.contact_right:

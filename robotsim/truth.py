@@ -98,7 +98,7 @@ class GroundTruth:
                 hx, hy = mover.half_extent
                 r = hx if getattr(mover.footprint, "r", None) is not None else (hx * hx + hy * hy) ** 0.5
                 out.append((float(x), float(y), float(r)))
-        for other in sim.shared.robots:
+        for other in sim.world.robots:
             if other is not sim:
                 p = other.pose()
                 out.append((float(p.x), float(p.y), float(other.config.robot.radius)))

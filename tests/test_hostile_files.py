@@ -27,7 +27,7 @@ from neuromod.io import load_q_table, save_npz
 from neuromod.maps import load_map
 from robotsim.room import load_room
 from robotsim.sensorlog import load_log
-from robotsim.sim import SimConfig
+from robotsim.config import SimConfig
 from tests.support import MAPS, genome_path
 
 GENOME = genome_path("best_obstacles30")

@@ -11,7 +11,8 @@ from robotsim.controllers import CONTROLLERS, make_controller
 from robotsim.episode import run_episode
 from robotsim.noise import noise_preset
 from robotsim.room import Room, load_room
-from robotsim.sim import SimConfig, Simulation
+from robotsim.config import SimConfig
+from robotsim.sim import Simulation
 from tests.support import MAPS
 
 SHIPPED = sorted(glob.glob(os.path.join(MAPS, "*.yaml")) + glob.glob(os.path.join(MAPS, "ros", "*.yaml")))

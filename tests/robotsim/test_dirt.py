@@ -9,7 +9,8 @@ from robotsim.dirt import DirtConfig, DirtField, _stamp_capsule
 from robotsim.motion import drive_straight, turn_in_place
 from robotsim.room import Pose, Room
 from robotsim.shapes import Rect
-from robotsim.sim import SimConfig, Simulation
+from robotsim.config import SimConfig
+from robotsim.sim import Simulation
 
 
 def stamp_reference(dirt, visited, owners, sweeps, bit, free, reach, res, x0, y0, x1, y1, r, efficiency, first):

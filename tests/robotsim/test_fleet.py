@@ -10,8 +10,9 @@ from basekit.errors import InputError
 from robotsim.driver import make_sim_driver
 from robotsim.fleet import fleet_metrics, make_fleet
 from robotsim.room import Pose, Room, load_room
-from robotsim.sim import SharedRoom, Simulation
+from robotsim.sim import Simulation
 from robotsim.starts import fleet_starts
+from robotsim.world import World
 from tests.support import map_path
 
 EMPTY = Room(cell_size=0.4, name="empty-test")
@@ -63,7 +64,7 @@ def _drive_both(world, left_right, ticks):
 
 
 def test_two_robots_driving_head_on_both_bump_and_neither_tunnels():
-    world = SharedRoom(EMPTY, starts=[Pose(1.0, 2.0, 0.0), Pose(3.0, 2.0, math.pi)], seed=1)
+    world = World(EMPTY, starts=[Pose(1.0, 2.0, 0.0), Pose(3.0, 2.0, math.pi)], seed=1)
     vmax = world.config.robot.max_wheel_speed
     pressed, worst = _drive_both(world, [(vmax, vmax)] * 2, 600)
     assert pressed == [[True, True], [True, True]]  # head on: both switches of both bumpers
@@ -78,7 +79,7 @@ def test_bumpers_are_reported_to_the_robot_whose_bumper_touched():
     # Robot 0 drives into robot 1's left flank; robot 1 stands still, its bumper (the front arc) untouched.
     # Robot 2 drives into the wall: its own bump, nobody else's.
     starts = [Pose(1.0, 2.0, 0.0), Pose(2.0, 2.0, -math.pi / 2), Pose(0.6, 0.6, -math.pi / 2)]
-    world = SharedRoom(EMPTY, starts=starts, seed=3)
+    world = World(EMPTY, starts=starts, seed=3)
     pressed, worst = _drive_both(world, [(0.25, 0.25), (0.0, 0.0), (0.25, 0.25)], 480)
     assert pressed[0] == [True, True]
     assert pressed[1] == [False, False]
@@ -104,13 +105,13 @@ def test_each_robots_scan_sees_the_other_robot():
 
 
 def test_fleet_metrics_count_the_floor_two_brushes_share():
-    apart = SharedRoom(EMPTY, starts=[Pose(1.0, 1.0, 0.0), Pose(1.0, 3.0, 0.0)], seed=0)
+    apart = World(EMPTY, starts=[Pose(1.0, 1.0, 0.0), Pose(1.0, 3.0, 0.0)], seed=0)
     _drive_both(apart, [(0.3, 0.3)] * 2, 300)
     m = fleet_metrics(apart)
     assert m["redundancy"] == 0.0 and m["collisions"] == 0
     assert m["coverage"] == pytest.approx(m["robots"][0]["coverage"] + m["robots"][1]["coverage"])
     # Second robot follows the first along the same line: it sweeps what the first swept.
-    same = SharedRoom(EMPTY, starts=[Pose(1.0, 2.0, 0.0), Pose(0.5, 2.0, 0.0)], seed=0)
+    same = World(EMPTY, starts=[Pose(1.0, 2.0, 0.0), Pose(0.5, 2.0, 0.0)], seed=0)
     _drive_both(same, [(0.3, 0.3)] * 2, 300)
     m = fleet_metrics(same)
     assert m["redundancy"] > 0.5
@@ -151,7 +152,7 @@ def test_the_start_rule_places_robots_on_distinct_clear_cells():
 ])
 def test_bad_fleets_are_one_line_errors_naming_the_field(starts, field):
     with pytest.raises(InputError) as err:
-        SharedRoom(EMPTY, starts=starts)
+        World(EMPTY, starts=starts)
     assert err.value.field == field and "\n" not in str(err.value)
     with pytest.raises(InputError):
         fleet_starts(EMPTY, 0.17, 5)
@@ -162,7 +163,7 @@ def test_frames_show_every_robot_in_its_own_colour():
     from robotsim.render import ROBOT, RenderConfig, Renderer
 
     renderer = Renderer(EMPTY, RenderConfig(size=320, show_hud=False, show_grid=False))
-    world = SharedRoom(EMPTY, starts=[Pose(1.0, 2.0, 0.0), Pose(3.0, 2.0, math.pi), Pose(2.0, 1.0, 0.0)], seed=0)
+    world = World(EMPTY, starts=[Pose(1.0, 2.0, 0.0), Pose(3.0, 2.0, math.pi), Pose(2.0, 1.0, 0.0)], seed=0)
     _drive_both(world, [(0.3, 0.3)] * 3, 60)
     img = renderer.frame(world.robots[1])  # any robot of the room draws them all
     for robot in world.robots:
@@ -176,5 +177,5 @@ def test_frames_show_every_robot_in_its_own_colour():
 
 def test_unplaced_robots_follow_the_start_rule():
     room = load_room(FURNISHED)
-    world = SharedRoom(room, starts=[None, None, None])
+    world = World(room, starts=[None, None, None])
     assert world.starts == fleet_starts(room, world.config.robot.radius, 3)

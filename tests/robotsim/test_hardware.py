@@ -16,7 +16,8 @@ from robotsim.motion import drive_straight, turn_in_place
 from robotsim.noise import NOISE_PRESETS, SYSTEMATIC_FIELDS, NoiseConfig
 from robotsim.raycast import RayCaster
 from robotsim.room import OBSTACLE_FILTER, Pose, Room, load_room
-from robotsim.sim import SimConfig, Simulation
+from robotsim.config import SimConfig
+from robotsim.sim import Simulation
 from tests.support import MAPS
 
 SHIPPED = sorted(glob.glob(os.path.join(MAPS, "*.yaml"))) + [os.path.join(MAPS, "ros", "room.yaml")]

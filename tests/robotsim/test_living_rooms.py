@@ -116,13 +116,13 @@ def test_displaced_furniture_is_seeded_and_moves_each_named_piece_rigidly():
     room = load_room(os.path.join(MAPS, "furnished_living.yaml"))
     static = load_room(os.path.join(MAPS, "furnished.yaml"))
     assert room.shapes == static.shapes  # the map the robot is given is the furnished room's
-    worlds = [Simulation(room, seed=s).world.shapes for s in (0, 0, 1)]
+    worlds = [Simulation(room, seed=s).world.arranged.shapes for s in (0, 0, 1)]
     assert worlds[0] == worlds[1] and worlds[0] != worlds[2]
     sim = Simulation(room, seed=0)
-    moved = {k for k, (a, b) in enumerate(zip(room.shapes, sim.world.shapes)) if a != b}
+    moved = {k for k, (a, b) in enumerate(zip(room.shapes, sim.world.arranged.shapes)) if a != b}
     assert moved == {k for d in room.displaced for k in d.indices} and len(moved) == 8
     for d in room.displaced:
-        legs = [np.array([sim.world.shapes[k].x, sim.world.shapes[k].y]) for k in d.indices]
+        legs = [np.array([sim.world.arranged.shapes[k].x, sim.world.arranged.shapes[k].y]) for k in d.indices]
         before = [np.array([room.shapes[k].x, room.shapes[k].y]) for k in d.indices]
         assert np.allclose([np.linalg.norm(a - b) for a in legs for b in legs],
                            [np.linalg.norm(a - b) for a in before for b in before])
@@ -131,7 +131,7 @@ def test_displaced_furniture_is_seeded_and_moves_each_named_piece_rigidly():
     # The robot's sensors see the room as it stands, while the map stays where it was.
     assert sim.ray_caster.discs.tolist() != Simulation(static, seed=0).ray_caster.discs.tolist()
     sim.reset(1)
-    assert sim.world.shapes == worlds[2] and sim.ray_caster.room is sim.world
+    assert sim.world.arranged.shapes == worlds[2] and sim.ray_caster.room is sim.world.arranged
 
 
 def test_a_room_without_movers_or_displacement_runs_exactly_as_before():
@@ -163,7 +163,7 @@ def test_the_video_draws_movers_where_they_stand_and_displaced_furniture_where_i
     for x, y in sim.movers.positions():
         col, row = renderer.to_pixel(x, y)
         assert tuple(frame[row, col]) == MOVER
-    legs = [sim.world.shapes[k] for k in room.displaced[0].indices]
+    legs = [sim.world.arranged.shapes[k] for k in room.displaced[0].indices]
     col, row = renderer.to_pixel(legs[0].x, legs[0].y)
     assert tuple(frame[row, col]) != tuple(frame[row + 40, col + 40])  # a leg drawn where it now stands
 
@@ -215,7 +215,7 @@ def test_the_agent_runs_in_the_living_room_on_the_map_it_was_given_beside_its_dy
     # The localiser's field is the furnished map's; the simulated room is arranged otherwise.
     assert np.array_equal(env._likelihood_field().occupied,
                           PhysicsCoverageEnv(furnished)._likelihood_field().occupied)
-    assert env.truth.sim_view().world.shapes != load_room(furnished).shapes
+    assert env.truth.sim_view().world.arranged.shapes != load_room(furnished).shapes
     kw = dict(alpha=1.0, gamma=0.1, lam=1.0, episodes=2, steps=10, seed=0, noise="mild", sensing="lidar",
               controllers=())
     dyn, static = transfer(TransferConfig(map=living_map, **kw)), transfer(TransferConfig(map=furnished, **kw))
@@ -227,11 +227,11 @@ def test_the_agent_runs_in_the_living_room_on_the_map_it_was_given_beside_its_dy
 
 
 def test_movers_wait_for_every_robot_of_a_shared_room():
-    from robotsim.sim import SharedRoom
+    from robotsim.world import World
 
     room = living([{"shape": "box", "w": 0.5, "h": 0.4, "path": {"waypoints": [[3.0, 3.0], [3.0, 0.2]],
                                                                   "speed": 1.0, "mode": "back_and_forth"}}])
-    shared = SharedRoom(room, starts=[Pose(1.0, 0.2, 0.0), Pose(3.0, 0.2, math.pi / 2)], seed=0)
+    shared = World(room, starts=[Pose(1.0, 0.2, 0.0), Pose(3.0, 0.2, math.pi / 2)], seed=0)
     deepest = 0.0
     for _ in range(300):
         shared.step(1)

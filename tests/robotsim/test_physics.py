@@ -8,7 +8,8 @@ import pytest
 from robotsim.motion import drive_straight, turn_in_place
 from robotsim.room import Pose, Room
 from robotsim.shapes import Circle, Rect
-from robotsim.sim import SimConfig, Simulation
+from robotsim.config import SimConfig
+from robotsim.sim import Simulation
 from tests.support import map_path
 
 EMPTY = Room(cell_size=0.4, name="empty-test")

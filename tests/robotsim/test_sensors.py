@@ -21,7 +21,8 @@ from robotsim.noise import (
 )
 from robotsim.room import Pose, Room
 from robotsim.shapes import Rect
-from robotsim.sim import SimConfig, Simulation
+from robotsim.config import SimConfig
+from robotsim.sim import Simulation
 from tests.support import map_path
 
 
