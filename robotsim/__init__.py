@@ -31,7 +31,7 @@ _EXPORTS = {
     "Robot": "robotsim.body",
     "make_fleet": "robotsim.fleet",
     "fleet_metrics": "robotsim.fleet",
-    "Observation": "robotsim.body",
+    "Observation": "robotsim.loop",
     "Ranges": "robotsim.body",
     "RobotDriver": "robotsim.interface",
     "HardwareSpec": "robotsim.interface",

@@ -1,5 +1,6 @@
 """One simulated robot in a world: :class:`Robot` (drive, encoders, gyro, odometry, bumpers, range rays,
-dirt sensor, brush) and what a controller reads of it (:class:`Observation`, :class:`Ranges`).
+dirt sensor, brush) and its range readings (:class:`Ranges`); a controller reads it through
+:meth:`Robot.observe` (a :class:`robotsim.loop.Observation`).
 
 Timing: the world calls :meth:`Robot.drive` before each tick's physics (the motors slew toward the
 commanded speeds and hand the control body the wheels' velocity) and :meth:`Robot.sense` after it
@@ -17,6 +18,7 @@ import numpy as np
 from basekit.cells import DIRECTIONS
 from robotsim.dirt import DirtField
 from robotsim.living import MovingObstacles
+from robotsim.loop import Observation
 from robotsim.noise import BlockDraws, PoseFrame, odometry_increment, sample_odometry
 from robotsim.pmfast import (body_get_angle, body_get_position, body_set_angular_velocity, body_set_position,
                              body_set_velocity, nearest_distance)
@@ -44,52 +46,6 @@ class Ranges(NamedTuple):
     """Along world north, east, south, west (up to ``range_max``, 2 cells by default)."""
     fan: tuple[float, ...]
     """Along the forward fan (``RobotConfig.fan_angles_deg``, relative to the heading)."""
-
-
-class Observation:
-    """What a controller sees at a control tick. Range rays are cast only if read."""
-
-    __slots__ = ("time", "bumpers", "odometry", "wheel_speeds", "_robot", "_tick", "_ranges", "_fan")
-
-    def __init__(self, robot: "Robot", bumpers: tuple[bool, bool]):
-        self.time = robot.time
-        """Simulated seconds since reset."""
-        self.bumpers = bumpers
-        """(left, right): pressed at any time since the previous observation (as reported, noise included)."""
-        self.odometry = robot.odometry()
-        """Dead-reckoned pose estimate (the robot does not know its true pose)."""
-        self.wheel_speeds = robot.wheel_speeds()
-        """Encoder wheel speeds (m/s) during the last tick."""
-        self._robot = robot
-        self._tick = robot.tick
-        self._ranges: Ranges | None = None
-        self._fan: tuple[float, ...] | None = None
-
-    def _check_fresh(self) -> None:
-        # Lazy rays cast later would describe a different moment.
-        if self._robot.tick != self._tick:
-            raise RuntimeError("observation is stale: read its ranges before stepping the simulation")
-
-    @property
-    def ranges(self) -> Ranges:
-        """All range readings (world N/E/S/W and the fan), cast on first access."""
-        if self._ranges is None:
-            self._check_fresh()
-            self._ranges = self._robot.ranges()
-            self._fan = self._ranges.fan
-        return self._ranges
-
-    @property
-    def fan(self) -> tuple[float, ...]:
-        """The forward fan only (cheaper than :attr:`ranges` when the world rays are not needed)."""
-        if self._fan is None:
-            self._check_fresh()
-            self._fan = self._robot.fan_ranges()
-        return self._fan
-
-    @property
-    def bumped(self) -> bool:
-        return self.bumpers[0] or self.bumpers[1]
 
 
 class Robot:
@@ -203,6 +159,7 @@ class Robot:
         self._prev_sides = (False, False)
         self._stamp(s.x, s.y, s.x, s.y, first=True)
         self._enc_dist = (0.0, 0.0)  # cumulative encoder counts, left and right (m)
+        self._observed = (0.0, 0.0, 0)  # encoder counts and tick at the last observe()
         self._angle_before = s.theta  # true heading at the start of the last tick
         self._gyro_sum, self._gyro_n = 0.0, 0
         self.integrate_gyro = False
@@ -522,8 +479,22 @@ class Robot:
         return self._true_contact
 
     def observe(self) -> Observation:
-        """An observation for a controller; bumpers are latched since the previous observe()."""
-        return Observation(self, self.take_bumpers())
+        """An observation for a controller: bumpers latched and wheel speeds averaged since the previous
+        observe(), odometry in the room frame, the fan cast when first read (before the next step)."""
+        tick = self.tick
+
+        def fan() -> tuple[float, ...]:
+            # Lazy rays cast later would describe a different moment.
+            if self.tick != tick:
+                raise RuntimeError("observation is stale: read its fan before stepping the simulation")
+            return self.fan_ranges()
+
+        cl, cr = self._enc_dist
+        l0, r0, t0 = self._observed
+        self._observed = (cl, cr, tick)
+        span = (tick - t0) * self._dt
+        speeds = ((cl - l0) / span, (cr - r0) / span) if span > 0 else (0.0, 0.0)
+        return Observation(tick * self._dt, self.take_bumpers(), self.odometry(), speeds, fan)
 
     def cast(self, angle: float, max_range: float) -> float:
         """Noiseless distance from the robot's centre to the first obstacle (or other robot) along a world angle."""

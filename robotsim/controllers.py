@@ -1,8 +1,9 @@
 """Classic coverage controllers: random bounce, spiral then bounce, wall following, boustrophedon.
 
 A controller is any object with ``reset(rng)`` and ``act(obs) -> (vl, vr)``
-(wheel speed targets in m/s), called at the simulation's control rate with a
-:class:`robotsim.sim.Observation`. These use only what a real robot has:
+(wheel speed targets in m/s), called at the control rate with a
+:class:`robotsim.loop.Observation` by :class:`robotsim.loop.ControlLoop`, on a
+robot driver or a simulation. These use only what a real robot has:
 bumpers, range rays and the odometry estimate, never the true pose, so they
 degrade under noise the way real ones do. None needs to know the room.
 """
@@ -17,7 +18,7 @@ import numpy as np
 from basekit.errors import InputError
 from robotsim.noise import wrap_angle
 from robotsim.robot import RobotConfig
-from robotsim.body import Observation
+from robotsim.loop import Observation
 
 
 class Controller(Protocol):

@@ -1,4 +1,9 @@
-"""Run one episode: a controller drives the robot in a room for a fixed time."""
+"""Run one episode: a controller drives a simulated robot in a room for a fixed time (``robotsim run``, ``render``).
+
+The controller runs through :class:`robotsim.loop.ControlLoop`, the loop every classic controller runs
+through, fed by the simulation's own observation (``Simulation.observe``: room-frame odometry, the fan cast
+from the simulation); on a robot driver the same loop is :class:`robotsim.loop.DriverLoop`.
+"""
 
 from __future__ import annotations
 
@@ -6,9 +11,10 @@ from typing import Callable
 
 import numpy as np
 
+from robotsim.config import SimConfig
+from robotsim.loop import ControlLoop
 from robotsim.metrics import CoverageTracker, EpisodeResult
 from robotsim.room import Room
-from robotsim.config import SimConfig
 from robotsim.sim import Simulation
 
 
@@ -39,20 +45,30 @@ def run_episode(
         sim = Simulation(room, config, seed=sim_ss)
     else:
         sim.reset(sim_ss)
-    controller.reset(np.random.default_rng(ctrl_ss))
     tracker = CoverageTracker(sim)
-    ce = sim.control_every
-    n_control = int(round(seconds / (sim.config.dt * ce)))
-    next_frame = 0.0
-    for _ in range(n_control):
-        if on_frame is not None and sim.time + 1e-9 >= next_frame:
-            on_frame(sim)
-            next_frame += frame_every_s or 1.0
-        obs = sim.observe()
-        vl, vr = controller.act(obs)
-        sim.set_wheel_speeds(vl, vr)
-        sim.step(ce)
+    loop = ControlLoop(sim.observe, sim.set_wheel_speeds, sim.step, sim.config.dt, sim.control_every)
+    n_control = loop.steps(seconds)
+
+    def on_step(k: int) -> None:
         tracker.update()
+
+    if on_frame is not None:
+        every, due = frame_every_s or 1.0, [0.0]
+
+        def frame() -> None:
+            # Before each control step whose time has reached the next frame's.
+            if sim.time + 1e-9 >= due[0]:
+                on_frame(sim)
+                due[0] += every
+
+        def on_step(k: int) -> None:
+            tracker.update()
+            if k + 1 < n_control:
+                frame()
+
+        if n_control > 0:
+            frame()
+    loop.run(controller, seconds, np.random.default_rng(ctrl_ss), on_step=on_step)
     if on_frame is not None:
         on_frame(sim)
     return tracker.result()

@@ -1,17 +1,25 @@
-"""One control loop for any robot driver: a classic controller on a ``RobotDriver``.
+"""One control loop and one observation for every classic controller, on a robot driver or a simulation.
 
-The classic controllers (:mod:`robotsim.controllers`) act on an observation
-with ``time``, ``bumpers``, ``bumped``, ``odometry`` and ``fan`` (forward
-range rays at ``RobotConfig.fan_angles_deg``). :class:`DriverObservation`
-builds that from what a driver reports — the fan from the newest scan of one
-of its range sensors, the beam nearest each fan angle, no echo reading the
-fan's reach — so the same controllers run on the simulator's driver, a real
-robot's or a recorded log (open loop), like the bridge's motion primitives.
+A classic controller (:mod:`robotsim.controllers`) acts on an
+:class:`Observation`: ``time``, ``bumpers``, ``bumped``, ``odometry``,
+``wheel_speeds`` and ``fan`` (forward range rays at
+``RobotConfig.fan_angles_deg``). :class:`ControlLoop` ticks it: observe, act,
+command the wheels, let ``control_every`` ticks pass. What feeds the loop:
+
+- :class:`DriverLoop`, any :class:`robotsim.interface.RobotDriver` (the
+  simulator's, a real robot's or a recorded log, open loop): the fan from the
+  newest scan of one of its range sensors, the beam nearest each fan angle, no
+  echo reading the fan's reach; odometry in the driver's odometry frame. The
+  bridge runs its classic controllers so, beside the agent on the same driver.
+- ``robotsim.body.Robot.observe`` (``robotsim.episode.run_episode``, the
+  ``robotsim run`` and ``render`` commands): the simulation's own fan rays,
+  cast only if read, and its odometry in the room frame (from the start pose).
 """
 
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import numpy as np
 
@@ -19,30 +27,90 @@ from robotsim.noise import wrap_angle
 from robotsim.room import Pose
 
 
-class DriverObservation:
-    """What a classic controller sees at a control tick, from a driver's readings only."""
+class Observation:
+    """What a classic controller sees at a control tick, from the robot's readings only.
 
-    __slots__ = ("time", "bumpers", "odometry", "wheel_speeds", "fan")
+    ``fan`` is a tuple, or a callable that reads it on first use (a simulated
+    robot casts its fan rays only if the controller reads them).
+    """
 
-    def __init__(self, time, bumpers, odometry, wheel_speeds, fan):
+    __slots__ = ("time", "bumpers", "odometry", "wheel_speeds", "_fan", "_read_fan")
+
+    def __init__(self, time: float, bumpers: tuple[bool, bool], odometry: Pose, wheel_speeds: tuple[float, float],
+                 fan):
         self.time = time
+        """Seconds since the episode started."""
         self.bumpers = bumpers
+        """(left, right): pressed at any time since the previous observation (as reported, noise included)."""
         self.odometry = odometry
+        """Dead-reckoned pose estimate (the robot does not know its true pose)."""
         self.wheel_speeds = wheel_speeds
-        self.fan = fan
+        """Mean encoder wheel speeds (m/s) since the previous observation."""
+        if callable(fan):
+            self._fan, self._read_fan = None, fan
+        else:
+            self._fan, self._read_fan = fan, None
+
+    @property
+    def fan(self) -> tuple[float, ...]:
+        """Ranges along the forward fan (m), at most the fan's reach."""
+        if self._fan is None:
+            self._fan = self._read_fan()
+        return self._fan
 
     @property
     def bumped(self) -> bool:
         return self.bumpers[0] or self.bumpers[1]
 
 
-class DriverLoop:
-    """Ticks a controller on ``driver`` every ``control_every`` ticks; ``fan_sensor`` feeds its fan."""
+class ControlLoop:
+    """Ticks a controller every ``control_every`` ticks of ``dt`` seconds: ``observe()`` gives its
+    :class:`Observation`, ``command(left, right)`` takes its wheel speeds, ``wait(ticks)`` lets ticks pass."""
+
+    def __init__(self, observe: Callable[[], Observation], command: Callable[[float, float], None],
+                 wait: Callable[[int], None], dt: float, control_every: int = 3):
+        self.observe = observe
+        self.command = command
+        self.wait = wait
+        self.dt = dt
+        self.control_every = int(control_every)
+
+    def steps(self, seconds: float) -> int:
+        """Control steps in ``seconds`` (rounded)."""
+        return int(round(seconds / (self.dt * self.control_every)))
+
+    def run(self, controller, seconds: float, rng: np.random.Generator, on_step=None) -> int:
+        """Reset ``controller`` with ``rng`` and drive it for ``seconds``; ``on_step(k)`` after each control step.
+        Returns the number of control steps taken."""
+        controller.reset(rng)
+        steps = self.steps(seconds)
+        observe, act, command, wait, ce = self.observe, controller.act, self.command, self.wait, self.control_every
+        for k in range(steps):
+            left, right = act(observe())
+            command(left, right)
+            wait(ce)
+            if on_step is not None:
+                on_step(k)
+        return steps
+
+    def ticks(self, controller):
+        """The controller as a tick programme, for ever: command the wheels, yield the ticks to let pass.
+
+        :meth:`run` lets them pass alone; a shared room lets them pass for every robot at once."""
+        while True:
+            left, right = controller.act(self.observe())
+            self.command(left, right)
+            yield self.control_every
+
+
+class DriverLoop(ControlLoop):
+    """The control loop on a :class:`robotsim.interface.RobotDriver`; ``fan_sensor`` (default: its first range
+    sensor) feeds the fan."""
 
     def __init__(self, driver, fan_angles_deg, fan_range_max: float, fan_sensor: str | None = None,
                  control_every: int = 3):
+        super().__init__(self.observe, driver.command, driver.wait, driver.spec.dt, control_every)
         self.driver = driver
-        self.control_every = int(control_every)
         spec = driver.spec
         name = fan_sensor or (spec.rangers[0].name if spec.rangers else None)
         self.fan_sensor = name
@@ -58,7 +126,8 @@ class DriverLoop:
         o = driver.odometry()
         self._counts = (o.left, o.right, driver.time)
 
-    def observe(self) -> DriverObservation:
+    def observe(self) -> Observation:
+        """The driver's readings now as an observation (the newest scan, if any, refreshes the fan)."""
         d = self.driver
         if self._beams is not None:
             s = d.scan(self.fan_sensor)
@@ -70,24 +139,4 @@ class DriverLoop:
         dt = d.time - t0
         speeds = ((o.left - left) / dt, (o.right - right) / dt) if dt > 0 else (0.0, 0.0)
         self._counts = (o.left, o.right, d.time)
-        return DriverObservation(d.time, d.bumpers(), Pose(o.x, o.y, o.theta), speeds, self._fan)
-
-    def run(self, controller, seconds: float, rng: np.random.Generator, on_step=None) -> int:
-        """Drive ``controller`` for ``seconds`` of driver time; the number of control steps taken."""
-        controller.reset(rng)
-        steps = int(round(seconds / (self.driver.spec.dt * self.control_every)))
-        program = self.ticks(controller)
-        for k in range(steps):
-            self.driver.wait(next(program))
-            if on_step is not None:
-                on_step(k)
-        return steps
-
-    def ticks(self, controller):
-        """The controller as a tick programme, for ever: command the wheels, yield the ticks to let pass.
-
-        :meth:`run` lets them pass alone; a shared room lets them pass for every robot at once."""
-        while True:
-            left, right = controller.act(self.observe())
-            self.driver.command(left, right)
-            yield self.control_every
+        return Observation(d.time, d.bumpers(), Pose(o.x, o.y, o.theta), speeds, self._fan)

@@ -1,6 +1,9 @@
 """The classic controllers on the driver interface: one control loop for any robot."""
 
+import math
+
 import numpy as np
+import pytest
 
 from robotsim import RobotConfig, load_room
 from robotsim.controllers import make_controller
@@ -52,3 +55,35 @@ def test_same_seed_same_controller_run():
     a, ta, _ = _run(seed=3, seconds=20.0, controller="wall", noise="mild")
     b, tb, _ = _run(seed=3, seconds=20.0, controller="wall", noise="mild")
     assert ta.pose() == tb.pose() and a.odometry() == b.odometry()
+
+
+class _Recorder:
+    """Drives forward, turning on bumps, and keeps every observation it is given."""
+
+    def reset(self, rng):
+        self.seen = []
+
+    def act(self, obs):
+        self.seen.append((obs, obs.time, obs.bumpers, obs.odometry, obs.wheel_speeds, obs.fan))
+        return (-0.1, 0.2) if obs.bumped else (0.3, 0.3)
+
+
+def test_a_simulation_and_a_driver_feed_the_one_loop_the_one_observation():
+    from robotsim.episode import run_episode
+    from robotsim.loop import ControlLoop, Observation
+
+    room = load_room(ROOM)
+    sim_side, driver_side = _Recorder(), _Recorder()
+    run_episode(room, sim_side, 6.0, seed=0)
+    driver, _ = make_sim_driver(room, preset="lidar", seed=0)
+    loop = DriverLoop(driver, RC.fan_angles_deg, RC.fan_range_max)
+    assert isinstance(loop, ControlLoop) and loop.run(driver_side, 6.0, np.random.default_rng(0)) == 120
+    for seen in (sim_side.seen, driver_side.seen):
+        assert len(seen) == 120 and all(type(s[0]) is Observation for s in seen)
+        assert [s[1] for s in seen] == pytest.approx([k * 0.05 for k in range(120)])
+        assert all(len(s[5]) == len(RC.fan_angles_deg) and max(s[5]) <= RC.fan_range_max for s in seen)
+    # Both report the mean wheel speed since the previous observation: the odometry's travel over the time.
+    for seen in (sim_side.seen, driver_side.seen):
+        (_, t0, _, p0, _, _), (_, t1, _, p1, v1, _) = seen[40], seen[41]
+        travelled = math.hypot(p1.x - p0.x, p1.y - p0.y)
+        assert 0.5 * (v1[0] + v1[1]) * (t1 - t0) == pytest.approx(travelled, rel=1e-3, abs=1e-6)
