@@ -131,12 +131,14 @@ def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, o
     own seeds). Each entry carries its coverage ``record``, in the order of ``names``."""
     from discretizer.controllers import ControllerSetting, make_bridge_controller
     from robotsim import RobotConfig
+    from robotsim.config import SimConfig
     from robotsim.driver import make_sim_driver
     from robotsim.episode import seed_sequences
     from robotsim.loop import DriverLoop
     from robotsim.metrics import CoverageTracker
 
     rc = RobotConfig()
+    control_every = SimConfig().control_every  # the rate of the config make_sim_driver builds the robot from
     setting = ControllerSetting(rc, room, obstacles, hardware, sensing, estimator)
     out, elsewhere = {}, {}
     for name in names:
@@ -152,16 +154,15 @@ def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, o
         driver, truth = make_sim_driver(room, preset=hardware, noise=noise, seed=sim_ss, start=start_pose)
         start_dirty = ternary_cells(obstacles, truth.cell_dirt(), threshold) == DIRTY
         start_dirty[room.cell_of(start_pose.x, start_pose.y)] = False
-        sim = truth.sim_view()
         loop = DriverLoop(driver, rc.fan_angles_deg, rc.fan_range_max,
-                          fan_sensor="ir_fan" if hardware == "ir" else None, control_every=sim.control_every)
+                          fan_sensor="ir_fan" if hardware == "ir" else None, control_every=control_every)
         present = int(start_dirty.sum())
 
         def cells(truth=truth, start_dirty=start_dirty, present=present):
             now = ternary_cells(obstacles, truth.cell_dirt(), threshold)
             return float((start_dirty & (now != DIRTY)).sum() / present) if present else 1.0
 
-        tracker = CoverageTracker(sim, cells=cells)
+        tracker = CoverageTracker(truth.sim_view(), cells=cells)  # scoring: the simulator's counters
         loop.run(controller, seconds, np.random.default_rng(ctrl_ss),
                  on_step=lambda k, tracker=tracker: tracker.update())
         result = tracker.result()

@@ -1,4 +1,18 @@
-"""Ground truth of a simulated episode, for scoring and pictures only (the control path never reads it).
+"""Ground truth of a simulated episode: the one door to what the simulator knows and a robot does not.
+
+:func:`robotsim.driver.make_sim_driver` (and :func:`robotsim.fleet.make_fleet`, per robot) hands out a
+:class:`GroundTruth` beside the driver; the driver itself reports nothing true. What may go through it:
+
+- scoring: the true pose, cells, dirt, coverage, bumps, path, collisions, the cells movers and other
+  robots hold (``transfer``'s scores, ``PhysicsCoverageEnv``'s ``info``), and :meth:`GroundTruth.sim_view`
+  for robotsim's coverage recorders (``robotsim.metrics.CoverageRecorder``, ``CoverageTracker``);
+- pictures: :meth:`GroundTruth.sim_view` for robotsim's renderer (``robotsim.render.Renderer.frame``);
+- the experimenter's hand: :meth:`GroundTruth.teleport` (a kidnapping);
+- the ``oracle`` estimator, labelled as the upper bound it is (``discretizer.localisation.estimators``).
+
+The control path (controllers, the loop, localisers, beliefs, primitives) never reads it:
+``tests/discretizer/test_honest_robot.py`` runs the agent with and without it and gets the same actions, and
+``tests/robotsim/test_loop.py`` runs a classic controller on the driver interface alone.
 
 Reading it never changes the simulation: the dirt figures are those of the
 last brush stamp (at most one control period old), where
@@ -105,7 +119,8 @@ class GroundTruth:
         return out
 
     def sim_view(self):
-        """The simulation itself, for robotsim's renderer (pictures only)."""
+        """The simulated robot itself (a :class:`robotsim.body.Robot`), for robotsim's renderer and coverage
+        recorders: pictures and scoring only, never a control input."""
         return self._sim
 
     @property

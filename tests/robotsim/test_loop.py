@@ -87,3 +87,28 @@ def test_a_simulation_and_a_driver_feed_the_one_loop_the_one_observation():
         (_, t0, _, p0, _, _), (_, t1, _, p1, v1, _) = seen[40], seen[41]
         travelled = math.hypot(p1.x - p0.x, p1.y - p0.y)
         assert 0.5 * (v1[0] + v1[1]) * (t1 - t0) == pytest.approx(travelled, rel=1e-3, abs=1e-6)
+
+
+class _InterfaceOnly:
+    """A driver with nothing but the RobotDriver protocol's members: reaching past them fails."""
+
+    MEMBERS = ("spec", "time", "command", "wait", "odometry", "yaw_rate", "bumpers", "scan", "dirt")
+
+    def __init__(self, driver):
+        self._driver = driver
+
+    def __getattr__(self, name):
+        if name not in self.MEMBERS:
+            raise AssertionError(f"the control loop reached for {name!r}, which no robot driver provides")
+        return getattr(self._driver, name)
+
+
+def test_the_loop_runs_a_classic_controller_on_the_driver_interface_alone():
+    room = load_room(ROOM)
+    ends = []
+    for wrap in (lambda d: d, _InterfaceOnly):
+        driver, truth = make_sim_driver(room, preset="lidar", noise="mild", seed=2)
+        DriverLoop(wrap(driver), RC.fan_angles_deg, RC.fan_range_max).run(
+            make_controller("boustrophedon", RC), 20.0, np.random.default_rng(2))
+        ends.append((truth.pose(), truth.coverage(), driver.odometry()))
+    assert ends[0] == ends[1]
