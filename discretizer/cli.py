@@ -22,6 +22,7 @@ from basekit.errors import InputError
 from discretizer.bag_cli import add_bag_command, add_record_bag_flag, add_replay_bag_flags, bag_recorder
 from basekit.flags import add_config_args, add_out_arg, add_pool_args, add_quiet_arg, add_seed_arg, config_from_args
 from discretizer.config import (
+    AGENT_FIELDS,
     ESTIMATORS,
     HONEST_SENSINGS,
     NOISES,
@@ -49,9 +50,9 @@ from discretizer.report import (
 
 TABLE_ROOMS = ("empty_room", "room30_a", "room30_b", "room30_c", "furnished", "ros/room")
 MAX_TRIALS = 10_000  # kidnap trials per room
-AGENT_FLAGS = ("genome", "alpha", "q_table")  # one of them names the agent
-ONE_ROBOT_DEMO = ("alpha", "gamma", "lam", "q_table", "kidnap_at", "record", "robots", "starts", "share_dirt_map",
-                  "share_q", "share_targets")  # the transfer flags demo leaves to their preset values
+AGENT_FLAGS = AGENT_FIELDS  # one of them names the agent
+ONE_ROBOT_DEMO = ("alpha", "gamma", "lam", "q_table", "team_q_tables", "kidnap_at", "record", "robots", "starts",
+                  "share_dirt_map", "share_q", "share_targets", "train_together")  # the transfer flags demo leaves to their preset values
 
 
 def build_parser():

@@ -140,7 +140,7 @@ def _flag(help: str, type=None, metavar: str | None = None) -> dict:
 class TransferConfig:
     """One grid-to-physics transfer: the room, the agent, its training, the physics run and what runs beside it.
 
-    The agent is one of ``genome``, ``alpha``/``gamma``/``lam`` or ``q_table``.
+    The agent is one of ``genome``, ``alpha``/``gamma``/``lam``, ``q_table`` or ``team_q_tables``.
     ``controllers`` None means robotsim's classic controllers.
     """
 
@@ -155,6 +155,10 @@ class TransferConfig:
     lam: float | None = field(default=None, metadata=_flag("fixed trace decay (with --alpha)", argtypes.unit_float))
     q_table: str | None = field(default=None, metadata=_flag(
         "a Q-table from `neuromod train` (key Q), instead of training", _text_path(argtypes.in_file), "NPZ"))
+    team_q_tables: str | None = field(default=None, metadata=_flag(
+        "the Q-tables a team learned together on the grid (`neuromod multi`'s q_tables.npz), instead of training: "
+        "the fleet's k-th agent runs table k (as many agents as tables), or every agent the one table of a file "
+        "that holds one", _text_path(argtypes.in_file), "NPZ"))
     episodes: int = field(default=50, metadata=_flag("grid training episodes", episodes_type))
     steps: int = field(default=200, metadata=_flag("agent steps (primitives) per run", steps_type))
     seed: int = field(default=0, metadata=_flag("random seed", argtypes.seed))
@@ -187,6 +191,9 @@ class TransferConfig:
         "with several robots: each robot's start cell (default: robotsim's start rule)", start_cells, "R,C;R,C.."))
     share_dirt_map: bool = field(default=False, metadata=_flag("with several robots: one dirt belief for all"))
     share_q: bool = field(default=False, metadata=_flag("with several robots: one Q-table for all agents"))
+    train_together: bool = field(default=False, metadata=_flag(
+        "with several agents: train them together on the room's grid version (neuromod's team kernel: a table "
+        "each, the others seen as obstacles) instead of one agent alone whose table every robot copies"))
     share_targets: bool = field(default=False, metadata=_flag(
         "with --share-dirt-map: the agents also share the cells their current primitives start from and head for, "
         "and each percept shows its teammates' as obstructed (docs/BRIDGE.md)"))
@@ -215,6 +222,11 @@ class TransferConfig:
     @property
     def n_robots(self) -> int:
         return len(self.robots)
+
+    @property
+    def n_agents(self) -> int:
+        """The robots that run the agent (the others are controllers)."""
+        return sum(kind == AGENT for kind in self.robots)
 
     @property
     def fleet(self) -> bool:
@@ -263,10 +275,11 @@ class TransferConfig:
         self._check_fields(source)
         if self.map is None:
             raise InputError("a transfer needs a room", source, "--map")
-        agents = [name for name in ("genome", "alpha", "q_table") if getattr(self, name) is not None]
+        agents = [name for name in AGENT_FIELDS if getattr(self, name) is not None]
         if len(agents) != 1:
-            raise InputError("give exactly one agent: --genome, --alpha (with --gamma and --lam) or --q-table",
-                             source, "/".join(f"--{a.replace('_', '-')}" for a in agents) or "--genome")
+            raise InputError("give exactly one agent: --genome, --alpha (with --gamma and --lam), --q-table or "
+                             "--team-q-tables", source,
+                             "/".join(f"--{a.replace('_', '-')}" for a in agents) or "--genome")
         if self.alpha is not None and (self.gamma is None or self.lam is None):
             raise InputError("--alpha needs --gamma and --lam too", field="--alpha")
         TrainConfig(episodes=self.episodes, steps=self.steps).validate(source)
@@ -284,6 +297,15 @@ class TransferConfig:
         if self.share_targets and not (self.n_robots > 1 and self.share_dirt_map):
             raise InputError("teammates' targets are shared over their shared dirt map; add --robots N (N >= 2) "
                              "and --share-dirt-map", source, "--share-targets")
+        if self.train_together:
+            if self.n_agents < 2:
+                raise InputError("a team is several agents; add --robots N (N >= 2 agents)", source,
+                                 "--train-together")
+            if self.genome is None and self.alpha is None:
+                raise InputError("trains the agents; it needs --genome or --alpha, not a Q-table", source,
+                                 "--train-together")
+            if self.share_q:
+                raise InputError("trains a table per agent; --share-q runs one for all", source, "--train-together")
         if self.radio and not self.fleet:
             raise InputError("a radio links several robots; add --robots N (N >= 2)", source, "--radio")
         if self.kld_err is not None and not (math.isfinite(self.kld_err) and 0 < self.kld_err <= 1):
@@ -320,15 +342,17 @@ class TransferConfig:
                 raise InputError(f"{err}", source, flag) from None
 
     def agent_spec(self):
-        """The agent to train (``discretizer.prepare.AgentSpec``), None for a Q-table trained elsewhere."""
+        """The agent to train (``discretizer.prepare.AgentSpec``: with ``train_together``, a team of the fleet's
+        agents), None for a Q-table trained elsewhere."""
         from discretizer.prepare import AgentSpec
 
+        team = self.n_agents if self.train_together else 1
         if self.genome is not None:
             from neuromod.grn import Genome
 
-            return AgentSpec(genome=Genome.from_json(self.genome))
+            return AgentSpec(genome=Genome.from_json(self.genome), team=team)
         if self.alpha is not None:
-            return AgentSpec(params=self.params)
+            return AgentSpec(params=self.params, team=team)
         return None
 
     def load_q_table(self):
@@ -339,11 +363,40 @@ class TransferConfig:
 
         return load_q_table(self.q_table, "--q-table")
 
+    def load_team_q_tables(self):
+        """The ``--team-q-tables`` tables (T, states, actions) and the params they were learned with (the
+        header's alpha, gamma, lambda; None when it has none), or None. Refused, naming the file and field, when
+        T > 1 and the fleet's agents are not T, or with ``--share-q`` (one table for all)."""
+        if self.team_q_tables is None:
+            return None
+        from neuromod.io import load_team_q_tables
+        from neuromod.training import check_params
+
+        path = self.team_q_tables
+        tables, header = load_team_q_tables(path)
+        n_agents = self.n_agents
+        if len(tables) > 1 and len(tables) != n_agents:
+            raise InputError(f"holds {len(tables)} robots' tables, one per robot; the room has {n_agents} agent(s) "
+                             f"(--robots)", path, "Q")
+        if len(tables) > 1 and self.share_q:
+            raise InputError(f"holds a table per robot ({len(tables)}); --share-q runs one table for all (train "
+                             "with `neuromod multi --share-q`)", path, "Q")
+        config = header.get("config")
+        values = [config.get(k) for k in ("alpha", "gamma", "lam")] if isinstance(config, dict) else [None]
+        params = None
+        if all(v is not None for v in values):
+            if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in values):
+                raise InputError(f"must be numbers, got {values!r}", path, "header.config.alpha/gamma/lam")
+            params = tuple(float(v) for v in check_params(*values, f"{path}: header.config"))
+        return tables, params
+
     def to_record(self) -> dict:
         """The resolved config as a result record's ``config`` (JSON: tuples as lists)."""
         return _jsonable(asdict(self.resolved()))
 
 
+AGENT_FIELDS = ("genome", "alpha", "q_table", "team_q_tables")
+"""The fields naming the agent: a transfer takes exactly one."""
 OUTPUT_FIELDS = ("video", "record")
 """Fields naming files a run writes: a config built in code is checked for their type only."""
 

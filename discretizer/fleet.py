@@ -385,6 +385,9 @@ def fleet_transfer(config, prepared=None, video=None, seconds: float | None = No
     t0 = time.perf_counter()
     run = prepare(config) if prepared is None else prepared
     check_prepared(run, config)
+    tables = run.agent.tables
+    if tables is not None and len(tables) > 1 and len(tables) != config.n_agents:
+        raise ValueError(f"prepared with a team of {len(tables)} tables for {config.n_agents} agents")
     steps, seed, learn_online = config.steps, config.seed, config.learn_online
     fleet = PhysicsFleet(run.room, FleetSpec(tuple(config.robots), config.share_dirt_map, config.share_targets),
                          noise=config.noise,
@@ -395,8 +398,8 @@ def fleet_transfer(config, prepared=None, video=None, seconds: float | None = No
     first = fleet.reset(seed, run.start, config.starts)
     budget = steps if primitives is None else int(primitives)
     agents, uniforms = {}, {}
-    for i in fleet.envs:
-        agents[i] = run.new_agent(learn_online)
+    for k, i in enumerate(sorted(fleet.envs)):
+        agents[i] = run.new_agent(learn_online, k)  # a team's tables: the k-th agent runs table k
         own = np.random.default_rng(np.random.SeedSequence([seed, UNIFORMS_STREAM, i])).random((budget + 1, 2))
         # Robot 0's first rows are the lone run's, so a fleet of one is that run.
         uniforms[i] = np.vstack([run.uniforms, own[steps + 1:]]) if i == 0 else own
@@ -418,7 +421,7 @@ def fleet_transfer(config, prepared=None, video=None, seconds: float | None = No
                                **primitive_stats(r["primitives"], run.grid_map.obstacles)})
     return {"map": str(config.map), "seed": seed, "noise": config.noise, "sensing": config.sensing,
             "estimator": config.estimator, "learn_online": learn_online, "episodes": config.episodes,
-            "steps": steps, "kinds": list(config.robots), "share_q": config.share_q,
+            "steps": steps, "agent": run.described, "kinds": list(config.robots), "share_q": config.share_q,
             "share_dirt_map": config.share_dirt_map, "share_targets": config.share_targets, "seconds": seconds,
             "grid_coverage": grid_run(run, learn_online)["coverage"], **m, "wall_s": time.perf_counter() - t0}
 

@@ -45,6 +45,9 @@ class AgentSpec:
     params: tuple[float, float, float] | None = None
     genome: object | None = None
     state: str = "paper"
+    team: int = 1
+    """Robots trained together on the grid (neuromod's team kernel: a table each, the others seen as obstacles,
+    robot 0 trained on a lone agent's draws); 1: one agent alone."""
 
     def params_source(self):
         return GRNParams(self.genome) if self.genome is not None else FixedParams(*self.params)
@@ -54,6 +57,8 @@ class AgentSpec:
 
     def describe(self) -> dict:
         state = {} if self.state == "paper" else {"state": self.state}  # the paper's agents keep their keys
+        if self.team > 1:
+            state["team"] = self.team
         if self.genome is not None:
             return {"type": "grn", "genome": self.genome.to_dict(), **state}
         return {"type": "fixed", "alpha": self.params[0], "gamma": self.params[1], "lam": self.params[2], **state}
@@ -82,6 +87,15 @@ class TrainedAgent:
     train_score: float | None
     key: str | None = None
     """The :func:`agent_key` digest it was trained under."""
+    tables: np.ndarray | None = None
+    """A team's tables (T, states, actions), learned together on the grid (``neuromod multi``): robot k of a
+    fleet's agents runs table k, or every agent table 0 when T is 1; ``Q`` is table 0."""
+
+    def table(self, k: int = 0) -> np.ndarray:
+        """The table the k-th agent of a fleet runs."""
+        if self.tables is None or len(self.tables) == 1:
+            return self.Q
+        return self.tables[k]
 
 
 @dataclass
@@ -122,9 +136,10 @@ class Prepared:
     def train_score(self) -> float | None:
         return self.agent.train_score
 
-    def new_agent(self, learn: bool) -> SarsaAgent:
-        """A fresh copy of the trained agent (its own Q-table), frozen or learning."""
-        return SarsaAgent(self.Q, params=self.spec.params_source(), learn=learn)
+    def new_agent(self, learn: bool, k: int = 0) -> SarsaAgent:
+        """A fresh copy of the trained agent (its own Q-table), frozen or learning; ``k``: the fleet's k-th agent,
+        which runs its own table of a team's (``TrainedAgent.table``)."""
+        return SarsaAgent(self.agent.table(k), params=self.spec.params_source(), learn=learn)
 
 
 def room_setting(room_path: str) -> Setting:
@@ -187,10 +202,11 @@ def agent_key(grid_map, spec: AgentSpec, episodes: int, steps: int, seed: int) -
 
 
 def train(grid_map, spec: AgentSpec, episodes: int, steps: int, seed: int) -> TrainedAgent:
-    """A fresh agent trained on ``grid_map`` with neuromod's kernel."""
-    trained = train_agent(grid_map, TrainConfig(episodes=episodes, steps=steps, state=spec.state), seed,
-                          spec.params or (0.0, 0.0, 0.0), modulation=spec.modulation())
-    return TrainedAgent(spec, trained.Q, trained.train_score, agent_key(grid_map, spec, episodes, steps, seed))
+    """A fresh agent (a team of ``spec.team``) trained on ``grid_map`` with neuromod's kernel."""
+    trained = train_agent(grid_map, TrainConfig(episodes=episodes, steps=steps, state=spec.state, robots=spec.team),
+                          seed, spec.params or (0.0, 0.0, 0.0), modulation=spec.modulation())
+    return TrainedAgent(spec, trained.Q, trained.train_score, agent_key(grid_map, spec, episodes, steps, seed),
+                        tables=trained.Qs if spec.team > 1 else None)
 
 
 class PrepareCache:
@@ -236,9 +252,16 @@ class PrepareCache:
 
         path = self._path(key)
         q = load_q_table(path, "cache")
+        tables = None
         with open_arrays(path, error=InputError) as z:
             score = float(z.read("train_score"))
-        return TrainedAgent(spec, q, score, key)
+            if spec.team > 1:
+                shape = z.headers.get("tables", (None,))[0]
+                if shape != (spec.team,) + q.shape:
+                    raise InputError(f"has shape {shape}, a team of {spec.team} needs {(spec.team,) + q.shape}",
+                                     str(path), "cache.tables")
+                tables = z.read("tables").astype(np.float64)
+        return TrainedAgent(spec, q, score, key, tables=tables)
 
     def _save(self, agent: TrainedAgent) -> None:
         if self.folder is None:
@@ -246,7 +269,8 @@ class PrepareCache:
         from neuromod.io import save_npz
 
         self.folder.mkdir(parents=True, exist_ok=True)
-        save_npz(self._path(agent.key), Q=agent.Q, train_score=np.float64(agent.train_score))
+        team = {} if agent.tables is None else {"tables": agent.tables}
+        save_npz(self._path(agent.key), Q=agent.Q, train_score=np.float64(agent.train_score), **team)
 
 
 def prepare(config, spec: AgentSpec | None = None, q_table=None, cache: PrepareCache | None = None) -> Prepared:
@@ -254,10 +278,18 @@ def prepare(config, spec: AgentSpec | None = None, q_table=None, cache: PrepareC
     ``cache`` when given (reused if there). ``spec`` and ``q_table``: the agent, when the caller holds it already
     (default: ``config.agent_spec()`` and ``config.load_q_table()``)."""
     cache = cache if cache is not None else PrepareCache()
+    team = None
     if spec is None and q_table is None:
         spec, q_table = config.agent_spec(), config.load_q_table()
+        team = config.load_team_q_tables()
     setting = cache.setting(config.map)
-    if q_table is None:
+    if team is not None:
+        # Tables learned elsewhere, as --q-table's: no key, never in the cache; they run with the params they
+        # were learned with (with --learn-online).
+        tables, params = team
+        agent = TrainedAgent(AgentSpec(params=params or FALLBACK_PARAMS), tables[0], None, tables=tables)
+        described = {"type": "q_table"}
+    elif q_table is None:
         agent = cache.agent(setting, spec, config.episodes, config.steps, config.seed)
         described = spec.describe()
     else:

@@ -148,7 +148,8 @@ def cmd_multi(args) -> int:
 
     from basekit.atomic import write_json
     from basekit.flags import config_from_args
-    from neuromod.multi_train import MultiConfig, train_multi
+    from neuromod.io import save_team_q_tables
+    from neuromod.multi_train import MultiConfig, train_multi_tables
     from neuromod.training import check_params
 
     cfg = config_from_args(MultiConfig, args, share_q=args.share_q).validate("command line")
@@ -156,7 +157,7 @@ def cmd_multi(args) -> int:
     grid_map, world = world_from(args, args.seed)
     out = prepare_out(args.out)
     t0 = time.perf_counter()
-    history = train_multi(grid_map, cfg, args.seed, params)
+    history, Q = train_multi_tables(grid_map, cfg, args.seed, params)
     wall = time.perf_counter() - t0
     last = history[-min(10, len(history)):]
     summary = {key: float(np.mean([h[key] for h in last])) for key in ("coverage", "redundancy")}
@@ -165,12 +166,15 @@ def cmd_multi(args) -> int:
                            config={**cfg.to_dict(), **world, "alpha": params[0], "gamma": params[1],
                                    "lam": params[2]},
                            last_10_mean=summary, per_episode=history)
+    # The tables a fleet's agents can run (discretizer transfer --team-q-tables), with the record's provenance.
+    save_team_q_tables(out / "q_tables.npz", Q, {"version": __version__, "seed": args.seed, "robots": cfg.n_robots,
+                                                 "shared": cfg.share_q, "config": record["config"]})
     write_json(out / "result.json", record)
     print(f"{cfg.n_robots} robot(s) on {grid_map.name}, {'one shared' if cfg.share_q else 'own'} Q-table, "
           f"alpha={params[0]:g} gamma={params[1]:g} lambda={params[2]:g}, seed {args.seed}")
     print(f"  last 10 episodes: coverage {summary['coverage']:.3f}, redundancy {summary['redundancy']:.3f}, "
           f"robot-robot collisions {summary['collisions']:.1f} per episode")
-    print(f"  {cfg.episodes} episodes x {cfg.steps} steps in {wall:.1f} s -> {out}/result.json")
+    print(f"  {cfg.episodes} episodes x {cfg.steps} steps in {wall:.1f} s -> {out}/result.json, q_tables.npz")
     return 0
 
 

@@ -81,7 +81,14 @@ def _draws(grid_map: GridMap, cfg: MultiConfig, seed: int):
 
 
 def train_multi(grid_map: GridMap, cfg: MultiConfig, seed: int, params=(0.1, 0.9, 0.7), genome=None) -> list[dict]:
-    """Train ``cfg.n_robots`` learners together; one summary per episode (``MultiGridStats.summary``).
+    """Train ``cfg.n_robots`` learners together; one summary per episode (``MultiGridStats.summary``)."""
+    return train_multi_tables(grid_map, cfg, seed, params, genome)[0]
+
+
+def train_multi_tables(grid_map: GridMap, cfg: MultiConfig, seed: int, params=(0.1, 0.9, 0.7),
+                       genome=None) -> tuple[list[dict], np.ndarray]:
+    """:func:`train_multi`'s summaries and the tables the team learned: Q (R, S, A), robot i's table i, or
+    (1, S, A) with ``cfg.share_q``.
 
     The team kernel (``neuromod.multi_grid._train_team``) plays the session;
     ``neuromod.reference.train_multi_reference`` is the same session with
@@ -115,7 +122,8 @@ def train_multi(grid_map: GridMap, cfg: MultiConfig, seed: int, params=(0.1, 0.9
                 ev_t, ev_cell, n_events, NO_COUNTED, np.zeros(episodes, dtype=np.int64),
                 np.zeros((episodes, cfg.steps + 1, 0), dtype=np.int64), -1)
     # MultiGridStats.summary's record, its redundancy counted by the kernel.
-    return [{"coverage": float(cleaned[ep].sum() / present[ep]) if present[ep] else 1.0,
-             "redundancy": float(redundancy[ep]), "cleaned": [int(v) for v in cleaned[ep]],
-             "collisions": [int(v) for v in collisions[ep]], "present": int(present[ep]), "steps": cfg.steps}
-            for ep in range(episodes)]
+    history = [{"coverage": float(cleaned[ep].sum() / present[ep]) if present[ep] else 1.0,
+                "redundancy": float(redundancy[ep]), "cleaned": [int(v) for v in cleaned[ep]],
+                "collisions": [int(v) for v in collisions[ep]], "present": int(present[ep]), "steps": cfg.steps}
+               for ep in range(episodes)]
+    return history, Q

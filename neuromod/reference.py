@@ -264,8 +264,9 @@ def train_team_reference(obstacles, wrap, dirt, starts, rand, epsilon, Q, source
     return out
 
 
-def train_multi_reference(grid_map, cfg, seed: int, params=(0.1, 0.9, 0.7), genome=None) -> list[dict]:
-    """``neuromod.multi_train.train_multi`` step by step: ``MultiGrid`` and one ``SarsaAgent`` per robot."""
+def train_multi_reference(grid_map, cfg, seed: int, params=(0.1, 0.9, 0.7), genome=None, tables: bool = False):
+    """``neuromod.multi_train.train_multi`` step by step: ``MultiGrid`` and one ``SarsaAgent`` per robot; with
+    ``tables``, (history, Q) as ``train_multi_tables`` returns them."""
     from basekit.fleet import MAX_ROBOTS
     from neuromod.agent import GRNParams
     from neuromod.env_grid import episode_cells
@@ -293,4 +294,6 @@ def train_multi_reference(grid_map, cfg, seed: int, params=(0.1, 0.9, 0.7), geno
             actions = [agent.step(rewards[i], world.observation(i), choice_rngs[i].random(2))
                        for i, agent in enumerate(agents)]
         history.append(world.stats.summary())
+    if tables:
+        return history, np.array([agent.Q for agent in agents[:1 if cfg.share_q else len(agents)]])
     return history

@@ -1,5 +1,7 @@
 """Several robots on one grid: move resolution, views, the PettingZoo environment and joint training."""
 
+import json
+
 import numpy as np
 import pytest
 from pettingzoo.test import parallel_api_test
@@ -7,7 +9,7 @@ from pettingzoo.test import parallel_api_test
 from basekit.cells import CLEAN, DIRTY, OBSTRUCTED
 from neuromod.env_grid import GridCoverageEnv
 from neuromod.env_multi import MultiGridCoverageEnv
-from neuromod.grid import decode_state
+from neuromod.grid import N_ACTIONS, N_STATES, decode_state
 from neuromod.maps import GridMap
 from neuromod.multi_grid import MultiGrid
 from neuromod.multi_train import MultiConfig, train_multi
@@ -142,3 +144,27 @@ def test_multi_command_writes_a_seeded_record_and_refuses_bad_input(tmp_path, ca
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and "Traceback" not in err
     assert not (tmp_path / "c").exists()
+
+
+@pytest.mark.parametrize("share", [False, True])
+def test_multi_writes_the_tables_the_team_learned_and_they_load_back(tmp_path, share):
+    from neuromod.cli import main
+    from neuromod.io import load_team_q_tables
+    from neuromod.maps import load_map
+    from neuromod.multi_train import train_multi_tables
+    from neuromod.reference import train_multi_reference
+
+    argv = ["multi", "--map", str(map_path("room30_a")), "--robots", "2", "--episodes", "3", "--steps", "40",
+            "--seed", "6", "--out", str(tmp_path / "a")] + (["--share-q"] if share else [])
+    assert main(argv) == 0
+    q, header = load_team_q_tables(tmp_path / "a" / "q_tables.npz")
+    cfg = MultiConfig(n_robots=2, episodes=3, steps=40, share_q=share)
+    room = load_map(map_path("room30_a"))
+    history, kernel_q = train_multi_tables(room, cfg, 6)
+    assert q.shape == (1 if share else 2, N_STATES, N_ACTIONS) and np.array_equal(q, kernel_q)
+    assert not np.all(q == cfg.q_init)  # they learned
+    ref_history, ref_q = train_multi_reference(room, cfg, 6, tables=True)
+    assert ref_history == history and np.allclose(ref_q, q, rtol=0, atol=1e-12)
+    assert header["seed"] == 6 and header["robots"] == 2 and header["shared"] is share
+    assert header["config"]["n_robots"] == 2 and header["config"]["alpha"] == 0.1 and "version" in header
+    assert json.loads((tmp_path / "a" / "result.json").read_text())["per_episode"] == history
