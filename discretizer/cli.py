@@ -117,8 +117,7 @@ def _add_kidnap_table(sub) -> None:
     p.add_argument("--within", type=steps_type, default=10,
                    help="a trial succeeds when the estimate is back within 5 cm after at most this many primitives")
     for name in KIDNAP_FEATURES:  # the localiser's and the loop's switches, as transfer has them
-        f = TransferConfig.__dataclass_fields__[name]
-        p.add_argument("--" + name.replace("_", "-"), action="store_true", help=f.metadata["cli"]["help"])
+        p.add_argument("--" + name.replace("_", "-"), action="store_true", help=_field_help(name))
     add_quiet_arg(p)
     add_out_arg(p, "writes kidnap.md and kidnap.json")
     p.set_defaults(handler=_kidnap_table)
@@ -252,9 +251,16 @@ def _add_table(sub) -> None:
     p.add_argument("--robots", type=argtypes.number_list(robot_count), default=(1,), metavar="N,..",
                    help="room sizes (1-4 robots) to compare in the same time as the lone frozen agent, dirt maps "
                    "apart and shared: rows of a second table (default 1: none)")
+    p.add_argument("--share-targets", action="store_true",
+                   help="the fleet rows also with shared targets: " + _field_help("share_targets"))
     add_pool_args(p)
     add_out_arg(p, "writes table.md and table.json")
     p.set_defaults(handler=_table)
+
+
+def _field_help(name: str) -> str:
+    """A transfer flag's help, as TransferConfig declares it (a table's switch of the same name says the same)."""
+    return TransferConfig.__dataclass_fields__[name].metadata["cli"]["help"]
 
 
 def table_jobs(maps, noises, sensings, base: TransferConfig) -> list[TransferConfig]:
@@ -275,13 +281,15 @@ def table_jobs(maps, noises, sensings, base: TransferConfig) -> list[TransferCon
 
 
 def table_row(task) -> tuple[dict, list[dict]]:
-    """One transfer-table run (a worker's job): ``(config, prepared, counts)`` -> its row and its fleet rows."""
+    """One transfer-table run (a worker's job): ``(config, prepared, counts, share_targets)`` -> its row and its
+    fleet rows."""
     from discretizer.fleet import same_time_rows
     from discretizer.transfer import transfer
 
-    config, prepared, counts = task
+    config, prepared, counts, share_targets = task
     r = transfer(config, prepared)
-    fleet_rows = same_time_rows(r, config, counts, prepared) if not config.learn_online and counts != [1] else []
+    fleet_rows = (same_time_rows(r, config, counts, prepared, share_targets)
+                  if not config.learn_online and counts != [1] else [])
     row = {k: r[k] for k in TABLE_KEYS} | {"grid": r["grid"]["coverage"], "physics": r["physics"]["coverage"],
                                            "grid_dynamic": (r["grid_dynamic"] or {}).get("coverage"),
                                            "time_s": r["physics"]["time_s"],
@@ -302,6 +310,9 @@ def _table(args) -> int:
     for m in maps:
         replace(base, map=m).validate()
         _check_fit(_setting(m, cache), max(args.robots))
+    if args.share_targets and max(args.robots) < 2:  # they are shared over the fleet rows' shared dirt map
+        raise InputError("teammates' targets are shared in the fleet rows; add --robots N (N >= 2)", "command line",
+                         "--share-targets")
     spec = base.agent_spec()
     out = args.out
     t0 = time.perf_counter()
@@ -311,7 +322,8 @@ def _table(args) -> int:
     jobs = table_jobs(maps, noises, sensings, base)
     with executor(args.workers, args.scheduler) as pool:
         out.mkdir(parents=True, exist_ok=True)
-        results = run_ordered(pool, table_row, [(job, prepared[job.map], counts) for job in jobs], desc="transfer",
+        results = run_ordered(pool, table_row, [(job, prepared[job.map], counts, args.share_targets) for job in jobs],
+                              desc="transfer",
                               chunksize=1, progress=not args.quiet)
     rows = [row for row, _ in results]
     fleet_rows = [f for _, fleet in results for f in fleet]
@@ -319,7 +331,8 @@ def _table(args) -> int:
     if fleet_rows:
         table += "\nSeveral vacuums, in the lone frozen agent's time:\n\n" + same_time_markdown(fleet_rows)
     config = {"maps": maps, "genome": str(args.genome), "noises": noises, "sensings": sensings,
-              "estimator": args.estimator, "episodes": args.episodes, "steps": args.steps, "robots": counts}
+              "estimator": args.estimator, "episodes": args.episodes, "steps": args.steps, "robots": counts,
+              "share_targets": args.share_targets}
     write_json(out / "table.json", result_record(args, version=_version(), config=config, seed=args.seed,
                                                  wall_s=time.perf_counter() - t0, genome=str(args.genome),
                                                  estimator=args.estimator, rows=rows, fleet_rows=fleet_rows))

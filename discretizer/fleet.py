@@ -426,11 +426,11 @@ def fleet_transfer(config, prepared=None, video=None, seconds: float | None = No
             "grid_coverage": grid_run(run, learn_online)["coverage"], **m, "wall_s": time.perf_counter() - t0}
 
 
-def same_time_rows(lone: dict, config, counts, prepared=None) -> list[dict]:
-    """Rows comparing ``n`` robots (each of ``counts`` above 1, dirt maps apart and shared) with the lone robot of
-    the transfer result ``lone`` (of ``config``, on its grid side ``prepared``, reused by every row), the room
-    stopped at the lone robot's time (each agent moving until then, however many primitives that takes): the
-    transfer table's fleet rows."""
+def same_time_rows(lone: dict, config, counts, prepared=None, share_targets: bool = False) -> list[dict]:
+    """Rows comparing ``n`` robots (each of ``counts`` above 1, dirt maps apart and shared, and with
+    ``share_targets`` shared with the targets too) with the lone robot of the transfer result ``lone`` (of
+    ``config``, on its grid side ``prepared``, reused by every row), the room stopped at the lone robot's time
+    (each agent moving until then, however many primitives that takes): the transfer table's fleet rows."""
     from dataclasses import replace
 
     from discretizer.prepare import prepare
@@ -438,19 +438,22 @@ def same_time_rows(lone: dict, config, counts, prepared=None) -> list[dict]:
     run = prepare(config) if prepared is None else prepared
     seconds = float(lone["physics"]["time_s"])
     rows = [{"map": lone["map"], "noise": lone["noise"], "sensing": lone["sensing"], "estimator": lone["estimator"],
-             "robots": 1, "share_dirt_map": False, "cell_coverage": lone["physics"]["coverage"],
+             "robots": 1, "share_dirt_map": False, "share_targets": False,
+             "cell_coverage": lone["physics"]["coverage"],
              "coverage": lone["physics"]["floor_coverage"], "redundancy": 0.0, "collisions": 0,
              "primitives": lone["primitives"], "primitive_success_rate": lone["primitive_success_rate"],
              "localisation_error_mean_m": lone["localisation_error_mean_m"], "time_s": seconds}]
     for n in counts:
         if n == 1:
             continue
-        for share in (False, True):
-            r = fleet_transfer(replace(config, robots=(AGENT,) * n, share_dirt_map=share, starts=None), run,
+        for share, targets in ((False, False), (True, False)) + (((True, True),) if share_targets else ()):
+            r = fleet_transfer(replace(config, robots=(AGENT,) * n, share_dirt_map=share, share_targets=targets,
+                                       starts=None), run,
                                seconds=seconds, primitives=SAME_TIME_PRIMITIVES * config.steps)
             agents = r["robots"]
             rows.append({"map": r["map"], "noise": r["noise"], "sensing": r["sensing"], "estimator": r["estimator"],
-                         "robots": n, "share_dirt_map": share, "cell_coverage": r["cell_coverage"],
+                         "robots": n, "share_dirt_map": share, "share_targets": targets,
+                         "cell_coverage": r["cell_coverage"],
                          "coverage": r["coverage"], "redundancy": r["redundancy"], "collisions": r["collisions"],
                          "primitives": sum(a["primitives"] for a in agents),
                          "primitive_success_rate": float(np.mean([a["primitive_success_rate"] for a in agents])),

@@ -49,7 +49,8 @@ def same_time_markdown(rows) -> str:
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         sensing = r["sensing"] if r["sensing"] == "oracle" else f"{r['sensing']} ({r['estimator']})"
-        dirt_map = "-" if r["robots"] == 1 else ("shared" if r["share_dirt_map"] else "own")
+        dirt_map = "-" if r["robots"] == 1 else (("shared, targets too" if r.get("share_targets") else "shared")
+                                                 if r["share_dirt_map"] else "own")
         lines.append(f"| {room_name(r['map'])} | {r['noise']} | {sensing} | {r['robots']} | {dirt_map} | "
                      f"{r['cell_coverage']:.3f} | {r['coverage']:.3f} | {r['redundancy']:.3f} | {r['collisions']} | "
                      f"{r['primitives']} | {r['primitive_success_rate']:.3f} | "

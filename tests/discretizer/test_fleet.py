@@ -185,6 +185,29 @@ def test_same_time_rows_compare_two_robots_with_one_in_the_lone_robots_time():
     assert same_time_markdown(rows).count("| room30_b | mild | lidar (mcl) |") == 3
 
 
+def test_the_table_fleet_rows_with_shared_targets_add_a_row_whose_robots_share_them(tmp_path, capsys, monkeypatch):
+    from discretizer import fleet as fleet_module
+    from discretizer.cli import main
+    from discretizer.report import same_time_markdown
+
+    runs, real = [], fleet_module.fleet_transfer
+
+    def spy(config, *args, **kwargs):
+        runs.append((config.share_dirt_map, config.share_targets))
+        return real(config, *args, **kwargs)
+
+    monkeypatch.setattr(fleet_module, "fleet_transfer", spy)
+    config = TransferConfig(map=map_path("room30_b"), alpha=0.1, gamma=0.9, lam=0.7, episodes=2, steps=4,
+                            seed=1, noise="mild", controllers=())
+    rows = fleet_module.same_time_rows(transfer(config), config, [2], share_targets=True)
+    assert [(r["robots"], r["share_dirt_map"], r["share_targets"]) for r in rows] == [
+        (1, False, False), (2, False, False), (2, True, False), (2, True, True)]
+    assert runs == [(False, False), (True, False), (True, True)]
+    assert same_time_markdown(rows).count("| 2 | shared, targets too |") == 1
+    refused(main, ["transfer-table", "--maps", map_path("room30_b"), "--share-targets", "--out", tmp_path / "bad"],
+            capsys, "--share-targets", out=tmp_path / "bad")
+
+
 @pytest.mark.parametrize("bad", ["5", "1,x", "0", ""])
 def test_transfer_table_refuses_bad_robot_counts_in_one_line(tmp_path, capsys, bad):
     from discretizer.cli import main
