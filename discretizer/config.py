@@ -210,6 +210,9 @@ class TransferConfig:
     recentre: bool = field(default=False, metadata=_flag(
         "a step ending with the estimate more than 4 cm from its cell's centre drives back onto it before the next "
         "state (a person pushed it, a scan at rest moved the estimate)"))
+    wall_relocalise: bool = field(default=False, metadata=_flag(
+        "a step ending with the localiser's spread above half a cell follows a wall to a corner and relocalises "
+        "there before the next state (the IR vacuum on open floor; discretizer.relocalise)"))
     radio: bool = field(default=False, metadata=_flag(
         "with several robots: teammates share their estimated poses over a simulated radio and each localiser "
         "leaves out the beams ending on a teammate's believed body"))

@@ -133,7 +133,8 @@ class PhysicsCoverageEnv(gym.Env):
     def __init__(self, room=DEFAULT_ROOM, noise="none", sensing: SensingConfig | str | None = None,
                  estimator: str = "mcl", primitives: PrimitiveConfig | None = None, max_steps: int = 200,
                  render_mode: str | None = None, robot_factory=None, mcl_config=None, obstacles=None,
-                 state: str = "paper", live_obstacles: bool = False, recentre: bool = False):
+                 state: str = "paper", live_obstacles: bool = False, recentre: bool = False,
+                 wall_relocalise: bool = False):
         from neuromod.nearest_dirt import n_states
         from robotsim import RobotConfig, load_room
 
@@ -154,6 +155,9 @@ class PhysicsCoverageEnv(gym.Env):
         self.mcl_config = mcl_config
         self.live_obstacles = bool(live_obstacles)
         self.recentre = bool(recentre)
+        self.wall_relocalise = bool(wall_relocalise)
+        """An honest robot whose estimate spread too far follows a wall to a corner to relocalise
+        (:mod:`discretizer.relocalise`)."""
         self.seen = None
         """The robot's :class:`~discretizer.belief.ObstacleBelief` (``live_obstacles``, an honest robot), else None."""
         self.radius = RobotConfig().radius
@@ -231,6 +235,12 @@ class PhysicsCoverageEnv(gym.Env):
         self._refusals = 0
         self.movable = movable_cells(self.obstacles)
         self.returns = self.returns_failed = self.recentres = 0
+        self.relocalise_stats = None
+        if self.wall_relocalise and self.sensing.honest:
+            from discretizer.relocalise import RelocaliseStats
+
+            self.relocalise_stats = RelocaliseStats()
+            self._relocalise_rng = np.random.default_rng(root.spawn(1)[0])  # after the three: those stay as they were
         self.est.observe(resting=True)
         if self.seen is not None:
             self._see()
@@ -299,6 +309,7 @@ class PhysicsCoverageEnv(gym.Env):
                 "recoveries": int(getattr(getattr(self.est, "loc", None), "recoveries", 0)),
                 "localiser_updates": self.est.updates, "time_s": self.driver.time,
                 "returns": self.returns, "returns_failed": self.returns_failed, "recentres": self.recentres,
+                "relocalise": None if self.relocalise_stats is None else self.relocalise_stats.to_dict(),
                 "belief_corrections": self.belief.corrections, "belief_surprises": self.belief.surprises}
         if self.truth is None:
             return info
@@ -481,6 +492,11 @@ class PhysicsCoverageEnv(gym.Env):
         target_digit = ADJACENT_DIGIT[action]
         result = yield from self.primitive_ticks(action, view_blocked=before.view[target_digit] == OBSTRUCTED)
         reward = 1.0 if result.success and before.view[target_digit] == DIRTY else 0.0
+        if self.relocalise_stats is not None:
+            from discretizer.relocalise import lost, relocalise_ticks
+
+            if lost(self):
+                yield from relocalise_ticks(self, self._relocalise_rng, self.relocalise_stats)
         yield from self.return_ticks()
         self.percept = self._perceive()
         self.steps += 1

@@ -96,7 +96,7 @@ class PhysicsFleet:
 
     def __init__(self, room, spec: FleetSpec, noise="none", sensing=None, estimator: str = "mcl",
                  primitives=None, max_steps: int = 200, mcl_config=None, obstacles=None, state: str = "paper",
-                 radio=None, live_obstacles: bool = False, recentre: bool = False):
+                 radio=None, live_obstacles: bool = False, recentre: bool = False, wall_relocalise: bool = False):
         from robotsim.starts import check_robot_count
 
         check_robot_count(spec.n_robots, getattr(room, "source", None))
@@ -107,7 +107,8 @@ class PhysicsFleet:
         self.envs = {i: PhysicsCoverageEnv(room, noise=noise, sensing=sensing, estimator=estimator,
                                            primitives=primitives, max_steps=max_steps, robot_factory=self._robot,
                                            mcl_config=mcl_config, obstacles=obstacles, state=state,
-                                           live_obstacles=live_obstacles, recentre=recentre)
+                                           live_obstacles=live_obstacles, recentre=recentre,
+                                           wall_relocalise=wall_relocalise)
                      for i in spec.agents}
         self.planner_envs = {i: PhysicsCoverageEnv(room, noise=noise, sensing=sensing, estimator=estimator,
                                                    primitives=primitives, max_steps=max_steps,
@@ -394,7 +395,7 @@ def fleet_transfer(config, prepared=None, video=None, seconds: float | None = No
                          sensing=SensingConfig(mode=config.sensing).validate(), estimator=config.estimator,
                          max_steps=steps, obstacles=run.setting.obstacles, mcl_config=config.mcl_config(),
                          radio=config.radio_spec(), live_obstacles=config.live_obstacles,
-                         recentre=config.recentre)
+                         recentre=config.recentre, wall_relocalise=config.wall_relocalise)
     first = fleet.reset(seed, run.start, config.starts)
     budget = steps if primitives is None else int(primitives)
     agents, uniforms = {}, {}

@@ -197,7 +197,7 @@ def run_physics(run: Prepared, config: TransferConfig, robot_factory=None, video
                                   estimator=config.estimator, max_steps=config.steps, render_mode=None,
                                   robot_factory=robot_factory, obstacles=run.setting.obstacles,
                                   mcl_config=config.mcl_config(), live_obstacles=config.live_obstacles,
-                                  recentre=config.recentre)
+                                  recentre=config.recentre, wall_relocalise=config.wall_relocalise)
     agent = run.new_agent(config.learn_online)
     steps, seed, kidnap_at = config.steps, config.seed, config.kidnap_at
     if video is None:
@@ -316,6 +316,7 @@ def transfer(config: TransferConfig, prepared: Prepared | None = None, video=Non
         "recoveries": int(phys_run["info"]["recoveries"]),
         "returns_to_grid": int(phys_run["info"]["returns"]),
         "recentres": int(phys_run["info"]["recentres"]),
+        "relocalise": phys_run["info"]["relocalise"],
         "localiser_updates": int(phys_run["info"]["localiser_updates"]),
         "kidnap": kidnap_stats(phys_run["kidnap"], phys_run["primitives"]),
         "states": phys_run["states"], "actions": phys_run["actions"],

@@ -20,6 +20,9 @@ from robotsim.robot import RobotConfig
 from robotsim.sim import Observation
 
 
+CORNER_MARGIN_M = 0.08  # a wall within the follower's distance and this much, ahead and on the right: a corner
+
+
 class Controller(Protocol):
     def reset(self, rng: np.random.Generator) -> None: ...
 
@@ -186,11 +189,13 @@ class WallFollow(_Driver):
 
     name = "wall"
 
-    def __init__(self, robot: RobotConfig, speed: float = 0.25, lap_s: float = 60.0, p_cross: float = 0.5):
+    def __init__(self, robot: RobotConfig, speed: float = 0.25, lap_s: float = 60.0, p_cross: float = 0.5,
+                 distance: float | None = None):
         super().__init__(robot, speed)
         self.lap_s = lap_s
         self.p_cross = p_cross
-        self.base = robot.radius + 0.03
+        # From the centre: 3 cm off the rim, unless the rays cannot read that close (an IR fan's minimum range).
+        self.base = robot.radius + 0.03 if distance is None else float(distance)
         self.step_in = 1.6 * robot.brush_radius
         self.max_offset = max(0.0, min(0.75, robot.fan_range_max - 0.2) - self.base)
         angles = list(robot.fan_angles_deg)
@@ -238,6 +243,16 @@ class WallFollow(_Driver):
         w = max(-self.speed / max(d, 0.2), min(self.turn_rate, -5.0 * err))
         v = self.speed * (0.5 if abs(err) > 0.1 else 1.0)
         return self.wheels(v, w)
+
+
+    def at_corner(self, obs) -> bool:
+        """Following a wall with another ahead: an inner corner (where the follower turns left on the spot)."""
+        if self.mode != "follow":
+            return False
+        fan = obs.fan
+        d = self.base + self.offset
+        side = min(fan[self._ir], fan[self._ifr] * abs(math.cos(self._fr_angle + math.pi / 2)))
+        return fan[self._if] < d + CORNER_MARGIN_M and side < d + CORNER_MARGIN_M
 
 
 class Boustrophedon(_Driver):

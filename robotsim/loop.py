@@ -58,10 +58,12 @@ class DriverLoop:
         o = driver.odometry()
         self._counts = (o.left, o.right, driver.time)
 
-    def observe(self) -> DriverObservation:
+    def observe(self, scans: dict | None = None) -> DriverObservation:
+        """The controller's observation now; ``scans``: the newest scan by sensor name when the caller took them
+        from the driver already (a localiser's), else the fan's scan is taken here."""
         d = self.driver
         if self._beams is not None:
-            s = d.scan(self.fan_sensor)
+            s = d.scan(self.fan_sensor) if scans is None else scans.get(self.fan_sensor)
             if s is not None:
                 r = np.asarray(s.ranges, dtype=float)[self._beams]
                 self._fan = tuple(float(min(v, self.fan_max)) if math.isfinite(v) else self.fan_max for v in r)
