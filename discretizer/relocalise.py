@@ -14,11 +14,19 @@ state:
    (:class:`robotsim.controllers.WallFollow`, one owner of that logic), fed
    the fan from the scans the estimator took (``robotsim.loop.DriverLoop``),
    while the filter updates as on any drive;
+   kept ``FOLLOW_GAP_M`` off the wall (the IR fan reads nothing nearer than
+   2 cm: at the follower's own 3 cm it lost the wall and scraped it) with
+   its right ray from the side wall sensor; wedged (the wheels turning and
+   no echo moving, ``_StuckWatch``), it backs out and turns;
 2. at an inner corner (``WallFollow.at_corner``: a wall ahead and on the
-   right) stand and take a reading at rest, then follow on, round the corner
-   and along the next wall;
+   right, after ``CORNER_AFTER_M`` of following, so not a wall met head-on)
+   stand and take a reading at rest, then follow on, round the corner and
+   along the next wall;
 3. stop when the spread is below ``SETTLED_FRACTION`` of the trigger, or after
    ``TIMEOUT_S`` of driving; then drive back onto the believed cell's centre.
+
+Off by default: it makes the IR vacuum's estimate centimetre-good in the
+empty room and loses it in the furnished one (docs/BRIDGE.md).
 
 Everything here reads the driver seam (scans, odometry, bumpers) and the
 localiser; nothing reads the simulator's truth.
@@ -34,6 +42,9 @@ import numpy as np
 SPREAD_CELLS = 0.5  # the trigger: a position spread above half a cell's side
 FOLLOW_GAP_M = 0.12  # kept between rim and wall: inside the IR fan's 2-80 cm and the wall sensor's 1-25 cm
 CORNER_AFTER_M = 0.3  # a corner counts once the robot has followed a wall this far (not a wall met head-on)
+STUCK_WINDOW_S = 3.0  # stuck: over this long the wheels went STUCK_MOVED_M while no echo moved STUCK_STILL_M
+STUCK_MOVED_M = 0.3
+STUCK_STILL_M = 0.02
 SIDE_SENSOR = "wall"  # the IR vacuum's right-side wall sensor: the follower's right ray when the robot has one
 SETTLED_FRACTION = 0.5  # relocalised: the spread back below this fraction of the trigger
 TIMEOUT_S = 90.0  # the longest a relocalisation drives (an empty 5 m room's perimeter is 20 m: 80 s at 0.25 m/s)
@@ -42,10 +53,11 @@ FOLLOW_SPEED = 0.25  # m/s, the classic wall follower's own
 
 @dataclass
 class RelocaliseStats:
-    """What the relocalisations of a run did: started, reached a corner, ended with the spread settled (else
-    timed out), and the seconds they drove."""
+    """What the relocalisations of a run did: started, got stuck and backed out (``stuck``: times), reached a
+    corner, ended with the spread settled (else timed out), and the seconds they drove."""
 
     started: int = 0
+    stuck: int = 0
     corners: int = 0
     relocalised: int = 0
     timed_out: int = 0
@@ -88,6 +100,7 @@ def relocalise_ticks(env, rng: np.random.Generator, stats: RelocaliseStats):
     cornered = False
     done = False
     followed, last = 0.0, None
+    stuck = _StuckWatch(rc.fan_range_max)
     while env.driver.time - t0 < TIMEOUT_S:
         env.est.look()  # the fan as it is now (the filter takes its scans at its own gate)
         obs = loop.observe(env.est.last_scans)
@@ -97,6 +110,10 @@ def relocalise_ticks(env, rng: np.random.Generator, stats: RelocaliseStats):
         if follower.mode == "follow" and last is not None:
             followed += math.hypot(o.x - last[0], o.y - last[1])
         last = (o.x, o.y)
+        if stuck.check(obs):
+            # Wheels turning, nothing in view moving: wedged (a chair's legs, a sofa's side the bumper misses).
+            stats.stuck += 1
+            follower.queue_escape(obs, math.pi / 2, back_s=0.6)
         if not cornered and followed >= CORNER_AFTER_M and follower.at_corner(obs):
             cornered = True
             stats.corners += 1
@@ -127,3 +144,34 @@ def _with_side(fan: tuple, index: int, scan, fan_max: float) -> tuple:
     out = list(fan)
     out[index] = min(r, fan_max) if math.isfinite(r) else fan_max
     return tuple(out)
+
+
+class _StuckWatch:
+    """Wedged: over STUCK_WINDOW_S the odometry travelled STUCK_MOVED_M while every ray that echoed at both ends
+    of the window (two at least) read within STUCK_STILL_M of what it read then. Sampled every 0.5 s."""
+
+    def __init__(self, fan_max: float):
+        self.fan_max = fan_max  # a ray reading this had no echo
+        self.samples: list = []  # (time, odometry distance so far, fan)
+        self.distance = 0.0
+        self.last = None
+
+    def check(self, obs) -> bool:
+        o = obs.odometry
+        if self.last is not None:
+            self.distance += math.hypot(o.x - self.last[0], o.y - self.last[1])
+        self.last = (o.x, o.y)
+        if self.samples and obs.time - self.samples[-1][0] < 0.5:
+            return False
+        self.samples.append((obs.time, self.distance, obs.fan))
+        while self.samples and obs.time - self.samples[0][0] > STUCK_WINDOW_S + 1e-9:
+            self.samples.pop(0)
+        t, d, fan = self.samples[0]
+        if obs.time - t < STUCK_WINDOW_S - 0.5 or self.distance - d < STUCK_MOVED_M:
+            return False
+        both = [(a, b) for a, b in zip(fan, obs.fan) if a < self.fan_max and b < self.fan_max]
+        if len(both) >= 2 and all(abs(a - b) < STUCK_STILL_M for a, b in both):
+            self.samples = []  # one escape per wedging
+            return True
+        return False
+
