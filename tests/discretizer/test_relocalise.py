@@ -73,4 +73,4 @@ def test_the_flag_reaches_the_robot_and_stays_off_by_default(flag):
     r = transfer(config)
     assert (r["relocalise"] is not None) is flag
     if flag:
-        assert set(r["relocalise"]) == {"started", "corners", "relocalised", "timed_out", "time_s"}
+        assert set(r["relocalise"]) == {"started", "stuck", "corners", "relocalised", "timed_out", "time_s"}
