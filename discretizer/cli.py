@@ -51,8 +51,9 @@ from discretizer.report import (
 TABLE_ROOMS = ("empty_room", "room30_a", "room30_b", "room30_c", "furnished", "ros/room")
 MAX_TRIALS = 10_000  # kidnap trials per room
 AGENT_FLAGS = AGENT_FIELDS  # one of them names the agent
+# The transfer flags demo leaves to their preset values.
 ONE_ROBOT_DEMO = ("alpha", "gamma", "lam", "q_table", "team_q_tables", "kidnap_at", "record", "robots", "starts",
-                  "share_dirt_map", "share_q", "share_targets", "train_together")  # the transfer flags demo leaves to their preset values
+                  "share_dirt_map", "share_q", "share_targets", "train_together")
 
 
 def build_parser():
