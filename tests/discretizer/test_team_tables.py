@@ -6,9 +6,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from discretizer.cli import main
+from discretizer.app.cli import main
+from discretizer.app.fleet_transfer import fleet_transfer
 from discretizer.config import TransferConfig
-from discretizer.fleet import FleetSpec, PhysicsFleet, fleet_transfer
+from discretizer.fleet import FleetSpec, PhysicsFleet
 from discretizer.prepare import PrepareCache, prepare
 from neuromod.grid import N_ACTIONS, N_STATES
 from neuromod.io import load_team_q_tables, save_npz, save_team_q_tables
@@ -58,7 +59,7 @@ def test_a_fleet_on_team_tables_runs_the_same_for_a_seed_and_differs_from_one_ta
                             controllers=())
     a, b = fleet_transfer(config), fleet_transfer(config)
     assert [r["actions"] for r in a["robots"]] == [r["actions"] for r in b["robots"]]
-    assert a["coverage"] == b["coverage"] and a["record"] == b["record"]
+    assert a["floor_coverage"] == b["floor_coverage"] and a["record"] == b["record"]
     alone = fleet_transfer(TransferConfig(map=ROOM, team_q_tables=str(one), robots=("agent", "agent"), steps=4,
                                           seed=2, controllers=()))
     assert alone["robots"][0]["actions"] == a["robots"][0]["actions"]  # robot 0 runs table 0 in both

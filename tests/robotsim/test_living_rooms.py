@@ -207,7 +207,7 @@ def test_a_bad_living_room_is_one_line_naming_file_and_field_exit_2(tmp_path, ca
 def test_the_agent_runs_in_the_living_room_on_the_map_it_was_given_beside_its_dynamic_grid_counterpart():
     from discretizer.config import TransferConfig
     from discretizer.env_physics import PhysicsCoverageEnv
-    from discretizer.transfer import transfer
+    from discretizer.app.transfer import transfer
 
     living_map, furnished = os.path.join(MAPS, "furnished_living.yaml"), os.path.join(MAPS, "furnished.yaml")
     env = PhysicsCoverageEnv(living_map, sensing="lidar", estimator="mcl")
@@ -223,7 +223,7 @@ def test_the_agent_runs_in_the_living_room_on_the_map_it_was_given_beside_its_dy
     assert static["grid_dynamic"] is None
     g = dyn["grid_dynamic"]
     assert g["step_seconds"] == pytest.approx(dyn["physics"]["time_s"] / 10) and len(g["curve"]) == 11
-    assert 0 <= g["coverage"] <= 1 and dyn["primitives"] == 10
+    assert 0 <= g["cell_coverage"] <= 1 and dyn["primitives"] == 10
 
 
 def test_movers_wait_for_every_robot_of_a_shared_room():
