@@ -84,7 +84,7 @@ def relocalise_ticks(env, rng: np.random.Generator, stats: RelocaliseStats):
     and returns whether the spread settled."""
     from robotsim import RobotConfig
     from robotsim.controllers import WallFollow
-    from robotsim.loop import DriverLoop
+    from robotsim.loop import DriverLoop, Observation
 
     rc = RobotConfig()
     fan = "ir_fan" if env.hardware == "ir" else None
@@ -105,7 +105,8 @@ def relocalise_ticks(env, rng: np.random.Generator, stats: RelocaliseStats):
         env.est.look()  # the fan as it is now (the filter takes its scans at its own gate)
         obs = loop.observe(env.est.last_scans)
         if side:
-            obs.fan = _with_side(obs.fan, right, env.est.last_scans.get(SIDE_SENSOR), rc.fan_range_max)
+            obs = Observation(obs.time, obs.bumpers, obs.odometry, obs.wheel_speeds,
+                              _with_side(obs.fan, right, env.est.last_scans.get(SIDE_SENSOR), rc.fan_range_max))
         o = obs.odometry
         if follower.mode == "follow" and last is not None:
             followed += math.hypot(o.x - last[0], o.y - last[1])
