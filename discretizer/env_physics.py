@@ -9,13 +9,14 @@ import numpy as np
 from gymnasium import spaces
 
 from basekit.assets import map_path
-from basekit.cells import DIRTY, OBSTRUCTED, ternary_cells
+from basekit.cells import DIRTY, OBSTRUCTED
 from basekit.errors import InputError
 from discretizer.belief import DirtBelief
 from discretizer.localisation.estimators import ESTIMATORS, MCLEstimator, OdometryEstimator, OracleEstimator
 from discretizer.primitives import Primitive, PrimitiveConfig, ReturnToGrid
 from discretizer.raster import CLEARANCE, obstacle_cells
-from discretizer.sensing import SensingConfig, belief_accuracy, perceive_oracle, perceive_scans
+from discretizer.scoring import TruthScore
+from discretizer.sensing import SensingConfig, perceive_oracle, perceive_scans
 from neuromod.grid import ADJACENT_DIGIT, N_ACTIONS
 
 START_SIGMA = (0.01, 0.01, math.radians(1.0))  # the robot is set down at its start pose, give or take this
@@ -24,7 +25,6 @@ RETURN_TRIES = 3  # ways back tried, per step, by a robot that has left the grid
 DEFAULT_ROOM = str(map_path("empty_room.yaml"))  # the shipped room an environment made without one runs in
 BUMP_BLOCK_M = 0.15  # the next way back keeps its path this far from where a bumper fired on the last
 RECENTRE_M = 0.04  # a step ending with the estimate this far off its cell's centre drives back onto it (late_tol)
-HELD_EVERY = 6  # control periods between samples of the cells moving things hold (scoring only)
 
 
 def movable_cells(obstacles: np.ndarray) -> np.ndarray:
@@ -126,6 +126,18 @@ class PhysicsCoverageEnv(gym.Env):
     builds the robot; the driver is a ``robotsim.interface.RobotDriver``,
     ``truth`` is None for a robot without one (a real robot, a log). ``obstacles``: the room's grid
     version (``discretizer.raster.obstacle_cells``) when the caller has it already.
+
+    Ground truth: the environment holds its robot's truth only inside ``score``, a
+    :class:`discretizer.scoring.TruthScore` (None without a truth), which fills the truth part of ``info``
+    and the coverage record; the control path never reads it, except the labelled ``oracle`` (its estimator
+    and percept) and ``render``'s picture. ``truth`` gives it to pictures, logs, tests and the experimenter
+    (``discretizer.app.transfer.kidnap``).
+
+    Tick programmes: :meth:`primitive_ticks`, :meth:`return_ticks`, :meth:`idle_ticks` and
+    :meth:`step_ticks` are generators yielding the ticks to let pass (built from one control period,
+    ``_tick``, and ``_motion_ticks``, the per-period loop of a motion). They exist for fleets: a shared room
+    (``discretizer.fleet``) advances every robot's programme in lockstep, one world tick for all; a robot
+    alone runs them through :func:`run_alone` (``step``, ``run_primitive``).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
@@ -170,7 +182,10 @@ class PhysicsCoverageEnv(gym.Env):
         self._field = None
         self._planner = None
         self.hud: dict = {}
-        self.driver = self.truth = None
+        self.driver = None
+        self.score = None
+        """The episode's :class:`~discretizer.scoring.TruthScore`, the env's one door to its robot's ground truth
+        (None for a robot without one)."""
         self.claimed = None
         """A callable giving the cells teammates claim (``discretizer.fleet``, ``share_targets``), else None: the
         percept shows them obstructed, so this robot leaves their dirt to them."""
@@ -191,9 +206,9 @@ class PhysicsCoverageEnv(gym.Env):
 
     def _make_estimator(self, start, seed):
         if self.sensing.mode == "oracle":
-            if self.truth is None:
+            if self.score is None:
                 raise ValueError("the oracle reads the simulator's ground truth; this robot has none")
-            return OracleEstimator(self.driver, self.truth)
+            return OracleEstimator(self.driver, self.score.truth)  # the labelled upper bound
         if self.estimator_name == "odometry":
             return OdometryEstimator(self.driver, start)
         from discretizer.localisation import MCLConfig, MonteCarloLocaliser
@@ -211,7 +226,9 @@ class PhysicsCoverageEnv(gym.Env):
         self._sense_rng = np.random.default_rng(sense_ss)
         start = self._start_pose(options)
         self.start_pose = start
-        self.driver, self.truth = self.robot_factory(self.room, self.hardware, self.noise, sim_ss, start)
+        self.driver, truth = self.robot_factory(self.room, self.hardware, self.noise, sim_ss, start)
+        self.score = None if truth is None else TruthScore(truth, self.room, self.obstacles,
+                                                           self.sensing.dirty_threshold, self.radius)
         self.hardware_spec = self.driver.spec
         self.on_tick = (options or {}).get("on_tick")
         self.est = self._make_estimator(start, loc_ss)
@@ -226,8 +243,6 @@ class PhysicsCoverageEnv(gym.Env):
 
             self.seen = ObstacleBelief(self.room, self._likelihood_field(), self.radius + CLEARANCE)
         self._seen_stamps: dict = {}
-        self._held: set = set()
-        self._centres = None
         self._period = max(1, int(round(self.primitive_config.control_period_s / self.hardware_spec.dt)))
         # The brush is laid along the estimate at 20 Hz, as the simulator stamps the true one.
         self._sweep_every = max(1, int(round(0.05 / (self._period * self.hardware_spec.dt))))
@@ -248,15 +263,8 @@ class PhysicsCoverageEnv(gym.Env):
         if not self.sensing.honest:
             self.est.settled = True
         self.percept = self._perceive()
-        self._start_dirty = None
-        self.recorder = None
-        if self.truth is not None:
-            from robotsim.metrics import CoverageRecorder
-
-            self._start_dirty = self._true_cells() == DIRTY
-            self._start_dirty[self.percept.cell] = False  # the robot stands on it, as on the grid
-            # Scoring only: the record reads the simulator's counters, never the control path.
-            self.recorder = CoverageRecorder(self.truth.sim_view(), cells=self.cells_cleaned)
+        if self.score is not None:
+            self.score.start(self.percept.cell)
         self.steps = 0
         self.accuracy_sum = 0.0
         return self.percept.state, self._info()
@@ -275,7 +283,7 @@ class PhysicsCoverageEnv(gym.Env):
     def _perceive(self):
         pose = self.est.pose()
         if self.sensing.mode == "oracle":
-            t = self.truth
+            t = self.score.truth  # the labelled upper bound
             return perceive_oracle(self.room, self._unclaimed(self.obstacles, self.room.cell_of(pose[0], pose[1])),
                                    t.cell_dirt(), pose, t.world_ranges(),
                                    t.world_range_max, self.sensing, self._sense_rng, self.state_kind)
@@ -302,9 +310,6 @@ class PhysicsCoverageEnv(gym.Env):
         s = self.est.sense()
         return s if self.seen is None else s._replace(seen=self.seen.points(self.driver.time))
 
-    def _true_cells(self) -> np.ndarray:
-        return ternary_cells(self.obstacles, self.truth.cell_dirt(), self.sensing.dirty_threshold)
-
     def _info(self, result=None) -> dict:
         info = {"cells": self.percept.cells.copy(), "position": self.percept.cell, "primitive": result,
                 "recoveries": int(getattr(getattr(self.est, "loc", None), "recoveries", 0)),
@@ -312,55 +317,20 @@ class PhysicsCoverageEnv(gym.Env):
                 "returns": self.returns, "returns_failed": self.returns_failed, "recentres": self.recentres,
                 "relocalise": None if self.relocalise_stats is None else self.relocalise_stats.to_dict(),
                 "belief_corrections": self.belief.corrections, "belief_surprises": self.belief.surprises}
-        if self.truth is None:
-            return info
-        true = self._true_cells()
-        cleaned, present = self._cells_cleaned(true)
-        p = self.truth.pose()
-        est = self.est.pose()
-        cx, cy = self.room.cell_center(*self.percept.cell)
-        info.update({"true_cells": true, "true_position": self.room.cell_of(p[0], p[1]),
-                     "held_cells": self._held_cells(),
-                     "localisation_error_m": float(math.hypot(p[0] - est[0], p[1] - est[1])),
-                     "cell_offset_m": float(math.hypot(p[0] - cx, p[1] - cy)),
-                     "belief_accuracy": belief_accuracy(self.percept.cells, true),
-                     "coverage": cleaned / present if present else 1.0, "cleaned": cleaned, "present": present,
-                     "floor_coverage": self.truth.coverage()})
+        if self.score is not None:
+            info.update(self.score.info(self.est.pose(), self.percept.cells, self.percept.cell))
         return info
-
-    def _held_cells(self) -> list[tuple[int, int]]:
-        """Ground truth (scoring): the cells a moving obstacle or another robot truly held at some time during the
-        last primitive (sampled every HELD_EVERY control periods, and now): the robot's disc at the centre would
-        touch it, so the dynamic grid too would refuse a move there. Cleared with each call."""
-        self._note_held()
-        cells = sorted(self._held)
-        self._held = set()
-        return cells
-
-    def _note_held(self) -> None:
-        things = self.truth.moving_obstacles()
-        if not things:
-            return
-        n = self.room.n_cells
-        if self._centres is None:
-            self._centres = np.array([self.room.cell_center(r, c) for r in range(n) for c in range(n)])
-        t = np.asarray(things)
-        d = np.hypot(self._centres[:, None, 0] - t[None, :, 0], self._centres[:, None, 1] - t[None, :, 1])
-        for k in np.flatnonzero((d < self.radius + CLEARANCE + t[None, :, 2]).any(axis=1)):
-            self._held.add((int(k // n), int(k % n)))
-
-    def _cells_cleaned(self, true: np.ndarray) -> tuple[int, int]:
-        return int((self._start_dirty & (true != DIRTY)).sum()), int(self._start_dirty.sum())
-
-    def cells_cleaned(self) -> float:
-        """Ground truth (scoring): the fraction of the cells dirty at reset that are clean now (1 if none was)."""
-        cleaned, present = self._cells_cleaned(self._true_cells())
-        return cleaned / present if present else 1.0
 
     def coverage_record(self):
         """The run's coverage record so far (``robotsim.metrics.CoverageRecord``), None for a robot without a
         ground truth."""
-        return None if self.recorder is None else self.recorder.finish()
+        return None if self.score is None else self.score.coverage_record()
+
+    @property
+    def truth(self):
+        """The robot's ground truth (``robotsim.truth.GroundTruth``), None without one: the score's, for
+        pictures, logs, tests and the experimenter; the control path never reads it."""
+        return None if self.score is None else self.score.truth
 
     def _tick(self, resting: bool, watching: bool = False):
         """One control period (a tick programme): wait, read the robot, lay the brush along the new estimate
@@ -372,8 +342,9 @@ class PhysicsCoverageEnv(gym.Env):
         """What :meth:`_tick` does once its control period has passed."""
         period = self._period
         ticks = self._ticks = self._ticks + period
-        if self.truth is not None and (ticks // period) % HELD_EVERY == 0:
-            self._note_held()  # scoring only: nothing on the control path reads it
+        score = self.score
+        if score is not None:
+            score.sample(ticks // period)  # scoring only: nothing on the control path reads it
         est = self.est
         est.observe(resting)
         if self.seen is not None:
@@ -382,8 +353,8 @@ class PhysicsCoverageEnv(gym.Env):
             self._see()
         if self._honest and (ticks // period) % self._sweep_every == 0:
             self.belief.sweep(est.pose(), self.driver.dirt() if self.hardware_spec.has_dirt_sensor else None)
-        if self.recorder is not None:
-            self.recorder.update()
+        if score is not None:
+            score.record()
         if self.on_tick is not None:
             self.on_tick(self)
 
@@ -473,24 +444,6 @@ class PhysicsCoverageEnv(gym.Env):
         """Drive one primitive to its end through the control loop; its result."""
         return run_alone(self.primitive_ticks(action, view_blocked), self.driver)
 
-    def kidnap(self, rng: np.random.Generator, min_distance: float = 1.0) -> dict:
-        """Carry the robot (in the simulator, unknown to it) to a random free pose ``min_distance`` away or more."""
-        if self.truth is None:
-            raise ValueError("only a simulated robot can be kidnapped")
-        p = self.truth.pose()
-        size = self.room.size
-        for _ in range(10_000):
-            x, y = rng.uniform(self.radius, size - self.radius, 2)
-            if math.hypot(x - p[0], y - p[1]) >= min_distance and self.room.point_clear(x, y, self.radius + 0.02):
-                theta = float(rng.uniform(-math.pi, math.pi))
-                try:
-                    self.truth.teleport(float(x), float(y), theta)
-                except ValueError:  # free on the map, taken by displaced furniture in the room
-                    continue
-                return {"from": [float(v) for v in p[:3]], "to": [float(x), float(y), theta]}
-        raise InputError(f"no free pose {min_distance:g} m or more from the robot to carry it to", self.room.source,
-                         "--kidnap-at")
-
     def step(self, action):
         return run_alone(self.step_ticks(action), self.driver)
 
@@ -514,10 +467,10 @@ class PhysicsCoverageEnv(gym.Env):
         return self.percept.state, reward, False, self.steps >= self.max_steps, self._info(result)
 
     def render(self):
-        if self.render_mode != "rgb_array" or self.truth is None:
+        if self.render_mode != "rgb_array" or self.score is None:
             return None
         if self._renderer is None:
             from robotsim import Renderer
 
             self._renderer = Renderer(self.room)
-        return self._renderer.frame(self.truth.sim_view(), cell_states=self.percept.cells, hud=self.hud)
+        return self._renderer.frame(self.score.truth.sim_view(), cell_states=self.percept.cells, hud=self.hud)

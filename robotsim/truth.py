@@ -4,10 +4,11 @@
 :class:`GroundTruth` beside the driver; the driver itself reports nothing true. What may go through it:
 
 - scoring: the true pose, cells, dirt, coverage, bumps, path, collisions, the cells movers and other
-  robots hold (``transfer``'s scores, ``PhysicsCoverageEnv``'s ``info``), and :meth:`GroundTruth.sim_view`
+  robots hold (``transfer``'s scores; in the bridge through ``discretizer.scoring.TruthScore``, which fills
+  ``PhysicsCoverageEnv``'s ``info`` and record), and :meth:`GroundTruth.sim_view`
   for robotsim's coverage recorders (``robotsim.metrics.CoverageRecorder``, ``CoverageTracker``);
 - pictures: :meth:`GroundTruth.sim_view` for robotsim's renderer (``robotsim.render.Renderer.frame``);
-- the experimenter's hand: :meth:`GroundTruth.teleport` (a kidnapping);
+- the experimenter's hand: :meth:`GroundTruth.teleport` (a kidnapping, ``discretizer.app.transfer.kidnap``);
 - the ``oracle`` estimator, labelled as the upper bound it is (``discretizer.localisation.estimators``).
 
 The control path (controllers, the loop, localisers, beliefs, primitives) never reads it:

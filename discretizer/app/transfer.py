@@ -10,12 +10,14 @@ same room for the same simulated time.
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
 
 from basekit import streams
 from basekit.cells import DIRTY, MOVES, ternary_cells
+from basekit.errors import InputError
 from discretizer.config import TransferConfig
 from discretizer.env_physics import PhysicsCoverageEnv
 from discretizer.prepare import AgentSpec, Prepared, prepare  # noqa: F401 (AgentSpec: the transfer's agent)
@@ -24,6 +26,29 @@ from neuromod.agent import SarsaAgent
 
 AGREEMENT_TOL_M = 0.05  # a primitive ends "on" its cell centre within this
 KIDNAP_RECOVERED_M = 0.05  # a kidnapped robot has found itself again when its estimate is this close
+KIDNAP_MIN_M = 1.0  # the experimenter carries a kidnapped robot at least this far
+
+
+def kidnap(env, rng: np.random.Generator, min_distance: float = KIDNAP_MIN_M) -> dict:
+    """The experimenter carries ``env``'s robot (in the simulator, unknown to it) to a random free pose
+    ``min_distance`` away or more, through its ground truth (``env.truth``); where from and where to."""
+    truth = env.truth
+    if truth is None:
+        raise ValueError("only a simulated robot can be kidnapped")
+    room, radius = env.room, env.radius
+    p = truth.pose()
+    size = room.size
+    for _ in range(10_000):
+        x, y = rng.uniform(radius, size - radius, 2)
+        if math.hypot(x - p[0], y - p[1]) >= min_distance and room.point_clear(x, y, radius + 0.02):
+            theta = float(rng.uniform(-math.pi, math.pi))
+            try:
+                truth.teleport(float(x), float(y), theta)
+            except ValueError:  # free on the map, taken by displaced furniture in the room
+                continue
+            return {"from": [float(v) for v in p[:3]], "to": [float(x), float(y), theta]}
+    raise InputError(f"no free pose {min_distance:g} m or more from the robot to carry it to", room.source,
+                     "--kidnap-at")
 
 
 def run_agent(env, agent: SarsaAgent, steps: int, uniforms: np.ndarray, start, seed: int,
@@ -31,17 +56,17 @@ def run_agent(env, agent: SarsaAgent, steps: int, uniforms: np.ndarray, start, s
     """Roll the agent out for ``steps`` steps; the coverage after each step and the primitive results.
 
     ``kidnap_at``: before that step (0-based), the robot is carried to a random free pose at least
-    KIDNAP_MIN_M away (``env.kidnap``), without telling it.
+    KIDNAP_MIN_M away (:func:`kidnap`), without telling it.
     """
     obs, info = env.reset(seed=seed, options={"start": start, **(options or {})})
     action = agent.begin(obs, uniforms[0])
     curve, params, primitives, rewards = [0.0], [], [], 0.0
     states, actions = [int(obs)], [int(action)]
-    kidnap = None
+    carried = None
     for t in range(steps):
         if t == kidnap_at:
-            kidnap = {"step": t, **env.kidnap(np.random.default_rng(np.random.SeedSequence([seed, streams.KIDNAP]))),
-                      "first_primitive": len(primitives)}
+            rng = np.random.default_rng(np.random.SeedSequence([seed, streams.KIDNAP]))
+            carried = {"step": t, **kidnap(env, rng), "first_primitive": len(primitives)}
         prev_info = info
         obs, reward, terminated, truncated, info = env.step(action)
         rewards += reward
@@ -55,7 +80,7 @@ def run_agent(env, agent: SarsaAgent, steps: int, uniforms: np.ndarray, start, s
         if on_step is not None:
             on_step(t, reward, action, agent.values)
     return {"cell_coverage": info.get("coverage"), "curve": curve, "params": params, "reward": rewards,
-            "info": info, "primitives": primitives, "kidnap": kidnap, "states": states, "actions": actions}
+            "info": info, "primitives": primitives, "kidnap": carried, "states": states, "actions": actions}
 
 
 def primitive_stats(primitives, obstacles: np.ndarray) -> dict:

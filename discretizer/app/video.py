@@ -113,7 +113,7 @@ class AgentVideo:
             panel = blank_panel.copy()
             side = min(panel_w - 24, (n - 230) // 2)  # two grids, and room for the HUD below them
             draw_grid(panel, env.percept.cells, 12, 24, side, "believed cells")
-            true = env._true_cells()
+            true = env.score.true_cells()
             draw_grid(panel, true, 12, 48 + side, side, "true cells")
             p = env.truth.pose()
             true_cell = env.room.cell_of(p[0], p[1])

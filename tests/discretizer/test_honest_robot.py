@@ -69,6 +69,28 @@ def test_the_honest_pipeline_runs_on_the_interface_alone_and_truth_changes_nothi
         PhysicsCoverageEnv(ROOM30, sensing="oracle", robot_factory=without_truth).reset(seed=0)
 
 
+def test_the_environment_holds_truth_only_through_its_score():
+    from discretizer.scoring import TruthScore
+    from robotsim.truth import GroundTruth
+
+    env = PhysicsCoverageEnv(ROOM30, noise="mild", sensing="lidar", max_steps=3)
+    env.reset(seed=1)
+    env.step(1)
+    assert isinstance(env.score, TruthScore) and isinstance(env.score.truth, GroundTruth)
+    assert env.truth is env.score.truth
+    assert not [k for k, v in vars(env).items() if isinstance(v, GroundTruth)]  # no other reference of its own
+    assert env.coverage_record() is not None
+
+    def without_truth(room, hardware, noise, seed, start):
+        return sim_robot(room, hardware, noise, seed, start)[0], None
+
+    env = PhysicsCoverageEnv(ROOM30, noise="mild", sensing="lidar", max_steps=3, robot_factory=without_truth)
+    env.reset(seed=1)
+    _, _, _, _, info = env.step(1)
+    assert env.score is None and env.truth is None and env.coverage_record() is None
+    assert "held_cells" not in info and "floor_coverage" not in info
+
+
 def test_lidar_vacuum_without_noise_replays_the_grid():
     r = transfer(TransferConfig(map=ROOM30, **FIXED, episodes=5, steps=40, seed=1, sensing="lidar", controllers=()))
     assert r["physics"]["cell_coverage"] == r["grid"]["cell_coverage"]

@@ -19,6 +19,7 @@ import hashlib
 import numpy as np
 import pytest
 
+from discretizer.app import transfer
 from discretizer.env_physics import PhysicsCoverageEnv
 from tests.support import map_path
 
@@ -38,7 +39,7 @@ def localisation_track(room, sensing, steps, kidnap, seed=3, noise="realistic", 
     rows = []
     for t, a in enumerate(actions):
         if t == kidnap:
-            env.kidnap(np.random.default_rng(seed))
+            transfer.kidnap(env, np.random.default_rng(seed))
         _, _, _, _, info = env.step(int(a))
         rows.append((*env.est.pose(), info["localisation_error_m"], info["localiser_updates"], info["recoveries"]))
     return np.array(rows, dtype=np.float64)
