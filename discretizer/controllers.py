@@ -46,6 +46,9 @@ class ControllerSetting:
     """How a controller that localises senses (``discretizer.sensing``; None: ``hardware``)."""
     estimator: str = "mcl"
     """How a controller that localises does it (``discretizer.localisation.ESTIMATORS``)."""
+    mcl_config: object = None
+    """The localiser's ``discretizer.localisation.MCLConfig`` for a controller that localises on MCL (None: its
+    defaults, as the agent's)."""
 
 
 def classic_names() -> tuple[str, ...]:

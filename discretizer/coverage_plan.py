@@ -19,7 +19,9 @@ boustrophedon cellular decomposition", Autonomous Robots 9, 2000), on a raster
 of the room, as lidar vacuums run it: the places the robot's centre may go
 are split, by a line swept across the room, into cells where the slice of
 free space stays one interval; each cell is swept in parallel lanes no
-farther apart than the brush is wide, the cells and edge loops are visited
+farther apart than the brush is wide (neighbouring lanes joined by a U-turn,
+a half circle driven at speed, where one fits and the edge pass sweeps what
+it cuts off the lanes' ends: :meth:`CoveragePlanner.u_turn`), the cells and edge loops are visited
 nearest first (by shortest clear path), and a last phase visits, most fresh
 floor per second first, whatever floor they left.
 
@@ -92,6 +94,13 @@ ROUND_PAIR_M = 0.25
 obstacle's corner) and rounded into an arc."""
 LANE_MIN_GAIN = 0.15
 """A lane is planned when it would sweep at least this fraction of a fresh lane's floor (the rest: patches)."""
+UTURN_MAX_LANES = 2.5
+"""Two lanes of a cell at most this many lane spacings apart may be joined by a U-turn
+(:meth:`CoveragePlanner.u_turn`)."""
+UTURN_MISS_PX = 2
+"""A U-turn is driven where it leaves at most this many pixels of the floor the lanes' ends it replaces would sweep."""
+NEAR_CUT_M = 0.02
+"""A lane a U-turn's cut would leave shorter than this is joined to the next by a transit instead."""
 
 
 @dataclass(frozen=True)
@@ -481,8 +490,8 @@ class CoveragePlanner:
         centres = np.zeros(self.free.shape, dtype=np.uint8)
         for loop in loops:
             self._draw_pixels(loop, centres)
-        cells: list = [("lanes", cell) for cell in self.lanes(axis, target & ~(covered | self.sweep(centres)),
-                                                               edge_lanes)]
+        lane_floor = target & ~(covered | self.sweep(centres))
+        cells: list = [("lanes", cell) for cell in self.lanes(axis, lane_floor, edge_lanes)]
         cells += [("loop", loop) for loop in loops]
         centres[:] = 0
         legs: list[Leg] = []
@@ -520,13 +529,8 @@ class CoveragePlanner:
                 first = cell_legs[0][0]
                 way = self.route(pred, src, first[0] * n_x + first[1])
                 new = [Leg(tuple(way), "transit")] if len(way) > 1 else []
-                prev_end = None
-                for a, b in cell_legs:
-                    if prev_end is not None:
-                        new.append(self._hop(prev_end, a))
-                    new.append(Leg((self.centre(*a), self.centre(*b)), "lane"))
-                    prev_end = b
-                pos = self.centre(*prev_end)
+                new += self._cell_legs(cell_legs, lane_floor)
+                pos = new[-1].points[-1]
             for leg in new:
                 self.swept_by(leg.points, centres)
             legs += new
@@ -656,6 +660,76 @@ class CoveragePlanner:
         if not all(self.space[self.pixel(*q)] for q in arc):
             return None
         return arc
+
+    def _cell_legs(self, lanes, floor: np.ndarray) -> list[Leg]:
+        """The legs driving a cell's ``lanes`` (((iy, ix), (iy, ix)) ends, in the order and direction driven) over
+        ``floor`` (what the lanes are to sweep): neighbouring lanes joined by a U-turn (:meth:`u_turn`) where one
+        fits, one "lane" leg through them, driven without stopping; elsewhere a transit (:meth:`_hop`) between."""
+        pts = [[self.centre(*a), self.centre(*b)] for a, b in lanes]
+        joined = []
+        for i in range(len(lanes) - 1):
+            others = np.zeros(self.free.shape, dtype=np.uint8)
+            for k, (a, b) in enumerate(pts):
+                if k not in (i, i + 1):
+                    self.swept_by([a, b], others)
+            turn = self.u_turn(pts[i][0], pts[i][-1], pts[i + 1][0], pts[i + 1][-1], floor & ~self.sweep(others))
+            joined.append(turn)
+            if turn is not None:
+                pts[i][-1], pts[i + 1][0] = turn[0], turn[-1]
+        legs: list[Leg] = []
+        run: list = list(pts[0])
+        for i, turn in enumerate(joined):
+            if turn is not None:
+                run += list(turn[1:-1]) + list(pts[i + 1])
+                continue
+            legs.append(Leg(tuple(run), "lane"))
+            legs.append(self._hop(lanes[i][1], lanes[i + 1][0]))
+            run = list(pts[i + 1])
+        legs.append(Leg(tuple(run), "lane"))
+        return legs
+
+    def u_turn(self, a0, a, b, b1, floor: np.ndarray):
+        """The U-turn from a lane (``a0`` to ``a``, metres) into the next (``b`` to ``b1``, the other way): both
+        lanes cut back by half their spacing and a half circle between, its apex level with the nearer of the two
+        ends, so a differential-drive robot drives from one lane into the next at speed where it would stop, turn on
+        the spot, hop across and turn again. Its points from the first lane's new end to the next lane's new start;
+        None where it would leave the free space (or come nearer its edge than the lanes' ends and
+        TRANSIT_CLEARANCE_M beyond the margin both do), leave more than UTURN_MISS_PX of the ``floor`` the cut-off
+        ends would sweep, or cut a lane down to nothing."""
+        a0, a, b, b1 = (np.asarray(q, dtype=float) for q in (a0, a, b, b1))
+        d = a - a0
+        length_a, length_b = float(np.hypot(*d)), float(np.hypot(*(b1 - b)))
+        if length_a < 1e-6 or length_b < 1e-6:
+            return None
+        d /= length_a
+        n = np.array([-d[1], d[0]])
+        side = float((b - a) @ n)
+        radius = 0.5 * abs(side)
+        if radius < 0.25 * self.lane_px * self.res or abs(side) > UTURN_MAX_LANES * self.lane_px * self.res:
+            return None
+        apex = min(float(a @ d), float(b @ d))
+        cut_a, cut_b = float(a @ d) - (apex - radius), float(b @ d) - (apex - radius)
+        if cut_a >= length_a - NEAR_CUT_M or cut_b >= length_b - NEAR_CUT_M:
+            return None
+        a_new, b_new = a - cut_a * d, b - cut_b * d
+        centre = 0.5 * (a_new + b_new)
+        sign = math.copysign(1.0, side)
+        k = max(2, int(math.ceil(math.pi / ARC_STEP)))
+        # From a_new round through centre + radius d to b_new: the angle from -sign n to +sign n through d.
+        arc = [centre + radius * (-sign * math.cos(math.pi * j / k) * n + math.sin(math.pi * j / k) * d)
+               for j in range(1, k)]
+        points = [tuple(map(float, q)) for q in (a_new, *arc, b_new)]
+        need = min(self.clearance[self.pixel(*a)], self.clearance[self.pixel(*b)], self.radius + TRANSIT_CLEARANCE_M)
+        for p, q in zip(points, points[1:]):
+            for f in np.linspace(0.0, 1.0, 4):
+                iy, ix = self.pixel(p[0] + f * (q[0] - p[0]), p[1] + f * (q[1] - p[1]))
+                if not self.space[iy, ix] or self.clearance[iy, ix] < need - 1e-9:
+                    return None
+        gone = self.sweep(self.swept_by([tuple(a_new), tuple(a)]) | self.swept_by([tuple(b), tuple(b_new)]))
+        kept = self.sweep(self.swept_by(points))
+        if int((floor & gone & ~kept).sum()) > UTURN_MISS_PX:
+            return None
+        return points
 
     def _hop(self, a, b) -> Leg:
         """The transit from one lane's end ``a`` to the next lane's start ``b`` (pixels): straight if the free space

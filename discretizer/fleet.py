@@ -369,12 +369,12 @@ def fleet_start_cells(room, obstacles, radius: float, n: int, first) -> list[tup
 
 
 def run_planner_fleet(room, n_robots: int, seconds: float, seed: int, noise="none", sensing: str = "lidar",
-                      estimator: str = "mcl", start_cells=None, video=None) -> dict:
+                      estimator: str = "mcl", start_cells=None, video=None, mcl_config=None) -> dict:
     """``n_robots`` planner robots sharing ``room`` (a path or Room) for ``seconds``, splitting one plan: the room's
     figures (``discretizer.fleet.PhysicsFleet.metrics``: coverage, cells, redundancy, collisions, the room's
     coverage ``record``, each robot's figures and plan). Robot 0 starts on the room's start cell, the others by
     robotsim's start rule, unless ``start_cells`` gives one (row, col) per robot. ``video``: a
-    ``discretizer.app.video.FleetVideo``."""
+    ``discretizer.app.video.FleetVideo``; ``mcl_config``: the robots' localiser (``MCLConfig``, None: its defaults)."""
     from discretizer.prepare import room_setting
     from discretizer.sensing import SensingConfig
 
@@ -383,7 +383,8 @@ def run_planner_fleet(room, n_robots: int, seconds: float, seed: int, noise="non
         setting = room_setting(room)
         room, obstacles, first = setting.room, setting.grid_map.obstacles, setting.start
     fleet = PhysicsFleet(room, FleetSpec((PLANNER,) * int(n_robots)), noise=noise,
-                         sensing=SensingConfig(mode=sensing).validate(), estimator=estimator, obstacles=obstacles)
+                         sensing=SensingConfig(mode=sensing).validate(), estimator=estimator, obstacles=obstacles,
+                         mcl_config=mcl_config)
     fleet.reset(seed, first, start_cells)
     if video is None:
         fleet.run_for(seconds)

@@ -506,16 +506,17 @@ class PlannedCoverage:
 
 
 def run_planner(room, seconds: float, seed: int, noise="none", sensing: str = "lidar", estimator: str = "mcl",
-                start=None, options: dict | None = None, robot_factory=None) -> dict:
+                start=None, options: dict | None = None, robot_factory=None, mcl_config=None) -> dict:
     """The planner on one robot for ``seconds`` of simulated time: a ``PhysicsCoverageEnv`` seeded with ``seed``
-    (so its robot is the agent's of the same seed), from ``start`` (a cell; default the room's start cell).
+    (so its robot is the agent's of the same seed), from ``start`` (a cell; default the room's start cell),
+    localising with ``mcl_config`` (a ``discretizer.localisation.MCLConfig``; None: its defaults).
 
     Returns the classic controllers' figures (``cell_coverage``: cells dirty at the start cleaned; ``floor_coverage``,
     ``time_to_90_s``, ``path_length_m``, ``bumps``, ``curve``), the coverage ``record`` and the plan's ``plan``
     figures, beside the localisation error along the run (``localisation_error_mean_m``, ``_max_m``).
     """
     env = PhysicsCoverageEnv(room, noise=noise, sensing=sensing, estimator=estimator, max_steps=1,
-                             robot_factory=robot_factory)
+                             robot_factory=robot_factory, mcl_config=mcl_config)
     opts = dict(options or {})
     if start is not None:
         opts["start"] = start
@@ -565,10 +566,10 @@ class PlannerController:
 
     def run(self, room, seconds: float, seed: int, noise="none", start=None) -> dict:
         """One robot planning and following for ``seconds`` (:func:`run_planner`), sensing and localising as the
-        setting says."""
+        setting says (its ``mcl_config`` too)."""
         s = self.setting
         return run_planner(room, seconds, seed, noise=noise, sensing=s.sensing or s.hardware, estimator=s.estimator,
-                           start=start)
+                           start=start, mcl_config=s.mcl_config)
 
 
 def planner_controller(setting) -> PlannerController:

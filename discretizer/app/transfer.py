@@ -123,13 +123,14 @@ def kidnap_stats(kidnap, primitives, within_m: float = KIDNAP_RECOVERED_M) -> di
 
 
 def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, obstacles, threshold,
-                    hardware: str = "lidar", sensing: str | None = None, estimator: str = "mcl", pool=None) -> dict:
+                    hardware: str = "lidar", sensing: str | None = None, estimator: str = "mcl", pool=None,
+                    mcl_config=None) -> dict:
     """Each controller of ``names`` (``discretizer.controllers``) for ``seconds`` in the same room from the same pose,
     on the same robot as the agent: through its driver (``robotsim.loop.DriverLoop``), its fan read from the robot's
     range sensor. A controller that localises (the ``planner``) does it as the agent does (``sensing``, default
-    ``hardware``, and ``estimator``) on the agent's robot of the same seed; given a ``pool`` (a
-    ``concurrent.futures.Executor``), it runs there while the others run here (the same result: each run has its
-    own seeds). Each entry carries its coverage ``record``, in the order of ``names``."""
+    ``hardware``, ``estimator`` and ``mcl_config``, the localiser's ``MCLConfig``) on the agent's robot of the same
+    seed; given a ``pool`` (a ``concurrent.futures.Executor``), it runs there while the others run here (the same
+    result: each run has its own seeds). Each entry carries its coverage ``record``, in the order of ``names``."""
     from discretizer.controllers import ControllerSetting, make_bridge_controller
     from robotsim import RobotConfig
     from robotsim.driver import make_sim_driver
@@ -138,7 +139,7 @@ def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, o
     from robotsim.metrics import CoverageTracker
 
     rc = RobotConfig()
-    setting = ControllerSetting(rc, room, obstacles, hardware, sensing, estimator)
+    setting = ControllerSetting(rc, room, obstacles, hardware, sensing, estimator, mcl_config)
     out, elsewhere = {}, {}
     for name in names:
         controller = make_bridge_controller(name, setting)
@@ -294,7 +295,8 @@ def transfer(config: TransferConfig, prepared: Prepared | None = None, video=Non
     x, y = run.room.cell_center(*run.start)
     ctrl = run_controllers(run.room, config.controllers, physics_time, seed, config.noise, Pose(x, y, 0.0),
                            run.grid_map.obstacles, sensing_cfg.dirty_threshold,
-                           config.hardware, config.sensing, config.estimator, pool) if config.controllers else {}
+                           config.hardware, config.sensing, config.estimator, pool,
+                           config.mcl_config()) if config.controllers else {}
     grid_dynamic = None
     if run.room.movers and phys_run["mover_paths"]:
         grid_dynamic = dynamic_grid_run(run, phys_run["mover_paths"], physics_time / steps, steps, seed, learn_online)
