@@ -111,9 +111,6 @@ class Leg:
     kind: str
     """"loop" (the edge pass along a wall or obstacle), "lane" (a sweep), "transit" (the way to the next loop or lane)
     or "patch" (the floor they left)."""
-    joints: tuple[int, ...] = ()
-    """Of a "lane" leg through several lanes joined by U-turns: the indices of ``points`` where each lane after the
-    first begins (where the leg may be cut, :func:`discretizer.planner.split_plan`)."""
 
     def length(self) -> float:
         p = np.asarray(self.points)
@@ -681,17 +678,14 @@ class CoveragePlanner:
                 pts[i][-1], pts[i + 1][0] = turn[0], turn[-1]
         legs: list[Leg] = []
         run: list = list(pts[0])
-        joints: list[int] = []
         for i, turn in enumerate(joined):
             if turn is not None:
-                run += list(turn[1:-1])
-                joints.append(len(run))
-                run += list(pts[i + 1])
+                run += list(turn[1:-1]) + list(pts[i + 1])
                 continue
-            legs.append(Leg(tuple(run), "lane", tuple(joints)))
+            legs.append(Leg(tuple(run), "lane"))
             legs.append(self._hop(lanes[i][1], lanes[i + 1][0]))
-            run, joints = list(pts[i + 1]), []
-        legs.append(Leg(tuple(run), "lane", tuple(joints)))
+            run = list(pts[i + 1])
+        legs.append(Leg(tuple(run), "lane"))
         return legs
 
     def u_turn(self, a0, a, b, b1, floor: np.ndarray):

@@ -306,50 +306,21 @@ def plan_for(room, spec, start_xy) -> CoveragePlanner:
 
 
 def split_plan(planner: CoveragePlanner, legs: list[Leg], n: int) -> list[list[Leg]]:
-    """``legs`` cut, between legs (and between the lanes a U-turn joins into one leg: ``Leg.joints``), into ``n`` runs
-    of about equal estimated time (transits into a run dropped: each robot plans its own way to its run's first
-    lane); the lanes of one leg that fall in one run stay one leg."""
+    """``legs`` cut, between legs, into ``n`` runs of about equal estimated time (transits into a run dropped: each
+    robot plans its own way to its run's first lane)."""
     if n <= 1:
         return [list(legs)]
-    pieces: list[tuple[Leg, int]] = []  # (a piece, the leg it was cut from)
-    for k, leg in enumerate(legs):
-        cuts = [0, *leg.joints, len(leg.points) - 1]
-        if len(cuts) == 2:
-            pieces.append((leg, k))
-            continue
-        for a, b in zip(cuts, cuts[1:]):
-            pieces.append((Leg(leg.points[a:b + 1], leg.kind), k))
-    times, heading = [], None
-    for i, (piece, k) in enumerate(pieces):
-        joined = i > 0 and pieces[i - 1][1] == k  # driven on from the piece before, through its U-turn
-        times.append(planner.leg_time(piece, heading if joined else None))
-        p = piece.points
-        heading = math.atan2(p[-1][1] - p[-2][1], p[-1][0] - p[-2][0]) if len(p) > 1 else None
-    times = np.cumsum(times)
+    times = np.cumsum([planner.leg_time(leg, None) for leg in legs])
     total = times[-1] if len(times) else 0.0
     runs, k = [], 0
     for i in range(n):
-        end = len(pieces) if i == n - 1 else int(np.searchsorted(times, total * (i + 1) / n)) + 1
-        run = _rejoin(pieces[k:end])
+        end = len(legs) if i == n - 1 else int(np.searchsorted(times, total * (i + 1) / n)) + 1
+        run = [leg for leg in legs[k:end]]
         while run and run[0].kind == "transit":
             run.pop(0)
         runs.append(run)
         k = max(k, end)
     return runs
-
-
-def _rejoin(pieces: list[tuple[Leg, int]]) -> list[Leg]:
-    """Consecutive pieces cut from one leg joined back into one leg (with the joints between them)."""
-    out: list[Leg] = []
-    last = None
-    for piece, k in pieces:
-        if out and k == last:
-            prev = out[-1]
-            out[-1] = Leg(prev.points + piece.points[1:], prev.kind, (*prev.joints, len(prev.points) - 1))
-        else:
-            out.append(piece)
-        last = k
-    return out
 
 
 class PlannedCoverage:

@@ -107,21 +107,3 @@ def test_the_planners_localiser_takes_the_mcl_config_it_is_given(monkeypatch):
         r = make_bridge_controller("planner", setting).run(room, 2.0, 0)
         assert used[-1] == expect and r["record"] is not None
     assert math.isfinite(r["localisation_error_mean_m"])
-
-
-def test_two_robots_split_lanes_joined_by_u_turns_between_the_lanes():
-    """An empty room's lanes are one leg; split between two robots it is cut between two of its lanes, so the two
-    runs take about equal time, and every lane is driven by one of them."""
-    from discretizer.planner import split_plan
-
-    p = _planner(Room(cell_size=0.4))
-    legs = p.plan(0.5, 0.5)
-    runs = split_plan(p, legs, 2)
-    lane_length = sum(leg.length() for leg in legs if leg.kind == "lane")
-    assert math.isclose(sum(leg.length() for run in runs for leg in run if leg.kind == "lane"), lane_length)
-    times = [p.duration(run) for run in runs]
-    assert min(times) > 0.35 * sum(times)
-    for run in runs:
-        for leg in run:
-            if leg.kind == "lane":
-                assert (_turns(leg.points) <= STRAIGHT_ON).all()  # each run's lanes still one leg without stops
