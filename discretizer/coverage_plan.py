@@ -177,12 +177,14 @@ class CoveragePlanner:
     """
 
     def __init__(self, room, radius: float, brush_radius: float, start, motion: Motion,
-                 pixels_per_cell: int = 20, margin: float = MARGIN_M):
+                 pixels_per_cell: int = 20, margin: float = MARGIN_M, u_turns: bool = True):
         import cv2
 
         from robotsim.metrics import brush_kernel
 
         self.room, self.radius, self.brush_radius, self.motion = room, radius, brush_radius, motion
+        self.u_turns = u_turns
+        """Whether neighbouring lanes are joined by U-turns (:meth:`u_turn`) where one fits."""
         self.res = res = room.cell_size / pixels_per_cell
         self.free = ~room.occupancy(res)
         padded = np.pad(self.free.astype(np.uint8), 1, constant_values=0)
@@ -667,7 +669,7 @@ class CoveragePlanner:
         fits, one "lane" leg through them, driven without stopping; elsewhere a transit (:meth:`_hop`) between."""
         pts = [[self.centre(*a), self.centre(*b)] for a, b in lanes]
         joined = []
-        for i in range(len(lanes) - 1):
+        for i in range(len(lanes) - 1 if self.u_turns else 0):
             others = np.zeros(self.free.shape, dtype=np.uint8)
             for k, (a, b) in enumerate(pts):
                 if k not in (i, i + 1):
@@ -676,6 +678,7 @@ class CoveragePlanner:
             joined.append(turn)
             if turn is not None:
                 pts[i][-1], pts[i + 1][0] = turn[0], turn[-1]
+        joined += [None] * (len(lanes) - 1 - len(joined))
         legs: list[Leg] = []
         run: list = list(pts[0])
         for i, turn in enumerate(joined):

@@ -228,7 +228,10 @@ class PhysicsFleet:
         ids = sorted(self.planner_envs)
         env0 = self.planner_envs[ids[0]]
         x, y, _ = env0.est.pose()
-        planner = plan_for(self.room, env0.hardware_spec, (x, y))
+        # Several robots split a plan without U-turns: split_plan cuts between legs, and the lanes U-turns join are
+        # one leg (cut between them instead, two robots in an empty room reached 90 % later: docs/COVERAGE.md).
+        u_turns = len(ids) == 1
+        planner = plan_for(self.room, env0.hardware_spec, (x, y), u_turns)
         runs = split_plan(planner, planner.plan(x, y), len(ids))
         starts = [self.planner_envs[i].est.pose()[:2] for i in ids]
         heads = [run[0].points[0] if run else start for run, start in zip(runs, starts)]
@@ -239,7 +242,7 @@ class PhysicsFleet:
         for k, i in enumerate(ids):
             run = runs[best[k]]
             env = self.planner_envs[i]
-            follower = PlannedCoverage(env, plan_for(self.room, env.hardware_spec, env.est.pose()[:2]), run)
+            follower = PlannedCoverage(env, plan_for(self.room, env.hardware_spec, env.est.pose()[:2], u_turns), run)
             self.followers[i] = follower
             programs[i] = follower.ticks()
         return programs

@@ -31,7 +31,8 @@ estimate, and the floor it believes swept is the brush laid along the
 estimate. The simulator's truth only scores it (the coverage record).
 
 Several robots split one plan (:func:`split_plan`): the legs of the whole
-room's plan, in order, are cut into as many runs of equal estimated time as
+room's plan (its lanes not joined by U-turns, which would make them one
+leg), in order, are cut into as many runs of equal estimated time as
 there are robots, each robot drives its own run (its first route planned from
 where it stands) and then the floor of its run it has missed; the room of
 several planners is :func:`discretizer.fleet.run_planner_fleet`.
@@ -300,9 +301,10 @@ class FollowPath(_Motion):
         return self._finish(s, True, False, "moved", goal)
 
 
-def plan_for(room, spec, start_xy) -> CoveragePlanner:
-    """The coverage planner of ``room`` for a robot of ``spec`` (a ``HardwareSpec``) starting at ``start_xy``."""
-    return CoveragePlanner(room, spec.radius, spec.brush_radius, start_xy, Motion.of(spec))
+def plan_for(room, spec, start_xy, u_turns: bool = True) -> CoveragePlanner:
+    """The coverage planner of ``room`` for a robot of ``spec`` (a ``HardwareSpec``) starting at ``start_xy``
+    (``u_turns``: lanes joined by U-turns where one fits, :meth:`CoveragePlanner.u_turn`)."""
+    return CoveragePlanner(room, spec.radius, spec.brush_radius, start_xy, Motion.of(spec), u_turns=u_turns)
 
 
 def split_plan(planner: CoveragePlanner, legs: list[Leg], n: int) -> list[list[Leg]]:

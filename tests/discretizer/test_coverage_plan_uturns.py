@@ -107,3 +107,13 @@ def test_the_planners_localiser_takes_the_mcl_config_it_is_given(monkeypatch):
         r = make_bridge_controller("planner", setting).run(room, 2.0, 0)
         assert used[-1] == expect and r["record"] is not None
     assert math.isfinite(r["localisation_error_mean_m"])
+
+
+def test_without_u_turns_each_lane_is_a_leg_of_its_own():
+    """What robots splitting one plan drive (discretizer.fleet): the lanes stopped at and hopped between."""
+    p = CoveragePlanner(Room(cell_size=0.4), RC.radius, RC.brush_radius, (0.5, 0.5), Motion.of(ROBOT_PRESETS["lidar"]),
+                        u_turns=False)
+    legs = p.plan(0.5, 0.5)
+    lanes = [leg for leg in legs if leg.kind == "lane"]
+    assert len(lanes) > 10 and all(len(leg.points) == 2 for leg in lanes)
+    assert np.array_equal(p.covered_by(legs) & p.target, p.target)
