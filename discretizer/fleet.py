@@ -95,7 +95,7 @@ class PhysicsFleet:
 
     def __init__(self, room, spec: FleetSpec, noise="none", sensing=None, estimator: str = "mcl",
                  primitives=None, max_steps: int = 200, mcl_config=None, obstacles=None, state: str = "paper",
-                 radio=None, live_obstacles: bool = False, recentre: bool = False):
+                 radio=None, live_obstacles: bool = False, recentre: bool = False, wall_relocalise: bool = False):
         from robotsim.starts import check_robot_count
 
         check_robot_count(spec.n_robots, getattr(room, "source", None))
@@ -106,7 +106,8 @@ class PhysicsFleet:
         self.envs = {i: PhysicsCoverageEnv(room, noise=noise, sensing=sensing, estimator=estimator,
                                            primitives=primitives, max_steps=max_steps, robot_factory=self._robot,
                                            mcl_config=mcl_config, obstacles=obstacles, state=state,
-                                           live_obstacles=live_obstacles, recentre=recentre)
+                                           live_obstacles=live_obstacles, recentre=recentre,
+                                           wall_relocalise=wall_relocalise)
                      for i in spec.agents}
         self.planner_envs = {i: PhysicsCoverageEnv(room, noise=noise, sensing=sensing, estimator=estimator,
                                                    primitives=primitives, max_steps=max_steps,

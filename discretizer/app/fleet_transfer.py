@@ -31,18 +31,21 @@ def fleet_transfer(config, prepared=None, video=None, seconds: float | None = No
     t0 = time.perf_counter()
     run = prepare(config) if prepared is None else prepared
     check_prepared(run, config)
+    tables = run.agent.tables
+    if tables is not None and len(tables) > 1 and len(tables) != config.n_agents:
+        raise ValueError(f"prepared with a team of {len(tables)} tables for {config.n_agents} agents")
     steps, seed, learn_online = config.steps, config.seed, config.learn_online
     fleet = PhysicsFleet(run.room, FleetSpec(tuple(config.robots), config.share_dirt_map, config.share_targets),
                          noise=config.noise,
                          sensing=SensingConfig(mode=config.sensing).validate(), estimator=config.estimator,
                          max_steps=steps, obstacles=run.setting.obstacles, mcl_config=config.mcl_config(),
                          radio=config.radio_spec(), live_obstacles=config.live_obstacles,
-                         recentre=config.recentre)
+                         recentre=config.recentre, wall_relocalise=config.wall_relocalise)
     first = fleet.reset(seed, run.start, config.starts)
     budget = steps if primitives is None else int(primitives)
     agents, uniforms = {}, {}
-    for i in fleet.envs:
-        agents[i] = run.new_agent(learn_online)
+    for k, i in enumerate(sorted(fleet.envs)):
+        agents[i] = run.new_agent(learn_online, k)  # a team's tables: the k-th agent runs table k
         own = np.random.default_rng(np.random.SeedSequence([seed, streams.UNIFORMS, i])).random((budget + 1, 2))
         # Robot 0's first rows are the lone run's, so a fleet of one is that run.
         uniforms[i] = np.vstack([run.uniforms, own[steps + 1:]]) if i == 0 else own
@@ -64,16 +67,16 @@ def fleet_transfer(config, prepared=None, video=None, seconds: float | None = No
                                **primitive_stats(r["primitives"], run.grid_map.obstacles)})
     return {"map": str(config.map), "seed": seed, "noise": config.noise, "sensing": config.sensing,
             "estimator": config.estimator, "learn_online": learn_online, "episodes": config.episodes,
-            "steps": steps, "kinds": list(config.robots), "share_q": config.share_q,
+            "steps": steps, "agent": run.described, "kinds": list(config.robots), "share_q": config.share_q,
             "share_dirt_map": config.share_dirt_map, "share_targets": config.share_targets, "seconds": seconds,
             "grid_coverage": grid_run(run, learn_online)["cell_coverage"], **m, "wall_s": time.perf_counter() - t0}
 
 
-def same_time_rows(lone: dict, config, counts, prepared=None) -> list[dict]:
-    """Rows comparing ``n`` robots (each of ``counts`` above 1, dirt maps apart and shared) with the lone robot of
-    the transfer result ``lone`` (of ``config``, on its grid side ``prepared``, reused by every row), the room
-    stopped at the lone robot's time (each agent moving until then, however many primitives that takes): the
-    transfer table's fleet rows."""
+def same_time_rows(lone: dict, config, counts, prepared=None, share_targets: bool = False) -> list[dict]:
+    """Rows comparing ``n`` robots (each of ``counts`` above 1, dirt maps apart and shared, and with
+    ``share_targets`` shared with the targets too) with the lone robot of the transfer result ``lone`` (of
+    ``config``, on its grid side ``prepared``, reused by every row), the room stopped at the lone robot's time
+    (each agent moving until then, however many primitives that takes): the transfer table's fleet rows."""
     from dataclasses import replace
 
     from discretizer.prepare import prepare
@@ -81,19 +84,22 @@ def same_time_rows(lone: dict, config, counts, prepared=None) -> list[dict]:
     run = prepare(config) if prepared is None else prepared
     seconds = float(lone["physics"]["time_s"])
     rows = [{"map": lone["map"], "noise": lone["noise"], "sensing": lone["sensing"], "estimator": lone["estimator"],
-             "robots": 1, "share_dirt_map": False, "cell_coverage": lone["physics"]["cell_coverage"],
+             "robots": 1, "share_dirt_map": False, "share_targets": False,
+             "cell_coverage": lone["physics"]["cell_coverage"],
              "floor_coverage": lone["physics"]["floor_coverage"], "redundancy": 0.0, "collisions": 0,
              "primitives": lone["primitives"], "primitive_success_rate": lone["primitive_success_rate"],
              "localisation_error_mean_m": lone["localisation_error_mean_m"], "time_s": seconds}]
     for n in counts:
         if n == 1:
             continue
-        for share in (False, True):
-            r = fleet_transfer(replace(config, robots=(AGENT,) * n, share_dirt_map=share, starts=None), run,
+        for share, targets in ((False, False), (True, False)) + (((True, True),) if share_targets else ()):
+            r = fleet_transfer(replace(config, robots=(AGENT,) * n, share_dirt_map=share, share_targets=targets,
+                                       starts=None), run,
                                seconds=seconds, primitives=SAME_TIME_PRIMITIVES * config.steps)
             agents = r["robots"]
             rows.append({"map": r["map"], "noise": r["noise"], "sensing": r["sensing"], "estimator": r["estimator"],
-                         "robots": n, "share_dirt_map": share, "cell_coverage": r["cell_coverage"],
+                         "robots": n, "share_dirt_map": share, "share_targets": targets,
+                         "cell_coverage": r["cell_coverage"],
                          "floor_coverage": r["floor_coverage"], "redundancy": r["redundancy"], "collisions": r["collisions"],
                          "primitives": sum(a["primitives"] for a in agents),
                          "primitive_success_rate": float(np.mean([a["primitive_success_rate"] for a in agents])),
