@@ -229,7 +229,10 @@ class PhysicsFleet:
         ids = sorted(self.planner_envs)
         env0 = self.planner_envs[ids[0]]
         x, y, _ = env0.est.pose()
-        planner = plan_for(self.room, env0.hardware_spec, (x, y))
+        # Several robots split a plan without U-turns: split_plan cuts between legs, and the lanes U-turns join are
+        # one leg (cut between them instead, two robots in an empty room reached 90 % later: docs/COVERAGE.md).
+        u_turns = len(ids) == 1
+        planner = plan_for(self.room, env0.hardware_spec, (x, y), u_turns)
         runs = split_plan(planner, planner.plan(x, y), len(ids))
         starts = [self.planner_envs[i].est.pose()[:2] for i in ids]
         heads = [run[0].points[0] if run else start for run, start in zip(runs, starts)]
@@ -240,7 +243,7 @@ class PhysicsFleet:
         for k, i in enumerate(ids):
             run = runs[best[k]]
             env = self.planner_envs[i]
-            follower = PlannedCoverage(env, plan_for(self.room, env.hardware_spec, env.est.pose()[:2]), run)
+            follower = PlannedCoverage(env, plan_for(self.room, env.hardware_spec, env.est.pose()[:2], u_turns), run)
             self.followers[i] = follower
             programs[i] = follower.ticks()
         return programs
@@ -370,12 +373,12 @@ def fleet_start_cells(room, obstacles, radius: float, n: int, first) -> list[tup
 
 
 def run_planner_fleet(room, n_robots: int, seconds: float, seed: int, noise="none", sensing: str = "lidar",
-                      estimator: str = "mcl", start_cells=None, video=None) -> dict:
+                      estimator: str = "mcl", start_cells=None, video=None, mcl_config=None) -> dict:
     """``n_robots`` planner robots sharing ``room`` (a path or Room) for ``seconds``, splitting one plan: the room's
     figures (``discretizer.fleet.PhysicsFleet.metrics``: coverage, cells, redundancy, collisions, the room's
     coverage ``record``, each robot's figures and plan). Robot 0 starts on the room's start cell, the others by
     robotsim's start rule, unless ``start_cells`` gives one (row, col) per robot. ``video``: a
-    ``discretizer.app.video.FleetVideo``."""
+    ``discretizer.app.video.FleetVideo``; ``mcl_config``: the robots' localiser (``MCLConfig``, None: its defaults)."""
     from discretizer.prepare import room_setting
     from discretizer.sensing import SensingConfig
 
@@ -384,7 +387,8 @@ def run_planner_fleet(room, n_robots: int, seconds: float, seed: int, noise="non
         setting = room_setting(room)
         room, obstacles, first = setting.room, setting.grid_map.obstacles, setting.start
     fleet = PhysicsFleet(room, FleetSpec((PLANNER,) * int(n_robots)), noise=noise,
-                         sensing=SensingConfig(mode=sensing).validate(), estimator=estimator, obstacles=obstacles)
+                         sensing=SensingConfig(mode=sensing).validate(), estimator=estimator, obstacles=obstacles,
+                         mcl_config=mcl_config)
     fleet.reset(seed, first, start_cells)
     if video is None:
         fleet.run_for(seconds)

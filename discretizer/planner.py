@@ -31,7 +31,8 @@ estimate, and the floor it believes swept is the brush laid along the
 estimate. The simulator's truth only scores it (the coverage record).
 
 Several robots split one plan (:func:`split_plan`): the legs of the whole
-room's plan, in order, are cut into as many runs of equal estimated time as
+room's plan (its lanes not joined by U-turns, which would make them one
+leg), in order, are cut into as many runs of equal estimated time as
 there are robots, each robot drives its own run (its first route planned from
 where it stands) and then the floor of its run it has missed; the room of
 several planners is :func:`discretizer.fleet.run_planner_fleet`.
@@ -300,9 +301,10 @@ class FollowPath(_Motion):
         return self._finish(s, True, False, "moved", goal)
 
 
-def plan_for(room, spec, start_xy) -> CoveragePlanner:
-    """The coverage planner of ``room`` for a robot of ``spec`` (a ``HardwareSpec``) starting at ``start_xy``."""
-    return CoveragePlanner(room, spec.radius, spec.brush_radius, start_xy, Motion.of(spec))
+def plan_for(room, spec, start_xy, u_turns: bool = True) -> CoveragePlanner:
+    """The coverage planner of ``room`` for a robot of ``spec`` (a ``HardwareSpec``) starting at ``start_xy``
+    (``u_turns``: lanes joined by U-turns where one fits, :meth:`CoveragePlanner.u_turn`)."""
+    return CoveragePlanner(room, spec.radius, spec.brush_radius, start_xy, Motion.of(spec), u_turns=u_turns)
 
 
 def split_plan(planner: CoveragePlanner, legs: list[Leg], n: int) -> list[list[Leg]]:
@@ -506,16 +508,17 @@ class PlannedCoverage:
 
 
 def run_planner(room, seconds: float, seed: int, noise="none", sensing: str = "lidar", estimator: str = "mcl",
-                start=None, options: dict | None = None, robot_factory=None) -> dict:
+                start=None, options: dict | None = None, robot_factory=None, mcl_config=None) -> dict:
     """The planner on one robot for ``seconds`` of simulated time: a ``PhysicsCoverageEnv`` seeded with ``seed``
-    (so its robot is the agent's of the same seed), from ``start`` (a cell; default the room's start cell).
+    (so its robot is the agent's of the same seed), from ``start`` (a cell; default the room's start cell),
+    localising with ``mcl_config`` (a ``discretizer.localisation.MCLConfig``; None: its defaults).
 
     Returns the classic controllers' figures (``cell_coverage``: cells dirty at the start cleaned; ``floor_coverage``,
     ``time_to_90_s``, ``path_length_m``, ``bumps``, ``curve``), the coverage ``record`` and the plan's ``plan``
     figures, beside the localisation error along the run (``localisation_error_mean_m``, ``_max_m``).
     """
     env = PhysicsCoverageEnv(room, noise=noise, sensing=sensing, estimator=estimator, max_steps=1,
-                             robot_factory=robot_factory)
+                             robot_factory=robot_factory, mcl_config=mcl_config)
     opts = dict(options or {})
     if start is not None:
         opts["start"] = start
@@ -565,10 +568,10 @@ class PlannerController:
 
     def run(self, room, seconds: float, seed: int, noise="none", start=None) -> dict:
         """One robot planning and following for ``seconds`` (:func:`run_planner`), sensing and localising as the
-        setting says."""
+        setting says (its ``mcl_config`` too)."""
         s = self.setting
         return run_planner(room, seconds, seed, noise=noise, sensing=s.sensing or s.hardware, estimator=s.estimator,
-                           start=start)
+                           start=start, mcl_config=s.mcl_config)
 
 
 def planner_controller(setting) -> PlannerController:
