@@ -76,9 +76,8 @@ def main(seconds: float = 120.0) -> dict:
 
 BRIDGE_GROUPS = {
     "scoring and truth reads (coverage record, true cells, held cells, info; the oracle's true pose)": [
-        "metrics.py", "(cell_dirt)", "truth.py", "discretizer/scoring.py", "_true_cells", "_cells_cleaned",
-        "cells_cleaned", "_info", "_note_held", "_held_cells", "belief_accuracy", "ternary_cells", "_methods.py", "numeric.py",
-        "method 'reduce'", "method 'copy'"],
+        "metrics.py", "(cell_dirt)", "truth.py", "discretizer/scoring.py", "_info", "belief_accuracy",
+        "ternary_cells", "_methods.py", "numeric.py", "method 'reduce'", "method 'copy'"],
     "physics tick (motors, chipmunk, encoders, gyro, bumpers, brush, scan schedule)": [
         "robotsim/sim.py", "robotsim/world.py", "robotsim/body.py", "pmfast", "cpSpace", "cpBody", "robotsim/dirt.py",
         "(error)", "(_load)", "noise.py:166(take)", "(fire)", "(moving_geometry)"],
