@@ -12,7 +12,7 @@ import numpy as np
 from neuromod.grid import N_ACTIONS, N_STATES
 from neuromod.maps import GridMap
 from neuromod.reference import train_reference
-from neuromod.timing import best_rate
+from basekit.timing import best_rate
 from neuromod.training import TrainConfig, draw_episodes, train_agent
 
 

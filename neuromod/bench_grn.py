@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from neuromod.grn import GRN, ReferenceGRN, random_genome
-from neuromod.timing import best_rate
+from basekit.timing import best_rate
 
 JAVA_STEPS_PER_S = 74_000
 PYGRN_STEPS_PER_S = 136_000

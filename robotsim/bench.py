@@ -14,6 +14,7 @@ import time
 
 from basekit.assets import MAPS
 from basekit.errors import InputError
+from basekit.timing import best_time, round_robin
 from robotsim.room import Room, load_room
 
 MAPS_DIR = MAPS
@@ -44,12 +45,8 @@ def time_physics(room: Room, seconds: float, repeats: int, controller: str = "bo
 
     sim = Simulation(room, seed=0)
     run_episode(room, make_controller(controller), 5.0, seed=0, sim=sim)  # warm-up
-    times = []
-    for i in range(repeats):
-        t0 = clock()
-        run_episode(room, make_controller(controller), seconds, seed=i, sim=sim)
-        times.append(clock() - t0)
-    return min(times), times
+    return best_time(lambda i: lambda: run_episode(room, make_controller(controller), seconds, seed=i, sim=sim),
+                     repeats, clock)
 
 
 def time_bare_pymunk(room: Room, seconds: float, repeats: int) -> tuple[float, list[float]]:
@@ -58,7 +55,6 @@ def time_bare_pymunk(room: Room, seconds: float, repeats: int) -> tuple[float, l
     20 Hz), but through pymunk's own API with a plain Python bounce controller (forward; on a bumper contact
     back off 0.5 s and turn a random 0.3-1.5 s) and nothing else: no motors, encoders, noise, brush or dirt.
     The same-run reference for ``realtime_factor``."""
-    import math
     import random
 
     from robotsim.robot import RobotBody
@@ -69,12 +65,11 @@ def time_bare_pymunk(room: Room, seconds: float, repeats: int) -> tuple[float, l
 
     cfg = SimConfig()
     start = fleet_starts(room, cfg.robot.radius, 1)[0]  # where the simulator starts it
-    h, ce, n_ticks = cfg.dt / cfg.substeps, cfg.control_every, int(round(seconds / cfg.dt))
-    times = []
-    for i in range(repeats + 1):
+    n_ticks = int(round(seconds / cfg.dt))
+
+    def prepare(i):
         space = room.build_space()
         robot = RobotBody(space, cfg.robot, start, 0)
-        body, ctrl = robot.body, robot.control
         pressed = [False]
 
         def on_bumper(arbiter, space_, data):
@@ -82,28 +77,35 @@ def time_bare_pymunk(room: Room, seconds: float, repeats: int) -> tuple[float, l
                 pressed[0] = True
 
         space.on_collision(robot.bumper.collision_type, COLLISION_OBSTACLE, pre_solve=on_bumper)
-        rng = random.Random(i)
-        plan, v, w = [], 0.3, 0.0
-        t0 = time.process_time()
-        for tick in range(n_ticks if i else n_ticks // 10):
-            if tick % ce == 0:  # the controller
-                t = tick * cfg.dt
-                if pressed[0] and not plan:
-                    turn = rng.uniform(0.3, 1.5)
-                    plan = [("back", t + 0.5), ("turn", t + 0.5 + turn)]
-                pressed[0] = False
-                while plan and plan[0][1] <= t:
-                    plan.pop(0)
-                v, w = (0.3, 0.0) if not plan else ((-0.15, 0.0) if plan[0][0] == "back" else (0.0, 2.0))
-            th = body.angle
-            ctrl.position = body.position
-            ctrl.velocity = (v * math.cos(th), v * math.sin(th))
-            ctrl.angular_velocity = w
-            for _ in range(cfg.substeps):
-                space.step(h)
-        if i:
-            times.append(time.process_time() - t0)
+        ticks = n_ticks if i else n_ticks // 10
+        return lambda: _bare_bounce(space, robot.body, robot.control, pressed, random.Random(i), ticks, cfg)
+
+    times = round_robin({"bare": prepare}, repeats + 1)["bare"][1:]  # round 0: a short warm-up
     return min(times), times
+
+
+def _bare_bounce(space, body, ctrl, pressed, rng, n_ticks: int, cfg) -> None:
+    """The bare-pymunk reference's loop: a plain Python bounce controller at 20 Hz on pymunk's own API."""
+    import math
+
+    h, ce = cfg.dt / cfg.substeps, cfg.control_every
+    plan, v, w = [], 0.3, 0.0
+    for tick in range(n_ticks):
+        if tick % ce == 0:  # the controller
+            t = tick * cfg.dt
+            if pressed[0] and not plan:
+                turn = rng.uniform(0.3, 1.5)
+                plan = [("back", t + 0.5), ("turn", t + 0.5 + turn)]
+            pressed[0] = False
+            while plan and plan[0][1] <= t:
+                plan.pop(0)
+            v, w = (0.3, 0.0) if not plan else ((-0.15, 0.0) if plan[0][0] == "back" else (0.0, 2.0))
+        th = body.angle
+        ctrl.position = body.position
+        ctrl.velocity = (v * math.cos(th), v * math.sin(th))
+        ctrl.angular_velocity = w
+        for _ in range(cfg.substeps):
+            space.step(h)
 
 
 def time_fleet_physics(room: Room, seconds: float, repeats: int, n_robots: int = 4,
@@ -118,22 +120,23 @@ def time_fleet_physics(room: Room, seconds: float, repeats: int, n_robots: int =
     from robotsim.starts import fleet_starts
 
     starts = fleet_starts(room, RobotConfig().radius, n_robots)
-    times = []
-    for i in range(repeats + 1):
+    def prepare(i):
         world = World(room, starts=starts, seed=i)
         controllers = [make_controller(controller) for _ in world.robots]
         for k, c in enumerate(controllers):
             c.reset(np.random.default_rng(np.random.SeedSequence([i, k])))
         ce = world.config.control_every
         steps = int(round((5.0 if i == 0 else seconds) / (world.config.dt * ce)))
-        t0 = time.perf_counter()
-        for _ in range(steps):
-            for robot, c in zip(world.robots, controllers):
-                vl, vr = c.act(robot.observe())
-                robot.set_wheel_speeds(vl, vr)
-            world.step(ce)
-        if i > 0:
-            times.append(time.perf_counter() - t0)
+
+        def run():
+            for _ in range(steps):
+                for robot, c in zip(world.robots, controllers):
+                    vl, vr = c.act(robot.observe())
+                    robot.set_wheel_speeds(vl, vr)
+                world.step(ce)
+        return run
+
+    times = round_robin({"fleet": prepare}, repeats + 1, time.perf_counter)["fleet"][1:]  # round 0: a warm-up
     return min(times), times
 
 
@@ -142,22 +145,23 @@ def time_render(room: Room, frames: int, repeats: int, size: int = 640) -> tuple
     from robotsim.sim import Simulation
     from robotsim.video import VideoWriter
 
-    times = []
     with tempfile.TemporaryDirectory() as tmp:
-        for i in range(repeats):
+        def prepare(i):
             sim = Simulation(room, seed=i)
             renderer = Renderer(room, RenderConfig(size=size))
             sim.set_wheel_speeds(0.3, 0.28)
             renderer.frame(sim)  # warm-up draws the static layers
-            t0 = time.perf_counter()
-            with VideoWriter(os.path.join(tmp, "bench.mp4"), (size, size), fps=30) as video:
-                for k in range(frames):
-                    # One control period between frames, steering so the frame changes.
-                    sim.set_wheel_speeds(0.3, 0.28 if (k // 60) % 2 else 0.3)
-                    sim.step(sim.control_every)
-                    video.write(renderer.frame(sim, hud={"alpha": 0.1, "gamma": 0.9, "lambda": 0.8}))
-            times.append(time.perf_counter() - t0)
-    return min(times), times
+
+            def run():
+                with VideoWriter(os.path.join(tmp, "bench.mp4"), (size, size), fps=30) as video:
+                    for k in range(frames):
+                        # One control period between frames, steering so the frame changes.
+                        sim.set_wheel_speeds(0.3, 0.28 if (k // 60) % 2 else 0.3)
+                        sim.step(sim.control_every)
+                        video.write(renderer.frame(sim, hud={"alpha": 0.1, "gamma": 0.9, "lambda": 0.8}))
+            return run
+
+        return best_time(prepare, repeats, time.perf_counter)
 
 
 def time_scans(room: Room, repeats: int, n_poses: int = 200) -> dict:
@@ -181,23 +185,22 @@ def time_scans(room: Room, repeats: int, n_poses: int = 200) -> dict:
             poses.append((x, y, rng.uniform(-math.pi, math.pi)))
     caster = RayCaster(room)
     caster.cast(*poses[0], angles, rmax)  # compile or load from the cache
-    best = math.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for p in poses:
-            caster.cast(*p, angles, rmax)
-        best = min(best, time.perf_counter() - t0)
+    best, _ = best_time(lambda _: lambda: [caster.cast(*p, angles, rmax) for p in poses], repeats, time.perf_counter)
     query = room.space.segment_query_first
-    ref = math.inf
     n_ref = max(1, n_poses // 10)  # pymunk is slow: a tenth of the poses is plenty to time it
-    for _ in range(repeats):
-        hits = []
-        t0 = time.perf_counter()
-        for x, y, th in poses[:n_ref]:
-            for a in angles:
-                hits.append(query((x, y), (x + rmax * math.cos(th + a), y + rmax * math.sin(th + a)), 0.0,
-                                  OBSTACLE_FILTER))
-        ref = min(ref, time.perf_counter() - t0)
+    hits = []
+
+    def pymunk_scans(_):
+        hits.clear()
+
+        def run():
+            for x, y, th in poses[:n_ref]:
+                for a in angles:
+                    hits.append(query((x, y), (x + rmax * math.cos(th + a), y + rmax * math.sin(th + a)), 0.0,
+                                      OBSTACLE_FILTER))
+        return run
+
+    ref, _ = best_time(pymunk_scans, repeats, time.perf_counter)
     pymunk_ranges = np.array([rmax if h is None else h.alpha * rmax for h in hits])
     ours = np.concatenate([caster.cast(*p, angles, rmax) for p in poses[:n_ref]])
     scans_per_s = n_poses / best

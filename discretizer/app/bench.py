@@ -12,11 +12,11 @@ pipeline and not the other.
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
 from basekit.assets import map_path
+from basekit.timing import best_rate, round_robin
 
 BENCH_ROOM = str(map_path("furnished.yaml"))
 REPEATS = 7
@@ -35,15 +35,18 @@ def _episodes(pipelines, room: str, steps: int, repeats: int) -> tuple[dict, dic
         env = envs[sensing, noise] = PhysicsCoverageEnv(room, sensing=sensing, noise=noise, max_steps=steps)
         env.reset(seed=99)
         env.step(0)  # warm-up: numba kernels compile or load from their cache
-    best = dict.fromkeys(envs, float("inf"))
-    for i in range(repeats):
-        for key, env in envs.items():
+    def case(env):
+        def prepare(i):
             env.reset(seed=i)
-            t0 = time.process_time()
-            for a in actions:
-                env.step(int(a))
-            best[key] = min(best[key], time.process_time() - t0)
-    return best, envs
+
+            def run():
+                for a in actions:
+                    env.step(int(a))
+            return run
+        return prepare
+
+    times = round_robin({key: case(env) for key, env in envs.items()}, repeats)
+    return {key: min(times[key]) for key in envs}, envs
 
 
 def primitive_figures(room: str = BENCH_ROOM, steps: int = 200, repeats: int = REPEATS) -> dict:
@@ -66,18 +69,6 @@ def primitive_figures(room: str = BENCH_ROOM, steps: int = 200, repeats: int = R
             "lidar_setup": "primitives_per_s_lidar: lidar preset, realistic noise, MCL, own dirt belief; "
                            "primitives_per_s: the oracle (true pose and dirt), noise off",
             **bench_weighting(), **bench_localiser()}
-
-
-def _best_rate(fn, min_time: float) -> float:
-    """Calls per second of ``fn``: the best single call's, over at least ``min_time`` seconds of calls."""
-    best = 0.0
-    deadline = time.perf_counter() + min_time
-    while True:
-        t0 = time.perf_counter()
-        fn()
-        best = max(best, 1.0 / (time.perf_counter() - t0))
-        if time.perf_counter() > deadline:
-            return best
 
 
 def bench_weighting(n_particles: int = 500, n_beams: int = 60, min_time: float = 1.0, seed: int = 0) -> dict:
@@ -105,10 +96,10 @@ def bench_weighting(n_particles: int = 500, n_beams: int = 60, min_time: float =
     args = (0.95, 0.05, 0.05, 6.0)
     out = np.empty(n_particles)
     log_likelihood(particles, angles, ranges, field, *args, out=out)  # compile / load the cache
-    kernel = _best_rate(lambda: log_likelihood(particles, angles, ranges, field, *args, out=out), min_time)
+    kernel = best_rate(lambda: log_likelihood(particles, angles, ranges, field, *args, out=out), 1, min_time)
     as_lists = (particles.tolist(), angles.tolist(), ranges.tolist(), field.distance.tolist())
-    reference = _best_rate(lambda: log_likelihood_reference(*as_lists, field.resolution, field.max_distance, *args),
-                           min_time)
+    reference = best_rate(lambda: log_likelihood_reference(*as_lists, field.resolution, field.max_distance, *args),
+                          1, min_time)
     return {"localiser_updates_per_s": kernel, "localiser_reference_updates_per_s": reference,
             "localiser_speedup": kernel / reference, "localiser_particles": n_particles, "localiser_beams": n_beams}
 
@@ -167,19 +158,24 @@ def bench_localiser(repeats: int = 5, warm: int = 40, timed: int = 120, seed: in
     spec = robot_preset("lidar", SimConfig())
     start, scans, odoms = _converged_track(room, warm + timed, seed)
     configs = {"now": MCLConfig(kld_err=KLD_BENCH_ERR), "legacy": LEGACY_CONFIG}
-    best = dict.fromkeys(configs, float("inf"))
     particles = {}
-    for _ in range(repeats):
-        for name, cfg in configs.items():
+
+    def case(name, cfg):
+        def prepare(_):
             loc = MonteCarloLocaliser(field, spec, cfg, seed, initial_pose=start, initial_sigma=(0.01, 0.01, 0.02))
             loc.begin((0.0, 0.0, 0.0))
             for s, o in zip(scans[:warm], odoms[:warm]):
                 loc.update(s, o)
-            t0 = time.process_time()
-            for s, o in zip(scans[warm:], odoms[warm:]):
-                loc.update(s, o)
-            best[name] = min(best[name], time.process_time() - t0)
-            particles[name] = len(loc.particles)
+
+            def run():
+                for s, o in zip(scans[warm:], odoms[warm:]):
+                    loc.update(s, o)
+                particles[name] = len(loc.particles)
+            return run
+        return prepare
+
+    times = round_robin({name: case(name, cfg) for name, cfg in configs.items()}, repeats)
+    best = {name: min(t) for name, t in times.items()}
     return {"localiser_converged_updates_per_s": timed / best["now"],
             "localiser_converged_updates_per_s_legacy": timed / best["legacy"],
             "localiser_converged_vs_legacy": best["legacy"] / best["now"],
