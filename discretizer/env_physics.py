@@ -14,9 +14,9 @@ from basekit.errors import InputError
 from discretizer.belief import DirtBelief
 from discretizer.localisation.estimators import ESTIMATORS, MCLEstimator, OdometryEstimator, OracleEstimator
 from discretizer.primitives import Primitive, PrimitiveConfig, ReturnToGrid
-from discretizer.raster import CLEARANCE, obstacle_cells
 from discretizer.sensing import SensingConfig, belief_accuracy, perceive_oracle, perceive_scans
 from neuromod.grid import ADJACENT_DIGIT, N_ACTIONS
+from robotsim.room import CELL_CLEARANCE
 
 START_SIGMA = (0.01, 0.01, math.radians(1.0))  # the robot is set down at its start pose, give or take this
 LOOK_AFTER_REFUSALS = 2  # a robot refusing moves in a row stands and takes a fresh reading (a kidnap shows)
@@ -125,7 +125,7 @@ class PhysicsCoverageEnv(gym.Env):
     ``robot_factory(room, hardware, noise, seed, start) -> (driver, truth)``
     builds the robot; the driver is a ``robotsim.interface.RobotDriver``,
     ``truth`` is None for a robot without one (a real robot, a log). ``obstacles``: the room's grid
-    version (``discretizer.raster.obstacle_cells``) when the caller has it already.
+    version (``robotsim.room.Room.obstructed_cells``) when the caller has it already.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
@@ -158,7 +158,7 @@ class PhysicsCoverageEnv(gym.Env):
         """The robot's :class:`~discretizer.belief.ObstacleBelief` (``live_obstacles``, an honest robot), else None."""
         self.radius = RobotConfig().radius
         # The room's grid version, unless the caller rasterised it already (discretizer.prepare.Setting).
-        self.obstacles = obstacle_cells(self.room, self.radius) if obstacles is None else np.asarray(obstacles, bool)
+        self.obstacles = self.room.obstructed_cells(self.radius) if obstacles is None else np.asarray(obstacles, bool)
         self.state_kind = state
         self.observation_space = spaces.Discrete(n_states(state))
         self.action_space = spaces.Discrete(N_ACTIONS)
@@ -220,7 +220,7 @@ class PhysicsCoverageEnv(gym.Env):
         if self.live_obstacles and self.sensing.honest:
             from discretizer.belief import ObstacleBelief
 
-            self.seen = ObstacleBelief(self.room, self._likelihood_field(), self.radius + CLEARANCE)
+            self.seen = ObstacleBelief(self.room, self._likelihood_field(), self.radius + CELL_CLEARANCE)
         self._seen_stamps: dict = {}
         self._held: set = set()
         self._centres = None
@@ -334,7 +334,7 @@ class PhysicsCoverageEnv(gym.Env):
             self._centres = np.array([self.room.cell_center(r, c) for r in range(n) for c in range(n)])
         t = np.asarray(things)
         d = np.hypot(self._centres[:, None, 0] - t[None, :, 0], self._centres[:, None, 1] - t[None, :, 1])
-        for k in np.flatnonzero((d < self.radius + CLEARANCE + t[None, :, 2]).any(axis=1)):
+        for k in np.flatnonzero((d < self.radius + CELL_CLEARANCE + t[None, :, 2]).any(axis=1)):
             self._held.add((int(k // n), int(k % n)))
 
     def _cells_cleaned(self, true: np.ndarray) -> tuple[int, int]:
@@ -414,11 +414,11 @@ class PhysicsCoverageEnv(gym.Env):
 
             # Free cells' centres clear obstacles by the robot's radius and the rasteriser's margin.
             self._planner = ReturnPlanner(self.room, self._likelihood_field(), np.argwhere(self.movable),
-                                          clearance=self.radius + CLEARANCE)
+                                          clearance=self.radius + CELL_CLEARANCE)
         blocked = []
         for _ in range(RETURN_TRIES):
             x, y, _ = self.est.pose()
-            seen = [] if self.seen is None else self.seen.discs(self.driver.time, self.radius + CLEARANCE)
+            seen = [] if self.seen is None else self.seen.discs(self.driver.time, self.radius + CELL_CLEARANCE)
             way = self._planner.path(x, y, blocked + seen)
             if way is None and seen:
                 way = self._planner.path(x, y, blocked)  # boxed in by what it saw: try the map's way

@@ -15,7 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from basekit.cells import DIRECTIONS
+from basekit.cells import DIRECTIONS, ternary_cells
 from robotsim.dirt import DirtField
 from robotsim.living import MovingObstacles
 from robotsim.loop import Observation
@@ -544,14 +544,15 @@ class Robot:
         self.world.flush()
         return self.dirt.cell_dirt()
 
-    def cell_states(self, obstructed_below: float = 0.5) -> np.ndarray:
+    def cell_states(self) -> np.ndarray:
         """(10, 10) ternary ground-truth cell codes (``basekit.cells``), row 0 north.
 
-        A cell is obstructed when less than ``obstructed_below`` of it is floor, and
+        A cell is obstructed when this robot cannot sit at its centre or drive from it half-way to a free
+        neighbour in the room as arranged now (``Room.obstructed_cells``, the grid version's rule), and
         dirty when more than ``basekit.cells.DIRTY_THRESHOLD`` of its floor is dirty.
         """
         self.world.flush()
-        return self.dirt.cell_states(obstructed_below)
+        return ternary_cells(self.world.arranged.obstructed_cells(self.config.robot.radius), self.dirt.cell_dirt())
 
     def coverage(self) -> float:
         """Fraction of the reachable floor this robot's brush has passed over (``World.coverage``: any robot's)."""

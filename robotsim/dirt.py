@@ -21,7 +21,6 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from basekit.cells import ternary_cells
 from basekit.errors import InputError
 
 MAX_PIXELS_PER_CELL = 200
@@ -234,14 +233,6 @@ class DirtField:
         flat[idx] = 1.0
         self._cell_dirt = None
         self._touch_all()
-
-    def cell_states(self, obstructed_below: float = 0.5) -> np.ndarray:
-        """(n_cells, n_cells) ternary cell codes (``basekit.cells``), row 0 north.
-
-        Obstructed: less than ``obstructed_below`` of the cell is floor; dirty:
-        more than ``basekit.cells.DIRTY_THRESHOLD`` of its floor is dirty.
-        """
-        return ternary_cells(self.cell_floor / (self.ppc**2) < obstructed_below, self.cell_dirt())
 
     def cell_dirt(self) -> np.ndarray:
         """(n_cells, n_cells) fraction of each cell's floor still dirty, row 0 north; 0 where no floor.

@@ -17,13 +17,16 @@ import numpy as np
 import pymunk
 
 from basekit import mapfile
-from basekit.cells import GRID_SIZE
+from basekit.cells import DIRECTIONS, GRID_SIZE
 from basekit.errors import InputError
 from robotsim.movers import with_living
 from robotsim.ros_map import ros_room_parts
 from robotsim.shapes import Circle, Rect, Shape, make_polygon
 
 WALL_THICKNESS = 0.2
+CELL_CLEARANCE = 0.005
+"""Metres beyond the robot's radius that must be clear at a cell's centre for the cell to be free: keeps a
+cell whose centre the robot only just fits in from counting as free (:meth:`Room.obstructed_cells`)."""
 
 # Collision types and filter categories shared by room and robot.
 COLLISION_OBSTACLE = 1
@@ -135,6 +138,48 @@ class Room:
         col = min(self.n_cells - 1, max(0, int(x // self.cell_size)))
         row = min(self.n_cells - 1, max(0, self.n_cells - 1 - int(y // self.cell_size)))
         return row, col
+
+    def obstructed_cells(self, robot_radius: float, clearance: float = CELL_CLEARANCE,
+                         check_moves: bool = True) -> np.ndarray:
+        """(n, n) bool, row 0 north: the cells a robot of ``robot_radius`` counts as OBSTRUCTED, the one meaning
+        of an obstructed cell in the physical room (the grid version, the truth's cell codes, the pictures).
+
+        A cell is obstructed when a disc of ``robot_radius + clearance`` at its centre would leave the room or
+        touch an obstacle; with ``check_moves``, also when the robot cannot drive from its centre half-way
+        towards a free neighbour (an obstacle corner that pinches the way between two free centres), so that
+        every move between two free cells of the grid is one the robot can make. Computed once per room and
+        arguments (a copy is returned).
+        """
+        key = (float(robot_radius), float(clearance), bool(check_moves))
+        cache = self.__dict__.setdefault("_obstructed_cache", {})
+        if key not in cache:
+            cache[key] = self._obstructed_cells(robot_radius + clearance, check_moves)
+        return cache[key].copy()
+
+    def _obstructed_cells(self, radius: float, check_moves: bool) -> np.ndarray:
+        n = self.n_cells
+        blocked = np.zeros((n, n), dtype=bool)
+        for r in range(n):
+            for c in range(n):
+                blocked[r, c] = not self.point_clear(*self.cell_center(r, c), radius)
+        if not check_moves:
+            return blocked
+        pinched = blocked.copy()
+        for d in DIRECTIONS:
+            dx, dy = d.unit_xy
+            for r in range(n):
+                for c in range(n):
+                    nr, nc = r + d.drow, c + d.dcol
+                    if blocked[r, c] or not (0 <= nr < n and 0 <= nc < n) or blocked[nr, nc]:
+                        continue
+                    if not self._half_way_clear(*self.cell_center(r, c), dx, dy, radius):
+                        pinched[r, c] = True
+        return pinched
+
+    def _half_way_clear(self, x: float, y: float, dx: float, dy: float, radius: float, step: float = 0.01) -> bool:
+        half = 0.5 * self.cell_size
+        n = int(np.ceil(half / step))
+        return all(self.point_clear(x + dx * half * k / n, y + dy * half * k / n, radius) for k in range(1, n + 1))
 
     def occupancy(self, resolution: float) -> np.ndarray:
         """Boolean raster, True where a pixel centre lies in an obstacle.

@@ -57,9 +57,9 @@ class GroundTruth:
         """(10, 10) fraction of each cell's floor still dirty, row 0 north (0 for cells with no floor)."""
         return self._sim.dirt.cell_dirt()
 
-    def cell_states(self, obstructed_below: float = 0.5) -> np.ndarray:
+    def cell_states(self) -> np.ndarray:
         """(10, 10) ternary cell codes (``basekit.cells``), row 0 north, as ``Simulation.cell_states``."""
-        return self._sim.dirt.cell_states(obstructed_below)
+        return self._sim.cell_states()
 
     def dirt_raster(self) -> np.ndarray:
         """A copy of the dirt raster (row 0 SOUTH, values in [0, 1], 0 off the floor)."""

@@ -162,11 +162,10 @@ def replay_localiser(log_path: str, room_path: str | None = None, estimator: str
 def default_start(room):
     """Where a replay assumes the robot set off: the room's start cell centre, heading east, as a transfer starts."""
     from discretizer.env_physics import start_pose
-    from discretizer.raster import obstacle_cells
     from robotsim import RobotConfig
 
     radius = RobotConfig().radius
-    return start_pose(room, obstacle_cells(room, radius), radius)
+    return start_pose(room, room.obstructed_cells(radius), radius)
 
 
 def localise_open_loop(driver, room, estimator: str = "mcl", seed: int = 0, start="default",

@@ -192,7 +192,6 @@ def _classic_run(run: PhysicsRun, room) -> dict:
     from discretizer.controllers import ControllerSetting, make_bridge_controller
     from discretizer.env_physics import start_pose
     from discretizer.fleet import lockstep
-    from discretizer.raster import obstacle_cells
     from discretizer.sensing import SensingConfig
     from robotsim import RobotConfig
     from robotsim.episode import seed_sequences
@@ -202,7 +201,7 @@ def _classic_run(run: PhysicsRun, room) -> dict:
 
     rc = RobotConfig()
     hardware = "lidar" if run.sensing == "oracle" else run.sensing
-    obstacles = obstacle_cells(room, rc.radius)
+    obstacles = room.obstructed_cells(rc.radius)
     first = start_pose(room, obstacles, rc.radius, _start_cell(room, obstacles, rc.radius))
     sim_ss, ctrl_ss = seed_sequences(run.seed)
     starts = fleet_starts(room, rc.radius, run.robots, first, clear=lambda x, y: not obstacles[room.cell_of(x, y)])

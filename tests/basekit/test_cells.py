@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from basekit.cells import CLEAN, DIRECTIONS, DIRTY, DIRTY_THRESHOLD, GRID_SIZE, OBSTRUCTED, ternary_cells
-from discretizer.raster import obstacle_cells
+from discretizer.raster import grid_version
 from neuromod.grid import ADJACENT_DIGIT, MOVES, VIEW_DIRECTION, VIEW_OFFSETS
 from robotsim.motion import drive_straight
 from robotsim.room import Pose, Room, load_room
@@ -47,8 +47,8 @@ def test_the_simulators_cell_states_are_what_the_agent_believes_of_the_true_dirt
     sim = Simulation(room, seed=0, start=Pose(*room.cell_center(9, 0), 0.0))
     drive_straight(sim, 1.2)
     truth = sim.cell_states()
-    agent = ternary_cells(obstacle_cells(room, sim.config.robot.radius), sim.cell_dirt())
-    # Only the obstacle rule differs (floor fraction vs the robot's fit); dirt is one meaning.
-    free = (truth != OBSTRUCTED) & (agent != OBSTRUCTED)
-    assert np.array_equal(truth[free], agent[free])
+    agent = ternary_cells(grid_version(room, sim.config.robot.radius).obstacles, sim.cell_dirt())
+    # One meaning of obstructed and of dirty: the truth's codes are the grid version's, cell for cell.
+    assert np.array_equal(truth, agent)
+    assert (truth == OBSTRUCTED).any()
     assert (truth == CLEAN).sum() >= 2  # the drive cleaned cells, so the comparison is not vacuous

@@ -10,7 +10,7 @@ from gymnasium.utils.env_checker import check_env
 import neuromod  # noqa: F401  (registers the environments)
 from basekit.cells import CLEAN, DIRTY, OBSTRUCTED, ternary_cells
 from discretizer.env_physics import PhysicsCoverageEnv
-from discretizer.raster import grid_version, obstacle_cells
+from discretizer.raster import grid_version
 from discretizer.sensing import SensingConfig, perceive_scans
 from neuromod.grid import state_index
 from neuromod.maps import load_map
@@ -38,7 +38,7 @@ def test_rasteriser_marks_cells_the_robot_cannot_sit_in(tmp_path):
     room = _room(tmp_path, f"  - {{type: circle, x: {x23}, y: {y23}, r: 0.02}}\n"
                            f"  - {{type: rect, x: 2.1, y: 1.8, w: 0.2, h: 0.4, angle: 0}}\n"
                            f"  - {{type: circle, x: {x77}, y: {y77}, r: 0.02}}\n")
-    blocked = obstacle_cells(room, RADIUS)
+    blocked = room.obstructed_cells(RADIUS)
     assert blocked[2, 3] and blocked[5, 5]
     assert not blocked[7, 7]
     assert blocked.sum() == 2 + int(blocked[7, 8])  # the post sits in cell (7, 8) at 0.15 m from its centre
@@ -48,7 +48,7 @@ def test_rasteriser_marks_cells_the_robot_cannot_sit_in(tmp_path):
 def test_cell_built_rooms_rasterise_to_their_grid():
     for name in ("room30_a", "room30_b", "room30_c", "empty_room"):
         path = map_path(name)
-        np.testing.assert_array_equal(obstacle_cells(load_room(path), RADIUS), load_map(path).obstacles)
+        np.testing.assert_array_equal(load_room(path).obstructed_cells(RADIUS), load_map(path).obstacles)
 
 
 def test_cell_states_threshold():
@@ -154,12 +154,12 @@ def test_grid_version_of_the_furnished_room_has_free_cells():
 def test_a_corner_that_pinches_the_way_between_two_free_centres_blocks_them(tmp_path):
     # A post near the boundary of cells (5, 4) and (5, 5): both centres are free, the way between is not.
     room = _room(tmp_path, "  - {type: circle, x: 2.0, y: 1.9, r: 0.01}\n")
-    loose = obstacle_cells(room, RADIUS, check_moves=False)
+    loose = room.obstructed_cells(RADIUS, check_moves=False)
     assert not loose[5, 4] and not loose[5, 5]
     env = PhysicsCoverageEnv(room, sensing="oracle")
     env.obstacles = loose  # drive it as if the grid allowed the move
     env.reset(seed=0, options={"start": (5, 4)})
     assert env.run_primitive(1).reason == "bumped"  # the physical robot cannot make that move
-    strict = obstacle_cells(room, RADIUS)
+    strict = room.obstructed_cells(RADIUS)
     assert strict[5, 4] and strict[5, 5]
     assert (strict & ~loose).sum() == 2

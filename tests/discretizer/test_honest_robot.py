@@ -10,7 +10,6 @@ from discretizer.belief import DirtBelief
 from discretizer.app.cli import main
 from discretizer.config import TransferConfig
 from discretizer.env_physics import PhysicsCoverageEnv, sim_robot
-from discretizer.raster import obstacle_cells
 from discretizer.app.transfer import transfer
 from robotsim import RobotConfig, load_room
 from robotsim.dirt import DirtConfig, DirtField
@@ -102,7 +101,7 @@ def test_kidnapped_robot_finds_itself_again():
 
 def test_dirt_belief_is_the_dirt_field_swept_along_the_estimate_and_the_sensor_corrects_it():
     room = load_room(ROOM30)
-    obstacles = obstacle_cells(room, RobotConfig().radius)
+    obstacles = room.obstructed_cells(RobotConfig().radius)
     belief = DirtBelief(room, obstacles, brush_radius=0.15, confirm=3, dirt_returns=True)
     truth = DirtField(room.free_mask(20), room.cell_size / 20, room.n_cells, DirtConfig())
     truth.reset(np.random.default_rng(0))
