@@ -14,10 +14,10 @@ from basekit.errors import InputError
 from discretizer.belief import DirtBelief
 from discretizer.localisation.estimators import ESTIMATORS, MCLEstimator, OdometryEstimator, OracleEstimator
 from discretizer.primitives import Primitive, PrimitiveConfig, ReturnToGrid
-from discretizer.raster import CLEARANCE, obstacle_cells
 from discretizer.scoring import TruthScore
 from discretizer.sensing import SensingConfig, perceive_oracle, perceive_scans
 from neuromod.grid import ADJACENT_DIGIT, N_ACTIONS
+from robotsim.room import CELL_CLEARANCE
 
 START_SIGMA = (0.01, 0.01, math.radians(1.0))  # the robot is set down at its start pose, give or take this
 LOOK_AFTER_REFUSALS = 2  # a robot refusing moves in a row stands and takes a fresh reading (a kidnap shows)
@@ -125,7 +125,7 @@ class PhysicsCoverageEnv(gym.Env):
     ``robot_factory(room, hardware, noise, seed, start) -> (driver, truth)``
     builds the robot; the driver is a ``robotsim.interface.RobotDriver``,
     ``truth`` is None for a robot without one (a real robot, a log). ``obstacles``: the room's grid
-    version (``discretizer.raster.obstacle_cells``) when the caller has it already.
+    version (``robotsim.room.Room.obstructed_cells``) when the caller has it already.
 
     Ground truth: the environment holds its robot's truth only inside ``score``, a
     :class:`discretizer.scoring.TruthScore` (None without a truth), which fills the truth part of ``info``
@@ -174,7 +174,7 @@ class PhysicsCoverageEnv(gym.Env):
         """The robot's :class:`~discretizer.belief.ObstacleBelief` (``live_obstacles``, an honest robot), else None."""
         self.radius = RobotConfig().radius
         # The room's grid version, unless the caller rasterised it already (discretizer.prepare.Setting).
-        self.obstacles = obstacle_cells(self.room, self.radius) if obstacles is None else np.asarray(obstacles, bool)
+        self.obstacles = self.room.obstructed_cells(self.radius) if obstacles is None else np.asarray(obstacles, bool)
         self.state_kind = state
         self.observation_space = spaces.Discrete(n_states(state))
         self.action_space = spaces.Discrete(N_ACTIONS)
@@ -241,7 +241,7 @@ class PhysicsCoverageEnv(gym.Env):
         if self.live_obstacles and self.sensing.honest:
             from discretizer.belief import ObstacleBelief
 
-            self.seen = ObstacleBelief(self.room, self._likelihood_field(), self.radius + CLEARANCE)
+            self.seen = ObstacleBelief(self.room, self._likelihood_field(), self.radius + CELL_CLEARANCE)
         self._seen_stamps: dict = {}
         self._period = max(1, int(round(self.primitive_config.control_period_s / self.hardware_spec.dt)))
         # The brush is laid along the estimate at 20 Hz, as the simulator stamps the true one.
@@ -407,11 +407,11 @@ class PhysicsCoverageEnv(gym.Env):
 
             # Free cells' centres clear obstacles by the robot's radius and the rasteriser's margin.
             self._planner = ReturnPlanner(self.room, self._likelihood_field(), np.argwhere(self.movable),
-                                          clearance=self.radius + CLEARANCE)
+                                          clearance=self.radius + CELL_CLEARANCE)
         blocked = []
         for _ in range(RETURN_TRIES):
             x, y, _ = self.est.pose()
-            seen = [] if self.seen is None else self.seen.discs(self.driver.time, self.radius + CLEARANCE)
+            seen = [] if self.seen is None else self.seen.discs(self.driver.time, self.radius + CELL_CLEARANCE)
             way = self._planner.path(x, y, blocked + seen)
             if way is None and seen:
                 way = self._planner.path(x, y, blocked)  # boxed in by what it saw: try the map's way

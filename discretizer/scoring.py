@@ -14,8 +14,8 @@ import math
 import numpy as np
 
 from basekit.cells import DIRTY, ternary_cells
-from discretizer.raster import CLEARANCE
 from discretizer.sensing import belief_accuracy
+from robotsim.room import CELL_CLEARANCE
 
 HELD_EVERY = 6  # control periods between samples of the cells moving things hold
 
@@ -85,7 +85,7 @@ class TruthScore:
             self._centres = np.array([self.room.cell_center(r, c) for r in range(n) for c in range(n)])
         t = np.asarray(things)
         d = np.hypot(self._centres[:, None, 0] - t[None, :, 0], self._centres[:, None, 1] - t[None, :, 1])
-        for k in np.flatnonzero((d < self.radius + CLEARANCE + t[None, :, 2]).any(axis=1)):
+        for k in np.flatnonzero((d < self.radius + CELL_CLEARANCE + t[None, :, 2]).any(axis=1)):
             self._held.add((int(k // n), int(k % n)))
 
     def sample(self, control_periods: int) -> None:
