@@ -57,21 +57,8 @@ def main(seconds: float = 120.0) -> dict:
 
     cpu = min(run(i) for i in range(3))
     ticks = seconds / sim.config.dt
-    profile = cProfile.Profile()
-    profile.enable()
-    run(0)
-    profile.disable()
-    shares = dict.fromkeys(GROUPS, 0.0)
-    shares["other"] = 0.0
-    total = 0.0
-    for (path, line, name), (_, _, tottime, _, _) in pstats.Stats(profile).stats.items():
-        key = f"{path}:{line}({name})"
-        total += tottime
-        group = next((g for g, patterns in GROUPS.items() if any(p in key for p in patterns)), "other")
-        shares[group] += tottime
     return {"code": robotsim.sim.__file__, "seconds": seconds, "cpu_s": cpu, "us_per_tick": cpu / ticks * 1e6,
-            "realtime_factor_cpu": seconds / cpu,
-            "profile_shares": {g: round(v / total, 3) for g, v in sorted(shares.items(), key=lambda kv: -kv[1])}}
+            "realtime_factor_cpu": seconds / cpu, "profile_shares": _profile_shares(lambda: run(0), GROUPS)}
 
 
 BRIDGE_GROUPS = {
