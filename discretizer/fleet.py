@@ -26,11 +26,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from basekit import streams
-from basekit.cells import DIRTY, MOVES, ternary_cells
+from basekit.cells import MOVES
 from basekit.errors import InputError
 from discretizer.controllers import AGENT
 from discretizer.env_physics import PhysicsCoverageEnv, start_pose
 from discretizer.planner import PLANNER, PlannedCoverage, plan_for, split_plan
+from discretizer.scoring import CellCoverage
 
 
 def lockstep(world, programs, next_program, idle, holds, seconds: float | None = None, on_tick=None) -> None:
@@ -208,11 +209,7 @@ class PhysicsFleet:
                 controller.reset(np.random.default_rng(np.random.SeedSequence([seed, streams.CONTROLLER, i])))
                 self._controller_programs[i] = loop.ticks(controller)
         self._planner_programs = self._plan_programs()
-        truth = self.truths[0]
-        start_dirty = ternary_cells(self.obstacles, truth.cell_dirt(), self.threshold) == DIRTY
-        for c in cells:
-            start_dirty[c] = False
-        self._start_dirty = start_dirty
+        self._cells = CellCoverage(self.truths[0], self.obstacles, self.threshold, cells)
         from robotsim.metrics import CoverageRecorder
 
         # The room's record (scoring only): any brush, every robot's distance and bumps.
@@ -250,9 +247,7 @@ class PhysicsFleet:
 
     def cell_coverage(self) -> float:
         """Ground truth (scoring): the fraction of the cells dirty at reset that are truly clean now."""
-        now = ternary_cells(self.obstacles, self.truths[0].cell_dirt(), self.threshold)
-        present = int(self._start_dirty.sum())
-        return float((self._start_dirty & (now != DIRTY)).sum() / present) if present else 1.0
+        return self._cells()
 
     def _programs(self, first: dict) -> list:
         return [first[i] if i in first else self._other_program(i) for i in range(self.spec.n_robots)]

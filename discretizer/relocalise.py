@@ -48,7 +48,6 @@ STUCK_STILL_M = 0.02
 SIDE_SENSOR = "wall"  # the IR vacuum's right-side wall sensor: the follower's right ray when the robot has one
 SETTLED_FRACTION = 0.5  # relocalised: the spread back below this fraction of the trigger
 TIMEOUT_S = 90.0  # the longest a relocalisation drives (an empty 5 m room's perimeter is 20 m: 80 s at 0.25 m/s)
-FOLLOW_SPEED = 0.25  # m/s, the classic wall follower's own
 
 
 @dataclass
@@ -92,7 +91,7 @@ def relocalise_ticks(env, rng: np.random.Generator, stats: RelocaliseStats):
     side = [r for r in env.hardware_spec.rangers if r.name == SIDE_SENSOR]
     right = int(np.argmin([abs(a + 90.0) for a in rc.fan_angles_deg]))
     # No lap: it keeps to the first wall.
-    follower = WallFollow(rc, speed=FOLLOW_SPEED, lap_s=math.inf, distance=env.hardware_spec.radius + FOLLOW_GAP_M)
+    follower = WallFollow(rc, lap_s=math.inf, distance=env.hardware_spec.radius + FOLLOW_GAP_M)  # at its own speed
     follower.reset(rng)
     stats.started += 1
     t0 = env.driver.time

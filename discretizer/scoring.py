@@ -20,6 +20,36 @@ from robotsim.room import CELL_CLEARANCE
 HELD_EVERY = 6  # control periods between samples of the cells moving things hold
 
 
+class CellCoverage:
+    """The paper's score in the physical room, from ground truth: the fraction of the cells dirty when it was
+    made (but those in ``standing``, where the robots start, as on the grid) that are clean now, 1 if none was.
+
+    ``truth``: the ground truth whose dirt is read; ``obstacles``: the room's grid version; ``threshold``: the
+    sensing's dirty threshold. Every physics run's cell score is one of these (the agent's environment, the
+    classic controllers beside it, fleets, the study).
+    """
+
+    def __init__(self, truth, obstacles: np.ndarray, threshold: float, standing=()):
+        self.truth, self.obstacles, self.threshold = truth, obstacles, threshold
+        self.start_dirty = self.true_cells() == DIRTY
+        for cell in standing:
+            self.start_dirty[tuple(cell)] = False
+
+    def true_cells(self) -> np.ndarray:
+        """The true ternary cells (``basekit.cells``): obstructed on the grid, dirty by the true dirt."""
+        return ternary_cells(self.obstacles, self.truth.cell_dirt(), self.threshold)
+
+    def counts(self, true: np.ndarray | None = None) -> tuple[int, int]:
+        """(cleaned, present): the cells dirty at the start that are not dirty in ``true`` (default: now), and
+        how many were dirty at the start."""
+        true = self.true_cells() if true is None else true
+        return int((self.start_dirty & (true != DIRTY)).sum()), int(self.start_dirty.sum())
+
+    def __call__(self) -> float:
+        cleaned, present = self.counts()
+        return cleaned / present if present else 1.0
+
+
 class TruthScore:
     """Scoring of one episode of one robot against its ground truth ``truth``.
 
@@ -37,14 +67,14 @@ class TruthScore:
         self.radius = radius
         self._held: set = set()
         self._centres = None
-        self._start_dirty = self.recorder = None
+        self.cells_cleaned = self.recorder = None
 
     def start(self, start_cell) -> None:
         """Begin the score with the robot standing in ``start_cell`` (not counted dirty, as on the grid)."""
         from robotsim.metrics import CoverageRecorder
 
-        self._start_dirty = self.true_cells() == DIRTY
-        self._start_dirty[start_cell] = False  # the robot stands on it, as on the grid
+        self.cells_cleaned = CellCoverage(self.truth, self.obstacles, self.dirty_threshold, (start_cell,))
+        """The fraction of the cells dirty at reset that are clean now (a :class:`CellCoverage`)."""
         self.recorder = CoverageRecorder(self.truth.sim_view(), cells=self.cells_cleaned)
 
     def true_cells(self) -> np.ndarray:
@@ -55,7 +85,7 @@ class TruthScore:
         """The truth-reading part of a step's ``info``, beside the estimate ``est_pose``, the believed cells and
         the believed ``cell`` (see ``PhysicsCoverageEnv``); clears the held cells."""
         true = self.true_cells()
-        cleaned, present = self._cells_cleaned(true)
+        cleaned, present = self.cells_cleaned.counts(true)
         p = self.truth.pose()
         cx, cy = self.room.cell_center(*cell)
         return {"true_cells": true, "true_position": self.room.cell_of(p[0], p[1]),
@@ -97,14 +127,6 @@ class TruthScore:
     def record(self) -> None:
         """At the end of a control period, once the robot is read: the coverage record's sample."""
         self.recorder.update()
-
-    def _cells_cleaned(self, true: np.ndarray) -> tuple[int, int]:
-        return int((self._start_dirty & (true != DIRTY)).sum()), int(self._start_dirty.sum())
-
-    def cells_cleaned(self) -> float:
-        """The fraction of the cells dirty at reset that are clean now (1 if none was)."""
-        cleaned, present = self._cells_cleaned(self.true_cells())
-        return cleaned / present if present else 1.0
 
     def coverage_record(self):
         """The run's coverage record so far (``robotsim.metrics.CoverageRecord``)."""

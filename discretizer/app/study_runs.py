@@ -35,7 +35,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from basekit import streams
-from basekit.cells import DIRTY, ternary_cells
 
 CADENCE_S = 1.0  # simulated seconds between samples of the record
 AGENT, CLASSIC, PLANNED = "agent", "classic", "planner"
@@ -93,12 +92,6 @@ def run_physics(run: PhysicsRun, Q: np.ndarray | None = None) -> dict:
     if run.kind == PLANNED:
         return _planner_run(run, room)
     raise ValueError(f"unknown kind of controller {run.kind!r}")
-
-
-def _cells_cleaned(obstacles, truth, start_dirty, threshold) -> float:
-    now = ternary_cells(obstacles, truth.cell_dirt(), threshold)
-    present = int(start_dirty.sum())
-    return float((start_dirty & (now != DIRTY)).sum() / present) if present else 1.0
 
 
 def _start_cell(room, obstacles, radius) -> tuple[int, int]:
@@ -192,6 +185,7 @@ def _classic_run(run: PhysicsRun, room) -> dict:
     from discretizer.controllers import ControllerSetting, make_bridge_controller
     from discretizer.env_physics import start_pose
     from discretizer.fleet import lockstep
+    from discretizer.scoring import CellCoverage
     from discretizer.sensing import SensingConfig
     from robotsim import RobotConfig
     from robotsim.episode import seed_sequences
@@ -208,10 +202,7 @@ def _classic_run(run: PhysicsRun, room) -> dict:
     # A lone robot's room is seeded as transfer's controllers' are, so its run is theirs.
     world, robots = make_fleet(room, preset=hardware, noise=run.noise, seed=sim_ss, starts=starts)
     threshold = SensingConfig().dirty_threshold
-    truth = robots[0][1]
-    start_dirty = ternary_cells(obstacles, truth.cell_dirt(), threshold) == DIRTY
-    for p in starts:
-        start_dirty[room.cell_of(p.x, p.y)] = False
+    cells = CellCoverage(robots[0][1], obstacles, threshold, [room.cell_of(p.x, p.y) for p in starts])
     programs = []
     for i, (driver, _) in enumerate(robots):
         loop = DriverLoop(driver, rc.fan_angles_deg, rc.fan_range_max,
@@ -222,7 +213,7 @@ def _classic_run(run: PhysicsRun, room) -> dict:
     record = _recorded(run, room, world, lambda on_tick: lockstep(
         world, programs, lambda i, r: None, lambda i: programs[i], [True] * len(programs), seconds=run.seconds,
         on_tick=on_tick))
-    return {"record": record, "cells": _cells_cleaned(obstacles, truth, start_dirty, threshold),
+    return {"record": record, "cells": cells(),
             "primitives": None, "reward": None}
 
 

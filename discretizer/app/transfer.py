@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from basekit import streams
-from basekit.cells import DIRTY, MOVES, ternary_cells
+from basekit.cells import MOVES
 from basekit.errors import InputError
 from discretizer.config import TransferConfig
 from discretizer.env_physics import PhysicsCoverageEnv
@@ -157,6 +157,7 @@ def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, o
     seed; given a ``pool`` (a ``concurrent.futures.Executor``), it runs there while the others run here (the same
     result: each run has its own seeds). Each entry carries its coverage ``record``, in the order of ``names``."""
     from discretizer.controllers import ControllerSetting, make_bridge_controller
+    from discretizer.scoring import CellCoverage
     from robotsim import RobotConfig
     from robotsim.config import SimConfig
     from robotsim.driver import make_sim_driver
@@ -179,16 +180,9 @@ def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, o
             continue
         sim_ss, ctrl_ss = seed_sequences(seed)
         driver, truth = make_sim_driver(room, preset=hardware, noise=noise, seed=sim_ss, start=start_pose)
-        start_dirty = ternary_cells(obstacles, truth.cell_dirt(), threshold) == DIRTY
-        start_dirty[room.cell_of(start_pose.x, start_pose.y)] = False
+        cells = CellCoverage(truth, obstacles, threshold, (room.cell_of(start_pose.x, start_pose.y),))
         loop = DriverLoop(driver, rc.fan_angles_deg, rc.fan_range_max,
                           fan_sensor="ir_fan" if hardware == "ir" else None, control_every=control_every)
-        present = int(start_dirty.sum())
-
-        def cells(truth=truth, start_dirty=start_dirty, present=present):
-            now = ternary_cells(obstacles, truth.cell_dirt(), threshold)
-            return float((start_dirty & (now != DIRTY)).sum() / present) if present else 1.0
-
         tracker = CoverageTracker(truth.sim_view(), cells=cells)  # scoring: the simulator's counters
         loop.run(controller, seconds, np.random.default_rng(ctrl_ss),
                  on_step=lambda k, tracker=tracker: tracker.update())
