@@ -30,7 +30,7 @@ from basekit.cells import MOVES
 from basekit.errors import InputError
 from discretizer.controllers import AGENT
 from discretizer.env_physics import PhysicsCoverageEnv, start_pose
-from discretizer.planner import PLANNER, PlannedCoverage, plan_for, split_plan
+from discretizer.planner import LIVE_OBSTACLES, PLANNER, PlannedCoverage, plan_for, split_plan
 from discretizer.scoring import CellCoverage
 
 
@@ -113,7 +113,7 @@ class PhysicsFleet:
         self.planner_envs = {i: PhysicsCoverageEnv(room, noise=noise, sensing=sensing, estimator=estimator,
                                                    primitives=primitives, max_steps=max_steps,
                                                    robot_factory=self._robot, mcl_config=mcl_config,
-                                                   obstacles=obstacles)
+                                                   obstacles=obstacles, live_obstacles=LIVE_OBSTACLES)
                              for i in spec.planners}
         first = (next(iter(self.envs.values()), None) or next(iter(self.planner_envs.values()), None)
                  or PhysicsCoverageEnv(room, noise=noise, sensing=sensing, obstacles=obstacles))

@@ -12,7 +12,14 @@ gives it the driver, the estimator (MCL on the lidar by default; the oracle
 as its labelled upper bound) and the control loop.
 
 What the map does not show (people, pets, furniture moved since the map was
-drawn) it meets with the bumper: the place where the bumper fired is taken
+drawn) it first sees: the robot keeps the lidar's beam endpoints that lie off
+the map's surfaces (:class:`discretizer.belief.ObstacleBelief`, placed through
+the pose estimate, never the simulator's truth), and where such points stand in
+its way, within its stopping distance and ``SEEN_AHEAD_M`` of its front, it
+stops short of them and watches for up to ``SEEN_WAIT_S``: a person or the cat
+who walks on is let by, and the sweep goes on without a bump; what is still
+there then is driven on past, the bumper the judge. What it meets with the
+bumper (its lidar missed it, or it stayed): the place where the bumper fired is taken
 out of the free space for ``BLOCK_S`` seconds, unless the map has an obstacle
 there (the body's front within ``KNOWN_BUMP_M`` of it, or any point of the
 bumper's arc within ``KNOWN_SIDE_M``: the map's wall, met a little early or
@@ -116,6 +123,22 @@ STALL_S = 3.0
 """A follow that gets no farther along its path for this long gives up (timeout)."""
 RESUMED = ("loop", "lane")
 """Legs whose rest, after the bumper stopped them, is driven next (from the first corner beyond the bump)."""
+SEEN_AHEAD_M = 0.10
+"""Something the lidar sees that the map lacks (:class:`discretizer.belief.ObstacleBelief`) this far ahead of the
+body's front, beyond the distance the robot needs to stop, is in the way ..."""
+SEEN_SIDE_M = 0.03
+"""... if it is no farther out to the side than the body and this."""
+SEEN_MIN_PX = 2
+"""... and covers at least this many pixels of the raster (a person or the cat covers several; a lone misread one)."""
+SEEN_PASS_M = 0.3
+"""What is still in the way after SEEN_WAIT_S is not looked for again until the robot is this far past its farthest
+point seen (the robot's body and a margin)."""
+SEEN_WAIT_S = 6.0
+"""The robot stands this long for what it sees in its way to go (a person waits 3 s for a robot in theirs and then
+turns back; in the living room 2 s and 4 s covered less, 8 s no more: docs/COVERAGE.md)."""
+
+LIVE_OBSTACLES = True
+"""The planner's robot marks what its lidar sees that the map lacks (``PhysicsCoverageEnv(live_obstacles=True)``)."""
 
 TRACE_EVERY = 3
 """Ticks between the estimated positions the believed-swept floor is laid along (20 Hz at 60 Hz ticks)."""
@@ -134,7 +157,12 @@ class FollowPath(_Motion):
     on its right) for GRAZE_S and drives on. Any other bump ends it: the robot backs off ``BACK_OFF_M``; within
     ``end_bump_m`` of the end that is the end reached, anywhere else the result says where (``bumped_at``, the pose
     estimate then) and what of the path is left (``rest``). A bumper still pressed when it begins (by what the last
-    motion backed off from) counts only after GRACE_M. No progress along the path for STALL_S: a time-out."""
+    motion backed off from) counts only after GRACE_M. No progress along the path for STALL_S: a time-out.
+
+    Points the robot has seen that its map lacks (``sense.seen``, the env's obstacle belief; None: it keeps none)
+    in its way (:meth:`_in_way`) stop it: it stands watching (``watching``, so the loop reads the scans) until they
+    are out of the way at full speed (then drives on) or SEEN_WAIT_S pass (then drives on past them, not looking
+    again until SEEN_PASS_M beyond: what stays is found by the bumper, as above); ``seen_waits`` counts the stops."""
 
     def __init__(self, points, room, spec, sense, config=None, end_bump_m: float = 0.0, known=None, known_side=None,
                  stand_off=None):
@@ -149,6 +177,8 @@ class FollowPath(_Motion):
         self.spin_accel = spec.max_wheel_accel / self.half_base
         self.bumped_at: tuple[float, float, float] | None = None
         """The pose estimate when the bumper fired."""
+        self.seen_waits = 0
+        """Times it stopped for something seen in its way."""
         self.rest: tuple = ()
         """When it ends early: the path's points after the segment it was on."""
         self._profile()
@@ -197,6 +227,20 @@ class FollowPath(_Motion):
         cross = d[k, 0] * (y - a[k, 1]) - d[k, 1] * (x - a[k, 0])
         return j + k, float(self.s[j + k] + t[k] * math.sqrt(L2[k])), float(math.copysign(dist[k], cross))
 
+    def _in_way(self, s, heading: float, to_go: float, v: float):
+        """The points seen that the map lacks in the way of a robot at the estimate driving along ``heading`` at
+        ``v`` with ``to_go`` metres left (within its stopping distance and SEEN_AHEAD_M of the body's front, no
+        farther out than the body and SEEN_SIDE_M); None if there are none."""
+        pts = s.seen
+        if pts is None or len(pts) == 0:
+            return None
+        hx, hy = math.cos(heading), math.sin(heading)
+        rx, ry = pts[:, 0] - s.pose[0], pts[:, 1] - s.pose[1]
+        ahead = rx * hx + ry * hy
+        reach = min(self.radius + SEEN_AHEAD_M + v * v / (2 * self.amax), self.radius + max(0.0, to_go))
+        hit = (ahead > 0.0) & (ahead < reach) & (np.abs(ry * hx - rx * hy) < self.radius + SEEN_SIDE_M)
+        return pts[hit] if hit.sum() >= SEEN_MIN_PX else None
+
     def _nudge_back(self, s, th: float):
         """Reverse KNOWN_BACK_OFF_M along ``th`` without waiting for the localiser (a wall met where it was due)."""
         x, y, _ = s.pose
@@ -238,6 +282,7 @@ class FollowPath(_Motion):
         best_s, best_t = 0.0, s.time
         armed, start_s, respin = not s.bumped, 0.0, False
         graze_side, graze_until = 0.0, -1.0
+        v, seen_skip_to = 0.0, -1.0
         while True:
             if abs(wrap_angle(heading - s.pose[2])) > START_TURN_RAD:
                 turned, s = yield from self._spin(s, heading)
@@ -280,6 +325,27 @@ class FollowPath(_Motion):
                 elif s.time - best_t > STALL_S:
                     self.rest = tuple(map(tuple, self.pts[j + 1:]))
                     return self._finish(s, False, False, "timeout", goal)
+                way = (self._in_way(s, self.seg_heading[j], left_to_stop, v)
+                       if s.seen is not None and along >= seen_skip_to else None)
+                if way is not None:
+                    # Something the map lacks ahead (a person, the cat): stop short of it and watch it go.
+                    self.seen_waits += 1
+                    self.watching = True
+                    deadline = s.time + SEEN_WAIT_S
+                    while way is not None and s.time < deadline:
+                        s = yield (0.0, 0.0)
+                        to_go = left_to_stop - ((s.pose[0] - x) * math.cos(self.seg_heading[j])
+                                                + (s.pose[1] - y) * math.sin(self.seg_heading[j]))
+                        way = self._in_way(s, self.seg_heading[j], to_go, self.top)  # clear for full speed
+                    self.watching = False
+                    best_t, v = s.time, 0.0
+                    if way is None:
+                        continue
+                    # Still there (something that stays, or an estimate off by more than the map's tolerance): driven
+                    # on past it, the bumper the judge, as without a lidar.
+                    hx, hy = math.cos(self.seg_heading[j]), math.sin(self.seg_heading[j])
+                    seen_skip_to = along + float(np.max((way[:, 0] - x) * hx + (way[:, 1] - y) * hy)) + SEEN_PASS_M
+                    continue
                 v = min(self.top, math.sqrt(self.v[j + 1] ** 2 + 2 * BRAKE * max(0.0, self.s[j + 1] - along)),
                         math.sqrt(2 * BRAKE * max(0.0, left_to_stop - 0.5 * STOP_TOL_M)))
                 v = max(v, MIN_SPEED)
@@ -343,7 +409,7 @@ class PlannedCoverage:
         self.zone = zone if zone is not None else (p.target if legs is None else p.covered_by(self.legs) & p.target)
         self.centres = np.zeros(p.free.shape, dtype=np.uint8)
         """Where the estimate says the brush centre has been (the floor it believes swept is the brush around)."""
-        self.bumps = self.replans = self.legs_done = self.legs_failed = 0
+        self.bumps = self.replans = self.legs_done = self.legs_failed = self.seen_waits = 0
         self.done_at: float | None = None
         self._blocked: list[tuple[float, float, float]] = []  # (x, y, until)
         self._last = (x, y)
@@ -360,12 +426,12 @@ class PlannedCoverage:
     def _drive(self, motion):
         env, k = self.env, 0
         while True:
-            left, right = motion.act(env.est.sense())
+            left, right = motion.act(env.sense())
             if motion.done:
                 self._trace()
                 return motion.result
             env.driver.command(left, right)
-            yield from env._tick(motion.resting)
+            yield from env._tick(motion.resting, motion.watching)
             k += 1
             if k % TRACE_EVERY == 0:
                 self._trace()
@@ -399,9 +465,10 @@ class PlannedCoverage:
                 return None
             points = way[:-1] + points
         end_bump = END_BUMP_M if leg.kind == "lane" else 0.0
-        motion = FollowPath(points, env.room, env.hardware_spec, env.est.sense(), env.primitive_config, end_bump,
+        motion = FollowPath(points, env.room, env.hardware_spec, env.sense(), env.primitive_config, end_bump,
                             self._known_bump, self._wall_side, self._stand_off)
         result: PrimitiveResult = yield from self._drive(motion)
+        self.seen_waits += motion.seen_waits
         rest = getattr(motion, "rest", ())
         if not result.success and leg.kind in RESUMED and len(rest) >= 2:
             self._resume = Leg(tuple(rest), leg.kind)
@@ -504,6 +571,7 @@ class PlannedCoverage:
     def stats(self) -> dict:
         return {"legs": len(self.legs), "legs_done": self.legs_done, "legs_failed": self.legs_failed,
                 "bumps_replanned": self.bumps, "replans": self.replans, "done_at_s": self.done_at,
+                "seen_waits": self.seen_waits,
                 "estimated_s": self.planner.duration(self.legs)}
 
 
@@ -518,7 +586,7 @@ def run_planner(room, seconds: float, seed: int, noise="none", sensing: str = "l
     figures, beside the localisation error along the run (``localisation_error_mean_m``, ``_max_m``).
     """
     env = PhysicsCoverageEnv(room, noise=noise, sensing=sensing, estimator=estimator, max_steps=1,
-                             robot_factory=robot_factory, mcl_config=mcl_config)
+                             robot_factory=robot_factory, mcl_config=mcl_config, live_obstacles=LIVE_OBSTACLES)
     opts = dict(options or {})
     if start is not None:
         opts["start"] = start
