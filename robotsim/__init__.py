@@ -32,7 +32,7 @@ _EXPORTS = {
     "make_fleet": "robotsim.fleet",
     "fleet_metrics": "robotsim.fleet",
     "Observation": "robotsim.loop",
-    "Ranges": "robotsim.body",
+    "Ranges": "robotsim.rays",
     "RobotDriver": "robotsim.interface",
     "HardwareSpec": "robotsim.interface",
     "RangeSensorSpec": "robotsim.interface",

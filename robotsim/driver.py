@@ -62,7 +62,7 @@ class SimDriver:
                                  snapshot=self.odometry)
             self._rangers[r.name] = sensor
             sim.add_tick_hook(sensor)
-        sim.integrate_gyro = True
+        sim.gyro.integrating = True
         sim.take_gyro_mean()
 
     @property

@@ -15,7 +15,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from robotsim.body import Robot, debounce_ticks
+from robotsim.body import Robot
+from robotsim.bumpers import debounce_ticks
 from robotsim.config import SimConfig
 from robotsim.dirt import DirtField
 from robotsim.living import MovingObstacles

@@ -29,8 +29,10 @@ GROUPS = {
     "bumper pre-solve callback": ["_callbacks.py", "on_bumper", "contact_point_set", "world_to_local", "arbiter.py",
                                   "cpArbiter"],
     "motors and control body (drive)": ["(_drive)", "(drive)", "cpBodySet", "cpBodyGet"],
-    "encoders, bumpers, odometry (sense)": ["(_sense)", "(sense)", "_sense_bumpers", "_odometry_update"],
-    "brush stamp and dirt": ["_control_boundary", "dirt.py", "(_stamp)", "_sense_dirt", "flush_stamp"],
+    "encoders, bumpers, odometry (sense)": ["(_sense)", "(sense)", "_sense_bumpers", "_odometry_update", "(count)",
+                                            "(_press)", "gyro.py"],
+    "brush stamp and dirt": ["_control_boundary", "dirt.py", "(_stamp)", "_sense_dirt", "flush_stamp", "brush.py",
+                             "(redraw_noise)"],
     "controller, observation, coverage record, penetration": ["controllers.py", "Observation", "observe", "odometry",
                                                               "take_bumpers", "set_wheel_speeds", "metrics.py",
                                                               "penetration", "point_query", "cpSpacePointQuery",
@@ -67,6 +69,7 @@ BRIDGE_GROUPS = {
         "ternary_cells", "_methods.py", "numeric.py", "method 'reduce'", "method 'copy'"],
     "physics tick (motors, chipmunk, encoders, gyro, bumpers, brush, scan schedule)": [
         "robotsim/sim.py", "robotsim/world.py", "robotsim/body.py", "pmfast", "cpSpace", "cpBody", "robotsim/dirt.py",
+        "robotsim/drive.py", "robotsim/gyro.py", "robotsim/bumpers.py", "robotsim/brush.py", "robotsim/rays.py",
         "(error)", "(_load)", "noise.py:166(take)", "(fire)", "(moving_geometry)"],
     "localiser updates (motion model, sensor model, filter, gate's scan, carry)": [
         "sensor_model.py", "particle_filter.py", "motion_model.py", "localiser.py:182(update)", "(_move_to)",

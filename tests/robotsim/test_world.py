@@ -15,6 +15,8 @@ from robotsim.world import World
 from tests.support import ROOT, map_path
 
 LIVING = map_path("furnished_living")
+ROBOT_PARTS = ("drive.py", "gyro.py", "bumpers.py", "rays.py", "brush.py")
+"""The modules of a robot's parts (``Robot.diff_drive``, ``gyro``, ``switches``, ``rays``, ``brush``, ``dirt_sensor``)."""
 
 
 def _drive(robot, steps=240):
@@ -63,8 +65,8 @@ def _private_reaches(path: Path) -> list[str]:
 
 
 def test_the_world_and_its_robots_use_each_others_public_names_only():
-    found = [hit for name in ("world.py", "body.py", "sim.py", "truth.py", "driver.py", "fleet.py", "metrics.py")
-             for hit in _private_reaches(ROOT / "robotsim" / name)]
+    found = [hit for name in ("world.py", "body.py", "sim.py", "truth.py", "driver.py", "fleet.py", "metrics.py",
+                              *ROBOT_PARTS) for hit in _private_reaches(ROOT / "robotsim" / name)]
     assert found == []
 
 
