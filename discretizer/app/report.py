@@ -114,6 +114,11 @@ def standing_text(r: dict) -> str:
                      f"the best, {best_name}, covered {best['floor_coverage']:.3f} "
                      f"({'+' if floor >= best['floor_coverage'] else ''}{floor - best['floor_coverage']:.3f} for the "
                      "agent)")
+    ceiling = r["physics"].get("grid_ceiling")
+    if ceiling is not None:
+        parts.append(f"every N/E/S/W move between the {ceiling['component_cells']} free cells of the grid an agent "
+                     f"can reach here (of {ceiling['free_cells']}) sweeps {ceiling['floor']:.3f} of this floor, so no "
+                     "agent on the paper's grid gets much beyond that, however it learns and however long it runs")
     if rec.get("t_min_s"):
         parts.append(f"the physical limit (brush width x top speed, turns ignored) covers all of it by T_min = "
                      f"{rec['t_min_s']:.0f} s (the run lasted {r['physics']['time_s'] / rec['t_min_s']:.1f} T_min)")

@@ -212,12 +212,26 @@ def _markdown_table(header, rows) -> list[str]:
 
 
 def standings(summary: list[dict], comparisons: list[dict], groups: list[tuple], multi: dict,
-              labels: dict) -> list[str]:
-    """One plain sentence per group and agent: where it stands against the best classic controller and the limit."""
+              labels: dict, rooms: dict | None = None) -> list[str]:
+    """One plain sentence per group and agent: where it stands against the best classic controller and the limit;
+    and, per one-robot group with an agent, the grid agents' ceiling there (``rooms``: the study's rooms,
+    ``room_limit``)."""
     lines = []
     for g in groups:
         part = {s["controller"]: s for s in summary if (s["room"], s["sensing"], s["robots"]) == g}
         best = best_classic(summary, g)
+        limit = (rooms or {}).get(g[0], {})
+        # One robot: a fleet's other robots start elsewhere, maybe in another part of the grid.
+        if "grid_floor_ceiling" in limit and g[2] == 1 and any(s["kind"] == "agent" for s in part.values()):
+            text = (f"{_group_label(g, multi)}: every N/E/S/W move between the free cells of the grid an agent can "
+                    f"reach here sweeps {limit['grid_floor_ceiling']:.2f} of the floor, and those cells are "
+                    f"{limit['grid_cell_ceiling']:.2f} of the cells, so no agent on the paper's grid gets much beyond "
+                    "that, however it learns and however long it runs")
+            if best is not None:
+                b = part[best]
+                text += (f"; the best classic controller, {best}, covers {b['floor_at_end']['mean']:.2f} in "
+                         f"{b['seconds']:.0f} s")
+            lines.append(text + ".")
         for c, s in part.items():
             if s["kind"] != "agent":
                 continue
@@ -254,7 +268,7 @@ def summary_markdown(cfg, meta: dict, summary: list[dict], comparisons: list[dic
              "T_min = reachable area / (brush width × top speed), the time no robot can beat. Each cell: mean over "
              "seeds [bootstrap 95 % interval]; time to 90 % over the seeds that reached it.", ""]
     lines += ["## Where the agents stand", ""] + [f"- {s}" for s in standings(summary, comparisons, groups, multi,
-                                                                               labels)] + [""]
+                                                                               labels, meta.get("rooms"))] + [""]
     for title, header, rows in summary_tables(summary, groups, multi, labels):
         lines += [f"## {title}", ""] + _markdown_table(header, rows) + [""]
     if comparisons:
@@ -269,8 +283,10 @@ def summary_markdown(cfg, meta: dict, summary: list[dict], comparisons: list[dic
 
 # ---------------------------------------------------------------- figures
 
-def curves_figure(rows: list[dict], group: tuple, controllers: list[str], labels: dict, path: Path, seed: int) -> None:
-    """Mean floor curve per controller with its pointwise bootstrap 95 % band, and the limit min(1, t / T_min)."""
+def curves_figure(rows: list[dict], group: tuple, controllers: list[str], labels: dict, path: Path, seed: int,
+                  ceiling: float | None = None) -> None:
+    """Mean floor curve per controller with its pointwise bootstrap 95 % band, the limit min(1, t / T_min) and,
+    given, the grid agents' ceiling (``discretizer.raster.grid_ceiling``)."""
     from neuromod.plots import plt
 
     part = [r for r in rows if (r["room"], r["sensing"], r["robots"]) == group]
@@ -279,6 +295,8 @@ def curves_figure(rows: list[dict], group: tuple, controllers: list[str], labels
     t = np.arange(int(np.floor(seconds + 1e-9)) + 1, dtype=float)
     ax.plot(t, np.minimum(1.0, t / t_min), color="black", ls="--", lw=1.5,
             label=f"physical limit min(1, t / T_min), T_min = {t_min:.0f} s")
+    if ceiling is not None:
+        ax.axhline(ceiling, color="grey", ls=":", lw=1.5, label=f"every move of the grid agents swept ({ceiling:.2f})")
     cmap = plt.get_cmap("tab20")
     for k, c in enumerate(controllers):
         curves = [r["curve"] for r in part if r["controller"] == c]
@@ -356,7 +374,8 @@ def report_html(cfg, meta: dict, summary: list[dict], comparisons: list[dict], g
              "T_min = reachable area / (brush width × top speed): no robot covers the floor faster. Cells: mean "
              "over seeds [bootstrap 95 % interval].</p>",
              "<h2>Where the agents stand</h2><ul>"]
-    parts += [f"<li>{html.escape(s)}</li>" for s in standings(summary, comparisons, groups, multi, labels)]
+    parts += [f"<li>{html.escape(s)}</li>" for s in standings(summary, comparisons, groups, multi, labels,
+                                                               meta.get("rooms"))]
     parts.append("</ul>")
     tables = {t[0].split(":")[0]: t for t in summary_tables(summary, groups, multi, labels)}
     cmp_tables = comparison_tables(comparisons, summary, groups, list(cfg.metrics), multi, labels)
@@ -431,7 +450,10 @@ def write_outputs(out: Path, cfg, meta: dict, plan, rows: list[dict], catalog: d
               "digest": meta["digest"], "started": meta["started"]}
     write_atomic(out / "study.csv", csv_text(rows, header))
     for g in groups:
-        curves_figure(rows, g, list(cfg.controllers), labels, out / plot_name(g, multi), cfg.seed)
+        ceiling = meta.get("rooms", {}).get(g[0], {}).get("grid_floor_ceiling")
+        has_agent = any(kinds[c] == "agent" for c in cfg.controllers)
+        curves_figure(rows, g, list(cfg.controllers), labels, out / plot_name(g, multi), cfg.seed,
+                      ceiling if has_agent and g[2] == 1 else None)
     videos: dict[tuple, list] = {}
     for p in plan:
         if p.video is not None and (out / p.video).is_file():
@@ -445,7 +467,7 @@ def write_outputs(out: Path, cfg, meta: dict, plan, rows: list[dict], catalog: d
                                                   timing))
     write_json(out / "study.json", {**meta, "complete": True, "timing": timing})
     return {"summary": summary, "comparisons": comparisons, "markdown": md, "timing": timing,
-            "standings": standings(summary, comparisons, groups, multi, labels)}
+            "standings": standings(summary, comparisons, groups, multi, labels, meta.get("rooms"))}
 
 
 def csv_text(rows: list[dict], header: dict) -> str:

@@ -21,6 +21,7 @@ from basekit.errors import InputError
 from discretizer.config import TransferConfig
 from discretizer.env_physics import PhysicsCoverageEnv
 from discretizer.prepare import AgentSpec, Prepared, prepare  # noqa: F401 (AgentSpec: the transfer's agent)
+from discretizer.raster import room_grid_ceiling
 from discretizer.sensing import SensingConfig
 from neuromod.agent import SarsaAgent
 
@@ -333,7 +334,8 @@ def transfer(config: TransferConfig, prepared: Prepared | None = None, video=Non
         "grid_dynamic": grid_dynamic,
         "physics": {"cell_coverage": phys_cov, "curve": phys_run["curve"], "reward": phys_run["reward"],
                     "floor_coverage": float(phys_run["info"]["floor_coverage"]), "time_s": physics_time,
-                    "params": phys_run["params"], "record": phys_run["record"]},
+                    "params": phys_run["params"], "record": phys_run["record"],
+                    "grid_ceiling": room_grid_ceiling(run.room, Pose(x, y, 0.0))},
         "transfer_ratio": phys_cov / grid_cov if grid_cov > 0 else None,
         **primitive_stats(phys_run["primitives"], run.grid_map.obstacles),
         "recoveries": int(phys_run["info"]["recoveries"]),

@@ -141,3 +141,16 @@ def test_the_standing_line_names_who_the_agent_beats_the_best_controller_and_the
     assert "T_min = 100 s (the run lasted 3.0 T_min)" in text and "\n" not in text
     record["physics"]["floor_coverage"] = 0.95
     assert "beats bounce, wall, planner" in standing_text(record) and "(+0.050" in standing_text(record)
+
+
+def test_the_standing_line_says_how_much_the_grid_lets_an_agent_sweep():
+    from discretizer.app.report import standing_text
+    from discretizer.raster import room_grid_ceiling
+    from robotsim import load_room
+
+    ceiling = room_grid_ceiling(load_room(map_path("furnished.yaml")))
+    record = {"physics": {"floor_coverage": 0.2, "time_s": 300.0, "record": {}, "grid_ceiling": ceiling},
+              "controllers": {}}
+    text = standing_text(record)
+    assert (f"every N/E/S/W move between the {ceiling['component_cells']} free cells of the grid an agent can reach "
+            f"here (of {ceiling['free_cells']}) sweeps {ceiling['floor']:.3f} of this floor") in text

@@ -16,7 +16,7 @@ import time
 import pytest
 
 from discretizer.app.cli import main
-from tests.support import ROOT
+from tests.support import ROOT, map_path
 
 TINY = ["study", "--rooms", "empty_room,room30_a", "--controllers", "fixed,bounce", "--seeds", "2", "--seconds", "12",
         "--no-videos", "--bootstrap", "200", "--quiet"]
@@ -56,6 +56,19 @@ def test_csv_has_a_header_a_row_per_run_and_curves(reference):
     assert {(c["agent"], c["other"]) for c in summary["comparisons"]} == {("fixed", "bounce")}
     for name in ("coverage_empty_room.png", "coverage_room30_a.png"):
         assert (reference / name).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_summary_says_how_much_a_grid_agent_could_cover_at_most(reference):
+    from discretizer.app.study_runs import room_limit
+
+    summary = json.loads((reference / "summary.json").read_text())
+    md = (reference / "summary.md").read_text()
+    for room in ("empty_room", "room30_a"):
+        ceiling = summary["rooms"][room]["grid_floor_ceiling"]
+        assert ceiling == room_limit(map_path(room))["grid_floor_ceiling"]
+        assert 0.8 < ceiling < 0.95  # the grid's moves leave strips a 0.30 m brush cannot reach in 0.40 m cells
+        assert (f"- {room}: every N/E/S/W move between the free cells of the grid an agent can reach here sweeps "
+                f"{ceiling:.2f} of the floor") in md
 
 
 @pytest.mark.slow
