@@ -52,6 +52,15 @@ def grid_ceiling(room, reachable: np.ndarray, res: float, start, robot_radius: f
         for dr, dc in ((0, 1), (1, 0)):
             if r + dr < n and c + dc < n and component[r + dr, c + dc]:
                 segments.append((a, room.cell_center(r + dr, c + dc)))
+    free_cells = int((~blocked).sum())
+    return {"floor": moves_sweep(reachable, res, segments, brush_radius),
+            "cells": float(component.sum() / max(1, free_cells)),
+            "component_cells": int(component.sum()), "free_cells": free_cells}
+
+
+def moves_sweep(reachable: np.ndarray, res: float, segments, brush_radius: float) -> float:
+    """The share of the ``reachable`` floor (row 0 south, pixels ``res`` wide) within ``brush_radius`` of any of
+    ``segments``, axis-aligned ``((x0, y0), (x1, y1))`` in metres (a point when both ends are one)."""
     # Each pixel sampled at four points a quarter pixel off its centre: the brush's edge runs exactly through
     # the centres of whole rows of pixels where cells are a whole number of pixels (0.15 m from a centre line at
     # 0.2 m, pixels centred at 0.01 m + 2 cm k), which so count half, as an edge through their middle does.
@@ -71,10 +80,7 @@ def grid_ceiling(room, reachable: np.ndarray, res: float, start, robot_radius: f
         dy = np.maximum(np.maximum(lo_y - py, py - hi_y), 0.0)
         swept[rows, cols] |= dx**2 + dy**2 <= brush_radius**2
     share = swept.reshape(n_y, 2, n_x, 2).mean(axis=(1, 3))
-    n_reach = max(1, int(reachable.sum()))
-    free_cells = int((~blocked).sum())
-    return {"floor": float(share[reachable].sum() / n_reach), "cells": float(component.sum() / max(1, free_cells)),
-            "component_cells": int(component.sum()), "free_cells": free_cells}
+    return float(share[reachable].sum() / max(1, int(reachable.sum())))
 
 
 def room_grid_ceiling(room, start=None, config=None) -> dict:

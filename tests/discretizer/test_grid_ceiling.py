@@ -80,3 +80,18 @@ def test_furniture_off_the_grid_walls_the_agent_into_a_fifth_of_the_furnished_ro
     _, _, c = _ceiling(load_room(map_path("furnished")))
     assert c["component_cells"] < c["free_cells"] / 2
     assert c["floor"] < 0.3
+
+
+def test_one_move_sweeps_a_capsule():
+    from discretizer.raster import moves_sweep
+    from robotsim.config import SimConfig
+    from robotsim.metrics import reachable_floor
+
+    room, cfg = load_room(map_path("empty_room")), SimConfig()
+    res = room.cell_size / cfg.dirt.pixels_per_cell
+    reach = reachable_floor(~room.occupancy(res), res, room.default_start(0.17), 0.17, 0.15)
+    capsule = 0.4 * 0.3 + math.pi * 0.15**2  # a 0.4 m move with a 0.15 m brush, far from the walls
+    reachable = 3.96**2 - 4 * (0.15**2 - math.pi * 0.15**2 / 4)
+    got = moves_sweep(reach, res, [((1.8, 2.2), (2.2, 2.2))], 0.15)
+    assert got == pytest.approx(capsule / reachable, rel=0.01)
+    assert moves_sweep(reach, res, [((1.8, 2.2), (2.2, 2.2))] * 3, 0.15) == got  # driving it again sweeps no more
