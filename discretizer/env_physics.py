@@ -305,10 +305,9 @@ class PhysicsCoverageEnv(gym.Env):
                 self.seen.see(self.est.pose_at(s.stamp), (s,), self.driver.time)
 
     def sense(self):
-        """What a motion is told this tick: the estimator's :class:`~discretizer.primitives.Sense`, with the
+        """What a motion is told this tick: the estimator's :class:`robotsim.loop.Observation`, with the
         obstacles seen that the map lacks."""
-        s = self.est.sense()
-        return s if self.seen is None else s._replace(seen=self.seen.points(self.driver.time))
+        return self.est.sense(None if self.seen is None else self.seen.points(self.driver.time))
 
     def _info(self, result=None) -> dict:
         info = {"cells": self.percept.cells.copy(), "position": self.percept.cell, "primitive": result,

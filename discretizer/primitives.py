@@ -15,21 +15,23 @@ pushed it, or a filter that jumped drove it, into furniture or a pocket
 only reachable diagonally), where every N/E/S/W move would be refused.
 
 A primitive is a controller like robotsim's classic ones: every control
-period (``control_period_s``) the control loop hands it a :class:`Sense` (time, the pose *estimate*, the
-bumpers, whether the localiser has taken a reading since the robot came to
-rest) and gets wheel speeds back, so one loop serves the simulator, a real
-driver and a recorded log. It never sees a hidden truth.
+period (``control_period_s``) the control loop hands it the observation every
+controller reads, a :class:`robotsim.loop.Observation` (time, bumpers, the
+pose *estimate*, whether the localiser has taken a reading since the robot
+came to rest, the obstacles seen that the map lacks), made by the bridge's
+estimator on the robot's driver, and gets wheel speeds back, so one loop
+serves the simulator, a real driver and a recorded log. It never sees a
+hidden truth.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
-
 import numpy as np
 
 from basekit.cells import DIRECTIONS
+from robotsim.loop import Observation
 
 
 @dataclass(frozen=True)
@@ -59,16 +61,6 @@ SEEN_WAITS = 3
 """A drive waits for an obstacle it sees in its way at most this many times before it turns back."""
 
 
-class Sense(NamedTuple):
-    """What a primitive is told at one tick."""
-
-    time: float
-    pose: tuple[float, float, float]  # the pose estimate (x, y, theta) in the room frame
-    bumped: bool  # a bumper was pressed since the previous tick
-    settled: bool  # the estimate includes a reading taken since the robot came to rest
-    seen: np.ndarray | None = None  # (k, 2) room-frame points of obstacles seen that the map lacks (None: none known)
-
-
 @dataclass
 class PrimitiveResult:
     action: int
@@ -82,7 +74,7 @@ class PrimitiveResult:
 
 
 class _Motion:
-    """A motion as a controller: ``act(sense) -> (left, right)`` every tick until ``done``.
+    """A motion as a controller: ``act(observation) -> (left, right)`` every tick until ``done``.
 
     ``room`` gives the cell geometry (``cell_of``, ``cell_center``,
     ``n_cells``); ``spec`` is the robot's ``robotsim.interface.HardwareSpec``.
@@ -92,7 +84,7 @@ class _Motion:
 
     action = -1
 
-    def __init__(self, room, spec, sense: Sense, config: PrimitiveConfig | None = None):
+    def __init__(self, room, spec, sense: Observation, config: PrimitiveConfig | None = None):
         self.room = room
         self.cfg = config or PrimitiveConfig()
         self.half_base = spec.wheel_base / 2
@@ -110,7 +102,7 @@ class _Motion:
         """True while the robot stands waiting for an obstacle it saw to go (the loop reads the scans for it)."""
         self.result: PrimitiveResult | None = None
 
-    def _begin(self, sense: Sense) -> None:
+    def _begin(self, sense: Observation) -> None:
         self._program = self._run(sense)
         next(self._program)
 
@@ -118,7 +110,7 @@ class _Motion:
     def done(self) -> bool:
         return self.result is not None
 
-    def act(self, sense: Sense) -> tuple[float, float]:
+    def act(self, sense: Observation) -> tuple[float, float]:
         """Wheel speeds for the coming tick."""
         if self.result is not None:
             return 0.0, 0.0
@@ -140,18 +132,18 @@ class _Motion:
             return left, right  # left / 1.0, right / 1.0
         return left / scale, right / scale
 
-    def _finish(self, s: Sense, success, blocked, reason, goal) -> None:
+    def _finish(self, s: Observation, success, blocked, reason, goal) -> None:
         x, y, _ = s.pose
         self.resting = False
         self.result = PrimitiveResult(self.action, success, blocked, reason, s.time - self.t0,
                                       math.hypot(x - goal[0], y - goal[1]), self.start, self.room.cell_of(x, y))
 
-    def _stop(self, s: Sense, steps: int):
+    def _stop(self, s: Observation, steps: int):
         for _ in range(steps):
             s = yield (0.0, 0.0)
         return s
 
-    def _rest(self, s: Sense, steps: int):
+    def _rest(self, s: Observation, steps: int):
         """Stand still ``steps`` control periods, then until the localiser has a reading from rest (or a time-out)."""
         s = yield from self._stop(s, steps)
         self.resting = True
@@ -162,13 +154,13 @@ class _Motion:
         self.resting = False
         return s
 
-    def _back_off(self, s: Sense, x: float, y: float, heading: float):
+    def _back_off(self, s: Observation, x: float, y: float, heading: float):
         """After a bump: pause, reverse along ``heading`` to (x, y), settle."""
         s = yield from self._stop(s, self.pause_steps)
         _, s = yield from self._drive(s, x, y, heading, stop_on_bump=False)
         return (yield from self._rest(s, self.settle_steps))
 
-    def _in_the_way(self, s: Sense, hx: float, hy: float, to_go: float) -> bool:
+    def _in_the_way(self, s: Observation, hx: float, hy: float, to_go: float) -> bool:
         """A seen obstacle within ``seen_lookahead`` of the body's front, along a drive heading (hx, hy) with
         ``to_go`` metres left, no farther out to the side than the body and ``seen_margin``."""
         pts = s.seen
@@ -181,7 +173,7 @@ class _Motion:
         reach = min(to_go + self.radius, self.radius + self.cfg.seen_lookahead)
         return bool(np.any((ahead > 0.0) & (ahead < reach) & (side < self.radius + self.cfg.seen_margin)))
 
-    def _wait_clear(self, s: Sense, x: float, y: float, heading: float):
+    def _wait_clear(self, s: Observation, x: float, y: float, heading: float):
         """Stand still until no seen obstacle is in the way to (x, y) any more (True) or ``seen_wait_s`` pass."""
         hx, hy = math.cos(heading), math.sin(heading)
         deadline = s.time + self.cfg.seen_wait_s
@@ -196,7 +188,7 @@ class _Motion:
         self.watching = False
         return clear, s
 
-    def _turn(self, s: Sense, heading: float):
+    def _turn(self, s: Observation, heading: float):
         deadline = s.time + self.cfg.turn_timeout_s
         # The largest turn rate from which the motors can still stop within the remaining angle.
         brake = 2 * self.amax / self.half_base
@@ -208,7 +200,7 @@ class _Motion:
             s = yield self._wheels(0.0, math.copysign(max(rate, 0.15), err))
         return False, s
 
-    def _drive(self, s: Sense, x: float, y: float, heading: float, stop_on_bump: bool):
+    def _drive(self, s: Observation, x: float, y: float, heading: float, stop_on_bump: bool):
         """Drive to (x, y) along ``heading`` (forwards or backwards): "arrived", "bumped" or "timeout"."""
         cfg = self.cfg
         deadline = s.time + cfg.drive_timeout_s
@@ -236,7 +228,7 @@ class _Motion:
 class Primitive(_Motion):
     """One N/E/S/W move (``action`` in 0..3) from the cell of the pose estimate to its neighbour."""
 
-    def __init__(self, action: int, room, spec, sense: Sense, view_blocked: bool = False,
+    def __init__(self, action: int, room, spec, sense: Observation, view_blocked: bool = False,
                  config: PrimitiveConfig | None = None):
         super().__init__(room, spec, sense, config)
         self.action = int(action)
@@ -252,7 +244,7 @@ class Primitive(_Motion):
         else:
             self._begin(sense)
 
-    def _run(self, sense: Sense):
+    def _run(self, sense: Observation):
         s = yield None
         heading = DIRECTIONS[self.action].heading
         sx, sy = self.room.cell_center(*self.start)
@@ -290,7 +282,7 @@ class ReturnToGrid(_Motion):
     says the robot is: at each, turn to face the next and drive to it; settle at the end. A bump ends it (the
     robot backs off to where that leg began); its result's ``action`` is -1."""
 
-    def __init__(self, goal: tuple[int, int], waypoints, room, spec, sense: Sense,
+    def __init__(self, goal: tuple[int, int], waypoints, room, spec, sense: Observation,
                  config: PrimitiveConfig | None = None):
         super().__init__(room, spec, sense, config)
         self.target = (int(goal[0]), int(goal[1]))
@@ -299,7 +291,7 @@ class ReturnToGrid(_Motion):
         """Where the bumper fired, if it did: the front of the body by the estimate then."""
         self._begin(sense)
 
-    def _run(self, sense: Sense):
+    def _run(self, sense: Observation):
         s = yield None
         tx, ty = self.room.cell_center(*self.target)
         pause = self.pause_steps

@@ -1,10 +1,14 @@
-"""One control loop and one observation for every classic controller, on a robot driver or a simulation.
+"""One control loop and one observation for every controller, on a robot driver or a simulation.
 
-A classic controller (:mod:`robotsim.controllers`) acts on an
-:class:`Observation`: ``time``, ``bumpers``, ``bumped``, ``odometry``,
-``wheel_speeds`` and ``fan`` (forward range rays at
-``RobotConfig.fan_angles_deg``). :class:`ControlLoop` ticks it: observe, act,
-command the wheels, let ``control_every`` ticks pass. What feeds the loop:
+A controller acts on an :class:`Observation`: ``time``, ``bumpers``,
+``bumped``, ``odometry``, ``wheel_speeds``, ``fan`` (forward range rays at
+``RobotConfig.fan_angles_deg``) and ``pose``, ``settled``, ``seen`` (the
+estimate it steers by). :class:`ControlLoop` ticks a classic one
+(:mod:`robotsim.controllers`): observe, act, command the wheels, let
+``control_every`` ticks pass. The bridge's motion primitives
+(``discretizer.primitives``) read the same type, made by its estimators
+(``discretizer.localisation.estimators``) on the same driver with the
+localiser's pose. What feeds the classic loop:
 
 - :class:`DriverLoop`, any :class:`robotsim.interface.RobotDriver` (the
   simulator's, a real robot's or a recorded log, open loop): the fan from the
@@ -28,39 +32,59 @@ from robotsim.room import Pose
 
 
 class Observation:
-    """What a classic controller sees at a control tick, from the robot's readings only.
+    """What a controller sees at a control tick, from the robot's readings only: a classic controller's and the
+    bridge's motion primitives' alike.
 
-    ``fan`` is a tuple, or a callable that reads it on first use (a simulated
-    robot casts its fan rays only if the controller reads them).
+    ``odometry``, ``wheel_speeds`` and ``fan`` are values, or callables that read them on first use (a simulated
+    robot casts its fan rays only if the controller reads them; the bridge's estimators read the driver's
+    odometry only then). A lazy field describes the moment it is read: read it before the robot moves on.
+    ``pose`` is the estimate the controller steers by: a localiser's in the map frame when the loop has one
+    (the bridge's estimators), else the odometry. ``settled`` says that estimate includes a reading taken since
+    the robot came to rest (always, without a localiser); ``seen`` holds room-frame points (k, 2) of obstacles
+    seen that the map lacks (None: none known).
     """
 
-    __slots__ = ("time", "bumpers", "odometry", "wheel_speeds", "_fan", "_read_fan")
+    __slots__ = ("time", "bumpers", "bumped", "pose", "settled", "seen", "_odometry", "_wheel_speeds", "_fan")
 
-    def __init__(self, time: float, bumpers: tuple[bool, bool], odometry: Pose, wheel_speeds: tuple[float, float],
-                 fan):
+    def __init__(self, time: float, bumpers: tuple[bool, bool], odometry, wheel_speeds, fan, pose=None,
+                 settled: bool = True, seen: np.ndarray | None = None):
         self.time = time
         """Seconds since the episode started."""
         self.bumpers = bumpers
         """(left, right): pressed at any time since the previous observation (as reported, noise included)."""
-        self.odometry = odometry
+        self.bumped = bumpers[0] or bumpers[1]
+        """Either bumper was pressed since the previous observation."""
+        self._odometry, self._wheel_speeds, self._fan = odometry, wheel_speeds, fan
+        self.pose = self.odometry if pose is None else pose
+        """The pose estimate (x, y, theta) the controller steers by (the robot does not know its true pose)."""
+        self.settled = settled
+        """The estimate includes a reading taken since the robot came to rest."""
+        self.seen = seen
+        """(k, 2) room-frame points of obstacles seen that the map lacks; None: none known."""
+
+    @property
+    def odometry(self) -> Pose:
         """Dead-reckoned pose estimate (the robot does not know its true pose)."""
-        self.wheel_speeds = wheel_speeds
+        o = self._odometry
+        if callable(o):
+            o = self._odometry = o()
+        return o
+
+    @property
+    def wheel_speeds(self) -> tuple[float, float]:
         """Mean encoder wheel speeds (m/s) since the previous observation."""
-        if callable(fan):
-            self._fan, self._read_fan = None, fan
-        else:
-            self._fan, self._read_fan = fan, None
+        w = self._wheel_speeds
+        if callable(w):
+            w = self._wheel_speeds = w()
+        return w
 
     @property
     def fan(self) -> tuple[float, ...]:
-        """Ranges along the forward fan (m), at most the fan's reach."""
-        if self._fan is None:
-            self._fan = self._read_fan()
-        return self._fan
-
-    @property
-    def bumped(self) -> bool:
-        return self.bumpers[0] or self.bumpers[1]
+        """Ranges along the forward fan (m), at most the fan's reach; empty when the loop reads no fan."""
+        f = self._fan
+        if callable(f):
+            f = self._fan = f()
+        return f
 
 
 class ControlLoop:

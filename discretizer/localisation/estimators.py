@@ -1,7 +1,8 @@
 """Pose estimates for the control loop: Monte Carlo localisation, dead reckoning, or the oracle.
 
-Each estimator is ticked once per driver tick with ``observe(resting)`` and
-then answers ``sense()`` (a :class:`discretizer.primitives.Sense`). The
+Each estimator is ticked once per control period with ``observe(resting)`` and
+then answers ``sense()``: a :class:`robotsim.loop.Observation`, the one every
+controller reads, with the estimate as its ``pose``. The
 honest ones read only the driver (:class:`robotsim.interface.RobotDriver`),
 through the fused odometry (:class:`~discretizer.localisation.odometry.FusedOdometry`):
 
@@ -21,8 +22,9 @@ from __future__ import annotations
 import math
 
 from discretizer.localisation.odometry import FusedOdometry
-from discretizer.primitives import Sense
+from robotsim.loop import Observation
 from robotsim.noise import compose_pose as compose
+from robotsim.room import Pose
 
 ESTIMATORS = ("mcl", "odometry")
 
@@ -38,13 +40,32 @@ class _DriverEstimator:
         self.settled = True
         self.last_scans: dict = {}
         self.updates = 0
+        o = driver.odometry()
+        self._counts = (o.left, o.right, driver.time)  # encoder counts when the wheel speeds were last read
 
     def _bumpers(self) -> None:
         self.bumpers = self.driver.bumpers()
         self.bumped = self.bumpers[0] or self.bumpers[1]
 
-    def sense(self) -> Sense:
-        return Sense(self.driver.time, self.pose(), self.bumped, self.settled)
+    def sense(self, seen=None) -> Observation:
+        """The observation a controller acts on now: the bumpers of the last period, the estimate as ``pose``,
+        whether it is settled, ``seen`` (room-frame points of obstacles the map lacks); the driver's odometry and
+        wheel speeds read when first asked for, no fan."""
+        return Observation(self.driver.time, self.bumpers, self._odometry, self._wheel_speeds, (), self.pose(),
+                           self.settled, seen)
+
+    def _odometry(self) -> Pose:
+        o = self.driver.odometry()
+        return Pose(o.x, o.y, o.theta)
+
+    def _wheel_speeds(self) -> tuple[float, float]:
+        # Since the previous read (every observation's, for a controller that reads them each time).
+        d = self.driver
+        o = d.odometry()
+        left, right, t0 = self._counts
+        self._counts = (o.left, o.right, d.time)
+        dt = d.time - t0
+        return ((o.left - left) / dt, (o.right - right) / dt) if dt > 0 else (0.0, 0.0)
 
     def look(self) -> None:
         """Take the new scans into ``last_scans`` without filtering them: for what the robot sees while it stands

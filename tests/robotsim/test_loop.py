@@ -8,7 +8,8 @@ import pytest
 from robotsim import RobotConfig, load_room
 from robotsim.controllers import make_controller
 from robotsim.driver import make_sim_driver
-from robotsim.loop import DriverLoop
+from robotsim.loop import DriverLoop, Observation
+from robotsim.room import Pose
 from tests.support import map_path
 
 ROOM = map_path("furnished")
@@ -112,3 +113,19 @@ def test_the_loop_runs_a_classic_controller_on_the_driver_interface_alone():
             make_controller("boustrophedon", RC), 20.0, np.random.default_rng(2))
         ends.append((truth.pose(), truth.coverage(), driver.odometry()))
     assert ends[0] == ends[1]
+
+
+def test_an_observation_reads_its_lazy_fields_once_and_steers_by_the_odometry_without_an_estimate():
+    calls = []
+
+    def odometry():
+        calls.append("odometry")
+        return Pose(1.0, 2.0, 0.5)
+
+    obs = Observation(3.0, (False, True), odometry, lambda: calls.append("speeds") or (0.1, 0.2), lambda: (0.4,))
+    assert obs.bumped and obs.pose == Pose(1.0, 2.0, 0.5) and obs.settled and obs.seen is None
+    assert obs.odometry == obs.pose and obs.wheel_speeds == (0.1, 0.2) == obs.wheel_speeds and obs.fan == (0.4,)
+    assert calls == ["odometry", "speeds"]
+    estimated = Observation(3.0, (False, False), Pose(0.0, 0.0, 0.0), (0.0, 0.0), (), pose=(5.0, 6.0, 1.0),
+                            settled=False)
+    assert not estimated.bumped and estimated.pose == (5.0, 6.0, 1.0) and not estimated.settled
