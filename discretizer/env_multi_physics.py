@@ -101,7 +101,7 @@ class MultiPhysicsCoverageEnv(ParallelEnv):
             from robotsim import Renderer
 
             self._renderer = Renderer(self.fleet.room)
-        return self._renderer.frame(self.fleet.world.robots[0])
+        return self._renderer.frame(self.fleet.truths[0].sim_view())  # pictures: through the truth's one door
 
     def close(self):
         pass

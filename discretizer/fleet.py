@@ -160,9 +160,9 @@ class PhysicsFleet:
             # Its own stream, from the room's seed: what is lost does not move any robot's numbers.
             ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
             radio_ss = np.random.SeedSequence(ss.entropy, spawn_key=(*ss.spawn_key, streams.RADIO_KEY))
-            self.channel = RadioChannel(self.radio, len(self.drivers), radio_ss, lambda world=self.world: world.time)
+            self.channel = RadioChannel(self.radio, len(self.drivers), radio_ss)
             for i, d in enumerate(self.drivers):
-                d.radio = self.channel.endpoint(i)
+                d.radio = self.channel.endpoint(i, lambda d=d: d.time)  # on its robot's clock
         self._robots = [robots[i] for i in sorted(self.spec.agents + self.spec.planners)]
 
     def start_cells(self, first) -> list[tuple[int, int]]:
@@ -202,8 +202,7 @@ class PhysicsFleet:
         for i, kind in enumerate(self.spec.robots):
             if kind != AGENT and i not in self.planner_envs:
                 loop = DriverLoop(self.drivers[i], rc.fan_angles_deg, rc.fan_range_max,
-                                  fan_sensor="ir_fan" if self.hardware == "ir" else None,
-                                  control_every=self.world.config.control_every)
+                                  fan_sensor="ir_fan" if self.hardware == "ir" else None)  # the driver's period
                 controller = make_bridge_controller(kind, ControllerSetting(rc, self.room, self.obstacles,
                                                                             self.hardware))
                 controller.reset(np.random.default_rng(np.random.SeedSequence([seed, streams.CONTROLLER, i])))
@@ -213,7 +212,7 @@ class PhysicsFleet:
         from robotsim.metrics import CoverageRecorder
 
         # The room's record (scoring only): any brush, every robot's distance and bumps.
-        self.recorder = CoverageRecorder(self.world.robots, cells=self.cell_coverage)
+        self.recorder = CoverageRecorder([t.sim_view() for t in self.truths], cells=self.cell_coverage)
         return out
 
     def _plan_programs(self) -> dict:

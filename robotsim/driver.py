@@ -49,6 +49,9 @@ class SimDriver:
             if getattr(spec, name) != have:
                 raise InputError(f"{getattr(spec, name)!r} differs from the simulated robot's {have!r}",
                                 field=f"spec.{name}")
+        if spec.control_every != sim.control_every:
+            raise InputError(f"{spec.control_hz!r} Hz is a control period of {spec.control_every} ticks, the "
+                             f"simulated robot's is {sim.control_every}", field="spec.control_hz")
         self.spec = spec
         self._has_gyro = spec.has_gyro
         self._sim = sim

@@ -53,6 +53,7 @@ def robot_preset(name: str, config: SimConfig | None = None) -> HardwareSpec:
         max_wheel_accel=rc.max_wheel_accel,
         brush_radius=rc.brush_radius,
         dt=cfg.dt,
+        control_hz=cfg.control_hz,
         bumper_arc=math.radians(rc.bumper_arc_deg),
         rangers=_RANGERS[name](rc.radius),
     )

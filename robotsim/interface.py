@@ -123,6 +123,8 @@ class HardwareSpec:
     """Radius of the floor disc the brush cleans, centred on the body (m)."""
     dt: float
     """Seconds per driver tick: commands take effect and readings refresh at this period."""
+    control_hz: float = 20.0
+    """Rate at which the robot's controllers act (at most once a tick): :attr:`control_every` ticks apart."""
     bumper_arc: float = math.radians(150.0)
     """Angular extent of the front bumper, centred on the heading (rad)."""
     rangers: tuple[RangeSensorSpec, ...] = ()
@@ -133,6 +135,11 @@ class HardwareSpec:
     """A dirt sensor under the brush is fitted."""
     dirt_sensor_floor: float = 0.0
     """The smallest amount of dirt (m^2 of dirty floor picked up) the dirt sensor reports."""
+
+    @property
+    def control_every(self) -> int:
+        """Driver ticks per control period: the whole number nearest ``1 / (dt * control_hz)``, at least one."""
+        return max(1, int(round(1.0 / (self.dt * self.control_hz))))
 
     def ranger(self, name: str) -> RangeSensorSpec:
         for r in self.rangers:
@@ -148,6 +155,8 @@ class HardwareSpec:
             raise ValueError(f"{self.name}: {exc}") from None
         if not (_finite(self.dt) and MIN_TICK_S <= self.dt <= MAX_TICK_S):
             raise ValueError(f"{self.name}: dt must be in [{MIN_TICK_S:g}, {MAX_TICK_S:g}] s, got {self.dt!r}")
+        if not (_finite(self.control_hz) and 0 < self.control_hz <= 1 / MIN_TICK_S):
+            raise ValueError(f"{self.name}: control_hz must be in (0, {1 / MIN_TICK_S:g}] Hz, got {self.control_hz!r}")
         if self.brush_radius > self.radius:
             raise ValueError(f"{self.name}: the brush ({self.brush_radius:g} m) cannot be wider than the body")
         if not (_finite(self.bumper_arc) and 0 < self.bumper_arc <= 2 * math.pi):

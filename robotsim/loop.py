@@ -129,11 +129,14 @@ class ControlLoop:
 
 class DriverLoop(ControlLoop):
     """The control loop on a :class:`robotsim.interface.RobotDriver`; ``fan_sensor`` (default: its first range
-    sensor) feeds the fan."""
+    sensor) feeds the fan; ``control_every`` (default: the driver's own, ``spec.control_every``) ticks per
+    control period."""
 
     def __init__(self, driver, fan_angles_deg, fan_range_max: float, fan_sensor: str | None = None,
-                 control_every: int = 3):
-        super().__init__(self.observe, driver.command, driver.wait, driver.spec.dt, control_every)
+                 control_every: int | None = None):
+        spec = driver.spec
+        super().__init__(self.observe, driver.command, driver.wait, spec.dt,
+                         spec.control_every if control_every is None else control_every)
         self.driver = driver
         spec = driver.spec
         name = fan_sensor or (spec.rangers[0].name if spec.rangers else None)

@@ -211,7 +211,7 @@ def _classic_run(run: PhysicsRun, room) -> dict:
     programs = []
     for i, (driver, _) in enumerate(robots):
         loop = DriverLoop(driver, rc.fan_angles_deg, rc.fan_range_max,
-                          fan_sensor="ir_fan" if hardware == "ir" else None, control_every=world.config.control_every)
+                          fan_sensor="ir_fan" if hardware == "ir" else None)  # the driver's control period
         controller = make_bridge_controller(run.controller, ControllerSetting(rc, room, obstacles, hardware))
         controller.reset(np.random.default_rng(ctrl_ss if i == 0 else np.random.SeedSequence([run.seed, streams.CONTROLLER, i])))
         programs.append(loop.ticks(controller))

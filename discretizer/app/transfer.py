@@ -160,14 +160,12 @@ def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, o
     from discretizer.controllers import ControllerSetting, make_bridge_controller
     from discretizer.scoring import CellCoverage
     from robotsim import RobotConfig
-    from robotsim.config import SimConfig
     from robotsim.driver import make_sim_driver
     from robotsim.episode import seed_sequences
     from robotsim.loop import DriverLoop
     from robotsim.metrics import CoverageTracker
 
     rc = RobotConfig()
-    control_every = SimConfig().control_every  # the rate of the config make_sim_driver builds the robot from
     setting = ControllerSetting(rc, room, obstacles, hardware, sensing, estimator, mcl_config)
     out, elsewhere = {}, {}
     for name in names:
@@ -183,7 +181,7 @@ def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, o
         driver, truth = make_sim_driver(room, preset=hardware, noise=noise, seed=sim_ss, start=start_pose)
         cells = CellCoverage(truth, obstacles, threshold, (room.cell_of(start_pose.x, start_pose.y),))
         loop = DriverLoop(driver, rc.fan_angles_deg, rc.fan_range_max,
-                          fan_sensor="ir_fan" if hardware == "ir" else None, control_every=control_every)
+                          fan_sensor="ir_fan" if hardware == "ir" else None)  # the driver's control period
         tracker = CoverageTracker(truth.sim_view(), cells=cells)  # scoring: the simulator's counters
         loop.run(controller, seconds, np.random.default_rng(ctrl_ss),
                  on_step=lambda k, tracker=tracker: tracker.update())

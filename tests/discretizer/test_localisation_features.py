@@ -276,6 +276,21 @@ def test_radio_delivers_after_its_latency_and_loses_by_its_own_stream():
     assert 60 < len(got) < 140 and got == lost(1) and got != lost(2)
 
 
+def test_each_radio_sends_and_receives_on_its_own_robots_clock():
+    clocks = [0.0, 0.0]
+    ch = RadioChannel(RadioSpec(latency_s=0.1, loss=0.0), 2, 0)  # no clock of its own: a fleet's
+    a, b = (ch.endpoint(i, lambda i=i: clocks[i]) for i in range(2))
+    clocks[0] = 2.0  # robot 0's clock ahead of robot 1's: the message is due at 2.1 on robot 1's
+    m = TeammateMessage(0, 2.0, 1.0, 2.0, 0.0, 0.01, 0.17)
+    a.send(m)
+    clocks[1] = 2.05
+    assert b.receive() == []
+    clocks[1] = 2.1
+    assert b.receive() == [m]
+    with pytest.raises(ValueError, match="needs a clock"):
+        ch.endpoint(0)
+
+
 @pytest.mark.parametrize("bad", [dict(latency_s=-0.1), dict(latency_s=2.5), dict(loss=1.0), dict(loss=-0.1),
                                  dict(latency_s=float("nan")), dict(rate_hz=0.0)])
 def test_radio_spec_refuses_values_outside_its_range(bad):

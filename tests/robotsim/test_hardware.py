@@ -431,3 +431,27 @@ def test_moving_geometry_is_cast_beside_the_room_where_it_stood_when_the_scan_wa
     first = driver.scan("lidar")
     ahead = int(np.argmin(np.abs(first.angles)))
     assert first.ranges[ahead] == pytest.approx(1.0 - 0.2 - 0.6, abs=1e-9)
+
+
+def test_a_driver_knows_its_control_period_and_the_simulated_one_must_match_its_robots():
+    from dataclasses import asdict, replace
+
+    from robotsim.loop import DriverLoop
+    from robotsim.sensorlog import spec_from_dict
+
+    room = load_room(MAPS / "empty.yaml")
+    spec = robot_preset("lidar", SimConfig(control_hz=10.0))
+    assert spec.control_hz == 10.0 and spec.control_every == 6 and ROBOT_PRESETS["lidar"].control_every == 3
+    sim = Simulation(room, SimConfig(control_hz=10.0), seed=0)
+    assert DriverLoop(SimDriver(sim, spec), (0.0,), 1.0).control_every == 6  # the driver's own period
+    with pytest.raises(InputError, match="control period of 3 ticks, the simulated robot's is 6") as err:
+        SimDriver(sim, ROBOT_PRESETS["lidar"])
+    assert err.value.field == "spec.control_hz"
+    def as_json(s):
+        return json.loads(json.dumps(asdict(s)))
+
+    old = as_json(ROBOT_PRESETS["lidar"])
+    del old["control_hz"]  # a log written before the field: the default rate
+    assert spec_from_dict(old) == ROBOT_PRESETS["lidar"] and spec_from_dict(as_json(spec)) == spec
+    with pytest.raises(InputError, match="control_hz must be in"):
+        spec_from_dict(as_json(replace(spec, control_hz=0.0)))
