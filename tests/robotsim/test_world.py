@@ -66,7 +66,8 @@ def _private_reaches(path: Path) -> list[str]:
 
 def test_the_world_and_its_robots_use_each_others_public_names_only():
     found = [hit for name in ("world.py", "body.py", "sim.py", "truth.py", "driver.py", "fleet.py", "metrics.py",
-                              *ROBOT_PARTS) for hit in _private_reaches(ROOT / "robotsim" / name)]
+                              "loop.py", "sensors.py", "radio.py", *ROBOT_PARTS)
+             for hit in _private_reaches(ROOT / "robotsim" / name)]
     assert found == []
 
 
