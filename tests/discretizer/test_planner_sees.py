@@ -13,9 +13,9 @@ import yaml
 
 from discretizer.env_physics import PhysicsCoverageEnv, run_alone, sim_robot
 from discretizer.planner import SEEN_AHEAD_M, SEEN_MIN_PX, SEEN_SIDE_M, FollowPath
-from discretizer.primitives import Sense
 from robotsim import load_room
 from robotsim.hardware import ROBOT_PRESETS
+from robotsim.loop import Observation
 from robotsim.room import Room
 from tests.support import map_path
 
@@ -28,7 +28,8 @@ CROSSING_X = 1.8
 
 def _follower(seen):
     """A follower on a path east along y = 1 from (1, 1), told ``seen`` (room-frame points) at the pose (1, 1, 0)."""
-    sense = Sense(0.0, (1.0, 1.0, 0.0), False, True, None if seen is None else np.asarray(seen, dtype=float))
+    sense = Observation(0.0, (False, False), None, None, (), (1.0, 1.0, 0.0), True,
+                        None if seen is None else np.asarray(seen, dtype=float))
     return FollowPath([(1.0, 1.0), (3.0, 1.0)], Room(cell_size=0.4), SPEC, sense), sense
 
 
