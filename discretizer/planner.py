@@ -57,8 +57,9 @@ from robotsim.noise import wrap_angle
 
 PLANNER = "planner"
 """The controller's name wherever controllers are chosen."""
-BLOCK_S = 60.0
-"""How long a place where the bumper fired stays out of the free space (s)."""
+BLOCK_S = 20.0
+"""How long a place where the bumper fired stays out of the free space (s; people and the cat move on: in the living
+room 60 s covered less, docs/COVERAGE.md)."""
 BLOCK_M = 0.08
 """Centres this close to where the bumper fired (beyond the body's radius) are out of the free space."""
 END_BUMP_M = 0.06
