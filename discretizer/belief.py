@@ -198,19 +198,24 @@ class ObstacleBelief:
         self._points_at = -math.inf
         self.marked = 0
         """Beam endpoints marked so far."""
+        self.unexplained = 0.0
+        """Of the last scan's echoes, the fraction off the map's surfaces (a person beside the robot is a sixth of a
+        lidar's; most of them: the estimate is wrong, not the room)."""
 
     def reset(self) -> None:
         self.expiry[:] = -math.inf
-        self._points, self._points_at, self.marked = np.empty((0, 2)), -math.inf, 0
+        self._points, self._points_at, self.marked, self.unexplained = np.empty((0, 2)), -math.inf, 0, 0.0
 
     def see(self, pose, scans, now: float) -> None:
         """Take ``scans`` (body-frame, :class:`robotsim.interface.Scan`) placed through the pose estimate."""
         f = self.field
         for s in scans:
-            self.marked += int(_see(self.expiry, self.res, float(pose[0]), float(pose[1]), float(pose[2]),
-                                    np.ascontiguousarray(s.angles, dtype=np.float64),
-                                    np.ascontiguousarray(s.ranges, dtype=np.float64), f.padded, f.inv_resolution,
-                                    float(f.margin), self.tolerance, now + self.hold_s))
+            ranges = np.ascontiguousarray(s.ranges, dtype=np.float64)
+            marked = int(_see(self.expiry, self.res, float(pose[0]), float(pose[1]), float(pose[2]),
+                              np.ascontiguousarray(s.angles, dtype=np.float64), ranges, f.padded, f.inv_resolution,
+                              float(f.margin), self.tolerance, now + self.hold_s))
+            self.marked += marked
+            self.unexplained = marked / max(1, int(np.isfinite(ranges).sum()))
         self._points_at = -math.inf
 
     def points(self, now: float) -> np.ndarray:

@@ -138,6 +138,9 @@ SEEN_WAIT_S = 6.0
 """The robot stands this long for what it sees in its way to go (a person waits 3 s for a robot in theirs and then
 turns back; in the living room 2 s and 4 s covered less, 8 s no more: docs/COVERAGE.md)."""
 
+LOST_UNEXPLAINED = 0.3
+"""A scan of which more than this fraction lies off the map's surfaces says the estimate is wrong: the robot does not
+stop for what it sees then."""
 LIVE_OBSTACLES = True
 """The planner's robot marks what its lidar sees that the map lacks (``PhysicsCoverageEnv(live_obstacles=True)``)."""
 
@@ -424,10 +427,19 @@ class PlannedCoverage:
         self.planner.swept_by([self._last, (x, y)], self.centres)
         self._last = (x, y)
 
+    def _sense(self):
+        """The env's observation, without the points seen off the map when most of the last scan is off it (then
+        the estimate is wrong, not the room: what it would stop for is the map's walls put elsewhere)."""
+        obs = self.env.sense()
+        seen = self.env.seen
+        if seen is not None and seen.unexplained > LOST_UNEXPLAINED:
+            obs.seen = None
+        return obs
+
     def _drive(self, motion):
         env, k = self.env, 0
         while True:
-            left, right = motion.act(env.sense())
+            left, right = motion.act(self._sense())
             if motion.done:
                 self._trace()
                 return motion.result
@@ -466,7 +478,7 @@ class PlannedCoverage:
                 return None
             points = way[:-1] + points
         end_bump = END_BUMP_M if leg.kind == "lane" else 0.0
-        motion = FollowPath(points, env.room, env.hardware_spec, env.sense(), env.primitive_config, end_bump,
+        motion = FollowPath(points, env.room, env.hardware_spec, self._sense(), env.primitive_config, end_bump,
                             self._known_bump, self._wall_side, self._stand_off)
         result: PrimitiveResult = yield from self._drive(motion)
         self.seen_waits += motion.seen_waits

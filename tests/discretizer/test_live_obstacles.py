@@ -167,5 +167,23 @@ def test_the_seen_kernel_matches_its_plain_reference():
         got = belief.marked - before
         want = _see_reference(ref, belief.res, x, y, th, angles, ranges, field, belief.tolerance, k + belief.hold_s)
         assert got == want
+        assert belief.unexplained == pytest.approx(want / np.isfinite(ranges).sum())
         assert np.array_equal(belief.expiry, ref)
     assert belief.marked > 0 and np.isfinite(belief.expiry).any()
+
+
+def test_a_scan_placed_through_a_wrong_estimate_is_mostly_off_the_map():
+    """Through the pose it was taken from, a scan of the furnished room lies on the map; through an estimate half a
+    metre and 17 degrees off, most of it does not: the planner then takes what it sees for the map put elsewhere."""
+    from discretizer.belief import ObstacleBelief
+    from discretizer.planner import LOST_UNEXPLAINED
+    from tests.discretizer.test_localisation import synthetic_scan
+
+    room = load_room(FURNISHED)
+    belief = ObstacleBelief(room, PhysicsCoverageEnv(FURNISHED, max_steps=1)._likelihood_field(), 0.17)
+    pose = (2.0, 0.6, math.pi / 2)
+    scan = synthetic_scan(room, pose, (0.0, 0.0, 0.0))
+    belief.see(pose, [scan], 0.0)
+    assert belief.unexplained < 0.05
+    belief.see((2.4, 0.9, pose[2] + 0.3), [scan], 1.0)
+    assert belief.unexplained > LOST_UNEXPLAINED

@@ -116,3 +116,19 @@ def test_without_the_obstacle_belief_the_follower_finds_the_person_with_its_bump
     result, motion, bumps, closest, _ = _drive_east(tmp_path, live=False)
     assert motion.seen_waits == 0
     assert bumps >= 1 and result.reason == "bumped"
+
+
+def test_the_planner_does_not_stop_for_what_it_sees_when_most_of_the_scan_is_off_the_map():
+    """A scan mostly off the map's surfaces says the estimate is wrong: the follower is then told of no seen points
+    (it would stop for the map's own walls, put where the wrong estimate puts them)."""
+    from discretizer.planner import LOST_UNEXPLAINED, PlannedCoverage
+
+    env = PhysicsCoverageEnv(map_path("empty_room"), sensing="lidar", max_steps=1, live_obstacles=True)
+    env.reset(seed=0)
+    follower = PlannedCoverage(env)
+    env.seen.expiry[10, 10] = math.inf  # something seen, held
+    env.seen._points_at = -math.inf  # the held points are read again
+    env.seen.unexplained = LOST_UNEXPLAINED / 2
+    assert len(follower._sense().seen) == 1
+    env.seen.unexplained = min(1.0, 2 * LOST_UNEXPLAINED)
+    assert follower._sense().seen is None
