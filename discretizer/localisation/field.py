@@ -74,6 +74,7 @@ class LikelihoodField:
         self.distance = self.padded[m:m + n, m:m + n]
         """The room's part of the padded raster (a view: [iy, ix] as in the module docstring)."""
         self._tables: dict[tuple[float, float, float], tuple[np.ndarray, float]] = {}
+        self._indexed: dict[tuple[float, float, float], tuple[np.ndarray, np.ndarray, float]] = {}
         self._march: np.ndarray | None = None
 
     def log_beam_table(self, z_hit: float, z_rand_density: float, sigma_hit: float) -> tuple[np.ndarray, float]:
@@ -88,6 +89,24 @@ class LikelihoodField:
 
             got = self._tables[key] = (np.ascontiguousarray(term(self.padded)),
                                        float(term(np.array([self.max_distance]))[0]))
+        return got
+
+    def log_beam_index(self, z_hit: float, z_rand_density: float,
+                       sigma_hit: float) -> tuple[np.ndarray, np.ndarray, float]:
+        """:meth:`log_beam_table` as (index, values, far): ``values`` the table's distinct numbers (a few thousand:
+        the field's distances are few), ``index`` per padded pixel the position of its number in ``values``
+        (uint16 while they fit), so ``values[index]`` is the table bit for bit. A sensor update's look-ups scatter
+        over the raster; at a quarter of the table's bytes, with ``values`` small enough to stay cached, they
+        miss the caches far less (the weighting kernel takes half the time). Computed once per parameter set."""
+        key = (float(z_hit), float(z_rand_density), float(sigma_hit))
+        got = self._indexed.get(key)
+        if got is None:
+            table, far = self.log_beam_table(z_hit, z_rand_density, sigma_hit)
+            # Distinct bit patterns, not distinct values: -0.0 and 0.0 stay apart, every entry comes back exact.
+            bits, index = np.unique(table.view(np.int64), return_inverse=True)
+            dtype = np.uint16 if len(bits) <= 1 << 16 else np.uint32
+            got = self._indexed[key] = (np.ascontiguousarray(index.reshape(table.shape), dtype=dtype),
+                                        np.ascontiguousarray(bits.view(np.float64)), far)
         return got
 
     def log_term(self, d: float, z_hit: float, z_rand_density: float, sigma_hit: float) -> float:

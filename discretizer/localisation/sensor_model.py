@@ -5,7 +5,8 @@ map's distance (:class:`~discretizer.localisation.field.LikelihoodField`) at
 the beam's endpoint placed through the particle; a scan's is the product
 over at most ``max_beams`` of its echoing beams, spread evenly (beams without
 an echo are skipped). The per-pixel term is a table computed once per
-parameter set, so a beam is one look-up. Bumper switches are evidence too: a
+parameter set (held as an index into its few thousand distinct values), so
+a beam is a look-up. Bumper switches are evidence too: a
 pressed side is explained by a particle whose map has an obstacle at that
 half of the bumper arc.
 
@@ -48,14 +49,15 @@ from discretizer.localisation.field import LikelihoodField
 
 
 @numba.njit(cache=True)
-def _log_likelihood(particles, cos_a, sin_a, ranges, log_table, far, inv_res, margin, out):  # pragma: no cover
+def _log_likelihood(particles, cos_a, sin_a, ranges, index, values, far, inv_res, margin, out):  # pragma: no cover
     """out[i] = sum over beams of log(z_hit exp(-d^2 / 2 sigma^2) + z_rand / range_max), d the field at the endpoint.
 
-    The term is looked up in ``log_table`` (the padded raster: the same expression per pixel); past its
-    margin it is ``far`` (d = max_distance). The endpoint's padded pixel is floor(coordinate / res + margin),
-    taken as int() once it is known to be >= 0 (a floor call per beam costs a third of the kernel).
+    The term is looked up as ``values[index[row, column]]`` (the padded raster's table,
+    ``LikelihoodField.log_beam_index``: the same expression per pixel); past its margin it is ``far``
+    (d = max_distance). The endpoint's padded pixel is floor(coordinate / res + margin), taken as int() once it
+    is known to be >= 0 (a floor call per beam costs a third of the kernel).
     """
-    n_y, n_x = log_table.shape
+    n_y, n_x = index.shape
     for i in range(particles.shape[0]):
         x = particles[i, 0]
         y = particles[i, 1]
@@ -69,17 +71,17 @@ def _log_likelihood(particles, cos_a, sin_a, ranges, log_table, far, inv_res, ma
             fx = (x + ranges[j] * bx) * inv_res + margin
             fy = (y + ranges[j] * by) * inv_res + margin
             if 0.0 <= fx < n_x and 0.0 <= fy < n_y:
-                total += log_table[int(fy), int(fx)]
+                total += values[index[int(fy), int(fx)]]
             else:
                 total += far
         out[i] = total
 
 
 @numba.njit(cache=True)
-def _weigh(particles, cos_a, sin_a, ranges, log_table, far, inv_res, margin, prior, loglik, out):  # pragma: no cover
+def _weigh(particles, cos_a, sin_a, ranges, index, values, far, inv_res, margin, prior, loglik, out):  # pragma: no cover
     """The sensor update before normalisation: loglik by :func:`_log_likelihood`, out = prior * likelihood
     divided by the largest such product; returns the log of that largest product."""
-    _log_likelihood(particles, cos_a, sin_a, ranges, log_table, far, inv_res, margin, loglik)
+    _log_likelihood(particles, cos_a, sin_a, ranges, index, values, far, inv_res, margin, loglik)
     n = out.shape[0]
     top = -math.inf
     for i in range(n):
@@ -291,8 +293,8 @@ def log_likelihood(particles: np.ndarray, angles: np.ndarray, ranges: np.ndarray
         out = np.empty(particles.shape[0])
     elif out.shape != (particles.shape[0],) or out.dtype != np.float64:
         raise ValueError("out must be a float64 array with one entry per particle")
-    table, far = field.log_beam_table(z_hit, float(z_rand) / float(range_max), sigma_hit)
-    _log_likelihood(particles, np.cos(angles), np.sin(angles), ranges, table, far, field.inv_resolution,
+    index, values, far = field.log_beam_index(z_hit, float(z_rand) / float(range_max), sigma_hit)
+    _log_likelihood(particles, np.cos(angles), np.sin(angles), ranges, index, values, far, field.inv_resolution,
                     float(field.margin), out)
     return out
 
@@ -339,10 +341,10 @@ class LikelihoodFieldModel:
         ``loglik`` receives each particle's log-likelihood."""
         c = self.config
         f = self.field
-        table, far = f.log_beam_table(c.z_hit, c.z_rand / float(range_max), c.sigma_hit)
+        index, values, far = f.log_beam_index(c.z_hit, c.z_rand / float(range_max), c.sigma_hit)
         prior = np.ascontiguousarray(prior, dtype=np.float64)
         w = np.empty(particles.shape[0])
-        top = _weigh(particles, np.cos(angles), np.sin(angles), ranges, table, far, f.inv_resolution,
+        top = _weigh(particles, np.cos(angles), np.sin(angles), ranges, index, values, far, f.inv_resolution,
                      float(f.margin), prior, loglik, w)
         # numpy's (pairwise) sum, not the kernel's running one: the weights stay the numbers they were.
         s = w.sum()

@@ -108,6 +108,21 @@ def test_field_from_room_counts_the_walls_and_free_space_needs_clearance(room, f
         assert room.point_clear((ix[k] + 0.5) * res, (iy[k] + 0.5) * res, SPEC.radius - res)
 
 
+def test_indexed_beam_table_is_the_table_bit_for_bit(field):
+    table, far = field.log_beam_table(0.95, 0.05 / 6.0, 0.1)
+    index, values, far_too = field.log_beam_index(0.95, 0.05 / 6.0, 0.1)
+    assert far_too == far and index.shape == table.shape and index.dtype == np.uint16
+    assert len(values) < len(np.unique(field.padded)) < table.size  # the terms are far fewer than the pixels
+    assert (values[index].view(np.int64) == table.view(np.int64)).all()
+    assert field.log_beam_index(0.95, 0.05 / 6.0, 0.1)[0] is index  # computed once per parameter set
+    # A fine raster with a wide margin and a wide Gaussian has more distinct terms than uint16 counts: a wider index.
+    fine = LikelihoodField(np.zeros((20, 20), bool), 0.001, max_distance=0.7)
+    index, values, _ = fine.log_beam_index(0.9, 0.01, 1.0)
+    table, _ = fine.log_beam_table(0.9, 0.01, 1.0)
+    assert len(values) > 1 << 16 and index.dtype == np.uint32
+    assert (values[index].view(np.int64) == table.view(np.int64)).all()
+
+
 def test_field_rejects_bad_rasters():
     with pytest.raises(ValueError, match="square"):
         LikelihoodField(np.zeros((3, 4), bool), 0.1)
