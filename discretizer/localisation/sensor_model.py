@@ -78,9 +78,83 @@ def _log_likelihood(particles, cos_a, sin_a, ranges, index, values, far, inv_res
 
 
 @numba.njit(cache=True)
-def _weigh(particles, cos_a, sin_a, ranges, index, values, far, inv_res, margin, prior, loglik, out):  # pragma: no cover
-    """The sensor update before normalisation: loglik by :func:`_log_likelihood`, out = prior * likelihood
-    divided by the largest such product; returns the log of that largest product."""
+def _pairwise_block(a, lo, n):  # pragma: no cover
+    """NumPy's pairwise sum of a block of at most 128: a running sum below 8, else eight running sums combined
+    in pairs, then the rest added one by one."""
+    if n < 8:
+        res = 0.0
+        for i in range(lo, lo + n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = lo + 8
+    end = lo + n - n % 8
+    while i < end:
+        r0 += a[i]
+        r1 += a[i + 1]
+        r2 += a[i + 2]
+        r3 += a[i + 3]
+        r4 += a[i + 4]
+        r5 += a[i + 5]
+        r6 += a[i + 6]
+        r7 += a[i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < lo + n:
+        res += a[i]
+        i += 1
+    return res
+
+
+@numba.njit(cache=True)
+def _pairwise_sum(a, lo, n):  # pragma: no cover
+    """a[lo:lo + n] summed as NumPy sums a contiguous float64 array, so the total is NumPy's to the last bit:
+    blocks of up to 128 (:func:`_pairwise_block`), a longer span split in two halves (the first a multiple of
+    8) whose sums are added. The halving is walked with a stack, not by recursion (numba's cache cannot
+    hold a recursive kernel)."""
+    span_lo = np.empty(64, dtype=np.int64)
+    span_n = np.empty(64, dtype=np.int64)
+    stage = np.empty(64, dtype=np.int64)  # 0: split it, 1: its second half is due, 2: add its halves
+    sums = np.empty(64)
+    top = 0
+    span_lo[0], span_n[0], stage[0] = lo, n, 0
+    k = 0  # sums held
+    while top >= 0:
+        lo_t, n_t = span_lo[top], span_n[top]
+        if n_t <= 128:
+            sums[k] = _pairwise_block(a, lo_t, n_t)
+            k += 1
+            top -= 1
+            continue
+        half = n_t // 2
+        half -= half % 8
+        if stage[top] == 0:
+            stage[top] = 1
+            top += 1
+            span_lo[top], span_n[top], stage[top] = lo_t, half, 0
+        elif stage[top] == 1:
+            stage[top] = 2
+            top += 1
+            span_lo[top], span_n[top], stage[top] = lo_t + half, n_t - half, 0
+        else:
+            k -= 1
+            sums[k - 1] = sums[k - 1] + sums[k]
+            top -= 1
+    return sums[0]
+
+
+@numba.njit(cache=True)
+def _weigh(particles, angles, ranges, index, values, far, inv_res, margin, prior, loglik, out):  # pragma: no cover
+    """The sensor update: loglik by :func:`_log_likelihood`, out = prior * likelihood, normalised; returns the
+    log of the likelihood's average under the prior. The products are divided by the largest before they are
+    summed (NumPy's summation, :func:`_pairwise_sum`), so nothing underflows."""
+    m = angles.shape[0]
+    cos_a = np.empty(m)
+    sin_a = np.empty(m)
+    for j in range(m):
+        cos_a[j] = math.cos(angles[j])
+        sin_a[j] = math.sin(angles[j])
     _log_likelihood(particles, cos_a, sin_a, ranges, index, values, far, inv_res, margin, loglik)
     n = out.shape[0]
     top = -math.inf
@@ -89,7 +163,10 @@ def _weigh(particles, cos_a, sin_a, ranges, index, values, far, inv_res, margin,
         top = max(top, out[i])
     for i in range(n):
         out[i] = math.exp(out[i] - top)
-    return top
+    total = _pairwise_sum(out, 0, n)
+    for i in range(n):
+        out[i] = out[i] / total
+    return top + math.log(total)
 
 
 @numba.njit(cache=True)
@@ -342,13 +419,10 @@ class LikelihoodFieldModel:
         c = self.config
         f = self.field
         index, values, far = f.log_beam_index(c.z_hit, c.z_rand / float(range_max), c.sigma_hit)
-        prior = np.ascontiguousarray(prior, dtype=np.float64)
         w = np.empty(particles.shape[0])
-        top = _weigh(particles, np.cos(angles), np.sin(angles), ranges, index, values, far, f.inv_resolution,
-                     float(f.margin), prior, loglik, w)
-        # numpy's (pairwise) sum, not the kernel's running one: the weights stay the numbers they were.
-        s = w.sum()
-        return w / s, top + math.log(s)
+        log_norm = _weigh(particles, angles, ranges, index, values, far, f.inv_resolution, float(f.margin),
+                          np.ascontiguousarray(prior, dtype=np.float64), loglik, w)
+        return w, log_norm
 
     def log_likelihoods(self, particles: np.ndarray, angles: np.ndarray, ranges: np.ndarray, range_max: float,
                         out: np.ndarray, mask: np.ndarray | None = None, converged: bool = False) -> int:

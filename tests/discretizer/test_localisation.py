@@ -24,7 +24,7 @@ from discretizer.localisation.reference import (
     low_variance_reference,
     sample_motion_reference,
 )
-from discretizer.localisation.sensor_model import _even_beams
+from discretizer.localisation.sensor_model import _even_beams, _pairwise_sum
 from robotsim.interface import HardwareSpec, Odometry, Scan
 from robotsim.noise import sample_odometry, wrap_angle
 from robotsim.room import OBSTACLE_FILTER, Room, load_room
@@ -148,6 +148,18 @@ def test_weighting_kernel_equals_reference(field):
                                     field.resolution, field.max_distance, *args)
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=0)
     assert np.ptp(got) > 1.0  # the particles are told apart
+
+
+@pytest.mark.parametrize("n", [1, 7, 8, 9, 127, 128, 129, 300, 301, 1000, 2000, 9001])
+def test_weighting_sum_is_numpys_to_the_last_bit(n):
+    # The normalised weights must stay the numbers NumPy's pairwise sum gave; a running sum differs from it.
+    rng = np.random.default_rng(n)
+    for _ in range(5):
+        w = rng.random(n) * np.exp(rng.normal(0.0, 8.0, n))
+        got = _pairwise_sum(w, 0, n)
+        assert got == w.sum()
+        if n > 128:
+            assert _pairwise_sum(w, 3, n - 3) == w[3:].sum()
 
 
 def test_update_weights_equal_the_reference_on_an_even_beam_subsample(room, field):
