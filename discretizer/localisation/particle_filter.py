@@ -200,6 +200,13 @@ def low_variance_resample(weights: np.ndarray, u: float, n: int | None = None) -
     return out
 
 
+def _uniform(n: int) -> np.ndarray:
+    """n equal weights 1 / n (``np.full``'s numbers, without its Python layer: once per resampling)."""
+    w = np.empty(n)
+    w.fill(1.0 / n)
+    return w
+
+
 def _writeable_particles(particles) -> np.ndarray:
     """``particles`` as the kernels take them (C-contiguous float64), a copy only when it is not already."""
     p = np.ascontiguousarray(particles, dtype=np.float64)
@@ -231,7 +238,7 @@ class ParticleFilter:
             raise ValueError(f"the map has no free pose for a robot of radius {radius} m")
         n = config.n_particles
         self.particles = np.zeros((n, 3))
-        self.weights = np.full(n, 1.0 / n)
+        self.weights = _uniform(n)
         self._loglik = np.empty(n)
         self._kld_table = np.empty(1 << max(4, int(2 * config.max_particles).bit_length()), dtype=np.int64)
         self._kld_out = np.empty(config.max_particles, dtype=np.int64)
@@ -283,7 +290,7 @@ class ParticleFilter:
 
     def _after_reset(self) -> None:
         n = self.config.n_particles
-        self.weights = np.full(n, 1.0 / n)
+        self.weights = _uniform(n)
         self._remember_estimate()
         self._w_slow = self._w_fast = 0.0
         self._global = False
@@ -390,7 +397,7 @@ class ParticleFilter:
                           idx)
         n = len(idx)
         self.particles = self.particles[idx]
-        self.weights = np.full(n, 1.0 / n)
+        self.weights = _uniform(n)
         self._updates_since_resample = 0
         self._moved_since_resample = False
         ratio = 1.0 if self._w_slow <= 0.0 else self._w_fast / self._w_slow
@@ -434,7 +441,7 @@ class ParticleFilter:
                 take, order = order[:k], order[k:]
                 extra[self._rng_recovery.choice(need - n, size=len(take), replace=False)] = take
             self.particles = np.concatenate((self.particles, extra))
-            self.weights = np.full(need, 1.0 / need)
+            self.weights = _uniform(need)
 
     def _inject(self, k: int, angles, ranges, range_max: float) -> None:
         """Sensor resetting: replace k random particles by the best of many random free poses, scored on
@@ -446,7 +453,7 @@ class ParticleFilter:
         best = np.argpartition(-score, k - 1)[:k]
         slots = self._rng_recovery.choice(n, size=k, replace=False) if k < n else np.arange(n)
         self.particles[slots] = candidates[best]
-        self.weights = np.full(n, 1.0 / n)
+        self.weights = _uniform(n)
 
     # ---------------------------------------------------------------- read-outs
 
