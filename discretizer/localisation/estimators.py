@@ -170,6 +170,13 @@ class MCLEstimator(_DriverEstimator):
             self._pose = self.loc.pose(self.odom.pose)
         return self._pose
 
+    def sense(self) -> Sense:
+        # What _DriverEstimator.sense gives, written out: the primitive asks once a tick.
+        pose = self._pose
+        if pose is None:
+            pose = self._pose = self.loc.pose(self.odom.pose)
+        return Sense(self.driver.time, pose, self.bumped, self.settled)
+
     def pose_at(self, stamp: float) -> tuple[float, float, float]:
         """The estimate at ``stamp`` (a scan's): the filter's pose carried by the odometry then, so a scan taken
         during a turn is placed where the robot stood when it was taken."""

@@ -40,10 +40,19 @@ from robotsim.noise import PoseFrame, compose_increment, odometry_increment, wra
 
 def _odom_pose(odom) -> tuple[float, float, float]:
     """(x, y, theta) of an odometry reading (an :class:`~robotsim.interface.Odometry` or any 3+ sequence)."""
+    if type(odom) is tuple and len(odom) == 3:
+        # The fused odometry's own pose, read several times a tick: three floats already, only checked.
+        x, y, theta = odom
+        if type(x) is float and type(y) is float and type(theta) is float and (
+                -_INF < x < _INF and -_INF < y < _INF and -_INF < theta < _INF):
+            return odom
     pose = x, y, theta = (float(odom[0]), float(odom[1]), float(odom[2]))
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(theta)):
         raise ValueError(f"odometry must be finite, got {pose}")
     return pose
+
+
+_INF = math.inf
 
 
 class MonteCarloLocaliser:
@@ -152,6 +161,7 @@ class MonteCarloLocaliser:
             pose = compose_increment(pose, odometry_increment(self._estimate_odom, odom))
         self._anchor = PoseFrame((pose[0], pose[1], wrap_angle(pose[2])))
         self._anchor_odom = PoseFrame(odom)
+        self._gate_from = odom
 
     def _take(self, odom) -> tuple[float, float, float]:
         pose = _odom_pose(odom)
@@ -174,10 +184,9 @@ class MonteCarloLocaliser:
 
     def wants_update(self, odom) -> bool:
         """The update gate: has the odometry moved far enough since the last filter event for a scan to count?"""
-        a = self._anchor_odom
-        if a is None:
+        if self._anchor_odom is None:
             return False
-        return self._gate_passed((a.x, a.y, a.theta), _odom_pose(odom))
+        return self._gate_passed(self._gate_from, _odom_pose(odom))
 
     def update(self, scan: Scan, odom=None, teammates=None) -> bool:
         """Move the particles to ``odom`` (the odometry at the scan's stamp; default ``scan.odometry``), weigh

@@ -307,6 +307,16 @@ def test_the_gate_waits_for_motion_and_the_pose_follows_pending_odometry(field):
     assert not loc.wants_update((0.3, 0.0, 0.0)) and loc.wants_update((0.45, 0.0, 0.0))
 
 
+@pytest.mark.parametrize("bad", [(math.nan, 0.0, 0.0), (0.0, math.inf, 0.0), (0.0, 0.0, -math.inf),
+                                 Odometry(0.0, math.nan, 0.0, 0.0, 0.0), [0.0, 0.0, math.nan]])
+def test_the_gate_and_the_carry_refuse_odometry_that_is_not_finite(field, bad):
+    loc = _moved(field, MCLConfig(), (2.0, 2.0, 0.0), [(0.0, 0.0, 0.0)])
+    for call in (loc.wants_update, loc.pose, loc.begin):
+        with pytest.raises(ValueError, match="finite"):
+            call(bad)
+    assert loc.pose((0.0, 0.0, 0.0)) == loc.pose([0.0, 0.0, 0.0]) == loc.pose(Odometry(0.0, 0.0, 0.0, 1.0, 1.0))
+
+
 def test_a_bump_moves_the_particles_only_past_the_gate(field):
     cfg = MCLConfig(alpha1=0.0, alpha2=0.0, alpha3=0.0, alpha4=0.0, update_min_d=0.2)
     loc = _moved(field, cfg, (2.0, 2.0, 0.0), [(0.0, 0.0, 0.0)])
