@@ -12,6 +12,15 @@ the same machine to compare them (docs/ROBOTSIM.md, "Where the time goes").
 ``python -m discretizer bench`` (200 random primitives in the furnished room, ``PhysicsCoverageEnv`` with
 ``SENSING`` and ``NOISE``), best of ``repeats`` (default 3) per tick, and one profile by group. It too uses
 only names the bridge has had since the issue-time code (33e11eb).
+
+``python tools/tick_cost.py lidar-parts [repeats]`` takes the bench's three pipelines in turn (the oracle without
+noise, the oracle and the lidar vacuum under realistic noise; best of ``repeats``, default 5), then times the lidar
+episode's own parts once more by wrapping them (``time.perf_counter`` around each call, about 0.1 us each; their
+shares of that episode's time, times the best CPU time): the
+filter updates (``MonteCarloLocaliser.update``: motion model, sensor model, resampling, estimate), the scans
+(``SimDriver.scan``: casting and noise), the fused odometry (``FusedOdometry.update``, every tick) and the dirt
+belief's sweeps; ``budget_s`` is the lidar episode's CPU time that would read 0.55 in ``lidar_vs_oracle``. It uses
+names the bridge has had since 788665a.
 """
 
 from __future__ import annotations
@@ -115,6 +124,87 @@ def bridge(sensing: str, noise: str, repeats: int = 3) -> dict:
             "cpu_s": cpu, "primitives_per_s": steps / cpu, "us_per_tick": cpu / ticks * 1e6, "profile_shares": shares}
 
 
+def _bench_episodes(cases, repeats: int):
+    from pathlib import Path
+
+    import numpy as np
+
+    import discretizer
+    from discretizer.env_physics import PhysicsCoverageEnv
+
+    room = str(Path(discretizer.__file__).resolve().parents[1] / "assets" / "maps" / "furnished.yaml")
+    actions = np.random.default_rng(0).integers(4, size=200)
+    envs = {}
+    for sensing, noise in cases:
+        env = envs[sensing, noise] = PhysicsCoverageEnv(room, sensing=sensing, noise=noise, max_steps=len(actions))
+        env.reset(seed=99)
+        env.step(0)  # warm-up (numba caches)
+
+    def run(env, i: int) -> float:
+        env.reset(seed=i)
+        t0 = time.process_time()
+        for a in actions:
+            env.step(int(a))
+        return time.process_time() - t0
+
+    best = {key: run(env, 0) for key, env in envs.items()}
+    for i in range(1, repeats):  # in turn, so that a burst of load elsewhere lands on all of them alike
+        for key, env in envs.items():
+            best[key] = min(best[key], run(env, i))
+    return envs, best, run
+
+
+def lidar_parts(repeats: int = 5) -> dict:
+    """The bench's three pipelines side by side and the lidar episode's own parts (see the module docstring)."""
+    import discretizer
+    from discretizer.belief import DirtBelief
+    from discretizer.localisation.localiser import MonteCarloLocaliser
+    from discretizer.localisation.odometry import FusedOdometry
+    from robotsim.driver import SimDriver
+
+    cases = [("oracle", "none"), ("oracle", "realistic"), ("lidar", "realistic")]
+    envs, best, run = _bench_episodes(cases, repeats)
+    parts = {"filter updates": (MonteCarloLocaliser, "update"), "scans": (SimDriver, "scan"),
+             "fused odometry": (FusedOdometry, "update"), "dirt belief sweeps": (DirtBelief, "sweep")}
+    spent = dict.fromkeys(parts, 0.0)
+    calls = dict.fromkeys(parts, 0)
+    originals = {name: getattr(cls, attr) for name, (cls, attr) in parts.items()}
+
+    def timed(name, fn):
+        def wrapper(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                spent[name] += time.perf_counter() - t0
+                calls[name] += 1
+        return wrapper
+
+    for name, (cls, attr) in parts.items():
+        setattr(cls, attr, timed(name, originals[name]))
+    try:
+        env = envs["lidar", "realistic"]
+        t0 = time.perf_counter()
+        run(env, 0)
+        total = time.perf_counter() - t0
+    finally:
+        for name, (cls, attr) in parts.items():
+            setattr(cls, attr, originals[name])
+    lidar = best["lidar", "realistic"]
+    share = {name: spent[name] / total for name in parts}
+    return {"code": discretizer.__file__,
+            "cpu_s": {f"{s}/{n}": round(t, 4) for (s, n), t in best.items()},
+            "ticks_last_episode": {f"{s}/{n}": round(e.driver.time / e.hardware_spec.dt) for (s, n), e in envs.items()},
+            "lidar_vs_oracle": best["oracle", "none"] / lidar, "budget_s": best["oracle", "none"] / 0.55,
+            "lidar_filter_updates": envs["lidar", "realistic"].est.loc.updates,
+            "lidar_parts_cpu_s": {name: round(share[name] * lidar, 4) for name in parts},
+            "lidar_parts_calls": calls,
+            "lidar_parts_us_per_call": {name: round(share[name] * lidar / max(1, calls[name]) * 1e6, 2)
+                                        for name in parts},
+            "lidar_rest_over_oracle_realistic_s": round(lidar * (1 - sum(share.values())) - best["oracle", "realistic"],
+                                                        4)}
+
+
 def _profile_shares(fn, groups) -> dict:
     profile = cProfile.Profile()
     profile.enable()
@@ -132,7 +222,9 @@ def _profile_shares(fn, groups) -> dict:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) > 1 and sys.argv[1] == "bridge":
+    if len(sys.argv) > 1 and sys.argv[1] == "lidar-parts":
+        print(json.dumps(lidar_parts(int(sys.argv[2]) if len(sys.argv) > 2 else 5), indent=1))
+    elif len(sys.argv) > 1 and sys.argv[1] == "bridge":
         print(json.dumps(bridge(sys.argv[2], sys.argv[3], int(sys.argv[4]) if len(sys.argv) > 4 else 3), indent=1))
     else:
         print(json.dumps(main(float(sys.argv[1]) if len(sys.argv) > 1 else 120.0), indent=1))
