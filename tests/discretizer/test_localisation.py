@@ -24,7 +24,7 @@ from discretizer.localisation.reference import (
     low_variance_reference,
     sample_motion_reference,
 )
-from discretizer.localisation.sensor_model import _even_beams
+from discretizer.localisation.sensor_model import _even_beams, _pairwise_sum
 from robotsim.interface import HardwareSpec, Odometry, Scan
 from robotsim.noise import sample_odometry, wrap_angle
 from robotsim.room import OBSTACLE_FILTER, Room, load_room
@@ -108,6 +108,21 @@ def test_field_from_room_counts_the_walls_and_free_space_needs_clearance(room, f
         assert room.point_clear((ix[k] + 0.5) * res, (iy[k] + 0.5) * res, SPEC.radius - res)
 
 
+def test_indexed_beam_table_is_the_table_bit_for_bit(field):
+    table, far = field.log_beam_table(0.95, 0.05 / 6.0, 0.1)
+    index, values, far_too = field.log_beam_index(0.95, 0.05 / 6.0, 0.1)
+    assert far_too == far and index.shape == table.shape and index.dtype == np.uint16
+    assert len(values) < len(np.unique(field.padded)) < table.size  # the terms are far fewer than the pixels
+    assert (values[index].view(np.int64) == table.view(np.int64)).all()
+    assert field.log_beam_index(0.95, 0.05 / 6.0, 0.1)[0] is index  # computed once per parameter set
+    # A fine raster with a wide margin and a wide Gaussian has more distinct terms than uint16 counts: a wider index.
+    fine = LikelihoodField(np.zeros((20, 20), bool), 0.001, max_distance=0.7)
+    index, values, _ = fine.log_beam_index(0.9, 0.01, 1.0)
+    table, _ = fine.log_beam_table(0.9, 0.01, 1.0)
+    assert len(values) > 1 << 16 and index.dtype == np.uint32
+    assert (values[index].view(np.int64) == table.view(np.int64)).all()
+
+
 def test_field_rejects_bad_rasters():
     with pytest.raises(ValueError, match="square"):
         LikelihoodField(np.zeros((3, 4), bool), 0.1)
@@ -133,6 +148,18 @@ def test_weighting_kernel_equals_reference(field):
                                     field.resolution, field.max_distance, *args)
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=0)
     assert np.ptp(got) > 1.0  # the particles are told apart
+
+
+@pytest.mark.parametrize("n", [1, 7, 8, 9, 127, 128, 129, 300, 301, 1000, 2000, 9001])
+def test_weighting_sum_is_numpys_to_the_last_bit(n):
+    # The normalised weights must stay the numbers NumPy's pairwise sum gave; a running sum differs from it.
+    rng = np.random.default_rng(n)
+    for _ in range(5):
+        w = rng.random(n) * np.exp(rng.normal(0.0, 8.0, n))
+        got = _pairwise_sum(w, 0, n)
+        assert got == w.sum()
+        if n > 128:
+            assert _pairwise_sum(w, 3, n - 3) == w[3:].sum()
 
 
 def test_update_weights_equal_the_reference_on_an_even_beam_subsample(room, field):
@@ -278,6 +305,16 @@ def test_the_gate_waits_for_motion_and_the_pose_follows_pending_odometry(field):
     np.testing.assert_allclose(loc.particles[:, 0], 2.25)
     # The gate counts from the last update: 0.05 m more is not enough.
     assert not loc.wants_update((0.3, 0.0, 0.0)) and loc.wants_update((0.45, 0.0, 0.0))
+
+
+@pytest.mark.parametrize("bad", [(math.nan, 0.0, 0.0), (0.0, math.inf, 0.0), (0.0, 0.0, -math.inf),
+                                 Odometry(0.0, math.nan, 0.0, 0.0, 0.0), [0.0, 0.0, math.nan]])
+def test_the_gate_and_the_carry_refuse_odometry_that_is_not_finite(field, bad):
+    loc = _moved(field, MCLConfig(), (2.0, 2.0, 0.0), [(0.0, 0.0, 0.0)])
+    for call in (loc.wants_update, loc.pose, loc.begin):
+        with pytest.raises(ValueError, match="finite"):
+            call(bad)
+    assert loc.pose((0.0, 0.0, 0.0)) == loc.pose([0.0, 0.0, 0.0]) == loc.pose(Odometry(0.0, 0.0, 0.0, 1.0, 1.0))
 
 
 def test_a_bump_moves_the_particles_only_past_the_gate(field):
