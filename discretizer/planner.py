@@ -57,9 +57,13 @@ from robotsim.noise import wrap_angle
 
 PLANNER = "planner"
 """The controller's name wherever controllers are chosen."""
-BLOCK_S = 20.0
-"""How long a place where the bumper fired stays out of the free space (s; people and the cat move on: in the living
-room 60 s covered less, docs/COVERAGE.md)."""
+BLOCK_S = 60.0
+"""How long a place where the bumper fired stays out of the free space (s) ..."""
+SEEN_BLOCK_S = 20.0
+"""... and how long if the lidar saw something the map lacks there too (within SEEN_NEAR_M: a person or the cat,
+who move on; in the living room 60 s covered less, docs/COVERAGE.md)."""
+SEEN_NEAR_M = 0.15
+"""A point seen this close to where the bumper fired is the thing bumped."""
 BLOCK_M = 0.08
 """Centres this close to where the bumper fired (beyond the body's radius) are out of the free space."""
 END_BUMP_M = 0.06
@@ -136,7 +140,7 @@ SEEN_PASS_M = 0.3
 point seen (the robot's body and a margin)."""
 SEEN_WAIT_S = 6.0
 """The robot stands this long for what it sees in its way to go (a person waits 3 s for a robot in theirs and then
-turns back; in the living room 2 s and 4 s covered less, 8 s no more: docs/COVERAGE.md)."""
+turns back; in the living room 2, 4 and 8 s covered less: docs/COVERAGE.md)."""
 
 LOST_UNEXPLAINED = 0.3
 """A scan of which more than this fraction lies off the map's surfaces says the estimate is wrong: the robot does not
@@ -436,6 +440,14 @@ class PlannedCoverage:
             obs.seen = None
         return obs
 
+    def _seen_near(self, x: float, y: float) -> bool:
+        """Whether the robot's obstacle belief holds a point within SEEN_NEAR_M of (x, y) now."""
+        seen = self.env.seen
+        if seen is None:
+            return False
+        pts = seen.points(self.env.driver.time)
+        return bool(len(pts)) and bool((np.hypot(pts[:, 0] - x, pts[:, 1] - y) < SEEN_NEAR_M).any())
+
     def _drive(self, motion):
         env, k = self.env, 0
         while True:
@@ -489,7 +501,7 @@ class PlannedCoverage:
             self.bumps += 1
             bx, by, bth = motion.bumped_at
             bx, by = bx + p.radius * math.cos(bth), by + p.radius * math.sin(bth)
-            self._blocked.append((bx, by, env.driver.time + BLOCK_S))
+            self._blocked.append((bx, by, env.driver.time + (SEEN_BLOCK_S if self._seen_near(bx, by) else BLOCK_S)))
             p.block(bx, by, p.radius + BLOCK_M)
         return result
 

@@ -132,3 +132,20 @@ def test_the_planner_does_not_stop_for_what_it_sees_when_most_of_the_scan_is_off
     assert len(follower._sense().seen) == 1
     env.seen.unexplained = min(1.0, 2 * LOST_UNEXPLAINED)
     assert follower._sense().seen is None
+
+
+def test_a_bump_where_the_lidar_saw_something_is_held_the_shorter_time():
+    """The place of a bump is held SEEN_BLOCK_S when the robot's belief has a point within SEEN_NEAR_M of it (a
+    person or the cat, who move on), BLOCK_S when it saw nothing there (the estimate's mistake, or something low)."""
+    from discretizer.planner import BLOCK_S, SEEN_BLOCK_S, SEEN_NEAR_M, PlannedCoverage
+
+    assert SEEN_BLOCK_S < BLOCK_S
+    env = PhysicsCoverageEnv(map_path("empty_room"), sensing="lidar", max_steps=1, live_obstacles=True)
+    env.reset(seed=0)
+    follower = PlannedCoverage(env)
+    belief = env.seen
+    belief.expiry[20, 30] = math.inf  # a pixel held: its centre (1.525, 1.025)
+    belief._points_at = -math.inf
+    x, y = (30 + 0.5) * belief.res, (20 + 0.5) * belief.res
+    assert follower._seen_near(x + 0.8 * SEEN_NEAR_M, y)
+    assert not follower._seen_near(x + 1.2 * SEEN_NEAR_M, y)
