@@ -101,6 +101,17 @@ UTURN_MISS_PX = 2
 """A U-turn is driven where it leaves at most this many pixels of the floor the lanes' ends it replaces would sweep."""
 NEAR_CUT_M = 0.02
 """A lane a U-turn's cut would leave shorter than this is joined to the next by a transit instead."""
+ORDERS = ("nearest", "rate")
+"""The orders a plan's loops and cells may be visited in (:meth:`CoveragePlanner.plan`)."""
+RATE_UNTIL = 0.95
+"""The "rate" order picks the loop or cell with the most fresh floor per second until this fraction of the floor is
+planned (for the time to 90 %), then the nearest (for the time to the end)."""
+ORDER_LEVEL = 0.9
+"""Plans are judged first by when their own coverage curve reaches this fraction of the floor they are for ..."""
+ORDER_SLACK = 0.02
+"""... and those within this fraction of the soonest are as good: the shortest of them is kept."""
+CURVE_STEP_M = 0.1
+"""The plan's own coverage curve (:meth:`CoveragePlanner.estimated_curve`) is sampled this often along its path."""
 
 
 @dataclass(frozen=True)
@@ -184,6 +195,7 @@ class CoveragePlanner:
 
         self.room, self.radius, self.brush_radius, self.motion = room, radius, brush_radius, motion
         self.u_turns = u_turns
+        self._candidates: dict = {}
         """Whether neighbouring lanes are joined by U-turns (:meth:`u_turn`) where one fits."""
         self.res = res = room.cell_size / pixels_per_cell
         self.free = ~room.occupancy(res)
@@ -459,36 +471,89 @@ class CoveragePlanner:
 
     def leg_time(self, leg: Leg, heading: float | None) -> float:
         """Estimated seconds to drive ``leg`` from ``heading`` (turns on the spot at each corner)."""
+        return sum(stop + drive for _, _, stop, drive in self._timed_segments(leg, heading))
+
+    def _timed_segments(self, leg: Leg, heading: float | None):
+        """``leg``'s segments from ``heading`` as (start, end, seconds stopped and turning before it, seconds
+        driving it): the time model of :meth:`leg_time`."""
         m = self.motion
-        t, h = 0.0, heading
+        h = heading
         for (x0, y0), (x1, y1) in zip(leg.points, leg.points[1:]):
             d = math.hypot(x1 - x0, y1 - y0)
             if d < 1e-9:
                 continue
             th = math.atan2(y1 - y0, x1 - x0)
             turn = abs(math.remainder(th - h, 2 * math.pi)) if h is not None else math.pi
-            if turn > STRAIGHT_ON:
-                t += turn / m.turn_rate + m.stop_s
-            t += d / m.speed
+            yield (x0, y0), (x1, y1), (turn / m.turn_rate + m.stop_s if turn > STRAIGHT_ON else 0.0), d / m.speed
             h = th
-        return t
+
+    def estimated_curve(self, legs: list[Leg], floor: np.ndarray | None = None,
+                        step_m: float = CURVE_STEP_M) -> tuple[np.ndarray, np.ndarray]:
+        """The plan's own coverage curve: at the estimated time (s, :meth:`leg_time`'s model) after every
+        ``step_m`` of ``legs`` driven, the fraction of the ``floor`` (default: the plan's target) its brush has swept
+        (rasterised as :meth:`covered_by` counts it). What the order of a plan is judged by before any physics."""
+        import cv2
+
+        k = self.kernel.shape[0] // 2
+        n_y, n_x = self.free.shape
+        target = self.target if floor is None else floor
+        covered = np.zeros((n_y, n_x), dtype=bool)
+        n, done, t, h = max(1, int(target.sum())), 0, 0.0, None
+        times, fractions = [0.0], [0.0]
+        for leg in legs:
+            for (x0, y0), (x1, y1), stop, drive in self._timed_segments(leg, h):
+                t += stop
+                pieces = max(1, int(math.ceil(math.hypot(x1 - x0, y1 - y0) / step_m)))
+                for i in range(pieces):
+                    a = (x0 + (x1 - x0) * i / pieces, y0 + (y1 - y0) * i / pieces)
+                    b = (x0 + (x1 - x0) * (i + 1) / pieces, y0 + (y1 - y0) * (i + 1) / pieces)
+                    (ax, ay), (bx, by) = ((int(x / self.res), int(y / self.res)) for x, y in (a, b))
+                    lo_x, lo_y = max(0, min(ax, bx) - k), max(0, min(ay, by) - k)
+                    hi_x, hi_y = min(n_x, max(ax, bx) + k + 1), min(n_y, max(ay, by) + k + 1)
+                    line = np.zeros((hi_y - lo_y, hi_x - lo_x), dtype=np.uint8)
+                    cv2.line(line, (ax - lo_x, ay - lo_y), (bx - lo_x, by - lo_y), 1, 1, cv2.LINE_8)
+                    window = (slice(lo_y, hi_y), slice(lo_x, hi_x))
+                    new = (cv2.dilate(line, self.kernel) > 0) & target[window] & ~covered[window]
+                    covered[window] |= new
+                    done += int(new.sum())
+                    t += drive / pieces
+                    times.append(t)
+                    fractions.append(done / n)
+                h = math.atan2(y1 - y0, x1 - x0)
+        return np.asarray(times), np.asarray(fractions)
+
+    def estimated_time_to(self, legs: list[Leg], level: float, floor: np.ndarray | None = None) -> float:
+        """When the plan's own coverage curve (:meth:`estimated_curve`) of ``floor`` first reaches ``level``
+        (inf: never)."""
+        times, fractions = self.estimated_curve(legs, floor)
+        hit = np.flatnonzero(fractions >= level - 1e-12)
+        return float(times[hit[0]]) if len(hit) else math.inf
 
     def plan(self, x: float, y: float, covered: np.ndarray | None = None, axis: str | None = None,
-             target: np.ndarray | None = None, min_gain: int = MIN_GAIN_PX, edge_lanes: bool = False) -> list[Leg]:
+             target: np.ndarray | None = None, min_gain: int = MIN_GAIN_PX, edge_lanes: bool = False,
+             order: str | None = None) -> list[Leg]:
         """A coverage path from (x, y) over the ``target`` floor (default: the plan's) not yet ``covered``: the edge
-        loops (:meth:`edge_loops`), the boustrophedon cells' lanes over what they leave, visited nearest first by the
-        shortest clear route, then the patches (:meth:`patches`).
+        loops (:meth:`edge_loops`) and the boustrophedon cells' lanes over what they leave, visited in ``order``,
+        then the patches (:meth:`patches`).
 
-        ``axis``: "x" (lanes north-south), "y" (lanes east-west) or None (whichever is estimated faster)."""
+        ``order``: "nearest" (the nearest loop or cell next, by the shortest clear route), "rate" (the one that sweeps
+        the most fresh floor per second of getting there and driving it next, until RATE_UNTIL of the floor is
+        planned; nearest first after) or None: of both, on both axes, the plan whose own coverage curve
+        (:meth:`estimated_curve`) reaches ORDER_LEVEL of the floor soonest, the shortest of those within
+        ORDER_SLACK of that. ``axis``: "x" (lanes north-south), "y" (lanes east-west) or None (both tried)."""
         target = self.target if target is None else target
         covered = np.zeros_like(self.free) if covered is None else covered
         loops = self.edge_loops(target & ~covered, min_gain)
-        if axis is None:
-            plans = [self._plan(x, y, covered, a, target, min_gain, edge_lanes, loops) for a in ("x", "y")]
-            return min(plans, key=self.duration)
-        return self._plan(x, y, covered, axis, target, min_gain, edge_lanes, loops)
+        plans = [self._plan(x, y, covered, a, target, min_gain, edge_lanes, loops, o)
+                 for a in ((axis,) if axis else ("x", "y")) for o in ((order,) if order else ORDERS)]
+        if len(plans) == 1:
+            return plans[0]
+        floor = target & ~covered
+        level = [self.estimated_time_to(legs, ORDER_LEVEL, floor) for legs in plans]
+        best = min(level)
+        return min((legs for legs, t in zip(plans, level) if t <= best * (1 + ORDER_SLACK)), key=self.duration)
 
-    def _plan(self, x, y, covered, axis, target, min_gain, edge_lanes, loops) -> list[Leg]:
+    def _plan(self, x, y, covered, axis, target, min_gain, edge_lanes, loops, visit) -> list[Leg]:
         centres = np.zeros(self.free.shape, dtype=np.uint8)
         for loop in loops:
             self._draw_pixels(loop, centres)
@@ -500,25 +565,37 @@ class CoveragePlanner:
         pos = (x, y)
         full_gain = self.gain(np.ones_like(self.free))
         n_x = self.free.shape[1]
+        m = self.motion
+        to_do = int((target & ~covered).sum())
         while cells:
             routes = self.routes_from(*pos)
             if routes is None:
                 break
             dist, pred, src = routes
+            fresh = target & ~(covered | self.sweep(centres)) if visit == "rate" else None
+            if fresh is not None and fresh.sum() <= (1 - RATE_UNTIL) * to_do:
+                fresh = None  # the rest nearest first: a few short pieces left far apart cost more than they sweep
             best = None
             for k, (kind, cell) in enumerate(cells):
+                # nearest first; or ("rate") the most fresh floor per second of getting there and driving it
+                if fresh is not None:
+                    sw, dur = self._candidate(kind, cell)
+                    g = float((sw & fresh).sum())
+                    per_s = lambda d: -g / (d / m.speed + m.stop_s + dur)  # noqa: E731
+                else:
+                    per_s = lambda d: d  # noqa: E731
                 if kind == "loop":
                     d = dist[cell[:, 0] * n_x + cell[:, 1]]
                     i = int(np.argmin(d))
-                    if best is None or d[i] < best[0]:
-                        best = (d[i], k, i, None)
+                    if math.isfinite(d[i]) and (best is None or per_s(d[i]) < best[0]):
+                        best = (per_s(d[i]), k, i, None)
                     continue
                 for order in (cell, [(b, a) for a, b in cell][::-1]):
                     for flip in (False, True):
                         first = order[0][1] if flip else order[0][0]
                         d = dist[first[0] * n_x + first[1]]
-                        if best is None or d < best[0]:
-                            best = (d, k, order, flip)
+                        if math.isfinite(d) and (best is None or per_s(d) < best[0]):
+                            best = (per_s(d), k, order, flip)
             if best is None or not math.isfinite(best[0]):
                 break
             _, k, order, flip = best
@@ -594,6 +671,24 @@ class CoveragePlanner:
 
     def _draw_pixels(self, pix: np.ndarray, into: np.ndarray) -> None:
         into[pix[:, 0], pix[:, 1]] = 1
+
+    def _candidate(self, kind: str, cell):
+        """What a loop or a cell's lanes would sweep (the brush along them) and their estimated seconds."""
+        key = (kind, cell.tobytes() if kind == "loop" else tuple(cell))
+        if key not in self._candidates:
+            centres = np.zeros(self.free.shape, dtype=np.uint8)
+            if kind == "loop":
+                self._draw_pixels(cell, centres)
+                seq = cell
+                pts = tuple(self.centre(int(iy), int(ix)) for iy, ix in seq[self._simplify(seq)])
+                dur = self.leg_time(Leg(self.rounded(pts) if len(pts) > 1 else pts * 2, "loop"), None)
+            else:
+                dur = 0.0
+                for a, b in cell:
+                    self.swept_by([self.centre(*a), self.centre(*b)], centres)
+                    dur += self.lane_time(max(abs(b[0] - a[0]), abs(b[1] - a[1])))
+            self._candidates[key] = (self.sweep(centres), dur)
+        return self._candidates[key]
 
     def _loop_legs(self, pix: np.ndarray, i: int, pred, src: int) -> list[Leg]:
         """The route to pixel ``i`` of a loop (or a run of one, then entered at its nearer end) and the loop from
