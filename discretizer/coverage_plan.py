@@ -22,7 +22,9 @@ free space stays one interval; each cell is swept in parallel lanes no
 farther apart than the brush is wide (neighbouring lanes joined by a U-turn,
 a half circle driven at speed, where one fits and the edge pass sweeps what
 it cuts off the lanes' ends: :meth:`CoveragePlanner.u_turn`), the cells and edge loops are visited
-nearest first (by shortest clear path), and a last phase visits, most fresh
+(by shortest clear path) nearest first or most fresh floor per second first,
+whichever order the plan's own coverage curve (:meth:`CoveragePlanner.estimated_curve`)
+says reaches 90 % of the floor sooner, and a last phase visits, most fresh
 floor per second first, whatever floor they left.
 
 Why boustrophedon rather than Spiral-STC (Gabriely & Rimon, ICRA 2002):
@@ -104,8 +106,11 @@ NEAR_CUT_M = 0.02
 ORDERS = ("nearest", "rate")
 """The orders a plan's loops and cells may be visited in (:meth:`CoveragePlanner.plan`)."""
 RATE_UNTIL = 0.95
-"""The "rate" order picks the loop or cell with the most fresh floor per second until this fraction of the floor is
-planned (for the time to 90 %), then the nearest (for the time to the end)."""
+"""The "rate" order, after the loop or cell nearest the start, picks the one with the most fresh floor per second
+until this fraction of the floor is planned (for the time to 90 %), then the nearest (for the time to the end). Its
+first pick is the nearest: by most fresh floor per second from the start, `ros/room`'s plan reached 90 % later by
+its own estimate (1.81 T_min against 1.63), and `furnished`'s changed so that in the living room (the same furniture,
+a person and a cat) the floor at 480 s fell from 0.864 to 0.793 (mean of seeds 0-11)."""
 ORDER_LEVEL = 0.9
 """Plans are judged first by when their own coverage curve reaches this fraction of the floor they are for ..."""
 ORDER_SLACK = 0.02
@@ -536,9 +541,9 @@ class CoveragePlanner:
         loops (:meth:`edge_loops`) and the boustrophedon cells' lanes over what they leave, visited in ``order``,
         then the patches (:meth:`patches`).
 
-        ``order``: "nearest" (the nearest loop or cell next, by the shortest clear route), "rate" (the one that sweeps
-        the most fresh floor per second of getting there and driving it next, until RATE_UNTIL of the floor is
-        planned; nearest first after) or None: of both, on both axes, the plan whose own coverage curve
+        ``order``: "nearest" (the nearest loop or cell next, by the shortest clear route), "rate" (the nearest first,
+        then the one that sweeps the most fresh floor per second of getting there and driving it, until RATE_UNTIL of
+        the floor is planned; nearest first after) or None: of both, on both axes, the plan whose own coverage curve
         (:meth:`estimated_curve`) reaches ORDER_LEVEL of the floor soonest, the shortest of those within
         ORDER_SLACK of that. ``axis``: "x" (lanes north-south), "y" (lanes east-west) or None (both tried)."""
         target = self.target if target is None else target
@@ -572,7 +577,7 @@ class CoveragePlanner:
             if routes is None:
                 break
             dist, pred, src = routes
-            fresh = target & ~(covered | self.sweep(centres)) if visit == "rate" else None
+            fresh = target & ~(covered | self.sweep(centres)) if visit == "rate" and legs else None
             if fresh is not None and fresh.sum() <= (1 - RATE_UNTIL) * to_do:
                 fresh = None  # the rest nearest first: a few short pieces left far apart cost more than they sweep
             best = None

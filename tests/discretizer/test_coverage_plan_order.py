@@ -58,19 +58,21 @@ def test_the_plans_own_curve_is_the_reference_one_and_ends_where_its_time_estima
     assert p.estimated_time_to(legs, 1.01) == math.inf
 
 
-def test_visiting_by_fresh_floor_per_second_reaches_90_percent_sooner_in_a_corridor_room():
-    """room30_b, 0.4 m corridors and open corners: visited nearest first, the plan's own estimate reaches 90 % of the
-    floor at 2.12 T_min; with the most fresh floor per second first (what the plan keeps) sooner, and it still sweeps
-    every reachable pixel."""
-    room = load_room(map_path("room30_b"))
+@pytest.mark.parametrize("name", ["room30_b", "ros/room"])
+def test_visiting_by_fresh_floor_per_second_reaches_90_percent_sooner(name):
+    """room30_b (0.4 m corridors and open corners) and ros/room (lanes round a pillar): visited nearest first, the
+    plan's own estimate reaches 90 % of the floor at 2.12 and 1.91 T_min; with the most fresh floor per second
+    first after the nearest (what the plan keeps there) at least 8 % sooner, and it still sweeps every reachable
+    pixel. In room30_b it is shorter as well."""
+    room = load_room(map_path(name))
     s = room.default_start(RC.radius)
     p = _planner(room, (s.x, s.y))
     nearest = p.plan(s.x, s.y, order="nearest")
     kept = p.plan(s.x, s.y)
-    t_nearest, t_kept = p.estimated_time_to(nearest, 0.9), p.estimated_time_to(kept, 0.9)
-    assert t_kept <= 0.92 * t_nearest
-    assert p.duration(kept) <= p.duration(nearest)
+    assert p.estimated_time_to(kept, 0.9) <= 0.92 * p.estimated_time_to(nearest, 0.9)
     assert np.array_equal(p.covered_by(kept) & p.target, p.target)
+    if name == "room30_b":
+        assert p.duration(kept) <= p.duration(nearest)
 
 
 def test_the_kept_plan_is_never_later_to_90_percent_than_nearest_first():
