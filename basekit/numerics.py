@@ -9,7 +9,8 @@ pinned sweep and ablation, four pinned localisation tracks and a kidnap trial's 
 with NumPy's AVX-512 dispatch off, every one matched bit for bit.
 
 So importing ``basekit`` (which every package of this project does first) turns NumPy's AVX-512 dispatch
-off through ``NPY_DISABLE_CPU_FEATURES``, unless NumPy is already imported or the variable is set. The
+off through ``NPY_DISABLE_CPU_FEATURES``, unless NumPy is already imported or the variable is set; NumPy
+already imported with its AVX-512 kernels on gives a ``RuntimeWarning`` that says so. The
 names cover NumPy 1.26 to 2.4 (NumPy ignores names it does not dispatch to). Child processes (the worker
 pools) inherit the variable; a Dask worker started by hand should be started with it set
 (docs/ARCHITECTURE.md, "Same seed, same result").
@@ -45,3 +46,14 @@ def avx512_dispatch() -> bool:
         from numpy.core._multiarray_umath import __cpu_features__ as features
     del np
     return any(features.get(name, False) for name in DISPATCH_TARGETS)
+
+
+def warn_if_not_portable() -> None:
+    """A warning when NumPy, imported before this project, runs its AVX-512 kernels: this process's runs then
+    differ from the command line's for the same seed."""
+    if avx512_dispatch():
+        import warnings
+
+        warnings.warn(f"NumPy was imported before this project with its AVX-512 kernels on, so runs in this process "
+                      f"will not match the command line's for the same seed; import the project first or set "
+                      f"{ENV}='{DISABLED_FEATURES}' (basekit.numerics)", RuntimeWarning, stacklevel=3)

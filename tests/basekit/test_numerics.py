@@ -33,6 +33,17 @@ def test_numpy_imported_first_is_reported_not_changed():
     assert got.stdout.strip() == "False None"
 
 
+def test_numpy_imported_first_with_its_avx512_kernels_on_is_warned_about():
+    got = subprocess.run([sys.executable, "-c", "import numpy; import discretizer; from basekit.numerics import "
+                          "avx512_dispatch; print(avx512_dispatch())"], capture_output=True, text=True,
+                         env={k: v for k, v in os.environ.items() if k != ENV}, check=True)
+    warned = "RuntimeWarning: NumPy was imported before this project with its AVX-512 kernels on" in got.stderr
+    assert warned == (got.stdout.strip() == "True")  # a CPU without AVX-512 gives the same floats: no warning
+    quiet = subprocess.run([sys.executable, "-c", "import discretizer, numpy"], capture_output=True, text=True,
+                           env={k: v for k, v in os.environ.items() if k != ENV}, check=True)
+    assert "RuntimeWarning" not in quiet.stderr
+
+
 def test_numpys_exp_and_log_round_as_the_c_library_does_in_this_suite():
     """With the AVX-512 kernels on, 4606 of these 100 003 exps differ from libm's in the last bit (AMD EPYC)."""
     import math
