@@ -108,9 +108,9 @@ ORDERS = ("nearest", "rate")
 RATE_UNTIL = 0.95
 """The "rate" order, after the loop or cell nearest the start, picks the one with the most fresh floor per second
 until this fraction of the floor is planned (for the time to 90 %), then the nearest (for the time to the end). Its
-first pick is the nearest: by most fresh floor per second from the start, `ros/room`'s plan reached 90 % later by
-its own estimate (1.81 T_min against 1.63), and `furnished`'s changed so that in the living room (the same furniture,
-a person and a cat) the floor at 480 s fell from 0.864 to 0.793 (mean of seeds 0-11)."""
+first pick is the nearest: picked by most fresh floor per second from the start, `ros/room`'s plan reaches 90 % later
+by its own estimate (1.81 T_min against 1.63), and `furnished`'s plan drives the living room (the same furniture, a
+person and a cat) to 0.793 of its floor at 480 s against 0.864 (mean of seeds 0-11)."""
 ORDER_LEVEL = 0.9
 """Plans are judged first by when their own coverage curve reaches this fraction of the floor they are for ..."""
 ORDER_SLACK = 0.02
@@ -200,8 +200,8 @@ class CoveragePlanner:
 
         self.room, self.radius, self.brush_radius, self.motion = room, radius, brush_radius, motion
         self.u_turns = u_turns
-        self._candidates: dict = {}
         """Whether neighbouring lanes are joined by U-turns (:meth:`u_turn`) where one fits."""
+        self._candidates: dict = {}  # what each loop or cell would sweep and its seconds (:meth:`_candidate`)
         self.res = res = room.cell_size / pixels_per_cell
         self.free = ~room.occupancy(res)
         padded = np.pad(self.free.astype(np.uint8), 1, constant_values=0)
@@ -409,7 +409,6 @@ class CoveragePlanner:
             us = [u for u, _, _ in cell]
             band_lo = max(lo for _, lo, _ in cell)
             band_hi = min(hi for _, _, hi in cell)
-            width_u = us[-1] - us[0]
             spans = {u: (lo, hi) for u, lo, hi in cell}
             narrow = not edge_lanes
             along = [(u, spans[u][0], spans[u][1]) for u in _evenly(us[0], us[-1], self.lane_px, narrow)]
@@ -582,25 +581,24 @@ class CoveragePlanner:
                 fresh = None  # the rest nearest first: a few short pieces left far apart cost more than they sweep
             best = None
             for k, (kind, cell) in enumerate(cells):
-                # nearest first; or ("rate") the most fresh floor per second of getting there and driving it
+                rate = None
                 if fresh is not None:
                     sw, dur = self._candidate(kind, cell)
-                    g = float((sw & fresh).sum())
-                    per_s = lambda d: -g / (d / m.speed + m.stop_s + dur)  # noqa: E731
-                else:
-                    per_s = lambda d: d  # noqa: E731
+                    rate = (float((sw & fresh).sum()), dur)
                 if kind == "loop":
                     d = dist[cell[:, 0] * n_x + cell[:, 1]]
                     i = int(np.argmin(d))
-                    if math.isfinite(d[i]) and (best is None or per_s(d[i]) < best[0]):
-                        best = (per_s(d[i]), k, i, None)
+                    cost = _visit_cost(d[i], rate, m)
+                    if math.isfinite(d[i]) and (best is None or cost < best[0]):
+                        best = (cost, k, i, None)
                     continue
                 for order in (cell, [(b, a) for a, b in cell][::-1]):
                     for flip in (False, True):
                         first = order[0][1] if flip else order[0][0]
                         d = dist[first[0] * n_x + first[1]]
-                        if math.isfinite(d) and (best is None or per_s(d) < best[0]):
-                            best = (per_s(d), k, order, flip)
+                        cost = _visit_cost(d, rate, m)
+                        if math.isfinite(d) and (best is None or cost < best[0]):
+                            best = (cost, k, order, flip)
             if best is None or not math.isfinite(best[0]):
                 break
             _, k, order, flip = best
@@ -698,8 +696,6 @@ class CoveragePlanner:
     def _loop_legs(self, pix: np.ndarray, i: int, pred, src: int) -> list[Leg]:
         """The route to pixel ``i`` of a loop (or a run of one, then entered at its nearer end) and the loop from
         there, simplified to the corners that keep it within LOOP_SIMPLIFY_PX of its pixels."""
-        import cv2
-
         closed = len(pix) > 2 and abs(pix[0] - pix[-1]).max() == 0
         if closed:
             ring = pix[:-1]
@@ -854,7 +850,6 @@ class CoveragePlanner:
         second of getting there first, until none is left (or none can be reached); ``centres`` gets the pixels
         they pass."""
         legs = []
-        n_x = self.free.shape[1]
         uncovered = uncovered & self.sweep(self.space)  # what the free space can still reach
         while uncovered.any():
             routes = self.routes_from(*pos)
@@ -894,6 +889,16 @@ class CoveragePlanner:
         for leg in legs:
             self.swept_by(leg.points, centres)
         return self.sweep(centres)
+
+
+def _visit_cost(d: float, rate, motion: Motion) -> float:
+    """What the next loop or cell is chosen by, least first: the route's length ``d`` (nearest first), or with
+    ``rate`` (its fresh floor in pixels, its own seconds) the fresh floor per second of getting there and driving
+    it, negated."""
+    if rate is None:
+        return d
+    gain, seconds = rate
+    return -gain / (d / motion.speed + motion.stop_s + seconds)
 
 
 def _evenly(lo: int, hi: int, step: int, narrow: bool = True) -> list[int]:

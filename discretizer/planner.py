@@ -80,9 +80,9 @@ KNOWN_BUMP_M = 0.05
 met a little early: nothing is taken out of the free space."""
 KNOWN_SIDE_M = 0.035
 """A bump with the map's obstacles this close to any point of the bumper's arc is a wall grazed beside the path:
-nothing is taken out either (the clearance is read on 2 cm pixels and the estimate is 1-3 cm off: at 2 cm, five
-grazes a run in the static rooms were taken for something the map lacks, and the block each put across a 0.4 m
-corridor sent the robot round the room)."""
+nothing is taken out either (the clearance is read on 2 cm pixels and the estimate is 1-3 cm off: at 2 cm, about
+five grazes a run in the static rooms count as something the map lacks, and the block each puts across a 0.4 m
+corridor sends the robot round the room)."""
 BUMPER_PROBES = 11
 """Points along the bumper's arc that test a bump against the map."""
 OFF_PATH_M = 0.04

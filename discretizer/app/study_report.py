@@ -449,9 +449,9 @@ def write_outputs(out: Path, cfg, meta: dict, plan, rows: list[dict], catalog: d
     header = {"version": meta["version"], "command": meta["command"], "seed": cfg.seed, "seeds": cfg.seed_list,
               "digest": meta["digest"], "started": meta["started"]}
     write_atomic(out / "study.csv", csv_text(rows, header))
+    has_agent = any(kinds[c] == "agent" for c in cfg.controllers)
     for g in groups:
         ceiling = meta.get("rooms", {}).get(g[0], {}).get("grid_floor_ceiling")
-        has_agent = any(kinds[c] == "agent" for c in cfg.controllers)
         curves_figure(rows, g, list(cfg.controllers), labels, out / plot_name(g, multi), cfg.seed,
                       ceiling if has_agent and g[2] == 1 else None)
     videos: dict[tuple, list] = {}

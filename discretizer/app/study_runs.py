@@ -71,16 +71,17 @@ def room_limit(room_path: str) -> dict:
     """The room's reachable floor (m^2), its physical limit T_min = area / (brush width x top speed), in s, and
     the grid agents' ceiling (``discretizer.raster.grid_ceiling``: the most of the floor and of the cells an
     agent on the room's grid version can ever cover)."""
-    from discretizer.raster import room_grid_ceiling
+    from discretizer.raster import grid_ceiling
     from robotsim import load_room
     from robotsim.metrics import t_min
     from robotsim.sim import Simulation
 
     room = load_room(room_path)
     sim = Simulation(room, seed=0)
-    rc = sim.world.config.robot
+    world, rc = sim.world, sim.world.config.robot
     area = sim.n_reachable * sim.dirt.pixel_area
-    ceiling = room_grid_ceiling(room, sim.world.starts[0], sim.world.config)
+    ceiling = grid_ceiling(room, world.reachable, room.cell_size / world.config.dirt.pixels_per_cell, world.starts[0],
+                           rc.radius, rc.brush_radius)
     return {"reachable_area_m2": float(area), "t_min_s": t_min(area, rc.brush_radius, rc.max_wheel_speed),
             "grid_floor_ceiling": ceiling["floor"], "grid_cell_ceiling": ceiling["cells"]}
 

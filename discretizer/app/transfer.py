@@ -311,8 +311,8 @@ def transfer(config: TransferConfig, prepared: Prepared | None = None, video=Non
         for rec in factory.recorders:
             rec.close()
     physics_time = float(phys_run["info"]["time_s"])
-    x, y = run.room.cell_center(*run.start)
-    ctrl = run_controllers(run.room, config.controllers, physics_time, seed, config.noise, Pose(x, y, 0.0),
+    start = Pose(*run.room.cell_center(*run.start), 0.0)
+    ctrl = run_controllers(run.room, config.controllers, physics_time, seed, config.noise, start,
                            run.grid_map.obstacles, sensing_cfg.dirty_threshold,
                            config.hardware, config.sensing, config.estimator, pool,
                            config.mcl_config()) if config.controllers else {}
@@ -333,7 +333,7 @@ def transfer(config: TransferConfig, prepared: Prepared | None = None, video=Non
         "physics": {"cell_coverage": phys_cov, "curve": phys_run["curve"], "reward": phys_run["reward"],
                     "floor_coverage": float(phys_run["info"]["floor_coverage"]), "time_s": physics_time,
                     "params": phys_run["params"], "record": phys_run["record"],
-                    "grid_ceiling": room_grid_ceiling(run.room, Pose(x, y, 0.0))},
+                    "grid_ceiling": room_grid_ceiling(run.room, start)},
         "transfer_ratio": phys_cov / grid_cov if grid_cov > 0 else None,
         **primitive_stats(phys_run["primitives"], run.grid_map.obstacles),
         "recoveries": int(phys_run["info"]["recoveries"]),
