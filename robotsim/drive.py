@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from robotsim.config import SimConfig
-from robotsim.noise import BlockDraws, PoseFrame, odometry_increment, sample_odometry
+from robotsim.noise import BlockDraws, PoseFrame, odometry_increment, perturb_odometry
 from robotsim.pmfast import (body_get_angle, body_get_position, body_set_angular_velocity, body_set_position,
                              body_set_velocity)
 from robotsim.room import Pose
@@ -54,7 +54,7 @@ class DifferentialDrive:
         # Drawn a few per control period: in blocks, the same numbers (each stream has this one consumer).
         self._wheel_draws = BlockDraws(wheel, "normal")
         self._slip_draws = BlockDraws(slip, "normal")
-        self._rng_odom = odometry
+        self._odom_draws = BlockDraws(odometry, "normal")
 
     def reset(self, chassis, start: Pose) -> None:
         """At rest at ``start`` on ``chassis`` (a :class:`robotsim.robot.RobotBody`), the encoders at zero."""
@@ -132,7 +132,8 @@ class DifferentialDrive:
         self._enc_pose = (ex + ds * math.cos(mid), ey + ds * math.sin(mid), eth + dth)
         if self._alpha_on and tick % self._odom_every == 0:
             inc = odometry_increment(self._enc_base, self._enc_pose)
-            self._odo_base = sample_odometry(self._odo_base, inc, self._alpha, self._rng_odom)
+            # sample_odometry's arithmetic on the stream's next three normals
+            self._odo_base = perturb_odometry(self._odo_base, inc, self._alpha, self._odom_draws.take(3))
             self._enc_base = self._enc_pose
             self._odo_frame, self._enc_frame = PoseFrame(self._odo_base), PoseFrame(self._enc_base)
 
@@ -161,3 +162,19 @@ class DifferentialDrive:
         if not self._alpha_on:
             return Pose(*self._enc_pose)
         return Pose(*self._odo_frame.compose(*self._enc_frame.relative(*self._enc_pose)))
+
+    def reading(self) -> tuple[float, float, float, float, float]:
+        """(x, y, theta) of :meth:`odometry` and the two :meth:`encoder_distances`, as one tuple of floats: what a
+        driver reads every tick, without the calls between."""
+        ex, ey, eth = self._enc_pose
+        cl, cr = self._enc_dist
+        if not self._alpha_on:
+            return (ex, ey, eth, cl, cr)
+        # self._odo_frame.compose(*self._enc_frame.relative(ex, ey, eth)), written out: the same arithmetic
+        f = self._enc_frame
+        c, s = f.c, f.s
+        dx, dy = ex - f.x, ey - f.y
+        rx, ry, rth = c * dx + s * dy, -s * dx + c * dy, eth - f.theta
+        o = self._odo_frame
+        c, s = o.c, o.s
+        return (o.x + c * rx - s * ry, o.y + s * rx + c * ry, o.theta + rth, cl, cr)

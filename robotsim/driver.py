@@ -55,6 +55,10 @@ class SimDriver:
         self.spec = spec
         self._has_gyro = spec.has_gyro
         self._sim = sim
+        # The parts' per-tick reads, bound once (the estimators read them every tick).
+        self._world, self._dt = sim.world, sim.config.dt
+        self._reading, self._gyro_mean = sim.diff_drive.reading, sim.gyro.take_mean
+        self._take_bumpers = sim.switches.take
         self._origin = PoseFrame(sim.odometry())
         self._count0 = sim.encoder_counts()
         sim.take_bumpers()
@@ -71,7 +75,7 @@ class SimDriver:
     @property
     def time(self) -> float:
         """Simulated seconds since the episode started."""
-        return self._sim.time
+        return self._world.tick * self._dt  # sim.time
 
     def command(self, left: float, right: float) -> None:
         """Wheel speed targets (m/s), clamped to ``spec.max_wheel_speed``; a non-finite one is a ValueError."""
@@ -86,20 +90,22 @@ class SimDriver:
 
     def odometry(self) -> Odometry:
         """Wheel-encoder dead reckoning in the odometry frame, with the cumulative encoder counts."""
-        sim = self._sim
-        x, y, th = self._origin.relative(*sim.odometry())  # Python floats all through
-        cl, cr = sim.encoder_counts()
+        x, y, th, cl, cr = self._reading()  # sim.odometry() and sim.encoder_counts(): Python floats all through
+        # self._origin.relative(x, y, th), written out: read every tick
+        o = self._origin
+        c, s = o.c, o.s
+        dx, dy = x - o.x, y - o.y
         c0 = self._count0
-        return Odometry(x, y, th, cl - c0[0], cr - c0[1])
+        return Odometry(c * dx + s * dy, -s * dx + c * dy, th - o.theta, cl - c0[0], cr - c0[1])
 
     def yaw_rate(self) -> float:
         """The gyro's mean rate since the previous call (rad/s); NaN when the spec has no gyro."""
-        rate = self._sim.take_gyro_mean()
+        rate = self._gyro_mean(self._world.tick)  # sim.take_gyro_mean()
         return rate if self._has_gyro else math.nan
 
     def bumpers(self) -> tuple[bool, bool]:
         """(left, right) pressed at any time since the previous call (missed bumps applied)."""
-        return self._sim.take_bumpers()
+        return self._take_bumpers()
 
     def scan(self, sensor: str) -> Scan | None:
         """The newest scan of ``sensor`` not yet returned (with the odometry at its stamp), or None."""

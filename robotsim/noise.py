@@ -203,9 +203,20 @@ def sample_odometry(
     rng: np.random.Generator,
 ) -> tuple[float, float, float]:
     """Apply one measured increment to ``pose`` with the alpha1..alpha4 noise model (variances)."""
+    # Python floats: the pose is carried in plain float arithmetic
+    return perturb_odometry(pose, inc, alpha, rng.standard_normal(3).tolist())
+
+
+def perturb_odometry(
+    pose: tuple[float, float, float],
+    inc: tuple[float, float, float],
+    alpha: tuple[float, float, float, float],
+    e,
+) -> tuple[float, float, float]:
+    """:func:`sample_odometry` with its three standard normals ``e`` given (for a caller that draws them in
+    blocks, :class:`BlockDraws`)."""
     rot1, trans, rot2 = inc
     a1, a2, a3, a4 = alpha
-    e = rng.standard_normal(3).tolist()  # Python floats: the pose is carried in plain float arithmetic
     r1 = rot1 - e[0] * math.sqrt(a1 * rot1 * rot1 + a2 * trans * trans)
     tr = trans - e[1] * math.sqrt(a3 * trans * trans + a4 * (rot1 * rot1 + rot2 * rot2))
     r2 = rot2 - e[2] * math.sqrt(a1 * rot2 * rot2 + a2 * trans * trans)

@@ -86,6 +86,9 @@ class MonteCarloLocaliser:
         self._estimate_odom: tuple[float, float, float] | None = None
         """The odometry the particles stood at when the filter last took its estimate."""
         self._anchor = self._anchor_odom = None
+        self._checked = None
+        """The last odometry tuple :func:`_odom_pose` passed as it stands (the gate and the estimate read the same
+        one every tick: checked once)."""
         if initial_pose is None:
             self.reset_global()
         else:
@@ -163,8 +166,17 @@ class MonteCarloLocaliser:
         self._anchor_odom = PoseFrame(odom)
         self._gate_from = odom
 
-    def _take(self, odom) -> tuple[float, float, float]:
+    def _odom(self, odom) -> tuple[float, float, float]:
+        """:func:`_odom_pose` of ``odom``, remembered for the same tuple (tuples do not change)."""
+        if odom is self._checked:
+            return odom
         pose = _odom_pose(odom)
+        if pose is odom:
+            self._checked = odom
+        return pose
+
+    def _take(self, odom) -> tuple[float, float, float]:
+        pose = self._odom(odom)
         self._odom_latest = pose
         if self._odom_particles is None:  # the first odometry: the particles and the estimate stand there
             self._odom_particles = self._estimate_odom = pose
@@ -186,7 +198,7 @@ class MonteCarloLocaliser:
         """The update gate: has the odometry moved far enough since the last filter event for a scan to count?"""
         if self._anchor_odom is None:
             return False
-        return self._gate_passed(self._gate_from, _odom_pose(odom))
+        return self._gate_passed(self._gate_from, self._odom(odom))
 
     def update(self, scan: Scan, odom=None, teammates=None) -> bool:
         """Move the particles to ``odom`` (the odometry at the scan's stamp; default ``scan.odometry``), weigh
@@ -230,4 +242,12 @@ class MonteCarloLocaliser:
         """The pose estimate at odometry ``odom``: the anchor moved on by the odometry since (map -> odom)."""
         if self._anchor is None:
             self.begin(odom)
-        return self._anchor.compose(*self._anchor_odom.relative(*_odom_pose(odom)))
+        x, y, th = self._odom(odom)
+        # self._anchor.compose(*self._anchor_odom.relative(x, y, th)), written out: asked every tick
+        o = self._anchor_odom
+        c, s = o.c, o.s
+        dx, dy = x - o.x, y - o.y
+        rx, ry, rth = c * dx + s * dy, -s * dx + c * dy, th - o.theta
+        a = self._anchor
+        c, s = a.c, a.s
+        return (a.x + c * rx - s * ry, a.y + s * rx + c * ry, a.theta + rth)

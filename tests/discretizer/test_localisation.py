@@ -317,6 +317,26 @@ def test_the_gate_and_the_carry_refuse_odometry_that_is_not_finite(field, bad):
     assert loc.pose((0.0, 0.0, 0.0)) == loc.pose([0.0, 0.0, 0.0]) == loc.pose(Odometry(0.0, 0.0, 0.0, 1.0, 1.0))
 
 
+def test_the_carry_is_the_anchor_frames_arithmetic_and_a_checked_odometry_is_checked_again_when_new(field):
+    """pose() writes out the anchor frames' compose and relative: the same bits as compose_pose(relative_pose());
+    the odometry check it remembers for one tuple does not let a new, non-finite one through."""
+    from robotsim.noise import compose_increment, compose_pose, odometry_increment, relative_pose
+
+    loc = _moved(field, MCLConfig(), (2.0, 2.0, 0.3), [(0.0, 0.0, 0.0), (0.3, 0.1, 0.4)])
+    # No echo: the estimate stands at the first odometry, the anchor is it moved to the second without noise.
+    anchor_odom = (0.3, 0.1, 0.4)
+    anchor = compose_increment(loc.estimate(), odometry_increment((0.0, 0.0, 0.0), anchor_odom))
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        odom = tuple(float(v) for v in rng.uniform(-3.0, 3.0, 3))
+        want = compose_pose((anchor[0], anchor[1], wrap_angle(anchor[2])), relative_pose(anchor_odom, odom))
+        assert loc.pose(odom) == want
+        assert loc.wants_update(odom) == loc.wants_update(odom)
+        assert loc.pose(odom) == want  # the remembered check gives the same pose
+        with pytest.raises(ValueError, match="finite"):
+            loc.pose((odom[0], math.nan, odom[2]))
+
+
 def test_a_bump_moves_the_particles_only_past_the_gate(field):
     cfg = MCLConfig(alpha1=0.0, alpha2=0.0, alpha3=0.0, alpha4=0.0, update_min_d=0.2)
     loc = _moved(field, cfg, (2.0, 2.0, 0.0), [(0.0, 0.0, 0.0)])

@@ -16,6 +16,7 @@ from robotsim.noise import (
     compose_pose,
     noise_preset,
     odometry_increment,
+    perturb_odometry,
     relative_pose,
     sample_odometry,
 )
@@ -100,6 +101,40 @@ def test_odometry_model_is_unbiased_and_spreads_with_alpha():
     # Backing up reads as negative translation, not a half turn.
     r1, tr, r2 = odometry_increment((0, 0, 0), (-0.05, 0, 0))
     assert tr == pytest.approx(-0.05) and abs(r1) < 1e-9 and abs(r2) < 1e-9
+
+
+def test_perturbing_with_given_normals_is_sampling_with_those_draws():
+    inc = odometry_increment((0.1, -0.2, 0.3), (0.25, 0.02, -0.4))
+    alpha = (0.02, 0.01, 0.02, 0.01)
+    for seed in range(5):
+        e = np.random.default_rng(seed).standard_normal(3).tolist()
+        assert perturb_odometry((0.1, -0.2, 0.3), inc, alpha, e) == sample_odometry(
+            (0.1, -0.2, 0.3), inc, alpha, np.random.default_rng(seed))
+
+
+@pytest.mark.parametrize("noise", ["none", "realistic"])
+def test_a_drivers_readings_are_the_robots_odometry_and_counts_to_the_last_bit(noise):
+    """The drive's one-tuple reading and the driver's odometry are the frames' arithmetic written out: they must
+    equal the robot's odometry and encoder counts through the driver's origin frame exactly, tick by tick."""
+    from robotsim.driver import SimDriver
+    from robotsim.hardware import robot_preset
+    from robotsim.room import load_room
+
+    cfg = SimConfig(noise=noise_preset(noise))
+    sim = Simulation(load_room(map_path("furnished")), cfg, seed=3)
+    driver = SimDriver(sim, robot_preset("lidar", cfg))
+    origin = PoseFrame(sim.odometry())
+    c0 = sim.encoder_counts()
+    rng = np.random.default_rng(1)
+    for tick in range(400):
+        if tick % 40 == 0:
+            driver.command(*rng.uniform(-0.3, 0.3, 2))
+        driver.wait(1)
+        pose, counts = sim.odometry(), sim.encoder_counts()
+        assert sim.diff_drive.reading() == (*pose, *counts)
+        want = (*origin.relative(*pose), counts[0] - c0[0], counts[1] - c0[1])
+        assert tuple(driver.odometry()) == want
+        assert driver.time == sim.time
 
 
 def test_presets():
