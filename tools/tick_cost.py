@@ -19,8 +19,16 @@ episode's own parts once more by wrapping them (``time.perf_counter`` around eac
 shares of that episode's time, times the best CPU time): the
 filter updates (``MonteCarloLocaliser.update``: motion model, sensor model, resampling, estimate), the scans
 (``SimDriver.scan``: casting and noise), the fused odometry (``FusedOdometry.update``, every tick) and the dirt
-belief's sweeps; ``budget_s`` is the lidar episode's CPU time that would read 0.55 in ``lidar_vs_oracle``. It uses
+belief's sweeps; ``budget_s`` is the lidar episode's CPU time that would read 0.55 in ``lidar_vs_oracle``;
+``us_per_tick`` is each pipeline's best CPU time per tick, and ``noise_cost_s`` splits the realistic oracle's time
+beyond the noiseless one into its extra ticks (at the noiseless cost per tick) and its extra cost per tick. It uses
 names the bridge has had since 788665a.
+
+``python tools/tick_cost.py noise-parts [repeats]`` times what the realistic preset's noise costs a tick: the bench's
+oracle episode (the true pose, so the noise moves the robot but no estimate) without noise, with the realistic
+preset, and with the realistic preset less one source at a time (``NOISE_SOURCES``), best CPU time per tick of
+``repeats`` (default 5) taken in turn; ``source_us_per_tick`` is each source's share (the preset's figure less the
+figure without it).
 """
 
 from __future__ import annotations
@@ -148,10 +156,17 @@ def _bench_episodes(cases, repeats: int):
         return time.process_time() - t0
 
     best = {key: run(env, 0) for key, env in envs.items()}
+    per_tick = {key: best[key] / _ticks(env) for key, env in envs.items()}
     for i in range(1, repeats):  # in turn, so that a burst of load elsewhere lands on all of them alike
         for key, env in envs.items():
-            best[key] = min(best[key], run(env, i))
-    return envs, best, run
+            cpu = run(env, i)
+            best[key] = min(best[key], cpu)
+            per_tick[key] = min(per_tick[key], cpu / _ticks(env))
+    return envs, best, per_tick, run  # per_tick: each case's best CPU per tick (tick counts differ by seed)
+
+
+def _ticks(env) -> int:
+    return round(env.driver.time / env.hardware_spec.dt)
 
 
 def lidar_parts(repeats: int = 5) -> dict:
@@ -163,7 +178,7 @@ def lidar_parts(repeats: int = 5) -> dict:
     from robotsim.driver import SimDriver
 
     cases = [("oracle", "none"), ("oracle", "realistic"), ("lidar", "realistic")]
-    envs, best, run = _bench_episodes(cases, repeats)
+    envs, best, per_tick, run = _bench_episodes(cases, repeats)
     parts = {"filter updates": (MonteCarloLocaliser, "update"), "scans": (SimDriver, "scan"),
              "fused odometry": (FusedOdometry, "update"), "dirt belief sweeps": (DirtBelief, "sweep")}
     spent = dict.fromkeys(parts, 0.0)
@@ -192,9 +207,17 @@ def lidar_parts(repeats: int = 5) -> dict:
             setattr(cls, attr, originals[name])
     lidar = best["lidar", "realistic"]
     share = {name: spent[name] / total for name in parts}
+    us = {key: t * 1e6 for key, t in per_tick.items()}
+    ticks = {key: _ticks(e) for key, e in envs.items()}  # the last episodes': seed repeats - 1, and the parts' run
+    noiseless, noisy = ("oracle", "none"), ("oracle", "realistic")
     return {"code": discretizer.__file__,
             "cpu_s": {f"{s}/{n}": round(t, 4) for (s, n), t in best.items()},
-            "ticks_last_episode": {f"{s}/{n}": round(e.driver.time / e.hardware_spec.dt) for (s, n), e in envs.items()},
+            "ticks_last_episode": {f"{s}/{n}": t for (s, n), t in ticks.items()},
+            "us_per_tick": {f"{s}/{n}": round(t, 2) for (s, n), t in us.items()},
+            # The realistic oracle's time beyond the noiseless one, in two parts: its extra ticks at the noiseless
+            # cost per tick (noise lengthens turns and drives), and its extra cost per tick over all its ticks.
+            "noise_cost_s": {"extra_ticks": round(us[noiseless] * (ticks[noisy] - ticks[noiseless]) * 1e-6, 4),
+                             "per_tick": round((us[noisy] - us[noiseless]) * ticks[noisy] * 1e-6, 4)},
             "lidar_vs_oracle": best["oracle", "none"] / lidar, "budget_s": best["oracle", "none"] / 0.55,
             "lidar_filter_updates": envs["lidar", "realistic"].est.loc.updates,
             "lidar_parts_cpu_s": {name: round(share[name] * lidar, 4) for name in parts},
@@ -203,6 +226,36 @@ def lidar_parts(repeats: int = 5) -> dict:
                                         for name in parts},
             "lidar_rest_over_oracle_realistic_s": round(lidar * (1 - sum(share.values())) - best["oracle", "realistic"],
                                                         4)}
+
+
+NOISE_SOURCES = {"gyro": ("gyro_sigma", "gyro_bias_sigma", "gyro_bias_walk"), "odometry alpha": ("odom_alpha",),
+                 "wheel speed and slip": ("wheel_speed_sigma", "slip_sigma"),
+                 "dirt sensor": ("dirt_miss", "dirt_false_alarm"), "bump misses": ("bump_miss",),
+                 "range noise": ("range_sigma", "range_dropout"),
+                 "systematic (wheel radii, base, carpet)": ("wheel_scale_left", "wheel_scale_right",
+                                                            "wheel_base_error", "carpet_drift")}
+
+
+def noise_parts(repeats: int = 5) -> dict:
+    """CPU per tick of the bench's oracle episode (true pose: the noise moves the robot, not the estimate) without
+    noise, under the realistic preset, and under it with each source in turn set to zero (their episodes differ:
+    only the per-tick figures compare), best of ``repeats`` taken in turn."""
+    from dataclasses import fields, replace
+
+    from robotsim.noise import NOISE_PRESETS, NoiseConfig
+
+    real = NOISE_PRESETS["realistic"]
+    zero = {f.name: f.default for f in fields(NoiseConfig)}
+    variants = {"none": NOISE_PRESETS["none"], "realistic": real}
+    for name, keys in NOISE_SOURCES.items():
+        variants["realistic without " + name] = replace(real, **{k: zero[k] for k in keys})
+    envs, best, per_tick, _ = _bench_episodes([("oracle", nz) for nz in variants.values()], repeats)
+    names = {("oracle", nz): name for name, nz in variants.items()}
+    us = {names[key]: t * 1e6 for key, t in per_tick.items()}
+    return {"us_per_tick": {name: round(t, 2) for name, t in us.items()},
+            "ticks_last_episode": {names[key]: _ticks(e) for key, e in envs.items()},
+            "source_us_per_tick": {name: round(us["realistic"] - us["realistic without " + name], 2)
+                                   for name in NOISE_SOURCES}}
 
 
 def _profile_shares(fn, groups) -> dict:
@@ -222,7 +275,9 @@ def _profile_shares(fn, groups) -> dict:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) > 1 and sys.argv[1] == "lidar-parts":
+    if len(sys.argv) > 1 and sys.argv[1] == "noise-parts":
+        print(json.dumps(noise_parts(int(sys.argv[2]) if len(sys.argv) > 2 else 5), indent=1))
+    elif len(sys.argv) > 1 and sys.argv[1] == "lidar-parts":
         print(json.dumps(lidar_parts(int(sys.argv[2]) if len(sys.argv) > 2 else 5), indent=1))
     elif len(sys.argv) > 1 and sys.argv[1] == "bridge":
         print(json.dumps(bridge(sys.argv[2], sys.argv[3], int(sys.argv[4]) if len(sys.argv) > 4 else 3), indent=1))
