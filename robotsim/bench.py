@@ -115,13 +115,19 @@ def time_fleet_physics(room: Room, seconds: float, repeats: int, n_robots: int =
     import numpy as np
 
     from robotsim.controllers import make_controller
+    from robotsim.driver import fan_driver
+    from robotsim.hardware import FAN
+    from robotsim.loop import DriverLoop
     from robotsim.robot import RobotConfig
     from robotsim.world import World
     from robotsim.starts import fleet_starts
 
-    starts = fleet_starts(room, RobotConfig().radius, n_robots)
+    rc = RobotConfig()
+    starts = fleet_starts(room, rc.radius, n_robots)
     def prepare(i):
         world = World(room, starts=starts, seed=i)
+        loops = [DriverLoop(fan_driver(robot)[0], rc.fan_angles_deg, rc.fan_range_max, fan_sensor=FAN)
+                 for robot in world.robots]
         controllers = [make_controller(controller) for _ in world.robots]
         for k, c in enumerate(controllers):
             c.reset(np.random.default_rng(np.random.SeedSequence([i, k])))
@@ -130,9 +136,9 @@ def time_fleet_physics(room: Room, seconds: float, repeats: int, n_robots: int =
 
         def run():
             for _ in range(steps):
-                for robot, c in zip(world.robots, controllers):
-                    vl, vr = c.act(robot.observe())
-                    robot.set_wheel_speeds(vl, vr)
+                for loop, c in zip(loops, controllers):
+                    vl, vr = c.act(loop.observe())
+                    loop.command(vl, vr)
                 world.step(ce)
         return run
 

@@ -1,5 +1,5 @@
 """One simulated robot in a world: :class:`Robot`, the parts it is made of and the public calls between it and
-its world; a controller reads it through :meth:`Robot.observe` (a :class:`robotsim.loop.Observation`).
+its world; a controller reads it through a driver (:class:`robotsim.driver.SimDriver`).
 
 Its parts, each in a module of its own: the differential drive with its encoders and odometry
 (:class:`robotsim.drive.DifferentialDrive`), the gyro (:class:`robotsim.gyro.Gyro`), the bumper switches
@@ -27,7 +27,6 @@ from robotsim.dirt import DirtField
 from robotsim.drive import DifferentialDrive
 from robotsim.gyro import Gyro
 from robotsim.living import MovingObstacles
-from robotsim.loop import Observation
 from robotsim.noise import BlockDraws
 from robotsim.pmfast import body_get_angle, body_get_position, nearest_distance
 from robotsim.rays import RangeRays, Ranges
@@ -125,7 +124,6 @@ class Robot:
         self.dirt_sensor.reset(self._dirt_sensor_draws, self.brush.removed)
         self.robot_collisions = 0
         """Contact onsets with another robot's body (ground truth)."""
-        self._observed = (0.0, 0.0, 0)  # encoder counts and tick at the last observe()
         self._hooks: list = []
         self.next_hook_tick = _NEVER
         """The tick at which a tick hook is next due (the world calls :meth:`fire_hooks` then)."""
@@ -330,24 +328,6 @@ class Robot:
     def true_bumpers(self) -> tuple[bool, bool]:
         """(left, right) bumper contact during the last tick, before any missed-bump noise."""
         return self.switches.contact()
-
-    def observe(self) -> Observation:
-        """An observation for a controller: bumpers latched and wheel speeds averaged since the previous
-        observe(), odometry in the room frame, the fan cast when first read (before the next step)."""
-        tick = self.tick
-
-        def fan() -> tuple[float, ...]:
-            # Lazy rays cast later would describe a different moment.
-            if self.tick != tick:
-                raise RuntimeError("observation is stale: read its fan before stepping the simulation")
-            return self.fan_ranges()
-
-        cl, cr = self.diff_drive.encoder_distances()
-        l0, r0, t0 = self._observed
-        self._observed = (cl, cr, tick)
-        span = (tick - t0) * self._dt
-        speeds = ((cl - l0) / span, (cr - r0) / span) if span > 0 else (0.0, 0.0)
-        return Observation(tick * self._dt, self.take_bumpers(), self.odometry(), speeds, fan)
 
     def cast(self, angle: float, max_range: float) -> float:
         """Noiseless distance from the robot's centre to the first obstacle (or other robot) along a world angle."""

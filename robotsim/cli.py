@@ -182,7 +182,7 @@ def _render(args) -> int:
     with VideoWriter(str(args.out), (args.size, args.size), fps=args.fps) as video:
         result = run_episode(
             room, controller, args.seconds, seed=args.seed, config=config, sim=sim,
-            on_frame=lambda s: video.write(renderer.frame(s, hud=hud)),
+            on_frame=lambda truth: video.write(renderer.frame(truth.sim_view(), hud=hud)),
             frame_every_s=args.speedup / args.fps,
         )
     wall = time.perf_counter() - t0

@@ -10,14 +10,22 @@ which :func:`make_sim_driver` returns beside the driver::
     driver.wait(12)
     scan = driver.scan("lidar")      # newest scan not yet returned, or None
     odo = driver.odometry()          # odometry frame: starts at (0, 0, 0)
+
+robotsim's own runs (``robotsim run``, ``render``: :func:`robotsim.episode.run_episode`) drive the robot the
+classic controllers were made for through the same seam: :func:`fan_driver`, its forward fan of range rays
+(:func:`robotsim.hardware.fan_robot`) and its odometry from its known start.
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from basekit.errors import InputError
-from robotsim.interface import HardwareSpec, Odometry, Scan
+
+from robotsim.hardware import FAN, fan_robot
+from robotsim.interface import HardwareSpec, Odometry, RangeSensorSpec, Scan
 from robotsim.noise import NoiseConfig, PoseFrame, noise_preset
 from robotsim.room import Pose, Room
 from robotsim.sensors import RangeSensor
@@ -35,9 +43,13 @@ class SimDriver:
     noise config (``range_sigma``, ``range_dropout``); the gyro and the dirt
     sensor likewise (see :mod:`robotsim.noise`). In a fleet with a radio the fleet gives it a ``radio``
     attribute (a :class:`robotsim.interface.Radio` of :class:`robotsim.radio.RadioChannel`); alone it has none.
+
+    ``odometry_in_room``: the robot is told its start pose, so its odometry frame is the room's (robotsim's own
+    runs, whose controllers steer by room-frame headings) instead of starting at (0, 0, 0). ``fan``: the range
+    sensor of ``spec`` that the robot's own fan rays serve (:class:`FanScans`), instead of scheduled scans.
     """
 
-    def __init__(self, sim: Simulation, spec: HardwareSpec):
+    def __init__(self, sim: Simulation, spec: HardwareSpec, odometry_in_room: bool = False, fan: str | None = None):
         try:
             spec.validate()
         except ValueError as exc:
@@ -55,18 +67,24 @@ class SimDriver:
         self.spec = spec
         self._has_gyro = spec.has_gyro
         self._sim = sim
-        self._origin = PoseFrame(sim.odometry())
+        self._origin = None if odometry_in_room else PoseFrame(sim.odometry())
         self._count0 = sim.encoder_counts()
         sim.take_bumpers()
         sim.take_dirt_sensed()
-        self._rangers: dict[str, RangeSensor] = {}
+        if fan is not None:
+            spec.ranger(fan)  # a KeyError naming the sensors it has
+        self._rangers: dict[str, RangeSensor | FanScans] = {}
         for i, r in enumerate(spec.rangers):
+            if r.name == fan:
+                self._rangers[r.name] = FanScans(sim, r, snapshot=self.odometry)
+                continue
             sensor = RangeSensor(r, i, sim.ray_caster, sim.config.noise, sim.config.dt, sim.scan_seed,
                                  snapshot=self.odometry)
             self._rangers[r.name] = sensor
             sim.add_tick_hook(sensor)
-        sim.gyro.integrating = True
-        sim.take_gyro_mean()
+        if self._has_gyro:  # integrating costs a little every tick; a robot without a gyro skips it
+            sim.gyro.integrating = True
+            sim.take_gyro_mean()
 
     @property
     def time(self) -> float:
@@ -87,7 +105,10 @@ class SimDriver:
     def odometry(self) -> Odometry:
         """Wheel-encoder dead reckoning in the odometry frame, with the cumulative encoder counts."""
         sim = self._sim
-        x, y, th = self._origin.relative(*sim.odometry())  # Python floats all through
+        if self._origin is None:
+            x, y, th = sim.odometry()
+        else:
+            x, y, th = self._origin.relative(*sim.odometry())  # Python floats all through
         cl, cr = sim.encoder_counts()
         c0 = self._count0
         return Odometry(x, y, th, cl - c0[0], cr - c0[1])
@@ -114,6 +135,50 @@ class SimDriver:
         if not self.spec.has_dirt_sensor:
             return math.nan
         return got if got >= self.spec.dirt_sensor_floor else 0.0
+
+
+class FanScans:
+    """A range sensor served by the simulated robot's own fan rays (:meth:`robotsim.rays.RangeRays.fan_ranges`):
+    a scan is cast when taken, at most once a tick, from the pose of that moment, its noise drawn from the
+    robot's range-noise stream in the order scans are taken (a fan that is never read draws nothing). A ray that
+    meets nothing reads the fan's reach, as an IR proximity sensor saturates; dropouts read it too.
+
+    ``spec`` must hold the fan's beams (``RobotConfig.fan_angles_deg``, in radians) and its reach
+    (``RobotConfig.fan_range_max``)."""
+
+    def __init__(self, sim: Simulation, spec: RangeSensorSpec, snapshot):
+        rc = sim.config.robot
+        if len(spec.angles) != len(rc.fan_angles_deg) or spec.range_max != rc.fan_range_max:
+            raise InputError(f"range sensor {spec.name!r} is not the robot's fan ({len(rc.fan_angles_deg)} beams "
+                             f"to {rc.fan_range_max:g} m)", field="spec.rangers")
+        self.spec = spec
+        self._sim = sim
+        self._rays = sim.rays
+        self._angles = np.asarray(spec.angles, dtype=np.float64)
+        self._snapshot = snapshot
+        self._taken = -1
+
+    def take(self) -> Scan | None:
+        """The fan's readings now, or None when this tick's were taken already."""
+        sim = self._sim
+        tick = sim.tick
+        if tick == self._taken:
+            return None
+        self._taken = tick
+        ranges = np.array(self._rays.fan_ranges(), dtype=np.float64)
+        return Scan(self.spec.name, sim.time, self._angles.copy(), ranges, self.spec.range_min, self.spec.range_max,
+                    odometry=self._snapshot())
+
+
+def fan_driver(sim: Simulation) -> tuple[SimDriver, GroundTruth]:
+    """The simulated robot as robotsim's own runs drive it (``robotsim run``, ``render``,
+    :func:`robotsim.episode.run_episode`): (its driver, its ground truth).
+
+    The driver's spec is :func:`robotsim.hardware.fan_robot` (bumpers, encoders, the dirt sensor and the
+    forward fan ``"fan"``, no gyro), its fan the robot's own rays (:class:`FanScans`) and its odometry in the
+    room frame (the robot is told its start pose). Make it right after ``sim`` is made or reset.
+    """
+    return SimDriver(sim, fan_robot(sim.config), odometry_in_room=True, fan=FAN), GroundTruth(sim)
 
 
 def make_sim_driver(room: Room, preset: str = "lidar", noise: str | NoiseConfig = "none", seed=0,

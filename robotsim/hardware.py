@@ -15,6 +15,10 @@ gives its reach from its window has the body radius added.
   degrees, 1-25 cm beyond the rim, 20 Hz), as on a Roomba.
 
 Both have the bumper, wheel encoders, a gyro and the dirt sensor.
+
+The robot robotsim's own runs drive (:func:`fan_robot`, through ``robotsim.driver.fan_driver``) has the
+bumper, the encoders, the dirt sensor and the forward fan of range rays its config gives
+(``RobotConfig.fan_angles_deg`` up to ``fan_range_max``, read at the control rate), and no gyro.
 """
 
 from __future__ import annotations
@@ -62,6 +66,25 @@ def robot_preset(name: str, config: SimConfig | None = None) -> HardwareSpec:
     except ValueError as exc:  # a config whose tick or body the preset's sensors do not fit
         raise InputError(str(exc), field="robot") from None
     return spec
+
+
+FAN = "fan"
+"""The name of :func:`fan_robot`'s range sensor."""
+
+
+def fan_robot(config: SimConfig | None = None) -> HardwareSpec:
+    """The :class:`HardwareSpec` of the robot the classic controllers were made for, as ``config``'s robot and
+    tick give it (default SimConfig()): bumpers, encoders, the dirt sensor and the forward fan :data:`FAN`
+    (``RobotConfig.fan_angles_deg``, 0 to ``fan_range_max``, at the control rate, ``NoiseConfig.range_sigma``);
+    no gyro."""
+    cfg = config if config is not None else SimConfig()
+    rc = cfg.robot
+    fan = RangeSensorSpec(FAN, tuple(math.radians(a) for a in rc.fan_angles_deg), 0.0, rc.fan_range_max,
+                          cfg.control_hz, sigma=min(cfg.noise.range_sigma, rc.fan_range_max))
+    return HardwareSpec(name=FAN, radius=rc.radius, wheel_base=rc.wheel_base, max_wheel_speed=rc.max_wheel_speed,
+                        max_wheel_accel=rc.max_wheel_accel, brush_radius=rc.brush_radius, dt=cfg.dt,
+                        control_hz=cfg.control_hz, bumper_arc=math.radians(rc.bumper_arc_deg), rangers=(fan,),
+                        has_gyro=False)
 
 
 ROBOT_PRESETS: dict[str, HardwareSpec] = {name: robot_preset(name) for name in _RANGERS}

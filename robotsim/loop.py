@@ -1,4 +1,4 @@
-"""One control loop and one observation for every controller, on a robot driver or a simulation.
+"""One control loop and one observation for every controller, on any robot driver.
 
 A controller acts on an :class:`Observation`: ``time``, ``bumpers``,
 ``bumped``, ``odometry``, ``wheel_speeds``, ``fan`` (forward range rays at
@@ -8,16 +8,14 @@ estimate it steers by). :class:`ControlLoop` ticks a classic one
 ``control_every`` ticks pass. The bridge's motion primitives
 (``discretizer.primitives``) read the same type, made by its estimators
 (``discretizer.localisation.estimators``) on the same driver with the
-localiser's pose. What feeds the classic loop:
+localiser's pose.
 
-- :class:`DriverLoop`, any :class:`robotsim.interface.RobotDriver` (the
-  simulator's, a real robot's or a recorded log, open loop): the fan from the
-  newest scan of one of its range sensors, the beam nearest each fan angle, no
-  echo reading the fan's reach; odometry in the driver's odometry frame. The
-  bridge runs its classic controllers so, beside the agent on the same driver.
-- ``robotsim.body.Robot.observe`` (``robotsim.episode.run_episode``, the
-  ``robotsim run`` and ``render`` commands): the simulation's own fan rays,
-  cast only if read, and its odometry in the room frame (from the start pose).
+:class:`DriverLoop` feeds the classic loop from any :class:`robotsim.interface.RobotDriver` (the
+simulator's, a real robot's or a recorded log, open loop): the fan from the newest scan of one of its range
+sensors, the beam nearest each fan angle (taken when the controller first reads the fan), no echo reading
+the fan's reach; odometry in the driver's odometry frame. The bridge runs its classic controllers so, beside
+the agent on the same driver; ``robotsim run`` and ``render`` (``robotsim.episode.run_episode``) run them so
+on ``robotsim.driver.fan_driver``, whose fan is the robot's own rays and whose odometry is in the room frame.
 """
 
 from __future__ import annotations
@@ -147,25 +145,43 @@ class DriverLoop(ControlLoop):
         else:
             angles = np.asarray(spec.ranger(name).angles, dtype=float)
             wanted = np.radians(np.asarray(fan_angles_deg, dtype=float))
-            diff = np.abs(wrap_angle(angles[None, :] - wanted[:, None]))
-            self._beams = diff.argmin(axis=1)
+            if angles.shape == wanted.shape and np.allclose(angles, wanted, rtol=0.0, atol=1e-12):
+                self._beams = np.arange(len(angles))  # the sensor is the fan: each beam is its own ray
+            else:
+                diff = np.abs(wrap_angle(angles[None, :] - wanted[:, None]))
+                self._beams = diff.argmin(axis=1)
         self._fan = tuple(self.fan_max for _ in fan_angles_deg)
         o = driver.odometry()
         self._counts = (o.left, o.right, driver.time)
 
+    def _read_fan(self, scan) -> tuple[float, ...]:
+        """The fan from ``scan`` (None: no new one, the last fan stands)."""
+        if scan is not None:
+            r = np.asarray(scan.ranges, dtype=float)[self._beams]
+            self._fan = tuple(float(min(v, self.fan_max)) if math.isfinite(v) else self.fan_max for v in r)
+        return self._fan
+
     def observe(self, scans: dict | None = None) -> Observation:
-        """The driver's readings now as an observation (the newest scan, if any, refreshes the fan); ``scans``:
-        the newest scan by sensor name when the caller took them from the driver already (a localiser's), else
-        the fan's scan is taken here."""
+        """The driver's readings now as an observation; ``scans``: the newest scan by sensor name when the caller
+        took them from the driver already (a localiser's), else the fan's newest scan is taken from the driver
+        when the controller first reads the fan (a controller that never reads it costs no scan), before the
+        driver waits on."""
         d = self.driver
-        if self._beams is not None:
-            s = d.scan(self.fan_sensor) if scans is None else scans.get(self.fan_sensor)
-            if s is not None:
-                r = np.asarray(s.ranges, dtype=float)[self._beams]
-                self._fan = tuple(float(min(v, self.fan_max)) if math.isfinite(v) else self.fan_max for v in r)
+        if self._beams is None:
+            fan = self._fan
+        elif scans is not None:
+            fan = self._read_fan(scans.get(self.fan_sensor))
+        else:
+            t = d.time
+
+            def fan() -> tuple[float, ...]:
+                # A scan taken later would describe a different moment.
+                if d.time != t:
+                    raise RuntimeError("observation is stale: read its fan before the driver waits on")
+                return self._read_fan(d.scan(self.fan_sensor))
         o = d.odometry()
         left, right, t0 = self._counts
         dt = d.time - t0
         speeds = ((o.left - left) / dt, (o.right - right) / dt) if dt > 0 else (0.0, 0.0)
         self._counts = (o.left, o.right, d.time)
-        return Observation(d.time, d.bumpers(), Pose(o.x, o.y, o.theta), speeds, self._fan)
+        return Observation(d.time, d.bumpers(), Pose(o.x, o.y, o.theta), speeds, fan)

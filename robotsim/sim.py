@@ -1,8 +1,8 @@
 """One robot in a room of its own: :class:`Simulation`, a :class:`robotsim.body.Robot` with its own
 :class:`robotsim.world.World`, stepped at a fixed rate.
 
-This is the narrow interface the classic controllers, the tests and the tools talk to (the bridge talks
-to a :class:`robotsim.interface.RobotDriver` on it instead)::
+This is the interface the tests and the tools talk to; controllers, robotsim's own runs' and the bridge's,
+talk to a :class:`robotsim.interface.RobotDriver` on it (:mod:`robotsim.driver`)::
 
     sim = Simulation(room, SimConfig(), seed=7)
     sim.set_wheel_speeds(0.2, 0.2)       # m/s targets, left and right

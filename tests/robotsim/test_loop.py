@@ -69,25 +69,48 @@ class _Recorder:
         return (-0.1, 0.2) if obs.bumped else (0.3, 0.3)
 
 
-def test_a_simulation_and_a_driver_feed_the_one_loop_the_one_observation():
-    from robotsim.episode import run_episode
-    from robotsim.loop import ControlLoop, Observation
+def test_run_episode_drives_the_controller_through_the_fan_driver_and_its_observation_alone():
+    from robotsim.driver import fan_driver
+    from robotsim.episode import run_episode, seed_sequences
+    from robotsim.hardware import FAN
+    from robotsim.sim import Simulation
 
     room = load_room(ROOM)
-    sim_side, driver_side = _Recorder(), _Recorder()
-    run_episode(room, sim_side, 6.0, seed=0)
-    driver, _ = make_sim_driver(room, preset="lidar", seed=0)
-    loop = DriverLoop(driver, RC.fan_angles_deg, RC.fan_range_max)
-    assert isinstance(loop, ControlLoop) and loop.run(driver_side, 6.0, np.random.default_rng(0)) == 120
-    for seen in (sim_side.seen, driver_side.seen):
-        assert len(seen) == 120 and all(type(s[0]) is Observation for s in seen)
-        assert [s[1] for s in seen] == pytest.approx([k * 0.05 for k in range(120)])
-        assert all(len(s[5]) == len(RC.fan_angles_deg) and max(s[5]) <= RC.fan_range_max for s in seen)
-    # Both report the mean wheel speed since the previous observation: the odometry's travel over the time.
-    for seen in (sim_side.seen, driver_side.seen):
-        (_, t0, _, p0, _, _), (_, t1, _, p1, v1, _) = seen[40], seen[41]
-        travelled = math.hypot(p1.x - p0.x, p1.y - p0.y)
-        assert 0.5 * (v1[0] + v1[1]) * (t1 - t0) == pytest.approx(travelled, rel=1e-3, abs=1e-6)
+    episode_side, driver_side = _Recorder(), _Recorder()
+    run_episode(room, episode_side, 6.0, seed=0)
+    # The same robot, by hand: a fan driver on a simulation of the episode's seed, the one loop on it.
+    sim_ss, ctrl_ss = seed_sequences(0)
+    driver, truth = fan_driver(Simulation(room, seed=sim_ss))
+    loop = DriverLoop(driver, RC.fan_angles_deg, RC.fan_range_max, fan_sensor=FAN)
+    assert loop.run(driver_side, 6.0, np.random.default_rng(ctrl_ss)) == 120
+    assert len(episode_side.seen) == 120 and all(type(s[0]) is Observation for s in episode_side.seen)
+    assert [s[1:] for s in episode_side.seen] == [s[1:] for s in driver_side.seen]
+    assert [s[1] for s in episode_side.seen] == pytest.approx([k * 0.05 for k in range(120)])
+    assert all(len(s[5]) == len(RC.fan_angles_deg) and max(s[5]) <= RC.fan_range_max for s in episode_side.seen)
+    # Told its start pose, the robot's odometry starts there (the room frame the controllers steer by).
+    assert episode_side.seen[0][3] == tuple(room.start)
+    # The mean wheel speed since the previous observation: the odometry's travel over the time.
+    (_, t0, _, p0, _, _), (_, t1, _, p1, v1, _) = episode_side.seen[40], episode_side.seen[41]
+    travelled = math.hypot(p1.x - p0.x, p1.y - p0.y)
+    assert 0.5 * (v1[0] + v1[1]) * (t1 - t0) == pytest.approx(travelled, rel=1e-3, abs=1e-6)
+
+
+def test_the_fan_driver_fan_is_the_robots_own_rays_and_a_stale_one_is_refused():
+    from robotsim.driver import fan_driver
+    from robotsim.hardware import FAN
+    from robotsim.sim import Simulation
+
+    sim = Simulation(load_room(ROOM), seed=5)
+    expected = Simulation(load_room(ROOM), seed=5).rays.fan_ranges()
+    driver, _ = fan_driver(sim)
+    loop = DriverLoop(driver, RC.fan_angles_deg, RC.fan_range_max, fan_sensor=FAN)
+    obs = loop.observe()
+    assert obs.fan == expected and driver.scan(FAN) is None  # one scan a tick, taken by the read
+    stale = loop.observe()
+    driver.wait(1)
+    with pytest.raises(RuntimeError, match="stale"):
+        _ = stale.fan
+    assert driver.spec.rangers[0].name == FAN and not driver.spec.has_gyro and math.isnan(driver.yaw_rate())
 
 
 class _InterfaceOnly:
@@ -113,6 +136,31 @@ def test_the_loop_runs_a_classic_controller_on_the_driver_interface_alone():
             make_controller("boustrophedon", RC), 20.0, np.random.default_rng(2))
         ends.append((truth.pose(), truth.coverage(), driver.odometry()))
     assert ends[0] == ends[1]
+
+
+def test_robotsim_run_reaches_the_robot_through_the_driver_interface_alone(tmp_path, monkeypatch):
+    import json
+
+    import robotsim.episode
+    from robotsim.cli import main
+    from robotsim.driver import fan_driver
+
+    commands = []
+
+    class Counting(_InterfaceOnly):
+        def command(self, left, right):
+            commands.append((left, right))
+            self._driver.command(left, right)
+
+    results = []
+    for name, wrap in (("plain", None), ("interface", Counting)):
+        if wrap is not None:
+            monkeypatch.setattr(robotsim.episode, "fan_driver", lambda sim: (lambda d, t: (wrap(d), t))(*fan_driver(sim)))
+        out = tmp_path / name
+        assert main(["run", "--map", ROOM, "--controller", "boustrophedon", "--seconds", "15", "--seed", "3",
+                     "--noise", "realistic", "--out", str(out)]) == 0
+        results.append(json.loads((out / "result.json").read_text())["metrics"])
+    assert results[0] == results[1] and len(commands) == 300  # every wheel command went through the driver
 
 
 def test_an_observation_reads_its_lazy_fields_once_and_steers_by_the_odometry_without_an_estimate():

@@ -135,14 +135,6 @@ def test_physics_holds_at_other_rates():
     assert _ram(sim, 2000) < 0.005
 
 
-def test_stale_observation_refuses_lazy_rays():
-    sim = Simulation(EMPTY, seed=0, start=Pose(2.0, 2.0, 0.0))
-    obs = sim.observe()
-    sim.step(1)
-    with pytest.raises(RuntimeError, match="stale"):
-        _ = obs.fan
-
-
 def _max_penetration(tmp_path, controller: str, room: str, seconds: float, noise: str) -> float:
     import json
 

@@ -22,6 +22,7 @@ from robotsim.noise import (
 from robotsim.room import Pose, Room
 from robotsim.shapes import Rect
 from robotsim.config import SimConfig
+from robotsim.driver import fan_driver
 from robotsim.sim import Simulation
 from tests.support import map_path
 
@@ -58,10 +59,11 @@ def test_range_noise_and_dropouts():
 def test_missed_bumps_hide_contacts_but_metrics_count_them():
     cfg = SimConfig(noise=NoiseConfig(bump_miss=1.0))
     sim = Simulation(Room(cell_size=0.4), cfg, seed=0, start=Pose(2.0, 3.5, math.pi / 2))
+    driver, _ = fan_driver(sim)
     sim.set_wheel_speeds(0.2, 0.2)
     sim.step(300)
     assert sim.true_bumpers() == (True, True)
-    assert sim.bumpers() == (False, False) and not sim.observe().bumped
+    assert sim.bumpers() == (False, False) and driver.bumpers() == (False, False)
     assert sim.bump_count >= 1
 
 
@@ -166,7 +168,7 @@ def test_incremental_floor_redraw_matches_a_full_redraw():
     r = Renderer(room)
     sim = Simulation(room, seed=0)
     run_episode(room, make_controller("bounce"), 30.0, seed=0, sim=sim,
-                on_frame=lambda s: r.frame(s), frame_every_s=0.5)
+                on_frame=lambda truth: r.frame(truth.sim_view()), frame_every_s=0.5)
     assert np.array_equal(r.frame(sim), Renderer(room).frame(sim))
 
 
