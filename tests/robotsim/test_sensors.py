@@ -23,6 +23,7 @@ from robotsim.noise import (
 from robotsim.room import Pose, Room
 from robotsim.shapes import Rect
 from robotsim.config import SimConfig
+from robotsim.driver import fan_driver
 from robotsim.sim import Simulation
 from tests.support import map_path
 
@@ -59,10 +60,11 @@ def test_range_noise_and_dropouts():
 def test_missed_bumps_hide_contacts_but_metrics_count_them():
     cfg = SimConfig(noise=NoiseConfig(bump_miss=1.0))
     sim = Simulation(Room(cell_size=0.4), cfg, seed=0, start=Pose(2.0, 3.5, math.pi / 2))
+    driver, _ = fan_driver(sim)
     sim.set_wheel_speeds(0.2, 0.2)
     sim.step(300)
     assert sim.true_bumpers() == (True, True)
-    assert sim.bumpers() == (False, False) and not sim.observe().bumped
+    assert sim.bumpers() == (False, False) and driver.bumpers() == (False, False)
     assert sim.bump_count >= 1
 
 
@@ -113,7 +115,8 @@ def test_perturbing_with_given_normals_is_sampling_with_those_draws():
 
 
 @pytest.mark.parametrize("noise", ["none", "realistic"])
-def test_a_drivers_readings_are_the_robots_odometry_and_counts_to_the_last_bit(noise):
+@pytest.mark.parametrize("in_room", [False, True])
+def test_a_drivers_readings_are_the_robots_odometry_and_counts_to_the_last_bit(noise, in_room):
     """The drive's one-tuple reading and the driver's odometry are the frames' arithmetic written out: they must
     equal the robot's odometry and encoder counts through the driver's origin frame exactly, tick by tick."""
     from robotsim.driver import SimDriver
@@ -122,8 +125,8 @@ def test_a_drivers_readings_are_the_robots_odometry_and_counts_to_the_last_bit(n
 
     cfg = SimConfig(noise=noise_preset(noise))
     sim = Simulation(load_room(map_path("furnished")), cfg, seed=3)
-    driver = SimDriver(sim, robot_preset("lidar", cfg))
-    origin = PoseFrame(sim.odometry())
+    driver = SimDriver(sim, robot_preset("lidar", cfg), odometry_in_room=in_room)
+    origin = PoseFrame((0.0, 0.0, 0.0) if in_room else sim.odometry())
     c0 = sim.encoder_counts()
     rng = np.random.default_rng(1)
     for tick in range(400):
@@ -201,7 +204,7 @@ def test_incremental_floor_redraw_matches_a_full_redraw():
     r = Renderer(room)
     sim = Simulation(room, seed=0)
     run_episode(room, make_controller("bounce"), 30.0, seed=0, sim=sim,
-                on_frame=lambda s: r.frame(s), frame_every_s=0.5)
+                on_frame=lambda truth: r.frame(truth.sim_view()), frame_every_s=0.5)
     assert np.array_equal(r.frame(sim), Renderer(room).frame(sim))
 
 
