@@ -155,14 +155,14 @@ def time_render(room: Room, frames: int, repeats: int, size: int = 640) -> tuple
         def prepare(i):
             sim = Simulation(room, seed=i)
             renderer = Renderer(room, RenderConfig(size=size))
-            sim.set_wheel_speeds(0.3, 0.28)
+            sim.drive.set_wheel_speeds(0.3, 0.28)
             renderer.frame(sim)  # warm-up draws the static layers
 
             def run():
                 with VideoWriter(os.path.join(tmp, "bench.mp4"), (size, size), fps=30) as video:
                     for k in range(frames):
                         # One control period between frames, steering so the frame changes.
-                        sim.set_wheel_speeds(0.3, 0.28 if (k // 60) % 2 else 0.3)
+                        sim.drive.set_wheel_speeds(0.3, 0.28 if (k // 60) % 2 else 0.3)
                         sim.step(sim.control_every)
                         video.write(renderer.frame(sim, hud={"alpha": 0.1, "gamma": 0.9, "lambda": 0.8}))
             return run

@@ -57,8 +57,9 @@ def umbmark_run(room: Room, noise: NoiseConfig, seed: int, side: float, clockwis
     for _ in range(4):
         drive_straight(sim, side)
         turn_in_place(sim, turn)
-    p, o = sim.pose(), sim.odometry()
-    return {"error": [p.x - o.x, p.y - o.y], "heading_error": wrap_angle(p.theta - o.theta), "bumps": sim.bump_count}
+    p, o = sim.pose(), sim.drive.odometry()
+    return {"error": [p.x - o.x, p.y - o.y], "heading_error": wrap_angle(p.theta - o.theta),
+            "bumps": sim.bumpers.bump_count}
 
 
 def umbmark(room: Room, noise: NoiseConfig, seeds: list[int], side: float, config: SimConfig | None = None) -> dict:
@@ -84,7 +85,7 @@ def straight_runs(room: Room, noise: NoiseConfig, seeds: list[int], distance: fl
     for s in seeds:
         sim = _sim(room, noise, s, Pose(c - 0.5 * distance, c, 0.0), config)
         drive_straight(sim, distance)
-        p, o = sim.pose(), sim.odometry()
+        p, o = sim.pose(), sim.drive.odometry()
         pos.append(math.hypot(p.x - o.x, p.y - o.y) / distance)
         head.append(wrap_angle(p.theta - o.theta) / distance)
     return {"distance_m": distance, "position_error_per_m_mean": float(np.mean(pos)),
@@ -100,7 +101,7 @@ def turn_runs(room: Room, noise: NoiseConfig, seeds: list[int], config: SimConfi
         for sign in (1.0, -1.0):
             sim = _sim(room, noise, s, Pose(c, c, 0.0), config)
             turn_in_place(sim, sign * math.pi / 2)
-            p, o = sim.pose(), sim.odometry()
+            p, o = sim.pose(), sim.drive.odometry()
             errs.append(sign * wrap_angle(p.theta - o.theta))  # positive: turned further than odometry says
     e = np.degrees(errs)
     return {"heading_error_deg_per_turn_mean": float(e.mean()), "heading_error_deg_per_turn_std": float(e.std()),

@@ -67,10 +67,10 @@ class SimDriver:
         self.spec = spec
         self._has_gyro = spec.has_gyro
         self._sim = sim
-        self._origin = None if odometry_in_room else PoseFrame(sim.odometry())
-        self._count0 = sim.encoder_counts()
-        sim.take_bumpers()
-        sim.take_dirt_sensed()
+        self._origin = None if odometry_in_room else PoseFrame(sim.drive.odometry())
+        self._count0 = tuple(float(c) for c in sim.drive.encoder_distances())
+        sim.bumpers.take()
+        sim.dirt_sensor.take()
         if fan is not None:
             spec.ranger(fan)  # a KeyError naming the sensors it has
         self._rangers: dict[str, RangeSensor | FanScans] = {}
@@ -78,13 +78,13 @@ class SimDriver:
             if r.name == fan:
                 self._rangers[r.name] = FanScans(sim, r, snapshot=self.odometry)
                 continue
-            sensor = RangeSensor(r, i, sim.ray_caster, sim.config.noise, sim.config.dt, sim.scan_seed,
+            sensor = RangeSensor(r, i, sim.world.ray_caster, sim.config.noise, sim.config.dt, sim.scan_seed,
                                  snapshot=self.odometry)
             self._rangers[r.name] = sensor
             sim.add_tick_hook(sensor)
         if self._has_gyro:  # integrating costs a little every tick; a robot without a gyro skips it
             sim.gyro.integrating = True
-            sim.take_gyro_mean()
+            sim.gyro.take_mean(sim.tick)
 
     @property
     def time(self) -> float:
@@ -93,7 +93,7 @@ class SimDriver:
 
     def command(self, left: float, right: float) -> None:
         """Wheel speed targets (m/s), clamped to ``spec.max_wheel_speed``; a non-finite one is a ValueError."""
-        self._sim.set_wheel_speeds(left, right)
+        self._sim.drive.set_wheel_speeds(left, right)
 
     def wait(self, ticks: int = 1) -> None:
         """Let ``ticks`` ticks of ``spec.dt`` pass under the current command."""
@@ -106,21 +106,21 @@ class SimDriver:
         """Wheel-encoder dead reckoning in the odometry frame, with the cumulative encoder counts."""
         sim = self._sim
         if self._origin is None:
-            x, y, th = sim.odometry()
+            x, y, th = sim.drive.odometry()
         else:
-            x, y, th = self._origin.relative(*sim.odometry())  # Python floats all through
-        cl, cr = sim.encoder_counts()
+            x, y, th = self._origin.relative(*sim.drive.odometry())  # Python floats all through
+        cl, cr = sim.drive.encoder_distances()
         c0 = self._count0
-        return Odometry(x, y, th, cl - c0[0], cr - c0[1])
+        return Odometry(x, y, th, float(cl) - c0[0], float(cr) - c0[1])
 
     def yaw_rate(self) -> float:
         """The gyro's mean rate since the previous call (rad/s); NaN when the spec has no gyro."""
-        rate = self._sim.take_gyro_mean()
+        rate = self._sim.gyro.take_mean(self._sim.tick)
         return rate if self._has_gyro else math.nan
 
     def bumpers(self) -> tuple[bool, bool]:
         """(left, right) pressed at any time since the previous call (missed bumps applied)."""
-        return self._sim.take_bumpers()
+        return self._sim.bumpers.take()
 
     def scan(self, sensor: str) -> Scan | None:
         """The newest scan of ``sensor`` not yet returned (with the odometry at its stamp), or None."""
@@ -131,7 +131,7 @@ class SimDriver:
 
     def dirt(self) -> float:
         """Dirt picked up since the previous call as the sensor reports it (m^2); NaN without a dirt sensor."""
-        got = self._sim.take_dirt_sensed()
+        got = self._sim.dirt_sensor.take()
         if not self.spec.has_dirt_sensor:
             return math.nan
         return got if got >= self.spec.dirt_sensor_floor else 0.0

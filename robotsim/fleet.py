@@ -62,7 +62,8 @@ def fleet_metrics(world: World) -> dict:
         "swept_area_m2": float(swept * pa),
         "shared_area_m2": float(shared * pa),
         "collisions": world.collisions,
-        "robots": [{"coverage": r.reach_visited / r.n_reachable, "bumps": r.bump_count,
-                    "robot_collisions": r.robot_collisions, "path_length_m": r.path_length} for r in world.robots],
+        "robots": [{"coverage": r.brush.reach_visited / r.n_reachable, "bumps": r.bumpers.bump_count,
+                    "robot_collisions": r.robot_collisions, "path_length_m": r.brush.path_length}
+                   for r in world.robots],
         "time_s": world.time,
     }

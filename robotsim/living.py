@@ -126,7 +126,7 @@ class MovingObstacles:
         return [m.placed(p) for m, p in zip(self.movers, self.positions())]
 
     def geometry(self) -> tuple[np.ndarray, np.ndarray]:
-        """(segments (n, 4), discs (m, 3)) where the movers stand now, for ``Simulation.add_moving_geometry``.
+        """(segments (n, 4), discs (m, 3)) where the movers stand now, for ``Robot.rays.add_moving_geometry``.
 
         A box's outline runs counter-clockwise, so the floor is on each edge's right (``robotsim.raycast``).
         """

@@ -180,21 +180,21 @@ class CoverageTracker:
             self.t90 = sim.time
         if not self.curve or self.curve[-1][0] < sim.time - 1e-9:
             self.curve.append((round(sim.time, 6), c))
-        d = sim.dirt
+        d = sim.world.dirt
         pa = d.pixel_area
-        unique = sim.visited_count * pa
-        swept = sim.swept_count * pa
+        unique = sim.brush.visited_count * pa
+        swept = sim.brush.swept_count * pa
         return EpisodeResult(
             seconds=sim.time,
             coverage=c,
             time_to_90_s=self.t90,
-            path_length_m=sim.path_length,
+            path_length_m=sim.brush.path_length,
             swept_area_m2=swept,
             unique_area_m2=unique,
             redundancy=(swept / unique - 1.0) if unique > 0 else 0.0,
-            bumps=sim.bump_count,
-            dirt_removed=(sim.removed / d.deposited) if d.deposited > 0 else 0.0,
-            dirt_removed_m2=sim.removed * pa,
+            bumps=sim.bumpers.bump_count,
+            dirt_removed=(sim.brush.removed / d.deposited) if d.deposited > 0 else 0.0,
+            dirt_removed_m2=sim.brush.removed * pa,
             reachable_area_m2=sim.n_reachable * pa,
             coverage_curve=self.curve,
             max_penetration_m=self.max_penetration,
@@ -298,7 +298,7 @@ class CoverageRecorder:
 
     def floor(self) -> float:
         """The floor fraction covered now (by the last stamp)."""
-        visited = self.world.dirt.reach_visited if self._room else self.robots[0].reach_visited
+        visited = self.world.dirt.reach_visited if self._room else self.robots[0].brush.reach_visited
         return visited / self.world.n_reachable
 
     def _sample(self, now: float, c: float) -> None:
@@ -306,15 +306,15 @@ class CoverageRecorder:
         rec.t.append(round(now, 6))
         rec.floor.append(c)
         rec.cells.append(None if self.cells is None else float(self.cells()))
-        rec.distance_m.append(float(sum(r.path_length for r in self.robots)))
-        rec.bumps.append(int(sum(r.bump_count for r in self.robots)))
+        rec.distance_m.append(float(sum(r.brush.path_length for r in self.robots)))
+        rec.bumps.append(int(sum(r.bumpers.bump_count for r in self.robots)))
         rec.overlap.append(d.twice_count / d.visited_count if d.visited_count else 0.0)
 
     def update(self) -> None:
         world = self.world
         now = world.time
         # self.floor(), written out: this runs every control step
-        c = (world.dirt.reach_visited if self._room else self.robots[0].reach_visited) / world.n_reachable
+        c = (world.dirt.reach_visited if self._room else self.robots[0].brush.reach_visited) / world.n_reachable
         while self._levels and c >= self._levels[0]:
             self.record.reached[float(self._levels.pop(0))] = round(now, 6)
         if now + 1e-9 >= self._next:

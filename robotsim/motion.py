@@ -46,12 +46,12 @@ def trapezoid(distance: float, vmax: float, amax: float, dt: float) -> np.ndarra
 def _execute(sim: Simulation, left: np.ndarray, right: np.ndarray, stop_on_bump: bool) -> bool:
     """Run per-tick wheel commands; returns False if stopped early by a bumper."""
     for vl, vr in zip(left, right):
-        sim.set_wheel_speeds(float(vl), float(vr))
+        sim.drive.set_wheel_speeds(float(vl), float(vr))
         sim.step(1)
-        if stop_on_bump and any(sim.bumpers()):
-            sim.set_wheel_speeds(0.0, 0.0)
+        if stop_on_bump and any(sim.bumpers.reported()):
+            sim.drive.set_wheel_speeds(0.0, 0.0)
             return False
-    sim.set_wheel_speeds(0.0, 0.0)
+    sim.drive.set_wheel_speeds(0.0, 0.0)
     # Let the last command take effect (the profile ends at rest already).
     sim.step(1)
     return True

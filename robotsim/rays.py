@@ -67,6 +67,10 @@ class RangeRays:
         return self._world.ray_caster.cast(p.x, p.y, 0.0, np.asarray(angles, dtype=np.float64), max_range,
                                            self.moving_geometry()).tolist()
 
+    def ranges(self) -> Ranges:
+        """Range readings now: the four world directions (N, E, S, W), then the forward fan, noise applied."""
+        return Ranges(self.world_ranges(), self.fan_ranges())
+
     def world_ranges(self) -> tuple[float, float, float, float]:
         """Ranges along world N, E, S, W (up to :attr:`range_max`), noise applied."""
         rm = self.range_max

@@ -181,7 +181,7 @@ class Renderer:
         cfg = self.config
         if sim.world.arranged.shapes is not self._shapes:
             self._build_static(sim.world.arranged.shapes)
-        self._update_base(sim.dirt)
+        self._update_base(sim.world.dirt)
         img = self._base.copy()
         if cfg.show_grid:
             self._draw_cells(img, sim.cell_states() if cell_states is None else np.asarray(cell_states))
@@ -189,8 +189,8 @@ class Renderer:
         one = len(robots) == 1  # a lone robot in the usual colours; several, each in its own
         for robot in robots:  # trails under the movers and the bodies
             self._draw_trail(img, robot, TRAIL if one else ROBOT_COLOURS[robot.index])
-        if sim.movers is not None:
-            for shape in sim.movers.placed():
+        if sim.world.movers is not None:
+            for shape in sim.world.movers.placed():
                 self._fill_shape(img, shape, MOVER)
                 self._outline_shape(img, shape, WALL)
         for robot in robots:
@@ -251,7 +251,7 @@ class Renderer:
 
     def _draw_trail(self, img, sim, colour) -> None:
         k = max(2, int(self.config.trail_s * sim.config.control_hz))
-        pts = sim.trail[-k:]
+        pts = sim.brush.trail[-k:]
         p = sim.pose()
         if len(pts) > 1:
             s = self.scale * ONE
@@ -271,7 +271,7 @@ class Renderer:
         tip = self._px(p.x + 0.9 * rc.radius * math.cos(p.theta), p.y + 0.9 * rc.radius * math.sin(p.theta))
         cv2.line(img, c, tip, ROBOT_RIM, 2, cv2.LINE_AA, SHIFT)
         # Bumper halves: image angles run clockwise (y down), so negate the heading.
-        left, right = sim.bumpers()
+        left, right = sim.bumpers.reported()
         half = rc.bumper_arc_deg / 2
         head = -math.degrees(p.theta)
         rb = int(round((rc.radius + rc.bumper_travel) * self.scale * ONE)) + ONE
@@ -284,7 +284,7 @@ class Renderer:
         lines = [
             f"t {int(t // 60):02d}:{t % 60:04.1f}",
             f"coverage {100 * sim.world.coverage():5.1f}%",
-            f"bumps {' '.join(str(r.bump_count) for r in sim.world.robots)}",
+            f"bumps {' '.join(str(r.bumpers.bump_count) for r in sim.world.robots)}",
         ]
         if sim.world.n_robots > 1:
             lines.append(f"robot collisions {sim.world.collisions}")

@@ -143,7 +143,7 @@ class RangeSensor:
         k = int(math.floor(t / self._ticks_per_scan + _EPS))
         self._k, self._tick = k, t
         self._pose = sim.pose()
-        self._moving = sim.moving_geometry()  # what moves is cast where it stood when the scan was taken
+        self._moving = sim.rays.moving_geometry()  # what moves is cast where it stood when the scan was taken
         self._extra = self._snapshot()
         return self.tick_of(k + 1)
 

@@ -5,11 +5,14 @@ This is the interface the tests and the tools talk to; controllers, robotsim's o
 talk to a :class:`robotsim.interface.RobotDriver` on it (:mod:`robotsim.driver`)::
 
     sim = Simulation(room, SimConfig(), seed=7)
-    sim.set_wheel_speeds(0.2, 0.2)       # m/s targets, left and right
-    sim.step(n_ticks=6)                  # or sim.step(duration=0.1)
-    sim.pose(), sim.odometry()           # ground truth / dead reckoning, Pose(x, y, theta)
-    sim.bumpers(), sim.ranges()          # (left, right) bools; Ranges(world N/E/S/W, fan)
-    sim.cell_dirt(), sim.time            # (10, 10) dirty fraction, row 0 north; seconds
+    sim.drive.set_wheel_speeds(0.2, 0.2)         # m/s targets, left and right
+    sim.step(n_ticks=6)                          # or sim.step(duration=0.1)
+    sim.pose(), sim.drive.odometry()             # ground truth / dead reckoning, Pose(x, y, theta)
+    sim.bumpers.reported(), sim.rays.ranges()    # (left, right) bools; Ranges(world N/E/S/W, fan)
+    sim.cell_dirt(), sim.time                    # (10, 10) dirty fraction, row 0 north; seconds
+
+A robot's parts are read and commanded through their own calls (``sim.drive``, ``sim.bumpers``,
+``sim.rays``, ``sim.gyro``, ``sim.brush``, ``sim.dirt_sensor``: :class:`robotsim.body.Robot`).
 
 Several robots sharing a room are a :class:`robotsim.world.World` of several; each of its ``robots`` is
 read and driven as a Simulation is.
@@ -23,7 +26,7 @@ ticks. See docs/ROBOTSIM.md for why these rates.
 A living room (docs/MAPS.md: ``movers``, ``displaced``) adds, per episode,
 the map's furniture moved by a seeded draw (``sim.world.arranged``;
 ``sim.room`` stays the map, whose floor the dirt and coverage are counted on)
-and its moving obstacles (``sim.movers``, :mod:`robotsim.living`).
+and its moving obstacles (``sim.world.movers``, :mod:`robotsim.living`).
 """
 
 from __future__ import annotations

@@ -43,7 +43,7 @@ class GroundTruth:
     @property
     def trail(self) -> list[tuple[float, float]]:
         """True positions at every control tick (the recent ones in a long episode)."""
-        return self._sim.trail
+        return self._sim.brush.trail
 
     @property
     def room(self):
@@ -56,7 +56,7 @@ class GroundTruth:
 
     def cell_dirt(self) -> np.ndarray:
         """(10, 10) fraction of each cell's floor still dirty, row 0 north (0 for cells with no floor)."""
-        return self._sim.dirt.cell_dirt()
+        return self._sim.world.dirt.cell_dirt()
 
     def cell_states(self) -> np.ndarray:
         """(10, 10) ternary cell codes (``basekit.cells``), row 0 north, as ``Simulation.cell_states``."""
@@ -64,15 +64,15 @@ class GroundTruth:
 
     def dirt_raster(self) -> np.ndarray:
         """A copy of the dirt raster (row 0 SOUTH, values in [0, 1], 0 off the floor)."""
-        return self._sim.dirt.dirt.copy()
+        return self._sim.world.dirt.dirt.copy()
 
     def coverage(self) -> float:
         """Fraction of the reachable floor this robot's brush has passed over."""
-        return self._sim.reach_visited / self._sim.n_reachable
+        return self._sim.brush.reach_visited / self._sim.n_reachable
 
     def room_coverage(self) -> float:
         """Fraction of the reachable floor any robot's brush has passed over (this one's, when it is alone)."""
-        return self._sim.dirt.reach_visited / self._sim.n_reachable
+        return self._sim.world.dirt.reach_visited / self._sim.n_reachable
 
     @property
     def robot_collisions(self) -> int:
@@ -87,7 +87,7 @@ class GroundTruth:
         """True distances along the world's N, E, S, W axes whatever the heading (no noise, no dropout):
         no real sensor gives these."""
         rm = self._sim.range_max
-        return tuple(self._sim.cast_rays([d.heading for d in DIRECTIONS], rm))
+        return tuple(self._sim.rays.cast_rays([d.heading for d in DIRECTIONS], rm))
 
     @property
     def world_range_max(self) -> float:
@@ -100,7 +100,7 @@ class GroundTruth:
 
     def mover_paths(self) -> list:
         """The scripts of this episode's moving obstacles (``.position(t)``, wanders seeded), for a grid counterpart."""
-        movers = self._sim.movers
+        movers = self._sim.world.movers
         return [] if movers is None else list(movers.paths)
 
     def moving_obstacles(self) -> list[tuple[float, float, float]]:
@@ -108,8 +108,8 @@ class GroundTruth:
         obstacles (a box by its half-diagonal) and the other robots of the room (scoring only)."""
         sim = self._sim
         out = []
-        if sim.movers is not None:
-            for mover, (x, y) in zip(sim.movers.movers, sim.movers.positions()):
+        if sim.world.movers is not None:
+            for mover, (x, y) in zip(sim.world.movers.movers, sim.world.movers.positions()):
                 hx, hy = mover.half_extent
                 r = hx if getattr(mover.footprint, "r", None) is not None else (hx * hx + hy * hy) ** 0.5
                 out.append((float(x), float(y), float(r)))
@@ -127,9 +127,9 @@ class GroundTruth:
     @property
     def bump_count(self) -> int:
         """Bumper contact onsets so far, before missed-bump noise."""
-        return self._sim.bump_count
+        return self._sim.bumpers.bump_count
 
     @property
     def path_length(self) -> float:
         """Length of the centre's path so far (m, chords at the control rate)."""
-        return self._sim.path_length
+        return self._sim.brush.path_length

@@ -2,7 +2,7 @@
 
 It holds the room (the map's, and as arranged this episode), the pymunk space, the clock, the dirt field,
 the moving obstacles, the ray caster of the static geometry and the tick loop; every robot's drive, sensors
-and brush are its :class:`robotsim.body.Robot`'s. One tick: every robot drives (:meth:`Robot.drive`), the
+and brush are its :class:`robotsim.body.Robot`'s. One tick: every robot drives (its drive's ``drive()``), the
 movers step, the space steps ``substeps`` times, the clock advances, every robot senses
 (:meth:`Robot.sense`), robot contacts are counted, dirt regrows at the control rate and the robots' due tick
 hooks fire.
@@ -36,7 +36,7 @@ class World:
     as a lone one is. Robots are dynamic bodies that collide with each other; a
     bumper fires on another robot as on a wall, and each robot's contacts are
     reported to it only. Every robot's range readings see the others, as
-    discs, through ``Robot.add_moving_geometry``, and the movers likewise.
+    discs, through ``Robot.rays.add_moving_geometry``, and the movers likewise.
 
     ``starts``: one pose per robot; ``None`` places one by the rule of
     :func:`robotsim.starts.fleet_starts` (robot 0: the map's start).
@@ -148,14 +148,14 @@ class World:
             robot.reset_state()
         for robot in robots:
             if len(robots) > 1:
-                robot.add_moving_geometry(self._others_of(robot.index))
+                robot.rays.add_moving_geometry(self._others_of(robot.index))
         self.movers = None
         """The episode's moving obstacles (``robotsim.living.MovingObstacles``), None in a room without."""
         if self.room.movers:
             self.movers = MovingObstacles(space, self.room.movers, movers_ss, [(s.x, s.y) for s in self.starts],
                                           cfg.robot.radius, self.room.source)
             for robot in robots:
-                robot.add_moving_geometry(self.movers.geometry)
+                robot.rays.add_moving_geometry(self.movers.geometry)
 
     def _arrange(self, seed: np.random.SeedSequence) -> Room:
         """The map's room with its displaced furniture moved by a draw from ``seed`` (the room itself if none)."""
@@ -196,7 +196,7 @@ class World:
         several = len(robots) > 1
         ce = cfg.control_every
         accumulate = cfg.dirt.accumulate_per_s > 0
-        drives = [robot.drive for robot in robots]
+        drives = [robot.drive.drive for robot in robots]
         senses = [robot.sense for robot in robots]
         positions = [robot.position for robot in robots]
         movers, dt = self.movers, cfg.dt

@@ -79,7 +79,7 @@ def best_us_per_tick(step, n: int = 20_000, rounds: int = 5) -> float:
 
 if __name__ == "__main__":
     sim = Simulation(load_room(map_path("furnished_living.yaml")), seed=0)
-    mv, dt = sim.movers, sim.config.dt
+    mv, dt = sim.world.movers, sim.config.dt
     flat = best_us_per_tick(lambda: mv.advance(dt, ROBOTS_XY))
     vec = best_us_per_tick(vectorised_advance(mv, dt, ROBOTS_XY))
     print(f"{len(mv.movers)} movers, {len(ROBOTS_XY)} robot: flat pass {flat:.2f} us/tick, "

@@ -79,7 +79,7 @@ def room_limit(room_path: str) -> dict:
     room = load_room(room_path)
     sim = Simulation(room, seed=0)
     world, rc = sim.world, sim.world.config.robot
-    area = sim.n_reachable * sim.dirt.pixel_area
+    area = sim.n_reachable * sim.world.dirt.pixel_area
     ceiling = grid_ceiling(room, world.reachable, room.cell_size / world.config.dirt.pixels_per_cell, world.starts[0],
                            rc.radius, rc.brush_radius)
     return {"reachable_area_m2": float(area), "t_min_s": t_min(area, rc.brush_radius, rc.max_wheel_speed),

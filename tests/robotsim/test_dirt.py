@@ -77,17 +77,17 @@ def test_dirt_accounting_along_a_real_path():
     turn_in_place(sim, 1.2)
     drive_straight(sim, 1.2)
     for _ in range(100):
-        sim.set_wheel_speeds(0.3, 0.2)
+        sim.drive.set_wheel_speeds(0.3, 0.2)
         sim.step(3)
     sim.coverage()  # flushes the last stamp
-    d = sim.dirt
+    d = sim.world.dirt
     removed_area = d.removed * d.pixel_area
     unique = d.visited_count * d.pixel_area
     swept = d.swept_count * d.pixel_area
     assert 0 < removed_area <= unique <= swept
     # Nothing removed farther than the brush radius from the path the brush took.
     r = sim.config.robot.brush_radius
-    path = np.array(sim.trail + [tuple(sim.pose()[:2])])
+    path = np.array(sim.brush.trail + [tuple(sim.pose()[:2])])
     cleaned = np.argwhere((d.dirt < 1.0) & d.free)
     pts = (cleaned[:, ::-1] + 0.5) * d.res
     a, b = path[:-1], path[1:]
@@ -97,7 +97,7 @@ def test_dirt_accounting_along_a_real_path():
     dist = np.linalg.norm(pts[:, None, :] - (a[None] + t[..., None] * ab[None]), axis=2).min(1)
     assert dist.max() <= r + 1e-9
     # Swept area is close to brush width times path length (plus the first disc).
-    expect = 2 * r * sim.path_length + math.pi * r * r
+    expect = 2 * r * sim.brush.path_length + math.pi * r * r
     assert swept == pytest.approx(expect, rel=0.05)
     assert np.all(np.isfinite(d.dirt)) and d.dirt.min() >= 0
 
@@ -127,9 +127,9 @@ def test_initial_layouts_and_accumulation():
     assert f.dirt.mean() == pytest.approx(0.25, abs=0.02)
     cfg = SimConfig(dirt=DirtConfig(accumulate_per_s=0.01))
     sim = Simulation(Room(cell_size=0.4), cfg, seed=0, start=Pose(2, 2, 0))
-    sim.dirt.dirt[:] = 0.0
+    sim.world.dirt.dirt[:] = 0.0
     sim.step(duration=10.0)
-    assert sim.dirt.dirt.mean() == pytest.approx(1 - 0.99**10, rel=0.2)
+    assert sim.world.dirt.dirt.mean() == pytest.approx(1 - 0.99**10, rel=0.2)
 
 
 def test_cell_dirt_kept_between_stamps_is_never_stale():

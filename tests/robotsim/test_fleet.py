@@ -53,11 +53,11 @@ def _drive_both(world, left_right, ticks):
     worst = 0.0
     for _ in range(ticks):
         for robot, (left, right) in zip(world.robots, left_right):
-            robot.set_wheel_speeds(left, right)
+            robot.drive.set_wheel_speeds(left, right)
         world.step(1)
         worst = max(worst, world.robot_overlap(), *(r.penetration() for r in world.robots))
         for i, robot in enumerate(world.robots):
-            left, right = robot.take_bumpers()
+            left, right = robot.bumpers.take()
             pressed[i][0] |= left
             pressed[i][1] |= right
     return pressed, worst
@@ -72,7 +72,7 @@ def test_two_robots_driving_head_on_both_bump_and_neither_tunnels():
     a, b = world.robots
     assert b.pose().x - a.pose().x > 2 * world.config.robot.radius - 0.003  # still in front of each other
     assert world.collisions == 1 and a.robot_collisions == b.robot_collisions == 1
-    assert a.bump_count == b.bump_count == 1
+    assert a.bumpers.bump_count == b.bumpers.bump_count == 1
 
 
 def test_bumpers_are_reported_to_the_robot_whose_bumper_touched():
@@ -87,7 +87,7 @@ def test_bumpers_are_reported_to_the_robot_whose_bumper_touched():
     assert worst < 0.003
     assert [r.robot_collisions for r in world.robots] == [1, 1, 0]
     # Robot 2 touched nothing but the wall; robot 1 was pushed, and only robot 0's bumper pressed it.
-    assert world.robots[1].bump_count == 0 and world.robots[2].bump_count == 1
+    assert world.robots[1].bumpers.bump_count == 0 and world.robots[2].bumpers.bump_count == 1
 
 
 def test_each_robots_scan_sees_the_other_robot():
@@ -100,8 +100,9 @@ def test_each_robots_scan_sees_the_other_robot():
         beam = int(np.argmin(np.abs((scan.angles - other_bearing + math.pi) % (2 * math.pi) - math.pi)))
         assert scan.ranges[beam] == pytest.approx(1.0 - r, abs=0.01)  # the other's body, 1 m away
     # The robots' own range rays (a controller's fan) see each other too, and a lone robot sees the wall.
-    assert world.robots[0].cast(0.0, 2.0) == pytest.approx(1.0 - r, abs=1e-9)
-    assert Simulation(EMPTY, seed=0, start=Pose(1.0, 2.0, 0.0)).cast(0.0, 4.0) == pytest.approx(3.0, abs=1e-9)
+    assert world.robots[0].rays.cast_rays((0.0,), 2.0)[0] == pytest.approx(1.0 - r, abs=1e-9)
+    lone = Simulation(EMPTY, seed=0, start=Pose(1.0, 2.0, 0.0))
+    assert lone.rays.cast_rays((0.0,), 4.0)[0] == pytest.approx(3.0, abs=1e-9)
 
 
 def test_fleet_metrics_count_the_floor_two_brushes_share():

@@ -182,7 +182,7 @@ def test_scan_stamps_follow_the_rate_and_carry_the_odometry_at_that_tick():
 def test_range_noise_is_off_by_default_and_seeded_when_on():
     clean, sim = _driver(start=Pose(1.0, 1.5, 0.2))
     scan = clean.scan("lidar")
-    exact = sim.ray_caster.cast(1.0, 1.5, 0.2, scan.angles, 6.0)
+    exact = sim.world.ray_caster.cast(1.0, 1.5, 0.2, scan.angles, 6.0)
     assert np.array_equal(scan.ranges, exact)  # every beam of a 4 m room echoes within 6 m
     noise = NoiseConfig(range_sigma=0.02, range_dropout=0.2)
     a, _ = _driver(noise=noise, seed=1, start=Pose(1.0, 1.5, 0.2))
@@ -245,7 +245,7 @@ def test_gyro_is_exact_without_noise_and_its_bias_drifts_reproducibly():
         for _ in range(6000 // ask):
             d.wait(ask)
             rates.append(d.yaw_rate())
-            biases.append(s.gyro_bias())
+            biases.append(s.gyro.bias(s.tick))
         runs.append((biases, rates))
     (b1, r1), (b600, r600) = runs
     assert b1[599::600] == b600  # tick k reads the same however it is polled
@@ -254,7 +254,7 @@ def test_gyro_is_exact_without_noise_and_its_bias_drifts_reproducibly():
     assert b1[0] != b1[-1] and abs(np.mean(r1) - np.mean(b1)) < 0.001  # standing still: reads the bias
     other, so = _driver(noise=walk, seed=4)
     other.wait(600)
-    assert so.gyro_bias() != b600[0]
+    assert so.gyro.bias(so.tick) != b600[0]
 
 
 def test_switching_a_new_noise_source_on_leaves_the_others_streams_alone():
@@ -304,7 +304,7 @@ def test_a_wheel_scale_error_bends_a_straight_drive_by_the_predicted_amount():
     # The encoders count 1 m on each wheel; the right one truly rolls 1 + e metres.
     phi = e * 1.0 / 0.235
     arc = 1.0 + e / 2
-    p, o = sim.pose(), sim.odometry()
+    p, o = sim.pose(), sim.drive.odometry()
     assert p.theta == pytest.approx(phi, rel=1e-6)
     # The body moves along its heading of the tick before: a lag of a tick or so of turn, 1 % of the bend.
     assert p.x - 1.0 == pytest.approx(arc / phi * math.sin(phi), abs=1e-5)
@@ -316,10 +316,10 @@ def test_wheel_base_error_and_carpet_drift_turn_the_robot_unseen():
     sim = Simulation(EMPTY, SimConfig(noise=NoiseConfig(wheel_base_error=0.02)), start=Pose(2.0, 2.0, 0.0))
     turn_in_place(sim, math.pi / 2)
     assert sim.pose().theta == pytest.approx(math.pi / 2 / 1.02, rel=1e-6)
-    assert sim.odometry().theta == pytest.approx(math.pi / 2, rel=1e-9)
+    assert sim.drive.odometry().theta == pytest.approx(math.pi / 2, rel=1e-9)
     sim = Simulation(EMPTY, SimConfig(noise=NoiseConfig(carpet_drift=0.03)), start=Pose(1.0, 2.0, 0.0))
     drive_straight(sim, 1.0)
-    assert sim.pose().theta == pytest.approx(0.03, rel=1e-3) and sim.odometry().theta == 0.0
+    assert sim.pose().theta == pytest.approx(0.03, rel=1e-3) and sim.drive.odometry().theta == 0.0
 
 
 def test_systematic_errors_leave_the_encoders_alone_and_zero_leaves_truth_on_odometry():
@@ -331,7 +331,7 @@ def test_systematic_errors_leave_the_encoders_alone_and_zero_leaves_truth_on_odo
         for _ in range(3):
             drive_straight(sim, 1.0)
             turn_in_place(sim, math.pi / 2)
-        out.append((sim.pose(), sim.odometry(), sim.encoder_counts()))
+        out.append((sim.pose(), sim.drive.odometry(), sim.drive.encoder_distances()))
     (p0, o0, c0), (p1, o1, c1) = out
     assert o0 == o1 and c0 == c1  # the encoders count the same wheel travel
     assert p0 == pytest.approx(o0, abs=1e-9)  # no error: the truth is where odometry says
@@ -374,7 +374,7 @@ def test_bumpers_are_latched_until_read():
     driver.wait(200)
     driver.command(-0.2, -0.2)
     driver.wait(60)  # backed off: no contact now
-    assert sim.bumpers() == (False, False)
+    assert sim.bumpers.reported() == (False, False)
     assert driver.bumpers() == (True, True)
     assert driver.bumpers() == (False, False)
 
@@ -424,7 +424,7 @@ def test_moving_geometry_is_cast_beside_the_room_where_it_stood_when_the_scan_wa
 
     driver, truth = make_sim_driver(room, "lidar", "none", seed=0, start=Pose(2.0, 0.6, math.pi / 2))
     where = {"y": 1.0}
-    driver._sim.add_moving_geometry(lambda: (np.zeros((0, 4)), np.array([[2.0, where["y"], 0.2]])))
+    driver._sim.rays.add_moving_geometry(lambda: (np.zeros((0, 4)), np.array([[2.0, where["y"], 0.2]])))
     driver.scan("lidar")  # scan 0 was taken at tick 0, before the person came
     driver.wait(15)
     where["y"] = 3.0  # the person walks off after scan 1 was taken, before it is read: it still sees them

@@ -37,10 +37,10 @@ def test_a_scripted_mover_is_where_its_script_says_and_the_scans_see_it_there():
     person, pet = truth.mover_paths()
     for _ in range(4):
         driver.wait(83)
-        got = sim.movers.positions()
+        got = sim.world.movers.positions()
         assert math.dist(got[0], person.position(sim.time)) < 1e-9
         assert math.dist(got[1], pet.position(sim.time)) < 1e-9
-    assert sim.movers.waited_ticks == [0, 0]
+    assert sim.world.movers.waited_ticks == [0, 0]
     # The newest scan was taken at the last 5 Hz tick: the beam towards the person ends on the disc then.
     driver.wait(12)
     scan = driver.scan("lidar")
@@ -52,18 +52,18 @@ def test_a_scripted_mover_is_where_its_script_says_and_the_scans_see_it_there():
     assert abs(scan.angles[k] - bearing) % (2 * math.pi) < math.radians(0.5) + 1e-9
     assert scan.ranges[k] == pytest.approx(math.dist((x, y), (px, py)) - 0.2, abs=2e-3)
     # The simulator's own rays (the oracle's, the fan's) see it too: it is in the space's obstacle category.
-    assert sim.cast(math.atan2(py - y, px - x), 3.0) < math.dist((x, y), (px, py))
+    assert sim.rays.cast_rays((math.atan2(py - y, px - x),), 3.0)[0] < math.dist((x, y), (px, py))
 
 
 def test_bumpers_fire_on_a_mover_as_on_furniture():
     crossing = walker([[2.0, 2.0], [2.0, 2.001]], speed=1e-4, mode="back_and_forth")  # a person standing
     for movers, bumped in (([crossing], True), ([], False)):
         sim = Simulation(living(movers), start=Pose(2.0, 1.0, math.pi / 2), seed=0)
-        sim.set_wheel_speeds(0.2, 0.2)
+        sim.drive.set_wheel_speeds(0.2, 0.2)
         sim.step(duration=5.0)
-        assert (sim.bump_count > 0) == bumped
+        assert (sim.bumpers.bump_count > 0) == bumped
         if bumped:
-            assert sim.take_bumpers() == (True, True)  # straight ahead presses both switches
+            assert sim.bumpers.take() == (True, True)  # straight ahead presses both switches
             assert sim.pose().y == pytest.approx(2.0 - 0.2 - 0.17, abs=5e-3)
 
 
@@ -73,21 +73,22 @@ def test_a_mover_never_pushes_the_robot_into_a_wall(drive):
     room = living([{"shape": "box", "w": 0.5, "h": 0.4, "path": {"waypoints": [[2.0, 3.0], [2.0, 0.2]],
                                                                   "speed": 1.0, "mode": "back_and_forth"}}])
     sim = Simulation(room, start=Pose(2.0, 0.2, math.pi / 2), seed=0)
-    sim.set_wheel_speeds(drive, drive)
+    sim.drive.set_wheel_speeds(drive, drive)
     deepest, closest = 0.0, math.inf
     rc = sim.config.robot
     for _ in range(600):
         sim.step(1)
         deepest = max(deepest, sim.penetration())
         p = sim.pose()
-        closest = min(closest, sim.movers.movers[0].clearance(sim.movers.positions()[0], (p.x, p.y)) - rc.radius)
+        movers = sim.world.movers
+        closest = min(closest, movers.movers[0].clearance(movers.positions()[0], (p.x, p.y)) - rc.radius)
     assert deepest < 0.003
     assert sim.pose().y >= rc.radius - 0.003
-    assert sum(sim.movers.waited_ticks) > 100  # it waited for the robot rather than pushing
+    assert sum(sim.world.movers.waited_ticks) > 100  # it waited for the robot rather than pushing
     if drive <= 0:
         assert closest >= MOVER_CLEARANCE - 1e-9  # a mover alone never closes the gap
     else:
-        assert sim.bump_count > 0  # the robot drove into the waiting box
+        assert sim.bumpers.bump_count > 0  # the robot drove into the waiting box
 
 
 def test_a_mover_kept_waiting_turns_back_along_its_script():
@@ -97,17 +98,17 @@ def test_a_mover_kept_waiting_turns_back_along_its_script():
     ys = []
     for _ in range(12 * 60):
         sim.step(1)
-        ys.append(sim.movers.positions()[0][1])
+        ys.append(sim.world.movers.positions()[0][1])
     stop = min(ys)
     assert stop == pytest.approx(0.2 + 0.17 + 0.2 + MOVER_CLEARANCE, abs=0.01)  # it stopped short of the robot
-    assert sim.movers.waited_ticks == [round(PATIENCE_S * 60)]  # stood for its patience, then turned back
-    assert sim.movers.directions == [-1.0] and ys[-1] > stop + 1.0
+    assert sim.world.movers.waited_ticks == [round(PATIENCE_S * 60)]  # stood for its patience, then turned back
+    assert sim.world.movers.directions == [-1.0] and ys[-1] > stop + 1.0
 
 
 def test_a_mover_that_would_start_on_the_robot_starts_further_along_its_script():
     room = living([walker([[2.0, 1.0], [2.0, 3.5]], speed=0.5, mode="back_and_forth")])
     sim = Simulation(room, start=Pose(2.0, 1.0, 0.0), seed=0)
-    (x, y), = sim.movers.positions()
+    (x, y), = sim.world.movers.positions()
     assert x == 2.0 and y - 1.0 >= 0.17 + 0.2 + MOVER_CLEARANCE
     assert sim.penetration() == 0.0
 
@@ -129,9 +130,9 @@ def test_displaced_furniture_is_seeded_and_moves_each_named_piece_rigidly():
         shift = np.linalg.norm(np.mean(legs, axis=0) - np.mean(before, axis=0))
         assert 0 < shift <= d.max_shift + 0.5 * 0.45 * d.max_rotate  # centre moved: shift plus the turn's lever
     # The robot's sensors see the room as it stands, while the map stays where it was.
-    assert sim.ray_caster.discs.tolist() != Simulation(static, seed=0).ray_caster.discs.tolist()
+    assert sim.world.ray_caster.discs.tolist() != Simulation(static, seed=0).world.ray_caster.discs.tolist()
     sim.reset(1)
-    assert sim.world.arranged.shapes == worlds[2] and sim.ray_caster.room is sim.world.arranged
+    assert sim.world.arranged.shapes == worlds[2] and sim.world.ray_caster.room is sim.world.arranged
 
 
 def test_a_room_without_movers_or_displacement_runs_exactly_as_before():
@@ -151,7 +152,7 @@ def test_a_room_without_movers_or_displacement_runs_exactly_as_before():
         0.8575142602034022, -0.7724700537987457, 3.4066657212540052, 3.043061723622065, 3.721416531723563)
     assert truth.coverage() == 0.08477849445753351 and truth.bump_count == 4
     assert float(np.sum(scan.ranges[np.isfinite(scan.ranges)])) == 425.2360412858244
-    assert truth.sim_view().movers is None and truth.mover_paths() == []
+    assert truth.sim_view().world.movers is None and truth.mover_paths() == []
 
 
 def test_the_video_draws_movers_where_they_stand_and_displaced_furniture_where_it_is():
@@ -160,7 +161,7 @@ def test_the_video_draws_movers_where_they_stand_and_displaced_furniture_where_i
     sim.step(120)
     renderer = Renderer(room)
     frame = renderer.frame(sim)
-    for x, y in sim.movers.positions():
+    for x, y in sim.world.movers.positions():
         col, row = renderer.to_pixel(x, y)
         assert tuple(frame[row, col]) == MOVER
     legs = [sim.world.arranged.shapes[k] for k in room.displaced[0].indices]
@@ -237,5 +238,4 @@ def test_movers_wait_for_every_robot_of_a_shared_room():
         shared.step(1)
         deepest = max(deepest, max(r.penetration() for r in shared.robots))
     assert deepest < 0.003 and shared.movers.waited_ticks[0] > 60
-    assert all(r.movers is shared.movers for r in shared.robots)
-    assert all(r.moving_geometry()[0].shape == (4, 4) for r in shared.robots)  # each robot's scans see the box
+    assert all(r.rays.moving_geometry()[0].shape == (4, 4) for r in shared.robots)  # each robot's scans see the box

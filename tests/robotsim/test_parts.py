@@ -73,9 +73,9 @@ def test_the_dirt_sensor_reports_the_brushs_gain_per_period_through_its_noise():
 
 def test_a_robot_is_made_of_its_parts_one_set_per_robot():
     sim = Simulation(load_room(map_path("empty")), seed=0)
-    sim.set_wheel_speeds(0.2, 0.2)
+    sim.drive.set_wheel_speeds(0.2, 0.2)
     sim.step(60)
-    assert sim.odometry() == sim.diff_drive.odometry() and sim.bump_count == sim.switches.bump_count
-    assert sim.path_length == sim.brush.path_length > 0.15 and sim.trail is sim.brush.trail
+    assert sim.drive.odometry().x > 0.15 and sim.bumpers.bump_count == 0
+    assert sim.brush.path_length > 0.15 and len(sim.brush.trail) == 60 // sim.control_every + 1
     sim.reset(1)
-    assert sim.path_length == 0.0 and sim.encoder_counts() == (0.0, 0.0)
+    assert sim.brush.path_length == 0.0 and sim.drive.encoder_distances() == (0.0, 0.0)

@@ -47,11 +47,11 @@ def _ram(sim, ticks, turn_every=0):
     """Full speed ahead; optionally swerve now and then so the robot works along walls into corners."""
     worst = 0.0
     vmax = sim.config.robot.max_wheel_speed
-    sim.set_wheel_speeds(vmax, vmax)
+    sim.drive.set_wheel_speeds(vmax, vmax)
     for i in range(ticks):
         if turn_every and i % turn_every == 0:
             k = (i // turn_every) % 3
-            sim.set_wheel_speeds(vmax, vmax * (0.2 if k == 0 else 1.0 if k == 1 else -0.5))
+            sim.drive.set_wheel_speeds(vmax, vmax * (0.2 if k == 0 else 1.0 if k == 1 else -0.5))
         sim.step(1)
         worst = max(worst, sim.penetration())
         p = sim.pose()
@@ -83,12 +83,12 @@ def test_bumpers_fire_on_the_correct_side():
     for heading, expect in ((60, (True, False)), (120, (False, True)), (90, (True, True))):
         th = math.radians(heading)
         sim = Simulation(EMPTY, seed=0, start=Pose(2.0, 3.5, th))
-        sim.set_wheel_speeds(0.2, 0.2)
+        sim.drive.set_wheel_speeds(0.2, 0.2)
         seen = None
         for _ in range(300):
             sim.step(1)
-            if any(sim.bumpers()):
-                seen = sim.bumpers()
+            if any(sim.bumpers.reported()):
+                seen = sim.bumpers.reported()
                 break
         assert seen == expect, (heading, seen)
 
@@ -102,9 +102,9 @@ def test_same_seed_same_trajectory_with_noise():
         sim = Simulation(EMPTY, cfg, seed=seed, start=Pose(1.0, 1.0, 0.2))
         out = []
         for i in range(200):
-            sim.set_wheel_speeds(0.3, 0.25 if i % 40 < 20 else 0.3)
+            sim.drive.set_wheel_speeds(0.3, 0.25 if i % 40 < 20 else 0.3)
             sim.step(3)
-            out.append((*sim.pose(), *sim.odometry(), *sim.ranges().world))
+            out.append((*sim.pose(), *sim.drive.odometry(), *sim.rays.ranges().world))
         return np.array(out)
 
     a, b, c = roll(5), roll(5), roll(6)
@@ -120,7 +120,7 @@ def test_odometry_is_exact_without_noise_and_drifts_with_it():
         sim = Simulation(EMPTY, SimConfig(noise=noise_preset(preset)), seed=3, start=Pose(1.0, 1.0, 0.0))
         drive_straight(sim, 1.5)
         turn_in_place(sim, 1.0)
-        p, o = sim.pose(), sim.odometry()
+        p, o = sim.pose(), sim.drive.odometry()
         err = math.hypot(p.x - o.x, p.y - o.y) + abs(p.theta - o.theta)
         assert (err < 1e-6) == exact, (preset, err)
 

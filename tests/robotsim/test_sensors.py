@@ -30,7 +30,7 @@ from tests.support import map_path
 def test_world_rays_read_distances_to_walls_and_obstacles():
     room = Room(cell_size=0.4, shapes=(Rect(2.9, 2.0, 0.2, 0.4),))
     sim = Simulation(room, seed=0, start=Pose(2.3, 3.5, 0.7))
-    n, e, s, w = sim.ranges().world
+    n, e, s, w = sim.rays.ranges().world
     assert n == pytest.approx(0.5)  # north wall at 4.0
     assert e == pytest.approx(0.8)  # the east wall is 1.7 m away: reads the 2-cell cap
     assert s == pytest.approx(0.8) and w == pytest.approx(0.8)
@@ -39,7 +39,7 @@ def test_world_rays_read_distances_to_walls_and_obstacles():
 def test_world_ray_cap_and_fan():
     room = Room(cell_size=0.4, shapes=(Rect(2.9, 2.0, 0.2, 0.4),))
     sim = Simulation(room, seed=0, start=Pose(2.3, 2.0, math.pi / 2))
-    r = sim.ranges()
+    r = sim.rays.ranges()
     assert r.world[1] == pytest.approx(0.5)  # the box's west face at x = 2.8
     assert r.world[0] == pytest.approx(0.8)  # capped at 2 cells
     fan = dict(zip(sim.config.robot.fan_angles_deg, r.fan))
@@ -50,7 +50,7 @@ def test_world_ray_cap_and_fan():
 def test_range_noise_and_dropouts():
     cfg = SimConfig(noise=NoiseConfig(range_sigma=0.01, range_dropout=0.3))
     sim = Simulation(Room(cell_size=0.4), cfg, seed=0, start=Pose(2.0, 3.6, 0.0))
-    north = np.array([sim.ranges().world[0] for _ in range(400)])
+    north = np.array([sim.rays.ranges().world[0] for _ in range(400)])
     dropped = np.isclose(north, 0.8)
     assert 0.2 < dropped.mean() < 0.4
     assert abs(north[~dropped].mean() - 0.4) < 0.005 and north[~dropped].std() > 0.005
@@ -60,11 +60,11 @@ def test_missed_bumps_hide_contacts_but_metrics_count_them():
     cfg = SimConfig(noise=NoiseConfig(bump_miss=1.0))
     sim = Simulation(Room(cell_size=0.4), cfg, seed=0, start=Pose(2.0, 3.5, math.pi / 2))
     driver, _ = fan_driver(sim)
-    sim.set_wheel_speeds(0.2, 0.2)
+    sim.drive.set_wheel_speeds(0.2, 0.2)
     sim.step(300)
-    assert sim.true_bumpers() == (True, True)
-    assert sim.bumpers() == (False, False) and driver.bumpers() == (False, False)
-    assert sim.bump_count >= 1
+    assert sim.bumpers.contact() == (True, True)
+    assert sim.bumpers.reported() == (False, False) and driver.bumpers() == (False, False)
+    assert sim.bumpers.bump_count >= 1
 
 
 def test_wheel_noise_and_slip_bend_the_path_but_not_the_encoders():
@@ -73,7 +73,7 @@ def test_wheel_noise_and_slip_bend_the_path_but_not_the_encoders():
     cfg = SimConfig(noise=NoiseConfig(wheel_speed_sigma=0.05, slip_sigma=0.05))
     sim = Simulation(Room(cell_size=0.4), cfg, seed=1, start=Pose(0.5, 2.0, 0.0))
     drive_straight(sim, 2.0)
-    p, o = sim.pose(), sim.odometry()
+    p, o = sim.pose(), sim.drive.odometry()
     assert abs(p.x - 2.5) > 0.01 or abs(p.y - 2.0) > 0.01
     assert math.hypot(p.x - o.x, p.y - o.y) > 0.005  # slip is invisible to the encoders
 
@@ -119,7 +119,7 @@ def test_renderer_overlays_and_frame_format():
 
     room = Room(cell_size=0.4, shapes=(Rect(1.0, 1.0, 0.4, 0.4, 0.3),))
     sim = Simulation(room, seed=0, start=Pose(2.0, 2.0, 0.0))
-    sim.set_wheel_speeds(0.3, 0.2)
+    sim.drive.set_wheel_speeds(0.3, 0.2)
     sim.step(120)
     r = Renderer(room)
     plain = r.frame(sim)

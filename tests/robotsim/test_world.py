@@ -16,18 +16,19 @@ from tests.support import ROOT, map_path
 
 LIVING = map_path("furnished_living")
 ROBOT_PARTS = ("drive.py", "gyro.py", "bumpers.py", "rays.py", "brush.py")
-"""The modules of a robot's parts (``Robot.diff_drive``, ``gyro``, ``switches``, ``rays``, ``brush``, ``dirt_sensor``)."""
+"""The modules of a robot's parts (``Robot.drive``, ``gyro``, ``bumpers``, ``rays``, ``brush``, ``dirt_sensor``)."""
 
 
 def _drive(robot, steps=240):
     """A noisy robot bumping around: everything it reports and its truth, control period by control period."""
     out = []
     for k in range(steps):
-        robot.set_wheel_speeds(*((0.33, 0.33), (0.3, -0.3), (0.33, 0.2), (-0.2, -0.2))[(k // 30) % 4])
+        robot.drive.set_wheel_speeds(*((0.33, 0.33), (0.3, -0.3), (0.33, 0.2), (-0.2, -0.2))[(k // 30) % 4])
         robot.step(robot.control_every)
-        out.append((*robot.pose(), *robot.odometry(), *robot.ranges().world, *robot.ranges().fan,
-                    *robot.take_bumpers(), robot.yaw_rate(), robot.take_dirt_sensed(), *robot.encoder_counts()))
-    out.append((robot.coverage(), robot.bump_count, robot.path_length, float(robot.cell_dirt().sum())))
+        out.append((*robot.pose(), *robot.drive.odometry(), *robot.rays.ranges().world, *robot.rays.ranges().fan,
+                    *robot.bumpers.take(), robot.gyro.yaw_rate(robot.tick), robot.dirt_sensor.take(),
+                    *robot.drive.encoder_distances()))
+    out.append((robot.coverage(), robot.bumpers.bump_count, robot.brush.path_length, float(robot.cell_dirt().sum())))
     return out
 
 
@@ -75,3 +76,21 @@ def test_the_private_reach_check_sees_a_reach(tmp_path):
     probe = tmp_path / "probe.py"
     probe.write_text("def f(self, robot):\n    return self._ok, robot._wheel, robot.chassis.body._body\n")
     assert _private_reaches(probe) == ["probe.py:2: robot._wheel"]
+
+
+def test_a_robot_hands_out_its_parts_and_copies_none_of_their_calls():
+    from robotsim.brush import Brush, DirtSensor
+    from robotsim.bumpers import BumperSwitches
+    from robotsim.drive import DifferentialDrive
+    from robotsim.gyro import Gyro
+    from robotsim.rays import RangeRays
+
+    parts = {"drive": DifferentialDrive, "gyro": Gyro, "bumpers": BumperSwitches, "rays": RangeRays,
+             "brush": Brush, "dirt_sensor": DirtSensor}
+    sim = Simulation(load_room(LIVING), seed=0)
+    assert all(type(getattr(sim, name)) is cls for name, cls in parts.items())
+    own = {n for n in vars(Robot) if not n.startswith("_")}
+    of_parts = {n for cls in parts.values() for n in vars(cls) if not n.startswith("_")}
+    # What the Robot runs in its parts in their order (a new episode, its streams, a tick's sensing) shares a
+    # name; nothing else does.
+    assert own & of_parts == {"reset", "reset_streams", "sense"}
