@@ -7,6 +7,7 @@ import math
 from dataclasses import asdict, dataclass, field
 
 from basekit.errors import InputError
+from basekit.mapfile import number
 from robotsim.dirt import DirtConfig
 from robotsim.interface import MAX_TICK_S
 from robotsim.noise import NoiseConfig
@@ -140,7 +141,7 @@ def dataclass_from_dict(cls, data, source: str, prefix: str = ""):
                 isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
             ):
                 raise InputError(f"must be a list of numbers, got {value!r}", source, fld)
-            kwargs[f.name] = tuple(_finite(v, source, f"{fld}[{i}]") for i, v in enumerate(value))
+            kwargs[f.name] = tuple(number(v, source, f"{fld}[{i}]") for i, v in enumerate(value))
         elif hint is int:
             if not isinstance(value, int) or isinstance(value, bool):
                 raise InputError(f"must be an integer, got {value!r}", source, fld)
@@ -150,17 +151,5 @@ def dataclass_from_dict(cls, data, source: str, prefix: str = ""):
                 raise InputError(f"must be a string, got {value!r}", source, fld)
             kwargs[f.name] = value
         else:  # float or float | None
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise InputError(f"must be a number, got {value!r}", source, fld)
-            kwargs[f.name] = _finite(value, source, fld)
+            kwargs[f.name] = number(value, source, fld)
     return cls(**kwargs)
-
-
-def _finite(value, source: str, fld: str) -> float:
-    try:
-        v = float(value)
-    except OverflowError:  # an integer beyond any float
-        v = math.inf
-    if not math.isfinite(v):
-        raise InputError(f"must be a finite number, got {value!r}", source, fld)
-    return v

@@ -166,6 +166,17 @@ def test_bad_config_file(tmp_path, capsys):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize("body, field", [("dt: .inf\n", "dt"), ("robot: {fan_angles_deg: [0, .nan]}\n",
+                                                                 "robot.fan_angles_deg[1]")])
+def test_a_config_number_must_be_finite(tmp_path, capsys, body, field):
+    cfg = tmp_path / "cfg.yaml"
+    cfg.write_text(body)
+    assert main(["run", "--map", FURNISHED, "--controller", "bounce", "--config", str(cfg),
+                 "--out", str(tmp_path / "out")]) == 2
+    line = refusal_line(capsys)
+    assert f"{field}: must be finite" in line and not (tmp_path / "out").exists()
+
+
 def test_failed_render_leaves_no_video(tmp_path):
     import numpy as np
 
