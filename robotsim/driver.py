@@ -69,12 +69,11 @@ class SimDriver:
         self._sim = sim
         # The parts' per-tick reads, bound once (the estimators read them every tick).
         self._world, self._dt = sim.world, sim.config.dt
-        self._reading, self._gyro_mean = sim.diff_drive.reading, sim.gyro.take_mean
-        self._take_bumpers = sim.switches.take
-        self._origin = None if odometry_in_room else PoseFrame(sim.odometry())
-        self._count0 = sim.encoder_counts()
-        sim.take_bumpers()
-        sim.take_dirt_sensed()
+        self._reading, self._gyro_mean, self._take_bumpers = sim.drive.reading, sim.gyro.take_mean, sim.bumpers.take
+        self._origin = None if odometry_in_room else PoseFrame(sim.drive.odometry())
+        self._count0 = tuple(float(c) for c in sim.drive.encoder_distances())
+        sim.bumpers.take()
+        sim.dirt_sensor.take()
         if fan is not None:
             spec.ranger(fan)  # a KeyError naming the sensors it has
         self._rangers: dict[str, RangeSensor | FanScans] = {}
@@ -82,13 +81,13 @@ class SimDriver:
             if r.name == fan:
                 self._rangers[r.name] = FanScans(sim, r, snapshot=self.odometry)
                 continue
-            sensor = RangeSensor(r, i, sim.ray_caster, sim.config.noise, sim.config.dt, sim.scan_seed,
+            sensor = RangeSensor(r, i, sim.world.ray_caster, sim.config.noise, sim.config.dt, sim.scan_seed,
                                  snapshot=self.odometry)
             self._rangers[r.name] = sensor
             sim.add_tick_hook(sensor)
         if self._has_gyro:  # integrating costs a little every tick; a robot without a gyro skips it
             sim.gyro.integrating = True
-            sim.take_gyro_mean()
+            sim.gyro.take_mean(sim.tick)
 
     @property
     def time(self) -> float:
@@ -97,7 +96,7 @@ class SimDriver:
 
     def command(self, left: float, right: float) -> None:
         """Wheel speed targets (m/s), clamped to ``spec.max_wheel_speed``; a non-finite one is a ValueError."""
-        self._sim.set_wheel_speeds(left, right)
+        self._sim.drive.set_wheel_speeds(left, right)
 
     def wait(self, ticks: int = 1) -> None:
         """Let ``ticks`` ticks of ``spec.dt`` pass under the current command."""
@@ -108,7 +107,7 @@ class SimDriver:
 
     def odometry(self) -> Odometry:
         """Wheel-encoder dead reckoning in the odometry frame, with the cumulative encoder counts."""
-        x, y, th, cl, cr = self._reading()  # sim.odometry() and sim.encoder_counts(): Python floats all through
+        x, y, th, cl, cr = self._reading()  # sim.drive.odometry() and encoder_distances(): Python floats all through
         c0 = self._count0
         o = self._origin
         if o is None:
@@ -120,7 +119,7 @@ class SimDriver:
 
     def yaw_rate(self) -> float:
         """The gyro's mean rate since the previous call (rad/s); NaN when the spec has no gyro."""
-        rate = self._gyro_mean(self._world.tick)  # sim.take_gyro_mean()
+        rate = self._gyro_mean(self._world.tick)  # sim.gyro.take_mean(sim.tick)
         return rate if self._has_gyro else math.nan
 
     def bumpers(self) -> tuple[bool, bool]:
@@ -136,7 +135,7 @@ class SimDriver:
 
     def dirt(self) -> float:
         """Dirt picked up since the previous call as the sensor reports it (m^2); NaN without a dirt sensor."""
-        got = self._sim.take_dirt_sensed()
+        got = self._sim.dirt_sensor.take()
         if not self.spec.has_dirt_sensor:
             return math.nan
         return got if got >= self.spec.dirt_sensor_floor else 0.0
