@@ -147,7 +147,9 @@ class DifferentialDrive:
         if self._slip_sigma > 0:
             s0, s1 = self._slip_draws.take(2)
             sigma = self._slip_sigma
-            self._slip = (max(0.0, 1.0 - abs(s0) * sigma), max(0.0, 1.0 - abs(s1) * sigma))
+            # max(0.0, 1.0 - |s| sigma) without the call: once a control period
+            f0, f1 = 1.0 - abs(s0) * sigma, 1.0 - abs(s1) * sigma
+            self._slip = (f0 if f0 > 0.0 else 0.0, f1 if f1 > 0.0 else 0.0)
 
     def encoder_distances(self) -> tuple[float, float]:
         """Cumulative distance the left and right encoders have counted since reset (m, signed)."""

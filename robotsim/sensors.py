@@ -60,9 +60,10 @@ class GyroError:
     def _restart(self) -> None:
         self._rng = np.random.default_rng(self._stream_ss)
         self._block = -1
+        self._first = 1 << 62  # the tick whose error is the loaded block's first (none loaded: no tick's)
         self._carry = self.initial_bias  # bias at the end of the previous block
-        self._white: list[float] = []
         self._bias: list[float] = []
+        self._errors: list[float] = []
 
     def _load(self, block: int) -> None:
         if block < self._block:
@@ -71,10 +72,13 @@ class GyroError:
             if self._block >= 0:
                 self._carry = self._bias[-1]
             z = self._rng.standard_normal((2, self.BLOCK))
-            # Lists of Python floats: read once a tick, where numpy scalar indexing costs more than the sum.
-            self._white = (z[0] * self.sigma).tolist()
-            self._bias = (self._carry + np.cumsum(z[1]) * self.walk_step).tolist()
+            bias = self._carry + np.cumsum(z[1]) * self.walk_step
+            # Lists of Python floats: read once a tick, where numpy scalar indexing costs more than the sum. The
+            # error is bias + white noise, added here as the tick would add them (the same IEEE sums).
+            self._bias = bias.tolist()
+            self._errors = (bias + z[0] * self.sigma).tolist()
             self._block += 1
+        self._first = self._block * self.BLOCK + 1
 
     def bias(self, k: int) -> float:
         """The bias (rad/s) during tick k (k >= 1; k = 0 gives the initial bias)."""
@@ -85,12 +89,14 @@ class GyroError:
 
     def error(self, k: int) -> float:
         """Reading minus true yaw rate over tick k (rad/s)."""
+        i = k - self._first
+        if 0 <= i < self.BLOCK:  # read once a tick: a tick of the loaded block (so the error is on, k >= 1)
+            return self._errors[i]
         if k <= 0 or not self.on:
             return self.initial_bias
         block, i = divmod(k - 1, self.BLOCK)
-        if block != self._block:  # read once a tick: the call only when a new block is due
-            self._load(block)
-        return self._bias[i] + self._white[i]
+        self._load(block)
+        return self._errors[i]
 
 
 class RangeSensor:

@@ -16,6 +16,7 @@ from robotsim.motion import drive_straight, turn_in_place
 from robotsim.noise import NOISE_PRESETS, SYSTEMATIC_FIELDS, NoiseConfig
 from robotsim.raycast import RayCaster
 from robotsim.room import OBSTACLE_FILTER, Pose, Room, load_room
+from robotsim.sensors import GyroError
 from robotsim.config import SimConfig
 from robotsim.sim import Simulation
 from tests.support import MAPS
@@ -255,6 +256,36 @@ def test_gyro_is_exact_without_noise_and_its_bias_drifts_reproducibly():
     other, so = _driver(noise=walk, seed=4)
     other.wait(600)
     assert so.gyro.bias(so.tick) != b600[0]
+
+
+def _gyro_errors_reference(noise, dt, seed, blocks):
+    """The gyro's error over ticks 1, 2, ... (``blocks`` blocks of them), the slow obvious way: per block, the bias
+    walked from the previous block's last one by a running sum of its walk draws, plus each tick's white noise."""
+    start_ss, stream_ss = seed.spawn(2)
+    carry = float(np.random.default_rng(start_ss).standard_normal()) * noise.gyro_bias_sigma
+    rng = np.random.default_rng(stream_ss)
+    step = noise.gyro_bias_walk * math.sqrt(dt)
+    errors = []
+    for _ in range(blocks):
+        white, walk = rng.standard_normal((2, GyroError.BLOCK))
+        run, bias = 0.0, carry
+        for w, z in zip(white.tolist(), walk.tolist()):
+            run += z
+            bias = carry + run * step
+            errors.append(bias + w * noise.gyro_sigma)
+        carry = bias
+    return errors
+
+
+def test_the_gyros_error_is_its_walked_bias_plus_white_noise_whatever_the_order_ticks_are_asked_in():
+    noise = NOISE_PRESETS["realistic"]
+    want = _gyro_errors_reference(noise, 1 / 60, np.random.SeedSequence(7), 3)
+    error = GyroError(noise, 1 / 60, np.random.SeedSequence(7))  # spawning moves a SeedSequence on: a fresh one
+    ticks = [1, 2, 3, 4096, 4097, 9000, 5, 12288, 8192, 8193, *range(4090, 4110), 1]
+    assert [error.error(k) for k in ticks] == [want[k - 1] for k in ticks]
+    assert [error.error(k) for k in range(1, 3 * GyroError.BLOCK + 1)] == want
+    assert error.error(0) == error.bias(0) == error.initial_bias
+    assert GyroError(NOISE_PRESETS["none"], 1 / 60, np.random.SeedSequence(7)).error(5) == 0.0
 
 
 def test_switching_a_new_noise_source_on_leaves_the_others_streams_alone():
