@@ -13,9 +13,10 @@ chases the dirt a teammate is already going for nor drives into it. A classic
 controller fills a robot through ``robotsim.loop.DriverLoop``.
 
 Every robot's moves are tick programmes (they command the wheels and yield
-the ticks to let pass); :func:`lockstep` lets them pass on the room's one
-clock, so a robot whose primitive ends starts its next while the others go
-on, and a slow primitive holds nobody up. Seeds: robot 0 is seeded exactly as
+the ticks to let pass); the world's scheduler (:func:`robotsim.fleet.lockstep`)
+lets them pass on the room's one clock, so a robot whose primitive ends starts
+its next while the others go on, and a slow primitive holds nobody up; the
+bridge only chooses each robot's next programme. Seeds: robot 0 is seeded exactly as
 a lone robot of ``discretizer.app.transfer`` is, so a fleet of one is that run.
 """
 
@@ -32,38 +33,6 @@ from discretizer.controllers import AGENT
 from discretizer.env_physics import PhysicsCoverageEnv, start_pose
 from discretizer.planner import LIVE_OBSTACLES, PLANNER, PlannedCoverage, plan_for, split_plan
 from discretizer.scoring import CellCoverage
-
-
-def lockstep(world, programs, next_program, idle, holds, seconds: float | None = None, on_tick=None) -> None:
-    """Run every robot's tick programme on ``world``'s one clock until no robot that ``holds`` the room has
-    anything left to do (or ``seconds`` have passed on the clock).
-
-    ``next_program(i, result)``: robot i's next programme when its current one returns ``result`` (None: it is
-    done and stands by, ``idle(i)``, while the others go on). Programmes that never end (a classic controller)
-    run while the room does.
-    """
-    n = len(programs)
-    active, wait = list(programs), [0] * n
-    done = [not h for h in holds]
-    while True:
-        for i in range(n):
-            while wait[i] == 0:
-                try:
-                    wait[i] = next(active[i])
-                except StopIteration as stop:
-                    nxt = next_program(i, stop.value)
-                    if nxt is None:
-                        done[i] = True
-                        nxt = idle(i)
-                    active[i] = nxt
-        if all(done) or (seconds is not None and world.time >= seconds - 1e-9):
-            return
-        k = min(wait)
-        world.step(k)
-        for i in range(n):
-            wait[i] -= k
-        if on_tick is not None:
-            on_tick()
 
 
 @dataclass(frozen=True)
@@ -270,6 +239,8 @@ class PhysicsFleet:
     def step(self, actions: dict, on_tick=None) -> dict:
         """Every agent runs its primitive; one whose primitive ends stands by until the last one's ends. Each
         agent's ``env.step`` return value, by robot index."""
+        from robotsim.fleet import lockstep
+
         results = {}
 
         def finished(i, value):
@@ -287,6 +258,8 @@ class PhysicsFleet:
         """Each agent (``neuromod.agent.SarsaAgent`` by robot index) takes ``steps`` primitives at its own pace
         from its first observation ``first[i]``, with its own exploration uniforms (``steps + 1`` rows); the room
         stops when the last is done, or after ``seconds``. Each agent's per-step records, by robot index."""
+        from robotsim.fleet import lockstep
+
         runs = {i: {"rewards": 0.0, "primitives": [], "states": [int(first[i][0])], "infos": [first[i][1]]}
                 for i in agents}
         actions = {i: agents[i].begin(first[i][0], uniforms[i][0]) for i in agents}
@@ -320,6 +293,8 @@ class PhysicsFleet:
     def run_for(self, seconds: float, on_tick=None) -> None:
         """Let every robot's programme run for ``seconds`` of the room's clock (a room of planners and classic
         controllers, whose programmes never end)."""
+        from robotsim.fleet import lockstep
+
         n = self.spec.n_robots
         lockstep(self.world, self._programs({}), lambda i, out: None, self._idle, [True] * n, seconds=seconds,
                  on_tick=self._recording(on_tick))

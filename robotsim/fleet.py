@@ -1,4 +1,5 @@
-"""Several simulated vacuums in one room: their drivers and ground truths, and the room's joint metrics.
+"""Several simulated vacuums in one room: their drivers and ground truths, the scheduler that runs their tick
+programmes on the room's one clock (:func:`lockstep`), and the room's joint metrics.
 
 ::
 
@@ -9,7 +10,10 @@
 
 Each robot's driver is a :class:`robotsim.driver.SimDriver` on its own
 :class:`robotsim.body.Robot` of one :class:`robotsim.world.World`; ``driver.wait(n)`` lets n ticks pass
-for the whole room, so a lockstep loop steps the world itself.
+for the whole room, so a room of robots is stepped by :func:`lockstep`: each robot's moves are a tick
+programme (a generator that commands the wheels and yields the ticks to let pass, as
+``robotsim.loop.ControlLoop.ticks`` makes of a controller), and the world steps to the nearest end of a wait.
+Who runs what next is the caller's (``discretizer.fleet`` chooses each robot's next primitive).
 """
 
 from __future__ import annotations
@@ -41,6 +45,39 @@ def make_fleet(room: Room, n_robots: int | None = None, preset: str = "lidar", n
     world = World(room, cfg, starts=list(starts), seed=seed)
     spec = robot_preset(preset, cfg)
     return world, [(SimDriver(sim, spec), GroundTruth(sim)) for sim in world.robots]
+
+
+def lockstep(world, programs, next_program, idle, holds, seconds: float | None = None, on_tick=None) -> None:
+    """Run every robot's tick programme on ``world``'s one clock until no robot that ``holds`` the room has
+    anything left to do (or ``seconds`` have passed on the clock).
+
+    ``next_program(i, result)``: robot i's next programme when its current one returns ``result`` (None: it is
+    done and stands by, ``idle(i)``, while the others go on). Programmes that never end (a classic controller)
+    run while the room does. ``world``: what has ``time`` and ``step(ticks)`` (a :class:`World`);
+    ``on_tick()`` after each step.
+    """
+    n = len(programs)
+    active, wait = list(programs), [0] * n
+    done = [not h for h in holds]
+    while True:
+        for i in range(n):
+            while wait[i] == 0:
+                try:
+                    wait[i] = next(active[i])
+                except StopIteration as stop:
+                    nxt = next_program(i, stop.value)
+                    if nxt is None:
+                        done[i] = True
+                        nxt = idle(i)
+                    active[i] = nxt
+        if all(done) or (seconds is not None and world.time >= seconds - 1e-9):
+            return
+        k = min(wait)
+        world.step(k)
+        for i in range(n):
+            wait[i] -= k
+        if on_tick is not None:
+            on_tick()
 
 
 def fleet_metrics(world: World) -> dict:

@@ -190,12 +190,11 @@ def _agent_run(run: PhysicsRun, room, Q) -> dict:
 def _classic_run(run: PhysicsRun, room) -> dict:
     from discretizer.controllers import ControllerSetting, make_bridge_controller
     from discretizer.env_physics import start_pose
-    from discretizer.fleet import lockstep
     from discretizer.scoring import CellCoverage
     from discretizer.sensing import SensingConfig
     from robotsim import RobotConfig
     from robotsim.episode import seed_sequences
-    from robotsim.fleet import make_fleet
+    from robotsim.fleet import lockstep, make_fleet
     from robotsim.loop import DriverLoop
     from robotsim.starts import fleet_starts
 

@@ -6,7 +6,7 @@ from pettingzoo.test import parallel_api_test
 
 from discretizer.config import TransferConfig
 from discretizer.env_multi_physics import MultiPhysicsCoverageEnv
-from discretizer.fleet import FleetSpec, PhysicsFleet, lockstep
+from discretizer.fleet import FleetSpec, PhysicsFleet
 from discretizer.prepare import AgentSpec, prepare
 from discretizer.app.transfer import transfer
 from neuromod.agent import SarsaAgent
@@ -114,30 +114,6 @@ def test_a_time_budget_stops_the_room_mid_primitive(trained):
     fleet, runs = _run(trained, ("agent", "agent"), steps=50, seconds=4.0)
     assert fleet.world.time == pytest.approx(4.0, abs=0.05)
     assert all(len(run["primitives"]) < 50 for run in runs.values())
-
-
-def test_lockstep_lets_a_short_programme_go_on_while_a_long_one_runs():
-    class Clock:
-        time = 0.0
-
-        def step(self, k):
-            self.time += k
-
-    log = []
-
-    def programme(i, n):
-        for _ in range(n):
-            log.append((i, clock.time))
-            yield 1
-        return i
-
-    clock = Clock()
-    follow = {0: [programme(0, 2), programme(0, 2)], 1: []}
-    lockstep(clock, [programme(0, 2), programme(1, 5)], lambda i, _: follow[i].pop() if follow[i] else None,
-             lambda i: iter(lambda: 1, None), [True, True])
-    assert [t for i, t in log if i == 0] == [0, 1, 2, 3, 4, 5]  # three short ones back to back, no waiting
-    assert [t for i, t in log if i == 1] == [0, 1, 2, 3, 4]
-    assert clock.time == 6
 
 
 @pytest.mark.parametrize("n", [1, 2])

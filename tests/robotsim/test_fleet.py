@@ -8,7 +8,7 @@ import pytest
 
 from basekit.errors import InputError
 from robotsim.driver import make_sim_driver
-from robotsim.fleet import fleet_metrics, make_fleet
+from robotsim.fleet import fleet_metrics, lockstep, make_fleet
 from robotsim.room import Pose, Room, load_room
 from robotsim.sim import Simulation
 from robotsim.starts import fleet_starts
@@ -180,3 +180,53 @@ def test_unplaced_robots_follow_the_start_rule():
     room = load_room(FURNISHED)
     world = World(room, starts=[None, None, None])
     assert world.starts == fleet_starts(room, world.config.robot.radius, 3)
+
+
+def test_lockstep_lets_a_short_programme_go_on_while_a_long_one_runs():
+    class Clock:
+        time = 0.0
+
+        def step(self, k):
+            self.time += k
+
+    log = []
+
+    def programme(i, n):
+        for _ in range(n):
+            log.append((i, clock.time))
+            yield 1
+        return i
+
+    clock = Clock()
+    follow = {0: [programme(0, 2), programme(0, 2)], 1: []}
+    lockstep(clock, [programme(0, 2), programme(1, 5)], lambda i, _: follow[i].pop() if follow[i] else None,
+             lambda i: iter(lambda: 1, None), [True, True])
+    assert [t for i, t in log if i == 0] == [0, 1, 2, 3, 4, 5]  # three short ones back to back, no waiting
+    assert [t for i, t in log if i == 1] == [0, 1, 2, 3, 4]
+    assert clock.time == 6
+
+
+def test_lockstep_steps_a_room_of_controllers_as_a_hand_loop_does():
+    from robotsim.controllers import make_controller
+    from robotsim.loop import DriverLoop
+    from robotsim.robot import RobotConfig
+
+    rc = RobotConfig()
+    ends = []
+    for scheduled in (True, False):
+        world, robots = make_fleet(load_room(map_path("furnished")), n_robots=2, noise="mild", seed=4)
+        loops = [DriverLoop(d, rc.fan_angles_deg, rc.fan_range_max) for d, _ in robots]
+        controllers = [make_controller(name, rc) for name in ("bounce", "wall")]
+        for i, c in enumerate(controllers):
+            c.reset(np.random.default_rng(i))
+        if scheduled:
+            programs = [loop.ticks(c) for loop, c in zip(loops, controllers)]
+            lockstep(world, programs, lambda i, r: None, lambda i: programs[i], [True, True], seconds=8.0)
+        else:
+            while world.time < 8.0 - 1e-9:
+                for loop, c in zip(loops, controllers):
+                    loop.command(*c.act(loop.observe()))
+                world.step(world.config.control_every)
+        ends.append((world.time, [t.pose() for _, t in robots], fleet_metrics(world)))
+    assert ends[0] == ends[1] and ends[0][0] == pytest.approx(8.0)
+
