@@ -48,10 +48,13 @@ several planners is :func:`discretizer.fleet.run_planner_fleet`.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+
 import numpy as np
 
 from discretizer.coverage_plan import STRAIGHT_ON, CoveragePlanner, Leg, Motion
 from discretizer.env_physics import PhysicsCoverageEnv
+from basekit.errors import InputError
 from discretizer.primitives import PrimitiveResult, _Motion
 from robotsim.noise import wrap_angle
 
@@ -93,8 +96,41 @@ START_TURN_RAD = math.radians(30)
 """A path leaving more than this off the robot's heading starts with a turn on the spot."""
 SPIN_TOL_RAD = math.radians(3)
 """A turn on the spot ends this close to its heading (the steering takes the rest out while driving)."""
-SPIN_BRAKE = 0.6
-"""Of the motors' angular deceleration a turn on the spot plans to brake with (the control loop lags)."""
+
+
+@dataclass(frozen=True)
+class Pace:
+    """How hard the follower drives the motors."""
+
+    wheel_limit: float
+    """Of the top wheel speed, the most it commands a wheel, steering included (a wheel told more would scale the
+    pair, and so the speed, down)."""
+    spin_brake: float
+    """Of the motors' angular deceleration a turn on the spot plans to brake with (the control loop lags)."""
+    spin_gain: float | None
+    """A turn on the spot's last degrees: rad/s per rad of heading error (None: the primitives' heading gain,
+    ``PrimitiveConfig.k_heading``)."""
+    pivot_max_m: float
+    """Two corners turning the path back the way it came at most this far apart are driven as one half circle
+    (:func:`pivoted`; 0: never)."""
+
+
+CAUTIOUS = Pace(wheel_limit=0.9, spin_brake=0.6, spin_gain=None, pivot_max_m=0.0)
+"""The default: a tenth of the wheels' speed kept in reserve, as the grid's primitives keep it for their drives
+(``PrimitiveConfig.speed_fraction``), turns on the spot braking at 0.6 of the motors' limit."""
+MOTORS = Pace(wheel_limit=1.0, spin_brake=0.8, spin_gain=None, pivot_max_m=0.12)
+"""The motors' limits: wheels up to their top speed, turns on the spot braking at 0.8 of the motors' limit, a
+corridor's dead end turned about in one half circle. Quicker to 90 % in every static room; not the default because
+the living room's floor at 480 s fell below 0.90 on two of seeds 0-2 with it (docs/COVERAGE.md)."""
+PACES = {"cautious": CAUTIOUS, "motors": MOTORS}
+"""The paces by name (``run_planner(pace=...)``)."""
+PIVOT_TOL_RAD = math.radians(20)
+"""Two corners are a turn-about (:func:`pivoted`) when their turns add up to 180 degrees within this ..."""
+PIVOT_BACK_M = 0.007
+"""... the half circle drawn this far short of them (the bumper stands 5 mm proud of the body and the path keeps the
+body 5 mm from the map's obstacles: turning, the bumper keeps off the wall) ..."""
+PIVOT_STEP = math.radians(12)
+"""... through a point every this much of its turn."""
 CURVE_ACCEL = 0.6
 """Largest sideways acceleration in bends (m/s^2)."""
 BRAKE = 0.5
@@ -152,6 +188,54 @@ TRACE_EVERY = 3
 """Ticks between the estimated positions the believed-swept floor is laid along (20 Hz at 60 Hz ticks)."""
 
 
+def pivoted(pts: np.ndarray, max_m: float) -> np.ndarray:
+    """``pts`` (a path, room-frame points) with every turn-about, two corners turning the same way (each by more
+    than STRAIGHT_ON, together 180 degrees within PIVOT_TOL_RAD) at most ``max_m`` apart, where the path comes back
+    the way it went (a corridor's dead end, a thin obstacle's end), replaced by a half circle between the two runs,
+    PIVOT_BACK_M short of the corners: the robot turns about a point on its axle beside the body, both wheels
+    driving, where it stopped, turned on the spot, edged across and turned again. The half circle keeps between
+    the runs and short of the corners' chord, so on the free space where they are; the brush no longer reaches the
+    outer few centimetres beyond the corners (the end wall's strip, left to the plan's last phase)."""
+    if max_m <= 0.0 or len(pts) < 4:
+        return pts
+    out = [tuple(pts[0])]
+    i = 1
+    while i < len(pts) - 1:
+        if i + 2 < len(pts):
+            p0, a, b, p1 = out[-1], pts[i], pts[i + 1], pts[i + 2]
+            h0, hm, h1 = (math.atan2(q[1] - p[1], q[0] - p[0]) for p, q in ((p0, a), (a, b), (b, p1)))
+            t1, t2 = wrap_angle(hm - h0), wrap_angle(h1 - hm)
+            d = math.hypot(b[0] - a[0], b[1] - a[1])
+            back = 0.5 * d + PIVOT_BACK_M
+            if (t1 * t2 > 0 and min(abs(t1), abs(t2)) > STRAIGHT_ON and abs(abs(t1 + t2) - math.pi) < PIVOT_TOL_RAD
+                    and d <= max_m and math.hypot(a[0] - p0[0], a[1] - p0[1]) > back
+                    and math.hypot(p1[0] - b[0], p1[1] - b[1]) > back):
+                a2 = (a[0] - back * math.cos(h0), a[1] - back * math.sin(h0))
+                b2 = (b[0] + back * math.cos(h1), b[1] + back * math.sin(h1))
+                c = (0.5 * (a2[0] + b2[0]), 0.5 * (a2[1] + b2[1]))
+                rho = 0.5 * math.hypot(b2[0] - a2[0], b2[1] - a2[1])
+                start = math.atan2(a2[1] - c[1], a2[0] - c[0])
+                n = max(2, int(math.ceil(math.pi / PIVOT_STEP)))
+                sweep = math.copysign(math.pi, t1)
+                out += [(c[0] + rho * math.cos(start + sweep * k / n), c[1] + rho * math.sin(start + sweep * k / n))
+                        for k in range(n + 1)]
+                i += 2
+                continue
+        out.append(tuple(pts[i]))
+        i += 1
+    out.append(tuple(pts[-1]))
+    return np.asarray(out, dtype=float)
+
+
+def pace_of(pace) -> Pace:
+    """A :class:`Pace`, or one of PACES by name."""
+    if isinstance(pace, Pace):
+        return pace
+    if pace not in PACES:
+        raise InputError(f"unknown pace {pace!r} (choose from {', '.join(PACES)})", field="pace")
+    return PACES[pace]
+
+
 class FollowPath(_Motion):
     """Follow a path (room-frame points) continuously from wherever the estimate says the robot is, as a regulated
     pure-pursuit controller does (nav2's): the top speed where the path runs straight, lower through its gentle
@@ -173,14 +257,16 @@ class FollowPath(_Motion):
     again until SEEN_PASS_M beyond: what stays is found by the bumper, as above); ``seen_waits`` counts the stops."""
 
     def __init__(self, points, room, spec, sense, config=None, end_bump_m: float = 0.0, known=None, known_side=None,
-                 stand_off=None):
+                 stand_off=None, pace: Pace = CAUTIOUS):
         super().__init__(room, spec, sense, config)
         self.known, self.known_side, self.stand_off = known, known_side, stand_off
         self.known_bumps = 0
+        self.pace = pace
         pts = np.asarray(points, dtype=float).reshape(-1, 2)
         keep = np.concatenate([[True], np.hypot(*np.diff(pts, axis=0).T) > 1e-4])
-        self.pts = pts[keep]
+        self.pts = pivoted(pts[keep], pace.pivot_max_m)
         self.end_bump_m = end_bump_m
+        self.vmax = spec.max_wheel_speed * pace.wheel_limit
         self.top = spec.max_wheel_speed * FOLLOW_SPEED_FRACTION
         self.spin_accel = spec.max_wheel_accel / self.half_base
         self.bumped_at: tuple[float, float, float] | None = None
@@ -263,8 +349,8 @@ class FollowPath(_Motion):
             err = wrap_angle(heading - s.pose[2])
             if abs(err) < SPIN_TOL_RAD:
                 return True, s
-            rate = min(self.top / self.half_base, math.sqrt(2 * SPIN_BRAKE * self.spin_accel * abs(err)),
-                       self.cfg.k_heading * abs(err))
+            rate = min(self.top / self.half_base, math.sqrt(2 * self.pace.spin_brake * self.spin_accel * abs(err)),
+                       (self.cfg.k_heading if self.pace.spin_gain is None else self.pace.spin_gain) * abs(err))
             s = yield self._wheels(0.0, math.copysign(max(rate, 0.2), err))
         return False, s
 
@@ -404,12 +490,14 @@ class PlannedCoverage:
     programme (the wheels commanded, the ticks to let pass yielded), for ever: when the plan is done it stands by.
 
     ``legs``: the plan to drive (default: the whole room's, from where the estimate puts the robot);
-    ``zone``: the floor it answers for (default: the plan's target).
+    ``zone``: the floor it answers for (default: the plan's target); ``pace``: how hard it drives the motors
+    (:class:`Pace`).
     """
 
     def __init__(self, env, planner: CoveragePlanner | None = None, legs: list[Leg] | None = None,
-                 zone: np.ndarray | None = None):
+                 zone: np.ndarray | None = None, pace: Pace = CAUTIOUS):
         self.env = env
+        self.pace = pace
         x, y, _ = env.est.pose()
         self.planner = planner if planner is not None else plan_for(env.room, env.hardware_spec, (x, y))
         p = self.planner
@@ -491,7 +579,7 @@ class PlannedCoverage:
             points = way[:-1] + points
         end_bump = END_BUMP_M if leg.kind == "lane" else 0.0
         motion = FollowPath(points, env.room, env.hardware_spec, self._sense(), env.primitive_config, end_bump,
-                            self._known_bump, self._wall_side, self._stand_off)
+                            self._known_bump, self._wall_side, self._stand_off, self.pace)
         result: PrimitiveResult = yield from self._drive(motion)
         self.seen_waits += motion.seen_waits
         rest = getattr(motion, "rest", ())
@@ -601,15 +689,18 @@ class PlannedCoverage:
 
 
 def run_planner(room, seconds: float, seed: int, noise="none", sensing: str = "lidar", estimator: str = "mcl",
-                start=None, options: dict | None = None, robot_factory=None, mcl_config=None) -> dict:
+                start=None, options: dict | None = None, robot_factory=None, mcl_config=None,
+                pace="cautious") -> dict:
     """The planner on one robot for ``seconds`` of simulated time: a ``PhysicsCoverageEnv`` seeded with ``seed``
     (so its robot is the agent's of the same seed), from ``start`` (a cell; default the room's start cell),
-    localising with ``mcl_config`` (a ``discretizer.localisation.MCLConfig``; None: its defaults).
+    localising with ``mcl_config`` (a ``discretizer.localisation.MCLConfig``; None: its defaults), following at
+    ``pace`` (a :class:`Pace` or its name in PACES: "cautious", the default, or "motors").
 
     Returns the classic controllers' figures (``cell_coverage``: cells dirty at the start cleaned; ``floor_coverage``,
     ``time_to_90_s``, ``path_length_m``, ``bumps``, ``curve``), the coverage ``record`` and the plan's ``plan``
     figures, beside the localisation error along the run (``localisation_error_mean_m``, ``_max_m``).
     """
+    pace = pace_of(pace)
     env = PhysicsCoverageEnv(room, noise=noise, sensing=sensing, estimator=estimator, max_steps=1,
                              robot_factory=robot_factory, mcl_config=mcl_config, live_obstacles=LIVE_OBSTACLES)
     opts = dict(options or {})
@@ -627,7 +718,7 @@ def run_planner(room, seconds: float, seed: int, noise="none", sensing: str = "l
 
     opts["on_tick"] = on_tick
     env.reset(seed=seed, options=opts)
-    follower = PlannedCoverage(env)
+    follower = PlannedCoverage(env, pace=pace)
     program = follower.ticks()
     dt = env.hardware_spec.dt
     ticks = int(round(seconds / dt))
