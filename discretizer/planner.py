@@ -91,7 +91,8 @@ BUMPER_PROBES = 11
 OFF_PATH_M = 0.04
 """A lane begun farther than this from where the estimate puts the robot is reached by a route first."""
 FOLLOW_SPEED_FRACTION = 0.97
-"""Of the top wheel speed, on straight path (a little room to steer)."""
+"""Of the top wheel speed, the forward speed on straight path (a little room to steer), where the pace's wheel limit
+allows it (:class:`Pace`: at the CAUTIOUS pace the wheels stop at 0.9)."""
 START_TURN_RAD = math.radians(30)
 """A path leaving more than this off the robot's heading starts with a turn on the spot."""
 SPIN_TOL_RAD = math.radians(3)
@@ -120,8 +121,9 @@ CAUTIOUS = Pace(wheel_limit=0.9, spin_brake=0.6, spin_gain=None, pivot_max_m=0.0
 (``PrimitiveConfig.speed_fraction``), turns on the spot braking at 0.6 of the motors' limit."""
 MOTORS = Pace(wheel_limit=1.0, spin_brake=0.8, spin_gain=None, pivot_max_m=0.12)
 """The motors' limits: wheels up to their top speed, turns on the spot braking at 0.8 of the motors' limit, a
-corridor's dead end turned about in one half circle. Quicker to 90 % in every static room; not the default because
-the living room's floor at 480 s fell below 0.90 on two of seeds 0-2 with it (docs/COVERAGE.md)."""
+corridor's dead end turned about in one half circle. Its typical run reaches 90 % of a static room's floor 0.1-0.4
+T_min sooner; not the default because the living room's floor at 480 s fell below 0.90 on two of seeds 0-2 with it
+(docs/COVERAGE.md)."""
 PACES = {"cautious": CAUTIOUS, "motors": MOTORS}
 """The paces by name (``run_planner(pace=...)``)."""
 PIVOT_TOL_RAD = math.radians(20)
@@ -241,7 +243,8 @@ class FollowPath(_Motion):
     pure-pursuit controller does (nav2's): the top speed where the path runs straight, lower through its gentle
     bends (both wheels within their limit at the path's curvature), and ramped down within the motors' deceleration
     before each sharp corner (more than STRAIGHT_ON, turned on the spot) and the end; the steering holds the path's
-    heading and pulls the robot back onto it.
+    heading and pulls the robot back onto it. How hard it drives the motors is its ``pace`` (:class:`Pace`: the
+    wheels' limit, the turns' braking, the dead ends turned about in a half circle, :func:`pivoted`).
 
     A bump against the map's obstacles (``known(x, y, heading)``, the estimate's pose) is the map's wall met a
     little early or grazed: within CORNER_BUMP_M of a corner the corner is reached (the robot reverses

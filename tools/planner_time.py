@@ -1,19 +1,21 @@
-"""Where a planner run's simulated time goes: ``python tools/planner_time.py ROOM SEED [SECONDS] [--json]``.
+"""Where a planner run's simulated time goes: ``python tools/planner_time.py ROOM SEED [SECONDS] [--pace P] [--json]``.
 
-Runs ``discretizer.planner.run_planner(ROOM, SECONDS, SEED, noise="realistic")`` (ROOM a map file, or a shipped
-room's name; 480 s by default) with a recording copy of its follower (a subclass of ``PlannedCoverage`` that only
-watches: every wheel command and every leg's start and end are noted, nothing it does is changed, so the run is the
-command's own, bit for bit) and prints, up to the run's 90 % of the reachable floor and over the whole run:
+Runs ``discretizer.planner.run_planner(ROOM, SECONDS, SEED, noise="realistic", pace=P)`` (ROOM a map file, or a
+shipped room's name; 480 s and the default pace by default) with a recording copy of its follower (a subclass of
+``PlannedCoverage`` that only watches: every wheel command and every leg's start and end are noted, nothing it does is
+changed, so the run is the command's own, bit for bit) and prints, up to the run's 90 % of the reachable floor and
+over the whole run:
 
 - each control period by what the robot was doing: turning on the spot (wheels opposite), backing off (reverse),
-  standing for the localiser (``resting``), standing watching something seen (``watching``), standing otherwise
-  (the pauses at corners and lane ends, the idle after the plan), and driving, split by the forward speed
-  commanded (>= 0.95 of the follower's top, 0.6-0.95, below 0.6: bends and the ramps into stops); for each the
-  seconds, the reachable floor swept first in them and the mean true speed over ground;
+  standing for the localiser (``resting``), standing watching something seen (``watching``), standing otherwise,
+  and driving: at 0.88 of the motors' top wheel speed or more, or slower, and then why (``_why_slow``: a stop
+  within RAMP_M along the path, braking into it or accelerating out; a bend, the path's curvature above 0.5 /m;
+  neither, the steering's pull back onto the path); for each the seconds, the reachable floor swept first in them
+  and the mean true speed over ground;
 - the turns on the spot: how many, their mean angle and seconds;
-- each kind of leg (loop, lane, transit, patch): the plan's estimated seconds (``CoveragePlanner.leg_time`` from
-  the heading the robot had when the leg began; a leg the bumper stopped counts its whole estimate, the rest of it,
-  driven next, none) against the seconds it took, and the floor it swept first;
+- each kind of leg (loop, lane, transit, patch), of those begun by then: the plan's estimated seconds
+  (``CoveragePlanner.leg_time`` from the heading the robot had when the leg began; a leg the bumper stopped counts
+  its whole estimate, the rest of it, driven next, none) against the seconds it took, and the floor it swept first;
 - while driving a loop (the edge pass), the estimate's and the truth's signed distance from the loop's path (left
   of it positive), in cm.
 
@@ -28,7 +30,7 @@ import math
 import sys
 
 
-def _categories(top: float) -> tuple[str, ...]:
+def _categories() -> tuple[str, ...]:
     return ("spin", "reverse", "resting", "watching", "standing", "drive >=0.88 max", "drive slow: ramp",
             "drive slow: bend", "drive slow: other")
 
@@ -67,7 +69,7 @@ RAMP_M = 0.12
 """Driving this close (along the path) to a stop is the ramp into or out of it."""
 
 
-def measure(room: str, seed: int, seconds: float = 480.0, noise: str = "realistic") -> dict:
+def measure(room: str, seed: int, seconds: float = 480.0, noise: str = "realistic", pace: str = "cautious") -> dict:
     import discretizer.planner as planner_mod
     from basekit.assets import map_path
 
@@ -90,7 +92,6 @@ def measure(room: str, seed: int, seconds: float = 480.0, noise: str = "realisti
                 state["cmd"] = (left, right)
                 command(left, right)
             driver.command = noted
-            self.top = env.hardware_spec.max_wheel_speed * planner_mod.FOLLOW_SPEED_FRACTION
 
         def _drive(self, motion):
             state["motion"] = motion
@@ -127,7 +128,6 @@ def measure(room: str, seed: int, seconds: float = 480.0, noise: str = "realisti
         left, right = state["cmd"]
         v, w = 0.5 * (left + right), 0.5 * (right - left)
         motion = state["motion"]
-        top = env.hardware_spec.max_wheel_speed * planner_mod.FOLLOW_SPEED_FRACTION
         if abs(v) < 1e-9 and abs(w) > 1e-9:
             cat = "spin"
             if periods and periods[-1][1] == "spin":
@@ -154,14 +154,14 @@ def measure(room: str, seed: int, seconds: float = 480.0, noise: str = "realisti
 
     planner_mod.PlannedCoverage = Recording
     try:
-        r = planner_mod.run_planner(path, seconds, seed, noise=noise, options={"on_tick": on_tick})
+        r = planner_mod.run_planner(path, seconds, seed, noise=noise, options={"on_tick": on_tick}, pace=pace)
     finally:
         planner_mod.PlannedCoverage = base
     t90 = r["time_to_90_s"]
 
     def budget(until):
         out = {}
-        for c in _categories(0):
+        for c in _categories():
             rows = [p for p in periods if p[1] == c and (until is None or p[0] <= until + 1e-9)]
             secs = sum(p[4] for p in rows)
             out[c] = {"s": round(secs, 1), "fresh_floor": round(sum(p[2] for p in rows), 3),
@@ -205,7 +205,9 @@ def measure(room: str, seed: int, seconds: float = 480.0, noise: str = "realisti
             out[name] = {"mean": round(float(v.mean()), 2), "p10": round(float(np.percentile(v, 10)), 2),
                          "p50": round(float(np.percentile(v, 50)), 2), "p90": round(float(np.percentile(v, 90)), 2)}
         return out
-    return {"room": room, "seed": seed, "seconds": seconds, "floor": r["floor_coverage"], "time_to_90_s": t90,
+
+    return {"room": room, "seed": seed, "pace": pace, "seconds": seconds, "floor": r["floor_coverage"],
+            "time_to_90_s": t90,
             "time_to_90_over_t_min": summary.get("time_to_90_over_t_min"), "t_min_s": summary.get("t_min_s"),
             "plan_estimated_s": r["plan"]["estimated_s"], "plan": r["plan"],
             "to_90": {"budget": budget(t90), "spins": spin_stats(t90), "legs": by_kind(t90),
@@ -216,7 +218,7 @@ def measure(room: str, seed: int, seconds: float = 480.0, noise: str = "realisti
 
 
 def _print(m: dict) -> None:
-    print(f"{m['room']} seed {m['seed']}: floor {m['floor']:.3f}, 90 % at {m['time_to_90_s']} s "
+    print(f"{m['room']} seed {m['seed']}, pace {m['pace']}: floor {m['floor']:.3f}, 90 % at {m['time_to_90_s']} s "
           f"({m['time_to_90_over_t_min']} T_min, T_min {m['t_min_s']} s), plan estimated {m['plan_estimated_s']:.0f} s")
     for part in ("to_90", "whole"):
         d = m[part]
@@ -232,12 +234,18 @@ def _print(m: dict) -> None:
 
 
 if __name__ == "__main__":
-    args = [a for a in sys.argv[1:] if a != "--json"]
+    argv = sys.argv[1:]
+    pace = "cautious"
+    if "--pace" in argv:
+        k = argv.index("--pace")
+        pace = argv[k + 1]
+        del argv[k:k + 2]
+    args = [a for a in argv if a != "--json"]
     if len(args) < 2:
-        sys.exit("usage: python tools/planner_time.py ROOM SEED [SECONDS] [--json]")
+        sys.exit("usage: python tools/planner_time.py ROOM SEED [SECONDS] [--pace P] [--json]")
     import discretizer  # noqa: F401  (basekit turns NumPy's AVX-512 kernels off before NumPy loads)
 
-    result = measure(args[0], int(args[1]), float(args[2]) if len(args) > 2 else 480.0)
+    result = measure(args[0], int(args[1]), float(args[2]) if len(args) > 2 else 480.0, pace=pace)
     if "--json" in sys.argv:
         print(json.dumps(result))
     else:

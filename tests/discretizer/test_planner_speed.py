@@ -5,12 +5,10 @@ so only the follower's own choices count.
 The physics runs (tests/discretizer/test_planner_following.py) check it on the lidar vacuum under realistic noise.
 """
 
+import dataclasses
 import math
 
 import numpy as np
-
-import dataclasses
-
 import pytest
 
 from basekit.errors import InputError
