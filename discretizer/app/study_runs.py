@@ -79,7 +79,7 @@ def room_limit(room_path: str) -> dict:
     room = load_room(room_path)
     sim = Simulation(room, seed=0)
     world, rc = sim.world, sim.world.config.robot
-    area = sim.n_reachable * sim.dirt.pixel_area
+    area = sim.n_reachable * sim.world.dirt.pixel_area
     ceiling = grid_ceiling(room, world.reachable, room.cell_size / world.config.dirt.pixels_per_cell, world.starts[0],
                            rc.radius, rc.brush_radius)
     return {"reachable_area_m2": float(area), "t_min_s": t_min(area, rc.brush_radius, rc.max_wheel_speed),
@@ -190,12 +190,11 @@ def _agent_run(run: PhysicsRun, room, Q) -> dict:
 def _classic_run(run: PhysicsRun, room) -> dict:
     from discretizer.controllers import ControllerSetting, make_bridge_controller
     from discretizer.env_physics import start_pose
-    from discretizer.fleet import lockstep
     from discretizer.scoring import CellCoverage
     from discretizer.sensing import SensingConfig
     from robotsim import RobotConfig
     from robotsim.episode import seed_sequences
-    from robotsim.fleet import make_fleet
+    from robotsim.fleet import lockstep, make_fleet
     from robotsim.loop import DriverLoop
     from robotsim.starts import fleet_starts
 

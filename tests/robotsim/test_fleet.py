@@ -8,7 +8,7 @@ import pytest
 
 from basekit.errors import InputError
 from robotsim.driver import make_sim_driver
-from robotsim.fleet import fleet_metrics, make_fleet
+from robotsim.fleet import fleet_metrics, lockstep, make_fleet
 from robotsim.room import Pose, Room, load_room
 from robotsim.sim import Simulation
 from robotsim.starts import fleet_starts
@@ -53,11 +53,11 @@ def _drive_both(world, left_right, ticks):
     worst = 0.0
     for _ in range(ticks):
         for robot, (left, right) in zip(world.robots, left_right):
-            robot.set_wheel_speeds(left, right)
+            robot.drive.set_wheel_speeds(left, right)
         world.step(1)
         worst = max(worst, world.robot_overlap(), *(r.penetration() for r in world.robots))
         for i, robot in enumerate(world.robots):
-            left, right = robot.take_bumpers()
+            left, right = robot.bumpers.take()
             pressed[i][0] |= left
             pressed[i][1] |= right
     return pressed, worst
@@ -72,7 +72,7 @@ def test_two_robots_driving_head_on_both_bump_and_neither_tunnels():
     a, b = world.robots
     assert b.pose().x - a.pose().x > 2 * world.config.robot.radius - 0.003  # still in front of each other
     assert world.collisions == 1 and a.robot_collisions == b.robot_collisions == 1
-    assert a.bump_count == b.bump_count == 1
+    assert a.bumpers.bump_count == b.bumpers.bump_count == 1
 
 
 def test_bumpers_are_reported_to_the_robot_whose_bumper_touched():
@@ -87,7 +87,7 @@ def test_bumpers_are_reported_to_the_robot_whose_bumper_touched():
     assert worst < 0.003
     assert [r.robot_collisions for r in world.robots] == [1, 1, 0]
     # Robot 2 touched nothing but the wall; robot 1 was pushed, and only robot 0's bumper pressed it.
-    assert world.robots[1].bump_count == 0 and world.robots[2].bump_count == 1
+    assert world.robots[1].bumpers.bump_count == 0 and world.robots[2].bumpers.bump_count == 1
 
 
 def test_each_robots_scan_sees_the_other_robot():
@@ -100,8 +100,9 @@ def test_each_robots_scan_sees_the_other_robot():
         beam = int(np.argmin(np.abs((scan.angles - other_bearing + math.pi) % (2 * math.pi) - math.pi)))
         assert scan.ranges[beam] == pytest.approx(1.0 - r, abs=0.01)  # the other's body, 1 m away
     # The robots' own range rays (a controller's fan) see each other too, and a lone robot sees the wall.
-    assert world.robots[0].cast(0.0, 2.0) == pytest.approx(1.0 - r, abs=1e-9)
-    assert Simulation(EMPTY, seed=0, start=Pose(1.0, 2.0, 0.0)).cast(0.0, 4.0) == pytest.approx(3.0, abs=1e-9)
+    assert world.robots[0].rays.cast_rays((0.0,), 2.0)[0] == pytest.approx(1.0 - r, abs=1e-9)
+    lone = Simulation(EMPTY, seed=0, start=Pose(1.0, 2.0, 0.0))
+    assert lone.rays.cast_rays((0.0,), 4.0)[0] == pytest.approx(3.0, abs=1e-9)
 
 
 def test_fleet_metrics_count_the_floor_two_brushes_share():
@@ -179,3 +180,53 @@ def test_unplaced_robots_follow_the_start_rule():
     room = load_room(FURNISHED)
     world = World(room, starts=[None, None, None])
     assert world.starts == fleet_starts(room, world.config.robot.radius, 3)
+
+
+def test_lockstep_lets_a_short_programme_go_on_while_a_long_one_runs():
+    class Clock:
+        time = 0.0
+
+        def step(self, k):
+            self.time += k
+
+    log = []
+
+    def programme(i, n):
+        for _ in range(n):
+            log.append((i, clock.time))
+            yield 1
+        return i
+
+    clock = Clock()
+    follow = {0: [programme(0, 2), programme(0, 2)], 1: []}
+    lockstep(clock, [programme(0, 2), programme(1, 5)], lambda i, _: follow[i].pop() if follow[i] else None,
+             lambda i: iter(lambda: 1, None), [True, True])
+    assert [t for i, t in log if i == 0] == [0, 1, 2, 3, 4, 5]  # three short ones back to back, no waiting
+    assert [t for i, t in log if i == 1] == [0, 1, 2, 3, 4]
+    assert clock.time == 6
+
+
+def test_lockstep_steps_a_room_of_controllers_as_a_hand_loop_does():
+    from robotsim.controllers import make_controller
+    from robotsim.loop import DriverLoop
+    from robotsim.robot import RobotConfig
+
+    rc = RobotConfig()
+    ends = []
+    for scheduled in (True, False):
+        world, robots = make_fleet(load_room(map_path("furnished")), n_robots=2, noise="mild", seed=4)
+        loops = [DriverLoop(d, rc.fan_angles_deg, rc.fan_range_max) for d, _ in robots]
+        controllers = [make_controller(name, rc) for name in ("bounce", "wall")]
+        for i, c in enumerate(controllers):
+            c.reset(np.random.default_rng(i))
+        if scheduled:
+            programs = [loop.ticks(c) for loop, c in zip(loops, controllers)]
+            lockstep(world, programs, lambda i, r: None, lambda i: programs[i], [True, True], seconds=8.0)
+        else:
+            while world.time < 8.0 - 1e-9:
+                for loop, c in zip(loops, controllers):
+                    loop.command(*c.act(loop.observe()))
+                world.step(world.config.control_every)
+        ends.append((world.time, [t.pose() for _, t in robots], fleet_metrics(world)))
+    assert ends[0] == ends[1] and ends[0][0] == pytest.approx(8.0)
+
