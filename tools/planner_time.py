@@ -222,6 +222,8 @@ def _print(m: dict) -> None:
           f"({m['time_to_90_over_t_min']} T_min, T_min {m['t_min_s']} s), plan estimated {m['plan_estimated_s']:.0f} s")
     for part in ("to_90", "whole"):
         d = m[part]
+        if part == "to_90" and m["time_to_90_s"] is None:
+            continue  # 90 % never reached: the whole run is all there is
         print(f"  {'up to 90 %' if part == 'to_90' else 'whole run'}:")
         for c, v in d["budget"].items():
             if v["s"]:
