@@ -123,6 +123,18 @@ def test_the_planner_in_physics_covers_a_small_room():
     assert r["plan"]["legs_done"] > 10
 
 
+@pytest.mark.slow
+def test_the_planner_at_the_motors_pace_covers_as_much_sooner():
+    """The same small room at the MOTORS pace (the wheels up to their top speed, quicker turns): as much floor, and
+    90 % of it at least 5 % sooner than at the default pace (99 s against 108 s on seeds 0-2)."""
+    room = Room(cell_size=0.25, shapes=(Rect(1.4, 1.1, 0.4, 0.5, 15),), name="small")
+    fast, slow = (run_planner(room, 240.0, seed=2, noise="realistic", sensing="lidar", start=(8, 1), pace=pace)
+                  for pace in ("motors", "cautious"))
+    assert fast["floor_coverage"] >= min(0.95, slow["floor_coverage"] - 0.005)
+    assert fast["record"]["time_to_90_s"] < 0.95 * slow["record"]["time_to_90_s"]
+    assert fast["localisation_error_mean_m"] < 0.05
+
+
 def test_the_hud_calls_a_robot_lost_only_when_it_is():
     from discretizer.app.video import LOST_ERROR_M, is_lost
 
