@@ -163,7 +163,7 @@ class DifferentialDrive:
         """Dead-reckoned pose estimate from the wheel encoders, through the alpha model when it is on."""
         if not self._alpha_on:
             return Pose(*self._enc_pose)
-        return Pose(*self._odo_frame.compose(*self._enc_frame.relative(*self._enc_pose)))
+        return Pose(*self._enc_frame.carry(self._odo_frame, *self._enc_pose))
 
     def reading(self) -> tuple[float, float, float, float, float]:
         """(x, y, theta) of :meth:`odometry` and the two :meth:`encoder_distances`, as one tuple of floats: what a
@@ -172,11 +172,4 @@ class DifferentialDrive:
         cl, cr = self._enc_dist
         if not self._alpha_on:
             return (ex, ey, eth, cl, cr)
-        # self._odo_frame.compose(*self._enc_frame.relative(ex, ey, eth)), written out: the same arithmetic
-        f = self._enc_frame
-        c, s = f.c, f.s
-        dx, dy = ex - f.x, ey - f.y
-        rx, ry, rth = c * dx + s * dy, -s * dx + c * dy, eth - f.theta
-        o = self._odo_frame
-        c, s = o.c, o.s
-        return (o.x + c * rx - s * ry, o.y + s * rx + c * ry, o.theta + rth, cl, cr)
+        return (*self._enc_frame.carry(self._odo_frame, ex, ey, eth), cl, cr)

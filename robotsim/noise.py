@@ -269,3 +269,12 @@ class PoseFrame:
         """compose_pose(self, (x, y, theta))."""
         c, s = self.c, self.s
         return (self.x + c * x - s * y, self.y + s * x + c * y, self.theta + theta)
+
+    def carry(self, into: "PoseFrame", x: float, y: float, theta: float) -> tuple[float, float, float]:
+        """``into.compose(*self.relative(x, y, theta))`` in one call: a pose of this frame's world moved on
+        to ``into``'s, with the same arithmetic (an odometry frame carried to its correction every tick)."""
+        c, s = self.c, self.s
+        dx, dy = x - self.x, y - self.y
+        rx, ry, rth = c * dx + s * dy, -s * dx + c * dy, theta - self.theta
+        c, s = into.c, into.s
+        return (into.x + c * rx - s * ry, into.y + s * rx + c * ry, into.theta + rth)

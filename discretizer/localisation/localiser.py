@@ -243,11 +243,4 @@ class MonteCarloLocaliser:
         if self._anchor is None:
             self.begin(odom)
         x, y, th = self._odom(odom)
-        # self._anchor.compose(*self._anchor_odom.relative(x, y, th)), written out: asked every tick
-        o = self._anchor_odom
-        c, s = o.c, o.s
-        dx, dy = x - o.x, y - o.y
-        rx, ry, rth = c * dx + s * dy, -s * dx + c * dy, th - o.theta
-        a = self._anchor
-        c, s = a.c, a.s
-        return (a.x + c * rx - s * ry, a.y + s * rx + c * ry, a.theta + rth)
+        return self._anchor_odom.carry(self._anchor, x, y, th)

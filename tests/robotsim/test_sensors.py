@@ -219,3 +219,8 @@ def test_a_pose_frame_composes_and_relates_to_the_last_bit_as_the_functions_do(a
     assert frame.compose(*b) == compose_pose(a, b)
     back = compose_pose(a, relative_pose(a, b))
     assert back == pytest.approx(b, abs=1e-9)
+
+
+@given(a=st.tuples(_coord, _coord, _angle), b=st.tuples(_coord, _coord, _angle), p=st.tuples(_coord, _coord, _angle))
+def test_carrying_a_pose_between_frames_is_relative_then_compose_to_the_last_bit(a, b, p):
+    assert PoseFrame(a).carry(PoseFrame(b), *p) == compose_pose(b, relative_pose(a, p))
