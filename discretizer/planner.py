@@ -27,9 +27,20 @@ grazed by an estimate a few centimetres off; blocking it would close a
 corridor only a little wider than the robot); the rest of that sweep is driven
 next, from where it leaves the block, reached by a route round it, and every
 later route is planned on the free space as it now stands. A sweep no route
-leads to while a block stands goes last in the queue; if none leads there
-then either, the blocks are forgotten and it is driven (in a room the map
-shows, a block that cuts the plan off is the estimate's mistake). When the plan is done it plans once more,
+leads to while a block stands waits, the rest of the plan driven meanwhile,
+until a block expires (then the sweeps waiting come first) or nothing else is
+left (then the blocks are forgotten and they are driven: in a room the map
+shows, a block that cuts the plan off is the estimate's mistake).
+
+Whether a bump, or a point seen in the way, is the map's is also asked of the
+newest scan (:mod:`discretizer.localisation.scan_fit`): the filter's estimate
+sits 5-20 cm off for seconds at a time, along a corridor most, and the map's
+own walls then lie that far from where the bumper or the lidar meets them. The
+small shift that lays the scan onto the map says where the robot is; judged
+there, the wall is the map's, so the robot neither takes a corridor out of
+its free space nor stops for it. Only while that shift leaves almost the whole
+scan on the map (``FIT_UNEXPLAINED``): with a person or the cat in sight the
+bump and the points are judged at the estimate alone. When the plan is done it plans once more,
 over the floor its own estimate says it has not swept, with what it found
 blocked forgotten (people move on), and drives that too.
 
@@ -52,6 +63,7 @@ import numpy as np
 
 from discretizer.coverage_plan import STRAIGHT_ON, CoveragePlanner, Leg, Motion
 from discretizer.env_physics import PhysicsCoverageEnv
+from discretizer.localisation.scan_fit import ScanFit, fit_scan
 from discretizer.primitives import PrimitiveResult, _Motion
 from robotsim.noise import wrap_angle
 
@@ -145,6 +157,11 @@ turns back; in the living room 2, 4 and 8 s covered less: docs/COVERAGE.md)."""
 LOST_UNEXPLAINED = 0.3
 """A scan of which more than this fraction lies off the map's surfaces says the estimate is wrong: the robot does not
 stop for what it sees then."""
+FIT_UNEXPLAINED = 0.03
+"""A bump or a point seen is judged where the newest scan's fit to the map puts the robot only when that fit leaves at
+most this fraction of the scan's echoes off the map: nothing the map lacks is in sight then (a person or the cat
+near the robot is a tenth of the echoes or more), so what it bumps or sees is the map's wall met with the estimate
+off (static rooms: 0.99-1.0 of the echoes explained)."""
 LIVE_OBSTACLES = True
 """The planner's robot marks what its lidar sees that the map lacks (``PhysicsCoverageEnv(live_obstacles=True)``)."""
 
@@ -168,14 +185,15 @@ class FollowPath(_Motion):
     motion backed off from) counts only after GRACE_M. No progress along the path for STALL_S: a time-out.
 
     Points the robot has seen that its map lacks (``sense.seen``, the env's obstacle belief; None: it keeps none)
-    in its way (:meth:`_in_way`) stop it: it stands watching (``watching``, so the loop reads the scans) until they
-    are out of the way at full speed (then drives on) or SEEN_WAIT_S pass (then drives on past them, not looking
+    in its way (:meth:`_in_way`), less those ``mapped(points)`` (a bool per point) says are the map's own surfaces
+    seen through the estimate's error, stop it: it stands watching (``watching``, so the loop reads the scans) until
+    they are out of the way at full speed (then drives on) or SEEN_WAIT_S pass (then drives on past them, not looking
     again until SEEN_PASS_M beyond: what stays is found by the bumper, as above); ``seen_waits`` counts the stops."""
 
     def __init__(self, points, room, spec, sense, config=None, end_bump_m: float = 0.0, known=None, known_side=None,
-                 stand_off=None):
+                 stand_off=None, mapped=None):
         super().__init__(room, spec, sense, config)
-        self.known, self.known_side, self.stand_off = known, known_side, stand_off
+        self.known, self.known_side, self.stand_off, self.mapped = known, known_side, stand_off, mapped
         self.known_bumps = 0
         pts = np.asarray(points, dtype=float).reshape(-1, 2)
         keep = np.concatenate([[True], np.hypot(*np.diff(pts, axis=0).T) > 1e-4])
@@ -238,7 +256,7 @@ class FollowPath(_Motion):
     def _in_way(self, s, heading: float, to_go: float, v: float):
         """The points seen that the map lacks in the way of a robot at the estimate driving along ``heading`` at
         ``v`` with ``to_go`` metres left (within its stopping distance and SEEN_AHEAD_M of the body's front, no
-        farther out than the body and SEEN_SIDE_M); None if there are none."""
+        farther out than the body and SEEN_SIDE_M, and not the map's by ``mapped``); None if there are none."""
         pts = s.seen
         if pts is None or len(pts) == 0:
             return None
@@ -247,6 +265,9 @@ class FollowPath(_Motion):
         ahead = rx * hx + ry * hy
         reach = min(self.radius + SEEN_AHEAD_M + v * v / (2 * self.amax), self.radius + max(0.0, to_go))
         hit = (ahead > 0.0) & (ahead < reach) & (np.abs(ry * hx - rx * hy) < self.radius + SEEN_SIDE_M)
+        if hit.sum() >= SEEN_MIN_PX and self.mapped is not None:
+            at = np.flatnonzero(hit)
+            hit[at[self.mapped(pts[at])]] = False  # the map's own surfaces, seen through the estimate's error
         return pts[hit] if hit.sum() >= SEEN_MIN_PX else None
 
     def _nudge_back(self, s, th: float):
@@ -422,6 +443,8 @@ class PlannedCoverage:
         self._blocked: list[tuple[float, float, float]] = []  # (x, y, until)
         self._last = (x, y)
         self._resume: Leg | None = None
+        self._fit_key = None
+        self._fit: ScanFit | None = None
 
     def believed_swept(self) -> np.ndarray:
         return self.planner.sweep(self.centres)
@@ -448,6 +471,33 @@ class PlannedCoverage:
         pts = seen.points(self.env.driver.time)
         return bool(len(pts)) and bool((np.hypot(pts[:, 0] - x, pts[:, 1] - y) < SEEN_NEAR_M).any())
 
+    def _scan_fit(self) -> ScanFit | None:
+        """The fit of the newest scan to the map (:func:`discretizer.localisation.scan_fit.fit_scan`), None without a
+        scan or when it leaves more than FIT_UNEXPLAINED of the echoes off the map (something the map lacks is in
+        sight, or the robot is lost beyond the fit's reach)."""
+        env = self.env
+        scans = getattr(env.est, "last_scans", None)
+        if env.seen is None or not scans:
+            return None
+        scan = max(scans.values(), key=lambda sc: sc.stamp)
+        pose = env.est.pose_at(scan.stamp)  # the filter's estimate now, carried to when the scan was taken
+        key = (scan.sensor, scan.stamp, pose)
+        if key != self._fit_key:
+            self._fit_key = key
+            fit = fit_scan(env.seen.field, pose, scan.angles, scan.ranges, env.seen.tolerance)
+            self._fit = fit if fit is not None and 1.0 - fit.explained <= FIT_UNEXPLAINED else None
+        return self._fit
+
+    def _mapped(self, points) -> np.ndarray:
+        """Per room-frame point seen (placed through the estimate): whether it lies on the map's surfaces once the
+        newest scan's fit moves it (the map's wall seen with the estimate a little off, not something the map
+        lacks)."""
+        fit = self._scan_fit()
+        if fit is None:
+            return np.zeros(len(points), dtype=bool)
+        q = fit.apply(points)
+        return self.env.seen.field.at(q[:, 0], q[:, 1]) <= self.env.seen.tolerance
+
     def _drive(self, motion):
         env, k = self.env, 0
         while True:
@@ -461,13 +511,16 @@ class PlannedCoverage:
             if k % TRACE_EVERY == 0:
                 self._trace()
 
-    def _expire_blocks(self) -> None:
+    def _expire_blocks(self) -> bool:
+        """Put the places whose time is up back into the free space; whether there were any."""
         now = self.env.driver.time
         if self._blocked and any(until <= now for _, _, until in self._blocked):
             self._blocked = [b for b in self._blocked if b[2] > now]
             self.planner.unblock()
             for bx, by, _ in self._blocked:
                 self.planner.block(bx, by, self.planner.radius + BLOCK_M)
+            return True
+        return False
 
     def _leg_ticks(self, leg: Leg):
         """Drive one leg (a transit is routed again from here on the free space as it stands, a lane begun from
@@ -491,7 +544,7 @@ class PlannedCoverage:
             points = way[:-1] + points
         end_bump = END_BUMP_M if leg.kind == "lane" else 0.0
         motion = FollowPath(points, env.room, env.hardware_spec, self._sense(), env.primitive_config, end_bump,
-                            self._known_bump, self._wall_side, self._stand_off)
+                            self._known_bump, self._wall_side, self._stand_off, self._mapped)
         result: PrimitiveResult = yield from self._drive(motion)
         self.seen_waits += motion.seen_waits
         rest = getattr(motion, "rest", ())
@@ -515,7 +568,15 @@ class PlannedCoverage:
         """Whether a bump of a robot at (x, y) facing ``th`` (the estimate) is the map's: its front is within
         KNOWN_BUMP_M of the map's obstacles, or any point of its bumper's arc within KNOWN_SIDE_M (driving along a
         wall, or round an obstacle's corner, with the estimate a little off fires the bumper there: the map's
-        obstacle, not something in the corridor)."""
+        obstacle, not something in the corridor). Either at the estimate or where the newest scan's fit to the map
+        puts the robot (:meth:`_scan_fit`: the estimate 5-15 cm off along a corridor puts the map's wall that far
+        from the bumper)."""
+        if self._known_at(x, y, th):
+            return True
+        fit = self._scan_fit()
+        return fit is not None and self._known_at(*fit.pose(x, y, th))
+
+    def _known_at(self, x: float, y: float, th: float) -> bool:
         r = self.planner.radius
         if self._known(x + r * math.cos(th), y + r * math.sin(th)):
             return True
@@ -539,7 +600,11 @@ class PlannedCoverage:
         return (float(x), float(y))
 
     def _wall_side(self, x: float, y: float, th: float) -> float:
-        """+1 when the map's obstacles nearest the bumper are on the robot's left, -1 on its right."""
+        """+1 when the map's obstacles nearest the bumper are on the robot's left, -1 on its right (where the newest
+        scan's fit puts the robot, when the bump is the map's only there)."""
+        fit = self._scan_fit() if not self._known_at(x, y, th) else None
+        if fit is not None:
+            x, y, th = fit.pose(x, y, th)
         p, r = self.planner, self.planner.radius
         half = 0.5 * self.env.hardware_spec.bumper_arc
 
@@ -552,25 +617,24 @@ class PlannedCoverage:
         env = self.env
         queue = list(self.legs)
         passes = 0
-        deferred: set[Leg] = set()
+        waiting: list[Leg] = []  # sweeps no route leads to while a place stays blocked, in the plan's order
         while True:
-            while queue:
+            while queue or waiting:
+                if waiting and (self._expire_blocks() or not queue):
+                    # A block has expired, or nothing else is left to drive: the sweeps it cut off come first now. With
+                    # nothing else left, what is still blocked is forgotten (in a room the map shows, a block that
+                    # cuts the plan off for longer than the rest of it takes is the estimate's mistake, not a wall).
+                    if not queue and self._blocked:
+                        self._blocked = []
+                        self.planner.unblock()
+                    queue[:0], waiting = waiting, []
                 self._expire_blocks()
                 leg = queue.pop(0)
                 self._resume = None
                 result = yield from self._leg_ticks(leg)
-                if result is None and leg.kind != "transit":
-                    # No way there while what was bumped stays blocked: last in the queue once (blocks expire, and
-                    # the way may open from elsewhere), then again with the blocks forgotten (in a room the map
-                    # shows, a block that cuts the plan off is the estimate's mistake, not a wall).
-                    if leg not in deferred:
-                        deferred.add(leg)
-                        queue.append(leg)
-                        continue
-                    if self._blocked:
-                        self._blocked = []
-                        self.planner.unblock()
-                        result = yield from self._leg_ticks(leg)
+                if result is None and leg.kind != "transit" and self._blocked:
+                    waiting.append(leg)  # driven once the block that cuts it off expires
+                    continue
                 if result is not None and result.success:
                     self.legs_done += 1
                 else:

@@ -9,6 +9,7 @@
 ``config``             the parameters all of them read (:class:`MCLConfig`)
 ``odometry``           the fused odometry the motion model is given (:class:`FusedOdometry`)
 ``estimators``         the control loop's pose sources on a driver (:class:`MCLEstimator`, ...)
+``scan_fit``           how far one scan says the estimate is off: the shift laying it on the map (:func:`fit_scan`)
 ``reference``          slow, obvious plain-Python versions of the numba kernels (tests, bench)
 =====================  =====================================================================
 
@@ -37,6 +38,8 @@ _OWNERS = {
     "MCLEstimator": "estimators",
     "OdometryEstimator": "estimators",
     "OracleEstimator": "estimators",
+    "ScanFit": "scan_fit",
+    "fit_scan": "scan_fit",
 }
 
 __all__ = sorted(_OWNERS)

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from discretizer.coverage_plan import CoveragePlanner, Motion
+from discretizer.coverage_plan import CoveragePlanner, Leg, Motion
 from discretizer.planner import run_planner
 from robotsim import RobotConfig, load_room, make_controller
 from robotsim.dirt import DirtConfig, DirtField
@@ -205,6 +205,8 @@ def test_a_bump_on_the_bumpers_side_against_the_maps_wall_blocks_nothing():
     planner, _ = _plan(room, (0.5, 0.5))
     follower = SimpleNamespace(planner=planner, env=SimpleNamespace(hardware_spec=ROBOT_PRESETS["lidar"]))
     follower._known = lambda *a: PlannedCoverage._known(follower, *a)
+    follower._known_at = lambda *a: PlannedCoverage._known_at(follower, *a)
+    follower._scan_fit = lambda: None  # no scan: judged at the estimate alone
     along_wall = (RC.radius + 0.01, 2.0, math.pi / 2)  # heading north beside the west wall
     assert not follower._known(along_wall[0], along_wall[1] + RC.radius)  # its front: open floor
     assert PlannedCoverage._known_bump(follower, *along_wall)
@@ -255,39 +257,105 @@ def test_the_edge_pass_drives_round_obstacles_corners_in_arcs():
     assert np.array_equal(planner.covered_by(legs) & planner.target, planner.target)
 
 
-def test_a_leg_a_block_cuts_off_is_driven_later_not_dropped():
-    """A bump's block may leave no way to the next sweep (across a corridor, or with the estimate a few centimetres
-    off, round the robot itself): that sweep goes last in the queue, and if the block still cuts it off then, the
-    blocks are forgotten and it is driven (a dropped sweep was floor left for the rest of the run)."""
+def _scripted_follower(planner, legs, blocked_until: float, leg_s: float = 3.0):
+    """A PlannedCoverage on a clock of its own, ``legs`` its plan, with a place blocked until ``blocked_until`` that
+    cuts off the first leg (no route leads to it while it stands); each leg driven takes ``leg_s``. Returns the
+    follower and the list of (leg, time it began, whether a block stood) it tries."""
     from types import SimpleNamespace
 
-    from discretizer.coverage_plan import Leg
     from discretizer.planner import PlannedCoverage
     from discretizer.primitives import PrimitiveResult
-
-    room = Room(cell_size=0.4)
-    planner, _ = _plan(room, (0.5, 0.5))
 
     def idle():
         yield from ()
 
-    env = SimpleNamespace(est=SimpleNamespace(pose=lambda: (0.5, 0.5, 0.0)), driver=SimpleNamespace(time=0.0),
-                          idle_ticks=idle)
-    cut_off, other = Leg(((0.5, 0.5), (2.0, 0.5)), "lane"), Leg(((2.0, 1.0), (0.5, 1.0)), "lane")
-    follower = PlannedCoverage(env, planner, legs=[cut_off, other], zone=np.zeros_like(planner.free))
-    follower._blocked = [(2.0, 0.5, 1e9)]  # blocked for the whole run
+    clock = SimpleNamespace(time=0.0)
+    env = SimpleNamespace(est=SimpleNamespace(pose=lambda: (0.5, 0.5, 0.0)), driver=clock, idle_ticks=idle)
+    follower = PlannedCoverage(env, planner, legs=legs, zone=np.zeros_like(planner.free))
+    follower._blocked = [(2.0, 0.5, blocked_until)]
     planner.block(2.0, 0.5, 0.1)
     tried = []
 
     def leg_ticks(leg):
-        tried.append((leg, bool(follower._blocked)))
+        tried.append((leg, clock.time, bool(follower._blocked)))
         yield from ()
-        if leg == cut_off and follower._blocked:
+        if leg == legs[0] and follower._blocked:
             return None
+        clock.time += leg_s
         return PrimitiveResult(-1, True, False, "moved", 1.0, 0.0, (0, 0), (0, 0))
 
     follower._leg_ticks = leg_ticks
+    return follower, tried
+
+
+def test_a_sweep_a_block_cuts_off_is_driven_as_soon_as_the_block_expires():
+    """A bump's block across a corridor leaves no way to the next sweep (the rest of an edge pass, most of a corridor
+    room's floor): the robot drives the sweeps it can reach meanwhile and, once the block has expired, the one cut
+    off before the rest of the plan (it went last in the queue once, behind every patch of the last phase: at 3 T_min
+    a third of room30_c's floor)."""
+    room = Room(cell_size=0.4)
+    planner, _ = _plan(room, (0.5, 0.5))
+    cut_off, a, b, c = (Leg(((0.5, 0.5), (2.0, 0.5)), "loop"), Leg(((2.0, 1.0), (0.5, 1.0)), "lane"),
+                        Leg(((0.5, 1.5), (2.0, 1.5)), "lane"), Leg(((2.0, 2.0), (0.5, 2.0)), "lane"))
+    follower, tried = _scripted_follower(planner, [cut_off, a, b, c], blocked_until=4.0)
     for _ in follower.ticks():
         pass
-    assert tried == [(cut_off, True), (other, True), (cut_off, True), (cut_off, False)]
+    assert [(leg, t) for leg, t, _ in tried] == [(cut_off, 0.0), (a, 0.0), (b, 3.0), (cut_off, 6.0), (c, 9.0)]
+    assert [blocked for _, _, blocked in tried] == [True, True, True, False, False]
+    assert follower.legs_done == 4 and follower.legs_failed == 0 and not planner.blocked.any()
+
+
+def test_a_sweep_still_cut_off_when_nothing_else_is_left_is_driven_with_the_blocks_forgotten():
+    """Blocked for longer than the rest of the plan takes: once nothing else is left, what is blocked is forgotten
+    and the sweep driven (in a room the map shows, a block that cuts the plan off is the estimate's mistake)."""
+    room = Room(cell_size=0.4)
+    planner, _ = _plan(room, (0.5, 0.5))
+    cut_off, other = Leg(((0.5, 0.5), (2.0, 0.5)), "lane"), Leg(((2.0, 1.0), (0.5, 1.0)), "lane")
+    follower, tried = _scripted_follower(planner, [cut_off, other], blocked_until=1e9)
+    for _ in follower.ticks():
+        pass
+    assert [(leg, blocked) for leg, _, blocked in tried] == [(cut_off, True), (other, True), (cut_off, False)]
     assert follower.legs_done == 2 and not planner.blocked.any()
+
+
+@pytest.mark.slow
+def test_a_block_across_the_only_doorway_leaves_no_floor_behind_it_once_it_expires():
+    """A wall across a 2.5 m room leaves a 0.5 m doorway to its north half; the plan begins there, and the doorway is
+    blocked for the run's first 30 s (a bump's block there, scripted): the robot sweeps the south half's lanes
+    meanwhile and, once the block has expired, the north half's before the rest of the plan (lidar + MCL, realistic
+    noise; the truth scores it)."""
+    from discretizer.env_physics import PhysicsCoverageEnv
+    from discretizer.planner import BLOCK_M, PlannedCoverage, plan_for
+
+    room = Room(cell_size=0.25, shapes=(Rect(1.0, 1.5, 2.0, 0.1),), name="doorway")
+    env = PhysicsCoverageEnv(room, noise="realistic", sensing="lidar", max_steps=1, live_obstacles=True)
+    env.reset(seed=1, options={"start": (8, 1)})
+    x, y, _ = env.est.pose()
+    planner = plan_for(env.room, env.hardware_spec, (x, y))
+    legs = [leg for leg in planner.plan(x, y) if leg.kind != "transit"]  # each leg routes itself to where it begins
+    north = [leg for leg in legs if leg.kind == "lane" and leg.points[0][1] > 1.55]
+    assert len(north) == 1
+    follower = PlannedCoverage(env, planner, legs=north + [leg for leg in legs if leg not in north])
+    door = (2.25, 1.5)
+    follower._blocked = [(*door, 30.0)]
+    planner.block(*door, planner.radius + BLOCK_M)
+    assert not planner._component(planner.space)[int(1.55 / planner.res):].any()  # the north half cut off
+    driven, drive = [], follower._leg_ticks
+
+    def leg_ticks(leg):
+        begun = env.driver.time
+        result = yield from drive(leg)
+        driven.append((leg, begun, None if result is None else result.success))
+        return result
+
+    follower._leg_ticks = leg_ticks
+    program = follower.ticks()
+    dt = env.hardware_spec.dt
+    while env.driver.time < 240.0:
+        env.driver.wait(min(next(program), int(round((240.0 - env.driver.time) / dt)) + 1))
+    lane = north[0]
+    assert driven[0] == (lane, 0.0, None)  # no way to it at first
+    again = next(i for i in range(1, len(driven)) if driven[i][0] == lane)
+    assert driven[again][2] and 30.0 <= driven[again][1] < 60.0  # driven at the first leg's end after the 30 s
+    assert all(leg.points[0][1] < 1.5 for leg, _, _ in driven[1:again])  # the south half's meanwhile
+    assert env.coverage_record().summary()["floor"] >= 0.95  # the north half is two fifths of the reachable floor
