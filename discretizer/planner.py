@@ -162,6 +162,9 @@ FIT_UNEXPLAINED = 0.03
 most this fraction of the scan's echoes off the map: nothing the map lacks is in sight then (a person or the cat
 near the robot is a tenth of the echoes or more), so what it bumps or sees is the map's wall met with the estimate
 off (static rooms: 0.99-1.0 of the echoes explained)."""
+FIT_SCAN_AGE_S = 0.8
+"""... and only on a scan at most this old (the odometry keeps about a second of poses to place a scan by,
+``FusedOdometry.HISTORY`` at the 60 Hz control loop: an older one would be placed where the robot is now)."""
 LIVE_OBSTACLES = True
 """The planner's robot marks what its lidar sees that the map lacks (``PhysicsCoverageEnv(live_obstacles=True)``)."""
 
@@ -473,13 +476,15 @@ class PlannedCoverage:
 
     def _scan_fit(self) -> ScanFit | None:
         """The fit of the newest scan to the map (:func:`discretizer.localisation.scan_fit.fit_scan`), None without a
-        scan or when it leaves more than FIT_UNEXPLAINED of the echoes off the map (something the map lacks is in
-        sight, or the robot is lost beyond the fit's reach)."""
+        scan newer than FIT_SCAN_AGE_S or when it leaves more than FIT_UNEXPLAINED of the echoes off the map
+        (something the map lacks is in sight, or the robot is lost beyond the fit's reach)."""
         env = self.env
         scans = getattr(env.est, "last_scans", None)
         if env.seen is None or not scans:
             return None
         scan = max(scans.values(), key=lambda sc: sc.stamp)
+        if env.driver.time - scan.stamp > FIT_SCAN_AGE_S:
+            return None
         pose = env.est.pose_at(scan.stamp)  # the filter's estimate now, carried to when the scan was taken
         key = (scan.sensor, scan.stamp, pose)
         if key != self._fit_key:
@@ -550,7 +555,7 @@ class PlannedCoverage:
         rest = getattr(motion, "rest", ())
         if not result.success and leg.kind in RESUMED and len(rest) >= 2:
             self._resume = Leg(tuple(rest), leg.kind)
-        if motion.bumped_at is not None and not self._known_bump(*motion.bumped_at):
+        if motion.bumped_at is not None:  # the follower judged it something the map lacks (``_known_bump``), then
             self.bumps += 1
             bx, by, bth = motion.bumped_at
             bx, by = bx + p.radius * math.cos(bth), by + p.radius * math.sin(bth)
@@ -570,11 +575,19 @@ class PlannedCoverage:
         wall, or round an obstacle's corner, with the estimate a little off fires the bumper there: the map's
         obstacle, not something in the corridor). Either at the estimate or where the newest scan's fit to the map
         puts the robot (:meth:`_scan_fit`: the estimate 5-15 cm off along a corridor puts the map's wall that far
-        from the bumper)."""
+        from the bumper), unless the robot's obstacle belief holds a point within SEEN_NEAR_M of where the bumper
+        fired that the fit leaves off the map."""
         if self._known_at(x, y, th):
             return True
         fit = self._scan_fit()
-        return fit is not None and self._known_at(*fit.pose(x, y, th))
+        if fit is None or not self._known_at(*fit.pose(x, y, th)):
+            return False
+        # Unless the lidar sees something the map lacks (the fit leaves it off the map) where the bumper fired: a
+        # chair moved is a few echoes, too few to spoil the fit.
+        r, seen = self.planner.radius, self.env.seen
+        pts = seen.points(self.env.driver.time)
+        near = pts[np.hypot(pts[:, 0] - x - r * math.cos(th), pts[:, 1] - y - r * math.sin(th)) < SEEN_NEAR_M]
+        return not len(near) or bool(self._mapped(near).all())
 
     def _known_at(self, x: float, y: float, th: float) -> bool:
         r = self.planner.radius

@@ -35,9 +35,10 @@ FINE_M = 0.01
 COARSE_BEAMS = 3
 """The first grid weighs every this many echoes (a wall is a hundred of them; the second grid weighs all)."""
 TURN_RAD = math.radians(3.0)
-"""Largest turn searched (a heading a few degrees off moves a wall 2 m away by 10 cm) ..."""
+"""Largest turn searched (a heading 3 degrees off moves a wall 2 m away by 10 cm; searching 10 degrees found more
+fits, and in the living room some of them wrong: docs/COVERAGE.md) ..."""
 TURN_STEP_RAD = math.radians(1.0)
-"""... in steps of this."""
+"""... in steps of this on the first grid, a quarter of it on the second."""
 
 
 @dataclass(frozen=True)
@@ -105,7 +106,8 @@ def _grid(cx: float, cy: float, half: float, step: float) -> np.ndarray:
 def fit_scan(field, pose, angles, ranges, tolerance: float, reach: float = REACH_M) -> ScanFit | None:
     """The :class:`ScanFit` of one scan (body-frame ``angles`` and ``ranges``) taken at the estimate ``pose``, on
     the map's distance ``field`` (:class:`discretizer.localisation.field.LikelihoodField`); None for a scan with no
-    echo. Shifts within ``reach`` on a COARSE_M grid and turns within TURN_RAD first, then FINE_M round the best."""
+    echo. Shifts within ``reach`` on a COARSE_M grid and turns within TURN_RAD in TURN_STEP_RAD first, then FINE_M and
+    quarter steps round the best."""
     pts = endpoints(pose, angles, ranges)
     if len(pts) == 0:
         return None
@@ -115,7 +117,7 @@ def fit_scan(field, pose, angles, ranges, tolerance: float, reach: float = REACH
     shifts = _grid(0.0, 0.0, reach, COARSE_M)
     cost = _costs(field, pts[::COARSE_BEAMS], ox, oy, turns, shifts, tolerance)
     i, j = np.unravel_index(int(np.argmin(cost)), cost.shape)
-    fine_turns = turns[i] + np.array([-0.5, 0.0, 0.5]) * TURN_STEP_RAD
+    fine_turns = turns[i] + np.array([-0.5, -0.25, 0.0, 0.25, 0.5]) * TURN_STEP_RAD
     fine = _grid(shifts[j, 0], shifts[j, 1], COARSE_M, FINE_M)
     cost = _costs(field, pts, ox, oy, fine_turns, fine, tolerance)
     i, j = np.unravel_index(int(np.argmin(cost)), cost.shape)

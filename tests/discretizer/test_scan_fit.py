@@ -12,6 +12,7 @@ from discretizer.localisation.scan_fit import COARSE_M, FINE_M, REACH_M, TURN_RA
 from tests.support import map_path
 
 TOL = 0.10  # the obstacle belief's MAPPED_TOLERANCE_M
+RADIUS = 0.17  # the lidar vacuum's body
 WEST_CELL = (5, 0)
 """A start cell against empty_room's west wall: the body's side 3 cm from it."""
 
@@ -116,6 +117,23 @@ def test_a_bump_the_fit_puts_at_the_maps_wall_blocks_nothing_unless_something_un
     follower = _planner_off(env, est, _with_a_person(scan))
     assert follower._scan_fit() is None
     assert not follower._known_bump(*facing_wall)
+    # The fit trusted, but the obstacle belief holds a point the fit leaves off the map within SEEN_NEAR_M of where
+    # the bumper fired (a chair's leg moved: a few echoes, too few to spoil the fit): judged at the estimate.
+    from discretizer.planner import SEEN_NEAR_M
+
+    follower = _planner_off(env, est, scan)
+    belief = env.seen
+    front = (facing_wall[0] - RADIUS, facing_wall[1])
+    iy, ix = int((front[1] + 0.08) / belief.res), int((front[0] + 0.08) / belief.res)
+    held = ((ix + 0.5) * belief.res, (iy + 0.5) * belief.res)  # the pixel's centre is the point held
+    assert math.dist(held, front) < SEEN_NEAR_M and not follower._mapped(np.array([held])).any()
+    belief.expiry[:] = -math.inf
+    belief.expiry[iy, ix] = math.inf
+    belief._points_at = -math.inf
+    assert not follower._known_bump(*facing_wall)
+    belief.expiry[:] = -math.inf
+    belief._points_at = -math.inf
+    assert follower._known_bump(*facing_wall)
 
 
 def test_what_is_seen_off_the_map_through_a_wrong_estimate_is_the_maps_wall(beside_the_wall):
