@@ -115,13 +115,19 @@ def time_fleet_physics(room: Room, seconds: float, repeats: int, n_robots: int =
     import numpy as np
 
     from robotsim.controllers import make_controller
+    from robotsim.driver import fan_driver
+    from robotsim.hardware import FAN
+    from robotsim.loop import DriverLoop
     from robotsim.robot import RobotConfig
     from robotsim.world import World
     from robotsim.starts import fleet_starts
 
-    starts = fleet_starts(room, RobotConfig().radius, n_robots)
+    rc = RobotConfig()
+    starts = fleet_starts(room, rc.radius, n_robots)
     def prepare(i):
         world = World(room, starts=starts, seed=i)
+        loops = [DriverLoop(fan_driver(robot)[0], rc.fan_angles_deg, rc.fan_range_max, fan_sensor=FAN)
+                 for robot in world.robots]
         controllers = [make_controller(controller) for _ in world.robots]
         for k, c in enumerate(controllers):
             c.reset(np.random.default_rng(np.random.SeedSequence([i, k])))
@@ -130,9 +136,9 @@ def time_fleet_physics(room: Room, seconds: float, repeats: int, n_robots: int =
 
         def run():
             for _ in range(steps):
-                for robot, c in zip(world.robots, controllers):
-                    vl, vr = c.act(robot.observe())
-                    robot.set_wheel_speeds(vl, vr)
+                for loop, c in zip(loops, controllers):
+                    vl, vr = c.act(loop.observe())
+                    loop.command(vl, vr)
                 world.step(ce)
         return run
 
@@ -149,14 +155,14 @@ def time_render(room: Room, frames: int, repeats: int, size: int = 640) -> tuple
         def prepare(i):
             sim = Simulation(room, seed=i)
             renderer = Renderer(room, RenderConfig(size=size))
-            sim.set_wheel_speeds(0.3, 0.28)
+            sim.drive.set_wheel_speeds(0.3, 0.28)
             renderer.frame(sim)  # warm-up draws the static layers
 
             def run():
                 with VideoWriter(os.path.join(tmp, "bench.mp4"), (size, size), fps=30) as video:
                     for k in range(frames):
                         # One control period between frames, steering so the frame changes.
-                        sim.set_wheel_speeds(0.3, 0.28 if (k // 60) % 2 else 0.3)
+                        sim.drive.set_wheel_speeds(0.3, 0.28 if (k // 60) % 2 else 0.3)
                         sim.step(sim.control_every)
                         video.write(renderer.frame(sim, hud={"alpha": 0.1, "gamma": 0.9, "lambda": 0.8}))
             return run
