@@ -67,6 +67,9 @@ class SimDriver:
         self.spec = spec
         self._has_gyro = spec.has_gyro
         self._sim = sim
+        # The parts' per-tick reads, bound once (the estimators read them every tick).
+        self._world, self._dt = sim.world, sim.config.dt
+        self._reading, self._gyro_mean, self._take_bumpers = sim.drive.reading, sim.gyro.take_mean, sim.bumpers.take
         self._origin = None if odometry_in_room else PoseFrame(sim.drive.odometry())
         self._count0 = tuple(float(c) for c in sim.drive.encoder_distances())
         sim.bumpers.take()
@@ -89,7 +92,7 @@ class SimDriver:
     @property
     def time(self) -> float:
         """Simulated seconds since the episode started."""
-        return self._sim.time
+        return self._world.tick * self._dt  # sim.time
 
     def command(self, left: float, right: float) -> None:
         """Wheel speed targets (m/s), clamped to ``spec.max_wheel_speed``; a non-finite one is a ValueError."""
@@ -104,23 +107,24 @@ class SimDriver:
 
     def odometry(self) -> Odometry:
         """Wheel-encoder dead reckoning in the odometry frame, with the cumulative encoder counts."""
-        sim = self._sim
-        if self._origin is None:
-            x, y, th = sim.drive.odometry()
-        else:
-            x, y, th = self._origin.relative(*sim.drive.odometry())  # Python floats all through
-        cl, cr = sim.drive.encoder_distances()
+        x, y, th, cl, cr = self._reading()  # sim.drive.odometry() and encoder_distances(): Python floats all through
         c0 = self._count0
-        return Odometry(x, y, th, float(cl) - c0[0], float(cr) - c0[1])
+        o = self._origin
+        if o is None:
+            return Odometry(x, y, th, cl - c0[0], cr - c0[1])
+        # o.relative(x, y, th), written out: read every tick
+        c, s = o.c, o.s
+        dx, dy = x - o.x, y - o.y
+        return Odometry(c * dx + s * dy, -s * dx + c * dy, th - o.theta, cl - c0[0], cr - c0[1])
 
     def yaw_rate(self) -> float:
         """The gyro's mean rate since the previous call (rad/s); NaN when the spec has no gyro."""
-        rate = self._sim.gyro.take_mean(self._sim.tick)
+        rate = self._gyro_mean(self._world.tick)  # sim.gyro.take_mean(sim.tick)
         return rate if self._has_gyro else math.nan
 
     def bumpers(self) -> tuple[bool, bool]:
         """(left, right) pressed at any time since the previous call (missed bumps applied)."""
-        return self._sim.bumpers.take()
+        return self._take_bumpers()
 
     def scan(self, sensor: str) -> Scan | None:
         """The newest scan of ``sensor`` not yet returned (with the odometry at its stamp), or None."""
