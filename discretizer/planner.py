@@ -216,7 +216,7 @@ def pivoted(pts: np.ndarray, max_m: float) -> np.ndarray:
     the way it went (a corridor's dead end, a thin obstacle's end), replaced by a half circle between the two runs,
     PIVOT_BACK_M short of the corners: the robot turns about a point on its axle beside the body, both wheels
     driving, where it stopped, turned on the spot, edged across and turned again. The half circle keeps between
-    the runs and short of the corners' chord, so on the free space where they are; the brush no longer reaches the
+    the runs and short of the corners' chord, so on the free space where they are; the brush does not reach the
     outer few centimetres beyond the corners (the end wall's strip, left to the plan's last phase)."""
     if max_m <= 0.0 or len(pts) < 4:
         return pts
@@ -559,11 +559,15 @@ class PlannedCoverage:
 
     def _seen_near(self, x: float, y: float) -> bool:
         """Whether the robot's obstacle belief holds a point within SEEN_NEAR_M of (x, y) now."""
+        return len(self._seen_at(x, y)) > 0
+
+    def _seen_at(self, x: float, y: float) -> np.ndarray:
+        """The points of the robot's obstacle belief within SEEN_NEAR_M of (x, y) now ((0, 2) without a belief)."""
         seen = self.env.seen
         if seen is None:
-            return False
+            return np.empty((0, 2))
         pts = seen.points(self.env.driver.time)
-        return bool(len(pts)) and bool((np.hypot(pts[:, 0] - x, pts[:, 1] - y) < SEEN_NEAR_M).any())
+        return pts[np.hypot(pts[:, 0] - x, pts[:, 1] - y) < SEEN_NEAR_M]
 
     def _scan_fit(self) -> ScanFit | None:
         """The fit of the newest scan to the map (:func:`discretizer.localisation.scan_fit.fit_scan`), None without a
@@ -650,7 +654,8 @@ class PlannedCoverage:
             self.bumps += 1
             bx, by, bth = motion.bumped_at
             bx, by = bx + p.radius * math.cos(bth), by + p.radius * math.sin(bth)
-            self._blocked.append((bx, by, env.driver.time + (SEEN_BLOCK_S if self._seen_near(bx, by) else BLOCK_S)))
+            hold = SEEN_BLOCK_S if self._seen_near(bx, by) else BLOCK_S
+            self._blocked.append((bx, by, env.driver.time + hold))
             p.block(bx, by, p.radius + BLOCK_M)
         return result
 
@@ -675,9 +680,8 @@ class PlannedCoverage:
             return False
         # Unless the lidar sees something the map lacks (the fit leaves it off the map) where the bumper fired: a
         # chair moved is a few echoes, too few to spoil the fit.
-        r, seen = self.planner.radius, self.env.seen
-        pts = seen.points(self.env.driver.time)
-        near = pts[np.hypot(pts[:, 0] - x - r * math.cos(th), pts[:, 1] - y - r * math.sin(th)) < SEEN_NEAR_M]
+        r = self.planner.radius
+        near = self._seen_at(x + r * math.cos(th), y + r * math.sin(th))
         return not len(near) or bool(self._mapped(near).all())
 
     def _known_at(self, x: float, y: float, th: float) -> bool:

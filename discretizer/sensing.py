@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from basekit.cells import CLEAN, DIRECTIONS, DIRTY, DIRTY_THRESHOLD, OBSTRUCTED, ternary_cells
+from discretizer.localisation.scan_fit import endpoints
 from neuromod.grid import VIEW_DIRECTION, VIEW_LEN, VIEW_OFFSETS, encode_view, read_view
 from neuromod.nearest_dirt import NEAREST_DIRT, PAPER, STATE_KINDS
 from neuromod.nearest_dirt import state_index as nearest_index
@@ -99,12 +100,7 @@ def _mark(view: np.ndarray, digit: int, k: int) -> None:
 
 def beam_endpoints(pose, scans) -> np.ndarray:
     """(m, 2) room-frame end points of every beam that echoed, placed through the pose estimate."""
-    x, y, th = pose
-    pts = []
-    for s in scans:
-        ok = np.isfinite(s.ranges)
-        a = th + s.angles[ok]
-        pts.append(np.column_stack((x + s.ranges[ok] * np.cos(a), y + s.ranges[ok] * np.sin(a))))
+    pts = [endpoints(pose, s.angles, s.ranges) for s in scans]
     return np.concatenate(pts) if pts else np.empty((0, 2))
 
 

@@ -173,9 +173,6 @@ class BlockDraws:
         return self._buf[i:i + k]
 
 
-_PI, _TWO_PI, _HALF_PI = math.pi, 2 * math.pi, math.pi / 2
-
-
 def wrap_angle(a: float | np.ndarray) -> float | np.ndarray:
     """Angle (or an array of them) mapped to [-pi, pi)."""
     return (a + math.pi) % (2 * math.pi) - math.pi
@@ -187,17 +184,16 @@ def odometry_increment(p0: tuple[float, float, float], p1: tuple[float, float, f
     Without the reverse case, backing up 5 cm would read as "turn 180 degrees,
     drive, turn 180 degrees" and the alpha1 term would explode.
     """
-    # wrap_angle written out (the same arithmetic on floats): the simulator's odometry noise takes one a period
     dx, dy = p1[0] - p0[0], p1[1] - p0[1]
     trans = math.hypot(dx, dy)
-    dtheta = (p1[2] - p0[2] + _PI) % _TWO_PI - _PI
+    dtheta = wrap_angle(p1[2] - p0[2])
     if trans < 1e-9:
         return 0.0, 0.0, dtheta
-    rot1 = (math.atan2(dy, dx) - p0[2] + _PI) % _TWO_PI - _PI
-    if abs(rot1) > _HALF_PI:
-        rot1 = (rot1 - _PI + _PI) % _TWO_PI - _PI
+    rot1 = wrap_angle(math.atan2(dy, dx) - p0[2])
+    if abs(rot1) > math.pi / 2:
+        rot1 = wrap_angle(rot1 - math.pi)
         trans = -trans
-    return rot1, trans, (dtheta - rot1 + _PI) % _TWO_PI - _PI
+    return rot1, trans, wrap_angle(dtheta - rot1)
 
 
 def sample_odometry(

@@ -80,8 +80,8 @@ def _distance(field, x, y) -> np.ndarray:
     """``field.at(x, y)`` within the padded raster; beyond it the value of its outer ring (within a pixel of
     ``max_distance``, far beyond any tolerance), by clipping instead of masking."""
     last = field.padded.shape[0] - 1
-    ix = np.clip(np.floor(x * field.inv_resolution + field.margin), 0, last).astype(np.intp)
-    iy = np.clip(np.floor(y * field.inv_resolution + field.margin), 0, last).astype(np.intp)
+    ix = np.clip(field.padded_index(x), 0, last).astype(np.intp)
+    iy = np.clip(field.padded_index(y), 0, last).astype(np.intp)
     return field.padded[iy, ix]
 
 
