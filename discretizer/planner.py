@@ -44,6 +44,14 @@ bump and the points are judged at the estimate alone. When the plan is done it p
 over the floor its own estimate says it has not swept, with what it found
 blocked forgotten (people move on), and drives that too.
 
+The edge pass is driven by the walls, as a vacuum drives its edge with a side
+sensor (``EDGE_FOLLOW``): the body's place across the map's straight walls beside
+it is taken from the lidar's echoes off them
+(:mod:`discretizer.localisation.wall_gauge`, a few millimetres where the filter
+is 1-2 cm off), the straight runs along a wall held at the plan's margin from
+it, and the corners turned at on the spot moved clear only of what the bumper
+sweeps there, so the runs between them keep to the wall.
+
 It never reads ground truth: the plan is made from the map, followed on the
 estimate, and the floor it believes swept is the brush laid along the
 estimate. The simulator's truth only scores it (the coverage record).
@@ -67,6 +75,7 @@ from basekit.errors import InputError
 from discretizer.coverage_plan import STRAIGHT_ON, CoveragePlanner, Leg, Motion
 from discretizer.env_physics import PhysicsCoverageEnv
 from discretizer.localisation.scan_fit import ScanFit, fit_scan
+from discretizer.localisation.wall_gauge import beside, map_walls, wall_fix
 from discretizer.primitives import PrimitiveResult, _Motion
 from robotsim.noise import wrap_angle
 
@@ -166,6 +175,12 @@ GRACE_M = 0.05
 SPIN_CLEARANCE_M = 0.012
 """Where the robot turns on the spot, the body keeps this far from the map's obstacles (the bumper is 5 mm proud and
 rubbing a wall while turning throws odometry, and the localiser with it, off)."""
+RETURN_M = 0.1
+"""On the edge pass a corner turned at on the spot is moved clear only of what the bumper sweeps turning there
+(:meth:`PlannedCoverage._swept_clear`), and the runs either side keep to their line up to this far from it (a run
+along a wall keeps its distance from it: only there does the brush reach the wall's outermost strip)."""
+SWEEP_STEP_RAD = math.radians(1.0)
+"""The map's obstacles the bumper sweeps turning are found by rays this far apart."""
 GRAZE_S = 0.4
 """A bump against the map's obstacles beside the path: for this long ..."""
 GRAZE_RAD = math.radians(4)
@@ -203,6 +218,23 @@ off (static rooms: 0.99-1.0 of the echoes explained)."""
 FIT_SCAN_AGE_S = 0.8
 """... and only on a scan at most this old (the odometry keeps about a second of poses to place a scan by,
 ``FusedOdometry.HISTORY`` at the 60 Hz control loop: an older one would be placed where the robot is now)."""
+EDGE_FOLLOW = True
+"""On the edge pass (the "loop" legs) the follower drives by the walls, as a vacuum's edge sensor does: it steers on
+the estimate moved to where the newest scan's echoes off the map's straight walls beside the robot put it
+(:func:`discretizer.localisation.wall_gauge.wall_fix`, to a few millimetres where the filter is 1-2 cm off), holds
+the body WALL_HOLD_M from the wall a straight run goes along, and turns on the spot clear only of what its bumper
+sweeps (RETURN_M). Off: the edge pass is followed as every other leg (docs/COVERAGE.md has both)."""
+WALL_HOLD_M = 0.175
+"""The body's distance from the wall a straight run of the edge pass goes along: where the plan puts it, the body's
+radius and ``coverage_plan.MARGIN_M`` (the brush then reaches the wall's outermost strip of floor with 5 mm to spare
+either way; the figures of docs/COVERAGE.md were measured with this number, not the sum, which differs in the last
+bit and so, the runs being chaotic, changes them)."""
+WALL_HOLD_WITHIN_M = 0.012
+"""A straight run of the edge pass is held at the margin from the wall it goes along where it lies within this of
+that distance from it (the plan's raster puts runs along a box's side 0-5 mm nearer, and a corner turned at on the
+spot 7 mm farther)."""
+WALL_FIX_AGE_S = 0.5
+"""The wall fix is taken from a scan at most this old (the lidar turns at 5 Hz)."""
 LIVE_OBSTACLES = True
 """The planner's robot marks what its lidar sees that the map lacks (``PhysicsCoverageEnv(live_obstacles=True)``)."""
 
@@ -278,12 +310,19 @@ class FollowPath(_Motion):
     in its way (:meth:`_in_way`), less those ``mapped(points)`` (a bool per point) says are the map's own surfaces
     seen through the estimate's error, stop it: it stands watching (``watching``, so the loop reads the scans) until
     they are out of the way at full speed (then drives on) or SEEN_WAIT_S pass (then drives on past them, not looking
-    again until SEEN_PASS_M beyond: what stays is found by the bumper, as above); ``seen_waits`` counts the stops."""
+    again until SEEN_PASS_M beyond: what stays is found by the bumper, as above); ``seen_waits`` counts the stops.
+
+    Corners turned at on the spot are moved clear of the walls (``stand_off(x, y)``, from every obstacle; or
+    ``swept_clear(x, y, heading in, heading out)``, from what the bumper sweeps turning there, the runs either side
+    kept on their line up to RETURN_M). Driving by the walls (the edge pass): ``fix()`` is the shift from the estimate
+    to where the walls beside the robot put it (or None), steered on and judged bumps at; ``hold(a, b)`` how far left
+    of each straight run the robot is held (:meth:`_holds`)."""
 
     def __init__(self, points, room, spec, sense, config=None, end_bump_m: float = 0.0, known=None, known_side=None,
-                 stand_off=None, mapped=None, pace: Pace = CAUTIOUS):
+                 stand_off=None, mapped=None, pace: Pace = CAUTIOUS, fix=None, hold=None, swept_clear=None):
         super().__init__(room, spec, sense, config)
         self.known, self.known_side, self.stand_off, self.mapped = known, known_side, stand_off, mapped
+        self.fix, self.hold, self.swept_clear = fix, hold, swept_clear
         self.known_bumps = 0
         self.pace = pace
         pts = np.asarray(points, dtype=float).reshape(-1, 2)
@@ -300,6 +339,7 @@ class FollowPath(_Motion):
         self.rest: tuple = ()
         """When it ends early: the path's points after the segment it was on."""
         self._profile()
+        self.held = self._holds()
         self._begin(sense)
 
     def _profile(self) -> None:
@@ -315,12 +355,16 @@ class FollowPath(_Motion):
             turn[1:-1] = wrap_angle(self.seg_heading[1:] - self.seg_heading[:-1])
         self.stop = np.abs(turn) > STRAIGHT_ON
         self.stop[-1] = True
-        if self.stand_off is not None and n > 2 and not getattr(self, "_stood_off", False):
+        if n > 2 and not getattr(self, "_stood_off", False):
             # Where the robot turns on the spot its bumper (proud of the body) sweeps round: keep it off the walls.
             self._stood_off = True
-            for i in np.flatnonzero(self.stop[1:-1]) + 1:
-                self.pts[i] = self.stand_off(*self.pts[i])
-            return self._profile()
+            if self.swept_clear is not None:
+                self.pts = self._swept_corners(p, self.stop, self.seg_heading, self.seg_len)
+                return self._profile()
+            if self.stand_off is not None:
+                for i in np.flatnonzero(self.stop[1:-1]) + 1:
+                    self.pts[i] = self.stand_off(*self.pts[i])
+                return self._profile()
         kappa = np.zeros(n)
         if n > 2:
             kappa[1:-1] = turn[1:-1] / np.maximum(0.5 * (self.seg_len[1:] + self.seg_len[:-1]), 1e-3)
@@ -332,6 +376,41 @@ class FollowPath(_Motion):
             v[i] = min(v[i], math.sqrt(v[i + 1] ** 2 + 2 * BRAKE * self.seg_len[i]))
         self.v = v
         self.kappa = kappa
+
+    def _swept_corners(self, p: np.ndarray, stop: np.ndarray, heading: np.ndarray, seg_len: np.ndarray
+                       ) -> np.ndarray:
+        """The path ``p`` with each corner turned at on the spot moved by ``swept_clear`` (clear of what the bumper
+        sweeps turning from the heading the robot comes in on to the one it leaves on), and where that moves it off
+        the straight runs either side, the runs kept on their line up to RETURN_M of the corner."""
+        out = [tuple(p[0])]
+        for i in range(1, len(p) - 1):
+            if not stop[i]:
+                out.append(tuple(p[i]))
+                continue
+            c = p[i]
+            q = np.asarray(self.swept_clear(c[0], c[1], float(heading[i - 1]), float(heading[i])), dtype=float)
+            d = q - c
+            if math.hypot(*d) > 1e-3:
+                u_in = np.array([math.cos(heading[i - 1]), math.sin(heading[i - 1])])
+                u_out = np.array([math.cos(heading[i]), math.sin(heading[i])])
+                if abs(u_in[0] * d[1] - u_in[1] * d[0]) > 1e-3 and seg_len[i - 1] > 2 * RETURN_M:
+                    out.append(tuple(c - RETURN_M * u_in))
+                out.append(tuple(q))
+                if abs(u_out[0] * d[1] - u_out[1] * d[0]) > 1e-3 and seg_len[i] > 2 * RETURN_M:
+                    out.append(tuple(c + RETURN_M * u_out))
+            else:
+                out.append(tuple(q))
+        out.append(tuple(p[-1]))
+        return np.asarray(out, dtype=float)
+
+    def _holds(self) -> np.ndarray:
+        """Per segment, how far left of it (m) the robot is steered: where a straight run goes along a wall of the map
+        (``hold(a, b)``), as far as puts the body WALL_HOLD_M from it; elsewhere 0."""
+        out = np.zeros(max(0, len(self.pts) - 1))
+        if self.hold is not None:
+            for i in range(len(out)):
+                out[i] = self.hold(self.pts[i], self.pts[i + 1])
+        return out
 
     def _project(self, x: float, y: float, j: int, last: int) -> tuple[int, float, float]:
         """The segment (from ``j`` up to ``last``) nearest (x, y), the arc length there and the signed distance
@@ -414,7 +493,12 @@ class FollowPath(_Motion):
                 x, y, th = s.pose
                 nxt = j + 1 + int(np.argmax(self.stop[j + 1:]))  # the next stop: a sharp corner or the end
                 window = min(nxt - 1, max(j + 1, int(np.searchsorted(self.s, self.s[j + 1] + LOOKAHEAD_M)) - 1))
-                j, along, lateral = self._project(x, y, j, window)
+                shift = self.fix() if self.fix is not None else None
+                if shift is None:
+                    j, along, lateral = self._project(x, y, j, window)
+                else:  # steered where the walls beside it put the robot
+                    j, along, lateral = self._project(x + shift[0], y + shift[1], j, window)
+                lateral -= self.held[j]
                 left_to_stop = self.s[nxt] - along
                 if left_to_stop < STOP_TOL_M or (j == nxt - 1 and along >= self.s[nxt] - 1e-6):
                     break
@@ -422,7 +506,8 @@ class FollowPath(_Motion):
                     pass  # still touching what the last motion backed off from
                 elif s.bumped:
                     at_end = nxt == n - 1 and left_to_stop <= self.end_bump_m
-                    known = self.known is not None and self.known(x, y, th)
+                    known = self.known is not None and (self.known(x, y, th) or (
+                        shift is not None and self.known(x + shift[0], y + shift[1], th)))
                     if at_end or (not known):
                         s = yield from self._back_off(s, x - BACK_OFF_M * math.cos(th), y - BACK_OFF_M * math.sin(th),
                                                       th)
@@ -539,6 +624,11 @@ class PlannedCoverage:
         self._resume: Leg | None = None
         self._fit_key = None
         self._fit: ScanFit | None = None
+        self.walls = map_walls(p.room) if EDGE_FOLLOW else None
+        """The map's straight walls the edge pass is driven by (:meth:`_wall_fix`, :meth:`_hold`)."""
+        self._wall_key = None
+        self._wall_shift: tuple[float, float] | None = None
+        self._caster = None  # the map's ray caster, for where the robot turns on the spot (:meth:`_swept_clear`)
 
     def believed_swept(self) -> np.ndarray:
         return self.planner.sweep(self.centres)
@@ -587,6 +677,38 @@ class PlannedCoverage:
             fit = fit_scan(env.seen.field, pose, scan.angles, scan.ranges, env.seen.tolerance)
             self._fit = fit if fit is not None and 1.0 - fit.explained <= FIT_UNEXPLAINED else None
         return self._fit
+
+    def _wall_fix(self) -> tuple[float, float] | None:
+        """The shift from the estimate to where the newest scan's echoes off the map's straight walls beside the robot
+        put it (:func:`discretizer.localisation.wall_gauge.wall_fix`), None without a scan newer than WALL_FIX_AGE_S
+        or a wall within reach. Computed once per scan and filter state (the estimate carried back to the scan's
+        stamp: the shift holds for the estimate now while the filter only carries it on by the odometry)."""
+        env = self.env
+        newest = getattr(env.est, "newest", None)
+        scans = newest() if newest is not None else None
+        if not scans:
+            return None
+        scan = max(scans.values(), key=lambda sc: sc.stamp)
+        pose_at = getattr(env.est, "pose_at", None)
+        if pose_at is None or env.driver.time - scan.stamp > WALL_FIX_AGE_S:
+            return None
+        pose = pose_at(scan.stamp)
+        key = (scan.sensor, scan.stamp, pose)
+        if key != self._wall_key:
+            self._wall_key = key
+            self._wall_shift = wall_fix(self.walls, pose, scan.angles, scan.ranges)
+        return self._wall_shift
+
+    def _hold(self, a, b) -> float:
+        """How far left of the straight run from ``a`` to ``b`` the body is WALL_HOLD_M from the map's wall the run
+        goes along (within WALL_HOLD_WITHIN_M of that; :func:`discretizer.localisation.wall_gauge.beside`); 0
+        elsewhere."""
+        hold = WALL_HOLD_M
+        along = beside(self.walls, a, b, hold, WALL_HOLD_WITHIN_M)
+        if along is None:
+            return 0.0
+        dist, side = along
+        return side * (dist - hold)
 
     def _mapped(self, points) -> np.ndarray:
         """Per room-frame point seen (placed through the estimate): whether it lies on the map's surfaces once the
@@ -643,8 +765,11 @@ class PlannedCoverage:
                 return None
             points = way[:-1] + points
         end_bump = END_BUMP_M if leg.kind == "lane" else 0.0
+        edge = self.walls is not None and leg.kind == "loop"  # the edge pass, driven by the walls (EDGE_FOLLOW)
         motion = FollowPath(points, env.room, env.hardware_spec, self._sense(), env.primitive_config, end_bump,
-                            self._known_bump, self._wall_side, self._stand_off, self._mapped, self.pace)
+                            self._known_bump, self._wall_side, self._stand_off, self._mapped, self.pace,
+                            self._wall_fix if edge else None, self._hold if edge else None,
+                            self._swept_clear if edge else None)
         result: PrimitiveResult = yield from self._drive(motion)
         self.seen_waits += motion.seen_waits
         rest = getattr(motion, "rest", ())
@@ -691,6 +816,33 @@ class PlannedCoverage:
         half = 0.5 * self.env.hardware_spec.bumper_arc
         return any(self._known(x + r * math.cos(th + a), y + r * math.sin(th + a), KNOWN_SIDE_M)
                    for a in np.linspace(-half, half, BUMPER_PROBES))
+
+    def _swept_clear(self, x: float, y: float, h_in: float, h_out: float) -> tuple[float, float]:
+        """(x, y), where the robot turns on the spot from heading ``h_in`` to ``h_out``, moved to SPIN_CLEARANCE_M
+        beyond the body from the map's obstacles its bumper sweeps turning there (the bumper's arc, turned from one
+        heading to the other: turning away from the wall beside it, only the wall ahead), straight away from the
+        nearest of them (a few steps), where the free space has room (:meth:`_stand_off` moves it from every
+        obstacle, the wall beside it too, so the run along that wall ended 7 mm off it)."""
+        p = self.planner
+        turn = wrap_angle(h_out - h_in)
+        half = 0.5 * self.env.hardware_spec.bumper_arc
+        angles = h_in + np.arange(min(0.0, turn) - half, max(0.0, turn) + half + 1e-9, SWEEP_STEP_RAD)
+        if self._caster is None:
+            from robotsim.raycast import RayCaster
+
+            self._caster = RayCaster(p.room)
+        need = p.radius + SPIN_CLEARANCE_M
+        for _ in range(3):
+            r = self._caster.cast(x, y, 0.0, angles, 2 * need)
+            k = int(np.argmin(r))
+            short = need - float(r[k])
+            if short <= 1e-4:
+                break
+            nx, ny = x - short * math.cos(angles[k]), y - short * math.sin(angles[k])
+            if not p.space_map[p.pixel(nx, ny)]:
+                break
+            x, y = nx, ny
+        return (float(x), float(y))
 
     def _stand_off(self, x: float, y: float) -> tuple[float, float]:
         """(x, y) moved out along the map's clearance gradient to SPIN_CLEARANCE_M beyond the body (a few steps: the

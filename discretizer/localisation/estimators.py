@@ -39,6 +39,9 @@ class _DriverEstimator:
         self.bumpers = (False, False)
         self.settled = True
         self.last_scans: dict = {}
+        self.newest_scans: dict = {}
+        """Per range sensor, the newest scan the driver has given (:meth:`newest`)."""
+        self._pending: dict = {}  # per range sensor, its newest scan the filter has not taken yet
         self.updates = 0
         o = driver.odometry()
         self._counts = (o.left, o.right, driver.time)  # encoder counts when the wheel speeds were last read
@@ -72,10 +75,26 @@ class _DriverEstimator:
         waiting, when the filter (at rest, already settled) would take none."""
         self._take_scans()
 
-    def _take_scans(self) -> list:
-        scans = []
+    def _pull(self) -> None:
+        """The driver's new scans into the ones the filter has not taken yet, and into ``newest_scans``."""
         for r in self.driver.spec.rangers:
             s = self.driver.scan(r.name)
+            if s is not None:
+                self._pending[r.name] = s
+                self.newest_scans[r.name] = s
+
+    def newest(self) -> dict:
+        """Per range sensor, its newest scan, whether or not the filter has taken it (the filter takes one only when
+        the robot has moved far enough; a follower steering by what the lidar sees wants every one). Asking changes
+        nothing the filter or ``last_scans`` get."""
+        self._pull()
+        return self.newest_scans
+
+    def _take_scans(self) -> list:
+        self._pull()
+        scans = []
+        for r in self.driver.spec.rangers:
+            s = self._pending.pop(r.name, None)
             if s is not None:
                 self.last_scans[r.name] = s
                 scans.append(s)
