@@ -108,39 +108,47 @@ def _bare_bounce(space, body, ctrl, pressed, rng, n_ticks: int, cfg) -> None:
             space.step(h)
 
 
-def time_fleet_physics(room: Room, seconds: float, repeats: int, n_robots: int = 4,
-                       controller: str = "bounce") -> tuple[float, list[float]]:
-    """Wall seconds (best, all) for ``n_robots`` robots in one room, each driven by its own ``controller``
-    (robotsim's start rule places them), after a warm-up run."""
+def bench_fleet(room: Room, seconds: float, n_robots: int = 4, controller: str = "bounce", seed: int = 0):
+    """The fleet bench's room: ``n_robots`` robots of robotsim's own (:func:`robotsim.driver.fan_driver`) in one
+    :class:`robotsim.world.World` seeded ``seed`` (robotsim's start rule places them), each driven by its own
+    ``controller`` (reset with stream ``[seed, k]``) through its :class:`robotsim.loop.DriverLoop`.
+
+    Returns (the world, a callable that runs the room for ``seconds``, rounded to whole control periods, on the
+    world's scheduler :func:`robotsim.fleet.lockstep`, as every room of classic controllers runs)."""
     import numpy as np
 
     from robotsim.controllers import make_controller
     from robotsim.driver import fan_driver
+    from robotsim.fleet import lockstep
     from robotsim.hardware import FAN
     from robotsim.loop import DriverLoop
     from robotsim.robot import RobotConfig
-    from robotsim.world import World
     from robotsim.starts import fleet_starts
+    from robotsim.world import World
 
     rc = RobotConfig()
-    starts = fleet_starts(room, rc.radius, n_robots)
-    def prepare(i):
-        world = World(room, starts=starts, seed=i)
-        loops = [DriverLoop(fan_driver(robot)[0], rc.fan_angles_deg, rc.fan_range_max, fan_sensor=FAN)
-                 for robot in world.robots]
-        controllers = [make_controller(controller) for _ in world.robots]
-        for k, c in enumerate(controllers):
-            c.reset(np.random.default_rng(np.random.SeedSequence([i, k])))
-        ce = world.config.control_every
-        steps = int(round((5.0 if i == 0 else seconds) / (world.config.dt * ce)))
+    world = World(room, starts=fleet_starts(room, rc.radius, n_robots), seed=seed)
+    loops = [DriverLoop(fan_driver(robot)[0], rc.fan_angles_deg, rc.fan_range_max, fan_sensor=FAN)
+             for robot in world.robots]
+    controllers = [make_controller(controller) for _ in world.robots]
+    for k, c in enumerate(controllers):
+        c.reset(np.random.default_rng(np.random.SeedSequence([seed, k])))
+    period = world.config.dt * world.config.control_every
+    until = int(round(seconds / period)) * period
 
-        def run():
-            for _ in range(steps):
-                for loop, c in zip(loops, controllers):
-                    vl, vr = c.act(loop.observe())
-                    loop.command(vl, vr)
-                world.step(ce)
-        return run
+    def run():
+        programs = [loop.ticks(c) for loop, c in zip(loops, controllers)]
+        lockstep(world, programs, lambda i, result: None, lambda i: programs[i], [True] * len(programs),
+                 seconds=until)
+    return world, run
+
+
+def time_fleet_physics(room: Room, seconds: float, repeats: int, n_robots: int = 4,
+                       controller: str = "bounce") -> tuple[float, list[float]]:
+    """Wall seconds (best, all) for ``seconds`` of :func:`bench_fleet`'s room (``n_robots`` robots, each driven
+    by its own ``controller``, on the world's scheduler), after a warm-up run of 5 s."""
+    def prepare(i):
+        return bench_fleet(room, 5.0 if i == 0 else seconds, n_robots, controller, seed=i)[1]
 
     times = round_robin({"fleet": prepare}, repeats + 1, time.perf_counter)["fleet"][1:]  # round 0: a warm-up
     return min(times), times
