@@ -23,6 +23,7 @@ from basekit.assets import genome_path, map_path, shown
 from basekit.errors import InputError
 from basekit.flags import config_flag
 from discretizer.controllers import AGENT
+from discretizer.pace import DEFAULT_PACE
 
 # The registries that own the names the flags accept ("module:attribute"), read when a flag is parsed.
 NOISES = "robotsim.noise:NOISE_PRESETS"
@@ -30,6 +31,7 @@ CONTROLLERS = "discretizer.controllers:controller_names"
 SENSINGS = "discretizer.sensing:SENSING_MODES"
 HONEST_SENSINGS = "discretizer.sensing:HONEST_MODES"
 ESTIMATORS = "discretizer.localisation:ESTIMATORS"
+PACES = "discretizer.pace:PACES"
 DEMO_ROOM = map_path("furnished.yaml")
 DEMO_GENOME = genome_path("best_obstacles30.json")
 DEMO_VIDEO = "videos/demo.mp4"
@@ -175,6 +177,10 @@ class TransferConfig:
     controllers: tuple[str, ...] | None = field(default=None, metadata=_flag(
         "controllers to run beside the agent (comma-separated, or 'none'; default: robotsim's classic ones)",
         names_from(CONTROLLERS, none_word="none")))
+    pace: str = field(default=DEFAULT_PACE, metadata=_flag(
+        "how hard the planner (a controller or a robot) drives the motors along its path: 'cautious' (no wheel past "
+        "0.9 of its top speed) or 'motors' (up to the motors' limits, dead ends turned about in a half circle; "
+        "discretizer.pace.PACES, docs/COVERAGE.md)", choice_of(PACES)))
     video: str | None = field(default=None, metadata=_flag(
         "also render the physics run to this H.264 file", _text_path(argtypes.out_file(".mp4")), "MP4"))
     speedup: float = field(default=8.0, metadata=_flag("simulated seconds per second of video",
@@ -396,6 +402,12 @@ class TransferConfig:
     def to_record(self) -> dict:
         """The resolved config as a result record's ``config`` (JSON: tuples as lists)."""
         return _jsonable(asdict(self.resolved()))
+
+
+def flag_help(name: str) -> str:
+    """A transfer flag's help, as :class:`TransferConfig` declares it (another command's flag of the same name says
+    the same)."""
+    return TransferConfig.__dataclass_fields__[name].metadata["cli"]["help"]
 
 
 AGENT_FIELDS = ("genome", "alpha", "q_table", "team_q_tables")

@@ -17,6 +17,7 @@ import importlib
 from dataclasses import dataclass
 
 from basekit.errors import InputError
+from discretizer.pace import DEFAULT_PACE
 
 AGENT = "agent"  # the robot kind that runs the grid agent (``--robots agent,bounce``), not a controller
 
@@ -49,6 +50,9 @@ class ControllerSetting:
     mcl_config: object = None
     """The localiser's ``discretizer.localisation.MCLConfig`` for a controller that localises on MCL (None: its
     defaults, as the agent's)."""
+    pace: str = DEFAULT_PACE
+    """How hard a controller that follows a path drives the motors (the ``planner``: a name in
+    ``discretizer.pace.PACES``)."""
 
 
 def classic_names() -> tuple[str, ...]:

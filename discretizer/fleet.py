@@ -31,6 +31,7 @@ from basekit.cells import MOVES
 from basekit.errors import InputError
 from discretizer.controllers import AGENT
 from discretizer.env_physics import PhysicsCoverageEnv, start_pose
+from discretizer.pace import DEFAULT_PACE, pace_of
 from discretizer.planner import LIVE_OBSTACLES, PLANNER, PlannedCoverage, plan_for, split_plan
 from discretizer.scoring import CellCoverage
 
@@ -65,11 +66,14 @@ class PhysicsFleet:
 
     def __init__(self, room, spec: FleetSpec, noise="none", sensing=None, estimator: str = "mcl",
                  primitives=None, max_steps: int = 200, mcl_config=None, obstacles=None, state: str = "paper",
-                 radio=None, live_obstacles: bool = False, recentre: bool = False, wall_relocalise: bool = False):
+                 radio=None, live_obstacles: bool = False, recentre: bool = False, wall_relocalise: bool = False,
+                 pace=DEFAULT_PACE):
         from robotsim.starts import check_robot_count
 
         check_robot_count(spec.n_robots, getattr(room, "source", None))
         self.spec = spec
+        self.pace = pace_of(pace)
+        """How hard the planner robots drive the motors (a ``discretizer.pace.Pace``)."""
         self.radio = None if radio is None else radio.validate()
         """The teammates' radio (a ``robotsim.interface.RadioSpec``), None for none."""
         self.channel = None
@@ -208,7 +212,8 @@ class PhysicsFleet:
         for k, i in enumerate(ids):
             run = runs[best[k]]
             env = self.planner_envs[i]
-            follower = PlannedCoverage(env, plan_for(self.room, env.hardware_spec, env.est.pose()[:2], u_turns), run)
+            follower = PlannedCoverage(env, plan_for(self.room, env.hardware_spec, env.est.pose()[:2], u_turns), run,
+                                       pace=self.pace)
             self.followers[i] = follower
             programs[i] = follower.ticks()
         return programs
@@ -342,12 +347,14 @@ def fleet_start_cells(room, obstacles, radius: float, n: int, first) -> list[tup
 
 
 def run_planner_fleet(room, n_robots: int, seconds: float, seed: int, noise="none", sensing: str = "lidar",
-                      estimator: str = "mcl", start_cells=None, video=None, mcl_config=None) -> dict:
+                      estimator: str = "mcl", start_cells=None, video=None, mcl_config=None,
+                      pace=DEFAULT_PACE) -> dict:
     """``n_robots`` planner robots sharing ``room`` (a path or Room) for ``seconds``, splitting one plan: the room's
     figures (``discretizer.fleet.PhysicsFleet.metrics``: coverage, cells, redundancy, collisions, the room's
     coverage ``record``, each robot's figures and plan). Robot 0 starts on the room's start cell, the others by
     robotsim's start rule, unless ``start_cells`` gives one (row, col) per robot. ``video``: a
-    ``discretizer.app.video.FleetVideo``; ``mcl_config``: the robots' localiser (``MCLConfig``, None: its defaults)."""
+    ``discretizer.app.video.FleetVideo``; ``mcl_config``: the robots' localiser (``MCLConfig``, None: its defaults);
+    ``pace``: how hard they drive the motors (``discretizer.pace``: a Pace or its name)."""
     from discretizer.prepare import room_setting
     from discretizer.sensing import SensingConfig
 
@@ -357,7 +364,7 @@ def run_planner_fleet(room, n_robots: int, seconds: float, seed: int, noise="non
         room, obstacles, first = setting.room, setting.grid_map.obstacles, setting.start
     fleet = PhysicsFleet(room, FleetSpec((PLANNER,) * int(n_robots)), noise=noise,
                          sensing=SensingConfig(mode=sensing).validate(), estimator=estimator, obstacles=obstacles,
-                         mcl_config=mcl_config)
+                         mcl_config=mcl_config, pace=pace)
     fleet.reset(seed, first, start_cells)
     if video is None:
         fleet.run_for(seconds)

@@ -63,10 +63,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from basekit.errors import InputError
 from discretizer.coverage_plan import STRAIGHT_ON, CoveragePlanner, Leg, Motion
 from discretizer.env_physics import PhysicsCoverageEnv
 from discretizer.localisation.scan_fit import ScanFit, fit_scan
+from discretizer.pace import CAUTIOUS, DEFAULT_PACE, MOTORS, PACES, Pace, pace_of  # noqa: F401 (the planner's names)
 from discretizer.primitives import PrimitiveResult, _Motion
 from robotsim.noise import wrap_angle
 
@@ -111,33 +111,6 @@ SPIN_TOL_RAD = math.radians(3)
 """A turn on the spot ends this close to its heading (the steering takes the rest out while driving)."""
 
 
-@dataclass(frozen=True)
-class Pace:
-    """How hard the follower drives the motors."""
-
-    wheel_limit: float
-    """Of the top wheel speed, the most it commands a wheel, steering included (a wheel told more would scale the
-    pair, and so the speed, down)."""
-    spin_brake: float
-    """Of the motors' angular deceleration a turn on the spot plans to brake with (the control loop lags)."""
-    spin_gain: float | None
-    """A turn on the spot's last degrees: rad/s per rad of heading error (None: the primitives' heading gain,
-    ``PrimitiveConfig.k_heading``)."""
-    pivot_max_m: float
-    """Two corners turning the path back the way it came at most this far apart are driven as one half circle
-    (:func:`pivoted`; 0: never)."""
-
-
-CAUTIOUS = Pace(wheel_limit=0.9, spin_brake=0.6, spin_gain=None, pivot_max_m=0.0)
-"""The default: a tenth of the wheels' speed kept in reserve, as the grid's primitives keep it for their drives
-(``PrimitiveConfig.speed_fraction``), turns on the spot braking at 0.6 of the motors' limit."""
-MOTORS = Pace(wheel_limit=1.0, spin_brake=0.8, spin_gain=None, pivot_max_m=0.12)
-"""The motors' limits: wheels up to their top speed, turns on the spot braking at 0.8 of the motors' limit, a
-corridor's dead end turned about in one half circle. Its typical run reaches 90 % of a static room's floor 0.1-0.4
-T_min sooner; not the default because the living room's floor at 480 s fell below 0.90 on two of seeds 0-2 with it
-(docs/COVERAGE.md)."""
-PACES = {"cautious": CAUTIOUS, "motors": MOTORS}
-"""The paces by name (``run_planner(pace=...)``)."""
 PIVOT_TOL_RAD = math.radians(20)
 """Two corners are a turn-about (:func:`pivoted`) when their turns add up to 180 degrees within this ..."""
 PIVOT_BACK_M = 0.007
@@ -247,15 +220,6 @@ def pivoted(pts: np.ndarray, max_m: float) -> np.ndarray:
         i += 1
     out.append(tuple(pts[-1]))
     return np.asarray(out, dtype=float)
-
-
-def pace_of(pace) -> Pace:
-    """A :class:`Pace`, or one of PACES by name."""
-    if isinstance(pace, Pace):
-        return pace
-    if pace not in PACES:
-        raise InputError(f"unknown pace {pace!r} (choose from {', '.join(PACES)})", field="pace")
-    return PACES[pace]
 
 
 class FollowPath(_Motion):
@@ -774,11 +738,11 @@ class PlannedCoverage:
 
 def run_planner(room, seconds: float, seed: int, noise="none", sensing: str = "lidar", estimator: str = "mcl",
                 start=None, options: dict | None = None, robot_factory=None, mcl_config=None,
-                pace="cautious") -> dict:
+                pace=DEFAULT_PACE) -> dict:
     """The planner on one robot for ``seconds`` of simulated time: a ``PhysicsCoverageEnv`` seeded with ``seed``
     (so its robot is the agent's of the same seed), from ``start`` (a cell; default the room's start cell),
     localising with ``mcl_config`` (a ``discretizer.localisation.MCLConfig``; None: its defaults), following at
-    ``pace`` (a :class:`Pace` or its name in PACES: "cautious", the default, or "motors").
+    ``pace`` (a :class:`Pace` or its name in PACES: "cautious", the default ``DEFAULT_PACE``, or "motors").
 
     Returns the classic controllers' figures (``cell_coverage``: cells dirty at the start cleaned; ``floor_coverage``,
     ``time_to_90_s``, ``path_length_m``, ``bumps``, ``curve``), the coverage ``record`` and the plan's ``plan``
@@ -835,11 +799,11 @@ class PlannerController:
         self.setting = setting
 
     def run(self, room, seconds: float, seed: int, noise="none", start=None) -> dict:
-        """One robot planning and following for ``seconds`` (:func:`run_planner`), sensing and localising as the
-        setting says (its ``mcl_config`` too)."""
+        """One robot planning and following for ``seconds`` (:func:`run_planner`), sensing, localising and at the
+        pace the setting says (its ``mcl_config`` and ``pace`` too)."""
         s = self.setting
         return run_planner(room, seconds, seed, noise=noise, sensing=s.sensing or s.hardware, estimator=s.estimator,
-                           start=start, mcl_config=s.mcl_config)
+                           start=start, mcl_config=s.mcl_config, pace=s.pace)
 
 
 def planner_controller(setting) -> PlannerController:

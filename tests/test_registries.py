@@ -1,4 +1,4 @@
-"""One owner per name: every command line's controller and noise choices come from the registries.
+"""One owner per name: every command line's controller, noise and pace choices come from the registries.
 
 robotsim owns the classic controllers (``robotsim.controllers.CONTROLLERS``) and the noise presets
 (``robotsim.noise.NOISE_PRESETS``); the bridge's registry (``discretizer.controllers``) adds its own. A name
@@ -33,6 +33,11 @@ def _noise_flags(name: str) -> list[tuple]:
             (discretizer_parser, ["kidnap-table", "--noise", name, "--out", "x"]),
             (discretizer_parser, ["transfer-table", "--noises", name, "--out", "x"]),
             (discretizer_parser, ["study", "--noise", name, "--out", "x"])]
+
+
+def _pace_flags(name: str) -> list[tuple]:
+    return [(discretizer_parser, [*TRANSFER, "--pace", name]), (discretizer_parser, ["demo", "--pace", name]),
+            (discretizer_parser, ["study", "--pace", name, "--out", "x"])]
 
 
 def _accepted(parser, argv) -> bool:
@@ -107,3 +112,13 @@ def test_a_name_has_one_owner(monkeypatch):
     monkeypatch.setitem(controllers.BRIDGE_CONTROLLERS, "bounce", f"{__name__}:_disguised_bounce")
     with pytest.raises(ValueError, match="registered twice"):
         controllers.controller_names()
+
+
+def test_a_pace_registered_for_the_planner_is_accepted_everywhere(monkeypatch):
+    from discretizer import pace
+
+    monkeypatch.setitem(pace.PACES, "gentle", pace.CAUTIOUS)
+    assert all(_accepted(p, argv) for p, argv in _pace_flags("gentle"))
+    monkeypatch.delitem(pace.PACES, "motors")
+    assert not any(_accepted(p, argv) for p, argv in _pace_flags("motors"))
+    assert discretizer_parser().parse_args(TRANSFER).pace == pace.DEFAULT_PACE

@@ -30,6 +30,7 @@ from discretizer.config import (
     TransferConfig,
     choice_of,
     episodes_type,
+    flag_help,
     names_from,
     names_of,
     preset,
@@ -118,7 +119,7 @@ def _add_kidnap_table(sub) -> None:
     p.add_argument("--within", type=steps_type, default=10,
                    help="a trial succeeds when the estimate is back within 5 cm after at most this many primitives")
     for name in KIDNAP_FEATURES:  # the localiser's and the loop's switches, as transfer has them
-        p.add_argument("--" + name.replace("_", "-"), action="store_true", help=_field_help(name))
+        p.add_argument("--" + name.replace("_", "-"), action="store_true", help=flag_help(name))
     add_quiet_arg(p)
     add_out_arg(p, "writes kidnap.md and kidnap.json")
     p.set_defaults(handler=_kidnap_table)
@@ -253,15 +254,10 @@ def _add_table(sub) -> None:
                    help="room sizes (1-4 robots) to compare in the same time as the lone frozen agent, dirt maps "
                    "apart and shared: rows of a second table (default 1: none)")
     p.add_argument("--share-targets", action="store_true",
-                   help="the fleet rows also with shared targets: " + _field_help("share_targets"))
+                   help="the fleet rows also with shared targets: " + flag_help("share_targets"))
     add_pool_args(p)
     add_out_arg(p, "writes table.md and table.json")
     p.set_defaults(handler=_table)
-
-
-def _field_help(name: str) -> str:
-    """A transfer flag's help, as TransferConfig declares it (a table's switch of the same name says the same)."""
-    return TransferConfig.__dataclass_fields__[name].metadata["cli"]["help"]
 
 
 def table_jobs(maps, noises, sensings, base: TransferConfig) -> list[TransferConfig]:

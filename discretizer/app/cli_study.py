@@ -27,7 +27,8 @@ def _counts(text: str) -> tuple[int, ...]:
 
 def add_study(sub) -> None:
     from basekit.flags import add_pool_args
-    from discretizer.config import NOISES, choice_of
+    from discretizer.config import NOISES, PACES, choice_of, flag_help
+    from discretizer.pace import DEFAULT_PACE
 
     p = sub.add_parser(
         "study", help="the coverage study: rooms x controllers x seeds x sensing x robots, each a physics run of a "
@@ -69,6 +70,8 @@ def add_study(sub) -> None:
                    "planner)")
     p.add_argument("--metrics", type=_names, default=S, metavar="NAMES",
                    help="columns the comparisons test: floor, cells, auc (default floor,auc)")
+    p.add_argument("--pace", type=choice_of(PACES), default=S,
+                   help=f"{flag_help('pace')} (default {DEFAULT_PACE}; recorded in the CSV when not the default)")
     p.add_argument("--preset", choices=("learning", "small"), default=None,
                    help="'learning': issue 19's learning on the robot (living rooms; the GRN learning online "
                    "against itself frozen and the fixed triple learning online); 'small': two rooms, every "
@@ -82,7 +85,7 @@ def add_study(sub) -> None:
 
 
 FIELDS = ("rooms", "controllers", "seeds", "first_seed", "sensings", "robots", "noise", "estimator", "time_factor",
-          "seconds", "episodes", "steps", "videos", "bootstrap", "seed", "compare", "metrics")
+          "seconds", "episodes", "steps", "videos", "bootstrap", "seed", "compare", "metrics", "pace")
 
 
 def _study(args) -> int:

@@ -40,7 +40,7 @@ def fleet_transfer(config, prepared=None, video=None, seconds: float | None = No
                          sensing=SensingConfig(mode=config.sensing).validate(), estimator=config.estimator,
                          max_steps=steps, obstacles=run.setting.obstacles, mcl_config=config.mcl_config(),
                          radio=config.radio_spec(), live_obstacles=config.live_obstacles,
-                         recentre=config.recentre, wall_relocalise=config.wall_relocalise)
+                         recentre=config.recentre, wall_relocalise=config.wall_relocalise, pace=config.pace)
     first = fleet.reset(seed, run.start, config.starts)
     budget = steps if primitives is None else int(primitives)
     agents, uniforms = {}, {}

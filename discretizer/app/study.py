@@ -42,6 +42,7 @@ from basekit.assets import MAPS as MAPS_DIR
 from basekit.atomic import write_json
 from basekit.errors import InputError
 from discretizer.app.study_runs import AGENT, CLASSIC, PLANNED, PhysicsRun, room_limit
+from discretizer.pace import DEFAULT_PACE, PACES
 from robotsim.metrics import LEVELS
 
 FORMAT = "discretizer-study/2"  # what study.json says this folder is; a resume refuses any other
@@ -164,6 +165,8 @@ class StudyConfig:
     """Pairs ``A:B`` to compare; empty: every agent against every classic controller."""
     metrics: tuple[str, ...] = ("floor", "auc")
     """The CSV columns the paired comparisons test."""
+    pace: str = DEFAULT_PACE
+    """How hard the planner drives the motors (``discretizer.pace.PACES``); recorded only when not the default."""
 
     def validate(self) -> StudyConfig:
         """Refuse what no study could run, naming the flag, before anything is written."""
@@ -226,6 +229,8 @@ class StudyConfig:
         for m in self.metrics:
             if m not in ("floor", "cells", "auc"):
                 raise InputError(f"unknown metric {m!r} (choose from floor, cells, auc)", None, "--metrics")
+        if self.pace not in PACES:
+            raise InputError(f"unknown pace {self.pace!r} (choose from {', '.join(PACES)})", None, "--pace")
         n = self.n_runs
         if n > MAX_RUNS:
             raise InputError(f"{n} runs is more than a study holds ({MAX_RUNS}, docs/LIMITS.md)", None, "--seeds")
@@ -240,7 +245,12 @@ class StudyConfig:
         return len(self.rooms) * len(self.controllers) * self.seeds * len(self.sensings) * len(self.robots)
 
     def to_dict(self) -> dict:
-        return json.loads(json.dumps(asdict(self)))
+        """The config as study.json holds it; ``pace`` only when not the default, so a study at the default pace
+        has the config (and digest) it had before the pace was a setting."""
+        out = json.loads(json.dumps(asdict(self)))
+        if out["pace"] == DEFAULT_PACE:
+            del out["pace"]
+        return out
 
     @classmethod
     def from_dict(cls, data: dict, source: str) -> StudyConfig:
@@ -259,7 +269,7 @@ class StudyConfig:
 FIELD_KINDS = {"rooms": "names", "controllers": "names", "seeds": "int", "first_seed": "int", "sensings": "names",
                "robots": "ints", "noise": "name", "estimator": "name", "time_factor": "number",
                "seconds": "number?", "episodes": "int", "steps": "int", "videos": "bool", "bootstrap": "int",
-               "seed": "int", "compare": "names", "metrics": "names"}
+               "seed": "int", "compare": "names", "metrics": "names", "pace": "name"}
 """What each field of a study.json's ``config`` holds (checked when a study is resumed, before its values are)."""
 KIND_WORDS = {"names": "a list of names", "name": "a name", "int": "an integer", "ints": "a list of integers",
               "number": "a finite number", "number?": "a finite number or null", "bool": "true or false"}
@@ -635,7 +645,7 @@ def run_study(cfg: StudyConfig, out: Path, pool, command: list[str], resume: boo
             Path(video).parent.mkdir(parents=True, exist_ok=True)
         run = PhysicsRun(str(room_path(p.room)), c.kind, c.policy if c.kind == AGENT else c.name, p.seed, p.sensing,
                          p.robots, cfg.noise, cfg.estimator, p.seconds, policy=policy, learn_online=c.learn_online,
-                         video=video)
+                         video=video, pace=cfg.pace)
         jobs.append(RunJob(run, p.index, Q))
 
     def save(_, result: dict) -> None:
@@ -679,4 +689,6 @@ def row_of(p: PlannedRun, result: dict, catalog: dict, cfg: StudyConfig, agent_o
     row["train_score"] = agent_of(result["agent"])["train_score"] if result.get("agent") else None
     row["primitives"] = result.get("primitives")
     row["curve"] = [round(float(v), 5) for v in rec["curve"]["floor"]]
+    if cfg.pace != DEFAULT_PACE:  # the planner's pace, on its rows (a column only when not the default)
+        row["pace"] = cfg.pace if c.kind == PLANNED else None
     return row

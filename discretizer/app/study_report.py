@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from basekit.atomic import save_figure, write_atomic, write_json
+from discretizer.pace import DEFAULT_PACE
 
 CSV_FIELDS = ("room", "controller", "kind", "seed", "sensing", "robots", "noise", "seconds", "t_min_s",
               "floor", "cells", "distance_m", "bumps", "overlap", "time_to_50_s", "time_to_80_s", "time_to_90_s",
@@ -255,12 +256,17 @@ def standings(summary: list[dict], comparisons: list[dict], groups: list[tuple],
     return lines
 
 
+def _pace_text(cfg) -> str:
+    """The planner's pace for the page's and summary's first line, when not the default."""
+    return "" if cfg.pace == DEFAULT_PACE else f"; planner pace {cfg.pace}"
+
+
 def summary_markdown(cfg, meta: dict, summary: list[dict], comparisons: list[dict], groups: list[tuple],
                      multi: dict, labels: dict, timing: dict) -> str:
     lines = ["# Coverage study (discretizer study)", "",
              f"{len(cfg.rooms)} rooms × {len(cfg.controllers)} controllers × {cfg.seeds} seeds "
              f"({cfg.seed_list[0]}-{cfg.seed_list[-1]}) × sensing {', '.join(cfg.sensings)} × robots "
-             f"{', '.join(map(str, cfg.robots))}; noise {cfg.noise}; each room run for "
+             f"{', '.join(map(str, cfg.robots))}; noise {cfg.noise}{_pace_text(cfg)}; each room run for "
              + (f"{cfg.seconds:g} s" if cfg.seconds is not None else f"{cfg.time_factor:g} × T_min")
              + f"; agents trained {cfg.episodes} grid episodes of {cfg.steps} steps. neuromod {meta['version']}. "
              f"{timing['text']}", "",
@@ -368,7 +374,8 @@ def report_html(cfg, meta: dict, summary: list[dict], comparisons: list[dict], g
              "<h1>Coverage study</h1>",
              f"<p class='note'>{len(cfg.rooms)} rooms × {len(cfg.controllers)} controllers × {cfg.seeds} seeds, "
              f"sensing {html.escape(', '.join(cfg.sensings))}, robots {', '.join(map(str, cfg.robots))}, noise "
-             f"{html.escape(cfg.noise)}; neuromod {html.escape(meta['version'])}. {html.escape(timing['text'])} "
+             f"{html.escape(cfg.noise + _pace_text(cfg))}; neuromod {html.escape(meta['version'])}. "
+             f"{html.escape(timing['text'])} "
              f"Command: <code>{html.escape(' '.join(meta['command']))}</code></p>",
              "<p class='note'>Coverage: the fraction of the reachable floor the brush has passed over (ground truth). "
              "T_min = reachable area / (brush width × top speed): no robot covers the floor faster. Cells: mean "
@@ -448,7 +455,11 @@ def write_outputs(out: Path, cfg, meta: dict, plan, rows: list[dict], catalog: d
     timing = timing_of(runs_cost, wall, workers, scheduler, ran)
     header = {"version": meta["version"], "command": meta["command"], "seed": cfg.seed, "seeds": cfg.seed_list,
               "digest": meta["digest"], "started": meta["started"]}
-    write_atomic(out / "study.csv", csv_text(rows, header))
+    fields = CSV_FIELDS
+    if cfg.pace != DEFAULT_PACE:  # the planner's pace: in the header and a column, only when not the default
+        header["pace"] = cfg.pace
+        fields = (*CSV_FIELDS[:CSV_FIELDS.index("noise") + 1], "pace", *CSV_FIELDS[CSV_FIELDS.index("noise") + 1:])
+    write_atomic(out / "study.csv", csv_text(rows, header, fields))
     has_agent = any(kinds[c] == "agent" for c in cfg.controllers)
     for g in groups:
         ceiling = meta.get("rooms", {}).get(g[0], {}).get("grid_floor_ceiling")
@@ -470,17 +481,18 @@ def write_outputs(out: Path, cfg, meta: dict, plan, rows: list[dict], catalog: d
             "standings": standings(summary, comparisons, groups, multi, labels, meta.get("rooms"))}
 
 
-def csv_text(rows: list[dict], header: dict) -> str:
-    """The study's CSV: a JSON header line (``# {...}``), the column names, one line per run (curve as JSON)."""
+def csv_text(rows: list[dict], header: dict, fields: tuple[str, ...] = CSV_FIELDS) -> str:
+    """The study's CSV: a JSON header line (``# {...}``), the column names (``fields``), one line per run (curve as
+    JSON)."""
     import csv
     import io
 
     buf = io.StringIO()
     buf.write("# " + json.dumps(header, sort_keys=True) + "\n")
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(CSV_FIELDS)
+    w.writerow(fields)
     for r in rows:
         w.writerow(["" if r[f] is None else json.dumps(r[f], separators=(",", ":")) if f == "curve"
-                    else f"{r[f]:.10g}" if isinstance(r[f], float) else str(r[f]) for f in CSV_FIELDS])
+                    else f"{r[f]:.10g}" if isinstance(r[f], float) else str(r[f]) for f in fields])
     return buf.getvalue()
 

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from basekit import streams
+from discretizer.pace import DEFAULT_PACE
 
 CADENCE_S = 1.0  # simulated seconds between samples of the record
 AGENT, CLASSIC, PLANNED = "agent", "classic", "planner"
@@ -65,6 +66,8 @@ class PhysicsRun:
     video: str | None = None
     """Render the run to this H.264 file."""
     video_speedup: float = 16.0
+    pace: str = DEFAULT_PACE
+    """How hard a planner drives the motors (``discretizer.pace.PACES``)."""
 
 
 def room_limit(room_path: str) -> dict:
@@ -228,7 +231,7 @@ def _planner_run(run: PhysicsRun, room) -> dict:
     from discretizer.sensing import SensingConfig
 
     fleet = PhysicsFleet(room, FleetSpec((PLANNER,) * run.robots), noise=run.noise,
-                         sensing=SensingConfig(mode=run.sensing).validate(), estimator=run.estimator)
+                         sensing=SensingConfig(mode=run.sensing).validate(), estimator=run.estimator, pace=run.pace)
     first_env = fleet.planner_envs[0]
     fleet.reset(run.seed, _start_cell(room, first_env.obstacles, first_env.radius))
     record = _recorded(run, room, fleet.world, lambda on_tick: fleet.run_for(run.seconds, on_tick=on_tick))

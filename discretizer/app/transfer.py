@@ -20,6 +20,7 @@ from basekit.cells import MOVES
 from basekit.errors import InputError
 from discretizer.config import TransferConfig
 from discretizer.env_physics import PhysicsCoverageEnv
+from discretizer.pace import DEFAULT_PACE
 from discretizer.prepare import AgentSpec, Prepared, prepare  # noqa: F401 (AgentSpec: the transfer's agent)
 from discretizer.raster import room_grid_ceiling
 from discretizer.sensing import SensingConfig
@@ -150,12 +151,12 @@ def kidnap_stats(kidnap, primitives, within_m: float = KIDNAP_RECOVERED_M) -> di
 
 def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, obstacles, threshold,
                     hardware: str = "lidar", sensing: str | None = None, estimator: str = "mcl", pool=None,
-                    mcl_config=None) -> dict:
+                    mcl_config=None, pace=DEFAULT_PACE) -> dict:
     """Each controller of ``names`` (``discretizer.controllers``) for ``seconds`` in the same room from the same pose,
     on the same robot as the agent: through its driver (``robotsim.loop.DriverLoop``), its fan read from the robot's
     range sensor. A controller that localises (the ``planner``) does it as the agent does (``sensing``, default
-    ``hardware``, ``estimator`` and ``mcl_config``, the localiser's ``MCLConfig``) on the agent's robot of the same
-    seed; given a ``pool`` (a ``concurrent.futures.Executor``), it runs there while the others run here (the same
+    ``hardware``, ``estimator`` and ``mcl_config``, the localiser's ``MCLConfig``; at ``pace``,
+    ``discretizer.pace``) on the agent's robot of the same seed; given a ``pool`` (a ``concurrent.futures.Executor``), it runs there while the others run here (the same
     result: each run has its own seeds). Each entry carries its coverage ``record``, in the order of ``names``."""
     from discretizer.controllers import ControllerSetting, make_bridge_controller
     from discretizer.scoring import CellCoverage
@@ -166,7 +167,7 @@ def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, o
     from robotsim.metrics import CoverageTracker
 
     rc = RobotConfig()
-    setting = ControllerSetting(rc, room, obstacles, hardware, sensing, estimator, mcl_config)
+    setting = ControllerSetting(rc, room, obstacles, hardware, sensing, estimator, mcl_config, pace)
     out, elsewhere = {}, {}
     for name in names:
         controller = make_bridge_controller(name, setting)
@@ -315,7 +316,7 @@ def transfer(config: TransferConfig, prepared: Prepared | None = None, video=Non
     ctrl = run_controllers(run.room, config.controllers, physics_time, seed, config.noise, start,
                            run.grid_map.obstacles, sensing_cfg.dirty_threshold,
                            config.hardware, config.sensing, config.estimator, pool,
-                           config.mcl_config()) if config.controllers else {}
+                           config.mcl_config(), config.pace) if config.controllers else {}
     grid_dynamic = None
     if run.room.movers and phys_run["mover_paths"]:
         grid_dynamic = dynamic_grid_run(run, phys_run["mover_paths"], physics_time / steps, steps, seed, learn_online)
