@@ -40,13 +40,23 @@ def movable_cells(obstacles: np.ndarray) -> np.ndarray:
     return (labels > 0) & (sizes[labels] >= 2)
 
 
+def start_cell(room, obstacles: np.ndarray, radius: float) -> tuple[int, int]:
+    """The cell every run in a room starts from unless told otherwise: the cell of the room's start pose
+    (``robotsim.room.Room.default_start``), or, when the grid version has that cell obstructed (``obstacles``), its
+    first free cell in row-major order."""
+    p = room.default_start(radius)
+    cell = room.cell_of(p.x, p.y)
+    if obstacles[cell]:
+        cell = tuple(int(v) for v in np.argwhere(~obstacles)[0])
+    return cell
+
+
 def start_pose(room, obstacles: np.ndarray, radius: float, cell=None):
-    """Where a run starts: the centre of ``cell`` (default: the room's start cell), heading east."""
+    """Where a run starts: the centre of ``cell`` (default: :func:`start_cell`), heading east."""
     from robotsim import Pose
 
     if cell is None:
-        p = room.default_start(radius)
-        cell = room.cell_of(p.x, p.y)
+        cell = start_cell(room, obstacles, radius)
     cell = tuple(cell)
     if not (len(cell) == 2 and all(0 <= v < n for v, n in zip(cell, obstacles.shape))):
         raise InputError(f"start cell {cell} is outside the {obstacles.shape[0]}x{obstacles.shape[1]} grid",

@@ -144,6 +144,7 @@ class Prepared:
 
 def room_setting(room_path: str) -> Setting:
     """The room, its grid version and the start cell every run in it uses (the room's start, or the first free cell)."""
+    from discretizer.env_physics import start_cell
     from discretizer.raster import grid_version
     from robotsim import RobotConfig, load_room
     from robotsim.starts import check_starts
@@ -151,11 +152,8 @@ def room_setting(room_path: str) -> Setting:
     room = load_room(room_path)
     radius = RobotConfig().radius
     grid_map = grid_version(room, radius)
-    start_pose = room.default_start(radius)
-    check_starts(room, radius, [start_pose])  # the map's start must have room for the robot, as in robotsim
-    start = room.cell_of(start_pose.x, start_pose.y)
-    if grid_map.obstacles[start]:
-        start = tuple(int(v) for v in np.argwhere(~grid_map.obstacles)[0])
+    check_starts(room, radius, [room.default_start(radius)])  # the map's start must have room for the robot
+    start = start_cell(room, grid_map.obstacles, radius)
     from robotsim.living import check_movers_clear
 
     check_movers_clear(room, [room.cell_center(*start)], radius)  # the physics robot starts at the cell's centre

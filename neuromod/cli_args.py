@@ -27,12 +27,23 @@ def add_world_args(p: argparse.ArgumentParser, obstacles_choices=None) -> None:
     add_room_args(p)
 
 
+def placement_type(text: str) -> str:
+    """``--placement``: one of ``neuromod.maps.PLACEMENTS`` (read when the flag is parsed: neuromod.maps is heavy)."""
+    def placements():
+        from neuromod.maps import PLACEMENTS
+
+        return PLACEMENTS
+
+    return argtypes.choice(placements)(text)
+
+
 def add_room_args(p: argparse.ArgumentParser) -> None:
     """--walled and --placement: how random maps are drawn."""
     p.add_argument("--walled", action="store_true",
                    help="random maps as a walled room instead of the paper's torus")
-    p.add_argument("--placement", choices=("uniform", "connected"), default="uniform",
-                   help="random obstacles anywhere, or only layouts whose free cells all connect")
+    p.add_argument("--placement", type=placement_type, default="uniform", metavar="PLACEMENT",
+                   help="'uniform': random obstacles anywhere, or 'connected': only layouts whose free cells all "
+                   "connect (neuromod.maps.PLACEMENTS; default uniform)")
 
 
 def add_train_config_args(p: argparse.ArgumentParser) -> None:

@@ -18,6 +18,7 @@ from neuromod.cli_args import (
     add_train_config_args,
     add_world_args,
     obstacle_count,
+    placement_type,
     prepare_out,
     train_config_from,
     world_from,
@@ -28,6 +29,13 @@ MAX_TASKS_PER_EVAL = 100  # maps and agent streams per genome and generation
 MAX_BOOTSTRAP = 1_000_000  # resamples per interval
 
 runs_count = argtypes.positive(int, MAX_RUNS, "independent runs")
+
+
+def _baselines() -> tuple[str, ...]:
+    """Table II's baselines (``--baseline``), read when the flag is parsed (neuromod.table2 is heavy)."""
+    from neuromod.table2 import BASELINES
+
+    return BASELINES
 
 
 def add_commands(sub) -> None:
@@ -59,8 +67,8 @@ def add_commands(sub) -> None:
                        "Mann-Whitney U test per column. Resumes its own evolutions when re-run into DIR.")
     add_out_arg(p, "output folder (re-run into it to continue)")
     p.add_argument("--quick", action="store_true", help="small budget for smoke tests (< 2 minutes)")
-    p.add_argument("--baseline", choices=("paper", "extended"), default="paper",
-                   help="extended: add an RL row whose triple is the best on the grid with 0 added "
+    p.add_argument("--baseline", type=argtypes.choice(_baselines), default="paper", metavar="BASELINE",
+                   help="'paper' (neuromod.table2.BASELINES; the default) or 'extended': add an RL row whose triple is the best on the grid with 0 added "
                    "({0, 0.1, ..., 1}, 1331 triples), beside the paper's RL row")
     add_seed_arg(p, "evolution seed")
     p.add_argument("--runs", type=runs_count, default=None, help="seeds per setting (default 25)")
@@ -112,7 +120,8 @@ def add_held_out_args(p) -> None:
     room.add_argument("--torus", action="store_true", help="the paper's torus only")
     p.add_argument("--map", type=argtypes.in_file, action="append", default=None, metavar="FILE",
                    help="a map file as a setting of its own, repeatable")
-    p.add_argument("--placement", choices=("uniform", "connected"), default="uniform")
+    p.add_argument("--placement", type=placement_type, default="uniform", metavar="PLACEMENT",
+                   help="random obstacles (neuromod.maps.PLACEMENTS; default uniform)")
     p.add_argument("--seeds", type=argtypes.seed_count, default=25, metavar="N",
                    help="evaluation seeds (default 25)")
     p.add_argument("--first-seed", type=argtypes.seed, default=None, metavar="S",

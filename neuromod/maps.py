@@ -75,6 +75,10 @@ def as_grid_map(grid_map: GridMap | str | Path | None) -> GridMap:
     return grid_map if isinstance(grid_map, GridMap) else load_map(grid_map)
 
 
+PLACEMENTS = ("uniform", "connected")
+"""How :func:`random_map` places obstacles (``--placement``): anywhere, or only layouts whose free cells connect."""
+
+
 def random_map(n_obstacles: int, map_seed: int, wrap: bool = True, placement: str = "uniform") -> GridMap:
     """Place ``n_obstacles`` obstacle cells uniformly at random from ``map_seed``.
 
@@ -84,8 +88,8 @@ def random_map(n_obstacles: int, map_seed: int, wrap: bool = True, placement: st
     """
     if not 0 <= n_obstacles < GRID_SIZE * GRID_SIZE:
         raise InputError(f"must be in [0, {GRID_SIZE * GRID_SIZE - 1}], got {n_obstacles}", None, "--obstacles")
-    if placement not in ("uniform", "connected"):
-        raise InputError(f"must be uniform or connected, got {placement!r}", None, "placement")
+    if placement not in PLACEMENTS:
+        raise InputError(f"must be {' or '.join(PLACEMENTS)}, got {placement!r}", None, "placement")
     rng = np.random.default_rng(np.random.SeedSequence([MAP_DRAW, map_seed]))
     for _ in range(10_000):
         mask = np.zeros(GRID_SIZE * GRID_SIZE, dtype=bool)

@@ -242,10 +242,9 @@ def run_bench(seconds: float = 600.0, frames: int = 600, repeats: int = 3) -> di
     for _ in range(repeats):
         sim_cpu.append(time_physics(room, seconds, 1, clock=time.process_time)[0])
         bare_cpu.append(time_bare_pymunk(room, seconds, 1)[0])
-    by_controller = {
-        name: seconds / time_physics(room, seconds, 1, controller=name)[0]
-        for name in ("bounce", "spiral", "wall", "boustrophedon")
-    }
+    from robotsim.controllers import CONTROLLERS
+
+    by_controller = {name: seconds / time_physics(room, seconds, 1, controller=name)[0] for name in CONTROLLERS}
     fleet, fleet_all = time_fleet_physics(room, seconds, repeats)
     fleet_one, _ = time_fleet_physics(room, seconds, repeats, n_robots=1)
     rend, rend_all = time_render(room, frames, repeats)

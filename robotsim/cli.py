@@ -44,6 +44,13 @@ def _noise_names() -> tuple[str, ...]:
 
     return tuple(NOISE_PRESETS)
 
+
+def _dirt_layouts() -> tuple[str, ...]:
+    from robotsim.dirt import DIRT_LAYOUTS
+
+    return DIRT_LAYOUTS
+
+
 _COMMANDS: list[Callable] = []
 
 
@@ -78,8 +85,9 @@ def add_episode_args(p: argparse.ArgumentParser) -> None:
                    "the flags below override it")
     p.add_argument("--noise", type=argtypes.choice(_noise_names), default=None, metavar="PRESET",
                    help="noise preset (robotsim.noise.NOISE_PRESETS: none, mild, realistic...; default none)")
-    p.add_argument("--dirt-layout", default=None, choices=("full", "cells", "speckle"),
-                   help="initial dirt layout (default full); neuromod's --dirt is a density, hence the name")
+    p.add_argument("--dirt-layout", type=argtypes.choice(_dirt_layouts), default=None, metavar="LAYOUT",
+                   help="initial dirt layout: all the floor, whole cells or pixels (robotsim.dirt.DIRT_LAYOUTS; default full); "
+                   "neuromod's --dirt is a density, hence the name")
     p.add_argument("--dirt-fraction", type=argtypes.unit_float, default=None,
                    help="probability of a dirty cell/pixel for --dirt-layout cells|speckle (default 1)")
     p.add_argument("--accumulate", type=argtypes.unit_float, default=None, metavar="RATE",
@@ -117,8 +125,13 @@ def _result_record(args, config, result, wall: float) -> dict:
         coverage=result.coverage, time_to_90_s=result.time_to_90_s, path_length_m=result.path_length_m,
         redundancy=result.redundancy, bumps=result.bumps, dirt_removed=result.dirt_removed,
         map=os.fspath(args.map), controller=args.controller,
-        noise=args.noise if args.noise is not None else ("config" if args.config else "none"),
-        seconds=args.seconds, metrics=result.to_dict())
+        noise=_noise_name(args), seconds=args.seconds, metrics=result.to_dict())
+
+
+def _noise_name(args) -> str:
+    """The noise an episode ran with, by name: the preset asked for, else "config" (the --config file's own), else
+    the default config's ("none")."""
+    return args.noise if args.noise is not None else ("config" if args.config else "none")
 
 
 # ---------------------------------------------------------------- run
@@ -176,8 +189,7 @@ def _render(args) -> int:
         raise InputError(f"must be an even number >= 64, got {args.size}", field="--size")
     room, controller, config, sim = prepare_episode(args)
     renderer = Renderer(room, RenderConfig(size=args.size))
-    hud = {"controller": args.controller,
-           "noise": args.noise if args.noise is not None else ("config" if args.config else "none")}
+    hud = {"controller": args.controller, "noise": _noise_name(args)}
     t0 = time.perf_counter()
     with VideoWriter(str(args.out), (args.size, args.size), fps=args.fps) as video:
         result = run_episode(

@@ -27,6 +27,10 @@ MAX_PIXELS_PER_CELL = 200
 """Finest dirt raster a config may ask for: 2000 x 2000 pixels over the room (2 mm on 0.4 m cells)."""
 
 
+DIRT_LAYOUTS = ("full", "cells", "speckle")
+"""The initial dirt layouts by name (:attr:`DirtConfig.initial`, ``--dirt-layout``)."""
+
+
 @dataclass(frozen=True)
 class DirtConfig:
     """How dirt is laid at episode start, removed, and (optionally) re-deposited."""
@@ -45,8 +49,8 @@ class DirtConfig:
     def validate(self, source: str = "dirt") -> None:
         if not isinstance(self.pixels_per_cell, int) or not 1 <= self.pixels_per_cell <= MAX_PIXELS_PER_CELL:
             raise InputError(f"must be an integer in [1, {MAX_PIXELS_PER_CELL}]", source, "pixels_per_cell")
-        if self.initial not in ("full", "cells", "speckle"):
-            raise InputError(f"unknown layout {self.initial!r} (full, cells, speckle)", source, "initial")
+        if self.initial not in DIRT_LAYOUTS:
+            raise InputError(f"unknown layout {self.initial!r} ({', '.join(DIRT_LAYOUTS)})", source, "initial")
         for name in ("initial_fraction", "efficiency", "accumulate_per_s"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 1:

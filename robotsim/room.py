@@ -27,6 +27,10 @@ WALL_THICKNESS = 0.2
 CELL_CLEARANCE = 0.005
 """Metres beyond the robot's radius that must be clear at a cell's centre for the cell to be free: keeps a
 cell whose centre the robot only just fits in from counting as free (:meth:`Room.obstructed_cells`)."""
+START_CLEARANCE = 0.01
+"""Metres beyond the robot's radius that must be clear where a start rule puts a robot (:meth:`Room.default_start`,
+``robotsim.starts.fleet_starts``) and that displaced furniture keeps clear of the starts
+(``robotsim.world.World``)."""
 
 # Collision types and filter categories shared by room and robot.
 COLLISION_OBSTACLE = 1
@@ -208,7 +212,7 @@ class Room:
     def default_start(self, radius: float) -> Pose:
         """The map's start pose, or else the centre of the free cell nearest the south-west corner.
 
-        "Free" means a disc of ``radius`` plus 1 cm fits there.
+        "Free" means a disc of ``radius`` plus START_CLEARANCE (1 cm) fits there.
         """
         if self.start is not None:
             return self.start
@@ -218,7 +222,7 @@ class Room:
         )
         for r, c in order:
             x, y = self.cell_center(r, c)
-            if self.point_clear(x, y, radius + 0.01):
+            if self.point_clear(x, y, radius + START_CLEARANCE):
                 return Pose(x, y, 0.0)
         raise InputError("no cell centre has room for the robot; give a start pose", self.source, "start")
 

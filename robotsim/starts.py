@@ -2,9 +2,9 @@
 
 The rule (``fleet_starts``): the robots spread out, as vacuums sent to
 clean one room should. Robot i > 0 starts at the centre of the cell, among
-those whose centre has room for the body plus 1 cm, that lies farthest from
-the nearest robot already placed (farthest-point order; ties go north, then
-west); it faces robot 0's heading. Given poses are checked instead: each
+those whose centre has room for the body plus 1 cm (``robotsim.room.START_CLEARANCE``), that lies
+farthest from the nearest robot already placed (farthest-point order; ties go
+north, then west); it faces robot 0's heading. Given poses are checked instead: each
 must be clear of walls and obstacles, and no two bodies may overlap.
 """
 
@@ -14,7 +14,7 @@ import math
 
 from basekit.errors import InputError
 from basekit.fleet import MAX_ROBOTS
-from robotsim.room import Pose, Room
+from robotsim.room import START_CLEARANCE, Pose, Room
 
 GAP_M = 0.02  # between two bodies the rule sets side by side
 
@@ -36,7 +36,7 @@ def fleet_starts(room: Room, radius: float, n: int, first: Pose | None = None, c
     for r in range(room.n_cells):
         for c in range(room.n_cells):
             x, y = room.cell_center(r, c)
-            if room.point_clear(x, y, radius + 0.01) if clear is None else clear(x, y):
+            if room.point_clear(x, y, radius + START_CLEARANCE) if clear is None else clear(x, y):
                 free.append((x, y))
     while len(starts) < n:
         gap, x, y = max(((min(math.hypot(x - p.x, y - p.y) for p in starts), x, y) for x, y in free),

@@ -23,7 +23,7 @@ from robotsim.living import MovingObstacles
 from robotsim.metrics import reachable_floor
 from robotsim.movers import displace
 from robotsim.pmfast import space_stepper
-from robotsim.room import COLLISION_OBSTACLE, COLLISION_ROBOT, Room
+from robotsim.room import COLLISION_OBSTACLE, COLLISION_ROBOT, START_CLEARANCE, Room
 
 _NO_SEGMENTS = np.zeros((0, 4))
 
@@ -161,7 +161,7 @@ class World:
         """The map's room with its displaced furniture moved by a draw from ``seed`` (the room itself if none)."""
         if not self.room.displaced:
             return self.room
-        clear = [(s.x, s.y, self.config.robot.radius + 0.01) for s in self.starts]
+        clear = [(s.x, s.y, self.config.robot.radius + START_CLEARANCE) for s in self.starts]
         return replace(self.room, shapes=displace(self.room, np.random.default_rng(seed), clear))
 
     def _others_of(self, index: int):

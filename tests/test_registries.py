@@ -122,3 +122,47 @@ def test_a_pace_registered_for_the_planner_is_accepted_everywhere(monkeypatch):
     monkeypatch.delitem(pace.PACES, "motors")
     assert not any(_accepted(p, argv) for p, argv in _pace_flags("motors"))
     assert discretizer_parser().parse_args(TRANSFER).pace == pace.DEFAULT_PACE
+
+
+def test_a_classic_controller_registered_in_robotsim_has_its_column_in_the_transfer_table(monkeypatch):
+    from robotsim import controllers
+
+    from discretizer.app.cli import table_jobs
+    from discretizer.app.report import table_markdown
+    from discretizer.config import TransferConfig
+
+    monkeypatch.setitem(controllers.CONTROLLERS, "zigzag", controllers.RandomBounce)
+    (job, *_) = table_jobs([MAP], ["none"], ["lidar"], TransferConfig(alpha=1.0, gamma=0.1, lam=1.0))
+    assert job.controllers[-1] == "zigzag"  # the table runs it ...
+    row = {"map": MAP, "noise": "none", "sensing": "lidar", "estimator": "mcl", "learn_online": False, "grid": 0.5,
+           "physics": 0.4, "transfer_ratio": 0.8, "primitive_success_rate": 0.9, "localisation_error_mean_m": 0.01,
+           "localisation_error_p95_m": 0.02, "belief_accuracy": 1.0, "recoveries": 0, "steps_in_wrong_cell": 0,
+           "returns_to_grid": 0, "controllers": {name: 0.125 * (k + 1) for k, name in enumerate(job.controllers)}}
+    header, rule, line = table_markdown([row]).splitlines()
+    assert header.endswith(" | ".join(job.controllers) + " |")  # ... and shows it, in the order they ran
+    assert line.endswith(" | ".join(f"{v:.3f}" for v in row["controllers"].values()) + " |")
+    assert header.count("|") == rule.count("|") == line.count("|")
+
+
+@pytest.mark.parametrize("owner, name, flags", [
+    ("neuromod.maps:PLACEMENTS", "ring", [("neuromod", ["train", "--obstacles", "3", "--placement", "{}", "--alpha",
+                                                        "1", "--gamma", "0", "--lam", "0", "--out", "x"]),
+                                          ("neuromod", ["ablation", "--placement", "{}", "--out", "x"])]),
+    ("neuromod.table2:BASELINES", "fancy", [("neuromod", ["table2", "--baseline", "{}", "--out", "x"])]),
+    ("robotsim.dirt:DIRT_LAYOUTS", "dots", [("robotsim", ["run", "--map", MAP, "--controller", "bounce",
+                                                          "--dirt-layout", "{}", "--out", "x"])]),
+])
+def test_the_other_named_choices_come_from_their_owners(monkeypatch, owner, name, flags):
+    import importlib
+
+    from neuromod.cli import build_parser as neuromod_parser
+
+    parsers = {"neuromod": neuromod_parser, "robotsim": robotsim_parser}
+    module, attr = owner.split(":")
+    names = getattr(importlib.import_module(module), attr)
+    for pkg, argv in flags:
+        assert all(_accepted(parsers[pkg], [a.format(n) for a in argv]) for n in names)
+        assert not _accepted(parsers[pkg], [a.format(name) for a in argv])
+    monkeypatch.setattr(importlib.import_module(module), attr, (*names, name))
+    for pkg, argv in flags:
+        assert _accepted(parsers[pkg], [a.format(name) for a in argv])

@@ -44,9 +44,9 @@ from typing import Callable
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 import basekit  # noqa: E402,F401  (first: NumPy's kernels as every run of the project has them, basekit.numerics)
+from basekit.assets import MAPS, genome_path  # noqa: E402
 
-MAPS = ROOT / "assets" / "maps"
-GENOME = ROOT / "assets" / "genomes" / "best_obstacles30.json"
+GENOME = genome_path("best_obstacles30.json")
 TIME_LIMIT_S = 2.0
 """A refusal must come within this (wall time of the forked child: the command's own work)."""
 HANG_S = 60.0

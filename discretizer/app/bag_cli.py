@@ -14,8 +14,10 @@ from pathlib import Path
 
 from basekit import argtypes
 from basekit.errors import InputError
+from basekit.flags import add_seed_arg
+from discretizer.config import ESTIMATORS, choice_of
 
-STORAGE_CHOICES = ("mcap", "sqlite3")  # robotsim.ros_bag.STORAGES (not imported: building the parser stays light)
+STORAGES = "robotsim.ros_bag:STORAGES"  # the registry the storage flags read when parsed (the parser stays light)
 TOPIC_FLAGS = (("scan", "LaserScan"), ("odom", "Odometry (odom -> the robot's base frame)"),
                ("imu", "Imu (its angular_velocity.z is the gyro), if there"),
                ("tf_static", "the laser's mount (TFMessage)"),
@@ -65,7 +67,8 @@ def add_record_bag_flag(p: argparse.ArgumentParser) -> None:
                    help="also write the physics run as a ROS 2 bag (MCAP) in this new folder: sensors, /map, the "
                    "localiser's /tf, /amcl_pose, /particlecloud and the true pose on /ground_truth/pose "
                    "(docs/BAGS.md)")
-    p.add_argument("--bag-storage", choices=STORAGE_CHOICES, default="mcap", help="with --record-bag: storage")
+    p.add_argument("--bag-storage", type=choice_of(STORAGES), default="mcap",
+                   help="with --record-bag: storage (robotsim.ros_bag.STORAGES; default mcap)")
 
 
 def add_replay_bag_flags(p: argparse.ArgumentParser) -> None:
@@ -94,7 +97,7 @@ def add_replay_bag_flags(p: argparse.ArgumentParser) -> None:
     g.add_argument("--wheel-radius", type=argtypes.number(float, low=0.001, high=1.0), default=None, metavar="M",
                    help=f"for a bag not from this project: turns /joint_states into wheel travel (default "
                    f"{DEFAULT_WHEEL_RADIUS} m, TurtleBot3's)")
-    g.add_argument("--seed", type=argtypes.seed, default=0, help="the localiser's seed (default 0)")
+    add_seed_arg(g, "the localiser's seed")
 
 
 def replay_bag_command(args, version: str) -> int:
@@ -137,9 +140,11 @@ def add_bag_command(sub) -> None:
                    help="the room (default: the one the log's meta names, if any)")
     p.add_argument("--no-localiser", action="store_true", help="write the sensor stream alone, without /map and "
                    "the localiser")
-    p.add_argument("--storage", choices=STORAGE_CHOICES, default="mcap", help="rosbag2 storage (default mcap)")
-    p.add_argument("--estimator", default="mcl", choices=("mcl", "odometry"), help="the localiser replayed")
-    p.add_argument("--seed", type=argtypes.seed, default=0, help="the localiser's seed (default 0)")
+    p.add_argument("--storage", type=choice_of(STORAGES), default="mcap",
+                   help="rosbag2 storage (robotsim.ros_bag.STORAGES; default mcap)")
+    p.add_argument("--estimator", type=choice_of(ESTIMATORS), default="mcl",
+                   help="the localiser replayed (discretizer.localisation.ESTIMATORS; default mcl)")
+    add_seed_arg(p, "the localiser's seed")
     p.add_argument("--out", type=new_bag, required=True, metavar="DIR", help="the bag folder to create")
     p.set_defaults(handler=_bag)
 

@@ -27,7 +27,7 @@ def _counts(text: str) -> tuple[int, ...]:
 
 def add_study(sub) -> None:
     from basekit.flags import add_pool_args
-    from discretizer.config import NOISES, PACES, choice_of, flag_help
+    from discretizer.config import ESTIMATORS, NOISES, PACES, choice_of, flag_help
     from discretizer.pace import DEFAULT_PACE
 
     p = sub.add_parser(
@@ -51,7 +51,8 @@ def add_study(sub) -> None:
     p.add_argument("--robots", type=_counts, default=S, metavar="N,..", help="robots per room: 1, 2 or 4 (default 1)")
     p.add_argument("--noise", type=choice_of(NOISES), default=S,
                    help="noise preset (robotsim.noise.NOISE_PRESETS; default realistic)")
-    p.add_argument("--estimator", type=str, default=S, help="how honest robots localise: mcl, odometry (default mcl)")
+    p.add_argument("--estimator", type=choice_of(ESTIMATORS), default=S,
+                   help="how honest robots localise (discretizer.localisation.ESTIMATORS: mcl, odometry; default mcl)")
     p.add_argument("--time-factor", type=argtypes.positive(float, 50.0, "multiples of T_min"), default=S,
                    help="each room runs for this many times its T_min, rounded up to a second (default 3)")
     p.add_argument("--seconds", type=argtypes.positive(float, 7200.0, "simulated seconds per run"), default=S,
@@ -72,7 +73,7 @@ def add_study(sub) -> None:
                    help="columns the comparisons test: floor, cells, auc (default floor,auc)")
     p.add_argument("--pace", type=choice_of(PACES), default=S,
                    help=f"{flag_help('pace')} (default {DEFAULT_PACE}; recorded in the CSV when not the default)")
-    p.add_argument("--preset", choices=("learning", "small"), default=None,
+    p.add_argument("--preset", type=choice_of("discretizer.app.study:PRESETS"), default=None, metavar="NAME",
                    help="'learning': issue 19's learning on the robot (living rooms; the GRN learning online "
                    "against itself frozen and the fixed triple learning online); 'small': two rooms, every "
                    "controller, three seeds (make study)")

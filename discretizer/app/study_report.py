@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from basekit.atomic import save_figure, write_atomic, write_json
+from discretizer.app.study_runs import AGENT, CLASSIC
 from discretizer.pace import DEFAULT_PACE
 
 CSV_FIELDS = ("room", "controller", "kind", "seed", "sensing", "robots", "noise", "seconds", "t_min_s",
@@ -90,8 +91,8 @@ def summarise(rows: list[dict], controllers: list[str], seed: int, n_boot: int) 
 
 def default_pairs(controllers: list[str], kinds: dict[str, str]) -> list[tuple[str, str]]:
     """Every agent against every controller that is not an agent."""
-    agents = [c for c in controllers if kinds[c] == "agent"]
-    others = [c for c in controllers if kinds[c] != "agent"]
+    agents = [c for c in controllers if kinds[c] == AGENT]
+    others = [c for c in controllers if kinds[c] != AGENT]
     return [(a, b) for a in agents for b in others]
 
 
@@ -134,7 +135,7 @@ def compare(rows: list[dict], pairs: list[tuple[str, str]], metrics: list[str], 
 
 def best_classic(summary: list[dict], group: tuple, metric: str = "floor_at_end") -> str | None:
     """The classic controller with the highest mean ``metric`` in ``group`` (None if the study has none)."""
-    cands = [s for s in summary if (s["room"], s["sensing"], s["robots"]) == group and s["kind"] == "classic"]
+    cands = [s for s in summary if (s["room"], s["sensing"], s["robots"]) == group and s["kind"] == CLASSIC]
     if not cands:
         return None
     return max(cands, key=lambda s: (s[metric]["mean"], s["controller"]))["controller"]
@@ -223,7 +224,7 @@ def standings(summary: list[dict], comparisons: list[dict], groups: list[tuple],
         best = best_classic(summary, g)
         limit = (rooms or {}).get(g[0], {})
         # One robot: a fleet's other robots start elsewhere, maybe in another part of the grid.
-        if "grid_floor_ceiling" in limit and g[2] == 1 and any(s["kind"] == "agent" for s in part.values()):
+        if "grid_floor_ceiling" in limit and g[2] == 1 and any(s["kind"] == AGENT for s in part.values()):
             text = (f"{_group_label(g, multi)}: every N/E/S/W move between the free cells of the grid an agent can "
                     f"reach here sweeps {limit['grid_floor_ceiling']:.2f} of the floor, and those cells are "
                     f"{limit['grid_cell_ceiling']:.2f} of the cells, so no agent on the paper's grid gets much beyond "
@@ -234,7 +235,7 @@ def standings(summary: list[dict], comparisons: list[dict], groups: list[tuple],
                          f"{b['seconds']:.0f} s")
             lines.append(text + ".")
         for c, s in part.items():
-            if s["kind"] != "agent":
+            if s["kind"] != AGENT:
                 continue
             end = s["floor_at_end"]["mean"]
             text = f"{_group_label(g, multi)}: {labels.get(c, c)} covers {end:.2f} of the floor in {s['seconds']:.0f} s"
@@ -460,7 +461,7 @@ def write_outputs(out: Path, cfg, meta: dict, plan, rows: list[dict], catalog: d
         header["pace"] = cfg.pace
         fields = (*CSV_FIELDS[:CSV_FIELDS.index("noise") + 1], "pace", *CSV_FIELDS[CSV_FIELDS.index("noise") + 1:])
     write_atomic(out / "study.csv", csv_text(rows, header, fields))
-    has_agent = any(kinds[c] == "agent" for c in cfg.controllers)
+    has_agent = any(kinds[c] == AGENT for c in cfg.controllers)
     for g in groups:
         ceiling = meta.get("rooms", {}).get(g[0], {}).get("grid_floor_ceiling")
         curves_figure(rows, g, list(cfg.controllers), labels, out / plot_name(g, multi), cfg.seed,

@@ -103,15 +103,6 @@ def run_physics(run: PhysicsRun, Q: np.ndarray | None = None) -> dict:
     raise ValueError(f"unknown kind of controller {run.kind!r}")
 
 
-def _start_cell(room, obstacles, radius) -> tuple[int, int]:
-    """The cell every run in a room starts from (``discretizer.prepare.room_setting``'s rule)."""
-    p = room.default_start(radius)
-    start = room.cell_of(p.x, p.y)
-    if obstacles[start]:
-        start = tuple(int(v) for v in np.argwhere(~obstacles)[0])
-    return start
-
-
 def _video(run: PhysicsRun, room):
     """(on_frame(sim), close) rendering frames to ``run.video`` every ``speedup / fps`` simulated seconds."""
     from contextlib import ExitStack
@@ -161,6 +152,7 @@ def _recorded(run: PhysicsRun, room, world, drive) -> dict:
 
 
 def _agent_run(run: PhysicsRun, room, Q) -> dict:
+    from discretizer.env_physics import start_cell
     from discretizer.fleet import AGENT as FLEET_AGENT
     from discretizer.fleet import FleetSpec, PhysicsFleet
     from discretizer.prepare import exploration_uniforms
@@ -171,7 +163,7 @@ def _agent_run(run: PhysicsRun, room, Q) -> dict:
                          sensing=SensingConfig(mode=run.sensing).validate(), estimator=run.estimator,
                          state=run.policy.state)
     first_env = fleet.envs[0]
-    start = _start_cell(room, first_env.obstacles, first_env.radius)
+    start = start_cell(room, first_env.obstacles, first_env.radius)
     first = fleet.reset(run.seed, start)
     # A primitive takes a second or more; the budget only has to outlast the clock.
     budget = int(math.ceil(run.seconds)) + 1
@@ -204,7 +196,7 @@ def _classic_run(run: PhysicsRun, room) -> dict:
     rc = RobotConfig()
     hardware = "lidar" if run.sensing == "oracle" else run.sensing
     obstacles = room.obstructed_cells(rc.radius)
-    first = start_pose(room, obstacles, rc.radius, _start_cell(room, obstacles, rc.radius))
+    first = start_pose(room, obstacles, rc.radius)  # the start cell (start_cell) at its centre
     sim_ss, ctrl_ss = seed_sequences(run.seed)
     starts = fleet_starts(room, rc.radius, run.robots, first, clear=lambda x, y: not obstacles[room.cell_of(x, y)])
     # A lone robot's room is seeded as transfer's controllers' are, so its run is theirs.
@@ -226,6 +218,7 @@ def _classic_run(run: PhysicsRun, room) -> dict:
 
 
 def _planner_run(run: PhysicsRun, room) -> dict:
+    from discretizer.env_physics import start_cell
     from discretizer.fleet import FleetSpec, PhysicsFleet
     from discretizer.planner import PLANNER
     from discretizer.sensing import SensingConfig
@@ -233,7 +226,7 @@ def _planner_run(run: PhysicsRun, room) -> dict:
     fleet = PhysicsFleet(room, FleetSpec((PLANNER,) * run.robots), noise=run.noise,
                          sensing=SensingConfig(mode=run.sensing).validate(), estimator=run.estimator, pace=run.pace)
     first_env = fleet.planner_envs[0]
-    fleet.reset(run.seed, _start_cell(room, first_env.obstacles, first_env.radius))
+    fleet.reset(run.seed, start_cell(room, first_env.obstacles, first_env.radius))
     record = _recorded(run, room, fleet.world, lambda on_tick: fleet.run_for(run.seconds, on_tick=on_tick))
     m = fleet.metrics()
     return {"record": record, "cells": float(m["cell_coverage"]), "primitives": None, "reward": None}
