@@ -30,6 +30,11 @@ swath of the 0.40 m cell and leaves about a quarter of it, an untouched cell
 has all of it; one half lies between the two (docs/BRIDGE.md).
 """
 
+CELL_COVERAGE = "cell_coverage"
+"""The record key of the paper's score, on the grid and in physics alike: the fraction of the cells dirty at the
+start (the robots' start cells excepted) that are clean now. Its floor counterpart is
+``robotsim.metrics.FLOOR_COVERAGE``; a record that may sit beside a physics record never says a bare "coverage"."""
+
 
 class Direction(NamedTuple):
     """One of the four moves: its name, its action index and its step on the grid."""

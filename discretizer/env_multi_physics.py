@@ -6,6 +6,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
+from basekit.cells import CELL_COVERAGE
 from basekit.fleet import agent_names, check_actions
 from discretizer.controllers import AGENT
 from discretizer.env_physics import DEFAULT_ROOM
@@ -26,8 +27,8 @@ class MultiPhysicsCoverageEnv(ParallelEnv):
     primitive ends first stands still, still sensing, until the last one's ends.
     Reward: as ``PhysicsCoverageEnv``, to each robot for its own move. Termination:
     never. Truncation: every agent after ``max_steps``. ``infos[agent]`` is that
-    robot's ``PhysicsCoverageEnv`` info with the room's ``room_coverage``
-    (cells), ``redundancy`` and ``collisions`` added.
+    robot's ``PhysicsCoverageEnv`` info with the room's ``room_cell_coverage``
+    (the cells dirty at reset that any robot cleaned), ``redundancy`` and ``collisions`` added.
 
     Arguments: ``n_robots`` (1-4), ``room`` (map path or Room), ``noise``,
     ``sensing``, ``estimator``, ``share_dirt_map``, ``max_steps``, ``render_mode``.
@@ -62,7 +63,7 @@ class MultiPhysicsCoverageEnv(ParallelEnv):
 
     def _infos(self, infos: dict) -> dict:
         m = self.fleet.metrics()
-        joint = {"room_coverage": m["cell_coverage"], "redundancy": m["redundancy"], "collisions": m["collisions"]}
+        joint = {"room_cell_coverage": m[CELL_COVERAGE], "redundancy": m["redundancy"], "collisions": m["collisions"]}
         return {a: {**infos[i], **joint} for i, a in enumerate(self.possible_agents)}
 
     def reset(self, seed: int | None = None, options: dict | None = None):

@@ -107,8 +107,9 @@ class PhysicsCoverageEnv(gym.Env):
     ``position``; when the robot has a ground truth (the simulator does) also
     ``true_cells``, ``true_position``, ``localisation_error_m`` (true distance
     from the estimate), ``cell_offset_m`` (true distance from the believed
-    cell's centre), ``belief_accuracy``, ``coverage`` (the fraction of the
-    cells dirty at reset that are clean now), ``floor_coverage``; always the
+    cell's centre), ``belief_accuracy``, ``cell_coverage`` (the fraction of the
+    cells dirty at reset that are clean now, under the key ``GridCoverage-v0``
+    uses), ``floor_coverage`` (the reachable floor swept); always the
     ``primitive`` result, ``recoveries`` and ``time_s``.
 
     Reward: 1 when the primitive reaches a neighbouring cell that the robot

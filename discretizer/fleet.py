@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from basekit import streams
-from basekit.cells import MOVES
+from basekit.cells import CELL_COVERAGE, MOVES
 from basekit.errors import InputError
 from discretizer.controllers import AGENT
 from discretizer.env_physics import PhysicsCoverageEnv, start_pose
@@ -305,17 +305,14 @@ class PhysicsFleet:
                  on_tick=self._recording(on_tick))
 
     def metrics(self) -> dict:
-        """The room's figures (``robotsim.fleet.fleet_metrics``, its ``coverage`` as ``floor_coverage``, the room's
-        and each robot's) and the fraction of the cells dirty at reset that are truly clean now (``cell_coverage``)."""
+        """The room's figures (``robotsim.fleet.fleet_metrics``: ``floor_coverage``, the room's and each robot's) and
+        the fraction of the cells dirty at reset that are truly clean now (``cell_coverage``)."""
         from robotsim.fleet import fleet_metrics
 
         m = fleet_metrics(self.world)
-        # The bridge's records name both scores: cells (the paper's) and floor (robotsim's "coverage").
-        m["floor_coverage"] = m.pop("coverage")
-        m["cell_coverage"] = self.cell_coverage()
+        m[CELL_COVERAGE] = self.cell_coverage()
         m["record"] = self.recorder.finish().to_dict()
         for i, r in enumerate(m["robots"]):
-            r["floor_coverage"] = r.pop("coverage")
             r["kind"] = self.spec.robots[i]
             r["start_cell"] = list(self.cells[i])
             if i in getattr(self, "followers", {}):

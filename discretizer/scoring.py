@@ -13,8 +13,9 @@ import math
 
 import numpy as np
 
-from basekit.cells import DIRTY, ternary_cells
+from basekit.cells import CELL_COVERAGE, DIRTY, ternary_cells
 from discretizer.sensing import belief_accuracy
+from robotsim.metrics import FLOOR_COVERAGE
 from robotsim.room import CELL_CLEARANCE
 
 HELD_EVERY = 6  # control periods between samples of the cells moving things hold
@@ -93,8 +94,8 @@ class TruthScore:
                 "localisation_error_m": float(math.hypot(p[0] - est_pose[0], p[1] - est_pose[1])),
                 "cell_offset_m": float(math.hypot(p[0] - cx, p[1] - cy)),
                 "belief_accuracy": belief_accuracy(believed_cells, true),
-                "coverage": cleaned / present if present else 1.0, "cleaned": cleaned, "present": present,
-                "floor_coverage": self.truth.coverage()}
+                CELL_COVERAGE: cleaned / present if present else 1.0, "cleaned": cleaned, "present": present,
+                FLOOR_COVERAGE: self.truth.coverage()}
 
     def held_cells(self) -> list[tuple[int, int]]:
         """The cells a moving obstacle or another robot truly held at some time during the last primitive

@@ -6,7 +6,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from basekit.cells import CLEAN, DIRTY, GRID_SIZE, OBSTRUCTED
+from basekit.cells import CELL_COVERAGE, CLEAN, DIRTY, GRID_SIZE, OBSTRUCTED
 from neuromod import nearest_dirt
 from neuromod.grid import MOVES, N_ACTIONS, cell_at, state_index
 from neuromod.maps import GridMap, as_grid_map
@@ -50,8 +50,9 @@ class GridCoverageEnv(gym.Env):
     that index plus 6561 times the direction of the nearest dirty cell
     outside the view (``neuromod.nearest_dirt``).
     ``info`` holds the raw ``cells`` (10x10, 0 clean / 1 dirty / 2 obstructed),
-    ``position`` (row, col), ``cleaned``, ``present`` and ``coverage``
-    (fraction of the episode's dirt cleaned).
+    ``position`` (row, col), ``cleaned``, ``present`` and ``cell_coverage``
+    (``basekit.cells.CELL_COVERAGE``: fraction of the episode's dirt cleaned; the key
+    ``PhysicsCoverageEnv`` reports it under too, so one reader serves both).
 
     Reward: 1 for moving onto a dirty cell, else 0.
 
@@ -86,7 +87,7 @@ class GridCoverageEnv(gym.Env):
     def _info(self) -> dict:
         return {"cells": self.cells.copy(), "position": tuple(int(v) for v in self.position),
                 "cleaned": self.cleaned, "present": self.present,
-                "coverage": self.cleaned / self.present if self.present else 1.0}
+                CELL_COVERAGE: self.cleaned / self.present if self.present else 1.0}
 
     def _seen(self) -> np.ndarray:
         """The cells as the robot senses them now (a subclass may add obstacles the map lacks)."""

@@ -23,8 +23,9 @@ class MultiGridCoverageEnv(ParallelEnv):
     robots seen as obstructed cells (``neuromod.multi_grid`` gives the rules
     for who may move where). Reward: 1 to the robot that moves onto a dirty
     cell. Termination: never. Truncation: every agent after ``max_steps``.
-    ``infos[agent]`` holds its ``position`` and ``collisions``; the joint
-    ``coverage`` and ``redundancy`` are in every agent's info as well.
+    ``infos[agent]`` holds its ``position``, ``collisions`` and ``cleaned``; the joint
+    ``room_cell_coverage`` (fraction of the episode's dirt cleaned by any robot, the key
+    ``MultiPhysicsCoverageEnv`` uses) and ``redundancy`` are in every agent's info as well.
 
     Arguments: ``n_robots`` (1-4), ``grid_map`` (GridMap or map path; default
     the empty walled room), ``dirt_density``, ``max_steps``, ``render_mode``.
@@ -63,7 +64,7 @@ class MultiGridCoverageEnv(ParallelEnv):
 
     def _infos(self) -> dict:
         stats = self.world.stats
-        joint = {"coverage": stats.coverage, "redundancy": stats.redundancy}
+        joint = {"room_cell_coverage": stats.coverage, "redundancy": stats.redundancy}
         return {a: {"position": tuple(int(v) for v in self.world.positions[i]),
                     "collisions": int(stats.collisions[i]), "cleaned": int(stats.cleaned[i]), **joint}
                 for i, a in enumerate(self.possible_agents)}

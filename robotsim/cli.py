@@ -122,7 +122,7 @@ def prepare_episode(args):
 def _result_record(args, config, result, wall: float) -> dict:
     return result_record(
         args, version=__version__, config=config.to_dict(), seed=args.seed, wall_s=wall,
-        coverage=result.coverage, time_to_90_s=result.time_to_90_s, path_length_m=result.path_length_m,
+        floor_coverage=result.floor_coverage, time_to_90_s=result.time_to_90_s, path_length_m=result.path_length_m,
         redundancy=result.redundancy, bumps=result.bumps, dirt_removed=result.dirt_removed,
         map=os.fspath(args.map), controller=args.controller,
         noise=_noise_name(args), seconds=args.seconds, metrics=result.to_dict())

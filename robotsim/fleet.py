@@ -6,7 +6,7 @@ programmes on the room's one clock (:func:`lockstep`), and the room's joint metr
     room_sim, robots = make_fleet(room, n_robots=2, preset="lidar", noise="realistic", seed=7)
     for driver, truth in robots: driver.command(0.2, 0.2)
     room_sim.step(12)                       # one clock: every robot moves at once
-    fleet_metrics(room_sim)                 # per-robot and combined coverage, redundancy, collisions
+    fleet_metrics(room_sim)                 # per-robot and combined floor_coverage, redundancy, collisions
 
 Each robot's driver is a :class:`robotsim.driver.SimDriver` on its own
 :class:`robotsim.body.Robot` of one :class:`robotsim.world.World`; ``driver.wait(n)`` lets n ticks pass
@@ -23,6 +23,7 @@ from dataclasses import replace
 import numpy as np
 
 from robotsim.driver import SimDriver
+from robotsim.metrics import FLOOR_COVERAGE
 from robotsim.noise import NoiseConfig, noise_preset
 from robotsim.room import Pose, Room
 from robotsim.config import SimConfig
@@ -83,8 +84,8 @@ def lockstep(world, programs, next_program, idle, holds, seconds: float | None =
 def fleet_metrics(world: World) -> dict:
     """The room's figures now: per-robot and combined coverage, redundancy between robots, collisions.
 
-    ``coverage``: fraction of the reachable floor any brush passed over;
-    ``robots[i]["coverage"]``: robot i's own brush. ``redundancy``: floor swept
+    ``floor_coverage`` (``robotsim.metrics.FLOOR_COVERAGE``): fraction of the reachable floor any brush passed
+    over; ``robots[i]["floor_coverage"]``: robot i's own brush. ``redundancy``: floor swept
     by more than one robot / floor swept by any (0 for a lone robot).
     ``collisions``: contact onsets between two robots' bodies.
     """
@@ -94,12 +95,12 @@ def fleet_metrics(world: World) -> dict:
     shared = np.count_nonzero(owners & (owners - 1))  # two or more bits set
     pa = world.dirt.pixel_area
     return {
-        "coverage": world.dirt.reach_visited / world.n_reachable,
+        FLOOR_COVERAGE: world.dirt.reach_visited / world.n_reachable,
         "redundancy": float(shared / swept) if swept else 0.0,
         "swept_area_m2": float(swept * pa),
         "shared_area_m2": float(shared * pa),
         "collisions": world.collisions,
-        "robots": [{"coverage": r.brush.reach_visited / r.n_reachable, "bumps": r.bumpers.bump_count,
+        "robots": [{FLOOR_COVERAGE: r.brush.reach_visited / r.n_reachable, "bumps": r.bumpers.bump_count,
                     "robot_collisions": r.robot_collisions, "path_length_m": r.brush.path_length}
                    for r in world.robots],
         "time_s": world.time,

@@ -25,10 +25,11 @@ control-step resolution, read from the same counter as the curve), the area
 under the floor curve (``auc_s``, in seconds; ``auc``, divided by the run's
 duration) and time-to-90 % as a multiple of T_min.
 
-``EpisodeResult`` (robotsim's own runs) keeps its older per-episode figures:
+``EpisodeResult`` (robotsim's own runs) holds the per-episode figures:
 
-- coverage: fraction of the *reachable* floor that the brush has passed over at least once.
-- time_to_90_s: first simulated time at which coverage >= 0.9, or None.
+- floor_coverage (``FLOOR_COVERAGE``): fraction of the *reachable* floor that the brush has passed over at least
+  once; floor_curve: its samples, (time, fraction) once per simulated second and at the end.
+- time_to_90_s: first simulated time at which floor_coverage >= 0.9, or None.
 - path_length_m: length of the robot centre's path (chords at the control rate).
 - swept_area_m2: floor swept by the brush counting repeats (brush width x path
   length, plus the starting disc, rasterised).
@@ -50,6 +51,10 @@ CADENCE_S = 1.0
 """Default sampling period of the coverage record (simulated seconds)."""
 LEVELS = (0.5, 0.8, 0.9, 0.95)
 """Floor fractions whose first-reached times every record reports."""
+FLOOR_COVERAGE = "floor_coverage"
+"""The record key of the fraction of the reachable floor the brush has passed over (robotsim's runs and fleets, the
+bridge's records). Its cell counterpart is ``basekit.cells.CELL_COVERAGE``; a record that may sit beside a grid
+record never says a bare "coverage"."""
 
 
 def reachable_floor(free: np.ndarray, res: float, start, radius: float, brush_radius: float) -> np.ndarray:
@@ -111,10 +116,10 @@ class EpisodeResult:
 
     seconds: float
     """Simulated duration."""
-    coverage: float
-    """Final fraction of reachable floor covered."""
+    floor_coverage: float
+    """Final fraction of reachable floor covered (``FLOOR_COVERAGE``)."""
     time_to_90_s: float | None
-    """First time coverage reached 0.9 (None if never)."""
+    """First time floor_coverage reached 0.9 (None if never)."""
     path_length_m: float
     """Robot centre path length."""
     swept_area_m2: float
@@ -131,8 +136,8 @@ class EpisodeResult:
     """Dirt removed, as an area of fully dirty floor."""
     reachable_area_m2: float
     """Area of the coverage denominator."""
-    coverage_curve: list[tuple[float, float]] = field(default_factory=list)
-    """(time s, coverage) sampled once per simulated second."""
+    floor_curve: list[tuple[float, float]] = field(default_factory=list)
+    """(time s, floor_coverage) sampled once per simulated second."""
     max_penetration_m: float = 0.0
     """Deepest overlap of the robot's body with a wall or obstacle seen after any control step."""
     record: dict = field(default_factory=dict)
@@ -144,7 +149,7 @@ class EpisodeResult:
     def summary(self) -> str:
         t90 = "never" if self.time_to_90_s is None else f"{self.time_to_90_s:.1f} s"
         return (
-            f"coverage {self.coverage:.3f}  time to 90% {t90}  path {self.path_length_m:.1f} m  "
+            f"floor coverage {self.floor_coverage:.3f}  time to 90% {t90}  path {self.path_length_m:.1f} m  "
             f"redundancy {self.redundancy:.2f}  bumps {self.bumps}  dirt removed {self.dirt_removed:.3f}"
         )
 
@@ -186,7 +191,7 @@ class CoverageTracker:
         swept = sim.brush.swept_count * pa
         return EpisodeResult(
             seconds=sim.time,
-            coverage=c,
+            floor_coverage=c,
             time_to_90_s=self.t90,
             path_length_m=sim.brush.path_length,
             swept_area_m2=swept,
@@ -196,7 +201,7 @@ class CoverageTracker:
             dirt_removed=(sim.brush.removed / d.deposited) if d.deposited > 0 else 0.0,
             dirt_removed_m2=sim.brush.removed * pa,
             reachable_area_m2=sim.n_reachable * pa,
-            coverage_curve=self.curve,
+            floor_curve=self.curve,
             max_penetration_m=self.max_penetration,
             record=self.recorder.finish().to_dict(),
         )

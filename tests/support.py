@@ -1,4 +1,5 @@
-"""What many tests share: where the checkout's files are, and the check that bad input is refused cleanly.
+"""What many tests share: where the checkout's files are, the check that bad input is refused cleanly, and the
+check that a record names which coverage it holds.
 
 Paths come from this file's place in the checkout, never from the working directory, so any test runs
 from anywhere (``pytest /path/to/tests/...``). A refusal is the project's promise for bad input: exit
@@ -18,7 +19,7 @@ from basekit.assets import GENOMES, MAPS
 ROOT = assets.ASSETS.parent
 PINS = Path(__file__).resolve().parent / "pins"
 __all__ = ["GENOMES", "MAPS", "PINS", "ROOT", "assert_refused", "error_line", "genome_path", "map_path", "refusal_line",
-           "refused", "refused_run"]
+           "refused", "refused_run", "unnamed_coverage_keys"]
 
 
 def map_path(name: str) -> str:
@@ -63,3 +64,23 @@ def refused_run(cmd: list[str], *words: str, out: Path | str | None = None, time
 def refusal_line(capsys) -> str:
     """The one ``error: `` line an in-process command wrote to stderr (read from pytest's ``capsys``)."""
     return error_line(capsys.readouterr().err)
+
+
+def unnamed_coverage_keys(record, where: str = "") -> list[str]:
+    """Where ``record`` (nested dicts and lists, as written to JSON) has a key with "coverage" in it that does not say
+    whether it counts cells (``basekit.cells.CELL_COVERAGE``) or reachable floor (``robotsim.metrics.FLOOR_COVERAGE``):
+    the paths of such keys, empty when every coverage key names its kind."""
+    from basekit.cells import CELL_COVERAGE
+    from robotsim.metrics import FLOOR_COVERAGE
+
+    found = []
+    if isinstance(record, dict):
+        for key, value in record.items():
+            path = f"{where}.{key}" if where else str(key)
+            if isinstance(key, str) and "coverage" in key and CELL_COVERAGE not in key and FLOOR_COVERAGE not in key:
+                found.append(path)
+            found += unnamed_coverage_keys(value, path)
+    elif isinstance(record, (list, tuple)):
+        for k, value in enumerate(record):
+            found += unnamed_coverage_keys(value, f"{where}[{k}]")
+    return found

@@ -4,7 +4,9 @@ Prints one short hash per case: bridge episodes (``PhysicsCoverageEnv``, two see
 step's state, reward, true and estimated pose, time, odometry and info, then the coverage record, the particles
 and the weights) in four rooms with the oracle, lidar and IR robots under three noise presets, and classic
 controllers through ``run_episode`` with realistic noise. Run it on two checkouts in turn: equal hashes mean the
-same results bit for bit. ``[steps]``: primitives per episode (default 60).
+same results bit for bit. ``[steps]``: primitives per episode (default 60). Names are hashed with their values (the
+info's keys, ``EpisodeResult``'s fields: ``cell_coverage``, ``floor_coverage``, ``floor_curve``...), so a checkout
+whose records name a score otherwise hashes differently even where every value is the same.
 """
 
 from __future__ import annotations

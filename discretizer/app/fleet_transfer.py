@@ -69,7 +69,7 @@ def fleet_transfer(config, prepared=None, video=None, seconds: float | None = No
             "estimator": config.estimator, "learn_online": learn_online, "episodes": config.episodes,
             "steps": steps, "agent": run.described, "kinds": list(config.robots), "share_q": config.share_q,
             "share_dirt_map": config.share_dirt_map, "share_targets": config.share_targets, "seconds": seconds,
-            "grid_coverage": grid_run(run, learn_online)["cell_coverage"], **m, "wall_s": time.perf_counter() - t0}
+            "grid_cell_coverage": grid_run(run, learn_online)["cell_coverage"], **m, "wall_s": time.perf_counter() - t0}
 
 
 def same_time_rows(lone: dict, config, counts, prepared=None, share_targets: bool = False) -> list[dict]:

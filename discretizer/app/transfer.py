@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from basekit import streams
-from basekit.cells import MOVES
+from basekit.cells import CELL_COVERAGE, MOVES
 from basekit.errors import InputError
 from discretizer.config import TransferConfig
 from discretizer.env_physics import PhysicsCoverageEnv
@@ -77,11 +77,11 @@ def run_agent(env, agent: SarsaAgent, steps: int, uniforms: np.ndarray, start, s
         action = agent.step(reward, obs, uniforms[t + 1])
         states.append(int(obs))
         actions.append(int(action))
-        curve.append(info.get("coverage"))
+        curve.append(info.get(CELL_COVERAGE))
         params.append(tuple(float(v) for v in agent.values))
         if on_step is not None:
             on_step(t, reward, action, agent.values)
-    return {"cell_coverage": info.get("coverage"), "curve": curve, "params": params, "reward": rewards,
+    return {"cell_coverage": info.get(CELL_COVERAGE), "curve": curve, "params": params, "reward": rewards,
             "info": info, "primitives": primitives, "kidnap": carried, "states": states, "actions": actions}
 
 
@@ -187,9 +187,9 @@ def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, o
         loop.run(controller, seconds, np.random.default_rng(ctrl_ss),
                  on_step=lambda k, tracker=tracker: tracker.update())
         result = tracker.result()
-        out[name] = {"cell_coverage": cells(), "floor_coverage": result.coverage, "time_to_90_s": result.time_to_90_s,
+        out[name] = {"cell_coverage": cells(), "floor_coverage": result.floor_coverage, "time_to_90_s": result.time_to_90_s,
                      "path_length_m": result.path_length_m, "bumps": result.bumps,
-                     "curve": [(float(t), float(c)) for t, c in result.coverage_curve], "record": result.record}
+                     "curve": [(float(t), float(c)) for t, c in result.floor_curve], "record": result.record}
     out.update((name, future.result()) for name, future in elsewhere.items())
     return {name: out[name] for name in names}
 

@@ -11,7 +11,7 @@ from discretizer.prepare import AgentSpec, prepare
 from discretizer.app.transfer import transfer
 from neuromod.agent import SarsaAgent
 from neuromod.grid import ADJACENT_DIGIT
-from tests.support import map_path, refused
+from tests.support import map_path, refused, unnamed_coverage_keys
 
 FURNISHED = map_path("furnished")
 SPEC = AgentSpec(params=(0.1, 0.9, 0.7))
@@ -128,7 +128,7 @@ def test_the_physics_environment_rolls_out_identically_from_one_seed():
         trace = [obs]
         while env.agents:
             obs, rew, _, _, infos = env.step({a: k % 4 for k, a in enumerate(env.agents)})
-            trace.append((obs, rew, infos["robot_1"]["room_coverage"]))
+            trace.append((obs, rew, infos["robot_1"]["room_cell_coverage"]))
         return trace
 
     assert rollout() == rollout()
@@ -204,6 +204,7 @@ def test_transfer_with_several_robots_writes_their_figures_and_a_video_of_all(tm
                  "--video", str(video), "--speedup", "30", "--out", str(out)]) == 0
     r = json.loads((out / "result.json").read_text())
     assert [x["kind"] for x in r["robots"]] == ["agent", "agent", "bounce"] and r["share_dirt_map"]
+    assert 0 < r["grid_cell_coverage"] <= 1 and not unnamed_coverage_keys(r)
     assert [x["start_cell"] for x in r["robots"]] == [[9, 2], [0, 9], [5, 0]]
     assert all(len(x["states"]) == 4 for x in r["robots"][:2])
     assert b"avc1" in video.read_bytes()

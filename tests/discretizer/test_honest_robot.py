@@ -63,7 +63,7 @@ def test_the_honest_pipeline_runs_on_the_interface_alone_and_truth_changes_nothi
     a, info_a = _rollout(with_truth)
     b, info_b = _rollout(without_truth)
     assert a == b
-    assert "true_position" in info_a and "true_position" not in info_b and "coverage" not in info_b
+    assert "true_position" in info_a and "true_position" not in info_b and "cell_coverage" not in info_b
     with pytest.raises(ValueError, match="oracle"):
         PhysicsCoverageEnv(ROOM30, sensing="oracle", robot_factory=without_truth).reset(seed=0)
 

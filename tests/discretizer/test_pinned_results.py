@@ -20,6 +20,7 @@ from neuromod.grn import genome_from_dict
 from neuromod.maps import random_map
 from neuromod.sweep import Job, World, evaluate
 from neuromod.training import TrainConfig, train_agent
+from tests.support import unnamed_coverage_keys
 
 EXACT = 1e-12
 SMALL = TrainConfig(episodes=20, steps=100)
@@ -121,6 +122,7 @@ def test_the_demo_preset_and_its_oracle_upper_bound(tmp_path):
     for key, value in got.items():
         assert value == pytest.approx(DEMO_PIN[key], rel=EXACT), key
     assert o["train_score"] == r["train_score"] and o["config"]["sensing"] == "oracle"
+    assert not unnamed_coverage_keys(r) and not unnamed_coverage_keys(o)
     assert r["config"]["noise"] == "realistic" and r["config"]["genome"].endswith("best_obstacles30.json")
 
 
@@ -133,6 +135,7 @@ def test_a_small_transfer_table_with_fleet_rows(tmp_path):
                  "lidar", "--episodes", "2", "--steps", "10", "--robots", "1,2", "--workers", "1", "--quiet",
                  "--out", str(out)]) == 0
     t = json.loads((out / "table.json").read_text())
+    assert not unnamed_coverage_keys(t)
     _close([(row["physics"], row["localisation_error_mean_m"], row["time_s"]) for row in t["rows"]], TABLE_PIN)
     assert [row["grid"] for row in t["rows"]] == [row["physics"] for row in t["rows"]]
     assert [row["controllers"] for row in t["rows"]] == TABLE_CONTROLLERS_PIN
@@ -149,7 +152,9 @@ def test_kidnap_trials(tmp_path):
     out = tmp_path / "kidnap"
     assert main(["kidnap-table", "--maps", str(map_path("room30_a.yaml")), "--trials", "2", "--steps", "14",
                  "--kidnap-at", "4", "--quiet", "--out", str(out)]) == 0
-    row = json.loads((out / "kidnap.json").read_text())["rows"][0]
+    kidnap = json.loads((out / "kidnap.json").read_text())
+    row = kidnap["rows"][0]
+    assert not unnamed_coverage_keys(kidnap)
     assert row["recovered"] == 2 and row["primitives_to_recover"] == [1, 6]
     assert [t["recoveries"] for t in row["trials"]] == [3, 6]
     _close(row["trials"][0]["to"], [0.9338133317053797, 2.7125559119010543, -1.0303789974655029])

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from discretizer.app.cli import main
-from tests.support import map_path, refused
+from tests.support import map_path, refused, unnamed_coverage_keys
 
 SMALL = ["--episodes", "3", "--steps", "25", "--seed", "1"]
 
@@ -19,7 +19,7 @@ def test_transfer_fixed_params_with_video(tmp_path, capsys):
     r = json.loads((out / "result.json").read_text())
     for key in ("transfer_ratio", "primitive_success_rate", "blocked", "mean_position_error_m", "wall_s"):
         assert key in r
-    assert set(r["controllers"]) == {"bounce", "boustrophedon"}
+    assert set(r["controllers"]) == {"bounce", "boustrophedon"} and not unnamed_coverage_keys(r)
     assert len(r["grid"]["curve"]) == len(r["physics"]["curve"]) == 26
     # Noise off and a cell-built room: physics replays the grid exactly.
     assert r["physics"]["cell_coverage"] == r["grid"]["cell_coverage"] and r["transfer_ratio"] in (1.0, None)
@@ -39,6 +39,7 @@ def test_transfer_grn_learning_online_with_noise(tmp_path):
                  "--noise", "realistic", "--learn-online", "--controllers", "none", "--out", str(out)]) == 0
     r = json.loads((out / "result.json").read_text())
     assert r["agent"]["type"] == "grn" and r["learn_online"] and r["noise"] == "realistic"
+    assert 0 <= r["physics"]["cell_coverage"] <= 1 and not unnamed_coverage_keys(r)
     alphas = [p[0] for p in r["physics"]["params"]]
     assert len(alphas) == 25 and all(0 <= a <= 1 for a in alphas)
     assert 0 <= r["primitive_success_rate"] <= 1

@@ -31,7 +31,7 @@ def test_same_seed_same_rollout_and_truncation_at_step_limit():
     b, _ = rollout(3)
     assert a == b
     assert info["cleaned"] == sum(r for _, r in a[1:])
-    assert 0 <= info["coverage"] <= 1 and info["cells"].shape == (10, 10)
+    assert 0 <= info["cell_coverage"] <= 1 and info["cells"].shape == (10, 10)
 
 
 def test_reward_is_one_exactly_when_arriving_on_dirt():

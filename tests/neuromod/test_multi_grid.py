@@ -97,7 +97,7 @@ def test_environment_rolls_out_identically_from_one_seed_and_refuses_bad_input()
         trace, rng = [obs], np.random.default_rng(5)
         while env.agents:
             obs, rew, _, _, infos = env.step({a: int(rng.integers(4)) for a in env.agents})
-            trace.append((obs, rew, infos["robot_0"]["coverage"]))
+            trace.append((obs, rew, infos["robot_0"]["room_cell_coverage"]))
         return trace
     assert rollout() == rollout()
     with pytest.raises(ValueError, match="1 to 4"):

@@ -19,11 +19,12 @@ def test_run_writes_result_json(tmp_path, capsys):
                "--noise", "mild", "--out", str(out)])
     assert rc == 0
     data = json.loads((out / "result.json").read_text())
-    for key in ("coverage", "time_to_90_s", "path_length_m", "redundancy", "bumps", "dirt_removed", "seed",
+    for key in ("floor_coverage", "time_to_90_s", "path_length_m", "redundancy", "bumps", "dirt_removed", "seed",
                 "config", "version"):
         assert key in data
     assert data["seed"] == 4 and data["time_to_90_s"] is None and data["config"]["noise"]["slip_sigma"] > 0
-    assert "coverage" in capsys.readouterr().out
+    assert "floor coverage" in capsys.readouterr().out
+    assert "coverage" not in data and "coverage" not in data["metrics"]
     assert [p.name for p in out.iterdir()] == ["result.json"]
 
 

@@ -36,7 +36,7 @@ def test_controller_runs_in_every_shipped_room(rooms, name):
         result = run_episode(room, make_controller(name, sim.config.robot), 40.0, seed=1, sim=sim,
                              on_frame=watch, frame_every_s=0.5)
         assert result.path_length_m > 0.5, (room_name, result)
-        assert 0 < result.coverage <= 1
+        assert 0 < result.floor_coverage <= 1
         assert worst < 0.005, room_name
         p = sim.pose()
         assert all(np.isfinite(p)), room_name
@@ -46,7 +46,7 @@ def test_controllers_cover_the_empty_room():
     room = Room(cell_size=0.4)
     got = {}
     for name in CONTROLLERS:
-        got[name] = run_episode(room, make_controller(name), 240.0, seed=0).coverage
+        got[name] = run_episode(room, make_controller(name), 240.0, seed=0).floor_coverage
     # Loose floors: each is a working coverage strategy, boustrophedon the most systematic.
     assert got["boustrophedon"] > 0.75
     assert min(got.values()) > 0.3, got
@@ -68,11 +68,11 @@ def test_metrics_definitions_hold():
     assert r.redundancy == pytest.approx(r.swept_area_m2 / r.unique_area_m2 - 1)
     assert r.unique_area_m2 <= r.swept_area_m2
     assert r.dirt_removed == pytest.approx(r.dirt_removed_m2 / (room.size**2), rel=0.02)
-    curve = np.array(r.coverage_curve)
+    curve = np.array(r.floor_curve)
     assert np.all(np.diff(curve[:, 1]) >= 0) and np.all(np.diff(curve[:, 0]) > 0)
     if r.time_to_90_s is not None:
         assert curve[curve[:, 0] < r.time_to_90_s - 1, 1].max(initial=0) < 0.9
-        assert r.coverage >= 0.9
+        assert r.floor_coverage >= 0.9
 
 
 def test_unknown_controller():

@@ -110,13 +110,13 @@ def test_fleet_metrics_count_the_floor_two_brushes_share():
     _drive_both(apart, [(0.3, 0.3)] * 2, 300)
     m = fleet_metrics(apart)
     assert m["redundancy"] == 0.0 and m["collisions"] == 0
-    assert m["coverage"] == pytest.approx(m["robots"][0]["coverage"] + m["robots"][1]["coverage"])
+    assert m["floor_coverage"] == pytest.approx(m["robots"][0]["floor_coverage"] + m["robots"][1]["floor_coverage"])
     # Second robot follows the first along the same line: it sweeps what the first swept.
     same = World(EMPTY, starts=[Pose(1.0, 2.0, 0.0), Pose(0.5, 2.0, 0.0)], seed=0)
     _drive_both(same, [(0.3, 0.3)] * 2, 300)
     m = fleet_metrics(same)
     assert m["redundancy"] > 0.5
-    assert m["coverage"] < m["robots"][0]["coverage"] + m["robots"][1]["coverage"]
+    assert m["floor_coverage"] < m["robots"][0]["floor_coverage"] + m["robots"][1]["floor_coverage"]
 
 
 def test_same_seed_same_fleet_and_robot_streams_are_their_own():
