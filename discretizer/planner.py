@@ -745,7 +745,7 @@ def run_planner(room, seconds: float, seed: int, noise="none", sensing: str = "l
     ``pace`` (a :class:`Pace` or its name in PACES: "cautious", the default ``DEFAULT_PACE``, or "motors").
 
     Returns the classic controllers' figures (``cell_coverage``: cells dirty at the start cleaned; ``floor_coverage``,
-    ``time_to_90_s``, ``path_length_m``, ``bumps``, ``curve``), the coverage ``record`` and the plan's ``plan``
+    ``time_to_90_s``, ``path_length_m``, ``bumps``, ``floor_curve``), the coverage ``record`` and the plan's ``plan``
     figures, beside the localisation error along the run (``localisation_error_mean_m``, ``_max_m``).
     """
     pace = pace_of(pace)
@@ -784,7 +784,7 @@ def planner_result(env, follower: PlannedCoverage, errors) -> dict:
         r = record.summary()
         out.update({"cell_coverage": r["cells"], "floor_coverage": r["floor"], "time_to_90_s": r["time_to_90_s"],
                     "path_length_m": r["distance_m"], "bumps": r["bumps"],
-                    "curve": [(float(t), float(c)) for t, c in zip(record.t, record.floor)],
+                    "floor_curve": [(float(t), float(c)) for t, c in zip(record.t, record.floor)],
                     "record": record.to_dict()})
     return out
 

@@ -68,8 +68,9 @@ def refusal_line(capsys) -> str:
 
 def unnamed_coverage_keys(record, where: str = "") -> list[str]:
     """Where ``record`` (nested dicts and lists, as written to JSON) has a key with "coverage" in it that does not say
-    whether it counts cells (``basekit.cells.CELL_COVERAGE``) or reachable floor (``robotsim.metrics.FLOOR_COVERAGE``):
-    the paths of such keys, empty when every coverage key names its kind."""
+    whether it counts cells (``basekit.cells.CELL_COVERAGE``) or reachable floor (``robotsim.metrics.FLOOR_COVERAGE``),
+    or a bare ``curve`` of one series (a coverage record's ``curve`` names each of its series): the paths of such
+    keys, empty when every score and curve names its kind."""
     from basekit.cells import CELL_COVERAGE
     from robotsim.metrics import FLOOR_COVERAGE
 
@@ -78,6 +79,8 @@ def unnamed_coverage_keys(record, where: str = "") -> list[str]:
         for key, value in record.items():
             path = f"{where}.{key}" if where else str(key)
             if isinstance(key, str) and "coverage" in key and CELL_COVERAGE not in key and FLOOR_COVERAGE not in key:
+                found.append(path)
+            elif key == "curve" and isinstance(value, (list, tuple)):
                 found.append(path)
             found += unnamed_coverage_keys(value, path)
     elif isinstance(record, (list, tuple)):

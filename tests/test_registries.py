@@ -134,13 +134,15 @@ def test_a_classic_controller_registered_in_robotsim_has_its_column_in_the_trans
     monkeypatch.setitem(controllers.CONTROLLERS, "zigzag", controllers.RandomBounce)
     (job, *_) = table_jobs([MAP], ["none"], ["lidar"], TransferConfig(alpha=1.0, gamma=0.1, lam=1.0))
     assert job.controllers[-1] == "zigzag"  # the table runs it ...
-    row = {"map": MAP, "noise": "none", "sensing": "lidar", "estimator": "mcl", "learn_online": False, "grid": 0.5,
-           "physics": 0.4, "transfer_ratio": 0.8, "primitive_success_rate": 0.9, "localisation_error_mean_m": 0.01,
+    row = {"map": MAP, "noise": "none", "sensing": "lidar", "estimator": "mcl", "learn_online": False,
+           "grid_cell_coverage": 0.5, "physics_cell_coverage": 0.4, "transfer_ratio": 0.8,
+           "primitive_success_rate": 0.9, "localisation_error_mean_m": 0.01,
            "localisation_error_p95_m": 0.02, "belief_accuracy": 1.0, "recoveries": 0, "steps_in_wrong_cell": 0,
-           "returns_to_grid": 0, "controllers": {name: 0.125 * (k + 1) for k, name in enumerate(job.controllers)}}
+           "returns_to_grid": 0,
+           "controllers_cell_coverage": {name: 0.125 * (k + 1) for k, name in enumerate(job.controllers)}}
     header, rule, line = table_markdown([row]).splitlines()
     assert header.endswith(" | ".join(job.controllers) + " |")  # ... and shows it, in the order they ran
-    assert line.endswith(" | ".join(f"{v:.3f}" for v in row["controllers"].values()) + " |")
+    assert line.endswith(" | ".join(f"{v:.3f}" for v in row["controllers_cell_coverage"].values()) + " |")
     assert header.count("|") == rule.count("|") == line.count("|")
 
 

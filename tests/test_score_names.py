@@ -4,8 +4,9 @@
 score, on the grid and in physics; ``floor_coverage`` (``robotsim.metrics.FLOOR_COVERAGE``): the reachable floor
 the brush passed over. The grid's and the physics' environments report the cell score under one key, so one reader
 (``discretizer.app.transfer.run_agent``) serves both; robotsim's records and the bridge's never say a bare
-"coverage". neuromod's own training records (``neuromod multi``'s per-episode history), which hold only cells and
-never sit beside a physics record, keep the paper's word.
+"coverage", and the transfer record's curves say what they sample (the agent's ``cell_curve``, a controller's
+``floor_curve``). neuromod's own training records (``neuromod multi``'s per-episode history), which hold only
+cells and never sit beside a physics record, keep the paper's word.
 """
 
 import ast
@@ -68,8 +69,9 @@ def test_robotsims_records_name_the_floor():
 
 
 def _bare_keys(text: str, name: str) -> list[str]:
-    """Where the module ``text`` (called ``name``) writes or reads a record key with "coverage" in it that names neither cells nor floor: a
-    dict literal's key, a subscript, ``.get``/``.pop``/``.setdefault``'s key, a keyword argument."""
+    """Where the module ``text`` (called ``name``) writes or reads a record key with "coverage" in it that names
+    neither cells nor floor: a dict literal's key, a subscript, ``.get``/``.pop``/``.setdefault``'s key, a keyword
+    argument."""
     def unnamed(text) -> bool:
         return (isinstance(text, str) and "coverage" in text and CELL_COVERAGE not in text
                 and FLOOR_COVERAGE not in text and " " not in text and "." not in text)
@@ -101,5 +103,6 @@ def test_the_checks_find_a_bare_coverage_key():
              'x = r["room_coverage"] + r.get("coverage")\nf(coverage=r["cell_coverage"], name="coverage.png")\n')
     assert sorted(_bare_keys(probe, "probe")) == ["probe:1 'coverage'", "probe:2 'coverage'",
                                                   "probe:2 'room_coverage'", "probe:3 coverage="]
-    assert unnamed_coverage_keys({"a": [{"coverage": 1}], "cell_coverage": 0, "b": {"grid_coverage": 2}}) == [
-        "a[0].coverage", "b.grid_coverage"]
+    assert unnamed_coverage_keys({"a": [{"coverage": 1}], "cell_coverage": 0, "b": {"grid_coverage": 2},
+                                  "c": {"curve": [0.1, 0.2]}, "record": {"curve": {"floor": [0.1], "cells": [0.2]}},
+                                  "cell_curve": [0.5]}) == ["a[0].coverage", "b.grid_coverage", "c.curve"]

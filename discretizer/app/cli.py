@@ -287,10 +287,10 @@ def table_row(task) -> tuple[dict, list[dict]]:
     r = transfer(config, prepared)
     fleet_rows = (same_time_rows(r, config, counts, prepared, share_targets)
                   if not config.learn_online and counts != [1] else [])
-    row = {k: r[k] for k in TABLE_KEYS} | {"grid": r["grid"]["cell_coverage"], "physics": r["physics"]["cell_coverage"],
-                                           "grid_dynamic": (r["grid_dynamic"] or {}).get("cell_coverage"),
-                                           "time_s": r["physics"]["time_s"],
-                                           "controllers": {k: v["cell_coverage"] for k, v in r["controllers"].items()}}
+    row = {k: r[k] for k in TABLE_KEYS} | {
+        "grid_cell_coverage": r["grid"]["cell_coverage"], "physics_cell_coverage": r["physics"]["cell_coverage"],
+        "grid_dynamic_cell_coverage": (r["grid_dynamic"] or {}).get("cell_coverage"), "time_s": r["physics"]["time_s"],
+        "controllers_cell_coverage": {k: v["cell_coverage"] for k, v in r["controllers"].items()}}
     return row, fleet_rows
 
 

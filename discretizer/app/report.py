@@ -24,12 +24,12 @@ TABLE_KEYS = ("map", "noise", "sensing", "estimator", "learn_online", "transfer_
 def table_markdown(rows) -> str:
     """transfer-table's Markdown: one line per room, noise, sensing and agent, the controllers beside (a column each,
     in the order they ran: the registry's, ``discretizer.controllers.classic_names``)."""
-    names = list(dict.fromkeys(k for r in rows for k in r["controllers"]))
+    names = list(dict.fromkeys(k for r in rows for k in r["controllers_cell_coverage"]))
     columns = ["room", "noise", "sensing", "agent", "grid cells cleaned", "physics cells cleaned", "transfer ratio",
                "primitive success", "localisation error mean / p95", "belief accuracy", "recoveries",
                "steps in wrong cell", "back to grid", *names]
     lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
-    ctrl_of = {(r["map"], r["noise"]): r["controllers"] for r in rows if r["controllers"]}
+    ctrl_of = {(r["map"], r["noise"]): r["controllers_cell_coverage"] for r in rows if r["controllers_cell_coverage"]}
     for r in rows:
         c = ctrl_of.get((r["map"], r["noise"]), {})
         ratio = "n/a" if r["transfer_ratio"] is None else f"{r['transfer_ratio']:.3f}"
@@ -37,7 +37,8 @@ def table_markdown(rows) -> str:
         sensing = r["sensing"] if r["sensing"] == "oracle" else f"{r['sensing']} ({r['estimator']})"
         lines.append(f"| {room_name(r['map'])} | {r['noise']} | {sensing} | "
                      f"{'learning' if r['learn_online'] else 'frozen'} | "
-                     f"{r['grid']:.3f} | {r['physics']:.3f} | {ratio} | {r['primitive_success_rate']:.3f} | "
+                     f"{r['grid_cell_coverage']:.3f} | {r['physics_cell_coverage']:.3f} | {ratio} | "
+                     f"{r['primitive_success_rate']:.3f} | "
                      f"{100 * r['localisation_error_mean_m']:.1f} / {100 * r['localisation_error_p95_m']:.1f} cm | "
                      f"{r['belief_accuracy']:.3f} | {r['recoveries']} | {r['steps_in_wrong_cell']} | "
                      f"{r['returns_to_grid']} |{ctrl}")

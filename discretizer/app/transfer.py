@@ -81,7 +81,7 @@ def run_agent(env, agent: SarsaAgent, steps: int, uniforms: np.ndarray, start, s
         params.append(tuple(float(v) for v in agent.values))
         if on_step is not None:
             on_step(t, reward, action, agent.values)
-    return {"cell_coverage": info.get(CELL_COVERAGE), "curve": curve, "params": params, "reward": rewards,
+    return {"cell_coverage": info.get(CELL_COVERAGE), "cell_curve": curve, "params": params, "reward": rewards,
             "info": info, "primitives": primitives, "kidnap": carried, "states": states, "actions": actions}
 
 
@@ -187,9 +187,10 @@ def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, o
         loop.run(controller, seconds, np.random.default_rng(ctrl_ss),
                  on_step=lambda k, tracker=tracker: tracker.update())
         result = tracker.result()
-        out[name] = {"cell_coverage": cells(), "floor_coverage": result.floor_coverage, "time_to_90_s": result.time_to_90_s,
+        out[name] = {"cell_coverage": cells(), "floor_coverage": result.floor_coverage,
+                     "time_to_90_s": result.time_to_90_s,
                      "path_length_m": result.path_length_m, "bumps": result.bumps,
-                     "curve": [(float(t), float(c)) for t, c in result.floor_curve], "record": result.record}
+                     "floor_curve": [(float(t), float(c)) for t, c in result.floor_curve], "record": result.record}
     out.update((name, future.result()) for name, future in elsewhere.items())
     return {name: out[name] for name in names}
 
@@ -257,7 +258,8 @@ def dynamic_grid_run(run: Prepared, paths, step_seconds: float, steps: int, seed
     env = DynamicGridCoverageEnv(MovingCells(paths, run.room.cell_size, step_seconds), grid_map=run.grid_map,
                                  max_steps=steps)
     out = run_agent(env, run.new_agent(learn_online), steps, run.uniforms, run.start, seed)
-    return {"cell_coverage": out["cell_coverage"], "curve": out["curve"], "reward": out["reward"], "step_seconds": step_seconds,
+    return {"cell_coverage": out["cell_coverage"], "cell_curve": out["cell_curve"], "reward": out["reward"],
+            "step_seconds": step_seconds,
             "blocked_by_movers": int(out["info"]["blocked_by_movers"])}
 
 
@@ -329,9 +331,9 @@ def transfer(config: TransferConfig, prepared: Prepared | None = None, video=Non
         "agent": agent, "start_cell": list(run.start),
         "grid_obstacles": ["".join("#" if o else "." for o in row) for row in run.grid_map.obstacles],
         "train_score": run.train_score,
-        "grid": {"cell_coverage": grid_cov, "curve": grid["curve"], "reward": grid["reward"]},
+        "grid": {"cell_coverage": grid_cov, "cell_curve": grid["cell_curve"], "reward": grid["reward"]},
         "grid_dynamic": grid_dynamic,
-        "physics": {"cell_coverage": phys_cov, "curve": phys_run["curve"], "reward": phys_run["reward"],
+        "physics": {"cell_coverage": phys_cov, "cell_curve": phys_run["cell_curve"], "reward": phys_run["reward"],
                     "floor_coverage": float(phys_run["info"]["floor_coverage"]), "time_s": physics_time,
                     "params": phys_run["params"], "record": phys_run["record"],
                     "grid_ceiling": room_grid_ceiling(run.room, start)},

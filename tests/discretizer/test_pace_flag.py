@@ -40,7 +40,7 @@ def test_transfer_pace_reaches_run_planner_and_the_default_is_run_planners_own(t
     assert record["config"]["pace"] == "cautious" and motors_record["config"]["pace"] == "motors"
     seconds = record["physics"]["time_s"]
     assert motors_record["physics"] == record["physics"]  # the agent's run is the same: only the planner's pace moved
-    assert motors["path_length_m"] != default["path_length_m"] and motors["curve"] != default["curve"]
+    assert motors["path_length_m"] != default["path_length_m"] and motors["floor_curve"] != default["floor_curve"]
 
     # The planner beside the agent is run_planner on the agent's robot: at its own default (the results the planner
     # had before it had a flag), and at the pace the flag names.
@@ -49,8 +49,8 @@ def test_transfer_pace_reaches_run_planner_and_the_default_is_run_planners_own(t
         kwargs = {} if pace is None else {"pace": pace}
         want = json.loads(json.dumps(run_planner(ROOM, seconds, 3, noise="mild", sensing="lidar", start=start,
                                                  **kwargs)))
-        assert {k: got[k] for k in ("cell_coverage", "floor_coverage", "path_length_m", "bumps", "curve", "plan")} == \
-               {k: want[k] for k in ("cell_coverage", "floor_coverage", "path_length_m", "bumps", "curve", "plan")}
+        keys = ("cell_coverage", "floor_coverage", "path_length_m", "bumps", "floor_curve", "plan")
+        assert {k: got[k] for k in keys} == {k: want[k] for k in keys}
 
 
 @pytest.mark.slow

@@ -136,9 +136,10 @@ def test_a_small_transfer_table_with_fleet_rows(tmp_path):
                  "--out", str(out)]) == 0
     t = json.loads((out / "table.json").read_text())
     assert not unnamed_coverage_keys(t)
-    _close([(row["physics"], row["localisation_error_mean_m"], row["time_s"]) for row in t["rows"]], TABLE_PIN)
-    assert [row["grid"] for row in t["rows"]] == [row["physics"] for row in t["rows"]]
-    assert [row["controllers"] for row in t["rows"]] == TABLE_CONTROLLERS_PIN
+    _close([(row["physics_cell_coverage"], row["localisation_error_mean_m"], row["time_s"]) for row in t["rows"]],
+           TABLE_PIN)
+    assert [row["grid_cell_coverage"] for row in t["rows"]] == [row["physics_cell_coverage"] for row in t["rows"]]
+    assert [row["controllers_cell_coverage"] for row in t["rows"]] == TABLE_CONTROLLERS_PIN
     fleet = [(f["robots"], f["share_dirt_map"], f["cell_coverage"], f["floor_coverage"], f["primitives"])
              for f in t["fleet_rows"]]
     assert [f[:2] + f[4:] for f in fleet] == [f[:2] + f[4:] for f in FLEET_PIN]

@@ -20,7 +20,7 @@ def test_transfer_fixed_params_with_video(tmp_path, capsys):
     for key in ("transfer_ratio", "primitive_success_rate", "blocked", "mean_position_error_m", "wall_s"):
         assert key in r
     assert set(r["controllers"]) == {"bounce", "boustrophedon"} and not unnamed_coverage_keys(r)
-    assert len(r["grid"]["curve"]) == len(r["physics"]["curve"]) == 26
+    assert len(r["grid"]["cell_curve"]) == len(r["physics"]["cell_curve"]) == 26
     # Noise off and a cell-built room: physics replays the grid exactly.
     assert r["physics"]["cell_coverage"] == r["grid"]["cell_coverage"] and r["transfer_ratio"] in (1.0, None)
     assert r["primitive_success_rate"] == 1.0 and r["mean_position_error_m"] < 0.02
@@ -111,10 +111,10 @@ def test_transfer_table_small(tmp_path, capsys):
     rows = json.loads((out / "table.json").read_text())["rows"]
     assert [(r["noise"], r["sensing"], r["learn_online"]) for r in rows] == [
         (n, s, o) for n in ("none", "mild") for s in ("oracle", "lidar") for o in (False, True)]
-    assert rows[0]["transfer_ratio"] in (1.0, None) and set(rows[0]["controllers"]) == {
+    assert rows[0]["transfer_ratio"] in (1.0, None) and set(rows[0]["controllers_cell_coverage"]) == {
         "bounce", "spiral", "wall", "boustrophedon"}
     # The classic controllers run once per room and noise, beside the first (oracle, frozen) row.
-    assert [bool(r["controllers"]) for r in rows] == [True, False, False, False] * 2
+    assert [bool(r["controllers_cell_coverage"]) for r in rows] == [True, False, False, False] * 2
     for r in rows:
         assert 0 <= r["belief_accuracy"] <= 1 and r["localisation_error_p95_m"] >= r["localisation_error_mean_m"] >= 0
     assert (out / "table.md").read_text().count("| room30_b |") == 8

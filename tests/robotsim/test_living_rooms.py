@@ -223,7 +223,7 @@ def test_the_agent_runs_in_the_living_room_on_the_map_it_was_given_beside_its_dy
     assert dyn["grid"] == static["grid"]  # trained and run on the static grid alike
     assert static["grid_dynamic"] is None
     g = dyn["grid_dynamic"]
-    assert g["step_seconds"] == pytest.approx(dyn["physics"]["time_s"] / 10) and len(g["curve"]) == 11
+    assert g["step_seconds"] == pytest.approx(dyn["physics"]["time_s"] / 10) and len(g["cell_curve"]) == 11
     assert 0 <= g["cell_coverage"] <= 1 and dyn["primitives"] == 10
 
 

@@ -144,7 +144,7 @@ def _max_penetration(tmp_path, controller: str, room: str, seconds: float, noise
     assert main(["run", "--map", map_path(room), "--controller", controller, "--seconds",
                  str(seconds), "--noise", noise, "--out", str(out)]) == 0
     metrics = json.loads((out / "result.json").read_text())["metrics"]
-    assert all(math.isfinite(v) for v in (metrics["floor_coverage"], metrics["path_length_m"], metrics["max_penetration_m"]))
+    assert all(math.isfinite(metrics[k]) for k in ("floor_coverage", "path_length_m", "max_penetration_m"))
     return metrics["max_penetration_m"]
 
 
