@@ -40,7 +40,7 @@ def fleet_transfer(config, prepared=None, video=None, seconds: float | None = No
                          sensing=SensingConfig(mode=config.sensing).validate(), estimator=config.estimator,
                          max_steps=steps, obstacles=run.setting.obstacles, mcl_config=config.mcl_config(),
                          radio=config.radio_spec(), live_obstacles=config.live_obstacles,
-                         recentre=config.recentre, wall_relocalise=config.wall_relocalise)
+                         recentre=config.recentre, wall_relocalise=config.wall_relocalise, pace=config.pace)
     first = fleet.reset(seed, run.start, config.starts)
     budget = steps if primitives is None else int(primitives)
     agents, uniforms = {}, {}
@@ -69,7 +69,7 @@ def fleet_transfer(config, prepared=None, video=None, seconds: float | None = No
             "estimator": config.estimator, "learn_online": learn_online, "episodes": config.episodes,
             "steps": steps, "agent": run.described, "kinds": list(config.robots), "share_q": config.share_q,
             "share_dirt_map": config.share_dirt_map, "share_targets": config.share_targets, "seconds": seconds,
-            "grid_coverage": grid_run(run, learn_online)["cell_coverage"], **m, "wall_s": time.perf_counter() - t0}
+            "grid_cell_coverage": grid_run(run, learn_online)["cell_coverage"], **m, "wall_s": time.perf_counter() - t0}
 
 
 def same_time_rows(lone: dict, config, counts, prepared=None, share_targets: bool = False) -> list[dict]:

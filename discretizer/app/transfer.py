@@ -16,10 +16,11 @@ import time
 import numpy as np
 
 from basekit import streams
-from basekit.cells import MOVES
+from basekit.cells import CELL_COVERAGE, MOVES
 from basekit.errors import InputError
 from discretizer.config import TransferConfig
 from discretizer.env_physics import PhysicsCoverageEnv
+from discretizer.pace import DEFAULT_PACE
 from discretizer.prepare import AgentSpec, Prepared, prepare  # noqa: F401 (AgentSpec: the transfer's agent)
 from discretizer.raster import room_grid_ceiling
 from discretizer.sensing import SensingConfig
@@ -76,11 +77,11 @@ def run_agent(env, agent: SarsaAgent, steps: int, uniforms: np.ndarray, start, s
         action = agent.step(reward, obs, uniforms[t + 1])
         states.append(int(obs))
         actions.append(int(action))
-        curve.append(info.get("coverage"))
+        curve.append(info.get(CELL_COVERAGE))
         params.append(tuple(float(v) for v in agent.values))
         if on_step is not None:
             on_step(t, reward, action, agent.values)
-    return {"cell_coverage": info.get("coverage"), "curve": curve, "params": params, "reward": rewards,
+    return {"cell_coverage": info.get(CELL_COVERAGE), "cell_curve": curve, "params": params, "reward": rewards,
             "info": info, "primitives": primitives, "kidnap": carried, "states": states, "actions": actions}
 
 
@@ -150,12 +151,12 @@ def kidnap_stats(kidnap, primitives, within_m: float = KIDNAP_RECOVERED_M) -> di
 
 def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, obstacles, threshold,
                     hardware: str = "lidar", sensing: str | None = None, estimator: str = "mcl", pool=None,
-                    mcl_config=None) -> dict:
+                    mcl_config=None, pace=DEFAULT_PACE) -> dict:
     """Each controller of ``names`` (``discretizer.controllers``) for ``seconds`` in the same room from the same pose,
     on the same robot as the agent: through its driver (``robotsim.loop.DriverLoop``), its fan read from the robot's
     range sensor. A controller that localises (the ``planner``) does it as the agent does (``sensing``, default
-    ``hardware``, ``estimator`` and ``mcl_config``, the localiser's ``MCLConfig``) on the agent's robot of the same
-    seed; given a ``pool`` (a ``concurrent.futures.Executor``), it runs there while the others run here (the same
+    ``hardware``, ``estimator`` and ``mcl_config``, the localiser's ``MCLConfig``; at ``pace``,
+    ``discretizer.pace``) on the agent's robot of the same seed; given a ``pool`` (a ``concurrent.futures.Executor``), it runs there while the others run here (the same
     result: each run has its own seeds). Each entry carries its coverage ``record``, in the order of ``names``."""
     from discretizer.controllers import ControllerSetting, make_bridge_controller
     from discretizer.scoring import CellCoverage
@@ -166,7 +167,7 @@ def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, o
     from robotsim.metrics import CoverageTracker
 
     rc = RobotConfig()
-    setting = ControllerSetting(rc, room, obstacles, hardware, sensing, estimator, mcl_config)
+    setting = ControllerSetting(rc, room, obstacles, hardware, sensing, estimator, mcl_config, pace)
     out, elsewhere = {}, {}
     for name in names:
         controller = make_bridge_controller(name, setting)
@@ -186,9 +187,10 @@ def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, o
         loop.run(controller, seconds, np.random.default_rng(ctrl_ss),
                  on_step=lambda k, tracker=tracker: tracker.update())
         result = tracker.result()
-        out[name] = {"cell_coverage": cells(), "floor_coverage": result.coverage, "time_to_90_s": result.time_to_90_s,
+        out[name] = {"cell_coverage": cells(), "floor_coverage": result.floor_coverage,
+                     "time_to_90_s": result.time_to_90_s,
                      "path_length_m": result.path_length_m, "bumps": result.bumps,
-                     "curve": [(float(t), float(c)) for t, c in result.coverage_curve], "record": result.record}
+                     "floor_curve": [(float(t), float(c)) for t, c in result.floor_curve], "record": result.record}
     out.update((name, future.result()) for name, future in elsewhere.items())
     return {name: out[name] for name in names}
 
@@ -256,7 +258,8 @@ def dynamic_grid_run(run: Prepared, paths, step_seconds: float, steps: int, seed
     env = DynamicGridCoverageEnv(MovingCells(paths, run.room.cell_size, step_seconds), grid_map=run.grid_map,
                                  max_steps=steps)
     out = run_agent(env, run.new_agent(learn_online), steps, run.uniforms, run.start, seed)
-    return {"cell_coverage": out["cell_coverage"], "curve": out["curve"], "reward": out["reward"], "step_seconds": step_seconds,
+    return {"cell_coverage": out["cell_coverage"], "cell_curve": out["cell_curve"], "reward": out["reward"],
+            "step_seconds": step_seconds,
             "blocked_by_movers": int(out["info"]["blocked_by_movers"])}
 
 
@@ -315,7 +318,7 @@ def transfer(config: TransferConfig, prepared: Prepared | None = None, video=Non
     ctrl = run_controllers(run.room, config.controllers, physics_time, seed, config.noise, start,
                            run.grid_map.obstacles, sensing_cfg.dirty_threshold,
                            config.hardware, config.sensing, config.estimator, pool,
-                           config.mcl_config()) if config.controllers else {}
+                           config.mcl_config(), config.pace) if config.controllers else {}
     grid_dynamic = None
     if run.room.movers and phys_run["mover_paths"]:
         grid_dynamic = dynamic_grid_run(run, phys_run["mover_paths"], physics_time / steps, steps, seed, learn_online)
@@ -328,9 +331,9 @@ def transfer(config: TransferConfig, prepared: Prepared | None = None, video=Non
         "agent": agent, "start_cell": list(run.start),
         "grid_obstacles": ["".join("#" if o else "." for o in row) for row in run.grid_map.obstacles],
         "train_score": run.train_score,
-        "grid": {"cell_coverage": grid_cov, "curve": grid["curve"], "reward": grid["reward"]},
+        "grid": {"cell_coverage": grid_cov, "cell_curve": grid["cell_curve"], "reward": grid["reward"]},
         "grid_dynamic": grid_dynamic,
-        "physics": {"cell_coverage": phys_cov, "curve": phys_run["curve"], "reward": phys_run["reward"],
+        "physics": {"cell_coverage": phys_cov, "cell_curve": phys_run["cell_curve"], "reward": phys_run["reward"],
                     "floor_coverage": float(phys_run["info"]["floor_coverage"]), "time_s": physics_time,
                     "params": phys_run["params"], "record": phys_run["record"],
                     "grid_ceiling": room_grid_ceiling(run.room, start)},

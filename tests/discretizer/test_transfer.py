@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from discretizer.app.cli import main
-from tests.support import map_path, refused
+from tests.support import map_path, refused, unnamed_coverage_keys
 
 SMALL = ["--episodes", "3", "--steps", "25", "--seed", "1"]
 
@@ -19,8 +19,8 @@ def test_transfer_fixed_params_with_video(tmp_path, capsys):
     r = json.loads((out / "result.json").read_text())
     for key in ("transfer_ratio", "primitive_success_rate", "blocked", "mean_position_error_m", "wall_s"):
         assert key in r
-    assert set(r["controllers"]) == {"bounce", "boustrophedon"}
-    assert len(r["grid"]["curve"]) == len(r["physics"]["curve"]) == 26
+    assert set(r["controllers"]) == {"bounce", "boustrophedon"} and not unnamed_coverage_keys(r)
+    assert len(r["grid"]["cell_curve"]) == len(r["physics"]["cell_curve"]) == 26
     # Noise off and a cell-built room: physics replays the grid exactly.
     assert r["physics"]["cell_coverage"] == r["grid"]["cell_coverage"] and r["transfer_ratio"] in (1.0, None)
     assert r["primitive_success_rate"] == 1.0 and r["mean_position_error_m"] < 0.02
@@ -39,6 +39,7 @@ def test_transfer_grn_learning_online_with_noise(tmp_path):
                  "--noise", "realistic", "--learn-online", "--controllers", "none", "--out", str(out)]) == 0
     r = json.loads((out / "result.json").read_text())
     assert r["agent"]["type"] == "grn" and r["learn_online"] and r["noise"] == "realistic"
+    assert 0 <= r["physics"]["cell_coverage"] <= 1 and not unnamed_coverage_keys(r)
     alphas = [p[0] for p in r["physics"]["params"]]
     assert len(alphas) == 25 and all(0 <= a <= 1 for a in alphas)
     assert 0 <= r["primitive_success_rate"] <= 1
@@ -110,10 +111,10 @@ def test_transfer_table_small(tmp_path, capsys):
     rows = json.loads((out / "table.json").read_text())["rows"]
     assert [(r["noise"], r["sensing"], r["learn_online"]) for r in rows] == [
         (n, s, o) for n in ("none", "mild") for s in ("oracle", "lidar") for o in (False, True)]
-    assert rows[0]["transfer_ratio"] in (1.0, None) and set(rows[0]["controllers"]) == {
+    assert rows[0]["transfer_ratio"] in (1.0, None) and set(rows[0]["controllers_cell_coverage"]) == {
         "bounce", "spiral", "wall", "boustrophedon"}
     # The classic controllers run once per room and noise, beside the first (oracle, frozen) row.
-    assert [bool(r["controllers"]) for r in rows] == [True, False, False, False] * 2
+    assert [bool(r["controllers_cell_coverage"]) for r in rows] == [True, False, False, False] * 2
     for r in rows:
         assert 0 <= r["belief_accuracy"] <= 1 and r["localisation_error_p95_m"] >= r["localisation_error_mean_m"] >= 0
     assert (out / "table.md").read_text().count("| room30_b |") == 8
