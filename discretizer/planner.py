@@ -18,7 +18,10 @@ the pose estimate, never the simulator's truth), and where such points stand in
 its way, within its stopping distance and ``SEEN_AHEAD_M`` of its front, it
 stops short of them and watches for up to ``SEEN_WAIT_S``: a person or the cat
 who walks on is let by, and the sweep goes on without a bump; what is still
-there then is driven on past, the bumper the judge. What it meets with the
+there then and moved while it watched (someone who keeps coming back into its
+way) ends the sweep there, that place taken out of the free space for a while
+and the rest of the sweep driven next, round it, as after a bump; what is still
+there and stood still is driven on past, the bumper the judge. What it meets with the
 bumper (its lidar missed it, or it stayed): the place where the bumper fired is taken
 out of the free space for ``BLOCK_S`` seconds, unless the map has an obstacle
 there (the body's front within ``KNOWN_BUMP_M`` of it, or any point of the
@@ -76,7 +79,8 @@ BLOCK_S = 60.0
 """How long a place where the bumper fired stays out of the free space (s) ..."""
 SEEN_BLOCK_S = 20.0
 """... and how long if the lidar saw something the map lacks there too (within SEEN_NEAR_M: a person or the cat,
-who move on; in the living room 60 s covered less, docs/COVERAGE.md)."""
+who move on; in the living room 60 s covered less, docs/COVERAGE.md); also how long the place of what moved and
+stayed in the robot's way is out (SEEN_MOVED_M)."""
 SEEN_NEAR_M = 0.15
 """A point seen this close to where the bumper fired is the thing bumped."""
 BLOCK_M = 0.08
@@ -191,6 +195,13 @@ point seen (the robot's body and a margin)."""
 SEEN_WAIT_S = 6.0
 """The robot stands this long for what it sees in its way to go (a person waits 3 s for a robot in theirs and then
 turns back; in the living room 2, 4 and 8 s covered less: docs/COVERAGE.md)."""
+SEEN_MOVED_M = 0.08
+"""What is still in the way after SEEN_WAIT_S and whose points seen in the way moved this far (their mean) while the
+robot stood is someone who keeps coming back there (the living room's person, turning back at the end of their walk
+each time the robot stands in it): the sweep ends and the place is taken out of the free space for SEEN_BLOCK_S, as
+a bump where the lidar saw the thing bumped, instead of driving into them. What stood still (a chair moved, the map's
+wall seen through the estimate's error) is driven on past. In the living room 0.04 and 0.12 covered less, and so did
+every stop that outlasted its wait ending the sweep, which also cut a static room's corridor (docs/COVERAGE.md)."""
 
 LOST_UNEXPLAINED = 0.3
 """A scan of which more than this fraction lies off the map's surfaces says the estimate is wrong: the robot does not
@@ -277,8 +288,11 @@ class FollowPath(_Motion):
     Points the robot has seen that its map lacks (``sense.seen``, the env's obstacle belief; None: it keeps none)
     in its way (:meth:`_in_way`), less those ``mapped(points)`` (a bool per point) says are the map's own surfaces
     seen through the estimate's error, stop it: it stands watching (``watching``, so the loop reads the scans) until
-    they are out of the way at full speed (then drives on) or SEEN_WAIT_S pass (then drives on past them, not looking
-    again until SEEN_PASS_M beyond: what stays is found by the bumper, as above); ``seen_waits`` counts the stops."""
+    they are out of the way at full speed (then drives on) or SEEN_WAIT_S pass: then, if the points in its way moved
+    while it watched (their mean by more than SEEN_MOVED_M: someone who keeps coming back), it ends there (reason
+    "seen", ``seen_at`` the point nearest it, ``rest`` what of the path is left); if they stood still, it drives on
+    past them, not looking again until SEEN_PASS_M beyond (what stays is found by the bumper, as above).
+    ``seen_waits`` counts the stops."""
 
     def __init__(self, points, room, spec, sense, config=None, end_bump_m: float = 0.0, known=None, known_side=None,
                  stand_off=None, mapped=None, pace: Pace = CAUTIOUS):
@@ -297,6 +311,8 @@ class FollowPath(_Motion):
         """The pose estimate when the bumper fired."""
         self.seen_waits = 0
         """Times it stopped for something seen in its way."""
+        self.seen_at: tuple[float, float] | None = None
+        """When it ended for what moved and stayed in its way: where (the point seen nearest the robot)."""
         self.rest: tuple = ()
         """When it ends early: the path's points after the segment it was on."""
         self._profile()
@@ -453,15 +469,26 @@ class FollowPath(_Motion):
                     self.seen_waits += 1
                     self.watching = True
                     deadline = s.time + SEEN_WAIT_S
+                    first, moved = way.mean(axis=0), False
                     while way is not None and s.time < deadline:
                         s = yield (0.0, 0.0)
                         to_go = left_to_stop - ((s.pose[0] - x) * math.cos(self.seg_heading[j])
                                                 + (s.pose[1] - y) * math.sin(self.seg_heading[j]))
                         way = self._in_way(s, self.seg_heading[j], to_go, self.top)  # clear for full speed
+                        if way is not None and not moved:
+                            c = way.mean(axis=0)
+                            moved = math.hypot(c[0] - first[0], c[1] - first[1]) > SEEN_MOVED_M
                     self.watching = False
                     best_t, v = s.time, 0.0
                     if way is None:
                         continue
+                    if moved:
+                        # Someone who keeps coming back into the way (a person turning back each time the robot
+                        # stands in their walk): the place is taken out, the rest driven round it, no bump.
+                        near = way[int(np.argmin(np.hypot(way[:, 0] - s.pose[0], way[:, 1] - s.pose[1])))]
+                        self.seen_at = (float(near[0]), float(near[1]))
+                        self.rest = tuple(map(tuple, self.pts[j + 1:]))
+                        return self._finish(s, False, True, "seen", goal)
                     # Still there (something that stays, or an estimate off by more than the map's tolerance): driven
                     # on past it, the bumper the judge, as without a lidar.
                     hx, hy = math.cos(self.seg_heading[j]), math.sin(self.seg_heading[j])
@@ -650,14 +677,26 @@ class PlannedCoverage:
         rest = getattr(motion, "rest", ())
         if not result.success and leg.kind in RESUMED and len(rest) >= 2:
             self._resume = Leg(tuple(rest), leg.kind)
-        if motion.bumped_at is not None:  # the follower judged it something the map lacks (``_known_bump``), then
+        self._take_out(motion)
+        return result
+
+    def _take_out(self, motion) -> None:
+        """Take out of the free space where a follower (a :class:`FollowPath` that has ended) met something the map
+        lacks: where the bumper fired (``bumped_at``, the follower judged it not the map's, ``_known_bump``; held
+        SEEN_BLOCK_S where the lidar saw something there too, else BLOCK_S), or what moved and stayed in its way
+        (``seen_at``; held SEEN_BLOCK_S)."""
+        p, now = self.planner, self.env.driver.time
+        if motion.seen_at is not None:
+            bx, by = motion.seen_at
+            self._blocked.append((bx, by, now + SEEN_BLOCK_S))
+            p.block(bx, by, p.radius + BLOCK_M)
+        if motion.bumped_at is not None:
             self.bumps += 1
             bx, by, bth = motion.bumped_at
             bx, by = bx + p.radius * math.cos(bth), by + p.radius * math.sin(bth)
             hold = SEEN_BLOCK_S if self._seen_near(bx, by) else BLOCK_S
-            self._blocked.append((bx, by, env.driver.time + hold))
+            self._blocked.append((bx, by, now + hold))
             p.block(bx, by, p.radius + BLOCK_M)
-        return result
 
     def _known(self, x: float, y: float, near: float = KNOWN_BUMP_M) -> bool:
         """Whether (x, y) is within ``near`` of the map's obstacles (or outside the map's floor)."""
