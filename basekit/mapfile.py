@@ -226,7 +226,7 @@ def parse_start(raw: Any, source: str, fld: str = "start") -> StartSpec:
 
 def parse_starts(raw: Any, source: str) -> tuple[StartSpec, ...]:
     """The ``starts`` field: one ``start`` mapping per robot of a fleet, 1 to MAX_ROBOTS of them."""
-    from basekit.fleet import MAX_ROBOTS
+    from basekit.team import MAX_ROBOTS
 
     if not isinstance(raw, list) or not 1 <= len(raw) <= MAX_ROBOTS:
         raise InputError(f"must be a list of 1 to {MAX_ROBOTS} start poses ({{x, y, theta}})", source, "starts")

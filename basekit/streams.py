@@ -8,7 +8,7 @@ from it (the pins in tests/pins would say so).
 
 Not here because they take no key: a simulator's or localiser's own children (``ss.spawn(n)``, in the
 order their owner documents), and a fleet's robot i > 0, seeded from ``SeedSequence([seed, i])``
-(``discretizer.fleet.robot_seed``; robot indices are below every entropy word of this table).
+(``discretizer.physics_fleet.robot_seed``; robot indices are below every entropy word of this table).
 """
 
 # Spawn-key slots.
@@ -24,7 +24,7 @@ TASK_DRAW_KEY = 1
 """neuromod.evolve_run: the task draws of evolution run r, ``spawn_key=(r, TASK_DRAW_KEY, generation)``
 (under the run's own slot, so it meets none of the keys above)."""
 RADIO_KEY = 0x4AD10
-"""discretizer.fleet: a fleet radio's losses and latencies, a slot under the room's seed."""
+"""discretizer.physics_fleet: a fleet radio's losses and latencies, a slot under the room's seed."""
 
 # Entropy words after the seed.
 MAP_DRAW = 0x4D4150

@@ -88,8 +88,8 @@ episodes_type, steps_type, step_type = _training("episodes"), _training("steps")
 
 
 def robot_count(text: str) -> int:
-    """A number of robots a room holds (1 to ``basekit.fleet.MAX_ROBOTS``)."""
-    from basekit.fleet import MAX_ROBOTS
+    """A number of robots a room holds (1 to ``basekit.team.MAX_ROBOTS``)."""
+    from basekit.team import MAX_ROBOTS
 
     return argtypes.number(int, low=1, high=MAX_ROBOTS, limit_reason="robots a room holds")(text)
 

@@ -7,10 +7,10 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
 from basekit.cells import CELL_COVERAGE
-from basekit.fleet import agent_names, check_actions
+from basekit.team import agent_names, check_actions
 from discretizer.controllers import AGENT
 from discretizer.env_physics import DEFAULT_ROOM
-from discretizer.fleet import FleetSpec, PhysicsFleet
+from discretizer.physics_fleet import FleetSpec, PhysicsFleet
 from neuromod.grid import N_ACTIONS, N_STATES
 
 

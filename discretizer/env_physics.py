@@ -147,7 +147,7 @@ class PhysicsCoverageEnv(gym.Env):
     Tick programmes: :meth:`primitive_ticks`, :meth:`return_ticks`, :meth:`idle_ticks` and
     :meth:`step_ticks` are generators yielding the ticks to let pass (built from one control period,
     ``_tick``, and ``_motion_ticks``, the per-period loop of a motion). They exist for fleets: a shared room
-    (``discretizer.fleet``) advances every robot's programme in lockstep, one world tick for all; a robot
+    (``discretizer.physics_fleet``) advances every robot's programme in lockstep, one world tick for all; a robot
     alone runs them through :func:`run_alone` (``step``, ``run_primitive``).
     """
 
@@ -198,7 +198,7 @@ class PhysicsCoverageEnv(gym.Env):
         """The episode's :class:`~discretizer.scoring.TruthScore`, the env's one door to its robot's ground truth
         (None for a robot without one)."""
         self.claimed = None
-        """A callable giving the cells teammates claim (``discretizer.fleet``, ``share_targets``), else None: the
+        """A callable giving the cells teammates claim (``discretizer.physics_fleet``, ``share_targets``), else None: the
         percept shows them obstructed, so this robot leaves their dirt to them."""
 
     @property
@@ -380,7 +380,7 @@ class PhysicsCoverageEnv(gym.Env):
     def primitive_ticks(self, action: int, view_blocked: bool = False):
         """One primitive as a tick programme: it yields the ticks to let pass (the wheels commanded) and
         returns its result. :meth:`run_primitive` lets them pass alone; a shared room lets them pass for
-        every robot at once (``discretizer.fleet``)."""
+        every robot at once (``discretizer.physics_fleet``)."""
         prim = Primitive(action, self.room, self.hardware_spec, self.sense(), view_blocked, self.primitive_config)
         self._refusals = self._refusals + 1 if prim.refused else 0
         if self._refusals >= LOOK_AFTER_REFUSALS and self.sensing.honest:

@@ -56,7 +56,7 @@ room's plan (its lanes not joined by U-turns, which would make them one
 leg), in order, are cut into as many runs of equal estimated time as
 there are robots, each robot drives its own run (its first route planned from
 where it stands) and then the floor of its run it has missed; the room of
-several planners is :func:`discretizer.fleet.run_planner_fleet`.
+several planners is :func:`discretizer.physics_fleet.run_planner_fleet`.
 """
 
 from __future__ import annotations

@@ -112,9 +112,9 @@ def write_sweep_figures(rows, summary, out: Path, label: str) -> None:
 
 
 def cmd_bench(args) -> int:
-    from neuromod.bench import collect
+    from neuromod import bench_grn, bench_sarsa
 
-    results = collect(quick=args.quick)
+    results = {**bench_sarsa.sarsa_figures(args.quick), **bench_grn.collect(quick=args.quick)}
     if args.json:
         print(json.dumps(results))
     else:

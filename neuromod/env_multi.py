@@ -7,7 +7,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
-from basekit.fleet import MAX_ROBOTS, ROBOT_COLOURS, agent_names, check_actions
+from basekit.team import MAX_ROBOTS, ROBOT_COLOURS, agent_names, check_actions
 from neuromod.env_grid import episode_cells, grid_frame
 from neuromod.grid import N_ACTIONS, N_STATES
 from neuromod.maps import GridMap, as_grid_map

@@ -75,10 +75,10 @@ def load_team_q_tables(path: str | Path, field: str | None = None) -> tuple[np.n
     """The finite (T, states, actions) tables and the header of a :func:`save_team_q_tables` file.
 
     Refused, naming the file and the field: not a ``.npz``, no or a damaged ``header``, a header of another
-    format, tables of the wrong shape or more than ``basekit.fleet.MAX_ROBOTS``, a count that disagrees with the
+    format, tables of the wrong shape or more than ``basekit.team.MAX_ROBOTS``, a count that disagrees with the
     header's ``robots`` and ``shared``, values that are not finite.
     """
-    from basekit.fleet import MAX_ROBOTS
+    from basekit.team import MAX_ROBOTS
     from basekit.userfiles import decode_text, parse_json
 
     source = str(path)

@@ -22,7 +22,7 @@ import numpy as np
 from numba import njit
 
 from basekit.cells import CLEAN, DIRTY, OBSTRUCTED
-from basekit.fleet import MAX_ROBOTS
+from basekit.team import MAX_ROBOTS
 from neuromod.grid import MOVES, N_ACTIONS, VIEW_LEN, cell_at, encode_view, read_view, state_index
 from neuromod.grn import N_INPUTS, _grn_outputs, _grn_steps
 from neuromod.sarsa import (

@@ -18,7 +18,7 @@ from basekit.argtypes import number, positive, unit_float
 from basekit.cells import DIRTY
 from basekit.errors import InputError
 from basekit.flags import config_flag
-from basekit.fleet import MAX_ROBOTS
+from basekit.team import MAX_ROBOTS
 from neuromod.env_grid import episode_cells
 from neuromod.grid import N_ACTIONS, N_STATES
 from neuromod.maps import GridMap

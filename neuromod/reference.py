@@ -267,7 +267,7 @@ def train_team_reference(obstacles, wrap, dirt, starts, rand, epsilon, Q, source
 def train_multi_reference(grid_map, cfg, seed: int, params=(0.1, 0.9, 0.7), genome=None, tables: bool = False):
     """``neuromod.multi_train.train_multi`` step by step: ``MultiGrid`` and one ``SarsaAgent`` per robot; with
     ``tables``, (history, Q) as ``train_multi_tables`` returns them."""
-    from basekit.fleet import MAX_ROBOTS
+    from basekit.team import MAX_ROBOTS
     from neuromod.agent import GRNParams
     from neuromod.env_grid import episode_cells
     from neuromod.grid import N_ACTIONS, N_STATES

@@ -18,7 +18,7 @@ from basekit.argtypes import non_negative, number, positive, unit_float
 from basekit.cells import GRID_SIZE
 from basekit.errors import InputError
 from basekit.flags import config_flag
-from basekit.fleet import MAX_ROBOTS
+from basekit.team import MAX_ROBOTS
 from neuromod import changes
 from neuromod.grid import N_ACTIONS
 from neuromod.grn import EPSILON_INDEX, N_MODULATED, STEPS_PER_ACTION

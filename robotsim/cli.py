@@ -221,7 +221,7 @@ def _add_bench(sub) -> None:
 
 
 def _bench(args) -> int:
-    from robotsim.bench import run_bench
+    from robotsim.bench_sim import run_bench
 
     figures = run_bench(seconds=args.seconds, frames=args.frames, repeats=args.repeats)
     if args.json:
@@ -275,7 +275,7 @@ def _add_drift(sub) -> None:
 def _drift(args) -> int:
     import platform
 
-    from robotsim.bench import repo_map
+    from robotsim.bench_sim import repo_map
     from robotsim.drift import measure_drift, square_start
     from robotsim.noise import noise_preset
     from robotsim.room import load_room

@@ -13,7 +13,7 @@ Each robot's driver is a :class:`robotsim.driver.SimDriver` on its own
 for the whole room, so a room of robots is stepped by :func:`lockstep`: each robot's moves are a tick
 programme (a generator that commands the wheels and yields the ticks to let pass, as
 ``robotsim.loop.ControlLoop.ticks`` makes of a controller), and the world steps to the nearest end of a wait.
-Who runs what next is the caller's (``discretizer.fleet`` chooses each robot's next primitive).
+Who runs what next is the caller's (``discretizer.physics_fleet`` chooses each robot's next primitive).
 """
 
 from __future__ import annotations

@@ -20,7 +20,7 @@ import cv2
 import numpy as np
 
 from basekit.cells import CLEAN, DIRTY, OBSTRUCTED
-from basekit.fleet import ROBOT_COLOURS
+from basekit.team import ROBOT_COLOURS
 from robotsim.room import Room
 from robotsim.shapes import Circle, Polygon, Rect
 
@@ -67,7 +67,7 @@ class RenderConfig:
 
 class Renderer:
     """Draws a :class:`robotsim.body.Robot` in its room, with every robot of its world (each in its
-    own colour, ``basekit.fleet.ROBOT_COLOURS``, when there are several); call :meth:`frame` per video frame."""
+    own colour, ``basekit.team.ROBOT_COLOURS``, when there are several); call :meth:`frame` per video frame."""
 
     def __init__(self, room: Room, config: RenderConfig | None = None):
         self.room = room

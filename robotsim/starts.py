@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 from basekit.errors import InputError
-from basekit.fleet import MAX_ROBOTS
+from basekit.team import MAX_ROBOTS
 from robotsim.room import START_CLEARANCE, Pose, Room
 
 GAP_M = 0.02  # between two bodies the rule sets side by side

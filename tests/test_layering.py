@@ -73,6 +73,28 @@ def test_the_bridges_library_never_imports_its_application_layer():
     assert bad == []
 
 
+# Names a newcomer met in several packages at once, each holding something else (the team's limits, the simulator's
+# room of robots, the bridge's; four benches timing four things): one package's module may hold each name.
+ONE_HOLDER = ("fleet.py", "bench.py")
+
+
+def _holders(files, name: str) -> list[str]:
+    """The packages and subpackages among ``files`` (paths relative to the checkout) holding a module ``name``."""
+    return sorted(str(pathlib.PurePath(f).parent) for f in files if pathlib.PurePath(f).name == name)
+
+
+def test_the_name_check_sees_a_name_held_twice():
+    files = ["basekit/fleet.py", "robotsim/fleet.py", "discretizer/app/bench.py", "neuromod/bench_grn.py"]
+    assert _holders(files, "fleet.py") == ["basekit", "robotsim"]
+    assert _holders(files, "bench.py") == ["discretizer/app"]
+
+
+@pytest.mark.parametrize("name", ONE_HOLDER)
+def test_no_two_packages_hold_a_module_of_one_of_these_names(name):
+    files = [path.relative_to(ROOT).as_posix() for pkg in PACKAGES for path in (ROOT / pkg).rglob("*.py")]
+    assert len(_holders(files, name)) <= 1, _holders(files, name)
+
+
 def _cycles(graph: dict[str, set[str]]) -> list[set[str]]:
     """Strongly connected components with more than one module, or a module importing itself (Tarjan)."""
     index, low, stack, on_stack, out = {}, {}, [], set(), []

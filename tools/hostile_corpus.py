@@ -1458,9 +1458,9 @@ def prepare_bases(folder: Path, quiet: bool = True) -> None:
     from neuromod.table2 import Budget, _rl_rows
     from neuromod.training import TrainConfig
 
-    for module in ("robotsim.episode", "robotsim.render", "robotsim.video", "robotsim.drift", "robotsim.bench",
-                   "discretizer.fleet", "discretizer.app.replay", "discretizer.app.video", "discretizer.app.plots",
-                   "discretizer.app.bench", "neuromod.ablation", "neuromod.choices", "neuromod.multi_train",
+    for module in ("robotsim.episode", "robotsim.render", "robotsim.video", "robotsim.drift", "robotsim.bench_sim",
+                   "discretizer.physics_fleet", "discretizer.app.replay", "discretizer.app.video", "discretizer.app.plots",
+                   "discretizer.app.bench_bridge", "neuromod.ablation", "neuromod.choices", "neuromod.multi_train",
                    "neuromod.table2", "neuromod.plots", "distributed", "matplotlib.pyplot", "tqdm", "scipy.ndimage"):
         __import__(module)
     folder.mkdir(parents=True, exist_ok=True)

@@ -60,7 +60,7 @@ GROUPS = {
 
 def main(seconds: float = 120.0) -> dict:
     import robotsim.sim
-    from robotsim.bench import bench_room
+    from robotsim.bench_sim import bench_room
     from robotsim.controllers import make_controller
     from robotsim.episode import run_episode
     from robotsim.sim import Simulation

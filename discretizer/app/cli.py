@@ -416,7 +416,7 @@ def _run(args, config: TransferConfig | None = None, cache=None, pool=None) -> i
 def _check_fit(setting, robots: int = 1, starts=None) -> None:
     """Before anything runs (the room itself and its start were checked by ``discretizer.prepare.room_setting``):
     the ``starts`` cells are free for the robot, or else ``robots`` robots fit by the start rule."""
-    from discretizer.fleet import fleet_start_cells
+    from discretizer.physics_fleet import fleet_start_cells
     from robotsim import RobotConfig
 
     from robotsim.living import check_movers_clear
@@ -497,7 +497,7 @@ def _add_bench(sub) -> None:
                        "the localiser's weighting kernel against its plain-Python reference; and, as a same-run "
                        "reference for this machine's speed, the simulator's physics real-time factor.")
     p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
-    from discretizer.app.bench import REPEATS
+    from discretizer.app.bench_bridge import REPEATS
 
     p.add_argument("--repeats", type=argtypes.bench_repeats, default=REPEATS,
                    help=f"timed runs, best kept (default {REPEATS})")
@@ -507,8 +507,8 @@ def _add_bench(sub) -> None:
 
 
 def _bench(args) -> int:
-    from discretizer.app.bench import primitive_figures
-    from robotsim.bench import bench_room, time_physics
+    from discretizer.app.bench_bridge import primitive_figures
+    from robotsim.bench_sim import bench_room, time_physics
 
     figures = primitive_figures(repeats=args.repeats)
     physics_wall, _ = time_physics(bench_room(), args.seconds, args.repeats)

@@ -1,5 +1,5 @@
 """Transfers with several robots in the room: :func:`fleet_transfer` (``transfer --robots``) and the transfer
-table's fleet rows (:func:`same_time_rows`), run on :class:`discretizer.fleet.PhysicsFleet`."""
+table's fleet rows (:func:`same_time_rows`), run on :class:`discretizer.physics_fleet.PhysicsFleet`."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import numpy as np
 
 from basekit import streams
 from discretizer.controllers import AGENT
-from discretizer.fleet import FleetSpec, PhysicsFleet
+from discretizer.physics_fleet import FleetSpec, PhysicsFleet
 
 SAME_TIME_PRIMITIVES = 4  # a same-time run's budget, in lone runs' primitives: more than the time allows
 

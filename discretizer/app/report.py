@@ -46,7 +46,7 @@ def table_markdown(rows) -> str:
 
 
 def same_time_markdown(rows) -> str:
-    """transfer-table's second Markdown table: several robots against the lone one in its time (discretizer.fleet)."""
+    """transfer-table's second Markdown table: several robots against the lone one in its time (discretizer.physics_fleet)."""
     lines = ["| room | noise | sensing | robots | dirt map | cells cleaned | floor covered | redundancy "
              "| robot collisions | primitives | primitive success | localisation error mean | time |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]

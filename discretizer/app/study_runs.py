@@ -6,7 +6,7 @@ controller runs in physics:
 
 - ``agent``: the grid-trained SARSA(lambda) agent (a Q-table trained once per
   room, policy and seed, handed in), one :class:`discretizer.env_physics.
-  PhysicsCoverageEnv` per robot in one shared room (``discretizer.fleet``),
+  PhysicsCoverageEnv` per robot in one shared room (``discretizer.physics_fleet``),
   each taking N/E/S/W primitives until the room's clock reaches the run's
   time (a lone robot is seeded exactly as ``transfer``'s);
 - ``classic``: a controller of the bridge's registry (``discretizer.controllers``:
@@ -16,7 +16,7 @@ controller runs in physics:
 - ``planner``: the coverage planner (``discretizer.planner``), each robot on its
   own :class:`discretizer.env_physics.PhysicsCoverageEnv` (localising as the agent
   does) in one shared room, the robots splitting one plan of the room
-  (``discretizer.fleet.PhysicsFleet``; a fleet of one is the lone planner).
+  (``discretizer.physics_fleet.PhysicsFleet``; a fleet of one is the lone planner).
 
 Every run is scored from ground truth only (never fed back to control) by
 ``robotsim.metrics.CoverageRecorder``, the one coverage-over-time record of
@@ -153,8 +153,8 @@ def _recorded(run: PhysicsRun, room, world, drive) -> dict:
 
 def _agent_run(run: PhysicsRun, room, Q) -> dict:
     from discretizer.env_physics import start_cell
-    from discretizer.fleet import AGENT as FLEET_AGENT
-    from discretizer.fleet import FleetSpec, PhysicsFleet
+    from discretizer.physics_fleet import AGENT as FLEET_AGENT
+    from discretizer.physics_fleet import FleetSpec, PhysicsFleet
     from discretizer.prepare import exploration_uniforms
     from discretizer.sensing import SensingConfig
     from neuromod.agent import SarsaAgent
@@ -219,7 +219,7 @@ def _classic_run(run: PhysicsRun, room) -> dict:
 
 def _planner_run(run: PhysicsRun, room) -> dict:
     from discretizer.env_physics import start_cell
-    from discretizer.fleet import FleetSpec, PhysicsFleet
+    from discretizer.physics_fleet import FleetSpec, PhysicsFleet
     from discretizer.planner import PLANNER
     from discretizer.sensing import SensingConfig
 

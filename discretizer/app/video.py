@@ -155,14 +155,14 @@ class AgentVideo:
 
 
 class FleetVideo(AgentVideo):
-    """Records a room of several robots (``discretizer.fleet.PhysicsFleet``): every robot in its own colour with
+    """Records a room of several robots (``discretizer.physics_fleet.PhysicsFleet``): every robot in its own colour with
     its trail, the true dirt and cells, each agent's pose estimate as a ring of its colour; a frame every
     ``speedup / fps`` simulated seconds."""
 
     @contextmanager
     def recording(self, fleet):
         """Yields the ``on_tick`` callback for ``fleet.run_agents``; the MP4 appears only if all went well."""
-        from basekit.fleet import ROBOT_COLOURS
+        from basekit.team import ROBOT_COLOURS
         from robotsim import RenderConfig, Renderer
         from robotsim.video import VideoWriter
 

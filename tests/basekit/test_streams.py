@@ -16,7 +16,7 @@ def test_streams_that_can_meet_have_different_keys():
     slots = [getattr(streams, n) for n in ROOT_SLOTS]
     assert len(set(slots)) == len(slots)
     # A fleet's robot i > 0 is seeded from [seed, i]: every entropy word must stay above the robot indices.
-    from basekit.fleet import MAX_ROBOTS
+    from basekit.team import MAX_ROBOTS
 
     assert min(words) > MAX_ROBOTS
 
@@ -47,6 +47,6 @@ def test_the_scanner_finds_a_bare_stream_key():
 def test_no_module_writes_a_stream_key_as_a_number(pkg):
     # The benches draw their own throwaway streams; everything that makes a result takes its key from the table.
     bad = [f"{path.relative_to(ROOT)}:{line}" for path in sorted((ROOT / pkg).rglob("*.py"))
-           if path.name != "bench.py"
+           if not path.name.startswith("bench_")
            for line in _literal_stream_keys(ast.parse(path.read_text(encoding="utf-8")))]
     assert bad == []

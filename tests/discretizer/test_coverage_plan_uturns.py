@@ -110,7 +110,7 @@ def test_the_planners_localiser_takes_the_mcl_config_it_is_given(monkeypatch):
 
 
 def test_without_u_turns_each_lane_is_a_leg_of_its_own():
-    """What robots splitting one plan drive (discretizer.fleet): the lanes stopped at and hopped between."""
+    """What robots splitting one plan drive (discretizer.physics_fleet): the lanes stopped at and hopped between."""
     p = CoveragePlanner(Room(cell_size=0.4), RC.radius, RC.brush_radius, (0.5, 0.5), Motion.of(ROBOT_PRESETS["lidar"]),
                         u_turns=False)
     legs = p.plan(0.5, 0.5)

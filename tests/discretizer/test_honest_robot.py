@@ -214,8 +214,8 @@ def test_bad_logs_are_refused_in_one_line(tmp_path, capsys):
 
 
 def test_bench_reports_the_lidar_pipeline_beside_the_oracle(monkeypatch):
-    import discretizer.app.bench as bench
-    from discretizer.app.bench import primitive_figures
+    import discretizer.app.bench_bridge as bench
+    from discretizer.app.bench_bridge import primitive_figures
 
     real = bench.bench_weighting
     monkeypatch.setattr(bench, "bench_weighting", lambda: real(min_time=0.05))

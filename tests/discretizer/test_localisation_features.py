@@ -438,7 +438,7 @@ def test_a_radio_with_no_teammate_changes_nothing():
     """A fleet of one with a radio hears nobody and masks nothing: its track is the one without a radio, bit
     for bit (what it tells is its estimate after the tick's update, which the control path reads unchanged)."""
     from discretizer.controllers import AGENT
-    from discretizer.fleet import FleetSpec, PhysicsFleet
+    from discretizer.physics_fleet import FleetSpec, PhysicsFleet
     from discretizer.sensing import SensingConfig
 
     def track(radio):

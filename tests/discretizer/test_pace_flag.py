@@ -55,7 +55,7 @@ def test_transfer_pace_reaches_run_planner_and_the_default_is_run_planners_own(t
 
 @pytest.mark.slow
 def test_a_room_of_planners_drives_at_the_fleets_pace():
-    from discretizer.fleet import run_planner_fleet
+    from discretizer.physics_fleet import run_planner_fleet
 
     default, cautious, motors = (run_planner_fleet(ROOM, 2, 15.0, 1, **kw) for kw in
                                  ({}, {"pace": "cautious"}, {"pace": "motors"}))

@@ -160,7 +160,7 @@ def test_bad_fleets_are_one_line_errors_naming_the_field(starts, field):
 
 
 def test_frames_show_every_robot_in_its_own_colour():
-    from basekit.fleet import ROBOT_COLOURS
+    from basekit.team import ROBOT_COLOURS
     from robotsim.render import ROBOT, RenderConfig, Renderer
 
     renderer = Renderer(EMPTY, RenderConfig(size=320, show_hud=False, show_grid=False))

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import robotsim.fleet
-from robotsim.bench import bench_fleet
+from robotsim.bench_sim import bench_fleet
 from robotsim.controllers import make_controller
 from robotsim.driver import fan_driver
 from robotsim.fleet import fleet_metrics

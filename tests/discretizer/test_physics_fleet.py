@@ -6,7 +6,7 @@ from pettingzoo.test import parallel_api_test
 
 from discretizer.config import TransferConfig
 from discretizer.env_multi_physics import MultiPhysicsCoverageEnv
-from discretizer.fleet import FleetSpec, PhysicsFleet
+from discretizer.physics_fleet import FleetSpec, PhysicsFleet
 from discretizer.prepare import AgentSpec, prepare
 from discretizer.app.transfer import transfer
 from neuromod.agent import SarsaAgent

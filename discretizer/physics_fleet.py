@@ -347,7 +347,7 @@ def run_planner_fleet(room, n_robots: int, seconds: float, seed: int, noise="non
                       estimator: str = "mcl", start_cells=None, video=None, mcl_config=None,
                       pace=DEFAULT_PACE) -> dict:
     """``n_robots`` planner robots sharing ``room`` (a path or Room) for ``seconds``, splitting one plan: the room's
-    figures (``discretizer.fleet.PhysicsFleet.metrics``: coverage, cells, redundancy, collisions, the room's
+    figures (``discretizer.physics_fleet.PhysicsFleet.metrics``: coverage, cells, redundancy, collisions, the room's
     coverage ``record``, each robot's figures and plan). Robot 0 starts on the room's start cell, the others by
     robotsim's start rule, unless ``start_cells`` gives one (row, col) per robot. ``video``: a
     ``discretizer.app.video.FleetVideo``; ``mcl_config``: the robots' localiser (``MCLConfig``, None: its defaults);

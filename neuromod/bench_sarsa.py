@@ -1,4 +1,5 @@
-"""``neuromod bench``: kernel speed against the plain-Python reference, both measured in this run.
+"""SARSA figures for ``neuromod bench``: the kernel against its plain-Python reference, both measured in this run,
+and the kernel in a changing room and in a team against the static room.
 
 Single-threaded: one process, the numba kernels are serial. A step is one
 agent step (perceive, choose, move, update) of fixed-parameter SARSA(lambda)
@@ -64,9 +65,3 @@ def changing_figures(quick: bool = False) -> dict:
     return {"changing_room_steps_per_s": rates["changing"],
             "changing_room_vs_static": rates["changing"] / rates["static"],
             "team_robot_steps_per_s": rates["team"], "team_vs_static": rates["team"] / rates["static"]}
-
-
-def collect(quick: bool = False) -> dict:
-    from neuromod import bench_grn
-
-    return {**sarsa_figures(quick), **bench_grn.collect(quick=quick)}
