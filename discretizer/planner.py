@@ -70,7 +70,6 @@ several planners is :func:`discretizer.physics_fleet.run_planner_fleet`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from basekit.timing import best_rate
 from neuromod.grid import N_ACTIONS, N_STATES
 from neuromod.maps import GridMap
 from neuromod.reference import train_reference
-from basekit.timing import best_rate
 from neuromod.training import TrainConfig, draw_episodes, train_agent
 
 

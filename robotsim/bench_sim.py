@@ -57,10 +57,9 @@ def time_bare_pymunk(room: Room, seconds: float, repeats: int) -> tuple[float, l
     The same-run reference for ``realtime_factor``."""
     import random
 
+    from robotsim.config import SimConfig
     from robotsim.robot import RobotBody
     from robotsim.room import COLLISION_OBSTACLE
-    from robotsim.config import SimConfig
-
     from robotsim.starts import fleet_starts
 
     cfg = SimConfig()

@@ -98,10 +98,10 @@ def prepare_episode(args):
     """Validate every episode input; returns (room, controller, config) or raises InputError."""
     from dataclasses import replace
 
+    from robotsim.config import SimConfig
     from robotsim.controllers import make_controller
     from robotsim.noise import noise_preset
     from robotsim.room import load_room
-    from robotsim.config import SimConfig
     from robotsim.sim import Simulation
 
     room = load_room(args.map)
@@ -276,10 +276,10 @@ def _drift(args) -> int:
     import platform
 
     from robotsim.bench_sim import repo_map
+    from robotsim.config import SimConfig
     from robotsim.drift import measure_drift, square_start
     from robotsim.noise import noise_preset
     from robotsim.room import load_room
-    from robotsim.config import SimConfig
 
     noises = list(args.noise) if args.noise is not None else list(_noise_names())
     presets = {}

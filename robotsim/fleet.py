@@ -22,14 +22,14 @@ from dataclasses import replace
 
 import numpy as np
 
+from robotsim.config import SimConfig
 from robotsim.driver import SimDriver
 from robotsim.metrics import FLOOR_COVERAGE
 from robotsim.noise import NoiseConfig, noise_preset
 from robotsim.room import Pose, Room
-from robotsim.config import SimConfig
-from robotsim.world import World
 from robotsim.starts import fleet_starts
 from robotsim.truth import GroundTruth
+from robotsim.world import World
 
 
 def make_fleet(room: Room, n_robots: int | None = None, preset: str = "lidar", noise: str | NoiseConfig = "none",

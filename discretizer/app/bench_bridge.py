@@ -149,9 +149,9 @@ def bench_localiser(repeats: int = 5, warm: int = 40, timed: int = 120, seed: in
     from basekit.assets import map_path
     from discretizer.localisation import LikelihoodField, MCLConfig, MonteCarloLocaliser
     from discretizer.localisation.config import LEGACY_CONFIG
+    from robotsim.config import SimConfig
     from robotsim.hardware import robot_preset
     from robotsim.room import load_room
-    from robotsim.config import SimConfig
 
     room = load_room(map_path("furnished.yaml"))
     field = LikelihoodField.from_room(room)

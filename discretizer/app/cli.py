@@ -19,8 +19,18 @@ from basekit import argtypes
 from basekit.assets import shown
 from basekit.cli import build, result_record, run
 from basekit.errors import InputError
-from discretizer.app.bag_cli import add_bag_command, add_record_bag_flag, add_replay_bag_flags, bag_recorder
 from basekit.flags import add_config_args, add_out_arg, add_pool_args, add_quiet_arg, add_seed_arg, config_from_args
+from discretizer.app.bag_cli import add_bag_command, add_record_bag_flag, add_replay_bag_flags, bag_recorder
+from discretizer.app.report import (
+    MAPS_DIR,
+    TABLE_KEYS,
+    format_table,
+    kidnap_markdown,
+    same_time_markdown,
+    score_text,
+    standing_text,
+    table_markdown,
+)
 from discretizer.config import (
     AGENT_FIELDS,
     ESTIMATORS,
@@ -37,16 +47,6 @@ from discretizer.config import (
     robot_count,
     step_type,
     steps_type,
-)
-from discretizer.app.report import (
-    MAPS_DIR,
-    TABLE_KEYS,
-    format_table,
-    standing_text,
-    kidnap_markdown,
-    same_time_markdown,
-    score_text,
-    table_markdown,
 )
 
 TABLE_ROOMS = ("empty_room", "room30_a", "room30_b", "room30_c", "furnished", "ros/room")
@@ -138,8 +138,8 @@ KIDNAP_FEATURES = ("beam_skip", "short_readings", "live_obstacles", "recentre")
 def _kidnap_table(args) -> int:
     from basekit.atomic import write_atomic, write_json
     from basekit.progress import progress
-    from discretizer.prepare import PrepareCache, prepare
     from discretizer.app.transfer import transfer
+    from discretizer.prepare import PrepareCache, prepare
 
     maps = args.maps
     cache = PrepareCache()  # each room loaded and rasterised once; each trial's seed trains its own agent
@@ -377,9 +377,9 @@ def _record_of(args, config: TransferConfig, result: dict, **extra) -> dict:
 def _run(args, config: TransferConfig | None = None, cache=None, pool=None) -> int:
     from basekit.atomic import write_json
     from discretizer.app.plots import coverage_figure
-    from discretizer.prepare import PrepareCache, prepare
     from discretizer.app.transfer import transfer
     from discretizer.app.video import AgentVideo
+    from discretizer.prepare import PrepareCache, prepare
 
     t0 = time.perf_counter()
     cache = cache if cache is not None else PrepareCache()
@@ -418,7 +418,6 @@ def _check_fit(setting, robots: int = 1, starts=None) -> None:
     the ``starts`` cells are free for the robot, or else ``robots`` robots fit by the start rule."""
     from discretizer.physics_fleet import fleet_start_cells
     from robotsim import RobotConfig
-
     from robotsim.living import check_movers_clear
 
     radius = RobotConfig().radius
@@ -464,8 +463,8 @@ def _demo(args) -> int:
     oracle run and the planner run in worker processes (two, or as many cores as there are) while the agent drives
     and is filmed here; each run has its own seeds, so the results are those of one process."""
     from basekit.atomic import write_json
-    from discretizer.prepare import PrepareCache, prepare
     from discretizer.app.transfer import transfer
+    from discretizer.prepare import PrepareCache, prepare
     from neuromod.parallel import default_workers, executor
 
     cache = PrepareCache()  # the room loaded, rasterised and the agent trained once for both runs

@@ -3,6 +3,7 @@
 import ast
 
 import pytest
+
 from basekit import streams
 from tests.support import ROOT
 

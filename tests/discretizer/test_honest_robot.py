@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from discretizer.belief import DirtBelief
 from discretizer.app.cli import main
+from discretizer.app.transfer import transfer
+from discretizer.belief import DirtBelief
 from discretizer.config import TransferConfig
 from discretizer.env_physics import PhysicsCoverageEnv, sim_robot
-from discretizer.app.transfer import transfer
 from robotsim import RobotConfig, load_room
 from robotsim.dirt import DirtConfig, DirtField
 from robotsim.interface import RobotDriver

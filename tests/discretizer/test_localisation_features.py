@@ -25,8 +25,7 @@ from discretizer.localisation.teammates import Teammates
 from robotsim.interface import RadioSpec, TeammateMessage
 from robotsim.radio import RadioChannel
 from robotsim.room import load_room
-from tests.discretizer.test_localisation import (  # noqa: F401  (room and field: the module's fixtures, shared)
-    SPEC, SQUARE, _drive, _error, field, room, synthetic_scan)
+from tests.discretizer.test_localisation import SPEC, SQUARE, _drive, _error, field, room, synthetic_scan  # noqa: F401  (room and field: the module's fixtures, shared)
 from tests.support import genome_path, map_path, refused_run
 
 
