@@ -92,8 +92,8 @@ def _disguised_bounce(setting):
 
 def test_a_bridge_controller_is_one_registration(monkeypatch):
     from discretizer import controllers
-    from discretizer.config import TransferConfig
     from discretizer.app.transfer import transfer
+    from discretizer.config import TransferConfig
 
     monkeypatch.setitem(controllers.BRIDGE_CONTROLLERS, "disguised", f"{__name__}:_disguised_bounce")
     assert all(_accepted(p, argv) for p, argv in _controller_flags("disguised")[2:])
@@ -125,11 +125,10 @@ def test_a_pace_registered_for_the_planner_is_accepted_everywhere(monkeypatch):
 
 
 def test_a_classic_controller_registered_in_robotsim_has_its_column_in_the_transfer_table(monkeypatch):
-    from robotsim import controllers
-
     from discretizer.app.cli import table_jobs
     from discretizer.app.report import table_markdown
     from discretizer.config import TransferConfig
+    from robotsim import controllers
 
     monkeypatch.setitem(controllers.CONTROLLERS, "zigzag", controllers.RandomBounce)
     (job, *_) = table_jobs([MAP], ["none"], ["lidar"], TransferConfig(alpha=1.0, gamma=0.1, lam=1.0))
@@ -141,7 +140,8 @@ def test_a_classic_controller_registered_in_robotsim_has_its_column_in_the_trans
            "returns_to_grid": 0,
            "controllers_cell_coverage": {name: 0.125 * (k + 1) for k, name in enumerate(job.controllers)}}
     header, rule, line = table_markdown([row]).splitlines()
-    assert header.endswith(" | ".join(job.controllers) + " |")  # ... and shows it, in the order they ran
+    # ... and shows it, in the order they ran, saying which score the column holds
+    assert header.endswith(" | ".join(f"{name} cells cleaned" for name in job.controllers) + " |")
     assert line.endswith(" | ".join(f"{v:.3f}" for v in row["controllers_cell_coverage"].values()) + " |")
     assert header.count("|") == rule.count("|") == line.count("|")
 
