@@ -654,13 +654,10 @@ class PlannedCoverage:
         scan newer than FIT_SCAN_AGE_S or when it leaves more than FIT_UNEXPLAINED of the echoes off the map
         (something the map lacks is in sight, or the robot is lost beyond the fit's reach)."""
         env = self.env
-        scans = getattr(env.est, "last_scans", None)
-        if env.seen is None or not scans:
+        newest = None if env.seen is None else self._newest_scan(getattr(env.est, "last_scans", None), FIT_SCAN_AGE_S)
+        if newest is None:
             return None
-        scan = max(scans.values(), key=lambda sc: sc.stamp)
-        if env.driver.time - scan.stamp > FIT_SCAN_AGE_S:
-            return None
-        pose = env.est.pose_at(scan.stamp)  # the filter's estimate now, carried to when the scan was taken
+        scan, pose = newest
         key = (scan.sensor, scan.stamp, pose)
         if key != self._fit_key:
             self._fit_key = key
@@ -668,21 +665,27 @@ class PlannedCoverage:
             self._fit = fit if fit is not None and 1.0 - fit.explained <= FIT_UNEXPLAINED else None
         return self._fit
 
+    def _newest_scan(self, scans: dict | None, max_age: float):
+        """The newest of ``scans`` (per range sensor) if at most ``max_age`` old, with the filter's estimate now
+        carried back to when it was taken (``pose_at``); None without one, or with an estimator that keeps no poses."""
+        pose_at = getattr(self.env.est, "pose_at", None)
+        if not scans or pose_at is None:
+            return None
+        scan = max(scans.values(), key=lambda sc: sc.stamp)
+        if self.env.driver.time - scan.stamp > max_age:
+            return None
+        return scan, pose_at(scan.stamp)
+
     def _wall_fix(self) -> tuple[float, float] | None:
         """The shift from the estimate to where the newest scan's echoes off the map's straight walls beside the robot
         put it (:func:`discretizer.localisation.wall_gauge.wall_fix`), None without a scan newer than WALL_FIX_AGE_S
         or a wall within reach. Computed once per scan and filter state (the estimate carried back to the scan's
         stamp: the shift holds for the estimate now while the filter only carries it on by the odometry)."""
-        env = self.env
-        newest = getattr(env.est, "newest", None)
-        scans = newest() if newest is not None else None
-        if not scans:
+        newest = getattr(self.env.est, "newest", None)
+        newest = self._newest_scan(newest() if newest is not None else None, WALL_FIX_AGE_S)
+        if newest is None:
             return None
-        scan = max(scans.values(), key=lambda sc: sc.stamp)
-        pose_at = getattr(env.est, "pose_at", None)
-        if pose_at is None or env.driver.time - scan.stamp > WALL_FIX_AGE_S:
-            return None
-        pose = pose_at(scan.stamp)
+        scan, pose = newest
         key = (scan.sensor, scan.stamp, pose)
         if key != self._wall_key:
             self._wall_key = key
@@ -693,12 +696,11 @@ class PlannedCoverage:
         """How far left of the straight run from ``a`` to ``b`` the body is WALL_HOLD_M from the map's wall the run
         goes along (within WALL_HOLD_WITHIN_M of that; :func:`discretizer.localisation.wall_gauge.beside`); 0
         elsewhere."""
-        hold = WALL_HOLD_M
-        along = beside(self.walls, a, b, hold, WALL_HOLD_WITHIN_M)
+        along = beside(self.walls, a, b, WALL_HOLD_M, WALL_HOLD_WITHIN_M)
         if along is None:
             return 0.0
         dist, side = along
-        return side * (dist - hold)
+        return side * (dist - WALL_HOLD_M)
 
     def _mapped(self, points) -> np.ndarray:
         """Per room-frame point seen (placed through the estimate): whether it lies on the map's surfaces once the
@@ -882,7 +884,8 @@ class PlannedCoverage:
         waiting: list[Leg] = []  # sweeps no route leads to while a place stays blocked, in the plan's order
         while True:
             while queue or waiting:
-                if waiting and (self._expire_blocks() or not queue):
+                expired = self._expire_blocks()
+                if waiting and (expired or not queue):
                     # A block has expired, or nothing else is left to drive: the sweeps it cut off come first now. With
                     # nothing else left, what is still blocked is forgotten (in a room the map shows, a block that
                     # cuts the plan off for longer than the rest of it takes is the estimate's mistake, not a wall).
@@ -890,7 +893,6 @@ class PlannedCoverage:
                         self._blocked = []
                         self.planner.unblock()
                     queue[:0], waiting = waiting, []
-                self._expire_blocks()
                 leg = queue.pop(0)
                 self._resume = None
                 result = yield from self._leg_ticks(leg)

@@ -185,6 +185,18 @@ class Room:
         n = int(np.ceil(half / step))
         return all(self.point_clear(x + dx * half * k / n, y + dy * half * k / n, radius) for k in range(1, n + 1))
 
+    def on_floor(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """Per room-frame point (arrays of x and y): whether it lies on the map's floor (inside the square, in no
+        obstacle)."""
+        size = self.size
+        ok = (xs > 0.0) & (xs < size) & (ys > 0.0) & (ys < size)
+        for shape in self.shapes:
+            x0, y0, x1, y1 = shape.bounds()
+            inside = np.flatnonzero(ok & (xs >= x0) & (xs <= x1) & (ys >= y0) & (ys <= y1))
+            if len(inside):
+                ok[inside] = ~shape.covers(xs[inside], ys[inside])
+        return ok
+
     def occupancy(self, resolution: float) -> np.ndarray:
         """Boolean raster, True where a pixel centre lies in an obstacle.
 

@@ -21,7 +21,7 @@ question, for the ``planner`` (:mod:`discretizer.planner`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -124,5 +124,4 @@ def fit_scan(field, pose, angles, ranges, tolerance: float, reach: float = REACH
     before = float((_distance(field, pts[:, 0], pts[:, 1]) <= tolerance).mean())
     fit = ScanFit(float(fine[j, 0]), float(fine[j, 1]), float(fine_turns[i]), ox, oy, 0.0, before)
     q = fit.apply(pts)
-    explained = float((_distance(field, q[:, 0], q[:, 1]) <= tolerance).mean())
-    return ScanFit(fit.dx, fit.dy, fit.dth, ox, oy, explained, before)
+    return replace(fit, explained=float((_distance(field, q[:, 0], q[:, 1]) <= tolerance).mean()))

@@ -60,18 +60,6 @@ class Walls:
         return len(self.length)
 
 
-def _floor(room, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
-    """Whether room-frame points lie on the room's floor by its map (inside the square, in no obstacle)."""
-    size = room.size
-    ok = (xs > 0.0) & (xs < size) & (ys > 0.0) & (ys < size)
-    for shape in room.shapes:
-        x0, y0, x1, y1 = shape.bounds()
-        inside = np.flatnonzero(ok & (xs >= x0) & (xs <= x1) & (ys >= y0) & (ys <= y1))
-        if len(inside):
-            ok[inside] = ~shape.covers(xs[inside], ys[inside])
-    return ok
-
-
 def map_walls(room, min_length: float = WALL_MIN_M) -> Walls:
     """The straight walls of ``room``'s map (a ``robotsim.room.Room``): the edges of its square and of its obstacles'
     outlines (``robotsim.raycast.room_geometry``'s segments; discs have none), cut to where the floor lies on exactly
@@ -91,8 +79,8 @@ def map_walls(room, min_length: float = WALL_MIN_M) -> Walls:
         k = max(2, int(math.ceil(length / SAMPLE_M)) + 1)
         t = np.linspace(0.0, length, k)
         q = a[None, :] + t[:, None] * d[None, :]
-        on_left = _floor(room, q[:, 0] + SIDE_M * left[0], q[:, 1] + SIDE_M * left[1])
-        on_right = _floor(room, q[:, 0] - SIDE_M * left[0], q[:, 1] - SIDE_M * left[1])
+        on_left = room.on_floor(q[:, 0] + SIDE_M * left[0], q[:, 1] + SIDE_M * left[1])
+        on_right = room.on_floor(q[:, 0] - SIDE_M * left[0], q[:, 1] - SIDE_M * left[1])
         for side, mask in ((1.0, on_left & ~on_right), (-1.0, on_right & ~on_left)):
             for lo, hi in _true_runs(mask):
                 if t[hi] - t[lo] > 0.0:
