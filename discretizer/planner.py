@@ -612,12 +612,9 @@ class PlannedCoverage:
         self._blocked: list[tuple[float, float, float]] = []  # (x, y, until)
         self._last = (x, y)
         self._resume: Leg | None = None
-        self._fit_key = None
-        self._fit: ScanFit | None = None
+        self._per_scan_memo: dict = {}  # per question asked of the newest scan (:meth:`_per_scan`): (its key, answer)
         self.walls = map_walls(p.room) if EDGE_FOLLOW else None
         """The map's straight walls the edge pass is driven by (:meth:`_wall_fix`, :meth:`_hold`)."""
-        self._wall_key = None
-        self._wall_shift: tuple[float, float] | None = None
         self._caster = None  # the map's ray caster, for where the robot turns on the spot (:meth:`_swept_clear`)
 
     def believed_swept(self) -> np.ndarray:
@@ -654,27 +651,31 @@ class PlannedCoverage:
         scan newer than FIT_SCAN_AGE_S or when it leaves more than FIT_UNEXPLAINED of the echoes off the map
         (something the map lacks is in sight, or the robot is lost beyond the fit's reach)."""
         env = self.env
-        newest = None if env.seen is None else self._newest_scan(getattr(env.est, "last_scans", None), FIT_SCAN_AGE_S)
-        if newest is None:
+        if env.seen is None:
             return None
-        scan, pose = newest
-        key = (scan.sensor, scan.stamp, pose)
-        if key != self._fit_key:
-            self._fit_key = key
-            fit = fit_scan(env.seen.field, pose, scan.angles, scan.ranges, env.seen.tolerance)
-            self._fit = fit if fit is not None and 1.0 - fit.explained <= FIT_UNEXPLAINED else None
-        return self._fit
 
-    def _newest_scan(self, scans: dict | None, max_age: float):
-        """The newest of ``scans`` (per range sensor) if at most ``max_age`` old, with the filter's estimate now
-        carried back to when it was taken (``pose_at``); None without one, or with an estimator that keeps no poses."""
+        def fit(scan, pose):
+            f = fit_scan(env.seen.field, pose, scan.angles, scan.ranges, env.seen.tolerance)
+            return f if f is not None and 1.0 - f.explained <= FIT_UNEXPLAINED else None
+
+        return self._per_scan("fit", getattr(env.est, "last_scans", None), FIT_SCAN_AGE_S, fit)
+
+    def _per_scan(self, name: str, scans: dict | None, max_age: float, answer):
+        """``answer(scan, pose)`` for the newest of ``scans`` (per range sensor) if at most ``max_age`` old, ``pose``
+        the filter's estimate now carried back to when it was taken (``pose_at``); asked once per scan and estimate
+        (remembered under ``name``). None without such a scan, or with an estimator that keeps no poses."""
         pose_at = getattr(self.env.est, "pose_at", None)
         if not scans or pose_at is None:
             return None
         scan = max(scans.values(), key=lambda sc: sc.stamp)
         if self.env.driver.time - scan.stamp > max_age:
             return None
-        return scan, pose_at(scan.stamp)
+        pose = pose_at(scan.stamp)
+        key = (scan.sensor, scan.stamp, pose)
+        held = self._per_scan_memo.get(name)
+        if held is None or held[0] != key:
+            held = self._per_scan_memo[name] = (key, answer(scan, pose))
+        return held[1]
 
     def _wall_fix(self) -> tuple[float, float] | None:
         """The shift from the estimate to where the newest scan's echoes off the map's straight walls beside the robot
@@ -682,15 +683,8 @@ class PlannedCoverage:
         or a wall within reach. Computed once per scan and filter state (the estimate carried back to the scan's
         stamp: the shift holds for the estimate now while the filter only carries it on by the odometry)."""
         newest = getattr(self.env.est, "newest", None)
-        newest = self._newest_scan(newest() if newest is not None else None, WALL_FIX_AGE_S)
-        if newest is None:
-            return None
-        scan, pose = newest
-        key = (scan.sensor, scan.stamp, pose)
-        if key != self._wall_key:
-            self._wall_key = key
-            self._wall_shift = wall_fix(self.walls, pose, scan.angles, scan.ranges)
-        return self._wall_shift
+        return self._per_scan("walls", newest() if newest is not None else None, WALL_FIX_AGE_S,
+                              lambda scan, pose: wall_fix(self.walls, pose, scan.angles, scan.ranges))
 
     def _hold(self, a, b) -> float:
         """How far left of the straight run from ``a`` to ``b`` the body is WALL_HOLD_M from the map's wall the run
