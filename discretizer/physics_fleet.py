@@ -32,7 +32,7 @@ from basekit.errors import InputError
 from discretizer.controllers import AGENT
 from discretizer.env_physics import PhysicsCoverageEnv, start_pose
 from discretizer.pace import DEFAULT_PACE, pace_of
-from discretizer.planner import LIVE_OBSTACLES, PLANNER, PlannedCoverage, plan_for, split_plan
+from discretizer.planner import LIVE_OBSTACLES, PLANNER, PlannedCoverage, plan_for, planner_mcl, split_plan
 from discretizer.scoring import CellCoverage
 
 
@@ -85,7 +85,7 @@ class PhysicsFleet:
                      for i in spec.agents}
         self.planner_envs = {i: PhysicsCoverageEnv(room, noise=noise, sensing=sensing, estimator=estimator,
                                                    primitives=primitives, max_steps=max_steps,
-                                                   robot_factory=self._robot, mcl_config=mcl_config,
+                                                   robot_factory=self._robot, mcl_config=planner_mcl(mcl_config),
                                                    obstacles=obstacles, live_obstacles=LIVE_OBSTACLES)
                              for i in spec.planners}
         first = (next(iter(self.envs.values()), None) or next(iter(self.planner_envs.values()), None)

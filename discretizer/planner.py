@@ -70,6 +70,7 @@ several planners is :func:`discretizer.physics_fleet.run_planner_fleet`.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -167,6 +168,13 @@ CORNER_BUMP_M = 0.05
 """A bump against the map's obstacles this close before a stop is the corner's wall: the stop is reached."""
 STALL_S = 3.0
 """A follow that gets no farther along its path for this long gives up (timeout)."""
+STALL_PUSH = True
+"""A follow that stalls with the bumper pressed backs off and, where the map has nothing at the bumper, ends as a bump
+there (the place taken out, the rest driven round it); a stalled follow that got less than STALL_MIN_M along its path
+leaves no rest to drive next (the rest would start where it stalled: the living room's robot pushed a displaced chair
+leg for 130 s through thirteen rests in a row, docs/COVERAGE.md)."""
+STALL_MIN_M = 0.05
+"""... (m)."""
 RESUMED = ("loop", "lane")
 """Legs whose rest, after the bumper stopped them, is driven next (from the first corner beyond the bump)."""
 SEEN_AHEAD_M = 0.10
@@ -218,6 +226,13 @@ that distance from it (the plan's raster puts runs along a box's side 0-5 mm nea
 spot 7 mm farther)."""
 WALL_FIX_AGE_S = 0.5
 """The wall fix is taken from a scan at most this old (the lidar turns at 5 Hz)."""
+BUMP_ONSET = True
+"""The planner's robot localises with the bumper as evidence once per press (``MCLConfig.bump_onset``): held pressed
+against what it pushes, the filter went on taking scans instead of collapsing onto the particles whose map has an
+obstacle at the bumper and sliding with the slipping wheels (docs/COVERAGE.md)."""
+CLUSTER_BY_MASS = True
+"""... and takes its estimate from the cluster of the most weight (``MCLConfig.cluster_by_mass``), not the heaviest
+particle's."""
 LIVE_OBSTACLES = True
 """The planner's robot marks what its lidar sees that the map lacks (``PhysicsCoverageEnv(live_obstacles=True)``)."""
 
@@ -456,7 +471,7 @@ class FollowPath(_Motion):
             self.pts = np.concatenate([[(x, y)], self.pts[k + 1:]])
             n = len(self.pts)
             self._profile()
-        j, _, lateral = self._project(x, y, 0, min(n - 2, max(0, int(np.searchsorted(self.s, LOOKAHEAD_M)) - 1)))
+        j, begin_s, lateral = self._project(x, y, 0, min(n - 2, max(0, int(np.searchsorted(self.s, LOOKAHEAD_M)) - 1)))
         heading = self.seg_heading[j]
         best_s, best_t = 0.0, s.time
         armed, start_s, respin = not s.bumped, 0.0, False
@@ -508,7 +523,19 @@ class FollowPath(_Motion):
                 if along > best_s + 0.01:
                     best_s, best_t = along, s.time
                 elif s.time - best_t > STALL_S:
-                    self.rest = tuple(map(tuple, self.pts[j + 1:]))
+                    if STALL_PUSH and s.bumped:
+                        # Pressed against something all along (the wheels turning, the body not moving): back off, and
+                        # unless the map has it there, take it out of the free space as a bump (else the rest, driven
+                        # next from the same place, pushes on against it).
+                        known = self.known is not None and self.known(x, y, th)
+                        s = yield from self._back_off(s, x - BACK_OFF_M * math.cos(th), y - BACK_OFF_M * math.sin(th),
+                                                      th)
+                        if not known:
+                            self.bumped_at = (x, y, th)
+                            self.rest = tuple(map(tuple, self.pts[j + 1:]))
+                            return self._finish(s, False, True, "bumped", goal)
+                    if not STALL_PUSH or best_s - begin_s >= STALL_MIN_M:
+                        self.rest = tuple(map(tuple, self.pts[j + 1:]))
                     return self._finish(s, False, False, "timeout", goal)
                 way = (self._in_way(s, self.seg_heading[j], left_to_stop, v)
                        if s.seen is not None and along >= seen_skip_to else None)
@@ -922,6 +949,19 @@ class PlannedCoverage:
                 "estimated_s": self.planner.duration(self.legs)}
 
 
+def planner_mcl(config=None):
+    """The localiser the planner's robot runs: ``config`` (an ``MCLConfig``; None: its defaults) with the bumper as
+    evidence once per press, the scans' gate left alone (``MCLConfig.bump_onset``, when BUMP_ONSET)."""
+    from discretizer.localisation.config import MCLConfig
+
+    config = config or MCLConfig()
+    if BUMP_ONSET and not config.bump_onset:
+        config = replace(config, bump_onset=True)
+    if CLUSTER_BY_MASS and not config.cluster_by_mass:
+        config = replace(config, cluster_by_mass=True)
+    return config
+
+
 def run_planner(room, seconds: float, seed: int, noise="none", sensing: str = "lidar", estimator: str = "mcl",
                 start=None, options: dict | None = None, robot_factory=None, mcl_config=None,
                 pace=DEFAULT_PACE) -> dict:
@@ -936,7 +976,8 @@ def run_planner(room, seconds: float, seed: int, noise="none", sensing: str = "l
     """
     pace = pace_of(pace)
     env = PhysicsCoverageEnv(room, noise=noise, sensing=sensing, estimator=estimator, max_steps=1,
-                             robot_factory=robot_factory, mcl_config=mcl_config, live_obstacles=LIVE_OBSTACLES)
+                             robot_factory=robot_factory, mcl_config=planner_mcl(mcl_config),
+                             live_obstacles=LIVE_OBSTACLES)
     opts = dict(options or {})
     if start is not None:
         opts["start"] = start

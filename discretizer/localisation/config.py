@@ -66,10 +66,21 @@ class MCLConfig:
     """The estimate averages the particles within this (m) of the heaviest one (AMCL reports its heaviest cluster)."""
     cluster_angle: float = 0.5
     """... and within this heading (rad) of it."""
+    cluster_by_mass: bool = False
+    """The estimate's cluster is centred on the particle whose neighbourhood (``cluster_radius``, ``cluster_angle``)
+    holds the most weight, as AMCL reports the cluster of the largest total weight (False: on the heaviest particle,
+    which after an injection may be one lone random pose that scored a little better than the robot's cloud, the
+    estimate jumping metres for a scan or two; the planner's robot sets it, ``discretizer.planner.planner_mcl``)."""
     bump_tolerance: float = 0.03
     """A pressed bumper is explained when the map has an obstacle within this (m) of the bumper's arc."""
     bump_unexplained_weight: float = 0.05
     """Weight factor of a particle whose map has nothing at a pressed bumper's arc."""
+    bump_onset: bool = False
+    """A pressed bumper weighs the particles once, when a switch closes, and leaves the scans' update gate where the
+    last scan put it (False: every control period it stays pressed, each period a filter event that restarts the
+    gate, so a bumper held pressed against something starves the filter of scans while the weights collapse onto the
+    particles whose map has an obstacle there, docs/COVERAGE.md; the planner's robot sets it,
+    ``discretizer.planner.planner_mcl``)."""
     z_short: float = 0.0
     """Weight of the beam model's short-reading term for beams ending off the map's surfaces (0: off; Thrun et
     al. Table 6.1; nav2's beam model 0.05)."""

@@ -141,6 +141,7 @@ class MCLEstimator(_DriverEstimator):
         self.loc.begin(self.odom.pose)
         self._rest_since = None
         self._pose = None
+        self._held = False  # the bumper was pressed at the last period, and the localiser wants its release
         self.heading_for: tuple[int, int] | None = None
         radio = getattr(driver, "radio", None)
         self.team = None
@@ -185,8 +186,9 @@ class MCLEstimator(_DriverEstimator):
         bumpers = self.bumpers = self.driver.bumpers()  # self._bumpers(), written out: once a tick
         self.bumped = bumpers[0] or bumpers[1]
         odom = self.odom.pose
-        if self.bumped:
-            self.loc.bump(*self.bumpers, odom)
+        if self.bumped or self._held:
+            self.loc.bump(*self.bumpers, odom)  # with MCLConfig.bump_onset, the release too (the next press counts)
+        self._held = self.bumped and self.loc.config.bump_onset
         if resting:
             if self._rest_since is None:
                 self._rest_since = self.driver.time

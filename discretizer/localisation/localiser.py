@@ -85,7 +85,8 @@ class MonteCarloLocaliser:
         self._odom_latest: tuple[float, float, float] | None = None
         self._estimate_odom: tuple[float, float, float] | None = None
         """The odometry the particles stood at when the filter last took its estimate."""
-        self._anchor = self._anchor_odom = None
+        self._anchor = self._anchor_odom = self._gate_from = None
+        self._pressed = (False, False)  # the bumper switches at the last bump() (MCLConfig.bump_onset)
         self._checked = None
         """The last odometry tuple :func:`_odom_pose` passed as it stands (the gate and the estimate read the same
         one every tick: checked once)."""
@@ -156,15 +157,16 @@ class MonteCarloLocaliser:
         return math.hypot(odom[0] - since[0], odom[1] - since[1]) >= c.update_min_d or abs(
             odom[2] - since[2]) >= c.update_min_a
 
-    def _anchor_at(self, odom) -> None:
+    def _anchor_at(self, odom, gate: bool = True) -> None:
         """Anchor the pose carry at ``odom``: the filter's estimate, moved there by the noise-free increment
-        from the odometry it was taken at."""
+        from the odometry it was taken at (``gate``: the update gate restarts there too)."""
         pose = self.filter.estimate
         if self._estimate_odom is not None and odom != self._estimate_odom:
             pose = compose_increment(pose, odometry_increment(self._estimate_odom, odom))
         self._anchor = PoseFrame((pose[0], pose[1], wrap_angle(pose[2])))
         self._anchor_odom = PoseFrame(odom)
-        self._gate_from = odom
+        if gate or self._gate_from is None:
+            self._gate_from = odom
 
     def _odom(self, odom) -> tuple[float, float, float]:
         """:func:`_odom_pose` of ``odom``, remembered for the same tuple (tuples do not change)."""
@@ -225,6 +227,9 @@ class MonteCarloLocaliser:
         """Bumper switches at ``odom`` as evidence: a pressed side means an obstacle touches that half of the
         front arc.
 
+        With ``MCLConfig.bump_onset`` only a switch that has closed since the last call weighs (a call with both
+        open marks the release), and the scans' update gate is not restarted.
+
         Particles whose map has nothing within ``bump_tolerance`` of a pressed
         side's arc (at the body radius) are down-weighted by
         ``bump_unexplained_weight``. An unpressed bumper is ignored: the switch
@@ -232,11 +237,18 @@ class MonteCarloLocaliser:
         every pose the filter holds, so it would carry next to no information.
         """
         pose = self._take(odom)
+        if self.config.bump_onset:
+            # Evidence once per closing switch (held pressed, it says nothing new), and the scans' gate left alone.
+            closed = (left and not self._pressed[0], right and not self._pressed[1])
+            self._pressed = (left, right)
+            if not (closed[0] or closed[1]):
+                return
+            left, right = closed
         if self._gate_passed(self._odom_particles, pose):
             self._move_to(pose)
         if self.filter.bump(self.sensor.bump_explained(self.filter.particles, left, right)):
             self._estimate_odom = self._odom_particles
-        self._anchor_at(pose)
+        self._anchor_at(pose, gate=not self.config.bump_onset)
 
     def pose(self, odom) -> tuple[float, float, float]:
         """The pose estimate at odometry ``odom``: the anchor moved on by the odometry since (map -> odom)."""

@@ -40,10 +40,32 @@ def _low_variance(weights, u, out):  # pragma: no cover
 
 
 @numba.njit(cache=True)
-def _cluster_mean(particles, weights, radius, angle):  # pragma: no cover
+def _heaviest_neighbourhood(particles, weights, radius, angle):  # pragma: no cover
+    """The particle whose neighbourhood (the particles within ``radius`` and ``angle`` of it, itself too) holds the
+    most weight (the first of equals; only particles of non-zero weight are centres)."""
+    n = particles.shape[0]
+    two_pi = 2.0 * math.pi
+    best, top = 0, -1.0
+    for i in range(n):
+        if weights[i] <= 0.0:
+            continue
+        m = 0.0
+        for k in range(n):
+            dth = (particles[k, 2] - particles[i, 2] + math.pi) % two_pi - math.pi
+            if math.hypot(particles[k, 0] - particles[i, 0], particles[k, 1] - particles[i, 1]) <= radius and abs(
+                    dth) <= angle:
+                m += weights[k]
+        if m > top:
+            best, top = i, m
+    return best
+
+
+@numba.njit(cache=True)
+def _cluster_mean(particles, weights, radius, angle, by_mass):  # pragma: no cover
     """The weighted mean (circular in heading) of the particles within ``radius`` and ``angle`` of the
-    heaviest one (the first of equals): (x, y, theta), theta not wrapped."""
-    best = np.argmax(weights)
+    heaviest one (the first of equals), or with ``by_mass`` of the one whose neighbourhood is heaviest
+    (:func:`_heaviest_neighbourhood`): (x, y, theta), theta not wrapped."""
+    best = _heaviest_neighbourhood(particles, weights, radius, angle) if by_mass else np.argmax(weights)
     bx, by, bth = particles[best, 0], particles[best, 1], particles[best, 2]
     two_pi = 2.0 * math.pi
     sw = sx = sy = ss = sc = 0.0
@@ -150,7 +172,7 @@ def _converged(particles, distance):  # pragma: no cover
 
 
 @numba.njit(cache=True)
-def _posterior(prior, loglik, particles, radius, angle, out, estimate):  # pragma: no cover
+def _posterior(prior, loglik, particles, radius, angle, by_mass, out, estimate):  # pragma: no cover
     """Bayes' rule: out = prior * exp(loglik), normalised; estimate[:] = the cluster mean of the result
     (:func:`_cluster_mean`, theta not wrapped). Returns the log of the likelihood's average under the prior."""
     n = out.shape[0]
@@ -164,16 +186,18 @@ def _posterior(prior, loglik, particles, radius, angle, out, estimate):  # pragm
         total += out[i]
     for i in range(n):
         out[i] /= total
-    x, y, th = _cluster_mean(particles, out, radius, angle)
+    x, y, th = _cluster_mean(particles, out, radius, angle, by_mass)
     estimate[0] = x
     estimate[1] = y
     estimate[2] = th
     return top + math.log(total)
 
 
-def cluster_mean(particles: np.ndarray, weights: np.ndarray, radius: float, angle: float) -> tuple[float, float, float]:
-    """The estimate AMCL reports, from its heaviest cluster: the weighted mean (circular in heading) of the
-    particles within ``radius`` (m) and ``angle`` (rad) of the heaviest one; theta wrapped."""
+def cluster_mean(particles: np.ndarray, weights: np.ndarray, radius: float, angle: float,
+                 by_mass: bool = False) -> tuple[float, float, float]:
+    """The estimate, from the heaviest cluster: the weighted mean (circular in heading) of the particles within
+    ``radius`` (m) and ``angle`` (rad) of the heaviest one, or with ``by_mass`` of the one whose neighbourhood holds
+    the most weight (AMCL reports the cluster of the largest total weight); theta wrapped."""
     particles = np.ascontiguousarray(particles, dtype=np.float64)
     weights = np.ascontiguousarray(weights, dtype=np.float64)
     if particles.ndim != 2 or particles.shape[1] != 3 or weights.shape != (particles.shape[0],):
@@ -182,7 +206,7 @@ def cluster_mean(particles: np.ndarray, weights: np.ndarray, radius: float, angl
         raise ValueError("weights must be finite, >= 0 and not all 0")
     if not (np.isfinite(particles).all() and radius >= 0 and angle >= 0):
         raise ValueError("particles must be finite and radius, angle >= 0")
-    x, y, th = _cluster_mean(particles, weights, float(radius), float(angle))
+    x, y, th = _cluster_mean(particles, weights, float(radius), float(angle), bool(by_mass))
     return x, y, wrap_angle(th)
 
 
@@ -341,7 +365,8 @@ class ParticleFilter:
                 return False
             w = np.empty(len(self.particles))
             log_norm = _posterior(np.ascontiguousarray(self.weights, dtype=np.float64), self._loglik,
-                                  self.particles, c.cluster_radius, c.cluster_angle, w, self._estimate_buf)
+                                  self.particles, c.cluster_radius, c.cluster_angle, bool(c.cluster_by_mass), w,
+                                  self._estimate_buf)
             self.weights = w
             self.estimate = (float(self._estimate_buf[0]), float(self._estimate_buf[1]),
                              wrap_angle(float(self._estimate_buf[2])))
@@ -461,7 +486,7 @@ class ParticleFilter:
         """The pose the weighted cloud says now (before resampling or injection blur the weights)."""
         c = self.config
         x, y, th = _cluster_mean(self.particles, np.ascontiguousarray(self.weights, dtype=np.float64),
-                                 c.cluster_radius, c.cluster_angle)
+                                 c.cluster_radius, c.cluster_angle, bool(c.cluster_by_mass))
         self.estimate = (x, y, wrap_angle(th))
 
     def spread(self) -> tuple[float, float]:

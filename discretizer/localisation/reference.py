@@ -91,17 +91,30 @@ def sample_motion_reference(particles, normals, inc, alphas):
     return out
 
 
-def cluster_mean_reference(particles, weights, radius: float, angle: float):
-    """The heaviest particle (the first of equals), the particles within radius and angle of it, and their
-    weighted mean: position by weight, heading as the heaviest's plus the angle of the weighted mean of the
-    unit vectors of the headings' differences from it (wrapped to [-pi, pi))."""
-    best = max(range(len(weights)), key=lambda i: (weights[i], -i))
-    bx, by, bth = particles[best]
+def _neighbours(particles, weights, centre, radius: float, angle: float):
+    """(weight, x, y, heading difference) of the particles within radius and angle of particle ``centre``."""
+    bx, by, bth = particles[centre]
     members = []
     for (x, y, th), w in zip(particles, weights):
         dth = (th - bth + math.pi) % (2 * math.pi) - math.pi
         if math.hypot(x - bx, y - by) <= radius and abs(dth) <= angle:
             members.append((w, x, y, dth))
+    return members
+
+
+def cluster_mean_reference(particles, weights, radius: float, angle: float, by_mass: bool = False):
+    """The heaviest particle (the first of equals), or with ``by_mass`` the particle of non-zero weight whose
+    neighbours (within radius and angle, itself too) weigh the most (the first of equals), the particles within
+    radius and angle of it, and their weighted mean: position by weight, heading as the centre's plus the angle of
+    the weighted mean of the unit vectors of the headings' differences from it (wrapped to [-pi, pi))."""
+    if by_mass:
+        mass = [sum(m[0] for m in _neighbours(particles, weights, i, radius, angle)) if weights[i] > 0 else -1.0
+                for i in range(len(weights))]
+        best = max(range(len(weights)), key=lambda i: (mass[i], -i))
+    else:
+        best = max(range(len(weights)), key=lambda i: (weights[i], -i))
+    bth = particles[best][2]
+    members = _neighbours(particles, weights, best, radius, angle)
     total = sum(w for w, _, _, _ in members)
     mx = sum(w * x for w, x, _, _ in members) / total
     my = sum(w * y for w, _, y, _ in members) / total
