@@ -132,7 +132,7 @@ def choice(known: Callable[[], Sequence[str]]) -> Callable[[str], str]:
     return parse
 
 
-# Folders an output flag names that do not exist yet: the command creates them, and basekit.cli.run removes
+# Folders an output flag names that do not exist yet: the command creates them, and basekit.cli_kit.run removes
 # the ones still empty if the command fails (so a refusal leaves no folder behind).
 _planned: list[Path] = []
 
@@ -142,7 +142,7 @@ MAX_CHECKED_ENTRIES = 10_000  # files of an existing output folder checked for r
 
 
 def planned_folders() -> list[Path]:
-    """The folders output flags parsed so far would create (deepest last), for basekit.cli.run's clean-up."""
+    """The folders output flags parsed so far would create (deepest last), for basekit.cli_kit.run's clean-up."""
     return list(_planned)
 
 

@@ -1,7 +1,7 @@
 """The one way the project writes an output file: a temporary file beside it, renamed into place when complete.
 
 An interrupted or failed write (any exception, KeyboardInterrupt and the
-SIGTERM of ``basekit.cli`` included) removes the temporary file, so no
+SIGTERM of ``basekit.cli_kit`` included) removes the temporary file, so no
 half-written output survives and an earlier complete one is left untouched.
 The temporary name is hidden and ends in ``.tmp``, so nothing (a browser, a
 video player, a glob for ``*.png``) takes it for a finished file.

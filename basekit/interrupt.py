@@ -7,7 +7,7 @@ line and exit 130 or 143, as later in the run, instead of a traceback or a
 silent death. Pool workers leave interrupts to their parent and die with it.
 
 The parent's side (SIGINT and SIGTERM raised as exceptions, exit 130 and
-143) is ``basekit.cli``. A pool worker runs :func:`worker_ignores_interrupts`
+143) is ``basekit.cli_kit``. A pool worker runs :func:`worker_ignores_interrupts`
 first: a Ctrl-C or SIGTERM sent to the whole process group then reaches only
 the parent, which stops its workers itself (so no worker prints a
 traceback), and a worker whose parent dies without cleaning up (SIGKILL) is
@@ -34,7 +34,7 @@ def started_as(prog: str) -> bool:
 def stop_early(prog: str) -> None:
     """If a command line ``prog`` is starting: SIGINT and SIGTERM print one line and exit 130 or 143 at once.
 
-    Nothing has been written yet, so there is nothing to clean up; ``basekit.cli.run`` installs the
+    Nothing has been written yet, so there is nothing to clean up; ``basekit.cli_kit.run`` installs the
     handlers that stop a running command once the imports are done. A library import (tests, a
     notebook) or a process whose signals someone else already handles is left alone.
     """

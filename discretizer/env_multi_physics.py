@@ -8,7 +8,7 @@ from pettingzoo import ParallelEnv
 
 from basekit.cells import CELL_COVERAGE
 from basekit.team import agent_names, check_actions
-from discretizer.controllers import AGENT
+from discretizer.controller_registry import AGENT
 from discretizer.env_physics import DEFAULT_ROOM
 from discretizer.physics_fleet import FleetSpec, PhysicsFleet
 from neuromod.grid import N_ACTIONS, N_STATES

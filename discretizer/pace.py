@@ -2,7 +2,8 @@
 default (:data:`DEFAULT_PACE`).
 
 Light to import (no simulator, no numpy): the command lines' ``--pace`` reads its choices and default here
-(``discretizer.config``, ``discretizer.app.cli_study``); the follower itself is ``discretizer.planner.FollowPath``.
+(``discretizer.transfer_config``, ``discretizer.app.cli_study``); the follower itself is
+``discretizer.planner.FollowPath``.
 """
 
 from __future__ import annotations

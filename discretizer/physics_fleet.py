@@ -29,7 +29,7 @@ import numpy as np
 from basekit import streams
 from basekit.cells import CELL_COVERAGE, MOVES
 from basekit.errors import InputError
-from discretizer.controllers import AGENT
+from discretizer.controller_registry import AGENT
 from discretizer.env_physics import PhysicsCoverageEnv, start_pose
 from discretizer.pace import DEFAULT_PACE, pace_of
 from discretizer.planner import LIVE_OBSTACLES, PLANNER, PlannedCoverage, plan_for, split_plan
@@ -145,7 +145,7 @@ class PhysicsFleet:
     def reset(self, seed: int, first_cell, cells=None) -> dict:
         """Every robot set down heading east: on ``cells`` (one (row, col) per robot), or robot 0 on ``first_cell``
         and the others by the start rule; each agent's first observation and info by robot index."""
-        from discretizer.controllers import ControllerSetting, make_bridge_controller
+        from discretizer.controller_registry import ControllerSetting, make_bridge_controller
         from robotsim import RobotConfig
         from robotsim.loop import DriverLoop
 
@@ -350,8 +350,8 @@ def run_planner_fleet(room, n_robots: int, seconds: float, seed: int, noise="non
     figures (``discretizer.physics_fleet.PhysicsFleet.metrics``: coverage, cells, redundancy, collisions, the room's
     coverage ``record``, each robot's figures and plan). Robot 0 starts on the room's start cell, the others by
     robotsim's start rule, unless ``start_cells`` gives one (row, col) per robot. ``video``: a
-    ``discretizer.app.video.FleetVideo``; ``mcl_config``: the robots' localiser (``MCLConfig``, None: its defaults);
-    ``pace``: how hard they drive the motors (``discretizer.pace``: a Pace or its name)."""
+    ``discretizer.app.agent_video.FleetVideo``; ``mcl_config``: the robots' localiser (``MCLConfig``, None: its
+    defaults); ``pace``: how hard they drive the motors (``discretizer.pace``: a Pace or its name)."""
     from discretizer.prepare import room_setting
     from discretizer.sensing import SensingConfig
 

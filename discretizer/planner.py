@@ -976,7 +976,7 @@ def planner_result(env, follower: PlannedCoverage, errors) -> dict:
 
 
 class PlannerController:
-    """The ``planner`` as the bridge's controller registry makes it (``discretizer.controllers``): it localises as
+    """The ``planner`` as the bridge's registry (``discretizer.controller_registry``) makes it: it localises as
     the agent does, so it runs on its own env (:func:`run_planner`) instead of ``reset``/``act`` on a bare driver."""
 
     localises = True
@@ -993,5 +993,5 @@ class PlannerController:
 
 
 def planner_controller(setting) -> PlannerController:
-    """The registry's maker (``discretizer.controllers.BRIDGE_CONTROLLERS``): the planner for a ControllerSetting."""
+    """The maker ``discretizer.controller_registry.BRIDGE_CONTROLLERS`` names: the planner for a ControllerSetting."""
     return PlannerController(setting)

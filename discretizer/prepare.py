@@ -1,6 +1,6 @@
 """The grid side of a transfer, made once and reused by every physics run: the room and the trained agent.
 
-:func:`prepare` turns a :class:`discretizer.config.TransferConfig` into a
+:func:`prepare` turns a :class:`discretizer.transfer_config.TransferConfig` into a
 :class:`Prepared`: the room loaded and rasterised (a :class:`Setting`), the
 agent trained on its grid version (a :class:`TrainedAgent`), the start cell
 and the exploration uniforms both worlds share. A :class:`PrepareCache` hands

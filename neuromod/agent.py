@@ -5,7 +5,7 @@ hand over one state at a time, so they cannot use the whole-session kernel.
 This agent runs the same algorithm as ``neuromod.sarsa._train``, with the
 same conventions (two uniforms per action, accumulating traces reset per
 episode, parameters set before each choice), and is itself the plain-Python
-reference the kernel is tested against (``neuromod.reference``).
+reference the kernel is tested against (``neuromod.training_reference``).
 
 A parameter source answers (alpha, gamma, lambda), or with a fourth value,
 epsilon, which the next choice then uses instead of the agent's fixed

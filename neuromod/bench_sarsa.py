@@ -13,8 +13,8 @@ import numpy as np
 from basekit.timing import best_rate
 from neuromod.grid import N_ACTIONS, N_STATES
 from neuromod.maps import GridMap
-from neuromod.reference import train_reference
 from neuromod.training import TrainConfig, draw_episodes, train_agent
+from neuromod.training_reference import train_reference
 
 
 def sarsa_figures(quick: bool = False) -> dict:

@@ -1,7 +1,7 @@
 """Command line: ``python -m neuromod`` / ``neuromod``.
 
 Every handler validates its input before it writes anything; bad input
-becomes one line on stderr and exit code 2 (basekit.cli.run).
+becomes one line on stderr and exit code 2 (basekit.cli_kit.run).
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 from basekit import argtypes
-from basekit.cli import build, result_record, run
+from basekit.cli_kit import build, result_record, run
 from basekit.flags import add_out_arg, add_pool_args, add_seed_arg
 from neuromod import __version__
 from neuromod.cli_args import (

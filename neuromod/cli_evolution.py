@@ -10,7 +10,7 @@ import shlex
 import time
 
 from basekit import argtypes
-from basekit.cli import interrupt_line
+from basekit.cli_kit import interrupt_line
 from basekit.errors import InputError
 from basekit.flags import add_config_args, add_out_arg, add_pool_args, add_seed_arg, config_from_args
 from neuromod.cli_args import (
@@ -237,7 +237,7 @@ def cmd_table2(args) -> int:
 def cmd_train_grn(args) -> int:
 
     from basekit.atomic import write_json
-    from basekit.cli import result_record
+    from basekit.cli_kit import result_record
     from neuromod import __version__
     from neuromod.evolution import modulation_of
     from neuromod.grn import Genome

@@ -91,7 +91,7 @@ def train_multi_tables(grid_map: GridMap, cfg: MultiConfig, seed: int, params=(0
     (1, S, A) with ``cfg.share_q``.
 
     The team kernel (``neuromod.multi_grid._train_team``) plays the session;
-    ``neuromod.reference.train_multi_reference`` is the same session with
+    ``neuromod.training_reference.train_multi_reference`` is the same session with
     ``MultiGrid`` and one ``SarsaAgent`` per robot, step by step.
     """
     from neuromod.evolution import modulation_of

@@ -19,7 +19,7 @@ The state index is the paper's index + 3**8 * d: d = 0 leaves the paper's
 index unchanged, and a Q-table has 5 * 3**8 = 32805 rows. The kernel computes
 ``d`` with one breadth-first search over a neighbour table built once per
 episode, carrying per cell the set of first moves of its shortest paths (a
-4-bit mask); ``neuromod.reference`` computes it the obvious way (a search
+4-bit mask); ``neuromod.training_reference`` computes it the obvious way (a search
 from each neighbour), and the tests compare them.
 The GRN's inputs stay the paper's three.
 """

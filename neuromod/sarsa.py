@@ -2,7 +2,7 @@
 
 Public callers go through ``neuromod.training``; this kernel takes
 preallocated arrays and pre-drawn random numbers, so that the plain-Python
-reference (``neuromod.reference``) can be driven by the very same stream.
+reference (``neuromod.training_reference``) can be driven by the very same stream.
 
 Algorithm (Sutton & Barto, SARSA(lambda) with accumulating traces per
 (state, action), traces reset at every episode start): take A, observe R and

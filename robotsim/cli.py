@@ -18,7 +18,7 @@ import time
 from typing import Callable
 
 from basekit import argtypes
-from basekit.cli import build, result_record, run
+from basekit.cli_kit import build, result_record, run
 from basekit.errors import InputError
 from basekit.flags import add_out_arg, add_seed_arg
 from robotsim import __version__

@@ -27,7 +27,7 @@ class VideoWriter:
 
     Frames go to a hidden ``.tmp`` file that is renamed to ``path`` only when
     the block ends without an exception and with at least one frame; on any
-    exception (SIGTERM included, see ``basekit.cli``) ffmpeg is stopped
+    exception (SIGTERM included, see ``basekit.cli_kit``) ffmpeg is stopped
     and the file removed. ffmpeg's messages are captured, never printed: they
     appear only inside the error they explain.
     """

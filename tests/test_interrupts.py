@@ -141,7 +141,7 @@ def test_an_interrupted_table2_says_to_run_it_again_and_leaves_no_temporary(tmp_
 
 def test_a_stop_while_the_program_leaves_does_not_kill_it_by_the_signal(tmp_path):
     """CPython resets the stop handlers to the default before its teardown, so a SIGTERM then (here: from an exit
-    callback) would end a finished command by the signal (status -15); basekit.cli.leave exits with the
+    callback) would end a finished command by the signal (status -15); basekit.cli_kit.leave exits with the
     command's own status. tools/signal_stress.py --at after-output gives the timing version."""
     code = ("import atexit, os, signal, sys\n"
             "atexit.register(lambda: os.kill(os.getpid(), signal.SIGTERM))\n"

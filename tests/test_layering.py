@@ -73,9 +73,15 @@ def test_the_bridges_library_never_imports_its_application_layer():
     assert bad == []
 
 
-# Names a newcomer met in several packages at once, each holding something else (the team's limits, the simulator's
-# room of robots, the bridge's; four benches timing four things): one package's module may hold each name.
-ONE_HOLDER = ("fleet.py", "bench.py")
+# A module's name says what it holds, and one package or subpackage holds each name, so that ``video.py`` or
+# ``controllers.py`` means one thing. The exceptions are conventions, each held by exactly the packages listed here.
+PYTHONS_OWN = ("__init__.py", "__main__.py")
+SHARED_NAMES = {
+    "cli.py": (("discretizer/app", "neuromod", "robotsim"),
+               "each package's own command line (python -m neuromod, robotsim, discretizer), on basekit.cli_kit"),
+    "config.py": (("discretizer/localisation", "robotsim"),
+                  "each package's own settings dataclass: the simulation's SimConfig, the localiser's MCLConfig"),
+}
 
 
 def _holders(files, name: str) -> list[str]:
@@ -83,16 +89,30 @@ def _holders(files, name: str) -> list[str]:
     return sorted(str(pathlib.PurePath(f).parent) for f in files if pathlib.PurePath(f).name == name)
 
 
+def _names_held_twice(files, shared: dict) -> list[str]:
+    """Each module name two packages hold that ``shared`` does not list with exactly those holders, and each name
+    ``shared`` lists with other holders than hold it (an allowance no longer true)."""
+    names = {pathlib.PurePath(f).name for f in files} - set(PYTHONS_OWN)
+    return [f"{name}: {', '.join(_holders(files, name))}" for name in sorted(names | set(shared))
+            if (len(_holders(files, name)) > 1 or name in shared)
+            and tuple(_holders(files, name)) != tuple(sorted(shared.get(name, ((), ""))[0]))]
+
+
 def test_the_name_check_sees_a_name_held_twice():
-    files = ["basekit/fleet.py", "robotsim/fleet.py", "discretizer/app/bench.py", "neuromod/bench_grn.py"]
-    assert _holders(files, "fleet.py") == ["basekit", "robotsim"]
-    assert _holders(files, "bench.py") == ["discretizer/app"]
+    files = ["basekit/fleet.py", "robotsim/fleet.py", "discretizer/app/bench.py", "neuromod/bench_grn.py",
+             "neuromod/cli.py", "robotsim/cli.py", "basekit/__init__.py", "robotsim/__init__.py"]
+    shared = {"cli.py": (("neuromod", "robotsim"), "each package's command line")}
+    assert _names_held_twice(files, shared) == ["fleet.py: basekit, robotsim"]
+    assert _names_held_twice([*files, "basekit/cli.py"], shared) == ["cli.py: basekit, neuromod, robotsim",
+                                                                      "fleet.py: basekit, robotsim"]
+    assert _names_held_twice(files[2:], shared | {"bench.py": (("discretizer/app", "robotsim"), "")}) == [
+        "bench.py: discretizer/app"]
 
 
-@pytest.mark.parametrize("name", ONE_HOLDER)
-def test_no_two_packages_hold_a_module_of_one_of_these_names(name):
+def test_no_two_packages_hold_a_module_of_one_name_but_the_listed_conventions():
     files = [path.relative_to(ROOT).as_posix() for pkg in PACKAGES for path in (ROOT / pkg).rglob("*.py")]
-    assert len(_holders(files, name)) <= 1, _holders(files, name)
+    assert all(reason for _, reason in SHARED_NAMES.values())
+    assert _names_held_twice(files, SHARED_NAMES) == []
 
 
 def _cycles(graph: dict[str, set[str]]) -> list[set[str]]:

@@ -1,7 +1,7 @@
 """One owner per name: every command line's controller, noise and pace choices come from the registries.
 
 robotsim owns the classic controllers (``robotsim.controllers.CONTROLLERS``) and the noise presets
-(``robotsim.noise.NOISE_PRESETS``); the bridge's registry (``discretizer.controllers``) adds its own. A name
+(``robotsim.noise.NOISE_PRESETS``); the bridge's registry (``discretizer.controller_registry``) adds its own. A name
 registered there is accepted by every command line that takes one, and a name taken out is refused by all.
 """
 
@@ -77,7 +77,7 @@ def test_the_default_noises_and_controllers_are_the_registries(monkeypatch):
     assert _noises_of(discretizer_parser().parse_args(["transfer-table", "--out", "x"]))[-1] == "carpet"
     args = discretizer_parser().parse_args(TRANSFER)
     from basekit.flags import config_from_args
-    from discretizer.config import TransferConfig
+    from discretizer.transfer_config import TransferConfig
 
     assert config_from_args(TransferConfig, args).resolved().controllers[-1] == "zigzag"
 
@@ -91,27 +91,27 @@ def _disguised_bounce(setting):
 
 
 def test_a_bridge_controller_is_one_registration(monkeypatch):
-    from discretizer import controllers
+    from discretizer import controller_registry
     from discretizer.app.transfer import transfer
-    from discretizer.config import TransferConfig
+    from discretizer.transfer_config import TransferConfig
 
-    monkeypatch.setitem(controllers.BRIDGE_CONTROLLERS, "disguised", f"{__name__}:_disguised_bounce")
+    monkeypatch.setitem(controller_registry.BRIDGE_CONTROLLERS, "disguised", f"{__name__}:_disguised_bounce")
     assert all(_accepted(p, argv) for p, argv in _controller_flags("disguised")[2:])
     assert not any(_accepted(p, argv) for p, argv in _controller_flags("disguised")[:2])  # robotsim runs its own
     r = transfer(TransferConfig(map=MAP, alpha=1.0, gamma=0.1, lam=1.0, episodes=2, steps=4,
                                 controllers=("bounce", "disguised")))
     assert r["controllers"]["disguised"] == r["controllers"]["bounce"]
     with pytest.raises(InputError, match="disguised"):
-        controllers.make_bridge_controller("roomba", None)
+        controller_registry.make_bridge_controller("roomba", None)
 
 
 def test_a_name_has_one_owner(monkeypatch):
-    from discretizer import controllers
+    from discretizer import controller_registry
 
-    assert set(controllers.controller_names()) >= set(controllers.classic_names())
-    monkeypatch.setitem(controllers.BRIDGE_CONTROLLERS, "bounce", f"{__name__}:_disguised_bounce")
+    assert set(controller_registry.controller_names()) >= set(controller_registry.classic_names())
+    monkeypatch.setitem(controller_registry.BRIDGE_CONTROLLERS, "bounce", f"{__name__}:_disguised_bounce")
     with pytest.raises(ValueError, match="registered twice"):
-        controllers.controller_names()
+        controller_registry.controller_names()
 
 
 def test_a_pace_registered_for_the_planner_is_accepted_everywhere(monkeypatch):
@@ -127,7 +127,7 @@ def test_a_pace_registered_for_the_planner_is_accepted_everywhere(monkeypatch):
 def test_a_classic_controller_registered_in_robotsim_has_its_column_in_the_transfer_table(monkeypatch):
     from discretizer.app.cli import table_jobs
     from discretizer.app.report import table_markdown
-    from discretizer.config import TransferConfig
+    from discretizer.transfer_config import TransferConfig
     from robotsim import controllers
 
     monkeypatch.setitem(controllers.CONTROLLERS, "zigzag", controllers.RandomBounce)

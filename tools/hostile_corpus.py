@@ -866,8 +866,8 @@ def _preset_case(change: dict | None, name: str = "demo"):
         from dataclasses import replace
 
         from basekit.errors import InputError
-        from discretizer.config import preset
         from discretizer.prepare import PrepareCache
+        from discretizer.transfer_config import preset
 
         try:
             config = replace(preset(name), **(change or {}))
@@ -1448,8 +1448,8 @@ def prepare_bases(folder: Path, quiet: bool = True) -> None:
     import discretizer.app.cli  # noqa: F401
     import neuromod.cli  # noqa: F401
     import robotsim.cli  # noqa: F401
-    from discretizer.config import TransferConfig
     from discretizer.app.transfer import transfer
+    from discretizer.transfer_config import TransferConfig
     from neuromod.evolution import StrategyParams
     from neuromod.evolve_run import CHECKPOINT, EvolveSpec, run_evolution
     from neuromod.io import save_npz
@@ -1459,8 +1459,9 @@ def prepare_bases(folder: Path, quiet: bool = True) -> None:
     from neuromod.training import TrainConfig
 
     for module in ("robotsim.episode", "robotsim.render", "robotsim.video", "robotsim.drift", "robotsim.bench_sim",
-                   "discretizer.physics_fleet", "discretizer.app.replay", "discretizer.app.video", "discretizer.app.plots",
-                   "discretizer.app.bench_bridge", "neuromod.ablation", "neuromod.choices", "neuromod.multi_train",
+                   "discretizer.physics_fleet", "discretizer.app.replay", "discretizer.app.agent_video",
+                   "discretizer.app.transfer_plots", "discretizer.app.bench_bridge", "neuromod.ablation",
+                   "neuromod.choices", "neuromod.multi_train",
                    "neuromod.table2", "neuromod.plots", "distributed", "matplotlib.pyplot", "tqdm", "scipy.ndimage"):
         __import__(module)
     folder.mkdir(parents=True, exist_ok=True)
@@ -1665,7 +1666,7 @@ def judge(case: Case, code, seconds: float, err: str, before: dict, after: dict,
     if temporaries:
         return f"left temporary files {temporaries}"
     if case.signal_at is not None and case.signal_at[1] == AFTER_OUTPUT and code == 0 and not lines:
-        return ""  # the run was complete: a stop while it leaves changes nothing (basekit.cli.leave)
+        return ""  # the run was complete: a stop while it leaves changes nothing (basekit.cli_kit.leave)
     if case.signal_at is not None and case.signal_at[1] == AFTER_OUTPUT and code == (
             143 if case.signal_at[0] == signal.SIGTERM else 130) and len(lines) == 1:
         return ""  # the stop came before the run had quite finished: one line, the status of the stop

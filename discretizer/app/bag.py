@@ -254,7 +254,7 @@ class BagRecorder:
 
     The factory wraps the simulated robot in a :class:`robotsim.sensorlog.RecordingDriver`
     (in memory: nothing is written until :meth:`write`); the ``recording``
-    context (the shape of ``discretizer.app.video.AgentVideo.recording``) hands
+    context (the shape of ``discretizer.app.agent_video.AgentVideo.recording``) hands
     the environment an ``on_tick`` hook that samples the live localiser and
     the true pose every control period. :meth:`write` writes the bag.
     """

@@ -15,7 +15,7 @@ from pathlib import Path
 from basekit import argtypes
 from basekit.errors import InputError
 from basekit.flags import add_seed_arg
-from discretizer.config import ESTIMATORS, choice_of
+from discretizer.transfer_config import ESTIMATORS, choice_of
 
 STORAGES = "robotsim.ros_bag:STORAGES"  # the registry the storage flags read when parsed (the parser stays light)
 TOPIC_FLAGS = (("scan", "LaserScan"), ("odom", "Odometry (odom -> the robot's base frame)"),
@@ -102,7 +102,7 @@ def add_replay_bag_flags(p: argparse.ArgumentParser) -> None:
 
 def replay_bag_command(args, version: str) -> int:
     from basekit.atomic import write_atomic, write_json
-    from basekit.cli import result_record
+    from basekit.cli_kit import result_record
     from discretizer.app.bag import replay_bag
 
     t0 = time.perf_counter()

@@ -5,7 +5,7 @@ It hosts the commands that need both the paper's model and the simulator:
 ``bench`` (the bridge's speed). Building the parser imports only argparse and
 the kit; the work imports neuromod, robotsim and the discretizer when a
 command runs. Every input is checked before anything is written; bad input
-becomes one line on stderr and exit code 2 (basekit.cli.run).
+becomes one line on stderr and exit code 2 (basekit.cli_kit.run).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from dataclasses import replace
 
 from basekit import argtypes
 from basekit.assets import shown
-from basekit.cli import build, result_record, run
+from basekit.cli_kit import build, result_record, run
 from basekit.errors import InputError
 from basekit.flags import add_config_args, add_out_arg, add_pool_args, add_quiet_arg, add_seed_arg, config_from_args
 from discretizer.app.bag_cli import add_bag_command, add_record_bag_flag, add_replay_bag_flags, bag_recorder
@@ -31,7 +31,7 @@ from discretizer.app.report import (
     standing_text,
     table_markdown,
 )
-from discretizer.config import (
+from discretizer.transfer_config import (
     AGENT_FIELDS,
     ESTIMATORS,
     HONEST_SENSINGS,
@@ -78,7 +78,7 @@ def add_commands(sub) -> None:
     p = sub.add_parser("transfer", help="train on the grid version of a room, then run the agent on the grid "
                        "and in physics, beside the classic controllers",
                        description="Grid-to-physics transfer of a SARSA(lambda) agent (fixed or GRN-modulated). "
-                       "Its flags are the fields of discretizer.config.TransferConfig.")
+                       "Its flags are the fields of discretizer.transfer_config.TransferConfig.")
     agent = p.add_mutually_exclusive_group(required=True)
     add_config_args(p, TransferConfig, required=("map",), groups={name: agent for name in AGENT_FLAGS})
     add_record_bag_flag(p)
@@ -89,8 +89,8 @@ def add_commands(sub) -> None:
     p = sub.add_parser("demo", help="the main job: a shipped evolved GRN trained on the grid version of the "
                        "furnished room, run on the lidar vacuum with realistic noise (on video), beside the "
                        "classic controllers and the oracle upper bound",
-                       description="The transfer preset 'demo' (discretizer.config.preset), then the same agent "
-                       "with the oracle's true pose and dirt, as the upper bound.")
+                       description="The transfer preset 'demo' (discretizer.transfer_config.preset), then the same "
+                       "agent with the oracle's true pose and dirt, as the upper bound.")
     add_config_args(p, TransferConfig, defaults=vars(demo), skip=ONE_ROBOT_DEMO)
     add_out_arg(p, "output folder (default runs/demo)", default="runs/demo")
     p.set_defaults(handler=_demo, preset=demo)
@@ -263,7 +263,7 @@ def _add_table(sub) -> None:
 def table_jobs(maps, noises, sensings, base: TransferConfig) -> list[TransferConfig]:
     """transfer-table's runs in table order: room x noise x sensing x (frozen, learning online). The classic
     controllers do not depend on the agent's sensing: they run once per room and noise, beside its first frozen run."""
-    from discretizer.controllers import classic_names
+    from discretizer.controller_registry import classic_names
 
     jobs, controllers_done = [], set()
     for m in maps:
@@ -376,9 +376,9 @@ def _record_of(args, config: TransferConfig, result: dict, **extra) -> dict:
 
 def _run(args, config: TransferConfig | None = None, cache=None, pool=None) -> int:
     from basekit.atomic import write_json
-    from discretizer.app.plots import coverage_figure
+    from discretizer.app.agent_video import AgentVideo
     from discretizer.app.transfer import transfer
-    from discretizer.app.video import AgentVideo
+    from discretizer.app.transfer_plots import coverage_figure
     from discretizer.prepare import PrepareCache, prepare
 
     t0 = time.perf_counter()
@@ -435,8 +435,8 @@ def _check_fit(setting, robots: int = 1, starts=None) -> None:
 def _run_fleet(args, config: TransferConfig, run, t0) -> int:
     """``transfer`` with several robots in the room (discretizer.app.fleet_transfer)."""
     from basekit.atomic import write_json
+    from discretizer.app.agent_video import FleetVideo
     from discretizer.app.fleet_transfer import fleet_transfer
-    from discretizer.app.video import FleetVideo
 
     if getattr(args, "record_bag", None) is not None:
         raise InputError("is for one robot; leave it out with --robots", field="--record-bag")

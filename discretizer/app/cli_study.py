@@ -27,8 +27,8 @@ def _counts(text: str) -> tuple[int, ...]:
 
 def add_study(sub) -> None:
     from basekit.flags import add_pool_args
-    from discretizer.config import ESTIMATORS, NOISES, PACES, choice_of, flag_help
     from discretizer.pace import DEFAULT_PACE
+    from discretizer.transfer_config import ESTIMATORS, NOISES, PACES, choice_of, flag_help
 
     p = sub.add_parser(
         "study", help="the coverage study: rooms x controllers x seeds x sensing x robots, each a physics run of a "

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from basekit import streams
-from discretizer.controllers import AGENT
+from discretizer.controller_registry import AGENT
 from discretizer.physics_fleet import FleetSpec, PhysicsFleet
 
 SAME_TIME_PRIMITIVES = 4  # a same-time run's budget, in lone runs' primitives: more than the time allows
@@ -15,10 +15,10 @@ SAME_TIME_PRIMITIVES = 4  # a same-time run's budget, in lone runs' primitives: 
 def fleet_transfer(config, prepared=None, video=None, seconds: float | None = None,
                    primitives: int | None = None) -> dict:
     """The transfer of ``discretizer.app.transfer`` with the several robots of ``config.robots`` in the room
-    (``config``: a ``discretizer.config.TransferConfig``), on its grid side ``prepared`` (default:
+    (``config``: a ``discretizer.transfer_config.TransferConfig``), on its grid side ``prepared`` (default:
     ``prepare(config)``): the agent trained once on the grid version, each agent robot running its own copy
     (``config.share_q``: one table they all read and update), the others controllers; ``seconds`` stops the room
-    (e.g. at a lone robot's time, to compare in the same time); ``video``: a ``discretizer.app.video.FleetVideo``;
+    (e.g. at a lone robot's time, to compare in the same time); ``video``: a ``discretizer.app.agent_video.FleetVideo``;
     ``primitives``: each agent's budget (default ``config.steps``, the grid's episode length);
     ``config.starts``: one (row, col) per robot (default: the cells of the map's ``starts`` if it gives them,
     else robot 0 where the lone transfer starts and the others by robotsim's start rule). Robot 0 is the lone transfer's robot, seeds and all."""

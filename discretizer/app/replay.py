@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from basekit.errors import InputError
-from discretizer.config import TransferConfig
+from discretizer.transfer_config import TransferConfig
 from discretizer.env_physics import PhysicsCoverageEnv
 from discretizer.prepare import AgentSpec, prepare
 from discretizer.sensing import SensingConfig

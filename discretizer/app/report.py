@@ -23,7 +23,7 @@ TABLE_KEYS = ("map", "noise", "sensing", "estimator", "learn_online", "transfer_
 
 def table_markdown(rows) -> str:
     """transfer-table's Markdown: one line per room, noise, sensing and agent, the controllers' cells cleaned beside (a
-    column each, in the order they ran: the registry's, ``discretizer.controllers.classic_names``)."""
+    column each, in the order they ran: the registry's, ``discretizer.controller_registry.classic_names``)."""
     names = list(dict.fromkeys(k for r in rows for k in r["controllers_cell_coverage"]))
     columns = ["room", "noise", "sensing", "agent", "grid cells cleaned", "physics cells cleaned", "transfer ratio",
                "primitive success", "localisation error mean / p95", "belief accuracy", "recoveries",

@@ -8,7 +8,7 @@ scored from ground truth every simulated second (``discretizer.app.study_runs``)
 Controllers (:func:`catalogue`): the shipped GRN genomes (``assets/genomes``,
 by file name), ``fixed`` (the extended fixed baseline alpha=1, gamma=0,
 lambda=0), ``NAME+online`` for an agent that keeps learning in physics, and
-the bridge's controller registry (``discretizer.controllers``): robotsim's
+the bridge's controller registry (``discretizer.controller_registry``): robotsim's
 classic controllers and the ``planner`` (coverage planned on the known map,
 ``discretizer.planner``). Each grid agent is trained once per (room,
 policy, seed, episodes, steps) and reused by every run that needs it: its
@@ -88,8 +88,8 @@ def _policies() -> tuple[str, ...]:
 
 def catalogue() -> dict[str, Controller]:
     """Every controller name a study accepts: agents (frozen and ``+online``) first, then the bridge registry's
-    (``discretizer.controllers.controller_names``: the classic ones, then the planner)."""
-    from discretizer.controllers import controller_names
+    (``discretizer.controller_registry.controller_names``: the classic ones, then the planner)."""
+    from discretizer.controller_registry import controller_names
     from discretizer.planner import PLANNER
 
     out: dict[str, Controller] = {}
@@ -660,7 +660,7 @@ def run_study(cfg: StudyConfig, out: Path, pool, command: list[str], resume: boo
     try:
         run_ordered(pool, run_job, jobs, desc="study", chunksize=1, progress=progress, on_result=save)
     except KeyboardInterrupt as err:
-        from basekit.cli import interrupt_line
+        from basekit.cli_kit import interrupt_line
 
         # The same kind (Ctrl-C or SIGTERM, so the same exit code), saying how to finish.
         raise type(err)(f"{interrupt_line(err)}: {len(done)} of {len(plan)} runs done and kept; finish them with: "

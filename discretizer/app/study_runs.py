@@ -9,7 +9,7 @@ controller runs in physics:
   PhysicsCoverageEnv` per robot in one shared room (``discretizer.physics_fleet``),
   each taking N/E/S/W primitives until the room's clock reaches the run's
   time (a lone robot is seeded exactly as ``transfer``'s);
-- ``classic``: a controller of the bridge's registry (``discretizer.controllers``:
+- ``classic``: a controller of the bridge's registry (``discretizer.controller_registry``:
   robotsim's classic ones and the bridge's own) on each robot's driver
   (``robotsim.loop.DriverLoop``), a lone one seeded exactly as ``transfer``'s
   controllers are;
@@ -183,7 +183,7 @@ def _agent_run(run: PhysicsRun, room, Q) -> dict:
 
 
 def _classic_run(run: PhysicsRun, room) -> dict:
-    from discretizer.controllers import ControllerSetting, make_bridge_controller
+    from discretizer.controller_registry import ControllerSetting, make_bridge_controller
     from discretizer.env_physics import start_pose
     from discretizer.scoring import CellCoverage
     from discretizer.sensing import SensingConfig

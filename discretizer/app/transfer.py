@@ -18,12 +18,12 @@ import numpy as np
 from basekit import streams
 from basekit.cells import CELL_COVERAGE, MOVES
 from basekit.errors import InputError
-from discretizer.config import TransferConfig
 from discretizer.env_physics import PhysicsCoverageEnv
 from discretizer.pace import DEFAULT_PACE
 from discretizer.prepare import AgentSpec, Prepared, prepare  # noqa: F401 (AgentSpec: the transfer's agent)
 from discretizer.raster import room_grid_ceiling
 from discretizer.sensing import SensingConfig
+from discretizer.transfer_config import TransferConfig
 from neuromod.agent import SarsaAgent
 
 AGREEMENT_TOL_M = 0.05  # a primitive ends "on" its cell centre within this
@@ -152,13 +152,13 @@ def kidnap_stats(kidnap, primitives, within_m: float = KIDNAP_RECOVERED_M) -> di
 def run_controllers(room, names, seconds: float, seed: int, noise, start_pose, obstacles, threshold,
                     hardware: str = "lidar", sensing: str | None = None, estimator: str = "mcl", pool=None,
                     mcl_config=None, pace=DEFAULT_PACE) -> dict:
-    """Each controller of ``names`` (``discretizer.controllers``) for ``seconds`` in the same room from the same pose,
-    on the same robot as the agent: through its driver (``robotsim.loop.DriverLoop``), its fan read from the robot's
-    range sensor. A controller that localises (the ``planner``) does it as the agent does (``sensing``, default
+    """Each controller of ``names`` (``discretizer.controller_registry``) for ``seconds`` in the same room from the same
+    pose, on the same robot as the agent: through its driver (``robotsim.loop.DriverLoop``), its fan read from the
+    robot's range sensor. A controller that localises (the ``planner``) does it as the agent does (``sensing``, default
     ``hardware``, ``estimator`` and ``mcl_config``, the localiser's ``MCLConfig``; at ``pace``,
     ``discretizer.pace``) on the agent's robot of the same seed; given a ``pool`` (a ``concurrent.futures.Executor``), it runs there while the others run here (the same
     result: each run has its own seeds). Each entry carries its coverage ``record``, in the order of ``names``."""
-    from discretizer.controllers import ControllerSetting, make_bridge_controller
+    from discretizer.controller_registry import ControllerSetting, make_bridge_controller
     from discretizer.scoring import CellCoverage
     from robotsim import RobotConfig
     from robotsim.driver import make_sim_driver
@@ -286,7 +286,7 @@ def transfer(config: TransferConfig, prepared: Prepared | None = None, video=Non
              pool=None) -> dict:
     """The whole comparison for ``config``, on its grid side ``prepared`` (default: ``prepare(config)``).
 
-    ``video``: an optional ``discretizer.app.video.AgentVideo``; ``robot_factory``: who builds the robot
+    ``video``: an optional ``discretizer.app.agent_video.AgentVideo``; ``robot_factory``: who builds the robot
     (``PhysicsCoverageEnv``'s, default robotsim's vacuum). ``config.sensing``: "oracle" (the labelled upper
     bound), "lidar" or "ir" (robot presets, honest); ``config.record``: write the physics run's sensor log there
     (robotsim.sensorlog format, with what ``replay`` needs in its meta). ``pool``: an optional

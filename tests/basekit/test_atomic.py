@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from basekit.atomic import TEMP_SUFFIX, atomic_file, atomic_path, save_figure, write_atomic, write_json
-from basekit.cli import Terminated
+from basekit.cli_kit import Terminated
 
 
 def _mode_of_new_file(tmp_path) -> int:

@@ -1,4 +1,4 @@
-"""The command-line kit (basekit.cli, basekit.argtypes, basekit.flags) on all three command lines.
+"""The command-line kit (basekit.cli_kit, basekit.argtypes, basekit.flags) on all three command lines.
 
 Every command line answers --version; bad flags, missing, undecodable and
 unreadable files give one line and exit 2 with no traceback and nothing
@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 from basekit import argtypes
-from basekit.cli import Parser, error_line, run
+from basekit.cli_kit import Parser, error_line, run
 from basekit.errors import InputError
 from basekit.flags import add_config_args, config_flag, config_from_args
 from discretizer.app.cli import main as discretizer_main

@@ -136,7 +136,7 @@ def test_the_planner_at_the_motors_pace_covers_as_much_sooner():
 
 
 def test_the_hud_calls_a_robot_lost_only_when_it_is():
-    from discretizer.app.video import LOST_ERROR_M, is_lost
+    from discretizer.app.agent_video import LOST_ERROR_M, is_lost
 
     start, target = (3, 4), (3, 5)
     assert not is_lost(0.01, (3, 4), start, target)  # at the start
@@ -147,14 +147,14 @@ def test_the_hud_calls_a_robot_lost_only_when_it_is():
 
 
 def test_the_planner_enters_transfer_through_the_bridge_registry():
-    """'planner' is one registration in discretizer.controllers: every command line that takes a controller
+    """'planner' is one registration in discretizer.controller_registry: every command line that takes a controller
     accepts it, and transfer runs it on the agent's robot of the same seed, localising as the agent does."""
-    from discretizer import controllers
+    from discretizer import controller_registry
     from discretizer.app.cli import build_parser
-    from discretizer.config import TransferConfig
+    from discretizer.transfer_config import TransferConfig
     from discretizer.app.transfer import transfer
 
-    assert "planner" in controllers.BRIDGE_CONTROLLERS and "planner" not in controllers.classic_names()
+    assert "planner" in controller_registry.BRIDGE_CONTROLLERS and "planner" not in controller_registry.classic_names()
     base = ["transfer", "--map", map_path("empty_room"), "--alpha", "1", "--gamma", "1", "--lam", "1",
             "--out", "x"]
     for argv in ([*base, "--controllers", "planner"], [*base, "--robots", "agent,planner"],

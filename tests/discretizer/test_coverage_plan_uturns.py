@@ -88,7 +88,7 @@ def test_the_planners_localiser_takes_the_mcl_config_it_is_given(monkeypatch):
     """Through the controller registry (as transfer makes it) the planner localises with the ControllerSetting's
     MCLConfig; without one, with MCLConfig's defaults (the agent's)."""
     import discretizer.planner as planner
-    from discretizer.controllers import ControllerSetting, make_bridge_controller
+    from discretizer.controller_registry import ControllerSetting, make_bridge_controller
     from discretizer.localisation.config import MCLConfig
 
     used = []

@@ -9,8 +9,8 @@ import pytest
 from discretizer.app.cli import main
 from discretizer.app.transfer import transfer
 from discretizer.belief import DirtBelief
-from discretizer.config import TransferConfig
 from discretizer.env_physics import PhysicsCoverageEnv, sim_robot
+from discretizer.transfer_config import TransferConfig
 from robotsim import RobotConfig, load_room
 from robotsim.dirt import DirtConfig, DirtField
 from robotsim.interface import RobotDriver

@@ -8,7 +8,6 @@ import math
 import numpy as np
 import pytest
 
-from discretizer.config import TransferConfig
 from discretizer.localisation import LikelihoodField, MCLConfig, MonteCarloLocaliser
 from discretizer.localisation.config import LEGACY_CONFIG, SHORT_READING_WEIGHT
 from discretizer.localisation.particle_filter import _converged, kld_resample, kld_sample_size
@@ -22,6 +21,7 @@ from discretizer.localisation.reference import (
 )
 from discretizer.localisation.sensor_model import LikelihoodFieldModel, _beam_terms, _expected_range
 from discretizer.localisation.teammates import Teammates
+from discretizer.transfer_config import TransferConfig
 from robotsim.interface import RadioSpec, TeammateMessage
 from robotsim.radio import RadioChannel
 from robotsim.room import load_room
@@ -436,7 +436,7 @@ def test_short_reading_log_likelihoods_sum_the_kept_terms(room, field):
 def test_a_radio_with_no_teammate_changes_nothing():
     """A fleet of one with a radio hears nobody and masks nothing: its track is the one without a radio, bit
     for bit (what it tells is its estimate after the tick's update, which the control path reads unchanged)."""
-    from discretizer.controllers import AGENT
+    from discretizer.controller_registry import AGENT
     from discretizer.physics_fleet import FleetSpec, PhysicsFleet
     from discretizer.sensing import SensingConfig
 

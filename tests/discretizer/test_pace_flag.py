@@ -12,7 +12,7 @@ import shutil
 import pytest
 
 from discretizer.app.cli import main
-from discretizer.config import TransferConfig
+from discretizer.transfer_config import TransferConfig
 from tests.support import map_path, refused
 
 ROOM = map_path("empty_room")

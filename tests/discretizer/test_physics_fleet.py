@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from pettingzoo.test import parallel_api_test
 
-from discretizer.config import TransferConfig
+from discretizer.transfer_config import TransferConfig
 from discretizer.env_multi_physics import MultiPhysicsCoverageEnv
 from discretizer.physics_fleet import FleetSpec, PhysicsFleet
 from discretizer.prepare import AgentSpec, prepare

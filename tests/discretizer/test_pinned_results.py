@@ -13,7 +13,7 @@ import json
 import pytest
 
 from basekit.assets import genome_path, map_path
-from discretizer.config import TransferConfig
+from discretizer.transfer_config import TransferConfig
 from discretizer.app.transfer import transfer
 from neuromod.evolution import modulation_of
 from neuromod.grn import genome_from_dict

@@ -9,7 +9,7 @@ import pytest
 
 from basekit.assets import genome_path, map_path
 from discretizer.app.cli import build_parser, main
-from discretizer.config import TransferConfig, preset
+from discretizer.transfer_config import TransferConfig, preset
 from discretizer.prepare import AgentSpec, PrepareCache, agent_key, prepare
 from discretizer.app.transfer import transfer
 

@@ -65,7 +65,7 @@ def test_relocalising_runs_the_same_for_a_seed():
 
 @pytest.mark.parametrize("flag", [False, True])
 def test_the_flag_reaches_the_robot_and_stays_off_by_default(flag):
-    from discretizer.config import TransferConfig
+    from discretizer.transfer_config import TransferConfig
     from discretizer.app.transfer import transfer
 
     config = TransferConfig(map=ROOM, alpha=1.0, gamma=0.1, lam=1.0, episodes=2, steps=2, seed=0, sensing="ir",

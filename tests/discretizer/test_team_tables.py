@@ -8,9 +8,9 @@ import pytest
 
 from discretizer.app.cli import main
 from discretizer.app.fleet_transfer import fleet_transfer
-from discretizer.config import TransferConfig
 from discretizer.physics_fleet import FleetSpec, PhysicsFleet
 from discretizer.prepare import PrepareCache, prepare
+from discretizer.transfer_config import TransferConfig
 from neuromod.grid import N_ACTIONS, N_STATES
 from neuromod.io import load_team_q_tables, save_npz, save_team_q_tables
 from neuromod.training import TrainConfig, train_agent

@@ -4,7 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
-from discretizer.app.video import cell_spans, draw_dots, upscale
+from discretizer.app.agent_video import cell_spans, draw_dots, upscale
 from robotsim import load_room
 from robotsim.render import CELL_COLOURS, RenderConfig, Renderer
 from tests.support import map_path

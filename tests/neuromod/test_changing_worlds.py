@@ -11,9 +11,9 @@ from neuromod.evolution import modulation_of
 from neuromod.grid import N_ACTIONS, N_STATES
 from neuromod.grn import random_genome
 from neuromod.maps import GridMap, random_map
-from neuromod.reference import SequenceParams, TableParams, train_reference
 from neuromod.sarsa import N_INPUT_STATES
 from neuromod.training import TrainConfig, draw_episodes, train_agent
+from neuromod.training_reference import SequenceParams, TableParams, train_reference
 
 WORLDS = {
     "regrowth": dict(regrowth=0.02),
@@ -242,7 +242,7 @@ TEAMS = {
 
 
 def _team_reference(grid_map, cfg, eps, sources, q_init=0.0, share=False):
-    from neuromod.reference import train_team_reference
+    from neuromod.training_reference import train_team_reference
 
     return train_team_reference(eps.episode_obstacles(grid_map), grid_map.wrap, eps.dirt, eps.team_starts,
                                 eps.team_rand, cfg.epsilon, np.full((N_STATES, N_ACTIONS), q_init), sources,
@@ -313,7 +313,7 @@ def test_a_team_of_one_is_the_single_robot_and_teammates_change_robot_zero_only_
                                                        (2, False, True)])
 def test_neuromod_multi_on_the_team_kernel_is_the_step_by_step_session(n_robots, share_q, genome):
     from neuromod.multi_train import MultiConfig, train_multi
-    from neuromod.reference import train_multi_reference
+    from neuromod.training_reference import train_multi_reference
 
     room = random_map(12, 3, wrap=False)
     cfg = MultiConfig(n_robots=n_robots, episodes=5, steps=70, share_q=share_q)

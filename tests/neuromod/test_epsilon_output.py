@@ -12,9 +12,9 @@ from neuromod.evolution import GRNEvolution, StrategyParams, crossover, modulati
 from neuromod.grid import N_ACTIONS, N_STATES
 from neuromod.grn import GRN, Genome, Protein, ReferenceGRN, genome_from_dict, random_genome
 from neuromod.maps import GridMap, random_map
-from neuromod.reference import SequenceParams, TableParams, train_reference
 from neuromod.sarsa import N_INPUT_STATES
 from neuromod.training import TrainConfig, draw_episodes, train_agent
+from neuromod.training_reference import SequenceParams, TableParams, train_reference
 from tests.support import genome_path
 
 CFG = TrainConfig(episodes=3, steps=90)

@@ -159,7 +159,7 @@ def test_fitness_is_deterministic():
 
 
 def test_modulated_kernel_matches_reference_sarsa():
-    from neuromod.reference import train_reference
+    from neuromod.training_reference import train_reference
 
     task = CoverageTask(World(30), TrainConfig(episodes=3, steps=80), 7)
     grid_map = task.grid_map()

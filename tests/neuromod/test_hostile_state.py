@@ -80,7 +80,7 @@ def _tree(folder: Path) -> dict:
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
     """A log a tiny transfer recorded in a folder of its own, with its room copied there: (log path, arrays, meta)."""
-    from discretizer.config import TransferConfig
+    from discretizer.transfer_config import TransferConfig
     from discretizer.app.transfer import transfer
 
     folder = tmp_path_factory.mktemp("recorded")
@@ -383,7 +383,7 @@ def test_a_wander_that_can_never_leave_the_start_is_refused_before_anything_runs
 def test_a_preset_changed_in_code_is_held_to_its_flags(change, flag):
     from dataclasses import replace
 
-    from discretizer.config import preset
+    from discretizer.transfer_config import preset
 
     with pytest.raises(InputError) as err:
         replace(preset("demo"), **change).resolved().validate()

@@ -152,7 +152,7 @@ def test_multi_writes_the_tables_the_team_learned_and_they_load_back(tmp_path, s
     from neuromod.io import load_team_q_tables
     from neuromod.maps import load_map
     from neuromod.multi_train import train_multi_tables
-    from neuromod.reference import train_multi_reference
+    from neuromod.training_reference import train_multi_reference
 
     argv = ["multi", "--map", str(map_path("room30_a")), "--robots", "2", "--episodes", "3", "--steps", "40",
             "--seed", "6", "--out", str(tmp_path / "a")] + (["--share-q"] if share else [])

@@ -13,9 +13,9 @@ from neuromod.grn import random_genome
 from neuromod.maps import GridMap, random_map
 from neuromod.nearest_dirt import N_STATES_NEAREST, digit_of, split_state
 from neuromod.nearest_dirt import state_index as nearest_index
-from neuromod.reference import nearest_dirt, train_reference
 from neuromod.scenarios import scenarios_for, test_score
 from neuromod.training import TrainConfig, draw_episodes, train_agent
+from neuromod.training_reference import nearest_dirt, train_reference
 from tests.support import genome_path
 
 NONE, N, E, S, W = range(5)

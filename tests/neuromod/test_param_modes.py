@@ -6,9 +6,9 @@ import pytest
 from neuromod.agent import view_inputs
 from neuromod.grid import N_ACTIONS, N_STATES, VIEW_LEN
 from neuromod.maps import GridMap, random_map
-from neuromod.reference import SequenceParams, TableParams, train_reference
 from neuromod.sarsa import N_INPUT_STATES, input_state_of
 from neuromod.training import TrainConfig, draw_episodes, train_agent
+from neuromod.training_reference import SequenceParams, TableParams, train_reference
 
 CASES = [
     (random_map(30, 4, wrap=True), 0.0),

@@ -5,8 +5,8 @@ import pytest
 
 from neuromod.grid import N_ACTIONS, N_STATES
 from neuromod.maps import GridMap, random_map
-from neuromod.reference import train_reference
 from neuromod.training import Episodes, TrainConfig, draw_episodes, train_agent
+from neuromod.training_reference import train_reference
 
 E = 1  # action East
 

@@ -206,7 +206,7 @@ def test_a_bad_living_room_is_one_line_naming_file_and_field_exit_2(tmp_path, ca
 
 
 def test_the_agent_runs_in_the_living_room_on_the_map_it_was_given_beside_its_dynamic_grid_counterpart():
-    from discretizer.config import TransferConfig
+    from discretizer.transfer_config import TransferConfig
     from discretizer.env_physics import PhysicsCoverageEnv
     from discretizer.app.transfer import transfer
 

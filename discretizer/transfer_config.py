@@ -22,12 +22,12 @@ from basekit import argtypes
 from basekit.assets import genome_path, map_path, shown
 from basekit.errors import InputError
 from basekit.flags import config_flag
-from discretizer.controllers import AGENT
+from discretizer.controller_registry import AGENT
 from discretizer.pace import DEFAULT_PACE
 
 # The registries that own the names the flags accept ("module:attribute"), read when a flag is parsed.
 NOISES = "robotsim.noise:NOISE_PRESETS"
-CONTROLLERS = "discretizer.controllers:controller_names"
+CONTROLLERS = "discretizer.controller_registry:controller_names"
 SENSINGS = "discretizer.sensing:SENSING_MODES"
 HONEST_SENSINGS = "discretizer.sensing:HONEST_MODES"
 ESTIMATORS = "discretizer.localisation:ESTIMATORS"
@@ -272,7 +272,7 @@ class TransferConfig:
         """The config with its defaults filled in (the controllers' names)."""
         if self.controllers is not None:
             return replace(self, controllers=tuple(self.controllers))
-        from discretizer.controllers import classic_names
+        from discretizer.controller_registry import classic_names
 
         return replace(self, controllers=classic_names())
 
@@ -461,7 +461,7 @@ def demo_preset() -> TransferConfig:
     """``demo``: the shipped genome in the furnished room on the lidar vacuum, realistic noise, on video (16
     simulated seconds a second: the 8-minute run in a 30 s clip), beside every controller (the classic ones and the
     planner)."""
-    from discretizer.controllers import controller_names
+    from discretizer.controller_registry import controller_names
 
     return TransferConfig(map=shown(DEMO_ROOM), genome=shown(DEMO_GENOME), noise="realistic", sensing="lidar",
                           video=DEMO_VIDEO, speedup=DEMO_SPEEDUP, controllers=controller_names())
