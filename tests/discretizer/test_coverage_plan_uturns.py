@@ -1,6 +1,7 @@
 """Lane ends driven as U-turns (``CoveragePlanner.u_turn``), and the planner's localiser set by its caller."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -102,7 +103,9 @@ def test_the_planners_localiser_takes_the_mcl_config_it_is_given(monkeypatch):
     monkeypatch.setattr(planner, "PhysicsCoverageEnv", Env)
     room = Room(cell_size=0.25)
     given = MCLConfig(beam_skip=True, n_particles=150)
-    for cfg, expect in ((given, given), (None, MCLConfig())):
+    # The planner's robot adds its own two options to what it is given (discretizer.planner.planner_mcl).
+    own = {"bump_onset": True, "cluster_by_mass": True}
+    for cfg, expect in ((given, replace(given, **own)), (None, MCLConfig(**own))):
         setting = ControllerSetting(RC, room, np.zeros((10, 10), dtype=bool), mcl_config=cfg)
         r = make_bridge_controller("planner", setting).run(room, 2.0, 0)
         assert used[-1] == expect and r["record"] is not None
