@@ -49,11 +49,14 @@ def _heaviest_neighbourhood(particles, weights, radius, angle):  # pragma: no co
     for i in range(n):
         if weights[i] <= 0.0:
             continue
+        xi, yi, thi = particles[i, 0], particles[i, 1], particles[i, 2]
         m = 0.0
         for k in range(n):
-            dth = (particles[k, 2] - particles[i, 2] + math.pi) % two_pi - math.pi
-            if math.hypot(particles[k, 0] - particles[i, 0], particles[k, 1] - particles[i, 1]) <= radius and abs(
-                    dth) <= angle:
+            dx, dy = particles[k, 0] - xi, particles[k, 1] - yi
+            if abs(dx) > radius or abs(dy) > radius:  # beyond the radius already (the hypot is at least either)
+                continue
+            dth = (particles[k, 2] - thi + math.pi) % two_pi - math.pi
+            if math.hypot(dx, dy) <= radius and abs(dth) <= angle:
                 m += weights[k]
         if m > top:
             best, top = i, m
