@@ -29,11 +29,18 @@ bumper's arc within ``KNOWN_SIDE_M``: the map's wall, met a little early or
 grazed by an estimate a few centimetres off; blocking it would close a
 corridor only a little wider than the robot); the rest of that sweep is driven
 next, from where it leaves the block, reached by a route round it, and every
-later route is planned on the free space as it now stands. A sweep no route
-leads to while a block stands waits, the rest of the plan driven meanwhile,
-until a block expires (then the sweeps waiting come first) or nothing else is
-left (then the blocks are forgotten and they are driven: in a room the map
-shows, a block that cuts the plan off is the estimate's mistake).
+later route is planned on the free space as it now stands (a later sweep whose
+path runs through a block is driven up to it and its part beyond reached round
+it). A follow stalled pressed against what the map has there is the map's, once:
+stalled so again where one stalled before (``PRESSED_AGAIN_M``), it is a bump
+all the same (a gap the map shows a little wider than the body, narrowed by a
+displaced chair). A sweep no route leads to while a block stands waits, the rest
+of the plan driven meanwhile, until a block expires (then the sweeps waiting come
+first) or nothing else is left (then every block but the newest is forgotten,
+and if that still cuts everything off, the newest too, and they are driven: in a
+room the map shows, a block that cuts the plan off is the estimate's mistake,
+or a person or the cat met on the way in, but what the robot met last is where
+it stands).
 
 Whether a bump, or a point seen in the way, is the map's is also asked of the
 newest scan (:mod:`discretizer.localisation.scan_fit`): the filter's estimate
@@ -174,6 +181,12 @@ there (the place taken out, the rest driven round it); a stalled follow that got
 leaves no rest to drive next (the rest would start where it stalled: the living room's robot pushed a displaced chair
 leg for 130 s through thirteen rests in a row, docs/COVERAGE.md)."""
 STALL_MIN_M = 0.05
+PRESSED_AGAIN_M = 0.15
+"""A follow stalled with the bumper pressed against what the map has there, within this of where one stalled so
+before, ends as a bump there all the same (the place taken out): a gap the map shows a few centimetres wider than the
+body, narrowed by a displaced chair, has the map's obstacles beside the bumper wherever the robot presses into it, and
+the living room's robot pressed into one for 35 s, four stalls, and again from the other side later (seed 0); a
+vacuum remembers where it stuck (:meth:`PlannedCoverage._pressed_again`)."""
 """... (m)."""
 RESUMED = ("loop", "lane")
 """Legs whose rest, after the bumper stopped them, is driven next (from the first corner beyond the bump)."""
@@ -311,9 +324,11 @@ class FollowPath(_Motion):
     of each straight run the robot is held (:meth:`_holds`)."""
 
     def __init__(self, points, room, spec, sense, config=None, end_bump_m: float = 0.0, known=None, known_side=None,
-                 stand_off=None, mapped=None, pace: Pace = CAUTIOUS, fix=None, hold=None, swept_clear=None):
+                 stand_off=None, mapped=None, pace: Pace = CAUTIOUS, fix=None, hold=None, swept_clear=None,
+                 pressed_again=None):
         super().__init__(room, spec, sense, config)
         self.known, self.known_side, self.stand_off, self.mapped = known, known_side, stand_off, mapped
+        self.pressed_again = pressed_again
         self.fix, self.hold, self.swept_clear = fix, hold, swept_clear
         self.known_bumps = 0
         self.pace = pace
@@ -527,7 +542,8 @@ class FollowPath(_Motion):
                         # Pressed against something all along (the wheels turning, the body not moving): back off, and
                         # unless the map has it there, take it out of the free space as a bump (else the rest, driven
                         # next from the same place, pushes on against it).
-                        known = self.known is not None and self.known(x, y, th)
+                        known = self.known is not None and self.known(x, y, th) and not (
+                            self.pressed_again is not None and self.pressed_again(x, y, th))
                         s = yield from self._back_off(s, x - BACK_OFF_M * math.cos(th), y - BACK_OFF_M * math.sin(th),
                                                       th)
                         if not known:
@@ -639,6 +655,8 @@ class PlannedCoverage:
         self._blocked: list[tuple[float, float, float]] = []  # (x, y, until)
         self._last = (x, y)
         self._resume: Leg | None = None
+        self._pressed: list[tuple[float, float]] = []  # where follows stalled pressed (:meth:`_pressed_again`)
+        self._released_at: float | None = None  # when :meth:`_release_blocks` last kept the newest block
         self._per_scan_memo: dict = {}  # per question asked of the newest scan (:meth:`_per_scan`): (its key, answer)
         self.walls = map_walls(p.room) if EDGE_FOLLOW else None
         """The map's straight walls the edge pass is driven by (:meth:`_wall_fix`, :meth:`_hold`)."""
@@ -757,11 +775,63 @@ class PlannedCoverage:
             return True
         return False
 
+    def _release_blocks(self) -> None:
+        """Every sweep left is cut off by places taken out: forget all but the newest (the thing the robot met last,
+        where it stands now: a displaced chair that narrows a gap the map shows open stops the body there each time,
+        and forgetting it sends the robot into the same gap again, while the older places round it, a person or the
+        cat met on the way in, have most likely moved on); when that was done already with nothing driven since (the
+        newest alone cuts the plan off), forget them all (in a room the map shows, a block that cuts the plan off for
+        longer than the rest of it takes is the estimate's mistake)."""
+        now = self.env.driver.time
+        keep = len(self._blocked) > 1 and self._released_at != now
+        self._blocked = self._blocked[-1:] if keep else []
+        self._released_at = now
+        self.planner.unblock()
+        for bx, by, _ in self._blocked:
+            self.planner.block(bx, by, self.planner.radius + BLOCK_M)
+
+    def _cut_at_block(self, points: list) -> tuple[list, tuple]:
+        """``points`` (a sweep's path, its first point in the free space) cut where it enters a place taken out: (the
+        path up to there, the path from where it leaves the last place taken out it crosses on, empty when it never
+        leaves them or enters none); (None, ()) when it enters one at once and never leaves."""
+        p = self.planner
+        if not p.blocked.any():
+            return points, ()
+        def along(i):  # the points a pixel apart along segment i, and whether each is in a place taken out
+            (ax, ay), (bx, by) = points[i], points[i + 1]
+            t = np.linspace(0.0, 1.0, max(2, int(math.ceil(math.hypot(bx - ax, by - ay) / p.res)) + 1))
+            xs, ys = ax + t * (bx - ax), ay + t * (by - ay)
+            return xs, ys, np.array([p.blocked[p.pixel(x, y)] for x, y in zip(xs, ys)])
+
+        for i in range(len(points) - 1):
+            xs, ys, hit = along(i)
+            if not hit.any():
+                continue
+            k = int(np.argmax(hit))
+            before = list(points[:i + 1]) + ([(float(xs[k - 1]), float(ys[k - 1]))] if k > 1 else [])
+            # Where the path leaves the places taken out, on this segment or a later one.
+            for j in range(i, len(points) - 1):
+                xs, ys, hit = along(j)
+                free = ~hit
+                if j == i:
+                    free[:k + 1] = False
+                if free.any():
+                    m = int(np.argmax(free))
+                    out = ((float(xs[m]), float(ys[m])),) + tuple(tuple(q) for q in points[j + 1:])
+                    beyond = out if len(out) >= 2 else ()
+                    break
+            else:
+                beyond = ()
+            if len(before) < 2:  # the robot stands at the place's edge: the part beyond is all there is to drive
+                return (list(beyond) if beyond else None), ()
+            return before, beyond
+        return points, ()
+
     def _leg_ticks(self, leg: Leg):
         """Drive one leg (a transit is routed again from here on the free space as it stands, a lane begun from
         elsewhere is reached by a route first); its result, None when no route leads there now."""
         env, p = self.env, self.planner
-        points = list(leg.points)
+        points, beyond = list(leg.points), ()
         x, y, _ = env.est.pose()
         if leg.kind in ("transit", "patch"):
             way = p.route_to(x, y, *points[-1])
@@ -772,6 +842,11 @@ class PlannedCoverage:
             # A sweep resumed beyond a bump begins where it leaves the place taken out (no route leads into it).
             while len(points) > 2 and not p.space[p.pixel(*points[0])]:
                 points.pop(0)
+            # A sweep whose path runs through a place taken out is driven up to it; its part beyond is the rest,
+            # reached next by a route round it (driven into it, the robot meets what it bumped there again).
+            points, beyond = self._cut_at_block(points)
+            if points is None:
+                return None
         if leg.kind not in ("transit", "patch") and math.hypot(points[0][0] - x, points[0][1] - y) > OFF_PATH_M:
             way = p.route_to(x, y, *points[0])
             if way is None:
@@ -782,12 +857,14 @@ class PlannedCoverage:
         motion = FollowPath(points, env.room, env.hardware_spec, self._sense(), env.primitive_config, end_bump,
                             self._known_bump, self._wall_side, self._stand_off, self._mapped, self.pace,
                             self._wall_fix if edge else None, self._hold if edge else None,
-                            self._swept_clear if edge else None)
+                            self._swept_clear if edge else None, self._pressed_again)
         result: PrimitiveResult = yield from self._drive(motion)
         self.seen_waits += motion.seen_waits
         rest = getattr(motion, "rest", ())
         if not result.success and leg.kind in RESUMED and len(rest) >= 2:
-            self._resume = Leg(tuple(rest), leg.kind)
+            self._resume = Leg(tuple(rest) + beyond, leg.kind)
+        elif beyond:
+            self._resume = Leg(beyond, leg.kind)
         self._take_out(motion)
         return result
 
@@ -808,6 +885,13 @@ class PlannedCoverage:
             hold = SEEN_BLOCK_S if self._seen_near(bx, by) else BLOCK_S
             self._blocked.append((bx, by, now + hold))
             p.block(bx, by, p.radius + BLOCK_M)
+
+    def _pressed_again(self, x: float, y: float, th: float) -> bool:
+        """Whether a follow stalled pressed against what the map has at (x, y) (the estimate) is within PRESSED_AGAIN_M
+        of where one stalled so before; the place remembered for the next."""
+        again = any(math.hypot(x - px, y - py) < PRESSED_AGAIN_M for px, py in self._pressed)
+        self._pressed.append((x, y))
+        return again
 
     def _known(self, x: float, y: float, near: float = KNOWN_BUMP_M) -> bool:
         """Whether (x, y) is within ``near`` of the map's obstacles (or outside the map's floor)."""
@@ -908,11 +992,9 @@ class PlannedCoverage:
                 expired = self._expire_blocks()
                 if waiting and (expired or not queue):
                     # A block has expired, or nothing else is left to drive: the sweeps it cut off come first now. With
-                    # nothing else left, what is still blocked is forgotten (in a room the map shows, a block that
-                    # cuts the plan off for longer than the rest of it takes is the estimate's mistake, not a wall).
+                    # nothing else left, all blocks but the newest are forgotten, then all (:meth:`_release_blocks`).
                     if not queue and self._blocked:
-                        self._blocked = []
-                        self.planner.unblock()
+                        self._release_blocks()
                     queue[:0], waiting = waiting, []
                 leg = queue.pop(0)
                 self._resume = None
