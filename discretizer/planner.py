@@ -36,11 +36,9 @@ stalled so again where one stalled before (``PRESSED_AGAIN_M``), it is a bump
 all the same (a gap the map shows a little wider than the body, narrowed by a
 displaced chair). A sweep no route leads to while a block stands waits, the rest
 of the plan driven meanwhile, until a block expires (then the sweeps waiting come
-first) or nothing else is left (then every block but the newest is forgotten,
-and if that still cuts everything off, the newest too, and they are driven: in a
-room the map shows, a block that cuts the plan off is the estimate's mistake,
-or a person or the cat met on the way in, but what the robot met last is where
-it stands).
+first) or nothing else is left (then the blocks are forgotten and they are
+driven: in a room the map shows, a block that cuts the plan off is the
+estimate's mistake).
 
 Whether a bump, or a point seen in the way, is the map's is also asked of the
 newest scan (:mod:`discretizer.localisation.scan_fit`): the filter's estimate
@@ -656,7 +654,6 @@ class PlannedCoverage:
         self._last = (x, y)
         self._resume: Leg | None = None
         self._pressed: list[tuple[float, float]] = []  # where follows stalled pressed (:meth:`_pressed_again`)
-        self._released_at: float | None = None  # when :meth:`_release_blocks` last kept the newest block
         self._per_scan_memo: dict = {}  # per question asked of the newest scan (:meth:`_per_scan`): (its key, answer)
         self.walls = map_walls(p.room) if EDGE_FOLLOW else None
         """The map's straight walls the edge pass is driven by (:meth:`_wall_fix`, :meth:`_hold`)."""
@@ -774,21 +771,6 @@ class PlannedCoverage:
                 self.planner.block(bx, by, self.planner.radius + BLOCK_M)
             return True
         return False
-
-    def _release_blocks(self) -> None:
-        """Every sweep left is cut off by places taken out: forget all but the newest (the thing the robot met last,
-        where it stands now: a displaced chair that narrows a gap the map shows open stops the body there each time,
-        and forgetting it sends the robot into the same gap again, while the older places round it, a person or the
-        cat met on the way in, have most likely moved on); when that was done already with nothing driven since (the
-        newest alone cuts the plan off), forget them all (in a room the map shows, a block that cuts the plan off for
-        longer than the rest of it takes is the estimate's mistake)."""
-        now = self.env.driver.time
-        keep = len(self._blocked) > 1 and self._released_at != now
-        self._blocked = self._blocked[-1:] if keep else []
-        self._released_at = now
-        self.planner.unblock()
-        for bx, by, _ in self._blocked:
-            self.planner.block(bx, by, self.planner.radius + BLOCK_M)
 
     def _cut_at_block(self, points: list) -> tuple[list, tuple]:
         """``points`` (a sweep's path, its first point in the free space) cut where it enters a place taken out: (the
@@ -992,9 +974,11 @@ class PlannedCoverage:
                 expired = self._expire_blocks()
                 if waiting and (expired or not queue):
                     # A block has expired, or nothing else is left to drive: the sweeps it cut off come first now. With
-                    # nothing else left, all blocks but the newest are forgotten, then all (:meth:`_release_blocks`).
+                    # nothing else left, what is still blocked is forgotten (in a room the map shows, a block that
+                    # cuts the plan off for longer than the rest of it takes is the estimate's mistake, not a wall).
                     if not queue and self._blocked:
-                        self._release_blocks()
+                        self._blocked = []
+                        self.planner.unblock()
                     queue[:0], waiting = waiting, []
                 leg = queue.pop(0)
                 self._resume = None

@@ -1,8 +1,8 @@
 """The planner's robot in a gap the map shows open and a displaced chair has closed (the living room, seed 0): it
 remembers where it stuck pressed against what the map has there, and takes that place out the second time
-(``PRESSED_AGAIN_M``); a sweep whose path runs through a place taken out is driven up to it and its part beyond
-reached round it (``PlannedCoverage._cut_at_block``); and with every sweep cut off by its own blocks it forgets all
-but the newest first (``PlannedCoverage._release_blocks``), not all at once, which sent it into the same gap again.
+(``PRESSED_AGAIN_M``), where every stall was the map's and each rest drove it into the gap again; and a sweep whose
+path runs through a place taken out is driven up to it and its part beyond reached round it
+(``PlannedCoverage._cut_at_block``), where the resumed edge pass drove back into the block.
 
 Scripted scenarios, no physics: the follower standing with its bumper pressed; places taken out by hand in the empty
 room's free space.
@@ -73,17 +73,3 @@ def test_a_sweep_through_a_place_taken_out_is_driven_up_to_it_and_resumed_beyond
     # A path that enters none is driven whole; one that enters one at once and never leaves, not at all.
     assert follower._cut_at_block([(0.6, 2.5), (3.4, 2.5)]) == ([(0.6, 2.5), (3.4, 2.5)], ())
     assert follower._cut_at_block([(2.0 - reach + 0.01, y), (2.0, y)]) == (None, ())  # starts at its edge
-
-
-def test_cut_off_by_its_own_blocks_it_forgets_all_but_the_newest_first(follower):
-    p = follower.planner
-    older, newest = (1.0, 1.0), (2.5, 2.5)
-    for bx, by in (older, newest):
-        follower._blocked.append((bx, by, follower.env.driver.time + 60.0))
-        p.block(bx, by, p.radius + BLOCK_M)
-    follower._release_blocks()
-    assert [b[:2] for b in follower._blocked] == [newest]
-    assert p.space[p.pixel(*older)] and not p.space[p.pixel(*newest)]  # what it met last stays out
-    # Cut off again with nothing driven since (the newest alone cuts the plan off): all forgotten.
-    follower._release_blocks()
-    assert follower._blocked == [] and p.space[p.pixel(*newest)]
