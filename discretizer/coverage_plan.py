@@ -103,8 +103,10 @@ UTURN_MISS_PX = 2
 """A U-turn is driven where it leaves at most this many pixels of the floor the lanes' ends it replaces would sweep."""
 NEAR_CUT_M = 0.02
 """A lane a U-turn's cut would leave shorter than this is joined to the next by a transit instead."""
-ORDERS = ("nearest", "rate")
+ORDERS = ("nearest", "rate", "pieces", "pieces_on")
 """The orders a plan's loops and cells may be visited in (:meth:`CoveragePlanner.plan`)."""
+PIECE_ORDERS = ("pieces", "pieces_on")
+"""The orders that visit the edge pass in pieces (:meth:`CoveragePlanner.loop_pieces`), not loop by loop."""
 RATE_UNTIL = 0.95
 """The "rate" order, after the loop or cell nearest the start, picks the one with the most fresh floor per second
 until this fraction of the floor is planned (for the time to 90 %), then the nearest (for the time to the end). Its
@@ -115,6 +117,13 @@ ORDER_LEVEL = 0.9
 """Plans are judged first by when their own coverage curve reaches this fraction of the floor they are for ..."""
 ORDER_SLACK = 0.02
 """... and those within this fraction of the soonest are as good: the shortest of them is kept."""
+ON_FACTOR = 2.0
+"""In the "pieces_on" order, the piece of the edge pass (or the cell) that begins where the robot is counts this many
+times its fresh floor per second (and costs no stop): the edge pass is left only for what sweeps twice as fast, since
+what it leaves behind costs a way back later."""
+JOIN_M = 0.03
+"""A piece of the edge pass (:meth:`CoveragePlanner.loop_pieces`) that begins this close to where the last one ended
+is driven on from it in the same leg."""
 CURVE_STEP_M = 0.1
 """The plan's own coverage curve (:meth:`CoveragePlanner.estimated_curve`) is sampled this often along its path."""
 
@@ -548,8 +557,10 @@ class CoveragePlanner:
         target = self.target if target is None else target
         covered = np.zeros_like(self.free) if covered is None else covered
         loops = self.edge_loops(target & ~covered, min_gain)
-        plans = [self._plan(x, y, covered, a, target, min_gain, edge_lanes, loops, o)
-                 for a in ((axis,) if axis else ("x", "y")) for o in ((order,) if order else ORDERS)]
+        axes = (axis,) if axis else ("x", "y")
+        plans = [self._plan(x, y, covered, a, target, min_gain, edge_lanes,
+                            self.loop_pieces(loops) if o in PIECE_ORDERS else loops, o)
+                 for a in axes for o in ((order,) if order else ORDERS)]
         if len(plans) == 1:
             return plans[0]
         floor = target & ~covered
@@ -571,12 +582,13 @@ class CoveragePlanner:
         n_x = self.free.shape[1]
         m = self.motion
         to_do = int((target & ~covered).sum())
+        on = ON_FACTOR if visit == "pieces_on" else None
         while cells:
             routes = self.routes_from(*pos)
             if routes is None:
                 break
             dist, pred, src = routes
-            fresh = target & ~(covered | self.sweep(centres)) if visit == "rate" and legs else None
+            fresh = target & ~(covered | self.sweep(centres)) if visit != "nearest" and legs else None
             if fresh is not None and fresh.sum() <= (1 - RATE_UNTIL) * to_do:
                 fresh = None  # the rest nearest first: a few short pieces left far apart cost more than they sweep
             best = None
@@ -588,7 +600,7 @@ class CoveragePlanner:
                 if kind == "loop":
                     d = dist[cell[:, 0] * n_x + cell[:, 1]]
                     i = int(np.argmin(d))
-                    cost = _visit_cost(d[i], rate, m)
+                    cost = _visit_cost(d[i], rate, m, on)
                     if math.isfinite(d[i]) and (best is None or cost < best[0]):
                         best = (cost, k, i, None)
                     continue
@@ -596,7 +608,7 @@ class CoveragePlanner:
                     for flip in (False, True):
                         first = order[0][1] if flip else order[0][0]
                         d = dist[first[0] * n_x + first[1]]
-                        cost = _visit_cost(d, rate, m)
+                        cost = _visit_cost(d, rate, m, on)
                         if math.isfinite(d) and (best is None or cost < best[0]):
                             best = (cost, k, order, flip)
             if best is None or not math.isfinite(best[0]):
@@ -606,6 +618,9 @@ class CoveragePlanner:
             if kind == "loop":
                 new = self._loop_legs(cell, order, pred, src)
                 pos = new[-1].points[-1]
+                if legs and legs[-1].kind == "loop" and math.dist(legs[-1].points[-1], new[-1].points[0]) < JOIN_M:
+                    # The next piece of the edge pass where the last ended: one leg, driven on without a stop.
+                    new = [Leg(legs.pop().points + new[-1].points[1:], "loop")]
             else:
                 cell_legs = [(b, a) if (i % 2 == 1) != flip else (a, b) for i, (a, b) in enumerate(order)]
                 first = cell_legs[0][0]
@@ -645,6 +660,44 @@ class CoveragePlanner:
                 idx = np.arange(a, b + 1) % len(pix)
                 if len(idx) >= MIN_LOOP_PX:
                     out.append(pix[idx])
+        return out
+
+    def loop_pieces(self, loops: list[np.ndarray]) -> list[np.ndarray]:
+        """``loops`` (:meth:`edge_loops`) cut at corners the robot stops and turns on the spot at anyway (corners of the
+        loop as driven, :meth:`rounded`, turning more than STRAIGHT_ON, each run's first): pieces of the edge pass,
+        each along one side of a corridor or an obstacle, that the "pieces" order may visit apart (a corridor's second
+        side sweeps the 6 cm its first left, so it can wait until the floor elsewhere is swept). Neighbouring pieces
+        share their corner pixel, so driven one after the other they are one leg again."""
+        out = []
+        for pix in loops:
+            closed = len(pix) > 2 and abs(pix[0] - pix[-1]).max() == 0
+            idx = self._simplify(pix)
+            pts = [self.centre(int(iy), int(ix)) for iy, ix in pix[idx]]
+            driven = self.rounded(pts) if len(pts) > 2 else tuple(pts)
+            at = {q: k for k, q in enumerate(driven)}
+            cuts, last = [], None
+            for k in range(1, len(idx) - 1 + closed):
+                j = at.get(pts[k])
+                if j is None or (not closed and j in (0, len(driven) - 1)):
+                    continue
+                p0, p1, p2 = driven[j - 1], driven[j], driven[(j + 1) % len(driven)] if j + 1 < len(driven) else \
+                    driven[1]
+                turn = math.remainder(math.atan2(p2[1] - p1[1], p2[0] - p1[0]) - math.atan2(p1[1] - p0[1],
+                                                                                           p1[0] - p0[0]), 2 * math.pi)
+                sharp = abs(turn) > STRAIGHT_ON
+                if sharp and last != k - 1:  # a corner's first spin (the raster draws a right angle as two)
+                    cuts.append(idx[k])
+                last = k if sharp else None
+            if closed:
+                ring = pix[:-1]
+                cuts = sorted({c % len(ring) for c in cuts})
+                if not cuts:
+                    out.append(pix)
+                    continue
+                out += [ring[np.arange(a, b + 1) % len(ring)] for a, b in zip(cuts, cuts[1:] + [cuts[0] + len(ring)])]
+            else:
+                bounds = [0] + cuts + [len(pix) - 1]
+                out += [pix[a:b + 1] for a, b in zip(bounds, bounds[1:]) if b > a]
         return out
 
     def _simplify(self, seq: np.ndarray) -> list[int]:
@@ -891,13 +944,16 @@ class CoveragePlanner:
         return self.sweep(centres)
 
 
-def _visit_cost(d: float, rate, motion: Motion) -> float:
+def _visit_cost(d: float, rate, motion: Motion, on: float | None = None) -> float:
     """What the next loop or cell is chosen by, least first: the route's length ``d`` (nearest first), or with
     ``rate`` (its fresh floor in pixels, its own seconds) the fresh floor per second of getting there and driving
-    it, negated."""
+    it, negated. With ``on`` (the "pieces_on" order), one that begins where the robot is (``d`` within JOIN_M) costs
+    no stop and counts ``on`` times."""
     if rate is None:
         return d
     gain, seconds = rate
+    if on is not None and d <= JOIN_M:
+        return -on * gain / (d / motion.speed + seconds)
     return -gain / (d / motion.speed + motion.stop_s + seconds)
 
 
