@@ -107,6 +107,13 @@ ORDERS = ("nearest", "rate", "pieces", "pieces_on")
 """The orders a plan's loops and cells may be visited in (:meth:`CoveragePlanner.plan`)."""
 PIECE_ORDERS = ("pieces", "pieces_on")
 """The orders that visit the edge pass in pieces (:meth:`CoveragePlanner.loop_pieces`), not loop by loop."""
+PIECES = True
+"""Whether a plan may visit the edge pass in pieces (PIECE_ORDERS) where its own curve says that is sooner."""
+PIECES_MARGIN = 0.05
+"""A plan visiting the edge pass in pieces is kept only where it reaches ORDER_LEVEL this fraction sooner than the
+best plan visiting it loop by loop: it has more legs and routes between them than its estimate charges for (the
+follower brakes to a stop at every leg's end), and in the corridor rooms a 4 % sooner estimate was no sooner in
+physics (docs/COVERAGE.md)."""
 RATE_UNTIL = 0.95
 """The "rate" order, after the loop or cell nearest the start, picks the one with the most fresh floor per second
 until this fraction of the floor is planned (for the time to 90 %), then the nearest (for the time to the end). Its
@@ -117,10 +124,13 @@ ORDER_LEVEL = 0.9
 """Plans are judged first by when their own coverage curve reaches this fraction of the floor they are for ..."""
 ORDER_SLACK = 0.02
 """... and those within this fraction of the soonest are as good: the shortest of them is kept."""
-ON_FACTOR = 2.0
+ON_FACTOR = 3.0
 """In the "pieces_on" order, the piece of the edge pass (or the cell) that begins where the robot is counts this many
-times its fresh floor per second (and costs no stop): the edge pass is left only for what sweeps twice as fast, since
-what it leaves behind costs a way back later."""
+times its fresh floor per second (and costs no stop): the edge pass is left only for what sweeps three times as fast,
+since what it leaves behind costs a way back later."""
+CUT_GAP_PX = 4
+"""Corners of the edge pass turned on the spot this close together (pixels along it) are one corner to cut it at
+(:meth:`CoveragePlanner.loop_pieces`)."""
 JOIN_M = 0.03
 """A piece of the edge pass (:meth:`CoveragePlanner.loop_pieces`) that begins this close to where the last one ended
 is driven on from it in the same leg."""
@@ -551,22 +561,35 @@ class CoveragePlanner:
 
         ``order``: "nearest" (the nearest loop or cell next, by the shortest clear route), "rate" (the nearest first,
         then the one that sweeps the most fresh floor per second of getting there and driving it, until RATE_UNTIL of
-        the floor is planned; nearest first after) or None: of both, on both axes, the plan whose own coverage curve
-        (:meth:`estimated_curve`) reaches ORDER_LEVEL of the floor soonest, the shortest of those within
-        ORDER_SLACK of that. ``axis``: "x" (lanes north-south), "y" (lanes east-west) or None (both tried)."""
+        the floor is planned; nearest first after), "pieces" and "pieces_on" (the same as "rate" over the edge pass cut
+        into pieces, :meth:`loop_pieces`; "pieces_on" keeping on along the edge pass unless another piece or cell
+        sweeps ON_FACTOR times as fast) or None: of the first two, on both axes, the plan whose own coverage curve
+        (:meth:`estimated_curve`) reaches ORDER_LEVEL of the floor soonest, the shortest of those within ORDER_SLACK
+        of that; or so of the piece orders, where one of them reaches ORDER_LEVEL PIECES_MARGIN sooner than that.
+        ``axis``: "x" (lanes north-south), "y" (lanes east-west) or None (both tried)."""
         target = self.target if target is None else target
         covered = np.zeros_like(self.free) if covered is None else covered
         loops = self.edge_loops(target & ~covered, min_gain)
         axes = (axis,) if axis else ("x", "y")
-        plans = [self._plan(x, y, covered, a, target, min_gain, edge_lanes,
-                            self.loop_pieces(loops) if o in PIECE_ORDERS else loops, o)
-                 for a in axes for o in ((order,) if order else ORDERS)]
-        if len(plans) == 1:
-            return plans[0]
-        floor = target & ~covered
+        if order is not None:
+            plans = [self._plan(x, y, covered, a, target, min_gain, edge_lanes,
+                                self.loop_pieces(loops) if order in PIECE_ORDERS else loops, order) for a in axes]
+            return plans[0] if len(plans) == 1 else self._soonest(plans, target & ~covered)[0]
+        by_loops, t_loops = self._soonest([self._plan(x, y, covered, a, target, min_gain, edge_lanes, loops, o)
+                                           for a in axes for o in ORDERS if o not in PIECE_ORDERS], target & ~covered)
+        if not PIECES:
+            return by_loops
+        pieces = self.loop_pieces(loops)
+        by_pieces, t_pieces = self._soonest([self._plan(x, y, covered, a, target, min_gain, edge_lanes, pieces, o)
+                                             for a in axes for o in PIECE_ORDERS], target & ~covered)
+        return by_pieces if t_pieces <= (1 - PIECES_MARGIN) * t_loops else by_loops
+
+    def _soonest(self, plans: list[list[Leg]], floor: np.ndarray) -> tuple[list[Leg], float]:
+        """Of ``plans``, the shortest of those whose own coverage curve of ``floor`` reaches ORDER_LEVEL within
+        ORDER_SLACK of the soonest, and that soonest time."""
         level = [self.estimated_time_to(legs, ORDER_LEVEL, floor) for legs in plans]
         best = min(level)
-        return min((legs for legs, t in zip(plans, level) if t <= best * (1 + ORDER_SLACK)), key=self.duration)
+        return min((legs for legs, t in zip(plans, level) if t <= best * (1 + ORDER_SLACK)), key=self.duration), best
 
     def _plan(self, x, y, covered, axis, target, min_gain, edge_lanes, loops, visit) -> list[Leg]:
         centres = np.zeros(self.free.shape, dtype=np.uint8)
@@ -663,34 +686,37 @@ class CoveragePlanner:
         return out
 
     def loop_pieces(self, loops: list[np.ndarray]) -> list[np.ndarray]:
-        """``loops`` (:meth:`edge_loops`) cut at corners the robot stops and turns on the spot at anyway (corners of the
-        loop as driven, :meth:`rounded`, turning more than STRAIGHT_ON, each run's first): pieces of the edge pass,
-        each along one side of a corridor or an obstacle, that the "pieces" order may visit apart (a corridor's second
-        side sweeps the 6 cm its first left, so it can wait until the floor elsewhere is swept). Neighbouring pieces
-        share their corner pixel, so driven one after the other they are one leg again."""
+        """``loops`` (:meth:`edge_loops`) cut at the corners the robot stops and turns on the spot at anyway (corners of
+        the loop as driven, :meth:`rounded`, turning more than STRAIGHT_ON; of two within CUT_GAP_PX, as the raster
+        draws a right angle or a corridor's dead end, the first): pieces of the edge pass, each along one side of a
+        corridor or an obstacle, that the piece orders (PIECE_ORDERS) may visit apart (a corridor's second side sweeps
+        the 6 cm its first left, so it can wait while the floor elsewhere is swept). Neighbouring pieces share their
+        corner pixel, so driven one after the other they are one leg again (:meth:`_plan`)."""
         out = []
         for pix in loops:
             closed = len(pix) > 2 and abs(pix[0] - pix[-1]).max() == 0
             idx = self._simplify(pix)
+            if closed and idx[-1] != len(pix) - 1:  # approxPolyDP drops a closed run's last point
+                idx.append(len(pix) - 1)
             pts = [self.centre(int(iy), int(ix)) for iy, ix in pix[idx]]
-            driven = self.rounded(pts) if len(pts) > 2 else tuple(pts)
+            driven = list(self.rounded(pts)) if len(pts) > 2 else pts
+            if closed:
+                driven = driven[:-1]  # round the ring: its last corner is its first
             at = {q: k for k, q in enumerate(driven)}
-            cuts, last = [], None
-            for k in range(1, len(idx) - 1 + closed):
+            cuts: list[int] = []
+            for k in range(0 if closed else 1, len(idx) - 1):
                 j = at.get(pts[k])
-                if j is None or (not closed and j in (0, len(driven) - 1)):
+                if j is None:  # rounded into an arc: driven through
                     continue
-                p0, p1, p2 = driven[j - 1], driven[j], driven[(j + 1) % len(driven)] if j + 1 < len(driven) else \
-                    driven[1]
-                turn = math.remainder(math.atan2(p2[1] - p1[1], p2[0] - p1[0]) - math.atan2(p1[1] - p0[1],
-                                                                                           p1[0] - p0[0]), 2 * math.pi)
-                sharp = abs(turn) > STRAIGHT_ON
-                if sharp and last != k - 1:  # a corner's first spin (the raster draws a right angle as two)
+                p0, p1, p2 = driven[j - 1], driven[j], driven[(j + 1) % len(driven)]
+                turn = math.remainder(math.atan2(p2[1] - p1[1], p2[0] - p1[0])
+                                      - math.atan2(p1[1] - p0[1], p1[0] - p0[0]), 2 * math.pi)
+                if abs(turn) > STRAIGHT_ON and (not cuts or idx[k] - cuts[-1] > CUT_GAP_PX):
                     cuts.append(idx[k])
-                last = k if sharp else None
             if closed:
                 ring = pix[:-1]
-                cuts = sorted({c % len(ring) for c in cuts})
+                if cuts and cuts[0] + len(ring) - cuts[-1] <= CUT_GAP_PX:
+                    cuts.pop()  # the ring's first corner and its last are one
                 if not cuts:
                     out.append(pix)
                     continue
