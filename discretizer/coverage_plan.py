@@ -108,7 +108,7 @@ ORDERS = ("nearest", "rate", "pieces", "pieces_on")
 PIECE_ORDERS = ("pieces", "pieces_on")
 """The orders that visit the edge pass in pieces (:meth:`CoveragePlanner.loop_pieces`), not loop by loop."""
 PIECES = True
-"""Whether a plan may visit the edge pass in pieces (PIECE_ORDERS) where its own curve says that is sooner."""
+"""Whether a room's plan may visit the edge pass in pieces (PIECE_ORDERS) where its own curve says that is sooner."""
 PIECES_MARGIN = 0.05
 """A plan visiting the edge pass in pieces is kept only where it reaches ORDER_LEVEL this fraction sooner than the
 best plan visiting it loop by loop: it has more legs and routes between them than its estimate charges for (the
@@ -565,7 +565,9 @@ class CoveragePlanner:
         into pieces, :meth:`loop_pieces`; "pieces_on" keeping on along the edge pass unless another piece or cell
         sweeps ON_FACTOR times as fast) or None: of the first two, on both axes, the plan whose own coverage curve
         (:meth:`estimated_curve`) reaches ORDER_LEVEL of the floor soonest, the shortest of those within ORDER_SLACK
-        of that; or so of the piece orders, where one of them reaches ORDER_LEVEL PIECES_MARGIN sooner than that.
+        of that; or so of the piece orders, where one of them reaches ORDER_LEVEL PIECES_MARGIN sooner than that
+        (for a plan with nothing ``covered`` yet: a later plan over what is left, strips and corners, is visited loop by
+        loop).
         ``axis``: "x" (lanes north-south), "y" (lanes east-west) or None (both tried)."""
         target = self.target if target is None else target
         covered = np.zeros_like(self.free) if covered is None else covered
@@ -577,7 +579,7 @@ class CoveragePlanner:
             return plans[0] if len(plans) == 1 else self._soonest(plans, target & ~covered)[0]
         by_loops, t_loops = self._soonest([self._plan(x, y, covered, a, target, min_gain, edge_lanes, loops, o)
                                            for a in axes for o in ORDERS if o not in PIECE_ORDERS], target & ~covered)
-        if not PIECES:
+        if not PIECES or covered.any():
             return by_loops
         pieces = self.loop_pieces(loops)
         by_pieces, t_pieces = self._soonest([self._plan(x, y, covered, a, target, min_gain, edge_lanes, pieces, o)

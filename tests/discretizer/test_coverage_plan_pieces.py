@@ -71,3 +71,24 @@ def test_in_the_furnished_room_the_pieces_reach_90_percent_sooner_by_the_plans_o
     kept = p.plan(s.x, s.y)
     assert p.estimated_time_to(kept, 0.9) <= 0.92 * by_loops
     assert np.array_equal(p.covered_by(kept) & p.target, p.target)
+
+
+def test_only_a_rooms_whole_plan_is_visited_in_pieces(monkeypatch):
+    """A later plan over what is left (here the furnished room's west half, where the pieces' own curve reaches 90 %
+    of it 9 % sooner) is the plan loop by loop, as without the piece orders; the room's whole plan is not."""
+    import discretizer.coverage_plan as cp
+
+    room = load_room(map_path("furnished"))
+    s = room.default_start(RC.radius)
+    p = _planner(room, (s.x, s.y))
+    covered = np.zeros_like(p.free)
+    covered[:, covered.shape[1] // 2:] = True
+    covered &= p.target
+    floor = p.target & ~covered
+    soonest = {o: min(p.estimated_time_to(p.plan(s.x, s.y, covered=covered, order=o, axis=a), 0.9, floor)
+                      for a in ("x", "y")) for o in cp.ORDERS}
+    assert min(soonest[o] for o in cp.PIECE_ORDERS) < (1 - cp.PIECES_MARGIN) * min(soonest["nearest"], soonest["rate"])
+    whole, rest = p.plan(s.x, s.y), p.plan(s.x, s.y, covered=covered)
+    monkeypatch.setattr(cp, "PIECES", False)
+    assert p.plan(s.x, s.y, covered=covered) == rest
+    assert p.plan(s.x, s.y) != whole
