@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+import discretizer.coverage_plan as cp
 from discretizer.coverage_plan import PIECE_ORDERS, CoveragePlanner, Motion
 from robotsim import RobotConfig
 from robotsim.hardware import ROBOT_PRESETS
@@ -58,11 +59,11 @@ def test_a_plan_visiting_the_pieces_sweeps_every_reachable_pixel_and_drives_on_t
             assert math.dist(a.points[-1], b.points[0]) >= 0.03
 
 
-def test_in_the_furnished_room_the_pieces_reach_90_percent_sooner_by_the_plans_own_estimate():
+def test_in_the_furnished_room_the_pieces_reach_90_percent_sooner_by_the_plans_own_estimate(monkeypatch):
     """furnished (the living room's furniture): the edge pass loop by loop reaches 90 % of the floor at 2.02 T_min at
-    best (most fresh floor per second first), in pieces at 1.79 (the open floor's lanes and the near sides of the
-    furniture first, the walls' runs the lanes have swept most of later); the plan kept is that one, and it sweeps
-    every reachable pixel."""
+    best (most fresh floor per second first), in pieces at 1.82 (the open floor's lanes and the near sides of the
+    furniture first, the walls' runs the lanes have swept most of later); the plan kept is that one, no longer in all
+    than the plan kept loop by loop, and it sweeps every reachable pixel."""
     room = load_room(map_path("furnished"))
     s = room.default_start(RC.radius)
     p = _planner(room, (s.x, s.y))
@@ -70,14 +71,14 @@ def test_in_the_furnished_room_the_pieces_reach_90_percent_sooner_by_the_plans_o
                    for o in ("nearest", "rate") for a in ("x", "y"))
     kept = p.plan(s.x, s.y)
     assert p.estimated_time_to(kept, 0.9) <= 0.92 * by_loops
+    monkeypatch.setattr(cp, "PIECES", False)
+    assert p.duration(kept) <= p.duration(p.plan(s.x, s.y))
     assert np.array_equal(p.covered_by(kept) & p.target, p.target)
 
 
 def test_only_a_rooms_whole_plan_is_visited_in_pieces(monkeypatch):
     """A later plan over what is left (here the furnished room's west half, where the pieces' own curve reaches 90 %
     of it 9 % sooner) is the plan loop by loop, as without the piece orders; the room's whole plan is not."""
-    import discretizer.coverage_plan as cp
-
     room = load_room(map_path("furnished"))
     s = room.default_start(RC.radius)
     p = _planner(room, (s.x, s.y))
