@@ -107,14 +107,16 @@ ORDERS = ("nearest", "rate", "pieces", "pieces_on")
 """The orders a plan's loops and cells may be visited in (:meth:`CoveragePlanner.plan`)."""
 PIECE_ORDERS = ("pieces", "pieces_on")
 """The orders that visit the edge pass in pieces (:meth:`CoveragePlanner.loop_pieces`), not loop by loop."""
-PIECES = True
-"""Whether a room's plan may visit the edge pass in pieces (PIECE_ORDERS) where its own curve says that is sooner."""
+PIECES = False
+"""Whether a room's plan may visit the edge pass in pieces (PIECE_ORDERS) where its own curve says that is sooner. Off:
+of the shipped rooms it changes `furnished`'s plan only, whose robot then reaches 90 % of the floor 0.35 T_min sooner
+(mean of seeds 0-5), but the living room, which shares that plan, covered less at 480 s on 10 of seeds 0-11 (mean
+0.931 -> 0.918; docs/COVERAGE.md, "The edge pass in pieces")."""
 PIECES_MARGIN = 0.05
-"""A plan visiting the edge pass in pieces is kept only where it reaches ORDER_LEVEL this fraction sooner than the
-best plan visiting it loop by loop, and is no longer in all: it has more legs and routes between them than its
-estimate charges for (the follower brakes to a stop at every leg's end), in the corridor rooms a 4 % sooner estimate
-was no sooner in physics, and the living room, whose plan is not done in 480 s, covered less with a plan 45 s longer
-(docs/COVERAGE.md)."""
+"""With PIECES, a plan visiting the edge pass in pieces is kept only where it reaches ORDER_LEVEL this fraction sooner
+than the best plan visiting it loop by loop: it has more legs and routes between them than its estimate charges for
+(the follower brakes to a stop at every leg's end), and in the corridor rooms a 4 % sooner estimate was no sooner in
+physics (docs/COVERAGE.md)."""
 RATE_UNTIL = 0.95
 """The "rate" order, after the loop or cell nearest the start, picks the one with the most fresh floor per second
 until this fraction of the floor is planned (for the time to 90 %), then the nearest (for the time to the end). Its
@@ -125,9 +127,9 @@ ORDER_LEVEL = 0.9
 """Plans are judged first by when their own coverage curve reaches this fraction of the floor they are for ..."""
 ORDER_SLACK = 0.02
 """... and those within this fraction of the soonest are as good: the shortest of them is kept."""
-ON_FACTOR = 5.0
+ON_FACTOR = 3.0
 """In the "pieces_on" order, the piece of the edge pass (or the cell) that begins where the robot is counts this many
-times its fresh floor per second (and costs no stop): the edge pass is left only for what sweeps five times as fast,
+times its fresh floor per second (and costs no stop): the edge pass is left only for what sweeps three times as fast,
 since what it leaves behind costs a way back later."""
 CUT_GAP_PX = 4
 """Corners of the edge pass turned on the spot this close together (pixels along it) are one corner to cut it at
@@ -566,9 +568,9 @@ class CoveragePlanner:
         into pieces, :meth:`loop_pieces`; "pieces_on" keeping on along the edge pass unless another piece or cell
         sweeps ON_FACTOR times as fast) or None: of the first two, on both axes, the plan whose own coverage curve
         (:meth:`estimated_curve`) reaches ORDER_LEVEL of the floor soonest, the shortest of those within ORDER_SLACK
-        of that; or so of the piece orders' plans that reach ORDER_LEVEL PIECES_MARGIN sooner than that and are no
-        longer in all, where there are any (for a plan with nothing ``covered`` yet: a later plan over what is left,
-        strips and corners, is visited loop by loop).
+        of that; with PIECES, or so of the piece orders, where one of them reaches ORDER_LEVEL PIECES_MARGIN sooner
+        than that (for a plan with nothing ``covered`` yet: a later plan over what is left, strips and corners, is
+        visited loop by loop).
         ``axis``: "x" (lanes north-south), "y" (lanes east-west) or None (both tried)."""
         target = self.target if target is None else target
         covered = np.zeros_like(self.free) if covered is None else covered
@@ -582,14 +584,10 @@ class CoveragePlanner:
                                            for a in axes for o in ORDERS if o not in PIECE_ORDERS], target & ~covered)
         if not PIECES or covered.any():
             return by_loops
-        pieces = self.loop_pieces(loops)
-        floor = target & ~covered
-        longest = self.duration(by_loops)
-        fits = [legs for legs in (self._plan(x, y, covered, a, target, min_gain, edge_lanes, pieces, o)
-                                  for a in axes for o in PIECE_ORDERS)
-                if self.duration(legs) <= longest
-                and self.estimated_time_to(legs, ORDER_LEVEL, floor) <= (1 - PIECES_MARGIN) * t_loops]
-        return self._soonest(fits, floor)[0] if fits else by_loops
+        by_pieces, t_pieces = self._soonest([self._plan(x, y, covered, a, target, min_gain, edge_lanes,
+                                                        self.loop_pieces(loops), o)
+                                             for a in axes for o in PIECE_ORDERS], target & ~covered)
+        return by_pieces if t_pieces <= (1 - PIECES_MARGIN) * t_loops else by_loops
 
     def _soonest(self, plans: list[list[Leg]], floor: np.ndarray) -> tuple[list[Leg], float]:
         """Of ``plans``, the shortest of those whose own coverage curve of ``floor`` reaches ORDER_LEVEL within
@@ -648,7 +646,8 @@ class CoveragePlanner:
             if kind == "loop":
                 new = self._loop_legs(cell, order, pred, src)
                 pos = new[-1].points[-1]
-                if legs and legs[-1].kind == "loop" and math.dist(legs[-1].points[-1], new[-1].points[0]) < JOIN_M:
+                if visit in PIECE_ORDERS and legs and legs[-1].kind == "loop" and \
+                        math.dist(legs[-1].points[-1], new[-1].points[0]) < JOIN_M:
                     # The next piece of the edge pass where the last ended: one leg, driven on without a stop.
                     new = [Leg(legs.pop().points + new[-1].points[1:], "loop")]
             else:

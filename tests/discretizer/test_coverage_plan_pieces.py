@@ -1,5 +1,5 @@
 """The edge pass in pieces (``CoveragePlanner.loop_pieces``) and the orders that visit it so ("pieces", "pieces_on";
-geometry only, no physics)."""
+chosen by the plan itself only with ``coverage_plan.PIECES``; geometry only, no physics)."""
 
 import math
 
@@ -61,24 +61,24 @@ def test_a_plan_visiting_the_pieces_sweeps_every_reachable_pixel_and_drives_on_t
 
 def test_in_the_furnished_room_the_pieces_reach_90_percent_sooner_by_the_plans_own_estimate(monkeypatch):
     """furnished (the living room's furniture): the edge pass loop by loop reaches 90 % of the floor at 2.02 T_min at
-    best (most fresh floor per second first), in pieces at 1.82 (the open floor's lanes and the near sides of the
-    furniture first, the walls' runs the lanes have swept most of later); the plan kept is that one, no longer in all
-    than the plan kept loop by loop, and it sweeps every reachable pixel."""
+    best (most fresh floor per second first), in pieces at 1.67 (the open floor's lanes and the furniture's near
+    sides first, the walls' runs the lanes have swept most of later); with PIECES the plan kept is that one, and it
+    sweeps every reachable pixel. Without (the default), the plan is the best loop by loop, as it was."""
     room = load_room(map_path("furnished"))
     s = room.default_start(RC.radius)
     p = _planner(room, (s.x, s.y))
-    by_loops = min(p.estimated_time_to(p.plan(s.x, s.y, order=o, axis=a), 0.9)
-                   for o in ("nearest", "rate") for a in ("x", "y"))
+    loop_plans = [p.plan(s.x, s.y, order=o, axis=a) for o in ("nearest", "rate") for a in ("x", "y")]
+    by_loops = min(p.estimated_time_to(legs, 0.9) for legs in loop_plans)
+    assert not cp.PIECES and p.plan(s.x, s.y) in loop_plans
+    monkeypatch.setattr(cp, "PIECES", True)
     kept = p.plan(s.x, s.y)
-    assert p.estimated_time_to(kept, 0.9) <= 0.92 * by_loops
-    monkeypatch.setattr(cp, "PIECES", False)
-    assert p.duration(kept) <= p.duration(p.plan(s.x, s.y))
+    assert p.estimated_time_to(kept, 0.9) <= 0.85 * by_loops
     assert np.array_equal(p.covered_by(kept) & p.target, p.target)
 
 
 def test_only_a_rooms_whole_plan_is_visited_in_pieces(monkeypatch):
-    """A later plan over what is left (here the furnished room's west half, where the pieces' own curve reaches 90 %
-    of it 9 % sooner) is the plan loop by loop, as without the piece orders; the room's whole plan is not."""
+    """With PIECES, a later plan over what is left (here the furnished room's west half, where the pieces' own curve
+    reaches 90 % of it 9 % sooner) is the plan loop by loop, as without; the room's whole plan is not."""
     room = load_room(map_path("furnished"))
     s = room.default_start(RC.radius)
     p = _planner(room, (s.x, s.y))
@@ -89,7 +89,7 @@ def test_only_a_rooms_whole_plan_is_visited_in_pieces(monkeypatch):
     soonest = {o: min(p.estimated_time_to(p.plan(s.x, s.y, covered=covered, order=o, axis=a), 0.9, floor)
                       for a in ("x", "y")) for o in cp.ORDERS}
     assert min(soonest[o] for o in cp.PIECE_ORDERS) < (1 - cp.PIECES_MARGIN) * min(soonest["nearest"], soonest["rate"])
-    whole, rest = p.plan(s.x, s.y), p.plan(s.x, s.y, covered=covered)
-    monkeypatch.setattr(cp, "PIECES", False)
-    assert p.plan(s.x, s.y, covered=covered) == rest
-    assert p.plan(s.x, s.y) != whole
+    loop_by_loop = p.plan(s.x, s.y), p.plan(s.x, s.y, covered=covered)
+    monkeypatch.setattr(cp, "PIECES", True)
+    assert p.plan(s.x, s.y, covered=covered) == loop_by_loop[1]
+    assert p.plan(s.x, s.y) != loop_by_loop[0]
