@@ -110,7 +110,7 @@ PIECE_ORDERS = ("pieces", "pieces_on")
 PIECES = False
 """Whether a room's plan may visit the edge pass in pieces (PIECE_ORDERS) where its own curve says that is sooner. Off:
 of the shipped rooms it changes `furnished`'s plan only, whose robot then reaches 90 % of the floor 0.35 T_min sooner
-(mean of seeds 0-5), but the living room, which shares that plan, covered less at 480 s on 10 of seeds 0-11 (mean
+(mean of seeds 0-5), but the living room, which shares that plan, covered less at 480 s on 9 of seeds 0-11 (mean
 0.931 -> 0.918; docs/COVERAGE.md, "The edge pass in pieces")."""
 PIECES_MARGIN = 0.05
 """With PIECES, a plan visiting the edge pass in pieces is kept only where it reaches ORDER_LEVEL this fraction sooner
