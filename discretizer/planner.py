@@ -179,13 +179,13 @@ there (the place taken out, the rest driven round it); a stalled follow that got
 leaves no rest to drive next (the rest would start where it stalled: the living room's robot pushed a displaced chair
 leg for 130 s through thirteen rests in a row, docs/COVERAGE.md)."""
 STALL_MIN_M = 0.05
+"""... (m)."""
 PRESSED_AGAIN_M = 0.15
 """A follow stalled with the bumper pressed against what the map has there, within this of where one stalled so
 before, ends as a bump there all the same (the place taken out): a gap the map shows a few centimetres wider than the
 body, narrowed by a displaced chair, has the map's obstacles beside the bumper wherever the robot presses into it, and
 the living room's robot pressed into one for 35 s, four stalls, and again from the other side later (seed 0); a
 vacuum remembers where it stuck (:meth:`PlannedCoverage._pressed_again`)."""
-"""... (m)."""
 RESUMED = ("loop", "lane")
 """Legs whose rest, after the bumper stopped them, is driven next (from the first corner beyond the bump)."""
 SEEN_AHEAD_M = 0.10
