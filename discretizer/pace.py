@@ -27,11 +27,17 @@ class Pace:
     pivot_max_m: float
     """Two corners turning the path back the way it came at most this far apart are driven as one half circle
     (``discretizer.planner.pivoted``; 0: never)."""
+    clear_wheel_limit: float | None = None
+    """The wheels' limit while driving along the path once nothing the map lacks has been in sight for a while (every
+    scan on the map and no point seen off it for ``discretizer.planner.CLEAR_S``); None: wheel_limit always. Turns on
+    the spot keep wheel_limit: turning faster loses the localiser (docs/COVERAGE.md)."""
 
 
-CAUTIOUS = Pace(wheel_limit=0.9, spin_brake=0.6, spin_gain=None, pivot_max_m=0.0)
+CAUTIOUS = Pace(wheel_limit=0.9, spin_brake=0.6, spin_gain=None, pivot_max_m=0.0, clear_wheel_limit=1.0)
 """The default: a tenth of the wheels' speed kept in reserve, as the grid's primitives keep it for their drives
-(``PrimitiveConfig.speed_fraction``), turns on the spot braking at 0.6 of the motors' limit."""
+(``PrimitiveConfig.speed_fraction``), unless nothing the map lacks has been in sight for a while (a person, the cat, a
+chair moved: what the reserve is for), then the wheels up to their top speed along the path; turns on the spot at 0.9
+of the wheels' top speed, braking at 0.6 of the motors' limit, always."""
 MOTORS = Pace(wheel_limit=1.0, spin_brake=0.8, spin_gain=None, pivot_max_m=0.12)
 """The motors' limits: wheels up to their top speed, turns on the spot braking at 0.8 of the motors' limit, a
 corridor's dead end turned about in one half circle. Its typical run reaches 90 % of a static room's floor 0.1-0.4

@@ -218,6 +218,13 @@ that distance from it (the plan's raster puts runs along a box's side 0-5 mm nea
 spot 7 mm farther)."""
 WALL_FIX_AGE_S = 0.5
 """The wall fix is taken from a scan at most this old (the lidar turns at 5 Hz)."""
+CLEAR_UNEXPLAINED = 0.03
+"""A pace's clear wheel limit (:attr:`Pace.clear_wheel_limit`) applies only once every scan has left at most this
+fraction of its echoes off the map ..."""
+CLEAR_S = 10.0
+"""... and the robot's obstacle belief has held no point seen off the map, for this long (s): the room has looked as the
+map shows it. In the living room (a person, the cat, chairs moved) that is seldom so (of seeds 0-5 one run changed);
+in the static rooms about 60 % of a run (docs/COVERAGE.md)."""
 LIVE_OBSTACLES = True
 """The planner's robot marks what its lidar sees that the map lacks (``PhysicsCoverageEnv(live_obstacles=True)``)."""
 
@@ -296,8 +303,10 @@ class FollowPath(_Motion):
     of each straight run the robot is held (:meth:`_holds`)."""
 
     def __init__(self, points, room, spec, sense, config=None, end_bump_m: float = 0.0, known=None, known_side=None,
-                 stand_off=None, mapped=None, pace: Pace = CAUTIOUS, fix=None, hold=None, swept_clear=None):
+                 stand_off=None, mapped=None, pace: Pace = CAUTIOUS, fix=None, hold=None, swept_clear=None,
+                 clear=None):
         super().__init__(room, spec, sense, config)
+        self.clear = clear if pace.clear_wheel_limit is not None else None
         self.known, self.known_side, self.stand_off, self.mapped = known, known_side, stand_off, mapped
         self.fix, self.hold, self.swept_clear = fix, hold, swept_clear
         self.known_bumps = 0
@@ -307,6 +316,7 @@ class FollowPath(_Motion):
         self.pts = pivoted(pts[keep], pace.pivot_max_m)
         self.end_bump_m = end_bump_m
         self.vmax = spec.max_wheel_speed * pace.wheel_limit
+        self._limits = (self.vmax, spec.max_wheel_speed * (pace.clear_wheel_limit or pace.wheel_limit))
         self.top = spec.max_wheel_speed * FOLLOW_SPEED_FRACTION
         self.spin_accel = spec.max_wheel_accel / self.half_base
         self.bumped_at: tuple[float, float, float] | None = None
@@ -434,6 +444,7 @@ class FollowPath(_Motion):
             err = wrap_angle(heading - s.pose[2])
             if abs(err) < SPIN_TOL_RAD:
                 return True, s
+            self.vmax = self._limits[0]
             rate = min(self.top / self.half_base, math.sqrt(2 * self.pace.spin_brake * self.spin_accel * abs(err)),
                        (self.cfg.k_heading if self.pace.spin_gain is None else self.pace.spin_gain) * abs(err))
             s = yield self._wheels(0.0, math.copysign(max(rate, 0.2), err))
@@ -551,6 +562,8 @@ class FollowPath(_Motion):
                                                                                   math.atan2(lateral, STEER_M)))
                 if s.time < graze_until:
                     err -= graze_side * GRAZE_RAD
+                # The pace's wheel limit; once nothing the map lacks has been in sight for CLEAR_S, its clear one.
+                self.vmax = self._limits[1 if self.clear is not None and self.clear() else 0]
                 s = yield self._wheels(v, v * kappa + cfg.k_heading * err)
             if respin:
                 respin = False
@@ -616,6 +629,7 @@ class PlannedCoverage:
         self.walls = map_walls(p.room) if EDGE_FOLLOW else None
         """The map's straight walls the edge pass is driven by (:meth:`_wall_fix`, :meth:`_hold`)."""
         self._caster = None  # the map's ray caster, for where the robot turns on the spot (:meth:`_swept_clear`)
+        self._unclear_at = env.driver.time  # the last control period something the map lacks was in sight (_clear)
 
     def believed_swept(self) -> np.ndarray:
         return self.planner.sweep(self.centres)
@@ -630,6 +644,8 @@ class PlannedCoverage:
         the estimate is wrong, not the room: what it would stop for is the map's walls put elsewhere)."""
         obs = self.env.sense()
         seen = self.env.seen
+        if seen is None or seen.unexplained > CLEAR_UNEXPLAINED or len(seen.points(self.env.driver.time)):
+            self._unclear_at = self.env.driver.time
         if seen is not None and seen.unexplained > LOST_UNEXPLAINED:
             obs.seen = None
         return obs
@@ -755,7 +771,7 @@ class PlannedCoverage:
         motion = FollowPath(points, env.room, env.hardware_spec, self._sense(), env.primitive_config, end_bump,
                             self._known_bump, self._wall_side, self._stand_off, self._mapped, self.pace,
                             self._wall_fix if edge else None, self._hold if edge else None,
-                            self._swept_clear if edge else None)
+                            self._swept_clear if edge else None, self._clear)
         result: PrimitiveResult = yield from self._drive(motion)
         self.seen_waits += motion.seen_waits
         rest = getattr(motion, "rest", ())
@@ -841,6 +857,12 @@ class PlannedCoverage:
                 break
             x, y = nx, ny
         return (float(x), float(y))
+
+    def _clear(self) -> bool:
+        """Whether nothing the map lacks has been in sight for CLEAR_S: since then every scan has left at most
+        CLEAR_UNEXPLAINED of its echoes off the map and the obstacle belief has held no point (:meth:`_sense` notes
+        the last control period when either was not so)."""
+        return self.env.driver.time - self._unclear_at >= CLEAR_S
 
     def _stand_off(self, x: float, y: float) -> tuple[float, float]:
         """(x, y) moved out along the map's clearance gradient to SPIN_CLEARANCE_M beyond the body (a few steps: the

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from basekit.errors import InputError
-from discretizer.planner import CAUTIOUS, MOTORS, PIVOT_BACK_M, STRAIGHT_ON, FollowPath, pace_of, pivoted
+from discretizer.planner import (CAUTIOUS, FOLLOW_SPEED_FRACTION, MOTORS, PIVOT_BACK_M, STRAIGHT_ON, FollowPath, pace_of,
+                                 pivoted)
 from robotsim.hardware import ROBOT_PRESETS
 from robotsim.loop import Observation
 from robotsim.room import Room
@@ -21,9 +22,10 @@ SPEC = ROBOT_PRESETS["lidar"]
 PERIOD = 1 / 60
 
 
-def _drive(points, heading: float, pace=MOTORS, max_s: float = 60.0):
-    """Follow ``points`` from the first, facing ``heading``, at ``pace`` on an ideal differential drive; the wheel
-    commands, the poses (one per control period) and the result."""
+def _drive(points, heading: float, pace=MOTORS, max_s: float = 60.0, clear=None):
+    """Follow ``points`` from the first, facing ``heading``, at ``pace`` on an ideal differential drive (``clear``:
+    FollowPath's, whether nothing the map lacks is near); the wheel commands, the poses (one per control period) and
+    the result."""
     x, y = points[0]
     th = heading
     wl = wr = 0.0
@@ -33,7 +35,7 @@ def _drive(points, heading: float, pace=MOTORS, max_s: float = 60.0):
     def obs():
         return Observation(t, (False, False), None, None, (), (x, y, th), True, None)
 
-    motion = FollowPath(points, Room(cell_size=0.4), SPEC, obs(), pace=pace)
+    motion = FollowPath(points, Room(cell_size=0.4), SPEC, obs(), pace=pace, clear=clear)
     commands, poses = [], [(x, y, th)]
     while t < max_s:
         left, right = motion.act(obs())
@@ -69,6 +71,65 @@ def test_the_cautious_pace_keeps_a_tenth_of_the_wheels_speed_in_reserve():
     commands, _, result = _drive([(0.5, 1.0), (2.5, 1.0)], 0.0, CAUTIOUS)
     assert result.success
     assert abs(commands.max() - 0.9 * SPEC.max_wheel_speed) < 1e-9
+
+
+def test_the_cautious_pace_drives_the_wheels_at_their_top_speed_only_while_nothing_the_map_lacks_is_near():
+    """CAUTIOUS keeps its tenth in reserve while something the map lacks is near (``clear()`` False), and commands the
+    wheels as fast as the follower drives a straight, FOLLOW_SPEED_FRACTION of their top speed (its clear wheel limit
+    is the motors' top speed), while nothing is; a follower told nothing (no ``clear``)
+    keeps the reserve; it turns on the spot the same either way (turning faster loses the localiser)."""
+    assert CAUTIOUS.clear_wheel_limit == 1.0 and MOTORS.clear_wheel_limit is None
+    top = SPEC.max_wheel_speed
+    path = [(0.5, 1.0), (2.5, 1.0)]
+    for clear, most in ((lambda: True, FOLLOW_SPEED_FRACTION * top), (lambda: False, 0.9 * top), (None, 0.9 * top)):
+        commands, _, result = _drive(path, 0.0, CAUTIOUS, clear=clear)
+        assert result.success
+        assert abs(commands.max() - most) < 1e-9, (commands.max(), most)
+    # Clear only half way along: the wheels reach the top speed only on that half.
+    ticks = iter(range(10 ** 6))
+    commands, poses, result = _drive(path, 0.0, CAUTIOUS, clear=lambda: next(ticks) > 250)
+    assert result.success
+    fast = commands.max(axis=1) > 0.9 * top + 1e-9
+    assert fast.any() and not fast[:250].any()
+    spins = {}
+    for clear in (lambda: True, lambda: False):
+        commands, _, result = _drive([(1.0, 1.0), (1.0, 2.0)], 0.0, CAUTIOUS, clear=clear)
+        spin = (np.abs(commands.sum(axis=1)) < 1e-9) & (np.abs(commands[:, 1] - commands[:, 0]) > 1e-9)
+        assert result.success and np.abs(commands[spin]).max() <= 0.9 * top + 1e-9
+        spins[clear()] = commands[spin].tolist()
+    assert spins[True] == spins[False]
+
+
+def test_the_room_is_clear_once_every_scan_has_lain_on_the_map_and_nothing_was_seen_off_it_for_clear_s():
+    """PlannedCoverage's ``_sense`` notes each control period something the map lacks is in sight (the scan more than
+    CLEAR_UNEXPLAINED off the map, or a point in the obstacle belief, or no belief at all); ``_clear`` is whether
+    CLEAR_S have passed since (counted from the start: the robot has to have looked first)."""
+    from types import SimpleNamespace
+
+    from discretizer.planner import CLEAR_S, CLEAR_UNEXPLAINED, PlannedCoverage
+
+    belief = SimpleNamespace(unexplained=0.0, pts=np.empty((0, 2)))
+    belief.points = lambda now: belief.pts
+    driver = SimpleNamespace(time=0.0)
+    env = SimpleNamespace(seen=belief, driver=driver, sense=lambda: SimpleNamespace(seen=None))
+    robot = SimpleNamespace(env=env, _unclear_at=0.0)
+
+    def at(t, unexplained=0.0, points=(), seen=True):
+        driver.time, belief.unexplained = t, unexplained
+        belief.pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        env.seen = belief if seen else None
+        PlannedCoverage._sense(robot)
+        return PlannedCoverage._clear(robot)
+
+    assert not at(CLEAR_S - 0.1)
+    assert at(CLEAR_S)
+    assert not at(CLEAR_S + 1.0, unexplained=CLEAR_UNEXPLAINED + 0.01)  # a scan partly off the map
+    assert not at(2 * CLEAR_S + 0.9)
+    assert at(2 * CLEAR_S + 1.0, unexplained=CLEAR_UNEXPLAINED)
+    assert not at(2 * CLEAR_S + 2.0, points=[(3.0, 1.0)])  # a point seen off the map, anywhere
+    assert not at(3 * CLEAR_S + 1.0)
+    assert at(3 * CLEAR_S + 2.0)
+    assert not at(3 * CLEAR_S + 3.0, seen=False)  # a robot that keeps no belief cannot tell
 
 
 def test_a_turn_on_the_spot_at_the_motors_pace_is_quicker_and_stops_on_its_heading():
