@@ -41,8 +41,8 @@ chair moved: what the reserve is for), then the wheels up to their top speed alo
 of the wheels' top speed, braking at 0.6 of the motors' limit, always."""
 MOTORS = Pace(wheel_limit=1.0, spin_brake=0.8, spin_gain=None, pivot_max_m=0.12)
 """The motors' limits: wheels up to their top speed, turns on the spot braking at 0.8 of the motors' limit, a
-corridor's dead end turned about in one half circle. Its typical run reaches 90 % of a static room's floor 0.1-0.4
-T_min sooner; not the default because the living room's floor at 480 s fell below 0.90 on two of seeds 0-2 with it
+corridor's dead end turned about in one half circle. Its typical run reached 90 % of a static room's floor 0.1-0.4
+T_min sooner than the cautious pace before that had its clear wheel limit; not the default because the living room's floor at 480 s fell below 0.90 on two of seeds 0-2 with it
 (docs/COVERAGE.md)."""
 PACES = {"cautious": CAUTIOUS, "motors": MOTORS}
 """The paces by name (``run_planner(pace=...)``, ``--pace``)."""

@@ -231,8 +231,8 @@ CLEAR_UNEXPLAINED = 0.03
 fraction of its echoes off the map ..."""
 CLEAR_S = 10.0
 """... and the robot's obstacle belief has held no point seen off the map, for this long (s): the room has looked as the
-map shows it. In the living room (a person, the cat, chairs moved) that is seldom so (of seeds 0-5 one run changed);
-in the static rooms about 60 % of a run (docs/COVERAGE.md)."""
+map shows it. In the living room (a person, the cat, chairs moved) that is seldom so (its runs of seeds 0-5 are the
+same with and without it); in the static rooms it is so about 60 % of a run (docs/COVERAGE.md)."""
 BUMP_ONSET = True
 """The planner's robot localises with the bumper as evidence once per press (``MCLConfig.bump_onset``): held pressed
 against what it pushes, the filter went on taking scans instead of collapsing onto the particles whose map has an
