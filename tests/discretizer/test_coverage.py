@@ -126,13 +126,22 @@ def test_the_planner_in_physics_covers_a_small_room():
 @pytest.mark.slow
 def test_the_planner_at_the_motors_pace_covers_as_much_sooner():
     """The same small room at the MOTORS pace (the wheels up to their top speed, quicker turns): as much floor, and
-    90 % of it at least 5 % sooner than at the default pace (99 s against 108 s on seeds 0-2)."""
+    90 % of it at least 5 % sooner than at the cautious pace keeping its reserve throughout (99 s against 108 s on
+    seeds 0-2); the default (cautious, the reserve dropped once the room has looked as mapped for CLEAR_S) in between,
+    at least 2 % sooner than the reserve kept."""
+    from dataclasses import replace
+
+    from discretizer.planner import CAUTIOUS
+
     room = Room(cell_size=0.25, shapes=(Rect(1.4, 1.1, 0.4, 0.5, 15),), name="small")
-    fast, slow = (run_planner(room, 240.0, seed=2, noise="realistic", sensing="lidar", start=(8, 1), pace=pace)
-                  for pace in ("motors", "cautious"))
+    fast, default, slow = (run_planner(room, 240.0, seed=2, noise="realistic", sensing="lidar", start=(8, 1),
+                                       pace=pace)
+                           for pace in ("motors", "cautious", replace(CAUTIOUS, clear_wheel_limit=None)))
     assert fast["floor_coverage"] >= min(0.95, slow["floor_coverage"] - 0.005)
     assert fast["record"]["time_to_90_s"] < 0.95 * slow["record"]["time_to_90_s"]
     assert fast["localisation_error_mean_m"] < 0.05
+    assert default["floor_coverage"] >= min(0.95, slow["floor_coverage"] - 0.005)
+    assert default["record"]["time_to_90_s"] < 0.98 * slow["record"]["time_to_90_s"]
 
 
 def test_the_hud_calls_a_robot_lost_only_when_it_is():
