@@ -39,12 +39,22 @@ def _low_variance(weights, u, out):  # pragma: no cover
         out[m] = i
 
 
+NEAR = 1e-9
+"""A margin (relative in the squared distance, rad in heading) far beyond the exact neighbourhood tests' rounding
+(about 1e-15): pairs farther than this inside or outside are decided without them (:func:`_heaviest_neighbourhood`)."""
+
+
 @numba.njit(cache=True)
 def _heaviest_neighbourhood(particles, weights, radius, angle):  # pragma: no cover
     """The particle whose neighbourhood (the particles within ``radius`` and ``angle`` of it, itself too) holds the
     most weight (the first of equals; only particles of non-zero weight are centres)."""
     n = particles.shape[0]
     two_pi = 2.0 * math.pi
+    # Pairs inside (or outside) by a margin far beyond the exact tests' rounding skip the hypot and the heading's wrap,
+    # which cost most of the kernel in a converged cloud; every pair is decided as the exact tests decide it.
+    r2_in = radius * radius * (1.0 - NEAR)
+    plain = math.pi - NEAR  # within this the wrap leaves a heading difference as it is, to far below NEAR
+    a_in, a_out = angle - NEAR, angle + NEAR
     best, top = 0, -1.0
     for i in range(n):
         if weights[i] <= 0.0:
@@ -55,8 +65,15 @@ def _heaviest_neighbourhood(particles, weights, radius, angle):  # pragma: no co
             dx, dy = particles[k, 0] - xi, particles[k, 1] - yi
             if abs(dx) > radius or abs(dy) > radius:  # beyond the radius already (the hypot is at least either)
                 continue
-            dth = (particles[k, 2] - thi + math.pi) % two_pi - math.pi
-            if math.hypot(dx, dy) <= radius and abs(dth) <= angle:
+            if not dx * dx + dy * dy < r2_in and not math.hypot(dx, dy) <= radius:
+                continue
+            d = particles[k, 2] - thi
+            ad = abs(d)
+            if ad < plain and ad <= a_in:
+                m += weights[k]
+            elif ad < plain and ad > a_out:
+                continue
+            elif abs((d + math.pi) % two_pi - math.pi) <= angle:
                 m += weights[k]
         if m > top:
             best, top = i, m

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from discretizer.localisation import LikelihoodField, MCLConfig, MonteCarloLocaliser
-from discretizer.localisation.particle_filter import cluster_mean
-from discretizer.localisation.reference import cluster_mean_reference
+from discretizer.localisation.particle_filter import _heaviest_neighbourhood, cluster_mean
+from discretizer.localisation.reference import _neighbours, cluster_mean_reference
 from discretizer.planner import BACK_OFF_M, STALL_S, FollowPath, planner_mcl
 from robotsim.hardware import ROBOT_PRESETS
 from robotsim.loop import Observation
@@ -90,6 +90,30 @@ def test_the_by_mass_kernel_equals_the_reference():
         got = cluster_mean(particles, w, 0.3, 0.5, by_mass=True)
         want = cluster_mean_reference(particles.tolist(), w.tolist(), 0.3, 0.5, by_mass=True)
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+
+
+def test_the_by_mass_choice_equals_the_reference_on_the_neighbourhoods_edges():
+    # Pairs exactly at the radius and at the angle, one ulp either side of them, across the +-pi seam and beyond it
+    # (headings not wrapped), and NaNs: the kernel's shortcuts must decide each pair as the exact tests do.
+    r, a = 0.3, 0.5
+    up, down = (lambda v: float(np.nextafter(v, math.inf))), (lambda v: float(np.nextafter(v, -math.inf)))
+    xs = [0.0, r, up(r), down(r), 2 * r, -r, 0.1]
+    ths = [0.0, a, up(a), down(a), -a, math.pi - 1e-12, -math.pi + 1e-12, 2 * math.pi + a, math.pi, -math.pi]
+    pts = [(x, y, th) for x in xs for y in (0.0, r, down(r)) for th in ths]
+    pts += [(math.nan, 0.0, 0.0), (0.0, 0.0, math.nan)]
+    particles = np.ascontiguousarray(pts, dtype=np.float64)
+
+    def reference(w):
+        mass = [sum(m[0] for m in _neighbours(pts, list(w), i, r, a)) if w[i] > 0 else -1.0 for i in range(len(pts))]
+        return max(range(len(pts)), key=lambda i: (mass[i], -i))
+
+    rng = np.random.default_rng(np.random.SeedSequence(19))
+    for w in (rng.random(len(pts)), np.ones(len(pts)), rng.integers(0, 3, len(pts)).astype(float)):
+        assert _heaviest_neighbourhood(particles, np.ascontiguousarray(w), r, a) == reference(w)
+    for centre in range(len(pts)):  # one heavy particle at a time: the others' choice turns on their pairs with it
+        w = np.full(len(pts), 1e-3)
+        w[centre] = 1.0
+        assert _heaviest_neighbourhood(particles, w, r, a) == reference(w)
 
 
 def test_the_planners_localiser_is_the_given_one_with_both():
