@@ -438,9 +438,12 @@ def test_a_signal_while_the_command_line_imports_is_one_line(tmp_path):
             "import os, signal, time\n"
             "os.kill(os.getpid(), signal.{sig})\n"
             "time.sleep(30)  # the heavy imports\n")
+    # The child starts as from a terminal, whatever launched the suite: a shell's background job (``make test &``)
+    # ignores SIGINT, and a Python started so leaves it ignored, which stop_early then respects.
+    as_from_a_terminal = lambda: signal.signal(signal.SIGINT, signal.SIG_DFL)  # noqa: E731
     for sig, status, word in (("SIGINT", 130, "interrupted"), ("SIGTERM", 143, "terminated")):
         proc = subprocess.run([sys.executable, "-c", code.format(sig=sig)], capture_output=True, text=True,
-                              cwd=ROOT, timeout=60)
+                              cwd=ROOT, timeout=60, preexec_fn=as_from_a_terminal)
         assert proc.returncode == status and proc.stderr == f"error: {word}\n"
 
 
