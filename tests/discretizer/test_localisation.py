@@ -207,13 +207,22 @@ def test_motion_kernel_equals_reference_from_the_same_stream(inc):
         sample_motion(particles, (0.0, math.nan, 0.0), alphas, rng)
 
 
-def test_cluster_mean_kernel_equals_reference():
-    rng = np.random.default_rng(np.random.SeedSequence(12))
-    # Two clouds, one straddling the +-pi seam, the other lighter; ties for the heaviest broken by order.
-    a = np.column_stack((rng.normal(1.0, 0.1, 150), rng.normal(2.0, 0.1, 150), rng.normal(math.pi, 0.2, 150)))
-    b = np.column_stack((rng.normal(3.0, 0.1, 150), rng.normal(1.0, 0.1, 150), rng.normal(0.0, 0.2, 150)))
+def _two_clouds(seed: int, n: tuple[int, int], spread: tuple[float, float], turn: tuple[float, float],
+                second: tuple[float, float]):
+    """Two clouds of particles (counts ``n``, position and heading spreads ``spread`` and ``turn``), the first
+    straddling the +-pi seam round (1, 2), the second heading 0 round ``second``; and the generator, drawn on."""
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    (na, nb), (sa, sb), (ta, tb) = n, spread, turn
+    a = np.column_stack((rng.normal(1.0, sa, na), rng.normal(2.0, sa, na), rng.normal(math.pi, ta, na)))
+    b = np.column_stack((rng.normal(second[0], sb, nb), rng.normal(second[1], sb, nb), rng.normal(0.0, tb, nb)))
     particles = np.vstack((a, b))
     particles[:, 2] = wrap_angle(particles[:, 2])
+    return particles, rng
+
+
+def test_cluster_mean_kernel_equals_reference():
+    # Two clouds, the second lighter; ties for the heaviest broken by order.
+    particles, rng = _two_clouds(12, (150, 150), (0.1, 0.1), (0.2, 0.2), (3.0, 1.0))
     for w in (rng.random(300) * np.r_[np.ones(150), 0.5 * np.ones(150)], np.ones(300), np.r_[np.zeros(299), 1.0]):
         w = w / w.sum()
         got = cluster_mean(particles, w, 0.3, 0.5)
@@ -225,6 +234,13 @@ def test_cluster_mean_kernel_equals_reference():
     assert abs(wrap_angle(first[2] - math.pi)) < 0.1 and first[0] == pytest.approx(1.0, abs=0.1)
     with pytest.raises(ValueError, match="not all 0"):
         cluster_mean(particles, np.zeros(300), 0.3, 0.5)
+    # By mass (MCLConfig.cluster_by_mass): wider clouds, so that neighbourhoods differ from particle to particle.
+    wide, wide_rng = _two_clouds(18, (120, 80), (0.2, 0.3), (0.4, 0.4), (2.5, 1.0))
+    for w in (wide_rng.random(200), np.ones(200), np.r_[np.zeros(199), 1.0], np.r_[np.zeros(120), np.ones(80)]):
+        w = w / w.sum()
+        got = cluster_mean(wide, w, 0.3, 0.5, by_mass=True)
+        want = cluster_mean_reference(wide.tolist(), w.tolist(), 0.3, 0.5, by_mass=True)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
 
 
 def test_beam_subsample_kernel_equals_reference():

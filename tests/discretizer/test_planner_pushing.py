@@ -14,12 +14,12 @@ import pytest
 
 from discretizer.localisation import LikelihoodField, MCLConfig, MonteCarloLocaliser
 from discretizer.localisation.particle_filter import _heaviest_neighbourhood, cluster_mean
-from discretizer.localisation.reference import _neighbours, cluster_mean_reference
+from discretizer.localisation.reference import _neighbours
 from discretizer.planner import BACK_OFF_M, STALL_S, FollowPath, planner_mcl
 from robotsim.hardware import ROBOT_PRESETS
 from robotsim.loop import Observation
-from robotsim.room import Room
 from robotsim.noise import wrap_angle
+from robotsim.room import Room
 
 SPEC = ROBOT_PRESETS["lidar"]
 
@@ -77,19 +77,6 @@ def test_the_estimate_by_mass_is_the_cloud_not_a_lone_heavier_particle():
     assert heaviest == pytest.approx((3.0, 0.5, -2.0))
     x, y, th = cluster_mean(particles, w, 0.3, 0.5, by_mass=True)
     assert math.hypot(x - 1.0, y - 2.0) < 0.03 and abs(wrap_angle(th - 0.3)) < 0.03
-
-
-def test_the_by_mass_kernel_equals_the_reference():
-    rng = np.random.default_rng(np.random.SeedSequence(18))
-    a = np.column_stack((rng.normal(1.0, 0.2, 120), rng.normal(2.0, 0.2, 120), rng.normal(math.pi, 0.4, 120)))
-    b = np.column_stack((rng.normal(2.5, 0.3, 80), rng.normal(1.0, 0.3, 80), rng.normal(0.0, 0.4, 80)))
-    particles = np.vstack((a, b))
-    particles[:, 2] = wrap_angle(particles[:, 2])
-    for w in (rng.random(200), np.ones(200), np.r_[np.zeros(199), 1.0], np.r_[np.zeros(120), np.ones(80)]):
-        w = w / w.sum()
-        got = cluster_mean(particles, w, 0.3, 0.5, by_mass=True)
-        want = cluster_mean_reference(particles.tolist(), w.tolist(), 0.3, 0.5, by_mass=True)
-        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
 
 
 def test_the_by_mass_choice_equals_the_reference_on_the_neighbourhoods_edges():
