@@ -246,7 +246,7 @@ class StudyConfig:
 
     def to_dict(self) -> dict:
         """The config as study.json holds it; ``pace`` only when not the default, so a study at the default pace
-        has the config (and digest) it had before the pace was a setting."""
+        has the same config (and digest) as a study folder written without a pace key, and those folders resume."""
         out = json.loads(json.dumps(asdict(self)))
         if out["pace"] == DEFAULT_PACE:
             del out["pace"]

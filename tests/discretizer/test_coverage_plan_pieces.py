@@ -63,7 +63,7 @@ def test_in_the_furnished_room_the_pieces_reach_90_percent_sooner_by_the_plans_o
     """furnished (the living room's furniture): the edge pass loop by loop reaches 90 % of the floor at 2.02 T_min at
     best (most fresh floor per second first), in pieces at 1.67 (the open floor's lanes and the furniture's near
     sides first, the walls' runs the lanes have swept most of later); with PIECES the plan kept is that one, and it
-    sweeps every reachable pixel. Without (the default), the plan is the best loop by loop, as it was."""
+    sweeps every reachable pixel. Without (the default), the plan is the best loop by loop."""
     room = load_room(map_path("furnished"))
     s = room.default_start(RC.radius)
     p = _planner(room, (s.x, s.y))

@@ -42,8 +42,8 @@ def test_transfer_pace_reaches_run_planner_and_the_default_is_run_planners_own(t
     assert motors_record["physics"] == record["physics"]  # the agent's run is the same: only the planner's pace moved
     assert motors["path_length_m"] != default["path_length_m"] and motors["floor_curve"] != default["floor_curve"]
 
-    # The planner beside the agent is run_planner on the agent's robot: at its own default (the results the planner
-    # had before it had a flag), and at the pace the flag names.
+    # The planner beside the agent is run_planner on the agent's robot: at run_planner's own default pace without the
+    # flag, and at the pace the flag names with it.
     start = room_setting(ROOM).start
     for pace, got in ((None, default), ("motors", motors)):
         kwargs = {} if pace is None else {"pace": pace}

@@ -107,7 +107,7 @@ def test_the_planners_localiser_is_the_given_one_with_both():
     assert planner_mcl().bump_onset and planner_mcl().cluster_by_mass
     given = planner_mcl(MCLConfig(beam_skip=True, n_particles=250))
     assert given.beam_skip and given.n_particles == 250 and given.bump_onset and given.cluster_by_mass
-    assert not MCLConfig().bump_onset and not MCLConfig().cluster_by_mass  # the agent's localiser as it was
+    assert not MCLConfig().bump_onset and not MCLConfig().cluster_by_mass  # the agent's localiser: neither
 
 
 def _pressed(known, seconds: float = STALL_S + 10.0):
