@@ -38,6 +38,12 @@ def _integer(meta: dict, key: str, path: str, low: int, high: int, why: str) -> 
     return value
 
 
+def _named(value, names) -> bool:
+    """Whether ``value`` is one of ``names`` (a registry's keys): a string among them, never a list or other value
+    a hand-edited meta may hold, which a dict could not even look up."""
+    return isinstance(value, str) and value in names
+
+
 def check_meta(log) -> dict:
     """The meta of a log ``transfer --record`` wrote, every field checked against what a transfer accepts.
 
@@ -68,23 +74,23 @@ def check_meta(log) -> dict:
         raise InputError(f"{steps} steps cannot fit in the log's {log.ticks} ticks", path, "meta.steps")
     if not isinstance(meta["learn_online"], bool):
         raise InputError(f"must be true or false, got {meta['learn_online']!r}", path, "meta.learn_online")
-    if "noise" in meta and meta["noise"] not in NOISE_PRESETS:
+    if "noise" in meta and not _named(meta["noise"], NOISE_PRESETS):
         raise InputError(f"unknown noise preset {meta['noise']!r} (known: {', '.join(NOISE_PRESETS)})", path,
                          "meta.noise")
     sensing = meta["sensing"]
     if sensing == "oracle":
         raise InputError("records an oracle run, which read the simulator's truth: nothing to replay from a log",
                          path, "meta.sensing")
-    if sensing not in HONEST_MODES:
+    if not _named(sensing, HONEST_MODES):
         raise InputError(f"unknown sensing {sensing!r} (known: {', '.join(HONEST_MODES)})", path, "meta.sensing")
     if sensing != log.spec.name:
         raise InputError(f"says {sensing!r}, but the log was recorded by the {log.spec.name!r} robot (meta.spec)",
                          path, "meta.sensing")
-    if meta["estimator"] not in ESTIMATORS:
+    if not _named(meta["estimator"], ESTIMATORS):
         raise InputError(f"unknown estimator {meta['estimator']!r} (known: {', '.join(ESTIMATORS)})", path,
                          "meta.estimator")
     agent = meta["agent"]
-    if not isinstance(agent, dict) or agent.get("type") not in AGENT_KEYS:
+    if not isinstance(agent, dict) or not _named(agent.get("type"), AGENT_KEYS):
         kind = agent.get("type") if isinstance(agent, dict) else agent
         raise InputError(f"unknown agent type {kind!r} (known: {', '.join(AGENT_KEYS)})", path, "meta.agent.type")
     check_known_keys(agent, AGENT_KEYS[agent["type"]], path, "meta.agent", error=InputError)

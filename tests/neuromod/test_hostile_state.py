@@ -160,6 +160,15 @@ def test_a_spec_of_absurd_size_is_refused(recorded, tmp_path, capsys):
     assert "meta.spec" in refusal_line(capsys) and not (tmp_path / "o").exists()
 
 
+@pytest.mark.parametrize("field", ["noise", "sensing", "estimator", "agent.type"])
+def test_a_name_that_is_a_list_is_refused_in_one_line(recorded, tmp_path, capsys, field):
+    _, arrays, meta = recorded
+    bad = {**meta, "agent": {**meta["agent"], "type": ["fixed"]}} if field == "agent.type" else {**meta, field: ["x"]}
+    path = _write_log(tmp_path / "named.npz", arrays, bad)
+    assert discretizer_main(["replay", "--log", str(path), "--out", str(tmp_path / "o")]) == 2
+    assert f"meta.{field}" in refusal_line(capsys) and not (tmp_path / "o").exists()
+
+
 @SOME
 @given(data=st.data())
 def test_any_mutation_of_a_logs_meta_loads_or_is_refused_in_one_line(recorded, capsys, data):
